@@ -1,0 +1,512 @@
+"""Linear stability of the base state: Stroh formulation and impedance method (Section 4).
+
+Everything is dimensionless (mu = R_o = 1) and written in the variable t = log r, in which the
+Stroh system (eq. etalumen) reads d eta / dt = N(r) eta with eta = [U, V, r s_rr, r s_rt].
+
+Derivation (re-done here; it confirms the printed Stroh blocks eqs. strohlumen/strohcortex).
+With Gamma = grad(delta u) in the current configuration, the push-forward of the incremental
+nominal stress of the constrained neo-Hookean material T = B_e - p I is
+
+    chi = Gamma B_e + p Gamma^T - dp I,        div chi = 0,   tr Gamma = 0,
+
+and the traction on the circles r = const is chi e_r = [s_rr, s_rt].  Inserting the ansatz
+eqs. ul-deltapres with B_e = diag(1/beta, beta), beta = r^2/(r^2 + c), and eliminating dp gives
+the blocks N1..N4 below.  (Eliminating dp uses dp = (1/beta + p) U' - s_rr; the printed Q^C has
+s_rt in place of s_rr and the printed Q^L drops U' -- typos that do not enter the matrices.)
+
+Free-surface condition (eq. P_tens_sup, re-derived): surface tension exerts the force
+gamma d t / ds on a boundary element; linearising the unit tangent gives
+chi e_r = alpha_gamma / r_o^2 [u_tt - v_t, u_t - v], i.e. r_o Sigma = Z_o U with
+
+    Z_o = -(alpha_gamma / r_o) [[m^2, m], [m, 1]] - alpha_k I        (eq. zi and Appendix B).
+
+(The printed delta K = (u'' + u')/r_o^2 of Appendix A should read (u'' + u)/r_o^2; the traction
+(eq. P_tens_sup) and Z_o printed in the paper are right.)
+
+Impedance method.  The conditional impedance Z(r) with r Sigma = Z U solves the Riccati equation
+(eq. riccati) dZ/dt = Z N1 - Z N2 Z + N3 + N4 Z, Z(r_o) = Z_o.  We integrate it in its
+linearised (projective) form: Z = Phi_S Phi_U^{-1} where the 4x2 frame Phi = [Phi_U; Phi_S]
+solves d Phi/dt = N Phi with Phi(r_o) = [I; Z_o].  This is the same Z, but it passes through
+the poles of Z (where det Phi_U = 0, which do occur on the integration path) without blowing up.
+The frame is re-orthonormalised every step (Z is unchanged by Phi -> Phi R).
+
+Bifurcation criterion (eq. stopcondition).  The lumen solution regular at r = 0 is
+eta_L = c1 w1 r^{m-1} + c2 w2 r^{m+1} (eqs. sollumen, w_i).  Continuity at r_i requires
+W_S a = Z W_U a, where the *columns* of W_U, W_S are the displacement/traction parts of w1, w2:
+
+    D(g) = det(W_S - Z(r_i) W_U) = 0.
+
+(The printed A_ij = (w_i)_{j+2}, B_ij = (w_i)_j put the w_i in rows, which is the transpose of
+what the matching condition needs.)  D has poles where Z does; we find roots of the pole-free
+
+    F(g) = det [[Phi_U, W_U], [Phi_S, W_S]] = det(Phi_U) * D(g)
+
+with Phi orthonormalised (positive R factors, so the sign of F is continuous in g) and report a
+root only if D changes sign there too and det Phi_U is not (near) zero.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .base import BaseState
+from .params import Params, ParameterError, check_growth, check_mode
+
+# Gauss-Legendre nodes of the 6th-order Magnus integrator.
+_GL3 = (0.5 - math.sqrt(15) / 10, 0.5, 0.5 + math.sqrt(15) / 10)
+
+
+class NoRootError(RuntimeError):
+    """A mode has no bifurcation below the requested growth limit."""
+
+
+# ----------------------------------------------------------------------------------------
+# Stroh matrices
+# ----------------------------------------------------------------------------------------
+def _blocks(m, beta, p):
+    """Stroh matrix N (..., 4, 4) for d eta/d log r, from beta and p broadcast with m."""
+    m, beta, p = np.broadcast_arrays(np.asarray(m, float), np.asarray(beta, float),
+                                     np.asarray(p, float))
+    N = np.zeros(m.shape + (4, 4))
+    m2 = m * m
+    pb = p * beta
+    N[..., 0, 0] = -1.0
+    N[..., 0, 1] = -m
+    N[..., 1, 0] = m * pb
+    N[..., 1, 1] = pb
+    N[..., 1, 3] = beta
+    n3_12 = m * beta * (2.0 + 1.0 / beta**2 + 2.0 * p / beta - p * p)
+    N[..., 2, 0] = 1.0 / beta + (1.0 + m2) * beta + p * (2.0 - m2 * pb)
+    N[..., 2, 1] = n3_12
+    N[..., 3, 0] = n3_12
+    N[..., 3, 1] = m2 / beta + (1.0 + m2) * beta + 2.0 * m2 * p - p * pb
+    N[..., 2, 2] = 1.0
+    N[..., 2, 3] = -m * pb
+    N[..., 3, 2] = m
+    N[..., 3, 3] = -pb
+    return N
+
+
+def stroh_matrix_cortex(m, base: BaseState, r):
+    """Cortex Stroh matrix N_C(r) (eq. strohcortex), for d eta / d log r."""
+    r = np.asarray(r, float)
+    return _blocks(m, base.beta(r), base.p_C(r))
+
+
+def stroh_matrix_lumen(m, p_L):
+    """Lumen Stroh matrix N_L (eq. strohlumen): beta = 1, p = p_L."""
+    return _blocks(m, 1.0, p_L)
+
+
+def lumen_eigenvectors(m, p_L):
+    """Columns w1, w2 (eq. w_i) of the lumen solutions regular at the centre,
+    eigenvectors of N_L for the eigenvalues m - 1 and m + 1; shape (..., 4, 2)."""
+    m, p = np.broadcast_arrays(np.asarray(m, float), np.asarray(p_L, float))
+    W = np.empty(m.shape + (4, 2))
+    W[..., 0, 0] = -1.0
+    W[..., 1, 0] = 1.0
+    W[..., 2, 0] = -(m - 1) * (1 + p)
+    W[..., 3, 0] = (m - 1) * (1 + p)
+    W[..., 0, 1] = -m
+    W[..., 1, 1] = m + 2
+    W[..., 2, 1] = -(m + 1) * (m * (1 + p) - 4)
+    W[..., 3, 1] = (m + 1) * ((m + 2) + (m - 2) * p)
+    return W
+
+
+def auxiliary_impedance(m, params: Params, r_o):
+    """Z_o of eq. zi with the springs of Appendix B; shape (..., 2, 2)."""
+    m, r_o = np.broadcast_arrays(np.asarray(m, float), np.asarray(r_o, float))
+    Z = np.empty(m.shape + (2, 2))
+    a = params.alpha_gamma / r_o
+    Z[..., 0, 0] = -a * m * m - params.alpha_k
+    Z[..., 0, 1] = -a * m
+    Z[..., 1, 0] = -a * m
+    Z[..., 1, 1] = -a - params.alpha_k
+    return Z
+
+
+# ----------------------------------------------------------------------------------------
+# Vectorised base-state coefficients (batched over g)
+# ----------------------------------------------------------------------------------------
+def _base_arrays(params: Params, g):
+    """c, r_o, p_L as arrays over g, and a function giving (beta, p_C) at radius r."""
+    g = np.asarray(g, float)
+    aR, ag, ak = params.alpha_R, params.alpha_gamma, params.alpha_k
+    c = (g * g - 1.0) * aR * aR
+    r_o = np.sqrt(g * g - c)
+    const = 1.0 + c / (2 * r_o**2) + ag / r_o + ak * (1.0 - 1.0 / r_o)
+
+    def coeffs(r):
+        beta = r * r / (r * r + c)
+        p = const + c / (2 * r * r) + np.log(r / r_o) + 0.5 * np.log((r_o**2 + c) / (r * r + c))
+        return beta, p
+
+    _, p_i = coeffs(np.full_like(g, aR))
+    p_L = p_i + 1.0 - g * g
+    return c, r_o, p_L, coeffs
+
+
+def _expm_small(A, order=10):
+    """exp(A) for a batch of small matrices: scaling and squaring with a Taylor polynomial.
+    Vectorised (numpy's per-matrix scipy.linalg.expm is ~10x slower on batches of 4x4)."""
+    norm = np.abs(A).sum(axis=-2).max(axis=-1)  # 1-norm
+    # ||A / 2^s|| <= 1/2 and degree 10: truncation error 0.5^11/11! ~ 1e-11
+    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.5))).astype(int)
+    smax = int(s.max()) if s.size else 0
+    A = A / (2.0 ** s)[..., None, None]
+    n = A.shape[-1]
+    E = np.broadcast_to(np.eye(n), A.shape).copy()
+    term = E.copy()
+    for k in range(1, order + 1):
+        term = term @ A / k
+        E += term
+    for j in range(smax):
+        sq = E @ E
+        E = np.where((s > j)[..., None, None], sq, E)
+    return E
+
+
+def _comm(A, B):
+    return A @ B - B @ A
+
+
+def _magnus6(A1, A2, A3, h):
+    """Sixth-order Magnus exponent from the generator at the three Gauss nodes
+    (Blanes, Casas & Ros, BIT 40, 2000): exact for constant coefficients, so the step
+    is limited by the variation of N across the cortex, not by its size ~ m^2."""
+    a1 = h * A2
+    a2 = (math.sqrt(15) / 3) * h * (A3 - A1)
+    a3 = (10.0 / 3.0) * h * (A3 - 2.0 * A2 + A1)
+    C1 = _comm(a1, a2)
+    C2 = -(1.0 / 60.0) * _comm(a1, 2.0 * a3 + C1)
+    return a1 + a3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * a1 - a3 + C1, a2 + C2)
+
+
+def default_steps(m) -> int:
+    """Magnus steps across the cortex for modes up to max(m): the 6th-order error is below
+    1e-8 in g_m with this count (checked against twice the steps in tests/test_stroh.py)."""
+    return int(20 + 2 * int(np.max(m)))
+
+
+def _integrate_frame(m, params: Params, g, n_steps: int, store: bool = False):
+    """Integrate Phi' = N Phi from r_o down to r_i (6th-order Magnus).
+
+    Returns Phi(r_i) (..., 4, 2) orthonormal with a positive-R orientation, p_L, and if
+    store=True also the t grid and the (unnormalised-orientation-preserving) frames along it.
+    The frame is integrated in the balanced variables [U, r Sigma / m], which makes all
+    entries of N of size O(m) and keeps the matrix exponential cheap.
+    """
+    m, g = np.broadcast_arrays(np.asarray(m, float), np.asarray(g, float))
+    c, r_o, p_L, coeffs = _base_arrays(params, g)
+    t_o = np.log(r_o)
+    t_i = math.log(params.alpha_R)
+    h = (t_i - t_o) / n_steps  # negative: we integrate inward
+    scale = np.ones(m.shape + (4, 1))
+    scale[..., 2:, :] = m[..., None, None]
+    Psi = np.zeros(m.shape + (4, 2))
+    Psi[..., 0, 0] = 1.0
+    Psi[..., 1, 1] = 1.0
+    Psi[..., 2:, :] = auxiliary_impedance(m, params, r_o) / m[..., None, None]
+    col = np.swapaxes(scale, -1, -2)
+    frames = [Psi * scale] if store else None
+    # All step exponentials at once (vectorised over steps and batch); only the product
+    # with the frame is sequential.
+    nodes = np.array(_GL3)
+    steps = np.arange(n_steps)[:, None] + nodes[None, :]          # (n_steps, 3)
+    r = np.exp(t_o[None, None, ...] + steps.reshape(steps.shape + (1,) * t_o.ndim) * h)
+    A = _blocks(m, *coeffs(r)) * col / scale                       # (n_steps, 3, ..., 4, 4)
+    E = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[..., None, None]))
+    for k in range(n_steps):
+        Psi = E[k] @ Psi
+        # Gram-Schmidt every step: in the prestressed cortex the two growing solutions
+        # grow at rates that differ by O(m), so unorthogonalised columns would align.
+        Psi = _gram_schmidt(Psi)
+        if store:
+            frames.append(Psi * scale)
+    Phi, _ = _qr_pos(Psi * scale)
+    if store:
+        ts = t_o[..., None] + h[..., None] * np.arange(n_steps + 1)
+        return Phi, p_L, ts, np.stack(frames, axis=-3)
+    return Phi, p_L
+
+
+def _gram_schmidt(P):
+    """Orthonormalise the two columns of a (..., n, 2) frame; the implied R factor has a
+    positive diagonal, so the orientation (sign of any determinant with it) is kept."""
+    q1 = P[..., 0] / np.linalg.norm(P[..., 0], axis=-1, keepdims=True)
+    v = P[..., 1] - np.sum(q1 * P[..., 1], axis=-1, keepdims=True) * q1
+    q2 = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.stack([q1, q2], axis=-1)
+
+
+def _qr_pos(Phi):
+    """QR with a positive-diagonal R, so orthonormalisation never flips a sign."""
+    Q, R = np.linalg.qr(Phi)
+    d = np.sign(np.diagonal(R, axis1=-2, axis2=-1))
+    d = np.where(d == 0, 1.0, d)
+    return Q * d[..., None, :], R * d[..., :, None]
+
+
+def _normalised_lumen(m, p_L):
+    W = lumen_eigenvectors(m, p_L)
+    return W / np.linalg.norm(W, axis=-2, keepdims=True)
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """Bifurcation functions at (m, g): F is pole free, D is eq. stopcondition, and
+    detPhiU = det(Phi_U) (orthonormal frame) vanishes at the poles of Z(r_i)."""
+    F: np.ndarray
+    D: np.ndarray
+    detPhiU: np.ndarray
+    Z: np.ndarray
+
+
+def criterion(m, g, params: Params, n_steps: int | None = None) -> Criterion:
+    """Evaluate the bifurcation criterion, vectorised over broadcast m and g."""
+    m = np.asarray(m)
+    if n_steps is None:
+        n_steps = default_steps(m)
+    Phi, p_L = _integrate_frame(m, params, g, n_steps)
+    W = _normalised_lumen(np.broadcast_to(m, p_L.shape), p_L)
+    M = np.concatenate([Phi, W], axis=-1)
+    F = np.linalg.det(M)
+    PU, PS = Phi[..., :2, :], Phi[..., 2:, :]
+    detU = np.linalg.det(PU)
+    with np.errstate(all="ignore"):
+        Z = PS @ np.linalg.inv(PU)
+        D = np.linalg.det(W[..., 2:, :] - Z @ W[..., :2, :])
+    return Criterion(F=F, D=D, detPhiU=detU, Z=Z)
+
+
+# ----------------------------------------------------------------------------------------
+# Root finding, vectorised over modes
+# ----------------------------------------------------------------------------------------
+def _illinois(fun, a, b, fa, fb, xtol, maxiter=60):
+    """Vectorised Illinois (modified regula falsi) on brackets [a, b] with fa*fb <= 0.
+
+    Stops per element when the bracket is narrower than xtol or the last update moved the
+    iterate by less than xtol/4 (regula falsi keeps one end fixed, so the bracket alone
+    shrinks slowly even when the iterate has converged)."""
+    a, b, fa, fb = (np.array(x, float) for x in (a, b, fa, fb))
+    side = np.zeros(a.shape, int)
+    x_old = np.full(a.shape, np.nan)
+    x = 0.5 * (a + b)
+    done = (fa == 0) | (fb == 0)
+    x = np.where(fa == 0, a, np.where(fb == 0, b, x))
+    for _ in range(maxiter):
+        scale = np.maximum(1.0, np.abs(a))
+        done |= np.abs(b - a) <= xtol * scale
+        done |= np.abs(x - x_old) <= 0.25 * xtol * scale
+        active = ~done
+        if not active.any():
+            break
+        with np.errstate(all="ignore"):
+            xn = (a * fb - b * fa) / (fb - fa)
+        bad = ~np.isfinite(xn) | (xn <= np.minimum(a, b)) | (xn >= np.maximum(a, b))
+        xn = np.where(bad, 0.5 * (a + b), xn)
+        x_old = np.where(active, x, x_old)
+        x = np.where(active, xn, x)
+        fx = np.where(active, fun(x, active), 0.0)
+        exact = active & (fx == 0)
+        done |= exact
+        left = np.sign(fx) == np.sign(fa)
+        upd_a = active & left & ~exact
+        upd_b = active & ~left & ~exact
+        # Illinois: halve the value kept at the end that survives twice in a row
+        fb = np.where(upd_a & (side == 1), 0.5 * fb, fb)
+        fa = np.where(upd_b & (side == -1), 0.5 * fa, fa)
+        a, fa = np.where(upd_a, x, a), np.where(upd_a, fx, fa)
+        b, fb = np.where(upd_b, x, b), np.where(upd_b, fx, fb)
+        side = np.where(upd_a, 1, np.where(upd_b, -1, side))
+    return x
+
+
+@dataclass(frozen=True)
+class ModeThresholds:
+    """g_m for a set of modes; NaN where no root lies in (1, g_max]."""
+    params: Params
+    modes: np.ndarray
+    g: np.ndarray
+    g_max: float
+
+
+def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
+                    xtol: float = 1e-9, n_steps: int | None = None) -> ModeThresholds:
+    """First g in (1, g_max] at which the criterion vanishes, for each mode in `modes`.
+
+    A scan in g with a cheap integration locates the sign changes of the pole-free F; each
+    candidate is confirmed with the accurate integrator on a tight bracket around the
+    interpolated root (widened to the scan cell and its neighbours if needed) and refined by
+    Illinois iterations to xtol.  Candidates that do not confirm, or where the frame is
+    singular (a pole of Z), are rejected and the next sign change is tried.
+    """
+    modes = np.array([check_mode(m) for m in np.atleast_1d(modes)], dtype=int)
+    g_max = check_growth(g_max)
+    if g_max <= 1.0:
+        raise ParameterError("g_max must be > 1")
+    n_acc = n_steps if n_steps is not None else default_steps(modes)
+    n_coarse = max(12, n_acc // 5)
+    n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
+    grid = np.linspace(1.0, g_max, n_grid)
+    grid[0] = 1.0 + 1e-9
+    # Scan in chunks of g so that modes drop out of the (cheap) scan once bracketed.
+    F = np.full((len(modes), n_grid), np.nan)
+    cells = [[] for _ in modes]
+    chunk = 8
+    open_ = np.arange(len(modes))
+    for j0 in range(0, n_grid, chunk - 1):
+        j1 = min(n_grid, j0 + chunk)
+        F[np.ix_(open_, np.arange(j0, j1))] = criterion(
+            modes[open_, None], grid[None, j0:j1], params, n_steps=n_coarse).F
+        still = []
+        for i in open_:
+            s = np.sign(F[i, :j1])
+            cells[i] = list(np.nonzero(s[:-1] * s[1:] <= 0)[0])
+            if not cells[i]:
+                still.append(i)
+        open_ = np.array(still, dtype=int)
+        if j1 == n_grid or open_.size == 0:
+            break
+    # modes bracketed early may still need later cells if their first candidate is
+    # rejected; those are scanned on demand below.
+    scanned_to = np.full(len(modes), 0)
+    for i in range(len(modes)):
+        scanned_to[i] = np.max(np.nonzero(np.isfinite(F[i]))[0]) if np.isfinite(F[i]).any() else 0
+    result = np.full(modes.shape, np.nan)
+    pending = [i for i in range(len(modes)) if cells[i]]
+    while pending:
+        idx = np.array(pending)
+        k = np.array([cells[i].pop(0) for i in pending])
+        ga, gb = grid[k], grid[k + 1]
+        fa, fb = F[idx, k], F[idx, k + 1]
+        with np.errstate(all="ignore"):
+            x0 = np.where(fb != fa, (ga * fb - gb * fa) / (fb - fa), 0.5 * (ga + gb))
+        x0 = np.clip(np.nan_to_num(x0, nan=0.5 * (ga[0] + gb[0])), ga, gb)
+        mm = modes[idx]
+        delta = 0.02 * dg
+        lo = np.maximum(1.0 + 1e-9, x0 - delta)
+        hi = np.minimum(g_max, x0 + delta)
+        Flo = criterion(mm, lo, params, n_acc).F
+        Fhi = criterion(mm, hi, params, n_acc).F
+        ok = np.sign(Flo) * np.sign(Fhi) <= 0
+        if not ok.all():
+            # interpolation missed: fall back to the scan cell widened by one cell each side
+            w_lo = np.where(ok, lo, np.maximum(1.0 + 1e-9, ga - dg))
+            w_hi = np.where(ok, hi, np.minimum(g_max, gb + dg))
+            Flo = np.where(ok, Flo, criterion(mm, w_lo, params, n_acc).F)
+            Fhi = np.where(ok, Fhi, criterion(mm, w_hi, params, n_acc).F)
+            lo, hi = w_lo, w_hi
+            ok = np.sign(Flo) * np.sign(Fhi) <= 0
+
+        def fun(x, active, mm=mm):
+            return criterion(mm, x, params, n_acc).F
+
+        root = _illinois(fun, lo, hi, np.where(ok, Flo, 1.0), np.where(ok, Fhi, -1.0), xtol)
+        check = criterion(mm, root, params, n_acc)
+        genuine = ok & (np.abs(check.detPhiU) > 1e-6)
+        for j, i in enumerate(pending):
+            if genuine[j] and not np.isfinite(result[i]):
+                result[i] = root[j]
+        pending = [i for i in pending if not np.isfinite(result[i])]
+        for i in pending:
+            if not cells[i] and scanned_to[i] < n_grid - 1:
+                # first candidate rejected: extend the scan of this mode to the end
+                j0 = scanned_to[i]
+                F[i, j0:] = criterion(modes[i], grid[j0:], params, n_steps=n_coarse).F
+                scanned_to[i] = n_grid - 1
+                s = np.sign(F[i, j0:])
+                cells[i] = [j0 + c for c in np.nonzero(s[:-1] * s[1:] <= 0)[0]]
+        pending = [i for i in pending if cells[i]]
+    return ModeThresholds(params=params, modes=modes, g=result, g_max=g_max)
+
+
+# ----------------------------------------------------------------------------------------
+# Critical threshold
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Threshold:
+    """Critical growth g_cr = min_m g_m, attained at m_cr (Section 4.4)."""
+    params: Params
+    g_cr: float
+    m_cr: int
+    g_m: dict = field(repr=False)
+    m_max: int = 0
+    g_max: float = 4.0
+    no_root: tuple = ()
+
+    @property
+    def alpha_R(self):
+        return self.params.alpha_R
+
+    @property
+    def alpha_gamma(self):
+        return self.params.alpha_gamma
+
+    @property
+    def alpha_k(self):
+        return self.params.alpha_k
+
+    def as_dict(self) -> dict:
+        return {**self.params.as_dict(), "g_cr": self.g_cr, "m_cr": self.m_cr,
+                "g_m": {str(m): g for m, g in sorted(self.g_m.items())}}
+
+
+def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None = None,
+                       g_max: float = 4.0) -> Threshold:
+    """g_cr, m_cr and the table g_m for m = 2..m_max.
+
+    With m_max=None the cut-off is chosen adaptively: modes are added in blocks until
+    g_m has risen above g_cr over a whole block and sparse probes at 2x, 4x and 8x the
+    cut-off are above g_cr as well (high modes localise at the free surface or at the
+    interface and tend to a finite limit, which the probes sample).
+    """
+    params = Params(alpha_R, alpha_gamma, alpha_k)
+    if m_max is not None:
+        m_max = check_mode(m_max)
+        mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max)
+        return _threshold_from(params, mt.modes, mt.g, m_max, g_max)
+    block = 30
+    modes = np.arange(2, block + 2)
+    mt = mode_thresholds(params, modes, g_max=g_max)
+    gm = list(mt.g)
+    allm = list(modes)
+    while True:
+        g_arr = np.array(gm)
+        if np.all(np.isnan(g_arr)):
+            g_cr = np.inf
+        else:
+            g_cr = np.nanmin(g_arr)
+        tail = g_arr[-10:]
+        tail_ok = np.all(np.isnan(tail) | (tail > g_cr)) and (
+            np.all(np.isnan(tail)) or np.all(np.diff(tail[np.isfinite(tail)]) >= -1e-12))
+        if tail_ok:
+            top = allm[-1]
+            probes = np.array([2 * top, 4 * top, 8 * top])
+            probes = probes[probes <= 2000]
+            pr = mode_thresholds(params, probes, g_max=g_max).g
+            if np.all(np.isnan(pr) | (pr > g_cr)):
+                break
+        if allm[-1] >= 1000:
+            break
+        new = np.arange(allm[-1] + 1, allm[-1] + 1 + block)
+        gm.extend(mode_thresholds(params, new, g_max=g_max).g)
+        allm.extend(new)
+    return _threshold_from(params, np.array(allm), np.array(gm), int(allm[-1]), g_max)
+
+
+def _threshold_from(params, modes, g, m_max, g_max) -> Threshold:
+    finite = np.isfinite(g)
+    if not finite.any():
+        raise NoRootError(
+            f"no mode in 2..{m_max} bifurcates below g = {g_max:g} "
+            f"(alpha_R={params.alpha_R:g}, alpha_gamma={params.alpha_gamma:g}, "
+            f"alpha_k={params.alpha_k:g}); raise g_max")
+    k = int(np.nanargmin(g))
+    return Threshold(params=params, g_cr=float(g[k]), m_cr=int(modes[k]),
+                     g_m={int(m): float(x) for m, x in zip(modes, g) if np.isfinite(x)},
+                     m_max=int(m_max), g_max=float(g_max),
+                     no_root=tuple(int(m) for m, x in zip(modes, g) if not np.isfinite(x)))

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Idempotent set-up on Debian bookworm: Debian packages, .venv, editable install.
+# Fast (a few seconds) when everything is already present.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PKGS="python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh \
+python3-numpy python3-scipy python3-matplotlib python3-pytest python3-venv python3-setuptools \
+python3-pip"
+
+missing=""
+for p in $PKGS; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+        missing="$missing $p"
+    fi
+done
+if [ -n "$missing" ]; then
+    echo "setup: installing Debian packages:$missing"
+    SUDO=""
+    if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
+    $SUDO apt-get update -q
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends $missing
+fi
+
+# The venv must come from Debian's interpreter: the dolfinx/petsc4py builds are for it.
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import dolfinx" 2>/dev/null; then
+    rm -rf .venv
+    /usr/bin/python3 -m venv --system-site-packages .venv
+fi
+if ! .venv/bin/python -c "import organoid, sys; sys.exit(0 if organoid.__file__.startswith('$(pwd)') else 1)" 2>/dev/null \
+   || [ pyproject.toml -nt .venv/.organoid-installed ]; then
+    # --no-build-isolation/--no-deps: build with Debian's setuptools, never replace Debian's numpy etc.
+    .venv/bin/python -m pip install -q --no-build-isolation --no-deps -e .
+    touch .venv/.organoid-installed
+fi
