@@ -194,8 +194,9 @@ def default_steps(m) -> int:
 def _integrate_frame(m, params: Params, g, n_steps: int, store: bool = False):
     """Integrate Phi' = N Phi from r_o down to r_i (6th-order Magnus).
 
-    Returns Phi(r_i) (..., 4, 2) orthonormal with a positive-R orientation, p_L, and if
-    store=True also the t grid and the (unnormalised-orientation-preserving) frames along it.
+    Returns Phi(r_i) (..., 4, 2) orthonormal with a positive-R orientation and p_L; with
+    store=True (scalar m, g) also the t grid, the balanced orthonormal frames along it, the
+    Gram-Schmidt R factors of each step and the balancing scale (for mode shapes).
     The frame is integrated in the balanced variables [U, r Sigma / m], which makes all
     entries of N of size O(m) and keeps the matrix exponential cheap.
     """
@@ -211,7 +212,8 @@ def _integrate_frame(m, params: Params, g, n_steps: int, store: bool = False):
     Psi[..., 1, 1] = 1.0
     Psi[..., 2:, :] = auxiliary_impedance(m, params, r_o) / m[..., None, None]
     col = np.swapaxes(scale, -1, -2)
-    frames = [Psi * scale] if store else None
+    frames = [Psi] if store else None
+    rfac = [] if store else None
     # All step exponentials at once (vectorised over steps and batch); only the product
     # with the frame is sequential.
     nodes = np.array(_GL3)
@@ -223,23 +225,33 @@ def _integrate_frame(m, params: Params, g, n_steps: int, store: bool = False):
         Psi = E[k] @ Psi
         # Gram-Schmidt every step: in the prestressed cortex the two growing solutions
         # grow at rates that differ by O(m), so unorthogonalised columns would align.
-        Psi = _gram_schmidt(Psi)
         if store:
-            frames.append(Psi * scale)
+            Psi, R = _gram_schmidt(Psi, with_r=True)
+            frames.append(Psi)
+            rfac.append(R)
+        else:
+            Psi = _gram_schmidt(Psi)
     Phi, _ = _qr_pos(Psi * scale)
     if store:
         ts = t_o[..., None] + h[..., None] * np.arange(n_steps + 1)
-        return Phi, p_L, ts, np.stack(frames, axis=-3)
+        return Phi, p_L, ts, np.stack(frames), np.stack(rfac), scale
     return Phi, p_L
 
 
-def _gram_schmidt(P):
+def _gram_schmidt(P, with_r=False):
     """Orthonormalise the two columns of a (..., n, 2) frame; the implied R factor has a
     positive diagonal, so the orientation (sign of any determinant with it) is kept."""
-    q1 = P[..., 0] / np.linalg.norm(P[..., 0], axis=-1, keepdims=True)
-    v = P[..., 1] - np.sum(q1 * P[..., 1], axis=-1, keepdims=True) * q1
-    q2 = v / np.linalg.norm(v, axis=-1, keepdims=True)
-    return np.stack([q1, q2], axis=-1)
+    n1 = np.linalg.norm(P[..., 0], axis=-1, keepdims=True)
+    q1 = P[..., 0] / n1
+    r12 = np.sum(q1 * P[..., 1], axis=-1, keepdims=True)
+    v = P[..., 1] - r12 * q1
+    n2 = np.linalg.norm(v, axis=-1, keepdims=True)
+    Q = np.stack([q1, v / n2], axis=-1)
+    if with_r:
+        R = np.zeros(P.shape[:-2] + (2, 2))
+        R[..., 0, 0], R[..., 0, 1], R[..., 1, 1] = n1[..., 0], r12[..., 0], n2[..., 0]
+        return Q, R
+    return Q
 
 
 def _qr_pos(Phi):
@@ -510,3 +522,114 @@ def _threshold_from(params, modes, g, m_max, g_max) -> Threshold:
                      g_m={int(m): float(x) for m, x in zip(modes, g) if np.isfinite(x)},
                      m_max=int(m_max), g_max=float(g_max),
                      no_root=tuple(int(m) for m, x in zip(modes, g) if not np.isfinite(x)))
+
+
+# ----------------------------------------------------------------------------------------
+# Incremental displacement of a mode (Table parametricplot) and its localisation
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ModeShape:
+    """Incremental solution u = U(r) cos(m theta), v = V(r) sin(m theta) on the base state at
+    growth g (current radius r), normalised so that max |U| = 1 over the organoid."""
+    params: Params
+    m: int
+    g: float
+    r: np.ndarray
+    U: np.ndarray
+    V: np.ndarray
+    residual: float  # smallest singular value of the matching matrix (0 at a bifurcation)
+
+    @property
+    def base(self) -> BaseState:
+        return BaseState(self.params, self.g)
+
+    @property
+    def surface_ratio(self) -> float:
+        """|U(r_o)| / |U(r_i)|: about 1 for the global wrinkling modes of the thin cortex,
+        small for modes that decay away from the lumen-cortex interface."""
+        U_i = abs(np.interp(self.params.alpha_R, self.r, self.U))
+        return abs(self.U[-1]) / U_i if U_i > 0 else np.inf
+
+    @property
+    def localisation(self) -> str:
+        """'interface' if the radial amplitude at the free surface is less than half of that
+        at the interface.  At the transition the critical mode jumps from m ~ 5 with a ratio
+        ~ 0.8 to m ~ 20 with a ratio ~ 0.05, so the threshold 1/2 is not critical."""
+        return "interface" if self.surface_ratio < 0.5 else "surface"
+
+    def at_reference(self, R):
+        """(U, V) as functions of the reference radius R (for FE imperfections)."""
+        Rr = self.base.R_of_r(self.r)
+        return np.interp(R, Rr, self.U), np.interp(R, Rr, self.V)
+
+
+def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = None,
+                     n_lumen: int = 60) -> ModeShape:
+    """Mode shape at (m, g), normally g = g_m.  The cortex solution is the combination of the
+    two outer-boundary solutions that matches the regular lumen solution at r_i (null vector
+    of [Phi(r_i), W]); it is recovered along the inward integration by back-substitution
+    through the stored Gram-Schmidt factors, which is stable for any m (re-integrating
+    outward would amplify round-off like r^(2m))."""
+    m = check_mode(m)
+    g = check_growth(g)
+    if n_steps is None:
+        n_steps = 4 * default_steps(m)
+    Phi_end, p_L, ts, frames, rfac, scale = _integrate_frame(
+        np.array(float(m)), params, np.array(g), n_steps, store=True)
+    W = _normalised_lumen(np.array(float(m)), p_L)
+    # frames are balanced: eta = scale * frame.  Null vector of [scale*Psi_N, W].
+    PsiN = frames[-1]
+    M = np.concatenate([PsiN * scale, W], axis=-1)
+    _, s, vt = np.linalg.svd(M)
+    a, b = vt[-1, :2], vt[-1, 2:]
+    # back-substitute: Psi_{k+1} R_{k+1} = E_k Psi_k, so coefficients c_k = R_{k+1}^-1 c_{k+1}
+    n = len(rfac)
+    coeff = np.empty((n + 1, 2))
+    coeff[n] = a
+    for k in range(n - 1, -1, -1):
+        coeff[k] = np.linalg.solve(rfac[k], coeff[k + 1])
+    eta_c = np.einsum("kij,kj->ki", frames, coeff) * scale[..., 0]
+    r_c = np.exp(ts)[::-1]
+    eta_c = eta_c[::-1]
+    ri = params.alpha_R
+    r_l = np.linspace(0.0, ri, n_lumen + 1)[:-1]
+    x = r_l / ri
+    eta_l = -(np.outer(x ** (m - 1), W[:, 0]) * b[0] + np.outer(x ** (m + 1), W[:, 1]) * b[1])
+    r = np.concatenate([r_l, r_c])
+    U = np.concatenate([eta_l[:, 0], eta_c[:, 0]])
+    V = np.concatenate([eta_l[:, 1], eta_c[:, 1]])
+    k = int(np.argmax(np.abs(U)))
+    norm = U[k]
+    return ModeShape(params=params, m=m, g=g, r=r, U=U / norm, V=V / norm,
+                     residual=float(s[-1] / s[0]))
+
+
+def critical_mode(th: Threshold) -> ModeShape:
+    """Mode shape of the critical mode of a threshold."""
+    return incremental_mode(th.params, th.m_cr, th.g_cr)
+
+
+def transition_alpha_gamma(alpha_R: float, alpha_k: float = 0.0, lo: float = 0.0,
+                           hi: float = 3.0, tol: float = 1e-4, g_max: float = 4.0) -> float:
+    """alpha_gamma^tr (Fig. agcr_vs_ar): the smallest alpha_gamma at which the critical mode
+    localises at the lumen-cortex interface, by bisection on the localisation of the
+    critical mode (surface below, interface above)."""
+    Params(alpha_R, lo, alpha_k)
+    Params(alpha_R, hi, alpha_k)
+
+    def at_interface(ag):
+        th = critical_threshold(alpha_R, ag, alpha_k, g_max=g_max)
+        return critical_mode(th).localisation == "interface"
+
+    if at_interface(lo):
+        return lo
+    if not at_interface(hi):
+        raise NoRootError(f"the critical mode stays at the free surface up to "
+                          f"alpha_gamma = {hi:g} (alpha_R = {alpha_R:g})")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if at_interface(mid):
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)

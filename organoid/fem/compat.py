@@ -1,0 +1,73 @@
+"""The DOLFINx 0.5 specific calls, in one place (the rest of organoid.fem goes through here
+where an API differs between DOLFINx releases)."""
+from __future__ import annotations
+
+import dolfinx
+import dolfinx.fem
+import dolfinx.fem.petsc
+import dolfinx.io
+import dolfinx.mesh
+import ufl
+from mpi4py import MPI
+from petsc4py import PETSc
+
+DOLFINX_VERSION = dolfinx.__version__
+
+
+def function_space(mesh, element):
+    """dolfinx.fem.FunctionSpace (0.5 name; later releases: functionspace)."""
+    return dolfinx.fem.FunctionSpace(mesh, element)
+
+
+def rectangle(comm, p0, p1, n, diagonal: str = "left_right"):
+    """Structured triangle mesh of a rectangle; diagonal in {left, right, crossed,
+    left_right (alternating), right_left}."""
+    return dolfinx.mesh.create_rectangle(
+        comm, [p0, p1], n, cell_type=dolfinx.mesh.CellType.triangle,
+        diagonal=getattr(dolfinx.mesh.DiagonalType, diagonal))
+
+
+def meshtags(mesh, dim, indices, values):
+    return dolfinx.mesh.meshtags(mesh, dim, indices, values)
+
+
+def read_gmsh_model(model, comm=MPI.COMM_WORLD, rank=0, gdim=2):
+    """(mesh, cell_tags, facet_tags) from an in-memory gmsh model."""
+    return dolfinx.io.gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
+
+
+def read_msh(filename, comm=MPI.COMM_WORLD, rank=0, gdim=2):
+    return dolfinx.io.gmshio.read_from_msh(filename, comm, rank, gdim=gdim)
+
+
+def xdmf_file(comm, filename, mode="w"):
+    return dolfinx.io.XDMFFile(comm, str(filename), mode)
+
+
+def form(expr, **kw):
+    return dolfinx.fem.form(expr, **kw)
+
+
+def assemble_scalar(form_, comm):
+    """Global value of an assembled scalar form."""
+    return comm.allreduce(dolfinx.fem.assemble_scalar(form_), op=MPI.SUM)
+
+
+def mumps_available() -> bool:
+    return "mumps" in PETSc.Sys.getPackageNames() if hasattr(PETSc.Sys, "getPackageNames") else True
+
+
+__all__ = ["DOLFINX_VERSION", "function_space", "rectangle", "meshtags", "read_gmsh_model",
+           "read_msh", "xdmf_file", "form", "assemble_scalar", "ufl", "MPI", "PETSc"]
+
+
+def cpp_mesh(mesh):
+    """The C++ mesh behind a dolfinx.mesh.Mesh (Debian's 0.5.2 wraps it as ``_mesh``)."""
+    return getattr(mesh, "_mesh", mesh)
+
+
+def cell_diameters(mesh, cells):
+    """Largest vertex distance of each cell (dolfinx.cpp.mesh.h)."""
+    import dolfinx.cpp.mesh as cm
+    import numpy as np
+    return cm.h(cpp_mesh(mesh), mesh.topology.dim, np.asarray(cells, dtype=np.int32))
