@@ -1,0 +1,140 @@
+"""The total energy of the organoid in UFL: the one place where the physics lives.
+
+Dimensionless (mu = R_o = 1).  The mesh lives in coordinates xi: on the computational
+rectangle xi = (X1, X2) = (R, Theta) of Section 5.1 and the reference point is
+X(xi) = X1 (cos X2, sin X2); on a physical mesh X(xi) = xi.  An optional reference
+perturbation dX (the imperfection) is added to X.  With the displacement u(xi) in Cartesian
+components and the current position x = X + u,
+
+    J = dX/dxi,   F = I + (du/dxi) J^-1,   dV = det J dxi                 (chain rule)
+
+    Pi(u, p) = int_lumen  [ psi(F, 1) - p (det F - 1)   ] dV
+             + int_cortex [ psi(F, g) - p (det F - g^2) ] dV
+             + alpha_gamma int_free |cof(dx/dxi) n_xi| ds_xi                 (deformed length)
+             + alpha_k / 2 int_free |u|^2 |cof(J) n_xi| ds_xi                (Appendix B)
+
+    psi(F, g) = det G mu/2 (tr(F_e^T F_e) - 2),  F_e = F G^-1,  G = g I      (eq. strain_energy)
+              = 1/2 tr(F^T F) - g^2.
+
+The multiplier term -p det G (det F_e - 1) = -p (det F - det G) enforces det F_e = 1
+(eq. incompressibility) and makes p the Cauchy pressure of T = B_e - p I (eq. stress_tensors),
+the same p as in organoid.base.  The surface term is gamma times the deformed boundary
+length (Nanson: ds = |cof F N| dS); it gives the traction T n = gamma K n of eq. BC_capi_T.
+(The energy printed in Section 5.2, gamma int |F^-T N| dS, lacks the factor det F.)
+
+To change the physics (Mooney-Rivlin, anisotropic growth G, ...) edit `strain_energy`,
+`growth_tensor` or `total_energy` here; residual and Jacobian are derived by ufl.derivative.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import ufl
+
+from .mesh import CORTEX, FREE, LUMEN
+
+# Quadrature degrees, set explicitly: the polar map puts sin/cos and 1/X1 into F, and the
+# surface term a square root, for which UFL's degree estimate explodes (or is meaningless).
+# P2 displacements make F linear in xi up to the smooth map factors; degree 6 integrates
+# the bulk terms to well below the discretisation error (checked in tests/test_fem_energy.py).
+BULK_DEGREE = 6
+SURFACE_DEGREE = 8
+
+
+def cof2(A):
+    """Cofactor of a 2x2 matrix, det(A) A^-T, without inverting."""
+    return ufl.as_matrix([[A[1, 1], -A[1, 0]], [-A[0, 1], A[0, 0]]])
+
+
+def reference_map(xi, computational: bool, dX=None):
+    """Reference position X(xi) (Section 5.1 polar map on the computational rectangle)."""
+    X = ufl.as_vector([xi[0] * ufl.cos(xi[1]), xi[0] * ufl.sin(xi[1])]) if computational \
+        else ufl.as_vector([xi[0], xi[1]])
+    return X if dX is None else X + dX
+
+
+def growth_tensor(g, region: int):
+    """G of eq. tensG: identity in the lumen, g I in the cortex."""
+    return ufl.Identity(2) if region == LUMEN else g * ufl.Identity(2)
+
+
+def strain_energy(F, G):
+    """Neo-Hookean energy per unit reference volume with growth (eq. strain_energy)."""
+    Fe = F * ufl.inv(G)
+    return ufl.det(G) * 0.5 * (ufl.tr(Fe.T * Fe) - 2)
+
+
+@dataclass(frozen=True)
+class Energy:
+    """The total energy and its parts, as UFL forms (integrated over the mesh)."""
+    total: ufl.Form
+    bulk: ufl.Form
+    constraint: ufl.Form
+    surface: ufl.Form
+    springs: ufl.Form
+    volume_change: ufl.Form  # int (det F - det G) dV, zero for an incompressible state
+
+
+def kinematics(u, om, dX=None):
+    """(F, J, x) for displacement u on the mesh `om` (organoid.fem.mesh.OrganoidMesh)."""
+    xi = ufl.SpatialCoordinate(om.mesh)
+    X = reference_map(xi, om.computational, dX)
+    J = ufl.grad(X)
+    F = ufl.Identity(2) + ufl.grad(u) * ufl.inv(J)
+    return F, J, X + u
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """g, alpha_gamma, alpha_k as dolfinx Constants, so that one compiled form serves every
+    continuation step and parameter value (set `.value` to change them)."""
+    g: object
+    alpha_gamma: object
+    alpha_k: object
+
+    def set(self, g=None, params=None):
+        if g is not None:
+            self.g.value = float(g)
+        if params is not None:
+            self.alpha_gamma.value = params.alpha_gamma
+            self.alpha_k.value = params.alpha_k
+
+
+def coefficients(mesh, params, g=1.0) -> Coefficients:
+    import dolfinx.fem
+    from petsc4py import PETSc
+
+    def const(v):
+        return dolfinx.fem.Constant(mesh, PETSc.ScalarType(v))
+    return Coefficients(const(g), const(params.alpha_gamma), const(params.alpha_k))
+
+
+def total_energy(u, p, c: Coefficients, om, dX=None) -> Energy:
+    """Pi(u, p) above.  c holds g (the continuation parameter), alpha_gamma and alpha_k;
+    om is the OrganoidMesh with cell/facet tags; dX an optional reference perturbation
+    (vector Function) for the imperfection."""
+    mesh = om.mesh
+    g = c.g
+    F, J, x = kinematics(u, om, dX)
+    dV = ufl.det(J)
+    dx = ufl.Measure("dx", domain=mesh, subdomain_data=om.cell_tags,
+                     metadata={"quadrature_degree": BULK_DEGREE})
+    ds = ufl.Measure("ds", domain=mesh, subdomain_data=om.facet_tags,
+                     metadata={"quadrature_degree": SURFACE_DEGREE})
+    n = ufl.FacetNormal(mesh)
+    bulk = 0
+    constraint = 0
+    volume_change = 0
+    for region in (LUMEN, CORTEX):
+        G = growth_tensor(g, region)
+        bulk += strain_energy(F, G) * dV * dx(region)
+        # det F dV = det(dx/dxi) dxi is polynomial in xi for P2 u: exact quadrature
+        change = (ufl.det(F) - ufl.det(G)) * dV
+        constraint += -p * change * dx(region)
+        volume_change += change * dx(region)
+    dxdxi = ufl.grad(x)
+    surface = c.alpha_gamma * ufl.sqrt(ufl.inner(cof2(dxdxi) * n, cof2(dxdxi) * n)) * ds(FREE)
+    dS_ref = ufl.sqrt(ufl.inner(cof2(J) * n, cof2(J) * n))
+    springs = 0.5 * c.alpha_k * ufl.inner(u, u) * dS_ref * ds(FREE)
+    return Energy(total=bulk + constraint + surface + springs, bulk=bulk, constraint=constraint,
+                  surface=surface, springs=springs, volume_change=volume_change)
