@@ -35,8 +35,9 @@ COMMANDS = {
     "sweep": ("organoid.sweep", "g_cr, m_cr along alpha_gamma or alpha_R (resumable CSV)"),
     "mesh": ("organoid.fem.commands", "write a mesh of the computational domain"),
     "postbuckle": ("organoid.fem.commands", "FE continuation in g past the threshold"),
-    "inertia": ("organoid.fem.commands", "negative Hessian directions vs g (spurious modes)"),
-    "check-threshold": ("organoid.fem.commands", "FE (SLEPc) vs Stroh threshold"),
+    "inertia": ("organoid.fem.stability_commands",
+                "negative Hessian directions vs g (spurious-mode check)"),
+    "check-threshold": ("organoid.fem.stability_commands", "FE (SLEPc) vs Stroh threshold"),
 }
 
 
