@@ -31,6 +31,7 @@ class _Parser(argparse.ArgumentParser):
 
 # name -> (module, help).  Each module provides add_arguments(parser) and run(args) -> int.
 COMMANDS = {
+    "demo": ("organoid.demo", "thresholds of the wild-type and LIS1 presets, with a figure"),
     "threshold": ("organoid.cli", "critical growth g_cr, m_cr and the g_m table (Stroh)"),
     "sweep": ("organoid.sweep", "g_cr, m_cr along alpha_gamma or alpha_R (resumable CSV)"),
     "mesh": ("organoid.fem.commands", "write a mesh of the computational domain"),

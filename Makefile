@@ -1,0 +1,48 @@
+# organoid -- one-command set-up, demo, tests and figures on Debian bookworm.
+# `make demo` and `make test` install whatever is missing first (scripts/setup.sh).
+
+PY      := .venv/bin/python
+# Open MPI refuses to run as root without these flags (CI and the dev machines run as root).
+MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe -n 2
+PYTEST  := -m pytest -p no:cacheprovider
+JOBS    ?= 2
+
+.PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
+        figures-postbuckling bench clean
+
+setup:
+	@bash scripts/setup.sh
+
+demo: setup
+	$(PY) -m organoid demo --out out/demo
+
+# Default test run: serial suite, then the finite-element tests again on 2 MPI ranks.
+test: setup
+	$(PY) $(PYTEST) -q
+	$(MPIRUN) $(PY) $(PYTEST) -q -m "fem and not slow" tests
+
+test-serial: setup
+	$(PY) $(PYTEST) -q
+
+test-mpi: setup
+	$(MPIRUN) $(PY) $(PYTEST) -q -m "fem and not slow" tests
+
+# Long checks: full cross-validation grid, fine meshes, post-buckling onsets.
+test-slow: setup
+	$(PY) $(PYTEST) -q -m slow
+
+figures: figures-linear figures-postbuckling
+
+figures-linear: setup
+	$(PY) paper/run_linear.py --jobs $(JOBS)
+
+figures-postbuckling: setup
+	$(PY) paper/run_postbuckling.py
+
+bench: setup
+	$(PY) benchmarks/stroh.py
+	$(PY) benchmarks/fem.py
+	$(PY) benchmarks/stability.py
+
+clean:
+	rm -rf out .pytest_cache
