@@ -8,7 +8,7 @@ PYTEST  := -m pytest -p no:cacheprovider
 JOBS    ?= 2
 
 .PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
-        figures-postbuckling bench clean
+        figures-postbuckling readme bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -31,7 +31,11 @@ test-mpi: setup
 test-slow: setup
 	$(PY) $(PYTEST) -q -m slow
 
-figures: figures-linear figures-postbuckling
+figures: figures-linear figures-postbuckling readme
+
+# copy the measured tables (paper/figures/*.md) into README.md
+readme: setup
+	$(PY) paper/update_readme.py
 
 figures-linear: setup
 	$(PY) paper/run_linear.py --jobs $(JOBS)
