@@ -1,0 +1,419 @@
+"""Meshes of the computational domain (0, 1) x (0, pi) of Section 5.1 and of the physical
+half disk / disk.  Facet and cell tags are the module constants below.
+
+kinds
+  polar        structured triangles on the computational rectangle, alternating diagonals
+               (default; lumen graded towards X1 = alpha_R, cortex uniform)
+  polar-right  the same with all diagonals one way
+  gmsh         the paper's mesh (Fig. mesh), meshes/computational.geo: unstructured lumen
+               refined linearly from X1 = 0 up to X1 = alpha_R, transfinite cortex
+  halfdisk     physical half disk {|x| < 1, y > 0}, meshes/halfdisk.geo; tags SYM_BOTTOM
+               (all of y = 0), INTERFACE, FREE.  No CENTRE facet: the centre condition must
+               be imposed pointwise at the origin, which is a mesh vertex
+  disk         full physical disk, meshes/disk.geo; tags INTERFACE, FREE.  The diameter
+               y = 0 is an untagged internal curve, so the origin, (+-alpha_R, 0) and
+               (+-1, 0) are mesh vertices (for pointwise rigid-motion constraints)
+
+The gmsh kinds are generated on rank 0 of the communicator from the .geo sources in
+meshes/ (parameters set through ONELAB, so `gmsh -2 -setnumber alpha_R 0.9
+meshes/<name>.geo` gives the same mesh) and distributed by dolfinx.  Sizes are measured
+by `mesh_stats` in the mesh's own coordinates (computational for polar*/gmsh).
+
+`write_msh` writes every kind: the gmsh kinds straight from gmsh, the structured polar
+kinds as a discrete gmsh model with the same physical groups; `read_msh` reads such a file
+back (dolfinx.io.gmshio.read_from_msh is broken in Debian's DOLFINx 0.5.2).  `describe`
+gives the one-line summary (cells, h_min, h_max) for the `organoid mesh` command.
+"""
+from __future__ import annotations
+
+import contextlib
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..params import ParameterError, Params
+from . import compat
+
+# facet tags
+CENTRE, SYM_BOTTOM, SYM_TOP, INTERFACE, FREE = 1, 2, 3, 4, 5
+# cell tags
+LUMEN, CORTEX = 1, 2
+# physical-group names written to .msh files (the same as in meshes/*.geo)
+FACET_NAMES = {CENTRE: "centre", SYM_BOTTOM: "sym_bottom", SYM_TOP: "sym_top",
+               INTERFACE: "interface", FREE: "free"}
+CELL_NAMES = {LUMEN: "lumen", CORTEX: "cortex"}
+
+RESOLUTIONS = {
+    # n_theta: cells along X2 in (0, pi); n_lumen / n_cortex: cells across each layer
+    "coarse": dict(n_theta=40, n_lumen=6, n_cortex=8),
+    "default": dict(n_theta=96, n_lumen=12, n_cortex=24),
+    "fine": dict(n_theta=192, n_lumen=20, n_cortex=48),
+}
+# kind "gmsh" (meshes/computational.geo).  "default" is tuned to the paper's Fig. mesh
+# caption at alpha_R = 0.9 (h_max 0.2488, h_min 0.0017; measured here 0.2455, 0.00172):
+# h_centre sets h_max, and h_min is set by the lumen triangles on the interface, whose
+# spacing pi/n_theta is shared with the cortex.  "fine" halves every size.
+GMSH_RESOLUTIONS = {
+    "coarse": dict(h_centre=0.4, n_theta=48, h_radial=0.025),
+    "default": dict(h_centre=0.24, n_theta=1550, h_radial=0.005),
+    "fine": dict(h_centre=0.12, n_theta=3100, h_radial=0.0025),
+}
+POLAR_KINDS = ("polar", "polar-right")
+GMSH_KINDS = ("gmsh", "halfdisk", "disk")
+KINDS = POLAR_KINDS + GMSH_KINDS
+COMPUTATIONAL_KINDS = ("polar", "polar-right", "gmsh")
+
+MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
+_GEO_FILES = {"gmsh": "computational.geo", "halfdisk": "halfdisk.geo", "disk": "disk.geo"}
+
+
+@dataclass(frozen=True)
+class MeshSpec:
+    alpha_R: float
+    resolution: str = "default"
+    kind: str = "polar"
+
+    def __post_init__(self):
+        object.__setattr__(self, "alpha_R", Params(self.alpha_R).alpha_R)  # validates
+        if self.resolution not in RESOLUTIONS:
+            raise ParameterError(
+                f"resolution must be one of {', '.join(RESOLUTIONS)}, got {self.resolution!r}")
+        if self.kind not in KINDS:
+            raise ParameterError(f"mesh kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+
+    @property
+    def computational(self) -> bool:
+        return self.kind in COMPUTATIONAL_KINDS
+
+
+@dataclass
+class OrganoidMesh:
+    mesh: object
+    cell_tags: object
+    facet_tags: object
+    spec: MeshSpec
+    computational: bool  # True: coordinates are (X1, X2) = (R, Theta); False: physical x, y
+
+    def stats(self) -> dict:
+        return mesh_stats(self.mesh)
+
+
+def build_mesh(alpha_R: float, resolution: str = "default", kind: str = "polar",
+               comm=None) -> OrganoidMesh:
+    """Deterministic tagged mesh of the given kind (see the module docstring).  Collective."""
+    comm = compat.MPI.COMM_WORLD if comm is None else comm
+    spec = MeshSpec(alpha_R, resolution, kind)
+    if kind in GMSH_KINDS:
+        mesh, cell_tags, facet_tags = _on_root_with_gmsh(comm, lambda g: _generate(g, spec),
+                                                         to_dolfinx=True)
+        return OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=spec.computational)
+    res = RESOLUTIONS[resolution]
+    nodes = _radial_nodes(spec.alpha_R, res["n_lumen"], res["n_cortex"])
+    n1 = len(nodes) - 1
+    diag = "left_right" if kind == "polar" else "right"
+    mesh = compat.rectangle(comm, [0.0, 0.0], [1.0, np.pi], [n1, res["n_theta"]], diagonal=diag)
+    # Map the uniform X1 lattice onto the graded nodes (piecewise linear, exact at nodes).
+    x = mesh.geometry.x
+    x[:, 0] = np.interp(x[:, 0], np.linspace(0.0, 1.0, n1 + 1), nodes)
+    cell_tags, facet_tags = _tag(mesh, spec.alpha_R)
+    return OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=True)
+
+
+def write_msh(alpha_R: float, resolution: str, kind: str, path, *, comm=None) -> Path:
+    """Write the mesh of the given kind to a gmsh .msh file (MSH 4.1) with the organoid
+    tags as physical groups; returns the path.  Collective; rank 0 writes."""
+    comm = compat.MPI.COMM_WORLD if comm is None else comm
+    spec = MeshSpec(alpha_R, resolution, kind)
+    path = Path(path)
+    if path.suffix != ".msh":
+        raise ParameterError(f"mesh file must end in .msh, got {str(path)!r}")
+    make = _generate if kind in GMSH_KINDS else _polar_to_gmsh
+
+    def generate_and_write(gmsh):
+        make(gmsh, spec)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        gmsh.write(str(path))
+
+    _on_root_with_gmsh(comm, generate_and_write, to_dolfinx=False)
+    return path
+
+
+def read_msh(path, comm=None):
+    """(mesh, cell_tags, facet_tags) from a .msh file written by `write_msh` (a working
+    stand-in for dolfinx.io.gmshio.read_from_msh, which is broken in DOLFINx 0.5.2)."""
+    comm = compat.MPI.COMM_WORLD if comm is None else comm
+    path = Path(path)
+
+    def load(gmsh):
+        if not path.is_file():  # checked on rank 0, raised on every rank
+            raise FileNotFoundError(f"no mesh file {str(path)!r}")
+        gmsh.merge(str(path))
+
+    return _on_root_with_gmsh(comm, load, to_dolfinx=True)
+
+
+def describe(om: OrganoidMesh) -> str:
+    """One line with the kind, cell count, h_min and h_max.  Collective."""
+    s = om.stats()
+    coords = "computational (X1, X2)" if om.computational else "physical (x, y)"
+    return (f"{om.spec.kind} mesh, alpha_R = {om.spec.alpha_R:g}, resolution "
+            f"{om.spec.resolution}: {s['cells']} triangles, h_min = {s['h_min']:.4g}, "
+            f"h_max = {s['h_max']:.4g} (max vertex distance, {coords} coordinates)")
+
+
+def mesh_stats(mesh) -> dict:
+    """Global cell count and min/max cell diameter (in the mesh's own coordinates)."""
+    tdim = mesh.topology.dim
+    imap = mesh.topology.index_map(tdim)
+    n = imap.size_local
+    h = compat.cell_diameters(mesh, np.arange(n)) if n else np.array([np.inf, -np.inf])
+    comm = mesh.comm
+    return {"cells": comm.allreduce(n),
+            "h_min": comm.allreduce(float(np.min(h)), op=compat.MPI.MIN),
+            "h_max": comm.allreduce(float(np.max(h)), op=compat.MPI.MAX)}
+
+
+def geo_parameters(spec: MeshSpec) -> dict:
+    """The ONELAB parameters ("Parameters/<name>") of the .geo source of a gmsh kind."""
+    if spec.kind == "gmsh":
+        return {"alpha_R": spec.alpha_R, **GMSH_RESOLUTIONS[spec.resolution]}
+    if spec.kind in ("halfdisk", "disk"):
+        # boundary spacing of the structured polar mesh at the same resolution
+        return {"alpha_R": spec.alpha_R, "n_theta": RESOLUTIONS[spec.resolution]["n_theta"]}
+    raise ParameterError(f"mesh kind {spec.kind!r} has no .geo source; gmsh kinds are "
+                         f"{', '.join(GMSH_KINDS)}")
+
+
+def geo_path(kind: str) -> Path:
+    if kind not in _GEO_FILES:
+        raise ParameterError(f"mesh kind {kind!r} has no .geo source; gmsh kinds are "
+                             f"{', '.join(GMSH_KINDS)}")
+    path = MESH_DIR / _GEO_FILES[kind]
+    if not path.is_file():
+        raise FileNotFoundError(f"gmsh source {path} not found (the meshes/ directory of the "
+                                f"organoid repository must sit next to the package)")
+    return path
+
+
+# ---------------------------------------------------------------------------------------
+# structured polar kinds
+
+def _radial_nodes(alpha_R, n_lumen, n_cortex):
+    """Node positions in X1: geometric grading in the lumen so that its last cell matches
+    the cortex spacing, uniform in the cortex (the structured cortex of Section 5.1)."""
+    h_c = (1.0 - alpha_R) / n_cortex
+    # solve for the ratio q with sum_{k<n} h_c q^k = alpha_R (cells shrink towards alpha_R)
+    lo, hi = 1.0 + 1e-12, 10.0
+    for _ in range(200):
+        q = 0.5 * (lo + hi)
+        if h_c * (q**n_lumen - 1) / (q - 1) > alpha_R:
+            hi = q
+        else:
+            lo = q
+    sizes = h_c * q ** np.arange(n_lumen)[::-1]
+    lumen = np.concatenate([[0.0], np.cumsum(sizes)])
+    lumen *= alpha_R / lumen[-1]
+    cortex = np.linspace(alpha_R, 1.0, n_cortex + 1)
+    return np.concatenate([lumen, cortex[1:]])
+
+
+def _tag(mesh, alpha_R):
+    import dolfinx.mesh as dm
+    tdim = mesh.topology.dim
+    mesh.topology.create_connectivity(tdim - 1, tdim)
+    eps = 1e-10
+    markers = [
+        (CENTRE, lambda x: np.isclose(x[0], 0.0, atol=eps)),
+        (SYM_BOTTOM, lambda x: np.isclose(x[1], 0.0, atol=eps)),
+        (SYM_TOP, lambda x: np.isclose(x[1], np.pi, atol=eps)),
+        (FREE, lambda x: np.isclose(x[0], 1.0, atol=eps)),
+    ]
+    idx, val = [], []
+    for tag, f in markers:
+        facets = dm.locate_entities_boundary(mesh, tdim - 1, f)
+        idx.append(facets)
+        val.append(np.full(len(facets), tag, dtype=np.int32))
+    interface = dm.locate_entities(mesh, tdim - 1, lambda x: np.isclose(x[0], alpha_R, atol=1e-9))
+    idx.append(interface)
+    val.append(np.full(len(interface), INTERFACE, dtype=np.int32))
+    idx = np.concatenate(idx).astype(np.int32)
+    val = np.concatenate(val)
+    order = np.argsort(idx, kind="stable")
+    idx, val = idx[order], val[order]
+    # a facet at a corner can be found by two markers; keep the first (np.unique keeps first)
+    idx, first = np.unique(idx, return_index=True)
+    facet_tags = compat.meshtags(mesh, tdim - 1, idx, val[first])
+    cells_c = dm.locate_entities(mesh, tdim, lambda x: x[0] >= alpha_R - 1e-12)
+    n_local = mesh.topology.index_map(tdim).size_local + mesh.topology.index_map(tdim).num_ghosts
+    cv = np.full(n_local, LUMEN, dtype=np.int32)
+    cv[cells_c] = CORTEX
+    cell_tags = compat.meshtags(mesh, tdim, np.arange(n_local, dtype=np.int32), cv)
+    return cell_tags, facet_tags
+
+
+def _polar_to_gmsh(gmsh, spec: MeshSpec):
+    """Load a structured polar mesh into the current gmsh model as discrete entities (one
+    surface per cell tag, one curve per facet tag) with the organoid physical groups."""
+    om = build_mesh(spec.alpha_R, spec.resolution, spec.kind, comm=compat.MPI.COMM_SELF)
+    mesh, tdim = om.mesh, om.mesh.topology.dim
+    x = mesh.geometry.x
+    cell_nodes = mesh.geometry.dofmap.array.reshape(-1, 3)
+    mesh.topology.create_connectivity(tdim, 0)
+    mesh.topology.create_connectivity(tdim - 1, 0)
+    # P1 geometry: the i-th vertex of a cell is its i-th geometry node
+    imap = mesh.topology.index_map(0)
+    vertex_node = np.empty(imap.size_local + imap.num_ghosts, dtype=np.int64)
+    vertex_node[mesh.topology.connectivity(tdim, 0).array] = cell_nodes.ravel()
+    facet_nodes = vertex_node[mesh.topology.connectivity(tdim - 1, 0).array.reshape(-1, 2)]
+    cell_value = np.empty(len(cell_nodes), dtype=np.int32)
+    cell_value[om.cell_tags.indices] = om.cell_tags.values
+
+    for tag in CELL_NAMES:
+        gmsh.model.addDiscreteEntity(2, tag)
+    gmsh.model.mesh.addNodes(2, LUMEN, np.arange(1, len(x) + 1), x[:, :3].ravel())
+    next_element = 1
+    for tag, name in CELL_NAMES.items():
+        tri = cell_nodes[cell_value == tag] + 1
+        gmsh.model.mesh.addElementsByType(tag, 2, np.arange(next_element, next_element + len(tri)),
+                                          tri.ravel())
+        next_element += len(tri)
+        gmsh.model.addPhysicalGroup(2, [tag], tag)
+        gmsh.model.setPhysicalName(2, tag, name)
+    for tag, name in FACET_NAMES.items():
+        seg = facet_nodes[om.facet_tags.indices[om.facet_tags.values == tag]] + 1
+        gmsh.model.addDiscreteEntity(1, tag)
+        gmsh.model.mesh.addElementsByType(tag, 1, np.arange(next_element, next_element + len(seg)),
+                                          seg.ravel())
+        next_element += len(seg)
+        gmsh.model.addPhysicalGroup(1, [tag], tag)
+        gmsh.model.setPhysicalName(1, tag, name)
+
+
+# ---------------------------------------------------------------------------------------
+# gmsh kinds
+
+def _generate(gmsh, spec: MeshSpec):
+    """Parse the kind's .geo into the current (empty) gmsh model and mesh it."""
+    params = geo_parameters(spec)
+    names = [f"Parameters/{k}" for k in params]
+    try:
+        # DefineConstant[... Name "Parameters/<k>"] takes an existing ONELAB value
+        for name, value in zip(names, params.values()):
+            gmsh.onelab.setNumber(name, [float(value)])
+        gmsh.merge(str(geo_path(spec.kind)))
+    finally:
+        # ONELAB values outlive gmsh.finalize(): never let them leak into a later parse
+        for name in names:
+            gmsh.onelab.clear(name)
+    gmsh.model.mesh.generate(2)
+
+
+def _geo_options() -> list:
+    """Numeric options set by the .geo sources (restored after use in a caller's session)."""
+    names = {"General.Terminal", "Mesh.MshFileVersion"}
+    for geo in MESH_DIR.glob("*.geo"):
+        names.update(re.findall(r"^\s*((?:General|Mesh)\.\w+)\s*=", geo.read_text(), re.M))
+    return sorted(names)
+
+
+@contextlib.contextmanager
+def _gmsh_session():
+    """gmsh with a fresh current model for the block, terminal output off.  If gmsh is not
+    running it is initialised (without config files) and finalised afterwards; a caller's
+    running session is left running with its current model and options restored."""
+    import gmsh
+
+    owned = not _gmsh_running(gmsh)
+    if owned:
+        gmsh.initialize(readConfigFiles=False)
+        previous, saved = None, {}
+    else:
+        previous = gmsh.model.getCurrent()
+        saved = {name: gmsh.option.getNumber(name) for name in _geo_options()}
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("organoid")
+    try:
+        yield gmsh
+    finally:
+        if owned:
+            gmsh.finalize()
+        else:
+            gmsh.model.remove()
+            for name, value in saved.items():
+                gmsh.option.setNumber(name, value)
+            if previous in gmsh.model.list():
+                gmsh.model.setCurrent(previous)
+
+
+def _picklable(error):
+    """error itself if it can be sent to the other ranks, else a RuntimeError with its text."""
+    import pickle
+    if error is None:
+        return None
+    try:
+        pickle.dumps(error)
+        return error
+    except Exception:
+        return RuntimeError(f"mesh generation failed on rank 0: {type(error).__name__}: {error}")
+
+
+def _gmsh_running(gmsh) -> bool:
+    # gmsh 4.8 has no isInitialized(): an initialised session always holds a model, before
+    # the first initialize() the list is empty, after finalize() the call raises (and gmsh
+    # prints "Gmsh has not been initialized" on fd 2, which is not an error here).
+    with _quiet_fd2():
+        try:
+            return len(gmsh.model.list()) > 0
+        except Exception:
+            return False
+
+
+@contextlib.contextmanager
+def _quiet_fd2():
+    """Silence the C-level stderr for the block (gmsh writes there directly)."""
+    import os
+    import sys
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
+def _on_root_with_gmsh(comm, make, to_dolfinx: bool):
+    """Run make(gmsh) on rank 0 inside a gmsh session; with to_dolfinx, distribute the
+    resulting gmsh model as (mesh, cell_tags, facet_tags).  A failure on rank 0 is raised
+    on every rank (instead of leaving the others blocked in a collective call)."""
+    root = comm.rank == 0
+    with _gmsh_session() if root else contextlib.nullcontext() as gmsh:
+        error = None
+        if root:
+            try:
+                make(gmsh)
+            except Exception as exc:  # re-raised below, after telling the other ranks
+                error = exc
+        shared = comm.bcast(_picklable(error))
+        if error is not None:
+            raise error
+        if shared is not None:
+            raise shared
+        if to_dolfinx:
+            import dolfinx.io.gmshio  # noqa: F401  (compat.read_gmsh_model needs the submodule)
+            mesh, cell_tags, facet_tags = compat.read_gmsh_model(
+                gmsh.model if root else None, comm, 0, gdim=2)
+            mesh.topology.create_connectivity(mesh.topology.dim - 1, mesh.topology.dim)
+            return mesh, cell_tags, facet_tags
+    comm.barrier()  # the file exists on return, on every rank
+    return None
