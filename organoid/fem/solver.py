@@ -6,6 +6,7 @@ the Dirichlet conditions; residual and Jacobian are ufl.derivative of Pi.
 from __future__ import annotations
 
 import itertools
+import time
 from dataclasses import dataclass
 
 import dolfinx.fem as fem
@@ -37,6 +38,26 @@ class NewtonOptions:
     stol: float = 0.0
     max_it: int = 25
     linesearch: str = "basic"  # full Newton steps, as the paper (no damping)
+
+
+@dataclass
+class SolverTimings:
+    """Accumulated wall time [s] of this rank: residual and Jacobian assembly, and the whole
+    SNES solve; total - residual - jacobian is the linear solve (MUMPS factorisation and
+    back-substitution, dominated by the factorisation)."""
+    residual: float = 0.0
+    jacobian: float = 0.0
+    total: float = 0.0
+    iterations: int = 0
+    solves: int = 0
+
+    @property
+    def assembly(self) -> float:
+        return self.residual + self.jacobian
+
+    @property
+    def linear_solve(self) -> float:
+        return max(0.0, self.total - self.assembly)
 
 
 class EquilibriumSolver:
@@ -84,9 +105,11 @@ class EquilibriumSolver:
         for k in defaults:
             del opts[f"{self.prefix}{k}"]
         self.snes = snes
+        self.timings = SolverTimings()
 
     # SNES callbacks (the pattern of dolfinx.fem.petsc.NonlinearProblem)
     def _F(self, snes, x, b):
+        t0 = time.perf_counter()
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         x.copy(self.w.vector)
         self.w.vector.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -96,20 +119,27 @@ class EquilibriumSolver:
         fem_petsc.apply_lifting(b, [self.a], bcs=[self.bcs], x0=[x], scale=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         fem_petsc.set_bc(b, self.bcs, x, -1.0)
+        self.timings.residual += time.perf_counter() - t0
 
     def _J(self, snes, x, A, P):
+        t0 = time.perf_counter()
         A.zeroEntries()
         fem_petsc.assemble_matrix(A, self.a, bcs=self.bcs)
         A.assemble()
+        self.timings.jacobian += time.perf_counter() - t0
 
     def solve(self) -> int:
         """Newton from the current w.  Returns the iteration count; on failure restores w
         and raises ConvergenceError with PETSc's reason."""
         saved = self.w.vector.copy()
         self.w.vector.copy(self.x)
+        t0 = time.perf_counter()
         self.snes.solve(None, self.x)
+        self.timings.total += time.perf_counter() - t0
         reason = self.snes.getConvergedReason()
         its = self.snes.getIterationNumber()
+        self.timings.iterations += its
+        self.timings.solves += 1
         if reason <= 0:
             res = self.snes.getFunctionNorm()
             saved.copy(self.w.vector)

@@ -1,0 +1,142 @@
+"""The imperfection that triggers the instability (Section 5.1): a reference perturbation
+dX of amplitude ~1e-5 shaped as the critical mode.
+
+stroh       dX = eps (U(R) cos(m Theta) E_R + V(R) sin(m Theta) E_Theta), the Stroh
+            incremental mode at (m_cr, g_cr) (organoid.stroh.incremental_mode; max |U| = 1).
+eigenvector the displacement part of the critical FE eigenvector (organoid.fem.stability,
+            written by another engineer), scaled to max |dX| = eps over the nodes.
+
+dX lives in a P2 vector space (Cartesian components) and enters organoid.fem.energy as the
+perturbation of the reference position X.  It is compatible with the boundary conditions:
+U, V ~ R^(m-1) vanish at R = 0, and on the symmetry edges Theta = 0, pi, sin(m Theta) = 0
+and E_R = (+-1, 0), so dX . e_2 = 0 there (checked by `check_compatible`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+
+from ..params import ParameterError
+from . import compat
+
+PERTURBATIONS = ("stroh", "eigenvector")
+DEFAULT_AMPLITUDE = 1e-5
+
+
+@dataclass(frozen=True)
+class Imperfection:
+    dX: object            # dolfinx Function (P2 vector) or None when amplitude = 0
+    amplitude: float
+    kind: str
+    m: int | None
+    g: float | None       # growth at which the mode was computed
+
+
+def check_amplitude(eps) -> float:
+    try:
+        x = float(eps)
+    except (TypeError, ValueError):
+        raise ParameterError(f"imperfection amplitude must be a number, got {eps!r}") from None
+    if not np.isfinite(x) or x < 0:
+        raise ParameterError(f"imperfection amplitude must be finite and >= 0, got {eps!r}")
+    return x
+
+
+def p2_vector_space(mesh):
+    return compat.function_space(mesh, ufl.VectorElement("Lagrange", mesh.ufl_cell(), 2))
+
+
+def polar_of(xi, computational: bool):
+    """(R, Theta) of mesh points xi (shape (3, n) as dolfinx passes them)."""
+    if computational:
+        return xi[0], xi[1]
+    return np.hypot(xi[0], xi[1]), np.arctan2(xi[1], xi[0])
+
+
+def stroh_imperfection(om, params, m: int, g: float, amplitude=DEFAULT_AMPLITUDE,
+                       V=None) -> Imperfection:
+    """dX = eps (U cos(m Theta) E_R + V sin(m Theta) E_Theta) from the Stroh mode (m, g)."""
+    from ..stroh import incremental_mode
+    eps = check_amplitude(amplitude)
+    if eps == 0:
+        return Imperfection(None, 0.0, "stroh", m, g)
+    mode = incremental_mode(params, m, g)
+    V = p2_vector_space(om.mesh) if V is None else V
+
+    def shape(xi):
+        R, T = polar_of(xi, om.computational)
+        U, W = mode.at_reference(np.clip(R, 0.0, 1.0))
+        ur, ut = U * np.cos(m * T), W * np.sin(m * T)
+        return eps * np.vstack([ur * np.cos(T) - ut * np.sin(T), ur * np.sin(T) + ut * np.cos(T)])
+
+    import dolfinx.fem as fem
+    dX = fem.Function(V, name="imperfection")
+    dX.interpolate(shape)
+    dX.x.scatter_forward()
+    return Imperfection(dX, eps, "stroh", m, g)
+
+
+def eigenvector_imperfection(om, field, amplitude=DEFAULT_AMPLITUDE, m=None, g=None,
+                             V=None) -> Imperfection:
+    """dX = eps * field / max|field| for a displacement-shaped Function `field` (any vector
+    element on om.mesh; interpolated into P2 through a UFL Expression, which also handles
+    the enriched P2+bubble space)."""
+    import dolfinx.fem as fem
+    eps = check_amplitude(amplitude)
+    if eps == 0:
+        return Imperfection(None, 0.0, "eigenvector", m, g)
+    V = p2_vector_space(om.mesh) if V is None else V
+    dX = fem.Function(V, name="imperfection")
+    expr = fem.Expression(field, V.element.interpolation_points())
+    dX.interpolate(expr)
+    vals = dX.x.array.reshape(-1, 2)
+    n_owned = V.dofmap.index_map.size_local
+    peak = om.mesh.comm.allreduce(float(np.max(np.linalg.norm(vals[:n_owned], axis=1),
+                                               initial=0.0)), op=compat.MPI.MAX)
+    if peak == 0:
+        raise ParameterError("the eigenvector imperfection is identically zero")
+    dX.x.array[:] *= eps / peak
+    dX.x.scatter_forward()
+    return Imperfection(dX, eps, "eigenvector", m, g)
+
+
+def critical_eigenvector_imperfection(om, params, element, amplitude=DEFAULT_AMPLITUDE,
+                                      **kw) -> Imperfection:
+    """`--perturb eigenvector`: the FE critical eigenvector from organoid.fem.stability."""
+    try:
+        from .stability import critical_eigenvector
+    except ImportError as e:
+        raise ParameterError(
+            "--perturb eigenvector needs organoid.fem.stability.critical_eigenvector, "
+            f"which is not available ({e}); use --perturb stroh") from None
+    vec = critical_eigenvector(om, params, element=element, **kw)
+    # accept a Function, or a result object carrying one
+    field = getattr(vec, "displacement", vec)
+    m = getattr(vec, "m", None)
+    g = getattr(vec, "g", None)
+    return eigenvector_imperfection(om, field, amplitude, m=m, g=g)
+
+
+def check_compatible(imp: Imperfection, om, tol=1e-12) -> float:
+    """Largest violation of the Dirichlet conditions by dX (u = 0 at R = 0, dX . e_2 = 0 on
+    the symmetry edges); global over ranks."""
+    if imp.dX is None:
+        return 0.0
+    import dolfinx.fem as fem
+    from .mesh import CENTRE, SYM_BOTTOM, SYM_TOP
+    V = imp.dX.function_space
+    ft = om.facet_tags
+    fdim = om.mesh.topology.dim - 1
+    vals = imp.dX.x.array.reshape(-1, 2)
+    worst = 0.0
+    sym = np.concatenate([ft.find(SYM_BOTTOM), ft.find(SYM_TOP)])
+    d = fem.locate_dofs_topological(V, fdim, sym)
+    if len(d):
+        worst = max(worst, float(np.max(np.abs(vals[d, 1]))))
+    if om.computational:
+        d = fem.locate_dofs_topological(V, fdim, ft.find(CENTRE))
+        if len(d):
+            worst = max(worst, float(np.max(np.abs(vals[d]))))
+    return om.mesh.comm.allreduce(worst, op=compat.MPI.MAX)
