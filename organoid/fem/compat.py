@@ -6,6 +6,7 @@ import dolfinx
 import dolfinx.fem
 import dolfinx.fem.petsc
 import dolfinx.io
+import dolfinx.io.gmshio  # a submodule: not imported by dolfinx.io itself
 import dolfinx.mesh
 import ufl
 from mpi4py import MPI
@@ -36,10 +37,6 @@ def read_gmsh_model(model, comm=MPI.COMM_WORLD, rank=0, gdim=2):
     return dolfinx.io.gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
 
 
-def read_msh(filename, comm=MPI.COMM_WORLD, rank=0, gdim=2):
-    return dolfinx.io.gmshio.read_from_msh(filename, comm, rank, gdim=gdim)
-
-
 def xdmf_file(comm, filename, mode="w"):
     return dolfinx.io.XDMFFile(comm, str(filename), mode)
 
@@ -58,7 +55,7 @@ def mumps_available() -> bool:
 
 
 __all__ = ["DOLFINX_VERSION", "function_space", "rectangle", "meshtags", "read_gmsh_model",
-           "read_msh", "xdmf_file", "form", "assemble_scalar", "ufl", "MPI", "PETSc"]
+           "xdmf_file", "form", "assemble_scalar", "ufl", "MPI", "PETSc"]
 
 
 def cpp_mesh(mesh):
