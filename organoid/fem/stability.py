@@ -291,11 +291,13 @@ class StabilityProblem:
         self._eps = eps
         return eps
 
-    def spectrum(self, nev: int | None = None) -> Spectrum:
-        """The nev eigenvalues of H x = lambda M x nearest the target (just below 0), with
-        their wavenumbers, sorted ascending."""
+    def spectrum(self, nev: int | None = None, target: float | None = None) -> Spectrum:
+        """The nev eigenvalues of H x = lambda M x nearest the target (default: just below
+        0, so that H - target M stays regular at the threshold), with their wavenumbers,
+        sorted ascending."""
         nev = self.nev if nev is None else nev
         eps = self._eps or self._make_eps()
+        eps.setTarget(self.target if target is None else target)
         H = self.hessian()
         eps.setOperators(H, self.M)
         eps.setDimensions(nev, max(2 * nev + 1, nev + 15))

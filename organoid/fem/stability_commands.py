@@ -4,11 +4,14 @@ check-threshold  Stroh g_cr, m_cr; the FE g_cr_fe, m_cr_fe (root of the smallest
                  eigenvalue on the incompressible subspace) and their relative difference.
 inertia          along the radial base path g_from..g_to: the negative Hessian directions
                  beyond the pressure unknowns (MUMPS LDL^T inertia), the Stroh count of
-                 modes m >= 2 with g_m < g, and the surplus (discrete minus Stroh).  A surplus
-                 > 0 is a spurious discrete mode: the row is flagged SPURIOUS and the command
-                 still exits 0 (it is a measurement, not a failure); the CSV has the column
-                 `spurious`.  A negative surplus means modes the mesh does not resolve (high m
-                 above the interface-instability limit).
+                 modes m >= 2 with g_m < g, and the surplus (discrete minus Stroh).  A discrete
+                 count above the Stroh count at g (1 + tol) -- more negative directions than
+                 modes whose Stroh threshold lies below g even allowing the FE threshold error
+                 tol -- is a spurious discrete mode: the row is flagged SPURIOUS and the
+                 command still exits 0 (it is a measurement, not a failure); the CSV has the
+                 column `spurious`.  A surplus of +-1 right at a Stroh g_m is the FE threshold
+                 error, not a spurious mode.  A negative surplus means modes the mesh does not
+                 resolve (high m, above the interface-instability limit g_m -> g_inf).
 """
 from __future__ import annotations
 
@@ -22,8 +25,13 @@ from ..cli import EXIT_FAILED, EXIT_OK, UsageError, add_dimensionless, params_fr
 from ..params import ParameterError, check_growth
 
 INERTIA_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "element", "resolution", "mesh_kind",
-                   "g", "negative", "n_pressure", "unstable_fe", "unstable_stroh", "surplus",
-                   "spurious")
+                   "g", "negative", "n_pressure", "unstable_fe", "unstable_stroh",
+                   "unstable_stroh_hi", "surplus", "spurious", "tol")
+
+
+# The FE thresholds converge to the Stroh ones within 0.5% (tests/crossval): a discrete mode
+# crossing up to that much before its Stroh g_m is discretisation error, not a spurious mode.
+SPURIOUS_TOL = 0.005
 
 
 def _mesh_kinds():
@@ -91,6 +99,9 @@ def add_inertia_arguments(p):
     p.add_argument("--g-step", type=float, default=0.02, help="step in g (default 0.02)")
     p.add_argument("--m-max", type=int, default=200,
                    help="largest Stroh mode counted (default 200)")
+    p.add_argument("--tol", type=float, default=SPURIOUS_TOL,
+                   help=f"relative FE threshold error allowed before a surplus counts as "
+                        f"spurious (default {SPURIOUS_TOL:g})")
     p.add_argument("--out", help="CSV file, written row by row")
 
 
@@ -104,7 +115,8 @@ def g_path(g_from: float, g_to: float, g_step: float) -> list:
     return [round(g_from + k * g_step, 12) for k in range(n + 1)]
 
 
-def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=None):
+def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=None,
+                 tol=SPURIOUS_TOL):
     """Rows (dicts with INERTIA_COLUMNS) along the radial path; on_row(row) after each g."""
     from .stability import inertia_at, make_problem, stroh_count, stroh_table
     g_m = stroh_table(params, m_max=m_max, g_max=max(gs) + 0.05)
@@ -114,11 +126,13 @@ def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=N
         for g in gs:
             ine = inertia_at(problem, g)
             n_stroh = stroh_count(g_m, g)
+            n_hi = stroh_count(g_m, g * (1 + tol))
             surplus = ine.unstable - n_stroh
             row = {**params.as_dict(), "element": element, "resolution": resolution,
                    "mesh_kind": mesh_kind, "g": g, "negative": ine.negative,
                    "n_pressure": ine.n_pressure, "unstable_fe": ine.unstable,
-                   "unstable_stroh": n_stroh, "surplus": surplus, "spurious": int(surplus > 0)}
+                   "unstable_stroh": n_stroh, "unstable_stroh_hi": n_hi, "surplus": surplus,
+                   "spurious": int(ine.unstable > n_hi), "tol": tol}
             rows.append(row)
             if on_row is not None:
                 on_row(row)
@@ -135,6 +149,8 @@ def run_inertia(args) -> int:
 
     params = params_from_args(args)
     gs = g_path(args.g_from, args.g_to, args.g_step)
+    if not 0 <= args.tol < 1:
+        raise UsageError(f"--tol must lie in [0, 1), got {args.tol:g}")
     if args.m_max < 2:
         raise UsageError(f"--m-max must be >= 2, got {args.m_max}")
     comm = MPI.COMM_WORLD
@@ -168,7 +184,7 @@ def run_inertia(args) -> int:
 
     try:
         inertia_path(params, gs, args.element, args.resolution, args.mesh_kind,
-                     m_max=args.m_max, on_row=on_row)
+                     m_max=args.m_max, on_row=on_row, tol=args.tol)
     except (StabilityError, ConvergenceError) as e:
         if rank0:
             print(f"organoid: {e}", file=sys.stderr)
