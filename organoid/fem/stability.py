@@ -215,6 +215,15 @@ class StabilityProblem:
         self._ksp = None
         self._probe = _BoundaryProbe(om, self.comm)
 
+    @property
+    def resolved_modes(self) -> int:
+        """Largest m with at least 4 cells per wavelength along the free boundary (P2 nodes:
+        2 per cell); higher FE modes are not expected to match Stroh's g_m."""
+        n_nodes = self.comm.allreduce(len(self._probe.free_owned))
+        # half circle: n cells span pi, wavelength 2 pi / m; full circle: n cells span 2 pi
+        n_cells = (n_nodes - 1) // 2 if self._probe.half else n_nodes // 2
+        return n_cells // 2 if self._probe.half else n_cells // 4
+
     # ---- state --------------------------------------------------------------------------
     def set_base(self, g: float):
         """Interpolate the analytic radial solution at g into w (displacement and pressure)."""
@@ -406,6 +415,8 @@ class _BoundaryProbe:
         aR = om.spec.alpha_R
         tol = 1e-8
         self.free = np.nonzero(np.abs(R - 1.0) < tol)[0]
+        n_owned = self.V2.dofmap.index_map.size_local
+        self.free_owned = self.free[self.free < n_owned]
         self.iface = np.nonzero(np.abs(R - aR) < tol)[0]
         self.theta_free = T[self.free]
         self.theta_iface = T[self.iface]

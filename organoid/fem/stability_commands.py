@@ -26,7 +26,8 @@ from ..params import ParameterError, check_growth
 
 INERTIA_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "element", "resolution", "mesh_kind",
                    "g", "negative", "n_pressure", "unstable_fe", "unstable_stroh",
-                   "unstable_stroh_hi", "surplus", "spurious", "tol")
+                   "unstable_stroh_hi", "unstable_stroh_lo_resolved", "m_resolved", "surplus",
+                   "spurious", "tol")
 
 
 # The FE thresholds converge to the Stroh ones within 0.5% (tests/crossval): a discrete mode
@@ -127,11 +128,14 @@ def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=N
             ine = inertia_at(problem, g)
             n_stroh = stroh_count(g_m, g)
             n_hi = stroh_count(g_m, g * (1 + tol))
+            m_res = problem.resolved_modes
+            n_lo = stroh_count({m: x for m, x in g_m.items() if m <= m_res}, g * (1 - tol))
             surplus = ine.unstable - n_stroh
             row = {**params.as_dict(), "element": element, "resolution": resolution,
                    "mesh_kind": mesh_kind, "g": g, "negative": ine.negative,
                    "n_pressure": ine.n_pressure, "unstable_fe": ine.unstable,
-                   "unstable_stroh": n_stroh, "unstable_stroh_hi": n_hi, "surplus": surplus,
+                   "unstable_stroh": n_stroh, "unstable_stroh_hi": n_hi,
+                   "unstable_stroh_lo_resolved": n_lo, "m_resolved": m_res, "surplus": surplus,
                    "spurious": int(ine.unstable > n_hi), "tol": tol}
             rows.append(row)
             if on_row is not None:
