@@ -149,7 +149,11 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
                                  "imperfection; use --imperfection 0")
         imp = stroh_imperfection(om, params, m_cr, g_cr, cfg.imperfection)
     elif cfg.imperfection > 0:
-        imp = critical_eigenvector_imperfection(om, params, cfg.element, cfg.imperfection)
+        if th is None:
+            raise ParameterError("no Stroh threshold below g = 4 at which to compute the "
+                                 "critical eigenvector; use --imperfection 0")
+        imp = critical_eigenvector_imperfection(om, params, cfg.element, g_cr,
+                                                cfg.imperfection, m=m_cr)
     else:
         imp = stroh_imperfection(om, params, m_cr or 2, g_cr or 1.0, 0.0)
     violation = check_compatible(imp, om)

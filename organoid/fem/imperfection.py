@@ -102,20 +102,17 @@ def eigenvector_imperfection(om, field, amplitude=DEFAULT_AMPLITUDE, m=None, g=N
     return Imperfection(dX, eps, "eigenvector", m, g)
 
 
-def critical_eigenvector_imperfection(om, params, element, amplitude=DEFAULT_AMPLITUDE,
-                                      **kw) -> Imperfection:
-    """`--perturb eigenvector`: the FE critical eigenvector from organoid.fem.stability."""
+def critical_eigenvector_imperfection(om, params, element, g, amplitude=DEFAULT_AMPLITUDE,
+                                      m=None) -> Imperfection:
+    """`--perturb eigenvector`: the displacement of the FE eigenvector of the smallest
+    Hessian eigenvalue at g (normally the Stroh g_cr), from organoid.fem.stability."""
     try:
         from .stability import critical_eigenvector
     except ImportError as e:
         raise ParameterError(
             "--perturb eigenvector needs organoid.fem.stability.critical_eigenvector, "
             f"which is not available ({e}); use --perturb stroh") from None
-    vec = critical_eigenvector(om, params, element=element, **kw)
-    # accept a Function, or a result object carrying one
-    field = getattr(vec, "displacement", vec)
-    m = getattr(vec, "m", None)
-    g = getattr(vec, "g", None)
+    field = critical_eigenvector(params, g, om, element=element)
     return eigenvector_imperfection(om, field, amplitude, m=m, g=g)
 
 

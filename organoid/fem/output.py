@@ -149,3 +149,31 @@ class FieldWriter:
     def close(self):
         self.fields.close()
         self.deformed.close()
+
+
+def deformed_cells(om, w, dX=None):
+    """Deformed triangles for plotting: an array (n_cells, 7) of the current vertex
+    positions x1, y1, x2, y2, x3, y3 (x = X + dX + u at the P1 vertices) and the cell's
+    pressure p (DG0 interpolant), gathered on rank 0 (None on the other ranks)."""
+    import dolfinx.fem as fem
+    import ufl
+
+    from .energy import kinematics
+    mesh = om.mesh
+    cell = mesh.ufl_cell()
+    V1 = compat.function_space(mesh, ufl.VectorElement("Lagrange", cell, 1))
+    Q0 = compat.function_space(mesh, ufl.FiniteElement("DG", cell, 0))
+    u_ufl, p_ufl = ufl.split(w)
+    _, _, x = kinematics(u_ufl, om, dX)
+    xf, pf = fem.Function(V1), fem.Function(Q0)
+    xf.interpolate(fem.Expression(x, V1.element.interpolation_points()))
+    pf.interpolate(fem.Expression(p_ufl, Q0.element.interpolation_points()))
+    n = mesh.topology.index_map(mesh.topology.dim).size_local
+    xv = xf.x.array.reshape(-1, 2)
+    rows = np.empty((n, 7))
+    for c in range(n):
+        d = V1.dofmap.cell_dofs(c)
+        rows[c, :6] = xv[d].ravel()
+        rows[c, 6] = pf.x.array[Q0.dofmap.cell_dofs(c)[0]]
+    parts = mesh.comm.gather(rows, root=0)
+    return np.vstack(parts) if mesh.comm.rank == 0 else None
