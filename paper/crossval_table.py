@@ -6,10 +6,13 @@ Writes paper/figures/crossval_table.csv and .md:
   refinement  coarse / default / fine at a surface and an interface point, plus a mesh
               refined along Theta only (to separate the circumferential resolution).
 
+  modes       per-mode FE thresholds g_m (eigenvalue of wavenumber m crossing zero) vs the
+              Stroh g_m near m_cr (paper/figures/crossval_modes.csv, a section of the .md).
+
 Rows already in the CSV (same parameters, mesh and element) are reused, so an interrupted
 run resumes.  Usage (from the repository root; can take 15-30 min on 2 cores):
 
-    PYTHONPATH=. /usr/bin/python3 paper/crossval_table.py [--only grid|refinement]
+    PYTHONPATH=. /usr/bin/python3 paper/crossval_table.py [--only grid|refinement|modes]
 """
 from __future__ import annotations
 
@@ -22,6 +25,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 CSV = os.path.join(HERE, "figures", "crossval_table.csv")
 MD = os.path.join(HERE, "figures", "crossval_table.md")
+MODES_CSV = os.path.join(HERE, "figures", "crossval_modes.csv")
+MODE_POINTS = [(0.9, 0.5, 0.0, "default", 2)]  # (alpha_R, alpha_gamma, alpha_k, mesh, +-dm)
 COLUMNS = ("table", "alpha_R", "alpha_gamma", "alpha_k", "resolution", "n_theta", "element",
            "mesh_kind", "n_dofs", "g_cr_stroh", "m_cr_stroh", "loc_stroh", "g_cr_fe", "m_cr_fe",
            "loc_fe", "rel_diff", "g_stroh_of_m_fe", "flatness", "evaluations", "seconds")
@@ -78,6 +83,29 @@ def measure(table, aR, ag, ak, resolution, element="cr", mesh_kind="polar"):
             "evaluations": fe.evaluations, "seconds": round(sec, 1)}
 
 
+def measure_modes(aR, ag, ak, resolution, dm):
+    from organoid.fem.stability import make_problem, mode_thresholds_fe
+    from organoid.params import Params
+    from organoid.stroh import critical_threshold
+    th = critical_threshold(aR, ag, ak)
+    modes = [m for m in range(th.m_cr - dm, th.m_cr + dm + 1) if m >= 2]
+    problem = make_problem(Params(aR, ag, ak), resolution)
+    try:
+        res = mode_thresholds_fe(problem, modes, th.g_m)
+    finally:
+        problem.destroy()
+    return [{"alpha_R": aR, "alpha_gamma": ag, "alpha_k": ak, "resolution": resolution,
+             "m": r.m, "g_m_stroh": r.g_m_stroh, "g_m_fe": r.g_m,
+             "rel_diff": r.g_m / r.g_m_stroh - 1} for r in res]
+
+
+def load_modes():
+    if not os.path.exists(MODES_CSV):
+        return []
+    with open(MODES_CSV) as fh:
+        return list(csv.DictReader(fh))
+
+
 def write_md(rows):
     def f(x, fmt):
         try:
@@ -108,6 +136,16 @@ def write_md(rows):
                 f"{f(r['g_cr_fe'], '.6f')} | {r['m_cr_fe']} | {r['loc_fe']} | "
                 f"{f(r['rel_diff'], '+.2e')} | {f(r['flatness'], '.1e')} | {r['seconds']} |")
         lines.append("")
+    modes = load_modes()
+    if modes:
+        lines += ["## Per-mode thresholds (element cr)", "",
+                  "| alpha_R | alpha_gamma | alpha_k | mesh | m | g_m Stroh | g_m FE | rel diff |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in modes:
+            lines.append(f"| {r['alpha_R']} | {r['alpha_gamma']} | {r['alpha_k']} | "
+                         f"polar {r['resolution']} | {r['m']} | {f(r['g_m_stroh'], '.6f')} | "
+                         f"{f(r['g_m_fe'], '.6f')} | {f(r['rel_diff'], '+.2e')} |")
+        lines.append("")
     with open(MD, "w") as fh:
         fh.write("\n".join(lines))
 
@@ -115,7 +153,7 @@ def write_md(rows):
 def main(argv=None):
     logging.getLogger().setLevel(logging.WARNING)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", choices=("grid", "refinement"))
+    ap.add_argument("--only", choices=("grid", "refinement", "modes"))
     args = ap.parse_args(argv)
     from mpi4py import MPI
     rank0 = MPI.COMM_WORLD.rank == 0
@@ -126,6 +164,22 @@ def main(argv=None):
     if args.only in (None, "refinement"):
         jobs += [("refinement", aR, ag, ak, res) for aR, ag, ak in REFINE_POINTS
                  for res in ("coarse", "default", "default-theta2x", "fine")]
+    if args.only in (None, "modes"):
+        done = {(float(r["alpha_R"]), float(r["alpha_gamma"]), float(r["alpha_k"]),
+                 r["resolution"]) for r in load_modes()}
+        for aR, ag, ak, res, dm in MODE_POINTS:
+            if (aR, ag, ak, res) in done:
+                continue
+            mrows = measure_modes(aR, ag, ak, res, dm)
+            if rank0:
+                allm = load_modes() + [{k: str(v) for k, v in r.items()} for r in mrows]
+                with open(MODES_CSV, "w", newline="") as fh:
+                    w = csv.DictWriter(fh, fieldnames=list(mrows[0]))
+                    w.writeheader()
+                    w.writerows(allm)
+                for r in mrows:
+                    print(f"mode {r['m']}: g_fe={r['g_m_fe']:.6f} g_stroh={r['g_m_stroh']:.6f} "
+                          f"rel={r['rel_diff']:+.2e}", flush=True)
     for job in jobs:
         key = (job[0], *map(float, job[1:4]), job[4], "cr", "polar")
         if key in rows:

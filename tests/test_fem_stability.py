@@ -179,3 +179,16 @@ def test_bad_input_exit_2(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("organoid: error:")
+
+
+def test_mode_thresholds_coarse(problem, stroh):
+    """Per-mode FE thresholds near m_cr follow the Stroh g_m (coarse mesh: within 1%) and
+    keep their order (the critical mode is the lowest)."""
+    from organoid.fem.stability import mode_thresholds_fe
+    modes = [stroh.m_cr - 1, stroh.m_cr, stroh.m_cr + 1]
+    res = mode_thresholds_fe(problem, modes, stroh.g_m)
+    for r in res:
+        assert np.isfinite(r.g_m), r
+        assert abs(r.g_m / r.g_m_stroh - 1) < 1e-2, r
+    fe = {r.m: r.g_m for r in res}
+    assert min(fe, key=fe.get) == stroh.m_cr

@@ -42,9 +42,12 @@ PETSc = compat.PETSc
 MPI = compat.MPI
 _counter = itertools.count()
 
-# Interpolate-only would leave a residual O(h^k) at which the Hessian is not the second
-# variation of the discrete problem; measured on the coarse mesh at (0.9, 0.5) the polished
-# state moves g_cr_fe by ~1e-4 relative (see the README/inertia evidence).
+# The interpolated analytic state leaves a residual O(h^k), at which the Hessian is not the
+# second variation of the discrete problem.  Measured at (0.9, 0.5), element cr: g_cr_fe/g_cr
+# - 1 = 2.99e-3 polished vs 2.66e-3 interpolated (coarse), 1.29e-4 vs 0.93e-4 (default): the
+# choice moves g_cr_fe by less than the discretisation error, and both converge.  We polish:
+# it is the state the continuation (postbuckle) follows, and the inertia along the path is
+# then that of a true discrete equilibrium.
 POLISH_DEFAULT = True
 
 
@@ -69,7 +72,9 @@ class NotBracketedError(StabilityError):
     """The smallest eigenvalue does not change sign in the search interval."""
 
 
-_EPS_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+class SpuriousModeError(StabilityError):
+    """The Hessian already has unstable directions below the bracketed threshold (a spurious
+    discrete mode): the root of the computed eigenvalue would not be the first bifurcation."""
 
 
 def _eps_reason_name(r: int) -> str:
@@ -101,6 +106,7 @@ class Spectrum:
     g: float
     pairs: tuple
     newton_iterations: int
+    polished: bool = True  # False: Newton failed, Hessian at the interpolated analytic state
 
     @property
     def smallest(self) -> Eigenpair:
@@ -119,6 +125,7 @@ class Inertia:
     zero: int
     positive: int
     n_pressure: int
+    polished: bool = True
 
     @property
     def unstable(self) -> int:
@@ -195,6 +202,7 @@ class StabilityProblem:
         self.n_pressure = self.disc.n_pressure_dofs
         self.g = None
         self.newton_iterations = 0
+        self.polished = False
 
         # Mass matrix on the displacement block, reference area element |det J| dxi.
         from .energy import BULK_DEGREE, kinematics
@@ -260,9 +268,22 @@ class StabilityProblem:
         self.g = g
 
     def at(self, g: float) -> int:
-        """Move to the (discrete, if polish) radial equilibrium at g; returns Newton iterations."""
+        """Move to the (discrete, if polish) radial equilibrium at g; returns Newton iterations.
+
+        On a mesh without rotational symmetry (gmsh) the discrete "radial" state is slightly
+        asymmetric and, at a discrete bifurcation point, its Jacobian is singular: Newton can
+        diverge there.  Then the interpolated analytic state is kept (`polished` False; it
+        differs from the discrete equilibrium by the discretisation error only)."""
+        from .solver import ConvergenceError
         self.set_base(g)
-        self.newton_iterations = self.newton.solve() if self.polish else 0
+        self.polished = False
+        self.newton_iterations = 0
+        if self.polish:
+            try:
+                self.newton_iterations = self.newton.solve()
+                self.polished = True
+            except ConvergenceError:
+                self.set_base(g)
         self.H = None
         return self.newton_iterations
 
@@ -313,7 +334,7 @@ class StabilityProblem:
         eps.solve()
         reason = eps.getConvergedReason()
         nconv = eps.getConverged()
-        if reason < 0 or nconv < 1:
+        if reason < 0 or nconv < nev:
             raise EigenSolveError(_eps_reason_name(reason), nconv, nev, self.g)
         xr = H.createVecRight()
         pairs = []
@@ -321,7 +342,8 @@ class StabilityProblem:
             lam = eps.getEigenpair(i, xr)
             pairs.append(self._classify(lam.real, xr))
         pairs.sort(key=lambda p: p.eigenvalue)
-        return Spectrum(g=self.g, pairs=tuple(pairs), newton_iterations=self.newton_iterations)
+        return Spectrum(g=self.g, pairs=tuple(pairs), newton_iterations=self.newton_iterations,
+                        polished=self.polished or not self.polish)
 
     def _displacement_p2(self, x: PETSc.Vec):
         """The displacement part of a W vector as a Function on the P2 vector space."""
@@ -390,7 +412,7 @@ class StabilityProblem:
         except PETSc.Error as e:
             raise InertiaError(f"LDL^T factorisation at g = {self.g:.6g} failed: {e}") from e
         return Inertia(g=self.g, negative=int(neg), zero=int(zero), positive=int(pos),
-                       n_pressure=self.n_pressure)
+                       n_pressure=self.n_pressure, polished=self.polished or not self.polish)
 
     def destroy(self):
         for obj in (self._eps, self._ksp, self._hbuf, self.M):
@@ -537,6 +559,13 @@ def fe_threshold(problem: StabilityProblem, g_guess: float, rel_bracket: float =
     if not (fa > 0 > fb):
         raise NotBracketedError(f"smallest eigenvalue has no sign change in [{a:.6g}, {b:.6g}]"
                                 f" (values {fa:.3e}, {fb:.3e})")
+    # the eigen-solve sees only eigenvalues near 0: check by the inertia that nothing is
+    # unstable below the bracket (spurious modes can be very negative, e.g. P2-P0, TH)
+    problem.at(a)
+    ine = problem.inertia()
+    if ine.unstable != 0:
+        raise SpuriousModeError(f"{ine.unstable} unstable direction(s) at g = {a:.6g}, below the "
+                                f"bracketed threshold ({problem.element} on this mesh)")
     g_cr = _brent(smallest, a, b, fa, fb, xtol)
     spec = spectrum_at(problem, g_cr)
     # wavenumber: the eigenpair nearest zero at the root
@@ -640,6 +669,7 @@ def log0(comm, *args, **kw):
 
 __all__ = ["StabilityProblem", "Spectrum", "Eigenpair", "Inertia", "FEThreshold",
            "ModeThresholdFE", "EigenSolveError", "InertiaError", "NotBracketedError",
+           "SpuriousModeError",
            "StabilityError", "make_problem", "spectrum_at", "inertia_at", "fe_threshold",
            "check_threshold", "mode_thresholds_fe", "critical_eigenvector", "stroh_count",
            "stroh_table", "log0", "ParameterError"]
