@@ -1,0 +1,592 @@
+"""Resumable parameter sweeps of the critical threshold (``organoid sweep``).
+
+    organoid sweep --over alpha_gamma --from 0 --to 2 --num 100 --alpha-R 0.9 --out curve.csv
+
+One CSV row per parameter point: the swept value, alpha_R, alpha_gamma, alpha_k, g_cr, m_cr,
+the localisation of the critical mode (surface/interface, see stroh.ModeShape), its surface
+ratio, the mode cut-off used, and status (``ok``, or ``no_root`` with the solver's message).
+The first line is a comment ``# organoid <version> {json}`` recording the settings and the
+command.
+
+The file is a cache: a rerun computes only the points that are not in it yet (matched on
+the parameter triple within a relative tolerance), and every row is appended and fsync'ed as
+soon as it is computed, so an interrupted sweep loses at most the points in progress.
+Points run in parallel over processes (``jobs``) or over MPI ranks when started under
+mpirun; in both cases a single writer (the parent process / rank 0) owns the file.
+
+The caching machinery (``run_cached``) is generic -- any picklable ``compute(point) -> row``
+-- so that the paper scripts reuse it for other tables (e.g. alpha_gamma^tr vs alpha_R).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import functools
+import io
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .params import ParameterError, Params
+from .progress import Progress
+
+SWEEPABLE = ("alpha_R", "alpha_gamma", "alpha_k")
+KEYS = ("alpha_R", "alpha_gamma", "alpha_k")
+COLUMNS = ("value", "alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "localisation",
+           "surface_ratio", "m_max", "status", "message")
+DEFAULT_TOL = 1e-9
+_MAGIC = "# organoid"
+_TAG_ROW, _TAG_DONE = 11, 12
+
+
+class CacheMismatchError(ValueError):
+    """An existing output file was written with different settings or columns."""
+
+
+@dataclass(frozen=True)
+class CacheResult:
+    """Rows of the requested points (in the order of the points; several rows per point if
+    compute returns a list), how many points were computed now, and how many failed."""
+    rows: list
+    computed: int
+    failed: int
+    path: Path
+
+
+# ----------------------------------------------------------------------------------------
+# The per-point computation
+# ----------------------------------------------------------------------------------------
+def threshold_row(point, m_max=None, g_max=4.0) -> dict:
+    """g_cr, m_cr and the localisation of the critical mode at point = (aR, ag, ak).
+    A point without a root below g_max is a result (status no_root), not an error."""
+    from .stroh import NoRootError, critical_mode, critical_threshold
+
+    aR, ag, ak = (float(x) for x in point)
+    row = {"alpha_R": aR, "alpha_gamma": ag, "alpha_k": ak}
+    try:
+        th = critical_threshold(aR, ag, ak, m_max=m_max, g_max=g_max)
+    except NoRootError as e:
+        return {**row, "g_cr": "", "m_cr": "", "localisation": "", "surface_ratio": "",
+                "m_max": "", "status": "no_root", "message": str(e)}
+    mode = critical_mode(th)
+    msg = ""
+    if th.no_root:
+        # harmless for g_cr (those modes need g > g_max) but worth seeing in the data
+        msg = f"no root below g={th.g_max:g} for {len(th.no_root)} mode(s): " + \
+              " ".join(map(str, th.no_root[:10])) + (" ..." if len(th.no_root) > 10 else "")
+    return {**row, "g_cr": th.g_cr, "m_cr": th.m_cr, "localisation": mode.localisation,
+            "surface_ratio": mode.surface_ratio, "m_max": th.m_max, "status": "ok",
+            "message": msg}
+
+
+def _sweep_row(point, over, m_max, g_max):
+    # module-level (picklable); looks threshold_row up at call time so tests can wrap it
+    row = threshold_row(point, m_max=m_max, g_max=g_max)
+    return {"value": row[over], **row}
+
+
+# ----------------------------------------------------------------------------------------
+# CSV cache
+# ----------------------------------------------------------------------------------------
+def _parse(text):
+    if text is None or text == "":
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))  # round-trips exactly, so cached keys match exactly
+    return str(v)
+
+
+def read_table(path) -> tuple[dict | None, list[str] | None, list[dict]]:
+    """(meta, columns, rows) of a cache file; rows are dicts of raw strings.  Rows cut short
+    by an interrupted write are dropped."""
+    path = Path(path)
+    if not path.exists() or path.stat().st_size == 0:
+        return None, None, []
+    meta, body = None, []
+    with open(path, newline="") as f:
+        for line in f:
+            if line.startswith("#"):
+                if meta is None and line.startswith(_MAGIC) and "{" in line:
+                    try:
+                        meta = json.loads(line[line.index("{"):])
+                    except json.JSONDecodeError:
+                        pass
+                continue
+            body.append(line)
+    if not body:
+        return meta, None, []
+    reader = csv.reader(io.StringIO("".join(body)))
+    columns = next(reader)
+    rows = [dict(zip(columns, r)) for r in reader if len(r) == len(columns)]
+    return meta, columns, rows
+
+
+def parse_rows(rows) -> list[dict]:
+    """Raw-string rows -> ints/floats/str (empty -> None)."""
+    return [{k: _parse(v) for k, v in r.items()} for r in rows]
+
+
+def _key_array(rows, keys) -> np.ndarray:
+    out = np.full((len(rows), len(keys)), np.nan)
+    for i, r in enumerate(rows):
+        for j, k in enumerate(keys):
+            try:
+                out[i, j] = float(r[k])
+            except (KeyError, TypeError, ValueError):
+                pass
+    return out
+
+
+def _matches(K: np.ndarray, point, tol) -> np.ndarray:
+    p = np.asarray(point, float)
+    if K.size == 0:
+        return np.zeros(0, bool)
+    return np.all(np.abs(K - p) <= tol * np.maximum(1.0, np.abs(p)), axis=1)
+
+
+def _check_compatible(path, meta, columns, settings, want_columns):
+    if meta is None:
+        raise CacheMismatchError(f"{path} exists but is not an organoid cache file "
+                                 f"(no '{_MAGIC} {{...}}' header); choose another output")
+    old = meta.get("settings", {})
+    if old != settings:
+        diff = {k: (old.get(k), settings.get(k)) for k in set(old) | set(settings)
+                if old.get(k) != settings.get(k)}
+        raise CacheMismatchError(
+            f"{path} was written with different settings "
+            + ", ".join(f"{k}={a!r} (now {b!r})" for k, (a, b) in sorted(diff.items()))
+            + "; choose another output file or delete it")
+    if columns is not None and list(columns) != list(want_columns):
+        raise CacheMismatchError(f"{path} has columns {columns}, expected {list(want_columns)}")
+
+
+class _Writer:
+    """Appends rows to the cache file, flushing and fsync'ing each one."""
+
+    def __init__(self, path: Path, columns, meta: dict, new: bool):
+        self.path, self.columns = path, list(columns)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if not new:
+            # a run killed mid-write may have left a partial last line: terminate it so the
+            # next row starts on its own line (the reader drops the fragment)
+            with open(path, "rb") as f:
+                f.seek(0, os.SEEK_END)
+                if f.tell() > 0:
+                    f.seek(-1, os.SEEK_END)
+                    needs_nl = f.read(1) != b"\n"
+                else:
+                    needs_nl = False
+        self.f = open(path, "a", newline="")
+        if new:
+            self.f.write(f"{_MAGIC} {__version__} {json.dumps(meta, sort_keys=True)}\n")
+            csv.writer(self.f).writerow(self.columns)
+        elif needs_nl:
+            self.f.write("\n")
+        self._sync()
+        self.csv = csv.writer(self.f)
+
+    def write(self, rows):
+        for row in rows:
+            self.csv.writerow([_fmt(row.get(c)) for c in self.columns])
+        self._sync()
+
+    def _sync(self):
+        self.f.flush()
+        os.fsync(self.f.fileno())
+
+    def close(self):
+        self.f.close()
+
+
+def _as_rows(result) -> list[dict]:
+    return list(result) if isinstance(result, (list, tuple)) else [result]
+
+
+def _rewrite_sorted(path: Path, keys):
+    """Sort the finished file by its keys (rows arrive in completion order); atomic."""
+    with open(path, newline="") as f:
+        lines = f.readlines()
+    comments = [ln for ln in lines if ln.startswith("#")]
+    body = [ln for ln in lines if not ln.startswith("#")]
+    if not body:
+        return
+    reader = csv.reader(io.StringIO("".join(body)))
+    columns = next(reader)
+    rows = [r for r in reader if len(r) == len(columns)]
+    idx = [columns.index(k) for k in keys]
+
+    def sort_key(r):
+        return tuple(float(r[i]) if _parse(r[i]) is not None else math.inf for i in idx)
+
+    rows.sort(key=sort_key)  # stable: multi-row results keep their order
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as f:
+        f.writelines(comments)
+        w = csv.writer(f)
+        w.writerow(columns)
+        w.writerows(rows)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+# ----------------------------------------------------------------------------------------
+# Execution: serial, process pool, MPI
+# ----------------------------------------------------------------------------------------
+def mpi_comm():
+    """COMM_WORLD if started under an MPI launcher with more than one rank, else None.
+    mpi4py is imported only under a launcher (importing it initialises MPI)."""
+    launcher_vars = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MV2_COMM_WORLD_SIZE",
+                     "PMI_RANK")
+    if not any(v in os.environ for v in launcher_vars):
+        return None
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        return None
+    comm = MPI.COMM_WORLD
+    return comm if comm.Get_size() > 1 else None
+
+
+def _run_local(missing, compute, jobs):
+    """Yield (point, result) as points complete."""
+    if jobs <= 1 or len(missing) <= 1:
+        for p in missing:
+            yield p, compute(p)
+        return
+    ex = ProcessPoolExecutor(max_workers=min(jobs, len(missing)))
+    try:
+        futures = {ex.submit(compute, p): p for p in missing}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+    finally:
+        # on an error/interrupt do not wait for the queued points
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _prepare(path, points, keys, columns, settings, tol, sources=()):
+    """Points still to compute, whether the file is new, and rows found in `sources`
+    (other caches with the same settings and columns) for points missing from `path`."""
+    meta, cols, raw = read_table(path)
+    if meta is not None or raw or cols is not None:
+        _check_compatible(path, meta, cols, settings, columns)
+    K = _key_array(raw, keys)
+    missing = [p for p in points if not _matches(K, p, tol).any()]
+    seeded = []
+    for src in sources:
+        if not missing or Path(src).resolve() == Path(path).resolve():
+            continue
+        s_meta, s_cols, s_raw = read_table(src)
+        try:
+            _check_compatible(src, s_meta, s_cols, settings, columns)
+        except CacheMismatchError:
+            continue  # a source is only an optimisation; never mix settings
+        SK = _key_array(s_raw, keys)
+        still = []
+        for p in missing:
+            hit = _matches(SK, p, tol)
+            if hit.any():
+                seeded.extend(r for r, h in zip(s_raw, hit) if h)
+            else:
+                still.append(p)
+        missing = still
+    return missing, meta is None and cols is None, seeded
+
+
+def _collect(path, points, keys, tol, computed):
+    _, _, raw = read_table(path)
+    K = _key_array(raw, keys)
+    rows = []
+    for p in points:
+        rows.extend(r for r, hit in zip(raw, _matches(K, p, tol)) if hit)
+    rows = parse_rows(rows)
+    failed = sum(1 for r in rows if r.get("status") not in (None, "ok"))
+    return CacheResult(rows=rows, computed=computed, failed=failed, path=Path(path))
+
+
+def run_cached(path, points, compute, columns, keys, settings: dict, jobs: int = 1,
+               label: str = "", progress: bool | None = None, tol: float = DEFAULT_TOL,
+               info: dict | None = None, comm="auto", sources=()) -> CacheResult:
+    """Compute `compute(point)` for each point not yet in the CSV at `path` and append it.
+
+    points: tuples of floats aligned with `keys` (columns of the rows compute returns).
+    compute: picklable callable returning a row dict or a list of row dicts.
+    settings: what the numbers depend on besides the keys; a file with other settings is
+    refused (CacheMismatchError) rather than silently mixed.
+    info: extra metadata for the header (command, fixed parameters).
+    comm: an mpi4py communicator, None for no MPI, or "auto" (mpi_comm()).
+    sources: other cache files whose rows (same settings and columns) are copied for
+    points missing here instead of being recomputed.
+    """
+    path = Path(path)
+    points = [tuple(float(x) for x in p) for p in points]
+    if jobs < 1:
+        raise ParameterError(f"jobs must be >= 1, got {jobs}")
+    meta = {"settings": settings, "version": __version__, "keys": list(keys),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S"), **(info or {})}
+    if comm == "auto":
+        comm = mpi_comm()
+    if comm is not None:
+        return _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label,
+                        progress, tol, sources)
+    missing, new, seeded = _prepare(path, points, keys, columns, settings, tol, sources)
+    if missing or seeded:
+        writer = _Writer(path, columns, meta, new)
+        writer.write(seeded)
+        try:
+            with Progress(len(missing), label, force=progress) as bar:
+                for _, result in _run_local(missing, compute, jobs):
+                    rows = _as_rows(result)
+                    writer.write(rows)
+                    bar.update(**_postfix(rows))
+        finally:
+            writer.close()
+        _rewrite_sorted(path, keys)
+    return _collect(path, points, keys, tol, len(missing))
+
+
+def _postfix(rows):
+    r = rows[-1] if rows else {}
+    out = {}
+    for k in ("g_cr", "m_cr"):
+        if isinstance(r.get(k), (int, float, np.floating, np.integer)):
+            out[k] = r[k]
+    return out
+
+
+def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, progress,
+             tol, sources):
+    """Round-robin over ranks; rank 0 also computes and is the only writer.  Each worker
+    sends a row message per point and a final done message (with its error, if any), so
+    rank 0 knows when everything has arrived even if a worker fails."""
+    rank, size = comm.Get_rank(), comm.Get_size()
+    plan = None
+    if rank == 0:
+        try:
+            plan = ("ok",) + _prepare(path, points, keys, columns, settings, tol, sources)
+        except Exception as e:  # noqa: BLE001 - re-raised on every rank below
+            plan = ("error", e)
+    plan = comm.bcast(plan, root=0)
+    if plan[0] == "error":
+        raise plan[1]
+    _, missing, new, seeded = plan
+    mine = missing[rank::size]
+    if rank != 0:
+        err = None
+        try:
+            for p in mine:
+                comm.send((p, compute(p)), dest=0, tag=_TAG_ROW)
+        except Exception as e:  # noqa: BLE001 - reported to rank 0, which raises it
+            err = f"rank {rank}: {type(e).__name__}: {e}"
+        comm.send(err, dest=0, tag=_TAG_DONE)
+        status = comm.bcast(None, root=0)
+    else:
+        from mpi4py import MPI
+
+        errors = []
+        status = None
+        writer = _Writer(path, columns, meta, new) if (missing or seeded) else None
+        if seeded:
+            writer.write(seeded)
+        try:
+            with Progress(len(missing), label, force=progress) as bar:
+                def drain(block):
+                    st = MPI.Status()
+                    while True:
+                        if not block and not comm.iprobe(source=MPI.ANY_SOURCE,
+                                                         tag=MPI.ANY_TAG, status=st):
+                            return
+                        msg = comm.recv(source=MPI.ANY_SOURCE, tag=MPI.ANY_TAG, status=st)
+                        if st.Get_tag() == _TAG_DONE:
+                            drain.done += 1
+                            if msg:
+                                errors.append(msg)
+                        else:
+                            rows = _as_rows(msg[1])
+                            writer.write(rows)
+                            bar.update(**_postfix(rows))
+                        if block:
+                            return
+
+                drain.done = 0
+                try:
+                    for p in mine:
+                        rows = _as_rows(compute(p))
+                        writer.write(rows)
+                        bar.update(**_postfix(rows))
+                        drain(block=False)
+                except Exception as e:  # noqa: BLE001 - keep receiving the others' rows
+                    errors.append(f"rank 0: {type(e).__name__}: {e}")
+                while drain.done < size - 1:
+                    drain(block=True)
+        finally:
+            if writer is not None:
+                writer.close()
+        if missing or seeded:
+            _rewrite_sorted(path, keys)
+        status = errors
+        comm.bcast(status, root=0)
+    if status:
+        raise RuntimeError("sweep failed on some ranks (rows computed so far are saved): "
+                           + "; ".join(status))
+    result = _collect(path, points, keys, tol, len(missing)) if rank == 0 else None
+    return comm.bcast(result, root=0)
+
+
+# ----------------------------------------------------------------------------------------
+# Library entry points
+# ----------------------------------------------------------------------------------------
+def sweep_settings(over, m_max=None, g_max=4.0) -> dict:
+    return {"kind": "threshold-sweep", "over": over,
+            "m_max": None if m_max is None else int(m_max), "g_max": float(g_max)}
+
+
+def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None,
+                 tol=DEFAULT_TOL, info=None, comm="auto", sources=()) -> CacheResult:
+    """Threshold rows at arbitrary (alpha_R, alpha_gamma, alpha_k) points (validated);
+    `over` names the parameter reported in the `value` column."""
+    if over not in SWEEPABLE:
+        raise ParameterError(f"cannot sweep over {over!r}; choose one of {', '.join(SWEEPABLE)}")
+    if m_max is not None and int(m_max) < 2:
+        raise ParameterError(f"m_max must be >= 2, got {m_max}")
+    if not g_max > 1:
+        raise ParameterError(f"g_max must be > 1, got {g_max}")
+    pts = []
+    for p in points:
+        pr = Params(*p)
+        pts.append((pr.alpha_R, pr.alpha_gamma, pr.alpha_k))
+    compute = functools.partial(_sweep_row, over=over, m_max=m_max, g_max=float(g_max))
+    return run_cached(out, pts, compute, COLUMNS, KEYS, sweep_settings(over, m_max, g_max),
+                      jobs=jobs, label=f"sweep {over}", progress=progress, tol=tol,
+                      info=info, comm=comm, sources=sources)
+
+
+def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs=1,
+          m_max=None, g_max=4.0, progress=None, tol=DEFAULT_TOL, info=None,
+          comm="auto", sources=()) -> CacheResult:
+    """g_cr, m_cr along `values` of the parameter `over`, the others fixed.
+
+    The fixed value of the swept parameter is ignored.  Returns the rows of the requested
+    points in order (cached ones included); see run_cached for the caching rules."""
+    if over not in SWEEPABLE:
+        raise ParameterError(f"cannot sweep over {over!r}; choose one of {', '.join(SWEEPABLE)}")
+    values = np.atleast_1d(np.asarray(values, float))
+    if values.size < 1:
+        raise ParameterError("a sweep needs at least one value")
+    fixed = {"alpha_R": alpha_R, "alpha_gamma": alpha_gamma, "alpha_k": alpha_k}
+    for k, v in fixed.items():
+        if k != over and v is None:
+            raise ParameterError(f"{k} must be given when sweeping over {over}")
+    points = []
+    for v in values:
+        p = {**fixed, over: float(v)}
+        points.append((p["alpha_R"], p["alpha_gamma"], p["alpha_k"]))
+    info = {"fixed": {k: v for k, v in fixed.items() if k != over}, **(info or {})}
+    return sweep_points(points, over, out, jobs=jobs, m_max=m_max, g_max=g_max,
+                        progress=progress, tol=tol, info=info, comm=comm, sources=sources)
+
+
+# ----------------------------------------------------------------------------------------
+# Command line
+# ----------------------------------------------------------------------------------------
+def add_arguments(p):
+    from .cli import add_dimensionless
+
+    p.add_argument("--over", required=True, choices=SWEEPABLE, help="parameter to sweep")
+    p.add_argument("--from", dest="start", type=float, required=True, help="first value")
+    p.add_argument("--to", dest="stop", type=float, required=True, help="last value")
+    p.add_argument("--num", type=int, default=50, help="number of values (>= 1)")
+    add_dimensionless(p)
+    p.add_argument("--out", required=True, help="CSV file (created, or resumed if it exists)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="worker processes (0: all cores; ignored under mpirun)")
+    p.add_argument("--m-max", type=int, help="largest mode (default: adaptive)")
+    p.add_argument("--g-max", type=float, default=4.0, help="search g in (1, g_max]")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="force the progress bar on/off (default: only on a terminal)")
+
+
+def _fixed_from_args(args) -> dict:
+    """Fixed parameters; the swept one is taken from --from/--to."""
+    from .cli import UsageError, params_from_args
+
+    flag = {"alpha_R": "--alpha-R", "alpha_gamma": "--alpha-gamma", "alpha_k": "--alpha-k"}
+    if getattr(args, args.over) not in (None, 0.0) and args.over != "alpha_k":
+        raise UsageError(f"{flag[args.over]} is the swept parameter; use --from/--to")
+    physical = any(v is not None for v in (args.mu, args.gamma, args.R_o, args.R_i))
+    if args.over == "alpha_R" and not physical:
+        # params_from_args wants alpha_R; any valid value does, it is replaced below
+        args.alpha_R = 0.5
+    base = params_from_args(args)
+    return base.as_dict()
+
+
+def run(args) -> int:
+    from .cli import EXIT_USAGE, UsageError
+
+    comm = mpi_comm()
+    try:
+        return _run(args, comm)
+    except (UsageError, ParameterError):
+        if comm is not None and comm.Get_rank() != 0:
+            return EXIT_USAGE  # every rank fails alike; only rank 0 reports it
+        raise
+
+
+def _run(args, comm) -> int:
+    from .cli import EXIT_FAILED, EXIT_OK
+
+    if args.num < 1:
+        raise ParameterError(f"--num must be >= 1, got {args.num}")
+    if args.jobs < 0:
+        raise ParameterError(f"--jobs must be >= 0, got {args.jobs}")
+    if args.m_max is not None and args.m_max < 2:
+        raise ParameterError(f"--m-max must be >= 2, got {args.m_max}")
+    fixed = _fixed_from_args(args)
+    for end in (args.start, args.stop):
+        Params(**{**fixed, args.over: end})  # ParameterError if outside the valid range
+    jobs = args.jobs or (os.cpu_count() or 1)
+    values = np.linspace(args.start, args.stop, args.num)
+    fixed.pop(args.over)
+    command = "organoid " + " ".join(sys.argv[1:]) if sys.argv[1:] else None
+    try:
+        res = sweep(args.over, values, **fixed, out=args.out, jobs=jobs, m_max=args.m_max,
+                    g_max=args.g_max, progress=args.progress,
+                    info={"command": command} if command else None, comm=comm)
+    except CacheMismatchError as e:
+        from .cli import UsageError
+
+        raise UsageError(str(e)) from None
+    if comm is None or comm.Get_rank() == 0:
+        print(f"{res.path}: {len(res.rows)} points ({res.computed} computed now, "
+              f"{len(res.rows) - res.computed} cached), {res.failed} failed")
+        for r in res.rows:
+            if r.get("status") != "ok":
+                print(f"organoid: {args.over}={r['value']:g}: {r['status']}: {r['message']}",
+                      file=sys.stderr)
+    return EXIT_FAILED if res.failed else EXIT_OK
