@@ -35,7 +35,9 @@ def _run(alpha_gamma, g_over=1.02, resolution="coarse", kind="polar", landings=(
 
 def _check_onset(alpha_gamma, resolution):
     from organoid.fem.observables import fe_onset
-    th, run = _run(alpha_gamma, resolution=resolution)
+    # 0.5 % past the threshold: far enough for a developed pattern, short of where Newton
+    # stops on these meshes (measured 0.6-4 % past g_cr), which keeps the test quick
+    th, run = _run(alpha_gamma, g_over=1.005, resolution=resolution)
     g, dr = run.column("g"), run.column("delta_r")
     onset = fe_onset(g, dr)
     last = run.observables[-1]

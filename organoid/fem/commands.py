@@ -284,6 +284,8 @@ def add_postbuckle_arguments(p):
     p.add_argument("--newton-max-it", type=int, default=25)
     p.add_argument("--newton-rtol", type=float, default=1e-10)
     p.add_argument("--newton-atol", type=float, default=1e-10)
+    p.add_argument("--newton-linesearch", default="basic",
+                   help="SNES line search: basic (full steps, as the paper) | bt | l2 | cp")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
     p.add_argument("--out", required=True, help="output directory")
 
@@ -297,6 +299,9 @@ def run_postbuckle(args) -> int:
         raise ParameterError(f"--newton-max-it must be >= 1, got {args.newton_max_it}")
     if not (args.newton_rtol >= 0 and args.newton_atol >= 0):
         raise ParameterError("--newton-rtol/--newton-atol must be >= 0")
+    if args.newton_linesearch not in ("basic", "bt", "l2", "cp"):
+        raise ParameterError(f"--newton-linesearch must be basic, bt, l2 or cp, got "
+                             f"{args.newton_linesearch!r}")
     copt = ContinuationOptions()
     if args.dg_max is not None:
         if not args.dg_max > 0:
@@ -308,7 +313,7 @@ def run_postbuckle(args) -> int:
         perturb=args.perturb, element=args.element, resolution=args.resolution,
         mesh_kind=args.mesh_kind, xdmf_every=args.xdmf_every,
         newton=NewtonOptions(atol=args.newton_atol, rtol=args.newton_rtol,
-                             max_it=args.newton_max_it),
+                             max_it=args.newton_max_it, linesearch=args.newton_linesearch),
         continuation=copt, landings=tuple(args.land), progress=not args.no_progress)
     run = postbuckle(cfg)
     rank0 = run.om.mesh.comm.rank == 0
