@@ -139,9 +139,10 @@ def _base_arrays(params: Params, g):
     r_o = np.sqrt(g * g - c)
     const = 1.0 + c / (2 * r_o**2) + ag / r_o + ak * (1.0 - 1.0 / r_o)
 
-    def coeffs(r):
-        beta = r * r / (r * r + c)
-        p = const + c / (2 * r * r) + np.log(r / r_o) + 0.5 * np.log((r_o**2 + c) / (r * r + c))
+    def coeffs(r, idx=None):
+        cc, ro, k = (c, r_o, const) if idx is None else (c[idx], r_o[idx], const[idx])
+        beta = r * r / (r * r + cc)
+        p = k + cc / (2 * r * r) + np.log(r / ro) + 0.5 * np.log((ro**2 + cc) / (r * r + cc))
         return beta, p
 
     _, p_i = coeffs(np.full_like(g, aR))
@@ -185,15 +186,23 @@ def _magnus6(A1, A2, A3, h):
     return a1 + a3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * a1 - a3 + C1, a2 + C2)
 
 
+def mode_steps(m):
+    """Magnus steps across the cortex for mode m (array-valued): the 6th-order error is
+    below 1e-8 in g_m with this count (checked against twice the steps in
+    tests/test_stroh.py)."""
+    return 20 + 2 * np.asarray(m, dtype=int)
+
+
 def default_steps(m) -> int:
-    """Magnus steps across the cortex for modes up to max(m): the 6th-order error is below
-    1e-8 in g_m with this count (checked against twice the steps in tests/test_stroh.py)."""
-    return int(20 + 2 * int(np.max(m)))
+    """The step count of the largest mode in m (a uniform count for a batch)."""
+    return int(np.max(mode_steps(m)))
 
 
-def _integrate_frame(m, params: Params, g, n_steps: int, store: bool = False):
+def _integrate_frame(m, params: Params, g, n_steps, store: bool = False):
     """Integrate Phi' = N Phi from r_o down to r_i (6th-order Magnus).
 
+    n_steps is an int or an array (steps per element, broadcast with m and g): low modes
+    need far fewer steps than high ones, and the cost is the total number of steps.
     Returns Phi(r_i) (..., 4, 2) orthonormal with a positive-R orientation and p_L; with
     store=True (scalar m, g) also the t grid, the balanced orthonormal frames along it, the
     Gram-Schmidt R factors of each step and the balancing scale (for mode shapes).
@@ -201,40 +210,47 @@ def _integrate_frame(m, params: Params, g, n_steps: int, store: bool = False):
     entries of N of size O(m) and keeps the matrix exponential cheap.
     """
     m, g = np.broadcast_arrays(np.asarray(m, float), np.asarray(g, float))
-    c, r_o, p_L, coeffs = _base_arrays(params, g)
+    shape = m.shape
+    mf, gf = m.ravel(), g.ravel()
+    n_e = np.broadcast_to(np.asarray(n_steps, dtype=int), shape).ravel()
+    n_max = int(n_e.max())
+    c, r_o, p_L, coeffs = _base_arrays(params, gf)
     t_o = np.log(r_o)
     t_i = math.log(params.alpha_R)
-    h = (t_i - t_o) / n_steps  # negative: we integrate inward
-    scale = np.ones(m.shape + (4, 1))
-    scale[..., 2:, :] = m[..., None, None]
-    Psi = np.zeros(m.shape + (4, 2))
-    Psi[..., 0, 0] = 1.0
-    Psi[..., 1, 1] = 1.0
-    Psi[..., 2:, :] = auxiliary_impedance(m, params, r_o) / m[..., None, None]
+    h = (t_i - t_o) / n_e  # negative: we integrate inward
+    scale = np.ones(mf.shape + (4, 1))
+    scale[:, 2:, :] = mf[:, None, None]
     col = np.swapaxes(scale, -1, -2)
-    frames = [Psi] if store else None
+    Psi = np.zeros(mf.shape + (4, 2))
+    Psi[:, 0, 0] = 1.0
+    Psi[:, 1, 1] = 1.0
+    Psi[:, 2:, :] = auxiliary_impedance(mf, params, r_o) / mf[:, None, None]
+    frames = [Psi[0].copy()] if store else None
     rfac = [] if store else None
     # All step exponentials at once (vectorised over steps and batch); only the product
-    # with the frame is sequential.
-    nodes = np.array(_GL3)
-    steps = np.arange(n_steps)[:, None] + nodes[None, :]          # (n_steps, 3)
-    r = np.exp(t_o[None, None, ...] + steps.reshape(steps.shape + (1,) * t_o.ndim) * h)
-    A = _blocks(m, *coeffs(r)) * col / scale                       # (n_steps, 3, ..., 4, 4)
-    E = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[..., None, None]))
-    for k in range(n_steps):
+    # with the frame is sequential.  Elements with fewer steps get identities at the end.
+    kk, bb = np.nonzero(np.arange(n_max)[:, None] < n_e[None, :])
+    r = np.exp(t_o[bb, None] + (kk[:, None] + np.array(_GL3)[None, :]) * h[bb, None])
+    A = _blocks(mf[bb, None], *coeffs(r, bb[:, None])) * col[bb, None] / scale[bb, None]
+    E = np.empty((n_max, mf.size, 4, 4))
+    E[...] = np.eye(4)
+    E[kk, bb] = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[bb, None, None]))
+    for k in range(n_max):
         Psi = E[k] @ Psi
         # Gram-Schmidt every step: in the prestressed cortex the two growing solutions
         # grow at rates that differ by O(m), so unorthogonalised columns would align.
         if store:
             Psi, R = _gram_schmidt(Psi, with_r=True)
-            frames.append(Psi)
-            rfac.append(R)
+            frames.append(Psi[0])
+            rfac.append(R[0])
         else:
-            Psi = _gram_schmidt(Psi)
+            _gram_schmidt_inplace(Psi)
     Phi, _ = _qr_pos(Psi * scale)
+    Phi = Phi.reshape(shape + (4, 2))
+    p_L = p_L.reshape(shape)
     if store:
-        ts = t_o[..., None] + h[..., None] * np.arange(n_steps + 1)
-        return Phi, p_L, ts, np.stack(frames), np.stack(rfac), scale
+        ts = t_o[0] + h[0] * np.arange(n_max + 1)
+        return Phi, p_L, ts, np.stack(frames), np.stack(rfac), scale[0]
     return Phi, p_L
 
 
@@ -252,6 +268,14 @@ def _gram_schmidt(P, with_r=False):
         R[..., 0, 0], R[..., 0, 1], R[..., 1, 1] = n1[..., 0], r12[..., 0], n2[..., 0]
         return Q, R
     return Q
+
+
+def _gram_schmidt_inplace(P):
+    """_gram_schmidt without allocations beyond a few temporaries (the hot loop)."""
+    c0, c1 = P[..., 0], P[..., 1]
+    c0 /= np.sqrt(np.einsum("...i,...i->...", c0, c0))[..., None]
+    c1 -= np.einsum("...i,...i->...", c0, c1)[..., None] * c0
+    c1 /= np.sqrt(np.einsum("...i,...i->...", c1, c1))[..., None]
 
 
 def _qr_pos(Phi):
@@ -281,7 +305,7 @@ def criterion(m, g, params: Params, n_steps: int | None = None) -> Criterion:
     """Evaluate the bifurcation criterion, vectorised over broadcast m and g."""
     m = np.asarray(m)
     if n_steps is None:
-        n_steps = default_steps(m)
+        n_steps = mode_steps(m)
     Phi, p_L = _integrate_frame(m, params, g, n_steps)
     W = _normalised_lumen(np.broadcast_to(m, p_L.shape), p_L)
     M = np.concatenate([Phi, W], axis=-1)
@@ -360,8 +384,8 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
     g_max = check_growth(g_max)
     if g_max <= 1.0:
         raise ParameterError("g_max must be > 1")
-    n_acc = n_steps if n_steps is not None else default_steps(modes)
-    n_coarse = max(12, n_acc // 5)
+    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(modes), modes.shape)
+    n_coarse = np.maximum(12, n_acc // 5)
     n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
     grid = np.linspace(1.0, g_max, n_grid)
     grid[0] = 1.0 + 1e-9
@@ -373,7 +397,7 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
     for j0 in range(0, n_grid, chunk - 1):
         j1 = min(n_grid, j0 + chunk)
         F[np.ix_(open_, np.arange(j0, j1))] = criterion(
-            modes[open_, None], grid[None, j0:j1], params, n_steps=n_coarse).F
+            modes[open_, None], grid[None, j0:j1], params, n_steps=n_coarse[open_, None]).F
         still = []
         for i in open_:
             s = np.sign(F[i, :j1])
@@ -402,23 +426,23 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
         delta = 0.02 * dg
         lo = np.maximum(1.0 + 1e-9, x0 - delta)
         hi = np.minimum(g_max, x0 + delta)
-        Flo = criterion(mm, lo, params, n_acc).F
-        Fhi = criterion(mm, hi, params, n_acc).F
+        Flo = criterion(mm, lo, params, n_acc[idx]).F
+        Fhi = criterion(mm, hi, params, n_acc[idx]).F
         ok = np.sign(Flo) * np.sign(Fhi) <= 0
         if not ok.all():
             # interpolation missed: fall back to the scan cell widened by one cell each side
             w_lo = np.where(ok, lo, np.maximum(1.0 + 1e-9, ga - dg))
             w_hi = np.where(ok, hi, np.minimum(g_max, gb + dg))
-            Flo = np.where(ok, Flo, criterion(mm, w_lo, params, n_acc).F)
-            Fhi = np.where(ok, Fhi, criterion(mm, w_hi, params, n_acc).F)
+            Flo = np.where(ok, Flo, criterion(mm, w_lo, params, n_acc[idx]).F)
+            Fhi = np.where(ok, Fhi, criterion(mm, w_hi, params, n_acc[idx]).F)
             lo, hi = w_lo, w_hi
             ok = np.sign(Flo) * np.sign(Fhi) <= 0
 
-        def fun(x, active, mm=mm):
-            return criterion(mm, x, params, n_acc).F
+        def fun(x, active, mm=mm, nn=n_acc[idx]):
+            return criterion(mm, x, params, nn).F
 
         root = _illinois(fun, lo, hi, np.where(ok, Flo, 1.0), np.where(ok, Fhi, -1.0), xtol)
-        check = criterion(mm, root, params, n_acc)
+        check = criterion(mm, root, params, n_acc[idx])
         genuine = ok & (np.abs(check.detPhiU) > 1e-6)
         for j, i in enumerate(pending):
             if genuine[j] and not np.isfinite(result[i]):
@@ -428,7 +452,7 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
             if not cells[i] and scanned_to[i] < n_grid - 1:
                 # first candidate rejected: extend the scan of this mode to the end
                 j0 = scanned_to[i]
-                F[i, j0:] = criterion(modes[i], grid[j0:], params, n_steps=n_coarse).F
+                F[i, j0:] = criterion(modes[i], grid[j0:], params, n_steps=n_coarse[i]).F
                 scanned_to[i] = n_grid - 1
                 s = np.sign(F[i, j0:])
                 cells[i] = [j0 + c for c in np.nonzero(s[:-1] * s[1:] <= 0)[0]]
@@ -499,7 +523,10 @@ def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None 
             top = allm[-1]
             probes = np.array([2 * top, 4 * top, 8 * top])
             probes = probes[probes <= 2000]
-            pr = mode_thresholds(params, probes, g_max=g_max).g
+            # only "is any probe below g_cr?" matters: search each up to g_cr
+            pr = np.array([mode_thresholds(params, [q], g_max=min(g_max, g_cr * (1 + 1e-9))).g[0]
+                           for q in probes]) if np.isfinite(g_cr) else \
+                mode_thresholds(params, probes, g_max=g_max).g
             if np.all(np.isnan(pr) | (pr > g_cr)):
                 break
         if allm[-1] >= 1000:
