@@ -144,6 +144,8 @@ def test_cli_writes_outputs(shared_tmp, capsys):
     for key in ("alpha_R", "alpha_gamma", "alpha_k"):
         assert key in info["params"]
     assert info["mesh"]["cells"] > 0 and info["dofs"] > 0
+    # the Stroh-mode imperfection satisfies u = 0 at R = 0 and u . e2 = 0 at Theta = 0, pi
+    assert info["imperfection"]["type"] == "stroh" and info["imperfection"]["bc_violation"] < 1e-12
     data = read_csv(out / "observables.csv")
     assert data["g"][-1] == 1.3 and len(data["g"]) == info["steps"] + 1
     for name in ("fields.xdmf", "deformed.xdmf", "fields.h5", "deformed.h5"):
