@@ -135,6 +135,11 @@ def summary(data, quick: bool) -> dict:
             "thicker_at_last": ("ridge" if obs["thickness_ridge"][k] > obs["thickness_furrow"][k]
                                 else "furrow"),
             "E_num_over_E_th_last": float(obs["energy_num"][k] / obs["energy_th"][k]),
+            # d(delta_r)/dg over the last steps: it blows up when Newton stops at a fold
+            # (limit point) of the branch, where natural continuation in g cannot go on
+            "ddelta_r_dg_last_steps": [
+                float((obs["delta_r"][i] - obs["delta_r"][i - 1]) / (obs["g"][i] - obs["g"][i - 1]))
+                for i in range(max(1, k - 3), k + 1)],
             "figure_g": g_cells, "paper_figure_g": g_paper,
             "wall_time_s": info.get("wall_time"), "mpi_ranks": info["mpi_ranks"],
         }
