@@ -34,6 +34,8 @@ COLUMNS = ("table", "alpha_R", "alpha_gamma", "alpha_k", "resolution", "n_theta"
 GRID = [(aR, ag, 0.0) for aR in (0.8, 0.9, 0.95) for ag in (0.0, 0.25, 0.5, 1.0, 1.5)] \
     + [(0.9, 0.5, 0.5)]
 REFINE_POINTS = [(0.9, 0.5, 0.0), (0.95, 1.5, 0.0)]
+# the other interface-regime grid point that misses 0.5% on the default mesh
+EXTRA_REFINE = [(0.95, 1.0, 0.0, "default"), (0.95, 1.0, 0.0, "default-theta2x")]
 # Theta-only refinement of the default mesh (radial cells as "default")
 THETA_ONLY = {"default-theta2x": dict(n_theta=192, n_lumen=12, n_cortex=24)}
 
@@ -164,6 +166,7 @@ def main(argv=None):
     if args.only in (None, "refinement"):
         jobs += [("refinement", aR, ag, ak, res) for aR, ag, ak in REFINE_POINTS
                  for res in ("coarse", "default", "default-theta2x", "fine")]
+        jobs += [("refinement", aR, ag, ak, res) for aR, ag, ak, res in EXTRA_REFINE]
     if args.only in (None, "modes"):
         done = {(float(r["alpha_R"]), float(r["alpha_gamma"]), float(r["alpha_k"]),
                  r["resolution"]) for r in load_modes()}

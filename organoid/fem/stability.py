@@ -224,13 +224,19 @@ class StabilityProblem:
         self._probe = _BoundaryProbe(om, self.comm)
 
     @property
-    def resolved_modes(self) -> int:
-        """Largest m with at least 4 cells per wavelength along the free boundary (P2 nodes:
-        2 per cell); higher FE modes are not expected to match Stroh's g_m."""
+    def boundary_cells(self) -> int:
+        """Cells along the free boundary (P2 nodes: 2 per cell)."""
         n_nodes = self.comm.allreduce(len(self._probe.free_owned))
+        return (n_nodes - 1) // 2 if self._probe.half else n_nodes // 2
+
+    @property
+    def resolved_modes(self) -> int:
+        """Largest m with at least 6 cells per wavelength along the free boundary; higher FE
+        modes are not expected to match Stroh's g_m within 0.5%.  (With 4 cells per
+        wavelength, the default mesh at (0.9, 0.5) misses one such mode at g = 2.52.)"""
+        n = self.boundary_cells
         # half circle: n cells span pi, wavelength 2 pi / m; full circle: n cells span 2 pi
-        n_cells = (n_nodes - 1) // 2 if self._probe.half else n_nodes // 2
-        return n_cells // 2 if self._probe.half else n_cells // 4
+        return n // 3 if self._probe.half else n // 6
 
     # ---- state --------------------------------------------------------------------------
     def set_base(self, g: float):

@@ -26,7 +26,8 @@ from ..params import ParameterError, check_growth
 
 INERTIA_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "element", "resolution", "mesh_kind",
                    "g", "negative", "n_pressure", "unstable_fe", "unstable_stroh",
-                   "unstable_stroh_hi", "unstable_stroh_lo_resolved", "m_resolved", "surplus",
+                   "unstable_stroh_hi", "unstable_stroh_lo_resolved", "m_resolved",
+                   "boundary_cells", "surplus",
                    "spurious", "tol", "polished")
 
 
@@ -135,7 +136,8 @@ def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=N
                    "mesh_kind": mesh_kind, "g": g, "negative": ine.negative,
                    "n_pressure": ine.n_pressure, "unstable_fe": ine.unstable,
                    "unstable_stroh": n_stroh, "unstable_stroh_hi": n_hi,
-                   "unstable_stroh_lo_resolved": n_lo, "m_resolved": m_res, "surplus": surplus,
+                   "unstable_stroh_lo_resolved": n_lo, "m_resolved": m_res,
+                   "boundary_cells": problem.boundary_cells, "surplus": surplus,
                    "spurious": int(ine.unstable > n_hi), "tol": tol,
                    "polished": int(ine.polished)}
             rows.append(row)

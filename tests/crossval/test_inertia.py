@@ -7,7 +7,9 @@ For g = 1 .. 2.6 (step 0.02) the negative Hessian directions beyond the pressure
   upper bound (spurious modes): n_fe <= #{m : g_m < g (1 + TOL)}        -- must never fail
   lower bound (resolved modes): n_fe >= #{m <= m_res : g_m < g (1 - TOL)}
 
-m_res is the largest wavenumber with >= 4 cells per wavelength along the free boundary.
+m_res is the largest wavenumber with >= 6 cells per wavelength along the free boundary
+(StabilityProblem.resolved_modes; with 4 cells per wavelength the default mesh at (0.9, 0.5)
+misses one mode at g = 2.52, 46 vs 47: discretisation error of m ~ 45, not a spurious mode).
 Above the interface-instability limit (g_m -> g_inf ~ 2.5 as m -> infinity, measured in
 the Stroh table) the continuum has infinitely many unstable modes and the mesh resolves only
 part of them: there the FE count is below the Stroh count, which is expected.

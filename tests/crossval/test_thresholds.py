@@ -7,9 +7,10 @@ table itself: g^Stroh_{m_fe} / g_cr - 1 below the flatness bound FLAT (the thres
 tolerance -- the FE cannot rank modes whose Stroh thresholds differ by less than its error).
 
 Interface regime (critical mode localised at the lumen-cortex interface, high m): on the
-default mesh (96 cells along Theta) the modes m ~ 40-55 have < 2 cells per wavelength and the
-FE threshold is ~0.9% high at (0.95, 1.5); it converges under refinement (fine: 0.14%, see
-paper/figures/crossval_table.md).  Those points are xfail(strict) with the measured numbers;
+default mesh (96 cells along Theta) the modes m ~ 50-55 have < 4 cells per wavelength and the
+FE threshold is 0.9% (0.95, 1.5) and 1.7% (0.95, 1.0) high; refining Theta alone brings both
+below 0.1% (paper/figures/crossval_table.md), which establishes the cause.  (0.9, 1.5), also
+interface-localised but with m_cr = 22, passes on the default mesh.  Those points are xfail(strict) with the measured numbers;
 `test_interface_threshold_converges` checks them on a circumferentially refined mesh.
 """
 import math
@@ -48,6 +49,12 @@ def _assert_match(th_s, fe):
 # FE threshold is more than 0.5% high because the high-m interface modes are under-resolved
 # along Theta.  Filled from the measurements; strict, so a fix shows up as XPASS.
 INTERFACE_UNDERRESOLVED = {
+    (0.95, 1.5): "default mesh: g_cr_fe/g_cr_stroh - 1 = +8.85e-3 (m_fe 41, Stroh m_cr 54): "
+                 "the m ~ 54 interface mode has 3.6 cells per wavelength on 96 cells over pi; "
+                 "refining Theta only (192 cells) gives +9.7e-4 (m 51), fine +1.37e-3 (m 50)",
+    (0.95, 1.0): "default mesh: g_cr_fe/g_cr_stroh - 1 = +1.70e-2 (m_fe 26, Stroh m_cr 53, "
+                 "interface): the FE misses the unresolved m ~ 53 interface modes and finds "
+                 "the next branch; refining Theta only (192 cells) gives +8.9e-4 (m 50)",
 }
 
 
