@@ -1,7 +1,8 @@
 """Observables of a converged state (Section 5.2), the same on every MPI rank.
 
 delta_r         max - min over the free boundary of the current radius |x|, x = X + dX + u
-                (evaluated at the free-boundary nodes of a P2 interpolant of x).
+                (evaluated at the free-boundary nodes of a P2 interpolant of x; on the
+                affine physical meshes at the nodes on the circle R = 1, i.e. the vertices).
 energy_num      the assembled total energy (organoid.fem.energy) on the mesh.
 energy_th       the base-state energy BaseState(params, g).energy(theta_span): pi on the
                 computational rectangle and the half disk, 2 pi on the full disk.
@@ -120,14 +121,20 @@ class ObservableEvaluator:
         n_owned = self.V.dofmap.index_map.size_local
         coords = self.V.tabulate_dof_coordinates()
 
-        def owned(tag):
+        def owned(tag, radius):
             d = fem.locate_dofs_topological(self.V, fdim, om.facet_tags.find(tag))
             d = np.asarray(d[d < n_owned], dtype=np.int64)
-            _, theta = polar_of(coords[d].T, om.computational)
+            R, theta = polar_of(coords[d].T, om.computational)
+            if radius is not None and not om.computational:
+                # affine physical meshes: the P2 edge midpoints lie inside the circle (by
+                # 1 - cos(h/2)); keep the nodes on it (the vertices) so that delta_r
+                # measures the deformation, not the polygonal geometry
+                on = np.abs(np.asarray(R) - radius) < 1e-8
+                d, theta = d[on], np.asarray(theta)[on]
             return d, np.asarray(theta)
 
-        self._free, self._theta_free = owned(FREE)
-        self._iface, self._theta_iface = owned(INTERFACE)
+        self._free, self._theta_free = owned(FREE, 1.0)
+        self._iface, self._theta_iface = owned(INTERFACE, None)  # all nodes: the FE curve
         self.full = theta_span(om) > 4
         self.comm = mesh.comm
 
