@@ -130,6 +130,20 @@ def write_summary(paths):
                      f"{s['mesh_kind']} {s['resolution']} | {s['g_cr_stroh']:.4f} | "
                      f"{f(s['first_spurious_g'])} | {f(s['first_surplus_g'])} | "
                      f"{s['max_surplus']} | {f(s['first_missing_g'])} | {f(s['clean_to'])} |")
+    short = os.path.join(HERE, "figures", "inertia_gmsh_default_short.csv")
+    if os.path.exists(short):
+        # the paper's gmsh mesh at "default" has 7e5 dofs: only a short path was measured
+        # (organoid inertia --mesh-kind gmsh --resolution default --g-from 2.1 --g-to 2.5
+        #  --g-step 0.1 --out paper/figures/inertia_gmsh_default_short.csv)
+        with open(short) as fh:
+            rows = list(csv.DictReader(fh))
+        lines += ["", "## Paper's gmsh mesh, default resolution (cr; short path)", "",
+                  "| alpha_R | alpha_gamma | g | unstable FE | Stroh count | spurious |",
+                  "|---|---|---|---|---|---|"]
+        for r in rows:
+            lines.append(f"| {r['alpha_R']} | {r['alpha_gamma']} | {r['g']} | "
+                         f"{r['unstable_fe']} | {r['unstable_stroh']} | "
+                         f"{'yes' if r['spurious'] == '1' else 'no'} |")
     with open(MD, "w") as fh:
         fh.write("\n".join(lines) + "\n")
 
