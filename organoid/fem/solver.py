@@ -93,17 +93,23 @@ class EquilibriumSolver:
         opts = PETSc.Options()
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": options.linesearch,
                     "ksp_type": "preonly", "pc_type": "lu",
-                    "pc_factor_mat_solver_type": "mumps",
-                    # symmetric indefinite saddle point: MUMPS' default pivoting is fine,
-                    # but allow more workspace growth for the delayed pivots
-                    "mat_mumps_icntl_14": 80}
+                    "pc_factor_mat_solver_type": "mumps"}
         defaults.update(petsc_options or {})
         for k, v in defaults.items():
             opts[f"{self.prefix}{k}"] = v
         snes.setFromOptions()
-        snes.getKSP().setFromOptions()
+        ksp = snes.getKSP()
+        ksp.setFromOptions()
         for k in defaults:
             del opts[f"{self.prefix}{k}"]
+        pc = ksp.getPC()
+        if pc.getType() in ("lu", "cholesky") and pc.getFactorSolverType() == "mumps":
+            # Symmetric indefinite saddle point: allow more workspace for delayed pivots.
+            # Set on the factor itself: the options database is cleaned above, before the
+            # factor exists, so a mat_mumps_icntl_14 option would never reach it.
+            ksp.setOperators(self.A)
+            pc.setFactorSetUpSolverType()
+            pc.getFactorMatrix().setMumpsIcntl(14, 80)
         self.snes = snes
         self.timings = SolverTimings()
 
