@@ -202,8 +202,18 @@ def save(fig, name: str, dpi: int = 200) -> list[Path]:
     out = []
     for ext in ("png", "pdf"):
         path = FIG_DIR / f"{name}.{ext}"
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")  # pdf: dpi of rasterized parts
+        # no CreationDate in PDFs: a replot with the same data gives the same file
+        fig.savefig(path, dpi=dpi, bbox_inches="tight",
+                    metadata={"CreationDate": None} if ext == "pdf" else None)
         out.append(path)
     plt.close(fig)
     print("wrote " + ", ".join(str(p.relative_to(ROOT)) for p in out))
     return out
+
+
+def script_main(doc: str, data, plot, argv=None) -> int:
+    """The main() of a linear-stability figure script: parse --quick/--jobs/--replot, compute
+    (or load) the data, plot."""
+    args = parser(doc.splitlines()[0]).parse_args(argv)
+    plot(data(args.quick, args.jobs, args.replot), args.quick)
+    return 0

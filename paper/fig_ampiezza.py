@@ -6,10 +6,9 @@ import run_postbuckling as rp
 
 
 def plot(data, quick):
-    plt = rp.mpl()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    plt, fig, panels = rp.panels(data)
     rows = []
-    for ax, letter, (ag, (obs, info, _)) in zip(axes, "ab", sorted(data.items())):
+    for ax, letter, ag, obs, info in panels:
         g_cr = info["stroh"]["g_cr"]
         ax.plot(obs["g"], obs["delta_r"], ".-", ms=3, label="FE")
         ax.plot([g_cr], [0.0], "s", color="tab:orange", ms=8,

@@ -7,10 +7,9 @@ import run_postbuckling as rp
 
 
 def plot(data, quick):
-    plt = rp.mpl()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    plt, fig, panels = rp.panels(data)
     rows = []
-    for ax, letter, (ag, (obs, info, _)) in zip(axes, "ab", sorted(data.items())):
+    for ax, letter, ag, obs, info in panels:
         g_cr = info["stroh"]["g_cr"]
         keep = obs["energy_num"] != 0  # g = 1 with alpha_gamma = 0: both energies vanish
         ratio = obs["energy_th"][keep] / obs["energy_num"][keep]

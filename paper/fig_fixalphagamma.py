@@ -42,9 +42,7 @@ def plot(curves, quick=False):
 
 
 def main(argv=None) -> int:
-    args = C.parser(__doc__.splitlines()[0]).parse_args(argv)
-    plot(data(args.quick, args.jobs, args.replot), args.quick)
-    return 0
+    return C.script_main(__doc__, data, plot, argv)
 
 
 if __name__ == "__main__":

@@ -8,10 +8,9 @@ import run_postbuckling as rp
 
 
 def plot(data, quick):
-    plt = rp.mpl()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    plt, fig, panels = rp.panels(data)
     rows = []
-    for ax, letter, (ag, (obs, info, _)) in zip(axes, "ab", sorted(data.items())):
+    for ax, letter, ag, obs, info in panels:
         g_cr = info["stroh"]["g_cr"]
         sel = obs["g"] >= max(1.0, g_cr - 0.05)
         ax.plot(obs["g"][sel], obs["thickness_ridge"][sel], ".-", ms=3, color="tab:blue",

@@ -188,7 +188,8 @@ def suffix(quick: bool) -> str:
 def save(fig, name: str, quick: bool):
     """PNG + PDF under paper/figures/."""
     for ext in ("png", "pdf"):
-        fig.savefig(FIG / f"{name}{suffix(quick)}.{ext}", dpi=150, bbox_inches="tight")
+        fig.savefig(FIG / f"{name}{suffix(quick)}.{ext}", dpi=150, bbox_inches="tight",
+                    metadata={"CreationDate": None} if ext == "pdf" else None)
 
 
 def write_table(name: str, quick: bool, header, rows):
@@ -212,6 +213,15 @@ def figure_main(plot, argv=None, ags=(0.0, 0.5)):
     if MPI.COMM_WORLD.rank == 0:
         plot(data, args.quick)
     return 0
+
+
+def panels(data, figsize=(10, 4)):
+    """(plt, fig, [(ax, letter, alpha_gamma, observables, info), ...]): one panel per run."""
+    plt = mpl()
+    fig, axes = plt.subplots(1, len(data), figsize=figsize)
+    items = [(ax, letter, ag, obs, info) for ax, letter, (ag, (obs, info, _))
+             in zip(axes, "abcdefgh", sorted(data.items()))]
+    return plt, fig, items
 
 
 def panel_title(letter, ag):
