@@ -249,3 +249,25 @@ def test_read_missing_msh_raises_everywhere(tmp_path_factory):
     tmp = COMM.bcast(str(tmp_path_factory.mktemp("msh")) if COMM.rank == 0 else None, root=0)
     with pytest.raises(FileNotFoundError):
         om_mesh.read_msh(f"{tmp}/missing.msh")
+
+
+def test_theta_cells_resolve_the_requested_mode():
+    """resolve_mode raises the circumferential count to >= 8 cells per wavelength (a
+    wavelength of cos(m X2) spans 2 pi / m, i.e. 2 n_theta / m cells) and never lowers it."""
+    from organoid.fem.mesh import CELLS_PER_WAVELENGTH, RESOLUTIONS, theta_cells
+    base = RESOLUTIONS["default"]["n_theta"]
+    assert theta_cells("default") == base
+    assert theta_cells("default", 5) == base
+    for m in (30, 53, 54, 101):
+        n = theta_cells("default", m)
+        assert 2 * n / m >= CELLS_PER_WAVELENGTH and n % 8 == 0
+    with pytest.raises(ParameterError):
+        build_mesh(ALPHA_R, "coarse", "polar", resolve_mode=1)
+
+
+@pytest.mark.fem
+def test_resolved_mesh_has_more_theta_cells():
+    om = build_mesh(ALPHA_R, "coarse", "polar", resolve_mode=30)
+    plain = build_mesh(ALPHA_R, "coarse", "polar")
+    assert om.stats()["cells"] > plain.stats()["cells"]
+    assert om.spec.resolve_mode == 30

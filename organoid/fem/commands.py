@@ -141,7 +141,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         g_cr, m_cr = th.g_cr, th.m_cr
     except NoRootError:
         th, g_cr, m_cr = None, None, None
-    om = build_mesh(params.alpha_R, cfg.resolution, cfg.mesh_kind, comm=comm)
+    # resolve the Stroh critical wavenumber along Theta (a no-op unless m_cr is large)
+    om = build_mesh(params.alpha_R, cfg.resolution, cfg.mesh_kind, comm=comm, resolve_mode=m_cr)
     disc = discretise(om, cfg.element)
     if cfg.imperfection > 0 and cfg.perturb == "stroh":
         if th is None:
@@ -172,7 +173,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         "imperfection": {"amplitude": cfg.imperfection, "type": cfg.perturb, "m": imp.m,
                          "g": imp.g, "bc_violation": violation},
         "element": cfg.element,
-        "mesh": {"kind": cfg.mesh_kind, "resolution": cfg.resolution, **om.stats()},
+        "mesh": {"kind": cfg.mesh_kind, "resolution": cfg.resolution,
+                 "resolve_mode": om.spec.resolve_mode, **om.stats()},
         "dofs": disc.n_dofs, "pressure_dofs": disc.n_pressure_dofs,
         "newton": asdict(newton), "continuation": asdict(copt),
         "landings": list(cfg.landings),

@@ -26,6 +26,8 @@ gives the one-line summary (cells, h_min, h_max) for the `organoid mesh` command
 """
 from __future__ import annotations
 
+import math
+
 import contextlib
 import re
 from dataclasses import dataclass
@@ -74,9 +76,13 @@ class MeshSpec:
     alpha_R: float
     resolution: str = "default"
     kind: str = "polar"
+    resolve_mode: int | None = None  # polar kinds: refine along Theta for this wavenumber
 
     def __post_init__(self):
         object.__setattr__(self, "alpha_R", Params(self.alpha_R).alpha_R)  # validates
+        if self.resolve_mode is not None and (int(self.resolve_mode) != self.resolve_mode
+                                              or self.resolve_mode < 2):
+            raise ParameterError(f"resolve_mode must be an integer >= 2, got {self.resolve_mode!r}")
         if self.resolution not in RESOLUTIONS:
             raise ParameterError(
                 f"resolution must be one of {', '.join(RESOLUTIONS)}, got {self.resolution!r}")
@@ -100,11 +106,31 @@ class OrganoidMesh:
         return mesh_stats(self.mesh)
 
 
+# Cells per circumferential wavelength asked for by resolve_mode.  The cross-validation
+# (paper/figures/crossval_table.md) measured the interface modes m ~ 53 at alpha_R = 0.95:
+# 3.6 cells per wavelength put the FE threshold 0.9-1.7 % high, 7.2 cells within 0.1 %.
+CELLS_PER_WAVELENGTH = 8
+
+
+def theta_cells(resolution: str, resolve_mode: int | None = None) -> int:
+    """Cells along X2 in (0, pi): the resolution's count, raised (to a multiple of 8) so
+    that a mode cos(m X2) gets CELLS_PER_WAVELENGTH cells per wavelength."""
+    n = RESOLUTIONS[resolution]["n_theta"]
+    if resolve_mode is None:
+        return n
+    need = math.ceil(CELLS_PER_WAVELENGTH * int(resolve_mode) / 2)
+    return max(n, 8 * math.ceil(need / 8))
+
+
 def build_mesh(alpha_R: float, resolution: str = "default", kind: str = "polar",
-               comm=None) -> OrganoidMesh:
-    """Deterministic tagged mesh of the given kind (see the module docstring).  Collective."""
+               comm=None, resolve_mode: int | None = None) -> OrganoidMesh:
+    """Deterministic tagged mesh of the given kind (see the module docstring).  Collective.
+
+    resolve_mode (polar kinds): refine along Theta so that the wavenumber resolve_mode has
+    CELLS_PER_WAVELENGTH cells per wavelength (the interface modes reach m ~ 55); the
+    radial layout is unchanged.  Ignored by the gmsh kinds."""
     comm = compat.MPI.COMM_WORLD if comm is None else comm
-    spec = MeshSpec(alpha_R, resolution, kind)
+    spec = MeshSpec(alpha_R, resolution, kind, resolve_mode)
     if kind in GMSH_KINDS:
         mesh, cell_tags, facet_tags = _on_root_with_gmsh(comm, lambda g: _generate(g, spec),
                                                          to_dolfinx=True)
@@ -113,7 +139,8 @@ def build_mesh(alpha_R: float, resolution: str = "default", kind: str = "polar",
     nodes = _radial_nodes(spec.alpha_R, res["n_lumen"], res["n_cortex"])
     n1 = len(nodes) - 1
     diag = "left_right" if kind == "polar" else "right"
-    mesh = compat.rectangle(comm, [0.0, 0.0], [1.0, np.pi], [n1, res["n_theta"]], diagonal=diag)
+    n_theta = theta_cells(resolution, resolve_mode)
+    mesh = compat.rectangle(comm, [0.0, 0.0], [1.0, np.pi], [n1, n_theta], diagonal=diag)
     # Map the uniform X1 lattice onto the graded nodes (piecewise linear, exact at nodes).
     x = mesh.geometry.x
     x[:, 0] = np.interp(x[:, 0], np.linspace(0.0, 1.0, n1 + 1), nodes)

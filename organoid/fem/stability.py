@@ -509,8 +509,9 @@ class _BoundaryProbe:
 # Functions
 # ----------------------------------------------------------------------------------------
 def make_problem(params: Params, resolution: str = "default", element: str = DEFAULT_ELEMENT,
-                 mesh_kind: str = "polar", **kw) -> StabilityProblem:
-    om = build_mesh(params.alpha_R, resolution, kind=mesh_kind)
+                 mesh_kind: str = "polar", resolve_mode: int | None = None,
+                 **kw) -> StabilityProblem:
+    om = build_mesh(params.alpha_R, resolution, kind=mesh_kind, resolve_mode=resolve_mode)
     return StabilityProblem(params, om, element, **kw)
 
 
@@ -590,11 +591,13 @@ def fe_threshold(problem: StabilityProblem, g_guess: float, rel_bracket: float =
 def check_threshold(params: Params, resolution: str = "default",
                     element: str = DEFAULT_ELEMENT, mesh_kind: str = "polar",
                     problem: StabilityProblem | None = None, **kw) -> FEThreshold:
-    """Stroh g_cr (organoid.stroh) and the FE g_cr_fe bracketed around it."""
+    """Stroh g_cr (organoid.stroh) and the FE g_cr_fe bracketed around it.  The mesh
+    resolves the Stroh critical wavenumber along Theta (mesh.build_mesh resolve_mode)."""
     from ..stroh import critical_threshold
     th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k)
     own = problem is None
-    problem = problem or make_problem(params, resolution, element, mesh_kind)
+    problem = problem or make_problem(params, resolution, element, mesh_kind,
+                                      resolve_mode=th.m_cr)
     try:
         return fe_threshold(problem, th.g_cr, stroh=th, resolution=resolution,
                             mesh_kind=mesh_kind, **kw)

@@ -7,11 +7,12 @@ table itself: g^Stroh_{m_fe} / g_cr - 1 below the flatness bound FLAT (the thres
 tolerance -- the FE cannot rank modes whose Stroh thresholds differ by less than its error).
 
 Interface regime (critical mode localised at the lumen-cortex interface, high m): on the
-default mesh (96 cells along Theta) the modes m ~ 50-55 have < 4 cells per wavelength and the
-FE threshold is 0.9% (0.95, 1.5) and 1.7% (0.95, 1.0) high; refining Theta alone brings both
-below 0.1% (paper/figures/crossval_table.md), which establishes the cause.  (0.9, 1.5), also
-interface-localised but with m_cr = 22, passes on the default mesh.  Those points are xfail(strict) with the measured numbers;
-`test_interface_threshold_converges` checks them on a circumferentially refined mesh.
+plain default mesh (96 cells along Theta) the modes m ~ 50-55 at alpha_R = 0.95 have < 4 cells
+per wavelength and the FE threshold was measured 0.9% (0.95, 1.5) and 1.7% (0.95, 1.0) high;
+refining Theta alone brings both below 0.1% (paper/figures/crossval_table.md).  So the
+default mesh resolves the Stroh critical wavenumber along Theta (organoid.fem.mesh
+resolve_mode, 8 cells per wavelength), which check_threshold uses;
+`test_interface_threshold_needs_theta_resolution` shows the difference.
 """
 import math
 
@@ -45,24 +46,8 @@ def _assert_match(th_s, fe):
         assert flat < FLAT, info + f"; Stroh g_{fe.m_cr}/g_cr - 1 = {flat:.2e} >= {FLAT}"
 
 
-# Measured on the default mesh (paper/crossval_table.py): interface-dominated points whose
-# FE threshold is more than 0.5% high because the high-m interface modes are under-resolved
-# along Theta.  Filled from the measurements; strict, so a fix shows up as XPASS.
-INTERFACE_UNDERRESOLVED = {
-    (0.95, 1.5): "default mesh: g_cr_fe/g_cr_stroh - 1 = +8.85e-3 (m_fe 41, Stroh m_cr 54): "
-                 "the m ~ 54 interface mode has 3.6 cells per wavelength on 96 cells over pi; "
-                 "refining Theta only (192 cells) gives +9.7e-4 (m 51), fine +1.37e-3 (m 50)",
-    (0.95, 1.0): "default mesh: g_cr_fe/g_cr_stroh - 1 = +1.70e-2 (m_fe 26, Stroh m_cr 53, "
-                 "interface): the FE misses the unresolved m ~ 53 interface modes and finds "
-                 "the next branch; refining Theta only (192 cells) gives +8.9e-4 (m 50)",
-}
-
-
 @pytest.mark.parametrize("aR,ag", GRID)
-def test_threshold_grid(aR, ag, request):
-    reason = INTERFACE_UNDERRESOLVED.get((aR, ag))
-    if reason:
-        request.applymarker(pytest.mark.xfail(reason=reason, strict=True))
+def test_threshold_grid(aR, ag):
     th_s, fe = _check(aR, ag)
     _assert_match(th_s, fe)
 
@@ -72,13 +57,21 @@ def test_threshold_with_springs():
     _assert_match(th_s, fe)
 
 
-def test_interface_threshold_converges():
-    """The interface point (0.95, 1.5): the FE error shrinks under refinement and is below
-    the tolerance on the fine mesh; the FE mode is interface-localised like Stroh's."""
+def test_interface_threshold_needs_theta_resolution():
+    """The interface point (0.95, 1.5), Stroh m_cr = 54: on the plain default mesh (96 cells
+    along Theta, 3.6 per wavelength) the FE threshold is too high; resolving the critical
+    wavenumber along Theta (what check_threshold does) brings it within tolerance, with an
+    interface-localised FE mode like Stroh's."""
+    from organoid.fem.stability import check_threshold, make_problem
+    from organoid.params import Params
     from organoid.stroh import critical_mode
-    th_s, fe_d = _check(0.95, 1.5, resolution="default")
-    _, fe_f = _check(0.95, 1.5, resolution="fine")
+    th_s, fe_resolved = _check(0.95, 1.5)
+    problem = make_problem(Params(0.95, 1.5), "default")
+    try:
+        fe_plain = check_threshold(Params(0.95, 1.5), "default", problem=problem)
+    finally:
+        problem.destroy()
     assert critical_mode(th_s).localisation == "interface"
-    assert fe_f.localisation == "interface"
-    assert abs(fe_f.rel_diff) < abs(fe_d.rel_diff)
-    _assert_match(th_s, fe_f)
+    assert fe_resolved.localisation == "interface"
+    assert abs(fe_resolved.rel_diff) < abs(fe_plain.rel_diff)
+    _assert_match(th_s, fe_resolved)
