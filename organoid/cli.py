@@ -128,6 +128,13 @@ def build_parser(selected: str | None = None) -> _Parser:
     return parser
 
 
+def _error(message: str) -> None:
+    """One line on stderr, from rank 0 only when started under mpirun."""
+    from .progress import launcher_rank
+    if launcher_rank() == 0:
+        print(message, file=sys.stderr)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -138,14 +145,14 @@ def main(argv=None) -> int:
             parser.print_help()
             return EXIT_USAGE
         if getattr(args, "_missing", None):
-            print(f"organoid: {args._missing}", file=sys.stderr)
+            _error(f"organoid: {args._missing}")
             return EXIT_FAILED
         return int(args._run(args))
     except (UsageError, ParameterError) as e:
-        print(f"organoid: error: {e}", file=sys.stderr)
+        _error(f"organoid: error: {e}")
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("organoid: interrupted", file=sys.stderr)
+        _error("organoid: interrupted")
         return 130
 
 
