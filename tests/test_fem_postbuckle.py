@@ -108,8 +108,12 @@ def _cli(*argv):
 ])
 def test_cli_rejects_bad_input(argv, words, capsys, shared_tmp, monkeypatch):
     monkeypatch.chdir(shared_tmp)
+    from organoid.progress import launcher_rank
     assert _cli(*argv) == 2
     err = capsys.readouterr().err
+    if launcher_rank() != 0:  # under mpirun only rank 0 prints
+        assert err.strip() == ""
+        return
     assert words in err and len(err.strip().splitlines()) == 1
 
 

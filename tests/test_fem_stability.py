@@ -176,8 +176,12 @@ def test_inertia_command_writes_csv(tmp_path_factory):
 ])
 def test_bad_input_exit_2(argv, capsys):
     from organoid.cli import main
+    from organoid.progress import launcher_rank
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
+    if launcher_rank() != 0:  # under mpirun only rank 0 prints
+        assert err == []
+        return
     assert len(err) == 1 and err[0].startswith("organoid: error:")
 
 
