@@ -22,7 +22,7 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.patches import ConnectionPatch, Patch  # noqa: E402
 
 from organoid.fem import compat  # noqa: E402
-from organoid.fem.mesh import CORTEX, LUMEN, build_mesh  # noqa: E402
+from organoid.fem.mesh import CORTEX, LUMEN, build_mesh, triangle_arrays  # noqa: E402
 
 ALPHA_R = 0.9
 FILL = {LUMEN: "#aec7e8", CORTEX: "#ff9896"}
@@ -33,13 +33,6 @@ N_SUB = 12  # samples per mapped edge
 def g(X):
     return np.stack([X[..., 0] * np.cos(X[..., 1]), X[..., 0] * np.sin(X[..., 1])], axis=-1)
 
-
-def mesh_arrays(om):
-    x = om.mesh.geometry.x[:, :2]
-    cells = om.mesh.geometry.dofmap.array.reshape(-1, 3)
-    tag = np.zeros(len(cells), dtype=np.int32)
-    tag[om.cell_tags.indices] = om.cell_tags.values
-    return x, cells, tag
 
 
 def sampled_edges(x, cells):
@@ -72,7 +65,7 @@ def main():
     if comm.rank != 0:  # a serial figure: under mpirun only rank 0 works
         return
     om = build_mesh(ALPHA_R, "coarse", "gmsh", comm=compat.MPI.COMM_SELF)
-    x, cells, tag = mesh_arrays(om)
+    x, cells, tag = triangle_arrays(om)
 
     fig, (ax, ay) = plt.subplots(1, 2, figsize=(8.0, 4.0),
                                  gridspec_kw=dict(width_ratios=[1.0, 2.1], wspace=0.45))
@@ -128,7 +121,8 @@ def main():
     out = os.path.join(ROOT, "paper", "figures")
     os.makedirs(out, exist_ok=True)
     for ext in ("png", "pdf"):
-        fig.savefig(os.path.join(out, f"comp_domain.{ext}"), dpi=300)
+        fig.savefig(os.path.join(out, f"comp_domain.{ext}"), dpi=300,
+                    metadata={"CreationDate": None} if ext == "pdf" else None)
     plt.close(fig)
 
 

@@ -22,21 +22,13 @@ from matplotlib.collections import LineCollection  # noqa: E402
 
 from organoid.fem import compat  # noqa: E402
 from organoid.fem.mesh import (  # noqa: E402
-    CORTEX, GMSH_RESOLUTIONS, LUMEN, build_mesh, geo_parameters)
+    CORTEX, GMSH_RESOLUTIONS, LUMEN, build_mesh, geo_parameters, triangle_arrays)
 
 ALPHA_R = 0.9
 RESOLUTION = "default"
 OUT = os.path.join(ROOT, "paper", "figures")
 COLOURS = {LUMEN: "#1f77b4", CORTEX: "#d62728"}
 
-
-def triangles(om):
-    """(x, cells, cell_tag) of a mesh built on one process."""
-    x = om.mesh.geometry.x[:, :2]
-    cells = om.mesh.geometry.dofmap.array.reshape(-1, 3)
-    tag = np.zeros(len(cells), dtype=np.int32)
-    tag[om.cell_tags.indices] = om.cell_tags.values
-    return x, cells, tag
 
 
 def edge_segments(x, cells):
@@ -58,7 +50,7 @@ def main():
         return
     om = build_mesh(ALPHA_R, RESOLUTION, "gmsh", comm=compat.MPI.COMM_SELF)
     stats = om.stats()
-    x, cells, tag = triangles(om)
+    x, cells, tag = triangle_arrays(om)
     h = compat.cell_diameters(om.mesh, np.arange(len(cells)))
     data = {
         "kind": "gmsh", "alpha_R": ALPHA_R, "resolution": RESOLUTION,
@@ -98,7 +90,8 @@ def main():
                  fontsize=10)
     fig.tight_layout()
     for ext in ("png", "pdf"):
-        fig.savefig(os.path.join(OUT, f"mesh.{ext}"), dpi=300)
+        fig.savefig(os.path.join(OUT, f"mesh.{ext}"), dpi=300,
+                    metadata={"CreationDate": None} if ext == "pdf" else None)
     plt.close(fig)
     print(json.dumps(data))
 

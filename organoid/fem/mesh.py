@@ -444,3 +444,13 @@ def _on_root_with_gmsh(comm, make, to_dolfinx: bool):
             return mesh, cell_tags, facet_tags
     comm.barrier()  # the file exists on return, on every rank
     return None
+
+
+def triangle_arrays(om: OrganoidMesh):
+    """(x, cells, cell_tag) of a mesh held on one process (for plotting): vertex
+    coordinates (n, 2), triangle vertex indices (n_cells, 3) and the LUMEN/CORTEX tag."""
+    x = om.mesh.geometry.x[:, :2]
+    cells = om.mesh.geometry.dofmap.array.reshape(-1, 3)
+    tag = np.zeros(len(cells), dtype=np.int32)
+    tag[om.cell_tags.indices] = om.cell_tags.values
+    return x, cells, tag
