@@ -4,7 +4,7 @@
 PY      := .venv/bin/python
 # Open MPI refuses to run as root without these flags (CI and the dev machines run as root).
 MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe -n 2
-PYTEST  := -m pytest -p no:cacheprovider
+PYTEST  := -m pytest -p no:cacheprovider --color=no
 JOBS    ?= 2
 
 .PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
