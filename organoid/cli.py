@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import logging
 import sys
 
 from . import __version__
@@ -144,6 +145,9 @@ def main(argv=None) -> int:
         if args.command is None:
             parser.print_help()
             return EXIT_USAGE
+        # FFCx/distutils log every JIT compilation at INFO level on the root logger
+        for name in ("", "ffcx", "UFL"):
+            logging.getLogger(name).setLevel(logging.WARNING)
         if getattr(args, "_missing", None):
             _error(f"organoid: {args._missing}")
             return EXIT_FAILED
