@@ -421,7 +421,7 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
         fa, fb = F[idx, k], F[idx, k + 1]
         with np.errstate(all="ignore"):
             x0 = np.where(fb != fa, (ga * fb - gb * fa) / (fb - fa), 0.5 * (ga + gb))
-        x0 = np.clip(np.nan_to_num(x0, nan=0.5 * (ga[0] + gb[0])), ga, gb)
+        x0 = np.clip(np.where(np.isfinite(x0), x0, 0.5 * (ga + gb)), ga, gb)
         mm = modes[idx]
         delta = 0.02 * dg
         lo = np.maximum(1.0 + 1e-9, x0 - delta)
@@ -554,6 +554,14 @@ def _threshold_from(params, modes, g, m_max, g_max) -> Threshold:
 # ----------------------------------------------------------------------------------------
 # Incremental displacement of a mode (Table parametricplot) and its localisation
 # ----------------------------------------------------------------------------------------
+def localisation_of(surface_ratio: float) -> str:
+    """'interface' if the radial amplitude at the free surface is less than half of that at
+    the interface, else 'surface'.  At the transition the critical mode jumps from m ~ 5 with
+    a ratio ~ 0.8 to m ~ 20 with a ratio ~ 0.05, so the threshold 1/2 is not critical.  The
+    FE eigenvectors (organoid.fem.stability) are classified by the same rule."""
+    return "interface" if surface_ratio < 0.5 else "surface"
+
+
 @dataclass(frozen=True)
 class ModeShape:
     """Incremental solution u = U(r) cos(m theta), v = V(r) sin(m theta) on the base state at
@@ -579,10 +587,7 @@ class ModeShape:
 
     @property
     def localisation(self) -> str:
-        """'interface' if the radial amplitude at the free surface is less than half of that
-        at the interface.  At the transition the critical mode jumps from m ~ 5 with a ratio
-        ~ 0.8 to m ~ 20 with a ratio ~ 0.05, so the threshold 1/2 is not critical."""
-        return "interface" if self.surface_ratio < 0.5 else "surface"
+        return localisation_of(self.surface_ratio)
 
     def at_reference(self, R):
         """(U, V) as functions of the reference radius R (for FE imperfections)."""

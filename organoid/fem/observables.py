@@ -68,26 +68,34 @@ class BoundaryCurves:
         return np.linalg.norm(self.x_free, axis=1)
 
 
-def fourier_cosine(theta, r, m_max: int, full: bool = False) -> np.ndarray:
-    """|a_m|, m = 0..m_max: on (0, pi) the half-range cosine coefficients
-    a_m = 2/pi int (r - mean) cos(m Theta); on the full circle |c_m| of the complex series."""
-    t = np.asarray(theta)
-    f = np.asarray(r) - np.mean(r)
-    out = np.zeros(m_max + 1)
+def fourier_amplitudes(theta, f, m_max: int, full: bool = False) -> np.ndarray:
+    """|Fourier coefficient| of the samples f(theta), m = 0..m_max, by the trapezoid rule on
+    the (sorted, possibly non-uniform) nodes.  On (0, pi) the half-range cosine series,
+    a_m = 2/pi int f cos(m theta); on the full circle the modulus of the complex
+    coefficient, 1/pi |int f exp(-i m theta)|, periodically closed.  a_0 is halved (the
+    usual a_0/2 of the series).  Used for the buckled pattern here and for the FE
+    eigenvectors in organoid.fem.stability."""
+    order = np.argsort(theta)
+    t = np.asarray(theta, dtype=float)[order]
+    f = np.asarray(f, dtype=float)[order]
+    ms = np.arange(m_max + 1)
     if full:
-        tt = np.concatenate([t, [t[0] + 2 * np.pi]])
-        ff = np.concatenate([f, [f[0]]])
-        for m in range(1, m_max + 1):
-            out[m] = abs(np.trapz(ff * np.exp(-1j * m * tt), tt)) / np.pi
+        d = np.diff(np.concatenate([t, [t[0] + 2 * np.pi]]))
+        fw = f * 0.5 * (d + np.roll(d, 1))
+        amp = np.hypot(np.cos(np.outer(ms, t)) @ fw, np.sin(np.outer(ms, t)) @ fw) / np.pi
     else:
-        for m in range(1, m_max + 1):
-            out[m] = abs(np.trapz(f * np.cos(m * t), t)) * 2 / np.pi
-    return out
+        d = np.diff(t)
+        w = np.zeros_like(t)
+        w[:-1] += 0.5 * d
+        w[1:] += 0.5 * d
+        amp = np.abs(np.cos(np.outer(ms, t)) @ (f * w)) * 2 / np.pi
+    amp[0] *= 0.5
+    return amp
 
 
 def dominant_wavenumber(theta, r, full: bool = False) -> int:
     m_max = max(2, min(60, len(theta) // 4))
-    a = fourier_cosine(theta, r, m_max, full)
+    a = fourier_amplitudes(theta, np.asarray(r) - np.mean(r), m_max, full)
     return int(np.argmax(a[1:]) + 1) if np.any(a[1:] > 0) else 0
 
 

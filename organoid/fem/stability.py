@@ -33,9 +33,11 @@ import ufl
 
 from ..base import BaseState
 from ..params import ParameterError, Params, check_growth
+from ..stroh import localisation_of
 from . import compat
 from .energy import coefficients, total_energy
 from .mesh import build_mesh
+from .observables import fourier_amplitudes
 from .spaces import DEFAULT_ELEMENT, discretise
 
 PETSc = compat.PETSc
@@ -96,8 +98,7 @@ class Eigenpair:
 
     @property
     def localisation(self) -> str:
-        """The criterion of organoid.stroh.ModeShape.localisation (ratio < 1/2: interface)."""
-        return "interface" if self.surface_ratio < 0.5 else "surface"
+        return localisation_of(self.surface_ratio)
 
 
 @dataclass(frozen=True)
@@ -473,24 +474,7 @@ class _BoundaryProbe:
     def analyse(self, u2):
         """(dominant m, purity, max|u_r| free / max|u_r| interface)."""
         th, ur = self._gather(self.theta_free, self._ur(u2, self.free, self.theta_free))
-        ms = np.arange(0, self.m_max + 1)
-        if self.half:
-            # trapezoid on the (possibly non-uniform) nodes of [0, pi]
-            wts = np.zeros_like(th)
-            dth = np.diff(th)
-            wts[:-1] += 0.5 * dth
-            wts[1:] += 0.5 * dth
-            amp = np.abs((np.cos(np.outer(ms, th)) * (ur * wts)).sum(axis=1))
-        else:
-            order = np.argsort(th)
-            th, ur = th[order], ur[order]
-            ext = np.concatenate([th, [th[0] + 2 * np.pi]])
-            d = np.diff(ext)
-            wts = 0.5 * (d + np.roll(d, 1))
-            c = (np.cos(np.outer(ms, th)) * (ur * wts)).sum(axis=1)
-            s = (np.sin(np.outer(ms, th)) * (ur * wts)).sum(axis=1)
-            amp = np.hypot(c, s)
-        amp[0] *= 0.5  # the m = 0 basis function has twice the norm^2 weight
+        amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half)
         m = int(np.argmax(amp))
         purity = float(amp[m] / max(np.sqrt(np.sum(amp**2)), 1e-300))
         free_max = self.comm.allreduce(float(np.max(np.abs(ur), initial=0.0)), op=MPI.MAX)
