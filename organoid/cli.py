@@ -10,11 +10,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import logging
 import sys
 
 from . import __version__
 from .params import ParameterError, PhysicalParams, Params
+from .progress import launcher_rank, quiet_jit_logs
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -131,7 +131,6 @@ def build_parser(selected: str | None = None) -> _Parser:
 
 def _error(message: str) -> None:
     """One line on stderr, from rank 0 only when started under mpirun."""
-    from .progress import launcher_rank
     if launcher_rank() == 0:
         print(message, file=sys.stderr)
 
@@ -145,9 +144,7 @@ def main(argv=None) -> int:
         if args.command is None:
             parser.print_help()
             return EXIT_USAGE
-        # FFCx/distutils log every JIT compilation at INFO level on the root logger
-        for name in ("", "ffcx", "UFL"):
-            logging.getLogger(name).setLevel(logging.WARNING)
+        quiet_jit_logs()
         if getattr(args, "_missing", None):
             _error(f"organoid: {args._missing}")
             return EXIT_FAILED

@@ -20,6 +20,19 @@ import time
 _RANK_VARS = ("OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK", "MV2_COMM_WORLD_RANK")
 
 
+def quiet_jit_logs() -> None:
+    """FFCx/distutils log every JIT compilation at INFO level (on the root logger too):
+    keep the terminal for the package's own output."""
+    import logging
+    for name in ("", "ffcx", "UFL"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+
+
+def started_by_launcher() -> bool:
+    """True under mpirun/mpiexec (any of the launchers above)."""
+    return any(var in os.environ for var in _RANK_VARS)
+
+
 def launcher_rank() -> int:
     """MPI rank from the launcher's environment (0 when not started under mpirun)."""
     for var in _RANK_VARS:

@@ -36,7 +36,7 @@ import numpy as np
 
 from . import __version__
 from .params import ParameterError, Params
-from .progress import Progress
+from .progress import Progress, started_by_launcher
 
 SWEEPABLE = ("alpha_R", "alpha_gamma", "alpha_k")
 KEYS = ("alpha_R", "alpha_gamma", "alpha_k")
@@ -261,9 +261,7 @@ def _rewrite_sorted(path: Path, keys):
 def mpi_comm():
     """COMM_WORLD if started under an MPI launcher with more than one rank, else None.
     mpi4py is imported only under a launcher (importing it initialises MPI)."""
-    launcher_vars = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MV2_COMM_WORLD_SIZE",
-                     "PMI_RANK")
-    if not any(v in os.environ for v in launcher_vars):
+    if not started_by_launcher():
         return None
     try:
         from mpi4py import MPI

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import os
 import sys
 from pathlib import Path
@@ -42,10 +41,6 @@ def cells_path(ag, quick):
     return FIG / f"deformazione_{resolution(quick)}_ag{ag:g}.csv"
 
 
-def _quiet():
-    logging.getLogger().setLevel(logging.WARNING)
-
-
 def compute(ag: float, quick: bool):
     """One continuation; writes the run directory and the deformed cells of the figure g
     (or of the last converged state if Newton stops before it)."""
@@ -54,7 +49,6 @@ def compute(ag: float, quick: bool):
     from organoid.fem.commands import PostbuckleConfig, postbuckle
     from organoid.fem.output import deformed_cells
     from organoid.params import Params
-    _quiet()
     g_fig = FIGURE_G[ag]
     cfg = PostbuckleConfig(params=Params(ALPHA_R, ag), g_max=G_MAX[ag], out=run_dir(ag, quick),
                            resolution=resolution(quick), landings=(g_fig,), xdmf_every=0)

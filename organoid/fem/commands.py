@@ -8,7 +8,6 @@ everything computed is kept, run.json says where and why, the command exits 1.
 """
 from __future__ import annotations
 
-import logging
 import math
 import sys
 import time
@@ -17,15 +16,10 @@ from pathlib import Path
 
 from .. import __version__
 from ..params import ParameterError, Params
+from ..progress import quiet_jit_logs
 
 EXIT_OK, EXIT_FAILED = 0, 1
 RESOLUTION_NAMES = ("coarse", "default", "fine")
-
-
-def _quiet():
-    # FFCx/distutils log every JIT compilation at INFO level
-    for name in ("", "ffcx", "UFL", "ufl"):
-        logging.getLogger(name).setLevel(logging.WARNING)
 
 
 # ---- mesh -------------------------------------------------------------------------------
@@ -37,7 +31,6 @@ def add_mesh_arguments(p):
 
 
 def run_mesh(args) -> int:
-    _quiet()
     from . import mesh as M
     spec = M.MeshSpec(args.alpha_R, args.resolution, args.kind)  # validates
     out = Path(args.out)
@@ -114,7 +107,7 @@ class PostbuckleRun:
 def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> PostbuckleRun:
     """Run the continuation described by `config`.  on_state(g, run) is called on every
     converged state (after the observables), e.g. to keep fields for a figure."""
-    _quiet()
+    quiet_jit_logs()
     import dolfinx.fem as fem
     import ufl
 
@@ -267,6 +260,18 @@ def _progress(cfg, comm):
 
 
 # ---- postbuckle: command line -----------------------------------------------------------
+def add_fe_options(p):
+    """--resolution, --element, --mesh-kind: the discretisation options of every FE command."""
+    from .mesh import KINDS, RESOLUTIONS
+    from .spaces import DEFAULT_ELEMENT, ELEMENTS
+    p.add_argument("--resolution", default="default", choices=tuple(RESOLUTIONS),
+                   help="mesh resolution (default: default)")
+    p.add_argument("--element", default=DEFAULT_ELEMENT, choices=ELEMENTS,
+                   help=f"mixed element (default: {DEFAULT_ELEMENT})")
+    p.add_argument("--mesh-kind", default="polar", choices=KINDS,
+                   help="mesh kind (default: polar)")
+
+
 def add_postbuckle_arguments(p):
     from ..cli import add_dimensionless
     add_dimensionless(p)
@@ -274,9 +279,7 @@ def add_postbuckle_arguments(p):
     p.add_argument("--imperfection", type=float, default=1e-5,
                    help="amplitude of the reference perturbation (>= 0; default 1e-5)")
     p.add_argument("--perturb", default="stroh", help="imperfection shape: stroh | eigenvector")
-    p.add_argument("--element", default="cr", help="cr | p2p0 | p2bp0 | th")
-    p.add_argument("--resolution", default="default", help="coarse | default | fine")
-    p.add_argument("--mesh-kind", default="polar", help="polar | polar-right | gmsh | ...")
+    add_fe_options(p)
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="write XDMF fields every k converged steps (0: only at the end, "
                         "-1: never)")

@@ -23,6 +23,7 @@ import sys
 
 from ..cli import EXIT_FAILED, EXIT_OK, UsageError, add_dimensionless, params_from_args
 from ..params import ParameterError, check_growth
+from .commands import add_fe_options
 
 INERTIA_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "element", "resolution", "mesh_kind",
                    "g", "negative", "n_pressure", "unstable_fe", "unstable_stroh",
@@ -36,26 +37,10 @@ INERTIA_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "element", "resolution",
 SPURIOUS_TOL = 0.005
 
 
-def _mesh_kinds():
-    from .mesh import KINDS
-    return KINDS
-
-
-def _add_fe_options(p):
-    from .mesh import RESOLUTIONS
-    from .spaces import DEFAULT_ELEMENT, ELEMENTS
-    p.add_argument("--resolution", default="default", choices=tuple(RESOLUTIONS),
-                   help="mesh resolution (default: default)")
-    p.add_argument("--element", default=DEFAULT_ELEMENT, choices=ELEMENTS,
-                   help=f"mixed element (default: {DEFAULT_ELEMENT})")
-    p.add_argument("--mesh-kind", default="polar", choices=_mesh_kinds(),
-                   help="mesh kind (default: polar)")
-
-
 # ---- check-threshold ------------------------------------------------------------------
 def add_check_threshold_arguments(p):
     add_dimensionless(p)
-    _add_fe_options(p)
+    add_fe_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -95,7 +80,7 @@ def run_check_threshold(args) -> int:
 # ---- inertia --------------------------------------------------------------------------
 def add_inertia_arguments(p):
     add_dimensionless(p)
-    _add_fe_options(p)
+    add_fe_options(p)
     p.add_argument("--g-from", type=float, default=1.0, help="first g (default 1.0)")
     p.add_argument("--g-to", type=float, default=2.6, help="last g (default 2.6)")
     p.add_argument("--g-step", type=float, default=0.02, help="step in g (default 0.02)")
