@@ -4,7 +4,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-PKGS="python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh \
+# gmsh (the command) is only "recommended" by python3-gmsh, and we install without
+# recommends: list it, since meshes/*.geo are meant to be run with it (and a test does).
+PKGS="python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh gmsh \
 python3-numpy python3-scipy python3-matplotlib python3-pytest python3-venv python3-setuptools \
 python3-pip"
 

@@ -79,10 +79,7 @@ def test_landings_and_no_imperfection():
 def test_halfdisk_agrees_with_rectangle():
     """The physical half disk and the computational rectangle give the same onset and
     buckled amplitude, within the difference of two coarse discretisations."""
-    from organoid.fem.mesh import KINDS
     from organoid.fem.observables import fe_onset
-    if "halfdisk" not in KINDS:
-        pytest.skip("no halfdisk mesh kind")
     th, a = _run(0.0, g_over=1.01)
     _, b = _run(0.0, g_over=1.01, kind="halfdisk")
     oa = fe_onset(a.column("g"), a.column("delta_r"))
