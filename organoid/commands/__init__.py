@@ -1,0 +1,1 @@
+"""The command line: one module per command (argparse only), listed in `COMMANDS`."""
