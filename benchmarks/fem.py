@@ -23,8 +23,6 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 TARGET_S = 300.0
 ALPHA_R, ALPHA_GAMMA, G_MAX, G_FIGURE = 0.9, 0.5, 2.25, 2.1646  # as paper/run_postbuckling.py
 
@@ -33,7 +31,7 @@ def measure(resolution: str, element: str) -> dict:
     logging.getLogger().setLevel(logging.WARNING)
     from mpi4py import MPI
 
-    from organoid.fem.commands import PostbuckleConfig, postbuckle
+    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
     from organoid.params import Params
     comm = MPI.COMM_WORLD
     cfg = PostbuckleConfig(params=Params(ALPHA_R, ALPHA_GAMMA), g_max=G_MAX,
@@ -97,7 +95,6 @@ def main(argv=None) -> int:
                 out = Path(tmp) / "result.json"
                 env = {k: v for k, v in os.environ.items()
                        if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
-                env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
                 cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-n", str(n),
                        sys.executable, __file__, "--resolution", args.resolution,
                        "--element", args.element, "--child", str(out)]

@@ -28,7 +28,7 @@ def main(argv=None):
     from mpi4py import MPI
 
     from organoid.fem.spaces import DEFAULT_ELEMENT
-    from organoid.fem.stability import fe_threshold, make_problem
+    from organoid.drivers.radial import fe_threshold, make_problem
     from organoid.params import Params
     from organoid.stroh import critical_threshold
     comm = MPI.COMM_WORLD

@@ -1,23 +1,20 @@
-"""`organoid demo`: thresholds of the wild-type and LIS1 presets (Section 4.4) and their
-g_m curves, written as data (CSV/JSON) and one figure."""
+"""The demo driver: thresholds of the wild-type and LIS1 presets (Section 4.4) and their
+g_m curves, written as data (CSV/JSON) and one figure (`organoid demo`)."""
 from __future__ import annotations
 
 import csv
 import json
 import os
-import sys
 
 from . import __version__
 from .params import PRESETS
 from .stroh import critical_mode, critical_threshold
 
 
-def add_arguments(p):
-    p.add_argument("--out", default="out/demo", help="output directory")
-
-
-def run(args) -> int:
-    os.makedirs(args.out, exist_ok=True)
+def preset_thresholds(out: str) -> list:
+    """Compute, print and write the presets' thresholds into the directory `out`; returns
+    the rows (one dict per preset)."""
+    os.makedirs(out, exist_ok=True)
     rows, curves = [], {}
     for name, phys in PRESETS.items():
         prm = phys.dimensionless()
@@ -32,19 +29,19 @@ def run(args) -> int:
     for r in rows:
         print(f"{r['preset']:10s} {r['mu_Pa']:8.0f} {r['alpha_R']:8.3f} {r['alpha_gamma']:12.4f} "
               f"{r['g_cr']:10.6f} {r['m_cr']:5d}  {r['localisation']}")
-    csv_path = os.path.join(args.out, "thresholds.csv")
+    csv_path = os.path.join(out, "thresholds.csv")
     with open(csv_path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    with open(os.path.join(args.out, "thresholds.json"), "w") as f:
+    with open(os.path.join(out, "thresholds.json"), "w") as f:
         json.dump({"version": __version__, "presets": rows,
                    "g_m": {k: th.as_dict()["g_m"] for k, th in curves.items()}}, f, indent=1)
-    fig_path = os.path.join(args.out, "thresholds.png")
+    fig_path = os.path.join(out, "thresholds.png")
     _plot(curves, fig_path)
     print(f"data:   {csv_path}")
     print(f"figure: {fig_path}")
-    return 0
+    return rows
 
 
 def _plot(curves, path):
@@ -67,9 +64,3 @@ def _plot(curves, path):
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
-
-if __name__ == "__main__":
-    import argparse
-    ap = argparse.ArgumentParser()
-    add_arguments(ap)
-    sys.exit(run(ap.parse_args()))

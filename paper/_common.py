@@ -14,8 +14,6 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-if str(ROOT) not in sys.path:  # scripts are run as `python paper/fig_x.py`
-    sys.path.insert(0, str(ROOT))
 
 import matplotlib  # noqa: E402
 

@@ -68,7 +68,7 @@ def measure(table, aR, ag, ak, resolution, element="cr", mesh_kind="polar"):
     the Stroh critical wavenumber along Theta); the refinement table uses the plain
     resolutions, so that it shows what circumferential resolution does."""
     from organoid.fem import mesh as fem_mesh
-    from organoid.fem.stability import check_threshold, make_problem
+    from organoid.drivers.radial import check_threshold, make_problem
     from organoid.params import Params
     from organoid.stroh import critical_mode, critical_threshold
     for k, v in THETA_ONLY.items():
@@ -96,7 +96,7 @@ def measure(table, aR, ag, ak, resolution, element="cr", mesh_kind="polar"):
 
 
 def measure_modes(aR, ag, ak, resolution, dm):
-    from organoid.fem.stability import make_problem, mode_thresholds_fe
+    from organoid.drivers.radial import make_problem, mode_thresholds_fe
     from organoid.params import Params
     from organoid.stroh import critical_threshold
     th = critical_threshold(aR, ag, ak)

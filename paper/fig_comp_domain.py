@@ -7,11 +7,8 @@ curves (X1 = const maps to arcs).  Writes paper/figures/comp_domain.png and .pdf
 Run from the repository root:  /usr/bin/python3 paper/fig_comp_domain.py
 """
 import os
-import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 import matplotlib  # noqa: E402
 

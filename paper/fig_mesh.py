@@ -1,5 +1,5 @@
 """Fig. mesh: the gmsh mesh of the computational domain (0, 1) x (0, pi) at alpha_R = 0.9,
-default resolution (kind "gmsh", meshes/computational.geo).
+default resolution (kind "gmsh", organoid/meshes/computational.geo).
 
 Writes paper/figures/mesh.png, mesh.pdf and mesh.json (cell counts, h_min, h_max measured
 on the mesh, as the max vertex distance per cell in computational coordinates).
@@ -7,11 +7,8 @@ Run from the repository root:  /usr/bin/python3 paper/fig_mesh.py
 """
 import json
 import os
-import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 import matplotlib  # noqa: E402
 

@@ -2,7 +2,7 @@
 
 For each element (cr, p2p0, p2bp0, th) x mesh kind (polar, polar-right, gmsh) x point
 (0.9, 0.5: surface regime; 0.95, 1.5: interface regime) the inertia path g = 1 .. 2.6
-(step 0.02) is measured (organoid.fem.stability_commands.inertia_path): negative Hessian
+(step 0.02) is measured (organoid.drivers.radial.inertia_path): negative Hessian
 directions beyond the pressure unknowns vs the Stroh count of modes with g_m < g.
 
   first_spurious_g   first g with n_fe > #{m: g_m < g (1 + tol)}  (a spurious discrete mode)
@@ -74,7 +74,7 @@ _STROH = {}
 def _lo_resolved(aR, ag, r, tol=0.005):
     """Resolved Stroh modes (>= 6 cells per wavelength, as StabilityProblem.resolved_modes)
     with g_m < g (1 - tol), recomputed so that rows cached with an older criterion agree."""
-    from organoid.fem.stability import stroh_count, stroh_table
+    from organoid.drivers.radial import stroh_count, stroh_table
     from organoid.params import Params
     if (aR, ag) not in _STROH:
         _STROH[aR, ag] = stroh_table(Params(aR, ag), m_max=200, g_max=G_TO + 0.05)
@@ -158,7 +158,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from mpi4py import MPI
 
-    from organoid.fem.stability_commands import INERTIA_COLUMNS, g_path, inertia_path
+    from organoid.drivers.radial import INERTIA_COLUMNS, g_path, inertia_path
     from organoid.params import Params
     rank0 = MPI.COMM_WORLD.rank == 0
     points = POINTS if not args.points else [tuple(map(float, p.split(":")))

@@ -19,7 +19,6 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 FIG = HERE / "figures"
-sys.path.insert(0, str(HERE.parent))
 
 ALPHA_R = 0.9
 # The g of the paper's Fig. deformazione (caption), per alpha_gamma
@@ -46,7 +45,7 @@ def compute(ag: float, quick: bool):
     (or of the last converged state if Newton stops before it)."""
     import numpy as np
 
-    from organoid.fem.commands import PostbuckleConfig, postbuckle
+    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
     from organoid.fem.output import deformed_cells
     from organoid.params import Params
     g_fig = FIGURE_G[ag]

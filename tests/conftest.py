@@ -1,13 +1,8 @@
 """Shared test set-up: quiet FFCx logging, a clean PETSc options database per test."""
 import logging
-import os
-import sys
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 logging.getLogger("ffcx").setLevel(logging.WARNING)
 logging.getLogger("UFL").setLevel(logging.WARNING)

@@ -22,7 +22,7 @@ COMPARED = ("delta_r", "energy_num", "thickness_ridge", "thickness_furrow")
 
 
 def _config(out=None):
-    from organoid.fem.commands import PostbuckleConfig
+    from organoid.drivers.postbuckle import PostbuckleConfig
     from organoid.params import Params
     return PostbuckleConfig(params=Params(ALPHA_R, ALPHA_GAMMA), g_max=G_MAX, out=out,
                             resolution="coarse", landings=LANDINGS, progress=False,
@@ -44,7 +44,7 @@ def _compare(a, b):
 def test_two_ranks_reproduce_serial(tmp_path):
     from mpi4py import MPI
 
-    from organoid.fem.commands import postbuckle
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.fem.output import read_csv
     logging.getLogger().setLevel(logging.WARNING)
     world = MPI.COMM_WORLD

@@ -21,7 +21,7 @@ def shared_tmp(tmp_path):
 
 def _run(alpha_gamma, g_over=1.02, resolution="coarse", kind="polar", landings=(),
          element="cr", imperfection=1e-5, g_max=None):
-    from organoid.fem.commands import PostbuckleConfig, postbuckle
+    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
     from organoid.params import Params
     from organoid.stroh import critical_threshold
     logging.getLogger().setLevel(logging.WARNING)
@@ -157,7 +157,7 @@ def test_eigenvector_perturbation(shared_tmp, capsys):
     """--perturb eigenvector: the FE critical eigenvector (organoid.fem.stability) as the
     imperfection; a clear message if that module is missing."""
     try:
-        from organoid.fem.stability import critical_eigenvector  # noqa: F401
+        from organoid.drivers.radial import critical_eigenvector  # noqa: F401
         have = True
     except ImportError:
         have = False

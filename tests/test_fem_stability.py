@@ -19,7 +19,7 @@ P_SURFACE = (0.9, 0.5)  # surface-wrinkling regime, Stroh m_cr = 5
 
 @pytest.fixture(scope="module")
 def problem():
-    from organoid.fem.stability import make_problem
+    from organoid.drivers.radial import make_problem
     from organoid.params import Params
     pr = make_problem(Params(*P_SURFACE), "coarse")
     yield pr
@@ -69,7 +69,7 @@ def test_dirichlet_rows_add_no_eigenvalue(problem):
 
 def test_fe_threshold_coarse(problem, stroh):
     """g_cr_fe on the coarse mesh within 0.5% of Stroh, same wavenumber (surface regime)."""
-    from organoid.fem.stability import fe_threshold
+    from organoid.drivers.radial import fe_threshold
     th = fe_threshold(problem, stroh.g_cr, stroh=stroh)
     assert abs(th.rel_diff) < 5e-3, th.as_dict()
     assert th.m_cr == stroh.m_cr
@@ -83,7 +83,7 @@ def test_fe_threshold_coarse(problem, stroh):
 
 
 def test_not_bracketed_raises(problem):
-    from organoid.fem.stability import NotBracketedError, fe_threshold
+    from organoid.drivers.radial import NotBracketedError, fe_threshold
     with pytest.raises(NotBracketedError):
         fe_threshold(problem, 1.3, rel_bracket=0.01, max_expand=0)
 
@@ -92,7 +92,7 @@ def test_inertia_counts_short_path(problem):
     """Negative directions beyond the pressure unknowns = Stroh modes with g_m < g, on a
     short path through the first crossings (g chosen off the Stroh g_m by more than the
     coarse-mesh threshold error, which is measured here)."""
-    from organoid.fem.stability import stroh_count, stroh_table
+    from organoid.drivers.radial import stroh_count, stroh_table
     from organoid.params import Params
     g_m = stroh_table(Params(*P_SURFACE), m_max=40, g_max=2.4)
     crossings = np.sort([gm for gm in g_m.values() if np.isfinite(gm) and gm < 2.35])
@@ -109,7 +109,7 @@ def test_inertia_counts_short_path(problem):
 
 def test_critical_eigenvector(stroh):
     from organoid.fem.mesh import build_mesh
-    from organoid.fem.stability import critical_eigenvector
+    from organoid.drivers.radial import critical_eigenvector
     from organoid.params import Params
     om = build_mesh(P_SURFACE[0], "coarse")
     u = critical_eigenvector(Params(*P_SURFACE), stroh.g_cr, om)
@@ -188,7 +188,7 @@ def test_bad_input_exit_2(argv, capsys):
 def test_mode_thresholds_coarse(problem, stroh):
     """Per-mode FE thresholds near m_cr follow the Stroh g_m (coarse mesh: within 1%) and
     keep their order (the critical mode is the lowest)."""
-    from organoid.fem.stability import mode_thresholds_fe
+    from organoid.drivers.radial import mode_thresholds_fe
     modes = [stroh.m_cr - 1, stroh.m_cr, stroh.m_cr + 1]
     res = mode_thresholds_fe(problem, modes, stroh.g_m)
     for r in res:

@@ -41,8 +41,33 @@ def xdmf_file(comm, filename, mode="w"):
     return dolfinx.io.XDMFFile(comm, str(filename), mode)
 
 
-def form(expr, **kw):
-    return dolfinx.fem.form(expr, **kw)
+def form(expr, form_compiler_params: dict | None = None, **kw):
+    """dolfinx.fem.form (0.5 keyword form_compiler_params; later: form_compiler_options)."""
+    return dolfinx.fem.form(expr, form_compiler_params=form_compiler_params or {}, **kw)
+
+
+def vector(f):
+    """The PETSc vector of a Function (0.5: f.vector; later releases: f.x.petsc_vec)."""
+    return f.vector
+
+
+def expression(expr, V):
+    """A dolfinx Expression evaluated at the interpolation points of V's element (0.5: a
+    method; later releases: a property)."""
+    return dolfinx.fem.Expression(expr, V.element.interpolation_points())
+
+
+def constant(mesh, value):
+    return dolfinx.fem.Constant(mesh, PETSc.ScalarType(value))
+
+
+def vector_p2_space(mesh, degree: int = 2):
+    """The continuous Lagrange vector space of the given degree (0.5 element syntax)."""
+    return function_space(mesh, ufl.VectorElement("Lagrange", mesh.ufl_cell(), degree))
+
+
+def scalar_space(mesh, family: str, degree: int):
+    return function_space(mesh, ufl.FiniteElement(family, mesh.ufl_cell(), degree))
 
 
 def assemble_scalar(form_, comm):
@@ -55,7 +80,8 @@ def mumps_available() -> bool:
 
 
 __all__ = ["DOLFINX_VERSION", "function_space", "rectangle", "meshtags", "read_gmsh_model",
-           "xdmf_file", "form", "assemble_scalar", "ufl", "MPI", "PETSc"]
+           "xdmf_file", "form", "vector", "expression", "constant", "vector_p2_space",
+           "scalar_space", "assemble_scalar", "ufl", "MPI", "PETSc"]
 
 
 def cpp_mesh(mesh):

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 from petsc4py import PETSc
 
+from . import compat
 from .solver import ConvergenceError
 
 _INSERT = PETSc.InsertMode.INSERT
@@ -95,8 +96,9 @@ def continuation(solver, set_g, g_max: float, *, g_start: float = 1.0, g_cr=None
     dg = opt.dg_initial
     prev = None  # (g, vector) of the converged state before the current one
     result = ContinuationResult(status=COMPLETED, g_reached=g)
-    current = w.vector.copy()
-    guess = w.vector.copy()
+    vec = compat.vector(w)
+    current = vec.copy()
+    guess = vec.copy()
     try:
         while g < g_max - 1e-14:
             t0 = time.perf_counter()
@@ -113,16 +115,16 @@ def continuation(solver, set_g, g_max: float, *, g_start: float = 1.0, g_cr=None
                 if opt.predictor and prev is not None:
                     guess.axpy(h / (g - prev[0]), current)
                     guess.axpy(-h / (g - prev[0]), prev[1])
-                guess.copy(w.vector)
-                w.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+                guess.copy(vec)
+                vec.ghostUpdate(addv=_INSERT, mode=_FORWARD)
                 set_g(g_new)
                 attempts += 1
                 try:
                     its = solver.solve()
                     break
                 except ConvergenceError as e:
-                    current.copy(w.vector)  # solver restored the guess; we want w_k
-                    w.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+                    current.copy(vec)  # solver restored the guess; we want w_k
+                    vec.ghostUpdate(addv=_INSERT, mode=_FORWARD)
                     set_g(g)
                     result.failed_g, result.reason = g_new, e.reason
                     if log:
@@ -140,7 +142,7 @@ def continuation(solver, set_g, g_max: float, *, g_start: float = 1.0, g_cr=None
             else:
                 current.copy(prev[1])
                 prev = (g, prev[1])
-            w.vector.copy(current)
+            vec.copy(current)
             g = g_new
             result.g_reached = g
             result.failed_g = result.reason = None

@@ -8,30 +8,35 @@ components and the current position x = X + u,
 
     J = dX/dxi,   F = I + (du/dxi) J^-1,   dV = det J dxi                 (chain rule)
 
-    Pi(u, p) = int_lumen  [ psi(F, 1) - p (det F - 1)   ] dV
-             + int_cortex [ psi(F, g) - p (det F - g^2) ] dV
+    Pi(u, p) = int_lumen  [ psi(F, I) - p (det F - 1)     ] dV
+             + int_cortex [ psi(F, G) - p (det F - det G) ] dV
              + alpha_gamma int_free |cof(dx/dxi) n_xi| ds_xi                 (deformed length)
              + alpha_k / 2 int_free |u|^2 |cof(J) n_xi| ds_xi                (Appendix B)
 
-    psi(F, g) = det G mu/2 (tr(F_e^T F_e) - 2),  F_e = F G^-1,  G = g I      (eq. strain_energy)
-              = 1/2 tr(F^T F) - g^2.
+    psi(F, G) = det G W(tr(F_e^T F_e)),  F_e = F G^-1                      (eq. strain_energy)
 
+with the material W (organoid.materials: the paper's neo-Hookean W = (I1 - 2)/2) and the
+growth law G (the paper's G = g I, eq. tensG) passed in as objects: an `OrganoidModel`.
 The multiplier term -p det G (det F_e - 1) = -p (det F - det G) enforces det F_e = 1
-(eq. incompressibility) and makes p the Cauchy pressure of T = B_e - p I (eq. stress_tensors),
-the same p as in organoid.base.  The surface term is gamma times the deformed boundary
-length (Nanson: ds = |cof F N| dS); it gives the traction T n = gamma K n of eq. BC_capi_T.
-(The energy printed in Section 5.2, gamma int |F^-T N| dS, lacks the factor det F.)
+(eq. incompressibility) and makes p the Cauchy pressure of T = 2 W'(I1) B_e - p I
+(eq. stress_tensors), the same p as in organoid.base.  The surface term is gamma times the
+deformed boundary length (Nanson: ds = |cof F N| dS); it gives the traction T n = gamma K n
+of eq. BC_capi_T.  (The energy printed in Section 5.2, gamma int |F^-T N| dS, lacks the
+factor det F.)
 
-To change the physics (Mooney-Rivlin, anisotropic growth G, ...) edit `strain_energy`,
-`growth_tensor` or `total_energy` here; residual and Jacobian are derived by ufl.derivative.
+To change the physics pass another material or growth law to `OrganoidModel` (or edit
+`OrganoidModel.energy`); residual, Jacobian, Hessian and higher variations are derived by
+ufl.derivative, and no solver knows which energy it handles.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import ufl
 
-from .mesh import CORTEX, FREE, LUMEN
+from ..base import BaseState
+from ..materials import GrowthLaw, IsotropicGrowth, Material, NeoHookean
+from .tags import CORTEX, FREE, LUMEN
 
 # Quadrature degrees, set explicitly: the polar map puts sin/cos and 1/X1 into F, and the
 # surface term a square root, for which UFL's degree estimate explodes (or is meaningless).
@@ -51,17 +56,6 @@ def reference_map(xi, computational: bool, dX=None):
     X = ufl.as_vector([xi[0] * ufl.cos(xi[1]), xi[0] * ufl.sin(xi[1])]) if computational \
         else ufl.as_vector([xi[0], xi[1]])
     return X if dX is None else X + dX
-
-
-def growth_tensor(g, region: int):
-    """G of eq. tensG: identity in the lumen, g I in the cortex."""
-    return ufl.Identity(2) if region == LUMEN else g * ufl.Identity(2)
-
-
-def strain_energy(F, G):
-    """Neo-Hookean energy per unit reference volume with growth (eq. strain_energy)."""
-    Fe = F * ufl.inv(G)
-    return ufl.det(G) * 0.5 * (ufl.tr(Fe.T * Fe) - 2)
 
 
 @dataclass(frozen=True)
@@ -87,10 +81,14 @@ def kinematics(u, om, dX=None):
 @dataclass(frozen=True)
 class Coefficients:
     """g, alpha_gamma, alpha_k as dolfinx Constants, so that one compiled form serves every
-    continuation step and parameter value (set `.value` to change them)."""
+    continuation step and parameter value (set `.value`, or `set`, to change them).
+    `g_var` is g wrapped as a UFL Variable: the energy is written in it, so that the exact
+    derivative with respect to the load parameter (arclength continuation, Koiter) is
+    ufl.diff of the integrands (ufl.derivative does not take a Constant)."""
     g: object
     alpha_gamma: object
     alpha_k: object
+    g_var: object = None
 
     def set(self, g=None, params=None):
         if g is not None:
@@ -106,35 +104,74 @@ def coefficients(mesh, params, g=1.0) -> Coefficients:
 
     def const(v):
         return dolfinx.fem.Constant(mesh, PETSc.ScalarType(v))
-    return Coefficients(const(g), const(params.alpha_gamma), const(params.alpha_k))
+    g_const = const(g)
+    return Coefficients(g_const, const(params.alpha_gamma), const(params.alpha_k),
+                        ufl.variable(g_const))
 
 
-def total_energy(u, p, c: Coefficients, om, dX=None) -> Energy:
-    """Pi(u, p) above.  c holds g (the continuation parameter), alpha_gamma and alpha_k;
-    om is the OrganoidMesh with cell/facet tags; dX an optional reference perturbation
-    (vector Function) for the imperfection."""
-    mesh = om.mesh
-    g = c.g
-    F, J, x = kinematics(u, om, dX)
-    dV = ufl.det(J)
-    dx = ufl.Measure("dx", domain=mesh, subdomain_data=om.cell_tags,
-                     metadata={"quadrature_degree": BULK_DEGREE})
-    ds = ufl.Measure("ds", domain=mesh, subdomain_data=om.facet_tags,
-                     metadata={"quadrature_degree": SURFACE_DEGREE})
-    n = ufl.FacetNormal(mesh)
-    bulk = 0
-    constraint = 0
-    volume_change = 0
-    for region in (LUMEN, CORTEX):
-        G = growth_tensor(g, region)
-        bulk += strain_energy(F, G) * dV * dx(region)
-        # det F dV = det(dx/dxi) dxi is polynomial in xi for P2 u: exact quadrature
-        change = (ufl.det(F) - ufl.det(G)) * dV
-        constraint += -p * change * dx(region)
-        volume_change += change * dx(region)
-    dxdxi = ufl.grad(x)
-    surface = c.alpha_gamma * ufl.sqrt(ufl.inner(cof2(dxdxi) * n, cof2(dxdxi) * n)) * ds(FREE)
-    dS_ref = ufl.sqrt(ufl.inner(cof2(J) * n, cof2(J) * n))
-    springs = 0.5 * c.alpha_k * ufl.inner(u, u) * dS_ref * ds(FREE)
-    return Energy(total=bulk + constraint + surface + springs, bulk=bulk, constraint=constraint,
-                  surface=surface, springs=springs, volume_change=volume_change)
+@dataclass(frozen=True)
+class OrganoidModel:
+    """The physics of the FE model: a material (`strain_energy(F, G)`), a growth law of the
+    cortex (`tensor(g, X)`), and the energy built from them.  Frozen and cheap: build one per
+    variant, e.g. ``OrganoidModel(material=Gent(J_m=10))``."""
+    material: Material = field(default_factory=NeoHookean)
+    growth: GrowthLaw = field(default_factory=IsotropicGrowth)
+
+    @property
+    def is_paper_model(self) -> bool:
+        """The paper's model (neo-Hookean, isotropic growth): closed-form base state."""
+        return bool(self.material.neo_hookean) and isinstance(self.growth, IsotropicGrowth)
+
+    def as_dict(self) -> dict:
+        return {"material": self.material.as_dict(), "growth": self.growth.as_dict()}
+
+    def growth_tensor(self, g, region: int, X):
+        """G of eq. tensG: identity in the lumen, the growth law in the cortex."""
+        return ufl.Identity(2) if region == LUMEN else self.growth.tensor(g, X)
+
+    def reference_state(self, params, g):
+        """The radial base state (organoid.base.BaseState) when it has a closed form for this
+        model, else None: observables then report no energy_th rather than a wrong one."""
+        if not self.is_paper_model:
+            return None
+        return BaseState(params, g)
+
+    def energy(self, u, p, c: Coefficients, om, dX=None) -> Energy:
+        """Pi(u, p) above.  c holds g (the continuation parameter), alpha_gamma and alpha_k;
+        om is the OrganoidMesh with cell/facet tags; dX an optional reference perturbation
+        (vector Function) for the imperfection."""
+        mesh = om.mesh
+        g = c.g_var if c.g_var is not None else c.g
+        F, J, x = kinematics(u, om, dX)
+        X = reference_map(ufl.SpatialCoordinate(mesh), om.computational)  # growth directions
+        dV = ufl.det(J)
+        dx = ufl.Measure("dx", domain=mesh, subdomain_data=om.cell_tags,
+                         metadata={"quadrature_degree": BULK_DEGREE})
+        ds = ufl.Measure("ds", domain=mesh, subdomain_data=om.facet_tags,
+                         metadata={"quadrature_degree": SURFACE_DEGREE})
+        n = ufl.FacetNormal(mesh)
+        bulk = 0
+        constraint = 0
+        volume_change = 0
+        for region in (LUMEN, CORTEX):
+            G = self.growth_tensor(g, region, X)
+            bulk += self.material.strain_energy(F, G) * dV * dx(region)
+            # det F dV = det(dx/dxi) dxi is polynomial in xi for P2 u: exact quadrature
+            change = (ufl.det(F) - ufl.det(G)) * dV
+            constraint += -p * change * dx(region)
+            volume_change += change * dx(region)
+        dxdxi = ufl.grad(x)
+        surface = c.alpha_gamma * ufl.sqrt(ufl.inner(cof2(dxdxi) * n, cof2(dxdxi) * n)) * ds(FREE)
+        dS_ref = ufl.sqrt(ufl.inner(cof2(J) * n, cof2(J) * n))
+        springs = 0.5 * c.alpha_k * ufl.inner(u, u) * dS_ref * ds(FREE)
+        return Energy(total=bulk + constraint + surface + springs, bulk=bulk,
+                      constraint=constraint, surface=surface, springs=springs,
+                      volume_change=volume_change)
+
+
+PAPER_MODEL = OrganoidModel()
+
+
+def total_energy(u, p, c: Coefficients, om, dX=None, model: OrganoidModel = PAPER_MODEL) -> Energy:
+    """The energy of `model` (default: the paper's neo-Hookean tissue, isotropic growth)."""
+    return model.energy(u, p, c, om, dX)

@@ -3,8 +3,9 @@ dX of amplitude ~1e-5 shaped as the critical mode.
 
 stroh       dX = eps (U(R) cos(m Theta) E_R + V(R) sin(m Theta) E_Theta), the Stroh
             incremental mode at (m_cr, g_cr) (organoid.stroh.incremental_mode; max |U| = 1).
-eigenvector the displacement part of the critical FE eigenvector (organoid.fem.stability,
-            written by another engineer), scaled to max |dX| = eps over the nodes.
+eigenvector the displacement part of a given field, normally the critical FE eigenvector
+            of the Hessian (computed by the driver with organoid.fem.stability), scaled to
+            max |dX| = eps over the nodes.
 
 dX lives in a P2 vector space (Cartesian components) and enters organoid.fem.energy as the
 perturbation of the reference position X.  It is compatible with the boundary conditions:
@@ -16,10 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import ufl
 
 from ..params import ParameterError
+from ..stroh import incremental_mode
 from . import compat
+from .mesh import CENTRE, SYM_BOTTOM, SYM_TOP, reference_polar
 
 PERTURBATIONS = ("stroh", "eigenvector")
 DEFAULT_AMPLITUDE = 1e-5
@@ -44,29 +46,17 @@ def check_amplitude(eps) -> float:
     return x
 
 
-def p2_vector_space(mesh):
-    return compat.function_space(mesh, ufl.VectorElement("Lagrange", mesh.ufl_cell(), 2))
-
-
-def polar_of(xi, computational: bool):
-    """(R, Theta) of mesh points xi (shape (3, n) as dolfinx passes them)."""
-    if computational:
-        return xi[0], xi[1]
-    return np.hypot(xi[0], xi[1]), np.arctan2(xi[1], xi[0])
-
-
 def stroh_imperfection(om, params, m: int, g: float, amplitude=DEFAULT_AMPLITUDE,
                        V=None) -> Imperfection:
     """dX = eps (U cos(m Theta) E_R + V sin(m Theta) E_Theta) from the Stroh mode (m, g)."""
-    from ..stroh import incremental_mode
     eps = check_amplitude(amplitude)
     if eps == 0:
         return Imperfection(None, 0.0, "stroh", m, g)
     mode = incremental_mode(params, m, g)
-    V = p2_vector_space(om.mesh) if V is None else V
+    V = compat.vector_p2_space(om.mesh) if V is None else V
 
     def shape(xi):
-        R, T = polar_of(xi, om.computational)
+        R, T = reference_polar(xi, om.computational)
         U, W = mode.at_reference(np.clip(R, 0.0, 1.0))
         ur, ut = U * np.cos(m * T), W * np.sin(m * T)
         return eps * np.vstack([ur * np.cos(T) - ut * np.sin(T), ur * np.sin(T) + ut * np.cos(T)])
@@ -87,10 +77,9 @@ def eigenvector_imperfection(om, field, amplitude=DEFAULT_AMPLITUDE, m=None, g=N
     eps = check_amplitude(amplitude)
     if eps == 0:
         return Imperfection(None, 0.0, "eigenvector", m, g)
-    V = p2_vector_space(om.mesh) if V is None else V
+    V = compat.vector_p2_space(om.mesh) if V is None else V
     dX = fem.Function(V, name="imperfection")
-    expr = fem.Expression(field, V.element.interpolation_points())
-    dX.interpolate(expr)
+    dX.interpolate(compat.expression(field, V))
     vals = dX.x.array.reshape(-1, 2)
     n_owned = V.dofmap.index_map.size_local
     peak = om.mesh.comm.allreduce(float(np.max(np.linalg.norm(vals[:n_owned], axis=1),
@@ -102,27 +91,12 @@ def eigenvector_imperfection(om, field, amplitude=DEFAULT_AMPLITUDE, m=None, g=N
     return Imperfection(dX, eps, "eigenvector", m, g)
 
 
-def critical_eigenvector_imperfection(om, params, element, g, amplitude=DEFAULT_AMPLITUDE,
-                                      m=None) -> Imperfection:
-    """`--perturb eigenvector`: the displacement of the FE eigenvector of the smallest
-    Hessian eigenvalue at g (normally the Stroh g_cr), from organoid.fem.stability."""
-    try:
-        from .stability import critical_eigenvector
-    except ImportError as e:
-        raise ParameterError(
-            "--perturb eigenvector needs organoid.fem.stability.critical_eigenvector, "
-            f"which is not available ({e}); use --perturb stroh") from None
-    field = critical_eigenvector(params, g, om, element=element)
-    return eigenvector_imperfection(om, field, amplitude, m=m, g=g)
-
-
 def check_compatible(imp: Imperfection, om, tol=1e-12) -> float:
     """Largest violation of the Dirichlet conditions by dX (u = 0 at R = 0, dX . e_2 = 0 on
     the symmetry edges); global over ranks."""
     if imp.dX is None:
         return 0.0
     import dolfinx.fem as fem
-    from .mesh import CENTRE, SYM_BOTTOM, SYM_TOP
     V = imp.dX.function_space
     ft = om.facet_tags
     fdim = om.mesh.topology.dim - 1

@@ -5,18 +5,18 @@ kinds
   polar        structured triangles on the computational rectangle, alternating diagonals
                (default; lumen graded towards X1 = alpha_R, cortex uniform)
   polar-right  the same with all diagonals one way
-  gmsh         the paper's mesh (Fig. mesh), meshes/computational.geo: unstructured lumen
+  gmsh         the paper's mesh (Fig. mesh), organoid/meshes/computational.geo: unstructured lumen
                refined linearly from X1 = 0 up to X1 = alpha_R, transfinite cortex
-  halfdisk     physical half disk {|x| < 1, y > 0}, meshes/halfdisk.geo; tags SYM_BOTTOM
+  halfdisk     physical half disk {|x| < 1, y > 0}, organoid/meshes/halfdisk.geo; tags SYM_BOTTOM
                (all of y = 0), INTERFACE, FREE.  No CENTRE facet: the centre condition must
                be imposed pointwise at the origin, which is a mesh vertex
-  disk         full physical disk, meshes/disk.geo; tags INTERFACE, FREE.  The diameter
+  disk         full physical disk, organoid/meshes/disk.geo; tags INTERFACE, FREE.  The diameter
                y = 0 is an untagged internal curve, so the origin, (+-alpha_R, 0) and
                (+-1, 0) are mesh vertices (for pointwise rigid-motion constraints)
 
 The gmsh kinds are generated on rank 0 of the communicator from the .geo sources in
-meshes/ (parameters set through ONELAB, so `gmsh -2 -setnumber alpha_R 0.9
-meshes/<name>.geo` gives the same mesh) and distributed by dolfinx.  Sizes are measured
+organoid/meshes/ (parameters set through ONELAB, so `gmsh -2 -setnumber alpha_R 0.9
+organoid/meshes/<name>.geo` gives the same mesh) and distributed by dolfinx.  Sizes are measured
 by `mesh_stats` in the mesh's own coordinates (computational for polar*/gmsh).
 
 `write_msh` writes every kind: the gmsh kinds straight from gmsh, the structured polar
@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import contextlib
+import importlib.resources
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,14 +39,8 @@ import numpy as np
 from ..params import ParameterError, Params
 from . import compat
 
-# facet tags
-CENTRE, SYM_BOTTOM, SYM_TOP, INTERFACE, FREE = 1, 2, 3, 4, 5
-# cell tags
-LUMEN, CORTEX = 1, 2
-# physical-group names written to .msh files (the same as in meshes/*.geo)
-FACET_NAMES = {CENTRE: "centre", SYM_BOTTOM: "sym_bottom", SYM_TOP: "sym_top",
-               INTERFACE: "interface", FREE: "free"}
-CELL_NAMES = {LUMEN: "lumen", CORTEX: "cortex"}
+from .tags import (CELL_NAMES, CENTRE, CORTEX, FACET_NAMES, FREE, INTERFACE,  # noqa: F401
+                   LUMEN, SYM_BOTTOM, SYM_TOP)
 
 RESOLUTIONS = {
     # n_theta: cells along X2 in (0, pi); n_lumen / n_cortex: cells across each layer
@@ -53,7 +48,7 @@ RESOLUTIONS = {
     "default": dict(n_theta=96, n_lumen=12, n_cortex=24),
     "fine": dict(n_theta=192, n_lumen=20, n_cortex=48),
 }
-# kind "gmsh" (meshes/computational.geo).  "default" is tuned to the paper's Fig. mesh
+# kind "gmsh" (organoid/meshes/computational.geo).  "default" is tuned to the paper's Fig. mesh
 # caption at alpha_R = 0.9 (h_max 0.2488, h_min 0.0017; measured here 0.2455, 0.00172):
 # h_centre sets h_max, and h_min is set by the lumen triangles on the interface, whose
 # spacing pi/n_theta is shared with the cortex.  "fine" halves every size.
@@ -67,7 +62,9 @@ GMSH_KINDS = ("gmsh", "halfdisk", "disk")
 KINDS = POLAR_KINDS + GMSH_KINDS
 COMPUTATIONAL_KINDS = ("polar", "polar-right", "gmsh")
 
-MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
+# The .geo sources ship inside the package (package data), so that an installed (not
+# editable) package finds them too.
+MESH_DIR = Path(str(importlib.resources.files("organoid") / "meshes"))
 _GEO_FILES = {"gmsh": "computational.geo", "halfdisk": "halfdisk.geo", "disk": "disk.geo"}
 
 
@@ -110,6 +107,21 @@ class OrganoidMesh:
 # (paper/figures/crossval_table.md) measured the interface modes m ~ 53 at alpha_R = 0.95:
 # 3.6 cells per wavelength put the FE threshold 0.9-1.7 % high, 7.2 cells within 0.1 %.
 CELLS_PER_WAVELENGTH = 8
+
+
+def reference_polar(xi, computational: bool):
+    """(R, Theta) of mesh points xi (shape (3, n) or (2, n), as dolfinx passes them): the
+    numpy twin of organoid.fem.energy.reference_map."""
+    if computational:
+        return xi[0], xi[1]
+    return np.hypot(xi[0], xi[1]), np.arctan2(xi[1], xi[0])
+
+
+def reference_cartesian(xi, computational: bool):
+    """Reference positions X(xi), shape (n, 2) (numpy twin of energy.reference_map)."""
+    if computational:
+        return np.stack([xi[0] * np.cos(xi[1]), xi[0] * np.sin(xi[1])], axis=-1)
+    return np.stack([xi[0], xi[1]], axis=-1)
 
 
 def theta_cells(resolution: str, resolve_mode: int | None = None) -> int:
@@ -220,8 +232,8 @@ def geo_path(kind: str) -> Path:
                              f"{', '.join(GMSH_KINDS)}")
     path = MESH_DIR / _GEO_FILES[kind]
     if not path.is_file():
-        raise FileNotFoundError(f"gmsh source {path} not found (the meshes/ directory of the "
-                                f"organoid repository must sit next to the package)")
+        raise FileNotFoundError(f"gmsh source {path} not found (package data of organoid; "
+                                f"reinstall the package)")
     return path
 
 

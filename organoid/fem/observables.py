@@ -4,8 +4,10 @@ delta_r         max - min over the free boundary of the current radius |x|, x = 
                 (evaluated at the free-boundary nodes of a P2 interpolant of x; on the
                 affine physical meshes at the nodes on the circle R = 1, i.e. the vertices).
 energy_num      the assembled total energy (organoid.fem.energy) on the mesh.
-energy_th       the base-state energy BaseState(params, g).energy(theta_span): pi on the
-                computational rectangle and the half disk, 2 pi on the full disk.
+energy_th       the base-state energy of the model's closed-form reference state
+                (OrganoidModel.reference_state(params, g).energy(theta_span): pi on the
+                computational rectangle and the half disk, 2 pi on the full disk); None
+                (an empty CSV cell) when the model has no closed form.
 thickness_*     cortex thickness in the current configuration at the ridge (the free-boundary
                 node of largest |x|) and at the furrow (smallest |x|): the distance from
                 that free-surface point to the deformed interface curve (the polyline through
@@ -23,10 +25,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..base import BaseState
 from . import compat
-from .energy import kinematics
-from .mesh import FREE, INTERFACE
+from .energy import PAPER_MODEL, kinematics
+from .mesh import FREE, INTERFACE, reference_polar
 
 CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "thickness_furrow", "newton_iterations", "wall_time", "m_dominant",
@@ -43,7 +44,7 @@ class Observables:
     g: float
     delta_r: float
     energy_num: float
-    energy_th: float
+    energy_th: float | None
     thickness_ridge: float
     thickness_furrow: float
     m_dominant: int
@@ -112,18 +113,17 @@ def _distance_to_polyline(p, poly):
 class ObservableEvaluator:
     """Evaluates the Observables of the state w = (u, p) on om; build once per run."""
 
-    def __init__(self, om, w, energy, params, dX=None):
+    def __init__(self, om, w, energy, params, dX=None, model=PAPER_MODEL):
         import dolfinx.fem as fem
         import ufl
-        from .imperfection import p2_vector_space, polar_of
 
-        self.om, self.w, self.params = om, w, params
+        self.om, self.w, self.params, self.model = om, w, params, model
         mesh = om.mesh
         u = ufl.split(w)[0]
         _, _, x = kinematics(u, om, dX)
-        self.V = p2_vector_space(mesh)
+        self.V = compat.vector_p2_space(mesh)
         self.position = fem.Function(self.V, name="position")
-        self._expr = fem.Expression(x, self.V.element.interpolation_points())
+        self._expr = compat.expression(x, self.V)
         self._energy = compat.form(energy.total)
         fdim = mesh.topology.dim - 1
         n_owned = self.V.dofmap.index_map.size_local
@@ -132,7 +132,7 @@ class ObservableEvaluator:
         def owned(tag, radius):
             d = fem.locate_dofs_topological(self.V, fdim, om.facet_tags.find(tag))
             d = np.asarray(d[d < n_owned], dtype=np.int64)
-            R, theta = polar_of(coords[d].T, om.computational)
+            R, theta = reference_polar(coords[d].T, om.computational)
             if radius is not None and not om.computational:
                 # affine physical meshes: the P2 edge midpoints lie inside the circle (by
                 # 1 - cos(h/2)); keep the nodes on it (the vertices) so that delta_r
@@ -173,13 +173,96 @@ class ObservableEvaluator:
         r = c.r_free
         kmax, kmin = int(np.argmax(r)), int(np.argmin(r))
         e_num = compat.assemble_scalar(self._energy, self.comm)
-        e_th = BaseState(self.params, g).energy(theta_span=theta_span(self.om))
+        ref = self.model.reference_state(self.params, g)
+        e_th = None if ref is None else float(ref.energy(theta_span=theta_span(self.om)))
         return Observables(
             g=float(g), delta_r=float(r[kmax] - r[kmin]), energy_num=float(e_num),
-            energy_th=float(e_th), thickness_ridge=self.thickness_at(c, kmax),
+            energy_th=e_th, thickness_ridge=self.thickness_at(c, kmax),
             thickness_furrow=self.thickness_at(c, kmin),
             m_dominant=dominant_wavenumber(c.theta_free, r, self.full),
             theta_ridge=float(c.theta_free[kmax]), theta_furrow=float(c.theta_free[kmin]))
+
+
+class BoundaryProbe:
+    """Radial displacement on the free boundary (R = 1) and at the interface (R = alpha_R),
+    from the nodes of a P2 vector space: Fourier analysis over Theta and amplitudes.  Its
+    `classify(x)` is the eigenvector classification of organoid.fem.stability.Stability for
+    vectors x of the mixed space W (displacement = W.sub(0))."""
+
+    def __init__(self, om, W=None):
+        import dolfinx.fem as fem
+        self.comm = comm = om.mesh.comm
+        self.V2 = compat.vector_p2_space(om.mesh)
+        xyz = self.V2.tabulate_dof_coordinates()
+        R, T = reference_polar(xyz.T, om.computational)
+        aR = om.spec.alpha_R
+        tol = 1e-8
+        self.free = np.nonzero(np.abs(R - 1.0) < tol)[0]
+        n_owned = self.V2.dofmap.index_map.size_local
+        self.free_owned = self.free[self.free < n_owned]
+        self.iface = np.nonzero(np.abs(R - aR) < tol)[0]
+        self.theta_free = T[self.free]
+        self.theta_iface = T[self.iface]
+        self.half = om.computational or bool(comm.allreduce(float(np.min(T, initial=0.0)),
+                                                            op=compat.MPI.MIN) > -1e-8)
+        n_free = comm.allreduce(len(self.free))
+        self.m_max = max(8, n_free // 2)
+        self.W = W
+        if W is not None:
+            self.V, self.vmap = W.sub(0).collapse()
+            self._wf = fem.Function(W)
+            self._fu = fem.Function(self.V)
+
+    @property
+    def boundary_cells(self) -> int:
+        """Cells along the free boundary (P2 nodes: 2 per cell)."""
+        n_nodes = self.comm.allreduce(len(self.free_owned))
+        return (n_nodes - 1) // 2 if self.half else n_nodes // 2
+
+    def to_p2(self, fu):
+        import dolfinx.fem as fem
+        u2 = fem.Function(self.V2)
+        u2.interpolate(fu)
+        u2.x.scatter_forward()
+        return u2
+
+    def displacement_p2(self, x):
+        """The displacement part of a W vector as a Function on the P2 vector space."""
+        x.copy(compat.vector(self._wf))
+        self._wf.x.scatter_forward()
+        self._fu.x.array[:] = self._wf.x.array[self.vmap]
+        return self.to_p2(self._fu)
+
+    def classify(self, x) -> dict:
+        m, purity, ratio = self.analyse(self.displacement_p2(x))
+        return {"m": m, "purity": purity, "surface_ratio": ratio}
+
+    def _ur(self, u2, nodes, theta):
+        a = u2.x.array.reshape(-1, 2)
+        return a[nodes, 0] * np.cos(theta) + a[nodes, 1] * np.sin(theta)
+
+    def _gather(self, theta, values):
+        th = np.concatenate(self.comm.allgather(theta))
+        va = np.concatenate(self.comm.allgather(values))
+        th, idx = np.unique(np.round(th, 12), return_index=True)
+        return th, va[idx]
+
+    def analyse(self, u2):
+        """(dominant m, purity, max|u_r| free / max|u_r| interface)."""
+        th, ur = self._gather(self.theta_free, self._ur(u2, self.free, self.theta_free))
+        amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half)
+        m = int(np.argmax(amp))
+        purity = float(amp[m] / max(np.sqrt(np.sum(amp**2)), 1e-300))
+        free_max = self.comm.allreduce(float(np.max(np.abs(ur), initial=0.0)), op=compat.MPI.MAX)
+        ui = self._ur(u2, self.iface, self.theta_iface)
+        int_max = self.comm.allreduce(float(np.max(np.abs(ui), initial=0.0)), op=compat.MPI.MAX)
+        ratio = free_max / int_max if int_max > 0 else math.inf
+        return m, purity, ratio
+
+    def signed_max_ur(self, u2) -> float:
+        th, ur = self._gather(self.theta_free, self._ur(u2, self.free, self.theta_free))
+        k = int(np.argmax(np.abs(ur)))
+        return float(ur[k])
 
 
 def fe_onset(g, delta_r, factor: float = 100.0):

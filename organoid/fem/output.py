@@ -69,8 +69,8 @@ def read_csv(path) -> dict:
     out = {}
     for j, name in enumerate(head):
         col = [r[j] for r in body]
-        try:
-            out[name] = np.array([float(x) for x in col])
+        try:  # an empty cell is a value the run did not have (e.g. no energy_th): NaN
+            out[name] = np.array([float(x) if x != "" else math.nan for x in col])
         except ValueError:
             out[name] = np.array(col, dtype=object)
     return out
@@ -109,17 +109,16 @@ class FieldWriter:
         from .energy import kinematics
         mesh = om.mesh
         self.comm = mesh.comm
-        cell = mesh.ufl_cell()
-        V1 = compat.function_space(mesh, ufl.VectorElement("Lagrange", cell, 1))
-        Q0 = compat.function_space(mesh, ufl.FiniteElement("DG", cell, 0))
+        V1 = compat.vector_p2_space(mesh, 1)
+        Q0 = compat.scalar_space(mesh, "DG", 0)
         u_ufl, p_ufl = ufl.split(w)
         _, _, x = kinematics(u_ufl, om, dX)
         self.u = fem.Function(V1, name="displacement")
         self.p = fem.Function(Q0, name="pressure")
         self.x = fem.Function(V1, name="position")
-        self._pairs = [(self.u, fem.Expression(u_ufl, V1.element.interpolation_points())),
-                       (self.p, fem.Expression(p_ufl, Q0.element.interpolation_points())),
-                       (self.x, fem.Expression(x, V1.element.interpolation_points()))]
+        self._pairs = [(self.u, compat.expression(u_ufl, V1)),
+                       (self.p, compat.expression(p_ufl, Q0)),
+                       (self.x, compat.expression(x, V1))]
         self._last = None
         out_dir = Path(out_dir)
         self.fields = compat.xdmf_file(self.comm, out_dir / "fields.xdmf", "w")
@@ -160,14 +159,13 @@ def deformed_cells(om, w, dX=None):
 
     from .energy import kinematics
     mesh = om.mesh
-    cell = mesh.ufl_cell()
-    V1 = compat.function_space(mesh, ufl.VectorElement("Lagrange", cell, 1))
-    Q0 = compat.function_space(mesh, ufl.FiniteElement("DG", cell, 0))
+    V1 = compat.vector_p2_space(mesh, 1)
+    Q0 = compat.scalar_space(mesh, "DG", 0)
     u_ufl, p_ufl = ufl.split(w)
     _, _, x = kinematics(u_ufl, om, dX)
     xf, pf = fem.Function(V1), fem.Function(Q0)
-    xf.interpolate(fem.Expression(x, V1.element.interpolation_points()))
-    pf.interpolate(fem.Expression(p_ufl, Q0.element.interpolation_points()))
+    xf.interpolate(compat.expression(x, V1))
+    pf.interpolate(compat.expression(p_ufl, Q0))
     n = mesh.topology.index_map(mesh.topology.dim).size_local
     xv = xf.x.array.reshape(-1, 2)
     rows = np.empty((n, 7))

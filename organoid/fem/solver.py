@@ -5,7 +5,6 @@ the Dirichlet conditions; residual and Jacobian are ufl.derivative of Pi.
 """
 from __future__ import annotations
 
-import itertools
 import time
 from dataclasses import dataclass
 
@@ -14,7 +13,9 @@ import dolfinx.fem.petsc as fem_petsc
 import ufl
 from petsc4py import PETSc
 
-_counter = itertools.count()
+from . import compat
+from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
+                         pushed_options, reason_name, setup_mumps)
 
 
 class ConvergenceError(RuntimeError):
@@ -26,9 +27,6 @@ class ConvergenceError(RuntimeError):
         self.reason = reason
         self.iterations = iterations
         self.residual = residual
-
-
-_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 
 
 @dataclass(frozen=True)
@@ -63,12 +61,14 @@ class SolverTimings:
 class EquilibriumSolver:
     """SNES Newton on dPi/dw = 0 with an LU (MUMPS) linear solver.
 
-    Each instance has its own options prefix (`prefix` + a counter) so that several solvers
-    coexist; options given in `petsc_options` are set under that prefix.
+    The SNES has the stable options prefix `prefix` (default organoid_newton_); user
+    options in `petsc_options` (keys with their prefix, e.g. organoid_newton_snes_max_it)
+    override the defaults for the solver whose prefix they carry.  They are pushed into the
+    options database only while the solver is configured.
     """
 
     def __init__(self, energy: ufl.Form, w: fem.Function, bcs, options=NewtonOptions(),
-                 prefix: str = "organoid_newton", petsc_options: dict | None = None,
+                 prefix: str = PREFIXES["newton"], petsc_options: dict | None = None,
                  form_compiler_params: dict | None = None):
         self.w = w
         self.bcs = list(bcs)
@@ -77,12 +77,12 @@ class EquilibriumSolver:
         residual = ufl.derivative(energy, w, ufl.TestFunction(V))
         jacobian = ufl.derivative(residual, w, ufl.TrialFunction(V))
         fcp = form_compiler_params or {}
-        self.L = fem.form(residual, form_compiler_params=fcp)
-        self.a = fem.form(jacobian, form_compiler_params=fcp)
+        self.L = compat.form(residual, form_compiler_params=fcp)
+        self.a = compat.form(jacobian, form_compiler_params=fcp)
         self.A = fem_petsc.create_matrix(self.a)
         self.b = fem_petsc.create_vector(self.L)
-        self.x = w.vector.copy()
-        self.prefix = f"{prefix}_{next(_counter)}_"
+        self.x = compat.vector(w).copy()
+        self.prefix = prefix if prefix.endswith("_") else prefix + "_"
         comm = w.function_space.mesh.comm
         snes = PETSc.SNES().create(comm)
         snes.setOptionsPrefix(self.prefix)
@@ -90,26 +90,13 @@ class EquilibriumSolver:
         snes.setJacobian(self._J, self.A)
         snes.setTolerances(atol=options.atol, rtol=options.rtol, stol=options.stol,
                            max_it=options.max_it)
-        opts = PETSc.Options()
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": options.linesearch,
-                    "ksp_type": "preonly", "pc_type": "lu",
-                    "pc_factor_mat_solver_type": "mumps"}
-        defaults.update(petsc_options or {})
-        for k, v in defaults.items():
-            opts[f"{self.prefix}{k}"] = v
-        snes.setFromOptions()
-        ksp = snes.getKSP()
-        ksp.setFromOptions()
-        for k in defaults:
-            del opts[f"{self.prefix}{k}"]
-        pc = ksp.getPC()
-        if pc.getType() in ("lu", "cholesky") and pc.getFactorSolverType() == "mumps":
-            # Symmetric indefinite saddle point: allow more workspace for delayed pivots.
-            # Set on the factor itself: the options database is cleaned above, before the
-            # factor exists, so a mat_mumps_icntl_14 option would never reach it.
-            ksp.setOperators(self.A)
-            pc.setFactorSetUpSolverType()
-            pc.getFactorMatrix().setMumpsIcntl(14, 80)
+                    **direct_solver_options("lu")}
+        with pushed_options(self.prefix, options_for(self.prefix, defaults, petsc_options)):
+            snes.setFromOptions()
+            ksp = snes.getKSP()
+            ksp.setFromOptions()
+        setup_mumps(ksp.getPC(), MUMPS_LU, operators=self.A)
         self.snes = snes
         self.timings = SolverTimings()
 
@@ -117,8 +104,8 @@ class EquilibriumSolver:
     def _F(self, snes, x, b):
         t0 = time.perf_counter()
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        x.copy(self.w.vector)
-        self.w.vector.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        x.copy(compat.vector(self.w))
+        compat.vector(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         with b.localForm() as b_local:
             b_local.set(0.0)
         fem_petsc.assemble_vector(b, self.L)
@@ -137,8 +124,8 @@ class EquilibriumSolver:
     def solve(self) -> int:
         """Newton from the current w.  Returns the iteration count; on failure restores w
         and raises ConvergenceError with PETSc's reason."""
-        saved = self.w.vector.copy()
-        self.w.vector.copy(self.x)
+        saved = compat.vector(self.w).copy()
+        compat.vector(self.w).copy(self.x)
         t0 = time.perf_counter()
         self.snes.solve(None, self.x)
         self.timings.total += time.perf_counter() - t0
@@ -148,18 +135,18 @@ class EquilibriumSolver:
         self.timings.solves += 1
         if reason <= 0:
             res = self.snes.getFunctionNorm()
-            saved.copy(self.w.vector)
-            self.w.vector.ghostUpdate(addv=PETSc.InsertMode.INSERT,
+            saved.copy(compat.vector(self.w))
+            compat.vector(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT,
                                       mode=PETSc.ScatterMode.FORWARD)
-            raise ConvergenceError(_REASONS.get(reason, str(reason)), its, res)
-        self.x.copy(self.w.vector)
-        self.w.vector.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            raise ConvergenceError(reason_name("snes", reason), its, res)
+        self.x.copy(compat.vector(self.w))
+        compat.vector(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         return its
 
     def hessian(self) -> PETSc.Mat:
         """The assembled Jacobian (energy Hessian) at the current w, Dirichlet rows/columns
         replaced by the identity."""
-        self._J(self.snes, self.w.vector, self.A, self.A)
+        self._J(self.snes, compat.vector(self.w), self.A, self.A)
         return self.A
 
     def destroy(self):

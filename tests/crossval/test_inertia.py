@@ -31,7 +31,7 @@ def check_rows(rows):
 
 def test_inertia_short_path_coarse():
     """Quick version (default `make test`): coarse mesh, through the first crossings."""
-    from organoid.fem.stability_commands import g_path, inertia_path
+    from organoid.drivers.radial import g_path, inertia_path
     from organoid.params import Params
     rows = inertia_path(Params(0.9, 0.5), g_path(2.1, 2.3, 0.04), "cr", "coarse", "polar",
                         m_max=60, tol=TOL)
@@ -43,7 +43,7 @@ def test_inertia_short_path_coarse():
 @pytest.mark.slow
 @pytest.mark.parametrize("aR,ag", POINTS)
 def test_inertia_path_default(aR, ag):
-    from organoid.fem.stability_commands import g_path, inertia_path
+    from organoid.drivers.radial import g_path, inertia_path
     from organoid.params import Params
     rows = inertia_path(Params(aR, ag), g_path(1.0, 2.6, 0.02), "cr", "default", "polar",
                         tol=TOL)

@@ -27,7 +27,7 @@ GRID = [(aR, ag) for aR in (0.8, 0.9, 0.95) for ag in (0.0, 0.25, 0.5, 1.0, 1.5)
 
 
 def _check(aR, ag, ak=0.0, resolution="default"):
-    from organoid.fem.stability import check_threshold
+    from organoid.drivers.radial import check_threshold
     from organoid.params import Params
     from organoid.stroh import critical_threshold
     th_s = critical_threshold(aR, ag, ak)
@@ -62,7 +62,7 @@ def test_interface_threshold_needs_theta_resolution():
     along Theta, 3.6 per wavelength) the FE threshold is too high; resolving the critical
     wavenumber along Theta (what check_threshold does) brings it within tolerance, with an
     interface-localised FE mode like Stroh's."""
-    from organoid.fem.stability import check_threshold, make_problem
+    from organoid.drivers.radial import check_threshold, make_problem
     from organoid.params import Params
     from organoid.stroh import critical_mode
     th_s, fe_resolved = _check(0.95, 1.5)

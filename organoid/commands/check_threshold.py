@@ -1,0 +1,50 @@
+"""`organoid check-threshold`: Stroh g_cr, m_cr against the FE g_cr_fe, m_cr_fe (root of the
+smallest Hessian eigenvalue on the incompressible subspace) and their relative difference."""
+from __future__ import annotations
+
+import json
+import sys
+
+from ..drivers.radial import StabilityError, check_threshold
+from ..fem import compat
+from ..fem.solver import ConvergenceError
+from ..stroh import NoRootError
+from .common import EXIT_FAILED, EXIT_OK, add_dimensionless, params_from_args
+from .fe import add_fe_options, petsc_options_from_args
+
+
+
+
+def add_arguments(p):
+    add_dimensionless(p)
+    add_fe_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args) -> int:
+    params = params_from_args(args)
+    opts = petsc_options_from_args(args)
+    comm = compat.MPI.COMM_WORLD
+    try:
+        th = check_threshold(params, args.resolution, args.element, args.mesh_kind,
+                             petsc_options=opts)
+    except (NoRootError, StabilityError, ConvergenceError) as e:
+        if comm.rank == 0:
+            print(f"organoid: {e}", file=sys.stderr)
+        return EXIT_FAILED
+    if comm.rank != 0:
+        return EXIT_OK
+    if args.json:
+        d = th.as_dict()
+        print(json.dumps({k: d[k] for k in ("g_cr_stroh", "m_cr_stroh", "g_cr_fe", "m_cr_fe",
+                                            "rel_diff", "element", "resolution", "mesh_kind",
+                                            "n_dofs", "alpha_R", "alpha_gamma", "alpha_k")}))
+        return EXIT_OK
+    print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
+          f"alpha_k = {params.alpha_k:.6g}")
+    print(f"Stroh:  g_cr = {th.g_cr_stroh:.8f}   m_cr = {th.m_cr_stroh}")
+    print(f"FE:     g_cr = {th.g_cr:.8f}   m_cr = {th.m_cr}   ({th.localisation}; "
+          f"{args.element}, {args.mesh_kind} {args.resolution}, {th.n_dofs} dofs, "
+          f"{th.evaluations} eigen-solves)")
+    print(f"relative difference g_cr_fe/g_cr_stroh - 1 = {th.rel_diff:+.3e}")
+    return EXIT_OK

@@ -1,0 +1,97 @@
+"""`organoid inertia`: negative Hessian directions along the radial path (spurious modes).
+
+inertia          along the radial base path g_from..g_to: the negative Hessian directions
+                 beyond the pressure unknowns (MUMPS LDL^T inertia), the Stroh count of
+                 modes m >= 2 with g_m < g, and the surplus (discrete minus Stroh).  A discrete
+                 count above the Stroh count at g (1 + tol) -- more negative directions than
+                 modes whose Stroh threshold lies below g even allowing the FE threshold error
+                 tol -- is a spurious discrete mode: the row is flagged SPURIOUS and the
+                 command still exits 0 (it is a measurement, not a failure); the CSV has the
+                 column `spurious`.  A surplus of +-1 right at a Stroh g_m is the FE threshold
+                 error, not a spurious mode.  A negative surplus means modes the mesh does not
+                 resolve (high m, above the interface-instability limit g_m -> g_inf).
+"""
+from __future__ import annotations
+
+import csv
+import os
+import sys
+
+from ..drivers.radial import (INERTIA_COLUMNS, SPURIOUS_TOL, StabilityError, g_path,
+                              inertia_path)
+from ..fem import compat
+from ..fem.solver import ConvergenceError
+from .common import EXIT_FAILED, EXIT_OK, UsageError, add_dimensionless, params_from_args
+from .fe import add_fe_options, petsc_options_from_args
+
+
+
+
+def add_arguments(p):
+    add_dimensionless(p)
+    add_fe_options(p)
+    p.add_argument("--g-from", type=float, default=1.0, help="first g (default 1.0)")
+    p.add_argument("--g-to", type=float, default=2.6, help="last g (default 2.6)")
+    p.add_argument("--g-step", type=float, default=0.02, help="step in g (default 0.02)")
+    p.add_argument("--m-max", type=int, default=200,
+                   help="largest Stroh mode counted (default 200)")
+    p.add_argument("--tol", type=float, default=SPURIOUS_TOL,
+                   help=f"relative FE threshold error allowed before a surplus counts as "
+                        f"spurious (default {SPURIOUS_TOL:g})")
+    p.add_argument("--out", help="CSV file, written row by row")
+
+
+def run(args) -> int:
+    params = params_from_args(args)
+    gs = g_path(args.g_from, args.g_to, args.g_step)
+    if not 0 <= args.tol < 1:
+        raise UsageError(f"--tol must lie in [0, 1), got {args.tol:g}")
+    if args.m_max < 2:
+        raise UsageError(f"--m-max must be >= 2, got {args.m_max}")
+    comm = compat.MPI.COMM_WORLD
+    rank0 = comm.rank == 0
+    fh = writer = None
+    if args.out and rank0:
+        d = os.path.dirname(os.path.abspath(args.out))
+        os.makedirs(d, exist_ok=True)
+        fh = open(args.out, "w", newline="")
+        writer = csv.DictWriter(fh, fieldnames=INERTIA_COLUMNS)
+        writer.writeheader()
+        fh.flush()
+    if rank0:
+        print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
+              f"alpha_k = {params.alpha_k:.6g}  ({args.element}, {args.mesh_kind} "
+              f"{args.resolution})")
+        print("       g   unstable_fe  unstable_stroh  surplus")
+    spurious = []
+
+    def on_row(row):
+        if row["spurious"]:
+            spurious.append(row["g"])
+        if not rank0:
+            return
+        flag = "  SPURIOUS" if row["spurious"] else ""
+        print(f"{row['g']:8.4f}  {row['unstable_fe']:11d}  {row['unstable_stroh']:14d}  "
+              f"{row['surplus']:7d}{flag}", flush=True)
+        if writer is not None:
+            writer.writerow(row)
+            fh.flush()
+
+    try:
+        inertia_path(params, gs, args.element, args.resolution, args.mesh_kind,
+                     m_max=args.m_max, on_row=on_row, tol=args.tol,
+                     petsc_options=petsc_options_from_args(args))
+    except (StabilityError, ConvergenceError) as e:
+        if rank0:
+            print(f"organoid: {e}", file=sys.stderr)
+        return EXIT_FAILED
+    finally:
+        if fh is not None:
+            fh.close()
+    if rank0:
+        if spurious:
+            print(f"SPURIOUS: discrete negative directions exceed the Stroh count from "
+                  f"g = {spurious[0]:g} on ({len(spurious)} of {len(gs)} values)")
+        else:
+            print("no spurious mode: discrete count <= Stroh count on the whole path")
+    return EXIT_OK

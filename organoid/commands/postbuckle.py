@@ -1,0 +1,83 @@
+"""`organoid postbuckle`: FE continuation in g past the threshold (Section 5)."""
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from ..drivers.postbuckle import PostbuckleConfig, postbuckle
+from ..fem.continuation import ContinuationOptions
+from ..fem.solver import NewtonOptions
+from ..params import ParameterError
+from .common import EXIT_FAILED, EXIT_OK, add_dimensionless, params_from_args
+from .fe import add_fe_options, petsc_options_from_args
+
+
+
+
+def add_arguments(p):
+    add_dimensionless(p)
+    p.add_argument("--g-max", type=float, required=True, help="continue up to g = g_max > 1")
+    p.add_argument("--imperfection", type=float, default=1e-5,
+                   help="amplitude of the reference perturbation (>= 0; default 1e-5)")
+    p.add_argument("--perturb", default="stroh", help="imperfection shape: stroh | eigenvector")
+    add_fe_options(p)
+    p.add_argument("--xdmf-every", type=int, default=0,
+                   help="write XDMF fields every k converged steps (0: only at the end, "
+                        "-1: never)")
+    p.add_argument("--land", type=float, nargs="*", default=(),
+                   help="g values the continuation must land on exactly")
+    p.add_argument("--dg-max", type=float, help="largest continuation step")
+    p.add_argument("--newton-max-it", type=int, default=25)
+    p.add_argument("--newton-rtol", type=float, default=1e-10)
+    p.add_argument("--newton-atol", type=float, default=1e-10)
+    p.add_argument("--newton-linesearch", default="basic",
+                   help="SNES line search: basic (full steps, as the paper) | bt | l2 | cp")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
+    p.add_argument("--out", required=True, help="output directory")
+
+
+def config_from_args(args) -> PostbuckleConfig:
+    params = params_from_args(args)
+    if args.newton_max_it < 1:
+        raise ParameterError(f"--newton-max-it must be >= 1, got {args.newton_max_it}")
+    if not (args.newton_rtol >= 0 and args.newton_atol >= 0):
+        raise ParameterError("--newton-rtol/--newton-atol must be >= 0")
+    if args.newton_linesearch not in ("basic", "bt", "l2", "cp"):
+        raise ParameterError(f"--newton-linesearch must be basic, bt, l2 or cp, got "
+                             f"{args.newton_linesearch!r}")
+    copt = ContinuationOptions()
+    if args.dg_max is not None:
+        if not args.dg_max > 0:
+            raise ParameterError(f"--dg-max must be > 0, got {args.dg_max}")
+        copt = replace(copt, dg_max=args.dg_max, dg_initial=min(copt.dg_initial, args.dg_max),
+                       dg_near=min(copt.dg_near, args.dg_max))
+    return PostbuckleConfig(
+        params=params, g_max=args.g_max, out=Path(args.out), imperfection=args.imperfection,
+        perturb=args.perturb, element=args.element, resolution=args.resolution,
+        mesh_kind=args.mesh_kind, xdmf_every=args.xdmf_every,
+        newton=NewtonOptions(atol=args.newton_atol, rtol=args.newton_rtol,
+                             max_it=args.newton_max_it, linesearch=args.newton_linesearch),
+        continuation=copt, landings=tuple(args.land), progress=not args.no_progress,
+        petsc_options=petsc_options_from_args(args))
+
+
+def run(args) -> int:
+    cfg = config_from_args(args)
+    run_ = postbuckle(cfg)
+    rank0 = run_.om.mesh.comm.rank == 0
+    last = run_.observables[-1]
+    th = run_.threshold
+    if rank0:
+        ref = f" (Stroh g_cr = {th.g_cr:.6g}, m_cr = {th.m_cr})" if th is not None else ""
+        ratio = (f"{last.energy_num / last.energy_th:.8g}" if last.energy_th else "n/a")
+        print(f"reached g = {last.g:.8g}{ref}: delta_r = {last.delta_r:.6g}, "
+              f"m = {last.m_dominant}, E_num/E_th = {ratio}; "
+              f"{len(run_.observables) - 1} steps, results in {cfg.out}")
+    if not run_.ok:
+        if rank0:
+            print(f"organoid: Newton failed for good at g = {run_.result.failed_g:.8g} "
+                  f"({run_.result.reason}); last converged g = {run_.result.g_reached:.8g}; "
+                  f"results so far kept in {cfg.out}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK

@@ -1,0 +1,467 @@
+"""FE stability along the radial path: the Hessian check of the Stroh thresholds.
+
+The radial base state is one initial state for the generic stability layer
+(organoid.fem.stability.Stability): the model's closed-form reference state
+(OrganoidModel.reference_state, organoid.base for the paper's model) is interpolated into W
+and polished by Newton (2-3 iterations), so that the residual vanishes and the Hessian is
+the consistent second variation of the discrete problem.  Then
+
+  * `RadialProblem.spectrum()` / `.inertia()`: lowest eigenpairs with their wavenumbers and
+    the number of unstable directions (one per unstable mode m >= 2 on the half domain:
+    cos(m Theta) radial displacement; the symmetry conditions exclude sin);
+  * `fe_threshold`: the root in g of the smallest eigenvalue, bracketed around Stroh's g_cr;
+  * `inertia_path`: inertia against the Stroh count of modes with g_m < g along the path
+    (the spurious-mode check of the mixed elements).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import ufl
+
+from ..params import ParameterError, Params, check_growth
+from ..stroh import critical_threshold, mode_thresholds
+from ..fem import compat
+from ..fem.energy import BULK_DEGREE, PAPER_MODEL, coefficients, kinematics
+from ..fem.mesh import CORTEX, LUMEN, build_mesh, reference_cartesian
+from ..fem.observables import BoundaryProbe
+from ..fem.petsctools import PREFIXES
+from ..fem.solver import ConvergenceError, EquilibriumSolver
+from ..fem.spaces import DEFAULT_ELEMENT, discretise
+from ..fem.stability import (Eigenpair, EigenSolveError, Inertia, InertiaError, Spectrum,
+                             Stability, StabilityError)
+
+# The interpolated analytic state leaves a residual O(h^k), at which the Hessian is not the
+# second variation of the discrete problem.  Measured at (0.9, 0.5), element cr: g_cr_fe/g_cr
+# - 1 = 2.99e-3 polished vs 2.66e-3 interpolated (coarse), 1.29e-4 vs 0.93e-4 (default): the
+# choice moves g_cr_fe by less than the discretisation error, and both converge.  We polish:
+# it is the state the continuation (postbuckle) follows, and the inertia along the path is
+# then that of a true discrete equilibrium.
+POLISH_DEFAULT = True
+
+# The FE thresholds converge to the Stroh ones within 0.5% (tests/crossval): a discrete mode
+# crossing up to that much before its Stroh g_m is discretisation error, not a spurious mode.
+SPURIOUS_TOL = 0.005
+
+# Bound on the number of g values of one inertia path (each is a factorisation).
+MAX_PATH_POINTS = 10_000
+
+
+class NotBracketedError(StabilityError):
+    """The smallest eigenvalue does not change sign in the search interval."""
+
+
+class SpuriousModeError(StabilityError):
+    """The Hessian already has unstable directions below the bracketed threshold (a spurious
+    discrete mode): the root of the computed eigenvalue would not be the first bifurcation."""
+
+
+@dataclass(frozen=True)
+class FEThreshold:
+    """g_cr_fe: root in g of the smallest Hessian eigenvalue on the incompressible subspace."""
+    params: Params
+    element: str
+    resolution: str
+    mesh_kind: str
+    g_cr: float
+    m_cr: int
+    localisation: str
+    evaluations: int
+    n_dofs: int
+    g_cr_stroh: float = math.nan
+    m_cr_stroh: int = 0
+    history: tuple = field(default=(), repr=False)  # (g, smallest eigenvalue, m)
+
+    @property
+    def rel_diff(self) -> float:
+        return self.g_cr / self.g_cr_stroh - 1.0
+
+    def as_dict(self) -> dict:
+        return {**self.params.as_dict(), "element": self.element, "resolution": self.resolution,
+                "mesh_kind": self.mesh_kind, "n_dofs": self.n_dofs,
+                "g_cr_stroh": self.g_cr_stroh, "m_cr_stroh": self.m_cr_stroh,
+                "g_cr_fe": self.g_cr, "m_cr_fe": self.m_cr, "rel_diff": self.rel_diff,
+                "localisation_fe": self.localisation, "evaluations": self.evaluations}
+
+
+@dataclass(frozen=True)
+class ModeThresholdFE:
+    """g at which the eigenvalue of wavenumber m crosses zero (NaN: not found)."""
+    m: int
+    g_m: float
+    g_m_stroh: float
+
+
+def mass_form(W, om):
+    """M_uu = int du . v dV on the displacement block (reference area |det J| dxi)."""
+    du, _ = ufl.split(ufl.TrialFunction(W))
+    v, _ = ufl.split(ufl.TestFunction(W))
+    _, J, _ = kinematics(du, om)
+    dx = ufl.Measure("dx", domain=om.mesh, metadata={"quadrature_degree": BULK_DEGREE})
+    return ufl.inner(du, v) * abs(ufl.det(J)) * dx
+
+
+class RadialProblem:
+    """The radial state of a model on one (params, mesh, element), with its Hessian check.
+
+    g is a dolfinx Constant: forms are compiled and matrices allocated once; `at(g)` moves
+    the state to the (polished) radial equilibrium at g; `stability` is the generic
+    organoid.fem.stability.Stability of the energy at that state.
+    """
+
+    def __init__(self, params: Params, om, element: str = DEFAULT_ELEMENT,
+                 polish: bool = POLISH_DEFAULT, nev: int = 6, target: float = -1e-2,
+                 eps_tol: float = 1e-10, model=PAPER_MODEL, petsc_options: dict | None = None):
+        import dolfinx.fem as fem
+
+        self.params, self.om, self.element, self.polish = params, om, element, polish
+        self.model = model
+        self.disc = discretise(om, element)
+        self.W = W = self.disc.W
+        self.comm = om.mesh.comm
+        self.w = fem.Function(W)
+        u, p = ufl.split(self.w)
+        self.coef = coefficients(om.mesh, params, 1.0)
+        self.energy = model.energy(u, p, self.coef, om)
+        self.newton = EquilibriumSolver(self.energy.total, self.w, self.disc.bcs,
+                                        prefix=PREFIXES["stability_newton"],
+                                        petsc_options=petsc_options)
+        self.V, self.vmap = W.sub(0).collapse()
+        self.Q, self.qmap = W.sub(1).collapse()
+        self.n_pressure = self.disc.n_pressure_dofs
+        self.g = None
+        self.probe = BoundaryProbe(om, W)
+        self.stability = Stability(self.energy.total, self.w, self.disc.bcs,
+                                   mass_form(W, om), n_constrained=self.n_pressure,
+                                   classify=self.probe.classify, nev=nev, target=target,
+                                   eps_tol=eps_tol, petsc_options=petsc_options,
+                                   label=lambda: self.g)
+        self.nev = nev
+
+    @property
+    def newton_iterations(self) -> int:
+        return self.stability.newton_iterations
+
+    @property
+    def polished(self) -> bool:
+        return self.stability.polished
+
+    @property
+    def boundary_cells(self) -> int:
+        return self.probe.boundary_cells
+
+    @property
+    def resolved_modes(self) -> int:
+        """Largest m with at least 6 cells per wavelength along the free boundary; higher FE
+        modes are not expected to match Stroh's g_m within 0.5%.  (With 4 cells per
+        wavelength, the default mesh at (0.9, 0.5) misses one such mode at g = 2.52.)"""
+        n = self.boundary_cells
+        # half circle: n cells span pi, wavelength 2 pi / m; full circle: n cells span 2 pi
+        return n // 3 if self.probe.half else n // 6
+
+    # ---- state --------------------------------------------------------------------------
+    def set_base(self, g: float):
+        """Interpolate the closed-form radial solution at g into w (displacement, pressure)."""
+        import dolfinx.fem as fem
+        g = check_growth(g)
+        self.coef.set(g=g)
+        base = self.model.reference_state(self.params, g)
+        if base is None:
+            raise ParameterError("this model has no closed-form radial state to start from")
+        comp = self.om.computational
+        fu = fem.Function(self.V)
+        fu.interpolate(lambda x: base.displacement(reference_cartesian(x, comp)).T)
+        fp = fem.Function(self.Q)
+        aR = self.params.alpha_R
+
+        def radius(x):
+            return np.linalg.norm(reference_cartesian(x, comp), axis=-1)
+
+        # per region: the pressure jumps at the interface (p_L vs p_C(r_i)), and interpolation
+        # points on the interface must take their own cell's side
+        ct = self.om.cell_tags
+        fp.interpolate(lambda x: np.full(x.shape[1], base.p_L), cells=ct.find(LUMEN))
+        fp.interpolate(lambda x: base.pressure_reference(np.maximum(radius(x), aR * (1 + 1e-14))),
+                       cells=ct.find(CORTEX))
+        arr = self.w.x.array
+        arr[self.vmap] = fu.x.array
+        arr[self.qmap] = fp.x.array
+        self.w.x.scatter_forward()
+        self.g = g
+
+    def at(self, g: float) -> int:
+        """Move to the (discrete, if polish) radial equilibrium at g; returns Newton iterations.
+
+        On a mesh without rotational symmetry (gmsh) the discrete "radial" state is slightly
+        asymmetric and, at a discrete bifurcation point, its Jacobian is singular: Newton can
+        diverge there.  Then the interpolated analytic state is kept (`polished` False; it
+        differs from the discrete equilibrium by the discretisation error only)."""
+        self.set_base(g)
+        st = self.stability
+        st.polished = not self.polish
+        st.newton_iterations = 0
+        if self.polish:
+            try:
+                st.newton_iterations = self.newton.solve()
+                st.polished = True
+            except ConvergenceError:
+                self.set_base(g)
+        return st.newton_iterations
+
+    def hessian(self):
+        return self.stability.hessian()
+
+    def spectrum(self, nev: int | None = None, target: float | None = None) -> Spectrum:
+        return self.stability.spectrum(nev, target)
+
+    def inertia(self) -> Inertia:
+        return self.stability.inertia()
+
+    def eigenvector(self, index: int = 0, nev: int | None = None):
+        """(Eigenpair, P2 displacement) of the index-th smallest computed eigenvalue,
+        normalised to max |u_r| = 1 on the free boundary (largest value positive)."""
+        spec = self.spectrum(nev)
+        vecs = self.stability.eigenvectors()
+        lam, x = vecs[index]
+        u2 = self.probe.displacement_p2(x)
+        for _, v in vecs:
+            v.destroy()
+        u2.x.array[:] /= self.probe.signed_max_ur(u2)
+        u2.x.scatter_forward()
+        pair = next(p for p in spec.pairs if abs(p.eigenvalue - lam) <= 1e-12 * max(1, abs(lam)))
+        return pair, u2
+
+    def destroy(self):
+        self.stability.destroy()
+        self.newton.destroy()
+
+
+# ----------------------------------------------------------------------------------------
+# Functions
+# ----------------------------------------------------------------------------------------
+def make_problem(params: Params, resolution: str = "default", element: str = DEFAULT_ELEMENT,
+                 mesh_kind: str = "polar", resolve_mode: int | None = None,
+                 **kw) -> RadialProblem:
+    om = build_mesh(params.alpha_R, resolution, kind=mesh_kind, resolve_mode=resolve_mode)
+    return RadialProblem(params, om, element, **kw)
+
+
+def spectrum_at(problem: RadialProblem, g: float, nev: int | None = None) -> Spectrum:
+    problem.at(g)
+    return problem.spectrum(nev)
+
+
+def inertia_at(problem: RadialProblem, g: float) -> Inertia:
+    problem.at(g)
+    return problem.inertia()
+
+
+def _brent(f, a, b, fa, fb, xtol, maxiter=40):
+    """scipy's brentq on a function with cached end values (avoids re-evaluating them)."""
+    from scipy.optimize import brentq
+    cache = {a: fa, b: fb}
+
+    def fc(x):
+        if x not in cache:
+            cache[x] = f(x)
+        return cache[x]
+    return brentq(fc, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=maxiter)
+
+
+def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.03,
+                 xtol: float = 1e-6, max_expand: int = 6, stroh=None,
+                 resolution: str = "", mesh_kind: str = "") -> FEThreshold:
+    """Root in g of the smallest eigenvalue, bracketed around g_guess (the Stroh g_cr)."""
+    history = []
+
+    def smallest(g):
+        spec = spectrum_at(problem, g)
+        p = spec.smallest
+        history.append((g, p.eigenvalue, p.m, p.localisation))
+        return p.eigenvalue
+
+    width = rel_bracket * g_guess
+    a, b = max(1.0, g_guess - width), g_guess + width
+    fa, fb = smallest(a), smallest(b)
+    k = 0
+    while fa < 0 and a > 1.0 and k < max_expand:
+        b, fb = a, fa
+        a = max(1.0, a - width)
+        fa = smallest(a)
+        k += 1
+    while fb > 0 and k < max_expand:
+        a, fa = b, fb
+        b = b + width
+        fb = smallest(b)
+        k += 1
+    if not (fa > 0 > fb):
+        raise NotBracketedError(f"smallest eigenvalue has no sign change in [{a:.6g}, {b:.6g}]"
+                                f" (values {fa:.3e}, {fb:.3e})")
+    # the eigen-solve sees only eigenvalues near 0: check by the inertia that nothing is
+    # unstable below the bracket (spurious modes can be very negative, e.g. P2-P0, TH)
+    problem.at(a)
+    ine = problem.inertia()
+    if ine.unstable != 0:
+        raise SpuriousModeError(f"{ine.unstable} unstable direction(s) at g = {a:.6g}, below the "
+                                f"bracketed threshold ({problem.element} on this mesh)")
+    g_cr = _brent(smallest, a, b, fa, fb, xtol)
+    spec = spectrum_at(problem, g_cr)
+    # wavenumber: the eigenpair nearest zero at the root
+    crit = min(spec.pairs, key=lambda p: abs(p.eigenvalue))
+    history.append((g_cr, crit.eigenvalue, crit.m, crit.localisation))
+    return FEThreshold(params=problem.params, element=problem.element,
+                       resolution=resolution or problem.om.spec.resolution,
+                       mesh_kind=mesh_kind or problem.om.spec.kind, g_cr=float(g_cr),
+                       m_cr=crit.m, localisation=crit.localisation, evaluations=len(history),
+                       n_dofs=problem.disc.n_dofs,
+                       g_cr_stroh=float(stroh.g_cr) if stroh is not None else math.nan,
+                       m_cr_stroh=int(stroh.m_cr) if stroh is not None else 0,
+                       history=tuple(history))
+
+
+def check_threshold(params: Params, resolution: str = "default",
+                    element: str = DEFAULT_ELEMENT, mesh_kind: str = "polar",
+                    problem: RadialProblem | None = None, model=PAPER_MODEL,
+                    petsc_options: dict | None = None, **kw) -> FEThreshold:
+    """Stroh g_cr (organoid.stroh) and the FE g_cr_fe bracketed around it.  The mesh
+    resolves the Stroh critical wavenumber along Theta (mesh.build_mesh resolve_mode)."""
+    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k)
+    own = problem is None
+    problem = problem or make_problem(params, resolution, element, mesh_kind,
+                                      resolve_mode=th.m_cr, model=model,
+                                      petsc_options=petsc_options)
+    try:
+        return fe_threshold(problem, th.g_cr, stroh=th, resolution=resolution,
+                            mesh_kind=mesh_kind, **kw)
+    finally:
+        if own:
+            problem.destroy()
+
+
+def mode_thresholds_fe(problem: RadialProblem, modes, g_stroh: dict, rel_bracket=0.03,
+                       xtol: float = 1e-6, nev: int = 12) -> list:
+    """Per-mode FE thresholds: the g at which the smallest eigenvalue with dominant
+    wavenumber m crosses zero, bracketed around the Stroh g_m.  Spectra are cached by g."""
+    cache = {}
+
+    def spec(g):
+        if g not in cache:
+            cache[g] = spectrum_at(problem, g, nev)
+        return cache[g]
+
+    out = []
+    for m in modes:
+        gs = g_stroh.get(m, math.nan)
+        if not np.isfinite(gs):
+            out.append(ModeThresholdFE(m, math.nan, gs))
+            continue
+
+        def lam(g, m=m):
+            p = spec(g).for_mode(m)
+            return math.nan if p is None else p.eigenvalue
+        a, b = gs * (1 - rel_bracket), gs * (1 + rel_bracket)
+        fa, fb = lam(a), lam(b)
+        if not (np.isfinite(fa) and np.isfinite(fb) and fa > 0 > fb):
+            out.append(ModeThresholdFE(m, math.nan, gs))
+            continue
+        try:
+            root = _brent(lambda g: _nan_guard(lam(g)), a, b, fa, fb, xtol)
+        except (ValueError, RuntimeError):
+            root = math.nan
+        out.append(ModeThresholdFE(m, float(root), gs))
+    return out
+
+
+def _nan_guard(v):
+    if not np.isfinite(v):
+        raise ValueError("mode left the computed part of the spectrum")
+    return v
+
+
+def critical_eigenvector(params: Params, g: float, om, element: str = DEFAULT_ELEMENT,
+                         model=PAPER_MODEL):
+    """Displacement of the eigenvector of the smallest Hessian eigenvalue at g, as a Function
+    on a P2 vector space, normalised to max |u_r| = 1 on the free boundary."""
+    problem = RadialProblem(params, om, element, model=model)
+    try:
+        problem.at(g)
+        _, u2 = problem.eigenvector(0)
+        return u2
+    finally:
+        problem.destroy()
+
+
+def stroh_count(g_m: dict, g: float) -> int:
+    """Stroh modes m >= 2 with g_m < g (each counted once on the half domain)."""
+    return int(sum(1 for m, gm in g_m.items() if m >= 2 and np.isfinite(gm) and gm < g))
+
+
+def stroh_table(params: Params, m_max: int = 200, g_max: float = 2.7) -> dict:
+    """Stroh g_m for m = 2..m_max below g_max (organoid.stroh.mode_thresholds)."""
+    mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max)
+    return {int(m): float(x) for m, x in zip(mt.modes, mt.g)}
+
+
+# ----------------------------------------------------------------------------------------
+# The inertia path (spurious-mode check)
+# ----------------------------------------------------------------------------------------
+INERTIA_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "element", "resolution", "mesh_kind",
+                   "g", "negative", "n_pressure", "unstable_fe", "unstable_stroh",
+                   "unstable_stroh_hi", "unstable_stroh_lo_resolved", "m_resolved",
+                   "boundary_cells", "surplus",
+                   "spurious", "tol", "polished")
+
+
+def g_path(g_from: float, g_to: float, g_step: float) -> list:
+    """g_from, g_from + g_step, ... <= g_to (at most MAX_PATH_POINTS values)."""
+    g_from, g_to = check_growth(g_from), check_growth(g_to)
+    if not (g_step > 0 and math.isfinite(g_step)):
+        raise ParameterError(f"the step in g must be > 0, got {g_step:g}")
+    if g_to < g_from:
+        raise ParameterError(f"the last g ({g_to:g}) must be >= the first ({g_from:g})")
+    n = int(math.floor((g_to - g_from) / g_step + 1e-9))
+    if n + 1 > MAX_PATH_POINTS:
+        raise ParameterError(f"the path has {n + 1} values of g; at most {MAX_PATH_POINTS} "
+                             f"(use a larger step)")
+    return [round(g_from + k * g_step, 12) for k in range(n + 1)]
+
+
+def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=None,
+                 tol=SPURIOUS_TOL, model=PAPER_MODEL, petsc_options=None):
+    """Rows (dicts with INERTIA_COLUMNS) along the radial path; on_row(row) after each g."""
+    g_m = stroh_table(params, m_max=m_max, g_max=max(gs) + 0.05)
+    problem = make_problem(params, resolution, element, mesh_kind, model=model,
+                           petsc_options=petsc_options)
+    rows = []
+    try:
+        for g in gs:
+            ine = inertia_at(problem, g)
+            n_stroh = stroh_count(g_m, g)
+            n_hi = stroh_count(g_m, g * (1 + tol))
+            m_res = problem.resolved_modes
+            n_lo = stroh_count({m: x for m, x in g_m.items() if m <= m_res}, g * (1 - tol))
+            surplus = ine.unstable - n_stroh
+            row = {**params.as_dict(), "element": element, "resolution": resolution,
+                   "mesh_kind": mesh_kind, "g": g, "negative": ine.negative,
+                   "n_pressure": ine.n_pressure, "unstable_fe": ine.unstable,
+                   "unstable_stroh": n_stroh, "unstable_stroh_hi": n_hi,
+                   "unstable_stroh_lo_resolved": n_lo, "m_resolved": m_res,
+                   "boundary_cells": problem.boundary_cells, "surplus": surplus,
+                   "spurious": int(ine.unstable > n_hi), "tol": tol,
+                   "polished": int(ine.polished)}
+            rows.append(row)
+            if on_row is not None:
+                on_row(row)
+    finally:
+        problem.destroy()
+    return rows
+
+
+__all__ = ["RadialProblem", "Spectrum", "Eigenpair", "Inertia", "FEThreshold",
+           "ModeThresholdFE", "EigenSolveError", "InertiaError", "NotBracketedError",
+           "SpuriousModeError", "StabilityError", "make_problem", "spectrum_at", "inertia_at",
+           "fe_threshold", "check_threshold", "mode_thresholds_fe", "critical_eigenvector",
+           "stroh_count", "stroh_table", "g_path", "inertia_path", "INERTIA_COLUMNS",
+           "SPURIOUS_TOL", "mass_form", "ParameterError", "compat"]

@@ -1,0 +1,122 @@
+"""PETSc/SLEPc plumbing shared by every solver: converged-reason names, options prefixes
+(stable and user-visible), options pushed and cleaned, and the MUMPS factor set-up.
+
+Prefixes.  Every solver of the package has a fixed prefix (PREFIXES), so that a user can
+address it: ``--petsc-option organoid_newton_snes_max_it=40`` on the command line, or
+``petsc_options={"organoid_newton_snes_max_it": 40}`` in the drivers.  Several solvers may
+share a prefix: options are pushed into the database only while a solver is configured
+(`pushed_options`), then removed, as in DOLFINx's NonlinearProblem and dolfiny.
+"""
+from __future__ import annotations
+
+import contextlib
+
+from petsc4py import PETSc
+
+from ..params import ParameterError
+
+PREFIXES = {
+    "newton": "organoid_newton_",          # equilibrium Newton (SNES)
+    "stability_newton": "organoid_polish_",  # Newton polishing a radial state
+    "eps": "organoid_eps_",                # SLEPc eigen-solver of the Hessian
+    "inertia": "organoid_inertia_",        # MUMPS LDL^T of the Hessian
+    "arclength": "organoid_arclength_",    # bordered Newton of the arclength continuation
+    "koiter": "organoid_koiter_",          # linear solves of the Koiter analysis
+}
+
+
+def _names(enum) -> dict:
+    return {v: k for k, v in vars(enum).items() if isinstance(v, int) and not k.startswith("_")}
+
+
+def reason_name(kind: str, code: int) -> str:
+    """PETSc's name of a converged reason: kind is "snes", "ksp" or "eps"."""
+    if kind == "snes":
+        table = _names(PETSc.SNES.ConvergedReason)
+    elif kind == "ksp":
+        table = _names(PETSc.KSP.ConvergedReason)
+    elif kind == "eps":
+        from slepc4py import SLEPc
+        table = _names(SLEPc.EPS.ConvergedReason)
+    else:
+        raise ValueError(f"unknown solver kind {kind!r}")
+    return table.get(int(code), str(code))
+
+
+def check_petsc_options(options: dict | None) -> dict:
+    """Validate user PETSc options: every key must start with one of the package's
+    prefixes (PREFIXES); values are kept as strings.  Returns a new dict."""
+    out = {}
+    for key, value in (options or {}).items():
+        k = str(key).lstrip("-")
+        if not any(k.startswith(p) and len(k) > len(p) for p in PREFIXES.values()):
+            raise ParameterError(
+                f"PETSc option {key!r} must start with one of the solver prefixes "
+                f"{', '.join(sorted(PREFIXES.values()))}")
+        out[k] = "" if value is None else str(value)
+    return out
+
+
+def parse_petsc_options(items) -> dict:
+    """KEY=VALUE strings (a bare KEY means a flag) into a validated dict."""
+    opts = {}
+    for item in items or ():
+        key, sep, value = str(item).partition("=")
+        if not key:
+            raise ParameterError(f"PETSc option must be KEY=VALUE, got {item!r}")
+        opts[key] = value if sep else ""
+    return check_petsc_options(opts)
+
+
+def options_for(prefix: str, defaults: dict, user: dict | None) -> dict:
+    """The options of one solver: its defaults, overridden by the user options that carry
+    its prefix (given with the prefix; returned without it)."""
+    out = {k: v for k, v in defaults.items()}
+    for key, value in (user or {}).items():
+        if key.startswith(prefix):
+            out[key[len(prefix):]] = value
+    return out
+
+
+@contextlib.contextmanager
+def pushed_options(prefix: str, options: dict):
+    """Options set under the prefix for the block (call setFromOptions inside), then
+    removed again, so that nothing leaks into another solver."""
+    db = PETSc.Options()
+    keys = []
+    try:
+        for k, v in options.items():
+            db[f"{prefix}{k}"] = v
+            keys.append(f"{prefix}{k}")
+        yield db
+    finally:
+        for k in keys:
+            db.delValue(k)
+
+
+# MUMPS controls, set on the factor itself: options read at factor creation would have to
+# outlive `pushed_options`.  ICNTL(14) = 80: more workspace for the delayed pivots of the
+# symmetric indefinite saddle-point matrices; ICNTL(13) = 1: no ScaLAPACK on the root front
+# (else MUMPS' parallel inertia is wrong); ICNTL(24) = 1: null-pivot detection, which PETSc
+# needs to report the inertia.
+MUMPS_LU = {14: 80}
+MUMPS_INERTIA = {13: 1, 14: 80, 24: 1}
+
+
+def setup_mumps(pc, icntl: dict = MUMPS_LU, operators=None):
+    """Create the MUMPS factor of an LU/Cholesky PC and set its ICNTL entries.  With
+    `operators` (a Mat) they are set on the KSP first (the factor needs them)."""
+    if operators is not None:
+        pc.setOperators(operators)
+    if pc.getType() not in ("lu", "cholesky") or pc.getFactorSolverType() != "mumps":
+        return None
+    pc.setFactorSetUpSolverType()
+    F = pc.getFactorMatrix()
+    for k, v in icntl.items():
+        F.setMumpsIcntl(k, v)
+    return F
+
+
+def direct_solver_options(factor: str = "lu") -> dict:
+    """The KSP/PC options of a MUMPS direct solve (selected explicitly)."""
+    return {"ksp_type": "preonly", "pc_type": factor, "pc_factor_mat_solver_type": "mumps"}

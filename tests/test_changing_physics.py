@@ -1,0 +1,76 @@
+"""The README's "Changing the physics" section, as tests: a material or growth law is an
+object passed in (organoid.fem.energy.OrganoidModel); the solvers take it unchanged, and the
+observables report no closed-form energy_th for it (absent, not wrong)."""
+import math
+
+import pytest
+
+pytestmark = pytest.mark.fem
+
+
+def test_readme_yeoh_example_runs():
+    import ufl
+
+    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.fem.energy import OrganoidModel
+    from organoid.materials import Material
+    from organoid.params import Params
+
+    # the README's example, verbatim
+    class StiffeningTissue(Material):
+        name = "yeoh-example"
+
+        def W(self, I1):
+            return 0.5 * (I1 - 2) + 0.05 * (I1 - 2) ** 2
+
+    model = OrganoidModel(material=StiffeningTissue())
+    run = postbuckle(PostbuckleConfig(params=Params(0.9, 0.5), g_max=1.2, resolution="coarse",
+                                      imperfection=0.0, xdmf_every=-1, progress=False,
+                                      model=model))
+    assert run.ok and run.observables[-1].g == 1.2
+    assert all(o.energy_th is None for o in run.observables)
+    assert run.info["model"]["material"]["name"] == "yeoh-example"
+    # W(I1) is the paper's neo-Hookean one to first order in I1 - 2: below the threshold the
+    # state is close to, but not equal to, the neo-Hookean one
+    ref = postbuckle(PostbuckleConfig(params=Params(0.9, 0.5), g_max=1.2, resolution="coarse",
+                                      imperfection=0.0, xdmf_every=-1, progress=False))
+    e, e0 = run.observables[-1].energy_num, ref.observables[-1].energy_num
+    assert ref.observables[-1].energy_th is not None
+    assert e > e0 and abs(e / e0 - 1) < 0.2
+    del ufl
+
+
+def test_growth_law_is_an_argument():
+    """Hoop-only growth, G = diag(1, g): the area grows by g, not g^2, so at the same g the
+    outer radius of the radial state is sqrt(1 + (g - 1)(1 - alpha_R^2)) (incompressible
+    cortex of grown area g pi (1 - alpha_R^2) around an undeformed lumen)."""
+    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.fem.energy import OrganoidModel
+    from organoid.materials import TangentialGrowth
+    from organoid.params import Params
+
+    g, aR = 1.3, 0.9
+    run = postbuckle(PostbuckleConfig(params=Params(aR, 0.0), g_max=g, resolution="coarse",
+                                      imperfection=0.0, xdmf_every=-1, progress=False,
+                                      model=OrganoidModel(growth=TangentialGrowth())))
+    assert run.ok
+    evaluator_r = _outer_radius(run)
+    exact = math.sqrt(aR**2 + g * (1 - aR**2))
+    assert abs(evaluator_r - exact) < 1e-4, (evaluator_r, exact)  # coarse-mesh error ~1e-5
+    assert run.observables[-1].energy_th is None
+
+
+def _outer_radius(run):
+    from organoid.fem.observables import ObservableEvaluator
+    ev = ObservableEvaluator(run.om, run.w, _energy(run), run.config.params)
+    c = ev.curves()
+    return float(c.r_free.mean())
+
+
+def _energy(run):
+    import ufl
+
+    from organoid.fem.energy import coefficients
+    u, p = ufl.split(run.w)
+    return run.config.model.energy(u, p, coefficients(run.om.mesh, run.config.params, 1.0),
+                                   run.om)
