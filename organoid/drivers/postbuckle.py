@@ -138,6 +138,9 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     copt = cfg.continuation or ContinuationOptions()
     params = cfg.params
     started = time.time()
+    out = Path(cfg.out) if cfg.out is not None else None
+    if out is not None:  # before any work: a bad path costs nothing
+        prepare_output_dir(out, comm)
     try:
         th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k)
     except NoRootError:
@@ -159,12 +162,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     evaluator = ObservableEvaluator(om, w, energy, params, dX, model=cfg.model)
     run = PostbuckleRun(config=cfg, threshold=th, om=om, w=w, imperfection=imp)
     info = run.info = run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started)
-    out = Path(cfg.out) if cfg.out is not None else None
     csv = writer = None
     if out is not None:
-        if comm.rank == 0:
-            out.mkdir(parents=True, exist_ok=True)
-        comm.barrier()
         write_json(out / "run.json", info, comm)
         csv = CsvLog(out / "observables.csv", CSV_COLUMNS, comm)
         if cfg.xdmf_every >= 0:
@@ -202,6 +201,9 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
                               log=log)
         run.result = result
         status = result.status
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: close the files, say so in run.json
+        status = "interrupted"
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -228,6 +230,23 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             write_json(out / "run.json", info, comm)
         solver.destroy()
     return run
+
+
+def prepare_output_dir(out: Path, comm):
+    """Create the output directory on rank 0; a failure (e.g. `out` is a file) is raised as
+    ParameterError on every rank, so that no rank waits for the others."""
+    error = None
+    if comm.rank == 0:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            probe = out / ".organoid-write-test"
+            probe.write_text("")
+            probe.unlink()
+        except OSError as e:
+            error = f"cannot write the output directory {str(out)!r}: {e.strerror or e}"
+    error = comm.bcast(error, root=0)
+    if error:
+        raise ParameterError(error)
 
 
 def _progress(cfg, comm):
