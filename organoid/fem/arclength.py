@@ -1,0 +1,912 @@
+"""Pseudo-arclength continuation (Keller) of the stationary points of an energy Pi(w; lam),
+through limit points (folds) in lam, with event location, branch switching and amplitude
+control.  Generic: nothing here knows which energy it handles.
+
+Conventions.  ``lam`` is a dolfinx.fem.Constant, ``lam_var = ufl.variable(lam)`` and the
+energy is written with ``lam_var``; R = dPi/dw, J = dR/dw (ufl.derivative) and the exact
+R_lam = dR/dlam (organoid.fem.forms.parameter_derivative of the UFL residual).  Dirichlet
+conditions must not depend on lam; J carries 1 on the diagonal of the Dirichlet rows, R_lam
+and every constraint row are 0 there, so the continuation lives on the free dofs.
+
+Bordered system.  Every Newton correction solves the (n+1) x (n+1) system
+
+    [ J(w, lam)   R_lam(w, lam) ] [dw  ]     [ R(w, lam)                 ]
+    [ c_w^T       c_lam         ] [dlam] = - [ c_w.w + c_lam lam - target ]
+
+assembled as ONE PETSc AIJ matrix (J's CSR, R_lam as an extra column, the dense row
+(c_w, c_lam); the extra unknown is owned by the last rank) and factorised by MUMPS (LU).
+It stays regular at a fold, where J is singular but [J R_lam] has full rank and the tangent
+is not orthogonal to the constraint row: no block elimination with J alone is ever done.
+
+Scaling.  The state y = (w, lam) is measured in the weighted inner product
+
+    <y1, y2> = w1 . w2 + theta^2 lam1 lam2       (Euclidean on the dof vector, theta^2 =
+                                                  `lam_weight`, default 1)
+
+and s is the arclength in that norm (|t|^2 = t_w.t_w + theta^2 t_lam^2 = 1).  With n free
+dofs of a field of size O(1) |w| ~ sqrt(n) |field|: a lam_weight of order n makes s measure
+lam and the field amplitude alike.  dlam/ds is t_lam in that norm.
+
+Pseudo-arclength step from a converged point y_k with unit tangent t_k and step h:
+predictor y_pred = y_k + h t_k, constraint <y - y_pred, t_k> = 0, i.e. the row
+(c_w, c_lam) = (t_k,w, theta^2 t_k,lam) and target <y_pred, t_k>.  The new tangent solves
+
+    [ J  R_lam ; t_k,w^T  theta^2 t_k,lam ] t = [0; 1],   t <- t / |t|
+
+at the converged point, so that <t, t_k> > 0: the direction of travel is kept through folds.
+
+Every PETSc object has its own options prefix (given + a counter); options are pushed under
+it, setFromOptions is called and the pushed keys deleted.  Failures raise named exceptions
+with PETSc's reason name (ArclengthNewtonError, LinearSolveError); the driver catches them,
+restores the last converged state, halves the step and reports status/reason.
+
+Under MPI all decisions use global reductions (dot products, norms, lam broadcast from the
+last rank): every rank takes the same steps.  User callables (events, stop predicates)
+must return the same value on every rank (use global reductions inside them).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import dolfinx.fem as fem
+import dolfinx.fem.petsc as fem_petsc
+import ufl
+from petsc4py import PETSc
+
+from .forms import is_zero, parameter_derivative
+from .solver import ConvergenceError
+
+_counter = itertools.count()
+_INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
+_FORWARD, _REVERSE = PETSc.ScatterMode.FORWARD, PETSc.ScatterMode.REVERSE
+
+_SNES_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items()
+                 if isinstance(v, int)}
+_KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items()
+                if isinstance(v, int)}
+
+# statuses of a continuation run
+LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, COMPLETED, FAILED = (
+    "lam_bound", "max_steps", "s_max", "stopped", "completed", "failed")
+
+
+def snes_reason_name(reason: int) -> str:
+    return _SNES_REASONS.get(reason, str(reason))
+
+
+def ksp_reason_name(reason: int) -> str:
+    return _KSP_REASONS.get(reason, str(reason))
+
+
+class ArclengthNewtonError(ConvergenceError):
+    """The bordered Newton corrector did not converge; `reason` is PETSc's SNES reason name
+    (a subclass of organoid.fem.solver.ConvergenceError)."""
+
+
+class LinearSolveError(RuntimeError):
+    """A bordered linear solve (tangent, Koiter psi, null vector) failed; `reason` is PETSc's
+    KSP reason name."""
+
+    def __init__(self, reason: str, what: str = "bordered solve"):
+        super().__init__(f"{what} failed: {reason}")
+        self.reason = reason
+
+
+class StepRejected(RuntimeError):
+    """A converged step was rejected (e.g. the tangent turned by more than max_turn)."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+def push_options(obj, prefix: str, options: dict):
+    """Set `options` under `prefix`, call obj.setFromOptions(), delete the pushed keys."""
+    opts = PETSc.Options()
+    for k, v in options.items():
+        opts[f"{prefix}{k}"] = v
+    try:
+        obj.setOptionsPrefix(prefix)
+        obj.setFromOptions()
+    finally:
+        for k in options:
+            del opts[f"{prefix}{k}"]
+
+
+LU_MUMPS = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+
+
+def _mumps_workspace(ksp, mat):
+    pc = ksp.getPC()
+    if pc.getType() in ("lu", "cholesky") and pc.getFactorSolverType() == "mumps":
+        ksp.setOperators(mat)
+        pc.setFactorSetUpSolverType()
+        pc.getFactorMatrix().setMumpsIcntl(14, 80)   # workspace for delayed pivots
+
+
+def as_vector(ell, V, bcs=(), form_compiler_params=None) -> PETSc.Vec:
+    """A linear functional of w as a PETSc Vec in w's layout, Dirichlet entries zeroed:
+    `ell` is a PETSc Vec (copied), a fem.Function (its dof vector) or a UFL linear form in a
+    TestFunction of V (assembled)."""
+    if isinstance(ell, PETSc.Vec):
+        out = ell.copy()
+    elif isinstance(ell, fem.Function):
+        out = ell.vector.copy()
+    else:
+        f = fem.form(ell, form_compiler_params=form_compiler_params or {})
+        out = fem_petsc.create_vector(f)
+        with out.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(out, f)
+        out.ghostUpdate(addv=_ADD, mode=_REVERSE)
+    fem_petsc.set_bc(out, list(bcs), scale=0.0)
+    out.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# The bordered matrix [[A, b], [c^T, d]] as one MPIAIJ
+# ----------------------------------------------------------------------------------------
+class BorderedMatrix:
+    """[[A, b], [c^T, d]] for an assembled square MPIAIJ A (n x n) and vectors b, c in A's
+    row layout: an (n+1) x (n+1) MPIAIJ whose extra row/column (global index n) is owned by
+    the last rank.  A's global numbering is kept (the extra index comes after every rank's
+    range).  The sparsity is fixed at the first `update`; later updates refill the values
+    (same nonzero pattern: MUMPS redoes only the numeric factorisation)."""
+
+    def __init__(self, comm, prefix: str):
+        self.comm = comm
+        self.rank, self.size = comm.rank, comm.size
+        self.last = self.size - 1
+        self.prefix = prefix
+        self.mat = None
+
+    @property
+    def owns_extra(self) -> bool:
+        return self.rank == self.last
+
+    def _csr(self, A, b, c, d):
+        ia, ja, av = A.getValuesCSR()
+        n = A.getLocalSize()[0]
+        N = A.getSize()[0]
+        self.n, self.N = n, N
+        it = PETSc.IntType
+        ia = np.asarray(ia, dtype=it)
+        ja2 = np.insert(np.asarray(ja, dtype=it), ia[1:], it(N))  # column N ends each row
+        av2 = np.insert(np.asarray(av), ia[1:], b.getArray(readonly=True)[:n])
+        ia2 = ia + np.arange(n + 1, dtype=it)
+        parts = self.comm.gather(np.asarray(c.getArray(readonly=True)[:n]).copy(),
+                                 root=self.last)
+        if self.owns_extra:
+            row = np.concatenate(parts + [np.array([d], dtype=av2.dtype)])
+            ja2 = np.concatenate([ja2, np.arange(N + 1, dtype=it)])
+            av2 = np.concatenate([av2, row])
+            ia2 = np.append(ia2, it(ia2[-1] + N + 1))
+        return ia2, ja2, av2
+
+    def update(self, A: PETSc.Mat, b: PETSc.Vec, c: PETSc.Vec, d: float) -> PETSc.Mat:
+        ia, ja, av = self._csr(A, b, c, d)
+        nb = self.n + (1 if self.owns_extra else 0)
+        if self.mat is None:
+            self.mat = PETSc.Mat().createAIJ(size=((nb, self.N + 1), (nb, self.N + 1)),
+                                             csr=(ia, ja, av), comm=self.comm)
+            self.mat.setOptionsPrefix(self.prefix)
+            self.mat.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
+            self.rstart = self.mat.getOwnershipRange()[0]
+            self.mat.assemble()
+            return self.mat
+        # petsc4py's setValuesCSR takes the CSR row index as the global row: go through a
+        # local-to-global map (rows: rstart + i, columns: identity)
+        if not hasattr(self, "_lg"):
+            rows = PETSc.LGMap().create(np.arange(self.rstart, self.rstart + nb,
+                                                  dtype=PETSc.IntType), comm=self.comm)
+            cols = PETSc.LGMap().create(np.arange(self.N + 1, dtype=PETSc.IntType),
+                                        comm=self.comm)
+            self.mat.setLGMap(rows, cols)
+            self._lg = (rows, cols)
+        self.mat.zeroEntries()
+        self.mat.setValuesLocalCSR(ia, ja, av, addv=_INSERT)
+        self.mat.assemble()
+        return self.mat
+
+    def create_vec(self) -> PETSc.Vec:
+        nb = self.n + (1 if self.owns_extra else 0)
+        v = PETSc.Vec().createMPI((nb, self.N + 1), comm=self.comm)
+        v.set(0.0)
+        return v
+
+    def split(self, x: PETSc.Vec):
+        """(owned part of the n-block, extra entry broadcast to every rank)."""
+        arr = x.getArray(readonly=True)
+        extra = float(arr[self.n]) if self.owns_extra else None
+        return arr[:self.n], self.comm.bcast(extra, root=self.last)
+
+    def join(self, x: PETSc.Vec, head, extra: float):
+        arr = np.empty(self.n + (1 if self.owns_extra else 0))
+        arr[:self.n] = head
+        if self.owns_extra:
+            arr[self.n] = extra
+        x.setArray(arr)
+
+    def destroy(self):
+        if self.mat is not None:
+            self.mat.destroy()
+
+
+class BorderedSolver:
+    """One-shot solves of [[A, b], [c^T, d]] [x; mu] = [f; g] (MUMPS LU on the bordered AIJ),
+    with its own KSP and options prefix (stem + counter).  A: assembled square MPIAIJ;
+    b, c, f: Vecs in A's row layout (None: zero); x is returned in the layout of
+    `template` (default: A.createVecRight())."""
+
+    def __init__(self, comm, prefix: str = "organoid_bordered",
+                 petsc_options: dict | None = None):
+        self.comm = comm
+        self.prefix = f"{prefix}_{next(_counter)}_"
+        self.bordered = BorderedMatrix(comm, self.prefix)
+        self.ksp = None
+        self.petsc_options = dict(LU_MUMPS, **(petsc_options or {}))
+
+    def solve(self, A, b, c, d, f, g, template=None, what="bordered solve"):
+        zero = None
+        if b is None or c is None or f is None:
+            zero = A.createVecRight()
+            zero.set(0.0)
+        mat = self.bordered.update(A, b if b is not None else zero,
+                                   c if c is not None else zero, d)
+        if self.ksp is None:
+            ksp = PETSc.KSP().create(self.comm)
+            ksp.setOperators(mat)
+            opts = PETSc.Options()
+            for k, v in self.petsc_options.items():
+                opts[f"{self.prefix}{k}"] = v
+            ksp.setOptionsPrefix(self.prefix)
+            ksp.setFromOptions()
+            ksp.getPC().setFromOptions()
+            for k in self.petsc_options:
+                del opts[f"{self.prefix}{k}"]
+            _mumps_workspace(ksp, mat)
+            self.ksp = ksp
+        rhs, sol = self.bordered.create_vec(), self.bordered.create_vec()
+        n = self.bordered.n
+        self.bordered.join(rhs, np.zeros(n) if f is None else f.getArray(readonly=True)[:n], g)
+        self.ksp.setOperators(mat)
+        self.ksp.solve(rhs, sol)
+        reason = self.ksp.getConvergedReason()
+        if reason < 0:
+            raise LinearSolveError(ksp_reason_name(reason), what)
+        head, mu = self.bordered.split(sol)
+        out = template.copy() if template is not None else A.createVecRight()
+        out.setArray(head)
+        if template is not None:
+            try:  # a ghosted (dolfinx) layout: refresh the ghosts
+                out.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+            except PETSc.Error:
+                pass
+        for v in (rhs, sol) + ((zero,) if zero is not None else ()):
+            v.destroy()
+        return out, mu
+
+    def destroy(self):
+        if self.ksp is not None:
+            self.ksp.destroy()
+        self.bordered.destroy()
+
+
+# ----------------------------------------------------------------------------------------
+# The problem: forms, bordered Newton (SNES), tangent
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BorderedNewtonOptions:
+    atol: float = 1e-10
+    rtol: float = 1e-10
+    stol: float = 0.0
+    max_it: int = 12
+    linesearch: str = "basic"
+
+
+class ArclengthProblem:
+    """The equilibrium equations R(w, lam) = 0 of an energy plus one linear constraint
+    c_w.w + c_lam lam = target, solved by SNES Newton on the bordered system (MUMPS).
+
+    energy: UFL energy in w and lam_var = ufl.variable(lam); w: fem.Function (holds the
+    current state); lam: the fem.Constant; bcs: Dirichlet conditions (independent of lam);
+    lam_weight: theta^2 of the inner product (module docstring); prefix: options prefix
+    stem (a counter is appended); petsc_options: extra SNES/KSP/PC options under it.
+    """
+
+    def __init__(self, energy: ufl.Form, w: fem.Function, lam: fem.Constant, lam_var,
+                 bcs=(), *, lam_weight: float = 1.0,
+                 newton: BorderedNewtonOptions = BorderedNewtonOptions(),
+                 prefix: str = "organoid_arclength", petsc_options: dict | None = None,
+                 form_compiler_params: dict | None = None):
+        self.w, self.lam, self.lam_var = w, lam, lam_var
+        self.bcs = list(bcs)
+        self.theta2 = float(lam_weight)
+        self.comm = w.function_space.mesh.comm
+        V = w.function_space
+        fcp = form_compiler_params or {}
+        self.fcp = fcp
+        self.energy = energy
+        R = ufl.derivative(energy, w, ufl.TestFunction(V))
+        J = ufl.derivative(R, w, ufl.TrialFunction(V))
+        R_lam = parameter_derivative(R, lam_var)
+        self.L = fem.form(R, form_compiler_params=fcp)
+        self.a = fem.form(J, form_compiler_params=fcp)
+        self.L_lam = None if is_zero(R_lam) else fem.form(R_lam, form_compiler_params=fcp)
+        self.A = fem_petsc.create_matrix(self.a)
+        self.b = fem_petsc.create_vector(self.L)
+        self.r_lam = fem_petsc.create_vector(self.L)
+        self.c_w = w.vector.copy()
+        self.c_w.set(0.0)
+        self.c_lam, self.target = 1.0, float(lam.value)
+        self.prefix = f"{prefix}_{next(_counter)}_"
+        self.bordered = BorderedMatrix(self.comm, self.prefix)
+        self._assemble_jacobian()
+        self.B = self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        self.x = self.bordered.create_vec()
+        self.F = self.bordered.create_vec()
+        self.rhs = self.bordered.create_vec()
+        self.sol = self.bordered.create_vec()
+        snes = PETSc.SNES().create(self.comm)
+        snes.setFunction(self._F, self.F)
+        snes.setJacobian(self._J, self.B)
+        snes.setTolerances(atol=newton.atol, rtol=newton.rtol, stol=newton.stol,
+                           max_it=newton.max_it)
+        options = {"snes_type": "newtonls", "snes_linesearch_type": newton.linesearch,
+                   **LU_MUMPS, **(petsc_options or {})}
+        opts = PETSc.Options()
+        for k, v in options.items():
+            opts[f"{self.prefix}{k}"] = v
+        snes.setOptionsPrefix(self.prefix)
+        snes.setFromOptions()
+        ksp = snes.getKSP()
+        ksp.setFromOptions()
+        ksp.getPC().setFromOptions()
+        for k in options:
+            del opts[f"{self.prefix}{k}"]
+        _mumps_workspace(ksp, self.B)
+        self.snes, self.ksp = snes, ksp
+
+    # -- state ------------------------------------------------------------------------
+    @property
+    def lam_value(self) -> float:
+        return float(self.lam.value)
+
+    def set_state(self, w_vec: PETSc.Vec | None, lam: float):
+        if w_vec is not None:
+            self.w.vector.setArray(w_vec.getArray(readonly=True)[:self.bordered.n])
+            self.w.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+        self.lam.value = float(lam)
+
+    def save(self):
+        """(copy of w's vector, lam): restore with set_state(*saved)."""
+        return self.w.vector.copy(), self.lam_value
+
+    def _from_x(self, x):
+        head, extra = self.bordered.split(x)
+        self.w.vector.setArray(head)
+        self.w.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+        self.lam.value = extra
+
+    def inner(self, a_w, a_lam, b_w, b_lam) -> float:
+        """Weighted inner product <(a_w, a_lam), (b_w, b_lam)> (global)."""
+        return a_w.dot(b_w) + self.theta2 * a_lam * b_lam
+
+    # -- assembly ---------------------------------------------------------------------
+    def _assemble_residual(self):
+        b = self.b
+        with b.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(b, self.L)
+        fem_petsc.apply_lifting(b, [self.a], bcs=[self.bcs], x0=[self.w.vector], scale=-1.0)
+        b.ghostUpdate(addv=_ADD, mode=_REVERSE)
+        fem_petsc.set_bc(b, self.bcs, self.w.vector, -1.0)
+
+    def _assemble_jacobian(self):
+        self.A.zeroEntries()
+        fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
+        self.A.assemble()
+        r = self.r_lam
+        with r.localForm() as loc:
+            loc.set(0.0)
+        if self.L_lam is not None:
+            fem_petsc.assemble_vector(r, self.L_lam)
+            r.ghostUpdate(addv=_ADD, mode=_REVERSE)
+            fem_petsc.set_bc(r, self.bcs, scale=0.0)
+
+    def residual_norm(self) -> float:
+        """|R(w, lam)| at the current state (Dirichlet rows: w - g)."""
+        self._assemble_residual()
+        return self.b.norm()
+
+    def _F(self, snes, x, F):
+        self._from_x(x)
+        self._assemble_residual()
+        g = self.c_w.dot(self.w.vector) + self.c_lam * self.lam_value - self.target
+        self.bordered.join(F, self.b.getArray(readonly=True)[:self.bordered.n], g)
+
+    def _J(self, snes, x, A, P):
+        self._from_x(x)
+        self._assemble_jacobian()
+        self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+
+    def set_constraint(self, c_w: PETSc.Vec | None, c_lam: float, target: float):
+        if c_w is None:
+            self.c_w.set(0.0)
+        else:
+            self.c_w.setArray(c_w.getArray(readonly=True)[:self.bordered.n])
+            fem_petsc.set_bc(self.c_w, self.bcs, scale=0.0)
+        self.c_lam, self.target = float(c_lam), float(target)
+
+    # -- solves -----------------------------------------------------------------------
+    def correct(self, c_w: PETSc.Vec | None, c_lam: float, target: float) -> int:
+        """Newton from the current state on R = 0, c_w.w + c_lam lam = target.  Returns the
+        iteration count; on failure restores the initial state and raises
+        ArclengthNewtonError(reason, iterations, residual)."""
+        self.set_constraint(c_w, c_lam, target)
+        saved = self.save()
+        self.bordered.join(self.x, self.w.vector.getArray(readonly=True)[:self.bordered.n],
+                           self.lam_value)
+        self.snes.solve(None, self.x)
+        reason = self.snes.getConvergedReason()
+        its = self.snes.getIterationNumber()
+        if reason <= 0:
+            res = self.snes.getFunctionNorm()
+            self.set_state(*saved)
+            raise ArclengthNewtonError(snes_reason_name(reason), its, res)
+        self._from_x(self.x)
+        return its
+
+    def solve_lam_fixed(self, lam: float | None = None) -> int:
+        """Newton at fixed lam (J must be regular), through the bordered system."""
+        lam = self.lam_value if lam is None else float(lam)
+        self.lam.value = lam
+        return self.correct(None, 1.0, lam)
+
+    def bordered_solve(self, rhs_head: PETSc.Vec | None, rhs_extra: float,
+                       c_w: PETSc.Vec | None, c_lam: float, what: str = "bordered solve"):
+        """Solve [J R_lam; c_w^T c_lam] [x; mu] = [rhs_head; rhs_extra] at the current state
+        (MUMPS).  Returns (x as a Vec in w's layout, mu)."""
+        self.set_constraint(c_w, c_lam, self.target)
+        self._assemble_jacobian()
+        self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        head = (np.zeros(self.bordered.n) if rhs_head is None
+                else rhs_head.getArray(readonly=True)[:self.bordered.n])
+        self.bordered.join(self.rhs, head, rhs_extra)
+        self.ksp.setOperators(self.B)
+        self.ksp.solve(self.rhs, self.sol)
+        reason = self.ksp.getConvergedReason()
+        if reason < 0:
+            raise LinearSolveError(ksp_reason_name(reason), what)
+        h, mu = self.bordered.split(self.sol)
+        out = self.w.vector.copy()
+        out.setArray(h)
+        out.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+        return out, mu
+
+    def tangent(self, t_prev_w: PETSc.Vec | None, t_prev_lam: float):
+        """Unit tangent (t_w, t_lam) at the current (converged) state, oriented so that
+        <t, t_prev> > 0: solves [J R_lam; t_prev_w^T theta^2 t_prev_lam] t = [0; 1]."""
+        t_w, t_lam = self.bordered_solve(None, 1.0, t_prev_w, self.theta2 * t_prev_lam,
+                                         what="tangent solve")
+        nrm = math.sqrt(self.inner(t_w, t_lam, t_w, t_lam))
+        t_w.scale(1.0 / nrm)
+        return t_w, t_lam / nrm
+
+    def step_from(self, w_k: PETSc.Vec, lam_k: float, t_w: PETSc.Vec, t_lam: float,
+                  h: float) -> int:
+        """Pseudo-arclength step h from (w_k, lam_k) along the unit tangent t: predictor
+        y_k + h t, corrector on <y - y_pred, t> = 0.  Restores (w_k, lam_k) on failure."""
+        w_pred = w_k.copy()
+        w_pred.axpy(h, t_w)
+        lam_pred = lam_k + h * t_lam
+        self.set_state(w_pred, lam_pred)
+        target = t_w.dot(w_pred) + self.theta2 * t_lam * lam_pred
+        w_pred.destroy()
+        try:
+            return self.correct(t_w, self.theta2 * t_lam, target)
+        except ArclengthNewtonError:
+            self.set_state(w_k, lam_k)
+            raise
+
+    def destroy(self):
+        self.snes.destroy()
+        self.bordered.destroy()
+        for v in (self.A, self.b, self.r_lam, self.c_w, self.x, self.F, self.rhs, self.sol):
+            v.destroy()
+
+
+# ----------------------------------------------------------------------------------------
+# The driver
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ArclengthOptions:
+    ds: float = 0.1                  # initial step in s
+    ds_min: float = 1e-6             # failure when the step falls below
+    ds_max: float = 1.0
+    grow: float = 1.5                # after <= fast_iterations Newton its at first attempt
+    shrink: float = 0.5              # after a failure
+    fast_iterations: int = 4
+    max_steps: int = 200
+    lam_min: float = -math.inf       # stop (status lam_bound) once lam leaves [min, max]
+    lam_max: float = math.inf
+    s_max: float = math.inf
+    max_turn: float | None = math.radians(60)  # reject a step whose tangent turns more
+    detect_folds: bool = True        # built-in event "fold": sign change of dlam/ds
+    event_tol: float = 1e-9          # location tolerance in s
+    event_max_it: int = 40
+
+    def __post_init__(self):
+        if not 0 < self.ds_min <= self.ds <= self.ds_max:
+            raise ValueError("need 0 < ds_min <= ds <= ds_max")
+        if not 0 < self.shrink < 1 or self.grow < 1:
+            raise ValueError("need 0 < shrink < 1 <= grow")
+
+
+@dataclass(frozen=True)
+class Point:
+    """A converged point of the branch."""
+    index: int
+    s: float
+    lam: float
+    iterations: int
+    dlam_ds: float
+    ds: float = 0.0        # the step that reached it
+    attempts: int = 1      # corrector runs for this step (1 = no failure)
+
+
+@dataclass
+class State:
+    """What monitors, event functions and stop predicates see; problem.w holds the state."""
+    problem: ArclengthProblem
+    s: float
+    lam: float
+    t_w: PETSc.Vec
+    t_lam: float
+    iterations: int = 0
+    index: int = 0
+
+    @property
+    def w(self):
+        return self.problem.w
+
+    @property
+    def dlam_ds(self) -> float:
+        return self.t_lam
+
+
+@dataclass
+class Event:
+    """A located sign change of an event function between points index-1 and index."""
+    type: str
+    s: float
+    lam: float
+    value: float          # the event function at the located point (~0)
+    index: int            # the point after the event
+    direction: int        # +1: function increased through 0, -1: decreased
+    located: bool         # False: location stopped early (bracket kept in s_bracket)
+    iterations: int = 0
+    s_bracket: tuple = ()
+    dlam_ds: float = math.nan
+    w: PETSc.Vec | None = field(default=None, repr=False)     # the state at the event
+    t_w: PETSc.Vec | None = field(default=None, repr=False)   # the tangent there
+
+
+@dataclass
+class ArclengthResult:
+    status: str
+    points: list = field(default_factory=list)
+    events: list = field(default_factory=list)
+    reason: str | None = None        # PETSc reason of the last failure
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status != FAILED
+
+    @property
+    def lam(self) -> np.ndarray:
+        return np.array([p.lam for p in self.points])
+
+    @property
+    def s(self) -> np.ndarray:
+        return np.array([p.s for p in self.points])
+
+    def events_of(self, type_: str) -> list:
+        return [e for e in self.events if e.type == type_]
+
+    @property
+    def folds(self) -> list:
+        return self.events_of("fold")
+
+
+def fold_event(state: State) -> float:
+    """dlam/ds: changes sign at a limit point in lam."""
+    return state.t_lam
+
+
+def _as_items(events):
+    if events is None:
+        return []
+    if isinstance(events, dict):
+        return list(events.items())
+    return [e if isinstance(e, tuple) else (getattr(e, "__name__", "event"), e)
+            for e in events]
+
+
+def illinois(f, a, fa, b, fb, xtol, max_it):
+    """Root of f in [a, b] with fa fb < 0 by the Illinois (modified regula falsi) method.
+    Returns (x, f(x), iterations, converged, bracket)."""
+    side = 0
+    x, fx = (a, fa) if abs(fa) < abs(fb) else (b, fb)
+    for it in range(1, max_it + 1):
+        x = (a * fb - b * fa) / (fb - fa)
+        if not min(a, b) < x < max(a, b):
+            x = 0.5 * (a + b)
+        fx = f(x)
+        if fx == 0.0:
+            return x, fx, it, True, (x, x)
+        if fx * fb < 0:
+            a, fa = b, fb
+            side = 0
+        else:
+            fa *= 0.5 if side == 1 else 1.0
+            side = 1
+        b, fb = x, fx
+        if abs(b - a) < xtol:
+            return x, fx, it, True, (min(a, b), max(a, b))
+    return x, fx, max_it, False, (min(a, b), max(a, b))
+
+
+def continuation(problem: ArclengthProblem, options: ArclengthOptions = ArclengthOptions(),
+                 *, direction: int = +1, tangent=None, polish: bool = True, events=None,
+                 monitors=(), stop: Callable | None = None, on_event: Callable | None = None,
+                 log: Callable | None = None) -> ArclengthResult:
+    """Pseudo-arclength continuation from the state in problem.w / problem.lam.
+
+    polish: first Newton at fixed lam (J must be regular there); otherwise the state must
+    already be converged.  The first tangent is oriented along `tangent` = (t_w, t_lam)
+    if given, else along increasing (direction=+1) or decreasing (-1) lam.
+    events: {name: f} or [(name, f)] with f(State) -> float, evaluated at every converged
+    point; a sign change between two consecutive points is located in s (Illinois on the
+    step length from the earlier point, each trial a corrector solve) to options.event_tol
+    and recorded as an Event; the run then continues from the later point.  With
+    options.detect_folds the event "fold" (f = dlam/ds) is built in.
+    monitors: callables monitor(State) after every converged point (the start included);
+    on_event(Event, State) with the problem at the event state; stop(State) -> True ends
+    the run (status "stopped").  Other stops: lam outside [lam_min, lam_max] ("lam_bound",
+    the point outside is kept), max_steps, s_max; step below ds_min ("failed", with the
+    PETSc reason; the last converged state is restored in problem.w).
+    Never raises on non-convergence of a step (the polish at the start may raise).
+    """
+    opt = options
+    result = ArclengthResult(status=COMPLETED)
+    evs = _as_items(events)
+    if opt.detect_folds and not any(name == "fold" for name, _ in evs):
+        evs.insert(0, ("fold", fold_event))
+    its0 = problem.solve_lam_fixed() if polish else 0
+    if tangent is None:
+        t_w, t_lam = problem.tangent(None, float(np.sign(direction) or 1) / problem.theta2)
+    else:
+        t_w, t_lam = problem.tangent(tangent[0], float(tangent[1]))
+    s = 0.0
+    state = State(problem, s, problem.lam_value, t_w, t_lam, its0, 0)
+    result.points.append(Point(0, s, state.lam, its0, t_lam))
+    f_prev = [f(state) for _, f in evs]
+    for m in monitors:
+        m(state)
+    if stop is not None and stop(state):
+        result.status = STOPPED
+        return result
+    ds = opt.ds
+    while True:
+        k = len(result.points) - 1
+        if k >= opt.max_steps:
+            result.status = MAX_STEPS
+            break
+        w_k, lam_k = problem.save()
+        h = ds
+        attempts = 0
+        while True:
+            attempts += 1
+            try:
+                its = problem.step_from(w_k, lam_k, t_w, t_lam, h)
+                t_new_w, t_new_lam = problem.tangent(t_w, t_lam)
+                cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
+                if opt.max_turn is not None and cos < math.cos(opt.max_turn):
+                    t_new_w.destroy()
+                    raise StepRejected(f"TANGENT_TURNED_{math.degrees(math.acos(min(1, cos))):.0f}_DEG")
+                break
+            except (ArclengthNewtonError, LinearSolveError, StepRejected) as e:
+                problem.set_state(w_k, lam_k)
+                result.reason = e.reason
+                if log:
+                    log(f"arclength step h = {h:.3g} from lam = {lam_k:.8g} failed "
+                        f"({e.reason}); halving")
+                h *= opt.shrink
+                if h < opt.ds_min:
+                    result.status = FAILED
+                    result.message = (f"step below ds_min = {opt.ds_min:g} after {e.reason} "
+                                      f"at s = {s:.8g}, lam = {lam_k:.8g}")
+                    w_k.destroy()
+                    return result
+        s_new = s + h
+        state = State(problem, s_new, problem.lam_value, t_new_w, t_new_lam, its, k + 1)
+        f_new = [f(state) for _, f in evs]
+        # event location (each sign change separately, from the earlier point)
+        crossings = [i for i in range(len(evs)) if f_prev[i] * f_new[i] < 0]
+        if crossings:
+            w_next, lam_next = problem.save()
+            for i in crossings:
+                ev = _locate(problem, opt, evs[i], w_k, lam_k, t_w, t_lam, s, h,
+                             f_prev[i], f_new[i], k + 1)
+                result.events.append(ev)
+                if log:
+                    log(f"event {ev.type} at s = {ev.s:.10g}, lam = {ev.lam:.10g}"
+                        f"{'' if ev.located else ' (not located to tolerance)'}")
+                if on_event is not None:
+                    on_event(ev, State(problem, ev.s, problem.lam_value, ev.t_w,
+                                       ev.dlam_ds, ev.iterations, k + 1))
+            problem.set_state(w_next, lam_next)
+            w_next.destroy()
+        result.points.append(Point(k + 1, s_new, state.lam, its, t_new_lam, h, attempts))
+        for m in monitors:
+            m(state)
+        t_w.destroy()
+        w_k.destroy()
+        t_w, t_lam, s, f_prev = t_new_w, t_new_lam, s_new, f_new
+        if not opt.lam_min <= state.lam <= opt.lam_max:
+            result.status = LAM_BOUND
+            break
+        if s >= opt.s_max:
+            result.status = S_MAX
+            break
+        if stop is not None and stop(state):
+            result.status = STOPPED
+            break
+        if its <= opt.fast_iterations and attempts == 1:
+            ds = min(opt.ds_max, h * opt.grow)
+        else:
+            ds = h
+    result.reason = None if result.status != FAILED else result.reason
+    return result
+
+
+def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index) -> Event:
+    name, f = named
+    cache = {}
+
+    def g(x):
+        problem.step_from(w_k, lam_k, t_w, t_lam, x)
+        tw, tl = problem.tangent(t_w, t_lam)
+        val = f(State(problem, s_k + x, problem.lam_value, tw, tl, 0, index))
+        old = cache.pop("t", None)
+        if old is not None:
+            old[0].destroy()
+        cache["t"] = (tw, tl)
+        return val
+
+    try:
+        x, fx, it, ok, br = illinois(g, 0.0, fa, h, fb, opt.event_tol, opt.event_max_it)
+    except (ArclengthNewtonError, LinearSolveError) as e:  # keep the best bracket estimate
+        x, fx, it, ok, br = math.nan, math.nan, 0, False, (0.0, h)
+        problem.set_state(w_k, lam_k)
+        return Event(name, math.nan, math.nan, math.nan, index, int(np.sign(fb - fa)),
+                     False, 0, (s_k, s_k + h))
+    tw, tl = cache["t"]
+    return Event(name, s_k + x, problem.lam_value, fx, index, int(np.sign(fb - fa)), ok,
+                 it, (s_k + br[0], s_k + br[1]), tl, problem.w.vector.copy(), tw)
+
+
+# ----------------------------------------------------------------------------------------
+# Branch switching and amplitude control
+# ----------------------------------------------------------------------------------------
+def switch_branch(problem: ArclengthProblem, phi: PETSc.Vec, eps: float, *,
+                  lam_predicted: float | None = None, koiter=None, side: int = +1,
+                  options: ArclengthOptions = ArclengthOptions(), **kwargs) -> ArclengthResult:
+    """Continue the branch bifurcating at the critical state in problem.w/problem.lam
+    (a simple critical point with null vector phi of J).
+
+    Predictor w = w_c + side*eps*phi (phi as given; Dirichlet entries zeroed), lam =
+    lam_predicted, else Koiter's law (koiter: organoid.fem.koiter.KoiterResult, its
+    amplitude converted to the given phi's scale), else lam_c.  Corrector: R = 0 with
+    phi_hat.(w - w_pred) = 0 (phi_hat = phi/|phi|, the tangent (phi, 0) of the bifurcated
+    branch at the critical point): no imperfection needed.  Then pseudo-arclength
+    continuation (continuation(..., polish=False)) from that point, its tangent oriented
+    along side*phi.  kwargs go to `continuation`.  The Newton failure of the first
+    correction raises ArclengthNewtonError (nothing to restore but the critical state,
+    which is restored)."""
+    w_c, lam_c = problem.save()
+    ph = phi.copy()
+    fem_petsc.set_bc(ph, problem.bcs, scale=0.0)
+    nrm = ph.norm()
+    if lam_predicted is None and koiter is not None:
+        ratio = ph.dot(koiter.phi) / koiter.phi.dot(koiter.phi)  # phi = ratio * koiter.phi
+        lam_predicted = koiter.lam_of_amplitude(side * eps * ratio)
+    lam_pred = lam_c if lam_predicted is None else float(lam_predicted)
+    w_pred = w_c.copy()
+    w_pred.axpy(side * eps, ph)
+    ph.scale(1.0 / nrm)
+    problem.set_state(w_pred, lam_pred)
+    try:
+        problem.correct(ph, 0.0, ph.dot(w_pred))
+    except ArclengthNewtonError:
+        problem.set_state(w_c, lam_c)
+        raise
+    ph.scale(float(side))
+    return continuation(problem, options, tangent=(ph, 0.0), polish=False, **kwargs)
+
+
+def amplitude_continuation(problem: ArclengthProblem, ell, targets, *, ds_min: float = 1e-6,
+                           monitors=(), stop: Callable | None = None,
+                           log: Callable | None = None) -> ArclengthResult:
+    """Amplitude control: for each value a of `targets` (in order) solve R(w, lam) = 0 with
+    ell(w) = a for (w, lam); ell is a PETSc Vec, a fem.Function or a UFL linear form
+    (organoid.fem.arclength.as_vector).  Predictor: secant in (w, lam) from the last two
+    points; after a failure the step in a is halved (last converged state restored) down
+    to ds_min (status "failed").  Points carry s = a, dlam_ds = dlam/da (secant)."""
+    ell_vec = as_vector(ell, problem.w.function_space, problem.bcs, problem.fcp)
+    result = ArclengthResult(status=COMPLETED)
+    a_k = ell_vec.dot(problem.w.vector)
+    prev = None
+    queue = [float(t) for t in targets]
+    k = 0
+    while queue:
+        a = queue[0]
+        w_k, lam_k = problem.save()
+        guess = w_k.copy()
+        lam_guess = lam_k
+        if prev is not None and prev[0] != a_k:
+            r = (a - a_k) / (a_k - prev[0])
+            guess.axpy(r, w_k)
+            guess.axpy(-r, prev[1])
+            lam_guess = lam_k + r * (lam_k - prev[2])
+        problem.set_state(guess, lam_guess)
+        guess.destroy()
+        try:
+            its = problem.correct(ell_vec, 0.0, a)
+        except ArclengthNewtonError as e:
+            problem.set_state(w_k, lam_k)
+            result.reason = e.reason
+            mid = 0.5 * (a_k + a)
+            if abs(a - a_k) / 2 < ds_min:
+                result.status = FAILED
+                result.message = f"amplitude step below {ds_min:g} at ell = {a:.8g} ({e.reason})"
+                w_k.destroy()
+                return result
+            if log:
+                log(f"amplitude {a:.6g} failed ({e.reason}); inserting {mid:.6g}")
+            queue.insert(0, mid)
+            w_k.destroy()
+            continue
+        queue.pop(0)
+        k += 1
+        lam = problem.lam_value
+        slope = (lam - lam_k) / (a - a_k) if a != a_k else math.nan
+        if prev is not None:
+            prev[1].destroy()
+        prev = (a_k, w_k, lam_k)
+        a_k = a
+        result.points.append(Point(k, a, lam, its, slope))
+        state = State(problem, a, lam, None, math.nan, its, k)
+        for m in monitors:
+            m(state)
+        if stop is not None and stop(state):
+            result.status = STOPPED
+            break
+    result.reason = None if result.status != FAILED else result.reason
+    if prev is not None:
+        prev[1].destroy()
+    return result
+
+
+__all__ = ["ArclengthProblem", "ArclengthOptions", "BorderedNewtonOptions", "BorderedMatrix",
+           "BorderedSolver", "ArclengthResult", "Point", "State", "Event", "ArclengthNewtonError",
+           "LinearSolveError", "StepRejected", "continuation", "switch_branch",
+           "amplitude_continuation", "fold_event", "as_vector", "illinois", "push_options",
+           "snes_reason_name", "ksp_reason_name"]

@@ -1,0 +1,153 @@
+"""Pseudo-arclength continuation (organoid.fem.arclength) on a toy with two folds.
+
+Toy: Pi = int_0^1 1/2 w'^2 + w^4/4 - w^2/2 - lam w dx, P1 on 16 cells, natural BCs.  The
+uniform w = c with c^3 - c = lam is an exact discrete equilibrium (R = int (c^3 - c - lam)
+v = 0 for every v).  J = K + (3c^2 - 1) M is singular only when 3c^2 = 1 (the non-constant
+modes have K-eigenvalues >= pi^2 > 1 on the unit interval): simple folds at
+c = -+1/sqrt(3), lam = +-2/(3 sqrt 3) = +-0.38490017945975050.  From c = -1.5
+(lam = -1.875) with increasing lam the branch passes lam = +0.3849 (fold 1, dlam/ds + -> -),
+goes back to lam = -0.3849 (fold 2, - -> +), then up.
+"""
+import math
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.fem
+
+LAM_FOLD = 2 / (3 * math.sqrt(3))
+
+
+def _toy(comm, petsc_options=None, newton=None):
+    import dolfinx
+    import dolfinx.fem as fem
+    import ufl
+    from organoid.fem import arclength as al
+    mesh = dolfinx.mesh.create_unit_interval(comm, 16)
+    V = fem.FunctionSpace(mesh, ("CG", 1))
+    w = fem.Function(V)
+    w.x.array[:] = -1.5
+    lam = fem.Constant(mesh, -1.875)
+    lv = ufl.variable(lam)
+    dx = ufl.dx(metadata={"quadrature_degree": 4})
+    Pi = (0.5 * w.dx(0) ** 2 + w ** 4 / 4 - w ** 2 / 2 - lv * w) * dx
+    kw = {} if newton is None else {"newton": newton}
+    pb = al.ArclengthProblem(Pi, w, lam, lv, [], lam_weight=17.0, petsc_options=petsc_options,
+                             **kw)
+    mean = fem.form(w * ufl.dx)
+    return pb, (lambda: comm.allreduce(fem.assemble_scalar(mean)))
+
+
+def _run(comm, **kw):
+    from organoid.fem import arclength as al
+    pb, mean = _toy(comm)
+    seen = []
+    opts = al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=1.0)
+    res = al.continuation(pb, opts, monitors=[lambda st: seen.append((st.lam, mean()))],
+                          on_event=lambda ev, st: seen.append(("event", ev.type, mean())),
+                          **kw)
+    return pb, mean, res, seen
+
+
+def test_passes_both_folds_and_locates_them():
+    from mpi4py import MPI
+
+    from organoid.fem import arclength as al
+    pb, mean, res, seen = _run(MPI.COMM_WORLD)
+    assert res.status == al.LAM_BOUND and res.ok and res.reason is None
+    assert res.points[-1].lam > 1.0
+    folds = res.folds
+    assert len(folds) == 2
+    assert [f.direction for f in folds] == [-1, +1]
+    assert all(f.located for f in folds)
+    assert abs(folds[0].lam - LAM_FOLD) < 1e-6 and abs(folds[1].lam + LAM_FOLD) < 1e-6
+    assert abs(folds[0].dlam_ds) < 1e-8 and folds[0].s_bracket[0] <= folds[0].s
+    # the state at the fold (on_event sees it; Event.w keeps a copy): c = -+1/sqrt(3)
+    at_events = [x[2] for x in seen if x[0] == "event"]
+    assert at_events[0] == pytest.approx(-1 / math.sqrt(3), abs=1e-5)
+    assert at_events[1] == pytest.approx(1 / math.sqrt(3), abs=1e-5)
+    assert folds[0].w.sum() / folds[0].w.getSize() == pytest.approx(-1 / math.sqrt(3),
+                                                                     abs=1e-5)
+    # every converged point is on the exact curve c^3 - c = lam; monitors saw every point
+    pts = [x for x in seen if x[0] != "event"]
+    assert len(pts) == len(res.points)
+    for lam, c in pts:
+        assert abs(c ** 3 - c - lam) < 1e-9
+    # the branch really turned twice: lam increases up to the first fold, decreases between
+    # the folds and increases after the second
+    d = np.diff(res.lam)
+    i1, i2 = folds[0].index, folds[1].index
+    assert (d[:i1 - 1] > 0).all() and (d[i1:i2 - 1] < 0).all() and (d[i2:] > 0).all()
+    assert i2 - i1 >= 3
+    # step control: grew to ds_max, dlam/ds recorded
+    assert max(p.ds for p in res.points) == pytest.approx(1.0)
+    assert res.points[1].dlam_ds > 0
+    pb.destroy()
+
+
+def test_parallel_matches_serial():
+    from mpi4py import MPI
+    world = MPI.COMM_WORLD
+    if world.size == 1:
+        pytest.skip("compares COMM_WORLD with COMM_SELF: run under mpirun -n 2")
+    _, _, par, _ = _run(world)
+    _, _, ser, _ = _run(MPI.COMM_SELF)
+    assert len(par.points) == len(ser.points)
+    assert np.allclose(par.lam, ser.lam, rtol=0, atol=1e-10)
+    assert np.allclose([e.lam for e in par.events], [e.lam for e in ser.events], atol=1e-10)
+
+
+def test_user_event_and_stop_predicate():
+    from mpi4py import MPI
+
+    from organoid.fem import arclength as al
+    pb, mean = _toy(MPI.COMM_WORLD)
+    # observable minus threshold: mean(w) crosses 0 on the middle branch, at lam = 0
+    res = al.continuation(pb, al.ArclengthOptions(ds=0.3, ds_max=1.0, detect_folds=False),
+                          events={"w_zero": lambda st: mean()},
+                          stop=lambda st: mean() > 1.2)
+    assert res.status == al.STOPPED
+    assert mean() > 1.2 and res.folds == []
+    (ev,) = res.events_of("w_zero")
+    assert ev.direction == +1 and ev.located
+    assert abs(ev.lam) < 1e-9 and abs(ev.value) < 1e-9
+    pb.destroy()
+
+
+def test_failure_halves_restores_and_reports_reason():
+    from mpi4py import MPI
+
+    from organoid.fem import arclength as al
+    pb, mean = _toy(MPI.COMM_WORLD, petsc_options={"snes_max_it": 0})
+    logs = []
+    res = al.continuation(pb, al.ArclengthOptions(ds=0.2, ds_min=0.02, ds_max=0.2),
+                          log=logs.append)
+    # no Newton iteration allowed: every predictor (residual > atol) is rejected
+    assert res.status == al.FAILED and not res.ok
+    assert res.reason == "DIVERGED_MAX_IT"
+    assert "ds_min" in res.message and any("halving" in m for m in logs)
+    # the last converged state (the start, polished in 0 iterations) is restored
+    assert pb.lam_value == res.points[-1].lam == -1.875
+    assert mean() == pytest.approx(-1.5, abs=1e-12)
+    with pytest.raises(al.ArclengthNewtonError) as info:
+        pb.set_state(None, 0.0)
+        pb.correct(None, 1.0, 0.0)
+    assert info.value.reason == "DIVERGED_MAX_IT"
+    assert pb.lam_value == 0.0 and mean() == pytest.approx(-1.5, abs=1e-12)   # restored
+    pb.destroy()
+
+
+def test_prefix_mumps_and_clean_options():
+    from mpi4py import MPI
+    from petsc4py import PETSc
+
+    from organoid.fem import arclength as al
+    pb, _ = _toy(MPI.COMM_WORLD)
+    assert pb.snes.getOptionsPrefix().startswith("organoid_arclength_")
+    assert pb.ksp.getPC().getFactorSolverType() == "mumps"
+    assert not [k for k in PETSc.Options().getAll() if k.startswith(pb.prefix)]
+    n = pb.B.getSize()
+    assert n[0] == n[1] == pb.A.getSize()[0] + 1
+    pb.destroy()
+    with pytest.raises(ValueError):
+        al.ArclengthOptions(ds=1e-9, ds_min=1e-6)
