@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import compat
+from .mesh import reference_cartesian
 
 
 def _is_root(comm) -> bool:
@@ -127,8 +128,7 @@ class FieldWriter:
         geo = mesh.geometry.x
         saved = geo.copy()
         if om.computational:  # write the mesh on the reference half disk, then restore
-            geo[:, 0] = saved[:, 0] * np.cos(saved[:, 1])
-            geo[:, 1] = saved[:, 0] * np.sin(saved[:, 1])
+            geo[:, :2] = reference_cartesian(saved.T, True)
         try:
             self.deformed.write_mesh(mesh)
         finally:
