@@ -43,6 +43,22 @@ what the matching condition needs.)  D has poles where Z does; we find roots of 
 
 with Phi orthonormalised (positive R factors, so the sign of F is continuous in g) and report a
 root only if D changes sign there too and det Phi_U is not (near) zero.
+
+General materials and growth laws (docs/extensions.md).  For a tissue W(I1) with hoop
+stretch lambda (B_e = diag(lambda^-2, lambda^2)) the push-forward of the incremental nominal
+stress is chi = a Gamma B_e + p Gamma^T + d (B_e : Gamma) B_e - dp I with a = 2 W1(I1),
+d = 4 W11(I1), and the same elimination gives (`_blocks_general`)
+
+    N1 = [[-1, -m], [m p/A2, p/A2]],   N2 = [[0, 0], [0, 1/A2]],   N4 = -N1^T,
+    N3 = [[m^2 (A1 - p^2/A2) + D, m (A1 - p^2/A2 + D)], [., m^2 D + A1 - p^2/A2]],
+    A1 = a lambda^2,  A2 = a / lambda^2,  D = a (lambda^2 + lambda^-2) + 2 p + d (lambda^-2 - lambda^2)^2,
+
+which is eq. strohcortex for a = 1, d = 0, lambda^2 = beta.  In the lumen B_e = I, so the
+d-term vanishes with tr Gamma = 0 and only W1(2) = 1/2 enters: eqs. strohlumen, w_i and Z_o
+are unchanged.  All functions take `material=None, growth=None` (None: the paper's
+NeoHookean(), IsotropicGrowth(), computed by exactly the code of version 0.1.0).  The search
+in g stops where the material stops being defined or strongly elliptic in the cortex
+(organoid.base.admissible_g_max, e.g. the Gent lock-up).
 """
 from __future__ import annotations
 
@@ -51,7 +67,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base import BaseState
+from .base import BaseState, RadialBatch, _defaults, admissible_g_max
+from .materials import GrowthLaw, IsotropicGrowth, Material
 from .params import Params, ParameterError, check_growth, check_mode
 
 # Gauss-Legendre nodes of the 6th-order Magnus integrator.
@@ -89,10 +106,41 @@ def _blocks(m, beta, p):
     return N
 
 
+def _blocks_general(m, lam2, p, a, d):
+    """Stroh matrix N (..., 4, 4) of a tissue W(I1) with hoop stretch^2 lam2, multiplier p and
+    moduli a = 2 W1, d = 4 W11 (docs/extensions.md); = _blocks for a = 1, d = 0."""
+    m, lam2, p, a, d = np.broadcast_arrays(*(np.asarray(x, float) for x in (m, lam2, p, a, d)))
+    N = np.zeros(m.shape + (4, 4))
+    m2 = m * m
+    A1 = a * lam2           # coefficient of Gamma_rt in chi_rt
+    A2 = a / lam2           # coefficient of Gamma_tr in chi_tr
+    D = a * (lam2 + 1.0 / lam2) + 2.0 * p + d * (1.0 / lam2 - lam2) ** 2
+    q = p / A2
+    s = A1 - p * q
+    N[..., 0, 0] = -1.0
+    N[..., 0, 1] = -m
+    N[..., 1, 0] = m * q
+    N[..., 1, 1] = q
+    N[..., 1, 3] = 1.0 / A2
+    N[..., 2, 0] = m2 * s + D
+    N[..., 2, 1] = m * (s + D)
+    N[..., 3, 0] = m * (s + D)
+    N[..., 3, 1] = m2 * D + s
+    N[..., 2, 2] = 1.0
+    N[..., 2, 3] = -m * q
+    N[..., 3, 2] = m
+    N[..., 3, 3] = -q
+    return N
+
+
 def stroh_matrix_cortex(m, base: BaseState, r):
-    """Cortex Stroh matrix N_C(r) (eq. strohcortex), for d eta / d log r."""
+    """Cortex Stroh matrix N_C(r) (eq. strohcortex; `_blocks_general` for a tissue other than
+    neo-Hookean), for d eta / d log r."""
     r = np.asarray(r, float)
-    return _blocks(m, base.beta(r), base.p_C(r))
+    if base.material.neo_hookean:
+        return _blocks(m, base.beta(r), base.p_C(r))
+    a, d = base.moduli(r)
+    return _blocks_general(m, base.beta(r), base.p_C(r), a, d)
 
 
 def stroh_matrix_lumen(m, p_L):
@@ -150,6 +198,24 @@ def _base_arrays(params: Params, g):
     return c, r_o, p_L, coeffs
 
 
+def _is_paper_case(material, growth) -> bool:
+    return ((material is None or material.neo_hookean)
+            and (growth is None or isinstance(growth, IsotropicGrowth)))
+
+
+def _block_source(params: Params, g, material=None, growth=None):
+    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> N at radii r of batch elements idx.
+    The paper's case runs the closed-form code of version 0.1.0; otherwise the base state is
+    organoid.base.RadialBatch (closed form for neo-Hookean tissue, else quadrature)."""
+    if _is_paper_case(material, growth):
+        _, r_o, p_L, coeffs = _base_arrays(params, g)
+        return r_o, p_L, lambda m, r, idx: _blocks(m, *coeffs(r, idx))
+    rb = RadialBatch(params, g, material, growth)
+    if rb.nh:
+        return rb.r_o, rb.p_L, lambda m, r, idx: _blocks(m, rb.lam2(r, idx), rb.pressure(r, idx))
+    return rb.r_o, rb.p_L, lambda m, r, idx: _blocks_general(m, *rb.coefficients(r, idx))
+
+
 def _expm_small(A, order=10):
     """exp(A) for a batch of small matrices: scaling and squaring with a Taylor polynomial.
     Vectorised (numpy's per-matrix scipy.linalg.expm is ~10x slower on batches of 4x4)."""
@@ -186,11 +252,15 @@ def _magnus6(A1, A2, A3, h):
     return a1 + a3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * a1 - a3 + C1, a2 + C2)
 
 
-def mode_steps(m):
+def mode_steps(m, material=None):
     """Magnus steps across the cortex for mode m (array-valued): the 6th-order error is
     below 1e-8 in g_m with this count (checked against twice the steps in
-    tests/test_stroh.py)."""
-    return 20 + 2 * np.asarray(m, dtype=int)
+    tests/test_stroh.py and, for the other materials, tests/test_stroh_general.py).  A
+    tissue other than neo-Hookean gets twice the steps: its moduli a, d vary across the
+    cortex (strongly at the interface near a lock-up), and with the neo-Hookean count the
+    error of a strain-stiffening tissue reaches ~1e-7 at m = 60."""
+    n = 20 + 2 * np.asarray(m, dtype=int)
+    return n if material is None or material.neo_hookean else 2 * n
 
 
 def default_steps(m) -> int:
@@ -198,7 +268,8 @@ def default_steps(m) -> int:
     return int(np.max(mode_steps(m)))
 
 
-def _integrate_frame(m, params: Params, g, n_steps, store: bool = False):
+def _integrate_frame(m, params: Params, g, n_steps, store: bool = False, material=None,
+                     growth=None):
     """Integrate Phi' = N Phi from r_o down to r_i (6th-order Magnus).
 
     n_steps is an int or an array (steps per element, broadcast with m and g): low modes
@@ -214,7 +285,7 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False):
     mf, gf = m.ravel(), g.ravel()
     n_e = np.broadcast_to(np.asarray(n_steps, dtype=int), shape).ravel()
     n_max = int(n_e.max())
-    c, r_o, p_L, coeffs = _base_arrays(params, gf)
+    r_o, p_L, blocks = _block_source(params, gf, material, growth)
     t_o = np.log(r_o)
     t_i = math.log(params.alpha_R)
     h = (t_i - t_o) / n_e  # negative: we integrate inward
@@ -231,7 +302,7 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False):
     # with the frame is sequential.  Elements with fewer steps get identities at the end.
     kk, bb = np.nonzero(np.arange(n_max)[:, None] < n_e[None, :])
     r = np.exp(t_o[bb, None] + (kk[:, None] + np.array(_GL3)[None, :]) * h[bb, None])
-    A = _blocks(mf[bb, None], *coeffs(r, bb[:, None])) * col[bb, None] / scale[bb, None]
+    A = blocks(mf[bb, None], r, bb[:, None]) * col[bb, None] / scale[bb, None]
     E = np.empty((n_max, mf.size, 4, 4))
     E[...] = np.eye(4)
     E[kk, bb] = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[bb, None, None]))
@@ -301,12 +372,13 @@ class Criterion:
     Z: np.ndarray
 
 
-def criterion(m, g, params: Params, n_steps: int | None = None) -> Criterion:
+def criterion(m, g, params: Params, n_steps: int | None = None, material=None,
+              growth=None) -> Criterion:
     """Evaluate the bifurcation criterion, vectorised over broadcast m and g."""
     m = np.asarray(m)
     if n_steps is None:
-        n_steps = mode_steps(m)
-    Phi, p_L = _integrate_frame(m, params, g, n_steps)
+        n_steps = mode_steps(m, material)
+    Phi, p_L = _integrate_frame(m, params, g, n_steps, material=material, growth=growth)
     W = _normalised_lumen(np.broadcast_to(m, p_L.shape), p_L)
     M = np.concatenate([Phi, W], axis=-1)
     F = np.linalg.det(M)
@@ -368,10 +440,14 @@ class ModeThresholds:
     modes: np.ndarray
     g: np.ndarray
     g_max: float
+    material: Material | None = None
+    growth: GrowthLaw | None = None
+    g_limit: str = ""  # why g_max is below the requested one (e.g. the Gent lock-up)
 
 
 def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
-                    xtol: float = 1e-9, n_steps: int | None = None) -> ModeThresholds:
+                    xtol: float = 1e-9, n_steps: int | None = None, material=None,
+                    growth=None) -> ModeThresholds:
     """First g in (1, g_max] at which the criterion vanishes, for each mode in `modes`.
 
     A scan in g with a cheap integration locates the sign changes of the pole-free F; each
@@ -379,13 +455,20 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
     interpolated root (widened to the scan cell and its neighbours if needed) and refined by
     Illinois iterations to xtol.  Candidates that do not confirm, or where the frame is
     singular (a pole of Z), are rejected and the next sign change is tried.
+    The search stops below the g at which the material stops being defined or strongly
+    elliptic (ModeThresholds.g_max, .g_limit).
     """
     modes = np.array([check_mode(m) for m in np.atleast_1d(modes)], dtype=int)
     g_max = check_growth(g_max)
     if g_max <= 1.0:
         raise ParameterError("g_max must be > 1")
-    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(modes), modes.shape)
-    n_coarse = np.maximum(12, n_acc // 5)
+    material, growth = _defaults(material, growth)
+    g_max, g_limit = admissible_g_max(params, g_max, material, growth)
+    kw = {"material": material, "growth": growth}
+    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(modes, material),
+                            modes.shape)
+    # the scan only brackets sign changes: the neo-Hookean count suffices for every material
+    n_coarse = np.maximum(12, (n_acc if material.neo_hookean else n_acc // 2) // 5)
     n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
     grid = np.linspace(1.0, g_max, n_grid)
     grid[0] = 1.0 + 1e-9
@@ -397,7 +480,7 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
     for j0 in range(0, n_grid, chunk - 1):
         j1 = min(n_grid, j0 + chunk)
         F[np.ix_(open_, np.arange(j0, j1))] = criterion(
-            modes[open_, None], grid[None, j0:j1], params, n_steps=n_coarse[open_, None]).F
+            modes[open_, None], grid[None, j0:j1], params, n_steps=n_coarse[open_, None], **kw).F
         still = []
         for i in open_:
             s = np.sign(F[i, :j1])
@@ -426,23 +509,23 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
         delta = 0.02 * dg
         lo = np.maximum(1.0 + 1e-9, x0 - delta)
         hi = np.minimum(g_max, x0 + delta)
-        Flo = criterion(mm, lo, params, n_acc[idx]).F
-        Fhi = criterion(mm, hi, params, n_acc[idx]).F
+        Flo = criterion(mm, lo, params, n_acc[idx], **kw).F
+        Fhi = criterion(mm, hi, params, n_acc[idx], **kw).F
         ok = np.sign(Flo) * np.sign(Fhi) <= 0
         if not ok.all():
             # interpolation missed: fall back to the scan cell widened by one cell each side
             w_lo = np.where(ok, lo, np.maximum(1.0 + 1e-9, ga - dg))
             w_hi = np.where(ok, hi, np.minimum(g_max, gb + dg))
-            Flo = np.where(ok, Flo, criterion(mm, w_lo, params, n_acc[idx]).F)
-            Fhi = np.where(ok, Fhi, criterion(mm, w_hi, params, n_acc[idx]).F)
+            Flo = np.where(ok, Flo, criterion(mm, w_lo, params, n_acc[idx], **kw).F)
+            Fhi = np.where(ok, Fhi, criterion(mm, w_hi, params, n_acc[idx], **kw).F)
             lo, hi = w_lo, w_hi
             ok = np.sign(Flo) * np.sign(Fhi) <= 0
 
         def fun(x, active, mm=mm, nn=n_acc[idx]):
-            return criterion(mm, x, params, nn).F
+            return criterion(mm, x, params, nn, **kw).F
 
         root = _illinois(fun, lo, hi, np.where(ok, Flo, 1.0), np.where(ok, Fhi, -1.0), xtol)
-        check = criterion(mm, root, params, n_acc[idx])
+        check = criterion(mm, root, params, n_acc[idx], **kw)
         genuine = ok & (np.abs(check.detPhiU) > 1e-6)
         for j, i in enumerate(pending):
             if genuine[j] and not np.isfinite(result[i]):
@@ -452,12 +535,14 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
             if not cells[i] and scanned_to[i] < n_grid - 1:
                 # first candidate rejected: extend the scan of this mode to the end
                 j0 = scanned_to[i]
-                F[i, j0:] = criterion(modes[i], grid[j0:], params, n_steps=n_coarse[i]).F
+                F[i, j0:] = criterion(modes[i], grid[j0:], params, n_steps=n_coarse[i],
+                                       **kw).F
                 scanned_to[i] = n_grid - 1
                 s = np.sign(F[i, j0:])
                 cells[i] = [j0 + c for c in np.nonzero(s[:-1] * s[1:] <= 0)[0]]
         pending = [i for i in pending if cells[i]]
-    return ModeThresholds(params=params, modes=modes, g=result, g_max=g_max)
+    return ModeThresholds(params=params, modes=modes, g=result, g_max=g_max,
+                          material=material, growth=growth, g_limit=g_limit)
 
 
 # ----------------------------------------------------------------------------------------
@@ -473,6 +558,9 @@ class Threshold:
     m_max: int = 0
     g_max: float = 4.0
     no_root: tuple = ()
+    material: Material | None = None
+    growth: GrowthLaw | None = None
+    g_limit: str = ""  # non-empty if the search stopped below the requested g_max
 
     @property
     def alpha_R(self):
@@ -487,27 +575,34 @@ class Threshold:
         return self.params.alpha_k
 
     def as_dict(self) -> dict:
+        material, growth = _defaults(self.material, self.growth)
         return {**self.params.as_dict(), "g_cr": self.g_cr, "m_cr": self.m_cr,
-                "g_m": {str(m): g for m, g in sorted(self.g_m.items())}}
+                "g_m": {str(m): g for m, g in sorted(self.g_m.items())},
+                "material": material.as_dict(), "growth": growth.as_dict()}
 
 
 def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None = None,
-                       g_max: float = 4.0) -> Threshold:
+                       g_max: float = 4.0, material=None, growth=None) -> Threshold:
     """g_cr, m_cr and the table g_m for m = 2..m_max.
 
     With m_max=None the cut-off is chosen adaptively: modes are added in blocks until
     g_m has risen above g_cr over a whole block and sparse probes at 2x, 4x and 8x the
     cut-off are above g_cr as well (high modes localise at the free surface or at the
     interface and tend to a finite limit, which the probes sample).
+    material, growth: organoid.materials objects (None: the paper's neo-Hookean tissue with
+    isotropic growth); g stays below the material's limit (Threshold.g_max, .g_limit).
     """
     params = Params(alpha_R, alpha_gamma, alpha_k)
+    material, growth = _defaults(material, growth)
+    kw = {"material": material, "growth": growth}
     if m_max is not None:
         m_max = check_mode(m_max)
-        mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max)
-        return _threshold_from(params, mt.modes, mt.g, m_max, g_max)
+        mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max, **kw)
+        return _threshold_from(params, mt.modes, mt.g, m_max, mt.g_max, mt)
     block = 30
     modes = np.arange(2, block + 2)
-    mt = mode_thresholds(params, modes, g_max=g_max)
+    mt = mode_thresholds(params, modes, g_max=g_max, **kw)
+    g_max = mt.g_max
     gm = list(mt.g)
     allm = list(modes)
     while True:
@@ -524,31 +619,37 @@ def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None 
             probes = np.array([2 * top, 4 * top, 8 * top])
             probes = probes[probes <= 2000]
             # only "is any probe below g_cr?" matters: search each up to g_cr
-            pr = np.array([mode_thresholds(params, [q], g_max=min(g_max, g_cr * (1 + 1e-9))).g[0]
+            pr = np.array([mode_thresholds(params, [q], g_max=min(g_max, g_cr * (1 + 1e-9)),
+                                           **kw).g[0]
                            for q in probes]) if np.isfinite(g_cr) else \
-                mode_thresholds(params, probes, g_max=g_max).g
+                mode_thresholds(params, probes, g_max=g_max, **kw).g
             if np.all(np.isnan(pr) | (pr > g_cr)):
                 break
         if allm[-1] >= 1000:
             break
         new = np.arange(allm[-1] + 1, allm[-1] + 1 + block)
-        gm.extend(mode_thresholds(params, new, g_max=g_max).g)
+        gm.extend(mode_thresholds(params, new, g_max=g_max, **kw).g)
         allm.extend(new)
-    return _threshold_from(params, np.array(allm), np.array(gm), int(allm[-1]), g_max)
+    return _threshold_from(params, np.array(allm), np.array(gm), int(allm[-1]), g_max, mt)
 
 
-def _threshold_from(params, modes, g, m_max, g_max) -> Threshold:
+def _threshold_from(params, modes, g, m_max, g_max, mt: ModeThresholds) -> Threshold:
     finite = np.isfinite(g)
+    material, growth = _defaults(mt.material, mt.growth)
     if not finite.any():
+        case = "" if _is_paper_case(material, growth) else \
+            f", {material.describe()}, {growth.name} growth"
+        why = f"; the search stops there: {mt.g_limit}" if mt.g_limit else "; raise g_max"
         raise NoRootError(
             f"no mode in 2..{m_max} bifurcates below g = {g_max:g} "
             f"(alpha_R={params.alpha_R:g}, alpha_gamma={params.alpha_gamma:g}, "
-            f"alpha_k={params.alpha_k:g}); raise g_max")
+            f"alpha_k={params.alpha_k:g}{case}){why}")
     k = int(np.nanargmin(g))
     return Threshold(params=params, g_cr=float(g[k]), m_cr=int(modes[k]),
                      g_m={int(m): float(x) for m, x in zip(modes, g) if np.isfinite(x)},
                      m_max=int(m_max), g_max=float(g_max),
-                     no_root=tuple(int(m) for m, x in zip(modes, g) if not np.isfinite(x)))
+                     no_root=tuple(int(m) for m, x in zip(modes, g) if not np.isfinite(x)),
+                     material=material, growth=growth, g_limit=mt.g_limit)
 
 
 # ----------------------------------------------------------------------------------------
@@ -573,10 +674,12 @@ class ModeShape:
     U: np.ndarray
     V: np.ndarray
     residual: float  # smallest singular value of the matching matrix (0 at a bifurcation)
+    material: Material | None = None
+    growth: GrowthLaw | None = None
 
     @property
     def base(self) -> BaseState:
-        return BaseState(self.params, self.g)
+        return BaseState(self.params, self.g, self.material, self.growth)
 
     @property
     def surface_ratio(self) -> float:
@@ -596,7 +699,7 @@ class ModeShape:
 
 
 def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = None,
-                     n_lumen: int = 60) -> ModeShape:
+                     n_lumen: int = 60, material=None, growth=None) -> ModeShape:
     """Mode shape at (m, g), normally g = g_m.  The cortex solution is the combination of the
     two outer-boundary solutions that matches the regular lumen solution at r_i (null vector
     of [Phi(r_i), W]); it is recovered along the inward integration by back-substitution
@@ -604,10 +707,14 @@ def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = Non
     outward would amplify round-off like r^(2m))."""
     m = check_mode(m)
     g = check_growth(g)
+    material, growth = _defaults(material, growth)
+    if not material.neo_hookean:
+        BaseState(params, g, material, growth)  # ParameterError beyond the material's range
     if n_steps is None:
-        n_steps = 4 * default_steps(m)
+        n_steps = 4 * int(np.max(mode_steps(m, material)))
     Phi_end, p_L, ts, frames, rfac, scale = _integrate_frame(
-        np.array(float(m)), params, np.array(g), n_steps, store=True)
+        np.array(float(m)), params, np.array(g), n_steps, store=True, material=material,
+        growth=growth)
     W = _normalised_lumen(np.array(float(m)), p_L)
     # frames are balanced: eta = scale * frame.  Null vector of [scale*Psi_N, W].
     PsiN = frames[-1]
@@ -633,16 +740,18 @@ def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = Non
     k = int(np.argmax(np.abs(U)))
     norm = U[k]
     return ModeShape(params=params, m=m, g=g, r=r, U=U / norm, V=V / norm,
-                     residual=float(s[-1] / s[0]))
+                     residual=float(s[-1] / s[0]), material=material, growth=growth)
 
 
 def critical_mode(th: Threshold) -> ModeShape:
     """Mode shape of the critical mode of a threshold."""
-    return incremental_mode(th.params, th.m_cr, th.g_cr)
+    return incremental_mode(th.params, th.m_cr, th.g_cr, material=th.material,
+                            growth=th.growth)
 
 
 def transition_alpha_gamma(alpha_R: float, alpha_k: float = 0.0, lo: float = 0.0,
-                           hi: float = 3.0, tol: float = 1e-4, g_max: float = 4.0) -> float:
+                           hi: float = 3.0, tol: float = 1e-4, g_max: float = 4.0,
+                           material=None, growth=None) -> float:
     """alpha_gamma^tr (Fig. agcr_vs_ar): the smallest alpha_gamma at which the critical mode
     localises at the lumen-cortex interface, by bisection on the localisation of the
     critical mode (surface below, interface above)."""
@@ -650,7 +759,8 @@ def transition_alpha_gamma(alpha_R: float, alpha_k: float = 0.0, lo: float = 0.0
     Params(alpha_R, hi, alpha_k)
 
     def at_interface(ag):
-        th = critical_threshold(alpha_R, ag, alpha_k, g_max=g_max)
+        th = critical_threshold(alpha_R, ag, alpha_k, g_max=g_max, material=material,
+                                growth=growth)
         return critical_mode(th).localisation == "interface"
 
     if at_interface(lo):
