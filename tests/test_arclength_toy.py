@@ -118,7 +118,7 @@ def test_failure_halves_restores_and_reports_reason():
     from mpi4py import MPI
 
     from organoid.fem import arclength as al
-    pb, mean = _toy(MPI.COMM_WORLD, petsc_options={"snes_max_it": 0})
+    pb, mean = _toy(MPI.COMM_WORLD, petsc_options={"organoid_arclength_snes_max_it": 0})
     logs = []
     res = al.continuation(pb, al.ArclengthOptions(ds=0.2, ds_min=0.02, ds_max=0.2),
                           log=logs.append)
@@ -143,7 +143,8 @@ def test_prefix_mumps_and_clean_options():
 
     from organoid.fem import arclength as al
     pb, _ = _toy(MPI.COMM_WORLD)
-    assert pb.snes.getOptionsPrefix().startswith("organoid_arclength_")
+    assert pb.snes.getOptionsPrefix() == "organoid_arclength_"
+    assert pb.B.getOptionsPrefix() == "organoid_arclength_"
     assert pb.ksp.getPC().getFactorSolverType() == "mumps"
     assert not [k for k in PETSc.Options().getAll() if k.startswith(pb.prefix)]
     n = pb.B.getSize()

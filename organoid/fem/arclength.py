@@ -35,8 +35,11 @@ predictor y_pred = y_k + h t_k, constraint <y - y_pred, t_k> = 0, i.e. the row
 
 at the converged point, so that <t, t_k> > 0: the direction of travel is kept through folds.
 
-Every PETSc object has its own options prefix (given + a counter); options are pushed under
-it, setFromOptions is called and the pushed keys deleted.  Failures raise named exceptions
+Every PETSc object has a stable options prefix (organoid.fem.petsctools.PREFIXES:
+organoid_arclength_ for the bordered Newton and tangent solves, organoid_koiter_ for the
+Koiter / null-vector solves); user options are given with it, e.g. petsc_options=
+{"organoid_arclength_snes_max_it": 20}, pushed into the database only while the object is
+configured (setFromOptions), then deleted; MUMPS is selected explicitly.  Failures raise named exceptions
 with PETSc's reason name (ArclengthNewtonError, LinearSolveError); the driver catches them,
 restores the last converged state, halves the step and reports status/reason.
 
@@ -46,7 +49,6 @@ must return the same value on every rank (use global reductions inside them).
 """
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -58,16 +60,13 @@ import ufl
 from petsc4py import PETSc
 
 from .forms import is_zero, parameter_derivative
+from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
+                         pushed_options, reason_name, setup_mumps)
 from .solver import ConvergenceError
 
-_counter = itertools.count()
 _INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
 _FORWARD, _REVERSE = PETSc.ScatterMode.FORWARD, PETSc.ScatterMode.REVERSE
 
-_SNES_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items()
-                 if isinstance(v, int)}
-_KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items()
-                if isinstance(v, int)}
 
 # statuses of a continuation run
 LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, COMPLETED, FAILED = (
@@ -75,11 +74,11 @@ LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, COMPLETED, FAILED = (
 
 
 def snes_reason_name(reason: int) -> str:
-    return _SNES_REASONS.get(reason, str(reason))
+    return reason_name("snes", reason)
 
 
 def ksp_reason_name(reason: int) -> str:
-    return _KSP_REASONS.get(reason, str(reason))
+    return reason_name("ksp", reason)
 
 
 class ArclengthNewtonError(ConvergenceError):
@@ -104,28 +103,8 @@ class StepRejected(RuntimeError):
         self.reason = reason
 
 
-def push_options(obj, prefix: str, options: dict):
-    """Set `options` under `prefix`, call obj.setFromOptions(), delete the pushed keys."""
-    opts = PETSc.Options()
-    for k, v in options.items():
-        opts[f"{prefix}{k}"] = v
-    try:
-        obj.setOptionsPrefix(prefix)
-        obj.setFromOptions()
-    finally:
-        for k in options:
-            del opts[f"{prefix}{k}"]
-
-
-LU_MUMPS = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
-
-
-def _mumps_workspace(ksp, mat):
-    pc = ksp.getPC()
-    if pc.getType() in ("lu", "cholesky") and pc.getFactorSolverType() == "mumps":
-        ksp.setOperators(mat)
-        pc.setFactorSetUpSolverType()
-        pc.getFactorMatrix().setMumpsIcntl(14, 80)   # workspace for delayed pivots
+def _prefix(p: str) -> str:
+    return p if p.endswith("_") else p + "_"
 
 
 def as_vector(ell, V, bcs=(), form_compiler_params=None) -> PETSc.Vec:
@@ -239,17 +218,19 @@ class BorderedMatrix:
 
 class BorderedSolver:
     """One-shot solves of [[A, b], [c^T, d]] [x; mu] = [f; g] (MUMPS LU on the bordered AIJ),
-    with its own KSP and options prefix (stem + counter).  A: assembled square MPIAIJ;
+    with its own KSP under the stable options prefix `prefix` (user options in
+    petsc_options carry it).  A: assembled square MPIAIJ;
     b, c, f: Vecs in A's row layout (None: zero); x is returned in the layout of
     `template` (default: A.createVecRight())."""
 
-    def __init__(self, comm, prefix: str = "organoid_bordered",
+    def __init__(self, comm, prefix: str = PREFIXES["arclength"],
                  petsc_options: dict | None = None):
         self.comm = comm
-        self.prefix = f"{prefix}_{next(_counter)}_"
+        self.prefix = _prefix(prefix)
         self.bordered = BorderedMatrix(comm, self.prefix)
         self.ksp = None
-        self.petsc_options = dict(LU_MUMPS, **(petsc_options or {}))
+        self.petsc_options = options_for(self.prefix, direct_solver_options("lu"),
+                                         petsc_options)
 
     def solve(self, A, b, c, d, f, g, template=None, what="bordered solve"):
         zero = None
@@ -261,15 +242,10 @@ class BorderedSolver:
         if self.ksp is None:
             ksp = PETSc.KSP().create(self.comm)
             ksp.setOperators(mat)
-            opts = PETSc.Options()
-            for k, v in self.petsc_options.items():
-                opts[f"{self.prefix}{k}"] = v
             ksp.setOptionsPrefix(self.prefix)
-            ksp.setFromOptions()
-            ksp.getPC().setFromOptions()
-            for k in self.petsc_options:
-                del opts[f"{self.prefix}{k}"]
-            _mumps_workspace(ksp, mat)
+            with pushed_options(self.prefix, self.petsc_options):
+                ksp.setFromOptions()
+            setup_mumps(ksp.getPC(), MUMPS_LU, operators=mat)
             self.ksp = ksp
         rhs, sol = self.bordered.create_vec(), self.bordered.create_vec()
         n = self.bordered.n
@@ -315,14 +291,14 @@ class ArclengthProblem:
 
     energy: UFL energy in w and lam_var = ufl.variable(lam); w: fem.Function (holds the
     current state); lam: the fem.Constant; bcs: Dirichlet conditions (independent of lam);
-    lam_weight: theta^2 of the inner product (module docstring); prefix: options prefix
-    stem (a counter is appended); petsc_options: extra SNES/KSP/PC options under it.
+    lam_weight: theta^2 of the inner product (module docstring); prefix: the stable options
+    prefix; petsc_options: user options, keys carrying the prefix (others are ignored).
     """
 
     def __init__(self, energy: ufl.Form, w: fem.Function, lam: fem.Constant, lam_var,
                  bcs=(), *, lam_weight: float = 1.0,
                  newton: BorderedNewtonOptions = BorderedNewtonOptions(),
-                 prefix: str = "organoid_arclength", petsc_options: dict | None = None,
+                 prefix: str = PREFIXES["arclength"], petsc_options: dict | None = None,
                  form_compiler_params: dict | None = None):
         self.w, self.lam, self.lam_var = w, lam, lam_var
         self.bcs = list(bcs)
@@ -344,7 +320,7 @@ class ArclengthProblem:
         self.c_w = w.vector.copy()
         self.c_w.set(0.0)
         self.c_lam, self.target = 1.0, float(lam.value)
-        self.prefix = f"{prefix}_{next(_counter)}_"
+        self.prefix = _prefix(prefix)
         self.bordered = BorderedMatrix(self.comm, self.prefix)
         self._assemble_jacobian()
         self.B = self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
@@ -357,19 +333,14 @@ class ArclengthProblem:
         snes.setJacobian(self._J, self.B)
         snes.setTolerances(atol=newton.atol, rtol=newton.rtol, stol=newton.stol,
                            max_it=newton.max_it)
-        options = {"snes_type": "newtonls", "snes_linesearch_type": newton.linesearch,
-                   **LU_MUMPS, **(petsc_options or {})}
-        opts = PETSc.Options()
-        for k, v in options.items():
-            opts[f"{self.prefix}{k}"] = v
+        defaults = {"snes_type": "newtonls", "snes_linesearch_type": newton.linesearch,
+                    **direct_solver_options("lu")}
         snes.setOptionsPrefix(self.prefix)
-        snes.setFromOptions()
-        ksp = snes.getKSP()
-        ksp.setFromOptions()
-        ksp.getPC().setFromOptions()
-        for k in options:
-            del opts[f"{self.prefix}{k}"]
-        _mumps_workspace(ksp, self.B)
+        with pushed_options(self.prefix, options_for(self.prefix, defaults, petsc_options)):
+            snes.setFromOptions()
+            ksp = snes.getKSP()
+            ksp.setFromOptions()
+        setup_mumps(ksp.getPC(), MUMPS_LU, operators=self.B)
         self.snes, self.ksp = snes, ksp
 
     # -- state ------------------------------------------------------------------------
@@ -908,5 +879,5 @@ def amplitude_continuation(problem: ArclengthProblem, ell, targets, *, ds_min: f
 __all__ = ["ArclengthProblem", "ArclengthOptions", "BorderedNewtonOptions", "BorderedMatrix",
            "BorderedSolver", "ArclengthResult", "Point", "State", "Event", "ArclengthNewtonError",
            "LinearSolveError", "StepRejected", "continuation", "switch_branch",
-           "amplitude_continuation", "fold_event", "as_vector", "illinois", "push_options",
+           "amplitude_continuation", "fold_event", "as_vector", "illinois",
            "snes_reason_name", "ksp_reason_name"]

@@ -68,6 +68,7 @@ from petsc4py import PETSc
 
 from .arclength import BorderedSolver, as_vector, illinois
 from .forms import directional, is_zero, parameter_derivative
+from .petsctools import PREFIXES
 
 _INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
 _FORWARD, _REVERSE = PETSc.ScatterMode.FORWARD, PETSc.ScatterMode.REVERSE
@@ -153,7 +154,7 @@ def normalise_mode(phi: PETSc.Vec, how, V, bcs=(), comm=None, fcp=None) -> str:
 
 def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, lam_var, phi,
                         bcs=(), *, normalise="l2", symmetric_tol: float = 1e-8,
-                        prefix: str = "organoid_koiter", petsc_options: dict | None = None,
+                        prefix: str = PREFIXES["koiter"], petsc_options: dict | None = None,
                         form_compiler_params: dict | None = None) -> KoiterResult:
     """Koiter coefficients at the critical point held in (w, lam) with null vector phi
     (PETSc Vec of w's layout, or fem.Function; copied, Dirichlet entries zeroed, scaled by
@@ -224,7 +225,7 @@ def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, la
 
 
 def null_vector(A: PETSc.Mat, *, guess: PETSc.Vec | None = None, bcs=(), template=None,
-                iterations: int = 4, seed: int = 1, prefix: str = "organoid_nullvector",
+                iterations: int = 4, seed: int = 1, prefix: str = PREFIXES["koiter"],
                 petsc_options: dict | None = None):
     """Approximate null vector of a (nearly) singular symmetric A by bordered inverse
     iteration: [[A, b], [b^T, 0]] [phi; mu] = [0; 1], b <- phi/|phi|.  Returns (phi, rq):
