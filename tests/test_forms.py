@@ -2,7 +2,6 @@
 with respect to lam_var = ufl.variable(lam)), against derivatives worked out by hand."""
 import math
 
-import numpy as np
 import pytest
 
 pytestmark = pytest.mark.fem

@@ -103,7 +103,6 @@ def test_null_vector_of_two_field_toy():
     import ufl
     from organoid.fem import koiter as ko
     Pi, w, lam, lv, phi, ell = _two_field(1.0, 0.0, 3.0)
-    V = w.function_space
     A = fem_petsc.assemble_matrix(fem.form(ufl.derivative(ufl.derivative(Pi, w), w)))
     A.assemble()
     v, rq = ko.null_vector(A, template=w.vector)   # J exactly singular: still regular
@@ -254,3 +253,42 @@ def test_mixed_lagrangian_elastica_matches_single_field():
     assert mixed.b == pytest.approx(single.b, rel=1e-7)
     assert mixed.amplitude_coefficient == pytest.approx(single.amplitude_coefficient, rel=1e-7)
     assert single.b == pytest.approx(3 * math.pi ** 2 / 16, rel=5e-3)
+
+
+def test_critical_point_as_arclength_event_then_koiter():
+    """The trivial elastica branch (theta = 0) continued in lam by arclength, with the
+    Rayleigh quotient of the Hessian's null-vector estimate (its eigenvalue of smallest
+    magnitude) as a user event: the event is the critical load, its state feeds Koiter."""
+    import dolfinx.fem as fem
+    import dolfinx.fem.petsc as fem_petsc
+    import ufl
+    from organoid.fem import arclength as al
+    from organoid.fem import koiter as ko
+    Pi, w, lam, lv, bcs, ell = _elastica()
+    a = fem.form(ufl.derivative(ufl.derivative(Pi, w), w))
+
+    def smallest(state):
+        A = fem_petsc.assemble_matrix(a, bcs=bcs)
+        A.assemble()
+        return ko.null_vector(A, bcs=bcs, template=w.vector, iterations=3)[1]
+
+    found = []
+
+    def at_event(ev, state):
+        A = fem_petsc.assemble_matrix(a, bcs=bcs)
+        A.assemble()
+        phi, _ = ko.null_vector(A, bcs=bcs, template=w.vector)
+        found.append(ko.koiter_coefficients(Pi, w, lam, lv, phi, bcs, normalise=ell))
+
+    pb = al.ArclengthProblem(Pi, w, lam, lv, bcs)
+    res = al.continuation(pb, al.ArclengthOptions(ds=0.25, ds_max=0.5, lam_max=10.5),
+                          events={"critical": smallest}, on_event=at_event)
+    assert res.status == al.LAM_BOUND
+    (ev,) = res.events_of("critical")
+    assert ev.located and ev.direction == -1
+    assert ev.lam == pytest.approx(math.pi ** 2, rel=1e-6)
+    assert abs(ev.value) < 1e-9
+    assert found and found[0].lam_c == ev.lam
+    assert found[0].b == pytest.approx(3 * math.pi ** 2 / 16, rel=1e-5)
+    assert res.folds == [] and all(p.iterations == 0 for p in res.points)  # R = 0 exactly
+    pb.destroy()

@@ -39,9 +39,10 @@ Every PETSc object has a stable options prefix (organoid.fem.petsctools.PREFIXES
 organoid_arclength_ for the bordered Newton and tangent solves, organoid_koiter_ for the
 Koiter / null-vector solves); user options are given with it, e.g. petsc_options=
 {"organoid_arclength_snes_max_it": 20}, pushed into the database only while the object is
-configured (setFromOptions), then deleted; MUMPS is selected explicitly.  Failures raise named exceptions
-with PETSc's reason name (ArclengthNewtonError, LinearSolveError); the driver catches them,
-restores the last converged state, halves the step and reports status/reason.
+configured (setFromOptions), then deleted; MUMPS is selected explicitly.  Failures raise
+named exceptions with PETSc's reason name (ArclengthNewtonError, LinearSolveError); the
+driver catches them, restores the last converged state, halves the step and reports
+status/reason.
 
 Under MPI all decisions use global reductions (dot products, norms, lam broadcast from the
 last rank): every rank takes the same steps.  User callables (events, stop predicates)
@@ -691,7 +692,8 @@ def continuation(problem: ArclengthProblem, options: ArclengthOptions = Arclengt
                 cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
                 if opt.max_turn is not None and cos < math.cos(opt.max_turn):
                     t_new_w.destroy()
-                    raise StepRejected(f"TANGENT_TURNED_{math.degrees(math.acos(min(1, cos))):.0f}_DEG")
+                    turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+                    raise StepRejected(f"TANGENT_TURNED_{turn:.0f}_DEG")
                 break
             except (ArclengthNewtonError, LinearSolveError, StepRejected) as e:
                 problem.set_state(w_k, lam_k)
@@ -764,11 +766,14 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index) 
 
     try:
         x, fx, it, ok, br = illinois(g, 0.0, fa, h, fb, opt.event_tol, opt.event_max_it)
-    except (ArclengthNewtonError, LinearSolveError) as e:  # keep the best bracket estimate
-        x, fx, it, ok, br = math.nan, math.nan, 0, False, (0.0, h)
+    except (ArclengthNewtonError, LinearSolveError):
+        # a trial solve failed: keep the bracket and its secant estimate of s, lam unknown
+        old = cache.pop("t", None)
+        if old is not None:
+            old[0].destroy()
         problem.set_state(w_k, lam_k)
-        return Event(name, math.nan, math.nan, math.nan, index, int(np.sign(fb - fa)),
-                     False, 0, (s_k, s_k + h))
+        return Event(name, s_k + h * fa / (fa - fb), math.nan, math.nan, index,
+                     int(np.sign(fb - fa)), False, 0, (s_k, s_k + h))
     tw, tl = cache["t"]
     return Event(name, s_k + x, problem.lam_value, fx, index, int(np.sign(fb - fa)), ok,
                  it, (s_k + br[0], s_k + br[1]), tl, problem.w.vector.copy(), tw)
