@@ -1,0 +1,663 @@
+"""Phase map of the linear stability problem: g_cr, m_cr and the surface/interface regime on
+a grid alpha_R x alpha_gamma (alpha_k fixed), with the regime boundary alpha_gamma^tr(alpha_R).
+
+    from organoid.phasemap import phase_map, plot_phase_map
+    pm = phase_map((0.7, 0.97), 50, (0.0, 2.0), 50, out="map/", jobs=2)
+    plot_phase_map(pm, "map/phasemap")            # map/phasemap.png, map/phasemap.pdf
+
+Files in the output directory (all written by the package's resumable CSV cache,
+organoid.sweep.run_cached: a header comment records the settings, a rerun computes only what
+is missing, a file written with other settings or another grid is refused with
+MapSettingsError):
+
+* ``phasemap.csv`` -- one row per grid point: alpha_R, alpha_gamma, alpha_k, g_cr, m_cr,
+  regime (surface/interface, stroh.localisation_of of the critical mode), surface_ratio,
+  method (``screened`` or ``fallback``, see below), refined (modes refined at the point),
+  status, message.  The unit of work (and of resumption) is an alpha_R column: a column is
+  in the file completely or not at all.
+* ``transition.csv`` -- one row per alpha_R: alpha_gamma^tr located to ``tr_tol`` (1e-4) by
+  bisection inside the first grid cell of the column where the regime switches from surface
+  to interface, with g_cr/m_cr at both ends of the final bracket; status ``none`` when the
+  column stays at the surface on [C, D], ``below`` when it is already at the interface at C.
+* ``phasemap.json`` -- every parameter, the grids, the transition line and counters.
+
+How neighbouring points are exploited (``screened_threshold``).  critical_threshold computes
+g_m for every mode 2..m_max by a coarse sign scan on a fixed g grid (step 0.05), then confirms
+and refines every bracketed root.  Along a column the critical mode changes little from one
+alpha_gamma to the next, so at each point we
+
+1. refine only the hinted modes (the neighbour's m_cr and m_cr +- 1) with
+   stroh.mode_thresholds (the very routine critical_threshold uses, so their g_m are its
+   values), giving a candidate g_c, m_c;
+2. exclude every other mode m of 2..M (M: the 30-mode block end of critical_threshold that
+   contains m_c + 10, plus one more block) and the probes 2M, 4M, 8M (<= 2000) with one
+   vectorised evaluation of the bifurcation function: the mode is excluded if the pole-free
+   F(m, g) has, at g* = g_c (1 - 2e-9) (accurate integration) and at the coarse-scan grid
+   points of critical_threshold in [g* - window, g*) (its coarse integration), the sign it has
+   at the start of that scan (g = 1 + 1e-9).  Equal signs prove that F has an even number of
+   roots below g* -- none, unless the mode became unstable and re-stabilised below g*
+   (a pair of roots).  This is not a rigorous exclusion of such pairs; critical_threshold
+   would see a pair only if it straddled one of its grid points, so the check is exactly as
+   strong as critical_threshold inside the window and weaker below it (the assumption is
+   tested against independent critical_threshold calls in tests/test_phasemap.py and over a
+   whole 50 x 50 map, see benchmarks/map.py --validate);
+3. modes that are not excluded have a root below g*: they are refined by mode_thresholds,
+   the minimum is updated and step 2 repeated for the modes not yet excluded (an exclusion at
+   a larger g* holds at a smaller one).
+
+Ties go to the smaller m, as in critical_threshold.  Where this cannot decide -- no hint, no
+finite candidate, a probe that is not excluded (critical_threshold would extend its cut-off),
+the cut-off growing past 1000 -- the point falls back to critical_threshold itself (method
+``fallback``).  The first point of every column is a fallback.
+"""
+from __future__ import annotations
+
+import functools
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .params import PRESETS, ParameterError, Params
+from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode,
+                    localisation_of, mode_steps, mode_thresholds)
+from .sweep import CacheMismatchError, run_cached
+
+MAP_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "regime", "surface_ratio",
+               "method", "refined", "status", "message")
+TR_COLUMNS = ("alpha_R", "alpha_k", "alpha_gamma_tr", "alpha_gamma_lo", "alpha_gamma_hi",
+              "g_cr_lo", "m_cr_lo", "g_cr_hi", "m_cr_hi", "evaluations", "status", "message")
+MAP_CSV, TR_CSV, MAP_JSON = "phasemap.csv", "transition.csv", "phasemap.json"
+TR_TOL = 1e-4
+BLOCK = 30           # critical_threshold adds modes in blocks of 30 after 2..31
+DG = 0.05            # critical_threshold's coarse scan step (mode_thresholds default dg)
+REL_BELOW = 2e-9     # g* = g_c (1 - REL_BELOW): modes closer than this are ties anyway
+WINDOW = 0.1         # coarse-grid points in [g* - WINDOW, g*) are checked as well
+
+
+class MapSettingsError(CacheMismatchError):
+    """An output directory holds a phase map computed with other settings or another grid."""
+
+
+# ----------------------------------------------------------------------------------------
+# One point: critical threshold from neighbouring information
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PointThreshold:
+    """g_cr and m_cr at one point, how they were obtained, and how many modes were refined."""
+    params: Params
+    g_cr: float
+    m_cr: int
+    method: str          # "screened" or "fallback"
+    refined: int = 0     # modes refined with mode_thresholds (fallback: the whole table)
+    m_screen: int = 0    # largest mode screened (fallback: critical_threshold's m_max)
+
+
+def _scan_grid(g_max: float, dg: float = DG) -> np.ndarray:
+    """The coarse g grid of stroh.mode_thresholds (same construction)."""
+    n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
+    grid = np.linspace(1.0, g_max, n_grid)
+    grid[0] = 1.0 + 1e-9
+    return grid
+
+
+def _coarse_steps(modes):
+    """The coarse step counts of mode_thresholds' scan."""
+    return np.maximum(12, mode_steps(modes) // 5)
+
+
+def _block_end(m: int) -> int:
+    """Smallest cut-off 31, 61, 91, ... of critical_threshold with m <= cut-off."""
+    return 1 + BLOCK * max(1, math.ceil((m - 1) / BLOCK))
+
+
+def _signs(m, g, steps, params) -> np.ndarray:
+    """sign F(m_k, g_k) with n_steps_k for flat arrays; elements are batched in groups of
+    similar step count (a batch runs as many steps as its longest element)."""
+    m, g, steps = (np.asarray(x).ravel() for x in (m, g, steps))
+    out = np.empty(m.size)
+    order = np.argsort(steps, kind="stable")
+    st = steps[order]
+    s = 0
+    while s < order.size:
+        e = int(np.searchsorted(st, 1.3 * st[s] + 8, side="right"))
+        idx = order[s:e]
+        out[idx] = np.sign(criterion(m[idx], g[idx], params, n_steps=steps[idx]).F)
+        s = e
+    return out
+
+
+def _refine(params, modes, g_max):
+    """g_m of critical_threshold for these modes (NaN: no root below g_max)."""
+    modes = sorted(set(int(m) for m in modes))
+    if not modes:
+        return {}
+    mt = mode_thresholds(params, modes, g_max=g_max)
+    return {int(m): float(x) for m, x in zip(mt.modes, mt.g)}
+
+
+def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10):
+    """First roots of the hinted modes near the predicted g0, by a bracket search and
+    Illinois iterations on the accurate F; {m: g} for the modes where this succeeded with
+    the same guarantees as the screen (the lower bracket end passes the exclusion test, the
+    frame is regular at the root), the others are left to mode_thresholds."""
+    modes = np.asarray(sorted(modes), int)
+    st = mode_steps(modes)
+    ref = np.array([s0[m] for m in modes])
+    d = 0.004 * np.ones(modes.size)
+    lo, hi = np.maximum(grid[0], g0 - d), np.minimum(g_max, g0 + d)
+    flo = np.sign(criterion(modes, lo, params, n_steps=st).F)
+    fhi = np.sign(criterion(modes, hi, params, n_steps=st).F)
+    for _ in range(4):  # widen towards the side the root is on
+        below = flo != ref
+        above = fhi == ref
+        if not (below | above).any():
+            break
+        w = 4 * (hi - lo)
+        nlo = np.where(below, np.maximum(grid[0], lo - w), lo)
+        nhi = np.where(above & ~below, np.minimum(g_max, hi + w), hi)
+        hi = np.where(below, lo, nhi)
+        fhi = np.where(below, flo, fhi)
+        lo = nlo
+        idx = below
+        if idx.any():
+            flo[idx] = np.sign(criterion(modes[idx], lo[idx], params, n_steps=st[idx]).F)
+        idx = above & ~below
+        if idx.any():
+            fhi[idx] = np.sign(criterion(modes[idx], hi[idx], params, n_steps=st[idx]).F)
+    good = (flo == ref) & (fhi != ref) & (ref != 0)
+    # exclusion test at the lower end (coarse grid points in the window below it)
+    for k in np.nonzero(good)[0]:
+        w = grid[(grid >= lo[k] - window) & (grid < lo[k])]
+        if w.size:
+            cs = np.sign(criterion(np.full(w.size, modes[k]), w, params,
+                                   n_steps=_coarse_steps(modes[k])).F)
+            good[k] = bool(np.all(cs == ref[k]))
+    out = {}
+    idx = np.nonzero(good)[0]
+    if idx.size == 0:
+        return out
+    mm, ss = modes[idx], st[idx]
+    a, b = lo[idx].copy(), hi[idx].copy()
+    fa = criterion(mm, a, params, n_steps=ss).F
+    fb = criterion(mm, b, params, n_steps=ss).F
+    side = np.zeros(a.size, int)
+    x = 0.5 * (a + b)
+    for _ in range(60):
+        with np.errstate(all="ignore"):
+            xn = (a * fb - b * fa) / (fb - fa)
+        bad = ~np.isfinite(xn) | (xn <= a) | (xn >= b)
+        xn = np.where(bad, 0.5 * (a + b), xn)
+        conv = np.abs(xn - x) <= 0.25 * xtol
+        x = xn
+        if conv.all() or np.all(b - a <= xtol):
+            break
+        fx = criterion(mm, x, params, n_steps=ss).F
+        left = np.sign(fx) == np.sign(fa)
+        fb = np.where(left & (side == 1), 0.5 * fb, fb)
+        fa = np.where(~left & (side == -1), 0.5 * fa, fa)
+        a, fa = np.where(left, x, a), np.where(left, fx, fa)
+        b, fb = np.where(~left, x, b), np.where(~left, fx, fb)
+        side = np.where(left, 1, -1)
+    chk = criterion(mm, x, params, n_steps=ss)
+    for m, xr, dU in zip(mm, x, chk.detPhiU):
+        if abs(dU) > 1e-6:
+            out[int(m)] = float(xr)
+    return out
+
+
+def screened_threshold(params: Params, hints, g_max: float = 4.0,
+                       window: float = WINDOW, g_guess: float | None = None
+                       ) -> PointThreshold | None:
+    """g_cr, m_cr at params from hinted modes (e.g. the neighbours' m_cr), or None where the
+    cheap route cannot decide (see the module docstring for the exclusion rule)."""
+    hints = sorted({int(m) for m in hints if int(m) >= 2})
+    if not hints:
+        return None
+    grid = _scan_grid(g_max)
+    first = sorted({h + d for h in hints for d in (-1, 0, 1) if h + d >= 2})
+    s0: dict[int, float] = {}
+    gm = {}
+    if g_guess is not None and np.isfinite(g_guess) and 1.0 < g_guess < g_max:
+        s = _signs(np.array(first), np.full(len(first), grid[0]), _coarse_steps(np.array(first)),
+                   params)
+        s0.update(zip(first, s))
+        gm = _bracket_refine(params, first, np.full(len(first), float(g_guess)), s0, grid,
+                             window, g_max)
+    gm.update(_refine(params, [m for m in first if m not in gm], g_max))
+
+    def best():
+        fin = [(g, m) for m, g in gm.items() if np.isfinite(g)]
+        return min(fin) if fin else (None, None)
+
+    g_c, m_c = best()
+    if g_c is None:
+        return None
+    excluded: set[int] = set()
+    M = 0
+    while True:
+        # one block beyond the one containing m_c + 10: critical_threshold extends its
+        # cut-off while the g_m tail decreases (a surface minimum with the interface band
+        # of high modes coming down beyond the first block); for m_c beyond the first block
+        # m_c is in that band, past which g_m rises
+        M_new = _block_end(m_c + 10) + (BLOCK if m_c + 10 <= 1 + BLOCK else 0)
+        if M_new > 1000:
+            return None
+        M = max(M, M_new)
+        probes = [q for q in (2 * M, 4 * M, 8 * M) if q <= 2000]
+        todo = [m for m in list(range(2, M + 1)) + probes
+                if m not in gm and m not in excluded]
+        if not todo:
+            break
+        new = [m for m in todo if m not in s0]
+        g_star = g_c * (1.0 - REL_BELOW)
+        wpts = grid[(grid >= g_star - window) & (grid < g_star)]
+        # one batched evaluation: the sign at the start of the scan (coarse, new modes), at
+        # g* (accurate) and at the window points of the coarse grid (coarse)
+        t = np.array(todo)
+        em = [np.array(new, int), t] + [t] * wpts.size
+        eg = [np.full(len(new), grid[0]), np.full(t.size, g_star)] + \
+            [np.full(t.size, w) for w in wpts]
+        es = [_coarse_steps(np.array(new, int)), mode_steps(t)] + [_coarse_steps(t)] * wpts.size
+        sg = _signs(np.concatenate(em), np.concatenate(eg), np.concatenate(es), params)
+        s0.update(zip(new, sg[:len(new)]))
+        ref = np.array([s0[m] for m in todo])
+        acc = sg[len(new):len(new) + t.size]
+        ok = (ref != 0) & np.isfinite(ref) & (acc == ref)
+        if wpts.size:
+            cs = sg[len(new) + t.size:].reshape(wpts.size, t.size)
+            ok &= np.all(cs == ref[None, :], axis=0)
+        excluded.update(m for m, k in zip(todo, ok) if k)
+        failed = [m for m, k in zip(todo, ok) if not k]
+        if not failed:
+            break
+        if any(m in probes for m in failed):
+            return None  # critical_threshold would extend its cut-off here
+        # these modes have a root (or a rejected sign change) below g*: refine them; the
+        # exclusions made at this g* hold at any smaller one, so only modes added by a
+        # larger cut-off remain to be screened in the next round
+        gm.update(_refine(params, failed, g_max))
+        g_c, m_c = best()
+    return PointThreshold(params=params, g_cr=float(g_c), m_cr=int(m_c), method="screened",
+                          refined=len(gm), m_screen=M)
+
+
+def threshold_at(params: Params, hints=(), g_max: float = 4.0,
+                 g_guess: float | None = None) -> PointThreshold:
+    """screened_threshold where it decides, else critical_threshold (NoRootError if no mode
+    bifurcates below g_max).  g_guess: a prediction of g_cr (e.g. extrapolated from the
+    neighbours) that lets the hinted modes be refined from a tight bracket."""
+    if hints:
+        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess)
+        if res is not None:
+            return res
+    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k, g_max=g_max)
+    return PointThreshold(params=params, g_cr=th.g_cr, m_cr=th.m_cr, method="fallback",
+                          refined=len(th.g_m) + len(th.no_root), m_screen=th.m_max)
+
+
+def regime_of(params: Params, m: int, g: float) -> tuple[str, float]:
+    """(surface|interface, surface ratio) of mode m at g (stroh.incremental_mode, as
+    stroh.critical_mode and the sweeps classify the critical mode)."""
+    ratio = incremental_mode(params, m, g).surface_ratio
+    return localisation_of(ratio), float(ratio)
+
+
+# ----------------------------------------------------------------------------------------
+# A column (the unit of work)
+# ----------------------------------------------------------------------------------------
+def column_rows(alpha_R: float, alpha_gammas, alpha_k: float = 0.0,
+                g_max: float = 4.0) -> list[dict]:
+    """Rows of one alpha_R column, marching up in alpha_gamma; each point is hinted by the
+    critical modes of the two previous points."""
+    rows, prev, prev_g = [], [], []
+    for ag in alpha_gammas:
+        p = Params(alpha_R, float(ag), alpha_k)
+        row = {"alpha_R": p.alpha_R, "alpha_gamma": p.alpha_gamma, "alpha_k": p.alpha_k}
+        guess = _extrapolate(prev_g, float(ag))
+        try:
+            th = threshold_at(p, prev[-2:], g_max=g_max, g_guess=guess)
+        except NoRootError as e:
+            rows.append({**row, "g_cr": "", "m_cr": "", "regime": "", "surface_ratio": "",
+                         "method": "fallback", "refined": "", "status": "no_root",
+                         "message": str(e)})
+            continue
+        regime, ratio = regime_of(p, th.m_cr, th.g_cr)
+        rows.append({**row, "g_cr": th.g_cr, "m_cr": th.m_cr, "regime": regime,
+                     "surface_ratio": ratio, "method": th.method, "refined": th.refined,
+                     "status": "ok", "message": ""})
+        prev.append(th.m_cr)
+        prev_g.append((float(ag), th.g_cr, th.m_cr))
+    return rows
+
+
+def _extrapolate(prev, x):
+    """Linear extrapolation of g_cr from the last two points (same m), else the last one."""
+    if not prev:
+        return None
+    if len(prev) >= 2 and prev[-1][2] == prev[-2][2] and prev[-1][0] != prev[-2][0]:
+        (x0, g0, _), (x1, g1, _) = prev[-2], prev[-1]
+        return g1 + (g1 - g0) * (x - x1) / (x1 - x0)
+    return prev[-1][1]
+
+
+def _column_task(point, alpha_gammas, g_max):
+    aR, ak = point
+    return column_rows(aR, alpha_gammas, ak, g_max)
+
+
+# ----------------------------------------------------------------------------------------
+# Transition alpha_gamma^tr by bisection inside the grid cell where the regime switches
+# ----------------------------------------------------------------------------------------
+def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
+                   tol: float = TR_TOL, g_max: float = 4.0) -> dict:
+    """Bisect [lo, hi] (surface at lo, interface at hi) on the regime of the critical mode
+    until hi - lo <= tol; thresholds are screened from the modes at the bracket ends."""
+    ends = {}
+    m_lo, m_hi = hints
+    n = 0
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        p = Params(alpha_R, mid, alpha_k)
+        th = threshold_at(p, (m_lo, m_hi), g_max=g_max)
+        n += 1
+        regime, _ = regime_of(p, th.m_cr, th.g_cr)
+        if regime == "interface":
+            hi, m_hi, ends["hi"] = mid, th.m_cr, th
+        else:
+            lo, m_lo, ends["lo"] = mid, th.m_cr, th
+    out = {"alpha_R": alpha_R, "alpha_k": alpha_k, "alpha_gamma_tr": 0.5 * (lo + hi),
+           "alpha_gamma_lo": lo, "alpha_gamma_hi": hi, "evaluations": n, "status": "ok",
+           "message": ""}
+    for side in ("lo", "hi"):
+        th = ends.get(side) or threshold_at(Params(alpha_R, lo if side == "lo" else hi,
+                                                   alpha_k), (m_lo, m_hi), g_max=g_max)
+        out[f"g_cr_{side}"], out[f"m_cr_{side}"] = th.g_cr, th.m_cr
+    return out
+
+
+def _transition_task(point, brackets, tol, g_max):
+    aR, ak = point
+    b = brackets[_key(aR)]
+    if b["status"] != "ok":
+        return {"alpha_R": aR, "alpha_k": ak, **{c: "" for c in TR_COLUMNS[2:-2]},
+                "status": b["status"], "message": b["message"]}
+    return transition_row(aR, ak, b["lo"], b["hi"], (b["m_lo"], b["m_hi"]), tol, g_max)
+
+
+def _key(x: float) -> str:
+    return repr(float(x))
+
+
+def _brackets(rows_by_col, ag_grid):
+    """First surface -> interface switch along each column."""
+    out = {}
+    for aR, rows in rows_by_col.items():
+        reg = [r.get("regime") for r in rows]
+        if reg and reg[0] == "interface":
+            out[_key(aR)] = {"status": "below", "message":
+                             f"interface already at alpha_gamma = {ag_grid[0]:g}"}
+            continue
+        for j in range(len(rows) - 1):
+            if reg[j] == "surface" and reg[j + 1] == "interface":
+                extra = sum(1 for k in range(j + 1, len(rows) - 1)
+                            if reg[k] == "interface" and reg[k + 1] == "surface")
+                out[_key(aR)] = {"status": "ok", "lo": float(rows[j]["alpha_gamma"]),
+                                 "hi": float(rows[j + 1]["alpha_gamma"]),
+                                 "m_lo": int(rows[j]["m_cr"]), "m_hi": int(rows[j + 1]["m_cr"]),
+                                 "message": (f"{extra} interface -> surface switch(es) above"
+                                             if extra else "")}
+                break
+        else:
+            out[_key(aR)] = {"status": "none", "message":
+                             f"surface regime up to alpha_gamma = {ag_grid[-1]:g}"}
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# The map
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PhaseMap:
+    """The map as arrays indexed [i_gamma, i_R] (NaN / 0 / '' where a point has no root),
+    the transition line, the settings and the files written."""
+    alpha_R: np.ndarray
+    alpha_gamma: np.ndarray
+    alpha_k: float
+    g_cr: np.ndarray
+    m_cr: np.ndarray
+    regime: np.ndarray
+    method: np.ndarray
+    transition: list = field(default_factory=list)   # dicts of transition.csv
+    settings: dict = field(default_factory=dict)
+    out: Path | None = None
+    computed_columns: int = 0
+    wall_time: float = 0.0
+
+    @property
+    def fallback_count(self) -> int:
+        return int(np.sum(self.method == "fallback"))
+
+    def as_dict(self) -> dict:
+        return {"settings": self.settings, "alpha_k": self.alpha_k,
+                "alpha_R": self.alpha_R.tolist(), "alpha_gamma": self.alpha_gamma.tolist(),
+                "transition": [{k: t.get(k) for k in ("alpha_R", "alpha_gamma_tr", "status")}
+                               for t in self.transition],
+                "points": int(self.g_cr.size), "fallback_points": self.fallback_count}
+
+
+def map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max,
+                 tr_tol) -> dict:
+    return {"kind": "phase-map", "alpha_R": [float(alpha_R_range[0]), float(alpha_R_range[1]),
+                                             int(num_R)],
+            "alpha_gamma": [float(alpha_gamma_range[0]), float(alpha_gamma_range[1]),
+                            int(num_gamma)],
+            "alpha_k": float(alpha_k), "g_max": float(g_max), "tr_tol": float(tr_tol)}
+
+
+def validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0,
+                  g_max=4.0, tr_tol=TR_TOL):
+    """ParameterError for a grid that is not a valid parameter range."""
+    for name, n in (("num_R", num_R), ("num_gamma", num_gamma)):
+        if int(n) != n or n < 1:
+            raise ParameterError(f"{name} must be an integer >= 1, got {n!r}")
+    (a, b), (c, d) = alpha_R_range, alpha_gamma_range
+    for lo, hi, what in ((a, b, "alpha_R"), (c, d, "alpha_gamma")):
+        Params(lo if what == "alpha_R" else 0.5, lo if what == "alpha_gamma" else 0.0)
+        Params(hi if what == "alpha_R" else 0.5, hi if what == "alpha_gamma" else 0.0)
+        if not lo <= hi:
+            raise ParameterError(f"{what} range must have from <= to, got [{lo:g}, {hi:g}]")
+    Params(0.5, 0.0, alpha_k)
+    if not float(g_max) > 1:
+        raise ParameterError(f"g_max must be > 1, got {g_max}")
+    if not float(tr_tol) > 0:
+        raise ParameterError(f"tr_tol must be > 0, got {tr_tol}")
+
+
+def check_out_dir(out) -> Path:
+    """The output directory (created if missing); ParameterError if it is a file."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"output directory {out} exists and is not a directory")
+    return out
+
+
+def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *, out,
+              jobs=1, g_max=4.0, tr_tol=TR_TOL, progress=None, info=None) -> PhaseMap:
+    """Compute (or resume) the map into the directory `out`; see the module docstring."""
+    t0 = time.perf_counter()
+    validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max, tr_tol)
+    if int(jobs) < 1:
+        raise ParameterError(f"jobs must be >= 1, got {jobs}")
+    out = check_out_dir(out)
+    out.mkdir(parents=True, exist_ok=True)
+    aR = np.linspace(float(alpha_R_range[0]), float(alpha_R_range[1]), int(num_R))
+    ag = np.linspace(float(alpha_gamma_range[0]), float(alpha_gamma_range[1]), int(num_gamma))
+    ak = Params(0.5, 0.0, alpha_k).alpha_k
+    settings = map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, ak, g_max,
+                            tr_tol)
+    cols = [(float(x), ak) for x in aR]
+    ag_list = [float(x) for x in ag]
+    try:
+        res = run_cached(out / MAP_CSV, cols,
+                         functools.partial(_column_task, alpha_gammas=ag_list,
+                                           g_max=float(g_max)),
+                         MAP_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
+                         label="phase map (columns)", progress=progress, info=info, comm=None)
+        by_col: dict = {}
+        for r in res.rows:
+            by_col.setdefault(float(r["alpha_R"]), []).append(r)
+        for k in by_col:
+            by_col[k].sort(key=lambda r: r["alpha_gamma"])
+        brackets = _brackets({x: by_col.get(x, []) for x, _ in cols}, ag_list)
+        tr = run_cached(out / TR_CSV, cols,
+                        functools.partial(_transition_task, brackets=brackets,
+                                          tol=float(tr_tol), g_max=float(g_max)),
+                        TR_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
+                        label="transition line", progress=progress, info=info, comm=None)
+    except MapSettingsError:
+        raise
+    except CacheMismatchError as e:
+        raise MapSettingsError(str(e)) from None
+    shape = (len(ag), len(aR))
+    G, Mm = np.full(shape, np.nan), np.zeros(shape, int)
+    Rg, Me = np.full(shape, "", dtype=object), np.full(shape, "", dtype=object)
+    for i, x in enumerate(aR):
+        for r in by_col.get(float(x), []):
+            j = int(np.argmin(np.abs(ag - r["alpha_gamma"])))
+            if r.get("status") == "ok":
+                G[j, i], Mm[j, i], Rg[j, i] = r["g_cr"], r["m_cr"], r["regime"]
+            Me[j, i] = r.get("method") or ""
+    pm = PhaseMap(alpha_R=aR, alpha_gamma=ag, alpha_k=ak, g_cr=G, m_cr=Mm, regime=Rg,
+                  method=Me, transition=sorted(tr.rows, key=lambda r: r["alpha_R"]),
+                  settings=settings, out=out, computed_columns=res.computed,
+                  wall_time=time.perf_counter() - t0)
+    meta = {"version": __version__, "settings": settings, **(info or {}), **pm.as_dict(),
+            "files": {"points": MAP_CSV, "transition": TR_CSV},
+            "presets": preset_points()}
+    (out / MAP_JSON).write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    return pm
+
+
+def load_phase_map(out) -> PhaseMap:
+    """Re-read a finished map from its directory (no computation)."""
+    from .sweep import parse_rows, read_table
+
+    out = Path(out)
+    meta = json.loads((out / MAP_JSON).read_text())
+    s = meta["settings"]
+    aR = np.linspace(*s["alpha_R"][:2], s["alpha_R"][2])
+    ag = np.linspace(*s["alpha_gamma"][:2], s["alpha_gamma"][2])
+    _, _, raw = read_table(out / MAP_CSV)
+    _, _, traw = read_table(out / TR_CSV)
+    shape = (len(ag), len(aR))
+    G, Mm = np.full(shape, np.nan), np.zeros(shape, int)
+    Rg, Me = np.full(shape, "", dtype=object), np.full(shape, "", dtype=object)
+    for r in parse_rows(raw):
+        i = int(np.argmin(np.abs(aR - r["alpha_R"])))
+        j = int(np.argmin(np.abs(ag - r["alpha_gamma"])))
+        if r.get("status") == "ok":
+            G[j, i], Mm[j, i], Rg[j, i] = r["g_cr"], r["m_cr"], r["regime"]
+        Me[j, i] = r.get("method") or ""
+    return PhaseMap(alpha_R=aR, alpha_gamma=ag, alpha_k=s["alpha_k"], g_cr=G, m_cr=Mm,
+                    regime=Rg, method=Me,
+                    transition=sorted(parse_rows(traw), key=lambda r: r["alpha_R"]),
+                    settings=s, out=out)
+
+
+def preset_points() -> dict:
+    """(alpha_R, alpha_gamma, alpha_k) of the presets of organoid.params."""
+    out = {}
+    for name, pp in PRESETS.items():
+        d = pp.dimensionless()
+        out[name] = {"alpha_R": d.alpha_R, "alpha_gamma": d.alpha_gamma, "alpha_k": d.alpha_k,
+                     "mu": pp.mu, "gamma": pp.gamma, "R_o": pp.R_o, "R_i": pp.R_i}
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# Figure
+# ----------------------------------------------------------------------------------------
+def plot_phase_map(pm: PhaseMap, stem, title: str | None = None) -> list[Path]:
+    """g_cr contours, m_cr regions with labels, the transition line and the presets;
+    writes stem.png and stem.pdf (matplotlib, Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    aR, ag = pm.alpha_R, pm.alpha_gamma
+    M = np.where(pm.m_cr > 0, pm.m_cr, np.nan).astype(float)
+    fig, ax = plt.subplots(figsize=(7.2, 5.6))
+    ms = np.unique(M[np.isfinite(M)]).astype(int)
+    if ms.size:
+        base = plt.get_cmap("tab20")
+        cmap = ListedColormap([base(k % 20) for k in range(ms.size)])
+        edges = np.concatenate([[ms[0] - 0.5], 0.5 * (ms[1:] + ms[:-1]), [ms[-1] + 0.5]])
+        # colour index per distinct m (neighbouring m get distinct colours)
+        idx = np.full(M.shape, np.nan)
+        for k, m in enumerate(ms):
+            idx[M == m] = k
+        dR = (aR[1] - aR[0]) if aR.size > 1 else 0.01
+        dG = (ag[1] - ag[0]) if ag.size > 1 else 0.01
+        xe = np.concatenate([aR - dR / 2, [aR[-1] + dR / 2]])
+        ye = np.concatenate([ag - dG / 2, [ag[-1] + dG / 2]])
+        ax.pcolormesh(xe, ye, idx, cmap=cmap, norm=BoundaryNorm(np.arange(ms.size + 1) - 0.5,
+                                                                 ms.size),
+                      alpha=0.55, shading="flat", linewidth=0, rasterized=True)
+        del edges
+        _label_regions(ax, aR, ag, M)
+    G = pm.g_cr
+    if np.isfinite(G).sum() >= 4 and aR.size > 1 and ag.size > 1:
+        levels = np.round(np.arange(1.5, 2.7, 0.1), 2)
+        levels = levels[(levels > np.nanmin(G)) & (levels < np.nanmax(G))]
+        if levels.size:
+            cs = ax.contour(aR, ag, G, levels=levels, colors="k", linewidths=0.7)
+            ax.clabel(cs, fmt="%.1f", fontsize=7)
+    tr = [(t["alpha_R"], t["alpha_gamma_tr"]) for t in pm.transition
+          if t.get("status") == "ok" and t.get("alpha_gamma_tr") not in (None, "")]
+    if tr:
+        x, y = np.array(tr).T
+        ax.plot(x, y, color="tab:red", lw=2.0, label=r"$\alpha_\gamma^{\rm tr}$ (surface/interface)")
+    for name, p in preset_points().items():
+        if abs(p["alpha_k"] - pm.alpha_k) < 1e-12:
+            ax.plot(p["alpha_R"], p["alpha_gamma"], marker="*" if name == "wild_type" else "D",
+                    ms=11, mfc="white", mec="k", ls="none",
+                    label=f"{name} ($\\mu$ = {p['mu']:g} Pa)")
+    ax.set_xlabel(r"$\alpha_R = R_i/R_o$")
+    ax.set_ylabel(r"$\alpha_\gamma = \gamma/(\mu R_o)$")
+    ax.set_xlim(aR[0] - (aR[1] - aR[0]) / 2 if aR.size > 1 else aR[0] - 0.01,
+                aR[-1] + (aR[1] - aR[0]) / 2 if aR.size > 1 else aR[0] + 0.01)
+    ax.set_title(title or (r"$g_{\rm cr}$ (contours) and $m_{\rm cr}$ (regions, labels), "
+                           rf"$\alpha_k = {pm.alpha_k:g}$"), fontsize=10)
+    ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
+    fig.tight_layout()
+    paths = []
+    for ext in ("png", "pdf"):
+        path = stem.with_suffix("." + ext)
+        fig.savefig(path, dpi=150, metadata={"CreationDate": None} if ext == "pdf" else None)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def _label_regions(ax, aR, ag, M, min_cells: int = 4):
+    """Write m at the centre of each connected region of constant m_cr (big enough)."""
+    from scipy import ndimage
+
+    for m in np.unique(M[np.isfinite(M)]).astype(int):
+        lab, n = ndimage.label(M == m)
+        for k in range(1, n + 1):
+            jj, ii = np.nonzero(lab == k)
+            if jj.size < min_cells:
+                continue
+            c = int(np.argmin((jj - jj.mean()) ** 2 + (ii - ii.mean()) ** 2))
+            ax.text(aR[ii[c]], ag[jj[c]], str(m), ha="center", va="center", fontsize=7,
+                    color="k")
