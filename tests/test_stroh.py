@@ -1,58 +1,23 @@
 """organoid.stroh against an independent method and against the numbers of Section 4.4.
 
-The independent method (written here, sharing only the Stroh blocks, Z_o and the lumen
-vectors with the package) is the compound-matrix method: the 2-plane of outer solutions is
-carried by its Pluecker matrix Y = phi1 phi2^T - phi2 phi1^T, which obeys the linear ODE
-Y' = N Y + Y N^T (no poles, no orthonormalisation); it is integrated with scipy's adaptive
-DOP853 in r, and the matching determinant det[phi1, phi2, w1, w2] is its Laplace expansion.
+The independent method (organoid/stroh_compound.py, sharing only the Stroh blocks, Z_o and
+the lumen vectors with organoid.stroh; its base state is an ODE of its own) is the
+compound-matrix method: the 2-plane of outer solutions is carried by its Pluecker matrix
+Y = phi1 phi2^T - phi2 phi1^T, which obeys the linear ODE Y' = N Y + Y N^T (no poles, no
+orthonormalisation); it is integrated with scipy's adaptive DOP853 in r, and the matching
+determinant det[phi1, phi2, w1, w2] is its Laplace expansion.
 """
-import itertools
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from organoid.base import BaseState
 from organoid.params import ParameterError, Params
-from organoid.stroh import (NoRootError, auxiliary_impedance, criterion, critical_mode,
+from organoid.stroh import (NoRootError, criterion, critical_mode,
                             critical_threshold, default_steps, incremental_mode,
                             lumen_eigenvectors, mode_thresholds, stroh_matrix_cortex,
                             stroh_matrix_lumen, transition_alpha_gamma)
-
-
-# ---- independent method -------------------------------------------------------------------
-def _laplace_det(Y, W):
-    """det[phi1, phi2, w1, w2] from the Pluecker matrix Y of (phi1, phi2)."""
-    total = 0.0
-    for i, j in itertools.combinations(range(4), 2):
-        k, l = [x for x in range(4) if x not in (i, j)]
-        perm = [i, j, k, l]
-        sign = np.linalg.det(np.eye(4)[perm])
-        total += sign * Y[i, j] * (W[k, 0] * W[l, 1] - W[l, 0] * W[k, 1])
-    return total
-
-
-def compound_criterion(m, g, params):
-    b = BaseState(params, g)
-    Z0 = auxiliary_impedance(m, params, b.r_o)
-    phi = np.vstack([np.eye(2), Z0])
-    Y0 = np.outer(phi[:, 0], phi[:, 1]) - np.outer(phi[:, 1], phi[:, 0])
-
-    def rhs(r, y):
-        Y = y.reshape(4, 4)
-        N = stroh_matrix_cortex(m, b, r) / r
-        return (N @ Y + Y @ N.T).ravel()
-    sol = solve_ivp(rhs, (b.r_o, b.r_i), Y0.ravel(), method="DOP853", rtol=1e-12, atol=1e-14)
-    assert sol.success
-    Y = sol.y[:, -1].reshape(4, 4)
-    W = lumen_eigenvectors(m, b.p_L)
-    return _laplace_det(Y / np.abs(Y).max(), W / np.abs(W).max())
-
-
-def compound_g_m(m, params, guess, width=0.01):
-    return brentq(lambda g: compound_criterion(m, g, params), guess - width, guess + width,
-                  xtol=1e-13)
+from organoid.stroh_compound import compound_g_m
 
 
 # ---- structure ------------------------------------------------------------------------------
