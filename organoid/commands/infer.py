@@ -16,10 +16,10 @@ FOLDS_HELP = ("number of folds counted around the whole organoid section; the cr
 
 
 def add_arguments(p):
-    p.description = (p.description or "") + (
-        ".  Folds and wavenumber: m = N, the number of furrows of cos(m Theta) on the full "
-        "circle.  alpha_gamma is searched in [%g, %g] (--alpha-gamma-from/--alpha-gamma-to)."
-        % AG_RANGE)
+    extra = ("Folds and wavenumber: m = folds N, the number of furrows of cos(m Theta) on "
+             "the full circle.  alpha_gamma is searched in [%g, %g] "
+             "(--alpha-gamma-from/--alpha-gamma-to)." % AG_RANGE)
+    p.description = f"{p.description.rstrip('.')}.  {extra}" if p.description else extra
     p.add_argument("--folds", type=int, required=True, help=FOLDS_HELP)
     p.add_argument("--alpha-R", type=float, help="R_i/R_o in (0, 1)")
     p.add_argument("--R-o", type=float, help="outer radius [m] (with --R-i, instead of --alpha-R)")
