@@ -3,29 +3,39 @@
 The entry point of the commands package: `main(argv) -> int` parses, dispatches through the
 explicit table `COMMANDS` (name -> command module, each with `add_arguments(parser)` and
 `run(args) -> int`) and turns bad input into one line on stderr and exit status 2; a solver
-that does not converge returns 1 after saving what it computed.  A command's module is
-imported only when that command runs, so the linear-stability commands never load DOLFINx.
+that does not converge returns 1 after saving what it computed.  Ctrl-C and SIGTERM end a
+command through KeyboardInterrupt (organoid.signals), so that it closes its files: one line
+"organoid: interrupted (SIGINT)" and status 130 (143 for SIGTERM).  A closed stdout pipe
+(``organoid threshold ... | head``) ends the command quietly with status 141.  A command's
+module is imported only when that command runs, so the linear-stability commands never
+load DOLFINx.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from . import __version__
 from .commands.common import EXIT_FAILED, EXIT_USAGE, UsageError
 from .params import ParameterError
 from .progress import launcher_rank, quiet_jit_logs
+from .signals import exit_status, handle_signals, signal_name
+
+EXIT_BROKEN_PIPE = 128 + 13  # as a shell reports a process killed by SIGPIPE
 
 # name -> (module of organoid.commands, one-line help).  The order is the --help order.
 COMMANDS = {
     "demo": ("demo", "thresholds of the wild-type and LIS1 presets, with a figure"),
     "threshold": ("threshold", "critical growth g_cr, m_cr and the g_m table (Stroh)"),
-    "sweep": ("sweep", "g_cr, m_cr along alpha_gamma or alpha_R (resumable CSV)"),
+    "sweep": ("sweep", "g_cr, m_cr along alpha_gamma, alpha_R or alpha_k (resumable CSV)"),
     "mesh": ("mesh", "write a mesh of the computational domain"),
     "postbuckle": ("postbuckle", "FE continuation in g past the threshold"),
     "inertia": ("inertia", "negative Hessian directions vs g (spurious-mode check)"),
     "check-threshold": ("check_threshold", "FE (SLEPc) vs Stroh threshold"),
+    "map": ("map", "g_cr, m_cr and the regime on an alpha_R x alpha_gamma grid"),
+    "infer": ("infer", "alpha_gamma (gamma, mu) ranges where a fold count is critical"),
 }
 
 
@@ -34,6 +44,17 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         raise UsageError(message)
+
+    def _check_value(self, action, value):
+        # "--perturb: perturbation must be one of stroh, eigenvector, got 'x'" (the option,
+        # and the noun of the quantity when the command sets action.noun)
+        if action.choices is not None and value not in action.choices:
+            opt = "/".join(action.option_strings) or action.dest
+            noun = getattr(action, "noun", None)
+            choices = ", ".join(map(str, action.choices))
+            what = f"{opt}: {noun}" if noun else opt
+            raise argparse.ArgumentError(None, f"{what} must be one of {choices}, got "
+                                               f"{value!r}")
 
 
 def build_parser(selected: str | None = None) -> _Parser:
@@ -59,7 +80,24 @@ def build_parser(selected: str | None = None) -> _Parser:
 def _error(message: str) -> None:
     """One line on stderr, from rank 0 only when started under mpirun."""
     if launcher_rank() == 0:
-        print(message, file=sys.stderr)
+        try:
+            print(message, file=sys.stderr, flush=True)
+        except (OSError, ValueError):  # stderr closed too: nothing more to say
+            pass
+
+
+def _silence_stdout() -> None:
+    """After EPIPE: point stdout at /dev/null so that the interpreter's final flush does not
+    fail again (Python docs, "Note on SIGPIPE")."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # not a real file (tests capture it)
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+    finally:
+        os.close(devnull)
 
 
 def main(argv=None) -> int:
@@ -67,21 +105,28 @@ def main(argv=None) -> int:
     try:
         selected = next((a for a in argv if a in COMMANDS), None)
         parser = build_parser(selected)
-        args = parser.parse_args(argv)
-        if args.command is None:
-            parser.print_help()
-            return EXIT_USAGE
-        quiet_jit_logs()
-        if getattr(args, "_missing", None):
-            _error(f"organoid: {args._missing}")
-            return EXIT_FAILED
-        return int(args._run(args))
+        # after the command's imports (importing gmsh resets SIGINT to the default action)
+        with handle_signals():
+            args = parser.parse_args(argv)
+            if args.command is None:
+                raise UsageError("a command is required: one of " + ", ".join(COMMANDS)
+                                 + " (organoid --help lists them)")
+            quiet_jit_logs()
+            if getattr(args, "_missing", None):
+                _error(f"organoid: {args._missing}")
+                return EXIT_FAILED
+            status = int(args._run(args))
+            sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+            return status
     except (UsageError, ParameterError) as e:
         _error(f"organoid: error: {e}")
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        _error("organoid: interrupted")
-        return 130
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except KeyboardInterrupt as e:  # Ctrl-C, or SIGTERM (organoid.signals.Terminated)
+        _error(f"organoid: interrupted ({signal_name(e)})")
+        return exit_status(e)
 
 
 def entry_point() -> int:

@@ -4,8 +4,8 @@ Lengths are scaled by the outer radius R_o and stresses by the shear modulus mu
 (Section 4.2, eq. par_adim):
 
     alpha_R     = R_i / R_o            lumen radius, in (0, 1)
-    alpha_gamma = gamma / (mu R_o)     capillary length l_c = gamma/mu over R_o, >= 0
-    alpha_k     = k_s R_o / mu         Matrigel springs (Appendix B), >= 0
+    alpha_gamma = gamma / (mu R_o)     capillary length l_c = gamma/mu over R_o, in [0, 1e3]
+    alpha_k     = k_s R_o / mu         Matrigel springs (Appendix B), in [0, 1e3]
 """
 from __future__ import annotations
 
@@ -27,6 +27,12 @@ def _finite(name: str, value) -> float:
     return x
 
 
+# Upper bounds of the physical range (far beyond the paper's alpha_gamma <= ~2 and the
+# stiff-Matrigel alpha_k of Appendix B); beyond them the Stroh matrices overflow.
+ALPHA_GAMMA_MAX = 1e3
+ALPHA_K_MAX = 1e3
+
+
 @dataclass(frozen=True)
 class Params:
     """Validated dimensionless parameters (alpha_R, alpha_gamma, alpha_k)."""
@@ -41,10 +47,13 @@ class Params:
         ak = _finite("alpha_k", self.alpha_k)
         if not 0.0 < aR < 1.0:
             raise ParameterError(f"alpha_R must lie in (0, 1), got {aR:g}")
-        if ag < 0.0:
-            raise ParameterError(f"alpha_gamma must be >= 0, got {ag:g}")
-        if ak < 0.0:
-            raise ParameterError(f"alpha_k must be >= 0, got {ak:g}")
+        if not 0.0 <= ag <= ALPHA_GAMMA_MAX:
+            raise ParameterError(f"alpha_gamma must lie in [0, {ALPHA_GAMMA_MAX:g}] (a "
+                                 f"capillary length above {ALPHA_GAMMA_MAX:g} R_o is not "
+                                 f"physical), got {ag:g}")
+        if not 0.0 <= ak <= ALPHA_K_MAX:
+            raise ParameterError(f"alpha_k must lie in [0, {ALPHA_K_MAX:g}] (springs stiffer "
+                                 f"than {ALPHA_K_MAX:g} mu/R_o are not physical), got {ak:g}")
         object.__setattr__(self, "alpha_R", aR)
         object.__setattr__(self, "alpha_gamma", ag)
         object.__setattr__(self, "alpha_k", ak)

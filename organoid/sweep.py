@@ -20,12 +20,15 @@ The caching machinery (``run_cached``) is generic -- any picklable ``compute(poi
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import functools
 import io
 import json
 import math
 import os
+import signal
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -36,6 +39,7 @@ import numpy as np
 from . import __version__
 from .params import ParameterError, Params
 from .progress import Progress, started_by_launcher
+from .signals import Terminated
 
 SWEEPABLE = ("alpha_R", "alpha_gamma", "alpha_k")
 KEYS = ("alpha_R", "alpha_gamma", "alpha_k")
@@ -270,29 +274,117 @@ def mpi_comm():
     return comm if comm.Get_size() > 1 else None
 
 
+def _die_with_parent(parent_pid: int) -> None:
+    """Pool worker initializer: the kernel sends SIGTERM to this worker when its parent
+    dies (even by SIGKILL; Linux prctl PR_SET_PDEATHSIG), and Ctrl-C at the terminal, which
+    reaches the whole process group, is left to the parent (which shuts the pool down)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            PR_SET_PDEATHSIG = 1
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _stop_pool(ex: ProcessPoolExecutor) -> None:
+    """Cancel the queued points and end the workers now (interrupt/termination: a running
+    point is lost anyway, its row is not written)."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        try:
+            proc.terminate()
+        except (OSError, ValueError, AttributeError):
+            pass
+    for proc in procs:
+        try:
+            proc.join(timeout=5)
+        except (OSError, ValueError, AttributeError, AssertionError):
+            pass
+
+
+@contextlib.contextmanager
+def _terminate_as_exception():
+    """SIGTERM raises Terminated in the parent while the pool runs (unless a Python handler
+    is installed already, e.g. organoid.cli's), so that the pool is shut down cleanly."""
+    import threading
+    if (threading.current_thread() is not threading.main_thread()
+            or callable(signal.getsignal(signal.SIGTERM))):
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated(signum)
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _run_local(missing, compute, jobs):
     """Yield (point, result) as points complete."""
     if jobs <= 1 or len(missing) <= 1:
         for p in missing:
             yield p, compute(p)
         return
-    ex = ProcessPoolExecutor(max_workers=min(jobs, len(missing)))
-    try:
-        futures = {ex.submit(compute, p): p for p in missing}
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result()
-    finally:
-        # on an error/interrupt do not wait for the queued points
-        ex.shutdown(wait=True, cancel_futures=True)
+    with _terminate_as_exception():
+        ex = ProcessPoolExecutor(max_workers=min(jobs, len(missing)),
+                                 initializer=_die_with_parent, initargs=(os.getpid(),))
+        try:
+            futures = {ex.submit(compute, p): p for p in missing}
+            for fut in as_completed(futures):
+                yield futures[fut], fut.result()
+        except BaseException:
+            _stop_pool(ex)  # Ctrl-C/SIGTERM/error: do not wait for the queued points
+            raise
+        else:
+            ex.shutdown(wait=True)
+        finally:
+            ex.shutdown(wait=False, cancel_futures=True)  # the generator was closed early
 
 
-def _prepare(path, points, keys, columns, settings, tol, sources=()):
+def _check_nested(path, K: np.ndarray, points, keys, tol):
+    """The points already in the file and the requested ones are one grid and a refinement
+    (or a part) of it: every old point is requested, or every requested point is there.
+    Otherwise the file would hold two curves under one header."""
+    if K.size == 0 or not points:
+        return
+    have = [_matches(K, p, tol).any() for p in points]
+    if all(have):
+        return  # the request is (part of) what the file has
+    P = np.asarray(points, float)
+    if all(_matches(P, k, tol).any() for k in K):
+        return  # the request refines/extends the file's points (or resumes them)
+    varying = [j for j in range(len(keys)) if np.ptp(K[:, j]) > 0 or np.ptp(P[:, j]) > 0]
+    j = varying[0] if varying else 0
+
+    def describe(a):
+        return f"{len(a)} values of {keys[j]} in [{np.min(a[:, j]):g}, {np.max(a[:, j]):g}]"
+
+    raise CacheMismatchError(
+        f"{path} holds another grid ({describe(K)}; now {describe(P)}, "
+        f"{len(points) - sum(have)} of them not in the file): a rerun may only resume, "
+        f"refine or take part of the file's grid; choose another output file or delete it")
+
+
+def _prepare(path, points, keys, columns, settings, tol, sources=(), nested=False):
     """Points still to compute, whether the file is new, and rows found in `sources`
-    (other caches with the same settings and columns) for points missing from `path`."""
+    (other caches with the same settings and columns) for points missing from `path`.
+    nested: refuse a file whose points and the requested ones are not nested grids."""
     meta, cols, raw = read_table(path)
     if meta is not None or raw or cols is not None:
         _check_compatible(path, meta, cols, settings, columns)
     K = _key_array(raw, keys)
+    if nested:
+        _check_nested(path, K, points, keys, tol)
     missing = [p for p in points if not _matches(K, p, tol).any()]
     seeded = []
     for src in sources:
@@ -328,7 +420,8 @@ def _collect(path, points, keys, tol, computed):
 
 def run_cached(path, points, compute, columns, keys, settings: dict, jobs: int = 1,
                label: str = "", progress: bool | None = None, tol: float = DEFAULT_TOL,
-               info: dict | None = None, comm="auto", sources=()) -> CacheResult:
+               info: dict | None = None, comm="auto", sources=(),
+               nested: bool = False) -> CacheResult:
     """Compute `compute(point)` for each point not yet in the CSV at `path` and append it.
 
     points: tuples of floats aligned with `keys` (columns of the rows compute returns).
@@ -339,6 +432,8 @@ def run_cached(path, points, compute, columns, keys, settings: dict, jobs: int =
     comm: an mpi4py communicator, None for no MPI, or "auto" (mpi_comm()).
     sources: other cache files whose rows (same settings and columns) are copied for
     points missing here instead of being recomputed.
+    nested: the points are a grid (one curve): an existing file must hold the same grid, a
+    part of it or a grid it refines, else CacheMismatchError (no second curve appended).
     """
     path = Path(path)
     points = [tuple(float(x) for x in p) for p in points]
@@ -350,8 +445,9 @@ def run_cached(path, points, compute, columns, keys, settings: dict, jobs: int =
         comm = mpi_comm()
     if comm is not None:
         return _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label,
-                        progress, tol, sources)
-    missing, new, seeded = _prepare(path, points, keys, columns, settings, tol, sources)
+                        progress, tol, sources, nested)
+    missing, new, seeded = _prepare(path, points, keys, columns, settings, tol, sources,
+                                    nested)
     if missing or seeded:
         writer = _Writer(path, columns, meta, new)
         writer.write(seeded)
@@ -377,7 +473,7 @@ def _postfix(rows):
 
 
 def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, progress,
-             tol, sources):
+             tol, sources, nested=False):
     """Round-robin over ranks; rank 0 also computes and is the only writer.  Each worker
     sends a row message per point and a final done message (with its error, if any), so
     rank 0 knows when everything has arrived even if a worker fails."""
@@ -385,7 +481,8 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
     plan = None
     if rank == 0:
         try:
-            plan = ("ok",) + _prepare(path, points, keys, columns, settings, tol, sources)
+            plan = ("ok",) + _prepare(path, points, keys, columns, settings, tol, sources,
+                                      nested)
         except Exception as e:  # noqa: BLE001 - re-raised on every rank below
             plan = ("error", e)
     plan = comm.bcast(plan, root=0)
@@ -458,15 +555,22 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
 # ----------------------------------------------------------------------------------------
 # Library entry points
 # ----------------------------------------------------------------------------------------
-def sweep_settings(over, m_max=None, g_max=4.0) -> dict:
-    return {"kind": "threshold-sweep", "over": over,
-            "m_max": None if m_max is None else int(m_max), "g_max": float(g_max)}
+def sweep_settings(over, m_max=None, g_max=4.0, fixed: dict | None = None) -> dict:
+    """What a sweep's rows depend on besides the points; `fixed` (the parameters held
+    fixed along a curve) is part of it, so that a file never mixes two curves."""
+    out = {"kind": "threshold-sweep", "over": over,
+           "m_max": None if m_max is None else int(m_max), "g_max": float(g_max)}
+    if fixed is not None:
+        out["fixed"] = {k: float(v) for k, v in sorted(fixed.items())}
+    return out
 
 
 def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None,
-                 tol=DEFAULT_TOL, info=None, comm="auto", sources=()) -> CacheResult:
+                 tol=DEFAULT_TOL, info=None, comm="auto", sources=(), fixed=None,
+                 nested=False) -> CacheResult:
     """Threshold rows at arbitrary (alpha_R, alpha_gamma, alpha_k) points (validated);
-    `over` names the parameter reported in the `value` column."""
+    `over` names the parameter reported in the `value` column.  fixed, nested: see
+    sweep_settings and run_cached (set by `sweep`, whose points are one curve)."""
     if over not in SWEEPABLE:
         raise ParameterError(f"cannot sweep over {over!r}; choose one of {', '.join(SWEEPABLE)}")
     if m_max is not None and int(m_max) < 2:
@@ -478,9 +582,10 @@ def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None
         pr = Params(*p)
         pts.append((pr.alpha_R, pr.alpha_gamma, pr.alpha_k))
     compute = functools.partial(_sweep_row, over=over, m_max=m_max, g_max=float(g_max))
-    return run_cached(out, pts, compute, COLUMNS, KEYS, sweep_settings(over, m_max, g_max),
-                      jobs=jobs, label=f"sweep {over}", progress=progress, tol=tol,
-                      info=info, comm=comm, sources=sources)
+    return run_cached(out, pts, compute, COLUMNS, KEYS,
+                      sweep_settings(over, m_max, g_max, fixed=fixed), jobs=jobs,
+                      label=f"sweep {over}", progress=progress, tol=tol, info=info,
+                      comm=comm, sources=sources, nested=nested)
 
 
 def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs=1,
@@ -489,7 +594,10 @@ def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs
     """g_cr, m_cr along `values` of the parameter `over`, the others fixed.
 
     The fixed value of the swept parameter is ignored.  Returns the rows of the requested
-    points in order (cached ones included); see run_cached for the caching rules."""
+    points in order (cached ones included); see run_cached for the caching rules.  The
+    fixed parameters are part of the file's settings and its values of `over` must be
+    nested with `values` (resume, refine or take part of the grid): a file holding another
+    curve is refused with CacheMismatchError."""
     if over not in SWEEPABLE:
         raise ParameterError(f"cannot sweep over {over!r}; choose one of {', '.join(SWEEPABLE)}")
     values = np.atleast_1d(np.asarray(values, float))
@@ -503,6 +611,8 @@ def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs
     for v in values:
         p = {**fixed, over: float(v)}
         points.append((p["alpha_R"], p["alpha_gamma"], p["alpha_k"]))
-    info = {"fixed": {k: v for k, v in fixed.items() if k != over}, **(info or {})}
+    held = {k: float(v) for k, v in fixed.items() if k != over}
+    info = {"fixed": held, **(info or {})}
     return sweep_points(points, over, out, jobs=jobs, m_max=m_max, g_max=g_max,
-                        progress=progress, tol=tol, info=info, comm=comm, sources=sources)
+                        progress=progress, tol=tol, info=info, comm=comm, sources=sources,
+                        fixed=held, nested=True)

@@ -17,7 +17,8 @@ PKG = Path(organoid.__file__).resolve().parent
 
 # Lowest first.  A module may import modules of its own layer or of a lower one.
 LAYERS = {
-    "util": ["organoid", "organoid.progress", "organoid.params"],
+    "util": ["organoid", "organoid.progress", "organoid.params", "organoid.paths",
+             "organoid.signals"],
     "physics": ["organoid.materials", "organoid.base", "organoid.stroh", "organoid.stroh_*",
                 "organoid.fem", "organoid.fem.tags", "organoid.fem.energy"],
     "numerics": ["organoid.fem.*"],

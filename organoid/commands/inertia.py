@@ -14,17 +14,19 @@ inertia          along the radial base path g_from..g_to: the negative Hessian d
 from __future__ import annotations
 
 import csv
+import math
 import os
 import sys
 
-from ..drivers.radial import (INERTIA_COLUMNS, SPURIOUS_TOL, StabilityError, g_path,
-                              inertia_path)
+from ..drivers.radial import (INERTIA_COLUMNS, MAX_PATH_POINTS, SPURIOUS_TOL, StabilityError,
+                              g_path, inertia_path)
 from ..fem import compat
 from ..fem.solver import ConvergenceError
-from .common import EXIT_FAILED, EXIT_OK, UsageError, add_dimensionless, params_from_args
+from ..params import ParameterError, check_growth
+from ..paths import check_output_file_collective
+from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, check_int_range,
+                     named, params_from_args)
 from .fe import add_fe_options, petsc_options_from_args
-
-
 
 
 def add_arguments(p):
@@ -41,28 +43,53 @@ def add_arguments(p):
     p.add_argument("--out", help="CSV file, written row by row")
 
 
+def path_from_args(args) -> list:
+    """The values of g, every option checked by name (at most MAX_PATH_POINTS values)."""
+    for option, value in (("--g-from", args.g_from), ("--g-to", args.g_to)):
+        try:
+            check_growth(value)
+        except ParameterError as e:
+            raise named(option, e) from None
+    if not (math.isfinite(args.g_step) and args.g_step > 0):
+        raise ParameterError(f"--g-step must be a finite number > 0, got {args.g_step!r}")
+    if args.g_to < args.g_from:
+        raise ParameterError(f"--g-to ({args.g_to:g}) must be >= --g-from ({args.g_from:g})")
+    n = math.floor((args.g_to - args.g_from) / args.g_step + 1e-9) + 1
+    if n > MAX_PATH_POINTS:
+        raise ParameterError(f"--g-step {args.g_step:g} gives {n} values of g from --g-from "
+                             f"to --g-to; at most {MAX_PATH_POINTS} (use a larger step)")
+    try:
+        return g_path(args.g_from, args.g_to, args.g_step)
+    except ParameterError as e:
+        raise named("--g-from/--g-to/--g-step", e) from None
+
+
 def run(args) -> int:
     params = params_from_args(args)
-    gs = g_path(args.g_from, args.g_to, args.g_step)
-    if not 0 <= args.tol < 1:
-        raise UsageError(f"--tol must lie in [0, 1), got {args.tol:g}")
-    if args.m_max < 2:
-        raise UsageError(f"--m-max must be >= 2, got {args.m_max}")
+    gs = path_from_args(args)
+    if not (math.isfinite(args.tol) and 0 <= args.tol < 1):
+        raise ParameterError(f"--tol must lie in [0, 1), got {args.tol:g}")
+    check_int_range(args.m_max, "--m-max", 2, M_MAX_LIMIT)
+    opts = petsc_options_from_args(args)
     comm = compat.MPI.COMM_WORLD
     rank0 = comm.rank == 0
+    out = None
+    if args.out:
+        out = check_output_file_collective(args.out, comm, option="--out")
     fh = writer = None
-    if args.out and rank0:
-        d = os.path.dirname(os.path.abspath(args.out))
-        os.makedirs(d, exist_ok=True)
-        fh = open(args.out, "w", newline="")
+    if out is not None and rank0:
+        os.makedirs(out.parent if str(out.parent) else ".", exist_ok=True)
+        fh = open(out, "w", newline="")
         writer = csv.DictWriter(fh, fieldnames=INERTIA_COLUMNS)
         writer.writeheader()
         fh.flush()
     if rank0:
+        # flushed at once: the mesh, the JIT compilation and the first factorisation take a
+        # while, and the rows then follow one by one (flushed too)
         print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
               f"alpha_k = {params.alpha_k:.6g}  ({args.element}, {args.mesh_kind} "
-              f"{args.resolution})")
-        print("       g   unstable_fe  unstable_stroh  surplus")
+              f"{args.resolution}; {len(gs)} values of g)")
+        print("       g   unstable_fe  unstable_stroh  surplus", flush=True)
     spurious = []
 
     def on_row(row):
@@ -80,7 +107,7 @@ def run(args) -> int:
     try:
         inertia_path(params, gs, args.element, args.resolution, args.mesh_kind,
                      m_max=args.m_max, on_row=on_row, tol=args.tol,
-                     petsc_options=petsc_options_from_args(args))
+                     petsc_options=opts)
     except (StabilityError, ConvergenceError) as e:
         if rank0:
             print(f"organoid: {e}", file=sys.stderr)

@@ -1,27 +1,33 @@
 """`organoid mesh`: write a mesh of the computational domain (.msh)."""
 from __future__ import annotations
 
-from pathlib import Path
-
+from ..fem import compat
 from ..fem import mesh as M
-from ..params import ParameterError
-from .common import EXIT_OK
-
-
+from ..params import ParameterError, Params
+from ..paths import check_output_file_collective
+from .common import EXIT_OK, named
 
 
 def add_arguments(p):
     p.add_argument("--alpha-R", type=float, required=True, help="R_i/R_o in (0, 1)")
-    p.add_argument("--resolution", default="default", help="coarse | default | fine")
-    p.add_argument("--kind", default="polar", help="mesh kind (organoid.fem.mesh.KINDS)")
+    p.add_argument("--resolution", default="default", choices=tuple(M.RESOLUTIONS),
+                   help="mesh resolution (default: default)").noun = "resolution"
+    p.add_argument("--kind", default="polar", choices=M.KINDS,
+                   help="mesh kind (default: polar)").noun = "mesh kind"
     p.add_argument("--out", required=True, help="output .msh file")
 
 
 def run(args) -> int:
-    spec = M.MeshSpec(args.alpha_R, args.resolution, args.kind)  # validates
-    out = Path(args.out)
-    if out.suffix != ".msh":
-        raise ParameterError(f"--out must end in .msh, got {args.out!r}")
+    try:
+        alpha_R = Params(args.alpha_R).alpha_R
+    except ParameterError as e:
+        raise named("--alpha-R", e) from None
+    try:
+        spec = M.MeshSpec(alpha_R, args.resolution, args.kind)
+    except ParameterError as e:
+        raise named("--resolution/--kind", e) from None
+    comm = compat.MPI.COMM_WORLD
+    out = check_output_file_collective(args.out, comm, suffix=".msh", option="--out")
     M.write_msh(spec.alpha_R, spec.resolution, spec.kind, out)
     om = M.build_mesh(spec.alpha_R, spec.resolution, spec.kind)
     line = M.describe(om)

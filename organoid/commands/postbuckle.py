@@ -1,18 +1,22 @@
 """`organoid postbuckle`: FE continuation in g past the threshold (Section 5)."""
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import replace
-from pathlib import Path
 
 from ..drivers.postbuckle import PostbuckleConfig, postbuckle
+from ..fem import compat
 from ..fem.continuation import ContinuationOptions
+from ..fem.imperfection import PERTURBATIONS, check_amplitude
 from ..fem.solver import NewtonOptions
 from ..params import ParameterError
-from .common import EXIT_FAILED, EXIT_OK, add_dimensionless, params_from_args
+from ..paths import check_output_dir_collective
+from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, check_g_max, check_int_range,
+                     named, params_from_args)
 from .fe import add_fe_options, petsc_options_from_args
 
-
+LINESEARCHES = ("basic", "bt", "l2", "cp")
 
 
 def add_arguments(p):
@@ -20,7 +24,8 @@ def add_arguments(p):
     p.add_argument("--g-max", type=float, required=True, help="continue up to g = g_max > 1")
     p.add_argument("--imperfection", type=float, default=1e-5,
                    help="amplitude of the reference perturbation (>= 0; default 1e-5)")
-    p.add_argument("--perturb", default="stroh", help="imperfection shape: stroh | eigenvector")
+    p.add_argument("--perturb", default="stroh", choices=PERTURBATIONS,
+                   help="imperfection shape (default: stroh)").noun = "perturbation"
     add_fe_options(p)
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="write XDMF fields every k converged steps (0: only at the end, "
@@ -31,35 +36,48 @@ def add_arguments(p):
     p.add_argument("--newton-max-it", type=int, default=25)
     p.add_argument("--newton-rtol", type=float, default=1e-10)
     p.add_argument("--newton-atol", type=float, default=1e-10)
-    p.add_argument("--newton-linesearch", default="basic",
-                   help="SNES line search: basic (full steps, as the paper) | bt | l2 | cp")
+    p.add_argument("--newton-linesearch", default="basic", choices=LINESEARCHES,
+                   help="SNES line search: basic (full steps, as the paper) | bt | l2 | cp"
+                   ).noun = "line search"
     p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
     p.add_argument("--out", required=True, help="output directory")
 
 
 def config_from_args(args) -> PostbuckleConfig:
+    """The run's configuration; every option is validated here, with its name, before any
+    finite-element work (the output directory too: on rank 0, for every rank)."""
     params = params_from_args(args)
-    if args.newton_max_it < 1:
-        raise ParameterError(f"--newton-max-it must be >= 1, got {args.newton_max_it}")
-    if not (args.newton_rtol >= 0 and args.newton_atol >= 0):
-        raise ParameterError("--newton-rtol/--newton-atol must be >= 0")
-    if args.newton_linesearch not in ("basic", "bt", "l2", "cp"):
-        raise ParameterError(f"--newton-linesearch must be basic, bt, l2 or cp, got "
-                             f"{args.newton_linesearch!r}")
+    g_max = check_g_max(args.g_max)
+    try:
+        imperfection = check_amplitude(args.imperfection)
+    except ParameterError as e:
+        raise named("--imperfection", e) from None
+    for g in args.land:
+        if not (math.isfinite(g) and 1 < g <= g_max):
+            raise ParameterError(f"--land: landing values must lie in (1, g_max = {g_max:g}], "
+                                 f"got {g!r}")
+    check_int_range(args.xdmf_every, "--xdmf-every", -1)
+    check_int_range(args.newton_max_it, "--newton-max-it", 1, 10_000)
+    for option, value in (("--newton-rtol", args.newton_rtol),
+                          ("--newton-atol", args.newton_atol)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ParameterError(f"{option} must be a finite number >= 0, got {value!r}")
     copt = ContinuationOptions()
     if args.dg_max is not None:
-        if not args.dg_max > 0:
-            raise ParameterError(f"--dg-max must be > 0, got {args.dg_max}")
+        if not (math.isfinite(args.dg_max) and args.dg_max > 0):
+            raise ParameterError(f"--dg-max must be a finite number > 0, got {args.dg_max!r}")
         copt = replace(copt, dg_max=args.dg_max, dg_initial=min(copt.dg_initial, args.dg_max),
                        dg_near=min(copt.dg_near, args.dg_max))
+    petsc = petsc_options_from_args(args)
+    out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
     return PostbuckleConfig(
-        params=params, g_max=args.g_max, out=Path(args.out), imperfection=args.imperfection,
+        params=params, g_max=g_max, out=out, imperfection=imperfection,
         perturb=args.perturb, element=args.element, resolution=args.resolution,
         mesh_kind=args.mesh_kind, xdmf_every=args.xdmf_every,
         newton=NewtonOptions(atol=args.newton_atol, rtol=args.newton_rtol,
                              max_it=args.newton_max_it, linesearch=args.newton_linesearch),
         continuation=copt, landings=tuple(args.land), progress=not args.no_progress,
-        petsc_options=petsc_options_from_args(args))
+        petsc_options=petsc).validate()
 
 
 def run(args) -> int:

@@ -4,24 +4,23 @@ from __future__ import annotations
 import json
 import sys
 
-from ..params import ParameterError
 from ..stroh import NoRootError, critical_threshold
-from .common import EXIT_FAILED, EXIT_OK, add_dimensionless, params_from_args
-
-
+from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, check_g_max,
+                     check_m_max, params_from_args)
 
 
 def add_arguments(p):
     add_dimensionless(p)
-    p.add_argument("--m-max", type=int, help="largest mode (default: chosen automatically)")
+    p.add_argument("--m-max", type=int,
+                   help=f"largest mode, 2..{M_MAX_LIMIT} (default: chosen automatically)")
     p.add_argument("--g-max", type=float, default=4.0, help="search g in (1, g_max]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args) -> int:
     params = params_from_args(args)
-    if args.m_max is not None and args.m_max < 2:
-        raise ParameterError(f"--m-max must be >= 2, got {args.m_max}")
+    check_m_max(args.m_max)
+    check_g_max(args.g_max)
     try:
         th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
                                 m_max=args.m_max, g_max=args.g_max)

@@ -363,11 +363,20 @@ def _gmsh_session():
     """gmsh with a fresh current model for the block, terminal output off.  If gmsh is not
     running it is initialised (without config files) and finalised afterwards; a caller's
     running session is left running with its current model and options restored."""
+    import signal
+    import threading
+
+    # importing gmsh 4.8 (and initialising it) resets SIGINT to the default action, which
+    # kills the process without clean-up: put the caller's handler back (Python's default)
+    main_thread = threading.current_thread() is threading.main_thread()
+    sigint = signal.getsignal(signal.SIGINT) if main_thread else None
     import gmsh
 
     owned = not _gmsh_running(gmsh)
     if owned:
         gmsh.initialize(readConfigFiles=False)
+    if main_thread and signal.getsignal(signal.SIGINT) is not sigint:
+        signal.signal(signal.SIGINT, sigint if callable(sigint) else signal.default_int_handler)
         previous, saved = None, {}
     else:
         previous = gmsh.model.getCurrent()
