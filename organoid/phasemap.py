@@ -15,7 +15,7 @@ MapSettingsError):
   method (``screened`` or ``fallback``, see below), refined (modes refined at the point),
   status, message.  The unit of work (and of resumption) is an alpha_R column: a column is
   in the file completely or not at all.
-* ``transition.csv`` -- one row per alpha_R: alpha_gamma^tr located to ``tr_tol`` (1e-4) by
+* ``phasemap_transition.csv`` -- one row per alpha_R: alpha_gamma^tr located to ``tr_tol`` (1e-4) by
   bisection inside the first grid cell of the column where the regime switches from surface
   to interface, with g_cr/m_cr at both ends of the final bracket; status ``none`` when the
   column stays at the surface on [C, D], ``below`` when it is already at the interface at C.
@@ -71,7 +71,7 @@ MAP_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "regime", "s
                "method", "refined", "status", "message")
 TR_COLUMNS = ("alpha_R", "alpha_k", "alpha_gamma_tr", "alpha_gamma_lo", "alpha_gamma_hi",
               "g_cr_lo", "m_cr_lo", "g_cr_hi", "m_cr_hi", "evaluations", "status", "message")
-MAP_CSV, TR_CSV, MAP_JSON = "phasemap.csv", "transition.csv", "phasemap.json"
+MAP_CSV, TR_CSV, MAP_JSON = "phasemap.csv", "phasemap_transition.csv", "phasemap.json"
 TR_TOL = 1e-4
 BLOCK = 30           # critical_threshold adds modes in blocks of 30 after 2..31
 DG = 0.05            # critical_threshold's coarse scan step (mode_thresholds default dg)
