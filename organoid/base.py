@@ -94,16 +94,15 @@ def admissible_g_max(params: Params, g_max: float, material: Material | None = N
                      growth: GrowthLaw | None = None):
     """(g, reason): the largest g <= g_max at which the material is defined and strongly
     elliptic over the whole cortex (g_max itself and reason "" if nothing stops it before);
-    reason names the limit.  Before a lock-up (Gent: I1 = 2 + J_m) the search stops at
-    I1 - 2 = (1 - LOCKUP_MARGIN) (I1_max - 2), where the tissue is 1/LOCKUP_MARGIN times
-    stiffer than at rest (the Stroh exponentials overflow closer to the singularity)."""
+    reason names the limit.  The search also stops where the tissue has stiffened to
+    2 W1 = STIFFENING_CAP (ten times its shear modulus at rest; Gent: I1 - 2 = 0.9 J_m, before
+    the lock-up): beyond, the moduli vary in a boundary layer at the interface that the Magnus
+    step count does not resolve, and the step exponentials overflow (docs/extensions.md)."""
     material, growth = _defaults(material, growth)
     if material.neo_hookean:
         return float(g_max), ""
     hi_I1 = float(I1_reached(params, g_max, growth))
-    lim = material.stability_limit(hi_I1)
-    if math.isfinite(material.I1_max):
-        lim = min(lim, 2.0 + (1.0 - LOCKUP_MARGIN) * (material.I1_max - 2.0))
+    lim = material.stability_limit(hi_I1, cap=STIFFENING_CAP)
     if lim > hi_I1:
         return float(g_max), ""
     lo, hi = 1.0, float(g_max)
@@ -115,17 +114,19 @@ def admissible_g_max(params: Params, g_max: float, material: Material | None = N
             hi = mid
         if hi - lo < 1e-12:
             break
-    if math.isfinite(material.I1_max) and lim >= 2.0 + (1 - 2 * LOCKUP_MARGIN) * (
-            material.I1_max - 2.0):
-        what = (f"approaches its lock-up I1 = {material.I1_max:.6g} (search stopped at "
-                f"I1 - 2 = {1 - LOCKUP_MARGIN:g} (I1_max - 2))")
+    with np.errstate(all="ignore"):
+        a_lim = 2.0 * float(material.W1(np.array(lim * (1 - 1e-9))))
+    if a_lim >= 0.999 * STIFFENING_CAP:
+        what = (f"stiffens to 2 W1 = {STIFFENING_CAP:g} (the search limit) at I1 = {lim:.6g}"
+                + (f", before its lock-up I1 = {material.I1_max:.6g}"
+                   if math.isfinite(material.I1_max) else ""))
     else:
         what = f"loses strong ellipticity at I1 = {lim:.6g}"
     return lo * (1 - 1e-9), (f"{material.describe()} {what}, reached at g = {lo:.6g} "
                              f"({growth.name} growth)")
 
 
-LOCKUP_MARGIN = 0.1
+STIFFENING_CAP = 10.0
 
 
 # ----------------------------------------------------------------------------------------

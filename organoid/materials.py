@@ -135,9 +135,9 @@ class Material:
                                  f"W'(2) = 1/2 (shear modulus 1), got W(2) = {w0:g}, "
                                  f"W'(2) = {w1:g}")
 
-    def _stable(self, I1):
+    def _stable(self, I1, cap=math.inf):
         """Elementwise: W defined, W1 > 0 and W1 + 2 (I1 - 2) W11 > 0 (strong ellipticity in
-        plane strain)."""
+        plane strain), and 2 W1 < cap."""
         I1 = np.asarray(I1, dtype=float)
         ok = I1 < self.I1_max
         Ic = np.where(ok, I1, 2.0)
@@ -145,16 +145,16 @@ class Material:
             w1 = np.asarray(self.W1(Ic), dtype=float)
             w11 = np.asarray(self.W11(Ic), dtype=float)
             e = w1 + 2.0 * (Ic - 2.0) * w11
-        return ok & np.isfinite(w1) & np.isfinite(w11) & (w1 > 0) & (e > 0)
+        return ok & np.isfinite(w1) & np.isfinite(w11) & (w1 > 0) & (e > 0) & (2 * w1 < cap)
 
-    def stability_limit(self, I1_hi: float, n: int = 401) -> float:
+    def stability_limit(self, I1_hi: float, n: int = 401, cap: float = math.inf) -> float:
         """The smallest I1 in [2, I1_hi] where the material stops being defined or strongly
-        elliptic (to ~1e-12), inf if it is fine on the whole range."""
+        elliptic (or, with cap, where 2 W1 reaches cap), to ~1e-12; inf if there is none."""
         I1_hi = float(I1_hi)
         if not np.isfinite(I1_hi):
             I1_hi = min(self.I1_max, 1e6)
         grid = np.linspace(2.0, max(I1_hi, 2.0), n)
-        ok = self._stable(grid)
+        ok = self._stable(grid, cap)
         if ok.all():
             return math.inf if I1_hi < self.I1_max else float(self.I1_max)
         k = int(np.argmin(ok))
@@ -163,7 +163,7 @@ class Material:
         lo, hi = grid[k - 1], grid[k]
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            if self._stable(np.array([mid]))[0]:
+            if self._stable(np.array([mid]), cap)[0]:
                 lo = mid
             else:
                 hi = mid
