@@ -372,15 +372,20 @@ def _gmsh_session():
     sigint = signal.getsignal(signal.SIGINT) if main_thread else None
     import gmsh
 
+    python_handler = sigint if callable(sigint) else signal.default_int_handler
+
+    def restore_sigint():
+        if main_thread and signal.getsignal(signal.SIGINT) is not python_handler:
+            signal.signal(signal.SIGINT, python_handler)
+
     owned = not _gmsh_running(gmsh)
     if owned:
         gmsh.initialize(readConfigFiles=False)
-    if main_thread and signal.getsignal(signal.SIGINT) is not sigint:
-        signal.signal(signal.SIGINT, sigint if callable(sigint) else signal.default_int_handler)
         previous, saved = None, {}
     else:
         previous = gmsh.model.getCurrent()
         saved = {name: gmsh.option.getNumber(name) for name in _geo_options()}
+    restore_sigint()
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.model.add("organoid")
     try:
@@ -388,6 +393,7 @@ def _gmsh_session():
     finally:
         if owned:
             gmsh.finalize()
+            restore_sigint()
         else:
             gmsh.model.remove()
             for name, value in saved.items():
