@@ -13,9 +13,11 @@ load DOLFINx.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
+import warnings
 
 from . import __version__
 from .commands.common import EXIT_FAILED, EXIT_USAGE, UsageError
@@ -100,13 +102,38 @@ def _silence_stdout() -> None:
         os.close(devnull)
 
 
+@contextlib.contextmanager
+def _numerical_warnings():
+    """Numerical RuntimeWarnings (numpy overflow/invalid value, by the hundred near the ends
+    of the parameter range) as one summary line on stderr instead of one line each."""
+    seen = []
+    previous = warnings.showwarning
+
+    def count(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning):
+            seen.append(f"{os.path.basename(filename)}:{lineno}: {message}")
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", RuntimeWarning)
+        warnings.showwarning = count
+        try:
+            yield
+        finally:
+            warnings.showwarning = previous
+            if seen:
+                _error(f"organoid: warning: {len(seen)} numerical warning(s), e.g. {seen[0]} "
+                       f"(results near the ends of the parameter range may be inaccurate)")
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         selected = next((a for a in argv if a in COMMANDS), None)
         parser = build_parser(selected)
         # after the command's imports (importing gmsh resets SIGINT to the default action)
-        with handle_signals():
+        with handle_signals(), _numerical_warnings():
             args = parser.parse_args(argv)
             if args.command is None:
                 raise UsageError("a command is required: one of " + ", ".join(COMMANDS)
