@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import ufl
@@ -30,6 +30,8 @@ from ..fem.output import CsvLog, FieldWriter, write_json
 from ..fem.petsctools import check_petsc_options
 from ..fem.solver import EquilibriumSolver, NewtonOptions
 from ..fem.spaces import check_element, discretise
+from .branch import (CONTACT_MODES, CONTINUATIONS, BranchContext, BranchStability,
+                     critical_point, run_arclength)
 from .radial import critical_eigenvector
 
 
@@ -50,6 +52,14 @@ class PostbuckleConfig:
     progress: bool = True
     model: object = PAPER_MODEL        # organoid.fem.energy.OrganoidModel
     petsc_options: dict | None = None  # prefixed PETSc options (organoid.fem.petsctools)
+    method: str = "natural"            # natural | arclength (organoid.drivers.branch)
+    stability: bool = True             # Hessian inertia and lowest eigenpairs at every state
+    stop_delta_r: float | None = None  # arclength: stop once delta_r >= this
+    max_steps: int = 500               # arclength: largest number of steps
+    switch: bool = False               # arclength: start on the bifurcated branch (no imperfection)
+    contact: str = "none"              # none | symmetry (penalty) | full (detect and stop)
+    contact_stiffness: float = 1e3     # penalty stiffness of contact = symmetry
+    arclength: object = None           # ArclengthOptions (None: scaled defaults)
 
     def validate(self):
         if not (isinstance(self.g_max, (int, float)) and math.isfinite(self.g_max)
@@ -65,6 +75,21 @@ class PostbuckleConfig:
             if not (1 < g <= self.g_max):
                 raise ParameterError(f"landing values must lie in (1, g_max], got {g!r}")
         check_petsc_options(self.petsc_options)
+        if self.method not in CONTINUATIONS:
+            raise ParameterError(f"continuation must be one of {', '.join(CONTINUATIONS)}, "
+                                 f"got {self.method!r}")
+        if self.contact not in CONTACT_MODES:
+            raise ParameterError(f"contact must be one of {', '.join(CONTACT_MODES)}, "
+                                 f"got {self.contact!r}")
+        if self.stop_delta_r is not None and not (math.isfinite(self.stop_delta_r)
+                                                  and self.stop_delta_r > 0):
+            raise ParameterError(f"stop_delta_r must be > 0, got {self.stop_delta_r!r}")
+        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
+            raise ParameterError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        if self.switch and self.method != "arclength":
+            raise ParameterError("branch switching needs the arclength continuation")
+        if self.contact == "symmetry" and self.mesh_kind == "disk":
+            raise ParameterError("symmetry contact needs a half domain (not the full disk)")
         return self
 
 
@@ -74,7 +99,8 @@ class PostbuckleRun:
     config: PostbuckleConfig
     threshold: object
     observables: list = field(default_factory=list)
-    result: object = None              # ContinuationResult
+    stability: list = field(default_factory=list)  # per state: BranchStability.at dicts
+    result: object = None              # ContinuationResult or BranchResult
     info: dict = field(default_factory=dict)
     om: object = None
     w: object = None
@@ -92,7 +118,7 @@ class PostbuckleRun:
 def _imperfection(cfg, om, th):
     """The reference perturbation of Section 5.1 (Stroh mode or FE critical eigenvector)."""
     params = cfg.params
-    if cfg.imperfection == 0:
+    if cfg.imperfection == 0 or cfg.switch:
         return stroh_imperfection(om, params, th.m_cr if th else 2, th.g_cr if th else 1.0, 0.0)
     if th is None:
         raise ParameterError("no Stroh threshold below g = 4 at which to shape the "
@@ -119,6 +145,10 @@ def run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started) -> 
         "newton": asdict(newton), "continuation": asdict(copt),
         "petsc_options": dict(cfg.petsc_options or {}),
         "landings": list(cfg.landings),
+        "continuation_method": cfg.method, "stability_every_step": cfg.stability,
+        "stop_delta_r": cfg.stop_delta_r, "max_steps": cfg.max_steps, "switch": cfg.switch,
+        "contact": cfg.contact,
+        "contact_stiffness": cfg.contact_stiffness if cfg.contact == "symmetry" else 0.0,
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None,
                   "source": "organoid.stroh.critical_threshold"},
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
@@ -156,10 +186,17 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     coeffs = coefficients(om.mesh, params, 1.0)
     w = fem.Function(disc.W, name="state")
     u, p = ufl.split(w)
-    energy = cfg.model.energy(u, p, coeffs, om, dX)
+    model = cfg.model
+    if cfg.contact == "symmetry":
+        model = replace(model, contact_stiffness=cfg.contact_stiffness)
+    energy = model.energy(u, p, coeffs, om, dX)
     solver = EquilibriumSolver(energy.total, w, disc.bcs, newton,
                                petsc_options=cfg.petsc_options)
-    evaluator = ObservableEvaluator(om, w, energy, params, dX, model=cfg.model)
+    evaluator = ObservableEvaluator(om, w, energy, params, dX, model=model)
+    stability = (BranchStability(energy.total, w, disc, om, cfg.petsc_options)
+                 if cfg.stability else None)
+    ctx = BranchContext(cfg=cfg, om=om, disc=disc, w=w, coeffs=coeffs, energy=energy,
+                        evaluator=evaluator, stability=stability, th=th)
     run = PostbuckleRun(config=cfg, threshold=th, om=om, w=w, imperfection=imp)
     info = run.info = run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started)
     csv = writer = None
@@ -172,35 +209,48 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     done = [0]
     t_start = time.perf_counter()
 
-    def record(g, its, wall):
-        obs = evaluator.evaluate(g)
+    def record(g, its, wall, s=math.nan, obs=None, stab=None):  # noqa: C901
+        obs = evaluator.evaluate(g) if obs is None else obs
+        if stab is None:
+            stab = stability.at((None, float(g))) if stability is not None else {}
         run.observables.append(obs)
+        run.stability.append(stab)
+        row = {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
+               **{k: v for k, v in stab.items() if k != "event"}}
         if csv is not None:
-            csv.write({**obs.as_dict(), "newton_iterations": its, "wall_time": wall})
+            csv.write(row)
         if on_state is not None:
             on_state(g, run)
         k = len(run.observables) - 1
         if writer is not None and cfg.xdmf_every > 0 and k % cfg.xdmf_every == 0:
-            writer.write(g)
+            writer.write(k if cfg.method == "arclength" else g)
         if bar is not None:
-            n = int(1000 * (g - 1) / (cfg.g_max - 1))
-            bar.update(n - done[0], g=round(g, 6), dr=obs.delta_r)
-            done[0] = n
+            frac = (g - 1) / (cfg.g_max - 1)
+            if cfg.stop_delta_r:
+                frac = max(frac, obs.delta_r / cfg.stop_delta_r)
+            n = min(1000, int(1000 * frac))
+            bar.update(max(0, n - done[0]), g=round(g, 6), dr=obs.delta_r)
+            done[0] = max(done[0], n)
 
+    record.run = run
     def log(msg):
         if comm.rank == 0 and bar is None and cfg.progress:
             print(f"postbuckle: {msg}", file=sys.stderr)
 
     status = "failed"
     try:
-        # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
-        record(1.0, 0, 0.0)
-        result = continuation(solver, lambda g: coeffs.set(g=g), cfg.g_max, g_cr=g_cr,
-                              landings=cfg.landings, options=copt,
-                              callback=lambda st: record(st.g, st.iterations, st.wall_time),
-                              log=log)
+        if cfg.method == "natural":
+            # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
+            record(1.0, 0, 0.0)
+            result = continuation(
+                solver, lambda g: coeffs.set(g=g), cfg.g_max, g_cr=g_cr,
+                landings=cfg.landings, options=copt,
+                callback=lambda st: record(st.g, st.iterations, st.wall_time), log=log)
+        else:
+            result = _arclength(ctx, cfg, record, log, params, om, th)
         run.result = result
         status = result.status
+        info["events"] = list(getattr(result, "events", []))
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: close the files, say so in run.json
         status = "interrupted"
         raise
@@ -224,12 +274,147 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         })
         if out is not None:
             if writer is not None:
-                writer.write(run.observables[-1].g if run.observables else 1.0)
+                last = (len(run.observables) - 1 if cfg.method == "arclength" else
+                        run.observables[-1].g if run.observables else 1.0)
+                writer.write(last)
                 writer.close()
             csv.close()
             write_json(out / "run.json", info, comm)
         solver.destroy()
+        if stability is not None:
+            stability.destroy()
     return run
+
+
+@dataclass
+class BranchResult:
+    """The outcome of an arclength run (the counterpart of ContinuationResult)."""
+    status: str
+    events: list
+    message: str = ""
+    reason: str | None = None
+    g_reached: float = math.nan
+    failed_g: float | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("completed", "contact")
+
+
+class _Handover(Exception):
+    """Raised by the natural phase once the imperfect branch has turned (delta_r large)."""
+
+
+def _natural_phase(ctx, cfg, record, log, th):
+    """Natural continuation from g = 1 up the imperfect branch until delta_r exceeds
+    HANDOVER_DELTA_R (past the sharp turn of the imperfect branch near g_cr, which an
+    arclength step of the size used on the rest of the path would cut across, landing on
+    the unstable near-radial branch), until Newton fails (a fold), or g_max.  Returns the
+    secant (dw, dg) of the last step, or None if the run ended at g_max."""
+    w_vec = compat.vector(ctx.w)
+    last = {"w": w_vec.copy(), "g": 1.0, "prev": None}
+    solver = EquilibriumSolver(ctx.energy.total, ctx.w, ctx.disc.bcs,
+                               cfg.newton or NewtonOptions(), petsc_options=cfg.petsc_options)
+
+    def on_step(st):
+        record(st.g, st.iterations, st.wall_time)
+        if last["prev"] is not None:
+            last["prev"][0].destroy()
+        last["prev"] = (last["w"], last["g"])
+        last["w"], last["g"] = w_vec.copy(), st.g
+        if run_delta_r(record) >= HANDOVER_DELTA_R:
+            raise _Handover()
+
+    record(1.0, 0, 0.0)
+    try:
+        res = continuation(solver, lambda g: ctx.coeffs.set(g=g), cfg.g_max,
+                           g_cr=th.g_cr if th else None, landings=cfg.landings,
+                           options=cfg.continuation or ContinuationOptions(), callback=on_step,
+                           log=log)
+        if res.ok:
+            return None
+        # Newton failed (the natural path stops at a fold): hand over from the last state
+        last["w"].copy(w_vec)
+        w_vec.ghostUpdate(addv=compat.PETSc.InsertMode.INSERT,
+                          mode=compat.PETSc.ScatterMode.FORWARD)
+        ctx.coeffs.set(g=last["g"])
+    except _Handover:
+        pass
+    finally:
+        solver.destroy()
+    if last["prev"] is None:
+        return None
+    dw = last["w"].copy()
+    dw.axpy(-1.0, last["prev"][0])
+    dg = last["g"] - last["prev"][1]
+    last["prev"][0].destroy()
+    last["w"].destroy()
+    return dw, dg
+
+
+def run_delta_r(record) -> float:
+    return record.run.observables[-1].delta_r
+
+
+def _arclength(ctx, cfg, record, log, params, om, th) -> BranchResult:
+    """The arclength branch: from g = 1 on the imperfect branch (natural continuation up to
+    the turn, then arclength), or (switch) from the FE critical point of the radial path
+    along its eigenvector, without imperfection."""
+    t0 = [time.perf_counter()]
+
+    def on_point(state, obs, stab):
+        now = time.perf_counter()
+        if state.index == 0 and record.run.observables and not cfg.switch:
+            t0[0] = now  # the hand-over state is the last natural row already
+            return
+        record(state.lam, state.iterations, now - t0[0], s=state.s, obs=obs, stab=stab)
+        t0[0] = now
+
+    switch_from = tangent = None
+    if cfg.switch:
+        if th is None:
+            raise ParameterError("no Stroh threshold below g = 4 near which to look for the "
+                                 "FE critical point")
+        problem, cp = critical_point(params, om, cfg.element, ctx.evaluator.model, th,
+                                     cfg.petsc_options)
+        try:
+            ctx.w.x.array[:] = problem.w.x.array
+            ctx.w.x.scatter_forward()
+            ctx.coeffs.set(g=cp.g_c)
+            phi = compat.vector(ctx.w).copy()
+            cp.phi.copy(phi)
+        finally:
+            problem.destroy()
+        switch_from = (phi, SWITCH_AMPLITUDE)
+        if log:
+            log(f"FE critical point g_c = {cp.g_c:.8g} (m = {cp.m}); switching branch")
+    else:
+        secant = _natural_phase(ctx, cfg, record, log, th)
+        if secant is None:  # g_max reached on the natural path
+            g = run_last_g(ctx)
+            return BranchResult(status="completed", events=[], g_reached=g)
+        tangent = secant
+        if log:
+            log(f"hand-over to arclength at g = {run_last_g(ctx):.8g}")
+    status, message, reason, events, res = run_arclength(ctx, on_point, log, switch_from,
+                                                         tangent=tangent)
+    g_last = record.run.observables[-1].g if record.run.observables else math.nan
+    return BranchResult(status=status, events=events, message=message or "", reason=reason,
+                        g_reached=g_last, failed_g=run_last_g(ctx) if status == "failed" else None)
+
+
+# The natural phase of an imperfect arclength run hands over once delta_r exceeds this
+# (about 100 times the footprint 2e-5 of the default 1e-5 imperfection at g = 1).
+HANDOVER_DELTA_R = 2e-3
+
+
+# Branch switching: the first point off the critical state has u_r amplitude 1e-3 along
+# the eigenvector (max u_r = 1 on the free boundary), i.e. delta_r ~ 2e-3.
+SWITCH_AMPLITUDE = 1e-3
+
+
+def run_last_g(ctx) -> float:
+    return float(ctx.coeffs.g.value)
 
 
 def prepare_output_dir(out: Path, comm):

@@ -717,7 +717,7 @@ def continuation(problem: ArclengthProblem, options: ArclengthOptions = Arclengt
             w_next, lam_next = problem.save()
             for i in crossings:
                 ev = _locate(problem, opt, evs[i], w_k, lam_k, t_w, t_lam, s, h,
-                             f_prev[i], f_new[i], k + 1)
+                             f_prev[i], f_new[i], k + 1, chord=(w_next, lam_next))
                 result.events.append(ev)
                 if log:
                     log(f"event {ev.type} at s = {ev.s:.10g}, lam = {ev.lam:.10g}"
@@ -750,30 +750,84 @@ def continuation(problem: ArclengthProblem, options: ArclengthOptions = Arclengt
     return result
 
 
-def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index) -> Event:
+def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
+            chord=None) -> Event:
+    """Locate the sign change of the event function between the points k and k+1.
+
+    With `chord` = (w_{k+1}, lam_{k+1}) the trial states are on the hyperplanes orthogonal to
+    the chord y_{k+1} - y_k, through y_k + x/h (y_{k+1} - y_k): parallel hyperplanes that
+    sweep the arc between the two points, each started from its point on the chord.  (The
+    tangent hyperplanes of step_from, started from y_k + x t_k, cross a strongly curved arc
+    far from the predictor, and near a bifurcation the corrector can then converge to the
+    other branch.)"""
     name, f = named
     cache = {}
+    if chord is not None:
+        d_w = chord[0].copy()
+        d_w.axpy(-1.0, w_k)
+        d_lam = chord[1] - lam_k
+        nrm = math.sqrt(problem.inner(d_w, d_lam, d_w, d_lam))
+        d_w.scale(1.0 / nrm)
+        d_lam /= nrm
+
+    def solve_at(x):
+        if chord is None:
+            problem.step_from(w_k, lam_k, t_w, t_lam, x)
+            return
+        w_pred = w_k.copy()
+        w_pred.axpy(x / h, chord[0])
+        w_pred.axpy(-x / h, w_k)
+        lam_pred = lam_k + x / h * (chord[1] - lam_k)
+        problem.set_state(w_pred, lam_pred)
+        target = problem.inner(d_w, d_lam, w_pred, lam_pred)
+        w_pred.destroy()
+        try:
+            problem.correct(d_w, problem.theta2 * d_lam, target)
+        except ArclengthNewtonError:
+            problem.set_state(w_k, lam_k)
+            raise
 
     def g(x):
-        problem.step_from(w_k, lam_k, t_w, t_lam, x)
+        solve_at(x)
         tw, tl = problem.tangent(t_w, t_lam)
         val = f(State(problem, s_k + x, problem.lam_value, tw, tl, 0, index))
         old = cache.pop("t", None)
         if old is not None:
             old[0].destroy()
         cache["t"] = (tw, tl)
+        # the last converged trial: the estimate kept if a later trial fails (near a
+        # bifurcation point the bordered system itself becomes singular)
+        best = cache.pop("best", None)
+        if best is not None:
+            best[2].destroy()
+        cache["best"] = (x, val, problem.w.vector.copy(), problem.lam_value)
         return val
 
     try:
         x, fx, it, ok, br = illinois(g, 0.0, fa, h, fb, opt.event_tol, opt.event_max_it)
     except (ArclengthNewtonError, LinearSolveError):
-        # a trial solve failed: keep the bracket and its secant estimate of s, lam unknown
+        # a trial solve failed: keep the last converged trial as the (unlocated) estimate,
+        # or the secant estimate of s with lam unknown if none converged
         old = cache.pop("t", None)
-        if old is not None:
-            old[0].destroy()
-        problem.set_state(w_k, lam_k)
-        return Event(name, s_k + h * fa / (fa - fb), math.nan, math.nan, index,
-                     int(np.sign(fb - fa)), False, 0, (s_k, s_k + h))
+        best = cache.pop("best", None)
+        if best is None:
+            if old is not None:
+                old[0].destroy()
+            problem.set_state(w_k, lam_k)
+            return Event(name, s_k + h * fa / (fa - fb), math.nan, math.nan, index,
+                         int(np.sign(fb - fa)), False, 0, (s_k, s_k + h))
+        bx, bval, bw, blam = best
+        problem.set_state(bw, blam)
+        ev = Event(name, s_k + bx, blam, bval, index, int(np.sign(fb - fa)), False, 0,
+                   (s_k, s_k + h), old[1] if old else math.nan, bw,
+                   old[0] if old else None)
+        return ev
+    finally:
+        if chord is not None:
+            d_w.destroy()
+    best = cache.pop("best", None)
+    if best is not None:
+        best[2].destroy()
     tw, tl = cache["t"]
     return Event(name, s_k + x, problem.lam_value, fx, index, int(np.sign(fb - fa)), ok,
                  it, (s_k + br[0], s_k + br[1]), tl, problem.w.vector.copy(), tw)

@@ -67,6 +67,7 @@ class Energy:
     surface: ufl.Form
     springs: ufl.Form
     volume_change: ufl.Form  # int (det F - det G) dV, zero for an incompressible state
+    contact: object = 0      # the symmetry-contact penalty (0 unless enabled)
 
 
 def kinematics(u, om, dX=None):
@@ -116,6 +117,8 @@ class OrganoidModel:
     variant, e.g. ``OrganoidModel(material=Gent(J_m=10))``."""
     material: Material = field(default_factory=NeoHookean)
     growth: GrowthLaw = field(default_factory=IsotropicGrowth)
+    # penalty stiffness of the symmetry contact (0: off); see `energy`
+    contact_stiffness: float = 0.0
 
     @property
     def is_paper_model(self) -> bool:
@@ -123,7 +126,8 @@ class OrganoidModel:
         return bool(self.material.neo_hookean) and isinstance(self.growth, IsotropicGrowth)
 
     def as_dict(self) -> dict:
-        return {"material": self.material.as_dict(), "growth": self.growth.as_dict()}
+        return {"material": self.material.as_dict(), "growth": self.growth.as_dict(),
+                "contact_stiffness": self.contact_stiffness}
 
     def growth_tensor(self, g, region: int, X):
         """G of eq. tensG: identity in the lumen, the growth law in the cortex."""
@@ -164,9 +168,18 @@ class OrganoidModel:
         surface = c.alpha_gamma * ufl.sqrt(ufl.inner(cof2(dxdxi) * n, cof2(dxdxi) * n)) * ds(FREE)
         dS_ref = ufl.sqrt(ufl.inner(cof2(J) * n, cof2(J) * n))
         springs = 0.5 * c.alpha_k * ufl.inner(u, u) * dS_ref * ds(FREE)
-        return Energy(total=bulk + constraint + surface + springs, bulk=bulk,
-                      constraint=constraint, surface=surface, springs=springs,
-                      volume_change=volume_change)
+        total = bulk + constraint + surface + springs
+        contact = 0
+        if self.contact_stiffness > 0:
+            # Symmetry contact: on a half domain the body is its own mirror image across
+            # y = 0, so a furrow on the axis closes when the free surface reaches y = 0.
+            # Unilateral constraint x_2 >= 0 on the free boundary by the penalty
+            # k/2 int (min(x_2, 0))^2 dS (zero until contact: states before it unchanged).
+            x2_neg = ufl.conditional(ufl.lt(x[1], 0), x[1], 0)
+            contact = 0.5 * self.contact_stiffness * x2_neg**2 * dS_ref * ds(FREE)
+            total = total + contact
+        return Energy(total=total, bulk=bulk, constraint=constraint, surface=surface,
+                      springs=springs, volume_change=volume_change, contact=contact)
 
 
 PAPER_MODEL = OrganoidModel()

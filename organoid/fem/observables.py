@@ -17,6 +17,16 @@ thickness_*     cortex thickness in the current configuration at the ridge (the 
                 concentric circles at the same angles and it is exactly r_o - r_i.
 m_dominant      the wavenumber of the largest cosine coefficient of r(Theta) - mean over
                 Theta in (0, pi) (trapezoidal rule on the nodes): the buckled pattern's m.
+furrow_stretch  the elastic stretch of the free surface at the furrow: deformed arclength
+                over grown reference arclength (g_Theta dS) of the boundary segments next to
+                the furrow node.  A neo-Hookean half space creases below 0.647 (plane-strain
+                surface stretch at the creasing threshold, Hong, Zhao & Suo 2009) and wrinkles
+                below Biot's 0.544.
+contact_gap     on half domains: the smallest distance to the symmetry axis y = 0 of the
+                free-boundary nodes off the axis, signed (< 0: the surface crosses its
+                mirror image, i.e. a furrow on the axis has closed); NaN on the full disk.
+self_contact    1 if the deformed free boundary (closed with its mirror image on a half
+                domain) intersects itself anywhere, else 0.
 """
 from __future__ import annotations
 
@@ -31,7 +41,13 @@ from .mesh import FREE, INTERFACE, reference_polar
 
 CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "thickness_furrow", "newton_iterations", "wall_time", "m_dominant",
-               "theta_ridge", "theta_furrow")
+               "theta_ridge", "theta_furrow", "s", "stable", "negative_directions",
+               "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact")
+
+# Surface stretches of a neo-Hookean half space in plane strain: creasing (Hong, Zhao & Suo,
+# Appl. Phys. Lett. 95, 111901, 2009) and Biot's surface wrinkling instability.
+CREASE_STRETCH = 0.647
+BIOT_STRETCH = 0.544
 
 
 def theta_span(om) -> float:
@@ -50,6 +66,9 @@ class Observables:
     m_dominant: int
     theta_ridge: float
     theta_furrow: float
+    furrow_stretch: float = math.nan
+    contact_gap: float = math.nan
+    self_contact: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -168,10 +187,36 @@ class ObservableEvaluator:
         poly = np.vstack([poly, poly[:1]])
         return _distance_to_polyline(c.x_free[k], poly)
 
+    def furrow_stretch(self, c: BoundaryCurves, k: int, g: float) -> float:
+        """Deformed over grown reference arclength of the segments next to node k."""
+        g_theta = float(self.model.growth.stretches(g)[1])
+        lo, hi = max(k - 1, 0), min(k + 1, len(c.theta_free) - 1)
+        if self.full and (k == 0 or k == len(c.theta_free) - 1):
+            lo, hi = k - 1, k + 1  # periodic neighbours on the full circle
+            idx = np.array([lo, k, hi]) % len(c.theta_free)
+        else:
+            idx = np.array([lo, k, hi])
+        xs = c.x_free[idx]
+        ts = np.unwrap(c.theta_free[idx])
+        length = np.sum(np.linalg.norm(np.diff(xs, axis=0), axis=1))
+        ref = g_theta * np.sum(np.abs(np.diff(ts)))  # R = 1 on the free boundary
+        return float(length / ref) if ref > 0 else math.nan
+
+    def contact(self, c: BoundaryCurves):
+        """(contact_gap, self_contact) of the deformed free boundary (module docstring)."""
+        x = c.x_free
+        gap = math.nan
+        if not self.full:
+            off = (c.theta_free > 1e-9) & (c.theta_free < math.pi - 1e-9)
+            gap = float(np.min(x[off, 1])) if np.any(off) else math.nan
+            x = np.vstack([x, x[::-1] * np.array([1.0, -1.0])])
+        return gap, int(_self_intersects(np.vstack([x, x[:1]])))
+
     def evaluate(self, g: float) -> Observables:
         c = self.curves()
         r = c.r_free
         kmax, kmin = int(np.argmax(r)), int(np.argmin(r))
+        gap, touching = self.contact(c)
         e_num = compat.assemble_scalar(self._energy, self.comm)
         ref = self.model.reference_state(self.params, g)
         e_th = None if ref is None else float(ref.energy(theta_span=theta_span(self.om)))
@@ -180,7 +225,30 @@ class ObservableEvaluator:
             energy_th=e_th, thickness_ridge=self.thickness_at(c, kmax),
             thickness_furrow=self.thickness_at(c, kmin),
             m_dominant=dominant_wavenumber(c.theta_free, r, self.full),
-            theta_ridge=float(c.theta_free[kmax]), theta_furrow=float(c.theta_free[kmin]))
+            theta_ridge=float(c.theta_free[kmax]), theta_furrow=float(c.theta_free[kmin]),
+            furrow_stretch=self.furrow_stretch(c, kmin, g), contact_gap=gap,
+            self_contact=touching)
+
+
+def _self_intersects(poly) -> bool:
+    """True if two non-adjacent segments of the closed polyline poly (n, 2) cross."""
+    a, b = poly[:-1], poly[1:]
+    n = len(a)
+    if n < 4:
+        return False
+    d = b - a
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    # orientation tests of every segment pair (vectorised; n ~ 10^2..10^3)
+    ab_c = cross(d[:, None], a[None, :] - a[:, None])
+    ab_d = cross(d[:, None], b[None, :] - a[:, None])
+    cd_a = cross(d[None, :], a[:, None] - a[None, :])
+    cd_b = cross(d[None, :], b[:, None] - a[None, :])
+    hit = (ab_c * ab_d < 0) & (cd_a * cd_b < 0)
+    i, j = np.triu_indices(n, k=2)
+    keep = ~((i == 0) & (j == n - 1))  # the closing segment touches the first one
+    return bool(np.any(hit[i[keep], j[keep]]))
 
 
 class BoundaryProbe:

@@ -1,0 +1,326 @@
+"""Past the threshold: pseudo-arclength continuation of the organoid's equilibria, the
+stability of every computed state, the events along a branch, branch switching and the
+Koiter analysis at the FE critical point (the paper's "future work").
+
+Along a branch every converged state gets (BranchStability)
+
+  negative_directions  unstable directions of the Hessian on the incompressible subspace
+                       (MUMPS LDL^T inertia minus the pressure unknowns);
+  stable               1 if there is none (and no zero pivot), else 0;
+  lambda_min, m_lambda_min  the lowest computed eigenvalue of H x = lambda M x near 0
+                       (SLEPc shift-and-invert) and the dominant wavenumber of its
+                       eigenvector (symmetry class cos(m Theta) on the half domain).
+
+Events, each located in s by the arclength driver (organoid.fem.arclength) and recorded
+with g, delta_r and s:
+
+  fold              dg/ds changes sign (a limit point in g);
+  bifurcation       an eigenvalue crosses zero away from a fold: the number n of negative
+                    directions changes (event function (-1)^n, located by bisection in s);
+  stability_lost    the first fold or bifurcation where the state becomes unstable;
+  crease_threshold  the furrow surface stretch crosses 0.647 (creasing of a neo-Hookean
+                    half space in plane strain);
+  biot_threshold    the furrow surface stretch crosses Biot's 0.544;
+  contact           the free boundary touches its mirror image across the symmetry axis
+                    (a furrow on the axis closes: contact_gap < 0) or intersects itself.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fem.arclength import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED,
+                             ArclengthNewtonError, ArclengthOptions, ArclengthProblem,
+                             BorderedNewtonOptions, LinearSolveError, continuation,
+                             switch_branch)
+from ..fem.koiter import koiter_coefficients
+from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH, BoundaryProbe
+from ..fem.petsctools import PREFIXES
+from ..fem.solver import NewtonOptions
+from ..fem.stability import EigenSolveError, InertiaError, Stability
+from .radial import RadialProblem, fe_threshold, mass_form
+
+CONTINUATIONS = ("natural", "arclength")
+CONTACT_MODES = ("none", "symmetry", "full")
+
+
+class BranchStability:
+    """The stability of the state held in w, computed once per branch point (cached by the
+    point's (s, g) key): inertia and the lowest eigenpairs of the Hessian of `energy`."""
+
+    def __init__(self, energy, w, disc, om, petsc_options=None, nev: int = 4):
+        self.probe = BoundaryProbe(om, disc.W)
+        self.st = Stability(energy, w, disc.bcs, mass_form(disc.W, om),
+                            n_constrained=disc.n_pressure_dofs, classify=self.probe.classify,
+                            nev=nev, petsc_options=petsc_options)
+        self._key, self._value = None, None
+
+    def at(self, key) -> dict:
+        if key == self._key:
+            return self._value
+        out = {"negative_directions": -1, "stable": "", "lambda_min": math.nan,
+               "m_lambda_min": "", "event": math.nan}
+        try:
+            ine = self.st.inertia()
+            n = ine.unstable
+            out["negative_directions"] = n
+            out["stable"] = int(ine.stable)
+            # the parity of the count: a step function whose sign change (one eigenvalue
+            # through zero) the driver locates by bisection in s.  (A continuous choice,
+            # (-1)^n min|lambda|, jumps where another eigenvalue is the nearest to zero.)
+            out["event"] = 1.0 if n % 2 == 0 else -1.0
+            low = self._lowest(n)
+            out["lambda_min"], out["m_lambda_min"] = low.eigenvalue, low.m
+        except (EigenSolveError, InertiaError):
+            pass  # recorded as unknown (empty / NaN), never fatal
+        self._key, self._value = key, out
+        return out
+
+    def _lowest(self, n: int):
+        """The lowest eigenpair.  Shift-and-invert finds the eigenvalues nearest its target
+        (just below 0): with n negative ones, move the target down until all n are found."""
+        target = self.st.target
+        for _ in range(6):
+            spec = self.st.spectrum(nev=max(self.st.nev, n + 2), target=target)
+            neg = [p for p in spec.pairs if p.eigenvalue < 0]
+            if len(neg) >= n:
+                return spec.pairs[0]
+            target = 2.0 * min(p.eigenvalue for p in spec.pairs) - 1.0
+        return spec.pairs[0]
+
+    def destroy(self):
+        self.st.destroy()
+
+
+@dataclass
+class BranchContext:
+    """What the branch drivers need of a post-buckling set-up (drivers.postbuckle)."""
+    cfg: object
+    om: object
+    disc: object
+    w: object
+    coeffs: object
+    energy: object
+    evaluator: object
+    stability: BranchStability | None
+    th: object
+
+
+def lam_weight(ctx: BranchContext) -> float:
+    """theta^2 of the arclength norm: with n dofs of an O(1) field the dof vector has norm
+    ~ sqrt(n) |field|; theta^2 = n / 4 makes a step in s move g and the field alike."""
+    return max(1.0, ctx.disc.n_dofs / 4.0)
+
+
+def _key(state):
+    return (round(float(state.s), 14), float(state.lam))
+
+
+def make_events(ctx: BranchContext, observe):
+    """Event functions f(State) -> float of the module docstring (fold is built in)."""
+    events = []
+    if ctx.stability is not None:
+        events.append(("eigenvalue", lambda st: ctx.stability.at(_key(st))["event"]))
+    events.append(("crease_threshold", lambda st: observe(st).furrow_stretch - CREASE_STRETCH))
+    events.append(("biot_threshold", lambda st: observe(st).furrow_stretch - BIOT_STRETCH))
+    if not math.isnan(observe_first_gap(ctx)):
+        events.append(("contact", lambda st: observe(st).contact_gap))
+    events.append(("self_contact", lambda st: 0.5 - observe(st).self_contact))
+    return events
+
+
+def observe_first_gap(ctx):
+    return ctx.evaluator.contact(ctx.evaluator.curves())[0]
+
+
+def classify_events(raw, points_info) -> list:
+    """The arclength driver's located sign changes as the events of the module docstring.
+
+    raw: [(Event, observables, stability dict)] in order; points_info: {index: stability
+    dict} of the converged points (to tell a change of the inertia)."""
+    out = []
+    folds = [e for e, _, _ in raw if e.type == "fold"]
+    lost = False
+    for ev, obs, stab in raw:
+        base = {"g": ev.lam, "delta_r": obs.delta_r, "s": ev.s, "located": bool(ev.located),
+                "negative_directions": stab.get("negative_directions"),
+                "lambda_min": stab.get("lambda_min"), "m_lambda_min": stab.get("m_lambda_min"),
+                "furrow_stretch": obs.furrow_stretch}
+        before = points_info.get(ev.index - 1, {}).get("negative_directions", -1)
+        after = points_info.get(ev.index, {}).get("negative_directions", -1)
+        if ev.type == "eigenvalue" and not (ev.located and math.isfinite(ev.lam)):
+            # not located (near a branch point the bordered system is singular and the
+            # trial corrections can fail): interpolate the lowest eigenvalue linearly in g
+            # between the bracketing points, and keep the bracket
+            a, c = points_info.get(ev.index - 1, {}), points_info.get(ev.index, {})
+            la, lc = a.get("lambda_min", math.nan), c.get("lambda_min", math.nan)
+            ga, gc = a.get("g", math.nan), c.get("g", math.nan)
+            t = la / (la - lc) if la * lc < 0 else 0.5
+            base.update({"g": ga + t * (gc - ga), "g_bracket": [ga, gc],
+                         "delta_r": a.get("delta_r", math.nan) + t * (
+                             c.get("delta_r", math.nan) - a.get("delta_r", math.nan)),
+                         "located": False, "location": "interpolated between points"})
+        if ev.type == "eigenvalue":
+            near_fold = any(f.index == ev.index and abs(f.s - ev.s) <= 1e-6 * (1 + abs(ev.s))
+                            for f in folds)
+            if near_fold:
+                continue  # the fold's own eigenvalue: recorded as the fold
+            kind = "bifurcation"
+        elif ev.type == "self_contact":
+            kind = "contact"
+        else:
+            kind = ev.type
+        out.append({"type": kind, **base})
+        if kind in ("fold", "bifurcation") and not lost and before == 0 and after > 0:
+            out.append({"type": "stability_lost", **base})
+            lost = True
+    return out
+
+
+STATUS = {COMPLETED: "completed", LAM_BOUND: "completed", S_MAX: "completed",
+          MAX_STEPS: "max_steps", STOPPED: "completed", FAILED: "failed"}
+
+
+def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangent=None):
+    """Pseudo-arclength continuation from the state in ctx.w at g = ctx.coeffs.g.
+
+    record(state, obs, stab) is called at every converged point.  switch_from: None (start
+    on the current branch, growing g) or (phi, eps): start on the branch bifurcating at the
+    current critical state along phi (organoid.fem.arclength.switch_branch).
+    Returns (status, message, reason, events, result)."""
+    cfg = ctx.cfg
+    theta2 = lam_weight(ctx)
+    scale = math.sqrt(theta2)
+    # steps in units of g (s ~ sqrt(theta2) g on the radial path): start small, at most
+    # 0.01, so that no step cuts across to a neighbouring branch
+    aopt = cfg.arclength or ArclengthOptions(
+        ds=1e-3 * scale, ds_min=1e-8 * scale, ds_max=1e-2 * scale, max_steps=cfg.max_steps,
+        lam_min=1.0, lam_max=cfg.g_max, event_tol=1e-7 * scale)
+    newton = cfg.newton or NewtonOptions()
+    problem = ArclengthProblem(ctx.energy.total, ctx.w, ctx.coeffs.g, ctx.coeffs.g_var,
+                               ctx.disc.bcs, lam_weight=theta2,
+                               # event location takes long steps from the earlier
+                               # point along its tangent: allow as many iterations as the
+                               # natural continuation's Newton
+                               newton=BorderedNewtonOptions(
+                                   atol=newton.atol, rtol=newton.rtol, max_it=newton.max_it,
+                                   linesearch=newton.linesearch),
+                               prefix=PREFIXES["arclength"], petsc_options=cfg.petsc_options)
+    cache = {}
+
+    def observe(state):
+        k = _key(state)
+        if k not in cache:
+            cache.clear()
+            cache[k] = ctx.evaluator.evaluate(state.lam)
+        return cache[k]
+
+    def stab(state):
+        return ctx.stability.at(_key(state)) if ctx.stability is not None else {}
+
+    raw, points_info = [], {}
+    contact_hit = []
+
+    def monitor(state):
+        obs, st = observe(state), stab(state)
+        points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r}
+        record(state, obs, st)
+
+    def on_event(ev, state):
+        obs, st = observe(state), stab(state)
+        raw.append((ev, obs, st))
+        if ev.type in ("contact", "self_contact") and cfg.contact != "symmetry":
+            contact_hit.append(ev)
+        if log:
+            log(f"event {ev.type} at g = {ev.lam:.8g} (delta_r = {obs.delta_r:.4g})")
+
+    def stop(state):
+        if contact_hit:
+            return True
+        return cfg.stop_delta_r is not None and observe(state).delta_r >= cfg.stop_delta_r
+
+    kwargs = dict(events=make_events(ctx, observe), monitors=[monitor], stop=stop,
+                  on_event=on_event, log=log)
+    try:
+        if switch_from is None:
+            t = None if tangent is None else (tangent[0], tangent[1])
+            result = continuation(problem, aopt, direction=+1, tangent=t, polish=False,
+                                  **kwargs)
+        else:
+            phi, eps = switch_from
+            monitor_start(ctx, problem, monitor)
+            result = switch_branch(problem, phi, eps, options=aopt, **kwargs)
+    except (ArclengthNewtonError, LinearSolveError) as e:
+        problem.destroy()
+        return "failed", str(e), getattr(e, "reason", None), classify_events(raw, points_info), None
+    problem.destroy()
+    status = "contact" if contact_hit else STATUS.get(result.status, result.status)
+    return (status, result.message, result.reason, classify_events(raw, points_info), result)
+
+
+def monitor_start(ctx, problem, monitor):
+    """Record the critical state itself before switching off it."""
+    from ..fem.arclength import State
+    monitor(State(problem, -1.0, problem.lam_value, None, math.nan, 0, -1))
+
+
+# ----------------------------------------------------------------------------------------
+# The critical point of the radial path: FE threshold, eigenvector, Koiter
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CriticalPoint:
+    g_c: float
+    m: int
+    phi: object          # PETSc Vec of W: the critical eigenvector, max u_r = 1 on R = 1
+    phi_range: float     # max - min of phi's u_r over the free boundary (delta_r per unit xi)
+    g_cr_stroh: float
+    m_cr_stroh: int
+
+
+def critical_point(params, om, element, model, th, petsc_options=None,
+                   xtol: float = 1e-9) -> tuple:
+    """(RadialProblem at the FE critical state, CriticalPoint): the root in g of the
+    smallest Hessian eigenvalue on the polished radial path (bracketed around Stroh's
+    g_cr), with its eigenvector scaled to max |u_r| = 1 (positive) on the free boundary."""
+    problem = RadialProblem(params, om, element, model=model, petsc_options=petsc_options)
+    fth = fe_threshold(problem, th.g_cr, stroh=th, xtol=xtol)
+    problem.at(fth.g_cr)
+    problem.spectrum()
+    lam, x = problem.stability.eigenvectors()[0]
+    u2 = problem.probe.displacement_p2(x)
+    peak = problem.probe.signed_max_ur(u2)
+    x.scale(1.0 / peak)
+    u2.x.array[:] /= peak
+    th_, ur = problem.probe._gather(problem.probe.theta_free,
+                                    problem.probe._ur(u2, problem.probe.free,
+                                                      problem.probe.theta_free))
+    rng = float(np.max(ur) - np.min(ur))
+    return problem, CriticalPoint(fth.g_cr, fth.m_cr, x, rng, th.g_cr, th.m_cr)
+
+
+def koiter_analysis(problem: RadialProblem, cp: CriticalPoint, petsc_options=None) -> dict:
+    """Koiter coefficients of the problem's energy at its critical state (problem.w at
+    g_c), with phi normalised to max u_r = 1 on the free boundary.  Returns a dict with the
+    keys of `organoid koiter --json`."""
+    k = koiter_coefficients(problem.energy.total, problem.w, problem.coef.g, problem.coef.g_var,
+                            cp.phi, problem.disc.bcs, normalise="given",
+                            petsc_options=petsc_options)
+    # delta_r = xi * range(phi_r) to leading order
+    amp_dr = k.amplitude_coefficient * cp.phi_range if math.isfinite(k.amplitude_coefficient) \
+        else math.nan
+    return {"g_c": cp.g_c, "m": cp.m, "kind": k.kind, "quartic": k.b, "cubic": k.a,
+            "slope": k.c, "amplitude_coefficient": amp_dr,
+            "xi_amplitude_coefficient": k.amplitude_coefficient,
+            "phi_range": cp.phi_range, "branch_side": k.branch_side,
+            "g_cr_stroh": cp.g_cr_stroh, "m_cr_stroh": cp.m_cr_stroh,
+            "pi2_phi": k.pi2_phi,
+            "normalisation": ("phi: the critical eigenvector of the Hessian with max u_r = 1 "
+                              "on the free boundary (u_r = phi . E_R at R = 1); " +
+                              k.normalisation + "; amplitude_coefficient A: delta_r = "
+                              "A sqrt|g - g_c| = xi range(phi_r) to leading order")}
+
+
+__all__ = ["BranchStability", "BranchContext", "run_arclength", "critical_point",
+           "koiter_analysis", "CriticalPoint", "CONTINUATIONS", "CONTACT_MODES"]
