@@ -36,6 +36,7 @@ COMMANDS = {
     "postbuckle": ("postbuckle", "FE continuation in g past the threshold"),
     "inertia": ("inertia", "negative Hessian directions vs g (spurious-mode check)"),
     "check-threshold": ("check_threshold", "FE (SLEPc) vs Stroh threshold"),
+    "koiter": ("koiter", "Koiter (weakly nonlinear) analysis at the FE critical point"),
     "map": ("map", "g_cr, m_cr and the regime on an alpha_R x alpha_gamma grid"),
     "infer": ("infer", "alpha_gamma (gamma, mu) ranges where a fold count is critical"),
 }

@@ -57,7 +57,11 @@ def test_growth_law_is_an_argument():
     evaluator_r = _outer_radius(run)
     exact = math.sqrt(aR**2 + g * (1 - aR**2))
     assert abs(evaluator_r - exact) < 1e-4, (evaluator_r, exact)  # coarse-mesh error ~1e-5
-    assert run.observables[-1].energy_th is None
+    # neo-Hookean with hoop growth: closed-form base state (organoid.base), energy_th
+    # present and the FE energy converges to it (coarse mesh: 1e-6 relative)
+    last = run.observables[-1]
+    assert last.energy_th is not None
+    assert abs(last.energy_num / last.energy_th - 1) < 1e-5
 
 
 def _outer_radius(run):

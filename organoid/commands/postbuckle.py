@@ -5,6 +5,7 @@ import math
 import sys
 from dataclasses import replace
 
+from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.postbuckle import PostbuckleConfig, postbuckle
 from ..fem import compat
 from ..fem.continuation import ContinuationOptions
@@ -39,6 +40,25 @@ def add_arguments(p):
     p.add_argument("--newton-linesearch", default="basic", choices=LINESEARCHES,
                    help="SNES line search: basic (full steps, as the paper) | bt | l2 | cp"
                    ).noun = "line search"
+    p.add_argument("--continuation", default="arclength", choices=CONTINUATIONS,
+                   help="arclength (default: natural continuation up the imperfect branch, "
+                        "then pseudo-arclength through folds) or natural (in g, as the "
+                        "paper: stops at the first fold)").noun = "continuation"
+    p.add_argument("--stop-delta-r", type=float,
+                   help="arclength: stop once delta_r reaches this value")
+    p.add_argument("--max-steps", type=int, default=500,
+                   help="arclength: largest number of steps (default 500)")
+    p.add_argument("--switch", action="store_true",
+                   help="arclength: start on the bifurcated branch at the FE critical point "
+                        "of the radial path, along the critical eigenvector (no "
+                        "imperfection)")
+    p.add_argument("--contact", default="none", choices=CONTACT_MODES,
+                   help="none: record contact of the free boundary and stop; symmetry: "
+                        "penalty contact of the furrow on the symmetry axis with its mirror "
+                        "image (the run goes on); full: detect any self-contact and stop "
+                        "(default: none)").noun = "contact"
+    p.add_argument("--no-stability", action="store_true",
+                   help="skip the Hessian inertia and eigenvalues at every state")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
     p.add_argument("--out", required=True, help="output directory")
 
@@ -69,6 +89,15 @@ def config_from_args(args) -> PostbuckleConfig:
         copt = replace(copt, dg_max=args.dg_max, dg_initial=min(copt.dg_initial, args.dg_max),
                        dg_near=min(copt.dg_near, args.dg_max))
     petsc = petsc_options_from_args(args)
+    if args.stop_delta_r is not None and not (math.isfinite(args.stop_delta_r)
+                                              and args.stop_delta_r > 0):
+        raise ParameterError(f"--stop-delta-r must be a finite number > 0, got "
+                             f"{args.stop_delta_r!r}")
+    check_int_range(args.max_steps, "--max-steps", 1, 100_000)
+    if args.switch and args.continuation != "arclength":
+        raise ParameterError("--switch needs --continuation arclength")
+    if args.contact == "symmetry" and args.mesh_kind == "disk":
+        raise ParameterError("--contact symmetry needs a half domain (not --mesh-kind disk)")
     out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
     return PostbuckleConfig(
         params=params, g_max=g_max, out=out, imperfection=imperfection,
@@ -77,7 +106,9 @@ def config_from_args(args) -> PostbuckleConfig:
         newton=NewtonOptions(atol=args.newton_atol, rtol=args.newton_rtol,
                              max_it=args.newton_max_it, linesearch=args.newton_linesearch),
         continuation=copt, landings=tuple(args.land), progress=not args.no_progress,
-        petsc_options=petsc).validate()
+        petsc_options=petsc, method=args.continuation, stability=not args.no_stability,
+        stop_delta_r=args.stop_delta_r, max_steps=args.max_steps, switch=args.switch,
+        contact=args.contact).validate()
 
 
 def run(args) -> int:
@@ -92,6 +123,14 @@ def run(args) -> int:
         print(f"reached g = {last.g:.8g}{ref}: delta_r = {last.delta_r:.6g}, "
               f"m = {last.m_dominant}, E_num/E_th = {ratio}; "
               f"{len(run_.observables) - 1} steps, results in {cfg.out}")
+    if rank0:
+        for ev in getattr(run_.result, "events", []):
+            print(f"event {ev['type']:<17s} g = {ev['g']:.8g}  delta_r = {ev['delta_r']:.5g}")
+        if run_.stability and run_.stability[-1]:
+            st = run_.stability[-1]
+            print(f"last state: {'stable' if st.get('stable') == 1 else 'unstable'} "
+                  f"({st.get('negative_directions')} negative directions); status "
+                  f"{run_.info.get('status')}")
     if not run_.ok:
         if rank0:
             print(f"organoid: Newton failed for good at g = {run_.result.failed_g:.8g} "

@@ -87,7 +87,8 @@ class BranchStability:
             neg = [p for p in spec.pairs if p.eigenvalue < 0]
             if len(neg) >= n:
                 return spec.pairs[0]
-            target = 2.0 * min(p.eigenvalue for p in spec.pairs) - 1.0
+            # below everything found: the missing negative ones are further down
+            target = 2.0 * min(min(p.eigenvalue for p in spec.pairs), target) - 1.0
         return spec.pairs[0]
 
     def destroy(self):
@@ -322,5 +323,28 @@ def koiter_analysis(problem: RadialProblem, cp: CriticalPoint, petsc_options=Non
                               "A sqrt|g - g_c| = xi range(phi_r) to leading order")}
 
 
-__all__ = ["BranchStability", "BranchContext", "run_arclength", "critical_point",
+def koiter_at_threshold(params, resolution: str = "default", element: str = "cr",
+                        mesh_kind: str = "polar", model=None, petsc_options=None) -> dict:
+    """`organoid koiter`: the FE critical point of the radial path (bracketed around the
+    Stroh threshold, on a mesh resolving its wavenumber) and the Koiter coefficients there."""
+    from ..fem.energy import PAPER_MODEL
+    from ..fem.mesh import build_mesh
+    from ..stroh import critical_threshold
+    model = PAPER_MODEL if model is None else model
+    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
+                            **model.stroh_kwargs)
+    om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr)
+    problem, cp = critical_point(params, om, element, model, th, petsc_options)
+    try:
+        out = koiter_analysis(problem, cp, petsc_options)
+    finally:
+        problem.destroy()
+        cp.phi.destroy()
+    out.update({**params.as_dict(), "model": model.as_dict(), "element": element,
+                "resolution": resolution, "mesh_kind": mesh_kind,
+                "dofs": problem.disc.n_dofs})
+    return out
+
+
+__all__ = ["BranchStability", "koiter_at_threshold", "BranchContext", "run_arclength", "critical_point",
            "koiter_analysis", "CriticalPoint", "CONTINUATIONS", "CONTACT_MODES"]

@@ -124,7 +124,8 @@ def _imperfection(cfg, om, th):
         raise ParameterError("no Stroh threshold below g = 4 at which to shape the "
                              "imperfection; set its amplitude to 0")
     if cfg.perturb == "stroh":
-        return stroh_imperfection(om, params, th.m_cr, th.g_cr, cfg.imperfection)
+        return stroh_imperfection(om, params, th.m_cr, th.g_cr, cfg.imperfection,
+                                  model=cfg.model)
     field_ = critical_eigenvector(params, th.g_cr, om, element=cfg.element, model=cfg.model)
     return eigenvector_imperfection(om, field_, cfg.imperfection, m=th.m_cr, g=th.g_cr)
 
@@ -172,7 +173,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     if out is not None:  # before any work: a bad path costs nothing
         prepare_output_dir(out, comm)
     try:
-        th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k)
+        th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
+                                **cfg.model.stroh_kwargs)
     except NoRootError:
         th = None
     g_cr = th.g_cr if th else None

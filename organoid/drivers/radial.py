@@ -1,8 +1,8 @@
 """FE stability along the radial path: the Hessian check of the Stroh thresholds.
 
 The radial base state is one initial state for the generic stability layer
-(organoid.fem.stability.Stability): the model's closed-form reference state
-(OrganoidModel.reference_state, organoid.base for the paper's model) is interpolated into W
+(organoid.fem.stability.Stability): the model's radial state (OrganoidModel.radial_state,
+organoid.base: closed form for the paper's model) is interpolated into W
 and polished by Newton (2-3 iterations), so that the residual vanishes and the Hessian is
 the consistent second variation of the discrete problem.  Then
 
@@ -167,9 +167,7 @@ class RadialProblem:
         import dolfinx.fem as fem
         g = check_growth(g)
         self.coef.set(g=g)
-        base = self.model.reference_state(self.params, g)
-        if base is None:
-            raise ParameterError("this model has no closed-form radial state to start from")
+        base = self.model.radial_state(self.params, g)
         comp = self.om.computational
         fu = fem.Function(self.V)
         fu.interpolate(lambda x: base.displacement(reference_cartesian(x, comp)).T)
@@ -327,7 +325,8 @@ def check_threshold(params: Params, resolution: str = "default",
                     petsc_options: dict | None = None, **kw) -> FEThreshold:
     """Stroh g_cr (organoid.stroh) and the FE g_cr_fe bracketed around it.  The mesh
     resolves the Stroh critical wavenumber along Theta (mesh.build_mesh resolve_mode)."""
-    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k)
+    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
+                            **model.stroh_kwargs)
     own = problem is None
     problem = problem or make_problem(params, resolution, element, mesh_kind,
                                       resolve_mode=th.m_cr, model=model,
@@ -398,9 +397,10 @@ def stroh_count(g_m: dict, g: float) -> int:
     return int(sum(1 for m, gm in g_m.items() if m >= 2 and np.isfinite(gm) and gm < g))
 
 
-def stroh_table(params: Params, m_max: int = 200, g_max: float = 2.7) -> dict:
+def stroh_table(params: Params, m_max: int = 200, g_max: float = 2.7,
+                model=PAPER_MODEL) -> dict:
     """Stroh g_m for m = 2..m_max below g_max (organoid.stroh.mode_thresholds)."""
-    mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max)
+    mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max, **model.stroh_kwargs)
     return {int(m): float(x) for m, x in zip(mt.modes, mt.g)}
 
 
@@ -431,7 +431,7 @@ def g_path(g_from: float, g_to: float, g_step: float) -> list:
 def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=None,
                  tol=SPURIOUS_TOL, model=PAPER_MODEL, petsc_options=None):
     """Rows (dicts with INERTIA_COLUMNS) along the radial path; on_row(row) after each g."""
-    g_m = stroh_table(params, m_max=m_max, g_max=max(gs) + 0.05)
+    g_m = stroh_table(params, m_max=m_max, g_max=max(gs) + 0.05, model=model)
     problem = make_problem(params, resolution, element, mesh_kind, model=model,
                            petsc_options=petsc_options)
     rows = []

@@ -122,8 +122,13 @@ class OrganoidModel:
 
     @property
     def is_paper_model(self) -> bool:
-        """The paper's model (neo-Hookean, isotropic growth): closed-form base state."""
+        """The paper's model (neo-Hookean, isotropic growth)."""
         return bool(self.material.neo_hookean) and isinstance(self.growth, IsotropicGrowth)
+
+    @property
+    def stroh_kwargs(self) -> dict:
+        """material=, growth= for organoid.stroh / organoid.base (the same objects)."""
+        return {"material": self.material, "growth": self.growth}
 
     def as_dict(self) -> dict:
         return {"material": self.material.as_dict(), "growth": self.growth.as_dict(),
@@ -133,12 +138,18 @@ class OrganoidModel:
         """G of eq. tensG: identity in the lumen, the growth law in the cortex."""
         return ufl.Identity(2) if region == LUMEN else self.growth.tensor(g, X)
 
+    def radial_state(self, params, g) -> BaseState:
+        """The radial base state at g (organoid.base): closed form for neo-Hookean tissue,
+        multiplier by quadrature otherwise.  The initial state of the radial-path checks."""
+        return BaseState(params, g, self.material, self.growth)
+
     def reference_state(self, params, g):
-        """The radial base state (organoid.base.BaseState) when it has a closed form for this
-        model, else None: observables then report no energy_th rather than a wrong one."""
-        if not self.is_paper_model:
+        """The radial base state when its multiplier has a closed form (neo-Hookean tissue,
+        any of the growth laws), else None: the observables then report no energy_th
+        rather than one computed by a quadrature of the same model."""
+        if not self.material.neo_hookean:
             return None
-        return BaseState(params, g)
+        return BaseState(params, g, self.material, self.growth)
 
     def energy(self, u, p, c: Coefficients, om, dX=None) -> Energy:
         """Pi(u, p) above.  c holds g (the continuation parameter), alpha_gamma and alpha_k;

@@ -47,12 +47,12 @@ def check_amplitude(eps) -> float:
 
 
 def stroh_imperfection(om, params, m: int, g: float, amplitude=DEFAULT_AMPLITUDE,
-                       V=None) -> Imperfection:
+                       V=None, model=None) -> Imperfection:
     """dX = eps (U cos(m Theta) E_R + V sin(m Theta) E_Theta) from the Stroh mode (m, g)."""
     eps = check_amplitude(amplitude)
     if eps == 0:
         return Imperfection(None, 0.0, "stroh", m, g)
-    mode = incremental_mode(params, m, g)
+    mode = incremental_mode(params, m, g, **(model.stroh_kwargs if model is not None else {}))
     V = compat.vector_p2_space(om.mesh) if V is None else V
 
     def shape(xi):

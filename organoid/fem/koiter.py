@@ -15,7 +15,8 @@ the complementary equations, a potential because the problem is variational) is
 
     E(xi, lam) = 1/2 c (lam - lam_c) xi^2 + a/6 xi^3 + b/24 xi^4 + ...   with
 
-    c = Pi2_lam[phi, phi]            (= d/dlam of phi^T J phi at the critical point)
+    c = Pi2_lam[phi, phi] + Pi3[phi, phi, w0']   (= d/dlam of phi^T J phi along the
+                                      fundamental path w0(lam), J w0' = -R_lam, w0'.phi = 0)
     a = Pi3[phi, phi, phi]
     b = Pi4[phi, phi, phi, phi] - 3 Pi2[psi, psi]
 
@@ -188,19 +189,42 @@ def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, la
     a_form = fem.form(ufl.derivative(R, w, du), form_compiler_params=fcp)
     A = fem_petsc.assemble_matrix(a_form, bcs=bcs)
     A.assemble()
-    f_form = fem.form(ufl.derivative(P2, w, v), form_compiler_params=fcp)
-    f = fem_petsc.assemble_vector(f_form)
-    f.ghostUpdate(addv=_ADD, mode=_REVERSE)
-    fem_petsc.set_bc(f, bcs, scale=0.0)
-    f.scale(-1.0)
+
+    def rhs(form):
+        f = fem_petsc.assemble_vector(fem.form(form, form_compiler_params=fcp))
+        f.ghostUpdate(addv=_ADD, mode=_REVERSE)
+        fem_petsc.set_bc(f, bcs, scale=0.0)
+        f.scale(-1.0)
+        return f
+
+    f = rhs(ufl.derivative(P2, w, v))
+    R_lam = parameter_derivative(R, lam_var)
+    f_lam = None if is_zero(R_lam) else rhs(R_lam)
     solver = BorderedSolver(comm, prefix, petsc_options)
     try:
         psi, _ = solver.solve(A, phi_f.vector, phi_f.vector, 0.0, f, 0.0,
                               template=w.vector, what="Koiter psi solve")
+        # the fundamental path through the critical point: J w0' = -R_lam, w0'.phi = 0
+        # (solvable at a symmetric bifurcation, R_lam orthogonal to phi)
+        w0dot = None if f_lam is None else solver.solve(
+            A, phi_f.vector, phi_f.vector, 0.0, f_lam, 0.0, template=w.vector,
+            what="Koiter fundamental-path solve")[0]
     finally:
         solver.destroy()
         A.destroy()
         f.destroy()
+        if f_lam is not None:
+            f_lam.destroy()
+    if w0dot is not None:
+        # c is the derivative of Pi2[phi, phi] ALONG the fundamental path w0(lam):
+        # c = Pi2_lam[phi, phi] + Pi3[phi, phi, w0'] (the second term vanishes for a trivial
+        # path, where R_lam = 0; for a prestressed path it can carry all of c, e.g. the
+        # organoid's neo-Hookean energy depends on g only through the state)
+        w0_f = fem.Function(V)
+        w0dot.copy(w0_f.vector)
+        w0_f.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+        c += _scalar(directional(P2, w, w0_f), comm, fcp)
+        w0dot.destroy()
     psi.copy(psi_f.vector)
     psi_f.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
     pi2_psi = _scalar(directional(energy, w, psi_f, psi_f), comm, fcp)

@@ -1,0 +1,103 @@
+"""Past the threshold on the coarse mesh (alpha_R = 0.9, alpha_gamma = 0): the branch
+switched at the FE critical point is followed by pseudo-arclength through its fold, every
+state carries its stability, the events are where their functions change sign, and the
+Koiter amplitude law of the same energy matches the switched branch near onset.
+
+Reference values are computed here: the FE critical point by organoid.drivers.radial, the
+Koiter coefficients by organoid.fem.koiter; nothing is pasted in.
+"""
+import math
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.fem
+
+PARAMS = (0.9, 0.0)
+
+
+@pytest.fixture(scope="module")
+def branch():
+    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.params import Params
+    run = postbuckle(PostbuckleConfig(params=Params(*PARAMS), g_max=2.0, resolution="coarse",
+                                      method="arclength", switch=True, stop_delta_r=0.11,
+                                      max_steps=120, xdmf_every=-1, progress=False))
+    return run
+
+
+@pytest.fixture(scope="module")
+def koiter():
+    from organoid.drivers.branch import koiter_at_threshold
+    from organoid.params import Params
+    return koiter_at_threshold(Params(*PARAMS), "coarse")
+
+
+def test_switched_branch_passes_its_fold(branch):
+    assert branch.ok, branch.info.get("message")
+    g = branch.column("g")
+    folds = [e for e in branch.info["events"] if e["type"] == "fold"]
+    assert len(folds) == 1 and folds[0]["located"]
+    gf = folds[0]["g"]
+    k = int(np.argmax(g))
+    # g rises to the fold and falls after it: the limit point is passed, not stopped at
+    assert 0 < k < len(g) - 1 and g[-1] < g[k]
+    assert abs(gf - g[k]) < 1e-3 and gf >= g[k] - 1e-12
+    assert branch.column("delta_r")[-1] >= 0.11
+
+
+def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
+    st = branch.stability
+    stable = np.array([s["stable"] for s in st[1:]])  # [0]: the critical state itself
+    neg = np.array([s["negative_directions"] for s in st[1:]])
+    lam = np.array([s["lambda_min"] for s in st[1:]])
+    assert np.all((stable == 1) == (neg == 0))
+    # the lowest eigenvalue is negative exactly where the inertia counts an unstable mode
+    assert np.all((lam < 0) == (neg > 0))
+    # the branch starts stable (supercritical) and loses stability before its fold
+    assert stable[0] == 1 and stable[-1] == 0
+    lost = [e for e in branch.info["events"] if e["type"] == "stability_lost"]
+    fold = [e for e in branch.info["events"] if e["type"] == "fold"][0]
+    assert len(lost) == 1 and lost[0]["g"] < fold["g"]
+    g = branch.column("g")[1:]
+    first_unstable = int(np.argmax(stable == 0))
+    assert g[first_unstable - 1] <= lost[0]["g"] <= g[first_unstable] + 1e-12
+
+
+def test_threshold_events_bracket_the_stretch(branch):
+    from organoid.fem.observables import CREASE_STRETCH
+    ev = [e for e in branch.info["events"] if e["type"] == "crease_threshold"]
+    assert len(ev) == 1 and abs(ev[0]["furrow_stretch"] - CREASE_STRETCH) < 1e-4
+    s = branch.column("furrow_stretch")
+    g = branch.column("g")
+    k = int(np.argmax(s < CREASE_STRETCH))
+    assert g[k - 1] <= ev[0]["g"] <= g[k]
+
+
+def test_koiter_matches_the_switched_branch(branch, koiter):
+    """delta_r^2 / (g - g_c) -> A^2 as delta_r -> 0 on the switched branch (points with
+    delta_r < 0.02), within the O(g - g_c) correction of the leading-order law."""
+    assert koiter["kind"] == "supercritical" and koiter["branch_side"] == 1
+    assert koiter["m"] == 7
+    g_c = koiter["g_c"]
+    g = branch.column("g")[1:]
+    dr = branch.column("delta_r")[1:]
+    near = (dr < 0.02) & (g > g_c)
+    assert near.sum() >= 3
+    ratio = dr[near] / np.sqrt(g[near] - g_c)
+    A = koiter["amplitude_coefficient"]
+    assert np.all(np.abs(ratio / A - 1) < 0.03), (ratio, A)
+    # and the critical point of the switched run is the Koiter one
+    assert abs(branch.observables[0].g - g_c) < 1e-9
+
+
+def test_run_json_and_columns(branch):
+    from organoid.fem.observables import CSV_COLUMNS
+    for name in ("s", "stable", "negative_directions", "lambda_min", "m_lambda_min",
+                 "furrow_stretch"):
+        assert name in CSV_COLUMNS
+    for e in branch.info["events"]:
+        assert {"type", "g", "delta_r", "s"} <= set(e)
+        assert e["type"] in ("fold", "bifurcation", "stability_lost", "crease_threshold",
+                             "biot_threshold", "contact")
+        assert math.isfinite(e["g"])
