@@ -80,15 +80,15 @@ class BranchStability:
 
     def _lowest(self, n: int):
         """The lowest eigenpair.  Shift-and-invert finds the eigenvalues nearest its target
-        (just below 0): with n negative ones, move the target down until all n are found."""
-        target = self.st.target
-        for _ in range(6):
-            spec = self.st.spectrum(nev=max(self.st.nev, n + 2), target=target)
-            neg = [p for p in spec.pairs if p.eigenvalue < 0]
-            if len(neg) >= n:
-                return spec.pairs[0]
-            # below everything found: the missing negative ones are further down
-            target = 2.0 * min(min(p.eigenvalue for p in spec.pairs), target) - 1.0
+        (just below 0): with n negative ones ask for n + 4 pairs, and if some negative ones
+        are still missing (further from 0 than positive ones), solve once more with the
+        target below all found."""
+        spec = self.st.spectrum(nev=max(self.st.nev, n + 4))
+        neg = [p for p in spec.pairs if p.eigenvalue < 0]
+        if len(neg) < n:
+            low = min(p.eigenvalue for p in spec.pairs)
+            spec = self.st.spectrum(nev=max(self.st.nev, n + 4),
+                                    target=2.0 * min(low, 0.0) - 1.0)
         return spec.pairs[0]
 
     def destroy(self):
@@ -107,6 +107,7 @@ class BranchContext:
     evaluator: object
     stability: BranchStability | None
     th: object
+    on_event: object = None   # on_event(event, k): called at every located event state
 
 
 def lam_weight(ctx: BranchContext) -> float:
@@ -184,14 +185,23 @@ STATUS = {COMPLETED: "completed", LAM_BOUND: "completed", S_MAX: "completed",
           MAX_STEPS: "max_steps", STOPPED: "completed", FAILED: "failed"}
 
 
-def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangent=None):
+_FROM_CONFIG = object()
+
+
+def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangent=None,
+                  stop_delta_r=_FROM_CONFIG, fold_return=_FROM_CONFIG):
     """Pseudo-arclength continuation from the state in ctx.w at g = ctx.coeffs.g.
 
     record(state, obs, stab) is called at every converged point.  switch_from: None (start
-    on the current branch, growing g) or (phi, eps): start on the branch bifurcating at the
-    current critical state along phi (organoid.fem.arclength.switch_branch).
-    Returns (status, message, reason, events, result)."""
+    on the current branch, along `tangent` = (dw, dg) if given, else growing g) or
+    (phi, eps): start on the branch bifurcating at the current critical state along phi
+    (organoid.fem.arclength.switch_branch).  Stops (besides g_max, max_steps, contact):
+    delta_r >= stop_delta_r; g below its largest value by fold_return (the branch has come
+    back after a fold).  Both default to the configuration's.  Returns a BranchRun."""
     cfg = ctx.cfg
+    stop_dr = cfg.stop_delta_r if stop_delta_r is _FROM_CONFIG else stop_delta_r
+    back = cfg.fold_return if fold_return is _FROM_CONFIG else fold_return
+    g_top = [-math.inf]
     theta2 = lam_weight(ctx)
     scale = math.sqrt(theta2)
     # steps in units of g (s ~ sqrt(theta2) g on the radial path): start small, at most
@@ -223,15 +233,26 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
 
     raw, points_info = [], {}
     contact_hit = []
+    # the last stable state before the first loss of stability (start of a secondary run)
+    keep = {"prev": None, "pre_loss": None}
 
     def monitor(state):
         obs, st = observe(state), stab(state)
         points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r}
         record(state, obs, st)
+        n = st.get("negative_directions", -1)
+        prev = keep["prev"]
+        if keep["pre_loss"] is None and prev is not None and prev[2] == 0 and n > 0:
+            keep["pre_loss"] = (prev[0].copy(), prev[1])
+        if prev is not None:
+            prev[0].destroy()
+        keep["prev"] = (ctx.w.vector.copy(), state.lam, n)
 
     def on_event(ev, state):
         obs, st = observe(state), stab(state)
         raw.append((ev, obs, st))
+        if ctx.on_event is not None:
+            ctx.on_event(ev, len(raw) - 1)
         if ev.type in ("contact", "self_contact") and cfg.contact != "symmetry":
             contact_hit.append(ev)
         if log:
@@ -240,7 +261,10 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
     def stop(state):
         if contact_hit:
             return True
-        return cfg.stop_delta_r is not None and observe(state).delta_r >= cfg.stop_delta_r
+        g_top[0] = max(g_top[0], state.lam)
+        if back is not None and state.lam < g_top[0] - back:
+            return True
+        return stop_dr is not None and observe(state).delta_r >= stop_dr
 
     kwargs = dict(events=make_events(ctx, observe), monitors=[monitor], stop=stop,
                   on_event=on_event, log=log)
@@ -254,11 +278,45 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
             monitor_start(ctx, problem, monitor)
             result = switch_branch(problem, phi, eps, options=aopt, **kwargs)
     except (ArclengthNewtonError, LinearSolveError) as e:
+        result = None
+        status, message, reason = "failed", str(e), getattr(e, "reason", None)
+    else:
+        status = "contact" if contact_hit else STATUS.get(result.status, result.status)
+        message, reason = result.message, result.reason
+    finally:
         problem.destroy()
-        return "failed", str(e), getattr(e, "reason", None), classify_events(raw, points_info), None
-    problem.destroy()
-    status = "contact" if contact_hit else STATUS.get(result.status, result.status)
-    return (status, result.message, result.reason, classify_events(raw, points_info), result)
+        if keep["prev"] is not None:
+            keep["prev"][0].destroy()
+    return BranchRun(status, message or "", reason, classify_events(raw, points_info), result,
+                     keep["pre_loss"])
+
+
+@dataclass
+class BranchRun:
+    """The outcome of one arclength run; pre_loss = (w vector, g) of the last stable state
+    before the first loss of stability (None if the branch never lost it)."""
+    status: str
+    message: str
+    reason: object
+    events: list
+    result: object
+    pre_loss: object = None
+
+
+def critical_direction(ctx: BranchContext, w_vec, g: float):
+    """(phi, eigenvalue, m) at the state (w_vec, g): the eigenvector of the Hessian
+    eigenvalue nearest zero, scaled to max u_r = 1 on the free boundary.  Sets ctx.w."""
+    w_vec.copy(ctx.w.vector)
+    ctx.w.x.scatter_forward()
+    ctx.coeffs.set(g=g)
+    st = ctx.stability.st
+    spec = st.spectrum(nev=4, target=0.0)
+    lam, x = min(st.eigenvectors(), key=lambda t: abs(t[0]))
+    probe = ctx.stability.probe
+    u2 = probe.displacement_p2(x)
+    x.scale(1.0 / probe.signed_max_ur(u2))
+    pair = min(spec.pairs, key=lambda p: abs(p.eigenvalue))
+    return x, lam, pair.m
 
 
 def monitor_start(ctx, problem, monitor):

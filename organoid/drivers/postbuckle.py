@@ -26,12 +26,12 @@ from ..fem.imperfection import (PERTURBATIONS, check_amplitude, check_compatible
                                 eigenvector_imperfection, stroh_imperfection)
 from ..fem.mesh import MeshSpec, build_mesh
 from ..fem.observables import CSV_COLUMNS, ObservableEvaluator
-from ..fem.output import CsvLog, FieldWriter, write_json
+from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
 from ..fem.petsctools import check_petsc_options
 from ..fem.solver import EquilibriumSolver, NewtonOptions
 from ..fem.spaces import check_element, discretise
 from .branch import (CONTACT_MODES, CONTINUATIONS, BranchContext, BranchStability,
-                     critical_point, run_arclength)
+                     critical_direction, critical_point, run_arclength)
 from .radial import critical_eigenvector
 
 
@@ -60,6 +60,10 @@ class PostbuckleConfig:
     contact: str = "none"              # none | symmetry (penalty) | full (detect and stop)
     contact_stiffness: float = 1e3     # penalty stiffness of contact = symmetry
     arclength: object = None           # ArclengthOptions (None: scaled defaults)
+    secondary: bool = False            # arclength: also follow the branch where stability is lost
+    fold_return: float | None = None   # arclength: stop once g is this far below its maximum
+    secondary_stop_delta_r: float = 0.3  # the secondary branch: stop at this delta_r
+    resolve_mode: int | None = None    # resolve this wavenumber along Theta too (refinement)
 
     def validate(self):
         if not (isinstance(self.g_max, (int, float)) and math.isfinite(self.g_max)
@@ -148,7 +152,8 @@ def run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started) -> 
         "landings": list(cfg.landings),
         "continuation_method": cfg.method, "stability_every_step": cfg.stability,
         "stop_delta_r": cfg.stop_delta_r, "max_steps": cfg.max_steps, "switch": cfg.switch,
-        "contact": cfg.contact,
+        "contact": cfg.contact, "secondary": cfg.secondary, "fold_return": cfg.fold_return,
+        "resolve_mode_requested": cfg.resolve_mode,
         "contact_stiffness": cfg.contact_stiffness if cfg.contact == "symmetry" else 0.0,
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None,
                   "source": "organoid.stroh.critical_threshold"},
@@ -179,8 +184,9 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         th = None
     g_cr = th.g_cr if th else None
     # resolve the Stroh critical wavenumber along Theta (a no-op unless m_cr is large)
+    modes = [m for m in (th.m_cr if th else None, cfg.resolve_mode) if m is not None]
     om = build_mesh(params.alpha_R, cfg.resolution, cfg.mesh_kind, comm=comm,
-                    resolve_mode=th.m_cr if th else None)
+                    resolve_mode=max(modes) if modes else None)
     disc = discretise(om, cfg.element)
     imp = _imperfection(cfg, om, th)
     violation = check_compatible(imp, om)
@@ -199,6 +205,16 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
                  if cfg.stability else None)
     ctx = BranchContext(cfg=cfg, om=om, disc=disc, w=w, coeffs=coeffs, energy=energy,
                         evaluator=evaluator, stability=stability, th=th)
+    if out is not None:
+        def save_shape(ev, k):
+            """The deformed cells and pressure at an event state (for the shape figures)."""
+            import numpy as np
+            cells = deformed_cells(om, w, dX)
+            if comm.rank == 0:
+                branch = getattr(record, "branch", 0)
+                np.savez_compressed(out / f"event{branch}_{k:02d}_{ev.type}.npz", cells=cells,
+                                    g=float(coeffs.g.value), type=ev.type)
+        ctx.on_event = save_shape
     run = PostbuckleRun(config=cfg, threshold=th, om=om, w=w, imperfection=imp)
     info = run.info = run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started)
     csv = writer = None
@@ -218,6 +234,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         run.observables.append(obs)
         run.stability.append(stab)
         row = {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
+               "branch": getattr(record, "branch", 0),
                **{k: v for k, v in stab.items() if k != "event"}}
         if csv is not None:
             csv.write(row)
@@ -253,6 +270,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         run.result = result
         status = result.status
         info["events"] = list(getattr(result, "events", []))
+        if getattr(result, "secondary", None) is not None:
+            info["secondary"] = result.secondary
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: close the files, say so in run.json
         status = "interrupted"
         raise
@@ -297,6 +316,7 @@ class BranchResult:
     reason: str | None = None
     g_reached: float = math.nan
     failed_g: float | None = None
+    secondary: dict | None = None   # the branch followed after the loss of stability
 
     @property
     def ok(self) -> bool:
@@ -398,11 +418,42 @@ def _arclength(ctx, cfg, record, log, params, om, th) -> BranchResult:
         tangent = secant
         if log:
             log(f"hand-over to arclength at g = {run_last_g(ctx):.8g}")
-    status, message, reason, events, res = run_arclength(ctx, on_point, log, switch_from,
-                                                         tangent=tangent)
+    br = run_arclength(ctx, on_point, log, switch_from, tangent=tangent)
     g_last = record.run.observables[-1].g if record.run.observables else math.nan
-    return BranchResult(status=status, events=events, message=message or "", reason=reason,
-                        g_reached=g_last, failed_g=run_last_g(ctx) if status == "failed" else None)
+    result = BranchResult(status=br.status, events=br.events, message=br.message,
+                          reason=br.reason, g_reached=g_last,
+                          failed_g=run_last_g(ctx) if br.status == "failed" else None)
+    if cfg.secondary and br.pre_loss is not None and ctx.stability is not None:
+        result.secondary = _secondary(ctx, cfg, record, log, br.pre_loss)
+    elif br.pre_loss is not None:
+        br.pre_loss[0].destroy()
+    return result
+
+
+def _secondary(ctx, cfg, record, log, pre_loss) -> dict:
+    """Switch from the last stable state before the loss of stability onto the branch
+    bifurcating there, along the eigenvector of the eigenvalue about to cross zero (the
+    sideband: localisation of the pattern), and follow it (rows with branch = 1)."""
+    w_vec, g0 = pre_loss
+    phi, lam, m = critical_direction(ctx, w_vec, g0)
+    w_vec.destroy()
+    if log:
+        log(f"secondary branch from g = {g0:.8g} along the mode m = {m} "
+            f"(eigenvalue {lam:.3e})")
+    t0 = [time.perf_counter()]
+    record.branch = 1
+
+    def on_point(state, obs, stab):
+        now = time.perf_counter()
+        record(state.lam, state.iterations, now - t0[0], s=state.s, obs=obs, stab=stab)
+        t0[0] = now
+
+    br = run_arclength(ctx, on_point, log, (phi, SWITCH_AMPLITUDE),
+                       stop_delta_r=cfg.secondary_stop_delta_r, fold_return=None)
+    phi.destroy()
+    record.branch = 0
+    return {"g_start": g0, "m": m, "eigenvalue": lam, "status": br.status,
+            "message": br.message, "events": br.events}
 
 
 # The natural phase of an imperfect arclength run hands over once delta_r exceeds this

@@ -1,0 +1,179 @@
+"""Past the threshold (issue "wrinkle-to-fold"): the runs behind `make figures-beyond`.
+
+For each case (alpha_R, alpha_gamma, mesh) the branch bifurcating at the FE critical point
+of the radial path is followed by pseudo-arclength continuation (no imperfection), with the
+stability of every state; where it loses stability, the branch bifurcating there (the
+sideband: localisation of the pattern) is followed too.  The Koiter analysis of the same
+energy at the critical point gives the kind of the primary bifurcation.  Every run is kept
+in paper/figures/beyond/<case>/ (observables.csv, run.json: events and status) and
+summarised in paper/figures/beyond_summary.csv / .md; a rerun skips finished cases.
+
+    python paper/run_beyond.py [--set paper|grid|convergence|imperfect|all] [--list]
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+OUT = HERE / "figures" / "beyond"
+
+# The paper's two cases, the grid of the issue, and the refinement study.
+PAPER = [(0.9, 0.0), (0.9, 0.5)]
+GRID = [(aR, ag) for aR in (0.8, 0.9, 0.95) for ag in (0.0, 0.25, 0.5, 1.0, 1.5)]
+# (resolution, extra Theta resolution: resolve this m with 8 cells per wavelength)
+MESHES = {"coarse": ("coarse", None), "default": ("default", None),
+          "default-theta2x": ("default", 24), "fine": ("fine", None)}
+
+
+def case_name(aR, ag, mesh, kind="switch"):
+    return f"{kind}_aR{aR:g}_ag{ag:g}_{mesh}"
+
+
+def cases(which: str):
+    """[(alpha_R, alpha_gamma, mesh, kind, secondary)]"""
+    out = []
+    if which in ("paper", "all"):
+        out += [(aR, ag, "default", "switch", True) for aR, ag in PAPER]
+    if which in ("imperfect", "all"):
+        out += [(aR, ag, "default", "imperfect", False) for aR, ag in PAPER]
+    if which in ("grid", "all"):
+        out += [(aR, ag, "coarse", "switch", True) for aR, ag in GRID]
+    if which in ("convergence", "all"):
+        out += [(aR, ag, mesh, "switch", False) for aR, ag in PAPER
+                for mesh in ("coarse", "default-theta2x", "fine")]
+    return out
+
+
+def run_case(aR, ag, mesh, kind, secondary, log=print):
+    """One branch (and its secondary) plus the Koiter coefficients; returns the summary row."""
+    from organoid.drivers.branch import koiter_at_threshold
+    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.params import Params
+
+    name = case_name(aR, ag, mesh, kind)
+    d = OUT / name
+    res, resolve = MESHES[mesh]
+    params = Params(aR, ag)
+    t0 = time.time()
+    cfg = PostbuckleConfig(params=params, g_max=3.0, out=d, resolution=res, method="arclength",
+                           switch=(kind == "switch"),
+                           imperfection=0.0 if kind == "switch" else 1e-5,
+                           secondary=secondary, fold_return=0.01, stop_delta_r=0.3,
+                           max_steps=400, xdmf_every=-1, progress=False, resolve_mode=resolve)
+    run = postbuckle(cfg)
+    t_run = time.time() - t0
+    k = {}
+    if kind == "switch" and resolve is None:
+        t1 = time.time()
+        k = koiter_at_threshold(params, res)
+        k["wall_time"] = time.time() - t1
+    (d / "koiter.json").write_text(json.dumps(k, indent=1, default=str))
+    row = summarise(name, aR, ag, mesh, kind, run.info, k, t_run)
+    log(f"{name}: {row['status']} in {t_run:.0f} s; stable to g = {row['g_stability_lost']}, "
+        f"fold at g = {row['g_fold']}")
+    return row
+
+
+SUMMARY_COLUMNS = ("case", "alpha_R", "alpha_gamma", "mesh", "kind", "dofs", "m",
+                   "g_c", "koiter", "quartic", "amplitude_coefficient", "g_stability_lost",
+                   "delta_r_stability_lost", "m_lost_to", "stable_range_rel", "g_fold",
+                   "delta_r_fold", "g_crease", "delta_r_crease", "g_biot",
+                   "secondary_fold_g", "secondary_stable_again", "contact", "status",
+                   "wall_time")
+
+
+def summarise(name, aR, ag, mesh, kind, info, k, wall) -> dict:
+    ev = info.get("events", [])
+
+    def first(t, key="g"):
+        e = next((e for e in ev if e["type"] == t), None)
+        return e.get(key) if e else ""
+
+    g_c = k.get("g_c", "")
+    lost = first("stability_lost")
+    sec = info.get("secondary") or {}
+    sev = sec.get("events", [])
+    return {"case": name, "alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "kind": kind,
+            "dofs": info.get("dofs"), "m": k.get("m", info.get("stroh", {}).get("m_cr")),
+            "g_c": g_c, "koiter": k.get("kind", ""), "quartic": k.get("quartic", ""),
+            "amplitude_coefficient": k.get("amplitude_coefficient", ""),
+            "g_stability_lost": lost, "delta_r_stability_lost": first("stability_lost",
+                                                                      "delta_r"),
+            "m_lost_to": first("stability_lost", "m_lambda_min"),
+            "stable_range_rel": (lost / g_c - 1) if (lost != "" and g_c != "") else "",
+            "g_fold": first("fold"), "delta_r_fold": first("fold", "delta_r"),
+            "g_crease": first("crease_threshold"),
+            "delta_r_crease": first("crease_threshold", "delta_r"),
+            "g_biot": first("biot_threshold"),
+            "secondary_fold_g": next((e["g"] for e in sev if e["type"] == "fold"), ""),
+            "secondary_stable_again": _stable_again(OUT / name),
+            "contact": first("contact"), "status": info.get("status"), "wall_time": wall}
+
+
+def _stable_again(d: Path):
+    """On the secondary branch (rows with branch = 1): the first g at which it is stable
+    again after having been unstable ('' if never)."""
+    try:
+        rows = list(csv.DictReader(open(d / "observables.csv")))
+    except OSError:
+        return ""
+    was_unstable = False
+    for r in rows:
+        if r.get("branch") != "1" or r.get("stable") == "":
+            continue
+        if r["stable"] == "0":
+            was_unstable = True
+        elif was_unstable:
+            return float(r["g"])
+    return ""
+
+
+def read_summary(path):
+    if not path.exists():
+        return {}
+    return {r["case"]: r for r in csv.DictReader(open(path))}
+
+
+def write_summary(rows: dict, path):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=SUMMARY_COLUMNS)
+        w.writeheader()
+        for name in sorted(rows):
+            w.writerow({c: rows[name].get(c, "") for c in SUMMARY_COLUMNS})
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", default="paper",
+                    choices=("paper", "grid", "convergence", "imperfect", "all"))
+    ap.add_argument("--list", action="store_true", help="list the cases and exit")
+    args = ap.parse_args(argv)
+    OUT.mkdir(parents=True, exist_ok=True)
+    summary_path = HERE / "figures" / "beyond_summary.csv"
+    done = read_summary(summary_path)
+    todo = [c for c in cases(args.set) if case_name(c[0], c[1], c[2], c[3]) not in done]
+    if args.list:
+        for c in cases(args.set):
+            name = case_name(c[0], c[1], c[2], c[3])
+            print(name, "done" if name in done else "to do")
+        return 0
+    for aR, ag, mesh, kind, secondary in todo:
+        try:
+            row = run_case(aR, ag, mesh, kind, secondary)
+        except Exception as e:  # one failed case must not lose the others: say so, go on
+            print(f"{case_name(aR, ag, mesh, kind)}: FAILED: {type(e).__name__}: {e}",
+                  file=sys.stderr)
+            continue
+        done[row["case"]] = row
+        write_summary(done, summary_path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
