@@ -1,0 +1,192 @@
+"""Figures of the post-buckling study beyond the paper (`make figures-beyond`), from the runs
+of paper/run_beyond.py (paper/figures/beyond/):
+
+  beyond_ampiezza   delta_r vs g on the wrinkle branch and on the branch where it loses
+                    stability, stable solid, unstable dashed, events marked (the paper's
+                    Fig. ampiezza extended past the fold);
+  beyond_energy     energy of the competing branches at equal g, relative to the radial
+                    branch (E_num - E_th);
+  beyond_shapes     deformed cortex (and pressure) at the events of the paper's two cases;
+  beyond_map        over the grid alpha_R x alpha_gamma: the Koiter type and how far (in g)
+                    the wrinkle branch stays stable.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+FIG = HERE / "figures"
+RUNS = FIG / "beyond"
+MARK = {"fold": ("X", "k"), "stability_lost": ("o", "tab:red"),
+        "bifurcation": ("s", "tab:purple"), "crease_threshold": ("D", "tab:green"),
+        "biot_threshold": ("^", "tab:olive"), "contact": ("*", "tab:brown")}
+COLORS = {0: "tab:blue", 1: "tab:orange"}
+
+
+def load(case):
+    d = RUNS / case
+    rows = list(csv.DictReader(open(d / "observables.csv")))
+    info = json.loads((d / "run.json").read_text())
+    return rows, info
+
+
+def col(rows, name, branch=None):
+    sel = [r for r in rows if branch is None or r.get("branch", "0") == str(branch)]
+    return np.array([float(r[name]) if r[name] not in ("", "nan") else np.nan for r in sel])
+
+
+def plot_branch(ax, rows, branch, y, label):
+    """Solid where stable, dashed where unstable (segments split at stability changes)."""
+    g = col(rows, "g", branch)
+    v = y(rows, branch)
+    st = col(rows, "stable", branch)
+    if not len(g):
+        return
+    start = 0
+    for k in range(1, len(g) + 1):
+        if k == len(g) or st[k] != st[start]:
+            seg = slice(start, min(k + 1, len(g)))
+            ax.plot(g[seg], v[seg], "-" if st[start] == 1 else "--", color=COLORS[branch],
+                    lw=1.6, label=label if start == 0 else None)
+            start = k
+
+
+def events_of(info):
+    out = [(0, e) for e in info.get("events", [])]
+    out += [(1, e) for e in (info.get("secondary") or {}).get("events", [])]
+    return out
+
+
+def fig_ampiezza(cases, stem):
+    fig, axes = plt.subplots(1, len(cases), figsize=(5.2 * len(cases), 4.0), squeeze=False)
+    for ax, (case, title) in zip(axes[0], cases):
+        try:
+            rows, info = load(case)
+        except OSError:
+            ax.set_title(f"{title}: no data")
+            continue
+        plot_branch(ax, rows, 0, lambda r, b: col(r, "delta_r", b), "wrinkle branch")
+        plot_branch(ax, rows, 1, lambda r, b: col(r, "delta_r", b),
+                    "branch from the loss of stability")
+        seen = set()
+        for b, e in events_of(info):
+            m, c = MARK.get(e["type"], ("o", "gray"))
+            ax.plot(e["g"], e["delta_r"], m, color=c, ms=7, mfc="none" if b else c,
+                    label=e["type"].replace("_", " ") if e["type"] not in seen else None)
+            seen.add(e["type"])
+        g_c = col(rows, "g", 0)[0]
+        ax.axvline(g_c, color="0.6", lw=0.8, ls=":")
+        ax.set_xlabel("g")
+        ax.set_ylabel(r"$\Delta r$")
+        ax.set_title(title)
+        ax.legend(fontsize=7, loc="upper left")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, stem)
+
+
+def fig_energy(cases, stem):
+    fig, axes = plt.subplots(1, len(cases), figsize=(5.2 * len(cases), 4.0), squeeze=False)
+    for ax, (case, title) in zip(axes[0], cases):
+        try:
+            rows, info = load(case)
+        except OSError:
+            continue
+        for b, label in ((0, "wrinkle branch"), (1, "branch from the loss of stability")):
+            plot_branch(ax, rows, b, lambda r, br: col(r, "energy_num", br) -
+                        col(r, "energy_th", br), label)
+        ax.axhline(0.0, color="k", lw=0.8, label="radial branch")
+        ax.set_xlabel("g")
+        ax.set_ylabel(r"$E - E_{radial}$ (per half domain)")
+        ax.set_title(title)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, stem)
+
+
+def fig_shapes(cases, stem):
+    panels = []
+    for case, title in cases:
+        for f in sorted((RUNS / case).glob("event*_*.npz")):
+            d = np.load(f)
+            if str(d["type"]) in ("fold", "stability_lost", "bifurcation", "crease_threshold",
+                                  "biot_threshold", "contact"):
+                panels.append((title, str(d["type"]), float(d["g"]), d["cells"]))
+    if not panels:
+        return
+    panels = panels[:8]
+    n = len(panels)
+    ncol = min(4, n)
+    nrow = (n + ncol - 1) // ncol
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 3.0 * nrow), squeeze=False)
+    from matplotlib.collections import PolyCollection
+    for ax, (title, typ, g, cells) in zip(axes.ravel(), panels):
+        polys = cells[:, :6].reshape(-1, 3, 2)
+        pc = PolyCollection(polys, array=cells[:, 6], cmap="viridis", edgecolors="none")
+        ax.add_collection(pc)
+        ax.set_xlim(-1.6, 1.6)
+        ax.set_ylim(-0.05, 1.6)
+        ax.set_aspect("equal")
+        ax.set_title(f"{title}\n{typ.replace('_', ' ')}, g = {g:.5f}", fontsize=8)
+        ax.axis("off")
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    fig.tight_layout()
+    save(fig, stem)
+
+
+def fig_map(summary_path, stem):
+    if not summary_path.exists():
+        return
+    rows = [r for r in csv.DictReader(open(summary_path)) if r["mesh"] == "coarse"
+            and r["kind"] == "switch"]
+    if not rows:
+        return
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for r in rows:
+        aR, ag = float(r["alpha_R"]), float(r["alpha_gamma"])
+        rng = float(r["stable_range_rel"]) if r["stable_range_rel"] else np.nan
+        marker = "o" if r["koiter"] == "supercritical" else ("v" if r["koiter"] == "subcritical"
+                                                            else "x")
+        sc = ax.scatter(ag, aR, c=[100 * rng if np.isfinite(rng) else 0.0], cmap="magma_r",
+                        vmin=0, vmax=2.0, marker=marker, s=160, edgecolors="k")
+        ax.annotate(f"m={r['m']}", (ag, aR), textcoords="offset points", xytext=(8, 6),
+                    fontsize=7)
+    fig.colorbar(sc, ax=ax, label="stable range of the wrinkle branch, 100 (g_s/g_c - 1)")
+    ax.set_xlabel(r"$\alpha_\gamma$")
+    ax.set_ylabel(r"$\alpha_R$")
+    ax.set_title("Koiter type (o supercritical, v subcritical) and stable range (coarse)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, stem)
+
+
+def save(fig, stem):
+    for ext in ("png", "pdf"):
+        fig.savefig(FIG / f"{stem}.{ext}", dpi=150, metadata={"CreationDate": None}
+                    if ext == "pdf" else None)
+    plt.close(fig)
+
+
+def main() -> int:
+    paper = [("switch_aR0.9_ag0_default", r"$\alpha_R$ = 0.9, $\alpha_\gamma$ = 0"),
+             ("switch_aR0.9_ag0.5_default", r"$\alpha_R$ = 0.9, $\alpha_\gamma$ = 0.5")]
+    fig_ampiezza(paper, "beyond_ampiezza")
+    fig_energy(paper, "beyond_energy")
+    fig_shapes(paper, "beyond_shapes")
+    fig_map(FIG / "beyond_summary.csv", "beyond_map")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
