@@ -8,7 +8,7 @@ PYTEST  := -m pytest -p no:cacheprovider --color=no
 JOBS    ?= 2
 
 .PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
-        figures-postbuckling readme bench clean
+        figures-postbuckling figures-beyond figures-extensions readme bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -31,7 +31,7 @@ test-mpi: setup
 test-slow: setup
 	$(PY) $(PYTEST) -q -m slow
 
-figures: figures-linear figures-postbuckling readme
+figures: figures-linear figures-postbuckling figures-beyond figures-extensions readme
 
 # copy the measured tables (paper/figures/*.md) into README.md
 readme: setup
@@ -43,10 +43,26 @@ figures-linear: setup
 figures-postbuckling: setup
 	$(PY) paper/run_postbuckling.py
 
+# Past the threshold: arclength branches, stability, events, Koiter, the grid (resumable)
+figures-beyond: setup
+	$(PY) paper/run_beyond.py --set all
+	$(PY) paper/fig_beyond.py
+
+# Other tissues and growth laws: generalised Stroh, FE cross-validation, phase map
+figures-extensions: setup
+	$(PY) paper/extensions_linear.py
+	$(PY) paper/crossval_extensions.py
+	$(PY) paper/fung_example.py
+	$(PY) paper/fig_phasemap.py
+	$(PY) paper/infer_presets.py
+
 bench: setup
 	$(PY) benchmarks/stroh.py
+	$(PY) benchmarks/stroh_general.py
+	$(PY) benchmarks/map.py
 	$(PY) benchmarks/fem.py
 	$(PY) benchmarks/stability.py
+	$(PY) benchmarks/beyond.py
 
 clean:
 	rm -rf out .pytest_cache
