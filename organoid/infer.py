@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .base import _defaults
 from .params import ParameterError, Params, PhysicalParams
 from .phasemap import regime_of, threshold_at
 from .stroh import NoRootError
@@ -96,8 +97,11 @@ class Inference:
     gamma: float | None = None
     evaluations: int = 0
     notes: tuple = field(default=())
+    material: object = None   # organoid.materials objects (None: the paper's model)
+    growth: object = None
 
     def as_dict(self) -> dict:
+        material, growth = _defaults(self.material, self.growth)
         return {"folds": self.folds, "m": self.m,
                 "intervals": [iv.as_dict() for iv in self.intervals],
                 "alpha_R": self.alpha_R, "alpha_k": self.alpha_k,
@@ -105,14 +109,16 @@ class Inference:
                 "scan_step": self.scan_step, "tol": self.tol, "R_o": self.R_o, "R_i": self.R_i,
                 "mu": self.mu, "gamma": self.gamma, "evaluations": self.evaluations,
                 "folds_to_m": "m = folds (cos(m Theta) on the full circle has m furrows)",
-                "notes": list(self.notes)}
+                "notes": list(self.notes),
+                "material": material.as_dict(), "growth": growth.as_dict()}
 
 
 class _Curve:
     """m_cr, g_cr along alpha_gamma with memo and neighbour hints."""
 
-    def __init__(self, alpha_R, alpha_k, g_max):
+    def __init__(self, alpha_R, alpha_k, g_max, material=None, growth=None):
         self.aR, self.ak, self.g_max = alpha_R, alpha_k, g_max
+        self.model = {"material": material, "growth": growth}
         self.pts: dict[float, tuple] = {}
         self.evaluations = 0
 
@@ -123,7 +129,7 @@ class _Curve:
             hints = [self.pts[x][1] for x in near if self.pts[x][1] is not None]
             p = Params(self.aR, ag, self.ak)
             try:
-                th = threshold_at(p, hints, g_max=self.g_max)
+                th = threshold_at(p, hints, g_max=self.g_max, **self.model)
                 self.pts[ag] = (th.g_cr, th.m_cr)
             except NoRootError:
                 self.pts[ag] = (math.nan, None)
@@ -165,11 +171,12 @@ def _find_inside(curve: _Curve, a: float, b: float, m: int, tol: float):
 
 def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
                 alpha_k=0.0, alpha_gamma_range=AG_RANGE, scan_step=SCAN_STEP, tol=TOL,
-                g_max=4.0) -> Inference:
+                g_max=4.0, material=None, growth=None) -> Inference:
     """The alpha_gamma intervals where m_cr = folds (see the module docstring).
 
     Give alpha_R, or R_o and R_i [m]; optionally mu [Pa] (then the gamma range is reported) or
-    gamma [N/m] (then the mu range), both of which need R_o."""
+    gamma [N/m] (then the mu range), both of which need R_o.  material, growth:
+    organoid.materials objects (None: the paper's model), recorded in the result."""
     m = folds_to_mode(folds)
     notes = []
     if alpha_R is not None and (R_o is not None or R_i is not None):
@@ -202,7 +209,8 @@ def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
     aR = Params(alpha_R, lo, alpha_k).alpha_R
     ak = Params(alpha_R, lo, alpha_k).alpha_k
 
-    curve = _Curve(aR, ak, g_max)
+    material, growth = _defaults(material, growth)
+    curve = _Curve(aR, ak, g_max, material, growth)
     n = max(2, int(math.ceil((hi - lo) / scan_step - 1e-9)) + 1)
     grid = [lo + (hi - lo) * k / (n - 1) for k in range(n)]
     ms = [curve.m(x) for x in grid]
@@ -230,7 +238,7 @@ def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
         b_in = b if right is None else _edge(curve, b, right, m, tol)[0]
         inside = sorted(x for x in curve.pts if a_in <= x <= b_in and curve.pts[x][1] == m)
         gs = [curve.pts[x][0] for x in inside]
-        regs = {regime_of(Params(aR, x, ak), m, curve.pts[x][0])[0]
+        regs = {regime_of(Params(aR, x, ak), m, curve.pts[x][0], **curve.model)[0]
                 for x in {a_in, b_in, 0.5 * (a_in + b_in)}
                 if curve.m(x) == m}
         regime = regs.pop() if len(regs) == 1 else "mixed"
@@ -255,4 +263,5 @@ def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
                      R_i=None if R_i is None else float(R_i),
                      mu=None if mu is None else float(mu),
                      gamma=None if gamma is None else float(gamma),
-                     evaluations=curve.evaluations, notes=tuple(notes))
+                     evaluations=curve.evaluations, notes=tuple(notes),
+                     material=material, growth=growth)

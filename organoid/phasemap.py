@@ -62,10 +62,11 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .base import _defaults, admissible_g_max
 from .params import PRESETS, ParameterError, Params
 from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode,
                     localisation_of, mode_steps, mode_thresholds)
-from .sweep import CacheMismatchError, run_cached
+from .sweep import CacheMismatchError, model_settings, run_cached
 
 MAP_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "regime", "surface_ratio",
                "method", "refined", "status", "message")
@@ -115,7 +116,7 @@ def _block_end(m: int) -> int:
     return 1 + BLOCK * max(1, math.ceil((m - 1) / BLOCK))
 
 
-def _signs(m, g, steps, params) -> np.ndarray:
+def _signs(m, g, steps, params, material=None, growth=None) -> np.ndarray:
     """sign F(m_k, g_k) with n_steps_k for flat arrays; elements are batched in groups of
     similar step count (a batch runs as many steps as its longest element)."""
     m, g, steps = (np.asarray(x).ravel() for x in (m, g, steps))
@@ -126,32 +127,35 @@ def _signs(m, g, steps, params) -> np.ndarray:
     while s < order.size:
         e = int(np.searchsorted(st, 1.3 * st[s] + 8, side="right"))
         idx = order[s:e]
-        out[idx] = np.sign(criterion(m[idx], g[idx], params, n_steps=steps[idx]).F)
+        out[idx] = np.sign(criterion(m[idx], g[idx], params, n_steps=steps[idx],
+                                     material=material, growth=growth).F)
         s = e
     return out
 
 
-def _refine(params, modes, g_max):
+def _refine(params, modes, g_max, material=None, growth=None):
     """g_m of critical_threshold for these modes (NaN: no root below g_max)."""
     modes = sorted(set(int(m) for m in modes))
     if not modes:
         return {}
-    mt = mode_thresholds(params, modes, g_max=g_max)
+    mt = mode_thresholds(params, modes, g_max=g_max, material=material, growth=growth)
     return {int(m): float(x) for m, x in zip(mt.modes, mt.g)}
 
 
-def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10):
+def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10, material=None,
+                    growth=None):
     """First roots of the hinted modes near the predicted g0, by a bracket search and
     Illinois iterations on the accurate F; {m: g} for the modes where this succeeded with
     the same guarantees as the screen (the lower bracket end passes the exclusion test, the
     frame is regular at the root), the others are left to mode_thresholds."""
     modes = np.asarray(sorted(modes), int)
-    st = mode_steps(modes)
+    st = mode_steps(modes, material)
+    kw = {"material": material, "growth": growth}
     ref = np.array([s0[m] for m in modes])
     d = 0.004 * np.ones(modes.size)
     lo, hi = np.maximum(grid[0], g0 - d), np.minimum(g_max, g0 + d)
-    flo = np.sign(criterion(modes, lo, params, n_steps=st).F)
-    fhi = np.sign(criterion(modes, hi, params, n_steps=st).F)
+    flo = np.sign(criterion(modes, lo, params, n_steps=st, **kw).F)
+    fhi = np.sign(criterion(modes, hi, params, n_steps=st, **kw).F)
     for _ in range(4):  # widen towards the side the root is on
         below = flo != ref
         above = fhi == ref
@@ -165,17 +169,19 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10):
         lo = nlo
         idx = below
         if idx.any():
-            flo[idx] = np.sign(criterion(modes[idx], lo[idx], params, n_steps=st[idx]).F)
+            flo[idx] = np.sign(criterion(modes[idx], lo[idx], params, n_steps=st[idx],
+                                         **kw).F)
         idx = above & ~below
         if idx.any():
-            fhi[idx] = np.sign(criterion(modes[idx], hi[idx], params, n_steps=st[idx]).F)
+            fhi[idx] = np.sign(criterion(modes[idx], hi[idx], params, n_steps=st[idx],
+                                         **kw).F)
     good = (flo == ref) & (fhi != ref) & (ref != 0)
     # exclusion test at the lower end (coarse grid points in the window below it)
     for k in np.nonzero(good)[0]:
         w = grid[(grid >= lo[k] - window) & (grid < lo[k])]
         if w.size:
             cs = np.sign(criterion(np.full(w.size, modes[k]), w, params,
-                                   n_steps=_coarse_steps(modes[k])).F)
+                                   n_steps=_coarse_steps(modes[k]), **kw).F)
             good[k] = bool(np.all(cs == ref[k]))
     out = {}
     idx = np.nonzero(good)[0]
@@ -183,8 +189,8 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10):
         return out
     mm, ss = modes[idx], st[idx]
     a, b = lo[idx].copy(), hi[idx].copy()
-    fa = criterion(mm, a, params, n_steps=ss).F
-    fb = criterion(mm, b, params, n_steps=ss).F
+    fa = criterion(mm, a, params, n_steps=ss, **kw).F
+    fb = criterion(mm, b, params, n_steps=ss, **kw).F
     side = np.zeros(a.size, int)
     x = 0.5 * (a + b)
     for _ in range(60):
@@ -196,14 +202,14 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10):
         x = xn
         if conv.all() or np.all(b - a <= xtol):
             break
-        fx = criterion(mm, x, params, n_steps=ss).F
+        fx = criterion(mm, x, params, n_steps=ss, **kw).F
         left = np.sign(fx) == np.sign(fa)
         fb = np.where(left & (side == 1), 0.5 * fb, fb)
         fa = np.where(~left & (side == -1), 0.5 * fa, fa)
         a, fa = np.where(left, x, a), np.where(left, fx, fa)
         b, fb = np.where(~left, x, b), np.where(~left, fx, fb)
         side = np.where(left, 1, -1)
-    chk = criterion(mm, x, params, n_steps=ss)
+    chk = criterion(mm, x, params, n_steps=ss, **kw)
     for m, xr, dU in zip(mm, x, chk.detPhiU):
         if abs(dU) > 1e-6:
             out[int(m)] = float(xr)
@@ -211,12 +217,19 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10):
 
 
 def screened_threshold(params: Params, hints, g_max: float = 4.0,
-                       window: float = WINDOW, g_guess: float | None = None
-                       ) -> PointThreshold | None:
+                       window: float = WINDOW, g_guess: float | None = None,
+                       material=None, growth=None) -> PointThreshold | None:
     """g_cr, m_cr at params from hinted modes (e.g. the neighbours' m_cr), or None where the
-    cheap route cannot decide (see the module docstring for the exclusion rule)."""
+    cheap route cannot decide (see the module docstring for the exclusion rule).
+    material, growth: organoid.materials objects (None: the paper's model); g stays below
+    the material's limit, as in stroh.mode_thresholds (the same scan grid)."""
     hints = sorted({int(m) for m in hints if int(m) >= 2})
     if not hints:
+        return None
+    material, growth = _defaults(material, growth)
+    kw = {"material": material, "growth": growth}
+    g_max, _ = admissible_g_max(params, float(g_max), material, growth)
+    if not g_max > 1.0:
         return None
     grid = _scan_grid(g_max)
     first = sorted({h + d for h in hints for d in (-1, 0, 1) if h + d >= 2})
@@ -224,11 +237,11 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
     gm = {}
     if g_guess is not None and np.isfinite(g_guess) and 1.0 < g_guess < g_max:
         s = _signs(np.array(first), np.full(len(first), grid[0]), _coarse_steps(np.array(first)),
-                   params)
+                   params, **kw)
         s0.update(zip(first, s))
         gm = _bracket_refine(params, first, np.full(len(first), float(g_guess)), s0, grid,
-                             window, g_max)
-    gm.update(_refine(params, [m for m in first if m not in gm], g_max))
+                             window, g_max, **kw)
+    gm.update(_refine(params, [m for m in first if m not in gm], g_max, **kw))
 
     def best():
         fin = [(g, m) for m, g in gm.items() if np.isfinite(g)]
@@ -262,8 +275,9 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
         em = [np.array(new, int), t] + [t] * wpts.size
         eg = [np.full(len(new), grid[0]), np.full(t.size, g_star)] + \
             [np.full(t.size, w) for w in wpts]
-        es = [_coarse_steps(np.array(new, int)), mode_steps(t)] + [_coarse_steps(t)] * wpts.size
-        sg = _signs(np.concatenate(em), np.concatenate(eg), np.concatenate(es), params)
+        es = [_coarse_steps(np.array(new, int)), mode_steps(t, material)] + \
+            [_coarse_steps(t)] * wpts.size
+        sg = _signs(np.concatenate(em), np.concatenate(eg), np.concatenate(es), params, **kw)
         s0.update(zip(new, sg[:len(new)]))
         ref = np.array([s0[m] for m in todo])
         acc = sg[len(new):len(new) + t.size]
@@ -280,30 +294,35 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
         # these modes have a root (or a rejected sign change) below g*: refine them; the
         # exclusions made at this g* hold at any smaller one, so only modes added by a
         # larger cut-off remain to be screened in the next round
-        gm.update(_refine(params, failed, g_max))
+        gm.update(_refine(params, failed, g_max, **kw))
         g_c, m_c = best()
     return PointThreshold(params=params, g_cr=float(g_c), m_cr=int(m_c), method="screened",
                           refined=len(gm), m_screen=M)
 
 
 def threshold_at(params: Params, hints=(), g_max: float = 4.0,
-                 g_guess: float | None = None) -> PointThreshold:
+                 g_guess: float | None = None, material=None,
+                 growth=None) -> PointThreshold:
     """screened_threshold where it decides, else critical_threshold (NoRootError if no mode
     bifurcates below g_max).  g_guess: a prediction of g_cr (e.g. extrapolated from the
-    neighbours) that lets the hinted modes be refined from a tight bracket."""
+    neighbours) that lets the hinted modes be refined from a tight bracket.
+    material, growth: organoid.materials objects (None: the paper's model)."""
     if hints:
-        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess)
+        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess,
+                                 material=material, growth=growth)
         if res is not None:
             return res
-    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k, g_max=g_max)
+    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k, g_max=g_max,
+                            material=material, growth=growth)
     return PointThreshold(params=params, g_cr=th.g_cr, m_cr=th.m_cr, method="fallback",
                           refined=len(th.g_m) + len(th.no_root), m_screen=th.m_max)
 
 
-def regime_of(params: Params, m: int, g: float) -> tuple[str, float]:
+def regime_of(params: Params, m: int, g: float, material=None,
+              growth=None) -> tuple[str, float]:
     """(surface|interface, surface ratio) of mode m at g (stroh.incremental_mode, as
     stroh.critical_mode and the sweeps classify the critical mode)."""
-    ratio = incremental_mode(params, m, g).surface_ratio
+    ratio = incremental_mode(params, m, g, material=material, growth=growth).surface_ratio
     return localisation_of(ratio), float(ratio)
 
 
@@ -311,22 +330,23 @@ def regime_of(params: Params, m: int, g: float) -> tuple[str, float]:
 # A column (the unit of work)
 # ----------------------------------------------------------------------------------------
 def column_rows(alpha_R: float, alpha_gammas, alpha_k: float = 0.0,
-                g_max: float = 4.0) -> list[dict]:
+                g_max: float = 4.0, material=None, growth=None) -> list[dict]:
     """Rows of one alpha_R column, marching up in alpha_gamma; each point is hinted by the
     critical modes of the two previous points."""
+    kw = {"material": material, "growth": growth}
     rows, prev, prev_g = [], [], []
     for ag in alpha_gammas:
         p = Params(alpha_R, float(ag), alpha_k)
         row = {"alpha_R": p.alpha_R, "alpha_gamma": p.alpha_gamma, "alpha_k": p.alpha_k}
         guess = _extrapolate(prev_g, float(ag))
         try:
-            th = threshold_at(p, prev[-2:], g_max=g_max, g_guess=guess)
+            th = threshold_at(p, prev[-2:], g_max=g_max, g_guess=guess, **kw)
         except NoRootError as e:
             rows.append({**row, "g_cr": "", "m_cr": "", "regime": "", "surface_ratio": "",
                          "method": "fallback", "refined": "", "status": "no_root",
                          "message": str(e)})
             continue
-        regime, ratio = regime_of(p, th.m_cr, th.g_cr)
+        regime, ratio = regime_of(p, th.m_cr, th.g_cr, **kw)
         rows.append({**row, "g_cr": th.g_cr, "m_cr": th.m_cr, "regime": regime,
                      "surface_ratio": ratio, "method": th.method, "refined": th.refined,
                      "status": "ok", "message": ""})
@@ -345,27 +365,29 @@ def _extrapolate(prev, x):
     return prev[-1][1]
 
 
-def _column_task(point, alpha_gammas, g_max):
+def _column_task(point, alpha_gammas, g_max, material=None, growth=None):
     aR, ak = point
-    return column_rows(aR, alpha_gammas, ak, g_max)
+    return column_rows(aR, alpha_gammas, ak, g_max, material=material, growth=growth)
 
 
 # ----------------------------------------------------------------------------------------
 # Transition alpha_gamma^tr by bisection inside the grid cell where the regime switches
 # ----------------------------------------------------------------------------------------
 def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
-                   tol: float = TR_TOL, g_max: float = 4.0) -> dict:
+                   tol: float = TR_TOL, g_max: float = 4.0, material=None,
+                   growth=None) -> dict:
     """Bisect [lo, hi] (surface at lo, interface at hi) on the regime of the critical mode
     until hi - lo <= tol; thresholds are screened from the modes at the bracket ends."""
+    kw = {"material": material, "growth": growth}
     ends = {}
     m_lo, m_hi = hints
     n = 0
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         p = Params(alpha_R, mid, alpha_k)
-        th = threshold_at(p, (m_lo, m_hi), g_max=g_max)
+        th = threshold_at(p, (m_lo, m_hi), g_max=g_max, **kw)
         n += 1
-        regime, _ = regime_of(p, th.m_cr, th.g_cr)
+        regime, _ = regime_of(p, th.m_cr, th.g_cr, **kw)
         if regime == "interface":
             hi, m_hi, ends["hi"] = mid, th.m_cr, th
         else:
@@ -375,18 +397,20 @@ def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
            "message": ""}
     for side in ("lo", "hi"):
         th = ends.get(side) or threshold_at(Params(alpha_R, lo if side == "lo" else hi,
-                                                   alpha_k), (m_lo, m_hi), g_max=g_max)
+                                                   alpha_k), (m_lo, m_hi), g_max=g_max,
+                                          **kw)
         out[f"g_cr_{side}"], out[f"m_cr_{side}"] = th.g_cr, th.m_cr
     return out
 
 
-def _transition_task(point, brackets, tol, g_max):
+def _transition_task(point, brackets, tol, g_max, material=None, growth=None):
     aR, ak = point
     b = brackets[_key(aR)]
     if b["status"] != "ok":
         return {"alpha_R": aR, "alpha_k": ak, **{c: "" for c in TR_COLUMNS[2:-2]},
                 "status": b["status"], "message": b["message"]}
-    return transition_row(aR, ak, b["lo"], b["hi"], (b["m_lo"], b["m_hi"]), tol, g_max)
+    return transition_row(aR, ak, b["lo"], b["hi"], (b["m_lo"], b["m_hi"]), tol, g_max,
+                          material=material, growth=growth)
 
 
 def _key(x: float) -> str:
@@ -451,8 +475,10 @@ class PhaseMap:
 
 
 def map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max,
-                 tr_tol) -> dict:
-    return {"kind": "phase-map", "alpha_R": [float(alpha_R_range[0]), float(alpha_R_range[1]),
+                 tr_tol, material=None, growth=None) -> dict:
+    """What the map's files depend on, the tissue model included (material, growth; None:
+    the paper's; a map written before they were recorded counts as the paper's model)."""
+    return {"kind": "phase-map", **model_settings(material, growth), "alpha_R": [float(alpha_R_range[0]), float(alpha_R_range[1]),
                                              int(num_R)],
             "alpha_gamma": [float(alpha_gamma_range[0]), float(alpha_gamma_range[1]),
                             int(num_gamma)],
@@ -487,8 +513,11 @@ def check_out_dir(out) -> Path:
 
 
 def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *, out,
-              jobs=1, g_max=4.0, tr_tol=TR_TOL, progress=None, info=None) -> PhaseMap:
-    """Compute (or resume) the map into the directory `out`; see the module docstring."""
+              jobs=1, g_max=4.0, tr_tol=TR_TOL, progress=None, info=None, material=None,
+              growth=None) -> PhaseMap:
+    """Compute (or resume) the map into the directory `out`; see the module docstring.
+    material, growth: organoid.materials objects (None: the paper's model), recorded in the
+    settings; picklable (frozen dataclasses) for the process pool."""
     t0 = time.perf_counter()
     validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max, tr_tol)
     if int(jobs) < 1:
@@ -498,14 +527,17 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
     aR = np.linspace(float(alpha_R_range[0]), float(alpha_R_range[1]), int(num_R))
     ag = np.linspace(float(alpha_gamma_range[0]), float(alpha_gamma_range[1]), int(num_gamma))
     ak = Params(0.5, 0.0, alpha_k).alpha_k
+    _defaults(material, growth)  # ParameterError for objects that are not materials
     settings = map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, ak, g_max,
-                            tr_tol)
+                            tr_tol, material, growth)
+    model = {} if material is None and growth is None else {"material": material,
+                                                            "growth": growth}
     cols = [(float(x), ak) for x in aR]
     ag_list = [float(x) for x in ag]
     try:
         res = run_cached(out / MAP_CSV, cols,
                          functools.partial(_column_task, alpha_gammas=ag_list,
-                                           g_max=float(g_max)),
+                                           g_max=float(g_max), **model),
                          MAP_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
                          label="phase map (columns)", progress=progress, info=info, comm=None)
         by_col: dict = {}
@@ -516,7 +548,7 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
         brackets = _brackets({x: by_col.get(x, []) for x, _ in cols}, ag_list)
         tr = run_cached(out / TR_CSV, cols,
                         functools.partial(_transition_task, brackets=brackets,
-                                          tol=float(tr_tol), g_max=float(g_max)),
+                                          tol=float(tr_tol), g_max=float(g_max), **model),
                         TR_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
                         label="transition line", progress=progress, info=info, comm=None)
     except MapSettingsError:

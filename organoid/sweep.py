@@ -67,15 +67,17 @@ class CacheResult:
 # ----------------------------------------------------------------------------------------
 # The per-point computation
 # ----------------------------------------------------------------------------------------
-def threshold_row(point, m_max=None, g_max=4.0) -> dict:
+def threshold_row(point, m_max=None, g_max=4.0, material=None, growth=None) -> dict:
     """g_cr, m_cr and the localisation of the critical mode at point = (aR, ag, ak).
-    A point without a root below g_max is a result (status no_root), not an error."""
+    A point without a root below g_max is a result (status no_root), not an error.
+    material, growth: organoid.materials objects (None: the paper's model)."""
     from .stroh import NoRootError, critical_mode, critical_threshold
 
     aR, ag, ak = (float(x) for x in point)
     row = {"alpha_R": aR, "alpha_gamma": ag, "alpha_k": ak}
     try:
-        th = critical_threshold(aR, ag, ak, m_max=m_max, g_max=g_max)
+        th = critical_threshold(aR, ag, ak, m_max=m_max, g_max=g_max, material=material,
+                                growth=growth)
     except NoRootError as e:
         return {**row, "g_cr": "", "m_cr": "", "localisation": "", "surface_ratio": "",
                 "m_max": "", "status": "no_root", "message": str(e)}
@@ -90,9 +92,11 @@ def threshold_row(point, m_max=None, g_max=4.0) -> dict:
             "message": msg}
 
 
-def _sweep_row(point, over, m_max, g_max):
+def _sweep_row(point, over, m_max, g_max, material=None, growth=None):
     # module-level (picklable); looks threshold_row up at call time so tests can wrap it
-    row = threshold_row(point, m_max=m_max, g_max=g_max)
+    kw = {} if material is None and growth is None else {"material": material,
+                                                         "growth": growth}
+    row = threshold_row(point, m_max=m_max, g_max=g_max, **kw)
     return {"value": row[over], **row}
 
 
@@ -172,11 +176,30 @@ def _matches(K: np.ndarray, point, tol) -> np.ndarray:
     return np.all(np.abs(K - p) <= tol * np.maximum(1.0, np.abs(p)), axis=1)
 
 
+def model_settings(material=None, growth=None) -> dict:
+    """The tissue model as recorded in a cache's settings: {"material": {...}, "growth":
+    {...}} (as_dict of the organoid.materials objects; None: the paper's model)."""
+    from .base import _defaults
+    material, growth = _defaults(material, growth)
+    return {"material": material.as_dict(), "growth": growth.as_dict()}
+
+
+def _legacy_settings(old: dict, settings: dict) -> dict:
+    """Settings of a file written before the tissue model was recorded: it was the paper's
+    model, so a missing material/growth is neo-Hookean/isotropic (such files resume for
+    the paper's model and are refused for any other)."""
+    missing = [k for k in ("material", "growth") if k in settings and k not in old]
+    if not missing:
+        return old
+    paper = model_settings()
+    return {**old, **{k: paper[k] for k in missing}}
+
+
 def _check_compatible(path, meta, columns, settings, want_columns):
     if meta is None:
         raise CacheMismatchError(f"{path} exists but is not an organoid cache file "
                                  f"(no '{_MAGIC} {{...}}' header); choose another output")
-    old = meta.get("settings", {})
+    old = _legacy_settings(meta.get("settings", {}), settings)
     if old != settings:
         diff = {k: (old.get(k), settings.get(k)) for k in set(old) | set(settings)
                 if old.get(k) != settings.get(k)}
@@ -555,11 +578,15 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
 # ----------------------------------------------------------------------------------------
 # Library entry points
 # ----------------------------------------------------------------------------------------
-def sweep_settings(over, m_max=None, g_max=4.0, fixed: dict | None = None) -> dict:
+def sweep_settings(over, m_max=None, g_max=4.0, fixed: dict | None = None, material=None,
+                   growth=None) -> dict:
     """What a sweep's rows depend on besides the points; `fixed` (the parameters held
-    fixed along a curve) is part of it, so that a file never mixes two curves."""
+    fixed along a curve) is part of it, so that a file never mixes two curves, and so is
+    the tissue model (material, growth; None: the paper's, recorded as neo-hookean/
+    isotropic -- a file of version <= 0.1 without them counts as that model)."""
     out = {"kind": "threshold-sweep", "over": over,
-           "m_max": None if m_max is None else int(m_max), "g_max": float(g_max)}
+           "m_max": None if m_max is None else int(m_max), "g_max": float(g_max),
+           **model_settings(material, growth)}
     if fixed is not None:
         out["fixed"] = {k: float(v) for k, v in sorted(fixed.items())}
     return out
@@ -567,10 +594,12 @@ def sweep_settings(over, m_max=None, g_max=4.0, fixed: dict | None = None) -> di
 
 def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None,
                  tol=DEFAULT_TOL, info=None, comm="auto", sources=(), fixed=None,
-                 nested=False) -> CacheResult:
+                 nested=False, material=None, growth=None) -> CacheResult:
     """Threshold rows at arbitrary (alpha_R, alpha_gamma, alpha_k) points (validated);
     `over` names the parameter reported in the `value` column.  fixed, nested: see
-    sweep_settings and run_cached (set by `sweep`, whose points are one curve)."""
+    sweep_settings and run_cached (set by `sweep`, whose points are one curve).
+    material, growth: organoid.materials objects (None: the paper's model); picklable
+    (frozen dataclasses) for the process pool."""
     if over not in SWEEPABLE:
         raise ParameterError(f"cannot sweep over {over!r}; choose one of {', '.join(SWEEPABLE)}")
     if m_max is not None and int(m_max) < 2:
@@ -581,16 +610,22 @@ def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None
     for p in points:
         pr = Params(*p)
         pts.append((pr.alpha_R, pr.alpha_gamma, pr.alpha_k))
-    compute = functools.partial(_sweep_row, over=over, m_max=m_max, g_max=float(g_max))
+    from .base import _defaults
+    _defaults(material, growth)  # ParameterError for objects that are not materials
+    model = {} if material is None and growth is None else {"material": material,
+                                                            "growth": growth}
+    compute = functools.partial(_sweep_row, over=over, m_max=m_max, g_max=float(g_max),
+                                **model)
     return run_cached(out, pts, compute, COLUMNS, KEYS,
-                      sweep_settings(over, m_max, g_max, fixed=fixed), jobs=jobs,
+                      sweep_settings(over, m_max, g_max, fixed=fixed, material=material,
+                                     growth=growth), jobs=jobs,
                       label=f"sweep {over}", progress=progress, tol=tol, info=info,
                       comm=comm, sources=sources, nested=nested)
 
 
 def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs=1,
           m_max=None, g_max=4.0, progress=None, tol=DEFAULT_TOL, info=None,
-          comm="auto", sources=()) -> CacheResult:
+          comm="auto", sources=(), material=None, growth=None) -> CacheResult:
     """g_cr, m_cr along `values` of the parameter `over`, the others fixed.
 
     The fixed value of the swept parameter is ignored.  Returns the rows of the requested
@@ -615,4 +650,4 @@ def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs
     info = {"fixed": held, **(info or {})}
     return sweep_points(points, over, out, jobs=jobs, m_max=m_max, g_max=g_max,
                         progress=progress, tol=tol, info=info, comm=comm, sources=sources,
-                        fixed=held, nested=True)
+                        fixed=held, nested=True, material=material, growth=growth)
