@@ -22,6 +22,11 @@ NUMBERS = st.sampled_from(["0", "-1", "0.5", "0.9", "1", "1.5", "2", "1e3", "1e3
 INTS = st.sampled_from(["0", "1", "2", "3", "-5", "20", "100000000", "x", "1.5"])
 PARAM_OPTS = ["--alpha-R", "--alpha-gamma", "--alpha-k", "--mu", "--gamma", "--R-o", "--R-i",
               "--k-s"]
+# the tissue model (issue 10): names and numbers for every model option, valid or not
+MODEL_OPTS = ["--material", "--gent-Jm", "--yeoh-c2", "--yeoh-c3", "--growth"]
+MODEL_VALUES = st.one_of(
+    st.sampled_from(["neo-hookean", "gent", "yeoh", "rubber", "isotropic", "tangential",
+                     "radial", "10", "0.1", "-0.05", "0.01"]), NUMBERS)
 
 
 def options(names, values):
@@ -52,10 +57,10 @@ SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=
 @SETTINGS
 @given(params=options(PARAM_OPTS, NUMBERS),
        extra=options(["--g-max"], st.sampled_from(["4", "1", "nan", "2", "100", "x"])),
-       json=st.booleans())
-def test_threshold(params, extra, json, capsys):
-    _check(["threshold", *params, "--m-max", "8", *extra] + (["--json"] if json else []),
-           capsys)
+       json=st.booleans(), model=options(MODEL_OPTS, MODEL_VALUES))
+def test_threshold(params, extra, json, model, capsys):
+    _check(["threshold", *params, "--m-max", "8", *extra, *model]
+           + (["--json"] if json else []), capsys)
 
 
 @SETTINGS
@@ -63,8 +68,9 @@ def test_threshold(params, extra, json, capsys):
        start=NUMBERS, stop=NUMBERS, num=st.sampled_from(["1", "2", "0", "-1", "x", "10**9"]),
        params=options(PARAM_OPTS, NUMBERS),
        extra=options(["--jobs", "--g-max"], st.sampled_from(["1", "0", "-1", "nan", "2"])),
-       out=st.sampled_from(["c.csv", "", "dir", "file/x.csv", "/proc/x.csv", "sub/d.csv"]))
-def test_sweep(over, start, stop, num, params, extra, out, capsys, tmp_path_factory):
+       out=st.sampled_from(["c.csv", "", "dir", "file/x.csv", "/proc/x.csv", "sub/d.csv"]),
+       model=options(MODEL_OPTS, MODEL_VALUES))
+def test_sweep(over, start, stop, num, params, extra, out, model, capsys, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("sweep")
     (tmp / "dir").mkdir()
     (tmp / "file").write_text("")
@@ -75,7 +81,8 @@ def test_sweep(over, start, stop, num, params, extra, out, capsys, tmp_path_fact
         extra = [("1" if x == "2" and i and extra[i - 1] == "--jobs" else x)
                  for i, x in enumerate(extra)]
         _check(["sweep", "--over", over, "--from", start, "--to", stop, "--num", num,
-                *params, "--m-max", "8", *extra, "--progress" if num == "2" else "--no-progress",
+                *params, "--m-max", "8", *extra, *model,
+                "--progress" if num == "2" else "--no-progress",
                 "--out", out], capsys)
     finally:
         os.chdir(old)
@@ -86,7 +93,11 @@ def test_sweep(over, start, stop, num, params, extra, out, capsys, tmp_path_fact
 FE_INVALID = [["--alpha-R", "1.5"], ["--alpha-R", "nan"], ["--alpha-gamma", "-1"],
               ["--resolution", "huge"], ["--element", "q9"], ["--mesh-kind", "square"],
               ["--mu", "900"], ["--alpha-R", "0.9", "--k-s", "1"],
-              ["--petsc-option", "nope=1"]]
+              ["--petsc-option", "nope=1"],
+              # the tissue model: invalid in any combination of these entries
+              ["--material", "gent", "--gent-Jm", "0"], ["--gent-Jm", "nan"],
+              ["--material", "yeoh", "--yeoh-c2", "-1"], ["--yeoh-c3", "1"],
+              ["--growth", "axial"], ["--material", "rubber"]]
 FE_VALID = [["--alpha-R", "0.9"], ["--resolution", "coarse"], ["--element", "cr"],
             ["--alpha-gamma", "0.5"]]
 COMMAND_INVALID = {

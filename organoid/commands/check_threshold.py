@@ -7,27 +7,30 @@ import sys
 
 from ..drivers.radial import StabilityError, check_threshold
 from ..fem import compat
+from ..fem.energy import OrganoidModel
 from ..fem.solver import ConvergenceError
 from ..stroh import NoRootError
-from .common import EXIT_FAILED, EXIT_OK, add_dimensionless, params_from_args
+from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
+                     is_paper_model, model_description, model_from_args, params_from_args)
 from .fe import add_fe_options, petsc_options_from_args
-
-
 
 
 def add_arguments(p):
     add_dimensionless(p)
     add_fe_options(p)
+    add_model_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args) -> int:
     params = params_from_args(args)
     opts = petsc_options_from_args(args)
+    material, growth = model_from_args(args)
+    model = OrganoidModel(material=material, growth=growth)
     comm = compat.MPI.COMM_WORLD
     try:
         th = check_threshold(params, args.resolution, args.element, args.mesh_kind,
-                             petsc_options=opts)
+                             petsc_options=opts, model=model)
     except (NoRootError, StabilityError, ConvergenceError) as e:
         if comm.rank == 0:
             print(f"organoid: {e}", file=sys.stderr)
@@ -36,12 +39,15 @@ def run(args) -> int:
         return EXIT_OK
     if args.json:
         d = th.as_dict()
-        print(json.dumps({k: d[k] for k in ("g_cr_stroh", "m_cr_stroh", "g_cr_fe", "m_cr_fe",
-                                            "rel_diff", "element", "resolution", "mesh_kind",
-                                            "n_dofs", "alpha_R", "alpha_gamma", "alpha_k")}))
+        out = {k: d[k] for k in ("g_cr_stroh", "m_cr_stroh", "g_cr_fe", "m_cr_fe",
+                                 "rel_diff", "element", "resolution", "mesh_kind",
+                                 "n_dofs", "alpha_R", "alpha_gamma", "alpha_k")}
+        print(json.dumps({**out, "material": material.as_dict(), "growth": growth.as_dict()}))
         return EXIT_OK
     print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
           f"alpha_k = {params.alpha_k:.6g}")
+    if not is_paper_model(material, growth):
+        print(f"model: {model_description(material, growth)}")
     print(f"Stroh:  g_cr = {th.g_cr_stroh:.8f}   m_cr = {th.m_cr_stroh}")
     print(f"FE:     g_cr = {th.g_cr:.8f}   m_cr = {th.m_cr}   ({th.localisation}; "
           f"{args.element}, {args.mesh_kind} {args.resolution}, {th.n_dofs} dofs, "

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+from ..materials import GROWTH_LAWS, MATERIALS, make_growth, make_material
 from ..params import ParameterError, Params, PhysicalParams
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -153,6 +154,85 @@ def check_m_max(value, option: str = "--m-max"):
     return None if value is None else check_int_range(value, option, 2, M_MAX_LIMIT)
 
 
-__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "UsageError", "ParameterError",
+# ---- the tissue model: material and growth law (docs/extensions.md) ---------------------
+# material -> {its parameter (a field of organoid.materials): its option}
+MATERIAL_OPTIONS = {"neo-hookean": {}, "gent": {"J_m": "--gent-Jm"},
+                    "yeoh": {"c2": "--yeoh-c2", "c3": "--yeoh-c3"}}
+# parameters without a default on the command line: a result is never silently parameterised
+MATERIAL_REQUIRED = {"gent": ("J_m",), "yeoh": ("c2",)}
+_DEST = {"--gent-Jm": "gent_Jm", "--yeoh-c2": "yeoh_c2", "--yeoh-c3": "yeoh_c3"}
+
+
+def add_model_options(p):
+    """--material, --gent-Jm, --yeoh-c2, --yeoh-c3, --growth (defaults: the paper's model,
+    neo-Hookean tissue with isotropic growth)."""
+    g = p.add_argument_group("tissue model (default: the paper's neo-Hookean tissue with "
+                             "isotropic growth; docs/extensions.md)")
+    g.add_argument("--material", default="neo-hookean", choices=tuple(MATERIALS),
+                   help="strain energy W(I1): neo-hookean (the paper), gent (needs "
+                        "--gent-Jm), yeoh (needs --yeoh-c2)").noun = "material"
+    g.add_argument("--gent-Jm", type=float, metavar="J",
+                   help="Gent lock-up J_m > 0: W = -J_m/2 log(1 - (I1 - 2)/J_m) "
+                        "(required with --material gent)")
+    g.add_argument("--yeoh-c2", type=float, metavar="C",
+                   help="Yeoh c2: W = (I1-2)/2 + c2 (I1-2)^2 + c3 (I1-2)^3 "
+                        "(required with --material yeoh)")
+    g.add_argument("--yeoh-c3", type=float, metavar="C",
+                   help="Yeoh c3 >= 0 (default 0; only with --material yeoh)")
+    g.add_argument("--growth", default="isotropic", choices=tuple(GROWTH_LAWS),
+                   help="growth law of the cortex: isotropic G = g I (the paper), "
+                        "tangential (hoop growth only), radial (radial growth only)"
+                   ).noun = "growth law"
+
+
+def model_from_args(args) -> tuple:
+    """(material, growth): organoid.materials objects from --material/--gent-Jm/--yeoh-c2/
+    --yeoh-c3/--growth, validated with the option named in every message.  A parameter of
+    another material is a conflict (UsageError); a required one missing too."""
+    name = getattr(args, "material", None) or "neo-hookean"
+    own = MATERIAL_OPTIONS.get(name)
+    if own is None:  # argparse's choices normally catch it first
+        raise UsageError(f"--material: material must be one of {', '.join(MATERIALS)}, "
+                         f"got {name!r}")
+    values = {}
+    for mat, fields in MATERIAL_OPTIONS.items():
+        for fld, option in fields.items():
+            v = getattr(args, _DEST[option], None)
+            if v is None:
+                continue
+            if mat != name:
+                raise UsageError(f"{option} is a parameter of --material {mat}, not of "
+                                 f"--material {name}; leave it out or choose --material {mat}")
+            values[fld] = check_finite(v, option)
+    missing = [own[f] for f in MATERIAL_REQUIRED.get(name, ()) if f not in values]
+    if missing:
+        raise UsageError(f"--material {name} needs {', '.join(missing)} (no default: the "
+                         f"result would be silently parameterised)")
+    try:
+        material = make_material(name, **values)
+    except ParameterError as e:
+        msg = str(e)
+        # the option of the parameter the message is about (Yeoh: c3 < 0 or else c2)
+        if name == "yeoh":
+            option = "--yeoh-c3" if values.get("c3", 0.0) < 0 else "--yeoh-c2"
+        else:
+            option = next((o for f, o in own.items() if f in msg), "--material")
+        raise named(option, e) from None
+    growth = make_growth(getattr(args, "growth", None) or "isotropic")
+    return material, growth
+
+
+def is_paper_model(material, growth) -> bool:
+    """Neo-Hookean tissue with isotropic growth (the text outputs then stay as they were)."""
+    return bool(material.neo_hookean) and growth.name == "isotropic"
+
+
+def model_description(material, growth) -> str:
+    """One line for the text outputs, e.g. 'gent(J_m=10), tangential growth'."""
+    return f"{material.describe()}, {growth.name} growth"
+
+
+__all__ = ["add_model_options", "model_from_args", "model_description", "is_paper_model",
+           "MATERIAL_OPTIONS", "MATERIAL_REQUIRED", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "UsageError", "ParameterError",
            "add_dimensionless", "params_from_args", "resolve_inputs", "named",
            "check_finite", "check_g_max", "check_int_range", "check_m_max", "M_MAX_LIMIT"]

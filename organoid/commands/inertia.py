@@ -21,10 +21,12 @@ import sys
 from ..drivers.radial import (INERTIA_COLUMNS, MAX_PATH_POINTS, SPURIOUS_TOL, StabilityError,
                               g_path, inertia_path)
 from ..fem import compat
+from ..fem.energy import OrganoidModel
 from ..fem.solver import ConvergenceError
 from ..params import ParameterError, check_growth
 from ..paths import check_output_file_collective
-from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, check_int_range,
+from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, add_model_options,
+                     check_int_range, is_paper_model, model_description, model_from_args,
                      named, params_from_args)
 from .fe import add_fe_options, petsc_options_from_args
 
@@ -32,6 +34,7 @@ from .fe import add_fe_options, petsc_options_from_args
 def add_arguments(p):
     add_dimensionless(p)
     add_fe_options(p)
+    add_model_options(p)
     p.add_argument("--g-from", type=float, default=1.0, help="first g (default 1.0)")
     p.add_argument("--g-to", type=float, default=2.6, help="last g (default 2.6)")
     p.add_argument("--g-step", type=float, default=0.02, help="step in g (default 0.02)")
@@ -71,6 +74,8 @@ def run(args) -> int:
         raise ParameterError(f"--tol must lie in [0, 1), got {args.tol:g}")
     check_int_range(args.m_max, "--m-max", 2, M_MAX_LIMIT)
     opts = petsc_options_from_args(args)
+    material, growth = model_from_args(args)
+    model = OrganoidModel(material=material, growth=growth)
     comm = compat.MPI.COMM_WORLD
     rank0 = comm.rank == 0
     out = None
@@ -89,6 +94,8 @@ def run(args) -> int:
         print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
               f"alpha_k = {params.alpha_k:.6g}  ({args.element}, {args.mesh_kind} "
               f"{args.resolution}; {len(gs)} values of g)")
+        if not is_paper_model(material, growth):
+            print(f"model: {model_description(material, growth)}")
         print("       g   unstable_fe  unstable_stroh  surplus", flush=True)
     spurious = []
 
@@ -107,7 +114,7 @@ def run(args) -> int:
     try:
         inertia_path(params, gs, args.element, args.resolution, args.mesh_kind,
                      m_max=args.m_max, on_row=on_row, tol=args.tol,
-                     petsc_options=opts)
+                     petsc_options=opts, model=model)
     except (StabilityError, ConvergenceError) as e:
         if rank0:
             print(f"organoid: {e}", file=sys.stderr)

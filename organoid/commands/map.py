@@ -10,7 +10,8 @@ import sys
 from ..params import ParameterError
 from ..phasemap import (MAP_CSV, MAP_JSON, TR_CSV, MapSettingsError, check_out_dir,
                         phase_map, plot_phase_map, validate_grid)
-from .common import EXIT_FAILED, EXIT_OK, UsageError
+from .common import (EXIT_FAILED, EXIT_OK, UsageError, add_model_options, is_paper_model,
+                     model_description, model_from_args)
 
 
 def add_arguments(p):
@@ -27,6 +28,7 @@ def add_arguments(p):
     p.add_argument("--jobs", type=int, default=1,
                    help="worker processes over alpha_R columns (0: all cores)")
     p.add_argument("--g-max", type=float, default=4.0, help="search g in (1, g_max]")
+    add_model_options(p)
     p.add_argument("--no-figure", action="store_true", help="data only")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="force the progress bar on/off (default: only on a terminal)")
@@ -43,6 +45,7 @@ def _validate(args):
                              f"{args.num_R}, {args.num_gamma}")
     if args.jobs < 0:
         raise ParameterError(f"--jobs must be >= 0, got {args.jobs}")
+    model_from_args(args)
     validate_grid((args.alpha_R_from, args.alpha_R_to), args.num_R,
                   (args.alpha_gamma_from, args.alpha_gamma_to), args.num_gamma,
                   args.alpha_k, args.g_max)
@@ -54,20 +57,28 @@ def _validate(args):
 
 def run(args) -> int:
     _validate(args)  # everything before any work
+    material, growth = model_from_args(args)
     jobs = args.jobs or (os.cpu_count() or 1)
     command = "organoid " + " ".join(sys.argv[1:]) if sys.argv[1:] else None
     try:
         pm = phase_map((args.alpha_R_from, args.alpha_R_to), args.num_R,
                        (args.alpha_gamma_from, args.alpha_gamma_to), args.num_gamma,
                        args.alpha_k, out=args.out, jobs=jobs, g_max=args.g_max,
-                       progress=args.progress, info={"command": command} if command else None)
+                       progress=args.progress, info={"command": command} if command else None,
+                       material=material, growth=growth)
     except MapSettingsError as e:
         raise UsageError(str(e)) from None
-    figs = [] if args.no_figure else plot_phase_map(pm, pm.out / "phasemap")
+    title = None
+    if not is_paper_model(material, growth):
+        title = (r"$g_{\rm cr}$ (contours) and $m_{\rm cr}$ (regions), "
+                 rf"$\alpha_k = {pm.alpha_k:g}$; {model_description(material, growth)}")
+    figs = [] if args.no_figure else plot_phase_map(pm, pm.out / "phasemap", title=title)
     n = pm.g_cr.size
     failed = int((pm.m_cr == 0).sum())
     print(f"{pm.out}: {n} points ({pm.computed_columns} columns computed now), "
-          f"{pm.fallback_count} by critical_threshold fallback, {failed} without a root; "
+          + ("" if is_paper_model(material, growth)
+             else f"[{model_description(material, growth)}] ")
+          + f"{pm.fallback_count} by critical_threshold fallback, {failed} without a root; "
           f"{pm.wall_time:.1f} s")
     for t in pm.transition:
         if t.get("status") == "ok":

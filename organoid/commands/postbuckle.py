@@ -9,12 +9,14 @@ from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.postbuckle import PostbuckleConfig, postbuckle
 from ..fem import compat
 from ..fem.continuation import ContinuationOptions
+from ..fem.energy import OrganoidModel
 from ..fem.imperfection import PERTURBATIONS, check_amplitude
 from ..fem.solver import NewtonOptions
 from ..params import ParameterError
 from ..paths import check_output_dir_collective
-from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, check_g_max, check_int_range,
-                     named, params_from_args)
+from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
+                     check_g_max, check_int_range, is_paper_model, model_description,
+                     model_from_args, named, params_from_args)
 from .fe import add_fe_options, petsc_options_from_args
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
@@ -28,6 +30,7 @@ def add_arguments(p):
     p.add_argument("--perturb", default="stroh", choices=PERTURBATIONS,
                    help="imperfection shape (default: stroh)").noun = "perturbation"
     add_fe_options(p)
+    add_model_options(p)
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="write XDMF fields every k converged steps (0: only at the end, "
                         "-1: never)")
@@ -89,6 +92,7 @@ def config_from_args(args) -> PostbuckleConfig:
         copt = replace(copt, dg_max=args.dg_max, dg_initial=min(copt.dg_initial, args.dg_max),
                        dg_near=min(copt.dg_near, args.dg_max))
     petsc = petsc_options_from_args(args)
+    material, growth = model_from_args(args)
     if args.stop_delta_r is not None and not (math.isfinite(args.stop_delta_r)
                                               and args.stop_delta_r > 0):
         raise ParameterError(f"--stop-delta-r must be a finite number > 0, got "
@@ -108,7 +112,8 @@ def config_from_args(args) -> PostbuckleConfig:
         continuation=copt, landings=tuple(args.land), progress=not args.no_progress,
         petsc_options=petsc, method=args.continuation, stability=not args.no_stability,
         stop_delta_r=args.stop_delta_r, max_steps=args.max_steps, switch=args.switch,
-        contact=args.contact).validate()
+        contact=args.contact, model=OrganoidModel(material=material, growth=growth)
+    ).validate()
 
 
 def run(args) -> int:
@@ -120,6 +125,8 @@ def run(args) -> int:
     if rank0:
         ref = f" (Stroh g_cr = {th.g_cr:.6g}, m_cr = {th.m_cr})" if th is not None else ""
         ratio = (f"{last.energy_num / last.energy_th:.8g}" if last.energy_th else "n/a")
+        if not is_paper_model(cfg.model.material, cfg.model.growth):
+            print(f"model: {model_description(cfg.model.material, cfg.model.growth)}")
         print(f"reached g = {last.g:.8g}{ref}: delta_r = {last.delta_r:.6g}, "
               f"m = {last.m_dominant}, E_num/E_th = {ratio}; "
               f"{len(run_.observables) - 1} steps, results in {cfg.out}")

@@ -11,8 +11,9 @@ from ..params import ParameterError, Params
 from ..paths import check_output_file_collective
 from ..sweep import SWEEPABLE, CacheMismatchError, mpi_comm, sweep
 from .common import (EXIT_FAILED, EXIT_OK, EXIT_USAGE, M_MAX_LIMIT, UsageError,
-                     add_dimensionless, check_finite, check_g_max, check_int_range,
-                     check_m_max, resolve_inputs)
+                     add_dimensionless, add_model_options, check_finite, check_g_max,
+                     check_int_range, check_m_max, is_paper_model, model_description,
+                     model_from_args, resolve_inputs)
 
 MAX_POINTS = 100_000  # a sweep is a curve, not a data set
 
@@ -30,6 +31,7 @@ def add_arguments(p):
     p.add_argument("--m-max", type=int, help=f"largest mode, 2..{M_MAX_LIMIT} "
                                               "(default: adaptive)")
     p.add_argument("--g-max", type=float, default=4.0, help="search g in (1, g_max]")
+    add_model_options(p)
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="force the progress bar on/off (default: only on a terminal)")
 
@@ -50,6 +52,7 @@ def _run(args, comm) -> int:
     check_m_max(args.m_max)
     check_g_max(args.g_max)
     fixed = resolve_inputs(args, swept=args.over)
+    material, growth = model_from_args(args)
     for option, end in (("--from", args.start), ("--to", args.stop)):
         check_finite(end, option)
         try:
@@ -65,11 +68,14 @@ def _run(args, comm) -> int:
     info = {"grid": grid, **({"command": command} if command else {})}
     try:
         res = sweep(args.over, values, **fixed, out=out, jobs=jobs, m_max=args.m_max,
-                    g_max=args.g_max, progress=args.progress, info=info, comm=comm)
+                    g_max=args.g_max, progress=args.progress, info=info, comm=comm,
+                    material=material, growth=growth)
     except CacheMismatchError as e:
         raise UsageError(str(e)) from None
     if comm is None or comm.Get_rank() == 0:
-        print(f"{res.path}: {len(res.rows)} points ({res.computed} computed now, "
+        model = ("" if is_paper_model(material, growth)
+                 else f" [{model_description(material, growth)}]")
+        print(f"{res.path}{model}: {len(res.rows)} points ({res.computed} computed now, "
               f"{len(res.rows) - res.computed} cached), {res.failed} failed")
         for r in res.rows:
             if r.get("status") != "ok":
