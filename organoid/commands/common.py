@@ -8,6 +8,11 @@ The model parameters are given either dimensionless (--alpha-R, --alpha-gamma, -
 or physical (--mu, --gamma, --R-o, --R-i, --k-s), never both, and a swept parameter is
 never given as well: `resolve_inputs` is the one rule every command applies, so that no
 input is silently ignored.  Every validation message names the option it is about.
+
+The tissue model (`add_model_options`, `model_from_args`): --material neo-hookean|gent|yeoh
+with its parameters (--gent-Jm required for gent, --yeoh-c2 required and --yeoh-c3 optional
+for yeoh; a parameter of another material is a conflict) and --growth
+isotropic|tangential|radial; the defaults are the paper's model.
 """
 from __future__ import annotations
 
