@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -31,32 +30,41 @@ MESHES = {"coarse": ("coarse", None), "default": ("default", None),
           "default-theta2x": ("default", 24), "fine": ("fine", None)}
 
 
-def case_name(aR, ag, mesh, kind="switch"):
-    return f"{kind}_aR{aR:g}_ag{ag:g}_{mesh}"
+# Strain stiffening (issue "extension by editing the energy"): Gent tissues, J_m = 10 and 3
+STIFFENING = [(0.9, 0.0, 10.0), (0.9, 0.0, 3.0), (0.9, 0.5, 10.0)]
+
+
+def case_name(aR, ag, mesh, kind="switch", gent=None):
+    return f"{kind}_aR{aR:g}_ag{ag:g}_{mesh}" + (f"_gent{gent:g}" if gent else "")
 
 
 def cases(which: str):
-    """[(alpha_R, alpha_gamma, mesh, kind, secondary)]"""
+    """[(alpha_R, alpha_gamma, mesh, kind, secondary, gent J_m or None)]"""
     out = []
     if which in ("paper", "all"):
-        out += [(aR, ag, "default", "switch", True) for aR, ag in PAPER]
+        out += [(aR, ag, "default", "switch", True, None) for aR, ag in PAPER]
     if which in ("imperfect", "all"):
-        out += [(aR, ag, "default", "imperfect", False) for aR, ag in PAPER]
+        out += [(aR, ag, "default", "imperfect", False, None) for aR, ag in PAPER]
     if which in ("grid", "all"):
-        out += [(aR, ag, "coarse", "switch", True) for aR, ag in GRID]
+        out += [(aR, ag, "coarse", "switch", True, None) for aR, ag in GRID]
     if which in ("convergence", "all"):
-        out += [(aR, ag, mesh, "switch", False) for aR, ag in PAPER
+        out += [(aR, ag, mesh, "switch", False, None) for aR, ag in PAPER
                 for mesh in ("coarse", "default-theta2x", "fine")]
+    if which in ("stiffening", "all"):
+        out += [(aR, ag, "coarse", "switch", True, jm) for aR, ag, jm in STIFFENING]
     return out
 
 
-def run_case(aR, ag, mesh, kind, secondary, log=print):
+def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
     """One branch (and its secondary) plus the Koiter coefficients; returns the summary row."""
     from organoid.drivers.branch import koiter_at_threshold
     from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.fem.energy import OrganoidModel
+    from organoid.materials import Gent
     from organoid.params import Params
 
-    name = case_name(aR, ag, mesh, kind)
+    name = case_name(aR, ag, mesh, kind, gent)
+    model = OrganoidModel(material=Gent(gent)) if gent else OrganoidModel()
     d = OUT / name
     res, resolve = MESHES[mesh]
     params = Params(aR, ag)
@@ -65,22 +73,25 @@ def run_case(aR, ag, mesh, kind, secondary, log=print):
                            switch=(kind == "switch"),
                            imperfection=0.0 if kind == "switch" else 1e-5,
                            secondary=secondary, fold_return=0.01, stop_delta_r=0.3,
-                           max_steps=400, xdmf_every=-1, progress=False, resolve_mode=resolve)
+                           max_steps=400, xdmf_every=-1, progress=False, resolve_mode=resolve,
+                           model=model)
     run = postbuckle(cfg)
     t_run = time.time() - t0
     k = {}
     if kind == "switch" and resolve is None:
         t1 = time.time()
-        k = koiter_at_threshold(params, res)
+        k = koiter_at_threshold(params, res, model=model)
         k["wall_time"] = time.time() - t1
     (d / "koiter.json").write_text(json.dumps(k, indent=1, default=str))
     row = summarise(name, aR, ag, mesh, kind, run.info, k, t_run)
+    row["material"] = model.material.describe() if hasattr(model.material, "describe") \
+        else model.material.name
     log(f"{name}: {row['status']} in {t_run:.0f} s; stable to g = {row['g_stability_lost']}, "
         f"fold at g = {row['g_fold']}")
     return row
 
 
-SUMMARY_COLUMNS = ("case", "alpha_R", "alpha_gamma", "mesh", "kind", "dofs", "m",
+SUMMARY_COLUMNS = ("case", "material", "alpha_R", "alpha_gamma", "mesh", "kind", "dofs", "m",
                    "g_c", "koiter", "quartic", "amplitude_coefficient", "g_stability_lost",
                    "delta_r_stability_lost", "m_lost_to", "stable_range_rel", "g_fold",
                    "delta_r_fold", "g_crease", "delta_r_crease", "g_biot",
@@ -151,26 +162,26 @@ def write_summary(rows: dict, path):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
-                    choices=("paper", "grid", "convergence", "imperfect", "all"))
+                    choices=("paper", "grid", "convergence", "imperfect", "stiffening", "all"))
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     summary_path = HERE / "figures" / "beyond_summary.csv"
     done = read_summary(summary_path)
-    todo = [c for c in cases(args.set) if case_name(c[0], c[1], c[2], c[3]) not in done]
+    todo = [c for c in cases(args.set) if case_name(c[0], c[1], c[2], c[3], c[5]) not in done]
     if args.list:
         for c in cases(args.set):
-            name = case_name(c[0], c[1], c[2], c[3])
+            name = case_name(c[0], c[1], c[2], c[3], c[5])
             print(name, "done" if name in done else "to do")
         return 0
-    for aR, ag, mesh, kind, secondary in todo:
+    for aR, ag, mesh, kind, secondary, gent in todo:
         try:
-            row = run_case(aR, ag, mesh, kind, secondary)
+            row = run_case(aR, ag, mesh, kind, secondary, gent)
         except Exception as e:  # one failed case must not lose the others: say so, go on
-            print(f"{case_name(aR, ag, mesh, kind)}: FAILED: {type(e).__name__}: {e}",
+            print(f"{case_name(aR, ag, mesh, kind, gent)}: FAILED: {type(e).__name__}: {e}",
                   file=sys.stderr)
             continue
-        done[row["case"]] = row
+        done = {**read_summary(summary_path), row["case"]: row}  # other runners may write
         write_summary(done, summary_path)
     return 0
 

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..fem import compat
 from ..fem.arclength import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED,
                              ArclengthNewtonError, ArclengthOptions, ArclengthProblem,
                              BorderedNewtonOptions, LinearSolveError, continuation,
@@ -246,7 +247,7 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
             keep["pre_loss"] = (prev[0].copy(), prev[1])
         if prev is not None:
             prev[0].destroy()
-        keep["prev"] = (ctx.w.vector.copy(), state.lam, n)
+        keep["prev"] = (compat.vector(ctx.w).copy(), state.lam, n)
 
     def on_event(ev, state):
         obs, st = observe(state), stab(state)
@@ -306,7 +307,7 @@ class BranchRun:
 def critical_direction(ctx: BranchContext, w_vec, g: float):
     """(phi, eigenvalue, m) at the state (w_vec, g): the eigenvector of the Hessian
     eigenvalue nearest zero, scaled to max u_r = 1 on the free boundary.  Sets ctx.w."""
-    w_vec.copy(ctx.w.vector)
+    w_vec.copy(compat.vector(ctx.w))
     ctx.w.x.scatter_forward()
     ctx.coeffs.set(g=g)
     st = ctx.stability.st

@@ -333,7 +333,7 @@ def _natural_phase(ctx, cfg, record, log, th):
     arclength step of the size used on the rest of the path would cut across, landing on
     the unstable near-radial branch), until Newton fails (a fold), or g_max.  Returns the
     secant (dw, dg) of the last step, or None if the run ended at g_max."""
-    w_vec = compat.vector(ctx.w)
+    w_vec = compat.vector(compat)(ctx.w)
     last = {"w": w_vec.copy(), "g": 1.0, "prev": None}
     solver = EquilibriumSolver(ctx.energy.total, ctx.w, ctx.disc.bcs,
                                cfg.newton or NewtonOptions(), petsc_options=cfg.petsc_options)
@@ -403,7 +403,7 @@ def _arclength(ctx, cfg, record, log, params, om, th) -> BranchResult:
             ctx.w.x.array[:] = problem.w.x.array
             ctx.w.x.scatter_forward()
             ctx.coeffs.set(g=cp.g_c)
-            phi = compat.vector(ctx.w).copy()
+            phi = compat.vector(compat)(ctx.w).copy()
             cp.phi.copy(phi)
         finally:
             problem.destroy()

@@ -64,6 +64,7 @@ from .forms import is_zero, parameter_derivative
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
                          pushed_options, reason_name, setup_mumps)
 from .solver import ConvergenceError
+from . import compat
 
 _INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
 _FORWARD, _REVERSE = PETSc.ScatterMode.FORWARD, PETSc.ScatterMode.REVERSE
@@ -115,7 +116,7 @@ def as_vector(ell, V, bcs=(), form_compiler_params=None) -> PETSc.Vec:
     if isinstance(ell, PETSc.Vec):
         out = ell.copy()
     elif isinstance(ell, fem.Function):
-        out = ell.vector.copy()
+        out = compat.vector(ell).copy()
     else:
         f = fem.form(ell, form_compiler_params=form_compiler_params or {})
         out = fem_petsc.create_vector(f)
@@ -318,7 +319,7 @@ class ArclengthProblem:
         self.A = fem_petsc.create_matrix(self.a)
         self.b = fem_petsc.create_vector(self.L)
         self.r_lam = fem_petsc.create_vector(self.L)
-        self.c_w = w.vector.copy()
+        self.c_w = compat.vector(w).copy()
         self.c_w.set(0.0)
         self.c_lam, self.target = 1.0, float(lam.value)
         self.prefix = _prefix(prefix)
@@ -351,18 +352,18 @@ class ArclengthProblem:
 
     def set_state(self, w_vec: PETSc.Vec | None, lam: float):
         if w_vec is not None:
-            self.w.vector.setArray(w_vec.getArray(readonly=True)[:self.bordered.n])
-            self.w.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+            compat.vector(self.w).setArray(w_vec.getArray(readonly=True)[:self.bordered.n])
+            compat.vector(self.w).ghostUpdate(addv=_INSERT, mode=_FORWARD)
         self.lam.value = float(lam)
 
     def save(self):
         """(copy of w's vector, lam): restore with set_state(*saved)."""
-        return self.w.vector.copy(), self.lam_value
+        return compat.vector(self.w).copy(), self.lam_value
 
     def _from_x(self, x):
         head, extra = self.bordered.split(x)
-        self.w.vector.setArray(head)
-        self.w.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+        compat.vector(self.w).setArray(head)
+        compat.vector(self.w).ghostUpdate(addv=_INSERT, mode=_FORWARD)
         self.lam.value = extra
 
     def inner(self, a_w, a_lam, b_w, b_lam) -> float:
@@ -375,9 +376,9 @@ class ArclengthProblem:
         with b.localForm() as loc:
             loc.set(0.0)
         fem_petsc.assemble_vector(b, self.L)
-        fem_petsc.apply_lifting(b, [self.a], bcs=[self.bcs], x0=[self.w.vector], scale=-1.0)
+        fem_petsc.apply_lifting(b, [self.a], bcs=[self.bcs], x0=[compat.vector(self.w)], scale=-1.0)
         b.ghostUpdate(addv=_ADD, mode=_REVERSE)
-        fem_petsc.set_bc(b, self.bcs, self.w.vector, -1.0)
+        fem_petsc.set_bc(b, self.bcs, compat.vector(self.w), -1.0)
 
     def _assemble_jacobian(self):
         self.A.zeroEntries()
@@ -399,7 +400,7 @@ class ArclengthProblem:
     def _F(self, snes, x, F):
         self._from_x(x)
         self._assemble_residual()
-        g = self.c_w.dot(self.w.vector) + self.c_lam * self.lam_value - self.target
+        g = self.c_w.dot(compat.vector(self.w)) + self.c_lam * self.lam_value - self.target
         self.bordered.join(F, self.b.getArray(readonly=True)[:self.bordered.n], g)
 
     def _J(self, snes, x, A, P):
@@ -422,7 +423,7 @@ class ArclengthProblem:
         ArclengthNewtonError(reason, iterations, residual)."""
         self.set_constraint(c_w, c_lam, target)
         saved = self.save()
-        self.bordered.join(self.x, self.w.vector.getArray(readonly=True)[:self.bordered.n],
+        self.bordered.join(self.x, compat.vector(self.w).getArray(readonly=True)[:self.bordered.n],
                            self.lam_value)
         self.snes.solve(None, self.x)
         reason = self.snes.getConvergedReason()
@@ -456,7 +457,7 @@ class ArclengthProblem:
         if reason < 0:
             raise LinearSolveError(ksp_reason_name(reason), what)
         h, mu = self.bordered.split(self.sol)
-        out = self.w.vector.copy()
+        out = compat.vector(self.w).copy()
         out.setArray(h)
         out.ghostUpdate(addv=_INSERT, mode=_FORWARD)
         return out, mu
@@ -800,7 +801,7 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
         best = cache.pop("best", None)
         if best is not None:
             best[2].destroy()
-        cache["best"] = (x, val, problem.w.vector.copy(), problem.lam_value)
+        cache["best"] = (x, val, compat.vector(problem.w).copy(), problem.lam_value)
         return val
 
     try:
@@ -830,7 +831,7 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
         best[2].destroy()
     tw, tl = cache["t"]
     return Event(name, s_k + x, problem.lam_value, fx, index, int(np.sign(fb - fa)), ok,
-                 it, (s_k + br[0], s_k + br[1]), tl, problem.w.vector.copy(), tw)
+                 it, (s_k + br[0], s_k + br[1]), tl, compat.vector(problem.w).copy(), tw)
 
 
 # ----------------------------------------------------------------------------------------
@@ -882,7 +883,7 @@ def amplitude_continuation(problem: ArclengthProblem, ell, targets, *, ds_min: f
     to ds_min (status "failed").  Points carry s = a, dlam_ds = dlam/da (secant)."""
     ell_vec = as_vector(ell, problem.w.function_space, problem.bcs, problem.fcp)
     result = ArclengthResult(status=COMPLETED)
-    a_k = ell_vec.dot(problem.w.vector)
+    a_k = ell_vec.dot(compat.vector(problem.w))
     prev = None
     queue = [float(t) for t in targets]
     k = 0

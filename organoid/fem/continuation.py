@@ -96,7 +96,7 @@ def continuation(solver, set_g, g_max: float, *, g_start: float = 1.0, g_cr=None
     dg = opt.dg_initial
     prev = None  # (g, vector) of the converged state before the current one
     result = ContinuationResult(status=COMPLETED, g_reached=g)
-    vec = compat.vector(w)
+    vec = compat.vector(compat)(w)
     current = vec.copy()
     guess = vec.copy()
     try:

@@ -67,6 +67,7 @@ import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from . import compat
 from .arclength import BorderedSolver, as_vector, illinois
 from .forms import directional, is_zero, parameter_derivative
 from .petsctools import PREFIXES
@@ -167,12 +168,12 @@ def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, la
     fcp = form_compiler_params or {}
     bcs = list(bcs)
     phi_f, psi_f = fem.Function(V), fem.Function(V)
-    src = phi.vector if isinstance(phi, fem.Function) else phi
-    phi_f.vector.setArray(src.getArray(readonly=True)[:phi_f.vector.getLocalSize()])
-    fem_petsc.set_bc(phi_f.vector, bcs, scale=0.0)
-    phi_f.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
-    norm_text = normalise_mode(phi_f.vector, normalise, V, bcs, comm, fcp)
-    phi_f.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+    src = compat.vector(phi) if isinstance(phi, fem.Function) else phi
+    compat.vector(phi_f).setArray(src.getArray(readonly=True)[:compat.vector(phi_f).getLocalSize()])
+    fem_petsc.set_bc(compat.vector(phi_f), bcs, scale=0.0)
+    compat.vector(phi_f).ghostUpdate(addv=_INSERT, mode=_FORWARD)
+    norm_text = normalise_mode(compat.vector(phi_f), normalise, V, bcs, comm, fcp)
+    compat.vector(phi_f).ghostUpdate(addv=_INSERT, mode=_FORWARD)
 
     P2 = directional(energy, w, phi_f, phi_f)
     P3 = directional(P2, w, phi_f)
@@ -202,12 +203,12 @@ def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, la
     f_lam = None if is_zero(R_lam) else rhs(R_lam)
     solver = BorderedSolver(comm, prefix, petsc_options)
     try:
-        psi, _ = solver.solve(A, phi_f.vector, phi_f.vector, 0.0, f, 0.0,
-                              template=w.vector, what="Koiter psi solve")
+        psi, _ = solver.solve(A, compat.vector(phi_f), compat.vector(phi_f), 0.0, f, 0.0,
+                              template=compat.vector(w), what="Koiter psi solve")
         # the fundamental path through the critical point: J w0' = -R_lam, w0'.phi = 0
         # (solvable at a symmetric bifurcation, R_lam orthogonal to phi)
         w0dot = None if f_lam is None else solver.solve(
-            A, phi_f.vector, phi_f.vector, 0.0, f_lam, 0.0, template=w.vector,
+            A, compat.vector(phi_f), compat.vector(phi_f), 0.0, f_lam, 0.0, template=compat.vector(w),
             what="Koiter fundamental-path solve")[0]
     finally:
         solver.destroy()
@@ -221,12 +222,12 @@ def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, la
         # path, where R_lam = 0; for a prestressed path it can carry all of c, e.g. the
         # organoid's neo-Hookean energy depends on g only through the state)
         w0_f = fem.Function(V)
-        w0dot.copy(w0_f.vector)
-        w0_f.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+        w0dot.copy(compat.vector(w0_f))
+        compat.vector(w0_f).ghostUpdate(addv=_INSERT, mode=_FORWARD)
         c += _scalar(directional(P2, w, w0_f), comm, fcp)
         w0dot.destroy()
-    psi.copy(psi_f.vector)
-    psi_f.vector.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+    psi.copy(compat.vector(psi_f))
+    compat.vector(psi_f).ghostUpdate(addv=_INSERT, mode=_FORWARD)
     pi2_psi = _scalar(directional(energy, w, psi_f, psi_f), comm, fcp)
     b = pi4 - 3.0 * pi2_psi
 
@@ -245,7 +246,7 @@ def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, la
     return KoiterResult(lam_c=float(lam.value), a=a, b=b, c=c, kind=kind,
                         amplitude_coefficient=A_coef, normalisation=text, branch_side=side,
                         pi4=pi4, pi2_psi=pi2_psi, pi2_phi=pi2_phi,
-                        phi=phi_f.vector.copy(), psi=psi)
+                        phi=compat.vector(phi_f).copy(), psi=psi)
 
 
 def null_vector(A: PETSc.Mat, *, guess: PETSc.Vec | None = None, bcs=(), template=None,
@@ -254,7 +255,7 @@ def null_vector(A: PETSc.Mat, *, guess: PETSc.Vec | None = None, bcs=(), templat
     """Approximate null vector of a (nearly) singular symmetric A by bordered inverse
     iteration: [[A, b], [b^T, 0]] [phi; mu] = [0; 1], b <- phi/|phi|.  Returns (phi, rq):
     phi of unit Euclidean norm (largest entry positive), in the layout of `template`
-    (e.g. w.vector) if given, and its Rayleigh quotient rq = phi^T A phi (the eigenvalue
+    (e.g. compat.vector(w)) if given, and its Rayleigh quotient rq = phi^T A phi (the eigenvalue
     of smallest magnitude of A once converged).  The start is `guess` or a seeded random
     vector (the same on any number of ranks); Dirichlet entries (bcs) are zeroed."""
     comm = A.getComm().tompi4py()

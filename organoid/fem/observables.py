@@ -297,7 +297,7 @@ class BoundaryProbe:
 
     def displacement_p2(self, x):
         """The displacement part of a W vector as a Function on the P2 vector space."""
-        x.copy(compat.vector(self._wf))
+        x.copy(compat.vector(compat)(self._wf))
         self._wf.x.scatter_forward()
         self._fu.x.array[:] = self._wf.x.array[self.vmap]
         return self.to_p2(self._fu)

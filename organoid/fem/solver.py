@@ -81,7 +81,7 @@ class EquilibriumSolver:
         self.a = compat.form(jacobian, form_compiler_params=fcp)
         self.A = fem_petsc.create_matrix(self.a)
         self.b = fem_petsc.create_vector(self.L)
-        self.x = compat.vector(w).copy()
+        self.x = compat.vector(compat)(w).copy()
         self.prefix = prefix if prefix.endswith("_") else prefix + "_"
         comm = w.function_space.mesh.comm
         snes = PETSc.SNES().create(comm)
@@ -104,8 +104,8 @@ class EquilibriumSolver:
     def _F(self, snes, x, b):
         t0 = time.perf_counter()
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        x.copy(compat.vector(self.w))
-        compat.vector(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        x.copy(compat.vector(compat)(self.w))
+        compat.vector(compat)(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         with b.localForm() as b_local:
             b_local.set(0.0)
         fem_petsc.assemble_vector(b, self.L)
@@ -124,8 +124,8 @@ class EquilibriumSolver:
     def solve(self) -> int:
         """Newton from the current w.  Returns the iteration count; on failure restores w
         and raises ConvergenceError with PETSc's reason."""
-        saved = compat.vector(self.w).copy()
-        compat.vector(self.w).copy(self.x)
+        saved = compat.vector(compat)(self.w).copy()
+        compat.vector(compat)(self.w).copy(self.x)
         t0 = time.perf_counter()
         self.snes.solve(None, self.x)
         self.timings.total += time.perf_counter() - t0
@@ -135,18 +135,18 @@ class EquilibriumSolver:
         self.timings.solves += 1
         if reason <= 0:
             res = self.snes.getFunctionNorm()
-            saved.copy(compat.vector(self.w))
-            compat.vector(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT,
+            saved.copy(compat.vector(compat)(self.w))
+            compat.vector(compat)(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT,
                                       mode=PETSc.ScatterMode.FORWARD)
             raise ConvergenceError(reason_name("snes", reason), its, res)
-        self.x.copy(compat.vector(self.w))
-        compat.vector(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        self.x.copy(compat.vector(compat)(self.w))
+        compat.vector(compat)(self.w).ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         return its
 
     def hessian(self) -> PETSc.Mat:
         """The assembled Jacobian (energy Hessian) at the current w, Dirichlet rows/columns
         replaced by the identity."""
-        self._J(self.snes, compat.vector(self.w), self.A, self.A)
+        self._J(self.snes, compat.vector(compat)(self.w), self.A, self.A)
         return self.A
 
     def destroy(self):
