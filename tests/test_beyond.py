@@ -101,3 +101,60 @@ def test_run_json_and_columns(branch):
         assert e["type"] in ("fold", "bifurcation", "stability_lost", "crease_threshold",
                              "biot_threshold", "contact")
         assert math.isfinite(e["g"])
+
+
+def test_koiter_command_json(capsys):
+    """`organoid koiter --json`: one object with the documented keys, the same numbers as
+    the driver (the kind and the amplitude law)."""
+    import json
+
+    from organoid.cli import main
+    from organoid.progress import launcher_rank
+    rc = main(["koiter", "--alpha-R", "0.9", "--resolution", "coarse", "--json"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    if launcher_rank() != 0:
+        assert out.strip() == ""
+        return
+    d = json.loads(out)
+    assert {"g_c", "m", "kind", "quartic", "amplitude_coefficient", "material",
+            "growth"} <= set(d)
+    assert d["kind"] == "supercritical" and d["quartic"] > 0 and d["m"] == 7
+    assert d["material"]["name"] == "neo-hookean" and d["growth"]["name"] == "isotropic"
+
+
+def test_contact_observables_and_penalty():
+    """The contact measures on a free boundary pushed across the symmetry axis, and the
+    symmetry-contact penalty: zero while x_2 >= 0, k/2 int x_2^2 where x_2 < 0."""
+    import dolfinx.fem as fem
+    import ufl
+
+    from organoid.fem import compat
+    from organoid.fem.energy import OrganoidModel, coefficients
+    from organoid.fem.mesh import build_mesh
+    from organoid.fem.observables import ObservableEvaluator
+    from organoid.fem.spaces import discretise
+    from organoid.params import Params
+
+    params = Params(0.9, 0.0)
+    om = build_mesh(0.9, "coarse")
+    W = discretise(om).W
+    w = fem.Function(W)
+    u, p = ufl.split(w)
+    c = coefficients(om.mesh, params)
+    model = OrganoidModel(contact_stiffness=10.0)
+    E = model.energy(u, p, c, om)
+    ev = ObservableEvaluator(om, w, E, params)
+    gap, touching = ev.contact(ev.curves())
+    assert gap > 0 and touching == 0
+    assert compat.assemble_scalar(compat.form(E.contact), om.mesh.comm) == 0.0
+    # push everything down by 0.1: the free boundary crosses y = 0 near both axes
+    V, vmap = W.sub(0).collapse()
+    fu = fem.Function(V)
+    fu.interpolate(lambda x: np.vstack([0 * x[0], np.full(x.shape[1], -0.1)]))
+    w.x.array[vmap] = fu.x.array
+    w.x.scatter_forward()
+    gap, touching = ev.contact(ev.curves())
+    assert gap < 0 and touching == 1
+    pen = compat.assemble_scalar(compat.form(E.contact), om.mesh.comm)
+    assert pen > 0

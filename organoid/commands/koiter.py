@@ -14,9 +14,11 @@ from ..drivers.branch import koiter_at_threshold
 from ..drivers.radial import StabilityError
 from ..fem import compat
 from ..fem.arclength import LinearSolveError
+from ..fem.energy import OrganoidModel
 from ..fem.solver import ConvergenceError
 from ..stroh import NoRootError
-from .common import EXIT_FAILED, EXIT_OK, add_dimensionless, params_from_args
+from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
+                     model_from_args, params_from_args)
 from .fe import add_fe_options, petsc_options_from_args
 
 NORMALISATION = (
@@ -31,17 +33,20 @@ NORMALISATION = (
 def add_arguments(p):
     p.description = (p.description or "") + ".  " + NORMALISATION
     add_dimensionless(p)
+    add_model_options(p)
     add_fe_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args) -> int:
     params = params_from_args(args)
+    material, growth = model_from_args(args)
+    model = OrganoidModel(material=material, growth=growth)
     opts = petsc_options_from_args(args)
     comm = compat.MPI.COMM_WORLD
     try:
         k = koiter_at_threshold(params, args.resolution, args.element, args.mesh_kind,
-                                model=_model(args), petsc_options=opts)
+                                model=model, petsc_options=opts)
     except (NoRootError, StabilityError, ConvergenceError, LinearSolveError) as e:
         if comm.rank == 0:
             print(f"organoid: {e}", file=sys.stderr)
@@ -49,6 +54,7 @@ def run(args) -> int:
     if comm.rank != 0:
         return EXIT_OK
     if args.json:
+        k = {**k, "material": material.as_dict(), "growth": growth.as_dict()}
         print(json.dumps({key: (None if isinstance(v, float) and not math.isfinite(v) else v)
                           for key, v in k.items()}))
         return EXIT_OK
@@ -63,12 +69,3 @@ def run(args) -> int:
           f"(on the side g {'>' if k['branch_side'] > 0 else '<'} g_c)")
     return EXIT_OK
 
-
-def _model(args):
-    """The FE model of the options (the paper's unless --material/--growth are given)."""
-    from ..fem.energy import OrganoidModel
-    from . import common
-    if hasattr(common, "model_from_args") and hasattr(args, "material"):
-        material, growth = common.model_from_args(args)
-        return OrganoidModel(material=material, growth=growth)
-    return OrganoidModel()
