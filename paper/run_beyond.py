@@ -49,7 +49,9 @@ def cases(which: str):
         out += [(aR, ag, "coarse", "switch", True, None) for aR, ag in GRID]
     if which in ("convergence", "all"):
         out += [(aR, ag, mesh, "switch", False, None) for aR, ag in PAPER
-                for mesh in ("coarse", "default-theta2x", "fine")]
+                for mesh in ("coarse", "default-theta2x")]
+    if which == "fine":  # 236k dofs: long (not part of "all")
+        out += [(aR, ag, "fine", "switch", False, None) for aR, ag in PAPER]
     if which in ("stiffening", "all"):
         out += [(aR, ag, "coarse", "switch", True, jm) for aR, ag, jm in STIFFENING]
     return out
@@ -72,7 +74,8 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
     cfg = PostbuckleConfig(params=params, g_max=3.0, out=d, resolution=res, method="arclength",
                            switch=(kind == "switch"),
                            imperfection=0.0 if kind == "switch" else 1e-5,
-                           secondary=secondary, fold_return=0.01, stop_delta_r=0.3,
+                           secondary=secondary, fold_return=0.01 if secondary else 0.003,
+                           stop_delta_r=0.3,
                            max_steps=400, xdmf_every=-1, progress=False, resolve_mode=resolve,
                            model=model)
     run = postbuckle(cfg)
@@ -162,7 +165,8 @@ def write_summary(rows: dict, path):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
-                    choices=("paper", "grid", "convergence", "imperfect", "stiffening", "all"))
+                    choices=("paper", "grid", "convergence", "imperfect", "stiffening", "fine",
+                             "all"))
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
