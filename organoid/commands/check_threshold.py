@@ -3,16 +3,13 @@ smallest Hessian eigenvalue on the incompressible subspace) and their relative d
 from __future__ import annotations
 
 import json
-import sys
 
-from ..drivers.radial import StabilityError, check_threshold
+from ..drivers.radial import check_threshold
 from ..fem import compat
-from ..fem.energy import OrganoidModel
-from ..fem.solver import ConvergenceError
-from ..stroh import NoRootError
-from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
-                     is_paper_model, model_description, model_from_args, params_from_args)
-from .fe import add_fe_options, petsc_options_from_args
+from .common import (EXIT_OK, add_dimensionless, add_model_options,
+                     is_paper_model, model_description, params_from_args)
+from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
+                 report_solver_failure)
 
 
 def add_arguments(p):
@@ -25,16 +22,13 @@ def add_arguments(p):
 def run(args) -> int:
     params = params_from_args(args)
     opts = petsc_options_from_args(args)
-    material, growth = model_from_args(args)
-    model = OrganoidModel(material=material, growth=growth)
+    material, growth, model = fe_model_from_args(args)
     comm = compat.MPI.COMM_WORLD
     try:
         th = check_threshold(params, args.resolution, args.element, args.mesh_kind,
                              petsc_options=opts, model=model)
-    except (NoRootError, StabilityError, ConvergenceError) as e:
-        if comm.rank == 0:
-            print(f"organoid: {e}", file=sys.stderr)
-        return EXIT_FAILED
+    except SOLVER_ERRORS as e:
+        return report_solver_failure(e, comm)
     if comm.rank != 0:
         return EXIT_OK
     if args.json:

@@ -1,11 +1,21 @@
 """Options shared by the finite-element commands (they need DOLFINx, the others do not)."""
 from __future__ import annotations
 
+import sys
+
+from ..drivers.radial import StabilityError
+from ..fem.arclength import LinearSolveError
+from ..fem.energy import OrganoidModel
 from ..fem.mesh import KINDS, RESOLUTIONS
+from ..fem.solver import ConvergenceError
 from ..fem.petsctools import PREFIXES, parse_petsc_options
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..params import ParameterError
-from .common import named
+from ..stroh import NoRootError
+from .common import EXIT_FAILED, model_from_args, named
+
+# What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
+SOLVER_ERRORS = (NoRootError, StabilityError, ConvergenceError, LinearSolveError)
 
 
 def add_fe_options(p):
@@ -28,3 +38,16 @@ def petsc_options_from_args(args) -> dict:
     except ParameterError as e:
         raise named("--petsc-option", e) from None
 
+
+
+def fe_model_from_args(args):
+    """(material, growth, OrganoidModel) of the --material/--growth options."""
+    material, growth = model_from_args(args)
+    return material, growth, OrganoidModel(material=material, growth=growth)
+
+
+def report_solver_failure(error, comm) -> int:
+    """One line from rank 0 for a solver that failed; the exit status of a failure."""
+    if comm.rank == 0:
+        print(f"organoid: {error}", file=sys.stderr)
+    return EXIT_FAILED

@@ -2,7 +2,6 @@
 folds is the critical wavenumber."""
 from __future__ import annotations
 
-import argparse
 import json
 import math
 

@@ -8,18 +8,13 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 
 from ..drivers.branch import koiter_at_threshold
-from ..drivers.radial import StabilityError
 from ..fem import compat
-from ..fem.arclength import LinearSolveError
-from ..fem.energy import OrganoidModel
-from ..fem.solver import ConvergenceError
-from ..stroh import NoRootError
-from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
-                     model_from_args, params_from_args)
-from .fe import add_fe_options, petsc_options_from_args
+from .common import (EXIT_OK, add_dimensionless, add_model_options,
+                     params_from_args)
+from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
+                 report_solver_failure)
 
 NORMALISATION = (
     "Normalisation: phi is the critical eigenvector of the Hessian scaled to max u_r = 1 on "
@@ -40,17 +35,14 @@ def add_arguments(p):
 
 def run(args) -> int:
     params = params_from_args(args)
-    material, growth = model_from_args(args)
-    model = OrganoidModel(material=material, growth=growth)
+    material, growth, model = fe_model_from_args(args)
     opts = petsc_options_from_args(args)
     comm = compat.MPI.COMM_WORLD
     try:
         k = koiter_at_threshold(params, args.resolution, args.element, args.mesh_kind,
                                 model=model, petsc_options=opts)
-    except (NoRootError, StabilityError, ConvergenceError, LinearSolveError) as e:
-        if comm.rank == 0:
-            print(f"organoid: {e}", file=sys.stderr)
-        return EXIT_FAILED
+    except SOLVER_ERRORS as e:
+        return report_solver_failure(e, comm)
     if comm.rank != 0:
         return EXIT_OK
     if args.json:

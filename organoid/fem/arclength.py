@@ -63,7 +63,7 @@ from petsc4py import PETSc
 from .forms import is_zero, parameter_derivative
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
                          pushed_options, reason_name, setup_mumps)
-from .solver import ConvergenceError
+from .solver import ConvergenceError, NewtonOptions
 from . import compat
 
 _INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
@@ -279,12 +279,10 @@ class BorderedSolver:
 # The problem: forms, bordered Newton (SNES), tangent
 # ----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class BorderedNewtonOptions:
-    atol: float = 1e-10
-    rtol: float = 1e-10
-    stol: float = 0.0
+class BorderedNewtonOptions(NewtonOptions):
+    """The equilibrium Newton's options, with fewer iterations by default (an arclength
+    step that needs more is better halved)."""
     max_it: int = 12
-    linesearch: str = "basic"
 
 
 class ArclengthProblem:
