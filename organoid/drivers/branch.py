@@ -207,9 +207,12 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
     scale = math.sqrt(theta2)
     # steps in units of g (s ~ sqrt(theta2) g on the radial path): start small, at most
     # 0.01, so that no step cuts across to a neighbouring branch
+    # events located to 2e-5 in (scaled) s, i.e. g to ~1e-5 on the branch: each trial of
+    # the bisection is a corrector solve plus, for the stability events, an inertia and an
+    # eigen-solve
     aopt = cfg.arclength or ArclengthOptions(
         ds=1e-3 * scale, ds_min=1e-8 * scale, ds_max=1e-2 * scale, max_steps=cfg.max_steps,
-        lam_min=1.0, lam_max=cfg.g_max, event_tol=1e-7 * scale)
+        lam_min=1.0, lam_max=cfg.g_max, event_tol=2e-5 * scale)
     newton = cfg.newton or NewtonOptions()
     problem = ArclengthProblem(ctx.energy.total, ctx.w, ctx.coeffs.g, ctx.coeffs.g_var,
                                ctx.disc.bcs, lam_weight=theta2,
