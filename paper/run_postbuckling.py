@@ -49,8 +49,10 @@ def compute(ag: float, quick: bool):
     from organoid.fem.output import deformed_cells
     from organoid.params import Params
     g_fig = FIGURE_G[ag]
+    # the paper's method (natural continuation in g), with the stability of every state
     cfg = PostbuckleConfig(params=Params(ALPHA_R, ag), g_max=G_MAX[ag], out=run_dir(ag, quick),
-                           resolution=resolution(quick), landings=(g_fig,), xdmf_every=0)
+                           resolution=resolution(quick), landings=(g_fig,), xdmf_every=0,
+                           method="natural", stability=True)
     kept = {}
 
     def on_state(g, run):
@@ -128,6 +130,11 @@ def summary(data, quick: bool) -> dict:
             "thicker_at_last": ("ridge" if obs["thickness_ridge"][k] > obs["thickness_furrow"][k]
                                 else "furrow"),
             "E_num_over_E_th_last": float(obs["energy_num"][k] / obs["energy_th"][k]),
+            # every state's stability (Hessian inertia on the incompressible subspace)
+            "last_state_stable": (None if "stable" not in obs or not np.isfinite(obs["stable"][k])
+                                  else bool(obs["stable"][k] == 1)),
+            "g_first_unstable": next((float(g) for g, s in zip(obs["g"], obs.get("stable", []))
+                                      if s == 0), None),
             # d(delta_r)/dg over the last steps: it blows up when Newton stops at a fold
             # (limit point) of the branch, where natural continuation in g cannot go on
             "ddelta_r_dg_last_steps": [

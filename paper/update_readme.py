@@ -33,20 +33,30 @@ def _linear_summary() -> str | None:
         "\n![confronto](paper/figures/confronto.png)")
 
 
+def _g(v) -> str:
+    return "never" if v is None else f"{v:.5f}"
+
+
+def _stable(v) -> str:
+    return "not computed" if v is None else ("stable" if v else "unstable")
+
+
 def _postbuckling_summary() -> str | None:
     src = FIG / "postbuckling_summary.json"
     if not src.exists():
         return None
     d = json.loads(src.read_text())
     rows = ["| alpha_gamma | element, mesh | dofs | Stroh g_cr (m) | FE onset | rel. | "
-            "m of buckled state | Newton stops at (reason) | thicker at | E_num/E_th at end |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "m of buckled state | Newton stops at (reason) | unstable from g | "
+            "last state | thicker at | E_num/E_th at end |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for ag, r in sorted(d["runs"].items(), key=lambda kv: float(kv[0])):
         rows.append(
             f"| {float(ag):g} | {r['element']}, {r['mesh']['kind']} {r['mesh']['resolution']} | "
             f"{r['dofs']} | {r['stroh_g_cr']:.5f} ({r['stroh_m_cr']}) | {r['fe_onset']:.5f} | "
             f"{100 * r['onset_relative_to_stroh']:+.2f} % | {r['m_dominant_last']} | "
             f"{r['g_reached']:.5f} ({r.get('failure_reason') or r['status']}) | "
+            f"{_g(r.get('g_first_unstable'))} | {_stable(r.get('last_state_stable'))} | "
             f"{r['thicker_at_last']} | {r['E_num_over_E_th_last']:.5f} |")
     onset = next(iter(d["runs"].values()))["onset_definition"]
     return "\n".join(rows) + f"\n\nFE onset: {onset}." + (
