@@ -33,7 +33,9 @@ def _linear_summary() -> str | None:
         "\n![confronto](paper/figures/confronto.png)")
 
 
-def _g(v) -> str:
+def _g(v, computed: bool = True) -> str:
+    if not computed:
+        return "not computed"
     return "never" if v is None else f"{v:.5f}"
 
 
@@ -56,7 +58,8 @@ def _postbuckling_summary() -> str | None:
             f"{r['dofs']} | {r['stroh_g_cr']:.5f} ({r['stroh_m_cr']}) | {r['fe_onset']:.5f} | "
             f"{100 * r['onset_relative_to_stroh']:+.2f} % | {r['m_dominant_last']} | "
             f"{r['g_reached']:.5f} ({r.get('failure_reason') or r['status']}) | "
-            f"{_g(r.get('g_first_unstable'))} | {_stable(r.get('last_state_stable'))} | "
+            f"{_g(r.get('g_first_unstable'), 'g_first_unstable' in r)} | "
+            f"{_stable(r.get('last_state_stable'))} | "
             f"{r['thicker_at_last']} | {r['E_num_over_E_th_last']:.5f} |")
     onset = next(iter(d["runs"].values()))["onset_definition"]
     return "\n".join(rows) + f"\n\nFE onset: {onset}." + (
