@@ -58,6 +58,17 @@ class BranchStability:
                             nev=nev, petsc_options=petsc_options)
         self._key, self._value = None, None
 
+    def parity(self, key) -> float:
+        """(-1)^n of the inertia alone (no eigen-solve): the bifurcation event function,
+        evaluated at every trial state of its location."""
+        if key == self._key:
+            return self._value["event"]
+        try:
+            n = self.st.inertia().unstable
+        except InertiaError:
+            return math.nan
+        return 1.0 if n % 2 == 0 else -1.0
+
     def at(self, key) -> dict:
         if key == self._key:
             return self._value
@@ -125,7 +136,7 @@ def make_events(ctx: BranchContext, observe):
     """Event functions f(State) -> float of the module docstring (fold is built in)."""
     events = []
     if ctx.stability is not None:
-        events.append(("eigenvalue", lambda st: ctx.stability.at(_key(st))["event"]))
+        events.append(("eigenvalue", lambda st: ctx.stability.parity(_key(st))))
     events.append(("crease_threshold", lambda st: observe(st).furrow_stretch - CREASE_STRETCH))
     events.append(("biot_threshold", lambda st: observe(st).furrow_stretch - BIOT_STRETCH))
     if not math.isnan(observe_first_gap(ctx)):
