@@ -62,7 +62,8 @@ def plot_branch(ax, rows, branch, y, label):
 
 def events_of(info):
     out = [(0, e) for e in info.get("events", [])]
-    out += [(1, e) for e in (info.get("secondary") or {}).get("events", [])]
+    sec = info.get("secondary")
+    out += [(1, e) for e in (sec.get("events", []) if isinstance(sec, dict) else [])]
     return out
 
 

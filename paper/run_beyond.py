@@ -111,7 +111,8 @@ def summarise(name, aR, ag, mesh, kind, info, k, wall) -> dict:
 
     g_c = k.get("g_c", "")
     lost = first("stability_lost")
-    sec = info.get("secondary") or {}
+    sec = info.get("secondary")
+    sec = sec if isinstance(sec, dict) else {}
     sev = sec.get("events", [])
     return {"case": name, "alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "kind": kind,
             "dofs": info.get("dofs"), "m": k.get("m", info.get("stroh", {}).get("m_cr")),

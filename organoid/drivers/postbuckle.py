@@ -152,7 +152,7 @@ def run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started) -> 
         "landings": list(cfg.landings),
         "continuation_method": cfg.method, "stability_every_step": cfg.stability,
         "stop_delta_r": cfg.stop_delta_r, "max_steps": cfg.max_steps, "switch": cfg.switch,
-        "contact": cfg.contact, "secondary": cfg.secondary, "fold_return": cfg.fold_return,
+        "contact": cfg.contact, "follow_secondary": cfg.secondary, "fold_return": cfg.fold_return,
         "resolve_mode_requested": cfg.resolve_mode,
         "contact_stiffness": cfg.contact_stiffness if cfg.contact == "symmetry" else 0.0,
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None,
