@@ -343,6 +343,11 @@ def monitor_start(ctx, problem, monitor):
 # ----------------------------------------------------------------------------------------
 # The critical point of the radial path: FE threshold, eigenvector, Koiter
 # ----------------------------------------------------------------------------------------
+# The critical state is extrapolated from the radial equilibria at g_c (1 - k 1e-4), k = 1, 2
+# (error ~1e-8 in the state, far below the discretisation error).
+CRITICAL_STATE_DG = 1e-4
+
+
 @dataclass(frozen=True)
 class CriticalPoint:
     g_c: float
@@ -360,7 +365,8 @@ def critical_point(params, om, element, model, th, petsc_options=None,
     g_cr), with its eigenvector scaled to max |u_r| = 1 (positive) on the free boundary."""
     problem = RadialProblem(params, om, element, model=model, petsc_options=petsc_options)
     fth = fe_threshold(problem, th.g_cr, stroh=th, xtol=xtol)
-    problem.at(fth.g_cr)
+    # the state at the critical point, without a Newton solve on its singular Jacobian
+    problem.at_extrapolated(fth.g_cr, CRITICAL_STATE_DG * fth.g_cr)
     problem.spectrum()
     lam, x = problem.stability.eigenvectors()[0]
     u2 = problem.probe.displacement_p2(x)

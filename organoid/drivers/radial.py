@@ -40,6 +40,11 @@ from ..fem.stability import (Eigenpair, EigenSolveError, Inertia, InertiaError, 
 # it is the state the continuation (postbuckle) follows, and the inertia along the path is
 # then that of a true discrete equilibrium.
 POLISH_DEFAULT = True
+# Largest change of any dof by the polishing Newton accepted as the discretisation error of
+# the analytic state (measured: 1.9e-3 on the coarse mesh at alpha_R = 0.9, g ~ 1.75, in the
+# pressure); a jump to another solution changes the state by O(0.1 - 1).
+POLISH_MAX_CHANGE = 0.05
+MPI_MAX = compat.MPI.MAX
 
 # The FE thresholds converge to the Stroh ones within 0.5% (tests/crossval): a discrete mode
 # crossing up to that much before its Stroh g_m is discretisation error, not a spurious mode.
@@ -201,12 +206,38 @@ class RadialProblem:
         st.polished = not self.polish
         st.newton_iterations = 0
         if self.polish:
+            base = self.w.x.array.copy()
             try:
                 st.newton_iterations = self.newton.solve()
                 st.polished = True
             except ConvergenceError:
                 self.set_base(g)
+            else:
+                # Within round-off of a discrete bifurcation point the Jacobian is singular:
+                # the residual of the interpolated state has a component along the critical
+                # mode (the alternating-diagonal mesh is not rotation invariant), which
+                # Newton then amplifies by 1/lambda onto another solution.  The polished
+                # state differs from the analytic one by the discretisation error only;
+                # anything larger is such a jump: keep the analytic state.
+                jump = self.comm.allreduce(float(np.max(np.abs(self.w.x.array - base),
+                                                        initial=0.0)), op=MPI_MAX)
+                if jump > POLISH_MAX_CHANGE:
+                    self.set_base(g)
+                    st.polished = False
         return st.newton_iterations
+
+    def at_extrapolated(self, g: float, dg: float) -> None:
+        """The discrete radial equilibrium at g extrapolated linearly from the polished states
+        at g - 2 dg and g - dg (error O(dg^2)): for g at a discrete bifurcation point, where
+        Newton on the singular Jacobian cannot be trusted (see `at`)."""
+        self.at(g - 2 * dg)
+        w2 = self.w.x.array.copy()
+        self.at(g - dg)
+        w1 = self.w.x.array.copy()
+        self.w.x.array[:] = 2 * w1 - w2
+        self.w.x.scatter_forward()
+        self.coef.set(g=g)
+        self.g = g
 
     def hessian(self):
         return self.stability.hessian()
