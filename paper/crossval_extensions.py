@@ -13,9 +13,9 @@ Writes paper/figures/crossval_extensions.csv (data, with the parameters) and .md
   radial      neo-Hookean with radial growth (Stroh: no root below g = 4): the smallest FE
               Hessian eigenvalue and the inertia at g = 1.5, 2, ..., 4 (or up to the
               admissible limit of the tissue), against the Stroh count of modes below g;
-  refinement  for every grid point outside the 0.5 % band or with a non-flat wavenumber
-              mismatch: coarse vs default vs the Theta-doubled default mesh
-              (build_mesh(resolve_mode=2 m_cr)).
+  refinement  for every grid point outside the 0.5 % band or with another FE wavenumber
+              than Stroh's (flat or not): coarse vs default vs the Theta-doubled default
+              mesh (build_mesh(resolve_mode=2 m_cr)).
 
 Rows already in the CSV (same case, mesh and table) are reused, so an interrupted run resumes;
 --replot only rewrites the .md from the CSV.  Usage (from the repository root; ~10-15 min of
@@ -45,7 +45,7 @@ RADIAL_M_MAX = 100  # Stroh modes counted along the radial path
 COLUMNS = ("table", "material", "growth", "alpha_R", "alpha_gamma", "resolution",
            "resolve_mode", "n_theta", "n_dofs", "g", "g_cr_stroh", "m_cr_stroh", "loc_stroh",
            "g_cr_fe", "m_cr_fe", "loc_fe", "rel_diff", "g_stroh_of_m_fe", "flatness",
-           "smallest_eigenvalue", "m_smallest", "unstable_fe", "unstable_stroh", "polished",
+           "smallest_eigenvalue", "m_smallest", "smallest_eigenvalue_m2", "m_smallest_m2", "unstable_fe", "unstable_stroh", "polished",
            "verdict", "evaluations", "seconds", "cpu_seconds")
 
 ALPHA_R = (0.8, 0.9)
@@ -119,9 +119,21 @@ def measure(table, mkey, gkey, aR, ag, resolution="default", theta="m_cr"):
     th = critical_threshold(aR, ag, **model.stroh_kwargs)
     resolve = th.m_cr if theta == "m_cr" else 2 * th.m_cr
     t0, c0 = time.perf_counter(), time.process_time()
+    from organoid.fem.stability import StabilityError
     problem = make_problem(params, resolution, resolve_mode=resolve, model=model)
     try:
         fe = check_threshold(params, resolution, problem=problem, model=model)
+    except StabilityError as exc:  # recorded, not hidden: a finding of the table
+        sec, cpu = time.perf_counter() - t0, time.process_time() - c0
+        return {"table": table, "material": mkey, "growth": gkey, "alpha_R": aR,
+                "alpha_gamma": ag, "resolution": resolution, "resolve_mode": resolve,
+                "n_theta": fem_mesh.theta_cells(resolution, resolve),
+                "n_dofs": problem.disc.n_dofs, "g": "", "g_cr_stroh": th.g_cr,
+                "m_cr_stroh": th.m_cr, "loc_stroh": critical_mode(th).localisation,
+                "g_cr_fe": "", "m_cr_fe": "", "loc_fe": "", "rel_diff": "", "flatness": "",
+                "g_stroh_of_m_fe": "", "evaluations": "",
+                "verdict": f"{type(exc).__name__}: {exc}", "seconds": round(sec, 1),
+                "cpu_seconds": round(cpu, 1)}
     finally:
         problem.destroy()
     sec, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -168,10 +180,15 @@ def measure_radial(mkey, gkey, aR, ag, resolution="default", on_row=None):
             spec = problem.spectrum()
             ine = problem.inertia()
             low = spec.smallest
+            # m = 1 (a near-rigid shift of the lumen) is insensitive to surface tension; the
+            # lowest m >= 2 pair shows alpha_gamma
+            low2 = next((p for p in spec.pairs if p.m >= 2), None)
             row = {"table": "radial", "material": mkey, "growth": gkey, "alpha_R": aR,
                    "alpha_gamma": ag, "resolution": resolution, "resolve_mode": "",
                    "n_theta": fem_mesh.theta_cells(resolution), "n_dofs": problem.disc.n_dofs,
                    "g": g, "smallest_eigenvalue": low.eigenvalue, "m_smallest": low.m,
+                   "smallest_eigenvalue_m2": "" if low2 is None else low2.eigenvalue,
+                   "m_smallest_m2": "" if low2 is None else low2.m,
                    "unstable_fe": ine.unstable, "unstable_stroh": stroh_count(g_m, g),
                    "polished": int(problem.polished),
                    "verdict": "yes" if (ine.unstable == 0 and low.eigenvalue > 0
@@ -260,24 +277,28 @@ def write_md(rows):
     if radial:
         lines += ["## Radial growth: the radial path", "",
                   f"Smallest Hessian eigenvalue (mass-normalised, with the wavenumber of its "
-                  f"eigenvector) and unstable directions of the inertia (FE), against the "
-                  f"Stroh modes m = 2..{RADIAL_M_MAX} with g_m < g.", "",
+                  f"eigenvector; the m = 1 pair is a near-rigid shift that surface tension "
+                  f"does not see, so the lowest m >= 2 pair is listed too) and unstable "
+                  f"directions of the inertia (FE), against the Stroh modes "
+                  f"m = 2..{RADIAL_M_MAX} with g_m < g.", "",
                   "| material | growth | alpha_R | alpha_gamma | g | smallest eigenvalue | m | "
-                  "unstable FE | Stroh modes below g | CPU s |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "lowest with m >= 2 | m | unstable FE | Stroh modes below g | CPU s |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in sorted(radial, key=lambda r: (_order(r), float(r["g"]))):
             lines.append(f"| {_label(r['material'])} | {r['growth']} | {r['alpha_R']} | "
                          f"{r['alpha_gamma']} | {_f(r['g'], 'g')} | "
                          f"{_f(r['smallest_eigenvalue'], '.4f')} | {r['m_smallest']} | "
+                         f"{_f(r.get('smallest_eigenvalue_m2', ''), '.4f')} | "
+                         f"{r.get('m_smallest_m2', '')} | "
                          f"{r['unstable_fe']} | {r['unstable_stroh']} | {r['cpu_seconds']} |")
         lines.append("")
     if refine:
-        lines += ["## Refinement of the points outside the band", "",
+        lines += ["## Refinement of the points outside the band or with another m", "",
                   "coarse and default: Theta resolving the Stroh m_cr (resolve_mode = m_cr); "
                   "default, resolve_mode = 2 m_cr: Theta doubled.", "",
                   "| material | growth | alpha_R | alpha_gamma | mesh | resolve_mode | n_theta | "
-                  "dofs | g_cr Stroh | m | g_cr FE | m | loc | rel diff | flatness | CPU s |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "dofs | g_cr Stroh | m | g_cr FE | m | loc | rel diff | flatness | CPU s | note |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in refine:
             lines.append(
                 f"| {_label(r['material'])} | {r['growth']} | {r['alpha_R']} | "
@@ -285,7 +306,14 @@ def write_md(rows):
                 f"{r['n_theta']} | {r['n_dofs']} | {_f(r['g_cr_stroh'], '.6f')} | "
                 f"{r['m_cr_stroh']} | {_f(r['g_cr_fe'], '.6f')} | {r['m_cr_fe']} | "
                 f"{r['loc_fe']} | {_f(r['rel_diff'], '+.2e')} | {_f(r['flatness'], '.1e')} | "
-                f"{r['cpu_seconds']} |")
+                f"{r['cpu_seconds']} |" + (f" {r['verdict']} |" if not r["g_cr_fe"] else " |"))
+        if any(r["verdict"].startswith("SpuriousModeError") for r in refine):
+            lines += ["", "SpuriousModeError: check_threshold refused the point because the "
+                      "inertia already shows unstable directions below the bracket (they are "
+                      "high-m interface modes, far below their Stroh g_m): refining Theta alone "
+                      "on the coarse radial layout (8 cortex cells) is not enough for an "
+                      "interface mode of wavenumber ~ m_cr, which decays over ~ r_i / m, about "
+                      "one coarse radial cell; the default radial layout resolves it."]
         lines.append("")
     with open(MD, "w") as fh:
         fh.write("\n".join(lines))
@@ -345,8 +373,8 @@ def main(argv=None):
                             f" unstable={r['unstable_fe']}/{r['unstable_stroh']}" for r in rs),
                             flush=True)
     if args.only in (None, "refinement"):
-        bad = [r for r in rows.values() if r["table"] == "grid" and not
-               r["verdict"].startswith("yes")]
+        # outside the band, or accepted only through the flatness of the Stroh table
+        bad = [r for r in rows.values() if r["table"] == "grid" and r["verdict"] != "yes"]
         for b in bad:
             mkey, gkey = b["material"], b["growth"]
             aR, ag = float(b["alpha_R"]), float(b["alpha_gamma"])
@@ -363,8 +391,8 @@ def main(argv=None):
                 store(r)
                 if rank0:
                     print(f"refinement {mkey} {gkey} ({aR}, {ag}) {res} resolve={resolve}: "
-                          f"g_fe={r['g_cr_fe']:.6f} m={r['m_cr_fe']} rel={r['rel_diff']:+.3e} "
-                          f"({r['cpu_seconds']} s CPU)", flush=True)
+                          f"g_fe={r['g_cr_fe']} m={r['m_cr_fe']} rel={r['rel_diff']} "
+                          f"{r['verdict']} ({r['cpu_seconds']} s CPU)", flush=True)
     if rank0:
         save(rows)
         write_md(rows)
