@@ -308,12 +308,15 @@ def write_md(rows):
                 f"{r['loc_fe']} | {_f(r['rel_diff'], '+.2e')} | {_f(r['flatness'], '.1e')} | "
                 f"{r['cpu_seconds']} |" + (f" {r['verdict']} |" if not r["g_cr_fe"] else " |"))
         if any(r["verdict"].startswith("SpuriousModeError") for r in refine):
-            lines += ["", "SpuriousModeError: check_threshold refused the point because the "
-                      "inertia already shows unstable directions below the bracket (they are "
-                      "high-m interface modes, far below their Stroh g_m): refining Theta alone "
-                      "on the coarse radial layout (8 cortex cells) is not enough for an "
-                      "interface mode of wavenumber ~ m_cr, which decays over ~ r_i / m, about "
-                      "one coarse radial cell; the default radial layout resolves it."]
+            lines += ["", "SpuriousModeError: check_threshold refused the mesh because the "
+                      "inertia already shows unstable directions below the bracket.  On the "
+                      "coarse Theta-resolved mesh they are interface modes m ~ 73-142, far "
+                      "below their Stroh g_m (a diagnostic run, not in the CSV): refining Theta "
+                      "beyond what the radial cells at the interface resolve (an interface mode "
+                      "decays over ~ r_i / m) lets the discrete problem admit spurious soft "
+                      "high-m interface modes; the Theta-doubled default mesh (584 cells along "
+                      "Theta, radial layout unchanged) is refused in the same way.  So the Theta-doubling check of this point needs radial "
+                      "refinement as well (not run: ~7e5 dofs)."]
         lines.append("")
     with open(MD, "w") as fh:
         fh.write("\n".join(lines))
