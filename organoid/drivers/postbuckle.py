@@ -331,8 +331,10 @@ def _natural_phase(ctx, cfg, record, log, th):
     """Natural continuation from g = 1 up the imperfect branch until delta_r exceeds
     HANDOVER_DELTA_R (past the sharp turn of the imperfect branch near g_cr, which an
     arclength step of the size used on the rest of the path would cut across, landing on
-    the unstable near-radial branch), until Newton fails (a fold), or g_max.  Returns the
-    secant (dw, dg) of the last step, or None if the run ended at g_max."""
+    the unstable near-radial branch), until Newton fails (a fold), or g_max.  Returns
+    (done, secant): done True if g_max was reached; else the arclength run takes over from
+    the last converged state along the secant (dw, dg) of the last step (None: not enough
+    steps for one, the arclength run starts along increasing g)."""
     w_vec = compat.vector(compat)(ctx.w)
     last = {"w": w_vec.copy(), "g": 1.0, "prev": None}
     solver = EquilibriumSolver(ctx.energy.total, ctx.w, ctx.disc.bcs,
@@ -354,7 +356,7 @@ def _natural_phase(ctx, cfg, record, log, th):
                            options=cfg.continuation or ContinuationOptions(), callback=on_step,
                            log=log)
         if res.ok:
-            return None
+            return True, None
         # Newton failed (the natural path stops at a fold): hand over from the last state
         last["w"].copy(w_vec)
         w_vec.ghostUpdate(addv=compat.PETSc.InsertMode.INSERT,
@@ -365,13 +367,14 @@ def _natural_phase(ctx, cfg, record, log, th):
     finally:
         solver.destroy()
     if last["prev"] is None:
-        return None
+        last["w"].destroy()
+        return False, None
     dw = last["w"].copy()
     dw.axpy(-1.0, last["prev"][0])
     dg = last["g"] - last["prev"][1]
     last["prev"][0].destroy()
     last["w"].destroy()
-    return dw, dg
+    return False, (dw, dg)
 
 
 def run_delta_r(record) -> float:
@@ -411,11 +414,10 @@ def _arclength(ctx, cfg, record, log, params, om, th) -> BranchResult:
         if log:
             log(f"FE critical point g_c = {cp.g_c:.8g} (m = {cp.m}); switching branch")
     else:
-        secant = _natural_phase(ctx, cfg, record, log, th)
-        if secant is None:  # g_max reached on the natural path
+        done, tangent = _natural_phase(ctx, cfg, record, log, th)
+        if done:  # g_max reached on the natural path
             g = run_last_g(ctx)
             return BranchResult(status="completed", events=[], g_reached=g)
-        tangent = secant
         if log:
             log(f"hand-over to arclength at g = {run_last_g(ctx):.8g}")
     br = run_arclength(ctx, on_point, log, switch_from, tangent=tangent)

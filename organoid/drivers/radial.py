@@ -40,9 +40,10 @@ from ..fem.stability import (Eigenpair, EigenSolveError, Inertia, InertiaError, 
 # it is the state the continuation (postbuckle) follows, and the inertia along the path is
 # then that of a true discrete equilibrium.
 POLISH_DEFAULT = True
-# Largest change of any dof by the polishing Newton accepted as the discretisation error of
-# the analytic state (measured: 1.9e-3 on the coarse mesh at alpha_R = 0.9, g ~ 1.75, in the
-# pressure); a jump to another solution changes the state by O(0.1 - 1).
+# Largest change of a displacement dof by the polishing Newton accepted as the
+# discretisation error of the analytic state (a jump to another solution moves the free
+# boundary by O(0.1 - 1); the pressure, whose error is larger and material dependent, is
+# not compared).
 POLISH_MAX_CHANGE = 0.05
 MPI_MAX = compat.MPI.MAX
 
@@ -219,8 +220,9 @@ class RadialProblem:
                 # Newton then amplifies by 1/lambda onto another solution.  The polished
                 # state differs from the analytic one by the discretisation error only;
                 # anything larger is such a jump: keep the analytic state.
-                jump = self.comm.allreduce(float(np.max(np.abs(self.w.x.array - base),
-                                                        initial=0.0)), op=MPI_MAX)
+                du = (self.w.x.array - base)[self.vmap]  # the displacement only: the
+                # pressure's discretisation error is larger, e.g. for stiffening tissues
+                jump = self.comm.allreduce(float(np.max(np.abs(du), initial=0.0)), op=MPI_MAX)
                 if jump > POLISH_MAX_CHANGE:
                     self.set_base(g)
                     st.polished = False
