@@ -357,6 +357,7 @@ def _natural_phase(ctx, cfg, record, log, th):
                            log=log)
         if res.ok:
             return True, None
+        record.natural_failed_g = res.failed_g
         # Newton failed (the natural path stops at a fold): hand over from the last state
         last["w"].copy(w_vec)
         w_vec.ghostUpdate(addv=compat.PETSc.InsertMode.INSERT,
@@ -420,11 +421,18 @@ def _arclength(ctx, cfg, record, log, params, om, th) -> BranchResult:
             return BranchResult(status="completed", events=[], g_reached=g)
         if log:
             log(f"hand-over to arclength at g = {run_last_g(ctx):.8g}")
+    n_before = len(record.run.observables)
     br = run_arclength(ctx, on_point, log, switch_from, tangent=tangent)
     g_last = record.run.observables[-1].g if record.run.observables else math.nan
+    failed_g = None
+    if br.status == "failed":
+        # the g that could not be reached: the natural phase's attempt if the arclength run
+        # made no progress from where that phase stopped, else where the branch ended
+        natural = getattr(record, "natural_failed_g", None)
+        stuck = len(record.run.observables) <= n_before + 1
+        failed_g = natural if (stuck and natural is not None) else run_last_g(ctx)
     result = BranchResult(status=br.status, events=br.events, message=br.message,
-                          reason=br.reason, g_reached=g_last,
-                          failed_g=run_last_g(ctx) if br.status == "failed" else None)
+                          reason=br.reason, g_reached=g_last, failed_g=failed_g)
     if cfg.secondary and br.pre_loss is not None and ctx.stability is not None:
         result.secondary = _secondary(ctx, cfg, record, log, br.pre_loss)
     elif br.pre_loss is not None:
