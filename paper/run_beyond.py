@@ -25,9 +25,10 @@ OUT = HERE / "figures" / "beyond"
 # The paper's two cases, the grid of the issue, and the refinement study.
 PAPER = [(0.9, 0.0), (0.9, 0.5)]
 GRID = [(aR, ag) for aR in (0.8, 0.9, 0.95) for ag in (0.0, 0.25, 0.5, 1.0, 1.5)]
-# (resolution, extra Theta resolution: resolve this m with 8 cells per wavelength)
+# (resolution, extra Theta resolution: resolve this m with 8 cells per wavelength; m = 48
+# gives 192 cells along Theta, twice the default mesh's 96)
 MESHES = {"coarse": ("coarse", None), "default": ("default", None),
-          "default-theta2x": ("default", 24), "fine": ("fine", None)}
+          "default-theta2x": ("default", 48), "fine": ("fine", None)}
 
 
 # Strain stiffening (issue "extension by editing the energy"): Gent tissues, J_m = 10 and 3
