@@ -32,15 +32,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fem import compat
-from ..fem.arclength import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED,
+from ..fem.arclength import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, State,
                              ArclengthNewtonError, ArclengthOptions, ArclengthProblem,
                              BorderedNewtonOptions, LinearSolveError, continuation,
                              switch_branch)
+from ..fem.energy import PAPER_MODEL
 from ..fem.koiter import koiter_coefficients
+from ..fem.mesh import build_mesh
 from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH, BoundaryProbe
 from ..fem.petsctools import PREFIXES
 from ..fem.solver import NewtonOptions
 from ..fem.stability import EigenSolveError, InertiaError, Stability
+from ..stroh import critical_threshold
 from .radial import RadialProblem, fe_threshold, mass_form
 
 CONTINUATIONS = ("natural", "arclength")
@@ -336,7 +339,6 @@ def critical_direction(ctx: BranchContext, w_vec, g: float):
 
 def monitor_start(ctx, problem, monitor):
     """Record the critical state itself before switching off it."""
-    from ..fem.arclength import State
     monitor(State(problem, -1.0, problem.lam_value, None, math.nan, 0, -1))
 
 
@@ -406,9 +408,6 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
                         mesh_kind: str = "polar", model=None, petsc_options=None) -> dict:
     """`organoid koiter`: the FE critical point of the radial path (bracketed around the
     Stroh threshold, on a mesh resolving its wavenumber) and the Koiter coefficients there."""
-    from ..fem.energy import PAPER_MODEL
-    from ..fem.mesh import build_mesh
-    from ..stroh import critical_threshold
     model = PAPER_MODEL if model is None else model
     th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
                             **model.stroh_kwargs)

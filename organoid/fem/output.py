@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import compat
+from .energy import kinematics
 from .mesh import reference_cartesian
 
 
@@ -107,7 +108,6 @@ class FieldWriter:
         import dolfinx.fem as fem
         import ufl
 
-        from .energy import kinematics
         mesh = om.mesh
         self.comm = mesh.comm
         V1 = compat.vector_p2_space(mesh, 1)
@@ -157,7 +157,6 @@ def deformed_cells(om, w, dX=None):
     import dolfinx.fem as fem
     import ufl
 
-    from .energy import kinematics
     mesh = om.mesh
     V1 = compat.vector_p2_space(mesh, 1)
     Q0 = compat.scalar_space(mesh, "DG", 0)
