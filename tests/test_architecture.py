@@ -131,10 +131,11 @@ NUMERICS_AND_DRIVERS = sorted(n for n in graph() if layer_of(n) in ("physics", "
                                                                    "drivers"))
 
 
-@pytest.mark.fem
 def test_numerics_never_load_the_command_line():
     """Importing any module below the commands loads neither organoid.cli nor the commands
-    package (checked in a fresh interpreter, on sys.modules)."""
+    package (checked in a fresh interpreter, on sys.modules).  Not marked `fem`: it runs
+    once, serially (a fresh interpreter cannot initialise MPI inside an mpirun rank)."""
+    pytest.importorskip("dolfinx")
     code = ("import importlib, sys\n"
             f"for name in {NUMERICS_AND_DRIVERS!r}:\n"
             "    importlib.import_module(name)\n"
