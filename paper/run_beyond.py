@@ -49,8 +49,8 @@ def cases(which: str):
     if which in ("grid", "all"):
         out += [(aR, ag, "coarse", "switch", True, None) for aR, ag in GRID]
     if which in ("convergence", "all"):
-        out += [(aR, ag, mesh, "switch", False, None) for aR, ag in PAPER
-                for mesh in ("coarse", "default-theta2x")]
+        # (the coarse level of the refinement study is the grid's coarse run)
+        out += [(aR, ag, "default-theta2x", "switch", False, None) for aR, ag in PAPER]
     if which == "fine":  # 236k dofs: long (not part of "all")
         out += [(aR, ag, "fine", "switch", False, None) for aR, ag in PAPER]
     if which in ("stiffening", "all"):
