@@ -179,6 +179,17 @@ def _f(v, fmt):
         return "-"
 
 
+def unstable_at_critical(r) -> str:
+    """Unstable directions at the critical state itself (0 or 1 at a simple first
+    bifurcation; more: other modes are already unstable there, a flag on the row)."""
+    try:
+        with open(RUNS / r["case"] / "observables.csv") as f:
+            first = next(csv.DictReader(f))
+    except (OSError, StopIteration):
+        return "-"
+    return first.get("negative_directions", "-")
+
+
 def loss_and_after(r):
     """How the wrinkle branch loses stability (at its fold, or at a bifurcation to the mode
     m of the eigenvector) and what the computed branches do after: the first stable state
@@ -189,7 +200,13 @@ def loss_and_after(r):
             rows = list(csv.DictReader(open(RUNS / r["case"] / "observables.csv")))
             top = max(float(x["delta_r"]) for x in rows)
         except (OSError, ValueError):
-            top = float("nan")
+            return "never", "-"
+        first = [x for x in rows if x.get("branch", "0") == "0"][1:]  # [0]: critical state
+        bad = next((x for x in first if x["stable"] == "0"), None)
+        if bad is not None:  # unstable already at the first state off the critical point
+            return (f"from onset, m = {bad['m_lambda_min']}",
+                    f"unstable from g = {float(bad['g']):.5f} (delta_r = "
+                    f"{float(bad['delta_r']):.4f}); largest delta_r {top:.3f}")
         return "never", f"stable up to delta_r = {top:.3f} (end of run)"
     at_fold = bool(r["g_fold"]) and abs(float(r["g_fold"]) - float(r["g_stability_lost"])) < 2e-4
     how = "at the fold" if at_fold else f"bifurcation, m = {r['m_lost_to']}"
@@ -198,13 +215,16 @@ def loss_and_after(r):
     except OSError:
         return how, "-"
     dr_lost = float(r["delta_r_stability_lost"] or 0.0)
-    seen_unstable = False
-    for x in rows:
-        if x["stable"] == "0":
-            seen_unstable = True
-        elif seen_unstable and x["stable"] == "1" and float(x["delta_r"]) > dr_lost:
-            return how, (f"stable again at g = {float(x['g']):.5f}, delta_r = "
-                         f"{float(x['delta_r']):.3f} (branch {x['branch']})")
+    for branch in ("0", "1"):  # each branch on its own: stable after having been unstable
+        seen_unstable = False
+        for x in rows:
+            if x.get("branch", "0") != branch:
+                continue
+            if x["stable"] == "0":
+                seen_unstable = True
+            elif seen_unstable and x["stable"] == "1" and float(x["delta_r"]) > dr_lost:
+                return how, (f"stable again at g = {float(x['g']):.5f}, delta_r = "
+                             f"{float(x['delta_r']):.3f} (branch {branch})")
     top = max(float(x["delta_r"]) for x in rows)
     return how, f"no stable state found (to delta_r = {top:.3f})"
 
@@ -217,7 +237,8 @@ def write_summary_md(summary_path, md_path):
     order = {"default": 0, "default-theta2x": 1, "fine": 2, "coarse": 3}
     rows.sort(key=lambda r: (r["kind"] != "switch", order.get(r["mesh"], 9),
                              float(r["alpha_R"]), float(r["alpha_gamma"])))
-    head = ("| material | alpha_R | alpha_gamma | start | mesh | dofs | m | FE g_c | Koiter | "
+    head = ("| material | alpha_R | alpha_gamma | start | mesh | dofs | m | FE g_c | "
+            "unstable at g_c | Koiter | "
             "A (delta_r = A sqrt(g-g_c)) | stable to g_s | (g_s/g_c - 1) | lost (how, to m) | "
             "delta_r at g_s | fold g | delta_r at fold | crease (0.647) at g | "
             "Biot (0.544) at g | after g_s |")
@@ -228,7 +249,10 @@ def write_summary_md(summary_path, md_path):
              "up to delta_r = 2e-3, then arclength).  g_s: first loss of stability on the "
              "wrinkle branch (an eigenvalue of the Hessian on the incompressible subspace "
              "crosses zero; 'lost to m' is the wavenumber of its eigenvector).  Secondary "
-             "branch: followed from the last stable state along that eigenvector.", "",
+             "branch: followed from the last stable state along that eigenvector.  "
+             "'unstable at g_c': unstable directions at the critical state itself (0 or 1 at "
+             "a simple first bifurcation; more flags a row whose radial state has other "
+             "modes unstable already: not a clean primary bifurcation).", "",
              head, "|" + "---|" * head.count("|")[:-1] if False else
              "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
     for r in rows:
@@ -236,7 +260,8 @@ def write_summary_md(summary_path, md_path):
         lines.append(
             f"| {r.get('material') or 'neo-hookean'} "
             f"| {r['alpha_R']} | {r['alpha_gamma']} | {r['kind']} | {r['mesh']} | {r['dofs']} "
-            f"| {r['m']} | {_f(r['g_c'], '.6f')} | {r['koiter'] or '-'} | "
+            f"| {r['m']} | {_f(r['g_c'], '.6f')} | {unstable_at_critical(r)} | "
+            f"{r['koiter'] or '-'} | "
             f"{_f(r['amplitude_coefficient'], '.4f')} | {_f(r['g_stability_lost'], '.6f')} | "
             f"{_f(100 * float(r['stable_range_rel']), '.3f') + ' %' if r['stable_range_rel'] else '-'}"
             f" | {how} | {_f(r['delta_r_stability_lost'], '.4f')} | "
