@@ -8,6 +8,7 @@ see organoid.sweep.run_cached), then plots from that CSV to PNG + PDF.  Common f
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import sys
 from pathlib import Path
@@ -215,3 +216,23 @@ def script_main(doc: str, data, plot, argv=None) -> int:
     args = parser(doc.splitlines()[0]).parse_args(argv)
     plot(data(args.quick, args.jobs, args.replot), args.quick)
     return 0
+
+
+def load_keyed_rows(csv_path, key) -> dict:
+    """The rows of a cached CSV table keyed by key(row) ({} if there is none yet)."""
+    if not os.path.exists(csv_path):
+        return {}
+    with open(csv_path) as fh:
+        return {key(r): r for r in csv.DictReader(fh)}
+
+
+def save_keyed_rows(csv_path, rows: dict, columns) -> None:
+    """Write the rows atomically (temporary file + rename): a crash keeps the old table."""
+    os.makedirs(os.path.dirname(csv_path), exist_ok=True)
+    tmp = str(csv_path) + ".tmp"
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns)
+        w.writeheader()
+        for r in rows.values():
+            w.writerow({k: r.get(k, "") for k in columns})
+    os.replace(tmp, csv_path)

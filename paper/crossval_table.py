@@ -22,6 +22,8 @@ import logging
 import os
 import time
 
+import _common as C
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 CSV = os.path.join(HERE, "figures", "crossval_table.csv")
 MD = os.path.join(HERE, "figures", "crossval_table.md")
@@ -46,21 +48,11 @@ def _key(r):
 
 
 def load():
-    if not os.path.exists(CSV):
-        return {}
-    with open(CSV) as fh:
-        return {_key(r): r for r in csv.DictReader(fh)}
+    return C.load_keyed_rows(CSV, _key)
 
 
 def save(rows):
-    os.makedirs(os.path.dirname(CSV), exist_ok=True)
-    tmp = CSV + ".tmp"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows.values():
-            w.writerow({k: r.get(k, "") for k in COLUMNS})
-    os.replace(tmp, CSV)
+    C.save_keyed_rows(CSV, rows, COLUMNS)
 
 
 def measure(table, aR, ag, ak, resolution, element="cr", mesh_kind="polar"):
