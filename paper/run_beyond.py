@@ -84,7 +84,10 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
     k = {}
     if kind == "switch" and resolve is None:
         t1 = time.time()
-        k = koiter_at_threshold(params, res, model=model)
+        try:
+            k = koiter_at_threshold(params, res, model=model)
+        except Exception as e:  # the branch is kept; the table says why Koiter is missing
+            k = {"kind": f"failed ({getattr(e, 'reason', type(e).__name__)})"}
         k["wall_time"] = time.time() - t1
     (d / "koiter.json").write_text(json.dumps(k, indent=1, default=str))
     row = summarise(name, aR, ag, mesh, kind, run.info, k, t_run)
@@ -132,6 +135,25 @@ def summarise(name, aR, ag, mesh, kind, info, k, wall) -> dict:
             "contact": first("contact"), "status": info.get("status"), "wall_time": wall}
 
 
+def summarise_existing(aR, ag, mesh, kind, gent=None):
+    """The summary row of a finished run on disk (None if there is none)."""
+    name = case_name(aR, ag, mesh, kind, gent)
+    d = OUT / name
+    try:
+        info = json.loads((d / "run.json").read_text())
+    except OSError:
+        return None
+    if info.get("status") in (None, "running"):
+        return None
+    try:
+        k = json.loads((d / "koiter.json").read_text())
+    except OSError:
+        k = {}
+    row = summarise(name, aR, ag, mesh, kind, info, k, info.get("wall_time", ""))
+    row["material"] = f"gent(J_m={gent:g})" if gent else "neo-hookean"
+    return row
+
+
 def _stable_again(d: Path):
     """On the secondary branch (rows with branch = 1): the first g at which it is stable
     again after having been unstable ('' if never)."""
@@ -170,6 +192,8 @@ def main(argv=None) -> int:
                     choices=("paper", "grid", "convergence", "imperfect", "stiffening", "fine",
                              "all"))
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
+    ap.add_argument("--summarise-only", action="store_true",
+                    help="only add the finished runs on disk to the summary (no computing)")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     summary_path = HERE / "figures" / "beyond_summary.csv"
@@ -182,7 +206,10 @@ def main(argv=None) -> int:
         return 0
     for aR, ag, mesh, kind, secondary, gent in todo:
         try:
-            row = run_case(aR, ag, mesh, kind, secondary, gent)
+            row = run_case(aR, ag, mesh, kind, secondary, gent) if not args.summarise_only \
+                else summarise_existing(aR, ag, mesh, kind, gent)
+            if row is None:
+                continue
         except Exception as e:  # one failed case must not lose the others: say so, go on
             print(f"{case_name(aR, ag, mesh, kind, gent)}: FAILED: {type(e).__name__}: {e}",
                   file=sys.stderr)
