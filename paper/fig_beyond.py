@@ -150,7 +150,7 @@ def fig_map(summary_path, stem):
     if not summary_path.exists():
         return
     rows = [r for r in csv.DictReader(open(summary_path)) if r["mesh"] == "coarse"
-            and r["kind"] == "switch"]
+            and r["kind"] == "switch" and (r.get("material") or "neo-hookean") == "neo-hookean"]
     if not rows:
         return
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
@@ -158,15 +158,19 @@ def fig_map(summary_path, stem):
         aR, ag = float(r["alpha_R"]), float(r["alpha_gamma"])
         rng = float(r["stable_range_rel"]) if r["stable_range_rel"] else np.nan
         marker = "o" if r["koiter"] == "supercritical" else ("v" if r["koiter"] == "subcritical"
-                                                            else "x")
+                                                            else "s")
         sc = ax.scatter(ag, aR, c=[100 * rng if np.isfinite(rng) else 0.0], cmap="magma_r",
                         vmin=0, vmax=2.0, marker=marker, s=160, edgecolors="k")
-        ax.annotate(f"m={r['m']}", (ag, aR), textcoords="offset points", xytext=(8, 6),
+        how, _ = loss_and_after(r)
+        note = {"never": ", stable to the end"}.get(how, ", unstable at onset"
+                                                    if how.startswith("from onset") else "")
+        ax.annotate(f"m={r['m']}{note}", (ag, aR), textcoords="offset points", xytext=(8, 6),
                     fontsize=7)
     fig.colorbar(sc, ax=ax, label="stable range of the wrinkle branch, 100 (g_s/g_c - 1)")
     ax.set_xlabel(r"$\alpha_\gamma$")
     ax.set_ylabel(r"$\alpha_R$")
-    ax.set_title("Koiter type (o supercritical, v subcritical) and stable range (coarse)")
+    ax.set_title("Koiter type (o super-, v subcritical), stable range (coarse mesh)",
+                 fontsize=9)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     save(fig, stem)
