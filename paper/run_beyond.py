@@ -28,7 +28,10 @@ GRID = [(aR, ag) for aR in (0.8, 0.9, 0.95) for ag in (0.0, 0.25, 0.5, 1.0, 1.5)
 # (resolution, extra Theta resolution: resolve this m with 8 cells per wavelength; m = 48
 # gives 192 cells along Theta, twice the default mesh's 96)
 MESHES = {"coarse": ("coarse", None), "default": ("default", None),
-          "default-theta2x": ("default", 48), "fine": ("fine", None)}
+          "default-theta2x": ("default", 48), "fine": ("fine", None),
+          "default-surface": ("default", None)}
+# local refinement (fem.mesh.refine_near_surface): the outer half of the cortex, once
+SURFACE_REFINEMENT = {"default-surface": (0.5, 1)}
 
 
 # Strain stiffening (issue "extension by editing the energy"): Gent tissues, J_m = 10 and 3
@@ -51,6 +54,8 @@ def cases(which: str):
     if which in ("convergence", "all"):
         # (the coarse level of the refinement study is the grid's coarse run)
         out += [(aR, ag, "default-theta2x", "switch", False, None) for aR, ag in PAPER]
+    if which in ("refine", "all"):  # local refinement where the furrows form
+        out += [(aR, ag, "default-surface", "switch", False, None) for aR, ag in PAPER]
     if which == "fine":  # 236k dofs: long (not part of "all")
         out += [(aR, ag, "fine", "switch", False, None) for aR, ag in PAPER]
     if which in ("stiffening", "all"):
@@ -78,7 +83,7 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
                            secondary=secondary, fold_return=0.01 if secondary else 0.003,
                            stop_delta_r=0.3,
                            max_steps=400, xdmf_every=-1, progress=False, resolve_mode=resolve,
-                           model=model)
+                           model=model, refine_surface=SURFACE_REFINEMENT.get(mesh, ()))
     run = postbuckle(cfg)
     t_run = time.time() - t0
     k = {}
@@ -190,7 +195,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
                     choices=("paper", "grid", "convergence", "imperfect", "stiffening", "fine",
-                             "all"))
+                             "refine", "all"))
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     ap.add_argument("--summarise-only", action="store_true",
                     help="only add the finished runs on disk to the summary (no computing)")

@@ -24,7 +24,7 @@ from ..fem.continuation import ContinuationOptions, continuation
 from ..fem.energy import PAPER_MODEL, coefficients
 from ..fem.imperfection import (PERTURBATIONS, check_amplitude, check_compatible,
                                 eigenvector_imperfection, stroh_imperfection)
-from ..fem.mesh import MeshSpec, build_mesh
+from ..fem.mesh import MeshSpec, build_mesh, refine_near_surface
 from ..fem.observables import CSV_COLUMNS, ObservableEvaluator
 from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
 from ..fem.petsctools import check_petsc_options
@@ -64,6 +64,7 @@ class PostbuckleConfig:
     fold_return: float | None = None   # arclength: stop once g is this far below its maximum
     secondary_stop_delta_r: float = 0.3  # the secondary branch: stop at this delta_r
     resolve_mode: int | None = None    # resolve this wavenumber along Theta too (refinement)
+    refine_surface: tuple = ()         # (depth, levels): fem.mesh.refine_near_surface
 
     def validate(self):
         if not (isinstance(self.g_max, (int, float)) and math.isfinite(self.g_max)
@@ -145,7 +146,8 @@ def run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started) -> 
                          "g": imp.g, "bc_violation": violation},
         "element": cfg.element,
         "mesh": {"kind": cfg.mesh_kind, "resolution": cfg.resolution,
-                 "resolve_mode": om.spec.resolve_mode, **om.stats()},
+                 "resolve_mode": om.spec.resolve_mode,
+                 "refine_near_surface": list(om.refinement), **om.stats()},
         "dofs": disc.n_dofs, "pressure_dofs": disc.n_pressure_dofs,
         "newton": asdict(newton), "continuation": asdict(copt),
         "petsc_options": dict(cfg.petsc_options or {}),
@@ -187,6 +189,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     modes = [m for m in (th.m_cr if th else None, cfg.resolve_mode) if m is not None]
     om = build_mesh(params.alpha_R, cfg.resolution, cfg.mesh_kind, comm=comm,
                     resolve_mode=max(modes) if modes else None)
+    if cfg.refine_surface:
+        om = refine_near_surface(om, *cfg.refine_surface)
     disc = discretise(om, cfg.element)
     imp = _imperfection(cfg, om, th)
     violation = check_compatible(imp, om)

@@ -98,9 +98,39 @@ class OrganoidMesh:
     facet_tags: object
     spec: MeshSpec
     computational: bool  # True: coordinates are (X1, X2) = (R, Theta); False: physical x, y
+    refinement: tuple = ()  # (depth, levels) of refine_near_surface, () if none
 
     def stats(self) -> dict:
         return mesh_stats(self.mesh)
+
+
+def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
+                        theta_window=None) -> OrganoidMesh:
+    """Local refinement where the furrows form: the cells of the cortex within `depth`
+    (a fraction of the cortex thickness 1 - alpha_R) of the free boundary, optionally only
+    for Theta in theta_window = (lo, hi), are refined `levels` times (DOLFINx `refine`,
+    marked edges: conforming, no hanging nodes), and the tags are recomputed from the
+    geometry.  Computational (polar and gmsh) meshes only.  Collective."""
+    import dolfinx.mesh as dm
+    if not om.computational:
+        raise ParameterError("refine_near_surface needs a mesh of the computational rectangle")
+    if not (0 < depth <= 1) or int(levels) != levels or levels < 1:
+        raise ParameterError(f"need 0 < depth <= 1 and an integer levels >= 1, got "
+                             f"{depth!r}, {levels!r}")
+    aR = om.spec.alpha_R
+    r0 = 1.0 - depth * (1.0 - aR)
+    lo, hi = theta_window if theta_window is not None else (-1.0, 4.0)
+    mesh = om.mesh
+    for _ in range(int(levels)):
+        tdim = mesh.topology.dim
+        cells = dm.locate_entities(mesh, tdim, lambda x: (x[0] >= r0 - 1e-12)
+                                   & (x[1] >= lo - 1e-12) & (x[1] <= hi + 1e-12))
+        mesh.topology.create_entities(1)
+        edges = dm.compute_incident_entities(mesh, cells, tdim, 1)
+        mesh = dm.refine(mesh, edges, redistribute=False)
+    cell_tags, facet_tags = _tag(mesh, aR)
+    return OrganoidMesh(mesh, cell_tags, facet_tags, om.spec, computational=True,
+                        refinement=(float(depth), int(levels)))
 
 
 # Cells per circumferential wavelength asked for by resolve_mode.  The cross-validation
