@@ -87,7 +87,7 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
     run = postbuckle(cfg)
     t_run = time.time() - t0
     k = {}
-    if kind == "switch" and resolve is None:
+    if kind == "switch" and resolve is None and mesh not in SURFACE_REFINEMENT:
         t1 = time.time()
         try:
             k = koiter_at_threshold(params, res, model=model)
