@@ -62,6 +62,9 @@ def add_arguments(p):
                         "(default: none)").noun = "contact"
     p.add_argument("--no-stability", action="store_true",
                    help="skip the Hessian inertia and eigenvalues at every state")
+    p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
+                   help="refine the cortex within DEPTH (fraction of its thickness) of the "
+                        "free boundary LEVELS times (local refinement where furrows form)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
     p.add_argument("--out", required=True, help="output directory")
 
@@ -98,6 +101,16 @@ def config_from_args(args) -> PostbuckleConfig:
         raise ParameterError(f"--stop-delta-r must be a finite number > 0, got "
                              f"{args.stop_delta_r!r}")
     check_int_range(args.max_steps, "--max-steps", 1, 100_000)
+    refine = ()
+    if args.refine_surface is not None:
+        depth, levels = args.refine_surface
+        if not (math.isfinite(depth) and 0 < depth <= 1 and levels in (1, 2, 3)):
+            raise ParameterError(f"--refine-surface: DEPTH must lie in (0, 1] and LEVELS be "
+                                 f"1, 2 or 3, got {depth!r} {levels!r}")
+        if args.mesh_kind not in ("polar", "polar-right", "gmsh"):
+            raise ParameterError("--refine-surface needs a mesh of the computational "
+                                 "rectangle (--mesh-kind polar, polar-right or gmsh)")
+        refine = (float(depth), int(levels))
     if args.switch and args.continuation != "arclength":
         raise ParameterError("--switch needs --continuation arclength")
     if args.contact == "symmetry" and args.mesh_kind == "disk":
@@ -112,7 +125,8 @@ def config_from_args(args) -> PostbuckleConfig:
         continuation=copt, landings=tuple(args.land), progress=not args.no_progress,
         petsc_options=petsc, method=args.continuation, stability=not args.no_stability,
         stop_delta_r=args.stop_delta_r, max_steps=args.max_steps, switch=args.switch,
-        contact=args.contact, model=OrganoidModel(material=material, growth=growth)
+        contact=args.contact, refine_surface=refine,
+        model=OrganoidModel(material=material, growth=growth)
     ).validate()
 
 
