@@ -199,6 +199,8 @@ def loss_and_after(r):
     m of the eigenvector) and what the computed branches do after: the first stable state
     beyond the loss at a larger delta_r (a snap target), or the largest delta_r reached
     without one."""
+    if r.get("status") == "failed":
+        return "-", "the run failed at its start (see run.json)"
     if not r["g_stability_lost"]:
         try:
             rows = list(csv.DictReader(open(RUNS / r["case"] / "observables.csv")))
