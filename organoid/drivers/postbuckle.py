@@ -231,7 +231,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     done = [0]
     t_start = time.perf_counter()
 
-    def record(g, its, wall, s=math.nan, obs=None, stab=None):  # noqa: C901
+    def record(g, its, wall, s=math.nan, obs=None, stab=None):
         obs = evaluator.evaluate(g) if obs is None else obs
         if stab is None:
             stab = stability.at((None, float(g))) if stability is not None else {}
@@ -255,7 +255,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             bar.update(max(0, n - done[0]), g=round(g, 6), dr=obs.delta_r)
             done[0] = max(done[0], n)
 
-    record.run = run
+    record.run = run  # the natural and arclength phases read the run through the recorder
+
     def log(msg):
         if comm.rank == 0 and bar is None and cfg.progress:
             print(f"postbuckle: {msg}", file=sys.stderr)
