@@ -32,6 +32,8 @@ incompressible W(I1) is strongly elliptic at I1 iff W1 > 0 and W1 + 2 (I1 - 2) W
 
 from __future__ import annotations
 
+import abc
+
 import math
 from dataclasses import asdict, dataclass
 
@@ -70,13 +72,14 @@ def sqrt(x):
     return np.sqrt(x)
 
 
-class Material:
+class Material(abc.ABC):
     """Base class: subclasses define `name` and `W(I1)` (shear modulus 1)."""
 
     name = "material"
 
+    @abc.abstractmethod
     def W(self, I1):
-        raise NotImplementedError(f"{type(self).__name__} must define W(I1)")
+        """Strain-energy density of the elastic distortion as a function of I1."""
 
     def strain_energy(self, F, G):
         """psi(F, G) = det(G) W(tr(F_e^T F_e)), F_e = F G^-1 (UFL)."""
@@ -346,13 +349,14 @@ def make_material(name: str = "neo-hookean", **params) -> Material:
                              f"{', '.join(params)}") from None
 
 
-class GrowthLaw:
+class GrowthLaw(abc.ABC):
     """Base class: `stretches(g)` = (g_R, g_Theta) and `tensor(g, X)` (UFL, Cartesian)."""
 
     name = "growth"
 
+    @abc.abstractmethod
     def stretches(self, g):
-        raise NotImplementedError
+        """(g_R, g_Theta): the polar components of G in the cortex."""
 
     def tensor(self, g, X):
         """G in Cartesian components at the reference point X (a UFL 2-vector)."""
