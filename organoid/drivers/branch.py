@@ -329,7 +329,11 @@ def critical_direction(ctx: BranchContext, w_vec, g: float):
     ctx.coeffs.set(g=g)
     st = ctx.stability.st
     spec = st.spectrum(nev=4, target=0.0)
-    lam, x = min(st.eigenvectors(), key=lambda t: abs(t[0]))
+    vecs = st.eigenvectors()
+    lam, x = min(vecs, key=lambda t: abs(t[0]))
+    for _, v in vecs:
+        if v is not x:
+            v.destroy()
     probe = ctx.stability.probe
     u2 = probe.displacement_p2(x)
     x.scale(1.0 / probe.signed_max_ur(u2))
@@ -370,15 +374,14 @@ def critical_point(params, om, element, model, th, petsc_options=None,
     # the state at the critical point, without a Newton solve on its singular Jacobian
     problem.at_extrapolated(fth.g_cr, CRITICAL_STATE_DG * fth.g_cr)
     problem.spectrum()
-    lam, x = problem.stability.eigenvectors()[0]
+    (lam, x), *others = problem.stability.eigenvectors()
+    for _, v in others:
+        v.destroy()
     u2 = problem.probe.displacement_p2(x)
+    _, ur = problem.probe.free_ur(u2)
     peak = problem.probe.signed_max_ur(u2)
     x.scale(1.0 / peak)
-    u2.x.array[:] /= peak
-    th_, ur = problem.probe._gather(problem.probe.theta_free,
-                                    problem.probe._ur(u2, problem.probe.free,
-                                                      problem.probe.theta_free))
-    rng = float(np.max(ur) - np.min(ur))
+    rng = float(np.max(ur) - np.min(ur)) / abs(peak)
     return problem, CriticalPoint(fth.g_cr, fth.m_cr, x, rng, th.g_cr, th.m_cr)
 
 

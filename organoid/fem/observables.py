@@ -316,9 +316,13 @@ class BoundaryProbe:
         th, idx = np.unique(np.round(th, 12), return_index=True)
         return th, va[idx]
 
+    def free_ur(self, u2):
+        """(Theta, u_r) on the free boundary, gathered on every rank, sorted by Theta."""
+        return self._gather(self.theta_free, self._ur(u2, self.free, self.theta_free))
+
     def analyse(self, u2):
         """(dominant m, purity, max|u_r| free / max|u_r| interface)."""
-        th, ur = self._gather(self.theta_free, self._ur(u2, self.free, self.theta_free))
+        th, ur = self.free_ur(u2)
         amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half)
         m = int(np.argmax(amp))
         purity = float(amp[m] / max(np.sqrt(np.sum(amp**2)), 1e-300))
@@ -329,7 +333,7 @@ class BoundaryProbe:
         return m, purity, ratio
 
     def signed_max_ur(self, u2) -> float:
-        th, ur = self._gather(self.theta_free, self._ur(u2, self.free, self.theta_free))
+        _, ur = self.free_ur(u2)
         k = int(np.argmax(np.abs(ur)))
         return float(ur[k])
 
