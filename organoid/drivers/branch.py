@@ -204,7 +204,7 @@ _FROM_CONFIG = object()
 
 
 def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangent=None,
-                  stop_delta_r=_FROM_CONFIG, fold_return=_FROM_CONFIG):
+                  stop_delta_r=_FROM_CONFIG, fold_return=_FROM_CONFIG, polish=False):
     """Pseudo-arclength continuation from the state in ctx.w at g = ctx.coeffs.g.
 
     record(state, obs, stab) is called at every converged point.  switch_from: None (start
@@ -212,7 +212,9 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
     (phi, eps): start on the branch bifurcating at the current critical state along phi
     (organoid.fem.arclength.switch_branch).  Stops (besides g_max, max_steps, contact):
     delta_r >= stop_delta_r; g below its largest value by fold_return (the branch has come
-    back after a fold).  Both default to the configuration's.  Returns a BranchRun."""
+    back after a fold).  Both default to the configuration's.  polish: first solve at fixed
+    g (a state carried onto another mesh); else the state must be converged.  Returns a
+    BranchRun."""
     cfg = ctx.cfg
     stop_dr = cfg.stop_delta_r if stop_delta_r is _FROM_CONFIG else stop_delta_r
     back = cfg.fold_return if fold_return is _FROM_CONFIG else fold_return
@@ -289,7 +291,7 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
     try:
         if switch_from is None:
             t = None if tangent is None else (tangent[0], tangent[1])
-            result = continuation(problem, aopt, direction=+1, tangent=t, polish=False,
+            result = continuation(problem, aopt, direction=+1, tangent=t, polish=polish,
                                   **kwargs)
         else:
             phi, eps = switch_from

@@ -164,12 +164,55 @@ def run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started) -> 
     }
 
 
+def stroh_threshold(cfg: PostbuckleConfig):
+    """The Stroh threshold of the run's parameters and model (None: none below g = 4)."""
+    p = cfg.params
+    try:
+        return critical_threshold(p.alpha_R, p.alpha_gamma, p.alpha_k, **cfg.model.stroh_kwargs)
+    except NoRootError:
+        return None
+
+
+def branch_mesh(cfg: PostbuckleConfig, th, comm):
+    """The run's mesh: the resolution's, resolving the Stroh critical wavenumber (and
+    cfg.resolve_mode) along Theta, refined near the surface if cfg.refine_surface."""
+    modes = [m for m in (th.m_cr if th else None, cfg.resolve_mode) if m is not None]
+    om = build_mesh(cfg.params.alpha_R, cfg.resolution, cfg.mesh_kind, comm=comm,
+                    resolve_mode=max(modes) if modes else None)
+    if cfg.refine_surface:
+        om = refine_near_surface(om, *cfg.refine_surface)
+    return om
+
+
+def branch_setup(cfg: PostbuckleConfig, om, th):
+    """(BranchContext, EquilibriumSolver, imperfection, its bc violation) of the run `cfg`
+    on the mesh om, the state w = 0 at g = 1: the discretisation, the model's energy with
+    the imperfection, the observables and (cfg.stability) the stability of every state."""
+    import dolfinx.fem as fem
+    disc = discretise(om, cfg.element)
+    imp = _imperfection(cfg, om, th)
+    violation = check_compatible(imp, om)
+    coeffs = coefficients(om.mesh, cfg.params, 1.0)
+    w = fem.Function(disc.W, name="state")
+    u, p = ufl.split(w)
+    model = cfg.model
+    if cfg.contact == "symmetry":
+        model = replace(model, contact_stiffness=cfg.contact_stiffness)
+    energy = model.energy(u, p, coeffs, om, imp.dX)
+    solver = EquilibriumSolver(energy.total, w, disc.bcs, cfg.newton or NewtonOptions(),
+                               petsc_options=cfg.petsc_options)
+    evaluator = ObservableEvaluator(om, w, energy, cfg.params, imp.dX, model=model)
+    stability = (BranchStability(energy.total, w, disc, om, cfg.petsc_options)
+                 if cfg.stability else None)
+    ctx = BranchContext(cfg=cfg, om=om, disc=disc, w=w, coeffs=coeffs, energy=energy,
+                        evaluator=evaluator, stability=stability, th=th)
+    return ctx, solver, imp, violation
+
+
 def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> PostbuckleRun:
     """Run the continuation described by `config`.  on_state(g, run) is called on every
     converged state (after the observables), e.g. to keep fields for a figure."""
     quiet_jit_logs()
-    import dolfinx.fem as fem
-
     cfg = config.validate()
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     newton = cfg.newton or NewtonOptions()
@@ -179,36 +222,13 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     out = Path(cfg.out) if cfg.out is not None else None
     if out is not None:  # before any work: a bad path costs nothing
         prepare_output_dir(out, comm)
-    try:
-        th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
-                                **cfg.model.stroh_kwargs)
-    except NoRootError:
-        th = None
+    th = stroh_threshold(cfg)
     g_cr = th.g_cr if th else None
-    # resolve the Stroh critical wavenumber along Theta (a no-op unless m_cr is large)
-    modes = [m for m in (th.m_cr if th else None, cfg.resolve_mode) if m is not None]
-    om = build_mesh(params.alpha_R, cfg.resolution, cfg.mesh_kind, comm=comm,
-                    resolve_mode=max(modes) if modes else None)
-    if cfg.refine_surface:
-        om = refine_near_surface(om, *cfg.refine_surface)
-    disc = discretise(om, cfg.element)
-    imp = _imperfection(cfg, om, th)
-    violation = check_compatible(imp, om)
+    om = branch_mesh(cfg, th, comm)
+    ctx, solver, imp, violation = branch_setup(cfg, om, th)
+    disc, w, coeffs, evaluator, stability = (ctx.disc, ctx.w, ctx.coeffs, ctx.evaluator,
+                                             ctx.stability)
     dX = imp.dX
-    coeffs = coefficients(om.mesh, params, 1.0)
-    w = fem.Function(disc.W, name="state")
-    u, p = ufl.split(w)
-    model = cfg.model
-    if cfg.contact == "symmetry":
-        model = replace(model, contact_stiffness=cfg.contact_stiffness)
-    energy = model.energy(u, p, coeffs, om, dX)
-    solver = EquilibriumSolver(energy.total, w, disc.bcs, newton,
-                               petsc_options=cfg.petsc_options)
-    evaluator = ObservableEvaluator(om, w, energy, params, dX, model=model)
-    stability = (BranchStability(energy.total, w, disc, om, cfg.petsc_options)
-                 if cfg.stability else None)
-    ctx = BranchContext(cfg=cfg, om=om, disc=disc, w=w, coeffs=coeffs, energy=energy,
-                        evaluator=evaluator, stability=stability, th=th)
     if out is not None:
         def save_shape(ev, k):
             """The deformed cells and pressure at an event state (for the shape figures)."""

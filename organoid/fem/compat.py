@@ -94,3 +94,8 @@ def cell_diameters(mesh, cells):
     import dolfinx.cpp.mesh as cm
     import numpy as np
     return cm.h(cpp_mesh(mesh), mesh.topology.dim, np.asarray(cells, dtype=np.int32))
+
+
+def midpoints(mesh, dim, entities):
+    """Midpoints (n, 3) of mesh entities (0.5: dolfinx.mesh.compute_midpoints)."""
+    return dolfinx.mesh.compute_midpoints(mesh, dim, entities)

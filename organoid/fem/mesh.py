@@ -98,39 +98,55 @@ class OrganoidMesh:
     facet_tags: object
     spec: MeshSpec
     computational: bool  # True: coordinates are (X1, X2) = (R, Theta); False: physical x, y
-    refinement: tuple = ()  # (depth, levels) of refine_near_surface, () if none
+    # (depth, levels[, Theta windows]) of the last refine_near_surface, () if none
+    refinement: tuple = ()
 
     def stats(self) -> dict:
         return mesh_stats(self.mesh)
 
 
 def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
-                        theta_window=None) -> OrganoidMesh:
+                        theta_window=None, theta_windows=None) -> OrganoidMesh:
     """Local refinement where the furrows form: the cells of the cortex within `depth`
     (a fraction of the cortex thickness 1 - alpha_R) of the free boundary, optionally only
-    for Theta in theta_window = (lo, hi), are refined `levels` times (DOLFINx `refine`,
-    marked edges: conforming, no hanging nodes), and the tags are recomputed from the
-    geometry.  Computational (polar and gmsh) meshes only.  Collective."""
+    for Theta in theta_window = (lo, hi) or in any of theta_windows [(lo, hi), ...], are
+    refined `levels` times (DOLFINx `refine`, marked edges: conforming, no hanging nodes;
+    redistribute=False, so that every child stays on its parent's rank, which
+    organoid.fem.transfer relies on), and the tags are recomputed from the geometry.
+    Computational (polar and gmsh) meshes only.  Collective."""
     import dolfinx.mesh as dm
     if not om.computational:
         raise ParameterError("refine_near_surface needs a mesh of the computational rectangle")
     if not (0 < depth <= 1) or int(levels) != levels or levels < 1:
         raise ParameterError(f"need 0 < depth <= 1 and an integer levels >= 1, got "
                              f"{depth!r}, {levels!r}")
+    windows = list(theta_windows or []) + ([theta_window] if theta_window is not None else [])
+    if not windows:
+        windows = [(-1.0, 4.0)]
+    if any(not (lo < hi) for lo, hi in windows):
+        raise ParameterError(f"each Theta window needs lo < hi, got {windows!r}")
     aR = om.spec.alpha_R
     r0 = 1.0 - depth * (1.0 - aR)
-    lo, hi = theta_window if theta_window is not None else (-1.0, 4.0)
+
+    def marked(x):
+        inside = np.zeros(x.shape[1], dtype=bool)
+        for lo, hi in windows:
+            inside |= (x[1] >= lo - 1e-12) & (x[1] <= hi + 1e-12)
+        return (x[0] >= r0 - 1e-12) & inside
+
     mesh = om.mesh
     for _ in range(int(levels)):
         tdim = mesh.topology.dim
-        cells = dm.locate_entities(mesh, tdim, lambda x: (x[0] >= r0 - 1e-12)
-                                   & (x[1] >= lo - 1e-12) & (x[1] <= hi + 1e-12))
+        cells = dm.locate_entities(mesh, tdim, marked)
         mesh.topology.create_entities(1)
         edges = dm.compute_incident_entities(mesh, cells, tdim, 1)
         mesh = dm.refine(mesh, edges, redistribute=False)
     cell_tags, facet_tags = _tag(mesh, aR)
+    record = (float(depth), int(levels))
+    if theta_windows is not None or theta_window is not None:
+        record += ([[float(lo), float(hi)] for lo, hi in windows],)
     return OrganoidMesh(mesh, cell_tags, facet_tags, om.spec, computational=True,
-                        refinement=(float(depth), int(levels)))
+                        refinement=record)
 
 
 # Cells per circumferential wavelength asked for by resolve_mode.  The cross-validation

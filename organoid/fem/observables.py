@@ -120,6 +120,19 @@ def dominant_wavenumber(theta, r, full: bool = False) -> int:
     return int(np.argmax(a[1:]) + 1) if np.any(a[1:] > 0) else 0
 
 
+def furrow_angles(theta, r) -> np.ndarray:
+    """Reference angles Theta of the furrows of a free boundary r(Theta) sampled at sorted
+    nodes: the local minima of r below its mean (an end of a half domain counts when r
+    rises from it: a furrow on the symmetry axis)."""
+    t, r = np.asarray(theta, dtype=float), np.asarray(r, dtype=float)
+    if len(r) < 3:
+        return np.array([])
+    left = np.concatenate([[np.inf], r[:-1]])
+    right = np.concatenate([r[1:], [np.inf]])
+    is_min = (r <= left) & (r <= right) & (r < np.mean(r))
+    return t[is_min]
+
+
 def _distance_to_polyline(p, poly):
     """Smallest distance from point p to the segments of a polyline (n, 2)."""
     a, b = poly[:-1], poly[1:]

@@ -1,0 +1,189 @@
+"""Resolution at the furrows: the branch carried onto meshes refined where its furrows are.
+
+Level 0 is the run of the configuration (organoid.drivers.postbuckle, arclength), from
+g = 1 or from the FE critical point.  Its state where delta_r first reaches
+`restart_delta_r` (on the wrinkle branch, before the loss of stability) is the restart
+state.  Each further level
+
+  1. finds the furrows of the restart state (local minima of the deformed radius over
+     Theta, organoid.fem.observables.furrow_angles);
+  2. refines the previous level's mesh once in a window of half-width `half_width` in
+     Theta around every furrow, in the outer `depth` of the cortex (DOLFINx `refine` on
+     the marked cells' edges, fem.mesh.refine_near_surface); every furrow is refined
+     alike, so that the mesh does not prefer the furrow that will localise;
+  3. carries the restart state onto the refined mesh (organoid.fem.transfer), corrects it
+     at the same g and follows the branch from there by arclength with the stability of
+     every state and the events, as at level 0.
+
+So the window is refined once more at every level (cell size h / 2^k there) and the events
+(fold, loss of stability, the surface-stretch thresholds) are measured at every level: their
+convergence is the evidence that they are resolved.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..params import ParameterError
+from ..fem import compat
+from ..fem.mesh import refine_near_surface
+from ..fem.observables import furrow_angles
+from ..fem.transfer import transfer
+from .branch import run_arclength
+from .postbuckle import PostbuckleConfig, branch_setup, postbuckle, stroh_threshold
+
+
+@dataclass(frozen=True)
+class AdaptOptions:
+    levels: int = 2               # refinements after the base mesh
+    restart_delta_r: float = 0.04  # carry the branch over where delta_r first reaches this
+    half_width: float = 0.12      # Theta half-width of the window around every furrow
+    depth: float = 0.5            # outer fraction of the cortex refined
+
+    def validate(self):
+        if int(self.levels) != self.levels or self.levels < 1:
+            raise ParameterError(f"levels must be an integer >= 1, got {self.levels!r}")
+        for name in ("restart_delta_r", "half_width", "depth"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"{name} must be a number > 0, got {v!r}")
+        if self.depth > 1:
+            raise ParameterError(f"depth is a fraction of the cortex, got {self.depth!r}")
+        return self
+
+
+# the columns of every level's branch (adapt.csv: one row per converged state)
+ROW_KEYS = ("g", "delta_r", "s", "stable", "negative_directions", "lambda_min",
+            "m_lambda_min", "furrow_stretch", "energy_num")
+
+
+@dataclass
+class AdaptLevel:
+    level: int
+    cells: int
+    dofs: int
+    h_min: float                  # smallest cell diameter (in the refined windows)
+    furrows: list                 # Theta of the furrows refined around (level >= 1)
+    g_start: float
+    status: str
+    events: list
+    rows: list = field(default_factory=list)
+    wall_time: float = math.nan
+
+    def first(self, kind: str, key: str = "g"):
+        e = next((e for e in self.events if e["type"] == kind), None)
+        return None if e is None else e.get(key)
+
+    def summary(self) -> dict:
+        return {"level": self.level, "cells": self.cells, "dofs": self.dofs,
+                "h_min": self.h_min, "furrows": self.furrows, "g_start": self.g_start,
+                "status": self.status,
+                "g_stability_lost": self.first("stability_lost"),
+                "delta_r_stability_lost": self.first("stability_lost", "delta_r"),
+                "m_lost_to": self.first("stability_lost", "m_lambda_min"),
+                "g_fold": self.first("fold"), "delta_r_fold": self.first("fold", "delta_r"),
+                "g_crease": self.first("crease_threshold"),
+                "g_biot": self.first("biot_threshold"),
+                "wall_time": self.wall_time, "events": self.events}
+
+
+def _row(obs, stab, s) -> dict:
+    d = {**obs.as_dict(), **{k: v for k, v in stab.items() if k != "event"}, "s": s}
+    return {k: d.get(k, "") for k in ROW_KEYS}
+
+
+def _h_min(om) -> float:
+    tdim = om.mesh.topology.dim
+    n = om.mesh.topology.index_map(tdim).size_local
+    h = compat.cell_diameters(om.mesh, np.arange(n, dtype=np.int32))
+    return om.mesh.comm.allreduce(float(np.min(h, initial=np.inf)), op=compat.MPI.MIN)
+
+
+def _level_info(om, disc):
+    cells = om.mesh.topology.index_map(om.mesh.topology.dim).size_global
+    return cells, disc.n_dofs, _h_min(om)
+
+
+def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptions(),
+                    comm=None, log=None) -> list:
+    """The branch of `config` (method arclength) at level 0 and on `options.levels` meshes
+    refined at its furrows (module docstring).  Returns [AdaptLevel]; a level whose
+    arclength run fails keeps its rows and events and ends the study (status "failed")."""
+    opt = options.validate()
+    cfg = replace(config, method="arclength", secondary=False, out=None, xdmf_every=-1,
+                  progress=False).validate()
+    comm = compat.MPI.COMM_WORLD if comm is None else comm
+    th = stroh_threshold(cfg)
+    restart = {}
+
+    def keep_restart(g, run):
+        if not restart and run.observables[-1].delta_r >= opt.restart_delta_r:
+            restart.update(array=run.w.x.array.copy(), g=float(g))
+
+    t0 = time.perf_counter()
+    run0 = postbuckle(cfg, on_state=keep_restart, comm=comm)
+    om = run0.om
+    ctx, solver, _, _ = branch_setup(replace(cfg, stability=False), om, th)
+    solver.destroy()
+    cells, dofs, h = _level_info(om, ctx.disc)
+    levels = [AdaptLevel(0, cells, dofs, h, [], 1.0, run0.info.get("status", "failed"),
+                         list(run0.info.get("events", [])),
+                         [_row(o, st, math.nan) for o, st in zip(run0.observables,
+                                                                 run0.stability)],
+                         time.perf_counter() - t0)]
+    if not restart:
+        raise ParameterError(f"the level-0 branch never reached delta_r = "
+                             f"{opt.restart_delta_r:g} (status {levels[0].status}): nothing "
+                             "to refine at")
+    ctx.w.x.array[:] = restart["array"]
+    ctx.w.x.scatter_forward()
+    g = restart["g"]
+    ctx.coeffs.set(g=g)
+    try:
+        for k in range(1, int(opt.levels) + 1):
+            t0 = time.perf_counter()
+            curves = ctx.evaluator.curves()
+            furrows = [float(t) for t in furrow_angles(curves.theta_free, curves.r_free)]
+            windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
+            om = refine_near_surface(ctx.om, opt.depth, 1, theta_windows=windows)
+            fine, solver, _, _ = branch_setup(cfg, om, th)
+            solver.destroy()
+            carried = transfer(ctx.w, fine.disc.W)
+            fine.w.x.array[:] = carried.x.array
+            fine.w.x.scatter_forward()
+            fine.coeffs.set(g=g)
+            _destroy(ctx)
+            ctx = fine
+            cells, dofs, h = _level_info(om, ctx.disc)
+            if log:
+                log(f"level {k}: {cells} cells, {dofs} dofs, h_min {h:.3g}, furrows at Theta "
+                    + ", ".join(f"{t:.3f}" for t in furrows))
+            rows, start = [], {}
+
+            def record(state, obs, stab, rows=rows, start=start, w=ctx.w):
+                if not start:  # the corrected restart state: the next level starts here
+                    start["array"] = w.x.array.copy()
+                rows.append(_row(obs, stab, state.s))
+
+            br = run_arclength(ctx, record, log, polish=True)
+            levels.append(AdaptLevel(k, cells, dofs, h, furrows, g, br.status, br.events,
+                                     rows, time.perf_counter() - t0))
+            if br.status == "failed" or not start:
+                break
+            ctx.w.x.array[:] = start["array"]
+            ctx.w.x.scatter_forward()
+            ctx.coeffs.set(g=g)
+    finally:
+        _destroy(ctx)
+    return levels
+
+
+def _destroy(ctx):
+    if ctx.stability is not None:
+        ctx.stability.destroy()
+
+
+__all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "ROW_KEYS"]

@@ -1,0 +1,126 @@
+"""Resolution at the furrows: a state carried onto a refinement of its mesh
+(organoid.fem.transfer), refinement in Theta windows (fem.mesh.refine_near_surface), the
+furrow finder (fem.observables.furrow_angles) and the adaptive branch driver
+(organoid.drivers.adapt) on the coarse mesh."""
+import math
+
+import numpy as np
+import pytest
+
+
+def test_furrow_angles_of_a_cosine():
+    """r = 1 + a cos(m Theta) on (0, pi): minima at (2k + 1) pi / m; with -cos the symmetry
+    axis Theta = 0 is a furrow too."""
+    from organoid.fem.observables import furrow_angles
+    t = np.linspace(0.0, math.pi, 2001)
+    for m in (3, 7):
+        got = furrow_angles(t, 1 + 0.1 * np.cos(m * t))
+        want = [(2 * k + 1) * math.pi / m for k in range(m) if (2 * k + 1) / m <= 1]
+        assert np.allclose(got, want, atol=2e-3)
+        got = furrow_angles(t, 1 - 0.1 * np.cos(m * t))
+        want = [2 * k * math.pi / m for k in range(m) if 2 * k / m <= 1]
+        assert np.allclose(got, want, atol=2e-3)
+    assert len(furrow_angles(t, np.ones_like(t))) == 0  # no furrow on a circle
+
+
+@pytest.fixture(scope="module")
+def meshes():
+    from organoid.fem.mesh import build_mesh, refine_near_surface
+    om = build_mesh(0.9, "coarse")
+    return om, refine_near_surface(om, 0.5, 2, theta_windows=[(0.2, 0.6), (2.0, 2.3)])
+
+
+@pytest.mark.fem
+def test_refinement_stays_in_the_windows(meshes):
+    """Cells outside the windows are not refined: their count and area are unchanged, and
+    the windows' cells are 16 times as many (two levels) up to the conforming closure."""
+    from organoid.fem import compat
+    om, rm = meshes
+    comm = om.mesh.comm
+
+    def split(mesh):
+        tdim = mesh.topology.dim
+        n = mesh.topology.index_map(tdim).size_local
+        mid = compat.midpoints(mesh, tdim, np.arange(n, dtype=np.int32))
+        inside = (mid[:, 0] > 0.95) & (((mid[:, 1] > 0.2) & (mid[:, 1] < 0.6))
+                                       | ((mid[:, 1] > 2.0) & (mid[:, 1] < 2.3)))
+        far = (np.abs(mid[:, 1] - 0.4) > 0.4) & (np.abs(mid[:, 1] - 2.15) > 0.35)
+        return comm.allreduce(int(inside.sum())), comm.allreduce(int(far.sum()))
+
+    (in0, far0), (in2, far2) = split(om.mesh), split(rm.mesh)
+    assert far2 == far0
+    assert in2 >= 16 * in0 * 0.9
+    assert rm.refinement[:2] == (0.5, 2) and len(rm.refinement[2]) == 2
+
+
+@pytest.mark.fem
+@pytest.mark.parametrize("element", ["cr", "th", "p2p0"])
+def test_transfer_carries_p2_and_the_pressure_exactly(meshes, element):
+    """A P2 displacement and a P1 (P0) pressure are reproduced exactly on the refined
+    mesh (children are sub-simplices; the DG pressure is evaluated in the parent)."""
+    import dolfinx.fem as fem
+    from organoid.fem.spaces import discretise
+    from organoid.fem.transfer import transfer
+    om, rm = meshes
+    W, Wf = discretise(om, element).W, discretise(rm, element).W
+
+    def u(x):
+        return np.stack([x[0] ** 2 + x[1] ** 2 - x[0] * x[1], x[0] * x[1] + 1.0])
+
+    def p(x):
+        return 3.0 + 0 * x[0] if element == "p2p0" else 1.0 + x[0] - 2.0 * x[1]
+
+    def p_cortex(x):  # the DG pressures jump at the interface R = alpha_R
+        return p(x) + (0.0 if element == "th" else 0.3)
+
+    from organoid.fem.mesh import CORTEX
+    w, exact = fem.Function(W), fem.Function(Wf)
+    for f, mesh in ((w, om), (exact, rm)):
+        f.sub(0).interpolate(u)
+        f.sub(1).interpolate(p)
+        f.sub(1).interpolate(p_cortex, cells=mesh.cell_tags.find(CORTEX))
+        f.x.scatter_forward()
+    carried = transfer(w, Wf)
+    err = om.mesh.comm.allreduce(float(np.max(np.abs(carried.x.array - exact.x.array),
+                                              initial=0.0)), op=max_op())
+    assert err < 1e-12, err
+    # and the transfer is not the identity by accident: a non-P2 field differs
+    w.sub(0).interpolate(lambda x: np.stack([np.cos(3 * x[1]) * x[0] ** 3, 0 * x[0]]))
+    exact.sub(0).interpolate(lambda x: np.stack([np.cos(3 * x[1]) * x[0] ** 3, 0 * x[0]]))
+    carried = transfer(w, Wf)
+    err = om.mesh.comm.allreduce(float(np.max(np.abs(carried.x.array - exact.x.array),
+                                              initial=0.0)), op=max_op())
+    assert err > 1e-8
+
+
+def max_op():
+    from organoid.fem import compat
+    return compat.MPI.MAX
+
+
+@pytest.mark.fem
+def test_adaptive_branch_on_the_coarse_mesh():
+    """Level 0 on the coarse mesh and one refinement at the furrows of the m-wrinkle: the
+    furrows are the Stroh pattern's (spacing 2 pi / m_cr), the refined cells are half as
+    large, the carried state is corrected at the same g, and the crease-threshold event (furrow stretch 0.647) moves by less than 0.1 % in g."""
+    from organoid.drivers.adapt import AdaptOptions, adaptive_branch
+    from organoid.drivers.postbuckle import PostbuckleConfig
+    from organoid.params import Params
+    from organoid.stroh import critical_threshold
+    cfg = PostbuckleConfig(params=Params(0.9, 0.0), g_max=3.0, resolution="coarse",
+                           method="arclength", switch=True, imperfection=0.0,
+                           stop_delta_r=0.03, max_steps=100, progress=False)
+    lv = adaptive_branch(cfg, AdaptOptions(levels=1, restart_delta_r=0.01))
+    assert [x.level for x in lv] == [0, 1]
+    assert all(x.status == "completed" for x in lv)
+    m = critical_threshold(0.9, 0.0).m_cr
+    f = np.array(lv[1].furrows)
+    assert len(f) >= 2 and np.allclose(np.diff(f), 2 * math.pi / m, rtol=0.02)
+    assert lv[1].h_min == pytest.approx(lv[0].h_min / 2, rel=1e-6)
+    assert lv[1].cells > lv[0].cells and lv[1].dofs > lv[0].dofs
+    assert lv[1].rows[0]["g"] == pytest.approx(lv[1].g_start, abs=1e-12)
+    assert lv[1].rows[0]["delta_r"] == pytest.approx(0.01, rel=0.5)
+    g0, g1 = lv[0].first("crease_threshold"), lv[1].first("crease_threshold")
+    assert g0 is not None and g1 is not None
+    assert abs(g1 / g0 - 1) < 1e-3
+    assert all(r["stable"] == 1 for x in lv for r in x.rows)  # before the loss of stability
