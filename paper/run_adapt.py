@@ -17,8 +17,6 @@ import argparse
 import csv
 import json
 import sys
-import time
-from dataclasses import asdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -41,32 +39,19 @@ def config(aR, ag, mesh):
     return PostbuckleConfig(params=Params(aR, ag), g_max=3.0, resolution=mesh,
                             method="arclength", switch=True, imperfection=0.0,
                             fold_return=0.003, stop_delta_r=0.2, max_steps=400,
-                            xdmf_every=-1, progress=False)
+                            xdmf_every=-1, progress=False, out=case_dir(aR, ag, mesh))
 
 
-def run(aR, ag, mesh, levels, log=print) -> dict:
-    from organoid.drivers.adapt import ROW_KEYS, AdaptOptions, adaptive_branch
-    opts = AdaptOptions(levels=levels)
-    t0 = time.time()
-    result = adaptive_branch(config(aR, ag, mesh), opts, log=log)
-    d = case_dir(aR, ag, mesh)
-    d.mkdir(parents=True, exist_ok=True)
-    with open(d / "adapt.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=("level",) + ROW_KEYS)
-        w.writeheader()
-        for lv in result:
-            for r in lv.rows:
-                w.writerow({"level": lv.level, **r})
-    info = {"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "options": asdict(opts),
-            "source": "paper/run_adapt.py (organoid.drivers.adapt.adaptive_branch)",
-            "wall_time": time.time() - t0, "levels": [lv.summary() for lv in result]}
-    (d / "adapt.json").write_text(json.dumps(info, indent=1, default=str))
-    return info
+def run(aR, ag, mesh, levels, log=print):
+    """The study; its files (adapt.csv, adapt.json, level 0's observables.csv and run.json)
+    are written by organoid.drivers.adapt into case_dir."""
+    from organoid.drivers.adapt import AdaptOptions, adaptive_branch
+    return adaptive_branch(config(aR, ag, mesh), AdaptOptions(levels=levels), log=log)
 
 
-def summary_rows(info) -> list:
-    name = case_dir(info["alpha_R"], info["alpha_gamma"], info["mesh"]).name
-    return [{"case": name, "alpha_R": info["alpha_R"], "alpha_gamma": info["alpha_gamma"],
+def summary_rows(info, name) -> list:
+    p = info.get("params", info)  # (older files carry alpha_R, alpha_gamma at the top)
+    return [{"case": name, "alpha_R": p["alpha_R"], "alpha_gamma": p["alpha_gamma"],
              **{k: lv.get(k) for k in SUMMARY if k in lv}} for lv in info["levels"]]
 
 
@@ -81,7 +66,7 @@ def write_summary(mesh):
     for aR, ag in CASES:
         p = case_dir(aR, ag, mesh) / "adapt.json"
         if p.exists():
-            rows += summary_rows(json.loads(p.read_text()))
+            rows += summary_rows(json.loads(p.read_text()), p.parent.name)
     if not rows:
         return
     base = HERE / "figures" / "adapt_summary"
@@ -118,7 +103,8 @@ def main(argv=None) -> int:
     todo = [tuple(args.case)] if args.case else CASES
     if not args.summarise_only:
         for aR, ag in todo:
-            if (case_dir(aR, ag, args.mesh) / "adapt.json").exists():
+            done = case_dir(aR, ag, args.mesh) / "adapt.json"
+            if done.exists() and json.loads(done.read_text()).get("status") != "running":
                 continue
             try:
                 run(aR, ag, args.mesh, args.levels,

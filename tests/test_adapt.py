@@ -99,17 +99,21 @@ def max_op():
 
 
 @pytest.mark.fem
-def test_adaptive_branch_on_the_coarse_mesh():
+def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     """Level 0 on the coarse mesh and one refinement at the furrows of the m-wrinkle: the
     furrows are the Stroh pattern's (spacing 2 pi / m_cr), the refined cells are half as
     large, the carried state is corrected at the same g, and the crease-threshold event (furrow stretch 0.647) moves by less than 0.1 % in g."""
     from organoid.drivers.adapt import AdaptOptions, adaptive_branch
     from organoid.drivers.postbuckle import PostbuckleConfig
     from organoid.params import Params
+    from organoid.fem import compat
     from organoid.stroh import critical_threshold
+    # one directory for every rank (tmp_path differs between the ranks of an MPI run)
+    out = compat.MPI.COMM_WORLD.bcast(str(tmp_path_factory.mktemp("adapt")), root=0)
     cfg = PostbuckleConfig(params=Params(0.9, 0.0), g_max=3.0, resolution="coarse",
                            method="arclength", switch=True, imperfection=0.0,
-                           stop_delta_r=0.03, max_steps=100, progress=False)
+                           stop_delta_r=0.03, max_steps=100, progress=False, xdmf_every=-1,
+                           out=out)
     lv = adaptive_branch(cfg, AdaptOptions(levels=1, restart_delta_r=0.01))
     assert [x.level for x in lv] == [0, 1]
     assert all(x.status == "completed" for x in lv)
@@ -124,3 +128,31 @@ def test_adaptive_branch_on_the_coarse_mesh():
     assert g0 is not None and g1 is not None
     assert abs(g1 / g0 - 1) < 1e-3
     assert all(r["stable"] == 1 for x in lv for r in x.rows)  # before the loss of stability
+    # the files: every state of both levels, the levels' summaries and the final status
+    import csv
+    import json
+    from pathlib import Path
+    compat.MPI.COMM_WORLD.barrier()
+    info = json.loads((Path(out) / "adapt.json").read_text())
+    assert info["status"] == "completed" and [x["level"] for x in info["levels"]] == [0, 1]
+    assert info["levels"][1]["g_crease"] == pytest.approx(g1, rel=1e-12)
+    rows = list(csv.DictReader(open(Path(out) / "adapt.csv")))
+    assert len(rows) == len(lv[0].rows) + len(lv[1].rows)
+    assert (Path(out) / "observables.csv").exists()  # level 0: the usual run files
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--refine-furrows", "0"], "--refine-furrows must be in [1, 4]"),
+    (["--refine-furrows", "1", "--refine-at", "0.2", "--stop-delta-r", "0.1"],
+     "must lie below --stop-delta-r"),
+    (["--refine-furrows", "1", "--refine-at", "-1"], "--refine-at must be"),
+    (["--refine-furrows", "1", "--continuation", "natural"], "needs --continuation arclength"),
+    (["--refine-furrows", "1", "--mesh-kind", "disk"], "computational rectangle"),
+])
+def test_refine_furrows_options_are_checked(argv, message, tmp_path, capsys):
+    from organoid.cli import main
+    rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0", "--g-max", "3",
+               "--out", str(tmp_path / "o"), *argv])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err

@@ -5,6 +5,7 @@ import math
 import sys
 from dataclasses import replace
 
+from ..drivers.adapt import AdaptOptions, NoRestartState, adaptive_branch
 from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.postbuckle import PostbuckleConfig, postbuckle
 from ..fem import compat
@@ -65,6 +66,15 @@ def add_arguments(p):
     p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
                    help="refine the cortex within DEPTH (fraction of its thickness) of the "
                         "free boundary LEVELS times (local refinement where furrows form)")
+    p.add_argument("--refine-furrows", type=int, metavar="LEVELS",
+                   help="arclength: then carry the branch onto meshes refined LEVELS times "
+                        "(1-4) around its furrows, once more at every level, and follow it "
+                        "again from --refine-at on each (OUT/adapt.csv, OUT/adapt.json: the "
+                        "events of every level, i.e. their mesh convergence)")
+    p.add_argument("--refine-at", type=float, default=AdaptOptions.restart_delta_r,
+                   help="--refine-furrows: the delta_r of the wrinkle branch at which the "
+                        "state is carried onto the refined mesh (default "
+                        f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
     p.add_argument("--out", required=True, help="output directory")
 
@@ -113,6 +123,7 @@ def config_from_args(args) -> PostbuckleConfig:
         refine = (float(depth), int(levels))
     if args.switch and args.continuation != "arclength":
         raise ParameterError("--switch needs --continuation arclength")
+    adapt_options(args)
     if args.contact == "symmetry" and args.mesh_kind == "disk":
         raise ParameterError("--contact symmetry needs a half domain (not --mesh-kind disk)")
     out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
@@ -130,8 +141,58 @@ def config_from_args(args) -> PostbuckleConfig:
     ).validate()
 
 
+def adapt_options(args) -> AdaptOptions | None:
+    """The --refine-furrows study's options (None: not asked for), validated."""
+    if args.refine_furrows is None:
+        return None
+    check_int_range(args.refine_furrows, "--refine-furrows", 1, 4)
+    if not (math.isfinite(args.refine_at) and args.refine_at > 0):
+        raise ParameterError(f"--refine-at must be a finite number > 0, got {args.refine_at!r}")
+    if args.continuation != "arclength":
+        raise ParameterError("--refine-furrows needs --continuation arclength")
+    if args.mesh_kind not in ("polar", "polar-right", "gmsh"):
+        raise ParameterError("--refine-furrows needs a mesh of the computational rectangle "
+                             "(--mesh-kind polar, polar-right or gmsh)")
+    if args.stop_delta_r is not None and args.stop_delta_r <= args.refine_at:
+        raise ParameterError(f"--refine-at ({args.refine_at:g}) must lie below "
+                             f"--stop-delta-r ({args.stop_delta_r:g})")
+    return AdaptOptions(levels=args.refine_furrows, restart_delta_r=args.refine_at)
+
+
+def run_adaptive(cfg, opts) -> int:
+    """--refine-furrows: level 0 as a plain run, then the refined levels (drivers.adapt)."""
+    comm = compat.MPI.COMM_WORLD
+    log = (lambda m: print(f"postbuckle: {m}", file=sys.stderr)) \
+        if (cfg.progress and comm.rank == 0) else None
+    try:
+        levels = adaptive_branch(replace(cfg, progress=False), opts, comm=comm, log=log)
+    except NoRestartState as e:
+        if comm.rank == 0:
+            print(f"organoid: {e}; level 0 kept in {cfg.out}", file=sys.stderr)
+        return EXIT_FAILED
+    if comm.rank == 0:
+        print("level  cells   dofs     h_min    g_stability_lost  g_fold       status")
+        for lv in levels:
+            s = lv.summary()
+            print(f"{lv.level:>5d}  {lv.cells:>6d}  {lv.dofs:>7d}  {lv.h_min:.4g}  "
+                  f"{_g(s['g_stability_lost']):>16s}  {_g(s['g_fold']):>11s}  {lv.status}")
+        print(f"results in {cfg.out} (adapt.csv, adapt.json)")
+    failed = [lv for lv in levels if lv.status == "failed"]
+    if failed and comm.rank == 0:
+        print(f"organoid: level {failed[0].level} failed; the finished levels are kept in "
+              f"{cfg.out}", file=sys.stderr)
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _g(v) -> str:
+    return "-" if v is None else f"{v:.8g}"
+
+
 def run(args) -> int:
     cfg = config_from_args(args)
+    opts = adapt_options(args)
+    if opts is not None:
+        return run_adaptive(cfg, opts)
     run_ = postbuckle(cfg)
     rank0 = run_.om.mesh.comm.rank == 0
     last = run_.observables[-1]

@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +32,7 @@ from ..params import ParameterError
 from ..fem import compat
 from ..fem.mesh import refine_near_surface
 from ..fem.observables import furrow_angles
+from ..fem.output import CsvLog, write_json
 from ..fem.transfer import transfer
 from .branch import run_arclength
 from .postbuckle import PostbuckleConfig, branch_setup, postbuckle, stroh_threshold
@@ -107,15 +109,22 @@ def _level_info(om, disc):
     return cells, disc.n_dofs, _h_min(om)
 
 
+class NoRestartState(RuntimeError):
+    """The level-0 branch ended before delta_r reached the restart value."""
+
+
 def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptions(),
                     comm=None, log=None) -> list:
     """The branch of `config` (method arclength) at level 0 and on `options.levels` meshes
-    refined at its furrows (module docstring).  Returns [AdaptLevel]; a level whose
-    arclength run fails keeps its rows and events and ends the study (status "failed")."""
+    refined at its furrows (module docstring).  Returns [AdaptLevel].  With config.out set,
+    level 0 writes the usual observables.csv / run.json there, and OUT/adapt.csv (every
+    state of every level) and OUT/adapt.json (the levels) are rewritten after every level,
+    so that a failure or an interrupt keeps the finished levels; a level whose arclength
+    run fails keeps its rows and events and ends the study (its status "failed")."""
     opt = options.validate()
-    cfg = replace(config, method="arclength", secondary=False, out=None, xdmf_every=-1,
-                  progress=False).validate()
+    cfg = replace(config, method="arclength", secondary=False).validate()
     comm = compat.MPI.COMM_WORLD if comm is None else comm
+    out = cfg.out
     th = stroh_threshold(cfg)
     restart = {}
 
@@ -134,15 +143,19 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
                          [_row(o, st, math.nan) for o, st in zip(run0.observables,
                                                                  run0.stability)],
                          time.perf_counter() - t0)]
-    if not restart:
-        raise ParameterError(f"the level-0 branch never reached delta_r = "
-                             f"{opt.restart_delta_r:g} (status {levels[0].status}): nothing "
-                             "to refine at")
-    ctx.w.x.array[:] = restart["array"]
-    ctx.w.x.scatter_forward()
-    g = restart["g"]
-    ctx.coeffs.set(g=g)
+    status = "running"
     try:
+        if out is not None:
+            write_study(out, cfg, opt, levels, status, comm)
+        if not restart:
+            status = "failed"
+            raise NoRestartState(f"the level-0 branch ended (status {levels[0].status}) "
+                                 f"before delta_r reached {opt.restart_delta_r:g}: nothing "
+                                 "to refine at")
+        ctx.w.x.array[:] = restart["array"]
+        ctx.w.x.scatter_forward()
+        g = restart["g"]
+        ctx.coeffs.set(g=g)
         for k in range(1, int(opt.levels) + 1):
             t0 = time.perf_counter()
             curves = ctx.evaluator.curves()
@@ -171,14 +184,42 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
             br = run_arclength(ctx, record, log, polish=True)
             levels.append(AdaptLevel(k, cells, dofs, h, furrows, g, br.status, br.events,
                                      rows, time.perf_counter() - t0))
+            if out is not None:
+                write_study(out, cfg, opt, levels, status, comm)
             if br.status == "failed" or not start:
+                status = "failed"
                 break
             ctx.w.x.array[:] = start["array"]
             ctx.w.x.scatter_forward()
             ctx.coeffs.set(g=g)
+        else:
+            status = "completed"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
     finally:
         _destroy(ctx)
+        if out is not None:
+            write_study(out, cfg, opt, levels, status, comm)
     return levels
+
+
+def write_study(out, cfg, opt, levels, status, comm):
+    """OUT/adapt.csv and OUT/adapt.json (rank 0)."""
+    write_json(Path(out) / "adapt.json",
+               {"params": cfg.params.as_dict(), "resolution": cfg.resolution,
+                "element": cfg.element, "switch": cfg.switch,
+                "imperfection": cfg.imperfection, "stop_delta_r": cfg.stop_delta_r,
+                "fold_return": cfg.fold_return, "options": asdict(opt), "status": status,
+                "source": "organoid.drivers.adapt.adaptive_branch",
+                "levels": [lv.summary() for lv in levels]}, comm)
+    log = CsvLog(Path(out) / "adapt.csv", ("level",) + ROW_KEYS, comm)
+    try:
+        for lv in levels:
+            for r in lv.rows:
+                log.write({"level": lv.level, **r})
+    finally:
+        log.close()
 
 
 def _destroy(ctx):
@@ -186,4 +227,5 @@ def _destroy(ctx):
         ctx.stability.destroy()
 
 
-__all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "ROW_KEYS"]
+__all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "write_study", "NoRestartState",
+           "ROW_KEYS"]
