@@ -8,7 +8,10 @@ of paper/run_beyond.py (paper/figures/beyond/):
                     branch (E_num - E_th);
   beyond_shapes     deformed cortex (and pressure) at the events of the paper's two cases;
   beyond_map        over the grid alpha_R x alpha_gamma: the Koiter type and how far (in g)
-                    the wrinkle branch stays stable.
+                    the wrinkle branch stays stable;
+  beyond_adapt      the wrinkle branch near its loss of stability and fold on the default
+                    mesh and on the meshes refined at its furrows (paper/run_adapt.py), and
+                    the events against the cell size there: the mesh convergence.
 """
 from __future__ import annotations
 
@@ -280,6 +283,68 @@ def write_summary_md(summary_path, md_path):
     md_path.write_text("\n".join(lines) + "\n")
 
 
+LEVEL_STYLE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+
+
+def fig_adapt(cases, stem):
+    """Per case: delta_r vs g of every level near the fold (stable solid, unstable dashed,
+    the loss of stability and the fold marked), and g_s, g_fold against h_min."""
+    fig, axes = plt.subplots(2, len(cases), figsize=(5.2 * len(cases), 7.6), squeeze=False)
+    for j, (case, title) in enumerate(cases):
+        top, bottom = axes[0][j], axes[1][j]
+        try:
+            rows = list(csv.DictReader(open(RUNS / case / "adapt.csv")))
+            info = json.loads((RUNS / case / "adapt.json").read_text())
+        except OSError:
+            top.set_title(f"{title}: no data")
+            continue
+        levels = info["levels"]
+        # the branch from a little below its first event (all of it if it has none)
+        marks = [lv.get("g_stability_lost") or lv.get("g_fold") for lv in levels]
+        marks = [g for g in marks if g is not None]
+        g_lo = min(marks) - 0.004 if marks else -np.inf
+        for lv in levels:
+            k = lv["level"]
+            sel = [r for r in rows if r["level"] == str(k) and float(r["g"]) >= g_lo]
+            g = np.array([float(r["g"]) for r in sel])
+            dr = np.array([float(r["delta_r"]) for r in sel])
+            st = [r["stable"] for r in sel]
+            c = LEVEL_STYLE[k % len(LEVEL_STYLE)]
+            start = 0
+            for i in range(1, len(g) + 1):
+                if i == len(g) or st[i] != st[start]:
+                    seg = slice(start, min(i + 1, len(g)))
+                    top.plot(g[seg], dr[seg], "-" if st[start] == "1" else "--", color=c,
+                             lw=1.4, label=(f"level {k} ({lv['dofs']} dofs)" if start == 0
+                                            else None))
+                    start = i
+            for kind, key in (("stability_lost", "g_stability_lost"), ("fold", "g_fold")):
+                if lv.get(key) is not None:
+                    m, _ = MARK[kind]
+                    dr_key = "delta_r_stability_lost" if kind == "stability_lost" \
+                        else "delta_r_fold"
+                    top.plot(lv[key], lv[dr_key], m, color=c, ms=7)
+        top.set_xlabel("g")
+        top.set_ylabel(r"$\Delta r$")
+        top.set_title(f"{title}: refined at the furrows")
+        top.legend(fontsize=7, loc="upper left")
+        top.grid(alpha=0.3)
+        h = np.array([lv["h_min"] for lv in levels])
+        for key, kind, label in (("g_stability_lost", "stability_lost", "loss of stability"),
+                                 ("g_fold", "fold", "fold")):
+            v = np.array([np.nan if lv.get(key) is None else lv[key] for lv in levels])
+            m, c = MARK[kind]
+            bottom.plot(h, v, "-" + m, color=c, label=label)
+        bottom.set_xscale("log")
+        bottom.invert_xaxis()
+        bottom.set_xlabel(r"smallest cell diameter $h$ at the furrows, in $(R, \Theta)$")
+        bottom.set_ylabel("g")
+        bottom.legend(fontsize=8)
+        bottom.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    save(fig, stem)
+
+
 def save(fig, stem):
     for ext in ("png", "pdf"):
         fig.savefig(FIG / f"{stem}.{ext}", dpi=150, metadata={"CreationDate": None}
@@ -294,6 +359,9 @@ def main() -> int:
     fig_energy(paper, "beyond_energy")
     fig_shapes(paper, "beyond_shapes")
     fig_map(FIG / "beyond_summary.csv", "beyond_map")
+    fig_adapt([("adapt_aR0.9_ag0_default", r"$\alpha_R$ = 0.9, $\alpha_\gamma$ = 0"),
+               ("adapt_aR0.9_ag0.5_default", r"$\alpha_R$ = 0.9, $\alpha_\gamma$ = 0.5")],
+              "beyond_adapt")
     write_summary_md(FIG / "beyond_summary.csv", FIG / "beyond_summary.md")
     return 0
 

@@ -8,7 +8,7 @@ energy at the critical point gives the kind of the primary bifurcation.  Every r
 in paper/figures/beyond/<case>/ (observables.csv, run.json: events and status) and
 summarised in paper/figures/beyond_summary.csv / .md; a rerun skips finished cases.
 
-    python paper/run_beyond.py [--set paper|grid|convergence|imperfect|all] [--list]
+    python paper/run_beyond.py [--set paper|grid|gaps|convergence|imperfect|all] [--list]
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ OUT = HERE / "figures" / "beyond"
 # The paper's two cases, the grid of the issue, and the refinement study.
 PAPER = [(0.9, 0.0), (0.9, 0.5)]
 GRID = [(aR, ag) for aR in (0.8, 0.9, 0.95) for ag in (0.0, 0.25, 0.5, 1.0, 1.5)]
+GRID_GAPS = [(0.9, 1.5), (0.95, 1.0), (0.95, 1.5)]
 # (resolution, extra Theta resolution: resolve this m with 8 cells per wavelength; m = 48
 # gives 192 cells along Theta, twice the default mesh's 96)
 MESHES = {"coarse": ("coarse", None), "default": ("default", None),
@@ -56,6 +57,10 @@ def cases(which: str):
         out += [(aR, ag, "default-theta2x", "switch", False, None) for aR, ag in PAPER]
     if which in ("refine", "all"):  # local refinement where the furrows form
         out += [(aR, ag, "default-surface", "switch", False, None) for aR, ag in PAPER]
+    if which in ("gaps", "all"):
+        # the grid points the coarse mesh cannot resolve (interface modes: the FE threshold
+        # 5 % low at (0.9, 1.5), spurious interface modes at alpha_R = 0.95): default mesh
+        out += [(aR, ag, "default", "switch", True, None) for aR, ag in GRID_GAPS]
     if which == "fine":  # 236k dofs: long (not part of "all")
         out += [(aR, ag, "fine", "switch", False, None) for aR, ag in PAPER]
     if which in ("stiffening", "all"):
@@ -194,16 +199,20 @@ def write_summary(rows: dict, path):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
-                    choices=("paper", "grid", "convergence", "imperfect", "stiffening", "fine",
-                             "refine", "all"))
+                    choices=("paper", "grid", "gaps", "convergence", "imperfect",
+                             "stiffening", "fine", "refine", "all"))
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
+    ap.add_argument("--only", metavar="NAME",
+                    help="run only the case of this name (see --list), even if done")
     ap.add_argument("--summarise-only", action="store_true",
                     help="only add the finished runs on disk to the summary (no computing)")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     summary_path = HERE / "figures" / "beyond_summary.csv"
     done = read_summary(summary_path)
-    todo = [c for c in cases(args.set) if case_name(c[0], c[1], c[2], c[3], c[5]) not in done]
+    todo = [c for c in cases(args.set)
+            if (case_name(c[0], c[1], c[2], c[3], c[5]) == args.only if args.only
+                else case_name(c[0], c[1], c[2], c[3], c[5]) not in done)]
     if args.list:
         for c in cases(args.set):
             name = case_name(c[0], c[1], c[2], c[3], c[5])

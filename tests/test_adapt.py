@@ -156,3 +156,30 @@ def test_refine_furrows_options_are_checked(argv, message, tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+@pytest.mark.fem
+def test_adaptive_branch_follows_the_secondary_branch_at_every_level():
+    """(0.95, 0.5), coarse: the wrinkle loses stability early (delta_r ~ 0.016); on both
+    levels the loss of stability is found, at the same g to 1e-4, and the branch
+    bifurcating there is followed from the last stable state (rows with branch = 1)."""
+    from organoid.drivers.adapt import AdaptOptions, adaptive_branch
+    from organoid.drivers.postbuckle import PostbuckleConfig
+    from organoid.params import Params
+    cfg = PostbuckleConfig(params=Params(0.95, 0.5), g_max=3.0, resolution="coarse",
+                           method="arclength", switch=True, imperfection=0.0,
+                           stop_delta_r=0.05, fold_return=0.003, max_steps=200,
+                           secondary_stop_delta_r=0.03, progress=False)
+    lv = adaptive_branch(cfg, AdaptOptions(levels=1, restart_delta_r=0.01, secondary=True))
+    g_s = [x.first("stability_lost") for x in lv]
+    assert None not in g_s and abs(g_s[1] / g_s[0] - 1) < 1e-4, g_s
+    for x in lv:
+        sec = x.secondary
+        assert sec is not None and sec["status"] == "completed", sec
+        # it starts from the last stable state before the loss of stability
+        assert sec["g_start"] <= x.first("stability_lost") + 1e-9
+        branch1 = [r for r in x.rows if r["branch"] == 1]
+        assert len(branch1) >= 3
+        assert max(r["delta_r"] for r in branch1) >= 0.03 - 1e-9  # followed to its stop
+        # the primary rows come first, then the secondary's
+        assert [r["branch"] for r in x.rows] == sorted(r["branch"] for r in x.rows)

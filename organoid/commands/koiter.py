@@ -17,8 +17,9 @@ from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_option
                  report_solver_failure)
 
 NORMALISATION = (
-    "Normalisation: phi is the critical eigenvector of the Hessian scaled to max u_r = 1 on "
-    "the free boundary; the reduced energy is E(xi, g) = c/2 (g - g_c) xi^2 + b/24 xi^4 with "
+    "Normalisation: phi is the critical eigenvector of the Hessian scaled to largest u_r = 1 "
+    "over the free boundary and the interface (on the free boundary for a surface mode, on "
+    "the interface for an interface mode); the reduced energy is E(xi, g) = c/2 (g - g_c) xi^2 + b/24 xi^4 with "
     "w = w_c + xi phi + xi^2/2 psi, psi.phi = 0.  `quartic` is b = Pi''''[phi^4] - "
     "3 Pi''[psi, psi] (b > 0: supercritical); `amplitude_coefficient` is A in "
     "delta_r = A sqrt|g - g_c| = xi (max - min of phi's u_r on the free boundary), "

@@ -15,6 +15,9 @@ state.  Each further level
      at the same g and follows the branch from there by arclength with the stability of
      every state and the events, as at level 0.
 
+With options.secondary every level also follows the branch bifurcating where the wrinkle
+loses stability (organoid.drivers.branch.follow_secondary: the localised states).
+
 So the window is refined once more at every level (cell size h / 2^k there) and the events
 (fold, loss of stability, the surface-stretch thresholds) are measured at every level: their
 convergence is the evidence that they are resolved.
@@ -34,7 +37,7 @@ from ..fem.mesh import refine_near_surface
 from ..fem.observables import furrow_angles
 from ..fem.output import CsvLog, write_json
 from ..fem.transfer import transfer
-from .branch import run_arclength
+from .branch import follow_secondary, run_arclength
 from .postbuckle import PostbuckleConfig, branch_setup, postbuckle, stroh_threshold
 
 
@@ -44,6 +47,8 @@ class AdaptOptions:
     restart_delta_r: float = 0.04  # carry the branch over where delta_r first reaches this
     half_width: float = 0.12      # Theta half-width of the window around every furrow
     depth: float = 0.5            # outer fraction of the cortex refined
+    secondary: bool = False       # at every level also follow the branch where stability
+                                  # is lost (drivers.branch.follow_secondary; rows branch 1)
 
     def validate(self):
         if int(self.levels) != self.levels or self.levels < 1:
@@ -58,7 +63,7 @@ class AdaptOptions:
 
 
 # the columns of every level's branch (adapt.csv: one row per converged state)
-ROW_KEYS = ("g", "delta_r", "s", "stable", "negative_directions", "lambda_min",
+ROW_KEYS = ("branch", "g", "delta_r", "s", "stable", "negative_directions", "lambda_min",
             "m_lambda_min", "furrow_stretch", "energy_num")
 
 
@@ -74,6 +79,7 @@ class AdaptLevel:
     events: list
     rows: list = field(default_factory=list)
     wall_time: float = math.nan
+    secondary: dict | None = None  # follow_secondary's summary (options.secondary)
 
     def first(self, kind: str, key: str = "g"):
         e = next((e for e in self.events if e["type"] == kind), None)
@@ -89,11 +95,13 @@ class AdaptLevel:
                 "g_fold": self.first("fold"), "delta_r_fold": self.first("fold", "delta_r"),
                 "g_crease": self.first("crease_threshold"),
                 "g_biot": self.first("biot_threshold"),
-                "wall_time": self.wall_time, "events": self.events}
+                "wall_time": self.wall_time, "events": self.events,
+                "secondary": self.secondary}
 
 
-def _row(obs, stab, s) -> dict:
-    d = {**obs.as_dict(), **{k: v for k, v in stab.items() if k != "event"}, "s": s}
+def _row(obs, stab, s, branch=0) -> dict:
+    d = {**obs.as_dict(), **{k: v for k, v in stab.items() if k != "event"}, "s": s,
+         "branch": branch}
     return {k: d.get(k, "") for k in ROW_KEYS}
 
 
@@ -122,7 +130,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
     so that a failure or an interrupt keeps the finished levels; a level whose arclength
     run fails keeps its rows and events and ends the study (its status "failed")."""
     opt = options.validate()
-    cfg = replace(config, method="arclength", secondary=False).validate()
+    cfg = replace(config, method="arclength", secondary=opt.secondary).validate()
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     out = cfg.out
     th = stroh_threshold(cfg)
@@ -140,9 +148,9 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
     cells, dofs, h = _level_info(om, ctx.disc)
     levels = [AdaptLevel(0, cells, dofs, h, [], 1.0, run0.info.get("status", "failed"),
                          list(run0.info.get("events", [])),
-                         [_row(o, st, math.nan) for o, st in zip(run0.observables,
-                                                                 run0.stability)],
-                         time.perf_counter() - t0)]
+                         [_row(o, st, math.nan, b) for o, st, b in
+                          zip(run0.observables, run0.stability, run0.branches)],
+                         time.perf_counter() - t0, run0.info.get("secondary"))]
     status = "running"
     try:
         if out is not None:
@@ -181,9 +189,19 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
                     start["array"] = w.x.array.copy()
                 rows.append(_row(obs, stab, state.s))
 
+            def record_secondary(state, obs, stab, rows=rows):
+                rows.append(_row(obs, stab, state.s, branch=1))
+
             br = run_arclength(ctx, record, log, polish=True)
-            levels.append(AdaptLevel(k, cells, dofs, h, furrows, g, br.status, br.events,
-                                     rows, time.perf_counter() - t0))
+            level = AdaptLevel(k, cells, dofs, h, furrows, g, br.status, br.events, rows)
+            levels.append(level)
+            if br.pre_loss is not None:
+                if opt.secondary and br.status != "failed":
+                    level.secondary = follow_secondary(ctx, record_secondary, log,
+                                                       br.pre_loss)
+                else:
+                    br.pre_loss[0].destroy()
+            level.wall_time = time.perf_counter() - t0
             if out is not None:
                 write_study(out, cfg, opt, levels, status, comm)
             if br.status == "failed" or not start:

@@ -325,7 +325,8 @@ class BranchRun:
 
 def critical_direction(ctx: BranchContext, w_vec, g: float):
     """(phi, eigenvalue, m) at the state (w_vec, g): the eigenvector of the Hessian
-    eigenvalue nearest zero, scaled to max u_r = 1 on the free boundary.  Sets ctx.w."""
+    eigenvalue nearest zero, scaled to largest u_r = 1 on the free boundary and the interface
+    (BoundaryProbe.signed_peak_ur).  Sets ctx.w."""
     w_vec.copy(compat.vector(ctx.w))
     ctx.w.x.scatter_forward()
     ctx.coeffs.set(g=g)
@@ -338,9 +339,36 @@ def critical_direction(ctx: BranchContext, w_vec, g: float):
             v.destroy()
     probe = ctx.stability.probe
     u2 = probe.displacement_p2(x)
-    x.scale(1.0 / probe.signed_max_ur(u2))
+    x.scale(1.0 / probe.signed_peak_ur(u2))
     pair = min(spec.pairs, key=lambda p: abs(p.eigenvalue))
     return x, lam, pair.m
+
+
+# Branch switching: the first point off the critical state has u_r amplitude 1e-3 along
+# the eigenvector (largest u_r = 1 on the free boundary and the interface), i.e. delta_r
+# ~ 2e-3 for a surface mode.
+SWITCH_AMPLITUDE = 1e-3
+
+
+def follow_secondary(ctx: BranchContext, record, log, pre_loss) -> dict:
+    """Switch from the last stable state before the loss of stability, pre_loss = (w
+    vector, g; destroyed here), onto the branch bifurcating there, along the eigenvector of
+    the eigenvalue about to cross zero (the sideband: localisation of the pattern), and
+    follow it to cfg.secondary_stop_delta_r; record(state, obs, stab) at every point.
+    Returns {g_start, m, eigenvalue, status, message, events}."""
+    w_vec, g0 = pre_loss
+    phi, lam, m = critical_direction(ctx, w_vec, g0)
+    w_vec.destroy()
+    if log:
+        log(f"secondary branch from g = {g0:.8g} along the mode m = {m} "
+            f"(eigenvalue {lam:.3e})")
+    try:
+        br = run_arclength(ctx, record, log, (phi, SWITCH_AMPLITUDE),
+                           stop_delta_r=ctx.cfg.secondary_stop_delta_r, fold_return=None)
+    finally:
+        phi.destroy()
+    return {"g_start": g0, "m": m, "eigenvalue": lam, "status": br.status,
+            "message": br.message, "events": br.events}
 
 
 def monitor_start(ctx, problem, monitor):
@@ -360,7 +388,8 @@ CRITICAL_STATE_DG = 1e-4
 class CriticalPoint:
     g_c: float
     m: int
-    phi: object          # PETSc Vec of W: the critical eigenvector, max u_r = 1 on R = 1
+    phi: object          # PETSc Vec of W: the critical eigenvector, largest u_r = 1 on
+                         # R = 1 and R = alpha_R (BoundaryProbe.signed_peak_ur)
     phi_range: float     # max - min of phi's u_r over the free boundary (delta_r per unit xi)
     g_cr_stroh: float
     m_cr_stroh: int
@@ -370,7 +399,10 @@ def critical_point(params, om, element, model, th, petsc_options=None,
                    xtol: float = 1e-9) -> tuple:
     """(RadialProblem at the FE critical state, CriticalPoint): the root in g of the
     smallest Hessian eigenvalue on the polished radial path (bracketed around Stroh's
-    g_cr), with its eigenvector scaled to max |u_r| = 1 (positive) on the free boundary."""
+    g_cr), with its eigenvector scaled to largest |u_r| = 1 (positive) on the free boundary
+    and the interface: on the free boundary for a surface mode, on the interface for an
+    interface mode (scaled by its free-boundary u_r, an interface mode's amplitude would be
+    hundreds of times the switch amplitude and the Koiter coefficients as large)."""
     problem = RadialProblem(params, om, element, model=model, petsc_options=petsc_options)
     fth = fe_threshold(problem, th.g_cr, stroh=th, xtol=xtol)
     # the state at the critical point, without a Newton solve on its singular Jacobian
@@ -381,7 +413,7 @@ def critical_point(params, om, element, model, th, petsc_options=None,
         v.destroy()
     u2 = problem.probe.displacement_p2(x)
     _, ur = problem.probe.free_ur(u2)
-    peak = problem.probe.signed_max_ur(u2)
+    peak = problem.probe.signed_peak_ur(u2)
     x.scale(1.0 / peak)
     rng = float(np.max(ur) - np.min(ur)) / abs(peak)
     return problem, CriticalPoint(fth.g_cr, fth.m_cr, x, rng, th.g_cr, th.m_cr)
@@ -389,7 +421,7 @@ def critical_point(params, om, element, model, th, petsc_options=None,
 
 def koiter_analysis(problem: RadialProblem, cp: CriticalPoint, petsc_options=None) -> dict:
     """Koiter coefficients of the problem's energy at its critical state (problem.w at
-    g_c), with phi normalised to max u_r = 1 on the free boundary.  Returns a dict with the
+    g_c), with phi normalised as in critical_point.  Returns a dict with the
     keys of `organoid koiter --json`."""
     k = koiter_coefficients(problem.energy.total, problem.w, problem.coef.g, problem.coef.g_var,
                             cp.phi, problem.disc.bcs, normalise="given",
@@ -403,8 +435,10 @@ def koiter_analysis(problem: RadialProblem, cp: CriticalPoint, petsc_options=Non
             "phi_range": cp.phi_range, "branch_side": k.branch_side,
             "g_cr_stroh": cp.g_cr_stroh, "m_cr_stroh": cp.m_cr_stroh,
             "pi2_phi": k.pi2_phi,
-            "normalisation": ("phi: the critical eigenvector of the Hessian with max u_r = 1 "
-                              "on the free boundary (u_r = phi . E_R at R = 1); " +
+            "normalisation": ("phi: the critical eigenvector of the Hessian with largest "
+                              "u_r = 1 over the free boundary R = 1 and the interface R = "
+                              "alpha_R (u_r = phi . E_R; for a surface mode the largest u_r "
+                              "is on R = 1); " +
                               k.normalisation + "; amplitude_coefficient A: delta_r = "
                               "A sqrt|g - g_c| = xi range(phi_r) to leading order")}
 
@@ -429,5 +463,6 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     return out
 
 
-__all__ = ["BranchStability", "koiter_at_threshold", "BranchContext", "run_arclength", "critical_point",
+__all__ = ["BranchStability", "koiter_at_threshold", "BranchContext", "run_arclength",
+           "follow_secondary", "SWITCH_AMPLITUDE", "critical_point",
            "koiter_analysis", "CriticalPoint", "CONTINUATIONS", "CONTACT_MODES"]

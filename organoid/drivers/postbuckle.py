@@ -30,8 +30,8 @@ from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
 from ..fem.petsctools import check_petsc_options
 from ..fem.solver import EquilibriumSolver, NewtonOptions
 from ..fem.spaces import check_element, discretise
-from .branch import (CONTACT_MODES, CONTINUATIONS, BranchContext, BranchStability,
-                     critical_direction, critical_point, run_arclength)
+from .branch import (CONTACT_MODES, CONTINUATIONS, SWITCH_AMPLITUDE, BranchContext,
+                     BranchStability, critical_point, follow_secondary, run_arclength)
 from .radial import critical_eigenvector
 
 
@@ -105,6 +105,7 @@ class PostbuckleRun:
     threshold: object
     observables: list = field(default_factory=list)
     stability: list = field(default_factory=list)  # per state: BranchStability.at dicts
+    branches: list = field(default_factory=list)   # per state: 0 primary, 1 secondary
     result: object = None              # ContinuationResult or BranchResult
     info: dict = field(default_factory=dict)
     om: object = None
@@ -255,10 +256,12 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         obs = evaluator.evaluate(g) if obs is None else obs
         if stab is None:
             stab = stability.at((None, float(g))) if stability is not None else {}
+        branch = getattr(record, "branch", 0)
         run.observables.append(obs)
         run.stability.append(stab)
+        run.branches.append(branch)
         row = {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
-               "branch": getattr(record, "branch", 0),
+               "branch": branch,
                **{k: v for k, v in stab.items() if k != "event"}}
         if csv is not None:
             csv.write(row)
@@ -466,15 +469,7 @@ def _arclength(ctx, cfg, record, log, params, om, th) -> BranchResult:
 
 
 def _secondary(ctx, cfg, record, log, pre_loss) -> dict:
-    """Switch from the last stable state before the loss of stability onto the branch
-    bifurcating there, along the eigenvector of the eigenvalue about to cross zero (the
-    sideband: localisation of the pattern), and follow it (rows with branch = 1)."""
-    w_vec, g0 = pre_loss
-    phi, lam, m = critical_direction(ctx, w_vec, g0)
-    w_vec.destroy()
-    if log:
-        log(f"secondary branch from g = {g0:.8g} along the mode m = {m} "
-            f"(eigenvalue {lam:.3e})")
+    """The secondary branch (rows with branch = 1): organoid.drivers.branch.follow_secondary."""
     t0 = [time.perf_counter()]
     record.branch = 1
 
@@ -483,22 +478,15 @@ def _secondary(ctx, cfg, record, log, pre_loss) -> dict:
         record(state.lam, state.iterations, now - t0[0], s=state.s, obs=obs, stab=stab)
         t0[0] = now
 
-    br = run_arclength(ctx, on_point, log, (phi, SWITCH_AMPLITUDE),
-                       stop_delta_r=cfg.secondary_stop_delta_r, fold_return=None)
-    phi.destroy()
-    record.branch = 0
-    return {"g_start": g0, "m": m, "eigenvalue": lam, "status": br.status,
-            "message": br.message, "events": br.events}
+    try:
+        return follow_secondary(ctx, on_point, log, pre_loss)
+    finally:
+        record.branch = 0
 
 
 # The natural phase of an imperfect arclength run hands over once delta_r exceeds this
 # (about 100 times the footprint 2e-5 of the default 1e-5 imperfection at g = 1).
 HANDOVER_DELTA_R = 2e-3
-
-
-# Branch switching: the first point off the critical state has u_r amplitude 1e-3 along
-# the eigenvector (max u_r = 1 on the free boundary), i.e. delta_r ~ 2e-3.
-SWITCH_AMPLITUDE = 1e-3
 
 
 def run_last_g(ctx) -> float:

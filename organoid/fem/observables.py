@@ -346,9 +346,20 @@ class BoundaryProbe:
         return m, purity, ratio
 
     def signed_max_ur(self, u2) -> float:
+        """The u_r of largest modulus on the free boundary."""
         _, ur = self.free_ur(u2)
         k = int(np.argmax(np.abs(ur)))
         return float(ur[k])
+
+    def signed_peak_ur(self, u2) -> float:
+        """The u_r of largest modulus on the free boundary and the interface: the scale of
+        a mode wherever it lives (a surface mode peaks on R = 1, where this equals
+        signed_max_ur; an interface mode on R = alpha_R, where its free-boundary u_r can be
+        hundreds of times smaller)."""
+        _, ur = self.free_ur(u2)
+        _, ui = self._gather(self.theta_iface, self._ur(u2, self.iface, self.theta_iface))
+        v = np.concatenate([ur, ui])
+        return float(v[int(np.argmax(np.abs(v)))])
 
 
 def fe_onset(g, delta_r, factor: float = 100.0):
