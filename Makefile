@@ -46,6 +46,7 @@ figures-postbuckling: setup
 # Past the threshold: arclength branches, stability, events, Koiter, the grid (resumable)
 figures-beyond: setup
 	$(PY) paper/run_beyond.py --set all
+	$(PY) paper/run_adapt.py
 	$(PY) paper/fig_beyond.py
 
 # Other tissues and growth laws: generalised Stroh, FE cross-validation, phase map

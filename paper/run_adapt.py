@@ -42,11 +42,24 @@ def config(aR, ag, mesh):
                             xdmf_every=-1, progress=False, out=case_dir(aR, ag, mesh))
 
 
+# the localised branch after the loss of stability is followed on every level where it has
+# stable states (the snaking of alpha_gamma = 0.5); at alpha_gamma = 0 it is unstable
+# throughout and runs to self-contact (README), and is not repeated on the refined meshes
+SECONDARY = {(0.9, 0.5)}
+# where the state is carried over: before the loss of stability, and at alpha_gamma = 0
+# before the furrow's surface stretch crosses 0.647 (delta_r ~ 0.026), so that the
+# crease-threshold event is measured on every level too
+RESTART_DELTA_R = {(0.9, 0.0): 0.02}
+
+
 def run(aR, ag, mesh, levels, log=print):
     """The study; its files (adapt.csv, adapt.json, level 0's observables.csv and run.json)
     are written by organoid.drivers.adapt into case_dir."""
     from organoid.drivers.adapt import AdaptOptions, adaptive_branch
-    return adaptive_branch(config(aR, ag, mesh), AdaptOptions(levels=levels), log=log)
+    opts = AdaptOptions(levels=levels, secondary=(aR, ag) in SECONDARY,
+                        restart_delta_r=RESTART_DELTA_R.get((aR, ag),
+                                                            AdaptOptions.restart_delta_r))
+    return adaptive_branch(config(aR, ag, mesh), opts, log=log)
 
 
 def summary_rows(info, name) -> list:

@@ -854,21 +854,40 @@ def switch_branch(problem: ArclengthProblem, phi: PETSc.Vec, eps: float, *,
     ph = phi.copy()
     fem_petsc.set_bc(ph, problem.bcs, scale=0.0)
     nrm = ph.norm()
-    if lam_predicted is None and koiter is not None:
-        ratio = ph.dot(koiter.phi) / koiter.phi.dot(koiter.phi)  # phi = ratio * koiter.phi
-        lam_predicted = koiter.lam_of_amplitude(side * eps * ratio)
-    lam_pred = lam_c if lam_predicted is None else float(lam_predicted)
-    w_pred = w_c.copy()
-    w_pred.axpy(side * eps, ph)
-    ph.scale(1.0 / nrm)
-    problem.set_state(w_pred, lam_pred)
-    try:
-        problem.correct(ph, 0.0, ph.dot(w_pred))
-    except ArclengthNewtonError:
-        problem.set_state(w_c, lam_c)
-        raise
-    ph.scale(float(side))
-    return continuation(problem, options, tangent=(ph, 0.0), polish=False, **kwargs)
+    ph_hat = ph.copy()
+    ph_hat.scale(1.0 / nrm)
+    # a strongly nonlinear branch (an interface mode of large quartic coefficient bends
+    # away from lam_c fast) may leave the first correction's basin: retry with the
+    # amplitude divided by SWITCH_RETRY_FACTOR, SWITCH_RETRIES times
+    for attempt in range(SWITCH_RETRIES + 1):
+        if lam_predicted is None and koiter is not None:
+            ratio = ph.dot(koiter.phi) / koiter.phi.dot(koiter.phi)  # phi = ratio koiter.phi
+            lam_pred = koiter.lam_of_amplitude(side * eps * ratio)
+        else:
+            lam_pred = lam_c if lam_predicted is None else float(lam_predicted)
+        w_pred = w_c.copy()
+        w_pred.axpy(side * eps, ph)
+        problem.set_state(w_pred, lam_pred)
+        try:
+            problem.correct(ph_hat, 0.0, ph_hat.dot(w_pred))
+            break
+        except ArclengthNewtonError:
+            problem.set_state(w_c, lam_c)
+            if attempt == SWITCH_RETRIES:
+                raise
+            eps /= SWITCH_RETRY_FACTOR
+            log = kwargs.get("log")
+            if log:
+                log(f"branch switch: first correction failed; amplitude {eps:.3g}")
+        finally:
+            w_pred.destroy()
+    ph.destroy()
+    ph_hat.scale(float(side))
+    return continuation(problem, options, tangent=(ph_hat, 0.0), polish=False, **kwargs)
+
+
+SWITCH_RETRIES = 3
+SWITCH_RETRY_FACTOR = 10.0
 
 
 def amplitude_continuation(problem: ArclengthProblem, ell, targets, *, ds_min: float = 1e-6,
