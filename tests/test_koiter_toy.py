@@ -236,6 +236,30 @@ def test_elastica_branch_switching_and_amplitude_control():
     pb.destroy()
 
 
+def test_switch_branch_retries_a_failed_first_correction_with_a_smaller_amplitude():
+    """With two Newton iterations allowed, the first correction at theta_0 = 2.5 fails; the
+    switch retries with 0.25 (SWITCH_RETRY_FACTOR 10), says so, and lands on the exact
+    elastica."""
+    from organoid.fem import arclength as al
+    from organoid.fem import koiter as ko
+    Pi, w, lam, lv, bcs, ell = _elastica()
+    lam_c, phi, _ = _critical(Pi, w, lam, bcs)
+    r = ko.koiter_coefficients(Pi, w, lam, lv, phi, bcs, normalise=ell)
+    pb = al.ArclengthProblem(Pi, w, lam, lv, bcs, newton=al.BorderedNewtonOptions(max_it=2))
+    said, first = [], []
+    try:
+        al.switch_branch(pb, r.phi, 2.5, koiter=r,
+                         options=al.ArclengthOptions(ds=0.05, ds_max=0.2, max_steps=3),
+                         log=said.append, monitors=[
+                             lambda st: first.append((ell.dot(st.w.vector), st.lam))])
+    finally:
+        pb.destroy()
+    assert any("first correction failed; amplitude 0.25" in m for m in said), said
+    theta0, lam0 = first[0]
+    assert theta0 == pytest.approx(0.25, rel=2e-2)
+    assert lam0 == pytest.approx(_exact_lam(theta0), rel=1e-6)
+
+
 def test_mixed_lagrangian_elastica_matches_single_field():
     from organoid.fem import koiter as ko
     out = []
