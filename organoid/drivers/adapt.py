@@ -143,8 +143,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
     t0 = time.perf_counter()
     run0 = postbuckle(cfg, on_state=keep_restart, comm=comm)
     om = run0.om
-    ctx, solver, _, _ = branch_setup(replace(cfg, stability=False), om, th)
-    solver.destroy()
+    ctx, _, _ = branch_setup(replace(cfg, stability=False), om, th)
     cells, dofs, h = _level_info(om, ctx.disc)
     levels = [AdaptLevel(0, cells, dofs, h, [], 1.0, run0.info.get("status", "failed"),
                          list(run0.info.get("events", [])),
@@ -170,8 +169,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
             furrows = [float(t) for t in furrow_angles(curves.theta_free, curves.r_free)]
             windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
             om = refine_near_surface(ctx.om, opt.depth, 1, theta_windows=windows)
-            fine, solver, _, _ = branch_setup(cfg, om, th)
-            solver.destroy()
+            fine, _, _ = branch_setup(cfg, om, th)
             carried = transfer(ctx.w, fine.disc.W)
             fine.w.x.array[:] = carried.x.array
             fine.w.x.scatter_forward()

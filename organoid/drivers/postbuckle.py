@@ -186,9 +186,9 @@ def branch_mesh(cfg: PostbuckleConfig, th, comm):
 
 
 def branch_setup(cfg: PostbuckleConfig, om, th):
-    """(BranchContext, EquilibriumSolver, imperfection, its bc violation) of the run `cfg`
-    on the mesh om, the state w = 0 at g = 1: the discretisation, the model's energy with
-    the imperfection, the observables and (cfg.stability) the stability of every state."""
+    """(BranchContext, imperfection, its bc violation) of the run `cfg` on the mesh om, the
+    state w = 0 at g = 1: the discretisation, the model's energy with the imperfection,
+    the observables and (cfg.stability) the stability of every state."""
     import dolfinx.fem as fem
     disc = discretise(om, cfg.element)
     imp = _imperfection(cfg, om, th)
@@ -200,14 +200,12 @@ def branch_setup(cfg: PostbuckleConfig, om, th):
     if cfg.contact == "symmetry":
         model = replace(model, contact_stiffness=cfg.contact_stiffness)
     energy = model.energy(u, p, coeffs, om, imp.dX)
-    solver = EquilibriumSolver(energy.total, w, disc.bcs, cfg.newton or NewtonOptions(),
-                               petsc_options=cfg.petsc_options)
     evaluator = ObservableEvaluator(om, w, energy, cfg.params, imp.dX, model=model)
     stability = (BranchStability(energy.total, w, disc, om, cfg.petsc_options)
                  if cfg.stability else None)
     ctx = BranchContext(cfg=cfg, om=om, disc=disc, w=w, coeffs=coeffs, energy=energy,
                         evaluator=evaluator, stability=stability, th=th)
-    return ctx, solver, imp, violation
+    return ctx, imp, violation
 
 
 def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> PostbuckleRun:
@@ -226,9 +224,11 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     th = stroh_threshold(cfg)
     g_cr = th.g_cr if th else None
     om = branch_mesh(cfg, th, comm)
-    ctx, solver, imp, violation = branch_setup(cfg, om, th)
+    ctx, imp, violation = branch_setup(cfg, om, th)
     disc, w, coeffs, evaluator, stability = (ctx.disc, ctx.w, ctx.coeffs, ctx.evaluator,
                                              ctx.stability)
+    solver = EquilibriumSolver(ctx.energy.total, w, disc.bcs, newton,
+                               petsc_options=cfg.petsc_options)
     dX = imp.dX
     if out is not None:
         def save_shape(ev, k):
