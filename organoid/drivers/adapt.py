@@ -155,7 +155,6 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
         if out is not None:
             write_study(out, cfg, opt, levels, status, comm)
         if not restart:
-            status = "failed"
             raise NoRestartState(f"the level-0 branch ended (status {levels[0].status}) "
                                  f"before delta_r reached {opt.restart_delta_r:g}: nothing "
                                  "to refine at")
@@ -212,6 +211,9 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
             status = "completed"
     except KeyboardInterrupt:
         status = "interrupted"
+        raise
+    except Exception:
+        status = "failed"
         raise
     finally:
         _destroy(ctx)
