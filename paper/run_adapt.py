@@ -42,10 +42,9 @@ def config(aR, ag, mesh):
                             xdmf_every=-1, progress=False, out=case_dir(aR, ag, mesh))
 
 
-# the localised branch after the loss of stability is followed on every level where it has
-# stable states (the snaking of alpha_gamma = 0.5); at alpha_gamma = 0 it is unstable
-# throughout and runs to self-contact (README), and is not repeated on the refined meshes
-SECONDARY = {(0.9, 0.5)}
+# cases whose localised branch after the loss of stability is followed on every level too
+# (AdaptOptions.secondary; long: an hour per case on 2 cores); none by default
+SECONDARY = set()
 # where the state is carried over: before the loss of stability, and at alpha_gamma = 0
 # before the furrow's surface stretch crosses 0.647 (delta_r ~ 0.026), so that the
 # crease-threshold event is measured on every level too

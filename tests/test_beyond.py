@@ -54,14 +54,20 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     assert np.all((stable == 1) == (neg == 0))
     # the lowest eigenvalue is negative exactly where the inertia counts an unstable mode
     assert np.all((lam < 0) == (neg > 0))
-    # the branch starts stable (supercritical) and loses stability before its fold
+    # the branch starts stable (supercritical) and loses stability at its fold, where the
+    # sideband eigenvalue (m = 8) crosses too.  (With tangent turns of up to 60 degrees per
+    # step the path jumped, near delta_r = 0.093, onto a nearby unstable branch: the
+    # stability then seemed lost 1.4e-3 below a fold that was not this branch's; see
+    # organoid.drivers.branch.MAX_TURN_DEG.)
     assert stable[0] == 1 and stable[-1] == 0
     lost = [e for e in branch.info["events"] if e["type"] == "stability_lost"]
     fold = [e for e in branch.info["events"] if e["type"] == "fold"][0]
-    assert len(lost) == 1 and lost[0]["g"] < fold["g"]
+    assert len(lost) == 1 and abs(lost[0]["g"] - fold["g"]) < 1e-6
     g = branch.column("g")[1:]
     first_unstable = int(np.argmax(stable == 0))
-    assert g[first_unstable - 1] <= lost[0]["g"] <= g[first_unstable] + 1e-12
+    assert np.all(np.diff(g[:first_unstable]) > 0)  # stable all the way up to the fold
+    assert g[first_unstable] <= fold["g"] + 1e-12
+    assert lost[0]["m_lambda_min"] in (8, 9)
 
 
 def test_threshold_events_bracket_the_stretch(branch):

@@ -169,16 +169,12 @@ def classify_events(raw, points_info) -> list:
         after = points_info.get(ev.index, {}).get("negative_directions", -1)
         if ev.type == "eigenvalue" and not (ev.located and math.isfinite(ev.lam)):
             # not located (near a branch point the bordered system is singular and the
-            # trial corrections can fail): interpolate the lowest eigenvalue linearly in g
-            # between the bracketing points, and keep the bracket
-            a, c = points_info.get(ev.index - 1, {}), points_info.get(ev.index, {})
-            la, lc = a.get("lambda_min", math.nan), c.get("lambda_min", math.nan)
-            ga, gc = a.get("g", math.nan), c.get("g", math.nan)
-            t = la / (la - lc) if la * lc < 0 else 0.5
-            base.update({"g": ga + t * (gc - ga), "g_bracket": [ga, gc],
-                         "delta_r": a.get("delta_r", math.nan) + t * (
-                             c.get("delta_r", math.nan) - a.get("delta_r", math.nan)),
-                         "located": False, "location": "interpolated between points"})
+            # trial corrections can fail): interpolate the lowest eigenvalue between the
+            # bracketing points, and keep the bracket
+            g, dr, how = crossing_estimate(points_info, ev.index)
+            base.update({"g": g, "delta_r": dr, "located": False, "location": how,
+                         "g_bracket": [points_info.get(ev.index - 1, {}).get("g", math.nan),
+                                       points_info.get(ev.index, {}).get("g", math.nan)]})
         if ev.type == "eigenvalue":
             near_fold = any(f.index == ev.index and abs(f.s - ev.s) <= 1e-6 * (1 + abs(ev.s))
                             for f in folds)
@@ -196,11 +192,63 @@ def classify_events(raw, points_info) -> list:
     return out
 
 
+def crossing_estimate(points_info, index: int):
+    """(g, delta_r, how) where the lowest eigenvalue crosses zero between the converged
+    points index - 1 and index (points_info: {index: {s, g, delta_r, lambda_min,
+    m_lambda_min}}).  Through three points (these two and the nearer neighbour in s whose
+    lowest eigenvector has the same wavenumber) lambda, g and delta_r are interpolated
+    quadratically in s, and the root of lambda(s) in the bracket is taken; otherwise
+    linearly between the two.  (Linear in g misplaces the crossing where lambda(g)
+    curves, e.g. on approaching a fold: by 1e-4 in g on the coarse mesh at (0.9, 0).)"""
+    a, c = points_info.get(index - 1, {}), points_info.get(index, {})
+    la, lc = a.get("lambda_min", math.nan), c.get("lambda_min", math.nan)
+
+    def lin(key, t):
+        return a.get(key, math.nan) + t * (c.get(key, math.nan) - a.get(key, math.nan))
+
+    t = la / (la - lc) if la * lc < 0 else 0.5
+    linear = (lin("g", t), lin("delta_r", t), "interpolated between points")
+    sa, sc = a.get("s", math.nan), c.get("s", math.nan)
+    if not (la * lc < 0 and math.isfinite(sa) and math.isfinite(sc) and sa != sc):
+        return linear
+    m = a.get("m_lambda_min")
+    third = [points_info[j] for j in (index - 2, index + 1) if j in points_info
+             and points_info[j].get("m_lambda_min") == m == c.get("m_lambda_min")
+             and math.isfinite(points_info[j].get("lambda_min", math.nan))
+             and math.isfinite(points_info[j].get("s", math.nan))]
+    if not third:
+        return linear
+    b = min(third, key=lambda p: min(abs(p["s"] - sa), abs(p["s"] - sc)))
+    pts = [a, c, b]
+    ss = np.array([p["s"] for p in pts])
+    if len(set(ss)) < 3:
+        return linear
+    coef = np.polyfit(ss, [p["lambda_min"] for p in pts], 2)
+    roots = [r.real for r in np.roots(coef) if abs(r.imag) < 1e-12
+             and min(sa, sc) <= r.real <= max(sa, sc)]
+    if len(roots) != 1:
+        return linear
+    s0 = roots[0]
+
+    def quad(key):
+        return float(np.polyval(np.polyfit(ss, [p.get(key, math.nan) for p in pts], 2), s0))
+
+    return quad("g"), quad("delta_r"), "interpolated in s through three points"
+
+
 STATUS = {COMPLETED: "completed", LAM_BOUND: "completed", S_MAX: "completed",
           MAX_STEPS: "max_steps", STOPPED: "completed", FAILED: "failed"}
 
 
 _FROM_CONFIG = object()
+
+# Largest turn of the tangent over one arclength step.  Near the fold of the wrinkle
+# branch a sideband branch passes close by: with 60 degrees (the generic default) the
+# steps of 0.01 in g jumped onto it (coarse mesh, (0.9, 0): between delta_r 0.092 and
+# 0.097 the path went to a state 5e-4 higher in g with one unstable direction, which read
+# as a bifurcation before the fold); with 15 degrees, or with steps five times shorter,
+# the branch is followed continuously to its fold (tests/test_beyond.py).
+MAX_TURN_DEG = 15.0
 
 
 def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangent=None,
@@ -225,10 +273,11 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
     # 0.01, so that no step cuts across to a neighbouring branch
     # events located to 2e-5 in (scaled) s, i.e. g to ~1e-5 on the branch: each trial of
     # the bisection is a corrector solve plus, for the stability events, an inertia and an
-    # eigen-solve
+    # eigen-solve; a step whose tangent turns by more than MAX_TURN_DEG is halved
     aopt = cfg.arclength or ArclengthOptions(
         ds=1e-3 * scale, ds_min=1e-8 * scale, ds_max=1e-2 * scale, max_steps=cfg.max_steps,
-        lam_min=1.0, lam_max=cfg.g_max, event_tol=2e-5 * scale)
+        lam_min=1.0, lam_max=cfg.g_max, event_tol=2e-5 * scale,
+        max_turn=math.radians(MAX_TURN_DEG))
     newton = cfg.newton or NewtonOptions()
     problem = ArclengthProblem(ctx.energy.total, ctx.w, ctx.coeffs.g, ctx.coeffs.g_var,
                                ctx.disc.bcs, lam_weight=theta2,
@@ -258,7 +307,8 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
 
     def monitor(state):
         obs, st = observe(state), stab(state)
-        points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r}
+        points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r,
+                                    "s": state.s}
         record(state, obs, st)
         n = st.get("negative_directions", -1)
         prev = keep["prev"]
