@@ -59,8 +59,9 @@ def cases(which: str):
         out += [(aR, ag, "default-surface", "switch", False, None) for aR, ag in PAPER]
     if which in ("gaps", "all"):
         # the grid points the coarse mesh cannot resolve (interface modes: the FE threshold
-        # 5 % low at (0.9, 1.5), spurious interface modes at alpha_R = 0.95): default mesh
-        out += [(aR, ag, "default", "switch", True, None) for aR, ag in GRID_GAPS]
+        # 5 % low at (0.9, 1.5), spurious interface modes at alpha_R = 0.95): default mesh,
+        # primary branch only (subcritical interface modes: the run stops 0.003 below g_c)
+        out += [(aR, ag, "default", "switch", False, None) for aR, ag in GRID_GAPS]
     if which == "fine":  # 236k dofs: long (not part of "all")
         out += [(aR, ag, "fine", "switch", False, None) for aR, ag in PAPER]
     if which in ("stiffening", "all"):
