@@ -47,20 +47,24 @@ def col(rows, name, branch=None):
     return np.array([float(r[name]) if r[name] not in ("", "nan") else np.nan for r in sel])
 
 
-def plot_branch(ax, rows, branch, y, label):
-    """Solid where stable, dashed where unstable (segments split at stability changes)."""
-    g = col(rows, "g", branch)
-    v = y(rows, branch)
-    st = col(rows, "stable", branch)
-    if not len(g):
-        return
+def plot_stability(ax, g, v, st, color, label, lw=1.6):
+    """v against g, solid where stable (st == 1), dashed where not (segments split at
+    stability changes)."""
     start = 0
     for k in range(1, len(g) + 1):
         if k == len(g) or st[k] != st[start]:
             seg = slice(start, min(k + 1, len(g)))
-            ax.plot(g[seg], v[seg], "-" if st[start] == 1 else "--", color=COLORS[branch],
-                    lw=1.6, label=label if start == 0 else None)
+            ax.plot(g[seg], v[seg], "-" if st[start] == 1 else "--", color=color, lw=lw,
+                    label=label if start == 0 else None)
             start = k
+
+
+def plot_branch(ax, rows, branch, y, label):
+    """One branch of a run (rows of observables.csv), stable solid, unstable dashed."""
+    g = col(rows, "g", branch)
+    if len(g):
+        plot_stability(ax, g, y(rows, branch), col(rows, "stable", branch), COLORS[branch],
+                       label)
 
 
 def events_of(info):
@@ -306,18 +310,9 @@ def fig_adapt(cases, stem):
         for lv in levels:
             k = lv["level"]
             sel = [r for r in rows if r["level"] == str(k) and float(r["g"]) >= g_lo]
-            g = np.array([float(r["g"]) for r in sel])
-            dr = np.array([float(r["delta_r"]) for r in sel])
-            st = [r["stable"] for r in sel]
             c = LEVEL_STYLE[k % len(LEVEL_STYLE)]
-            start = 0
-            for i in range(1, len(g) + 1):
-                if i == len(g) or st[i] != st[start]:
-                    seg = slice(start, min(i + 1, len(g)))
-                    top.plot(g[seg], dr[seg], "-" if st[start] == "1" else "--", color=c,
-                             lw=1.4, label=(f"level {k} ({lv['dofs']} dofs)" if start == 0
-                                            else None))
-                    start = i
+            plot_stability(top, col(sel, "g", 0), col(sel, "delta_r", 0),
+                           col(sel, "stable", 0), c, f"level {k} ({lv['dofs']} dofs)", lw=1.4)
             for kind, key in (("stability_lost", "g_stability_lost"), ("fold", "g_fold")):
                 if lv.get(key) is not None:
                     m, _ = MARK[kind]
