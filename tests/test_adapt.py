@@ -183,3 +183,22 @@ def test_adaptive_branch_follows_the_secondary_branch_at_every_level():
         assert max(r["delta_r"] for r in branch1) >= 0.03 - 1e-9  # followed to its stop
         # the primary rows come first, then the secondary's
         assert [r["branch"] for r in x.rows] == sorted(r["branch"] for r in x.rows)
+
+
+def test_crossing_estimate_is_exact_for_quadratic_branches():
+    """lambda(s) = 1 - s^2, g(s) = 2 + 0.1 s - 0.05 s^2, delta_r = s / 10 at s = 0.5, 0.9,
+    1.2, 1.5: the crossing s = 1 lies between points 1 and 2; through three points the
+    quadratic interpolation is exact (g = 2.05, delta_r = 0.1), the linear one is not; with
+    a different wavenumber at the third point it falls back to linear."""
+    from organoid.drivers.branch import crossing_estimate
+
+    def point(s, m=8):
+        return {"s": s, "lambda_min": 1 - s * s, "g": 2 + 0.1 * s - 0.05 * s * s,
+                "delta_r": s / 10, "m_lambda_min": m}
+    info = {k: point(s) for k, s in enumerate((0.5, 0.9, 1.2, 1.5))}
+    g, dr, how = crossing_estimate(info, 2)
+    assert "three points" in how
+    assert g == pytest.approx(2.05, abs=1e-12) and dr == pytest.approx(0.1, abs=1e-12)
+    info[0]["m_lambda_min"] = info[3]["m_lambda_min"] = 9
+    g_lin, _, how = crossing_estimate(info, 2)
+    assert how == "interpolated between points" and abs(g_lin - 2.05) > 1e-4

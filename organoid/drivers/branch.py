@@ -198,8 +198,8 @@ def crossing_estimate(points_info, index: int):
     m_lambda_min}}).  Through three points (these two and the nearer neighbour in s whose
     lowest eigenvector has the same wavenumber) lambda, g and delta_r are interpolated
     quadratically in s, and the root of lambda(s) in the bracket is taken; otherwise
-    linearly between the two.  (Linear in g misplaces the crossing where lambda(g)
-    curves, e.g. on approaching a fold: by 1e-4 in g on the coarse mesh at (0.9, 0).)"""
+    linearly between the two.  (Linear in g misplaces the crossing where lambda or g
+    curves along the branch, as on approaching a fold, where g(s) turns.)"""
     a, c = points_info.get(index - 1, {}), points_info.get(index, {})
     la, lc = a.get("lambda_min", math.nan), c.get("lambda_min", math.nan)
 
