@@ -25,7 +25,7 @@ OUT = HERE / "figures" / "beyond"
 # The paper's two cases, the grid of the issue, and the refinement study.
 PAPER = [(0.9, 0.0), (0.9, 0.5)]
 GRID = [(aR, ag) for aR in (0.8, 0.9, 0.95) for ag in (0.0, 0.25, 0.5, 1.0, 1.5)]
-GRID_GAPS = [(0.9, 1.5), (0.95, 1.0), (0.95, 1.5)]
+GRID_GAPS = [(0.9, 1.5), (0.95, 1.0), (0.95, 1.5), (0.8, 1.5)]
 # (resolution, extra Theta resolution: resolve this m with 8 cells per wavelength; m = 48
 # gives 192 cells along Theta, twice the default mesh's 96)
 MESHES = {"coarse": ("coarse", None), "default": ("default", None),
@@ -59,7 +59,8 @@ def cases(which: str):
         out += [(aR, ag, "default-surface", "switch", False, None) for aR, ag in PAPER]
     if which in ("gaps", "all"):
         # the grid points the coarse mesh cannot resolve (interface modes: the FE threshold
-        # 5 % low at (0.9, 1.5), spurious interface modes at alpha_R = 0.95): default mesh,
+        # 5 % low at (0.9, 1.5), an m = 10 interface mode 0.7 % below Stroh's m = 3 at
+        # (0.8, 1.5), spurious interface modes at alpha_R = 0.95): default mesh,
         # primary branch only (subcritical interface modes: the run stops 0.003 below g_c)
         out += [(aR, ag, "default", "switch", False, None) for aR, ag in GRID_GAPS]
     if which == "fine":  # 236k dofs: long (not part of "all")
