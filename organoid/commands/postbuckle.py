@@ -12,6 +12,7 @@ from ..fem import compat
 from ..fem.continuation import ContinuationOptions
 from ..fem.energy import OrganoidModel
 from ..fem.imperfection import PERTURBATIONS, check_amplitude
+from ..fem.mesh import COMPUTATIONAL_KINDS
 from ..fem.solver import NewtonOptions
 from ..params import ParameterError
 from ..paths import check_output_dir_collective
@@ -117,9 +118,7 @@ def config_from_args(args) -> PostbuckleConfig:
         if not (math.isfinite(depth) and 0 < depth <= 1 and levels in (1, 2, 3)):
             raise ParameterError(f"--refine-surface: DEPTH must lie in (0, 1] and LEVELS be "
                                  f"1, 2 or 3, got {depth!r} {levels!r}")
-        if args.mesh_kind not in ("polar", "polar-right", "gmsh"):
-            raise ParameterError("--refine-surface needs a mesh of the computational "
-                                 "rectangle (--mesh-kind polar, polar-right or gmsh)")
+        _check_computational(args, "--refine-surface")
         refine = (float(depth), int(levels))
     if args.switch and args.continuation != "arclength":
         raise ParameterError("--switch needs --continuation arclength")
@@ -141,6 +140,13 @@ def config_from_args(args) -> PostbuckleConfig:
     ).validate()
 
 
+def _check_computational(args, option: str):
+    """Local refinement works on meshes of the computational rectangle only."""
+    if args.mesh_kind not in COMPUTATIONAL_KINDS:
+        raise ParameterError(f"{option} needs a mesh of the computational rectangle "
+                             f"(--mesh-kind {', '.join(COMPUTATIONAL_KINDS)})")
+
+
 def adapt_options(args) -> AdaptOptions | None:
     """The --refine-furrows study's options (None: not asked for), validated."""
     if args.refine_furrows is None:
@@ -150,9 +156,7 @@ def adapt_options(args) -> AdaptOptions | None:
         raise ParameterError(f"--refine-at must be a finite number > 0, got {args.refine_at!r}")
     if args.continuation != "arclength":
         raise ParameterError("--refine-furrows needs --continuation arclength")
-    if args.mesh_kind not in ("polar", "polar-right", "gmsh"):
-        raise ParameterError("--refine-furrows needs a mesh of the computational rectangle "
-                             "(--mesh-kind polar, polar-right or gmsh)")
+    _check_computational(args, "--refine-furrows")
     if args.stop_delta_r is not None and args.stop_delta_r <= args.refine_at:
         raise ParameterError(f"--refine-at ({args.refine_at:g}) must lie below "
                              f"--stop-delta-r ({args.stop_delta_r:g})")

@@ -106,10 +106,10 @@ class OrganoidMesh:
 
 
 def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
-                        theta_window=None, theta_windows=None) -> OrganoidMesh:
+                        theta_windows=None) -> OrganoidMesh:
     """Local refinement where the furrows form: the cells of the cortex within `depth`
     (a fraction of the cortex thickness 1 - alpha_R) of the free boundary, optionally only
-    for Theta in theta_window = (lo, hi) or in any of theta_windows [(lo, hi), ...], are
+    for Theta in any of theta_windows [(lo, hi), ...], are
     refined `levels` times (DOLFINx `refine`, marked edges: conforming, no hanging nodes;
     redistribute=False, so that every child stays on its parent's rank, which
     organoid.fem.transfer relies on), and the tags are recomputed from the geometry.
@@ -120,9 +120,7 @@ def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
     if not (0 < depth <= 1) or int(levels) != levels or levels < 1:
         raise ParameterError(f"need 0 < depth <= 1 and an integer levels >= 1, got "
                              f"{depth!r}, {levels!r}")
-    windows = list(theta_windows or []) + ([theta_window] if theta_window is not None else [])
-    if not windows:
-        windows = [(-1.0, 4.0)]
+    windows = list(theta_windows) if theta_windows is not None else [(-1.0, 4.0)]
     if any(not (lo < hi) for lo, hi in windows):
         raise ParameterError(f"each Theta window needs lo < hi, got {windows!r}")
     aR = om.spec.alpha_R
@@ -143,7 +141,7 @@ def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
         mesh = dm.refine(mesh, edges, redistribute=False)
     cell_tags, facet_tags = _tag(mesh, aR)
     record = (float(depth), int(levels))
-    if theta_windows is not None or theta_window is not None:
+    if theta_windows is not None:
         record += ([[float(lo), float(hi)] for lo, hi in windows],)
     return OrganoidMesh(mesh, cell_tags, facet_tags, om.spec, computational=True,
                         refinement=record)
