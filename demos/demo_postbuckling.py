@@ -22,19 +22,12 @@
 # %%
 import os
 
-import dolfinx.fem as fem
-import ufl
-
 from organoid.fem import compat
-from organoid.fem.continuation import continuation
-from organoid.fem.energy import OrganoidModel, coefficients
+from organoid.fem.energy import OrganoidModel
 from organoid.fem.imperfection import stroh_imperfection
 from organoid.fem.mesh import build_mesh
-from organoid.fem.observables import BoundaryProbe, ObservableEvaluator
-from organoid.fem.solver import EquilibriumSolver
-from organoid.fem.spaces import discretise
-from organoid.fem.stability import Stability
-from organoid.drivers.radial import mass_form
+from organoid.fem.problem import OrganoidProblem
+from organoid.numerics.continuation import Natural, continuation
 from organoid.params import Params
 from organoid.stroh import critical_threshold
 
@@ -58,45 +51,44 @@ g_max = round(th.g_cr + 0.004, 4)
 
 # %%
 om = build_mesh(params.alpha_R, resolution)
-disc = discretise(om, "cr")
-print(f"{om.stats()['cells']} cells, {disc.n_dofs} dofs")
 
 # %% [markdown]
-# ## The energy
-# All the physics is one UFL form: bulk neo-Hookean energy with growth, the
-# incompressibility multiplier, surface tension times the deformed length.  The material
-# and growth law are objects (`OrganoidModel(material=..., growth=...)`); $g$ is a
-# `Constant`, so one compiled form serves every step.  The imperfection is a reference
-# perturbation of amplitude $10^{-5}$ shaped as the Stroh critical mode.
+# ## The problem and its energy
+# All the physics is one UFL form (`OrganoidModel.energy`): bulk neo-Hookean energy with
+# growth, the incompressibility multiplier, surface tension times the deformed length.  The
+# material and growth law are objects (`OrganoidModel(material=..., growth=...)`); $g$ is
+# a `Constant`, so one compiled form serves every step.  The imperfection is a reference
+# perturbation of amplitude $10^{-5}$ shaped as the Stroh critical mode.  One
+# `OrganoidProblem` owns the mixed space (P2+bubble / P1-discontinuous, free of spurious
+# modes), the state, the coefficients and that energy.
 
 # %%
 model = OrganoidModel()
-coef = coefficients(om.mesh, params, g=1.0)
 imp = stroh_imperfection(om, params, th.m_cr, th.g_cr, amplitude=1e-5)
-w = fem.Function(disc.W)
-u, p = ufl.split(w)
-energy = model.energy(u, p, coef, om, dX=imp.dX)
+problem = OrganoidProblem(params, om, "cr", model, imp)
+print(f"{om.stats()['cells']} cells, {problem.n_dofs} dofs")
 
 # %% [markdown]
 # ## Newton and continuation
-# The solver gets the energy and nothing else: residual and Jacobian are
-# `ufl.derivative` of it (SNES, MUMPS, options prefix `organoid_newton_`).  The
-# continuation raises $g$ from 1, with smaller steps near $g_{cr}$.
+# The continuation gets the energy and nothing else: residual and Jacobian are
+# `ufl.derivative` of it (SNES Newton, MUMPS, options prefix `organoid_newton_`).  The
+# natural method raises $g$ from 1, with smaller steps near $g_{cr}$; the same call with
+# `PseudoArclength(...)` passes folds.  Both return a `Branch`.
 
 # %%
-solver = EquilibriumSolver(energy.total, w, disc.bcs)
-observe = ObservableEvaluator(om, w, energy, params, imp.dX, model=model)
+observe = problem.observables()
 rows = []
 
 
-def record(step):
-    o = observe.evaluate(step.g)
+def record(point):
+    o = observe.evaluate(point.lam)
     rows.append(o)
     print(f"g = {o.g:.5f}   delta_r = {o.delta_r:.3e}   m = {o.m_dominant}")
 
 
-result = continuation(solver, lambda g: coef.set(g=g), g_max, g_cr=th.g_cr, callback=record)
-print(f"continuation {result.status} at g = {result.g_reached:.5f}")
+result = continuation(problem.continuation_problem(), Natural(g_max, lam_near=th.g_cr),
+                      monitors=[record])
+print(f"continuation {result.status} at g = {result.lam_reached:.5f}")
 
 # %% [markdown]
 # ## Is the buckled state stable?
@@ -105,9 +97,7 @@ print(f"continuation {result.status} at g = {result.g_reached:.5f}")
 # beyond the pressure unknowns are the unstable ones).
 
 # %%
-probe = BoundaryProbe(om, disc.W)
-stab = Stability(energy.total, w, disc.bcs, mass_form(disc.W, om),
-                 n_constrained=disc.n_pressure_dofs, classify=probe.classify)
+stab = problem.stability()
 spec = stab.spectrum(nev=4)
 ine = stab.inertia()
 for pair in spec.pairs[:4]:
@@ -117,6 +107,5 @@ print(f"unstable directions: {ine.unstable} -> the state is "
 
 # %%
 stab.destroy()
-solver.destroy()
 assert result.ok and rows[-1].m_dominant == th.m_cr
 compat.MPI.COMM_WORLD.barrier()

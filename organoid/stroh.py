@@ -659,7 +659,7 @@ def localisation_of(surface_ratio: float) -> str:
     """'interface' if the radial amplitude at the free surface is less than half of that at
     the interface, else 'surface'.  At the transition the critical mode jumps from m ~ 5 with
     a ratio ~ 0.8 to m ~ 20 with a ratio ~ 0.05, so the threshold 1/2 is not critical.  The
-    FE eigenvectors (organoid.fem.stability) are classified by the same rule."""
+    FE eigenvectors (organoid.numerics.stability) are classified by the same rule."""
     return "interface" if surface_ratio < 0.5 else "surface"
 
 

@@ -110,7 +110,7 @@ def measure(table, mkey, gkey, aR, ag, resolution="default", theta="m_cr"):
     th = critical_threshold(aR, ag, **model.stroh_kwargs)
     resolve = th.m_cr if theta == "m_cr" else 2 * th.m_cr
     t0, c0 = time.perf_counter(), time.process_time()
-    from organoid.fem.stability import StabilityError
+    from organoid.numerics.stability import StabilityError
     problem = make_problem(params, resolution, resolve_mode=resolve, model=model)
     try:
         fe = check_threshold(params, resolution, problem=problem, model=model)

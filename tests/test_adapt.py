@@ -1,5 +1,5 @@
 """Resolution at the furrows: a state carried onto a refinement of its mesh
-(organoid.fem.transfer), refinement in Theta windows (fem.mesh.refine_near_surface), the
+(organoid.numerics.transfer), refinement in Theta windows (fem.mesh.refine_near_surface), the
 furrow finder (fem.observables.furrow_angles) and the adaptive branch driver
 (organoid.drivers.adapt) on the coarse mesh."""
 import math
@@ -60,7 +60,7 @@ def test_transfer_carries_p2_and_the_pressure_exactly(meshes, element):
     mesh (children are sub-simplices; the DG pressure is evaluated in the parent)."""
     import dolfinx.fem as fem
     from organoid.fem.spaces import discretise
-    from organoid.fem.transfer import transfer
+    from organoid.numerics.transfer import transfer
     om, rm = meshes
     W, Wf = discretise(om, element).W, discretise(rm, element).W
 

@@ -20,8 +20,11 @@ LAYERS = {
     "util": ["organoid", "organoid.progress", "organoid.params", "organoid.paths",
              "organoid.signals"],
     "physics": ["organoid.materials", "organoid.base", "organoid.stroh", "organoid.stroh_*",
-                "organoid.fem", "organoid.fem.tags", "organoid.fem.energy"],
-    "numerics": ["organoid.fem.*"],
+                "organoid.fem.tags", "organoid.fem.energy"],
+    # generic numerics: know no organoid (and DOLFINx-version calls, fem.compat)
+    "numerics": ["organoid.numerics", "organoid.numerics.*", "organoid.fem",
+                 "organoid.fem.compat"],
+    "organoid FE": ["organoid.fem.*"],
     "drivers": ["organoid.drivers", "organoid.drivers.*", "organoid.sweep", "organoid.demo",
                 "organoid.phasemap", "organoid.infer"],
     "commands": ["organoid.commands", "organoid.commands.*", "organoid.cli",
@@ -103,6 +106,16 @@ def test_imports_point_downwards():
     assert not bad, "\n".join(sorted(bad))
 
 
+def test_generic_numerics_know_no_organoid():
+    """organoid.numerics imports nothing of the organoid (physics, meshes, spaces, energy):
+    only itself and the DOLFINx-version calls of organoid.fem.compat."""
+    allowed = {"organoid.fem.compat", "organoid.fem"}
+    bad = [f"{name} imports {d}" for name, deps in graph().items()
+           if name.startswith("organoid.numerics") for d in deps
+           if not d.startswith("organoid.numerics") and d not in allowed]
+    assert not bad, "\n".join(sorted(bad))
+
+
 def test_no_import_cycle():
     g = graph()
     # a package's __init__ is imported by its submodules implicitly; only explicit edges
@@ -128,7 +141,7 @@ def test_no_import_cycle():
 
 
 NUMERICS_AND_DRIVERS = sorted(n for n in graph() if layer_of(n) in ("physics", "numerics",
-                                                                   "drivers"))
+                                                                   "organoid FE", "drivers"))
 
 
 def test_numerics_never_load_the_command_line():

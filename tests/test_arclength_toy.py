@@ -1,4 +1,4 @@
-"""Pseudo-arclength continuation (organoid.fem.arclength) on a toy with two folds.
+"""Pseudo-arclength continuation (organoid.numerics.arclength) on a toy with two folds.
 
 Toy: Pi = int_0^1 1/2 w'^2 + w^4/4 - w^2/2 - lam w dx, P1 on 16 cells, natural BCs.  The
 uniform w = c with c^3 - c = lam is an exact discrete equilibrium (R = int (c^3 - c - lam)
@@ -22,7 +22,7 @@ def _toy(comm, petsc_options=None, newton=None):
     import dolfinx
     import dolfinx.fem as fem
     import ufl
-    from organoid.fem import arclength as al
+    from organoid.numerics import arclength as al
     mesh = dolfinx.mesh.create_unit_interval(comm, 16)
     V = fem.FunctionSpace(mesh, ("CG", 1))
     w = fem.Function(V)
@@ -39,11 +39,11 @@ def _toy(comm, petsc_options=None, newton=None):
 
 
 def _run(comm, **kw):
-    from organoid.fem import arclength as al
+    from organoid.numerics import arclength as al
     pb, mean = _toy(comm)
     seen = []
     opts = al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=1.0)
-    res = al.continuation(pb, opts, monitors=[lambda st: seen.append((st.lam, mean()))],
+    res = al.pseudo_arclength(pb, opts, monitors=[lambda st: seen.append((st.lam, mean()))],
                           on_event=lambda ev, st: seen.append(("event", ev.type, mean())),
                           **kw)
     return pb, mean, res, seen
@@ -52,7 +52,7 @@ def _run(comm, **kw):
 def test_passes_both_folds_and_locates_them():
     from mpi4py import MPI
 
-    from organoid.fem import arclength as al
+    from organoid.numerics import arclength as al
     pb, mean, res, seen = _run(MPI.COMM_WORLD)
     assert res.status == al.LAM_BOUND and res.ok and res.reason is None
     assert res.points[-1].lam > 1.0
@@ -100,10 +100,10 @@ def test_parallel_matches_serial():
 def test_user_event_and_stop_predicate():
     from mpi4py import MPI
 
-    from organoid.fem import arclength as al
+    from organoid.numerics import arclength as al
     pb, mean = _toy(MPI.COMM_WORLD)
     # observable minus threshold: mean(w) crosses 0 on the middle branch, at lam = 0
-    res = al.continuation(pb, al.ArclengthOptions(ds=0.3, ds_max=1.0, detect_folds=False),
+    res = al.pseudo_arclength(pb, al.ArclengthOptions(ds=0.3, ds_max=1.0, detect_folds=False),
                           events={"w_zero": lambda st: mean()},
                           stop=lambda st: mean() > 1.2)
     assert res.status == al.STOPPED
@@ -117,10 +117,10 @@ def test_user_event_and_stop_predicate():
 def test_failure_halves_restores_and_reports_reason():
     from mpi4py import MPI
 
-    from organoid.fem import arclength as al
+    from organoid.numerics import arclength as al
     pb, mean = _toy(MPI.COMM_WORLD, petsc_options={"organoid_arclength_snes_max_it": 0})
     logs = []
-    res = al.continuation(pb, al.ArclengthOptions(ds=0.2, ds_min=0.02, ds_max=0.2),
+    res = al.pseudo_arclength(pb, al.ArclengthOptions(ds=0.2, ds_min=0.02, ds_max=0.2),
                           log=logs.append)
     # no Newton iteration allowed: every predictor (residual > atol) is rejected
     assert res.status == al.FAILED and not res.ok
@@ -141,7 +141,7 @@ def test_prefix_mumps_and_clean_options():
     from mpi4py import MPI
     from petsc4py import PETSc
 
-    from organoid.fem import arclength as al
+    from organoid.numerics import arclength as al
     pb, _ = _toy(MPI.COMM_WORLD)
     assert pb.snes.getOptionsPrefix() == "organoid_arclength_"
     assert pb.B.getOptionsPrefix() == "organoid_arclength_"

@@ -4,7 +4,7 @@ state carries its stability, the events are where their functions change sign, a
 Koiter amplitude law of the same energy matches the switched branch near onset.
 
 Reference values are computed here: the FE critical point by organoid.drivers.radial, the
-Koiter coefficients by organoid.fem.koiter; nothing is pasted in.
+Koiter coefficients by organoid.numerics.koiter; nothing is pasted in.
 """
 import math
 

@@ -21,7 +21,7 @@ def _radial(resolution, alpha_gamma, g=G, element="cr"):
     from organoid.fem.energy import coefficients, total_energy
     from organoid.fem.mesh import CORTEX, LUMEN, build_mesh
     from organoid.fem.observables import ObservableEvaluator
-    from organoid.fem.solver import EquilibriumSolver
+    from organoid.numerics.newton import EquilibriumSolver
     from organoid.fem.spaces import discretise
     from organoid.params import Params
     logging.getLogger().setLevel(logging.WARNING)

@@ -42,7 +42,7 @@ def _check_onset(alpha_gamma, resolution):
     onset = fe_onset(g, dr)
     last = run.observables[-1]
     print(f"alpha_gamma={alpha_gamma} {resolution}: FE onset {onset:.5f}, Stroh g_cr "
-          f"{th.g_cr:.5f} (m_cr {th.m_cr}); reached g = {last.g:.5f} ({run.result.status}) "
+          f"{th.g_cr:.5f} (m_cr {th.m_cr}); reached g = {last.g:.5f} ({run.branch.status}) "
           f"with delta_r {last.delta_r:.3g}, m = {last.m_dominant}")
     assert onset is not None and abs(onset / th.g_cr - 1) < 0.01
     assert last.g > th.g_cr  # the run reaches the threshold and goes past it
@@ -154,7 +154,7 @@ def test_cli_writes_outputs(shared_tmp, capsys):
 
 
 def test_eigenvector_perturbation(shared_tmp, capsys):
-    """--perturb eigenvector: the FE critical eigenvector (organoid.fem.stability) as the
+    """--perturb eigenvector: the FE critical eigenvector (organoid.numerics.stability) as the
     imperfection; a clear message if that module is missing."""
     try:
         from organoid.drivers.radial import critical_eigenvector  # noqa: F401

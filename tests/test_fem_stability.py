@@ -1,4 +1,4 @@
-"""FE linear stability (organoid.fem.stability): quick checks on the coarse polar mesh.
+"""FE linear stability (organoid.numerics.stability): quick checks on the coarse polar mesh.
 
 Reference values are computed in the tests: Stroh thresholds by organoid.stroh, the
 pressure-unknown count by the discretisation.  Correct under ``mpirun -n 2 python -m pytest``

@@ -1,4 +1,4 @@
-"""organoid.fem.forms: the exact load derivative of a UFL form (ufl.diff of every integrand
+"""organoid.numerics.forms: the exact load derivative of a UFL form (ufl.diff of every integrand
 with respect to lam_var = ufl.variable(lam)), against derivatives worked out by hand."""
 import math
 
@@ -29,7 +29,7 @@ def _scalar(form):
 
 def test_scalar_parameter_derivative(setting):
     import ufl
-    from organoid.fem.forms import parameter_derivative
+    from organoid.numerics.forms import parameter_derivative
     mesh, V, w, lam, lv = setting
     dx = ufl.dx(metadata={"quadrature_degree": 6})
     Pi = (lv ** 2 * w ** 2 / 2 + ufl.sin(lv) * w) * dx + ufl.exp(lv) * w * ufl.ds
@@ -48,7 +48,7 @@ def test_residual_parameter_derivative_and_zero(setting):
     import dolfinx.fem as fem
     import dolfinx.fem.petsc as fem_petsc
     import ufl
-    from organoid.fem.forms import is_zero, parameter_derivative, variations
+    from organoid.numerics.forms import is_zero, parameter_derivative, variations
     mesh, V, w, lam, lv = setting
     Pi = (0.5 * w.dx(0) ** 2 + lv ** 3 * w ** 4 / 12 - ufl.cos(lv) * w) * ufl.dx
     R, J = variations(Pi, w)
@@ -67,7 +67,7 @@ def test_residual_parameter_derivative_and_zero(setting):
 def test_directional_variations(setting):
     import dolfinx.fem as fem
     import ufl
-    from organoid.fem.forms import directional
+    from organoid.numerics.forms import directional
     mesh, V, w, lam, lv = setting
     phi = fem.Function(V)
     phi.interpolate(lambda x: 1.0 + 0.0 * x[0])

@@ -1,4 +1,4 @@
-"""Koiter / Lyapunov-Schmidt coefficients (organoid.fem.koiter) and branch switching on toys
+"""Koiter / Lyapunov-Schmidt coefficients (organoid.numerics.koiter) and branch switching on toys
 with known answers.
 
 1. Two uniform fields (w1, w2) on the unit interval, P1, natural BCs:
@@ -65,7 +65,7 @@ def _two_field(kappa, alpha, b0, k=2.0):
     (1.0, 0.8, 3.0, "asymmetric"),
 ])
 def test_two_field_toy_exact(kappa, alpha, b0, kind):
-    from organoid.fem import koiter as ko
+    from organoid.numerics import koiter as ko
     Pi, w, lam, lv, phi, ell = _two_field(kappa, alpha, b0)
     k = 2.0
     r = ko.koiter_coefficients(Pi, w, lam, lv, phi, normalise=ell)
@@ -101,7 +101,7 @@ def test_null_vector_of_two_field_toy():
     import dolfinx.fem as fem
     import dolfinx.fem.petsc as fem_petsc
     import ufl
-    from organoid.fem import koiter as ko
+    from organoid.numerics import koiter as ko
     Pi, w, lam, lv, phi, ell = _two_field(1.0, 0.0, 3.0)
     A = fem_petsc.assemble_matrix(fem.form(ufl.derivative(ufl.derivative(Pi, w), w)))
     A.assemble()
@@ -161,7 +161,7 @@ def _critical(Pi, w, lam, bcs):
     import dolfinx.fem as fem
     import dolfinx.fem.petsc as fem_petsc
     import ufl
-    from organoid.fem import koiter as ko
+    from organoid.numerics import koiter as ko
     a = fem.form(ufl.derivative(ufl.derivative(Pi, w), w))
 
     def eig(l):  # the trivial branch theta = 0 for every lam: only the Hessian changes
@@ -184,7 +184,7 @@ def _exact_lam(theta0):
 
 
 def test_elastica_critical_load_and_koiter():
-    from organoid.fem import koiter as ko
+    from organoid.numerics import koiter as ko
     Pi, w, lam, lv, bcs, ell = _elastica()
     lam_c, phi, rq = _critical(Pi, w, lam, bcs)
     assert abs(rq) < 1e-9
@@ -203,8 +203,8 @@ def test_elastica_critical_load_and_koiter():
 
 
 def test_elastica_branch_switching_and_amplitude_control():
-    from organoid.fem import arclength as al
-    from organoid.fem import koiter as ko
+    from organoid.numerics import arclength as al
+    from organoid.numerics import koiter as ko
     Pi, w, lam, lv, bcs, ell = _elastica()
     lam_c, phi, _ = _critical(Pi, w, lam, bcs)
     r = ko.koiter_coefficients(Pi, w, lam, lv, phi, bcs, normalise=ell)
@@ -240,8 +240,8 @@ def test_switch_branch_retries_a_failed_first_correction_with_a_smaller_amplitud
     """With two Newton iterations allowed, the first correction at theta_0 = 2.5 fails; the
     switch retries with 0.25 (SWITCH_RETRY_FACTOR 10), says so, and lands on the exact
     elastica."""
-    from organoid.fem import arclength as al
-    from organoid.fem import koiter as ko
+    from organoid.numerics import arclength as al
+    from organoid.numerics import koiter as ko
     Pi, w, lam, lv, bcs, ell = _elastica()
     lam_c, phi, _ = _critical(Pi, w, lam, bcs)
     r = ko.koiter_coefficients(Pi, w, lam, lv, phi, bcs, normalise=ell)
@@ -261,7 +261,7 @@ def test_switch_branch_retries_a_failed_first_correction_with_a_smaller_amplitud
 
 
 def test_mixed_lagrangian_elastica_matches_single_field():
-    from organoid.fem import koiter as ko
+    from organoid.numerics import koiter as ko
     out = []
     for mixed in (False, True):
         Pi, w, lam, lv, bcs, ell = _elastica(mixed=mixed, degree=1, cells=24)
@@ -286,8 +286,8 @@ def test_critical_point_as_arclength_event_then_koiter():
     import dolfinx.fem as fem
     import dolfinx.fem.petsc as fem_petsc
     import ufl
-    from organoid.fem import arclength as al
-    from organoid.fem import koiter as ko
+    from organoid.numerics import arclength as al
+    from organoid.numerics import koiter as ko
     Pi, w, lam, lv, bcs, ell = _elastica()
     a = fem.form(ufl.derivative(ufl.derivative(Pi, w), w))
 
@@ -305,7 +305,7 @@ def test_critical_point_as_arclength_event_then_koiter():
         found.append(ko.koiter_coefficients(Pi, w, lam, lv, phi, bcs, normalise=ell))
 
     pb = al.ArclengthProblem(Pi, w, lam, lv, bcs)
-    res = al.continuation(pb, al.ArclengthOptions(ds=0.25, ds_max=0.5, lam_max=10.5),
+    res = al.pseudo_arclength(pb, al.ArclengthOptions(ds=0.25, ds_max=0.5, lam_max=10.5),
                           events={"critical": smallest}, on_event=at_event)
     assert res.status == al.LAM_BOUND
     (ev,) = res.events_of("critical")

@@ -1,4 +1,4 @@
-"""The generic stability layer (organoid.fem.stability.Stability) on a problem with a known
+"""The generic stability layer (organoid.numerics.stability.Stability) on a problem with a known
 spectrum: the energy Pi(u) = 1/2 int |grad u|^2 - s/2 int u^2 on the unit square with u = 0
 on the boundary.  Its Hessian pencil H x = lambda M x (M the L2 mass) has the eigenvalues
 lambda_jk = (j^2 + k^2) pi^2 - s, j, k >= 1 (separation of variables), so
@@ -23,7 +23,7 @@ def _toy(s_value, n=16):
     import ufl
 
     from organoid.fem import compat
-    from organoid.fem.stability import Stability
+    from organoid.numerics.stability import Stability
 
     mesh = dm.create_unit_square(compat.MPI.COMM_WORLD, n, n)
     V = compat.scalar_space(mesh, "Lagrange", 2)
@@ -63,7 +63,7 @@ def test_shift_moves_spectrum_and_inertia_counts_negative_modes():
 
 def test_eigen_solver_failure_is_named():
     """One iteration cannot converge 4 pairs: EigenSolveError with SLEPc's reason name."""
-    from organoid.fem.stability import EigenSolveError
+    from organoid.numerics.stability import EigenSolveError
     st = _toy(0.0)
     st.petsc_options = {"organoid_eps_eps_max_it": "1", "organoid_eps_eps_ncv": "5"}
     with pytest.raises(EigenSolveError) as e:

@@ -4,11 +4,11 @@ from __future__ import annotations
 import sys
 
 from ..drivers.radial import StabilityError
-from ..fem.arclength import LinearSolveError
+from ..numerics.arclength import LinearSolveError
 from ..fem.energy import OrganoidModel
 from ..fem.mesh import KINDS, RESOLUTIONS
-from ..fem.solver import ConvergenceError
-from ..fem.petsctools import PREFIXES, parse_petsc_options
+from ..numerics.newton import ConvergenceError
+from ..numerics.petsctools import PREFIXES, PetscOptionError, parse_petsc_options
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..params import ParameterError
 from ..stroh import NoRootError
@@ -35,7 +35,7 @@ def add_fe_options(p):
 def petsc_options_from_args(args) -> dict:
     try:
         return parse_petsc_options(args.petsc_option)
-    except ParameterError as e:
+    except PetscOptionError as e:
         raise named("--petsc-option", e) from None
 
 

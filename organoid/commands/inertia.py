@@ -22,7 +22,7 @@ from ..drivers.radial import (INERTIA_COLUMNS, MAX_PATH_POINTS, SPURIOUS_TOL, St
                               g_path, inertia_path)
 from ..fem import compat
 from ..fem.energy import OrganoidModel
-from ..fem.solver import ConvergenceError
+from ..numerics.newton import ConvergenceError
 from ..params import ParameterError, check_growth
 from ..paths import check_output_file_collective
 from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, add_model_options,

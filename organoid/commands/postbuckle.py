@@ -9,11 +9,11 @@ from ..drivers.adapt import AdaptOptions, NoRestartState, adaptive_branch
 from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.postbuckle import PostbuckleConfig, postbuckle
 from ..fem import compat
-from ..fem.continuation import ContinuationOptions
+from ..numerics.continuation import ContinuationOptions
 from ..fem.energy import OrganoidModel
 from ..fem.imperfection import PERTURBATIONS, check_amplitude
 from ..fem.mesh import COMPUTATIONAL_KINDS
-from ..fem.solver import NewtonOptions
+from ..numerics.newton import NewtonOptions
 from ..params import ParameterError
 from ..paths import check_output_dir_collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
@@ -210,7 +210,7 @@ def run(args) -> int:
               f"m = {last.m_dominant}, E_num/E_th = {ratio}; "
               f"{len(run_.observables) - 1} steps, results in {cfg.out}")
     if rank0:
-        for ev in getattr(run_.result, "events", []):
+        for ev in run_.info.get("events", []):
             print(f"event {ev['type']:<17s} g = {ev['g']:.8g}  delta_r = {ev['delta_r']:.5g}")
         if run_.stability and run_.stability[-1]:
             st = run_.stability[-1]
@@ -219,8 +219,9 @@ def run(args) -> int:
                   f"{run_.info.get('status')}")
     if not run_.ok:
         if rank0:
-            print(f"organoid: Newton failed for good at g = {run_.result.failed_g:.8g} "
-                  f"({run_.result.reason}); last converged g = {run_.result.g_reached:.8g}; "
+            br = run_.branch
+            print(f"organoid: Newton failed for good at g = {br.failed_lam:.8g} "
+                  f"({br.reason}); last converged g = {last.g:.8g}; "
                   f"results so far kept in {cfg.out}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK

@@ -11,7 +11,7 @@ state.  Each further level
      Theta around every furrow, in the outer `depth` of the cortex (DOLFINx `refine` on
      the marked cells' edges, fem.mesh.refine_near_surface); every furrow is refined
      alike, so that the mesh does not prefer the furrow that will localise;
-  3. carries the restart state onto the refined mesh (organoid.fem.transfer), corrects it
+  3. carries the restart state onto the refined mesh (organoid.numerics.transfer), corrects it
      at the same g and follows the branch from there by arclength with the stability of
      every state and the events, as at level 0.
 
@@ -36,7 +36,7 @@ from ..fem import compat
 from ..fem.mesh import refine_near_surface
 from ..fem.observables import furrow_angles
 from ..fem.output import CsvLog, write_json
-from ..fem.transfer import transfer
+from ..numerics.transfer import transfer
 from .branch import follow_secondary, run_arclength
 from .postbuckle import PostbuckleConfig, branch_setup, postbuckle, stroh_threshold
 
@@ -142,9 +142,10 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
 
     t0 = time.perf_counter()
     run0 = postbuckle(cfg, on_state=keep_restart, comm=comm)
-    om = run0.om
-    ctx, _, _ = branch_setup(replace(cfg, stability=False), om, th)
-    cells, dofs, h = _level_info(om, ctx.disc)
+    # the restart state lives on level 0's own problem (its stability is destroyed)
+    problem, stability = run0.problem, None
+    study = cfg.study()
+    cells, dofs, h = _level_info(problem.om, problem.disc)
     levels = [AdaptLevel(0, cells, dofs, h, [], 1.0, run0.info.get("status", "failed"),
                          list(run0.info.get("events", [])),
                          [_row(o, st, math.nan, b) for o, st, b in
@@ -158,55 +159,49 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
             raise NoRestartState(f"the level-0 branch ended (status {levels[0].status}) "
                                  f"before delta_r reached {opt.restart_delta_r:g}: nothing "
                                  "to refine at")
-        ctx.w.x.array[:] = restart["array"]
-        ctx.w.x.scatter_forward()
+        problem.w.x.array[:] = restart["array"]
+        problem.w.x.scatter_forward()
         g = restart["g"]
-        ctx.coeffs.set(g=g)
+        problem.set_g(g)
         for k in range(1, int(opt.levels) + 1):
             t0 = time.perf_counter()
-            curves = ctx.evaluator.curves()
+            curves = problem.observables().curves()
             furrows = [float(t) for t in furrow_angles(curves.theta_free, curves.r_free)]
             windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
-            om = refine_near_surface(ctx.om, opt.depth, 1, theta_windows=windows)
-            fine, _, _ = branch_setup(cfg, om, th)
-            carried = transfer(ctx.w, fine.disc.W)
+            om = refine_near_surface(problem.om, opt.depth, 1, theta_windows=windows)
+            fine, fine_stability, _ = branch_setup(cfg, om, th)
+            carried = transfer(problem.w, fine.disc.W)
             fine.w.x.array[:] = carried.x.array
             fine.w.x.scatter_forward()
-            fine.coeffs.set(g=g)
-            _destroy(ctx)
-            ctx = fine
-            cells, dofs, h = _level_info(om, ctx.disc)
+            fine.set_g(g)
+            _destroy(stability)
+            problem, stability = fine, fine_stability
+            cells, dofs, h = _level_info(om, problem.disc)
             if log:
                 log(f"level {k}: {cells} cells, {dofs} dofs, h_min {h:.3g}, furrows at Theta "
                     + ", ".join(f"{t:.3f}" for t in furrows))
-            rows, start = [], {}
-
-            def record(state, obs, stab, rows=rows, start=start, w=ctx.w):
-                if not start:  # the corrected restart state: the next level starts here
-                    start["array"] = w.x.array.copy()
-                rows.append(_row(obs, stab, state.s))
-
-            def record_secondary(state, obs, stab, rows=rows):
-                rows.append(_row(obs, stab, state.s, branch=1))
-
-            br = run_arclength(ctx, record, log, polish=True)
-            level = AdaptLevel(k, cells, dofs, h, furrows, g, br.status, br.events, rows)
+            rows = LevelRows(problem.w)
+            br = run_arclength(problem, study, stability, rows, log, polish=True)
+            level = AdaptLevel(k, cells, dofs, h, furrows, g, br.status, br.data["events"],
+                               rows.rows)
             levels.append(level)
-            if br.pre_loss is not None:
+            pre_loss = br.data.pop("pre_loss", None)
+            if pre_loss is not None:
                 if opt.secondary and br.status != "failed":
-                    level.secondary = follow_secondary(ctx, record_secondary, log,
-                                                       br.pre_loss)
+                    rows.branch = 1
+                    level.secondary = follow_secondary(problem, study, stability, rows, log,
+                                                       pre_loss)
                 else:
-                    br.pre_loss[0].destroy()
+                    pre_loss[0].destroy()
             level.wall_time = time.perf_counter() - t0
             if out is not None:
                 write_study(out, cfg, opt, levels, status, comm)
-            if br.status == "failed" or not start:
+            if br.status == "failed" or rows.start is None:
                 status = "failed"
                 break
-            ctx.w.x.array[:] = start["array"]
-            ctx.w.x.scatter_forward()
-            ctx.coeffs.set(g=g)
+            problem.w.x.array[:] = rows.start
+            problem.w.x.scatter_forward()
+            problem.set_g(g)
         else:
             status = "completed"
     except KeyboardInterrupt:
@@ -216,7 +211,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
         status = "failed"
         raise
     finally:
-        _destroy(ctx)
+        _destroy(stability)
         if out is not None:
             write_study(out, cfg, opt, levels, status, comm)
     return levels
@@ -240,9 +235,25 @@ def write_study(out, cfg, opt, levels, status, comm):
         log.close()
 
 
-def _destroy(ctx):
-    if ctx.stability is not None:
-        ctx.stability.destroy()
+class LevelRows:
+    """The rows of one refinement level (recorder of run_arclength / follow_secondary);
+    `start` keeps the corrected restart state, where the next level starts."""
+
+    def __init__(self, w):
+        self.w, self.rows, self.start, self.branch = w, [], None, 0
+
+    def point(self, state, obs, stab):
+        if self.start is None and self.branch == 0:
+            self.start = self.w.x.array.copy()
+        self.rows.append(_row(obs, stab, state.s, branch=self.branch))
+
+    def event(self, ev, k):
+        pass
+
+
+def _destroy(stability):
+    if stability is not None:
+        stability.destroy()
 
 
 __all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "write_study", "NoRestartState",

@@ -11,7 +11,7 @@ Along a branch every converged state gets (BranchStability)
                        (SLEPc shift-and-invert) and the dominant wavenumber of its
                        eigenvector (symmetry class cos(m Theta) on the half domain).
 
-Events, each located in s by the arclength driver (organoid.fem.arclength) and recorded
+Events, each located in s by the arclength driver (organoid.numerics.arclength) and recorded
 with g, delta_r and s:
 
   fold              dg/ds changes sign (a limit point in g);
@@ -27,129 +27,66 @@ with g, delta_r and s:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..fem import compat
-from ..fem.arclength import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, State,
-                             ArclengthNewtonError, ArclengthOptions, ArclengthProblem,
-                             BorderedNewtonOptions, LinearSolveError, continuation,
-                             switch_branch)
+
+from ..numerics.arclength import (ArclengthNewtonError, ArclengthOptions,
+                                  BorderedNewtonOptions, LinearSolveError, State)
+from ..numerics.branch import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED,
+                               Branch)
+from ..numerics.continuation import PseudoArclength, continuation
 from ..fem.energy import PAPER_MODEL
-from ..fem.koiter import koiter_coefficients
+from ..numerics.koiter import koiter_coefficients
 from ..fem.mesh import build_mesh
-from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH, BoundaryProbe
-from ..fem.petsctools import PREFIXES
-from ..fem.solver import NewtonOptions
-from ..fem.stability import EigenSolveError, InertiaError, Stability
+from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH
+from ..numerics.petsctools import PREFIXES
+from ..numerics.newton import NewtonOptions
 from ..stroh import critical_threshold
-from .radial import RadialProblem, fe_threshold, mass_form
+from .radial import RadialProblem, fe_threshold
 
 CONTINUATIONS = ("natural", "arclength")
 CONTACT_MODES = ("none", "symmetry", "full")
 
 
-class BranchStability:
-    """The stability of the state held in w, computed once per branch point (cached by the
-    point's (s, g) key): inertia and the lowest eigenpairs of the Hessian of `energy`."""
-
-    def __init__(self, energy, w, disc, om, petsc_options=None, nev: int = 4):
-        self.probe = BoundaryProbe(om, disc.W)
-        self.st = Stability(energy, w, disc.bcs, mass_form(disc.W, om),
-                            n_constrained=disc.n_pressure_dofs, classify=self.probe.classify,
-                            nev=nev, petsc_options=petsc_options)
-        self._key, self._value = None, None
-
-    def parity(self, key) -> float:
-        """(-1)^n of the inertia alone (no eigen-solve): the bifurcation event function,
-        evaluated at every trial state of its location."""
-        if key == self._key:
-            return self._value["event"]
-        try:
-            n = self.st.inertia().unstable
-        except InertiaError:
-            return math.nan
-        return 1.0 if n % 2 == 0 else -1.0
-
-    def at(self, key) -> dict:
-        if key == self._key:
-            return self._value
-        out = {"negative_directions": -1, "stable": "", "lambda_min": math.nan,
-               "m_lambda_min": "", "event": math.nan}
-        try:
-            ine = self.st.inertia()
-            n = ine.unstable
-            out["negative_directions"] = n
-            out["stable"] = int(ine.stable)
-            # the parity of the count: a step function whose sign change (one eigenvalue
-            # through zero) the driver locates by bisection in s.  (A continuous choice,
-            # (-1)^n min|lambda|, jumps where another eigenvalue is the nearest to zero.)
-            out["event"] = 1.0 if n % 2 == 0 else -1.0
-            low = self._lowest(n)
-            out["lambda_min"], out["m_lambda_min"] = low.eigenvalue, low.m
-        except (EigenSolveError, InertiaError):
-            pass  # recorded as unknown (empty / NaN), never fatal
-        self._key, self._value = key, out
-        return out
-
-    def _lowest(self, n: int):
-        """The lowest eigenpair.  Shift-and-invert finds the eigenvalues nearest its target
-        (just below 0): with n negative ones ask for n + 4 pairs, and if some negative ones
-        are still missing (further from 0 than positive ones), solve once more with the
-        target below all found."""
-        spec = self.st.spectrum(nev=max(self.st.nev, n + 4))
-        neg = [p for p in spec.pairs if p.eigenvalue < 0]
-        if len(neg) < n:
-            low = min(p.eigenvalue for p in spec.pairs)
-            spec = self.st.spectrum(nev=max(self.st.nev, n + 4),
-                                    target=2.0 * min(low, 0.0) - 1.0)
-        return spec.pairs[0]
-
-    def destroy(self):
-        self.st.destroy()
-
-
-@dataclass
-class BranchContext:
-    """What the branch drivers need of a post-buckling set-up (drivers.postbuckle)."""
-    cfg: object
-    om: object
-    disc: object
-    w: object
-    coeffs: object
-    energy: object
-    evaluator: object
-    stability: BranchStability | None
-    th: object
-    on_event: object = None   # on_event(event, k): called at every located event state
-
-
-def lam_weight(ctx: BranchContext) -> float:
-    """theta^2 of the arclength norm: with n dofs of an O(1) field the dof vector has norm
-    ~ sqrt(n) |field|; theta^2 = n / 4 makes a step in s move g and the field alike."""
-    return max(1.0, ctx.disc.n_dofs / 4.0)
+@dataclass(frozen=True)
+class BranchStudy:
+    """How a branch of an OrganoidProblem is followed: up to g_max, at most max_steps
+    arclength steps, stopping at delta_r >= stop_delta_r or once g has come back below its
+    largest value by fold_return; contact: the contact mode (CONTACT_MODES); stability:
+    inertia and lowest eigenpairs at every state (and the bifurcation events)."""
+    g_max: float
+    max_steps: int = 500
+    stop_delta_r: float | None = None
+    fold_return: float | None = None
+    secondary_stop_delta_r: float = 0.3
+    contact: str = "none"
+    stability: bool = True
+    newton: NewtonOptions = NewtonOptions()
+    arclength: ArclengthOptions | None = None    # None: scaled defaults (run_arclength)
 
 
 def _key(state):
     return (round(float(state.s), 14), float(state.lam))
 
 
-def make_events(ctx: BranchContext, observe):
+def make_events(problem, stability, observe):
     """Event functions f(State) -> float of the module docstring (fold is built in)."""
     events = []
-    if ctx.stability is not None:
-        events.append(("eigenvalue", lambda st: ctx.stability.parity(_key(st))))
+    if stability is not None:
+        events.append(("eigenvalue", lambda st: stability.parity(_key(st))))
     events.append(("crease_threshold", lambda st: observe(st).furrow_stretch - CREASE_STRETCH))
     events.append(("biot_threshold", lambda st: observe(st).furrow_stretch - BIOT_STRETCH))
-    if not math.isnan(observe_first_gap(ctx)):
+    if not math.isnan(observe_first_gap(problem)):
         events.append(("contact", lambda st: observe(st).contact_gap))
     events.append(("self_contact", lambda st: 0.5 - observe(st).self_contact))
     return events
 
 
-def observe_first_gap(ctx):
-    return ctx.evaluator.contact(ctx.evaluator.curves())[0]
+def observe_first_gap(problem):
+    ev = problem.observables()
+    return ev.contact(ev.curves())[0]
 
 
 def classify_events(raw, points_info) -> list:
@@ -240,8 +177,6 @@ STATUS = {COMPLETED: "completed", LAM_BOUND: "completed", S_MAX: "completed",
           MAX_STEPS: "max_steps", STOPPED: "completed", FAILED: "failed"}
 
 
-_FROM_CONFIG = object()
-
 # Largest turn of the tangent over one arclength step.  Near the fold of the wrinkle
 # branch a sideband branch passes close by: with 60 degrees (the generic default) the
 # steps of 0.01 in g jumped onto it (coarse mesh, (0.9, 0): between delta_r 0.092 and
@@ -251,54 +186,54 @@ _FROM_CONFIG = object()
 MAX_TURN_DEG = 15.0
 
 
-def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangent=None,
-                  stop_delta_r=_FROM_CONFIG, fold_return=_FROM_CONFIG, polish=False):
-    """Pseudo-arclength continuation from the state in ctx.w at g = ctx.coeffs.g.
+def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
+                  switch_from=None, tangent=None, polish=False) -> Branch:
+    """Pseudo-arclength continuation of the OrganoidProblem from the state in problem.w at
+    its g, as `study` says; stability: its StateStability (None: no stability).
 
-    record(state, obs, stab) is called at every converged point.  switch_from: None (start
-    on the current branch, along `tangent` = (dw, dg) if given, else growing g) or
-    (phi, eps): start on the branch bifurcating at the current critical state along phi
-    (organoid.fem.arclength.switch_branch).  Stops (besides g_max, max_steps, contact):
-    delta_r >= stop_delta_r; g below its largest value by fold_return (the branch has come
-    back after a fold).  Both default to the configuration's.  polish: first solve at fixed
-    g (a state carried onto another mesh); else the state must be converged.  Returns a
-    BranchRun."""
-    cfg = ctx.cfg
-    stop_dr = cfg.stop_delta_r if stop_delta_r is _FROM_CONFIG else stop_delta_r
-    back = cfg.fold_return if fold_return is _FROM_CONFIG else fold_return
+    recorder.point(state, obs, stab) is called at every converged point and
+    recorder.event(event, k) at every located event state.  switch_from: None (start on
+    the current branch, along `tangent` = (dw, dg) if given, else growing g) or (phi,
+    eps): start on the branch bifurcating at the current critical state along phi
+    (organoid.numerics.arclength.switch_branch).  polish: first solve at fixed g (a state
+    carried onto another mesh); else the state must be converged.  Returns the Branch, its
+    status one of completed, max_steps, contact, failed; data["events"] the classified
+    events, data["pre_loss"] (w vector, g) of the last stable state before the first loss
+    of stability (None if it never lost it; the caller destroys the vector)."""
+    back, stop_dr = study.fold_return, study.stop_delta_r
     g_top = [-math.inf]
-    theta2 = lam_weight(ctx)
+    theta2 = problem.lam_weight()
     scale = math.sqrt(theta2)
     # steps in units of g (s ~ sqrt(theta2) g on the radial path): start small, at most
     # 0.01, so that no step cuts across to a neighbouring branch
     # events located to 2e-5 in (scaled) s, i.e. g to ~1e-5 on the branch: each trial of
     # the bisection is a corrector solve plus, for the stability events, an inertia and an
     # eigen-solve; a step whose tangent turns by more than MAX_TURN_DEG is halved
-    aopt = cfg.arclength or ArclengthOptions(
-        ds=1e-3 * scale, ds_min=1e-8 * scale, ds_max=1e-2 * scale, max_steps=cfg.max_steps,
-        lam_min=1.0, lam_max=cfg.g_max, event_tol=2e-5 * scale,
+    aopt = study.arclength or ArclengthOptions(
+        ds=1e-3 * scale, ds_min=1e-8 * scale, ds_max=1e-2 * scale, max_steps=study.max_steps,
+        lam_min=1.0, lam_max=study.g_max, event_tol=2e-5 * scale,
         max_turn=math.radians(MAX_TURN_DEG))
-    newton = cfg.newton or NewtonOptions()
-    problem = ArclengthProblem(ctx.energy.total, ctx.w, ctx.coeffs.g, ctx.coeffs.g_var,
-                               ctx.disc.bcs, lam_weight=theta2,
-                               # event location takes long steps from the earlier
-                               # point along its tangent: allow as many iterations as the
-                               # natural continuation's Newton
-                               newton=BorderedNewtonOptions(
-                                   atol=newton.atol, rtol=newton.rtol, max_it=newton.max_it,
-                                   linesearch=newton.linesearch),
-                               prefix=PREFIXES["arclength"], petsc_options=cfg.petsc_options)
+    newton = study.newton
+    method = PseudoArclength(
+        aopt, lam_weight=theta2, polish=polish, switch=switch_from,
+        tangent=None if tangent is None else (tangent[0], tangent[1]),
+        # event location takes long steps from the earlier point along its tangent:
+        # allow as many iterations as the natural continuation's Newton
+        newton=BorderedNewtonOptions(atol=newton.atol, rtol=newton.rtol,
+                                     max_it=newton.max_it, linesearch=newton.linesearch),
+        prefix=PREFIXES["arclength"])
+    evaluator = problem.observables()
     cache = {}
 
     def observe(state):
         k = _key(state)
         if k not in cache:
             cache.clear()
-            cache[k] = ctx.evaluator.evaluate(state.lam)
+            cache[k] = evaluator.evaluate(state.lam)
         return cache[k]
 
     def stab(state):
-        return ctx.stability.at(_key(state)) if ctx.stability is not None else {}
+        return stability.at(_key(state)) if stability is not None else {}
 
     raw, points_info = [], {}
     contact_hit = []
@@ -309,21 +244,20 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
         obs, st = observe(state), stab(state)
         points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r,
                                     "s": state.s}
-        record(state, obs, st)
+        recorder.point(state, obs, st)
         n = st.get("negative_directions", -1)
         prev = keep["prev"]
         if keep["pre_loss"] is None and prev is not None and prev[2] == 0 and n > 0:
             keep["pre_loss"] = (prev[0].copy(), prev[1])
         if prev is not None:
             prev[0].destroy()
-        keep["prev"] = (compat.vector(ctx.w).copy(), state.lam, n)
+        keep["prev"] = (problem.vector().copy(), state.lam, n)
 
     def on_event(ev, state):
         obs, st = observe(state), stab(state)
         raw.append((ev, obs, st))
-        if ctx.on_event is not None:
-            ctx.on_event(ev, len(raw) - 1)
-        if ev.type in ("contact", "self_contact") and cfg.contact != "symmetry":
+        recorder.event(ev, len(raw) - 1)
+        if ev.type in ("contact", "self_contact") and study.contact != "symmetry":
             contact_hit.append(ev)
         if log:
             log(f"event {ev.type} at g = {ev.lam:.8g} (delta_r = {obs.delta_r:.4g})")
@@ -336,58 +270,43 @@ def run_arclength(ctx: BranchContext, record, log=None, switch_from=None, tangen
             return True
         return stop_dr is not None and observe(state).delta_r >= stop_dr
 
-    kwargs = dict(events=make_events(ctx, observe), monitors=[monitor], stop=stop,
-                  on_event=on_event, log=log)
+    def start(ap):
+        if switch_from is not None:  # the critical state itself, before switching off it
+            monitor(State(ap, -1.0, ap.lam_value, None, math.nan, 0, -1))
+
     try:
-        if switch_from is None:
-            t = None if tangent is None else (tangent[0], tangent[1])
-            result = continuation(problem, aopt, direction=+1, tangent=t, polish=polish,
-                                  **kwargs)
-        else:
-            phi, eps = switch_from
-            monitor_start(ctx, problem, monitor)
-            result = switch_branch(problem, phi, eps, options=aopt, **kwargs)
+        branch = continuation(problem.continuation_problem(), method,
+                              events=make_events(problem, stability, observe),
+                              monitors=[monitor], stop=stop, on_event=on_event, log=log,
+                              start=start)
     except (ArclengthNewtonError, LinearSolveError) as e:
-        result = None
-        status, message, reason = "failed", str(e), getattr(e, "reason", None)
+        branch = Branch(method="switch" if switch_from is not None else "arclength",
+                        status=FAILED, message=str(e), reason=getattr(e, "reason", None))
     else:
-        status = "contact" if contact_hit else STATUS.get(result.status, result.status)
-        message, reason = result.message, result.reason
+        branch.status = "contact" if contact_hit else STATUS.get(branch.status,
+                                                                branch.status)
+        branch.message = branch.message or ""
     finally:
-        problem.destroy()
         if keep["prev"] is not None:
             keep["prev"][0].destroy()
-    return BranchRun(status, message or "", reason, classify_events(raw, points_info), result,
-                     keep["pre_loss"])
+    branch.data.update(events=classify_events(raw, points_info), pre_loss=keep["pre_loss"])
+    return branch
 
 
-@dataclass
-class BranchRun:
-    """The outcome of one arclength run; pre_loss = (w vector, g) of the last stable state
-    before the first loss of stability (None if the branch never lost it)."""
-    status: str
-    message: str
-    reason: object
-    events: list
-    result: object
-    pre_loss: object = None
-
-
-def critical_direction(ctx: BranchContext, w_vec, g: float):
+def critical_direction(problem, stability, w_vec, g: float):
     """(phi, eigenvalue, m) at the state (w_vec, g): the eigenvector of the Hessian
     eigenvalue nearest zero, scaled to largest u_r = 1 on the free boundary and the interface
-    (BoundaryProbe.signed_peak_ur).  Sets ctx.w."""
-    w_vec.copy(compat.vector(ctx.w))
-    ctx.w.x.scatter_forward()
-    ctx.coeffs.set(g=g)
-    st = ctx.stability.st
+    (BoundaryProbe.signed_peak_ur).  Sets problem.w."""
+    problem.set_vector(w_vec)
+    problem.set_g(g)
+    st = stability.st
     spec = st.spectrum(nev=4, target=0.0)
     vecs = st.eigenvectors()
     lam, x = min(vecs, key=lambda t: abs(t[0]))
     for _, v in vecs:
         if v is not x:
             v.destroy()
-    probe = ctx.stability.probe
+    probe = stability.probe
     u2 = probe.displacement_p2(x)
     x.scale(1.0 / probe.signed_peak_ur(u2))
     pair = min(spec.pairs, key=lambda p: abs(p.eigenvalue))
@@ -400,30 +319,29 @@ def critical_direction(ctx: BranchContext, w_vec, g: float):
 SWITCH_AMPLITUDE = 1e-3
 
 
-def follow_secondary(ctx: BranchContext, record, log, pre_loss) -> dict:
+def follow_secondary(problem, study: BranchStudy, stability, recorder, log,
+                     pre_loss) -> dict:
     """Switch from the last stable state before the loss of stability, pre_loss = (w
     vector, g; destroyed here), onto the branch bifurcating there, along the eigenvector of
     the eigenvalue about to cross zero (the sideband: localisation of the pattern), and
-    follow it to cfg.secondary_stop_delta_r; record(state, obs, stab) at every point.
-    Returns {g_start, m, eigenvalue, status, message, events}."""
+    follow it to study.secondary_stop_delta_r; recorder.point(state, obs, stab) at every
+    point.  Returns {g_start, m, eigenvalue, status, message, events}."""
     w_vec, g0 = pre_loss
-    phi, lam, m = critical_direction(ctx, w_vec, g0)
+    phi, lam, m = critical_direction(problem, stability, w_vec, g0)
     w_vec.destroy()
     if log:
         log(f"secondary branch from g = {g0:.8g} along the mode m = {m} "
             f"(eigenvalue {lam:.3e})")
     try:
-        br = run_arclength(ctx, record, log, (phi, SWITCH_AMPLITUDE),
-                           stop_delta_r=ctx.cfg.secondary_stop_delta_r, fold_return=None)
+        br = run_arclength(problem, replace(study, stop_delta_r=study.secondary_stop_delta_r,
+                                            fold_return=None),
+                           stability, recorder, log, switch_from=(phi, SWITCH_AMPLITUDE))
     finally:
         phi.destroy()
+    if br.data.get("pre_loss") is not None:
+        br.data["pre_loss"][0].destroy()
     return {"g_start": g0, "m": m, "eigenvalue": lam, "status": br.status,
-            "message": br.message, "events": br.events}
-
-
-def monitor_start(ctx, problem, monitor):
-    """Record the critical state itself before switching off it."""
-    monitor(State(problem, -1.0, problem.lam_value, None, math.nan, 0, -1))
+            "message": br.message, "events": br.data["events"]}
 
 
 # ----------------------------------------------------------------------------------------
@@ -513,6 +431,6 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     return out
 
 
-__all__ = ["BranchStability", "koiter_at_threshold", "BranchContext", "run_arclength",
+__all__ = ["BranchStudy", "koiter_at_threshold", "run_arclength",
            "follow_secondary", "SWITCH_AMPLITUDE", "critical_point",
            "koiter_analysis", "CriticalPoint", "CONTINUATIONS", "CONTACT_MODES"]

@@ -13,25 +13,26 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import ufl
 
 from .. import __version__
 from ..params import ParameterError, Params
 from ..progress import Progress, quiet_jit_logs
 from ..stroh import NoRootError, critical_threshold
 from ..fem import compat
-from ..fem.continuation import ContinuationOptions, continuation
-from ..fem.energy import PAPER_MODEL, coefficients
+from ..fem.energy import PAPER_MODEL
 from ..fem.imperfection import (PERTURBATIONS, check_amplitude, check_compatible,
                                 eigenvector_imperfection, stroh_imperfection)
 from ..fem.mesh import MeshSpec, build_mesh, refine_near_surface
-from ..fem.observables import CSV_COLUMNS, ObservableEvaluator
+from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
-from ..fem.petsctools import check_petsc_options
-from ..fem.solver import EquilibriumSolver, NewtonOptions
-from ..fem.spaces import check_element, discretise
-from .branch import (CONTACT_MODES, CONTINUATIONS, SWITCH_AMPLITUDE, BranchContext,
-                     BranchStability, critical_point, follow_secondary, run_arclength)
+from ..fem.problem import OrganoidProblem
+from ..fem.spaces import check_element
+from ..numerics.branch import Branch
+from ..numerics.continuation import ContinuationOptions, Natural, continuation
+from ..numerics.newton import NewtonOptions
+from ..numerics.petsctools import PetscOptionError, check_petsc_options
+from .branch import (CONTACT_MODES, CONTINUATIONS, SWITCH_AMPLITUDE, BranchStudy,
+                     critical_point, follow_secondary, run_arclength)
 from .radial import critical_eigenvector
 
 
@@ -51,7 +52,7 @@ class PostbuckleConfig:
     landings: tuple = ()
     progress: bool = True
     model: object = PAPER_MODEL        # organoid.fem.energy.OrganoidModel
-    petsc_options: dict | None = None  # prefixed PETSc options (organoid.fem.petsctools)
+    petsc_options: dict | None = None  # prefixed PETSc options (organoid.numerics.petsctools)
     method: str = "natural"            # natural | arclength (organoid.drivers.branch)
     stability: bool = True             # Hessian inertia and lowest eigenpairs at every state
     stop_delta_r: float | None = None  # arclength: stop once delta_r >= this
@@ -79,7 +80,10 @@ class PostbuckleConfig:
         for g in self.landings:
             if not (1 < g <= self.g_max):
                 raise ParameterError(f"landing values must lie in (1, g_max], got {g!r}")
-        check_petsc_options(self.petsc_options)
+        try:
+            check_petsc_options(self.petsc_options)
+        except PetscOptionError as e:
+            raise ParameterError(str(e)) from None
         if self.method not in CONTINUATIONS:
             raise ParameterError(f"continuation must be one of {', '.join(CONTINUATIONS)}, "
                                  f"got {self.method!r}")
@@ -97,24 +101,51 @@ class PostbuckleConfig:
             raise ParameterError("symmetry contact needs a half domain (not the full disk)")
         return self
 
+    def study(self) -> BranchStudy:
+        """How the arclength phases follow the branch."""
+        return BranchStudy(g_max=self.g_max, max_steps=self.max_steps,
+                           stop_delta_r=self.stop_delta_r, fold_return=self.fold_return,
+                           secondary_stop_delta_r=self.secondary_stop_delta_r,
+                           contact=self.contact, stability=self.stability,
+                           newton=self.newton or NewtonOptions(), arclength=self.arclength)
+
+    def problem_model(self):
+        """The model with the contact penalty of --contact symmetry switched on."""
+        if self.contact == "symmetry":
+            return replace(self.model, contact_stiffness=self.contact_stiffness)
+        return self.model
+
 
 @dataclass
 class PostbuckleRun:
-    """What a run computed: one Observables per converged state (g = 1 first)."""
+    """What a run computed: the problem it ran on, the Branch that the continuation
+    returned, and one row per converged state of every phase (g = 1 first): its
+    Observables, its stability (StateStability.at dicts) and its branch (0 the followed
+    branch, 1 the one taken where it loses stability)."""
     config: PostbuckleConfig
     threshold: object
+    problem: object = None             # OrganoidProblem
+    branch: Branch | None = None
     observables: list = field(default_factory=list)
-    stability: list = field(default_factory=list)  # per state: BranchStability.at dicts
-    branches: list = field(default_factory=list)   # per state: 0 primary, 1 secondary
-    result: object = None              # ContinuationResult or BranchResult
+    stability: list = field(default_factory=list)
+    branches: list = field(default_factory=list)
     info: dict = field(default_factory=dict)
-    om: object = None
-    w: object = None
-    imperfection: object = None
 
     @property
     def ok(self) -> bool:
-        return self.result is not None and self.result.ok
+        return self.branch is not None and self.branch.ok
+
+    @property
+    def om(self):
+        return self.problem.om
+
+    @property
+    def w(self):
+        return self.problem.w
+
+    @property
+    def imperfection(self):
+        return self.problem.imperfection
 
     def column(self, name):
         import numpy as np
@@ -136,8 +167,9 @@ def _imperfection(cfg, om, th):
     return eigenvector_imperfection(om, field_, cfg.imperfection, m=th.m_cr, g=th.g_cr)
 
 
-def run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started) -> dict:
+def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
     """Everything that made the run (run.json before the first step)."""
+    om, disc, imp = problem.om, problem.disc, problem.imperfection
     return {
         "package": "organoid", "version": __version__,
         "dolfinx": compat.DOLFINX_VERSION, "mpi_ranks": comm.size,
@@ -186,26 +218,82 @@ def branch_mesh(cfg: PostbuckleConfig, th, comm):
 
 
 def branch_setup(cfg: PostbuckleConfig, om, th):
-    """(BranchContext, imperfection, its bc violation) of the run `cfg` on the mesh om, the
-    state w = 0 at g = 1: the discretisation, the model's energy with the imperfection,
-    the observables and (cfg.stability) the stability of every state."""
-    import dolfinx.fem as fem
-    disc = discretise(om, cfg.element)
+    """(OrganoidProblem, its StateStability or None, bc violation of the imperfection) of
+    the run `cfg` on the mesh om, the state w = 0 at g = 1: the model's energy with the
+    imperfection, and (cfg.stability) the stability of every state."""
     imp = _imperfection(cfg, om, th)
     violation = check_compatible(imp, om)
-    coeffs = coefficients(om.mesh, cfg.params, 1.0)
-    w = fem.Function(disc.W, name="state")
-    u, p = ufl.split(w)
-    model = cfg.model
-    if cfg.contact == "symmetry":
-        model = replace(model, contact_stiffness=cfg.contact_stiffness)
-    energy = model.energy(u, p, coeffs, om, imp.dX)
-    evaluator = ObservableEvaluator(om, w, energy, cfg.params, imp.dX, model=model)
-    stability = (BranchStability(energy.total, w, disc, om, cfg.petsc_options)
-                 if cfg.stability else None)
-    ctx = BranchContext(cfg=cfg, om=om, disc=disc, w=w, coeffs=coeffs, energy=energy,
-                        evaluator=evaluator, stability=stability, th=th)
-    return ctx, imp, violation
+    problem = OrganoidProblem(cfg.params, om, cfg.element, cfg.problem_model(), imp,
+                              cfg.petsc_options)
+    stability = problem.state_stability() if cfg.stability else None
+    return problem, stability, violation
+
+
+class Recorder:
+    """Writes every converged state of a run as it comes: the run's rows, observables.csv,
+    the XDMF fields, the shapes at events, the progress bar.  `branch` is the branch the
+    rows belong to (0 the followed one, 1 the secondary)."""
+
+    def __init__(self, run: PostbuckleRun, cfg: PostbuckleConfig, problem, stability,
+                 csv=None, writer=None, bar=None, out: Path | None = None, on_state=None):
+        self.run, self.cfg, self.problem, self.stability = run, cfg, problem, stability
+        self.csv, self.writer, self.bar, self.out = csv, writer, bar, out
+        self.on_state = on_state
+        self.branch = 0
+        self.natural_failed_g = None   # where the natural phase of an arclength run stopped
+        self._done = 0
+        self._t0 = time.perf_counter()
+
+    def state(self, g, its, wall, s=math.nan, obs=None, stab=None):
+        """One converged state (observables and stability computed unless given)."""
+        if obs is None:
+            obs = self.problem.observables().evaluate(g)
+        if stab is None:
+            stab = self.stability.at((None, float(g))) if self.stability is not None else {}
+        run, cfg = self.run, self.cfg
+        run.observables.append(obs)
+        run.stability.append(stab)
+        run.branches.append(self.branch)
+        row = {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
+               "branch": self.branch,
+               **{k: v for k, v in stab.items() if k != "event"}}
+        if self.csv is not None:
+            self.csv.write(row)
+        if self.on_state is not None:
+            self.on_state(g, run)
+        k = len(run.observables) - 1
+        if self.writer is not None and cfg.xdmf_every > 0 and k % cfg.xdmf_every == 0:
+            self.writer.write(k if cfg.method == "arclength" else g)
+        if self.bar is not None:
+            frac = (g - 1) / (cfg.g_max - 1)
+            if cfg.stop_delta_r:
+                frac = max(frac, obs.delta_r / cfg.stop_delta_r)
+            n = min(1000, int(1000 * frac))
+            self.bar.update(max(0, n - self._done), g=round(g, 6), dr=obs.delta_r)
+            self._done = max(self._done, n)
+
+    def point(self, state, obs, stab):
+        """An arclength point (organoid.numerics.arclength.State)."""
+        now = time.perf_counter()
+        self.state(state.lam, state.iterations, now - self._t0, s=state.s, obs=obs, stab=stab)
+        self._t0 = now
+
+    def restart_clock(self):
+        self._t0 = time.perf_counter()
+
+    def event(self, ev, k):
+        """The deformed cells and pressure at an event state (for the shape figures)."""
+        if self.out is None:
+            return
+        import numpy as np
+        cells = deformed_cells(self.problem.om, self.problem.w, self.problem.dX)
+        if self.problem.comm.rank == 0:
+            np.savez_compressed(self.out / f"event{self.branch}_{k:02d}_{ev.type}.npz",
+                                cells=cells, g=self.problem.g, type=ev.type)
+
+    @property
+    def delta_r(self) -> float:
+        return self.run.observables[-1].delta_r
 
 
 def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> PostbuckleRun:
@@ -216,109 +304,68 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     newton = cfg.newton or NewtonOptions()
     copt = cfg.continuation or ContinuationOptions()
-    params = cfg.params
     started = time.time()
     out = Path(cfg.out) if cfg.out is not None else None
     if out is not None:  # before any work: a bad path costs nothing
         prepare_output_dir(out, comm)
     th = stroh_threshold(cfg)
-    g_cr = th.g_cr if th else None
     om = branch_mesh(cfg, th, comm)
-    ctx, imp, violation = branch_setup(cfg, om, th)
-    disc, w, coeffs, evaluator, stability = (ctx.disc, ctx.w, ctx.coeffs, ctx.evaluator,
-                                             ctx.stability)
-    solver = EquilibriumSolver(ctx.energy.total, w, disc.bcs, newton,
-                               petsc_options=cfg.petsc_options)
-    dX = imp.dX
-    if out is not None:
-        def save_shape(ev, k):
-            """The deformed cells and pressure at an event state (for the shape figures)."""
-            import numpy as np
-            cells = deformed_cells(om, w, dX)
-            if comm.rank == 0:
-                branch = getattr(record, "branch", 0)
-                np.savez_compressed(out / f"event{branch}_{k:02d}_{ev.type}.npz", cells=cells,
-                                    g=float(coeffs.g.value), type=ev.type)
-        ctx.on_event = save_shape
-    run = PostbuckleRun(config=cfg, threshold=th, om=om, w=w, imperfection=imp)
-    info = run.info = run_info(cfg, comm, om, disc, imp, violation, th, newton, copt, started)
+    problem, stability, violation = branch_setup(cfg, om, th)
+    run = PostbuckleRun(config=cfg, threshold=th, problem=problem)
+    info = run.info = run_info(cfg, comm, problem, violation, th, newton, copt, started)
     csv = writer = None
     if out is not None:
         write_json(out / "run.json", info, comm)
         csv = CsvLog(out / "observables.csv", CSV_COLUMNS, comm)
         if cfg.xdmf_every >= 0:
-            writer = FieldWriter(out, om, w, dX)
+            writer = FieldWriter(out, om, problem.w, problem.dX)
     bar = _progress(cfg, comm)
-    done = [0]
+    rec = Recorder(run, cfg, problem, stability, csv, writer, bar, out, on_state)
     t_start = time.perf_counter()
-
-    def record(g, its, wall, s=math.nan, obs=None, stab=None):
-        obs = evaluator.evaluate(g) if obs is None else obs
-        if stab is None:
-            stab = stability.at((None, float(g))) if stability is not None else {}
-        branch = getattr(record, "branch", 0)
-        run.observables.append(obs)
-        run.stability.append(stab)
-        run.branches.append(branch)
-        row = {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
-               "branch": branch,
-               **{k: v for k, v in stab.items() if k != "event"}}
-        if csv is not None:
-            csv.write(row)
-        if on_state is not None:
-            on_state(g, run)
-        k = len(run.observables) - 1
-        if writer is not None and cfg.xdmf_every > 0 and k % cfg.xdmf_every == 0:
-            writer.write(k if cfg.method == "arclength" else g)
-        if bar is not None:
-            frac = (g - 1) / (cfg.g_max - 1)
-            if cfg.stop_delta_r:
-                frac = max(frac, obs.delta_r / cfg.stop_delta_r)
-            n = min(1000, int(1000 * frac))
-            bar.update(max(0, n - done[0]), g=round(g, 6), dr=obs.delta_r)
-            done[0] = max(done[0], n)
-
-    record.run = run  # the natural and arclength phases read the run through the recorder
 
     def log(msg):
         if comm.rank == 0 and bar is None and cfg.progress:
             print(f"postbuckle: {msg}", file=sys.stderr)
 
     status = "failed"
+    timings = {}
     try:
         if cfg.method == "natural":
             # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
-            record(1.0, 0, 0.0)
-            result = continuation(
-                solver, lambda g: coeffs.set(g=g), cfg.g_max, g_cr=g_cr,
-                landings=cfg.landings, options=copt,
-                callback=lambda st: record(st.g, st.iterations, st.wall_time), log=log)
+            rec.state(1.0, 0, 0.0)
+            branch = continuation(
+                problem.continuation_problem(),
+                Natural(cfg.g_max, copt, tuple(cfg.landings), th.g_cr if th else None, newton),
+                monitors=[lambda pt: rec.state(pt.lam, pt.iterations, pt.wall_time)], log=log)
         else:
-            result = _arclength(ctx, cfg, record, log, params, om, th)
-        run.result = result
-        status = result.status
-        info["events"] = list(getattr(result, "events", []))
-        if getattr(result, "secondary", None) is not None:
-            info["secondary"] = result.secondary
+            branch = _arclength(problem, stability, cfg, rec, log, th)
+        timings = branch.data.get("timings", {})
+        run.branch = branch
+        status = branch.status
+        info["events"] = list(branch.data.get("events", []))
+        if branch.data.get("secondary") is not None:
+            info["secondary"] = branch.data["secondary"]
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: close the files, say so in run.json
         status = "interrupted"
         raise
     finally:
         if bar is not None:
             bar.close()
-        t = solver.timings
+        br = run.branch
         info.update({
             "status": status,
             "g_reached": run.observables[-1].g if run.observables else None,
             "steps": len(run.observables) - 1,
-            "failed_g": getattr(run.result, "failed_g", None),
-            "failure_reason": getattr(run.result, "reason", None),
-            "message": getattr(run.result, "message", "interrupted" if run.result is None
-                               else ""),
+            "failed_g": br.failed_lam if br is not None else None,
+            "failure_reason": br.reason if br is not None else None,
+            "message": br.message if br is not None else "interrupted",
             "wall_time": time.perf_counter() - t_start,
-            "timings": {"newton_iterations": t.iterations, "solves": t.solves,
-                        "residual_assembly": t.residual, "jacobian_assembly": t.jacobian,
-                        "linear_solve": t.linear_solve, "newton_total": t.total},
+            "timings": {"newton_iterations": timings.get("newton_iterations", 0),
+                        "solves": timings.get("solves", 0),
+                        "residual_assembly": timings.get("residual_assembly", 0.0),
+                        "jacobian_assembly": timings.get("jacobian_assembly", 0.0),
+                        "linear_solve": timings.get("linear_solve", 0.0),
+                        "newton_total": timings.get("newton_total", 0.0)},
             "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         })
         if out is not None:
@@ -329,168 +376,133 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
                 writer.close()
             csv.close()
             write_json(out / "run.json", info, comm)
-        solver.destroy()
         if stability is not None:
             stability.destroy()
     return run
 
 
-@dataclass
-class BranchResult:
-    """The outcome of an arclength run (the counterpart of ContinuationResult)."""
-    status: str
-    events: list
-    message: str = ""
-    reason: str | None = None
-    g_reached: float = math.nan
-    failed_g: float | None = None
-    secondary: dict | None = None   # the branch followed after the loss of stability
-
-    @property
-    def ok(self) -> bool:
-        return self.status in ("completed", "contact")
-
-
-class _Handover(Exception):
-    """Raised by the natural phase once the imperfect branch has turned (delta_r large)."""
-
-
-def _natural_phase(ctx, cfg, record, log, th):
+def _natural_phase(problem, cfg, rec: Recorder, log, th):
     """Natural continuation from g = 1 up the imperfect branch until delta_r exceeds
     HANDOVER_DELTA_R (past the sharp turn of the imperfect branch near g_cr, which an
     arclength step of the size used on the rest of the path would cut across, landing on
     the unstable near-radial branch), until Newton fails (a fold), or g_max.  Returns
-    (done, secant): done True if g_max was reached; else the arclength run takes over from
-    the last converged state along the secant (dw, dg) of the last step (None: not enough
-    steps for one, the arclength run starts along increasing g)."""
-    w_vec = compat.vector(compat)(ctx.w)
+    (done, secant, branch): done True if g_max was reached; else the arclength run takes
+    over from the last converged state along the secant (dw, dg) of the last step (None:
+    not enough steps for one, the arclength run starts along increasing g)."""
+    w_vec = problem.vector()
     last = {"w": w_vec.copy(), "g": 1.0, "prev": None}
-    solver = EquilibriumSolver(ctx.energy.total, ctx.w, ctx.disc.bcs,
-                               cfg.newton or NewtonOptions(), petsc_options=cfg.petsc_options)
 
-    def on_step(st):
-        record(st.g, st.iterations, st.wall_time)
+    def on_step(pt):
+        rec.state(pt.lam, pt.iterations, pt.wall_time)
         if last["prev"] is not None:
             last["prev"][0].destroy()
         last["prev"] = (last["w"], last["g"])
-        last["w"], last["g"] = w_vec.copy(), st.g
-        if run_delta_r(record) >= HANDOVER_DELTA_R:
-            raise _Handover()
+        last["w"], last["g"] = w_vec.copy(), pt.lam
 
-    record(1.0, 0, 0.0)
-    try:
-        res = continuation(solver, lambda g: ctx.coeffs.set(g=g), cfg.g_max,
-                           g_cr=th.g_cr if th else None, landings=cfg.landings,
-                           options=cfg.continuation or ContinuationOptions(), callback=on_step,
-                           log=log)
-        if res.ok:
-            return True, None
-        record.natural_failed_g = res.failed_g
+    rec.state(1.0, 0, 0.0)
+    res = continuation(problem.continuation_problem(),
+                       Natural(cfg.g_max, cfg.continuation or ContinuationOptions(),
+                               tuple(cfg.landings), th.g_cr if th else None,
+                               cfg.newton or NewtonOptions()),
+                       monitors=[on_step], stop=lambda pt: rec.delta_r >= HANDOVER_DELTA_R,
+                       log=log)
+    if res.status == "completed":
+        last["w"].destroy()
+        if last["prev"] is not None:
+            last["prev"][0].destroy()
+        return True, None, res
+    if not res.ok:
+        rec.natural_failed_g = res.failed_lam
         # Newton failed (the natural path stops at a fold): hand over from the last state
-        last["w"].copy(w_vec)
-        w_vec.ghostUpdate(addv=compat.PETSc.InsertMode.INSERT,
-                          mode=compat.PETSc.ScatterMode.FORWARD)
-        ctx.coeffs.set(g=last["g"])
-    except _Handover:
-        pass
-    finally:
-        solver.destroy()
+        problem.set_vector(last["w"])
+        problem.set_g(last["g"])
     if last["prev"] is None:
         last["w"].destroy()
-        return False, None
+        return False, None, res
     dw = last["w"].copy()
     dw.axpy(-1.0, last["prev"][0])
     dg = last["g"] - last["prev"][1]
     last["prev"][0].destroy()
     last["w"].destroy()
-    return False, (dw, dg)
+    return False, (dw, dg), res
 
 
-def run_delta_r(record) -> float:
-    return record.run.observables[-1].delta_r
-
-
-def _arclength(ctx, cfg, record, log, params, om, th) -> BranchResult:
+def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
     """The arclength branch: from g = 1 on the imperfect branch (natural continuation up to
     the turn, then arclength), or (switch) from the FE critical point of the radial path
     along its eigenvector, without imperfection."""
-    t0 = [time.perf_counter()]
-
-    def on_point(state, obs, stab):
-        now = time.perf_counter()
-        if state.index == 0 and record.run.observables and not cfg.switch:
-            t0[0] = now  # the hand-over state is the last natural row already
-            return
-        record(state.lam, state.iterations, now - t0[0], s=state.s, obs=obs, stab=stab)
-        t0[0] = now
-
     switch_from = tangent = None
+    study = cfg.study()
     if cfg.switch:
         if th is None:
             raise ParameterError("no Stroh threshold below g = 4 near which to look for the "
                                  "FE critical point")
-        problem, cp = critical_point(params, om, cfg.element, ctx.evaluator.model, th,
-                                     cfg.petsc_options)
+        radial, cp = critical_point(cfg.params, problem.om, cfg.element, problem.model, th,
+                                    cfg.petsc_options)
         try:
-            ctx.w.x.array[:] = problem.w.x.array
-            ctx.w.x.scatter_forward()
-            ctx.coeffs.set(g=cp.g_c)
-            phi = compat.vector(compat)(ctx.w).copy()
+            problem.w.x.array[:] = radial.w.x.array
+            problem.w.x.scatter_forward()
+            problem.set_g(cp.g_c)
+            phi = problem.vector().copy()
             cp.phi.copy(phi)
         finally:
-            problem.destroy()
+            radial.destroy()
         switch_from = (phi, SWITCH_AMPLITUDE)
         if log:
             log(f"FE critical point g_c = {cp.g_c:.8g} (m = {cp.m}); switching branch")
     else:
-        done, tangent = _natural_phase(ctx, cfg, record, log, th)
+        done, tangent, natural = _natural_phase(problem, cfg, rec, log, th)
         if done:  # g_max reached on the natural path
-            g = run_last_g(ctx)
-            return BranchResult(status="completed", events=[], g_reached=g)
+            natural.data["events"] = []
+            return natural
         if log:
-            log(f"hand-over to arclength at g = {run_last_g(ctx):.8g}")
-    n_before = len(record.run.observables)
-    br = run_arclength(ctx, on_point, log, switch_from, tangent=tangent)
-    g_last = record.run.observables[-1].g if record.run.observables else math.nan
-    failed_g = None
+            log(f"hand-over to arclength at g = {problem.g:.8g}")
+    n_before = len(rec.run.observables)
+    skip = [not cfg.switch and bool(rec.run.observables)]
+
+    class _Primary:
+        """The hand-over state is the last natural row already: skip the first point."""
+        @staticmethod
+        def point(state, obs, stab):
+            if skip[0] and state.index == 0:
+                skip[0] = False
+                rec.restart_clock()
+                return
+            rec.point(state, obs, stab)
+
+        event = staticmethod(rec.event)
+
+    rec.restart_clock()
+    br = run_arclength(problem, study, stability, _Primary, log, switch_from, tangent=tangent)
+    if tangent is not None:
+        tangent[0].destroy()
     if br.status == "failed":
         # the g that could not be reached: the natural phase's attempt if the arclength run
         # made no progress from where that phase stopped, else where the branch ended
-        natural = getattr(record, "natural_failed_g", None)
-        stuck = len(record.run.observables) <= n_before + 1
-        failed_g = natural if (stuck and natural is not None) else run_last_g(ctx)
-    result = BranchResult(status=br.status, events=br.events, message=br.message,
-                          reason=br.reason, g_reached=g_last, failed_g=failed_g)
-    if cfg.secondary and br.pre_loss is not None and ctx.stability is not None:
-        result.secondary = _secondary(ctx, cfg, record, log, br.pre_loss)
-    elif br.pre_loss is not None:
-        br.pre_loss[0].destroy()
-    return result
+        stuck = len(rec.run.observables) <= n_before + 1
+        br.failed_lam = (rec.natural_failed_g if (stuck and rec.natural_failed_g is not None)
+                         else problem.g)
+    pre_loss = br.data.pop("pre_loss", None)
+    if cfg.secondary and pre_loss is not None and stability is not None:
+        br.data["secondary"] = _secondary(problem, study, stability, rec, log, pre_loss)
+    elif pre_loss is not None:
+        pre_loss[0].destroy()
+    return br
 
 
-def _secondary(ctx, cfg, record, log, pre_loss) -> dict:
+def _secondary(problem, study, stability, rec: Recorder, log, pre_loss) -> dict:
     """The secondary branch (rows with branch = 1): organoid.drivers.branch.follow_secondary."""
-    t0 = [time.perf_counter()]
-    record.branch = 1
-
-    def on_point(state, obs, stab):
-        now = time.perf_counter()
-        record(state.lam, state.iterations, now - t0[0], s=state.s, obs=obs, stab=stab)
-        t0[0] = now
-
+    rec.branch = 1
+    rec.restart_clock()
     try:
-        return follow_secondary(ctx, on_point, log, pre_loss)
+        return follow_secondary(problem, study, stability, rec, log, pre_loss)
     finally:
-        record.branch = 0
+        rec.branch = 0
 
 
 # The natural phase of an imperfect arclength run hands over once delta_r exceeds this
 # (about 100 times the footprint 2e-5 of the default 1e-5 imperfection at g = 1).
 HANDOVER_DELTA_R = 2e-3
-
-
-def run_last_g(ctx) -> float:
-    return float(ctx.coeffs.g.value)
 
 
 def prepare_output_dir(out: Path, comm):

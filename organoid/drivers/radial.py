@@ -1,7 +1,7 @@
 """FE stability along the radial path: the Hessian check of the Stroh thresholds.
 
 The radial base state is one initial state for the generic stability layer
-(organoid.fem.stability.Stability): the model's radial state (OrganoidModel.radial_state,
+(organoid.numerics.stability.Stability): the model's radial state (OrganoidModel.radial_state,
 organoid.base: closed form for the paper's model) is interpolated into W
 and polished by Newton (2-3 iterations), so that the residual vanishes and the Hessian is
 the consistent second variation of the discrete problem.  Then
@@ -19,19 +19,18 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import ufl
 
 from ..params import ParameterError, Params, check_growth
 from ..stroh import critical_threshold, mode_thresholds
 from ..fem import compat
-from ..fem.energy import BULK_DEGREE, PAPER_MODEL, coefficients, kinematics
-from ..fem.mesh import CORTEX, LUMEN, build_mesh, reference_cartesian
-from ..fem.observables import BoundaryProbe
-from ..fem.petsctools import PREFIXES
-from ..fem.solver import ConvergenceError, EquilibriumSolver
-from ..fem.spaces import DEFAULT_ELEMENT, discretise
-from ..fem.stability import (Eigenpair, EigenSolveError, Inertia, InertiaError, Spectrum,
-                             Stability, StabilityError)
+from ..fem.energy import PAPER_MODEL
+from ..fem.mesh import build_mesh
+from ..fem.problem import OrganoidProblem
+from ..fem.spaces import DEFAULT_ELEMENT
+from ..numerics.newton import ConvergenceError
+from ..numerics.petsctools import PREFIXES
+from ..numerics.stability import (Eigenpair, EigenSolveError, Inertia, InertiaError,
+                                  Spectrum, StabilityError)
 
 # The interpolated analytic state leaves a residual O(h^k), at which the Hessian is not the
 # second variation of the discrete problem.  Measured at (0.9, 0.5), element cr: g_cr_fe/g_cr
@@ -100,50 +99,30 @@ class ModeThresholdFE:
     g_m_stroh: float
 
 
-def mass_form(W, om):
-    """M_uu = int du . v dV on the displacement block (reference area |det J| dxi)."""
-    du, _ = ufl.split(ufl.TrialFunction(W))
-    v, _ = ufl.split(ufl.TestFunction(W))
-    _, J, _ = kinematics(du, om)
-    dx = ufl.Measure("dx", domain=om.mesh, metadata={"quadrature_degree": BULK_DEGREE})
-    return ufl.inner(du, v) * abs(ufl.det(J)) * dx
-
-
 class RadialProblem:
     """The radial state of a model on one (params, mesh, element), with its Hessian check.
 
     g is a dolfinx Constant: forms are compiled and matrices allocated once; `at(g)` moves
     the state to the (polished) radial equilibrium at g; `stability` is the generic
-    organoid.fem.stability.Stability of the energy at that state.
+    organoid.numerics.stability.Stability of the energy at that state.
     """
 
     def __init__(self, params: Params, om, element: str = DEFAULT_ELEMENT,
                  polish: bool = POLISH_DEFAULT, nev: int = 6, target: float = -1e-2,
                  eps_tol: float = 1e-10, model=PAPER_MODEL, petsc_options: dict | None = None):
-        import dolfinx.fem as fem
-
+        self.problem = pb = OrganoidProblem(params, om, element, model,
+                                            petsc_options=petsc_options)
         self.params, self.om, self.element, self.polish = params, om, element, polish
         self.model = model
-        self.disc = discretise(om, element)
-        self.W = W = self.disc.W
-        self.comm = om.mesh.comm
-        self.w = fem.Function(W)
-        u, p = ufl.split(self.w)
-        self.coef = coefficients(om.mesh, params, 1.0)
-        self.energy = model.energy(u, p, self.coef, om)
-        self.newton = EquilibriumSolver(self.energy.total, self.w, self.disc.bcs,
-                                        prefix=PREFIXES["stability_newton"],
-                                        petsc_options=petsc_options)
-        self.V, self.vmap = W.sub(0).collapse()
-        self.Q, self.qmap = W.sub(1).collapse()
+        self.disc, self.W, self.comm, self.w = pb.disc, pb.W, pb.comm, pb.w
+        self.coef, self.energy = pb.coeffs, pb.energy
+        self.newton = pb.newton(prefix=PREFIXES["stability_newton"])
+        self.V, self.vmap = self.W.sub(0).collapse()
         self.n_pressure = self.disc.n_pressure_dofs
         self.g = None
-        self.probe = BoundaryProbe(om, W)
-        self.stability = Stability(self.energy.total, self.w, self.disc.bcs,
-                                   mass_form(W, om), n_constrained=self.n_pressure,
-                                   classify=self.probe.classify, nev=nev, target=target,
-                                   eps_tol=eps_tol, petsc_options=petsc_options,
-                                   label=lambda: self.g)
+        self.probe = pb.probe
+        self.stability = pb.stability(nev=nev, target=target, eps_tol=eps_tol,
+                                      label=lambda: self.g)
         self.nev = nev
 
     @property
@@ -170,30 +149,8 @@ class RadialProblem:
     # ---- state --------------------------------------------------------------------------
     def set_base(self, g: float):
         """Interpolate the closed-form radial solution at g into w (displacement, pressure)."""
-        import dolfinx.fem as fem
-        g = check_growth(g)
-        self.coef.set(g=g)
-        base = self.model.radial_state(self.params, g)
-        comp = self.om.computational
-        fu = fem.Function(self.V)
-        fu.interpolate(lambda x: base.displacement(reference_cartesian(x, comp)).T)
-        fp = fem.Function(self.Q)
-        aR = self.params.alpha_R
-
-        def radius(x):
-            return np.linalg.norm(reference_cartesian(x, comp), axis=-1)
-
-        # per region: the pressure jumps at the interface (p_L vs p_C(r_i)), and interpolation
-        # points on the interface must take their own cell's side
-        ct = self.om.cell_tags
-        fp.interpolate(lambda x: np.full(x.shape[1], base.p_L), cells=ct.find(LUMEN))
-        fp.interpolate(lambda x: base.pressure_reference(np.maximum(radius(x), aR * (1 + 1e-14))),
-                       cells=ct.find(CORTEX))
-        arr = self.w.x.array
-        arr[self.vmap] = fu.x.array
-        arr[self.qmap] = fp.x.array
-        self.w.x.scatter_forward()
-        self.g = g
+        self.problem.set_radial(g)
+        self.g = float(self.problem.g)
 
     def at(self, g: float) -> int:
         """Move to the (discrete, if polish) radial equilibrium at g; returns Newton iterations.
@@ -497,4 +454,4 @@ __all__ = ["RadialProblem", "Spectrum", "Eigenpair", "Inertia", "FEThreshold",
            "SpuriousModeError", "StabilityError", "make_problem", "spectrum_at", "inertia_at",
            "fe_threshold", "check_threshold", "mode_thresholds_fe", "critical_eigenvector",
            "stroh_count", "stroh_table", "g_path", "inertia_path", "INERTIA_COLUMNS",
-           "SPURIOUS_TOL", "mass_form", "ParameterError", "compat"]
+           "SPURIOUS_TOL", "ParameterError", "compat"]

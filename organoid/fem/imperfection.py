@@ -4,7 +4,7 @@ dX of amplitude ~1e-5 shaped as the critical mode.
 stroh       dX = eps (U(R) cos(m Theta) E_R + V(R) sin(m Theta) E_Theta), the Stroh
             incremental mode at (m_cr, g_cr) (organoid.stroh.incremental_mode; max |U| = 1).
 eigenvector the displacement part of a given field, normally the critical FE eigenvector
-            of the Hessian (computed by the driver with organoid.fem.stability), scaled to
+            of the Hessian (computed by the driver with organoid.numerics.stability), scaled to
             max |dX| = eps over the nodes.
 
 dX lives in a P2 vector space (Cartesian components) and enters organoid.fem.energy as the

@@ -112,7 +112,7 @@ def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
     for Theta in any of theta_windows [(lo, hi), ...], are
     refined `levels` times (DOLFINx `refine`, marked edges: conforming, no hanging nodes;
     redistribute=False, so that every child stays on its parent's rank, which
-    organoid.fem.transfer relies on), and the tags are recomputed from the geometry.
+    organoid.numerics.transfer relies on), and the tags are recomputed from the geometry.
     Computational (polar and gmsh) meshes only.  Collective."""
     import dolfinx.mesh as dm
     if not om.computational:

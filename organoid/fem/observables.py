@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..stroh import localisation_of
 from . import compat
 from .energy import PAPER_MODEL, kinematics
 from .mesh import FREE, INTERFACE, reference_polar
@@ -95,7 +96,7 @@ def fourier_amplitudes(theta, f, m_max: int, full: bool = False) -> np.ndarray:
     a_m = 2/pi int f cos(m theta); on the full circle the modulus of the complex
     coefficient, 1/pi |int f exp(-i m theta)|, periodically closed.  a_0 is halved (the
     usual a_0/2 of the series).  Used for the buckled pattern here and for the FE
-    eigenvectors in organoid.fem.stability."""
+    eigenvectors in organoid.numerics.stability."""
     order = np.argsort(theta)
     t = np.asarray(theta, dtype=float)[order]
     f = np.asarray(f, dtype=float)[order]
@@ -268,7 +269,7 @@ def _self_intersects(poly) -> bool:
 class BoundaryProbe:
     """Radial displacement on the free boundary (R = 1) and at the interface (R = alpha_R),
     from the nodes of a P2 vector space: Fourier analysis over Theta and amplitudes.  Its
-    `classify(x)` is the eigenvector classification of organoid.fem.stability.Stability for
+    `classify(x)` is the eigenvector classification of organoid.numerics.stability.Stability for
     vectors x of the mixed space W (displacement = W.sub(0))."""
 
     def __init__(self, om, W=None):
@@ -317,7 +318,8 @@ class BoundaryProbe:
 
     def classify(self, x) -> dict:
         m, purity, ratio = self.analyse(self.displacement_p2(x))
-        return {"m": m, "purity": purity, "surface_ratio": ratio}
+        return {"m": m, "purity": purity, "surface_ratio": ratio,
+                "localisation": localisation_of(ratio)}
 
     def _ur(self, u2, nodes, theta):
         a = u2.x.array.reshape(-1, 2)

@@ -4,7 +4,7 @@ energy Pi(w; lam), and helpers to find that point.  Generic: any UFL energy.
 Setting.  (w_c, lam_c) is an equilibrium, R(w_c, lam_c) = 0, at which the Hessian
 J = Pi2 = d2Pi/dw2 has a one-dimensional kernel spanned by phi (Dirichlet entries 0).
 With Pi2, Pi3, Pi4 the second to fourth variations at (w_c, lam_c) (ufl.derivative in the
-directions given) and Pi2_lam = d/dlam Pi2 (organoid.fem.forms.parameter_derivative), write
+directions given) and Pi2_lam = d/dlam Pi2 (organoid.numerics.forms.parameter_derivative), write
 
     w = w_c + xi phi + xi^2/2 psi + ...,   psi: J psi = -Pi3[phi, phi, .],  psi.phi = 0
 
@@ -49,7 +49,7 @@ then Pi3 and Pi4 carry p-terms, taken into account automatically by ufl.derivati
 
 Critical point.  `locate_critical` finds lam_c as a root of a caller-supplied eigenvalue
 function along a branch (e.g. the smallest eigenvalue from the stability module, or the
-Rayleigh quotient of `null_vector`); with organoid.fem.arclength the same function can be
+Rayleigh quotient of `null_vector`); with organoid.numerics.arclength the same function can be
 passed as an event.  `null_vector` computes phi by bordered inverse iteration
 [[J, b], [b^T, 0]] [phi; mu] = [0; 1], b <- phi/|phi| (regular even where J is exactly
 singular; converges to the eigenvector of the smallest |eigenvalue| of J).
@@ -67,7 +67,7 @@ import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import compat
+from ..fem import compat
 from .arclength import BorderedSolver, as_vector, illinois
 from .forms import directional, is_zero, parameter_derivative
 from .petsctools import PREFIXES

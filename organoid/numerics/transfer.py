@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import compat
+from ..fem import compat
 
 
 class TransferError(RuntimeError):

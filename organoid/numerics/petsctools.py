@@ -13,7 +13,6 @@ import contextlib
 
 from petsc4py import PETSc
 
-from ..params import ParameterError
 
 PREFIXES = {
     "newton": "organoid_newton_",          # equilibrium Newton (SNES)
@@ -43,6 +42,10 @@ def reason_name(kind: str, code: int) -> str:
     return table.get(int(code), str(code))
 
 
+class PetscOptionError(ValueError):
+    """A user PETSc option that no solver of the package would read."""
+
+
 def check_petsc_options(options: dict | None) -> dict:
     """Validate user PETSc options: every key must start with one of the package's
     prefixes (PREFIXES); values are kept as strings.  Returns a new dict."""
@@ -50,7 +53,7 @@ def check_petsc_options(options: dict | None) -> dict:
     for key, value in (options or {}).items():
         k = str(key).lstrip("-")
         if not any(k.startswith(p) and len(k) > len(p) for p in PREFIXES.values()):
-            raise ParameterError(
+            raise PetscOptionError(
                 f"PETSc option {key!r} must start with one of the solver prefixes "
                 f"{', '.join(sorted(PREFIXES.values()))}")
         out[k] = "" if value is None else str(value)
@@ -63,7 +66,7 @@ def parse_petsc_options(items) -> dict:
     for item in items or ():
         key, sep, value = str(item).partition("=")
         if not key:
-            raise ParameterError(f"PETSc option must be KEY=VALUE, got {item!r}")
+            raise PetscOptionError(f"PETSc option must be KEY=VALUE, got {item!r}")
         opts[key] = value if sep else ""
     return check_petsc_options(opts)
 

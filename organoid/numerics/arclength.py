@@ -4,7 +4,7 @@ control.  Generic: nothing here knows which energy it handles.
 
 Conventions.  ``lam`` is a dolfinx.fem.Constant, ``lam_var = ufl.variable(lam)`` and the
 energy is written with ``lam_var``; R = dPi/dw, J = dR/dw (ufl.derivative) and the exact
-R_lam = dR/dlam (organoid.fem.forms.parameter_derivative of the UFL residual).  Dirichlet
+R_lam = dR/dlam (organoid.numerics.forms.parameter_derivative of the UFL residual).  Dirichlet
 conditions must not depend on lam; J carries 1 on the diagonal of the Dirichlet rows, R_lam
 and every constraint row are 0 there, so the continuation lives on the free dofs.
 
@@ -35,7 +35,7 @@ predictor y_pred = y_k + h t_k, constraint <y - y_pred, t_k> = 0, i.e. the row
 
 at the converged point, so that <t, t_k> > 0: the direction of travel is kept through folds.
 
-Every PETSc object has a stable options prefix (organoid.fem.petsctools.PREFIXES:
+Every PETSc object has a stable options prefix (organoid.numerics.petsctools.PREFIXES:
 organoid_arclength_ for the bordered Newton and tangent solves, organoid_koiter_ for the
 Koiter / null-vector solves); user options are given with it, e.g. petsc_options=
 {"organoid_arclength_snes_max_it": 20}, pushed into the database only while the object is
@@ -51,7 +51,7 @@ must return the same value on every rank (use global reductions inside them).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -60,19 +60,17 @@ import dolfinx.fem.petsc as fem_petsc
 import ufl
 from petsc4py import PETSc
 
+from .branch import FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, Branch, Event, Point
 from .forms import is_zero, parameter_derivative
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
                          pushed_options, reason_name, setup_mumps)
-from .solver import ConvergenceError, NewtonOptions
-from . import compat
+from .newton import ConvergenceError, NewtonOptions
+from ..fem import compat
 
 _INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
 _FORWARD, _REVERSE = PETSc.ScatterMode.FORWARD, PETSc.ScatterMode.REVERSE
 
 
-# statuses of a continuation run
-LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, COMPLETED, FAILED = (
-    "lam_bound", "max_steps", "s_max", "stopped", "completed", "failed")
 
 
 def snes_reason_name(reason: int) -> str:
@@ -85,7 +83,7 @@ def ksp_reason_name(reason: int) -> str:
 
 class ArclengthNewtonError(ConvergenceError):
     """The bordered Newton corrector did not converge; `reason` is PETSc's SNES reason name
-    (a subclass of organoid.fem.solver.ConvergenceError)."""
+    (a subclass of organoid.numerics.newton.ConvergenceError)."""
 
 
 class LinearSolveError(RuntimeError):
@@ -519,18 +517,6 @@ class ArclengthOptions:
             raise ValueError("need 0 < shrink < 1 <= grow")
 
 
-@dataclass(frozen=True)
-class Point:
-    """A converged point of the branch."""
-    index: int
-    s: float
-    lam: float
-    iterations: int
-    dlam_ds: float
-    ds: float = 0.0        # the step that reached it
-    attempts: int = 1      # corrector runs for this step (1 = no failure)
-
-
 @dataclass
 class State:
     """What monitors, event functions and stop predicates see; problem.w holds the state."""
@@ -549,51 +535,6 @@ class State:
     @property
     def dlam_ds(self) -> float:
         return self.t_lam
-
-
-@dataclass
-class Event:
-    """A located sign change of an event function between points index-1 and index."""
-    type: str
-    s: float
-    lam: float
-    value: float          # the event function at the located point (~0)
-    index: int            # the point after the event
-    direction: int        # +1: function increased through 0, -1: decreased
-    located: bool         # False: location stopped early (bracket kept in s_bracket)
-    iterations: int = 0
-    s_bracket: tuple = ()
-    dlam_ds: float = math.nan
-    w: PETSc.Vec | None = field(default=None, repr=False)     # the state at the event
-    t_w: PETSc.Vec | None = field(default=None, repr=False)   # the tangent there
-
-
-@dataclass
-class ArclengthResult:
-    status: str
-    points: list = field(default_factory=list)
-    events: list = field(default_factory=list)
-    reason: str | None = None        # PETSc reason of the last failure
-    message: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.status != FAILED
-
-    @property
-    def lam(self) -> np.ndarray:
-        return np.array([p.lam for p in self.points])
-
-    @property
-    def s(self) -> np.ndarray:
-        return np.array([p.s for p in self.points])
-
-    def events_of(self, type_: str) -> list:
-        return [e for e in self.events if e.type == type_]
-
-    @property
-    def folds(self) -> list:
-        return self.events_of("fold")
 
 
 def fold_event(state: State) -> float:
@@ -634,10 +575,10 @@ def illinois(f, a, fa, b, fb, xtol, max_it):
     return x, fx, max_it, False, (min(a, b), max(a, b))
 
 
-def continuation(problem: ArclengthProblem, options: ArclengthOptions = ArclengthOptions(),
+def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = ArclengthOptions(),
                  *, direction: int = +1, tangent=None, polish: bool = True, events=None,
                  monitors=(), stop: Callable | None = None, on_event: Callable | None = None,
-                 log: Callable | None = None) -> ArclengthResult:
+                 log: Callable | None = None) -> Branch:
     """Pseudo-arclength continuation from the state in problem.w / problem.lam.
 
     polish: first Newton at fixed lam (J must be regular there); otherwise the state must
@@ -656,7 +597,7 @@ def continuation(problem: ArclengthProblem, options: ArclengthOptions = Arclengt
     Never raises on non-convergence of a step (the polish at the start may raise).
     """
     opt = options
-    result = ArclengthResult(status=COMPLETED)
+    result = Branch(method="arclength")
     evs = _as_items(events)
     if opt.detect_folds and not any(name == "fold" for name, _ in evs):
         evs.insert(0, ("fold", fold_event))
@@ -667,7 +608,7 @@ def continuation(problem: ArclengthProblem, options: ArclengthOptions = Arclengt
         t_w, t_lam = problem.tangent(tangent[0], float(tangent[1]))
     s = 0.0
     state = State(problem, s, problem.lam_value, t_w, t_lam, its0, 0)
-    result.points.append(Point(0, s, state.lam, its0, t_lam))
+    result.points.append(Point(0, state.lam, its0, s, t_lam))
     f_prev = [f(state) for _, f in evs]
     for m in monitors:
         m(state)
@@ -726,7 +667,7 @@ def continuation(problem: ArclengthProblem, options: ArclengthOptions = Arclengt
                                        ev.dlam_ds, ev.iterations, k + 1))
             problem.set_state(w_next, lam_next)
             w_next.destroy()
-        result.points.append(Point(k + 1, s_new, state.lam, its, t_new_lam, h, attempts))
+        result.points.append(Point(k + 1, state.lam, its, s_new, t_new_lam, h, attempts))
         for m in monitors:
             m(state)
         t_w.destroy()
@@ -837,17 +778,17 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
 # ----------------------------------------------------------------------------------------
 def switch_branch(problem: ArclengthProblem, phi: PETSc.Vec, eps: float, *,
                   lam_predicted: float | None = None, koiter=None, side: int = +1,
-                  options: ArclengthOptions = ArclengthOptions(), **kwargs) -> ArclengthResult:
+                  options: ArclengthOptions = ArclengthOptions(), **kwargs) -> Branch:
     """Continue the branch bifurcating at the critical state in problem.w/problem.lam
     (a simple critical point with null vector phi of J).
 
     Predictor w = w_c + side*eps*phi (phi as given; Dirichlet entries zeroed), lam =
-    lam_predicted, else Koiter's law (koiter: organoid.fem.koiter.KoiterResult, its
+    lam_predicted, else Koiter's law (koiter: organoid.numerics.koiter.KoiterResult, its
     amplitude converted to the given phi's scale), else lam_c.  Corrector: R = 0 with
     phi_hat.(w - w_pred) = 0 (phi_hat = phi/|phi|, the tangent (phi, 0) of the bifurcated
     branch at the critical point): no imperfection needed.  Then pseudo-arclength
-    continuation (continuation(..., polish=False)) from that point, its tangent oriented
-    along side*phi.  kwargs go to `continuation`.  The Newton failure of the first
+    continuation (pseudo_arclength(..., polish=False)) from that point, its tangent oriented
+    along side*phi.  kwargs go to `pseudo_arclength`.  The Newton failure of the first
     correction raises ArclengthNewtonError (nothing to restore but the critical state,
     which is restored)."""
     w_c, lam_c = problem.save()
@@ -883,7 +824,9 @@ def switch_branch(problem: ArclengthProblem, phi: PETSc.Vec, eps: float, *,
             w_pred.destroy()
     ph.destroy()
     ph_hat.scale(float(side))
-    return continuation(problem, options, tangent=(ph_hat, 0.0), polish=False, **kwargs)
+    branch = pseudo_arclength(problem, options, tangent=(ph_hat, 0.0), polish=False, **kwargs)
+    branch.method = "switch"
+    return branch
 
 
 SWITCH_RETRIES = 3
@@ -892,14 +835,14 @@ SWITCH_RETRY_FACTOR = 10.0
 
 def amplitude_continuation(problem: ArclengthProblem, ell, targets, *, ds_min: float = 1e-6,
                            monitors=(), stop: Callable | None = None,
-                           log: Callable | None = None) -> ArclengthResult:
+                           log: Callable | None = None) -> Branch:
     """Amplitude control: for each value a of `targets` (in order) solve R(w, lam) = 0 with
     ell(w) = a for (w, lam); ell is a PETSc Vec, a fem.Function or a UFL linear form
-    (organoid.fem.arclength.as_vector).  Predictor: secant in (w, lam) from the last two
+    (organoid.numerics.arclength.as_vector).  Predictor: secant in (w, lam) from the last two
     points; after a failure the step in a is halved (last converged state restored) down
     to ds_min (status "failed").  Points carry s = a, dlam_ds = dlam/da (secant)."""
     ell_vec = as_vector(ell, problem.w.function_space, problem.bcs, problem.fcp)
-    result = ArclengthResult(status=COMPLETED)
+    result = Branch(method="amplitude")
     a_k = ell_vec.dot(compat.vector(problem.w))
     prev = None
     queue = [float(t) for t in targets]
@@ -940,7 +883,7 @@ def amplitude_continuation(problem: ArclengthProblem, ell, targets, *, ds_min: f
             prev[1].destroy()
         prev = (a_k, w_k, lam_k)
         a_k = a
-        result.points.append(Point(k, a, lam, its, slope))
+        result.points.append(Point(k, lam, its, a, slope))
         state = State(problem, a, lam, None, math.nan, its, k)
         for m in monitors:
             m(state)
@@ -954,7 +897,7 @@ def amplitude_continuation(problem: ArclengthProblem, ell, targets, *, ds_min: f
 
 
 __all__ = ["ArclengthProblem", "ArclengthOptions", "BorderedNewtonOptions", "BorderedMatrix",
-           "BorderedSolver", "ArclengthResult", "Point", "State", "Event", "ArclengthNewtonError",
-           "LinearSolveError", "StepRejected", "continuation", "switch_branch",
+           "BorderedSolver", "State", "ArclengthNewtonError",
+           "LinearSolveError", "StepRejected", "pseudo_arclength", "switch_branch",
            "amplitude_continuation", "fold_event", "as_vector", "illinois",
            "snes_reason_name", "ksp_reason_name"]

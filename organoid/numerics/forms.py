@@ -1,6 +1,6 @@
 """UFL form helpers of the generic continuation / bifurcation layer (no organoid physics).
 
-Convention (used by organoid.fem.arclength and organoid.fem.koiter): the load parameter is
+Convention (used by organoid.numerics.arclength and organoid.numerics.koiter): the load parameter is
 a dolfinx.fem.Constant ``lam`` wrapped *once* as ``lam_var = ufl.variable(lam)``; the
 energy Pi(w; lam) is written in terms of ``lam_var``.  Derivatives with respect to the
 state are ``ufl.derivative``; the derivative with respect to the load is

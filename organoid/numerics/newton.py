@@ -13,7 +13,7 @@ import dolfinx.fem.petsc as fem_petsc
 import ufl
 from petsc4py import PETSc
 
-from . import compat
+from ..fem import compat
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
                          pushed_options, reason_name, setup_mumps)
 

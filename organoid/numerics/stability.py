@@ -23,7 +23,7 @@ directions of the constrained problem (`Inertia.unstable`).
 
 Solvers: SLEPc Krylov-Schur with shift-and-invert (MUMPS LU), prefix organoid_eps_; the
 inertia factorisation MUMPS Cholesky (LDL^T), prefix organoid_inertia_.  User options with
-these prefixes are pushed while the solvers are configured (organoid.fem.petsctools).
+these prefixes are pushed while the solvers are configured (organoid.numerics.petsctools).
 """
 from __future__ import annotations
 
@@ -32,8 +32,7 @@ from dataclasses import dataclass
 
 import ufl
 
-from ..stroh import localisation_of
-from . import compat
+from ..fem import compat
 from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, options_for, pushed_options,
                          reason_name, setup_mumps)
 
@@ -68,10 +67,7 @@ class Eigenpair:
     m: int = 0               # dominant cos(m Theta) coefficient of u_r on the free boundary
     surface_ratio: float = math.nan  # max |u_r| at the free boundary over the interface
     purity: float = math.nan  # |a_m| / sqrt(sum a_k^2): 1 for a pure Fourier mode
-
-    @property
-    def localisation(self) -> str:
-        return localisation_of(self.surface_ratio)
+    localisation: str = ""   # the caller's label of where the eigenvector lives
 
 
 @dataclass(frozen=True)
