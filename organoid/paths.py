@@ -94,6 +94,17 @@ def check_output_dir(path, option: str = "--out") -> Path:
     return p
 
 
+def create_output_dir(path, option: str = "--out") -> Path:
+    """check_output_dir, then create the directory.  Returns it as a Path."""
+    p = check_output_dir(path, option)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ParameterError(f"{option}: cannot create {os.fspath(path)!r}: "
+                             f"{e.strerror or e}") from None
+    return p
+
+
 def collective(comm, check, *args, **kwargs):
     """check(*args, **kwargs) on rank 0 of `comm` (None: here), its ParameterError raised
     on every rank; returns check's result on every rank."""
@@ -122,5 +133,6 @@ def check_output_dir_collective(path, comm, option: str = "--out") -> Path:
     return collective(comm, check_output_dir, path, option=option)
 
 
-__all__ = ["check_output_file", "check_output_dir", "check_output_file_collective",
+__all__ = ["check_output_file", "check_output_dir", "create_output_dir",
+           "check_output_file_collective",
            "check_output_dir_collective", "collective"]

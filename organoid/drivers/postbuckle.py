@@ -16,6 +16,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..params import ParameterError, Params
+from ..paths import collective, create_output_dir
 from ..progress import Progress, quiet_jit_logs
 from ..stroh import NoRootError, critical_threshold
 from ..fem import compat
@@ -508,18 +509,7 @@ HANDOVER_DELTA_R = 2e-3
 def prepare_output_dir(out: Path, comm):
     """Create the output directory on rank 0; a failure (e.g. `out` is a file) is raised as
     ParameterError on every rank, so that no rank waits for the others."""
-    error = None
-    if comm.rank == 0:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            probe = out / ".organoid-write-test"
-            probe.write_text("")
-            probe.unlink()
-        except OSError as e:
-            error = f"cannot write the output directory {str(out)!r}: {e.strerror or e}"
-    error = comm.bcast(error, root=0)
-    if error:
-        raise ParameterError(error)
+    collective(comm, create_output_dir, out)
 
 
 def _progress(cfg, comm):
