@@ -19,26 +19,12 @@ G_FOLD = 2 / (3 * math.sqrt(3))
 
 
 def _toy(sign, c0, g0, newton):
-    import dolfinx
-    import dolfinx.fem as fem
-    import ufl
-    from mpi4py import MPI
-
+    """(EquilibriumSolver, set_g, mean) of the toy."""
     from organoid.numerics.newton import EquilibriumSolver
-    comm = MPI.COMM_WORLD
-    mesh = dolfinx.mesh.create_unit_interval(comm, 8)
-    V = fem.FunctionSpace(mesh, ("CG", 1))
-    w = fem.Function(V)
-    w.x.array[:] = c0
-    g = fem.Constant(mesh, g0)
-    dx = ufl.dx(metadata={"quadrature_degree": 4})
-    Pi = (0.5 * w.dx(0) ** 2 + w ** 4 / 4 + sign * w ** 2 / 2 - g * w) * dx
-    solver = EquilibriumSolver(Pi, w, [], options=newton, prefix="organoid_test_natural")
-    mean = fem.form(w * ufl.dx)
-
-    def set_g(x):
-        g.value = x
-    return solver, set_g, (lambda: comm.allreduce(fem.assemble_scalar(mean)))
+    problem, mean = _toy_problem(sign, c0, g0)
+    solver = EquilibriumSolver(problem.energy, problem.w, [], options=newton,
+                               prefix="organoid_test_natural")
+    return solver, problem.set_lam, mean
 
 
 def _toy_problem(sign, c0, g0):
