@@ -1,23 +1,17 @@
-# ---
-# jupyter:
-#   jupytext:
-#     text_representation:
-#       extension: .py
-#       format_name: percent
-# ---
+"""
+Post-buckling of a growing organoid, from mesh to Hessian check
+===============================================================
 
-# %% [markdown]
-# # Post-buckling of a growing organoid, from mesh to Hessian check
-#
-# This demo builds, step by step, what `organoid postbuckle` does: a mesh of the
-# computational domain, the total energy of the paper's model as plain UFL, Newton on its
-# first variation, natural continuation in the growth ratio $g$, and a check of the
-# stability of the computed state with the eigenvalues of its Hessian.  Run it with
-# `python demos/demo_postbuckling.py` (a coarse mesh: about half a minute).
-#
-# The organoid is a disk of radius 1: a lumen of radius $\alpha_R$ that does not grow and a
-# cortex that grows isotropically by $g$, with surface tension $\alpha_\gamma$ on the free
-# boundary.  We take the paper's surface-wrinkling case.
+This demo builds, step by step, what ``organoid postbuckle`` does: a mesh of the
+computational domain, the total energy of the paper's model as plain UFL, Newton on its
+first variation, natural continuation in the growth ratio :math:`g`, and a check of the
+stability of the computed state with the eigenvalues of its Hessian.  Run it with
+``python demos/demo_postbuckling.py`` (a coarse mesh: about half a minute).
+
+The organoid is a disk of radius 1: a lumen of radius :math:`\\alpha_R` that does not grow
+and a cortex that grows isotropically by :math:`g`, with surface tension
+:math:`\\alpha_\\gamma` on the free boundary.  We take the paper's surface-wrinkling case.
+"""
 
 # %%
 import os
@@ -41,9 +35,10 @@ from organoid.stroh import critical_threshold
 params = Params(alpha_R=0.9, alpha_gamma=0.5)
 resolution = os.environ.get("ORGANOID_DEMO_RESOLUTION", "coarse")
 
-# %% [markdown]
-# ## The linear threshold (Stroh)
-# The impedance method gives the critical growth $g_{cr}$ and wavenumber $m_{cr}$.  We
+# %%
+# The linear threshold (Stroh)
+# ----------------------------
+# The impedance method gives the critical growth :math:`g_{cr}` and wavenumber :math:`m_{cr}`.  We
 # continue up to just past it.
 
 # %%
@@ -51,9 +46,10 @@ th = critical_threshold(params.alpha_R, params.alpha_gamma)
 print(f"Stroh: g_cr = {th.g_cr:.6f}, m_cr = {th.m_cr}")
 g_max = round(th.g_cr + 0.004, 4)
 
-# %% [markdown]
-# ## Mesh and mixed space
-# The structured mesh of the rectangle $(R, \Theta) \in (0, 1) \times (0, \pi)$ (Section
+# %%
+# Mesh and mixed space
+# --------------------
+# The structured mesh of the rectangle :math:`(R, \Theta) \in (0, 1) \times (0, \pi)` (Section
 # 5.1), and the P2+bubble / P1-discontinuous element, free of spurious modes.
 
 # %%
@@ -61,13 +57,14 @@ om = build_mesh(params.alpha_R, resolution)
 disc = discretise(om, "cr")
 print(f"{om.stats()['cells']} cells, {disc.n_dofs} dofs")
 
-# %% [markdown]
-# ## The energy
+# %%
+# The energy
+# ----------
 # All the physics is one UFL form: bulk neo-Hookean energy with growth, the
 # incompressibility multiplier, surface tension times the deformed length.  The material
-# and growth law are objects (`OrganoidModel(material=..., growth=...)`); $g$ is a
-# `Constant`, so one compiled form serves every step.  The imperfection is a reference
-# perturbation of amplitude $10^{-5}$ shaped as the Stroh critical mode.
+# and growth law are objects (``OrganoidModel(material=..., growth=...)``); :math:`g` is a
+# ``Constant``, so one compiled form serves every step.  The imperfection is a reference
+# perturbation of amplitude :math:`10^{-5}` shaped as the Stroh critical mode.
 
 # %%
 model = OrganoidModel()
@@ -77,11 +74,12 @@ w = fem.Function(disc.W)
 u, p = ufl.split(w)
 energy = model.energy(u, p, coef, om, dX=imp.dX)
 
-# %% [markdown]
-# ## Newton and continuation
+# %%
+# Newton and continuation
+# -----------------------
 # The solver gets the energy and nothing else: residual and Jacobian are
-# `ufl.derivative` of it (SNES, MUMPS, options prefix `organoid_newton_`).  The
-# continuation raises $g$ from 1, with smaller steps near $g_{cr}$.
+# ``ufl.derivative`` of it (SNES, MUMPS, options prefix ``organoid_newton_``).  The
+# continuation raises :math:`g` from 1, with smaller steps near :math:`g_{cr}`.
 
 # %%
 solver = EquilibriumSolver(energy.total, w, disc.bcs)
@@ -98,10 +96,11 @@ def record(step):
 result = continuation(solver, lambda g: coef.set(g=g), g_max, g_cr=th.g_cr, callback=record)
 print(f"continuation {result.status} at g = {result.g_reached:.5f}")
 
-# %% [markdown]
-# ## Is the buckled state stable?
-# The Hessian of the same energy at the state held in `w`: its lowest eigenvalues on the
-# incompressible subspace (SLEPc) and its inertia (MUMPS $LDL^T$; the negative directions
+# %%
+# Is the buckled state stable?
+# ----------------------------
+# The Hessian of the same energy at the state held in ``w``: its lowest eigenvalues on the
+# incompressible subspace (SLEPc) and its inertia (MUMPS :math:`LDL^T`; the negative directions
 # beyond the pressure unknowns are the unstable ones).
 
 # %%
@@ -114,6 +113,23 @@ for pair in spec.pairs[:4]:
     print(f"lambda = {pair.eigenvalue:+.4e}   m = {pair.m}")
 print(f"unstable directions: {ine.unstable} -> the state is "
       f"{'stable' if ine.stable else 'unstable'}")
+
+# %%
+# The bifurcation diagram
+# -----------------------
+# The amplitude :math:`\delta_r` of the free surface against :math:`g`: the imperfection
+# keeps it small until :math:`g_{cr}` (dashed), where the pattern grows.
+
+# %%
+import matplotlib.pyplot as plt
+
+fig, ax = plt.subplots(figsize=(5, 3.5))
+ax.semilogy([o.g for o in rows], [o.delta_r for o in rows], "o-", ms=3)
+ax.axvline(th.g_cr, ls="--", c="grey", label=f"Stroh g_cr = {th.g_cr:.4f}")
+ax.set_xlabel("g")
+ax.set_ylabel("delta_r")
+ax.legend()
+fig.tight_layout()
 
 # %%
 stab.destroy()

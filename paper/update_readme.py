@@ -1,18 +1,53 @@
-"""Copy the measured tables under paper/figures/*.md into README.md between markers
-``<!-- BEGIN name -->`` and ``<!-- END name -->``, so that every number the README shows
-was produced by the package.  Run after the figure scripts: `make readme`."""
+"""Write the generated parts of the documentation and of README.md, between the markers
+``<!-- BEGIN name -->`` and ``<!-- END name -->``, so that every number they show was
+produced by the package (`make readme`, after the figure scripts).
+
+* docs/**/*.md: block NAME is the measured table paper/figures/NAME.md (or a formatter of
+  paper/figures/NAME.json, `GENERATED`), with its figure paths made relative to the page and
+  its headings shifted below the section the block sits in.  Blocks with neither (code
+  examples kept between markers so that tests can run them) are left alone.
+* README.md: block `readme_commands` is the commands of `README_COMMANDS` with what they
+  print now (`--no-commands` skips them: two need DOLFINx and take ~20 s).
+
+tests/test_docs.py checks that every page's blocks are what this script writes from the
+committed data; tests/test_readme.py that the README's commands still print what it shows.
+"""
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import pathlib
 import re
+import subprocess
 import sys
+import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FIG = ROOT / "paper" / "figures"
+DOCS = ROOT / "docs"
+README = ROOT / "README.md"
+MARKERS = re.compile(r"<!-- BEGIN (\S+) -->\n?(.*?)<!-- END \1 -->", re.S)
+
+# (what it shows, arguments of `organoid`): cheap commands, deterministic output
+README_COMMANDS = [
+    ("The threshold of the paper's model (Stroh, Section 4): g_cr, m_cr and the g_m table",
+     ["threshold", "--alpha-R", "0.9", "--alpha-gamma", "0.5", "--m-max", "8"]),
+    ("Another tissue and growth law: a strain-stiffening Gent tissue growing in the hoop "
+     "direction only", ["threshold", "--alpha-R", "0.9", "--material", "gent", "--gent-Jm",
+                        "10", "--growth", "tangential", "--m-max", "12"]),
+    ("The surface tension of an organoid of the wild-type's size and stiffness with 5 folds",
+     ["infer", "--folds", "5", "--R-o", "400e-6", "--R-i", "360e-6", "--mu", "900"]),
+    ("The finite-element check: the Hessian's threshold (DOLFINx, SLEPc) against Stroh's",
+     ["check-threshold", "--alpha-R", "0.9", "--alpha-gamma", "0.5", "--resolution",
+      "coarse"]),
+    ("Past the threshold: Koiter's weakly nonlinear analysis at the FE critical point",
+     ["koiter", "--alpha-R", "0.9", "--alpha-gamma", "0.5", "--resolution", "coarse"]),
+]
+FE_COMMANDS = {"check-threshold", "koiter"}  # need DOLFINx
 
 
-def _linear_summary() -> str | None:
+def _linear_summary(fig: str) -> str | None:
     src = FIG / "linear_summary.json"
     if not src.exists():
         return None
@@ -27,10 +62,10 @@ def _linear_summary() -> str | None:
             quote = d["paper_quotes"][aR].get(key)
             rows.append(f"| {label} | {aR.split('=')[1]} | {ours:.4f} | {quote} |")
     return "\n".join(rows) + (
-        "\n\n![fixalphaR](paper/figures/fixalphaR.png)\n![agcr_vs_ar](paper/figures/agcr_vs_ar.png)"
-        "\n![fixalphagamma](paper/figures/fixalphagamma.png)"
-        "\n![parametricplot](paper/figures/parametricplot.png)"
-        "\n![confronto](paper/figures/confronto.png)")
+        "\n\n![fixalphaR](FIG/fixalphaR.png)\n![agcr_vs_ar](FIG/agcr_vs_ar.png)"
+        "\n![fixalphagamma](FIG/fixalphagamma.png)"
+        "\n![parametricplot](FIG/parametricplot.png)"
+        "\n![confronto](FIG/confronto.png)")
 
 
 def _g(v, computed: bool = True) -> str:
@@ -43,7 +78,7 @@ def _stable(v) -> str:
     return "not computed" if v is None else ("stable" if v else "unstable")
 
 
-def _postbuckling_summary() -> str | None:
+def _postbuckling_summary(fig: str) -> str | None:
     src = FIG / "postbuckling_summary.json"
     if not src.exists():
         return None
@@ -63,37 +98,134 @@ def _postbuckling_summary() -> str | None:
             f"{r['thicker_at_last']} | {r['E_num_over_E_th_last']:.5f} |")
     onset = next(iter(d["runs"].values()))["onset_definition"]
     return "\n".join(rows) + f"\n\nFE onset: {onset}." + (
-        "\n\n![deformazione](paper/figures/deformazione.png)"
-        "\n![ampiezza](paper/figures/ampiezza.png)\n![energia](paper/figures/energia.png)"
-        "\n![thick_cortex](paper/figures/thick_cortex.png)")
+        "\n\n![deformazione](FIG/deformazione.png)"
+        "\n![ampiezza](FIG/ampiezza.png)\n![energia](FIG/energia.png)"
+        "\n![thick_cortex](FIG/thick_cortex.png)")
 
 
 GENERATED = {"linear_summary": _linear_summary, "postbuckling_summary": _postbuckling_summary}
 
 
-def update(readme: pathlib.Path = ROOT / "README.md") -> list[str]:
-    text = readme.read_text()
-    done = []
-    for name in re.findall(r"<!-- BEGIN (\S+) -->", text):
-        src = FIG / f"{name}.md"
-        if name in GENERATED:
-            block = GENERATED[name]()
-        elif src.exists():
-            # demote the table files' headings below the README section they sit in
-            block = "\n".join("###" + ln if ln.startswith("#") else ln
-                              for ln in src.read_text().strip().splitlines())
-        else:
-            block = None
-        if block is None:
-            continue
-        text = re.sub(rf"(<!-- BEGIN {re.escape(name)} -->).*?(<!-- END {re.escape(name)} -->)",
-                      lambda m: m.group(1) + "\n" + block + "\n" + m.group(2), text, flags=re.S)
-        done.append(name)
-    readme.write_text(text)
+def pages() -> list[pathlib.Path]:
+    """The documentation's Markdown sources (not the build output)."""
+    skip = {"_build", "auto_demos", "_generated"}
+    return sorted(p for p in DOCS.rglob("*.md") if not skip & set(p.relative_to(DOCS).parts))
+
+
+def _heading_level(line: str) -> int:
+    m = re.match(r"(#{1,6}) ", line)
+    return len(m.group(1)) if m else 0
+
+
+def _headings(text: str):
+    """(line index, level) of the Markdown headings outside code fences."""
+    fence = False
+    for i, ln in enumerate(text.splitlines()):
+        if ln.startswith("```"):
+            fence = not fence
+        elif not fence and _heading_level(ln):
+            yield i, _heading_level(ln)
+
+
+def _shift_headings(block: str, below: int) -> str:
+    """Shift the block's headings so that its top one sits one level below `below`."""
+    heads = dict(_headings(block))
+    if not heads:
+        return block
+    shift = below + 1 - min(heads.values())
+    lines = block.splitlines()
+    for i, level in heads.items():
+        lines[i] = "#" * (level + shift) + lines[i][level:]
+    return "\n".join(lines)
+
+
+def table_block(name: str, page: pathlib.Path, section_level: int) -> str | None:
+    """The generated text of block `name` on `page`, or None if it has no data."""
+    fig = os.path.relpath(FIG, page.parent)
+    if name in GENERATED:
+        block = GENERATED[name]("FIG")
+    elif (FIG / f"{name}.md").exists():
+        block = (FIG / f"{name}.md").read_text().strip()
+    else:
+        return None
+    if block is None:
+        return None
+    block = block.replace("](FIG/", f"]({fig}/").replace("](paper/figures/", f"]({fig}/")
+    return _shift_headings(block, section_level)
+
+
+def blocks(page: pathlib.Path) -> dict[str, tuple[str, str | None]]:
+    """name -> (the block's text on the page now, what this script writes there)."""
+    text = page.read_text()
+    spans = [(text.count("\n", 0, m.start()), text.count("\n", 0, m.end()))
+             for m in MARKERS.finditer(text)]
+    # the page's own headings: not those of the generated blocks
+    heads = [(i, lv) for i, lv in _headings(text) if not any(a <= i <= b for a, b in spans)]
+    out = {}
+    for m in MARKERS.finditer(text):
+        line = text.count("\n", 0, m.start())
+        level = ([lv for i, lv in heads if i < line] or [0])[-1]
+        out[m.group(1)] = (m.group(2).strip("\n"), table_block(m.group(1), page, level))
+    return out
+
+
+def _replace(text: str, name: str, block: str) -> str:
+    return re.sub(rf"(<!-- BEGIN {re.escape(name)} -->).*?(<!-- END {re.escape(name)} -->)",
+                  lambda m: m.group(1) + "\n" + block + "\n" + m.group(2), text, flags=re.S)
+
+
+def update_page(page: pathlib.Path) -> list[str]:
+    text, done = page.read_text(), []
+    for name, (_, new) in blocks(page).items():
+        if new is not None:
+            text = _replace(text, name, new)
+            done.append(name)
+    page.write_text(text)
     return done
 
 
+def run_command(args: list[str]) -> str:
+    """What `organoid ARGS` prints on stdout, run from an empty directory."""
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("OMPI_", "PMIX_", "PMI_", "HYDRA_"))}  # not an MPI rank
+    with tempfile.TemporaryDirectory() as cwd:
+        res = subprocess.run([sys.executable, "-m", "organoid", *args], cwd=cwd, env=env,
+                             capture_output=True, text=True, timeout=600)
+    if res.returncode != 0:
+        raise RuntimeError(f"organoid {' '.join(args)} exited {res.returncode}: {res.stderr}")
+    return res.stdout.rstrip()
+
+
+def command_block(outputs: dict[str, str] | None = None) -> str:
+    """The README's `readme_commands` block: each command, then what it prints."""
+    parts = []
+    for what, args in README_COMMANDS:
+        out = run_command(args) if outputs is None else outputs[" ".join(args)]
+        parts.append(f"{what}:\n\n```console\n$ .venv/bin/organoid {' '.join(args)}\n{out}\n```")
+    return "\n\n".join(parts)
+
+
+def update_readme(readme: pathlib.Path = README) -> bool:
+    text = readme.read_text()
+    if "<!-- BEGIN readme_commands -->" not in text:
+        return False
+    readme.write_text(_replace(text, "readme_commands", command_block()))
+    return True
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-commands", action="store_true",
+                    help="do not rerun the README's commands")
+    args = ap.parse_args(argv)
+    for page in pages():
+        names = update_page(page)
+        if names:
+            print(f"{page.relative_to(ROOT)}: {', '.join(names)}")
+    if not args.no_commands and update_readme():
+        print("README.md: readme_commands")
+    return 0
+
+
 if __name__ == "__main__":
-    names = update()
-    print("updated README blocks:", ", ".join(names) if names else "none")
-    sys.exit(0)
+    sys.exit(main())
