@@ -1,47 +1,9 @@
 """The radially symmetric base state (Section 3.3), dimensionless (mu = R_o = 1).
 
-The paper's case (neo-Hookean tissue, isotropic growth G = g I in the cortex), in closed form:
-
-Lumen (R < alpha_R): undeformed, r = R, uniform multiplier p_L.
-Cortex: incompressibility det F_e = 1 with F = diag(r', r/R) and G = g I gives r r' = g^2 R,
-hence (eq. r)
-
-    r(R)^2 = g^2 R^2 - c,        c = (g^2 - 1) alpha_R^2.
-
-Cauchy stress T = B_e - p I (eq. stress_tensors), so in the cortex (eq. Tcortex)
-
-    T_rr = (r^2 + c)/r^2 - p,     T_tt = r^2/(r^2 + c) - p.
-
-Integrating dT_rr/dr + (T_rr - T_tt)/r = 0 from the free surface, where
-T_rr(r_o) = -alpha_gamma/r_o - alpha_k (1 - 1/r_o) (Young-Laplace plus the Matrigel springs of
-Appendix B), gives the multiplier (eq. pCortex, re-derived; it agrees with the printed f_p)
-
-    p_C(r) = 1 + c/(2 r^2) + c/(2 r_o^2) + log(r/r_o) + 1/2 log((r_o^2 + c)/(r^2 + c))
-             + alpha_gamma/r_o + alpha_k (1 - 1/r_o).
-
-Continuity of T_rr at r_i = alpha_R (eq. cont_stress) with T = (1 - p_L) I in the lumen gives
-p_L = p_C(r_i) + 1 - g^2 (eq. r<ri).  Note p is the Lagrange multiplier, so the lumen Cauchy
-stress is (1 - p_L) I, not the "-p_L I" printed below eq. pCortex.
-
-Energy (per radian; a full disk is 2 pi times it): the bulk integral has the closed form
-c/2 log(r_o), the surface term is alpha_gamma r_o (deformed length), the springs
-alpha_k/2 (r_o - 1)^2.
-
-General case (docs/extensions.md): a material W(I1) (organoid.materials) and a growth law
-G = diag(g_R, g_T) in the cortex.  Then r r' = g_R g_T R,
-
-    r^2 = alpha_R^2 + g_R g_T (R^2 - alpha_R^2),   c = (g_R g_T - 1) alpha_R^2,
-
-the hoop elastic stretch is lambda = r/(g_T R), lambda^2 = k r^2/(r^2 + c) with k = g_R/g_T
-(`beta`), I1 = lambda^2 + lambda^-2, T = 2 W1(I1) B_e - p I, and
-
-    T_rr(r) = T_rr(r_o) + int_r^r_o 2 W1 (lambda^-2 - lambda^2) d rho / rho,
-    p = 2 W1 / lambda^2 - T_rr,      p_L = 1 - T_rr(r_i)   (W1(2) = 1/2 in the lumen).
-
-For neo-Hookean tissue the integral is elementary for any k (`p_C`); otherwise it is done by
-Chebyshev quadrature on [r_i, r_o] (`RadialBatch`, ~1e-14).  The bulk energy is
-int_{r_i}^{r_o} W(I1(r)) r dr (det G R dR = r dr), by Gauss-Legendre quadrature except in
-the paper's case.
+Closed form for the paper's case (neo-Hookean tissue, isotropic growth); for another
+material W(I1) or growth law G = diag(g_R, g_T), the multiplier by Chebyshev quadrature and
+the bulk energy by Gauss-Legendre.  The derivation is in docs/theory/model.md ("The radial
+base state") and docs/extensions.md.
 """
 from __future__ import annotations
 

@@ -1,33 +1,10 @@
 """Materials and growth laws: the small objects the energy is built from (physics layer).
 
-A material is an incompressible, isotropic, plane-strain tissue whose strain-energy density
-per unit *grown* (intermediate) area is a function W(I1) of I1 = tr(F_e^T F_e), F_e = F G^-1,
-scaled so that the shear modulus is 1 (W(2) = 0, W'(2) = 1/2).  Its energy per unit
-reference area is (eq. strain_energy)
-
-    psi(F, G) = det(G) W(tr(F_e^T F_e)),
-
-which `Material.strain_energy` builds in UFL; the FE energy (organoid.fem.energy) calls
-nothing else, so a new tissue is a new `W`.  `W` is written once with the functions `log`,
-`exp`, `sqrt` of this module, which act on UFL expressions and on numpy arrays alike, so the
-same definition serves the FE model and the radial base state / Stroh solver.  (In plane
-strain I2 = I1, so Mooney-Rivlin is neo-Hookean.)
-
-A growth law gives the growth tensor G of the cortex (the lumen does not grow, G = I) from
-the growth ratio g; the shipped ones are diagonal in the polar basis (E_R, E_Theta) of the
-reference point X:
-
-    isotropic   G = g I                    (the paper, eq. tensG)
-    tangential  G = E_R x E_R + g E_T x E_T   (hoop growth only)
-    radial      G = g E_R x E_R + E_T x E_T   (radial growth only)
-
-For the radial base state and the Stroh solver (organoid.base, organoid.stroh) a material
-also gives W1 = dW/dI1 and W11 = d^2W/dI1^2 on numpy arrays: shipped materials have exact
-formulas, any other `W` gets them numerically (`Material.W1_numeric`, `W11_numeric`:
-complex step for W1, a Richardson-extrapolated central difference of complex-step W1 for
-W11; relative error ~1e-12 for W analytic near the real axis).  In plane strain an
-incompressible W(I1) is strongly elliptic at I1 iff W1 > 0 and W1 + 2 (I1 - 2) W11 > 0
-(docs/extensions.md); `stability_limit` and `check_range` test it on a range of I1.
+A material is a strain-energy function W(I1) per unit grown area (shear modulus 1), written
+once with this module's `log`, `exp`, `sqrt` so that it serves the UFL energy and the numpy
+base state / Stroh solver alike; a growth law gives the growth tensor G of the cortex.  The
+definitions, the numerical W1/W11 and the ellipticity test are described in
+docs/theory/model.md ("Materials and growth laws") and docs/extensions.md.
 """
 
 from __future__ import annotations

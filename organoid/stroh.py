@@ -1,64 +1,10 @@
 """Linear stability of the base state: Stroh formulation and impedance method (Section 4).
 
-Everything is dimensionless (mu = R_o = 1) and written in the variable t = log r, in which the
-Stroh system (eq. etalumen) reads d eta / dt = N(r) eta with eta = [U, V, r s_rr, r s_rt].
-
-Derivation (re-done here; it confirms the printed Stroh blocks eqs. strohlumen/strohcortex).
-With Gamma = grad(delta u) in the current configuration, the push-forward of the incremental
-nominal stress of the constrained neo-Hookean material T = B_e - p I is
-
-    chi = Gamma B_e + p Gamma^T - dp I,        div chi = 0,   tr Gamma = 0,
-
-and the traction on the circles r = const is chi e_r = [s_rr, s_rt].  Inserting the ansatz
-eqs. ul-deltapres with B_e = diag(1/beta, beta), beta = r^2/(r^2 + c), and eliminating dp gives
-the blocks N1..N4 below.  (Eliminating dp uses dp = (1/beta + p) U' - s_rr; the printed Q^C has
-s_rt in place of s_rr and the printed Q^L drops U' -- typos that do not enter the matrices.)
-
-Free-surface condition (eq. P_tens_sup, re-derived): surface tension exerts the force
-gamma d t / ds on a boundary element; linearising the unit tangent gives
-chi e_r = alpha_gamma / r_o^2 [u_tt - v_t, u_t - v], i.e. r_o Sigma = Z_o U with
-
-    Z_o = -(alpha_gamma / r_o) [[m^2, m], [m, 1]] - alpha_k I        (eq. zi and Appendix B).
-
-(The printed delta K = (u'' + u')/r_o^2 of Appendix A should read (u'' + u)/r_o^2; the traction
-(eq. P_tens_sup) and Z_o printed in the paper are right.)
-
-Impedance method.  The conditional impedance Z(r) with r Sigma = Z U solves the Riccati equation
-(eq. riccati) dZ/dt = Z N1 - Z N2 Z + N3 + N4 Z, Z(r_o) = Z_o.  We integrate it in its
-linearised (projective) form: Z = Phi_S Phi_U^{-1} where the 4x2 frame Phi = [Phi_U; Phi_S]
-solves d Phi/dt = N Phi with Phi(r_o) = [I; Z_o].  This is the same Z, but it passes through
-the poles of Z (where det Phi_U = 0, which do occur on the integration path) without blowing up.
-The frame is re-orthonormalised every step (Z is unchanged by Phi -> Phi R).
-
-Bifurcation criterion (eq. stopcondition).  The lumen solution regular at r = 0 is
-eta_L = c1 w1 r^{m-1} + c2 w2 r^{m+1} (eqs. sollumen, w_i).  Continuity at r_i requires
-W_S a = Z W_U a, where the *columns* of W_U, W_S are the displacement/traction parts of w1, w2:
-
-    D(g) = det(W_S - Z(r_i) W_U) = 0.
-
-(The printed A_ij = (w_i)_{j+2}, B_ij = (w_i)_j put the w_i in rows, which is the transpose of
-what the matching condition needs.)  D has poles where Z does; we find roots of the pole-free
-
-    F(g) = det [[Phi_U, W_U], [Phi_S, W_S]] = det(Phi_U) * D(g)
-
-with Phi orthonormalised (positive R factors, so the sign of F is continuous in g) and report a
-root only if D changes sign there too and det Phi_U is not (near) zero.
-
-General materials and growth laws (docs/extensions.md).  For a tissue W(I1) with hoop
-stretch lambda (B_e = diag(lambda^-2, lambda^2)) the push-forward of the incremental nominal
-stress is chi = a Gamma B_e + p Gamma^T + d (B_e : Gamma) B_e - dp I with a = 2 W1(I1),
-d = 4 W11(I1), and the same elimination gives (`_blocks_general`)
-
-    N1 = [[-1, -m], [m p/A2, p/A2]],   N2 = [[0, 0], [0, 1/A2]],   N4 = -N1^T,
-    N3 = [[m^2 (A1 - p^2/A2) + D, m (A1 - p^2/A2 + D)], [., m^2 D + A1 - p^2/A2]],
-    A1 = a lambda^2,  A2 = a / lambda^2,  D = a (lambda^2 + lambda^-2) + 2 p + d (lambda^-2 - lambda^2)^2,
-
-which is eq. strohcortex for a = 1, d = 0, lambda^2 = beta.  In the lumen B_e = I, so the
-d-term vanishes with tr Gamma = 0 and only W1(2) = 1/2 enters: eqs. strohlumen, w_i and Z_o
-are unchanged.  All functions take `material=None, growth=None` (None: the paper's
-NeoHookean(), IsotropicGrowth(), computed by exactly the code of version 0.1.0).  The search
-in g stops where the material stops being defined or strongly elliptic in the cortex
-(organoid.base.admissible_g_max, e.g. the Gent lock-up).
+Dimensionless (mu = R_o = 1), in the variable t = log r: the Stroh system d eta / dt = N eta,
+the free-surface impedance Z_o, the conditional impedance Z integrated in its linearised
+(projective) form, the pole-free bifurcation function, and the blocks for any tissue W(I1)
+and growth law.  The derivation is in docs/theory/model.md ("Linear stability") and
+docs/extensions.md; the corrections to the paper's printed equations in docs/errata.md.
 """
 from __future__ import annotations
 

@@ -1,32 +1,10 @@
 """The total energy of the organoid in UFL: the one place where the physics lives.
 
-Dimensionless (mu = R_o = 1).  The mesh lives in coordinates xi: on the computational
-rectangle xi = (X1, X2) = (R, Theta) of Section 5.1 and the reference point is
-X(xi) = X1 (cos X2, sin X2); on a physical mesh X(xi) = xi.  An optional reference
-perturbation dX (the imperfection) is added to X.  With the displacement u(xi) in Cartesian
-components and the current position x = X + u,
-
-    J = dX/dxi,   F = I + (du/dxi) J^-1,   dV = det J dxi                 (chain rule)
-
-    Pi(u, p) = int_lumen  [ psi(F, I) - p (det F - 1)     ] dV
-             + int_cortex [ psi(F, G) - p (det F - det G) ] dV
-             + alpha_gamma int_free |cof(dx/dxi) n_xi| ds_xi                 (deformed length)
-             + alpha_k / 2 int_free |u|^2 |cof(J) n_xi| ds_xi                (Appendix B)
-
-    psi(F, G) = det G W(tr(F_e^T F_e)),  F_e = F G^-1                      (eq. strain_energy)
-
-with the material W (organoid.materials: the paper's neo-Hookean W = (I1 - 2)/2) and the
-growth law G (the paper's G = g I, eq. tensG) passed in as objects: an `OrganoidModel`.
-The multiplier term -p det G (det F_e - 1) = -p (det F - det G) enforces det F_e = 1
-(eq. incompressibility) and makes p the Cauchy pressure of T = 2 W'(I1) B_e - p I
-(eq. stress_tensors), the same p as in organoid.base.  The surface term is gamma times the
-deformed boundary length (Nanson: ds = |cof F N| dS); it gives the traction T n = gamma K n
-of eq. BC_capi_T.  (The energy printed in Section 5.2, gamma int |F^-T N| dS, lacks the
-factor det F.)
-
-To change the physics pass another material or growth law to `OrganoidModel` (or edit
-`OrganoidModel.energy`); residual, Jacobian, Hessian and higher variations are derived by
-ufl.derivative, and no solver knows which energy it handles.
+`OrganoidModel(material, growth).energy` is the bulk strain energy with growth, the
+incompressibility multiplier, surface tension times the deformed length and the Matrigel
+springs, on the computational rectangle or a physical mesh.  The formulas, next to the
+paper's equation labels, are in docs/theory/model.md ("The finite-element energy"); how to
+change them in docs/theory/changing-physics.md.
 """
 from __future__ import annotations
 
