@@ -8,7 +8,7 @@ PYTEST  := -m pytest -p no:cacheprovider --color=no
 JOBS    ?= 2
 
 .PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
-        figures-postbuckling figures-beyond figures-extensions readme bench clean
+        figures-postbuckling figures-beyond figures-extensions readme docs bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -33,9 +33,14 @@ test-slow: setup
 
 figures: figures-linear figures-postbuckling figures-beyond figures-extensions readme
 
-# copy the measured tables (paper/figures/*.md) into README.md
+# write the measured tables (paper/figures/*) into the docs pages, and the README's commands
+# with what they print now
 readme: setup
 	$(PY) paper/update_readme.py
+
+# the documentation site (docs/_build/html), warnings as errors, the demos executed
+docs: setup
+	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
 
 figures-linear: setup
 	$(PY) paper/run_linear.py --jobs $(JOBS)
@@ -66,4 +71,4 @@ bench: setup
 	$(PY) benchmarks/beyond.py
 
 clean:
-	rm -rf out .pytest_cache
+	rm -rf out .pytest_cache docs/_build docs/auto_demos docs/_generated docs/cli.md docs/api.md

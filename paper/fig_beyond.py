@@ -243,7 +243,7 @@ def loss_and_after(r):
 
 
 def write_summary_md(summary_path, md_path):
-    """The README table: one row per run of paper/run_beyond.py."""
+    """The table of docs/results/beyond.md: one row per run of paper/run_beyond.py."""
     if not summary_path.exists():
         return
     rows = list(csv.DictReader(open(summary_path)))

@@ -1,9 +1,10 @@
-"""Worked example for the README: a tissue that is not shipped (Fung-type exponential W).
+"""Worked example of the docs: a tissue that is not shipped (Fung-type exponential W).
 
-Runs CODE (the README's code block, written into paper/figures/fung_example.md together with
-its output, so that paper/update_readme.py puts code and numbers into README.md between the
-`fung_example` markers) and, for reference, the same FE threshold on the default mesh.
-tests/test_fung_example.py extracts the code block from README.md and runs it.
+Runs CODE (the code block of docs/theory/changing-physics.md, written into
+paper/figures/fung_example.md together with its output, so that paper/update_readme.py puts
+code and numbers on that page between the `fung_example` markers) and, for reference, the
+same FE threshold on the default mesh.  tests/test_fung_example.py extracts the code block
+from the page and runs it.
 
     .venv/bin/python paper/fung_example.py [--replot]
 """
@@ -43,7 +44,7 @@ def run_code():
     out = io.StringIO()
     c0 = time.process_time()
     with contextlib.redirect_stdout(out):
-        exec(compile(CODE, "README fung_example", "exec"), ns)  # noqa: S102 -- our own code
+        exec(compile(CODE, "fung_example", "exec"), ns)  # noqa: S102 -- our own code
     return ns, out.getvalue().strip(), time.process_time() - c0
 
 

@@ -8,7 +8,7 @@ are linear modes, not counts), so the fold counts used here are the m_cr of the 
 (organoid.params.PRESETS: mu = 900 / 333 Pa, gamma = 0.1 N/m, R_o = 400 um, alpha_R = 0.9).
 For each, organoid.infer gives the alpha_gamma intervals (search range [0, 3]) on which that
 count is critical, with the gamma range at the preset's mu and the mu range at the preset's
-gamma.  Writes paper/figures/infer_presets.md (README-ready) and infer_presets.json.
+gamma.  Writes paper/figures/infer_presets.md (for docs/results/phasemap.md) and infer_presets.json.
 """
 from __future__ import annotations
 

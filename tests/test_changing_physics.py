@@ -1,29 +1,37 @@
-"""The README's "Changing the physics" section, as tests: a material or growth law is an
-object passed in (organoid.fem.energy.OrganoidModel); the solvers take it unchanged, and the
-observables report no closed-form energy_th for it (absent, not wrong)."""
+"""The "Changing the physics" page (docs/theory/changing-physics.md), as tests: a material or
+growth law is an object passed in (organoid.fem.energy.OrganoidModel); the solvers take it
+unchanged, and the observables report no closed-form energy_th for it (absent, not wrong).
+The page's example is extracted from it (between the `stiffening_example` markers) and run."""
 import math
+import pathlib
+import re
 
 import pytest
 
 pytestmark = pytest.mark.fem
 
+PAGE = pathlib.Path(__file__).resolve().parents[1] / "docs" / "theory" / "changing-physics.md"
 
-def test_readme_yeoh_example_runs():
+
+def page_example() -> str:
+    sec = re.search(r"<!-- BEGIN stiffening_example -->(.*?)<!-- END stiffening_example -->",
+                    PAGE.read_text(), re.S)
+    assert sec, f"{PAGE.name} has no stiffening_example block"
+    code = re.search(r"```python\n(.*?)```", sec.group(1), re.S)
+    assert code, "no python code block in the page's stiffening_example section"
+    return code.group(1)
+
+
+def test_page_yeoh_example_runs():
     import ufl
 
     from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
-    from organoid.fem.energy import OrganoidModel
-    from organoid.materials import Material
     from organoid.params import Params
 
-    # the README's example, verbatim
-    class StiffeningTissue(Material):
-        name = "yeoh-example"
-
-        def W(self, I1):
-            return 0.5 * (I1 - 2) + 0.05 * (I1 - 2) ** 2
-
-    model = OrganoidModel(material=StiffeningTissue())
+    # the page's example, verbatim: it defines `model`
+    ns = {}
+    exec(compile(page_example(), f"{PAGE.name} stiffening_example", "exec"), ns)  # noqa: S102
+    model = ns["model"]
     run = postbuckle(PostbuckleConfig(params=Params(0.9, 0.5), g_max=1.2, resolution="coarse",
                                       imperfection=0.0, xdmf_every=-1, progress=False,
                                       model=model))

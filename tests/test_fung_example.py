@@ -1,7 +1,7 @@
-"""The README's worked example ("a tissue that is not shipped", a Fung-type exponential W),
-run verbatim: the code block is extracted from README.md (between the `fung_example`
-markers, filled by paper/update_readme.py from paper/figures/fung_example.md) and must be the
-CODE of paper/fung_example.py, which produced the numbers shown next to it.
+"""The docs' worked example ("a tissue that is not shipped", a Fung-type exponential W),
+run verbatim: the code block is extracted from docs/theory/changing-physics.md (between the
+`fung_example` markers, filled by paper/update_readme.py from paper/figures/fung_example.md)
+and must be the CODE of paper/fung_example.py, which produced the numbers shown next to it.
 
 FE (coarse polar mesh, Hessian eigenvalue) within 0.5 % of the generalised Stroh threshold
 (the same W1/W11 route), with the same wavenumber."""
@@ -16,24 +16,25 @@ import pytest
 pytestmark = pytest.mark.fem
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+PAGE = ROOT / "docs" / "theory" / "changing-physics.md"
 
 
-def readme_block() -> str:
-    text = (ROOT / "README.md").read_text()
+def page_block() -> str:
+    text = PAGE.read_text()
     sec = re.search(r"<!-- BEGIN fung_example -->(.*?)<!-- END fung_example -->", text, re.S)
-    assert sec, "README.md has no fung_example block (run paper/update_readme.py)"
+    assert sec, f"{PAGE.name} has no fung_example block (run paper/update_readme.py)"
     code = re.search(r"```python\n(.*?)```", sec.group(1), re.S)
-    assert code, "no python code block in the README's fung_example section"
+    assert code, "no python code block in the page's fung_example section"
     return code.group(1)
 
 
-def test_readme_block_is_the_script_code():
+def test_page_block_is_the_script_code():
     sys.path.insert(0, str(ROOT / "paper"))
     try:
         import fung_example
     finally:
         sys.path.remove(str(ROOT / "paper"))
-    code = readme_block()
+    code = page_block()
     assert code == fung_example.CODE
     assert len(code.strip().splitlines()) <= 15
 
@@ -42,7 +43,7 @@ def test_fung_example_fe_matches_stroh():
     ns = {}
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(readme_block(), "README.md fung_example", "exec"), ns)  # noqa: S102
+        exec(compile(page_block(), f"{PAGE.name} fung_example", "exec"), ns)  # noqa: S102
     stroh, fe = ns["stroh"], ns["fe"]
     info = out.getvalue()
     # the W1/W11 route: the Stroh threshold check_threshold compared with is the same one
@@ -52,6 +53,6 @@ def test_fung_example_fe_matches_stroh():
     # a stiffening tissue: buckles before the neo-Hookean one at the same point
     from organoid.stroh import critical_threshold
     assert stroh.g_cr < critical_threshold(0.9, 0.5).g_cr
-    # the numbers the README shows are those the block prints
-    text = (ROOT / "README.md").read_text()
+    # the numbers the page shows are those the block prints
+    text = PAGE.read_text()
     assert info.strip() in text

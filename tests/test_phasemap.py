@@ -14,7 +14,7 @@ from organoid.phasemap import (MAP_CSV, MAP_JSON, MapSettingsError, phase_map,
 from organoid.stroh import critical_mode, critical_threshold
 
 # a small map across the surface -> interface transition of alpha_R = 0.9 (alpha_gamma^tr
-# = 1.3502 there, README / paper/figures/agcr_vs_ar.csv)
+# = 1.3502 there, docs/results/linear.md / paper/figures/agcr_vs_ar.csv)
 GRID = dict(alpha_R_range=(0.86, 0.92), num_R=4, alpha_gamma_range=(0.0, 1.6), num_gamma=5)
 
 
@@ -97,7 +97,7 @@ def test_screen_finds_the_jump_to_the_interface_band():
     assert th.m_cr > 20
     # a wrong hint far from the answer still gives the right result (or the fallback)
     res2 = threshold_at(Params(0.9, 0.5), [30])
-    assert res2.m_cr == 5 and abs(res2.g_cr - 2.160158) < 1e-6  # README crossval table
+    assert res2.m_cr == 5 and abs(res2.g_cr - 2.160158) < 1e-6  # docs/results/crossval.md
 
 
 def _parser():

@@ -3,7 +3,7 @@
 ELEMENTS
   cr      P2 + cubic bubble / discontinuous P1 (Crouzeix-Raviart 1973).  Default: its
           discontinuous pressure contains P0 and carries the pressure jump g^2 - 1 at the
-          lumen-cortex interface; see the README for the measured inertia evidence.
+          lumen-cortex interface; see docs/results/crossval.md for the measured inertia evidence.
   p2p0    P2 / P0, the paper's element (Section 5.1), for reproducing its numerics.
   p2bp0   P2 + cubic bubble / P0.
   th      P2 / P1 continuous (Taylor-Hood): its continuous pressure cannot jump at the
