@@ -28,20 +28,34 @@ html_theme = "alabaster"
 html_static_path: list[str] = []
 myst_heading_anchors = 3
 
-# The API pages: one list, used by api.md (`{eval-rst}` block generated below).
+# The API pages: one list, written into api.md at build time.  A module that does not exist
+# (yet, or any more) is left out, so that the list can name both sides of a move.
 API_MODULES = {
-    "Physics": ["organoid.params", "organoid.materials", "organoid.base", "organoid.stroh",
-                "organoid.stroh_compound", "organoid.fem.energy"],
-    "Numerics": ["organoid.fem.mesh", "organoid.fem.spaces", "organoid.fem.solver",
-                 "organoid.fem.continuation", "organoid.fem.arclength",
-                 "organoid.fem.koiter", "organoid.fem.stability", "organoid.fem.forms",
-                 "organoid.fem.observables", "organoid.fem.imperfection",
-                 "organoid.fem.transfer", "organoid.fem.petsctools", "organoid.fem.compat"],
+    "Physics": ["organoid.params", "organoid.materials", "organoid.tissue", "organoid.base",
+                "organoid.stroh", "organoid.stroh_compound", "organoid.fem.energy"],
+    "Numerics": [f"organoid.numerics.{m}" for m in
+                 ("newton", "continuation", "arclength", "koiter", "stability", "forms",
+                  "petsctools", "transfer")]
+               + ["organoid.fem.mesh", "organoid.fem.spaces", "organoid.fem.solver",
+                  "organoid.fem.continuation", "organoid.fem.arclength", "organoid.fem.koiter",
+                  "organoid.fem.stability", "organoid.fem.forms", "organoid.fem.observables",
+                  "organoid.fem.imperfection", "organoid.fem.transfer",
+                  "organoid.fem.petsctools", "organoid.fem.compat"],
     "Drivers": ["organoid.drivers.postbuckle", "organoid.drivers.branch",
                 "organoid.drivers.radial", "organoid.drivers.adapt", "organoid.sweep",
                 "organoid.phasemap", "organoid.infer", "organoid.demo"],
     "Command line": ["organoid.cli"],
 }
+
+
+def _exists(module: str) -> bool:
+    import importlib.util
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
+
+
 autodoc_default_options = {"members": True, "undoc-members": False}
 autodoc_member_order = "bysource"
 
@@ -85,7 +99,7 @@ def _api_page() -> str:
              "`API_MODULES` in docs/conf.py).", ""]
     for section, modules in API_MODULES.items():
         lines += [f"## {section}", ""]
-        for mod in modules:
+        for mod in filter(_exists, modules):
             lines += [f"### {mod}", "", "```{eval-rst}", f".. automodule:: {mod}", "```", ""]
     return "\n".join(lines)
 
