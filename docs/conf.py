@@ -34,9 +34,10 @@ API_MODULES = {
     "Physics": ["organoid.params", "organoid.materials", "organoid.tissue", "organoid.base",
                 "organoid.stroh", "organoid.stroh_compound", "organoid.fem.energy"],
     "Numerics": [f"organoid.numerics.{m}" for m in
-                 ("newton", "continuation", "arclength", "koiter", "stability", "forms",
-                  "petsctools", "transfer")]
-               + ["organoid.fem.mesh", "organoid.fem.spaces", "organoid.fem.solver",
+                 ("newton", "continuation", "arclength", "branch", "koiter", "stability",
+                  "forms", "petsctools", "transfer")]
+               + ["organoid.fem.problem", "organoid.fem.mesh", "organoid.fem.spaces",
+                  "organoid.fem.solver",
                   "organoid.fem.continuation", "organoid.fem.arclength", "organoid.fem.koiter",
                   "organoid.fem.stability", "organoid.fem.forms", "organoid.fem.observables",
                   "organoid.fem.imperfection", "organoid.fem.transfer",
