@@ -69,6 +69,7 @@ bench: setup
 	$(PY) benchmarks/fem.py
 	$(PY) benchmarks/stability.py
 	$(PY) benchmarks/beyond.py
+	$(PY) benchmarks/test_suite.py
 
 clean:
 	rm -rf out .pytest_cache docs/_build docs/auto_demos docs/_generated docs/cli.md docs/api.md
