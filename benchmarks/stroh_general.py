@@ -19,12 +19,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from organoid.materials import (CustomMaterial, Gent, NeoHookean, RadialGrowth,  # noqa: E402
-                                TangentialGrowth, Yeoh, exp)
+from organoid.materials import (CustomMaterial, Gent, IsotropicGrowth, NeoHookean,  # noqa: E402
+                                RadialGrowth, TangentialGrowth, Yeoh, exp)
 from organoid.stroh import critical_threshold  # noqa: E402
+from organoid.tissue import Tissue  # noqa: E402
 
 CASES = [
-    ("neo-hookean, isotropic (paper, 0.1.0 code)", None, None, 1.0),
+    ("neo-hookean, isotropic (paper)", NeoHookean(), None, 1.0),
     ("neo-hookean, tangential (closed form)", NeoHookean(), TangentialGrowth(), 1.0),
     ("neo-hookean, radial (closed form, no root)", NeoHookean(), RadialGrowth(), 1.0),
     ("neo-hookean forced general (quadrature)",
@@ -49,7 +50,9 @@ def main(argv=None) -> int:
         for _ in range(args.repeat):
             t, c = time.perf_counter(), time.process_time()
             try:
-                th = critical_threshold(0.9, 0.5, m_max=60, material=mat, growth=law)
+                th = critical_threshold(0.9, 0.5, m_max=60,
+                                        tissue=Tissue(mat or NeoHookean(),
+                                                      law or IsotropicGrowth()))
                 res = f"g_cr = {th.g_cr:.6f}, m_cr = {th.m_cr}"
             except Exception as e:  # noqa: BLE001 -- NoRootError for radial growth
                 res = type(e).__name__

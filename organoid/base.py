@@ -50,19 +50,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .materials import GrowthLaw, IsotropicGrowth, Material, NeoHookean
+from .materials import GrowthLaw
 from .params import ParameterError, Params, check_growth
-
-
-def _defaults(material, growth):
-    material = NeoHookean() if material is None else material
-    growth = IsotropicGrowth() if growth is None else growth
-    if not isinstance(material, Material):
-        raise ParameterError(f"material must be an organoid.materials.Material, got "
-                             f"{material!r}")
-    if not isinstance(growth, GrowthLaw):
-        raise ParameterError(f"growth must be an organoid.materials.GrowthLaw, got {growth!r}")
-    return material, growth
+from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 
 def growth_stretches(growth: GrowthLaw, g):
@@ -75,11 +65,10 @@ def growth_stretches(growth: GrowthLaw, g):
     return gR, gT
 
 
-def I1_reached(params: Params, g, growth: GrowthLaw | None = None):
+def I1_reached(params: Params, g, tissue: Tissue = PAPER_TISSUE):
     """Largest I1 in the cortex of the base state at growth g (array-valued).  lambda^2 is
     monotone in r, so the maximum of I1 = lambda^2 + lambda^-2 is at r_i or r_o."""
-    _, growth = _defaults(None, growth)
-    gR, gT = growth_stretches(growth, g)
+    gR, gT = growth_stretches(check_tissue(tissue).growth, g)
     aR = params.alpha_R
     gg = gR * gT
     c = (gg - 1.0) * aR * aR
@@ -90,25 +79,24 @@ def I1_reached(params: Params, g, growth: GrowthLaw | None = None):
     return np.maximum(l_i + 1.0 / l_i, l_o + 1.0 / l_o)
 
 
-def admissible_g_max(params: Params, g_max: float, material: Material | None = None,
-                     growth: GrowthLaw | None = None):
+def admissible_g_max(params: Params, g_max: float, tissue: Tissue = PAPER_TISSUE):
     """(g, reason): the largest g <= g_max at which the material is defined and strongly
     elliptic over the whole cortex (g_max itself and reason "" if nothing stops it before);
     reason names the limit.  The search also stops where the tissue has stiffened to
     2 W1 = STIFFENING_CAP (ten times its shear modulus at rest; Gent: I1 - 2 = 0.9 J_m, before
     the lock-up): beyond, the moduli vary in a boundary layer at the interface that the Magnus
     step count does not resolve, and the step exponentials overflow (docs/extensions.md)."""
-    material, growth = _defaults(material, growth)
+    material, growth = check_tissue(tissue).material, tissue.growth
     if material.neo_hookean:
         return float(g_max), ""
-    hi_I1 = float(I1_reached(params, g_max, growth))
+    hi_I1 = float(I1_reached(params, g_max, tissue))
     lim = material.stability_limit(hi_I1, cap=STIFFENING_CAP)
     if lim > hi_I1:
         return float(g_max), ""
     lo, hi = 1.0, float(g_max)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if float(I1_reached(params, mid, growth)) < lim:
+        if float(I1_reached(params, mid, tissue)) < lim:
             lo = mid
         else:
             hi = mid
@@ -170,22 +158,15 @@ class RadialBatch:
     I(r) = int_r^r_o 2 W1 (lambda^-2 - lambda^2) d rho/rho is represented by its Chebyshev
     series on [r_i, r_o] (degree doubled from 32 until the tail is below 1e-13 relative)."""
 
-    def __init__(self, params: Params, g, material: Material | None = None,
-                 growth: GrowthLaw | None = None):
-        material, growth = _defaults(material, growth)
-        self.params, self.material, self.growth = params, material, growth
+    def __init__(self, params: Params, g, tissue: Tissue = PAPER_TISSUE):
+        self.params, self.tissue = params, check_tissue(tissue)
+        self.material = material = tissue.material
         g = np.asarray(g, dtype=float)
         self.g = g
         aR, ag, ak = params.alpha_R, params.alpha_gamma, params.alpha_k
-        self.isotropic = isinstance(growth, IsotropicGrowth)
-        if self.isotropic:
-            self.gR = self.gT = g
-            self.gg = g * g
-            self.k = np.ones_like(g)
-        else:
-            self.gR, self.gT = growth_stretches(growth, g)
-            self.gg = self.gR * self.gT
-            self.k = self.gR / self.gT
+        self.gR, self.gT = growth_stretches(tissue.growth, g)
+        self.gg = self.gR * self.gT
+        self.k = self.gR / self.gT
         self.c = (self.gg - 1.0) * aR * aR
         self.r_o = np.sqrt(self.gg - self.c)
         self.T_o = -ag / self.r_o - ak * (1.0 - 1.0 / self.r_o)
@@ -275,27 +256,24 @@ class RadialBatch:
 
 @dataclass(frozen=True)
 class BaseState:
-    """The radial base state at growth g; material and growth law default to the paper's
-    (NeoHookean(), IsotropicGrowth()), for which every formula is the closed form above."""
+    """The radial base state at growth g of a tissue (default the paper's, for which every
+    formula is the closed form above)."""
     params: Params
     g: float
-    material: Material | None = None
-    growth: GrowthLaw | None = None
+    tissue: Tissue = PAPER_TISSUE
 
     def __post_init__(self):
         object.__setattr__(self, "g", check_growth(self.g))
-        material, growth = _defaults(self.material, self.growth)
-        object.__setattr__(self, "material", material)
-        object.__setattr__(self, "growth", growth)
-        closed = material.neo_hookean and isinstance(growth, IsotropicGrowth)
+        tissue = check_tissue(self.tissue)
+        closed = tissue.is_paper_model
         object.__setattr__(self, "_closed", closed)
         if not closed:
-            if not material.neo_hookean:
-                material.check_range(float(I1_reached(self.params, self.g, growth)),
-                                     where=f" by the base state at g = {self.g:g} "
-                                           f"({growth.name} growth)")
+            if not tissue.material.neo_hookean:
+                tissue.material.check_range(
+                    float(I1_reached(self.params, self.g, tissue)),
+                    where=f" by the base state at g = {self.g:g} ({tissue.growth.name} growth)")
             object.__setattr__(self, "_batch", RadialBatch(self.params, np.array(self.g),
-                                                           material, growth))
+                                                           tissue))
 
     @property
     def closed_form(self) -> bool:
@@ -306,7 +284,7 @@ class BaseState:
     @property
     def growth_stretches(self):
         """(g_R, g_T): the polar components of G in the cortex."""
-        gR, gT = growth_stretches(self.growth, self.g)
+        gR, gT = growth_stretches(self.tissue.growth, self.g)
         return float(gR), float(gT)
 
     @property
@@ -436,7 +414,7 @@ class BaseState:
         x, w = np.polynomial.legendre.leggauss(80)
         ri, ro = self.r_i, self.r_o
         r = ri + 0.5 * (ro - ri) * (x + 1.0)
-        W = np.real(np.asarray(self.material.W(self.I1(r)), dtype=complex))
+        W = np.real(np.asarray(self.tissue.material.W(self.I1(r)), dtype=complex))
         return theta_span * 0.5 * (ro - ri) * float(np.sum(w * W * r))
 
     def energy_surface(self, theta_span: float = 2 * math.pi) -> float:

@@ -36,10 +36,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .base import _defaults
 from .params import ParameterError, Params, PhysicalParams
 from .phasemap import regime_of, threshold_at
 from .stroh import NoRootError
+from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 AG_RANGE = (0.0, 3.0)
 SCAN_STEP = 0.02
@@ -97,11 +97,9 @@ class Inference:
     gamma: float | None = None
     evaluations: int = 0
     notes: tuple = field(default=())
-    material: object = None   # organoid.materials objects (None: the paper's model)
-    growth: object = None
+    tissue: Tissue = PAPER_TISSUE
 
     def as_dict(self) -> dict:
-        material, growth = _defaults(self.material, self.growth)
         return {"folds": self.folds, "m": self.m,
                 "intervals": [iv.as_dict() for iv in self.intervals],
                 "alpha_R": self.alpha_R, "alpha_k": self.alpha_k,
@@ -110,15 +108,15 @@ class Inference:
                 "mu": self.mu, "gamma": self.gamma, "evaluations": self.evaluations,
                 "folds_to_m": "m = folds (cos(m Theta) on the full circle has m furrows)",
                 "notes": list(self.notes),
-                "material": material.as_dict(), "growth": growth.as_dict()}
+                **self.tissue.as_dict()}
 
 
 class _Curve:
     """m_cr, g_cr along alpha_gamma with memo and neighbour hints."""
 
-    def __init__(self, alpha_R, alpha_k, g_max, material=None, growth=None):
+    def __init__(self, alpha_R, alpha_k, g_max, tissue: Tissue = PAPER_TISSUE):
         self.aR, self.ak, self.g_max = alpha_R, alpha_k, g_max
-        self.model = {"material": material, "growth": growth}
+        self.tissue = tissue
         self.pts: dict[float, tuple] = {}
         self.evaluations = 0
 
@@ -129,7 +127,7 @@ class _Curve:
             hints = [self.pts[x][1] for x in near if self.pts[x][1] is not None]
             p = Params(self.aR, ag, self.ak)
             try:
-                th = threshold_at(p, hints, g_max=self.g_max, **self.model)
+                th = threshold_at(p, hints, g_max=self.g_max, tissue=self.tissue)
                 self.pts[ag] = (th.g_cr, th.m_cr)
             except NoRootError:
                 self.pts[ag] = (math.nan, None)
@@ -171,12 +169,12 @@ def _find_inside(curve: _Curve, a: float, b: float, m: int, tol: float):
 
 def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
                 alpha_k=0.0, alpha_gamma_range=AG_RANGE, scan_step=SCAN_STEP, tol=TOL,
-                g_max=4.0, material=None, growth=None) -> Inference:
+                g_max=4.0, tissue: Tissue = PAPER_TISSUE) -> Inference:
     """The alpha_gamma intervals where m_cr = folds (see the module docstring).
 
     Give alpha_R, or R_o and R_i [m]; optionally mu [Pa] (then the gamma range is reported) or
-    gamma [N/m] (then the mu range), both of which need R_o.  material, growth:
-    organoid.materials objects (None: the paper's model), recorded in the result."""
+    gamma [N/m] (then the mu range), both of which need R_o.  tissue: organoid.tissue.Tissue
+    (default the paper's), recorded in the result."""
     m = folds_to_mode(folds)
     notes = []
     if alpha_R is not None and (R_o is not None or R_i is not None):
@@ -209,8 +207,7 @@ def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
     aR = Params(alpha_R, lo, alpha_k).alpha_R
     ak = Params(alpha_R, lo, alpha_k).alpha_k
 
-    material, growth = _defaults(material, growth)
-    curve = _Curve(aR, ak, g_max, material, growth)
+    curve = _Curve(aR, ak, g_max, check_tissue(tissue))
     n = max(2, int(math.ceil((hi - lo) / scan_step - 1e-9)) + 1)
     grid = [lo + (hi - lo) * k / (n - 1) for k in range(n)]
     ms = [curve.m(x) for x in grid]
@@ -238,7 +235,7 @@ def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
         b_in = b if right is None else _edge(curve, b, right, m, tol)[0]
         inside = sorted(x for x in curve.pts if a_in <= x <= b_in and curve.pts[x][1] == m)
         gs = [curve.pts[x][0] for x in inside]
-        regs = {regime_of(Params(aR, x, ak), m, curve.pts[x][0], **curve.model)[0]
+        regs = {regime_of(Params(aR, x, ak), m, curve.pts[x][0], tissue=tissue)[0]
                 for x in {a_in, b_in, 0.5 * (a_in + b_in)}
                 if curve.m(x) == m}
         regime = regs.pop() if len(regs) == 1 else "mixed"
@@ -264,4 +261,4 @@ def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
                      mu=None if mu is None else float(mu),
                      gamma=None if gamma is None else float(gamma),
                      evaluations=curve.evaluations, notes=tuple(notes),
-                     material=material, growth=growth)
+                     tissue=tissue)

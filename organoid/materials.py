@@ -198,12 +198,6 @@ class NeoHookean(Material):
     def W(self, I1):
         return 0.5 * (I1 - 2)
 
-    def strain_energy(self, F, G):
-        # the expression of version 0.1.0, kept literally so that the FE numbers do not move
-        import ufl
-        Fe = F * ufl.inv(G)
-        return ufl.det(G) * 0.5 * (ufl.tr(Fe.T * Fe) - 2)
-
     @property
     def neo_hookean(self) -> bool:
         return True

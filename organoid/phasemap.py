@@ -62,11 +62,12 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .base import _defaults, admissible_g_max
+from .base import admissible_g_max
 from .params import PRESETS, ParameterError, Params
 from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode,
                     localisation_of, mode_steps, mode_thresholds)
 from .sweep import CacheMismatchError, model_settings, run_cached
+from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 MAP_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "regime", "surface_ratio",
                "method", "refined", "status", "message")
@@ -116,7 +117,7 @@ def _block_end(m: int) -> int:
     return 1 + BLOCK * max(1, math.ceil((m - 1) / BLOCK))
 
 
-def _signs(m, g, steps, params, material=None, growth=None) -> np.ndarray:
+def _signs(m, g, steps, params, tissue: Tissue = PAPER_TISSUE) -> np.ndarray:
     """sign F(m_k, g_k) with n_steps_k for flat arrays; elements are batched in groups of
     similar step count (a batch runs as many steps as its longest element)."""
     m, g, steps = (np.asarray(x).ravel() for x in (m, g, steps))
@@ -128,29 +129,29 @@ def _signs(m, g, steps, params, material=None, growth=None) -> np.ndarray:
         e = int(np.searchsorted(st, 1.3 * st[s] + 8, side="right"))
         idx = order[s:e]
         out[idx] = np.sign(criterion(m[idx], g[idx], params, n_steps=steps[idx],
-                                     material=material, growth=growth).F)
+                                     tissue=tissue).F)
         s = e
     return out
 
 
-def _refine(params, modes, g_max, material=None, growth=None):
+def _refine(params, modes, g_max, tissue: Tissue = PAPER_TISSUE):
     """g_m of critical_threshold for these modes (NaN: no root below g_max)."""
     modes = sorted(set(int(m) for m in modes))
     if not modes:
         return {}
-    mt = mode_thresholds(params, modes, g_max=g_max, material=material, growth=growth)
+    mt = mode_thresholds(params, modes, g_max=g_max, tissue=tissue)
     return {int(m): float(x) for m, x in zip(mt.modes, mt.g)}
 
 
-def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10, material=None,
-                    growth=None):
+def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10,
+                    tissue: Tissue = PAPER_TISSUE):
     """First roots of the hinted modes near the predicted g0, by a bracket search and
     Illinois iterations on the accurate F; {m: g} for the modes where this succeeded with
     the same guarantees as the screen (the lower bracket end passes the exclusion test, the
     frame is regular at the root), the others are left to mode_thresholds."""
     modes = np.asarray(sorted(modes), int)
-    st = mode_steps(modes, material)
-    kw = {"material": material, "growth": growth}
+    st = mode_steps(modes, tissue)
+    kw = {"tissue": tissue}
     ref = np.array([s0[m] for m in modes])
     d = 0.004 * np.ones(modes.size)
     lo, hi = np.maximum(grid[0], g0 - d), np.minimum(g_max, g0 + d)
@@ -218,17 +219,16 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10, mate
 
 def screened_threshold(params: Params, hints, g_max: float = 4.0,
                        window: float = WINDOW, g_guess: float | None = None,
-                       material=None, growth=None) -> PointThreshold | None:
+                       tissue: Tissue = PAPER_TISSUE) -> PointThreshold | None:
     """g_cr, m_cr at params from hinted modes (e.g. the neighbours' m_cr), or None where the
     cheap route cannot decide (see the module docstring for the exclusion rule).
-    material, growth: organoid.materials objects (None: the paper's model); g stays below
-    the material's limit, as in stroh.mode_thresholds (the same scan grid)."""
+    tissue: organoid.tissue.Tissue (default the paper's); g stays below the material's
+    limit, as in stroh.mode_thresholds (the same scan grid)."""
     hints = sorted({int(m) for m in hints if int(m) >= 2})
     if not hints:
         return None
-    material, growth = _defaults(material, growth)
-    kw = {"material": material, "growth": growth}
-    g_max, _ = admissible_g_max(params, float(g_max), material, growth)
+    kw = {"tissue": check_tissue(tissue)}
+    g_max, _ = admissible_g_max(params, float(g_max), tissue)
     if not g_max > 1.0:
         return None
     grid = _scan_grid(g_max)
@@ -275,7 +275,7 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
         em = [np.array(new, int), t] + [t] * wpts.size
         eg = [np.full(len(new), grid[0]), np.full(t.size, g_star)] + \
             [np.full(t.size, w) for w in wpts]
-        es = [_coarse_steps(np.array(new, int)), mode_steps(t, material)] + \
+        es = [_coarse_steps(np.array(new, int)), mode_steps(t, tissue)] + \
             [_coarse_steps(t)] * wpts.size
         sg = _signs(np.concatenate(em), np.concatenate(eg), np.concatenate(es), params, **kw)
         s0.update(zip(new, sg[:len(new)]))
@@ -301,28 +301,27 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
 
 
 def threshold_at(params: Params, hints=(), g_max: float = 4.0,
-                 g_guess: float | None = None, material=None,
-                 growth=None) -> PointThreshold:
+                 g_guess: float | None = None,
+                 tissue: Tissue = PAPER_TISSUE) -> PointThreshold:
     """screened_threshold where it decides, else critical_threshold (NoRootError if no mode
     bifurcates below g_max).  g_guess: a prediction of g_cr (e.g. extrapolated from the
     neighbours) that lets the hinted modes be refined from a tight bracket.
-    material, growth: organoid.materials objects (None: the paper's model)."""
+    tissue: organoid.tissue.Tissue (default the paper's)."""
     if hints:
-        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess,
-                                 material=material, growth=growth)
+        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess, tissue=tissue)
         if res is not None:
             return res
     th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k, g_max=g_max,
-                            material=material, growth=growth)
+                            tissue=tissue)
     return PointThreshold(params=params, g_cr=th.g_cr, m_cr=th.m_cr, method="fallback",
                           refined=len(th.g_m) + len(th.no_root), m_screen=th.m_max)
 
 
-def regime_of(params: Params, m: int, g: float, material=None,
-              growth=None) -> tuple[str, float]:
+def regime_of(params: Params, m: int, g: float,
+              tissue: Tissue = PAPER_TISSUE) -> tuple[str, float]:
     """(surface|interface, surface ratio) of mode m at g (stroh.incremental_mode, as
     stroh.critical_mode and the sweeps classify the critical mode)."""
-    ratio = incremental_mode(params, m, g, material=material, growth=growth).surface_ratio
+    ratio = incremental_mode(params, m, g, tissue=tissue).surface_ratio
     return localisation_of(ratio), float(ratio)
 
 
@@ -330,10 +329,10 @@ def regime_of(params: Params, m: int, g: float, material=None,
 # A column (the unit of work)
 # ----------------------------------------------------------------------------------------
 def column_rows(alpha_R: float, alpha_gammas, alpha_k: float = 0.0,
-                g_max: float = 4.0, material=None, growth=None) -> list[dict]:
+                g_max: float = 4.0, tissue: Tissue = PAPER_TISSUE) -> list[dict]:
     """Rows of one alpha_R column, marching up in alpha_gamma; each point is hinted by the
     critical modes of the two previous points."""
-    kw = {"material": material, "growth": growth}
+    kw = {"tissue": tissue}
     rows, prev, prev_g = [], [], []
     for ag in alpha_gammas:
         p = Params(alpha_R, float(ag), alpha_k)
@@ -365,20 +364,20 @@ def _extrapolate(prev, x):
     return prev[-1][1]
 
 
-def _column_task(point, alpha_gammas, g_max, material=None, growth=None):
+def _column_task(point, alpha_gammas, g_max, tissue: Tissue = PAPER_TISSUE):
     aR, ak = point
-    return column_rows(aR, alpha_gammas, ak, g_max, material=material, growth=growth)
+    return column_rows(aR, alpha_gammas, ak, g_max, tissue=tissue)
 
 
 # ----------------------------------------------------------------------------------------
 # Transition alpha_gamma^tr by bisection inside the grid cell where the regime switches
 # ----------------------------------------------------------------------------------------
 def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
-                   tol: float = TR_TOL, g_max: float = 4.0, material=None,
-                   growth=None) -> dict:
+                   tol: float = TR_TOL, g_max: float = 4.0,
+                   tissue: Tissue = PAPER_TISSUE) -> dict:
     """Bisect [lo, hi] (surface at lo, interface at hi) on the regime of the critical mode
     until hi - lo <= tol; thresholds are screened from the modes at the bracket ends."""
-    kw = {"material": material, "growth": growth}
+    kw = {"tissue": tissue}
     ends = {}
     m_lo, m_hi = hints
     n = 0
@@ -403,14 +402,14 @@ def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
     return out
 
 
-def _transition_task(point, brackets, tol, g_max, material=None, growth=None):
+def _transition_task(point, brackets, tol, g_max, tissue: Tissue = PAPER_TISSUE):
     aR, ak = point
     b = brackets[_key(aR)]
     if b["status"] != "ok":
         return {"alpha_R": aR, "alpha_k": ak, **{c: "" for c in TR_COLUMNS[2:-2]},
                 "status": b["status"], "message": b["message"]}
     return transition_row(aR, ak, b["lo"], b["hi"], (b["m_lo"], b["m_hi"]), tol, g_max,
-                          material=material, growth=growth)
+                          tissue=tissue)
 
 
 def _key(x: float) -> str:
@@ -475,11 +474,11 @@ class PhaseMap:
 
 
 def map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max,
-                 tr_tol, material=None, growth=None) -> dict:
-    """What the map's files depend on, the tissue model included (material, growth; None:
-    the paper's; a map written before they were recorded counts as the paper's model)."""
-    return {"kind": "phase-map", **model_settings(material, growth), "alpha_R": [float(alpha_R_range[0]), float(alpha_R_range[1]),
-                                             int(num_R)],
+                 tr_tol, tissue: Tissue = PAPER_TISSUE) -> dict:
+    """What the map's files depend on, the tissue model included (a map written before it
+    was recorded counts as the paper's model)."""
+    return {"kind": "phase-map", **model_settings(tissue),
+            "alpha_R": [float(alpha_R_range[0]), float(alpha_R_range[1]), int(num_R)],
             "alpha_gamma": [float(alpha_gamma_range[0]), float(alpha_gamma_range[1]),
                             int(num_gamma)],
             "alpha_k": float(alpha_k), "g_max": float(g_max), "tr_tol": float(tr_tol)}
@@ -513,11 +512,11 @@ def check_out_dir(out) -> Path:
 
 
 def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *, out,
-              jobs=1, g_max=4.0, tr_tol=TR_TOL, progress=None, info=None, material=None,
-              growth=None) -> PhaseMap:
+              jobs=1, g_max=4.0, tr_tol=TR_TOL, progress=None, info=None,
+              tissue: Tissue = PAPER_TISSUE) -> PhaseMap:
     """Compute (or resume) the map into the directory `out`; see the module docstring.
-    material, growth: organoid.materials objects (None: the paper's model), recorded in the
-    settings; picklable (frozen dataclasses) for the process pool."""
+    tissue: organoid.tissue.Tissue (default the paper's), recorded in the settings;
+    picklable (frozen dataclasses) for the process pool."""
     t0 = time.perf_counter()
     validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max, tr_tol)
     if int(jobs) < 1:
@@ -527,17 +526,15 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
     aR = np.linspace(float(alpha_R_range[0]), float(alpha_R_range[1]), int(num_R))
     ag = np.linspace(float(alpha_gamma_range[0]), float(alpha_gamma_range[1]), int(num_gamma))
     ak = Params(0.5, 0.0, alpha_k).alpha_k
-    _defaults(material, growth)  # ParameterError for objects that are not materials
+    check_tissue(tissue)
     settings = map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, ak, g_max,
-                            tr_tol, material, growth)
-    model = {} if material is None and growth is None else {"material": material,
-                                                            "growth": growth}
+                            tr_tol, tissue)
     cols = [(float(x), ak) for x in aR]
     ag_list = [float(x) for x in ag]
     try:
         res = run_cached(out / MAP_CSV, cols,
                          functools.partial(_column_task, alpha_gammas=ag_list,
-                                           g_max=float(g_max), **model),
+                                           g_max=float(g_max), tissue=tissue),
                          MAP_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
                          label="phase map (columns)", progress=progress, info=info, comm=None)
         by_col: dict = {}
@@ -548,7 +545,8 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
         brackets = _brackets({x: by_col.get(x, []) for x, _ in cols}, ag_list)
         tr = run_cached(out / TR_CSV, cols,
                         functools.partial(_transition_task, brackets=brackets,
-                                          tol=float(tr_tol), g_max=float(g_max), **model),
+                                          tol=float(tr_tol), g_max=float(g_max),
+                                          tissue=tissue),
                         TR_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
                         label="transition line", progress=progress, info=info, comm=None)
     except MapSettingsError:

@@ -55,8 +55,8 @@ d = 4 W11(I1), and the same elimination gives (`_blocks_general`)
 
 which is eq. strohcortex for a = 1, d = 0, lambda^2 = beta.  In the lumen B_e = I, so the
 d-term vanishes with tr Gamma = 0 and only W1(2) = 1/2 enters: eqs. strohlumen, w_i and Z_o
-are unchanged.  All functions take `material=None, growth=None` (None: the paper's
-NeoHookean(), IsotropicGrowth(), computed by exactly the code of version 0.1.0).  The search
+are unchanged.  All functions take `tissue=` (organoid.tissue.Tissue: material and growth
+law; default PAPER_TISSUE, the paper's neo-Hookean tissue with isotropic growth).  The search
 in g stops where the material stops being defined or strongly elliptic in the cortex
 (organoid.base.admissible_g_max, e.g. the Gent lock-up).
 """
@@ -67,9 +67,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base import BaseState, RadialBatch, _defaults, admissible_g_max
-from .materials import GrowthLaw, IsotropicGrowth, Material
+from .base import BaseState, RadialBatch, admissible_g_max
 from .params import Params, ParameterError, check_growth, check_mode
+from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 # Gauss-Legendre nodes of the 6th-order Magnus integrator.
 _GL3 = (0.5 - math.sqrt(15) / 10, 0.5, 0.5 + math.sqrt(15) / 10)
@@ -137,7 +137,7 @@ def stroh_matrix_cortex(m, base: BaseState, r):
     """Cortex Stroh matrix N_C(r) (eq. strohcortex; `_blocks_general` for a tissue other than
     neo-Hookean), for d eta / d log r."""
     r = np.asarray(r, float)
-    if base.material.neo_hookean:
+    if base.tissue.material.neo_hookean:
         return _blocks(m, base.beta(r), base.p_C(r))
     a, d = base.moduli(r)
     return _blocks_general(m, base.beta(r), base.p_C(r), a, d)
@@ -176,41 +176,11 @@ def auxiliary_impedance(m, params: Params, r_o):
     return Z
 
 
-# ----------------------------------------------------------------------------------------
-# Vectorised base-state coefficients (batched over g)
-# ----------------------------------------------------------------------------------------
-def _base_arrays(params: Params, g):
-    """c, r_o, p_L as arrays over g, and a function giving (beta, p_C) at radius r."""
-    g = np.asarray(g, float)
-    aR, ag, ak = params.alpha_R, params.alpha_gamma, params.alpha_k
-    c = (g * g - 1.0) * aR * aR
-    r_o = np.sqrt(g * g - c)
-    const = 1.0 + c / (2 * r_o**2) + ag / r_o + ak * (1.0 - 1.0 / r_o)
-
-    def coeffs(r, idx=None):
-        cc, ro, k = (c, r_o, const) if idx is None else (c[idx], r_o[idx], const[idx])
-        beta = r * r / (r * r + cc)
-        p = k + cc / (2 * r * r) + np.log(r / ro) + 0.5 * np.log((ro**2 + cc) / (r * r + cc))
-        return beta, p
-
-    _, p_i = coeffs(np.full_like(g, aR))
-    p_L = p_i + 1.0 - g * g
-    return c, r_o, p_L, coeffs
-
-
-def _is_paper_case(material, growth) -> bool:
-    return ((material is None or material.neo_hookean)
-            and (growth is None or isinstance(growth, IsotropicGrowth)))
-
-
-def _block_source(params: Params, g, material=None, growth=None):
-    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> N at radii r of batch elements idx.
-    The paper's case runs the closed-form code of version 0.1.0; otherwise the base state is
-    organoid.base.RadialBatch (closed form for neo-Hookean tissue, else quadrature)."""
-    if _is_paper_case(material, growth):
-        _, r_o, p_L, coeffs = _base_arrays(params, g)
-        return r_o, p_L, lambda m, r, idx: _blocks(m, *coeffs(r, idx))
-    rb = RadialBatch(params, g, material, growth)
+def _block_source(params: Params, g, tissue: Tissue):
+    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> N at radii r of batch elements idx,
+    from organoid.base.RadialBatch (closed-form multiplier for neo-Hookean tissue, else
+    quadrature)."""
+    rb = RadialBatch(params, g, tissue)
     if rb.nh:
         return rb.r_o, rb.p_L, lambda m, r, idx: _blocks(m, rb.lam2(r, idx), rb.pressure(r, idx))
     return rb.r_o, rb.p_L, lambda m, r, idx: _blocks_general(m, *rb.coefficients(r, idx))
@@ -252,7 +222,7 @@ def _magnus6(A1, A2, A3, h):
     return a1 + a3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * a1 - a3 + C1, a2 + C2)
 
 
-def mode_steps(m, material=None):
+def mode_steps(m, tissue: Tissue = PAPER_TISSUE):
     """Magnus steps across the cortex for mode m (array-valued): the 6th-order error is
     below 1e-8 in g_m with this count (checked against twice the steps in
     tests/test_stroh.py and, for the other materials, tests/test_stroh_general.py).  A
@@ -260,7 +230,7 @@ def mode_steps(m, material=None):
     cortex (strongly at the interface near a lock-up), and with the neo-Hookean count the
     error of a strain-stiffening tissue reaches ~1e-7 at m = 60."""
     n = 20 + 2 * np.asarray(m, dtype=int)
-    return n if material is None or material.neo_hookean else 2 * n
+    return n if check_tissue(tissue).material.neo_hookean else 2 * n
 
 
 def default_steps(m) -> int:
@@ -268,8 +238,8 @@ def default_steps(m) -> int:
     return int(np.max(mode_steps(m)))
 
 
-def _integrate_frame(m, params: Params, g, n_steps, store: bool = False, material=None,
-                     growth=None):
+def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
+                     tissue: Tissue = PAPER_TISSUE):
     """Integrate Phi' = N Phi from r_o down to r_i (6th-order Magnus).
 
     n_steps is an int or an array (steps per element, broadcast with m and g): low modes
@@ -285,7 +255,7 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False, materia
     mf, gf = m.ravel(), g.ravel()
     n_e = np.broadcast_to(np.asarray(n_steps, dtype=int), shape).ravel()
     n_max = int(n_e.max())
-    r_o, p_L, blocks = _block_source(params, gf, material, growth)
+    r_o, p_L, blocks = _block_source(params, gf, tissue)
     t_o = np.log(r_o)
     t_i = math.log(params.alpha_R)
     h = (t_i - t_o) / n_e  # negative: we integrate inward
@@ -372,13 +342,13 @@ class Criterion:
     Z: np.ndarray
 
 
-def criterion(m, g, params: Params, n_steps: int | None = None, material=None,
-              growth=None) -> Criterion:
+def criterion(m, g, params: Params, n_steps: int | None = None,
+              tissue: Tissue = PAPER_TISSUE) -> Criterion:
     """Evaluate the bifurcation criterion, vectorised over broadcast m and g."""
     m = np.asarray(m)
     if n_steps is None:
-        n_steps = mode_steps(m, material)
-    Phi, p_L = _integrate_frame(m, params, g, n_steps, material=material, growth=growth)
+        n_steps = mode_steps(m, tissue)
+    Phi, p_L = _integrate_frame(m, params, g, n_steps, tissue=tissue)
     W = _normalised_lumen(np.broadcast_to(m, p_L.shape), p_L)
     M = np.concatenate([Phi, W], axis=-1)
     F = np.linalg.det(M)
@@ -440,14 +410,13 @@ class ModeThresholds:
     modes: np.ndarray
     g: np.ndarray
     g_max: float
-    material: Material | None = None
-    growth: GrowthLaw | None = None
+    tissue: Tissue = PAPER_TISSUE
     g_limit: str = ""  # why g_max is below the requested one (e.g. the Gent lock-up)
 
 
 def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
-                    xtol: float = 1e-9, n_steps: int | None = None, material=None,
-                    growth=None) -> ModeThresholds:
+                    xtol: float = 1e-9, n_steps: int | None = None,
+                    tissue: Tissue = PAPER_TISSUE) -> ModeThresholds:
     """First g in (1, g_max] at which the criterion vanishes, for each mode in `modes`.
 
     A scan in g with a cheap integration locates the sign changes of the pole-free F; each
@@ -462,13 +431,13 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
     g_max = check_growth(g_max)
     if g_max <= 1.0:
         raise ParameterError("g_max must be > 1")
-    material, growth = _defaults(material, growth)
-    g_max, g_limit = admissible_g_max(params, g_max, material, growth)
-    kw = {"material": material, "growth": growth}
-    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(modes, material),
+    check_tissue(tissue)
+    g_max, g_limit = admissible_g_max(params, g_max, tissue)
+    kw = {"tissue": tissue}
+    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(modes, tissue),
                             modes.shape)
     # the scan only brackets sign changes: the neo-Hookean count suffices for every material
-    n_coarse = np.maximum(12, (n_acc if material.neo_hookean else n_acc // 2) // 5)
+    n_coarse = np.maximum(12, (n_acc if tissue.material.neo_hookean else n_acc // 2) // 5)
     n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
     grid = np.linspace(1.0, g_max, n_grid)
     grid[0] = 1.0 + 1e-9
@@ -541,8 +510,8 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
                 s = np.sign(F[i, j0:])
                 cells[i] = [j0 + c for c in np.nonzero(s[:-1] * s[1:] <= 0)[0]]
         pending = [i for i in pending if cells[i]]
-    return ModeThresholds(params=params, modes=modes, g=result, g_max=g_max,
-                          material=material, growth=growth, g_limit=g_limit)
+    return ModeThresholds(params=params, modes=modes, g=result, g_max=g_max, tissue=tissue,
+                          g_limit=g_limit)
 
 
 # ----------------------------------------------------------------------------------------
@@ -558,8 +527,7 @@ class Threshold:
     m_max: int = 0
     g_max: float = 4.0
     no_root: tuple = ()
-    material: Material | None = None
-    growth: GrowthLaw | None = None
+    tissue: Tissue = PAPER_TISSUE
     g_limit: str = ""  # non-empty if the search stopped below the requested g_max
 
     @property
@@ -575,26 +543,24 @@ class Threshold:
         return self.params.alpha_k
 
     def as_dict(self) -> dict:
-        material, growth = _defaults(self.material, self.growth)
         return {**self.params.as_dict(), "g_cr": self.g_cr, "m_cr": self.m_cr,
                 "g_m": {str(m): g for m, g in sorted(self.g_m.items())},
-                "material": material.as_dict(), "growth": growth.as_dict()}
+                **self.tissue.as_dict()}
 
 
 def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None = None,
-                       g_max: float = 4.0, material=None, growth=None) -> Threshold:
+                       g_max: float = 4.0, tissue: Tissue = PAPER_TISSUE) -> Threshold:
     """g_cr, m_cr and the table g_m for m = 2..m_max.
 
     With m_max=None the cut-off is chosen adaptively: modes are added in blocks until
     g_m has risen above g_cr over a whole block and sparse probes at 2x, 4x and 8x the
     cut-off are above g_cr as well (high modes localise at the free surface or at the
     interface and tend to a finite limit, which the probes sample).
-    material, growth: organoid.materials objects (None: the paper's neo-Hookean tissue with
-    isotropic growth); g stays below the material's limit (Threshold.g_max, .g_limit).
+    tissue: organoid.tissue.Tissue (default the paper's neo-Hookean tissue with isotropic
+    growth); g stays below the material's limit (Threshold.g_max, .g_limit).
     """
     params = Params(alpha_R, alpha_gamma, alpha_k)
-    material, growth = _defaults(material, growth)
-    kw = {"material": material, "growth": growth}
+    kw = {"tissue": check_tissue(tissue)}
     if m_max is not None:
         m_max = check_mode(m_max)
         mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max, **kw)
@@ -635,10 +601,8 @@ def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None 
 
 def _threshold_from(params, modes, g, m_max, g_max, mt: ModeThresholds) -> Threshold:
     finite = np.isfinite(g)
-    material, growth = _defaults(mt.material, mt.growth)
     if not finite.any():
-        case = "" if _is_paper_case(material, growth) else \
-            f", {material.describe()}, {growth.name} growth"
+        case = "" if mt.tissue.is_paper_model else f", {mt.tissue.describe()}"
         why = f"; the search stops there: {mt.g_limit}" if mt.g_limit else "; raise g_max"
         raise NoRootError(
             f"no mode in 2..{m_max} bifurcates below g = {g_max:g} "
@@ -649,7 +613,7 @@ def _threshold_from(params, modes, g, m_max, g_max, mt: ModeThresholds) -> Thres
                      g_m={int(m): float(x) for m, x in zip(modes, g) if np.isfinite(x)},
                      m_max=int(m_max), g_max=float(g_max),
                      no_root=tuple(int(m) for m, x in zip(modes, g) if not np.isfinite(x)),
-                     material=material, growth=growth, g_limit=mt.g_limit)
+                     tissue=mt.tissue, g_limit=mt.g_limit)
 
 
 # ----------------------------------------------------------------------------------------
@@ -674,12 +638,11 @@ class ModeShape:
     U: np.ndarray
     V: np.ndarray
     residual: float  # smallest singular value of the matching matrix (0 at a bifurcation)
-    material: Material | None = None
-    growth: GrowthLaw | None = None
+    tissue: Tissue = PAPER_TISSUE
 
     @property
     def base(self) -> BaseState:
-        return BaseState(self.params, self.g, self.material, self.growth)
+        return BaseState(self.params, self.g, self.tissue)
 
     @property
     def surface_ratio(self) -> float:
@@ -699,7 +662,7 @@ class ModeShape:
 
 
 def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = None,
-                     n_lumen: int = 60, material=None, growth=None) -> ModeShape:
+                     n_lumen: int = 60, tissue: Tissue = PAPER_TISSUE) -> ModeShape:
     """Mode shape at (m, g), normally g = g_m.  The cortex solution is the combination of the
     two outer-boundary solutions that matches the regular lumen solution at r_i (null vector
     of [Phi(r_i), W]); it is recovered along the inward integration by back-substitution
@@ -707,14 +670,12 @@ def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = Non
     outward would amplify round-off like r^(2m))."""
     m = check_mode(m)
     g = check_growth(g)
-    material, growth = _defaults(material, growth)
-    if not material.neo_hookean:
-        BaseState(params, g, material, growth)  # ParameterError beyond the material's range
+    if not check_tissue(tissue).material.neo_hookean:
+        BaseState(params, g, tissue)  # ParameterError beyond the material's range
     if n_steps is None:
-        n_steps = 4 * int(np.max(mode_steps(m, material)))
+        n_steps = 4 * int(np.max(mode_steps(m, tissue)))
     Phi_end, p_L, ts, frames, rfac, scale = _integrate_frame(
-        np.array(float(m)), params, np.array(g), n_steps, store=True, material=material,
-        growth=growth)
+        np.array(float(m)), params, np.array(g), n_steps, store=True, tissue=tissue)
     W = _normalised_lumen(np.array(float(m)), p_L)
     # frames are balanced: eta = scale * frame.  Null vector of [scale*Psi_N, W].
     PsiN = frames[-1]
@@ -740,18 +701,17 @@ def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = Non
     k = int(np.argmax(np.abs(U)))
     norm = U[k]
     return ModeShape(params=params, m=m, g=g, r=r, U=U / norm, V=V / norm,
-                     residual=float(s[-1] / s[0]), material=material, growth=growth)
+                     residual=float(s[-1] / s[0]), tissue=tissue)
 
 
 def critical_mode(th: Threshold) -> ModeShape:
     """Mode shape of the critical mode of a threshold."""
-    return incremental_mode(th.params, th.m_cr, th.g_cr, material=th.material,
-                            growth=th.growth)
+    return incremental_mode(th.params, th.m_cr, th.g_cr, tissue=th.tissue)
 
 
 def transition_alpha_gamma(alpha_R: float, alpha_k: float = 0.0, lo: float = 0.0,
                            hi: float = 3.0, tol: float = 1e-4, g_max: float = 4.0,
-                           material=None, growth=None) -> float:
+                           tissue: Tissue = PAPER_TISSUE) -> float:
     """alpha_gamma^tr (Fig. agcr_vs_ar): the smallest alpha_gamma at which the critical mode
     localises at the lumen-cortex interface, by bisection on the localisation of the
     critical mode (surface below, interface above)."""
@@ -759,8 +719,7 @@ def transition_alpha_gamma(alpha_R: float, alpha_k: float = 0.0, lo: float = 0.0
     Params(alpha_R, hi, alpha_k)
 
     def at_interface(ag):
-        th = critical_threshold(alpha_R, ag, alpha_k, g_max=g_max, material=material,
-                                growth=growth)
+        th = critical_threshold(alpha_R, ag, alpha_k, g_max=g_max, tissue=tissue)
         return critical_mode(th).localisation == "interface"
 
     if at_interface(lo):

@@ -23,9 +23,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from .base import _defaults
 from .params import Params
 from .stroh import _blocks_general, auxiliary_impedance, lumen_eigenvectors
+from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 
 def _laplace_det(Y, W):
@@ -51,12 +51,12 @@ def _kinematics(params: Params, g, growth):
     return r_o, lam2
 
 
-def compound_criterion(m, g, params: Params, material=None, growth=None,
+def compound_criterion(m, g, params: Params, tissue: Tissue = PAPER_TISSUE,
                        rtol: float = 1e-12, atol: float = 1e-14) -> float:
     """det[phi1(r_i), phi2(r_i), w1, w2] (normalised), a function with the zeros of
     organoid.stroh.criterion(...).F."""
-    material, growth = _defaults(material, growth)
-    r_o, lam2 = _kinematics(params, g, growth)
+    material = check_tissue(tissue).material
+    r_o, lam2 = _kinematics(params, g, tissue.growth)
     r_i = params.alpha_R
     T_o = -params.alpha_gamma / r_o - params.alpha_k * (1.0 - 1.0 / r_o)
     Z0 = auxiliary_impedance(m, params, r_o)
@@ -84,7 +84,8 @@ def compound_criterion(m, g, params: Params, material=None, growth=None,
     return _laplace_det(Y / np.abs(Y).max(), W / np.abs(W).max())
 
 
-def compound_g_m(m, params: Params, guess, width=0.01, material=None, growth=None) -> float:
+def compound_g_m(m, params: Params, guess, width=0.01,
+                 tissue: Tissue = PAPER_TISSUE) -> float:
     """The root of compound_criterion in [guess - width, guess + width] (brentq, 1e-13)."""
-    return brentq(lambda g: compound_criterion(m, g, params, material, growth),
+    return brentq(lambda g: compound_criterion(m, g, params, tissue),
                   guess - width, guess + width, xtol=1e-13)

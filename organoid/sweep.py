@@ -40,6 +40,7 @@ from . import __version__
 from .params import ParameterError, Params
 from .progress import Progress, started_by_launcher
 from .signals import Terminated
+from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 SWEEPABLE = ("alpha_R", "alpha_gamma", "alpha_k")
 KEYS = ("alpha_R", "alpha_gamma", "alpha_k")
@@ -67,17 +68,16 @@ class CacheResult:
 # ----------------------------------------------------------------------------------------
 # The per-point computation
 # ----------------------------------------------------------------------------------------
-def threshold_row(point, m_max=None, g_max=4.0, material=None, growth=None) -> dict:
+def threshold_row(point, m_max=None, g_max=4.0, tissue: Tissue = PAPER_TISSUE) -> dict:
     """g_cr, m_cr and the localisation of the critical mode at point = (aR, ag, ak).
     A point without a root below g_max is a result (status no_root), not an error.
-    material, growth: organoid.materials objects (None: the paper's model)."""
+    tissue: organoid.tissue.Tissue (default the paper's)."""
     from .stroh import NoRootError, critical_mode, critical_threshold
 
     aR, ag, ak = (float(x) for x in point)
     row = {"alpha_R": aR, "alpha_gamma": ag, "alpha_k": ak}
     try:
-        th = critical_threshold(aR, ag, ak, m_max=m_max, g_max=g_max, material=material,
-                                growth=growth)
+        th = critical_threshold(aR, ag, ak, m_max=m_max, g_max=g_max, tissue=tissue)
     except NoRootError as e:
         return {**row, "g_cr": "", "m_cr": "", "localisation": "", "surface_ratio": "",
                 "m_max": "", "status": "no_root", "message": str(e)}
@@ -92,11 +92,9 @@ def threshold_row(point, m_max=None, g_max=4.0, material=None, growth=None) -> d
             "message": msg}
 
 
-def _sweep_row(point, over, m_max, g_max, material=None, growth=None):
+def _sweep_row(point, over, m_max, g_max, tissue: Tissue = PAPER_TISSUE):
     # module-level (picklable); looks threshold_row up at call time so tests can wrap it
-    kw = {} if material is None and growth is None else {"material": material,
-                                                         "growth": growth}
-    row = threshold_row(point, m_max=m_max, g_max=g_max, **kw)
+    row = threshold_row(point, m_max=m_max, g_max=g_max, tissue=tissue)
     return {"value": row[over], **row}
 
 
@@ -176,12 +174,10 @@ def _matches(K: np.ndarray, point, tol) -> np.ndarray:
     return np.all(np.abs(K - p) <= tol * np.maximum(1.0, np.abs(p)), axis=1)
 
 
-def model_settings(material=None, growth=None) -> dict:
+def model_settings(tissue: Tissue = PAPER_TISSUE) -> dict:
     """The tissue model as recorded in a cache's settings: {"material": {...}, "growth":
-    {...}} (as_dict of the organoid.materials objects; None: the paper's model)."""
-    from .base import _defaults
-    material, growth = _defaults(material, growth)
-    return {"material": material.as_dict(), "growth": growth.as_dict()}
+    {...}} (Tissue.as_dict)."""
+    return check_tissue(tissue).as_dict()
 
 
 def _legacy_settings(old: dict, settings: dict) -> dict:
@@ -578,15 +574,14 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
 # ----------------------------------------------------------------------------------------
 # Library entry points
 # ----------------------------------------------------------------------------------------
-def sweep_settings(over, m_max=None, g_max=4.0, fixed: dict | None = None, material=None,
-                   growth=None) -> dict:
+def sweep_settings(over, m_max=None, g_max=4.0, fixed: dict | None = None,
+                   tissue: Tissue = PAPER_TISSUE) -> dict:
     """What a sweep's rows depend on besides the points; `fixed` (the parameters held
     fixed along a curve) is part of it, so that a file never mixes two curves, and so is
-    the tissue model (material, growth; None: the paper's, recorded as neo-hookean/
-    isotropic -- a file of version <= 0.1 without them counts as that model)."""
+    the tissue model (a file without it counts as the paper's model)."""
     out = {"kind": "threshold-sweep", "over": over,
            "m_max": None if m_max is None else int(m_max), "g_max": float(g_max),
-           **model_settings(material, growth)}
+           **model_settings(tissue)}
     if fixed is not None:
         out["fixed"] = {k: float(v) for k, v in sorted(fixed.items())}
     return out
@@ -594,12 +589,12 @@ def sweep_settings(over, m_max=None, g_max=4.0, fixed: dict | None = None, mater
 
 def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None,
                  tol=DEFAULT_TOL, info=None, comm="auto", sources=(), fixed=None,
-                 nested=False, material=None, growth=None) -> CacheResult:
+                 nested=False, tissue: Tissue = PAPER_TISSUE) -> CacheResult:
     """Threshold rows at arbitrary (alpha_R, alpha_gamma, alpha_k) points (validated);
     `over` names the parameter reported in the `value` column.  fixed, nested: see
     sweep_settings and run_cached (set by `sweep`, whose points are one curve).
-    material, growth: organoid.materials objects (None: the paper's model); picklable
-    (frozen dataclasses) for the process pool."""
+    tissue: organoid.tissue.Tissue (default the paper's); picklable (frozen dataclasses) for
+    the process pool."""
     if over not in SWEEPABLE:
         raise ParameterError(f"cannot sweep over {over!r}; choose one of {', '.join(SWEEPABLE)}")
     if m_max is not None and int(m_max) < 2:
@@ -610,22 +605,19 @@ def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None
     for p in points:
         pr = Params(*p)
         pts.append((pr.alpha_R, pr.alpha_gamma, pr.alpha_k))
-    from .base import _defaults
-    _defaults(material, growth)  # ParameterError for objects that are not materials
-    model = {} if material is None and growth is None else {"material": material,
-                                                            "growth": growth}
+    check_tissue(tissue)
     compute = functools.partial(_sweep_row, over=over, m_max=m_max, g_max=float(g_max),
-                                **model)
+                                tissue=tissue)
     return run_cached(out, pts, compute, COLUMNS, KEYS,
-                      sweep_settings(over, m_max, g_max, fixed=fixed, material=material,
-                                     growth=growth), jobs=jobs,
+                      sweep_settings(over, m_max, g_max, fixed=fixed, tissue=tissue),
+                      jobs=jobs,
                       label=f"sweep {over}", progress=progress, tol=tol, info=info,
                       comm=comm, sources=sources, nested=nested)
 
 
 def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs=1,
           m_max=None, g_max=4.0, progress=None, tol=DEFAULT_TOL, info=None,
-          comm="auto", sources=(), material=None, growth=None) -> CacheResult:
+          comm="auto", sources=(), tissue: Tissue = PAPER_TISSUE) -> CacheResult:
     """g_cr, m_cr along `values` of the parameter `over`, the others fixed.
 
     The fixed value of the swept parameter is ignored.  Returns the rows of the requested
@@ -650,4 +642,4 @@ def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs
     info = {"fixed": held, **(info or {})}
     return sweep_points(points, over, out, jobs=jobs, m_max=m_max, g_max=g_max,
                         progress=progress, tol=tol, info=info, comm=comm, sources=sources,
-                        fixed=held, nested=True, material=material, growth=growth)
+                        fixed=held, nested=True, tissue=tissue)

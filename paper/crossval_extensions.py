@@ -1,8 +1,8 @@
 """Evidence table: FE threshold (SLEPc Hessian eigenvalue) vs the generalised Stroh threshold,
 for tissues W(I1) and growth laws other than the paper's (docs/extensions.md).
 
-Both sides are built from the same objects: `OrganoidModel(material, growth)` gives the FE
-energy (organoid.fem.energy) and, through `.stroh_kwargs`, the material's W1/W11 and the
+Both sides are built from the same object: `OrganoidModel(Tissue(material, growth))` gives
+the FE energy (organoid.fem.energy) and, through `.tissue`, the material's W1/W11 and the
 growth stretches to organoid.stroh / organoid.base.
 
 Writes paper/figures/crossval_extensions.csv (data, with the parameters) and .md:
@@ -70,7 +70,8 @@ def material(key):
 def model_of(mkey, gkey):
     from organoid.fem.energy import OrganoidModel
     from organoid.materials import make_growth
-    return OrganoidModel(material=material(mkey), growth=make_growth(gkey))
+    from organoid.tissue import Tissue
+    return OrganoidModel(Tissue(material(mkey), make_growth(gkey)))
 
 
 def _key(r):
@@ -107,7 +108,7 @@ def measure(table, mkey, gkey, aR, ag, resolution="default", theta="m_cr"):
     from organoid.stroh import critical_mode, critical_threshold
     model = model_of(mkey, gkey)
     params = Params(aR, ag)
-    th = critical_threshold(aR, ag, **model.stroh_kwargs)
+    th = critical_threshold(aR, ag, tissue=model.tissue)
     resolve = th.m_cr if theta == "m_cr" else 2 * th.m_cr
     t0, c0 = time.perf_counter(), time.process_time()
     from organoid.fem.stability import StabilityError
@@ -154,12 +155,12 @@ def measure_radial(mkey, gkey, aR, ag, resolution="default", on_row=None):
     model = model_of(mkey, gkey)
     params = Params(aR, ag)
     try:
-        th = critical_threshold(aR, ag, g_max=RADIAL_G_MAX, **model.stroh_kwargs)
+        th = critical_threshold(aR, ag, g_max=RADIAL_G_MAX, tissue=model.tissue)
         raise RuntimeError(f"{mkey}, {gkey} growth at ({aR}, {ag}): Stroh root "
                            f"g_cr = {th.g_cr} below g = {RADIAL_G_MAX}; not a no-root case")
     except NoRootError:
         pass
-    g_top, _ = admissible_g_max(params, RADIAL_G_MAX, **model.stroh_kwargs)
+    g_top, _ = admissible_g_max(params, RADIAL_G_MAX, tissue=model.tissue)
     gs = [g for g in RADIAL_G if g <= g_top * (1 + 1e-12)]
     g_m = stroh_table(params, m_max=RADIAL_M_MAX, g_max=g_top, model=model)
     problem = make_problem(params, resolution, model=model)
@@ -221,8 +222,8 @@ def write_md(rows):
     refine = sorted((r for r in rows.values() if r["table"] == "refinement"), key=_order)
     lines = [
         "# Extensions: FE Hessian threshold vs the generalised Stroh threshold", "",
-        "The same `OrganoidModel(material, growth)` gives the FE energy and (`.stroh_kwargs`) "
-        "the W1/W11 and growth stretches of organoid.stroh.  g_cr FE: root in g of the "
+        "The same `OrganoidModel(Tissue(material, growth))` gives the FE energy and "
+        "(`.tissue`) the W1/W11 and growth stretches of organoid.stroh.  g_cr FE: root in g of the "
         "smallest eigenvalue of the Hessian on the incompressible subspace at the polished "
         "radial state (drivers.radial.check_threshold: SLEPc shift-invert + MUMPS, default "
         "polar mesh resolving the Stroh m_cr along Theta with 8 cells per wavelength, "

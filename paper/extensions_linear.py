@@ -24,6 +24,7 @@ sys.path.insert(0, str(HERE.parent))
 from organoid.materials import Gent, NeoHookean, make_growth  # noqa: E402
 from organoid.stroh import (NoRootError, critical_mode, critical_threshold,  # noqa: E402
                             transition_alpha_gamma)
+from organoid.tissue import Tissue  # noqa: E402
 
 ALPHA_R = 0.9
 ALPHA_GAMMAS = (0.0, 0.5, 1.0)
@@ -40,7 +41,7 @@ def threshold_row(job):
     t = time.perf_counter()
     row = dict(material=mname, growth=law, quantity="threshold", alpha_gamma=ag)
     try:
-        th = critical_threshold(ALPHA_R, ag, material=MATERIALS[mname], growth=make_growth(law))
+        th = critical_threshold(ALPHA_R, ag, tissue=Tissue(MATERIALS[mname], make_growth(law)))
         row.update(g_cr=f"{th.g_cr:.6f}", m_cr=th.m_cr,
                    localisation=critical_mode(th).localisation, message=th.g_limit)
     except NoRootError as e:
@@ -54,8 +55,8 @@ def transition_row(job, tol):
     t = time.perf_counter()
     row = dict(material=mname, growth=law, quantity="transition", alpha_gamma="")
     try:
-        ag = transition_alpha_gamma(ALPHA_R, tol=tol, material=MATERIALS[mname],
-                                    growth=make_growth(law))
+        ag = transition_alpha_gamma(ALPHA_R, tol=tol,
+                                    tissue=Tissue(MATERIALS[mname], make_growth(law)))
         row.update(alpha_gamma_tr=f"{ag:.4f}")
     except NoRootError as e:
         row.update(alpha_gamma_tr="none", message=str(e))

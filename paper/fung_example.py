@@ -27,12 +27,13 @@ from organoid.fem.energy import OrganoidModel
 from organoid.materials import CustomMaterial, exp
 from organoid.params import Params
 from organoid.stroh import critical_threshold
+from organoid.tissue import Tissue
 
 b = 2.0  # Fung-type tissue W = (exp(b (I1 - 2)) - 1) / (2 b): W(2) = 0, W'(2) = 1/2
-fung = CustomMaterial(lambda I1: (exp(b * (I1 - 2)) - 1) / (2 * b), name="fung", b=b)
+fung = Tissue(CustomMaterial(lambda I1: (exp(b * (I1 - 2)) - 1) / (2 * b), name="fung", b=b))
 
-stroh = critical_threshold(0.9, 0.5, material=fung)  # W1, W11 numeric (complex step)
-fe = check_threshold(Params(0.9, 0.5), "coarse", model=OrganoidModel(material=fung))
+stroh = critical_threshold(0.9, 0.5, tissue=fung)  # W1, W11 numeric (complex step)
+fe = check_threshold(Params(0.9, 0.5), "coarse", model=OrganoidModel(fung))
 print(f"Stroh g_cr = {stroh.g_cr:.6f} (m = {stroh.m_cr}), "
       f"FE g_cr = {fe.g_cr:.6f} (m = {fe.m_cr}), rel. diff {fe.rel_diff:+.2e}")
 '''
@@ -52,7 +53,7 @@ def default_mesh(ns):
     from organoid.fem.energy import OrganoidModel
     from organoid.params import Params
     c0 = time.process_time()
-    fe = check_threshold(Params(0.9, 0.5), "default", model=OrganoidModel(material=ns["fung"]))
+    fe = check_threshold(Params(0.9, 0.5), "default", model=OrganoidModel(ns["fung"]))
     return fe, time.process_time() - c0
 
 

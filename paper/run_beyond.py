@@ -103,8 +103,7 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
         k["wall_time"] = time.time() - t1
     (d / "koiter.json").write_text(json.dumps(k, indent=1, default=str))
     row = summarise(name, aR, ag, mesh, kind, run.info, k, t_run)
-    row["material"] = model.material.describe() if hasattr(model.material, "describe") \
-        else model.material.name
+    row["material"] = model.tissue.material.describe()
     log(f"{name}: {row['status']} in {t_run:.0f} s; stable to g = {row['g_stability_lost']}, "
         f"fold at g = {row['g_fold']}")
     return row

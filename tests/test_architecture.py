@@ -19,8 +19,8 @@ PKG = Path(organoid.__file__).resolve().parent
 LAYERS = {
     "util": ["organoid", "organoid.progress", "organoid.params", "organoid.paths",
              "organoid.signals"],
-    "physics": ["organoid.materials", "organoid.base", "organoid.stroh", "organoid.stroh_*",
-                "organoid.fem", "organoid.fem.tags", "organoid.fem.energy"],
+    "physics": ["organoid.materials", "organoid.tissue", "organoid.base", "organoid.stroh",
+                "organoid.stroh_*", "organoid.fem", "organoid.fem.tags", "organoid.fem.energy"],
     "numerics": ["organoid.fem.*"],
     "drivers": ["organoid.drivers", "organoid.drivers.*", "organoid.sweep", "organoid.demo",
                 "organoid.phasemap", "organoid.infer"],

@@ -1,4 +1,4 @@
-"""The tissue model on the command line (issue 10): --material neo-hookean|gent|yeoh with
+"""The tissue model on the command line: --material neo-hookean|gent|yeoh with
 --gent-Jm / --yeoh-c2 / --yeoh-c3, and --growth isotropic|tangential|radial, on every
 command.  Defaults are the paper's model (numbers unchanged); the other models give the
 numbers of organoid.stroh called directly; conflicts and bad values are one line and exit
@@ -16,6 +16,7 @@ from organoid.cli import main
 from organoid.materials import Gent, IsotropicGrowth, NeoHookean, TangentialGrowth, Yeoh
 from organoid.progress import started_by_launcher
 from organoid.stroh import critical_threshold
+from organoid.tissue import Tissue
 
 pytestmark = pytest.mark.skipif(started_by_launcher(), reason="serial command line")
 
@@ -74,10 +75,23 @@ MODELS = {
 
 
 @pytest.mark.parametrize("name", sorted(MODELS))
+def test_options_build_one_tissue(name):
+    import argparse
+
+    from organoid.commands.common import add_model_options, tissue_from_args
+    p = argparse.ArgumentParser()
+    add_model_options(p)
+    opts, material, growth = MODELS[name]
+    tissue = tissue_from_args(p.parse_args(opts))
+    assert tissue == Tissue(material, growth) and not tissue.is_paper_model
+    assert tissue_from_args(p.parse_args([])) == Tissue()
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
 def test_threshold_equals_stroh(name, capsys):
     opts, material, growth = MODELS[name]
     d = _json(capsys, "threshold", *POINT, *FAST, *opts, "--json")
-    th = critical_threshold(0.9, 0.5, m_max=10, material=material, growth=growth)
+    th = critical_threshold(0.9, 0.5, m_max=10, tissue=Tissue(material, growth))
     assert d["g_cr"] == th.g_cr and d["m_cr"] == th.m_cr
     assert d["g_m"] == {str(m): g for m, g in sorted(th.g_m.items())}
     assert d["material"] == material.as_dict() and d["growth"] == growth.as_dict()
@@ -168,7 +182,7 @@ def test_sweep_records_the_model_and_refuses_another(tmp_path, capsys):
     meta, _, rows = sw.read_table(out)
     assert meta["settings"]["material"] == {"name": "gent", "J_m": 10.0}
     assert meta["settings"]["growth"] == {"name": "isotropic"}
-    th = critical_threshold(0.9, 0.5, m_max=8, material=Gent(J_m=10.0))
+    th = critical_threshold(0.9, 0.5, m_max=8, tissue=Tissue(Gent(J_m=10.0)))
     assert float(rows[-1]["g_cr"]) == th.g_cr and int(rows[-1]["m_cr"]) == th.m_cr
     capsys.readouterr()
     assert main(_sweep(out, *gent)) == 0   # the same model resumes: nothing computed
@@ -205,11 +219,11 @@ def test_old_paper_csv_resumes_for_the_papers_model_only(tmp_path, capsys):
 def test_sweep_compute_is_picklable_with_a_model():
     import functools
     f = functools.partial(sw._sweep_row, over="alpha_gamma", m_max=6, g_max=4.0,
-                          material=Gent(J_m=10.0), growth=TangentialGrowth())
+                          tissue=Tissue(Gent(J_m=10.0), TangentialGrowth()))
     g = pickle.loads(pickle.dumps(f))
     row = g((0.9, 0.5, 0.0))
-    th = critical_threshold(0.9, 0.5, m_max=6, material=Gent(J_m=10.0),
-                            growth=TangentialGrowth())
+    th = critical_threshold(0.9, 0.5, m_max=6,
+                            tissue=Tissue(Gent(J_m=10.0), TangentialGrowth()))
     assert row["g_cr"] == th.g_cr and row["value"] == 0.5
 
 
@@ -229,7 +243,7 @@ def test_map_with_gent_equals_stroh_and_records_the_model(tmp_path, capsys):
     rows = sw.parse_rows(rows)
     assert {r["method"] for r in rows} >= {"screened"}  # the screened route ran on Gent
     for r in rows:
-        th = critical_threshold(0.9, r["alpha_gamma"], material=Gent(J_m=10.0))
+        th = critical_threshold(0.9, r["alpha_gamma"], tissue=Tissue(Gent(J_m=10.0)))
         assert abs(r["g_cr"] - th.g_cr) <= 1e-7 and r["m_cr"] == th.m_cr, r
     capsys.readouterr()
     _one_line_exit_2(argv[:-4] + ["--no-figure"], capsys, ["material"])  # paper model now
@@ -257,7 +271,7 @@ def test_check_threshold_gent_fe_matches_stroh(capsys):
     d = _json(capsys, "check-threshold", "--alpha-R", "0.9", "--alpha-gamma", "0.25",
               "--material", "gent", "--gent-Jm", "10", "--resolution", "coarse", "--json")
     assert d["material"] == {"name": "gent", "J_m": 10.0} and d["growth"] == {"name": "isotropic"}
-    th = critical_threshold(0.9, 0.25, material=Gent(J_m=10.0))
+    th = critical_threshold(0.9, 0.25, tissue=Tissue(Gent(J_m=10.0)))
     assert d["g_cr_stroh"] == pytest.approx(th.g_cr, rel=1e-12)
     assert d["m_cr_stroh"] == th.m_cr
     assert abs(d["rel_diff"]) < 5e-3 and np.isfinite(d["g_cr_fe"])

@@ -9,6 +9,7 @@ from organoid.materials import (GROWTH_LAWS, MATERIALS, CustomMaterial, Gent, Is
                                 NeoHookean, RadialGrowth, TangentialGrowth, Yeoh, exp,
                                 make_growth, make_material)
 from organoid.params import ParameterError, Params
+from organoid.tissue import Tissue
 
 SHIPPED = [NeoHookean(), Gent(3.0), Gent(10.0), Gent(1e6), Yeoh(0.05), Yeoh(0.05, 0.01),
            Yeoh(-0.2, 0.1)]
@@ -84,12 +85,12 @@ def test_base_state_beyond_the_material_range_is_rejected():
     # isotropic growth: I1 at the interface is g^2 + g^-2, Gent J_m = 3 locks up at
     # (g - 1/g)^2 = 3
     g_lock = (math.sqrt(3) + math.sqrt(7)) / 2
-    BaseState(Params(0.9, 0.5), 0.99 * g_lock, material=Gent(3.0))
+    BaseState(Params(0.9, 0.5), 0.99 * g_lock, tissue=Tissue(Gent(3.0)))
     with pytest.raises(ParameterError, match="locks up"):
-        BaseState(Params(0.9, 0.5), 1.01 * g_lock, material=Gent(3.0))
+        BaseState(Params(0.9, 0.5), 1.01 * g_lock, tissue=Tissue(Gent(3.0)))
     soft = CustomMaterial(lambda I1: (1 - exp(-0.5 * (I1 - 2))), name="softening")
     with pytest.raises(ParameterError, match="strong ellipticity"):
-        BaseState(Params(0.9), 2.5, material=soft)   # W1 + 2 x W11 < 0 beyond I1 = 3
+        BaseState(Params(0.9), 2.5, tissue=Tissue(soft))   # W1 + 2 x W11 < 0 beyond I1 = 3
 
 
 def test_tables_and_factories():

@@ -15,6 +15,7 @@ from organoid.stroh import (_blocks, _blocks_general, critical_threshold, criter
                             default_steps, incremental_mode, mode_steps, mode_thresholds,
                             stroh_matrix_cortex, transition_alpha_gamma)
 from organoid.stroh_compound import compound_criterion, compound_g_m
+from organoid.tissue import Tissue
 
 LAWS = [IsotropicGrowth(), TangentialGrowth(), RadialGrowth()]
 MATS = [Gent(3.0), Gent(10.0), Yeoh(0.05, 0.01)]
@@ -38,7 +39,7 @@ def test_base_state_solves_its_equations(mat, law):
     """Incompressibility det F = det G, radial equilibrium (eq. divTrad, finite differences),
     Young-Laplace + springs at r_o, continuity of T_rr at r_i, hydrostatic lumen."""
     aR, ag, ak, g = 0.9, 0.5, 0.2, 1.8
-    b = BaseState(Params(aR, ag, ak), g, material=mat, growth=law)
+    b = BaseState(Params(aR, ag, ak), g, tissue=Tissue(mat, law))
     gR, gT = b.growth_stretches
     Rc = np.linspace(aR + 1e-3, 1.0 - 1e-3, 30)
     h = 1e-6
@@ -61,7 +62,7 @@ def test_base_state_solves_its_equations(mat, law):
                          ids=lambda m: m.describe())
 def test_base_energy_against_reference_quadrature(mat, law):
     """Bulk energy = int det(G) W(I1) R dR in the reference configuration (scipy quad)."""
-    b = BaseState(Params(0.9, 0.5, 0.2), 1.9, material=mat, growth=law)
+    b = BaseState(Params(0.9, 0.5, 0.2), 1.9, tissue=Tissue(mat, law))
     gR, gT = b.growth_stretches
 
     def psi(R):
@@ -77,7 +78,7 @@ def test_base_energy_against_reference_quadrature(mat, law):
 @pytest.mark.parametrize("mat", [NeoHookean(), Gent(3.0), Yeoh(0.05)], ids=lambda m: m.describe())
 def test_no_growth_is_the_unstressed_state(mat, law):
     """At g = 1 the anisotropic laws are G = I: no deformation, T = -alpha_gamma I."""
-    b = BaseState(Params(0.9, 0.3), 1.0, material=mat, growth=law)
+    b = BaseState(Params(0.9, 0.3), 1.0, tissue=Tissue(mat, law))
     assert b.r_o == pytest.approx(1.0, abs=1e-15)
     R = np.array([0.3, 0.92, 0.99])
     np.testing.assert_allclose(b.stretches(R), 1.0, atol=1e-15)
@@ -90,10 +91,11 @@ def test_no_growth_is_the_unstressed_state(mat, law):
 
 @pytest.mark.parametrize("law", LAWS, ids=lambda x: x.name)
 def test_general_base_state_reduces_to_closed_form(law):
-    """Quadrature (forced) against the neo-Hookean closed forms (0.1.0's for isotropic)."""
+    """Quadrature (forced) against the neo-Hookean closed forms (organoid.base: the paper's
+    eq. pCortex for isotropic growth, the elementary integral for the other laws)."""
     p = Params(0.9, 0.5, 0.2)
-    a = BaseState(p, 2.3, growth=law)
-    b = BaseState(p, 2.3, material=nh_general(), growth=law)
+    a = BaseState(p, 2.3, tissue=Tissue(growth=law))
+    b = BaseState(p, 2.3, tissue=Tissue(nh_general(), law))
     assert isinstance(law, IsotropicGrowth) == a.closed_form and not b.closed_form
     r = np.linspace(a.r_i, a.r_o, 11)
     np.testing.assert_allclose(b.p_C(r), a.p_C(r), rtol=0, atol=1e-13)
@@ -132,7 +134,7 @@ def test_incremental_moduli_against_finite_differences(mat):
 @pytest.mark.parametrize("law", LAWS, ids=lambda x: x.name)
 @pytest.mark.parametrize("mat", MATS + [fung()], ids=lambda m: m.describe())
 def test_generalised_blocks_are_hamiltonian(mat, law):
-    b = BaseState(Params(0.9, 0.5), 1.8, material=mat, growth=law)
+    b = BaseState(Params(0.9, 0.5), 1.8, tissue=Tissue(mat, law))
     for r in (b.r_i, 0.5 * (b.r_i + b.r_o), b.r_o):
         for m in (2, 9, 40):
             N = stroh_matrix_cortex(m, b, r)
@@ -155,20 +157,21 @@ def test_generalised_blocks_reduce_to_the_paper_blocks():
 @pytest.mark.parametrize("law", LAWS, ids=lambda x: x.name)
 def test_forced_general_path_reproduces_closed_form(law):
     """Same criterion and same g_m (1e-10) when the neo-Hookean tissue goes through the
-    general code; for isotropic growth the reference is 0.1.0's closed-form path."""
+    general code (quadrature multiplier, numerical W1/W11, general Stroh blocks) as through
+    the closed-form multiplier and the blocks of eq. strohcortex."""
     p = Params(0.9, 0.5, 0.1)
     m = np.arange(2, 9)[:, None]
     g = np.linspace(1.1, 2.5, 5)[None, :]
     n = mode_steps(m)
-    a = criterion(m, g, p, n_steps=n, growth=law)
-    b = criterion(m, g, p, n_steps=n, material=nh_general(), growth=law)
+    a = criterion(m, g, p, n_steps=n, tissue=Tissue(growth=law))
+    b = criterion(m, g, p, n_steps=n, tissue=Tissue(nh_general(), law))
     np.testing.assert_allclose(b.F, a.F, rtol=1e-10, atol=1e-13)
     if isinstance(law, RadialGrowth):
         return  # no root below g = 4 (test_radial_growth_does_not_wrinkle)
     modes = [3, 5, 12, 30]
-    kw = {"xtol": 1e-13, "n_steps": mode_steps(np.array(modes)), "growth": law}
-    ga = mode_thresholds(p, modes, **kw).g
-    gb = mode_thresholds(p, modes, material=nh_general(), **kw).g
+    kw = {"xtol": 1e-13, "n_steps": mode_steps(np.array(modes))}
+    ga = mode_thresholds(p, modes, tissue=Tissue(growth=law), **kw).g
+    gb = mode_thresholds(p, modes, tissue=Tissue(nh_general(), law), **kw).g
     assert np.all(np.isfinite(ga))
     np.testing.assert_allclose(gb, ga, rtol=0, atol=1e-10)
 
@@ -176,7 +179,7 @@ def test_forced_general_path_reproduces_closed_form(law):
 @pytest.mark.parametrize("ag", [0.0, 0.5])
 def test_gent_with_large_J_m_is_neo_hookean(ag):
     nh = critical_threshold(0.9, ag, m_max=30)
-    gent = critical_threshold(0.9, ag, m_max=30, material=Gent(1e6))
+    gent = critical_threshold(0.9, ag, m_max=30, tissue=Tissue(Gent(1e6)))
     assert gent.m_cr == nh.m_cr
     assert gent.g_cr == pytest.approx(nh.g_cr, abs=1e-6)
     assert gent.as_dict()["material"] == {"name": "gent", "J_m": 1e6}
@@ -196,10 +199,10 @@ CROSS = [(Gent(3.0), IsotropicGrowth(), [2, 5, 12]), (Gent(10.0), IsotropicGrowt
                          ids=[f"{c[0].describe()}-{c[1].name}" for c in CROSS])
 def test_g_m_matches_compound_matrix_method(mat, law, modes):
     p = Params(0.9, 0.5)
-    mt = mode_thresholds(p, modes, material=mat, growth=law)
+    mt = mode_thresholds(p, modes, tissue=Tissue(mat, law))
     for m, g in zip(mt.modes, mt.g):
         assert np.isfinite(g), (m, mt.g_limit)
-        g_ref = compound_g_m(int(m), p, g, material=mat, growth=law)
+        g_ref = compound_g_m(int(m), p, g, tissue=Tissue(mat, law))
         assert g == pytest.approx(g_ref, abs=1e-6), (m, g, g_ref)
 
 
@@ -208,12 +211,12 @@ def test_radial_growth_does_not_wrinkle(mat):
     """Radial growth stretches the hoop direction (lambda^2 = r^2/R^2 >= 1): no mode
     bifurcates below g = 4 by either route (no sign change of either criterion)."""
     p = Params(0.9, 0.5)
-    mt = mode_thresholds(p, [2, 5, 20, 60], material=mat, growth=RadialGrowth())
+    mt = mode_thresholds(p, [2, 5, 20, 60], tissue=Tissue(mat, RadialGrowth()))
     assert np.all(np.isnan(mt.g))
     g = np.linspace(1.05, 4.0, 7)
     for m in (2, 20):
-        F = criterion(m, g, p, material=mat, growth=RadialGrowth()).F
-        C = np.array([compound_criterion(m, x, p, mat, RadialGrowth()) for x in g])
+        F = criterion(m, g, p, tissue=Tissue(mat, RadialGrowth())).F
+        C = np.array([compound_criterion(m, x, p, Tissue(mat, RadialGrowth())) for x in g])
         assert len(set(np.sign(F))) == 1 and len(set(np.sign(C))) == 1
 
 
@@ -222,9 +225,9 @@ def test_step_count_converged_for_general_materials():
     p = Params(0.9, 0.0)
     modes = np.array([5, 20, 60])
     for mat, law in [(Gent(3.0), IsotropicGrowth()), (Gent(10.0), TangentialGrowth())]:
-        a = mode_thresholds(p, modes, material=mat, growth=law, xtol=1e-12)
-        b = mode_thresholds(p, modes, material=mat, growth=law, xtol=1e-12,
-                            n_steps=2 * mode_steps(modes, mat))
+        a = mode_thresholds(p, modes, tissue=Tissue(mat, law), xtol=1e-12)
+        b = mode_thresholds(p, modes, tissue=Tissue(mat, law), xtol=1e-12,
+                            n_steps=2 * mode_steps(modes, Tissue(mat)))
         assert np.all(np.isfinite(a.g) == np.isfinite(b.g))
         np.testing.assert_allclose(a.g, b.g, atol=1e-8)
     assert default_steps(modes) == 140
@@ -232,11 +235,11 @@ def test_step_count_converged_for_general_materials():
 
 # ---- limits of the material, API ------------------------------------------------------------
 def test_search_stops_before_the_gent_lock_up():
-    g_lim, why = admissible_g_max(Params(0.9, 0.5), 4.0, Gent(3.0))
+    g_lim, why = admissible_g_max(Params(0.9, 0.5), 4.0, Tissue(Gent(3.0)))
     # isotropic: I1 - 2 = (g - 1/g)^2 at the interface; the search stops at 0.9 J_m
     assert (g_lim - 1 / g_lim) ** 2 == pytest.approx(0.9 * 3.0, rel=1e-8)
     assert "lock-up" in why
-    th = critical_threshold(0.9, 0.5, m_max=20, material=Gent(3.0))
+    th = critical_threshold(0.9, 0.5, m_max=20, tissue=Tissue(Gent(3.0)))
     assert th.g_max == pytest.approx(g_lim) and th.g_limit == why
     assert th.g_cr < g_lim
     assert admissible_g_max(Params(0.9, 0.5), 4.0) == (4.0, "")
@@ -244,9 +247,9 @@ def test_search_stops_before_the_gent_lock_up():
 
 def test_general_mode_shape_and_transition_api():
     p = Params(0.9, 0.5)
-    th = critical_threshold(0.9, 0.5, m_max=20, material=Gent(10.0), growth=TangentialGrowth())
-    ms = incremental_mode(p, th.m_cr, th.g_cr, material=th.material, growth=th.growth)
-    assert ms.residual < 1e-8 and ms.base.growth == TangentialGrowth()
+    th = critical_threshold(0.9, 0.5, m_max=20, tissue=Tissue(Gent(10.0), TangentialGrowth()))
+    ms = incremental_mode(p, th.m_cr, th.g_cr, tissue=th.tissue)
+    assert ms.residual < 1e-8 and ms.base.tissue.growth == TangentialGrowth()
     r, U, V = ms.r, ms.U, ms.V
     c = (r > ms.base.r_i * 1.01) & (r < ms.base.r_o * 0.99)
     np.testing.assert_allclose((r * np.gradient(U, r) + U + th.m_cr * V)[c], 0.0, atol=2e-3)
@@ -256,5 +259,5 @@ def test_general_mode_shape_and_transition_api():
 @pytest.mark.slow
 @pytest.mark.parametrize("law", [IsotropicGrowth(), TangentialGrowth()], ids=lambda x: x.name)
 def test_transition_exists_for_gent(law):
-    ag = transition_alpha_gamma(0.9, tol=2e-2, material=Gent(10.0), growth=law)
+    ag = transition_alpha_gamma(0.9, tol=2e-2, tissue=Tissue(Gent(10.0), law))
     assert 0.0 < ag < 3.0

@@ -6,8 +6,7 @@ import json
 
 from ..drivers.radial import check_threshold
 from ..fem import compat
-from .common import (EXIT_OK, add_dimensionless, add_model_options,
-                     is_paper_model, model_description, params_from_args)
+from .common import EXIT_OK, add_dimensionless, add_model_options, params_from_args
 from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
                  report_solver_failure)
 
@@ -22,7 +21,7 @@ def add_arguments(p):
 def run(args) -> int:
     params = params_from_args(args)
     opts = petsc_options_from_args(args)
-    material, growth, model = fe_model_from_args(args)
+    model = fe_model_from_args(args)
     comm = compat.MPI.COMM_WORLD
     try:
         th = check_threshold(params, args.resolution, args.element, args.mesh_kind,
@@ -36,12 +35,12 @@ def run(args) -> int:
         out = {k: d[k] for k in ("g_cr_stroh", "m_cr_stroh", "g_cr_fe", "m_cr_fe",
                                  "rel_diff", "element", "resolution", "mesh_kind",
                                  "n_dofs", "alpha_R", "alpha_gamma", "alpha_k")}
-        print(json.dumps({**out, "material": material.as_dict(), "growth": growth.as_dict()}))
+        print(json.dumps({**out, **model.tissue.as_dict()}))
         return EXIT_OK
     print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
           f"alpha_k = {params.alpha_k:.6g}")
-    if not is_paper_model(material, growth):
-        print(f"model: {model_description(material, growth)}")
+    if not model.is_paper_model:
+        print(f"model: {model.tissue.describe()}")
     print(f"Stroh:  g_cr = {th.g_cr_stroh:.8f}   m_cr = {th.m_cr_stroh}")
     print(f"FE:     g_cr = {th.g_cr:.8f}   m_cr = {th.m_cr}   ({th.localisation}; "
           f"{args.element}, {args.mesh_kind} {args.resolution}, {th.n_dofs} dofs, "

@@ -9,10 +9,10 @@ or physical (--mu, --gamma, --R-o, --R-i, --k-s), never both, and a swept parame
 never given as well: `resolve_inputs` is the one rule every command applies, so that no
 input is silently ignored.  Every validation message names the option it is about.
 
-The tissue model (`add_model_options`, `model_from_args`): --material neo-hookean|gent|yeoh
+The tissue model (`add_model_options`, `tissue_from_args`): --material neo-hookean|gent|yeoh
 with its parameters (--gent-Jm required for gent, --yeoh-c2 required and --yeoh-c3 optional
 for yeoh; a parameter of another material is a conflict) and --growth
-isotropic|tangential|radial; the defaults are the paper's model.
+isotropic|tangential|radial, one organoid.tissue.Tissue; the defaults are the paper's model.
 """
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ import math
 
 from ..materials import GROWTH_LAWS, MATERIALS, make_growth, make_material
 from ..params import ParameterError, Params, PhysicalParams
+from ..tissue import Tissue
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -190,9 +191,9 @@ def add_model_options(p):
                    ).noun = "growth law"
 
 
-def model_from_args(args) -> tuple:
-    """(material, growth): organoid.materials objects from --material/--gent-Jm/--yeoh-c2/
-    --yeoh-c3/--growth, validated with the option named in every message.  A parameter of
+def tissue_from_args(args) -> Tissue:
+    """The Tissue of --material/--gent-Jm/--yeoh-c2/--yeoh-c3/--growth, validated with the
+    option named in every message.  A parameter of
     another material is a conflict (UsageError); a required one missing too."""
     name = getattr(args, "material", None) or "neo-hookean"
     own = MATERIAL_OPTIONS.get(name)
@@ -224,20 +225,10 @@ def model_from_args(args) -> tuple:
             option = next((o for f, o in own.items() if f in msg), "--material")
         raise named(option, e) from None
     growth = make_growth(getattr(args, "growth", None) or "isotropic")
-    return material, growth
+    return Tissue(material, growth)
 
 
-def is_paper_model(material, growth) -> bool:
-    """Neo-Hookean tissue with isotropic growth (the text outputs then stay as they were)."""
-    return bool(material.neo_hookean) and growth.name == "isotropic"
-
-
-def model_description(material, growth) -> str:
-    """One line for the text outputs, e.g. 'gent(J_m=10), tangential growth'."""
-    return f"{material.describe()}, {growth.name} growth"
-
-
-__all__ = ["add_model_options", "model_from_args", "model_description", "is_paper_model",
-           "MATERIAL_OPTIONS", "MATERIAL_REQUIRED", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "UsageError", "ParameterError",
+__all__ = ["add_model_options", "tissue_from_args", "MATERIAL_OPTIONS", "MATERIAL_REQUIRED",
+           "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "UsageError", "ParameterError",
            "add_dimensionless", "params_from_args", "resolve_inputs", "named",
            "check_finite", "check_g_max", "check_int_range", "check_m_max", "M_MAX_LIMIT"]

@@ -12,7 +12,7 @@ from ..fem.petsctools import PREFIXES, parse_petsc_options
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..params import ParameterError
 from ..stroh import NoRootError
-from .common import EXIT_FAILED, model_from_args, named
+from .common import EXIT_FAILED, named, tissue_from_args
 
 # What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
 SOLVER_ERRORS = (NoRootError, StabilityError, ConvergenceError, LinearSolveError)
@@ -40,10 +40,9 @@ def petsc_options_from_args(args) -> dict:
 
 
 
-def fe_model_from_args(args):
-    """(material, growth, OrganoidModel) of the --material/--growth options."""
-    material, growth = model_from_args(args)
-    return material, growth, OrganoidModel(material=material, growth=growth)
+def fe_model_from_args(args) -> OrganoidModel:
+    """The OrganoidModel of the --material/--growth options."""
+    return OrganoidModel(tissue_from_args(args))
 
 
 def report_solver_failure(error, comm) -> int:

@@ -26,7 +26,7 @@ from ..fem.solver import ConvergenceError
 from ..params import ParameterError, check_growth
 from ..paths import check_output_file_collective
 from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, add_model_options,
-                     check_int_range, is_paper_model, model_description, model_from_args,
+                     check_int_range, tissue_from_args,
                      named, params_from_args)
 from .fe import add_fe_options, petsc_options_from_args
 
@@ -74,8 +74,7 @@ def run(args) -> int:
         raise ParameterError(f"--tol must lie in [0, 1), got {args.tol:g}")
     check_int_range(args.m_max, "--m-max", 2, M_MAX_LIMIT)
     opts = petsc_options_from_args(args)
-    material, growth = model_from_args(args)
-    model = OrganoidModel(material=material, growth=growth)
+    model = OrganoidModel(tissue_from_args(args))
     comm = compat.MPI.COMM_WORLD
     rank0 = comm.rank == 0
     out = None
@@ -94,8 +93,8 @@ def run(args) -> int:
         print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
               f"alpha_k = {params.alpha_k:.6g}  ({args.element}, {args.mesh_kind} "
               f"{args.resolution}; {len(gs)} values of g)")
-        if not is_paper_model(material, growth):
-            print(f"model: {model_description(material, growth)}")
+        if not model.is_paper_model:
+            print(f"model: {model.tissue.describe()}")
         print("       g   unstable_fe  unstable_stroh  surplus", flush=True)
     spurious = []
 

@@ -7,8 +7,7 @@ import math
 
 from ..infer import AG_RANGE, SCAN_STEP, TOL, infer_folds
 from ..params import ParameterError
-from .common import (EXIT_OK, UsageError, add_model_options, is_paper_model,
-                     model_description, model_from_args)
+from .common import EXIT_OK, UsageError, add_model_options, tissue_from_args
 
 FOLDS_HELP = ("number of folds counted around the whole organoid section; the critical mode "
               "u_r = U(r) cos(m Theta) on the full circle has m furrows (and m ridges), so "
@@ -57,12 +56,11 @@ def _check(args):
 
 def run(args) -> int:
     _check(args)
-    material, growth = model_from_args(args)
+    tissue = tissue_from_args(args)
     res = infer_folds(args.folds, args.alpha_R, R_o=args.R_o, R_i=args.R_i, mu=args.mu,
                       gamma=args.gamma, alpha_k=args.alpha_k,
                       alpha_gamma_range=(args.alpha_gamma_from, args.alpha_gamma_to),
-                      scan_step=args.scan_step, tol=args.tol, material=material,
-                      growth=growth)
+                      scan_step=args.scan_step, tol=args.tol, tissue=tissue)
     if args.json:
         print(json.dumps(res.as_dict(), default=_json_default))
         return EXIT_OK
@@ -70,8 +68,8 @@ def run(args) -> int:
           f"full circle); alpha_R = {res.alpha_R:.6g}, alpha_k = {res.alpha_k:g}; "
           f"alpha_gamma searched in [{res.alpha_gamma_range[0]:g}, "
           f"{res.alpha_gamma_range[1]:g}]")
-    if not is_paper_model(material, growth):
-        print(f"  model: {model_description(material, growth)}")
+    if not tissue.is_paper_model:
+        print(f"  model: {tissue.describe()}")
     if not res.intervals:
         for n in res.notes:
             print(f"  {n}")

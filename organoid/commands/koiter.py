@@ -36,7 +36,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     params = params_from_args(args)
-    material, growth, model = fe_model_from_args(args)
+    model = fe_model_from_args(args)
     opts = petsc_options_from_args(args)
     comm = compat.MPI.COMM_WORLD
     try:
@@ -47,7 +47,7 @@ def run(args) -> int:
     if comm.rank != 0:
         return EXIT_OK
     if args.json:
-        k = {**k, "material": material.as_dict(), "growth": growth.as_dict()}
+        k = {**k, **model.tissue.as_dict()}
         print(json.dumps({key: (None if isinstance(v, float) and not math.isfinite(v) else v)
                           for key, v in k.items()}))
         return EXIT_OK

@@ -10,8 +10,7 @@ import sys
 from ..params import ParameterError
 from ..phasemap import (MAP_CSV, MAP_JSON, TR_CSV, MapSettingsError, check_out_dir,
                         phase_map, plot_phase_map, validate_grid)
-from .common import (EXIT_FAILED, EXIT_OK, UsageError, add_model_options, is_paper_model,
-                     model_description, model_from_args)
+from .common import EXIT_FAILED, EXIT_OK, UsageError, add_model_options, tissue_from_args
 
 
 def add_arguments(p):
@@ -45,7 +44,7 @@ def _validate(args):
                              f"{args.num_R}, {args.num_gamma}")
     if args.jobs < 0:
         raise ParameterError(f"--jobs must be >= 0, got {args.jobs}")
-    model_from_args(args)
+    tissue_from_args(args)
     validate_grid((args.alpha_R_from, args.alpha_R_to), args.num_R,
                   (args.alpha_gamma_from, args.alpha_gamma_to), args.num_gamma,
                   args.alpha_k, args.g_max)
@@ -57,7 +56,7 @@ def _validate(args):
 
 def run(args) -> int:
     _validate(args)  # everything before any work
-    material, growth = model_from_args(args)
+    tissue = tissue_from_args(args)
     jobs = args.jobs or (os.cpu_count() or 1)
     command = "organoid " + " ".join(sys.argv[1:]) if sys.argv[1:] else None
     try:
@@ -65,19 +64,18 @@ def run(args) -> int:
                        (args.alpha_gamma_from, args.alpha_gamma_to), args.num_gamma,
                        args.alpha_k, out=args.out, jobs=jobs, g_max=args.g_max,
                        progress=args.progress, info={"command": command} if command else None,
-                       material=material, growth=growth)
+                       tissue=tissue)
     except MapSettingsError as e:
         raise UsageError(str(e)) from None
     title = None
-    if not is_paper_model(material, growth):
+    if not tissue.is_paper_model:
         title = (r"$g_{\rm cr}$ (contours) and $m_{\rm cr}$ (regions), "
-                 rf"$\alpha_k = {pm.alpha_k:g}$; {model_description(material, growth)}")
+                 rf"$\alpha_k = {pm.alpha_k:g}$; {tissue.describe()}")
     figs = [] if args.no_figure else plot_phase_map(pm, pm.out / "phasemap", title=title)
     n = pm.g_cr.size
     failed = int((pm.m_cr == 0).sum())
     print(f"{pm.out}: {n} points ({pm.computed_columns} columns computed now), "
-          + ("" if is_paper_model(material, growth)
-             else f"[{model_description(material, growth)}] ")
+          + ("" if tissue.is_paper_model else f"[{tissue.describe()}] ")
           + f"{pm.fallback_count} by critical_threshold fallback, {failed} without a root; "
           f"{pm.wall_time:.1f} s")
     for t in pm.transition:

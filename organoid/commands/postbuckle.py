@@ -17,8 +17,8 @@ from ..fem.solver import NewtonOptions
 from ..params import ParameterError
 from ..paths import check_output_dir_collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
-                     check_g_max, check_int_range, is_paper_model, model_description,
-                     model_from_args, named, params_from_args)
+                     check_g_max, check_int_range, named, params_from_args,
+                     tissue_from_args)
 from .fe import add_fe_options, petsc_options_from_args
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
@@ -106,7 +106,7 @@ def config_from_args(args) -> PostbuckleConfig:
         copt = replace(copt, dg_max=args.dg_max, dg_initial=min(copt.dg_initial, args.dg_max),
                        dg_near=min(copt.dg_near, args.dg_max))
     petsc = petsc_options_from_args(args)
-    material, growth = model_from_args(args)
+    tissue = tissue_from_args(args)
     if args.stop_delta_r is not None and not (math.isfinite(args.stop_delta_r)
                                               and args.stop_delta_r > 0):
         raise ParameterError(f"--stop-delta-r must be a finite number > 0, got "
@@ -136,7 +136,7 @@ def config_from_args(args) -> PostbuckleConfig:
         petsc_options=petsc, method=args.continuation, stability=not args.no_stability,
         stop_delta_r=args.stop_delta_r, max_steps=args.max_steps, switch=args.switch,
         contact=args.contact, refine_surface=refine,
-        model=OrganoidModel(material=material, growth=growth)
+        model=OrganoidModel(tissue)
     ).validate()
 
 
@@ -204,8 +204,8 @@ def run(args) -> int:
     if rank0:
         ref = f" (Stroh g_cr = {th.g_cr:.6g}, m_cr = {th.m_cr})" if th is not None else ""
         ratio = (f"{last.energy_num / last.energy_th:.8g}" if last.energy_th else "n/a")
-        if not is_paper_model(cfg.model.material, cfg.model.growth):
-            print(f"model: {model_description(cfg.model.material, cfg.model.growth)}")
+        if not cfg.model.is_paper_model:
+            print(f"model: {cfg.model.tissue.describe()}")
         print(f"reached g = {last.g:.8g}{ref}: delta_r = {last.delta_r:.6g}, "
               f"m = {last.m_dominant}, E_num/E_th = {ratio}; "
               f"{len(run_.observables) - 1} steps, results in {cfg.out}")

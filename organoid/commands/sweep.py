@@ -12,8 +12,7 @@ from ..paths import check_output_file_collective
 from ..sweep import SWEEPABLE, CacheMismatchError, mpi_comm, sweep
 from .common import (EXIT_FAILED, EXIT_OK, EXIT_USAGE, M_MAX_LIMIT, UsageError,
                      add_dimensionless, add_model_options, check_finite, check_g_max,
-                     check_int_range, check_m_max, is_paper_model, model_description,
-                     model_from_args, resolve_inputs)
+                     check_int_range, check_m_max, resolve_inputs, tissue_from_args)
 
 MAX_POINTS = 100_000  # a sweep is a curve, not a data set
 
@@ -52,7 +51,7 @@ def _run(args, comm) -> int:
     check_m_max(args.m_max)
     check_g_max(args.g_max)
     fixed = resolve_inputs(args, swept=args.over)
-    material, growth = model_from_args(args)
+    tissue = tissue_from_args(args)
     for option, end in (("--from", args.start), ("--to", args.stop)):
         check_finite(end, option)
         try:
@@ -69,12 +68,11 @@ def _run(args, comm) -> int:
     try:
         res = sweep(args.over, values, **fixed, out=out, jobs=jobs, m_max=args.m_max,
                     g_max=args.g_max, progress=args.progress, info=info, comm=comm,
-                    material=material, growth=growth)
+                    tissue=tissue)
     except CacheMismatchError as e:
         raise UsageError(str(e)) from None
     if comm is None or comm.Get_rank() == 0:
-        model = ("" if is_paper_model(material, growth)
-                 else f" [{model_description(material, growth)}]")
+        model = "" if tissue.is_paper_model else f" [{tissue.describe()}]"
         print(f"{res.path}{model}: {len(res.rows)} points ({res.computed} computed now, "
               f"{len(res.rows) - res.computed} cached), {res.failed} failed")
         for r in res.rows:

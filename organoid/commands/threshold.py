@@ -6,8 +6,7 @@ import sys
 
 from ..stroh import NoRootError, critical_threshold
 from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, add_model_options,
-                     check_g_max, check_m_max, is_paper_model, model_description,
-                     model_from_args, params_from_args)
+                     check_g_max, check_m_max, params_from_args, tissue_from_args)
 
 
 def add_arguments(p):
@@ -23,11 +22,10 @@ def run(args) -> int:
     params = params_from_args(args)
     check_m_max(args.m_max)
     check_g_max(args.g_max)
-    material, growth = model_from_args(args)
+    tissue = tissue_from_args(args)
     try:
         th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
-                                m_max=args.m_max, g_max=args.g_max, material=material,
-                                growth=growth)
+                                m_max=args.m_max, g_max=args.g_max, tissue=tissue)
     except NoRootError as e:
         print(f"organoid: {e}", file=sys.stderr)
         return EXIT_FAILED
@@ -36,8 +34,8 @@ def run(args) -> int:
         return EXIT_OK
     print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
           f"alpha_k = {params.alpha_k:.6g}")
-    if not is_paper_model(material, growth):
-        print(f"model: {model_description(material, growth)}")
+    if not tissue.is_paper_model:
+        print(f"model: {tissue.describe()}")
     print(f"g_cr = {th.g_cr:.8f}   m_cr = {th.m_cr}")
     print("   m        g_m")
     for m, g in sorted(th.g_m.items()):

@@ -499,7 +499,7 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     Stroh threshold, on a mesh resolving its wavenumber) and the Koiter coefficients there."""
     model = PAPER_MODEL if model is None else model
     th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
-                            **model.stroh_kwargs)
+                            tissue=model.tissue)
     om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr)
     problem, cp = critical_point(params, om, element, model, th, petsc_options)
     try:

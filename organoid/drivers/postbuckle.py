@@ -169,7 +169,7 @@ def stroh_threshold(cfg: PostbuckleConfig):
     """The Stroh threshold of the run's parameters and model (None: none below g = 4)."""
     p = cfg.params
     try:
-        return critical_threshold(p.alpha_R, p.alpha_gamma, p.alpha_k, **cfg.model.stroh_kwargs)
+        return critical_threshold(p.alpha_R, p.alpha_gamma, p.alpha_k, tissue=cfg.model.tissue)
     except NoRootError:
         return None
 

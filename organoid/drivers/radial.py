@@ -359,7 +359,7 @@ def check_threshold(params: Params, resolution: str = "default",
     """Stroh g_cr (organoid.stroh) and the FE g_cr_fe bracketed around it.  The mesh
     resolves the Stroh critical wavenumber along Theta (mesh.build_mesh resolve_mode)."""
     th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
-                            **model.stroh_kwargs)
+                            tissue=model.tissue)
     own = problem is None
     problem = problem or make_problem(params, resolution, element, mesh_kind,
                                       resolve_mode=th.m_cr, model=model,
@@ -433,7 +433,7 @@ def stroh_count(g_m: dict, g: float) -> int:
 def stroh_table(params: Params, m_max: int = 200, g_max: float = 2.7,
                 model=PAPER_MODEL) -> dict:
     """Stroh g_m for m = 2..m_max below g_max (organoid.stroh.mode_thresholds)."""
-    mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max, **model.stroh_kwargs)
+    mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max, tissue=model.tissue)
     return {int(m): float(x) for m, x in zip(mt.modes, mt.g)}
 
 

@@ -16,7 +16,8 @@ components and the current position x = X + u,
     psi(F, G) = det G W(tr(F_e^T F_e)),  F_e = F G^-1                      (eq. strain_energy)
 
 with the material W (organoid.materials: the paper's neo-Hookean W = (I1 - 2)/2) and the
-growth law G (the paper's G = g I, eq. tensG) passed in as objects: an `OrganoidModel`.
+growth law G (the paper's G = g I, eq. tensG) passed in as one organoid.tissue.Tissue, held by
+an `OrganoidModel`.
 The multiplier term -p det G (det F_e - 1) = -p (det F - det G) enforces det F_e = 1
 (eq. incompressibility) and makes p the Cauchy pressure of T = 2 W'(I1) B_e - p I
 (eq. stress_tensors), the same p as in organoid.base.  The surface term is gamma times the
@@ -24,18 +25,20 @@ deformed boundary length (Nanson: ds = |cof F N| dS); it gives the traction T n 
 of eq. BC_capi_T.  (The energy printed in Section 5.2, gamma int |F^-T N| dS, lacks the
 factor det F.)
 
-To change the physics pass another material or growth law to `OrganoidModel` (or edit
+To change the physics pass another tissue to `OrganoidModel` (or edit
 `OrganoidModel.energy`); residual, Jacobian, Hessian and higher variations are derived by
 ufl.derivative, and no solver knows which energy it handles.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import ufl
 
 from ..base import BaseState
 from ..materials import GrowthLaw, IsotropicGrowth, Material, NeoHookean
+from ..params import ParameterError
+from ..tissue import PAPER_TISSUE, Tissue, check_tissue
 from .tags import CORTEX, FREE, LUMEN
 
 # Quadrature degrees, set explicitly: the polar map puts sin/cos and 1/X1 into F, and the
@@ -110,46 +113,52 @@ def coefficients(mesh, params, g=1.0) -> Coefficients:
                         ufl.variable(g_const))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class OrganoidModel:
-    """The physics of the FE model: a material (`strain_energy(F, G)`), a growth law of the
-    cortex (`tensor(g, X)`), and the energy built from them.  Frozen and cheap: build one per
-    variant, e.g. ``OrganoidModel(material=Gent(J_m=10))``."""
-    material: Material = field(default_factory=NeoHookean)
-    growth: GrowthLaw = field(default_factory=IsotropicGrowth)
+    """The physics of the FE model: a tissue (organoid.tissue.Tissue: a material with
+    `strain_energy(F, G)` and a growth law of the cortex with `tensor(g, X)`), the optional
+    contact penalty, and the energy built from them.  Frozen and cheap: build one per
+    variant, e.g. ``OrganoidModel(Tissue(material=Gent(J_m=10)))``, or with the keywords
+    ``OrganoidModel(material=Gent(J_m=10))`` (the other part the paper's)."""
+    tissue: Tissue
     # penalty stiffness of the symmetry contact (0: off); see `energy`
-    contact_stiffness: float = 0.0
+    contact_stiffness: float
+
+    def __init__(self, tissue: Tissue | None = None, contact_stiffness: float = 0.0, *,
+                 material: Material | None = None, growth: GrowthLaw | None = None):
+        if material is not None or growth is not None:
+            if tissue is not None:
+                raise ParameterError("OrganoidModel takes a tissue or material/growth, not both")
+            tissue = Tissue(material if material is not None else NeoHookean(),
+                            growth if growth is not None else IsotropicGrowth())
+        object.__setattr__(self, "tissue", PAPER_TISSUE if tissue is None
+                           else check_tissue(tissue))
+        object.__setattr__(self, "contact_stiffness", float(contact_stiffness))
 
     @property
     def is_paper_model(self) -> bool:
-        """The paper's model (neo-Hookean, isotropic growth)."""
-        return bool(self.material.neo_hookean) and isinstance(self.growth, IsotropicGrowth)
-
-    @property
-    def stroh_kwargs(self) -> dict:
-        """material=, growth= for organoid.stroh / organoid.base (the same objects)."""
-        return {"material": self.material, "growth": self.growth}
+        """The paper's model (Tissue.is_paper_model)."""
+        return self.tissue.is_paper_model
 
     def as_dict(self) -> dict:
-        return {"material": self.material.as_dict(), "growth": self.growth.as_dict(),
-                "contact_stiffness": self.contact_stiffness}
+        return {**self.tissue.as_dict(), "contact_stiffness": self.contact_stiffness}
 
     def growth_tensor(self, g, region: int, X):
         """G of eq. tensG: identity in the lumen, the growth law in the cortex."""
-        return ufl.Identity(2) if region == LUMEN else self.growth.tensor(g, X)
+        return ufl.Identity(2) if region == LUMEN else self.tissue.growth.tensor(g, X)
 
     def radial_state(self, params, g) -> BaseState:
         """The radial base state at g (organoid.base): closed form for neo-Hookean tissue,
         multiplier by quadrature otherwise.  The initial state of the radial-path checks."""
-        return BaseState(params, g, self.material, self.growth)
+        return BaseState(params, g, self.tissue)
 
     def reference_state(self, params, g):
         """The radial base state when its multiplier has a closed form (neo-Hookean tissue,
         any of the growth laws), else None: the observables then report no energy_th
         rather than one computed by a quadrature of the same model."""
-        if not self.material.neo_hookean:
+        if not self.tissue.material.neo_hookean:
             return None
-        return BaseState(params, g, self.material, self.growth)
+        return BaseState(params, g, self.tissue)
 
     def energy(self, u, p, c: Coefficients, om, dX=None) -> Energy:
         """Pi(u, p) above.  c holds g (the continuation parameter), alpha_gamma and alpha_k;
@@ -170,7 +179,7 @@ class OrganoidModel:
         volume_change = 0
         for region in (LUMEN, CORTEX):
             G = self.growth_tensor(g, region, X)
-            bulk += self.material.strain_energy(F, G) * dV * dx(region)
+            bulk += self.tissue.material.strain_energy(F, G) * dV * dx(region)
             # det F dV = det(dx/dxi) dxi is polynomial in xi for P2 u: exact quadrature
             change = (ufl.det(F) - ufl.det(G)) * dV
             constraint += -p * change * dx(region)

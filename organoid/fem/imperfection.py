@@ -20,6 +20,7 @@ import numpy as np
 
 from ..params import ParameterError
 from ..stroh import incremental_mode
+from ..tissue import PAPER_TISSUE
 from . import compat
 from .mesh import CENTRE, SYM_BOTTOM, SYM_TOP, reference_polar
 
@@ -52,7 +53,8 @@ def stroh_imperfection(om, params, m: int, g: float, amplitude=DEFAULT_AMPLITUDE
     eps = check_amplitude(amplitude)
     if eps == 0:
         return Imperfection(None, 0.0, "stroh", m, g)
-    mode = incremental_mode(params, m, g, **(model.stroh_kwargs if model is not None else {}))
+    mode = incremental_mode(params, m, g,
+                            tissue=PAPER_TISSUE if model is None else model.tissue)
     V = compat.vector_p2_space(om.mesh) if V is None else V
 
     def shape(xi):

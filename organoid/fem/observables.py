@@ -203,7 +203,7 @@ class ObservableEvaluator:
 
     def furrow_stretch(self, c: BoundaryCurves, k: int, g: float) -> float:
         """Deformed over grown reference arclength of the segments next to node k."""
-        g_theta = float(self.model.growth.stretches(g)[1])
+        g_theta = float(self.model.tissue.growth.stretches(g)[1])
         lo, hi = max(k - 1, 0), min(k + 1, len(c.theta_free) - 1)
         if self.full and (k == 0 or k == len(c.theta_free) - 1):
             lo, hi = k - 1, k + 1  # periodic neighbours on the full circle

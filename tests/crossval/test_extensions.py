@@ -1,6 +1,6 @@
 """Cross-validation of the extensions (docs/extensions.md): the FE threshold (SLEPc Hessian
-eigenvalue) of `OrganoidModel(material, growth)` against the generalised Stroh threshold of
-the same objects, on the default polar mesh resolving the Stroh m_cr along Theta.  A few
+eigenvalue) of `OrganoidModel(Tissue(material, growth))` against the generalised Stroh
+threshold of the same objects, on the default polar mesh resolving the Stroh m_cr along Theta.  A few
 points of the grid of paper/crossval_extensions.py (which has the full table).
 
 Tolerance: |g_cr_fe / g_cr_stroh - 1| < 0.5 %, the same m (or a neighbouring m where the
@@ -34,9 +34,9 @@ def test_extension_threshold(material, growth, aR, ag):
     from organoid.params import Params
     from organoid.stroh import critical_threshold
     model = _model(material, growth)
-    th = critical_threshold(aR, ag, **model.stroh_kwargs)
+    th = critical_threshold(aR, ag, tissue=model.tissue)
     fe = check_threshold(Params(aR, ag), "default", model=model)
-    info = (f"{model.material.describe()} {growth} ({aR}, {ag}): g_fe={fe.g_cr:.6f} "
+    info = (f"{model.tissue.describe()} ({aR}, {ag}): g_fe={fe.g_cr:.6f} "
             f"(m={fe.m_cr}) g_stroh={th.g_cr:.6f} (m={th.m_cr}) rel={fe.rel_diff:+.3e}")
     assert fe.g_cr_stroh == th.g_cr
     assert abs(fe.rel_diff) < TOL, info
@@ -51,7 +51,7 @@ def test_radial_growth_stays_stable_to_g4():
     model = _model("neo-hookean", "radial")
     params = Params(0.9, 0.5)
     with pytest.raises(NoRootError):
-        critical_threshold(0.9, 0.5, g_max=4.0, **model.stroh_kwargs)
+        critical_threshold(0.9, 0.5, g_max=4.0, tissue=model.tissue)
     assert stroh_count(stroh_table(params, m_max=60, g_max=4.0, model=model), 4.0) == 0
     problem = make_problem(params, "coarse", model=model)
     try:
