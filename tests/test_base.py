@@ -81,3 +81,29 @@ def test_no_growth_is_stress_free_up_to_surface_pressure():
     Trr, Ttt = b.cauchy(np.array([0.3, 0.95]))
     np.testing.assert_allclose(Trr, -0.3, atol=1e-13)
     np.testing.assert_allclose(Ttt, -0.3, atol=1e-13)
+
+
+@pytest.mark.parametrize("aR,ag,ak,g", CASES)
+def test_closed_form_against_the_stroh_solver_routes(aR, ag, ak, g):
+    """The closed forms of BaseState (eqs. r, pCortex, r<ri) against the two batch routes the
+    Stroh solver takes: RadialBatch for neo-Hookean tissue (elementary integral of the radial
+    equilibrium, written for any growth law) and the Chebyshev quadrature of a tissue given by
+    W alone (the same W = (I1 - 2)/2, numerical W1/W11)."""
+    from organoid.base import RadialBatch
+    from organoid.materials import CustomMaterial
+    from organoid.tissue import Tissue
+    p = Params(aR, ag, ak)
+    b = BaseState(p, g)
+    assert b.closed_form
+    gs = np.array([g, g])
+    nh = RadialBatch(p, gs)
+    quad_route = RadialBatch(p, gs, Tissue(CustomMaterial(lambda I1: 0.5 * (I1 - 2))))
+    assert nh.nh and not quad_route.nh
+    r = np.linspace(b.r_i, b.r_o, 9)
+    idx = np.zeros(r.size, int)
+    for rb, tol in ((nh, 1e-14), (quad_route, 1e-12)):
+        np.testing.assert_allclose(rb.r_o, b.r_o, rtol=1e-15)
+        np.testing.assert_allclose(rb.lam2(r, idx), b.beta(r), rtol=1e-15)
+        np.testing.assert_allclose(rb.pressure(r, idx), b.p_C(r), rtol=0,
+                                   atol=tol * np.abs(b.p_C(r)).max())
+        np.testing.assert_allclose(rb.p_L, b.p_L, rtol=0, atol=tol * max(1.0, abs(b.p_L)))

@@ -101,13 +101,20 @@ def test_printed_riccati_sign_is_a_typo():
 
 
 # ---- Section 4.4 ----------------------------------------------------------------------------
+# Riccobelli & Bevilacqua, Section 4.4 ("Discussion of the results"): "when alpha_R = 0.9,
+# g_cr increases from 1.745 to 2.481 with alpha_gamma in (0, 1.34), while when alpha_R = 0.95,
+# g_cr increases in approximately the same range as for alpha_R = 0.9, i.e. (1.671, 2.510),
+# but alpha_gamma varies in a smaller interval, i.e. alpha_gamma in (0, 0.86)".
+# alpha_R: (g_cr at alpha_gamma = 0, g_cr at the end of the surface regime, that end)
+SECTION_4_4 = {0.9: (1.745, 2.481, 1.34), 0.95: (1.671, 2.510, 0.86)}
+
+
 def test_paper_thresholds_without_surface_tension():
-    # Section 4.4: "g_cr increases from 1.745" (alpha_R = 0.9) and "(1.671, ...)" (0.95)
     th = critical_threshold(0.9, 0.0)
-    assert th.g_cr == pytest.approx(1.745, abs=5e-4)
+    assert th.g_cr == pytest.approx(SECTION_4_4[0.9][0], abs=5e-4)   # printed rounded
     th95 = critical_threshold(0.95, 0.0)
     # ours is 1.67181: the paper's 1.671 reads as truncated rather than rounded
-    assert th95.g_cr == pytest.approx(1.671, abs=1e-3)
+    assert th95.g_cr == pytest.approx(SECTION_4_4[0.95][0], abs=1e-3)
     assert th95.m_cr > th.m_cr  # thinner cortex, shorter wrinkles (Fig. fixalphagamma a)
 
 
@@ -128,11 +135,37 @@ def test_surface_tension_delays_and_coarsens_until_transition():
     assert after.g_cr == pytest.approx(2.5, abs=0.03)
 
 
-@pytest.mark.parametrize("aR,paper", [(0.9, 1.34), (0.95, 0.86)])
-def test_transition_alpha_gamma(aR, paper):
-    # Section 4.4 quotes alpha_gamma in (0, 1.34) and (0, 0.86): approximate values
-    ag_tr = transition_alpha_gamma(aR, tol=2e-3)
+@pytest.mark.parametrize("aR", sorted(SECTION_4_4))
+def test_transition_alpha_gamma(aR):
+    """alpha_gamma^tr and the largest g_cr of the surface regime (SECTION_4_4).  The paper's
+    ends of the alpha_gamma interval are approximate (1.34 reads as the last surface point of
+    a grid, 0.86 lies just past our transition 0.854), so g_cr is compared at the paper's end
+    or, where that is already past ours, just below ours."""
+    _, g_top, paper = SECTION_4_4[aR]
+    tol = 2e-3
+    ag_tr = transition_alpha_gamma(aR, tol=tol)
     assert ag_tr == pytest.approx(paper, abs=0.02)
+    th = critical_threshold(aR, min(paper, ag_tr - tol))
+    assert critical_mode(th).localisation == "surface"
+    assert th.g_cr == pytest.approx(g_top, abs=1.5e-3)
+
+
+@pytest.mark.parametrize("name,aR,ag", [("fixalphaR", 0.9, 0.0), ("fixalphaR", 0.9, 0.5),
+                                        ("fixalphaR", 0.9, 1.5), ("fixalphagamma", 0.95, 1.0)])
+def test_cached_figure_data_is_reproduced(name, aR, ag):
+    """The thresholds cached in paper/figures (what the figures show) are the solver's to
+    the root tolerance (xtol 1e-9 in g)."""
+    from pathlib import Path
+
+    from organoid.sweep import parse_rows, read_table
+    path = Path(__file__).resolve().parents[1] / "paper" / "figures" / f"{name}.csv"
+    _, _, rows = read_table(path)
+    row, = [r for r in parse_rows(rows) if (r["alpha_R"], r["alpha_gamma"], r["alpha_k"])
+            == pytest.approx((aR, ag, 0.0), abs=1e-12)]
+    th = critical_threshold(aR, ag)
+    assert th.m_cr == row["m_cr"]
+    assert th.g_cr == pytest.approx(row["g_cr"], rel=1e-8)
+    assert critical_mode(th).localisation == row["localisation"]
 
 
 def test_springs_change_threshold_only_slightly():
