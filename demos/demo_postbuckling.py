@@ -65,7 +65,7 @@ print(f"{om.stats()['cells']} cells, {disc.n_dofs} dofs")
 # ## The energy
 # All the physics is one UFL form: bulk neo-Hookean energy with growth, the
 # incompressibility multiplier, surface tension times the deformed length.  The material
-# and growth law are objects (`OrganoidModel(material=..., growth=...)`); $g$ is a
+# and growth law are one object (`OrganoidModel(Tissue(material, growth))`); $g$ is a
 # `Constant`, so one compiled form serves every step.  The imperfection is a reference
 # perturbation of amplitude $10^{-5}$ shaped as the Stroh critical mode.
 
