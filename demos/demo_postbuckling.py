@@ -53,7 +53,7 @@ om = build_mesh(params.alpha_R, resolution)
 # --------------------------
 # All the physics is one UFL form (``OrganoidModel.energy``): bulk neo-Hookean energy with
 # growth, the incompressibility multiplier, surface tension times the deformed length.  The
-# material and growth law are objects (``OrganoidModel(material=..., growth=...)``); :math:`g` is
+# material and growth law are objects (``OrganoidModel(Tissue(material, growth))``); :math:`g` is
 # a ``Constant``, so one compiled form serves every step.  The imperfection is a reference
 # perturbation of amplitude :math:`10^{-5}` shaped as the Stroh critical mode.  One
 # ``OrganoidProblem`` owns the mixed space (P2+bubble / P1-discontinuous, free of spurious

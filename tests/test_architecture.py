@@ -19,8 +19,8 @@ PKG = Path(organoid.__file__).resolve().parent
 LAYERS = {
     "util": ["organoid", "organoid.progress", "organoid.params", "organoid.paths",
              "organoid.signals"],
-    "physics": ["organoid.materials", "organoid.base", "organoid.stroh", "organoid.stroh_*",
-                "organoid.fem.tags", "organoid.fem.energy"],
+    "physics": ["organoid.materials", "organoid.tissue", "organoid.base", "organoid.stroh",
+                "organoid.stroh_*", "organoid.fem.tags", "organoid.fem.energy"],
     # generic numerics: know no organoid (and DOLFINx-version calls, fem.compat)
     "numerics": ["organoid.numerics", "organoid.numerics.*", "organoid.fem",
                  "organoid.fem.compat"],
