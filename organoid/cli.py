@@ -6,7 +6,11 @@ explicit table `COMMANDS` (name -> command module, each with `add_arguments(pars
 that does not converge returns 1 after saving what it computed.  Ctrl-C and SIGTERM end a
 command through KeyboardInterrupt (organoid.signals), so that it closes its files: one line
 "organoid: interrupted (SIGINT)" and status 130 (143 for SIGTERM).  A closed stdout pipe
-(``organoid threshold ... | head``) ends the command quietly with status 141.  A command's
+(``organoid threshold ... | head``) ends the command quietly with status 141 (SIGPIPE is
+ignored again after PETSc's initialisation installed its handler, so the closed pipe shows
+as BrokenPipeError).  A file that cannot be written (a full disk) is one line naming it and
+status 1 (organoid.paths.OutputError).  The output locks a command took are released when
+it ends.  A command's
 module is imported only when that command runs, so the linear-stability commands never
 load DOLFINx.
 """
@@ -22,6 +26,7 @@ import warnings
 from . import __version__
 from .commands.common import EXIT_FAILED, EXIT_USAGE, UsageError
 from .params import ParameterError
+from .paths import describe_os_error, release_locks
 from .progress import launcher_rank, quiet_jit_logs
 from .signals import exit_status, handle_signals, signal_name
 
@@ -155,6 +160,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt as e:  # Ctrl-C, or SIGTERM (organoid.signals.Terminated)
         _error(f"organoid: interrupted ({signal_name(e)})")
         return exit_status(e)
+    except OSError as e:  # a full disk, a vanished directory: every complete row is kept
+        _error(f"organoid: {describe_os_error(e)}")
+        return EXIT_FAILED
+    finally:
+        release_locks()
 
 
 def entry_point() -> int:

@@ -8,6 +8,11 @@ records status "interrupted"), and SIGINT is Python's own handler again (importi
 resets it to the default action, which kills the process without clean-up).  The previous
 handlers are restored on exit.
 
+SIGPIPE is set back to Python's start-up choice (ignored) within the block too: PETSc's
+initialisation installs a handler that prints a banner and exits 59 when a reader of stdout
+goes away (``organoid inertia ... | head -1``); ignored, the closed pipe shows as
+BrokenPipeError, which organoid.cli turns into a quiet exit.
+
 `exit_status(exc)` is the conventional status of a process ended by the signal (128 + n),
 `signal_name(exc)` its name for the one-line message.
 """
@@ -60,8 +65,12 @@ def handle_signals():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    managed = (signal.SIGINT, signal.SIGTERM) + ((signal.SIGPIPE,)
+                                                 if hasattr(signal, "SIGPIPE") else ())
+    previous = {s: signal.getsignal(s) for s in managed}
     signal.signal(signal.SIGTERM, _raise_terminated)
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_IGN)
     restore_sigint()
     try:
         yield

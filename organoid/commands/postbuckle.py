@@ -15,7 +15,7 @@ from ..fem.imperfection import PERTURBATIONS, check_amplitude
 from ..fem.mesh import COMPUTATIONAL_KINDS
 from ..numerics.newton import NewtonOptions
 from ..params import ParameterError
-from ..paths import check_output_dir_collective
+from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_g_max, check_int_range, named, params_from_args,
                      tissue_from_args)
@@ -77,7 +77,10 @@ def add_arguments(p):
                         "state is carried onto the refined mesh (default "
                         f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", required=True,
+                   help="output directory (new or empty; locked while the run writes it)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the earlier run that --out holds (its files are removed)")
 
 
 def config_from_args(args) -> PostbuckleConfig:
@@ -195,6 +198,9 @@ def _g(v) -> str:
 def run(args) -> int:
     cfg = config_from_args(args)
     opts = adapt_options(args)
+    # one run per directory: locked, and an earlier run's files only replaced on request
+    collective(compat.MPI.COMM_WORLD, claim_output_dir, cfg.out, "postbuckle",
+               overwrite=args.overwrite)
     if opts is not None:
         return run_adaptive(cfg, opts)
     run_ = postbuckle(cfg)

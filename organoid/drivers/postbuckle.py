@@ -7,6 +7,7 @@ run.json says where and why (`status` failed), and the caller decides the exit s
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time
@@ -316,10 +317,18 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     info = run.info = run_info(cfg, comm, problem, violation, th, newton, copt, started)
     csv = writer = None
     if out is not None:
-        write_json(out / "run.json", info, comm)
-        csv = CsvLog(out / "observables.csv", CSV_COLUMNS, comm)
-        if cfg.xdmf_every >= 0:
-            writer = FieldWriter(out, om, problem.w, problem.dX)
+        try:
+            write_json(out / "run.json", info, comm)
+            csv = CsvLog(out / "observables.csv", CSV_COLUMNS, comm)
+            if cfg.xdmf_every >= 0:
+                writer = FieldWriter(out, om, problem.w, problem.dX)
+        except OSError as e:  # a full disk before the first step
+            if csv is not None:
+                csv.close()
+            info.update(status="failed", failure_reason="output", message=str(e))
+            with contextlib.suppress(OSError):
+                write_json(out / "run.json", info, comm)
+            raise
     bar = _progress(cfg, comm)
     rec = Recorder(run, cfg, problem, stability, csv, writer, bar, out, on_state)
     t_start = time.perf_counter()
@@ -330,6 +339,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
 
     status = "failed"
     timings = {}
+    write_error = None   # the first file that could not be written (a full disk)
     try:
         if cfg.method == "natural":
             # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
@@ -348,6 +358,9 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             info["secondary"] = branch.data["secondary"]
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: close the files, say so in run.json
         status = "interrupted"
+        raise
+    except OSError as e:  # a full disk: keep every complete row, say so in run.json
+        write_error = e
         raise
     finally:
         if bar is not None:
@@ -370,15 +383,11 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         })
         if out is not None:
-            if writer is not None:
-                last = (len(run.observables) - 1 if cfg.method == "arclength" else
-                        run.observables[-1].g if run.observables else 1.0)
-                writer.write(last)
-                writer.close()
-            csv.close()
-            write_json(out / "run.json", info, comm)
+            write_error = _close_outputs(cfg, run, writer, csv, out, info, comm, write_error)
         if stability is not None:
             stability.destroy()
+    if write_error is not None:  # the run finished, its last files did not
+        raise write_error
     return run
 
 
@@ -501,15 +510,48 @@ def _secondary(problem, study, stability, rec: Recorder, log, pre_loss) -> dict:
         rec.branch = 0
 
 
+def _close_outputs(cfg, run, writer, csv, out: Path, info: dict, comm, error):
+    """Close observables.csv, write the last fields and close them, rewrite run.json.  A
+    file that cannot be written (error: the first such OSError, or None) does not stop the
+    others; the run is then `failed` with the file named in run.json (removed fields free
+    their space for it).  Returns the first write error (None: none)."""
+    from ..paths import describe_os_error
+    csv.close()
+    if writer is not None:
+        last = (len(run.observables) - 1 if cfg.method == "arclength" else
+                run.observables[-1].g if run.observables else 1.0)
+        try:
+            writer.write(last)
+        except OSError as e:
+            error = error or e
+        writer.close()
+        error = error or writer.failed
+        if writer.failed is not None:
+            info["fields"] = "removed: incomplete (" + describe_os_error(writer.failed) + ")"
+    if error is not None:
+        info.update(status="failed", failure_reason="output", message=describe_os_error(error))
+    try:
+        write_json(out / "run.json", info, comm)
+    except OSError as e:
+        error = error or e
+    return error
+
+
 # The natural phase of an imperfect arclength run hands over once delta_r exceeds this
 # (about 100 times the footprint 2e-5 of the default 1e-5 imperfection at g = 1).
 HANDOVER_DELTA_R = 2e-3
 
 
+# the files of a run that a new run in the same directory would not overwrite
+STALE_RUN_FILES = ("event*_*.npz", "adapt.csv", "adapt.json", "fields.*", "deformed.*")
+
+
 def prepare_output_dir(out: Path, comm):
-    """Create the output directory on rank 0; a failure (e.g. `out` is a file) is raised as
-    ParameterError on every rank, so that no rank waits for the others."""
-    collective(comm, create_output_dir, out)
+    """Create and lock the output directory on rank 0, removing the files of an earlier run
+    there that this one would not overwrite; a failure (e.g. `out` is a file, another run
+    holds it) is raised as ParameterError on every rank, so that no rank waits for the
+    others."""
+    collective(comm, create_output_dir, out, replace=STALE_RUN_FILES)
 
 
 def _progress(cfg, comm):

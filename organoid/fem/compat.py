@@ -37,6 +37,27 @@ def read_gmsh_model(model, comm=MPI.COMM_WORLD, rank=0, gdim=2):
     return dolfinx.io.gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
 
 
+def quiet_hdf5_errors() -> None:
+    """Switch off HDF5's automatic error printing (dozens of diagnostic lines per failed
+    call, e.g. on a full disk): DOLFINx raises RuntimeError for the failure anyway.  Uses
+    the HDF5 library DOLFINx loaded (H5Eset_auto2(H5E_DEFAULT, NULL, NULL)); a no-op where
+    it cannot be found."""
+    import ctypes
+    try:
+        with open("/proc/self/maps") as f:
+            libs = {ln.split()[-1] for ln in f if "libhdf5" in ln and "_hl" not in ln
+                    and ".so" in ln}
+    except OSError:
+        return
+    for lib in libs:
+        try:
+            h5 = ctypes.CDLL(lib)
+            h5.H5Eset_auto2.argtypes = [ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p]
+            h5.H5Eset_auto2(0, None, None)
+        except (OSError, AttributeError):
+            pass
+
+
 def xdmf_file(comm, filename, mode="w"):
     return dolfinx.io.XDMFFile(comm, str(filename), mode)
 

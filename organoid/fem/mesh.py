@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..params import ParameterError, Params
+from ..paths import atomic_write, check_complete
 from . import compat
 
 from .tags import (CELL_NAMES, CENTRE, CORTEX, FACET_NAMES, FREE, INTERFACE,  # noqa: F401
@@ -218,7 +219,11 @@ def write_msh(alpha_R: float, resolution: str, kind: str, path, *, comm=None) ->
         make(gmsh, spec)
         path.parent.mkdir(parents=True, exist_ok=True)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-        gmsh.write(str(path))
+        # gmsh reports no write error (a full disk leaves a truncated file behind): write a
+        # temporary file, check that it is complete, then rename it
+        with atomic_write(path) as tmp:
+            gmsh.write(str(tmp))
+            check_complete(tmp, b"$End", path)
 
     _on_root_with_gmsh(comm, generate_and_write, to_dolfinx=False)
     return path

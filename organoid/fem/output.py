@@ -1,6 +1,8 @@
-"""Run outputs: OUT/observables.csv (one row per converged step, flushed), OUT/run.json
-(parameters, mesh, solver and status; written at the start and rewritten at the end) and
-XDMF fields.  CSV and JSON are written by rank 0 only; XDMF collectively.
+"""Run outputs: OUT/observables.csv (one row per converged step, written whole and
+fsync'ed), OUT/run.json (parameters, mesh, solver and status; written at the start and
+rewritten at the end, atomically) and XDMF fields.  CSV and JSON are written by rank 0 only;
+XDMF collectively.  A CSV row that rank 0 cannot write (a full disk) is cut off again and
+raised as organoid.paths.OutputError on every rank alike, so that no rank waits for another.
 
 fields.xdmf     on the mesh as computed (the computational rectangle (X1, X2) = (R, Theta)
                 or the physical mesh): displacement u (Cartesian components, P1) and the
@@ -12,13 +14,14 @@ deformed.xdmf   the same cells on the reference half disk X(xi) (polar-mapped ge
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
+from ..paths import AppendFile, OutputError, as_output_error, atomic_write
 from . import compat
 from .energy import kinematics
 from .mesh import reference_cartesian
@@ -28,28 +31,50 @@ def _is_root(comm) -> bool:
     return comm is None or comm.rank == 0
 
 
+def _line(values) -> str:
+    buf = io.StringIO()
+    csv.writer(buf).writerow(values)
+    return buf.getvalue()
+
+
+def agree(comm, error):
+    """Raise rank 0's OutputError (None: none) on every rank of comm alike."""
+    if comm is not None and comm.size > 1:
+        args = None if error is None else (error.errno, error.strerror, error.filename)
+        args = comm.bcast(args, root=0)
+        error = None if args is None else OutputError(*args)
+    if error is not None:
+        raise error
+
+
 class CsvLog:
-    """Appends rows to a CSV file, flushing each one (a crash keeps every finished row)."""
+    """Appends rows to a CSV file, each written whole and fsync'ed (a crash or a full disk
+    keeps every finished row, and never half of one).  Collective (rank 0 writes)."""
 
     def __init__(self, path, columns, comm=None, append=False):
         self.columns = list(columns)
-        self._root = _is_root(comm)
+        self.path = Path(path)
+        self._comm = comm
         self._f = None
-        if self._root:
-            path = Path(path)
-            fresh = not (append and path.exists())
-            self._f = open(path, "w" if fresh else "a", newline="")
-            self._w = csv.writer(self._f)
-            if fresh:
-                self._w.writerow(self.columns)
-                self._f.flush()
+        error = None
+        if _is_root(comm):
+            try:
+                fresh = not (append and self.path.exists())
+                self._f = AppendFile(self.path, fresh=fresh)
+                if fresh:
+                    self._f.write(_line(self.columns))
+            except OSError as e:
+                error = as_output_error(e, self.path)
+        agree(comm, error)
 
     def write(self, row: dict):
-        if self._f is None:
-            return
-        self._w.writerow([_fmt(row.get(c, "")) for c in self.columns])
-        self._f.flush()
-        os.fsync(self._f.fileno())
+        error = None
+        if self._f is not None:
+            try:
+                self._f.write(_line([_fmt(row.get(c, "")) for c in self.columns]))
+            except OSError as e:
+                error = as_output_error(e, self.path)
+        agree(self._comm, error)
 
     def close(self):
         if self._f is not None:
@@ -79,15 +104,14 @@ def read_csv(path) -> dict:
 
 
 def write_json(path, data: dict, comm=None):
-    """Atomic write (temporary file + rename) so that a reader never sees half a file."""
+    """Atomic write (temporary file + rename) so that a reader never sees half a file; an
+    OSError is raised as OutputError naming the file (rank 0 only: not collective)."""
     if not _is_root(comm):
         return
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=2, sort_keys=True, default=_json_default)
-        f.write("\n")
-    os.replace(tmp, path)
+    text = json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n"
+    with atomic_write(Path(path)) as tmp:
+        with open(tmp, "w") as f:
+            f.write(text)
 
 
 def _json_default(o):
@@ -121,33 +145,101 @@ class FieldWriter:
                        (self.p, compat.expression(p_ufl, Q0)),
                        (self.x, compat.expression(x, V1))]
         self._last = None
+        self.failed = None
+        self._closed = False
         out_dir = Path(out_dir)
-        self.fields = compat.xdmf_file(self.comm, out_dir / "fields.xdmf", "w")
-        self.fields.write_mesh(mesh)
-        self.deformed = compat.xdmf_file(self.comm, out_dir / "deformed.xdmf", "w")
-        geo = mesh.geometry.x
-        saved = geo.copy()
-        if om.computational:  # write the mesh on the reference half disk, then restore
-            geo[:, :2] = reference_cartesian(saved.T, True)
+        self._dir = out_dir
+        compat.quiet_hdf5_errors()
+        self.fields = self.deformed = None
+
+        def open_files():
+            self.fields = compat.xdmf_file(self.comm, out_dir / "fields.xdmf", "w")
+            self.fields.write_mesh(mesh)
+            self.deformed = compat.xdmf_file(self.comm, out_dir / "deformed.xdmf", "w")
+            geo = mesh.geometry.x
+            saved = geo.copy()
+            if om.computational:  # write the mesh on the reference half disk, then restore
+                geo[:, :2] = reference_cartesian(saved.T, True)
+            try:
+                self.deformed.write_mesh(mesh)
+            finally:
+                geo[:] = saved
+
         try:
-            self.deformed.write_mesh(mesh)
-        finally:
-            geo[:] = saved
+            self._guard(open_files)
+        except OutputError:
+            self.close()
+            raise
 
     def write(self, t: float):
-        if t == self._last:  # XDMF/HDF5 refuses a second dataset at the same time
+        if self.failed is not None or t == self._last:
+            # XDMF/HDF5 refuses a second dataset at the same time; a broken file takes no more
             return
         self._last = t
         for f, e in self._pairs:
             f.interpolate(e)
-        self.fields.write_function(self.u, t)
-        self.fields.write_function(self.p, t)
-        self.deformed.write_function(self.u, t)
-        self.deformed.write_function(self.x, t)
+        self._guard(lambda: (self.fields.write_function(self.u, t),
+                             self.fields.write_function(self.p, t),
+                             self.deformed.write_function(self.u, t),
+                             self.deformed.write_function(self.x, t)))
 
     def close(self):
-        self.fields.close()
-        self.deformed.close()
+        """Close both files; if a write failed, remove them (an HDF5 file cut short by a
+        full disk is not readable) and free their space for run.json."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.failed is None:
+            try:
+                self._guard(lambda: (self.fields.close(), self.deformed.close()))
+            except OutputError:
+                pass  # self.failed is set: the files are removed below, the caller reports
+            if self.failed is None:
+                return
+        else:
+            for f in (self.fields, self.deformed):
+                try:
+                    if f is not None:
+                        f.close()
+                except (RuntimeError, OSError):
+                    pass
+        if self.comm.rank == 0:
+            for name in FIELD_FILES:
+                (self._dir / name).unlink(missing_ok=True)
+
+    def _guard(self, action):
+        """Run the collective HDF5 action; an error on any rank is the same OutputError
+        on every rank (HDF5 reports a full disk as RuntimeError)."""
+        error = None
+        try:
+            action()
+        except (RuntimeError, OSError) as e:
+            error = e
+        failed = self.comm.allreduce(error is not None, op=compat.MPI.LOR)
+        if not failed:
+            return
+        self.failed = _hdf5_error(self._dir / "fields.h5", error)
+        raise self.failed
+
+
+FIELD_FILES = ("fields.xdmf", "fields.h5", "deformed.xdmf", "deformed.h5")
+
+
+def _hdf5_error(path: Path, error) -> OutputError:
+    """An HDF5 failure as OutputError naming the file: ENOSPC if the disk is full."""
+    import errno
+    import os
+    if isinstance(error, OSError):
+        return as_output_error(error, path)
+    try:
+        st = os.statvfs(path.parent)
+        full = st.f_bavail * st.f_frsize < (1 << 20)
+    except OSError:
+        full = False
+    if full:
+        return OutputError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    return OutputError(errno.EIO, f"HDF5 write failed ({error or 'on another rank'})",
+                       str(path))
 
 
 def deformed_cells(om, w, dX=None):
