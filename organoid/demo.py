@@ -1,13 +1,16 @@
 """The demo driver: thresholds of the wild-type and LIS1 presets (Section 4.4) and their
-g_m curves, written as data (CSV/JSON) and one figure (`organoid demo`)."""
+g_m curves, written as data (CSV/JSON) and one figure (`organoid demo`).  Every file is
+written to a temporary name and renamed (a full disk leaves the earlier file or none)."""
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 
 from . import __version__
 from .params import PRESETS
+from .paths import atomic_write, write_text_atomic
 from .stroh import critical_mode, critical_threshold
 
 
@@ -30,13 +33,15 @@ def preset_thresholds(out: str) -> list:
         print(f"{r['preset']:10s} {r['mu_Pa']:8.0f} {r['alpha_R']:8.3f} {r['alpha_gamma']:12.4f} "
               f"{r['g_cr']:10.6f} {r['m_cr']:5d}  {r['localisation']}")
     csv_path = os.path.join(out, "thresholds.csv")
-    with open(csv_path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    with open(os.path.join(out, "thresholds.json"), "w") as f:
-        json.dump({"version": __version__, "presets": rows,
-                   "g_m": {k: th.as_dict()["g_m"] for k, th in curves.items()}}, f, indent=1)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    write_text_atomic(csv_path, buf.getvalue())
+    write_text_atomic(os.path.join(out, "thresholds.json"),
+                      json.dumps({"version": __version__, "presets": rows,
+                                  "g_m": {k: th.as_dict()["g_m"] for k, th in curves.items()}},
+                                 indent=1))
     fig_path = os.path.join(out, "thresholds.png")
     _plot(curves, fig_path)
     print(f"data:   {csv_path}")
@@ -50,17 +55,19 @@ def _plot(curves, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for name, th in curves.items():
-        ms = sorted(th.g_m)
-        ax.plot(ms, [th.g_m[m] for m in ms], "o-", ms=3,
-                label=f"{name}: $\\alpha_\\gamma$={th.alpha_gamma:.3f}")
-        ax.plot([th.m_cr], [th.g_cr], "s", color="tab:orange", ms=8)
-    ax.set_xlabel("wavenumber m")
-    ax.set_ylabel("$g_m$ (onset of mode m)")
-    ax.set_title(f"Stroh thresholds, $\\alpha_R$ = {th.alpha_R:g} (squares: $g_{{cr}}$)")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
+    try:
+        for name, th in curves.items():
+            ms = sorted(th.g_m)
+            ax.plot(ms, [th.g_m[m] for m in ms], "o-", ms=3,
+                    label=f"{name}: $\\alpha_\\gamma$={th.alpha_gamma:.3f}")
+            ax.plot([th.m_cr], [th.g_cr], "s", color="tab:orange", ms=8)
+        ax.set_xlabel("wavenumber m")
+        ax.set_ylabel("$g_m$ (onset of mode m)")
+        ax.set_title(f"Stroh thresholds, $\\alpha_R$ = {th.alpha_R:g} (squares: $g_{{cr}}$)")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        with atomic_write(path) as tmp:  # a figure cut short is removed, not left
+            fig.savefig(tmp, dpi=120)
+    finally:
+        plt.close(fig)

@@ -21,6 +21,12 @@ MapSettingsError):
   column stays at the surface on [C, D], ``below`` when it is already at the interface at C.
 * ``phasemap.json`` -- every parameter, the grids, the transition line and counters.
 
+Cached rows are validated before a resume reuses them (check_map_row, check_transition_row,
+one point recomputed by critical_threshold); a damaged file is refused.  Under mpirun the
+ranks share the columns and rank 0 writes every file; phasemap.json and the figures are
+written to a temporary name and renamed.  A grid has at most MAX_GRID_SIDE points along
+each axis and MAX_GRID_POINTS in all.
+
 How neighbouring points are exploited (``screened_threshold``).  critical_threshold computes
 g_m for every mode 2..m_max by a coarse sign scan on a fixed g grid (step 0.05), then confirms
 and refines every bracketed root.  Along a column the critical mode changes little from one
@@ -64,9 +70,11 @@ import numpy as np
 from . import __version__
 from .base import admissible_g_max
 from .params import PRESETS, ParameterError, Params
+from .paths import atomic_write, check_output_dir, write_text_atomic
 from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode,
                     localisation_of, mode_steps, mode_thresholds)
-from .sweep import CacheMismatchError, model_settings, run_cached
+from .sweep import (CacheMismatchError, check_threshold_row, model_settings, mpi_comm,
+                    run_cached, same_threshold)
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 MAP_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "regime", "surface_ratio",
@@ -79,6 +87,9 @@ BLOCK = 30           # critical_threshold adds modes in blocks of 30 after 2..31
 DG = 0.05            # critical_threshold's coarse scan step (mode_thresholds default dg)
 REL_BELOW = 2e-9     # g* = g_c (1 - REL_BELOW): modes closer than this are ties anyway
 WINDOW = 0.1         # coarse-grid points in [g* - WINDOW, g*) are checked as well
+# a map is a figure: beyond this many points it is a data set (and hours of work)
+MAX_GRID_SIDE = 1000
+MAX_GRID_POINTS = 100_000
 
 
 class MapSettingsError(CacheMismatchError):
@@ -488,8 +499,12 @@ def validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.
                   g_max=4.0, tr_tol=TR_TOL):
     """ParameterError for a grid that is not a valid parameter range."""
     for name, n in (("num_R", num_R), ("num_gamma", num_gamma)):
-        if int(n) != n or n < 1:
-            raise ParameterError(f"{name} must be an integer >= 1, got {n!r}")
+        if int(n) != n or not 1 <= n <= MAX_GRID_SIDE:
+            raise ParameterError(f"{name} must be an integer in [1, {MAX_GRID_SIDE}], "
+                                 f"got {n!r}")
+    if num_R * num_gamma > MAX_GRID_POINTS:
+        raise ParameterError(f"num_R x num_gamma = {num_R * num_gamma} points; at most "
+                             f"{MAX_GRID_POINTS} (a map of that size takes hours)")
     (a, b), (c, d) = alpha_R_range, alpha_gamma_range
     for lo, hi, what in ((a, b, "alpha_R"), (c, d, "alpha_gamma")):
         Params(lo if what == "alpha_R" else 0.5, lo if what == "alpha_gamma" else 0.0)
@@ -503,26 +518,69 @@ def validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.
         raise ParameterError(f"tr_tol must be > 0, got {tr_tol}")
 
 
-def check_out_dir(out) -> Path:
-    """The output directory (created if missing); ParameterError if it is a file."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"output directory {out} exists and is not a directory")
-    return out
+def check_out_dir(out, option: str = "--out") -> Path:
+    """The output directory: a writable directory or one that can be created
+    (organoid.paths.check_output_dir: ParameterError for '', a file, a read-only place)."""
+    return check_output_dir(out, option)
+
+
+def check_map_row(raw: dict, g_max: float = 4.0):
+    """Why a cached map row (raw strings) cannot be reused, or None (check_threshold_row,
+    and a known method)."""
+    why = check_threshold_row(raw, g_max=g_max)
+    if why is None and raw.get("method") not in ("screened", "fallback"):
+        why = f"method = {raw.get('method')!r} is not screened or fallback"
+    return why
+
+
+def check_transition_row(raw: dict):
+    """Why a cached transition row cannot be reused, or None."""
+    status = raw.get("status")
+    if status in ("none", "below"):
+        return None
+    if status != "ok":
+        return f"status = {status!r} is not ok, none or below"
+    try:
+        lo, tr, hi = (float(raw[k]) for k in ("alpha_gamma_lo", "alpha_gamma_tr",
+                                               "alpha_gamma_hi"))
+    except (KeyError, TypeError, ValueError):
+        return "alpha_gamma_lo/tr/hi are not numbers"
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= tr <= hi):
+        return f"alpha_gamma_tr = {tr!r} is not in [{lo!r}, {hi!r}]"
+    return None
+
+
+def _spot_map_row(raw, g_max, tissue):
+    """A cached map point recomputed by critical_threshold (the fallback route)."""
+    p = Params(float(raw["alpha_R"]), float(raw["alpha_gamma"]), float(raw["alpha_k"]))
+    try:
+        th = critical_threshold(p.alpha_R, p.alpha_gamma, p.alpha_k, g_max=g_max,
+                                tissue=tissue)
+    except NoRootError:
+        return same_threshold(raw, {"status": "no_root"})
+    # the screened route refines the same modes with the same routine as critical_threshold
+    return same_threshold(raw, {"status": "ok", "g_cr": th.g_cr, "m_cr": th.m_cr},
+                          rtol=1e-6)
 
 
 def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *, out,
               jobs=1, g_max=4.0, tr_tol=TR_TOL, progress=None, info=None,
-              tissue: Tissue = PAPER_TISSUE) -> PhaseMap:
+              tissue: Tissue = PAPER_TISSUE, comm="auto") -> PhaseMap:
     """Compute (or resume) the map into the directory `out`; see the module docstring.
     tissue: organoid.tissue.Tissue (default the paper's), recorded in the settings;
-    picklable (frozen dataclasses) for the process pool."""
+    picklable (frozen dataclasses) for the process pool.  comm: an mpi4py communicator
+    whose ranks share the columns (rank 0 writes every file), None (jobs processes), or
+    "auto" (organoid.sweep.mpi_comm: the ranks of mpirun)."""
     t0 = time.perf_counter()
     validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max, tr_tol)
     if int(jobs) < 1:
         raise ParameterError(f"jobs must be >= 1, got {jobs}")
-    out = check_out_dir(out)
-    out.mkdir(parents=True, exist_ok=True)
+    comm = mpi_comm() if comm == "auto" else comm
+    root = comm is None or comm.Get_rank() == 0
+    out = Path(out)
+    if root:
+        out = check_out_dir(out)
+        out.mkdir(parents=True, exist_ok=True)
     aR = np.linspace(float(alpha_R_range[0]), float(alpha_R_range[1]), int(num_R))
     ag = np.linspace(float(alpha_gamma_range[0]), float(alpha_gamma_range[1]), int(num_gamma))
     ak = Params(0.5, 0.0, alpha_k).alpha_k
@@ -536,7 +594,11 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
                          functools.partial(_column_task, alpha_gammas=ag_list,
                                            g_max=float(g_max), tissue=tissue),
                          MAP_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
-                         label="phase map (columns)", progress=progress, info=info, comm=None)
+                         label="phase map (columns)", progress=progress, info=info, comm=comm,
+                         check=functools.partial(check_map_row, g_max=float(g_max)),
+                         unique=("alpha_R", "alpha_gamma", "alpha_k"),
+                         spot=functools.partial(_spot_map_row, g_max=float(g_max),
+                                                tissue=tissue))
         by_col: dict = {}
         for r in res.rows:
             by_col.setdefault(float(r["alpha_R"]), []).append(r)
@@ -548,7 +610,8 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
                                           tol=float(tr_tol), g_max=float(g_max),
                                           tissue=tissue),
                         TR_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
-                        label="transition line", progress=progress, info=info, comm=None)
+                        label="transition line", progress=progress, info=info, comm=comm,
+                        check=check_transition_row, unique=("alpha_R", "alpha_k"))
     except MapSettingsError:
         raise
     except CacheMismatchError as e:
@@ -569,7 +632,8 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
     meta = {"version": __version__, "settings": settings, **(info or {}), **pm.as_dict(),
             "files": {"points": MAP_CSV, "transition": TR_CSV},
             "presets": preset_points()}
-    (out / MAP_JSON).write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    if root:
+        write_text_atomic(out / MAP_JSON, json.dumps(meta, indent=1, sort_keys=True) + "\n")
     return pm
 
 
@@ -670,11 +734,15 @@ def plot_phase_map(pm: PhaseMap, stem, title: str | None = None) -> list[Path]:
     ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
     fig.tight_layout()
     paths = []
-    for ext in ("png", "pdf"):
-        path = stem.with_suffix("." + ext)
-        fig.savefig(path, dpi=150, metadata={"CreationDate": None} if ext == "pdf" else None)
-        paths.append(path)
-    plt.close(fig)
+    try:
+        for ext in ("png", "pdf"):
+            path = stem.with_suffix("." + ext)
+            with atomic_write(path) as tmp:  # a figure cut short is removed, not left
+                fig.savefig(tmp, dpi=150,
+                            metadata={"CreationDate": None} if ext == "pdf" else None)
+            paths.append(path)
+    finally:
+        plt.close(fig)
     return paths
 
 

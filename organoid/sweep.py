@@ -10,8 +10,13 @@ The first line is a comment ``# organoid <version> {json}`` recording the settin
 command.
 
 The file is a cache: a rerun computes only the points that are not in it yet (matched on
-the parameter triple within a relative tolerance), and every row is appended and fsync'ed as
-soon as it is computed, so an interrupted sweep loses at most the points in progress.
+the parameter triple within a relative tolerance), and every row is appended whole and
+fsync'ed as soon as it is computed, so an interrupted sweep (or a full disk) loses at most
+the points in progress; a resume cuts off a partial last row and nothing else.  One run
+writes a file at a time (a lock beside it, organoid.paths.lock_output_file).  Cached rows
+are checked before they are reused: every row must parse, with finite values in range
+(`check_threshold_row`), no point twice, and a few of them are recomputed and compared
+(`SPOT_ROWS`); a file that fails is refused as damaged (CacheDamagedError), never served.
 Points run in parallel over processes (``jobs``) or over MPI ranks when started under
 mpirun; in both cases a single writer (the parent process / rank 0) owns the file.
 
@@ -38,6 +43,7 @@ import numpy as np
 
 from . import __version__
 from .params import ParameterError, Params
+from .paths import AppendFile, OutputError, atomic_write, lock_output_file
 from .progress import Progress, started_by_launcher
 from .signals import Terminated
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
@@ -53,6 +59,16 @@ _TAG_ROW, _TAG_DONE = 11, 12
 
 class CacheMismatchError(ValueError):
     """An existing output file was written with different settings or columns."""
+
+
+class CacheDamagedError(CacheMismatchError):
+    """A cached row does not parse, is out of range, repeats a point, or differs from its
+    recomputation: the file is not served."""
+
+
+# cached rows recomputed and compared on a resume: the last one and one at random
+SPOT_ROWS = 2
+SPOT_RTOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -90,6 +106,90 @@ def threshold_row(point, m_max=None, g_max=4.0, tissue: Tissue = PAPER_TISSUE) -
     return {**row, "g_cr": th.g_cr, "m_cr": th.m_cr, "localisation": mode.localisation,
             "surface_ratio": mode.surface_ratio, "m_max": th.m_max, "status": "ok",
             "message": msg}
+
+
+def _number(raw, name, integer=False):
+    """The finite number in raw[name], or a reason why it is not one (str)."""
+    text = raw.get(name)
+    try:
+        v = int(text) if integer else float(text)
+    except (TypeError, ValueError):
+        return f"{name} = {text!r} is not {'an integer' if integer else 'a number'}"
+    if not math.isfinite(v):
+        return f"{name} = {text!r} is not finite"
+    return v
+
+
+def check_threshold_row(raw: dict, over: str | None = None, g_max: float = 4.0):
+    """Why the cached threshold row (raw strings) cannot be reused, or None: the parameters
+    finite and valid (and `value` equal to the swept one), status ok or no_root, and for
+    ok a finite g_cr in (1, g_max], m_cr >= 2 (<= its m_max), and the localisation that its
+    surface ratio (>= 0) gives.  Used by sweeps and, with its own columns, by the phase map."""
+    vals = {}
+    for name in KEYS:
+        v = _number(raw, name)
+        if isinstance(v, str):
+            return v
+        vals[name] = v
+    try:
+        Params(vals["alpha_R"], vals["alpha_gamma"], vals["alpha_k"])
+    except ParameterError as e:
+        return str(e)
+    if over is not None:
+        v = _number(raw, "value")
+        if isinstance(v, str):
+            return v
+        if v != vals[over]:
+            return f"value = {v!r} is not its {over} = {vals[over]!r}"
+    status = raw.get("status")
+    if status == "no_root":
+        return None if raw.get("g_cr", "") == "" else "a no_root row with a g_cr"
+    if status != "ok":
+        return f"status = {status!r} is not ok or no_root"
+    g = _number(raw, "g_cr")
+    if isinstance(g, str):
+        return g
+    if not 1 < g <= g_max * (1 + 1e-12):
+        return f"g_cr = {g!r} is not in (1, g_max = {g_max:g}]"
+    m = _number(raw, "m_cr", integer=True)
+    if isinstance(m, str):
+        return m
+    if m < 2:
+        return f"m_cr = {m} is not >= 2"
+    if "m_max" in raw:
+        mm = _number(raw, "m_max", integer=True)
+        if isinstance(mm, str) or mm < m:
+            return f"m_max = {raw.get('m_max')!r} is not an integer >= m_cr"
+    loc_col = "localisation" if "localisation" in raw else "regime"
+    if raw.get(loc_col) not in ("surface", "interface"):
+        return f"{loc_col} = {raw.get(loc_col)!r} is not surface or interface"
+    try:
+        r = float(raw.get("surface_ratio"))
+    except (TypeError, ValueError):
+        return f"surface_ratio = {raw.get('surface_ratio')!r} is not a number"
+    if not r >= 0:  # inf: no interface amplitude at all
+        return f"surface_ratio = {r!r} is not >= 0"
+    if ("interface" if r < 0.5 else "surface") != raw.get(loc_col):
+        return f"{loc_col} = {raw.get(loc_col)!r} does not match surface_ratio = {r!r}"
+    return None
+
+
+def same_threshold(raw: dict, fresh: dict, rtol: float = SPOT_RTOL):
+    """Why the cached row (raw strings) differs from its recomputation, or None."""
+    if raw.get("status") != fresh.get("status"):
+        return f"status {raw.get('status')!r}, recomputed {fresh.get('status')!r}"
+    if fresh.get("status") != "ok":
+        return None
+    g, g_new = float(raw["g_cr"]), float(fresh["g_cr"])
+    if int(raw["m_cr"]) != int(fresh["m_cr"]) or abs(g - g_new) > rtol * g_new:
+        return (f"g_cr = {g!r}, m_cr = {raw['m_cr']}; recomputed g_cr = {g_new!r}, m_cr = "
+                f"{fresh['m_cr']}")
+    return None
+
+
+def _spot_sweep_row(raw, compute):
+    point = tuple(float(raw[k]) for k in KEYS)
+    return same_threshold(raw, compute(point))
 
 
 def _sweep_row(point, over, m_max, g_max, tissue: Tissue = PAPER_TISSUE):
@@ -135,6 +235,8 @@ def read_table(path) -> tuple[dict | None, list[str] | None, list[dict]]:
     meta, body = None, []
     with open(path, newline="") as f:
         for line in f:
+            if not line.endswith("\n"):
+                break  # a row cut off by a crash or a full disk (cut off again on resume)
             if line.startswith("#"):
                 if meta is None and line.startswith(_MAGIC) and "{" in line:
                     try:
@@ -208,41 +310,30 @@ def _check_compatible(path, meta, columns, settings, want_columns):
 
 
 class _Writer:
-    """Appends rows to the cache file, flushing and fsync'ing each one."""
+    """Appends rows to the cache file, each written whole and fsync'ed (AppendFile); on a
+    resume a partial last row is cut off first."""
 
     def __init__(self, path: Path, columns, meta: dict, new: bool):
         self.path, self.columns = path, list(columns)
         path.parent.mkdir(parents=True, exist_ok=True)
-        if not new:
-            # a run killed mid-write may have left a partial last line: terminate it so the
-            # next row starts on its own line (the reader drops the fragment)
-            with open(path, "rb") as f:
-                f.seek(0, os.SEEK_END)
-                if f.tell() > 0:
-                    f.seek(-1, os.SEEK_END)
-                    needs_nl = f.read(1) != b"\n"
-                else:
-                    needs_nl = False
-        self.f = open(path, "a", newline="")
+        self.f = AppendFile(path, fresh=new)
         if new:
-            self.f.write(f"{_MAGIC} {__version__} {json.dumps(meta, sort_keys=True)}\n")
-            csv.writer(self.f).writerow(self.columns)
-        elif needs_nl:
-            self.f.write("\n")
-        self._sync()
-        self.csv = csv.writer(self.f)
+            self.f.write(f"{_MAGIC} {__version__} {json.dumps(meta, sort_keys=True)}\n"
+                         + _csv_line(self.columns))
 
     def write(self, rows):
-        for row in rows:
-            self.csv.writerow([_fmt(row.get(c)) for c in self.columns])
-        self._sync()
-
-    def _sync(self):
-        self.f.flush()
-        os.fsync(self.f.fileno())
+        text = "".join(_csv_line([_fmt(row.get(c)) for c in self.columns]) for row in rows)
+        if text:
+            self.f.write(text)
 
     def close(self):
         self.f.close()
+
+
+def _csv_line(values) -> str:
+    buf = io.StringIO()
+    csv.writer(buf).writerow(values)
+    return buf.getvalue()
 
 
 def _as_rows(result) -> list[dict]:
@@ -266,15 +357,12 @@ def _rewrite_sorted(path: Path, keys):
         return tuple(float(r[i]) if _parse(r[i]) is not None else math.inf for i in idx)
 
     rows.sort(key=sort_key)  # stable: multi-row results keep their order
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="") as f:
-        f.writelines(comments)
-        w = csv.writer(f)
-        w.writerow(columns)
-        w.writerows(rows)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    with atomic_write(path) as tmp:
+        with open(tmp, "w", newline="") as f:
+            f.writelines(comments)
+            w = csv.writer(f)
+            w.writerow(columns)
+            w.writerows(rows)
 
 
 # ----------------------------------------------------------------------------------------
@@ -394,13 +482,59 @@ def _check_nested(path, K: np.ndarray, points, keys, tol):
         f"refine or take part of the file's grid; choose another output file or delete it")
 
 
-def _prepare(path, points, keys, columns, settings, tol, sources=(), nested=False):
+def _check_cached(path, raw, keys, check=None, unique=None, spot=None, points=(), tol=0.0):
+    """CacheDamagedError unless every row passes check(row) (a reason or None), no two rows
+    share the `unique` columns, and spot(row) (a reason or None: the row recomputed) passes
+    for SPOT_ROWS of the cached rows of the requested points."""
+    def where(i, r):
+        return f"{path}: data row {i + 1} (" + ", ".join(f"{k}={r.get(k)}" for k in keys) + ")"
+
+    if check is not None:
+        for i, r in enumerate(raw):
+            why = check(r)
+            if why:
+                raise CacheDamagedError(f"{where(i, r)}: {why}; the file is damaged: delete "
+                                        f"that row (it is recomputed) or the file")
+    if unique is not None:
+        seen = {}
+        for i, r in enumerate(raw):
+            k = tuple(_parse(r.get(c)) for c in unique)
+            if k in seen:
+                raise CacheDamagedError(f"{where(i, r)} repeats data row {seen[k] + 1} (two "
+                                        f"runs wrote the file?); delete one of them or the "
+                                        f"file")
+            seen[k] = i
+    if spot is None or not raw:
+        return
+    K = _key_array(raw, keys)
+    wanted = np.zeros(len(raw), bool)
+    for p in points:
+        wanted |= _matches(K, p, tol)
+    cand = [i for i in np.nonzero(wanted)[0] if raw[i].get("status") == "ok"]
+    if not cand:
+        return
+    picks = [cand[-1]]
+    if len(cand) > 1:
+        picks.append(int(np.random.default_rng().choice(cand[:-1])))
+    for i in picks[:SPOT_ROWS]:
+        why = spot(raw[i])
+        if why:
+            raise CacheDamagedError(f"{where(i, raw[i])}: {why} (recomputed as a spot check);"
+                                    f" the file is damaged or was written by another version:"
+                                    f" delete it or choose another output")
+
+
+def _prepare(path, points, keys, columns, settings, tol, sources=(), nested=False,
+             check=None, unique=None, spot=None):
     """Points still to compute, whether the file is new, and rows found in `sources`
     (other caches with the same settings and columns) for points missing from `path`.
-    nested: refuse a file whose points and the requested ones are not nested grids."""
+    nested: refuse a file whose points and the requested ones are not nested grids.
+    check, unique, spot: see _check_cached (the file's rows; a source's rows are checked
+    too)."""
     meta, cols, raw = read_table(path)
     if meta is not None or raw or cols is not None:
         _check_compatible(path, meta, cols, settings, columns)
+    _check_cached(path, raw, keys, check, unique, spot, points, tol)
     K = _key_array(raw, keys)
     if nested:
         _check_nested(path, K, points, keys, tol)
@@ -412,8 +546,9 @@ def _prepare(path, points, keys, columns, settings, tol, sources=(), nested=Fals
         s_meta, s_cols, s_raw = read_table(src)
         try:
             _check_compatible(src, s_meta, s_cols, settings, columns)
+            _check_cached(src, s_raw, keys, check, unique)
         except CacheMismatchError:
-            continue  # a source is only an optimisation; never mix settings
+            continue  # a source is only an optimisation; never mix settings or damage
         SK = _key_array(s_raw, keys)
         still = []
         for p in missing:
@@ -440,7 +575,7 @@ def _collect(path, points, keys, tol, computed):
 def run_cached(path, points, compute, columns, keys, settings: dict, jobs: int = 1,
                label: str = "", progress: bool | None = None, tol: float = DEFAULT_TOL,
                info: dict | None = None, comm="auto", sources=(),
-               nested: bool = False) -> CacheResult:
+               nested: bool = False, check=None, unique=None, spot=None) -> CacheResult:
     """Compute `compute(point)` for each point not yet in the CSV at `path` and append it.
 
     points: tuples of floats aligned with `keys` (columns of the rows compute returns).
@@ -453,6 +588,11 @@ def run_cached(path, points, compute, columns, keys, settings: dict, jobs: int =
     points missing here instead of being recomputed.
     nested: the points are a grid (one curve): an existing file must hold the same grid, a
     part of it or a grid it refines, else CacheMismatchError (no second curve appended).
+    check(raw_row) -> reason or None, unique (columns no two rows share), spot(raw_row) ->
+    reason or None (the row recomputed): the validation of cached rows (_check_cached);
+    a file that fails is refused with CacheDamagedError.
+    The file is locked while this runs (organoid.paths.lock_output_file: ParameterError if
+    another run holds it).
     """
     path = Path(path)
     points = [tuple(float(x) for x in p) for p in points]
@@ -464,9 +604,10 @@ def run_cached(path, points, compute, columns, keys, settings: dict, jobs: int =
         comm = mpi_comm()
     if comm is not None:
         return _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label,
-                        progress, tol, sources, nested)
+                        progress, tol, sources, nested, (check, unique, spot))
+    lock_output_file(path)
     missing, new, seeded = _prepare(path, points, keys, columns, settings, tol, sources,
-                                    nested)
+                                    nested, check, unique, spot)
     if missing or seeded:
         writer = _Writer(path, columns, meta, new)
         writer.write(seeded)
@@ -492,7 +633,7 @@ def _postfix(rows):
 
 
 def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, progress,
-             tol, sources, nested=False):
+             tol, sources, nested=False, checks=(None, None, None)):
     """Round-robin over ranks; rank 0 also computes and is the only writer.  Each worker
     sends a row message per point and a final done message (with its error, if any), so
     rank 0 knows when everything has arrived even if a worker fails."""
@@ -500,8 +641,9 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
     plan = None
     if rank == 0:
         try:
+            lock_output_file(path)
             plan = ("ok",) + _prepare(path, points, keys, columns, settings, tol, sources,
-                                      nested)
+                                      nested, *checks)
         except Exception as e:  # noqa: BLE001 - re-raised on every rank below
             plan = ("error", e)
     plan = comm.bcast(plan, root=0)
@@ -522,10 +664,23 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
         from mpi4py import MPI
 
         errors = []
-        status = None
-        writer = _Writer(path, columns, meta, new) if (missing or seeded) else None
-        if seeded:
-            writer.write(seeded)
+        failed_write = []   # the first OSError of the writer: the others' rows still drain
+        writer = None
+
+        def put(rows):
+            if failed_write:
+                return
+            try:
+                writer.write(rows)
+            except OSError as e:
+                failed_write.append(e)
+
+        try:
+            writer = _Writer(path, columns, meta, new) if (missing or seeded) else None
+        except OSError as e:
+            failed_write.append(e)
+        if seeded and writer is not None:
+            put(seeded)
         try:
             with Progress(len(missing), label, force=progress) as bar:
                 def drain(block):
@@ -541,7 +696,7 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
                                 errors.append(msg)
                         else:
                             rows = _as_rows(msg[1])
-                            writer.write(rows)
+                            put(rows)
                             bar.update(**_postfix(rows))
                         if block:
                             return
@@ -549,8 +704,10 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
                 drain.done = 0
                 try:
                     for p in mine:
+                        if failed_write:
+                            break  # nothing more can be saved: let the others finish
                         rows = _as_rows(compute(p))
-                        writer.write(rows)
+                        put(rows)
                         bar.update(**_postfix(rows))
                         drain(block=False)
                 except Exception as e:  # noqa: BLE001 - keep receiving the others' rows
@@ -560,13 +717,20 @@ def _run_mpi(comm, path, points, compute, columns, keys, settings, meta, label, 
         finally:
             if writer is not None:
                 writer.close()
-        if missing or seeded:
-            _rewrite_sorted(path, keys)
-        status = errors
+        if (missing or seeded) and not failed_write:
+            try:
+                _rewrite_sorted(path, keys)
+            except OSError as e:
+                failed_write.append(e)
+        w = failed_write[0] if failed_write else None
+        status = (errors, None if w is None else (w.errno, w.strerror, w.filename))
         comm.bcast(status, root=0)
-    if status:
+    errors, write_error = status
+    if write_error is not None:
+        raise OutputError(*write_error)
+    if errors:
         raise RuntimeError("sweep failed on some ranks (rows computed so far are saved): "
-                           + "; ".join(status))
+                           + "; ".join(errors))
     result = _collect(path, points, keys, tol, len(missing)) if rank == 0 else None
     return comm.bcast(result, root=0)
 
@@ -612,7 +776,10 @@ def sweep_points(points, over, out, jobs=1, m_max=None, g_max=4.0, progress=None
                       sweep_settings(over, m_max, g_max, fixed=fixed, tissue=tissue),
                       jobs=jobs,
                       label=f"sweep {over}", progress=progress, tol=tol, info=info,
-                      comm=comm, sources=sources, nested=nested)
+                      comm=comm, sources=sources, nested=nested,
+                      check=functools.partial(check_threshold_row, over=over,
+                                              g_max=float(g_max)),
+                      unique=KEYS, spot=functools.partial(_spot_sweep_row, compute=compute))
 
 
 def sweep(over, values, alpha_R=None, alpha_gamma=0.0, alpha_k=0.0, *, out, jobs=1,

@@ -21,8 +21,10 @@ def _data_lines(path):
 
 @pytest.fixture
 def counted(monkeypatch):
-    """Count the points actually computed (jobs=1 runs in this process)."""
+    """Count the points actually computed (jobs=1 runs in this process); no spot checks of
+    cached rows (tests/test_faults.py tests them)."""
     calls = []
+    monkeypatch.setattr(sw, "SPOT_ROWS", 0)
     real = sw.threshold_row
 
     def counting(point, **kw):

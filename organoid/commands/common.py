@@ -137,10 +137,16 @@ def check_finite(value, option: str) -> float:
     return float(value)
 
 
+# growth beyond this is far past every threshold of the model (the interface modes set in
+# below g ~ 3.5) and only makes the g grids of the searches astronomically long
+G_MAX_LIMIT = 100.0
+
+
 def check_g_max(value, option: str = "--g-max") -> float:
-    """A largest growth g_max: finite and > 1."""
-    if not (math.isfinite(value) and value > 1):
-        raise ParameterError(f"{option}: g_max must be a finite number > 1, got {value!r}")
+    """A largest growth g_max in (1, G_MAX_LIMIT]."""
+    if not (math.isfinite(value) and 1 < value <= G_MAX_LIMIT):
+        raise ParameterError(f"{option}: g_max must be a finite number in (1, "
+                             f"{G_MAX_LIMIT:g}], got {value!r}")
     return float(value)
 
 
@@ -166,6 +172,9 @@ MATERIAL_OPTIONS = {"neo-hookean": {}, "gent": {"J_m": "--gent-Jm"},
                     "yeoh": {"c2": "--yeoh-c2", "c3": "--yeoh-c3"}}
 # parameters without a default on the command line: a result is never silently parameterised
 MATERIAL_REQUIRED = {"gent": ("J_m",), "yeoh": ("c2",)}
+# below this the Gent tissue locks up at a strain (I1 - 2 = J_m) that the growth searches
+# cannot resolve: g would have to be told from 1 to better than 1e-12
+GENT_JM_MIN = 1e-4
 _DEST = {"--gent-Jm": "gent_Jm", "--yeoh-c2": "yeoh_c2", "--yeoh-c3": "yeoh_c3"}
 
 
@@ -210,6 +219,10 @@ def tissue_from_args(args) -> Tissue:
                 raise UsageError(f"{option} is a parameter of --material {mat}, not of "
                                  f"--material {name}; leave it out or choose --material {mat}")
             values[fld] = check_finite(v, option)
+    if name == "gent" and "J_m" in values and 0 < values["J_m"] < GENT_JM_MIN:
+        raise ParameterError(f"--gent-Jm must be >= {GENT_JM_MIN:g} (the tissue would lock "
+                             f"up at I1 - 2 = J_m, a strain below the resolution of the growth "
+                             f"search), got {values['J_m']!r}")
     missing = [own[f] for f in MATERIAL_REQUIRED.get(name, ()) if f not in values]
     if missing:
         raise UsageError(f"--material {name} needs {', '.join(missing)} (no default: the "
@@ -228,7 +241,53 @@ def tissue_from_args(args) -> Tissue:
     return Tissue(material, growth)
 
 
-__all__ = ["add_model_options", "tissue_from_args", "MATERIAL_OPTIONS", "MATERIAL_REQUIRED",
+# ---- commands that do not distribute their work over MPI ranks ------------------------
+_TAG_STATUS = 77
+
+
+def on_rank0(work) -> int:
+    """work() -> exit status on rank 0 only when started under mpirun with several ranks
+    (it prints and writes once); the other ranks wait and return rank 0's status, which
+    is EXIT_USAGE for bad input, EXIT_FAILED for any other error, 128 + n for a signal.
+    Serially: work()."""
+    from ..progress import started_by_launcher
+    if not started_by_launcher():
+        return work()
+    from mpi4py import MPI
+    comm = MPI.COMM_WORLD
+    if comm.Get_size() == 1:
+        return work()
+    if comm.Get_rank() != 0:
+        return _wait_for_status(comm)
+    status = EXIT_FAILED
+    try:
+        status = int(work())
+        return status
+    except (UsageError, ParameterError):
+        status = EXIT_USAGE
+        raise
+    except KeyboardInterrupt as e:
+        from ..signals import exit_status
+        status = exit_status(e)
+        raise
+    finally:
+        for r in range(1, comm.Get_size()):
+            comm.send(status, dest=r, tag=_TAG_STATUS)
+
+
+def _wait_for_status(comm) -> int:
+    """Rank 0's status, polled (a blocking receive would spin a core at 100 %)."""
+    import time
+    req = comm.irecv(source=0, tag=_TAG_STATUS)
+    while True:
+        done, status = req.test()
+        if done:
+            return int(status)
+        time.sleep(0.05)
+
+
+__all__ = ["on_rank0", "add_model_options", "tissue_from_args", "MATERIAL_OPTIONS", "MATERIAL_REQUIRED",
            "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "UsageError", "ParameterError",
            "add_dimensionless", "params_from_args", "resolve_inputs", "named",
-           "check_finite", "check_g_max", "check_int_range", "check_m_max", "M_MAX_LIMIT"]
+           "check_finite", "check_g_max", "check_int_range", "check_m_max", "M_MAX_LIMIT",
+           "G_MAX_LIMIT", "GENT_JM_MIN"]

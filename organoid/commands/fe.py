@@ -8,7 +8,8 @@ from ..numerics.arclength import LinearSolveError
 from ..fem.energy import OrganoidModel
 from ..fem.mesh import KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
-from ..numerics.petsctools import PREFIXES, PetscOptionError, parse_petsc_options
+from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_values,
+                                   parse_petsc_options)
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..params import ParameterError
 from ..stroh import NoRootError
@@ -33,8 +34,10 @@ def add_fe_options(p):
 
 
 def petsc_options_from_args(args) -> dict:
+    """The --petsc-option values, each checked by the kind of solver that reads it (on
+    every rank: each reads them on COMM_SELF)."""
     try:
-        return parse_petsc_options(args.petsc_option)
+        return check_petsc_values(parse_petsc_options(args.petsc_option))
     except PetscOptionError as e:
         raise named("--petsc-option", e) from None
 

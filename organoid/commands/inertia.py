@@ -57,8 +57,9 @@ def path_from_args(args) -> list:
         raise ParameterError(f"--g-step must be a finite number > 0, got {args.g_step!r}")
     if args.g_to < args.g_from:
         raise ParameterError(f"--g-to ({args.g_to:g}) must be >= --g-from ({args.g_from:g})")
-    n = math.floor((args.g_to - args.g_from) / args.g_step + 1e-9) + 1
-    if n > MAX_PATH_POINTS:
+    steps = (args.g_to - args.g_from) / args.g_step + 1e-9  # inf for a denormal step
+    if not steps < MAX_PATH_POINTS:
+        n = math.floor(steps) + 1 if math.isfinite(steps) else "too many"
         raise ParameterError(f"--g-step {args.g_step:g} gives {n} values of g from --g-from "
                              f"to --g-to; at most {MAX_PATH_POINTS} (use a larger step)")
     try:

@@ -6,7 +6,10 @@ import sys
 
 from ..stroh import NoRootError, critical_threshold
 from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, add_model_options,
-                     check_g_max, check_m_max, params_from_args, tissue_from_args)
+                     check_g_max, check_m_max, on_rank0, params_from_args, tissue_from_args)
+
+# beyond this cut-off the table takes minutes: say so before starting
+M_MAX_NOTICE = 500
 
 
 def add_arguments(p):
@@ -23,6 +26,13 @@ def run(args) -> int:
     check_m_max(args.m_max)
     check_g_max(args.g_max)
     tissue = tissue_from_args(args)
+    return on_rank0(lambda: _work(args, params, tissue))
+
+
+def _work(args, params, tissue) -> int:
+    if args.m_max is not None and args.m_max > M_MAX_NOTICE:
+        print(f"organoid: threshold: g_m of {args.m_max - 1} modes (m = 2..{args.m_max}); "
+              f"this takes minutes", file=sys.stderr, flush=True)
     try:
         th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
                                 m_max=args.m_max, g_max=args.g_max, tissue=tissue)

@@ -61,14 +61,56 @@ def check_petsc_options(options: dict | None) -> dict:
 
 
 def parse_petsc_options(items) -> dict:
-    """KEY=VALUE strings (a bare KEY means a flag) into a validated dict."""
+    """KEY=VALUE strings (KEY= for a flag) into a validated dict.  A KEY without "=" is
+    refused: PETSc would read the option as set without a value, and an option that needs
+    one fails only inside the solver."""
     opts = {}
     for item in items or ():
         key, sep, value = str(item).partition("=")
         if not key:
             raise PetscOptionError(f"PETSc option must be KEY=VALUE, got {item!r}")
-        opts[key] = value if sep else ""
+        if not sep:
+            raise PetscOptionError(f"{item!r} has no value: give KEY=VALUE (KEY= for a flag "
+                                   f"such as organoid_newton_snes_monitor=)")
+        opts[key] = value
     return check_petsc_options(opts)
+
+
+# the kind of PETSc object that reads each prefix's options
+_READER = {"organoid_newton_": "snes", "organoid_polish_": "snes",
+           "organoid_arclength_": "snes", "organoid_inertia_": "ksp",
+           "organoid_koiter_": "ksp", "organoid_eps_": "eps"}
+
+
+def check_petsc_values(options: dict | None) -> dict:
+    """PetscOptionError unless every option's value is accepted by the kind of solver that
+    reads its prefix: a throwaway SNES/KSP/EPS on COMM_SELF reads them (setFromOptions),
+    so that e.g. organoid_newton_snes_max_it=abc or organoid_inertia_pc_type=nope is one
+    sentence before any work, not a PETSc error in the middle of a run.  Returns options."""
+    options = dict(options or {})
+    for prefix, kind in _READER.items():
+        mine = {k[len(prefix):]: v for k, v in options.items() if k.startswith(prefix)}
+        if not mine:
+            continue
+        if kind == "eps":
+            from slepc4py import SLEPc
+            obj = SLEPc.EPS().create(PETSc.COMM_SELF)
+        elif kind == "snes":
+            obj = PETSc.SNES().create(PETSc.COMM_SELF)
+        else:
+            obj = PETSc.KSP().create(PETSc.COMM_SELF)
+        try:
+            with pushed_options(prefix, mine):
+                obj.setOptionsPrefix(prefix)
+                obj.setFromOptions()
+        except PETSc.Error as e:
+            given = ", ".join(f"{prefix}{k}={v}" for k, v in mine.items())
+            raise PetscOptionError(f"PETSc refused the value of one of {given} (error code "
+                                   f"{e.ierr}: a value of the wrong type or an unknown "
+                                   f"type name)") from None
+        finally:
+            obj.destroy()
+    return options
 
 
 def options_for(prefix: str, defaults: dict, user: dict | None) -> dict:
