@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 from .params import ParameterError, Params, PhysicalParams
 from .phasemap import regime_of, threshold_at
+from .progress import Progress
 from .stroh import NoRootError
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
@@ -169,12 +170,13 @@ def _find_inside(curve: _Curve, a: float, b: float, m: int, tol: float):
 
 def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
                 alpha_k=0.0, alpha_gamma_range=AG_RANGE, scan_step=SCAN_STEP, tol=TOL,
-                g_max=4.0, tissue: Tissue = PAPER_TISSUE) -> Inference:
+                g_max=4.0, tissue: Tissue = PAPER_TISSUE, progress=None) -> Inference:
     """The alpha_gamma intervals where m_cr = folds (see the module docstring).
 
     Give alpha_R, or R_o and R_i [m]; optionally mu [Pa] (then the gamma range is reported) or
     gamma [N/m] (then the mu range), both of which need R_o.  tissue: organoid.tissue.Tissue
-    (default the paper's), recorded in the result."""
+    (default the paper's), recorded in the result.  progress: the scan's progress bar on
+    stderr (None: on a terminal only; organoid.progress.Progress)."""
     m = folds_to_mode(folds)
     notes = []
     if alpha_R is not None and (R_o is not None or R_i is not None):
@@ -210,7 +212,11 @@ def infer_folds(folds, alpha_R=None, *, R_o=None, R_i=None, mu=None, gamma=None,
     curve = _Curve(aR, ak, g_max, check_tissue(tissue))
     n = max(2, int(math.ceil((hi - lo) / scan_step - 1e-9)) + 1)
     grid = [lo + (hi - lo) * k / (n - 1) for k in range(n)]
-    ms = [curve.m(x) for x in grid]
+    ms = []
+    with Progress(n, "infer: scan alpha_gamma", force=progress) as bar:
+        for x in grid:  # minutes for thin cortices (alpha_R -> 1: many modes)
+            ms.append(curve.m(x))
+            bar.update(m_cr=ms[-1] if ms[-1] is not None else "-")
     # runs of m_cr == N on the scan, plus runs hidden inside cells that jump over N
     seeds = []   # (left_outside, inside_points..., right_outside) as index ranges on x
     k = 0

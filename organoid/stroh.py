@@ -301,9 +301,22 @@ def criterion(m, g, params: Params, n_steps: int | None = None,
     PU, PS = Phi[..., :2, :], Phi[..., 2:, :]
     detU = np.linalg.det(PU)
     with np.errstate(all="ignore"):
-        Z = PS @ np.linalg.inv(PU)
+        Z = PS @ _inv2(PU, detU)
         D = np.linalg.det(W[..., 2:, :] - Z @ W[..., :2, :])
     return Criterion(F=F, D=D, detPhiU=detU, Z=Z)
+
+
+def _inv2(A, det):
+    """Inverse of the 2x2 blocks A; a singular block (at the extremes of the parameter
+    range, e.g. alpha_R = 0.01) gives inf/NaN entries (F is unaffected) instead of
+    stopping the whole batch with LinAlgError."""
+    try:
+        return np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        adj = np.empty_like(A)
+        adj[..., 0, 0], adj[..., 1, 1] = A[..., 1, 1], A[..., 0, 0]
+        adj[..., 0, 1], adj[..., 1, 0] = -A[..., 0, 1], -A[..., 1, 0]
+        return adj / det[..., None, None]
 
 
 # ----------------------------------------------------------------------------------------

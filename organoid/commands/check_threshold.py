@@ -3,8 +3,9 @@ smallest Hessian eigenvalue on the incompressible subspace) and their relative d
 from __future__ import annotations
 
 import json
+import sys
 
-from ..drivers.radial import check_threshold
+from ..drivers.radial import check_threshold, threshold_mismatch
 from ..fem import compat
 from .common import EXIT_OK, add_dimensionless, add_model_options, params_from_args
 from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
@@ -30,6 +31,10 @@ def run(args) -> int:
         return report_solver_failure(e, comm)
     if comm.rank != 0:
         return EXIT_OK
+    why = threshold_mismatch(th.g_cr, th.m_cr, th.g_cr_stroh, th.m_cr_stroh,
+                             f"{args.mesh_kind} {args.resolution}")
+    if why is not None:  # the measurement stands; say what it means
+        print(f"organoid: warning: {why}", file=sys.stderr)
     if args.json:
         d = th.as_dict()
         out = {k: d[k] for k in ("g_cr_stroh", "m_cr_stroh", "g_cr_fe", "m_cr_fe",

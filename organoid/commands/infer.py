@@ -2,12 +2,13 @@
 folds is the critical wavenumber."""
 from __future__ import annotations
 
+import argparse
 import json
 import math
 
 from ..infer import AG_RANGE, SCAN_STEP, TOL, infer_folds
 from ..params import ParameterError
-from .common import EXIT_OK, UsageError, add_model_options, tissue_from_args
+from .common import EXIT_OK, UsageError, add_model_options, on_rank0, tissue_from_args
 
 FOLDS_HELP = ("number of folds counted around the whole organoid section; the critical mode "
               "u_r = U(r) cos(m Theta) on the full circle has m furrows (and m ridges), so "
@@ -38,6 +39,9 @@ def add_arguments(p):
                    help="interval ends to this accuracy in alpha_gamma (default %(default)g)")
     add_model_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="force the progress bar of the scan on/off (default: only on a "
+                        "terminal)")
 
 
 def _check(args):
@@ -57,10 +61,15 @@ def _check(args):
 def run(args) -> int:
     _check(args)
     tissue = tissue_from_args(args)
+    return on_rank0(lambda: _work(args, tissue))
+
+
+def _work(args, tissue) -> int:
     res = infer_folds(args.folds, args.alpha_R, R_o=args.R_o, R_i=args.R_i, mu=args.mu,
                       gamma=args.gamma, alpha_k=args.alpha_k,
                       alpha_gamma_range=(args.alpha_gamma_from, args.alpha_gamma_to),
-                      scan_step=args.scan_step, tol=args.tol, tissue=tissue)
+                      scan_step=args.scan_step, tol=args.tol, tissue=tissue,
+                      progress=args.progress)
     if args.json:
         print(json.dumps(res.as_dict(), default=_json_default))
         return EXIT_OK

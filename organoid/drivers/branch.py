@@ -44,7 +44,8 @@ from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH
 from ..numerics.petsctools import PREFIXES
 from ..numerics.newton import NewtonOptions
 from ..stroh import critical_threshold
-from .radial import RadialProblem, fe_threshold
+from .radial import (RadialProblem, ThresholdMismatchError, fe_threshold,
+                     threshold_mismatch)
 
 CONTINUATIONS = ("natural", "arclength")
 CONTACT_MODES = ("none", "symmetry", "full")
@@ -420,6 +421,12 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
                             tissue=model.tissue)
     om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr)
     problem, cp = critical_point(params, om, element, model, th, petsc_options)
+    # a Koiter analysis of a mode the mesh does not resolve would be of a discrete artefact
+    why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr, f"{mesh_kind} {resolution}")
+    if why is not None:
+        problem.destroy()
+        cp.phi.destroy()
+        raise ThresholdMismatchError(why)
     try:
         out = koiter_analysis(problem, cp, petsc_options)
     finally:

@@ -58,6 +58,30 @@ class NotBracketedError(StabilityError):
     """The smallest eigenvalue does not change sign in the search interval."""
 
 
+# An FE threshold further than this from the Stroh one is not discretisation error (that
+# is below 0.5 %, tests/crossval) but a mode the mesh does not resolve, e.g. an interface
+# mode of high m on a coarse mesh at large alpha_gamma
+FE_THRESHOLD_TOL = 0.02
+
+
+class ThresholdMismatchError(StabilityError):
+    """The FE critical point lies too far from the Stroh threshold to be the same mode."""
+
+
+def threshold_mismatch(g_fe: float, m_fe: int, g_stroh: float, m_stroh: int, mesh: str,
+                       tol: float = FE_THRESHOLD_TOL) -> str | None:
+    """A sentence if the FE threshold g_fe (mode m_fe) is more than tol away from the Stroh
+    g_stroh (m_stroh) on the mesh described by `mesh`, else None."""
+    if not (math.isfinite(g_fe) and math.isfinite(g_stroh)) or abs(g_fe / g_stroh - 1) <= tol:
+        return None
+    side = "below" if g_fe < g_stroh else "above"
+    return (f"the FE critical point g_c = {g_fe:.6g} (m = {m_fe}) lies "
+            f"{100 * abs(g_fe / g_stroh - 1):.1f} % {side} the Stroh threshold g_cr = "
+            f"{g_stroh:.6g} (m_cr = {m_stroh}): the {mesh} mesh does not resolve the critical "
+            f"mode (more than {100 * tol:g} % is not discretisation error); use a finer "
+            f"--resolution")
+
+
 class SpuriousModeError(StabilityError):
     """The Hessian already has unstable directions below the bracketed threshold (a spurious
     discrete mode): the root of the computed eigenvalue would not be the first bifurcation."""
@@ -449,7 +473,8 @@ def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=N
     return rows
 
 
-__all__ = ["RadialProblem", "Spectrum", "Eigenpair", "Inertia", "FEThreshold",
+__all__ = ["FE_THRESHOLD_TOL", "ThresholdMismatchError", "threshold_mismatch",
+           "RadialProblem", "Spectrum", "Eigenpair", "Inertia", "FEThreshold",
            "ModeThresholdFE", "EigenSolveError", "InertiaError", "NotBracketedError",
            "SpuriousModeError", "StabilityError", "make_problem", "spectrum_at", "inertia_at",
            "fe_threshold", "check_threshold", "mode_thresholds_fe", "critical_eigenvector",
