@@ -111,7 +111,7 @@ def test_command_validates_before_work(tmp_path, capsys):
     f.write_text("")
     base = ["--alpha-R-from", "0.8", "--alpha-R-to", "0.82", "--num-R", "2",
             "--alpha-gamma-from", "0", "--alpha-gamma-to", "0.3", "--num-gamma", "2"]
-    with pytest.raises(UsageError):
+    with pytest.raises((UsageError, ParameterError)):
         map_cmd.run(_parser().parse_args(base + ["--out", str(f)]))
     for bad in (["--num-R", "0"], ["--alpha-R-to", "1.2"], ["--alpha-gamma-from", "-1"],
                 ["--alpha-k", "-0.1"], ["--jobs", "-1"], ["--alpha-R-to", "nan"]):

@@ -14,8 +14,8 @@ inertia          along the radial base path g_from..g_to: the negative Hessian d
 from __future__ import annotations
 
 import csv
+import io
 import math
-import os
 import sys
 
 from ..drivers.radial import (INERTIA_COLUMNS, MAX_PATH_POINTS, SPURIOUS_TOL, StabilityError,
@@ -24,7 +24,8 @@ from ..fem import compat
 from ..fem.energy import OrganoidModel
 from ..numerics.newton import ConvergenceError
 from ..params import ParameterError, check_growth
-from ..paths import check_output_file_collective
+from ..fem.output import agree
+from ..paths import AppendFile, check_output_file_collective, collective, lock_output_file
 from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, add_model_options,
                      check_int_range, tissue_from_args,
                      named, params_from_args)
@@ -68,6 +69,12 @@ def path_from_args(args) -> list:
         raise named("--g-from/--g-to/--g-step", e) from None
 
 
+def _csv_line(values) -> str:
+    buf = io.StringIO()
+    csv.writer(buf).writerow(values)
+    return buf.getvalue()
+
+
 def run(args) -> int:
     params = params_from_args(args)
     gs = path_from_args(args)
@@ -81,13 +88,18 @@ def run(args) -> int:
     out = None
     if args.out:
         out = check_output_file_collective(args.out, comm, option="--out")
-    fh = writer = None
-    if out is not None and rank0:
-        os.makedirs(out.parent if str(out.parent) else ".", exist_ok=True)
-        fh = open(out, "w", newline="")
-        writer = csv.DictWriter(fh, fieldnames=INERTIA_COLUMNS)
-        writer.writeheader()
-        fh.flush()
+    fh = None
+    if out is not None:
+        # one run per file; each row written whole (a full disk keeps the finished rows)
+        collective(comm, lock_output_file, out)
+        error = None
+        if rank0:
+            try:
+                fh = AppendFile(out, fresh=True)
+                fh.write(_csv_line(INERTIA_COLUMNS))
+            except OSError as e:
+                error = e
+        agree(comm, error)
     if rank0:
         # flushed at once: the mesh, the JIT compilation and the first factorisation take a
         # while, and the rows then follow one by one (flushed too)
@@ -107,13 +119,20 @@ def run(args) -> int:
         flag = "  SPURIOUS" if row["spurious"] else ""
         print(f"{row['g']:8.4f}  {row['unstable_fe']:11d}  {row['unstable_stroh']:14d}  "
               f"{row['surplus']:7d}{flag}", flush=True)
-        if writer is not None:
-            writer.writerow(row)
-            fh.flush()
+
+    def on_row_saved(row):
+        on_row(row)
+        error = None
+        if fh is not None:
+            try:
+                fh.write(_csv_line([row[c] for c in INERTIA_COLUMNS]))
+            except OSError as e:
+                error = e
+        agree(comm, error)  # every rank stops alike
 
     try:
         inertia_path(params, gs, args.element, args.resolution, args.mesh_kind,
-                     m_max=args.m_max, on_row=on_row, tol=args.tol,
+                     m_max=args.m_max, on_row=on_row_saved, tol=args.tol,
                      petsc_options=opts, model=model)
     except (StabilityError, ConvergenceError) as e:
         if rank0:
