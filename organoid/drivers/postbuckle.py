@@ -323,9 +323,12 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             if cfg.xdmf_every >= 0:
                 writer = FieldWriter(out, om, problem.w, problem.dX)
         except OSError as e:  # a full disk before the first step
+            from ..paths import describe_os_error
             if csv is not None:
                 csv.close()
-            info.update(status="failed", failure_reason="output", message=str(e))
+                if cfg.xdmf_every >= 0:  # FieldWriter removed its incomplete files
+                    info["fields"] = f"removed: incomplete ({describe_os_error(e)})"
+            info.update(status="failed", failure_reason="output", message=describe_os_error(e))
             with contextlib.suppress(OSError):
                 write_json(out / "run.json", info, comm)
             raise
