@@ -35,7 +35,7 @@ from ..params import ParameterError
 from ..fem import compat
 from ..fem.mesh import refine_near_surface
 from ..fem.observables import furrow_angles
-from ..fem.output import CsvLog, write_json
+from ..fem.output import write_csv, write_json
 from ..numerics.transfer import transfer
 from .branch import follow_secondary, run_arclength
 from .postbuckle import PostbuckleConfig, branch_setup, postbuckle, stroh_threshold
@@ -218,7 +218,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
 
 
 def write_study(out, cfg, opt, levels, status, comm):
-    """OUT/adapt.csv and OUT/adapt.json (rank 0)."""
+    """OUT/adapt.csv and OUT/adapt.json (rank 0; both rewritten whole, atomically)."""
     write_json(Path(out) / "adapt.json",
                {"params": cfg.params.as_dict(), "resolution": cfg.resolution,
                 "element": cfg.element, "switch": cfg.switch,
@@ -226,13 +226,8 @@ def write_study(out, cfg, opt, levels, status, comm):
                 "fold_return": cfg.fold_return, "options": asdict(opt), "status": status,
                 "source": "organoid.drivers.adapt.adaptive_branch",
                 "levels": [lv.summary() for lv in levels]}, comm)
-    log = CsvLog(Path(out) / "adapt.csv", ("level",) + ROW_KEYS, comm)
-    try:
-        for lv in levels:
-            for r in lv.rows:
-                log.write({"level": lv.level, **r})
-    finally:
-        log.close()
+    write_csv(Path(out) / "adapt.csv", ("level",) + ROW_KEYS,
+              [{"level": lv.level, **r} for lv in levels for r in lv.rows], comm)
 
 
 class LevelRows:

@@ -288,10 +288,18 @@ class Recorder:
         if self.out is None:
             return
         import numpy as np
+        from ..fem.output import agree
+        from ..paths import as_output_error, atomic_write
         cells = deformed_cells(self.problem.om, self.problem.w, self.problem.dX)
+        error = None
         if self.problem.comm.rank == 0:
-            np.savez_compressed(self.out / f"event{self.branch}_{k:02d}_{ev.type}.npz",
-                                cells=cells, g=self.problem.g, type=ev.type)
+            path = self.out / f"event{self.branch}_{k:02d}_{ev.type}.npz"
+            try:
+                with atomic_write(path) as tmp:  # a shape cut short is removed, not left
+                    np.savez_compressed(tmp, cells=cells, g=self.problem.g, type=ev.type)
+            except OSError as e:
+                error = as_output_error(e, path)
+        agree(self.problem.comm, error)
 
     @property
     def delta_r(self) -> float:

@@ -47,6 +47,23 @@ def agree(comm, error):
         raise error
 
 
+def write_csv(path, columns, rows, comm=None):
+    """A whole CSV rewritten at once (rank 0), to a temporary name and renamed: a reader or
+    a full disk never leaves half a table.  Collective: an OSError is raised on every rank
+    alike (OutputError)."""
+    error = None
+    if _is_root(comm):
+        text = _line(columns) + "".join(_line([_fmt(r.get(c, "")) for c in columns])
+                                        for r in rows)
+        try:
+            with atomic_write(Path(path)) as tmp:
+                with open(tmp, "w", newline="") as f:
+                    f.write(text)
+        except OSError as e:
+            error = as_output_error(e, path)
+    agree(comm, error)
+
+
 class CsvLog:
     """Appends rows to a CSV file, each written whole and fsync'ed (a crash or a full disk
     keeps every finished row, and never half of one).  Collective (rank 0 writes)."""
