@@ -29,15 +29,19 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     logging.getLogger().setLevel(logging.WARNING)
     from organoid.drivers.branch import koiter_at_threshold
-    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, OutputConfig,
+                                         PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.params import Params
 
     params = Params(0.9, 0.0)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     t0, c0 = time.perf_counter(), time.process_time()
-    run = postbuckle(PostbuckleConfig(params=params, g_max=3.0, resolution=args.resolution,
-                                      method="arclength", stop_delta_r=0.15, fold_return=0.01,
-                                      max_steps=400, xdmf_every=-1, progress=False))
+    run = postbuckle(PostbuckleConfig(
+        params=params, g_max=3.0, mesh=MeshConfig(resolution=args.resolution),
+        continuation=ContinuationConfig(method="arclength", stop_delta_r=0.15,
+                                        fold_return=0.01, max_steps=400),
+        output=OutputConfig(xdmf_every=-1, progress=False)))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     last = run.observables[-1]
     print(f"arclength ({args.resolution}, {run.info['dofs']} dofs): {len(run.observables)} "

@@ -31,12 +31,16 @@ def measure(resolution: str, element: str) -> dict:
     logging.getLogger().setLevel(logging.WARNING)
     from mpi4py import MPI
 
-    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.drivers.config import (MeshConfig, SolverConfig, ContinuationConfig,
+                                         OutputConfig, PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.params import Params
     comm = MPI.COMM_WORLD
     cfg = PostbuckleConfig(params=Params(ALPHA_R, ALPHA_GAMMA), g_max=G_MAX,
-                           resolution=resolution, element=element, landings=(G_FIGURE,),
-                           progress=False, xdmf_every=-1)
+                           mesh=MeshConfig(resolution=resolution),
+                           solver=SolverConfig(element=element),
+                           continuation=ContinuationConfig(landings=(G_FIGURE,)),
+                           output=OutputConfig(progress=False, xdmf_every=-1))
     t0 = time.perf_counter()
     run = postbuckle(cfg)
     total = time.perf_counter() - t0

@@ -34,12 +34,15 @@ def case_dir(aR, ag, mesh) -> Path:
 def config(aR, ag, mesh):
     """The primary-branch run of paper/run_beyond.py (switch at the FE critical point, no
     imperfection, the fold return of its primary runs), stopped at delta_r = 0.2."""
-    from organoid.drivers.postbuckle import PostbuckleConfig
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, OutputConfig,
+                                         PostbuckleConfig)
     from organoid.params import Params
-    return PostbuckleConfig(params=Params(aR, ag), g_max=3.0, resolution=mesh,
-                            method="arclength", switch=True, imperfection=0.0,
-                            fold_return=0.003, stop_delta_r=0.2, max_steps=400,
-                            xdmf_every=-1, progress=False, out=case_dir(aR, ag, mesh))
+    return PostbuckleConfig(params=Params(aR, ag), g_max=3.0, mesh=MeshConfig(resolution=mesh),
+                            continuation=ContinuationConfig(
+                                method="arclength", switch=True, fold_return=0.003,
+                                stop_delta_r=0.2, max_steps=400),
+                            output=OutputConfig(out=case_dir(aR, ag, mesh), xdmf_every=-1,
+                                                progress=False))
 
 
 # cases whose localised branch after the loss of stability is followed on every level too

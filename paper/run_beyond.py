@@ -73,7 +73,9 @@ def cases(which: str):
 def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
     """One branch (and its secondary) plus the Koiter coefficients; returns the summary row."""
     from organoid.drivers.branch import koiter_at_threshold
-    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, StudyConfig,
+                                         OutputConfig, PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.fem.energy import OrganoidModel
     from organoid.materials import Gent
     from organoid.params import Params
@@ -84,13 +86,16 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
     res, resolve = MESHES[mesh]
     params = Params(aR, ag)
     t0 = time.time()
-    cfg = PostbuckleConfig(params=params, g_max=3.0, out=d, resolution=res, method="arclength",
-                           switch=(kind == "switch"),
-                           imperfection=0.0 if kind == "switch" else 1e-5,
-                           secondary=secondary, fold_return=0.01 if secondary else 0.003,
-                           stop_delta_r=0.3,
-                           max_steps=400, xdmf_every=-1, progress=False, resolve_mode=resolve,
-                           model=model, refine_surface=SURFACE_REFINEMENT.get(mesh, ()))
+    cfg = PostbuckleConfig(params=params, g_max=3.0, model=model,
+                           mesh=MeshConfig(resolution=res, resolve_mode=resolve,
+                                           refine_surface=SURFACE_REFINEMENT.get(mesh, ())),
+                           continuation=ContinuationConfig(
+                               method="arclength", switch=(kind == "switch"),
+                               fold_return=0.01 if secondary else 0.003, stop_delta_r=0.3,
+                               max_steps=400),
+                           study=StudyConfig(imperfection=None if kind == "switch" else 1e-5,
+                                             secondary=secondary),
+                           output=OutputConfig(out=d, xdmf_every=-1, progress=False))
     run = postbuckle(cfg)
     t_run = time.time() - t0
     k = {}

@@ -45,14 +45,18 @@ def compute(ag: float, quick: bool):
     (or of the last converged state if Newton stops before it)."""
     import numpy as np
 
-    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, StudyConfig,
+                                         OutputConfig, PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.fem.output import deformed_cells
     from organoid.params import Params
     g_fig = FIGURE_G[ag]
     # the paper's method (natural continuation in g), with the stability of every state
-    cfg = PostbuckleConfig(params=Params(ALPHA_R, ag), g_max=G_MAX[ag], out=run_dir(ag, quick),
-                           resolution=resolution(quick), landings=(g_fig,), xdmf_every=0,
-                           method="natural", stability=True)
+    cfg = PostbuckleConfig(params=Params(ALPHA_R, ag), g_max=G_MAX[ag],
+                           mesh=MeshConfig(resolution=resolution(quick)),
+                           continuation=ContinuationConfig(method="natural", landings=(g_fig,)),
+                           study=StudyConfig(stability=True),
+                           output=OutputConfig(out=run_dir(ag, quick), xdmf_every=0))
     kept = {}
 
     def on_state(g, run):

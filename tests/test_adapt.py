@@ -104,16 +104,18 @@ def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     furrows are the Stroh pattern's (spacing 2 pi / m_cr), the refined cells are half as
     large, the carried state is corrected at the same g, and the crease-threshold event (furrow stretch 0.647) moves by less than 0.1 % in g."""
     from organoid.drivers.adapt import AdaptOptions, adaptive_branch
-    from organoid.drivers.postbuckle import PostbuckleConfig
+    from organoid.drivers.config import (ContinuationConfig, MeshConfig, OutputConfig,
+                                         PostbuckleConfig)
     from organoid.params import Params
     from organoid.fem import compat
     from organoid.stroh import critical_threshold
     # one directory for every rank (tmp_path differs between the ranks of an MPI run)
     out = compat.MPI.COMM_WORLD.bcast(str(tmp_path_factory.mktemp("adapt")), root=0)
-    cfg = PostbuckleConfig(params=Params(0.9, 0.0), g_max=3.0, resolution="coarse",
-                           method="arclength", switch=True, imperfection=0.0,
-                           stop_delta_r=0.03, max_steps=100, progress=False, xdmf_every=-1,
-                           out=out)
+    cfg = PostbuckleConfig(params=Params(0.9, 0.0), g_max=3.0,
+                           mesh=MeshConfig(resolution="coarse"),
+                           continuation=ContinuationConfig(method="arclength", switch=True,
+                                                           stop_delta_r=0.03, max_steps=100),
+                           output=OutputConfig(out=out, progress=False, xdmf_every=-1))
     lv = adaptive_branch(cfg, AdaptOptions(levels=1, restart_delta_r=0.01))
     assert [x.level for x in lv] == [0, 1]
     assert all(x.status == "completed" for x in lv)
@@ -164,12 +166,16 @@ def test_adaptive_branch_follows_the_secondary_branch_at_every_level():
     levels the loss of stability is found, at the same g to 1e-4, and the branch
     bifurcating there is followed from the last stable state (rows with branch = 1)."""
     from organoid.drivers.adapt import AdaptOptions, adaptive_branch
-    from organoid.drivers.postbuckle import PostbuckleConfig
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, StudyConfig,
+                                         OutputConfig, PostbuckleConfig)
     from organoid.params import Params
-    cfg = PostbuckleConfig(params=Params(0.95, 0.5), g_max=3.0, resolution="coarse",
-                           method="arclength", switch=True, imperfection=0.0,
-                           stop_delta_r=0.05, fold_return=0.003, max_steps=200,
-                           secondary_stop_delta_r=0.03, progress=False)
+    cfg = PostbuckleConfig(params=Params(0.95, 0.5), g_max=3.0,
+                           mesh=MeshConfig(resolution="coarse"),
+                           continuation=ContinuationConfig(method="arclength", switch=True,
+                                                           stop_delta_r=0.05, fold_return=0.003,
+                                                           max_steps=200),
+                           study=StudyConfig(secondary_stop_delta_r=0.03),
+                           output=OutputConfig(progress=False))
     lv = adaptive_branch(cfg, AdaptOptions(levels=1, restart_delta_r=0.01, secondary=True))
     g_s = [x.first("stability_lost") for x in lv]
     assert None not in g_s and abs(g_s[1] / g_s[0] - 1) < 1e-4, g_s

@@ -18,11 +18,15 @@ PARAMS = (0.9, 0.0)
 
 @pytest.fixture(scope="module")
 def branch():
-    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, OutputConfig,
+                                         PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.params import Params
-    run = postbuckle(PostbuckleConfig(params=Params(*PARAMS), g_max=2.0, resolution="coarse",
-                                      method="arclength", switch=True, stop_delta_r=0.11,
-                                      max_steps=120, xdmf_every=-1, progress=False))
+    run = postbuckle(PostbuckleConfig(
+        params=Params(*PARAMS), g_max=2.0, mesh=MeshConfig(resolution="coarse"),
+        continuation=ContinuationConfig(method="arclength", switch=True, stop_delta_r=0.11,
+                                        max_steps=120),
+        output=OutputConfig(xdmf_every=-1, progress=False)))
     return run
 
 

@@ -22,11 +22,13 @@ COMPARED = ("delta_r", "energy_num", "thickness_ridge", "thickness_furrow")
 
 
 def _config(out=None):
-    from organoid.drivers.postbuckle import PostbuckleConfig
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, OutputConfig,
+                                         PostbuckleConfig)
     from organoid.params import Params
-    return PostbuckleConfig(params=Params(ALPHA_R, ALPHA_GAMMA), g_max=G_MAX, out=out,
-                            resolution="coarse", landings=LANDINGS, progress=False,
-                            xdmf_every=-1)
+    return PostbuckleConfig(params=Params(ALPHA_R, ALPHA_GAMMA), g_max=G_MAX,
+                            mesh=MeshConfig(resolution="coarse"),
+                            continuation=ContinuationConfig(landings=LANDINGS),
+                            output=OutputConfig(out=out, progress=False, xdmf_every=-1))
 
 
 def _table(run):

@@ -21,15 +21,20 @@ def shared_tmp(tmp_path):
 
 def _run(alpha_gamma, g_over=1.02, resolution="coarse", kind="polar", landings=(),
          element="cr", imperfection=1e-5, g_max=None):
-    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.drivers.config import (MeshConfig, SolverConfig, ContinuationConfig,
+                                         StudyConfig, OutputConfig, PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.params import Params
     from organoid.stroh import critical_threshold
     logging.getLogger().setLevel(logging.WARNING)
     th = critical_threshold(ALPHA_R, alpha_gamma)
     cfg = PostbuckleConfig(params=Params(ALPHA_R, alpha_gamma),
-                           g_max=g_max or th.g_cr * g_over, resolution=resolution,
-                           mesh_kind=kind, element=element, imperfection=imperfection,
-                           landings=tuple(landings), progress=False, xdmf_every=-1)
+                           g_max=g_max or th.g_cr * g_over,
+                           mesh=MeshConfig(resolution=resolution, kind=kind),
+                           solver=SolverConfig(element=element),
+                           continuation=ContinuationConfig(landings=tuple(landings)),
+                           study=StudyConfig(imperfection=imperfection),
+                           output=OutputConfig(progress=False, xdmf_every=-1))
     return th, postbuckle(cfg)
 
 

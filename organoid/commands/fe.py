@@ -10,7 +10,6 @@ from ..fem.mesh import KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
 from ..numerics.petsctools import PREFIXES, PetscOptionError, parse_petsc_options
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
-from ..params import ParameterError
 from ..stroh import NoRootError
 from .common import EXIT_FAILED, named, tissue_from_args
 

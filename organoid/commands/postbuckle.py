@@ -7,18 +7,19 @@ from dataclasses import replace
 
 from ..drivers.adapt import AdaptOptions, NoRestartState, adaptive_branch
 from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
-from ..drivers.postbuckle import PostbuckleConfig, postbuckle
+from ..drivers.config import (MAX_STEPS, ConfigError, ContinuationConfig, MeshConfig,
+                              OutputConfig, PostbuckleConfig, SolverConfig, StudyConfig)
+from ..drivers.postbuckle import postbuckle
 from ..fem import compat
-from ..numerics.continuation import ContinuationOptions
 from ..fem.energy import OrganoidModel
-from ..fem.imperfection import PERTURBATIONS, check_amplitude
+from ..fem.imperfection import PERTURBATIONS
 from ..fem.mesh import COMPUTATIONAL_KINDS
+from ..numerics.continuation import ContinuationOptions
 from ..numerics.newton import NewtonOptions
 from ..params import ParameterError
 from ..paths import check_output_dir_collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
-                     check_g_max, check_int_range, named, params_from_args,
-                     tissue_from_args)
+                     check_int_range, params_from_args, tissue_from_args)
 from .fe import add_fe_options, petsc_options_from_args
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
@@ -27,10 +28,12 @@ LINESEARCHES = ("basic", "bt", "l2", "cp")
 def add_arguments(p):
     add_dimensionless(p)
     p.add_argument("--g-max", type=float, required=True, help="continue up to g = g_max > 1")
-    p.add_argument("--imperfection", type=float, default=1e-5,
-                   help="amplitude of the reference perturbation (>= 0; default 1e-5)")
-    p.add_argument("--perturb", default="stroh", choices=PERTURBATIONS,
-                   help="imperfection shape (default: stroh)").noun = "perturbation"
+    p.add_argument("--imperfection", type=float,
+                   help="amplitude of the reference perturbation (>= 0; default 1e-5; "
+                        "not with --switch)")
+    p.add_argument("--perturb", choices=PERTURBATIONS,
+                   help="imperfection shape (default: stroh; not with --switch)"
+                   ).noun = "perturbation"
     add_fe_options(p)
     add_model_options(p)
     p.add_argument("--xdmf-every", type=int, default=0,
@@ -51,8 +54,8 @@ def add_arguments(p):
                         "paper: stops at the first fold)").noun = "continuation"
     p.add_argument("--stop-delta-r", type=float,
                    help="arclength: stop once delta_r reaches this value")
-    p.add_argument("--max-steps", type=int, default=500,
-                   help="arclength: largest number of steps (default 500)")
+    p.add_argument("--max-steps", type=int,
+                   help=f"arclength: largest number of steps (default {MAX_STEPS})")
     p.add_argument("--switch", action="store_true",
                    help="arclength: start on the bifurcated branch at the FE critical point "
                         "of the radial path, along the critical eigenvector (no "
@@ -72,7 +75,7 @@ def add_arguments(p):
                         "(1-4) around its furrows, once more at every level, and follow it "
                         "again from --refine-at on each (OUT/adapt.csv, OUT/adapt.json: the "
                         "events of every level, i.e. their mesh convergence)")
-    p.add_argument("--refine-at", type=float, default=AdaptOptions.restart_delta_r,
+    p.add_argument("--refine-at", type=float,
                    help="--refine-furrows: the delta_r of the wrinkle branch at which the "
                         "state is carried onto the refined mesh (default "
                         f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
@@ -80,25 +83,25 @@ def add_arguments(p):
     p.add_argument("--out", required=True, help="output directory")
 
 
+# the flag of every configuration field (ConfigError.field) the command line sets
+FLAGS = {
+    "g_max": "--g-max", "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
+    "mesh.refine_surface": "--refine-surface", "solver.element": "--element",
+    "solver.newton.max_it": "--newton-max-it", "solver.newton.rtol": "--newton-rtol",
+    "solver.newton.atol": "--newton-atol", "solver.petsc_options": "--petsc-option",
+    "continuation.method": "--continuation", "continuation.landings": "--land",
+    "continuation.max_steps": "--max-steps", "continuation.stop_delta_r": "--stop-delta-r",
+    "continuation.switch": "--switch", "study.imperfection": "--imperfection",
+    "study.perturb": "--perturb", "study.contact": "--contact",
+    "output.xdmf_every": "--xdmf-every",
+}
+
+
 def config_from_args(args) -> PostbuckleConfig:
-    """The run's configuration; every option is validated here, with its name, before any
+    """The run's configuration: the flags mapped onto the configuration's dataclasses,
+    which validate them (a ConfigError is reported with its flag), before any
     finite-element work (the output directory too: on rank 0, for every rank)."""
     params = params_from_args(args)
-    g_max = check_g_max(args.g_max)
-    try:
-        imperfection = check_amplitude(args.imperfection)
-    except ParameterError as e:
-        raise named("--imperfection", e) from None
-    for g in args.land:
-        if not (math.isfinite(g) and 1 < g <= g_max):
-            raise ParameterError(f"--land: landing values must lie in (1, g_max = {g_max:g}], "
-                                 f"got {g!r}")
-    check_int_range(args.xdmf_every, "--xdmf-every", -1)
-    check_int_range(args.newton_max_it, "--newton-max-it", 1, 10_000)
-    for option, value in (("--newton-rtol", args.newton_rtol),
-                          ("--newton-atol", args.newton_atol)):
-        if not (math.isfinite(value) and value >= 0):
-            raise ParameterError(f"{option} must be a finite number >= 0, got {value!r}")
     copt = ContinuationOptions()
     if args.dg_max is not None:
         if not (math.isfinite(args.dg_max) and args.dg_max > 0):
@@ -107,37 +110,30 @@ def config_from_args(args) -> PostbuckleConfig:
                        dg_near=min(copt.dg_near, args.dg_max))
     petsc = petsc_options_from_args(args)
     tissue = tissue_from_args(args)
-    if args.stop_delta_r is not None and not (math.isfinite(args.stop_delta_r)
-                                              and args.stop_delta_r > 0):
-        raise ParameterError(f"--stop-delta-r must be a finite number > 0, got "
-                             f"{args.stop_delta_r!r}")
-    check_int_range(args.max_steps, "--max-steps", 1, 100_000)
-    refine = ()
-    if args.refine_surface is not None:
-        depth, levels = args.refine_surface
-        if not (math.isfinite(depth) and 0 < depth <= 1 and levels in (1, 2, 3)):
-            raise ParameterError(f"--refine-surface: DEPTH must lie in (0, 1] and LEVELS be "
-                                 f"1, 2 or 3, got {depth!r} {levels!r}")
-        _check_computational(args, "--refine-surface")
-        refine = (float(depth), int(levels))
-    if args.switch and args.continuation != "arclength":
-        raise ParameterError("--switch needs --continuation arclength")
+    refine = () if args.refine_surface is None else (float(args.refine_surface[0]),
+                                                     args.refine_surface[1])
+    try:
+        cfg = PostbuckleConfig(
+            params=params, g_max=args.g_max, model=OrganoidModel(tissue),
+            mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind,
+                            refine_surface=refine),
+            solver=SolverConfig(
+                element=args.element, petsc_options=petsc,
+                newton=NewtonOptions(atol=args.newton_atol, rtol=args.newton_rtol,
+                                     max_it=args.newton_max_it,
+                                     linesearch=args.newton_linesearch)),
+            continuation=ContinuationConfig(
+                method=args.continuation, natural=copt, landings=tuple(args.land),
+                max_steps=args.max_steps, stop_delta_r=args.stop_delta_r,
+                switch=args.switch),
+            study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
+                              stability=not args.no_stability, contact=args.contact),
+            output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress))
+    except ConfigError as e:
+        raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
     adapt_options(args)
-    if args.contact == "symmetry" and args.mesh_kind == "disk":
-        raise ParameterError("--contact symmetry needs a half domain (not --mesh-kind disk)")
     out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
-    return PostbuckleConfig(
-        params=params, g_max=g_max, out=out, imperfection=imperfection,
-        perturb=args.perturb, element=args.element, resolution=args.resolution,
-        mesh_kind=args.mesh_kind, xdmf_every=args.xdmf_every,
-        newton=NewtonOptions(atol=args.newton_atol, rtol=args.newton_rtol,
-                             max_it=args.newton_max_it, linesearch=args.newton_linesearch),
-        continuation=copt, landings=tuple(args.land), progress=not args.no_progress,
-        petsc_options=petsc, method=args.continuation, stability=not args.no_stability,
-        stop_delta_r=args.stop_delta_r, max_steps=args.max_steps, switch=args.switch,
-        contact=args.contact, refine_surface=refine,
-        model=OrganoidModel(tissue)
-    ).validate()
+    return cfg.with_(output={"out": out})
 
 
 def _check_computational(args, option: str):
@@ -150,29 +146,33 @@ def _check_computational(args, option: str):
 def adapt_options(args) -> AdaptOptions | None:
     """The --refine-furrows study's options (None: not asked for), validated."""
     if args.refine_furrows is None:
+        if args.refine_at is not None:
+            raise ParameterError("--refine-at needs --refine-furrows")
         return None
     check_int_range(args.refine_furrows, "--refine-furrows", 1, 4)
-    if not (math.isfinite(args.refine_at) and args.refine_at > 0):
-        raise ParameterError(f"--refine-at must be a finite number > 0, got {args.refine_at!r}")
+    refine_at = AdaptOptions.restart_delta_r if args.refine_at is None else args.refine_at
+    if not (math.isfinite(refine_at) and refine_at > 0):
+        raise ParameterError(f"--refine-at must be a finite number > 0, got {refine_at!r}")
     if args.continuation != "arclength":
         raise ParameterError("--refine-furrows needs --continuation arclength")
     _check_computational(args, "--refine-furrows")
-    if args.stop_delta_r is not None and args.stop_delta_r <= args.refine_at:
-        raise ParameterError(f"--refine-at ({args.refine_at:g}) must lie below "
+    if args.stop_delta_r is not None and args.stop_delta_r <= refine_at:
+        raise ParameterError(f"--refine-at ({refine_at:g}) must lie below "
                              f"--stop-delta-r ({args.stop_delta_r:g})")
-    return AdaptOptions(levels=args.refine_furrows, restart_delta_r=args.refine_at)
+    return AdaptOptions(levels=args.refine_furrows, restart_delta_r=refine_at)
 
 
 def run_adaptive(cfg, opts) -> int:
     """--refine-furrows: level 0 as a plain run, then the refined levels (drivers.adapt)."""
     comm = compat.MPI.COMM_WORLD
     log = (lambda m: print(f"postbuckle: {m}", file=sys.stderr)) \
-        if (cfg.progress and comm.rank == 0) else None
+        if (cfg.output.progress and comm.rank == 0) else None
     try:
-        levels = adaptive_branch(replace(cfg, progress=False), opts, comm=comm, log=log)
+        levels = adaptive_branch(cfg.with_(output={"progress": False}), opts, comm=comm,
+                                 log=log)
     except NoRestartState as e:
         if comm.rank == 0:
-            print(f"organoid: {e}; level 0 kept in {cfg.out}", file=sys.stderr)
+            print(f"organoid: {e}; level 0 kept in {cfg.output.out}", file=sys.stderr)
         return EXIT_FAILED
     if comm.rank == 0:
         print("level  cells   dofs     h_min    g_stability_lost  g_fold       status")
@@ -180,11 +180,11 @@ def run_adaptive(cfg, opts) -> int:
             s = lv.summary()
             print(f"{lv.level:>5d}  {lv.cells:>6d}  {lv.dofs:>7d}  {lv.h_min:.4g}  "
                   f"{_g(s['g_stability_lost']):>16s}  {_g(s['g_fold']):>11s}  {lv.status}")
-        print(f"results in {cfg.out} (adapt.csv, adapt.json)")
+        print(f"results in {cfg.output.out} (adapt.csv, adapt.json)")
     failed = [lv for lv in levels if lv.status == "failed"]
     if failed and comm.rank == 0:
         print(f"organoid: level {failed[0].level} failed; the finished levels are kept in "
-              f"{cfg.out}", file=sys.stderr)
+              f"{cfg.output.out}", file=sys.stderr)
     return EXIT_FAILED if failed else EXIT_OK
 
 
@@ -208,20 +208,23 @@ def run(args) -> int:
             print(f"model: {cfg.model.tissue.describe()}")
         print(f"reached g = {last.g:.8g}{ref}: delta_r = {last.delta_r:.6g}, "
               f"m = {last.m_dominant}, E_num/E_th = {ratio}; "
-              f"{len(run_.observables) - 1} steps, results in {cfg.out}")
+              f"{len(run_.observables) - 1} steps, results in {cfg.output.out}")
     if rank0:
         for ev in run_.info.get("events", []):
             print(f"event {ev['type']:<17s} g = {ev['g']:.8g}  delta_r = {ev['delta_r']:.5g}")
+        status = run_.info.get("status")
         if run_.stability and run_.stability[-1]:
             st = run_.stability[-1]
             print(f"last state: {'stable' if st.get('stable') == 1 else 'unstable'} "
-                  f"({st.get('negative_directions')} negative directions); status "
-                  f"{run_.info.get('status')}")
+                  f"({st.get('negative_directions')} negative directions); status {status}")
+        elif status != "completed":
+            print(f"status {status} (stability not computed)")
     if not run_.ok:
         if rank0:
             br = run_.branch
-            print(f"organoid: Newton failed for good at g = {br.failed_lam:.8g} "
+            failed = "?" if br.failed_lam is None else f"{br.failed_lam:.8g}"
+            print(f"organoid: Newton failed for good at g = {failed} "
                   f"({br.reason}); last converged g = {last.g:.8g}; "
-                  f"results so far kept in {cfg.out}", file=sys.stderr)
+                  f"results so far kept in {cfg.output.out}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK

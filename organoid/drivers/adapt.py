@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +38,8 @@ from ..fem.observables import furrow_angles
 from ..fem.output import CsvLog, write_json
 from ..numerics.transfer import transfer
 from .branch import follow_secondary, run_arclength
-from .postbuckle import PostbuckleConfig, branch_setup, postbuckle, stroh_threshold
+from .config import PostbuckleConfig
+from .postbuckle import branch_setup, postbuckle, stroh_threshold
 
 
 @dataclass(frozen=True)
@@ -124,15 +125,15 @@ class NoRestartState(RuntimeError):
 def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptions(),
                     comm=None, log=None) -> list:
     """The branch of `config` (method arclength) at level 0 and on `options.levels` meshes
-    refined at its furrows (module docstring).  Returns [AdaptLevel].  With config.out set,
+    refined at its furrows (module docstring).  Returns [AdaptLevel].  With config.output.out set,
     level 0 writes the usual observables.csv / run.json there, and OUT/adapt.csv (every
     state of every level) and OUT/adapt.json (the levels) are rewritten after every level,
     so that a failure or an interrupt keeps the finished levels; a level whose arclength
     run fails keeps its rows and events and ends the study (its status "failed")."""
     opt = options.validate()
-    cfg = replace(config, method="arclength", secondary=opt.secondary).validate()
+    cfg = config.with_(continuation={"method": "arclength"}, study={"secondary": opt.secondary})
     comm = compat.MPI.COMM_WORLD if comm is None else comm
-    out = cfg.out
+    out = cfg.output.out
     th = stroh_threshold(cfg)
     restart = {}
 
@@ -144,7 +145,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
     run0 = postbuckle(cfg, on_state=keep_restart, comm=comm)
     # the restart state lives on level 0's own problem (its stability is destroyed)
     problem, stability = run0.problem, None
-    study = cfg.study()
+    study = cfg.branch_study()
     cells, dofs, h = _level_info(problem.om, problem.disc)
     levels = [AdaptLevel(0, cells, dofs, h, [], 1.0, run0.info.get("status", "failed"),
                          list(run0.info.get("events", [])),
@@ -220,10 +221,10 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
 def write_study(out, cfg, opt, levels, status, comm):
     """OUT/adapt.csv and OUT/adapt.json (rank 0)."""
     write_json(Path(out) / "adapt.json",
-               {"params": cfg.params.as_dict(), "resolution": cfg.resolution,
-                "element": cfg.element, "switch": cfg.switch,
-                "imperfection": cfg.imperfection, "stop_delta_r": cfg.stop_delta_r,
-                "fold_return": cfg.fold_return, "options": asdict(opt), "status": status,
+               {"params": cfg.params.as_dict(), "resolution": cfg.mesh.resolution,
+                "element": cfg.solver.element, "switch": cfg.continuation.switch,
+                "imperfection": cfg.imperfection, "stop_delta_r": cfg.continuation.stop_delta_r,
+                "fold_return": cfg.continuation.fold_return, "options": asdict(opt), "status": status,
                 "source": "organoid.drivers.adapt.adaptive_branch",
                 "levels": [lv.summary() for lv in levels]}, comm)
     log = CsvLog(Path(out) / "adapt.csv", ("level",) + ROW_KEYS, comm)

@@ -10,111 +10,25 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-
 from .. import __version__
-from ..params import ParameterError, Params
+from ..params import ParameterError
 from ..paths import collective, create_output_dir
 from ..progress import Progress, quiet_jit_logs
 from ..stroh import NoRootError, critical_threshold
 from ..fem import compat
-from ..fem.energy import PAPER_MODEL
-from ..fem.imperfection import (PERTURBATIONS, check_amplitude, check_compatible,
-                                eigenvector_imperfection, stroh_imperfection)
-from ..fem.mesh import MeshSpec, build_mesh, refine_near_surface
+from ..fem.imperfection import check_compatible, eigenvector_imperfection, stroh_imperfection
+from ..fem.mesh import build_mesh, refine_near_surface
 from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
 from ..fem.problem import OrganoidProblem
-from ..fem.spaces import check_element
 from ..numerics.branch import Branch
-from ..numerics.continuation import ContinuationOptions, Natural, continuation
-from ..numerics.newton import NewtonOptions
-from ..numerics.petsctools import PetscOptionError, check_petsc_options
-from .branch import (CONTACT_MODES, CONTINUATIONS, SWITCH_AMPLITUDE, BranchStudy,
-                     critical_point, follow_secondary, run_arclength)
+from ..numerics.continuation import Natural, continuation
+from .branch import SWITCH_AMPLITUDE, critical_point, follow_secondary, run_arclength
+from .config import PostbuckleConfig
 from .radial import critical_eigenvector
-
-
-@dataclass(frozen=True)
-class PostbuckleConfig:
-    params: Params
-    g_max: float
-    out: Path | None = None            # None: no files (tests)
-    imperfection: float = 1e-5
-    perturb: str = "stroh"             # stroh | eigenvector
-    element: str = "cr"
-    resolution: str = "default"
-    mesh_kind: str = "polar"
-    xdmf_every: int = 0                # 0: fields only at the end; < 0: never
-    newton: object = None              # NewtonOptions (None: defaults)
-    continuation: object = None        # ContinuationOptions (None: defaults)
-    landings: tuple = ()
-    progress: bool = True
-    model: object = PAPER_MODEL        # organoid.fem.energy.OrganoidModel
-    petsc_options: dict | None = None  # prefixed PETSc options (organoid.numerics.petsctools)
-    method: str = "natural"            # natural | arclength (organoid.drivers.branch)
-    stability: bool = True             # Hessian inertia and lowest eigenpairs at every state
-    stop_delta_r: float | None = None  # arclength: stop once delta_r >= this
-    max_steps: int = 500               # arclength: largest number of steps
-    switch: bool = False               # arclength: start on the bifurcated branch (no imperfection)
-    contact: str = "none"              # none | symmetry (penalty) | full (detect and stop)
-    contact_stiffness: float = 1e3     # penalty stiffness of contact = symmetry
-    arclength: object = None           # ArclengthOptions (None: scaled defaults)
-    secondary: bool = False            # arclength: also follow the branch where stability is lost
-    fold_return: float | None = None   # arclength: stop once g is this far below its maximum
-    secondary_stop_delta_r: float = 0.3  # the secondary branch: stop at this delta_r
-    resolve_mode: int | None = None    # resolve this wavenumber along Theta too (refinement)
-    refine_surface: tuple = ()         # (depth, levels): fem.mesh.refine_near_surface
-
-    def validate(self):
-        if not (isinstance(self.g_max, (int, float)) and math.isfinite(self.g_max)
-                and self.g_max > 1):
-            raise ParameterError(f"g_max must be a number > 1, got {self.g_max!r}")
-        check_amplitude(self.imperfection)
-        if self.perturb not in PERTURBATIONS:
-            raise ParameterError(f"perturbation must be one of {', '.join(PERTURBATIONS)}, "
-                                 f"got {self.perturb!r}")
-        check_element(self.element)
-        MeshSpec(self.params.alpha_R, self.resolution, self.mesh_kind)
-        for g in self.landings:
-            if not (1 < g <= self.g_max):
-                raise ParameterError(f"landing values must lie in (1, g_max], got {g!r}")
-        try:
-            check_petsc_options(self.petsc_options)
-        except PetscOptionError as e:
-            raise ParameterError(str(e)) from None
-        if self.method not in CONTINUATIONS:
-            raise ParameterError(f"continuation must be one of {', '.join(CONTINUATIONS)}, "
-                                 f"got {self.method!r}")
-        if self.contact not in CONTACT_MODES:
-            raise ParameterError(f"contact must be one of {', '.join(CONTACT_MODES)}, "
-                                 f"got {self.contact!r}")
-        if self.stop_delta_r is not None and not (math.isfinite(self.stop_delta_r)
-                                                  and self.stop_delta_r > 0):
-            raise ParameterError(f"stop_delta_r must be > 0, got {self.stop_delta_r!r}")
-        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
-            raise ParameterError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
-        if self.switch and self.method != "arclength":
-            raise ParameterError("branch switching needs the arclength continuation")
-        if self.contact == "symmetry" and self.mesh_kind == "disk":
-            raise ParameterError("symmetry contact needs a half domain (not the full disk)")
-        return self
-
-    def study(self) -> BranchStudy:
-        """How the arclength phases follow the branch."""
-        return BranchStudy(g_max=self.g_max, max_steps=self.max_steps,
-                           stop_delta_r=self.stop_delta_r, fold_return=self.fold_return,
-                           secondary_stop_delta_r=self.secondary_stop_delta_r,
-                           contact=self.contact, stability=self.stability,
-                           newton=self.newton or NewtonOptions(), arclength=self.arclength)
-
-    def problem_model(self):
-        """The model with the contact penalty of --contact symmetry switched on."""
-        if self.contact == "symmetry":
-            return replace(self.model, contact_stiffness=self.contact_stiffness)
-        return self.model
 
 
 @dataclass
@@ -156,7 +70,7 @@ class PostbuckleRun:
 def _imperfection(cfg, om, th):
     """The reference perturbation of Section 5.1 (Stroh mode or FE critical eigenvector)."""
     params = cfg.params
-    if cfg.imperfection == 0 or cfg.switch:
+    if cfg.imperfection == 0 or cfg.continuation.switch:
         return stroh_imperfection(om, params, th.m_cr if th else 2, th.g_cr if th else 1.0, 0.0)
     if th is None:
         raise ParameterError("no Stroh threshold below g = 4 at which to shape the "
@@ -164,13 +78,15 @@ def _imperfection(cfg, om, th):
     if cfg.perturb == "stroh":
         return stroh_imperfection(om, params, th.m_cr, th.g_cr, cfg.imperfection,
                                   model=cfg.model)
-    field_ = critical_eigenvector(params, th.g_cr, om, element=cfg.element, model=cfg.model)
+    field_ = critical_eigenvector(params, th.g_cr, om, element=cfg.solver.element,
+                                  model=cfg.model)
     return eigenvector_imperfection(om, field_, cfg.imperfection, m=th.m_cr, g=th.g_cr)
 
 
 def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
     """Everything that made the run (run.json before the first step)."""
     om, disc, imp = problem.om, problem.disc, problem.imperfection
+    co, st = cfg.continuation, cfg.study
     return {
         "package": "organoid", "version": __version__,
         "dolfinx": compat.DOLFINX_VERSION, "mpi_ranks": comm.size,
@@ -178,19 +94,19 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
         "model": cfg.model.as_dict(),
         "imperfection": {"amplitude": cfg.imperfection, "type": cfg.perturb, "m": imp.m,
                          "g": imp.g, "bc_violation": violation},
-        "element": cfg.element,
-        "mesh": {"kind": cfg.mesh_kind, "resolution": cfg.resolution,
+        "element": cfg.solver.element,
+        "mesh": {"kind": cfg.mesh.kind, "resolution": cfg.mesh.resolution,
                  "resolve_mode": om.spec.resolve_mode,
                  "refine_near_surface": list(om.refinement), **om.stats()},
         "dofs": disc.n_dofs, "pressure_dofs": disc.n_pressure_dofs,
         "newton": asdict(newton), "continuation": asdict(copt),
-        "petsc_options": dict(cfg.petsc_options or {}),
-        "landings": list(cfg.landings),
-        "continuation_method": cfg.method, "stability_every_step": cfg.stability,
-        "stop_delta_r": cfg.stop_delta_r, "max_steps": cfg.max_steps, "switch": cfg.switch,
-        "contact": cfg.contact, "follow_secondary": cfg.secondary, "fold_return": cfg.fold_return,
-        "resolve_mode_requested": cfg.resolve_mode,
-        "contact_stiffness": cfg.contact_stiffness if cfg.contact == "symmetry" else 0.0,
+        "petsc_options": dict(cfg.solver.petsc_options or {}),
+        "landings": list(cfg.continuation.landings),
+        "continuation_method": co.method, "stability_every_step": st.stability,
+        "stop_delta_r": co.stop_delta_r, "max_steps": co.steps, "switch": co.switch,
+        "contact": st.contact, "follow_secondary": st.secondary, "fold_return": co.fold_return,
+        "resolve_mode_requested": cfg.mesh.resolve_mode,
+        "contact_stiffness": st.contact_stiffness if st.contact == "symmetry" else 0.0,
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None,
                   "source": "organoid.stroh.critical_threshold"},
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
@@ -209,24 +125,24 @@ def stroh_threshold(cfg: PostbuckleConfig):
 
 def branch_mesh(cfg: PostbuckleConfig, th, comm):
     """The run's mesh: the resolution's, resolving the Stroh critical wavenumber (and
-    cfg.resolve_mode) along Theta, refined near the surface if cfg.refine_surface."""
-    modes = [m for m in (th.m_cr if th else None, cfg.resolve_mode) if m is not None]
-    om = build_mesh(cfg.params.alpha_R, cfg.resolution, cfg.mesh_kind, comm=comm,
+    cfg.mesh.resolve_mode) along Theta, refined near the surface if cfg.mesh.refine_surface."""
+    modes = [m for m in (th.m_cr if th else None, cfg.mesh.resolve_mode) if m is not None]
+    om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
                     resolve_mode=max(modes) if modes else None)
-    if cfg.refine_surface:
-        om = refine_near_surface(om, *cfg.refine_surface)
+    if cfg.mesh.refine_surface:
+        om = refine_near_surface(om, *cfg.mesh.refine_surface)
     return om
 
 
 def branch_setup(cfg: PostbuckleConfig, om, th):
     """(OrganoidProblem, its StateStability or None, bc violation of the imperfection) of
     the run `cfg` on the mesh om, the state w = 0 at g = 1: the model's energy with the
-    imperfection, and (cfg.stability) the stability of every state."""
+    imperfection, and (cfg.study.stability) the stability of every state."""
     imp = _imperfection(cfg, om, th)
     violation = check_compatible(imp, om)
-    problem = OrganoidProblem(cfg.params, om, cfg.element, cfg.problem_model(), imp,
-                              cfg.petsc_options)
-    stability = problem.state_stability() if cfg.stability else None
+    problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.problem_model(), imp,
+                              cfg.solver.petsc_options)
+    stability = problem.state_stability() if cfg.study.stability else None
     return problem, stability, violation
 
 
@@ -263,12 +179,12 @@ class Recorder:
         if self.on_state is not None:
             self.on_state(g, run)
         k = len(run.observables) - 1
-        if self.writer is not None and cfg.xdmf_every > 0 and k % cfg.xdmf_every == 0:
-            self.writer.write(k if cfg.method == "arclength" else g)
+        if self.writer is not None and cfg.output.xdmf_every > 0 and k % cfg.output.xdmf_every == 0:
+            self.writer.write(k if cfg.continuation.method == "arclength" else g)
         if self.bar is not None:
             frac = (g - 1) / (cfg.g_max - 1)
-            if cfg.stop_delta_r:
-                frac = max(frac, obs.delta_r / cfg.stop_delta_r)
+            if cfg.continuation.stop_delta_r:
+                frac = max(frac, obs.delta_r / cfg.continuation.stop_delta_r)
             n = min(1000, int(1000 * frac))
             self.bar.update(max(0, n - self._done), g=round(g, 6), dr=obs.delta_r)
             self._done = max(self._done, n)
@@ -301,12 +217,12 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     """Run the continuation described by `config`.  on_state(g, run) is called on every
     converged state (after the observables), e.g. to keep fields for a figure."""
     quiet_jit_logs()
-    cfg = config.validate()
+    cfg = config
     comm = compat.MPI.COMM_WORLD if comm is None else comm
-    newton = cfg.newton or NewtonOptions()
-    copt = cfg.continuation or ContinuationOptions()
+    newton = cfg.solver.newton
+    copt = cfg.continuation.natural
     started = time.time()
-    out = Path(cfg.out) if cfg.out is not None else None
+    out = Path(cfg.output.out) if cfg.output.out is not None else None
     if out is not None:  # before any work: a bad path costs nothing
         prepare_output_dir(out, comm)
     th = stroh_threshold(cfg)
@@ -318,25 +234,25 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     if out is not None:
         write_json(out / "run.json", info, comm)
         csv = CsvLog(out / "observables.csv", CSV_COLUMNS, comm)
-        if cfg.xdmf_every >= 0:
+        if cfg.output.xdmf_every >= 0:
             writer = FieldWriter(out, om, problem.w, problem.dX)
     bar = _progress(cfg, comm)
     rec = Recorder(run, cfg, problem, stability, csv, writer, bar, out, on_state)
     t_start = time.perf_counter()
 
     def log(msg):
-        if comm.rank == 0 and bar is None and cfg.progress:
+        if comm.rank == 0 and bar is None and cfg.output.progress:
             print(f"postbuckle: {msg}", file=sys.stderr)
 
     status = "failed"
     timings = {}
     try:
-        if cfg.method == "natural":
+        if cfg.continuation.method == "natural":
             # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
             rec.state(1.0, 0, 0.0)
             branch = continuation(
                 problem.continuation_problem(),
-                Natural(cfg.g_max, copt, tuple(cfg.landings), th.g_cr if th else None, newton),
+                Natural(cfg.g_max, copt, tuple(cfg.continuation.landings), th.g_cr if th else None, newton),
                 monitors=[lambda pt: rec.state(pt.lam, pt.iterations, pt.wall_time)], log=log)
         else:
             branch = _arclength(problem, stability, cfg, rec, log, th)
@@ -371,7 +287,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         })
         if out is not None:
             if writer is not None:
-                last = (len(run.observables) - 1 if cfg.method == "arclength" else
+                last = (len(run.observables) - 1 if cfg.continuation.method == "arclength" else
                         run.observables[-1].g if run.observables else 1.0)
                 writer.write(last)
                 writer.close()
@@ -402,9 +318,9 @@ def _natural_phase(problem, cfg, rec: Recorder, log, th):
 
     rec.state(1.0, 0, 0.0)
     res = continuation(problem.continuation_problem(),
-                       Natural(cfg.g_max, cfg.continuation or ContinuationOptions(),
-                               tuple(cfg.landings), th.g_cr if th else None,
-                               cfg.newton or NewtonOptions()),
+                       Natural(cfg.g_max, cfg.continuation.natural,
+                               tuple(cfg.continuation.landings), th.g_cr if th else None,
+                               cfg.solver.newton),
                        monitors=[on_step], stop=lambda pt: rec.delta_r >= HANDOVER_DELTA_R,
                        log=log)
     if res.status == "completed":
@@ -433,13 +349,13 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
     the turn, then arclength), or (switch) from the FE critical point of the radial path
     along its eigenvector, without imperfection."""
     switch_from = tangent = None
-    study = cfg.study()
-    if cfg.switch:
+    study = cfg.branch_study()
+    if cfg.continuation.switch:
         if th is None:
             raise ParameterError("no Stroh threshold below g = 4 near which to look for the "
                                  "FE critical point")
-        radial, cp = critical_point(cfg.params, problem.om, cfg.element, problem.model, th,
-                                    cfg.petsc_options)
+        radial, cp = critical_point(cfg.params, problem.om, cfg.solver.element, problem.model, th,
+                                    cfg.solver.petsc_options)
         try:
             problem.w.x.array[:] = radial.w.x.array
             problem.w.x.scatter_forward()
@@ -459,7 +375,7 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
         if log:
             log(f"hand-over to arclength at g = {problem.g:.8g}")
     n_before = len(rec.run.observables)
-    skip = [not cfg.switch and bool(rec.run.observables)]
+    skip = [not cfg.continuation.switch and bool(rec.run.observables)]
 
     class _Primary:
         """The hand-over state is the last natural row already: skip the first point."""
@@ -484,7 +400,7 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
         br.failed_lam = (rec.natural_failed_g if (stuck and rec.natural_failed_g is not None)
                          else problem.g)
     pre_loss = br.data.pop("pre_loss", None)
-    if cfg.secondary and pre_loss is not None and stability is not None:
+    if cfg.study.secondary and pre_loss is not None and stability is not None:
         br.data["secondary"] = _secondary(problem, study, stability, rec, log, pre_loss)
     elif pre_loss is not None:
         pre_loss[0].destroy()
@@ -513,7 +429,7 @@ def prepare_output_dir(out: Path, comm):
 
 
 def _progress(cfg, comm):
-    if not cfg.progress or comm.rank != 0:
+    if not cfg.output.progress or comm.rank != 0:
         return None
     bar = Progress(1000, "postbuckle")
     return bar if bar.enabled else None
