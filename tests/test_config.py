@@ -85,3 +85,20 @@ def test_cli_refuses_ignored_or_conflicting_options(extra, flag, tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and flag in err[0], err
     assert not out.exists()
+
+
+def test_max_steps_without_stability_ends_with_its_status(tmp_path, capsys):
+    """A run stopped by --max-steps without stability says so and exits 0, keeping its rows
+    (a large imperfection hands over to arclength after the first natural step)."""
+    import csv
+    import json
+    out = tmp_path / "run"
+    rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0.5", "--g-max", "2.2",
+               "--resolution", "coarse", "--imperfection", "1e-2", "--max-steps", "2",
+               "--no-stability", "--no-progress", "--xdmf-every", "-1", "--out", str(out)])
+    cap = capsys.readouterr()
+    assert rc == 0 and "status max_steps" in cap.out, cap
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "max_steps" and info["max_steps"] == 2
+    with open(out / "observables.csv") as f:
+        assert len(list(csv.DictReader(f))) == info["steps"] + 1
