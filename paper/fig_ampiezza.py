@@ -4,11 +4,11 @@ States where the Hessian has an unstable direction are drawn dashed, with open m
 import numpy as np
 import sys
 
-import run_postbuckling as rp
+import _postbuckling as pb
 
 
 def plot(data, quick):
-    plt, fig, panels = rp.panels(data)
+    plt, fig, panels = pb.panels(data)
     rows = []
     for ax, letter, ag, obs, info in panels:
         g_cr = info["stroh"]["g_cr"]
@@ -28,15 +28,15 @@ def plot(data, quick):
         ax.set_xlim(lo, max(obs["g"][-1], g_cr) + 0.02)
         ax.set_xlabel("$g$")
         ax.set_ylabel(r"$\Delta r$")
-        ax.set_title(rp.panel_title(letter, ag) + f", {info['element']}, {info['mesh']['kind']} "
+        ax.set_title(pb.panel_title(letter, ag) + f", {info['element']}, {info['mesh']['kind']} "
                      f"{info['mesh']['resolution']}", fontsize=9)
         ax.legend(fontsize=8, loc="upper left")
         st = obs.get("stable", np.full(len(obs["g"]), np.nan))
         rows += [(ag, g, d, s) for g, d, s in zip(obs["g"], obs["delta_r"], st)]
-    rp.write_table("ampiezza", quick, ("alpha_gamma", "g", "delta_r", "stable"), rows)
-    rp.save(fig, "ampiezza", quick)
+    pb.write_table("ampiezza", quick, ("alpha_gamma", "g", "delta_r", "stable"), rows)
+    pb.save(fig, "ampiezza", quick)
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    sys.exit(rp.figure_main(plot))
+    sys.exit(pb.figure_main(plot))

@@ -6,11 +6,11 @@ import sys
 
 import numpy as np
 
-import run_postbuckling as rp
+import _postbuckling as pb
 
 
 def plot(data, quick):
-    plt = rp.mpl()
+    plt = pb.mpl()
     from matplotlib.collections import PolyCollection
     fig, axes = plt.subplots(1, 2, figsize=(10, 5))
     for ax, letter, (ag, (_, info, (g, g_paper, cells))) in zip(axes, "ab", sorted(data.items())):
@@ -26,11 +26,11 @@ def plot(data, quick):
         ax.set_ylim(-lim, lim)
         ax.axis("off")
         note = "" if g == g_paper else f" (paper: {g_paper:g}, not reached)"
-        ax.set_title(rp.panel_title(letter, ag) + f", $g = {g:.6g}$" + note, fontsize=9)
+        ax.set_title(pb.panel_title(letter, ag) + f", $g = {g:.6g}$" + note, fontsize=9)
         fig.colorbar(pc, ax=ax, shrink=0.7, label="pressure $p$")
-    rp.save(fig, "deformazione", quick)
+    pb.save(fig, "deformazione", quick)
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    sys.exit(rp.figure_main(plot))
+    sys.exit(pb.figure_main(plot))

@@ -3,11 +3,11 @@ threshold marked.  E_th: base-state energy on the half domain (organoid.base); E
 FE total energy.  Below the threshold the ratio is 1 up to the discretisation error."""
 import sys
 
-import run_postbuckling as rp
+import _postbuckling as pb
 
 
 def plot(data, quick):
-    plt, fig, panels = rp.panels(data)
+    plt, fig, panels = pb.panels(data)
     rows = []
     for ax, letter, ag, obs, info in panels:
         g_cr = info["stroh"]["g_cr"]
@@ -23,14 +23,14 @@ def plot(data, quick):
         ax.set_xlabel("$g$")
         ax.set_ylabel(r"$E_\mathrm{th}/E_\mathrm{num}$")
         ax.ticklabel_format(axis="y", useOffset=False)
-        ax.set_title(rp.panel_title(letter, ag), fontsize=9)
+        ax.set_title(pb.panel_title(letter, ag), fontsize=9)
         ax.legend(fontsize=8, loc="upper left")
         rows += [(ag, g, et, en) for g, et, en in
                  zip(obs["g"], obs["energy_th"], obs["energy_num"])]
-    rp.write_table("energia", quick, ("alpha_gamma", "g", "energy_th", "energy_num"), rows)
-    rp.save(fig, "energia", quick)
+    pb.write_table("energia", quick, ("alpha_gamma", "g", "energy_th", "energy_num"), rows)
+    pb.save(fig, "energia", quick)
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    sys.exit(rp.figure_main(plot))
+    sys.exit(pb.figure_main(plot))

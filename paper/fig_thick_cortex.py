@@ -4,11 +4,11 @@ point of largest (ridge) / smallest (furrow) current radius to the deformed inte
 (organoid.fem.observables)."""
 import sys
 
-import run_postbuckling as rp
+import _postbuckling as pb
 
 
 def plot(data, quick):
-    plt, fig, panels = rp.panels(data)
+    plt, fig, panels = pb.panels(data)
     rows = []
     for ax, letter, ag, obs, info in panels:
         g_cr = info["stroh"]["g_cr"]
@@ -20,15 +20,15 @@ def plot(data, quick):
         ax.axvline(g_cr, color="tab:orange", lw=0.8, ls="--", label=f"Stroh $g_{{cr}}$")
         ax.set_xlabel("$g$")
         ax.set_ylabel("cortex thickness")
-        ax.set_title(rp.panel_title(letter, ag), fontsize=9)
+        ax.set_title(pb.panel_title(letter, ag), fontsize=9)
         ax.legend(fontsize=8, loc="upper left")
         rows += [(ag, g, a, b) for g, a, b in
                  zip(obs["g"], obs["thickness_ridge"], obs["thickness_furrow"])]
-    rp.write_table("thick_cortex", quick,
+    pb.write_table("thick_cortex", quick,
                    ("alpha_gamma", "g", "thickness_ridge", "thickness_furrow"), rows)
-    rp.save(fig, "thick_cortex", quick)
+    pb.save(fig, "thick_cortex", quick)
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    sys.exit(rp.figure_main(plot))
+    sys.exit(pb.figure_main(plot))
