@@ -1,5 +1,5 @@
 """Fig. mesh: the gmsh mesh of the computational domain (0, 1) x (0, pi) at alpha_R = 0.9,
-default resolution (kind "gmsh", organoid/meshes/computational.geo).
+default resolution (kind "gmsh", meshes/computational.geo).
 
 Writes paper/figures/mesh.png, mesh.pdf and mesh.json (cell counts, h_min, h_max measured
 on the mesh, as the max vertex distance per cell in computational coordinates).

@@ -5,18 +5,18 @@ kinds
   polar        structured triangles on the computational rectangle, alternating diagonals
                (default; lumen graded towards X1 = alpha_R, cortex uniform)
   polar-right  the same with all diagonals one way
-  gmsh         the paper's mesh (Fig. mesh), organoid/meshes/computational.geo: unstructured lumen
+  gmsh         the paper's mesh (Fig. mesh), meshes/computational.geo: unstructured lumen
                refined linearly from X1 = 0 up to X1 = alpha_R, transfinite cortex
-  halfdisk     physical half disk {|x| < 1, y > 0}, organoid/meshes/halfdisk.geo; tags SYM_BOTTOM
+  halfdisk     physical half disk {|x| < 1, y > 0}, meshes/halfdisk.geo; tags SYM_BOTTOM
                (all of y = 0), INTERFACE, FREE.  No CENTRE facet: the centre condition must
                be imposed pointwise at the origin, which is a mesh vertex
-  disk         full physical disk, organoid/meshes/disk.geo; tags INTERFACE, FREE.  The diameter
+  disk         full physical disk, meshes/disk.geo; tags INTERFACE, FREE.  The diameter
                y = 0 is an untagged internal curve, so the origin, (+-alpha_R, 0) and
                (+-1, 0) are mesh vertices (for pointwise rigid-motion constraints)
 
 The gmsh kinds are generated on rank 0 of the communicator from the .geo sources in
-organoid/meshes/ (parameters set through ONELAB, so `gmsh -2 -setnumber alpha_R 0.9
-organoid/meshes/<name>.geo` gives the same mesh) and distributed by dolfinx.  Sizes are measured
+meshes/ (package data organoid.meshes; parameters set through ONELAB, so `gmsh -2
+-setnumber alpha_R 0.9 meshes/<name>.geo` gives the same mesh) and distributed by dolfinx.  Sizes are measured
 by `mesh_stats` in the mesh's own coordinates (computational for polar*/gmsh).
 
 `write_msh` writes every kind: the gmsh kinds straight from gmsh, the structured polar
@@ -48,7 +48,7 @@ RESOLUTIONS = {
     "default": dict(n_theta=96, n_lumen=12, n_cortex=24),
     "fine": dict(n_theta=192, n_lumen=20, n_cortex=48),
 }
-# kind "gmsh" (organoid/meshes/computational.geo).  "default" is tuned to the paper's Fig. mesh
+# kind "gmsh" (meshes/computational.geo).  "default" is tuned to the paper's Fig. mesh
 # caption at alpha_R = 0.9 (h_max 0.2488, h_min 0.0017; measured here 0.2455, 0.00172):
 # h_centre sets h_max, and h_min is set by the lumen triangles on the interface, whose
 # spacing pi/n_theta is shared with the cortex.  "fine" halves every size.
@@ -62,9 +62,9 @@ GMSH_KINDS = ("gmsh", "halfdisk", "disk")
 KINDS = POLAR_KINDS + GMSH_KINDS
 COMPUTATIONAL_KINDS = ("polar", "polar-right", "gmsh")
 
-# The .geo sources ship inside the package (package data), so that an installed (not
-# editable) package finds them too.
-MESH_DIR = Path(str(importlib.resources.files("organoid") / "meshes"))
+# The .geo sources ship as the package organoid.meshes (meshes/ in the source tree), so that
+# installed and editable packages alike find them.
+MESH_DIR = Path(str(importlib.resources.files("organoid.meshes")))
 _GEO_FILES = {"gmsh": "computational.geo", "halfdisk": "halfdisk.geo", "disk": "disk.geo"}
 
 
@@ -276,7 +276,7 @@ def geo_path(kind: str) -> Path:
                              f"{', '.join(GMSH_KINDS)}")
     path = MESH_DIR / _GEO_FILES[kind]
     if not path.is_file():
-        raise FileNotFoundError(f"gmsh source {path} not found (package data of organoid; "
+        raise FileNotFoundError(f"gmsh source {path} not found (package data organoid.meshes; "
                                 f"reinstall the package)")
     return path
 
