@@ -30,7 +30,7 @@ from organoid.fem.continuation import continuation
 from organoid.fem.energy import OrganoidModel, coefficients
 from organoid.fem.imperfection import stroh_imperfection
 from organoid.fem.mesh import build_mesh
-from organoid.fem.observables import BoundaryProbe, ObservableEvaluator
+from organoid.fem.observables import BoundaryProbe, ObservableEvaluator, fe_onset
 from organoid.fem.solver import EquilibriumSolver
 from organoid.fem.spaces import discretise
 from organoid.fem.stability import Stability
@@ -87,16 +87,33 @@ energy = model.energy(u, p, coef, om, dX=imp.dX)
 solver = EquilibriumSolver(energy.total, w, disc.bcs)
 observe = ObservableEvaluator(om, w, energy, params, imp.dX, model=model)
 rows = []
+below = {}  # the last state below g_cr, for the stability check further down
 
 
 def record(step):
     o = observe.evaluate(step.g)
     rows.append(o)
+    if o.g < th.g_cr:
+        below.update(g=o.g, w=w.x.array.copy())
     print(f"g = {o.g:.5f}   delta_r = {o.delta_r:.3e}   m = {o.m_dominant}")
 
 
 result = continuation(solver, lambda g: coef.set(g=g), g_max, g_cr=th.g_cr, callback=record)
 print(f"continuation {result.status} at g = {result.g_reached:.5f}")
+
+# %% [markdown]
+# ## Where does it buckle?
+# With the imperfection the amplitude does not jump at $g_{cr}$: it grows like
+# $1/(g_{cr} - g)$ as $g$ approaches it.  The FE onset (`fe_onset`: the first $g$ at which
+# $\Delta r$ is 100 times its value at the first step) therefore lies below $g_{cr}$ by
+# about $(1 - g_1/g_{cr})/100$, half a per cent here; together with the discretisation
+# error of the coarse mesh it agrees with the Stroh threshold to within `ONSET_TOL`.
+
+# %%
+ONSET_TOL = 0.01
+onset = fe_onset([o.g for o in rows], [o.delta_r for o in rows], factor=100.0)
+print(f"FE onset g = {onset:.5f}, {onset / th.g_cr - 1:+.2%} from the Stroh g_cr "
+      f"(tolerance {ONSET_TOL:.0%})")
 
 # %% [markdown]
 # ## Is the buckled state stable?
@@ -115,8 +132,19 @@ for pair in spec.pairs[:4]:
 print(f"unstable directions: {ine.unstable} -> the state is "
       f"{'stable' if ine.stable else 'unstable'}")
 
+# %% [markdown]
+# The same check at the last state below the threshold: `Stability` reads the state from
+# `w` and $g$ from the coefficients at every call.
+
+# %%
+w.x.array[:] = below["w"]
+coef.set(g=below["g"])
+ine_below = stab.inertia()
+print(f"g = {below['g']:.5f}: unstable directions: {ine_below.unstable}")
+
 # %%
 stab.destroy()
 solver.destroy()
 assert result.ok and rows[-1].m_dominant == th.m_cr
+assert abs(onset / th.g_cr - 1) < ONSET_TOL
 compat.MPI.COMM_WORLD.barrier()
