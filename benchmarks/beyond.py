@@ -1,4 +1,4 @@
-"""Benchmark of the post-buckling tools beyond the paper (issue "wrinkle-to-fold"):
+"""Benchmark of the post-buckling tools beyond the paper:
 
   * the arclength run at alpha_R = 0.9, alpha_gamma = 0, from g = 1 (the paper's
     imperfection) to delta_r = 0.15 (or until the branch has come back 0.01 in g after its

@@ -1,4 +1,4 @@
-"""Phase map (issue 9): g_cr contours, m_cr regions, the surface/interface transition line
+"""Phase map: g_cr contours, m_cr regions, the surface/interface transition line
 and the wild-type/LIS1 presets on alpha_R in [0.7, 0.97] x alpha_gamma in [0, 2] (50 x 50).
 
     .venv/bin/python paper/fig_phasemap.py [--quick] [--replot] [--jobs N]

@@ -1,4 +1,4 @@
-"""Inference from fold counts applied to the wild-type and LIS1 presets (issue 9).
+"""Inference from fold counts applied to the wild-type and LIS1 presets.
 
     .venv/bin/python paper/infer_presets.py
 

@@ -1,4 +1,4 @@
-"""Resolution at the furrows (issue "wrinkle-to-fold", item 6): the paper's two cases
+"""Resolution at the furrows: the paper's two cases
 followed on the default mesh and then on meshes refined at the furrows of the wrinkle
 branch (organoid.drivers.adapt), the state carried from each mesh to the next.  Every level
 records the loss of stability, the fold and the surface-stretch thresholds; their change

@@ -1,4 +1,4 @@
-"""Past the threshold (issue "wrinkle-to-fold"): the runs behind `make figures-beyond`.
+"""Past the threshold: the runs behind `make figures-beyond`.
 
 For each case (alpha_R, alpha_gamma, mesh) the branch bifurcating at the FE critical point
 of the radial path is followed by pseudo-arclength continuation (no imperfection), with the
@@ -35,7 +35,7 @@ MESHES = {"coarse": ("coarse", None), "default": ("default", None),
 SURFACE_REFINEMENT = {"default-surface": (0.5, 1)}
 
 
-# Strain stiffening (issue "extension by editing the energy"): Gent tissues, J_m = 10 and 3
+# Strain stiffening: Gent tissues, J_m = 10 and 3
 STIFFENING = [(0.9, 0.0, 10.0), (0.9, 0.0, 3.0), (0.9, 0.5, 10.0)]
 
 

@@ -1,4 +1,4 @@
-"""The command line's front door (issue 9): bad output paths, conflicting inputs, resumes
+"""The command line's front door: bad output paths, conflicting inputs, resumes
 into another curve, broken pipes, overflowing parameters, choices and option names -- each
 one line on stderr and exit status 2 (on every MPI rank), never a traceback."""
 import subprocess

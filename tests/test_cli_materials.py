@@ -199,7 +199,7 @@ def test_old_paper_csv_resumes_for_the_papers_model_only(tmp_path, capsys):
     assert main(_sweep(out)) == 0
     meta, _, _ = sw.read_table(out)
     assert meta["settings"]["material"] == {"name": "neo-hookean"}
-    # rewrite the header as a file of version 0.1 wrote it: no material/growth in settings
+    # a header without material/growth in its settings (a file that predates the tissue record)
     lines = out.read_text().splitlines(keepends=True)
     head = json.loads(lines[0][lines[0].index("{"):])
     for k in ("material", "growth"):

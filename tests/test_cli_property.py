@@ -22,7 +22,7 @@ NUMBERS = st.sampled_from(["0", "-1", "0.5", "0.9", "1", "1.5", "2", "1e3", "1e3
 INTS = st.sampled_from(["0", "1", "2", "3", "-5", "20", "100000000", "x", "1.5"])
 PARAM_OPTS = ["--alpha-R", "--alpha-gamma", "--alpha-k", "--mu", "--gamma", "--R-o", "--R-i",
               "--k-s"]
-# the tissue model (issue 10): names and numbers for every model option, valid or not
+# the tissue model: names and numbers for every model option, valid or not
 MODEL_OPTS = ["--material", "--gent-Jm", "--yeoh-c2", "--yeoh-c3", "--growth"]
 MODEL_VALUES = st.one_of(
     st.sampled_from(["neo-hookean", "gent", "yeoh", "rubber", "isotropic", "tangential",
