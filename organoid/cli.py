@@ -37,6 +37,7 @@ COMMANDS = {
     "inertia": ("inertia", "negative Hessian directions vs g (spurious-mode check)"),
     "check-threshold": ("check_threshold", "FE (SLEPc) vs Stroh threshold"),
     "koiter": ("koiter", "Koiter (weakly nonlinear) analysis at the FE critical point"),
+    "relax": ("relax", "the state the organoid settles in at a fixed g (energy descent)"),
     "map": ("map", "g_cr, m_cr and the regime on an alpha_R x alpha_gamma grid"),
     "infer": ("infer", "alpha_gamma (gamma, mu) ranges where a fold count is critical"),
 }

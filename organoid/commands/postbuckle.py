@@ -39,6 +39,9 @@ def add_arguments(p):
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="write XDMF fields every k converged steps (0: only at the end, "
                         "-1: never)")
+    p.add_argument("--save-states", action="store_true",
+                   help="write the state of every row (OUT/states/row_NNNNN.npy), to start "
+                        "`organoid relax --from OUT --row N` from it")
     p.add_argument("--land", type=float, nargs="*", default=(),
                    help="g values the continuation must land on exactly")
     p.add_argument("--dg-max", type=float, help="largest continuation step")
@@ -128,7 +131,8 @@ def config_from_args(args) -> PostbuckleConfig:
                 switch=args.switch),
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
                               stability=not args.no_stability, contact=args.contact),
-            output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress))
+            output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
+                                save_states=args.save_states))
     except ConfigError as e:
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
     adapt_options(args)

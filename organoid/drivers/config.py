@@ -182,10 +182,12 @@ class StudyConfig:
 @dataclass(frozen=True)
 class OutputConfig:
     """Where the run writes (None: nowhere), XDMF fields every k states (0: at the end
-    only, -1: never), and the progress bar."""
+    only, -1: never), the state vector of every row (for `relax --from`; organoid.drivers
+    .states), and the progress bar."""
     out: Path | None = None
     xdmf_every: int = 0
     progress: bool = True
+    save_states: bool = False
 
     def __post_init__(self):
         if not (int(self.xdmf_every) == self.xdmf_every and self.xdmf_every >= -1):

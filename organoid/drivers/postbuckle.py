@@ -29,6 +29,7 @@ from ..numerics.continuation import Natural, continuation
 from .branch import SWITCH_AMPLITUDE, critical_point, follow_secondary, run_arclength
 from .config import PostbuckleConfig
 from .radial import critical_eigenvector
+from .states import save_state, state_path
 
 
 @dataclass
@@ -179,7 +180,10 @@ class Recorder:
         if self.on_state is not None:
             self.on_state(g, run)
         k = len(run.observables) - 1
-        if self.writer is not None and cfg.output.xdmf_every > 0 and k % cfg.output.xdmf_every == 0:
+        if cfg.output.save_states and self.out is not None:
+            save_state(self.problem.w, state_path(self.out, k), self.problem.comm)
+        if self.writer is not None and cfg.output.xdmf_every > 0 \
+                and k % cfg.output.xdmf_every == 0:
             self.writer.write(k if cfg.continuation.method == "arclength" else g)
         if self.bar is not None:
             frac = (g - 1) / (cfg.g_max - 1)

@@ -121,6 +121,12 @@ class EquilibriumSolver:
         A.assemble()
         self.timings.jacobian += time.perf_counter() - t0
 
+    def residual_norm(self) -> float:
+        """|R(w)| (2-norm, Dirichlet rows as in the Newton solve) at the current w."""
+        x = compat.vector(compat)(self.w)
+        self._F(self.snes, x, self.b)
+        return self.b.norm()
+
     def solve(self) -> int:
         """Newton from the current w.  Returns the iteration count; on failure restores w
         and raises ConvergenceError with PETSc's reason."""

@@ -21,6 +21,7 @@ PREFIXES = {
     "inertia": "organoid_inertia_",        # MUMPS LDL^T of the Hessian
     "arclength": "organoid_arclength_",    # bordered Newton of the arclength continuation
     "koiter": "organoid_koiter_",          # linear solves of the Koiter analysis
+    "descent": "organoid_descent_",        # Newton of the proximal descent (relax)
 }
 
 

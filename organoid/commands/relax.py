@@ -1,0 +1,114 @@
+"""`organoid relax`: the state the organoid settles in at a fixed growth g.
+
+From the radial state at g pushed along its lowest unstable eigenvector (--switch), or
+from a row of an earlier `postbuckle --save-states` run (--from DIR --row N: that run's
+mesh, element and imperfection), a descent that never raises the energy until the Hessian
+has no negative direction (organoid.drivers.relax).  OUT/observables.csv has one row per
+accepted descent step, OUT/run.json the parameters and `final` (stable, negative
+directions, delta_r, energy, sulci, contact_pairs).  The model has no contact mechanics:
+a descent that brings the free boundary onto itself stops there (status contact).
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from ..drivers.config import ConfigError, MeshConfig, OutputConfig, SolverConfig
+from ..drivers.relax import RelaxConfig, relax
+from ..fem import compat
+from ..numerics.descent import DescentOptions
+from ..params import ParameterError
+from ..paths import check_output_dir_collective
+from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
+                     check_int_range, params_from_args)
+from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
+                 report_solver_failure)
+
+FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
+         "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
+         "solver.element": "--element", "solver.petsc_options": "--petsc-option"}
+
+
+def add_arguments(p):
+    add_dimensionless(p)
+    add_model_options(p)
+    add_fe_options(p)
+    p.add_argument("--g", type=float, required=True, help="the growth at which to relax (> 1)")
+    start = p.add_mutually_exclusive_group(required=True)
+    start.add_argument("--switch", action="store_true",
+                       help="start from the radial state at g, pushed along its lowest "
+                            "unstable eigenvector")
+    start.add_argument("--from", dest="source", metavar="DIR",
+                       help="start from a state saved by `postbuckle --save-states --out DIR` "
+                            "(its mesh and element are used)")
+    p.add_argument("--row", type=int, help="with --from: the row of DIR/observables.csv")
+    p.add_argument("--side", type=int, choices=(-1, 1), default=1,
+                   help="the side of the push off a saddle (default 1: the eigenvector's "
+                        "largest radial displacement outwards)")
+    p.add_argument("--push", type=float, default=DescentOptions.push,
+                   help=f"push amplitude in u_r (default {DescentOptions.push:g})")
+    p.add_argument("--max-steps", type=int, default=DescentOptions.max_steps,
+                   help=f"largest number of descent steps (default {DescentOptions.max_steps})")
+    p.add_argument("--xdmf-every", type=int, default=0,
+                   help="XDMF fields every k steps (0: only at the end, -1: never)")
+    p.add_argument("--no-progress", action="store_true", help="no log of the steps")
+    p.add_argument("--out", required=True, help="output directory")
+
+
+def config_from_args(args) -> RelaxConfig:
+    params = params_from_args(args)
+    if args.source is None and args.row is not None:
+        raise ParameterError("--row needs --from DIR")
+    if args.source is not None and args.row is None:
+        raise ParameterError("--from needs --row N")
+    if args.row is not None:
+        check_int_range(args.row, "--row", 0)
+    if not (math.isfinite(args.push) and args.push > 0):
+        raise ParameterError(f"--push must be a finite number > 0, got {args.push!r}")
+    check_int_range(args.max_steps, "--max-steps", 1, 100_000)
+    check_int_range(args.xdmf_every, "--xdmf-every", -1)
+    model = fe_model_from_args(args)
+    petsc = petsc_options_from_args(args)
+    try:
+        cfg = RelaxConfig(
+            params=params, g=args.g, model=model,
+            mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind),
+            solver=SolverConfig(element=args.element, petsc_options=petsc),
+            descent=DescentOptions(push=args.push, side=args.side, max_steps=args.max_steps),
+            start="from" if args.source is not None else "switch",
+            source=args.source, row=args.row,
+            output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress))
+    except ConfigError as e:
+        raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
+    out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
+    return RelaxConfig(**{**cfg.__dict__, "output": OutputConfig(
+        out=out, xdmf_every=args.xdmf_every, progress=not args.no_progress)})
+
+
+def run(args) -> int:
+    cfg = config_from_args(args)
+    comm = compat.MPI.COMM_WORLD
+    log = (lambda m: print(f"relax: {m}", file=sys.stderr)) \
+        if (cfg.output.progress and comm.rank == 0) else None
+    try:
+        r = relax(cfg, comm=comm, log=log)
+    except ConfigError as e:  # a --from run that does not fit: before any descent
+        raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
+    except SOLVER_ERRORS as e:
+        return report_solver_failure(e, comm)
+    if comm.rank == 0:
+        f = r.info.get("final", {})
+        print(f"g = {cfg.g:g}: {r.branch.status} after {len(r.rows) - 1} steps; "
+              f"{'stable' if f.get('stable') else 'unstable'} "
+              f"({f.get('negative_directions')} negative directions), delta_r = "
+              f"{f.get('delta_r', math.nan):.6g}, {f.get('sulci')} sulci, energy "
+              f"{f.get('energy', math.nan):.10g}; results in {cfg.output.out}")
+        if r.branch.message:
+            print(f"  {r.branch.message}")
+    if not r.ok:
+        if comm.rank == 0:
+            print(f"organoid: relax did not reach a stable state ({r.branch.status}: "
+                  f"{r.branch.message}); the steps so far are kept in {cfg.output.out}",
+                  file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK

@@ -1,0 +1,266 @@
+"""The state the organoid settles in at a fixed growth g (`organoid relax`): from an unstable
+equilibrium (the radial state past the threshold, or a state of an earlier run), a descent
+that never raises the energy (organoid.numerics.descent: proximal-point steps, pushes off
+saddles along a negative eigenvector) until the Hessian has no negative direction.
+
+Writes, as it goes, OUT/observables.csv (one row per accepted descent step: the columns of
+`organoid postbuckle`, s = the step index) and OUT/run.json (the parameters, the start, and
+at the end `final`: stable, negative_directions, delta_r, energy, sulci, contact_pairs).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import ufl
+
+from .. import __version__
+from ..fem import compat
+from ..fem.energy import BULK_DEGREE, PAPER_MODEL, kinematics
+from ..fem.mesh import MeshSpec, build_mesh
+from ..fem.observables import CSV_COLUMNS, furrow_angles
+from ..fem.output import CsvLog, FieldWriter, write_json
+from ..fem.problem import OrganoidProblem
+from ..numerics.descent import DescentOptions, descend
+from ..numerics.newton import ConvergenceError
+from ..params import Params
+from ..paths import collective, create_output_dir
+from ..stroh import NoRootError, critical_threshold
+from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
+                     PostbuckleConfig, SolverConfig, StudyConfig)
+from .postbuckle import branch_mesh, branch_setup, stroh_threshold
+from .states import load_state, state_path
+
+STARTS = ("switch", "from")
+
+
+@dataclass(frozen=True)
+class RelaxConfig:
+    """One relaxation at growth g.  start "switch": the radial equilibrium at g (perfect
+    problem), pushed along the eigenvector of its lowest eigenvalue; "from": row `row` of
+    the states saved by an earlier `postbuckle --save-states` run in `source` (same mesh,
+    element and model, rebuilt from its run.json)."""
+    params: Params
+    g: float
+    model: object = PAPER_MODEL
+    mesh: MeshConfig = field(default_factory=MeshConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    descent: DescentOptions = DescentOptions()
+    start: str = "switch"
+    source: Path | None = None
+    row: int | None = None
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+    def __post_init__(self):
+        if not (isinstance(self.g, (int, float)) and math.isfinite(self.g) and self.g > 1):
+            raise ConfigError("g", f"must be a finite number > 1, got {self.g!r}")
+        if self.start not in STARTS:
+            raise ConfigError("start", f"must be one of {', '.join(STARTS)}, got "
+                                       f"{self.start!r}")
+        if self.start == "from" and (self.source is None or self.row is None):
+            raise ConfigError("start", "from needs a source run directory and a row")
+
+
+@dataclass
+class RelaxRun:
+    config: RelaxConfig
+    problem: object = None
+    branch: object = None
+    rows: list = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """Landed on a stable state, or stopped at contact (a limit of the model, said so)."""
+        return self.branch is not None and self.branch.status in ("completed", "contact")
+
+
+def displacement_metric(om):
+    """d(w, w_k) = int |u - u_k|^2 dV: the metric of the proximal steps."""
+    dx = ufl.Measure("dx", domain=om.mesh, metadata={"quadrature_degree": BULK_DEGREE})
+
+    def metric(w, w_k):
+        u, _ = ufl.split(w)
+        u_k, _ = ufl.split(w_k)
+        _, J, _ = kinematics(u, om)
+        return ufl.inner(u - u_k, u - u_k) * abs(ufl.det(J)) * dx
+    return metric
+
+
+def sulci(curves, half: bool) -> int:
+    """Furrows around the whole circle: on a half domain a furrow inside (0, pi) has a
+    mirror image, one on the symmetry axis does not."""
+    t = furrow_angles(curves.theta_free, curves.r_free)
+    if not half:
+        return int(len(t))
+    on_axis = np.sum((t < 1e-9) | (t > math.pi - 1e-9))
+    return int(2 * (len(t) - on_axis) + on_axis)
+
+
+def _start_switch(problem, cfg, log):
+    problem.set_radial(cfg.g)
+    solver = problem.newton()
+    try:
+        solver.solve()
+    except ConvergenceError as e:
+        if log:
+            log(f"radial state at g = {cfg.g:g} not polished ({e.reason}); descending from "
+                "the interpolated one")
+    finally:
+        solver.destroy()
+    return {"type": "switch", "g": cfg.g}
+
+
+def load_run_state(cfg, comm):
+    """(OrganoidProblem of the run in cfg.source with the state of row cfg.row, start
+    record).  The run's parameters and model must be the relaxation's."""
+    src = Path(cfg.source)
+    try:
+        info = json.loads((src / "run.json").read_text())
+    except (OSError, ValueError) as e:
+        raise ConfigError("source", f"cannot read {src / 'run.json'}: {e}") from None
+    if info.get("params") != cfg.params.as_dict():
+        raise ConfigError("source", f"{src} was run with other parameters "
+                                    f"({info.get('params')})")
+    if info.get("model") != cfg.model.as_dict():
+        raise ConfigError("source", f"{src} was run with another model ({info.get('model')})")
+    if info.get("mpi_ranks") != comm.size:
+        raise ConfigError("source", f"{src} was run on {info.get('mpi_ranks')} MPI ranks: "
+                                    f"read its states with as many (here {comm.size})")
+    path = state_path(src, cfg.row)
+    if not path.is_file():
+        raise ConfigError("row", f"no saved state {path} (run postbuckle --save-states)")
+    mesh, imp = info["mesh"], info["imperfection"]
+    MeshSpec(cfg.params.alpha_R, mesh["resolution"], mesh["kind"])
+    refine = info["mesh"].get("refine_near_surface") or ()
+    pcfg = PostbuckleConfig(
+        params=cfg.params, g_max=info["g_max"], model=cfg.model,
+        mesh=MeshConfig(resolution=mesh["resolution"], kind=mesh["kind"],
+                        resolve_mode=info.get("resolve_mode_requested"),
+                        refine_surface=tuple(refine[:2]) if refine else ()),
+        solver=SolverConfig(element=info["element"], petsc_options=cfg.solver.petsc_options),
+        continuation=ContinuationConfig(method=info["continuation_method"],
+                                        switch=bool(info.get("switch"))),
+        study=StudyConfig(imperfection=None if info.get("switch") else imp["amplitude"],
+                          perturb=None if info.get("switch") else imp["type"],
+                          stability=False))
+    th = stroh_threshold(pcfg)
+    om = branch_mesh(pcfg, th, comm)
+    problem, _, _ = branch_setup(pcfg, om, th)
+    if problem.n_dofs != info["dofs"]:
+        raise ConfigError("source", f"the rebuilt mesh has {problem.n_dofs} dofs, the run "
+                                    f"{info['dofs']}")
+    load_state(problem.w, path)
+    return problem, {"type": "from", "source": str(src), "row": int(cfg.row)}
+
+
+def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
+    comm = compat.MPI.COMM_WORLD if comm is None else comm
+    out = cfg.output.out
+    if out is not None:
+        collective(comm, create_output_dir, out)
+    try:
+        th = critical_threshold(cfg.params.alpha_R, cfg.params.alpha_gamma,
+                                cfg.params.alpha_k, tissue=cfg.model.tissue)
+    except NoRootError:
+        th = None
+    if cfg.start == "from":
+        problem, start = load_run_state(cfg, comm)
+    else:
+        om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
+                        resolve_mode=th.m_cr if th else None)
+        problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
+                                  petsc_options=cfg.solver.petsc_options)
+        start = None
+    problem.set_g(cfg.g)
+    if start is None:
+        start = _start_switch(problem, cfg, log)
+    run = RelaxRun(config=cfg, problem=problem)
+    info = run.info = {
+        "package": "organoid", "version": __version__, "mpi_ranks": comm.size,
+        "command": "relax", "params": cfg.params.as_dict(), "g": cfg.g,
+        "model": cfg.model.as_dict(), "element": cfg.solver.element,
+        "mesh": {"kind": cfg.mesh.kind, "resolution": cfg.mesh.resolution,
+                 **problem.om.stats()},
+        "dofs": problem.n_dofs, "start": start, "descent": asdict(cfg.descent),
+        "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
+        "petsc_options": dict(cfg.solver.petsc_options or {}),
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "status": "running"}
+    csv = writer = None
+    if out is not None:
+        write_json(Path(out) / "run.json", info, comm)
+        csv = CsvLog(Path(out) / "observables.csv", CSV_COLUMNS, comm)
+        if cfg.output.xdmf_every >= 0:
+            writer = FieldWriter(Path(out), problem.om, problem.w, problem.dX)
+    point_stability = problem.state_stability()
+    evaluator = problem.observables()
+    probe = problem.probe
+
+    def scale(x):
+        return probe.signed_peak_ur(probe.displacement_p2(x))
+
+    def monitor(pt):
+        obs = evaluator.evaluate(cfg.g)
+        stab = point_stability.at((pt.index, cfg.g))
+        row = {**obs.as_dict(), "newton_iterations": pt.iterations,
+               "wall_time": pt.wall_time, "s": pt.s, "branch": 0,
+               **{k: v for k, v in stab.items() if k != "event"}}
+        run.rows.append(row)
+        if csv is not None:
+            csv.write(row)
+        if writer is not None and cfg.output.xdmf_every > 0 \
+                and pt.index % cfg.output.xdmf_every == 0:
+            writer.write(pt.index)
+        if log:
+            log(f"step {pt.index}: energy {pt.data['energy']:.10g}, delta_r "
+                f"{obs.delta_r:.4g}, {pt.data['negative_directions']} unstable directions, "
+                f"eta {pt.data['eta']:.3g}")
+
+    def touching(pt) -> bool:
+        """The free boundary touches itself (or its mirror image across the axis): the
+        model has no contact, so the descent stops where it would pass through itself."""
+        last = run.rows[-1]
+        gap = last.get("contact_gap")
+        return bool(last.get("self_contact")) or (gap is not None and gap == gap and gap < 0)
+
+    status = "failed"
+    try:
+        branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
+                         point_stability.st, cfg.descent, scale=scale, monitors=[monitor],
+                         stop=touching, log=log)
+        if branch.status == "stopped":
+            branch.status = "contact"
+            branch.message = ("the free boundary touches itself: stopped there (no contact "
+                              "mechanics in the model)")
+        run.branch = branch
+        status = branch.status
+        last = run.rows[-1]
+        info["final"] = {
+            "stable": bool(last.get("stable") == 1),
+            "negative_directions": last.get("negative_directions"),
+            "delta_r": last["delta_r"], "energy": branch.points[-1].data["energy"],
+            "sulci": sulci(evaluator.curves(), probe.half),
+            "contact_pairs": None, "self_contact": last.get("self_contact"),
+            "m_dominant": last.get("m_dominant")}
+        info["message"] = branch.message
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        info.update(status=status, steps=len(run.rows),
+                    finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+        if out is not None:
+            if writer is not None:
+                writer.write(max(len(run.rows) - 1, 0))
+                writer.close()
+            csv.close()
+            write_json(Path(out) / "run.json", info, comm)
+        point_stability.destroy()
+    return run
+
+
+__all__ = ["RelaxConfig", "RelaxRun", "relax", "displacement_metric", "sulci", "STARTS"]

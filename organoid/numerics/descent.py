@@ -1,0 +1,285 @@
+"""Descent to a stable state at a fixed parameter: where an equilibrium has lost its
+stability, the state the system settles in (the state "after the snap").
+
+Proximal-point minimisation.  From an accepted state w_k each step solves, by Newton, the
+stationary point of
+
+    Pi(w) + eta / 2 d(w, w_k)                 (d: the caller's metric, e.g. int |u - u_k|^2)
+
+subject to the energy's own constraints (multiplier unknowns in w).  For eta larger than
+minus the lowest eigenvalue of the constrained Hessian (in the metric d) the proximal
+functional is convex on the constraint set, its stationary point is its minimiser, and
+
+    Pi(w_{k+1}) <= Pi(w_{k+1}) + eta / 2 d(w_{k+1}, w_k) <= Pi(w_k):
+
+the energy never increases (at converged states the multiplier term vanishes, so Pi is the
+physical energy there).  A step whose energy rises (eta too small for the curvature met) or
+whose Newton fails is retried with eta x grow; an accepted quick step lets eta shrink, so
+that the steps become Newton steps on Pi near a minimum.  An equilibrium that is a saddle
+(R = 0: the proximal step would be 0) is first pushed along an eigenvector of a negative
+eigenvalue by `push` (in the caller's `scale` of that vector), on the side chosen by `side`.
+
+The run ends (status "completed") once the Hessian of Pi at an accepted state has no
+negative direction and Newton on Pi alone, from there, converges to a stable equilibrium
+without raising the energy and within `polish_tol` (relative, in the metric) of it;
+otherwise the proximal steps go on.  It fails (status
+"failed") after `max_steps` accepted steps or when eta exceeds eta_max.  Nothing here knows
+which energy it handles.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+
+from ..fem import compat
+from .branch import FAILED, MAX_STEPS, STOPPED, Branch, Point
+from .newton import ConvergenceError, EquilibriumSolver, NewtonOptions
+from .petsctools import PREFIXES
+
+PETSc = compat.PETSc
+
+# a push that raises the energy is halved this many times before the descent gives up
+PUSH_HALVINGS = 6
+
+
+@dataclass(frozen=True)
+class DescentOptions:
+    eta: float = 1.0          # initial proximal weight
+    eta_min: float = 1e-8
+    eta_max: float = 1e10
+    grow: float = 4.0         # after a rejected step
+    shrink: float = 0.25      # after a quick accepted one
+    fast_iterations: int = 6
+    max_steps: int = 300
+    polish_tol: float = 1e-2  # largest relative move of the final Newton on Pi
+    energy_tol: float = 1e-12  # relative increase of Pi tolerated (round-off)
+    push: float = 1e-2        # push off a saddle along the negative eigenvector
+    side: int = +1
+    max_pushes: int = 10
+    newton: NewtonOptions = NewtonOptions(max_it=25)
+
+    def __post_init__(self):
+        if not 0 < self.eta_min <= self.eta <= self.eta_max:
+            raise ValueError("need 0 < eta_min <= eta <= eta_max")
+        if not (self.grow > 1 and 0 < self.shrink < 1):
+            raise ValueError("need grow > 1 and 0 < shrink < 1")
+
+
+def descend(problem, metric, stability, options: DescentOptions = DescentOptions(), *,
+            scale=None, monitors=(), stop=None, log=None) -> Branch:
+    """Descend from the state in problem.w (organoid.numerics.continuation.ParameterProblem,
+    its parameter fixed) to a stable equilibrium.
+
+    metric(w, w_k) -> UFL scalar form of the distance between the Function w and the
+    Function w_k (same space); stability: an organoid.numerics.stability.Stability of
+    problem.energy at problem.w (its inertia says stable or not, its eigenvectors give the
+    push direction); scale(x) -> the size of a Vec x that `push` refers to (default: its
+    largest entry).  monitors(point) run after every accepted state with point.data =
+    {energy, eta, negative_directions, step}; the start is point 0; stop(point) -> True
+    ends the descent there (status "stopped", e.g. where the caller's model stops being
+    valid).  Returns a Branch
+    (method "descent"); problem.w holds its last accepted state."""
+    import dolfinx.fem as fem
+    opt = options
+    w = problem.w
+    V = w.function_space
+    comm = V.mesh.comm
+    w_k = fem.Function(V)
+    eta = fem.Constant(V.mesh, PETSc.ScalarType(opt.eta))
+    prox = problem.energy + 0.5 * eta * metric(w, w_k)
+    prox_solver = EquilibriumSolver(prox, w, problem.bcs, opt.newton,
+                                    prefix=PREFIXES["descent"],
+                                    petsc_options=problem.petsc_options)
+    plain_solver = EquilibriumSolver(problem.energy, w, problem.bcs, opt.newton,
+                                     prefix=PREFIXES["descent"],
+                                     petsc_options=problem.petsc_options)
+    energy_form = compat.form(problem.energy)
+    dist_form = compat.form(metric(w, w_k))
+    norm_form = compat.form(metric(w, _zero_like(w_k)))
+
+    def scalar(form):
+        return comm.allreduce(fem.assemble_scalar(form), op=compat.MPI.SUM)
+
+    vec, vec_k = compat.vector(w), compat.vector(w_k)
+
+    def accept():
+        vec.copy(vec_k)
+        w_k.x.scatter_forward()
+
+    def restore():
+        vec_k.copy(vec)
+        w.x.scatter_forward()
+
+    branch = Branch(method="descent")
+    lam = problem.lam_value
+    pushes = 0
+    t0 = time.perf_counter()
+
+    def record(its, step, n, e):
+        nonlocal t0
+        pt = Point(len(branch.points), lam, its, s=float(len(branch.points)),
+                   step=step, wall_time=time.perf_counter() - t0,
+                   data={"energy": e, "eta": float(eta.value), "negative_directions": n,
+                         "step": step})
+        branch.points.append(pt)
+        for m in monitors:
+            m(pt)
+        t0 = time.perf_counter()
+        return stop is not None and stop(pt)
+
+    def unstable() -> int:
+        return stability.inertia().unstable
+
+    try:
+        accept()
+        e_k = scalar(energy_form)
+        n = unstable()
+        if record(0, 0.0, n, e_k):
+            branch.status = STOPPED
+            return branch
+        while True:
+            if len(branch.points) > opt.max_steps:
+                branch.status = MAX_STEPS
+                branch.message = f"no stable state after {opt.max_steps} descent steps"
+                return branch
+            if n > 0 and _is_stationary(plain_solver):
+                # a saddle: no proximal step leaves it; push along a negative eigenvector
+                if pushes >= opt.max_pushes:
+                    branch.status, branch.message = FAILED, "too many pushes off saddles"
+                    return branch
+                pushes += 1
+                amount = opt.push * opt.side
+                for _ in range(PUSH_HALVINGS + 1):
+                    lam_push = _push(stability, vec, amount, scale)
+                    w.x.scatter_forward()
+                    e_new = scalar(energy_form)
+                    # along a negative direction the energy falls to second order; a rise
+                    # means the push left the quadratic range: halve it
+                    if math.isnan(lam_push) or e_new < e_k:
+                        break
+                    restore()
+                    amount /= 2
+                if log:
+                    log(f"push {pushes} off a saddle with {n} unstable directions "
+                        f"(eigenvalue {lam_push:.3e}): energy {e_k:.10g} -> {e_new:.10g}")
+                if math.isnan(lam_push) or e_new >= e_k:
+                    restore()
+                    branch.status = FAILED
+                    branch.message = (f"no push along a negative direction lowers the energy "
+                                      f"({n} unstable directions by the inertia)")
+                    return branch
+                # the pushed state is the next anchor: the proximal term must not pull
+                # the state back onto the saddle
+                step = math.sqrt(max(scalar(dist_form), 0.0) / max(scalar(norm_form), 1e-300))
+                accept()
+                e_k = e_new
+                n = unstable()
+                if record(0, step, n, e_k):
+                    branch.status = STOPPED
+                    return branch
+            try:
+                its = prox_solver.solve()
+            except ConvergenceError as e:
+                restore()
+                eta.value = float(eta.value) * opt.grow
+                if log:
+                    log(f"proximal Newton failed ({e.reason}); eta -> {float(eta.value):.3g}")
+                if float(eta.value) > opt.eta_max:
+                    branch.status, branch.reason = FAILED, e.reason
+                    branch.message = f"eta above {opt.eta_max:g} after {e.reason}"
+                    return branch
+                continue
+            e_new = scalar(energy_form)
+            if e_new > e_k + opt.energy_tol * max(1.0, abs(e_k)):
+                restore()
+                eta.value = float(eta.value) * opt.grow
+                if float(eta.value) > opt.eta_max:
+                    branch.status = FAILED
+                    branch.message = f"eta above {opt.eta_max:g}: the energy would rise"
+                    return branch
+                continue
+            step = math.sqrt(max(scalar(dist_form), 0.0) / max(scalar(norm_form), 1e-300))
+            accept()
+            e_k = e_new
+            n = unstable()
+            if record(its, step, n, e_k):
+                branch.status = STOPPED
+                return branch
+            if its <= opt.fast_iterations:
+                eta.value = max(opt.eta_min, float(eta.value) * opt.shrink)
+            if n == 0:
+                # in the basin of a stable state: Newton on Pi itself ends the descent if it
+                # converges without raising the energy and the state stays stable
+                try:
+                    its = plain_solver.solve()
+                except ConvergenceError:
+                    restore()
+                    continue
+                e_new = scalar(energy_form)
+                step = math.sqrt(max(scalar(dist_form), 0.0) / max(scalar(norm_form), 1e-300))
+                if e_new > e_k + opt.energy_tol * max(1.0, abs(e_k)) or \
+                        step > opt.polish_tol or unstable() > 0:
+                    restore()
+                    continue
+                accept()
+                e_k = e_new
+                record(its, step, 0, e_k)
+                return branch
+    finally:
+        prox_solver.destroy()
+        plain_solver.destroy()
+
+
+def _signed_peak(x) -> float:
+    """The entry of largest magnitude, with its sign (the same on every rank): the
+    eigenvector's orientation, so that `side` means the same whatever sign SLEPc returns."""
+    import numpy as np
+    a = x.getArray(readonly=True)
+    i = int(np.argmax(np.abs(a))) if a.size else -1
+    local = (abs(a[i]), a[i]) if a.size else (0.0, 0.0)
+    return max(x.getComm().tompi4py().allgather(local))[1]
+
+
+def _zero_like(f):
+    import dolfinx.fem as fem
+    return fem.Function(f.function_space)
+
+
+def _is_stationary(solver) -> bool:
+    """True if the residual of the solver's energy is already at its tolerance."""
+    return solver.residual_norm() <= max(solver.options.atol, 1e-8)
+
+
+def negative_eigenvector(stability, targets=(-1e-2, -1.0, -1e2, -1e4)):
+    """(lambda, phi) of a negative eigenvalue of the Hessian at the current state, the
+    lowest found: shift-and-invert finds the eigenvalues nearest its target, so the target
+    moves down until one below 0 is among them.  None if there is none."""
+    for target in targets:
+        stability.spectrum(nev=max(stability.nev, 2), target=target)
+        pairs = stability.eigenvectors()
+        lam, phi = min(pairs, key=lambda t: t[0])
+        for _, x in pairs:
+            if x is not phi:
+                x.destroy()
+        if lam < 0:
+            return lam, phi
+        phi.destroy()
+    return None
+
+
+def _push(stability, vec, amount: float, scale) -> float:
+    """vec += amount * phi / scale(phi) for the eigenvector phi of the lowest negative
+    eigenvalue found; returns that eigenvalue (NaN: none found, vec unchanged)."""
+    found = negative_eigenvector(stability)
+    if found is None:
+        return math.nan
+    lam, phi = found
+    size = scale(phi) if scale is not None else _signed_peak(phi)
+    vec.axpy(amount / size, phi)
+    phi.destroy()
+    return lam
+
+
+__all__ = ["DescentOptions", "descend"]
