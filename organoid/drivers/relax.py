@@ -128,9 +128,6 @@ def load_run_state(cfg, comm):
                                     f"({info.get('params')})")
     if info.get("model") != cfg.model.as_dict():
         raise ConfigError("source", f"{src} was run with another model ({info.get('model')})")
-    if info.get("mpi_ranks") != comm.size:
-        raise ConfigError("source", f"{src} was run on {info.get('mpi_ranks')} MPI ranks: "
-                                    f"read its states with as many (here {comm.size})")
     path = state_path(src, cfg.row)
     if not path.is_file():
         raise ConfigError("row", f"no saved state {path} (run postbuckle --save-states)")
@@ -161,8 +158,6 @@ def load_run_state(cfg, comm):
 def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     out = cfg.output.out
-    if out is not None:
-        collective(comm, create_output_dir, out)
     try:
         th = critical_threshold(cfg.params.alpha_R, cfg.params.alpha_gamma,
                                 cfg.params.alpha_k, tissue=cfg.model.tissue)
@@ -176,6 +171,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
                                   petsc_options=cfg.solver.petsc_options)
         start = None
+    if out is not None:  # after the source is read: a bad --from leaves nothing behind
+        collective(comm, create_output_dir, out)
     problem.set_g(cfg.g)
     if start is None:
         start = _start_switch(problem, cfg, log)

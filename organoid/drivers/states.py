@@ -1,9 +1,8 @@
-"""States saved along a run and read back: `postbuckle --save-states` writes the state
-vector of every row (OUT/states/row_NNNNN.npy, in the global dof numbering of the run's
-mesh and partition), and `relax --from OUT --row N` rebuilds the run's problem from its
-run.json (mesh, element, model, imperfection) and starts from that state.  The numbering
-depends on the partition, so a state is read back with the number of MPI ranks that wrote
-it (checked, with the number of dofs)."""
+"""States saved along a run and read back: `postbuckle --save-states` writes the state of
+every row (OUT/states/row_NNNNN.npy: the dofs of every cell, by the cell's input index, so
+independent of the partition and of the number of MPI ranks), and `relax --from OUT --row
+N` rebuilds the run's problem from its run.json (mesh, element, model, imperfection) and
+starts from that state."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -19,21 +18,31 @@ def state_path(out, row: int) -> Path:
     return Path(out) / STATES / f"row_{int(row):05d}.npy"
 
 
-def _owned(w):
-    imap = w.function_space.dofmap.index_map
-    bs = w.function_space.dofmap.index_map_bs
-    start = imap.local_range[0] * bs
-    return start, imap.size_local * bs, imap.size_global * bs
+def _cell_dofs(w):
+    """(original index of each owned cell, its dofs in w.x.array): the layout of a state
+    that does not depend on the partition (a cell keeps its input index and its vertex
+    order, so its local dofs are the same dofs on any number of ranks)."""
+    V = w.function_space
+    topo = V.mesh.topology
+    n = topo.index_map(topo.dim).size_local
+    original = np.asarray(topo.original_cell_index, dtype=np.int64)[:n]
+    dofs = np.array([V.dofmap.cell_dofs(c) for c in range(n)], dtype=np.int64)
+    return original, dofs.reshape(n, -1)
 
 
 def save_state(w, path: Path, comm):
-    """The owned values of w gathered on rank 0 in global order, written atomically."""
-    start, n, size = _owned(w)
-    parts = comm.gather((start, w.x.array[:n].copy()), root=0)
+    """The values of w cell by cell (rows: input cell index), gathered on rank 0 and
+    written atomically (written to a temporary name, then renamed)."""
+    original, dofs = _cell_dofs(w)
+    parts = comm.gather((original, w.x.array[dofs]), root=0)
     if comm.rank == 0:
-        full = np.empty(size)
-        for s, v in parts:
-            full[s:s + len(v)] = v
+        n_cells = sum(len(o) for o, _ in parts)
+        full = np.full((n_cells, dofs.shape[1]), np.nan)
+        for o, v in parts:
+            full[o] = v
+        if np.isnan(full).any():
+            raise ConfigError("save_states", "the cells' input indices do not cover the "
+                              "mesh (a refined mesh): its states cannot be saved")
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".part.npy")
         np.save(tmp, full)
@@ -41,13 +50,15 @@ def save_state(w, path: Path, comm):
 
 
 def load_state(w, path: Path):
-    """Set w from a saved state of the same size (every rank reads its owned block)."""
-    start, n, size = _owned(w)
+    """Set w from a saved state of the same mesh and element, on any number of ranks."""
+    original, dofs = _cell_dofs(w)
     full = np.load(path, mmap_mode="r")
-    if full.shape != (size,):
-        raise ConfigError("row", f"state {path} has {full.shape[0]} values, the problem "
-                                 f"{size}: not this run's mesh and element")
-    w.x.array[:n] = full[start:start + n]
+    n_cells = w.function_space.mesh.topology.index_map(2).size_global
+    if full.shape != (n_cells, dofs.shape[1]):
+        raise ConfigError("row", f"state {path} is of {full.shape[0]} cells x "
+                                 f"{full.shape[1]} dofs, the problem {n_cells} x "
+                                 f"{dofs.shape[1]}: not this run's mesh and element")
+    w.x.array[dofs] = full[original]
     w.x.scatter_forward()
 
 
