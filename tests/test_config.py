@@ -4,6 +4,7 @@ command line reporting them with the flag's name, before any work."""
 import pytest
 
 from organoid.cli import main
+from organoid.progress import launcher_rank
 
 pytestmark = pytest.mark.fem
 
@@ -83,7 +84,11 @@ def test_cli_refuses_ignored_or_conflicting_options(extra, flag, tmp_path, capsy
     rc = main(["postbuckle", "--alpha-R", "0.9", "--g-max", "1.2", "--resolution", "coarse",
                "--out", str(out), *extra])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and flag in err[0], err
+    assert rc == 2
+    if launcher_rank() == 0:  # under mpirun only rank 0 prints
+        assert len(err) == 1 and flag in err[0], err
+    else:
+        assert err == []
     assert not out.exists()
 
 
@@ -92,12 +97,15 @@ def test_max_steps_without_stability_ends_with_its_status(tmp_path, capsys):
     (a large imperfection hands over to arclength after the first natural step)."""
     import csv
     import json
-    out = tmp_path / "run"
+
+    from organoid.fem import compat
+    out = compat.MPI.COMM_WORLD.bcast(tmp_path / "run", root=0)
     rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0.5", "--g-max", "2.2",
                "--resolution", "coarse", "--imperfection", "1e-2", "--max-steps", "2",
                "--no-stability", "--no-progress", "--xdmf-every", "-1", "--out", str(out)])
     cap = capsys.readouterr()
-    assert rc == 0 and "status max_steps" in cap.out, cap
+    assert rc == 0 and ("status max_steps" in cap.out or launcher_rank() != 0), cap
+    compat.MPI.COMM_WORLD.barrier()
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "max_steps" and info["max_steps"] == 2
     with open(out / "observables.csv") as f:
