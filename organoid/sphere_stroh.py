@@ -1,0 +1,449 @@
+"""Linear stability of the spherical organoid: Stroh formulation and impedance method.
+
+Poloidal modes of degree l (the spectrum does not depend on the order m, so the
+axisymmetric Y_l^0 = P_l(cos theta) stands for all 2l + 1):
+
+    u = U(r) P_l e_r + V(r) dP_l/dtheta e_theta,   delta p = Q(r) P_l,
+    chi e_r = s_rr(r) P_l e_r + s_rt(r) dP_l/dtheta e_theta,
+
+eta = [U, V, r s_rr, r s_rt], d eta / d log r = N eta with L = l (l + 1) and, for
+B_e = diag(b_r, b_t, b_t), a = 2 W1, d = 4 W11 (at I1 - 1, see organoid.sphere_base),
+
+    A1 = a b_t, A2 = a b_r, q = p / A2, s = A1 - p q,
+    K = A1 + 2 A2 + 3 p + 2 d (b_r - b_t)^2,  M = A2 + p + d (b_r - b_t)^2,
+    N = [[-2, L, 0, 0], [-q, q, 0, 1/A2],
+         [L s + 2 K, -L (s + K), 1, L q], [-(A1 + p) - 2 M - s, L M - (A1 + p)(1 - L) + s, -1, -1 - q]],
+
+the surface impedance (r s = Z_o U at r_o, from delta(-gamma 2H n da)) Z_o =
+-(alpha_gamma / r_o) [[L + 2, -2 L], [-2, 2]], the regular core solutions r^(l-1), r^(l+1),
+the Riccati equation integrated in its projective (frame) form from r_o to r_i and the
+pole-free bifurcation function det[Phi(r_i), W_core].  l = 1 is a rigid translation (the
+function vanishes identically); the modes are l >= 2.  Derivation: docs/theory/sphere.md.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .params import ParameterError, Params, check_growth
+from .sphere_base import SphereBaseState, SphereBatch, admissible_g_max, check_sphere_params
+from .stroh import (NoRootError, _GL3, _expm_small, _gram_schmidt, _gram_schmidt_inplace,
+                    _illinois, _magnus6, _qr_pos, localisation_of)
+from .tissue import PAPER_TISSUE, Tissue, check_tissue
+
+
+def check_degree(l) -> int:
+    """A spherical-harmonic degree: integer >= 2 (l = 0 is radial, l = 1 a translation)."""
+    try:
+        li = int(l)
+    except (TypeError, ValueError):
+        raise ParameterError(f"degree l must be an integer, got {l!r}") from None
+    if li != l or li < 2:
+        raise ParameterError(f"degree l must be an integer >= 2, got {l!r}")
+    return li
+
+
+# ----------------------------------------------------------------------------------------
+# Stroh matrices
+# ----------------------------------------------------------------------------------------
+def sphere_blocks(l, b_r, b_t, p, a=1.0, d=0.0):
+    """Stroh matrix N (..., 4, 4) of a poloidal mode of degree l for d eta / d log r."""
+    l, b_r, b_t, p, a, d = np.broadcast_arrays(
+        *(np.asarray(x, float) for x in (l, b_r, b_t, p, a, d)))
+    L = l * (l + 1.0)
+    A1, A2 = a * b_t, a * b_r
+    q = p / A2
+    s = A1 - p * q
+    e2 = d * (b_r - b_t) ** 2
+    K = A1 + 2.0 * A2 + 3.0 * p + 2.0 * e2
+    M = A2 + p + e2
+    N = np.zeros(l.shape + (4, 4))
+    N[..., 0, 0] = -2.0
+    N[..., 0, 1] = L
+    N[..., 1, 0] = -q
+    N[..., 1, 1] = q
+    N[..., 1, 3] = 1.0 / A2
+    N[..., 2, 0] = L * s + 2.0 * K
+    N[..., 2, 1] = -L * (s + K)
+    N[..., 2, 2] = 1.0
+    N[..., 2, 3] = L * q
+    N[..., 3, 0] = -(A1 + p) - 2.0 * M - s
+    N[..., 3, 1] = L * M - (A1 + p) * (1.0 - L) + s
+    N[..., 3, 2] = -1.0
+    N[..., 3, 3] = -1.0 - q
+    return N
+
+
+def surface_impedance(l, alpha_gamma, r_o):
+    """Z_o with [r s_rr, r s_rt] = Z_o [U, V] at r = r_o; shape (..., 2, 2)."""
+    l, r_o = np.broadcast_arrays(np.asarray(l, float), np.asarray(r_o, float))
+    L = l * (l + 1.0)
+    f = -alpha_gamma / r_o
+    Z = np.empty(l.shape + (2, 2))
+    Z[..., 0, 0] = f * (L + 2.0)
+    Z[..., 0, 1] = -2.0 * f * L
+    Z[..., 1, 0] = -2.0 * f
+    Z[..., 1, 1] = 2.0 * f
+    return Z
+
+
+def core_vectors(l, p_L):
+    """Columns w1, w2 (..., 4, 2): the core solutions w r^lambda regular at the centre,
+    lambda = l - 1 (u = grad(r^l P_l)) and l + 1.  U, V from incompressibility
+    (lambda U = -2 U + L V), r s_rt from the V row and r s_rr from the s_rt row of N_L."""
+    l, p = np.broadcast_arrays(np.asarray(l, float), np.asarray(p_L, float))
+    N = sphere_blocks(l, 1.0, 1.0, p)
+    L = l * (l + 1.0)
+    W = np.empty(l.shape + (4, 2))
+    for j, lam in enumerate((l - 1.0, l + 1.0)):
+        U, V = L, lam + 2.0
+        T = lam * V + p * (U - V)
+        S = N[..., 3, 0] * U + N[..., 3, 1] * V - (1.0 + p + lam) * T
+        W[..., 0, j], W[..., 1, j], W[..., 2, j], W[..., 3, j] = U, V, S, T
+    return W
+
+
+def _balance(l):
+    """Diagonal scaling (..., 4) making every entry of N O(sqrt L)."""
+    rl = np.sqrt(np.asarray(l, float) * (np.asarray(l, float) + 1.0))
+    return np.stack([np.ones_like(rl), rl, 1.0 / rl, np.ones_like(rl)], axis=-1)
+
+
+def mode_steps(l, tissue: Tissue = PAPER_TISSUE):
+    """Magnus steps across the shell for degree l (error below 1e-8 in g_l, tested against
+    twice the count); other materials get twice the neo-Hookean count (as the disk)."""
+    n = 20 + 2 * np.asarray(l, dtype=int)
+    return n if check_tissue(tissue).material.neo_hookean else 2 * n
+
+
+def _integrate_frame(l, params: Params, g, n_steps, store: bool = False,
+                     tissue: Tissue = PAPER_TISSUE):
+    """Phi' = N Phi from r_o (Phi = [I; Z_o]) down to r_i, 6th-order Magnus, Gram-Schmidt
+    every step, in the balanced variables.  Returns Phi(r_i) orthonormal (positive R) and
+    p_L; with store=True (scalar l, g) also the t grid, frames, R factors and scale."""
+    l, g = np.broadcast_arrays(np.asarray(l, float), np.asarray(g, float))
+    shape = l.shape
+    lf, gf = l.ravel(), g.ravel()
+    n_e = np.broadcast_to(np.asarray(n_steps, dtype=int), shape).ravel()
+    n_max = int(n_e.max())
+    sb = SphereBatch(params, gf, tissue)
+    t_o = np.log(sb.r_o)
+    t_i = math.log(params.alpha_R)
+    h = (t_i - t_o) / n_e
+    scale = _balance(lf)[..., None]          # (n, 4, 1)
+    col = np.swapaxes(scale, -1, -2)
+    Psi = np.zeros(lf.shape + (4, 2))
+    Psi[:, 0, 0] = 1.0
+    Psi[:, 1, 1] = 1.0
+    Psi[:, 2:, :] = surface_impedance(lf, params.alpha_gamma, sb.r_o)
+    Psi = Psi * scale
+    _gram_schmidt_inplace(Psi)
+    frames = [Psi[0].copy()] if store else None
+    rfac = [] if store else None
+    kk, bb = np.nonzero(np.arange(n_max)[:, None] < n_e[None, :])
+    r = np.exp(t_o[bb, None] + (kk[:, None] + np.array(_GL3)[None, :]) * h[bb, None])
+    N = sphere_blocks(lf[bb, None], *sb.coefficients(r, bb[:, None]))
+    A = N * scale[bb, None] / col[bb, None]
+    E = np.empty((n_max, lf.size, 4, 4))
+    E[...] = np.eye(4)
+    E[kk, bb] = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[bb, None, None]))
+    for k in range(n_max):
+        Psi = E[k] @ Psi
+        if store:
+            Psi, R = _gram_schmidt(Psi, with_r=True)
+            frames.append(Psi[0])
+            rfac.append(R[0])
+        else:
+            _gram_schmidt_inplace(Psi)
+    Phi, _ = _qr_pos(Psi / scale)
+    Phi = Phi.reshape(shape + (4, 2))
+    p_L = sb.p_L.reshape(shape)
+    if store:
+        ts = t_o[0] + h[0] * np.arange(n_max + 1)
+        return Phi, p_L, ts, np.stack(frames), np.stack(rfac), scale[0]
+    return Phi, p_L
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """F pole free, D = det(W_S - Z(r_i) W_U), detPhiU = 0 at the poles of Z(r_i)."""
+    F: np.ndarray
+    D: np.ndarray
+    detPhiU: np.ndarray
+    Z: np.ndarray
+
+
+def _normalised_core(l, p_L):
+    W = core_vectors(l, p_L)
+    return W / np.linalg.norm(W, axis=-2, keepdims=True)
+
+
+def criterion(l, g, params: Params, n_steps=None, tissue: Tissue = PAPER_TISSUE) -> Criterion:
+    """The bifurcation functions at broadcast (l, g)."""
+    l = np.asarray(l)
+    if n_steps is None:
+        n_steps = mode_steps(l, tissue)
+    Phi, p_L = _integrate_frame(l, params, g, n_steps, tissue=tissue)
+    W = _normalised_core(np.broadcast_to(l, p_L.shape), p_L)
+    F = np.linalg.det(np.concatenate([Phi, W], axis=-1))
+    PU, PS = Phi[..., :2, :], Phi[..., 2:, :]
+    detU = np.linalg.det(PU)
+    with np.errstate(all="ignore"):
+        Z = PS @ np.linalg.inv(PU)
+        D = np.linalg.det(W[..., 2:, :] - Z @ W[..., :2, :])
+    return Criterion(F=F, D=D, detPhiU=detU, Z=Z)
+
+
+# ----------------------------------------------------------------------------------------
+# Thresholds
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DegreeThresholds:
+    """g_l for a set of degrees; NaN where no root lies in (1, g_max]."""
+    params: Params
+    degrees: np.ndarray
+    g: np.ndarray
+    g_max: float
+    tissue: Tissue = PAPER_TISSUE
+    g_limit: str = ""
+
+
+def degree_thresholds(params: Params, degrees, g_max: float = 4.0, dg: float = 0.05,
+                      xtol: float = 1e-9, n_steps=None,
+                      tissue: Tissue = PAPER_TISSUE) -> DegreeThresholds:
+    """First g in (1, g_max] where the criterion changes sign at a genuine root (not a pole
+    of Z), for each degree: a coarse scan in g brackets the sign changes of F, each is
+    confirmed with the accurate step count on a tight bracket and refined by Illinois."""
+    ls = np.array([check_degree(x) for x in np.atleast_1d(degrees)], dtype=int)
+    check_sphere_params(params)
+    g_max = check_growth(g_max)
+    if g_max <= 1.0:
+        raise ParameterError("g_max must be > 1")
+    check_tissue(tissue)
+    g_max, g_limit = admissible_g_max(params, g_max, tissue)
+    kw = {"tissue": tissue}
+    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(ls, tissue),
+                            ls.shape)
+    n_coarse = np.maximum(12, (n_acc if tissue.material.neo_hookean else n_acc // 2) // 5)
+    n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
+    grid = np.linspace(1.0, g_max, n_grid)
+    grid[0] = 1.0 + 1e-9
+    F = np.full((len(ls), n_grid), np.nan)
+    cells = [[] for _ in ls]
+    chunk = 8
+    open_ = np.arange(len(ls))
+    for j0 in range(0, n_grid, chunk - 1):
+        j1 = min(n_grid, j0 + chunk)
+        F[np.ix_(open_, np.arange(j0, j1))] = criterion(
+            ls[open_, None], grid[None, j0:j1], params, n_steps=n_coarse[open_, None], **kw).F
+        still = []
+        for i in open_:
+            s = np.sign(F[i, :j1])
+            cells[i] = list(np.nonzero(s[:-1] * s[1:] <= 0)[0])
+            if not cells[i]:
+                still.append(i)
+        open_ = np.array(still, dtype=int)
+        if j1 == n_grid or open_.size == 0:
+            break
+    scanned = np.array([np.max(np.nonzero(np.isfinite(F[i]))[0]) for i in range(len(ls))])
+    result = np.full(ls.shape, np.nan)
+    pending = [i for i in range(len(ls)) if cells[i]]
+    while pending:
+        idx = np.array(pending)
+        k = np.array([cells[i].pop(0) for i in pending])
+        ga, gb = grid[k], grid[k + 1]
+        fa, fb = F[idx, k], F[idx, k + 1]
+        with np.errstate(all="ignore"):
+            x0 = np.where(fb != fa, (ga * fb - gb * fa) / (fb - fa), 0.5 * (ga + gb))
+        x0 = np.clip(np.where(np.isfinite(x0), x0, 0.5 * (ga + gb)), ga, gb)
+        ll, nn = ls[idx], n_acc[idx]
+        lo = np.maximum(1.0 + 1e-9, x0 - 0.02 * dg)
+        hi = np.minimum(g_max, x0 + 0.02 * dg)
+        Flo = criterion(ll, lo, params, nn, **kw).F
+        Fhi = criterion(ll, hi, params, nn, **kw).F
+        ok = np.sign(Flo) * np.sign(Fhi) <= 0
+        if not ok.all():
+            w_lo = np.where(ok, lo, np.maximum(1.0 + 1e-9, ga - dg))
+            w_hi = np.where(ok, hi, np.minimum(g_max, gb + dg))
+            Flo = np.where(ok, Flo, criterion(ll, w_lo, params, nn, **kw).F)
+            Fhi = np.where(ok, Fhi, criterion(ll, w_hi, params, nn, **kw).F)
+            lo, hi = w_lo, w_hi
+            ok = np.sign(Flo) * np.sign(Fhi) <= 0
+
+        def fun(x, active, ll=ll, nn=nn):
+            return criterion(ll, x, params, nn, **kw).F
+
+        root = _illinois(fun, lo, hi, np.where(ok, Flo, 1.0), np.where(ok, Fhi, -1.0), xtol)
+        check = criterion(ll, root, params, nn, **kw)
+        genuine = ok & (np.abs(check.detPhiU) > 1e-6)
+        for j, i in enumerate(pending):
+            if genuine[j] and not np.isfinite(result[i]):
+                result[i] = root[j]
+        pending = [i for i in pending if not np.isfinite(result[i])]
+        for i in pending:
+            if not cells[i] and scanned[i] < n_grid - 1:
+                j0 = scanned[i]
+                F[i, j0:] = criterion(ls[i], grid[j0:], params, n_steps=n_coarse[i], **kw).F
+                scanned[i] = n_grid - 1
+                s = np.sign(F[i, j0:])
+                cells[i] = [j0 + c for c in np.nonzero(s[:-1] * s[1:] <= 0)[0]]
+        pending = [i for i in pending if cells[i]]
+    return DegreeThresholds(params=params, degrees=ls, g=result, g_max=g_max, tissue=tissue,
+                            g_limit=g_limit)
+
+
+@dataclass(frozen=True)
+class SphereThreshold:
+    """g_cr = min_l g_l of the sphere, attained at l_cr."""
+    params: Params
+    g_cr: float
+    l_cr: int
+    g_l: dict = field(repr=False)
+    l_max: int = 0
+    g_max: float = 4.0
+    no_root: tuple = ()
+    tissue: Tissue = PAPER_TISSUE
+    g_limit: str = ""
+
+    def as_dict(self) -> dict:
+        return {"geometry": "sphere", "alpha_R": self.params.alpha_R,
+                "alpha_gamma": self.params.alpha_gamma, "g_cr": self.g_cr, "l_cr": self.l_cr,
+                "g_l": {str(k): v for k, v in sorted(self.g_l.items())},
+                **self.tissue.as_dict()}
+
+
+def sphere_threshold(alpha_R, alpha_gamma=0.0, l_max: int | None = None, g_max: float = 4.0,
+                     tissue: Tissue = PAPER_TISSUE) -> SphereThreshold:
+    """g_cr, l_cr and g_l for l = 2..l_max; l_max=None: blocks of 30 degrees are added until
+    the last ten rise above g_cr and probes at 2x, 4x, 8x the cut-off are above it too."""
+    params = check_sphere_params(Params(alpha_R, alpha_gamma))
+    kw = {"tissue": check_tissue(tissue)}
+    if l_max is not None:
+        l_max = check_degree(l_max)
+        dt = degree_thresholds(params, np.arange(2, l_max + 1), g_max=g_max, **kw)
+        return _threshold_from(params, dt.degrees, dt.g, l_max, dt)
+    block = 30
+    ls = np.arange(2, block + 2)
+    dt = degree_thresholds(params, ls, g_max=g_max, **kw)
+    g_max = dt.g_max
+    gl, alll = list(dt.g), list(ls)
+    while True:
+        arr = np.array(gl)
+        g_cr = np.inf if np.all(np.isnan(arr)) else np.nanmin(arr)
+        tail = arr[-10:]
+        ft = tail[np.isfinite(tail)]
+        if np.all(np.isnan(tail) | (tail > g_cr)) and np.all(np.diff(ft) >= -1e-12):
+            top = alll[-1]
+            probes = np.array([q for q in (2 * top, 4 * top, 8 * top) if q <= 2000])
+            cap = min(g_max, g_cr * (1 + 1e-9)) if np.isfinite(g_cr) else g_max
+            pr = degree_thresholds(params, probes, g_max=cap, **kw).g
+            if np.all(np.isnan(pr) | (pr > g_cr)):
+                break
+        if alll[-1] >= 1000:
+            break
+        new = np.arange(alll[-1] + 1, alll[-1] + 1 + block)
+        gl.extend(degree_thresholds(params, new, g_max=g_max, **kw).g)
+        alll.extend(new)
+    return _threshold_from(params, np.array(alll), np.array(gl), int(alll[-1]), dt)
+
+
+def _threshold_from(params, ls, g, l_max, dt: DegreeThresholds) -> SphereThreshold:
+    finite = np.isfinite(g)
+    if not finite.any():
+        why = f"; the search stops there: {dt.g_limit}" if dt.g_limit else "; raise g_max"
+        raise NoRootError(f"no degree in 2..{l_max} bifurcates below g = {dt.g_max:g} "
+                          f"(sphere, alpha_R={params.alpha_R:g}, "
+                          f"alpha_gamma={params.alpha_gamma:g}){why}")
+    k = int(np.nanargmin(g))
+    return SphereThreshold(params=params, g_cr=float(g[k]), l_cr=int(ls[k]),
+                           g_l={int(a): float(b) for a, b in zip(ls, g) if np.isfinite(b)},
+                           l_max=int(l_max), g_max=float(dt.g_max),
+                           no_root=tuple(int(a) for a, b in zip(ls, g) if not np.isfinite(b)),
+                           tissue=dt.tissue, g_limit=dt.g_limit)
+
+
+# ----------------------------------------------------------------------------------------
+# Mode shape and localisation
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SphereMode:
+    """u = U(r) P_l e_r + V(r) P_l' e_theta at (l, g), max |U| = 1."""
+    params: Params
+    l: int
+    g: float
+    r: np.ndarray
+    U: np.ndarray
+    V: np.ndarray
+    residual: float
+
+    @property
+    def surface_ratio(self) -> float:
+        """|U(r_o)| / |U(r_i)|."""
+        U_i = abs(np.interp(self.params.alpha_R, self.r, self.U))
+        return abs(self.U[-1]) / U_i if U_i > 0 else np.inf
+
+    @property
+    def localisation(self) -> str:
+        """'interface' or 'surface', by the rule of the disk (organoid.stroh.localisation_of)."""
+        return localisation_of(self.surface_ratio)
+
+
+def sphere_mode(params: Params, l: int, g: float, n_steps=None, n_core: int = 60,
+                tissue: Tissue = PAPER_TISSUE) -> SphereMode:
+    """Mode shape: the null vector of [Phi(r_i), W_core], carried back along the inward
+    integration through the stored Gram-Schmidt factors (stable for any l)."""
+    l, g = check_degree(l), check_growth(g)
+    SphereBaseState(params, g, tissue)
+    if n_steps is None:
+        n_steps = 4 * int(np.max(mode_steps(l, tissue)))
+    _, p_L, ts, frames, rfac, scale = _integrate_frame(
+        np.array(float(l)), params, np.array(g), n_steps, store=True, tissue=tissue)
+    W = _normalised_core(np.array(float(l)), p_L)
+    M = np.concatenate([frames[-1] / scale, W], axis=-1)
+    _, s, vt = np.linalg.svd(M)
+    a, b = vt[-1, :2], vt[-1, 2:]
+    n = len(rfac)
+    coeff = np.empty((n + 1, 2))
+    coeff[n] = a
+    for k in range(n - 1, -1, -1):
+        coeff[k] = np.linalg.solve(rfac[k], coeff[k + 1])
+    eta = (np.einsum("kij,kj->ki", frames, coeff) / scale[..., 0])[::-1]
+    r_c = np.exp(ts)[::-1]
+    ri = params.alpha_R
+    r_l = np.linspace(0.0, ri, n_core + 1)[:-1]
+    x = r_l / ri
+    eta_l = -(np.outer(x ** (l - 1), W[:, 0]) * b[0] + np.outer(x ** (l + 1), W[:, 1]) * b[1])
+    r = np.concatenate([r_l, r_c])
+    U = np.concatenate([eta_l[:, 0], eta[:, 0]])
+    V = np.concatenate([eta_l[:, 1], eta[:, 1]])
+    norm = U[int(np.argmax(np.abs(U)))]
+    return SphereMode(params=params, l=l, g=g, r=r, U=U / norm, V=V / norm,
+                      residual=float(s[-1] / s[0]))
+
+
+def critical_sphere_mode(th: SphereThreshold) -> SphereMode:
+    return sphere_mode(th.params, th.l_cr, th.g_cr, tissue=th.tissue)
+
+
+def sphere_transition(alpha_R: float, lo: float = 0.0, hi: float = 3.0, tol: float = 1e-3,
+                      g_max: float = 4.0, tissue: Tissue = PAPER_TISSUE) -> float:
+    """The smallest alpha_gamma at which the sphere's critical mode localises at the
+    core-shell interface (bisection on the localisation, surface below)."""
+    def at_interface(ag):
+        th = sphere_threshold(alpha_R, ag, g_max=g_max, tissue=tissue)
+        return critical_sphere_mode(th).localisation == "interface"
+
+    if at_interface(lo):
+        return lo
+    if not at_interface(hi):
+        raise NoRootError(f"the sphere's critical mode stays at the free surface up to "
+                          f"alpha_gamma = {hi:g} (alpha_R = {alpha_R:g})")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if at_interface(mid):
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
