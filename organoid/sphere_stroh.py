@@ -447,3 +447,35 @@ def sphere_transition(alpha_R: float, lo: float = 0.0, hi: float = 3.0, tol: flo
         else:
             lo = mid
     return 0.5 * (lo + hi)
+
+
+# ----------------------------------------------------------------------------------------
+# Flat (large-degree) limits: frozen coefficients at the surface or at the interface
+# ----------------------------------------------------------------------------------------
+def _decaying(N, sign):
+    """Orthonormal basis (4, 2) of the solutions w r^mu of the constant-coefficient system N
+    with sign * Re(mu) > 0 (decaying towards r -> 0 for sign = +1, away from it for -1):
+    the leading columns of the sorted real Schur form (real also for a complex pair)."""
+    from scipy.linalg import schur
+    _, Q, dim = schur(np.asarray(N, float), output="real", sort="rhp" if sign > 0 else "lhp")
+    if dim != 2:
+        raise ValueError(f"frozen system has {dim} decaying solutions, not 2")
+    Q = Q[:, :2].copy()
+    # Schur fixes the plane, not its orientation: orient it by the displacement block so
+    # that the criteria below change sign at roots only (and at poles, det Q_U = 0)
+    if np.linalg.det(Q[:2]) < 0:
+        Q[:, 1] *= -1.0
+    return Q
+
+
+def frozen_surface_criterion(N, Z):
+    """det(Phi_S - Z Phi_U) of the solutions decaying into the body (r < r_o) of the
+    frozen system N at the surface, normalised by the frame."""
+    Phi = _decaying(N, +1)
+    M = Phi[..., 2:, :] - Z @ Phi[..., :2, :]
+    return np.linalg.det(M)
+
+
+def frozen_interface_criterion(N_out, N_in):
+    """det[Phi_out, Phi_in]: solutions decaying away from the interface on both sides."""
+    return np.linalg.det(np.concatenate([_decaying(N_out, -1), _decaying(N_in, +1)], axis=-1))
