@@ -12,7 +12,8 @@ B_e = diag(b_r, b_t, b_t), a = 2 W1, d = 4 W11 (at I1 - 1, see organoid.sphere_b
     A1 = a b_t, A2 = a b_r, q = p / A2, s = A1 - p q,
     K = A1 + 2 A2 + 3 p + 2 d (b_r - b_t)^2,  M = A2 + p + d (b_r - b_t)^2,
     N = [[-2, L, 0, 0], [-q, q, 0, 1/A2],
-         [L s + 2 K, -L (s + K), 1, L q], [-(A1 + p) - 2 M - s, L M - (A1 + p)(1 - L) + s, -1, -1 - q]],
+         [L s + 2 K, -L (s + K), 1, L q],
+         [-(A1 + p) - 2 M - s, L M - (A1 + p)(1 - L) + s, -1, -1 - q]],
 
 the surface impedance (r s = Z_o U at r_o, from delta(-gamma 2H n da)) Z_o =
 -(alpha_gamma / r_o) [[L + 2, -2 L], [-2, 2]], the regular core solutions r^(l-1), r^(l+1),

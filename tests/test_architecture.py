@@ -20,7 +20,8 @@ LAYERS = {
     "util": ["organoid", "organoid.progress", "organoid.params", "organoid.paths",
              "organoid.signals"],
     "physics": ["organoid.materials", "organoid.tissue", "organoid.base", "organoid.stroh",
-                "organoid.stroh_*", "organoid.sphere_*", "organoid.fem.tags", "organoid.fem.energy"],
+                "organoid.stroh_*", "organoid.sphere_*", "organoid.fem.tags",
+                "organoid.fem.energy"],
     # generic numerics: know no organoid (and DOLFINx-version calls, fem.compat)
     "numerics": ["organoid.numerics", "organoid.numerics.*", "organoid.fem",
                  "organoid.fem.compat"],

@@ -183,3 +183,37 @@ def test_cli_bad_input(argv, capsys):
     assert main(["threshold", *argv]) == 2
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(err) == 1 and err[0].startswith("organoid: error:")
+
+
+# ---- the claims of docs/results/sphere.md against the committed data --------------------
+def test_results_page_claims_hold_in_the_data():
+    import csv
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "paper" / "figures" / "sphere_compare.csv"
+    rows = list(csv.DictReader(path.open()))
+    # "the sphere folds earlier than the disk at every point"
+    assert all(float(r["g_cr_sphere"]) < float(r["g_cr_disk"]) for r in rows)
+    # "the second route": within the 1e-6 of the brief
+    assert all(abs(float(r["route_diff"])) < 1e-6 for r in rows)
+    grid = [r for r in rows if r["case"] == "grid"]
+    # "surface modes alike at alpha_R = 0.9": l_cr = m_cr where both are surface modes
+    both = [r for r in grid if r["alpha_R"] == "0.9" and r["loc_disk"] == r["loc_sphere"]
+            == "surface"]
+    assert both and all(r["l_cr"] == r["m_cr"] for r in both)
+    # "the disk keeps m = 2 at alpha_R = 0.7", the sphere moves to the interface
+    thick = [r for r in grid if r["alpha_R"] == "0.7"]
+    assert all(r["m_cr"] == "2" for r in thick)
+    assert any(r["loc_sphere"] == "interface" and r["loc_disk"] == "surface" for r in thick)
+    # "the sphere's transition is at a lower alpha_gamma": first interface point per alpha_R
+    for aR in ("0.7", "0.8", "0.9"):
+        rr = sorted((r for r in grid if r["alpha_R"] == aR), key=lambda r: float(r["alpha_gamma"]))
+        first = [next((float(r["alpha_gamma"]) for r in rr if r[k] == "interface"), np.inf)
+                 for k in ("loc_sphere", "loc_disk")]
+        assert first[0] < first[1]
+    # presets: surface modes of similar degree, a smaller difference than for the disk
+    pre = {r["case"]: r for r in rows if r["case"] != "grid"}
+    assert all(r["loc_sphere"] == "surface" for r in pre.values())
+    assert abs(int(pre["lis1"]["l_cr"]) - int(pre["wild_type"]["l_cr"])) <= 1
+    ds = float(pre["lis1"]["g_cr_sphere"]) - float(pre["wild_type"]["g_cr_sphere"])
+    dd = float(pre["lis1"]["g_cr_disk"]) - float(pre["wild_type"]["g_cr_disk"])
+    assert 0 < ds < dd
