@@ -1,27 +1,33 @@
 # organoid -- one-command set-up, demo, tests and figures on Debian bookworm.
-# `make demo` and `make test` install whatever is missing first (scripts/setup.sh).
+# `make demo` and `make test` install whatever is missing first (scripts/setup.sh); the
+# targets that run the workflow (and `make test`, whose suite dry-runs it) add Snakemake.
 
 PY      := .venv/bin/python
 # Open MPI refuses to run as root without these flags (CI and the dev machines run as root).
 MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe -n 2
 PYTEST  := -m pytest -p no:cacheprovider --color=no
 JOBS    ?= 2
+# the studies as one Snakemake workflow (workflow/Snakefile, docs/workflow.md)
+SNAKE   := snakemake --profile workflow/profiles/local -j $(JOBS)
 
-.PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
+.PHONY: setup setup-workflow demo test test-serial test-mpi test-slow figures figures-linear \
         figures-postbuckling figures-beyond figures-extensions readme docs bench clean
 
 setup:
 	@bash scripts/setup.sh
 
+setup-workflow:
+	@bash scripts/setup.sh --workflow
+
 demo: setup
 	$(PY) -m organoid demo --out out/demo
 
 # Default test run: serial suite, then the finite-element tests again on 2 MPI ranks.
-test: setup
+test: setup-workflow
 	$(PY) $(PYTEST) -q
 	$(MPIRUN) $(PY) $(PYTEST) -q -m "fem and not slow" tests
 
-test-serial: setup
+test-serial: setup-workflow
 	$(PY) $(PYTEST) -q
 
 test-mpi: setup
@@ -31,7 +37,10 @@ test-mpi: setup
 test-slow: setup
 	$(PY) $(PYTEST) -q -m slow
 
-figures: figures-linear figures-postbuckling figures-beyond figures-extensions readme
+# Every study, summary, figure and docs table, as the workflow's jobs (-j JOBS at once); the
+# workflow reruns only what is missing or older than its inputs
+figures: setup-workflow
+	$(SNAKE) all
 
 # write the measured tables (paper/figures/*) into the docs pages, and the README's commands
 # with what they print now
@@ -42,25 +51,20 @@ readme: setup
 docs: setup
 	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
 
-figures-linear: setup
-	$(PY) paper/run_linear.py --jobs $(JOBS)
+figures-linear: setup-workflow
+	$(SNAKE) linear
 
-figures-postbuckling: setup
-	$(PY) paper/run_postbuckling.py
+figures-postbuckling: setup-workflow
+	$(SNAKE) postbuckling
 
-# Past the threshold: arclength branches, stability, events, Koiter, the grid (resumable)
-figures-beyond: setup
-	$(PY) paper/run_beyond.py --set all
-	$(PY) paper/run_adapt.py
-	$(PY) paper/fig_beyond.py
+# Past the threshold: arclength branches, stability, events, Koiter, the grid, the
+# refinement study (one job per case)
+figures-beyond: setup-workflow
+	$(SNAKE) beyond
 
 # Other tissues and growth laws: generalised Stroh, FE cross-validation, phase map
-figures-extensions: setup
-	$(PY) paper/extensions_linear.py
-	$(PY) paper/crossval_extensions.py
-	$(PY) paper/fung_example.py
-	$(PY) paper/fig_phasemap.py
-	$(PY) paper/infer_presets.py
+figures-extensions: setup-workflow
+	$(SNAKE) extensions
 
 bench: setup
 	$(PY) benchmarks/stroh.py
@@ -70,6 +74,7 @@ bench: setup
 	$(PY) benchmarks/stability.py
 	$(PY) benchmarks/beyond.py
 	$(PY) benchmarks/test_suite.py
+	$(PY) benchmarks/profile.py
 
 clean:
-	rm -rf out .pytest_cache docs/_build docs/auto_demos docs/_generated docs/cli.md docs/api.md
+	rm -rf out .pytest_cache .snakemake workflow/.done docs/_build docs/auto_demos docs/_generated docs/cli.md docs/api.md

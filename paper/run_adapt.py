@@ -5,11 +5,13 @@ records the loss of stability, the fold and the surface-stretch thresholds; thei
 from level to level is the convergence evidence.
 
     python paper/run_adapt.py [--case A_R A_G] [--mesh default] [--levels 2]
-                              [--summarise-only]
+                              [--summarise-only] [--no-summary]
 
 Writes paper/figures/beyond/adapt_<case>/adapt.csv (every state of every level) and
 adapt.json (the levels' meshes, events and the options), and the table
 paper/figures/adapt_summary.csv / .md over the cases on disk.  A rerun skips finished cases.
+--no-summary leaves the table alone (workflow/Snakefile runs the cases side by side and the
+table after them); the exit status is 1 if a case failed.
 """
 from __future__ import annotations
 
@@ -128,8 +130,10 @@ def main(argv=None) -> int:
     ap.add_argument("--mesh", default="default", choices=("coarse", "default"))
     ap.add_argument("--levels", type=int, default=2)
     ap.add_argument("--summarise-only", action="store_true")
+    ap.add_argument("--no-summary", action="store_true", help="do not write the table")
     args = ap.parse_args(argv)
     todo = [tuple(args.case)] if args.case else CASES
+    failed = 0
     if not args.summarise_only:
         for aR, ag in todo:
             done = case_dir(aR, ag, args.mesh) / "adapt.json"
@@ -141,8 +145,10 @@ def main(argv=None) -> int:
             except Exception as e:  # one failed case must not lose the other: say so
                 print(f"adapt ({aR:g}, {ag:g}): FAILED: {type(e).__name__}: {e}",
                       file=sys.stderr)
-    write_summary(args.mesh)
-    return 0
+                failed += 1
+    if not args.no_summary:
+        write_summary(args.mesh)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

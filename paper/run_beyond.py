@@ -9,6 +9,8 @@ in paper/figures/beyond/<case>/ (observables.csv, run.json: events and status) a
 summarised in paper/figures/beyond_summary.csv / .md; a rerun skips finished cases.
 
     python paper/run_beyond.py [--set paper|grid|gaps|convergence|imperfect|all] [--list]
+    python paper/run_beyond.py --case NAME       # one run directory, for workflow/Snakefile
+    python paper/run_beyond.py --set all --summary   # the summary from the run directories
 """
 from __future__ import annotations
 
@@ -151,10 +153,18 @@ def summarise(name, aR, ag, mesh, kind, info, k, wall) -> dict:
             "contact": first("contact"), "status": info.get("status"), "wall_time": wall}
 
 
+ROW_FILE = "summary_row.json"  # the row of run_case, written by --case next to the run
+
+
 def summarise_existing(aR, ag, mesh, kind, gent=None):
-    """The summary row of a finished run on disk (None if there is none)."""
+    """The summary row of a finished run on disk (None if there is none): the row --case
+    wrote, else one rebuilt from run.json and koiter.json."""
     name = case_name(aR, ag, mesh, kind, gent)
     d = OUT / name
+    try:
+        return json.loads((d / ROW_FILE).read_text())
+    except OSError:
+        pass
     try:
         info = json.loads((d / "run.json").read_text())
     except OSError:
@@ -202,6 +212,25 @@ def write_summary(rows: dict, path):
             w.writerow({c: rows[name].get(c, "") for c in SUMMARY_COLUMNS})
 
 
+def case_by_name(name):
+    """The case tuple of cases("all") + cases("fine") named name."""
+    for c in cases("all") + cases("fine"):
+        if case_name(c[0], c[1], c[2], c[3], c[5]) == name:
+            return c
+    raise SystemExit(f"no case named {name!r} (see --list)")
+
+
+def run_one(name) -> int:
+    """One case into its run directory plus its summary row (ROW_FILE); no shared files are
+    written, so that cases can run side by side.  A failure is the exit status."""
+    from mpi4py import MPI
+    aR, ag, mesh, kind, secondary, gent = case_by_name(name)
+    row = run_case(aR, ag, mesh, kind, secondary, gent)
+    if MPI.COMM_WORLD.rank == 0:
+        (OUT / name / ROW_FILE).write_text(json.dumps(row, indent=1, default=str))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
@@ -212,9 +241,22 @@ def main(argv=None) -> int:
                     help="run only the case of this name (see --list), even if done")
     ap.add_argument("--summarise-only", action="store_true",
                     help="only add the finished runs on disk to the summary (no computing)")
+    ap.add_argument("--case", metavar="NAME",
+                    help="run this case into its directory only (no summary); exit status 1 "
+                         "if it fails")
+    ap.add_argument("--summary", action="store_true",
+                    help="write the summary of the set's cases from their run directories "
+                         "only (no computing, the rows of other cases dropped)")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     summary_path = HERE / "figures" / "beyond_summary.csv"
+    if args.case:
+        return run_one(args.case)
+    if args.summary:
+        rows = [summarise_existing(aR, ag, mesh, kind, gent)
+                for aR, ag, mesh, kind, _, gent in cases(args.set)]
+        write_summary({r["case"]: r for r in rows if r is not None}, summary_path)
+        return 0
     done = read_summary(summary_path)
     todo = [c for c in cases(args.set)
             if (case_name(c[0], c[1], c[2], c[3], c[5]) == args.only if args.only

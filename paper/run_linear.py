@@ -1,11 +1,12 @@
 """All linear-stability figures of the paper (``make figures-linear``) and a summary of
 the numbers the paper quotes, ours next to theirs.
 
-    /usr/bin/python3 paper/run_linear.py [--quick] [--replot] [--jobs N]
+    /usr/bin/python3 paper/run_linear.py [--quick] [--replot] [--jobs N] [--summary-only]
 
 Runs fig_agcr_vs_ar, fig_fixalphaR, fig_fixalphagamma, table_parametricplot and
 fig_confronto (data cached in paper/figures/*.csv, so a rerun only plots), then prints the
-comparison and writes it to paper/figures/linear_summary.json.
+comparison and writes it to paper/figures/linear_summary.json.  --summary-only writes the
+summary from the caches alone, without the figures (a rule of workflow/Snakefile).
 """
 from __future__ import annotations
 
@@ -84,7 +85,15 @@ def print_summary(s: dict) -> None:
 
 
 def main(argv=None) -> int:
-    args = C.parser(__doc__.splitlines()[0]).parse_args(argv)
+    ap = C.parser(__doc__.splitlines()[0])
+    ap.add_argument("--summary-only", action="store_true",
+                    help="only the summary, from the cached CSVs")
+    args = ap.parse_args(argv)
+    if args.summary_only:
+        s = summary(args.jobs, replot=True)
+        SUMMARY.write_text(json.dumps(s, indent=2) + "\n")
+        print_summary(s)
+        return 0
     flags = (["--quick"] if args.quick else []) + (["--replot"] if args.replot else []) + \
         ["--jobs", str(args.jobs)]
     t0 = time.perf_counter()

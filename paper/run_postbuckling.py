@@ -2,12 +2,14 @@
 all four figures: deformazione, ampiezza, energia, thick_cortex (`make figures-postbuckling`).
 
     PYTHONPATH=. /usr/bin/python3 paper/run_postbuckling.py [--quick] [--replot] [--recompute]
+                                                           [--case ALPHA_GAMMA]
 
 --quick uses the coarse mesh (data files carry the resolution in their names); --replot only
 redraws from the cached data; cached data are reused unless --recompute.  Data first:
 paper/figures/postbuckling_<res>_ag<alpha_gamma>/ holds the run (observables.csv, run.json,
 XDMF), deformazione_<res>_ag<alpha_gamma>.csv the deformed cells of the figure state, and
-postbuckling_summary.json the FE onset next to the Stroh threshold.
+postbuckling_summary.json the FE onset next to the Stroh threshold.  --case computes that one
+run only (its directory and cells, no summary or figures: a rule of workflow/Snakefile).
 """
 import argparse
 import json
@@ -25,8 +27,13 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help="coarse mesh")
     p.add_argument("--replot", action="store_true", help="only redraw from cached data")
     p.add_argument("--recompute", action="store_true", help="ignore cached data")
+    p.add_argument("--case", type=float, choices=sorted(pb.G_MAX), metavar="ALPHA_GAMMA",
+                   help="compute this run only (%(choices)s)")
     args = p.parse_args(argv)
     pb.FIG.mkdir(parents=True, exist_ok=True)
+    if args.case is not None:
+        pb.compute(args.case, args.quick)
+        return 0
     data = pb.ensure(args.quick, args.replot, args.recompute)
     from mpi4py import MPI
     if MPI.COMM_WORLD.rank != 0:

@@ -1,8 +1,18 @@
 #!/usr/bin/env bash
 # Idempotent set-up on Debian bookworm: Debian packages, .venv, editable install.
 # Fast (a few seconds) when everything is already present.
+#   scripts/setup.sh [--workflow]   --workflow: also Snakemake (workflow/Snakefile; about
+#                                   2 min of unpacking on a fresh 2-core machine, so not for
+#                                   `make demo`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+WORKFLOW=0
+for a in "$@"; do
+    case "$a" in
+        --workflow) WORKFLOW=1 ;;
+        *) echo "setup.sh: unknown option $a" >&2; exit 2 ;;
+    esac
+done
 
 # gmsh (the command) is only "recommended" by python3-gmsh, and we install without
 # recommends: list it, since meshes/*.geo are meant to be run with it (and a test does).
@@ -10,6 +20,7 @@ PKGS="python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-g
 python3-numpy python3-scipy python3-matplotlib python3-pytest python3-venv python3-setuptools \
 python3-pip python3-hypothesis python3-h5py python3-sphinx python3-myst-parser \
 python3-sphinx-gallery"
+if [ "$WORKFLOW" = 1 ]; then PKGS="$PKGS snakemake"; fi
 
 missing=""
 for p in $PKGS; do
