@@ -61,9 +61,10 @@ class Phases:
 
     def __init__(self, PETSc):
         self.PETSc = PETSc
-        self.stack = []  # [(phase, start, time spent in inner phases)]
+        self.stack = []  # [phase, wall start, cpu start, wall and cpu of inner phases]
         self.incl = {}
         self.excl = {}
+        self.cpu = {}  # exclusive CPU time: the measure that a loaded machine disturbs least
         self.calls = {}
         self.stages = {p: PETSc.Log.Stage(f"organoid: {p}") for p, _ in PHASES}
         self._undo = []
@@ -74,18 +75,20 @@ class Phases:
             if self.stack and self.stack[-1][0] == phase:  # recursion inside one phase
                 return fn(*a, **kw)
             self.stages[phase].push()
-            self.stack.append([phase, time.perf_counter(), 0.0])
+            self.stack.append([phase, time.perf_counter(), time.process_time(), 0.0, 0.0])
             try:
                 return fn(*a, **kw)
             finally:
-                _, t0, inner = self.stack.pop()
+                _, t0, c0, inner, inner_cpu = self.stack.pop()
                 self.stages[phase].pop()
-                dt = time.perf_counter() - t0
+                dt, dc = time.perf_counter() - t0, time.process_time() - c0
                 self.incl[phase] = self.incl.get(phase, 0.0) + dt
                 self.excl[phase] = self.excl.get(phase, 0.0) + dt - inner
+                self.cpu[phase] = self.cpu.get(phase, 0.0) + dc - inner_cpu
                 self.calls[phase] = self.calls.get(phase, 0) + 1
                 if self.stack:
-                    self.stack[-1][2] += dt
+                    self.stack[-1][3] += dt
+                    self.stack[-1][4] += dc
         return timed
 
     def install(self):
@@ -133,10 +136,11 @@ def measure(label, run, PETSc):
     finally:
         wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
         ph.uninstall()
-    inside = sum(ph.excl.values())
     phases = {p: {"calls": ph.calls.get(p, 0), "incl": ph.incl.get(p, 0.0),
-                  "excl": ph.excl.get(p, 0.0)} for p, _ in PHASES}
-    phases[OTHER] = {"calls": 1, "incl": wall, "excl": wall - inside}
+                  "excl": ph.excl.get(p, 0.0), "cpu_excl": ph.cpu.get(p, 0.0)}
+              for p, _ in PHASES}
+    phases[OTHER] = {"calls": 1, "incl": wall, "excl": wall - sum(ph.excl.values()),
+                     "cpu_excl": cpu - sum(ph.cpu.values())}
     return {"case": label, "wall_s": wall, "cpu_s": cpu, "phases": phases,
             "petsc_events": ph.events(), **extra}
 
@@ -176,10 +180,10 @@ def print_table(r):
              if "states" in r else "")
           + (f", g_cr FE {r['g_cr_fe']:.6f} (Stroh {r['g_cr_stroh']:.6f})"
              if "g_cr_fe" in r else ""))
-    head = f"  {'phase':18s}{'calls':>7s}{'excl s':>9s}{'%':>6s}{'incl s':>9s}"
+    head = f"  {'phase':18s}{'calls':>7s}{'excl s':>9s}{'%':>6s}{'CPU s':>8s}{'incl s':>9s}"
     head += "".join(f"{k.split()[0][:8]:>10s}" for k in EVENTS)
     print(head)
-    print(f"  {'':18s}{'':7s}{'':9s}{'':6s}{'':9s}" + "".join(
+    print(f"  {'':18s}{'':7s}{'':9s}{'':6s}{'':8s}{'':9s}" + "".join(
         f"{s:>10s}" for s in ("sym s(n)", "num s(n)", "solve s", "EPS s(n)")))
     for p, v in sorted(r["phases"].items(), key=lambda kv: -kv[1]["excl"]):
         ev = r["petsc_events"][p]
@@ -193,7 +197,7 @@ def print_table(r):
             else:
                 cells.append(f"{e['time']:>6.2f}({e['count']})".rjust(10))
         print(f"  {p:18s}{v['calls']:7d}{v['excl']:9.2f}{100 * v['excl'] / r['wall_s']:6.1f}"
-              f"{v['incl']:9.2f}" + "".join(cells))
+              f"{v['cpu_excl']:8.2f}{v['incl']:9.2f}" + "".join(cells))
     tot = {k: sum(r["petsc_events"][p][k]["time"] for p in r["petsc_events"]) for k in EVENTS}
     print("  PETSc totals: " + ", ".join(f"{k} {v:.2f} s" for k, v in tot.items()))
 
@@ -228,10 +232,11 @@ def main(argv=None) -> int:
           f"peak RSS {res['max_rss_mb']:.0f} MB); data in {out}")
     for r in res["runs"]:
         print_table(r)
-    print("\n  excl: time in the phase itself (inner phases taken out; the column adds up to "
-          "the wall time);\n  sym/num/solve/EPS: PETSc events (MUMPS symbolic and numeric "
-          "factorisations, MatSolve, SLEPc EPSSolve) while that phase was innermost, "
-          "time (count)")
+    print("\n  excl: wall time in the phase itself (inner phases taken out; the column adds up "
+          "to the wall time); CPU: the same in CPU time;\n  incl: with its inner phases; "
+          "sym/num/solve/EPS: PETSc events (MUMPS symbolic and numeric factorisations, "
+          "MatSolve,\n  SLEPc EPSSolve, which includes its MatSolves) while that phase was "
+          "innermost, wall time (count)")
     return 0
 
 
