@@ -253,14 +253,23 @@ def test_read_missing_msh_raises_everywhere(tmp_path_factory):
 
 def test_theta_cells_resolve_the_requested_mode():
     """resolve_mode raises the circumferential count to >= 8 cells per wavelength (a
-    wavelength of cos(m X2) spans 2 pi / m, i.e. 2 n_theta / m cells) and never lowers it."""
+    wavelength of cos(m X2) spans 2 pi / m, i.e. 2 n_theta / m cells), never lowers it, and
+    makes the count around the circle a multiple of 2 m (an even number of cells per
+    wavelength: the alternating diagonals keep the pattern's dihedral symmetry)."""
     from organoid.fem.mesh import CELLS_PER_WAVELENGTH, RESOLUTIONS, theta_cells
     base = RESOLUTIONS["default"]["n_theta"]
     assert theta_cells("default") == base
-    assert theta_cells("default", 5) == base
-    for m in (30, 53, 54, 101):
-        n = theta_cells("default", m)
-        assert 2 * n / m >= CELLS_PER_WAVELENGTH and n % 8 == 0
+    assert theta_cells("default", full=True) == 2 * base
+    assert theta_cells("default", 6) == base            # 96 = 16 * 6
+    assert theta_cells("default", 5) == 100             # the next multiple of 10
+    assert theta_cells("coarse", 7) == 42               # was 40: not a multiple of 7
+    for m in (2, 5, 7, 30, 53, 54, 101):
+        for res in ("coarse", "default", "fine"):
+            n = theta_cells(res, m)
+            assert n >= RESOLUTIONS[res]["n_theta"]
+            assert 2 * n / m >= CELLS_PER_WAVELENGTH and n % m == 0 and n % 2 == 0
+            full = theta_cells(res, m, full=True)
+            assert full == 2 * n and full % (2 * m) == 0
     with pytest.raises(ParameterError):
         build_mesh(ALPHA_R, "coarse", "polar", resolve_mode=1)
 

@@ -5,19 +5,29 @@ Koiter analysis at the FE critical point (the paper's "future work").
 Along a branch every converged state gets (BranchStability)
 
   negative_directions  unstable directions of the Hessian on the incompressible subspace
-                       (MUMPS LDL^T inertia minus the pressure unknowns);
-  stable               1 if there is none (and no zero pivot), else 0;
-  lambda_min, m_lambda_min  the lowest computed eigenvalue of H x = lambda M x near 0
-                       (SLEPc shift-and-invert) and the dominant wavenumber of its
-                       eigenvector (symmetry class cos(m Theta) on the half domain).
+                       (MUMPS LDL^T inertia minus the pressure unknowns), of the full disk:
+                       on a half domain the symmetric and the antisymmetric sector
+                       (organoid.fem.problem.StateStability);
+  negative_directions_antisymmetric  those of the antisymmetric sector;
+  stable               1 if there is none (and no zero pivot) in either sector, else 0;
+  lambda_min, m_lambda_min  the lowest eigenvalue of H x = lambda M x (SLEPc
+                       shift-and-invert, the target moved below the most negative one) and
+                       the dominant wavenumber of its eigenvector (cos(m Theta) or, in the
+                       antisymmetric sector, sin(m Theta) on the half domain);
+  eigen_check          1 if the negative eigenvalues found are as many as the inertia counts.
 
 Events, each located in s by the arclength driver (organoid.numerics.arclength) and recorded
 with g, delta_r and s:
 
   fold              dg/ds changes sign (a limit point in g);
   bifurcation       an eigenvalue crosses zero away from a fold: the number n of negative
-                    directions changes (event function (-1)^n, located by bisection in s);
-  stability_lost    the first fold or bifurcation where the state becomes unstable;
+                    directions of a sector changes (event function (-1)^n, located by
+                    bisection in s); "sector" says which (an antisymmetric one breaks the
+                    symmetry about the axis: the half domain cannot follow that branch).
+                    The fold's own eigenvalue (symmetric sector, located at the fold's s
+                    within the event tolerance) is the fold, not a bifurcation;
+  stability_lost    the first fold or bifurcation where the state becomes unstable (on the
+                    full disk); "at" says which;
   crease_threshold  the furrow surface stretch crosses 0.647 (creasing of a neo-Hookean
                     half space in plane strain);
   biot_threshold    the furrow surface stretch crosses Biot's 0.544;
@@ -76,6 +86,9 @@ def make_events(problem, stability, observe):
     events = []
     if stability is not None:
         events.append(("eigenvalue", lambda st: stability.parity(_key(st))))
+        if getattr(stability, "anti", None) is not None:
+            events.append(("eigenvalue_antisymmetric",
+                           lambda st: stability.parity(_key(st), "antisymmetric")))
     events.append(("crease_threshold", lambda st: observe(st).furrow_stretch - CREASE_STRETCH))
     events.append(("biot_threshold", lambda st: observe(st).furrow_stretch - BIOT_STRETCH))
     if not math.isnan(observe_first_gap(problem)):
@@ -89,56 +102,79 @@ def observe_first_gap(problem):
     return ev.contact(ev.curves())[0]
 
 
-def classify_events(raw, points_info) -> list:
+def classify_events(raw, points_info, s_tol: float | None = None) -> list:
     """The arclength driver's located sign changes as the events of the module docstring.
 
     raw: [(Event, observables, stability dict)] in order; points_info: {index: stability
-    dict} of the converged points (to tell a change of the inertia)."""
+    dict} of the converged points (to tell a change of the inertia); s_tol: the location
+    tolerance in s of the events (ArclengthOptions.event_tol): a symmetric-sector eigenvalue
+    event within 2 s_tol of a fold of the same step is the fold's eigenvalue (each is
+    located to s_tol; None: 1e-6 (1 + |s|))."""
     out = []
     folds = [e for e, _, _ in raw if e.type == "fold"]
     lost = False
     for ev, obs, stab in raw:
         base = {"g": ev.lam, "delta_r": obs.delta_r, "s": ev.s, "located": bool(ev.located),
                 "negative_directions": stab.get("negative_directions"),
+                "negative_directions_antisymmetric":
+                    stab.get("negative_directions_antisymmetric", ""),
                 "lambda_min": stab.get("lambda_min"), "m_lambda_min": stab.get("m_lambda_min"),
+                "eigen_check": stab.get("eigen_check", ""),
                 "furrow_stretch": obs.furrow_stretch}
         before = points_info.get(ev.index - 1, {}).get("negative_directions", -1)
         after = points_info.get(ev.index, {}).get("negative_directions", -1)
-        if ev.type == "eigenvalue" and not (ev.located and math.isfinite(ev.lam)):
+        eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric")
+        sector = "antisymmetric" if ev.type == "eigenvalue_antisymmetric" else "symmetric"
+        if eigen and not (ev.located and math.isfinite(ev.lam)):
             # not located (near a branch point the bordered system is singular and the
             # trial corrections can fail): interpolate the lowest eigenvalue between the
             # bracketing points, and keep the bracket
-            g, dr, how = crossing_estimate(points_info, ev.index)
+            g, dr, how = crossing_estimate(points_info, ev.index, sector=sector)
             base.update({"g": g, "delta_r": dr, "located": False, "location": how,
                          "g_bracket": [points_info.get(ev.index - 1, {}).get("g", math.nan),
                                        points_info.get(ev.index, {}).get("g", math.nan)]})
-        if ev.type == "eigenvalue":
-            near_fold = any(f.index == ev.index and abs(f.s - ev.s) <= 1e-6 * (1 + abs(ev.s))
-                            for f in folds)
-            if near_fold:
+        if eigen:
+            if sector == "symmetric" and any(_same_place(f, ev, s_tol) for f in folds):
                 continue  # the fold's own eigenvalue: recorded as the fold
             kind = "bifurcation"
+            base["sector"] = sector
         elif ev.type == "self_contact":
             kind = "contact"
         else:
             kind = ev.type
         out.append({"type": kind, **base})
         if kind in ("fold", "bifurcation") and not lost and before == 0 and after > 0:
-            out.append({"type": "stability_lost", **base})
+            out.append({"type": "stability_lost", **base, "at": kind})
             lost = True
     return out
 
 
-def crossing_estimate(points_info, index: int):
+def _same_place(fold, ev, s_tol) -> bool:
+    """The eigenvalue event ev is at the fold: the same step, and within twice the location
+    tolerance in s (or, unlocated, the fold inside its bracket)."""
+    if fold.index != ev.index:
+        return False
+    if not ev.located and len(ev.s_bracket) == 2:
+        lo, hi = sorted(ev.s_bracket)
+        return lo <= fold.s <= hi
+    tol = 1e-6 * (1 + abs(ev.s)) if s_tol is None else 2.0 * s_tol
+    return abs(fold.s - ev.s) <= tol
+
+
+def crossing_estimate(points_info, index: int, sector: str | None = None):
     """(g, delta_r, how) where the lowest eigenvalue crosses zero between the converged
     points index - 1 and index (points_info: {index: {s, g, delta_r, lambda_min,
     m_lambda_min}}).  Through three points (these two and the nearer neighbour in s whose
     lowest eigenvector has the same wavenumber) lambda, g and delta_r are interpolated
     quadratically in s, and the root of lambda(s) in the bracket is taken; otherwise
     linearly between the two.  (Linear in g misplaces the crossing where lambda or g
-    curves along the branch, as on approaching a fold, where g(s) turns.)"""
+    curves along the branch, as on approaching a fold, where g(s) turns.)  sector: use that
+    sector's lowest eigenvalue (lambda_min_<sector>) where the points have it."""
     a, c = points_info.get(index - 1, {}), points_info.get(index, {})
-    la, lc = a.get("lambda_min", math.nan), c.get("lambda_min", math.nan)
+    lam_key, m_key = "lambda_min", "m_lambda_min"
+    if sector is not None and f"lambda_min_{sector}" in a and f"lambda_min_{sector}" in c:
+        lam_key, m_key = f"lambda_min_{sector}", f"m_lambda_min_{sector}"
+    la, lc = a.get(lam_key, math.nan), c.get(lam_key, math.nan)
 
     def lin(key, t):
         return a.get(key, math.nan) + t * (c.get(key, math.nan) - a.get(key, math.nan))
@@ -148,10 +184,10 @@ def crossing_estimate(points_info, index: int):
     sa, sc = a.get("s", math.nan), c.get("s", math.nan)
     if not (la * lc < 0 and math.isfinite(sa) and math.isfinite(sc) and sa != sc):
         return linear
-    m = a.get("m_lambda_min")
+    m = a.get(m_key)
     third = [points_info[j] for j in (index - 2, index + 1) if j in points_info
-             and points_info[j].get("m_lambda_min") == m == c.get("m_lambda_min")
-             and math.isfinite(points_info[j].get("lambda_min", math.nan))
+             and points_info[j].get(m_key) == m == c.get(m_key)
+             and math.isfinite(points_info[j].get(lam_key, math.nan))
              and math.isfinite(points_info[j].get("s", math.nan))]
     if not third:
         return linear
@@ -160,7 +196,7 @@ def crossing_estimate(points_info, index: int):
     ss = np.array([p["s"] for p in pts])
     if len(set(ss)) < 3:
         return linear
-    coef = np.polyfit(ss, [p["lambda_min"] for p in pts], 2)
+    coef = np.polyfit(ss, [p[lam_key] for p in pts], 2)
     roots = [r.real for r in np.roots(coef) if abs(r.imag) < 1e-12
              and min(sa, sc) <= r.real <= max(sa, sc)]
     if len(roots) != 1:
@@ -239,19 +275,23 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     contact_hit = []
     # the last stable state before the first loss of stability (start of a secondary run)
     keep = {"prev": None, "pre_loss": None}
+    profiles = []   # (g, s, free boundary) of every point: is a secondary branch new?
 
     def monitor(state):
         obs, st = observe(state), stab(state)
         points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r,
                                     "s": state.s}
+        profiles.append(boundary_profile(problem, state.lam, state.s))
         recorder.point(state, obs, st)
         n = st.get("negative_directions", -1)
         prev = keep["prev"]
         if keep["pre_loss"] is None and prev is not None and prev[2] == 0 and n > 0:
-            keep["pre_loss"] = (prev[0].copy(), prev[1])
+            # lost at the critical state a switched run started from: a subcritical onset
+            at = "subcritical_onset" if prev[3] < 0 else None
+            keep["pre_loss"] = PreLoss(prev[0].copy(), prev[1], at=at)
         if prev is not None:
             prev[0].destroy()
-        keep["prev"] = (problem.vector().copy(), state.lam, n)
+        keep["prev"] = (problem.vector().copy(), state.lam, n, state.index)
 
     def on_event(ev, state):
         obs, st = observe(state), stab(state)
@@ -289,8 +329,63 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     finally:
         if keep["prev"] is not None:
             keep["prev"][0].destroy()
-    branch.data.update(events=classify_events(raw, points_info), pre_loss=keep["pre_loss"])
+    events = classify_events(raw, points_info, s_tol=aopt.event_tol)
+    pre_loss = keep["pre_loss"]
+    if pre_loss is not None:
+        pre_loss.primary = profiles
+        if pre_loss.at is None:
+            lost = next((e for e in events if e["type"] == "stability_lost"), None)
+            pre_loss.at = "bifurcation" if lost is None else lost["at"]
+            pre_loss.sector = None if lost is None else lost.get("sector", "symmetric")
+    branch.data.update(events=events, pre_loss=pre_loss, profiles=profiles)
     return branch
+
+
+class PreLoss(tuple):
+    """(w vector, g) of the last stable state before the first loss of stability, with
+    where the stability is lost (`at`: "fold", "bifurcation" or "subcritical_onset"; the
+    bifurcation's `sector`) and the `primary` branch's profiles (boundary_profile) to tell
+    a secondary branch from the primary one."""
+
+    def __new__(cls, w, g, at=None, sector=None, primary=None):
+        obj = super().__new__(cls, (w, g))
+        obj.at, obj.sector, obj.primary = at, sector, primary
+        return obj
+
+
+def boundary_profile(problem, g: float, s: float = math.nan) -> tuple:
+    """(g, s, Theta, x) of the free boundary of the state in problem.w (sorted by Theta;
+    x the current positions, shape (n, 2)), the same on every rank."""
+    c = problem.observables().curves()
+    return (float(g), float(s), np.asarray(c.theta_free), np.asarray(c.x_free))
+
+
+def _mirror(theta, x, half: bool):
+    """The reflection about the y axis, Theta -> pi - Theta (x -> -x), of a profile, at the
+    nodes theta."""
+    t = np.pi - np.asarray(theta)
+    if not half:
+        t = (t + np.pi) % (2 * np.pi) - np.pi
+    px = np.interp(t, theta, x[:, 0], period=None if half else 2 * np.pi)
+    py = np.interp(t, theta, x[:, 1], period=None if half else 2 * np.pi)
+    return np.stack([-px, py], axis=1)
+
+
+def profile_distances(profile, primary, half: bool = True) -> tuple:
+    """(to the primary, to its mirror image): the largest distance between the free
+    boundary of `profile` and the primary branch's at the same g (linear in g between
+    consecutive primary points; the nearest over every stretch of the primary that passes
+    through that g, e.g. both sides of a fold); inf where none does."""
+    g, _, theta, x = profile
+    best, best_m = math.inf, math.inf
+    for (ga, _, ta, xa), (gb, _, tb, xb) in zip(primary[:-1], primary[1:]):
+        if not (min(ga, gb) <= g <= max(ga, gb)) or len(ta) != len(theta) or len(tb) != len(theta):
+            continue
+        t = 0.5 if gb == ga else (g - ga) / (gb - ga)
+        xp = (1 - t) * xa + t * xb
+        best = min(best, float(np.max(np.linalg.norm(x - xp, axis=1))))
+        best_m = min(best_m, float(np.max(np.linalg.norm(x - _mirror(theta, xp, half), axis=1))))
+    return best, best_m
 
 
 def critical_direction(problem, stability, w_vec, g: float):
@@ -319,29 +414,108 @@ def critical_direction(problem, stability, w_vec, g: float):
 SWITCH_AMPLITUDE = 1e-3
 
 
+# A switched branch whose first states are nearer than this fraction of their distance
+# from the switch state to the primary branch (or its mirror image) at the same g is that
+# branch again, not a secondary one.
+SAME_BRANCH_RATIO = 0.2
+# The switched branch's states compared with the primary (the first few, off the start).
+COMPARE_STATES = 5
+
+
 def follow_secondary(problem, study: BranchStudy, stability, recorder, log,
                      pre_loss) -> dict:
     """Switch from the last stable state before the loss of stability, pre_loss = (w
-    vector, g; destroyed here), onto the branch bifurcating there, along the eigenvector of
-    the eigenvalue about to cross zero (the sideband: localisation of the pattern), and
-    follow it to study.secondary_stop_delta_r; recorder.point(state, obs, stab) at every
-    point.  Returns {g_start, m, eigenvalue, status, message, events}."""
+    vector, g; destroyed here; a PreLoss says where stability is lost), onto the branch
+    bifurcating there, along the eigenvector of the eigenvalue about to cross zero (the
+    sideband: localisation of the pattern), and follow it to study.secondary_stop_delta_r;
+    recorder.point(state, obs, stab) at every point.
+
+    Only a bifurcation of the symmetric sector has a secondary branch the half domain can
+    follow: at a fold the critical direction is the branch's own tangent, at a subcritical
+    onset the bifurcating branch is the primary itself (or its mirror image), and an
+    antisymmetric mode breaks the symmetry about the axis; these are not switched.  A
+    switched branch whose first states lie on the primary branch or its mirror image
+    (profile_distances) is not accepted as a secondary branch.
+
+    Returns {g_start, kind, accepted, m, eigenvalue, status, message, events, distances}:
+    kind "secondary" (accepted), "primary", "mirror_image", "fold", "subcritical_onset"
+    or "antisymmetric_bifurcation" (not accepted)."""
     w_vec, g0 = pre_loss
+    at = getattr(pre_loss, "at", None) or "bifurcation"
+    sector = getattr(pre_loss, "sector", None) or "symmetric"
+    primary = getattr(pre_loss, "primary", None) or []
+    out = {"g_start": g0, "kind": None, "accepted": False, "m": None, "eigenvalue": None,
+           "status": "not_switched", "message": "", "events": [], "distances": None}
+    if at in ("fold", "subcritical_onset") or sector == "antisymmetric":
+        w_vec.destroy()
+        kind = at if at != "bifurcation" else "antisymmetric_bifurcation"
+        why = {"fold": "stability is lost at a fold: its critical direction is the branch's "
+                       "own tangent, there is no secondary branch",
+               "subcritical_onset": "stability is lost at a subcritical onset: the branch "
+                                    "bifurcating there is the primary one (or its mirror "
+                                    "image)",
+               "antisymmetric_bifurcation": "the critical mode is antisymmetric about the "
+                                            "axis: its branch needs the full disk"}[kind]
+        out.update(kind=kind, message=why)
+        if log:
+            log(f"no secondary branch from g = {g0:.8g}: {why}")
+        return out
+    problem.set_vector(w_vec)
+    problem.set_g(g0)
+    start = boundary_profile(problem, g0)
     phi, lam, m = critical_direction(problem, stability, w_vec, g0)
     w_vec.destroy()
     if log:
         log(f"secondary branch from g = {g0:.8g} along the mode m = {m} "
             f"(eigenvalue {lam:.3e})")
+    first = []
+
+    class _Watch:
+        """The recorder, keeping the free boundary of the first points off the start."""
+        @staticmethod
+        def point(state, obs, stab):
+            if state.index >= 1 and len(first) < COMPARE_STATES:
+                first.append(boundary_profile(problem, state.lam, state.s))
+            recorder.point(state, obs, stab)
+
+        @staticmethod
+        def event(ev, k):
+            recorder.event(ev, k)
+
     try:
         br = run_arclength(problem, replace(study, stop_delta_r=study.secondary_stop_delta_r,
                                             fold_return=None),
-                           stability, recorder, log, switch_from=(phi, SWITCH_AMPLITUDE))
+                           stability, _Watch, log, switch_from=(phi, SWITCH_AMPLITUDE))
     finally:
         phi.destroy()
     if br.data.get("pre_loss") is not None:
         br.data["pre_loss"][0].destroy()
-    return {"g_start": g0, "m": m, "eigenvalue": lam, "status": br.status,
-            "message": br.message, "events": br.data["events"]}
+    kind, dist = classify_switch(start, first, primary, problem.probe.half)
+    out.update(kind=kind, accepted=kind == "secondary", m=m, eigenvalue=lam,
+               status=br.status, message=br.message, events=br.data["events"],
+               distances=dist)
+    if log and kind != "secondary":
+        log(f"the switched branch is the {kind.replace('_', ' ')} of the primary branch: "
+            "not a secondary branch")
+    return out
+
+
+def classify_switch(start, first, primary, half: bool = True) -> tuple:
+    """(kind, distances) of a switched branch from its first profiles `first` (after the
+    switch state `start`) against the primary branch's profiles: "primary" or
+    "mirror_image" when the last of them is within SAME_BRANCH_RATIO of its distance from
+    the start to that branch at the same g, else "secondary"."""
+    if not first or not primary:
+        return "secondary", None
+    last = first[-1]
+    d_start = float(np.max(np.linalg.norm(last[3] - start[3], axis=1)))
+    d_p, d_m = profile_distances(last, primary, half)
+    dist = {"g": last[0], "from_start": d_start, "to_primary": d_p, "to_mirror": d_m}
+    if d_start > 0 and d_p <= SAME_BRANCH_RATIO * d_start:
+        return "primary", dist
+    if d_start > 0 and d_m <= SAME_BRANCH_RATIO * d_start:
+        return "mirror_image", dist
+    return "secondary", dist
 
 
 # ----------------------------------------------------------------------------------------
@@ -432,5 +606,6 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
 
 
 __all__ = ["BranchStudy", "koiter_at_threshold", "run_arclength",
-           "follow_secondary", "SWITCH_AMPLITUDE", "critical_point",
+           "follow_secondary", "classify_events", "classify_switch", "profile_distances",
+           "PreLoss", "SWITCH_AMPLITUDE", "critical_point",
            "koiter_analysis", "CriticalPoint", "CONTINUATIONS", "CONTACT_MODES"]

@@ -257,7 +257,7 @@ class Recorder:
         run.branches.append(self.branch)
         row = {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
                "branch": self.branch,
-               **{k: v for k, v in stab.items() if k != "event"}}
+               **{k: v for k, v in stab.items() if not k.startswith("event")}}
         if self.csv is not None:
             self.csv.write(row)
         if self.on_state is not None:

@@ -168,14 +168,24 @@ def reference_cartesian(xi, computational: bool):
     return np.stack([xi[0], xi[1]], axis=-1)
 
 
-def theta_cells(resolution: str, resolve_mode: int | None = None) -> int:
-    """Cells along X2 in (0, pi): the resolution's count, raised (to a multiple of 8) so
-    that a mode cos(m X2) gets CELLS_PER_WAVELENGTH cells per wavelength."""
+def theta_cells(resolution: str, resolve_mode: int | None = None, full: bool = False) -> int:
+    """Cells along X2: on (0, pi) (full False) or around the whole circle (0, 2 pi).
+
+    Without resolve_mode the resolution's count (doubled on the full circle).  With it, the
+    count is raised so that a mode cos(m X2) gets CELLS_PER_WAVELENGTH cells per wavelength,
+    and made a multiple of 2 m on the circle (of lcm(m, 2) on the half), so that the
+    discrete problem keeps the pattern's dihedral symmetry: the alternating diagonals have
+    period two cells, a rotation by 2 pi / m shifts them by an even number of cells, and
+    the rotation by pi (with the reflection about the axis: Theta -> pi - Theta) too.  With
+    a count that is no multiple of m the pattern's symmetry is broken and its pitchfork
+    bifurcations unfold."""
     n = RESOLUTIONS[resolution]["n_theta"]
-    if resolve_mode is None:
-        return n
-    need = math.ceil(CELLS_PER_WAVELENGTH * int(resolve_mode) / 2)
-    return max(n, 8 * math.ceil(need / 8))
+    if resolve_mode is not None:
+        m = int(resolve_mode)
+        need = max(n, math.ceil(CELLS_PER_WAVELENGTH * m / 2))
+        step = math.lcm(m, 2)
+        n = step * math.ceil(need / step)
+    return 2 * n if full else n
 
 
 def build_mesh(alpha_R: float, resolution: str = "default", kind: str = "polar",
@@ -183,8 +193,9 @@ def build_mesh(alpha_R: float, resolution: str = "default", kind: str = "polar",
     """Deterministic tagged mesh of the given kind (see the module docstring).  Collective.
 
     resolve_mode (polar kinds): refine along Theta so that the wavenumber resolve_mode has
-    CELLS_PER_WAVELENGTH cells per wavelength (the interface modes reach m ~ 55); the
-    radial layout is unchanged.  Ignored by the gmsh kinds."""
+    CELLS_PER_WAVELENGTH cells per wavelength (the interface modes reach m ~ 55), with a
+    cell count that is a multiple of it (theta_cells); the radial layout is unchanged.
+    Ignored by the gmsh kinds."""
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     spec = MeshSpec(alpha_R, resolution, kind, resolve_mode)
     if kind in GMSH_KINDS:

@@ -44,7 +44,7 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "thickness_furrow", "newton_iterations", "wall_time", "m_dominant",
                "theta_ridge", "theta_furrow", "s", "stable", "negative_directions",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
-               "branch")
+               "branch", "negative_directions_antisymmetric", "eigen_check")
 
 # Surface stretches of a neo-Hookean half space in plane strain: creasing (Hong, Zhao & Suo,
 # Appl. Phys. Lett. 95, 111901, 2009) and Biot's surface wrinkling instability.
@@ -90,13 +90,14 @@ class BoundaryCurves:
         return np.linalg.norm(self.x_free, axis=1)
 
 
-def fourier_amplitudes(theta, f, m_max: int, full: bool = False) -> np.ndarray:
+def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = False) -> np.ndarray:
     """|Fourier coefficient| of the samples f(theta), m = 0..m_max, by the trapezoid rule on
     the (sorted, possibly non-uniform) nodes.  On (0, pi) the half-range cosine series,
     a_m = 2/pi int f cos(m theta); on the full circle the modulus of the complex
     coefficient, 1/pi |int f exp(-i m theta)|, periodically closed.  a_0 is halved (the
-    usual a_0/2 of the series).  Used for the buckled pattern here and for the FE
-    eigenvectors in organoid.numerics.stability."""
+    usual a_0/2 of the series).  odd (half range only): the sine series, a_m = 2/pi int f
+    sin(m theta), of a field odd about the axis (the antisymmetric sector).  Used for the
+    buckled pattern here and for the FE eigenvectors in organoid.numerics.stability."""
     order = np.argsort(theta)
     t = np.asarray(theta, dtype=float)[order]
     f = np.asarray(f, dtype=float)[order]
@@ -110,7 +111,8 @@ def fourier_amplitudes(theta, f, m_max: int, full: bool = False) -> np.ndarray:
         w = np.zeros_like(t)
         w[:-1] += 0.5 * d
         w[1:] += 0.5 * d
-        amp = np.abs(np.cos(np.outer(ms, t)) @ (f * w)) * 2 / np.pi
+        basis = np.sin if odd else np.cos
+        amp = np.abs(basis(np.outer(ms, t)) @ (f * w)) * 2 / np.pi
     amp[0] *= 0.5
     return amp
 
@@ -316,10 +318,14 @@ class BoundaryProbe:
         self._fu.x.array[:] = self._wf.x.array[self.vmap]
         return self.to_p2(self._fu)
 
-    def classify(self, x) -> dict:
-        m, purity, ratio = self.analyse(self.displacement_p2(x))
+    def classify(self, x, odd: bool = False) -> dict:
+        m, purity, ratio = self.analyse(self.displacement_p2(x), odd=odd)
         return {"m": m, "purity": purity, "surface_ratio": ratio,
                 "localisation": localisation_of(ratio)}
+
+    def classify_odd(self, x) -> dict:
+        """classify for a vector of the antisymmetric sector: u_r ~ sin(m Theta)."""
+        return self.classify(x, odd=True)
 
     def _ur(self, u2, nodes, theta):
         a = u2.x.array.reshape(-1, 2)
@@ -335,10 +341,12 @@ class BoundaryProbe:
         """(Theta, u_r) on the free boundary, gathered on every rank, sorted by Theta."""
         return self._gather(self.theta_free, self._ur(u2, self.free, self.theta_free))
 
-    def analyse(self, u2):
-        """(dominant m, purity, max|u_r| free / max|u_r| interface)."""
+    def analyse(self, u2, odd: bool = False):
+        """(dominant m, purity, max|u_r| free / max|u_r| interface); odd: u_r of the
+        antisymmetric sector, analysed in sin(m Theta) on a half domain."""
         th, ur = self.free_ur(u2)
-        amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half)
+        amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half,
+                                 odd=odd and self.half)
         m = int(np.argmax(amp))
         purity = float(amp[m] / max(np.sqrt(np.sum(amp**2)), 1e-300))
         free_max = self.comm.allreduce(float(np.max(np.abs(ur), initial=0.0)), op=compat.MPI.MAX)

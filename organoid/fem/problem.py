@@ -25,7 +25,7 @@ from . import compat
 from .energy import BULK_DEGREE, PAPER_MODEL, coefficients, kinematics
 from .mesh import CORTEX, LUMEN, reference_cartesian
 from .observables import BoundaryProbe, ObservableEvaluator
-from .spaces import DEFAULT_ELEMENT, discretise
+from .spaces import DEFAULT_ELEMENT, discretise, has_symmetry_axis
 
 
 def mass_form(W, om):
@@ -63,6 +63,7 @@ class OrganoidProblem:
         self.energy = model.energy(u, p, self.coeffs, om, self.dX)
         self._probe = None
         self._evaluator = None
+        self._half = None
 
     # ---- discretisation ----------------------------------------------------------------
     @property
@@ -137,20 +138,36 @@ class OrganoidProblem:
                                  petsc_options=self.petsc_options)
 
     def stability(self, nev: int = 4, target: float | None = None, eps_tol: float | None = None,
-                  label=None) -> Stability:
+                  label=None, sector: str = "symmetric") -> Stability:
         """The Hessian of the energy at whatever state w holds: SLEPc spectrum (eigenvectors
-        classified by the free-boundary wavenumber) and MUMPS inertia."""
+        classified by the free-boundary wavenumber) and MUMPS inertia.  sector
+        (organoid.fem.spaces.SECTORS): the perturbations symmetric about the axis (the
+        state's own conditions) or antisymmetric (the complementary conditions, same w)."""
         kwargs = {} if target is None else {"target": target}
         if eps_tol is not None:
             kwargs["eps_tol"] = eps_tol
         if label is not None:
             kwargs["label"] = label
-        return Stability(self.energy.total, self.w, self.bcs, mass_form(self.W, self.om),
-                         n_constrained=self.n_pressure_dofs, classify=self.probe.classify,
+        disc = self.disc if sector == self.disc.sector else self.disc.with_sector(sector)
+        classify = self.probe.classify if sector == "symmetric" else self.probe.classify_odd
+        return Stability(self.energy.total, self.w, disc.bcs, mass_form(self.W, self.om),
+                         n_constrained=disc.n_multipliers, classify=classify,
                          nev=nev, petsc_options=self.petsc_options, **kwargs)
 
-    def state_stability(self, nev: int = 4) -> "StateStability":
-        return StateStability(self.stability(nev=nev), self.probe)
+    @property
+    def half_domain(self) -> bool:
+        """The mesh is a half domain: its stability has an antisymmetric sector too."""
+        if self._half is None:
+            self._half = has_symmetry_axis(self.om)
+        return self._half
+
+    def state_stability(self, nev: int = 4, antisymmetric: bool | None = None
+                        ) -> "StateStability":
+        """The stability of every branch point.  On a half domain (antisymmetric None or
+        True) both symmetry sectors: the full-disk stability of a symmetric state."""
+        anti = self.half_domain if antisymmetric is None else bool(antisymmetric)
+        return StateStability(self.stability(nev=nev), self.probe,
+                              self.stability(nev=nev, sector="antisymmetric") if anti else None)
 
     def observables(self) -> ObservableEvaluator:
         """The observables of the state in w (one evaluator per problem)."""
@@ -173,19 +190,41 @@ class OrganoidProblem:
 
 class StateStability:
     """The stability of the state held in w, computed once per branch point (cached by the
-    point's key): inertia and the lowest eigenpairs of the Hessian."""
+    point's key): inertia and the lowest eigenpairs of the Hessian, in the symmetric sector
+    `st` and, on a half domain, the antisymmetric sector `anti` (None: not computed).
 
-    def __init__(self, st: Stability, probe: BoundaryProbe):
-        self.st, self.probe = st, probe
+    at(key) gives
+      negative_directions    unstable directions of the full disk (both sectors);
+      negative_directions_antisymmetric  those of the antisymmetric sector ("" if none);
+      stable                 1 if neither sector has an unstable or a zero direction;
+      lambda_min, m_lambda_min, lambda_min_sector  the lowest eigenvalue over both sectors,
+                             the wavenumber of its eigenvector (cos m Theta in the symmetric
+                             sector, sin m Theta in the antisymmetric one) and its sector;
+      lambda_min_<sector>, m_lambda_min_<sector>  the same per sector;
+      eigen_check            1 if in every sector the negative eigenvalues found are as
+                             many as the inertia counts, else 0;
+      event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events).
+    """
+
+    def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None):
+        self.st, self.probe, self.anti = st, probe, anti
         self._key, self._value = None, None
 
-    def parity(self, key) -> float:
-        """(-1)^n of the inertia alone (no eigen-solve): the bifurcation event function,
-        evaluated at every trial state of its location."""
+    def sectors(self):
+        """[(name, Stability)] of the sectors computed."""
+        return [("symmetric", self.st)] + ([("antisymmetric", self.anti)] if self.anti else [])
+
+    def parity(self, key, sector: str = "symmetric") -> float:
+        """(-1)^n of one sector's inertia alone (no eigen-solve): the bifurcation event
+        function of that sector, evaluated at every trial state of its location.  The
+        symmetric sector's is the branch's own (its crossings are the bifurcations the half
+        domain can follow); the antisymmetric one's marks the symmetry-breaking ones."""
+        name = "event" if sector == "symmetric" else "event_antisymmetric"
         if key == self._key:
-            return self._value["event"]
+            return self._value[name]
+        st = self.st if sector == "symmetric" else self.anti
         try:
-            n = self.st.inertia().unstable
+            n = st.inertia().unstable
         except InertiaError:
             return math.nan
         return 1.0 if n % 2 == 0 else -1.0
@@ -193,36 +232,46 @@ class StateStability:
     def at(self, key) -> dict:
         if key == self._key:
             return self._value
-        out = {"negative_directions": -1, "stable": "", "lambda_min": math.nan,
-               "m_lambda_min": "", "event": math.nan}
+        out = {"negative_directions": -1, "negative_directions_antisymmetric": "",
+               "stable": "", "lambda_min": math.nan, "m_lambda_min": "",
+               "lambda_min_sector": "", "eigen_check": 0, "event": math.nan,
+               "event_antisymmetric": math.nan}
+        counts, stable = {}, True
         try:
-            ine = self.st.inertia()
-            n = ine.unstable
+            for name, st in self.sectors():
+                ine = st.inertia()
+                counts[name] = ine.unstable
+                stable = stable and ine.stable
+            n = sum(counts.values())
             out["negative_directions"] = n
-            out["stable"] = int(ine.stable)
+            if self.anti is not None:
+                out["negative_directions_antisymmetric"] = counts["antisymmetric"]
+            out["stable"] = int(stable)
             # the parity of the count: a step function whose sign change (one eigenvalue
             # through zero) the driver locates by bisection in s.  (A continuous choice,
             # (-1)^n min|lambda|, jumps where another eigenvalue is the nearest to zero.)
-            out["event"] = 1.0 if n % 2 == 0 else -1.0
-            low = self._lowest(n)
-            out["lambda_min"], out["m_lambda_min"] = low.eigenvalue, low.m
+            out["event"] = 1.0 if counts["symmetric"] % 2 == 0 else -1.0
+            if self.anti is not None:
+                out["event_antisymmetric"] = 1.0 if counts["antisymmetric"] % 2 == 0 else -1.0
+            lows = [(name, self._lowest(st, counts[name])) for name, st in self.sectors()]
+            for sec, lw in lows:
+                out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
+                out[f"m_lambda_min_{sec}"] = lw.smallest.m
+            name, low = min(lows, key=lambda t: t[1].smallest.eigenvalue)
+            out["lambda_min"], out["m_lambda_min"] = low.smallest.eigenvalue, low.smallest.m
+            out["lambda_min_sector"] = name
+            out["eigen_check"] = int(all(lw.check for _, lw in lows))
         except (EigenSolveError, InertiaError):
-            pass  # recorded as unknown (empty / NaN), never fatal
+            pass  # recorded as unknown (empty / NaN, eigen_check 0), never fatal
         self._key, self._value = key, out
         return out
 
-    def _lowest(self, n: int):
-        """The lowest eigenpair.  Shift-and-invert finds the eigenvalues nearest its target
-        (just below 0): with n negative ones ask for n + 4 pairs, and if some negative ones
-        are still missing (further from 0 than positive ones), solve once more with the
-        target below all found."""
-        spec = self.st.spectrum(nev=max(self.st.nev, n + 4))
-        neg = [p for p in spec.pairs if p.eigenvalue < 0]
-        if len(neg) < n:
-            low = min(p.eigenvalue for p in spec.pairs)
-            spec = self.st.spectrum(nev=max(self.st.nev, n + 4),
-                                    target=2.0 * min(low, 0.0) - 1.0)
-        return spec.pairs[0]
+    @staticmethod
+    def _lowest(st: Stability, n: int):
+        """The lowest eigenpairs of one sector, the target moved below the most negative
+        eigenvalue when the inertia says some are missing (Stability.lowest)."""
+        return st.lowest(n)
 
     def destroy(self):
-        self.st.destroy()
+        for _, st in self.sectors():
+            st.destroy()

@@ -107,6 +107,21 @@ class Inertia:
         return self.unstable == 0 and self.zero == 0
 
 
+@dataclass(frozen=True)
+class Lowest:
+    """The lowest eigenpairs (Stability.lowest): the spectrum, the number of negative
+    eigenvalues in it, whether that number equals the inertia count, and the lower bound
+    of the spectrum used as target (None: the default target sufficed)."""
+    spectrum: Spectrum
+    negative_found: int
+    check: bool
+    lower_bound: float | None = None
+
+    @property
+    def smallest(self) -> Eigenpair:
+        return self.spectrum.pairs[0]
+
+
 # ----------------------------------------------------------------------------------------
 # The Hessian of an energy at the state in w
 # ----------------------------------------------------------------------------------------
@@ -223,9 +238,12 @@ class Stability:
         return out
 
     # ---- inertia ------------------------------------------------------------------------
-    def inertia(self) -> Inertia:
-        """(neg, zero, pos) of the MUMPS LDL^T factor of the saddle-point Hessian."""
+    def inertia(self, shift: float = 0.0) -> Inertia:
+        """(neg, zero, pos) of the MUMPS LDL^T factor of the saddle-point Hessian, or of
+        H - shift M: then `unstable` counts the eigenvalues below `shift` (Sylvester)."""
         H = self.hessian()
+        if shift != 0.0:
+            H.axpy(-float(shift), self.M, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
         prefix = PREFIXES["inertia"]
         if self._ksp is None:
             ksp = PETSc.KSP().create(self.comm)
@@ -247,11 +265,39 @@ class Stability:
         return Inertia(g=self.label(), negative=int(neg), zero=int(zero), positive=int(pos),
                        n_pressure=self.n_constrained, polished=self.polished)
 
+    # ---- the lowest eigenpairs, checked against the inertia ------------------------------
+    def lowest(self, n: int, extra: int = 4, max_shifts: int = 40) -> "Lowest":
+        """The lowest eigenpairs when the inertia counts n negative eigenvalues.
+
+        Shift-and-invert finds the eigenvalues nearest its target: near 0 it can miss the
+        most negative ones when positive ones are nearer.  If fewer than n negative ones
+        are found, a lower bound sigma of the spectrum is found by Sylvester's law (no
+        eigenvalue below sigma: the inertia of H - sigma M has no unstable direction;
+        sigma moved down geometrically from the lowest eigenvalue found), and the n + extra
+        eigenvalues nearest sigma are computed: all n negative ones are nearer to sigma
+        than any positive one.  `check` is True when the negative eigenvalues found are
+        exactly n."""
+        n = int(n)
+        spec = self.spectrum(nev=max(self.nev, n + extra))
+        found = sum(p.eigenvalue < 0 for p in spec.pairs)
+        if found >= n:
+            return Lowest(spec, found, found == n, self.target if n == 0 else None)
+        sigma = min(min(p.eigenvalue for p in spec.pairs), self.target, -1e-8)
+        for _ in range(max_shifts):
+            sigma = 2.0 * sigma - 1.0
+            if self.inertia(shift=sigma).unstable <= 0:
+                break
+        else:
+            return Lowest(spec, found, False, None)
+        spec = self.spectrum(nev=n + extra, target=sigma)
+        found = sum(p.eigenvalue < 0 for p in spec.pairs)
+        return Lowest(spec, found, found == n, sigma)
+
     def destroy(self):
         for obj in (self._eps, self._ksp, self._hbuf, self.M):
             if obj is not None:
                 obj.destroy()
 
 
-__all__ = ["Stability", "Spectrum", "Eigenpair", "Inertia", "StabilityError",
+__all__ = ["Stability", "Spectrum", "Eigenpair", "Inertia", "Lowest", "StabilityError",
            "EigenSolveError", "InertiaError", "MUMPS_LU"]
