@@ -70,3 +70,50 @@ def test_eigen_solver_failure_is_named():
         st.spectrum(nev=4, target=0.0)
     assert "DIVERGED" in e.value.reason or e.value.converged < 4
     st.destroy()
+
+
+def _negative_modes(s, kmax=40):
+    """(count, most negative) of the exact eigenvalues (j^2 + k^2) pi^2 - s."""
+    lam = [(j * j + k * k) * math.pi**2 - s for j in range(1, kmax) for k in range(1, kmax)]
+    neg = [v for v in lam if v < 0]
+    return len(neg), min(lam)
+
+
+def test_lowest_moves_the_target_below_the_most_negative_eigenvalue():
+    """With s = 38.5 pi^2 there are 24 negative eigenvalues down to 2 pi^2 - s = -36.5 pi^2,
+    and more positive ones than that within 36.5 pi^2 of 0: shift-and-invert near 0 with
+    n + 4 pairs misses the most negative ones; `lowest` (target below a Sylvester lower
+    bound) finds all n of them and the smallest."""
+    s = 38.5 * math.pi**2
+    n_exact, low_exact = _negative_modes(s)
+    st = _toy(s)
+    n = st.inertia().unstable
+    assert n == n_exact == 24
+    near_zero = st.spectrum(nev=n + 4)
+    assert sum(p.eigenvalue < 0 for p in near_zero.pairs) < n  # the failure being fixed
+    low = st.lowest(n)
+    assert low.check and low.negative_found == n
+    assert low.lower_bound is not None and low.lower_bound < low_exact
+    assert low.smallest.eigenvalue == pytest.approx(low_exact, rel=1e-3)
+    assert st.inertia(shift=low.lower_bound).unstable == 0
+    # Sylvester: the shifted inertia counts the eigenvalues below the shift
+    assert st.inertia(shift=-30 * math.pi**2).unstable == sum(
+        1 for j in range(1, 40) for k in range(1, 40) if (j * j + k * k) * math.pi**2 - s
+        < -30 * math.pi**2)
+    st.destroy()
+
+
+def test_lowest_check_fails_when_the_bound_is_not_reached():
+    """No lower bound within max_shifts: the negative eigenvalues found fall short of the
+    inertia count and the check says so."""
+    s = 38.5 * math.pi**2
+    st = _toy(s)
+    n = st.inertia().unstable
+    low = st.lowest(n, max_shifts=0)
+    assert not low.check and low.negative_found < n
+    stable = _toy(0.0)
+    ok = stable.lowest(0)
+    assert ok.check and ok.negative_found == 0
+    assert ok.smallest.eigenvalue == pytest.approx(2 * math.pi**2, rel=1e-3)
+    st.destroy()
+    stable.destroy()

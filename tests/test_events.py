@@ -1,0 +1,104 @@
+"""Event hygiene (organoid.drivers.branch): a fold is not also a bifurcation, a switched
+branch that retraces the primary one (or its mirror image) is no secondary branch, and no
+switch is made at a fold or at a subcritical onset.  Synthetic events and profiles."""
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from organoid.numerics.branch import Event
+
+OBS = SimpleNamespace(delta_r=0.1, furrow_stretch=0.7)
+TOL = 2e-5   # the location tolerance in s
+
+
+def _ev(type_, s, index=5, located=True, bracket=()):
+    return Event(type_, s, 1.8, 0.0, index, 1, located, 3, bracket)
+
+
+def _info(before, after):
+    return {4: {"negative_directions": before, "g": 1.79, "s": 0.9},
+            5: {"negative_directions": after, "g": 1.8, "s": 1.1}}
+
+
+def test_the_folds_eigenvalue_is_the_fold_at_the_event_tolerance():
+    """Located 1e-5 apart in s (inside twice the tolerance 2e-5, far outside the old 1e-6):
+    one fold, no bifurcation; the loss of stability is at the fold."""
+    from organoid.drivers.branch import classify_events
+    raw = [(_ev("fold", 1.0), OBS, {}), (_ev("eigenvalue", 1.0 + 1e-5), OBS, {})]
+    out = classify_events(raw, _info(0, 1), s_tol=TOL)
+    assert [e["type"] for e in out] == ["fold", "stability_lost"]
+    assert out[1]["at"] == "fold"
+    # a genuine bifurcation further along the same step stays one
+    raw = [(_ev("fold", 1.0), OBS, {}), (_ev("eigenvalue", 1.0 + 1e-3), OBS, {})]
+    out = classify_events(raw, _info(0, 2), s_tol=TOL)
+    assert [e["type"] for e in out] == ["fold", "stability_lost", "bifurcation"]
+    # unlocated: the fold inside its bracket
+    raw = [(_ev("fold", 1.0), OBS, {}),
+           (_ev("eigenvalue", 1.01, located=False, bracket=(0.99, 1.02)), OBS, {})]
+    assert [e["type"] for e in classify_events(raw, _info(0, 1), s_tol=TOL)] == \
+        ["fold", "stability_lost"]
+
+
+def test_an_antisymmetric_eigenvalue_at_a_fold_is_a_bifurcation():
+    from organoid.drivers.branch import classify_events
+    raw = [(_ev("eigenvalue_antisymmetric", 1.0 + 1e-6), OBS, {}), (_ev("fold", 1.0), OBS, {})]
+    out = classify_events(raw, _info(0, 1), s_tol=TOL)
+    assert out[0]["type"] == "bifurcation" and out[0]["sector"] == "antisymmetric"
+    assert out[1]["type"] == "stability_lost" and out[1]["at"] == "bifurcation"
+    assert out[2]["type"] == "fold"
+
+
+def _profiles(amp, gs, m=7, phase=0.0):
+    """Free boundaries r = 1 + a(g) cos(m Theta + phase) on the half domain."""
+    theta = np.linspace(0, np.pi, 85)
+    out = []
+    for k, g in enumerate(gs):
+        r = 1 + amp(g) * np.cos(m * theta + phase) + 0.3 * (g - 1.7)
+        out.append((g, float(k), theta, np.stack([r * np.cos(theta), r * np.sin(theta)], 1)))
+    return out
+
+
+def test_a_switched_branch_on_the_primary_or_its_mirror_is_rejected():
+    from organoid.drivers.branch import classify_switch
+    gs = np.linspace(1.70, 1.80, 21)
+    primary = _profiles(lambda g: 0.05 + 0.5 * (g - 1.7), gs)
+    start = _profiles(lambda g: 0.05 + 0.5 * (g - 1.7), [1.75])[0]
+    on_primary = _profiles(lambda g: 0.05 + 0.5 * (g - 1.7), [1.751, 1.752, 1.753])
+    kind, d = classify_switch(start, on_primary, primary)
+    assert kind == "primary" and d["to_primary"] < 1e-3 * d["from_start"]
+    # m = 7 is odd: the mirror image Theta -> pi - Theta flips the sign of cos(7 Theta)
+    mirror = _profiles(lambda g: -(0.05 + 0.5 * (g - 1.7)), [1.751, 1.752, 1.753])
+    kind, d = classify_switch(start, mirror, primary)
+    assert kind == "mirror_image" and d["to_mirror"] < 1e-3 * d["from_start"]
+    # a localised (sideband) state: neither
+    theta = start[2]
+    new = []
+    for g in (1.751, 1.752, 1.753):
+        g0, s0, t, x = _profiles(lambda g: 0.05 + 0.5 * (g - 1.7), [g])[0]
+        r = np.linalg.norm(x, axis=1) + 0.02 * np.exp(-(theta / 0.3) ** 2)
+        new.append((g, s0, t, np.stack([r * np.cos(t), r * np.sin(t)], 1)))
+    kind, d = classify_switch(start, new, primary)
+    assert kind == "secondary" and d["to_primary"] > 0.5 * d["from_start"]
+
+
+class _Vec:
+    destroyed = False
+
+    def destroy(self):
+        self.destroyed = True
+
+
+@pytest.mark.parametrize("at,sector,kind", [("fold", None, "fold"),
+                                            ("subcritical_onset", None, "subcritical_onset"),
+                                            ("bifurcation", "antisymmetric",
+                                             "antisymmetric_bifurcation")])
+def test_no_switch_at_a_fold_or_a_subcritical_onset(at, sector, kind):
+    """Nothing is followed (no problem is touched) and the result says why."""
+    from organoid.drivers.branch import PreLoss, follow_secondary
+    v = _Vec()
+    res = follow_secondary(None, None, None, None, None, PreLoss(v, 1.8, at=at, sector=sector))
+    assert res["kind"] == kind and res["accepted"] is False
+    assert res["status"] == "not_switched" and res["events"] == [] and v.destroyed
+    assert math.isfinite(res["g_start"])
