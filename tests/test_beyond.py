@@ -50,24 +50,34 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     st = branch.stability
     stable = np.array([s["stable"] for s in st[1:]])  # [0]: the critical state itself
     neg = np.array([s["negative_directions"] for s in st[1:]])
+    anti = np.array([s["negative_directions_antisymmetric"] for s in st[1:]])
     lam = np.array([s["lambda_min"] for s in st[1:]])
     assert np.all((stable == 1) == (neg == 0))
+    assert all(s["eigen_check"] == 1 for s in st[1:])
     # the lowest eigenvalue is negative exactly where the inertia counts an unstable mode
     assert np.all((lam < 0) == (neg > 0))
-    # the branch starts stable (supercritical) and loses stability at its fold, where the
-    # sideband eigenvalue (m = 8) crosses too.  (With tangent turns of up to 60 degrees per
-    # step the path jumped, near delta_r = 0.093, onto a nearby unstable branch: the
-    # stability then seemed lost 1.4e-3 below a fold that was not this branch's; see
-    # organoid.drivers.branch.MAX_TURN_DEG.)
-    assert stable[0] == 1 and stable[-1] == 0
-    lost = [e for e in branch.info["events"] if e["type"] == "stability_lost"]
+    # In the symmetric sector the branch starts stable (supercritical) and loses stability
+    # at its fold, where the sideband eigenvalue (m = 8) crosses too.  (With tangent turns
+    # of up to 60 degrees per step the path jumped, near delta_r = 0.093, onto a nearby
+    # unstable branch; see organoid.drivers.branch.MAX_TURN_DEG.)
+    sym = neg - anti
+    assert sym[0] == 0 and sym[-1] > 0
     fold = [e for e in branch.info["events"] if e["type"] == "fold"][0]
-    assert len(lost) == 1 and abs(lost[0]["g"] - fold["g"]) < 1e-6
     g = branch.column("g")[1:]
-    first_unstable = int(np.argmax(stable == 0))
+    first_unstable = int(np.argmax(sym > 0))
     assert np.all(np.diff(g[:first_unstable]) > 0)  # stable all the way up to the fold
     assert g[first_unstable] <= fold["g"] + 1e-12
-    assert lost[0]["m_lambda_min"] in (8, 9)
+    sym_bif = [e for e in branch.info["events"] if e["type"] == "bifurcation"
+               and e["sector"] == "symmetric"]
+    assert not any(abs(e["g"] - fold["g"]) < 1e-6 for e in sym_bif)  # the fold is no bifurcation
+    # On the full disk the first loss is antisymmetric, m = 7: the pattern's phase
+    # (rotation) direction, neutral in the continuum, whose eigenvalue the mesh makes
+    # slightly negative: orders of magnitude below the symmetric sector's lowest.
+    lost = [e for e in branch.info["events"] if e["type"] == "stability_lost"]
+    assert len(lost) == 1 and lost[0]["sector"] == "antisymmetric"
+    k = int(np.argmax(anti > 0)) + 1
+    assert st[k]["m_lambda_min_antisymmetric"] == 7
+    assert abs(st[k]["lambda_min_antisymmetric"]) < 1e-2 * st[k]["lambda_min_symmetric"]
 
 
 def test_threshold_events_bracket_the_stretch(branch):
