@@ -20,6 +20,7 @@ from organoid.fem import compat
 from organoid.fem.energy import OrganoidModel
 from organoid.fem.imperfection import stroh_imperfection
 from organoid.fem.mesh import build_mesh
+from organoid.fem.observables import fe_onset
 from organoid.fem.problem import OrganoidProblem
 from organoid.numerics.continuation import Natural, continuation
 from organoid.params import Params
@@ -76,17 +77,35 @@ print(f"{om.stats()['cells']} cells, {problem.n_dofs} dofs")
 # %%
 observe = problem.observables()
 rows = []
+below = {}  # the last state below g_cr, for the stability check further down
 
 
 def record(point):
     o = observe.evaluate(point.lam)
     rows.append(o)
+    if o.g < th.g_cr:
+        below.update(g=o.g, w=problem.w.x.array.copy())
     print(f"g = {o.g:.5f}   delta_r = {o.delta_r:.3e}   m = {o.m_dominant}")
 
 
 result = continuation(problem.continuation_problem(), Natural(g_max, lam_near=th.g_cr),
                       monitors=[record])
 print(f"continuation {result.status} at g = {result.lam_reached:.5f}")
+
+# %%
+# Where does it buckle?
+# ---------------------
+# With the imperfection the amplitude does not jump at :math:`g_{cr}`: it grows like
+# :math:`1/(g_{cr} - g)` as :math:`g` approaches it.  The FE onset (``fe_onset``: the first
+# :math:`g` at which :math:`\Delta r` is 100 times its value at the first step) therefore lies
+# below :math:`g_{cr}` by about :math:`(1 - g_1/g_{cr})/100`, half a per cent here; together
+# with the discretisation error of the coarse mesh it agrees with the Stroh threshold to
+# within ``ONSET_TOL``.
+
+ONSET_TOL = 0.01
+onset = fe_onset([o.g for o in rows], [o.delta_r for o in rows], factor=100.0)
+print(f"FE onset g = {onset:.5f}, {onset / th.g_cr - 1:+.2%} from the Stroh g_cr "
+      f"(tolerance {ONSET_TOL:.0%})")
 
 # %%
 # Is the buckled state stable?
@@ -103,6 +122,16 @@ for pair in spec.pairs[:4]:
     print(f"lambda = {pair.eigenvalue:+.4e}   m = {pair.m}")
 print(f"unstable directions: {ine.unstable} -> the state is "
       f"{'stable' if ine.stable else 'unstable'}")
+
+# %%
+# The same check at the last state below the threshold: ``Stability`` reads the state from
+# ``problem.w`` and :math:`g` from the coefficients at every call.
+
+problem.w.x.array[:] = below["w"]
+problem.w.x.scatter_forward()
+problem.set_g(below["g"])
+ine_below = stab.inertia()
+print(f"g = {below['g']:.5f}: unstable directions: {ine_below.unstable}")
 
 # %%
 # The bifurcation diagram
@@ -124,4 +153,5 @@ fig.tight_layout()
 # %%
 stab.destroy()
 assert result.ok and rows[-1].m_dominant == th.m_cr
+assert abs(onset / th.g_cr - 1) < ONSET_TOL
 compat.MPI.COMM_WORLD.barrier()
