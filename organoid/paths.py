@@ -227,10 +227,13 @@ atexit.register(release_locks)
 
 
 # ---- run directories --------------------------------------------------------------------
-# The files that mark a directory as an organoid run's, by kind of run
+# The files that mark a directory as an organoid run's, by kind of run (postbuckle: the
+# finite-element runs, postbuckle and relax), and what the messages call them
 RUN_MARKERS = {"postbuckle": ("run.json", "observables.csv", "adapt.json"),
                "map": ("phasemap.json", "phasemap.csv", "phasemap_transition.csv"),
                "demo": ("thresholds.json", "thresholds.csv")}
+RUN_NAMES = {"postbuckle": "a postbuckle/relax run", "map": "a phase map",
+             "demo": "a demo's files"}
 
 
 def run_kind(d: Path) -> str | None:
@@ -242,11 +245,15 @@ def run_kind(d: Path) -> str | None:
 
 
 def claim_output_dir(path, kind: str, option: str = "--out", overwrite: bool = False,
-                     resume: bool = False) -> Path:
+                     resume: bool = False, create: bool = True) -> Path:
     """Create and lock the run directory `path` for a run of `kind` (a RUN_MARKERS key).
     A non-empty directory is refused unless it holds a run of the same kind and `resume`
     (the caller checks that it is the same run), or `overwrite`, which empties it -- only
-    if it holds an organoid run: a directory of other files is never emptied."""
+    if it holds an organoid run: a directory of other files is never emptied.
+    create=False: a directory that does not exist yet is left to the run to create (and
+    lock, create_output_dir), e.g. after its inputs have been read."""
+    if not create and not Path(path).exists():
+        return check_output_dir(path, option)
     p = create_output_dir(path, option)
     entries = [e for e in p.iterdir() if e.name != LOCK_NAME]
     if not entries:
@@ -258,7 +265,7 @@ def claim_output_dir(path, kind: str, option: str = "--out", overwrite: bool = F
         raise ParameterError(f"{option}: {str(p)!r} is not empty and holds no organoid run "
                              f"({entries[0].name}, ...); choose a new or empty directory")
     if not overwrite:
-        what = "a run" if found == kind else f"a {found} run"
+        what = RUN_NAMES[found]
         raise ParameterError(f"{option}: {str(p)!r} holds {what} already; give --overwrite "
                              f"to replace it, or choose another directory")
     for e in entries:

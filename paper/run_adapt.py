@@ -1,15 +1,17 @@
-"""Resolution at the furrows (issue "wrinkle-to-fold", item 6): the paper's two cases
+"""Resolution at the furrows: the paper's two cases
 followed on the default mesh and then on meshes refined at the furrows of the wrinkle
 branch (organoid.drivers.adapt), the state carried from each mesh to the next.  Every level
 records the loss of stability, the fold and the surface-stretch thresholds; their change
 from level to level is the convergence evidence.
 
     python paper/run_adapt.py [--case A_R A_G] [--mesh default] [--levels 2]
-                              [--summarise-only]
+                              [--summarise-only] [--no-summary]
 
 Writes paper/figures/beyond/adapt_<case>/adapt.csv (every state of every level) and
 adapt.json (the levels' meshes, events and the options), and the table
 paper/figures/adapt_summary.csv / .md over the cases on disk.  A rerun skips finished cases.
+--no-summary leaves the table alone (workflow/Snakefile runs the cases side by side and the
+table after them); the exit status is 1 if a case failed.
 """
 from __future__ import annotations
 
@@ -34,12 +36,15 @@ def case_dir(aR, ag, mesh) -> Path:
 def config(aR, ag, mesh):
     """The primary-branch run of paper/run_beyond.py (switch at the FE critical point, no
     imperfection, the fold return of its primary runs), stopped at delta_r = 0.2."""
-    from organoid.drivers.postbuckle import PostbuckleConfig
+    from organoid.drivers.config import (MeshConfig, ContinuationConfig, OutputConfig,
+                                         PostbuckleConfig)
     from organoid.params import Params
-    return PostbuckleConfig(params=Params(aR, ag), g_max=3.0, resolution=mesh,
-                            method="arclength", switch=True, imperfection=0.0,
-                            fold_return=0.003, stop_delta_r=0.2, max_steps=400,
-                            xdmf_every=-1, progress=False, out=case_dir(aR, ag, mesh))
+    return PostbuckleConfig(params=Params(aR, ag), g_max=3.0, mesh=MeshConfig(resolution=mesh),
+                            continuation=ContinuationConfig(
+                                method="arclength", switch=True, fold_return=0.003,
+                                stop_delta_r=0.2, max_steps=400),
+                            output=OutputConfig(out=case_dir(aR, ag, mesh), xdmf_every=-1,
+                                                progress=False))
 
 
 # cases whose localised branch after the loss of stability is followed on every level too
@@ -125,8 +130,10 @@ def main(argv=None) -> int:
     ap.add_argument("--mesh", default="default", choices=("coarse", "default"))
     ap.add_argument("--levels", type=int, default=2)
     ap.add_argument("--summarise-only", action="store_true")
+    ap.add_argument("--no-summary", action="store_true", help="do not write the table")
     args = ap.parse_args(argv)
     todo = [tuple(args.case)] if args.case else CASES
+    failed = 0
     if not args.summarise_only:
         for aR, ag in todo:
             done = case_dir(aR, ag, args.mesh) / "adapt.json"
@@ -138,8 +145,10 @@ def main(argv=None) -> int:
             except Exception as e:  # one failed case must not lose the other: say so
                 print(f"adapt ({aR:g}, {ag:g}): FAILED: {type(e).__name__}: {e}",
                       file=sys.stderr)
-    write_summary(args.mesh)
-    return 0
+                failed += 1
+    if not args.no_summary:
+        write_summary(args.mesh)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -184,7 +184,7 @@ def test_run_directory_of_another_run(tmp_path):
     with pytest.raises(ParameterError, match="--overwrite"):
         paths.claim_output_dir(d, "postbuckle")
     paths.release_locks()
-    with pytest.raises(ParameterError, match="a postbuckle run"):
+    with pytest.raises(ParameterError, match="a postbuckle/relax run"):
         paths.claim_output_dir(d, "map", resume=True)  # a map never resumes a postbuckle
     paths.release_locks()
     paths.claim_output_dir(d, "postbuckle", overwrite=True)

@@ -11,7 +11,6 @@ from ..numerics.newton import ConvergenceError
 from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_values,
                                    parse_petsc_options)
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
-from ..params import ParameterError
 from ..stroh import NoRootError
 from .common import EXIT_FAILED, named, tissue_from_args
 
