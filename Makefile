@@ -5,6 +5,9 @@ PY      := .venv/bin/python
 # Open MPI refuses to run as root without these flags (CI and the dev machines run as root).
 MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe -n 2
 PYTEST  := -m pytest -p no:cacheprovider --color=no
+# the serial tier on 2 processes (pytest-xdist); whole files per process, so that a module's
+# fixtures (FE branches, meshes) are computed once
+XDIST   := -n 2 --dist loadfile
 JOBS    ?= 2
 
 .PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
@@ -16,20 +19,21 @@ setup:
 demo: setup
 	$(PY) -m organoid demo --out out/demo
 
-# Default test run: serial suite, then the finite-element tests again on 2 MPI ranks.
+# Default test run: the serial suite, then the tests marked `mpi` again on 2 MPI ranks.
 test: setup
-	$(PY) $(PYTEST) -q
-	$(MPIRUN) $(PY) $(PYTEST) -q -m "fem and not slow" tests
+	$(PY) $(PYTEST) -q $(XDIST)
+	$(MPIRUN) $(PY) $(PYTEST) -q -m "mpi and not slow" tests
 
 test-serial: setup
-	$(PY) $(PYTEST) -q
+	$(PY) $(PYTEST) -q $(XDIST)
 
+# every finite-element test on 2 MPI ranks
 test-mpi: setup
 	$(MPIRUN) $(PY) $(PYTEST) -q -m "fem and not slow" tests
 
 # Long checks: full cross-validation grid, fine meshes, post-buckling onsets.
 test-slow: setup
-	$(PY) $(PYTEST) -q -m slow
+	$(PY) $(PYTEST) -q $(XDIST) -m slow
 
 figures: figures-linear figures-postbuckling figures-beyond figures-extensions readme
 

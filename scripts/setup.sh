@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 # recommends: list it, since meshes/*.geo are meant to be run with it (and a test does).
 PKGS="python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh gmsh \
 python3-numpy python3-scipy python3-matplotlib python3-pytest python3-venv python3-setuptools \
-python3-pip python3-hypothesis python3-h5py"
+python3-pip python3-hypothesis python3-h5py python3-pytest-xdist"
 
 missing=""
 for p in $PKGS; do

@@ -30,6 +30,7 @@ def meshes():
     return om, refine_near_surface(om, 0.5, 2, theta_windows=[(0.2, 0.6), (2.0, 2.3)])
 
 
+@pytest.mark.mpi
 @pytest.mark.fem
 def test_refinement_stays_in_the_windows(meshes):
     """Cells outside the windows are not refined: their count and area are unchanged, and
@@ -53,6 +54,7 @@ def test_refinement_stays_in_the_windows(meshes):
     assert rm.refinement[:2] == (0.5, 2) and len(rm.refinement[2]) == 2
 
 
+@pytest.mark.mpi
 @pytest.mark.fem
 @pytest.mark.parametrize("element", ["cr", "th", "p2p0"])
 def test_transfer_carries_p2_and_the_pressure_exactly(meshes, element):
@@ -98,6 +100,7 @@ def max_op():
     return compat.MPI.MAX
 
 
+@pytest.mark.mpi
 @pytest.mark.fem
 def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     """Level 0 on the coarse mesh and one refinement at the furrows of the m-wrinkle: the

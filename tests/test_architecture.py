@@ -5,6 +5,7 @@ The import graph is read from the source (every `import`/`from ... import` of an
 module, at module level or inside functions), so a lazy import cannot hide an upward edge.
 """
 import ast
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -78,6 +79,7 @@ def imports_of(path: Path, name: str) -> set:
     return out
 
 
+@functools.lru_cache(maxsize=None)  # read once: the checks below ask for it per edge
 def graph() -> dict:
     g = {}
     for path in PKG.rglob("*.py"):

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.fem
+pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 
 LAM_FOLD = 2 / (3 * math.sqrt(3))
 

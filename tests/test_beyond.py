@@ -109,6 +109,7 @@ def test_run_json_and_columns(branch):
         assert math.isfinite(e["g"])
 
 
+@pytest.mark.mpi
 def test_koiter_command_json(capsys):
     """`organoid koiter --json`: one object with the documented keys, the same numbers as
     the driver (the kind and the amplitude law)."""

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.fem
+pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 
 G = 1.5  # below the Stroh threshold for both alpha_gamma (g_cr = 1.745, 2.160 at alpha_R 0.9)
 

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.fem
+pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ALPHA_R, ALPHA_GAMMA, G_MAX = 0.9, 0.5, 2.15   # up to just below the threshold (2.160)

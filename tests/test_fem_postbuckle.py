@@ -95,6 +95,7 @@ def _cli(*argv):
     return main(["postbuckle", "--alpha-R", "0.9", *argv])
 
 
+@pytest.mark.mpi
 @pytest.mark.parametrize("argv, words", [
     (("--g-max", "1.0", "--out", "x"), "g_max"),
     (("--g-max", "2", "--imperfection", "-1", "--out", "x"), "imperfection"),
@@ -132,6 +133,7 @@ def test_cli_failure_keeps_results(shared_tmp, capsys):
     assert read_csv(out / "observables.csv")["g"][0] == 1.0
 
 
+@pytest.mark.mpi
 def test_cli_writes_outputs(shared_tmp, capsys):
     out = shared_tmp / "run"
     rc = _cli("--g-max", "1.3", "--resolution", "coarse", "--xdmf-every", "2",

@@ -44,6 +44,7 @@ def test_unloaded_state_is_stable_and_B_has_full_rank(problem):
     assert spec.smallest.eigenvalue > 0
 
 
+@pytest.mark.mpi
 def test_spectrum_and_inertia_agree(problem, stroh):
     """Sylvester: the negative eigenvalues of H x = lambda M x (infinite ones excluded: the
     pressure and Dirichlet directions) are the unstable directions counted by the inertia."""
@@ -59,6 +60,7 @@ def test_spectrum_and_inertia_agree(problem, stroh):
     assert min(p.purity for p in negative) > 0.9
 
 
+@pytest.mark.mpi
 def test_dirichlet_rows_add_no_eigenvalue(problem):
     """The Dirichlet rows have 1 in H and 0 in M (infinite eigenvalues): no eigenvalue sits
     at 1 as it would with a unit diagonal in M."""
@@ -67,6 +69,7 @@ def test_dirichlet_rows_add_no_eigenvalue(problem):
     assert all(abs(p.eigenvalue - 1.0) > 1e-6 for p in spec.pairs)
 
 
+@pytest.mark.mpi
 def test_fe_threshold_coarse(problem, stroh):
     """g_cr_fe on the coarse mesh within 0.5% of Stroh, same wavenumber (surface regime)."""
     from organoid.drivers.radial import fe_threshold
@@ -88,6 +91,7 @@ def test_not_bracketed_raises(problem):
         fe_threshold(problem, 1.3, rel_bracket=0.01, max_expand=0)
 
 
+@pytest.mark.mpi
 def test_inertia_counts_short_path(problem):
     """Negative directions beyond the pressure unknowns = Stroh modes with g_m < g, on a
     short path through the first crossings (g chosen off the Stroh g_m by more than the

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-pytestmark = pytest.mark.fem
+pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.fem
+pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 
 dolfinx = pytest.importorskip("dolfinx")
 

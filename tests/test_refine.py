@@ -3,7 +3,7 @@ is tagged like the structured one, the radial state converges on it, and it has 
 discrete modes (Hessian inertia against the Stroh count of modes with g_m < g)."""
 import pytest
 
-pytestmark = pytest.mark.fem
+pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 
 
 @pytest.fixture(scope="module")
