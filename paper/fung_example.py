@@ -1,9 +1,10 @@
-"""Worked example for the README: a tissue that is not shipped (Fung-type exponential W).
+"""Worked example of the docs: a tissue that is not shipped (Fung-type exponential W).
 
-Runs CODE (the README's code block, written into paper/figures/fung_example.md together with
-its output, so that paper/update_readme.py puts code and numbers into README.md between the
-`fung_example` markers) and, for reference, the same FE threshold on the default mesh.
-tests/test_fung_example.py extracts the code block from README.md and runs it.
+Runs CODE (the code block of docs/theory/changing-physics.md, written into
+paper/figures/fung_example.md together with its output, so that paper/update_readme.py puts
+code and numbers on that page between the `fung_example` markers) and, for reference, the
+same FE threshold on the default mesh.  tests/test_fung_example.py extracts the code block
+from the page and runs it.
 
     .venv/bin/python paper/fung_example.py [--replot]
 """
@@ -27,12 +28,13 @@ from organoid.fem.energy import OrganoidModel
 from organoid.materials import CustomMaterial, exp
 from organoid.params import Params
 from organoid.stroh import critical_threshold
+from organoid.tissue import Tissue
 
 b = 2.0  # Fung-type tissue W = (exp(b (I1 - 2)) - 1) / (2 b): W(2) = 0, W'(2) = 1/2
-fung = CustomMaterial(lambda I1: (exp(b * (I1 - 2)) - 1) / (2 * b), name="fung", b=b)
+fung = Tissue(CustomMaterial(lambda I1: (exp(b * (I1 - 2)) - 1) / (2 * b), name="fung", b=b))
 
-stroh = critical_threshold(0.9, 0.5, material=fung)  # W1, W11 numeric (complex step)
-fe = check_threshold(Params(0.9, 0.5), "coarse", model=OrganoidModel(material=fung))
+stroh = critical_threshold(0.9, 0.5, tissue=fung)  # W1, W11 numeric (complex step)
+fe = check_threshold(Params(0.9, 0.5), "coarse", model=OrganoidModel(fung))
 print(f"Stroh g_cr = {stroh.g_cr:.6f} (m = {stroh.m_cr}), "
       f"FE g_cr = {fe.g_cr:.6f} (m = {fe.m_cr}), rel. diff {fe.rel_diff:+.2e}")
 '''
@@ -43,7 +45,7 @@ def run_code():
     out = io.StringIO()
     c0 = time.process_time()
     with contextlib.redirect_stdout(out):
-        exec(compile(CODE, "README fung_example", "exec"), ns)  # noqa: S102 -- our own code
+        exec(compile(CODE, "fung_example", "exec"), ns)  # noqa: S102 -- our own code
     return ns, out.getvalue().strip(), time.process_time() - c0
 
 
@@ -52,7 +54,7 @@ def default_mesh(ns):
     from organoid.fem.energy import OrganoidModel
     from organoid.params import Params
     c0 = time.process_time()
-    fe = check_threshold(Params(0.9, 0.5), "default", model=OrganoidModel(material=ns["fung"]))
+    fe = check_threshold(Params(0.9, 0.5), "default", model=OrganoidModel(ns["fung"]))
     return fe, time.process_time() - c0
 
 

@@ -24,7 +24,7 @@ def postbuckling_demo():
 def test_demo_continues_past_the_stroh_threshold(postbuckling_demo):
     d = postbuckling_demo
     assert d["result"].ok and d["result"].status == "completed"
-    assert d["result"].g_reached == pytest.approx(d["g_max"], abs=1e-12)
+    assert d["result"].lam_reached == pytest.approx(d["g_max"], abs=1e-12)
     assert d["g_max"] > d["th"].g_cr
     assert [o.g for o in d["rows"]][-1] == pytest.approx(d["g_max"], abs=1e-12)
 

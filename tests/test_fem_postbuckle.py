@@ -21,15 +21,20 @@ def shared_tmp(tmp_path):
 
 def _run(alpha_gamma, g_over=1.02, resolution="coarse", kind="polar", landings=(),
          element="cr", imperfection=1e-5, g_max=None):
-    from organoid.drivers.postbuckle import PostbuckleConfig, postbuckle
+    from organoid.drivers.config import (MeshConfig, SolverConfig, ContinuationConfig,
+                                         StudyConfig, OutputConfig, PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
     from organoid.params import Params
     from organoid.stroh import critical_threshold
     logging.getLogger().setLevel(logging.WARNING)
     th = critical_threshold(ALPHA_R, alpha_gamma)
     cfg = PostbuckleConfig(params=Params(ALPHA_R, alpha_gamma),
-                           g_max=g_max or th.g_cr * g_over, resolution=resolution,
-                           mesh_kind=kind, element=element, imperfection=imperfection,
-                           landings=tuple(landings), progress=False, xdmf_every=-1)
+                           g_max=g_max or th.g_cr * g_over,
+                           mesh=MeshConfig(resolution=resolution, kind=kind),
+                           solver=SolverConfig(element=element),
+                           continuation=ContinuationConfig(landings=tuple(landings)),
+                           study=StudyConfig(imperfection=imperfection),
+                           output=OutputConfig(progress=False, xdmf_every=-1))
     return th, postbuckle(cfg)
 
 
@@ -42,7 +47,7 @@ def _check_onset(alpha_gamma, resolution):
     onset = fe_onset(g, dr)
     last = run.observables[-1]
     print(f"alpha_gamma={alpha_gamma} {resolution}: FE onset {onset:.5f}, Stroh g_cr "
-          f"{th.g_cr:.5f} (m_cr {th.m_cr}); reached g = {last.g:.5f} ({run.result.status}) "
+          f"{th.g_cr:.5f} (m_cr {th.m_cr}); reached g = {last.g:.5f} ({run.branch.status}) "
           f"with delta_r {last.delta_r:.3g}, m = {last.m_dominant}")
     assert onset is not None and abs(onset / th.g_cr - 1) < 0.01
     assert last.g > th.g_cr  # the run reaches the threshold and goes past it
@@ -156,7 +161,7 @@ def test_cli_writes_outputs(shared_tmp, capsys):
 
 
 def test_eigenvector_perturbation(shared_tmp, capsys):
-    """--perturb eigenvector: the FE critical eigenvector (organoid.fem.stability) as the
+    """--perturb eigenvector: the FE critical eigenvector (organoid.numerics.stability) as the
     imperfection; a clear message if that module is missing."""
     try:
         from organoid.drivers.radial import critical_eigenvector  # noqa: F401

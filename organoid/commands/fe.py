@@ -4,15 +4,14 @@ from __future__ import annotations
 import sys
 
 from ..drivers.radial import StabilityError
-from ..fem.arclength import LinearSolveError
+from ..numerics.arclength import LinearSolveError
 from ..fem.energy import OrganoidModel
 from ..fem.mesh import KINDS, RESOLUTIONS
-from ..fem.solver import ConvergenceError
-from ..fem.petsctools import PREFIXES, parse_petsc_options
+from ..numerics.newton import ConvergenceError
+from ..numerics.petsctools import PREFIXES, PetscOptionError, parse_petsc_options
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
-from ..params import ParameterError
 from ..stroh import NoRootError
-from .common import EXIT_FAILED, model_from_args, named
+from .common import EXIT_FAILED, named, tissue_from_args
 
 # What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
 SOLVER_ERRORS = (NoRootError, StabilityError, ConvergenceError, LinearSolveError)
@@ -35,15 +34,14 @@ def add_fe_options(p):
 def petsc_options_from_args(args) -> dict:
     try:
         return parse_petsc_options(args.petsc_option)
-    except ParameterError as e:
+    except PetscOptionError as e:
         raise named("--petsc-option", e) from None
 
 
 
-def fe_model_from_args(args):
-    """(material, growth, OrganoidModel) of the --material/--growth options."""
-    material, growth = model_from_args(args)
-    return material, growth, OrganoidModel(material=material, growth=growth)
+def fe_model_from_args(args) -> OrganoidModel:
+    """The OrganoidModel of the --material/--growth options."""
+    return OrganoidModel(tissue_from_args(args))
 
 
 def report_solver_failure(error, comm) -> int:

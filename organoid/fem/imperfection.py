@@ -4,7 +4,7 @@ dX of amplitude ~1e-5 shaped as the critical mode.
 stroh       dX = eps (U(R) cos(m Theta) E_R + V(R) sin(m Theta) E_Theta), the Stroh
             incremental mode at (m_cr, g_cr) (organoid.stroh.incremental_mode; max |U| = 1).
 eigenvector the displacement part of a given field, normally the critical FE eigenvector
-            of the Hessian (computed by the driver with organoid.fem.stability), scaled to
+            of the Hessian (computed by the driver with organoid.numerics.stability), scaled to
             max |dX| = eps over the nodes.
 
 dX lives in a P2 vector space (Cartesian components) and enters organoid.fem.energy as the
@@ -20,6 +20,7 @@ import numpy as np
 
 from ..params import ParameterError
 from ..stroh import incremental_mode
+from ..tissue import PAPER_TISSUE
 from . import compat
 from .mesh import CENTRE, SYM_BOTTOM, SYM_TOP, reference_polar
 
@@ -52,7 +53,8 @@ def stroh_imperfection(om, params, m: int, g: float, amplitude=DEFAULT_AMPLITUDE
     eps = check_amplitude(amplitude)
     if eps == 0:
         return Imperfection(None, 0.0, "stroh", m, g)
-    mode = incremental_mode(params, m, g, **(model.stroh_kwargs if model is not None else {}))
+    mode = incremental_mode(params, m, g,
+                            tissue=PAPER_TISSUE if model is None else model.tissue)
     V = compat.vector_p2_space(om.mesh) if V is None else V
 
     def shape(xi):

@@ -13,7 +13,7 @@ import dolfinx.fem.petsc as fem_petsc
 import ufl
 from petsc4py import PETSc
 
-from . import compat
+from ..fem import compat
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
                          pushed_options, reason_name, setup_mumps)
 
@@ -120,6 +120,12 @@ class EquilibriumSolver:
         fem_petsc.assemble_matrix(A, self.a, bcs=self.bcs)
         A.assemble()
         self.timings.jacobian += time.perf_counter() - t0
+
+    def residual_norm(self) -> float:
+        """|R(w)| (2-norm, Dirichlet rows as in the Newton solve) at the current w."""
+        x = compat.vector(compat)(self.w)
+        self._F(self.snes, x, self.b)
+        return self.b.norm()
 
     def solve(self) -> int:
         """Newton from the current w.  Returns the iteration count; on failure restores w
