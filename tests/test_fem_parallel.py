@@ -63,6 +63,8 @@ def test_two_ranks_reproduce_serial(tmp_path):
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("OMPI_", "PMIX_", "PMI_", "HYDRA_"))}
     env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    # the ranks yield their cores when waiting: the other test worker shares the 2 cores
+    env["OMPI_MCA_mpi_yield_when_idle"] = "1"
     cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-n", "2", sys.executable, "-m",
            "organoid", "postbuckle", "--alpha-R", str(ALPHA_R), "--alpha-gamma",
            str(ALPHA_GAMMA), "--g-max", str(G_MAX), "--resolution", "coarse", "--land",
