@@ -64,12 +64,13 @@ def test_two_ranks_reproduce_serial(tmp_path):
            if not k.startswith(("OMPI_", "PMIX_", "PMI_", "HYDRA_"))}
     env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
     # the ranks yield their cores when waiting: the other test worker shares the 2 cores
+    # (30 s with a load of 5 on the 2 cores; the timeout only guards against a hang)
     env["OMPI_MCA_mpi_yield_when_idle"] = "1"
     cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-n", "2", sys.executable, "-m",
            "organoid", "postbuckle", "--alpha-R", str(ALPHA_R), "--alpha-gamma",
            str(ALPHA_GAMMA), "--g-max", str(G_MAX), "--resolution", "coarse", "--land",
            *map(str, LANDINGS), "--xdmf-every", "-1", "--no-progress", "--out", str(out)]
-    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     data = read_csv(out / "observables.csv")
     import json
