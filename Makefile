@@ -3,10 +3,7 @@
 
 PY      := .venv/bin/python
 # Open MPI refuses to run as root without these flags (CI and the dev machines run as root).
-# A rank waiting for the other yields its core instead of spinning: on a 2-core machine any
-# other process (a test worker, a second job) would otherwise halve the ranks' speed.
-MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe \
-           --mca mpi_yield_when_idle 1 -n 2
+MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe -n 2
 PYTEST  := -m pytest -p no:cacheprovider --color=no
 # the serial tier on 2 processes (pytest-xdist); whole files per process, so that a module's
 # fixtures (FE branches, meshes) are computed once

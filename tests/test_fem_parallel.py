@@ -63,9 +63,8 @@ def test_two_ranks_reproduce_serial(tmp_path):
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("OMPI_", "PMIX_", "PMI_", "HYDRA_"))}
     env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
-    # the ranks yield their cores when waiting: the other test worker shares the 2 cores
-    # (30 s with a load of 5 on the 2 cores; the timeout only guards against a hang)
-    env["OMPI_MCA_mpi_yield_when_idle"] = "1"
+    # the timeout only guards against a hang: on 2 cores shared with the other test worker
+    # and a load of 6, the run took 2 to 5 minutes
     cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-n", "2", sys.executable, "-m",
            "organoid", "postbuckle", "--alpha-R", str(ALPHA_R), "--alpha-gamma",
            str(ALPHA_GAMMA), "--g-max", str(G_MAX), "--resolution", "coarse", "--land",
