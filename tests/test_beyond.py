@@ -56,32 +56,38 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     neg = np.array([s["negative_directions"] for s in st[1:]])
     anti = np.array([s["negative_directions_antisymmetric"] for s in st[1:]])
     lam = np.array([s["lambda_min"] for s in st[1:]])
+    neutral = np.array([s["neutral_directions"] for s in st[1:]])
     assert np.all((stable == 1) == (neg == 0))
     assert all(s["eigen_check"] == 1 for s in st[1:])
-    # the lowest eigenvalue is negative exactly where the inertia counts an unstable mode
-    assert np.all((lam < 0) == (neg > 0))
-    # In the symmetric sector the branch starts stable (supercritical) and loses stability
-    # at its fold, where the sideband eigenvalue (m = 8) crosses too.  (With tangent turns
-    # of up to 60 degrees per step the path jumped, near delta_r = 0.093, onto a nearby
-    # unstable branch; see organoid.drivers.branch.MAX_TURN_DEG.)
-    sym = neg - anti
-    assert sym[0] == 0 and sym[-1] > 0
+    # the lowest eigenvalue is negative exactly where the inertia counts a negative
+    # direction: an unstable one, or the pattern's rotation (neutral, slightly negative on
+    # a mesh that is not rotation invariant)
+    assert np.all((lam < 0) == (neg + neutral > 0))
+    assert np.all(neutral <= 1)
+    # The branch starts stable (supercritical) and stays stable on the full disk up to a
+    # bifurcation of the symmetric sector at or before its fold; the fold itself is no
+    # bifurcation.  (With tangent turns of up to 60 degrees per step the path jumped, near
+    # delta_r = 0.093, onto a nearby unstable branch; see drivers.branch.MAX_TURN_DEG.)
     fold = [e for e in branch.info["events"] if e["type"] == "fold"][0]
     g = branch.column("g")[1:]
-    first_unstable = int(np.argmax(sym > 0))
-    assert np.all(np.diff(g[:first_unstable]) > 0)  # stable all the way up to the fold
+    assert neg[0] == 0 and neg[-1] > 0
+    first_unstable = int(np.argmax(neg > 0))
+    assert np.all(np.diff(g[:first_unstable]) > 0)  # stable all the way up to the loss
     assert g[first_unstable] <= fold["g"] + 1e-12
     sym_bif = [e for e in branch.info["events"] if e["type"] == "bifurcation"
                and e["sector"] == "symmetric"]
     assert not any(abs(e["g"] - fold["g"]) < 1e-6 for e in sym_bif)  # the fold is no bifurcation
-    # On the full disk the first loss is antisymmetric, m = 7: the pattern's phase
-    # (rotation) direction, neutral in the continuum, whose eigenvalue the mesh makes
-    # slightly negative: orders of magnitude below the symmetric sector's lowest.
     lost = [e for e in branch.info["events"] if e["type"] == "stability_lost"]
-    assert len(lost) == 1 and lost[0]["sector"] == "antisymmetric"
-    k = int(np.argmax(anti > 0)) + 1
-    assert st[k]["m_lambda_min_antisymmetric"] == 7
-    assert abs(st[k]["lambda_min_antisymmetric"]) < 1e-2 * st[k]["lambda_min_symmetric"]
+    assert len(lost) == 1 and lost[0]["sector"] == "symmetric"
+    # On the stable segment the antisymmetric sector's one negative eigenvalue is the
+    # pattern's rotation (m = 7, neutral in the continuum, slightly negative on the mesh):
+    # orders of magnitude below the symmetric sector's lowest, reported as neutral, and its
+    # crossing as a neutral_rotation event, not a bifurcation.
+    k = int(np.argmax(neutral > 0))
+    assert neutral[k] == 1 and stable[k] == 1 and k < first_unstable
+    assert st[k + 1]["m_lambda_min_antisymmetric"] == 7
+    assert abs(st[k + 1]["lambda_min_antisymmetric"]) < 1e-2 * st[k + 1]["lambda_min_symmetric"]
+    assert [e["type"] for e in branch.info["events"]].count("neutral_rotation") >= 1
 
 
 def test_threshold_events_bracket_the_stretch(branch):
@@ -119,7 +125,7 @@ def test_run_json_and_columns(branch):
     for e in branch.info["events"]:
         assert {"type", "g", "delta_r", "s"} <= set(e)
         assert e["type"] in ("fold", "bifurcation", "stability_lost", "crease_threshold",
-                             "biot_threshold", "contact")
+                             "biot_threshold", "contact", "neutral_rotation")
         assert math.isfinite(e["g"])
 
 

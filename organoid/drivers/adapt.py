@@ -65,7 +65,8 @@ class AdaptOptions:
 
 # the columns of every level's branch (adapt.csv: one row per converged state)
 ROW_KEYS = ("branch", "g", "delta_r", "s", "stable", "negative_directions", "lambda_min",
-            "m_lambda_min", "furrow_stretch", "energy_num")
+            "m_lambda_min", "furrow_stretch", "energy_num", "negative_directions_antisymmetric",
+            "eigen_check", "neutral_directions")
 
 
 @dataclass

@@ -138,6 +138,9 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                 continue  # the fold's own eigenvalue: recorded as the fold
             kind = "bifurcation"
             base["sector"] = sector
+            if sector == "antisymmetric" and _phase_crossing(points_info, ev.index):
+                # the pattern's rotation changing sign on the mesh: neutral, no branch
+                kind = "neutral_rotation"
         elif ev.type == "self_contact":
             kind = "contact"
         else:
@@ -147,6 +150,15 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
             out.append({"type": "stability_lost", **base, "at": kind})
             lost = True
     return out
+
+
+def _phase_crossing(points_info, index: int) -> bool:
+    """Between the points index - 1 and index the antisymmetric count (without the neutral
+    rotation of the pattern) is unchanged and the neutral count changed: the crossing was
+    the rotation's (organoid.fem.problem.PhaseMode)."""
+    a, b = points_info.get(index - 1, {}), points_info.get(index, {})
+    return (a.get("negative_directions_antisymmetric") == b.get("negative_directions_antisymmetric")
+            and a.get("neutral_directions", 0) != b.get("neutral_directions", 0))
 
 
 def _same_place(fold, ev, s_tol) -> bool:

@@ -167,7 +167,8 @@ class OrganoidProblem:
         True) both symmetry sectors: the full-disk stability of a symmetric state."""
         anti = self.half_domain if antisymmetric is None else bool(antisymmetric)
         return StateStability(self.stability(nev=nev), self.probe,
-                              self.stability(nev=nev, sector="antisymmetric") if anti else None)
+                              self.stability(nev=nev, sector="antisymmetric") if anti else None,
+                              phase=PhaseMode(self) if anti else None)
 
     def observables(self) -> ObservableEvaluator:
         """The observables of the state in w (one evaluator per problem)."""
@@ -188,6 +189,65 @@ class OrganoidProblem:
         return max(1.0, self.n_dofs / 4.0)
 
 
+class PhaseMode:
+    """The rotation of the pattern: psi = d/d(eps) of the state rotated by eps about the
+    centre, psi_u = e_z x u - du/dTheta (reference and current configuration rotated
+    together).  The energy is invariant under it, so on a full disk it is a neutral
+    direction of every state; it lies in the antisymmetric sector of a symmetric state.  A
+    mesh that is not rotation invariant leaves it a small eigenvalue of either sign, which
+    is no instability: StateStability reports it as neutral (0 for a radial state, where
+    psi = 0)."""
+
+    # an eigenvector this aligned with psi (cosine in the eigenproblem's metric) is it
+    ALIGNED = 0.9
+
+    def __init__(self, problem: "OrganoidProblem"):
+        import dolfinx.fem as fem
+        u, _ = ufl.split(problem.w)
+        v, _ = ufl.split(ufl.TestFunction(problem.W))
+        xi = ufl.SpatialCoordinate(problem.om.mesh)
+        # d/dTheta along the mesh coordinates: Theta is xi_2 on the computational rectangle
+        dtheta = ufl.as_vector([0.0, 1.0]) if problem.om.computational \
+            else ufl.as_vector([-xi[1], xi[0]])
+        psi = ufl.as_vector([-u[1], u[0]]) - ufl.grad(u) * dtheta
+        _, J, _ = kinematics(u, problem.om)
+        dx = ufl.Measure("dx", domain=problem.om.mesh, metadata={"quadrature_degree": BULK_DEGREE})
+        self._L = compat.form(ufl.inner(psi, v) * abs(ufl.det(J)) * dx)
+        self._nn = compat.form(ufl.inner(psi, psi) * abs(ufl.det(J)) * dx)
+        self._uu = compat.form(ufl.inner(u, u) * abs(ufl.det(J)) * dx)
+        self._b = None
+        self.comm = problem.comm
+        self._fem = fem
+
+    def _scalar(self, form) -> float:
+        return self.comm.allreduce(self._fem.assemble_scalar(form), op=compat.MPI.SUM)
+
+    def alignment(self, st: Stability, x) -> float:
+        """|cos| of the angle between the eigenvector x and psi in st's metric M (0 when
+        psi vanishes: a radial state)."""
+        import dolfinx.fem.petsc as fem_petsc
+        nn = self._scalar(self._nn)
+        if nn <= 1e-20 * max(self._scalar(self._uu), 1e-300):
+            return 0.0
+        if self._b is None:
+            self._b = fem_petsc.create_vector(self._L)
+        with self._b.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(self._b, self._L)
+        self._b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD,
+                            mode=compat.PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self._b, st.bcs, scale=0.0)
+        y = x.duplicate()
+        st.M.mult(x, y)
+        xx = x.dot(y)
+        y.destroy()
+        return abs(self._b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
+
+    def destroy(self):
+        if self._b is not None:
+            self._b.destroy()
+
+
 class StateStability:
     """The stability of the state held in w, computed once per branch point (cached by the
     point's key): inertia and the lowest eigenpairs of the Hessian, in the symmetric sector
@@ -206,8 +266,9 @@ class StateStability:
       event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events).
     """
 
-    def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None):
-        self.st, self.probe, self.anti = st, probe, anti
+    def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None,
+                 phase: PhaseMode | None = None):
+        self.st, self.probe, self.anti, self.phase = st, probe, anti, phase
         self._key, self._value = None, None
 
     def sectors(self):
@@ -254,6 +315,18 @@ class StateStability:
             if self.anti is not None:
                 out["event_antisymmetric"] = 1.0 if counts["antisymmetric"] % 2 == 0 else -1.0
             lows = [(name, self._lowest(st, counts[name])) for name, st in self.sectors()]
+            out["neutral_directions"] = 0
+            if self.anti is not None and self.phase is not None and counts["antisymmetric"] > 0:
+                # the pattern's rotation, slightly negative on the mesh: neutral, not unstable
+                if self._phase_among_negative():
+                    out["neutral_directions"] = 1
+                    counts["antisymmetric"] -= 1
+                    n -= 1
+                    out["negative_directions"] = n
+                    out["negative_directions_antisymmetric"] = counts["antisymmetric"]
+                    stable = counts["antisymmetric"] == 0 and \
+                        self.st.inertia().stable
+                    out["stable"] = int(stable)
             for sec, lw in lows:
                 out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
                 out[f"m_lambda_min_{sec}"] = lw.smallest.m
@@ -266,6 +339,16 @@ class StateStability:
         self._key, self._value = key, out
         return out
 
+    def _phase_among_negative(self) -> bool:
+        """True if an eigenvector of a negative antisymmetric eigenvalue (the last solve of
+        that sector) is the pattern's rotation (PhaseMode.ALIGNED)."""
+        found = False
+        for lam, x in self.anti.eigenvectors():
+            if lam < 0 and not found and self.phase.alignment(self.anti, x) >= PhaseMode.ALIGNED:
+                found = True
+            x.destroy()
+        return found
+
     @staticmethod
     def _lowest(st: Stability, n: int):
         """The lowest eigenpairs of one sector, the target moved below the most negative
@@ -275,3 +358,5 @@ class StateStability:
     def destroy(self):
         for _, st in self.sectors():
             st.destroy()
+        if self.phase is not None:
+            self.phase.destroy()
