@@ -73,6 +73,7 @@ bench: setup
 	$(PY) benchmarks/fem.py
 	$(PY) benchmarks/stability.py
 	$(PY) benchmarks/beyond.py
+	$(PY) benchmarks/relax.py --resolution both
 	$(PY) benchmarks/test_suite.py
 	$(PY) benchmarks/profile.py
 

@@ -1,0 +1,53 @@
+"""Benchmark of `organoid relax` (organoid.drivers.relax) at alpha_R = 0.9, alpha_gamma = 0,
+g = 1.76 (past the Stroh threshold, inside the stable range of the wrinkle): from the radial
+state pushed along its lowest unstable eigenvector down to the stable wrinkle, with the
+full-disk stability of every accepted step.  Targets (2 cores): <= 120 s on the coarse
+mesh, <= 900 s on the default mesh.
+
+    python benchmarks/relax.py [--resolution coarse|default|both] [--g 1.76]
+
+Prints the wall and CPU time, the number of descent steps, the landed state and
+PASS/FAIL against the target.  Always exits 0.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import time
+
+TARGETS = {"coarse": 120.0, "default": 900.0}
+
+
+def run(resolution: str, g: float) -> None:
+    from organoid.drivers.config import MeshConfig, OutputConfig
+    from organoid.drivers.relax import RelaxConfig, relax
+    from organoid.params import Params
+    t0, c0 = time.perf_counter(), time.process_time()
+    r = relax(RelaxConfig(Params(0.9, 0.0), g=g, mesh=MeshConfig(resolution=resolution),
+                          output=OutputConfig(xdmf_every=-1, progress=False)))
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    f = r.info.get("final", {})
+    target = TARGETS[resolution]
+    print(f"relax ({resolution}, {r.info['dofs']} dofs, g = {g:g}): {r.branch.status}, "
+          f"{len(r.rows) - 1} steps, {'stable' if f.get('stable') else 'unstable'}, "
+          f"delta_r = {f.get('delta_r', float('nan')):.5g}, {f.get('sulci')} sulci; "
+          f"{wall:.1f} s wall, {cpu:.1f} s CPU (target <= {target:.0f} s): "
+          f"{'PASS' if wall <= target and r.ok else 'FAIL'}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--resolution", default="coarse", choices=("coarse", "default", "both"))
+    ap.add_argument("--g", type=float, default=1.76)
+    args = ap.parse_args(argv)
+    logging.getLogger().setLevel(logging.WARNING)
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    for res in (("coarse", "default") if args.resolution == "both" else (args.resolution,)):
+        run(res, args.g)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
