@@ -4,8 +4,14 @@
 
 PY      := .venv/bin/python
 # Open MPI refuses to run as root without these flags (CI and the dev machines run as root).
-MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe -n 2
+# A rank waiting for the other yields its core instead of spinning: on a 2-core machine any
+# other process (a test worker, a second job) would otherwise halve the ranks' speed.
+MPIRUN  := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,) --oversubscribe \
+           --mca mpi_yield_when_idle 1 -n 2
 PYTEST  := -m pytest -p no:cacheprovider --color=no
+# the serial tier on 2 processes (pytest-xdist); whole files per process, so that a module's
+# fixtures (FE branches, meshes) are computed once
+XDIST   := -n 2 --dist loadfile
 JOBS    ?= 2
 # the studies as one Snakemake workflow (workflow/Snakefile, docs/workflow.md)
 SNAKE   := snakemake --profile workflow/profiles/local -j $(JOBS)
@@ -22,20 +28,21 @@ setup-workflow:
 demo: setup
 	$(PY) -m organoid demo --out out/demo
 
-# Default test run: serial suite, then the finite-element tests again on 2 MPI ranks.
+# Default test run: the serial suite, then the tests marked `mpi` again on 2 MPI ranks.
 test: setup-workflow
-	$(PY) $(PYTEST) -q
-	$(MPIRUN) $(PY) $(PYTEST) -q -m "fem and not slow" tests
+	$(PY) $(PYTEST) -q $(XDIST)
+	$(MPIRUN) $(PY) $(PYTEST) -q -m "mpi and not slow" tests
 
 test-serial: setup-workflow
-	$(PY) $(PYTEST) -q
+	$(PY) $(PYTEST) -q $(XDIST)
 
+# every finite-element test on 2 MPI ranks
 test-mpi: setup
 	$(MPIRUN) $(PY) $(PYTEST) -q -m "fem and not slow" tests
 
 # Long checks: full cross-validation grid, fine meshes, post-buckling onsets.
 test-slow: setup
-	$(PY) $(PYTEST) -q -m slow
+	$(PY) $(PYTEST) -q $(XDIST) -m slow
 
 # Every study, summary, figure and docs table, as the workflow's jobs (-j JOBS at once); the
 # workflow reruns only what is missing or older than its inputs
