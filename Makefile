@@ -1,5 +1,6 @@
 # organoid -- one-command set-up, demo, tests and figures on Debian bookworm.
-# `make demo` and `make test` install whatever is missing first (scripts/setup.sh).
+# `make demo` and `make test` install whatever is missing first (scripts/setup.sh); the
+# targets that run the workflow (and `make test`, whose suite dry-runs it) add Snakemake.
 
 PY      := .venv/bin/python
 # Open MPI refuses to run as root without these flags (CI and the dev machines run as root).
@@ -9,22 +10,27 @@ PYTEST  := -m pytest -p no:cacheprovider --color=no
 # fixtures (FE branches, meshes) are computed once
 XDIST   := -n 2 --dist loadfile
 JOBS    ?= 2
+# the studies as one Snakemake workflow (workflow/Snakefile, docs/workflow.md)
+SNAKE   := snakemake --profile workflow/profiles/local -j $(JOBS)
 
-.PHONY: setup demo test test-serial test-mpi test-slow figures figures-linear \
+.PHONY: setup setup-workflow demo test test-serial test-mpi test-slow figures figures-linear \
         figures-postbuckling figures-beyond figures-extensions readme docs bench clean
 
 setup:
 	@bash scripts/setup.sh
 
+setup-workflow:
+	@bash scripts/setup.sh --workflow
+
 demo: setup
 	$(PY) -m organoid demo --out out/demo
 
 # Default test run: the serial suite, then the tests marked `mpi` again on 2 MPI ranks.
-test: setup
+test: setup-workflow
 	$(PY) $(PYTEST) -q $(XDIST)
 	$(MPIRUN) $(PY) $(PYTEST) -q -m "mpi and not slow" tests
 
-test-serial: setup
+test-serial: setup-workflow
 	$(PY) $(PYTEST) -q $(XDIST)
 
 # every finite-element test on 2 MPI ranks
@@ -35,7 +41,10 @@ test-mpi: setup
 test-slow: setup
 	$(PY) $(PYTEST) -q $(XDIST) -m slow
 
-figures: figures-linear figures-postbuckling figures-beyond figures-extensions readme
+# Every study, summary, figure and docs table, as the workflow's jobs (-j JOBS at once); the
+# workflow reruns only what is missing or older than its inputs
+figures: setup-workflow
+	$(SNAKE) all
 
 # write the measured tables (paper/figures/*) into the docs pages, and the README's commands
 # with what they print now
@@ -46,25 +55,20 @@ readme: setup
 docs: setup
 	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
 
-figures-linear: setup
-	$(PY) paper/run_linear.py --jobs $(JOBS)
+figures-linear: setup-workflow
+	$(SNAKE) linear
 
-figures-postbuckling: setup
-	$(PY) paper/run_postbuckling.py
+figures-postbuckling: setup-workflow
+	$(SNAKE) postbuckling
 
-# Past the threshold: arclength branches, stability, events, Koiter, the grid (resumable)
-figures-beyond: setup
-	$(PY) paper/run_beyond.py --set all
-	$(PY) paper/run_adapt.py
-	$(PY) paper/fig_beyond.py
+# Past the threshold: arclength branches, stability, events, Koiter, the grid, the
+# refinement study (one job per case)
+figures-beyond: setup-workflow
+	$(SNAKE) beyond
 
 # Other tissues and growth laws: generalised Stroh, FE cross-validation, phase map
-figures-extensions: setup
-	$(PY) paper/extensions_linear.py
-	$(PY) paper/crossval_extensions.py
-	$(PY) paper/fung_example.py
-	$(PY) paper/fig_phasemap.py
-	$(PY) paper/infer_presets.py
+figures-extensions: setup-workflow
+	$(SNAKE) extensions
 
 bench: setup
 	$(PY) benchmarks/stroh.py
@@ -73,7 +77,9 @@ bench: setup
 	$(PY) benchmarks/fem.py
 	$(PY) benchmarks/stability.py
 	$(PY) benchmarks/beyond.py
+	$(PY) benchmarks/relax.py --resolution both
 	$(PY) benchmarks/test_suite.py
+	$(PY) benchmarks/profile.py
 
 clean:
-	rm -rf out .pytest_cache docs/_build docs/auto_demos docs/_generated docs/cli.md docs/api.md
+	rm -rf out .pytest_cache .snakemake workflow/.done docs/_build docs/auto_demos docs/_generated docs/cli.md docs/api.md
