@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.fem
+pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ALPHA_R, ALPHA_GAMMA, G_MAX = 0.9, 0.5, 2.15   # up to just below the threshold (2.160)
@@ -63,11 +63,13 @@ def test_two_ranks_reproduce_serial(tmp_path):
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("OMPI_", "PMIX_", "PMI_", "HYDRA_"))}
     env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    # the timeout only guards against a hang: on 2 cores shared with the other test worker
+    # and a load of 6, the run took 2 to 5 minutes
     cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-n", "2", sys.executable, "-m",
            "organoid", "postbuckle", "--alpha-R", str(ALPHA_R), "--alpha-gamma",
            str(ALPHA_GAMMA), "--g-max", str(G_MAX), "--resolution", "coarse", "--land",
            *map(str, LANDINGS), "--xdmf-every", "-1", "--no-progress", "--out", str(out)]
-    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     data = read_csv(out / "observables.csv")
     import json
