@@ -411,12 +411,17 @@ def test_mpirun_sigterm_interrupts_every_rank(tmp_path):
     out = tmp_path / "c.csv"
     p = subprocess.Popen(MPIRUN + ORGANOID + _sweep(out, "3000"),
                          env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.monotonic()
-    while not (out.exists() and len(_data_lines(out)) >= 2):
-        assert p.poll() is None and time.monotonic() - t0 < 120
-        time.sleep(0.2)
-    p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=60)
+    try:
+        t0 = time.monotonic()
+        while not (out.exists() and len(_data_lines(out)) >= 2):
+            assert p.poll() is None and time.monotonic() - t0 < 120
+            time.sleep(0.2)
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:  # a failed wait: no job outlives the test
+            p.kill()
+            p.communicate()
     assert p.returncode in (1, 143)
     assert "Traceback" not in err and err.count("organoid: interrupted (SIGTERM)") == 1, err
     assert out.read_text().endswith("\n") and len(_data_lines(out)) >= 2
