@@ -484,6 +484,7 @@ def test_postbuckle_refuses_an_earlier_run(shared_tmp, capsys):
 
 
 @pytest.mark.fem
+@pytest.mark.mpi
 def test_postbuckle_disk_full_keeps_rows_and_says_failed(shared_tmp, capsys, monkeypatch):
     """observables.csv cannot take its third row (header, g = 1, then the disk is full);
     --overwrite clears the stale event file of the earlier run first."""
