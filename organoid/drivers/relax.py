@@ -9,6 +9,7 @@ at the end `final`: stable, negative_directions, delta_r, energy, sulci, contact
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
@@ -28,7 +29,7 @@ from ..fem.problem import OrganoidProblem
 from ..numerics.descent import DescentOptions, descend
 from ..numerics.newton import ConvergenceError
 from ..params import Params
-from ..paths import collective, create_output_dir
+from ..paths import collective, create_output_dir, describe_os_error
 from ..stroh import NoRootError, critical_threshold
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
@@ -225,6 +226,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         return bool(last.get("self_contact")) or (gap is not None and gap == gap and gap < 0)
 
     status = "failed"
+    write_error = None
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
                          point_stability.st, cfg.descent, scale=scale, monitors=[monitor],
@@ -247,15 +249,23 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     except KeyboardInterrupt:
         status = "interrupted"
         raise
+    except OSError as e:  # a full disk: the complete rows stay, run.json names the file
+        write_error = e
+        info.update(failure_reason="output", message=describe_os_error(e))
+        raise
     finally:
         info.update(status=status, steps=len(run.rows),
                     finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
         if out is not None:
+            # with a write error pending, the others are not allowed to hide it
+            quiet = contextlib.suppress(OSError) if write_error else contextlib.nullcontext()
             if writer is not None:
-                writer.write(max(len(run.rows) - 1, 0))
+                with quiet:
+                    writer.write(max(len(run.rows) - 1, 0))
                 writer.close()
             csv.close()
-            write_json(Path(out) / "run.json", info, comm)
+            with quiet:
+                write_json(Path(out) / "run.json", info, comm)
         point_stability.destroy()
     return run
 
