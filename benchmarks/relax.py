@@ -1,10 +1,10 @@
 """Benchmark of `organoid relax` (organoid.drivers.relax) at alpha_R = 0.9, alpha_gamma = 0,
-g = 1.76 (past the Stroh threshold, inside the stable range of the wrinkle): from the radial
-state pushed along its lowest unstable eigenvector down to the stable wrinkle, with the
-full-disk stability of every accepted step.  Targets (2 cores): <= 120 s on the coarse
+g = 1.75 (past the Stroh threshold, inside the stable range of the wrinkle on both meshes):
+from the radial state pushed along its lowest unstable eigenvector down to the stable
+wrinkle, with the full-disk stability of every accepted step.  Targets (2 cores): <= 120 s on the coarse
 mesh, <= 900 s on the default mesh.
 
-    python benchmarks/relax.py [--resolution coarse|default|both] [--g 1.76]
+    python benchmarks/relax.py [--resolution coarse|default|both] [--g 1.75]
 
 Prints the wall and CPU time, the number of descent steps, the landed state and
 PASS/FAIL against the target.  Always exits 0.
@@ -40,7 +40,7 @@ def run(resolution: str, g: float) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--resolution", default="coarse", choices=("coarse", "default", "both"))
-    ap.add_argument("--g", type=float, default=1.76)
+    ap.add_argument("--g", type=float, default=1.75)
     args = ap.parse_args(argv)
     logging.getLogger().setLevel(logging.WARNING)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
