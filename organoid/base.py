@@ -49,21 +49,9 @@ def admissible_g_max(params: Params, g_max: float, tissue: Tissue = PAPER_TISSUE
     the lock-up): beyond, the moduli vary in a boundary layer at the interface that the Magnus
     step count does not resolve, and the step exponentials overflow (docs/extensions.md)."""
     material, growth = check_tissue(tissue).material, tissue.growth
-    if material.neo_hookean:
-        return float(g_max), ""
-    hi_I1 = float(I1_reached(params, g_max, tissue))
-    lim = material.stability_limit(hi_I1, cap=STIFFENING_CAP)
-    if lim > hi_I1:
-        return float(g_max), ""
-    lo, hi = 1.0, float(g_max)
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if float(I1_reached(params, mid, tissue)) < lim:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-12:
-            break
+    lo, lim = admissible_bisection(lambda g: I1_reached(params, g, tissue), g_max, material)
+    if lim is None:
+        return lo, ""
     with np.errstate(all="ignore"):
         a_lim = 2.0 * float(material.W1(np.array(lim * (1 - 1e-9))))
     if a_lim >= 0.999 * STIFFENING_CAP:
@@ -77,6 +65,29 @@ def admissible_g_max(params: Params, g_max: float, tissue: Tissue = PAPER_TISSUE
 
 
 STIFFENING_CAP = 10.0
+
+
+def admissible_bisection(I1_reached, g_max: float, material):
+    """(g, lim): lim the I1 at which `material` stops being admissible (defined, elliptic,
+    2 W1 below STIFFENING_CAP) and g the largest growth with I1_reached(g) < lim, by
+    bisection to 1e-12; (g_max, None) if I1_reached(g_max) (the largest I1 of the body at
+    growth g, increasing in g) stays below it.  I1 is the argument of the material's W."""
+    if material.neo_hookean:
+        return float(g_max), None
+    hi_I1 = float(I1_reached(g_max))
+    lim = material.stability_limit(hi_I1, cap=STIFFENING_CAP)
+    if lim > hi_I1:
+        return float(g_max), None
+    lo, hi = 1.0, float(g_max)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if float(I1_reached(mid)) < lim:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-12:
+            break
+    return lo, lim
 
 
 # ----------------------------------------------------------------------------------------
@@ -109,6 +120,45 @@ def _cheb_integral(coef):
     for k in range(2, n + 1):
         out[..., k] = (c[..., k - 1] - c[..., k + 1]) / (2.0 * k)
     return out
+
+
+def cheb_antiderivative(g, k, c, r_o, r_i: float, integrand, chop: bool):
+    """(inv, P, P1, n): for each distinct g of the batch g (k, c, r_o of its shape), the
+    Chebyshev series on [r_i, r_o] of integrand(rho, k, c) (rho of shape (n_g, n), k and c
+    (n_g, 1)), of degree n doubled from 32 until the tail is below 1e-13 relative;
+    P the coefficients of its antiderivative (zero at r_i), one row per distinct g, P1 their
+    value at r_o and inv the row of each g.  chop drops the coefficients below round-off
+    for every g."""
+    # one series per distinct g (a batch over modes x g repeats each g)
+    ug, inv = np.unique(g.ravel(), return_inverse=True)
+    first = np.zeros(ug.shape, dtype=int)
+    first[inv[::-1]] = np.arange(inv.size)[::-1]
+    k, c, r_o = k.ravel()[first], c.ravel()[first], r_o.ravel()[first]
+    h = r_o - r_i
+    n = 32
+    while True:
+        x, C = _cheb_matrix(n)
+        rho = r_i + 0.5 * h[:, None] * (x + 1.0)
+        coef = integrand(rho, k[:, None], c[:, None]) @ C.T
+        # absolute floor 1: the integrand is O(1) or larger where it matters
+        scale = np.maximum(np.max(np.abs(coef), axis=-1, initial=0.0), 1.0)
+        tail = np.max(np.abs(coef[:, -3:]), axis=-1, initial=0.0)
+        if np.all(tail <= 1e-13 * scale) or n >= 1024 or not np.all(np.isfinite(coef)):
+            break
+        n *= 2
+    if chop:
+        big = np.nonzero(np.any(np.abs(coef) > 1e-16 * scale[:, None], axis=0))[0]
+        coef = coef[:, :max(int(big[-1]) + 1 if big.size else 1, 2)]
+    P = _cheb_integral(coef) * (0.5 * h[:, None])  # d/dx = (h/2) d/d rho
+    return inv.reshape(g.shape), P, P.sum(axis=-1), n
+
+
+def cheb_integral_to(P, P1, inv, r, r_i: float, r_o, idx=None):
+    """int_r^{r_o} of the integrand of the series (P, P1, inv) of cheb_antiderivative at
+    radius r, `idx` selecting the batch element of each r (r_o already selected)."""
+    x = 2.0 * (r - r_i) / (r_o - r_i) - 1.0
+    u = inv if idx is None else inv[idx]
+    return P1[u] - _clenshaw(P[u], x)
 
 
 class RadialBatch:
@@ -159,42 +209,20 @@ class RadialBatch:
         return 2.0 * self.material.W1(I1), 4.0 * self.material.W11(I1)
 
     def _build_table(self):
-        # one series per distinct g (a batch over modes x g repeats each g)
-        ug, inv = np.unique(self.g.ravel(), return_inverse=True)
-        self._inv = inv.reshape(self.g.shape)
-        first = np.zeros(ug.shape, dtype=int)
-        first[inv[::-1]] = np.arange(inv.size)[::-1]
-        k, c = self.k.ravel()[first], self.c.ravel()[first]
-        r_i, r_o = self.params.alpha_R, self.r_o.ravel()[first]
-        h = r_o - r_i
-        n = 32
-        while True:
-            x, C = _cheb_matrix(n)
-            rho = r_i + 0.5 * h[:, None] * (x + 1.0)
-            lam2 = k[:, None] * rho * rho / (rho * rho + c[:, None])
+        material = self.material
+
+        def integrand(rho, k, c):
+            lam2 = k * rho * rho / (rho * rho + c)
             I1 = lam2 + 1.0 / lam2
-            f = 2.0 * self.material.W1(I1) * (1.0 / lam2 - lam2) / rho
-            coef = f @ C.T
-            # absolute floor 1: the integrand is O(1) or larger where it matters
-            scale = np.maximum(np.max(np.abs(coef), axis=-1, initial=0.0), 1.0)
-            tail = np.max(np.abs(coef[:, -3:]), axis=-1, initial=0.0)
-            if np.all(tail <= 1e-13 * scale) or n >= 1024 or not np.all(np.isfinite(coef)):
-                break
-            n *= 2
-        # chop the coefficients that are below round-off for every g
-        big = np.nonzero(np.any(np.abs(coef) > 1e-16 * scale[:, None], axis=0))[0]
-        coef = coef[:, :max(int(big[-1]) + 1 if big.size else 1, 2)]
-        P = _cheb_integral(coef) * (0.5 * h[:, None])  # d/dx = (h/2) d/d rho
-        self._P = P
-        self._P1 = P.sum(axis=-1)  # value at x = 1 (r_o)
-        self.n_cheb = n
+            return 2.0 * material.W1(I1) * (1.0 / lam2 - lam2) / rho
+
+        self._inv, self._P, self._P1, self.n_cheb = cheb_antiderivative(
+            self.g, self.k, self.c, self.r_o, self.params.alpha_R, integrand, chop=True)
 
     def integral(self, r, idx=None):
         """I(r) = int_r^{r_o} 2 W1 (lambda^-2 - lambda^2) d rho / rho (general materials)."""
-        r_o = self._sel(self.r_o, idx)
-        x = 2.0 * (r - self.params.alpha_R) / (r_o - self.params.alpha_R) - 1.0
-        u = self._inv if idx is None else self._inv[idx]
-        return self._P1[u] - _clenshaw(self._P[u], x)
+        return cheb_integral_to(self._P, self._P1, self._inv, r, self.params.alpha_R,
+                                self._sel(self.r_o, idx), idx)
 
     def pressure(self, r, idx=None, lam2=None, a=None):
         """Multiplier p in the cortex at current radius r."""

@@ -21,12 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import _cheb_integral, _cheb_matrix, _clenshaw, growth_stretches
+from .base import STIFFENING_CAP  # noqa: F401  (the sphere's search stops there too)
+from .base import admissible_bisection, cheb_antiderivative, cheb_integral_to, growth_stretches
 from .params import ParameterError, Params, check_growth
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
-
-#: 2 W1 at which the search in g stops (as organoid.base.STIFFENING_CAP)
-STIFFENING_CAP = 10.0
 
 
 def check_sphere_params(params: Params) -> Params:
@@ -61,21 +59,9 @@ def admissible_g_max(params: Params, g_max: float, tissue: Tissue = PAPER_TISSUE
     """(g, reason): the largest g <= g_max at which the tissue is defined, passes the
     material's ellipticity test at I1 - 1 and has 2 W1 < STIFFENING_CAP in the whole shell."""
     material = check_tissue(tissue).material
-    if material.neo_hookean:
-        return float(g_max), ""
-    hi = float(I1_reached(params, g_max, tissue))
-    lim = material.stability_limit(hi, cap=STIFFENING_CAP)
-    if lim > hi:
-        return float(g_max), ""
-    lo, up = 1.0, float(g_max)
-    for _ in range(200):
-        mid = 0.5 * (lo + up)
-        if float(I1_reached(params, mid, tissue)) < lim:
-            lo = mid
-        else:
-            up = mid
-        if up - lo < 1e-12:
-            break
+    lo, lim = admissible_bisection(lambda g: I1_reached(params, g, tissue), g_max, material)
+    if lim is None:
+        return lo, ""
     return lo * (1 - 1e-9), (f"{material.describe()} reaches its limit at I1 - 1 = {lim:.6g} "
                              f"(g = {lo:.6g}, {tissue.growth.name} growth)")
 
@@ -123,30 +109,17 @@ class SphereBatch:
         return 2.0 * self.material.W1(I1), 4.0 * self.material.W11(I1)
 
     def _build_table(self):
-        ug, inv = np.unique(self.g.ravel(), return_inverse=True)
-        self._inv = inv.reshape(self.g.shape)
-        first = np.zeros(ug.shape, dtype=int)
-        first[inv[::-1]] = np.arange(inv.size)[::-1]
-        k, c = self.k.ravel()[first], self.c.ravel()[first]
-        r_i, r_o = self.params.alpha_R, self.r_o.ravel()[first]
-        h = r_o - r_i
-        n = 32
-        while True:
-            x, C = _cheb_matrix(n)
-            rho = r_i + 0.5 * h[:, None] * (x + 1.0)
+        material, nh = self.material, self.nh
+
+        def integrand(rho, k, c):
             r3 = rho ** 3
-            lam = np.cbrt(k[:, None] * r3 / (r3 + c[:, None]))
+            lam = np.cbrt(k * r3 / (r3 + c))
             lam2 = lam * lam
-            a = 2.0 * self.material.W1(shell_I1(lam)) if not self.nh else 1.0
-            f = 2.0 * a * (1.0 / (lam2 * lam2) - lam2) / rho
-            coef = f @ C.T
-            scale = np.maximum(np.max(np.abs(coef), axis=-1, initial=0.0), 1.0)
-            tail = np.max(np.abs(coef[:, -3:]), axis=-1, initial=0.0)
-            if np.all(tail <= 1e-13 * scale) or n >= 1024 or not np.all(np.isfinite(coef)):
-                break
-            n *= 2
-        P = _cheb_integral(coef) * (0.5 * h[:, None])
-        self._P, self._P1 = P, P.sum(axis=-1)
+            a = 2.0 * material.W1(shell_I1(lam)) if not nh else 1.0
+            return 2.0 * a * (1.0 / (lam2 * lam2) - lam2) / rho
+
+        self._inv, self._P, self._P1, _ = cheb_antiderivative(
+            self.g, self.k, self.c, self.r_o, self.params.alpha_R, integrand, chop=False)
 
     def integral(self, r, idx=None):
         """int_r^r_o 2 a (lambda^-4 - lambda^2) d rho / rho."""
@@ -156,10 +129,8 @@ class SphereBatch:
             def F(x):
                 return -0.5 / x ** 4 - 2.0 / x
             return F(lo) - F(lr)
-        r_o = self._sel(self.r_o, idx)
-        x = 2.0 * (r - self.params.alpha_R) / (r_o - self.params.alpha_R) - 1.0
-        u = self._inv if idx is None else self._inv[idx]
-        return self._P1[u] - _clenshaw(self._P[u], x)
+        return cheb_integral_to(self._P, self._P1, self._inv, r, self.params.alpha_R,
+                                self._sel(self.r_o, idx), idx)
 
     def T_rr(self, r, idx=None):
         return self._sel(self.T_o, idx) + self.integral(r, idx)

@@ -13,12 +13,11 @@ derivatives of W (always the complex-step ones) and the integrator.  Slow: for t
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .params import Params
 from .sphere_stroh import core_vectors, sphere_blocks, surface_impedance
-from .stroh_compound import _laplace_det
+from .stroh_compound import pluecker_criterion
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 
@@ -37,29 +36,19 @@ def compound_sphere_criterion(l, g, params: Params, tissue: Tissue = PAPER_TISSU
 
     T_o = -2.0 * params.alpha_gamma / r_o
     phi = np.vstack([np.eye(2), surface_impedance(l, params.alpha_gamma, r_o)])
-    Y0 = np.outer(phi[:, 0], phi[:, 1]) - np.outer(phi[:, 1], phi[:, 0])
 
-    def rhs(r, y):
-        Y = y[:16].reshape(4, 4)
+    def generator(r, T):
         lm = lam(r)
         b_t = lm * lm
         b_r = 1.0 / (b_t * b_t)
         I1 = b_r + 2.0 * b_t - 1.0
         a = 2.0 * float(material.W1_numeric(I1))
         d = 4.0 * float(material.W11_numeric(I1))
-        p = a * b_r - y[16]
-        N = sphere_blocks(l, b_r, b_t, p, a, d) / r
-        dT = -2.0 * a * (b_r - b_t) / r
-        return np.concatenate([(N @ Y + Y @ N.T).ravel(), [dT]])
+        p = a * b_r - T
+        return sphere_blocks(l, b_r, b_t, p, a, d) / r, -2.0 * a * (b_r - b_t) / r
 
-    sol = solve_ivp(rhs, (r_o, aR), np.concatenate([Y0.ravel(), [T_o]]), method="DOP853",
-                    rtol=rtol, atol=atol)
-    if not sol.success:
-        raise RuntimeError(f"compound-matrix integration failed: {sol.message}")
-    Y = sol.y[:16, -1].reshape(4, 4)
-    p_L = 1.0 - sol.y[16, -1]
-    W = core_vectors(l, p_L)
-    return _laplace_det(Y / np.abs(Y).max(), W / np.abs(W).max())
+    return pluecker_criterion(generator, phi, T_o, r_o, aR,
+                              lambda p_L: core_vectors(l, p_L), rtol, atol)
 
 
 def compound_sphere_g_l(l, params: Params, guess, width=0.01,

@@ -30,8 +30,10 @@ import numpy as np
 
 from .params import ParameterError, Params, check_growth
 from .sphere_base import SphereBaseState, SphereBatch, admissible_g_max, check_sphere_params
-from .stroh import (NoRootError, _GL3, _expm_small, _gram_schmidt, _gram_schmidt_inplace,
-                    _illinois, _magnus6, _qr_pos, localisation_of)
+from .stroh import (Criterion, _gram_schmidt_inplace, _march, _qr_pos, localisation_of,
+                    matching_criterion, mode_profile)
+from .threshold_scan import (NoRootError, adaptive_thresholds, interface_transition,
+                             search_thresholds)
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 
@@ -128,7 +130,6 @@ def _integrate_frame(l, params: Params, g, n_steps, store: bool = False,
     shape = l.shape
     lf, gf = l.ravel(), g.ravel()
     n_e = np.broadcast_to(np.asarray(n_steps, dtype=int), shape).ravel()
-    n_max = int(n_e.max())
     sb = SphereBatch(params, gf, tissue)
     t_o = np.log(sb.r_o)
     t_i = math.log(params.alpha_R)
@@ -141,39 +142,18 @@ def _integrate_frame(l, params: Params, g, n_steps, store: bool = False,
     Psi[:, 2:, :] = surface_impedance(lf, params.alpha_gamma, sb.r_o)
     Psi = Psi * scale
     _gram_schmidt_inplace(Psi)
-    frames = [Psi[0].copy()] if store else None
-    rfac = [] if store else None
-    kk, bb = np.nonzero(np.arange(n_max)[:, None] < n_e[None, :])
-    r = np.exp(t_o[bb, None] + (kk[:, None] + np.array(_GL3)[None, :]) * h[bb, None])
-    N = sphere_blocks(lf[bb, None], *sb.coefficients(r, bb[:, None]))
-    A = N * scale[bb, None] / col[bb, None]
-    E = np.empty((n_max, lf.size, 4, 4))
-    E[...] = np.eye(4)
-    E[kk, bb] = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[bb, None, None]))
-    for k in range(n_max):
-        Psi = E[k] @ Psi
-        if store:
-            Psi, R = _gram_schmidt(Psi, with_r=True)
-            frames.append(Psi[0])
-            rfac.append(R[0])
-        else:
-            _gram_schmidt_inplace(Psi)
+
+    def generator(r, bb):
+        return sphere_blocks(lf[bb, None], *sb.coefficients(r, bb[:, None])) \
+            * scale[bb, None] / col[bb, None]
+
+    Psi, stored = _march(Psi, t_o, h, n_e, generator, store)
     Phi, _ = _qr_pos(Psi / scale)
     Phi = Phi.reshape(shape + (4, 2))
     p_L = sb.p_L.reshape(shape)
     if store:
-        ts = t_o[0] + h[0] * np.arange(n_max + 1)
-        return Phi, p_L, ts, np.stack(frames), np.stack(rfac), scale[0]
+        return (Phi, p_L, *stored, scale[0])
     return Phi, p_L
-
-
-@dataclass(frozen=True)
-class Criterion:
-    """F pole free, D = det(W_S - Z(r_i) W_U), detPhiU = 0 at the poles of Z(r_i)."""
-    F: np.ndarray
-    D: np.ndarray
-    detPhiU: np.ndarray
-    Z: np.ndarray
 
 
 def _normalised_core(l, p_L):
@@ -187,14 +167,7 @@ def criterion(l, g, params: Params, n_steps=None, tissue: Tissue = PAPER_TISSUE)
     if n_steps is None:
         n_steps = mode_steps(l, tissue)
     Phi, p_L = _integrate_frame(l, params, g, n_steps, tissue=tissue)
-    W = _normalised_core(np.broadcast_to(l, p_L.shape), p_L)
-    F = np.linalg.det(np.concatenate([Phi, W], axis=-1))
-    PU, PS = Phi[..., :2, :], Phi[..., 2:, :]
-    detU = np.linalg.det(PU)
-    with np.errstate(all="ignore"):
-        Z = PS @ np.linalg.inv(PU)
-        D = np.linalg.det(W[..., 2:, :] - Z @ W[..., :2, :])
-    return Criterion(F=F, D=D, detPhiU=detU, Z=Z)
+    return matching_criterion(Phi, _normalised_core(np.broadcast_to(l, p_L.shape), p_L))
 
 
 # ----------------------------------------------------------------------------------------
@@ -219,78 +192,9 @@ def degree_thresholds(params: Params, degrees, g_max: float = 4.0, dg: float = 0
     confirmed with the accurate step count on a tight bracket and refined by Illinois."""
     ls = np.array([check_degree(x) for x in np.atleast_1d(degrees)], dtype=int)
     check_sphere_params(params)
-    g_max = check_growth(g_max)
-    if g_max <= 1.0:
-        raise ParameterError("g_max must be > 1")
-    check_tissue(tissue)
-    g_max, g_limit = admissible_g_max(params, g_max, tissue)
-    kw = {"tissue": tissue}
-    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(ls, tissue),
-                            ls.shape)
-    n_coarse = np.maximum(12, (n_acc if tissue.material.neo_hookean else n_acc // 2) // 5)
-    n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
-    grid = np.linspace(1.0, g_max, n_grid)
-    grid[0] = 1.0 + 1e-9
-    F = np.full((len(ls), n_grid), np.nan)
-    cells = [[] for _ in ls]
-    chunk = 8
-    open_ = np.arange(len(ls))
-    for j0 in range(0, n_grid, chunk - 1):
-        j1 = min(n_grid, j0 + chunk)
-        F[np.ix_(open_, np.arange(j0, j1))] = criterion(
-            ls[open_, None], grid[None, j0:j1], params, n_steps=n_coarse[open_, None], **kw).F
-        still = []
-        for i in open_:
-            s = np.sign(F[i, :j1])
-            cells[i] = list(np.nonzero(s[:-1] * s[1:] <= 0)[0])
-            if not cells[i]:
-                still.append(i)
-        open_ = np.array(still, dtype=int)
-        if j1 == n_grid or open_.size == 0:
-            break
-    scanned = np.array([np.max(np.nonzero(np.isfinite(F[i]))[0]) for i in range(len(ls))])
-    result = np.full(ls.shape, np.nan)
-    pending = [i for i in range(len(ls)) if cells[i]]
-    while pending:
-        idx = np.array(pending)
-        k = np.array([cells[i].pop(0) for i in pending])
-        ga, gb = grid[k], grid[k + 1]
-        fa, fb = F[idx, k], F[idx, k + 1]
-        with np.errstate(all="ignore"):
-            x0 = np.where(fb != fa, (ga * fb - gb * fa) / (fb - fa), 0.5 * (ga + gb))
-        x0 = np.clip(np.where(np.isfinite(x0), x0, 0.5 * (ga + gb)), ga, gb)
-        ll, nn = ls[idx], n_acc[idx]
-        lo = np.maximum(1.0 + 1e-9, x0 - 0.02 * dg)
-        hi = np.minimum(g_max, x0 + 0.02 * dg)
-        Flo = criterion(ll, lo, params, nn, **kw).F
-        Fhi = criterion(ll, hi, params, nn, **kw).F
-        ok = np.sign(Flo) * np.sign(Fhi) <= 0
-        if not ok.all():
-            w_lo = np.where(ok, lo, np.maximum(1.0 + 1e-9, ga - dg))
-            w_hi = np.where(ok, hi, np.minimum(g_max, gb + dg))
-            Flo = np.where(ok, Flo, criterion(ll, w_lo, params, nn, **kw).F)
-            Fhi = np.where(ok, Fhi, criterion(ll, w_hi, params, nn, **kw).F)
-            lo, hi = w_lo, w_hi
-            ok = np.sign(Flo) * np.sign(Fhi) <= 0
-
-        def fun(x, active, ll=ll, nn=nn):
-            return criterion(ll, x, params, nn, **kw).F
-
-        root = _illinois(fun, lo, hi, np.where(ok, Flo, 1.0), np.where(ok, Fhi, -1.0), xtol)
-        check = criterion(ll, root, params, nn, **kw)
-        genuine = ok & (np.abs(check.detPhiU) > 1e-6)
-        for j, i in enumerate(pending):
-            if genuine[j] and not np.isfinite(result[i]):
-                result[i] = root[j]
-        pending = [i for i in pending if not np.isfinite(result[i])]
-        for i in pending:
-            if not cells[i] and scanned[i] < n_grid - 1:
-                j0 = scanned[i]
-                F[i, j0:] = criterion(ls[i], grid[j0:], params, n_steps=n_coarse[i], **kw).F
-                scanned[i] = n_grid - 1
-                s = np.sign(F[i, j0:])
-                cells[i] = [j0 + c for c in np.nonzero(s[:-1] * s[1:] <= 0)[0]]
-        pending = [i for i in pending if cells[i]]
+    result, g_max, g_limit = search_thresholds(params, ls, criterion, mode_steps,
+                                               admissible_g_max, g_max, dg, xtol, n_steps,
+                                               tissue)
     return DegreeThresholds(params=params, degrees=ls, g=result, g_max=g_max, tissue=tissue,
                             g_limit=g_limit)
 
@@ -325,29 +229,12 @@ def sphere_threshold(alpha_R, alpha_gamma=0.0, l_max: int | None = None, g_max: 
         l_max = check_degree(l_max)
         dt = degree_thresholds(params, np.arange(2, l_max + 1), g_max=g_max, **kw)
         return _threshold_from(params, dt.degrees, dt.g, l_max, dt)
-    block = 30
-    ls = np.arange(2, block + 2)
-    dt = degree_thresholds(params, ls, g_max=g_max, **kw)
-    g_max = dt.g_max
-    gl, alll = list(dt.g), list(ls)
-    while True:
-        arr = np.array(gl)
-        g_cr = np.inf if np.all(np.isnan(arr)) else np.nanmin(arr)
-        tail = arr[-10:]
-        ft = tail[np.isfinite(tail)]
-        if np.all(np.isnan(tail) | (tail > g_cr)) and np.all(np.diff(ft) >= -1e-12):
-            top = alll[-1]
-            probes = np.array([q for q in (2 * top, 4 * top, 8 * top) if q <= 2000])
-            cap = min(g_max, g_cr * (1 + 1e-9)) if np.isfinite(g_cr) else g_max
-            pr = degree_thresholds(params, probes, g_max=cap, **kw).g
-            if np.all(np.isnan(pr) | (pr > g_cr)):
-                break
-        if alll[-1] >= 1000:
-            break
-        new = np.arange(alll[-1] + 1, alll[-1] + 1 + block)
-        gl.extend(degree_thresholds(params, new, g_max=g_max, **kw).g)
-        alll.extend(new)
-    return _threshold_from(params, np.array(alll), np.array(gl), int(alll[-1]), dt)
+
+    def thresholds(ls, g_max):
+        return degree_thresholds(params, ls, g_max=g_max, **kw)
+
+    ls, g, dt = adaptive_thresholds(thresholds, g_max)
+    return _threshold_from(params, ls, g, int(ls[-1]), dt)
 
 
 def _threshold_from(params, ls, g, l_max, dt: DegreeThresholds) -> SphereThreshold:
@@ -402,26 +289,9 @@ def sphere_mode(params: Params, l: int, g: float, n_steps=None, n_core: int = 60
     _, p_L, ts, frames, rfac, scale = _integrate_frame(
         np.array(float(l)), params, np.array(g), n_steps, store=True, tissue=tissue)
     W = _normalised_core(np.array(float(l)), p_L)
-    M = np.concatenate([frames[-1] / scale, W], axis=-1)
-    _, s, vt = np.linalg.svd(M)
-    a, b = vt[-1, :2], vt[-1, 2:]
-    n = len(rfac)
-    coeff = np.empty((n + 1, 2))
-    coeff[n] = a
-    for k in range(n - 1, -1, -1):
-        coeff[k] = np.linalg.solve(rfac[k], coeff[k + 1])
-    eta = (np.einsum("kij,kj->ki", frames, coeff) / scale[..., 0])[::-1]
-    r_c = np.exp(ts)[::-1]
-    ri = params.alpha_R
-    r_l = np.linspace(0.0, ri, n_core + 1)[:-1]
-    x = r_l / ri
-    eta_l = -(np.outer(x ** (l - 1), W[:, 0]) * b[0] + np.outer(x ** (l + 1), W[:, 1]) * b[1])
-    r = np.concatenate([r_l, r_c])
-    U = np.concatenate([eta_l[:, 0], eta[:, 0]])
-    V = np.concatenate([eta_l[:, 1], eta[:, 1]])
-    norm = U[int(np.argmax(np.abs(U)))]
-    return SphereMode(params=params, l=l, g=g, r=r, U=U / norm, V=V / norm,
-                      residual=float(s[-1] / s[0]))
+    r, U, V, residual = mode_profile(l, ts, frames, rfac, lambda x: x / scale, W,
+                                     params.alpha_R, n_core)
+    return SphereMode(params=params, l=l, g=g, r=r, U=U, V=V, residual=residual)
 
 
 def critical_sphere_mode(th: SphereThreshold) -> SphereMode:
@@ -436,18 +306,8 @@ def sphere_transition(alpha_R: float, lo: float = 0.0, hi: float = 3.0, tol: flo
         th = sphere_threshold(alpha_R, ag, g_max=g_max, tissue=tissue)
         return critical_sphere_mode(th).localisation == "interface"
 
-    if at_interface(lo):
-        return lo
-    if not at_interface(hi):
-        raise NoRootError(f"the sphere's critical mode stays at the free surface up to "
-                          f"alpha_gamma = {hi:g} (alpha_R = {alpha_R:g})")
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if at_interface(mid):
-            hi = mid
-        else:
-            lo = mid
-    return 0.5 * (lo + hi)
+    return interface_transition(at_interface, lo, hi, tol, "the sphere's critical mode",
+                                alpha_R)
 
 
 # ----------------------------------------------------------------------------------------

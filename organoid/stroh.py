@@ -14,15 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .base import BaseState, RadialBatch, admissible_g_max
-from .params import Params, ParameterError, check_growth, check_mode
+from .params import Params, check_growth, check_mode
+from .threshold_scan import (NoRootError, adaptive_thresholds, interface_transition,
+                             search_thresholds)
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 # Gauss-Legendre nodes of the 6th-order Magnus integrator.
 _GL3 = (0.5 - math.sqrt(15) / 10, 0.5, 0.5 + math.sqrt(15) / 10)
-
-
-class NoRootError(RuntimeError):
-    """A mode has no bifurcation below the requested growth limit."""
 
 
 # ----------------------------------------------------------------------------------------
@@ -200,7 +198,6 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     shape = m.shape
     mf, gf = m.ravel(), g.ravel()
     n_e = np.broadcast_to(np.asarray(n_steps, dtype=int), shape).ravel()
-    n_max = int(n_e.max())
     r_o, p_L, blocks = _block_source(params, gf, tissue)
     t_o = np.log(r_o)
     t_i = math.log(params.alpha_R)
@@ -212,19 +209,39 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     Psi[:, 0, 0] = 1.0
     Psi[:, 1, 1] = 1.0
     Psi[:, 2:, :] = auxiliary_impedance(mf, params, r_o) / mf[:, None, None]
+
+    def generator(r, bb):
+        return blocks(mf[bb, None], r, bb[:, None]) * col[bb, None] / scale[bb, None]
+
+    Psi, stored = _march(Psi, t_o, h, n_e, generator, store)
+    Phi, _ = _qr_pos(Psi * scale)
+    Phi = Phi.reshape(shape + (4, 2))
+    p_L = p_L.reshape(shape)
+    if store:
+        return (Phi, p_L, *stored, scale[0])
+    return Phi, p_L
+
+
+def _march(Psi, t_o, h, n_e, generator, store=False):
+    """Carry the frames Psi (n, 4, 2) through n_e[i] sixth-order Magnus steps of size h[i]
+    in t = log r from t_o[i]; generator(r, bb) is the generator at radii r (..., 3) (the
+    Gauss nodes of the steps) of batch elements bb.  Returns Psi at the end and a tuple,
+    with store=True the t grid, the frames along it and the Gram-Schmidt R factor of each
+    step (of element 0), else empty."""
+    n_max = int(n_e.max())
     frames = [Psi[0].copy()] if store else None
     rfac = [] if store else None
     # All step exponentials at once (vectorised over steps and batch); only the product
     # with the frame is sequential.  Elements with fewer steps get identities at the end.
     kk, bb = np.nonzero(np.arange(n_max)[:, None] < n_e[None, :])
     r = np.exp(t_o[bb, None] + (kk[:, None] + np.array(_GL3)[None, :]) * h[bb, None])
-    A = blocks(mf[bb, None], r, bb[:, None]) * col[bb, None] / scale[bb, None]
-    E = np.empty((n_max, mf.size, 4, 4))
+    A = generator(r, bb)
+    E = np.empty((n_max, Psi.shape[0], 4, 4))
     E[...] = np.eye(4)
     E[kk, bb] = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[bb, None, None]))
     for k in range(n_max):
         Psi = E[k] @ Psi
-        # Gram-Schmidt every step: in the prestressed cortex the two growing solutions
+        # Gram-Schmidt every step: in the prestressed body the two growing solutions
         # grow at rates that differ by O(m), so unorthogonalised columns would align.
         if store:
             Psi, R = _gram_schmidt(Psi, with_r=True)
@@ -232,13 +249,10 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
             rfac.append(R[0])
         else:
             _gram_schmidt_inplace(Psi)
-    Phi, _ = _qr_pos(Psi * scale)
-    Phi = Phi.reshape(shape + (4, 2))
-    p_L = p_L.reshape(shape)
     if store:
         ts = t_o[0] + h[0] * np.arange(n_max + 1)
-        return Phi, p_L, ts, np.stack(frames), np.stack(rfac), scale[0]
-    return Phi, p_L
+        return Psi, (ts, np.stack(frames), np.stack(rfac))
+    return Psi, ()
 
 
 def _gram_schmidt(P, with_r=False):
@@ -295,9 +309,13 @@ def criterion(m, g, params: Params, n_steps: int | None = None,
     if n_steps is None:
         n_steps = mode_steps(m, tissue)
     Phi, p_L = _integrate_frame(m, params, g, n_steps, tissue=tissue)
-    W = _normalised_lumen(np.broadcast_to(m, p_L.shape), p_L)
-    M = np.concatenate([Phi, W], axis=-1)
-    F = np.linalg.det(M)
+    return matching_criterion(Phi, _normalised_lumen(np.broadcast_to(m, p_L.shape), p_L))
+
+
+def matching_criterion(Phi, W) -> Criterion:
+    """The bifurcation functions from the frame Phi (..., 4, 2) of the outer solutions at
+    the interface and the regular inner solutions W (..., 4, 2), both [U; stress]."""
+    F = np.linalg.det(np.concatenate([Phi, W], axis=-1))
     PU, PS = Phi[..., :2, :], Phi[..., 2:, :]
     detU = np.linalg.det(PU)
     with np.errstate(all="ignore"):
@@ -307,48 +325,8 @@ def criterion(m, g, params: Params, n_steps: int | None = None,
 
 
 # ----------------------------------------------------------------------------------------
-# Root finding, vectorised over modes
+# Thresholds of the modes
 # ----------------------------------------------------------------------------------------
-def _illinois(fun, a, b, fa, fb, xtol, maxiter=60):
-    """Vectorised Illinois (modified regula falsi) on brackets [a, b] with fa*fb <= 0.
-
-    Stops per element when the bracket is narrower than xtol or the last update moved the
-    iterate by less than xtol/4 (regula falsi keeps one end fixed, so the bracket alone
-    shrinks slowly even when the iterate has converged)."""
-    a, b, fa, fb = (np.array(x, float) for x in (a, b, fa, fb))
-    side = np.zeros(a.shape, int)
-    x_old = np.full(a.shape, np.nan)
-    x = 0.5 * (a + b)
-    done = (fa == 0) | (fb == 0)
-    x = np.where(fa == 0, a, np.where(fb == 0, b, x))
-    for _ in range(maxiter):
-        scale = np.maximum(1.0, np.abs(a))
-        done |= np.abs(b - a) <= xtol * scale
-        done |= np.abs(x - x_old) <= 0.25 * xtol * scale
-        active = ~done
-        if not active.any():
-            break
-        with np.errstate(all="ignore"):
-            xn = (a * fb - b * fa) / (fb - fa)
-        bad = ~np.isfinite(xn) | (xn <= np.minimum(a, b)) | (xn >= np.maximum(a, b))
-        xn = np.where(bad, 0.5 * (a + b), xn)
-        x_old = np.where(active, x, x_old)
-        x = np.where(active, xn, x)
-        fx = np.where(active, fun(x, active), 0.0)
-        exact = active & (fx == 0)
-        done |= exact
-        left = np.sign(fx) == np.sign(fa)
-        upd_a = active & left & ~exact
-        upd_b = active & ~left & ~exact
-        # Illinois: halve the value kept at the end that survives twice in a row
-        fb = np.where(upd_a & (side == 1), 0.5 * fb, fb)
-        fa = np.where(upd_b & (side == -1), 0.5 * fa, fa)
-        a, fa = np.where(upd_a, x, a), np.where(upd_a, fx, fa)
-        b, fb = np.where(upd_b, x, b), np.where(upd_b, fx, fb)
-        side = np.where(upd_a, 1, np.where(upd_b, -1, side))
-    return x
-
-
 @dataclass(frozen=True)
 class ModeThresholds:
     """g_m for a set of modes; NaN where no root lies in (1, g_max]."""
@@ -365,97 +343,15 @@ def mode_thresholds(params: Params, modes, g_max: float = 4.0, dg: float = 0.05,
                     tissue: Tissue = PAPER_TISSUE) -> ModeThresholds:
     """First g in (1, g_max] at which the criterion vanishes, for each mode in `modes`.
 
-    A scan in g with a cheap integration locates the sign changes of the pole-free F; each
-    candidate is confirmed with the accurate integrator on a tight bracket around the
-    interpolated root (widened to the scan cell and its neighbours if needed) and refined by
-    Illinois iterations to xtol.  Candidates that do not confirm, or where the frame is
-    singular (a pole of Z), are rejected and the next sign change is tried.
-    The search stops below the g at which the material stops being defined or strongly
-    elliptic (ModeThresholds.g_max, .g_limit).
+    The sign changes of the pole-free F are bracketed by a cheap scan in g, confirmed with
+    the accurate step count and refined to xtol; poles of Z are rejected
+    (organoid.threshold_scan.scan_thresholds).  The search stops below the g at which the
+    material stops being defined or strongly elliptic (ModeThresholds.g_max, .g_limit).
     """
     modes = np.array([check_mode(m) for m in np.atleast_1d(modes)], dtype=int)
-    g_max = check_growth(g_max)
-    if g_max <= 1.0:
-        raise ParameterError("g_max must be > 1")
-    check_tissue(tissue)
-    g_max, g_limit = admissible_g_max(params, g_max, tissue)
-    kw = {"tissue": tissue}
-    n_acc = np.broadcast_to(n_steps if n_steps is not None else mode_steps(modes, tissue),
-                            modes.shape)
-    # the scan only brackets sign changes: the neo-Hookean count suffices for every material
-    n_coarse = np.maximum(12, (n_acc if tissue.material.neo_hookean else n_acc // 2) // 5)
-    n_grid = max(3, int(math.ceil((g_max - 1.0) / dg)) + 1)
-    grid = np.linspace(1.0, g_max, n_grid)
-    grid[0] = 1.0 + 1e-9
-    # Scan in chunks of g so that modes drop out of the (cheap) scan once bracketed.
-    F = np.full((len(modes), n_grid), np.nan)
-    cells = [[] for _ in modes]
-    chunk = 8
-    open_ = np.arange(len(modes))
-    for j0 in range(0, n_grid, chunk - 1):
-        j1 = min(n_grid, j0 + chunk)
-        F[np.ix_(open_, np.arange(j0, j1))] = criterion(
-            modes[open_, None], grid[None, j0:j1], params, n_steps=n_coarse[open_, None], **kw).F
-        still = []
-        for i in open_:
-            s = np.sign(F[i, :j1])
-            cells[i] = list(np.nonzero(s[:-1] * s[1:] <= 0)[0])
-            if not cells[i]:
-                still.append(i)
-        open_ = np.array(still, dtype=int)
-        if j1 == n_grid or open_.size == 0:
-            break
-    # modes bracketed early may still need later cells if their first candidate is
-    # rejected; those are scanned on demand below.
-    scanned_to = np.full(len(modes), 0)
-    for i in range(len(modes)):
-        scanned_to[i] = np.max(np.nonzero(np.isfinite(F[i]))[0]) if np.isfinite(F[i]).any() else 0
-    result = np.full(modes.shape, np.nan)
-    pending = [i for i in range(len(modes)) if cells[i]]
-    while pending:
-        idx = np.array(pending)
-        k = np.array([cells[i].pop(0) for i in pending])
-        ga, gb = grid[k], grid[k + 1]
-        fa, fb = F[idx, k], F[idx, k + 1]
-        with np.errstate(all="ignore"):
-            x0 = np.where(fb != fa, (ga * fb - gb * fa) / (fb - fa), 0.5 * (ga + gb))
-        x0 = np.clip(np.where(np.isfinite(x0), x0, 0.5 * (ga + gb)), ga, gb)
-        mm = modes[idx]
-        delta = 0.02 * dg
-        lo = np.maximum(1.0 + 1e-9, x0 - delta)
-        hi = np.minimum(g_max, x0 + delta)
-        Flo = criterion(mm, lo, params, n_acc[idx], **kw).F
-        Fhi = criterion(mm, hi, params, n_acc[idx], **kw).F
-        ok = np.sign(Flo) * np.sign(Fhi) <= 0
-        if not ok.all():
-            # interpolation missed: fall back to the scan cell widened by one cell each side
-            w_lo = np.where(ok, lo, np.maximum(1.0 + 1e-9, ga - dg))
-            w_hi = np.where(ok, hi, np.minimum(g_max, gb + dg))
-            Flo = np.where(ok, Flo, criterion(mm, w_lo, params, n_acc[idx], **kw).F)
-            Fhi = np.where(ok, Fhi, criterion(mm, w_hi, params, n_acc[idx], **kw).F)
-            lo, hi = w_lo, w_hi
-            ok = np.sign(Flo) * np.sign(Fhi) <= 0
-
-        def fun(x, active, mm=mm, nn=n_acc[idx]):
-            return criterion(mm, x, params, nn, **kw).F
-
-        root = _illinois(fun, lo, hi, np.where(ok, Flo, 1.0), np.where(ok, Fhi, -1.0), xtol)
-        check = criterion(mm, root, params, n_acc[idx], **kw)
-        genuine = ok & (np.abs(check.detPhiU) > 1e-6)
-        for j, i in enumerate(pending):
-            if genuine[j] and not np.isfinite(result[i]):
-                result[i] = root[j]
-        pending = [i for i in pending if not np.isfinite(result[i])]
-        for i in pending:
-            if not cells[i] and scanned_to[i] < n_grid - 1:
-                # first candidate rejected: extend the scan of this mode to the end
-                j0 = scanned_to[i]
-                F[i, j0:] = criterion(modes[i], grid[j0:], params, n_steps=n_coarse[i],
-                                       **kw).F
-                scanned_to[i] = n_grid - 1
-                s = np.sign(F[i, j0:])
-                cells[i] = [j0 + c for c in np.nonzero(s[:-1] * s[1:] <= 0)[0]]
-        pending = [i for i in pending if cells[i]]
+    result, g_max, g_limit = search_thresholds(params, modes, criterion, mode_steps,
+                                               admissible_g_max, g_max, dg, xtol, n_steps,
+                                               tissue)
     return ModeThresholds(params=params, modes=modes, g=result, g_max=g_max, tissue=tissue,
                           g_limit=g_limit)
 
@@ -498,10 +394,9 @@ def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None 
                        g_max: float = 4.0, tissue: Tissue = PAPER_TISSUE) -> Threshold:
     """g_cr, m_cr and the table g_m for m = 2..m_max.
 
-    With m_max=None the cut-off is chosen adaptively: modes are added in blocks until
-    g_m has risen above g_cr over a whole block and sparse probes at 2x, 4x and 8x the
-    cut-off are above g_cr as well (high modes localise at the free surface or at the
-    interface and tend to a finite limit, which the probes sample).
+    With m_max=None the cut-off is chosen adaptively: modes are added in blocks until g_m
+    has risen above g_cr and sparse probes of higher modes are above it too
+    (organoid.threshold_scan.adaptive_thresholds).
     tissue: organoid.tissue.Tissue (default the paper's neo-Hookean tissue with isotropic
     growth); g stays below the material's limit (Threshold.g_max, .g_limit).
     """
@@ -511,38 +406,12 @@ def critical_threshold(alpha_R, alpha_gamma=0.0, alpha_k=0.0, m_max: int | None 
         m_max = check_mode(m_max)
         mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max, **kw)
         return _threshold_from(params, mt.modes, mt.g, m_max, mt.g_max, mt)
-    block = 30
-    modes = np.arange(2, block + 2)
-    mt = mode_thresholds(params, modes, g_max=g_max, **kw)
-    g_max = mt.g_max
-    gm = list(mt.g)
-    allm = list(modes)
-    while True:
-        g_arr = np.array(gm)
-        if np.all(np.isnan(g_arr)):
-            g_cr = np.inf
-        else:
-            g_cr = np.nanmin(g_arr)
-        tail = g_arr[-10:]
-        tail_ok = np.all(np.isnan(tail) | (tail > g_cr)) and (
-            np.all(np.isnan(tail)) or np.all(np.diff(tail[np.isfinite(tail)]) >= -1e-12))
-        if tail_ok:
-            top = allm[-1]
-            probes = np.array([2 * top, 4 * top, 8 * top])
-            probes = probes[probes <= 2000]
-            # only "is any probe below g_cr?" matters: search each up to g_cr
-            pr = np.array([mode_thresholds(params, [q], g_max=min(g_max, g_cr * (1 + 1e-9)),
-                                           **kw).g[0]
-                           for q in probes]) if np.isfinite(g_cr) else \
-                mode_thresholds(params, probes, g_max=g_max, **kw).g
-            if np.all(np.isnan(pr) | (pr > g_cr)):
-                break
-        if allm[-1] >= 1000:
-            break
-        new = np.arange(allm[-1] + 1, allm[-1] + 1 + block)
-        gm.extend(mode_thresholds(params, new, g_max=g_max, **kw).g)
-        allm.extend(new)
-    return _threshold_from(params, np.array(allm), np.array(gm), int(allm[-1]), g_max, mt)
+
+    def thresholds(modes, g_max):
+        return mode_thresholds(params, modes, g_max=g_max, **kw)
+
+    modes, g, mt = adaptive_thresholds(thresholds, g_max)
+    return _threshold_from(params, modes, g, int(modes[-1]), mt.g_max, mt)
 
 
 def _threshold_from(params, modes, g, m_max, g_max, mt: ModeThresholds) -> Threshold:
@@ -620,34 +489,43 @@ def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = Non
         BaseState(params, g, tissue)  # ParameterError beyond the material's range
     if n_steps is None:
         n_steps = 4 * int(np.max(mode_steps(m, tissue)))
-    Phi_end, p_L, ts, frames, rfac, scale = _integrate_frame(
+    _, p_L, ts, frames, rfac, scale = _integrate_frame(
         np.array(float(m)), params, np.array(g), n_steps, store=True, tissue=tissue)
     W = _normalised_lumen(np.array(float(m)), p_L)
-    # frames are balanced: eta = scale * frame.  Null vector of [scale*Psi_N, W].
-    PsiN = frames[-1]
-    M = np.concatenate([PsiN * scale, W], axis=-1)
+    # frames are balanced: eta = scale * frame
+    r, U, V, residual = mode_profile(m, ts, frames, rfac, lambda x: x * scale, W,
+                                     params.alpha_R, n_lumen)
+    return ModeShape(params=params, m=m, g=g, r=r, U=U, V=V, residual=residual,
+                     tissue=tissue)
+
+
+def mode_profile(k, ts, frames, rfac, to_eta, W, r_i, n_inner):
+    """(r, U, V, residual) of mode index k (m of the disk, l of the sphere) from the stored
+    inward integration (t grid ts from r_o, orthonormal frames and Gram-Schmidt R factors of
+    `_march`, to_eta mapping balanced columns (..., 4, j) to eta) and the regular inner
+    solutions W (..., 4, 2) ~ r^(k-1), r^(k+1): the null vector of [Phi(r_i), W] gives the
+    two combinations, the outer one carried back along the integration.  U, V over the
+    inner region (n_inner points from 0) and the shell, max |U| = 1; residual is the
+    smallest relative singular value of the matching matrix (0 at a bifurcation)."""
+    M = np.concatenate([to_eta(frames[-1]), W], axis=-1)
     _, s, vt = np.linalg.svd(M)
     a, b = vt[-1, :2], vt[-1, 2:]
     # back-substitute: Psi_{k+1} R_{k+1} = E_k Psi_k, so coefficients c_k = R_{k+1}^-1 c_{k+1}
     n = len(rfac)
     coeff = np.empty((n + 1, 2))
     coeff[n] = a
-    for k in range(n - 1, -1, -1):
-        coeff[k] = np.linalg.solve(rfac[k], coeff[k + 1])
-    eta_c = np.einsum("kij,kj->ki", frames, coeff) * scale[..., 0]
+    for j in range(n - 1, -1, -1):
+        coeff[j] = np.linalg.solve(rfac[j], coeff[j + 1])
+    eta_c = to_eta(np.einsum("kij,kj->ki", frames, coeff)[..., None])[::-1, :, 0]
     r_c = np.exp(ts)[::-1]
-    eta_c = eta_c[::-1]
-    ri = params.alpha_R
-    r_l = np.linspace(0.0, ri, n_lumen + 1)[:-1]
-    x = r_l / ri
-    eta_l = -(np.outer(x ** (m - 1), W[:, 0]) * b[0] + np.outer(x ** (m + 1), W[:, 1]) * b[1])
+    r_l = np.linspace(0.0, r_i, n_inner + 1)[:-1]
+    x = r_l / r_i
+    eta_l = -(np.outer(x ** (k - 1), W[:, 0]) * b[0] + np.outer(x ** (k + 1), W[:, 1]) * b[1])
     r = np.concatenate([r_l, r_c])
     U = np.concatenate([eta_l[:, 0], eta_c[:, 0]])
     V = np.concatenate([eta_l[:, 1], eta_c[:, 1]])
-    k = int(np.argmax(np.abs(U)))
-    norm = U[k]
-    return ModeShape(params=params, m=m, g=g, r=r, U=U / norm, V=V / norm,
-                     residual=float(s[-1] / s[0]), tissue=tissue)
+    norm = U[int(np.argmax(np.abs(U)))]
+    return r, U / norm, V / norm, float(s[-1] / s[0])
 
 
 def critical_mode(th: Threshold) -> ModeShape:
@@ -668,15 +546,4 @@ def transition_alpha_gamma(alpha_R: float, alpha_k: float = 0.0, lo: float = 0.0
         th = critical_threshold(alpha_R, ag, alpha_k, g_max=g_max, tissue=tissue)
         return critical_mode(th).localisation == "interface"
 
-    if at_interface(lo):
-        return lo
-    if not at_interface(hi):
-        raise NoRootError(f"the critical mode stays at the free surface up to "
-                          f"alpha_gamma = {hi:g} (alpha_R = {alpha_R:g})")
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if at_interface(mid):
-            hi = mid
-        else:
-            lo = mid
-    return 0.5 * (lo + hi)
+    return interface_transition(at_interface, lo, hi, tol, "the critical mode", alpha_R)

@@ -59,28 +59,38 @@ def compound_criterion(m, g, params: Params, tissue: Tissue = PAPER_TISSUE,
     r_o, lam2 = _kinematics(params, g, tissue.growth)
     r_i = params.alpha_R
     T_o = -params.alpha_gamma / r_o - params.alpha_k * (1.0 - 1.0 / r_o)
-    Z0 = auxiliary_impedance(m, params, r_o)
-    phi = np.vstack([np.eye(2), Z0])
-    Y0 = np.outer(phi[:, 0], phi[:, 1]) - np.outer(phi[:, 1], phi[:, 0])
+    phi = np.vstack([np.eye(2), auxiliary_impedance(m, params, r_o)])
 
-    def rhs(r, y):
-        Y = y[:16].reshape(4, 4)
-        T = y[16]
+    def generator(r, T):
         l2 = lam2(r)
         I1 = l2 + 1.0 / l2
         a = 2.0 * float(material.W1_numeric(I1))
         d = 4.0 * float(material.W11_numeric(I1))
         p = a / l2 - T
-        N = _blocks_general(m, l2, p, a, d) / r
-        dT = -a * (1.0 / l2 - l2) / r
+        return _blocks_general(m, l2, p, a, d) / r, -a * (1.0 / l2 - l2) / r
+
+    return pluecker_criterion(generator, phi, T_o, r_o, r_i,
+                              lambda p_L: lumen_eigenvectors(m, p_L), rtol, atol)
+
+
+def pluecker_criterion(generator, phi, T_o, r_o, r_i, inner_vectors, rtol, atol) -> float:
+    """det[phi1(r_i), phi2(r_i), w1, w2] (normalised) for any geometry: the Pluecker matrix
+    of the columns phi (4, 2) at r_o and T_rr = T_o there integrated to r_i, with
+    generator(r, T_rr) -> (N, dT_rr/dr) (N for d eta / dr) and inner_vectors(p_L) -> the
+    regular inner solutions (4, 2)."""
+    Y0 = np.outer(phi[:, 0], phi[:, 1]) - np.outer(phi[:, 1], phi[:, 0])
+
+    def rhs(r, y):
+        Y = y[:16].reshape(4, 4)
+        N, dT = generator(r, y[16])
         return np.concatenate([(N @ Y + Y @ N.T).ravel(), [dT]])
     y0 = np.concatenate([Y0.ravel(), [T_o]])
     sol = solve_ivp(rhs, (r_o, r_i), y0, method="DOP853", rtol=rtol, atol=atol)
     if not sol.success:
         raise RuntimeError(f"compound-matrix integration failed: {sol.message}")
     Y = sol.y[:16, -1].reshape(4, 4)
-    p_L = 1.0 - sol.y[16, -1]   # T_rr continuous at r_i, T = (1 - p_L) I in the lumen
-    W = lumen_eigenvectors(m, p_L)
+    p_L = 1.0 - sol.y[16, -1]   # T_rr continuous at r_i, T = (1 - p_L) I inside
+    W = inner_vectors(p_L)
     return _laplace_det(Y / np.abs(Y).max(), W / np.abs(W).max())
 
 

@@ -21,6 +21,7 @@ LAYERS = {
     "util": ["organoid", "organoid.progress", "organoid.params", "organoid.paths",
              "organoid.signals"],
     "physics": ["organoid.materials", "organoid.tissue", "organoid.base", "organoid.stroh",
+                "organoid.threshold_scan",
                 "organoid.stroh_*", "organoid.sphere_*", "organoid.fem.tags",
                 "organoid.fem.energy"],
     # generic numerics: know no organoid (and DOLFINx-version calls, fem.compat)
