@@ -158,7 +158,8 @@ def _phase_crossing(points_info, index: int) -> bool:
     rotation of the pattern) is unchanged and the neutral count changed: the crossing was
     the rotation's (organoid.fem.problem.PhaseMode)."""
     a, b = points_info.get(index - 1, {}), points_info.get(index, {})
-    return (a.get("negative_directions_antisymmetric") == b.get("negative_directions_antisymmetric")
+    key = "negative_directions_antisymmetric"
+    return (a.get(key) == b.get(key)
             and a.get("neutral_directions", 0) != b.get("neutral_directions", 0))
 
 

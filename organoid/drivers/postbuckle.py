@@ -277,7 +277,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             rec.state(1.0, 0, 0.0)
             branch = continuation(
                 problem.continuation_problem(),
-                Natural(cfg.g_max, copt, tuple(cfg.continuation.landings), th.g_cr if th else None, newton),
+                Natural(cfg.g_max, copt, tuple(cfg.continuation.landings),
+                        th.g_cr if th else None, newton),
                 monitors=[lambda pt: rec.state(pt.lam, pt.iterations, pt.wall_time)], log=log)
         else:
             branch = _arclength(problem, stability, cfg, rec, log, th)
