@@ -295,6 +295,16 @@ def describe_os_error(e: OSError) -> str:
     return f"cannot write {os.fspath(name)!r}: {why}"
 
 
+def disk_full(directory) -> bool:
+    """Less than 1 MiB free where `directory` lives (a writer that failed without saying
+    why, as gmsh and HDF5 do, most likely ran out of room)."""
+    try:
+        st = os.statvfs(directory)
+    except OSError:
+        return False
+    return st.f_bavail * st.f_frsize < (1 << 20)
+
+
 def as_output_error(e: OSError, path) -> OutputError:
     """`e` as an OutputError naming `path` (unless it names a file already)."""
     if isinstance(e, OutputError) and e.filename is not None:
@@ -346,12 +356,7 @@ def check_complete(tmp, last_line_start: bytes, path=None) -> None:
         raise as_output_error(e, path or tmp) from None
     if lines and lines[-1].startswith(last_line_start):
         return
-    try:
-        st = os.statvfs(tmp.parent)
-        full = st.f_bavail * st.f_frsize < (1 << 20)
-    except OSError:
-        full = False
-    if full:
+    if disk_full(tmp.parent):
         raise OutputError(errno.ENOSPC, os.strerror(errno.ENOSPC), os.fspath(path or tmp))
     raise OutputError(errno.EIO, "the file was written incompletely", os.fspath(path or tmp))
 
@@ -462,6 +467,6 @@ __all__ = ["check_output_file", "check_output_dir", "create_output_dir",
            "check_output_file_collective",
            "check_output_dir_collective", "collective", "claim_output_dir", "run_kind",
            "acquire_lock", "lock_output_file", "release_locks", "LOCK_NAME", "RUN_MARKERS",
-           "OutputError", "describe_os_error", "as_output_error", "atomic_write",
+           "OutputError", "describe_os_error", "as_output_error", "atomic_write", "disk_full",
            "write_text_atomic", "check_complete", "AppendFile",
            "cut_partial_row"]

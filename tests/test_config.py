@@ -3,6 +3,8 @@ once, when it is made, with the field named; the conflicts refused, not ignored;
 command line reporting them with the flag's name, before any work."""
 import pytest
 
+from _helpers import assert_one_line_naming
+
 from organoid.cli import main
 from organoid.progress import launcher_rank
 
@@ -83,12 +85,7 @@ def test_cli_refuses_ignored_or_conflicting_options(extra, flag, tmp_path, capsy
     out = tmp_path / "run"
     rc = main(["postbuckle", "--alpha-R", "0.9", "--g-max", "1.2", "--resolution", "coarse",
                "--out", str(out), *extra])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2
-    if launcher_rank() == 0:  # under mpirun only rank 0 prints
-        assert len(err) == 1 and flag in err[0], err
-    else:
-        assert err == []
+    assert_one_line_naming(rc, capsys, flag)
     assert not out.exists()
 
 

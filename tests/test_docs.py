@@ -5,26 +5,18 @@ builds with Sphinx with warnings as errors.
 Not marked `fem`, so it runs once (serially), not again under mpirun; the build imports the
 FE command modules (the CLI reference) and skips without DOLFINx.
 """
-import importlib.util
 import pathlib
 import subprocess
 import sys
 
 import pytest
+from _helpers import load_update_readme
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 
 
-def _update_readme():
-    spec = importlib.util.spec_from_file_location("update_readme",
-                                                  ROOT / "paper" / "update_readme.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-U = _update_readme()
+U = load_update_readme()
 PAGES = U.pages()
 
 

@@ -1,25 +1,17 @@
 """README.md is a front door: at most 200 lines, `make demo` and `make test` first (the CI's
 .ci/run calls `make test`), and the commands it shows print what it says they print now
 (the block is written by paper/update_readme.py)."""
-import importlib.util
 import pathlib
 import re
 
 import pytest
+from _helpers import load_update_readme
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 
 
-def _update_readme():
-    spec = importlib.util.spec_from_file_location("update_readme",
-                                                  ROOT / "paper" / "update_readme.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-U = _update_readme()
+U = load_update_readme()
 NUMBER = re.compile(r"[-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
 
 

@@ -8,8 +8,9 @@ import json
 import numpy as np
 import pytest
 
+from _helpers import assert_one_line_naming
+
 from organoid.cli import main
-from organoid.progress import launcher_rank
 
 pytestmark = pytest.mark.fem
 
@@ -81,10 +82,5 @@ def test_from_a_saved_state_of_the_same_stable_wrinkle(relaxed, tmp_path_factory
 ])
 def test_bad_inputs_one_line_exit_2(extra, flag, tmp_path, capsys):
     rc = main(["relax", *ARGS, *extra, "--out", str(tmp_path / "o")])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2
-    if launcher_rank() == 0:  # under mpirun only rank 0 prints
-        assert len(err) == 1 and flag in err[0], err
-    else:
-        assert err == []
+    assert_one_line_naming(rc, capsys, flag)
     assert not (tmp_path / "o").exists()

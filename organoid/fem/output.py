@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..paths import AppendFile, OutputError, as_output_error, atomic_write
+from ..paths import AppendFile, OutputError, as_output_error, atomic_write, disk_full
 from . import compat
 from .energy import kinematics
 from .mesh import reference_cartesian
@@ -248,12 +248,7 @@ def _hdf5_error(path: Path, error) -> OutputError:
     import os
     if isinstance(error, OSError):
         return as_output_error(error, path)
-    try:
-        st = os.statvfs(path.parent)
-        full = st.f_bavail * st.f_frsize < (1 << 20)
-    except OSError:
-        full = False
-    if full:
+    if disk_full(path.parent):
         return OutputError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
     return OutputError(errno.EIO, f"HDF5 write failed ({error or 'on another rank'})",
                        str(path))

@@ -1,0 +1,27 @@
+"""Helpers shared by several test modules (tests/ is on sys.path under pytest)."""
+import importlib.util
+import pathlib
+
+from organoid.progress import launcher_rank
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def load_update_readme():
+    """paper/update_readme.py as a module (it is a script, not part of the package)."""
+    spec = importlib.util.spec_from_file_location("update_readme",
+                                                  ROOT / "paper" / "update_readme.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def assert_one_line_naming(rc, capsys, flag, status=2):
+    """A command refused its input: exit `status`, and on rank 0 (the only rank that
+    prints under mpirun) one line on stderr naming `flag`."""
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == status
+    if launcher_rank() == 0:
+        assert len(err) == 1 and flag in err[0], err
+    else:
+        assert err == []
