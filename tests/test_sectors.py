@@ -52,7 +52,11 @@ def test_antisymmetric_conditions():
         axis = (np.isclose(xyz[:, 1], 0) | np.isclose(xyz[:, 1], np.pi)) & (xyz[:, 0] > 1e-9)
         centre = np.isclose(xyz[:, 0], 0)
         assert np.all(u[axis, 0] == 0)
-        assert np.sum(u[axis, 1] == 0) == 1        # the pin: u_y free elsewhere on the axis
+        # the pin: u_y free elsewhere on the axis (one node over all ranks; owned dofs only)
+        n_owned = V.dofmap.index_map.size_local
+        owned = np.arange(len(u)) < n_owned
+        pinned = int(np.sum((u[:, 1] == 0) & axis & owned))
+        assert om.mesh.comm.allreduce(pinned) == 1
         assert np.all(u[centre] == 0)
         if element == "th":
             assert anti.n_pressure_fixed > 0 and sym.n_pressure_fixed == 0
