@@ -75,12 +75,13 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
     metric(w, w_k) -> UFL scalar form of the distance between the Function w and the
     Function w_k (same space); stability: an organoid.numerics.stability.Stability of
     problem.energy at problem.w (its inertia says stable or not, its eigenvectors give the
-    push direction); scale(x) -> the size of a Vec x that `push` refers to (default: its
-    largest entry).  monitors(point) run after every accepted state with point.data =
+    push direction); scale(x) -> the signed size of a Vec x that `push` refers to
+    (default: its entry of largest magnitude, with its sign: side +1 pushes that entry
+    up).  monitors(point) run after every accepted state with point.data =
     {energy, eta, negative_directions, step}; the start is point 0; stop(point) -> True
     ends the descent there (status "stopped", e.g. where the caller's model stops being
-    valid).  Returns a Branch
-    (method "descent"); problem.w holds its last accepted state."""
+    valid).  Returns a Branch (method "descent"); problem.w holds its last accepted
+    state."""
     import dolfinx.fem as fem
     opt = options
     w = problem.w
@@ -132,6 +133,22 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
     def unstable() -> int:
         return stability.inertia().unstable
 
+    def rises(e_new) -> bool:
+        return e_new > e_k + opt.energy_tol * max(1.0, abs(e_k))
+
+    def relative_step() -> float:
+        """|w - w_k| / |w_k| in the metric, before the state is accepted."""
+        return math.sqrt(max(scalar(dist_form), 0.0) / max(scalar(norm_form), 1e-300))
+
+    def take(its, step, e_new):
+        """Accept the state in w (energy e_new) and record it; True if stop() ends here."""
+        nonlocal e_k, n
+        accept()
+        e_k = e_new
+        n = unstable()
+        return record(its, step, n, e_k)
+
+    e_k, n = math.nan, -1
     try:
         accept()
         e_k = scalar(energy_form)
@@ -172,11 +189,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     return branch
                 # the pushed state is the next anchor: the proximal term must not pull
                 # the state back onto the saddle
-                step = math.sqrt(max(scalar(dist_form), 0.0) / max(scalar(norm_form), 1e-300))
-                accept()
-                e_k = e_new
-                n = unstable()
-                if record(0, step, n, e_k):
+                if take(0, relative_step(), e_new):
                     branch.status = STOPPED
                     return branch
             try:
@@ -192,7 +205,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     return branch
                 continue
             e_new = scalar(energy_form)
-            if e_new > e_k + opt.energy_tol * max(1.0, abs(e_k)):
+            if rises(e_new):
                 restore()
                 eta.value = float(eta.value) * opt.grow
                 if float(eta.value) > opt.eta_max:
@@ -200,11 +213,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     branch.message = f"eta above {opt.eta_max:g}: the energy would rise"
                     return branch
                 continue
-            step = math.sqrt(max(scalar(dist_form), 0.0) / max(scalar(norm_form), 1e-300))
-            accept()
-            e_k = e_new
-            n = unstable()
-            if record(its, step, n, e_k):
+            if take(its, relative_step(), e_new):
                 branch.status = STOPPED
                 return branch
             if its <= opt.fast_iterations:
@@ -218,14 +227,11 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     restore()
                     continue
                 e_new = scalar(energy_form)
-                step = math.sqrt(max(scalar(dist_form), 0.0) / max(scalar(norm_form), 1e-300))
-                if e_new > e_k + opt.energy_tol * max(1.0, abs(e_k)) or \
-                        step > opt.polish_tol or unstable() > 0:
+                step = relative_step()
+                if rises(e_new) or step > opt.polish_tol or unstable() > 0:
                     restore()
                     continue
-                accept()
-                e_k = e_new
-                record(its, step, 0, e_k)
+                take(its, step, e_new)  # the end either way: stop() has nothing to cut
                 return branch
     finally:
         prox_solver.destroy()
