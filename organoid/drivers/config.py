@@ -24,7 +24,7 @@ from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude
 from ..fem.mesh import COMPUTATIONAL_KINDS, MeshSpec
 from ..fem.spaces import DEFAULT_ELEMENT, check_element
 from ..numerics.arclength import ArclengthOptions
-from ..numerics.continuation import ContinuationOptions
+from ..numerics.continuation import ContinuationOptions, Natural
 from ..numerics.newton import NewtonOptions
 from ..numerics.petsctools import PetscOptionError, check_petsc_options
 from ..params import ParameterError, Params
@@ -242,6 +242,11 @@ class PostbuckleConfig:
     def with_(self, **groups) -> "PostbuckleConfig":
         """A copy with some groups' fields replaced: with_(output={"progress": False})."""
         return replace(self, **{k: replace(getattr(self, k), **v) for k, v in groups.items()})
+
+    def natural_method(self, g_cr: float | None) -> Natural:
+        """Natural continuation up to g_max, steps limited near g_cr (None: no limit)."""
+        co = self.continuation
+        return Natural(self.g_max, co.natural, tuple(co.landings), g_cr, self.solver.newton)
 
     def branch_study(self) -> BranchStudy:
         """How the arclength phases follow the branch."""

@@ -26,7 +26,7 @@ from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
 from ..fem.problem import OrganoidProblem
 from ..numerics.branch import Branch
-from ..numerics.continuation import Natural, continuation
+from ..numerics.continuation import continuation
 from .branch import SWITCH_AMPLITUDE, critical_point, follow_secondary, run_arclength
 from .config import PostbuckleConfig
 from .radial import critical_eigenvector
@@ -160,6 +160,7 @@ class Recorder:
         self.on_state = on_state
         self.branch = 0
         self.natural_failed_g = None   # where the natural phase of an arclength run stopped
+        self.skip_start = False        # the next start point is a row already (hand-over)
         self._done = 0
         self._t0 = time.perf_counter()
 
@@ -195,7 +196,12 @@ class Recorder:
             self._done = max(self._done, n)
 
     def point(self, state, obs, stab):
-        """An arclength point (organoid.numerics.arclength.State)."""
+        """An arclength point (organoid.numerics.arclength.State); with skip_start set, its
+        start point (index 0) is not recorded again."""
+        if self.skip_start and state.index == 0:
+            self.skip_start = False
+            self.restart_clock()
+            return
         now = time.perf_counter()
         self.state(state.lam, state.iterations, now - self._t0, s=state.s, obs=obs, stab=stab)
         self._t0 = now
@@ -276,9 +282,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
             rec.state(1.0, 0, 0.0)
             branch = continuation(
-                problem.continuation_problem(),
-                Natural(cfg.g_max, copt, tuple(cfg.continuation.landings),
-                        th.g_cr if th else None, newton),
+                problem.continuation_problem(), cfg.natural_method(th.g_cr if th else None),
                 monitors=[lambda pt: rec.state(pt.lam, pt.iterations, pt.wall_time)], log=log)
         else:
             branch = _arclength(problem, stability, cfg, rec, log, th)
@@ -343,9 +347,7 @@ def _natural_phase(problem, cfg, rec: Recorder, log, th):
 
     rec.state(1.0, 0, 0.0)
     res = continuation(problem.continuation_problem(),
-                       Natural(cfg.g_max, cfg.continuation.natural,
-                               tuple(cfg.continuation.landings), th.g_cr if th else None,
-                               cfg.solver.newton),
+                       cfg.natural_method(th.g_cr if th else None),
                        monitors=[on_step], stop=lambda pt: rec.delta_r >= HANDOVER_DELTA_R,
                        log=log)
     if res.status == "completed":
@@ -400,22 +402,11 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
         if log:
             log(f"hand-over to arclength at g = {problem.g:.8g}")
     n_before = len(rec.run.observables)
-    skip = [not cfg.continuation.switch and bool(rec.run.observables)]
-
-    class _Primary:
-        """The hand-over state is the last natural row already: skip the first point."""
-        @staticmethod
-        def point(state, obs, stab):
-            if skip[0] and state.index == 0:
-                skip[0] = False
-                rec.restart_clock()
-                return
-            rec.point(state, obs, stab)
-
-        event = staticmethod(rec.event)
-
+    # the hand-over state is the last natural row already
+    rec.skip_start = not cfg.continuation.switch and bool(rec.run.observables)
     rec.restart_clock()
-    br = run_arclength(problem, study, stability, _Primary, log, switch_from, tangent=tangent)
+    br = run_arclength(problem, study, stability, rec, log, switch_from, tangent=tangent)
+    rec.skip_start = False
     if tangent is not None:
         tangent[0].destroy()
     if br.status == "failed":
