@@ -116,8 +116,9 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
     }
 
 
-def stroh_threshold(cfg: PostbuckleConfig):
-    """The Stroh threshold of the run's parameters and model (None: none below g = 4)."""
+def stroh_threshold(cfg):
+    """The Stroh threshold of a configuration's params and model (a PostbuckleConfig or a
+    RelaxConfig; None: none below g = 4)."""
     p = cfg.params
     try:
         return critical_threshold(p.alpha_R, p.alpha_gamma, p.alpha_k, tissue=cfg.model.tissue)
@@ -148,6 +149,13 @@ def branch_setup(cfg: PostbuckleConfig, om, th):
     return problem, stability, violation
 
 
+def state_row(obs, stab: dict, its: int, wall: float, s: float, branch: int = 0) -> dict:
+    """One row of observables.csv: the observables, the Newton iterations and wall time,
+    s, the branch and the stability (without the event functions)."""
+    return {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
+            "branch": branch, **{k: v for k, v in stab.items() if not k.startswith("event")}}
+
+
 class Recorder:
     """Writes every converged state of a run as it comes: the run's rows, observables.csv,
     the XDMF fields, the shapes at events, the progress bar.  `branch` is the branch the
@@ -174,9 +182,7 @@ class Recorder:
         run.observables.append(obs)
         run.stability.append(stab)
         run.branches.append(self.branch)
-        row = {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
-               "branch": self.branch,
-               **{k: v for k, v in stab.items() if not k.startswith("event")}}
+        row = state_row(obs, stab, its, wall, s, self.branch)
         if self.csv is not None:
             self.csv.write(row)
         if self.on_state is not None:

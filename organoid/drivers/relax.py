@@ -22,7 +22,7 @@ import ufl
 from .. import __version__
 from ..fem import compat
 from ..fem.energy import BULK_DEGREE, PAPER_MODEL, kinematics
-from ..fem.mesh import MeshSpec, build_mesh
+from ..fem.mesh import build_mesh
 from ..fem.observables import CSV_COLUMNS, furrow_angles
 from ..fem.output import CsvLog, FieldWriter, write_json
 from ..fem.problem import OrganoidProblem
@@ -30,10 +30,9 @@ from ..numerics.descent import DescentOptions, descend
 from ..numerics.newton import ConvergenceError
 from ..params import Params
 from ..paths import collective, create_output_dir, describe_os_error
-from ..stroh import NoRootError, critical_threshold
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
-from .postbuckle import branch_mesh, branch_setup, stroh_threshold
+from .postbuckle import branch_mesh, branch_setup, state_row, stroh_threshold
 from .states import load_state, state_path
 
 STARTS = ("switch", "from")
@@ -116,9 +115,10 @@ def _start_switch(problem, cfg, log):
     return {"type": "switch", "g": cfg.g}
 
 
-def load_run_state(cfg, comm):
+def load_run_state(cfg, comm, th):
     """(OrganoidProblem of the run in cfg.source with the state of row cfg.row, start
-    record).  The run's parameters and model must be the relaxation's."""
+    record); th: the Stroh threshold of cfg (None: none).  The run's parameters and model
+    must be the relaxation's."""
     src = Path(cfg.source)
     try:
         info = json.loads((src / "run.json").read_text())
@@ -133,7 +133,6 @@ def load_run_state(cfg, comm):
     if not path.is_file():
         raise ConfigError("row", f"no saved state {path} (run postbuckle --save-states)")
     mesh, imp = info["mesh"], info["imperfection"]
-    MeshSpec(cfg.params.alpha_R, mesh["resolution"], mesh["kind"])
     refine = info["mesh"].get("refine_near_surface") or ()
     pcfg = PostbuckleConfig(
         params=cfg.params, g_max=info["g_max"], model=cfg.model,
@@ -146,7 +145,6 @@ def load_run_state(cfg, comm):
         study=StudyConfig(imperfection=None if info.get("switch") else imp["amplitude"],
                           perturb=None if info.get("switch") else imp["type"],
                           stability=False))
-    th = stroh_threshold(pcfg)
     om = branch_mesh(pcfg, th, comm)
     problem, _, _ = branch_setup(pcfg, om, th)
     if problem.n_dofs != info["dofs"]:
@@ -159,13 +157,9 @@ def load_run_state(cfg, comm):
 def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     out = cfg.output.out
-    try:
-        th = critical_threshold(cfg.params.alpha_R, cfg.params.alpha_gamma,
-                                cfg.params.alpha_k, tissue=cfg.model.tissue)
-    except NoRootError:
-        th = None
+    th = stroh_threshold(cfg)
     if cfg.start == "from":
-        problem, start = load_run_state(cfg, comm)
+        problem, start = load_run_state(cfg, comm, th)
     else:
         om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
                         resolve_mode=th.m_cr if th else None)
@@ -181,8 +175,9 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     info = run.info = {
         "package": "organoid", "version": __version__, "mpi_ranks": comm.size,
         "command": "relax", "params": cfg.params.as_dict(), "g": cfg.g,
-        "model": cfg.model.as_dict(), "element": cfg.solver.element,
-        "mesh": {"kind": cfg.mesh.kind, "resolution": cfg.mesh.resolution,
+        "model": cfg.model.as_dict(), "element": problem.element,
+        # the mesh relaxed on (with --from, the source run's)
+        "mesh": {"kind": problem.om.spec.kind, "resolution": problem.om.spec.resolution,
                  **problem.om.stats()},
         "dofs": problem.n_dofs, "start": start, "descent": asdict(cfg.descent),
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
@@ -204,9 +199,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     def monitor(pt):
         obs = evaluator.evaluate(cfg.g)
         stab = point_stability.at((pt.index, cfg.g))
-        row = {**obs.as_dict(), "newton_iterations": pt.iterations,
-               "wall_time": pt.wall_time, "s": pt.s, "branch": 0,
-               **{k: v for k, v in stab.items() if k != "event"}}
+        row = state_row(obs, stab, pt.iterations, pt.wall_time, pt.s)
         run.rows.append(row)
         if csv is not None:
             csv.write(row)
