@@ -141,7 +141,7 @@ class RadialProblem:
         self.disc, self.W, self.comm, self.w = pb.disc, pb.W, pb.comm, pb.w
         self.coef, self.energy = pb.coeffs, pb.energy
         self.newton = pb.newton(prefix=PREFIXES["stability_newton"])
-        self.V, self.vmap = self.W.sub(0).collapse()
+        (self.V, self.vmap), _ = pb.subspaces()
         self.n_pressure = self.disc.n_pressure_dofs
         self.g = None
         self.probe = pb.probe

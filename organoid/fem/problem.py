@@ -63,6 +63,7 @@ class OrganoidProblem:
         self.energy = model.energy(u, p, self.coeffs, om, self.dX)
         self._probe = None
         self._evaluator = None
+        self._subspaces = None
         self._half = None
 
     # ---- discretisation ----------------------------------------------------------------
@@ -84,6 +85,14 @@ class OrganoidProblem:
         if self._probe is None:
             self._probe = BoundaryProbe(self.om, self.W)
         return self._probe
+
+    def subspaces(self):
+        """((V, vmap), (Q, qmap)): the displacement and pressure spaces collapsed from W
+        with their dof maps into W (collapsed once: the radial path interpolates at every
+        g)."""
+        if self._subspaces is None:
+            self._subspaces = (self.W.sub(0).collapse(), self.W.sub(1).collapse())
+        return self._subspaces
 
     # ---- state -------------------------------------------------------------------------
     @property
@@ -108,8 +117,7 @@ class OrganoidProblem:
         self.set_g(g)
         base = self.model.radial_state(self.params, g)
         comp = self.om.computational
-        V, vmap = self.W.sub(0).collapse()
-        Q, qmap = self.W.sub(1).collapse()
+        (V, vmap), (Q, qmap) = self.subspaces()
         fu = fem.Function(V)
         fu.interpolate(lambda x: base.displacement(reference_cartesian(x, comp)).T)
         fp = fem.Function(Q)
