@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from ..drivers.config import ConfigError, MeshConfig, OutputConfig, SolverConfig
@@ -27,7 +28,8 @@ from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_option
 
 FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
          "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
-         "solver.element": "--element", "solver.petsc_options": "--petsc-option"}
+         "solver.element": "--element", "solver.petsc_options": "--petsc-option",
+         "output.xdmf_every": "--xdmf-every"}
 
 
 def add_arguments(p):
@@ -70,7 +72,6 @@ def config_from_args(args) -> RelaxConfig:
     if not (math.isfinite(args.push) and args.push > 0):
         raise ParameterError(f"--push must be a finite number > 0, got {args.push!r}")
     check_int_range(args.max_steps, "--max-steps", 1, 100_000)
-    check_int_range(args.xdmf_every, "--xdmf-every", -1)
     model = fe_model_from_args(args)
     petsc = petsc_options_from_args(args)
     try:
@@ -85,8 +86,7 @@ def config_from_args(args) -> RelaxConfig:
     except ConfigError as e:
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
     out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
-    return RelaxConfig(**{**cfg.__dict__, "output": OutputConfig(
-        out=out, xdmf_every=args.xdmf_every, progress=not args.no_progress)})
+    return replace(cfg, output=replace(cfg.output, out=out))
 
 
 def run(args) -> int:
