@@ -305,12 +305,13 @@ class StateStability:
                "stable": "", "lambda_min": math.nan, "m_lambda_min": "",
                "lambda_min_sector": "", "eigen_check": 0, "event": math.nan,
                "event_antisymmetric": math.nan}
-        counts, stable = {}, True
+        counts, sector_stable = {}, {}
         try:
             for name, st in self.sectors():
                 ine = st.inertia()
                 counts[name] = ine.unstable
-                stable = stable and ine.stable
+                sector_stable[name] = ine.stable
+            stable = all(sector_stable.values())
             n = sum(counts.values())
             out["negative_directions"] = n
             if self.anti is not None:
@@ -332,9 +333,8 @@ class StateStability:
                     n -= 1
                     out["negative_directions"] = n
                     out["negative_directions_antisymmetric"] = counts["antisymmetric"]
-                    stable = counts["antisymmetric"] == 0 and \
-                        self.st.inertia().stable
-                    out["stable"] = int(stable)
+                    out["stable"] = int(counts["antisymmetric"] == 0
+                                        and sector_stable["symmetric"])
             for sec, lw in lows:
                 out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
                 out[f"m_lambda_min_{sec}"] = lw.smallest.m
