@@ -25,3 +25,24 @@ def assert_one_line_naming(rc, capsys, flag, status=2):
         assert len(err) == 1 and flag in err[0], err
     else:
         assert err == []
+
+
+def cycles(graph: dict) -> list:
+    """Every cycle met by a depth-first walk (as lists of nodes, first == last)."""
+    state, stack, found = {}, [], []
+
+    def visit(n):
+        state[n] = 1
+        stack.append(n)
+        for d in sorted(graph.get(n, ())):
+            if state.get(d) == 1:
+                found.append(stack[stack.index(d):] + [d])
+            elif d not in state:
+                visit(d)
+        stack.pop()
+        state[n] = 2
+
+    for n in sorted(graph):
+        if n not in state:
+            visit(n)
+    return found

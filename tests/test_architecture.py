@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from _helpers import cycles
 
 import organoid
 
@@ -123,25 +124,8 @@ def test_generic_numerics_know_no_organoid():
 def test_no_import_cycle():
     g = graph()
     # a package's __init__ is imported by its submodules implicitly; only explicit edges
-    state, stack, cycles = {}, [], []
-
-    def visit(n):
-        state[n] = 1
-        stack.append(n)
-        for d in sorted(g.get(n, ())):
-            if d not in g:
-                continue
-            if state.get(d) == 1:
-                cycles.append(stack[stack.index(d):] + [d])
-            elif d not in state:
-                visit(d)
-        stack.pop()
-        state[n] = 2
-
-    for n in sorted(g):
-        if n not in state:
-            visit(n)
-    assert not cycles, "import cycles: " + "; ".join(" -> ".join(c) for c in cycles)
+    found = cycles({n: {d for d in deps if d in g} for n, deps in g.items()})
+    assert not found, "import cycles: " + "; ".join(" -> ".join(c) for c in found)
 
 
 NUMERICS_AND_DRIVERS = sorted(n for n in graph() if layer_of(n) in ("physics", "numerics",

@@ -8,6 +8,8 @@ cannot hide an edge.  Nothing is imported or run.
 import ast
 from pathlib import Path
 
+from _helpers import cycles
+
 PAPER = Path(__file__).resolve().parents[1] / "paper"
 SCRIPTS = {p.stem: p for p in sorted(PAPER.glob("*.py"))}
 
@@ -24,27 +26,6 @@ def paper_imports(path: Path) -> set:
             continue
         out.update(n.split(".")[0] for n in names if n.split(".")[0] in SCRIPTS)
     return out
-
-
-def cycles(graph: dict) -> list:
-    """Every cycle met by a depth-first walk (as lists of nodes, first == last)."""
-    state, stack, found = {}, [], []
-
-    def visit(n):
-        state[n] = 1
-        stack.append(n)
-        for d in sorted(graph.get(n, ())):
-            if state.get(d) == 1:
-                found.append(stack[stack.index(d):] + [d])
-            elif d not in state:
-                visit(d)
-        stack.pop()
-        state[n] = 2
-
-    for n in sorted(graph):
-        if n not in state:
-            visit(n)
-    return found
 
 
 def test_cycle_finder_finds_a_cycle():
