@@ -427,6 +427,42 @@ def test_mpirun_sigterm_interrupts_every_rank(tmp_path):
     assert out.read_text().endswith("\n") and len(_data_lines(out)) >= 2
 
 
+@own_processes
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_organoid_mpirun_exits_with_the_interrupt_status(tmp_path, sig):
+    """organoid-mpirun forwards the signal to mpirun once and exits 128 + its number (130,
+    143) after the ranks have closed their files; mpirun alone would exit 1."""
+    out = tmp_path / "c.csv"
+    p = subprocess.Popen([sys.executable, "-m", "organoid.mpilaunch", "-n", "2",
+                          *_sweep(out, "3000")],
+                         env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        while not (out.exists() and len(_data_lines(out)) >= 2):
+            assert p.poll() is None and time.monotonic() - t0 < 120
+            time.sleep(0.2)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+    assert p.returncode == 128 + sig, err
+    assert "Traceback" not in err and err.count("organoid: interrupted (SIGTERM)") == 1, err
+    assert out.read_text().endswith("\n") and len(_data_lines(out)) >= 2
+
+
+@pytest.mark.parametrize("argv, words", [([], "no organoid command"),
+                                         (["-n", "0", "demo"], "-n must be at least 1"),
+                                         (["--mpirun", "/nonexistent/mpirun", "demo"],
+                                          "cannot start /nonexistent/mpirun")])
+def test_organoid_mpirun_bad_input_is_one_line(capsys, argv, words):
+    from organoid.mpilaunch import main as launch
+    assert launch(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
 # ---- finite-element commands ------------------------------------------------------------
 @pytest.fixture
 def shared_tmp(tmp_path):
