@@ -32,7 +32,7 @@ LAYERS = {
     "drivers": ["organoid.drivers", "organoid.drivers.*", "organoid.sweep", "organoid.demo",
                 "organoid.phasemap", "organoid.infer"],
     "commands": ["organoid.commands", "organoid.commands.*", "organoid.cli",
-                 "organoid.__main__"],
+                 "organoid.__main__", "organoid.mpilaunch"],
 }
 ORDER = list(LAYERS)
 
