@@ -68,6 +68,12 @@ def add_arguments(p):
                         "penalty contact of the furrow on the symmetry axis with its mirror "
                         "image (the run goes on); full: detect any self-contact and stop "
                         "(default: none)").noun = "contact"
+    p.add_argument("--after-snap", action="store_true",
+                   help="arclength: where the branch loses stability, minimise the energy "
+                        "just past it (the state the organoid snaps to) and follow that "
+                        "state both ways in g (branches 2 and 3 of observables.csv; "
+                        "OUT/snap_descent.csv the descent; run.json after_snap: the landed "
+                        "state and the hysteresis loop)")
     p.add_argument("--no-stability", action="store_true",
                    help="skip the Hessian inertia and eigenvalues at every state")
     p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
@@ -99,6 +105,7 @@ FLAGS = {
     "continuation.max_steps": "--max-steps", "continuation.stop_delta_r": "--stop-delta-r",
     "continuation.switch": "--switch", "study.imperfection": "--imperfection",
     "study.perturb": "--perturb", "study.contact": "--contact",
+    "study.after_snap": "--after-snap",
     "output.xdmf_every": "--xdmf-every",
 }
 
@@ -133,7 +140,8 @@ def config_from_args(args) -> PostbuckleConfig:
                 max_steps=args.max_steps, stop_delta_r=args.stop_delta_r,
                 switch=args.switch),
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
-                              stability=not args.no_stability, contact=args.contact),
+                              stability=not args.no_stability, contact=args.contact,
+                              after_snap=args.after_snap),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))
     except ConfigError as e:

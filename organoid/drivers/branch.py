@@ -237,13 +237,14 @@ MAX_TURN_DEG = 15.0
 
 
 def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
-                  switch_from=None, tangent=None, polish=False) -> Branch:
+                  switch_from=None, tangent=None, polish=False, direction: int = +1) -> Branch:
     """Pseudo-arclength continuation of the OrganoidProblem from the state in problem.w at
     its g, as `study` says; stability: its StateStability (None: no stability).
 
     recorder.point(state, obs, stab) is called at every converged point and
     recorder.event(event, k) at every located event state.  switch_from: None (start on
-    the current branch, along `tangent` = (dw, dg) if given, else growing g) or (phi,
+    the current branch, along `tangent` = (dw, dg) if given, else growing g (direction
+    +1) or decreasing g (direction -1)) or (phi,
     eps): start on the branch bifurcating at the current critical state along phi
     (organoid.numerics.arclength.switch_branch).  polish: first solve at fixed g (a state
     carried onto another mesh); else the state must be converged.  Returns the Branch, its
@@ -251,6 +252,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     events, data["pre_loss"] (w vector, g) of the last stable state before the first loss
     of stability (None if it never lost it; the caller destroys the vector)."""
     back, stop_dr = study.fold_return, study.stop_delta_r
+    # the fold return counts from the largest g reached (from the smallest going down)
+    sense = 1.0 if direction >= 0 else -1.0
     g_top = [-math.inf]
     theta2 = problem.lam_weight()
     scale = math.sqrt(theta2)
@@ -265,7 +268,7 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
         max_turn=math.radians(MAX_TURN_DEG))
     newton = study.newton
     method = PseudoArclength(
-        aopt, lam_weight=theta2, polish=polish, switch=switch_from,
+        aopt, lam_weight=theta2, polish=polish, switch=switch_from, direction=direction,
         tangent=None if tangent is None else (tangent[0], tangent[1]),
         # event location takes long steps from the earlier point along its tangent:
         # allow as many iterations as the natural continuation's Newton
@@ -319,8 +322,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     def stop(state):
         if contact_hit:
             return True
-        g_top[0] = max(g_top[0], state.lam)
-        if back is not None and state.lam < g_top[0] - back:
+        g_top[0] = max(g_top[0], sense * state.lam)
+        if back is not None and sense * state.lam < g_top[0] - back:
             return True
         return stop_dr is not None and observe(state).delta_r >= stop_dr
 

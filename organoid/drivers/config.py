@@ -156,7 +156,8 @@ class ContinuationConfig:
 class StudyConfig:
     """What the run studies: the imperfection (amplitude None: DEFAULT_AMPLITUDE, or 0 when
     switching branch; perturb None: the Stroh mode), the stability of every state, contact
-    (CONTACT_MODES) and the secondary branch where stability is lost."""
+    (CONTACT_MODES), the secondary branch where stability is lost, and (after_snap) the
+    state the organoid snaps to there, followed both ways (organoid.drivers.snap)."""
     imperfection: float | None = None
     perturb: str | None = None
     stability: bool = True
@@ -164,6 +165,7 @@ class StudyConfig:
     contact_stiffness: float = 1e3
     secondary: bool = False
     secondary_stop_delta_r: float = 0.3
+    after_snap: bool = False
 
     def __post_init__(self):
         if self.imperfection is not None:
@@ -225,6 +227,9 @@ class PostbuckleConfig:
                               "disk)")
         if st.secondary and co.method != "arclength":
             raise ConfigError("study.secondary", "needs the arclength continuation")
+        if st.after_snap and (co.method != "arclength" or not st.stability):
+            raise ConfigError("study.after_snap", "needs the arclength continuation with "
+                              "the stability of every state")
 
     # ---- derived -----------------------------------------------------------------------
     @property

@@ -30,6 +30,8 @@ from ..numerics.continuation import continuation
 from .branch import SWITCH_AMPLITUDE, critical_point, follow_secondary, run_arclength
 from .config import PostbuckleConfig
 from .radial import critical_eigenvector
+from .rows import state_row
+from .snap import after_snap
 from .states import save_state, state_path
 
 
@@ -107,6 +109,7 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
         "continuation_method": co.method, "stability_every_step": st.stability,
         "stop_delta_r": co.stop_delta_r, "max_steps": co.steps, "switch": co.switch,
         "contact": st.contact, "follow_secondary": st.secondary, "fold_return": co.fold_return,
+        "after_snap": st.after_snap,
         "resolve_mode_requested": cfg.mesh.resolve_mode,
         "contact_stiffness": st.contact_stiffness if st.contact == "symmetry" else 0.0,
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None,
@@ -147,13 +150,6 @@ def branch_setup(cfg: PostbuckleConfig, om, th):
                               cfg.solver.petsc_options)
     stability = problem.state_stability() if cfg.study.stability else None
     return problem, stability, violation
-
-
-def state_row(obs, stab: dict, its: int, wall: float, s: float, branch: int = 0) -> dict:
-    """One row of observables.csv: the observables, the Newton iterations and wall time,
-    s, the branch and the stability (without the event functions)."""
-    return {**obs.as_dict(), "newton_iterations": its, "wall_time": wall, "s": s,
-            "branch": branch, **{k: v for k, v in stab.items() if not k.startswith("event")}}
 
 
 class Recorder:
@@ -298,6 +294,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         info["events"] = list(branch.data.get("events", []))
         if branch.data.get("secondary") is not None:
             info["secondary"] = branch.data["secondary"]
+        if branch.data.get("after_snap") is not None:
+            info["after_snap"] = branch.data["after_snap"]
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: close the files, say so in run.json
         status = "interrupted"
         raise
@@ -422,11 +420,36 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
         br.failed_lam = (rec.natural_failed_g if (stuck and rec.natural_failed_g is not None)
                          else problem.g)
     pre_loss = br.data.pop("pre_loss", None)
+    snap_from = None
+    if cfg.study.after_snap and pre_loss is not None and stability is not None:
+        # (the secondary branch consumes pre_loss)
+        snap_from = (pre_loss[0].copy(), pre_loss[1], getattr(pre_loss, "at", None))
     if cfg.study.secondary and pre_loss is not None and stability is not None:
         br.data["secondary"] = _secondary(problem, study, stability, rec, log, pre_loss)
     elif pre_loss is not None:
         pre_loss[0].destroy()
+    if cfg.study.after_snap:
+        br.data["after_snap"] = _after_snap(problem, study, stability, rec, log, snap_from,
+                                            br, cfg.output.out)
     return br
+
+
+def _after_snap(problem, study, stability, rec: Recorder, log, snap_from, br, out) -> dict:
+    """organoid.drivers.snap.after_snap from the last stable state before the loss of
+    stability (None: the branch never lost it; nothing to snap from)."""
+    if snap_from is None:
+        return {"status": "not_needed", "message": "the branch stays stable to its end"}
+    w_vec, g0, at = snap_from
+    lost = next((e for e in br.data.get("events", []) if e["type"] == "stability_lost"),
+                None)
+    # the snap starts just past where stability is lost (the critical state's g at a
+    # subcritical onset)
+    g_loss = lost["g"] if (lost is not None and at != "subcritical_onset") else g0
+    try:
+        return {"status": "done", **after_snap(problem, study, stability, rec, w_vec, g_loss,
+                                               at or "bifurcation", out=out, log=log)}
+    finally:
+        w_vec.destroy()
 
 
 def _secondary(problem, study, stability, rec: Recorder, log, pre_loss) -> dict:

@@ -16,14 +16,11 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-import ufl
-
 from .. import __version__
 from ..fem import compat
-from ..fem.energy import BULK_DEGREE, PAPER_MODEL, kinematics
+from ..fem.energy import PAPER_MODEL
 from ..fem.mesh import build_mesh
-from ..fem.observables import CSV_COLUMNS, furrow_angles
+from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, write_json
 from ..fem.problem import OrganoidProblem
 from ..numerics.descent import DescentOptions, descend
@@ -32,7 +29,9 @@ from ..params import Params
 from ..paths import collective, create_output_dir, describe_os_error
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
-from .postbuckle import branch_mesh, branch_setup, state_row, stroh_threshold
+from .landing import displacement_metric, sulci, touching
+from .postbuckle import branch_mesh, branch_setup, stroh_threshold
+from .rows import state_row
 from .states import load_state, state_path
 
 STARTS = ("switch", "from")
@@ -77,28 +76,6 @@ class RelaxRun:
     def ok(self) -> bool:
         """Landed on a stable state, or stopped at contact (a limit of the model, said so)."""
         return self.branch is not None and self.branch.status in ("completed", "contact")
-
-
-def displacement_metric(om):
-    """d(w, w_k) = int |u - u_k|^2 dV: the metric of the proximal steps."""
-    dx = ufl.Measure("dx", domain=om.mesh, metadata={"quadrature_degree": BULK_DEGREE})
-
-    def metric(w, w_k):
-        u, _ = ufl.split(w)
-        u_k, _ = ufl.split(w_k)
-        _, J, _ = kinematics(u, om)
-        return ufl.inner(u - u_k, u - u_k) * abs(ufl.det(J)) * dx
-    return metric
-
-
-def sulci(curves, half: bool) -> int:
-    """Furrows around the whole circle: on a half domain a furrow inside (0, pi) has a
-    mirror image, one on the symmetry axis does not."""
-    t = furrow_angles(curves.theta_free, curves.r_free)
-    if not half:
-        return int(len(t))
-    on_axis = np.sum((t < 1e-9) | (t > math.pi - 1e-9))
-    return int(2 * (len(t) - on_axis) + on_axis)
 
 
 def _start_switch(problem, cfg, log):
@@ -211,19 +188,12 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
                 f"{obs.delta_r:.4g}, {pt.data['negative_directions']} unstable directions, "
                 f"eta {pt.data['eta']:.3g}")
 
-    def touching(pt) -> bool:
-        """The free boundary touches itself (or its mirror image across the axis): the
-        model has no contact, so the descent stops where it would pass through itself."""
-        last = run.rows[-1]
-        gap = last.get("contact_gap")
-        return bool(last.get("self_contact")) or (gap is not None and gap == gap and gap < 0)
-
     status = "failed"
     write_error = None
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
                          point_stability.st, cfg.descent, scale=scale, monitors=[monitor],
-                         stop=touching, log=log)
+                         stop=lambda pt: touching(run.rows[-1]), log=log)
         if branch.status == "stopped":
             branch.status = "contact"
             branch.message = ("the free boundary touches itself: stopped there (no contact "
@@ -263,4 +233,4 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     return run
 
 
-__all__ = ["RelaxConfig", "RelaxRun", "relax", "displacement_metric", "sulci", "STARTS"]
+__all__ = ["RelaxConfig", "RelaxRun", "relax", "STARTS"]

@@ -1,0 +1,150 @@
+"""After the snap (`organoid postbuckle --after-snap`): where a followed branch loses its
+stability, the organoid cannot stay on it as g grows.  From the last stable state before
+the loss (at a subcritical onset: the critical radial state) the growth is raised just past
+the loss, to g_snap, and the energy is minimised at that fixed g (organoid.numerics.descent:
+never an energy increase, pushes off saddles along a negative eigenvector) until a stable
+state is reached: the state the organoid snaps to.  That landed state is then followed by
+arclength with stability both ways: growing g (rows of branch LANDED_UP) and decreasing g
+(branch LANDED_DOWN) until it loses stability in its turn (where the organoid snaps back:
+the lower end of the hysteresis loop) or comes back by the fold return.
+
+Returns a dict for run.json: g_snap, the descent (steps, energy drop, status), the landed
+state (stable, negative_directions, delta_r, energy, m_dominant, sulci), the two followed
+branches (status, events) and the hysteresis loop {g_up: g_snap, g_down: where the landed
+branch loses stability going down (None: not within the run), width}.  The descent's steps
+(not equilibria) go to OUT/snap_descent.csv, never into observables.csv.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from ..fem.observables import CSV_COLUMNS
+from ..fem.output import CsvLog
+from ..numerics.descent import DescentOptions, descend
+from ..numerics.newton import ConvergenceError
+from .branch import run_arclength
+from .landing import displacement_metric, sulci, touching
+from .rows import state_row
+
+LANDED_UP, LANDED_DOWN = 2, 3
+
+
+@dataclass(frozen=True)
+class SnapOptions:
+    """g_snap = g_loss + dg (dg relative to g_loss - 1, so that it scales with the growth
+    that built the stress; at least dg_min): close enough that the unstable continuation of
+    a branch past a bifurcation still exists there (the fold of the smooth wrinkle can be
+    a few 1e-3 above), so that the descent starts from an equilibrium; the descent's
+    options."""
+    dg: float = 1e-3
+    dg_min: float = 1e-4
+    descent: DescentOptions = DescentOptions()
+
+    def g_snap(self, g_loss: float) -> float:
+        return g_loss + max(self.dg_min, self.dg * (g_loss - 1.0))
+
+
+def _polish(problem) -> bool:
+    """Newton at the fixed g from the state in problem.w (the unstable continuation of a
+    branch past a bifurcation, the radial state past a subcritical onset); past a fold
+    there is no equilibrium nearby, and the descent starts from the state as it is."""
+    backup = problem.vector().copy()
+    solver = problem.newton()
+    try:
+        solver.solve()
+        return True
+    except ConvergenceError:
+        problem.set_vector(backup)
+        return False
+    finally:
+        solver.destroy()
+        backup.destroy()
+
+
+def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: str,
+               options: SnapOptions = SnapOptions(), out=None, log=None) -> dict:
+    """Snap from the state w_vec (a PETSc Vec of problem.w's space, not destroyed here)
+    that loses stability at g_loss (`at`: how: fold, bifurcation, subcritical_onset) and
+    follow the landed state both ways; recorder.point(...) receives the followed states
+    with recorder.branch set to LANDED_UP / LANDED_DOWN.  stability: the problem's
+    StateStability (both sectors)."""
+    g_snap = options.g_snap(g_loss)
+    if at == "subcritical_onset":  # the radial state, unstable past the critical point
+        problem.set_radial(g_snap)
+    else:
+        problem.set_vector(w_vec)
+        problem.set_g(g_snap)
+    polished = _polish(problem)
+    evaluator = problem.observables()
+    probe = problem.probe
+    rows = []
+    csv = CsvLog(out / "snap_descent.csv", CSV_COLUMNS, problem.comm) if out else None
+
+    def monitor(pt):
+        obs = evaluator.evaluate(g_snap)
+        row = state_row(obs, stability.at((("descent", pt.index), g_snap)), pt.iterations,
+                        pt.wall_time, pt.s, branch=-1)
+        rows.append(row)
+        if csv is not None:
+            csv.write(row)
+
+    def stop(pt):
+        return study.contact != "ipc" and touching(rows[-1])
+
+    info = {"g_loss": g_loss, "at": at, "g_snap": g_snap, "start_polished": polished,
+            "landed": None,
+            "branches": {}, "hysteresis": None}
+    if log:
+        log(f"after the snap: descent at g = {g_snap:.8g} from the state losing stability "
+            f"at g = {g_loss:.8g} ({at})")
+    try:
+        descent = descend(problem.continuation_problem(), displacement_metric(problem.om),
+                          stability.st, options.descent,
+                          scale=lambda x: probe.signed_peak_ur(probe.displacement_p2(x)),
+                          monitors=[monitor], stop=stop, log=log)
+    finally:
+        if csv is not None:
+            csv.close()
+    energies = [p.data["energy"] for p in descent.points]
+    last = rows[-1]
+    landed_stable = descent.status == "completed" and last.get("stable") == 1
+    info["descent"] = {"status": "contact" if descent.status == "stopped" else descent.status,
+                       "message": descent.message, "steps": len(rows) - 1,
+                       "energy_start": energies[0], "energy_end": energies[-1]}
+    info["landed"] = {"stable": landed_stable,
+                      "negative_directions": last.get("negative_directions"),
+                      "delta_r": last["delta_r"], "energy": energies[-1],
+                      "m_dominant": last.get("m_dominant"),
+                      "sulci": sulci(evaluator.curves(), probe.half),
+                      "thickness_ridge": last.get("thickness_ridge"),
+                      "thickness_furrow": last.get("thickness_furrow")}
+    if not landed_stable:
+        if log:
+            log(f"after the snap: the descent ended without a stable state "
+                f"({info['descent']['status']}): the landed state is not followed")
+        return info
+    landed = problem.vector().copy()
+    try:
+        for branch_id, direction in ((LANDED_UP, +1), (LANDED_DOWN, -1)):
+            problem.set_vector(landed)
+            problem.set_g(g_snap)
+            recorder.branch = branch_id
+            recorder.restart_clock()
+            sub = replace(study, stop_delta_r=study.secondary_stop_delta_r)
+            br = run_arclength(problem, sub, stability, recorder, log, direction=direction)
+            if br.data.get("pre_loss") is not None:
+                br.data["pre_loss"][0].destroy()
+            info["branches"]["up" if direction > 0 else "down"] = {
+                "branch": branch_id, "status": br.status, "message": br.message,
+                "events": br.data.get("events", [])}
+    finally:
+        landed.destroy()
+        recorder.branch = 0
+    down = info["branches"]["down"]["events"]
+    g_down = next((e["g"] for e in down if e["type"] in ("stability_lost", "fold")), None)
+    info["hysteresis"] = {"g_up": g_snap, "g_down": g_down,
+                          "width": None if g_down is None else g_snap - g_down}
+    return info
+
+
+__all__ = ["SnapOptions", "after_snap", "LANDED_UP", "LANDED_DOWN"]

@@ -1,0 +1,104 @@
+"""After the snap (`postbuckle --after-snap`): where the branch loses stability the energy
+is minimised just past it, never rising; the descent ends on a state that is stable on the
+full disk (both sectors; then it is followed both ways in g and the hysteresis loop closes
+below the snap), or where the free boundary touches itself (without contact mechanics the
+descent cannot go on, and says so).
+
+The case is (alpha_R, alpha_gamma) = (0.9, 0) on the coarse mesh, where the smooth wrinkle
+loses stability at a bifurcation just below its fold.  Every reference value comes from the
+same run, nothing is pasted in.
+"""
+import csv
+import json
+
+import pytest
+
+from organoid.cli import main
+from organoid.drivers.config import ConfigError, ContinuationConfig, PostbuckleConfig, \
+    StudyConfig
+from organoid.drivers.snap import LANDED_DOWN, LANDED_UP, SnapOptions
+from organoid.params import Params
+
+
+def test_snap_growth_scales_with_the_growth_and_has_a_floor():
+    o = SnapOptions(dg=0.01, dg_min=1e-3)
+    assert o.g_snap(2.0) == pytest.approx(2.01)
+    assert o.g_snap(1.01) == pytest.approx(1.011)
+    assert SnapOptions().g_snap(2.0) > 2.0
+
+
+def test_after_snap_needs_arclength_with_stability():
+    with pytest.raises(ConfigError, match="arclength"):
+        PostbuckleConfig(Params(0.9, 0.0), 2.0,
+                         continuation=ContinuationConfig(method="natural"),
+                         study=StudyConfig(after_snap=True))
+    with pytest.raises(ConfigError, match="stability"):
+        PostbuckleConfig(Params(0.9, 0.0), 2.0, study=StudyConfig(after_snap=True,
+                                                                   stability=False))
+
+
+def test_after_snap_conflict_is_one_line(tmp_path, capsys):
+    rc = main(["postbuckle", "--alpha-R", "0.9", "--g-max", "2", "--continuation", "natural",
+               "--after-snap",
+               "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "--after-snap" in err[0], err
+
+
+@pytest.fixture(scope="module")
+def snapped(tmp_path_factory):
+    from organoid.drivers.config import MeshConfig, OutputConfig
+    from organoid.drivers.postbuckle import postbuckle
+    out = tmp_path_factory.mktemp("snap")
+    postbuckle(PostbuckleConfig(
+        params=Params(0.9, 0.0), g_max=2.0, mesh=MeshConfig(resolution="coarse"),
+        continuation=ContinuationConfig(method="arclength", switch=True, stop_delta_r=0.12,
+                                        max_steps=120),
+        study=StudyConfig(after_snap=True, secondary_stop_delta_r=0.12),
+        output=OutputConfig(out=out, xdmf_every=-1, progress=False)))
+    rows = list(csv.DictReader(open(out / "observables.csv")))
+    descent = list(csv.DictReader(open(out / "snap_descent.csv")))
+    return json.loads((out / "run.json").read_text()), rows, descent
+
+
+@pytest.mark.fem
+@pytest.mark.slow
+def test_snap_starts_just_past_the_loss_of_stability(snapped):
+    info, rows, descent = snapped
+    snap = info["after_snap"]
+    lost = next(e for e in info["events"] if e["type"] == "stability_lost")
+    assert snap["status"] == "done" and snap["g_loss"] == lost["g"]
+    assert snap["g_snap"] == pytest.approx(SnapOptions().g_snap(lost["g"]))
+    assert snap["start_polished"]  # below the fold: the unstable continuation exists
+    assert all(float(r["g"]) == snap["g_snap"] for r in descent)
+    assert all(int(r["branch"]) in (0, LANDED_UP, LANDED_DOWN) for r in rows)
+
+
+@pytest.mark.fem
+@pytest.mark.slow
+def test_descent_never_raises_the_energy(snapped):
+    info, _, descent = snapped
+    e = [float(r["energy_num"]) for r in descent]
+    assert len(e) >= 2 and all(b <= a + 1e-9 * abs(a) for a, b in zip(e, e[1:])), e
+    d = info["after_snap"]["descent"]
+    assert d["energy_end"] < d["energy_start"]
+
+
+@pytest.mark.fem
+@pytest.mark.slow
+def test_descent_lands_stable_or_stops_at_contact(snapped):
+    from organoid.drivers.landing import touching
+    info, rows, descent = snapped
+    snap = info["after_snap"]
+    last = {k: (float(v) if k == "contact_gap" else v) for k, v in descent[-1].items()}
+    last["self_contact"] = int(last["self_contact"])
+    if snap["landed"]["stable"]:
+        assert last["stable"] == "1" and last["negative_directions_antisymmetric"] == "0"
+        up = [r for r in rows if int(r["branch"]) == LANDED_UP]
+        down = [r for r in rows if int(r["branch"]) == LANDED_DOWN]
+        assert up and down and all(r["stable"] != "" for r in up + down)
+        loop = snap["hysteresis"]
+        assert loop["g_down"] is None or loop["g_down"] < loop["g_up"]
+    else:
+        assert snap["descent"]["status"] == "contact" and touching(last)
+        assert snap["hysteresis"] is None and not snap["branches"]
