@@ -59,10 +59,16 @@ class Material(abc.ABC):
         """Strain-energy density of the elastic distortion as a function of I1."""
 
     def strain_energy(self, F, G):
-        """psi(F, G) = det(G) W(tr(F_e^T F_e)), F_e = F G^-1 (UFL)."""
+        """psi(F, G) = det(G) W(I1), F_e = F G^-1 (UFL).  A 2x2 F is plane strain,
+        I1 = tr(F_e^T F_e); a 3x3 F (the axisymmetric ball) is the 3D tissue W3(I1) =
+        W(I1 - 1), whose plane-strain restriction is W (W is normalised at the 2D identity;
+        docs/theory/sphere.md)."""
         import ufl
         Fe = F * ufl.inv(G)
-        return ufl.det(G) * self.W(ufl.tr(Fe.T * Fe))
+        I1 = ufl.tr(Fe.T * Fe)
+        if ufl.shape(F)[0] == 3:
+            I1 = I1 - 1
+        return ufl.det(G) * self.W(I1)
 
     def as_dict(self) -> dict:
         return {"name": self.name, **(asdict(self) if hasattr(self, "__dataclass_fields__")

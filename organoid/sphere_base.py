@@ -212,6 +212,18 @@ class SphereBaseState:
     def p_L(self) -> float:
         return float(self._b.p_L)
 
+    def pressure_reference(self, R):
+        """Multiplier p at reference radius R (what the FE pressure field approximates)."""
+        return self.pressure(self.r(R))
+
+    def displacement(self, X):
+        """u(X) = (r(R)/R - 1) X for reference points X of shape (..., d): any plane
+        through the centre, e.g. the meridional half plane of the axisymmetric FE model."""
+        X = np.asarray(X, dtype=float)
+        R = np.linalg.norm(X, axis=-1)
+        scale = np.where(R > 0, self.r(R) / np.where(R > 0, R, 1.0), 1.0) - 1.0
+        return scale[..., None] * X
+
     def energy(self) -> float:
         """Total energy: 4 pi [int_{r_i}^{r_o} W(I1 - 1) r^2 dr + alpha_gamma r_o^2] (the core
         is undeformed, W(2) = 0; det G dV = dv), 80-point Gauss-Legendre."""

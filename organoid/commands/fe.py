@@ -5,14 +5,14 @@ import sys
 
 from ..drivers.radial import StabilityError
 from ..numerics.arclength import LinearSolveError
-from ..fem.energy import OrganoidModel
-from ..fem.mesh import KINDS, RESOLUTIONS
+from ..fem.energy import GEOMETRIES, OrganoidModel
+from ..fem.mesh import KINDS, POLAR_KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
 from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_values,
                                    parse_petsc_options)
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..stroh import NoRootError
-from .common import EXIT_FAILED, named, tissue_from_args
+from .common import EXIT_FAILED, UsageError, named, tissue_from_args
 
 # What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
 SOLVER_ERRORS = (NoRootError, StabilityError, ConvergenceError, LinearSolveError)
@@ -42,9 +42,29 @@ def petsc_options_from_args(args) -> dict:
 
 
 
+def add_geometry_option(p):
+    """--geometry disk|sphere (the FE commands that have the ball)."""
+    p.add_argument("--geometry", default="disk", choices=tuple(GEOMETRIES),
+                   help="disk (the paper's 2D organoid, default) or sphere (the ball, "
+                        "axisymmetric FE in its meridional half plane; the wavenumber is "
+                        "the degree l; docs/theory/sphere.md)").noun = "geometry"
+
+
+def check_geometry_inputs(args, params):
+    """The ball has no springs and is meshed by the structured polar kinds (UsageError)."""
+    if getattr(args, "geometry", "disk") != "sphere":
+        return
+    if params.alpha_k != 0.0:
+        raise UsageError("--alpha-k/--k-s: the sphere has no Matrigel springs (alpha_k must "
+                         "be 0 with --geometry sphere)")
+    if args.mesh_kind not in POLAR_KINDS:
+        raise UsageError(f"--mesh-kind: the sphere's meshes are {', '.join(POLAR_KINDS)}, "
+                         f"got {args.mesh_kind!r}")
+
+
 def fe_model_from_args(args) -> OrganoidModel:
-    """The OrganoidModel of the --material/--growth options."""
-    return OrganoidModel(tissue_from_args(args))
+    """The OrganoidModel of the --material/--growth (and --geometry) options."""
+    return OrganoidModel(tissue_from_args(args), geometry=getattr(args, "geometry", "disk"))
 
 
 def report_solver_failure(error, comm) -> int:

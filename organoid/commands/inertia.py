@@ -21,18 +21,19 @@ import sys
 from ..drivers.radial import (INERTIA_COLUMNS, MAX_PATH_POINTS, SPURIOUS_TOL, StabilityError,
                               g_path, inertia_path)
 from ..fem import compat
-from ..fem.energy import OrganoidModel
 from ..numerics.newton import ConvergenceError
 from ..params import ParameterError, check_growth
 from ..fem.output import agree
 from ..paths import AppendFile, check_output_file_collective, collective, lock_output_file
 from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, add_dimensionless, add_model_options,
-                     check_int_range, tissue_from_args,
+                     check_int_range,
                      named, params_from_args)
-from .fe import add_fe_options, petsc_options_from_args
+from .fe import (add_fe_options, add_geometry_option, check_geometry_inputs,
+                 fe_model_from_args, petsc_options_from_args)
 
 
 def add_arguments(p):
+    add_geometry_option(p)
     add_dimensionless(p)
     add_fe_options(p)
     add_model_options(p)
@@ -40,7 +41,7 @@ def add_arguments(p):
     p.add_argument("--g-to", type=float, default=2.6, help="last g (default 2.6)")
     p.add_argument("--g-step", type=float, default=0.02, help="step in g (default 0.02)")
     p.add_argument("--m-max", type=int, default=200,
-                   help="largest Stroh mode counted (default 200)")
+                   help="largest Stroh mode counted (the sphere: degree l; default 200)")
     p.add_argument("--tol", type=float, default=SPURIOUS_TOL,
                    help=f"relative FE threshold error allowed before a surplus counts as "
                         f"spurious (default {SPURIOUS_TOL:g})")
@@ -77,12 +78,13 @@ def _csv_line(values) -> str:
 
 def run(args) -> int:
     params = params_from_args(args)
+    check_geometry_inputs(args, params)
     gs = path_from_args(args)
     if not (math.isfinite(args.tol) and 0 <= args.tol < 1):
         raise ParameterError(f"--tol must lie in [0, 1), got {args.tol:g}")
     check_int_range(args.m_max, "--m-max", 2, M_MAX_LIMIT)
     opts = petsc_options_from_args(args)
-    model = OrganoidModel(tissue_from_args(args))
+    model = fe_model_from_args(args)
     comm = compat.MPI.COMM_WORLD
     rank0 = comm.rank == 0
     out = None
@@ -103,6 +105,8 @@ def run(args) -> int:
     if rank0:
         # flushed at once: the mesh, the JIT compilation and the first factorisation take a
         # while, and the rows then follow one by one (flushed too)
+        if model.geometry.name == "sphere":
+            print("sphere (axisymmetric FE; Stroh: organoid.sphere_stroh, degrees l)")
         print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
               f"alpha_k = {params.alpha_k:.6g}  ({args.element}, {args.mesh_kind} "
               f"{args.resolution}; {len(gs)} values of g)")

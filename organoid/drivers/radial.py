@@ -21,9 +21,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..params import ParameterError, Params, check_growth
+from ..sphere_stroh import degree_thresholds, sphere_threshold
 from ..stroh import critical_threshold, mode_thresholds
 from ..fem import compat
-from ..fem.energy import PAPER_MODEL
+from ..fem.energy import BALL, PAPER_MODEL
 from ..fem.mesh import build_mesh
 from ..fem.problem import OrganoidProblem
 from ..fem.spaces import DEFAULT_ELEMENT
@@ -69,15 +70,17 @@ class ThresholdMismatchError(StabilityError):
 
 
 def threshold_mismatch(g_fe: float, m_fe: int, g_stroh: float, m_stroh: int, mesh: str,
-                       tol: float = FE_THRESHOLD_TOL) -> str | None:
+                       tol: float = FE_THRESHOLD_TOL, wavenumber: str = "m") -> str | None:
     """A sentence if the FE threshold g_fe (mode m_fe) is more than tol away from the Stroh
-    g_stroh (m_stroh) on the mesh described by `mesh`, else None."""
+    g_stroh (m_stroh) on the mesh described by `mesh`, else None.  wavenumber: its name,
+    "m" (disk) or "l" (ball)."""
     if not (math.isfinite(g_fe) and math.isfinite(g_stroh)) or abs(g_fe / g_stroh - 1) <= tol:
         return None
     side = "below" if g_fe < g_stroh else "above"
-    return (f"the FE critical point g_c = {g_fe:.6g} (m = {m_fe}) lies "
+    k = wavenumber
+    return (f"the FE critical point g_c = {g_fe:.6g} ({k} = {m_fe}) lies "
             f"{100 * abs(g_fe / g_stroh - 1):.1f} % {side} the Stroh threshold g_cr = "
-            f"{g_stroh:.6g} (m_cr = {m_stroh}): the {mesh} mesh does not resolve the critical "
+            f"{g_stroh:.6g} ({k}_cr = {m_stroh}): the {mesh} mesh does not resolve the critical "
             f"mode (more than {100 * tol:g} % is not discretisation error); use a finer "
             f"--resolution")
 
@@ -89,7 +92,9 @@ class SpuriousModeError(StabilityError):
 
 @dataclass(frozen=True)
 class FEThreshold:
-    """g_cr_fe: root in g of the smallest Hessian eigenvalue on the incompressible subspace."""
+    """g_cr_fe: root in g of the smallest Hessian eigenvalue on the incompressible subspace.
+    m_cr (m_cr_stroh) is the critical wavenumber: the mode m of the disk, the degree l of
+    the ball (geometry "sphere"; as_dict then names them l_cr_fe, l_cr_stroh)."""
     params: Params
     element: str
     resolution: str
@@ -102,17 +107,25 @@ class FEThreshold:
     g_cr_stroh: float = math.nan
     m_cr_stroh: int = 0
     history: tuple = field(default=(), repr=False)  # (g, smallest eigenvalue, m)
+    geometry: str = "disk"
 
     @property
     def rel_diff(self) -> float:
         return self.g_cr / self.g_cr_stroh - 1.0
 
+    @property
+    def wavenumber(self) -> str:
+        """"l" (the ball's degree) or "m" (the disk's mode)."""
+        return "l" if self.geometry == "sphere" else "m"
+
     def as_dict(self) -> dict:
-        return {**self.params.as_dict(), "element": self.element, "resolution": self.resolution,
-                "mesh_kind": self.mesh_kind, "n_dofs": self.n_dofs,
-                "g_cr_stroh": self.g_cr_stroh, "m_cr_stroh": self.m_cr_stroh,
-                "g_cr_fe": self.g_cr, "m_cr_fe": self.m_cr, "rel_diff": self.rel_diff,
-                "localisation_fe": self.localisation, "evaluations": self.evaluations}
+        k = self.wavenumber
+        d = {**self.params.as_dict(), "element": self.element, "resolution": self.resolution,
+             "mesh_kind": self.mesh_kind, "n_dofs": self.n_dofs,
+             "g_cr_stroh": self.g_cr_stroh, f"{k}_cr_stroh": self.m_cr_stroh,
+             "g_cr_fe": self.g_cr, f"{k}_cr_fe": self.m_cr, "rel_diff": self.rel_diff,
+             "localisation_fe": self.localisation, "evaluations": self.evaluations}
+        return {"geometry": self.geometry, **d} if self.geometry != "disk" else d
 
 
 @dataclass(frozen=True)
@@ -165,8 +178,11 @@ class RadialProblem:
     def resolved_modes(self) -> int:
         """Largest m with at least 6 cells per wavelength along the free boundary; higher FE
         modes are not expected to match Stroh's g_m within 0.5%.  (With 4 cells per
-        wavelength, the default mesh at (0.9, 0.5) misses one such mode at g = 2.52.)"""
+        wavelength, the default mesh at (0.9, 0.5) misses one such mode at g = 2.52.)
+        The ball's P_l(cos Theta) has the wavelength 2 pi / (l + 1/2) in Theta."""
         n = self.boundary_cells
+        if self.model.geometry is BALL:
+            return int(n / 3 - 0.5)
         # half circle: n cells span pi, wavelength 2 pi / m; full circle: n cells span 2 pi
         return n // 3 if self.probe.half else n // 6
 
@@ -256,7 +272,9 @@ class RadialProblem:
 def make_problem(params: Params, resolution: str = "default", element: str = DEFAULT_ELEMENT,
                  mesh_kind: str = "polar", resolve_mode: int | None = None,
                  **kw) -> RadialProblem:
-    om = build_mesh(params.alpha_R, resolution, kind=mesh_kind, resolve_mode=resolve_mode)
+    model = kw.get("model", PAPER_MODEL)
+    om = build_mesh(params.alpha_R, resolution, kind=mesh_kind, resolve_mode=resolve_mode,
+                    geometry=model.geometry.name)
     return RadialProblem(params, om, element, **kw)
 
 
@@ -329,21 +347,36 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
                        m_cr=crit.m, localisation=crit.localisation, evaluations=len(history),
                        n_dofs=problem.disc.n_dofs,
                        g_cr_stroh=float(stroh.g_cr) if stroh is not None else math.nan,
-                       m_cr_stroh=int(stroh.m_cr) if stroh is not None else 0,
-                       history=tuple(history))
+                       m_cr_stroh=critical_wavenumber(stroh) if stroh is not None else 0,
+                       history=tuple(history), geometry=problem.model.geometry.name)
+
+
+def critical_wavenumber(th) -> int:
+    """m_cr of a disk threshold (organoid.stroh), l_cr of a ball's (organoid.sphere_stroh)."""
+    return int(th.l_cr if hasattr(th, "l_cr") else th.m_cr)
+
+
+def stroh_threshold(params: Params, model=PAPER_MODEL):
+    """The Stroh threshold of the model's geometry: organoid.stroh.critical_threshold (disk)
+    or organoid.sphere_stroh.sphere_threshold (ball)."""
+    if model.geometry is BALL:
+        return sphere_threshold(params.alpha_R, params.alpha_gamma, tissue=model.tissue)
+    return critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
+                              tissue=model.tissue)
 
 
 def check_threshold(params: Params, resolution: str = "default",
                     element: str = DEFAULT_ELEMENT, mesh_kind: str = "polar",
                     problem: RadialProblem | None = None, model=PAPER_MODEL,
                     petsc_options: dict | None = None, **kw) -> FEThreshold:
-    """Stroh g_cr (organoid.stroh) and the FE g_cr_fe bracketed around it.  The mesh
-    resolves the Stroh critical wavenumber along Theta (mesh.build_mesh resolve_mode)."""
-    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
-                            tissue=model.tissue)
+    """Stroh g_cr (organoid.stroh, or organoid.sphere_stroh for the ball) and the FE g_cr_fe
+    bracketed around it.  The mesh resolves the Stroh critical wavenumber along Theta
+    (mesh.build_mesh resolve_mode; for the ball's P_l the same count of cells per
+    wavelength within 1/(2 l))."""
+    th = stroh_threshold(params, model)
     own = problem is None
     problem = problem or make_problem(params, resolution, element, mesh_kind,
-                                      resolve_mode=th.m_cr, model=model,
+                                      resolve_mode=critical_wavenumber(th), model=model,
                                       petsc_options=petsc_options)
     try:
         return fe_threshold(problem, th.g_cr, stroh=th, resolution=resolution,
@@ -407,13 +440,19 @@ def critical_eigenvector(params: Params, g: float, om, element: str = DEFAULT_EL
 
 
 def stroh_count(g_m: dict, g: float) -> int:
-    """Stroh modes m >= 2 with g_m < g (each counted once on the half domain)."""
+    """Stroh modes m >= 2 with g_m < g (each counted once on the half domain; for the ball
+    each degree l once in the axisymmetric subspace)."""
     return int(sum(1 for m, gm in g_m.items() if m >= 2 and np.isfinite(gm) and gm < g))
 
 
 def stroh_table(params: Params, m_max: int = 200, g_max: float = 2.7,
                 model=PAPER_MODEL) -> dict:
-    """Stroh g_m for m = 2..m_max below g_max (organoid.stroh.mode_thresholds)."""
+    """Stroh g_m for m = 2..m_max below g_max (organoid.stroh.mode_thresholds), or the
+    ball's g_l for l = 2..m_max (organoid.sphere_stroh.degree_thresholds)."""
+    if model.geometry is BALL:
+        dt = degree_thresholds(params, np.arange(2, m_max + 1), g_max=g_max,
+                               tissue=model.tissue)
+        return {int(m): float(x) for m, x in zip(dt.degrees, dt.g)}
     mt = mode_thresholds(params, np.arange(2, m_max + 1), g_max=g_max, tissue=model.tissue)
     return {int(m): float(x) for m, x in zip(mt.modes, mt.g)}
 
@@ -477,6 +516,6 @@ __all__ = ["FE_THRESHOLD_TOL", "ThresholdMismatchError", "threshold_mismatch",
            "RadialProblem", "Spectrum", "Eigenpair", "Inertia", "FEThreshold",
            "ModeThresholdFE", "EigenSolveError", "InertiaError", "NotBracketedError",
            "SpuriousModeError", "StabilityError", "make_problem", "spectrum_at", "inertia_at",
-           "fe_threshold", "check_threshold", "mode_thresholds_fe", "critical_eigenvector",
+           "fe_threshold", "check_threshold", "stroh_threshold", "critical_wavenumber", "mode_thresholds_fe", "critical_eigenvector",
            "stroh_count", "stroh_table", "g_path", "inertia_path", "INERTIA_COLUMNS",
            "SPURIOUS_TOL", "ParameterError", "compat"]

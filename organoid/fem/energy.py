@@ -5,9 +5,16 @@ incompressibility multiplier, surface tension times the deformed length and the 
 springs, on the computational rectangle or a physical mesh.  The formulas, next to the
 paper's equation labels, are in docs/theory/model.md ("The finite-element energy"); how to
 change them in docs/theory/changing-physics.md.
+
+The geometry says what the 2-D mesh stands for: `DISK` (plane strain, the paper's organoid)
+or `BALL` (the body of revolution about the X1 axis, meshed in its meridional half plane:
+the hoop stretch in F, volume and area weighted by 2 pi times the distance to the axis;
+docs/theory/sphere.md, "Axisymmetric finite elements").  The energy is the same code for
+both.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import ufl
@@ -15,6 +22,7 @@ import ufl
 from ..base import BaseState
 from ..materials import GrowthLaw, IsotropicGrowth, Material, NeoHookean
 from ..params import ParameterError
+from ..sphere_base import SphereBaseState
 from ..tissue import PAPER_TISSUE, Tissue, check_tissue
 from .tags import CORTEX, FREE, LUMEN
 
@@ -39,6 +47,61 @@ def reference_map(xi, computational: bool, dX=None):
 
 
 @dataclass(frozen=True)
+class Disk:
+    """Plane strain: the mesh is the body (per unit thickness)."""
+    name = "disk"
+    # the half domain's mirror image y -> -y is a second sector of perturbations
+    mirror_sector = True
+    # the eigenvectors' wavenumber: cos(m Theta) on the free boundary
+    wavenumber_basis = "fourier"
+
+    def deformation_gradient(self, F, X, x):
+        return F
+
+    def growth_tensor(self, G, hoop):
+        return G
+
+    def weight(self, X):
+        """Volume (area) of the body per mesh area, and area per mesh length, at X."""
+        return 1
+
+
+@dataclass(frozen=True)
+class Ball:
+    """The body of revolution about the X1 axis: the mesh is its meridional half plane
+    (X1, X2) = (Z, R), R >= 0 the distance to the axis.  Orthonormal frame (e_Z, e_R,
+    e_phi): F = diag(F_meridional, (R + u_R) / R), the growth tensor gets its hoop
+    stretch g_T, and a meridional area dA (length ds) sweeps the volume 2 pi R dA (area
+    2 pi r ds).  Every perturbation is axisymmetric: at the radial state each degree l
+    appears once, as P_l(cos Theta) (Theta the polar angle from the axis)."""
+    name = "sphere"
+    mirror_sector = False
+    wavenumber_basis = "legendre"
+
+    def deformation_gradient(self, F, X, x):
+        return ufl.as_matrix([[F[0, 0], F[0, 1], 0], [F[1, 0], F[1, 1], 0],
+                              [0, 0, x[1] / X[1]]])
+
+    def growth_tensor(self, G, hoop):
+        return ufl.as_matrix([[G[0, 0], G[0, 1], 0], [G[1, 0], G[1, 1], 0], [0, 0, hoop]])
+
+    def weight(self, X):
+        return 2 * math.pi * X[1]
+
+
+DISK, BALL = Disk(), Ball()
+GEOMETRIES = {"disk": DISK, "sphere": BALL}
+
+
+def make_geometry(name: str):
+    try:
+        return GEOMETRIES[name]
+    except KeyError:
+        raise ParameterError(f"geometry must be one of {', '.join(GEOMETRIES)}, "
+                             f"got {name!r}") from None
+
+
+@dataclass(frozen=True)
 class Energy:
     """The total energy and its parts, as UFL forms (integrated over the mesh)."""
     total: ufl.Form
@@ -51,12 +114,19 @@ class Energy:
 
 
 def kinematics(u, om, dX=None):
-    """(F, J, x) for displacement u on the mesh `om` (organoid.fem.mesh.OrganoidMesh)."""
+    """(F, J, x) for displacement u on the mesh `om` (organoid.fem.mesh.OrganoidMesh):
+    the in-plane deformation gradient, dX/dxi and the current position."""
     xi = ufl.SpatialCoordinate(om.mesh)
     X = reference_map(xi, om.computational, dX)
     J = ufl.grad(X)
     F = ufl.Identity(2) + ufl.grad(u) * ufl.inv(J)
     return F, J, X + u
+
+
+def volume_element(om, geometry, dX=None):
+    """Reference volume per mesh measure dxi: |det dX/dxi| times the geometry's weight."""
+    X = reference_map(ufl.SpatialCoordinate(om.mesh), om.computational, dX)
+    return abs(ufl.det(ufl.grad(X))) * geometry.weight(X)
 
 
 @dataclass(frozen=True)
@@ -100,9 +170,12 @@ class OrganoidModel:
     tissue: Tissue
     # penalty stiffness of the symmetry contact (0: off); see `energy`
     contact_stiffness: float
+    # what the mesh stands for: DISK (plane strain) or BALL (axisymmetric)
+    geometry: object
 
     def __init__(self, tissue: Tissue | None = None, contact_stiffness: float = 0.0, *,
-                 material: Material | None = None, growth: GrowthLaw | None = None):
+                 material: Material | None = None, growth: GrowthLaw | None = None,
+                 geometry=DISK):
         if material is not None or growth is not None:
             if tissue is not None:
                 raise ParameterError("OrganoidModel takes a tissue or material/growth, not both")
@@ -111,6 +184,15 @@ class OrganoidModel:
         object.__setattr__(self, "tissue", PAPER_TISSUE if tissue is None
                            else check_tissue(tissue))
         object.__setattr__(self, "contact_stiffness", float(contact_stiffness))
+        if isinstance(geometry, str):
+            geometry = make_geometry(geometry)
+        if geometry not in GEOMETRIES.values():
+            raise ParameterError(f"geometry must be one of {', '.join(GEOMETRIES)}, "
+                                 f"got {geometry!r}")
+        if geometry is BALL and self.contact_stiffness > 0:
+            raise ParameterError("the symmetry contact is the disk's (its mirror line); "
+                                 "the ball has none")
+        object.__setattr__(self, "geometry", geometry)
 
     @property
     def is_paper_model(self) -> bool:
@@ -118,22 +200,29 @@ class OrganoidModel:
         return self.tissue.is_paper_model
 
     def as_dict(self) -> dict:
-        return {**self.tissue.as_dict(), "contact_stiffness": self.contact_stiffness}
+        d = {**self.tissue.as_dict(), "contact_stiffness": self.contact_stiffness}
+        if self.geometry is not DISK:
+            d["geometry"] = self.geometry.name
+        return d
 
     def growth_tensor(self, g, region: int, X):
         """G of eq. tensG: identity in the lumen, the growth law in the cortex."""
         return ufl.Identity(2) if region == LUMEN else self.tissue.growth.tensor(g, X)
 
-    def radial_state(self, params, g) -> BaseState:
-        """The radial base state at g (organoid.base): closed form for neo-Hookean tissue,
-        multiplier by quadrature otherwise.  The initial state of the radial-path checks."""
+    def radial_state(self, params, g):
+        """The radial base state at g (organoid.base for the disk, organoid.sphere_base for
+        the ball): closed form for neo-Hookean tissue, multiplier by quadrature otherwise.
+        The initial state of the radial-path checks."""
+        if self.geometry is BALL:
+            return SphereBaseState(params, g, self.tissue)
         return BaseState(params, g, self.tissue)
 
     def reference_state(self, params, g):
-        """The radial base state when its multiplier has a closed form (neo-Hookean tissue,
-        any of the growth laws), else None: the observables then report no energy_th
-        rather than one computed by a quadrature of the same model."""
-        if not self.tissue.material.neo_hookean:
+        """The disk's radial base state when its multiplier has a closed form (neo-Hookean
+        tissue, any of the growth laws), else None: the observables then report no
+        energy_th rather than one computed by a quadrature of the same model.  None for
+        the ball (its energy is SphereBaseState.energy, checked in tests/test_sphere_fe.py)."""
+        if not self.tissue.material.neo_hookean or self.geometry is not DISK:
             return None
         return BaseState(params, g, self.tissue)
 
@@ -142,10 +231,13 @@ class OrganoidModel:
         om is the OrganoidMesh with cell/facet tags; dX an optional reference perturbation
         (vector Function) for the imperfection."""
         mesh = om.mesh
+        geo = self.geometry
         g = c.g_var if c.g_var is not None else c.g
-        F, J, x = kinematics(u, om, dX)
+        F2, J, x = kinematics(u, om, dX)
+        X_ref = reference_map(ufl.SpatialCoordinate(mesh), om.computational, dX)
+        F = geo.deformation_gradient(F2, X_ref, x)
         X = reference_map(ufl.SpatialCoordinate(mesh), om.computational)  # growth directions
-        dV = ufl.det(J)
+        dV = ufl.det(J) * geo.weight(X_ref)
         dx = ufl.Measure("dx", domain=mesh, subdomain_data=om.cell_tags,
                          metadata={"quadrature_degree": BULK_DEGREE})
         ds = ufl.Measure("ds", domain=mesh, subdomain_data=om.facet_tags,
@@ -155,15 +247,19 @@ class OrganoidModel:
         constraint = 0
         volume_change = 0
         for region in (LUMEN, CORTEX):
-            G = self.growth_tensor(g, region, X)
+            G2 = self.growth_tensor(g, region, X)
+            hoop = 1 if region == LUMEN else self.tissue.growth.stretches(g)[1]
+            G = geo.growth_tensor(G2, hoop)
             bulk += self.tissue.material.strain_energy(F, G) * dV * dx(region)
-            # det F dV = det(dx/dxi) dxi is polynomial in xi for P2 u: exact quadrature
+            # disk: det F dV = det(dx/dxi) dxi is polynomial in xi for P2 u (exact quadrature)
             change = (ufl.det(F) - ufl.det(G)) * dV
             constraint += -p * change * dx(region)
             volume_change += change * dx(region)
         dxdxi = ufl.grad(x)
-        surface = c.alpha_gamma * ufl.sqrt(ufl.inner(cof2(dxdxi) * n, cof2(dxdxi) * n)) * ds(FREE)
-        dS_ref = ufl.sqrt(ufl.inner(cof2(J) * n, cof2(J) * n))
+        # deformed length (disk) or area (ball) of the free boundary
+        surface = c.alpha_gamma * ufl.sqrt(ufl.inner(cof2(dxdxi) * n, cof2(dxdxi) * n)) \
+            * geo.weight(x) * ds(FREE)
+        dS_ref = ufl.sqrt(ufl.inner(cof2(J) * n, cof2(J) * n)) * geo.weight(X_ref)
         springs = 0.5 * c.alpha_k * ufl.inner(u, u) * dS_ref * ds(FREE)
         total = bulk + constraint + surface + springs
         contact = 0

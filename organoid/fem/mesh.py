@@ -58,6 +58,22 @@ GMSH_RESOLUTIONS = {
     "default": dict(h_centre=0.24, n_theta=1550, h_radial=0.005),
     "fine": dict(h_centre=0.12, n_theta=3100, h_radial=0.0025),
 }
+# The ball (geometry "sphere", organoid.fem.energy.BALL) has a flat band of interface modes:
+# g_l within a few per cent of g_cr for every l up to the flat-interface limit
+# (docs/theory/sphere.md).  Every degree the mesh represents along Theta (l up to ~ n_theta/3)
+# must then be resolved across the interface too, where it decays over ~ alpha_R / l: a
+# radial spacing h_r with n_theta h_r > ~0.5 puts under-resolved high-l interface modes below
+# g_cr (spurious negative directions; measured at (0.8, 1.0): n_theta h_r = 1.0 has them
+# from g = 1.63, 0.5 and 0.12 none below the Stroh g_cr = 1.6744).  So the radial spacing is
+# kappa / n_theta; n_theta resolves the critical degree (cells_per_wavelength of P_l, whose
+# wavelength in Theta is 2 pi / (l + 1/2)); the lumen is graded with ratio <= LUMEN_RATIO.
+BALL_RESOLUTIONS = {
+    "coarse": dict(n_theta=24, cells_per_wavelength=8, kappa=0.5),
+    "default": dict(n_theta=32, cells_per_wavelength=8, kappa=0.25),
+    "fine": dict(n_theta=48, cells_per_wavelength=12, kappa=0.125),
+}
+LUMEN_RATIO = 1.2
+GEOMETRIES = ("disk", "sphere")
 POLAR_KINDS = ("polar", "polar-right")
 GMSH_KINDS = ("gmsh", "halfdisk", "disk")
 KINDS = POLAR_KINDS + GMSH_KINDS
@@ -75,8 +91,15 @@ class MeshSpec:
     resolution: str = "default"
     kind: str = "polar"
     resolve_mode: int | None = None  # polar kinds: refine along Theta for this wavenumber
+    geometry: str = "disk"   # "sphere": the ball's layout (BALL_RESOLUTIONS, polar kinds)
 
     def __post_init__(self):
+        if self.geometry not in GEOMETRIES:
+            raise ParameterError(f"mesh geometry must be one of {', '.join(GEOMETRIES)}, got "
+                                 f"{self.geometry!r}")
+        if self.geometry == "sphere" and self.kind not in POLAR_KINDS:
+            raise ParameterError(f"the ball's meshes are the structured polar kinds "
+                                 f"({', '.join(POLAR_KINDS)}), got {self.kind!r}")
         object.__setattr__(self, "alpha_R", Params(self.alpha_R).alpha_R)  # validates
         if self.resolve_mode is not None and (int(self.resolve_mode) != self.resolve_mode
                                               or self.resolve_mode < 2):
@@ -189,25 +212,50 @@ def theta_cells(resolution: str, resolve_mode: int | None = None, full: bool = F
     return 2 * n if full else n
 
 
+def ball_cells(alpha_R: float, resolution: str = "default",
+               resolve_degree: int | None = None) -> dict:
+    """(n_theta, n_lumen, n_cortex) of the ball's polar mesh (BALL_RESOLUTIONS): n_theta
+    cells on (0, pi) resolving the degree resolve_degree (even count), the radial spacing
+    kappa / n_theta in the cortex and at the interface, the lumen graded geometrically
+    (ratio <= LUMEN_RATIO) towards the centre."""
+    res = BALL_RESOLUTIONS[resolution]
+    n = res["n_theta"]
+    if resolve_degree is not None:
+        n = max(n, math.ceil(res["cells_per_wavelength"] * (resolve_degree + 0.5) / 2))
+    n += n % 2
+    h = res["kappa"] / n
+    n_cortex = math.ceil((1.0 - alpha_R) / h)
+    h_c = (1.0 - alpha_R) / n_cortex
+    q = LUMEN_RATIO
+    n_lumen = max(2, math.ceil(math.log(1 + alpha_R * (q - 1) / h_c) / math.log(q)))
+    return dict(n_theta=n, n_lumen=n_lumen, n_cortex=n_cortex)
+
+
 def build_mesh(alpha_R: float, resolution: str = "default", kind: str = "polar",
-               comm=None, resolve_mode: int | None = None) -> OrganoidMesh:
+               comm=None, resolve_mode: int | None = None,
+               geometry: str = "disk") -> OrganoidMesh:
     """Deterministic tagged mesh of the given kind (see the module docstring).  Collective.
 
     resolve_mode (polar kinds): refine along Theta so that the wavenumber resolve_mode has
     CELLS_PER_WAVELENGTH cells per wavelength (the interface modes reach m ~ 55), with a
     cell count that is a multiple of it (theta_cells); the radial layout is unchanged.
-    Ignored by the gmsh kinds."""
+    Ignored by the gmsh kinds.  geometry "sphere": the meridional half plane of the ball,
+    laid out by `ball_cells` (resolve_mode is then the critical degree l)."""
     comm = compat.MPI.COMM_WORLD if comm is None else comm
-    spec = MeshSpec(alpha_R, resolution, kind, resolve_mode)
+    spec = MeshSpec(alpha_R, resolution, kind, resolve_mode, geometry)
     if kind in GMSH_KINDS:
         mesh, cell_tags, facet_tags = _on_root_with_gmsh(comm, lambda g: _generate(g, spec),
                                                          to_dolfinx=True)
         return OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=spec.computational)
-    res = RESOLUTIONS[resolution]
+    if geometry == "sphere":
+        res = ball_cells(spec.alpha_R, resolution, resolve_mode)
+        n_theta = res["n_theta"]
+    else:
+        res = RESOLUTIONS[resolution]
+        n_theta = theta_cells(resolution, resolve_mode)
     nodes = _radial_nodes(spec.alpha_R, res["n_lumen"], res["n_cortex"])
     n1 = len(nodes) - 1
     diag = "left_right" if kind == "polar" else "right"
-    n_theta = theta_cells(resolution, resolve_mode)
     mesh = compat.rectangle(comm, [0.0, 0.0], [1.0, np.pi], [n1, n_theta], diagonal=diag)
     # Map the uniform X1 lattice onto the graded nodes (piecewise linear, exact at nodes).
     x = mesh.geometry.x

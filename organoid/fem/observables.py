@@ -118,6 +118,24 @@ def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = Fal
     return amp
 
 
+def legendre_amplitudes(theta, f, l_max: int) -> np.ndarray:
+    """|c_l|, l = 0..l_max, of the samples f(theta) on (0, pi) (sorted or not) in the
+    orthonormal Legendre basis sqrt((2 l + 1)/2) P_l(cos theta) with the sphere's weight
+    sin theta (trapezoid rule on the nodes): sum c_l^2 = int f^2 sin theta dtheta.  The
+    degree of an axisymmetric field u_r(theta) on a sphere (the ball's eigenvectors)."""
+    from scipy.special import eval_legendre
+    order = np.argsort(theta)
+    t = np.asarray(theta, dtype=float)[order]
+    f = np.asarray(f, dtype=float)[order]
+    d = np.diff(t)
+    w = np.zeros_like(t)
+    w[:-1] += 0.5 * d
+    w[1:] += 0.5 * d
+    ls = np.arange(l_max + 1)
+    P = eval_legendre(ls[:, None], np.cos(t)[None, :])
+    return np.abs(P @ (f * np.sin(t) * w)) * np.sqrt((2 * ls + 1) / 2.0)
+
+
 def dominant_wavenumber(theta, r, full: bool = False) -> int:
     m_max = max(2, min(60, len(theta) // 4))
     a = fourier_amplitudes(theta, np.asarray(r) - np.mean(r), m_max, full)
@@ -271,11 +289,13 @@ def _self_intersects(poly) -> bool:
 
 class BoundaryProbe:
     """Radial displacement on the free boundary (R = 1) and at the interface (R = alpha_R),
-    from the nodes of a P2 vector space: Fourier analysis over Theta and amplitudes.  Its
-    `classify(x)` is the eigenvector classification of organoid.numerics.stability.Stability for
-    vectors x of the mixed space W (displacement = W.sub(0))."""
+    from the nodes of a P2 vector space: Fourier analysis over Theta (basis "fourier", the
+    disk: the wavenumber m of cos(m Theta)) or Legendre analysis (basis "legendre", the
+    axisymmetric ball: the degree l of P_l(cos Theta)) and amplitudes.  Its `classify(x)`
+    is the eigenvector classification of organoid.numerics.stability.Stability for vectors
+    x of the mixed space W (displacement = W.sub(0)); its "m" is l for the ball."""
 
-    def __init__(self, om, W=None):
+    def __init__(self, om, W=None, basis: str = "fourier"):
         import dolfinx.fem as fem
         self.comm = comm = om.mesh.comm
         self.V2 = compat.vector_p2_space(om.mesh)
@@ -294,6 +314,7 @@ class BoundaryProbe:
         n_free = comm.allreduce(len(self.free))
         self.m_max = max(8, n_free // 2)
         self.W = W
+        self.basis = basis
         if W is not None:
             self.V, self.vmap = W.sub(0).collapse()
             self._wf = fem.Function(W)
@@ -346,8 +367,11 @@ class BoundaryProbe:
         """(dominant m, purity, max|u_r| free / max|u_r| interface); odd: u_r of the
         antisymmetric sector, analysed in sin(m Theta) on a half domain."""
         th, ur = self.free_ur(u2)
-        amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half,
-                                 odd=odd and self.half)
+        if self.basis == "legendre":
+            amp = legendre_amplitudes(th, ur, self.m_max)
+        else:
+            amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half,
+                                     odd=odd and self.half)
         m = int(np.argmax(amp))
         purity = float(amp[m] / max(np.sqrt(np.sum(amp**2)), 1e-300))
         free_max = self.comm.allreduce(float(np.max(np.abs(ur), initial=0.0)), op=compat.MPI.MAX)

@@ -22,19 +22,21 @@ from ..numerics.petsctools import PREFIXES
 from ..numerics.stability import EigenSolveError, InertiaError, Stability
 from ..params import Params, check_growth
 from . import compat
-from .energy import BULK_DEGREE, PAPER_MODEL, coefficients, kinematics
+from ..params import ParameterError
+from ..sphere_base import check_sphere_params
+from .energy import BULK_DEGREE, DISK, PAPER_MODEL, coefficients, kinematics, volume_element
 from .mesh import CORTEX, LUMEN, reference_cartesian
 from .observables import BoundaryProbe, ObservableEvaluator
 from .spaces import DEFAULT_ELEMENT, discretise, has_symmetry_axis
 
 
-def mass_form(W, om):
-    """M_uu = int du . v dV on the displacement block (reference area |det J| dxi)."""
+def mass_form(W, om, geometry=DISK):
+    """M_uu = int du . v dV on the displacement block (reference volume: |det J| dxi,
+    times 2 pi R for the ball)."""
     du, _ = ufl.split(ufl.TrialFunction(W))
     v, _ = ufl.split(ufl.TestFunction(W))
-    _, J, _ = kinematics(du, om)
     dx = ufl.Measure("dx", domain=om.mesh, metadata={"quadrature_degree": BULK_DEGREE})
-    return ufl.inner(du, v) * abs(ufl.det(J)) * dx
+    return ufl.inner(du, v) * volume_element(om, geometry) * dx
 
 
 class OrganoidProblem:
@@ -54,6 +56,12 @@ class OrganoidProblem:
         self.imperfection = imperfection
         self.petsc_options = petsc_options
         self.comm = om.mesh.comm
+        if not model.geometry.mirror_sector:
+            check_sphere_params(params)
+            if not has_symmetry_axis(om):
+                raise ParameterError(f"the {model.geometry.name} is meshed in its meridional "
+                                     f"half plane: a half-domain mesh (polar, polar-right, "
+                                     f"gmsh or halfdisk), got {om.spec.kind!r}")
         self.disc = discretise(om, element)
         self.W = self.disc.W
         self.w = fem.Function(self.W, name="state")
@@ -83,7 +91,8 @@ class OrganoidProblem:
     def probe(self) -> BoundaryProbe:
         """Free-boundary and interface values of a field (wavenumber, classification)."""
         if self._probe is None:
-            self._probe = BoundaryProbe(self.om, self.W)
+            self._probe = BoundaryProbe(self.om, self.W,
+                                        basis=self.model.geometry.wavenumber_basis)
         return self._probe
 
     def subspaces(self):
@@ -156,17 +165,23 @@ class OrganoidProblem:
             kwargs["eps_tol"] = eps_tol
         if label is not None:
             kwargs["label"] = label
+        if sector != "symmetric" and not self.model.geometry.mirror_sector:
+            raise ParameterError(f"the {self.model.geometry.name} has no {sector} sector: its "
+                                 f"mesh is the meridional half plane, every perturbation is "
+                                 f"axisymmetric")
         disc = self.disc if sector == self.disc.sector else self.disc.with_sector(sector)
         classify = self.probe.classify if sector == "symmetric" else self.probe.classify_odd
-        return Stability(self.energy.total, self.w, disc.bcs, mass_form(self.W, self.om),
+        return Stability(self.energy.total, self.w, disc.bcs,
+                         mass_form(self.W, self.om, self.model.geometry),
                          n_constrained=disc.n_multipliers, classify=classify,
                          nev=nev, petsc_options=self.petsc_options, **kwargs)
 
     @property
     def half_domain(self) -> bool:
-        """The mesh is a half domain: its stability has an antisymmetric sector too."""
+        """The mesh is a half domain: its stability has an antisymmetric sector too (the
+        disk's; the ball's mesh is its meridional half plane, with no such sector)."""
         if self._half is None:
-            self._half = has_symmetry_axis(self.om)
+            self._half = has_symmetry_axis(self.om) and self.model.geometry.mirror_sector
         return self._half
 
     def state_stability(self, nev: int = 4, antisymmetric: bool | None = None
