@@ -76,6 +76,8 @@ bench: setup
 	$(PY) benchmarks/map.py
 	$(PY) benchmarks/fem.py
 	$(PY) benchmarks/stability.py
+	$(PY) benchmarks/sphere.py
+	$(PY) benchmarks/sphere_fe.py
 	$(PY) benchmarks/beyond.py
 	$(PY) benchmarks/relax.py --resolution both
 	$(PY) benchmarks/test_suite.py
