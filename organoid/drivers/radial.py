@@ -108,6 +108,7 @@ class FEThreshold:
     m_cr_stroh: int = 0
     history: tuple = field(default=(), repr=False)  # (g, smallest eigenvalue, m)
     geometry: str = "disk"
+    purity: float = math.nan  # of the critical eigenvector's wavenumber (Eigenpair.purity)
 
     @property
     def rel_diff(self) -> float:
@@ -348,7 +349,8 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
                        n_dofs=problem.disc.n_dofs,
                        g_cr_stroh=float(stroh.g_cr) if stroh is not None else math.nan,
                        m_cr_stroh=critical_wavenumber(stroh) if stroh is not None else 0,
-                       history=tuple(history), geometry=problem.model.geometry.name)
+                       history=tuple(history), geometry=problem.model.geometry.name,
+                       purity=float(crit.purity))
 
 
 def critical_wavenumber(th) -> int:

@@ -367,17 +367,22 @@ class BoundaryProbe:
         """(dominant m, purity, max|u_r| free / max|u_r| interface); odd: u_r of the
         antisymmetric sector, analysed in sin(m Theta) on a half domain."""
         th, ur = self.free_ur(u2)
+        free_max = self.comm.allreduce(float(np.max(np.abs(ur), initial=0.0)), op=compat.MPI.MAX)
+        ui = self._ur(u2, self.iface, self.theta_iface)
+        int_max = self.comm.allreduce(float(np.max(np.abs(ui), initial=0.0)), op=compat.MPI.MAX)
+        ratio = free_max / int_max if int_max > 0 else math.inf
         if self.basis == "legendre":
+            # the degree where the mode lives: an interface mode of high l is exponentially
+            # small at the free surface, where the slight coupling of the meridional mesh to
+            # the soft l = 1 (the pinned translation) would outweigh it
+            if ratio < 1:
+                th, ur = self._gather(self.theta_iface, ui)
             amp = legendre_amplitudes(th, ur, self.m_max)
         else:
             amp = fourier_amplitudes(th, ur, self.m_max, full=not self.half,
                                      odd=odd and self.half)
         m = int(np.argmax(amp))
         purity = float(amp[m] / max(np.sqrt(np.sum(amp**2)), 1e-300))
-        free_max = self.comm.allreduce(float(np.max(np.abs(ur), initial=0.0)), op=compat.MPI.MAX)
-        ui = self._ur(u2, self.iface, self.theta_iface)
-        int_max = self.comm.allreduce(float(np.max(np.abs(ui), initial=0.0)), op=compat.MPI.MAX)
-        ratio = free_max / int_max if int_max > 0 else math.inf
         return m, purity, ratio
 
     def signed_max_ur(self, u2) -> float:
