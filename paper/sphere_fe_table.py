@@ -105,19 +105,23 @@ def table(rows) -> str:
     here = [by[(aR, ag, r)] for aR, ag in POINTS for r in res if (aR, ag, r) in by]
     same = [row for row in here if row["l_cr_fe"] == row["l_cr_stroh"]]
     other = [row for row in here if row["l_cr_fe"] != row["l_cr_stroh"]]
-    band = max((abs(float(row["g_l_stroh_at_l_fe"]) / float(row["g_cr_stroh"]) - 1)
-                for row in other), default=0.0)
+    pure = min((float(row["purity_fe"]) for row in same), default=1.0)
+    mixed = max((float(row["purity_fe"]) for row in other), default=0.0)
+    kinds = sorted({row["loc_stroh"] for row in other})
     lines += ["", "Largest |FE/Stroh - 1|: " + ", ".join(f"{worst[r]:.1e} ({r})" for r in res)
               + f"; {n} points on the {fine} mesh ({n_int} interface modes), "
               f"{'within' if worst[fine] <= TOLERANCE else 'NOT within'} "
-              f"{100 * TOLERANCE:g} %.  The FE critical degree (the largest Legendre "
-              f"coefficient of the eigenvector's u_r where it peaks, free surface or "
-              f"interface; its share in parentheses) equals Stroh's l_cr in {len(same)} of "
-              f"{len(here)} rows"
+              f"{100 * TOLERANCE:g} %.  The FE critical degree is the largest coefficient of "
+              f"the eigenvector's u_r in the orthonormal Legendre basis, where the mode peaks "
+              f"(free surface or interface), with its share of the norm (purity) in "
+              f"parentheses.  It equals Stroh's l_cr in {len(same)} of {len(here)} rows "
+              f"(purity >= {pure:.2f})"
               + ("." if not other else
-                 f"; in the others the critical mode lies in the flat band of interface "
-                 f"modes: the Stroh g_l of the FE degree lies within {band:.1e} of g_cr, "
-                 f"and the FE eigenvector mixes such neighbouring degrees."), ""]
+                 f"; in the other {len(other)} ({', '.join(kinds)} modes, purity <= "
+                 f"{mixed:.2f}) the critical eigenvector is a mixture of degrees: the Stroh "
+                 f"g_l of the interface modes form a flat band near g_cr (table above: l_cr "
+                 f"jumps between neighbouring points), and the discrete operator, not exactly "
+                 f"spherically symmetric on the meridional mesh, mixes them."), ""]
     lines += ["Meshes (cells along Theta on (0, pi), across the lumen and the cortex; dofs):",
               "", "| alpha_R | alpha_gamma | " + " | ".join(res) + " |",
               "|---|---|" + "---|" * len(res)]

@@ -161,11 +161,12 @@ def test_committed_table_claims():
     assert all(abs(float(r["rel_diff"])) <= mod.TOLERANCE for r in fine)
     assert all(abs(float(r["rel_diff"])) < COARSE_TOL for r in rows
                if r["resolution"] == "coarse")
-    # the critical degree: Stroh's, or one of the flat band (its g_l within 0.5 % of g_cr)
-    assert all(r["l_cr_fe"] == r["l_cr_stroh"] or abs(float(r["g_l_stroh_at_l_fe"])
-                                                       / float(r["g_cr_stroh"]) - 1)
-               <= mod.TOLERANCE for r in rows)
-    assert all(r["l_cr_fe"] == r["l_cr_stroh"] for r in rows if r["loc_stroh"] == "surface")
+    # the critical degree: Stroh's for every surface mode, a pure Legendre mode; where it
+    # differs, an interface mode whose eigenvector mixes degrees
+    assert all(r["l_cr_fe"] == r["l_cr_stroh"] and float(r["purity_fe"]) > 0.9
+               for r in rows if r["loc_stroh"] == "surface")
+    assert all(r["loc_stroh"] == "interface" and float(r["purity_fe"]) < 0.9
+               for r in rows if r["l_cr_fe"] != r["l_cr_stroh"])
     assert all(r["loc_fe"] == r["loc_stroh"] for r in rows)
     rows.sort(key=lambda r: (mod.POINTS.index((float(r["alpha_R"]), float(r["alpha_gamma"]))),
                              mod.RESOLUTIONS.index(r["resolution"])))

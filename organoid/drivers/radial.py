@@ -40,6 +40,14 @@ from ..numerics.stability import (Eigenpair, EigenSolveError, Inertia, InertiaEr
 # it is the state the continuation (postbuckle) follows, and the inertia along the path is
 # then that of a true discrete equilibrium.
 POLISH_DEFAULT = True
+# The ball (fem.energy.BALL) is not polished: its interface modes form a flat band (g_l
+# within ~1e-4 of each other near g_cr), and near the band's crossing the polishing Newton
+# moves the state along the nearly null, axis-localised mixtures of those degrees (the
+# meridional mesh is not spherically symmetric), so that the smallest eigenvalue jumps
+# between neighbouring g and its root is no clean crossing (measured at (0.7, 2.0), coarse:
+# eigenvalues +1.37, -6.8, -0.6 at g = 1.67820, 1.67824, 1.67830).  The interpolated radial
+# state is smooth in g and differs from the discrete equilibrium by the discretisation error.
+POLISH_BALL = False
 # Largest change of a displacement dof by the polishing Newton accepted as the
 # discretisation error of the analytic state (a jump to another solution moves the free
 # boundary by O(0.1 - 1); the pressure, whose error is larger and material dependent, is
@@ -274,6 +282,8 @@ def make_problem(params: Params, resolution: str = "default", element: str = DEF
                  mesh_kind: str = "polar", resolve_mode: int | None = None,
                  **kw) -> RadialProblem:
     model = kw.get("model", PAPER_MODEL)
+    if model.geometry is BALL:
+        kw.setdefault("polish", POLISH_BALL)
     om = build_mesh(params.alpha_R, resolution, kind=mesh_kind, resolve_mode=resolve_mode,
                     geometry=model.geometry.name)
     return RadialProblem(params, om, element, **kw)
