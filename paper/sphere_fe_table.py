@@ -3,7 +3,8 @@
 against the spherical Stroh threshold (organoid.sphere_stroh), on the alpha_R x alpha_gamma
 grid of paper/sphere_compare.py (surface and interface modes) and on two meshes.
 
-    .venv/bin/python paper/sphere_fe_table.py [--resolutions coarse default] [--replot]
+    .venv/bin/python paper/sphere_fe_table.py [--resolutions coarse default fine]
+        [--points 0.9,0.5 ...] [--replot]
 
 Writes paper/figures/sphere_fe_table.csv (one row per point and mesh, written as it goes;
 rows already in the file are kept, so an interrupted run resumes) and sphere_fe_table.md
@@ -19,6 +20,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
@@ -31,7 +34,10 @@ from organoid.sphere_stroh import critical_sphere_mode, sphere_threshold  # noqa
 ALPHA_RS = (0.7, 0.8, 0.9)
 ALPHA_GAMMAS = (0.0, 0.5, 1.0, 2.0)
 POINTS = tuple((aR, ag) for aR in ALPHA_RS for ag in ALPHA_GAMMAS)
-RESOLUTIONS = ("coarse", "default")
+RESOLUTIONS = ("coarse", "default", "fine")
+# the meshes of the 0.5 % claim (every point) and of the convergence check (a subset: the
+# fine mesh of a high-degree interface point has ~10^5-10^6 dofs)
+MAIN = "default"
 ELEMENT = "cr"
 # the claim of the docs page: FE within this of Stroh on the finer mesh
 TOLERANCE = 0.005
@@ -73,7 +79,7 @@ def table(rows) -> str:
     """The markdown of the docs page: one line per point, both meshes."""
     by = {key(r): r for r in rows}
     res = sorted({r["resolution"] for r in rows}, key=RESOLUTIONS.index)
-    fine = res[-1]
+    fine = MAIN if MAIN in res else res[-1]
     head = ["alpha_R", "alpha_gamma", "Stroh g_cr", "l_cr", "mode"]
     for r in res:
         head += [f"FE g_cr ({r})", f"l (purity) ({r})", f"FE/Stroh - 1 ({r})"]
@@ -105,23 +111,37 @@ def table(rows) -> str:
     here = [by[(aR, ag, r)] for aR, ag in POINTS for r in res if (aR, ag, r) in by]
     same = [row for row in here if row["l_cr_fe"] == row["l_cr_stroh"]]
     other = [row for row in here if row["l_cr_fe"] != row["l_cr_stroh"]]
-    pure = min((float(row["purity_fe"]) for row in same), default=1.0)
-    mixed = max((float(row["purity_fe"]) for row in other), default=0.0)
+    pure = min((float(row["purity_fe"]) for row in here), default=1.0)
     kinds = sorted({row["loc_stroh"] for row in other})
+    step = max((abs(int(row["l_cr_fe"]) - int(row["l_cr_stroh"])) for row in other), default=0)
+    gap = [abs(float(row["g_l_stroh_at_l_fe"]) / float(row["g_cr_stroh"]) - 1)
+           for row in other]
+    below = sum(g < abs(float(row["rel_diff"])) for g, row in zip(gap, other))
     lines += ["", "Largest |FE/Stroh - 1|: " + ", ".join(f"{worst[r]:.1e} ({r})" for r in res)
               + f"; {n} points on the {fine} mesh ({n_int} interface modes), "
               f"{'within' if worst[fine] <= TOLERANCE else 'NOT within'} "
               f"{100 * TOLERANCE:g} %.  The FE critical degree is the largest coefficient of "
               f"the eigenvector's u_r in the orthonormal Legendre basis, where the mode peaks "
-              f"(free surface or interface), with its share of the norm (purity) in "
-              f"parentheses.  It equals Stroh's l_cr in {len(same)} of {len(here)} rows "
-              f"(purity >= {pure:.2f})"
+              f"(free surface or interface), with its share of the norm (purity, >= "
+              f"{pure:.2f} in every row) in parentheses.  It equals Stroh's l_cr in "
+              f"{len(same)} of {len(here)} rows"
               + ("." if not other else
-                 f"; in the other {len(other)} ({', '.join(kinds)} modes, purity <= "
-                 f"{mixed:.2f}) the critical eigenvector is a mixture of degrees: the Stroh "
-                 f"g_l of the interface modes form a flat band near g_cr (table above: l_cr "
-                 f"jumps between neighbouring points), and the discrete operator, not exactly "
-                 f"spherically symmetric on the meridional mesh, mixes them."), ""]
+                 f"; in the other {len(other)} ({', '.join(kinds)} modes) it is a neighbour "
+                 f"(|l - l_cr| <= {step}) in the flat band of interface modes: the Stroh g_l "
+                 f"of the FE degree lies within {max(gap):.1e} of g_cr, less than that row's "
+                 f"FE/Stroh difference in {below} of {len(other)} rows."), ""]
+    for lo, hi in zip(res[:-1], res[1:]):
+        pairs = [(abs(float(by[(aR, ag, lo)]["rel_diff"])),
+                  abs(float(by[(aR, ag, hi)]["rel_diff"]))) for aR, ag in POINTS
+                 if (aR, ag, lo) in by and (aR, ag, hi) in by]
+        if not pairs:
+            continue
+        closer = sum(b < a for a, b in pairs)
+        ratio = np.median([a / b for a, b in pairs if b > 0])
+        lines += [f"Mesh convergence, {lo} -> {hi}: closer to Stroh at {closer} of "
+                  f"{len(pairs)} points, median ratio of |FE/Stroh - 1| {ratio:.1f}; largest "
+                  f"|FE/Stroh - 1| {max(a for a, _ in pairs):.1e} -> "
+                  f"{max(b for _, b in pairs):.1e}.", ""]
     lines += ["Meshes (cells along Theta on (0, pi), across the lumen and the cortex; dofs):",
               "", "| alpha_R | alpha_gamma | " + " | ".join(res) + " |",
               "|---|---|" + "---|" * len(res)]
@@ -140,13 +160,19 @@ def table(rows) -> str:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--resolutions", nargs="+", default=list(RESOLUTIONS),
+    ap.add_argument("--resolutions", nargs="+", default=["coarse", "default"],
                     choices=RESOLUTIONS)
     ap.add_argument("--replot", action="store_true", help="the table from the data only")
+    ap.add_argument("--points", nargs="+", metavar="AR,AG",
+                    help="only these points of the grid, e.g. 0.9,0.5 (default: all)")
     args = ap.parse_args(argv)
     logging.getLogger().setLevel(logging.WARNING)
     path = OUT.with_suffix(".csv")
     rows = read_rows(path)
+    points = POINTS if not args.points else [tuple(map(float, p.split(","))) for p in args.points]
+    bad = [p for p in points if p not in POINTS]
+    if bad:
+        ap.error(f"--points: not on the grid: {bad}")
     if not args.replot:
         done = {key(r) for r in rows}
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -156,7 +182,7 @@ def main(argv=None):
             if fresh:
                 w.writeheader()
             for res in args.resolutions:
-                for aR, ag in POINTS:
+                for aR, ag in points:
                     if (aR, ag, res) in done:
                         continue
                     row = compute_row(aR, ag, res)
