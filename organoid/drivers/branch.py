@@ -139,7 +139,10 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                 continue  # the fold's own eigenvalue: recorded as the fold
             kind = "bifurcation"
             base["sector"] = sector
-            if sector == "antisymmetric" and _phase_crossing(points_info, ev.index):
+            one_sector = stab.get("negative_directions_antisymmetric", "") == ""
+            if (sector == "antisymmetric" or one_sector) and _phase_crossing(
+                    points_info, ev.index, "negative_directions_antisymmetric"
+                    if sector == "antisymmetric" else "negative_directions"):
                 # the pattern's rotation changing sign on the mesh: neutral, no branch
                 kind = "neutral_rotation"
         elif ev.type == "self_contact":
@@ -153,12 +156,13 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
     return out
 
 
-def _phase_crossing(points_info, index: int) -> bool:
-    """Between the points index - 1 and index the antisymmetric count (without the neutral
-    rotation of the pattern) is unchanged and the neutral count changed: the crossing was
-    the rotation's (organoid.fem.problem.PhaseMode)."""
+def _phase_crossing(points_info, index: int,
+                    key: str = "negative_directions_antisymmetric") -> bool:
+    """Between the points index - 1 and index the count `key` of the sector holding the
+    pattern's rotation (the antisymmetric one of a half domain, the full disk's one),
+    without that neutral direction, is unchanged and the neutral count changed: the
+    crossing was the rotation's (organoid.fem.problem.PhaseMode)."""
     a, b = points_info.get(index - 1, {}), points_info.get(index, {})
-    key = "negative_directions_antisymmetric"
     return (a.get(key) == b.get(key)
             and a.get("neutral_directions", 0) != b.get("neutral_directions", 0))
 

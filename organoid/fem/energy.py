@@ -50,9 +50,25 @@ class Energy:
     contact: object = 0      # the symmetry-contact penalty (0 unless enabled)
 
 
+def reference_coordinates(om):
+    """The coordinates xi the reference map takes: the mesh's own, or on the full disk its
+    field of true (X1, X2) per cell (OrganoidMesh.xi; F and the measures below are chart
+    invariant, so the seam cells integrate as their true cells)."""
+    xi = getattr(om, "xi", None)
+    return ufl.SpatialCoordinate(om.mesh) if xi is None else xi
+
+
+def orientation(om):
+    """1, or on the full disk the sign of the chart's orientation per cell (the seam cells'
+    mesh coordinates are reflected against their true ones): det J times it is the
+    reference area element."""
+    xi = getattr(om, "xi", None)
+    return 1 if xi is None else ufl.sign(ufl.det(ufl.grad(xi)))
+
+
 def kinematics(u, om, dX=None):
     """(F, J, x) for displacement u on the mesh `om` (organoid.fem.mesh.OrganoidMesh)."""
-    xi = ufl.SpatialCoordinate(om.mesh)
+    xi = reference_coordinates(om)
     X = reference_map(xi, om.computational, dX)
     J = ufl.grad(X)
     F = ufl.Identity(2) + ufl.grad(u) * ufl.inv(J)
@@ -144,8 +160,8 @@ class OrganoidModel:
         mesh = om.mesh
         g = c.g_var if c.g_var is not None else c.g
         F, J, x = kinematics(u, om, dX)
-        X = reference_map(ufl.SpatialCoordinate(mesh), om.computational)  # growth directions
-        dV = ufl.det(J)
+        X = reference_map(reference_coordinates(om), om.computational)  # growth directions
+        dV = ufl.det(J) * orientation(om)
         dx = ufl.Measure("dx", domain=mesh, subdomain_data=om.cell_tags,
                          metadata={"quadrature_degree": BULK_DEGREE})
         ds = ufl.Measure("ds", domain=mesh, subdomain_data=om.facet_tags,

@@ -22,7 +22,7 @@ from ..params import ParameterError
 from ..stroh import incremental_mode
 from ..tissue import PAPER_TISSUE
 from . import compat
-from .mesh import CENTRE, SYM_BOTTOM, SYM_TOP, reference_polar
+from .mesh import CENTRE, SYM_BOTTOM, SYM_TOP, interpolate, reference_polar
 
 PERTURBATIONS = ("stroh", "eigenvector")
 DEFAULT_AMPLITUDE = 1e-5
@@ -65,7 +65,7 @@ def stroh_imperfection(om, params, m: int, g: float, amplitude=DEFAULT_AMPLITUDE
 
     import dolfinx.fem as fem
     dX = fem.Function(V, name="imperfection")
-    dX.interpolate(shape)
+    interpolate(dX, shape, om)
     dX.x.scatter_forward()
     return Imperfection(dX, eps, "stroh", m, g)
 

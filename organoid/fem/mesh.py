@@ -14,6 +14,24 @@ kinds
                y = 0 is an untagged internal curve, so the origin, (+-alpha_R, 0) and
                (+-1, 0) are mesh vertices (for pointwise rigid-motion constraints)
 
+domains (the structured polar kinds)
+  half         the computational rectangle (0, 1) x (0, pi): the half disk, symmetric about
+               the x axis (SYM_BOTTOM, SYM_TOP); default
+  disk         the whole circle (0, 1) x (0, 2 pi), kind polar only: the half rectangle's
+               cells (the same arrays, in the same order) and their mirror images
+               Theta -> 2 pi - Theta, glued along Theta = 0 = 2 pi into one periodic mesh.
+               Its restriction to Theta <= pi is the half mesh, so a state symmetric about
+               the axis carries over by reflection (`reflect_rows`) and both compare
+               exactly.  A vertex has one coordinate, so the glued vertices sit at
+               Theta = 0 and the cells of the last column (the `seam`) span Theta in
+               (0, 2 pi - h) in the mesh coordinates; `OrganoidMesh.xi`, a DG1 field of
+               the true (R, Theta) of every cell (Theta = 2 pi at the seam's glued
+               vertices), is the reference coordinate the energy is written in (the
+               kinematics are chart invariant, so the seam cells integrate exactly as
+               their true cells), and `interpolate`, `dof_coordinates` evaluate the seam
+               cells with the true coordinates.  No CENTRE-free symmetry line: tags
+               CENTRE, INTERFACE, FREE.
+
 The gmsh kinds are generated on rank 0 of the communicator from the .geo sources in
 meshes/ (package data organoid.meshes; parameters set through ONELAB, so `gmsh -2
 -setnumber alpha_R 0.9 meshes/<name>.geo` gives the same mesh) and distributed by dolfinx.  Sizes are measured
@@ -31,7 +49,7 @@ import math
 import contextlib
 import importlib.resources
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +80,18 @@ POLAR_KINDS = ("polar", "polar-right")
 GMSH_KINDS = ("gmsh", "halfdisk", "disk")
 KINDS = POLAR_KINDS + GMSH_KINDS
 COMPUTATIONAL_KINDS = ("polar", "polar-right", "gmsh")
+DOMAINS = ("half", "disk")
+DEFAULT_DOMAIN = "half"
+
+
+def check_domain(domain: str, kind: str = "polar") -> str:
+    """The computational domain, validated against the mesh kind (the full disk is
+    built from the structured polar mesh only)."""
+    if domain not in DOMAINS:
+        raise ParameterError(f"domain must be one of {', '.join(DOMAINS)}, got {domain!r}")
+    if domain == "disk" and kind != "polar":
+        raise ParameterError(f"the full-disk domain needs mesh kind polar, got {kind!r}")
+    return domain
 
 # The .geo sources ship as the package organoid.meshes (meshes/ in the source tree), so that
 # installed and editable packages alike find them.
@@ -75,6 +105,7 @@ class MeshSpec:
     resolution: str = "default"
     kind: str = "polar"
     resolve_mode: int | None = None  # polar kinds: refine along Theta for this wavenumber
+    domain: str = DEFAULT_DOMAIN     # half (the computational rectangle) or disk
 
     def __post_init__(self):
         object.__setattr__(self, "alpha_R", Params(self.alpha_R).alpha_R)  # validates
@@ -86,10 +117,16 @@ class MeshSpec:
                 f"resolution must be one of {', '.join(RESOLUTIONS)}, got {self.resolution!r}")
         if self.kind not in KINDS:
             raise ParameterError(f"mesh kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        check_domain(self.domain, self.kind)
 
     @property
     def computational(self) -> bool:
         return self.kind in COMPUTATIONAL_KINDS
+
+    @property
+    def full(self) -> bool:
+        """The computational mesh covers the whole circle (domain disk)."""
+        return self.domain == "disk"
 
 
 @dataclass
@@ -101,9 +138,17 @@ class OrganoidMesh:
     computational: bool  # True: coordinates are (X1, X2) = (R, Theta); False: physical x, y
     # (depth, levels[, Theta windows]) of the last refine_near_surface, () if none
     refinement: tuple = ()
+    # domain disk: the true (R, Theta) of every cell (DG1 vector Function) and the local
+    # cells of the seam (owned and ghost); None on every other mesh
+    xi: object = None
+    seam: object = None
 
     def stats(self) -> dict:
-        return mesh_stats(self.mesh)
+        return mesh_stats(self.mesh, self)
+
+    @property
+    def full(self) -> bool:
+        return self.spec.full
 
 
 def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
@@ -116,8 +161,9 @@ def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
     organoid.numerics.transfer relies on), and the tags are recomputed from the geometry.
     Computational (polar and gmsh) meshes only.  Collective."""
     import dolfinx.mesh as dm
-    if not om.computational:
-        raise ParameterError("refine_near_surface needs a mesh of the computational rectangle")
+    if not om.computational or om.full:
+        raise ParameterError("refine_near_surface needs a mesh of the computational rectangle "
+                             "(the half domain)")
     if not (0 < depth <= 1) or int(levels) != levels or levels < 1:
         raise ParameterError(f"need 0 < depth <= 1 and an integer levels >= 1, got "
                              f"{depth!r}, {levels!r}")
@@ -190,30 +236,157 @@ def theta_cells(resolution: str, resolve_mode: int | None = None, full: bool = F
 
 
 def build_mesh(alpha_R: float, resolution: str = "default", kind: str = "polar",
-               comm=None, resolve_mode: int | None = None) -> OrganoidMesh:
+               comm=None, resolve_mode: int | None = None,
+               domain: str = DEFAULT_DOMAIN) -> OrganoidMesh:
     """Deterministic tagged mesh of the given kind (see the module docstring).  Collective.
 
     resolve_mode (polar kinds): refine along Theta so that the wavenumber resolve_mode has
     CELLS_PER_WAVELENGTH cells per wavelength (the interface modes reach m ~ 55), with a
     cell count that is a multiple of it (theta_cells); the radial layout is unchanged.
-    Ignored by the gmsh kinds."""
+    Ignored by the gmsh kinds.  domain (DOMAINS): the half rectangle or the full disk
+    (kind polar; 2 theta_cells cells around the circle, a multiple of 2 resolve_mode)."""
     comm = compat.MPI.COMM_WORLD if comm is None else comm
-    spec = MeshSpec(alpha_R, resolution, kind, resolve_mode)
+    spec = MeshSpec(alpha_R, resolution, kind, resolve_mode, domain)
     if kind in GMSH_KINDS:
         mesh, cell_tags, facet_tags = _on_root_with_gmsh(comm, lambda g: _generate(g, spec),
                                                          to_dolfinx=True)
         return OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=spec.computational)
-    res = RESOLUTIONS[resolution]
+    if spec.full:
+        return _disk_mesh(spec, comm)
+    mesh = _half_rectangle(spec, comm)
+    cell_tags, facet_tags = _tag(mesh, spec.alpha_R)
+    return OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=True)
+
+
+def _half_rectangle(spec: MeshSpec, comm):
+    """The structured mesh of (0, 1) x (0, pi), the X1 lattice graded (_radial_nodes)."""
+    res = RESOLUTIONS[spec.resolution]
     nodes = _radial_nodes(spec.alpha_R, res["n_lumen"], res["n_cortex"])
     n1 = len(nodes) - 1
-    diag = "left_right" if kind == "polar" else "right"
-    n_theta = theta_cells(resolution, resolve_mode)
+    diag = "left_right" if spec.kind == "polar" else "right"
+    n_theta = theta_cells(spec.resolution, spec.resolve_mode)
     mesh = compat.rectangle(comm, [0.0, 0.0], [1.0, np.pi], [n1, n_theta], diagonal=diag)
     # Map the uniform X1 lattice onto the graded nodes (piecewise linear, exact at nodes).
     x = mesh.geometry.x
     x[:, 0] = np.interp(x[:, 0], np.linspace(0.0, 1.0, n1 + 1), nodes)
+    return mesh
+
+
+# a vertex with |Theta| below this lies on Theta = 0 (the glued line of the full disk)
+_ON_AXIS = 1e-10
+
+
+def disk_arrays(spec: MeshSpec):
+    """(x (n, 2), cells (2 N, 3), N) of the full-disk mesh: the half rectangle's vertices
+    and its cells in their input order and vertex order (cells[:N]), then the mirror image
+    of each (cells[N:], the same order), vertices on Theta = 0 and pi shared (Theta = 2 pi
+    is Theta = 0)."""
+    half = _half_rectangle(replace(spec, domain="half"), compat.MPI.COMM_SELF)
+    x = half.geometry.x[:, :2].copy()
+    local = half.geometry.dofmap.array.reshape(-1, 3)
+    cells = np.empty_like(local)
+    cells[np.asarray(half.topology.original_cell_index)] = local
+    T = x[:, 1]
+    inner = np.nonzero((T > _ON_AXIS) & (T < np.pi - 1e-10))[0]
+    mirror = np.arange(len(x))
+    mirror[inner] = len(x) + np.arange(len(inner))
+    x = np.vstack([x, np.column_stack([x[inner, 0], 2 * np.pi - x[inner, 1]])])
+    return x, np.vstack([cells, mirror[cells]]).astype(np.int64), len(cells)
+
+
+def _disk_mesh(spec: MeshSpec, comm) -> OrganoidMesh:
+    import ufl
+    import dolfinx.mesh as dm
+    if comm.rank == 0:
+        x, cells, _ = disk_arrays(spec)
+    else:
+        x, cells = np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64)
+    domain = ufl.Mesh(ufl.VectorElement("Lagrange", ufl.triangle, 1))
+    mesh = dm.create_mesh(comm, cells, x, domain)
     cell_tags, facet_tags = _tag(mesh, spec.alpha_R)
-    return OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=True)
+    geo = mesh.geometry.x
+    nodes = mesh.geometry.dofmap.array.reshape(-1, 3)
+    T = geo[nodes, 1]
+    seam = np.nonzero((np.min(T, axis=1) < _ON_AXIS) & (np.max(T, axis=1) > np.pi))[0]
+    om = OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=True,
+                      seam=seam.astype(np.int32))
+    om.xi = _true_coordinates(om)
+    return om
+
+
+@contextlib.contextmanager
+def unwrapped(om: OrganoidMesh):
+    """The mesh geometry with the glued vertices at Theta = 2 pi for the block: the seam
+    cells then have their true coordinates (and the first column does not: use it on the
+    seam cells only).  A no-op on every mesh but the full disk."""
+    if om.seam is None:
+        yield
+        return
+    geo = om.mesh.geometry.x
+    glued = np.nonzero(np.abs(geo[:, 1]) < _ON_AXIS)[0]
+    geo[glued, 1] = 2 * np.pi
+    try:
+        yield
+    finally:
+        geo[glued, 1] = 0.0
+
+
+def interpolate(f, values, om: OrganoidMesh, cells=None):
+    """f.interpolate(values) of a callable of the reference coordinates (X1, X2) (or x, y)
+    that is right on the full disk's seam too (values must be 2 pi periodic in X2 there).
+    cells: the local cells to interpolate on (None: all)."""
+    if cells is None:
+        f.interpolate(values)
+    else:
+        f.interpolate(values, cells=cells)
+    if om.seam is not None:
+        seam = om.seam if cells is None else np.intersect1d(om.seam, cells).astype(np.int32)
+        with unwrapped(om):
+            f.interpolate(values, cells=seam)
+
+
+def dof_coordinates(V, om: OrganoidMesh):
+    """V.tabulate_dof_coordinates() with the true coordinates of the seam cells' dofs on
+    the full disk (Theta in [0, 2 pi))."""
+    xyz = V.tabulate_dof_coordinates()
+    if om.seam is None:
+        return xyz
+    with unwrapped(om):
+        true = V.tabulate_dof_coordinates()
+    dofs = np.unique(np.concatenate([V.dofmap.cell_dofs(c) for c in om.seam]
+                                    + [np.zeros(0, dtype=np.int32)]))
+    xyz[dofs] = true[dofs]
+    xyz[:, 1] = np.mod(xyz[:, 1], 2 * np.pi)
+    xyz[np.abs(xyz[:, 1] - 2 * np.pi) < _ON_AXIS, 1] = 0.0
+    return xyz
+
+
+def _true_coordinates(om: OrganoidMesh):
+    """The DG1 vector field (R, Theta) of every cell of the full disk, Theta = 2 pi at the
+    seam cells' glued vertices."""
+    import dolfinx.fem as fem
+    import ufl
+    V = compat.function_space(om.mesh, ufl.VectorElement("DG", om.mesh.ufl_cell(), 1))
+    xi = fem.Function(V, name="xi")
+    xi.x.array[:] = dof_coordinates(V, om)[:, :2].ravel()
+    # dof_coordinates folds Theta into [0, 2 pi); the seam cells need 2 pi at the glue
+    vals = xi.x.array.reshape(-1, 2)
+    for c in om.seam:
+        d = V.dofmap.cell_dofs(c)
+        on = d[np.abs(vals[d, 1]) < _ON_AXIS]
+        vals[on, 1] = 2 * np.pi
+    xi.x.scatter_forward()
+    return xi
+
+
+def reflect_rows(rows: np.ndarray, sign: np.ndarray) -> np.ndarray:
+    """A state saved cell by cell on the half rectangle (organoid.drivers.states: one row
+    of local dofs per input cell) carried onto the full disk by the reflection y -> -y:
+    the half's rows, then each row times `sign` (the reflection's action on a cell's local
+    dofs: -1 on u_y, the component odd about the axis) for the mirror cells (disk_arrays
+    builds them in the same order with the same local vertex order)."""
+    rows = np.asarray(rows)
+    return np.vstack([rows, rows * np.asarray(sign)[None, :]])
 
 
 def write_msh(alpha_R: float, resolution: str, kind: str, path, *, comm=None) -> Path:
@@ -263,12 +436,17 @@ def describe(om: OrganoidMesh) -> str:
             f"h_max = {s['h_max']:.4g} (max vertex distance, {coords} coordinates)")
 
 
-def mesh_stats(mesh) -> dict:
-    """Global cell count and min/max cell diameter (in the mesh's own coordinates)."""
+def mesh_stats(mesh, om: OrganoidMesh | None = None) -> dict:
+    """Global cell count and min/max cell diameter (in the mesh's own coordinates; the full
+    disk's seam cells with their true coordinates)."""
     tdim = mesh.topology.dim
     imap = mesh.topology.index_map(tdim)
     n = imap.size_local
     h = compat.cell_diameters(mesh, np.arange(n)) if n else np.array([np.inf, -np.inf])
+    if om is not None and om.seam is not None and n:
+        seam = om.seam[om.seam < n]
+        with unwrapped(om):
+            h[seam] = compat.cell_diameters(mesh, seam) if len(seam) else h[seam]
     comm = mesh.comm
     return {"cells": comm.allreduce(n),
             "h_min": comm.allreduce(float(np.min(h)), op=compat.MPI.MIN),

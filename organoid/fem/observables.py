@@ -16,7 +16,8 @@ thickness_*     cortex thickness in the current configuration at the ridge (the 
                 local layer thickness; on the radial state the nodes of both curves lie on
                 concentric circles at the same angles and it is exactly r_o - r_i.
 m_dominant      the wavenumber of the largest cosine coefficient of r(Theta) - mean over
-                Theta in (0, pi) (trapezoidal rule on the nodes): the buckled pattern's m.
+                Theta in (0, pi) (trapezoidal rule on the nodes; on the full disk the
+                complex coefficient over the circle): the buckled pattern's m.
 furrow_stretch  the elastic stretch of the free surface at the furrow: deformed arclength
                 over grown reference arclength (g_Theta dS) of the boundary segments next to
                 the furrow node.  A neo-Hookean half space creases below 0.647 (plane-strain
@@ -38,7 +39,7 @@ import numpy as np
 from ..stroh import localisation_of
 from . import compat
 from .energy import PAPER_MODEL, kinematics
-from .mesh import FREE, INTERFACE, reference_polar
+from .mesh import FREE, INTERFACE, dof_coordinates, reference_polar
 
 CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "thickness_furrow", "newton_iterations", "wall_time", "m_dominant",
@@ -54,8 +55,10 @@ BIOT_STRETCH = 0.544
 
 
 def theta_span(om) -> float:
-    """Angle covered by the mesh: pi (computational rectangle, half disk) or 2 pi (disk)."""
-    return 2 * math.pi if (not om.computational and om.spec.kind == "disk") else math.pi
+    """Angle covered by the mesh: pi (computational rectangle, half disk) or 2 pi (the
+    physical disk, the full computational disk)."""
+    full = (not om.computational and om.spec.kind == "disk") or getattr(om, "full", False)
+    return 2 * math.pi if full else math.pi
 
 
 @dataclass(frozen=True)
@@ -164,7 +167,7 @@ class ObservableEvaluator:
         self._energy = compat.form(energy.total)
         fdim = mesh.topology.dim - 1
         n_owned = self.V.dofmap.index_map.size_local
-        coords = self.V.tabulate_dof_coordinates()
+        coords = dof_coordinates(self.V, om)
 
         def owned(tag, radius):
             d = fem.locate_dofs_topological(self.V, fdim, om.facet_tags.find(tag))
@@ -279,7 +282,7 @@ class BoundaryProbe:
         import dolfinx.fem as fem
         self.comm = comm = om.mesh.comm
         self.V2 = compat.vector_p2_space(om.mesh)
-        xyz = self.V2.tabulate_dof_coordinates()
+        xyz = dof_coordinates(self.V2, om)
         R, T = reference_polar(xyz.T, om.computational)
         aR = om.spec.alpha_R
         tol = 1e-8
@@ -289,8 +292,11 @@ class BoundaryProbe:
         self.iface = np.nonzero(np.abs(R - aR) < tol)[0]
         self.theta_free = T[self.free]
         self.theta_iface = T[self.iface]
-        self.half = om.computational or bool(comm.allreduce(float(np.min(T, initial=0.0)),
-                                                            op=compat.MPI.MIN) > -1e-8)
+        if getattr(om, "full", False):
+            self.half = False
+        else:
+            self.half = om.computational or bool(comm.allreduce(
+                float(np.min(T, initial=0.0)), op=compat.MPI.MIN) > -1e-8)
         n_free = comm.allreduce(len(self.free))
         self.m_max = max(8, n_free // 2)
         self.W = W

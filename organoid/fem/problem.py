@@ -22,8 +22,8 @@ from ..numerics.petsctools import PREFIXES
 from ..numerics.stability import EigenSolveError, InertiaError, Stability
 from ..params import Params, check_growth
 from . import compat
-from .energy import BULK_DEGREE, PAPER_MODEL, coefficients, kinematics
-from .mesh import CORTEX, LUMEN, reference_cartesian
+from .energy import BULK_DEGREE, PAPER_MODEL, coefficients, kinematics, reference_coordinates
+from .mesh import CORTEX, LUMEN, interpolate, reference_cartesian
 from .observables import BoundaryProbe, ObservableEvaluator
 from .spaces import DEFAULT_ELEMENT, discretise, has_symmetry_axis
 
@@ -119,7 +119,7 @@ class OrganoidProblem:
         comp = self.om.computational
         (V, vmap), (Q, qmap) = self.subspaces()
         fu = fem.Function(V)
-        fu.interpolate(lambda x: base.displacement(reference_cartesian(x, comp)).T)
+        interpolate(fu, lambda x: base.displacement(reference_cartesian(x, comp)).T, self.om)
         fp = fem.Function(Q)
         aR = self.params.alpha_R
 
@@ -129,9 +129,9 @@ class OrganoidProblem:
         # per region: the pressure jumps at the interface (p_L vs p_C(r_i)), and interpolation
         # points on the interface must take their own cell's side
         ct = self.om.cell_tags
-        fp.interpolate(lambda x: np.full(x.shape[1], base.p_L), cells=ct.find(LUMEN))
-        fp.interpolate(lambda x: base.pressure_reference(np.maximum(radius(x), aR * (1 + 1e-14))),
-                       cells=ct.find(CORTEX))
+        interpolate(fp, lambda x: np.full(x.shape[1], base.p_L), self.om, cells=ct.find(LUMEN))
+        interpolate(fp, lambda x: base.pressure_reference(np.maximum(radius(x), aR * (1 + 1e-14))),
+                    self.om, cells=ct.find(CORTEX))
         arr = self.w.x.array
         arr[vmap] = fu.x.array
         arr[qmap] = fp.x.array
@@ -169,14 +169,22 @@ class OrganoidProblem:
             self._half = has_symmetry_axis(self.om)
         return self._half
 
+    @property
+    def full_disk(self) -> bool:
+        """The computational mesh covers the whole circle (domain disk): one sector, the
+        whole space, which holds the pattern's rotation."""
+        return bool(getattr(self.om, "full", False))
+
     def state_stability(self, nev: int = 4, antisymmetric: bool | None = None
                         ) -> "StateStability":
         """The stability of every branch point.  On a half domain (antisymmetric None or
-        True) both symmetry sectors: the full-disk stability of a symmetric state."""
+        True) both symmetry sectors: the full-disk stability of a symmetric state.  On the
+        full disk its one sector, the pattern's rotation told apart as neutral."""
         anti = self.half_domain if antisymmetric is None else bool(antisymmetric)
+        phase = PhaseMode(self) if (anti or self.full_disk) else None
         return StateStability(self.stability(nev=nev), self.probe,
                               self.stability(nev=nev, sector="antisymmetric") if anti else None,
-                              phase=PhaseMode(self) if anti else None)
+                              phase=phase)
 
     def observables(self) -> ObservableEvaluator:
         """The observables of the state in w (one evaluator per problem)."""
@@ -215,8 +223,11 @@ class PhaseMode:
         v, _ = ufl.split(ufl.TestFunction(problem.W))
         xi = ufl.SpatialCoordinate(problem.om.mesh)
         # d/dTheta along the mesh coordinates: Theta is xi_2 on the computational rectangle
+        # (on the full disk the true xi_2 of each cell, reoriented on the seam)
         dtheta = ufl.as_vector([0.0, 1.0]) if problem.om.computational \
             else ufl.as_vector([-xi[1], xi[0]])
+        if getattr(problem.om, "xi", None) is not None:
+            dtheta = ufl.inv(ufl.grad(reference_coordinates(problem.om))) * dtheta
         psi = ufl.as_vector([-u[1], u[0]]) - ufl.grad(u) * dtheta
         _, J, _ = kinematics(u, problem.om)
         dx = ufl.Measure("dx", domain=problem.om.mesh, metadata={"quadrature_degree": BULK_DEGREE})
@@ -325,16 +336,19 @@ class StateStability:
                 out["event_antisymmetric"] = 1.0 if counts["antisymmetric"] % 2 == 0 else -1.0
             lows = [(name, self._lowest(st, counts[name])) for name, st in self.sectors()]
             out["neutral_directions"] = 0
-            if self.anti is not None and self.phase is not None and counts["antisymmetric"] > 0:
-                # the pattern's rotation, slightly negative on the mesh: neutral, not unstable
-                if self._phase_among_negative():
-                    out["neutral_directions"] = 1
-                    counts["antisymmetric"] -= 1
-                    n -= 1
-                    out["negative_directions"] = n
+            # the pattern's rotation, slightly negative on the mesh: neutral, not unstable
+            # (in the antisymmetric sector of a half domain, in the one of the full disk)
+            held = "antisymmetric" if self.anti is not None else "symmetric"
+            if self.phase is not None and counts[held] > 0 \
+                    and self._phase_among_negative(dict(self.sectors())[held]):
+                out["neutral_directions"] = 1
+                counts[held] -= 1
+                n -= 1
+                out["negative_directions"] = n
+                if self.anti is not None:
                     out["negative_directions_antisymmetric"] = counts["antisymmetric"]
-                    out["stable"] = int(counts["antisymmetric"] == 0
-                                        and sector_stable["symmetric"])
+                out["stable"] = int(counts[held] == 0 and all(
+                    ok for name, ok in sector_stable.items() if name != held))
             for sec, lw in lows:
                 out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
                 out[f"m_lambda_min_{sec}"] = lw.smallest.m
@@ -347,12 +361,12 @@ class StateStability:
         self._key, self._value = key, out
         return out
 
-    def _phase_among_negative(self) -> bool:
-        """True if an eigenvector of a negative antisymmetric eigenvalue (the last solve of
-        that sector) is the pattern's rotation (PhaseMode.ALIGNED)."""
+    def _phase_among_negative(self, st: Stability) -> bool:
+        """True if an eigenvector of a negative eigenvalue of the sector st (its last solve)
+        is the pattern's rotation (PhaseMode.ALIGNED)."""
         found = False
-        for lam, x in self.anti.eigenvectors():
-            if lam < 0 and not found and self.phase.alignment(self.anti, x) >= PhaseMode.ALIGNED:
+        for lam, x in st.eigenvectors():
+            if lam < 0 and not found and self.phase.alignment(st, x) >= PhaseMode.ALIGNED:
                 found = True
             x.destroy()
         return found

@@ -163,7 +163,8 @@ def sector_bcs(W, om, sector: str = "symmetric") -> tuple:
     axis): u = 0 on X1 = 0, u . e2 = 0 on X2 = 0 and X2 = pi.  On a physical half disk:
     u . e2 = 0 on y = 0 and u . e1 = 0 at the centre (removes the rigid translation); on a
     full disk (no symmetry line; only the symmetric sector) the centre is fixed and one
-    point of the x axis has u . e2 = 0.
+    point of the x axis has u . e2 = 0; on the full computational disk (domain disk) u = 0
+    on X1 = 0 and the pin of the antisymmetric sector (`_axis_pin`) fixes the rotation.
 
     Antisymmetric sector (perturbations odd under the reflection y -> -y: u_x(x, -y) =
     -u_x(x, y), u_y(x, -y) = u_y(x, y), p(x, -y) = -p(x, y)).  With the Cartesian components
@@ -193,8 +194,13 @@ def sector_bcs(W, om, sector: str = "symmetric") -> tuple:
     at_centre = lambda x: np.isclose(x[0], 0.0) & np.isclose(x[1], 0.0)  # noqa: E731
     if om.computational:
         bcs.append(_zero_on(V, ft.find(CENTRE), fdim))
-        sym = np.concatenate([ft.find(SYM_BOTTOM), ft.find(SYM_TOP)])
-        bcs.append(_zero_on(V.sub(along), sym, fdim))
+        if half:
+            sym = np.concatenate([ft.find(SYM_BOTTOM), ft.find(SYM_TOP)])
+            bcs.append(_zero_on(V.sub(along), sym, fdim))
+        else:
+            # the full computational disk: the pin of the antisymmetric sector fixes the
+            # rigid rotation, so that its Hessian is the sum of the half's two sectors
+            bcs.append(_axis_pin(W, om, comm))
     elif half:
         sym = ft.find(SYM_BOTTOM)
         bcs.append(_zero_on(V.sub(along), sym, fdim))
