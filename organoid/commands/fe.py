@@ -6,7 +6,7 @@ import sys
 from ..drivers.radial import StabilityError
 from ..numerics.arclength import LinearSolveError
 from ..fem.energy import OrganoidModel
-from ..fem.mesh import KINDS, RESOLUTIONS
+from ..fem.mesh import DEFAULT_DOMAIN, DOMAINS, KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
 from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_values,
                                    parse_petsc_options)
@@ -30,6 +30,14 @@ def add_fe_options(p):
                    help="PETSc option for one of the solvers, with its prefix ("
                         + ", ".join(sorted(PREFIXES.values()))
                         + "), e.g. organoid_newton_snes_linesearch_type=bt; repeatable")
+
+
+def add_domain_option(p, default=DEFAULT_DOMAIN, what: str = ""):
+    """--domain: the computational domain of a post-buckling computation."""
+    p.add_argument("--domain", default=default, choices=DOMAINS,
+                   help="half: the half disk, states symmetric about the axis (their "
+                        "stability in both symmetry sectors); disk: the full disk, any state "
+                        f"(mesh kind polar; default: half{what})").noun = "domain"
 
 
 def petsc_options_from_args(args) -> dict:

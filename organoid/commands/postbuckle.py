@@ -20,7 +20,7 @@ from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args, tissue_from_args)
-from .fe import add_fe_options, petsc_options_from_args
+from .fe import add_domain_option, add_fe_options, petsc_options_from_args
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
 
@@ -35,6 +35,7 @@ def add_arguments(p):
                    help="imperfection shape (default: stroh; not with --switch)"
                    ).noun = "perturbation"
     add_fe_options(p)
+    add_domain_option(p)
     add_model_options(p)
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="write XDMF fields every k converged steps (0: only at the end, "
@@ -92,6 +93,7 @@ def add_arguments(p):
 # the flag of every configuration field (ConfigError.field) the command line sets
 FLAGS = {
     "g_max": "--g-max", "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
+    "mesh.domain": "--domain",
     "mesh.refine_surface": "--refine-surface", "solver.element": "--element",
     "solver.newton.max_it": "--newton-max-it", "solver.newton.rtol": "--newton-rtol",
     "solver.newton.atol": "--newton-atol", "solver.petsc_options": "--petsc-option",
@@ -122,7 +124,7 @@ def config_from_args(args) -> PostbuckleConfig:
         cfg = PostbuckleConfig(
             params=params, g_max=args.g_max, model=OrganoidModel(tissue),
             mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind,
-                            refine_surface=refine),
+                            refine_surface=refine, domain=args.domain),
             solver=SolverConfig(
                 element=args.element, petsc_options=petsc,
                 newton=NewtonOptions(atol=args.newton_atol, rtol=args.newton_rtol,
@@ -148,6 +150,8 @@ def _check_computational(args, option: str):
     if args.mesh_kind not in COMPUTATIONAL_KINDS:
         raise ParameterError(f"{option} needs a mesh of the computational rectangle "
                              f"(--mesh-kind {', '.join(COMPUTATIONAL_KINDS)})")
+    if args.domain != "half":
+        raise ParameterError(f"{option} needs the half domain (--domain half)")
 
 
 def adapt_options(args) -> AdaptOptions | None:

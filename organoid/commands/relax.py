@@ -23,11 +23,13 @@ from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
-from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
+from ..fem.mesh import DEFAULT_DOMAIN
+from .fe import (SOLVER_ERRORS, add_domain_option, add_fe_options, fe_model_from_args, petsc_options_from_args,
                  report_solver_failure)
 
 FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
          "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
+         "mesh.domain": "--domain", "to_domain": "--domain",
          "solver.element": "--element", "solver.petsc_options": "--petsc-option",
          "output.xdmf_every": "--xdmf-every"}
 
@@ -36,6 +38,8 @@ def add_arguments(p):
     add_dimensionless(p)
     add_model_options(p)
     add_fe_options(p)
+    add_domain_option(p, default=None, what="; with --from the source run's, a half-disk "
+                                            "state continued on the full disk by reflection")
     p.add_argument("--g", type=float, required=True, help="the growth at which to relax (> 1)")
     start = p.add_mutually_exclusive_group(required=True)
     start.add_argument("--switch", action="store_true",
@@ -77,11 +81,13 @@ def config_from_args(args) -> RelaxConfig:
     try:
         cfg = RelaxConfig(
             params=params, g=args.g, model=model,
-            mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind),
+            mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind,
+                            domain=args.domain or DEFAULT_DOMAIN),
             solver=SolverConfig(element=args.element, petsc_options=petsc),
             descent=DescentOptions(push=args.push, side=args.side, max_steps=args.max_steps),
             start="from" if args.source is not None else "switch",
             source=args.source, row=args.row,
+            to_domain=args.domain if args.source is not None else None,
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress))
     except ConfigError as e:
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None

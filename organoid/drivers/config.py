@@ -4,7 +4,7 @@ what involves more than one of them.  The command line maps its flags onto these
 (organoid.commands.postbuckle) and reports a ConfigError with the flag's name.
 
     PostbuckleConfig(params, g_max, model,
-                     mesh=MeshConfig(resolution, kind, resolve_mode, refine_surface),
+                     mesh=MeshConfig(resolution, kind, resolve_mode, refine_surface, domain),
                      solver=SolverConfig(element, newton, petsc_options),
                      continuation=ContinuationConfig(method, natural, arclength, landings,
                                                      max_steps, stop_delta_r, fold_return,
@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ..fem.energy import PAPER_MODEL
 from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude
-from ..fem.mesh import COMPUTATIONAL_KINDS, MeshSpec
+from ..fem.mesh import COMPUTATIONAL_KINDS, DEFAULT_DOMAIN, DOMAINS, MeshSpec
 from ..fem.spaces import DEFAULT_ELEMENT, check_element
 from ..numerics.arclength import ArclengthOptions
 from ..numerics.continuation import ContinuationOptions, Natural
@@ -58,12 +58,14 @@ def _choice(name, value, choices):
 @dataclass(frozen=True)
 class MeshConfig:
     """The mesh: resolution and kind (organoid.fem.mesh), a wavenumber to resolve along
-    Theta besides the Stroh critical one, and (depth, levels) of refinement near the free
-    boundary (fem.mesh.refine_near_surface)."""
+    Theta besides the Stroh critical one, (depth, levels) of refinement near the free
+    boundary (fem.mesh.refine_near_surface), and the computational domain (DOMAINS: the
+    half disk, symmetric about the axis, or the full disk, kind polar, unrefined)."""
     resolution: str = "default"
     kind: str = "polar"
     resolve_mode: int | None = None
     refine_surface: tuple = ()
+    domain: str = DEFAULT_DOMAIN
 
     def __post_init__(self):
         try:
@@ -83,6 +85,14 @@ class MeshConfig:
             if self.kind not in COMPUTATIONAL_KINDS:
                 raise ConfigError("mesh.refine_surface", "needs a mesh of the computational "
                                   f"rectangle ({', '.join(COMPUTATIONAL_KINDS)})")
+        _choice("mesh.domain", self.domain, DOMAINS)
+        if self.domain == "disk":
+            if self.kind != "polar":
+                raise ConfigError("mesh.domain", f"disk needs the mesh kind polar, got "
+                                                 f"{self.kind!r}")
+            if self.refine_surface:
+                raise ConfigError("mesh.domain", "disk is not refined near the surface (the "
+                                                 "refinement works on the half domain)")
 
 
 @dataclass(frozen=True)
@@ -220,7 +230,8 @@ class PostbuckleConfig:
                               "(the switch starts from the perfect radial path)")
         if co.switch and st.perturb is not None:
             raise ConfigError("study.perturb", "is not used when switching branch")
-        if st.contact == "symmetry" and self.mesh.kind == "disk":
+        if st.contact == "symmetry" and (self.mesh.kind == "disk"
+                                         or self.mesh.domain == "disk"):
             raise ConfigError("study.contact", "symmetry needs a half domain (not the full "
                               "disk)")
         if st.secondary and co.method != "arclength":

@@ -98,7 +98,7 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
                          "g": imp.g, "bc_violation": violation},
         "element": cfg.solver.element,
         "mesh": {"kind": cfg.mesh.kind, "resolution": cfg.mesh.resolution,
-                 "resolve_mode": om.spec.resolve_mode,
+                 "domain": om.spec.domain, "resolve_mode": om.spec.resolve_mode,
                  "refine_near_surface": list(om.refinement), **om.stats()},
         "dofs": disc.n_dofs, "pressure_dofs": disc.n_pressure_dofs,
         "newton": asdict(newton), "continuation": asdict(copt),
@@ -131,7 +131,7 @@ def branch_mesh(cfg: PostbuckleConfig, th, comm):
     cfg.mesh.resolve_mode) along Theta, refined near the surface if cfg.mesh.refine_surface."""
     modes = [m for m in (th.m_cr if th else None, cfg.mesh.resolve_mode) if m is not None]
     om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
-                    resolve_mode=max(modes) if modes else None)
+                    resolve_mode=max(modes) if modes else None, domain=cfg.mesh.domain)
     if cfg.mesh.refine_surface:
         om = refine_near_surface(om, *cfg.mesh.refine_surface)
     return om

@@ -22,7 +22,7 @@ import ufl
 from .. import __version__
 from ..fem import compat
 from ..fem.energy import BULK_DEGREE, PAPER_MODEL, kinematics
-from ..fem.mesh import build_mesh
+from ..fem.mesh import DEFAULT_DOMAIN, build_mesh
 from ..fem.observables import CSV_COLUMNS, furrow_angles
 from ..fem.output import CsvLog, FieldWriter, write_json
 from ..fem.problem import OrganoidProblem
@@ -33,7 +33,7 @@ from ..paths import collective, create_output_dir, describe_os_error
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
 from .postbuckle import branch_mesh, branch_setup, state_row, stroh_threshold
-from .states import load_state, state_path
+from .states import load_reflected_state, load_state, state_path
 
 STARTS = ("switch", "from")
 
@@ -54,6 +54,9 @@ class RelaxConfig:
     source: Path | None = None
     row: int | None = None
     output: OutputConfig = field(default_factory=OutputConfig)
+    # start "from": the domain to continue the state on (None: the source run's; a
+    # half-disk state is carried onto the full disk by reflection)
+    to_domain: str | None = None
 
     def __post_init__(self):
         if not (isinstance(self.g, (int, float)) and math.isfinite(self.g) and self.g > 1):
@@ -63,6 +66,10 @@ class RelaxConfig:
                                        f"{self.start!r}")
         if self.start == "from" and (self.source is None or self.row is None):
             raise ConfigError("start", "from needs a source run directory and a row")
+        if self.to_domain is not None:
+            if self.start != "from":
+                raise ConfigError("to_domain", "is the domain of a state read --from a run")
+            MeshConfig(domain=self.to_domain)  # validates
 
 
 @dataclass
@@ -94,7 +101,7 @@ def displacement_metric(om):
 def sulci(curves, half: bool) -> int:
     """Furrows around the whole circle: on a half domain a furrow inside (0, pi) has a
     mirror image, one on the symmetry axis does not."""
-    t = furrow_angles(curves.theta_free, curves.r_free)
+    t = furrow_angles(curves.theta_free, curves.r_free, periodic=not half)
     if not half:
         return int(len(t))
     on_axis = np.sum((t < 1e-9) | (t > math.pi - 1e-9))
@@ -134,11 +141,23 @@ def load_run_state(cfg, comm, th):
         raise ConfigError("row", f"no saved state {path} (run postbuckle --save-states)")
     mesh, imp = info["mesh"], info["imperfection"]
     refine = info["mesh"].get("refine_near_surface") or ()
+    source_domain = mesh.get("domain", DEFAULT_DOMAIN)
+    domain = cfg.to_domain or source_domain
+    reflect = domain != source_domain
+    if reflect and not (source_domain == "half" and domain == "disk"):
+        raise ConfigError("to_domain", f"a state of the {source_domain} domain is not carried "
+                                       f"onto the {domain} domain (only a half-disk state "
+                                       "onto the full disk, by reflection)")
+    if reflect and (mesh["kind"] != "polar" or refine):
+        raise ConfigError("to_domain", f"{src} ran on a {mesh['kind']} mesh"
+                                       f"{' refined near the surface' if refine else ''}: only "
+                                       "a state of the unrefined polar half mesh is carried "
+                                       "onto the full disk")
     pcfg = PostbuckleConfig(
         params=cfg.params, g_max=info["g_max"], model=cfg.model,
         mesh=MeshConfig(resolution=mesh["resolution"], kind=mesh["kind"],
                         resolve_mode=info.get("resolve_mode_requested"),
-                        refine_surface=tuple(refine[:2]) if refine else ()),
+                        refine_surface=tuple(refine[:2]) if refine else (), domain=domain),
         solver=SolverConfig(element=info["element"], petsc_options=cfg.solver.petsc_options),
         continuation=ContinuationConfig(method=info["continuation_method"],
                                         switch=bool(info.get("switch"))),
@@ -147,11 +166,15 @@ def load_run_state(cfg, comm, th):
                           stability=False))
     om = branch_mesh(pcfg, th, comm)
     problem, _, _ = branch_setup(pcfg, om, th)
-    if problem.n_dofs != info["dofs"]:
-        raise ConfigError("source", f"the rebuilt mesh has {problem.n_dofs} dofs, the run "
-                                    f"{info['dofs']}")
-    load_state(problem.w, path)
-    return problem, {"type": "from", "source": str(src), "row": int(cfg.row)}
+    if reflect:
+        load_reflected_state(problem.w, path)
+    else:
+        if problem.n_dofs != info["dofs"]:
+            raise ConfigError("source", f"the rebuilt mesh has {problem.n_dofs} dofs, the run "
+                                        f"{info['dofs']}")
+        load_state(problem.w, path)
+    return problem, {"type": "from", "source": str(src), "row": int(cfg.row),
+                     "source_domain": source_domain, "reflected": reflect}
 
 
 def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
@@ -162,7 +185,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         problem, start = load_run_state(cfg, comm, th)
     else:
         om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
-                        resolve_mode=th.m_cr if th else None)
+                        resolve_mode=th.m_cr if th else None, domain=cfg.mesh.domain)
         problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
                                   petsc_options=cfg.solver.petsc_options)
         start = None
@@ -178,7 +201,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         "model": cfg.model.as_dict(), "element": problem.element,
         # the mesh relaxed on (with --from, the source run's)
         "mesh": {"kind": problem.om.spec.kind, "resolution": problem.om.spec.resolution,
-                 **problem.om.stats()},
+                 "domain": problem.om.spec.domain, **problem.om.stats()},
         "dofs": problem.n_dofs, "start": start, "descent": asdict(cfg.descent),
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
         "petsc_options": dict(cfg.solver.petsc_options or {}),

@@ -2,7 +2,9 @@
 every row (OUT/states/row_NNNNN.npy: the dofs of every cell, by the cell's input index, so
 independent of the partition and of the number of MPI ranks), and `relax --from OUT --row
 N` rebuilds the run's problem from its run.json (mesh, element, model, imperfection) and
-starts from that state."""
+starts from that state.  A state of the polar half disk continues on the full disk
+(`load_reflected_state`): the full-disk mesh holds the half's cells and then their mirror
+images, in the same order (organoid.fem.mesh.disk_arrays)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -62,4 +64,29 @@ def load_state(w, path: Path):
     w.x.scatter_forward()
 
 
-__all__ = ["save_state", "load_state", "state_path", "STATES"]
+def reflection_signs(W) -> np.ndarray:
+    """The reflection y -> -y on the local dofs of a cell of W = V x Q (Cartesian u, any
+    pressure): -1 on u_y (odd about the axis for a state symmetric about it), +1 else."""
+    cell = W.dofmap.cell_dofs(0)
+    odd = np.isin(cell, W.sub(0).sub(1).dofmap.cell_dofs(0))
+    return np.where(odd, -1.0, 1.0)
+
+
+def load_reflected_state(w, path: Path):
+    """Set w on the full disk from a saved state of the polar half disk of the same
+    resolution and element (organoid.fem.mesh.reflect_rows), on any number of ranks."""
+    from ..fem.mesh import reflect_rows
+    original, dofs = _cell_dofs(w)
+    half = np.load(path, mmap_mode="r")
+    n_cells = w.function_space.mesh.topology.index_map(2).size_global
+    if half.shape != (n_cells // 2, dofs.shape[1]):
+        raise ConfigError("row", f"state {path} is of {half.shape[0]} cells x "
+                                 f"{half.shape[1]} dofs, the half of the full disk "
+                                 f"{n_cells // 2} x {dofs.shape[1]}: not this mesh and element")
+    full = reflect_rows(half, reflection_signs(w.function_space))
+    w.x.array[dofs] = full[original]
+    w.x.scatter_forward()
+
+
+__all__ = ["save_state", "load_state", "load_reflected_state", "reflection_signs",
+           "state_path", "STATES"]

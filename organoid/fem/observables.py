@@ -127,15 +127,19 @@ def dominant_wavenumber(theta, r, full: bool = False) -> int:
     return int(np.argmax(a[1:]) + 1) if np.any(a[1:] > 0) else 0
 
 
-def furrow_angles(theta, r) -> np.ndarray:
+def furrow_angles(theta, r, periodic: bool = False) -> np.ndarray:
     """Reference angles Theta of the furrows of a free boundary r(Theta) sampled at sorted
     nodes: the local minima of r below its mean (an end of a half domain counts when r
-    rises from it: a furrow on the symmetry axis)."""
+    rises from it: a furrow on the symmetry axis; periodic: the nodes go round the full
+    circle, the last one next to the first)."""
     t, r = np.asarray(theta, dtype=float), np.asarray(r, dtype=float)
     if len(r) < 3:
         return np.array([])
-    left = np.concatenate([[np.inf], r[:-1]])
-    right = np.concatenate([r[1:], [np.inf]])
+    if periodic:
+        left, right = np.roll(r, 1), np.roll(r, -1)
+    else:
+        left = np.concatenate([[np.inf], r[:-1]])
+        right = np.concatenate([r[1:], [np.inf]])
     is_min = (r <= left) & (r <= right) & (r < np.mean(r))
     return t[is_min]
 
