@@ -173,8 +173,10 @@ def load_run_state(cfg, comm, th):
             raise ConfigError("source", f"the rebuilt mesh has {problem.n_dofs} dofs, the run "
                                         f"{info['dofs']}")
         load_state(problem.w, path)
-    return problem, {"type": "from", "source": str(src), "row": int(cfg.row),
-                     "source_domain": source_domain, "reflected": reflect}
+    start = {"type": "from", "source": str(src), "row": int(cfg.row)}
+    if reflect:  # the half-disk state and its mirror image
+        start["reflected"] = f"{source_domain} -> {domain}"
+    return problem, start
 
 
 def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
@@ -245,7 +247,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     write_error = None
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                         point_stability.st, cfg.descent, scale=scale, monitors=[monitor],
+                         point_stability.descent_stability(), cfg.descent, scale=scale, monitors=[monitor],
                          stop=touching, log=log)
         if branch.status == "stopped":
             branch.status = "contact"

@@ -361,6 +361,14 @@ class StateStability:
         self._key, self._value = key, out
         return out
 
+    def descent_stability(self):
+        """The Stability a descent to a stable state reads (organoid.numerics.descent): the
+        symmetric sector, on the full disk without the pattern's rotation (NeutralExcluded),
+        along which a descent would only turn the pattern."""
+        if self.anti is None and self.phase is not None:
+            return NeutralExcluded(self.st, self.phase)
+        return self.st
+
     def _phase_among_negative(self, st: Stability) -> bool:
         """True if an eigenvector of a negative eigenvalue of the sector st (its last solve)
         is the pattern's rotation (PhaseMode.ALIGNED)."""
@@ -382,3 +390,41 @@ class StateStability:
             st.destroy()
         if self.phase is not None:
             self.phase.destroy()
+
+
+class NeutralExcluded:
+    """A Stability (organoid.numerics.stability) of the full disk with the pattern's
+    rotation (PhaseMode) taken out: its inertia does not count it among the unstable
+    directions and its eigenvectors leave it out; everything else is the wrapped one's."""
+
+    def __init__(self, st: Stability, phase: PhaseMode):
+        self._st, self._phase = st, phase
+
+    def __getattr__(self, name):
+        return getattr(self._st, name)
+
+    def _aligned(self, x) -> bool:
+        return self._phase.alignment(self._st, x) >= PhaseMode.ALIGNED
+
+    def inertia(self, shift: float = 0.0):
+        import dataclasses
+        ine = self._st.inertia(shift)
+        if shift != 0.0 or ine.unstable <= 0:
+            return ine
+        self._st.lowest(ine.unstable)
+        neutral = False
+        for lam, x in self._st.eigenvectors():
+            neutral = neutral or (lam < 0 and self._aligned(x))
+            x.destroy()
+        if not neutral:
+            return ine
+        return dataclasses.replace(ine, negative=ine.negative - 1, positive=ine.positive + 1)
+
+    def eigenvectors(self):
+        out = []
+        for lam, x in self._st.eigenvectors():
+            if self._aligned(x):
+                x.destroy()
+            else:
+                out.append((lam, x))
+        return out

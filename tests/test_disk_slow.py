@@ -1,0 +1,101 @@
+"""The full computational disk against the half disk, the long checks (slow): the disk's
+radial critical point located on its own, and the inertia along a switched branch of the
+half carried onto the disk by reflection, at (alpha_R, alpha_gamma) = (0.9, 0), coarse.
+Reference values are computed here (the half disk's sectors, organoid.stroh, the package's
+FE threshold tolerance)."""
+import math
+
+import pytest
+
+from test_disk import COMPARED, PARAMS, _meshes, stroh  # noqa: F401  (a fixture)
+
+pytestmark = [pytest.mark.fem, pytest.mark.slow]
+
+
+def test_critical_point_is_the_half_disks(stroh):
+    """The disk's radial critical point (root of its smallest Hessian eigenvalue) is the
+    lower of the half disk's two sector roots (symmetric: cos(m Theta); antisymmetric:
+    sin(m Theta), with the rotation pin the disk has too), of the same wavenumber, and
+    within the package's tolerance of the Stroh threshold."""
+    from organoid.drivers.radial import FE_THRESHOLD_TOL, RadialProblem, fe_threshold
+    from organoid.params import Params
+    half, disk = _meshes(stroh.m_cr)
+    p = Params(*PARAMS)
+    rh, ra, rd = RadialProblem(p, half), RadialProblem(p, half), RadialProblem(p, disk)
+    # the antisymmetric sector's root: the same radial path, the other sector's Hessian
+    ra.stability.destroy()
+    ra.stability = ra.problem.stability(nev=ra.nev, target=-1e-2, eps_tol=1e-10,
+                                        label=lambda: ra.g, sector="antisymmetric")
+    xtol = 1e-7
+    roots = {name: fe_threshold(r, stroh.g_cr, xtol=xtol)
+             for name, r in (("symmetric", rh), ("antisymmetric", ra), ("disk", rd))}
+    low = min(roots["symmetric"].g_cr, roots["antisymmetric"].g_cr)
+    assert roots["disk"].g_cr == pytest.approx(low, abs=4 * xtol), roots
+    assert {t.m_cr for t in roots.values()} == {stroh.m_cr}
+    assert abs(roots["disk"].g_cr / stroh.g_cr - 1) <= FE_THRESHOLD_TOL
+    for r in (rh, ra, rd):
+        r.destroy()
+
+
+@pytest.fixture(scope="module")
+def switched_half(tmp_path_factory):
+    """A short switched arclength branch on the half disk with its states saved."""
+    from organoid.drivers.config import (ContinuationConfig, MeshConfig, OutputConfig,
+                                         PostbuckleConfig)
+    from organoid.drivers.postbuckle import postbuckle
+    from organoid.params import Params
+    out = tmp_path_factory.mktemp("half")
+    cfg = PostbuckleConfig(params=Params(*PARAMS), g_max=2.2,
+                           mesh=MeshConfig(resolution="coarse"),
+                           continuation=ContinuationConfig(method="arclength", switch=True,
+                                                           max_steps=9),
+                           output=OutputConfig(out=out, progress=False, xdmf_every=-1,
+                                               save_states=True))
+    run = postbuckle(cfg)
+    return run, out
+
+
+def test_inertia_on_the_disk_is_both_half_sectors(switched_half):
+    """At states of the switched branch carried onto the disk by reflection: the disk's
+    energy is twice the half's, its observables are the half's, its unstable count is the
+    half's symmetric plus antisymmetric one, and where the half finds the pattern's
+    rotation among the negative antisymmetric eigenvalues the disk finds it in its one
+    sector and excludes it likewise (neutral_directions)."""
+    from organoid.drivers.states import load_reflected_state, state_path
+    from organoid.fem.observables import theta_span
+    from organoid.fem.problem import OrganoidProblem, PhaseMode
+    from organoid.params import Params
+    run, out = switched_half
+    rows = [{**o.as_dict(), **st} for o, st in zip(run.observables, run.stability)]
+    assert len(rows) >= 8 and rows[-1]["neutral_directions"] == 1
+    _, disk = _meshes(run.info["mesh"]["resolve_mode"])
+    assert theta_span(disk) == pytest.approx(2 * math.pi)
+    pd = OrganoidProblem(Params(*PARAMS), disk)
+    ss = pd.state_stability()
+    for k in (2, len(rows) - 1):
+        row = rows[k]
+        load_reflected_state(pd.w, state_path(out, k))
+        pd.set_g(row["g"])
+        obs = pd.observables().evaluate(row["g"])
+        assert obs.energy_num == pytest.approx(2 * row["energy_num"], rel=1e-10)
+        for name in COMPARED:
+            assert getattr(obs, name) == pytest.approx(row[name], rel=1e-8, abs=1e-12), name
+        d = ss.at(k)
+        assert d["negative_directions"] == row["negative_directions"], (k, row, d)
+        assert d["neutral_directions"] == row["neutral_directions"]
+        assert d["eigen_check"] == 1
+        if row["neutral_directions"]:
+            # the excluded direction is the rotation: an eigenvector of the disk aligned
+            # with it, with a negative eigenvalue
+            st = ss.st
+            aligned = []
+            for lam, x in st.eigenvectors():
+                aligned.append((lam, ss.phase.alignment(st, x)))
+                x.destroy()
+            assert any(lam < 0 and a >= PhaseMode.ALIGNED for lam, a in aligned), aligned
+            assert d["stable"] == int(d["negative_directions"] == 0)
+            view = ss.descent_stability()
+            assert view.inertia().unstable == st.inertia().unstable - 1
+    ss.destroy()
+
+
