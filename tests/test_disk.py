@@ -79,8 +79,9 @@ def test_cells_around_the_circle_are_a_multiple_of_m(m):
 def test_radial_state_is_the_half_state_reflected(tmp_path):
     """At a radial state the disk's energy is twice the half's (to round-off), its
     observables are the half's, and a half state saved cell by cell (drivers.states)
-    carried onto the disk by reflection is the disk's own interpolated state.  Under
-    mpirun the 2-rank disk is compared with the serial disk too."""
+    carried onto the disk by reflection is the disk's own interpolated state; past the
+    threshold the disk counts the half's two sectors' unstable directions.  Under mpirun
+    the 2-rank disk is compared with the serial disk too."""
     from mpi4py import MPI
 
     from organoid.drivers.states import load_reflected_state, save_state
@@ -109,8 +110,18 @@ def test_radial_state_is_the_half_state_reflected(tmp_path):
         pd.w.x.array[:] = 0.0
         load_reflected_state(pd.w, path)
         assert np.max(np.abs(pd.w.x.array - ref)) <= 1e-12 * np.max(np.abs(ref))
-        rows.append(od.energy_num)
-    assert all(r == pytest.approx(rows[0], rel=1e-12) for r in rows)
+        # past the threshold: the disk's unstable count is the half's two sectors'
+        g2 = 1.76
+        ph.set_radial(g2)
+        pd.set_radial(g2)
+        sh, sd = ph.state_stability(), pd.state_stability()
+        a, b = sh.at(g2), sd.at(g2)
+        assert b["negative_directions"] == a["negative_directions"] > 0
+        sh.destroy()
+        sd.destroy()
+        rows.append((od.energy_num, b["negative_directions"]))
+    assert all(r[0] == pytest.approx(rows[0][0], rel=1e-12) and r[1] == rows[0][1]
+               for r in rows)
 
 
 def test_disk_loses_stability_where_the_half_does(stroh):
@@ -145,7 +156,7 @@ def test_energy_is_chart_invariant_on_the_seam():
     """The disk's seam cells (mesh coordinates reflected against their true ones) carry the
     energy of their true cells: a non-radial state of the disk, cos(m Theta) shaped, has
     the energy of its mirror-symmetric halves, the mesh cells Theta < pi doing the same as
-    the half mesh."""
+    the half mesh, and the observables over the full circle are the half's."""
     import dolfinx.fem as fem
 
     from organoid.fem import compat
@@ -154,7 +165,7 @@ def test_energy_is_chart_invariant_on_the_seam():
     from organoid.params import Params
     half, disk = _meshes(7)
     p, g, m = Params(*PARAMS), 1.7, 7
-    energies = []
+    energies, observed = [], []
     for om in (half, disk):
         pr = OrganoidProblem(p, om)
         pr.set_radial(g)
@@ -169,4 +180,14 @@ def test_energy_is_chart_invariant_on_the_seam():
         pr.w.x.array[vmap] += f.x.array
         pr.w.x.scatter_forward()
         energies.append(compat.assemble_scalar(compat.form(pr.energy.total), pr.comm))
+        observed.append(pr.observables().evaluate(g))
     assert energies[1] == pytest.approx(2 * energies[0], rel=1e-12)
+    # the observables of the full circle are the half's: the same ridge and furrow (up to
+    # the pattern's symmetry), thicknesses and furrow stretch, the bump's wavenumber
+    oh, od = observed
+    for k in ("delta_r", "thickness_ridge", "thickness_furrow", "furrow_stretch"):
+        assert getattr(od, k) == pytest.approx(getattr(oh, k), rel=1e-9), k
+    assert od.m_dominant == oh.m_dominant == m
+    for k in ("theta_ridge", "theta_furrow"):
+        assert math.cos(m * getattr(od, k)) == pytest.approx(math.cos(m * getattr(oh, k)))
+    assert math.isnan(od.contact_gap) and od.self_contact == oh.self_contact == 0

@@ -94,11 +94,12 @@ def test_relax_switch_domain_conflict(shared_tmp, capsys):
 def test_postbuckle_on_the_disk_records_its_domain(shared_tmp):
     """A short natural continuation with the Stroh imperfection on the full disk: run.json
     says domain disk, the mesh has 2 x (a multiple of m_cr) cells around the circle, the
-    states are stable below the threshold and their pattern is m_cr's."""
+    states are stable below the threshold and their pattern is m_cr's; the fields are
+    written."""
     from organoid.stroh import critical_threshold
     out = shared_tmp / "disk"
     rc = main([*PB, "--g-max", "1.25", "--dg-max", "0.125", "--domain", "disk",
-               "--out", str(out)])
+               "--xdmf-every", "0", "--out", str(out)])
     assert rc == 0
     info = json.loads((out / "run.json").read_text())
     m = critical_threshold(0.9, 0.0).m_cr
@@ -110,3 +111,4 @@ def test_postbuckle_on_the_disk_records_its_domain(shared_tmp):
     assert last["stable"] == "1" and last["negative_directions"] == "0"
     assert last["negative_directions_antisymmetric"] == ""
     assert int(last["m_dominant"]) == m
+    assert (out / "deformed.xdmf").is_file() and (out / "fields.xdmf").is_file()

@@ -1,6 +1,7 @@
 """The full computational disk against the half disk, the long checks (slow): the disk's
-radial critical point located on its own, and the inertia along a switched branch of the
-half carried onto the disk by reflection, at (alpha_R, alpha_gamma) = (0.9, 0), coarse.
+radial critical point located on its own, --switch on the disk, and the inertia along a
+switched branch of the half carried onto the disk by reflection, at (alpha_R,
+alpha_gamma) = (0.9, 0), coarse.
 Reference values are computed here (the half disk's sectors, organoid.stroh, the package's
 FE threshold tolerance)."""
 import math
@@ -99,3 +100,37 @@ def test_inertia_on_the_disk_is_both_half_sectors(switched_half):
     ss.destroy()
 
 
+
+
+def test_switch_on_the_disk_follows_the_half_branch(switched_half):
+    """--switch on the full disk: the FE critical point is the half's, the switched branch
+    starts along the cos(m Theta) mode (symmetric about the axis: twice the half's energy
+    at the critical state), and its first states lie on the half's branch (g against
+    delta_r, interpolated between the half's states), stable, of the half's wavenumber."""
+    import numpy as np
+
+    from organoid.drivers.config import ContinuationConfig, MeshConfig, OutputConfig, \
+        PostbuckleConfig
+    from organoid.drivers.postbuckle import postbuckle
+    from organoid.params import Params
+    half, _ = switched_half
+    cfg = PostbuckleConfig(params=Params(*PARAMS), g_max=2.2,
+                           mesh=MeshConfig(resolution="coarse", domain="disk"),
+                           continuation=ContinuationConfig(method="arclength", switch=True,
+                                                           max_steps=4),
+                           output=OutputConfig(progress=False, xdmf_every=-1))
+    disk = postbuckle(cfg)
+    assert disk.info["mesh"]["domain"] == "disk"
+    h0, d0 = half.observables[0], disk.observables[0]
+    assert d0.g == pytest.approx(h0.g, rel=1e-9)
+    assert d0.energy_num == pytest.approx(2 * h0.energy_num, rel=1e-9)
+    # g - g_c ~ delta_r^2 on the branch: the half's g interpolated in delta_r
+    dr_h = np.array([o.delta_r for o in half.observables[1:]])
+    g_h = np.array([o.g for o in half.observables[1:]])
+    assert np.all(np.diff(dr_h) > 0)
+    m = half.threshold.m_cr
+    for o, st in zip(disk.observables[1:], disk.stability[1:]):
+        assert o.m_dominant == m
+        assert dr_h[0] <= o.delta_r <= dr_h[-1]
+        assert abs(o.g - np.interp(o.delta_r, dr_h, g_h)) <= 2e-2 * (o.g - h0.g)
+        assert st["negative_directions"] == 0 and st["eigen_check"] == 1
