@@ -8,9 +8,15 @@ import math
 
 import pytest
 
-from test_disk import COMPARED, PARAMS, _meshes, stroh  # noqa: F401  (a fixture)
+from test_disk import COMPARED, PARAMS, _meshes
 
 pytestmark = [pytest.mark.fem, pytest.mark.slow]
+
+
+@pytest.fixture(scope="module")
+def stroh():
+    from organoid.stroh import critical_threshold
+    return critical_threshold(*PARAMS)
 
 
 def test_critical_point_is_the_half_disks(stroh):
@@ -134,3 +140,32 @@ def test_switch_on_the_disk_follows_the_half_branch(switched_half):
         assert dr_h[0] <= o.delta_r <= dr_h[-1]
         assert abs(o.g - np.interp(o.delta_r, dr_h, g_h)) <= 2e-2 * (o.g - h0.g)
         assert st["negative_directions"] == 0 and st["eigen_check"] == 1
+
+
+def test_relax_from_a_half_state_on_the_disk(switched_half, tmp_path):
+    """relax --from a half-disk run --domain disk: the saved state reflected onto the full
+    disk is the half's equilibrium there (twice its energy); the descent, blind to the
+    pattern's rotation, ends at once on a stable state with the half's sulci around the
+    circle, as the same relaxation on the half disk does."""
+    from organoid.drivers.config import OutputConfig
+    from organoid.drivers.relax import RelaxConfig, relax
+    from organoid.params import Params
+    half, out = switched_half
+    k = len(half.observables) - 1
+    g = half.observables[k].g
+    finals = {}
+    for domain in ("half", "disk"):
+        cfg = RelaxConfig(params=Params(*PARAMS), g=g, start="from", source=out, row=k,
+                          to_domain=domain, output=OutputConfig(out=tmp_path / domain,
+                                                                progress=False,
+                                                                xdmf_every=-1))
+        run = relax(cfg)
+        assert run.ok and run.branch.status == "completed"
+        finals[domain] = run.info["final"]
+        assert run.info["start"].get("reflected") == ("half -> disk" if domain == "disk"
+                                                       else None)
+    h, d = finals["half"], finals["disk"]
+    assert d["stable"] and h["stable"]
+    assert d["energy"] == pytest.approx(2 * h["energy"], rel=1e-9)
+    assert d["delta_r"] == pytest.approx(h["delta_r"], rel=1e-6)
+    assert d["sulci"] == h["sulci"] == half.threshold.m_cr

@@ -18,14 +18,14 @@ from pathlib import Path
 from ..drivers.config import ConfigError, MeshConfig, OutputConfig, SolverConfig
 from ..drivers.relax import RelaxConfig, relax
 from ..fem import compat
+from ..fem.mesh import DEFAULT_DOMAIN
 from ..numerics.descent import DescentOptions
 from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
-from ..fem.mesh import DEFAULT_DOMAIN
-from .fe import (SOLVER_ERRORS, add_domain_option, add_fe_options, fe_model_from_args, petsc_options_from_args,
-                 report_solver_failure)
+from .fe import (SOLVER_ERRORS, add_domain_option, add_fe_options, fe_model_from_args,
+                 petsc_options_from_args, report_solver_failure)
 
 FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
          "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",

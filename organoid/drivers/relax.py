@@ -247,8 +247,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     write_error = None
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                         point_stability.descent_stability(), cfg.descent, scale=scale, monitors=[monitor],
-                         stop=touching, log=log)
+                         point_stability.descent_stability(), cfg.descent, scale=scale,
+                         monitors=[monitor], stop=touching, log=log)
         if branch.status == "stopped":
             branch.status = "contact"
             branch.message = ("the free boundary touches itself: stopped there (no contact "

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fem.mesh import reflect_rows
 from .config import ConfigError
 
 STATES = "states"
@@ -75,7 +76,6 @@ def reflection_signs(W) -> np.ndarray:
 def load_reflected_state(w, path: Path):
     """Set w on the full disk from a saved state of the polar half disk of the same
     resolution and element (organoid.fem.mesh.reflect_rows), on any number of ranks."""
-    from ..fem.mesh import reflect_rows
     original, dofs = _cell_dofs(w)
     half = np.load(path, mmap_mode="r")
     n_cells = w.function_space.mesh.topology.index_map(2).size_global

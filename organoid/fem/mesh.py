@@ -29,8 +29,8 @@ domains (the structured polar kinds)
                vertices), is the reference coordinate the energy is written in (the
                kinematics are chart invariant, so the seam cells integrate exactly as
                their true cells), and `interpolate`, `dof_coordinates` evaluate the seam
-               cells with the true coordinates.  No CENTRE-free symmetry line: tags
-               CENTRE, INTERFACE, FREE.
+               cells with the true coordinates.  No symmetry lines: tags CENTRE,
+               INTERFACE, FREE.
 
 The gmsh kinds are generated on rank 0 of the communicator from the .geo sources in
 meshes/ (package data organoid.meshes; parameters set through ONELAB, so `gmsh -2
