@@ -191,3 +191,49 @@ def test_energy_is_chart_invariant_on_the_seam():
     for k in ("theta_ridge", "theta_furrow"):
         assert math.cos(m * getattr(od, k)) == pytest.approx(math.cos(m * getattr(oh, k)))
     assert math.isnan(od.contact_gap) and od.self_contact == oh.self_contact == 0
+
+
+def test_rigid_rotation_is_pinned():
+    """Unloaded (g = 1, w = 0) the disk's Hessian on the incompressible subspace is
+    positive definite with its pin; without it the rigid rotation about the centre
+    (alpha_k = 0: no springs hold it) is its lowest mode, u = e_z x X, with an eigenvalue
+    far below the next one's and the pinned lowest."""
+    import dolfinx.fem as fem
+    import ufl
+
+    from organoid.fem import compat
+    from organoid.fem.energy import reference_coordinates, reference_map
+    from organoid.fem.problem import OrganoidProblem, mass_form
+    from organoid.numerics.stability import Stability
+    from organoid.params import Params
+    _, disk = _meshes(7)
+    pr = OrganoidProblem(Params(*PARAMS), disk)
+    pr.set_radial(1.0)
+    pinned = pr.stability()
+    ine = pinned.inertia()
+    assert ine.unstable == 0 and ine.zero == 0
+    free = Stability(pr.energy.total, pr.w, pr.bcs[:-1], mass_form(pr.W, disk),
+                     n_constrained=pr.disc.n_multipliers, nev=2, target=-1e-3)
+    spec = free.spectrum(nev=2, target=-1e-3)
+    lam, x = free.eigenvectors()[0]
+    # a near-zero mode: u = e_z x X is not in the P2 space of the polar map, so its
+    # eigenvalue is not 0 but a small fraction of the next (it vanishes under refinement)
+    assert 0 < lam < 0.05 * spec.pairs[1].eigenvalue
+    assert pinned.spectrum(nev=2).smallest.eigenvalue > 5 * lam
+    # the rotation field in W, compared with x in the mass metric
+    X = reference_map(reference_coordinates(disk), True)
+    (V, vmap), _ = pr.subspaces()
+    rot = fem.Function(V)
+    rot.interpolate(compat.expression(ufl.as_vector([-X[1], X[0]]), V))
+    r = fem.Function(pr.W)
+    r.x.array[vmap] = rot.x.array
+    y = x.duplicate()
+    free.M.mult(x, y)
+    z = x.duplicate()
+    free.M.mult(r.vector, z)
+    cos = abs(r.vector.dot(y)) / np.sqrt(x.dot(y) * r.vector.dot(z))
+    assert cos > 0.999
+    for v in (x, y, z):
+        v.destroy()
+    for st in (pinned, free):
+        st.destroy()

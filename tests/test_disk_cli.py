@@ -95,11 +95,11 @@ def test_postbuckle_on_the_disk_records_its_domain(shared_tmp):
     """A short natural continuation with the Stroh imperfection on the full disk: run.json
     says domain disk, the mesh has 2 x (a multiple of m_cr) cells around the circle, the
     states are stable below the threshold and their pattern is m_cr's; the fields are
-    written."""
+    written, and a saved state reads back (drivers.states) as its row."""
     from organoid.stroh import critical_threshold
     out = shared_tmp / "disk"
     rc = main([*PB, "--g-max", "1.25", "--dg-max", "0.125", "--domain", "disk",
-               "--xdmf-every", "0", "--out", str(out)])
+               "--xdmf-every", "0", "--save-states", "--out", str(out)])
     assert rc == 0
     info = json.loads((out / "run.json").read_text())
     m = critical_threshold(0.9, 0.0).m_cr
@@ -112,3 +112,18 @@ def test_postbuckle_on_the_disk_records_its_domain(shared_tmp):
     assert last["negative_directions_antisymmetric"] == ""
     assert int(last["m_dominant"]) == m
     assert (out / "deformed.xdmf").is_file() and (out / "fields.xdmf").is_file()
+    # the saved state of the last row, read back on the disk, is that row's state
+    from organoid.drivers.states import load_state, state_path
+    from organoid.fem.imperfection import stroh_imperfection
+    from organoid.fem.mesh import build_mesh
+    from organoid.fem.problem import OrganoidProblem
+    from organoid.params import Params
+    th = critical_threshold(0.9, 0.0)
+    om = build_mesh(0.9, "coarse", "polar", resolve_mode=m, domain="disk")
+    imp = stroh_imperfection(om, Params(0.9, 0.0), m, th.g_cr, info["imperfection"]["amplitude"])
+    pr = OrganoidProblem(Params(0.9, 0.0), om, imperfection=imp)
+    load_state(pr.w, state_path(out, len(rows) - 1))
+    pr.set_g(1.25)
+    obs = pr.observables().evaluate(1.25)
+    assert obs.delta_r == pytest.approx(float(last["delta_r"]), rel=1e-9)
+    assert obs.energy_num == pytest.approx(float(last["energy_num"]), rel=1e-9)

@@ -51,7 +51,8 @@ def switched_half(tmp_path_factory):
                                          PostbuckleConfig)
     from organoid.drivers.postbuckle import postbuckle
     from organoid.params import Params
-    out = tmp_path_factory.mktemp("half")
+    from organoid.fem import compat
+    out = compat.MPI.COMM_WORLD.bcast(tmp_path_factory.mktemp("half"), root=0)
     cfg = PostbuckleConfig(params=Params(*PARAMS), g_max=2.2,
                            mesh=MeshConfig(resolution="coarse"),
                            continuation=ContinuationConfig(method="arclength", switch=True,
@@ -150,6 +151,8 @@ def test_relax_from_a_half_state_on_the_disk(switched_half, tmp_path):
     from organoid.drivers.config import OutputConfig
     from organoid.drivers.relax import RelaxConfig, relax
     from organoid.params import Params
+    from organoid.fem import compat
+    tmp_path = compat.MPI.COMM_WORLD.bcast(tmp_path, root=0)
     half, out = switched_half
     k = len(half.observables) - 1
     g = half.observables[k].g
