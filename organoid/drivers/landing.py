@@ -27,7 +27,7 @@ def displacement_metric(om):
 def sulci(curves, half: bool) -> int:
     """Furrows around the whole circle: on a half domain a furrow inside (0, pi) has a
     mirror image, one on the symmetry axis does not."""
-    t = furrow_angles(curves.theta_free, curves.r_free)
+    t = furrow_angles(curves.theta_free, curves.r_free, periodic=not half)
     if not half:
         return int(len(t))
     on_axis = np.sum((t < 1e-9) | (t > math.pi - 1e-9))

@@ -19,7 +19,7 @@ from pathlib import Path
 from .. import __version__
 from ..fem import compat
 from ..fem.energy import PAPER_MODEL
-from ..fem.mesh import build_mesh
+from ..fem.mesh import DEFAULT_DOMAIN, build_mesh
 from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, write_json
 from ..fem.problem import OrganoidProblem
@@ -32,7 +32,7 @@ from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
 from .landing import displacement_metric, sulci, touching
 from .postbuckle import branch_mesh, branch_setup, stroh_threshold
 from .rows import state_row
-from .states import load_state, state_path
+from .states import load_reflected_state, load_state, state_path
 
 STARTS = ("switch", "from")
 
@@ -53,6 +53,9 @@ class RelaxConfig:
     source: Path | None = None
     row: int | None = None
     output: OutputConfig = field(default_factory=OutputConfig)
+    # start "from": the domain to continue the state on (None: the source run's; a
+    # half-disk state is carried onto the full disk by reflection)
+    to_domain: str | None = None
 
     def __post_init__(self):
         if not (isinstance(self.g, (int, float)) and math.isfinite(self.g) and self.g > 1):
@@ -62,6 +65,10 @@ class RelaxConfig:
                                        f"{self.start!r}")
         if self.start == "from" and (self.source is None or self.row is None):
             raise ConfigError("start", "from needs a source run directory and a row")
+        if self.to_domain is not None:
+            if self.start != "from":
+                raise ConfigError("to_domain", "is the domain of a state read --from a run")
+            MeshConfig(domain=self.to_domain)  # validates
 
 
 @dataclass
@@ -111,11 +118,23 @@ def load_run_state(cfg, comm, th):
         raise ConfigError("row", f"no saved state {path} (run postbuckle --save-states)")
     mesh, imp = info["mesh"], info["imperfection"]
     refine = info["mesh"].get("refine_near_surface") or ()
+    source_domain = mesh.get("domain", DEFAULT_DOMAIN)
+    domain = cfg.to_domain or source_domain
+    reflect = domain != source_domain
+    if reflect and not (source_domain == "half" and domain == "disk"):
+        raise ConfigError("to_domain", f"a state of the {source_domain} domain is not carried "
+                                       f"onto the {domain} domain (only a half-disk state "
+                                       "onto the full disk, by reflection)")
+    if reflect and (mesh["kind"] != "polar" or refine):
+        raise ConfigError("to_domain", f"{src} ran on a {mesh['kind']} mesh"
+                                       f"{' refined near the surface' if refine else ''}: only "
+                                       "a state of the unrefined polar half mesh is carried "
+                                       "onto the full disk")
     pcfg = PostbuckleConfig(
         params=cfg.params, g_max=info["g_max"], model=cfg.model,
         mesh=MeshConfig(resolution=mesh["resolution"], kind=mesh["kind"],
                         resolve_mode=info.get("resolve_mode_requested"),
-                        refine_surface=tuple(refine[:2]) if refine else ()),
+                        refine_surface=tuple(refine[:2]) if refine else (), domain=domain),
         solver=SolverConfig(element=info["element"], petsc_options=cfg.solver.petsc_options),
         continuation=ContinuationConfig(method=info["continuation_method"],
                                         switch=bool(info.get("switch"))),
@@ -124,11 +143,17 @@ def load_run_state(cfg, comm, th):
                           stability=False))
     om = branch_mesh(pcfg, th, comm)
     problem, _, _ = branch_setup(pcfg, om, th)
-    if problem.n_dofs != info["dofs"]:
-        raise ConfigError("source", f"the rebuilt mesh has {problem.n_dofs} dofs, the run "
-                                    f"{info['dofs']}")
-    load_state(problem.w, path)
-    return problem, {"type": "from", "source": str(src), "row": int(cfg.row)}
+    if reflect:
+        load_reflected_state(problem.w, path)
+    else:
+        if problem.n_dofs != info["dofs"]:
+            raise ConfigError("source", f"the rebuilt mesh has {problem.n_dofs} dofs, the run "
+                                        f"{info['dofs']}")
+        load_state(problem.w, path)
+    start = {"type": "from", "source": str(src), "row": int(cfg.row)}
+    if reflect:  # the half-disk state and its mirror image
+        start["reflected"] = f"{source_domain} -> {domain}"
+    return problem, start
 
 
 def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
@@ -139,7 +164,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         problem, start = load_run_state(cfg, comm, th)
     else:
         om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
-                        resolve_mode=th.m_cr if th else None)
+                        resolve_mode=th.m_cr if th else None, domain=cfg.mesh.domain)
         problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
                                   petsc_options=cfg.solver.petsc_options)
         start = None
@@ -155,7 +180,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         "model": cfg.model.as_dict(), "element": problem.element,
         # the mesh relaxed on (with --from, the source run's)
         "mesh": {"kind": problem.om.spec.kind, "resolution": problem.om.spec.resolution,
-                 **problem.om.stats()},
+                 "domain": problem.om.spec.domain, **problem.om.stats()},
         "dofs": problem.n_dofs, "start": start, "descent": asdict(cfg.descent),
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
         "petsc_options": dict(cfg.solver.petsc_options or {}),
@@ -192,8 +217,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     write_error = None
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                         point_stability.st, cfg.descent, scale=scale, monitors=[monitor],
-                         stop=lambda pt: touching(run.rows[-1]), log=log)
+                         point_stability.descent_stability(), cfg.descent, scale=scale,
+                         monitors=[monitor], stop=lambda pt: touching(run.rows[-1]), log=log)
         if branch.status == "stopped":
             branch.status = "contact"
             branch.message = ("the free boundary touches itself: stopped there (no contact "
