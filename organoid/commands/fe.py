@@ -5,6 +5,7 @@ import sys
 
 from ..drivers.radial import StabilityError
 from ..numerics.arclength import LinearSolveError
+from ..fem.contact import DHAT_FRACTION, KAPPA_FACTOR, import_ipctk
 from ..fem.energy import OrganoidModel
 from ..fem.mesh import KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
@@ -12,6 +13,7 @@ from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_value
                                    parse_petsc_options)
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..stroh import NoRootError
+from ..params import ParameterError
 from .common import EXIT_FAILED, named, tissue_from_args
 
 # What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
@@ -40,6 +42,24 @@ def petsc_options_from_args(args) -> dict:
     except PetscOptionError as e:
         raise named("--petsc-option", e) from None
 
+
+
+def add_contact_parameters(p):
+    """--contact-dhat, --contact-kappa: the IPC barrier's parameters (with --contact ipc)."""
+    p.add_argument("--contact-dhat", type=float,
+                   help="--contact ipc: barrier distance (default "
+                        f"{DHAT_FRACTION:g} x the smallest free-boundary node spacing)")
+    p.add_argument("--contact-kappa", type=float,
+                   help=f"--contact ipc: barrier stiffness (default {KAPPA_FACTOR:g} / "
+                        "dhat^3, in units of the shear modulus)")
+
+
+def check_contact_args(args):
+    """--contact ipc needs the IPC Toolkit; the barrier parameters need --contact ipc."""
+    if args.contact == "ipc":
+        import_ipctk()  # ContactUnavailable (a ParameterError): one line, exit 2
+    elif args.contact_dhat is not None or args.contact_kappa is not None:
+        raise ParameterError("--contact-dhat/--contact-kappa need --contact ipc")
 
 
 def fe_model_from_args(args) -> OrganoidModel:

@@ -20,7 +20,8 @@ from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args, tissue_from_args)
-from .fe import add_fe_options, petsc_options_from_args
+from .fe import (add_contact_parameters, add_fe_options, check_contact_args,
+                 petsc_options_from_args)
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
 
@@ -66,8 +67,11 @@ def add_arguments(p):
     p.add_argument("--contact", default="none", choices=CONTACT_MODES,
                    help="none: record contact of the free boundary and stop; symmetry: "
                         "penalty contact of the furrow on the symmetry axis with its mirror "
-                        "image (the run goes on); full: detect any self-contact and stop "
+                        "image (the run goes on); full: detect any self-contact and stop; "
+                        "ipc: frictionless self-contact of the whole free boundary (the IPC "
+                        "Toolkit's barrier in the energy; the run goes on) "
                         "(default: none)").noun = "contact"
+    add_contact_parameters(p)
     p.add_argument("--no-stability", action="store_true",
                    help="skip the Hessian inertia and eigenvalues at every state")
     p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
@@ -99,6 +103,7 @@ FLAGS = {
     "continuation.max_steps": "--max-steps", "continuation.stop_delta_r": "--stop-delta-r",
     "continuation.switch": "--switch", "study.imperfection": "--imperfection",
     "study.perturb": "--perturb", "study.contact": "--contact",
+    "study.contact_dhat": "--contact-dhat", "study.contact_kappa": "--contact-kappa",
     "output.xdmf_every": "--xdmf-every",
 }
 
@@ -108,6 +113,7 @@ def config_from_args(args) -> PostbuckleConfig:
     which validate them (a ConfigError is reported with its flag), before any
     finite-element work (the output directory too: on rank 0, for every rank)."""
     params = params_from_args(args)
+    check_contact_args(args)
     copt = ContinuationOptions()
     if args.dg_max is not None:
         if not (math.isfinite(args.dg_max) and args.dg_max > 0):
@@ -133,7 +139,9 @@ def config_from_args(args) -> PostbuckleConfig:
                 max_steps=args.max_steps, stop_delta_r=args.stop_delta_r,
                 switch=args.switch),
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
-                              stability=not args.no_stability, contact=args.contact),
+                              stability=not args.no_stability, contact=args.contact,
+                              contact_dhat=args.contact_dhat,
+                              contact_kappa=args.contact_kappa),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))
     except ConfigError as e:

@@ -5,8 +5,9 @@ from a row of an earlier `postbuckle --save-states` run (--from DIR --row N: tha
 mesh, element and imperfection), a descent that never raises the energy until the Hessian
 has no negative direction (organoid.drivers.relax).  OUT/observables.csv has one row per
 accepted descent step, OUT/run.json the parameters and `final` (stable, negative
-directions, delta_r, energy, sulci, contact_pairs).  The model has no contact mechanics:
-a descent that brings the free boundary onto itself stops there (status contact).
+directions, delta_r, energy, sulci, contact_pairs).  Without contact mechanics (--contact
+none) a descent that brings the free boundary onto itself stops there (status contact);
+with --contact ipc (the IPC Toolkit's barrier in the energy) it goes on through contact.
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..drivers.config import ConfigError, MeshConfig, OutputConfig, SolverConfig
+from ..fem.contact import ContactParams
 from ..drivers.relax import RelaxConfig, relax
 from ..fem import compat
 from ..numerics.descent import DescentOptions
@@ -23,13 +25,16 @@ from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
-from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
-                 report_solver_failure)
+from .fe import (SOLVER_ERRORS, add_contact_parameters, add_fe_options, check_contact_args,
+                 fe_model_from_args, petsc_options_from_args, report_solver_failure)
 
 FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
          "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
          "solver.element": "--element", "solver.petsc_options": "--petsc-option",
          "output.xdmf_every": "--xdmf-every"}
+
+
+RELAX_CONTACT = ("none", "ipc")
 
 
 def add_arguments(p):
@@ -52,6 +57,11 @@ def add_arguments(p):
                    help=f"push amplitude in u_r (default {DescentOptions.push:g})")
     p.add_argument("--max-steps", type=int, default=DescentOptions.max_steps,
                    help=f"largest number of descent steps (default {DescentOptions.max_steps})")
+    p.add_argument("--contact", default="none", choices=RELAX_CONTACT,
+                   help="none: stop where the free boundary touches itself; ipc: "
+                        "frictionless self-contact (the IPC Toolkit's barrier in the "
+                        "energy), the descent goes on (default: none)").noun = "contact"
+    add_contact_parameters(p)
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="XDMF fields every k steps (0: only at the end, -1: never)")
     p.add_argument("--no-progress", action="store_true", help="no log of the steps")
@@ -63,6 +73,7 @@ def add_arguments(p):
 
 def config_from_args(args) -> RelaxConfig:
     params = params_from_args(args)
+    check_contact_args(args)
     if args.source is None and args.row is not None:
         raise ParameterError("--row needs --from DIR")
     if args.source is not None and args.row is None:
@@ -82,6 +93,8 @@ def config_from_args(args) -> RelaxConfig:
             descent=DescentOptions(push=args.push, side=args.side, max_steps=args.max_steps),
             start="from" if args.source is not None else "switch",
             source=args.source, row=args.row,
+            contact=(ContactParams(args.contact_dhat, args.contact_kappa)
+                     if args.contact == "ipc" else None),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress))
     except ConfigError as e:
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None

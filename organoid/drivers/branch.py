@@ -58,7 +58,8 @@ from .radial import (RadialProblem, ThresholdMismatchError, fe_threshold,
                      threshold_mismatch)
 
 CONTINUATIONS = ("natural", "arclength")
-CONTACT_MODES = ("none", "symmetry", "full")
+# ipc: the IPC barrier of the whole free boundary (organoid.fem.contact) in the energy
+CONTACT_MODES = ("none", "symmetry", "full", "ipc")
 
 
 @dataclass(frozen=True)

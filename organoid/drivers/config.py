@@ -10,7 +10,8 @@ what involves more than one of them.  The command line maps its flags onto these
                                                      max_steps, stop_delta_r, fold_return,
                                                      switch),
                      study=StudyConfig(imperfection, perturb, stability, contact,
-                                       contact_stiffness, secondary, secondary_stop_delta_r),
+                                       contact_stiffness, contact_dhat, contact_kappa,
+                                       secondary, secondary_stop_delta_r),
                      output=OutputConfig(out, xdmf_every, progress))
 """
 from __future__ import annotations
@@ -19,6 +20,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..fem.contact import ContactParams
 from ..fem.energy import PAPER_MODEL
 from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude
 from ..fem.mesh import COMPUTATIONAL_KINDS, MeshSpec
@@ -162,6 +164,8 @@ class StudyConfig:
     stability: bool = True
     contact: str = "none"
     contact_stiffness: float = 1e3
+    contact_dhat: float | None = None     # contact "ipc": barrier distance (None: default)
+    contact_kappa: float | None = None    # contact "ipc": barrier stiffness (None: default)
     secondary: bool = False
     secondary_stop_delta_r: float = 0.3
 
@@ -175,6 +179,16 @@ class StudyConfig:
             _choice("study.perturb", self.perturb, PERTURBATIONS)
         _choice("study.contact", self.contact, CONTACT_MODES)
         _positive("study.contact_stiffness", self.contact_stiffness, allow_none=False)
+        _positive("study.contact_dhat", self.contact_dhat)
+        _positive("study.contact_kappa", self.contact_kappa)
+        if self.contact != "ipc" and (self.contact_dhat, self.contact_kappa) != (None, None):
+            raise ConfigError("study.contact_dhat", "the barrier parameters need contact ipc")
+
+    def contact_params(self) -> ContactParams | None:
+        """The IPC barrier's parameters of contact "ipc" (None: no barrier)."""
+        if self.contact != "ipc":
+            return None
+        return ContactParams(self.contact_dhat, self.contact_kappa)
         _positive("study.secondary_stop_delta_r", self.secondary_stop_delta_r,
                   allow_none=False)
 

@@ -109,6 +109,7 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
         "contact": st.contact, "follow_secondary": st.secondary, "fold_return": co.fold_return,
         "resolve_mode_requested": cfg.mesh.resolve_mode,
         "contact_stiffness": st.contact_stiffness if st.contact == "symmetry" else 0.0,
+        "contact_barrier": None if problem.contact is None else problem.contact.describe(),
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None,
                   "source": "organoid.stroh.critical_threshold"},
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
@@ -144,7 +145,7 @@ def branch_setup(cfg: PostbuckleConfig, om, th):
     imp = _imperfection(cfg, om, th)
     violation = check_compatible(imp, om)
     problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.problem_model(), imp,
-                              cfg.solver.petsc_options)
+                              cfg.solver.petsc_options, contact=cfg.study.contact_params())
     stability = problem.state_stability() if cfg.study.stability else None
     return problem, stability, violation
 

@@ -6,6 +6,11 @@ saddles along a negative eigenvector) until the Hessian has no negative directio
 Writes, as it goes, OUT/observables.csv (one row per accepted descent step: the columns of
 `organoid postbuckle`, s = the step index) and OUT/run.json (the parameters, the start, and
 at the end `final`: stable, negative_directions, delta_r, energy, sulci, contact_pairs).
+
+Without contact mechanics (contact None) the descent stops where the free boundary would
+pass through itself (status "contact").  With contact (organoid.fem.contact.ContactParams:
+the IPC barrier in the energy, its continuous collision detection limiting every step) it
+goes on through contact to a stable state.
 """
 from __future__ import annotations
 
@@ -21,6 +26,7 @@ import ufl
 
 from .. import __version__
 from ..fem import compat
+from ..fem.contact import ContactParams
 from ..fem.energy import BULK_DEGREE, PAPER_MODEL, kinematics
 from ..fem.mesh import build_mesh
 from ..fem.observables import CSV_COLUMNS, furrow_angles
@@ -54,6 +60,7 @@ class RelaxConfig:
     source: Path | None = None
     row: int | None = None
     output: OutputConfig = field(default_factory=OutputConfig)
+    contact: ContactParams | None = None
 
     def __post_init__(self):
         if not (isinstance(self.g, (int, float)) and math.isfinite(self.g) and self.g > 1):
@@ -144,7 +151,10 @@ def load_run_state(cfg, comm, th):
                                         switch=bool(info.get("switch"))),
         study=StudyConfig(imperfection=None if info.get("switch") else imp["amplitude"],
                           perturb=None if info.get("switch") else imp["type"],
-                          stability=False))
+                          stability=False,
+                          contact="ipc" if cfg.contact is not None else "none",
+                          contact_dhat=None if cfg.contact is None else cfg.contact.dhat,
+                          contact_kappa=None if cfg.contact is None else cfg.contact.kappa))
     om = branch_mesh(pcfg, th, comm)
     problem, _, _ = branch_setup(pcfg, om, th)
     if problem.n_dofs != info["dofs"]:
@@ -164,7 +174,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
                         resolve_mode=th.m_cr if th else None)
         problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
-                                  petsc_options=cfg.solver.petsc_options)
+                                  petsc_options=cfg.solver.petsc_options,
+                                  contact=cfg.contact)
         start = None
     if out is not None:  # after the source is read: a bad --from leaves nothing behind
         collective(comm, create_output_dir, out)
@@ -182,6 +193,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         "dofs": problem.n_dofs, "start": start, "descent": asdict(cfg.descent),
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
         "petsc_options": dict(cfg.solver.petsc_options or {}),
+        "contact": "none" if problem.contact is None else "ipc",
+        "contact_barrier": None if problem.contact is None else problem.contact.describe(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "status": "running"}
     csv = writer = None
     if out is not None:
@@ -212,8 +225,9 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
                 f"eta {pt.data['eta']:.3g}")
 
     def touching(pt) -> bool:
-        """The free boundary touches itself (or its mirror image across the axis): the
-        model has no contact, so the descent stops where it would pass through itself."""
+        """The free boundary touches itself (or its mirror image across the axis): without
+        contact the descent stops where it would pass through itself (with the barrier no
+        accepted state does)."""
         last = run.rows[-1]
         gap = last.get("contact_gap")
         return bool(last.get("self_contact")) or (gap is not None and gap == gap and gap < 0)
@@ -226,8 +240,11 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
                          stop=touching, log=log)
         if branch.status == "stopped":
             branch.status = "contact"
-            branch.message = ("the free boundary touches itself: stopped there (no contact "
-                              "mechanics in the model)")
+            branch.message = ("the free boundary touches itself: stopped there" +
+                              (" (no contact mechanics in the model)" if problem.contact is None
+                               else " (through the contact barrier: a failure)"))
+            if problem.contact is not None:
+                branch.status = "failed"
         run.branch = branch
         status = branch.status
         last = run.rows[-1]
@@ -236,7 +253,9 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
             "negative_directions": last.get("negative_directions"),
             "delta_r": last["delta_r"], "energy": branch.points[-1].data["energy"],
             "sulci": sulci(evaluator.curves(), probe.half),
-            "contact_pairs": None, "self_contact": last.get("self_contact"),
+            "contact_pairs": last.get("contact_pairs"),
+            "min_distance": last.get("min_distance"),
+            "self_contact": last.get("self_contact"),
             "m_dominant": last.get("m_dominant")}
         info["message"] = branch.message
     except KeyboardInterrupt:

@@ -120,3 +120,38 @@ def cell_diameters(mesh, cells):
 def midpoints(mesh, dim, entities):
     """Midpoints (n, 3) of mesh entities (0.5: dolfinx.mesh.compute_midpoints)."""
     return dolfinx.mesh.compute_midpoints(mesh, dim, entities)
+
+
+def create_matrix_coupled(form_, coupled=None):
+    """dolfinx.fem.petsc.create_matrix(form_) with, if `coupled` (global dof indices, the
+    same on every rank) is given, every coupled row also preallocated in every coupled
+    column (a dense block for couplings that are not mesh neighbours, e.g. contact).  The
+    form's own pattern is read off one assembly; the matrix keeps dolfinx's local-to-global
+    maps, so dolfinx assembles into it as into its own."""
+    import numpy as np
+    A = dolfinx.fem.petsc.create_matrix(form_)
+    if coupled is None or len(coupled) == 0:
+        return A
+    if A.getBlockSize() != 1:
+        # a blocked layout cannot take the scalar CSR below: allow new nonzeros instead
+        A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
+        return A
+    dolfinx.fem.petsc.assemble_matrix(A, form_)
+    A.assemble()
+    ia, ja, _ = A.getValuesCSR()
+    r0, r1 = A.getOwnershipRange()
+    coupled = np.unique(np.asarray(coupled, dtype=PETSc.IntType))
+    mine = coupled[(coupled >= r0) & (coupled < r1)] - r0
+    rows = [ja[ia[i]:ia[i + 1]] for i in range(r1 - r0)]
+    for i in mine:
+        rows[i] = np.union1d(rows[i], coupled)
+    lengths = np.array([len(r) for r in rows], dtype=PETSc.IntType)
+    ia2 = np.concatenate([[0], np.cumsum(lengths)]).astype(PETSc.IntType)
+    ja2 = (np.concatenate(rows) if rows else np.zeros(0)).astype(PETSc.IntType)
+    B = PETSc.Mat().createAIJ(size=A.getSizes(), csr=(ia2, ja2, np.zeros(len(ja2))),
+                              comm=A.getComm())
+    B.setLGMap(*A.getLGMap())
+    B.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
+    B.assemble()
+    A.destroy()
+    return B

@@ -27,6 +27,10 @@ contact_gap     on half domains: the smallest distance to the symmetry axis y = 
                 mirror image, i.e. a furrow on the axis has closed); NaN on the full disk.
 self_contact    1 if the deformed free boundary (closed with its mirror image on a half
                 domain) intersects itself anywhere, else 0.
+min_distance    the smallest distance between two segments of that closed polyline that
+                share no vertex (organoid.fem.contact.min_segment_distance; 0 if two cross).
+contact_pairs   active collision pairs of the IPC contact barrier (organoid.fem.contact;
+                0 without contact mechanics).
 """
 from __future__ import annotations
 
@@ -37,6 +41,7 @@ import numpy as np
 
 from ..stroh import localisation_of
 from . import compat
+from .contact import min_segment_distance
 from .energy import PAPER_MODEL, kinematics
 from .mesh import FREE, INTERFACE, reference_polar
 
@@ -45,7 +50,7 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "theta_ridge", "theta_furrow", "s", "stable", "negative_directions",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
-               "neutral_directions")
+               "neutral_directions", "contact_pairs", "min_distance")
 
 # Surface stretches of a neo-Hookean half space in plane strain: creasing (Hong, Zhao & Suo,
 # Appl. Phys. Lett. 95, 111901, 2009) and Biot's surface wrinkling instability.
@@ -72,6 +77,8 @@ class Observables:
     furrow_stretch: float = math.nan
     contact_gap: float = math.nan
     self_contact: int = 0
+    min_distance: float = math.nan
+    contact_pairs: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -150,11 +157,12 @@ def _distance_to_polyline(p, poly):
 class ObservableEvaluator:
     """Evaluates the Observables of the state w = (u, p) on om; build once per run."""
 
-    def __init__(self, om, w, energy, params, dX=None, model=PAPER_MODEL):
+    def __init__(self, om, w, energy, params, dX=None, model=PAPER_MODEL, contact=None):
         import dolfinx.fem as fem
         import ufl
 
         self.om, self.w, self.params, self.model = om, w, params, model
+        self.barrier = contact
         mesh = om.mesh
         u = ufl.split(w)[0]
         _, _, x = kinematics(u, om, dX)
@@ -230,6 +238,19 @@ class ObservableEvaluator:
             x = np.vstack([x, x[::-1] * np.array([1.0, -1.0])])
         return gap, int(_self_intersects(np.vstack([x, x[:1]])))
 
+    def closed_free_boundary(self, c: BoundaryCurves) -> np.ndarray:
+        """The deformed free boundary as a closed polyline (N, 2), with its mirror image on
+        a half domain (the nodes on the axis once)."""
+        x = c.x_free
+        return x if self.full else np.vstack([x, x[-2:0:-1] * np.array([1.0, -1.0])])
+
+    def contact_pairs(self) -> int:
+        if self.barrier is None:
+            return 0
+        from ..numerics.terms import Terms
+        t = Terms((self.barrier,), self.comm)
+        return self.barrier.pairs(t.values(compat.vector(self.w), self.barrier.dofs))
+
     def evaluate(self, g: float) -> Observables:
         c = self.curves()
         r = c.r_free
@@ -245,7 +266,9 @@ class ObservableEvaluator:
             m_dominant=dominant_wavenumber(c.theta_free, r, self.full),
             theta_ridge=float(c.theta_free[kmax]), theta_furrow=float(c.theta_free[kmin]),
             furrow_stretch=self.furrow_stretch(c, kmin, g), contact_gap=gap,
-            self_contact=touching)
+            self_contact=touching,
+            min_distance=min_segment_distance(self.closed_free_boundary(c)),
+            contact_pairs=self.contact_pairs())
 
 
 def _self_intersects(poly) -> bool:

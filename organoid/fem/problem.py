@@ -43,11 +43,14 @@ class OrganoidProblem:
     params: Params; om: organoid.fem.mesh.OrganoidMesh; element: a name of
     organoid.fem.spaces; model: organoid.fem.energy.OrganoidModel; imperfection: an
     organoid.fem.imperfection.Imperfection (its perturbed reference map dX) or None;
-    petsc_options: user options with the package's prefixes, handed to every solver made.
+    petsc_options: user options with the package's prefixes, handed to every solver made;
+    contact: organoid.fem.contact.ContactParams to add the IPC self-contact barrier of the
+    free boundary to the energy of every solver, Hessian and descent (None: no contact term).
     """
 
     def __init__(self, params: Params, om, element: str = DEFAULT_ELEMENT,
-                 model=PAPER_MODEL, imperfection=None, petsc_options: dict | None = None):
+                 model=PAPER_MODEL, imperfection=None, petsc_options: dict | None = None,
+                 contact=None):
         import dolfinx.fem as fem
 
         self.params, self.om, self.element, self.model = params, om, element, model
@@ -65,6 +68,10 @@ class OrganoidProblem:
         self._evaluator = None
         self._subspaces = None
         self._half = None
+        self.contact = None
+        if contact is not None:
+            from .contact import contact_term
+            self.contact = contact_term(self, contact)
 
     # ---- discretisation ----------------------------------------------------------------
     @property
@@ -137,13 +144,18 @@ class OrganoidProblem:
         arr[qmap] = fp.x.array
         self.w.x.scatter_forward()
 
+    def terms(self, sector: str = "symmetric") -> tuple:
+        """The energy terms that are not UFL (organoid.numerics.terms): the contact
+        barrier, its Hessian for the given symmetry sector."""
+        return () if self.contact is None else (self.contact.for_sector(sector),)
+
     # ---- what the drivers need, made on demand ----------------------------------------
     def newton(self, options: NewtonOptions | None = None,
                prefix: str = PREFIXES["newton"]) -> EquilibriumSolver:
         """A Newton solver of the equilibrium at fixed g (SNES + MUMPS)."""
         return EquilibriumSolver(self.energy.total, self.w, self.bcs,
                                  options or NewtonOptions(), prefix=prefix,
-                                 petsc_options=self.petsc_options)
+                                 petsc_options=self.petsc_options, terms=self.terms())
 
     def stability(self, nev: int = 4, target: float | None = None, eps_tol: float | None = None,
                   label=None, sector: str = "symmetric") -> Stability:
@@ -160,7 +172,8 @@ class OrganoidProblem:
         classify = self.probe.classify if sector == "symmetric" else self.probe.classify_odd
         return Stability(self.energy.total, self.w, disc.bcs, mass_form(self.W, self.om),
                          n_constrained=disc.n_multipliers, classify=classify,
-                         nev=nev, petsc_options=self.petsc_options, **kwargs)
+                         nev=nev, petsc_options=self.petsc_options,
+                         terms=self.terms(sector), **kwargs)
 
     @property
     def half_domain(self) -> bool:
@@ -182,13 +195,15 @@ class OrganoidProblem:
         """The observables of the state in w (one evaluator per problem)."""
         if self._evaluator is None:
             self._evaluator = ObservableEvaluator(self.om, self.w, self.energy, self.params,
-                                                  self.dX, model=self.model)
+                                                  self.dX, model=self.model,
+                                                  contact=self.contact)
         return self._evaluator
 
     def continuation_problem(self) -> ParameterProblem:
         """R(w, g) = 0 with g the continuation parameter (organoid.numerics.continuation)."""
         return ParameterProblem(self.energy.total, self.w, self.coeffs.g, self.coeffs.g_var,
-                                self.bcs, petsc_options=self.petsc_options)
+                                self.bcs, petsc_options=self.petsc_options,
+                                terms=self.terms())
 
     def lam_weight(self) -> float:
         """theta^2 of the arclength norm: with n dofs of an O(1) field the dof vector has

@@ -35,6 +35,12 @@ predictor y_pred = y_k + h t_k, constraint <y - y_pred, t_k> = 0, i.e. the row
 
 at the converged point, so that <t, t_k> > 0: the direction of travel is kept through folds.
 
+Extra energy terms that are not UFL (organoid.numerics.terms, independent of lam) add
+their gradient to R and their Hessian to J; their safe step fraction (continuous collision
+detection) cuts every corrector update (a line-search pre-check), and a predictor that would
+pass through a state where a term is infinite is rejected like a failed corrector (the step
+is halved).
+
 Every PETSc object has a stable options prefix (organoid.numerics.petsctools.PREFIXES:
 organoid_arclength_ for the bordered Newton and tangent solves, organoid_koiter_ for the
 Koiter / null-vector solves); user options are given with it, e.g. petsc_options=
@@ -65,6 +71,7 @@ from .forms import is_zero, parameter_derivative
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
                          pushed_options, reason_name, setup_mumps)
 from .newton import ConvergenceError, NewtonOptions
+from .terms import as_terms
 from ..fem import compat
 
 _INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
@@ -297,8 +304,9 @@ class ArclengthProblem:
                  bcs=(), *, lam_weight: float = 1.0,
                  newton: BorderedNewtonOptions = BorderedNewtonOptions(),
                  prefix: str = PREFIXES["arclength"], petsc_options: dict | None = None,
-                 form_compiler_params: dict | None = None):
+                 form_compiler_params: dict | None = None, terms=()):
         self.w, self.lam, self.lam_var = w, lam, lam_var
+        self.terms = as_terms(terms, w.function_space.mesh.comm)
         self.bcs = list(bcs)
         self.theta2 = float(lam_weight)
         self.comm = w.function_space.mesh.comm
@@ -312,7 +320,7 @@ class ArclengthProblem:
         self.L = fem.form(R, form_compiler_params=fcp)
         self.a = fem.form(J, form_compiler_params=fcp)
         self.L_lam = None if is_zero(R_lam) else fem.form(R_lam, form_compiler_params=fcp)
-        self.A = fem_petsc.create_matrix(self.a)
+        self.A = self.terms.create_matrix(self.a)
         self.b = fem_petsc.create_vector(self.L)
         self.r_lam = fem_petsc.create_vector(self.L)
         self.c_w = compat.vector(w).copy()
@@ -339,6 +347,8 @@ class ArclengthProblem:
             ksp = snes.getKSP()
             ksp.setFromOptions()
         setup_mumps(ksp.getPC(), MUMPS_LU, operators=self.B)
+        if self.terms:
+            snes.setLineSearchPreCheck(self.terms.line_search_precheck())
         self.snes, self.ksp = snes, ksp
 
     # -- state ------------------------------------------------------------------------
@@ -374,12 +384,14 @@ class ArclengthProblem:
         fem_petsc.assemble_vector(b, self.L)
         fem_petsc.apply_lifting(b, [self.a], bcs=[self.bcs], x0=[compat.vector(self.w)], scale=-1.0)
         b.ghostUpdate(addv=_ADD, mode=_REVERSE)
+        self.terms.add_gradient(compat.vector(self.w), b)
         fem_petsc.set_bc(b, self.bcs, compat.vector(self.w), -1.0)
 
     def _assemble_jacobian(self):
         self.A.zeroEntries()
         fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
         self.A.assemble()
+        self.terms.add_hessian(compat.vector(self.w), self.A, self.bcs)
         r = self.r_lam
         with r.localForm() as loc:
             loc.set(0.0)
@@ -467,10 +479,24 @@ class ArclengthProblem:
         t_w.scale(1.0 / nrm)
         return t_w, t_lam / nrm
 
+    def check_move(self, w_from: PETSc.Vec, step: PETSc.Vec, scale: float = 1.0):
+        """Raise ArclengthNewtonError (reason TERM_UNSAFE_PREDICTOR) if the straight move
+        w_from -> w_from + scale*step passes through a state where an extra term is
+        infinite (its continuous collision detection allows less than the whole move)."""
+        if not self.terms:
+            return
+        d = step.copy()
+        d.scale(scale)
+        t = self.terms.max_step(w_from, d)
+        d.destroy()
+        if t < 1.0:
+            raise ArclengthNewtonError("TERM_UNSAFE_PREDICTOR", 0, math.nan)
+
     def step_from(self, w_k: PETSc.Vec, lam_k: float, t_w: PETSc.Vec, t_lam: float,
                   h: float) -> int:
         """Pseudo-arclength step h from (w_k, lam_k) along the unit tangent t: predictor
         y_k + h t, corrector on <y - y_pred, t> = 0.  Restores (w_k, lam_k) on failure."""
+        self.check_move(w_k, t_w, h)
         w_pred = w_k.copy()
         w_pred.axpy(h, t_w)
         lam_pred = lam_k + h * t_lam
@@ -717,6 +743,15 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
         w_pred = w_k.copy()
         w_pred.axpy(x / h, chord[0])
         w_pred.axpy(-x / h, w_k)
+        move = w_pred.copy()
+        move.axpy(-1.0, w_k)
+        try:
+            problem.check_move(w_k, move)
+        except ArclengthNewtonError:
+            w_pred.destroy()
+            raise
+        finally:
+            move.destroy()
         lam_pred = lam_k + x / h * (chord[1] - lam_k)
         problem.set_state(w_pred, lam_pred)
         target = problem.inner(d_w, d_lam, w_pred, lam_pred)
@@ -810,6 +845,7 @@ def switch_branch(problem: ArclengthProblem, phi: PETSc.Vec, eps: float, *,
         w_pred.axpy(side * eps, ph)
         problem.set_state(w_pred, lam_pred)
         try:
+            problem.check_move(w_c, ph, side * eps)
             problem.correct(ph_hat, 0.0, ph_hat.dot(w_pred))
             break
         except ArclengthNewtonError:

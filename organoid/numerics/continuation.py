@@ -39,13 +39,16 @@ from .petsctools import PREFIXES
 class ParameterProblem:
     """R(w, lam) = dPi/dw = 0: energy Pi written with lam_var = ufl.variable(lam), w the
     fem.Function holding the state, lam the fem.Constant, Dirichlet conditions independent
-    of lam, and the user's prefixed PETSc options for every solver built from it."""
+    of lam, the user's prefixed PETSc options for every solver built from it, and the extra
+    energy terms that are not UFL (organoid.numerics.terms; independent of lam), added by
+    every solver built from it."""
     energy: object
     w: object
     lam: object
     lam_var: object
     bcs: tuple = ()
     petsc_options: dict | None = None
+    terms: tuple = ()
 
     @property
     def lam_value(self) -> float:
@@ -207,7 +210,8 @@ def continuation(problem: ParameterProblem, method, *, events=None, monitors=(),
     Branch says how it ended and the last converged state is in problem.w."""
     if isinstance(method, Natural):
         solver = EquilibriumSolver(problem.energy, problem.w, problem.bcs, method.newton,
-                                   prefix=method.prefix, petsc_options=problem.petsc_options)
+                                   prefix=method.prefix, petsc_options=problem.petsc_options,
+                                   terms=problem.terms)
         try:
             branch = natural(solver, problem.set_lam, method.lam_max,
                              g_start=problem.lam_value, g_cr=method.lam_near,
@@ -224,7 +228,8 @@ def continuation(problem: ParameterProblem, method, *, events=None, monitors=(),
     if isinstance(method, PseudoArclength):
         ap = ArclengthProblem(problem.energy, problem.w, problem.lam, problem.lam_var,
                               problem.bcs, lam_weight=method.lam_weight, newton=method.newton,
-                              prefix=method.prefix, petsc_options=problem.petsc_options)
+                              prefix=method.prefix, petsc_options=problem.petsc_options,
+                              terms=problem.terms)
         kwargs = dict(events=events, monitors=monitors, stop=stop, on_event=on_event, log=log)
         try:
             if start is not None:

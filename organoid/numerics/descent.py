@@ -12,7 +12,9 @@ functional is convex on the constraint set, its stationary point is its minimise
 
     Pi(w_{k+1}) <= Pi(w_{k+1}) + eta / 2 d(w_{k+1}, w_k) <= Pi(w_k):
 
-the energy never increases (at converged states the multiplier term vanishes, so Pi is the
+the energy never increases (Pi includes the problem's extra terms, organoid.numerics.terms,
+whose safe step fraction also cuts every Newton update: no step passes through a contact;
+at converged states the multiplier term vanishes, so Pi is the
 physical energy there).  A step whose energy rises (eta too small for the curvature met) or
 whose Newton fails is retried with eta x grow; an accepted quick step lets eta shrink, so
 that the steps become Newton steps on Pi near a minimum.  An equilibrium that is a saddle
@@ -37,6 +39,7 @@ from ..fem import compat
 from .branch import FAILED, MAX_STEPS, STOPPED, Branch, Point
 from .newton import ConvergenceError, EquilibriumSolver, NewtonOptions
 from .petsctools import PREFIXES
+from .terms import as_terms
 
 PETSc = compat.PETSc
 
@@ -90,12 +93,13 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
     w_k = fem.Function(V)
     eta = fem.Constant(V.mesh, PETSc.ScalarType(opt.eta))
     prox = problem.energy + 0.5 * eta * metric(w, w_k)
+    terms = as_terms(problem.terms, comm)
     prox_solver = EquilibriumSolver(prox, w, problem.bcs, opt.newton,
                                     prefix=PREFIXES["descent"],
-                                    petsc_options=problem.petsc_options)
+                                    petsc_options=problem.petsc_options, terms=terms)
     plain_solver = EquilibriumSolver(problem.energy, w, problem.bcs, opt.newton,
                                      prefix=PREFIXES["descent"],
-                                     petsc_options=problem.petsc_options)
+                                     petsc_options=problem.petsc_options, terms=terms)
     energy_form = compat.form(problem.energy)
     dist_form = compat.form(metric(w, w_k))
     norm_form = compat.form(metric(w, _zero_like(w_k)))
@@ -104,6 +108,20 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
         return comm.allreduce(fem.assemble_scalar(form), op=compat.MPI.SUM)
 
     vec, vec_k = compat.vector(w), compat.vector(w_k)
+
+    def total_energy():
+        return scalar(energy_form) + terms.energy(vec)
+
+    def safe_move() -> bool:
+        """The straight move from the accepted state to w passes through no state where
+        an extra term is infinite."""
+        if not terms:
+            return True
+        d = vec.copy()
+        d.axpy(-1.0, vec_k)
+        t = terms.max_step(vec_k, d)
+        d.destroy()
+        return t >= 1.0
 
     def accept():
         vec.copy(vec_k)
@@ -151,7 +169,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
     e_k, n = math.nan, -1
     try:
         accept()
-        e_k = scalar(energy_form)
+        e_k = total_energy()
         n = unstable()
         if record(0, 0.0, n, e_k):
             branch.status = STOPPED
@@ -171,9 +189,10 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                 for _ in range(PUSH_HALVINGS + 1):
                     lam_push = _push(stability, vec, amount, scale)
                     w.x.scatter_forward()
-                    e_new = scalar(energy_form)
+                    e_new = total_energy() if safe_move() else math.inf
                     # along a negative direction the energy falls to second order; a rise
-                    # means the push left the quadratic range: halve it
+                    # means the push left the quadratic range (or, infinite, passed through
+                    # a contact): halve it
                     if math.isnan(lam_push) or e_new < e_k:
                         break
                     restore()
@@ -204,7 +223,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     branch.message = f"eta above {opt.eta_max:g} after {e.reason}"
                     return branch
                 continue
-            e_new = scalar(energy_form)
+            e_new = total_energy()
             if rises(e_new):
                 restore()
                 eta.value = float(eta.value) * opt.grow
@@ -226,7 +245,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                 except ConvergenceError:
                     restore()
                     continue
-                e_new = scalar(energy_form)
+                e_new = total_energy()
                 step = relative_step()
                 if rises(e_new) or step > opt.polish_tol or unstable() > 0:
                     restore()

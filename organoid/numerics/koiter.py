@@ -70,6 +70,7 @@ from petsc4py import PETSc
 from ..fem import compat
 from .arclength import BorderedSolver, as_vector, illinois
 from .forms import directional, is_zero, parameter_derivative
+from .terms import as_terms
 from .petsctools import PREFIXES
 
 _INSERT, _ADD = PETSc.InsertMode.INSERT, PETSc.InsertMode.ADD
@@ -157,14 +158,18 @@ def normalise_mode(phi: PETSc.Vec, how, V, bcs=(), comm=None, fcp=None) -> str:
 def koiter_coefficients(energy: ufl.Form, w: fem.Function, lam: fem.Constant, lam_var, phi,
                         bcs=(), *, normalise="l2", symmetric_tol: float = 1e-8,
                         prefix: str = PREFIXES["koiter"], petsc_options: dict | None = None,
-                        form_compiler_params: dict | None = None) -> KoiterResult:
+                        form_compiler_params: dict | None = None, terms=()) -> KoiterResult:
     """Koiter coefficients at the critical point held in (w, lam) with null vector phi
     (PETSc Vec of w's layout, or fem.Function; copied, Dirichlet entries zeroed, scaled by
     `normalise`, see normalise_mode).  kind: "asymmetric" if |a| > symmetric_tol *
     max(|b|, |c|, 1) (phi normalised), "degenerate" if b = 0, else super/subcritical by
-    the sign of b.  psi by one MUMPS solve of the bordered system (module docstring)."""
+    the sign of b.  psi by one MUMPS solve of the bordered system (module docstring).
+    terms: the problem's extra energy terms (organoid.numerics.terms), which give no third
+    and fourth derivatives: they must vanish identically near the critical state (a contact
+    barrier with every distance beyond its range), else TermError."""
     V = w.function_space
     comm = V.mesh.comm
+    as_terms(terms, comm).require_inactive(compat.vector(w), "Koiter's analysis")
     fcp = form_compiler_params or {}
     bcs = list(bcs)
     phi_f, psi_f = fem.Function(V), fem.Function(V)

@@ -1,7 +1,9 @@
 """Newton's method for the stationary points of an energy functional (PETSc SNES + MUMPS).
 
 The solver knows nothing about the organoid: it gets a UFL energy Pi(w), the unknown w and
-the Dirichlet conditions; residual and Jacobian are ufl.derivative of Pi.
+the Dirichlet conditions; residual and Jacobian are ufl.derivative of Pi, plus the gradient
+and Hessian of any extra terms (organoid.numerics.terms), whose safe step fraction (e.g.
+continuous collision detection) cuts every Newton update in a line-search pre-check.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import ufl
 from petsc4py import PETSc
 
 from ..fem import compat
+from .terms import as_terms
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
                          pushed_options, reason_name, setup_mumps)
 
@@ -69,8 +72,9 @@ class EquilibriumSolver:
 
     def __init__(self, energy: ufl.Form, w: fem.Function, bcs, options=NewtonOptions(),
                  prefix: str = PREFIXES["newton"], petsc_options: dict | None = None,
-                 form_compiler_params: dict | None = None):
+                 form_compiler_params: dict | None = None, terms=()):
         self.w = w
+        self.terms = as_terms(terms, w.function_space.mesh.comm)
         self.bcs = list(bcs)
         self.options = options
         V = w.function_space
@@ -79,7 +83,7 @@ class EquilibriumSolver:
         fcp = form_compiler_params or {}
         self.L = compat.form(residual, form_compiler_params=fcp)
         self.a = compat.form(jacobian, form_compiler_params=fcp)
-        self.A = fem_petsc.create_matrix(self.a)
+        self.A = self.terms.create_matrix(self.a)
         self.b = fem_petsc.create_vector(self.L)
         self.x = compat.vector(compat)(w).copy()
         self.prefix = prefix if prefix.endswith("_") else prefix + "_"
@@ -97,6 +101,8 @@ class EquilibriumSolver:
             ksp = snes.getKSP()
             ksp.setFromOptions()
         setup_mumps(ksp.getPC(), MUMPS_LU, operators=self.A)
+        if self.terms:
+            snes.setLineSearchPreCheck(self.terms.line_search_precheck())
         self.snes = snes
         self.timings = SolverTimings()
 
@@ -111,6 +117,7 @@ class EquilibriumSolver:
         fem_petsc.assemble_vector(b, self.L)
         fem_petsc.apply_lifting(b, [self.a], bcs=[self.bcs], x0=[x], scale=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        self.terms.add_gradient(x, b)
         fem_petsc.set_bc(b, self.bcs, x, -1.0)
         self.timings.residual += time.perf_counter() - t0
 
@@ -119,6 +126,7 @@ class EquilibriumSolver:
         A.zeroEntries()
         fem_petsc.assemble_matrix(A, self.a, bcs=self.bcs)
         A.assemble()
+        self.terms.add_hessian(x, A, self.bcs)
         self.timings.jacobian += time.perf_counter() - t0
 
     def residual_norm(self) -> float:

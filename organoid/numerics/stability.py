@@ -4,7 +4,8 @@ lowest eigenpairs (SLEPc) and its inertia (MUMPS LDL^T).
 Nothing here knows the organoid: the caller passes the energy form Pi(w), the Function w
 holding the state (a converged equilibrium, e.g. from Newton or the continuation), the
 Dirichlet conditions, a mass form and the number of constraint (multiplier) unknowns.  The
-Hessian is the second variation ufl.derivative(ufl.derivative(Pi, w), w) assembled at w.
+Hessian is the second variation ufl.derivative(ufl.derivative(Pi, w), w) assembled at w,
+plus the Hessian of any extra energy terms (organoid.numerics.terms).
 
 Eigenproblem.  For a mixed (displacement, multiplier) energy the Hessian is the
 saddle-point matrix H = [[K, B^T], [B, 0]]; we solve
@@ -33,6 +34,7 @@ from dataclasses import dataclass
 import ufl
 
 from ..fem import compat
+from .terms import as_terms
 from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, options_for, pushed_options,
                          reason_name, setup_mumps)
 
@@ -139,16 +141,17 @@ class Stability:
     def __init__(self, energy: ufl.Form, w, bcs, mass: ufl.Form, n_constrained: int = 0,
                  classify=None, nev: int = 6, target: float = -1e-2, eps_tol: float = 1e-10,
                  petsc_options: dict | None = None, form_compiler_params: dict | None = None,
-                 label=lambda: math.nan):
+                 label=lambda: math.nan, terms=()):
         import dolfinx.fem.petsc as fem_petsc
         self.w, self.bcs = w, list(bcs)
         self.comm = w.function_space.mesh.comm
+        self.terms = as_terms(terms, self.comm)
         V = w.function_space
         fcp = form_compiler_params or {}
         residual = ufl.derivative(energy, w, ufl.TestFunction(V))
         self._a = compat.form(ufl.derivative(residual, w, ufl.TrialFunction(V)),
                               form_compiler_params=fcp)
-        self._hbuf = fem_petsc.create_matrix(self._a)
+        self._hbuf = self.terms.create_matrix(self._a)
         self.M = fem_petsc.assemble_matrix(compat.form(mass, form_compiler_params=fcp),
                                            bcs=self.bcs, diagonal=0.0)
         self.M.assemble()
@@ -169,6 +172,7 @@ class Stability:
         H.zeroEntries()
         fem_petsc.assemble_matrix(H, self._a, bcs=self.bcs)
         H.assemble()
+        self.terms.add_hessian(compat.vector(self.w), H, self.bcs)
         H.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         return H
 

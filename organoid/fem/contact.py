@@ -1,0 +1,336 @@
+"""Frictionless self-contact of the free boundary: the Incremental Potential Contact barrier
+of the IPC Toolkit (`ipctk`, imported only when contact is asked for), as an extra energy
+term of the problem (organoid.numerics.terms).
+
+Geometry.  The deformed free boundary is the polyline through its P2 displacement nodes
+(vertices and edge midpoints of the cells on R = 1) in the order of the reference angle,
+x = X + dX + u at the nodes (X the reference position, dX the imperfection).  On the full
+disk it is closed.  On a half domain the body is its own mirror image across the axis
+y = 0: the polyline is closed with the reflected nodes (the two nodes on the axis are not
+repeated), so that a furrow on the axis contacts its own mirror image.  The reflected nodes
+are a linear map S of the originals; the barrier B of the closed polyline is pulled back
+through it: E = w B(S z), grad = w S^T grad B, Hess = w S^T Hess B S, with w = 1/2 on the
+half domain (the half of the full disk's energy, as for every other term of the half
+domain's energy: each contact pair is met twice in the closed polyline) and 1 on the disk.
+The Hessian of the antisymmetric sector (perturbations odd about the axis, the full-disk
+stability of a symmetric state) uses the odd reflection (-R) instead.
+
+Barrier.  B = kappa sum_k w_k b(d_k^2; dhat^2) over the IPC collision set (point-edge pairs
+closer than dhat, incident pairs excluded by IPC), b(s; s_hat) = -(s - s_hat)^2 ln(s/s_hat)
+(Li et al. 2020, on squared distances in ipctk 1.6), w_k the reference length of the point
+(area weighting): B ~ kappa int b dS.  It is identically zero while every distance exceeds
+dhat: states away from contact are unchanged, and so is Koiter's analysis at the onset.
+
+Parameters (nondimensional, lengths in units of the outer radius, the shear modulus 1):
+  dhat   = DHAT_FRACTION x the smallest reference distance between consecutive free-
+           boundary nodes (the barrier acts within a fraction of a segment, below the
+           length of a neighbouring segment, so that neighbours along a smooth curve never
+           interact);
+  kappa  = KAPPA_FACTOR / dhat^3: the contact pressure kappa d(b)/d(d) ~ 4 kappa dhat^3 at
+           half the barrier distance is then a few times the shear modulus, whatever dhat.
+Both can be given instead (validated positive and finite); run.json records the values
+used.
+
+Under MPI the free-boundary dofs are gathered to every rank (a few hundred), IPC runs on
+every rank on the same data, and rank 0 adds the values (organoid.numerics.terms): the
+same matrix as a serial run.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import ParameterError
+from . import compat
+from .mesh import FREE, reference_cartesian, reference_polar
+
+DHAT_FRACTION = 0.25
+KAPPA_FACTOR = 1.0
+IPCTK_VERSION = "1.6.1"
+
+
+class ContactUnavailable(ParameterError):
+    """Contact was asked for but the IPC Toolkit (ipctk) is not installed."""
+
+
+def import_ipctk():
+    """The ipctk module, or ContactUnavailable with a one-line message."""
+    try:
+        import ipctk
+    except ImportError:
+        raise ContactUnavailable(
+            f"--contact ipc needs the IPC Toolkit: pip install --no-deps "
+            f"ipctk=={IPCTK_VERSION} (scripts/setup.sh installs it)") from None
+    return ipctk
+
+
+def ipctk_available() -> bool:
+    try:
+        import_ipctk()
+    except ContactUnavailable:
+        return False
+    return True
+
+
+def _check_positive(name, value):
+    if value is None:
+        return None
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise ParameterError(f"{name} must be finite and > 0, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Barrier distance and stiffness (None: the mesh-size defaults of the module
+    docstring)."""
+    dhat: float | None = None
+    kappa: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "dhat", _check_positive("contact dhat", self.dhat))
+        object.__setattr__(self, "kappa", _check_positive("contact kappa", self.kappa))
+
+    def resolve(self, segment: float) -> tuple[float, float]:
+        """(dhat, kappa) for a free boundary whose smallest reference segment is
+        `segment`."""
+        dhat = self.dhat if self.dhat is not None else DHAT_FRACTION * segment
+        kappa = self.kappa if self.kappa is not None else KAPPA_FACTOR / dhat**3
+        return float(dhat), float(kappa)
+
+
+# ----------------------------------------------------------------------------------------
+# The free boundary as a closed polyline
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FreeBoundary:
+    """The free-boundary nodes in the order of the reference angle, the same on every rank:
+    theta (n,), base = X + dX (n, 2), dofs (n, 2) the global indices of (u_x, u_y) in the
+    problem's layout; half: closed with the mirror image across y = 0."""
+    theta: np.ndarray
+    base: np.ndarray
+    dofs: np.ndarray
+    half: bool
+
+    @property
+    def n(self) -> int:
+        return len(self.theta)
+
+    def closure(self) -> np.ndarray:
+        """Node indices of the closed polyline (the mirrored ones as -1 - k for node k)."""
+        if not self.half:
+            return np.arange(self.n)
+        return np.concatenate([np.arange(self.n), -1 - np.arange(self.n - 2, 0, -1)])
+
+    def pullback(self, odd: bool = False):
+        """S (2N x 2n, scipy CSR): the closed polyline's coordinates from the n nodes'
+        (x_k = base_k + u_k, interleaved x, y); mirrored nodes reflected, (x, y) -> (x, -y)
+        (odd: -(x, -y), the perturbations of the antisymmetric sector)."""
+        import scipy.sparse as sp
+        order = self.closure()
+        rows, cols, vals = [], [], []
+        for i, k in enumerate(order):
+            node = k if k >= 0 else -1 - k
+            sx, sy = (1.0, 1.0) if k >= 0 else ((-1.0, 1.0) if odd else (1.0, -1.0))
+            rows += [2 * i, 2 * i + 1]
+            cols += [2 * node, 2 * node + 1]
+            vals += [sx, sy]
+        return sp.csr_matrix((vals, (rows, cols)), shape=(2 * len(order), 2 * self.n))
+
+    def positions(self, z: np.ndarray) -> np.ndarray:
+        """(n, 2) current positions from the dof values z (interleaved u_x, u_y)."""
+        return self.base + np.asarray(z).reshape(-1, 2)
+
+    def closed(self, x: np.ndarray) -> np.ndarray:
+        """(N, 2) vertices of the closed polyline from the n current positions x."""
+        if not self.half:
+            return np.asarray(x)
+        return np.vstack([x, x[-2:0:-1] * np.array([1.0, -1.0])])
+
+    def segment(self) -> float:
+        """Smallest reference distance between consecutive nodes of the closed polyline."""
+        v = self.closed(self.base)
+        return float(np.min(np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1)))
+
+
+def free_boundary(problem) -> FreeBoundary:
+    """The FreeBoundary of an organoid.fem.problem.OrganoidProblem (its displacement
+    dofs on the facets tagged FREE)."""
+    import dolfinx.fem as fem
+    om, W, comm = problem.om, problem.W, problem.comm
+    imap = W.dofmap.index_map
+    bs = W.dofmap.index_map_bs
+    n_owned = imap.size_local * bs
+    facets = om.facet_tags.find(FREE)
+    parts = []
+    for c in range(2):
+        Vc, _ = W.sub(0).sub(c).collapse()
+        wd, vd = fem.locate_dofs_topological((W.sub(0).sub(c), Vc), om.mesh.topology.dim - 1,
+                                             facets)
+        keep = wd < n_owned
+        wd, vd = wd[keep], vd[keep]
+        xi = Vc.tabulate_dof_coordinates()[vd]
+        glob = imap.local_range[0] * bs + np.asarray(wd, dtype=np.int64)
+        parts.append((xi, glob))
+    gathered = comm.allgather(parts)
+    # node key: its reference position, rounded (the same point for both components)
+    nodes = {}
+    for rank_parts in gathered:
+        for c, (xi, glob) in enumerate(rank_parts):
+            for p, gi in zip(xi, glob):
+                key = (round(float(p[0]), 10), round(float(p[1]), 10))
+                nodes.setdefault(key, [None, None, p[:2]])[c] = int(gi)
+    keys = list(nodes)
+    xi = np.array([nodes[k][2] for k in keys]).T
+    _, theta = reference_polar(xi, om.computational)
+    theta = np.asarray(theta, dtype=float)
+    order = np.argsort(theta, kind="stable")
+    dofs = np.array([[nodes[keys[i]][0], nodes[keys[i]][1]] for i in order], dtype=np.int64)
+    if np.any(dofs < 0):
+        raise RuntimeError("a free-boundary node without both displacement dofs")
+    base = reference_cartesian(xi[:, order], om.computational)
+    if problem.dX is not None:
+        base = base + _values_at(problem.dX, xi[:, order], comm)
+    return FreeBoundary(theta[order], np.asarray(base), dofs, problem.half_domain)
+
+
+def _values_at(f, xi, comm) -> np.ndarray:
+    """(n, 2) values of the P2 vector Function f at its nodes with mesh coordinates xi
+    (2, n), gathered from the owners."""
+    V = f.function_space
+    n_owned = V.dofmap.index_map.size_local
+    coords = V.tabulate_dof_coordinates()[:n_owned, :2]
+    vals = f.x.array.reshape(-1, 2)[:n_owned]
+    table = {}
+    for cs, vs in comm.allgather((coords, vals)):
+        for p, v in zip(cs, vs):
+            table[(round(float(p[0]), 10), round(float(p[1]), 10))] = v
+    return np.array([table[(round(float(a), 10), round(float(b), 10))]
+                     for a, b in zip(xi[0], xi[1])])
+
+
+# ----------------------------------------------------------------------------------------
+# Diagnostics without ipctk
+# ----------------------------------------------------------------------------------------
+def _point_segment(p, a, b):
+    ab = b - a
+    L2 = np.einsum("...i,...i->...", ab, ab)
+    t = np.clip(np.einsum("...i,...i->...", p - a, ab) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+
+
+def min_segment_distance(v: np.ndarray) -> float:
+    """The smallest distance between two segments of the closed polyline v (N, 2) that share
+    no vertex (0 if two of them cross)."""
+    n = len(v)
+    if n < 4:
+        return math.inf
+    i, j = np.triu_indices(n, k=2)
+    keep = ~((i == 0) & (j == n - 1))
+    i, j = i[keep], j[keep]
+    a, b = v[i], v[(i + 1) % n]
+    c, d = v[j], v[(j + 1) % n]
+
+    def cross(u, w):
+        return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+    hit = (cross(b - a, c - a) * cross(b - a, d - a) < 0) & \
+          (cross(d - c, a - c) * cross(d - c, b - c) < 0)
+    dist = np.minimum.reduce([_point_segment(a, c, d), _point_segment(b, c, d),
+                              _point_segment(c, a, b), _point_segment(d, a, b)])
+    dist[hit] = 0.0
+    return float(np.min(dist))
+
+
+# ----------------------------------------------------------------------------------------
+# The barrier term
+# ----------------------------------------------------------------------------------------
+class ContactBarrier:
+    """The IPC barrier of the free boundary as an organoid.numerics.terms.EnergyTerm:
+    dofs the boundary's displacement dofs (interleaved u_x, u_y per node, in angular
+    order); energy, gradient, Hessian, CCD step, active (module docstring).  `sector`
+    "antisymmetric": the Hessian of the odd perturbations (the same energy and gradient)."""
+
+    def __init__(self, boundary: FreeBoundary, dhat: float, kappa: float,
+                 sector: str = "symmetric", ipctk=None):
+        self.ipctk = ipctk if ipctk is not None else import_ipctk()
+        self.boundary = boundary
+        self.dhat, self.kappa = float(dhat), float(kappa)
+        self.sector = sector
+        self.dofs = boundary.dofs.reshape(-1)
+        self.weight = 0.5 if boundary.half else 1.0
+        self.S = boundary.pullback()
+        self.S_hess = boundary.pullback(odd=True) if sector == "antisymmetric" else self.S
+        n_closed = len(boundary.closure())
+        edges = np.stack([np.arange(n_closed), (np.arange(n_closed) + 1) % n_closed],
+                         axis=1).astype(np.int32)
+        self.mesh = self.ipctk.CollisionMesh(np.asfortranarray(boundary.closed(boundary.base)),
+                                             np.asfortranarray(edges))
+        self.potential = self.ipctk.BarrierPotential(self.dhat, self.kappa)
+
+    def for_sector(self, sector: str) -> "ContactBarrier":
+        if sector == self.sector:
+            return self
+        return ContactBarrier(self.boundary, self.dhat, self.kappa, sector, self.ipctk)
+
+    def describe(self) -> dict:
+        return {"type": "ipc", "dhat": self.dhat, "kappa": self.kappa,
+                "dhat_fraction_of_segment": self.dhat / self.boundary.segment(),
+                "nodes": int(self.boundary.n), "ipctk": IPCTK_VERSION}
+
+    # ---- geometry ---------------------------------------------------------------------
+    def vertices(self, z) -> np.ndarray:
+        return np.asfortranarray(self.boundary.closed(self.boundary.positions(z)))
+
+    def collisions(self, V):
+        c = self.ipctk.NormalCollisions()
+        c.use_area_weighting = True
+        c.build(self.mesh, V, self.dhat)
+        return c
+
+    # ---- EnergyTerm ---------------------------------------------------------------------
+    def energy(self, z) -> float:
+        V = self.vertices(z)
+        return self.weight * float(self.potential(self.collisions(V), self.mesh, V))
+
+    def gradient(self, z) -> np.ndarray:
+        V = self.vertices(z)
+        g = self.potential.gradient(self.collisions(V), self.mesh, V)
+        return self.weight * (self.S.T @ np.asarray(g))
+
+    def hessian(self, z):
+        V = self.vertices(z)
+        H = self.potential.hessian(self.collisions(V), self.mesh, V)
+        return (self.weight * (self.S_hess.T @ H @ self.S_hess)).tocsr()
+
+    def max_step(self, z, dz) -> float:
+        V0 = self.vertices(z)
+        V1 = self.vertices(np.asarray(z) + np.asarray(dz))
+        return float(self.ipctk.compute_collision_free_stepsize(self.mesh, V0, V1))
+
+    def active(self, z) -> bool:
+        return self.pairs(z) > 0
+
+    def pairs(self, z) -> int:
+        """Active collision pairs of the closed polyline (on a half domain a pair and its
+        mirror image count once each)."""
+        return int(len(self.collisions(self.vertices(z))))
+
+
+def contact_term(problem, params: ContactParams = ContactParams()) -> ContactBarrier:
+    """The contact barrier of the problem's free boundary (dhat, kappa: params or the
+    mesh-size defaults)."""
+    ipctk = import_ipctk()
+    boundary = free_boundary(problem)
+    dhat, kappa = params.resolve(boundary.segment())
+    return ContactBarrier(boundary, dhat, kappa, ipctk=ipctk)
+
+
+__all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary",
+           "free_boundary", "contact_term", "min_segment_distance", "import_ipctk",
+           "ipctk_available", "DHAT_FRACTION", "KAPPA_FACTOR"]
