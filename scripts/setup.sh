@@ -47,3 +47,10 @@ if ! .venv/bin/python -c "import organoid, sys; sys.exit(0 if organoid.__file__.
     .venv/bin/python -m pip install -q --no-build-isolation --no-deps -e .
     touch .venv/.organoid-installed
 fi
+
+# The IPC Toolkit (self-contact, `--contact ipc`): its cp311 manylinux wheel runs on Debian's
+# numpy/scipy, so --no-deps (pip must not replace them).  Optional: without it the rest works.
+if ! .venv/bin/python -c "import ipctk" 2>/dev/null; then
+    .venv/bin/python -m pip install -q --no-deps "ipctk==1.6.1" \
+        || echo "setup: ipctk not installed: --contact ipc unavailable" >&2
+fi

@@ -3,7 +3,8 @@
 delta_r         max - min over the free boundary of the current radius |x|, x = X + dX + u
                 (evaluated at the free-boundary nodes of a P2 interpolant of x; on the
                 affine physical meshes at the nodes on the circle R = 1, i.e. the vertices).
-energy_num      the assembled total energy (organoid.fem.energy) on the mesh.
+energy_num      the assembled total energy (organoid.fem.energy) on the mesh, with the
+                contact barrier's energy when the problem has one (organoid.fem.contact).
 energy_th       the base-state energy of the model's closed-form reference state
                 (OrganoidModel.reference_state(params, g).energy(theta_span): pi on the
                 computational rectangle and the half disk, 2 pi on the full disk); None
@@ -244,19 +245,24 @@ class ObservableEvaluator:
         x = c.x_free
         return x if self.full else np.vstack([x, x[-2:0:-1] * np.array([1.0, -1.0])])
 
-    def contact_pairs(self) -> int:
-        if self.barrier is None:
-            return 0
+    def _barrier_dofs(self):
         from ..numerics.terms import Terms
-        t = Terms((self.barrier,), self.comm)
-        return self.barrier.pairs(t.values(compat.vector(self.w), self.barrier.dofs))
+        return Terms((self.barrier,), self.comm).values(compat.vector(self.w),
+                                                        self.barrier.dofs)
+
+    def contact_pairs(self) -> int:
+        """Active pairs of the contact barrier (0 without one)."""
+        return 0 if self.barrier is None else self.barrier.pairs(self._barrier_dofs())
+
+    def barrier_energy(self) -> float:
+        return 0.0 if self.barrier is None else self.barrier.energy(self._barrier_dofs())
 
     def evaluate(self, g: float) -> Observables:
         c = self.curves()
         r = c.r_free
         kmax, kmin = int(np.argmax(r)), int(np.argmin(r))
         gap, touching = self.contact(c)
-        e_num = compat.assemble_scalar(self._energy, self.comm)
+        e_num = compat.assemble_scalar(self._energy, self.comm) + self.barrier_energy()
         ref = self.model.reference_state(self.params, g)
         e_th = None if ref is None else float(ref.energy(theta_span=theta_span(self.om)))
         return Observables(

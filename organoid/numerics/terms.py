@@ -144,9 +144,9 @@ class Terms:
             return
         for t in self.items:
             H = t.hessian(self.values(x, t.dofs)).tocoo()
+            free = self._free_mask(t, bcs)  # collective: on every rank
             if self.comm.rank != 0 or H.nnz == 0:
                 continue
-            free = self._free_mask(t, bcs)
             keep = free[H.row] & free[H.col] & (H.data != 0)
             rows, cols, vals = H.row[keep], H.col[keep], H.data[keep]
             if not len(vals):
