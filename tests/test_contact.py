@@ -1,0 +1,301 @@
+"""Frictionless self-contact of the free boundary (organoid.fem.contact, the IPC Toolkit's
+barrier): the distance diagnostic, the half domain's mirror pull-back against the full
+closed polyline, the barrier's gradient and Hessian through the PETSc scatter against finite
+differences, continuous collision detection, serial against 2 ranks, the FE problem with an
+active barrier, and the command line without ipctk."""
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from organoid.fem.contact import min_segment_distance
+
+
+def _need_ipctk():
+    return pytest.importorskip("ipctk")
+
+
+# ---- the distance diagnostic (numpy only) --------------------------------------------------
+def test_min_segment_distance_known_answers():
+    # a 1 x 0.3 rectangle: the two long sides are 0.3 apart, every other pair shares a vertex
+    rect = np.array([[0, 0], [1, 0], [1, 0.3], [0, 0.3]], float)
+    assert min_segment_distance(rect) == pytest.approx(0.3)
+    # a bow tie crosses itself: distance 0
+    bow = np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float)
+    assert min_segment_distance(bow) == 0.0
+    # a regular 12-gon of radius 1: non-adjacent segments are at least the distance between
+    # segments two apart, the chord gap: |v_{i+1} - v_{i+2}| (shared-vertex pairs excluded)
+    t = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    ring = np.stack([np.cos(t), np.sin(t)], axis=1)
+    side = np.linalg.norm(ring[1] - ring[0])
+    assert min_segment_distance(ring) == pytest.approx(side)
+
+
+# ---- synthetic free boundaries ------------------------------------------------------------
+def _furrow_half(n=61, depth=0.55, width=0.12):
+    """A half boundary on (0, pi) with a deep narrow furrow at the axis theta = pi, whose
+    walls come close to their mirror images."""
+    from organoid.fem.contact import FreeBoundary
+    theta = np.linspace(0, np.pi, n)
+    r = 1 - depth * np.exp(-((theta - np.pi) / width) ** 2)
+    base = np.stack([r * np.cos(theta), r * np.sin(theta)], axis=1)
+    base[-1, 1] = base[0, 1] = 0.0
+    dofs = np.arange(2 * n, dtype=np.int64).reshape(n, 2)
+    return FreeBoundary(theta, base, dofs, half=True)
+
+
+def _full_of(half):
+    """The same curve as one closed polyline of a full disk (explicit mirror image)."""
+    from organoid.fem.contact import FreeBoundary
+    v = np.vstack([half.base, half.base[-2:0:-1] * [1.0, -1.0]])
+    n = len(v)
+    return FreeBoundary(np.arange(n, dtype=float), v,
+                        np.arange(2 * n, dtype=np.int64).reshape(n, 2), half=False)
+
+
+def _mirror_z(z, odd=False):
+    u = z.reshape(-1, 2)
+    m = u[-2:0:-1] * ([-1.0, 1.0] if odd else [1.0, -1.0])
+    return np.vstack([u, m]).reshape(-1)
+
+
+def test_half_domain_mirror_pullback_equals_the_full_polyline():
+    _need_ipctk()
+    from organoid.fem.contact import ContactBarrier
+    half = _furrow_half()
+    full = _full_of(half)
+    dhat, kappa = 0.08, 10.0
+    bh = ContactBarrier(half, dhat, kappa)
+    bf = ContactBarrier(full, dhat, kappa)
+    rng = np.random.default_rng(1)
+    z = 1e-3 * rng.standard_normal(2 * half.n)
+    z[1] = z[-1] = 0.0                      # the axis nodes stay on the axis
+    zf = _mirror_z(z)
+    assert bh.pairs(z) > 0                  # the furrow walls feel their mirror images
+    # each contact is met twice in the closed polyline: the half domain has half the energy
+    assert bh.energy(z) == pytest.approx(0.5 * bf.energy(zf), rel=1e-12)
+    # gradient: a symmetric variation dz of the half is the variation mirror(dz) of the full
+    dz = rng.standard_normal(2 * half.n)
+    dz[1] = dz[-1] = 0.0
+    assert bh.gradient(z) @ dz == pytest.approx(0.5 * bf.gradient(zf) @ _mirror_z(dz), rel=1e-10)
+    # Hessians of both sectors against second differences of the full energy along the
+    # even and odd mirror images of a perturbation
+    h = 1e-5
+    for sector, odd in (("symmetric", False), ("antisymmetric", True)):
+        d = rng.standard_normal(2 * half.n)
+        if odd:
+            d[0] = d[-2] = 0.0              # odd perturbations: u_x = 0 on the axis
+        else:
+            d[1] = d[-1] = 0.0
+        df = _mirror_z(d, odd)
+        fd = (bf.energy(zf + h * df) - 2 * bf.energy(zf) + bf.energy(zf - h * df)) / h**2
+        H = bh.for_sector(sector).hessian(z)
+        assert d @ (H @ d) == pytest.approx(0.5 * fd, rel=1e-4)
+
+
+def test_ccd_cuts_a_move_through_the_mirror_image():
+    _need_ipctk()
+    from organoid.fem.contact import ContactBarrier
+    half = _furrow_half()
+    b = ContactBarrier(half, 0.02, 10.0)
+    z = np.zeros(2 * half.n)
+    # pull every node of the furrow wall down through the axis (y -> y - 0.2)
+    dz = np.zeros_like(z)
+    near = np.nonzero((half.theta > np.pi - 0.4) & (half.theta < np.pi))[0]
+    dz[2 * near + 1] = -0.2
+    v_end = half.closed(half.positions(z + dz))
+    assert min_segment_distance(v_end) == 0.0           # the full move crosses
+    t = b.max_step(z, dz)
+    assert 0 < t < 1
+    v_cut = half.closed(half.positions(z + 0.9 * t * dz))
+    assert min_segment_distance(v_cut) > 0.0             # the cut one does not
+    assert b.max_step(z, 0.1 * t * dz) == 1.0            # a short move is not limited
+
+
+# ---- the FE problem ---------------------------------------------------------------------
+def _problem(comm=None, dhat=0.1, g=1.5):
+    from organoid.fem.contact import ContactParams
+    from organoid.fem.mesh import build_mesh
+    from organoid.fem.problem import OrganoidProblem
+    from organoid.params import Params
+    om = build_mesh(0.9, "coarse", "polar", comm=comm)
+    pr = OrganoidProblem(Params(alpha_R=0.9, alpha_gamma=0.0), om, contact=ContactParams(dhat))
+    pr.set_radial(g)
+    return pr
+
+
+@pytest.mark.fem
+@pytest.mark.mpi
+def test_barrier_gradient_and_hessian_through_the_petsc_scatter():
+    """dhat larger than the node spacing: pairs of near neighbours along the circle are
+    active, the barrier is smooth there; its scattered gradient and Hessian against central
+    differences of its energy (PETSc vectors, any number of ranks)."""
+    _need_ipctk()
+    from organoid.numerics.terms import Terms
+    pr = _problem()
+    T = Terms(pr.terms(), pr.comm)
+    x = pr.vector()
+    assert pr.observables().contact_pairs() > 0
+    b = x.duplicate()
+    b.set(0.0)
+    T.add_gradient(x, b)
+    A = T.create_matrix(pr.newton().a)
+    A.zeroEntries()
+    A.assemble()
+    T.add_hessian(x, A)          # no Dirichlet rows: the whole block
+    d = x.duplicate()
+    rng = np.random.default_rng(3)  # the same direction on every rank
+    r0, r1 = d.getOwnershipRange()
+    d.setArray(rng.standard_normal(pr.n_dofs)[r0:r1])
+    h = 1e-6
+    xp, xm = x.copy(), x.copy()
+    xp.axpy(h, d)
+    xm.axpy(-h, d)
+    fd = (T.energy(xp) - T.energy(xm)) / (2 * h)
+    assert b.dot(d) == pytest.approx(fd, rel=1e-6)
+    gp, gm = b.duplicate(), b.duplicate()
+    for v, y in ((gp, xp), (gm, xm)):
+        v.set(0.0)
+        T.add_gradient(y, v)
+    fdh = gp.copy()
+    fdh.axpy(-1.0, gm)
+    fdh.scale(1 / (2 * h))
+    Ad = A.createVecLeft()
+    A.mult(d, Ad)
+    fdh.axpy(-1.0, Ad)
+    assert fdh.norm() <= 1e-5 * Ad.norm()
+
+
+@pytest.mark.fem
+@pytest.mark.mpi
+def test_two_ranks_give_the_serial_numbers():
+    """The distributed barrier (gathered dofs, values added once by rank 0) against the same
+    problem built on one process (on every rank): energy, gradient and Hessian norms (norms
+    do not depend on the dof numbering)."""
+    _need_ipctk()
+    from mpi4py import MPI
+    from organoid.numerics.terms import Terms
+
+    def numbers(comm):
+        pr = _problem(comm)
+        T = Terms(pr.terms(), comm)
+        x = pr.vector()
+        b = x.duplicate()
+        b.set(0.0)
+        T.add_gradient(x, b)
+        A = T.create_matrix(pr.newton().a)
+        A.zeroEntries()
+        A.assemble()
+        T.add_hessian(x, A)
+        return T.energy(x), b.norm(), A.norm(MPI_NORM), pr.observables().contact_pairs()
+    from petsc4py import PETSc
+    MPI_NORM = PETSc.NormType.FROBENIUS
+    par = numbers(MPI.COMM_WORLD)
+    ser = numbers(MPI.COMM_SELF)
+    assert par[3] == ser[3]
+    for a, s in zip(par[:3], ser[:3]):
+        assert a == pytest.approx(s, rel=1e-12)
+
+
+@pytest.mark.fem
+def test_newton_and_stability_with_an_active_barrier():
+    """The FE problem with an active barrier (dhat above the node spacing): Newton converges
+    (the coupled block preallocated, MUMPS), the free boundary does not cross itself, and
+    the stability Hessian is Newton's Jacobian, barrier included."""
+    _need_ipctk()
+    from petsc4py import PETSc
+    pr = _problem(g=1.3)
+    solver = pr.newton()
+    try:
+        solver.solve()
+        J = solver.hessian().copy()
+    finally:
+        solver.destroy()
+    obs = pr.observables().evaluate(1.3)
+    assert obs.contact_pairs > 0 and obs.self_contact == 0 and obs.min_distance > 0
+    fro = PETSc.NormType.FROBENIUS
+    st = pr.stability()
+    H = st.hessian()
+    D = H.copy()
+    D.axpy(-1.0, J)
+    assert D.norm(fro) <= 1e-12 * J.norm(fro)
+    plain = pr.stability()
+    plain.terms = type(plain.terms)(())
+    D = plain.hessian().copy()
+    D.axpy(-1.0, J)
+    assert D.norm(fro) > 1e-6 * J.norm(fro)      # the barrier is in it
+    assert st.inertia().negative >= 0
+    for obj in (st, plain):
+        obj.destroy()
+
+
+@pytest.mark.fem
+def test_free_boundary_nodes_in_angular_order_on_the_circle():
+    _need_ipctk()
+    pr = _problem(g=1.2)
+    fb = pr.contact.boundary
+    assert np.all(np.diff(fb.theta) > 0)
+    assert np.allclose(np.linalg.norm(fb.base, axis=1), 1.0)
+    assert fb.half and fb.n == 2 * pr.probe.boundary_cells + 1
+    d = pr.contact.describe()
+    assert d["dhat"] == 0.1 and d["kappa"] == pytest.approx(1 / 0.1**3)
+
+
+def test_default_parameters_follow_the_mesh():
+    from organoid.fem.contact import DHAT_FRACTION, KAPPA_FACTOR, ContactParams
+    from organoid.params import ParameterError
+    dhat, kappa = ContactParams().resolve(0.04)
+    assert dhat == pytest.approx(DHAT_FRACTION * 0.04)
+    assert kappa == pytest.approx(KAPPA_FACTOR / dhat**3)
+    for bad in (0, -1, math.inf, math.nan, "x"):
+        with pytest.raises(ParameterError):
+            ContactParams(dhat=bad)
+
+
+# ---- the command line without ipctk -------------------------------------------------------
+@pytest.mark.parametrize("argv", [
+    ["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0", "--g-max", "1.9",
+     "--resolution", "coarse", "--contact", "ipc"],
+    ["relax", "--alpha-R", "0.9", "--alpha-gamma", "0", "--g", "1.78", "--switch",
+     "--resolution", "coarse", "--contact", "ipc"],
+])
+def test_contact_ipc_without_ipctk_is_one_line_and_exit_2(argv, monkeypatch, tmp_path, capsys):
+    from organoid.cli import main
+    monkeypatch.setitem(sys.modules, "ipctk", None)   # import ipctk raises ImportError
+    rc = main([*argv, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert len(err) == 1 and "ipctk" in err[0] and "Traceback" not in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_barrier_parameters_need_contact_ipc(tmp_path, capsys):
+    from organoid.cli import main
+    rc = main(["relax", "--alpha-R", "0.9", "--alpha-gamma", "0", "--g", "1.78", "--switch",
+               "--resolution", "coarse", "--contact-dhat", "0.01", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "--contact ipc" in err[0]
+
+
+# ---- through contact at (0.9, 0) ----------------------------------------------------------
+@pytest.mark.fem
+@pytest.mark.slow
+def test_relax_at_0_9_0_goes_through_contact_to_a_stable_state(tmp_path):
+    """relax --switch at g = 1.78 (coarse), where the descent without contact mechanics stops
+    at contact: with the barrier it lands on a stable state with active contact pairs, and
+    no accepted state crosses itself."""
+    _need_ipctk()
+    import csv
+    import json
+    from organoid.cli import main
+    out = tmp_path / "r"
+    rc = main(["relax", "--alpha-R", "0.9", "--alpha-gamma", "0", "--g", "1.78", "--switch",
+               "--resolution", "coarse", "--contact", "ipc", "--no-progress", "--out", str(out)])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "observables.csv")))
+    assert all(r["self_contact"] == "0" and float(r["min_distance"]) > 0 for r in rows)
+    assert all(not float(r["contact_gap"]) < 0 for r in rows)
+    info = json.loads((out / "run.json").read_text())
+    assert info["final"]["stable"] and info["final"]["contact_pairs"] > 0
+    assert info["contact_barrier"]["type"] == "ipc"
