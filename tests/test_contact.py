@@ -125,6 +125,22 @@ def _problem(comm=None, dhat=0.1, g=1.5):
     return pr
 
 
+def _barrier_alone(pr):
+    """(Terms, x, gradient Vec, Hessian Mat) of the problem's barrier alone at its state
+    (no Dirichlet rows: the whole block)."""
+    from organoid.numerics.terms import Terms
+    T = Terms(pr.terms(), pr.comm)
+    x = pr.vector()
+    b = x.duplicate()
+    b.set(0.0)
+    T.add_gradient(x, b)
+    A = T.create_matrix(pr.newton().a)
+    A.zeroEntries()
+    A.assemble()
+    T.add_hessian(x, A)
+    return T, x, b, A
+
+
 @pytest.mark.fem
 @pytest.mark.mpi
 def test_barrier_gradient_and_hessian_through_the_petsc_scatter():
@@ -132,18 +148,9 @@ def test_barrier_gradient_and_hessian_through_the_petsc_scatter():
     active, the barrier is smooth there; its scattered gradient and Hessian against central
     differences of its energy (PETSc vectors, any number of ranks)."""
     _need_ipctk()
-    from organoid.numerics.terms import Terms
     pr = _problem()
-    T = Terms(pr.terms(), pr.comm)
-    x = pr.vector()
     assert pr.observables().contact_pairs() > 0
-    b = x.duplicate()
-    b.set(0.0)
-    T.add_gradient(x, b)
-    A = T.create_matrix(pr.newton().a)
-    A.zeroEntries()
-    A.assemble()
-    T.add_hessian(x, A)          # no Dirichlet rows: the whole block
+    T, x, b, A = _barrier_alone(pr)
     d = x.duplicate()
     rng = np.random.default_rng(3)  # the same direction on every rank
     r0, r1 = d.getOwnershipRange()
@@ -175,19 +182,10 @@ def test_two_ranks_give_the_serial_numbers():
     do not depend on the dof numbering)."""
     _need_ipctk()
     from mpi4py import MPI
-    from organoid.numerics.terms import Terms
 
     def numbers(comm):
         pr = _problem(comm)
-        T = Terms(pr.terms(), comm)
-        x = pr.vector()
-        b = x.duplicate()
-        b.set(0.0)
-        T.add_gradient(x, b)
-        A = T.create_matrix(pr.newton().a)
-        A.zeroEntries()
-        A.assemble()
-        T.add_hessian(x, A)
+        T, x, b, A = _barrier_alone(pr)
         return T.energy(x), b.norm(), A.norm(MPI_NORM), pr.observables().contact_pairs()
     from petsc4py import PETSc
     MPI_NORM = PETSc.NormType.FROBENIUS
