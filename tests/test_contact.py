@@ -297,3 +297,24 @@ def test_relax_at_0_9_0_goes_through_contact_to_a_stable_state(tmp_path):
     info = json.loads((out / "run.json").read_text())
     assert info["final"]["stable"] and info["final"]["contact_pairs"] > 0
     assert info["contact_barrier"]["type"] == "ipc"
+
+
+@pytest.mark.fem
+@pytest.mark.slow
+def test_switched_branch_at_0_9_0_runs_through_contact(tmp_path):
+    """postbuckle --switch at (0.9, 0), coarse: the localised branch that ends at
+    self-contact without contact mechanics goes on with the barrier, its furrow walls in
+    contact (active pairs), no accepted state crossing itself."""
+    _need_ipctk()
+    import csv
+    from organoid.cli import main
+    out = tmp_path / "b"
+    rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0", "--g-max", "1.9",
+               "--switch", "--continuation", "arclength", "--resolution", "coarse",
+               "--contact", "ipc", "--max-steps", "250", "--stop-delta-r", "0.25",
+               "--no-progress", "--out", str(out)])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "observables.csv")))
+    assert all(r["self_contact"] == "0" and float(r["min_distance"]) > 0 for r in rows)
+    touching = [r for r in rows if int(r["contact_pairs"]) > 0]
+    assert touching and float(rows[-1]["delta_r"]) >= 0.25
