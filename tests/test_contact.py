@@ -318,3 +318,15 @@ def test_switched_branch_at_0_9_0_runs_through_contact(tmp_path):
     assert all(r["self_contact"] == "0" and float(r["min_distance"]) > 0 for r in rows)
     touching = [r for r in rows if int(r["contact_pairs"]) > 0]
     assert touching and float(rows[-1]["delta_r"]) >= 0.25
+
+
+@pytest.mark.parametrize("extra,flag", [(["--contact-dhat", "-1"], "--contact-dhat"),
+                                        (["--contact-kappa", "nan"], "--contact-kappa")])
+def test_bad_barrier_parameters_one_line_exit_2(extra, flag, tmp_path, capsys):
+    _need_ipctk()
+    from organoid.cli import main
+    for cmd in (["relax", "--g", "1.78", "--switch"], ["postbuckle", "--g-max", "1.9"]):
+        rc = main([*cmd, "--alpha-R", "0.9", "--alpha-gamma", "0", "--resolution", "coarse",
+                   "--contact", "ipc", *extra, "--out", str(tmp_path / "o")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and flag in err[0], err

@@ -1,11 +1,12 @@
 """Options shared by the finite-element commands (they need DOLFINx, the others do not)."""
 from __future__ import annotations
 
+import math
 import sys
 
 from ..drivers.radial import StabilityError
 from ..numerics.arclength import LinearSolveError
-from ..fem.contact import DHAT_FRACTION, KAPPA_FACTOR, import_ipctk
+from ..fem.contact import DHAT_FRACTION, KAPPA_FACTOR, ContactParams, import_ipctk
 from ..fem.energy import OrganoidModel
 from ..fem.mesh import KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
@@ -60,6 +61,17 @@ def check_contact_args(args):
         import_ipctk()  # ContactUnavailable (a ParameterError): one line, exit 2
     elif args.contact_dhat is not None or args.contact_kappa is not None:
         raise ParameterError("--contact-dhat/--contact-kappa need --contact ipc")
+
+
+def contact_params_from_args(args) -> ContactParams | None:
+    """The barrier's parameters of --contact ipc (None: no contact term), validated."""
+    if args.contact != "ipc":
+        return None
+    for flag, value in (("--contact-dhat", args.contact_dhat),
+                        ("--contact-kappa", args.contact_kappa)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ParameterError(f"{flag} must be a finite number > 0, got {value!r}")
+    return ContactParams(args.contact_dhat, args.contact_kappa)
 
 
 def fe_model_from_args(args) -> OrganoidModel:

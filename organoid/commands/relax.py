@@ -17,7 +17,6 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..drivers.config import ConfigError, MeshConfig, OutputConfig, SolverConfig
-from ..fem.contact import ContactParams
 from ..drivers.relax import RelaxConfig, relax
 from ..fem import compat
 from ..numerics.descent import DescentOptions
@@ -26,7 +25,8 @@ from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
 from .fe import (SOLVER_ERRORS, add_contact_parameters, add_fe_options, check_contact_args,
-                 fe_model_from_args, petsc_options_from_args, report_solver_failure)
+                 contact_params_from_args, fe_model_from_args, petsc_options_from_args,
+                 report_solver_failure)
 
 FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
          "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
@@ -93,8 +93,7 @@ def config_from_args(args) -> RelaxConfig:
             descent=DescentOptions(push=args.push, side=args.side, max_steps=args.max_steps),
             start="from" if args.source is not None else "switch",
             source=args.source, row=args.row,
-            contact=(ContactParams(args.contact_dhat, args.contact_kappa)
-                     if args.contact == "ipc" else None),
+            contact=contact_params_from_args(args),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress))
     except ConfigError as e:
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
