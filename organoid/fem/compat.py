@@ -133,7 +133,7 @@ def create_matrix_coupled(form_, coupled=None):
     if coupled is None or len(coupled) == 0:
         return A
     if A.getBlockSize() != 1:
-        # a blocked layout cannot take the scalar CSR below: allow new nonzeros instead
+        # a blocked layout cannot take the scalar CSR below: allow extra nonzeros instead
         A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
         return A
     dolfinx.fem.petsc.assemble_matrix(A, form_)

@@ -52,7 +52,7 @@ IPCTK_VERSION = "1.6.1"
 
 
 class ContactUnavailable(ParameterError):
-    """Contact was asked for but the IPC Toolkit (ipctk) is not installed."""
+    """Contact is asked for but the IPC Toolkit (ipctk) is not installed."""
 
 
 def import_ipctk():

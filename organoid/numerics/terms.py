@@ -31,7 +31,7 @@ from ..fem import compat
 PETSc = compat.PETSc
 
 # a step is cut to this fraction of the safe one (the CCD's own answer is conservative;
-# this keeps the new state strictly away from where the term is infinite)
+# this keeps the next state strictly away from where the term is infinite)
 SAFE_FRACTION = 0.9
 
 
@@ -178,7 +178,7 @@ class Terms:
                             "Hessian: an extra term (contact) is active at this state")
 
     def limit(self, x: PETSc.Vec, y: PETSc.Vec, sign: float = -1.0) -> float:
-        """Scale the step y in place (the new state is x + sign y) to SAFE_FRACTION of the
+        """Scale the step y in place (the next state is x + sign y) to SAFE_FRACTION of the
         safe fraction if a term limits it; returns the factor applied (1: unchanged)."""
         if not self.items:
             return 1.0
