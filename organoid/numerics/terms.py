@@ -102,10 +102,11 @@ class Terms:
         arr = x.getArray(readonly=True)
         mine = np.nonzero((dofs >= r0) & (dofs < r1))[0]
         parts = self.comm.allgather((mine, np.asarray(arr[dofs[mine] - r0], dtype=float)))
-        z = np.full(len(dofs), np.nan)
+        z = np.zeros(len(dofs))
+        seen = np.zeros(len(dofs), dtype=bool)
         for pos, val in parts:
-            z[pos] = val
-        if np.any(np.isnan(z)):
+            z[pos], seen[pos] = val, True
+        if not np.all(seen):
             raise TermError("a term's dof is owned by no rank")
         return z
 
