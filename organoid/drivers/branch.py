@@ -582,7 +582,7 @@ def koiter_analysis(problem: RadialProblem, cp: CriticalPoint, petsc_options=Non
     keys of `organoid koiter --json`."""
     k = koiter_coefficients(problem.energy.total, problem.w, problem.coef.g, problem.coef.g_var,
                             cp.phi, problem.disc.bcs, normalise="given",
-                            petsc_options=petsc_options)
+                            petsc_options=petsc_options, terms=problem.problem.terms())
     # delta_r = xi * range(phi_r) to leading order
     amp_dr = k.amplitude_coefficient * cp.phi_range if math.isfinite(k.amplitude_coefficient) \
         else math.nan
