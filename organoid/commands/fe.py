@@ -1,10 +1,12 @@
 """Options shared by the finite-element commands (they need DOLFINx, the others do not)."""
 from __future__ import annotations
 
+import math
 import sys
 
 from ..drivers.radial import StabilityError
 from ..numerics.arclength import LinearSolveError
+from ..fem.contact import DHAT_FRACTION, KAPPA_FACTOR, ContactParams, import_ipctk
 from ..fem.energy import GEOMETRIES, OrganoidModel
 from ..fem.mesh import DEFAULT_DOMAIN, DOMAINS, KINDS, POLAR_KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
@@ -12,6 +14,7 @@ from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_value
                                    parse_petsc_options)
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..stroh import NoRootError
+from ..params import ParameterError
 from .common import EXIT_FAILED, UsageError, named, tissue_from_args
 
 # What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
@@ -68,6 +71,33 @@ def check_geometry_inputs(args, params):
     if args.mesh_kind not in POLAR_KINDS:
         raise UsageError(f"--mesh-kind: the sphere's meshes are {', '.join(POLAR_KINDS)}, "
                          f"got {args.mesh_kind!r}")
+def add_contact_parameters(p):
+    """--contact-dhat, --contact-kappa: the IPC barrier's parameters (with --contact ipc)."""
+    p.add_argument("--contact-dhat", type=float,
+                   help="--contact ipc: barrier distance (default "
+                        f"{DHAT_FRACTION:g} x the smallest free-boundary node spacing)")
+    p.add_argument("--contact-kappa", type=float,
+                   help=f"--contact ipc: barrier stiffness (default {KAPPA_FACTOR:g} / "
+                        "dhat^3, in units of the shear modulus)")
+
+
+def check_contact_args(args):
+    """--contact ipc needs the IPC Toolkit; the barrier parameters need --contact ipc."""
+    if args.contact == "ipc":
+        import_ipctk()  # ContactUnavailable (a ParameterError): one line, exit 2
+    elif args.contact_dhat is not None or args.contact_kappa is not None:
+        raise ParameterError("--contact-dhat/--contact-kappa need --contact ipc")
+
+
+def contact_params_from_args(args) -> ContactParams | None:
+    """The barrier's parameters of --contact ipc (None: no contact term), validated."""
+    if args.contact != "ipc":
+        return None
+    for flag, value in (("--contact-dhat", args.contact_dhat),
+                        ("--contact-kappa", args.contact_kappa)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ParameterError(f"{flag} must be a finite number > 0, got {value!r}")
+    return ContactParams(args.contact_dhat, args.contact_kappa)
 
 
 def fe_model_from_args(args) -> OrganoidModel:

@@ -20,7 +20,8 @@ from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args, tissue_from_args)
-from .fe import add_domain_option, add_fe_options, petsc_options_from_args
+from .fe import (add_contact_parameters, add_domain_option, add_fe_options,
+                 check_contact_args, petsc_options_from_args)
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
 
@@ -67,7 +68,9 @@ def add_arguments(p):
     p.add_argument("--contact", default="none", choices=CONTACT_MODES,
                    help="none: record contact of the free boundary and stop; symmetry: "
                         "penalty contact of the furrow on the symmetry axis with its mirror "
-                        "image (the run goes on); full: detect any self-contact and stop "
+                        "image (the run goes on); full: detect any self-contact and stop; "
+                        "ipc: frictionless self-contact of the whole free boundary (the IPC "
+                        "Toolkit's barrier in the energy; the run goes on) "
                         "(default: none)").noun = "contact"
     p.add_argument("--after-snap", action="store_true",
                    help="arclength: where the branch loses stability, minimise the energy "
@@ -75,6 +78,7 @@ def add_arguments(p):
                         "state both ways in g (branches 2 and 3 of observables.csv; "
                         "OUT/snap_descent.csv the descent; run.json after_snap: the landed "
                         "state and the hysteresis loop)")
+    add_contact_parameters(p)
     p.add_argument("--no-stability", action="store_true",
                    help="skip the Hessian inertia and eigenvalues at every state")
     p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
@@ -108,6 +112,7 @@ FLAGS = {
     "continuation.switch": "--switch", "study.imperfection": "--imperfection",
     "study.perturb": "--perturb", "study.contact": "--contact",
     "study.after_snap": "--after-snap",
+    "study.contact_dhat": "--contact-dhat", "study.contact_kappa": "--contact-kappa",
     "output.xdmf_every": "--xdmf-every",
 }
 
@@ -117,6 +122,7 @@ def config_from_args(args) -> PostbuckleConfig:
     which validate them (a ConfigError is reported with its flag), before any
     finite-element work (the output directory too: on rank 0, for every rank)."""
     params = params_from_args(args)
+    check_contact_args(args)
     copt = ContinuationOptions()
     if args.dg_max is not None:
         if not (math.isfinite(args.dg_max) and args.dg_max > 0):
@@ -143,7 +149,8 @@ def config_from_args(args) -> PostbuckleConfig:
                 switch=args.switch),
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
                               stability=not args.no_stability, contact=args.contact,
-                              after_snap=args.after_snap),
+                              after_snap=args.after_snap, contact_dhat=args.contact_dhat,
+                              contact_kappa=args.contact_kappa),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))
     except ConfigError as e:

@@ -58,7 +58,8 @@ from .radial import (RadialProblem, ThresholdMismatchError, fe_threshold,
                      threshold_mismatch)
 
 CONTINUATIONS = ("natural", "arclength")
-CONTACT_MODES = ("none", "symmetry", "full")
+# ipc: the IPC barrier of the whole free boundary (organoid.fem.contact) in the energy
+CONTACT_MODES = ("none", "symmetry", "full", "ipc")
 
 
 @dataclass(frozen=True)
@@ -588,7 +589,7 @@ def koiter_analysis(problem: RadialProblem, cp: CriticalPoint, petsc_options=Non
     keys of `organoid koiter --json`."""
     k = koiter_coefficients(problem.energy.total, problem.w, problem.coef.g, problem.coef.g_var,
                             cp.phi, problem.disc.bcs, normalise="given",
-                            petsc_options=petsc_options)
+                            petsc_options=petsc_options, terms=problem.problem.terms())
     # delta_r = xi * range(phi_r) to leading order
     amp_dr = k.amplitude_coefficient * cp.phi_range if math.isfinite(k.amplitude_coefficient) \
         else math.nan

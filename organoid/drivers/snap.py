@@ -99,7 +99,7 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
             f"at g = {g_loss:.8g} ({at})")
     try:
         descent = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                          stability.st, options.descent,
+                          stability.descent_stability(), options.descent,
                           scale=lambda x: probe.signed_peak_ur(probe.displacement_p2(x)),
                           monitors=[monitor], stop=stop, log=log)
     finally:

@@ -3,7 +3,8 @@
 delta_r         max - min over the free boundary of the current radius |x|, x = X + dX + u
                 (evaluated at the free-boundary nodes of a P2 interpolant of x; on the
                 affine physical meshes at the nodes on the circle R = 1, i.e. the vertices).
-energy_num      the assembled total energy (organoid.fem.energy) on the mesh.
+energy_num      the assembled total energy (organoid.fem.energy) on the mesh, with the
+                contact barrier's energy when the problem has one (organoid.fem.contact).
 energy_th       the base-state energy of the model's closed-form reference state
                 (OrganoidModel.reference_state(params, g).energy(theta_span): pi on the
                 computational rectangle and the half disk, 2 pi on the full disk); None
@@ -28,6 +29,10 @@ contact_gap     on half domains: the smallest distance to the symmetry axis y = 
                 mirror image, i.e. a furrow on the axis has closed); NaN on the full disk.
 self_contact    1 if the deformed free boundary (closed with its mirror image on a half
                 domain) intersects itself anywhere, else 0.
+min_distance    the smallest distance between two segments of that closed polyline that
+                share no vertex (organoid.fem.contact.min_segment_distance; 0 if two cross).
+contact_pairs   active collision pairs of the IPC contact barrier (organoid.fem.contact;
+                0 without contact mechanics).
 """
 from __future__ import annotations
 
@@ -38,6 +43,7 @@ import numpy as np
 
 from ..stroh import localisation_of
 from . import compat
+from .contact import min_segment_distance
 from .energy import PAPER_MODEL, kinematics
 from .mesh import FREE, INTERFACE, dof_coordinates, reference_polar
 
@@ -46,7 +52,7 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "theta_ridge", "theta_furrow", "s", "stable", "negative_directions",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
-               "neutral_directions")
+               "neutral_directions", "contact_pairs", "min_distance")
 
 # Surface stretches of a neo-Hookean half space in plane strain: creasing (Hong, Zhao & Suo,
 # Appl. Phys. Lett. 95, 111901, 2009) and Biot's surface wrinkling instability.
@@ -75,6 +81,8 @@ class Observables:
     furrow_stretch: float = math.nan
     contact_gap: float = math.nan
     self_contact: int = 0
+    min_distance: float = math.nan
+    contact_pairs: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -175,11 +183,12 @@ def _distance_to_polyline(p, poly):
 class ObservableEvaluator:
     """Evaluates the Observables of the state w = (u, p) on om; build once per run."""
 
-    def __init__(self, om, w, energy, params, dX=None, model=PAPER_MODEL):
+    def __init__(self, om, w, energy, params, dX=None, model=PAPER_MODEL, contact=None):
         import dolfinx.fem as fem
         import ufl
 
         self.om, self.w, self.params, self.model = om, w, params, model
+        self.barrier = contact
         mesh = om.mesh
         u = ufl.split(w)[0]
         _, _, x = kinematics(u, om, dX)
@@ -255,12 +264,30 @@ class ObservableEvaluator:
             x = np.vstack([x, x[::-1] * np.array([1.0, -1.0])])
         return gap, int(_self_intersects(np.vstack([x, x[:1]])))
 
+    def closed_free_boundary(self, c: BoundaryCurves) -> np.ndarray:
+        """The deformed free boundary as a closed polyline (N, 2), with its mirror image on
+        a half domain (the nodes on the axis once)."""
+        x = c.x_free
+        return x if self.full else np.vstack([x, x[-2:0:-1] * np.array([1.0, -1.0])])
+
+    def _barrier_dofs(self):
+        from ..numerics.terms import Terms
+        return Terms((self.barrier,), self.comm).values(compat.vector(self.w),
+                                                        self.barrier.dofs)
+
+    def contact_pairs(self) -> int:
+        """Active pairs of the contact barrier (0 without one)."""
+        return 0 if self.barrier is None else self.barrier.pairs(self._barrier_dofs())
+
+    def barrier_energy(self) -> float:
+        return 0.0 if self.barrier is None else self.barrier.energy(self._barrier_dofs())
+
     def evaluate(self, g: float) -> Observables:
         c = self.curves()
         r = c.r_free
         kmax, kmin = int(np.argmax(r)), int(np.argmin(r))
         gap, touching = self.contact(c)
-        e_num = compat.assemble_scalar(self._energy, self.comm)
+        e_num = compat.assemble_scalar(self._energy, self.comm) + self.barrier_energy()
         ref = self.model.reference_state(self.params, g)
         e_th = None if ref is None else float(ref.energy(theta_span=theta_span(self.om)))
         return Observables(
@@ -270,7 +297,9 @@ class ObservableEvaluator:
             m_dominant=dominant_wavenumber(c.theta_free, r, self.full),
             theta_ridge=float(c.theta_free[kmax]), theta_furrow=float(c.theta_free[kmin]),
             furrow_stretch=self.furrow_stretch(c, kmin, g), contact_gap=gap,
-            self_contact=touching)
+            self_contact=touching,
+            min_distance=min_segment_distance(self.closed_free_boundary(c)),
+            contact_pairs=self.contact_pairs())
 
 
 def _self_intersects(poly) -> bool:
