@@ -139,3 +139,91 @@ class Progress:
         self._line_len = len(text)
         self.stream.write("\r" + text + " " * pad)
         self.stream.flush()
+
+
+class StatusLine:
+    """The state of a long run on one line: ``update(g=..., delta_r=...)`` rewrites it in
+    place on a terminal (carriage return, padded over the previous text), or prints it as
+    a plain line when the stream is no terminal (a log file, a pipe: one line per update);
+    ``message(text)`` prints a line of its own above it (an event, a warning) and redraws;
+    ``close()`` ends the line.  Drawn on MPI rank 0 only (nothing elsewhere); force: as
+    Progress (None: ORGANOID_PROGRESS, else isatty)."""
+
+    def __init__(self, label: str = "", *, stream=None, force: bool | None = None,
+                 rank: int | None = None, min_interval: float = 0.2):
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.min_interval = min_interval
+        self.fields: dict = {}
+        self._start = time.monotonic()
+        self._last_draw = -1e300
+        self._line_len = 0
+        self._pending = False
+        rank = launcher_rank() if rank is None else rank
+        self.enabled = rank == 0
+        if force is None:
+            env = os.environ.get("ORGANOID_PROGRESS", "").strip()
+            if env in ("0", "1"):
+                force = env == "1"
+        if force is None:
+            isatty = getattr(self.stream, "isatty", None)
+            force = bool(isatty and isatty())
+        self.terminal = bool(force)
+
+    def line(self) -> str:
+        """The text of the line: the label, the fields (key value) and the elapsed time."""
+        parts = [self.label] if self.label else []
+        parts += [f"{k} {_fmt_value(v)}" if k else _fmt_value(v)
+                  for k, v in self.fields.items() if v is not None and v != ""]
+        parts.append(_fmt_time(time.monotonic() - self._start))
+        return "  ".join(parts)
+
+    def update(self, **fields) -> None:
+        """Set fields (None or "" hides one) and show the line."""
+        self.fields.update(fields)
+        if not self.enabled:
+            return
+        if not self.terminal:
+            self._write(self.line() + "\n")
+            return
+        t = time.monotonic()
+        if t - self._last_draw < self.min_interval:
+            self._pending = True
+            return
+        self._draw(t)
+
+    def message(self, text: str) -> None:
+        """A line of its own (on a terminal above the status line, which is redrawn)."""
+        if not self.enabled:
+            return
+        if self.terminal and self._line_len:
+            self._write("\r" + " " * self._line_len + "\r" + text + "\n")
+            self._line_len = 0
+            self._draw(time.monotonic())
+        else:
+            self._write(text + "\n")
+
+    def close(self) -> None:
+        if self.enabled and self.terminal and (self._line_len or self._pending):
+            self._draw(time.monotonic())
+            self._write("\n")
+            self._line_len = 0
+        self.enabled = False
+
+    def _draw(self, t: float) -> None:
+        self._last_draw, self._pending = t, False
+        text = self.line()
+        pad = max(0, self._line_len - len(text))
+        self._line_len = len(text)
+        self._write("\r" + text + " " * pad)
+
+    def _write(self, text: str) -> None:
+        self.stream.write(text)
+        self.stream.flush()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False

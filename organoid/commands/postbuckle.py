@@ -14,6 +14,7 @@ from ..fem import compat
 from ..fem.energy import OrganoidModel
 from ..fem.imperfection import PERTURBATIONS
 from ..fem.mesh import COMPUTATIONAL_KINDS
+from ..fem.problem import EIGENPAIRS
 from ..numerics.continuation import ContinuationOptions
 from ..numerics.newton import NewtonOptions
 from ..params import ParameterError
@@ -70,6 +71,10 @@ def add_arguments(p):
                         "(default: none)").noun = "contact"
     p.add_argument("--no-stability", action="store_true",
                    help="skip the Hessian inertia and eigenvalues at every state")
+    p.add_argument("--eigenpairs", default="needed", choices=EIGENPAIRS,
+                   help="where the lowest eigenpairs are computed: needed (the first state, "
+                        "where the inertia changes, at events; the inertia at every state) "
+                        "or every state (default: needed)")
     p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
                    help="refine the cortex within DEPTH (fraction of its thickness) of the "
                         "free boundary LEVELS times (local refinement where furrows form)")
@@ -133,7 +138,8 @@ def config_from_args(args) -> PostbuckleConfig:
                 max_steps=args.max_steps, stop_delta_r=args.stop_delta_r,
                 switch=args.switch),
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
-                              stability=not args.no_stability, contact=args.contact),
+                              stability=not args.no_stability, contact=args.contact,
+                              eigenpairs=args.eigenpairs),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))
     except ConfigError as e:

@@ -82,6 +82,13 @@ def _key(state):
     return (round(float(state.s), 14), float(state.lam))
 
 
+def _state_only(f):
+    """Mark an event function as reading the state alone, not its tangent (its location
+    skips the trial states' tangent solves: organoid.numerics.arclength._locate)."""
+    f.uses_tangent = False
+    return f
+
+
 def make_events(problem, stability, observe):
     """Event functions f(State) -> float of the module docstring (fold is built in)."""
     events = []
@@ -95,7 +102,7 @@ def make_events(problem, stability, observe):
     if not math.isnan(observe_first_gap(problem)):
         events.append(("contact", lambda st: observe(st).contact_gap))
     events.append(("self_contact", lambda st: 0.5 - observe(st).self_contact))
-    return events
+    return [(name, _state_only(f)) for name, f in events]
 
 
 def observe_first_gap(problem):
@@ -308,7 +315,9 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
         keep["prev"] = (problem.vector().copy(), state.lam, n, state.index)
 
     def on_event(ev, state):
-        obs, st = observe(state), stab(state)
+        # an event state carries its eigenpairs (its lowest eigenvalue and wavenumber)
+        obs = observe(state)
+        st = stability.at(_key(state), eigenpairs=True) if stability is not None else {}
         raw.append((ev, obs, st))
         recorder.event(ev, len(raw) - 1)
         if ev.type in ("contact", "self_contact") and study.contact != "symmetry":

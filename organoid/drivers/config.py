@@ -22,6 +22,7 @@ from pathlib import Path
 from ..fem.energy import PAPER_MODEL
 from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude
 from ..fem.mesh import COMPUTATIONAL_KINDS, MeshSpec
+from ..fem.problem import EIGENPAIRS
 from ..fem.spaces import DEFAULT_ELEMENT, check_element
 from ..numerics.arclength import ArclengthOptions
 from ..numerics.continuation import ContinuationOptions, Natural
@@ -155,11 +156,13 @@ class ContinuationConfig:
 @dataclass(frozen=True)
 class StudyConfig:
     """What the run studies: the imperfection (amplitude None: DEFAULT_AMPLITUDE, or 0 when
-    switching branch; perturb None: the Stroh mode), the stability of every state, contact
+    switching branch; perturb None: the Stroh mode), the stability of every state (its
+    eigenpairs where needed or at every state: organoid.fem.problem.EIGENPAIRS), contact
     (CONTACT_MODES) and the secondary branch where stability is lost."""
     imperfection: float | None = None
     perturb: str | None = None
     stability: bool = True
+    eigenpairs: str = "needed"
     contact: str = "none"
     contact_stiffness: float = 1e3
     secondary: bool = False
@@ -174,6 +177,7 @@ class StudyConfig:
         if self.perturb is not None:
             _choice("study.perturb", self.perturb, PERTURBATIONS)
         _choice("study.contact", self.contact, CONTACT_MODES)
+        _choice("study.eigenpairs", self.eigenpairs, EIGENPAIRS)
         _positive("study.contact_stiffness", self.contact_stiffness, allow_none=False)
         _positive("study.secondary_stop_delta_r", self.secondary_stop_delta_r,
                   allow_none=False)

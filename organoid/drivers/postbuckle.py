@@ -105,6 +105,7 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
         "petsc_options": dict(cfg.solver.petsc_options or {}),
         "landings": list(cfg.continuation.landings),
         "continuation_method": co.method, "stability_every_step": st.stability,
+        "eigenpairs": st.eigenpairs,
         "stop_delta_r": co.stop_delta_r, "max_steps": co.steps, "switch": co.switch,
         "contact": st.contact, "follow_secondary": st.secondary, "fold_return": co.fold_return,
         "resolve_mode_requested": cfg.mesh.resolve_mode,
@@ -145,7 +146,8 @@ def branch_setup(cfg: PostbuckleConfig, om, th):
     violation = check_compatible(imp, om)
     problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.problem_model(), imp,
                               cfg.solver.petsc_options)
-    stability = problem.state_stability() if cfg.study.stability else None
+    stability = (problem.state_stability(eigenpairs=cfg.study.eigenpairs)
+                 if cfg.study.stability else None)
     return problem, stability, violation
 
 

@@ -45,7 +45,7 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "theta_ridge", "theta_furrow", "s", "stable", "negative_directions",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
-               "neutral_directions")
+               "neutral_directions", "eigen_solved")
 
 # Surface stretches of a neo-Hookean half space in plane strain: creasing (Hong, Zhao & Suo,
 # Appl. Phys. Lett. 95, 111901, 2009) and Biot's surface wrinkling instability.

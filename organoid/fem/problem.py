@@ -169,14 +169,15 @@ class OrganoidProblem:
             self._half = has_symmetry_axis(self.om)
         return self._half
 
-    def state_stability(self, nev: int = 4, antisymmetric: bool | None = None
-                        ) -> "StateStability":
+    def state_stability(self, nev: int = 4, antisymmetric: bool | None = None,
+                        eigenpairs: str = "needed") -> "StateStability":
         """The stability of every branch point.  On a half domain (antisymmetric None or
-        True) both symmetry sectors: the full-disk stability of a symmetric state."""
+        True) both symmetry sectors: the full-disk stability of a symmetric state.
+        eigenpairs: where the eigenpairs are solved for (EIGENPAIRS)."""
         anti = self.half_domain if antisymmetric is None else bool(antisymmetric)
         return StateStability(self.stability(nev=nev), self.probe,
                               self.stability(nev=nev, sector="antisymmetric") if anti else None,
-                              phase=PhaseMode(self) if anti else None)
+                              phase=PhaseMode(self) if anti else None, eigenpairs=eigenpairs)
 
     def observables(self) -> ObservableEvaluator:
         """The observables of the state in w (one evaluator per problem)."""
@@ -256,6 +257,12 @@ class PhaseMode:
             self._b.destroy()
 
 
+# When StateStability solves for eigenpairs (EIGENPAIRS): "needed" at the first state, at
+# every state whose inertia (either sector) differs from the previous state's, and where
+# the caller asks (event states); "every" at every state.
+EIGENPAIRS = ("needed", "every")
+
+
 class StateStability:
     """The stability of the state held in w, computed once per branch point (cached by the
     point's key): inertia and the lowest eigenpairs of the Hessian, in the symmetric sector
@@ -271,17 +278,46 @@ class StateStability:
       lambda_min_<sector>, m_lambda_min_<sector>  the same per sector;
       eigen_check            1 if in every sector the negative eigenvalues found are as
                              many as the inertia counts, else 0;
+      eigen_solved           1 if the eigenpairs were computed at this state, 0 if the
+                             inertia alone was (eigenpairs "needed", EIGENPAIRS): then the
+                             lambda_min columns are NaN, m_lambda_min and eigen_check empty, and the
+                             neutral rotation is the previous state's (the same inertia in
+                             both sectors: no eigenvalue crossed zero in between);
       event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events).
+
+    The inertia of a state is factorised once for the event functions (parity) and the
+    row (at), and the Hessian of a sector assembled once for its inertia and eigenpairs.
     """
 
     def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None,
-                 phase: PhaseMode | None = None):
+                 phase: PhaseMode | None = None, eigenpairs: str = "needed"):
+        if eigenpairs not in EIGENPAIRS:
+            raise ValueError(f"eigenpairs must be one of {EIGENPAIRS}, got {eigenpairs!r}")
         self.st, self.probe, self.anti, self.phase = st, probe, anti, phase
+        self.eigenpairs = eigenpairs
         self._key, self._value = None, None
+        self._ine_key, self._ine = None, {}
+        self._last = None   # (counts, neutral directions) of the last state reported
 
     def sectors(self):
         """[(name, Stability)] of the sectors computed."""
         return [("symmetric", self.st)] + ([("antisymmetric", self.anti)] if self.anti else [])
+
+    def _sector(self, name: str) -> Stability:
+        return self.st if name == "symmetric" else self.anti
+
+    def _inertia(self, key, sector: str):
+        """The inertia of one sector at the state `key` (factorised once per state)."""
+        if key != self._ine_key:
+            self._ine_key, self._ine = key, {}
+        if sector not in self._ine:
+            st = self._sector(sector)
+            st.state_key = key
+            try:
+                self._ine[sector] = st.inertia()
+            finally:
+                st.state_key = None
+        return self._ine[sector]
 
     def parity(self, key, sector: str = "symmetric") -> float:
         """(-1)^n of one sector's inertia alone (no eigen-solve): the bifurcation event
@@ -291,26 +327,29 @@ class StateStability:
         name = "event" if sector == "symmetric" else "event_antisymmetric"
         if key == self._key:
             return self._value[name]
-        st = self.st if sector == "symmetric" else self.anti
         try:
-            n = st.inertia().unstable
+            n = self._inertia(key, sector).unstable
         except InertiaError:
             return math.nan
         return 1.0 if n % 2 == 0 else -1.0
 
-    def at(self, key) -> dict:
-        if key == self._key:
+    def at(self, key, eigenpairs: bool = False) -> dict:
+        """The stability of the state `key` (module docstring); eigenpairs: solve for them
+        here whatever the mode (an event state)."""
+        if key == self._key and (self._value.get("eigen_solved") == 1 or not eigenpairs):
             return self._value
         out = {"negative_directions": -1, "negative_directions_antisymmetric": "",
                "stable": "", "lambda_min": math.nan, "m_lambda_min": "",
                "lambda_min_sector": "", "eigen_check": 0, "event": math.nan,
-               "event_antisymmetric": math.nan}
-        counts, sector_stable = {}, {}
+               "event_antisymmetric": math.nan, "eigen_solved": 0}
+        counts, sector_stable, zero = {}, {}, False
+        last, self._last = self._last, None
         try:
             for name, st in self.sectors():
-                ine = st.inertia()
+                ine = self._inertia(key, name)
                 counts[name] = ine.unstable
                 sector_stable[name] = ine.stable
+                zero = zero or ine.zero > 0
             stable = all(sector_stable.values())
             n = sum(counts.values())
             out["negative_directions"] = n
@@ -323,11 +362,16 @@ class StateStability:
             out["event"] = 1.0 if counts["symmetric"] % 2 == 0 else -1.0
             if self.anti is not None:
                 out["event_antisymmetric"] = 1.0 if counts["antisymmetric"] % 2 == 0 else -1.0
-            lows = [(name, self._lowest(st, counts[name])) for name, st in self.sectors()]
+            raw = dict(counts)
+            solve = (eigenpairs or self.eigenpairs == "every" or last is None or zero
+                     or last[0] != raw)
+            lows = [(name, self._lowest(st, counts[name], key)) for name, st in self.sectors()] \
+                if solve else []
             out["neutral_directions"] = 0
             if self.anti is not None and self.phase is not None and counts["antisymmetric"] > 0:
                 # the pattern's rotation, slightly negative on the mesh: neutral, not unstable
-                if self._phase_among_negative():
+                rotation = self._phase_among_negative() if solve else last[1] > 0
+                if rotation:
                     out["neutral_directions"] = 1
                     counts["antisymmetric"] -= 1
                     n -= 1
@@ -335,13 +379,18 @@ class StateStability:
                     out["negative_directions_antisymmetric"] = counts["antisymmetric"]
                     out["stable"] = int(counts["antisymmetric"] == 0
                                         and sector_stable["symmetric"])
-            for sec, lw in lows:
-                out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
-                out[f"m_lambda_min_{sec}"] = lw.smallest.m
-            name, low = min(lows, key=lambda t: t[1].smallest.eigenvalue)
-            out["lambda_min"], out["m_lambda_min"] = low.smallest.eigenvalue, low.smallest.m
-            out["lambda_min_sector"] = name
-            out["eigen_check"] = int(all(lw.check for _, lw in lows))
+            if solve:
+                for sec, lw in lows:
+                    out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
+                    out[f"m_lambda_min_{sec}"] = lw.smallest.m
+                name, low = min(lows, key=lambda t: t[1].smallest.eigenvalue)
+                out["lambda_min"], out["m_lambda_min"] = low.smallest.eigenvalue, low.smallest.m
+                out["lambda_min_sector"] = name
+                out["eigen_check"] = int(all(lw.check for _, lw in lows))
+                out["eigen_solved"] = 1
+            else:
+                out["eigen_check"] = ""   # nothing to check: no eigen-solve here
+            self._last = (raw, out["neutral_directions"])
         except (EigenSolveError, InertiaError):
             pass  # recorded as unknown (empty / NaN, eigen_check 0), never fatal
         self._key, self._value = key, out
@@ -358,10 +407,15 @@ class StateStability:
         return found
 
     @staticmethod
-    def _lowest(st: Stability, n: int):
+    def _lowest(st: Stability, n: int, key=None):
         """The lowest eigenpairs of one sector, the target moved below the most negative
-        eigenvalue when the inertia says some are missing (Stability.lowest)."""
-        return st.lowest(n)
+        eigenvalue when the inertia says some are missing (Stability.lowest); the Hessian
+        of the state `key` assembled for its inertia is reused."""
+        st.state_key = key
+        try:
+            return st.lowest(n)
+        finally:
+            st.state_key = None
 
     def destroy(self):
         for _, st in self.sectors():

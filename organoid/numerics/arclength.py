@@ -727,12 +727,16 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
             problem.set_state(w_k, lam_k)
             raise
 
+    # an event function marked `uses_tangent = False` sees trial states without their
+    # tangent (a bordered solve each): the tangent is solved at the located state only
+    lazy = getattr(f, "uses_tangent", True) is False
+
     def g(x):
         solve_at(x)
-        tw, tl = problem.tangent(t_w, t_lam)
+        tw, tl = (None, math.nan) if lazy else problem.tangent(t_w, t_lam)
         val = f(State(problem, s_k + x, problem.lam_value, tw, tl, 0, index))
         old = cache.pop("t", None)
-        if old is not None:
+        if old is not None and old[0] is not None:
             old[0].destroy()
         cache["t"] = (tw, tl)
         # the last converged trial: the estimate kept if a later trial fails (near a
@@ -751,13 +755,18 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
         old = cache.pop("t", None)
         best = cache.pop("best", None)
         if best is None:
-            if old is not None:
+            if old is not None and old[0] is not None:
                 old[0].destroy()
             problem.set_state(w_k, lam_k)
             return Event(name, s_k + h * fa / (fa - fb), math.nan, math.nan, index,
                          int(np.sign(fb - fa)), False, 0, (s_k, s_k + h))
         bx, bval, bw, blam = best
         problem.set_state(bw, blam)
+        if old is not None and old[0] is None:
+            try:
+                old = problem.tangent(t_w, t_lam)
+            except LinearSolveError:
+                old = None
         ev = Event(name, s_k + bx, blam, bval, index, int(np.sign(fb - fa)), False, 0,
                    (s_k, s_k + h), old[1] if old else math.nan, bw,
                    old[0] if old else None)
@@ -769,6 +778,8 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
     if best is not None:
         best[2].destroy()
     tw, tl = cache["t"]
+    if tw is None:  # at the last trial, the located state
+        tw, tl = problem.tangent(t_w, t_lam)
     return Event(name, s_k + x, problem.lam_value, fx, index, int(np.sign(fb - fa)), ok,
                  it, (s_k + br[0], s_k + br[1]), tl, compat.vector(problem.w).copy(), tw)
 

@@ -21,9 +21,20 @@ inertia(H) = inertia(K on ker B) + (n_c, 0, n_c); Dirichlet identity rows add po
 only.  So the negative count of the LDL^T factor of H minus n_c is the number of unstable
 directions of the constrained problem (`Inertia.unstable`).
 
-Solvers: SLEPc Krylov-Schur with shift-and-invert (MUMPS LU), prefix organoid_eps_; the
-inertia factorisation MUMPS Cholesky (LDL^T), prefix organoid_inertia_.  User options with
-these prefixes are pushed while the solvers are configured (organoid.numerics.petsctools).
+Solvers: SLEPc Krylov-Schur with shift-and-invert, prefix organoid_eps_ (H - sigma M is
+symmetric: MUMPS LDL^T, about half the work of LU in the factorisation and in every
+solve); the inertia factorisation MUMPS Cholesky (LDL^T), prefix organoid_inertia_.  User
+options with these prefixes are pushed while the solvers are configured
+(organoid.numerics.petsctools).  M is assembled on H's sparsity pattern, so that H - sigma
+M keeps one pattern for every sigma and MUMPS' symbolic analysis is done once per solver.
+An eigen-solve starts from the previous solve's eigenvectors (their sum: Krylov-Schur
+takes one start vector) when the Hessian has changed since, e.g. at the next state of a
+continuation; the converged eigenpairs are those nearest the target to eps_tol
+whatever the start.
+
+A caller that asks several questions of one state (inertia, then the spectrum) sets
+`state_key` to a value naming that state: the Hessian is then assembled once for it
+(None, the default: assembled at every call).
 """
 from __future__ import annotations
 
@@ -136,6 +147,8 @@ class Stability:
     x (a PETSc Vec of w's space), optional.
     """
 
+    warm_start = True   # start an eigen-solve from the previous one's eigenvectors
+
     def __init__(self, energy: ufl.Form, w, bcs, mass: ufl.Form, n_constrained: int = 0,
                  classify=None, nev: int = 6, target: float = -1e-2, eps_tol: float = 1e-10,
                  petsc_options: dict | None = None, form_compiler_params: dict | None = None,
@@ -149,8 +162,11 @@ class Stability:
         self._a = compat.form(ufl.derivative(residual, w, ufl.TrialFunction(V)),
                               form_compiler_params=fcp)
         self._hbuf = fem_petsc.create_matrix(self._a)
-        self.M = fem_petsc.assemble_matrix(compat.form(mass, form_compiler_params=fcp),
-                                           bcs=self.bcs, diagonal=0.0)
+        # on H's pattern (the mass form's is a subset): H - sigma M in place, one pattern
+        self.M = fem_petsc.create_matrix(self._a)
+        self.M.zeroEntries()
+        fem_petsc.assemble_matrix(self.M, compat.form(mass, form_compiler_params=fcp),
+                                  bcs=self.bcs, diagonal=0.0)
         self.M.assemble()
         self.n_constrained = int(n_constrained)
         self.classify = classify
@@ -161,15 +177,25 @@ class Stability:
         self.newton_iterations = 0
         self._eps = None
         self._ksp = None
+        self.state_key = None        # names the state in w (module docstring)
+        self._h_key = None           # the state_key H was last assembled for
+        self._start = None           # start vector of the next eigen-solve
+        self._h_count = 0            # Hessian assemblies (the start vector's age)
+        self._start_count = -1
 
     def hessian(self) -> PETSc.Mat:
-        """The Hessian assembled at the current w (Dirichlet rows/columns: identity)."""
+        """The Hessian assembled at the current w (Dirichlet rows/columns: identity); with
+        `state_key` set and unchanged since the last assembly, the one assembled then."""
         import dolfinx.fem.petsc as fem_petsc
         H = self._hbuf
+        if self.state_key is not None and self.state_key == self._h_key:
+            return H
         H.zeroEntries()
         fem_petsc.assemble_matrix(H, self._a, bcs=self.bcs)
         H.assemble()
         H.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        self._h_key = self.state_key
+        self._h_count += 1
         return H
 
     # ---- eigenvalues --------------------------------------------------------------------
@@ -185,37 +211,53 @@ class Stability:
         eps.setTolerances(self.eps_tol, 200)
         st = eps.getST()
         st.setType(SLEPc.ST.Type.SINVERT)
-        # M's pattern (displacement block only) is a subset of H's
-        st.setMatStructure(PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+        # M is assembled on H's pattern
+        st.setMatStructure(PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
         ksp = st.getKSP()
         ksp.setType("preonly")
-        ksp.getPC().setType("lu")
+        ksp.getPC().setType("cholesky")
         ksp.getPC().setFactorSolverType("mumps")
         with pushed_options(prefix, options_for(prefix, {}, self.petsc_options)):
             eps.setFromOptions()
         self._eps = eps
         return eps
 
-    def spectrum(self, nev: int | None = None, target: float | None = None) -> Spectrum:
+    def spectrum(self, nev: int | None = None, target: float | None = None,
+                 warm: bool = True) -> Spectrum:
         """The nev eigenvalues of H x = lambda M x nearest the target (default: just below
-        0, so that H - target M stays regular at a threshold), classified, ascending."""
+        0, so that H - target M stays regular at a threshold), classified, ascending.
+        warm: start from the previous solve's eigenvectors (module docstring)."""
         nev = self.nev if nev is None else nev
         eps = self._eps or self._make_eps()
         eps.setTarget(self.target if target is None else target)
         H = self.hessian()
         eps.setOperators(H, self.M)
         eps.setDimensions(nev, max(2 * nev + 1, nev + 15))
+        # warm start from the last solve's eigenvectors, unless they are H's own (a
+        # second solve at one state: an invariant start space would break Krylov down)
+        if (warm and self.warm_start and self._start is not None
+                and self._start_count != self._h_count):
+            eps.setInitialSpace([self._start])
         eps.solve()
         reason = eps.getConvergedReason()
         nconv = eps.getConverged()
         if reason < 0 or nconv < nev:
             raise EigenSolveError(reason_name("eps", reason), nconv, nev, self.label())
         xr = H.createVecRight()
+        start = H.createVecRight() if self.warm_start else None
+        if start is not None:
+            start.set(0.0)
         pairs = []
         for i in range(min(nconv, max(nev, 1) + 4)):
             lam = eps.getEigenpair(i, xr)
             pairs.append(self._pair(lam.real, xr))
+            if start is not None and i < max(nev, 1):
+                start.axpy(1.0 / max(xr.norm(), 1e-300), xr)
         xr.destroy()
+        if start is not None:
+            if self._start is not None:
+                self._start.destroy()
+            self._start, self._start_count = start, self._h_count
         pairs.sort(key=lambda p: p.eigenvalue)
         return Spectrum(g=self.label(), pairs=tuple(pairs),
                         newton_iterations=self.newton_iterations, polished=self.polished)
@@ -243,7 +285,8 @@ class Stability:
         H - shift M: then `unstable` counts the eigenvalues below `shift` (Sylvester)."""
         H = self.hessian()
         if shift != 0.0:
-            H.axpy(-float(shift), self.M, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+            H.axpy(-float(shift), self.M, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+            self._h_key = None  # H - shift M is no Hessian to reuse
         prefix = PREFIXES["inertia"]
         if self._ksp is None:
             ksp = PETSc.KSP().create(self.comm)
@@ -289,12 +332,12 @@ class Stability:
                 break
         else:
             return Lowest(spec, found, False, None)
-        spec = self.spectrum(nev=n + extra, target=sigma)
+        spec = self.spectrum(nev=n + extra, target=sigma, warm=False)  # the same state
         found = sum(p.eigenvalue < 0 for p in spec.pairs)
         return Lowest(spec, found, found == n, sigma)
 
     def destroy(self):
-        for obj in (self._eps, self._ksp, self._hbuf, self.M):
+        for obj in (self._eps, self._ksp, self._hbuf, self.M, self._start):
             if obj is not None:
                 obj.destroy()
 
