@@ -146,8 +146,9 @@ class StatusLine:
     place on a terminal (carriage return, padded over the previous text), or prints it as
     a plain line when the stream is no terminal (a log file, a pipe: one line per update);
     ``message(text)`` prints a line of its own above it (an event, a warning) and redraws;
-    ``close()`` ends the line.  Drawn on MPI rank 0 only (nothing elsewhere); force: as
-    Progress (None: ORGANOID_PROGRESS, else isatty)."""
+    ``close()`` ends the line.  Drawn on MPI rank 0 only (nothing elsewhere); force: True
+    or False for a terminal or not (None: isatty); ORGANOID_PROGRESS=0 leaves the
+    messages only, =1 draws as on a terminal."""
 
     def __init__(self, label: str = "", *, stream=None, force: bool | None = None,
                  rank: int | None = None, min_interval: float = 0.2):
@@ -161,27 +162,27 @@ class StatusLine:
         self._pending = False
         rank = launcher_rank() if rank is None else rank
         self.enabled = rank == 0
-        if force is None:
-            env = os.environ.get("ORGANOID_PROGRESS", "").strip()
-            if env in ("0", "1"):
-                force = env == "1"
+        env = os.environ.get("ORGANOID_PROGRESS", "").strip()
+        self.quiet = force is None and env == "0"
+        if force is None and env == "1":
+            force = True
         if force is None:
             isatty = getattr(self.stream, "isatty", None)
             force = bool(isatty and isatty())
         self.terminal = bool(force)
 
     def line(self) -> str:
-        """The text of the line: the label, the fields (key value) and the elapsed time."""
+        """The text of the line: the label, the fields (key=value) and the elapsed time."""
         parts = [self.label] if self.label else []
-        parts += [f"{k} {_fmt_value(v)}" if k else _fmt_value(v)
-                  for k, v in self.fields.items() if v is not None and v != ""]
+        parts += [f"{k}={_fmt_value(v)}" for k, v in self.fields.items()
+                  if v is not None and v != ""]
         parts.append(_fmt_time(time.monotonic() - self._start))
         return "  ".join(parts)
 
     def update(self, **fields) -> None:
         """Set fields (None or "" hides one) and show the line."""
         self.fields.update(fields)
-        if not self.enabled:
+        if not self.enabled or self.quiet:
             return
         if not self.terminal:
             self._write(self.line() + "\n")

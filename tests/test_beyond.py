@@ -57,12 +57,17 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     anti = np.array([s["negative_directions_antisymmetric"] for s in st[1:]])
     lam = np.array([s["lambda_min"] for s in st[1:]])
     neutral = np.array([s["neutral_directions"] for s in st[1:]])
+    solved = np.array([s["eigen_solved"] == 1 for s in st[1:]])
     assert np.all((stable == 1) == (neg == 0))
-    assert all(s["eigen_check"] == 1 for s in st[1:])
+    # eigenpairs where the inertia changes (and at the first state), checked there
+    assert solved.any() and all(s["eigen_check"] == 1 for s in st[1:] if s["eigen_solved"])
+    counts = np.stack([neg, neutral], axis=1)
+    assert np.all(solved[1:][np.any(np.diff(counts, axis=0) != 0, axis=1)])
     # the lowest eigenvalue is negative exactly where the inertia counts a negative
     # direction: an unstable one, or the pattern's rotation (neutral, slightly negative on
     # a mesh that is not rotation invariant)
-    assert np.all((lam < 0) == (neg + neutral > 0))
+    assert np.all((lam[solved] < 0) == (neg + neutral > 0)[solved])
+    assert np.all(np.isnan(lam[~solved]))
     assert np.all(neutral <= 1)
     # The branch starts stable (supercritical) and stays stable on the full disk up to a
     # bifurcation of the symmetric sector at or before its fold; the fold itself is no

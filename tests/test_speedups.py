@@ -38,7 +38,8 @@ def runs():
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(Stability, "warm_start", False)
         mp.setattr(branch, "_state_only", lambda f: f)
-        plain = _run("every", {"organoid_eps_st_pc_type": "lu"})
+        plain = _run("every", {"organoid_eps_st_pc_type": "lu",
+                              "organoid_eps_st_pc_factor_mat_solver_type": "mumps"})
     return fast, plain
 
 
@@ -69,7 +70,8 @@ def test_eigenpairs_where_needed(runs):
             assert a["eigen_solved"] == 1   # the inertia changed: solved here
         prev = counts
         if a["eigen_solved"] == 1:
-            assert a["lambda_min"] == pytest.approx(b["lambda_min"], rel=1e-6, abs=1e-9)
+            # LDL^T against LU: round-off up to ~1e-8 at the singular critical state
+            assert a["lambda_min"] == pytest.approx(b["lambda_min"], rel=1e-6, abs=2e-8)
             assert a["m_lambda_min"] == b["m_lambda_min"]
             assert a["eigen_check"] == b["eigen_check"] == 1
         else:
@@ -86,5 +88,5 @@ def test_same_events(runs):
         assert a.get("sector") == b.get("sector")
         assert a["negative_directions"] == b["negative_directions"]
         # an event state carries its eigenpairs in both runs
-        assert a["lambda_min"] == pytest.approx(b["lambda_min"], rel=1e-6, abs=1e-9)
+        assert a["lambda_min"] == pytest.approx(b["lambda_min"], rel=1e-6, abs=2e-8)
         assert a["m_lambda_min"] == b["m_lambda_min"]

@@ -20,6 +20,7 @@ from ..drivers.relax import RelaxConfig, relax
 from ..fem import compat
 from ..numerics.descent import DescentOptions
 from ..params import ParameterError
+from ..progress import StatusLine
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
@@ -100,14 +101,21 @@ def run(args) -> int:
     # created once the --from run has been read
     collective(comm, claim_output_dir, out, "postbuckle", overwrite=args.overwrite,
                create=False)
-    log = (lambda m: print(f"relax: {m}", file=sys.stderr)) \
+    # the state after every step on one updating line (plain lines when not a terminal)
+    line = StatusLine("relax", rank=comm.rank) \
         if (cfg.output.progress and comm.rank == 0) else None
     try:
-        r = relax(cfg, comm=comm, log=log)
+        r = relax(cfg, comm=comm, log=(lambda m: line.message(f"relax: {m}")) if line else None,
+                  status=line.update if line else None)
     except ConfigError as e:  # a --from run that does not fit: before any descent
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
     except SOLVER_ERRORS as e:
+        if line is not None:
+            line.close()
         return report_solver_failure(e, comm)
+    finally:
+        if line is not None:
+            line.close()
     if comm.rank == 0:
         f = r.info.get("final", {})
         print(f"g = {cfg.g:g}: {r.branch.status} after {len(r.rows) - 1} steps; "

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -17,7 +16,7 @@ from pathlib import Path
 from .. import __version__
 from ..params import ParameterError
 from ..paths import collective, create_output_dir
-from ..progress import Progress, quiet_jit_logs
+from ..progress import StatusLine, quiet_jit_logs
 from ..stroh import NoRootError, critical_threshold
 from ..fem import compat
 from ..fem.imperfection import check_compatible, eigenvector_imperfection, stroh_imperfection
@@ -171,7 +170,7 @@ class Recorder:
         self.branch = 0
         self.natural_failed_g = None   # where the natural phase of an arclength run stopped
         self.skip_start = False        # the next start point is a row already (hand-over)
-        self._done = 0
+        self.last_event = None         # "type at g = ..." of the last event (progress)
         self._t0 = time.perf_counter()
 
     def state(self, g, its, wall, s=math.nan, obs=None, stab=None):
@@ -196,12 +195,8 @@ class Recorder:
                 and k % cfg.output.xdmf_every == 0:
             self.writer.write(k if cfg.continuation.method == "arclength" else g)
         if self.bar is not None:
-            frac = (g - 1) / (cfg.g_max - 1)
-            if cfg.continuation.stop_delta_r:
-                frac = max(frac, obs.delta_r / cfg.continuation.stop_delta_r)
-            n = min(1000, int(1000 * frac))
-            self.bar.update(max(0, n - self._done), g=round(g, 6), dr=obs.delta_r)
-            self._done = max(self._done, n)
+            self.bar.update(state=k, g=f"{g:.6f}", delta_r=f"{obs.delta_r:.5f}",
+                            stability=stability_text(stab), event=self.last_event)
 
     def point(self, state, obs, stab):
         """An arclength point (organoid.numerics.arclength.State); with skip_start set, its
@@ -219,6 +214,7 @@ class Recorder:
 
     def event(self, ev, k):
         """The deformed cells and pressure at an event state (for the shape figures)."""
+        self.last_event = f"{ev.type} at g {ev.lam:.6f}"
         if self.out is None:
             return
         import numpy as np
@@ -279,8 +275,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     t_start = time.perf_counter()
 
     def log(msg):
-        if comm.rank == 0 and bar is None and cfg.output.progress:
-            print(f"postbuckle: {msg}", file=sys.stderr)
+        if bar is not None:
+            bar.message(f"postbuckle: {msg}")
 
     status = "failed"
     timings = {}
@@ -487,7 +483,16 @@ def prepare_output_dir(out: Path, comm):
 
 
 def _progress(cfg, comm):
+    """The run's status line on stderr (rank 0; organoid.progress.StatusLine: updated in
+    place on a terminal, plain lines otherwise), None without progress."""
     if not cfg.output.progress or comm.rank != 0:
         return None
-    bar = Progress(1000, "postbuckle")
-    return bar if bar.enabled else None
+    return StatusLine("postbuckle", rank=comm.rank)
+
+
+def stability_text(stab: dict) -> str:
+    """"stable", "unstable(n)" or "" (not computed) of a stability row."""
+    n = stab.get("negative_directions", -1) if stab else -1
+    if n is None or n == "" or n < 0:
+        return ""
+    return "stable" if stab.get("stable") == 1 else f"unstable({n})"

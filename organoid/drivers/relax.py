@@ -32,7 +32,8 @@ from ..params import Params
 from ..paths import collective, create_output_dir, describe_os_error
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
-from .postbuckle import branch_mesh, branch_setup, state_row, stroh_threshold
+from .postbuckle import (branch_mesh, branch_setup, stability_text, state_row,
+                         stroh_threshold)
 from .states import load_state, state_path
 
 STARTS = ("switch", "from")
@@ -154,7 +155,11 @@ def load_run_state(cfg, comm, th):
     return problem, {"type": "from", "source": str(src), "row": int(cfg.row)}
 
 
-def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
+def relax(cfg: RelaxConfig, comm=None, log=None, status=None) -> RelaxRun:
+    """Relax at cfg.g (module docstring).  log(text): a message (a push, a failed step);
+    status(**fields): the state after every accepted step (step, g, delta_r, energy,
+    stability, last event), e.g. organoid.progress.StatusLine.update; without it every step
+    is a log message."""
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     out = cfg.output.out
     th = stroh_threshold(cfg)
@@ -206,10 +211,23 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         if writer is not None and cfg.output.xdmf_every > 0 \
                 and pt.index % cfg.output.xdmf_every == 0:
             writer.write(pt.index)
-        if log:
+        if status is not None:
+            status(step=pt.index, g=f"{cfg.g:g}", delta_r=f"{obs.delta_r:.5f}",
+                   energy=f"{pt.data['energy']:.10g}", stability=stability_text(stab),
+                   event=last_event[0])
+        elif log:
             log(f"step {pt.index}: energy {pt.data['energy']:.10g}, delta_r "
                 f"{obs.delta_r:.4g}, {pt.data['negative_directions']} unstable directions, "
                 f"eta {pt.data['eta']:.3g}")
+
+    last_event = [None]
+
+    def note(msg):
+        """A message of the descent; a push off a saddle is its event."""
+        if msg.startswith("push"):
+            last_event[0] = msg.split(":")[0]
+        if log:
+            log(msg)
 
     def touching(pt) -> bool:
         """The free boundary touches itself (or its mirror image across the axis): the
@@ -223,7 +241,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
                          point_stability.st, cfg.descent, scale=scale, monitors=[monitor],
-                         stop=touching, log=log)
+                         stop=touching, log=note)
         if branch.status == "stopped":
             branch.status = "contact"
             branch.message = ("the free boundary touches itself: stopped there (no contact "

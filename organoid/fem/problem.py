@@ -390,7 +390,9 @@ class StateStability:
                 out["eigen_solved"] = 1
             else:
                 out["eigen_check"] = ""   # nothing to check: no eigen-solve here
-            self._last = (raw, out["neutral_directions"])
+            # an event state (asked for its eigenpairs) lies between two points: the
+            # next point is compared with the point before it
+            self._last = last if eigenpairs else (raw, out["neutral_directions"])
         except (EigenSolveError, InertiaError):
             pass  # recorded as unknown (empty / NaN, eigen_check 0), never fatal
         self._key, self._value = key, out
