@@ -14,7 +14,7 @@ JOBS    ?= 2
 SNAKE   := snakemake --profile workflow/profiles/local -j $(JOBS)
 
 .PHONY: setup setup-workflow demo test test-serial test-mpi test-slow figures figures-linear \
-        figures-postbuckling figures-beyond figures-extensions readme docs bench clean
+        figures-postbuckling figures-beyond figures-extensions readme docs bench bench-quick clean
 
 setup:
 	@bash scripts/setup.sh
@@ -71,6 +71,7 @@ figures-extensions: setup-workflow
 	$(SNAKE) extensions
 
 bench: setup
+	$(PY) benchmarks/targets.py
 	$(PY) benchmarks/stroh.py
 	$(PY) benchmarks/stroh_general.py
 	$(PY) benchmarks/map.py
@@ -80,6 +81,10 @@ bench: setup
 	$(PY) benchmarks/relax.py --resolution both
 	$(PY) benchmarks/test_suite.py
 	$(PY) benchmarks/profile.py
+
+# the quick targets only (one Stroh threshold, check-threshold), with their table
+bench-quick: setup
+	$(PY) benchmarks/targets.py --quick
 
 clean:
 	rm -rf out .pytest_cache .snakemake workflow/.done docs/_build docs/auto_demos docs/_generated docs/cli.md docs/api.md

@@ -209,7 +209,8 @@ def verdict(name: str, r: dict) -> str:
 
 def print_table(results: dict):
     print(f"{'target':11s} {'what':46s} {'measured':>9s} {'target':>8s}  {'mark':13s}"
-          f" {'CPU s':>7s} {'load':>9s}  {'baseline':>9s} {'new/old':>7s}  measured at")
+          f" {'CPU s':>7s} {'load':>9s}  {'baseline':>9s} {'new/old':>7s} {'CPU n/o':>7s}"
+          f"  measured at")
     for name, (target, what, _, fe) in TARGETS.items():
         r = results.get(name)
         if r is None:
@@ -219,17 +220,20 @@ def print_table(results: dict):
         meas = f"{wall:8.3g}s" if wall is not None else f"{'-':>9s}"
         base = r.get("baseline", {}).get("wall_s")
         ratio = f"{wall / base:7.2f}" if (wall and base) else f"{'':7s}"
+        bcpu, cpu = r.get("baseline", {}).get("cpu_s"), r.get("cpu_s")
+        cratio = f"{cpu / bcpu:7.2f}" if (wall and base and cpu and bcpu) else f"{'':7s}"
         bs = f"{base:8.3g}s" if base else f"{'':9s}"
         mesh = f" [{r.get('resolution')}]" if fe else ""
         load = f"{r.get('load_before', 0):.1f}-{r.get('load_after', 0):.1f}"
-        cpu = r.get("cpu_s")
         print(f"{name:11s} {(what + mesh)[:46]:46s} {meas} {target:>7.4g}s  "
               f"{verdict(name, r):13s} {cpu if cpu is None else round(cpu, 1)!s:>7s} "
-              f"{load:>9s}  {bs} {ratio}  {r.get('date', '')}")
+              f"{load:>9s}  {bs} {ratio} {cratio}  {r.get('date', '')}")
         if r.get("error"):
             print(f"{'':11s} error: {r['error']}")
     print("\nPASS/MISS on wall time on this machine (other jobs inflate it: see CPU and "
-          "load); new/old: wall time against --baseline in the same run")
+          "load); new/old: wall time against --baseline in the same run, CPU n/o: CPU "
+          "time (the\nmeasured process and its children; the steadier ratio on a loaded "
+          "machine)")
 
 
 def main(argv=None) -> int:

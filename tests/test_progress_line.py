@@ -5,6 +5,7 @@ The terminal is a pseudo-terminal (pty)."""
 import io
 import os
 import pty
+import select
 import subprocess
 import sys
 
@@ -40,7 +41,10 @@ def test_one_updating_line_on_a_pseudo_terminal():
         assert stream.isatty()
         _feed(StatusLine("postbuckle", stream=stream, rank=0, min_interval=0))
         stream.flush()
-        text = os.read(master, 65536).decode()
+        chunks = []
+        while select.select([master], [], [], 1.0)[0]:  # everything written so far
+            chunks.append(os.read(master, 65536))
+        text = b"".join(chunks).decode()
     finally:
         stream.close()
         os.close(master)
@@ -103,7 +107,7 @@ def test_postbuckle_status_on_a_terminal_and_in_a_pipe(tmp_path):
 
 
 def test_relax_command_status(monkeypatch, tmp_path, capsys):
-    """`relax` hands its driver a status callable and a log: the steps as plain lines (no
+    """`relax` hands its driver a status-line callable (show) and a log: the steps as plain lines (no
     terminal), a push as a message, the line closed before the result is printed."""
     import organoid.commands.relax as cmd
 
@@ -116,10 +120,10 @@ def test_relax_command_status(monkeypatch, tmp_path, capsys):
         class branch:
             status, message = "completed", ""
 
-    def fake(cfg, comm=None, log=None, status=None):
-        status(step=0, g="1.75", delta_r="0.00000", stability="unstable(2)")
+    def fake(cfg, comm=None, log=None, show=None):
+        show(step=0, g="1.75", delta_r="0.00000", stability="unstable(2)")
         log("push 1 off a saddle with 2 unstable directions")
-        status(step=1, g="1.75", delta_r="0.01000", stability="stable", event="push 1")
+        show(step=1, g="1.75", delta_r="0.01000", stability="stable", event="push 1")
         return Run()
 
     monkeypatch.setattr(cmd, "relax", fake)

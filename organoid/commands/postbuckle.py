@@ -87,7 +87,7 @@ def add_arguments(p):
                    help="--refine-furrows: the delta_r of the wrinkle branch at which the "
                         "state is carried onto the refined mesh (default "
                         f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
+    p.add_argument("--no-progress", action="store_true", help="no status line or log")
     p.add_argument("--out", required=True,
                    help="output directory (new or empty; locked while the run writes it)")
     p.add_argument("--overwrite", action="store_true",

@@ -55,7 +55,7 @@ def add_arguments(p):
                    help=f"largest number of descent steps (default {DescentOptions.max_steps})")
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="XDMF fields every k steps (0: only at the end, -1: never)")
-    p.add_argument("--no-progress", action="store_true", help="no log of the steps")
+    p.add_argument("--no-progress", action="store_true", help="no status line or log of the steps")
     p.add_argument("--out", required=True,
                    help="output directory (new or empty; locked while the run writes it)")
     p.add_argument("--overwrite", action="store_true",
@@ -106,7 +106,7 @@ def run(args) -> int:
         if (cfg.output.progress and comm.rank == 0) else None
     try:
         r = relax(cfg, comm=comm, log=(lambda m: line.message(f"relax: {m}")) if line else None,
-                  status=line.update if line else None)
+                  show=line.update if line else None)
     except ConfigError as e:  # a --from run that does not fit: before any descent
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
     except SOLVER_ERRORS as e:

@@ -155,9 +155,9 @@ def load_run_state(cfg, comm, th):
     return problem, {"type": "from", "source": str(src), "row": int(cfg.row)}
 
 
-def relax(cfg: RelaxConfig, comm=None, log=None, status=None) -> RelaxRun:
+def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     """Relax at cfg.g (module docstring).  log(text): a message (a push, a failed step);
-    status(**fields): the state after every accepted step (step, g, delta_r, energy,
+    show(**fields): the state after every accepted step (step, g, delta_r, energy,
     stability, last event), e.g. organoid.progress.StatusLine.update; without it every step
     is a log message."""
     comm = compat.MPI.COMM_WORLD if comm is None else comm
@@ -211,8 +211,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None, status=None) -> RelaxRun:
         if writer is not None and cfg.output.xdmf_every > 0 \
                 and pt.index % cfg.output.xdmf_every == 0:
             writer.write(pt.index)
-        if status is not None:
-            status(step=pt.index, g=f"{cfg.g:g}", delta_r=f"{obs.delta_r:.5f}",
+        if show is not None:
+            show(step=pt.index, g=f"{cfg.g:g}", delta_r=f"{obs.delta_r:.5f}",
                    energy=f"{pt.data['energy']:.10g}", stability=stability_text(stab),
                    event=last_event[0])
         elif log:
