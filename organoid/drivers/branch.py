@@ -79,7 +79,11 @@ class BranchStudy:
 
 
 def _key(state):
-    return (round(float(state.s), 14), float(state.lam))
+    return _key_of(state.s, state.lam)
+
+
+def _key_of(s, lam):
+    return (round(float(s), 14), float(lam))
 
 
 def _state_only(f):
@@ -302,6 +306,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
         obs, st = observe(state), stab(state)
         points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r,
                                     "s": state.s}
+        if keep["prev"] is not None and st.get("eigen_solved") == 1:
+            eigenpairs_before(keep["prev"])
         profiles.append(boundary_profile(problem, state.lam, state.s))
         recorder.point(state, obs, st)
         n = st.get("negative_directions", -1)
@@ -312,7 +318,27 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
             keep["pre_loss"] = PreLoss(prev[0].copy(), prev[1], at=at)
         if prev is not None:
             prev[0].destroy()
-        keep["prev"] = (problem.vector().copy(), state.lam, n, state.index)
+        keep["prev"] = (problem.vector().copy(), state.lam, n, state.index, state.s)
+
+    def eigenpairs_before(prev):
+        """The eigenpairs of the point before one whose inertia changed (not solved for
+        there: the same inertia as its own predecessor), for the crossing estimate of an
+        event not located (crossing_estimate); its row is not rewritten."""
+        info = points_info.get(prev[3])
+        if info is None or info.get("eigen_solved") != 0:
+            return
+        here = problem.vector().copy()
+        g_here = problem.g
+        try:
+            problem.set_vector(prev[0])
+            problem.set_g(prev[1])
+            again = stability.revisit(_key_of(prev[4], prev[1]))
+            info.update({k: v for k, v in again.items() if "lambda_min" in k
+                         or k in ("eigen_check", "eigen_solved")})
+        finally:
+            problem.set_vector(here)
+            problem.set_g(g_here)
+            here.destroy()
 
     def on_event(ev, state):
         # an event state carries its eigenpairs (its lowest eigenvalue and wavenumber)

@@ -398,6 +398,16 @@ class StateStability:
         self._key, self._value = key, out
         return out
 
+    def revisit(self, key) -> dict:
+        """at(key) with the eigenpairs of a state visited before (the caller has put it
+        back into w), the caches of the current state kept."""
+        saved = (self._key, self._value, self._ine_key, self._ine, self._last)
+        try:
+            self._key = None
+            return self.at(key, eigenpairs=True)
+        finally:
+            self._key, self._value, self._ine_key, self._ine, self._last = saved
+
     def _phase_among_negative(self) -> bool:
         """True if an eigenvector of a negative antisymmetric eigenvalue (the last solve of
         that sector) is the pattern's rotation (PhaseMode.ALIGNED)."""
