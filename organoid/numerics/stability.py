@@ -22,8 +22,8 @@ only.  So the negative count of the LDL^T factor of H minus n_c is the number of
 directions of the constrained problem (`Inertia.unstable`).
 
 Solvers: SLEPc Krylov-Schur with shift-and-invert, prefix organoid_eps_ (H - sigma M is
-symmetric: MUMPS LDL^T, about half the work of LU in the factorisation and in every
-solve); the inertia factorisation MUMPS Cholesky (LDL^T), prefix organoid_inertia_.  User
+symmetric: MUMPS LDL^T, a cheaper factorisation and solve than LU); the inertia
+factorisation MUMPS Cholesky (LDL^T), prefix organoid_inertia_.  User
 options with these prefixes are pushed while the solvers are configured
 (organoid.numerics.petsctools).  M is assembled on H's sparsity pattern, so that H - sigma
 M keeps one pattern for every sigma and MUMPS' symbolic analysis is done once per solver.
