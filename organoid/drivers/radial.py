@@ -287,9 +287,12 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
                  resolution: str = "", mesh_kind: str = "") -> FEThreshold:
     """Root in g of the smallest eigenvalue, bracketed around g_guess (the Stroh g_cr)."""
     history = []
+    last = {}   # the last spectrum computed, by g: the root is usually Brent's last point
 
     def smallest(g):
         spec = spectrum_at(problem, g)
+        last.clear()
+        last[g] = spec
         p = spec.smallest
         history.append((g, p.eigenvalue, p.m, p.localisation))
         return p.eigenvalue
@@ -319,7 +322,7 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
         raise SpuriousModeError(f"{ine.unstable} unstable direction(s) at g = {a:.6g}, below the "
                                 f"bracketed threshold ({problem.element} on this mesh)")
     g_cr = _brent(smallest, a, b, fa, fb, xtol)
-    spec = spectrum_at(problem, g_cr)
+    spec = last[g_cr] if g_cr in last else spectrum_at(problem, g_cr)
     # wavenumber: the eigenpair nearest zero at the root
     crit = min(spec.pairs, key=lambda p: abs(p.eigenvalue))
     history.append((g_cr, crit.eigenvalue, crit.m, crit.localisation))
