@@ -61,7 +61,8 @@ def test_eigenpairs_where_needed(runs):
     fast, plain = runs
     solved = [s["eigen_solved"] for s in fast.stability]
     assert all(s["eigen_solved"] == 1 for s in plain.stability)
-    assert solved[0] == 1 and 0 < sum(solved) < len(solved)
+    # the critical state and the first state off it carry theirs (how the branch starts)
+    assert solved[0] == solved[1] == 1 and sum(solved) < len(solved)
     prev = None
     for a, b in zip(fast.stability, plain.stability):
         counts = (a["negative_directions"], a["negative_directions_antisymmetric"],

@@ -303,7 +303,11 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     profiles = []   # (g, s, free boundary) of every point: is a secondary branch new?
 
     def monitor(state):
-        obs, st = observe(state), stab(state)
+        # the start of every run carries its eigenpairs (a switched branch: the critical
+        # state and the first state off it, whose mode says how the branch starts)
+        obs = observe(state)
+        st = ({} if stability is None else
+              stability.at(_key(state), eigenpairs=state.index <= 0))
         points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r,
                                     "s": state.s}
         if keep["prev"] is not None and st.get("eigen_solved") == 1:
@@ -343,7 +347,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     def on_event(ev, state):
         # an event state carries its eigenpairs (its lowest eigenvalue and wavenumber)
         obs = observe(state)
-        st = stability.at(_key(state), eigenpairs=True) if stability is not None else {}
+        st = ({} if stability is None else
+              stability.at(_key(state), eigenpairs=True, between=True))
         raw.append((ev, obs, st))
         recorder.event(ev, len(raw) - 1)
         if ev.type in ("contact", "self_contact") and study.contact != "symmetry":

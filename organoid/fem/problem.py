@@ -333,9 +333,10 @@ class StateStability:
             return math.nan
         return 1.0 if n % 2 == 0 else -1.0
 
-    def at(self, key, eigenpairs: bool = False) -> dict:
+    def at(self, key, eigenpairs: bool = False, between: bool = False) -> dict:
         """The stability of the state `key` (module docstring); eigenpairs: solve for them
-        here whatever the mode (an event state)."""
+        here whatever the mode; between: a state between two points (an event's), which
+        the next point is not compared with."""
         if key == self._key and (self._value.get("eigen_solved") == 1 or not eigenpairs):
             return self._value
         out = {"negative_directions": -1, "negative_directions_antisymmetric": "",
@@ -390,9 +391,7 @@ class StateStability:
                 out["eigen_solved"] = 1
             else:
                 out["eigen_check"] = ""   # nothing to check: no eigen-solve here
-            # an event state (asked for its eigenpairs) lies between two points: the
-            # next point is compared with the point before it
-            self._last = last if eigenpairs else (raw, out["neutral_directions"])
+            self._last = last if between else (raw, out["neutral_directions"])
         except (EigenSolveError, InertiaError):
             pass  # recorded as unknown (empty / NaN, eigen_check 0), never fatal
         self._key, self._value = key, out
@@ -404,7 +403,7 @@ class StateStability:
         saved = (self._key, self._value, self._ine_key, self._ine, self._last)
         try:
             self._key = None
-            return self.at(key, eigenpairs=True)
+            return self.at(key, eigenpairs=True, between=True)
         finally:
             self._key, self._value, self._ine_key, self._ine, self._last = saved
 
