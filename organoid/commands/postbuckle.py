@@ -14,6 +14,7 @@ from ..fem import compat
 from ..fem.energy import OrganoidModel
 from ..fem.imperfection import PERTURBATIONS
 from ..fem.mesh import COMPUTATIONAL_KINDS
+from ..fem.problem import EIGENPAIRS
 from ..numerics.continuation import ContinuationOptions
 from ..numerics.newton import NewtonOptions
 from ..params import ParameterError
@@ -81,6 +82,10 @@ def add_arguments(p):
     add_contact_parameters(p)
     p.add_argument("--no-stability", action="store_true",
                    help="skip the Hessian inertia and eigenvalues at every state")
+    p.add_argument("--eigenpairs", default="needed", choices=EIGENPAIRS,
+                   help="where the lowest eigenpairs are computed: needed (the first state, "
+                        "where the inertia changes, at events; the inertia at every state) "
+                        "or every state (default: needed)")
     p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
                    help="refine the cortex within DEPTH (fraction of its thickness) of the "
                         "free boundary LEVELS times (local refinement where furrows form)")
@@ -93,7 +98,7 @@ def add_arguments(p):
                    help="--refine-furrows: the delta_r of the wrinkle branch at which the "
                         "state is carried onto the refined mesh (default "
                         f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar or log")
+    p.add_argument("--no-progress", action="store_true", help="no status line or log")
     p.add_argument("--out", required=True,
                    help="output directory (new or empty; locked while the run writes it)")
     p.add_argument("--overwrite", action="store_true",
@@ -150,7 +155,7 @@ def config_from_args(args) -> PostbuckleConfig:
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
                               stability=not args.no_stability, contact=args.contact,
                               after_snap=args.after_snap, contact_dhat=args.contact_dhat,
-                              contact_kappa=args.contact_kappa),
+                              contact_kappa=args.contact_kappa, eigenpairs=args.eigenpairs),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))
     except ConfigError as e:

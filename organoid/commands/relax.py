@@ -22,6 +22,7 @@ from ..fem import compat
 from ..fem.mesh import DEFAULT_DOMAIN
 from ..numerics.descent import DescentOptions
 from ..params import ParameterError
+from ..progress import StatusLine
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
@@ -68,7 +69,7 @@ def add_arguments(p):
     add_contact_parameters(p)
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="XDMF fields every k steps (0: only at the end, -1: never)")
-    p.add_argument("--no-progress", action="store_true", help="no log of the steps")
+    p.add_argument("--no-progress", action="store_true", help="no status line or log of the steps")
     p.add_argument("--out", required=True,
                    help="output directory (new or empty; locked while the run writes it)")
     p.add_argument("--overwrite", action="store_true",
@@ -118,14 +119,21 @@ def run(args) -> int:
     # created once the --from run has been read
     collective(comm, claim_output_dir, out, "postbuckle", overwrite=args.overwrite,
                create=False)
-    log = (lambda m: print(f"relax: {m}", file=sys.stderr)) \
+    # the state after every step on one updating line (plain lines when not a terminal)
+    line = StatusLine("relax", rank=comm.rank) \
         if (cfg.output.progress and comm.rank == 0) else None
     try:
-        r = relax(cfg, comm=comm, log=log)
+        r = relax(cfg, comm=comm, log=(lambda m: line.message(f"relax: {m}")) if line else None,
+                  show=line.update if line else None)
     except ConfigError as e:  # a --from run that does not fit: before any descent
         raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
     except SOLVER_ERRORS as e:
+        if line is not None:
+            line.close()
         return report_solver_failure(e, comm)
+    finally:
+        if line is not None:
+            line.close()
     if comm.rank == 0:
         f = r.info.get("final", {})
         print(f"g = {cfg.g:g}: {r.branch.status} after {len(r.rows) - 1} steps; "

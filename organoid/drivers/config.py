@@ -24,6 +24,7 @@ from ..fem.contact import ContactParams
 from ..fem.energy import PAPER_MODEL
 from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude
 from ..fem.mesh import COMPUTATIONAL_KINDS, DEFAULT_DOMAIN, DOMAINS, MeshSpec
+from ..fem.problem import EIGENPAIRS
 from ..fem.spaces import DEFAULT_ELEMENT, check_element
 from ..numerics.arclength import ArclengthOptions
 from ..numerics.continuation import ContinuationOptions, Natural
@@ -167,12 +168,14 @@ class ContinuationConfig:
 @dataclass(frozen=True)
 class StudyConfig:
     """What the run studies: the imperfection (amplitude None: DEFAULT_AMPLITUDE, or 0 when
-    switching branch; perturb None: the Stroh mode), the stability of every state, contact
+    switching branch; perturb None: the Stroh mode), the stability of every state (its
+    eigenpairs where needed or at every state: organoid.fem.problem.EIGENPAIRS), contact
     (CONTACT_MODES), the secondary branch where stability is lost, and (after_snap) the
     state the organoid snaps to there, followed both ways (organoid.drivers.snap)."""
     imperfection: float | None = None
     perturb: str | None = None
     stability: bool = True
+    eigenpairs: str = "needed"
     contact: str = "none"
     contact_stiffness: float = 1e3
     contact_dhat: float | None = None     # contact "ipc": barrier distance (None: default)
@@ -190,6 +193,7 @@ class StudyConfig:
         if self.perturb is not None:
             _choice("study.perturb", self.perturb, PERTURBATIONS)
         _choice("study.contact", self.contact, CONTACT_MODES)
+        _choice("study.eigenpairs", self.eigenpairs, EIGENPAIRS)
         _positive("study.contact_stiffness", self.contact_stiffness, allow_none=False)
         _positive("study.contact_dhat", self.contact_dhat)
         _positive("study.contact_kappa", self.contact_kappa)

@@ -36,7 +36,7 @@ from ..paths import collective, create_output_dir, describe_os_error
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
 from .landing import displacement_metric, sulci, touching
-from .postbuckle import branch_mesh, branch_setup, stroh_threshold
+from .postbuckle import branch_mesh, branch_setup, stability_text, stroh_threshold
 from .rows import state_row
 from .states import load_reflected_state, load_state, state_path
 
@@ -166,7 +166,11 @@ def load_run_state(cfg, comm, th):
     return problem, start
 
 
-def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
+def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
+    """Relax at cfg.g (module docstring).  log(text): a message (a push, a failed step);
+    show(**fields): the state after every accepted step (step, g, delta_r, energy,
+    stability, last event), e.g. organoid.progress.StatusLine.update; without it every step
+    is a log message."""
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     out = cfg.output.out
     th = stroh_threshold(cfg)
@@ -221,17 +225,30 @@ def relax(cfg: RelaxConfig, comm=None, log=None) -> RelaxRun:
         if writer is not None and cfg.output.xdmf_every > 0 \
                 and pt.index % cfg.output.xdmf_every == 0:
             writer.write(pt.index)
-        if log:
+        if show is not None:
+            show(step=pt.index, g=f"{cfg.g:g}", delta_r=f"{obs.delta_r:.5f}",
+                   energy=f"{pt.data['energy']:.10g}", stability=stability_text(stab),
+                   event=last_event[0])
+        elif log:
             log(f"step {pt.index}: energy {pt.data['energy']:.10g}, delta_r "
                 f"{obs.delta_r:.4g}, {pt.data['negative_directions']} unstable directions, "
                 f"eta {pt.data['eta']:.3g}")
+
+    last_event = [None]
+
+    def note(msg):
+        """A message of the descent; a push off a saddle is its event."""
+        if msg.startswith("push"):
+            last_event[0] = msg.split(":")[0]
+        if log:
+            log(msg)
 
     status = "failed"
     write_error = None
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
                          point_stability.descent_stability(), cfg.descent, scale=scale,
-                         monitors=[monitor], stop=lambda pt: touching(run.rows[-1]), log=log)
+                         monitors=[monitor], stop=lambda pt: touching(run.rows[-1]), log=note)
         if branch.status == "stopped":
             branch.status = "contact"
             branch.message = ("the free boundary touches itself: stopped there" +
