@@ -8,7 +8,8 @@ energy at the critical point gives the kind of the primary bifurcation.  Every r
 in paper/figures/beyond/<case>/ (observables.csv, run.json: events and status) and
 summarised in paper/figures/beyond_summary.csv / .md; a rerun skips finished cases.
 
-    python paper/run_beyond.py [--set paper|grid|gaps|convergence|imperfect|all] [--list]
+    python paper/run_beyond.py [--set paper|grid|gaps|convergence|imperfect|presets|all]
+                               [--list]
     python paper/run_beyond.py --case NAME       # one run directory, for workflow/Snakefile
     python paper/run_beyond.py --set all --summary   # the summary from the run directories
 """
@@ -39,14 +40,34 @@ SURFACE_REFINEMENT = {"default-surface": (0.5, 1)}
 
 # Strain stiffening: Gent tissues, J_m = 10 and 3
 STIFFENING = [(0.9, 0.0, 10.0), (0.9, 0.0, 3.0), (0.9, 0.5, 10.0)]
+# The presets of organoid.params (wild type, LIS1+/-), by name: their alpha_R and
+# alpha_gamma are the package's, resolved when the case runs (the case lists are plain
+# Python, read by workflow/Snakefile without the package).
+PRESETS = ("wild_type", "lis1")
 
 
-def case_name(aR, ag, mesh, kind="switch", gent=None):
-    return f"{kind}_aR{aR:g}_ag{ag:g}_{mesh}" + (f"_gent{gent:g}" if gent else "")
+def case_name(aR, ag, mesh, kind="switch", gent=None, preset=None):
+    where = preset if preset else f"aR{aR:g}_ag{ag:g}"
+    return f"{kind}_{where}_{mesh}" + (f"_gent{gent:g}" if gent else "")
+
+
+def name_of(case) -> str:
+    """The run directory's name of a case tuple of cases()."""
+    aR, ag, mesh, kind, _, gent, preset = case
+    return case_name(aR, ag, mesh, kind, gent, preset)
+
+
+def preset_params(preset):
+    """The Params of a preset of organoid.params (wild_type, lis1)."""
+    from organoid import params
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}")
+    return getattr(params, preset)()
 
 
 def cases(which: str):
-    """[(alpha_R, alpha_gamma, mesh, kind, secondary, gent J_m or None)]"""
+    """[(alpha_R, alpha_gamma, mesh, kind, secondary, gent J_m or None, preset or None)];
+    a preset's alpha_R and alpha_gamma are None (organoid.params has them)."""
     out = []
     if which in ("paper", "all"):
         out += [(aR, ag, "default", "switch", True, None) for aR, ag in PAPER]
@@ -69,11 +90,15 @@ def cases(which: str):
         out += [(aR, ag, "fine", "switch", False, None) for aR, ag in PAPER]
     if which in ("stiffening", "all"):
         out += [(aR, ag, "coarse", "switch", True, jm) for aR, ag, jm in STIFFENING]
+    out = [c + (None,) for c in out]
+    if which in ("presets", "all"):
+        out += [(None, None, "coarse", "switch", True, None, p) for p in PRESETS]
     return out
 
 
-def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
-    """One branch (and its secondary) plus the Koiter coefficients; returns the summary row."""
+def run_case(aR, ag, mesh, kind, secondary, gent=None, preset=None, log=print):
+    """One branch (and its secondary) plus the Koiter coefficients; returns the summary row.
+    preset: a preset of organoid.params, whose alpha_R and alpha_gamma replace aR, ag."""
     from organoid.drivers.branch import koiter_at_threshold
     from organoid.drivers.config import (MeshConfig, ContinuationConfig, StudyConfig,
                                          OutputConfig, PostbuckleConfig)
@@ -82,11 +107,12 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, log=print):
     from organoid.materials import Gent
     from organoid.params import Params
 
-    name = case_name(aR, ag, mesh, kind, gent)
+    name = case_name(aR, ag, mesh, kind, gent, preset)
     model = OrganoidModel(material=Gent(gent)) if gent else OrganoidModel()
     d = OUT / name
     res, resolve = MESHES[mesh]
-    params = Params(aR, ag)
+    params = preset_params(preset) if preset else Params(aR, ag)
+    aR, ag = params.alpha_R, params.alpha_gamma
     t0 = time.time()
     cfg = PostbuckleConfig(params=params, g_max=3.0, model=model,
                            mesh=MeshConfig(resolution=res, resolve_mode=resolve,
@@ -156,10 +182,10 @@ def summarise(name, aR, ag, mesh, kind, info, k, wall) -> dict:
 ROW_FILE = "summary_row.json"  # the row of run_case, written by --case next to the run
 
 
-def summarise_existing(aR, ag, mesh, kind, gent=None):
+def summarise_existing(aR, ag, mesh, kind, gent=None, preset=None):
     """The summary row of a finished run on disk (None if there is none): the row --case
     wrote, else one rebuilt from run.json and koiter.json."""
-    name = case_name(aR, ag, mesh, kind, gent)
+    name = case_name(aR, ag, mesh, kind, gent, preset)
     d = OUT / name
     try:
         return json.loads((d / ROW_FILE).read_text())
@@ -171,6 +197,8 @@ def summarise_existing(aR, ag, mesh, kind, gent=None):
         return None
     if info.get("status") in (None, "running"):
         return None
+    if preset:
+        aR, ag = info["params"]["alpha_R"], info["params"]["alpha_gamma"]
     try:
         k = json.loads((d / "koiter.json").read_text())
     except OSError:
@@ -215,7 +243,7 @@ def write_summary(rows: dict, path):
 def case_by_name(name):
     """The case tuple of cases("all") + cases("fine") named name."""
     for c in cases("all") + cases("fine"):
-        if case_name(c[0], c[1], c[2], c[3], c[5]) == name:
+        if name_of(c) == name:
             return c
     raise SystemExit(f"no case named {name!r} (see --list)")
 
@@ -224,8 +252,7 @@ def run_one(name) -> int:
     """One case into its run directory plus its summary row (ROW_FILE); no shared files are
     written, so that cases can run side by side.  A failure is the exit status."""
     from mpi4py import MPI
-    aR, ag, mesh, kind, secondary, gent = case_by_name(name)
-    row = run_case(aR, ag, mesh, kind, secondary, gent)
+    row = run_case(*case_by_name(name))
     if MPI.COMM_WORLD.rank == 0:
         (OUT / name / ROW_FILE).write_text(json.dumps(row, indent=1, default=str))
     return 0
@@ -235,7 +262,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
                     choices=("paper", "grid", "gaps", "convergence", "imperfect",
-                             "stiffening", "fine", "refine", "all"))
+                             "stiffening", "presets", "fine", "refine", "all"))
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     ap.add_argument("--only", metavar="NAME",
                     help="run only the case of this name (see --list), even if done")
@@ -253,27 +280,27 @@ def main(argv=None) -> int:
     if args.case:
         return run_one(args.case)
     if args.summary:
-        rows = [summarise_existing(aR, ag, mesh, kind, gent)
-                for aR, ag, mesh, kind, _, gent in cases(args.set)]
+        rows = [summarise_existing(aR, ag, mesh, kind, gent, preset)
+                for aR, ag, mesh, kind, _, gent, preset in cases(args.set)]
         write_summary({r["case"]: r for r in rows if r is not None}, summary_path)
         return 0
     done = read_summary(summary_path)
     todo = [c for c in cases(args.set)
-            if (case_name(c[0], c[1], c[2], c[3], c[5]) == args.only if args.only
-                else case_name(c[0], c[1], c[2], c[3], c[5]) not in done)]
+            if (name_of(c) == args.only if args.only else name_of(c) not in done)]
     if args.list:
         for c in cases(args.set):
-            name = case_name(c[0], c[1], c[2], c[3], c[5])
+            name = name_of(c)
             print(name, "done" if name in done else "to do")
         return 0
-    for aR, ag, mesh, kind, secondary, gent in todo:
+    for c in todo:
+        aR, ag, mesh, kind, secondary, gent, preset = c
         try:
-            row = run_case(aR, ag, mesh, kind, secondary, gent) if not args.summarise_only \
-                else summarise_existing(aR, ag, mesh, kind, gent)
+            row = run_case(*c) if not args.summarise_only \
+                else summarise_existing(aR, ag, mesh, kind, gent, preset)
             if row is None:
                 continue
         except Exception as e:  # one failed case must not lose the others: say so, go on
-            print(f"{case_name(aR, ag, mesh, kind, gent)}: FAILED: {type(e).__name__}: {e}",
+            print(f"{name_of(c)}: FAILED: {type(e).__name__}: {e}",
                   file=sys.stderr)
             continue
         done = {**read_summary(summary_path), row["case"]: row}  # other runners may write

@@ -76,7 +76,7 @@ def test_local_dry_run_plans_every_case(tree):
                  "postbuckling_figures", "crossval_extensions", "phasemap", "readme"):
         assert counts[rule] == 1, rule
     # every case a job of its own, run by its script's single-case option
-    names = {run_beyond.case_name(c[0], c[1], c[2], c[3], c[5]) for c in run_beyond.cases("all")}
+    names = {run_beyond.name_of(c) for c in run_beyond.cases("all")}
     jobs = planned(r.stdout, "beyond_case")
     assert {re.search(r"--case (\S+)", b).group(1) for b in jobs} == names
     # no MPI locally by default: the case runs under plain python
