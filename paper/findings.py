@@ -1,0 +1,832 @@
+"""The answer past the threshold, computed from the run files of paper/run_beyond.py and
+paper/run_adapt.py: paper/figures/findings.json, the text generated from it (the docs page
+docs/results/answer.md and the README's summary, blocks written by paper/update_readme.py)
+and its figures (findings_bifurcation, findings_map).
+
+    python paper/findings.py                      # findings.json and the figures
+    python paper/findings.py --runs DIR --out F   # from the run directories in DIR
+    python paper/findings.py --no-figures
+
+Per case (one run directory: alpha_R, alpha_gamma, mesh, material) findings.json has the
+Koiter type, the FE critical point, the stable segments of every branch on the full disk
+(both symmetry sectors of the half disk), the events, the state after the snap and the
+hysteresis, each number with the rows of observables.csv (0-based data rows) or the entry
+of run.json it comes from.  Event hygiene:
+
+* a case whose run failed, is missing or whose first computed state is already unstable
+  is reported with that status and gives no finding;
+* a run whose rows lack the antisymmetric sector's count is half-disk-only: its stable
+  segments are those of the symmetric sector alone (`stable_ranges_symmetric_sector`), a
+  necessary condition, and its full-disk `stable_ranges` stay empty;
+* an event crossing that was interpolated (not located by bisection) says so.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+FIG = HERE / "figures"
+RUNS_REL = "paper/figures/beyond"
+OUT = FIG / "findings.json"
+
+sys.path.insert(0, str(HERE))
+import run_beyond  # noqa: E402  (plain Python: the case lists)
+
+# The case sets whose runs the answer reads, in the order of the page.
+SETS = ("paper", "grid", "gaps", "stiffening", "presets")
+ANTI = "negative_directions_antisymmetric"
+# statuses of a case; only "ok" is a finding
+OK, HALF, MISSING, RUNNING, FAILED, NO_STATES, UNSTABLE_START = (
+    "ok", "half_disk_only", "missing", "running", "run_failed", "no_states",
+    "unstable_at_start")
+STATUS_TEXT = {
+    OK: "full-disk stability",
+    HALF: "half-disk-only (symmetric sector): no full-disk stability",
+    MISSING: "not run",
+    RUNNING: "still running",
+    FAILED: "the run failed",
+    NO_STATES: "no computed state",
+    UNSTABLE_START: "first computed state already unstable",
+}
+
+
+# ---- reading the runs -----------------------------------------------------------------------
+def _float(v):
+    if v is None or v == "":
+        return None
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _int(v):
+    x = _float(v)
+    return None if x is None else int(x)
+
+
+def read_rows(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+# ---- the stability of one row ---------------------------------------------------------------
+def row_stability(row: dict, domain: str = "half") -> str:
+    """'stable' (on the full disk), 'unstable' (in a sector, hence on the full disk),
+    'symmetric_stable' (stable in the symmetric sector, the antisymmetric one not computed)
+    or 'unknown'.  domain 'disk': the row's stability is the full disk's itself."""
+    st = row.get("stable", "")
+    if st not in ("0", "1", 0, 1):
+        return "unknown"
+    if int(st) == 0:
+        return "unstable"
+    if domain == "disk":
+        return "stable"
+    return "stable" if row.get(ANTI, "") not in ("", None) else "symmetric_stable"
+
+
+def stability_coverage(rows: list[dict], domain: str = "half") -> str:
+    """'full_disk' if every row with a stability has both sectors, 'half_disk_only' if none
+    has the antisymmetric one, else 'partial'."""
+    if domain == "disk":
+        return "full_disk"
+    known = [r for r in rows if r.get("stable", "") in ("0", "1")]
+    anti = [r for r in known if r.get(ANTI, "") not in ("", None)]
+    if known and len(anti) == len(known):
+        return "full_disk"
+    return "half_disk_only" if not anti else "partial"
+
+
+def stable_segments(rows: list[dict], domain: str = "half",
+                    accept=("stable",)) -> list[dict]:
+    """The maximal runs of consecutive rows of one branch whose stability is in `accept`
+    ('stable': full disk; ('stable', 'symmetric_stable'): the symmetric sector).  Each:
+    {branch, rows: [first, last] (indices into rows), states, g: [lo, hi], delta_r: [lo,
+    hi], eigen_check_failures}.  A row of unknown stability ends a segment."""
+    out, cur = [], None
+
+    def close():
+        if cur:
+            seg = [rows[i] for i in range(cur[0], cur[1] + 1)]
+            g = [float(r["g"]) for r in seg]
+            dr = [float(r["delta_r"]) for r in seg]
+            out.append({"branch": _int(seg[0].get("branch", 0)) or 0,
+                        "rows": [cur[0], cur[1]], "states": len(seg),
+                        "g": [min(g), max(g)], "delta_r": [min(dr), max(dr)],
+                        "eigen_check_failures": sum(1 for r in seg
+                                                    if r.get("eigen_check") in ("0", 0))})
+
+    for i, r in enumerate(rows):
+        ok = row_stability(r, domain) in accept
+        same = cur is not None and rows[cur[1]].get("branch", "0") == r.get("branch", "0")
+        if ok and same and cur[1] == i - 1:
+            cur[1] = i
+            continue
+        close()
+        cur = [i, i] if ok else None
+    close()
+    return out
+
+
+def ranges(segments: list[dict]) -> list[list[float]]:
+    """[g_lo, g_hi, delta_r_lo, delta_r_hi] of each segment."""
+    return [[s["g"][0], s["g"][1], s["delta_r"][0], s["delta_r"][1]] for s in segments]
+
+
+# ---- events ---------------------------------------------------------------------------------
+def events_of(info: dict) -> list[dict]:
+    """Every event of run.json (branch 0) and of its switched branch (branch 1), with where it
+    is in run.json and whether its crossing was interpolated."""
+    sec = info.get("secondary") if isinstance(info.get("secondary"), dict) else {}
+    out = []
+    for branch, evs, where in ((0, info.get("events") or [], "events"),
+                               (1, sec.get("events") or [], "secondary.events")):
+        for k, e in enumerate(evs):
+            interpolated = (not e.get("located", True)) or "interpolated" in str(
+                e.get("location", ""))
+            out.append({"branch": branch, "type": e.get("type"), "g": _float(e.get("g")),
+                        "delta_r": _float(e.get("delta_r")),
+                        "interpolated": bool(interpolated),
+                        "location": e.get("location", "located" if not interpolated
+                                          else "interpolated"),
+                        "at": e.get("at"), "sector": e.get("sector"),
+                        "m": e.get("m_lambda_min"),
+                        "negative_directions": e.get("negative_directions"),
+                        "source": f"run.json {where}[{k}]"})
+    return out
+
+
+def switched_branch(info: dict) -> dict | None:
+    """What the run says of its switched branch (rows with branch = 1)."""
+    sec = info.get("secondary")
+    if not isinstance(sec, dict):
+        return None
+    kind = sec.get("kind")
+    return {"kind": kind if kind else "unclassified",
+            "accepted": sec.get("accepted") if kind else None,
+            "g_start": _float(sec.get("g_start")), "m": sec.get("m"),
+            "status": sec.get("status"), "message": sec.get("message", "")}
+
+
+# ---- one case -------------------------------------------------------------------------------
+def _material(info: dict) -> str:
+    mat = (info.get("model") or {}).get("material") or {}
+    name = mat.get("name", "neo-hookean")
+    return f"gent(J_m={mat['J_m']:g})" if name == "gent" and "J_m" in mat else name
+
+
+def _koiter(k: dict | None) -> dict | None:
+    if not k or "kind" not in k:
+        return None
+    return {"type": k.get("kind"), "g_c": _float(k.get("g_c")), "m": k.get("m"),
+            "quartic": _float(k.get("quartic")), "cubic": _float(k.get("cubic")),
+            "slope": _float(k.get("slope")),
+            "amplitude_coefficient": _float(k.get("amplitude_coefficient")),
+            "g_cr_stroh": _float(k.get("g_cr_stroh")), "m_cr_stroh": k.get("m_cr_stroh"),
+            "source": "koiter.json"}
+
+
+def _after_snap(info: dict, d: Path, runs: Path, name: str) -> tuple:
+    """(the landed state, reason if none): from the run's own after-snap data, else from
+    a relax run next to it (relax_<case without its start kind>)."""
+    if isinstance(info.get("after_snap"), dict):
+        return info["after_snap"], None
+    rel = runs / ("relax_" + name.split("_", 1)[1])
+    rinfo = _json(rel / "run.json")
+    if rinfo and isinstance(rinfo.get("final"), dict):
+        rows = read_rows(rel / "observables.csv") if (rel / "observables.csv").exists() \
+            else []
+        last = rows[-1] if rows else {}
+        return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"),
+                "g": _float((rinfo.get("params") or {}).get("g", rinfo.get("g"))),
+                **rinfo["final"],
+                "stability": row_stability(last, rinfo.get("domain", "half")) if last
+                else "unknown", "row": len(rows) - 1 if rows else None}, None
+    return None, ("no relax run for this case (organoid relax, or postbuckle --after-snap): "
+                  "the state after the snap is not computed")
+
+
+def case_findings(d: Path, runs: Path, meta: dict) -> dict:
+    """The findings of one run directory d (meta: name, sets, alpha_R, alpha_gamma, mesh,
+    material, preset as the case lists say)."""
+    name = d.name
+    out = {"case": name, **meta, "runs": [f"{RUNS_REL}/{name}"], "status": MISSING,
+           "status_text": "", "koiter": None, "g_c": None, "m": None, "dofs": None,
+           "domain": None, "stability_coverage": None, "stable_ranges": [],
+           "stable_segments": [], "wrinkle": None, "events": [], "switched_branch": None,
+           "after_snap": None, "after_snap_reason": "", "hysteresis": None,
+           "hysteresis_reason": ""}
+    info = _json(d / "run.json")
+    if info is None or not (d / "observables.csv").exists():
+        out["status_text"] = STATUS_TEXT[MISSING]
+        out["runs"] = []
+        out["after_snap_reason"] = out["hysteresis_reason"] = "the case has no run"
+        return out
+    rows = read_rows(d / "observables.csv")
+    domain = info.get("domain", "half")
+    params = info.get("params") or {}
+    out.update(alpha_R=_float(params.get("alpha_R", meta.get("alpha_R"))),
+               alpha_gamma=_float(params.get("alpha_gamma", meta.get("alpha_gamma"))),
+               material=_material(info), dofs=info.get("dofs"), domain=domain,
+               run_status=info.get("status"), rows=len(rows),
+               failure_reason=info.get("failure_reason"), message=info.get("message", ""))
+    k = _koiter(_json(d / "koiter.json"))
+    out["koiter"] = k
+    out["g_c"] = k["g_c"] if k else None
+    out["m"] = k["m"] if k else (info.get("stroh") or {}).get("m_cr")
+    out["events"] = events_of(info)
+    out["switched_branch"] = switched_branch(info)
+    primary = [r for r in rows if r.get("branch", "0") == "0"]
+    if info.get("status") in (None, "running"):
+        status = RUNNING
+    elif info.get("status") == "failed":
+        status = FAILED
+    elif not primary:
+        status = NO_STATES
+    elif row_stability(primary[0], domain) == "unstable":
+        status = UNSTABLE_START
+        out["first_state"] = {"row": 0, "g": _float(primary[0]["g"]),
+                              "negative_directions": _int(primary[0].get(
+                                  "negative_directions"))}
+    else:
+        cov = stability_coverage(rows, domain)
+        out["stability_coverage"] = cov
+        status = OK if cov == "full_disk" else HALF
+    out["status"], out["status_text"] = status, STATUS_TEXT[status]
+    if status in (OK, HALF):
+        segs_sym = stable_segments(rows, domain, accept=("stable", "symmetric_stable"))
+        if status == OK:
+            segs = stable_segments(rows, domain)
+            out["stable_segments"], out["stable_ranges"] = segs, ranges(segs)
+        else:
+            out["stable_segments_symmetric_sector"] = segs_sym
+            out["stable_ranges_symmetric_sector"] = ranges(segs_sym)
+        out["wrinkle"] = wrinkle(rows, segs if status == OK else segs_sym, out["events"],
+                                 out["g_c"], full_disk=status == OK)
+        out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
+        snap, why = _after_snap(info, d, runs, name)
+        out["after_snap"], out["after_snap_reason"] = snap, why or ""
+        out["hysteresis_reason"] = (
+            "not computed: needs the landed state after the snap followed back in g by "
+            "arclength (the state after the snap is not computed)" if snap is None else
+            "not computed: the landed state has not been followed back in g")
+    else:
+        out["after_snap_reason"] = out["hysteresis_reason"] = (
+            f"no finding: {STATUS_TEXT[status]}")
+    return out
+
+
+def wrinkle(rows, segs, events, g_c, full_disk: bool) -> dict:
+    """The smooth wrinkle: the stable segment of the primary branch that starts at its
+    first computed state, how it ends (the branch's first stability_lost event, or the end
+    of the computed branch), and the primary branch's further stable segments."""
+    first = next(i for i, r in enumerate(rows) if r.get("branch", "0") == "0")
+    last = max(i for i, r in enumerate(rows) if r.get("branch", "0") == "0")
+    prim = [s for s in segs if s["branch"] == 0]
+    seg = next((s for s in prim if s["rows"][0] == first), None)
+    lost = next((e for e in events if e["branch"] == 0 and e["type"] == "stability_lost"),
+                None)
+    out = {"full_disk": full_disk, "segment": seg,
+           "later_segments": [s for s in prim if s is not seg]}
+    if seg is None or seg["rows"][1] == first:
+        # at most the first state (the critical state itself) is stable
+        out.update(stable=False, segment=seg, ends="unstable past the first state", rel_to=0.0,
+                   delta_r_to=seg["delta_r"][1] if seg else None)
+        if lost is not None:
+            out["lost"] = lost
+        return out
+    out.update(stable=True, g_to=seg["g"][1], delta_r_to=seg["delta_r"][1],
+               rel_to=(seg["g"][1] / g_c - 1) if g_c else None,
+               ends="end of the computed branch" if seg["rows"][1] == last else
+               "stability lost")
+    if lost is not None and seg["rows"][1] != last:
+        out["lost"] = lost
+    return out
+
+
+# ---- all cases ------------------------------------------------------------------------------
+def case_list() -> list[tuple[str, dict]]:
+    """(run directory name, meta) of every case of SETS (start: switch), each once."""
+    seen = {}
+    for which in SETS:
+        for c in run_beyond.cases(which):
+            aR, ag, mesh, kind, _, gent, preset = c
+            if kind != "switch":
+                continue
+            name = run_beyond.name_of(c)
+            if name in seen:
+                seen[name]["sets"].append(which)
+                continue
+            if preset:
+                pp = run_beyond.preset_params(preset)
+                aR, ag = pp.alpha_R, pp.alpha_gamma
+            seen[name] = {"sets": [which], "alpha_R": aR, "alpha_gamma": ag, "mesh": mesh,
+                          "material": f"gent(J_m={gent:g})" if gent else "neo-hookean",
+                          "preset": preset}
+    return list(seen.items())
+
+
+def convergence(runs: Path, summary: Path) -> list[dict]:
+    """The refinement study (paper/run_adapt.py, adapt_summary.csv): per case the levels'
+    loss of stability and fold and their increments between levels."""
+    if not summary.exists():
+        return []
+    by = {}
+    for i, r in enumerate(read_rows(summary)):
+        by.setdefault(r["case"], []).append((i, r))
+    out = []
+    for case, rs in by.items():
+        d = runs / case
+        header = read_rows(d / "adapt.csv")[:1] if (d / "adapt.csv").exists() else []
+        full = bool(header) and ANTI in header[0] and header[0][ANTI] != ""
+        levels = [{"level": _int(r["level"]), "row": i, "dofs": _int(r["dofs"]),
+                   "h_min": _float(r["h_min"]),
+                   "g_stability_lost": _float(r["g_stability_lost"]),
+                   "stability_lost_interpolated": r.get("g_s_location") == "interpolated",
+                   "m_lost_to": _int(r.get("m_lost_to")), "g_fold": _float(r["g_fold"]),
+                   "status": r.get("status")} for i, r in rs]
+        levels.sort(key=lambda v: v["level"])
+
+        def inc(key):
+            vals = [v[key] for v in levels]
+            return [None if a is None or b is None else b - a
+                    for a, b in zip(vals, vals[1:])]
+
+        out.append({"case": case, "runs": [f"{RUNS_REL}/{case}"],
+                    "alpha_R": _float(rs[0][1]["alpha_R"]),
+                    "alpha_gamma": _float(rs[0][1]["alpha_gamma"]),
+                    "stability": "full disk" if full else "symmetric sector only",
+                    "source": "paper/figures/adapt_summary.csv", "levels": levels,
+                    "increments_stability_lost": inc("g_stability_lost"),
+                    "increments_fold": inc("g_fold")})
+    return out
+
+
+def monotone(xs: list[float]) -> str:
+    if len(xs) < 3:
+        return "fewer than three values"
+    d = [b - a for a, b in zip(xs, xs[1:])]
+    if all(v > 0 for v in d):
+        return "increasing"
+    if all(v < 0 for v in d):
+        return "decreasing"
+    return "not monotone"
+
+
+def _extent(c):
+    """(g_to / g_c - 1, delta_r_to) of a finding's smooth wrinkle (0 if unstable from its
+    first state), None without a finding."""
+    w = c.get("wrinkle")
+    if c["status"] != OK or w is None:
+        return None
+    return (w.get("rel_to") or 0.0, w.get("delta_r_to") or 0.0) if w["stable"] else (0.0, 0.0)
+
+
+def comparisons(cases: list[dict]) -> dict:
+    """The comparisons the text states, each computed from the cases' findings."""
+    by = {c["case"]: c for c in cases}
+    grid = [c for c in cases if "grid" in c["sets"]]
+    out = {"alpha_gamma_at_fixed_alpha_R": [], "stiffening": [], "presets": None,
+           "mesh": []}
+    for aR in sorted({c["alpha_R"] for c in grid if c["alpha_R"] is not None}):
+        row = sorted((c for c in grid if c["alpha_R"] == aR), key=lambda c: c["alpha_gamma"])
+        pts = [(c["alpha_gamma"], _extent(c), c["case"]) for c in row]
+        ok = [(ag, e, n) for ag, e, n in pts if e is not None]
+        out["alpha_gamma_at_fixed_alpha_R"].append({
+            "alpha_R": aR, "cases": [n for _, _, n in pts],
+            "alpha_gamma": [ag for ag, _, _ in ok],
+            "stable_range_rel": [e[0] for _, e, _ in ok],
+            "delta_r_to": [e[1] for _, e, _ in ok],
+            "trend": monotone([e[0] for _, e, _ in ok]),
+            "no_finding": [n for _, e, n in pts if e is None]})
+    for base in ("switch_aR0.9_ag0_coarse", "switch_aR0.9_ag0.5_coarse"):
+        stiff = [n for n in by if n.startswith(base + "_gent")]
+        if base in by and stiff:
+            ref = _extent(by[base])
+            out["stiffening"].append({
+                "reference": base, "cases": [base] + sorted(stiff),
+                "materials": [by[n]["material"] for n in [base] + sorted(stiff)],
+                "stable_range_rel": [None if _extent(by[n]) is None else _extent(by[n])[0]
+                                     for n in [base] + sorted(stiff)],
+                "longer_than_reference": [
+                    None if ref is None or _extent(by[n]) is None
+                    else _extent(by[n])[0] > ref[0] for n in sorted(stiff)]})
+    wt, li = by.get("switch_wild_type_coarse"), by.get("switch_lis1_coarse")
+    if wt and li:
+        out["presets"] = {"cases": [wt["case"], li["case"]],
+                          "alpha_gamma": [wt["alpha_gamma"], li["alpha_gamma"]],
+                          "status": [wt["status"], li["status"]],
+                          "koiter": [(c["koiter"] or {}).get("type") for c in (wt, li)],
+                          "m": [c["m"] for c in (wt, li)], "g_c": [c["g_c"] for c in (wt, li)],
+                          "stable_range_rel": [None if _extent(c) is None else _extent(c)[0]
+                                               for c in (wt, li)]}
+    for aR, ag in run_beyond.PAPER:
+        names = [run_beyond.case_name(aR, ag, m) for m in ("coarse", "default")]
+        if all(n in by for n in names):
+            e = [_extent(by[n]) for n in names]
+            out["mesh"].append({"alpha_R": aR, "alpha_gamma": ag, "cases": names,
+                                "status": [by[n]["status"] for n in names],
+                                "stable_range_rel": [None if x is None else x[0] for x in e]})
+    return out
+
+
+def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summary.csv",
+            ) -> dict:
+    cases = [case_findings(runs / name, runs, {"case": name, **meta})
+             for name, meta in case_list()]
+    counts = {}
+    for c in cases:
+        counts[c["status"]] = counts.get(c["status"], 0) + 1
+    return {"generated_by": "paper/findings.py", "runs": RUNS_REL,
+            "statuses": STATUS_TEXT, "counts": counts, "cases": cases,
+            "convergence": convergence(runs, adapt_summary),
+            "comparisons": comparisons(cases)}
+
+
+def dumps(data: dict) -> str:
+    return json.dumps(data, indent=1, sort_keys=False) + "\n"
+
+
+# ---- the text -------------------------------------------------------------------------------
+def _n(v, digits=5):
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def _pct(v):
+    return "-" if v is None else f"{100 * v:.2f} %"
+
+
+def _where(c) -> str:
+    p = f"{c['preset']}, " if c.get("preset") else ""
+    return (f"{p}alpha_R = {c['alpha_R']:g}, alpha_gamma = {c['alpha_gamma']:.4g}, "
+            f"{c['mesh']} mesh, {c['material']}")
+
+
+def _seg_text(s) -> str:
+    g0, g1 = s["g"]
+    r0, r1 = s["delta_r"]
+    rows = f"rows {s['rows'][0]}-{s['rows'][1]}"
+    if s["states"] == 1:
+        return f"g = {g0:.5f} (delta_r {r0:.4f}; one state, row {s['rows'][0]})"
+    return f"g = {g0:.5f} to {g1:.5f} (delta_r {r0:.4f} to {r1:.4f}; {rows})"
+
+
+def _event_text(e) -> str:
+    how = "interpolated" if e["interpolated"] else "located"
+    at = f" at a {e['at']}" if e.get("at") else ""
+    m = f", lowest eigenvector m = {e['m']}" if e.get("m") not in (None, "") else ""
+    return f"g = {e['g']:.5f}{at}{m} ({how}; {e['source']})"
+
+
+def case_sentence(c: dict) -> str:
+    """One case in words, every number from its findings."""
+    head = f"**{_where(c)}** (`{c['case']}`)"
+    if c["status"] not in (OK, HALF):
+        extra = ""
+        if c["status"] == FAILED:
+            extra = f" ({c.get('failure_reason') or c.get('message') or 'see run.json'})"
+        if c["status"] == UNSTABLE_START:
+            fs = c["first_state"]
+            extra = (f": {fs['negative_directions']} unstable directions at g = "
+                     f"{fs['g']:.5f} (row 0)")
+        return f"{head}: {c['status_text']}{extra}; no finding."
+    k = c["koiter"]
+    onset = (f"the onset at g_c = {c['g_c']:.5f} (m = {c['m']}) is {k['type']} (Koiter "
+             f"quartic b = {k['quartic']:.4g})" if k else "no Koiter analysis")
+    w = c["wrinkle"]
+    sector = "on the full disk" if c["status"] == OK else \
+        "in the symmetric sector only (half-disk-only run: not a full-disk result)"
+    if w["stable"]:
+        s = w["segment"]
+        txt = (f"the smooth wrinkle is stable {sector} from {_seg_text(s)}, "
+               f"{_pct(w['rel_to'])} past g_c")
+        if "lost" in w:
+            txt += f"; stability is lost at {_event_text(w['lost'])}"
+        else:
+            txt += f" ({w['ends']})"
+    else:
+        txt = f"the primary branch is unstable {sector} past its first state"
+        if w["segment"]:
+            txt += f" (the critical state, row {w['segment']['rows'][0]})"
+        if "lost" in w:
+            txt += f"; stability is lost at {_event_text(w['lost'])}"
+    later = w["later_segments"]
+    if later:
+        txt += ("; the primary branch is stable again at " +
+                "; ".join(_seg_text(s) for s in later))
+    segs = c["stable_segments"] if c["status"] == OK else \
+        c["stable_segments_symmetric_sector"]
+    sec = [s for s in segs if s["branch"] == 1]
+    sb = c["switched_branch"]
+    if sb:
+        kind = sb["kind"]
+        label = "secondary branch" if kind in ("secondary", "unclassified") else \
+            f"switched branch (retraces the {kind.replace('_', ' ')})"
+        if kind == "unclassified":
+            label += " (not checked against the primary)"
+        if sb.get("status"):
+            label += f", ended: {sb['status']}"
+        if sec:
+            txt += f"; {label}: stable at " + "; ".join(_seg_text(s) for s in sec)
+        elif any(r for r in segs) and kind not in ("fold", "subcritical_onset",
+                                                   "antisymmetric_bifurcation"):
+            txt += f"; {label}: no stable state"
+    interp = [e for e in c["events"] if e["interpolated"]]
+    if interp:
+        txt += (f"; {len(interp)} event crossing(s) interpolated, not located")
+    return f"{head}: {onset}; {txt}."
+
+
+def _trend_text(t: dict) -> str:
+    pairs = ", ".join(f"{ag:g}: {_pct(r)}" for ag, r in zip(t["alpha_gamma"],
+                                                           t["stable_range_rel"]))
+    missing = f"; no finding at {', '.join(t['no_finding'])}" if t["no_finding"] else ""
+    return (f"alpha_R = {t['alpha_R']:g}: stable range of the smooth wrinkle (g_to/g_c - 1) "
+            f"against alpha_gamma {{{pairs}}}: {t['trend']}{missing}.")
+
+
+def answer_markdown(data: dict) -> str:
+    """The docs page's generated block: the answer, case by case, and the comparisons."""
+    L = ["Generated by paper/findings.py from the run files (paper/figures/findings.json); "
+         "stability is that of the full disk (both symmetry sectors of the half disk); a run "
+         "without the antisymmetric sector is reported as half-disk-only, a failed run or one "
+         "whose first state is already unstable as such, never as a finding.  Rows are the "
+         "0-based data rows of the run's observables.csv.", ""]
+    counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
+    L += [f"Cases: {len(data['cases'])} ({counts}).", ""]
+    groups = [("The paper's two cases", "paper"), ("The grid (coarse mesh)", "grid"),
+              ("Grid points on the default mesh", "gaps"),
+              ("Strain stiffening (Gent)", "stiffening"),
+              ("The presets wild type and LIS1", "presets")]
+    for title, s in groups:
+        L += [f"## {title}", ""]
+        L += [f"* {case_sentence(c)}" for c in data["cases"] if c["sets"][0] == s]
+        L.append("")
+    comp = data["comparisons"]
+    L += ["## Comparisons, as computed", ""]
+    L += [f"* {_trend_text(t)}" for t in comp["alpha_gamma_at_fixed_alpha_R"]]
+    for st in comp["stiffening"]:
+        vals = ", ".join(f"{m}: {_pct(r)}" for m, r in zip(st["materials"],
+                                                          st["stable_range_rel"]))
+        longer = ", ".join(
+            f"{m} {'longer' if b else 'not longer' if b is not None else 'no finding'}"
+            for m, b in zip(st["materials"][1:], st["longer_than_reference"]))
+        L.append(f"* Strain stiffening at `{st['reference']}`: stable range {vals}; "
+                 f"against neo-Hookean: {longer}.")
+    p = comp["presets"]
+    if p is None or OK not in p["status"] or p["status"][0] != p["status"][1]:
+        st = "not computed" if p is None else ", ".join(
+            f"{n}: {STATUS_TEXT[s]}" for n, s in zip(p["cases"], p["status"]))
+        L.append(f"* Wild type against LIS1: no comparison ({st}).")
+    else:
+        L.append(
+            f"* Wild type (alpha_gamma = {p['alpha_gamma'][0]:.4g}) against LIS1 "
+            f"(alpha_gamma = {p['alpha_gamma'][1]:.4g}): onset {p['koiter'][0]} / "
+            f"{p['koiter'][1]}, m = {p['m'][0]} / {p['m'][1]}, g_c = {_n(p['g_c'][0])} / "
+            f"{_n(p['g_c'][1])}, stable range {_pct(p['stable_range_rel'][0])} / "
+            f"{_pct(p['stable_range_rel'][1])}.")
+    for m in comp["mesh"]:
+        L.append(f"* Mesh at (alpha_R, alpha_gamma) = ({m['alpha_R']:g}, "
+                 f"{m['alpha_gamma']:g}): coarse {STATUS_TEXT[m['status'][0]]}, stable "
+                 f"range {_pct(m['stable_range_rel'][0])}; default "
+                 f"{STATUS_TEXT[m['status'][1]]}, stable range "
+                 f"{_pct(m['stable_range_rel'][1])}.")
+    L.append("")
+    L += ["## After the snap, hysteresis", ""]
+    snaps = [c for c in data["cases"] if c.get("after_snap")]
+    if snaps:
+        for c in snaps:
+            a = c["after_snap"]
+            L.append(f"* {_where(c)}: landed at delta_r = {_n(a.get('delta_r'), 4)}, "
+                     f"{a.get('negative_directions')} unstable directions, sulci "
+                     f"{a.get('sulci')} ({a.get('run')}).")
+    reasons = sorted({c["after_snap_reason"] for c in data["cases"]
+                      if c["status"] in (OK, HALF) and not c.get("after_snap")})
+    for r in reasons:
+        n = sum(1 for c in data["cases"] if c["after_snap_reason"] == r)
+        L.append(f"* {n} cases: {r}.")
+    hr = sorted({c["hysteresis_reason"] for c in data["cases"]
+                 if c["status"] in (OK, HALF) and c.get("hysteresis") is None})
+    for r in hr:
+        L.append(f"* Hysteresis: {r}.")
+    L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
+          "![findings_map](FIG/findings_map.png)"]
+    return "\n".join(L)
+
+
+def convergence_markdown(data: dict) -> str:
+    """The refinement study's increments in words (docs/results/beyond.md)."""
+    L = ["Generated by paper/findings.py from paper/figures/adapt_summary.csv "
+         "(the levels of the table above)."]
+    for c in data["convergence"]:
+        lv = c["levels"]
+        gs = ", ".join(f"{_n(v['g_stability_lost'], 6)}"
+                       f"{' (interpolated)' if v['stability_lost_interpolated'] else ''}"
+                       for v in lv)
+        gf = ", ".join(_n(v["g_fold"], 6) for v in lv)
+        inc_s = ", ".join("-" if x is None else f"{x:+.1e}"
+                          for x in c["increments_stability_lost"])
+        inc_f = ", ".join("-" if x is None else f"{x:+.1e}" for x in c["increments_fold"])
+        L.append(f"\n* ({c['alpha_R']:g}, {c['alpha_gamma']:g}), stability in the "
+                 f"{c['stability']}: loss of stability at g = {gs} over levels "
+                 f"{', '.join(str(v['level']) for v in lv)} (increments {inc_s}); fold at "
+                 f"g = {gf} (increments {inc_f}).")
+    return "\n".join(L)
+
+
+def readme_markdown(data: dict) -> str:
+    """The README's short summary: the paper's cases, the counts, where the rest is."""
+    L = ["Generated by `paper/findings.py` from the committed runs "
+         "(`paper/figures/findings.json`; `tests/test_findings.py` checks it):", ""]
+    for c in data["cases"]:
+        if "paper" in c["sets"] or "presets" in c["sets"]:
+            L.append(f"* {case_sentence(c)}")
+    counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
+    L += ["", f"Over all {len(data['cases'])} cases: {counts}. Every case, the comparisons "
+          "and the figures: [the answer past the threshold](docs/results/answer.md)."]
+    return "\n".join(L)
+
+
+# ---- the figures ----------------------------------------------------------------------------
+STYLE = {"stable": "-", "unstable": "--", "symmetric_stable": ":", "unknown": ":"}
+EVENT_MARK = {"fold": "X", "stability_lost": "o", "bifurcation": "s", "contact": "*",
+              "crease_threshold": "D", "biot_threshold": "^"}
+BRANCH_COLOR = {0: "tab:blue", 1: "tab:orange"}
+
+
+def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
+                    stem: str = "findings_bifurcation"):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    paper = [c for c in data["cases"] if c["alpha_R"] == 0.9 and c["alpha_gamma"] in (0.0, 0.5)
+             and c["material"] == "neo-hookean" and c["mesh"] in ("coarse", "default")
+             and not c.get("preset")]
+    paper.sort(key=lambda c: (c["alpha_gamma"], c["mesh"] != "coarse"))
+    fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6), squeeze=False)
+    for ax, c in zip(axes.flat, paper):
+        ax.set_title(f"alpha_R = {c['alpha_R']:g}, alpha_gamma = {c['alpha_gamma']:g}, "
+                     f"{c['mesh']}\n{c['status_text']}", fontsize=9)
+        ax.set_xlabel("g")
+        ax.set_ylabel(r"$\Delta r$")
+        ax.grid(alpha=0.3)
+        if c["status"] == MISSING:
+            continue
+        rows = read_rows(runs / c["case"] / "observables.csv")
+        domain = c.get("domain") or "half"
+        for b in (0, 1):
+            rb = [r for r in rows if r.get("branch", "0") == str(b)]
+            if not rb:
+                continue
+            g = [float(r["g"]) for r in rb]
+            dr = [float(r["delta_r"]) for r in rb]
+            st = [row_stability(r, domain) for r in rb]
+            start = 0
+            for i in range(1, len(rb) + 1):
+                if i == len(rb) or st[i] != st[start]:
+                    sl = slice(start, min(i + 1, len(rb)))
+                    ax.plot(g[sl], dr[sl], STYLE[st[start]], color=BRANCH_COLOR[b], lw=1.5)
+                    start = i
+        for e in c["events"]:
+            if e["type"] in EVENT_MARK and e["g"] is not None and e["delta_r"] is not None:
+                lost = e["type"] == "stability_lost"
+                col = "tab:red" if lost else BRANCH_COLOR[e["branch"]]
+                ax.plot(e["g"], e["delta_r"], EVENT_MARK[e["type"]], color=col,
+                        ms=11 if lost else 6, zorder=4 if lost else 3,
+                        mfc="none" if (e["interpolated"] or lost) else col)
+        if c["g_c"]:
+            ax.axvline(c["g_c"], color="0.6", lw=0.8, ls=":")
+    handles = [Line2D([], [], color=BRANCH_COLOR[0], label="primary branch (wrinkle)"),
+               Line2D([], [], color=BRANCH_COLOR[1], label="switched branch"),
+               Line2D([], [], color="k", ls="-", label="stable (full disk)"),
+               Line2D([], [], color="k", ls="--", label="unstable"),
+               Line2D([], [], color="k", ls=":",
+                      label="stable in the symmetric sector, full disk not computed")]
+    handles += [Line2D([], [], marker=m, ls="", color="tab:red" if t == "stability_lost"
+                       else "k", mfc="none" if t == "stability_lost" else None,
+                       label=t.replace("_", " ")) for t, m in EVENT_MARK.items()]
+    handles.append(Line2D([], [], marker="o", ls="", mfc="none", color="k",
+                          label="hollow: crossing interpolated"))
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    _save(fig, fig_dir / stem)
+
+
+MAP_CATEGORIES = [  # (key, label, colour)
+    ("ok_supercritical", "supercritical, full-disk stability", "tab:green"),
+    ("ok_subcritical", "subcritical, full-disk stability", "tab:orange"),
+    ("half_supercritical", "supercritical, half-disk-only", "#b9e3b9"),
+    ("half_subcritical", "subcritical, half-disk-only", "#f7d3a8"),
+    (UNSTABLE_START, STATUS_TEXT[UNSTABLE_START], "tab:red"),
+    (FAILED, STATUS_TEXT[FAILED], "0.35"),
+    (RUNNING, STATUS_TEXT[RUNNING], "0.65"),
+    (MISSING, STATUS_TEXT[MISSING], "white"),
+]
+
+
+def map_category(c: dict) -> str:
+    if c["status"] in (OK, HALF):
+        kind = (c["koiter"] or {}).get("type", "")
+        kind = kind if kind in ("supercritical", "subcritical") else "subcritical"
+        return ("ok_" if c["status"] == OK else "half_") + kind
+    return c["status"] if c["status"] in dict((k, 0) for k, _, _ in MAP_CATEGORIES) \
+        else FAILED
+
+
+def fig_map(data: dict, fig_dir: Path = FIG, stem: str = "findings_map"):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch, Rectangle
+
+    grid = [c for c in data["cases"] if "grid" in c["sets"]]
+    aRs = sorted({c["alpha_R"] for c in grid})
+    ags = sorted({c["alpha_gamma"] for c in grid})
+    colour = {k: col for k, _, col in MAP_CATEGORIES}
+    fig, ax = plt.subplots(figsize=(9.5, 4.6))
+    for c in grid:
+        x, y = ags.index(c["alpha_gamma"]), aRs.index(c["alpha_R"])
+        cat = map_category(c)
+        ax.add_patch(Rectangle((x - 0.48, y - 0.46), 0.96, 0.92, fc=colour[cat], ec="k",
+                               lw=0.6))
+        lines = []
+        w = c.get("wrinkle")
+        if c["status"] in (OK, HALF, UNSTABLE_START) and c["m"] is not None:
+            lines.append(f"m = {c['m']}")
+        if w is not None:
+            # the colour says whether it is the full disk's or the symmetric sector's
+            lines.append(f"stable +{_pct(w.get('rel_to'))}" if w["stable"]
+                         else "unstable past g_c")
+            if w["later_segments"]:
+                lines.append(f"stable again x{len(w['later_segments'])}")
+        elif c["status"] not in (OK, HALF):
+            lines.append(STATUS_TEXT[c["status"]].replace("first computed state already ",
+                                                          "first state "))
+        dark = cat in (FAILED, UNSTABLE_START, "ok_supercritical")
+        ax.text(x, y, "\n".join(lines), ha="center", va="center", fontsize=7.5,
+                color="white" if dark else "black")
+    ax.set_xlim(-0.5, len(ags) - 0.5)
+    ax.set_ylim(-0.5, len(aRs) - 0.5)
+    ax.set_xticks(range(len(ags)), [f"{v:g}" for v in ags])
+    ax.set_yticks(range(len(aRs)), [f"{v:g}" for v in aRs])
+    ax.set_xlabel(r"$\alpha_\gamma$")
+    ax.set_ylabel(r"$\alpha_R$")
+    ax.set_title("The smooth wrinkle over the grid (coarse mesh): onset type and stable "
+                 "range (g_to/g_c - 1)", fontsize=9)
+    used = {map_category(c) for c in grid}
+    ax.legend(handles=[Patch(fc=col, ec="k", lw=0.6, label=lab)
+                       for k, lab, col in MAP_CATEGORIES if k in used],
+              loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    fig.tight_layout()
+    _save(fig, fig_dir / stem)
+
+
+def _save(fig, path: Path):
+    import matplotlib.pyplot as plt
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for ext in ("png", "pdf"):
+        fig.savefig(path.with_suffix(f".{ext}"), dpi=150, bbox_inches="tight",
+                    metadata={"CreationDate": None} if ext == "pdf" else None)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=Path, default=FIG / "beyond",
+                    help="the run directories (default paper/figures/beyond)")
+    ap.add_argument("--adapt-summary", type=Path, default=FIG / "adapt_summary.csv")
+    ap.add_argument("--out", type=Path, default=OUT, help="the findings JSON to write")
+    ap.add_argument("--figures", type=Path, default=FIG,
+                    help="where the figures go (default paper/figures)")
+    ap.add_argument("--no-figures", action="store_true")
+    args = ap.parse_args(argv)
+    if not args.runs.is_dir():
+        print(f"findings: --runs {args.runs}: not a directory", file=sys.stderr)
+        return 2
+    data = compute(args.runs, args.adapt_summary)
+    args.out.write_text(dumps(data))
+    print(f"wrote {args.out}: " + ", ".join(f"{n} {s}" for s, n in data["counts"].items()))
+    if not args.no_figures:
+        fig_bifurcation(data, args.runs, args.figures)
+        fig_map(data, args.figures)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
