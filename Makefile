@@ -46,9 +46,11 @@ test-slow: setup
 figures: setup-workflow
 	$(SNAKE) all
 
-# write the measured tables (paper/figures/*) into the docs pages, and the README's commands
-# with what they print now
+# write the measured tables (paper/figures/*) into the docs pages, the answer past the
+# threshold (paper/findings.py: findings.json and its figures from the runs) into its page
+# and the README, and the README's commands with what they print now
 readme: setup
+	$(PY) paper/findings.py
 	$(PY) paper/update_readme.py
 
 # the documentation site (docs/_build/html), warnings as errors, the demos executed

@@ -207,7 +207,11 @@ def loss_and_after(r):
     beyond the loss at a larger delta_r (a snap target), or the largest delta_r reached
     without one."""
     if r.get("status") == "failed":
-        return "-", "the run failed at its start (see run.json)"
+        return "-", "the run failed (see run.json): no finding"
+    n0 = unstable_at_critical(r)
+    if n0 not in ("-", "", "0"):
+        return "-", (f"{n0} unstable directions at the first state: not a clean primary "
+                     "bifurcation, no finding")
     if not r["g_stability_lost"]:
         try:
             rows = list(csv.DictReader(open(RUNS / r["case"] / "observables.csv")))
@@ -270,6 +274,12 @@ def write_summary_md(summary_path, md_path):
              "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
     for r in rows:
         how, after = loss_and_after(r)
+        if r.get("status") == "failed":  # nothing of a failed run is a finding
+            r = {**r, **{k: "" for k in ("m", "g_c", "koiter", "amplitude_coefficient",
+                                         "g_stability_lost", "stable_range_rel",
+                                         "delta_r_stability_lost", "g_fold", "delta_r_fold",
+                                         "g_crease", "g_biot")}}
+            r["m"] = "-"
         lines.append(
             f"| {r.get('material') or 'neo-hookean'} "
             f"| {r['alpha_R']} | {r['alpha_gamma']} | {r['kind']} | {r['mesh']} | {r['dofs']} "

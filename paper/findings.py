@@ -251,6 +251,8 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
     out["events"] = events_of(info)
     out["switched_branch"] = switched_branch(info)
     primary = [r for r in rows if r.get("branch", "0") == "0"]
+    out["first_row_switched"] = next((i for i, r in enumerate(rows)
+                                      if r.get("branch", "0") == "1"), None)
     if info.get("status") in (None, "running"):
         status = RUNNING
     elif info.get("status") == "failed":
@@ -505,8 +507,11 @@ def case_sentence(c: dict) -> str:
                      f"{fs['g']:.5f} (row 0)")
         return f"{head}: {c['status_text']}{extra}; no finding."
     k = c["koiter"]
-    onset = (f"the onset at g_c = {c['g_c']:.5f} (m = {c['m']}) is {k['type']} (Koiter "
-             f"quartic b = {k['quartic']:.4g})" if k else "no Koiter analysis")
+    if k and k["g_c"] is not None:
+        b = f" (Koiter quartic b = {k['quartic']:.4g})" if k["quartic"] is not None else ""
+        onset = f"the onset at g_c = {c['g_c']:.5f} (m = {c['m']}) is {k['type']}{b}"
+    else:
+        onset = f"no Koiter analysis ({k['type']})" if k else "no Koiter analysis"
     w = c["wrinkle"]
     sector = "on the full disk" if c["status"] == OK else \
         "in the symmetric sector only (half-disk-only run: not a full-disk result)"
@@ -539,11 +544,14 @@ def case_sentence(c: dict) -> str:
         if kind == "unclassified":
             label += " (not checked against the primary)"
         if sb.get("status"):
-            label += f", ended: {sb['status']}"
+            label += f" (its run ended: {sb['status']})"
         if sec:
-            txt += f"; {label}: stable at " + "; ".join(_seg_text(s) for s in sec)
-        elif any(r for r in segs) and kind not in ("fold", "subcritical_onset",
-                                                   "antisymmetric_bifurcation"):
+            parts = []
+            for s in sec:
+                start = s["rows"][0] == c.get("first_row_switched")
+                parts.append(_seg_text(s) + (" (its start state)" if start else ""))
+            txt += f"; {label}: stable at " + "; ".join(parts)
+        elif c.get("first_row_switched") is not None:
             txt += f"; {label}: no stable state"
     interp = [e for e in c["events"] if e["interpolated"]]
     if interp:

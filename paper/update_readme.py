@@ -7,7 +7,9 @@ produced by the package (`make readme`, after the figure scripts).
   its headings shifted below the section the block sits in.  Blocks with neither (code
   examples kept between markers so that tests can run them) are left alone.
 * README.md: block `readme_commands` is the commands of `README_COMMANDS` with what they
-  print now (`--no-commands` skips them: two need DOLFINx and take ~20 s).
+  print now (`--no-commands` skips them: two need DOLFINx and take ~20 s); the blocks of
+  `README_GENERATED` are formatters of the committed data (the answer past the threshold,
+  from paper/figures/findings.json by paper/findings.py).
 
 tests/test_docs.py checks that every page's blocks are what this script writes from the
 committed data; tests/test_readme.py that the README's commands still print what it shows.
@@ -103,7 +105,30 @@ def _postbuckling_summary(fig: str) -> str | None:
         "\n![thick_cortex](FIG/thick_cortex.png)")
 
 
-GENERATED = {"linear_summary": _linear_summary, "postbuckling_summary": _postbuckling_summary}
+def _findings():
+    """paper/findings.py as a module (the text of the answer past the threshold), or None."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("findings", ROOT / "paper" / "findings.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _from_findings(formatter: str):
+    """A formatter of paper/figures/findings.json by findings.<formatter>."""
+    def block(fig: str) -> str | None:
+        src = FIG / "findings.json"
+        if not src.exists():
+            return None
+        return getattr(_findings(), formatter)(json.loads(src.read_text()))
+    return block
+
+
+GENERATED = {"linear_summary": _linear_summary, "postbuckling_summary": _postbuckling_summary,
+             "findings_answer": _from_findings("answer_markdown"),
+             "findings_convergence": _from_findings("convergence_markdown")}
+# README.md's blocks generated from the data (paths relative to the repository root)
+README_GENERATED = {"readme_answer": _from_findings("readme_markdown")}
 
 
 def pages() -> list[pathlib.Path]:
@@ -205,6 +230,27 @@ def command_block(outputs: dict[str, str] | None = None) -> str:
     return "\n\n".join(parts)
 
 
+def readme_blocks(readme: pathlib.Path = README) -> dict[str, tuple[str, str | None]]:
+    """name -> (the README's block now, what README_GENERATED writes there)."""
+    out = {}
+    for m in MARKERS.finditer(readme.read_text()):
+        if m.group(1) in README_GENERATED:
+            out[m.group(1)] = (m.group(2).strip("\n"),
+                               README_GENERATED[m.group(1)]("paper/figures"))
+    return out
+
+
+def update_readme_data(readme: pathlib.Path = README) -> list[str]:
+    """Write the README's data blocks (README_GENERATED); the names written."""
+    text, done = readme.read_text(), []
+    for name, (_, new) in readme_blocks(readme).items():
+        if new is not None:
+            text = _replace(text, name, new)
+            done.append(name)
+    readme.write_text(text)
+    return done
+
+
 def update_readme(readme: pathlib.Path = README) -> bool:
     text = readme.read_text()
     if "<!-- BEGIN readme_commands -->" not in text:
@@ -222,6 +268,9 @@ def main(argv=None) -> int:
         names = update_page(page)
         if names:
             print(f"{page.relative_to(ROOT)}: {', '.join(names)}")
+    names = update_readme_data()
+    if names:
+        print(f"README.md: {', '.join(names)}")
     if not args.no_commands and update_readme():
         print("README.md: readme_commands")
     return 0

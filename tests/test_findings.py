@@ -1,0 +1,171 @@
+"""The answer past the threshold is data: paper/figures/findings.json is what
+paper/findings.py computes from the committed run files, the docs page's and the README's
+generated blocks are what it writes from that file, and the rules of the report hold (the
+stable-segment extraction on tables with a known answer; a failed, half-disk-only or
+unstable-at-start run is never reported as full-disk stable).
+"""
+import csv
+import importlib.util
+import json
+import pathlib
+
+import pytest
+from _helpers import load_update_readme
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FIG = ROOT / "paper" / "figures"
+
+
+def _load_findings():
+    spec = importlib.util.spec_from_file_location("findings", ROOT / "paper" / "findings.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+F = _load_findings()
+U = load_update_readme()
+COMMITTED = json.loads((FIG / "findings.json").read_text())
+
+
+def test_findings_json_is_recomputed_from_the_committed_runs():
+    assert F.dumps(F.compute()) == (FIG / "findings.json").read_text(), \
+        "paper/figures/findings.json differs from the runs (run `python paper/findings.py`)"
+
+
+def test_docs_page_and_readme_are_generated_from_findings_json():
+    page = ROOT / "docs" / "results" / "answer.md"
+    blocks = U.blocks(page)
+    now, gen = blocks["findings_answer"]
+    assert gen is not None and now == gen, "docs/results/answer.md: run `make readme`"
+    # the generator's own text from the committed JSON (figure paths made relative)
+    assert F.answer_markdown(COMMITTED).replace("](FIG/", "](../../paper/figures/") in now
+    now, gen = U.readme_blocks()["readme_answer"]
+    assert now == gen == F.readme_markdown(COMMITTED), "README.md: run `make readme`"
+    now, gen = U.blocks(ROOT / "docs" / "results" / "beyond.md")["findings_convergence"]
+    assert now == gen == F.convergence_markdown(COMMITTED)
+
+
+def test_every_case_of_the_answer_is_covered():
+    names = {c["case"] for c in COMMITTED["cases"]}
+    grid = {F.run_beyond.case_name(aR, ag, "coarse") for aR in (0.8, 0.9, 0.95)
+            for ag in (0, 0.25, 0.5, 1, 1.5)}
+    paper = {F.run_beyond.case_name(0.9, ag, "default") for ag in (0, 0.5)}
+    presets = {"switch_wild_type_coarse", "switch_lis1_coarse"}
+    assert grid | paper | presets <= names
+    for c in COMMITTED["cases"]:
+        for key in ("alpha_R", "alpha_gamma", "mesh", "material", "runs", "koiter", "g_c",
+                    "stable_ranges", "after_snap", "hysteresis"):
+            assert key in c, (c["case"], key)
+        if c["after_snap"] is None:
+            assert c["after_snap_reason"], c["case"]
+        if c["hysteresis"] is None:
+            assert c["hysteresis_reason"], c["case"]
+        for run in c["runs"]:
+            assert (ROOT / run / "observables.csv").exists(), run
+    # the presets' parameters are the package's
+    from organoid.params import lis1, wild_type
+    by = {c["case"]: c for c in COMMITTED["cases"]}
+    assert by["switch_wild_type_coarse"]["alpha_gamma"] == wild_type().alpha_gamma
+    assert by["switch_lis1_coarse"]["alpha_gamma"] == lis1().alpha_gamma
+
+
+def test_every_number_traces_to_its_rows():
+    for c in COMMITTED["cases"]:
+        if not c["runs"]:
+            continue
+        rows = F.read_rows(ROOT / c["runs"][0] / "observables.csv")
+        for seg, rng in zip(c["stable_segments"], c["stable_ranges"]):
+            sel = rows[seg["rows"][0]:seg["rows"][1] + 1]
+            assert all(F.row_stability(r, c["domain"]) == "stable" for r in sel)
+            g = [float(r["g"]) for r in sel]
+            dr = [float(r["delta_r"]) for r in sel]
+            assert rng == [min(g), max(g), min(dr), max(dr)]
+        for e in c["events"]:
+            info = json.loads((ROOT / c["runs"][0] / "run.json").read_text())
+            where, k = e["source"].split()[1].rstrip("]").split("[")
+            src = info["events"] if where == "events" else info["secondary"]["events"]
+            assert src[int(k)]["g"] == e["g"] and src[int(k)]["type"] == e["type"]
+
+
+# ---- the rules, on tables with a known answer -----------------------------------------------
+def _row(g, dr, stable, anti="0", branch=0, check="1"):
+    return {"g": str(g), "delta_r": str(dr), "stable": str(stable), "branch": str(branch),
+            "negative_directions_antisymmetric": anti, "eigen_check": check}
+
+
+def test_stable_segments_known_answer():
+    rows = [_row(1.0, 0.0, 1), _row(1.1, 0.1, 1), _row(1.2, 0.2, 0, "1"),   # 0-1 stable
+            _row(1.15, 0.3, 1), _row(1.3, 0.4, 1, check="0"),                # 3-4 stable
+            _row(1.35, 0.5, ""),                                             # unknown: ends
+            _row(1.4, 0.6, 1),                                               # 6 alone
+            _row(1.4, 0.6, 1, branch=1), _row(1.5, 0.65, 1, branch=1)]       # other branch
+    segs = F.stable_segments(rows)
+    assert [s["rows"] for s in segs] == [[0, 1], [3, 4], [6, 6], [7, 8]]
+    assert [s["branch"] for s in segs] == [0, 0, 0, 1]
+    assert F.ranges(segs) == [[1.0, 1.1, 0.0, 0.1], [1.15, 1.3, 0.3, 0.4],
+                              [1.4, 1.4, 0.6, 0.6], [1.4, 1.5, 0.6, 0.65]]
+    assert segs[1]["eigen_check_failures"] == 1
+    # without the antisymmetric sector no row is full-disk stable
+    half = [{**r, "negative_directions_antisymmetric": ""} for r in rows]
+    assert F.stable_segments(half) == []
+    assert [s["rows"] for s in F.stable_segments(
+        half, accept=("stable", "symmetric_stable"))] == [[0, 1], [3, 4], [6, 6], [7, 8]]
+    assert F.stability_coverage(half) == "half_disk_only"
+    assert F.stability_coverage(rows) == "full_disk"
+    # a full-disk domain has no sectors: its stable column is the full disk's
+    assert F.stable_segments(half, domain="disk") == segs
+    assert F.monotone([1, 2, 3]) == "increasing" and F.monotone([1, 3, 2]) == "not monotone"
+
+
+def _write_run(d: pathlib.Path, rows, status="completed", koiter=None):
+    d.mkdir(parents=True)
+    with open(d / "observables.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["g", "delta_r"])
+        w.writeheader()
+        w.writerows(rows)
+    info = {"status": status, "params": {"alpha_R": 0.9, "alpha_gamma": 0.0},
+            "model": {"material": {"name": "neo-hookean"}},
+            "events": [{"type": "stability_lost", "g": 1.12, "delta_r": 0.12,
+                        "located": False, "location": "interpolated between points",
+                        "at": "bifurcation"}]}
+    (d / "run.json").write_text(json.dumps(info))
+    (d / "koiter.json").write_text(json.dumps(koiter or {"kind": "supercritical",
+                                                         "g_c": 1.0, "m": 7}))
+
+
+@pytest.mark.parametrize("kind", ["failed", "half", "unstable_start", "ok"])
+def test_failed_and_half_disk_runs_are_never_full_disk_stable(tmp_path, kind):
+    good = [_row(1.0, 0.0, 1), _row(1.1, 0.1, 1), _row(1.2, 0.2, 0, "1")]
+    rows = {"failed": good, "ok": good,
+            "half": [{**r, "negative_directions_antisymmetric": ""} for r in good],
+            "unstable_start": [_row(1.0, 0.0, 0, "3")] + good[1:]}[kind]
+    d = tmp_path / "switch_aR0.9_ag0_coarse"
+    _write_run(d, rows, status="failed" if kind == "failed" else "completed")
+    c = F.case_findings(d, tmp_path, {"sets": ["grid"], "alpha_R": 0.9, "alpha_gamma": 0.0,
+                                      "mesh": "coarse", "material": "neo-hookean",
+                                      "preset": None})
+    text = F.case_sentence(c)
+    if kind == "ok":
+        assert c["status"] == F.OK and c["stable_ranges"] == [[1.0, 1.1, 0.0, 0.1]]
+        assert "on the full disk" in text and "interpolated" in text
+        assert c["events"][0]["interpolated"]
+        return
+    assert c["stable_ranges"] == [] and c["stable_segments"] == []
+    assert "on the full disk" not in text
+    if kind == "half":
+        assert c["status"] == F.HALF and "half-disk-only" in text
+        assert c["stable_ranges_symmetric_sector"] == [[1.0, 1.1, 0.0, 0.1]]
+    else:
+        assert c["status"] == {"failed": F.FAILED, "unstable_start": F.UNSTABLE_START}[kind]
+        assert c["wrinkle"] is None and "no finding" in text
+    # a case without a full-disk finding takes no part in the comparisons
+    assert F._extent(c) is None
+
+
+def test_a_missing_run_is_reported_as_missing(tmp_path):
+    c = F.case_findings(tmp_path / "switch_lis1_coarse", tmp_path,
+                        {"sets": ["presets"], "alpha_R": 0.9, "alpha_gamma": 0.75,
+                         "mesh": "coarse", "material": "neo-hookean", "preset": "lis1"})
+    assert c["status"] == F.MISSING and c["runs"] == [] and c["stable_ranges"] == []
+    assert "not run" in F.case_sentence(c)
