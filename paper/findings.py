@@ -561,6 +561,9 @@ def case_sentence(c: dict) -> str:
             txt += f"; {label}: stable at " + "; ".join(_seg_text(s) for s in sec)
         elif c.get("first_row_switched") is not None:
             txt += f"; {label}: no stable state past its start"
+    if c.get("eigen_check_failures"):
+        txt += (f"; {c['eigen_check_failures']} states with eigen_check 0 (the negative "
+                "eigenvalues found are not as many as the inertia counts)")
     interp = [e for e in c["events"] if e["interpolated"]]
     if interp:
         txt += (f"; {len(interp)} event crossing(s) interpolated, not located")

@@ -169,3 +169,25 @@ def test_a_missing_run_is_reported_as_missing(tmp_path):
                          "mesh": "coarse", "material": "neo-hookean", "preset": "lis1"})
     assert c["status"] == F.MISSING and c["runs"] == [] and c["stable_ranges"] == []
     assert "not run" in F.case_sentence(c)
+
+
+def test_the_state_after_the_snap_is_read_from_a_relax_run(tmp_path):
+    good = [_row(1.0, 0.0, 1), _row(1.1, 0.1, 1), _row(1.2, 0.2, 0, "1")]
+    d = tmp_path / "switch_aR0.9_ag0_coarse"
+    _write_run(d, good)
+    meta = {"sets": ["grid"], "alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
+            "material": "neo-hookean", "preset": None}
+    c = F.case_findings(d, tmp_path, meta)
+    assert c["after_snap"] is None and "not computed" in c["after_snap_reason"]
+    r = tmp_path / "relax_aR0.9_ag0_coarse"
+    r.mkdir()
+    with open(r / "observables.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(good[0]))
+        w.writeheader()
+        w.writerows([_row(1.2, 0.2, 0, "1"), _row(1.2, 0.25, 1)])
+    (r / "run.json").write_text(json.dumps({
+        "status": "completed", "g": 1.2, "final": {"stable": True, "negative_directions": 0,
+                                                   "delta_r": 0.25, "sulci": 3}}))
+    a = F.case_findings(d, tmp_path, meta)["after_snap"]
+    assert a["delta_r"] == 0.25 and a["g"] == 1.2 and a["row"] == 1
+    assert a["stability"] == "stable" and a["run"].endswith("relax_aR0.9_ag0_coarse")
