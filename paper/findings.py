@@ -214,10 +214,15 @@ def _after_snap(info: dict, d: Path, runs: Path, name: str) -> tuple:
         return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"),
                 "g": _float((rinfo.get("params") or {}).get("g", rinfo.get("g"))),
                 **rinfo["final"],
-                "stability": row_stability(last, rinfo.get("domain", "half")) if last
+                "stability": row_stability(last, run_domain(rinfo)) if last
                 else "unknown", "row": len(rows) - 1 if rows else None}, None
     return None, ("no relax run for this case (organoid relax, or postbuckle --after-snap): "
                   "the state after the snap is not computed")
+
+
+def run_domain(info: dict) -> str:
+    """The computational domain of a run ('half' or 'disk'; run.json's mesh says)."""
+    return info.get("domain") or (info.get("mesh") or {}).get("domain") or "half"
 
 
 def case_findings(d: Path, runs: Path, meta: dict) -> dict:
@@ -237,7 +242,7 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
         out["after_snap_reason"] = out["hysteresis_reason"] = "the case has no run"
         return out
     rows = read_rows(d / "observables.csv")
-    domain = info.get("domain", "half")
+    domain = run_domain(info)
     params = info.get("params") or {}
     out.update(alpha_R=_float(params.get("alpha_R", meta.get("alpha_R"))),
                alpha_gamma=_float(params.get("alpha_gamma", meta.get("alpha_gamma"))),
