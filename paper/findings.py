@@ -290,6 +290,8 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
             out["stable_ranges_symmetric_sector"] = ranges(segs_sym)
         out["wrinkle"] = wrinkle(rows, segs if status == OK else segs_sym, out["events"],
                                  out["g_c"], full_disk=status == OK)
+        if status == OK and out["g_c"] is not None:
+            out["below_g_c"] = below_g_c(segs, out["wrinkle"], out["g_c"])
         out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
         snap, why = _after_snap(info, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
@@ -301,6 +303,15 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
         out["after_snap_reason"] = out["hysteresis_reason"] = (
             f"no finding: {STATUS_TEXT[status]}")
     return out
+
+
+def below_g_c(segs, wrinkle_: dict, g_c: float) -> list[dict]:
+    """The stable segments (full disk; not the wrinkle's own, which starts at g_c) with
+    states below g_c, where the radial state is stable too: two stable states at the same
+    g.  Each: {branch, rows, g: [lo, min(hi, g_c)]}."""
+    own = wrinkle_.get("segment") if wrinkle_ else None
+    return [{"branch": s["branch"], "rows": s["rows"], "g": [s["g"][0], min(s["g"][1], g_c)]}
+            for s in segs if s is not own and s["g"][0] < g_c]
 
 
 def wrinkle(rows, segs, events, g_c, full_disk: bool) -> dict:
@@ -566,6 +577,10 @@ def case_sentence(c: dict) -> str:
             txt += f"; {label}: stable at " + "; ".join(_seg_text(s) for s in sec)
         elif c.get("first_row_switched") is not None:
             txt += f"; {label}: no stable state past its start"
+    if c.get("below_g_c"):
+        txt += ("; stable buckled states below g_c, where the radial state is stable too: " +
+                "; ".join(f"g = {b['g'][0]:.5f} to {b['g'][1]:.5f} (branch {b['branch']}, "
+                          f"rows {b['rows'][0]}-{b['rows'][1]})" for b in c["below_g_c"]))
     if c.get("eigen_check_failures"):
         txt += (f"; {c['eigen_check_failures']} states with eigen_check 0 (the negative "
                 "eigenvalues found are not as many as the inertia counts)")

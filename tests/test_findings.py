@@ -191,3 +191,11 @@ def test_the_state_after_the_snap_is_read_from_a_relax_run(tmp_path):
     a = F.case_findings(d, tmp_path, meta)["after_snap"]
     assert a["delta_r"] == 0.25 and a["g"] == 1.2 and a["row"] == 1
     assert a["stability"] == "stable" and a["run"].endswith("relax_aR0.9_ag0_coarse")
+
+
+def test_stable_states_below_g_c_are_found():
+    segs = [{"branch": 0, "rows": [0, 3], "g": [1.0, 1.01], "delta_r": [0, 0.01]},
+            {"branch": 1, "rows": [9, 12], "g": [0.95, 1.2], "delta_r": [0.2, 0.3]},
+            {"branch": 1, "rows": [14, 15], "g": [1.1, 1.2], "delta_r": [0.3, 0.4]}]
+    w = {"segment": segs[0]}
+    assert F.below_g_c(segs, w, 1.0) == [{"branch": 1, "rows": [9, 12], "g": [0.95, 1.0]}]
