@@ -578,9 +578,10 @@ def case_sentence(c: dict) -> str:
         elif c.get("first_row_switched") is not None:
             txt += f"; {label}: no stable state past its start"
     if c.get("below_g_c"):
-        txt += ("; stable buckled states below g_c, where the radial state is stable too: " +
-                "; ".join(f"g = {b['g'][0]:.5f} to {b['g'][1]:.5f} (branch {b['branch']}, "
-                          f"rows {b['rows'][0]}-{b['rows'][1]})" for b in c["below_g_c"]))
+        low = min(c["below_g_c"], key=lambda b: b["g"][0])
+        txt += (f"; stable buckled states below g_c, where the radial state is stable too, on "
+                f"{len(c['below_g_c'])} segment(s), down to g = {low['g'][0]:.5f} (branch "
+                f"{low['branch']}, rows {low['rows'][0]}-{low['rows'][1]})")
     if c.get("eigen_check_failures"):
         txt += (f"; {c['eigen_check_failures']} states with eigen_check 0 (the negative "
                 "eigenvalues found are not as many as the inertia counts)")
