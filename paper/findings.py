@@ -436,6 +436,8 @@ def comparisons(cases: list[dict]) -> dict:
             "stable_range_rel": [e[0] for _, e, _ in ok],
             "delta_r_to": [e[1] for _, e, _ in ok],
             "trend": monotone([e[0] for _, e, _ in ok]),
+            "below_g_c": [c["alpha_gamma"] for c in row
+                          if _extent(c) is not None and c.get("below_g_c")],
             "no_finding": [n for _, e, n in pts if e is None]})
     for base in ("switch_aR0.9_ag0_coarse", "switch_aR0.9_ag0.5_coarse"):
         stiff = [n for n in by if n.startswith(base + "_gent")]
@@ -592,11 +594,15 @@ def case_sentence(c: dict) -> str:
 
 
 def _trend_text(t: dict) -> str:
+    missing = f"; no finding at {', '.join(t['no_finding'])}" if t["no_finding"] else ""
+    if not t["alpha_gamma"]:
+        return f"alpha_R = {t['alpha_R']:g}: no full-disk finding{missing}."
     pairs = ", ".join(f"{ag:g}: {_pct(r)}" for ag, r in zip(t["alpha_gamma"],
                                                            t["stable_range_rel"]))
-    missing = f"; no finding at {', '.join(t['no_finding'])}" if t["no_finding"] else ""
+    low = ", ".join(f"{ag:g}" for ag in t["below_g_c"]) or "none"
     return (f"alpha_R = {t['alpha_R']:g}: stable range of the smooth wrinkle (g_to/g_c - 1) "
-            f"against alpha_gamma {{{pairs}}}: {t['trend']}{missing}.")
+            f"against alpha_gamma ({pairs}): {t['trend']}; stable buckled states below g_c "
+            f"at alpha_gamma: {low}{missing}.")
 
 
 def answer_markdown(data: dict) -> str:
@@ -640,11 +646,14 @@ def answer_markdown(data: dict) -> str:
             f"{_n(p['g_c'][1])}, stable range {_pct(p['stable_range_rel'][0])} / "
             f"{_pct(p['stable_range_rel'][1])}.")
     for m in comp["mesh"]:
-        L.append(f"* Mesh at (alpha_R, alpha_gamma) = ({m['alpha_R']:g}, "
-                 f"{m['alpha_gamma']:g}): coarse {STATUS_TEXT[m['status'][0]]}, stable "
-                 f"range {_pct(m['stable_range_rel'][0])}; default "
-                 f"{STATUS_TEXT[m['status'][1]]}, stable range "
-                 f"{_pct(m['stable_range_rel'][1])}.")
+        where = f"({m['alpha_R']:g}, {m['alpha_gamma']:g})"
+        if None in m["stable_range_rel"]:
+            L.append(f"* Mesh at {where}: no comparison (coarse: "
+                     f"{STATUS_TEXT[m['status'][0]]}; default: {STATUS_TEXT[m['status'][1]]}).")
+        else:
+            L.append(f"* Mesh at {where}: stable range of the smooth wrinkle "
+                     f"{_pct(m['stable_range_rel'][0])} (coarse), "
+                     f"{_pct(m['stable_range_rel'][1])} (default).")
     L.append("")
     L += ["## After the snap, hysteresis", ""]
     snaps = [c for c in data["cases"] if c.get("after_snap")]
