@@ -75,12 +75,19 @@ def test_every_number_traces_to_its_rows():
         if not c["runs"]:
             continue
         rows = F.read_rows(ROOT / c["runs"][0] / "observables.csv")
-        for seg, rng in zip(c["stable_segments"], c["stable_ranges"]):
-            sel = rows[seg["rows"][0]:seg["rows"][1] + 1]
-            assert all(F.row_stability(r, c["domain"]) == "stable" for r in sel)
-            g = [float(r["g"]) for r in sel]
-            dr = [float(r["delta_r"]) for r in sel]
-            assert rng == [min(g), max(g), min(dr), max(dr)]
+        checked = 0
+        for key, ok in (("", {"stable"}), ("_symmetric_sector", {"stable", "symmetric_stable"})):
+            segs = c.get("stable_segments" + key, [])
+            assert len(segs) == len(c.get("stable_ranges" + key, []))
+            for seg, rng in zip(segs, c["stable_ranges" + key]):
+                sel = rows[seg["rows"][0]:seg["rows"][1] + 1]
+                assert all(F.row_stability(r, c["domain"]) in ok for r in sel)
+                assert {int(r.get("branch", 0)) for r in sel} == {seg["branch"]}
+                g = [float(r["g"]) for r in sel]
+                dr = [float(r["delta_r"]) for r in sel]
+                assert rng == [min(g), max(g), min(dr), max(dr)]
+                checked += 1
+        assert checked or c["status"] not in (F.OK, F.HALF), c["case"]
         for e in c["events"]:
             info = json.loads((ROOT / c["runs"][0] / "run.json").read_text())
             where, k = e["source"].split()[1].rstrip("]").split("[")
