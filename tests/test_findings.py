@@ -79,7 +79,7 @@ def test_every_number_traces_to_its_rows():
         for key, ok in (("", {"stable"}), ("_symmetric_sector", {"stable", "symmetric_stable"})):
             segs = c.get("stable_segments" + key, [])
             assert len(segs) == len(c.get("stable_ranges" + key, []))
-            for seg, rng in zip(segs, c["stable_ranges" + key]):
+            for seg, rng in zip(segs, c.get("stable_ranges" + key, [])):
                 sel = rows[seg["rows"][0]:seg["rows"][1] + 1]
                 assert all(F.row_stability(r, c["domain"]) in ok for r in sel)
                 assert {int(r.get("branch", 0)) for r in sel} == {seg["branch"]}
