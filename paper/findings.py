@@ -258,6 +258,12 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
     primary = [r for r in rows if r.get("branch", "0") == "0"]
     out["first_row_switched"] = next((i for i, r in enumerate(rows)
                                       if r.get("branch", "0") == "1"), None)
+    if primary:
+        idx = [i for i, r in enumerate(rows) if r.get("branch", "0") == "0"]
+        g = [float(rows[i]["g"]) for i in idx]
+        dr = [float(rows[i]["delta_r"]) for i in idx]
+        out["primary_branch"] = {"rows": [idx[0], idx[-1]], "g": [min(g), max(g)],
+                                 "delta_r_max": max(dr), "g_last": g[-1]}
     if info.get("status") in (None, "running"):
         status = RUNNING
     elif info.get("status") == "failed":
@@ -553,6 +559,11 @@ def case_sentence(c: dict) -> str:
             txt += f" (the critical state, row {w['segment']['rows'][0]})"
         if "lost" in w:
             txt += f"; stability is lost at {_event_text(w['lost'])}"
+    pb = c.get("primary_branch")
+    if pb:
+        txt += (f"; the primary branch is computed over g = {pb['g'][0]:.5f} to "
+                f"{pb['g'][1]:.5f}, delta_r up to {pb['delta_r_max']:.4f} (rows "
+                f"{pb['rows'][0]}-{pb['rows'][1]}, run {c['run_status']})")
     later = w["later_segments"]
     if later:
         txt += ("; the primary branch is stable again at " +
@@ -561,7 +572,9 @@ def case_sentence(c: dict) -> str:
         c["stable_segments_symmetric_sector"]
     sec = [s for s in segs if s["branch"] == 1]
     sb = c["switched_branch"]
-    if sb:
+    if sb and sb["kind"] in ("fold", "subcritical_onset", "antisymmetric_bifurcation"):
+        txt += f"; no switched branch ({sb['kind'].replace('_', ' ')}: {sb['message']})"
+    elif sb:
         kind = sb["kind"]
         label = "secondary branch" if kind in ("secondary", "unclassified") else \
             f"switched branch (retraces the {kind.replace('_', ' ')})"
