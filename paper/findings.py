@@ -520,6 +520,8 @@ def _seg_text(s) -> str:
 def _event_text(e) -> str:
     how = "interpolated" if e["interpolated"] else "located"
     at = f" at a {e['at']}" if e.get("at") else ""
+    if e.get("sector"):
+        at += f" ({e['sector']} sector)"
     m = f", lowest eigenvector m = {e['m']}" if e.get("m") not in (None, "") else ""
     return f"g = {e['g']:.5f}{at}{m} ({how}; {e['source']})"
 
