@@ -203,8 +203,17 @@ def _koiter(k: dict | None) -> dict | None:
 def _after_snap(info: dict, d: Path, runs: Path, name: str) -> tuple:
     """(the landed state, reason if none): from the run's own after-snap data, else from
     a relax run next to it (relax_<case without its start kind>)."""
-    if isinstance(info.get("after_snap"), dict):
-        return info["after_snap"], None
+    snap = info.get("after_snap")
+    if isinstance(snap, dict) and isinstance(snap.get("landed"), dict):
+        # postbuckle --after-snap: the descent just past the loss of stability
+        d_ = snap.get("descent") or {}
+        return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"),
+                "g": snap.get("g_snap"), "g_loss": snap.get("g_loss"), "at": snap.get("at"),
+                **snap["landed"],
+                "stability": "stable" if snap["landed"].get("stable") else "unstable",
+                "source": "run.json after_snap"}, None
+    if isinstance(snap, dict) and snap.get("status") == "not_needed":
+        return None, "the branch stays stable to its end: nothing to snap from"
     rel = runs / ("relax_" + name.split("_", 1)[1])
     rinfo = _json(rel / "run.json")
     if rinfo and isinstance(rinfo.get("final"), dict):
@@ -301,9 +310,13 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
         out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
         snap, why = _after_snap(info, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
-        out["hysteresis_reason"] = (
+        loop = (info.get("after_snap") or {}).get("hysteresis") if snap else None
+        out["hysteresis"] = loop if isinstance(loop, dict) else None
+        out["hysteresis_reason"] = "" if out["hysteresis"] else (
             "not computed: needs the landed state after the snap followed back in g by "
             "arclength (the state after the snap is not computed)" if snap is None else
+            "not computed: the descent did not land on a stable state to follow back in g"
+            if not snap.get("stable") else
             "not computed: the landed state has not been followed back in g")
     else:
         out["after_snap_reason"] = out["hysteresis_reason"] = (
@@ -683,6 +696,14 @@ def answer_markdown(data: dict) -> str:
     for r in reasons:
         n = sum(1 for c in data["cases"] if c["after_snap_reason"] == r)
         L.append(f"* {n} cases: {r}.")
+    for c in data["cases"]:
+        h = c.get("hysteresis")
+        if h:
+            lo = "below the run's range" if h.get("g_down") is None else f"g = {_n(h['g_down'])}"
+            L.append(f"* {_where(c)}: the landed state, followed down in g, loses stability "
+                     f"at {lo}; the organoid snapped at g = {_n(h.get('g_up'))}"
+                     + ("" if h.get("width") is None else
+                        f": hysteresis loop of width {_n(h['width'])} in g") + ".")
     hr = sorted({c["hysteresis_reason"] for c in data["cases"]
                  if c["status"] in (OK, HALF) and c.get("hysteresis") is None})
     for r in hr:
