@@ -200,10 +200,25 @@ def _koiter(k: dict | None) -> dict | None:
             "source": "koiter.json"}
 
 
+def snap_record(info: dict, runs: Path, name: str) -> tuple:
+    """(run.json's after_snap record, its run directory) of the case: the run's own
+    (postbuckle --after-snap), else that of a run next to it made for it
+    (snap_<case without its start kind>); (None, None) if neither has one."""
+    if isinstance(info.get("after_snap"), dict):
+        return info["after_snap"], None
+    other = runs / ("snap_" + name.split("_", 1)[1])
+    oinfo = _json(other / "run.json")
+    if oinfo and isinstance(oinfo.get("after_snap"), dict):
+        return oinfo["after_snap"], other
+    return None, None
+
+
 def _after_snap(info: dict, d: Path, runs: Path, name: str) -> tuple:
-    """(the landed state, reason if none): from the run's own after-snap data, else from
-    a relax run next to it (relax_<case without its start kind>)."""
-    snap = info.get("after_snap")
+    """(the landed state, reason if none): from the after-snap record of the run or of
+    its snap_ run (snap_record), else from a relax run next to it (relax_<case without
+    its start kind>)."""
+    snap, where = snap_record(info, runs, name)
+    d = where or d
     if isinstance(snap, dict) and isinstance(snap.get("landed"), dict):
         # postbuckle --after-snap: the descent just past the loss of stability
         d_ = snap.get("descent") or {}
@@ -310,7 +325,10 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
         out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
         snap, why = _after_snap(info, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
-        loop = (info.get("after_snap") or {}).get("hysteresis") if snap else None
+        record, where = snap_record(info, runs, name)
+        if where is not None:
+            out["runs"].append(f"{RUNS_REL}/{where.name}")
+        loop = (record or {}).get("hysteresis") if snap else None
         out["hysteresis"] = loop if isinstance(loop, dict) else None
         out["hysteresis_reason"] = "" if out["hysteresis"] else (
             "not computed: needs the landed state after the snap followed back in g by "

@@ -200,6 +200,37 @@ def test_the_state_after_the_snap_is_read_from_a_relax_run(tmp_path):
     assert a["stability"] == "stable" and a["run"].endswith("relax_aR0.9_ag0_coarse")
 
 
+def test_the_state_after_the_snap_and_the_loop_are_read_from_a_snap_run(tmp_path):
+    """postbuckle --after-snap next to the case (snap_<case>): its landed state and its
+    hysteresis loop, the run listed among the case's runs; a descent that did not land
+    gives no loop."""
+    good = [_row(1.0, 0.0, 1), _row(1.1, 0.1, 1), _row(1.2, 0.2, 0, "1")]
+    d = tmp_path / "switch_aR0.9_ag0_coarse"
+    _write_run(d, good)
+    meta = {"sets": ["grid"], "alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
+            "material": "neo-hookean", "preset": None}
+    s = tmp_path / "snap_aR0.9_ag0_coarse"
+    _write_run(s, good)
+    info = json.loads((s / "run.json").read_text())
+    landed = {"stable": True, "negative_directions": 0, "delta_r": 0.3, "sulci": 6}
+    info["after_snap"] = {"status": "done", "g_loss": 1.12, "g_snap": 1.1201, "at": "bifurcation",
+                          "descent": {"status": "completed"}, "landed": landed,
+                          "hysteresis": {"g_up": 1.1201, "g_down": 1.05, "width": 0.0701}}
+    (s / "run.json").write_text(json.dumps(info))
+    c = F.case_findings(d, tmp_path, meta)
+    assert c["after_snap"]["delta_r"] == 0.3 and c["after_snap"]["g"] == 1.1201
+    assert c["after_snap"]["stability"] == "stable"
+    assert c["hysteresis"]["width"] == 0.0701 and c["hysteresis_reason"] == ""
+    assert any(r.endswith("snap_aR0.9_ag0_coarse") for r in c["runs"])
+    info["after_snap"]["landed"] = {**landed, "stable": False, "negative_directions": 2}
+    info["after_snap"]["descent"] = {"status": "contact"}
+    info["after_snap"]["hysteresis"] = None
+    (s / "run.json").write_text(json.dumps(info))
+    c = F.case_findings(d, tmp_path, meta)
+    assert c["after_snap"]["stability"] == "unstable" and c["hysteresis"] is None
+    assert "did not land" in c["hysteresis_reason"]
+
+
 def test_stable_states_below_g_c_are_found():
     segs = [{"branch": 0, "rows": [0, 3], "g": [1.0, 1.01], "delta_r": [0, 0.01]},
             {"branch": 1, "rows": [9, 12], "g": [0.95, 1.2], "delta_r": [0.2, 0.3]},
