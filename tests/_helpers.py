@@ -7,13 +7,17 @@ from organoid.progress import launcher_rank
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def load_update_readme():
-    """paper/update_readme.py as a module (it is a script, not part of the package)."""
-    spec = importlib.util.spec_from_file_location("update_readme",
-                                                  ROOT / "paper" / "update_readme.py")
+def load_paper_script(name: str):
+    """paper/<name>.py as a module (the paper scripts are scripts, not part of the package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "paper" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def load_update_readme():
+    """paper/update_readme.py as a module."""
+    return load_paper_script("update_readme")
 
 
 def assert_one_line_naming(rc, capsys, flag, status=2):

@@ -402,40 +402,11 @@ def test_mpirun_map_distributes_and_writes_once(tmp_path):
     assert par == sorted(_data_lines(tmp_path / "ser" / "phasemap.csv")) and len(par) == 4
 
 
-@own_processes
-@pytest.mark.slow
-def test_mpirun_sigterm_interrupts_every_rank(tmp_path):
-    """mpirun (Open MPI 4.1) forwards SIGINT and SIGTERM to the ranks as SIGTERM and itself
-    exits 1 after an abort whatever the ranks return; the ranks exit 143, say so once, and
-    keep every complete row."""
-    out = tmp_path / "c.csv"
-    p = subprocess.Popen(MPIRUN + ORGANOID + _sweep(out, "3000"),
-                         env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        t0 = time.monotonic()
-        while not (out.exists() and len(_data_lines(out)) >= 2):
-            assert p.poll() is None and time.monotonic() - t0 < 120
-            time.sleep(0.2)
-        p.send_signal(signal.SIGTERM)
-        _, err = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:  # a failed wait: no job outlives the test
-            p.kill()
-            p.communicate()
-    assert p.returncode in (1, 143)
-    assert "Traceback" not in err and err.count("organoid: interrupted (SIGTERM)") == 1, err
-    assert out.read_text().endswith("\n") and len(_data_lines(out)) >= 2
-
-
-@own_processes
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_organoid_mpirun_exits_with_the_interrupt_status(tmp_path, sig):
-    """organoid-mpirun forwards the signal to mpirun once and exits 128 + its number (130,
-    143) after the ranks have closed their files; mpirun alone would exit 1."""
-    out = tmp_path / "c.csv"
-    p = subprocess.Popen([sys.executable, "-m", "organoid.mpilaunch", "-n", "2",
-                          *_sweep(out, "3000")],
-                         env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _interrupt_sweep(cmd, out, sig):
+    """Start the sweep command `cmd` (writing `out`), send `sig` once it has written two
+    rows; (exit status, stderr).  No job outlives the test."""
+    p = subprocess.Popen(cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
     try:
         t0 = time.monotonic()
         while not (out.exists() and len(_data_lines(out)) >= 2):
@@ -447,7 +418,31 @@ def test_organoid_mpirun_exits_with_the_interrupt_status(tmp_path, sig):
         if p.poll() is None:
             p.kill()
             p.communicate()
-    assert p.returncode == 128 + sig, err
+    return p.returncode, err
+
+
+@own_processes
+@pytest.mark.slow
+def test_mpirun_sigterm_interrupts_every_rank(tmp_path):
+    """mpirun (Open MPI 4.1) forwards SIGINT and SIGTERM to the ranks as SIGTERM and itself
+    exits 1 after an abort whatever the ranks return; the ranks exit 143, say so once, and
+    keep every complete row."""
+    out = tmp_path / "c.csv"
+    rc, err = _interrupt_sweep(MPIRUN + ORGANOID + _sweep(out, "3000"), out, signal.SIGTERM)
+    assert rc in (1, 143)
+    assert "Traceback" not in err and err.count("organoid: interrupted (SIGTERM)") == 1, err
+    assert out.read_text().endswith("\n") and len(_data_lines(out)) >= 2
+
+
+@own_processes
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_organoid_mpirun_exits_with_the_interrupt_status(tmp_path, sig):
+    """organoid-mpirun forwards the signal to mpirun once and exits 128 + its number (130,
+    143) after the ranks have closed their files; mpirun alone would exit 1."""
+    out = tmp_path / "c.csv"
+    rc, err = _interrupt_sweep([sys.executable, "-m", "organoid.mpilaunch", "-n", "2",
+                                *_sweep(out, "3000")], out, sig)
+    assert rc == 128 + sig, err
     assert "Traceback" not in err and err.count("organoid: interrupted (SIGTERM)") == 1, err
     assert out.read_text().endswith("\n") and len(_data_lines(out)) >= 2
 

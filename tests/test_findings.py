@@ -5,25 +5,17 @@ stable-segment extraction on tables with a known answer; a failed, half-disk-onl
 unstable-at-start run is never reported as full-disk stable).
 """
 import csv
-import importlib.util
 import json
 import pathlib
 
 import pytest
-from _helpers import load_update_readme
+from _helpers import load_paper_script, load_update_readme
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FIG = ROOT / "paper" / "figures"
 
 
-def _load_findings():
-    spec = importlib.util.spec_from_file_location("findings", ROOT / "paper" / "findings.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-F = _load_findings()
+F = load_paper_script("findings")
 U = load_update_readme()
 COMMITTED = json.loads((FIG / "findings.json").read_text())
 

@@ -4,7 +4,6 @@ and the committed FE-vs-Stroh table (paper/sphere_fe_table.py)."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import math
 from pathlib import Path
@@ -12,16 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _helpers import load_paper_script
+
 ROOT = Path(__file__).resolve().parents[1]
 TABLE = ROOT / "paper" / "figures" / "sphere_fe_table.csv"
 
 
 def _table_module():
-    spec = importlib.util.spec_from_file_location("sphere_fe_table",
-                                                  ROOT / "paper" / "sphere_fe_table.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_paper_script("sphere_fe_table")
 
 
 def _rows():
