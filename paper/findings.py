@@ -706,9 +706,14 @@ def answer_markdown(data: dict) -> str:
     if snaps:
         for c in snaps:
             a = c["after_snap"]
+            tr, tf = a.get("thickness_ridge"), a.get("thickness_furrow")
+            cortex = "" if tr is None or tf is None else (
+                f"; cortical thickness {_n(tr, 4)} at the gyri, {_n(tf, 4)} at the sulci: "
+                + ("thinner at the sulci" if tf < tr else "not thinner at the sulci"))
             L.append(f"* {_where(c)}: landed at delta_r = {_n(a.get('delta_r'), 4)}, "
-                     f"{a.get('negative_directions')} unstable directions, sulci "
-                     f"{a.get('sulci')} ({a.get('run')}).")
+                     f"{a.get('negative_directions')} unstable directions "
+                     f"({a.get('stability')}), sulci {a.get('sulci')}{cortex} "
+                     f"({a.get('run')}).")
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
     for r in reasons:
@@ -717,11 +722,17 @@ def answer_markdown(data: dict) -> str:
     for c in data["cases"]:
         h = c.get("hysteresis")
         if h:
-            lo = "below the run's range" if h.get("g_down") is None else f"g = {_n(h['g_down'])}"
-            L.append(f"* {_where(c)}: the landed state, followed down in g, loses stability "
-                     f"at {lo}; the organoid snapped at g = {_n(h.get('g_up'))}"
-                     + ("" if h.get("width") is None else
-                        f": hysteresis loop of width {_n(h['width'])} in g") + ".")
+            if h.get("g_down") is not None:
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+                         f"landed state, followed down in g, loses stability at g = "
+                         f"{_n(h['g_down'])}: a hysteresis loop of width {_n(h['width'])} "
+                         "in g.")
+            elif h.get("g_stable_to") is not None:
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+                         "landed state, followed down in g, stays stable to g = "
+                         f"{_n(h['g_stable_to'])}, where that run ended "
+                         f"({h.get('down_status')}): the loop is at least "
+                         f"{_n(h['g_up'] - h['g_stable_to'])} wide in g.")
     hr = sorted({c["hysteresis_reason"] for c in data["cases"]
                  if c["status"] in (OK, HALF) and c.get("hysteresis") is None})
     for r in hr:

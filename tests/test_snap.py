@@ -99,6 +99,8 @@ def test_descent_lands_stable_or_stops_at_contact(snapped):
         assert up and down and all(r["stable"] != "" for r in up + down)
         loop = snap["hysteresis"]
         assert loop["g_down"] is None or loop["g_down"] < loop["g_up"]
+        if loop["g_down"] is None:  # stable all the way its run went down: a bound
+            assert loop["g_stable_to"] == pytest.approx(min(float(r["g"]) for r in down))
     else:
         assert snap["descent"]["status"] == "contact" and touching(last)
         assert snap["hysteresis"] is None and not snap["branches"]

@@ -10,8 +10,10 @@ the lower end of the hysteresis loop) or comes back by the fold return.
 
 Returns a dict for run.json: g_snap, the descent (steps, energy drop, status), the landed
 state (stable, negative_directions, delta_r, energy, m_dominant, sulci), the two followed
-branches (status, events) and the hysteresis loop {g_up: g_snap, g_down: where the landed
-branch loses stability going down (None: not within the run), width}.  The descent's steps
+branches (status, events, g_range) and the hysteresis loop {g_up: g_snap, g_down: where the
+landed branch loses stability going down (None: not within the run), width, g_stable_to: the
+lowest g the landed branch was followed to without losing stability (when g_down is None),
+down_status}.  The descent's steps
 (not equilibria) go to OUT/snap_descent.csv, never into observables.csv.
 """
 from __future__ import annotations
@@ -134,16 +136,24 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
             br = run_arclength(problem, sub, stability, recorder, log, direction=direction)
             if br.data.get("pre_loss") is not None:
                 br.data["pre_loss"][0].destroy()
+            lams = [p.lam for p in br.points]
             info["branches"]["up" if direction > 0 else "down"] = {
                 "branch": branch_id, "status": br.status, "message": br.message,
-                "events": br.data.get("events", [])}
+                "events": br.data.get("events", []),
+                "g_range": [min(lams), max(lams)] if lams else None}
     finally:
         landed.destroy()
         recorder.branch = 0
-    down = info["branches"]["down"]["events"]
-    g_down = next((e["g"] for e in down if e["type"] in ("stability_lost", "fold")), None)
+    down = info["branches"]["down"]
+    g_down = next((e["g"] for e in down["events"] if e["type"] in ("stability_lost", "fold")),
+                  None)
+    # without a loss going down: the landed state stays stable at least to where the
+    # followed branch ended (g_stable_to), a bound of the loop, not its end
     info["hysteresis"] = {"g_up": g_snap, "g_down": g_down,
-                          "width": None if g_down is None else g_snap - g_down}
+                          "width": None if g_down is None else g_snap - g_down,
+                          "g_stable_to": None if g_down is not None or not down["g_range"]
+                          else down["g_range"][0],
+                          "down_status": down["status"]}
     return info
 
 
