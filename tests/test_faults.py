@@ -599,3 +599,26 @@ def test_koiter_refuses_an_unresolved_critical_point(capsys):
     assert rc == 1 and "Traceback" not in err
     if launcher_rank() == 0:
         assert "below the Stroh threshold" in err and "--resolution" in err
+
+
+@pytest.mark.fem
+def test_a_run_that_fails_before_its_branch_says_why(tmp_path, monkeypatch):
+    """A check that gives up before the continuation (e.g. spurious modes below the FE
+    threshold) leaves run.json `failed` with the exception, not `interrupted`."""
+    import organoid.drivers.postbuckle as pb
+    from organoid.drivers.config import ContinuationConfig, MeshConfig, OutputConfig, \
+        PostbuckleConfig
+    from organoid.params import Params
+
+    def give_up(*args, **kwargs):
+        raise RuntimeError("no bracketed threshold")
+    monkeypatch.setattr(pb, "_arclength", give_up)
+    out = tmp_path / "run"
+    with pytest.raises(RuntimeError):
+        pb.postbuckle(PostbuckleConfig(
+            Params(0.9, 0.0), 2.0, mesh=MeshConfig(resolution="coarse"),
+            continuation=ContinuationConfig(method="arclength", switch=True),
+            output=OutputConfig(out=out, xdmf_every=-1, progress=False)))
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "failed"
+    assert info["message"] == "RuntimeError: no bracketed threshold"

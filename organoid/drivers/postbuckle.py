@@ -278,6 +278,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     status = "failed"
     timings = {}
     write_error = None   # the first file that could not be written (a full disk)
+    failure = None       # what ended the run before it had a branch
     try:
         if cfg.continuation.method == "natural":
             # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
@@ -301,6 +302,9 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     except OSError as e:  # a full disk: keep every complete row, say so in run.json
         write_error = e
         raise
+    except Exception as e:  # a solver or a check gave up before the branch: say which
+        failure = f"{type(e).__name__}: {e}"
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -311,7 +315,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             "steps": len(run.observables) - 1,
             "failed_g": br.failed_lam if br is not None else None,
             "failure_reason": br.reason if br is not None else None,
-            "message": br.message if br is not None else "interrupted",
+            "message": (br.message if br is not None else failure if failure is not None
+                        else "interrupted"),
             "wall_time": time.perf_counter() - t_start,
             "timings": {"newton_iterations": timings.get("newton_iterations", 0),
                         "solves": timings.get("solves", 0),
