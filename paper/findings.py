@@ -782,7 +782,7 @@ def readme_markdown(data: dict) -> str:
 STYLE = {"stable": "-", "unstable": "--", "symmetric_stable": ":", "unknown": ":"}
 EVENT_MARK = {"fold": "X", "stability_lost": "o", "bifurcation": "s", "contact": "*",
               "crease_threshold": "D", "biot_threshold": "^"}
-BRANCH_COLOR = {0: "tab:blue", 1: "tab:orange"}
+BRANCH_COLOR = {0: "tab:blue", 1: "tab:orange", 2: "tab:green", 3: "tab:green"}
 
 
 def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
@@ -807,7 +807,16 @@ def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
             continue
         rows = read_rows(runs / c["case"] / "observables.csv")
         domain = c.get("domain") or "half"
-        for b in (0, 1):
+        # the landed state after the snap, followed both ways (branches 2, 3 of its run)
+        snap_run = next((runs / Path(r).name for r in c["runs"][1:]
+                         if Path(r).name.startswith("snap_")), None)
+        if snap_run is not None:
+            rows = rows + [r for r in read_rows(snap_run / "observables.csv")
+                           if r.get("branch") in ("2", "3")]
+            a = c.get("after_snap") or {}
+            if a.get("g") is not None and a.get("delta_r") is not None:
+                ax.plot(a["g"], a["delta_r"], "v", color="tab:green", ms=8, zorder=5)
+        for b in (0, 1, 2, 3):
             rb = [r for r in rows if r.get("branch", "0") == str(b)]
             if not rb:
                 continue
@@ -831,6 +840,8 @@ def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
             ax.axvline(c["g_c"], color="0.6", lw=0.8, ls=":")
     handles = [Line2D([], [], color=BRANCH_COLOR[0], label="primary branch (wrinkle)"),
                Line2D([], [], color=BRANCH_COLOR[1], label="switched branch"),
+               Line2D([], [], color=BRANCH_COLOR[2], marker="v",
+                      label="after the snap (contact): landed state and its branch"),
                Line2D([], [], color="k", ls="-", label="stable (full disk)"),
                Line2D([], [], color="k", ls="--", label="unstable"),
                Line2D([], [], color="k", ls=":",
