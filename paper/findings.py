@@ -222,7 +222,10 @@ def _after_snap(info: dict, d: Path, runs: Path, name: str) -> tuple:
     if isinstance(snap, dict) and isinstance(snap.get("landed"), dict):
         # postbuckle --after-snap: the descent just past the loss of stability
         d_ = snap.get("descent") or {}
-        return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"),
+        steps = read_rows(d / "snap_descent.csv") if (d / "snap_descent.csv").exists() else []
+        touch = {k: _float(steps[-1].get(k)) for k in ("contact_pairs", "min_distance")} \
+            if steps else {}
+        return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"), **touch,
                 "g": snap.get("g_snap"), "g_loss": snap.get("g_loss"), "at": snap.get("at"),
                 **snap["landed"],
                 "stability": "stable" if snap["landed"].get("stable") else "unstable",
@@ -710,9 +713,14 @@ def answer_markdown(data: dict) -> str:
             cortex = "" if tr is None or tf is None else (
                 f"; cortical thickness {_n(tr, 4)} at the gyri, {_n(tf, 4)} at the sulci: "
                 + ("thinner at the sulci" if tf < tr else "not thinner at the sulci"))
+            pairs = a.get("contact_pairs")
+            touch = "" if pairs is None else (
+                f"; in self-contact ({pairs:.0f} barrier pairs active, smallest distance "
+                f"{_n(a.get('min_distance'), 3)})" if pairs > 0 else
+                f"; no self-contact (smallest distance {_n(a.get('min_distance'), 3)})")
             L.append(f"* {_where(c)}: landed at delta_r = {_n(a.get('delta_r'), 4)}, "
                      f"{a.get('negative_directions')} unstable directions "
-                     f"({a.get('stability')}), sulci {a.get('sulci')}{cortex} "
+                     f"({a.get('stability')}), sulci {a.get('sulci')}{touch}{cortex} "
                      f"({a.get('run')}).")
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})

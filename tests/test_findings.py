@@ -209,8 +209,14 @@ def test_the_state_after_the_snap_and_the_loop_are_read_from_a_snap_run(tmp_path
                           "descent": {"status": "completed"}, "landed": landed,
                           "hysteresis": {"g_up": 1.1201, "g_down": 1.05, "width": 0.0701}}
     (s / "run.json").write_text(json.dumps(info))
+    with open(s / "snap_descent.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["g", "delta_r", "contact_pairs", "min_distance"])
+        w.writeheader()
+        w.writerows([{"g": 1.1201, "delta_r": 0.2, "contact_pairs": 0, "min_distance": 0.05},
+                     {"g": 1.1201, "delta_r": 0.3, "contact_pairs": 4, "min_distance": 0.007}])
     c = F.case_findings(d, tmp_path, meta)
     assert c["after_snap"]["delta_r"] == 0.3 and c["after_snap"]["g"] == 1.1201
+    assert c["after_snap"]["contact_pairs"] == 4 and c["after_snap"]["min_distance"] == 0.007
     assert c["after_snap"]["stability"] == "stable"
     assert c["hysteresis"]["width"] == 0.0701 and c["hysteresis_reason"] == ""
     assert any(r.endswith("snap_aR0.9_ag0_coarse") for r in c["runs"])
