@@ -745,6 +745,15 @@ def answer_markdown(data: dict) -> str:
                  if c["status"] in (OK, HALF) and c.get("hysteresis") is None})
     for r in hr:
         L.append(f"* Hysteresis: {r}.")
+    loops = sorted((c["alpha_R"], c["alpha_gamma"], c["hysteresis"]["width"]) for c in data["cases"]
+                   if c.get("hysteresis") and c["hysteresis"].get("width") is not None
+                   and c["material"] == "neo-hookean" and c["mesh"] == "coarse")
+    for aR in sorted({a for a, _, _ in loops}):
+        row = [(ag, w) for a, ag, w in loops if a == aR]
+        L.append(f"* Width of the hysteresis loop against alpha_gamma at alpha_R = {aR:g} "
+                 "(coarse, the presets included): "
+                 + ", ".join(f"{ag:.4g}: {_n(w)}" for ag, w in row)
+                 + f": {monotone([w for _, w in row])}.")
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)"]
     return "\n".join(L)
