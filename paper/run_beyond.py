@@ -258,6 +258,34 @@ def run_one(name) -> int:
     return 0
 
 
+# After the snap, with self-contact (postbuckle --after-snap --contact ipc, coarse): the
+# state each case snaps to where its wrinkle loses stability, followed both ways in g.
+# snap_<case without its start kind> (paper/findings.py reads them next to the case).
+SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
+              "snap_aR0.9_ag0.25_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0.25"],
+              "snap_aR0.9_ag0.5_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0.5"],
+              "snap_aR0.9_ag1_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "1"],
+              "snap_wild_type_coarse": ["--mu", "900", "--gamma", "0.1", "--R-o", "400e-6",
+                                        "--R-i", "360e-6"],
+              "snap_lis1_coarse": ["--mu", "333", "--gamma", "0.1", "--R-o", "400e-6",
+                                   "--R-i", "360e-6"]}
+SNAP_OPTIONS = ["--resolution", "coarse", "--switch", "--after-snap", "--contact", "ipc",
+                "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
+                "--xdmf-every", "-1", "--no-progress", "--overwrite"]
+
+
+def snap_command(name: str) -> list[str]:
+    """The organoid command line of the snap case `name` (SNAP_CASES)."""
+    if name not in SNAP_CASES:
+        raise SystemExit(f"no snap case named {name!r} (one of {', '.join(SNAP_CASES)})")
+    return ["postbuckle", *SNAP_CASES[name], *SNAP_OPTIONS, "--out", str(OUT / name)]
+
+
+def run_snap(name: str) -> int:
+    from organoid.cli import main as organoid
+    return organoid(snap_command(name))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
@@ -268,6 +296,8 @@ def main(argv=None) -> int:
                     help="run only the case of this name (see --list), even if done")
     ap.add_argument("--summarise-only", action="store_true",
                     help="only add the finished runs on disk to the summary (no computing)")
+    ap.add_argument("--snap", metavar="NAME",
+                    help="run this after-snap case (SNAP_CASES) into its directory")
     ap.add_argument("--case", metavar="NAME",
                     help="run this case into its directory only (no summary); exit status 1 "
                          "if it fails")
@@ -277,6 +307,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     summary_path = HERE / "figures" / "beyond_summary.csv"
+    if args.snap:
+        return run_snap(args.snap)
     if args.case:
         return run_one(args.case)
     if args.summary:

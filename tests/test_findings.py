@@ -235,3 +235,20 @@ def test_stable_states_below_g_c_are_found():
             {"branch": 1, "rows": [14, 15], "g": [1.1, 1.2], "delta_r": [0.3, 0.4]}]
     w = {"segment": segs[0]}
     assert F.below_g_c(segs, w, 1.0) == [{"branch": 1, "rows": [9, 12], "g": [0.95, 1.0]}]
+
+
+def test_the_snap_runs_are_the_listed_commands():
+    """Every committed snap_ run is a case of run_beyond.SNAP_CASES, made by its command:
+    after the snap, IPC contact, switched, on the coarse mesh, with the case's parameters."""
+    rb = F.run_beyond
+    beyond = FIG / "beyond"
+    on_disk = {d.name for d in beyond.iterdir() if d.name.startswith("snap_")}
+    assert on_disk == set(rb.SNAP_CASES)
+    for name in rb.SNAP_CASES:
+        cmd = rb.snap_command(name)
+        info = json.loads((beyond / name / "run.json").read_text())
+        assert info["status"] == "completed" and info["after_snap"]["status"] == "done"
+        assert info["contact"] == "ipc" and info["switch"] and info["after_snap"] is not None
+        assert info["mesh"]["resolution"] == "coarse" and "--after-snap" in cmd
+        case = "switch_" + name.split("_", 1)[1]
+        assert json.loads((beyond / case / "run.json").read_text())["params"] == info["params"]
