@@ -30,12 +30,11 @@ from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, write_json
 from ..fem.problem import OrganoidProblem
 from ..numerics.descent import DescentOptions, descend
-from ..numerics.newton import ConvergenceError
 from ..params import Params
 from ..paths import collective, create_output_dir, describe_os_error
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
-from .landing import displacement_metric, sulci, touching
+from .landing import displacement_metric, landed_state, polish, push_scale, touching
 from .postbuckle import branch_mesh, branch_setup, stability_text, stroh_threshold
 from .rows import state_row
 from .states import load_reflected_state, load_state, state_path
@@ -94,15 +93,7 @@ class RelaxRun:
 
 def _start_switch(problem, cfg, log):
     problem.set_radial(cfg.g)
-    solver = problem.newton()
-    try:
-        solver.solve()
-    except ConvergenceError as e:
-        if log:
-            log(f"radial state at g = {cfg.g:g} not polished ({e.reason}); descending from "
-                "the interpolated one")
-    finally:
-        solver.destroy()
+    polish(problem, log)
     return {"type": "switch", "g": cfg.g}
 
 
@@ -212,9 +203,6 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     evaluator = problem.observables()
     probe = problem.probe
 
-    def scale(x):
-        return probe.signed_peak_ur(probe.displacement_p2(x))
-
     def monitor(pt):
         obs = evaluator.evaluate(cfg.g)
         stab = point_stability.at((pt.index, cfg.g))
@@ -247,7 +235,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     write_error = None
     try:
         branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                         point_stability.descent_stability(), cfg.descent, scale=scale,
+                         point_stability.descent_stability(), cfg.descent, scale=push_scale(probe),
                          monitors=[monitor], stop=lambda pt: touching(run.rows[-1]), log=note)
         if branch.status == "stopped":
             branch.status = "contact"
@@ -259,15 +247,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
         run.branch = branch
         status = branch.status
         last = run.rows[-1]
-        info["final"] = {
-            "stable": bool(last.get("stable") == 1),
-            "negative_directions": last.get("negative_directions"),
-            "delta_r": last["delta_r"], "energy": branch.points[-1].data["energy"],
-            "sulci": sulci(evaluator.curves(), probe.half),
-            "contact_pairs": last.get("contact_pairs"),
-            "min_distance": last.get("min_distance"),
-            "self_contact": last.get("self_contact"),
-            "m_dominant": last.get("m_dominant")}
+        info["final"] = landed_state(last, branch.points[-1].data["energy"],
+                                     evaluator.curves(), probe.half)
         info["message"] = branch.message
     except KeyboardInterrupt:
         status = "interrupted"

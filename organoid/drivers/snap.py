@@ -23,9 +23,8 @@ from dataclasses import dataclass, replace
 from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog
 from ..numerics.descent import DescentOptions, descend
-from ..numerics.newton import ConvergenceError
 from .branch import run_arclength
-from .landing import displacement_metric, sulci, touching
+from .landing import displacement_metric, landed_state, polish, push_scale, touching
 from .rows import state_row
 
 LANDED_UP, LANDED_DOWN = 2, 3
@@ -46,23 +45,6 @@ class SnapOptions:
         return g_loss + max(self.dg_min, self.dg * (g_loss - 1.0))
 
 
-def _polish(problem) -> bool:
-    """Newton at the fixed g from the state in problem.w (the unstable continuation of a
-    branch past a bifurcation, the radial state past a subcritical onset); past a fold
-    there is no equilibrium nearby, and the descent starts from the state as it is."""
-    backup = problem.vector().copy()
-    solver = problem.newton()
-    try:
-        solver.solve()
-        return True
-    except ConvergenceError:
-        problem.set_vector(backup)
-        return False
-    finally:
-        solver.destroy()
-        backup.destroy()
-
-
 def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: str,
                options: SnapOptions = SnapOptions(), out=None, log=None) -> dict:
     """Snap from the state w_vec (a PETSc Vec of problem.w's space, not destroyed here)
@@ -76,7 +58,7 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
     else:
         problem.set_vector(w_vec)
         problem.set_g(g_snap)
-    polished = _polish(problem)
+    polished = polish(problem)
     evaluator = problem.observables()
     probe = problem.probe
     rows = []
@@ -102,7 +84,7 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
     try:
         descent = descend(problem.continuation_problem(), displacement_metric(problem.om),
                           stability.descent_stability(), options.descent,
-                          scale=lambda x: probe.signed_peak_ur(probe.displacement_p2(x)),
+                          scale=push_scale(probe),
                           monitors=[monitor], stop=stop, log=log)
     finally:
         if csv is not None:
@@ -113,13 +95,9 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
     info["descent"] = {"status": "contact" if descent.status == "stopped" else descent.status,
                        "message": descent.message, "steps": len(rows) - 1,
                        "energy_start": energies[0], "energy_end": energies[-1]}
-    info["landed"] = {"stable": landed_stable,
-                      "negative_directions": last.get("negative_directions"),
-                      "delta_r": last["delta_r"], "energy": energies[-1],
-                      "m_dominant": last.get("m_dominant"),
-                      "sulci": sulci(evaluator.curves(), probe.half),
-                      "thickness_ridge": last.get("thickness_ridge"),
-                      "thickness_furrow": last.get("thickness_furrow")}
+    # landed: a descent that ran its course to a state stable on the full disk
+    info["landed"] = {**landed_state(last, energies[-1], evaluator.curves(), probe.half),
+                      "stable": landed_stable}
     if not landed_stable:
         if log:
             log(f"after the snap: the descent ended without a stable state "
