@@ -199,14 +199,20 @@ def _replace(text: str, name: str, block: str) -> str:
                   lambda m: m.group(1) + "\n" + block + "\n" + m.group(2), text, flags=re.S)
 
 
-def update_page(page: pathlib.Path) -> list[str]:
-    text, done = page.read_text(), []
-    for name, (_, new) in blocks(page).items():
+def _write_blocks(path: pathlib.Path, found: dict) -> list[str]:
+    """Write into path the generated blocks `found` (name -> (now, new or None)); the names
+    written."""
+    text, done = path.read_text(), []
+    for name, (_, new) in found.items():
         if new is not None:
             text = _replace(text, name, new)
             done.append(name)
-    page.write_text(text)
+    path.write_text(text)
     return done
+
+
+def update_page(page: pathlib.Path) -> list[str]:
+    return _write_blocks(page, blocks(page))
 
 
 def run_command(args: list[str]) -> str:
@@ -242,13 +248,7 @@ def readme_blocks(readme: pathlib.Path = README) -> dict[str, tuple[str, str | N
 
 def update_readme_data(readme: pathlib.Path = README) -> list[str]:
     """Write the README's data blocks (README_GENERATED); the names written."""
-    text, done = readme.read_text(), []
-    for name, (_, new) in readme_blocks(readme).items():
-        if new is not None:
-            text = _replace(text, name, new)
-            done.append(name)
-    readme.write_text(text)
-    return done
+    return _write_blocks(readme, readme_blocks(readme))
 
 
 def update_readme(readme: pathlib.Path = README) -> bool:
