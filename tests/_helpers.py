@@ -2,9 +2,14 @@
 import importlib.util
 import pathlib
 
-from organoid.progress import launcher_rank
+import pytest
+
+from organoid.progress import launcher_rank, started_by_launcher
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+# a test that starts processes of its own (mpirun, a pty, a command) runs serially only
+own_processes = pytest.mark.skipif(started_by_launcher(), reason="starts its own processes")
 
 
 def load_paper_script(name: str):

@@ -54,7 +54,6 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     st = branch.stability
     stable = np.array([s["stable"] for s in st[1:]])  # [0]: the critical state itself
     neg = np.array([s["negative_directions"] for s in st[1:]])
-    anti = np.array([s["negative_directions_antisymmetric"] for s in st[1:]])
     lam = np.array([s["lambda_min"] for s in st[1:]])
     neutral = np.array([s["neutral_directions"] for s in st[1:]])
     solved = np.array([s["eigen_solved"] == 1 for s in st[1:]])

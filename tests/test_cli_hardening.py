@@ -10,9 +10,10 @@ from organoid.cli import main
 from organoid.params import ParameterError, Params
 from organoid.progress import launcher_rank, started_by_launcher
 
+from _helpers import own_processes
+
 FAST = ["--m-max", "20"]
 PHYS = ["--mu", "900", "--gamma", "0.1", "--R-o", "4e-4", "--R-i", "3.6e-4"]
-own_processes = pytest.mark.skipif(started_by_launcher(), reason="starts its own processes")
 
 
 @pytest.fixture

@@ -169,7 +169,6 @@ def test_arclength_in_the_load_follows_the_contact_branch():
 
 @pytest.mark.mpi
 def test_stability_hessian_and_descent_see_the_term():
-    import dolfinx.fem as fem
     import ufl
     from organoid.numerics.descent import DescentOptions, descend
     from organoid.numerics.stability import Stability

@@ -20,9 +20,10 @@ from organoid.cli import main
 from organoid.params import ParameterError
 from organoid.progress import launcher_rank, started_by_launcher
 
+from _helpers import own_processes
+
 FAST = ["--m-max", "20"]
 ORGANOID = [sys.executable, "-m", "organoid"]
-own_processes = pytest.mark.skipif(started_by_launcher(), reason="starts its own processes")
 MPIRUN = ["mpirun", "--oversubscribe", "-n", "2"] + (["--allow-run-as-root"]
                                                       if os.geteuid() == 0 else [])
 

@@ -13,6 +13,8 @@ import pytest
 
 from organoid.progress import StatusLine, started_by_launcher
 
+from _helpers import own_processes
+
 
 def _feed(line):
     line.update(state=0, g="1.000000", delta_r="0.00000", stability="stable")
@@ -73,7 +75,7 @@ def _env():
 
 
 @pytest.mark.fem
-@pytest.mark.skipif(started_by_launcher(), reason="starts its own process")
+@own_processes
 def test_postbuckle_status_on_a_terminal_and_in_a_pipe(tmp_path):
     """The command itself: through a pipe one plain line per state on stderr; on a
     pseudo-terminal the same fields on one line rewritten in place."""

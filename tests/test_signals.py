@@ -12,12 +12,12 @@ from pathlib import Path
 
 import pytest
 
-from organoid.progress import started_by_launcher
 from organoid.signals import Terminated, exit_status, handle_signals, signal_name
+
+from _helpers import own_processes
 
 ORGANOID = [sys.executable, "-m", "organoid"]
 # these tests start their own processes: not under mpirun (every rank would start them)
-own_processes = pytest.mark.skipif(started_by_launcher(), reason="starts its own processes")
 
 
 def _env():
