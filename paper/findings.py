@@ -213,11 +213,10 @@ def snap_record(info: dict, runs: Path, name: str) -> tuple:
     return None, None
 
 
-def _after_snap(info: dict, d: Path, runs: Path, name: str) -> tuple:
-    """(the landed state, reason if none): from the after-snap record of the run or of
-    its snap_ run (snap_record), else from a relax run next to it (relax_<case without
-    its start kind>)."""
-    snap, where = snap_record(info, runs, name)
+def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
+    """(the landed state, reason if none): from the after-snap record `snap` of the run
+    d or of its snap_ run `where` (snap_record), else from a relax run next to it
+    (relax_<case without its start kind>)."""
     d = where or d
     if isinstance(snap, dict) and isinstance(snap.get("landed"), dict):
         # postbuckle --after-snap: the descent just past the loss of stability
@@ -326,9 +325,9 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
         if status == OK and out["g_c"] is not None:
             out["below_g_c"] = below_g_c(segs, out["wrinkle"], out["g_c"])
         out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
-        snap, why = _after_snap(info, d, runs, name)
-        out["after_snap"], out["after_snap_reason"] = snap, why or ""
         record, where = snap_record(info, runs, name)
+        snap, why = _after_snap(record, where, d, runs, name)
+        out["after_snap"], out["after_snap_reason"] = snap, why or ""
         if where is not None:
             out["runs"].append(f"{RUNS_REL}/{where.name}")
         loop = (record or {}).get("hysteresis") if snap else None
