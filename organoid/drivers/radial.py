@@ -311,17 +311,19 @@ def _brent(f, a, b, fa, fb, xtol, maxiter=40):
     return brentq(fc, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=maxiter)
 
 
-def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.03,
+def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.005,
                  xtol: float = 1e-6, max_expand: int = 6, stroh=None,
                  resolution: str = "", mesh_kind: str = "") -> FEThreshold:
-    """Root in g of the smallest eigenvalue, bracketed around g_guess (the Stroh g_cr)."""
+    """Root in g of the smallest eigenvalue, bracketed around g_guess (the Stroh g_cr).
+    The bracket is narrow (FE and Stroh agree to about 1e-3 on the default meshes) and
+    widened, doubling, while it holds no sign change: fewer eigen-solves, and the
+    smallest eigenvalue is smooth near the root (further away another mode can take over)."""
     history = []
-    last = {}   # the last spectrum computed, by g: the root is usually Brent's last point
+    spectra = {}   # every spectrum computed, by g: the root is one of Brent's points
 
     def smallest(g):
         spec = spectrum_at(problem, g)
-        last.clear()
-        last[g] = spec
+        spectra[g] = spec
         p = spec.smallest
         history.append((g, p.eigenvalue, p.m, p.localisation))
         return p.eigenvalue
@@ -332,11 +334,13 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
     k = 0
     while fa < 0 and a > 1.0 and k < max_expand:
         b, fb = a, fa
+        width *= 2
         a = max(1.0, a - width)
         fa = smallest(a)
         k += 1
     while fb > 0 and k < max_expand:
         a, fa = b, fb
+        width *= 2
         b = b + width
         fb = smallest(b)
         k += 1
@@ -351,7 +355,7 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
         raise SpuriousModeError(f"{ine.unstable} unstable direction(s) at g = {a:.6g}, below the "
                                 f"bracketed threshold ({problem.element} on this mesh)")
     g_cr = _brent(smallest, a, b, fa, fb, xtol)
-    spec = last[g_cr] if g_cr in last else spectrum_at(problem, g_cr)
+    spec = spectra[g_cr] if g_cr in spectra else spectrum_at(problem, g_cr)
     # wavenumber: the eigenpair nearest zero at the root
     crit = min(spec.pairs, key=lambda p: abs(p.eigenvalue))
     history.append((g_cr, crit.eigenvalue, crit.m, crit.localisation))
