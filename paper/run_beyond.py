@@ -255,7 +255,7 @@ def run_one(name) -> int:
     row = run_case(*case_by_name(name))
     if MPI.COMM_WORLD.rank == 0:
         (OUT / name / ROW_FILE).write_text(json.dumps(row, indent=1, default=str))
-    return 0
+    return 0 if row.get("status") == "completed" else 1
 
 
 # After the snap, with self-contact (postbuckle --after-snap --contact ipc, coarse): the
@@ -268,17 +268,25 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               "snap_wild_type_coarse": ["--mu", "900", "--gamma", "0.1", "--R-o", "400e-6",
                                         "--R-i", "360e-6"],
               "snap_lis1_coarse": ["--mu", "333", "--gamma", "0.1", "--R-o", "400e-6",
-                                   "--R-i", "360e-6"]}
-SNAP_OPTIONS = ["--resolution", "coarse", "--switch", "--after-snap", "--contact", "ipc",
+                                   "--R-i", "360e-6"],
+              # the mesh-convergence partner of the coarse case
+              "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
+SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
+
+
+def snap_resolution(name: str) -> str:
+    """The mesh of a snap case: its name's last part (coarse or default)."""
+    return name.rsplit("_", 1)[1]
 
 
 def snap_command(name: str) -> list[str]:
     """The organoid command line of the snap case `name` (SNAP_CASES)."""
     if name not in SNAP_CASES:
         raise SystemExit(f"no snap case named {name!r} (one of {', '.join(SNAP_CASES)})")
-    return ["postbuckle", *SNAP_CASES[name], *SNAP_OPTIONS, "--out", str(OUT / name)]
+    return ["postbuckle", *SNAP_CASES[name], "--resolution", snap_resolution(name),
+            *SNAP_OPTIONS, "--out", str(OUT / name)]
 
 
 def run_snap(name: str) -> int:

@@ -17,8 +17,9 @@ def _threshold_json(capsys, *args):
 
 def test_json_has_exactly_the_documented_keys(capsys):
     d = _threshold_json(capsys, "--alpha-R", "0.9", "--alpha-gamma", "0.5")
-    assert set(d) == {"alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "g_m", "material",
-                      "growth"}
+    assert set(d) == {"geometry", "alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "g_m",
+                      "material", "growth"}
+    assert d["geometry"] == "disk"
     assert d["material"] == {"name": "neo-hookean"} and d["growth"] == {"name": "isotropic"}
     assert isinstance(d["m_cr"], int)
     assert d["g_m"][str(d["m_cr"])] == d["g_cr"]

@@ -73,7 +73,7 @@ def _work(args, params, tissue) -> int:
         print(f"organoid: {e}", file=sys.stderr)
         return EXIT_FAILED
     if args.json:
-        print(json.dumps(th.as_dict()))
+        print(json.dumps({"geometry": args.geometry, **th.as_dict()}))
         return EXIT_OK
     if sphere:
         print(f"sphere: alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}")
