@@ -212,6 +212,12 @@ class SphereThreshold:
     tissue: Tissue = PAPER_TISSUE
     g_limit: str = ""
 
+    @property
+    def m_cr(self) -> int:
+        """l_cr under the disk threshold's name: the critical wavenumber the FE drivers
+        read of either geometry."""
+        return self.l_cr
+
     def as_dict(self) -> dict:
         return {"geometry": "sphere", "alpha_R": self.params.alpha_R,
                 "alpha_gamma": self.params.alpha_gamma, "g_cr": self.g_cr, "l_cr": self.l_cr,

@@ -19,15 +19,17 @@ from ..numerics.continuation import ContinuationOptions
 from ..numerics.newton import NewtonOptions
 from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
-from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
-                     check_int_range, params_from_args, tissue_from_args)
+from .common import (EXIT_FAILED, EXIT_OK, UsageError, add_dimensionless,
+                     add_model_options, check_int_range, params_from_args, tissue_from_args)
 from .fe import (add_contact_parameters, add_domain_option, add_fe_options,
-                 check_contact_args, petsc_options_from_args)
+                 add_geometry_option, check_contact_args, check_geometry_inputs,
+                 petsc_options_from_args)
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
 
 
 def add_arguments(p):
+    add_geometry_option(p)
     add_dimensionless(p)
     p.add_argument("--g-max", type=float, required=True, help="continue up to g = g_max > 1")
     p.add_argument("--imperfection", type=float,
@@ -80,6 +82,11 @@ def add_arguments(p):
                         "OUT/snap_descent.csv the descent; run.json after_snap: the landed "
                         "state and the hysteresis loop)")
     add_contact_parameters(p)
+    p.add_argument("--sectors", type=int, metavar="M",
+                   help="--geometry sphere: the stability of every state in the Fourier "
+                        "sectors m = 1..M about the axis and the torsion besides the "
+                        "axisymmetric one (default 2 l_cr + 2; 0: within axisymmetric "
+                        "perturbations only)")
     p.add_argument("--no-stability", action="store_true",
                    help="skip the Hessian inertia and eigenvalues at every state")
     p.add_argument("--eigenpairs", default="needed", choices=EIGENPAIRS,
@@ -118,7 +125,8 @@ FLAGS = {
     "study.perturb": "--perturb", "study.contact": "--contact",
     "study.after_snap": "--after-snap",
     "study.contact_dhat": "--contact-dhat", "study.contact_kappa": "--contact-kappa",
-    "output.xdmf_every": "--xdmf-every",
+    "output.xdmf_every": "--xdmf-every", "study.sectors": "--sectors",
+    "params.alpha_k": "--alpha-k", "study.secondary": "--after-snap",
 }
 
 
@@ -127,6 +135,20 @@ def config_from_args(args) -> PostbuckleConfig:
     which validate them (a ConfigError is reported with its flag), before any
     finite-element work (the output directory too: on rank 0, for every rank)."""
     params = params_from_args(args)
+    sphere = args.geometry == "sphere"
+    if sphere:
+        check_geometry_inputs(args, params)
+        if args.contact == "ipc":
+            raise UsageError("--contact ipc: the sphere has no contact model")
+        if args.refine_furrows is not None:
+            raise UsageError("--refine-furrows is not available for the sphere")
+        if args.imperfection is not None or args.perturb is not None:
+            raise UsageError("--imperfection/--perturb: the sphere starts from its radial "
+                             "path switched onto the critical degree (--switch), without "
+                             "an imperfection")
+        if args.continuation != "arclength":
+            raise UsageError("--continuation: the sphere's run is arclength (switched)")
+        args.switch = True
     check_contact_args(args)
     copt = ContinuationOptions()
     if args.dg_max is not None:
@@ -140,7 +162,8 @@ def config_from_args(args) -> PostbuckleConfig:
                                                      args.refine_surface[1])
     try:
         cfg = PostbuckleConfig(
-            params=params, g_max=args.g_max, model=OrganoidModel(tissue),
+            params=params, g_max=args.g_max,
+            model=OrganoidModel(tissue, geometry=args.geometry),
             mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind,
                             refine_surface=refine, domain=args.domain),
             solver=SolverConfig(
@@ -155,7 +178,8 @@ def config_from_args(args) -> PostbuckleConfig:
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
                               stability=not args.no_stability, contact=args.contact,
                               after_snap=args.after_snap, contact_dhat=args.contact_dhat,
-                              contact_kappa=args.contact_kappa, eigenpairs=args.eigenpairs),
+                              contact_kappa=args.contact_kappa, eigenpairs=args.eigenpairs,
+                              sectors=args.sectors),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))
     except ConfigError as e:

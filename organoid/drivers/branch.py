@@ -47,14 +47,14 @@ from ..numerics.arclength import (ArclengthNewtonError, ArclengthOptions,
 from ..numerics.branch import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED,
                                Branch)
 from ..numerics.continuation import PseudoArclength, continuation
-from ..fem.energy import PAPER_MODEL
+from ..fem.energy import BALL, PAPER_MODEL
 from ..numerics.koiter import koiter_coefficients
 from ..fem.mesh import build_mesh
 from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH
 from ..numerics.petsctools import PREFIXES
 from ..numerics.newton import NewtonOptions
 from ..stroh import critical_threshold
-from .radial import (RadialProblem, ThresholdMismatchError, fe_threshold,
+from .radial import (POLISH_BALL, RadialProblem, ThresholdMismatchError, fe_threshold,
                      threshold_mismatch)
 
 CONTINUATIONS = ("natural", "arclength")
@@ -102,6 +102,9 @@ def make_events(problem, stability, observe):
         if getattr(stability, "anti", None) is not None:
             events.append(("eigenvalue_antisymmetric",
                            lambda st: stability.parity(_key(st), "antisymmetric")))
+        if getattr(stability, "fourier", None):
+            events.append(("eigenvalue_nonaxisymmetric",
+                           lambda st: stability.parity(_key(st), "nonaxisymmetric")))
     events.append(("crease_threshold", lambda st: observe(st).furrow_stretch - CREASE_STRETCH))
     events.append(("biot_threshold", lambda st: observe(st).furrow_stretch - BIOT_STRETCH))
     if not math.isnan(observe_first_gap(problem)):
@@ -133,11 +136,16 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                     stab.get("negative_directions_antisymmetric", ""),
                 "lambda_min": stab.get("lambda_min"), "m_lambda_min": stab.get("m_lambda_min"),
                 "eigen_check": stab.get("eigen_check", ""),
-                "furrow_stretch": obs.furrow_stretch}
+                "furrow_stretch": obs.furrow_stretch,
+                **{k: stab[k] for k in ("negative_directions_axisymmetric",
+                                        "negative_directions_nonaxisymmetric",
+                                        "unstable_orders") if k in stab}}
         before = points_info.get(ev.index - 1, {}).get("negative_directions", -1)
         after = points_info.get(ev.index, {}).get("negative_directions", -1)
-        eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric")
-        sector = "antisymmetric" if ev.type == "eigenvalue_antisymmetric" else "symmetric"
+        eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric",
+                            "eigenvalue_nonaxisymmetric")
+        sector = {"eigenvalue_antisymmetric": "antisymmetric",
+                  "eigenvalue_nonaxisymmetric": "nonaxisymmetric"}.get(ev.type, "symmetric")
         if eigen and not (ev.located and math.isfinite(ev.lam)):
             # not located (near a branch point the bordered system is singular and the
             # trial corrections can fail): interpolate the lowest eigenvalue between the
@@ -152,9 +160,11 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
             kind = "bifurcation"
             base["sector"] = sector
             one_sector = stab.get("negative_directions_antisymmetric", "") == ""
-            if (sector == "antisymmetric" or one_sector) and _phase_crossing(
-                    points_info, ev.index, "negative_directions_antisymmetric"
-                    if sector == "antisymmetric" else "negative_directions"):
+            held = {"antisymmetric": "negative_directions_antisymmetric",
+                    "nonaxisymmetric": "negative_directions_nonaxisymmetric"}.get(
+                        sector, "negative_directions")
+            if (sector != "symmetric" or one_sector) and _phase_crossing(
+                    points_info, ev.index, held):
                 # the pattern's rotation changing sign on the mesh: neutral, no branch
                 kind = "neutral_rotation"
         elif ev.type == "self_contact":
@@ -607,7 +617,10 @@ def critical_point(params, om, element, model, th, petsc_options=None,
     and the interface: on the free boundary for a surface mode, on the interface for an
     interface mode (scaled by its free-boundary u_r, an interface mode's amplitude would be
     hundreds of times the switch amplitude and the Koiter coefficients as large)."""
-    problem = RadialProblem(params, om, element, model=model, petsc_options=petsc_options)
+    # the ball's radial path is not polished (organoid.drivers.radial.POLISH_BALL)
+    kw = {"polish": POLISH_BALL} if model.geometry is BALL else {}
+    problem = RadialProblem(params, om, element, model=model, petsc_options=petsc_options,
+                            **kw)
     fth = fe_threshold(problem, th.g_cr, stroh=th, xtol=xtol)
     # the state at the critical point, without a Newton solve on its singular Jacobian
     problem.at_extrapolated(fth.g_cr, CRITICAL_STATE_DG * fth.g_cr)

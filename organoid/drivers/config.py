@@ -183,6 +183,9 @@ class StudyConfig:
     secondary: bool = False
     secondary_stop_delta_r: float = 0.3
     after_snap: bool = False
+    # the ball: the largest Fourier order whose sector is computed at every state
+    # (organoid.fem.sectors; None: default_sectors(l_cr), 0: the axisymmetric one only)
+    sectors: int | None = None
 
     def __post_init__(self):
         if self.imperfection is not None:
@@ -199,6 +202,10 @@ class StudyConfig:
         _positive("study.contact_kappa", self.contact_kappa)
         if self.contact != "ipc" and (self.contact_dhat, self.contact_kappa) != (None, None):
             raise ConfigError("study.contact_dhat", "the barrier parameters need contact ipc")
+        if self.sectors is not None and not (int(self.sectors) == self.sectors
+                                             and 0 <= self.sectors <= 200):
+            raise ConfigError("study.sectors", f"must be an integer in [0, 200], got "
+                                               f"{self.sectors!r}")
 
     def contact_params(self) -> ContactParams | None:
         """The IPC barrier's parameters of contact "ipc" (None: no barrier)."""
@@ -259,6 +266,33 @@ class PostbuckleConfig:
         if st.after_snap and (co.method != "arclength" or not st.stability):
             raise ConfigError("study.after_snap", "needs the arclength continuation with "
                               "the stability of every state")
+        self._check_ball()
+
+    def _check_ball(self):
+        """The ball's run: switched from its radial path (no imperfection of the disk's
+        shape), on the half plane, no contact, no springs; the sectors are the ball's."""
+        st, co = self.study, self.continuation
+        if self.model.geometry.name != "sphere":
+            if st.sectors is not None:
+                raise ConfigError("study.sectors", "are the ball's Fourier sectors (geometry "
+                                  "sphere)")
+            return
+        if self.params.alpha_k != 0.0:
+            raise ConfigError("params.alpha_k", "must be 0 for the sphere (no Matrigel "
+                              "springs)")
+        if co.method != "arclength" or not co.switch:
+            raise ConfigError("continuation.switch", "is how the sphere starts: arclength "
+                              "from its radial path switched onto the critical degree")
+        if self.mesh.domain != "half":
+            raise ConfigError("mesh.domain", "the sphere is meshed in its meridional half "
+                              "plane (domain half)")
+        if self.mesh.refine_surface:
+            raise ConfigError("mesh.refine_surface", "is not available for the sphere")
+        if st.contact != "none":
+            raise ConfigError("study.contact", "the sphere has no contact model (none only)")
+        if st.after_snap or st.secondary:
+            raise ConfigError("study.after_snap" if st.after_snap else "study.secondary",
+                              "is not available for the sphere")
 
     # ---- derived -----------------------------------------------------------------------
     @property
@@ -281,6 +315,16 @@ class PostbuckleConfig:
         """Natural continuation up to g_max, steps limited near g_cr (None: no limit)."""
         co = self.continuation
         return Natural(self.g_max, co.natural, tuple(co.landings), g_cr, self.solver.newton)
+
+    def sectors(self, th) -> int:
+        """The largest Fourier order computed at every state (0: none; the disk's runs
+        have none), given the Stroh threshold th (None: none found)."""
+        if self.model.geometry.name != "sphere":
+            return 0
+        if self.study.sectors is not None:
+            return int(self.study.sectors)
+        from ..fem.sectors import default_sectors
+        return default_sectors(th.m_cr if th is not None else 2)
 
     def branch_study(self) -> BranchStudy:
         """How the arclength phases follow the branch."""

@@ -17,7 +17,9 @@ from .. import __version__
 from ..params import ParameterError
 from ..paths import collective, create_output_dir
 from ..progress import StatusLine, quiet_jit_logs
+from ..sphere_stroh import sphere_threshold
 from ..stroh import NoRootError, critical_threshold
+from ..fem.energy import BALL
 from ..fem import compat
 from ..fem.imperfection import check_compatible, eigenvector_imperfection, stroh_imperfection
 from ..fem.mesh import build_mesh, refine_near_surface
@@ -90,6 +92,7 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
     """Everything that made the run (run.json before the first step)."""
     om, disc, imp = problem.om, problem.disc, problem.imperfection
     co, st = cfg.continuation, cfg.study
+    ball = cfg.model.geometry is BALL
     return {
         "package": "organoid", "version": __version__,
         "dolfinx": compat.DOLFINX_VERSION, "mpi_ranks": comm.size,
@@ -114,10 +117,25 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
         "contact_stiffness": st.contact_stiffness if st.contact == "symmetry" else 0.0,
         "contact_barrier": None if problem.contact is None else problem.contact.describe(),
         "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None,
-                  "source": "organoid.stroh.critical_threshold"},
+                  "source": ("organoid.sphere_stroh.sphere_threshold" if ball
+                             else "organoid.stroh.critical_threshold")},
+        **({"geometry": "sphere", "stability_sectors": ball_sectors(cfg, th)} if ball else {}),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
         "status": "running",
     }
+
+
+def ball_sectors(cfg, th) -> dict:
+    """What the stability columns of a ball's run cover (run.json stability_sectors)."""
+    M = cfg.sectors(th) if cfg.study.stability else 0
+    return {"axisymmetric": "the meridional problem: stability within axisymmetric "
+                            "perturbations (negative_directions_axisymmetric)",
+            "fourier_orders": list(range(1, M + 1)), "torsion": M > 0,
+            "counting": "negative_directions = negative_directions_axisymmetric + "
+                        "negative_directions_nonaxisymmetric; each order m >= 1 counted "
+                        "twice (its cos and sin polarisations), the torsion once; the rigid "
+                        "rotations (torsion, m = 1) are neutral_directions; stable: in every "
+                        "sector computed (docs/theory/sphere.md, Fourier sectors)"}
 
 
 def stroh_threshold(cfg):
@@ -125,6 +143,8 @@ def stroh_threshold(cfg):
     RelaxConfig; None: none below g = 4)."""
     p = cfg.params
     try:
+        if cfg.model.geometry is BALL:
+            return sphere_threshold(p.alpha_R, p.alpha_gamma, tissue=cfg.model.tissue)
         return critical_threshold(p.alpha_R, p.alpha_gamma, p.alpha_k, tissue=cfg.model.tissue)
     except NoRootError:
         return None
@@ -135,7 +155,8 @@ def branch_mesh(cfg: PostbuckleConfig, th, comm):
     cfg.mesh.resolve_mode) along Theta, refined near the surface if cfg.mesh.refine_surface."""
     modes = [m for m in (th.m_cr if th else None, cfg.mesh.resolve_mode) if m is not None]
     om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
-                    resolve_mode=max(modes) if modes else None, domain=cfg.mesh.domain)
+                    resolve_mode=max(modes) if modes else None, domain=cfg.mesh.domain,
+                    geometry=cfg.model.geometry.name)
     if cfg.mesh.refine_surface:
         om = refine_near_surface(om, *cfg.mesh.refine_surface)
     return om
@@ -149,7 +170,8 @@ def branch_setup(cfg: PostbuckleConfig, om, th):
     violation = check_compatible(imp, om)
     problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.problem_model(), imp,
                               cfg.solver.petsc_options, contact=cfg.study.contact_params())
-    stability = (problem.state_stability(eigenpairs=cfg.study.eigenpairs)
+    stability = (problem.state_stability(eigenpairs=cfg.study.eigenpairs,
+                                         orders=cfg.sectors(th))
                  if cfg.study.stability else None)
     return problem, stability, violation
 

@@ -401,6 +401,45 @@ def check_threshold(params: Params, resolution: str = "default",
             problem.destroy()
 
 
+@dataclass(frozen=True)
+class SectorThreshold:
+    """The root in g of the lowest eigenvalue of the ball's Fourier sector m
+    (organoid.fem.sectors; "torsion" for m = 0) on the radial path, NaN if it has no
+    sign change in the bracket."""
+    m: int
+    g_cr: float
+    evaluations: int
+
+
+def sector_thresholds(problem: RadialProblem, orders, g_guess: float,
+                      rel_bracket: float = 0.03, xtol: float = 1e-6, nev: int = 4) -> list:
+    """SectorThreshold of each order m in `orders` on the ball's radial path of `problem`
+    (bracketed in g_guess (1 -+ rel_bracket)).  At the spherically symmetric state the
+    spectrum does not depend on the order: sector m has the degrees l >= m, each with its
+    g_l, so its root is the axisymmetric one for every m <= l_cr (the check of the
+    sectors' derivation, tests/test_sphere_sectors.py)."""
+    from ..fem.sectors import FourierSector
+    if problem.model.geometry is not BALL:
+        raise ParameterError("the Fourier sectors are the ball's (geometry sphere)")
+    out = []
+    for m in orders:
+        st = FourierSector(problem.problem, m).stability(nev=nev, label=lambda: problem.g)
+        count = [0]
+
+        def lowest(g, st=st):
+            problem.at(g)
+            count[0] += 1
+            return st.spectrum().smallest.eigenvalue
+        try:
+            a, b = g_guess * (1 - rel_bracket), g_guess * (1 + rel_bracket)
+            fa, fb = lowest(a), lowest(b)
+            root = _brent(lowest, a, b, fa, fb, xtol) if fa > 0 > fb else math.nan
+        finally:
+            st.destroy()
+        out.append(SectorThreshold(int(m), float(root), count[0]))
+    return out
+
+
 def mode_thresholds_fe(problem: RadialProblem, modes, g_stroh: dict, rel_bracket=0.03,
                        xtol: float = 1e-6, nev: int = 12) -> list:
     """Per-mode FE thresholds: the g at which the smallest eigenvalue with dominant
@@ -529,7 +568,7 @@ def inertia_path(params, gs, element, resolution, mesh_kind, m_max=200, on_row=N
 
 __all__ = ["FE_THRESHOLD_TOL", "ThresholdMismatchError", "threshold_mismatch",
            "RadialProblem", "Spectrum", "Eigenpair", "Inertia", "FEThreshold",
-           "ModeThresholdFE", "EigenSolveError", "InertiaError", "NotBracketedError",
+           "ModeThresholdFE", "SectorThreshold", "sector_thresholds", "EigenSolveError", "InertiaError", "NotBracketedError",
            "SpuriousModeError", "StabilityError", "make_problem", "spectrum_at", "inertia_at",
            "fe_threshold", "check_threshold", "stroh_threshold", "critical_wavenumber", "mode_thresholds_fe", "critical_eigenvector",
            "stroh_count", "stroh_table", "g_path", "inertia_path", "INERTIA_COLUMNS",

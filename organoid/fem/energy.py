@@ -298,3 +298,97 @@ PAPER_MODEL = OrganoidModel()
 def total_energy(u, p, c: Coefficients, om, dX=None, model: OrganoidModel = PAPER_MODEL) -> Energy:
     """The energy of `model` (default: the paper's neo-Hookean tissue, isotropic growth)."""
     return model.energy(u, p, c, om, dX)
+
+
+# ---- the non-axisymmetric Fourier sectors of an axisymmetric state of the ball ------------
+# The order-m perturbation u = a cos(m phi) e_R + c sin(m phi) e_phi + b cos(m phi) e_Z,
+# delta p = q cos(m phi) about an axisymmetric state (docs/theory/sphere.md, "Fourier
+# sectors").  Its unknowns are (b, s, d) with a = s + d, c = s - d: s and d multiply
+# exp(i (m + 1) phi) and exp(-i (m - 1) phi) in u_x + i u_y, so that the regularity on the
+# axis is a Dirichlet condition on each of them (SECTOR_COMPONENTS).
+SECTOR_COMPONENTS = ("b", "s", "d")
+
+
+def sector_gradients(v, m: int, om):
+    """(Hc, Hs): Grad(delta u) = Hc cos(m phi) + Hs sin(m phi) in the Ball frame
+    (e_Z, e_R, e_phi) for the sector-m field v = (b, s, d) (m >= 1), or for m = 0 the
+    torsion u_phi = v (a scalar; Hc = 0)."""
+    xi = reference_coordinates(om)
+    X = reference_map(xi, om.computational)
+    Jinv = ufl.inv(ufl.grad(X))
+    R = X[1]
+    if m == 0:
+        dc = ufl.dot(ufl.grad(v), Jinv)
+        Hs = ufl.as_matrix([[0, 0, 0], [0, 0, -v / R], [dc[0], dc[1], 0]])
+        return ufl.zero(3, 3), Hs
+    b, s, d = v[0], v[1], v[2]
+    a, c = s + d, s - d
+    Dv = ufl.grad(ufl.as_vector([b, a])) * Jinv
+    dc = ufl.dot(ufl.grad(c), Jinv)
+    # m c + a = (m + 1) s - (m - 1) d and m a + c = (m + 1) s + (m - 1) d, written so
+    # (for m = 1 without the d term: FFCx cannot generate a block whose factor folds to 0)
+    hoop = (m + 1) * s if m == 1 else (m + 1) * s - (m - 1) * d
+    shear = (m + 1) * s if m == 1 else (m + 1) * s + (m - 1) * d
+    Hc = ufl.as_matrix([[Dv[0, 0], Dv[0, 1], 0], [Dv[1, 0], Dv[1, 1], 0],
+                        [0, 0, hoop / R]])
+    Hs = ufl.as_matrix([[0, 0, -m * b / R], [0, 0, -shear / R], [dc[0], dc[1], 0]])
+    return Hc, Hs
+
+
+def sector_mass_density(trial, test, m: int):
+    """The polar form of b^2 + a^2 + c^2 (u_Z, u_R, u_phi amplitudes; a = s + d,
+    c = s - d, so a^2 + c^2 = 2 (s^2 + d^2)) of the sector-m fields, or u_phi^2 (the
+    torsion, m = 0): |u|^2 averaged over phi is sector_weight(m) times it."""
+    if m == 0:
+        return trial * test
+    return trial[0] * test[0] + 2 * (trial[1] * test[1] + trial[2] * test[2])
+
+
+def sector_weight(m: int) -> float:
+    """int_0^2pi cos^2(m phi) dphi / 2 pi: 1/2 for m >= 1, 1 for the torsion (m = 0)."""
+    return 1.0 if m == 0 else 0.5
+
+
+def fourier_sector_energy(model: "OrganoidModel", u, p, v, q, m: int, c: Coefficients,
+                          om) -> ufl.Form:
+    """E_m(v, q): the ball's energy at the axisymmetric state (u, p) perturbed by the
+    order-m field, averaged over phi:
+        int [L(F0 + Hc, p + q) + L(F0 + Hs, p)] dV / 2      (m >= 1),
+        int L(F0 + Hs, p) dV                                  (m = 0, torsion; q None),
+    L the Lagrangian density of `model.energy` (bulk, multiplier and the surface tension
+    times the 3D area element |cof(F) N|) of a full 3x3 F.  Its second derivative in
+    (v, q) at v = q = 0 is the sector-m Hessian (the mixed terms of cos and sin, and the
+    pressure with Hs, integrate to zero over phi; docs/theory/sphere.md)."""
+    if model.geometry is not BALL:
+        raise ParameterError("the Fourier sectors are the ball's (geometry sphere)")
+    mesh = om.mesh
+    g = c.g_var if c.g_var is not None else c.g
+    F2, J, x = kinematics(u, om)
+    xi = reference_coordinates(om)
+    X = reference_map(xi, om.computational)
+    F0 = BALL.deformation_gradient(F2, X, x)
+    Hc, Hs = sector_gradients(v, m, om)
+    parts = [(Hs, p)] if m == 0 else [(Hc, p + q), (Hs, p)]
+    wt = sector_weight(m)
+    dV = ufl.det(J) * orientation(om) * BALL.weight(X) * wt
+    dx = ufl.Measure("dx", domain=mesh, subdomain_data=om.cell_tags,
+                     metadata={"quadrature_degree": BULK_DEGREE})
+    ds = ufl.Measure("ds", domain=mesh, subdomain_data=om.facet_tags,
+                     metadata={"quadrature_degree": SURFACE_DEGREE})
+    n = ufl.FacetNormal(mesh)
+    # the reference normal times the reference length per mesh length, in 3D
+    Nds = cof2(J) * n
+    N3 = ufl.as_vector([Nds[0], Nds[1], 0])
+    total = 0
+    for H, pres in parts:
+        F = F0 + H
+        for region in (LUMEN, CORTEX):
+            G2 = model.growth_tensor(g, region, X)
+            hoop = 1 if region == LUMEN else model.tissue.growth.stretches(g)[1]
+            G = BALL.growth_tensor(G2, hoop)
+            total += (model.tissue.material.strain_energy(F, G)
+                      - pres * (ufl.det(F) - ufl.det(G))) * dV * dx(region)
+        cofF = ufl.det(F) * ufl.inv(F).T
+        total += c.alpha_gamma * ufl.sqrt(ufl.inner(cofF * N3, cofF * N3)) \
+            * BALL.weight(X) * wt * ds(FREE)
+    return total

@@ -52,7 +52,11 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "theta_ridge", "theta_furrow", "s", "stable", "negative_directions",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
-               "neutral_directions", "contact_pairs", "min_distance", "eigen_solved")
+               "neutral_directions", "contact_pairs", "min_distance", "eigen_solved",
+               # the ball (geometry sphere): its axisymmetric sector and its Fourier
+               # sectors (organoid.fem.sectors); empty for the disk
+               "negative_directions_axisymmetric", "negative_directions_nonaxisymmetric",
+               "unstable_orders", "sector_negative_directions")
 
 # Surface stretches of a neo-Hookean half space in plane strain: creasing (Hong, Zhao & Suo,
 # Appl. Phys. Lett. 95, 111901, 2009) and Biot's surface wrinkling instability.

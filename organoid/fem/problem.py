@@ -205,7 +205,7 @@ class OrganoidProblem:
         return bool(getattr(self.om, "full", False))
 
     def state_stability(self, nev: int = 4, antisymmetric: bool | None = None,
-                        eigenpairs: str = "needed") -> "StateStability":
+                        eigenpairs: str = "needed", orders: int = 0) -> "StateStability":
         """The stability of every branch point.  On a half domain (antisymmetric None or
         True) both symmetry sectors: the full-disk stability of a symmetric state.  On the
         full disk its one sector, the pattern's rotation told apart as neutral.
@@ -214,7 +214,21 @@ class OrganoidProblem:
         phase = PhaseMode(self) if (anti or self.full_disk) else None
         return StateStability(self.stability(nev=nev), self.probe,
                               self.stability(nev=nev, sector="antisymmetric") if anti else None,
-                              phase=phase, eigenpairs=eigenpairs)
+                              phase=phase, eigenpairs=eigenpairs,
+                              fourier=self.fourier_sectors(orders, nev))
+
+    def fourier_sectors(self, orders: int, nev: int = 4) -> list:
+        """The ball's non-axisymmetric sectors, the torsion and the orders m = 1..orders
+        (organoid.fem.sectors), as StateStability takes them ([] for orders 0)."""
+        if orders <= 0:
+            return []
+        from .sectors import FourierSector, sector_rotation
+        out = []
+        for m in range(0, int(orders) + 1):
+            sec = FourierSector(self, m)
+            out.append((sec.name, sec.stability(nev=nev, label=lambda: self.g),
+                        sec.multiplicity, sector_rotation(sec)))
+        return out
 
     def observables(self) -> ObservableEvaluator:
         """The observables of the state in w (one evaluator per problem)."""
@@ -332,10 +346,13 @@ class StateStability:
     """
 
     def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None,
-                 phase: PhaseMode | None = None, eigenpairs: str = "needed"):
+                 phase: PhaseMode | None = None, eigenpairs: str = "needed", fourier=()):
         if eigenpairs not in EIGENPAIRS:
             raise ValueError(f"eigenpairs must be one of {EIGENPAIRS}, got {eigenpairs!r}")
         self.st, self.probe, self.anti, self.phase = st, probe, anti, phase
+        # the ball's non-axisymmetric Fourier sectors (organoid.fem.sectors):
+        # [(name, Stability, multiplicity, SectorRotation or None)]
+        self.fourier = list(fourier)
         self.eigenpairs = eigenpairs
         self._key, self._value = None, None
         self._ine_key, self._ine = None, {}
@@ -346,7 +363,11 @@ class StateStability:
         return [("symmetric", self.st)] + ([("antisymmetric", self.anti)] if self.anti else [])
 
     def _sector(self, name: str) -> Stability:
-        return self.st if name == "symmetric" else self.anti
+        if name == "symmetric":
+            return self.st
+        if name == "antisymmetric":
+            return self.anti
+        return next(st for n, st, _, _ in self.fourier if n == name)
 
     def _inertia(self, key, sector: str):
         """The inertia of one sector at the state `key` (factorised once per state)."""
@@ -366,11 +387,15 @@ class StateStability:
         function of that sector, evaluated at every trial state of its location.  The
         symmetric sector's is the branch's own (its crossings are the bifurcations the half
         domain can follow); the antisymmetric one's marks the symmetry-breaking ones."""
-        name = "event" if sector == "symmetric" else "event_antisymmetric"
+        name = {"symmetric": "event", "antisymmetric": "event_antisymmetric"}.get(
+            sector, "event_nonaxisymmetric")
         if key == self._key:
-            return self._value[name]
+            return self._value.get(name, math.nan)
         try:
-            n = self._inertia(key, sector).unstable
+            if sector == "nonaxisymmetric":
+                n = sum(self._inertia(key, f[0]).unstable for f in self.fourier)
+            else:
+                n = self._inertia(key, sector).unstable
         except InertiaError:
             return math.nan
         return 1.0 if n % 2 == 0 else -1.0
@@ -405,7 +430,9 @@ class StateStability:
             out["event"] = 1.0 if counts["symmetric"] % 2 == 0 else -1.0
             if self.anti is not None:
                 out["event_antisymmetric"] = 1.0 if counts["antisymmetric"] % 2 == 0 else -1.0
-            raw = dict(counts)
+            fourier = self._fourier_inertia(key)
+            raw = {**counts, **{name: k for name, (k, _) in fourier.items()}}
+            zero = zero or any(z for _, z in fourier.values())
             solve = (eigenpairs or self.eigenpairs == "every" or last is None or zero
                      or last[0] != raw)
             lows = [(name, self._lowest(st, counts[name], key)) for name, st in self.sectors()] \
@@ -439,11 +466,73 @@ class StateStability:
                 out["eigen_solved"] = 1
             else:
                 out["eigen_check"] = ""   # nothing to check: no eigen-solve here
+            if self.fourier:
+                self._fourier_row(out, key, fourier, solve)
             self._last = last if between else (raw, out["neutral_directions"])
         except (EigenSolveError, InertiaError):
             pass  # recorded as unknown (empty / NaN, eigen_check 0), never fatal
         self._key, self._value = key, out
         return out
+
+    def _fourier_inertia(self, key) -> dict:
+        """{name: (unstable count, zero count > 0)} of the Fourier sectors at `key`."""
+        out = {}
+        for name, _, _, _ in self.fourier:
+            ine = self._inertia(key, name)
+            out[name] = (ine.unstable, ine.zero > 0)
+        return out
+
+    def _fourier_row(self, out: dict, key, fourier: dict, solve: bool):
+        """The ball's columns (class docstring of organoid.fem.sectors and
+        docs/theory/sphere.md): the axisymmetric count, the non-axisymmetric total (each
+        sector m >= 1 counted twice, its cos and sin polarisations), the orders with
+        unstable directions, the per-sector counts, and the lowest eigenvalue over all
+        sectors.  A sector's rigid rotation among its negative eigenvalues is neutral."""
+        axi = out["negative_directions"]
+        total, orders, per, neutral, check = 0, [], [], 0, True
+        lows = []
+        for name, st, mult, rot in self.fourier:
+            k, z = fourier[name]
+            if solve or (rot is not None and k > 0):
+                lw = self._lowest(st, k, key)
+                check = check and lw.check
+                lam = [p.eigenvalue for p in lw.spectrum.pairs]
+                if rot is not None and k > 0:
+                    aligned = None   # the rotation's eigenvalue, if negative
+                    for ev, x in st.eigenvectors():
+                        if (ev < 0 and aligned is None
+                                and rot.alignment(st, x) >= PhaseMode.ALIGNED):
+                            aligned = ev
+                        x.destroy()
+                    if aligned is not None:
+                        k -= 1
+                        neutral += mult
+                        lam = [v for v in lam if abs(v - aligned) > 1e-12 * (1 + abs(v))]
+                if solve and lam:
+                    lows.append((name, min(lam)))
+            if k > 0:
+                orders.append(name)
+            total += mult * k
+            per.append(f"{name}:{k}")
+            if k > 0 or z:
+                out["stable"] = 0
+        out["negative_directions_axisymmetric"] = axi
+        out["negative_directions_nonaxisymmetric"] = total
+        out["negative_directions"] = axi + total
+        out["unstable_orders"] = " ".join(orders)
+        out["sector_negative_directions"] = " ".join(per)
+        out["neutral_directions"] = out.get("neutral_directions", 0) + neutral
+        out["event_nonaxisymmetric"] = 1.0 if sum(v[0] for v in fourier.values()) % 2 == 0 \
+            else -1.0
+        out["lambda_min_sector"] = "axisymmetric" if out["lambda_min_sector"] == "symmetric" \
+            else out["lambda_min_sector"]
+        if solve and lows:
+            name, lam = min(lows, key=lambda t: t[1])
+            out["lambda_min_nonaxisymmetric"] = lam
+            out["lambda_min_sector_nonaxisymmetric"] = name
+            if not lam >= out["lambda_min"]:
+                out["lambda_min"], out["m_lambda_min"], out["lambda_min_sector"] = lam, "", name
+            out["eigen_check"] = int(out["eigen_check"] == 1 and check)
 
     def descent_stability(self):
         """The Stability a descent to a stable state reads (organoid.numerics.descent): the
@@ -487,6 +576,10 @@ class StateStability:
     def destroy(self):
         for _, st in self.sectors():
             st.destroy()
+        for _, st, _, rot in self.fourier:
+            st.destroy()
+            if rot is not None:
+                rot.destroy()
         if self.phase is not None:
             self.phase.destroy()
 
