@@ -105,6 +105,10 @@ PB = ["postbuckle", "--geometry", "sphere", "--alpha-R", "0.9", "--alpha-gamma",
     (["--continuation", "natural"], "--continuation"),
     (["--mesh-kind", "gmsh"], "--mesh-kind"),
     (["--sectors", "-1"], "--sectors"),
+    (["--contact", "symmetry"], "--contact"),
+    (["--refine-surface", "0.3", "1"], "--refine-surface"),
+    (["--after-snap"], "--after-snap"),
+    (["--refine-furrows", "1"], "--refine-furrows"),
 ])
 def test_sphere_postbuckle_refuses_what_the_ball_has_not(extra, flag, shared_tmp, capsys):
     rc = main([*PB, *extra, "--out", str(shared_tmp / "o")])
@@ -117,7 +121,6 @@ def test_sectors_are_the_balls(shared_tmp, capsys):
     assert_one_line_naming(rc, capsys, "--sectors")
 
 
-@pytest.mark.slow
 def test_sphere_postbuckle_run_has_the_sector_columns(shared_tmp):
     from organoid.fem.sectors import multiplicity
     out = shared_tmp / "ball"

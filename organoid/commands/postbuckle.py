@@ -260,7 +260,8 @@ def run(args) -> int:
     last = run_.observables[-1]
     th = run_.threshold
     if rank0:
-        ref = f" (Stroh g_cr = {th.g_cr:.6g}, m_cr = {th.m_cr})" if th is not None else ""
+        k = "l" if cfg.model.geometry.name == "sphere" else "m"
+        ref = f" (Stroh g_cr = {th.g_cr:.6g}, {k}_cr = {th.m_cr})" if th is not None else ""
         ratio = (f"{last.energy_num / last.energy_th:.8g}" if last.energy_th else "n/a")
         if not cfg.model.is_paper_model:
             print(f"model: {cfg.model.tissue.describe()}")
