@@ -147,3 +147,37 @@ def test_sphere_postbuckle_run_has_the_sector_columns(shared_tmp):
         if r["eigen_solved"] == "1":
             assert math.isfinite(float(r["lambda_min"]))
             assert (float(r["lambda_min"]) < 0) == (int(r["negative_directions"]) > 0)
+
+
+def _koiter(args, capsys):
+    rc = main(["koiter", "--geometry", "sphere", "--resolution", "coarse", "--json", *args])
+    assert rc == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    return json.loads(out[-1]) if out else None
+
+
+def test_sphere_koiter_even_degree_is_transcritical(capsys):
+    """An axisymmetric P_l of even degree has int P_l^3 != 0: the reduced energy has a cubic
+    term (asymmetric bifurcation) — the odd degrees' is zero (below, slow)."""
+    from organoid.fem import compat
+    k = _koiter(["--alpha-R", "0.8", "--alpha-gamma", "0"], capsys)
+    if compat.MPI.COMM_WORLD.rank == 0:
+        assert k["geometry"] == "sphere" and k["l"] == k["l_cr_stroh"]
+        assert k["l"] % 2 == 0
+        assert k["kind"] == "asymmetric"
+
+
+@pytest.mark.slow
+def test_sphere_koiter_odd_degree_is_symmetric(capsys):
+    """P_l of odd degree is odd under Z -> -Z, a symmetry of the ball: no cubic term."""
+    from organoid.fem import compat
+    k = _koiter(["--alpha-R", "0.9", "--alpha-gamma", "0.5"], capsys)
+    if compat.MPI.COMM_WORLD.rank == 0:
+        assert k["l"] == k["l_cr_stroh"] and k["l"] % 2 == 1
+        assert k["kind"] in ("supercritical", "subcritical")
+        assert abs(k["cubic"]) < 1e-6 * abs(k["quartic"])
+
+
+def test_sphere_koiter_refuses_springs(capsys):
+    rc = main(["koiter", "--geometry", "sphere", "--alpha-R", "0.8", "--alpha-k", "0.1"])
+    assert_one_line_naming(rc, capsys, "--alpha-k")

@@ -13,8 +13,8 @@ from ..drivers.branch import koiter_at_threshold
 from ..fem import compat
 from .common import (EXIT_OK, add_dimensionless, add_model_options,
                      params_from_args)
-from .fe import (SOLVER_ERRORS, add_fe_options, fe_model_from_args, petsc_options_from_args,
-                 report_solver_failure)
+from .fe import (SOLVER_ERRORS, add_fe_options, add_geometry_option, check_geometry_inputs,
+                 fe_model_from_args, petsc_options_from_args, report_solver_failure)
 
 NORMALISATION = (
     "Normalisation: phi is the critical eigenvector of the Hessian scaled to largest u_r = 1 "
@@ -28,6 +28,7 @@ NORMALISATION = (
 
 def add_arguments(p):
     p.description = (p.description or "") + ".  " + NORMALISATION
+    add_geometry_option(p)
     add_dimensionless(p)
     add_model_options(p)
     add_fe_options(p)
@@ -36,6 +37,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     params = params_from_args(args)
+    check_geometry_inputs(args, params)
     model = fe_model_from_args(args)
     opts = petsc_options_from_args(args)
     comm = compat.MPI.COMM_WORLD
@@ -51,11 +53,13 @@ def run(args) -> int:
         print(json.dumps({key: (None if isinstance(v, float) and not math.isfinite(v) else v)
                           for key, v in k.items()}))
         return EXIT_OK
-    print(f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
+    w = "l" if k.get("geometry") == "sphere" else "m"
+    print(("sphere (axisymmetric modes): " if w == "l" else "")
+          + f"alpha_R = {params.alpha_R:.6g}  alpha_gamma = {params.alpha_gamma:.6g}  "
           f"alpha_k = {params.alpha_k:.6g}  ({args.element}, {args.mesh_kind} "
           f"{args.resolution}, {k['dofs']} dofs)")
-    print(f"FE critical point g_c = {k['g_c']:.8f}, m = {k['m']}  (Stroh g_cr = "
-          f"{k['g_cr_stroh']:.8f}, m_cr = {k['m_cr_stroh']})")
+    print(f"FE critical point g_c = {k['g_c']:.8f}, {w} = {k[w]}  (Stroh g_cr = "
+          f"{k['g_cr_stroh']:.8f}, {w}_cr = {k[w + '_cr_stroh']})")
     print(f"{k['kind']}: quartic b = {k['quartic']:.6g}, slope c = {k['slope']:.6g}, "
           f"cubic a = {k['cubic']:.3g}")
     print(f"delta_r ~ {k['amplitude_coefficient']:.6g} sqrt|g - g_c| "

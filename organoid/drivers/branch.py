@@ -53,9 +53,8 @@ from ..fem.mesh import build_mesh
 from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH
 from ..numerics.petsctools import PREFIXES
 from ..numerics.newton import NewtonOptions
-from ..stroh import critical_threshold
 from .radial import (POLISH_BALL, RadialProblem, ThresholdMismatchError, fe_threshold,
-                     threshold_mismatch)
+                     stroh_threshold, threshold_mismatch)
 
 CONTINUATIONS = ("natural", "arclength")
 # ipc: the IPC barrier of the whole free boundary (organoid.fem.contact) in the energy
@@ -665,12 +664,14 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     """`organoid koiter`: the FE critical point of the radial path (bracketed around the
     Stroh threshold, on a mesh resolving its wavenumber) and the Koiter coefficients there."""
     model = PAPER_MODEL if model is None else model
-    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
-                            tissue=model.tissue)
-    om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr)
+    ball = model.geometry is BALL
+    th = stroh_threshold(params, model)
+    om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr,
+                    geometry=model.geometry.name)
     problem, cp = critical_point(params, om, element, model, th, petsc_options)
     # a Koiter analysis of a mode the mesh does not resolve would be of a discrete artefact
-    why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr, f"{mesh_kind} {resolution}")
+    why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr, f"{mesh_kind} {resolution}",
+                             wavenumber="l" if ball else "m")
     if why is not None:
         problem.destroy()
         cp.phi.destroy()
@@ -683,6 +684,9 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     out.update({**params.as_dict(), "model": model.as_dict(), "element": element,
                 "resolution": resolution, "mesh_kind": mesh_kind,
                 "dofs": problem.disc.n_dofs})
+    if ball:  # the wavenumber is the degree l of P_l(cos Theta), within axisymmetric modes
+        out.update({"geometry": "sphere", "l": out.pop("m"), "l_cr_stroh": out.pop("m_cr_stroh"),
+                    "perturbations": "axisymmetric"})
     return out
 
 
