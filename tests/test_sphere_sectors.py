@@ -181,3 +181,45 @@ def test_sphere_koiter_odd_degree_is_symmetric(capsys):
 def test_sphere_koiter_refuses_springs(capsys):
     rc = main(["koiter", "--geometry", "sphere", "--alpha-R", "0.8", "--alpha-k", "0.1"])
     assert_one_line_naming(rc, capsys, "--alpha-k")
+
+
+# ---- the committed check of the sectors at the radial state (paper/sphere_sectors_table.py)
+def _sector_table():
+    from _helpers import load_paper_script
+    return load_paper_script("sphere_sectors_table")
+
+
+def test_committed_sector_table():
+    """The docs table is the script's from the data, and the data say what the page does:
+    for 2 <= m <= l_cr the sector crosses where the axisymmetric FE does (closer to it than
+    either is to Stroh), m = l_cr + 1 at the next degree's g_l, above g_cr; every sector
+    within 0.5 % of the Stroh threshold of its degrees, closer on the finer mesh."""
+    mod = _sector_table()
+    rows = mod.read_rows()
+    assert {(float(r["alpha_R"]), float(r["alpha_gamma"])) for r in rows} == set(mod.POINTS)
+    by = {mod.key(r): r for r in rows}
+    for r in rows:
+        m, l_cr = int(r["order"]), int(r["l_cr_stroh"])
+        err = abs(float(r["sector_vs_stroh"]))
+        assert err < 0.005
+        if m <= l_cr:
+            assert abs(float(r["sector_vs_axisymmetric"])) < \
+                max(abs(float(r["axisymmetric_vs_stroh"])), err)
+            assert float(r["g_stroh_expected"]) == pytest.approx(float(r["g_cr_stroh"]))
+        else:
+            assert float(r["g_sector"]) > float(r["g_cr_fe"])
+            assert float(r["g_stroh_expected"]) > float(r["g_cr_stroh"])
+        coarse = by.get((*mod.key(r)[:2], "coarse", m))
+        if r["resolution"] == "default" and coarse is not None:
+            assert err < abs(float(coarse["sector_vs_stroh"]))
+    assert (mod.OUT.with_suffix(".md")).read_text() == mod.table(rows)
+
+
+@pytest.mark.slow
+def test_committed_sector_table_recomputed():
+    """The coarse rows of one point recomputed."""
+    mod = _sector_table()
+    old = {mod.key(r): r for r in mod.read_rows()}
+    for row in mod.compute_rows(*mod.POINTS[0], "coarse"):
+        ref = old[mod.key(row)]
+        assert float(row["g_sector"]) == pytest.approx(float(ref["g_sector"]), abs=2e-6)
