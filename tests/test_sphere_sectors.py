@@ -9,6 +9,7 @@ import csv
 import json
 import math
 
+import numpy as np
 import pytest
 
 from _helpers import assert_one_line_naming
@@ -18,6 +19,18 @@ from organoid.cli import main
 pytestmark = pytest.mark.fem
 
 PARAMS = (0.9, 0.5)
+
+
+def test_associated_legendre_amplitudes_find_the_degree():
+    from scipy.special import lpmv
+
+    from organoid.fem.observables import associated_legendre_amplitudes
+    theta = np.linspace(0.0, np.pi, 241)
+    for m, l in ((1, 1), (2, 5), (3, 4), (4, 11)):
+        amp = associated_legendre_amplitudes(theta, 0.7 * lpmv(m, l, np.cos(theta)), m, 20)
+        assert int(np.argmax(amp)) == l
+        assert np.all(amp[:m] == 0)
+        assert np.max(np.delete(amp, l)) < 1e-2 * amp[l]
 
 
 @pytest.fixture(scope="module")
@@ -71,6 +84,7 @@ def test_sector_spectrum_below_threshold(radial_ball):
             if m == 2:
                 assert rot is None
                 assert lams[0] == pytest.approx(l2.eigenvalue, rel=1e-3)
+                assert spec.pairs[0].m == 2 and spec.pairs[0].purity > 0.9  # its degree
                 assert st.inertia().unstable == 0
             else:
                 vecs = st.eigenvectors()

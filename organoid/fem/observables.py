@@ -133,6 +133,28 @@ def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = Fal
     return amp
 
 
+def associated_legendre_amplitudes(theta, f, m: int, l_max: int) -> np.ndarray:
+    """|c_l|, l = 0..l_max (0 for l < m), of the samples f(theta) on (0, pi) in the
+    basis P_l^m(cos theta), each normalised on the nodes with the weight sin theta
+    (trapezoid rule): the degree of the meridional profile of an order-m field on a sphere
+    (the ball's Fourier sectors).  m = 0 is legendre_amplitudes."""
+    from scipy.special import lpmv
+    order = np.argsort(theta)
+    t = np.asarray(theta, dtype=float)[order]
+    f = np.asarray(f, dtype=float)[order]
+    d = np.diff(t)
+    w = np.zeros_like(t)
+    w[:-1] += 0.5 * d
+    w[1:] += 0.5 * d
+    w *= np.sin(t)
+    amp = np.zeros(l_max + 1)
+    for l in range(m, l_max + 1):
+        P = lpmv(m, l, np.cos(t))
+        norm = math.sqrt(max(float(np.sum(P * P * w)), 1e-300))
+        amp[l] = abs(float(np.sum(P * f * w))) / norm
+    return amp
+
+
 def legendre_amplitudes(theta, f, l_max: int) -> np.ndarray:
     """|c_l|, l = 0..l_max, of the samples f(theta) on (0, pi) (sorted or not) in the
     orthonormal Legendre basis sqrt((2 l + 1)/2) P_l(cos theta) with the sphere's weight

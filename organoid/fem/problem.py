@@ -496,7 +496,7 @@ class StateStability:
             if solve or (rot is not None and k > 0):
                 lw = self._lowest(st, k, key)
                 check = check and lw.check
-                lam = [p.eigenvalue for p in lw.spectrum.pairs]
+                pairs = list(lw.spectrum.pairs)
                 if rot is not None and k > 0:
                     aligned = None   # the rotation's eigenvalue, if negative
                     for ev, x in st.eigenvectors():
@@ -507,9 +507,10 @@ class StateStability:
                     if aligned is not None:
                         k -= 1
                         neutral += mult
-                        lam = [v for v in lam if abs(v - aligned) > 1e-12 * (1 + abs(v))]
-                if solve and lam:
-                    lows.append((name, min(lam)))
+                        pairs = [p for p in pairs if abs(p.eigenvalue - aligned)
+                                 > 1e-12 * (1 + abs(p.eigenvalue))]
+                if solve and pairs:
+                    lows.append((name, min(pairs, key=lambda p: p.eigenvalue)))
             if k > 0:
                 orders.append(name)
             total += mult * k
@@ -527,11 +528,14 @@ class StateStability:
         out["lambda_min_sector"] = "axisymmetric" if out["lambda_min_sector"] == "symmetric" \
             else out["lambda_min_sector"]
         if solve and lows:
-            name, lam = min(lows, key=lambda t: t[1])
+            name, low = min(lows, key=lambda t: t[1].eigenvalue)
+            lam = low.eigenvalue
             out["lambda_min_nonaxisymmetric"] = lam
             out["lambda_min_sector_nonaxisymmetric"] = name
             if not lam >= out["lambda_min"]:
-                out["lambda_min"], out["m_lambda_min"], out["lambda_min_sector"] = lam, "", name
+                # m_lambda_min: the degree l of its P_l^m profile (sectors.SectorProbe)
+                out["lambda_min"], out["m_lambda_min"], out["lambda_min_sector"] = \
+                    lam, low.m, name
             out["eigen_check"] = int(out["eigen_check"] == 1 and check)
 
     def descent_stability(self):

@@ -145,6 +145,9 @@ class FourierSector:
         uu = sector_mass_density(trial, test, self.m)
         self.mass = uu * volume_element(om, BALL) * sector_weight(self.m) * dx
 
+    def probe(self) -> "SectorProbe":
+        return SectorProbe(self)
+
     def stability(self, nev: int = 4, target: float | None = None,
                   eps_tol: float | None = None, label=None) -> Stability:
         """The generic Stability of this sector's Hessian at the state in problem.w."""
@@ -157,7 +160,74 @@ class FourierSector:
             kwargs["label"] = label
         return Stability(self.energy, self.v, self.bcs, self.mass,
                          n_constrained=self.n_multipliers, nev=nev,
+                         classify=self.probe().classify,
                          petsc_options=self.problem.petsc_options, **kwargs)
+
+
+class SectorProbe:
+    """The classification of a sector's eigenvectors: the degree l of the meridional
+    profile of its spherical radial displacement u_r = b cos(Theta) + a sin(Theta) (the
+    torsion: of u_phi) in P_l^m(cos Theta), on the free boundary R = 1 or, for a mode that
+    lives at the interface, on R = alpha_R (as the axisymmetric BoundaryProbe)."""
+
+    def __init__(self, sector: FourierSector):
+        import dolfinx.fem as fem
+        om, self.m = sector.problem.om, sector.m
+        self.comm = om.mesh.comm
+        dim = 1 if self.m == 0 else 3
+        el = (ufl.FiniteElement("Lagrange", om.mesh.ufl_cell(), 2) if dim == 1
+              else ufl.VectorElement("Lagrange", om.mesh.ufl_cell(), 2, dim=3))
+        self.V2 = compat.function_space(om.mesh, el)
+        self.u2 = fem.Function(self.V2)
+        self.w = fem.Function(sector.W)
+        if self.m == 0:
+            self.V, self.vmap = sector.W, None
+        else:
+            self.V, self.vmap = sector.W.sub(0).collapse()
+        self.fu = fem.Function(self.V)
+        xyz = self.V2.tabulate_dof_coordinates()
+        rho, theta = xyz[:, 0], xyz[:, 1]
+        n_owned = self.V2.dofmap.index_map.size_local
+        own = np.arange(len(rho)) < n_owned
+        self.free = np.nonzero((np.abs(rho - 1.0) < 1e-8) & own)[0]
+        self.iface = np.nonzero((np.abs(rho - om.spec.alpha_R) < 1e-8) & own)[0]
+        self.theta = theta
+        self.l_max = max(8, int(self.comm.allreduce(len(self.free))) // 2)
+
+    def _ur(self, nodes):
+        t = self.theta[nodes]
+        if self.m == 0:
+            return t, self.u2.x.array[nodes]
+        a = self.u2.x.array.reshape(-1, 3)
+        return t, a[nodes, 0] * np.cos(t) + (a[nodes, 1] + a[nodes, 2]) * np.sin(t)
+
+    def _gather(self, t, v):
+        return (np.concatenate(self.comm.allgather(t)),
+                np.concatenate(self.comm.allgather(v)))
+
+    def classify(self, x) -> dict:
+        from .observables import associated_legendre_amplitudes
+        from ..stroh import localisation_of
+        x.copy(compat.vector(self.w))
+        self.w.x.scatter_forward()
+        self.fu.x.array[:] = (self.w.x.array if self.vmap is None
+                              else self.w.x.array[self.vmap])
+        self.fu.x.scatter_forward()
+        self.u2.interpolate(self.fu)
+        self.u2.x.scatter_forward()
+        tf, uf = self._gather(*self._ur(self.free))
+        ti, ui = self._gather(*self._ur(self.iface))
+        fmax = float(np.max(np.abs(uf), initial=0.0))
+        imax = float(np.max(np.abs(ui), initial=0.0))
+        ratio = fmax / imax if imax > 0 else math.inf
+        t, u = (tf, uf) if ratio >= 1 else (ti, ui)
+        # the torsion u_phi of degree l is the toroidal field ~ P_l^1(cos Theta)
+        amp = associated_legendre_amplitudes(t, u, self.m if self.m else 1,
+                                             self.l_max)
+        l = int(np.argmax(amp))
+        purity = float(amp[l] / max(np.sqrt(np.sum(amp ** 2)), 1e-300))
+        return {"m": l, "purity": purity, "surface_ratio": ratio,
+                "localisation": localisation_of(ratio)}
 
 
 class SectorRotation:
