@@ -63,6 +63,7 @@ def test_sector_thresholds_are_the_axisymmetric_ones(radial_ball):
     assert abs(got[l_cr + 1] / g_next - 1) < max(2 * abs(fth.rel_diff), 1e-3)
 
 
+@pytest.mark.mpi
 def test_sector_spectrum_below_threshold(radial_ball):
     """Below g_cr: the lowest eigenvalue of sector 2 is the axisymmetric l = 2 one; the
     torsion's and sector 1's lowest are their rigid rotations (neutral, of either sign at
