@@ -47,15 +47,14 @@ from ..numerics.arclength import (ArclengthNewtonError, ArclengthOptions,
 from ..numerics.branch import (COMPLETED, FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED,
                                Branch)
 from ..numerics.continuation import PseudoArclength, continuation
-from ..fem.energy import PAPER_MODEL
+from ..fem.energy import BALL, PAPER_MODEL
 from ..numerics.koiter import koiter_coefficients
 from ..fem.mesh import build_mesh
 from ..fem.observables import BIOT_STRETCH, CREASE_STRETCH
 from ..numerics.petsctools import PREFIXES
 from ..numerics.newton import NewtonOptions
-from ..stroh import critical_threshold
-from .radial import (RadialProblem, ThresholdMismatchError, fe_threshold,
-                     threshold_mismatch)
+from .radial import (POLISH_BALL, RadialProblem, ThresholdMismatchError, fe_threshold,
+                     stroh_threshold, threshold_mismatch)
 
 CONTINUATIONS = ("natural", "arclength")
 # ipc: the IPC barrier of the whole free boundary (organoid.fem.contact) in the energy
@@ -102,6 +101,9 @@ def make_events(problem, stability, observe):
         if getattr(stability, "anti", None) is not None:
             events.append(("eigenvalue_antisymmetric",
                            lambda st: stability.parity(_key(st), "antisymmetric")))
+        if getattr(stability, "fourier", None):
+            events.append(("eigenvalue_nonaxisymmetric",
+                           lambda st: stability.parity(_key(st), "nonaxisymmetric")))
     events.append(("crease_threshold", lambda st: observe(st).furrow_stretch - CREASE_STRETCH))
     events.append(("biot_threshold", lambda st: observe(st).furrow_stretch - BIOT_STRETCH))
     if not math.isnan(observe_first_gap(problem)):
@@ -133,11 +135,16 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                     stab.get("negative_directions_antisymmetric", ""),
                 "lambda_min": stab.get("lambda_min"), "m_lambda_min": stab.get("m_lambda_min"),
                 "eigen_check": stab.get("eigen_check", ""),
-                "furrow_stretch": obs.furrow_stretch}
+                "furrow_stretch": obs.furrow_stretch,
+                **{k: stab[k] for k in ("negative_directions_axisymmetric",
+                                        "negative_directions_nonaxisymmetric",
+                                        "unstable_orders") if k in stab}}
         before = points_info.get(ev.index - 1, {}).get("negative_directions", -1)
         after = points_info.get(ev.index, {}).get("negative_directions", -1)
-        eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric")
-        sector = "antisymmetric" if ev.type == "eigenvalue_antisymmetric" else "symmetric"
+        eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric",
+                            "eigenvalue_nonaxisymmetric")
+        sector = {"eigenvalue_antisymmetric": "antisymmetric",
+                  "eigenvalue_nonaxisymmetric": "nonaxisymmetric"}.get(ev.type, "symmetric")
         if eigen and not (ev.located and math.isfinite(ev.lam)):
             # not located (near a branch point the bordered system is singular and the
             # trial corrections can fail): interpolate the lowest eigenvalue between the
@@ -152,9 +159,11 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
             kind = "bifurcation"
             base["sector"] = sector
             one_sector = stab.get("negative_directions_antisymmetric", "") == ""
-            if (sector == "antisymmetric" or one_sector) and _phase_crossing(
-                    points_info, ev.index, "negative_directions_antisymmetric"
-                    if sector == "antisymmetric" else "negative_directions"):
+            held = {"antisymmetric": "negative_directions_antisymmetric",
+                    "nonaxisymmetric": "negative_directions_nonaxisymmetric"}.get(
+                        sector, "negative_directions")
+            if (sector != "symmetric" or one_sector) and _phase_crossing(
+                    points_info, ev.index, held):
                 # the pattern's rotation changing sign on the mesh: neutral, no branch
                 kind = "neutral_rotation"
         elif ev.type == "self_contact":
@@ -607,7 +616,10 @@ def critical_point(params, om, element, model, th, petsc_options=None,
     and the interface: on the free boundary for a surface mode, on the interface for an
     interface mode (scaled by its free-boundary u_r, an interface mode's amplitude would be
     hundreds of times the switch amplitude and the Koiter coefficients as large)."""
-    problem = RadialProblem(params, om, element, model=model, petsc_options=petsc_options)
+    # the ball's radial path is not polished (organoid.drivers.radial.POLISH_BALL)
+    kw = {"polish": POLISH_BALL} if model.geometry is BALL else {}
+    problem = RadialProblem(params, om, element, model=model, petsc_options=petsc_options,
+                            **kw)
     fth = fe_threshold(problem, th.g_cr, stroh=th, xtol=xtol)
     # the state at the critical point, without a Newton solve on its singular Jacobian
     problem.at_extrapolated(fth.g_cr, CRITICAL_STATE_DG * fth.g_cr)
@@ -652,12 +664,14 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     """`organoid koiter`: the FE critical point of the radial path (bracketed around the
     Stroh threshold, on a mesh resolving its wavenumber) and the Koiter coefficients there."""
     model = PAPER_MODEL if model is None else model
-    th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k,
-                            tissue=model.tissue)
-    om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr)
+    ball = model.geometry is BALL
+    th = stroh_threshold(params, model)
+    om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr,
+                    geometry=model.geometry.name)
     problem, cp = critical_point(params, om, element, model, th, petsc_options)
     # a Koiter analysis of a mode the mesh does not resolve would be of a discrete artefact
-    why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr, f"{mesh_kind} {resolution}")
+    why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr, f"{mesh_kind} {resolution}",
+                             wavenumber="l" if ball else "m")
     if why is not None:
         problem.destroy()
         cp.phi.destroy()
@@ -670,6 +684,9 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     out.update({**params.as_dict(), "model": model.as_dict(), "element": element,
                 "resolution": resolution, "mesh_kind": mesh_kind,
                 "dofs": problem.disc.n_dofs})
+    if ball:  # the wavenumber is the degree l of P_l(cos Theta), within axisymmetric modes
+        out.update({"geometry": "sphere", "l": out.pop("m"), "l_cr_stroh": out.pop("m_cr_stroh"),
+                    "perturbations": "axisymmetric"})
     return out
 
 

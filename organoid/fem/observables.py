@@ -52,7 +52,11 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "theta_ridge", "theta_furrow", "s", "stable", "negative_directions",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
-               "neutral_directions", "contact_pairs", "min_distance", "eigen_solved")
+               "neutral_directions", "contact_pairs", "min_distance", "eigen_solved",
+               # the ball (geometry sphere): its axisymmetric sector and its Fourier
+               # sectors (organoid.fem.sectors); empty for the disk
+               "negative_directions_axisymmetric", "negative_directions_nonaxisymmetric",
+               "unstable_orders", "sector_negative_directions")
 
 # Surface stretches of a neo-Hookean half space in plane strain: creasing (Hong, Zhao & Suo,
 # Appl. Phys. Lett. 95, 111901, 2009) and Biot's surface wrinkling instability.
@@ -126,6 +130,28 @@ def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = Fal
         basis = np.sin if odd else np.cos
         amp = np.abs(basis(np.outer(ms, t)) @ (f * w)) * 2 / np.pi
     amp[0] *= 0.5
+    return amp
+
+
+def associated_legendre_amplitudes(theta, f, m: int, l_max: int) -> np.ndarray:
+    """|c_l|, l = 0..l_max (0 for l < m), of the samples f(theta) on (0, pi) in the
+    basis P_l^m(cos theta), each normalised on the nodes with the weight sin theta
+    (trapezoid rule): the degree of the meridional profile of an order-m field on a sphere
+    (the ball's Fourier sectors).  m = 0 is legendre_amplitudes."""
+    from scipy.special import lpmv
+    order = np.argsort(theta)
+    t = np.asarray(theta, dtype=float)[order]
+    f = np.asarray(f, dtype=float)[order]
+    d = np.diff(t)
+    w = np.zeros_like(t)
+    w[:-1] += 0.5 * d
+    w[1:] += 0.5 * d
+    w *= np.sin(t)
+    amp = np.zeros(l_max + 1)
+    for l in range(m, l_max + 1):
+        P = lpmv(m, l, np.cos(t))
+        norm = math.sqrt(max(float(np.sum(P * P * w)), 1e-300))
+        amp[l] = abs(float(np.sum(P * f * w))) / norm
     return amp
 
 
