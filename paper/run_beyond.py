@@ -274,6 +274,10 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
+# Past delta_r 0.14 the default mesh's localised branch is unstable in ever more directions,
+# each count change an event located by bisection (minutes a step on 2 cores): its branch
+# ends after the stable stretch in contact, before the snap
+SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15"]}
 
 
 def snap_resolution(name: str) -> str:
@@ -286,7 +290,7 @@ def snap_command(name: str) -> list[str]:
     if name not in SNAP_CASES:
         raise SystemExit(f"no snap case named {name!r} (one of {', '.join(SNAP_CASES)})")
     return ["postbuckle", *SNAP_CASES[name], "--resolution", snap_resolution(name),
-            *SNAP_OPTIONS, "--out", str(OUT / name)]
+            *SNAP_OPTIONS, *SNAP_EXTRA.get(name, ()), "--out", str(OUT / name)]
 
 
 def run_snap(name: str) -> int:
