@@ -246,21 +246,75 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
                   "the state after the snap is not computed")
 
 
+def branch_contact(rows: list[dict], domain: str = "half") -> dict | None:
+    """Self-contact along the primary branch (branch 0) of an IPC run: where the barrier
+    first has active pairs, how many states are in contact, the most pairs, the smallest
+    distance between non-adjacent free-boundary segments over every state of the branch,
+    the states flagged as self-intersecting (self_contact, which the barrier must keep at
+    0) and the stable stretches in contact (full disk).  None without the columns."""
+    rb = [(i, r) for i, r in enumerate(rows) if r.get("branch", "0") == "0"]
+    if not rb or "contact_pairs" not in rb[0][1]:
+        return None
+    touching = [(i, r) for i, r in rb if (_float(r.get("contact_pairs")) or 0) > 0]
+    dist = [_float(r.get("min_distance")) for _, r in rb]
+    dist = [d for d in dist if d is not None]
+    first = touching[0] if touching else None
+    in_contact = [r for _, r in touching]
+    segs = [sg for sg in stable_segments(in_contact, domain) if sg["branch"] == 0]
+    idx = [i for i, _ in touching]
+    return {"states": len(rb), "states_in_contact": len(touching),
+            "first_row": None if first is None else first[0],
+            "g_first": None if first is None else _float(first[1]["g"]),
+            "delta_r_first": None if first is None else _float(first[1]["delta_r"]),
+            "pairs_max": max((_float(r["contact_pairs"]) for r in in_contact), default=0),
+            "min_distance": min(dist) if dist else None,
+            "self_intersecting_states": sum(1 for _, r in rb
+                                            if r.get("self_contact") in ("1", 1)),
+            "stable_in_contact": [{"rows": [idx[sg["rows"][0]], idx[sg["rows"][1]]],
+                                   "g": sg["g"], "delta_r": sg["delta_r"]} for sg in segs]}
+
+
 def run_domain(info: dict) -> str:
     """The computational domain of a run ('half' or 'disk'; run.json's mesh says)."""
     return info.get("domain") or (info.get("mesh") or {}).get("domain") or "half"
 
 
-def case_findings(d: Path, runs: Path, meta: dict) -> dict:
+def full_disk_snap_run(d: Path, runs: Path) -> Path | None:
+    """The snap_ run made for case d (snap_record's) when d's own run is half-disk-only and
+    the snap run, on the same mesh with the same parameters, has full-disk stability: its
+    primary branch is then the case's branch, with both sectors (None otherwise)."""
+    info = _json(d / "run.json")
+    other = runs / ("snap_" + d.name.split("_", 1)[1])
+    oinfo = _json(other / "run.json")
+    if info is None or oinfo is None or not (d / "observables.csv").exists() \
+            or not (other / "observables.csv").exists():
+        return None
+    same = oinfo.get("params") == info.get("params") and \
+        (oinfo.get("mesh") or {}).get("resolution") == (info.get("mesh") or {}).get("resolution")
+    if not same or oinfo.get("status") != "completed":
+        return None
+    own = stability_coverage(read_rows(d / "observables.csv"), run_domain(info))
+    theirs = stability_coverage(read_rows(other / "observables.csv"), run_domain(oinfo))
+    return other if own != "full_disk" and theirs == "full_disk" else None
+
+
+def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = None) -> dict:
     """The findings of one run directory d (meta: name, sets, alpha_R, alpha_gamma, mesh,
-    material, preset as the case lists say)."""
+    material, preset as the case lists say).  A half-disk-only run whose snap_ run has
+    full-disk stability is read from that run (full_disk_snap_run; `replaces` names it),
+    with the case's Koiter analysis (koiter_dir, where d has none)."""
     name = d.name
+    alt = full_disk_snap_run(d, runs)
+    if alt is not None:
+        out = case_findings(alt, runs, meta, koiter_dir=d)
+        out.update(case=name, replaces=f"{RUNS_REL}/{name}")
+        return out
     out = {"case": name, **meta, "runs": [f"{RUNS_REL}/{name}"], "status": MISSING,
            "status_text": "", "koiter": None, "g_c": None, "m": None, "dofs": None,
            "domain": None, "stability_coverage": None, "stable_ranges": [],
            "stable_segments": [], "wrinkle": None, "events": [], "switched_branch": None,
            "after_snap": None, "after_snap_reason": "", "hysteresis": None,
-           "hysteresis_reason": ""}
+           "hysteresis_reason": "", "contact": None}
     info = _json(d / "run.json")
     if info is None or not (d / "observables.csv").exists():
         out["status_text"] = STATUS_TEXT[MISSING]
@@ -275,7 +329,9 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
                material=_material(info), dofs=info.get("dofs"), domain=domain,
                run_status=info.get("status"), rows=len(rows),
                failure_reason=info.get("failure_reason"), message=info.get("message", ""))
-    k = _koiter(_json(d / "koiter.json"))
+    # the Koiter analysis of the case (paper/run_beyond.py's, next to its own run)
+    k = _koiter(_json((d if (d / "koiter.json").exists() or koiter_dir is None
+                       else koiter_dir) / "koiter.json"))
     out["koiter"] = k
     out["g_c"] = k["g_c"] if k else None
     out["m"] = k["m"] if k else (info.get("stroh") or {}).get("m_cr")
@@ -326,6 +382,13 @@ def case_findings(d: Path, runs: Path, meta: dict) -> dict:
             out["below_g_c"] = below_g_c(segs, out["wrinkle"], out["g_c"])
         out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
         record, where = snap_record(info, runs, name)
+        out["contact"] = branch_contact(
+            rows if info.get("contact") == "ipc" else
+            read_rows(where / "observables.csv") if where is not None else [],
+            domain if info.get("contact") == "ipc" or where is None
+            else run_domain(_json(where / "run.json") or {}))
+        if out["contact"] is not None:
+            out["contact"]["run"] = f"{RUNS_REL}/{(d if where is None else where).name}"
         snap, why = _after_snap(record, where, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
         if where is not None:
@@ -464,7 +527,7 @@ def comparisons(cases: list[dict]) -> dict:
     by = {c["case"]: c for c in cases}
     grid = [c for c in cases if "grid" in c["sets"]]
     out = {"alpha_gamma_at_fixed_alpha_R": [], "stiffening": [], "presets": None,
-           "mesh": []}
+           "mesh": [], "snap_mesh": []}
     for aR in sorted({c["alpha_R"] for c in grid if c["alpha_R"] is not None}):
         row = sorted((c for c in grid if c["alpha_R"] == aR), key=lambda c: c["alpha_gamma"])
         pts = [(c["alpha_gamma"], _extent(c), c["case"]) for c in row]
@@ -499,6 +562,26 @@ def comparisons(cases: list[dict]) -> dict:
                           "m": [c["m"] for c in (wt, li)], "g_c": [c["g_c"] for c in (wt, li)],
                           "stable_range_rel": [None if _extent(c) is None else _extent(c)[0]
                                                for c in (wt, li)]}
+    out["snap_mesh"] = []
+    for aR, ag in run_beyond.PAPER:
+        names = [run_beyond.case_name(aR, ag, m) for m in ("coarse", "default")]
+        if all(n in by and by[n].get("after_snap") for n in names):
+            a = [by[n]["after_snap"] for n in names]
+            k = [by[n].get("contact") or {} for n in names]
+            h = [by[n].get("hysteresis") or {} for n in names]
+            keys = ("g_loss", "g", "delta_r", "sulci", "m_dominant", "thickness_ridge",
+                    "thickness_furrow", "contact_pairs", "min_distance", "negative_directions")
+            out["snap_mesh"].append({
+                "alpha_R": aR, "alpha_gamma": ag, "cases": names,
+                "runs": [x["run"] for x in a], "dofs": [by[n]["dofs"] for n in names],
+                "landed": {key: [x.get(key) for x in a] for key in keys},
+                "stable": [bool(x.get("stable")) for x in a],
+                "thinner_at_sulci": [None if x.get("thickness_furrow") is None else
+                                     x["thickness_furrow"] < x["thickness_ridge"] for x in a],
+                "g_contact_first": [x.get("g_first") for x in k],
+                "self_intersecting_states": [x.get("self_intersecting_states") for x in k],
+                "g_stable_to": [x.get("g_down") if x.get("g_down") is not None
+                                else x.get("g_stable_to") for x in h]})
     for aR, ag in run_beyond.PAPER:
         names = [run_beyond.case_name(aR, ag, m) for m in ("coarse", "default")]
         if all(n in by for n in names):
@@ -562,6 +645,9 @@ def _event_text(e) -> str:
 def case_sentence(c: dict) -> str:
     """One case in words, every number from its findings."""
     head = f"**{_where(c)}** (`{c['case']}`)"
+    if c.get("replaces"):
+        head = (f"**{_where(c)}** (`{Path(c['runs'][0]).name}`, the full-disk run of "
+                f"`{c['case']}`)")
     if c["status"] not in (OK, HALF):
         extra = ""
         if c["status"] == FAILED:
@@ -753,6 +839,44 @@ def answer_markdown(data: dict) -> str:
                  "(coarse, the presets included): "
                  + ", ".join(f"{ag:.4g}: {_n(w)}" for ag, w in row)
                  + f": {monotone([w for _, w in row])}.")
+    L += ["", "## Self-contact along the branch (IPC barrier)", ""]
+    for c in data["cases"]:
+        k = c.get("contact")
+        if not k:
+            continue
+        if not k["states_in_contact"]:
+            L.append(f"* {_where(c)}: no state of the branch in contact ({k['states']} "
+                     f"states, smallest distance {_n(k['min_distance'], 4)}; {k['run']}).")
+            continue
+        stable = "; ".join(f"g = {_n(sg['g'][0])} to {_n(sg['g'][1])} (rows {sg['rows'][0]}"
+                           f"-{sg['rows'][1]})" for sg in k["stable_in_contact"]) or "none"
+        L.append(f"* {_where(c)}: in contact from g = {_n(k['g_first'])} (delta_r "
+                 f"{_n(k['delta_r_first'], 4)}, row {k['first_row']}); "
+                 f"{k['states_in_contact']} of {k['states']} states in contact, up to "
+                 f"{k['pairs_max']:.0f} barrier pairs, smallest distance "
+                 f"{_n(k['min_distance'], 4)}, {k['self_intersecting_states']} states "
+                 f"self-intersecting; stable in contact (full disk): {stable} ({k['run']}).")
+    comp_snap = data["comparisons"].get("snap_mesh") or []
+    if comp_snap:
+        L += ["", "## After the snap: coarse against default mesh", ""]
+    for m in comp_snap:
+        a = m["landed"]
+
+        def pair(key, digits=5):
+            return " / ".join("-" if v is None else (f"{v:.0f}" if key in (
+                "sulci", "m_dominant", "contact_pairs", "negative_directions")
+                else f"{v:.{digits}f}") for v in a[key])
+        L.append(f"* ({m['alpha_R']:g}, {m['alpha_gamma']:g}), coarse / default "
+                 f"({m['dofs'][0]} / {m['dofs'][1]} dofs): stability lost at g = "
+                 f"{pair('g_loss')}; landed at g = {pair('g')} with delta_r "
+                 f"{pair('delta_r', 4)}, {pair('sulci')} sulci (m = {pair('m_dominant')}), "
+                 f"{pair('negative_directions')} unstable directions, cortex "
+                 f"{pair('thickness_ridge', 3)} at the gyri and {pair('thickness_furrow', 3)} "
+                 f"at the sulci ("
+                 + " / ".join("thinner at the sulci" if t else "not thinner at the sulci"
+                              if t is not None else "-" for t in m["thinner_at_sulci"])
+                 + f"), {pair('contact_pairs')} barrier pairs; followed down in g, stable to "
+                 f"g = " + " / ".join(_n(v) for v in m["g_stable_to"]) + ".")
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)"]
     return "\n".join(L)
@@ -821,17 +945,18 @@ def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
         ax.grid(alpha=0.3)
         if c["status"] == MISSING:
             continue
-        rows = read_rows(runs / c["case"] / "observables.csv")
+        rows = read_rows(runs / Path(c["runs"][0]).name / "observables.csv")
         domain = c.get("domain") or "half"
-        # the landed state after the snap, followed both ways (branches 2, 3 of its run)
+        # the landed state after the snap, followed both ways (branches 2, 3 of its run,
+        # which is the case's own run when that is a snap_ run)
         snap_run = next((runs / Path(r).name for r in c["runs"][1:]
                          if Path(r).name.startswith("snap_")), None)
         if snap_run is not None:
             rows = rows + [r for r in read_rows(snap_run / "observables.csv")
                            if r.get("branch") in ("2", "3")]
-            a = c.get("after_snap") or {}
-            if a.get("g") is not None and a.get("delta_r") is not None:
-                ax.plot(a["g"], a["delta_r"], "v", color="tab:green", ms=8, zorder=5)
+        a = c.get("after_snap") or {}
+        if a.get("g") is not None and a.get("delta_r") is not None:
+            ax.plot(a["g"], a["delta_r"], "v", color="tab:green", ms=8, zorder=5)
         for b in (0, 1, 2, 3):
             rb = [r for r in rows if r.get("branch", "0") == str(b)]
             if not rb:

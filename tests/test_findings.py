@@ -117,6 +117,23 @@ def test_stable_segments_known_answer():
     assert F.monotone([1, 2, 3]) == "increasing" and F.monotone([1, 3, 2]) == "not monotone"
 
 
+def test_branch_contact_known_answer():
+    """Contact along branch 0 only: first state with pairs, counts, the smallest distance
+    over the whole branch, self-intersections and the stable stretches in contact."""
+    def row(g, dr, stable, pairs, dist, branch=0, cross=0):
+        return {**_row(g, dr, stable, branch=branch), "contact_pairs": str(pairs),
+                "min_distance": str(dist), "self_contact": str(cross)}
+    rows = [row(1.0, 0.1, 1, 0, 0.05), row(1.1, 0.2, 1, 3, 0.01), row(1.2, 0.3, 1, 5, 0.004),
+            row(1.15, 0.35, 0, 8, 0.003), row(1.3, 0.4, 1, 8, 0.002),
+            row(1.4, 0.5, 1, 9, 0.0001, branch=1, cross=1)]
+    k = F.branch_contact(rows)
+    assert k["states"] == 5 and k["states_in_contact"] == 4 and k["first_row"] == 1
+    assert k["g_first"] == 1.1 and k["delta_r_first"] == 0.2 and k["pairs_max"] == 8
+    assert k["min_distance"] == 0.002 and k["self_intersecting_states"] == 0
+    assert [sg["rows"] for sg in k["stable_in_contact"]] == [[1, 2], [4, 4]]
+    assert F.branch_contact([{"g": "1", "delta_r": "0"}]) is None
+
+
 def _write_run(d: pathlib.Path, rows, status="completed", koiter=None):
     d.mkdir(parents=True)
     with open(d / "observables.csv", "w", newline="") as f:
@@ -239,7 +256,8 @@ def test_stable_states_below_g_c_are_found():
 
 def test_the_snap_runs_are_the_listed_commands():
     """Every committed snap_ run is a case of run_beyond.SNAP_CASES, made by its command:
-    after the snap, IPC contact, switched, on the coarse mesh, with the case's parameters."""
+    after the snap, IPC contact, switched, on the mesh its name ends in, with the case's
+    parameters."""
     rb = F.run_beyond
     beyond = FIG / "beyond"
     on_disk = {d.name for d in beyond.iterdir() if d.name.startswith("snap_")}
@@ -249,6 +267,6 @@ def test_the_snap_runs_are_the_listed_commands():
         info = json.loads((beyond / name / "run.json").read_text())
         assert info["status"] == "completed" and info["after_snap"]["status"] == "done"
         assert info["contact"] == "ipc" and info["switch"] and info["after_snap"] is not None
-        assert info["mesh"]["resolution"] == "coarse" and "--after-snap" in cmd
+        assert info["mesh"]["resolution"] == rb.snap_resolution(name) and "--after-snap" in cmd
         case = "switch_" + name.split("_", 1)[1]
         assert json.loads((beyond / case / "run.json").read_text())["params"] == info["params"]

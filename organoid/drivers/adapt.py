@@ -66,7 +66,7 @@ class AdaptOptions:
 # the columns of every level's branch (adapt.csv: one row per converged state)
 ROW_KEYS = ("branch", "g", "delta_r", "s", "stable", "negative_directions", "lambda_min",
             "m_lambda_min", "furrow_stretch", "energy_num", "negative_directions_antisymmetric",
-            "eigen_check", "neutral_directions")
+            "eigen_check", "neutral_directions", "contact_pairs", "min_distance")
 
 
 @dataclass
@@ -87,6 +87,12 @@ class AdaptLevel:
         e = next((e for e in self.events if e["type"] == kind), None)
         return None if e is None else e.get(key)
 
+    def first_contact(self, key: str = "g"):
+        """The first state of the level's branch with active self-contact pairs (IPC)."""
+        r = next((r for r in self.rows if r.get("branch") == 0
+                  and (r.get("contact_pairs") or 0) not in ("", 0)), None)
+        return None if r is None else r.get(key)
+
     def summary(self) -> dict:
         return {"level": self.level, "cells": self.cells, "dofs": self.dofs,
                 "h_min": self.h_min, "furrows": self.furrows, "g_start": self.g_start,
@@ -97,6 +103,8 @@ class AdaptLevel:
                 "g_fold": self.first("fold"), "delta_r_fold": self.first("fold", "delta_r"),
                 "g_crease": self.first("crease_threshold"),
                 "g_biot": self.first("biot_threshold"),
+                "g_contact": self.first_contact(),
+                "delta_r_contact": self.first_contact("delta_r"),
                 "wall_time": self.wall_time, "events": self.events,
                 "secondary": self.secondary}
 
