@@ -43,6 +43,7 @@ COMMANDS = {
     "check-threshold": ("check_threshold", "FE (SLEPc) vs Stroh threshold"),
     "koiter": ("koiter", "Koiter (weakly nonlinear) analysis at the FE critical point"),
     "relax": ("relax", "the state the organoid settles in at a fixed g (energy descent)"),
+    "distinct": ("distinct", "the distinct equilibria at a fixed g (deflated Newton)"),
     "map": ("map", "g_cr, m_cr and the regime on an alpha_R x alpha_gamma grid"),
     "infer": ("infer", "alpha_gamma (gamma, mu) ranges where a fold count is critical"),
 }

@@ -22,6 +22,7 @@ PREFIXES = {
     "arclength": "organoid_arclength_",    # bordered Newton of the arclength continuation
     "koiter": "organoid_koiter_",          # linear solves of the Koiter analysis
     "descent": "organoid_descent_",        # Newton of the proximal descent (relax)
+    "deflation": "organoid_deflation_",    # deflated Newton (distinct)
 }
 
 
@@ -79,7 +80,8 @@ def parse_petsc_options(items) -> dict:
 
 # the kind of PETSc object that reads each prefix's options
 _READER = {"organoid_newton_": "snes", "organoid_polish_": "snes",
-           "organoid_arclength_": "snes", "organoid_inertia_": "ksp",
+           "organoid_arclength_": "snes", "organoid_deflation_": "snes",
+           "organoid_inertia_": "ksp",
            "organoid_koiter_": "ksp", "organoid_eps_": "eps"}
 
 
