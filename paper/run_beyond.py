@@ -286,6 +286,58 @@ def run_snap(name: str) -> int:
     return organoid(snap_command(name))
 
 
+# The distinct states at one g (organoid distinct, by deflation) near the branches of a snap
+# case: from the state of each of its branches nearest g (their states saved by a rerun of
+# the snap case with --save-states in a scratch directory, 28 MB, not kept), the radial
+# state, the state relax --switch lands on and the descents from the radial state pushed
+# along its three lowest eigenvectors.
+DISTINCT_CASES = {"distinct_aR0.9_ag0_coarse": ("snap_aR0.9_ag0_coarse", 1.78)}
+DISTINCT_OPTIONS = ["--radial", "--switch", "--descents", "3", "--count", "10",
+                    "--directions", "2", "--contact", "ipc", "--resolution", "coarse",
+                    "--no-xdmf", "--no-progress", "--overwrite"]
+
+
+def rows_near(observables: Path, g: float) -> list[int]:
+    """For every branch of the run whose g range holds g, its row nearest g."""
+    with open(observables) as f:
+        rows = list(csv.DictReader(f))
+    out = []
+    for b in sorted({r["branch"] for r in rows}, key=int):
+        mine = [(abs(float(r["g"]) - g), i) for i, r in enumerate(rows) if r["branch"] == b]
+        gs = [float(rows[i]["g"]) for _, i in mine]
+        if min(gs) <= g <= max(gs):
+            out.append(min(mine)[1])
+    return out
+
+
+def distinct_commands(name: str, scratch: Path) -> list[list[str]]:
+    """The organoid command lines of the distinct case `name` (DISTINCT_CASES): the snap
+    case again with its states saved into `scratch`, then `organoid distinct`."""
+    if name not in DISTINCT_CASES:
+        raise SystemExit(f"no distinct case named {name!r} (one of "
+                         f"{', '.join(DISTINCT_CASES)})")
+    snap, g = DISTINCT_CASES[name]
+    saved = scratch / snap
+    pb = snap_command(snap)
+    pb[pb.index("--out") + 1] = str(saved)
+    rows = rows_near(OUT / snap / "observables.csv", g)
+    return [pb + ["--save-states"],
+            ["distinct", *SNAP_CASES[snap], "--g", repr(g), "--from", str(saved),
+             *[a for r in rows for a in ("--row", str(r))], *DISTINCT_OPTIONS,
+             "--out", str(OUT / name)]]
+
+
+def run_distinct(name: str) -> int:
+    import tempfile
+    from organoid.cli import main as organoid
+    with tempfile.TemporaryDirectory(prefix="organoid-distinct-") as scratch:
+        for cmd in distinct_commands(name, Path(scratch)):
+            rc = organoid(cmd)
+            if rc != 0:
+                return rc
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
@@ -298,6 +350,8 @@ def main(argv=None) -> int:
                     help="only add the finished runs on disk to the summary (no computing)")
     ap.add_argument("--snap", metavar="NAME",
                     help="run this after-snap case (SNAP_CASES) into its directory")
+    ap.add_argument("--distinct", metavar="NAME",
+                    help="run this distinct-states case (DISTINCT_CASES) into its directory")
     ap.add_argument("--case", metavar="NAME",
                     help="run this case into its directory only (no summary); exit status 1 "
                          "if it fails")
@@ -309,6 +363,8 @@ def main(argv=None) -> int:
     summary_path = HERE / "figures" / "beyond_summary.csv"
     if args.snap:
         return run_snap(args.snap)
+    if args.distinct:
+        return run_distinct(args.distinct)
     if args.case:
         return run_one(args.case)
     if args.summary:

@@ -61,3 +61,21 @@ def test_from_the_radial_state_deflation_finds_another_state(tmp_path):
     assert [int(r["state"]) for r in rows] == [0, 1]
     assert float(rows[1]["delta_r"]) == pytest.approx(other["delta_r"])
     assert int(rows[1]["negative_directions"]) == other["negative_directions"]
+
+
+def test_a_start_newton_cannot_solve_is_a_failure_said_so(tmp_path, capsys):
+    """Newton limited to one iteration cannot make the interpolated radial state an FE
+    equilibrium: status failed, exit 1, one line naming the output that is kept."""
+    from organoid.fem import compat
+    out = compat.MPI.COMM_WORLD.bcast(tmp_path / "d", root=0)
+    rc = main(["distinct", *ARGS, "--g", "1.77", "--radial", "--count", "2",
+               "--petsc-option", "organoid_deflation_snes_max_it=1", "--out", str(out)])
+    assert rc == 1
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "failed" and info["states"] == []
+    assert "radial" in info["message"]
+    err = capsys.readouterr().err.strip().splitlines()
+    if compat.MPI.COMM_WORLD.rank == 0:
+        assert len(err) == 1 and str(out) in err[0], err
+    with open(out / "states.csv") as f:
+        assert len(list(csv.DictReader(f))) == 0

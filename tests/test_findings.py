@@ -252,3 +252,49 @@ def test_the_snap_runs_are_the_listed_commands():
         assert info["mesh"]["resolution"] == "coarse" and "--after-snap" in cmd
         case = "switch_" + name.split("_", 1)[1]
         assert json.loads((beyond / case / "run.json").read_text())["params"] == info["params"]
+
+
+def test_the_distinct_runs_are_the_listed_commands():
+    """Every committed distinct_ run is a case of run_beyond.DISTINCT_CASES, made by its
+    command: the starts are the rows of its snap case's branches nearest g, the radial
+    state, relax --switch's landing and the descents; every state carries its stability."""
+    rb = F.run_beyond
+    beyond = FIG / "beyond"
+    on_disk = {d.name for d in beyond.iterdir() if d.name.startswith("distinct_")}
+    assert on_disk == set(rb.DISTINCT_CASES)
+    for name, (snap, g) in rb.DISTINCT_CASES.items():
+        _, cmd = rb.distinct_commands(name, pathlib.Path("scratch"))
+        info = json.loads((beyond / name / "run.json").read_text())
+        snap_info = json.loads((beyond / snap / "run.json").read_text())
+        assert info["command"] == "distinct" and info["status"] in ("completed", "exhausted")
+        assert info["params"] == snap_info["params"] and info["g"] == g
+        assert info["contact"] == "ipc" and info["mesh"]["resolution"] == "coarse"
+        assert info["count"] == int(cmd[cmd.index("--count") + 1])
+        rows = [int(cmd[i + 1]) for i, a in enumerate(cmd) if a == "--row"]
+        starts = info["starts"]
+        assert [s["row"] for s in starts if s["type"] == "from"] == rows
+        assert sum(s["type"] == "descent" for s in starts) == \
+            int(cmd[cmd.index("--descents") + 1])
+        assert {"radial", "switch"} <= {s["type"] for s in starts}
+        with open(beyond / name / "states.csv") as f:
+            table = list(csv.DictReader(f))
+        assert len(table) == len(info["states"]) == info["n_states"]
+        for t, s in zip(table, info["states"]):
+            assert int(t["state"]) == s["state"] and s["eigen_check"] == 1
+            assert int(t["negative_directions"]) == s["negative_directions"]
+            assert not s["stable"] or s["negative_directions"] == 0
+            assert t["negative_directions_antisymmetric"] != ""
+
+
+def test_the_distinct_statement_names_the_lowest_state():
+    info = json.loads(U.DISTINCT_RUN.read_text())
+    text = U.distinct_statement(info)
+    low = min(info["states"], key=lambda s: s["energy"])
+    assert f"the lowest in energy is the m = {low['m_dominant']} state" in text
+    assert f"{low['energy']:.10f}" in text
+    # another state made the lowest: the sentence follows the data
+    other = max(info["states"], key=lambda s: s["energy"])
+    moved = json.loads(json.dumps(info))
+    next(s for s in moved["states"] if s["state"] == other["state"])["energy"] = \
+        low["energy"] - 1.0
+    assert f"{low['energy'] - 1.0:.10f}" in U.distinct_statement(moved)

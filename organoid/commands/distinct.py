@@ -1,8 +1,9 @@
 """`organoid distinct`: the distinct equilibria at a fixed growth g, by deflation.
 
 From rows of an earlier `postbuckle --save-states` run (--from DIR --row N, repeatable), the
-radial state (--radial) and the state `organoid relax --switch` lands on (--switch), deflated
-Newton finds up to --count distinct equilibria at g (organoid.drivers.distinct), each with its stability in both
+radial state (--radial), the state `organoid relax --switch` lands on (--switch) and the
+states its descent lands on from the radial state pushed along each of its K lowest
+eigenvectors (--descents K), deflated Newton finds up to --count distinct equilibria at g (organoid.drivers.distinct), each with its stability in both
 symmetry sectors, energy, delta_r, wavenumber, sulci and contact pairs.  OUT/states.csv has
 one row per state, OUT/run.json the parameters and `states`, OUT/fields.xdmf their fields.
 """
@@ -28,7 +29,7 @@ from .fe import (SOLVER_ERRORS, add_contact_parameters, add_fe_options, check_co
                  report_solver_failure)
 from .relax import RELAX_CONTACT
 
-FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
+FLAGS = {"g": "--g", "start": "--from/--radial/--switch/--descents", "descents": "--descents", "row": "--row", "source": "--from",
          "count": "--count", "directions": "--directions", "push": "--push",
          "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
          "solver.element": "--element", "solver.petsc_options": "--petsc-option"}
@@ -49,6 +50,10 @@ def add_arguments(p):
                         "along its lowest (unstable) eigenvectors")
     p.add_argument("--switch", action="store_true",
                    help="start (also) from the state `relax --switch` lands on")
+    p.add_argument("--descents", type=int, default=0,
+                   help="start (also) from the states the descent of relax lands on from the "
+                        "radial state pushed along each of its K lowest eigenvectors "
+                        "(default 0)")
     p.add_argument("--count", type=int, default=DistinctConfig.count,
                    help=f"largest number of distinct states (default {DistinctConfig.count})")
     p.add_argument("--directions", type=int, default=DistinctConfig.directions,
@@ -80,8 +85,10 @@ def config_from_args(args) -> DistinctConfig:
         raise ParameterError("--row needs --from DIR")
     if args.source is not None and not args.row:
         raise ParameterError("--from needs --row N")
-    if args.source is None and not (args.switch or args.radial):
-        raise ParameterError("give a start: --from DIR --row N, --radial or --switch")
+    check_int_range(args.descents, "--descents", 0, 10)
+    if args.source is None and not (args.switch or args.radial or args.descents):
+        raise ParameterError("give a start: --from DIR --row N, --radial, --switch or "
+                             "--descents K")
     for row in args.row:
         check_int_range(row, "--row", 0)
     check_int_range(args.count, "--count", 1, 100)
@@ -102,7 +109,7 @@ def config_from_args(args) -> DistinctConfig:
             solver=SolverConfig(element=args.element, petsc_options=petsc),
             source=Path(args.source) if args.source is not None else None,
             rows=tuple(dict.fromkeys(args.row)), radial=args.radial,
-            switch=args.switch, count=args.count,
+            switch=args.switch, descents=args.descents, count=args.count,
             directions=args.directions, push=args.push,
             deflation=DeflationOptions(power=args.deflation_power,
                                        shift=args.deflation_shift),

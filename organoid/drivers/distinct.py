@@ -2,9 +2,12 @@
 (organoid.numerics.deflation: Farrell, Birkisson and Funke 2015).
 
 Starts: states of an earlier `postbuckle --save-states` run (rows of its observables.csv,
-continued to g by Newton), the radial state at g (radial), and (switch) the state
-`organoid relax --switch` lands on (the radial state at g pushed along its lowest unstable
-eigenvector, then the energy descent of organoid.numerics.descent).  Each start is made an equilibrium at g by Newton and
+continued to g by Newton), the radial state at g (radial), (switch) the state
+`organoid relax --switch` lands on (the energy descent of organoid.numerics.descent from
+the radial state, pushed off it along a negative eigenvector), and (descents = K) the states
+the same descent lands on from the radial state pushed along each of its K lowest
+eigenvectors (symmetric sector; relax's push): the unstable modes of distinct wavenumbers,
+whose m-fold symmetry the descent keeps until a push breaks it.  Each start is made an equilibrium at g by Newton and
 is the first known solution; then from the guesses start +- push phi_k (phi_k the
 eigenvectors of the `directions` lowest eigenvalues of the start's Hessian, symmetric
 sector; push in units of the largest radial displacement of phi_k, as relax's pushes),
@@ -26,7 +29,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .. import __version__
@@ -59,8 +62,10 @@ STATE_COLUMNS = ("state", "start", "guess", "energy", "sulci", "distance_nearest
 @dataclass(frozen=True)
 class DistinctConfig:
     """Distinct equilibria at growth g: from the rows `rows` of the run in `source`, the
-    radial state (radial) and the state relax --switch lands on (switch), any of them; up to `count` states; guesses start +-
-    push phi_k for the `directions` lowest eigenvectors of each start."""
+    radial state (radial), the state relax --switch lands on (switch) and the descents from
+    the radial state pushed along its `descents` lowest eigenvectors, any of them; up to
+    `count` states; guesses start +- push phi_k for the `directions` lowest eigenvectors of
+    each start."""
     params: Params
     g: float
     model: object = PAPER_MODEL
@@ -70,6 +75,7 @@ class DistinctConfig:
     rows: tuple = ()
     radial: bool = False
     switch: bool = False
+    descents: int = 0
     count: int = 4
     directions: int = 1
     push: float = 0.05
@@ -84,8 +90,12 @@ class DistinctConfig:
     def __post_init__(self):
         if not (isinstance(self.g, (int, float)) and math.isfinite(self.g) and self.g > 1):
             raise ConfigError("g", f"must be a finite number > 1, got {self.g!r}")
-        if not (self.rows or self.radial or self.switch):
-            raise ConfigError("start", "needs rows of a source run, radial or switch")
+        if not (self.rows or self.radial or self.switch or self.descents):
+            raise ConfigError("start", "needs rows of a source run, radial, switch or "
+                                       "descents")
+        if not (int(self.descents) == self.descents and 0 <= self.descents <= 10):
+            raise ConfigError("descents", f"must be an integer in [0, 10], got "
+                                          f"{self.descents!r}")
         if self.rows and self.source is None:
             raise ConfigError("source", "rows need the source run's directory")
         if not (int(self.count) == self.count and 1 <= self.count <= 100):
@@ -128,15 +138,6 @@ def _build(cfg: DistinctConfig, comm, th):
                            petsc_options=cfg.solver.petsc_options, contact=cfg.contact), None
 
 
-def _total_energy(problem):
-    """The energy of the state in w, with the extra terms (the contact barrier)."""
-    import dolfinx.fem as fem
-    from ..numerics.terms import as_terms
-    form = compat.form(problem.energy.total)
-    e = problem.comm.allreduce(fem.assemble_scalar(form), op=compat.MPI.SUM)
-    return e + as_terms(problem.terms(), problem.comm).energy(problem.vector())
-
-
 def _deflation_norm(problem):
     """int |u|^2 dV on the displacement block (zero on the pressure)."""
     import dolfinx.fem.petsc as fem_petsc
@@ -165,6 +166,10 @@ def distinct(cfg: DistinctConfig, comm=None, log=None) -> DistinctRun:
     out = cfg.output.out
     th = stroh_threshold(cfg)
     problem, first = _build(cfg, comm, th)
+    for row in cfg.rows[1:]:
+        if not state_path(cfg.source, row).is_file():
+            raise ConfigError("row", f"no saved state {state_path(cfg.source, row)} (run "
+                                     "postbuckle --save-states)")
     if out is not None:  # after the source is read: a bad --from leaves nothing behind
         collective(comm, create_output_dir, out)
     problem.set_g(cfg.g)
@@ -208,8 +213,8 @@ def distinct(cfg: DistinctConfig, comm=None, log=None) -> DistinctRun:
         i = len(found)
         obs = evaluator.evaluate(cfg.g)
         stab = stability.at((("distinct", i), cfg.g), eigenpairs=True)
-        energy = _total_energy(problem)
         row = state_row(obs, stab, its, wall, float(i))
+        energy = row["energy_num"]  # with the contact barrier's (organoid.fem.observables)
         land = landed_state(row, energy, evaluator.curves(), probe.half)
         earlier = [(_distance(x, v), j) for j, (v, _) in enumerate(found)]
         near = min(earlier) if earlier else (math.nan, "")
@@ -264,11 +269,7 @@ def distinct(cfg: DistinctConfig, comm=None, log=None) -> DistinctRun:
         starts = []   # (label, Vec) of the equilibria the guesses are made from
         for row in cfg.rows:
             if row != cfg.rows[0]:
-                path = state_path(cfg.source, row)
-                if not path.is_file():
-                    raise ConfigError("row", f"no saved state {path} (run postbuckle "
-                                             "--save-states)")
-                load_state(problem.w, path)
+                load_state(problem.w, state_path(cfg.source, row))
             label = f"from row {row}"
             info["starts"].append({**(first if row == cfg.rows[0] else
                                       {"type": "from", "source": str(cfg.source),
@@ -278,21 +279,46 @@ def distinct(cfg: DistinctConfig, comm=None, log=None) -> DistinctRun:
             problem.set_radial(cfg.g)
             info["starts"].append({"type": "radial", "g": cfg.g})
             starts.append(("radial", x.copy()))
+        failed_starts = []
+
+        def land(label: str, record: dict):
+            """The energy descent from the state in w (relax's, with its stability record
+            at every step: the eigen-solver's history, and so its pushes, are relax's); its
+            landed state a start, or a failed start."""
+            say(f"{label}: descent at g = {cfg.g:g}")
+            br = descend(problem.continuation_problem(), displacement_metric(problem.om),
+                         stability.descent_stability(), cfg.descent, scale=push_scale(probe),
+                         monitors=[lambda pt: stability.at(((label, pt.index), cfg.g))],
+                         log=say)
+            info["starts"].append({**record, "descent_status": br.status,
+                                   "descent_steps": len(br.points) - 1,
+                                   "descent_message": br.message})
+            if br.status == "completed":
+                starts.append((label, x.copy()))
+            else:
+                failed_starts.append(f"{label} (descent {br.status})")
+
         if cfg.switch:
             problem.set_radial(cfg.g)
             polish(problem, say)
-            say(f"switch: descent at g = {cfg.g:g} from the radial state")
-            br = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                         stability.descent_stability(), cfg.descent, scale=push_scale(probe),
-                         log=say)
-            info["starts"].append({"type": "switch", "descent_status": br.status,
-                                   "descent_steps": len(br.points) - 1,
-                                   "descent_message": br.message})
-            if br.status != "completed":
-                raise ConvergenceError(f"DESCENT_{br.status.upper()}", len(br.points) - 1,
-                                       math.nan)
-            starts.append(("switch", x.copy()))
-        failed_starts = []
+            land("switch", {"type": "switch"})
+        if cfg.descents:
+            problem.set_radial(cfg.g)
+            polish(problem, say)
+            radial = x.copy()
+            phis = _directions(stability, cfg.descents)
+            try:
+                for k, phi in enumerate(phis):
+                    radial.copy(x)
+                    x.axpy(cfg.descent.push / push_scale(probe)(phi), phi)
+                    x.ghostUpdate(addv=compat.PETSc.InsertMode.INSERT,
+                                  mode=compat.PETSc.ScatterMode.FORWARD)
+                    land(f"descent phi_{k}", {"type": "descent", "direction": k,
+                                              "push": cfg.descent.push})
+            finally:
+                radial.destroy()
+                for phi in phis:
+                    phi.destroy()
         for label, vec in starts:
             if len(found) >= cfg.count:
                 break

@@ -156,14 +156,6 @@ class ShiftedDeflation:
             denominator = math.copysign(1e-12, denominator)
         return 1.0 / denominator
 
-    def nearest(self, x: PETSc.Vec):
-        """(index, distance) of the known solution nearest x, (None, inf) if none."""
-        dist = self.distances(x)
-        if not dist:
-            return None, math.inf
-        i = min(range(len(dist)), key=dist.__getitem__)
-        return i, dist[i]
-
     def is_known(self, x: PETSc.Vec):
         """(index, distance) of a known solution x is within the tolerance of, else None."""
         o = self.options
