@@ -21,8 +21,10 @@ disk: OrganoidProblem.state_stability), its energy (with the contact barrier), d
 wavenumber and sulci, its contact pairs, and its distance to the nearest other state in the
 deflation norm (distinctness).  OUT/states.csv: one row per state (the observables.csv
 columns, s = the state's index, plus STATE_COLUMNS); OUT/run.json: the parameters, the
-starts, `states` (one record each) and `distances` (the matrix of the norms of the
-differences); the fields of every state in OUT/fields.xdmf (time = the state's index).
+starts, `attempts` (every Newton solve: start, guess, outcome new / known / failed, the
+state found or met again, or the PETSc reason), `states` (one record each) and `distances`
+(the matrix of the norms of the differences); the fields of every state in OUT/fields.xdmf
+(time = the state's index).
 """
 from __future__ import annotations
 
@@ -188,7 +190,7 @@ def distinct(cfg: DistinctConfig, comm=None, log=None) -> DistinctRun:
         "petsc_options": dict(cfg.solver.petsc_options or {}),
         "contact": "none" if problem.contact is None else "ipc",
         "contact_barrier": None if problem.contact is None else problem.contact.describe(),
-        "starts": [], "states": [], "distances": [],
+        "starts": [], "attempts": [], "states": [], "distances": [],
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "status": "running"}
     csv = writer = None
     if out is not None:
@@ -254,14 +256,20 @@ def distinct(cfg: DistinctConfig, comm=None, log=None) -> DistinctRun:
         """Deflated Newton from the state in w: "new" (recorded), "known" (it converged to
         a state found before) or "failed"."""
         t0 = time.perf_counter()
+        entry = {"start": start, "guess": guess}
+        info["attempts"].append(entry)
         try:
             its = newton.solve()
         except KnownSolutionError as e:
             say(f"{start}, {guess}: {e}")
+            entry.update(outcome="known", state=e.index, iterations=e.iterations)
             return "known"
         except ConvergenceError as e:
             say(f"{start}, {guess}: {e}")
+            entry.update(outcome="failed", reason=e.reason, iterations=e.iterations,
+                         residual=e.residual)
             return "failed"
+        entry.update(outcome="new", state=len(found), iterations=its)
         record(start, guess, its, time.perf_counter() - t0)
         return "new"
 
