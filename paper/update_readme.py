@@ -106,6 +106,8 @@ def _postbuckling_summary(fig: str) -> str | None:
 
 
 DISTINCT_RUN = FIG / "beyond" / "distinct_aR0.9_ag0_coarse" / "run.json"
+# below this delta_r a state's wavenumber and furrows are the mesh's ripple, not shown
+FLAT_DELTA_R = 1e-3
 
 
 def _num(v, fmt: str) -> str:
@@ -118,12 +120,14 @@ def distinct_statement(info: dict) -> str:
     states = sorted(info["states"], key=lambda s: s["energy"])
     low = states[0]
     text = (f"Of the {len(states)} distinct states found, the lowest in energy is the "
-            f"m = {low['m_dominant']} state with {low['sulci']} sulci (from {low['start']}; "
+            f"m = {low['m_dominant']} state with {low['sulci']} sulci (delta_r "
+            f"{low['delta_r']:.4f}; from {low['start']}; "
             f"{'stable' if low['stable'] else 'unstable'}), energy {low['energy']:.10f}")
     nxt = next((t for t in states[1:] if t["stable"]), None)
     if nxt is not None:
         text += (f"; the next stable state, m = {nxt['m_dominant']} with {nxt['sulci']} sulci "
-                 f"(from {nxt['start']}), lies {nxt['energy'] - low['energy']:.3e} above it")
+                 f"(delta_r {nxt['delta_r']:.4f}; from {nxt['start']}), lies "
+                 f"{nxt['energy'] - low['energy']:.3e} above it")
     return text + "."
 
 
@@ -141,16 +145,19 @@ def _distinct_states(fig: str) -> str | None:
             f"{info['status']}, in the order found.  Stability: both symmetry sectors of the "
             f"half disk (negative directions symmetric + antisymmetric); distance: to the "
             f"nearest state found before it, in the deflation norm "
-            f"(int |u - u_i|^2 dV)^(1/2).",
+            f"(int |u - u_i|^2 dV)^(1/2); m and sulci not shown where delta_r < "
+            f"{FLAT_DELTA_R:g}.",
             "",
             "| state | start | guess | energy | delta_r | m | sulci | stable | negative "
             "directions | lambda_min (sector) | contact pairs | distance |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for t in info["states"]:
         anti = t.get("negative_directions_antisymmetric") or 0
+        flat = t["delta_r"] < FLAT_DELTA_R
         rows.append(
             f"| {t['state']} | {t['start']} | {t['guess']} | {t['energy']:.10f} | "
-            f"{t['delta_r']:.4f} | {t['m_dominant']} | {t['sulci']} | "
+            f"{t['delta_r']:.2e} | {'—' if flat else t['m_dominant']} | "
+            f"{'—' if flat else t['sulci']} | "
             f"{'yes' if t['stable'] else 'no'} | {t['negative_directions'] - anti} + {anti} | "
             f"{_num(t.get('lambda_min'), '.4g')} ({t.get('lambda_min_sector') or '—'}) | "
             f"{t['contact_pairs']} | {_num(t.get('distance_nearest_earlier'), '.4f')} |")
