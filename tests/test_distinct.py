@@ -34,6 +34,7 @@ def test_bad_inputs_one_line_exit_2(extra, flag, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.mpi
 def test_from_the_radial_state_deflation_finds_the_wrinkle_and_its_mirror_image(tmp_path):
     """Just past the threshold (g = 1.76, where the coarse wrinkle is stable), the radial
     state pushed either way along its lowest eigenvector (cos 7 Theta): deflated Newton
