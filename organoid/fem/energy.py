@@ -298,3 +298,49 @@ PAPER_MODEL = OrganoidModel()
 def total_energy(u, p, c: Coefficients, om, dX=None, model: OrganoidModel = PAPER_MODEL) -> Energy:
     """The energy of `model` (default: the paper's neo-Hookean tissue, isotropic growth)."""
     return model.energy(u, p, c, om, dX)
+
+
+# ----------------------------------------------------------------------------------------
+# The ball meshed in 3D (organoid.fem.ball3d): the same tissue on a tetrahedral mesh
+# ----------------------------------------------------------------------------------------
+BULK_DEGREE_3D = 4      # P2 on affine tetrahedra: W, det F and their derivatives are
+SURFACE_DEGREE_3D = 6   # polynomials of degree <= 4 in the cell; the area element a root
+
+
+def growth_tensor_3d(growth: GrowthLaw, g, X):
+    """G of the shell in 3D Cartesian components: g_R E_R (x) E_R + g_T (I - E_R (x) E_R)
+    from the law's stretches (GrowthLaw.tensor is the plane one); g I for isotropic
+    growth, with no E_R."""
+    if isinstance(growth, IsotropicGrowth):
+        return g * ufl.Identity(3)
+    gr, gt = growth.stretches(g)
+    eR = X / ufl.sqrt(ufl.inner(X, X))
+    P = ufl.outer(eR, eR)
+    return gr * P + gt * (ufl.Identity(3) - P)
+
+
+def energy_3d(tissue: Tissue, u, p, c: Coefficients, mesh, cell_tags, facet_tags) -> Energy:
+    """Pi(u, p) of the ball on a 3D mesh of the reference ball (core LUMEN, shell CORTEX,
+    outer sphere FREE): sum over the regions of int W3(F G^-1) det G - p (det F - det G)
+    dX, plus alpha_gamma times the deformed area int |cof(F) N| dA of the outer sphere.
+    F = I + grad u is 3x3, so Material.strain_energy is the 3D tissue W3(I1) = W(I1 - 1)
+    of organoid.sphere_base."""
+    g = c.g_var if c.g_var is not None else c.g
+    X = ufl.SpatialCoordinate(mesh)
+    F = ufl.Identity(3) + ufl.grad(u)
+    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags,
+                     metadata={"quadrature_degree": BULK_DEGREE_3D})
+    ds = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags,
+                     metadata={"quadrature_degree": SURFACE_DEGREE_3D})
+    bulk = constraint = volume_change = 0
+    for region in (LUMEN, CORTEX):
+        G = ufl.Identity(3) if region == LUMEN else growth_tensor_3d(tissue.growth, g, X)
+        bulk += tissue.material.strain_energy(F, G) * dx(region)
+        change = ufl.det(F) - ufl.det(G)
+        constraint += -p * change * dx(region)
+        volume_change += change * dx(region)
+    N = ufl.FacetNormal(mesh)
+    cofN = ufl.cofac(F) * N
+    surface = c.alpha_gamma * ufl.sqrt(ufl.inner(cofN, cofN)) * ds(FREE)
+    return Energy(total=bulk + constraint + surface, bulk=bulk, constraint=constraint,
+                  surface=surface, springs=0, volume_change=volume_change)

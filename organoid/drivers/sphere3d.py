@@ -1,0 +1,117 @@
+"""The 3D check of the spherical organoid (docs/theory/sphere.md, "A 3D check"): the radial
+state on a tetrahedral mesh of the ball followed in g by Newton, and at every g the lowest
+eigenvalues of the Hessian, classified (rigid, degree l, poloidal or toroidal), against the
+spherical Stroh thresholds.
+
+`radial_path(ball, gs)` yields one record per g: Newton from the previous state plus the
+secant step (the first from the interpolated radial state), then the spectrum and the
+inertia.  It stops at the first g where Newton fails or the state inverts a cell
+(min det F <= 0).  `clusters(modes)` groups the eigenvalues of one degree; `crossing`
+interpolates (or extrapolates) the lowest eigenvalue of the Stroh-critical degree to zero.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+
+from ..fem.ball3d import Ball3D, ball_mesh, min_det_F, modes
+from ..numerics.newton import ConvergenceError, NewtonOptions
+from ..params import Params
+from ..sphere_base import SphereBaseState
+from ..tissue import PAPER_TISSUE
+
+# the inertia is counted at +-INERTIA_SHIFT: the six rigid eigenvalues (|lambda| at the
+# Newton tolerance) lie between, every other one outside
+INERTIA_SHIFT = 1e-6
+
+
+def cluster_of(ms, l: int) -> list:
+    """The eigenvalues of the poloidal modes of degree l (Mode3D.l), ascending."""
+    return sorted(m.eigenvalue for m in ms if m.poloidal and m.l == l)
+
+
+def clusters(ms) -> dict:
+    """{(kind, l): eigenvalues} of the non-rigid modes, kind poloidal or toroidal (the
+    toroidal degree read off the outer sphere is not reliable: their u_R vanishes, so
+    toroidal modes are grouped by eigenvalue gaps only, under l = 0)."""
+    out = {}
+    for m in ms:
+        if m.is_rigid:
+            continue
+        key = ("poloidal", m.l) if m.poloidal else ("toroidal", 0)
+        out.setdefault(key, []).append(m.eigenvalue)
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def radial_path(ball: Ball3D, gs, nev: int = 30, target: float = -1e-3,
+                options: NewtonOptions | None = None):
+    """Records (dicts) along g in gs (ascending), see the module docstring."""
+    nw = ball.newton(options or NewtonOptions(max_it=15))
+    st = ball.stability(nev=nev, target=target)
+    prev = cur = None
+    for g in gs:
+        g = float(g)
+        t0 = time.perf_counter()
+        base = SphereBaseState(ball.params, g, ball.tissue)
+        if cur is None:
+            ball.set_radial(g)
+            res0 = nw.residual_norm()
+        else:
+            x = cur[1] if prev is None else \
+                cur[1] + (cur[1] - prev[1]) * (g - cur[0]) / (cur[0] - prev[0])
+            ball.w.x.array[:] = x
+            ball.w.x.scatter_forward()
+            ball.coeffs.set(g=g)
+            res0 = nw.residual_norm()
+        rec = {"g": g, "residual_start": res0}
+        try:
+            rec["newton_iterations"] = nw.solve()
+        except ConvergenceError as e:
+            rec.update(status="newton failed", reason=e.reason, wall_s=time.perf_counter() - t0)
+            yield rec
+            return
+        rec["residual"] = nw.residual_norm()
+        rec["min_det_F"] = min_det_F(ball)
+        rec["energy"] = ball.total_energy()
+        rec["energy_radial"] = base.energy()
+        if rec["min_det_F"] <= 0:
+            rec.update(status="cell inverted", wall_s=time.perf_counter() - t0)
+            yield rec
+            return
+        t1 = time.perf_counter()
+        st.spectrum(nev=nev)
+        ms = modes(ball, st, nev)
+        below = st.inertia(shift=-INERTIA_SHIFT).unstable
+        below_plus = st.inertia(shift=INERTIA_SHIFT).unstable
+        rec.update(status="ok", modes=ms, negative=below, zero=below_plus - below,
+                   eigen_s=time.perf_counter() - t1, wall_s=time.perf_counter() - t0)
+        prev, cur = cur, (g, ball.w.x.array.copy())
+        yield rec
+
+
+def crossing(records, l: int) -> dict:
+    """g where the lowest eigenvalue of degree l vanishes: linear in g through the two
+    records nearest the sign change (interpolated), or through the last two records
+    (extrapolated) if it does not change sign on the path."""
+    pts = [(r["g"], cluster_of(r["modes"], l)[0]) for r in records
+           if r.get("status") == "ok" and cluster_of(r["modes"], l)]
+    if len(pts) < 2:
+        return {"g": math.nan, "kind": "not enough states"}
+    for (g0, a), (g1, b) in zip(pts[:-1], pts[1:]):
+        if a > 0 >= b:
+            return {"g": g0 + a * (g1 - g0) / (a - b), "kind": "interpolated",
+                    "bracket": [g0, g1]}
+    (g0, a), (g1, b) = pts[-2:]
+    if a == b:
+        return {"g": math.nan, "kind": "flat"}
+    return {"g": g0 + a * (g1 - g0) / (a - b), "kind": "extrapolated", "from": [g0, g1]}
+
+
+def build(params: Params, h: float, h_core: float, h_interface: float,
+          tissue=PAPER_TISSUE, petsc_options=None) -> Ball3D:
+    return Ball3D(params, ball_mesh(params.alpha_R, h, h_core, h_interface), tissue,
+                  petsc_options=petsc_options)
+
+
+__all__ = ["radial_path", "crossing", "clusters", "cluster_of", "build", "INERTIA_SHIFT"]
