@@ -105,10 +105,10 @@ def _postbuckling_summary(fig: str) -> str | None:
         "\n![thick_cortex](FIG/thick_cortex.png)")
 
 
-def _findings():
-    """paper/findings.py as a module (the text of the answer past the threshold), or None."""
+def _script(name: str):
+    """paper/NAME.py as a module (its formatter of paper/figures/NAME.json)."""
     import importlib.util
-    spec = importlib.util.spec_from_file_location("findings", ROOT / "paper" / "findings.py")
+    spec = importlib.util.spec_from_file_location(name, ROOT / "paper" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -120,11 +120,22 @@ def _from_findings(formatter: str):
         src = FIG / "findings.json"
         if not src.exists():
             return None
-        return getattr(_findings(), formatter)(json.loads(src.read_text()))
+        return getattr(_script("findings"), formatter)(json.loads(src.read_text()))
+    return block
+
+
+def _from_json(name: str):
+    """The block `markdown(data)` of paper/NAME.py writes from paper/figures/NAME.json."""
+    def block(fig: str) -> str | None:
+        src = FIG / f"{name}.json"
+        if not src.exists():
+            return None
+        return _script(name).markdown(json.loads(src.read_text())).strip()
     return block
 
 
 GENERATED = {"linear_summary": _linear_summary, "postbuckling_summary": _postbuckling_summary,
+             "sphere_3d_check": _from_json("sphere_3d_check"),
              "findings_answer": _from_findings("answer_markdown"),
              "findings_convergence": _from_findings("convergence_markdown")}
 # README.md's blocks generated from the data (paths relative to the repository root)

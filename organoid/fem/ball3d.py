@@ -6,8 +6,9 @@ check").
 (cell tag LUMEN) and the shell (CORTEX), the interface sphere (INTERFACE) and the outer
 sphere (FREE) tagged, three points of the core embedded as vertices for the rigid-motion
 pins.  `Ball3D(params, mesh, tissue)` holds the mixed space P2 / P0 (continuous quadratic
-displacement, piecewise constant pressure: inf-sup stable on tetrahedra, and the pressure
-jumps at the interface as the base state's does), the energy of
+displacement, piecewise constant pressure, which jumps at the interface as the base
+state's does; the constraint block has full rank on the meshes used, as the inertia of
+every Hessian shows), the energy of
 organoid.fem.energy.energy_3d, the radial base state interpolated (`set_radial`), Newton
 and the Hessian (organoid.numerics.stability.Stability).
 
@@ -161,7 +162,13 @@ def rigid_pins(W, alpha_R: float) -> list:
     """The six scalar conditions that fix the rigid motions (module docstring)."""
     V = W.sub(0)
     c, a, b = pin_points(alpha_R)
-    return [_pin(V, c), _pin(V.sub(1), a), _pin(V.sub(2), a), _pin(V.sub(2), b)]
+    bcs = [_pin(V, c), _pin(V.sub(1), a), _pin(V.sub(2), a), _pin(V.sub(2), b)]
+    comm = W.mesh.comm
+    n = comm.allreduce(sum(int(bc.dof_indices()[1]) for bc in bcs))
+    if n != 6:
+        raise ParameterError(f"the rigid-motion pins hold {n} dofs, not 6: the mesh lacks "
+                             f"the vertices {pin_points(alpha_R).tolist()}")
+    return bcs
 
 
 def rigid_motions(X: np.ndarray) -> np.ndarray:
