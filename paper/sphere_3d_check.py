@@ -8,7 +8,8 @@ their 2 l + 1 fold clusters (organoid.drivers.sphere3d).
 Writes paper/figures/sphere_3d_check.json (parameters, meshes, every state's eigenvalues,
 clusters, inertia, timings, the zero crossing of the critical degree against Stroh) and
 sphere_3d_check.csv (one row per eigenvalue); `markdown` formats the JSON for the docs
-page (paper/update_readme.py).  --replot: only check that the JSON reads.
+page (paper/update_readme.py).  --replot: the summary, the JSON and the CSV again from
+the states in the JSON.
 """
 from __future__ import annotations
 
@@ -129,6 +130,8 @@ def summarise(data: dict) -> dict:
         c = crossing(recs, l_cr)
         c["relative_to_stroh"] = (c["g"] / data["stroh"]["g_cr"] - 1
                                   if math.isfinite(c["g"]) else None)
+        if math.isfinite(c.get("g_quadratic", math.nan)):
+            c["quadratic_relative_to_stroh"] = c["g_quadratic"] / data["stroh"]["g_cr"] - 1
         m["crossing_l_cr"] = c
     return data
 
@@ -164,17 +167,23 @@ def markdown(data: dict) -> str:
             f"{m['dofs']} | {m['g_reached']} ({c.get('g', '')}) | "
             f"{m['stopped'] or 'end of the path'} | "
             f"{c.get('rigid_count', '')} ({c.get('zero_by_inertia', '')}) | {cl} | "
-            + (f"{gx:.4f} ({x['kind']})" if math.isfinite(gx) else x.get("kind", ""))
-            + f" | {'' if rel is None else f'{100 * rel:+.1f} %'} | {m['wall_s']:.0f} s |")
+            + (f"{gx:.4f} ({x['kind']}, line)" if math.isfinite(gx) else x.get("kind", ""))
+            + (f"; {x['g_quadratic']:.4f} (parabola)" if "quadratic_relative_to_stroh" in x
+               else "")
+            + f" | {'' if rel is None else f'{100 * rel:+.1f} %'}"
+            + (f"; {100 * x['quadratic_relative_to_stroh']:+.1f} %"
+               if "quadratic_relative_to_stroh" in x else "")
+            + f" | {m['wall_s']:.0f} s |")
     for m in data["meshes"]:
         fm = m.get("first_mixed_state")
         if fm:
             gl = st["g_l"].get(str(fm["l"]))
             lines += ["", f"Mesh {m['h']:g}, {m['h_core']:g}, {m['h_interface']:g}: at g = "
-                          f"{fm['g']:g}, past the last state with clean clusters, the lowest "
-                          f"eigenvalue {fm['lowest']:.4f} is of degree {fm['l']}"
+                          f"{fm['g']:g}, past the last state with clean clusters, the "
+                          f"poloidal modes no longer group into 2 l + 1; the lowest "
+                          f"eigenvalue, {fm['lowest']:.4f}, is of degree {fm['l']}"
                       + (f" (Stroh g_{fm['l']} = {gl:.5f})" if gl is not None else "")
-                      + ": a mode of the mesh, not of the ball."]
+                      + "."]
     kinds = [m.get("crossing_l_cr", {}).get("kind") for m in data["meshes"]]
     last = data["meshes"][-1].get("crossing_l_cr", {})
     if last.get("kind") == "interpolated":
@@ -182,11 +191,27 @@ def markdown(data: dict) -> str:
                       f"g = {last['bracket'][0]:g} and {last['bracket'][1]:g}: the 3D "
                       f"threshold is {100 * last['relative_to_stroh']:+.1f} % from Stroh's."]
     elif all(k != "interpolated" for k in kinds):
-        lines += ["", "On no mesh does the radial path reach the Stroh threshold (Newton "
-                      "diverges or a cell inverts first, the stops above): the zero "
-                      "crossings in the table are straight lines through the last two "
-                      "states, estimates, not a 3D threshold."]
+        lines += ["", "On no mesh does the radial path reach the Stroh threshold (it stops "
+                      "first, column stopped by): the zero crossings in the table "
+                      "are a straight line through the last two clean states and a parabola "
+                      "through the last three, extrapolations, not a 3D threshold."]
     return "\n".join(lines) + "\n"
+
+
+def write(data: dict) -> None:
+    """The JSON and the CSV (one row per eigenvalue of every state)."""
+    OUT.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
+    with OUT.with_suffix(".csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["h", "h_core", "h_interface", "dofs", "g", "index", "eigenvalue", "kind",
+                    "l", "degree", "radial", "rigid"])
+        for m in data["meshes"]:
+            for s in m["states"]:
+                for i, e in enumerate(s.get("eigenvalues", [])):
+                    w.writerow([m["h"], m["h_core"], m["h_interface"], m["dofs"], s["g"], i,
+                                f"{e['eigenvalue']:.8e}", e["kind"], e["l"],
+                                f"{e['degree']:.3f}",
+                                f"{e['radial']:.3f}", f"{e['rigid']:.4f}"])
 
 
 def main(argv=None) -> int:
@@ -194,7 +219,9 @@ def main(argv=None) -> int:
     ap.add_argument("--replot", action="store_true")
     args = ap.parse_args(argv)
     if args.replot:
-        markdown(json.loads(OUT.with_suffix(".json").read_text()))
+        data = summarise(json.loads(OUT.with_suffix(".json").read_text()))
+        write(data)
+        print(markdown(data))
         return 0
     logging.getLogger().setLevel(logging.WARNING)
     from organoid.params import Params
@@ -210,19 +237,7 @@ def main(argv=None) -> int:
     OUT.parent.mkdir(parents=True, exist_ok=True)
     for h, hc, hi in MESHES:
         data["meshes"].append(run_mesh(params, h, hc, hi, gs, lambda s: print(s, flush=True)))
-        summarise(data)
-        OUT.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
-    with OUT.with_suffix(".csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["h", "h_core", "h_interface", "dofs", "g", "index", "eigenvalue", "kind",
-                    "l", "degree", "radial", "rigid"])
-        for m in data["meshes"]:
-            for s in m["states"]:
-                for i, e in enumerate(s.get("eigenvalues", [])):
-                    w.writerow([m["h"], m["h_core"], m["h_interface"], m["dofs"], s["g"], i,
-                                f"{e['eigenvalue']:.8e}", e["kind"], e["l"],
-                                f"{e['degree']:.3f}",
-                                f"{e['radial']:.3f}", f"{e['rigid']:.4f}"])
+        write(summarise(data))
     print(markdown(data))
     return 0
 

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "paper" / "figures" / "sphere_3d_check.json"
 ALPHA_R, G = 0.75, 1.1
 # the coarse mesh of the fast checks: (h shell, h core, h interface)
-COARSE = (0.35, 0.45, 0.35)
+COARSE = (0.3, 0.4, 0.3)
 
 
 @pytest.fixture(scope="module")

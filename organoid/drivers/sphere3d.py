@@ -7,12 +7,15 @@ spherical Stroh thresholds.
 secant step (the first from the interpolated radial state), then the spectrum and the
 inertia.  It stops at the first g where Newton fails or the state inverts a cell
 (min det F <= 0).  `clusters(modes)` groups the eigenvalues of one degree; `crossing`
-interpolates (or extrapolates) the lowest eigenvalue of the Stroh-critical degree to zero.
+interpolates (or extrapolates, by a line and by a parabola) the lowest eigenvalue of the
+Stroh-critical degree to zero.
 """
 from __future__ import annotations
 
 import math
 import time
+
+import numpy as np
 
 
 from ..fem.ball3d import Ball3D, ball_mesh, min_det_F, modes
@@ -105,7 +108,16 @@ def crossing(records, l: int) -> dict:
     (g0, a), (g1, b) = pts[-2:]
     if a == b:
         return {"g": math.nan, "kind": "flat"}
-    return {"g": g0 + a * (g1 - g0) / (a - b), "kind": "extrapolated", "from": [g0, g1]}
+    out = {"g": g0 + a * (g1 - g0) / (a - b), "kind": "extrapolated", "from": [g0, g1]}
+    if len(pts) >= 3:
+        # the parabola through the last three: the eigenvalue's slope steepens towards
+        # the threshold, so the straight line overshoots; its first root past the last g
+        gs, lams = zip(*pts[-3:])
+        roots = [r.real for r in np.roots(np.polyfit(gs, lams, 2))
+                 if abs(r.imag) < 1e-12 and r.real > gs[-1]]
+        out["g_quadratic"] = min(roots) if roots else math.nan
+        out["from_quadratic"] = list(gs)
+    return out
 
 
 def build(params: Params, h: float, h_core: float, h_interface: float,
