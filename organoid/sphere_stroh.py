@@ -189,7 +189,8 @@ def degree_thresholds(params: Params, degrees, g_max: float = 4.0, dg: float = 0
                       tissue: Tissue = PAPER_TISSUE) -> DegreeThresholds:
     """First g in (1, g_max] where the criterion changes sign at a genuine root (not a pole
     of Z), for each degree: a coarse scan in g brackets the sign changes of F, each is
-    confirmed with the accurate step count on a tight bracket and refined by Illinois."""
+    confirmed with the accurate step count on a tight bracket and refined by safeguarded
+    secant iterations (organoid.threshold_scan.scan_thresholds)."""
     ls = np.array([check_degree(x) for x in np.atleast_1d(degrees)], dtype=int)
     check_sphere_params(params)
     result, g_max, g_limit = search_thresholds(params, ls, criterion, mode_steps,

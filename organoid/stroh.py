@@ -130,28 +130,37 @@ def _block_source(params: Params, g, tissue: Tissue):
     return rb.r_o, rb.p_L, lambda m, r, idx: _blocks_general(m, *rb.coefficients(r, idx))
 
 
-def _expm_small(A, order=10):
-    """exp(A) for a batch of small matrices: scaling and squaring with a Taylor polynomial.
-    Vectorised (numpy's per-matrix scipy.linalg.expm is ~10x slower on batches of 4x4)."""
+# Taylor coefficients 1/k!, k = 0..15, as the 4 x 4 table [j, i] -> 1/(4 j + i)! of the
+# Paterson-Stockmeyer evaluation in _expm_small.
+_PS = np.array([[1.0 / math.factorial(4 * j + i) for i in range(4)] for j in range(4)])
+
+
+def _expm_small(A):
+    """exp(A) for a batch of small matrices: scaling to a 1-norm <= 1, the degree-15 Taylor
+    polynomial (truncation error 1/16! ~ 5e-14 relative) by Paterson-Stockmeyer (six
+    products: A^2, A^3, A^4 and three Horner steps in A^4), and squaring back.  Vectorised
+    (scipy.linalg.expm per 4x4 matrix is ~10x slower on batches)."""
     norm = np.abs(A).sum(axis=-2).max(axis=-1)  # 1-norm
-    # ||A / 2^s|| <= 1/2 and degree 10: truncation error 0.5^11/11! ~ 1e-11
-    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.5))).astype(int)
-    smax = int(s.max()) if s.size else 0
-    A = A / (2.0 ** s)[..., None, None]
-    n = A.shape[-1]
-    E = np.broadcast_to(np.eye(n), A.shape).copy()
-    term = E.copy()
-    for k in range(1, order + 1):
-        term = term @ A / k
-        E += term
-    for j in range(smax):
-        sq = E @ E
-        E = np.where((s > j)[..., None, None], sq, E)
+    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300)))).astype(int)
+    X = np.empty((4,) + A.shape)
+    X[0] = np.eye(A.shape[-1])
+    np.multiply(A, (0.5 ** s)[..., None, None], out=X[1])
+    np.matmul(X[1], X[1], out=X[2])
+    np.matmul(X[2], X[1], out=X[3])
+    A4 = X[2] @ X[2]
+    B = np.tensordot(_PS, X, axes=(1, 0))  # B[j] = sum_i A^i / (4 j + i)!
+    E = B[3]
+    for j in (2, 1, 0):
+        E = A4 @ E
+        E += B[j]
+    flat_s, flat_E = s.reshape(-1), E.reshape((-1,) + A.shape[-2:])
+    for j in range(int(s.max()) if s.size else 0):
+        sel = np.nonzero(flat_s > j)[0]
+        if sel.size == flat_s.size:
+            np.matmul(flat_E, flat_E.copy(), out=flat_E)
+        else:
+            flat_E[sel] = flat_E[sel] @ flat_E[sel]
     return E
-
-
-def _comm(A, B):
-    return A @ B - B @ A
 
 
 def _magnus6(A1, A2, A3, h):
@@ -161,9 +170,21 @@ def _magnus6(A1, A2, A3, h):
     a1 = h * A2
     a2 = (math.sqrt(15) / 3) * h * (A3 - A1)
     a3 = (10.0 / 3.0) * h * (A3 - 2.0 * A2 + A1)
-    C1 = _comm(a1, a2)
-    C2 = -(1.0 / 60.0) * _comm(a1, 2.0 * a3 + C1)
-    return a1 + a3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * a1 - a3 + C1, a2 + C2)
+    C1 = a1 @ a2
+    C1 -= a2 @ a1
+    X = 2.0 * a3
+    X += C1
+    C2 = X @ a1
+    C2 -= a1 @ X
+    C2 *= 1.0 / 60.0
+    Y = C1 - 20.0 * a1 - a3
+    C2 += a2
+    out = Y @ C2
+    out -= C2 @ Y
+    out *= 1.0 / 240.0
+    out += a1
+    out += a3 / 12.0
+    return out
 
 
 def mode_steps(m, tissue: Tissue = PAPER_TISSUE):
@@ -222,6 +243,31 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     return Phi, p_L
 
 
+# Step exponentials are formed in chunks of this many steps (the temporaries stay in
+# cache), and without store the frame is carried through products of _BLOCK consecutive
+# steps: over a block the two growing solutions separate by a factor ~ e^(4 max|Omega|)
+# ~ e^8, far from aligning, so one Gram-Schmidt per block keeps the frame orthonormal to
+# round-off and the sequential loop is _BLOCK times shorter.
+_CHUNK = 1024
+_BLOCK = 4
+
+
+def _step_exponentials(t_o, h, n_e, generator, n_max, n_pad):
+    """E (n_pad, n, 4, 4): exp of the Magnus exponent of step k of element i, the identity
+    for k >= n_e[i]."""
+    n = t_o.shape[0]
+    kk, bb = np.nonzero(np.arange(n_max)[:, None] < n_e[None, :])
+    E = np.empty((n_pad, n, 4, 4))
+    E[...] = np.eye(4)
+    nodes = np.array(_GL3)[None, :]
+    for c0 in range(0, kk.size, _CHUNK):
+        k, b = kk[c0:c0 + _CHUNK], bb[c0:c0 + _CHUNK]
+        r = np.exp(t_o[b, None] + (k[:, None] + nodes) * h[b, None])
+        A = generator(r, b)
+        E[k, b] = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[b, None, None]))
+    return E
+
+
 def _march(Psi, t_o, h, n_e, generator, store=False):
     """Carry the frames Psi (n, 4, 2) through n_e[i] sixth-order Magnus steps of size h[i]
     in t = log r from t_o[i]; generator(r, bb) is the generator at radii r (..., 3) (the
@@ -229,29 +275,29 @@ def _march(Psi, t_o, h, n_e, generator, store=False):
     with store=True the t grid, the frames along it and the Gram-Schmidt R factor of each
     step (of element 0), else empty."""
     n_max = int(n_e.max())
-    frames = [Psi[0].copy()] if store else None
-    rfac = [] if store else None
     # All step exponentials at once (vectorised over steps and batch); only the product
     # with the frame is sequential.  Elements with fewer steps get identities at the end.
-    kk, bb = np.nonzero(np.arange(n_max)[:, None] < n_e[None, :])
-    r = np.exp(t_o[bb, None] + (kk[:, None] + np.array(_GL3)[None, :]) * h[bb, None])
-    A = generator(r, bb)
-    E = np.empty((n_max, Psi.shape[0], 4, 4))
-    E[...] = np.eye(4)
-    E[kk, bb] = _expm_small(_magnus6(A[:, 0], A[:, 1], A[:, 2], h[bb, None, None]))
-    for k in range(n_max):
-        Psi = E[k] @ Psi
-        # Gram-Schmidt every step: in the prestressed body the two growing solutions
-        # grow at rates that differ by O(m), so unorthogonalised columns would align.
-        if store:
-            Psi, R = _gram_schmidt(Psi, with_r=True)
+    if store:
+        E = _step_exponentials(t_o, h, n_e, generator, n_max, n_max)
+        frames, rfac = [Psi[0].copy()], []
+        for k in range(n_max):
+            # Gram-Schmidt every step: in the prestressed body the two growing solutions
+            # grow at rates that differ by O(m), so unorthogonalised columns would align.
+            Psi, R = _gram_schmidt(E[k] @ Psi, with_r=True)
             frames.append(Psi[0])
             rfac.append(R[0])
-        else:
-            _gram_schmidt_inplace(Psi)
-    if store:
         ts = t_o[0] + h[0] * np.arange(n_max + 1)
         return Psi, (ts, np.stack(frames), np.stack(rfac))
+    n_blk = -(-n_max // _BLOCK)
+    E = _step_exponentials(t_o, h, n_e, generator, n_max, n_blk * _BLOCK)
+    E = E.reshape((n_blk, _BLOCK) + E.shape[1:])
+    P = E[:, 0]
+    for j in range(1, _BLOCK):
+        P = E[:, j] @ P
+    Psi = Psi.copy()
+    for k in range(n_blk):
+        Psi = P[k] @ Psi
+        _gram_schmidt_inplace(Psi)
     return Psi, ()
 
 

@@ -2,8 +2,8 @@
 
 organoid.stroh (modes m of the disk) and organoid.sphere_stroh (degrees l of the sphere)
 pass their own criterion; what is shared is the scan that brackets the sign changes of the
-pole-free function F, their confirmation with the accurate step count, the Illinois
-refinement and the rejection of the poles of Z, the adaptive cut-off of the mode table and
+pole-free function F, their confirmation with the accurate step count, the safeguarded
+secant refinement and the rejection of the poles of Z, the adaptive cut-off of the mode table and
 the bisection for the surface-to-interface transition in alpha_gamma.
 """
 from __future__ import annotations
@@ -45,44 +45,50 @@ def search_thresholds(params, indices, criterion, mode_steps, admissible_g_max, 
     return scan_thresholds(indices, crit, g_max, dg, n_coarse, n_acc, xtol), g_max, g_limit
 
 
-def _illinois(fun, a, b, fa, fb, xtol, maxiter=60):
-    """Vectorised Illinois (modified regula falsi) on brackets [a, b] with fa*fb <= 0.
+def _secant_bracketed(fun, a, b, fa, fb, xtol, maxiter=60):
+    """Vectorised safeguarded secant (Dekker's method) on brackets [a, b] with fa*fb <= 0;
+    fun(x, sel) is the function at x of the elements sel (indices of the still active ones).
 
-    Stops per element when the bracket is narrower than xtol or the last update moved the
-    iterate by less than xtol/4 (regula falsi keeps one end fixed, so the bracket alone
-    shrinks slowly even when the iterate has converged)."""
+    Each element keeps its best iterate b, the previous one c and a contrapoint a with
+    f(a) f(b) <= 0; the secant step through b and c is taken where it falls between b and
+    the midpoint of [a, b], else the midpoint (and never a step below xtol/2), so the
+    bracket always holds the root.  Stops per element when the bracket is narrower than
+    xtol or the last secant step was below xtol/4 (superlinear convergence: the iterate is
+    then far closer to the root than xtol)."""
     a, b, fa, fb = (np.array(x, float) for x in (a, b, fa, fb))
-    side = np.zeros(a.shape, int)
-    x_old = np.full(a.shape, np.nan)
-    x = 0.5 * (a + b)
-    done = (fa == 0) | (fb == 0)
-    x = np.where(fa == 0, a, np.where(fb == 0, b, x))
+    swap = np.abs(fa) < np.abs(fb)
+    a, b = np.where(swap, b, a), np.where(swap, a, b)
+    fa, fb = np.where(swap, fb, fa), np.where(swap, fa, fb)
+    c, fc = a.copy(), fa.copy()
+    step = np.full(a.shape, np.inf)
+    done = fb == 0
     for _ in range(maxiter):
-        scale = np.maximum(1.0, np.abs(a))
-        done |= np.abs(b - a) <= xtol * scale
-        done |= np.abs(x - x_old) <= 0.25 * xtol * scale
-        active = ~done
-        if not active.any():
+        scale = np.maximum(1.0, np.abs(b))
+        done |= (np.abs(b - a) <= xtol * scale) | (np.abs(step) <= 0.25 * xtol * scale)
+        sel = np.nonzero(~done)[0]
+        if not sel.size:
             break
+        aa, bb, cc, fa_, fb_, fc_ = a[sel], b[sel], c[sel], fa[sel], fb[sel], fc[sel]
+        mid = 0.5 * (aa + bb)
         with np.errstate(all="ignore"):
-            xn = (a * fb - b * fa) / (fb - fa)
-        bad = ~np.isfinite(xn) | (xn <= np.minimum(a, b)) | (xn >= np.maximum(a, b))
-        xn = np.where(bad, 0.5 * (a + b), xn)
-        x_old = np.where(active, x, x_old)
-        x = np.where(active, xn, x)
-        fx = np.where(active, fun(x, active), 0.0)
-        exact = active & (fx == 0)
-        done |= exact
-        left = np.sign(fx) == np.sign(fa)
-        upd_a = active & left & ~exact
-        upd_b = active & ~left & ~exact
-        # Illinois: halve the value kept at the end that survives twice in a row
-        fb = np.where(upd_a & (side == 1), 0.5 * fb, fb)
-        fa = np.where(upd_b & (side == -1), 0.5 * fa, fa)
-        a, fa = np.where(upd_a, x, a), np.where(upd_a, fx, fa)
-        b, fb = np.where(upd_b, x, b), np.where(upd_b, fx, fb)
-        side = np.where(upd_a, 1, np.where(upd_b, -1, side))
-    return x
+            s = bb - fb_ * (bb - cc) / (fb_ - fc_)
+        s = np.where(np.isfinite(s) & ((s - bb) * (s - mid) < 0), s, mid)
+        tiny = 0.5 * xtol * scale[sel]
+        s = np.where(np.abs(s - bb) < tiny, bb + np.copysign(tiny, mid - bb), s)
+        fs = np.asarray(fun(s, sel), float)
+        step[sel] = s - bb
+        # the root stays between the contrapoint and the new iterate
+        moved = np.sign(fs) == np.sign(fa_)
+        aa, fa_ = np.where(moved, bb, aa), np.where(moved, fb_, fa_)
+        cc, fc_ = bb, fb_
+        bb, fb_ = s, fs
+        sw = np.abs(fa_) < np.abs(fb_)
+        aa, bb = np.where(sw, bb, aa), np.where(sw, aa, bb)
+        fa_, fb_ = np.where(sw, fb_, fa_), np.where(sw, fa_, fb_)
+        cc, fc_ = np.where(sw, aa, cc), np.where(sw, fa_, fc_)
+        a[sel], b[sel], c[sel], fa[sel], fb[sel], fc[sel] = aa, bb, cc, fa_, fb_, fc_
+        done[sel] |= fs == 0
+    return b
 
 
 def _sign_changes(F):
@@ -102,8 +108,9 @@ def scan_thresholds(indices, criterion, g_max: float, dg: float, n_coarse, n_acc
 
     A scan in g with the cheap count locates the sign changes of F; each candidate is
     confirmed with the accurate count on a tight bracket around the interpolated root
-    (widened to the scan cell and its neighbours if needed) and refined by Illinois
-    iterations to xtol.  Candidates that do not confirm, or where the frame is singular,
+    (if the root is outside it, a bracket from the accurate secant through its ends; else
+    the scan cell and its neighbours) and refined by safeguarded secant iterations
+    (_secant_bracketed) to xtol.  Candidates that do not confirm, or where the frame is singular,
     are rejected and the next sign change is tried.
     """
     indices = np.asarray(indices)
@@ -144,27 +151,68 @@ def scan_thresholds(indices, criterion, g_max: float, dg: float, n_coarse, n_acc
             x0 = np.where(fb != fa, (ga * fb - gb * fa) / (fb - fa), 0.5 * (ga + gb))
         x0 = np.clip(np.where(np.isfinite(x0), x0, 0.5 * (ga + gb)), ga, gb)
         kk, nn = indices[idx], n_acc[idx]
+        # det(Phi_U) at every point each element was evaluated at: the root is such a
+        # point, so the pole check below needs no evaluation of its own
+        seen = [{} for _ in pending]
+
+        def evaluate(x, sel, kk=kk, nn=nn, seen=seen):
+            """F at x (shape (len(sel),) or (len(sel), j)) of the batch elements sel."""
+            sel = np.asarray(sel)
+            x = np.asarray(x, float)
+            extra = (None,) * (x.ndim - 1)
+            c = criterion(kk[sel][(...,) + extra], x, nn[sel][(...,) + extra])
+            xs, ds = x.reshape(len(sel), -1), np.reshape(c.detPhiU, (len(sel), -1))
+            for j, e in enumerate(sel):
+                seen[e].update(zip(xs[j].tolist(), ds[j].tolist()))
+            return c.F
+
+        def pair(lo, hi, sel):
+            Flo, Fhi = np.moveaxis(evaluate(np.stack([lo, hi], axis=-1), sel), -1, 0)
+            return Flo, Fhi
+
         delta = 0.02 * dg
         lo = np.maximum(1.0 + 1e-9, x0 - delta)
         hi = np.minimum(g_max, x0 + delta)
-        Flo = criterion(kk, lo, nn).F
-        Fhi = criterion(kk, hi, nn).F
+        Flo, Fhi = pair(lo, hi, np.arange(idx.size))
         ok = np.sign(Flo) * np.sign(Fhi) <= 0
-        if not ok.all():
-            # interpolation missed: fall back to the scan cell widened by one cell each side
-            w_lo = np.where(ok, lo, np.maximum(1.0 + 1e-9, ga - dg))
-            w_hi = np.where(ok, hi, np.minimum(g_max, gb + dg))
-            Flo = np.where(ok, Flo, criterion(kk, w_lo, nn).F)
-            Fhi = np.where(ok, Fhi, criterion(kk, w_hi, nn).F)
-            lo, hi = w_lo, w_hi
+        w_lo = np.maximum(1.0 + 1e-9, ga - dg)
+        w_hi = np.minimum(g_max, gb + dg)
+        miss = np.nonzero(~ok)[0]
+        if miss.size:
+            # the root of the accurate F lies outside the tight bracket (the scan's count
+            # shifts it): extrapolate the accurate secant through lo, hi to x1 and bracket
+            # with the nearer end or a point a quarter of the way further on
+            l, h, fl, fh = lo[miss], hi[miss], Flo[miss], Fhi[miss]
+            with np.errstate(all="ignore"):
+                x1 = (l * fh - h * fl) / (fh - fl)
+            x1 = np.clip(np.where(np.isfinite(x1), x1, 0.5 * (l + h)), w_lo[miss], w_hi[miss])
+            near = np.where(x1 > h, h, l)
+            f_near = np.where(x1 > h, fh, fl)
+            x2 = np.clip(x1 + 0.25 * (x1 - near), w_lo[miss], w_hi[miss])
+            f1, f2 = pair(x1, x2, miss)
+            first = np.sign(f1) * np.sign(f_near) <= 0
+            second = ~first & (np.sign(f1) * np.sign(f2) <= 0)
+            lo[miss] = np.where(first, np.minimum(near, x1), np.minimum(x1, x2))
+            hi[miss] = np.where(first, np.maximum(near, x1), np.maximum(x1, x2))
+            Flo[miss] = np.where(first, np.where(x1 > near, f_near, f1),
+                                 np.where(x2 > x1, f1, f2))
+            Fhi[miss] = np.where(first, np.where(x1 > near, f1, f_near),
+                                 np.where(x2 > x1, f2, f1))
+            ok[miss] = first | second
+        miss = np.nonzero(~ok)[0]
+        if miss.size:
+            # fall back to the scan cell widened by one cell each side
+            lo[miss], hi[miss] = w_lo[miss], w_hi[miss]
+            Flo[miss], Fhi[miss] = pair(lo[miss], hi[miss], miss)
             ok = np.sign(Flo) * np.sign(Fhi) <= 0
 
-        def fun(x, active, kk=kk, nn=nn):
-            return criterion(kk, x, nn).F
-
-        root = _illinois(fun, lo, hi, np.where(ok, Flo, 1.0), np.where(ok, Fhi, -1.0), xtol)
-        check = criterion(kk, root, nn)
-        genuine = ok & (np.abs(check.detPhiU) > 1e-6)
+        root = _secant_bracketed(evaluate, lo, hi, np.where(ok, Flo, 1.0),
+                                 np.where(ok, Fhi, -1.0), xtol)
+        det = np.array([seen[j].get(x, np.nan) for j, x in enumerate(root.tolist())])
+        stale = np.nonzero(np.isnan(det))[0]
+        if stale.size:
+            det[stale] = criterion(kk[stale], root[stale], nn[stale]).detPhiU
+        genuine = ok & (np.abs(det) > 1e-6)
         for j, i in enumerate(pending):
             if genuine[j] and not np.isfinite(result[i]):
                 result[i] = root[j]
