@@ -143,9 +143,12 @@ def _integrate_frame(l, params: Params, g, n_steps, store: bool = False,
     Psi = Psi * scale
     _gram_schmidt_inplace(Psi)
 
+    balance = scale / col  # (n, 4, 4): row scale over column scale
+
     def generator(r, bb):
-        return sphere_blocks(lf[bb, None], *sb.coefficients(r, bb[:, None])) \
-            * scale[bb, None] / col[bb, None]
+        N = sphere_blocks(lf[bb, None], *sb.coefficients(r, bb[:, None]))
+        N *= balance[bb, None]
+        return N
 
     Psi, stored = _march(Psi, t_o, h, n_e, generator, store)
     Phi, _ = _qr_pos(Psi / scale)

@@ -225,14 +225,17 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     h = (t_i - t_o) / n_e  # negative: we integrate inward
     scale = np.ones(mf.shape + (4, 1))
     scale[:, 2:, :] = mf[:, None, None]
-    col = np.swapaxes(scale, -1, -2)
     Psi = np.zeros(mf.shape + (4, 2))
     Psi[:, 0, 0] = 1.0
     Psi[:, 1, 1] = 1.0
     Psi[:, 2:, :] = auxiliary_impedance(mf, params, r_o) / mf[:, None, None]
 
     def generator(r, bb):
-        return blocks(mf[bb, None], r, bb[:, None]) * col[bb, None] / scale[bb, None]
+        N = blocks(mf[bb, None], r, bb[:, None])
+        mb = mf[bb, None, None, None]
+        N[..., :2, 2:] *= mb
+        N[..., 2:, :2] /= mb
+        return N
 
     Psi, stored = _march(Psi, t_o, h, n_e, generator, store)
     Phi, _ = _qr_pos(Psi * scale)

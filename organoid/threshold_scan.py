@@ -123,7 +123,7 @@ def scan_thresholds(indices, criterion, g_max: float, dg: float, n_coarse, n_acc
     cells = [[] for _ in range(n)]
     chunk = 8
     open_ = np.arange(n)
-    for j0 in range(0, n_grid, chunk - 1):
+    for j0 in range(0, n_grid, chunk):
         j1 = min(n_grid, j0 + chunk)
         F[np.ix_(open_, np.arange(j0, j1))] = criterion(
             indices[open_, None], grid[None, j0:j1], n_coarse[open_, None]).F
