@@ -55,6 +55,12 @@ Ties go to the smaller m, as in critical_threshold.  Where this cannot decide --
 finite candidate, a probe that is not excluded (critical_threshold would extend its cut-off),
 the cut-off growing past 1000 -- the point falls back to critical_threshold itself (method
 ``fallback``).  The first point of every column is a fallback.
+
+The sphere (``geometry="sphere"``, `organoid map --geometry sphere`): the same files, grid,
+caching and transition line, with the degree ``l_cr`` for ``m_cr`` (``l_cr_lo``, ``l_cr_hi``
+in the transition file), every point by organoid.sphere_stroh.sphere_threshold (method
+``full``: no screened route), the regime from its critical mode (sphere_mode) and alpha_k = 0.
+The settings record the geometry (a file without it is the disk's).
 """
 from __future__ import annotations
 
@@ -71,6 +77,8 @@ from . import __version__
 from .base import admissible_g_max
 from .params import PRESETS, ParameterError, Params
 from .paths import atomic_write, check_output_dir, write_text_atomic
+from .sphere_base import check_sphere_params
+from .sphere_stroh import sphere_mode, sphere_threshold
 from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode,
                     localisation_of, mode_steps, mode_thresholds)
 from .sweep import (CacheMismatchError, check_threshold_row, model_settings, mpi_comm,
@@ -82,6 +90,10 @@ MAP_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "regime", "s
 TR_COLUMNS = ("alpha_R", "alpha_k", "alpha_gamma_tr", "alpha_gamma_lo", "alpha_gamma_hi",
               "g_cr_lo", "m_cr_lo", "g_cr_hi", "m_cr_hi", "evaluations", "status", "message")
 MAP_CSV, TR_CSV, MAP_JSON = "phasemap.csv", "phasemap_transition.csv", "phasemap.json"
+GEOMETRIES = ("disk", "sphere")
+# the sphere's critical wavenumber is the degree l (organoid.sphere_stroh)
+SPHERE_MAP_COLUMNS = tuple("l_cr" if c == "m_cr" else c for c in MAP_COLUMNS)
+SPHERE_TR_COLUMNS = tuple(c.replace("m_cr", "l_cr") for c in TR_COLUMNS)
 TR_TOL = 1e-4
 BLOCK = 30           # critical_threshold adds modes in blocks of 30 after 2..31
 DG = 0.05            # critical_threshold's coarse scan step (mode_thresholds default dg)
@@ -423,12 +435,109 @@ def _transition_task(point, brackets, tol, g_max, tissue: Tissue = PAPER_TISSUE)
                           tissue=tissue)
 
 
+# ----------------------------------------------------------------------------------------
+# The sphere (organoid.sphere_stroh): every point by sphere_threshold
+# ----------------------------------------------------------------------------------------
+def sphere_point(params: Params, g_max: float = 4.0,
+                 tissue: Tissue = PAPER_TISSUE) -> PointThreshold:
+    """g_cr, l_cr of the sphere at params by sphere_threshold (adaptive cut-off in l; the
+    map's m_cr field holds l_cr).  Method "full": the sphere has no screened route."""
+    th = sphere_threshold(params.alpha_R, params.alpha_gamma, g_max=g_max, tissue=tissue)
+    return PointThreshold(params=params, g_cr=th.g_cr, m_cr=th.l_cr, method="full",
+                          refined=len(th.g_l) + len(th.no_root), m_screen=th.l_max)
+
+
+def sphere_regime_of(params: Params, l: int, g: float,
+                     tissue: Tissue = PAPER_TISSUE) -> tuple[str, float]:
+    """(surface|interface, surface ratio) of degree l at g (sphere_stroh.sphere_mode)."""
+    ratio = sphere_mode(params, l, g, tissue=tissue).surface_ratio
+    return localisation_of(ratio), float(ratio)
+
+
+def sphere_column_rows(alpha_R: float, alpha_gammas, g_max: float = 4.0,
+                       tissue: Tissue = PAPER_TISSUE) -> list[dict]:
+    """Rows of one alpha_R column of the sphere's map (alpha_k = 0)."""
+    rows = []
+    for ag in alpha_gammas:
+        p = check_sphere_params(Params(alpha_R, float(ag), 0.0))
+        row = {"alpha_R": p.alpha_R, "alpha_gamma": p.alpha_gamma, "alpha_k": 0.0}
+        try:
+            th = sphere_point(p, g_max, tissue)
+        except NoRootError as e:
+            rows.append({**row, "g_cr": "", "l_cr": "", "regime": "", "surface_ratio": "",
+                         "method": "full", "refined": "", "status": "no_root",
+                         "message": str(e)})
+            continue
+        regime, ratio = sphere_regime_of(p, th.m_cr, th.g_cr, tissue)
+        rows.append({**row, "g_cr": th.g_cr, "l_cr": th.m_cr, "regime": regime,
+                     "surface_ratio": ratio, "method": "full", "refined": th.refined,
+                     "status": "ok", "message": ""})
+    return rows
+
+
+def _sphere_column_task(point, alpha_gammas, g_max, tissue: Tissue = PAPER_TISSUE):
+    return sphere_column_rows(point[0], alpha_gammas, g_max, tissue=tissue)
+
+
+def sphere_transition_row(alpha_R: float, lo: float, hi: float, tol: float = TR_TOL,
+                          g_max: float = 4.0, tissue: Tissue = PAPER_TISSUE) -> dict:
+    """transition_row for the sphere: bisect [lo, hi] (surface at lo, interface at hi) on
+    the regime of the sphere's critical mode until hi - lo <= tol."""
+    ends, n = {}, 0
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        p = Params(alpha_R, mid)
+        th = sphere_point(p, g_max, tissue)
+        n += 1
+        if sphere_regime_of(p, th.m_cr, th.g_cr, tissue)[0] == "interface":
+            hi, ends["hi"] = mid, th
+        else:
+            lo, ends["lo"] = mid, th
+    out = {"alpha_R": alpha_R, "alpha_k": 0.0, "alpha_gamma_tr": 0.5 * (lo + hi),
+           "alpha_gamma_lo": lo, "alpha_gamma_hi": hi, "evaluations": n, "status": "ok",
+           "message": ""}
+    for side, ag in (("lo", lo), ("hi", hi)):
+        th = ends.get(side) or sphere_point(Params(alpha_R, ag), g_max, tissue)
+        out[f"g_cr_{side}"], out[f"l_cr_{side}"] = th.g_cr, th.m_cr
+    return out
+
+
+def _sphere_transition_task(point, brackets, tol, g_max, tissue: Tissue = PAPER_TISSUE):
+    aR, ak = point
+    b = brackets[_key(aR)]
+    if b["status"] != "ok":
+        return {"alpha_R": aR, "alpha_k": ak, **{c: "" for c in SPHERE_TR_COLUMNS[2:-2]},
+                "status": b["status"], "message": b["message"]}
+    return sphere_transition_row(aR, b["lo"], b["hi"], tol, g_max, tissue=tissue)
+
+
+def check_sphere_map_row(raw: dict, g_max: float = 4.0):
+    """check_map_row for a row of the sphere's map (l_cr, method full)."""
+    why = check_threshold_row({**raw, "m_cr": raw.get("l_cr", "")}, g_max=g_max)
+    if why is None and raw.get("method") != "full":
+        why = f"method = {raw.get('method')!r} is not full"
+    return why.replace("m_cr", "l_cr") if why else None
+
+
+def _spot_sphere_row(raw, g_max, tissue):
+    """A cached point of the sphere's map recomputed by sphere_threshold."""
+    p = Params(float(raw["alpha_R"]), float(raw["alpha_gamma"]))
+    row = {**raw, "m_cr": raw.get("l_cr", "")}
+    try:
+        th = sphere_point(p, g_max, tissue)
+    except NoRootError:
+        return same_threshold(row, {"status": "no_root"})
+    return same_threshold(row, {"status": "ok", "g_cr": th.g_cr, "m_cr": th.m_cr},
+                          rtol=1e-6)
+
+
 def _key(x: float) -> str:
     return repr(float(x))
 
 
-def _brackets(rows_by_col, ag_grid):
-    """First surface -> interface switch along each column."""
+def _brackets(rows_by_col, ag_grid, k_col: str = "m_cr"):
+    """First surface -> interface switch along each column (k_col: the column of the
+    critical wavenumber)."""
     out = {}
     for aR, rows in rows_by_col.items():
         reg = [r.get("regime") for r in rows]
@@ -442,7 +551,8 @@ def _brackets(rows_by_col, ag_grid):
                             if reg[k] == "interface" and reg[k + 1] == "surface")
                 out[_key(aR)] = {"status": "ok", "lo": float(rows[j]["alpha_gamma"]),
                                  "hi": float(rows[j + 1]["alpha_gamma"]),
-                                 "m_lo": int(rows[j]["m_cr"]), "m_hi": int(rows[j + 1]["m_cr"]),
+                                 "m_lo": int(rows[j][k_col]),
+                                 "m_hi": int(rows[j + 1][k_col]),
                                  "message": (f"{extra} interface -> surface switch(es) above"
                                              if extra else "")}
                 break
@@ -471,13 +581,20 @@ class PhaseMap:
     out: Path | None = None
     computed_columns: int = 0
     wall_time: float = 0.0
+    geometry: str = "disk"   # sphere: m_cr holds the degree l_cr
+
+    @property
+    def wavenumber(self) -> str:
+        """The name of the critical wavenumber: m (disk) or l (sphere)."""
+        return "l" if self.geometry == "sphere" else "m"
 
     @property
     def fallback_count(self) -> int:
         return int(np.sum(self.method == "fallback"))
 
     def as_dict(self) -> dict:
-        return {"settings": self.settings, "alpha_k": self.alpha_k,
+        return {"settings": self.settings, "geometry": self.geometry,
+                "alpha_k": self.alpha_k,
                 "alpha_R": self.alpha_R.tolist(), "alpha_gamma": self.alpha_gamma.tolist(),
                 "transition": [{k: t.get(k) for k in ("alpha_R", "alpha_gamma_tr", "status")}
                                for t in self.transition],
@@ -485,19 +602,30 @@ class PhaseMap:
 
 
 def map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max,
-                 tr_tol, tissue: Tissue = PAPER_TISSUE) -> dict:
-    """What the map's files depend on, the tissue model included (a map written before it
-    was recorded counts as the paper's model)."""
-    return {"kind": "phase-map", **model_settings(tissue),
+                 tr_tol, tissue: Tissue = PAPER_TISSUE, geometry: str = "disk") -> dict:
+    """What the map's files depend on, the geometry and the tissue model included (a map
+    written before they were recorded counts as the disk with the paper's model)."""
+    return {"kind": "phase-map", "geometry": check_geometry(geometry), **model_settings(tissue),
             "alpha_R": [float(alpha_R_range[0]), float(alpha_R_range[1]), int(num_R)],
             "alpha_gamma": [float(alpha_gamma_range[0]), float(alpha_gamma_range[1]),
                             int(num_gamma)],
             "alpha_k": float(alpha_k), "g_max": float(g_max), "tr_tol": float(tr_tol)}
 
 
+def check_geometry(geometry: str) -> str:
+    """disk or sphere (ParameterError otherwise)."""
+    if geometry not in GEOMETRIES:
+        raise ParameterError(f"geometry must be one of {', '.join(GEOMETRIES)}, "
+                             f"got {geometry!r}")
+    return geometry
+
+
 def validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0,
-                  g_max=4.0, tr_tol=TR_TOL):
-    """ParameterError for a grid that is not a valid parameter range."""
+                  g_max=4.0, tr_tol=TR_TOL, geometry: str = "disk"):
+    """ParameterError for a grid that is not a valid parameter range (the sphere: alpha_k
+    must be 0, organoid.sphere_base.check_sphere_params)."""
+    if check_geometry(geometry) == "sphere":
+        check_sphere_params(Params(0.5, 0.0, alpha_k))
     for name, n in (("num_R", num_R), ("num_gamma", num_gamma)):
         if int(n) != n or not 1 <= n <= MAX_GRID_SIDE:
             raise ParameterError(f"{name} must be an integer in [1, {MAX_GRID_SIDE}], "
@@ -565,14 +693,18 @@ def _spot_map_row(raw, g_max, tissue):
 
 def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *, out,
               jobs=1, g_max=4.0, tr_tol=TR_TOL, progress=None, info=None,
-              tissue: Tissue = PAPER_TISSUE, comm="auto") -> PhaseMap:
+              tissue: Tissue = PAPER_TISSUE, comm="auto", geometry: str = "disk") -> PhaseMap:
     """Compute (or resume) the map into the directory `out`; see the module docstring.
     tissue: organoid.tissue.Tissue (default the paper's), recorded in the settings;
     picklable (frozen dataclasses) for the process pool.  comm: an mpi4py communicator
     whose ranks share the columns (rank 0 writes every file), None (jobs processes), or
-    "auto" (organoid.sweep.mpi_comm: the ranks of mpirun)."""
+    "auto" (organoid.sweep.mpi_comm: the ranks of mpirun).  geometry: "disk" (the paper's
+    organoid) or "sphere" (organoid.sphere_stroh at every point, alpha_k = 0; the files
+    have l_cr for m_cr)."""
     t0 = time.perf_counter()
-    validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max, tr_tol)
+    validate_grid(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k, g_max, tr_tol,
+                  geometry)
+    sphere = geometry == "sphere"
     if int(jobs) < 1:
         raise ParameterError(f"jobs must be >= 1, got {jobs}")
     comm = mpi_comm() if comm == "auto" else comm
@@ -586,31 +718,36 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
     ak = Params(0.5, 0.0, alpha_k).alpha_k
     check_tissue(tissue)
     settings = map_settings(alpha_R_range, num_R, alpha_gamma_range, num_gamma, ak, g_max,
-                            tr_tol, tissue)
+                            tr_tol, tissue, geometry)
     cols = [(float(x), ak) for x in aR]
     ag_list = [float(x) for x in ag]
+    k_col = "l_cr" if sphere else "m_cr"
+    column, check, spot, transition = (
+        (_sphere_column_task, check_sphere_map_row, _spot_sphere_row, _sphere_transition_task)
+        if sphere else (_column_task, check_map_row, _spot_map_row, _transition_task))
     try:
         res = run_cached(out / MAP_CSV, cols,
-                         functools.partial(_column_task, alpha_gammas=ag_list,
+                         functools.partial(column, alpha_gammas=ag_list,
                                            g_max=float(g_max), tissue=tissue),
-                         MAP_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
-                         label="phase map (columns)", progress=progress, info=info, comm=comm,
-                         check=functools.partial(check_map_row, g_max=float(g_max)),
+                         SPHERE_MAP_COLUMNS if sphere else MAP_COLUMNS, ("alpha_R", "alpha_k"),
+                         settings, jobs=int(jobs), label="phase map (columns)",
+                         progress=progress, info=info, comm=comm,
+                         check=functools.partial(check, g_max=float(g_max)),
                          unique=("alpha_R", "alpha_gamma", "alpha_k"),
-                         spot=functools.partial(_spot_map_row, g_max=float(g_max),
-                                                tissue=tissue))
+                         spot=functools.partial(spot, g_max=float(g_max), tissue=tissue))
         by_col: dict = {}
         for r in res.rows:
             by_col.setdefault(float(r["alpha_R"]), []).append(r)
         for k in by_col:
             by_col[k].sort(key=lambda r: r["alpha_gamma"])
-        brackets = _brackets({x: by_col.get(x, []) for x, _ in cols}, ag_list)
+        brackets = _brackets({x: by_col.get(x, []) for x, _ in cols}, ag_list, k_col)
         tr = run_cached(out / TR_CSV, cols,
-                        functools.partial(_transition_task, brackets=brackets,
+                        functools.partial(transition, brackets=brackets,
                                           tol=float(tr_tol), g_max=float(g_max),
                                           tissue=tissue),
-                        TR_COLUMNS, ("alpha_R", "alpha_k"), settings, jobs=int(jobs),
-                        label="transition line", progress=progress, info=info, comm=comm,
+                        SPHERE_TR_COLUMNS if sphere else TR_COLUMNS, ("alpha_R", "alpha_k"),
+                        settings, jobs=int(jobs), label="transition line",
+                        progress=progress, info=info, comm=comm,
                         check=check_transition_row, unique=("alpha_R", "alpha_k"))
     except MapSettingsError:
         raise
@@ -623,12 +760,12 @@ def phase_map(alpha_R_range, num_R, alpha_gamma_range, num_gamma, alpha_k=0.0, *
         for r in by_col.get(float(x), []):
             j = int(np.argmin(np.abs(ag - r["alpha_gamma"])))
             if r.get("status") == "ok":
-                G[j, i], Mm[j, i], Rg[j, i] = r["g_cr"], r["m_cr"], r["regime"]
+                G[j, i], Mm[j, i], Rg[j, i] = r["g_cr"], r[k_col], r["regime"]
             Me[j, i] = r.get("method") or ""
     pm = PhaseMap(alpha_R=aR, alpha_gamma=ag, alpha_k=ak, g_cr=G, m_cr=Mm, regime=Rg,
                   method=Me, transition=sorted(tr.rows, key=lambda r: r["alpha_R"]),
                   settings=settings, out=out, computed_columns=res.computed,
-                  wall_time=time.perf_counter() - t0)
+                  wall_time=time.perf_counter() - t0, geometry=geometry)
     meta = {"version": __version__, "settings": settings, **(info or {}), **pm.as_dict(),
             "files": {"points": MAP_CSV, "transition": TR_CSV},
             "presets": preset_points()}
@@ -648,6 +785,8 @@ def load_phase_map(out) -> PhaseMap:
     ag = np.linspace(*s["alpha_gamma"][:2], s["alpha_gamma"][2])
     _, _, raw = read_table(out / MAP_CSV)
     _, _, traw = read_table(out / TR_CSV)
+    geometry = s.get("geometry", "disk")
+    k_col = "l_cr" if geometry == "sphere" else "m_cr"
     shape = (len(ag), len(aR))
     G, Mm = np.full(shape, np.nan), np.zeros(shape, int)
     Rg, Me = np.full(shape, "", dtype=object), np.full(shape, "", dtype=object)
@@ -655,12 +794,12 @@ def load_phase_map(out) -> PhaseMap:
         i = int(np.argmin(np.abs(aR - r["alpha_R"])))
         j = int(np.argmin(np.abs(ag - r["alpha_gamma"])))
         if r.get("status") == "ok":
-            G[j, i], Mm[j, i], Rg[j, i] = r["g_cr"], r["m_cr"], r["regime"]
+            G[j, i], Mm[j, i], Rg[j, i] = r["g_cr"], r[k_col], r["regime"]
         Me[j, i] = r.get("method") or ""
     return PhaseMap(alpha_R=aR, alpha_gamma=ag, alpha_k=s["alpha_k"], g_cr=G, m_cr=Mm,
                     regime=Rg, method=Me,
                     transition=sorted(parse_rows(traw), key=lambda r: r["alpha_R"]),
-                    settings=s, out=out)
+                    settings=s, out=out, geometry=geometry)
 
 
 def preset_points() -> dict:
@@ -677,7 +816,8 @@ def preset_points() -> dict:
 # Figure
 # ----------------------------------------------------------------------------------------
 def plot_phase_map(pm: PhaseMap, stem, title: str | None = None) -> list[Path]:
-    """g_cr contours, m_cr regions with labels, the transition line and the presets;
+    """g_cr contours, m_cr (sphere: l_cr) regions with labels, the transition line and the
+    presets;
     writes stem.png and stem.pdf (matplotlib, Agg)."""
     import matplotlib
 
@@ -729,8 +869,10 @@ def plot_phase_map(pm: PhaseMap, stem, title: str | None = None) -> list[Path]:
     ax.set_ylabel(r"$\alpha_\gamma = \gamma/(\mu R_o)$")
     ax.set_xlim(aR[0] - (aR[1] - aR[0]) / 2 if aR.size > 1 else aR[0] - 0.01,
                 aR[-1] + (aR[1] - aR[0]) / 2 if aR.size > 1 else aR[0] + 0.01)
-    ax.set_title(title or (r"$g_{\rm cr}$ (contours) and $m_{\rm cr}$ (regions, labels), "
-                           rf"$\alpha_k = {pm.alpha_k:g}$"), fontsize=10)
+    k = pm.wavenumber
+    ax.set_title(title or (rf"$g_{{\rm cr}}$ (contours) and ${k}_{{\rm cr}}$ (regions, labels), "
+                           rf"$\alpha_k = {pm.alpha_k:g}$"
+                           + (", sphere" if pm.geometry == "sphere" else "")), fontsize=10)
     ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
     fig.tight_layout()
     paths = []

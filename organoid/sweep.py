@@ -283,13 +283,14 @@ def model_settings(tissue: Tissue = PAPER_TISSUE) -> dict:
 
 
 def _legacy_settings(old: dict, settings: dict) -> dict:
-    """Settings of a file written before the tissue model was recorded: it was the paper's
-    model, so a missing material/growth is neo-Hookean/isotropic (such files resume for
-    the paper's model and are refused for any other)."""
-    missing = [k for k in ("material", "growth") if k in settings and k not in old]
+    """Settings of a file written before the tissue model (or a phase map's geometry) was
+    recorded: it was the paper's model and the disk, so a missing material/growth is
+    neo-Hookean/isotropic and a missing geometry the disk (such files resume for those and
+    are refused for any other)."""
+    missing = [k for k in ("material", "growth", "geometry") if k in settings and k not in old]
     if not missing:
         return old
-    paper = model_settings()
+    paper = {**model_settings(), "geometry": "disk"}
     return {**old, **{k: paper[k] for k in missing}}
 
 

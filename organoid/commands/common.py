@@ -38,6 +38,14 @@ class UsageError(Exception):
     """Bad command-line input (exit status 2)."""
 
 
+def check_sphere_springs(geometry: str, alpha_k: float, option: str = "--alpha-k/--k-s"):
+    """The sphere has no Matrigel springs: alpha_k must be 0 with --geometry sphere
+    (UsageError naming `option`)."""
+    if geometry == "sphere" and alpha_k != 0.0:
+        raise UsageError(f"{option}: the sphere has no Matrigel springs (alpha_k must be 0 "
+                         "with --geometry sphere)")
+
+
 def add_dimensionless(p):
     """--alpha-R/--alpha-gamma/--alpha-k, or physical --mu/--gamma/--R-o/--R-i/--k-s.
     Every default is None so that "given" can be told from "left out"; the effective

@@ -15,7 +15,7 @@ from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_value
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..stroh import NoRootError
 from ..params import ParameterError
-from .common import EXIT_FAILED, UsageError, named, tissue_from_args
+from .common import EXIT_FAILED, UsageError, check_sphere_springs, named, tissue_from_args
 
 # What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
 SOLVER_ERRORS = (NoRootError, StabilityError, ConvergenceError, LinearSolveError)
@@ -65,9 +65,7 @@ def check_geometry_inputs(args, params):
     """The ball has no springs and is meshed by the structured polar kinds (UsageError)."""
     if getattr(args, "geometry", "disk") != "sphere":
         return
-    if params.alpha_k != 0.0:
-        raise UsageError("--alpha-k/--k-s: the sphere has no Matrigel springs (alpha_k must "
-                         "be 0 with --geometry sphere)")
+    check_sphere_springs("sphere", params.alpha_k)
     if args.mesh_kind not in POLAR_KINDS:
         raise UsageError(f"--mesh-kind: the sphere's meshes are {', '.join(POLAR_KINDS)}, "
                          f"got {args.mesh_kind!r}")

@@ -1,5 +1,6 @@
 """`organoid map`: g_cr, m_cr and the surface/interface regime on an alpha_R x alpha_gamma
-grid, the transition line alpha_gamma^tr(alpha_R) and a figure (resumable directory)."""
+grid, the transition line alpha_gamma^tr(alpha_R) and a figure (resumable directory); of the
+disk or, with --geometry sphere, of the sphere (g_cr, l_cr)."""
 from __future__ import annotations
 
 import argparse
@@ -9,15 +10,19 @@ import sys
 
 from ..params import ParameterError
 from ..paths import claim_output_dir, collective
-from ..phasemap import (MAP_CSV, MAP_JSON, MAX_GRID_POINTS, MAX_GRID_SIDE, TR_CSV,
-                        MapSettingsError, check_out_dir, phase_map, plot_phase_map,
+from ..phasemap import (GEOMETRIES, MAP_CSV, MAP_JSON, MAX_GRID_POINTS, MAX_GRID_SIDE,
+                        TR_CSV, MapSettingsError, check_out_dir, phase_map, plot_phase_map,
                         validate_grid)
 from ..sweep import mpi_comm
 from .common import (EXIT_FAILED, EXIT_OK, UsageError, add_model_options, check_g_max,
-                     tissue_from_args)
+                     check_sphere_springs, tissue_from_args)
 
 
 def add_arguments(p):
+    p.add_argument("--geometry", default="disk", choices=GEOMETRIES,
+                   help="disk (the paper's 2D organoid, default: g_cr, m_cr) or sphere (a "
+                        "ball: g_cr and the degree l_cr at every point by the sphere's "
+                        "Stroh solver, alpha_k = 0; docs/theory/sphere.md)").noun = "geometry"
     p.add_argument("--alpha-R-from", type=float, required=True, help="first alpha_R in (0, 1)")
     p.add_argument("--alpha-R-to", type=float, required=True, help="last alpha_R in (0, 1)")
     p.add_argument("--num-R", type=int, required=True,
@@ -50,6 +55,7 @@ def _validate(args, comm=None):
         if not math.isfinite(v):
             raise ParameterError(f"--{name.replace('_', '-')} must be finite, got {v}")
     check_g_max(args.g_max)
+    check_sphere_springs(args.geometry, args.alpha_k, "--alpha-k")
     if args.num_R < 1 or args.num_gamma < 1:
         raise ParameterError(f"--num-R and --num-gamma must be >= 1, got "
                              f"{args.num_R}, {args.num_gamma}")
@@ -58,7 +64,7 @@ def _validate(args, comm=None):
     tissue_from_args(args)
     validate_grid((args.alpha_R_from, args.alpha_R_to), args.num_R,
                   (args.alpha_gamma_from, args.alpha_gamma_to), args.num_gamma,
-                  args.alpha_k, args.g_max)
+                  args.alpha_k, args.g_max, geometry=args.geometry)
     collective(comm, check_out_dir, args.out)
 
 
@@ -86,22 +92,25 @@ def _run(args, comm) -> int:
                        (args.alpha_gamma_from, args.alpha_gamma_to), args.num_gamma,
                        args.alpha_k, out=args.out, jobs=jobs, g_max=args.g_max,
                        progress=args.progress, info={"command": command} if command else None,
-                       tissue=tissue, comm=comm)
+                       tissue=tissue, comm=comm, geometry=args.geometry)
     except MapSettingsError as e:
         raise UsageError(str(e)) from None
     title = None
+    k = pm.wavenumber
     if not tissue.is_paper_model:
-        title = (r"$g_{\rm cr}$ (contours) and $m_{\rm cr}$ (regions), "
-                 rf"$\alpha_k = {pm.alpha_k:g}$; {tissue.describe()}")
+        title = (rf"$g_{{\rm cr}}$ (contours) and ${k}_{{\rm cr}}$ (regions), "
+                 rf"$\alpha_k = {pm.alpha_k:g}$; {tissue.describe()}"
+                 + (", sphere" if pm.geometry == "sphere" else ""))
     n = pm.g_cr.size
     failed = int((pm.m_cr == 0).sum())
     if not root:
         return EXIT_FAILED if failed else EXIT_OK
     figs = [] if args.no_figure else plot_phase_map(pm, pm.out / "phasemap", title=title)
-    print(f"{pm.out}: {n} points ({pm.computed_columns} columns computed now), "
+    how = ("every point by sphere_threshold" if pm.geometry == "sphere"
+           else f"{pm.fallback_count} by critical_threshold fallback")
+    print(f"{pm.out}: {pm.geometry}, {n} points ({pm.computed_columns} columns computed now), "
           + ("" if tissue.is_paper_model else f"[{tissue.describe()}] ")
-          + f"{pm.fallback_count} by critical_threshold fallback, {failed} without a root; "
-          f"{pm.wall_time:.1f} s")
+          + f"{how}, {failed} without a root; {pm.wall_time:.1f} s")
     for t in pm.transition:
         if t.get("status") == "ok":
             print(f"  alpha_R = {t['alpha_R']:.6g}: alpha_gamma^tr = {t['alpha_gamma_tr']:.5f}")

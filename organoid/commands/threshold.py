@@ -7,8 +7,8 @@ import sys
 
 from ..stroh import NoRootError, critical_threshold
 from .common import (EXIT_FAILED, EXIT_OK, M_MAX_LIMIT, UsageError, add_dimensionless,
-                     add_model_options, check_g_max, check_int_range, check_m_max, on_rank0,
-                     params_from_args, tissue_from_args)
+                     add_model_options, check_g_max, check_int_range, check_m_max,
+                     check_sphere_springs, on_rank0, params_from_args, tissue_from_args)
 
 GEOMETRIES = ("disk", "sphere")
 # beyond this cut-off the table takes minutes: say so before starting
@@ -35,9 +35,7 @@ def _check_geometry_options(args, params):
     if args.geometry == "sphere":
         if args.m_max is not None:
             raise UsageError("--m-max is the disk's cut-off; the sphere's is --l-max")
-        if params.alpha_k != 0.0:
-            raise UsageError("--alpha-k/--k-s: the sphere has no Matrigel springs "
-                             "(alpha_k must be 0 with --geometry sphere)")
+        check_sphere_springs(args.geometry, params.alpha_k)
         if args.l_max is not None:
             check_int_range(args.l_max, "--l-max", 2, M_MAX_LIMIT)
     elif args.l_max is not None:

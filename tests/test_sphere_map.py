@@ -1,0 +1,68 @@
+"""`organoid map --geometry sphere`: the sphere's map equals sphere_threshold point by point,
+records its geometry, resumes, refuses springs and another geometry's directory; the docs
+block of paper/sphere_map.py is checked with every other block in tests/test_docs.py."""
+import json
+
+import pytest
+
+from organoid.cli import main
+from organoid.phasemap import MAP_CSV, MAP_JSON, TR_CSV
+from organoid.sphere_stroh import critical_sphere_mode, sphere_threshold
+from organoid.sweep import parse_rows, read_table
+
+# one column, two points at the surface (no transition to bisect): a few seconds
+TINY = ["map", "--geometry", "sphere", "--alpha-R-from", "0.9", "--alpha-R-to", "0.9",
+        "--num-R", "1", "--alpha-gamma-from", "0", "--alpha-gamma-to", "0.5",
+        "--num-gamma", "2", "--no-progress"]
+
+
+def _one_line_exit_2(argv, capsys, words=()):
+    rc = main(argv)
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and err[0].startswith("organoid: error:"), (argv, rc, err)
+    for w in words:
+        assert w in err[0], (argv, err[0])
+
+
+@pytest.fixture(scope="module")
+def tiny_map(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sphere_map") / "m"
+    assert main(TINY + ["--out", str(out)]) == 0
+    return out
+
+
+def test_map_is_sphere_threshold_at_every_point(tiny_map):
+    header, columns, raw = read_table(tiny_map / MAP_CSV)
+    assert "l_cr" in columns and "m_cr" not in columns
+    assert header["settings"]["geometry"] == "sphere"
+    rows = parse_rows(raw)
+    assert len(rows) == 2
+    for r in rows:
+        th = sphere_threshold(r["alpha_R"], r["alpha_gamma"])
+        assert r["status"] == "ok" and r["method"] == "full"
+        assert r["g_cr"] == pytest.approx(th.g_cr, abs=1e-12) and r["l_cr"] == th.l_cr
+        assert r["regime"] == critical_sphere_mode(th).localisation
+    tr = parse_rows(read_table(tiny_map / TR_CSV)[2])
+    assert [t["status"] for t in tr] == ["none"]  # surface at both points
+    meta = json.loads((tiny_map / MAP_JSON).read_text())
+    assert meta["geometry"] == "sphere" and meta["settings"]["geometry"] == "sphere"
+    assert (tiny_map / "phasemap.png").stat().st_size > 0
+
+
+def test_resume_computes_nothing(tiny_map, capsys):
+    capsys.readouterr()
+    assert main(TINY + ["--out", str(tiny_map), "--no-figure"]) == 0
+    out = capsys.readouterr().out
+    assert "sphere, 2 points (0 columns computed now)" in out
+
+
+def test_springs_and_another_geometry_are_refused(tiny_map, tmp_path, capsys):
+    _one_line_exit_2(TINY + ["--alpha-k", "0.5", "--out", str(tmp_path / "k")], capsys,
+                     ["--alpha-k", "sphere has no Matrigel springs"])
+    assert not (tmp_path / "k").exists()
+    # the sphere's directory is not resumed as a disk map, nor the other way round
+    disk = [a for a in TINY if a not in ("--geometry", "sphere")]
+    _one_line_exit_2(disk + ["--out", str(tiny_map)], capsys, ["geometry"])
+    assert main(disk + ["--out", str(tmp_path / "d"), "--no-figure"]) == 0
+    capsys.readouterr()
+    _one_line_exit_2(TINY + ["--out", str(tmp_path / "d")], capsys, ["geometry"])
