@@ -83,6 +83,7 @@ from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode
                     localisation_of, mode_steps, mode_thresholds)
 from .sweep import (CacheMismatchError, check_threshold_row, model_settings, mpi_comm,
                     run_cached, same_threshold)
+from .threshold_scan import secant_bracketed
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
 
 MAP_COLUMNS = ("alpha_R", "alpha_gamma", "alpha_k", "g_cr", "m_cr", "regime", "surface_ratio",
@@ -142,14 +143,16 @@ def _block_end(m: int) -> int:
 
 def _signs(m, g, steps, params, tissue: Tissue = PAPER_TISSUE) -> np.ndarray:
     """sign F(m_k, g_k) with n_steps_k for flat arrays; elements are batched in groups of
-    similar step count (a batch runs as many steps as its longest element)."""
+    step counts within a factor ~2.5 (a batch carries every frame through as many steps as
+    its longest element, the others by identities: cheap beside the step exponentials,
+    which are formed for each element's own steps only)."""
     m, g, steps = (np.asarray(x).ravel() for x in (m, g, steps))
     out = np.empty(m.size)
     order = np.argsort(steps, kind="stable")
     st = steps[order]
     s = 0
     while s < order.size:
-        e = int(np.searchsorted(st, 1.3 * st[s] + 8, side="right"))
+        e = int(np.searchsorted(st, 2.5 * st[s] + 16, side="right"))
         idx = order[s:e]
         out[idx] = np.sign(criterion(m[idx], g[idx], params, n_steps=steps[idx],
                                      tissue=tissue).F)
@@ -169,9 +172,10 @@ def _refine(params, modes, g_max, tissue: Tissue = PAPER_TISSUE):
 def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10,
                     tissue: Tissue = PAPER_TISSUE):
     """First roots of the hinted modes near the predicted g0, by a bracket search and
-    Illinois iterations on the accurate F; {m: g} for the modes where this succeeded with
-    the same guarantees as the screen (the lower bracket end passes the exclusion test, the
-    frame is regular at the root), the others are left to mode_thresholds."""
+    safeguarded secant iterations (threshold_scan.secant_bracketed) on the accurate F;
+    {m: g} for the modes where this succeeded with the same guarantees as the screen (the
+    lower bracket end passes the exclusion test, the frame is regular at the root), the
+    others are left to mode_thresholds."""
     modes = np.asarray(sorted(modes), int)
     st = mode_steps(modes, tissue)
     kw = {"tissue": tissue}
@@ -212,29 +216,22 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10,
     if idx.size == 0:
         return out
     mm, ss = modes[idx], st[idx]
+    seen = [{} for _ in mm]  # det(Phi_U) at every point evaluated, per mode
+
+    def evaluate(x, sel):
+        c = criterion(mm[sel], x, params, n_steps=ss[sel], **kw)
+        for j, e in enumerate(sel):
+            seen[e][float(x[j])] = float(c.detPhiU[j])
+        return c.F
+
+    every = np.arange(mm.size)
     a, b = lo[idx].copy(), hi[idx].copy()
-    fa = criterion(mm, a, params, n_steps=ss, **kw).F
-    fb = criterion(mm, b, params, n_steps=ss, **kw).F
-    side = np.zeros(a.size, int)
-    x = 0.5 * (a + b)
-    for _ in range(60):
-        with np.errstate(all="ignore"):
-            xn = (a * fb - b * fa) / (fb - fa)
-        bad = ~np.isfinite(xn) | (xn <= a) | (xn >= b)
-        xn = np.where(bad, 0.5 * (a + b), xn)
-        conv = np.abs(xn - x) <= 0.25 * xtol
-        x = xn
-        if conv.all() or np.all(b - a <= xtol):
-            break
-        fx = criterion(mm, x, params, n_steps=ss, **kw).F
-        left = np.sign(fx) == np.sign(fa)
-        fb = np.where(left & (side == 1), 0.5 * fb, fb)
-        fa = np.where(~left & (side == -1), 0.5 * fa, fa)
-        a, fa = np.where(left, x, a), np.where(left, fx, fa)
-        b, fb = np.where(~left, x, b), np.where(~left, fx, fb)
-        side = np.where(left, 1, -1)
-    chk = criterion(mm, x, params, n_steps=ss, **kw)
-    for m, xr, dU in zip(mm, x, chk.detPhiU):
+    x = secant_bracketed(evaluate, a, b, evaluate(a, every), evaluate(b, every), xtol)
+    det = np.array([seen[j].get(float(v), np.nan) for j, v in enumerate(x)])
+    stale = np.nonzero(np.isnan(det))[0]
+    if stale.size:
+        det[stale] = criterion(mm[stale], x[stale], params, n_steps=ss[stale], **kw).detPhiU
+    for m, xr, dU in zip(mm, x, det):
         if abs(dU) > 1e-6:
             out[int(m)] = float(xr)
     return out

@@ -45,7 +45,7 @@ def search_thresholds(params, indices, criterion, mode_steps, admissible_g_max, 
     return scan_thresholds(indices, crit, g_max, dg, n_coarse, n_acc, xtol), g_max, g_limit
 
 
-def _secant_bracketed(fun, a, b, fa, fb, xtol, maxiter=60):
+def secant_bracketed(fun, a, b, fa, fb, xtol, maxiter=60):
     """Vectorised safeguarded secant (Dekker's method) on brackets [a, b] with fa*fb <= 0;
     fun(x, sel) is the function at x of the elements sel (indices of the still active ones).
 
@@ -110,7 +110,7 @@ def scan_thresholds(indices, criterion, g_max: float, dg: float, n_coarse, n_acc
     confirmed with the accurate count on a tight bracket around the interpolated root
     (if the root is outside it, a bracket from the accurate secant through its ends; else
     the scan cell and its neighbours) and refined by safeguarded secant iterations
-    (_secant_bracketed) to xtol.  Candidates that do not confirm, or where the frame is singular,
+    (secant_bracketed) to xtol.  Candidates that do not confirm, or where the frame is singular,
     are rejected and the next sign change is tried.
     """
     indices = np.asarray(indices)
@@ -206,7 +206,7 @@ def scan_thresholds(indices, criterion, g_max: float, dg: float, n_coarse, n_acc
             Flo[miss], Fhi[miss] = pair(lo[miss], hi[miss], miss)
             ok = np.sign(Flo) * np.sign(Fhi) <= 0
 
-        root = _secant_bracketed(evaluate, lo, hi, np.where(ok, Flo, 1.0),
+        root = secant_bracketed(evaluate, lo, hi, np.where(ok, Flo, 1.0),
                                  np.where(ok, Fhi, -1.0), xtol)
         det = np.array([seen[j].get(x, np.nan) for j, x in enumerate(root.tolist())])
         stale = np.nonzero(np.isnan(det))[0]
