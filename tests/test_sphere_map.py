@@ -66,3 +66,25 @@ def test_springs_and_another_geometry_are_refused(tiny_map, tmp_path, capsys):
     assert main(disk + ["--out", str(tmp_path / "d"), "--no-figure"]) == 0
     capsys.readouterr()
     _one_line_exit_2(TINY + ["--out", str(tmp_path / "d")], capsys, ["geometry"])
+
+
+def test_committed_maps_and_their_page_agree(monkeypatch):
+    """paper/figures/sphere_map.md (the block of docs/results/sphere.md) is what
+    paper/sphere_map.py writes from the committed maps, the two maps share their grid, and
+    sampled points of the sphere's are sphere_threshold's."""
+    from _helpers import ROOT, load_paper_script
+
+    from organoid.phasemap import load_phase_map
+
+    monkeypatch.syspath_prepend(str(ROOT / "paper"))
+    S = load_paper_script("sphere_map")
+    disk, sphere = (load_phase_map(S.OUT / g) for g in S.GEOMETRIES)
+    assert disk.geometry == "disk" and sphere.geometry == "sphere"
+    assert disk.alpha_R.tolist() == sphere.alpha_R.tolist()
+    assert disk.alpha_gamma.tolist() == sphere.alpha_gamma.tolist()
+    page = (S.C.FIG_DIR / "sphere_map.md").read_text()
+    assert page == S.table(S.summary(disk, sphere))
+    for j, i in ((0, 0), (10, 9), (20, 18)):
+        th = sphere_threshold(sphere.alpha_R[i], sphere.alpha_gamma[j])
+        assert sphere.g_cr[j, i] == pytest.approx(th.g_cr, abs=1e-8)
+        assert sphere.m_cr[j, i] == th.l_cr
