@@ -206,13 +206,17 @@ def scan_thresholds(indices, criterion, g_max: float, dg: float, n_coarse, n_acc
             Flo[miss], Fhi[miss] = pair(lo[miss], hi[miss], miss)
             ok = np.sign(Flo) * np.sign(Fhi) <= 0
 
-        root = secant_bracketed(evaluate, lo, hi, np.where(ok, Flo, 1.0),
-                                 np.where(ok, Fhi, -1.0), xtol)
+        # refine the confirmed candidates only (the others are rejected below)
+        root = np.full(idx.shape, np.nan)
+        okx = np.nonzero(ok)[0]
+        if okx.size:
+            root[okx] = secant_bracketed(lambda x, sel: evaluate(x, okx[sel]), lo[okx],
+                                         hi[okx], Flo[okx], Fhi[okx], xtol)
         det = np.array([seen[j].get(x, np.nan) for j, x in enumerate(root.tolist())])
-        stale = np.nonzero(np.isnan(det))[0]
+        stale = np.nonzero(ok & np.isnan(det))[0]
         if stale.size:
             det[stale] = criterion(kk[stale], root[stale], nn[stale]).detPhiU
-        genuine = ok & (np.abs(det) > 1e-6)
+        genuine = ok & (np.abs(np.nan_to_num(det)) > 1e-6)
         for j, i in enumerate(pending):
             if genuine[j] and not np.isfinite(result[i]):
                 result[i] = root[j]
