@@ -143,9 +143,12 @@ def _integrate_frame(l, params: Params, g, n_steps, store: bool = False,
     Psi = Psi * scale
     _gram_schmidt_inplace(Psi)
 
+    balance = scale / col  # (n, 4, 4): row scale over column scale
+
     def generator(r, bb):
-        return sphere_blocks(lf[bb, None], *sb.coefficients(r, bb[:, None])) \
-            * scale[bb, None] / col[bb, None]
+        N = sphere_blocks(lf[bb, None], *sb.coefficients(r, bb[:, None]))
+        N *= balance[bb, None]
+        return N
 
     Psi, stored = _march(Psi, t_o, h, n_e, generator, store)
     Phi, _ = _qr_pos(Psi / scale)
@@ -189,7 +192,8 @@ def degree_thresholds(params: Params, degrees, g_max: float = 4.0, dg: float = 0
                       tissue: Tissue = PAPER_TISSUE) -> DegreeThresholds:
     """First g in (1, g_max] where the criterion changes sign at a genuine root (not a pole
     of Z), for each degree: a coarse scan in g brackets the sign changes of F, each is
-    confirmed with the accurate step count on a tight bracket and refined by Illinois."""
+    confirmed with the accurate step count on a tight bracket and refined by safeguarded
+    secant iterations (organoid.threshold_scan.scan_thresholds)."""
     ls = np.array([check_degree(x) for x in np.atleast_1d(degrees)], dtype=int)
     check_sphere_params(params)
     result, g_max, g_limit = search_thresholds(params, ls, criterion, mode_steps,
