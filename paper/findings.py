@@ -484,6 +484,7 @@ def convergence(runs: Path, summary: Path) -> list[dict]:
                    "g_stability_lost": _float(r["g_stability_lost"]),
                    "stability_lost_interpolated": r.get("g_s_location") == "interpolated",
                    "m_lost_to": _int(r.get("m_lost_to")), "g_fold": _float(r["g_fold"]),
+                   "g_contact": _float(r.get("g_contact")),
                    "status": r.get("status")} for i, r in rs]
         levels.sort(key=lambda v: v["level"])
 
@@ -496,9 +497,11 @@ def convergence(runs: Path, summary: Path) -> list[dict]:
                     "alpha_R": _float(rs[0][1]["alpha_R"]),
                     "alpha_gamma": _float(rs[0][1]["alpha_gamma"]),
                     "stability": "full disk" if full else "symmetric sector only",
+                    "contact": rs[0][1].get("contact") or "none",
                     "source": "paper/figures/adapt_summary.csv", "levels": levels,
                     "increments_stability_lost": inc("g_stability_lost"),
-                    "increments_fold": inc("g_fold")})
+                    "increments_fold": inc("g_fold"),
+                    "increments_contact": inc("g_contact")})
     return out
 
 
@@ -895,10 +898,17 @@ def convergence_markdown(data: dict) -> str:
         inc_s = ", ".join("-" if x is None else f"{x:+.1e}"
                           for x in c["increments_stability_lost"])
         inc_f = ", ".join("-" if x is None else f"{x:+.1e}" for x in c["increments_fold"])
-        L.append(f"\n* ({c['alpha_R']:g}, {c['alpha_gamma']:g}), stability in the "
-                 f"{c['stability']}: loss of stability at g = {gs} over levels "
+        touch = ""
+        if c.get("contact", "none") != "none":
+            gc = ", ".join(_n(v["g_contact"], 6) for v in lv)
+            inc_c = ", ".join("-" if x is None else f"{x:+.1e}"
+                              for x in c["increments_contact"])
+            touch = (f"; with {c['contact']} self-contact, first in contact at g = {gc} "
+                     f"(increments {inc_c})")
+        L.append(f"\n* ({c['alpha_R']:g}, {c['alpha_gamma']:g}) `{c['case']}`, stability in "
+                 f"the {c['stability']}: loss of stability at g = {gs} over levels "
                  f"{', '.join(str(v['level']) for v in lv)} (increments {inc_s}); fold at "
-                 f"g = {gf} (increments {inc_f}).")
+                 f"g = {gf} (increments {inc_f}){touch}.")
     return "\n".join(L)
 
 
