@@ -4,7 +4,12 @@ from the radial state pushed along its lowest unstable eigenvector down to the s
 wrinkle, with the full-disk stability of every accepted step.  Targets (2 cores): <= 120 s on the coarse
 mesh, <= 900 s on the default mesh.
 
-    python benchmarks/relax.py [--resolution coarse|default|both] [--g 1.75]
+    python benchmarks/relax.py [--resolution coarse|default|both] [--g 1.75 | --at-snap]
+
+--at-snap: the hard case instead, at the g just past the loss of stability of the
+committed after-snap run of that mesh (paper/figures/beyond/snap_aR0.9_ag0_<mesh>, its
+run.json after_snap g_snap), with the IPC self-contact barrier: the descent then goes from
+the radial state into the folded, self-contacting state.
 
 Prints the wall and CPU time, the number of descent steps, the landed state and
 PASS/FAIL against the target.  Always exits 0.
@@ -12,25 +17,38 @@ PASS/FAIL against the target.  Always exits 0.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import sys
 import time
+from pathlib import Path
 
 TARGETS = {"coarse": 120.0, "default": 900.0}
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(resolution: str, g: float) -> None:
+def snap_g(resolution: str) -> float:
+    """g_snap of the committed after-snap run at (0.9, 0) on this mesh."""
+    info = json.loads((ROOT / "paper" / "figures" / "beyond" / f"snap_aR0.9_ag0_{resolution}"
+                       / "run.json").read_text())
+    return float(info["after_snap"]["g_snap"])
+
+
+def run(resolution: str, g: float, contact: bool = False) -> None:
     from organoid.drivers.config import MeshConfig, OutputConfig
     from organoid.drivers.relax import RelaxConfig, relax
+    from organoid.fem.contact import ContactParams
     from organoid.params import Params
     t0, c0 = time.perf_counter(), time.process_time()
     r = relax(RelaxConfig(Params(0.9, 0.0), g=g, mesh=MeshConfig(resolution=resolution),
-                          output=OutputConfig(xdmf_every=-1, progress=False)))
+                          output=OutputConfig(xdmf_every=-1, progress=False),
+                          contact=ContactParams() if contact else None))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     f = r.info.get("final", {})
     target = TARGETS[resolution]
-    print(f"relax ({resolution}, {r.info['dofs']} dofs, g = {g:g}): {r.branch.status}, "
+    print(f"relax ({resolution}, {r.info['dofs']} dofs, g = {g:g}"
+          f"{', contact ipc' if contact else ''}): {r.branch.status}, "
           f"{len(r.rows) - 1} steps, {'stable' if f.get('stable') else 'unstable'}, "
           f"delta_r = {f.get('delta_r', float('nan')):.5g}, {f.get('sulci')} sulci; "
           f"{wall:.1f} s wall, {cpu:.1f} s CPU (target <= {target:.0f} s): "
@@ -41,11 +59,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--resolution", default="coarse", choices=("coarse", "default", "both"))
     ap.add_argument("--g", type=float, default=1.75)
+    ap.add_argument("--at-snap", action="store_true",
+                    help="at the committed after-snap run's g_snap, with IPC contact")
     args = ap.parse_args(argv)
     logging.getLogger().setLevel(logging.WARNING)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     for res in (("coarse", "default") if args.resolution == "both" else (args.resolution,)):
-        run(res, args.g)
+        run(res, snap_g(res) if args.at_snap else args.g, contact=args.at_snap)
     return 0
 
 
