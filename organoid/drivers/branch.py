@@ -72,6 +72,10 @@ class BranchStudy:
     stop_delta_r: float | None = None
     fold_return: float | None = None
     secondary_stop_delta_r: float = 0.3
+    # end the branch at its first loss of stability (the first unstable state after a
+    # stable one): a landed branch followed after the snap ends where the organoid snaps
+    # again, the end of the hysteresis loop
+    stop_at_loss: bool = False
     contact: str = "none"
     stability: bool = True
     newton: NewtonOptions = NewtonOptions()
@@ -374,7 +378,7 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
             log(f"event {ev.type} at g = {ev.lam:.8g} (delta_r = {obs.delta_r:.4g})")
 
     def stop(state):
-        if contact_hit:
+        if contact_hit or (study.stop_at_loss and keep["pre_loss"] is not None):
             return True
         g_top[0] = max(g_top[0], sense * state.lam)
         if back is not None and sense * state.lam < g_top[0] - back:

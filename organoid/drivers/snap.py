@@ -110,7 +110,8 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
             problem.set_g(g_snap)
             recorder.branch = branch_id
             recorder.restart_clock()
-            sub = replace(study, stop_delta_r=study.secondary_stop_delta_r)
+            sub = replace(study, stop_delta_r=study.secondary_stop_delta_r,
+                          stop_at_loss=True)
             br = run_arclength(problem, sub, stability, recorder, log, direction=direction)
             if br.data.get("pre_loss") is not None:
                 br.data["pre_loss"][0].destroy()
