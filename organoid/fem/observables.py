@@ -106,6 +106,19 @@ class BoundaryCurves:
         return np.linalg.norm(self.x_free, axis=1)
 
 
+def _trapezoid_nodes(theta, f):
+    """The samples f(theta) sorted by theta, as (t, f, w): w the trapezoid weights of the
+    open interval's nodes."""
+    order = np.argsort(theta)
+    t = np.asarray(theta, dtype=float)[order]
+    f = np.asarray(f, dtype=float)[order]
+    d = np.diff(t)
+    w = np.zeros_like(t)
+    w[:-1] += 0.5 * d
+    w[1:] += 0.5 * d
+    return t, f, w
+
+
 def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = False) -> np.ndarray:
     """|Fourier coefficient| of the samples f(theta), m = 0..m_max, by the trapezoid rule on
     the (sorted, possibly non-uniform) nodes.  On (0, pi) the half-range cosine series,
@@ -114,19 +127,13 @@ def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = Fal
     usual a_0/2 of the series).  odd (half range only): the sine series, a_m = 2/pi int f
     sin(m theta), of a field odd about the axis (the antisymmetric sector).  Used for the
     buckled pattern here and for the FE eigenvectors in organoid.numerics.stability."""
-    order = np.argsort(theta)
-    t = np.asarray(theta, dtype=float)[order]
-    f = np.asarray(f, dtype=float)[order]
+    t, f, w = _trapezoid_nodes(theta, f)
     ms = np.arange(m_max + 1)
     if full:
         d = np.diff(np.concatenate([t, [t[0] + 2 * np.pi]]))
         fw = f * 0.5 * (d + np.roll(d, 1))
         amp = np.hypot(np.cos(np.outer(ms, t)) @ fw, np.sin(np.outer(ms, t)) @ fw) / np.pi
     else:
-        d = np.diff(t)
-        w = np.zeros_like(t)
-        w[:-1] += 0.5 * d
-        w[1:] += 0.5 * d
         basis = np.sin if odd else np.cos
         amp = np.abs(basis(np.outer(ms, t)) @ (f * w)) * 2 / np.pi
     amp[0] *= 0.5
@@ -139,13 +146,7 @@ def associated_legendre_amplitudes(theta, f, m: int, l_max: int) -> np.ndarray:
     (trapezoid rule): the degree of the meridional profile of an order-m field on a sphere
     (the ball's Fourier sectors).  m = 0 is legendre_amplitudes."""
     from scipy.special import lpmv
-    order = np.argsort(theta)
-    t = np.asarray(theta, dtype=float)[order]
-    f = np.asarray(f, dtype=float)[order]
-    d = np.diff(t)
-    w = np.zeros_like(t)
-    w[:-1] += 0.5 * d
-    w[1:] += 0.5 * d
+    t, f, w = _trapezoid_nodes(theta, f)
     w *= np.sin(t)
     amp = np.zeros(l_max + 1)
     for l in range(m, l_max + 1):
@@ -161,13 +162,7 @@ def legendre_amplitudes(theta, f, l_max: int) -> np.ndarray:
     sin theta (trapezoid rule on the nodes): sum c_l^2 = int f^2 sin theta dtheta.  The
     degree of an axisymmetric field u_r(theta) on a sphere (the ball's eigenvectors)."""
     from scipy.special import eval_legendre
-    order = np.argsort(theta)
-    t = np.asarray(theta, dtype=float)[order]
-    f = np.asarray(f, dtype=float)[order]
-    d = np.diff(t)
-    w = np.zeros_like(t)
-    w[:-1] += 0.5 * d
-    w[1:] += 0.5 * d
+    t, f, w = _trapezoid_nodes(theta, f)
     ls = np.arange(l_max + 1)
     P = eval_legendre(ls[:, None], np.cos(t)[None, :])
     return np.abs(P @ (f * np.sin(t) * w)) * np.sqrt((2 * ls + 1) / 2.0)
