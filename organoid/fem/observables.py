@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..numerics.stability import Stability
 from ..stroh import localisation_of
 from . import compat
 from .contact import min_segment_distance
@@ -479,3 +480,30 @@ def fe_onset(g, delta_r, factor: float = 100.0):
     a, b = np.log(d[k - 1]), np.log(d[k])
     t = (np.log(level) - a) / (b - a) if b > a else 1.0
     return float(g[k - 1] + t * (g[k] - g[k - 1]))
+
+
+class ModeAlignment:
+    """The |cos| of the angle between an eigenvector and a mode psi in the eigenproblem's
+    metric, for a subclass that holds the form self._L = (psi, test) and a cached vector
+    self._b (None until the first use)."""
+
+    def _cosine(self, st: Stability, x, nn: float) -> float:
+        """|(psi, x)| / sqrt((psi, psi) x^T M x), nn = (psi, psi)."""
+        import dolfinx.fem.petsc as fem_petsc
+        if self._b is None:
+            self._b = fem_petsc.create_vector(self._L)
+        with self._b.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(self._b, self._L)
+        self._b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD,
+                            mode=compat.PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self._b, st.bcs, scale=0.0)
+        y = x.duplicate()
+        st.M.mult(x, y)
+        xx = x.dot(y)
+        y.destroy()
+        return abs(self._b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
+
+    def destroy(self):
+        if self._b is not None:
+            self._b.destroy()

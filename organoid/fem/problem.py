@@ -27,7 +27,7 @@ from ..sphere_base import check_sphere_params
 from .energy import (BULK_DEGREE, DISK, PAPER_MODEL, coefficients, kinematics,
                      reference_coordinates, volume_element)
 from .mesh import CORTEX, LUMEN, interpolate, reference_cartesian
-from .observables import BoundaryProbe, ObservableEvaluator
+from .observables import BoundaryProbe, ModeAlignment, ObservableEvaluator
 from .spaces import DEFAULT_ELEMENT, discretise, has_symmetry_axis
 
 
@@ -251,7 +251,7 @@ class OrganoidProblem:
         return max(1.0, self.n_dofs / 4.0)
 
 
-class PhaseMode:
+class PhaseMode(ModeAlignment):
     """The rotation of the pattern: psi = d/d(eps) of the state rotated by eps about the
     centre, psi_u = e_z x u - du/dTheta (reference and current configuration rotated
     together).  The energy is invariant under it, so on a full disk it is a neutral
@@ -290,27 +290,10 @@ class PhaseMode:
     def alignment(self, st: Stability, x) -> float:
         """|cos| of the angle between the eigenvector x and psi in st's metric M (0 when
         psi vanishes: a radial state)."""
-        import dolfinx.fem.petsc as fem_petsc
         nn = self._scalar(self._nn)
         if nn <= 1e-20 * max(self._scalar(self._uu), 1e-300):
             return 0.0
-        if self._b is None:
-            self._b = fem_petsc.create_vector(self._L)
-        with self._b.localForm() as loc:
-            loc.set(0.0)
-        fem_petsc.assemble_vector(self._b, self._L)
-        self._b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD,
-                            mode=compat.PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(self._b, st.bcs, scale=0.0)
-        y = x.duplicate()
-        st.M.mult(x, y)
-        xx = x.dot(y)
-        y.destroy()
-        return abs(self._b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
-
-    def destroy(self):
-        if self._b is not None:
-            self._b.destroy()
+        return self._cosine(st, x, nn)
 
 
 # When StateStability solves for eigenpairs (EIGENPAIRS): "needed" at the first state, at

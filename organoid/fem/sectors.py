@@ -25,6 +25,7 @@ from ..params import ParameterError
 from . import compat
 from .energy import (BULK_DEGREE, BALL, fourier_sector_energy, reference_coordinates,
                      reference_map, sector_mass_density, sector_weight, volume_element)
+from .observables import ModeAlignment
 from .spaces import check_element, continuous_pressure
 from .tags import CENTRE, SYM_BOTTOM, SYM_TOP
 
@@ -230,7 +231,7 @@ class SectorProbe:
                 "localisation": localisation_of(ratio)}
 
 
-class SectorRotation:
+class SectorRotation(ModeAlignment):
     """The rigid rotation in sector m = 1 (about an axis perpendicular to the symmetry
     axis: b = -r, s = 0, d = z, (z, r) the current position) or the torsion (about the
     symmetry axis: c = r), at the state in problem.w.  `alignment(st, x)` is |cos| of the
@@ -256,25 +257,8 @@ class SectorRotation:
         self._fem = fem
 
     def alignment(self, st: Stability, x) -> float:
-        import dolfinx.fem.petsc as fem_petsc
         nn = self.comm.allreduce(self._fem.assemble_scalar(self._nn), op=compat.MPI.SUM)
-        if self._b is None:
-            self._b = fem_petsc.create_vector(self._L)
-        with self._b.localForm() as loc:
-            loc.set(0.0)
-        fem_petsc.assemble_vector(self._b, self._L)
-        self._b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD,
-                            mode=compat.PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(self._b, st.bcs, scale=0.0)
-        y = x.duplicate()
-        st.M.mult(x, y)
-        xx = x.dot(y)
-        y.destroy()
-        return abs(self._b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
-
-    def destroy(self):
-        if self._b is not None:
-            self._b.destroy()
+        return self._cosine(st, x, nn)
 
 
 def sector_rotation(sector: "FourierSector"):
