@@ -36,6 +36,18 @@ def assert_one_line_naming(rc, capsys, flag, status=2):
         assert err == []
 
 
+def one_line_exit_2(argv, capsys, words=()) -> str:
+    """`organoid argv` refused its input (serially): exit status 2 and one line on stderr,
+    an "organoid: error:" naming every one of `words`; that line."""
+    from organoid.cli import main
+    rc = main(argv)
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and err[0].startswith("organoid: error:"), (argv, rc, err)
+    for w in words:
+        assert w in err[0], (argv, err[0])
+    return err[0]
+
+
 def cycles(graph: dict) -> list:
     """Every cycle met by a depth-first walk (as lists of nodes, first == last)."""
     state, stack, found = {}, [], []

@@ -11,6 +11,8 @@ import pickle
 import numpy as np
 import pytest
 
+from _helpers import one_line_exit_2
+
 from organoid import sweep as sw
 from organoid.cli import main
 from organoid.materials import Gent, IsotropicGrowth, NeoHookean, TangentialGrowth, Yeoh
@@ -27,15 +29,6 @@ POINT = ["--alpha-R", "0.9", "--alpha-gamma", "0.5"]
 def _json(capsys, *argv):
     assert main(list(argv)) == 0
     return json.loads(capsys.readouterr().out)
-
-
-def _one_line_exit_2(argv, capsys, words=()):
-    rc = main(argv)
-    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
-    assert rc == 2 and len(err) == 1 and err[0].startswith("organoid: error:"), (argv, rc, err)
-    for w in words:
-        assert w in err[0], (argv, err[0])
-    return err[0]
 
 
 # ---- defaults: the paper's model, numbers unchanged --------------------------------------
@@ -155,7 +148,7 @@ def _argv(template, tmp_path):
 @pytest.mark.parametrize("cmd", sorted(LINEAR))
 def test_linear_commands_refuse_bad_models(cmd, bad, capsys, tmp_path):
     opts, words = BAD[bad]
-    _one_line_exit_2(_argv(LINEAR[cmd], tmp_path) + opts, capsys, words)
+    one_line_exit_2(_argv(LINEAR[cmd], tmp_path) + opts, capsys, words)
     assert list(tmp_path.iterdir()) == []  # nothing written
 
 
@@ -165,7 +158,7 @@ def test_linear_commands_refuse_bad_models(cmd, bad, capsys, tmp_path):
 @pytest.mark.parametrize("cmd", sorted(FE))
 def test_fe_commands_refuse_bad_models_before_any_work(cmd, bad, capsys, tmp_path):
     opts, words = BAD[bad]
-    _one_line_exit_2(_argv(FE[cmd], tmp_path) + opts, capsys, words)
+    one_line_exit_2(_argv(FE[cmd], tmp_path) + opts, capsys, words)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -189,7 +182,7 @@ def test_sweep_records_the_model_and_refuses_another(tmp_path, capsys):
     assert "0 computed now" in capsys.readouterr().out
     for other in ([], ["--material", "gent", "--gent-Jm", "20"],
                   [*gent, "--growth", "tangential"]):
-        _one_line_exit_2(_sweep(out, *other), capsys, ["different settings", "material"
+        one_line_exit_2(_sweep(out, *other), capsys, ["different settings", "material"
                                                        if "--growth" not in other
                                                        else "growth"])
 
@@ -211,9 +204,9 @@ def test_old_paper_csv_resumes_for_the_papers_model_only(tmp_path, capsys):
     assert "0 computed now" in capsys.readouterr().out
     assert main(_sweep(out, "--material", "neo-hookean", "--growth", "isotropic")) == 0
     capsys.readouterr()
-    _one_line_exit_2(_sweep(out, "--material", "yeoh", "--yeoh-c2", "0.1"), capsys,
+    one_line_exit_2(_sweep(out, "--material", "yeoh", "--yeoh-c2", "0.1"), capsys,
                      ["different settings"])
-    _one_line_exit_2(_sweep(out, "--growth", "radial"), capsys, ["different settings"])
+    one_line_exit_2(_sweep(out, "--growth", "radial"), capsys, ["different settings"])
 
 
 def test_sweep_compute_is_picklable_with_a_model():
@@ -246,7 +239,7 @@ def test_map_with_gent_equals_stroh_and_records_the_model(tmp_path, capsys):
         th = critical_threshold(0.9, r["alpha_gamma"], tissue=Tissue(Gent(J_m=10.0)))
         assert abs(r["g_cr"] - th.g_cr) <= 1e-7 and r["m_cr"] == th.m_cr, r
     capsys.readouterr()
-    _one_line_exit_2(argv[:-4] + ["--no-figure"], capsys, ["material"])  # paper model now
+    one_line_exit_2(argv[:-4] + ["--no-figure"], capsys, ["material"])  # paper model now
 
 
 def test_infer_json_records_the_model(capsys):

@@ -5,6 +5,8 @@ import json
 
 import pytest
 
+from _helpers import one_line_exit_2
+
 from organoid.cli import main
 from organoid.phasemap import MAP_CSV, MAP_JSON, TR_CSV
 from organoid.sphere_stroh import critical_sphere_mode, sphere_threshold
@@ -14,14 +16,6 @@ from organoid.sweep import parse_rows, read_table
 TINY = ["map", "--geometry", "sphere", "--alpha-R-from", "0.9", "--alpha-R-to", "0.9",
         "--num-R", "1", "--alpha-gamma-from", "0", "--alpha-gamma-to", "0.5",
         "--num-gamma", "2", "--no-progress"]
-
-
-def _one_line_exit_2(argv, capsys, words=()):
-    rc = main(argv)
-    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
-    assert rc == 2 and len(err) == 1 and err[0].startswith("organoid: error:"), (argv, rc, err)
-    for w in words:
-        assert w in err[0], (argv, err[0])
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +51,15 @@ def test_resume_computes_nothing(tiny_map, capsys):
 
 
 def test_springs_and_another_geometry_are_refused(tiny_map, tmp_path, capsys):
-    _one_line_exit_2(TINY + ["--alpha-k", "0.5", "--out", str(tmp_path / "k")], capsys,
+    one_line_exit_2(TINY + ["--alpha-k", "0.5", "--out", str(tmp_path / "k")], capsys,
                      ["--alpha-k", "sphere has no Matrigel springs"])
     assert not (tmp_path / "k").exists()
     # the sphere's directory is not resumed as a disk map, nor the other way round
     disk = [a for a in TINY if a not in ("--geometry", "sphere")]
-    _one_line_exit_2(disk + ["--out", str(tiny_map)], capsys, ["geometry"])
+    one_line_exit_2(disk + ["--out", str(tiny_map)], capsys, ["geometry"])
     assert main(disk + ["--out", str(tmp_path / "d"), "--no-figure"]) == 0
     capsys.readouterr()
-    _one_line_exit_2(TINY + ["--out", str(tmp_path / "d")], capsys, ["geometry"])
+    one_line_exit_2(TINY + ["--out", str(tmp_path / "d")], capsys, ["geometry"])
 
 
 def test_committed_maps_and_their_page_agree(monkeypatch):
