@@ -70,17 +70,23 @@ def _solver(Pi, w, bcs=()):
                              prefix="organoid_newton_")
 
 
-@pytest.mark.parametrize("guess", [0.6, -2.0, 0.3])
-def test_all_roots_of_the_cubic_from_one_guess(guess):
-    from organoid.numerics.deflation import (DeflatedNewton, DeflationNorm,
-                                             ShiftedDeflation)
+def _deflated_cubic(options=None):
+    """(solver, x, deflation, DeflatedNewton) of the one-cell cubic, the deflation's norm
+    with unit weights (options None: ShiftedDeflation's default)."""
+    from organoid.numerics.deflation import DeflatedNewton, DeflationNorm, ShiftedDeflation
     Pi, w = _one_cell_cubic()
     solver = _solver(Pi, w)
     x = compat.vector(w)
     weights = x.duplicate()
     weights.set(1.0)
-    defl = ShiftedDeflation(DeflationNorm(weights=weights))
-    newton = DeflatedNewton(solver, defl)
+    norm = DeflationNorm(weights=weights)
+    defl = ShiftedDeflation(norm) if options is None else ShiftedDeflation(norm, options)
+    return solver, x, defl, DeflatedNewton(solver, defl)
+
+
+@pytest.mark.parametrize("guess", [0.6, -2.0, 0.3])
+def test_all_roots_of_the_cubic_from_one_guess(guess):
+    solver, x, defl, newton = _deflated_cubic()
     start = x.copy()
     start.set(guess)
     found = newton.find(start, count=10)
@@ -101,16 +107,8 @@ def test_all_roots_of_the_cubic_from_one_guess(guess):
 def test_a_known_solution_is_refused():
     """Without deflation (power tiny, shift huge: M almost constant) Newton from the same
     guess converges to the same root again: KnownSolutionError, state put back."""
-    from organoid.numerics.deflation import (DeflatedNewton, DeflationNorm,
-                                             DeflationOptions, KnownSolutionError,
-                                             ShiftedDeflation)
-    Pi, w = _one_cell_cubic()
-    solver = _solver(Pi, w)
-    x = compat.vector(w)
-    weights = x.duplicate()
-    weights.set(1.0)
-    defl = ShiftedDeflation(DeflationNorm(weights=weights), DeflationOptions(1e-12, 1e12))
-    newton = DeflatedNewton(solver, defl)
+    from organoid.numerics.deflation import DeflationOptions, KnownSolutionError
+    solver, x, defl, newton = _deflated_cubic(DeflationOptions(1e-12, 1e12))
     x.set(0.6)
     newton.solve()
     assert x.getArray()[0] == pytest.approx(1.0, abs=1e-10)
