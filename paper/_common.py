@@ -236,3 +236,29 @@ def save_keyed_rows(csv_path, rows: dict, columns) -> None:
         for r in rows.values():
             w.writerow({k: r.get(k, "") for k in columns})
     os.replace(tmp, csv_path)
+
+
+def read_csv_rows(csv_path) -> list[dict]:
+    """The rows of a CSV table ([] if there is none yet)."""
+    if not os.path.exists(csv_path):
+        return []
+    with open(csv_path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def append_csv_rows(csv_path, columns, points, compute, show) -> None:
+    """Append the rows compute(*point) (a list) of every point to the CSV table csv_path
+    (its header first when the file is new), show(row) each, the file flushed after every
+    point: a run stopped midway keeps what it computed."""
+    path = Path(csv_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fresh = not path.exists()
+    with path.open("a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns)
+        if fresh:
+            w.writeheader()
+        for point in points:
+            for row in compute(*point):
+                w.writerow(row)
+                show(row)
+            fh.flush()

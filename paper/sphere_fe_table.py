@@ -14,7 +14,6 @@ the ball's model, element cr, the polar meshes of organoid.fem.mesh.ball_cells.
 from __future__ import annotations
 
 import argparse
-import csv
 import logging
 import sys
 import time
@@ -24,6 +23,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))  # _common
+
+import _common as C  # noqa: E402
 
 from organoid.drivers.radial import check_threshold  # noqa: E402
 from organoid.fem.energy import BALL, OrganoidModel  # noqa: E402
@@ -45,6 +47,9 @@ OUT = HERE / "figures" / "sphere_fe_table"
 COLUMNS = ("alpha_R", "alpha_gamma", "resolution", "n_theta", "n_lumen", "n_cortex",
            "n_dofs", "g_cr_stroh", "l_cr_stroh", "loc_stroh", "g_cr_fe", "l_cr_fe", "loc_fe",
            "purity_fe", "g_l_stroh_at_l_fe", "rel_diff", "evaluations", "wall_s")
+# the columns printed as each row is computed
+SHOWN = ("alpha_R", "alpha_gamma", "resolution", "g_cr_fe", "g_cr_stroh", "l_cr_fe",
+         "rel_diff", "wall_s")
 MODEL = OrganoidModel(geometry=BALL)
 
 
@@ -69,10 +74,7 @@ def key(row) -> tuple:
 
 
 def read_rows(path: Path = OUT.with_suffix(".csv")) -> list:
-    if not path.exists():
-        return []
-    with path.open() as fh:
-        return list(csv.DictReader(fh))
+    return C.read_csv_rows(path)
 
 
 def table(rows) -> str:
@@ -175,25 +177,12 @@ def main(argv=None):
         ap.error(f"--points: not on the grid: {bad}")
     if not args.replot:
         done = {key(r) for r in rows}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fresh = not path.exists()
-        with path.open("a", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS)
-            if fresh:
-                w.writeheader()
-            for res in args.resolutions:
-                for aR, ag in points:
-                    if (aR, ag, res) in done:
-                        continue
-                    row = compute_row(aR, ag, res)
-                    w.writerow(row)
-                    fh.flush()
-                    rows.append(row)
-                    print(" ".join(f"{k}={row[k]}" for k in ("alpha_R", "alpha_gamma",
-                                                             "resolution", "g_cr_fe",
-                                                             "g_cr_stroh", "l_cr_fe",
-                                                             "rel_diff", "wall_s")),
-                          flush=True)
+        C.append_csv_rows(path, COLUMNS,
+                          [(aR, ag, res) for res in args.resolutions for aR, ag in points
+                           if (aR, ag, res) not in done],
+                          lambda aR, ag, res: [compute_row(aR, ag, res)],
+                          lambda row: print(" ".join(f"{k}={row[k]}" for k in SHOWN),
+                                            flush=True))
     rows = read_rows(path)
     rows.sort(key=lambda r: (POINTS.index((float(r["alpha_R"]), float(r["alpha_gamma"]))),
                              RESOLUTIONS.index(r["resolution"])))

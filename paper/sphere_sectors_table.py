@@ -14,7 +14,6 @@ Every number: organoid.drivers.radial.fe_threshold (axisymmetric) and sector_thr
 from __future__ import annotations
 
 import argparse
-import csv
 import logging
 import sys
 import time
@@ -22,6 +21,9 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))  # _common
+
+import _common as C  # noqa: E402
 
 from organoid.drivers.radial import (fe_threshold, make_problem, sector_thresholds,  # noqa: E402
                                      stroh_threshold)
@@ -76,10 +78,7 @@ def key(row) -> tuple:
 
 
 def read_rows(path: Path = OUT.with_suffix(".csv")) -> list:
-    if not path.exists():
-        return []
-    with path.open() as fh:
-        return list(csv.DictReader(fh))
+    return C.read_csv_rows(path)
 
 
 def sort_rows(rows) -> list:
@@ -132,21 +131,12 @@ def main(argv=None):
     rows = read_rows(path)
     if not args.replot:
         done = {key(r)[:3] for r in rows}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fresh = not path.exists()
-        with path.open("a", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS)
-            if fresh:
-                w.writeheader()
-            for res in args.resolutions:
-                for aR, ag in POINTS:
-                    if (aR, ag, res) in done:
-                        continue
-                    for row in compute_rows(aR, ag, res):
-                        w.writerow(row)
-                        rows.append(row)
-                        print(" ".join(f"{k}={row[k]}" for k in COLUMNS), flush=True)
-                    fh.flush()
+        C.append_csv_rows(path, COLUMNS,
+                          [(aR, ag, res) for res in args.resolutions for aR, ag in POINTS
+                           if (aR, ag, res) not in done],
+                          compute_rows,
+                          lambda row: print(" ".join(f"{k}={row[k]}" for k in COLUMNS),
+                                            flush=True))
     OUT.with_suffix(".md").write_text(table(read_rows(path)))
     return 0
 
