@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 from ..drivers.config import ConfigError, MeshConfig, OutputConfig, SolverConfig
@@ -21,12 +20,12 @@ from ..fem.mesh import DEFAULT_DOMAIN
 from ..numerics.deflation import DeflationOptions
 from ..numerics.descent import DescentOptions
 from ..params import ParameterError
-from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
-from .fe import (SOLVER_ERRORS, add_contact_parameters, add_fe_options, check_contact_args,
-                 contact_params_from_args, fe_model_from_args, petsc_options_from_args,
-                 report_solver_failure)
+from .fe import (SOLVER_ERRORS, add_contact_parameters, add_fe_options, add_run_dir_options,
+                 check_contact_args, claim_run_dir, contact_params_from_args,
+                 fe_model_from_args, flag_config_errors, petsc_options_from_args,
+                 report_solver_failure, with_out_dir)
 from .relax import RELAX_CONTACT
 
 FLAGS = {"g": "--g", "start": "--from/--radial/--switch/--descents", "descents": "--descents", "row": "--row", "source": "--from",
@@ -72,10 +71,7 @@ def add_arguments(p):
     add_contact_parameters(p)
     p.add_argument("--no-xdmf", action="store_true", help="no XDMF fields of the states")
     p.add_argument("--no-progress", action="store_true", help="no log of the search")
-    p.add_argument("--out", required=True,
-                   help="output directory (new or empty; locked while the run writes it)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace the earlier run that --out holds (its files are removed)")
+    add_run_dir_options(p)
 
 
 def config_from_args(args) -> DistinctConfig:
@@ -101,7 +97,7 @@ def config_from_args(args) -> DistinctConfig:
                              f"{args.deflation_shift!r}")
     model = fe_model_from_args(args)
     petsc = petsc_options_from_args(args)
-    try:
+    with flag_config_errors(FLAGS):
         cfg = DistinctConfig(
             params=params, g=args.g, model=model,
             mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind,
@@ -116,21 +112,13 @@ def config_from_args(args) -> DistinctConfig:
             descent=DescentOptions(), contact=contact_params_from_args(args),
             output=OutputConfig(xdmf_every=-1 if args.no_xdmf else 0,
                                 progress=not args.no_progress))
-    except ConfigError as e:
-        raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
-    out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
-    return replace(cfg, output=replace(cfg.output, out=out))
+    return with_out_dir(cfg, args)
 
 
 def run(args) -> int:
     cfg = config_from_args(args)
     comm = compat.MPI.COMM_WORLD
-    out = cfg.output.out
-    if args.source is not None and Path(args.source).resolve() == Path(out).resolve():
-        raise ParameterError("--out: the distinct states need a directory of their own, not "
-                             "the --from run's")
-    collective(comm, claim_output_dir, out, "postbuckle", overwrite=args.overwrite,
-               create=False)
+    out = claim_run_dir(args, cfg, comm, "the distinct states need a directory of their own")
     log = None
     if cfg.output.progress and comm.rank == 0:
         def log(m):

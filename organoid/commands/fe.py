@@ -1,10 +1,15 @@
 """Options shared by the finite-element commands (they need DOLFINx, the others do not)."""
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
+from dataclasses import replace
+from pathlib import Path
 
+from ..drivers.config import ConfigError
 from ..drivers.radial import StabilityError
+from ..fem import compat
 from ..numerics.arclength import LinearSolveError
 from ..fem.contact import DHAT_FRACTION, KAPPA_FACTOR, ContactParams, import_ipctk
 from ..fem.energy import GEOMETRIES, OrganoidModel
@@ -15,6 +20,7 @@ from ..numerics.petsctools import (PREFIXES, PetscOptionError, check_petsc_value
 from ..fem.spaces import DEFAULT_ELEMENT, ELEMENTS
 from ..stroh import NoRootError
 from ..params import ParameterError
+from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import EXIT_FAILED, UsageError, check_sphere_springs, named, tissue_from_args
 
 # What a finite-element command reports as a failure (exit 1), not as bad input (exit 2)
@@ -41,6 +47,14 @@ def add_domain_option(p, default=DEFAULT_DOMAIN, what: str = ""):
                    help="half: the half disk, states symmetric about the axis (their "
                         "stability in both symmetry sectors); disk: the full disk, any state "
                         f"(mesh kind polar; default: half{what})").noun = "domain"
+
+
+def add_run_dir_options(p):
+    """--out DIR and --overwrite of a command that writes one run to a directory."""
+    p.add_argument("--out", required=True,
+                   help="output directory (new or empty; locked while the run writes it)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the earlier run that --out holds (its files are removed)")
 
 
 def petsc_options_from_args(args) -> dict:
@@ -108,3 +122,32 @@ def report_solver_failure(error, comm) -> int:
     if comm.rank == 0:
         print(f"organoid: {error}", file=sys.stderr)
     return EXIT_FAILED
+
+
+@contextlib.contextmanager
+def flag_config_errors(flags: dict):
+    """A ConfigError raised inside as the ParameterError naming its option (flags: the
+    config field -> the option)."""
+    try:
+        yield
+    except ConfigError as e:
+        raise ParameterError(f"{flags.get(e.field, e.field)}: {e}") from None
+
+
+def with_out_dir(cfg, args):
+    """cfg with the checked --out directory (the same on every rank) in its output."""
+    out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
+    return replace(cfg, output=replace(cfg.output, out=out))
+
+
+def claim_run_dir(args, cfg, comm, own: str) -> Path:
+    """Claim cfg's output directory for a run that may start --from another run's: not that
+    run's directory (`own` says why, as "<what> needs a directory of its own"); one run per
+    directory, an earlier run replaced only on request; a new directory is created once the
+    --from run has been read."""
+    out = cfg.output.out
+    if args.source is not None and Path(args.source).resolve() == Path(out).resolve():
+        raise ParameterError(f"--out: {own}, not the --from run's")
+    collective(comm, claim_output_dir, out, "postbuckle", overwrite=args.overwrite,
+               create=False)
+    return out

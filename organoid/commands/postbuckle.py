@@ -22,8 +22,8 @@ from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, UsageError, add_dimensionless,
                      add_model_options, check_int_range, params_from_args, tissue_from_args)
 from .fe import (add_contact_parameters, add_domain_option, add_fe_options,
-                 add_geometry_option, check_contact_args, check_geometry_inputs,
-                 petsc_options_from_args)
+                 add_geometry_option, add_run_dir_options, check_contact_args,
+                 check_geometry_inputs, petsc_options_from_args)
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
 
@@ -106,10 +106,7 @@ def add_arguments(p):
                         "state is carried onto the refined mesh (default "
                         f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
     p.add_argument("--no-progress", action="store_true", help="no status line or log")
-    p.add_argument("--out", required=True,
-                   help="output directory (new or empty; locked while the run writes it)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace the earlier run that --out holds (its files are removed)")
+    add_run_dir_options(p)
 
 
 # the flag of every configuration field (ConfigError.field) the command line sets

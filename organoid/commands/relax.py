@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import replace
-from pathlib import Path
 
 from ..drivers.config import ConfigError, MeshConfig, OutputConfig, SolverConfig
 from ..drivers.relax import RelaxConfig, relax
@@ -23,12 +21,12 @@ from ..fem.mesh import DEFAULT_DOMAIN
 from ..numerics.descent import DescentOptions
 from ..params import ParameterError
 from ..progress import StatusLine
-from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, add_dimensionless, add_model_options,
                      check_int_range, params_from_args)
 from .fe import (SOLVER_ERRORS, add_contact_parameters, add_domain_option, add_fe_options,
-                 check_contact_args, contact_params_from_args, fe_model_from_args,
-                 petsc_options_from_args, report_solver_failure)
+                 add_run_dir_options, check_contact_args, claim_run_dir,
+                 contact_params_from_args, fe_model_from_args, flag_config_errors,
+                 petsc_options_from_args, report_solver_failure, with_out_dir)
 
 FLAGS = {"g": "--g", "start": "--from/--switch", "row": "--row", "source": "--from",
          "mesh.resolution": "--resolution", "mesh.kind": "--mesh-kind",
@@ -70,10 +68,7 @@ def add_arguments(p):
     p.add_argument("--xdmf-every", type=int, default=0,
                    help="XDMF fields every k steps (0: only at the end, -1: never)")
     p.add_argument("--no-progress", action="store_true", help="no status line or log of the steps")
-    p.add_argument("--out", required=True,
-                   help="output directory (new or empty; locked while the run writes it)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace the earlier run that --out holds (its files are removed)")
+    add_run_dir_options(p)
 
 
 def config_from_args(args) -> RelaxConfig:
@@ -90,7 +85,7 @@ def config_from_args(args) -> RelaxConfig:
     check_int_range(args.max_steps, "--max-steps", 1, 100_000)
     model = fe_model_from_args(args)
     petsc = petsc_options_from_args(args)
-    try:
+    with flag_config_errors(FLAGS):
         cfg = RelaxConfig(
             params=params, g=args.g, model=model,
             mesh=MeshConfig(resolution=args.resolution, kind=args.mesh_kind,
@@ -102,23 +97,13 @@ def config_from_args(args) -> RelaxConfig:
             to_domain=args.domain if args.source is not None else None,
             contact=contact_params_from_args(args),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress))
-    except ConfigError as e:
-        raise ParameterError(f"{FLAGS.get(e.field, e.field)}: {e}") from None
-    out = check_output_dir_collective(args.out, compat.MPI.COMM_WORLD, option="--out")
-    return replace(cfg, output=replace(cfg.output, out=out))
+    return with_out_dir(cfg, args)
 
 
 def run(args) -> int:
     cfg = config_from_args(args)
     comm = compat.MPI.COMM_WORLD
-    out = cfg.output.out
-    if args.source is not None and Path(args.source).resolve() == Path(out).resolve():
-        raise ParameterError("--out: the relaxed run needs a directory of its own, not the "
-                             "--from run's")
-    # one run per directory, an earlier run replaced only on request; a new directory is
-    # created once the --from run has been read
-    collective(comm, claim_output_dir, out, "postbuckle", overwrite=args.overwrite,
-               create=False)
+    claim_run_dir(args, cfg, comm, "the relaxed run needs a directory of its own")
     # the state after every step on one updating line (plain lines when not a terminal)
     line = StatusLine("relax", rank=comm.rank) \
         if (cfg.output.progress and comm.rank == 0) else None
