@@ -34,7 +34,6 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .. import __version__
 from ..fem import compat
 from ..fem.contact import ContactParams
 from ..fem.energy import PAPER_MODEL
@@ -52,7 +51,7 @@ from ..paths import collective, create_output_dir, describe_os_error
 from .config import ConfigError, MeshConfig, OutputConfig, SolverConfig
 from .landing import displacement_metric, landed_state, polish, push_scale
 from .postbuckle import stroh_threshold
-from .relax import RelaxConfig, load_run_state
+from .relax import RelaxConfig, load_run_state, run_head, run_solver
 from .rows import state_row
 from .states import load_state, state_path
 
@@ -177,19 +176,11 @@ def distinct(cfg: DistinctConfig, comm=None, log=None) -> DistinctRun:
     problem.set_g(cfg.g)
     run = DistinctRun(config=cfg, problem=problem)
     info = run.info = {
-        "package": "organoid", "version": __version__, "mpi_ranks": comm.size,
-        "command": "distinct", "params": cfg.params.as_dict(), "g": cfg.g,
-        "model": cfg.model.as_dict(), "element": problem.element,
-        "mesh": {"kind": problem.om.spec.kind, "resolution": problem.om.spec.resolution,
-                 "domain": problem.om.spec.domain, **problem.om.stats()},
-        "dofs": problem.n_dofs, "count": cfg.count, "directions": cfg.directions,
-        "push": cfg.push, "deflation": {**asdict(cfg.deflation),
-                                        "norm": "int |u - u_i|^2 dV (displacement)"},
+        **run_head("distinct", cfg, problem, comm), "count": cfg.count,
+        "directions": cfg.directions, "push": cfg.push,
+        "deflation": {**asdict(cfg.deflation), "norm": "int |u - u_i|^2 dV (displacement)"},
         "newton": asdict(cfg.newton), "descent": asdict(cfg.descent),
-        "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
-        "petsc_options": dict(cfg.solver.petsc_options or {}),
-        "contact": "none" if problem.contact is None else "ipc",
-        "contact_barrier": None if problem.contact is None else problem.contact.describe(),
+        **run_solver(cfg, problem, th),
         "starts": [], "attempts": [], "states": [], "distances": [],
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "status": "running"}
     csv = writer = None

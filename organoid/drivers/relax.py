@@ -157,6 +157,29 @@ def load_run_state(cfg, comm, th):
     return problem, start
 
 
+def run_head(command: str, cfg, problem, comm) -> dict:
+    """The first fields of run.json of a run at a fixed g (relax, distinct): package, ranks,
+    command, parameters, model, element, the mesh solved on (with --from, the source
+    run's) and the dofs."""
+    return {
+        "package": "organoid", "version": __version__, "mpi_ranks": comm.size,
+        "command": command, "params": cfg.params.as_dict(), "g": cfg.g,
+        "model": cfg.model.as_dict(), "element": problem.element,
+        "mesh": {"kind": problem.om.spec.kind, "resolution": problem.om.spec.resolution,
+                 "domain": problem.om.spec.domain, **problem.om.stats()},
+        "dofs": problem.n_dofs}
+
+
+def run_solver(cfg, problem, th) -> dict:
+    """The fields of run.json of a run at a fixed g on the Stroh threshold th (or None),
+    the PETSc options and the contact."""
+    return {
+        "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
+        "petsc_options": dict(cfg.solver.petsc_options or {}),
+        "contact": "none" if problem.contact is None else "ipc",
+        "contact_barrier": None if problem.contact is None else problem.contact.describe()}
+
+
 def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     """Relax at cfg.g (module docstring).  log(text): a message (a push, a failed step);
     show(**fields): the state after every accepted step (step, g, delta_r, energy,
@@ -181,17 +204,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
         start = _start_switch(problem, cfg, log)
     run = RelaxRun(config=cfg, problem=problem)
     info = run.info = {
-        "package": "organoid", "version": __version__, "mpi_ranks": comm.size,
-        "command": "relax", "params": cfg.params.as_dict(), "g": cfg.g,
-        "model": cfg.model.as_dict(), "element": problem.element,
-        # the mesh relaxed on (with --from, the source run's)
-        "mesh": {"kind": problem.om.spec.kind, "resolution": problem.om.spec.resolution,
-                 "domain": problem.om.spec.domain, **problem.om.stats()},
-        "dofs": problem.n_dofs, "start": start, "descent": asdict(cfg.descent),
-        "stroh": {"g_cr": th.g_cr if th else None, "m_cr": th.m_cr if th else None},
-        "petsc_options": dict(cfg.solver.petsc_options or {}),
-        "contact": "none" if problem.contact is None else "ipc",
-        "contact_barrier": None if problem.contact is None else problem.contact.describe(),
+        **run_head("relax", cfg, problem, comm), "start": start,
+        "descent": asdict(cfg.descent), **run_solver(cfg, problem, th),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "status": "running"}
     csv = writer = None
     if out is not None:
