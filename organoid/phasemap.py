@@ -392,6 +392,20 @@ def _column_task(point, alpha_gammas, g_max, tissue: Tissue = PAPER_TISSUE):
 # ----------------------------------------------------------------------------------------
 # Transition alpha_gamma^tr by bisection inside the grid cell where the regime switches
 # ----------------------------------------------------------------------------------------
+def _bisected_row(alpha_R, alpha_k, lo, hi, n) -> dict:
+    """The first fields of a transition row bisected down to [lo, hi] in n evaluations."""
+    return {"alpha_R": alpha_R, "alpha_k": alpha_k, "alpha_gamma_tr": 0.5 * (lo + hi),
+            "alpha_gamma_lo": lo, "alpha_gamma_hi": hi, "evaluations": n, "status": "ok",
+            "message": ""}
+
+
+def _unbracketed_row(aR, ak, bracket, columns) -> dict:
+    """The transition row (of the table `columns`) of a column whose bracket failed: its
+    status and message, every value empty."""
+    return {"alpha_R": aR, "alpha_k": ak, **{c: "" for c in columns[2:-2]},
+            "status": bracket["status"], "message": bracket["message"]}
+
+
 def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
                    tol: float = TR_TOL, g_max: float = 4.0,
                    tissue: Tissue = PAPER_TISSUE) -> dict:
@@ -411,9 +425,7 @@ def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
             hi, m_hi, ends["hi"] = mid, th.m_cr, th
         else:
             lo, m_lo, ends["lo"] = mid, th.m_cr, th
-    out = {"alpha_R": alpha_R, "alpha_k": alpha_k, "alpha_gamma_tr": 0.5 * (lo + hi),
-           "alpha_gamma_lo": lo, "alpha_gamma_hi": hi, "evaluations": n, "status": "ok",
-           "message": ""}
+    out = _bisected_row(alpha_R, alpha_k, lo, hi, n)
     for side in ("lo", "hi"):
         th = ends.get(side) or threshold_at(Params(alpha_R, lo if side == "lo" else hi,
                                                    alpha_k), (m_lo, m_hi), g_max=g_max,
@@ -426,8 +438,7 @@ def _transition_task(point, brackets, tol, g_max, tissue: Tissue = PAPER_TISSUE)
     aR, ak = point
     b = brackets[_key(aR)]
     if b["status"] != "ok":
-        return {"alpha_R": aR, "alpha_k": ak, **{c: "" for c in TR_COLUMNS[2:-2]},
-                "status": b["status"], "message": b["message"]}
+        return _unbracketed_row(aR, ak, b, TR_COLUMNS)
     return transition_row(aR, ak, b["lo"], b["hi"], (b["m_lo"], b["m_hi"]), tol, g_max,
                           tissue=tissue)
 
@@ -490,9 +501,7 @@ def sphere_transition_row(alpha_R: float, lo: float, hi: float, tol: float = TR_
             hi, ends["hi"] = mid, th
         else:
             lo, ends["lo"] = mid, th
-    out = {"alpha_R": alpha_R, "alpha_k": 0.0, "alpha_gamma_tr": 0.5 * (lo + hi),
-           "alpha_gamma_lo": lo, "alpha_gamma_hi": hi, "evaluations": n, "status": "ok",
-           "message": ""}
+    out = _bisected_row(alpha_R, 0.0, lo, hi, n)
     for side, ag in (("lo", lo), ("hi", hi)):
         th = ends.get(side) or sphere_point(Params(alpha_R, ag), g_max, tissue)
         out[f"g_cr_{side}"], out[f"l_cr_{side}"] = th.g_cr, th.m_cr
@@ -503,8 +512,7 @@ def _sphere_transition_task(point, brackets, tol, g_max, tissue: Tissue = PAPER_
     aR, ak = point
     b = brackets[_key(aR)]
     if b["status"] != "ok":
-        return {"alpha_R": aR, "alpha_k": ak, **{c: "" for c in SPHERE_TR_COLUMNS[2:-2]},
-                "status": b["status"], "message": b["message"]}
+        return _unbracketed_row(aR, ak, b, SPHERE_TR_COLUMNS)
     return sphere_transition_row(aR, b["lo"], b["hi"], tol, g_max, tissue=tissue)
 
 
