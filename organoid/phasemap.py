@@ -839,7 +839,6 @@ def plot_phase_map(pm: PhaseMap, stem, title: str | None = None) -> list[Path]:
     if ms.size:
         base = plt.get_cmap("tab20")
         cmap = ListedColormap([base(k % 20) for k in range(ms.size)])
-        edges = np.concatenate([[ms[0] - 0.5], 0.5 * (ms[1:] + ms[:-1]), [ms[-1] + 0.5]])
         # colour index per distinct m (neighbouring m get distinct colours)
         idx = np.full(M.shape, np.nan)
         for k, m in enumerate(ms):
@@ -851,7 +850,6 @@ def plot_phase_map(pm: PhaseMap, stem, title: str | None = None) -> list[Path]:
         ax.pcolormesh(xe, ye, idx, cmap=cmap, norm=BoundaryNorm(np.arange(ms.size + 1) - 0.5,
                                                                  ms.size),
                       alpha=0.55, shading="flat", linewidth=0, rasterized=True)
-        del edges
         _label_regions(ax, aR, ag, M)
     G = pm.g_cr
     if np.isfinite(G).sum() >= 4 and aR.size > 1 and ag.size > 1:
