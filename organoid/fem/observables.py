@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..numerics.stability import Stability
 from ..stroh import localisation_of
 from . import compat
 from .contact import min_segment_distance
@@ -106,6 +107,19 @@ class BoundaryCurves:
         return np.linalg.norm(self.x_free, axis=1)
 
 
+def _trapezoid_nodes(theta, f):
+    """The samples f(theta) sorted by theta, as (t, f, w): w the trapezoid weights of the
+    open interval's nodes."""
+    order = np.argsort(theta)
+    t = np.asarray(theta, dtype=float)[order]
+    f = np.asarray(f, dtype=float)[order]
+    d = np.diff(t)
+    w = np.zeros_like(t)
+    w[:-1] += 0.5 * d
+    w[1:] += 0.5 * d
+    return t, f, w
+
+
 def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = False) -> np.ndarray:
     """|Fourier coefficient| of the samples f(theta), m = 0..m_max, by the trapezoid rule on
     the (sorted, possibly non-uniform) nodes.  On (0, pi) the half-range cosine series,
@@ -114,19 +128,13 @@ def fourier_amplitudes(theta, f, m_max: int, full: bool = False, odd: bool = Fal
     usual a_0/2 of the series).  odd (half range only): the sine series, a_m = 2/pi int f
     sin(m theta), of a field odd about the axis (the antisymmetric sector).  Used for the
     buckled pattern here and for the FE eigenvectors in organoid.numerics.stability."""
-    order = np.argsort(theta)
-    t = np.asarray(theta, dtype=float)[order]
-    f = np.asarray(f, dtype=float)[order]
+    t, f, w = _trapezoid_nodes(theta, f)
     ms = np.arange(m_max + 1)
     if full:
         d = np.diff(np.concatenate([t, [t[0] + 2 * np.pi]]))
         fw = f * 0.5 * (d + np.roll(d, 1))
         amp = np.hypot(np.cos(np.outer(ms, t)) @ fw, np.sin(np.outer(ms, t)) @ fw) / np.pi
     else:
-        d = np.diff(t)
-        w = np.zeros_like(t)
-        w[:-1] += 0.5 * d
-        w[1:] += 0.5 * d
         basis = np.sin if odd else np.cos
         amp = np.abs(basis(np.outer(ms, t)) @ (f * w)) * 2 / np.pi
     amp[0] *= 0.5
@@ -139,13 +147,7 @@ def associated_legendre_amplitudes(theta, f, m: int, l_max: int) -> np.ndarray:
     (trapezoid rule): the degree of the meridional profile of an order-m field on a sphere
     (the ball's Fourier sectors).  m = 0 is legendre_amplitudes."""
     from scipy.special import lpmv
-    order = np.argsort(theta)
-    t = np.asarray(theta, dtype=float)[order]
-    f = np.asarray(f, dtype=float)[order]
-    d = np.diff(t)
-    w = np.zeros_like(t)
-    w[:-1] += 0.5 * d
-    w[1:] += 0.5 * d
+    t, f, w = _trapezoid_nodes(theta, f)
     w *= np.sin(t)
     amp = np.zeros(l_max + 1)
     for l in range(m, l_max + 1):
@@ -161,13 +163,7 @@ def legendre_amplitudes(theta, f, l_max: int) -> np.ndarray:
     sin theta (trapezoid rule on the nodes): sum c_l^2 = int f^2 sin theta dtheta.  The
     degree of an axisymmetric field u_r(theta) on a sphere (the ball's eigenvectors)."""
     from scipy.special import eval_legendre
-    order = np.argsort(theta)
-    t = np.asarray(theta, dtype=float)[order]
-    f = np.asarray(f, dtype=float)[order]
-    d = np.diff(t)
-    w = np.zeros_like(t)
-    w[:-1] += 0.5 * d
-    w[1:] += 0.5 * d
+    t, f, w = _trapezoid_nodes(theta, f)
     ls = np.arange(l_max + 1)
     P = eval_legendre(ls[:, None], np.cos(t)[None, :])
     return np.abs(P @ (f * np.sin(t) * w)) * np.sqrt((2 * ls + 1) / 2.0)
@@ -484,3 +480,30 @@ def fe_onset(g, delta_r, factor: float = 100.0):
     a, b = np.log(d[k - 1]), np.log(d[k])
     t = (np.log(level) - a) / (b - a) if b > a else 1.0
     return float(g[k - 1] + t * (g[k] - g[k - 1]))
+
+
+class ModeAlignment:
+    """The |cos| of the angle between an eigenvector and a mode psi in the eigenproblem's
+    metric, for a subclass that holds the form self._L = (psi, test) and a cached vector
+    self._b (None until the first use)."""
+
+    def _cosine(self, st: Stability, x, nn: float) -> float:
+        """|(psi, x)| / sqrt((psi, psi) x^T M x), nn = (psi, psi)."""
+        import dolfinx.fem.petsc as fem_petsc
+        if self._b is None:
+            self._b = fem_petsc.create_vector(self._L)
+        with self._b.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(self._b, self._L)
+        self._b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD,
+                            mode=compat.PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self._b, st.bcs, scale=0.0)
+        y = x.duplicate()
+        st.M.mult(x, y)
+        xx = x.dot(y)
+        y.destroy()
+        return abs(self._b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
+
+    def destroy(self):
+        if self._b is not None:
+            self._b.destroy()
