@@ -808,7 +808,8 @@ def answer_markdown(data: dict) -> str:
                 f"; no self-contact (smallest distance {_n(a.get('min_distance'), 3)})")
             L.append(f"* {_where(c)}: landed at delta_r = {_n(a.get('delta_r'), 4)}, "
                      f"{a.get('negative_directions')} unstable directions "
-                     f"({a.get('stability')}), sulci {a.get('sulci')}{touch}{cortex} "
+                     f"({a.get('stability')}), {a.get('sulci')} sulci (furrows deeper than "
+                     f"the mean radius; wavenumber m = {a.get('m_dominant')}){touch}{cortex} "
                      f"({a.get('run')}).")
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
@@ -872,7 +873,8 @@ def answer_markdown(data: dict) -> str:
         L.append(f"* ({m['alpha_R']:g}, {m['alpha_gamma']:g}), coarse / default "
                  f"({m['dofs'][0]} / {m['dofs'][1]} dofs): stability lost at g = "
                  f"{pair('g_loss')}; landed at g = {pair('g')} with delta_r "
-                 f"{pair('delta_r', 4)}, {pair('sulci')} sulci (m = {pair('m_dominant')}), "
+                 f"{pair('delta_r', 4)}, {pair('sulci')} sulci deeper than the mean radius "
+                 f"(wavenumber m = {pair('m_dominant')}), "
                  f"{pair('negative_directions')} unstable directions, cortex "
                  f"{pair('thickness_ridge', 3)} at the gyri and {pair('thickness_furrow', 3)} "
                  f"at the sulci ("
