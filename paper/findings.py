@@ -200,13 +200,19 @@ def _koiter(k: dict | None) -> dict | None:
             "source": "koiter.json"}
 
 
+def companion(runs: Path, name: str, kind: str) -> Path:
+    """The run made for case `name` next to it: kind_<case without its start kind>
+    (snap_ for postbuckle --after-snap, relax_ for organoid relax)."""
+    return runs / (f"{kind}_" + name.split("_", 1)[1])
+
+
 def snap_record(info: dict, runs: Path, name: str) -> tuple:
     """(run.json's after_snap record, its run directory) of the case: the run's own
     (postbuckle --after-snap), else that of a run next to it made for it
     (snap_<case without its start kind>); (None, None) if neither has one."""
     if isinstance(info.get("after_snap"), dict):
         return info["after_snap"], None
-    other = runs / ("snap_" + name.split("_", 1)[1])
+    other = companion(runs, name, "snap")
     oinfo = _json(other / "run.json")
     if oinfo and isinstance(oinfo.get("after_snap"), dict):
         return oinfo["after_snap"], other
@@ -231,7 +237,7 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
                 "source": "run.json after_snap"}, None
     if isinstance(snap, dict) and snap.get("status") == "not_needed":
         return None, "the branch stays stable to its end: nothing to snap from"
-    rel = runs / ("relax_" + name.split("_", 1)[1])
+    rel = companion(runs, name, "relax")
     rinfo = _json(rel / "run.json")
     if rinfo and isinstance(rinfo.get("final"), dict):
         rows = read_rows(rel / "observables.csv") if (rel / "observables.csv").exists() \
@@ -284,7 +290,7 @@ def full_disk_snap_run(d: Path, runs: Path) -> Path | None:
     the snap run, on the same mesh with the same parameters, has full-disk stability: its
     primary branch is then the case's branch, with both sectors (None otherwise)."""
     info = _json(d / "run.json")
-    other = runs / ("snap_" + d.name.split("_", 1)[1])
+    other = companion(runs, d.name, "snap")
     oinfo = _json(other / "run.json")
     if info is None or oinfo is None or not (d / "observables.csv").exists() \
             or not (other / "observables.csv").exists():
@@ -382,13 +388,15 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
             out["below_g_c"] = below_g_c(segs, out["wrinkle"], out["g_c"])
         out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
         record, where = snap_record(info, runs, name)
-        out["contact"] = branch_contact(
-            rows if info.get("contact") == "ipc" else
-            read_rows(where / "observables.csv") if where is not None else [],
-            domain if info.get("contact") == "ipc" or where is None
-            else run_domain(_json(where / "run.json") or {}))
-        if out["contact"] is not None:
-            out["contact"]["run"] = f"{RUNS_REL}/{(d if where is None else where).name}"
+        # the contact record of the run with the IPC barrier: the case's own, else its
+        # snap_ run's
+        src = d if info.get("contact") == "ipc" else where
+        if src is not None:
+            out["contact"] = branch_contact(
+                rows if src is d else read_rows(src / "observables.csv"),
+                domain if src is d else run_domain(_json(src / "run.json") or {}))
+            if out["contact"] is not None:
+                out["contact"]["run"] = f"{RUNS_REL}/{src.name}"
         snap, why = _after_snap(record, where, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
         if where is not None:
