@@ -269,6 +269,10 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
                                         "--R-i", "360e-6"],
               "snap_lis1_coarse": ["--mu", "333", "--gamma", "0.1", "--R-o", "400e-6",
                                    "--R-i", "360e-6"],
+              "snap_aR0.95_ag0_coarse": ["--alpha-R", "0.95", "--alpha-gamma", "0"],
+              "snap_aR0.95_ag0.5_coarse": ["--alpha-R", "0.95", "--alpha-gamma", "0.5"],
+              "snap_aR0.8_ag0_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
+              "snap_aR0.8_ag0.5_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0.5"],
               # the mesh-convergence partner of the coarse case
               "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
@@ -277,7 +281,11 @@ SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
 # Past delta_r 0.14 the default mesh's localised branch is unstable in ever more directions,
 # each count change an event located by bisection (minutes a step on 2 cores): its branch
 # ends after the stable stretch in contact, before the snap
-SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15"]}
+# At alpha_R = 0.8 the wrinkle loses its stability in the antisymmetric sector, a direction
+# the half disk cannot follow: those snaps run on the full disk
+SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15"],
+              "snap_aR0.8_ag0_coarse": ["--domain", "disk"],
+              "snap_aR0.8_ag0.5_coarse": ["--domain", "disk"]}
 
 
 def snap_resolution(name: str) -> str:
