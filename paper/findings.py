@@ -224,18 +224,28 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
     d or of its snap_ run `where` (snap_record), else from a relax run next to it
     (relax_<case without its start kind>)."""
     d = where or d
-    if isinstance(snap, dict) and isinstance(snap.get("landed"), dict):
+    snap = snap if isinstance(snap, dict) else {}
+    d_ = snap.get("descent") or {}
+    if isinstance(snap.get("landed"), dict) and d_.get("status") != "completed":
+        # a descent that stopped short (Newton failure, contact without the barrier): its
+        # last step is no equilibrium, not a landed state
+        why = f": {d_['message']}" if d_.get("message") else ""
+        return None, (f"the descent after the snap did not land ({RUNS_REL}/{d.name}: from "
+                      f"the loss of stability at g = {snap.get('g_loss'):.5f}, at g = "
+                      f"{snap.get('g_snap'):.5f}, {d_.get('status')} after "
+                      f"{d_.get('steps')} steps{why})")
+    if isinstance(snap.get("landed"), dict):
         # postbuckle --after-snap: the descent just past the loss of stability
-        d_ = snap.get("descent") or {}
         steps = read_rows(d / "snap_descent.csv") if (d / "snap_descent.csv").exists() else []
         touch = {k: _float(steps[-1].get(k)) for k in ("contact_pairs", "min_distance")} \
             if steps else {}
         return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"), **touch,
+                "domain": run_domain(_json(d / "run.json") or {}),
                 "g": snap.get("g_snap"), "g_loss": snap.get("g_loss"), "at": snap.get("at"),
                 **snap["landed"],
                 "stability": "stable" if snap["landed"].get("stable") else "unstable",
                 "source": "run.json after_snap"}, None
-    if isinstance(snap, dict) and snap.get("status") == "not_needed":
+    if snap.get("status") == "not_needed":
         return None, "the branch stays stable to its end: nothing to snap from"
     rel = companion(runs, name, "relax")
     rinfo = _json(rel / "run.json")
@@ -244,6 +254,7 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
             else []
         last = rows[-1] if rows else {}
         return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"),
+                "domain": run_domain(rinfo),
                 "g": _float((rinfo.get("params") or {}).get("g", rinfo.get("g"))),
                 **rinfo["final"],
                 "stability": row_stability(last, run_domain(rinfo)) if last
@@ -404,6 +415,8 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         loop = (record or {}).get("hysteresis") if snap else None
         out["hysteresis"] = loop if isinstance(loop, dict) else None
         out["hysteresis_reason"] = "" if out["hysteresis"] else (
+            "not computed: the descent after the snap did not land on a state to follow "
+            "back in g" if snap is None and why and why.startswith("the descent") else
             "not computed: needs the landed state after the snap followed back in g by "
             "arclength (the state after the snap is not computed)" if snap is None else
             "not computed: the descent did not land on a stable state to follow back in g"
@@ -818,7 +831,8 @@ def answer_markdown(data: dict) -> str:
                      f"{a.get('negative_directions')} unstable directions "
                      f"({a.get('stability')}), {a.get('sulci')} sulci (furrows deeper than "
                      f"the mean radius; wavenumber m = {a.get('m_dominant')}){touch}{cortex} "
-                     f"({a.get('run')}).")
+                     f"({a.get('run')}"
+                     + (", on the full disk" if a.get("domain") == "disk" else "") + ").")
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
     for r in reasons:
