@@ -47,10 +47,11 @@ figures: setup-workflow
 	$(SNAKE) all
 
 # write the measured tables (paper/figures/*) into the docs pages, the answer past the
-# threshold (paper/findings.py: findings.json and its figures from the runs) into its page
-# and the README, and the README's commands with what they print now
+# threshold (paper/findings.py: findings.json and its figures from the runs; the morphology
+# map from findings.json) into its page and the README, and the README's commands with what they print now
 readme: setup
 	$(PY) paper/findings.py
+	$(PY) paper/fig_morphology_map.py
 	$(PY) paper/update_readme.py
 
 # the documentation site (docs/_build/html), warnings as errors, the demos executed

@@ -173,13 +173,13 @@ def _script(name: str):
     return mod
 
 
-def _from_findings(formatter: str):
-    """A formatter of paper/figures/findings.json by findings.<formatter>."""
+def _from_findings(formatter: str, script: str = "findings"):
+    """A formatter of paper/figures/findings.json by <script>.<formatter> (paper/SCRIPT.py)."""
     def block(fig: str) -> str | None:
         src = FIG / "findings.json"
         if not src.exists():
             return None
-        return getattr(_script("findings"), formatter)(json.loads(src.read_text()))
+        return getattr(_script(script), formatter)(json.loads(src.read_text()))
     return block
 
 
@@ -197,6 +197,7 @@ GENERATED = {"linear_summary": _linear_summary, "postbuckling_summary": _postbuc
              "sphere_3d_check": _from_json("sphere_3d_check"),
              "findings_answer": _from_findings("answer_markdown"),
              "findings_convergence": _from_findings("convergence_markdown"),
+             "morphology_map": _from_findings("markdown", "fig_morphology_map"),
              "distinct_states": _distinct_states}
 # README.md's blocks generated from the data (paths relative to the repository root)
 README_GENERATED = {"readme_answer": _from_findings("readme_markdown")}

@@ -1,0 +1,89 @@
+"""The morphology map after the snap (paper/fig_morphology_map.py): its table is what
+paper/figures/findings.json says case by case, the committed CSV and the docs block are that
+table, and the figure is drawn from the committed data without overlapping labels."""
+import csv
+import json
+import pathlib
+
+import pytest
+from _helpers import load_paper_script, load_update_readme
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FIG = ROOT / "paper" / "figures"
+
+M = load_paper_script("fig_morphology_map")
+DATA = json.loads((FIG / "findings.json").read_text())
+
+
+def _cases():
+    return {c["case"]: c for c in DATA["cases"]}
+
+
+def test_the_table_is_findings_json():
+    rows = M.table(DATA)
+    by = _cases()
+    grid = [c for c in DATA["cases"] if "grid" in c["sets"]]
+    presets = [c for c in DATA["cases"] if "presets" in c["sets"]]
+    assert {r["case"] for r in rows} == {c["case"] for c in grid + presets}
+    assert sum(r["state"] == "landed" for r in rows) == sum(
+        1 for c in grid + presets if (c["after_snap"] or {}).get("stability") == "stable")
+    for r in rows:
+        c = by[r["case"]]
+        assert (r["alpha_R"], r["alpha_gamma"]) == (c["alpha_R"], c["alpha_gamma"])
+        a = c["after_snap"]
+        if r["state"] == "landed":
+            assert a["stable"] and r["reason"] == ""
+            for key in ("m_dominant", "sulci", "delta_r", "contact_pairs", "min_distance",
+                        "thickness_furrow", "thickness_ridge", "domain", "run"):
+                assert r[key] == a[key], (r["case"], key)
+            assert r["g_snap"] == a["g"] and r["g_loss"] == a["g_loss"]
+            assert r["thickness_ratio"] == pytest.approx(
+                a["thickness_furrow"] / a["thickness_ridge"], rel=1e-15)
+            assert r["hysteresis_width"] == (c["hysteresis"] or {}).get("width")
+        else:
+            # no landed state: the reason is findings.json's own
+            assert not (a or {}).get("stable")
+            if a is None:
+                assert r["reason"] in (c["after_snap_reason"], c["status_text"]) and r["reason"]
+                assert r["m_dominant"] is None
+            else:
+                assert r["state"] == "not_landed"
+            if c["status"] in ("run_failed", "unstable_at_start", "half_disk_only"):
+                assert r["state"] == c["status"]
+
+
+def test_committed_csv_and_docs_block_are_the_table(tmp_path):
+    M.write_csv(M.table(DATA), tmp_path / "t.csv")
+    assert (tmp_path / "t.csv").read_text() == (FIG / "morphology_map.csv").read_text(), \
+        "paper/figures/morphology_map.csv differs from findings.json (run " \
+        "`python paper/fig_morphology_map.py`)"
+    committed = list(csv.DictReader(open(FIG / "morphology_map.csv")))
+    landed = [r for r in committed if r["state"] == "landed"]
+    U = load_update_readme()
+    now, gen = U.blocks(ROOT / "docs" / "results" / "answer.md")["morphology_map"]
+    assert now == gen, "docs/results/answer.md: run `make readme`"
+    for r in landed:  # every landed state's row is in the page, with its numbers
+        assert f"`{pathlib.Path(r['run']).name}`" in now
+        assert f"{float(r['delta_r']):.4f}" in now and f"{float(r['thickness_ratio']):.3f}" in now
+
+
+def test_the_figure_is_drawn_without_overlapping_labels(tmp_path):
+    fig = M.figure(DATA, tmp_path)
+    assert (tmp_path / "morphology_map.png").stat().st_size > 10_000
+    assert (tmp_path / "morphology_map.pdf").exists()
+    assert M.overlapping_texts(fig) == []
+    # one label per case: the landed states' numbers, the others' reasons
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert len(texts) == len(M.table(DATA))
+
+
+def test_the_overlap_check_sees_overlapping_labels():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots()
+    ax.text(0.5, 0.5, "one label")
+    ax.text(0.5, 0.5, "another label")
+    ax.text(0.1, 0.9, "apart")
+    assert M.overlapping_texts(fig) == [("one label", "another label")]
+    plt.close(fig)
