@@ -35,7 +35,7 @@ STEM = "morphology_map"
 
 # the state of a cell: (key, legend text, marker of a cell without a landed state)
 STATES = [
-    ("landed", "landed on a stable state after the snap (glyph)", None),
+    ("landed", "landed on a stable state", None),
     ("not_landed", "the descent after the snap did not end on a stable state", "v"),
     ("no_snap", "no snap computed", "o"),
     ("nothing_to_snap", "stable to the end of its branch: nothing to snap from", "P"),
@@ -265,9 +265,9 @@ def figure(data: dict, out: Path = FIG, stem: str = STEM):
             ax.plot(x, y + 0.17, marker[r["state"]], color="0.3", mfc="none", ms=11,
                     mew=1.3, zorder=3)
             label = SHORT[r["state"]]
-            how = re.search(r", (\w+) after (\d+) steps", r["reason"] or "")
+            how = re.search(r", (\w+) after (\d+ steps?)", r["reason"] or "")
             if r["state"] == "not_landed" and how:
-                label += f"\n({how.group(1)} after\n{how.group(2)} steps)"
+                label += f"\n({how.group(1)} after\n{how.group(2)})"
             if r["default_mesh"]:  # what the finer mesh has at this point
                 label += "\n" + _other_short(r["default_mesh"])
             ax.text(x, y - 0.08, label, ha="center", va="top", fontsize=6.3,

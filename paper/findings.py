@@ -233,7 +233,7 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
         return None, (f"the descent after the snap did not land ({RUNS_REL}/{d.name}: from "
                       f"the loss of stability at g = {snap.get('g_loss'):.5f}, at g = "
                       f"{snap.get('g_snap'):.5f}, {d_.get('status')} after "
-                      f"{d_.get('steps')} steps{why})")
+                      f"{d_.get('steps')} step{'' if d_.get('steps') == 1 else 's'}{why})")
     if isinstance(snap.get("landed"), dict):
         # postbuckle --after-snap: the descent just past the loss of stability
         steps = read_rows(d / "snap_descent.csv") if (d / "snap_descent.csv").exists() else []
@@ -837,7 +837,7 @@ def answer_markdown(data: dict) -> str:
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
     for r in reasons:
         n = sum(1 for c in data["cases"] if c["after_snap_reason"] == r)
-        L.append(f"* {n} cases: {r}.")
+        L.append(f"* {n} case{'' if n == 1 else 's'}: {r}.")
     for c in data["cases"]:
         h = c.get("hysteresis")
         if h:

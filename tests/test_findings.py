@@ -211,8 +211,9 @@ def test_the_state_after_the_snap_is_read_from_a_relax_run(tmp_path):
 
 def test_the_state_after_the_snap_and_the_loop_are_read_from_a_snap_run(tmp_path):
     """postbuckle --after-snap next to the case (snap_<case>): its landed state and its
-    hysteresis loop, the run listed among the case's runs; a descent that did not land
-    gives no loop."""
+    hysteresis loop, the run listed among the case's runs; a descent that stopped short of
+    a stable state gives no landed state (its last step is no equilibrium), a reason that
+    says how it ended, and no loop."""
     good = [_row(1.0, 0.0, 1), _row(1.1, 0.1, 1), _row(1.2, 0.2, 0, "1")]
     d = tmp_path / "switch_aR0.9_ag0_coarse"
     _write_run(d, good)
@@ -242,8 +243,11 @@ def test_the_state_after_the_snap_and_the_loop_are_read_from_a_snap_run(tmp_path
     info["after_snap"]["hysteresis"] = None
     (s / "run.json").write_text(json.dumps(info))
     c = F.case_findings(d, tmp_path, meta)
-    assert c["after_snap"]["stability"] == "unstable" and c["hysteresis"] is None
+    assert c["after_snap"] is None and c["hysteresis"] is None
+    assert "did not land" in c["after_snap_reason"] and "contact after" in \
+        c["after_snap_reason"] and "snap_aR0.9_ag0_coarse" in c["after_snap_reason"]
     assert "did not land" in c["hysteresis_reason"]
+    assert any(r.endswith("snap_aR0.9_ag0_coarse") for r in c["runs"])
 
 
 def test_stable_states_below_g_c_are_found():
