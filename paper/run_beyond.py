@@ -273,6 +273,9 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               "snap_aR0.95_ag0.5_coarse": ["--alpha-R", "0.95", "--alpha-gamma", "0.5"],
               "snap_aR0.8_ag0_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
               "snap_aR0.8_ag0.5_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0.5"],
+              "snap_aR0.8_ag0.25_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0.25"],
+              "snap_aR0.95_ag0.25_coarse": ["--alpha-R", "0.95", "--alpha-gamma", "0.25"],
+              "snap_aR0.8_ag1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "1"],
               # the mesh-convergence partner of the coarse case
               "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
@@ -285,7 +288,9 @@ SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
 # the half disk cannot follow: those snaps run on the full disk
 SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15"],
               "snap_aR0.8_ag0_coarse": ["--domain", "disk"],
-              "snap_aR0.8_ag0.5_coarse": ["--domain", "disk"]}
+              "snap_aR0.8_ag0.5_coarse": ["--domain", "disk"],
+              "snap_aR0.8_ag0.25_coarse": ["--domain", "disk"],
+              "snap_aR0.8_ag1_coarse": ["--domain", "disk"]}
 
 
 def snap_resolution(name: str) -> str:
