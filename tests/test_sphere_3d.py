@@ -45,6 +45,7 @@ def coarse_state():
 
 
 @pytest.mark.fem
+@pytest.mark.mpi
 def test_the_interpolated_radial_state_is_a_3d_equilibrium(coarse_state):
     s = coarse_state
     # Newton from the interpolant converges fast and barely moves the energy: the
@@ -57,7 +58,8 @@ def test_the_interpolated_radial_state_is_a_3d_equilibrium(coarse_state):
 
 
 @pytest.mark.fem
-def test_the_3d_hessian_has_six_rigid_zeros_and_a_five_fold_l2_cluster(coarse_state):
+@pytest.mark.mpi
+def test_the_3d_hessian_has_six_rigid_zeros_and_the_clusters_of_l2_and_l3(coarse_state):
     from organoid.drivers.sphere3d import cluster_of
     ms = coarse_state["modes"]
     rigid = [m for m in ms if m.is_rigid]
@@ -65,15 +67,18 @@ def test_the_3d_hessian_has_six_rigid_zeros_and_a_five_fold_l2_cluster(coarse_st
     # the inertia: nothing below -delta, exactly the six rigid ones in (-delta, delta)
     assert coarse_state["below"] == 0 and coarse_state["below_plus"] == 6
     others = sorted((m for m in ms if not m.is_rigid), key=lambda m: m.eigenvalue)
-    # the lowest mode is poloidal of degree 2, and so are exactly 2 l + 1 = 5 of the
-    # computed ones, within a fraction of a per cent of one another
-    assert others[0].poloidal and others[0].l == 2
-    c2 = cluster_of(ms, 2)
-    assert len(c2) == 5
-    assert (c2[-1] - c2[0]) / c2[0] < 0.01
-    # the next poloidal degree lies well above the cluster
+    # at g near 1 the poloidal and the toroidal l = 2 families lie within a per cent of
+    # each other, so their eigenvectors mix: the lowest ten modes are of degree 2
+    # (2 x (2 l + 1)), within a per cent of one another
+    deg2 = [m.eigenvalue for m in others if m.l == 2]
+    assert len(deg2) == 10 and all(m.l == 2 for m in others[:10])
+    assert (deg2[-1] - deg2[0]) / deg2[0] < 0.01
+    # then exactly 2 l + 1 = 7 poloidal modes of degree 3, well above, within a fraction
+    # of a per cent of one another
     c3 = cluster_of(ms, 3)
-    assert c3 and c3[0] > c2[-1] * 1.05
+    assert len(c3) == 7 and (c3[-1] - c3[0]) / c3[0] < 0.005
+    assert c3[0] > deg2[-1] * 1.05
+    assert not [m for m in others if m.l == 3 and not m.poloidal and m.eigenvalue < c3[-1]]
 
 
 def test_the_committed_3d_check_agrees_with_stroh():
@@ -82,19 +87,49 @@ def test_the_committed_3d_check_agrees_with_stroh():
     th = sphere_threshold(d["alpha_R"], d["alpha_gamma"])
     assert math.isclose(d["stroh"]["g_cr"], th.g_cr, rel_tol=1e-9)
     assert d["stroh"]["l_cr"] == th.l_cr
+    from organoid.drivers.sphere3d import crossing
+    from organoid.fem.ball3d import Mode3D
     for m in d["meshes"]:
         ok = [s for s in m["states"] if s["status"] == "ok"]
         assert ok, m
         for s in ok:
-            # the six rigid modes, seen both by the eigenvectors and by the inertia
-            assert s["rigid_count"] == 6 and s["zero"] == 6 and s["negative"] == 0
+            # the six rigid modes, seen both by the eigenvectors and by the inertia; a
+            # negative count goes with a negative lowest eigenvalue
+            assert s["rigid_count"] == 6 and s["zero"] == 6
+            lowest = min(e["eigenvalue"] for e in s["eigenvalues"] if e["kind"] != "rigid")
+            assert (s["negative"] > 0) == (lowest < 0), s["g"]
         c = m["clusters_at_last_state"]
         for key, v in c.items():
             if key.startswith("l="):
                 assert v["count"] == v["expected"] == 2 * int(key[2:]) + 1, (key, v)
+        # the crossing again from the stored eigenvalues
+        recs = [{"g": s["g"], "status": "ok",
+                 "modes": [Mode3D(e["eigenvalue"], e["rigid"], e["degree"], e["radial"])
+                           for e in s["eigenvalues"]]} for s in ok]
         x = m["crossing_l_cr"]
-        if x["relative_to_stroh"] is not None:
-            assert math.isclose(x["relative_to_stroh"], x["g"] / th.g_cr - 1, rel_tol=1e-9)
+        again = crossing(recs, d["stroh"]["l_cr"])
+        assert math.isclose(again["g"], x["g"], rel_tol=1e-12) and again["kind"] == x["kind"]
+        assert math.isclose(x["relative_to_stroh"], x["g"] / th.g_cr - 1, rel_tol=1e-9)
+        assert x["stable_to"] == max(s["g"] for s in ok if s["negative"] == 0)
+        if m.get("bracket"):
+            assert m["bracket"][0] == ok[-1]["g"] < m["bracket"][1]
+        # the zero of the l_cr cluster's mean, again from the states where it is whole
+        l = d["stroh"]["l_cr"]
+        whole = [(s["g"], sum(v) / len(v)) for s in ok
+                 for v in [sorted(e["eigenvalue"] for e in s["eigenvalues"]
+                                  if e["kind"] == "poloidal" and e["l"] == l)]
+                 if len(v) == 2 * l + 1]
+        xm = m["mean_crossing_l_cr"]
+        (g0, a), (g1, b) = [p for p in whole if p[0] in xm["from"]]
+        assert g1 > g0
+        assert math.isclose(xm["g"], g1 + b * (g1 - g0) / (a - b), rel_tol=1e-12)
+    claim = d["claim"]
+    fine = d["meshes"][-1]
+    rels = [fine["mean_crossing_l_cr"][k] for k in ("relative_to_stroh",
+                                                     "quadratic_relative_to_stroh")]
+    assert claim["mean_relative_to_stroh"] == rels
+    assert claim["turn_relative_to_stroh"] == fine["crossing_l_cr"]["relative_to_stroh"]
+    assert claim["within"] == (max(map(abs, rels)) <= claim["tolerance"])
 
 
 def test_the_docs_block_is_what_the_script_writes():

@@ -48,30 +48,41 @@ def clusters(ms) -> dict:
 
 
 def radial_path(ball: Ball3D, gs, nev: int = 30, target: float = -1e-3,
-                options: NewtonOptions | None = None):
-    """Records (dicts) along g in gs (ascending), see the module docstring."""
+                options: NewtonOptions | None = None, halvings: int = 0):
+    """Records (dicts) along g in gs (ascending), see the module docstring.  Where Newton
+    fails, the step from the last state is halved up to `halvings` times before the path
+    stops, so that it ends within (step / 2^halvings) of where the discrete radial path
+    folds or Newton loses it; the failed record's `bracket` is [last g reached, g failed]."""
     nw = ball.newton(options or NewtonOptions(max_it=15))
     st = ball.stability(nev=nev, target=target)
     prev = cur = None
-    for g in gs:
-        g = float(g)
+    todo = [float(g) for g in gs][::-1]
+    left = int(halvings)
+    while todo:
+        g = todo.pop()
         t0 = time.perf_counter()
         base = SphereBaseState(ball.params, g, ball.tissue)
         if cur is None:
             ball.set_radial(g)
-            res0 = nw.residual_norm()
         else:
             x = cur[1] if prev is None else \
                 cur[1] + (cur[1] - prev[1]) * (g - cur[0]) / (cur[0] - prev[0])
             ball.w.x.array[:] = x
             ball.w.x.scatter_forward()
             ball.coeffs.set(g=g)
-            res0 = nw.residual_norm()
+        res0 = nw.residual_norm()
         rec = {"g": g, "residual_start": res0}
         try:
             rec["newton_iterations"] = nw.solve()
         except ConvergenceError as e:
-            rec.update(status="newton failed", reason=e.reason, wall_s=time.perf_counter() - t0)
+            if cur is not None and left > 0:
+                left -= 1
+                todo += [g, 0.5 * (cur[0] + g)]
+                continue
+            rec.update(status="newton failed", reason=e.reason,
+                       wall_s=time.perf_counter() - t0)
+            if cur is not None:
+                rec["bracket"] = [cur[0], g]
             yield rec
             return
         rec["residual"] = nw.residual_norm()
@@ -115,15 +126,15 @@ def crossing(records, l: int) -> dict:
         gs, lams = zip(*pts[-3:])
         roots = [r.real for r in np.roots(np.polyfit(gs, lams, 2))
                  if abs(r.imag) < 1e-12 and r.real > gs[-1]]
-        out["g_quadratic"] = min(roots) if roots else math.nan
+        out["g_quadratic"] = float(min(roots)) if roots else math.nan
         out["from_quadratic"] = list(gs)
     return out
 
 
 def build(params: Params, h: float, h_core: float, h_interface: float,
-          tissue=PAPER_TISSUE, petsc_options=None) -> Ball3D:
+          tissue=PAPER_TISSUE, petsc_options=None, pressure: str = "p1p0") -> Ball3D:
     return Ball3D(params, ball_mesh(params.alpha_R, h, h_core, h_interface), tissue,
-                  petsc_options=petsc_options)
+                  petsc_options=petsc_options, pressure=pressure)
 
 
 __all__ = ["radial_path", "crossing", "clusters", "cluster_of", "build", "INERTIA_SHIFT"]

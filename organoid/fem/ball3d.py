@@ -5,12 +5,15 @@ check").
 `ball_mesh(alpha_R, h)` meshes the unit ball with gmsh (OpenCASCADE): the core R < alpha_R
 (cell tag LUMEN) and the shell (CORTEX), the interface sphere (INTERFACE) and the outer
 sphere (FREE) tagged, three points of the core embedded as vertices for the rigid-motion
-pins.  `Ball3D(params, mesh, tissue)` holds the mixed space P2 / P0 (continuous quadratic
-displacement, piecewise constant pressure, which jumps at the interface as the base
-state's does; the constraint block has full rank on the meshes used, as the inertia of
-every Hessian shows), the energy of
-organoid.fem.energy.energy_3d, the radial base state interpolated (`set_radial`), Newton
-and the Hessian (organoid.numerics.stability.Stability).
+pins.  `Ball3D(params, mesh, tissue, pressure=...)` holds the mixed space of a continuous
+quadratic displacement and a multiplier p, the energy of organoid.fem.energy.energy_3d, the
+radial base state interpolated (`set_radial`), Newton and the Hessian
+(organoid.numerics.stability.Stability).  The multiplier is `p1p0` (default): continuous P1
+plus one constant per tetrahedron, which carries the jump of the base state's multiplier at
+the interface; P2 / P1 is inf-sup stable in 3D and the P0 part adds one volume constraint
+per cell (the constant is in both parts, so one P0 value is pinned).  `p0` is P2 / P0
+alone: one mean volume constraint per cell, a weaker constraint on meshes with two cells
+or fewer across the shell.
 
 Rigid motions.  The energy is invariant under translations and rotations of the deformed
 body: at an equilibrium they are six null vectors of the Hessian.  Newton pins them (u = 0
@@ -18,7 +21,7 @@ at the centre, u . e_y = u . e_z = 0 at (a, 0, 0), u . e_z = 0 at (0, a, 0), a =
 2: the radial state satisfies all six, its core being undeformed).  The Hessian is taken
 without pins, so that nothing breaks the 2 l + 1 fold symmetry of a degree-l mode; the six
 rigid modes are then eigenvalues 0, identified by their projection on the rigid motions
-(`rigid_fraction`), and the inertia is counted at shifts -delta and +delta around them.
+(`rigid_fraction`, the translations and the rotations of the deformed body), and the inertia is counted at shifts -delta and +delta around them.
 """
 from __future__ import annotations
 
@@ -38,7 +41,6 @@ from .energy import BULK_DEGREE_3D, SURFACE_DEGREE_3D, coefficients, energy_3d
 from .mesh import _gmsh_session
 from .tags import CORTEX, FREE, INTERFACE, LUMEN
 
-ELEMENT_3D = "p2p0"
 
 
 @dataclass
@@ -171,6 +173,23 @@ def rigid_pins(W, alpha_R: float) -> list:
     return bcs
 
 
+def _pressure_pin(W, bm: BallMesh) -> list:
+    """p0 = 0 in one shell cell (the lowest-numbered one owned by rank 0): the constant
+    pressure is in both the P1 and the P0 part of the p1p0 multiplier."""
+    import dolfinx.fem as fem
+    Q = W.sub(1)
+    Qs, _ = Q.collapse()
+    owned = bm.mesh.topology.index_map(3).size_local
+    shell = bm.cell_tags.find(CORTEX)
+    cells = shell[shell < owned][:1] if W.mesh.comm.rank == 0 else np.zeros(0, np.int32)
+    dofs = fem.locate_dofs_topological((Q, Qs), W.mesh.topology.dim, cells)
+    return [fem.dirichletbc(fem.Function(Qs), dofs, Q)]
+
+
+# the multiplier: P0 alone, or continuous P1 enriched by P0 (the default)
+PRESSURES = ("p0", "p1p0")
+
+
 def rigid_motions(X: np.ndarray) -> np.ndarray:
     """(6, n, 3): the translations e_i and the rotations e_i x X at the points X (n, 3)."""
     out = np.zeros((6,) + X.shape)
@@ -187,7 +206,7 @@ class Ball3D:
     docstring).  Neo-Hookean or any organoid.materials material and growth law."""
 
     def __init__(self, params: Params, bm: BallMesh, tissue: Tissue = PAPER_TISSUE,
-                 petsc_options: dict | None = None):
+                 petsc_options: dict | None = None, pressure: str = "p1p0"):
         import dolfinx.fem as fem
         self.params = check_sphere_params(params)
         if abs(params.alpha_R - bm.alpha_R) > 1e-12:
@@ -199,16 +218,28 @@ class Ball3D:
         mesh = bm.mesh
         self.comm = mesh.comm
         cell = mesh.ufl_cell()
-        el = ufl.MixedElement([ufl.VectorElement("Lagrange", cell, 2),
-                               ufl.FiniteElement("DG", cell, 0)])
-        self.W = compat.function_space(mesh, el)
+        if pressure not in PRESSURES:
+            raise ParameterError(f"pressure must be one of {', '.join(PRESSURES)}, "
+                                 f"got {pressure!r}")
+        self.pressure = pressure
+        parts = [ufl.VectorElement("Lagrange", cell, 2), ufl.FiniteElement("DG", cell, 0)]
+        if pressure == "p1p0":
+            # p = p1 + p0: continuous P1 enriched by cellwise constants, which carry the jump
+            # at the interface (Taylor-Hood with P0, inf-sup stable in 3D); the constant
+            # is in both parts, so one P0 value is pinned
+            parts.append(ufl.FiniteElement("Lagrange", cell, 1))
+        self.W = compat.function_space(mesh, ufl.MixedElement(parts))
         self.w = fem.Function(self.W, name="state")
         self.coeffs = coefficients(mesh, params, 1.0)
-        u, p = ufl.split(self.w)
+        fields = ufl.split(self.w)
+        u, p = fields[0], sum(fields[1:])
         self.energy = energy_3d(self.tissue, u, p, self.coeffs, mesh, bm.cell_tags, bm.facet_tags)
         self.pins = rigid_pins(self.W, params.alpha_R)
+        self.pressure_pins = _pressure_pin(self.W, bm) if pressure == "p1p0" else []
+        self.pins = self.pins + self.pressure_pins
         self.V, self.vmap = self.W.sub(0).collapse()
         self.Q, self.qmap = self.W.sub(1).collapse()
+        self.Q1, self.q1map = self.W.sub(2).collapse() if pressure == "p1p0" else (None, None)
         self._rigid = None
         self._surface = None
 
@@ -220,7 +251,11 @@ class Ball3D:
 
     @property
     def n_pressure_dofs(self) -> int:
-        return int(self.Q.dofmap.index_map.size_global)
+        """The multipliers that are unknowns (a pinned one is not)."""
+        n = int(self.Q.dofmap.index_map.size_global)
+        if self.Q1 is not None:
+            n += int(self.Q1.dofmap.index_map.size_global) - 1
+        return n
 
     # ---- state -----------------------------------------------------------------------------
     @property
@@ -238,10 +273,22 @@ class Ball3D:
         fp = fem.Function(self.Q)
         ct = self.bm.cell_tags
         aR = self.params.alpha_R
-        fp.interpolate(lambda x: np.full(x.shape[1], base.p_L), cells=ct.find(LUMEN))
-        fp.interpolate(lambda x: base.pressure_reference(
-            np.maximum(np.linalg.norm(x, axis=0), aR * (1 + 1e-14))), cells=ct.find(CORTEX))
+
+        def shell(x):
+            return base.pressure_reference(np.maximum(np.linalg.norm(x, axis=0),
+                                                      aR * (1 + 1e-14)))
         arr = self.w.x.array
+        if self.Q1 is None:
+            fp.interpolate(lambda x: np.full(x.shape[1], base.p_L), cells=ct.find(LUMEN))
+            fp.interpolate(shell, cells=ct.find(CORTEX))
+        else:
+            # p1: the shell's multiplier continued as its interface value into the core;
+            # p0: the jump to p_L in the core, 0 in the shell (the pinned cell is there)
+            f1 = fem.Function(self.Q1)
+            f1.interpolate(shell)
+            jump = base.p_L - float(shell(np.array([[aR], [0.0], [0.0]]))[0])
+            fp.interpolate(lambda x: np.full(x.shape[1], jump), cells=ct.find(LUMEN))
+            arr[self.q1map] = f1.x.array
         arr[self.vmap] = fu.x.array
         arr[self.qmap] = fp.x.array
         self.w.x.scatter_forward()
@@ -264,8 +311,8 @@ class Ball3D:
     # ---- the Hessian -----------------------------------------------------------------------
     def mass_form(self):
         """M_uu = int du . v dX (the pressure block 0)."""
-        du, _ = ufl.split(ufl.TrialFunction(self.W))
-        v, _ = ufl.split(ufl.TestFunction(self.W))
+        du = ufl.split(ufl.TrialFunction(self.W))[0]
+        v = ufl.split(ufl.TestFunction(self.W))[0]
         dx = ufl.Measure("dx", domain=self.bm.mesh,
                          metadata={"quadrature_degree": BULK_DEGREE_3D})
         return ufl.inner(du, v) * dx
@@ -273,22 +320,24 @@ class Ball3D:
     def stability(self, nev: int, target: float) -> Stability:
         """The Hessian at the state in w, with no Dirichlet condition (module docstring):
         SLEPc shift-invert and MUMPS inertia of organoid.numerics.stability."""
-        return Stability(self.energy.total, self.w, [], self.mass_form(),
+        return Stability(self.energy.total, self.w, self.pressure_pins, self.mass_form(),
                          n_constrained=self.n_pressure_dofs, nev=nev, target=target,
                          petsc_options=self.petsc_options, label=lambda: self.g)
 
     def rigid_fraction(self, x) -> float:
         """The share of the displacement of x (nodal values, Euclidean) in the rigid
-        motions: 1 for a translation or rotation (exact in P2), 0 for a vector orthogonal
-        to them."""
+        motions of the deformed body, a + omega x (X + u) at the state u in w (the null
+        vectors of the Hessian at an equilibrium; exact in P2, since X + u is): 1 for a
+        translation or rotation, 0 for a vector orthogonal to them."""
         if self._rigid is None:
             n_owned = self.V.dofmap.index_map.size_local
             X = self.V.tabulate_dof_coordinates()[:n_owned]
             idx = np.asarray(self.vmap[:3 * n_owned])
-            R = rigid_motions(X).reshape(6, -1)
-            A = self.comm.allreduce(R @ R.T)
-            self._rigid = (idx, R, A)
-        idx, R, A = self._rigid
+            self._rigid = (idx, X)
+        idx, X = self._rigid
+        x_current = X + self.w.x.array[idx].reshape(-1, 3)
+        R = rigid_motions(x_current).reshape(6, -1)
+        A = self.comm.allreduce(R @ R.T)
         xu = x.getArray()[idx]
         b = self.comm.allreduce(R @ xu)
         xx = self.comm.allreduce(float(xu @ xu))
@@ -302,7 +351,7 @@ class Ball3D:
         import dolfinx.fem as fem
         if self._surface is None:
             f = fem.Function(self.W)
-            u, _ = ufl.split(f)
+            u = ufl.split(f)[0]
             X = ufl.SpatialCoordinate(self.bm.mesh)
             n = X / ufl.sqrt(ufl.inner(X, X))
             uR = ufl.inner(u, n)
@@ -369,7 +418,7 @@ def min_det_F(ball: Ball3D) -> float:
     import dolfinx.fem as fem
     cache = getattr(ball, "_detF", None)
     if cache is None:
-        u, _ = ufl.split(ball.w)
+        u = ufl.split(ball.w)[0]
         D = compat.scalar_space(ball.bm.mesh, "DG", 3)
         cache = (fem.Function(D),
                  compat.expression(ufl.det(ufl.Identity(3) + ufl.grad(u)), D))
