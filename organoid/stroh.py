@@ -15,6 +15,7 @@ import numpy as np
 
 from .base import BaseState, RadialBatch, admissible_g_max
 from .params import Params, check_growth, check_mode
+from . import stroh_hamiltonian as ham
 from .threshold_scan import (NoRootError, adaptive_thresholds, interface_transition,
                              search_thresholds)
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
@@ -77,6 +78,48 @@ def _blocks_general(m, lam2, p, a, d):
     return N
 
 
+def _hamiltonian_blocks(m, beta, p):
+    """The balanced Stroh matrix of `_blocks` (stress rows / m, stress columns * m) as its
+    ten Hamiltonian components (10, ...) (organoid.stroh_hamiltonian.HAM)."""
+    m, beta, p = np.broadcast_arrays(np.asarray(m, float), np.asarray(beta, float),
+                                     np.asarray(p, float))
+    H = np.empty((10,) + m.shape)
+    pb = p * beta
+    m2 = m * m
+    H[ham.A00] = -1.0
+    H[ham.A01] = -m
+    H[ham.A10] = m * pb
+    H[ham.A11] = pb
+    H[ham.B00] = 0.0
+    H[ham.B01] = 0.0
+    H[ham.B11] = beta * m
+    H[ham.C00] = (1.0 / beta + (1.0 + m2) * beta + p * (2.0 - m2 * pb)) / m
+    H[ham.C01] = beta * (2.0 + 1.0 / beta**2 + 2.0 * p / beta - p * p)
+    H[ham.C11] = (m2 / beta + (1.0 + m2) * beta + 2.0 * m2 * p - p * pb) / m
+    return H
+
+
+def _hamiltonian_blocks_general(m, lam2, p, a, d):
+    """`_hamiltonian_blocks` of `_blocks_general` (a tissue W(I1))."""
+    m, lam2, p, a, d = np.broadcast_arrays(*(np.asarray(x, float) for x in (m, lam2, p, a, d)))
+    H = np.empty((10,) + m.shape)
+    A2 = a / lam2
+    D = a * (lam2 + 1.0 / lam2) + 2.0 * p + d * (1.0 / lam2 - lam2) ** 2
+    q = p / A2
+    s = a * lam2 - p * q
+    H[ham.A00] = -1.0
+    H[ham.A01] = -m
+    H[ham.A10] = m * q
+    H[ham.A11] = q
+    H[ham.B00] = 0.0
+    H[ham.B01] = 0.0
+    H[ham.B11] = m / A2
+    H[ham.C00] = m * s + D / m
+    H[ham.C01] = s + D
+    H[ham.C11] = m * D + s / m
+    return H
+
+
 def stroh_matrix_cortex(m, base: BaseState, r):
     """Cortex Stroh matrix N_C(r) (eq. strohcortex; `_blocks_general` for a tissue other than
     neo-Hookean), for d eta / d log r."""
@@ -121,13 +164,15 @@ def auxiliary_impedance(m, params: Params, r_o):
 
 
 def _block_source(params: Params, g, tissue: Tissue):
-    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> N at radii r of batch elements idx,
-    from organoid.base.RadialBatch (closed-form multiplier for neo-Hookean tissue, else
-    quadrature)."""
+    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> the balanced generator's Hamiltonian
+    components (10, ...) at radii r of batch elements idx, from organoid.base.RadialBatch
+    (closed-form multiplier for neo-Hookean tissue, else quadrature)."""
     rb = RadialBatch(params, g, tissue)
     if rb.nh:
-        return rb.r_o, rb.p_L, lambda m, r, idx: _blocks(m, rb.lam2(r, idx), rb.pressure(r, idx))
-    return rb.r_o, rb.p_L, lambda m, r, idx: _blocks_general(m, *rb.coefficients(r, idx))
+        return rb.r_o, rb.p_L, lambda m, r, idx: _hamiltonian_blocks(
+            m, rb.lam2(r, idx), rb.pressure(r, idx))
+    return rb.r_o, rb.p_L, lambda m, r, idx: _hamiltonian_blocks_general(
+        m, *rb.coefficients(r, idx))
 
 
 # Taylor coefficients 1/k!, k = 0..15, as the 4 x 4 table [j, i] -> 1/(4 j + i)! of the
@@ -231,13 +276,9 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     Psi[:, 2:, :] = auxiliary_impedance(mf, params, r_o) / mf[:, None, None]
 
     def generator(r, bb):
-        N = blocks(mf[bb, None], r, bb[:, None])
-        mb = mf[bb, None, None, None]
-        N[..., :2, 2:] *= mb
-        N[..., 2:, :2] /= mb
-        return N
+        return blocks(mf[bb], r, bb)
 
-    Psi, stored = _march(Psi, t_o, h, n_e, generator, store)
+    Psi, stored = _march_hamiltonian(Psi, t_o, h, n_e, generator, store)
     Phi, _ = _qr_pos(Psi * scale)
     Phi = Phi.reshape(shape + (4, 2))
     p_L = p_L.reshape(shape)
@@ -300,6 +341,77 @@ def _march(Psi, t_o, h, n_e, generator, store=False):
     Psi = Psi.copy()
     for k in range(n_blk):
         Psi = P[k] @ Psi
+        _gram_schmidt_inplace(Psi)
+    return Psi, ()
+
+
+# The disk's route (its generator is Hamiltonian, organoid.stroh_hamiltonian): the step
+# exponentials of all steps of a batch in element-major order, in chunks of _CHUNK_HAM steps,
+# multiplied together in blocks of L consecutive steps of one element (a tree of products)
+# with one Gram-Schmidt per block.  L is the largest power of two up to _BLOCK_HAM with
+# L * max|eigenvalue of a step's Magnus exponent| <= _GROWTH: the two growing solutions
+# separate over a block by at most ~ e^_GROWTH, far from aligning, so the frame stays
+# orthonormal to round-off, and the sequential loop runs over a few blocks only.
+_CHUNK_HAM = 2048
+_BLOCK_HAM = 32
+_GROWTH = 8.0
+
+
+def _hamiltonian_exponentials(t_o, h, n_e, generator):
+    """(E, mu): the exponentials (sum(n_e), 4, 4) of the Magnus exponents of the steps
+    k = 0..n_e[i]-1 of the elements i, element after element, and their bounds on
+    |eigenvalue|^2 (organoid.stroh_hamiltonian.eigen_bound)."""
+    total = int(n_e.sum())
+    b = np.repeat(np.arange(n_e.size), n_e)
+    k = np.arange(total) - np.repeat(np.cumsum(n_e) - n_e, n_e)
+    E = np.empty((total, 4, 4))
+    mu = np.empty(total)
+    nodes = np.array(_GL3)[:, None]
+    for c0 in range(0, total, _CHUNK_HAM):
+        sl = slice(c0, c0 + _CHUNK_HAM)
+        bb = b[sl]
+        # nodes first: each component at one node is a contiguous vector
+        G = generator(np.exp(t_o[bb] + (k[sl] + nodes) * h[bb]), bb)
+        E[sl], mu[sl] = ham.expm(ham.magnus6(G[:, 0], G[:, 1], G[:, 2], h[bb]), bound=True)
+    return E, mu
+
+
+def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
+    """`_march` for a Hamiltonian generator: generator(r, bb) gives the components
+    (10, 3, ...) of the generator at the radii r (3, ...) of the Gauss nodes of steps of
+    batch elements bb.  With store=True the batch is one element."""
+    E, mu = _hamiltonian_exponentials(t_o, h, n_e, generator)
+    if store:
+        if n_e.size != 1:
+            raise ValueError("store=True integrates one element")
+        frames, rfac = [Psi[0].copy()], []
+        for k in range(int(n_e[0])):
+            # Gram-Schmidt every step: in the prestressed body the two growing solutions
+            # grow at rates that differ by O(m), so unorthogonalised columns would align.
+            Psi, R = _gram_schmidt(E[k] @ Psi, with_r=True)
+            frames.append(Psi[0])
+            rfac.append(R[0])
+        ts = t_o[0] + h[0] * np.arange(int(n_e[0]) + 1)
+        return Psi, (ts, np.stack(frames), np.stack(rfac))
+    rho = math.sqrt(float(mu.max())) if mu.size else 0.0
+    L = 1
+    while 2 * L <= _BLOCK_HAM and 2 * L * rho <= _GROWTH:
+        L *= 2
+    nb = -(-n_e // L)                    # blocks of each element
+    first = np.cumsum(nb) - nb           # its first block
+    blocks = np.empty((int(nb.sum()) * L, 4, 4))
+    blocks[...] = np.eye(4)
+    k = np.arange(E.shape[0]) - np.repeat(np.cumsum(n_e) - n_e, n_e)
+    blocks[np.repeat(L * first, n_e) + k] = E
+    X = blocks.reshape((-1, L, 4, 4))
+    while X.shape[1] > 1:                # later steps multiply from the left
+        X = X[:, 1::2] @ X[:, ::2]
+    P = np.empty((int(nb.max()), n_e.size, 4, 4))
+    P[...] = np.eye(4)
+    P[np.arange(X.shape[0]) - np.repeat(first, nb), np.repeat(np.arange(n_e.size), nb)] = X[:, 0]
+    Psi = Psi.copy()
+    for j in range(P.shape[0]):
+        Psi = P[j] @ Psi
         _gram_schmidt_inplace(Psi)
     return Psi, ()
 
