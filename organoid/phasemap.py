@@ -79,8 +79,8 @@ from .params import PRESETS, ParameterError, Params
 from .paths import atomic_write, check_output_dir, write_text_atomic
 from .sphere_base import check_sphere_params
 from .sphere_stroh import sphere_mode, sphere_threshold
-from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode,
-                    localisation_of, mode_steps, mode_thresholds)
+from .stroh import (NoRootError, criterion, critical_threshold, localisation_of,
+                    mode_steps, mode_surface_ratio, mode_thresholds)
 from .sweep import (CacheMismatchError, check_threshold_row, model_settings, mpi_comm,
                     run_cached, same_threshold)
 from .threshold_scan import secant_bracketed
@@ -339,9 +339,10 @@ def threshold_at(params: Params, hints=(), g_max: float = 4.0,
 
 def regime_of(params: Params, m: int, g: float,
               tissue: Tissue = PAPER_TISSUE) -> tuple[str, float]:
-    """(surface|interface, surface ratio) of mode m at g (stroh.incremental_mode, as
-    stroh.critical_mode and the sweeps classify the critical mode)."""
-    ratio = incremental_mode(params, m, g, tissue=tissue).surface_ratio
+    """(surface|interface, surface ratio) of mode m at g (the ratio of
+    stroh.incremental_mode, as stroh.critical_mode and the sweeps classify the critical
+    mode, by stroh.mode_surface_ratio)."""
+    ratio = mode_surface_ratio(params, m, g, tissue=tissue)
     return localisation_of(ratio), float(ratio)
 
 

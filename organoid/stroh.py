@@ -256,7 +256,8 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     need far fewer steps than high ones, and the cost is the total number of steps.
     Returns Phi(r_i) (..., 4, 2) orthonormal with a positive-R orientation and p_L; with
     store=True (scalar m, g) also the t grid, the balanced orthonormal frames along it, the
-    Gram-Schmidt R factors of each step and the balancing scale (for mode shapes).
+    Gram-Schmidt R factors of each step and the balancing scale (for mode shapes); with
+    store="blocks" the same at the ends of the block products only.
     The frame is integrated in the balanced variables [U, r Sigma / m], which makes all
     entries of N of size O(m) and keeps the matrix exponential cheap.
     """
@@ -376,27 +377,19 @@ def _hamiltonian_exponentials(t_o, h, n_e, generator):
     return E, mu
 
 
-def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
-    """`_march` for a Hamiltonian generator: generator(r, bb) gives the components
-    (10, 3, ...) of the generator at the radii r (3, ...) of the Gauss nodes of steps of
-    batch elements bb.  With store=True the batch is one element."""
-    E, mu = _hamiltonian_exponentials(t_o, h, n_e, generator)
-    if store:
-        if n_e.size != 1:
-            raise ValueError("store=True integrates one element")
-        frames, rfac = [Psi[0].copy()], []
-        for k in range(int(n_e[0])):
-            # Gram-Schmidt every step: in the prestressed body the two growing solutions
-            # grow at rates that differ by O(m), so unorthogonalised columns would align.
-            Psi, R = _gram_schmidt(E[k] @ Psi, with_r=True)
-            frames.append(Psi[0])
-            rfac.append(R[0])
-        ts = t_o[0] + h[0] * np.arange(int(n_e[0]) + 1)
-        return Psi, (ts, np.stack(frames), np.stack(rfac))
+def _block_length(mu) -> int:
+    """L of the block products (see above) for steps with |eigenvalue|^2 bounds mu."""
     rho = math.sqrt(float(mu.max())) if mu.size else 0.0
     L = 1
     while 2 * L <= _BLOCK_HAM and 2 * L * rho <= _GROWTH:
         L *= 2
+    return L
+
+
+def _block_products(E, n_e, L):
+    """P (n_b, n, 4, 4): the products of the step exponentials E (element-major, as
+    `_hamiltonian_exponentials`) over blocks of L consecutive steps of each element, later
+    steps on the left; block j of element i (the identity past its last step) at P[j, i]."""
     nb = -(-n_e // L)                    # blocks of each element
     first = np.cumsum(nb) - nb           # its first block
     blocks = np.empty((int(nb.sum()) * L, 4, 4))
@@ -404,16 +397,52 @@ def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
     k = np.arange(E.shape[0]) - np.repeat(np.cumsum(n_e) - n_e, n_e)
     blocks[np.repeat(L * first, n_e) + k] = E
     X = blocks.reshape((-1, L, 4, 4))
-    while X.shape[1] > 1:                # later steps multiply from the left
+    while X.shape[1] > 1:
         X = X[:, 1::2] @ X[:, ::2]
     P = np.empty((int(nb.max()), n_e.size, 4, 4))
     P[...] = np.eye(4)
     P[np.arange(X.shape[0]) - np.repeat(first, nb), np.repeat(np.arange(n_e.size), nb)] = X[:, 0]
+    return P
+
+
+def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
+    """`_march` for a Hamiltonian generator: generator(r, bb) gives the components
+    (10, 3, ...) of the generator at the radii r (3, ...) of the Gauss nodes of steps of
+    batch elements bb.  With store=True the batch is one element; store="blocks" keeps
+    the frames and R factors at the block ends only (the t grid then holds those)."""
+    E, mu = _hamiltonian_exponentials(t_o, h, n_e, generator)
+    if store:
+        if n_e.size != 1:
+            raise ValueError("store integrates one element")
+        L = _block_length(mu) if store == "blocks" else 1
+        steps = _block_products(E, n_e, L)[:, 0] if L > 1 else E
+        frames, rfac = [Psi[0].copy()], []
+        for S in steps:
+            # Gram-Schmidt every step (block): in the prestressed body the two growing
+            # solutions grow at rates that differ by O(m), so unorthogonalised columns
+            # would align.
+            Psi, R = _gram_schmidt(S @ Psi, with_r=True)
+            frames.append(Psi[0])
+            rfac.append(R[0])
+        n = int(n_e[0])
+        ts = t_o[0] + h[0] * np.minimum(n, L * np.arange(len(steps) + 1))
+        return Psi, (ts, np.stack(frames), np.stack(rfac))
+    P = _block_products(E, n_e, _block_length(mu))
     Psi = Psi.copy()
-    for j in range(P.shape[0]):
-        Psi = P[j] @ Psi
+    for S in P:
+        Psi = S @ Psi
         _gram_schmidt_inplace(Psi)
     return Psi, ()
+
+
+def _march_dense(Psi, t_o, h, n_e, generator, store=False):
+    """`_march_hamiltonian` by the general route of `_march` (4 x 4 Magnus exponent, Taylor
+    exponential with scaling and squaring, products of _BLOCK steps): the reference the
+    tests hold the Hamiltonian route to."""
+    def dense(r, bb):
+        return np.swapaxes(ham.to_matrix(generator(np.swapaxes(r, 0, 1), bb)), 0, 1)
+
+    return _march(Psi, t_o, h, n_e, dense, bool(store))
 
 
 def _gram_schmidt(P, with_r=False):
@@ -637,8 +666,7 @@ class ModeShape:
     def surface_ratio(self) -> float:
         """|U(r_o)| / |U(r_i)|: about 1 for the global wrinkling modes of the thin cortex,
         small for modes that decay away from the lumen-cortex interface."""
-        U_i = abs(np.interp(self.params.alpha_R, self.r, self.U))
-        return abs(self.U[-1]) / U_i if U_i > 0 else np.inf
+        return _surface_ratio(self.r, self.U, self.params.alpha_R)
 
     @property
     def localisation(self) -> str:
@@ -671,6 +699,29 @@ def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = Non
                                      params.alpha_R, n_lumen)
     return ModeShape(params=params, m=m, g=g, r=r, U=U, V=V, residual=residual,
                      tissue=tissue)
+
+
+def mode_surface_ratio(params: Params, m: int, g: float, n_steps: int | None = None,
+                       tissue: Tissue = PAPER_TISSUE) -> float:
+    """ModeShape.surface_ratio of incremental_mode(params, m, g, n_steps) from the same
+    integration with the frames kept at the ends of its block products only (the
+    back-substitution needs no more): the localisation of a mode without its profile."""
+    m = check_mode(m)
+    g = check_growth(g)
+    if not check_tissue(tissue).material.neo_hookean:
+        BaseState(params, g, tissue)
+    if n_steps is None:
+        n_steps = 4 * int(np.max(mode_steps(m, tissue)))
+    _, p_L, ts, frames, rfac, scale = _integrate_frame(
+        np.array(float(m)), params, np.array(g), n_steps, store="blocks", tissue=tissue)
+    W = _normalised_lumen(np.array(float(m)), p_L)
+    r, U, _, _ = mode_profile(m, ts, frames, rfac, lambda x: x * scale, W, params.alpha_R, 2)
+    return _surface_ratio(r, U, params.alpha_R)
+
+
+def _surface_ratio(r, U, r_i) -> float:
+    U_i = abs(np.interp(r_i, r, U))
+    return abs(U[-1]) / U_i if U_i > 0 else np.inf
 
 
 def mode_profile(k, ts, frames, rfac, to_eta, W, r_i, n_inner):

@@ -29,6 +29,10 @@ _SQ15 = math.sqrt(15.0)
 # series would need many terms, and the cancellations between them grow like e^|lambda|
 MU_MAX = 16.0
 _TINY = 2.0 ** -56
+_MAX_TERMS = 60
+# 1/(2k)! and 1/(2k+1)!, the coefficients of cosh(sqrt(mu)) and sinh(sqrt(mu))/sqrt(mu)
+_COEF = np.array([[1.0 / math.factorial(2 * k + j) for k in range(_MAX_TERMS + 1)]
+                  for j in (0, 1)])
 
 
 def to_matrix(H):
@@ -117,7 +121,7 @@ def series_terms(mu_max: float) -> int:
     """Terms of the coefficient series for eigenvalues |lambda|^2 <= mu_max: the first k
     with (k + 1) mu^(k+1) / (2k+2)! below 2^-56 (the tail beyond is smaller still)."""
     k = 1
-    while (k + 1) * mu_max ** (k + 1) / math.factorial(2 * k + 2) > _TINY and k < 60:
+    while (k + 1) * mu_max ** (k + 1) / math.factorial(2 * k + 2) > _TINY and k < _MAX_TERMS:
         k += 1
     return k
 
@@ -142,18 +146,17 @@ def expm(H, bound: bool = False):
 
 def _expm_series(H, t, d, P, q, r, mu):
     K = series_terms(float(mu.max()) if mu.size else 0.0)
-    # M^k = alpha_k I + beta_k M: alpha_{k+1} = -d beta_k, beta_{k+1} = alpha_k + t beta_k
-    al, be = np.ones_like(t), np.zeros_like(t)
-    ca, cb = np.ones_like(t), np.zeros_like(t)
-    sa, sb = np.ones_like(t), np.zeros_like(t)
+    # C(M) = sum_k M^k / (2k)! and S(M) = sum_k M^k / (2k+1)! together as alpha I + beta M
+    # (rows C, S), by Horner: M (alpha I + beta M) = -d beta I + (alpha + t beta) M
+    al = np.empty((2,) + t.shape)
+    al[0], al[1] = _COEF[0, K], _COEF[1, K]
+    be = np.zeros_like(al)
     nd = -d
-    for k in range(1, K + 1):
+    for k in range(K - 1, -1, -1):
         al, be = nd * be, al + t * be
-        f2, f1 = 1.0 / math.factorial(2 * k), 1.0 / math.factorial(2 * k + 1)
-        ca += f2 * al
-        cb += f2 * be
-        sa += f1 * al
-        sb += f1 * be
+        al[0] += _COEF[0, k]
+        al[1] += _COEF[1, k]
+    (ca, sa), (cb, sb) = al, be
     a00, a01, a10, a11, b00, b01, b11, c00, c01, c11 = H
     p00, p01, p10, p11 = P
     # X^3 = X M, Hamiltonian: blocks A P + B R, A Q + B P^T, C P - A^T R
