@@ -349,12 +349,13 @@ def _march(Psi, t_o, h, n_e, generator, store=False):
 # The disk's route (its generator is Hamiltonian, organoid.stroh_hamiltonian): the step
 # exponentials of all steps of a batch in element-major order, in chunks of _CHUNK_HAM steps,
 # multiplied together in blocks of L consecutive steps of one element (a tree of products)
-# with one Gram-Schmidt per block.  L is the largest power of two up to _BLOCK_HAM with
+# with one Gram-Schmidt per block.  L is the largest power of two with
 # L * max|eigenvalue of a step's Magnus exponent| <= _GROWTH: the two growing solutions
 # separate over a block by at most ~ e^_GROWTH, far from aligning, so the frame stays
-# orthonormal to round-off, and the sequential loop runs over a few blocks only.
+# orthonormal to round-off, and the sequential loop runs over a few blocks only.  L is
+# chosen per element, and at most half its step count (a last partial block is padded with
+# identities, which cost products).
 _CHUNK_HAM = 2048
-_BLOCK_HAM = 32
 _GROWTH = 8.0
 
 
@@ -377,31 +378,44 @@ def _hamiltonian_exponentials(t_o, h, n_e, generator):
     return E, mu
 
 
-def _block_length(mu) -> int:
-    """L of the block products (see above) for steps with |eigenvalue|^2 bounds mu."""
-    rho = math.sqrt(float(mu.max())) if mu.size else 0.0
-    L = 1
-    while 2 * L <= _BLOCK_HAM and 2 * L * rho <= _GROWTH:
-        L *= 2
-    return L
+def _block_length(mu, n_e):
+    """L (per element) of the block products (see above) for the steps of elements with
+    n_e steps each and |eigenvalue|^2 bounds mu (element-major)."""
+    rho = np.sqrt(np.maximum.reduceat(mu, np.cumsum(n_e) - n_e)) if mu.size else np.zeros(0)
+    cap = np.maximum(4, n_e // 2)
+    L = np.ones(n_e.shape, dtype=int)
+    while True:
+        grow = (2 * L <= cap) & (2 * L * rho <= _GROWTH)
+        if not grow.any():
+            return L
+        L[grow] *= 2
 
 
 def _block_products(E, n_e, L):
     """P (n_b, n, 4, 4): the products of the step exponentials E (element-major, as
-    `_hamiltonian_exponentials`) over blocks of L consecutive steps of each element, later
+    `_hamiltonian_exponentials`) over blocks of L[i] consecutive steps of element i, later
     steps on the left; block j of element i (the identity past its last step) at P[j, i]."""
-    nb = -(-n_e // L)                    # blocks of each element
-    first = np.cumsum(nb) - nb           # its first block
-    blocks = np.empty((int(nb.sum()) * L, 4, 4))
-    blocks[...] = np.eye(4)
-    k = np.arange(E.shape[0]) - np.repeat(np.cumsum(n_e) - n_e, n_e)
-    blocks[np.repeat(L * first, n_e) + k] = E
-    X = blocks.reshape((-1, L, 4, 4))
-    while X.shape[1] > 1:
-        X = X[:, 1::2] @ X[:, ::2]
-    P = np.empty((int(nb.max()), n_e.size, 4, 4))
+    n = n_e.size
+    start = np.cumsum(n_e) - n_e
+    nb = -(-n_e // L)                           # blocks of each element
+    P = np.empty((int(nb.max()), n, 4, 4))
     P[...] = np.eye(4)
-    P[np.arange(X.shape[0]) - np.repeat(first, nb), np.repeat(np.arange(n_e.size), nb)] = X[:, 0]
+    for Lv in np.unique(L):
+        el = np.nonzero(L == Lv)[0]
+        ne, nbe = n_e[el], nb[el]
+        first = np.cumsum(nbe) - nbe            # first block of each element of the group
+        k = np.arange(int(ne.sum())) - np.repeat(np.cumsum(ne) - ne, ne)
+        if Lv == 1:
+            X = E[np.repeat(start[el], ne) + k]
+        else:
+            blocks = np.empty((int(nbe.sum()) * Lv, 4, 4))
+            blocks[...] = np.eye(4)
+            blocks[np.repeat(Lv * first, ne) + k] = E[np.repeat(start[el], ne) + k]
+            X = blocks.reshape((-1, Lv, 4, 4))
+            while X.shape[1] > 1:
+                X = X[:, 1::2] @ X[:, ::2]
+            X = X[:, 0]
+        P[np.arange(X.shape[0]) - np.repeat(first, nbe), np.repeat(el, nbe)] = X
     return P
 
 
@@ -414,8 +428,8 @@ def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
     if store:
         if n_e.size != 1:
             raise ValueError("store integrates one element")
-        L = _block_length(mu) if store == "blocks" else 1
-        steps = _block_products(E, n_e, L)[:, 0] if L > 1 else E
+        L = _block_length(mu, n_e) if store == "blocks" else np.ones(1, dtype=int)
+        steps = _block_products(E, n_e, L)[:, 0] if L[0] > 1 else E
         frames, rfac = [Psi[0].copy()], []
         for S in steps:
             # Gram-Schmidt every step (block): in the prestressed body the two growing
@@ -425,9 +439,9 @@ def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
             frames.append(Psi[0])
             rfac.append(R[0])
         n = int(n_e[0])
-        ts = t_o[0] + h[0] * np.minimum(n, L * np.arange(len(steps) + 1))
+        ts = t_o[0] + h[0] * np.minimum(n, int(L[0]) * np.arange(len(steps) + 1))
         return Psi, (ts, np.stack(frames), np.stack(rfac))
-    P = _block_products(E, n_e, _block_length(mu))
+    P = _block_products(E, n_e, _block_length(mu, n_e))
     Psi = Psi.copy()
     for S in P:
         Psi = S @ Psi
