@@ -83,41 +83,45 @@ def _hamiltonian_blocks(m, beta, p):
     ten Hamiltonian components (10, ...) (organoid.stroh_hamiltonian.HAM)."""
     m, beta, p = np.broadcast_arrays(np.asarray(m, float), np.asarray(beta, float),
                                      np.asarray(p, float))
-    H = np.empty((10,) + m.shape)
-    pb = p * beta
-    m2 = m * m
-    H[ham.A00] = -1.0
-    H[ham.A01] = -m
-    H[ham.A10] = m * pb
-    H[ham.A11] = pb
-    H[ham.B00] = 0.0
-    H[ham.B01] = 0.0
-    H[ham.B11] = beta * m
-    H[ham.C00] = (1.0 / beta + (1.0 + m2) * beta + p * (2.0 - m2 * pb)) / m
-    H[ham.C01] = beta * (2.0 + 1.0 / beta**2 + 2.0 * p / beta - p * p)
-    H[ham.C11] = (m2 / beta + (1.0 + m2) * beta + 2.0 * m2 * p - p * pb) / m
-    return H
+    return ham.stroh_generator(_varying_blocks(m, beta, p), m)
 
 
 def _hamiltonian_blocks_general(m, lam2, p, a, d):
     """`_hamiltonian_blocks` of `_blocks_general` (a tissue W(I1))."""
     m, lam2, p, a, d = np.broadcast_arrays(*(np.asarray(x, float) for x in (m, lam2, p, a, d)))
-    H = np.empty((10,) + m.shape)
+    return ham.stroh_generator(_varying_blocks_general(m, lam2, p, a, d), m)
+
+
+def _varying_blocks(m, beta, p):
+    """The varying components (6, ...) (organoid.stroh_hamiltonian.VARYING) of
+    `_hamiltonian_blocks`, broadcast."""
+    pb = p * beta
+    m2 = m * m
+    ib = 1.0 / beta
+    V = np.empty((6,) + np.broadcast(m, beta, p).shape)
+    V[0] = m * pb
+    V[1] = pb
+    V[2] = beta * m
+    V[3] = (ib + (1.0 + m2) * beta + p * (2.0 - m2 * pb)) / m
+    V[4] = beta * (2.0 + ib * ib + 2.0 * p * ib - p * p)
+    V[5] = (m2 * ib + (1.0 + m2) * beta + 2.0 * m2 * p - p * pb) / m
+    return V
+
+
+def _varying_blocks_general(m, lam2, p, a, d):
+    """The varying components of `_hamiltonian_blocks_general`, broadcast."""
     A2 = a / lam2
     D = a * (lam2 + 1.0 / lam2) + 2.0 * p + d * (1.0 / lam2 - lam2) ** 2
     q = p / A2
     s = a * lam2 - p * q
-    H[ham.A00] = -1.0
-    H[ham.A01] = -m
-    H[ham.A10] = m * q
-    H[ham.A11] = q
-    H[ham.B00] = 0.0
-    H[ham.B01] = 0.0
-    H[ham.B11] = m / A2
-    H[ham.C00] = m * s + D / m
-    H[ham.C01] = s + D
-    H[ham.C11] = m * D + s / m
-    return H
+    V = np.empty((6,) + np.broadcast(m, lam2, p, a, d).shape)
+    V[0] = m * q
+    V[1] = q
+    V[2] = m / A2
+    V[3] = m * s + D / m
+    V[4] = s + D
+    V[5] = m * D + s / m
+    return V
 
 
 def stroh_matrix_cortex(m, base: BaseState, r):
@@ -164,14 +168,15 @@ def auxiliary_impedance(m, params: Params, r_o):
 
 
 def _block_source(params: Params, g, tissue: Tissue):
-    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> the balanced generator's Hamiltonian
-    components (10, ...) at radii r of batch elements idx, from organoid.base.RadialBatch
+    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> the varying Hamiltonian components
+    (6, ...) (organoid.stroh_hamiltonian.VARYING) of the balanced generator at radii r of
+    batch elements idx, from organoid.base.RadialBatch
     (closed-form multiplier for neo-Hookean tissue, else quadrature)."""
     rb = RadialBatch(params, g, tissue)
     if rb.nh:
-        return rb.r_o, rb.p_L, lambda m, r, idx: _hamiltonian_blocks(
+        return rb.r_o, rb.p_L, lambda m, r, idx: _varying_blocks(
             m, rb.lam2(r, idx), rb.pressure(r, idx))
-    return rb.r_o, rb.p_L, lambda m, r, idx: _hamiltonian_blocks_general(
+    return rb.r_o, rb.p_L, lambda m, r, idx: _varying_blocks_general(
         m, *rb.coefficients(r, idx))
 
 
@@ -279,7 +284,7 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     def generator(r, bb):
         return blocks(mf[bb], r, bb)
 
-    Psi, stored = _march_hamiltonian(Psi, t_o, h, n_e, generator, store)
+    Psi, stored = _march_hamiltonian(Psi, t_o, h, n_e, generator, store, m=mf)
     Phi, _ = _qr_pos(Psi * scale)
     Phi = Phi.reshape(shape + (4, 2))
     p_L = p_L.reshape(shape)
@@ -359,10 +364,10 @@ _CHUNK_HAM = 2048
 _GROWTH = 8.0
 
 
-def _hamiltonian_exponentials(t_o, h, n_e, generator):
+def _hamiltonian_exponentials(t_o, h, n_e, generator, m):
     """(E, mu): the exponentials (sum(n_e), 4, 4) of the Magnus exponents of the steps
-    k = 0..n_e[i]-1 of the elements i, element after element, and their bounds on
-    |eigenvalue|^2 (organoid.stroh_hamiltonian.eigen_bound)."""
+    k = 0..n_e[i]-1 of the elements i (mode m[i]), element after element, and their bounds
+    on |eigenvalue|^2 (organoid.stroh_hamiltonian.eigen_bound)."""
     total = int(n_e.sum())
     b = np.repeat(np.arange(n_e.size), n_e)
     k = np.arange(total) - np.repeat(np.cumsum(n_e) - n_e, n_e)
@@ -373,8 +378,9 @@ def _hamiltonian_exponentials(t_o, h, n_e, generator):
         sl = slice(c0, c0 + _CHUNK_HAM)
         bb = b[sl]
         # nodes first: each component at one node is a contiguous vector
-        G = generator(np.exp(t_o[bb] + (k[sl] + nodes) * h[bb]), bb)
-        E[sl], mu[sl] = ham.expm(ham.magnus6(G[:, 0], G[:, 1], G[:, 2], h[bb]), bound=True)
+        V = generator(np.exp(t_o[bb] + (k[sl] + nodes) * h[bb]), bb)
+        E[sl], mu[sl] = ham.expm(ham.magnus6_stroh(V[:, 0], V[:, 1], V[:, 2], h[bb], m[bb]),
+                                 bound=True)
     return E, mu
 
 
@@ -419,12 +425,12 @@ def _block_products(E, n_e, L):
     return P
 
 
-def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
-    """`_march` for a Hamiltonian generator: generator(r, bb) gives the components
-    (10, 3, ...) of the generator at the radii r (3, ...) of the Gauss nodes of steps of
-    batch elements bb.  With store=True the batch is one element; store="blocks" keeps
+def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False, *, m):
+    """`_march` for the Stroh generator of mode m[i] of element i: generator(r, bb) gives
+    its varying components (6, 3, ...) (organoid.stroh_hamiltonian.VARYING) at the radii r
+    (3, ...) of the Gauss nodes of steps of batch elements bb.  With store=True the batch is one element; store="blocks" keeps
     the frames and R factors at the block ends only (the t grid then holds those)."""
-    E, mu = _hamiltonian_exponentials(t_o, h, n_e, generator)
+    E, mu = _hamiltonian_exponentials(t_o, h, n_e, generator, m)
     if store:
         if n_e.size != 1:
             raise ValueError("store integrates one element")
@@ -449,12 +455,13 @@ def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False):
     return Psi, ()
 
 
-def _march_dense(Psi, t_o, h, n_e, generator, store=False):
+def _march_dense(Psi, t_o, h, n_e, generator, store=False, *, m):
     """`_march_hamiltonian` by the general route of `_march` (4 x 4 Magnus exponent, Taylor
     exponential with scaling and squaring, products of _BLOCK steps): the reference the
     tests hold the Hamiltonian route to."""
     def dense(r, bb):
-        return np.swapaxes(ham.to_matrix(generator(np.swapaxes(r, 0, 1), bb)), 0, 1)
+        V = generator(np.swapaxes(r, 0, 1), bb)
+        return np.swapaxes(ham.to_matrix(ham.stroh_generator(V, m[bb])), 0, 1)
 
     return _march(Psi, t_o, h, n_e, dense, bool(store))
 

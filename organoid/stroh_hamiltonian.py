@@ -21,8 +21,9 @@ import math
 import numpy as np
 
 # Entries of a Hamiltonian matrix [[A, B], [C, -A^T]] (B, C symmetric) along axis 0.
-HAM = ("A00", "A01", "A10", "A11", "B00", "B01", "B11", "C00", "C01", "C11")
-A00, A01, A10, A11, B00, B01, B11, C00, C01, C11 = range(10)
+# (the four constant components of a Stroh generator first, see VARYING)
+HAM = ("A00", "A01", "B00", "B01", "A10", "A11", "B11", "C00", "C01", "C11")
+A00, A01, B00, B01, A10, A11, B11, C00, C01, C11 = range(10)
 
 _SQ15 = math.sqrt(15.0)
 # beyond this |eigenvalue|^2 the exponential is taken of X / 2^s and squared back: the
@@ -53,16 +54,16 @@ def from_matrix(X):
     """The components (10, ...) of Hamiltonian matrices X (..., 4, 4) (their A, upper B and
     lower C entries; the rest is implied)."""
     X = np.asarray(X)
-    return np.stack([X[..., 0, 0], X[..., 0, 1], X[..., 1, 0], X[..., 1, 1],
-                     X[..., 0, 2], X[..., 0, 3], X[..., 1, 3],
+    return np.stack([X[..., 0, 0], X[..., 0, 1], X[..., 0, 2], X[..., 0, 3],
+                     X[..., 1, 0], X[..., 1, 1], X[..., 1, 3],
                      X[..., 2, 0], X[..., 2, 1], X[..., 3, 1]])
 
 
 def commutator(X, Y):
     """[X, Y] = XY - YX of Hamiltonian matrices (10, n) each: Hamiltonian, with blocks
     A = AA' - A'A + BC' - B'C, B = S + S^T (S = AB' - A'B), C = T + T^T (T = CA' - C'A)."""
-    a00, a01, a10, a11, b00, b01, b11, c00, c01, c11 = X
-    e00, e01, e10, e11, f00, f01, f11, g00, g01, g11 = Y
+    a00, a01, b00, b01, a10, a11, b11, c00, c01, c11 = X
+    e00, e01, f00, f01, e10, e11, f11, g00, g01, g11 = Y
     Z = np.empty((10,) + np.broadcast(X[0], Y[0]).shape)
     k00 = a01 * e10 - e01 * a10
     Z[A00] = k00 + (b00 * g00 + b01 * g01) - (f00 * c00 + f01 * c01)
@@ -99,11 +100,72 @@ def magnus6(H1, H2, H3, h):
     return out
 
 
+# The Stroh generators have A00 = -1, A01 = -m and B00 = B01 = 0 at every radius: only
+# these six components vary (the Magnus combinations of the nodes' generators other than
+# the middle one have zeros in the four others).
+VARYING = (A10, A11, B11, C00, C01, C11)
+_VAR = slice(A10, C11 + 1)
+
+
+def stroh_generator(V, m):
+    """The components (10, ...) of a Stroh generator from its varying ones V (6, ...)."""
+    V = np.asarray(V)
+    H = np.empty((10,) + V.shape[1:])
+    H[A00], H[A01], H[B00], H[B01] = -1.0, -np.asarray(m, float), 0.0, 0.0
+    H[_VAR] = V
+    return H
+
+
+def _commutator_first(a1, a2v):
+    """[a1, a2] for a1 with B00 = B01 = 0 and a2 zero but for its VARYING components a2v
+    (the first commutator of the Magnus exponent of a Stroh generator)."""
+    a00, a01, _, _, a10, a11, b11, c00, c01, c11 = a1
+    e10, e11, f11, g00, g01, g11 = a2v
+    Z = np.empty((10,) + a2v.shape[1:])
+    k00 = a01 * e10
+    Z[A00] = k00
+    Z[A11] = b11 * g11 - f11 * c11 - k00
+    Z[A01] = a01 * e11
+    Z[A10] = b11 * g01 - f11 * c01 - a10 * e11 - e10 * (a00 - a11)
+    Z[B00] = 0.0
+    Z[B11] = 2.0 * (a11 * f11 - e11 * b11)
+    Z[B01] = a01 * f11
+    Z[C00] = 2.0 * (c01 * e10 - g00 * a00 - g01 * a10)
+    Z[C11] = 2.0 * (c11 * e11 - g01 * a01 - g11 * a11)
+    Z[C01] = (c01 * e11 + c11 * e10) - (g00 * a01 + g01 * a11) - (g01 * a00 + g11 * a10)
+    return Z
+
+
+def magnus6_stroh(V1, V2, V3, h, m):
+    """magnus6 of Stroh generators given by their VARYING components V1, V2, V3 (6, n) at
+    the three Gauss nodes (A00 = -1, A01 = -m, B00 = B01 = 0): the same exponent with the
+    known zeros left out of the arithmetic."""
+    var = _VAR
+    a1 = stroh_generator(V2, m)
+    a1 *= h
+    a2 = (_SQ15 / 3.0 * h) * (V3 - V1)
+    a3 = (10.0 / 3.0 * h) * (V3 - 2.0 * V2 + V1)
+    C1 = _commutator_first(a1, a2)
+    X = C1.copy()
+    X[var] += 2.0 * a3
+    C2 = commutator(X, a1)
+    C2 *= 1.0 / 60.0
+    C2[var] += a2
+    Y = C1
+    Y -= 20.0 * a1
+    Y[var] -= a3
+    out = commutator(Y, C2)
+    out *= 1.0 / 240.0
+    out += a1
+    out[var] += a3 / 12.0
+    return out
+
+
 def eigen_bound(H):
     """(t, d, P, q, r, mu): t, d of the characteristic polynomial, the blocks of M = X^2 =
     [[P, Q], [R, P^T]] (Q = [[0, q], [-q, 0]], R = [[0, r], [-r, 0]]; P as (4, n) in the
     order 00, 01, 10, 11) and the largest |eigenvalue|^2 of X."""
-    a00, a01, a10, a11, b00, b01, b11, c00, c01, c11 = H
+    a00, a01, b00, b01, a10, a11, b11, c00, c01, c11 = H
     tr = a00 + a11
     P = np.stack([a00 * a00 + a01 * a10 + b00 * c00 + b01 * c01,
                   a01 * tr + b00 * c01 + b01 * c11,
@@ -157,7 +219,7 @@ def _expm_series(H, t, d, P, q, r, mu):
         al[0] += _COEF[0, k]
         al[1] += _COEF[1, k]
     (ca, sa), (cb, sb) = al, be
-    a00, a01, a10, a11, b00, b01, b11, c00, c01, c11 = H
+    a00, a01, b00, b01, a10, a11, b11, c00, c01, c11 = H
     p00, p01, p10, p11 = P
     # X^3 = X M, Hamiltonian: blocks A P + B R, A Q + B P^T, C P - A^T R
     x00 = a00 * p00 + a01 * p10 - b01 * r

@@ -55,6 +55,21 @@ def test_commutator_and_magnus_against_dense():
     np.testing.assert_allclose(ham.to_matrix(ham.magnus6(H1, H2, H3, h)), dense, atol=1e-14)
 
 
+def test_magnus_of_stroh_generators():
+    """magnus6_stroh (the generators' constant components left out of the arithmetic) =
+    magnus6 of the full components."""
+    n = 300
+    m = RNG.uniform(2.0, 60.0, n)
+    h = RNG.uniform(-0.02, -0.001, n)
+    V = [RNG.normal(size=(6, n)) for _ in range(3)]
+    full = [ham.stroh_generator(v, m) for v in V]
+    X = ham.to_matrix(full[0])
+    np.testing.assert_array_equal(X[:, 0, :2], np.stack([-np.ones(n), -m], axis=-1))
+    np.testing.assert_array_equal(X[:, :2, 2], 0.0)
+    np.testing.assert_allclose(ham.magnus6_stroh(*V, h, m), ham.magnus6(*full, h),
+                               rtol=1e-14, atol=1e-15)
+
+
 def _expm_cases():
     cases = {"random small": random_components(300, 0.3),
              "random O(1)": random_components(300, 1.0),
