@@ -525,27 +525,28 @@ def criterion(m, g, params: Params, n_steps: int | None = None,
 
 def matching_criterion(Phi, W) -> Criterion:
     """The bifurcation functions from the frame Phi (..., 4, 2) of the outer solutions at
-    the interface and the regular inner solutions W (..., 4, 2), both [U; stress]."""
-    F = np.linalg.det(np.concatenate([Phi, W], axis=-1))
+    the interface and the regular inner solutions W (..., 4, 2), both [U; stress].
+    Elementwise: F by the Laplace expansion of det[Phi, W] in the 2 x 2 minors of its two
+    column pairs, Z = Phi_S Phi_U^-1 by the adjugate (inf/NaN where Phi_U is singular, e.g.
+    at alpha_R = 0.01; F is unaffected)."""
+    p0, p1, w0, w1 = Phi[..., 0], Phi[..., 1], W[..., 0], W[..., 1]
+
+    def minor(a, b, i, j):
+        return a[..., i] * b[..., j] - a[..., j] * b[..., i]
+
+    detU = minor(p0, p1, 0, 1)
+    F = (detU * minor(w0, w1, 2, 3) - minor(p0, p1, 0, 2) * minor(w0, w1, 1, 3)
+         + minor(p0, p1, 0, 3) * minor(w0, w1, 1, 2) + minor(p0, p1, 1, 2) * minor(w0, w1, 0, 3)
+         - minor(p0, p1, 1, 3) * minor(w0, w1, 0, 2) + minor(p0, p1, 2, 3) * minor(w0, w1, 0, 1))
     PU, PS = Phi[..., :2, :], Phi[..., 2:, :]
-    detU = np.linalg.det(PU)
+    adj = np.empty_like(PU)
+    adj[..., 0, 0], adj[..., 1, 1] = PU[..., 1, 1], PU[..., 0, 0]
+    adj[..., 0, 1], adj[..., 1, 0] = -PU[..., 0, 1], -PU[..., 1, 0]
     with np.errstate(all="ignore"):
-        Z = PS @ _inv2(PU, detU)
-        D = np.linalg.det(W[..., 2:, :] - Z @ W[..., :2, :])
+        Z = (PS @ adj) / detU[..., None, None]
+        S = W[..., 2:, :] - Z @ W[..., :2, :]
+        D = S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0]
     return Criterion(F=F, D=D, detPhiU=detU, Z=Z)
-
-
-def _inv2(A, det):
-    """Inverse of the 2x2 blocks A; a singular block (at the extremes of the parameter
-    range, e.g. alpha_R = 0.01) gives inf/NaN entries (F is unaffected) instead of
-    stopping the whole batch with LinAlgError."""
-    try:
-        return np.linalg.inv(A)
-    except np.linalg.LinAlgError:
-        adj = np.empty_like(A)
-        adj[..., 0, 0], adj[..., 1, 1] = A[..., 1, 1], A[..., 0, 0]
-        adj[..., 0, 1], adj[..., 1, 0] = -A[..., 0, 1], -A[..., 1, 0]
-        return adj / det[..., None, None]
 
 
 # ----------------------------------------------------------------------------------------
