@@ -121,6 +121,7 @@ class PointThreshold:
     method: str          # "screened" or "fallback"
     refined: int = 0     # modes refined with mode_thresholds (fallback: the whole table)
     m_screen: int = 0    # largest mode screened (fallback: critical_threshold's m_max)
+    g_m: dict = field(default_factory=dict, repr=False)  # g of the modes refined
 
 
 def _scan_grid(g_max: float, dg: float = DG) -> np.ndarray:
@@ -234,7 +235,8 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10,
 
 def screened_threshold(params: Params, hints, g_max: float = 4.0,
                        window: float = WINDOW, g_guess: float | None = None,
-                       tissue: Tissue = PAPER_TISSUE) -> PointThreshold | None:
+                       tissue: Tissue = PAPER_TISSUE,
+                       mode_guess: dict | None = None) -> PointThreshold | None:
     """g_cr, m_cr at params from hinted modes (e.g. the neighbours' m_cr), or None where the
     cheap route cannot decide (see the module docstring for the exclusion rule).
     tissue: organoid.tissue.Tissue (default the paper's); g stays below the material's
@@ -254,8 +256,10 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
         s = _signs(np.array(first), np.full(len(first), grid[0]), _coarse_steps(np.array(first)),
                    params, **kw)
         s0.update(zip(first, s))
-        gm = _bracket_refine(params, first, np.full(len(first), float(g_guess)), s0, grid,
-                             window, g_max, **kw)
+        guess = mode_guess or {}
+        g0 = np.array([guess.get(m, g_guess) for m in first], float)
+        g0 = np.where(np.isfinite(g0) & (g0 > 1.0) & (g0 < g_max), g0, float(g_guess))
+        gm = _bracket_refine(params, first, g0, s0, grid, window, g_max, **kw)
     gm.update(_refine(params, [m for m in first if m not in gm], g_max, **kw))
 
     def best():
@@ -312,24 +316,27 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
         gm.update(_refine(params, failed, g_max, **kw))
         g_c, m_c = best()
     return PointThreshold(params=params, g_cr=float(g_c), m_cr=int(m_c), method="screened",
-                          refined=len(gm), m_screen=M)
+                          refined=len(gm), m_screen=M,
+                          g_m={m: g for m, g in gm.items() if np.isfinite(g)})
 
 
 def threshold_at(params: Params, hints=(), g_max: float = 4.0,
                  g_guess: float | None = None,
-                 tissue: Tissue = PAPER_TISSUE) -> PointThreshold:
+                 tissue: Tissue = PAPER_TISSUE, mode_guess: dict | None = None) -> PointThreshold:
     """screened_threshold where it decides, else critical_threshold (NoRootError if no mode
     bifurcates below g_max).  g_guess: a prediction of g_cr (e.g. extrapolated from the
     neighbours) that lets the hinted modes be refined from a tight bracket.
     tissue: organoid.tissue.Tissue (default the paper's)."""
     if hints:
-        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess, tissue=tissue)
+        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess, tissue=tissue,
+                                 mode_guess=mode_guess)
         if res is not None:
             return res
     th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k, g_max=g_max,
                             tissue=tissue)
     return PointThreshold(params=params, g_cr=th.g_cr, m_cr=th.m_cr, method="fallback",
-                          refined=len(th.g_m) + len(th.no_root), m_screen=th.m_max)
+                          refined=len(th.g_m) + len(th.no_root), m_screen=th.m_max,
+                          g_m=dict(th.g_m))
 
 
 def regime_of(params: Params, m: int, g: float,
@@ -347,15 +354,17 @@ def regime_of(params: Params, m: int, g: float,
 def column_rows(alpha_R: float, alpha_gammas, alpha_k: float = 0.0,
                 g_max: float = 4.0, tissue: Tissue = PAPER_TISSUE) -> list[dict]:
     """Rows of one alpha_R column, marching up in alpha_gamma; each point is hinted by the
-    critical modes of the two previous points."""
+    critical modes of the two previous points, with g_cr and the g_m of the modes refined
+    there extrapolated as the predictions."""
     kw = {"tissue": tissue}
-    rows, prev, prev_g = [], [], []
+    rows, prev, prev_g, prev_gm = [], [], [], []
     for ag in alpha_gammas:
         p = Params(alpha_R, float(ag), alpha_k)
         row = {"alpha_R": p.alpha_R, "alpha_gamma": p.alpha_gamma, "alpha_k": p.alpha_k}
         guess = _extrapolate(prev_g, float(ag))
         try:
-            th = threshold_at(p, prev[-2:], g_max=g_max, g_guess=guess, **kw)
+            th = threshold_at(p, prev[-2:], g_max=g_max, g_guess=guess,
+                              mode_guess=_extrapolate_modes(prev_gm, float(ag)), **kw)
         except NoRootError as e:
             rows.append({**row, "g_cr": "", "m_cr": "", "regime": "", "surface_ratio": "",
                          "method": "fallback", "refined": "", "status": "no_root",
@@ -367,7 +376,23 @@ def column_rows(alpha_R: float, alpha_gammas, alpha_k: float = 0.0,
                      "status": "ok", "message": ""})
         prev.append(th.m_cr)
         prev_g.append((float(ag), th.g_cr, th.m_cr))
+        prev_gm.append((float(ag), th.g_m))
     return rows
+
+
+def _extrapolate_modes(prev, x) -> dict:
+    """{m: g_m} predicted at x: linear extrapolation from the last two points where both
+    refined m, else the last point's value."""
+    if not prev:
+        return {}
+    x1, last = prev[-1]
+    out = dict(last)
+    if len(prev) >= 2 and prev[-2][0] != x1:
+        x0, before = prev[-2]
+        for m, g1 in last.items():
+            if m in before:
+                out[m] = g1 + (g1 - before[m]) * (x - x1) / (x1 - x0)
+    return out
 
 
 def _extrapolate(prev, x):

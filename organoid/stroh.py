@@ -253,7 +253,7 @@ def default_steps(m) -> int:
     return int(np.max(mode_steps(m)))
 
 
-def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
+def _integrate_frame(m, params: Params, g, n_steps, store: bool | str = False,
                      tissue: Tissue = PAPER_TISSUE):
     """Integrate Phi' = N Phi from r_o down to r_i (6th-order Magnus).
 
