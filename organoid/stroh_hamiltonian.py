@@ -3,16 +3,17 @@
 The Stroh matrix of the disk is Hamiltonian: N = [[A, B], [C, -A^T]] with B, C symmetric
 (tests/test_stroh.py), and so are the diagonal rebalancings of organoid.stroh, the Gauss-node
 combinations of the Magnus exponent and their commutators.  Such a matrix is held as its ten
-independent entries, an array (10, n) in the order of HAM (structure of arrays: every
-operation is an elementwise one on vectors of length n, with no 4 x 4 matrix products).
+independent entries, an array (10, n) in the order of HAM (structure of arrays: the
+commutators and powers are elementwise operations on vectors of length n).
 
 Its exponential needs no scaling and squaring: the characteristic polynomial of a
 Hamiltonian 4 x 4 matrix X is even, lambda^4 - t lambda^2 + d with t = tr(X^2) / 2 and
 d = det X, so M = X^2 satisfies M^2 = t M - d I and every power M^k = alpha_k I + beta_k M
 follows from a scalar recurrence.  Then exp(X) = sum_k M^k / (2k)! + X sum_k M^k / (2k+1)!
-= c_a I + c_b M + s_a X + s_b X^3, with the four coefficients summed from the recurrence
-until the next term is below round-off relative to the eigenvalues' size (the series
-converges with the eigenvalues of X, not with its norm, which a non-normal X exceeds by far).
+= c_a I + c_b M + s_a X + s_b X^3, the four coefficients summed (by Horner) over as many
+terms as take the next one below round-off for the largest |eigenvalue| of the batch: the
+series converges with the eigenvalues of X, not with its norm, which a non-normal X exceeds
+by far.
 """
 from __future__ import annotations
 
