@@ -34,7 +34,10 @@ alpha_gamma to the next, so at each point we
 
 1. refine only the hinted modes (the neighbour's m_cr and m_cr +- 1) with
    stroh.mode_thresholds (the very routine critical_threshold uses, so their g_m are its
-   values), giving a candidate g_c, m_c;
+   values), giving a candidate g_c, m_c; along a column (and along the transition
+   bisection) each hinted mode is first bracketed around its g_m extrapolated from the
+   previous points and refined by safeguarded secant iterations on the accurate F, with the
+   same exclusion test at the lower bracket end (mode_thresholds where that fails);
 2. exclude every other mode m of 2..M (M: the 30-mode block end of critical_threshold that
    contains m_c + 10, plus one more block) and the probes 2M, 4M, 8M (<= 2000) with one
    vectorised evaluation of the bifurcation function: the mode is excluded if the pole-free
