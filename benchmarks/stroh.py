@@ -14,10 +14,8 @@ few curve points.
 from __future__ import annotations
 
 import argparse
-import cProfile
 import io
 import os
-import pstats
 import resource
 import statistics
 import sys
@@ -67,6 +65,15 @@ def _curve(num, jobs):
 
 
 def _profile(points):
+    # this directory's profile.py would shadow the standard library's, which cProfile imports
+    here = os.path.dirname(os.path.abspath(__file__))
+    saved = sys.path[:]
+    sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != here]
+    try:
+        import cProfile
+        import pstats
+    finally:
+        sys.path[:] = saved
     prof = cProfile.Profile()
     prof.enable()
     critical_threshold(0.9, 0.5, m_max=60)
