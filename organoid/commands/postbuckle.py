@@ -12,7 +12,7 @@ from ..drivers.config import (MAX_STEPS, ConfigError, ContinuationConfig, MeshCo
 from ..drivers.postbuckle import postbuckle
 from ..fem import compat
 from ..fem.energy import OrganoidModel
-from ..fem.imperfection import PERTURBATIONS
+from ..fem.imperfection import DEFAULT_DEFECT_WIDTH, PERTURBATIONS
 from ..fem.mesh import COMPUTATIONAL_KINDS
 from ..fem.problem import EIGENPAIRS
 from ..numerics.continuation import ContinuationOptions
@@ -38,6 +38,9 @@ def add_arguments(p):
     p.add_argument("--perturb", choices=PERTURBATIONS,
                    help="imperfection shape (default: stroh; not with --switch)"
                    ).noun = "perturbation"
+    p.add_argument("--defect-width", type=float, metavar="W",
+                   help="--perturb defect: the dent's angular width in radians (default "
+                        f"{DEFAULT_DEFECT_WIDTH:g}); its depth is --imperfection")
     add_fe_options(p)
     add_domain_option(p)
     add_model_options(p)
@@ -119,7 +122,7 @@ FLAGS = {
     "continuation.method": "--continuation", "continuation.landings": "--land",
     "continuation.max_steps": "--max-steps", "continuation.stop_delta_r": "--stop-delta-r",
     "continuation.switch": "--switch", "study.imperfection": "--imperfection",
-    "study.perturb": "--perturb", "study.contact": "--contact",
+    "study.perturb": "--perturb", "study.defect_width": "--defect-width", "study.contact": "--contact",
     "study.after_snap": "--after-snap",
     "study.contact_dhat": "--contact-dhat", "study.contact_kappa": "--contact-kappa",
     "output.xdmf_every": "--xdmf-every", "study.sectors": "--sectors",
@@ -173,6 +176,7 @@ def config_from_args(args) -> PostbuckleConfig:
                 max_steps=args.max_steps, stop_delta_r=args.stop_delta_r,
                 switch=args.switch),
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
+                              defect_width=args.defect_width,
                               stability=not args.no_stability, contact=args.contact,
                               after_snap=args.after_snap, contact_dhat=args.contact_dhat,
                               contact_kappa=args.contact_kappa, eigenpairs=args.eigenpairs,

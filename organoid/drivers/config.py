@@ -22,7 +22,7 @@ from pathlib import Path
 
 from ..fem.contact import ContactParams
 from ..fem.energy import PAPER_MODEL
-from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude
+from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude, check_width
 from ..fem.mesh import COMPUTATIONAL_KINDS, DEFAULT_DOMAIN, DOMAINS, MeshSpec
 from ..fem.problem import EIGENPAIRS
 from ..fem.spaces import DEFAULT_ELEMENT, check_element
@@ -186,8 +186,17 @@ class StudyConfig:
     # the ball: the largest Fourier order whose sector is computed at every state
     # (organoid.fem.sectors; None: default_sectors(l_cr), 0: the axisymmetric one only)
     sectors: int | None = None
+    # perturb "defect": its angular width (None: fem.imperfection.DEFAULT_DEFECT_WIDTH)
+    defect_width: float | None = None
 
     def __post_init__(self):
+        if self.defect_width is not None:
+            if self.perturb != "defect":
+                raise ConfigError("study.defect_width", "is the width of perturb defect")
+            try:
+                check_width(self.defect_width)
+            except ParameterError as e:
+                raise ConfigError("study.defect_width", str(e)) from None
         if self.imperfection is not None:
             try:
                 check_amplitude(self.imperfection)

@@ -21,7 +21,8 @@ from ..sphere_stroh import sphere_threshold
 from ..stroh import NoRootError, critical_threshold
 from ..fem.energy import BALL
 from ..fem import compat
-from ..fem.imperfection import check_compatible, eigenvector_imperfection, stroh_imperfection
+from ..fem.imperfection import (DEFAULT_DEFECT_WIDTH, check_compatible, defect_imperfection,
+                                eigenvector_imperfection, stroh_imperfection)
 from ..fem.mesh import build_mesh, refine_near_surface
 from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
@@ -73,10 +74,15 @@ class PostbuckleRun:
 
 
 def _imperfection(cfg, om, th):
-    """The reference perturbation of Section 5.1 (Stroh mode or FE critical eigenvector)."""
+    """The reference perturbation of Section 5.1 (Stroh mode or FE critical eigenvector),
+    or the seeded defect at Theta = 0."""
     params = cfg.params
     if cfg.imperfection == 0 or cfg.continuation.switch:
         return stroh_imperfection(om, params, th.m_cr if th else 2, th.g_cr if th else 1.0, 0.0)
+    if cfg.perturb == "defect":
+        width = cfg.study.defect_width
+        return defect_imperfection(om, params, cfg.imperfection,
+                                   DEFAULT_DEFECT_WIDTH if width is None else width)
     if th is None:
         raise ParameterError("no Stroh threshold below g = 4 at which to shape the "
                              "imperfection; set its amplitude to 0")
@@ -99,7 +105,8 @@ def run_info(cfg, comm, problem, violation, th, newton, copt, started) -> dict:
         "params": cfg.params.as_dict(), "g_max": cfg.g_max,
         "model": cfg.model.as_dict(),
         "imperfection": {"amplitude": cfg.imperfection, "type": cfg.perturb, "m": imp.m,
-                         "g": imp.g, "bc_violation": violation},
+                         "g": imp.g, "bc_violation": violation,
+                         **({"width": imp.width} if imp.width is not None else {})},
         "element": cfg.solver.element,
         "mesh": {"kind": cfg.mesh.kind, "resolution": cfg.mesh.resolution,
                  "domain": om.spec.domain, "resolve_mode": om.spec.resolve_mode,

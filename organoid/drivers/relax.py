@@ -138,6 +138,7 @@ def load_run_state(cfg, comm, th):
                                         switch=bool(info.get("switch"))),
         study=StudyConfig(imperfection=None if info.get("switch") else imp["amplitude"],
                           perturb=None if info.get("switch") else imp["type"],
+                          defect_width=None if info.get("switch") else imp.get("width"),
                           stability=False,
                           contact="ipc" if cfg.contact is not None else "none",
                           contact_dhat=None if cfg.contact is None else cfg.contact.dhat,

@@ -224,6 +224,24 @@ def _point_segment(p, a, b):
     return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
 
 
+def near_contact(v: np.ndarray, dist: float, skip: int = 2) -> np.ndarray:
+    """Which vertices of the closed polyline v (n, 2) lie within `dist` of a segment whose
+    end points are more than `skip` vertices away from them along the polyline."""
+    n = len(v)
+    a, b = v, np.roll(v, -1, axis=0)
+    ab = b - a
+    L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
+    d = v[:, None, :] - a[None, :, :]
+    t = np.clip(np.sum(d * ab[None], axis=2) / L2[None], 0.0, 1.0)
+    dist2 = np.sum((d - t[..., None] * ab[None]) ** 2, axis=2)
+    i = np.arange(n)[:, None]
+    j = np.arange(n)[None, :]
+    sep = np.minimum(np.minimum(np.abs(i - j), n - np.abs(i - j)),
+                     np.minimum(np.abs(i - j - 1), n - np.abs(i - j - 1)))
+    dist2[sep <= skip] = np.inf
+    return np.min(dist2, axis=1) < dist * dist
+
+
 def min_segment_distance(v: np.ndarray) -> float:
     """The smallest distance between two segments of the closed polyline v (N, 2) that share
     no vertex (0 if two of them cross)."""
@@ -330,6 +348,6 @@ def contact_term(problem, params: ContactParams = ContactParams()) -> ContactBar
     return ContactBarrier(boundary, dhat, kappa, ipctk=ipctk)
 
 
-__all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary",
+__all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary", "near_contact",
            "free_boundary", "contact_term", "min_segment_distance", "import_ipctk",
            "ipctk_available", "DHAT_FRACTION", "KAPPA_FACTOR"]
