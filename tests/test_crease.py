@@ -1,0 +1,145 @@
+"""The seeded defect (organoid.fem.imperfection, perturb "defect"), the crease study's
+generic pieces (organoid.drivers.crease, organoid.fem.contact.near_contact), and the
+committed crease runs against their summary and its text (paper/crease.py)."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from _helpers import ROOT, load_paper_script, load_update_readme, one_line_exit_2
+
+from organoid.drivers.config import ConfigError, StudyConfig
+from organoid.drivers.crease import crossing, onset
+from organoid.fem.contact import near_contact
+from organoid.fem.imperfection import check_width, defect_shape
+from organoid.params import ParameterError
+
+AR = 0.9
+
+
+def test_defect_shape_depth_width_and_support():
+    eps, w = 2e-3, 0.05
+    R = np.array([1.0, 1.0, 1.0, AR, 0.5, 1.0])
+    T = np.array([0.0, w, -w, 0.0, 0.0, 2 * math.pi - w])
+    d = defect_shape(R, T, AR, eps, w)
+    ur = d[0] * np.cos(T) + d[1] * np.sin(T)
+    ut = -d[0] * np.sin(T) + d[1] * np.cos(T)
+    assert ur[0] == pytest.approx(-eps, rel=1e-14)            # inward, depth eps on the axis
+    assert ur[1] == pytest.approx(-eps * math.exp(-0.5), rel=1e-14)   # the width
+    assert ur[2] == pytest.approx(ur[1], rel=1e-14)           # even about the axis
+    assert ur[5] == pytest.approx(ur[1], rel=1e-12)           # 2 pi periodic
+    assert ur[3] == 0 and ur[4] == 0                          # nothing in the lumen
+    assert np.all(np.abs(ut) < 1e-18)                         # radial
+    # on the symmetry edges the dent has no e_2 component (the half disk's conditions)
+    edge = defect_shape(np.linspace(0, 1, 7), np.full(7, math.pi), AR, eps, w)
+    assert np.all(edge[1] == 0) and np.all(defect_shape(np.ones(1), np.zeros(1), AR, eps,
+                                                       w)[1] == 0)
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.1, 4.0, float("nan"), "x"])
+def test_defect_width_validated(bad):
+    with pytest.raises(ParameterError):
+        check_width(bad)
+    with pytest.raises(ConfigError):
+        StudyConfig(perturb="defect", defect_width=bad)
+
+
+def test_defect_width_needs_the_defect():
+    with pytest.raises(ConfigError, match="defect"):
+        StudyConfig(perturb="stroh", defect_width=0.1)
+
+
+@pytest.mark.fem
+@pytest.mark.parametrize("domain", ["half", "disk"])
+def test_defect_imperfection_on_the_mesh(domain):
+    """Compatible with the Dirichlet conditions, largest at R = 1 on the axis, amplitude
+    eps, and confined to the cortex near Theta = 0."""
+    from organoid.fem.imperfection import check_compatible, defect_imperfection
+    from organoid.fem.mesh import build_mesh, dof_coordinates
+    from organoid.params import Params
+    om = build_mesh(AR, "coarse", "polar", domain=domain)
+    eps, w = 3e-3, 0.1
+    imp = defect_imperfection(om, Params(AR, 0.0), eps, w)
+    assert imp.kind == "defect" and imp.width == w and imp.amplitude == eps
+    assert check_compatible(imp, om) < 1e-14
+    V = imp.dX.function_space
+    xi = dof_coordinates(V, om)
+    vals = imp.dX.x.array.reshape(-1, 2)
+    norm = np.linalg.norm(vals, axis=1)
+    k = int(np.argmax(norm))
+    assert norm[k] == pytest.approx(eps, rel=1e-12)
+    R, T = xi[:, 0], np.angle(np.exp(1j * xi[:, 1]))
+    assert R[k] == pytest.approx(1.0) and abs(T[k]) < 1e-12
+    assert np.all(norm[R < AR - 1e-12] == 0)
+    assert np.all(norm[np.abs(T) > 6 * w] < 1e-6 * eps)
+
+
+def test_defect_options_reach_postbuckle(capsys, tmp_path):
+    base = ["postbuckle", "--alpha-R", "0.9", "--g-max", "1.2", "--resolution", "coarse",
+            "--out", str(tmp_path / "o")]
+    one_line_exit_2(base + ["--perturb", "defect", "--defect-width", "0"], capsys,
+                    ["--defect-width"])
+    one_line_exit_2(base + ["--defect-width", "0.1"], capsys, ["--defect-width"])
+
+
+def test_near_contact_finds_the_touching_points_only():
+    """Two long sides of a thin closed rectangle, 0.01 apart: every vertex is near the
+    opposite side but those at the short ends, whose nearby segments are their neighbours
+    along the polyline (which do not count)."""
+    x = np.linspace(0, 1, 21)
+    top = np.stack([x, np.full_like(x, 0.01)], axis=1)
+    bottom = np.stack([x[::-1], np.zeros_like(x)], axis=1)
+    v = np.vstack([top, bottom])
+    near = near_contact(v, 0.02)
+    assert np.all(near[2:19]) and np.all(near[23:40])
+    assert not np.any(near[[0, 20, 21, 41]])
+    assert not np.any(near_contact(v, 0.005))
+    # a circle: no vertex near a segment but its own neighbours
+    t = np.linspace(0, 2 * math.pi, 40, endpoint=False)
+    assert not np.any(near_contact(np.stack([np.cos(t), np.sin(t)], axis=1), 0.1))
+
+
+def test_crossing_interpolates_the_sign_change():
+    g = np.array([1.2, 1.3, 1.4, 1.5])
+    assert crossing(g, 2.0 * (g - 1.37)) == pytest.approx(1.37)
+    assert crossing(g[::-1], (2.0 * (g - 1.37))[::-1]) == pytest.approx(1.37)
+    assert crossing(g, g - 1.0) is None
+
+
+def test_onset_is_the_first_state_in_contact():
+    rows = [{"g": 1.0 + 0.1 * k, "contact_pairs": c, "depth0": 0.01 * k,
+             "contact_length": 0.0} for k, c in enumerate([0, 0, 3, 0, 5])]
+    o = onset(rows)
+    assert o["g"] == pytest.approx(1.2) and o["g_before"] == pytest.approx(1.1)
+    assert onset(rows[:2]) is None
+
+
+# ---- the committed runs, their summary and its text --------------------------------------
+crease = load_paper_script("crease")
+
+
+def _committed():
+    if not crease.SUMMARY.exists():
+        pytest.skip("no committed crease summary")
+    return json.loads(crease.SUMMARY.read_text())
+
+
+def test_summary_is_computed_from_the_run_directories():
+    assert _committed() == json.loads(json.dumps(crease.summary()))
+
+
+def test_every_case_ran_every_defect_depth():
+    data = _committed()
+    assert {c["case"] for c in data["cases"]} == set(crease.CASES)
+    for c in data["cases"]:
+        assert [r["eps"] for r in c["runs"]] == list(crease.AMPLITUDES)
+        for r in c["runs"]:
+            assert r["status"] in ("completed", "failed")
+
+
+def test_the_page_shows_the_summary():
+    page = ROOT / "docs" / "results" / "beyond.md"
+    shown, written = load_update_readme().blocks(page)["crease"]
+    assert written is not None and shown == written.strip("\n")
+    assert written.strip() == crease.markdown(_committed()).strip()
