@@ -47,6 +47,8 @@ from .postbuckle import stroh_threshold
 
 # the sizes of a push off a fold (largest radial displacement, in units of the outer radius)
 PUSHES = (2e-3, 5e-3, 1e-2, 2e-2)
+# the proximal weights tried, in turn, to carry a state onto another g (Settler.project)
+PROJECTION_ETAS = (1e2, 1e3, 1e4, 1e5, 1e6)
 UP_COLUMNS = ("g", "how", "descent_steps", "energy", "depth0", "delta_r", "contact_pairs",
               "contact_length", "min_distance", "sulci", "stable", "negative_directions",
               "negative_directions_antisymmetric", "lambda_min", "eigen_check")
@@ -150,8 +152,10 @@ class Settler:
     direction or cannot go on, the descent at fixed g to a stable state; the stability of
     what it ends on."""
 
-    def __init__(self, problem, options: DescentOptions, dg_min: float = 1e-4, log=None):
-        self.problem, self.options, self.dg_min, self.log = problem, options, dg_min, log
+    def __init__(self, problem, options: DescentOptions, dg_min: float = 1e-4,
+                 dg_max: float = 0.05, log=None):
+        self.problem, self.options, self.log = problem, options, log
+        self.dg_min, self.dg_max = dg_min, dg_max
         self.stability = problem.state_stability()
         self.metric = displacement_metric(problem.om)
         self.key = 0
@@ -164,18 +168,54 @@ class Settler:
         """Newton steps from problem.g up or down to g; None when there, else the g of the
         failed smallest step (problem.w, problem.g at the last converged state)."""
         pb = self.problem
-        h = g - pb.g
+        h = math.copysign(min(abs(g - pb.g), self.dg_max), g - pb.g)
         while abs(g - pb.g) > 1e-12:
             step = math.copysign(min(abs(h), abs(g - pb.g)), h)
             g0 = pb.g
             pb.set_g(g0 + step)
             if polish(pb):
+                h = math.copysign(min(2 * abs(h), self.dg_max), h)
                 continue
             pb.set_g(g0)
             if abs(step) <= self.dg_min:
                 return g0 + step
             h = step / 2
         return None
+
+    def project(self, g: float) -> bool:
+        """From the state at another g: the stationary point at g of
+        Pi_g(w) + eta/2 d(w, w_k), w_k the state, for eta in PROJECTION_ETAS (the first that
+        converges): a state that satisfies the constraints at g (the multiplier term of
+        the energy vanishes), near w_k, from which a descent at g is a descent of the
+        physical energy.  False (state unchanged) if none converges."""
+        import dolfinx.fem as fem
+        from ..numerics.newton import ConvergenceError, EquilibriumSolver
+        from ..numerics.petsctools import PREFIXES
+        from ..numerics.terms import as_terms
+        pb = self.problem
+        x0 = pb.vector().copy()
+        w_k = fem.Function(pb.W)
+        w_k.x.array[:] = pb.w.x.array
+        eta = fem.Constant(pb.om.mesh, compat.PETSc.ScalarType(1.0))
+        solver = EquilibriumSolver(pb.energy.total + 0.5 * eta * self.metric(pb.w, w_k), pb.w,
+                                   pb.bcs, self.options.newton, prefix=PREFIXES["descent"],
+                                   petsc_options=pb.petsc_options,
+                                   terms=as_terms(pb.terms(), pb.comm))
+        pb.set_g(g)
+        try:
+            for value in PROJECTION_ETAS:
+                eta.value = value
+                try:
+                    solver.solve()
+                    if self.log:
+                        self.log(f"projected onto g = {g:.6f} with eta {value:g}")
+                    return True
+                except ConvergenceError:
+                    pb.set_vector(x0)
+            return False
+        finally:
+            solver.destroy()
+            x0.destroy()
 
     def descend(self):
         br = descend(self.problem.continuation_problem(), self.metric,
@@ -246,6 +286,17 @@ class Settler:
                 steps += n
                 return ("descent" if ok else "failed"), steps, self.stab()
             how = "descent"
+            g0, x0 = self.problem.g, self.problem.vector().copy()
+            try:
+                if self.project(g):
+                    ok, n = self.descend()
+                    steps += n
+                    if ok:
+                        return how, steps, self.stab()
+                self.problem.set_vector(x0)   # back to the last state Newton reached
+                self.problem.set_g(g0)
+            finally:
+                x0.destroy()
             if not self.over_fold():
                 return "failed", steps, self.stab()
             steps += 1
