@@ -173,7 +173,7 @@ def markdown(data: dict) -> str:
                 s = (f"contact at g = {_g(r['onset_g'])} (furrow depth at the defect "
                      f"{_g(r['onset_depth_before'], 4)} at g = {_g(r['onset_g_before'])}, "
                      f"{_g(r['onset_depth'], 4)} there; reached by "
-                     f"{'a descent: the smooth state lost stability' if r['onset_how'] == 'descent' else 'Newton'})")
+                     f"{'the descent, where Newton could not follow the smooth state' if r['onset_how'] == 'descent' else 'Newton'})")
                 if r["creased_perfect"] == 0:
                     s += ("; without the defect every creased state relaxes back to the "
                           f"radial one ({r['perfect_relaxed']} tried): no creased state of "

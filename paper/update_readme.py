@@ -197,7 +197,7 @@ GENERATED = {"linear_summary": _linear_summary, "postbuckling_summary": _postbuc
              "sphere_3d_check": _from_json("sphere_3d_check"),
              "findings_answer": _from_findings("answer_markdown"),
              "findings_convergence": _from_findings("convergence_markdown"),
-             "distinct_states": _distinct_states}
+             "distinct_states": _distinct_states, "crease": _from_json("crease")}
 # README.md's blocks generated from the data (paths relative to the repository root)
 README_GENERATED = {"readme_answer": _from_findings("readme_markdown")}
 
