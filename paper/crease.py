@@ -33,10 +33,10 @@ WIDTH = 0.05
 RESOLUTION = "coarse"
 REFINE = (0.5, 3)
 CASES = {
-    "crease_aR0.9_ag0_coarse": dict(alpha_R=0.9, alpha_gamma=0.0, g_start=1.6, g_stop=1.85,
-                                    dg=0.01, g_floor=1.3),
-    "crease_aR0.9_ag0.5_coarse": dict(alpha_R=0.9, alpha_gamma=0.5, g_start=1.9,
-                                      g_stop=2.3, dg=0.01, g_floor=1.3),
+    "crease_aR0.9_ag0_coarse": dict(alpha_R=0.9, alpha_gamma=0.0, g_start=1.6, g_stop=1.8,
+                                    dg=0.02, g_floor=1.3),
+    "crease_aR0.9_ag0.5_coarse": dict(alpha_R=0.9, alpha_gamma=0.5, g_start=2.0,
+                                      g_stop=2.26, dg=0.02, g_floor=1.3),
 }
 
 
@@ -170,10 +170,11 @@ def markdown(data: dict) -> str:
             if r["onset_g"] is None:
                 s = (f"no contact up to g = {_g(r['g_reached'])} (status {r['status']})")
             else:
+                how = ("the descent, where Newton could not follow the smooth state"
+                       if r["onset_how"] == "descent" else "Newton")
                 s = (f"contact at g = {_g(r['onset_g'])} (furrow depth at the defect "
                      f"{_g(r['onset_depth_before'], 4)} at g = {_g(r['onset_g_before'])}, "
-                     f"{_g(r['onset_depth'], 4)} there; reached by "
-                     f"{'the descent, where Newton could not follow the smooth state' if r['onset_how'] == 'descent' else 'Newton'})")
+                     f"{_g(r['onset_depth'], 4)} there; reached by {how})")
                 if r["creased_perfect"] == 0:
                     s += ("; without the defect every creased state relaxes back to the "
                           f"radial one ({r['perfect_relaxed']} tried): no creased state of "

@@ -160,7 +160,16 @@ class Settler:
         self.metric = displacement_metric(problem.om)
         self.key = 0
 
+    def fresh(self):
+        """A new StateStability of the problem: one kept across states reported, after an
+        on-axis contact, an antisymmetric inertia with fewer negative pivots than pressure
+        unknowns at states where a new one finds the right count (also at the radial
+        state after it), so every state is judged by a stability object of its own."""
+        self.stability.destroy()
+        self.stability = self.problem.state_stability()
+
     def stab(self) -> dict:
+        self.fresh()
         self.key += 1
         return self.stability.at((self.key, self.problem.g))
 
@@ -218,6 +227,7 @@ class Settler:
             x0.destroy()
 
     def descend(self):
+        self.fresh()
         br = descend(self.problem.continuation_problem(), self.metric,
                      self.stability.descent_stability(), self.options,
                      scale=push_scale(self.problem.probe), log=self.log)
@@ -232,6 +242,7 @@ class Settler:
         smallest size (PUSHES, in the largest radial displacement) that lowers the energy
         and leads the descent to another state than the start; False if none does."""
         pb = self.problem
+        self.fresh()
         st = self.stability.descent_stability()
         st.spectrum(nev=2, target=-1e-3)
         pairs = st.eigenvectors()
