@@ -96,6 +96,22 @@ def _rows(path: Path) -> list:
         return list(csv.DictReader(f))
 
 
+def _int(v):
+    x = _num(v)
+    return None if x != x else int(x)
+
+
+def _bracket(creased, g_E):
+    """The two comparison rows whose g bracket g_E (None without g_E)."""
+    if g_E is None:
+        return None
+    rows = sorted(creased, key=lambda c: _num(c["g"]))
+    for a, b in zip(rows, rows[1:]):
+        if _num(a["g"]) <= g_E <= _num(b["g"]):
+            return [a, b]
+    return None
+
+
 def summarise_case(d: Path) -> dict:
     """One case's summary from its run directory."""
     from organoid.drivers.crease import crossing
@@ -116,6 +132,14 @@ def summarise_case(d: Path) -> dict:
         first_contact = next((u for u in ups if int(_num(u["contact_pairs"])) > 0), None)
         k = ups.index(first_contact) if first_contact else None
         unstable = [u for u in ups if u["how"] == "descent"]
+        # rows whose inertia failed its check (a sector with fewer negative pivots than
+        # pressure unknowns: a negative count) or could not be computed
+        bad = [x for x in ups + cs for key in ("negative_directions",
+                                               "negative_directions_antisymmetric",
+                                               "radial_negative_directions",
+                                               "crease_negative_directions")
+               if key in x and x[key] not in ("", None) and _num(x[key]) < 0]
+        bracket = _bracket(creased, g_E)
         runs.append({
             "eps": eps, "status": r["status"], "g_reached": _num(ups[-1]["g"]) if ups else None,
             "states": len(ups), "g_c": r["stroh"]["g_cr"], "m_c": r["stroh"]["m_cr"],
@@ -134,6 +158,14 @@ def summarise_case(d: Path) -> dict:
             "lowest_creased_below_radial_g": min((_num(c["g"]) for c in below), default=None),
             "energy_difference_min": min((_num(c["energy_difference"]) for c in creased),
                                          default=None),
+            "onset_stable": _int(first_contact["stable"]) if first_contact else None,
+            "onset_negative_directions": _int(first_contact["negative_directions"])
+            if first_contact else None,
+            "radial_stable_at_g_E": None if bracket is None else
+            all(_int(c["radial_stable"]) == 1 for c in bracket),
+            "crease_stable_at_g_E": None if bracket is None else
+            [_int(c["crease_stable"]) for c in bracket],
+            "inertia_check_failed": len(bad),
         })
     out["runs"] = runs
     onsets = [r["onset_g"] for r in runs if r["onset_g"] is not None]
@@ -185,7 +217,13 @@ def markdown(data: dict) -> str:
                           f"{_g(min(r['creased_perfect_g']))} to "
                           f"{_g(max(r['creased_perfect_g']))}); ")
                     if r["g_E"] is not None:
-                        s += f"energy crossing g_E = {_g(r['g_E'], 4)} (interpolated)"
+                        stab = {1: "stable", 0: "unstable", None: "unknown"}
+                        s += (f"energy crossing g_E = {_g(r['g_E'], 4)} (interpolated); there "
+                              f"the radial state is "
+                              f"{'stable' if r['radial_stable_at_g_E'] else 'not stable'}, "
+                              f"the creased state "
+                              + " / ".join(stab[x] for x in r["crease_stable_at_g_E"])
+                              + " at the bracketing g")
                     elif r["energy_difference_min"] is not None and \
                             r["energy_difference_min"] < 0:
                         s += ("creased below the radial state at every such g "
@@ -193,6 +231,13 @@ def markdown(data: dict) -> str:
                               "crossing within them")
                     else:
                         s += "creased above the radial state at every such g"
+            if r["onset_g"] is not None:
+                s += (f"; at the onset the defected state is "
+                      f"{'stable' if r['onset_stable'] == 1 else 'not stable'} "
+                      f"({r['onset_negative_directions']} negative directions, full disk)")
+            if r["inertia_check_failed"]:
+                s += (f"; {r['inertia_check_failed']} stability values failed the inertia "
+                      "check (negative counts)")
             out.append(f"  * eps = {r['eps']:g}: {s}.")
         if c["onset_spread"] is not None:
             out.append(f"  * spread of the onset over the defect depths: "
