@@ -36,7 +36,7 @@ CASES = {
     "crease_aR0.9_ag0_coarse": dict(alpha_R=0.9, alpha_gamma=0.0, g_start=1.6, g_stop=1.8,
                                     dg=0.02, g_floor=1.3),
     "crease_aR0.9_ag0.5_coarse": dict(alpha_R=0.9, alpha_gamma=0.5, g_start=2.0,
-                                      g_stop=2.26, dg=0.02, g_floor=1.3),
+                                      g_stop=2.26, dg=0.02, g_floor=1.3, after_onset=2),
 }
 
 
@@ -69,7 +69,7 @@ def run_case(name: str, log=print) -> dict:
             cfg = CreaseConfig(Params(c["alpha_R"], c["alpha_gamma"]), amplitude=eps,
                                g_start=c["g_start"], g_stop=c["g_stop"], dg=c["dg"],
                                width=WIDTH, resolution=RESOLUTION, refine=REFINE,
-                               g_floor=c["g_floor"])
+                               g_floor=c["g_floor"], after_onset=c.get("after_onset"))
             info = crease_study(cfg, log=log, on_row=writer("up", eps),
                                 on_compare=writer("compare", eps))
             info.pop("up")

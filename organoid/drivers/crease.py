@@ -77,6 +77,8 @@ class CreaseConfig:
     descent: DescentOptions = DescentOptions()
     compare: bool = True
     g_floor: float | None = None   # the creased state followed down to here (None: g_start)
+    # the upward sweep ends this many steps past the first state in contact (None: at g_stop)
+    after_onset: int | None = None
     petsc_options: dict | None = None
 
     def __post_init__(self):
@@ -385,6 +387,11 @@ def crease_study(cfg: CreaseConfig, comm=None, log=None, on_row=None, on_compare
                 log(f"up g = {g:.4f}: {how}, depth0 {row['depth0']:.4g}, contact pairs "
                     f"{row['contact_pairs']}, energy {row['energy']:.10g}")
             if how == "failed":
+                break
+            first = next((k for k, r in enumerate(up) if r["contact_pairs"] > 0), None)
+            if cfg.after_onset is not None and first is not None \
+                    and len(up) - 1 - first >= cfg.after_onset:
+                status = "completed"
                 break
         else:
             status = "completed"
