@@ -5,12 +5,12 @@ For each case (alpha_R, alpha_gamma) and each defect depth eps, the defected pro
 followed up in g with IPC self-contact on the coarse half-disk mesh refined near the free
 boundary at Theta = 0; where it creases, the same mesh without the defect is relaxed from
 the creased state and its energy compared with the radial state's.  Each case is one run
-directory paper/figures/beyond/crease_<case>/ (up.csv, compare.csv: one row per state, the
-column eps naming the defect; run.json: the parameters and, per eps, onset, g_E, status).
+directory paper/figures/beyond/crease_<case>/, with a directory eps<EPS> per defect depth
+(up.csv, compare.csv: one row per state; run.json: the parameters, onset, g_E, status).
 The summary paper/figures/crease.json is computed from those directories, and its text
 (`markdown`) is the block `crease` of docs/results/beyond.md (paper/update_readme.py).
 
-    python paper/crease.py --case crease_aR0.9_ag0_coarse   # one case (long)
+    python paper/crease.py --case crease_aR0.9_ag0_coarse [--eps EPS]   # one case (long)
     python paper/crease.py --summary                         # crease.json from the runs
 """
 from __future__ import annotations
@@ -27,8 +27,11 @@ OUT = HERE / "figures" / "beyond"
 SUMMARY = HERE / "figures" / "crease.json"
 
 # the defect depths (in units of the outer radius; the cortex is 1 - alpha_R = 0.1 thick),
-# its angular width, the mesh and the sweep in g of each case
+# its angular width, the mesh and the sweep in g of each case.  The largest depth is the
+# full study (up to one step past the onset, the comparison without the defect, the creased
+# state followed down); the smaller ones go up to the onset only (does it move with eps?).
 AMPLITUDES = (4e-3, 2e-3, 1e-3)
+FULL = 4e-3
 WIDTH = 0.05
 RESOLUTION = "coarse"
 REFINE = (0.5, 3)
@@ -36,49 +39,52 @@ CASES = {
     "crease_aR0.9_ag0_coarse": dict(alpha_R=0.9, alpha_gamma=0.0, g_start=1.6, g_stop=1.8,
                                     dg=0.02, g_floor=1.3),
     "crease_aR0.9_ag0.5_coarse": dict(alpha_R=0.9, alpha_gamma=0.5, g_start=2.0,
-                                      g_stop=2.26, dg=0.02, g_floor=1.3, after_onset=2),
+                                      g_stop=2.26, dg=0.02, g_floor=1.3),
 }
 
 
-def run_case(name: str, log=print) -> dict:
-    """Run every defect depth of case `name` into OUT/name (rewritten as it goes)."""
+def eps_dir(name: str, eps: float) -> Path:
+    return OUT / name / f"eps{eps:g}"
+
+
+def run_case(name: str, eps: float, log=print) -> dict:
+    """Run defect depth eps of case `name` into OUT/name/eps<eps> (rows written as they
+    come; run.json at the end)."""
     from organoid.drivers.crease import COMPARE_COLUMNS, UP_COLUMNS, CreaseConfig, crease_study
     from organoid.params import Params
 
     c = CASES[name]
-    d = OUT / name
+    d = eps_dir(name, eps)
     d.mkdir(parents=True, exist_ok=True)
-    record = {"case": name, "alpha_R": c["alpha_R"], "alpha_gamma": c["alpha_gamma"],
-              "resolution": RESOLUTION, "refine": list(REFINE), "width": WIDTH,
-              "command": f"python paper/crease.py --case {name}", "runs": []}
-    files = {}
-    writers = {}
+    full = eps == FULL
+    files, writers = {}, {}
     for key, cols in (("up", UP_COLUMNS), ("compare", COMPARE_COLUMNS)):
         files[key] = open(d / f"{key}.csv", "w", newline="")
-        writers[key] = csv.DictWriter(files[key], fieldnames=("eps",) + cols)
+        writers[key] = csv.DictWriter(files[key], fieldnames=cols)
         writers[key].writeheader()
 
-    def writer(key, eps):
+    def writer(key):
         def write(row):
-            writers[key].writerow({"eps": eps, **row})
+            writers[key].writerow(row)
             files[key].flush()
         return write
 
     try:
-        for eps in AMPLITUDES:
-            cfg = CreaseConfig(Params(c["alpha_R"], c["alpha_gamma"]), amplitude=eps,
-                               g_start=c["g_start"], g_stop=c["g_stop"], dg=c["dg"],
-                               width=WIDTH, resolution=RESOLUTION, refine=REFINE,
-                               g_floor=c["g_floor"], after_onset=c.get("after_onset"))
-            info = crease_study(cfg, log=log, on_row=writer("up", eps),
-                                on_compare=writer("compare", eps))
-            info.pop("up")
-            info.pop("compare")
-            record["runs"].append({"eps": eps, **info})
-            (d / "run.json").write_text(json.dumps(record, indent=1, default=str))
+        cfg = CreaseConfig(Params(c["alpha_R"], c["alpha_gamma"]), amplitude=eps,
+                           g_start=c["g_start"], g_stop=c["g_stop"], dg=c["dg"],
+                           width=WIDTH, resolution=RESOLUTION, refine=REFINE,
+                           g_floor=c["g_floor"], after_onset=1 if full else 0, compare=full)
+        info = crease_study(cfg, log=log, on_row=writer("up"), on_compare=writer("compare"))
     finally:
         for f in files.values():
             f.close()
+    info.pop("up")
+    info.pop("compare")
+    record = {"case": name, "eps": eps, "alpha_R": c["alpha_R"],
+              "alpha_gamma": c["alpha_gamma"], "resolution": RESOLUTION, "refine": list(REFINE),
+              "width": WIDTH, "command": f"python paper/crease.py --case {name} --eps {eps:g}",
+              **info}
+    (d / "run.json").write_text(json.dumps(record, indent=1, default=str))
     return record
 
 
@@ -113,18 +119,20 @@ def _bracket(creased, g_E):
 
 
 def summarise_case(d: Path) -> dict:
-    """One case's summary from its run directory."""
+    """One case's summary from its run directory (a directory eps<eps> per defect depth,
+    those that finished)."""
     from organoid.drivers.crease import crossing
-    info = json.loads((d / "run.json").read_text())
-    up, comp = _rows(d / "up.csv"), _rows(d / "compare.csv")
-    out = {k: info[k] for k in ("case", "alpha_R", "alpha_gamma", "resolution", "refine",
-                                "width", "command")}
+    done = [json.loads((e / "run.json").read_text()) for e in sorted(d.glob("eps*"))
+            if (e / "run.json").exists()]
+    done.sort(key=lambda r: -r["eps"])
+    out = {k: done[0][k] for k in ("case", "alpha_R", "alpha_gamma", "resolution", "refine",
+                                   "width")}
     out["run"] = str(d.relative_to(HERE.parent))
     runs = []
-    for r in info["runs"]:
+    for r in done:
         eps = r["eps"]
-        ups = [u for u in up if _num(u["eps"]) == eps]
-        cs = [c for c in comp if _num(c["eps"]) == eps]
+        e = d / f"eps{eps:g}"
+        ups, cs = _rows(e / "up.csv"), _rows(e / "compare.csv")
         creased = [c for c in cs if int(_num(c["contact_pairs"])) > 0]
         g_E = crossing([_num(c["g"]) for c in creased],
                        [_num(c["energy_difference"]) for c in creased])
@@ -141,7 +149,8 @@ def summarise_case(d: Path) -> dict:
                if key in x and x[key] not in ("", None) and _num(x[key]) < 0]
         bracket = _bracket(creased, g_E)
         runs.append({
-            "eps": eps, "status": r["status"], "g_reached": _num(ups[-1]["g"]) if ups else None,
+            "eps": eps, "command": r["command"], "compared": bool(r["config"]["compare"]),
+            "status": r["status"], "g_reached": _num(ups[-1]["g"]) if ups else None,
             "states": len(ups), "g_c": r["stroh"]["g_cr"], "m_c": r["stroh"]["m_cr"],
             "dofs": r["dofs"], "h_min": r["mesh"]["h_min"],
             "onset_g": _num(first_contact["g"]) if first_contact else None,
@@ -174,7 +183,8 @@ def summarise_case(d: Path) -> dict:
 
 
 def summary() -> dict:
-    cases = [summarise_case(OUT / name) for name in CASES if (OUT / name / "run.json").exists()]
+    cases = [summarise_case(OUT / name) for name in CASES
+             if any((e / "run.json").exists() for e in (OUT / name).glob("eps*"))]
     return {"source": "paper/crease.py --summary", "cases": cases}
 
 
@@ -188,7 +198,8 @@ def markdown(data: dict) -> str:
            "(`python paper/crease.py --summary`, from the run directories named below). "
            "Seeded defect: an inward dent of depth eps at R = 1, Theta = 0; half disk, "
            "IPC self-contact on; onset = first g of the upward sweep (steps dg) at which "
-           "the free boundary is in contact at the defect; g_E = where the energy of the "
+           "the free boundary is in contact at the defect (the sweep ends one step past it); "
+           "g_E = where the energy of the "
            "creased state of the body without the defect crosses the radial state's "
            "(interpolated linearly between computed g).", ""]
     for c in data["cases"]:
@@ -207,7 +218,9 @@ def markdown(data: dict) -> str:
                 s = (f"contact at g = {_g(r['onset_g'])} (furrow depth at the defect "
                      f"{_g(r['onset_depth_before'], 4)} at g = {_g(r['onset_g_before'])}, "
                      f"{_g(r['onset_depth'], 4)} there; reached by {how})")
-                if r["creased_perfect"] == 0:
+                if not r["compared"]:
+                    s += "; up to the onset only (not compared without the defect)"
+                elif r["creased_perfect"] == 0:
                     s += ("; without the defect every creased state relaxes back to the "
                           f"radial one ({r['perfect_relaxed']} tried): no creased state of "
                           "the perfect body on this mesh")
@@ -248,10 +261,12 @@ def markdown(data: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", choices=sorted(CASES))
+    ap.add_argument("--eps", type=float, choices=AMPLITUDES)
     ap.add_argument("--summary", action="store_true")
     args = ap.parse_args(argv)
     if args.case:
-        run_case(args.case, log=lambda m: print(m, flush=True))
+        for eps in (AMPLITUDES if args.eps is None else (args.eps,)):
+            run_case(args.case, eps, log=lambda m: print(m, flush=True))
     if args.summary or not args.case:
         SUMMARY.write_text(json.dumps(summary(), indent=1) + "\n")
         print(f"wrote {SUMMARY}")

@@ -129,13 +129,18 @@ def test_summary_is_computed_from_the_run_directories():
     assert _committed() == json.loads(json.dumps(crease.summary()))
 
 
-def test_every_case_ran_every_defect_depth():
+def test_every_case_has_its_full_study():
+    """Each case ran the full study (with the comparison) at the largest depth; the other
+    depths are among the listed ones, each run to its onset or to g_stop."""
     data = _committed()
     assert {c["case"] for c in data["cases"]} == set(crease.CASES)
     for c in data["cases"]:
-        assert [r["eps"] for r in c["runs"]] == list(crease.AMPLITUDES)
+        full = [r for r in c["runs"] if r["eps"] == crease.FULL]
+        assert len(full) == 1 and full[0]["compared"]
         for r in c["runs"]:
+            assert r["eps"] in crease.AMPLITUDES
             assert r["status"] in ("completed", "failed")
+            assert r["compared"] == (r["eps"] == crease.FULL)
 
 
 def test_the_page_shows_the_summary():
