@@ -17,7 +17,8 @@ self-contact barrier in the energy (a furrow on the axis touches its own mirror 
    relaxed at the same g; where it stays creased (in contact), it is a creased state of
    the perfect body, and its energy is compared with the radial state's, both with the
    barrier term included.  From the lowest such g the creased state is followed down in g
-   until it opens (no contact) or g_start.  g_E, the g where the energies cross, is
+   until it opens (no contact; the step halved
+   twice there) or g_floor.  g_E, the g where the energies cross, is
    interpolated linearly between the two computed g that bracket it (said so).
 
 Nothing here tunes the defect or the mesh: the caller gives them and the result says what
@@ -447,16 +448,26 @@ def _compare(flat, settle_flat, up, states, cfg, log, on_compare) -> list:
             first = (g, flat.vector().copy())
     if first is None:
         return rows
-    g, start = first
-    flat.set_vector(start)
-    start.destroy()
+    g, last = first
+    flat.set_vector(last)
     floor = cfg.g_start if cfg.g_floor is None else cfg.g_floor
-    while g - cfg.dg > floor - 1e-12:
-        g = g - cfg.dg
-        how, _, st = settle_flat(g)
-        row = record(g, "down", how, st)
-        if how == "failed" or row["contact_pairs"] == 0:
-            break
+    step = cfg.dg
+    try:
+        while g - step > floor - 1e-12:
+            how, _, st = settle_flat(g - step)
+            row = record(g - step, "down", how, st)
+            if how != "failed" and row["contact_pairs"] > 0:
+                g = g - step
+                flat.vector().copy(last)
+                continue
+            if step <= cfg.dg / 4 * (1 + 1e-9):
+                break
+            # opened (or failed): back to the last creased state, half the step
+            step /= 2
+            flat.set_vector(last)
+            flat.set_g(g)
+    finally:
+        last.destroy()
     return rows
 
 
