@@ -175,6 +175,14 @@ def summarise_case(d: Path) -> dict:
             "crease_stable_at_g_E": None if bracket is None else
             [_int(c["crease_stable"]) for c in bracket],
             "inertia_check_failed": len(bad),
+            "onset_negative_antisymmetric": _int(first_contact[
+                "negative_directions_antisymmetric"]) if first_contact else None,
+            "creased_perfect_negative_directions": sorted({_int(c["crease_negative_directions"])
+                                                          for c in creased}),
+            "creased_perfect_stable": [_int(c["crease_stable"]) for c in creased],
+            "opens_at": max((_num(c["g"]) for c in cs
+                             if c["sweep"] == "down" and int(_num(c["contact_pairs"])) == 0),
+                            default=None),
         })
     out["runs"] = runs
     onsets = [r["onset_g"] for r in runs if r["onset_g"] is not None]
@@ -244,10 +252,18 @@ def markdown(data: dict) -> str:
                               "crossing within them")
                     else:
                         s += "creased above the radial state at every such g"
+                    nd = ", ".join(map(str, r["creased_perfect_negative_directions"]))
+                    ok = all(x == 1 for x in r["creased_perfect_stable"])
+                    s += (f"; these creased states are {'stable' if ok else 'not stable'} on "
+                          f"the full disk ({nd} negative directions)")
+                    if r["opens_at"] is not None:
+                        s += ("; followed down, the crease opens (no contact) at g = "
+                              f"{_g(r['opens_at'])}")
             if r["onset_g"] is not None:
                 s += (f"; at the onset the defected state is "
                       f"{'stable' if r['onset_stable'] == 1 else 'not stable'} "
-                      f"({r['onset_negative_directions']} negative directions, full disk)")
+                      f"({r['onset_negative_directions']} negative directions on the full disk, "
+                      f"{r['onset_negative_antisymmetric']} of them antisymmetric)")
             if r["inertia_check_failed"]:
                 s += (f"; {r['inertia_check_failed']} stability values failed the inertia "
                       "check (negative counts)")
