@@ -175,6 +175,9 @@ def summarise_case(d: Path) -> dict:
             "crease_stable_at_g_E": None if bracket is None else
             [_int(c["crease_stable"]) for c in bracket],
             "inertia_check_failed": len(bad),
+            "final_depth": _num(ups[-1]["depth0"]) if ups else None,
+            "final_sulci": _int(ups[-1]["sulci"]) if ups else None,
+            "final_stable": _int(ups[-1]["stable"]) if ups else None,
             "onset_negative_antisymmetric": _int(first_contact[
                 "negative_directions_antisymmetric"]) if first_contact else None,
             "creased_perfect_negative_directions": sorted({_int(c["crease_negative_directions"])
@@ -219,7 +222,15 @@ def markdown(data: dict) -> str:
                    f"m = {r0['m_c']}):")
         for r in c["runs"]:
             if r["onset_g"] is None:
-                s = (f"no contact up to g = {_g(r['g_reached'])} (status {r['status']})")
+                s = f"no contact up to g = {_g(r['g_reached'])} (status {r['status']})"
+                if r["first_descent_g"] is not None:
+                    s += (f"; the smooth state was left at g = {_g(r['first_descent_g'])} "
+                          "(by the descent)")
+                s += (f"; at g = {_g(r['g_reached'])} the furrow depth at the defect is "
+                      f"{_g(r['final_depth'], 4)}"
+                      + (" (negative: a crest at the defect)" if r["final_depth"] < 0 else "")
+                      + f", {r['final_sulci']} sulci, "
+                      f"{'stable' if r['final_stable'] == 1 else 'not stable'}")
             else:
                 how = ("the descent, where Newton could not follow the smooth state"
                        if r["onset_how"] == "descent" else "Newton")
@@ -269,8 +280,25 @@ def markdown(data: dict) -> str:
                       "check (negative counts)")
             out.append(f"  * eps = {r['eps']:g}: {s}.")
         if c["onset_spread"] is not None:
+            step = CASES[c["case"]]["dg"]
+            verdict = ("more than the step dg: the onset has not converged over these depths"
+                       if c["onset_spread"] > step + 1e-9 else "within the step dg")
             out.append(f"  * spread of the onset over the defect depths: "
-                       f"{c['onset_spread']:.3f}.")
+                       f"{c['onset_spread']:.3f}, {verdict}.")
+    lines = []
+    for c in data["cases"]:
+        onsets = [r["onset_g"] for r in c["runs"] if r["onset_g"] is not None]
+        g_c = c["runs"][0]["g_c"]
+        top = max(r["g_reached"] for r in c["runs"])
+        if onsets:
+            lines.append(f"at alpha_gamma = {c['alpha_gamma']:g} the defects crease the "
+                         f"surface at g = {min(onsets):.3f} to {max(onsets):.3f} "
+                         f"({min(onsets) / g_c:.3f} to {max(onsets) / g_c:.3f} g_c)")
+        else:
+            lines.append(f"at alpha_gamma = {c['alpha_gamma']:g} none of them creases it up "
+                         f"to g = {top:.3f} ({top / g_c:.3f} g_c)")
+    if lines:
+        out += ["", "In short, on this mesh and with these defects: " + "; ".join(lines) + "."]
     return "\n".join(out) + "\n"
 
 
