@@ -148,3 +148,22 @@ def test_the_page_shows_the_summary():
     shown, written = load_update_readme().blocks(page)["crease"]
     assert written is not None and shown == written.strip("\n")
     assert written.strip() == crease.markdown(_committed()).strip()
+
+
+@pytest.mark.fem
+def test_postbuckle_runs_with_the_defect(tmp_path):
+    """`postbuckle --perturb defect`: the dent is the run's imperfection (run.json), it
+    respects the conditions, and the boundary is deepest on the axis."""
+    import csv as _csv
+    from organoid.cli import main
+    out = tmp_path / "o"
+    rc = main(["postbuckle", "--alpha-R", "0.9", "--g-max", "1.1", "--resolution", "coarse",
+               "--continuation", "natural", "--perturb", "defect", "--imperfection", "1e-3",
+               "--defect-width", "0.1", "--no-stability", "--no-progress", "--xdmf-every",
+               "-1", "--out", str(out)])
+    assert rc == 0
+    imp = json.loads((out / "run.json").read_text())["imperfection"]
+    assert imp["type"] == "defect" and imp["width"] == 0.1 and imp["amplitude"] == 1e-3
+    assert imp["bc_violation"] < 1e-14
+    rows = list(_csv.DictReader(open(out / "observables.csv")))
+    assert float(rows[-1]["theta_furrow"]) == pytest.approx(0.0, abs=1e-12)
