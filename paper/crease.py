@@ -232,7 +232,7 @@ def markdown(data: dict) -> str:
                       + f", {r['final_sulci']} sulci, "
                       f"{'stable' if r['final_stable'] == 1 else 'not stable'}")
             else:
-                how = ("the descent, where Newton could not follow the smooth state"
+                how = ("the descent: Newton from the previous state gave no stable state"
                        if r["onset_how"] == "descent" else "Newton")
                 s = (f"contact at g = {_g(r['onset_g'])} (furrow depth at the defect "
                      f"{_g(r['onset_depth_before'], 4)} at g = {_g(r['onset_g_before'])}, "
