@@ -198,7 +198,7 @@ GENERATED = {"linear_summary": _linear_summary, "postbuckling_summary": _postbuc
              "findings_answer": _from_findings("answer_markdown"),
              "findings_convergence": _from_findings("convergence_markdown"),
              "morphology_map": _from_findings("markdown", "fig_morphology_map"),
-             "distinct_states": _distinct_states}
+             "distinct_states": _distinct_states, "crease": _from_json("crease")}
 # README.md's blocks generated from the data (paths relative to the repository root)
 README_GENERATED = {"readme_answer": _from_findings("readme_markdown")}
 
