@@ -11,13 +11,14 @@ sphere_3d_check.csv (one row per eigenvalue); `markdown` formats the JSON for th
 page (paper/update_readme.py).  --replot: the summary, the JSON and the CSV again from
 the states in the JSON.  --meshes K: the first K meshes of MESHES only.
 
-The claim checked: on the finest mesh the 3D threshold lies within TOLERANCE of the
-spherical Stroh g_cr.  The discrete radial path on an unstructured mesh is an imperfect
-one (the mesh breaks the ball's symmetry), so it folds close to the threshold instead of
-passing it; the threshold is the zero of the lowest l_cr eigenvalue, extrapolated from
-the last states over the distance in g that the summary reports, and the path's end
-(its last state and the g where Newton lost it, after halving the step) brackets the
-fold.
+The claim checked: on the finest mesh the threshold of the symmetric problem, the zero of
+the mean of the l_cr cluster (line and parabola, `mean_crossing`), lies within TOLERANCE of
+the spherical Stroh g_cr.  The discrete radial path on an unstructured mesh is an
+imperfect one (the mesh breaks the ball's symmetry), so it turns before the threshold
+instead of crossing a bifurcation; where it turns (the zero of its lowest l_cr eigenvalue,
+extrapolated over the distance in g that the summary reports, the path's end bracketed by
+its last state and the g where Newton lost it after halving the step) is reported beside
+the claim, with the cluster's splitting, mesh by mesh.
 """
 from __future__ import annotations
 
@@ -40,8 +41,8 @@ MESHES = ((0.2, 0.4, 0.2), (0.16, 0.4, 0.13))
 PRESSURE = "p1p0"
 # the steps near the threshold are halved this often where Newton fails
 HALVINGS = 4
-# the tolerance of the claim (module docstring): 2 cells or fewer across the shell on the
-# affordable meshes, so a per cent
+# the tolerance of the claim (module docstring): two cells or fewer across the shell on
+# the affordable meshes, so a per cent
 TOLERANCE = 0.01
 NEV = 30
 # the degrees whose clusters the summary reports
@@ -143,18 +144,14 @@ def summarise(data: dict) -> dict:
         recs = [{"g": s["g"], "status": "ok",
                  "modes": [Mode3D(e["eigenvalue"], e["rigid"], e["degree"], e["radial"])
                            for e in s["eigenvalues"]]} for s in every]
-        c = crossing(recs, l_cr)
-        c["relative_to_stroh"] = (c["g"] / data["stroh"]["g_cr"] - 1
-                                  if math.isfinite(c["g"]) else None)
-        if math.isfinite(c.get("g_quadratic", math.nan)):
-            c["quadratic_relative_to_stroh"] = c["g_quadratic"] / data["stroh"]["g_cr"] - 1
+        c = _against_stroh(crossing(recs, l_cr), data["stroh"]["g_cr"])
+        def lowest(s):
+            return min(e["eigenvalue"] for e in s["eigenvalues"] if e["kind"] != "rigid")
         last = every[-1]
         c["last_g"] = last["g"]
-        c["last_lowest"] = min(e["eigenvalue"] for e in last["eigenvalues"]
-                               if e["kind"] != "rigid")
+        c["last_lowest"] = lowest(last)
         if len(every) >= 2:
-            c["falling"] = c["last_lowest"] < min(e["eigenvalue"] for e in every[-2]["eigenvalues"]
-                                                   if e["kind"] != "rigid")
+            c["falling"] = c["last_lowest"] < lowest(every[-2])
         c["stable_to"] = max((s["g"] for s in every if s["negative"] == 0), default=None)
         if c["kind"] == "extrapolated":
             c["distance"] = c["g"] - last["g"]
@@ -172,31 +169,26 @@ def summarise(data: dict) -> dict:
 
 
 def mean_crossing(clean: list, l: int, g_cr: float) -> dict:
-    """The zero of the mean of the degree-l cluster, from the states where the cluster
-    holds its 2 l + 1 modes: a straight line through the last two, a parabola through the
-    last three.  The mesh splits the cluster, and the path's own departure from the radial
-    state splits it further near the threshold; to first order in the mesh's asymmetry the
-    mean moves as the eigenvalue of the symmetric problem does."""
+    """The zero of the mean of the degree-l cluster (organoid.drivers.sphere3d.zero_crossing)
+    through the states where the cluster holds its 2 l + 1 modes.  The mesh splits the
+    cluster, and the path's own departure from the radial state splits it further near the
+    threshold; to first order in the mesh's asymmetry the mean moves as the eigenvalue of
+    the symmetric problem does."""
+    from organoid.drivers.sphere3d import zero_crossing
     pts = [(s["g"], sum(v) / len(v)) for s in clean
            for v in [s["clusters"].get(f"poloidal_{l}", [])] if len(v) == 2 * l + 1]
-    if len(pts) < 2:
-        return {"g": math.nan, "kind": "not enough states"}
-    (g0, a), (g1, b) = pts[-2:]
-    if a == b:
-        return {"g": math.nan, "kind": "flat"}
-    g = g1 + b * (g1 - g0) / (a - b)
-    out = {"g": g, "kind": "extrapolated", "from": [g0, g1], "means": [a, b],
-           "distance": g - g1, "relative_to_stroh": g / g_cr - 1}
-    if len(pts) >= 3:
-        import numpy as np
-        gs, means = zip(*pts[-3:])
-        roots = [r.real for r in np.roots(np.polyfit(gs, means, 2))
-                 if abs(r.imag) < 1e-12 and r.real > gs[-1]]
-        if roots:
-            out["g_quadratic"] = float(min(roots))
-            out["from_quadratic"] = list(gs)
-            out["quadratic_relative_to_stroh"] = out["g_quadratic"] / g_cr - 1
+    out = _against_stroh(zero_crossing(pts), g_cr)
+    if out["kind"] == "extrapolated":
+        out["distance"] = out["g"] - out["from"][1]
     return out
+
+
+def _against_stroh(c: dict, g_cr: float) -> dict:
+    """A zero_crossing record with its roots relative to the Stroh g_cr (None: no root)."""
+    c["relative_to_stroh"] = c["g"] / g_cr - 1 if math.isfinite(c["g"]) else None
+    if math.isfinite(c.get("g_quadratic", math.nan)):
+        c["quadratic_relative_to_stroh"] = c["g_quadratic"] / g_cr - 1
+    return c
 
 
 def _mesh_name(m: dict) -> str:
@@ -207,8 +199,10 @@ def _mean_cell(x: dict) -> str:
     if not math.isfinite(x.get("g", math.nan)):
         return f"{x.get('kind', '')} | "
     quad = x.get("quadratic_relative_to_stroh")
-    return (f"{x['g']:.4f} (line from g = {x['from'][0]:g}, {x['from'][1]:g}; by "
-            f"{x['distance']:.4f})" + (f"; {x['g_quadratic']:.4f} (parabola)"
+    how = (f"line from g = {x['from'][0]:g}, {x['from'][1]:g}; by {x['distance']:.4f}"
+           if x["kind"] == "extrapolated" else
+           f"between g = {x['bracket'][0]:g} and {x['bracket'][1]:g}")
+    return (f"{x['g']:.4f} ({how})" + (f"; {x['g_quadratic']:.4f} (parabola)"
                                        if quad is not None else "")
             + f" | {100 * x['relative_to_stroh']:+.2f} %"
             + (f"; {100 * quad:+.2f} %" if quad is not None else ""))

@@ -7,8 +7,8 @@ spherical Stroh thresholds.
 secant step (the first from the interpolated radial state), then the spectrum and the
 inertia.  It stops at the first g where Newton fails or the state inverts a cell
 (min det F <= 0).  `clusters(modes)` groups the eigenvalues of one degree; `crossing`
-interpolates (or extrapolates, by a line and by a parabola) the lowest eigenvalue of the
-Stroh-critical degree to zero.
+interpolates (or extrapolates, by a line and by a parabola: `zero_crossing`) the lowest
+eigenvalue of the Stroh-critical degree to zero.
 """
 from __future__ import annotations
 
@@ -104,12 +104,11 @@ def radial_path(ball: Ball3D, gs, nev: int = 30, target: float = -1e-3,
         yield rec
 
 
-def crossing(records, l: int) -> dict:
-    """g where the lowest eigenvalue of degree l vanishes: linear in g through the two
-    records nearest the sign change (interpolated), or through the last two records
-    (extrapolated) if it does not change sign on the path."""
-    pts = [(r["g"], cluster_of(r["modes"], l)[0]) for r in records
-           if r.get("status") == "ok" and cluster_of(r["modes"], l)]
+def zero_crossing(pts) -> dict:
+    """g where a quantity given at points (g, value), g ascending, vanishes: linear in g
+    through the two points nearest the sign change (interpolated), or through the last two
+    (extrapolated, with a parabola through the last three) if it does not change sign."""
+    pts = list(pts)
     if len(pts) < 2:
         return {"g": math.nan, "kind": "not enough states"}
     for (g0, a), (g1, b) in zip(pts[:-1], pts[1:]):
@@ -121,14 +120,20 @@ def crossing(records, l: int) -> dict:
         return {"g": math.nan, "kind": "flat"}
     out = {"g": g0 + a * (g1 - g0) / (a - b), "kind": "extrapolated", "from": [g0, g1]}
     if len(pts) >= 3:
-        # the parabola through the last three: the eigenvalue's slope steepens towards
+        # the parabola through the last three: an eigenvalue's slope steepens towards
         # the threshold, so the straight line overshoots; its first root past the last g
-        gs, lams = zip(*pts[-3:])
-        roots = [r.real for r in np.roots(np.polyfit(gs, lams, 2))
+        gs, vals = zip(*pts[-3:])
+        roots = [r.real for r in np.roots(np.polyfit(gs, vals, 2))
                  if abs(r.imag) < 1e-12 and r.real > gs[-1]]
         out["g_quadratic"] = float(min(roots)) if roots else math.nan
         out["from_quadratic"] = list(gs)
     return out
+
+
+def crossing(records, l: int) -> dict:
+    """g where the lowest eigenvalue of degree l vanishes on the path (zero_crossing)."""
+    return zero_crossing((r["g"], cluster_of(r["modes"], l)[0]) for r in records
+                         if r.get("status") == "ok" and cluster_of(r["modes"], l))
 
 
 def build(params: Params, h: float, h_core: float, h_interface: float,
@@ -137,4 +142,4 @@ def build(params: Params, h: float, h_core: float, h_interface: float,
                   petsc_options=petsc_options, pressure=pressure)
 
 
-__all__ = ["radial_path", "crossing", "clusters", "cluster_of", "build", "INERTIA_SHIFT"]
+__all__ = ["radial_path", "crossing", "zero_crossing", "clusters", "cluster_of", "build", "INERTIA_SHIFT"]
