@@ -142,4 +142,5 @@ def build(params: Params, h: float, h_core: float, h_interface: float,
                   petsc_options=petsc_options, pressure=pressure)
 
 
-__all__ = ["radial_path", "crossing", "zero_crossing", "clusters", "cluster_of", "build", "INERTIA_SHIFT"]
+__all__ = ["radial_path", "crossing", "zero_crossing", "clusters", "cluster_of", "build",
+           "INERTIA_SHIFT"]

@@ -21,7 +21,8 @@ at the centre, u . e_y = u . e_z = 0 at (a, 0, 0), u . e_z = 0 at (0, a, 0), a =
 2: the radial state satisfies all six, its core being undeformed).  The Hessian is taken
 without pins, so that nothing breaks the 2 l + 1 fold symmetry of a degree-l mode; the six
 rigid modes are then eigenvalues 0, identified by their projection on the rigid motions
-(`rigid_fraction`, the translations and the rotations of the deformed body), and the inertia is counted at shifts -delta and +delta around them.
+of the deformed body (`rigid_fraction`), and the inertia is counted at shifts -delta and
++delta around them.
 """
 from __future__ import annotations
 
@@ -40,7 +41,6 @@ from . import compat
 from .energy import BULK_DEGREE_3D, SURFACE_DEGREE_3D, coefficients, energy_3d
 from .mesh import _gmsh_session
 from .tags import CORTEX, FREE, INTERFACE, LUMEN
-
 
 
 @dataclass
@@ -234,9 +234,8 @@ class Ball3D:
         fields = ufl.split(self.w)
         u, p = fields[0], sum(fields[1:])
         self.energy = energy_3d(self.tissue, u, p, self.coeffs, mesh, bm.cell_tags, bm.facet_tags)
-        self.pins = rigid_pins(self.W, params.alpha_R)
         self.pressure_pins = _pressure_pin(self.W, bm) if pressure == "p1p0" else []
-        self.pins = self.pins + self.pressure_pins
+        self.pins = rigid_pins(self.W, params.alpha_R) + self.pressure_pins
         self.V, self.vmap = self.W.sub(0).collapse()
         self.Q, self.qmap = self.W.sub(1).collapse()
         self.Q1, self.q1map = self.W.sub(2).collapse() if pressure == "p1p0" else (None, None)
@@ -324,20 +323,25 @@ class Ball3D:
                          n_constrained=self.n_pressure_dofs, nev=nev, target=target,
                          petsc_options=self.petsc_options, label=lambda: self.g)
 
-    def rigid_fraction(self, x) -> float:
-        """The share of the displacement of x (nodal values, Euclidean) in the rigid
-        motions of the deformed body, a + omega x (X + u) at the state u in w (the null
-        vectors of the Hessian at an equilibrium; exact in P2, since X + u is): 1 for a
-        translation or rotation, 0 for a vector orthogonal to them."""
+    def rigid_basis(self):
+        """The rigid motions of the deformed body at the state in w, a + omega x (X + u) at
+        the owned P2 nodes (the null vectors of the Hessian at an equilibrium; exact in P2,
+        since X + u is): (indices of their values in a W vector, (6, 3 n) values, their
+        Gram matrix over all ranks)."""
         if self._rigid is None:
             n_owned = self.V.dofmap.index_map.size_local
             X = self.V.tabulate_dof_coordinates()[:n_owned]
             idx = np.asarray(self.vmap[:3 * n_owned])
             self._rigid = (idx, X)
         idx, X = self._rigid
-        x_current = X + self.w.x.array[idx].reshape(-1, 3)
-        R = rigid_motions(x_current).reshape(6, -1)
-        A = self.comm.allreduce(R @ R.T)
+        R = rigid_motions(X + self.w.x.array[idx].reshape(-1, 3)).reshape(6, -1)
+        return idx, R, self.comm.allreduce(R @ R.T)
+
+    def rigid_fraction(self, x, basis=None) -> float:
+        """The share of the displacement of x (nodal values, Euclidean) in the rigid
+        motions of the deformed body (`rigid_basis`, or `basis` from it at this state): 1
+        for a translation or rotation, 0 for a vector orthogonal to them."""
+        idx, R, A = self.rigid_basis() if basis is None else basis
         xu = x.getArray()[idx]
         b = self.comm.allreduce(R @ xu)
         xx = self.comm.allreduce(float(xu @ xu))
@@ -404,9 +408,10 @@ POLOIDAL_SHARE = 0.3   # u_R's share of |u|^2 on the outer sphere: 0 for a toroi
 def modes(ball: Ball3D, st: Stability, nev: int) -> list:
     """The nev + 4 eigenpairs of st's last solve nearest its target, as Mode3D, ascending."""
     out = []
+    basis = ball.rigid_basis()   # one state: one basis for all its eigenvectors
     for lam, x in st.eigenvectors()[:nev + 4]:
         sd = ball.surface_degree(x)
-        out.append(Mode3D(lam, ball.rigid_fraction(x), sd["l"], sd["radial"]))
+        out.append(Mode3D(lam, ball.rigid_fraction(x, basis), sd["l"], sd["radial"]))
         x.destroy()
     return out
 
