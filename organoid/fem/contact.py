@@ -228,18 +228,14 @@ def near_contact(v: np.ndarray, dist: float, skip: int = 2) -> np.ndarray:
     """Which vertices of the closed polyline v (n, 2) lie within `dist` of a segment whose
     end points are more than `skip` vertices away from them along the polyline."""
     n = len(v)
-    a, b = v, np.roll(v, -1, axis=0)
-    ab = b - a
-    L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
-    d = v[:, None, :] - a[None, :, :]
-    t = np.clip(np.sum(d * ab[None], axis=2) / L2[None], 0.0, 1.0)
-    dist2 = np.sum((d - t[..., None] * ab[None]) ** 2, axis=2)
-    i = np.arange(n)[:, None]
-    j = np.arange(n)[None, :]
-    sep = np.minimum(np.minimum(np.abs(i - j), n - np.abs(i - j)),
-                     np.minimum(np.abs(i - j - 1), n - np.abs(i - j - 1)))
-    dist2[sep <= skip] = np.inf
-    return np.min(dist2, axis=1) < dist * dist
+    d = _point_segment(v[:, None, :], v[None, :, :], np.roll(v, -1, axis=0)[None, :, :])
+    i, j = np.arange(n)[:, None], np.arange(n)[None, :]
+
+    def along(k):   # vertices apart along the closed polyline
+        k = np.abs(k) % n
+        return np.minimum(k, n - k)
+    d[np.minimum(along(i - j), along(i - j - 1)) <= skip] = np.inf
+    return np.min(d, axis=1) < dist
 
 
 def min_segment_distance(v: np.ndarray) -> float:
@@ -348,6 +344,6 @@ def contact_term(problem, params: ContactParams = ContactParams()) -> ContactBar
     return ContactBarrier(boundary, dhat, kappa, ipctk=ipctk)
 
 
-__all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary", "near_contact",
-           "free_boundary", "contact_term", "min_segment_distance", "import_ipctk",
+__all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary",
+           "near_contact", "free_boundary", "contact_term", "min_segment_distance", "import_ipctk",
            "ipctk_available", "DHAT_FRACTION", "KAPPA_FACTOR"]
