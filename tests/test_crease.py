@@ -120,8 +120,9 @@ crease = load_paper_script("crease")
 
 
 def _committed():
-    if not crease.SUMMARY.exists():
-        pytest.skip("no committed crease summary")
+    # the summary is committed with its runs: missing, it is a failure, not a skip
+    assert crease.SUMMARY.exists(), \
+        f"{crease.SUMMARY} is missing (python paper/crease.py --summary)"
     return json.loads(crease.SUMMARY.read_text())
 
 
