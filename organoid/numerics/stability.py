@@ -49,6 +49,10 @@ from .terms import as_terms
 from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, options_for, pushed_options,
                          reason_name, setup_mumps)
 
+# the MUMPS controls of the shift-and-invert factor, as options of its prefix under the
+# EPS's: SLEPc creates that factor inside the solve, out of reach of setup_mumps
+EPS_MUMPS = {f"st_mat_mumps_icntl_{k}": v for k, v in MUMPS_LU.items()}
+
 PETSc = compat.PETSc
 
 
@@ -242,7 +246,9 @@ class Stability:
         if (warm and self.warm_start and self._start is not None
                 and self._start_count != self._h_count):
             eps.setInitialSpace([self._start])
-        eps.solve()
+        prefix = PREFIXES["eps"]
+        with pushed_options(prefix, options_for(prefix, EPS_MUMPS, self.petsc_options)):
+            eps.solve()
         reason = eps.getConvergedReason()
         nconv = eps.getConverged()
         if reason < 0 or nconv < nev:
