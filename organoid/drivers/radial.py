@@ -30,6 +30,7 @@ from ..fem.problem import OrganoidProblem
 from ..fem.spaces import DEFAULT_ELEMENT
 from ..numerics.newton import ConvergenceError
 from ..numerics.petsctools import PREFIXES
+from ..numerics.roots import bracketed_secant
 from ..numerics.stability import (Eigenpair, EigenSolveError, Inertia, InertiaError,
                                   Spectrum, StabilityError)
 
@@ -311,13 +312,14 @@ def _brent(f, a, b, fa, fb, xtol, maxiter=40):
     return brentq(fc, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=maxiter)
 
 
-def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.005,
+def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.002,
                  xtol: float = 1e-6, max_expand: int = 6, stroh=None,
                  resolution: str = "", mesh_kind: str = "") -> FEThreshold:
     """Root in g of the smallest eigenvalue, bracketed around g_guess (the Stroh g_cr).
     The bracket is narrow (FE and Stroh agree to about 1e-3 on the default meshes) and
     widened, doubling, while it holds no sign change: fewer eigen-solves, and the
-    smallest eigenvalue is smooth near the root (further away another mode can take over)."""
+    smallest eigenvalue is smooth near the root (further away another mode can take over).
+    Inside it, secant steps (organoid.numerics.roots.bracketed_secant) to within xtol."""
     history = []
     spectra = {}   # every spectrum computed, by g: the root is one of Brent's points
 
@@ -330,7 +332,10 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
 
     width = rel_bracket * g_guess
     a, b = max(1.0, g_guess - width), g_guess + width
-    fa, fb = smallest(a), smallest(b)
+    fa = smallest(a)
+    # the inertia where the state is: below the bracket nothing may be unstable
+    inertia_at_a = (a, problem.inertia())
+    fb = smallest(b)
     k = 0
     while fa < 0 and a > 1.0 and k < max_expand:
         b, fb = a, fa
@@ -349,12 +354,14 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
                                 f" (values {fa:.3e}, {fb:.3e})")
     # the eigen-solve sees only eigenvalues near 0: check by the inertia that nothing is
     # unstable below the bracket (spurious modes can be very negative, e.g. P2-P0, TH)
-    problem.at(a)
-    ine = problem.inertia()
+    if inertia_at_a[0] != a:
+        problem.at(a)
+        inertia_at_a = (a, problem.inertia())
+    ine = inertia_at_a[1]
     if ine.unstable != 0:
         raise SpuriousModeError(f"{ine.unstable} unstable direction(s) at g = {a:.6g}, below the "
                                 f"bracketed threshold ({problem.element} on this mesh)")
-    g_cr = _brent(smallest, a, b, fa, fb, xtol)
+    g_cr, _, _ = bracketed_secant(smallest, a, fa, b, fb, xtol)
     spec = spectra[g_cr] if g_cr in spectra else spectrum_at(problem, g_cr)
     # wavenumber: the eigenpair nearest zero at the root
     crit = min(spec.pairs, key=lambda p: abs(p.eigenvalue))
