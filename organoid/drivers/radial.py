@@ -312,6 +312,11 @@ def _brent(f, a, b, fa, fb, xtol, maxiter=40):
     return brentq(fc, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=maxiter)
 
 
+# the eigenpairs an FE threshold computes at each g: the smallest one and its neighbour (the
+# target just below 0 finds them first; the inertia below the bracket covers the rest)
+THRESHOLD_NEV = 2
+
+
 def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.002,
                  xtol: float = 1e-6, max_expand: int = 6, stroh=None,
                  resolution: str = "", mesh_kind: str = "") -> FEThreshold:
@@ -321,10 +326,10 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
     smallest eigenvalue is smooth near the root (further away another mode can take over).
     Inside it, secant steps (organoid.numerics.roots.bracketed_secant) to within xtol."""
     history = []
-    spectra = {}   # every spectrum computed, by g: the root is one of Brent's points
+    spectra = {}   # every spectrum computed, by g: the root is one of the secant's points
 
     def smallest(g):
-        spec = spectrum_at(problem, g)
+        spec = spectrum_at(problem, g, THRESHOLD_NEV)
         spectra[g] = spec
         p = spec.smallest
         history.append((g, p.eigenvalue, p.m, p.localisation))
