@@ -5,7 +5,7 @@
 Prints, for (alpha_R, alpha_gamma) = (0.9, 0.5) (surface mode, l = 5) and (0.8, 1.0)
 (interface mode, l = 5), the wall and CPU time of one
 organoid.drivers.radial.check_threshold with the ball's model (the Stroh search, the mesh,
-the form compilation, the bracketing eigen-solves, the inertia check and Brent's root), the
+the form compilation, the bracketing eigen-solves, the inertia check and the secant root), the
 dofs and eigen-solves, the FE/Stroh difference, the machine load, and PASS/FAIL against the
 target of 60 s on the default mesh.
 """
