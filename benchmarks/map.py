@@ -4,9 +4,9 @@
 
 Runs the num x num map alpha_R in [0.7, 0.97] x alpha_gamma in [0, 2] (alpha_k = 0) into a
 temporary directory with organoid.phasemap.phase_map and prints the wall time (target:
-50 x 50 in <= 180 s on 2 cores), the CPU time of the workers, and per-point statistics: how
-many points the screen decided and how many fell back to critical_threshold, the modes
-refined per point.  --validate N compares N random points (0: none, -1: all) with
+50 x 50 with 2 jobs in <= 120 s on 2 cores), the CPU time of this process and its workers,
+and per-point statistics: how many points the screen decided and how many fell back to
+critical_threshold, the modes refined per point.  --validate N compares N random points (0: none, -1: all) with
 independent critical_threshold calls (g_cr to 1e-7, m_cr exactly).
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ from organoid.phasemap import MAP_CSV, phase_map  # noqa: E402
 from organoid.stroh import critical_threshold  # noqa: E402
 from organoid.sweep import parse_rows, read_table  # noqa: E402
 
-TARGET = 180.0
+TARGET = 120.0
 
 
 def _cpu_all():

@@ -2,21 +2,20 @@
 
     /usr/bin/python3 benchmarks/stroh.py [--repeat 5] [--num 100] [--profile]
 
-Prints the median time of one critical_threshold(0.9, 0.5) with m_max=60 and with the
-adaptive cut-off, and of a --num point alpha_gamma curve (alpha_R = 0.9, alpha_gamma in
-[0, 2], organoid.sweep, fresh cache) with 1 and 2 processes, with PASS/FAIL against the
-targets (one threshold <= 1 s, 100-point curve <= 60 s).  The verdict is on wall time;
-CPU times and an idle-machine estimate (CPU / workers) are printed alongside because other
-jobs on a shared machine inflate wall times.  --profile adds a cProfile of a few curve
-points.
+Prints the median wall and CPU (time.process_time) time of one critical_threshold(0.9,
+0.5) with m_max=60 (m = 2..60, g_m to 1e-8; target <= 0.1 s) and with the adaptive
+cut-off (target <= 1 s), and of a --num point alpha_gamma curve (alpha_R = 0.9,
+alpha_gamma in [0, 2], organoid.sweep, fresh cache) with 1 and 2 processes (target
+<= 60 s per 100 points), with PASS/FAIL.  The verdict is on wall time; CPU times and an
+idle-machine estimate (CPU / workers) are printed alongside because other jobs on a shared
+machine inflate wall times.  --profile adds a cProfile of one threshold (m_max=60) and of a
+few curve points.
 """
 from __future__ import annotations
 
 import argparse
-import cProfile
 import io
 import os
-import pstats
 import resource
 import statistics
 import sys
@@ -30,8 +29,9 @@ import numpy as np  # noqa: E402
 from organoid.stroh import critical_mode, critical_threshold  # noqa: E402
 from organoid.sweep import sweep, threshold_row  # noqa: E402
 
-TARGET_THRESHOLD = 1.0   # s, one critical_threshold
-TARGET_CURVE = 60.0      # s, 100-point alpha_gamma curve
+TARGET_THRESHOLD_60 = 0.1   # s, one critical_threshold with m = 2..60
+TARGET_THRESHOLD = 1.0      # s, one critical_threshold with the adaptive cut-off
+TARGET_CURVE = 60.0         # s, 100-point alpha_gamma curve
 
 
 def _median_time(fn, repeat):
@@ -65,8 +65,18 @@ def _curve(num, jobs):
 
 
 def _profile(points):
+    # this directory's profile.py would shadow the standard library's, which cProfile imports
+    here = os.path.dirname(os.path.abspath(__file__))
+    saved = sys.path[:]
+    sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != here]
+    try:
+        import cProfile
+        import pstats
+    finally:
+        sys.path[:] = saved
     prof = cProfile.Profile()
     prof.enable()
+    critical_threshold(0.9, 0.5, m_max=60)
     for ag in points:
         threshold_row((0.9, ag, 0.0))
     prof.disable()
@@ -86,13 +96,14 @@ def main(argv=None) -> int:
     # CPU / min(jobs, cores) estimates the wall time on an idle machine
     print(f"os.cpu_count() = {os.cpu_count()}; load average {os.getloadavg()[0]:.2f}")
     critical_threshold(0.9, 0.5, m_max=60)  # warm-up (imports, caches)
-    for label, kw in (("m_max=60", {"m_max": 60}), ("m_max=None (adaptive)", {})):
+    for label, kw, target in (("m_max=60", {"m_max": 60}, TARGET_THRESHOLD_60),
+                              ("m_max=None (adaptive)", {}, TARGET_THRESHOLD)):
         med, times, cpu = _median_time(lambda kw=kw: critical_threshold(0.9, 0.5, **kw),
                                        args.repeat)
         print(f"critical_threshold(0.9, 0.5, {label}): median {med:.3f} s "
               f"(min {min(times):.3f}, max {max(times):.3f}, n={args.repeat}; CPU {cpu:.3f} s)"
-              f"  target <= {TARGET_THRESHOLD:g} s: {_verdict(med, TARGET_THRESHOLD)} "
-              f"(CPU: {_verdict(cpu, TARGET_THRESHOLD)})")
+              f"  target <= {target:g} s: {_verdict(med, target)} "
+              f"(CPU: {_verdict(cpu, target)})")
     th = critical_threshold(0.9, 0.5)
     med, _, _ = _median_time(lambda: critical_mode(th), args.repeat)
     print(f"critical_mode (localisation, per sweep point): median {med:.3f} s")

@@ -27,8 +27,9 @@ on a shared machine the ratio is the steadier figure.  --resolution coarse measu
 targets on the coarse mesh (a smoke check: the targets are for the default mesh, and the
 table says so).  Results go to --out (JSON, merged with the targets not run this time,
 which keep their date); --read prints that file's table without running anything.  The
-wall time decides pass/miss; the CPU time of the measured process (and its children) and
-the machine's load average are printed alongside, because other jobs inflate wall times.
+wall time decides pass/miss; the CPU time of the measured process (and its children; for
+the stroh target the median CPU time of one call) and the machine's load average are
+printed alongside, because other jobs inflate wall times.
 """
 from __future__ import annotations
 
@@ -69,13 +70,16 @@ def _cpu_all() -> float:
 def measure_stroh(resolution):
     from organoid.stroh import critical_threshold
     critical_threshold(0.9, 0.5, m_max=60)  # warm-up: imports, caches
-    times = []
+    times, cpu = [], []
     for _ in range(5):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         th = critical_threshold(0.9, 0.5, m_max=60)
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    # the CPU figure of this target is that of one call (median), not of the worker
     return statistics.median(times), {"g_cr": th.g_cr, "m_cr": th.m_cr,
-                                      "min_s": min(times), "max_s": max(times)}
+                                      "min_s": min(times), "max_s": max(times),
+                                      "cpu_s": statistics.median(cpu)}
 
 
 def measure_threshold(resolution):
@@ -173,7 +177,8 @@ def worker(name: str, resolution: str, out: Path) -> int:
         res = {"wall_s": wall, **extra}
     except Exception as e:  # a measurement that fails is reported, not raised
         res = {"wall_s": None, "error": f"{type(e).__name__}: {e}"}
-    res.update(cpu_s=_cpu_all() - c0, load_before=load0, load_after=os.getloadavg()[0])
+    res.setdefault("cpu_s", _cpu_all() - c0)
+    res.update(load_before=load0, load_after=os.getloadavg()[0])
     out.write_text(json.dumps(res))
     return 0
 

@@ -32,7 +32,8 @@ myst_heading_anchors = 3
 # (yet, or any more) is left out, so that the list can name both sides of a move.
 API_MODULES = {
     "Physics": ["organoid.params", "organoid.materials", "organoid.tissue", "organoid.base",
-                "organoid.stroh", "organoid.stroh_compound", "organoid.threshold_scan",
+                "organoid.stroh", "organoid.stroh_hamiltonian", "organoid.stroh_compound",
+                "organoid.threshold_scan",
                 "organoid.fem.energy"],
     "Numerics": [f"organoid.numerics.{m}" for m in
                  ("newton", "continuation", "arclength", "branch", "koiter", "stability",

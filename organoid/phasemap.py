@@ -34,7 +34,10 @@ alpha_gamma to the next, so at each point we
 
 1. refine only the hinted modes (the neighbour's m_cr and m_cr +- 1) with
    stroh.mode_thresholds (the very routine critical_threshold uses, so their g_m are its
-   values), giving a candidate g_c, m_c;
+   values), giving a candidate g_c, m_c; along a column (and along the transition
+   bisection) each hinted mode is first bracketed around its g_m extrapolated from the
+   previous points and refined by safeguarded secant iterations on the accurate F, with the
+   same exclusion test at the lower bracket end (mode_thresholds where that fails);
 2. exclude every other mode m of 2..M (M: the 30-mode block end of critical_threshold that
    contains m_c + 10, plus one more block) and the probes 2M, 4M, 8M (<= 2000) with one
    vectorised evaluation of the bifurcation function: the mode is excluded if the pole-free
@@ -79,8 +82,8 @@ from .params import PRESETS, ParameterError, Params
 from .paths import atomic_write, check_output_dir, write_text_atomic
 from .sphere_base import check_sphere_params
 from .sphere_stroh import sphere_mode, sphere_threshold
-from .stroh import (NoRootError, criterion, critical_threshold, incremental_mode,
-                    localisation_of, mode_steps, mode_thresholds)
+from .stroh import (NoRootError, criterion, critical_threshold, localisation_of,
+                    mode_steps, mode_surface_ratio, mode_thresholds)
 from .sweep import (CacheMismatchError, check_threshold_row, model_settings, mpi_comm,
                     run_cached, same_threshold)
 from .threshold_scan import secant_bracketed
@@ -121,6 +124,7 @@ class PointThreshold:
     method: str          # "screened" or "fallback"
     refined: int = 0     # modes refined with mode_thresholds (fallback: the whole table)
     m_screen: int = 0    # largest mode screened (fallback: critical_threshold's m_max)
+    g_m: dict = field(default_factory=dict, repr=False)  # g of the modes refined
 
 
 def _scan_grid(g_max: float, dg: float = DG) -> np.ndarray:
@@ -142,22 +146,12 @@ def _block_end(m: int) -> int:
 
 
 def _signs(m, g, steps, params, tissue: Tissue = PAPER_TISSUE) -> np.ndarray:
-    """sign F(m_k, g_k) with n_steps_k for flat arrays; elements are batched in groups of
-    step counts within a factor ~2.5 (a batch carries every frame through as many steps as
-    its longest element, the others by identities: cheap beside the step exponentials,
-    which are formed for each element's own steps only)."""
+    """sign F(m_k, g_k) with n_steps_k for flat arrays, in one batch (organoid.stroh
+    integrates each element with its own step count)."""
     m, g, steps = (np.asarray(x).ravel() for x in (m, g, steps))
-    out = np.empty(m.size)
-    order = np.argsort(steps, kind="stable")
-    st = steps[order]
-    s = 0
-    while s < order.size:
-        e = int(np.searchsorted(st, 2.5 * st[s] + 16, side="right"))
-        idx = order[s:e]
-        out[idx] = np.sign(criterion(m[idx], g[idx], params, n_steps=steps[idx],
-                                     tissue=tissue).F)
-        s = e
-    return out
+    if m.size == 0:
+        return np.empty(0)
+    return np.sign(criterion(m, g, params, n_steps=steps, tissue=tissue).F)
 
 
 def _refine(params, modes, g_max, tissue: Tissue = PAPER_TISSUE):
@@ -182,35 +176,37 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10,
     ref = np.array([s0[m] for m in modes])
     d = 0.004 * np.ones(modes.size)
     lo, hi = np.maximum(grid[0], g0 - d), np.minimum(g_max, g0 + d)
-    flo = np.sign(criterion(modes, lo, params, n_steps=st, **kw).F)
-    fhi = np.sign(criterion(modes, hi, params, n_steps=st, **kw).F)
+    # F at the bracket ends (their signs decide; the values start the secant iterations)
+    Flo, Fhi = criterion(np.tile(modes, 2), np.concatenate([lo, hi]), params,
+                         n_steps=np.tile(st, 2), **kw).F.reshape(2, -1)
     for _ in range(4):  # widen towards the side the root is on
-        below = flo != ref
-        above = fhi == ref
+        below = np.sign(Flo) != ref
+        above = np.sign(Fhi) == ref
         if not (below | above).any():
             break
         w = 4 * (hi - lo)
         nlo = np.where(below, np.maximum(grid[0], lo - w), lo)
         nhi = np.where(above & ~below, np.minimum(g_max, hi + w), hi)
         hi = np.where(below, lo, nhi)
-        fhi = np.where(below, flo, fhi)
+        Fhi = np.where(below, Flo, Fhi)
         lo = nlo
-        idx = below
-        if idx.any():
-            flo[idx] = np.sign(criterion(modes[idx], lo[idx], params, n_steps=st[idx],
-                                         **kw).F)
-        idx = above & ~below
-        if idx.any():
-            fhi[idx] = np.sign(criterion(modes[idx], hi[idx], params, n_steps=st[idx],
-                                         **kw).F)
-    good = (flo == ref) & (fhi != ref) & (ref != 0)
-    # exclusion test at the lower end (coarse grid points in the window below it)
-    for k in np.nonzero(good)[0]:
-        w = grid[(grid >= lo[k] - window) & (grid < lo[k])]
-        if w.size:
-            cs = np.sign(criterion(np.full(w.size, modes[k]), w, params,
-                                   n_steps=_coarse_steps(modes[k]), **kw).F)
-            good[k] = bool(np.all(cs == ref[k]))
+        ib, ia = np.nonzero(below)[0], np.nonzero(above & ~below)[0]
+        if ib.size or ia.size:
+            both = np.concatenate([ib, ia])
+            f = criterion(modes[both], np.concatenate([lo[ib], hi[ia]]), params,
+                          n_steps=st[both], **kw).F
+            Flo[ib], Fhi[ia] = f[:ib.size], f[ib.size:]
+    good = (np.sign(Flo) == ref) & (np.sign(Fhi) != ref) & (ref != 0)
+    # exclusion test at the lower end (coarse grid points in the window below it), one
+    # evaluation for all modes
+    wk = [(k, grid[(grid >= lo[k] - window) & (grid < lo[k])]) for k in np.nonzero(good)[0]]
+    wk = [(k, w) for k, w in wk if w.size]
+    if wk:
+        km = np.concatenate([np.full(w.size, k) for k, w in wk])
+        cs = np.sign(criterion(modes[km], np.concatenate([w for _, w in wk]), params,
+                               n_steps=_coarse_steps(modes[km]), **kw).F)
+        for k, _ in wk:
+            good[k] = bool(np.all(cs[km == k] == ref[k]))
     out = {}
     idx = np.nonzero(good)[0]
     if idx.size == 0:
@@ -219,14 +215,17 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10,
     seen = [{} for _ in mm]  # det(Phi_U) at every point evaluated, per mode
 
     def evaluate(x, sel):
-        c = criterion(mm[sel], x, params, n_steps=ss[sel], **kw)
+        """F at x (shape (len(sel),) or (len(sel), j)) of the modes sel."""
+        x = np.asarray(x, float)
+        extra = (None,) * (x.ndim - 1)
+        c = criterion(mm[sel][(...,) + extra], x, params, n_steps=ss[sel][(...,) + extra],
+                      **kw)
+        xs, ds = x.reshape(len(sel), -1), np.reshape(c.detPhiU, (len(sel), -1))
         for j, e in enumerate(sel):
-            seen[e][float(x[j])] = float(c.detPhiU[j])
+            seen[e].update(zip(xs[j].tolist(), ds[j].tolist()))
         return c.F
 
-    every = np.arange(mm.size)
-    a, b = lo[idx].copy(), hi[idx].copy()
-    x = secant_bracketed(evaluate, a, b, evaluate(a, every), evaluate(b, every), xtol)
+    x = secant_bracketed(evaluate, lo[idx], hi[idx], Flo[idx], Fhi[idx], xtol)
     det = np.array([seen[j].get(float(v), np.nan) for j, v in enumerate(x)])
     stale = np.nonzero(np.isnan(det))[0]
     if stale.size:
@@ -239,7 +238,8 @@ def _bracket_refine(params, modes, g0, s0, grid, window, g_max, xtol=1e-10,
 
 def screened_threshold(params: Params, hints, g_max: float = 4.0,
                        window: float = WINDOW, g_guess: float | None = None,
-                       tissue: Tissue = PAPER_TISSUE) -> PointThreshold | None:
+                       tissue: Tissue = PAPER_TISSUE,
+                       mode_guess: dict | None = None) -> PointThreshold | None:
     """g_cr, m_cr at params from hinted modes (e.g. the neighbours' m_cr), or None where the
     cheap route cannot decide (see the module docstring for the exclusion rule).
     tissue: organoid.tissue.Tissue (default the paper's); g stays below the material's
@@ -259,8 +259,10 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
         s = _signs(np.array(first), np.full(len(first), grid[0]), _coarse_steps(np.array(first)),
                    params, **kw)
         s0.update(zip(first, s))
-        gm = _bracket_refine(params, first, np.full(len(first), float(g_guess)), s0, grid,
-                             window, g_max, **kw)
+        guess = mode_guess or {}
+        g0 = np.array([guess.get(m, g_guess) for m in first], float)
+        g0 = np.where(np.isfinite(g0) & (g0 > 1.0) & (g0 < g_max), g0, float(g_guess))
+        gm = _bracket_refine(params, first, g0, s0, grid, window, g_max, **kw)
     gm.update(_refine(params, [m for m in first if m not in gm], g_max, **kw))
 
     def best():
@@ -317,31 +319,35 @@ def screened_threshold(params: Params, hints, g_max: float = 4.0,
         gm.update(_refine(params, failed, g_max, **kw))
         g_c, m_c = best()
     return PointThreshold(params=params, g_cr=float(g_c), m_cr=int(m_c), method="screened",
-                          refined=len(gm), m_screen=M)
+                          refined=len(gm), m_screen=M,
+                          g_m={m: g for m, g in gm.items() if np.isfinite(g)})
 
 
 def threshold_at(params: Params, hints=(), g_max: float = 4.0,
                  g_guess: float | None = None,
-                 tissue: Tissue = PAPER_TISSUE) -> PointThreshold:
+                 tissue: Tissue = PAPER_TISSUE, mode_guess: dict | None = None) -> PointThreshold:
     """screened_threshold where it decides, else critical_threshold (NoRootError if no mode
     bifurcates below g_max).  g_guess: a prediction of g_cr (e.g. extrapolated from the
     neighbours) that lets the hinted modes be refined from a tight bracket.
     tissue: organoid.tissue.Tissue (default the paper's)."""
     if hints:
-        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess, tissue=tissue)
+        res = screened_threshold(params, hints, g_max=g_max, g_guess=g_guess, tissue=tissue,
+                                 mode_guess=mode_guess)
         if res is not None:
             return res
     th = critical_threshold(params.alpha_R, params.alpha_gamma, params.alpha_k, g_max=g_max,
                             tissue=tissue)
     return PointThreshold(params=params, g_cr=th.g_cr, m_cr=th.m_cr, method="fallback",
-                          refined=len(th.g_m) + len(th.no_root), m_screen=th.m_max)
+                          refined=len(th.g_m) + len(th.no_root), m_screen=th.m_max,
+                          g_m=dict(th.g_m))
 
 
 def regime_of(params: Params, m: int, g: float,
               tissue: Tissue = PAPER_TISSUE) -> tuple[str, float]:
-    """(surface|interface, surface ratio) of mode m at g (stroh.incremental_mode, as
-    stroh.critical_mode and the sweeps classify the critical mode)."""
-    ratio = incremental_mode(params, m, g, tissue=tissue).surface_ratio
+    """(surface|interface, surface ratio) of mode m at g (the ratio of
+    stroh.incremental_mode, as stroh.critical_mode and the sweeps classify the critical
+    mode, by stroh.mode_surface_ratio)."""
+    ratio = mode_surface_ratio(params, m, g, tissue=tissue)
     return localisation_of(ratio), float(ratio)
 
 
@@ -351,15 +357,17 @@ def regime_of(params: Params, m: int, g: float,
 def column_rows(alpha_R: float, alpha_gammas, alpha_k: float = 0.0,
                 g_max: float = 4.0, tissue: Tissue = PAPER_TISSUE) -> list[dict]:
     """Rows of one alpha_R column, marching up in alpha_gamma; each point is hinted by the
-    critical modes of the two previous points."""
+    critical modes of the two previous points, with g_cr and the g_m of the modes refined
+    there extrapolated as the predictions."""
     kw = {"tissue": tissue}
-    rows, prev, prev_g = [], [], []
+    rows, prev, prev_g, prev_gm = [], [], [], []
     for ag in alpha_gammas:
         p = Params(alpha_R, float(ag), alpha_k)
         row = {"alpha_R": p.alpha_R, "alpha_gamma": p.alpha_gamma, "alpha_k": p.alpha_k}
         guess = _extrapolate(prev_g, float(ag))
         try:
-            th = threshold_at(p, prev[-2:], g_max=g_max, g_guess=guess, **kw)
+            th = threshold_at(p, prev[-2:], g_max=g_max, g_guess=guess,
+                              mode_guess=_extrapolate_modes(prev_gm, float(ag)), **kw)
         except NoRootError as e:
             rows.append({**row, "g_cr": "", "m_cr": "", "regime": "", "surface_ratio": "",
                          "method": "fallback", "refined": "", "status": "no_root",
@@ -371,7 +379,23 @@ def column_rows(alpha_R: float, alpha_gammas, alpha_k: float = 0.0,
                      "status": "ok", "message": ""})
         prev.append(th.m_cr)
         prev_g.append((float(ag), th.g_cr, th.m_cr))
+        prev_gm.append((float(ag), th.g_m))
     return rows
+
+
+def _extrapolate_modes(prev, x) -> dict:
+    """{m: g_m} predicted at x: linear extrapolation from the last two points where both
+    refined m, else the last point's value."""
+    if not prev:
+        return {}
+    x1, last = prev[-1]
+    out = dict(last)
+    if len(prev) >= 2 and prev[-2][0] != x1:
+        x0, before = prev[-2]
+        for m, g1 in last.items():
+            if m in before:
+                out[m] = g1 + (g1 - before[m]) * (x - x1) / (x1 - x0)
+    return out
 
 
 def _extrapolate(prev, x):
@@ -408,28 +432,31 @@ def _unbracketed_row(aR, ak, bracket, columns) -> dict:
 
 def transition_row(alpha_R: float, alpha_k: float, lo: float, hi: float, hints,
                    tol: float = TR_TOL, g_max: float = 4.0,
-                   tissue: Tissue = PAPER_TISSUE) -> dict:
+                   tissue: Tissue = PAPER_TISSUE, g_ends=(None, None)) -> dict:
     """Bisect [lo, hi] (surface at lo, interface at hi) on the regime of the critical mode
-    until hi - lo <= tol; thresholds are screened from the modes at the bracket ends."""
+    until hi - lo <= tol; thresholds are screened from the modes at the bracket ends.
+    g_ends: g_cr at lo and hi if known; g_cr interpolated between the ends is the
+    screen's prediction (threshold_at's g_guess)."""
     kw = {"tissue": tissue}
     ends = {}
     m_lo, m_hi = hints
+    g_lo, g_hi = g_ends
     n = 0
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         p = Params(alpha_R, mid, alpha_k)
-        th = threshold_at(p, (m_lo, m_hi), g_max=g_max, **kw)
+        guess = None if g_lo is None or g_hi is None else 0.5 * (g_lo + g_hi)
+        th = threshold_at(p, (m_lo, m_hi), g_max=g_max, g_guess=guess, **kw)
         n += 1
         regime, _ = regime_of(p, th.m_cr, th.g_cr, **kw)
         if regime == "interface":
-            hi, m_hi, ends["hi"] = mid, th.m_cr, th
+            hi, m_hi, g_hi, ends["hi"] = mid, th.m_cr, th.g_cr, th
         else:
-            lo, m_lo, ends["lo"] = mid, th.m_cr, th
+            lo, m_lo, g_lo, ends["lo"] = mid, th.m_cr, th.g_cr, th
     out = _bisected_row(alpha_R, alpha_k, lo, hi, n)
-    for side in ("lo", "hi"):
-        th = ends.get(side) or threshold_at(Params(alpha_R, lo if side == "lo" else hi,
-                                                   alpha_k), (m_lo, m_hi), g_max=g_max,
-                                          **kw)
+    for side, ag, guess in (("lo", lo, g_lo), ("hi", hi, g_hi)):
+        th = ends.get(side) or threshold_at(Params(alpha_R, ag, alpha_k), (m_lo, m_hi),
+                                            g_max=g_max, g_guess=guess, **kw)
         out[f"g_cr_{side}"], out[f"m_cr_{side}"] = th.g_cr, th.m_cr
     return out
 
@@ -440,7 +467,7 @@ def _transition_task(point, brackets, tol, g_max, tissue: Tissue = PAPER_TISSUE)
     if b["status"] != "ok":
         return _unbracketed_row(aR, ak, b, TR_COLUMNS)
     return transition_row(aR, ak, b["lo"], b["hi"], (b["m_lo"], b["m_hi"]), tol, g_max,
-                          tissue=tissue)
+                          tissue=tissue, g_ends=(b.get("g_lo"), b.get("g_hi")))
 
 
 # ----------------------------------------------------------------------------------------
@@ -540,6 +567,14 @@ def _key(x: float) -> str:
     return repr(float(x))
 
 
+def _float_or_none(x):
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
 def _brackets(rows_by_col, ag_grid, k_col: str = "m_cr"):
     """First surface -> interface switch along each column (k_col: the column of the
     critical wavenumber)."""
@@ -558,6 +593,8 @@ def _brackets(rows_by_col, ag_grid, k_col: str = "m_cr"):
                                  "hi": float(rows[j + 1]["alpha_gamma"]),
                                  "m_lo": int(rows[j][k_col]),
                                  "m_hi": int(rows[j + 1][k_col]),
+                                 "g_lo": _float_or_none(rows[j].get("g_cr")),
+                                 "g_hi": _float_or_none(rows[j + 1].get("g_cr")),
                                  "message": (f"{extra} interface -> surface switch(es) above"
                                              if extra else "")}
                 break

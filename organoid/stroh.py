@@ -15,6 +15,7 @@ import numpy as np
 
 from .base import BaseState, RadialBatch, admissible_g_max
 from .params import Params, check_growth, check_mode
+from . import stroh_hamiltonian as ham
 from .threshold_scan import (NoRootError, adaptive_thresholds, interface_transition,
                              search_thresholds)
 from .tissue import PAPER_TISSUE, Tissue, check_tissue
@@ -77,6 +78,52 @@ def _blocks_general(m, lam2, p, a, d):
     return N
 
 
+def _hamiltonian_blocks(m, beta, p):
+    """The balanced Stroh matrix of `_blocks` (stress rows / m, stress columns * m) as its
+    ten Hamiltonian components (10, ...) (organoid.stroh_hamiltonian.HAM)."""
+    m, beta, p = np.broadcast_arrays(np.asarray(m, float), np.asarray(beta, float),
+                                     np.asarray(p, float))
+    return ham.stroh_generator(_varying_blocks(m, beta, p), m)
+
+
+def _hamiltonian_blocks_general(m, lam2, p, a, d):
+    """`_hamiltonian_blocks` of `_blocks_general` (a tissue W(I1))."""
+    m, lam2, p, a, d = np.broadcast_arrays(*(np.asarray(x, float) for x in (m, lam2, p, a, d)))
+    return ham.stroh_generator(_varying_blocks_general(m, lam2, p, a, d), m)
+
+
+def _varying_blocks(m, beta, p):
+    """The varying components (6, ...) (organoid.stroh_hamiltonian.VARYING) of
+    `_hamiltonian_blocks`, broadcast."""
+    pb = p * beta
+    m2 = m * m
+    ib = 1.0 / beta
+    V = np.empty((6,) + np.broadcast(m, beta, p).shape)
+    V[0] = m * pb
+    V[1] = pb
+    V[2] = beta * m
+    V[3] = (ib + (1.0 + m2) * beta + p * (2.0 - m2 * pb)) / m
+    V[4] = beta * (2.0 + ib * ib + 2.0 * p * ib - p * p)
+    V[5] = (m2 * ib + (1.0 + m2) * beta + 2.0 * m2 * p - p * pb) / m
+    return V
+
+
+def _varying_blocks_general(m, lam2, p, a, d):
+    """The varying components of `_hamiltonian_blocks_general`, broadcast."""
+    A2 = a / lam2
+    D = a * (lam2 + 1.0 / lam2) + 2.0 * p + d * (1.0 / lam2 - lam2) ** 2
+    q = p / A2
+    s = a * lam2 - p * q
+    V = np.empty((6,) + np.broadcast(m, lam2, p, a, d).shape)
+    V[0] = m * q
+    V[1] = q
+    V[2] = m / A2
+    V[3] = m * s + D / m
+    V[4] = s + D
+    V[5] = m * D + s / m
+    return V
+
+
 def stroh_matrix_cortex(m, base: BaseState, r):
     """Cortex Stroh matrix N_C(r) (eq. strohcortex; `_blocks_general` for a tissue other than
     neo-Hookean), for d eta / d log r."""
@@ -121,13 +168,16 @@ def auxiliary_impedance(m, params: Params, r_o):
 
 
 def _block_source(params: Params, g, tissue: Tissue):
-    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> N at radii r of batch elements idx,
-    from organoid.base.RadialBatch (closed-form multiplier for neo-Hookean tissue, else
-    quadrature)."""
+    """r_o, p_L (arrays over g) and blocks(m, r, idx) -> the varying Hamiltonian components
+    (6, ...) (organoid.stroh_hamiltonian.VARYING) of the balanced generator at radii r of
+    batch elements idx, from organoid.base.RadialBatch
+    (closed-form multiplier for neo-Hookean tissue, else quadrature)."""
     rb = RadialBatch(params, g, tissue)
     if rb.nh:
-        return rb.r_o, rb.p_L, lambda m, r, idx: _blocks(m, rb.lam2(r, idx), rb.pressure(r, idx))
-    return rb.r_o, rb.p_L, lambda m, r, idx: _blocks_general(m, *rb.coefficients(r, idx))
+        return rb.r_o, rb.p_L, lambda m, r, idx: _varying_blocks(
+            m, rb.lam2(r, idx), rb.pressure(r, idx))
+    return rb.r_o, rb.p_L, lambda m, r, idx: _varying_blocks_general(
+        m, *rb.coefficients(r, idx))
 
 
 # Taylor coefficients 1/k!, k = 0..15, as the 4 x 4 table [j, i] -> 1/(4 j + i)! of the
@@ -203,7 +253,7 @@ def default_steps(m) -> int:
     return int(np.max(mode_steps(m)))
 
 
-def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
+def _integrate_frame(m, params: Params, g, n_steps, store: bool | str = False,
                      tissue: Tissue = PAPER_TISSUE):
     """Integrate Phi' = N Phi from r_o down to r_i (6th-order Magnus).
 
@@ -211,7 +261,8 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     need far fewer steps than high ones, and the cost is the total number of steps.
     Returns Phi(r_i) (..., 4, 2) orthonormal with a positive-R orientation and p_L; with
     store=True (scalar m, g) also the t grid, the balanced orthonormal frames along it, the
-    Gram-Schmidt R factors of each step and the balancing scale (for mode shapes).
+    Gram-Schmidt R factors of each step and the balancing scale (for mode shapes); with
+    store="blocks" the same at the ends of the block products only.
     The frame is integrated in the balanced variables [U, r Sigma / m], which makes all
     entries of N of size O(m) and keeps the matrix exponential cheap.
     """
@@ -231,13 +282,9 @@ def _integrate_frame(m, params: Params, g, n_steps, store: bool = False,
     Psi[:, 2:, :] = auxiliary_impedance(mf, params, r_o) / mf[:, None, None]
 
     def generator(r, bb):
-        N = blocks(mf[bb, None], r, bb[:, None])
-        mb = mf[bb, None, None, None]
-        N[..., :2, 2:] *= mb
-        N[..., 2:, :2] /= mb
-        return N
+        return blocks(mf[bb], r, bb)
 
-    Psi, stored = _march(Psi, t_o, h, n_e, generator, store)
+    Psi, stored = _march_hamiltonian(Psi, t_o, h, n_e, generator, store, m=mf)
     Phi, _ = _qr_pos(Psi * scale)
     Phi = Phi.reshape(shape + (4, 2))
     p_L = p_L.reshape(shape)
@@ -304,6 +351,121 @@ def _march(Psi, t_o, h, n_e, generator, store=False):
     return Psi, ()
 
 
+# The disk's route (its generator is Hamiltonian, organoid.stroh_hamiltonian): the step
+# exponentials of all steps of a batch in element-major order, in chunks of _CHUNK_HAM steps,
+# multiplied together in blocks of L consecutive steps of one element (a tree of products)
+# with one Gram-Schmidt per block.  L is the largest power of two with
+# L * max|eigenvalue of a step's Magnus exponent| <= _GROWTH: the two growing solutions
+# separate over a block by at most ~ e^_GROWTH, far from aligning, so the frame stays
+# orthonormal to round-off, and the sequential loop runs over a few blocks only.  L is
+# chosen per element, and at most half its step count (a last partial block is padded with
+# identities, which cost products).
+_CHUNK_HAM = 2048
+_GROWTH = 8.0
+
+
+def _hamiltonian_exponentials(t_o, h, n_e, generator, m):
+    """(E, mu): the exponentials (sum(n_e), 4, 4) of the Magnus exponents of the steps
+    k = 0..n_e[i]-1 of the elements i (mode m[i]), element after element, and their bounds
+    on |eigenvalue|^2 (organoid.stroh_hamiltonian.eigen_bound)."""
+    total = int(n_e.sum())
+    b = np.repeat(np.arange(n_e.size), n_e)
+    k = np.arange(total) - np.repeat(np.cumsum(n_e) - n_e, n_e)
+    E = np.empty((total, 4, 4))
+    mu = np.empty(total)
+    nodes = np.array(_GL3)[:, None]
+    for c0 in range(0, total, _CHUNK_HAM):
+        sl = slice(c0, c0 + _CHUNK_HAM)
+        bb = b[sl]
+        # nodes first: each component at one node is a contiguous vector
+        V = generator(np.exp(t_o[bb] + (k[sl] + nodes) * h[bb]), bb)
+        E[sl], mu[sl] = ham.expm(ham.magnus6_stroh(V[:, 0], V[:, 1], V[:, 2], h[bb], m[bb]),
+                                 bound=True)
+    return E, mu
+
+
+def _block_length(mu, n_e):
+    """L (per element) of the block products (see above) for the steps of elements with
+    n_e steps each and |eigenvalue|^2 bounds mu (element-major)."""
+    rho = np.sqrt(np.maximum.reduceat(mu, np.cumsum(n_e) - n_e)) if mu.size else np.zeros(0)
+    cap = np.maximum(4, n_e // 2)
+    L = np.ones(n_e.shape, dtype=int)
+    while True:
+        grow = (2 * L <= cap) & (2 * L * rho <= _GROWTH)
+        if not grow.any():
+            return L
+        L[grow] *= 2
+
+
+def _block_products(E, n_e, L):
+    """P (n_b, n, 4, 4): the products of the step exponentials E (element-major, as
+    `_hamiltonian_exponentials`) over blocks of L[i] consecutive steps of element i, later
+    steps on the left; block j of element i (the identity past its last step) at P[j, i]."""
+    n = n_e.size
+    start = np.cumsum(n_e) - n_e
+    nb = -(-n_e // L)                           # blocks of each element
+    P = np.empty((int(nb.max()), n, 4, 4))
+    P[...] = np.eye(4)
+    for Lv in np.unique(L):
+        el = np.nonzero(L == Lv)[0]
+        ne, nbe = n_e[el], nb[el]
+        first = np.cumsum(nbe) - nbe            # first block of each element of the group
+        k = np.arange(int(ne.sum())) - np.repeat(np.cumsum(ne) - ne, ne)
+        if Lv == 1:
+            X = E[np.repeat(start[el], ne) + k]
+        else:
+            blocks = np.empty((int(nbe.sum()) * Lv, 4, 4))
+            blocks[...] = np.eye(4)
+            blocks[np.repeat(Lv * first, ne) + k] = E[np.repeat(start[el], ne) + k]
+            X = blocks.reshape((-1, Lv, 4, 4))
+            while X.shape[1] > 1:
+                X = X[:, 1::2] @ X[:, ::2]
+            X = X[:, 0]
+        P[np.arange(X.shape[0]) - np.repeat(first, nbe), np.repeat(el, nbe)] = X
+    return P
+
+
+def _march_hamiltonian(Psi, t_o, h, n_e, generator, store=False, *, m):
+    """`_march` for the Stroh generator of mode m[i] of element i: generator(r, bb) gives
+    its varying components (6, 3, ...) (organoid.stroh_hamiltonian.VARYING) at the radii r
+    (3, ...) of the Gauss nodes of steps of batch elements bb.  With store=True the batch is one element; store="blocks" keeps
+    the frames and R factors at the block ends only (the t grid then holds those)."""
+    E, mu = _hamiltonian_exponentials(t_o, h, n_e, generator, m)
+    if store:
+        if n_e.size != 1:
+            raise ValueError("store integrates one element")
+        L = _block_length(mu, n_e) if store == "blocks" else np.ones(1, dtype=int)
+        steps = _block_products(E, n_e, L)[:, 0] if L[0] > 1 else E
+        frames, rfac = [Psi[0].copy()], []
+        for S in steps:
+            # Gram-Schmidt every step (block): in the prestressed body the two growing
+            # solutions grow at rates that differ by O(m), so unorthogonalised columns
+            # would align.
+            Psi, R = _gram_schmidt(S @ Psi, with_r=True)
+            frames.append(Psi[0])
+            rfac.append(R[0])
+        n = int(n_e[0])
+        ts = t_o[0] + h[0] * np.minimum(n, int(L[0]) * np.arange(len(steps) + 1))
+        return Psi, (ts, np.stack(frames), np.stack(rfac))
+    P = _block_products(E, n_e, _block_length(mu, n_e))
+    Psi = Psi.copy()
+    for S in P:
+        Psi = S @ Psi
+        _gram_schmidt_inplace(Psi)
+    return Psi, ()
+
+
+def _march_dense(Psi, t_o, h, n_e, generator, store=False, *, m):
+    """`_march_hamiltonian` by the general route of `_march` (4 x 4 Magnus exponent, Taylor
+    exponential with scaling and squaring, products of _BLOCK steps): the reference the
+    tests hold the Hamiltonian route to."""
+    def dense(r, bb):
+        V = generator(np.swapaxes(r, 0, 1), bb)
+        return np.swapaxes(ham.to_matrix(ham.stroh_generator(V, m[bb])), 0, 1)
+
+    return _march(Psi, t_o, h, n_e, dense, bool(store))
+
+
 def _gram_schmidt(P, with_r=False):
     """Orthonormalise the two columns of a (..., n, 2) frame; the implied R factor has a
     positive diagonal, so the orientation (sign of any determinant with it) is kept."""
@@ -363,27 +525,28 @@ def criterion(m, g, params: Params, n_steps: int | None = None,
 
 def matching_criterion(Phi, W) -> Criterion:
     """The bifurcation functions from the frame Phi (..., 4, 2) of the outer solutions at
-    the interface and the regular inner solutions W (..., 4, 2), both [U; stress]."""
-    F = np.linalg.det(np.concatenate([Phi, W], axis=-1))
+    the interface and the regular inner solutions W (..., 4, 2), both [U; stress].
+    Elementwise: F by the Laplace expansion of det[Phi, W] in the 2 x 2 minors of its two
+    column pairs, Z = Phi_S Phi_U^-1 by the adjugate (inf/NaN where Phi_U is singular, e.g.
+    at alpha_R = 0.01; F is unaffected)."""
+    p0, p1, w0, w1 = Phi[..., 0], Phi[..., 1], W[..., 0], W[..., 1]
+
+    def minor(a, b, i, j):
+        return a[..., i] * b[..., j] - a[..., j] * b[..., i]
+
+    detU = minor(p0, p1, 0, 1)
+    F = (detU * minor(w0, w1, 2, 3) - minor(p0, p1, 0, 2) * minor(w0, w1, 1, 3)
+         + minor(p0, p1, 0, 3) * minor(w0, w1, 1, 2) + minor(p0, p1, 1, 2) * minor(w0, w1, 0, 3)
+         - minor(p0, p1, 1, 3) * minor(w0, w1, 0, 2) + minor(p0, p1, 2, 3) * minor(w0, w1, 0, 1))
     PU, PS = Phi[..., :2, :], Phi[..., 2:, :]
-    detU = np.linalg.det(PU)
+    adj = np.empty_like(PU)
+    adj[..., 0, 0], adj[..., 1, 1] = PU[..., 1, 1], PU[..., 0, 0]
+    adj[..., 0, 1], adj[..., 1, 0] = -PU[..., 0, 1], -PU[..., 1, 0]
     with np.errstate(all="ignore"):
-        Z = PS @ _inv2(PU, detU)
-        D = np.linalg.det(W[..., 2:, :] - Z @ W[..., :2, :])
+        Z = (PS @ adj) / detU[..., None, None]
+        S = W[..., 2:, :] - Z @ W[..., :2, :]
+        D = S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0]
     return Criterion(F=F, D=D, detPhiU=detU, Z=Z)
-
-
-def _inv2(A, det):
-    """Inverse of the 2x2 blocks A; a singular block (at the extremes of the parameter
-    range, e.g. alpha_R = 0.01) gives inf/NaN entries (F is unaffected) instead of
-    stopping the whole batch with LinAlgError."""
-    try:
-        return np.linalg.inv(A)
-    except np.linalg.LinAlgError:
-        adj = np.empty_like(A)
-        adj[..., 0, 0], adj[..., 1, 1] = A[..., 1, 1], A[..., 0, 0]
-        adj[..., 0, 1], adj[..., 1, 0] = -A[..., 0, 1], -A[..., 1, 0]
-        return adj / det[..., None, None]
 
 
 # ----------------------------------------------------------------------------------------
@@ -525,8 +688,7 @@ class ModeShape:
     def surface_ratio(self) -> float:
         """|U(r_o)| / |U(r_i)|: about 1 for the global wrinkling modes of the thin cortex,
         small for modes that decay away from the lumen-cortex interface."""
-        U_i = abs(np.interp(self.params.alpha_R, self.r, self.U))
-        return abs(self.U[-1]) / U_i if U_i > 0 else np.inf
+        return _surface_ratio(self.r, self.U, self.params.alpha_R)
 
     @property
     def localisation(self) -> str:
@@ -559,6 +721,29 @@ def incremental_mode(params: Params, m: int, g: float, n_steps: int | None = Non
                                      params.alpha_R, n_lumen)
     return ModeShape(params=params, m=m, g=g, r=r, U=U, V=V, residual=residual,
                      tissue=tissue)
+
+
+def mode_surface_ratio(params: Params, m: int, g: float, n_steps: int | None = None,
+                       tissue: Tissue = PAPER_TISSUE) -> float:
+    """ModeShape.surface_ratio of incremental_mode(params, m, g, n_steps) from the same
+    integration with the frames kept at the ends of its block products only (the
+    back-substitution needs no more): the localisation of a mode without its profile."""
+    m = check_mode(m)
+    g = check_growth(g)
+    if not check_tissue(tissue).material.neo_hookean:
+        BaseState(params, g, tissue)
+    if n_steps is None:
+        n_steps = 4 * int(np.max(mode_steps(m, tissue)))
+    _, p_L, ts, frames, rfac, scale = _integrate_frame(
+        np.array(float(m)), params, np.array(g), n_steps, store="blocks", tissue=tissue)
+    W = _normalised_lumen(np.array(float(m)), p_L)
+    r, U, _, _ = mode_profile(m, ts, frames, rfac, lambda x: x * scale, W, params.alpha_R, 2)
+    return _surface_ratio(r, U, params.alpha_R)
+
+
+def _surface_ratio(r, U, r_i) -> float:
+    U_i = abs(np.interp(r_i, r, U))
+    return abs(U[-1]) / U_i if U_i > 0 else np.inf
 
 
 def mode_profile(k, ts, frames, rfac, to_eta, W, r_i, n_inner):
