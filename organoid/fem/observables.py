@@ -447,20 +447,37 @@ class BoundaryProbe:
         return m, purity, ratio
 
     def signed_max_ur(self, u2) -> float:
-        """The u_r of largest modulus on the free boundary."""
+        """The u_r of largest modulus on the free boundary (signed_peak)."""
         _, ur = self.free_ur(u2)
-        k = int(np.argmax(np.abs(ur)))
-        return float(ur[k])
+        return signed_peak(ur)
 
     def signed_peak_ur(self, u2) -> float:
         """The u_r of largest modulus on the free boundary and the interface: the scale of
         a mode wherever it lives (a surface mode peaks on R = 1, where this equals
         signed_max_ur; an interface mode on R = alpha_R, where its free-boundary u_r can be
-        hundreds of times smaller)."""
+        hundreds of times smaller).  Its sign: signed_peak."""
         _, ur = self.free_ur(u2)
         _, ui = self._gather(self.theta_iface, self._ur(u2, self.iface, self.theta_iface))
-        v = np.concatenate([ur, ui])
-        return float(v[int(np.argmax(np.abs(v)))])
+        return signed_peak(np.concatenate([ur, ui]))
+
+
+# entries within this relative distance of the largest modulus count as tied for it
+PEAK_TIE = 1e-6
+
+
+def signed_peak(values) -> float:
+    """The largest modulus of `values` (ordered: the free boundary by Theta, then the
+    interface), with the sign of the first entry tied for it.  A mode on a mesh with the
+    pattern's symmetry has several peaks equal to round-off (for odd m, cos m Theta peaks
+    at Theta = 0 and pi with opposite signs): the sign of the plain argmax would be decided
+    by round-off, and a branch switched along the mode would be its mirror image from one
+    run to the next."""
+    v = np.asarray(values, dtype=float)
+    if not v.size:
+        return 0.0
+    peak = float(np.max(np.abs(v)))
+    k = int(np.argmax(np.abs(v) >= (1.0 - PEAK_TIE) * peak))
+    return math.copysign(peak, v[k])
 
 
 def fe_onset(g, delta_r, factor: float = 100.0):
