@@ -117,3 +117,19 @@ def test_lowest_check_fails_when_the_bound_is_not_reached():
     assert ok.smallest.eigenvalue == pytest.approx(2 * math.pi**2, rel=1e-3)
     st.destroy()
     stable.destroy()
+
+
+def test_fewer_negative_pivots_than_multipliers_is_an_inertia_error():
+    """Haynsworth: with n_c full-rank multipliers the LDL^T factor has at least n_c negative
+    pivots.  A count below that (here: the toy at s = 6 pi^2 has 3 negative pivots, declared
+    with 4 multipliers) is no inertia of the constrained problem: a named error, never an
+    `unstable` below zero."""
+    from organoid.numerics.stability import InertiaError
+    st = _toy(6 * math.pi**2)
+    assert st.inertia().negative == 3
+    st.n_constrained = 4
+    with pytest.raises(InertiaError, match="fewer than the 4 multiplier unknowns"):
+        st.inertia()
+    st.n_constrained = 3
+    assert st.inertia().unstable == 0   # a fresh factor after the error serves again
+    st.destroy()

@@ -297,6 +297,24 @@ class Stability:
         if shift != 0.0:
             H.axpy(-float(shift), self.M, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
             self._h_key = None  # H - shift M is no Hessian to reuse
+        neg, zero, pos = self._factor_inertia(H)
+        if neg < self.n_constrained:
+            # fewer negative pivots than multipliers contradicts Haynsworth (full-rank B):
+            # the factor does not hold this matrix's inertia (an analysis, a pivot order
+            # or null-pivot threshold kept from another matrix); a fresh factor once
+            self._ksp.destroy()
+            self._ksp = None
+            neg, zero, pos = self._factor_inertia(H)
+            if neg < self.n_constrained:
+                raise InertiaError(
+                    f"LDL^T at g = {self.label():.6g}: {neg} negative pivots (and {zero} "
+                    f"null ones), fewer than the {self.n_constrained} multiplier unknowns: "
+                    "no inertia of the constrained Hessian")
+        return Inertia(g=self.label(), negative=int(neg), zero=int(zero), positive=int(pos),
+                       n_pressure=self.n_constrained, polished=self.polished)
+
+    def _factor_inertia(self, H) -> tuple:
+        """(neg, zero, pos) of the MUMPS LDL^T factor of H (prefix organoid_inertia_)."""
         prefix = PREFIXES["inertia"]
         if self._ksp is None:
             ksp = PETSc.KSP().create(self.comm)
@@ -315,8 +333,7 @@ class Stability:
             neg, zero, pos = ksp.getPC().getFactorMatrix().getInertia()
         except PETSc.Error as e:
             raise InertiaError(f"LDL^T factorisation at g = {self.label():.6g} failed: {e}") from e
-        return Inertia(g=self.label(), negative=int(neg), zero=int(zero), positive=int(pos),
-                       n_pressure=self.n_constrained, polished=self.polished)
+        return int(neg), int(zero), int(pos)
 
     # ---- the lowest eigenpairs, checked against the inertia ------------------------------
     def lowest(self, n: int, extra: int = 4, max_shifts: int = 40) -> "Lowest":
