@@ -327,20 +327,19 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
     Inside it, secant steps (organoid.numerics.roots.bracketed_secant) to within xtol."""
     history = []
     spectra = {}   # every spectrum computed, by g: the root is one of the secant's points
+    below = {}     # by g: the eigenvalues below the eigen-solve's target (its factor's inertia)
 
     def smallest(g):
         spec = spectrum_at(problem, g, THRESHOLD_NEV)
         spectra[g] = spec
+        below[g] = problem.stability.target_inertia().unstable
         p = spec.smallest
         history.append((g, p.eigenvalue, p.m, p.localisation))
         return p.eigenvalue
 
     width = rel_bracket * g_guess
     a, b = max(1.0, g_guess - width), g_guess + width
-    fa = smallest(a)
-    # the inertia where the state is: below the bracket nothing may be unstable
-    inertia_at_a = (a, problem.inertia())
-    fb = smallest(b)
+    fa, fb = smallest(a), smallest(b)
     k = 0
     while fa < 0 and a > 1.0 and k < max_expand:
         b, fb = a, fa
@@ -357,14 +356,12 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
     if not (fa > 0 > fb):
         raise NotBracketedError(f"smallest eigenvalue has no sign change in [{a:.6g}, {b:.6g}]"
                                 f" (values {fa:.3e}, {fb:.3e})")
-    # the eigen-solve sees only eigenvalues near 0: check by the inertia that nothing is
-    # unstable below the bracket (spurious modes can be very negative, e.g. P2-P0, TH)
-    if inertia_at_a[0] != a:
-        problem.at(a)
-        inertia_at_a = (a, problem.inertia())
-    ine = inertia_at_a[1]
-    if ine.unstable != 0:
-        raise SpuriousModeError(f"{ine.unstable} unstable direction(s) at g = {a:.6g}, below the "
+    # the eigen-solve sees only eigenvalues near its target: check by the inertia that
+    # nothing is unstable below the bracket (spurious modes can be very negative, e.g.
+    # P2-P0, TH).  The smallest eigenvalue found there is fa > 0, so none lies between the
+    # target (below 0) and fa: the unstable ones are those below the target.
+    if below[a] != 0:
+        raise SpuriousModeError(f"{below[a]} unstable direction(s) at g = {a:.6g}, below the "
                                 f"bracketed threshold ({problem.element} on this mesh)")
     g_cr, _, _ = bracketed_secant(smallest, a, fa, b, fb, xtol)
     spec = spectra[g_cr] if g_cr in spectra else spectrum_at(problem, g_cr)

@@ -6,7 +6,6 @@ import dolfinx
 import dolfinx.fem
 import dolfinx.fem.petsc
 import dolfinx.io
-import dolfinx.io.gmshio  # a submodule: not imported by dolfinx.io itself
 import dolfinx.mesh
 import ufl
 from mpi4py import MPI
@@ -34,6 +33,8 @@ def meshtags(mesh, dim, indices, values):
 
 def read_gmsh_model(model, comm=MPI.COMM_WORLD, rank=0, gdim=2):
     """(mesh, cell_tags, facet_tags) from an in-memory gmsh model."""
+    # a submodule dolfinx.io does not import, and it loads gmsh (0.4 s): only when used
+    import dolfinx.io.gmshio
     return dolfinx.io.gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
 
 

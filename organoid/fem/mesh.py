@@ -753,7 +753,6 @@ def _on_root_with_gmsh(comm, make, to_dolfinx: bool):
         if shared is not None:
             raise shared
         if to_dolfinx:
-            import dolfinx.io.gmshio  # noqa: F401  (compat.read_gmsh_model needs the submodule)
             mesh, cell_tags, facet_tags = compat.read_gmsh_model(
                 gmsh.model if root else None, comm, 0, gdim=2)
             mesh.topology.create_connectivity(mesh.topology.dim - 1, mesh.topology.dim)

@@ -51,7 +51,8 @@ from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, options_for, pushed_
 
 # the MUMPS controls of the shift-and-invert factor, as options of its prefix under the
 # EPS's: SLEPc creates that factor inside the solve, out of reach of setup_mumps
-EPS_MUMPS = {f"st_mat_mumps_icntl_{k}": v for k, v in MUMPS_LU.items()}
+# (those of the inertia factor, which MUMPS needs for it to give its inertia too)
+EPS_MUMPS = {f"st_mat_mumps_icntl_{k}": v for k, v in MUMPS_INERTIA.items()}
 
 PETSc = compat.PETSc
 
@@ -288,6 +289,25 @@ class Stability:
             out.append((float(lam), x))
         out.sort(key=lambda t: t[0])
         return out
+
+    def target_inertia(self) -> Inertia:
+        """The inertia of the last `spectrum` call's shift-and-invert factor, H - sigma M
+        (sigma its target), read off the factor at no cost: `unstable` counts the
+        eigenvalues below sigma (Sylvester), where shift-and-invert does not look."""
+        if self._eps is None:
+            raise StabilityError("no eigen-solve yet: call spectrum() first")
+        try:
+            F = self._eps.getST().getKSP().getPC().getFactorMatrix()
+            neg, zero, pos = F.getInertia()
+        except PETSc.Error as e:
+            raise InertiaError(f"no inertia from the shift-and-invert factor at g = "
+                               f"{self.label():.6g}: {e}") from e
+        if neg < self.n_constrained:
+            raise InertiaError(f"shift-and-invert factor at g = {self.label():.6g}: {neg} "
+                               f"negative pivots, fewer than the {self.n_constrained} "
+                               "multiplier unknowns")
+        return Inertia(g=self.label(), negative=int(neg), zero=int(zero), positive=int(pos),
+                       n_pressure=self.n_constrained, polished=self.polished)
 
     # ---- inertia ------------------------------------------------------------------------
     def inertia(self, shift: float = 0.0) -> Inertia:
