@@ -133,3 +133,15 @@ def test_fewer_negative_pivots_than_multipliers_is_an_inertia_error():
     st.n_constrained = 3
     assert st.inertia().unstable == 0   # a fresh factor after the error serves again
     st.destroy()
+
+
+def test_target_inertia_counts_the_eigenvalues_below_the_target():
+    """The eigen-solve's own factor of H - sigma M: at s = 6 pi^2 the exact eigenvalues are
+    -4 pi^2 (once) and -pi^2 (twice), so one lies below sigma = -30 and three below -5."""
+    s = 6 * math.pi**2
+    st = _toy(s)
+    st.spectrum(nev=2, target=-30.0)
+    assert st.target_inertia().unstable == 1
+    st.spectrum(nev=2, target=-5.0)
+    assert st.target_inertia().unstable == 3 == st.inertia().unstable
+    st.destroy()
