@@ -53,7 +53,9 @@ def add_arguments(p):
     p.add_argument("--land", type=float, nargs="*", default=(),
                    help="g values the continuation must land on exactly")
     p.add_argument("--dg-max", type=float, help="largest continuation step")
-    p.add_argument("--newton-max-it", type=int, default=25)
+    p.add_argument("--newton-max-it", type=int, default=25,
+                   help="Newton iterations of a solve at fixed g (a natural-continuation "
+                        "step takes at most 12 of them: a step that needs more is halved)")
     p.add_argument("--newton-rtol", type=float, default=1e-10)
     p.add_argument("--newton-atol", type=float, default=1e-10)
     p.add_argument("--newton-linesearch", default="basic", choices=LINESEARCHES,

@@ -10,7 +10,9 @@ one call, `continuation(problem, method, ...) -> Branch`, for both methods.
   amplitude grows like sqrt(lam - lam_c) past a bifurcation, so the path bends sharply
   there).  It lands exactly on every requested value (`landings`) and on lam_max, and
   stops at lam_max or when the step falls below dg_min = 1e-6 (the paper's criterion): it
-  cannot pass a fold.
+  cannot pass a fold.  A step's Newton gets at most `step_max_it` iterations (fewer than a
+  plain solve's): from the secant predictor a step converges in a few, and one that needs
+  many is better halved, as the fold is approached by ever shorter failing steps.
 * `PseudoArclength` (organoid.numerics.arclength): Keller's method through folds, with
   events (special points) located in s, from the current state along a tangent, or off a
   critical state onto the bifurcating branch (`switch`).
@@ -23,7 +25,7 @@ ends the run (status "stopped").  Nothing here knows which energy it handles.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from petsc4py import PETSc
 
@@ -73,10 +75,13 @@ class ContinuationOptions:
     near_window: float = 0.02
     dg_near: float = 2e-3
     predictor: bool = True          # secant extrapolation of the initial guess
+    step_max_it: int = 12           # Newton iterations per step, at most (module docstring)
 
     def __post_init__(self):
         if not 0 < self.dg_min <= self.dg_initial <= self.dg_max:
             raise ValueError("need 0 < dg_min <= dg_initial <= dg_max")
+        if self.step_max_it < 1:
+            raise ValueError("need step_max_it >= 1")
 
 
 def _cap(g, dg, g_cr, opt: ContinuationOptions):
@@ -209,7 +214,9 @@ def continuation(problem: ParameterProblem, method, *, events=None, monitors=(),
     the critical state a switch leaves).  Never raises on non-convergence of a step: the
     Branch says how it ended and the last converged state is in problem.w."""
     if isinstance(method, Natural):
-        solver = EquilibriumSolver(problem.energy, problem.w, problem.bcs, method.newton,
+        newton = replace(method.newton,
+                         max_it=min(method.newton.max_it, method.options.step_max_it))
+        solver = EquilibriumSolver(problem.energy, problem.w, problem.bcs, newton,
                                    prefix=method.prefix, petsc_options=problem.petsc_options,
                                    terms=problem.terms)
         try:
