@@ -276,8 +276,9 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               "snap_aR0.8_ag0.25_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0.25"],
               "snap_aR0.95_ag0.25_coarse": ["--alpha-R", "0.95", "--alpha-gamma", "0.25"],
               "snap_aR0.8_ag1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "1"],
-              # the mesh-convergence partner of the coarse case
-              "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
+              # the mesh-convergence partners of the coarse paper cases
+              "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
+              "snap_aR0.9_ag0.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "0.5"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
