@@ -153,8 +153,10 @@ def measure_figures(resolution):
         clone = Path(d) / "clone"
         subprocess.run(["git", "clone", "-q", "--no-hardlinks", str(ROOT), str(clone)],
                        check=True)
+        # the targets before --config (which takes the words after it): the profile's
+        # options are appended to the command line, so nothing may end the options here
         cmd = ["snakemake", "--profile", "workflow/profiles/local", "-j", "2", "--forceall",
-               "--config", f"python={PY}", "--", "linear", "postbuckling"]
+               "linear", "postbuckling", "--config", f"python={PY}"]
         t = time.perf_counter()
         p = subprocess.run(cmd, cwd=clone, capture_output=True, text=True)
         wall = time.perf_counter() - t
