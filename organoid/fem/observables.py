@@ -283,14 +283,14 @@ class ObservableEvaluator:
         if not self.full:
             off = (c.theta_free > 1e-9) & (c.theta_free < math.pi - 1e-9)
             gap = float(np.min(x[off, 1])) if np.any(off) else math.nan
-            x = np.vstack([x, x[::-1] * np.array([1.0, -1.0])])
-        return gap, int(_self_intersects(np.vstack([x, x[:1]])))
+        # the nodes on the axis once: twice, their round-off off the axis (y ~ 1e-16, of
+        # either sign) and its mirror image make two segments cross there
+        return gap, int(self_intersects(self.closed_free_boundary(c)))
 
     def closed_free_boundary(self, c: BoundaryCurves) -> np.ndarray:
         """The deformed free boundary as a closed polyline (N, 2), with its mirror image on
         a half domain (the nodes on the axis once)."""
-        x = c.x_free
-        return x if self.full else np.vstack([x, x[-2:0:-1] * np.array([1.0, -1.0])])
+        return close_free_boundary(c.x_free, self.full)
 
     def _barrier_dofs(self):
         from ..numerics.terms import Terms
@@ -322,6 +322,18 @@ class ObservableEvaluator:
             self_contact=touching,
             min_distance=min_segment_distance(self.closed_free_boundary(c)),
             contact_pairs=self.contact_pairs())
+
+
+def close_free_boundary(x, full: bool) -> np.ndarray:
+    """The closed polyline (N, 2) of the free-boundary nodes x ordered by Theta: x itself on
+    the full disk; on a half domain x and its mirror image in y = 0, the nodes on the axis
+    (the first and the last) once."""
+    return x if full else np.vstack([x, x[-2:0:-1] * np.array([1.0, -1.0])])
+
+
+def self_intersects(closed) -> bool:
+    """True if two segments of the closed polyline (N, 2) that share no vertex cross."""
+    return _self_intersects(np.vstack([closed, closed[:1]]))
 
 
 def _self_intersects(poly) -> bool:
