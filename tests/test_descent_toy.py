@@ -83,3 +83,78 @@ def test_interface_energy_of_the_kink():
     exact = np.tanh((x - 0.5) / (math.sqrt(2) * EPS))
     assert np.max(np.abs(w - exact)) < 1e-2
     st.destroy()
+
+
+# A constrained toy: u = (u1, u2) on (0, 1) held on the unit circle by a multiplier p (one
+# per cell), Pi = int |u'|^2 / 2 - A u1 + C u2^2 / 2 - p (|u|^2 - 1) dx with C = -(A + MU).
+# On the circle, uniform u = (cos t, sin t): f(t) = -A cos t + C sin^2 t / 2.  t = 0 (p = -A/2)
+# is a saddle of eigenvalue f''(0) = -MU (the uniform tangent mode; the others have
+# MU + (k pi)^2 > 0), just past a supercritical pitchfork: the minimisers are
+# cos t* = A / (A + MU), f* = -(A + MU) / 2 - A^2 / (2 (A + MU)).  Along the straight push
+# u = (1, s) the functional is -A + (C + A) s^2 / 2 = -A - MU s^2 / 2, below the saddle
+# for any s, while the energy of the constrained state nearest it (t = atan s) is
+# -A - MU s^2 / 2 + (A / 8 + MU / 2) s^4 + O(s^6), above the saddle for s^2 > ~4 MU / A:
+# the pushed state is off the constraint, and its functional value is no energy.
+A_CIRCLE, MU_CIRCLE = 1.0, 1e-3
+
+
+def _circle_toy(n: int = 20):
+    import dolfinx
+    import dolfinx.fem as fem
+    import ufl
+    from mpi4py import MPI
+
+    from organoid.numerics.continuation import ParameterProblem
+    from organoid.numerics.stability import Stability
+    mesh = dolfinx.mesh.create_unit_interval(MPI.COMM_WORLD, n)
+    cell = mesh.ufl_cell()
+    W = fem.FunctionSpace(mesh, ufl.MixedElement([ufl.VectorElement("CG", cell, 1, dim=2),
+                                                  ufl.FiniteElement("DG", cell, 0)]))
+    w = fem.Function(W)
+    u, p = ufl.split(w)
+    lam = fem.Constant(mesh, 0.0)
+    C = -(A_CIRCLE + MU_CIRCLE)
+    Pi = (0.5 * ufl.inner(ufl.grad(u), ufl.grad(u)) - A_CIRCLE * u[0] + 0.5 * C * u[1] ** 2
+          - p * (ufl.dot(u, u) - 1)) * ufl.dx
+    w.sub(0).interpolate(lambda x: np.vstack([np.ones(x.shape[1]), np.zeros(x.shape[1])]))
+    w.sub(1).interpolate(lambda x: np.full(x.shape[1], -A_CIRCLE / 2))
+    w.x.scatter_forward()
+    du, _ = ufl.split(ufl.TrialFunction(W))
+    v, _ = ufl.split(ufl.TestFunction(W))
+    cells = mesh.topology.index_map(mesh.topology.dim).size_global
+    st = Stability(Pi, w, [], ufl.inner(du, v) * ufl.dx, n_constrained=cells, nev=4)
+    problem = ParameterProblem(Pi, w, lam, ufl.variable(lam), ())
+    return problem, st
+
+
+def _circle_metric(w, wk):
+    import ufl
+    u, _ = ufl.split(w)
+    uk, _ = ufl.split(wk)
+    return ufl.inner(u - uk, u - uk) * ufl.dx
+
+
+def test_a_push_off_the_constraint_is_judged_by_the_constrained_state_it_leads_to():
+    """From the saddle t = 0 pushed by s = 0.1 (s^2 above 4 MU / A): the functional at the
+    pushed state is below the saddle's energy, the energy of every constrained state near
+    it above.  The descent must not take the pushed state's functional value as the energy
+    to beat; it must land on the minimiser t*, never above the saddle's energy."""
+    from organoid.numerics.descent import DescentOptions, descend
+    problem, st = _circle_toy()
+    energies = []
+    br = descend(problem, _circle_metric, st, DescentOptions(push=0.1),
+                 monitors=[lambda p: energies.append(p.data["energy"])])
+    assert br.status == "completed", br.message
+    e0 = -A_CIRCLE
+    assert energies[0] == pytest.approx(e0, rel=1e-12)
+    assert all(b <= a + 1e-12 for a, b in zip(energies, energies[1:]))
+    a_mu = A_CIRCLE + MU_CIRCLE
+    f_star = -a_mu / 2 - A_CIRCLE ** 2 / (2 * a_mu)
+    assert energies[-1] == pytest.approx(f_star, abs=1e-10)
+    assert energies[-1] < e0 - 0.5 * (e0 - f_star)
+    assert br.points[-1].data["negative_directions"] == 0
+    u = problem.w.sub(0).collapse().x.array.reshape(-1, 2)
+    t_star = math.acos(A_CIRCLE / a_mu)
+    assert np.allclose(u[:, 0], math.cos(t_star), atol=1e-6)
+    assert np.allclose(np.abs(u[:, 1]), math.sin(t_star), atol=1e-6)
+    st.destroy()

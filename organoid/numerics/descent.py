@@ -20,6 +20,10 @@ whose Newton fails is retried with eta x grow; an accepted quick step lets eta s
 that the steps become Newton steps on Pi near a minimum.  An equilibrium that is a saddle
 (R = 0: the proximal step would be 0) is first pushed along an eigenvector of a negative
 eigenvalue by `push` (in the caller's `scale` of that vector), on the side chosen by `side`.
+The pushed state is only the anchor of the next proximal step: it leaves the constraint set
+at second order, where the multiplier term does not vanish and the functional is no energy
+(it can lie below the saddle's energy while every constrained state near it lies above).
+The push is halved until the constrained state that step lands on is below the saddle.
 
 The run ends (status "completed") once the Hessian of Pi at an accepted state has no
 negative direction and Newton on Pi alone, from there, converges to a stable equilibrium
@@ -166,6 +170,42 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
         n = unstable()
         return record(its, step, n, e_k)
 
+    def push_step(phi, amount):
+        """From the saddle in w: w + amount phi is the anchor of one proximal step, the
+        push halved until that step lands below the saddle's energy.  The pushed state
+        itself is off the energy's constraints (a push along the tangent of the constraint
+        set leaves it at second order), where the multiplier term does not vanish: its
+        functional value is no energy.  Only the constrained state the step lands on is
+        compared with the saddle, strictly below it (so that the descent cannot settle
+        back on the saddle).  Returns (its, step, energy) of that state, left in w with
+        the anchor on the saddle, or None (w and the anchor on the saddle)."""
+        saddle = vec_k.copy()
+        floor = opt.energy_tol * max(1.0, abs(e_k))
+        try:
+            for _ in range(PUSH_HALVINGS + 1):
+                vec.axpy(amount, phi)
+                w.x.scatter_forward()
+                landed = None
+                if safe_move():  # no push passes through a contact
+                    accept()
+                    try:
+                        its = prox_solver.solve()
+                    except ConvergenceError:
+                        its = None
+                    saddle.copy(vec_k)
+                    w_k.x.scatter_forward()
+                    if its is not None:
+                        e_new = total_energy()
+                        if e_new < e_k - floor:
+                            landed = (its, relative_step(), e_new)
+                if landed is not None:
+                    return landed
+                restore()
+                amount /= 2
+            return None
+        finally:
+            saddle.destroy()
+
     e_k, n = math.nan, -1
     try:
         accept()
@@ -185,32 +225,32 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     branch.status, branch.message = FAILED, "too many pushes off saddles"
                     return branch
                 pushes += 1
-                amount = opt.push * opt.side
-                for _ in range(PUSH_HALVINGS + 1):
-                    lam_push = _push(stability, vec, amount, scale)
-                    w.x.scatter_forward()
-                    e_new = total_energy() if safe_move() else math.inf
-                    # along a negative direction the energy falls to second order; a rise
-                    # means the push left the quadratic range (or, infinite, passed through
-                    # a contact): halve it
-                    if math.isnan(lam_push) or e_new < e_k:
-                        break
-                    restore()
-                    amount /= 2
+                found = negative_eigenvector(stability)
+                if found is None:
+                    branch.status = FAILED
+                    branch.message = (f"no negative eigenvector found "
+                                      f"({n} unstable directions by the inertia)")
+                    return branch
+                lam_push, phi = found
+                try:
+                    landed = push_step(phi, opt.push * opt.side /
+                                       (scale(phi) if scale is not None else _signed_peak(phi)))
+                finally:
+                    phi.destroy()
                 if log:
                     log(f"push {pushes} off a saddle with {n} unstable directions "
-                        f"(eigenvalue {lam_push:.3e}): energy {e_k:.10g} -> {e_new:.10g}")
-                if math.isnan(lam_push) or e_new >= e_k:
-                    restore()
+                        f"(eigenvalue {lam_push:.3e}): " + (
+                            f"energy {e_k:.10g} -> {landed[2]:.10g}" if landed else
+                            "no push lowers the energy"))
+                if landed is None:
                     branch.status = FAILED
                     branch.message = (f"no push along a negative direction lowers the energy "
                                       f"({n} unstable directions by the inertia)")
                     return branch
-                # the pushed state is the next anchor: the proximal term must not pull
-                # the state back onto the saddle
-                if take(0, relative_step(), e_new):
+                if take(*landed):
                     branch.status = STOPPED
                     return branch
+                continue
             try:
                 its = prox_solver.solve()
             except ConvergenceError as e:
@@ -292,19 +332,6 @@ def negative_eigenvector(stability, targets=(-1e-2, -1.0, -1e2, -1e4)):
             return lam, phi
         phi.destroy()
     return None
-
-
-def _push(stability, vec, amount: float, scale) -> float:
-    """vec += amount * phi / scale(phi) for the eigenvector phi of the lowest negative
-    eigenvalue found; returns that eigenvalue (NaN: none found, vec unchanged)."""
-    found = negative_eigenvector(stability)
-    if found is None:
-        return math.nan
-    lam, phi = found
-    size = scale(phi) if scale is not None else _signed_peak(phi)
-    vec.axpy(amount / size, phi)
-    phi.destroy()
-    return lam
 
 
 __all__ = ["DescentOptions", "descend"]
