@@ -267,6 +267,9 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
             if rises(e_new):
                 restore()
                 eta.value = float(eta.value) * opt.grow
+                if log:
+                    log(f"proximal step raises the energy by {e_new - e_k:.3e}; "
+                        f"eta -> {float(eta.value):.3g}")
                 if float(eta.value) > opt.eta_max:
                     branch.status = FAILED
                     branch.message = f"eta above {opt.eta_max:g}: the energy would rise"
