@@ -47,7 +47,8 @@ from .terms import as_terms
 
 PETSc = compat.PETSc
 
-# a push that raises the energy is halved this many times before the descent gives up
+# a push whose proximal step does not land below the saddle's energy is halved this many
+# times before the descent gives up
 PUSH_HALVINGS = 6
 
 
