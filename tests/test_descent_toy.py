@@ -7,6 +7,9 @@ answers: the Allen-Cahn energy Pi = int eps^2/2 w'^2 + (w^2 - 1)^2 / 4 dx on (0,
 * w(0) = -1, w(1) = +1, from the straight line (no equilibrium): the minimiser is the
   interface w ~ tanh((x - 1/2) / (sqrt(2) eps)) of energy (2 sqrt 2 / 3) eps (the 1D
   Allen-Cahn interface energy int_{-1}^{1} sqrt(2 W(w)) eps dw).
+* A state held on the unit circle by a multiplier, from a saddle just past a pitchfork: the
+  push leaves the constraint, and the descent must judge it by the constrained states it
+  leads to, landing on the known minimiser (below).
 """
 import math
 
@@ -89,7 +92,7 @@ def test_interface_energy_of_the_kink():
 # per cell), Pi = int |u'|^2 / 2 - A u1 + C u2^2 / 2 - p (|u|^2 - 1) dx with C = -(A + MU).
 # On the circle, uniform u = (cos t, sin t): f(t) = -A cos t + C sin^2 t / 2.  t = 0 (p = -A/2)
 # is a saddle of eigenvalue f''(0) = -MU (the uniform tangent mode; the others have
-# MU + (k pi)^2 > 0), just past a supercritical pitchfork: the minimisers are
+# (k pi)^2 - MU > 0), just past a supercritical pitchfork: the minimisers are
 # cos t* = A / (A + MU), f* = -(A + MU) / 2 - A^2 / (2 (A + MU)).  Along the straight push
 # u = (1, s) the functional is -A + (C + A) s^2 / 2 = -A - MU s^2 / 2, below the saddle
 # for any s, while the energy of the constrained state nearest it (t = atan s) is
@@ -140,12 +143,19 @@ def test_a_push_off_the_constraint_is_judged_by_the_constrained_state_it_leads_t
     it above.  The descent must not take the pushed state's functional value as the energy
     to beat; it must land on the minimiser t*, never above the saddle's energy."""
     from organoid.numerics.descent import DescentOptions, descend
+    push = 0.1
+    e0 = -A_CIRCLE
+    C = -(A_CIRCLE + MU_CIRCLE)
+    t = math.atan(push)
+    # the toy's premise: the pushed functional below the saddle, the constrained state
+    # nearest the pushed one above it
+    assert -A_CIRCLE + 0.5 * (C + A_CIRCLE) * push ** 2 < e0
+    assert -A_CIRCLE * math.cos(t) + 0.5 * C * math.sin(t) ** 2 > e0
     problem, st = _circle_toy()
     energies = []
-    br = descend(problem, _circle_metric, st, DescentOptions(push=0.1),
+    br = descend(problem, _circle_metric, st, DescentOptions(push=push),
                  monitors=[lambda p: energies.append(p.data["energy"])])
     assert br.status == "completed", br.message
-    e0 = -A_CIRCLE
     assert energies[0] == pytest.approx(e0, rel=1e-12)
     assert all(b <= a + 1e-12 for a, b in zip(energies, energies[1:]))
     a_mu = A_CIRCLE + MU_CIRCLE
