@@ -145,3 +145,14 @@ def test_target_inertia_counts_the_eigenvalues_below_the_target():
     st.spectrum(nev=2, target=-5.0)
     assert st.target_inertia().unstable == 3 == st.inertia().unstable
     st.destroy()
+
+
+def test_target_inertia_with_an_lu_shift_and_invert():
+    """An LU factor (the user's option) has no inertia: the count comes from an LDL^T of
+    H - sigma M instead, the same."""
+    st = _toy(6 * math.pi**2)
+    st.petsc_options = {"organoid_eps_st_pc_type": "lu",
+                        "organoid_eps_st_pc_factor_mat_solver_type": "mumps"}
+    st.spectrum(nev=2, target=-30.0)
+    assert st.target_inertia().unstable == 1
+    st.destroy()

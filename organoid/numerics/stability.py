@@ -296,8 +296,12 @@ class Stability:
         eigenvalues below sigma (Sylvester), where shift-and-invert does not look."""
         if self._eps is None:
             raise StabilityError("no eigen-solve yet: call spectrum() first")
+        pc = self._eps.getST().getKSP().getPC()
+        if pc.getType() != "cholesky" or pc.getFactorSolverType() != "mumps":
+            # a factor without an inertia (e.g. LU chosen by the user's options): its own
+            return self.inertia(shift=self._eps.getTarget())
         try:
-            F = self._eps.getST().getKSP().getPC().getFactorMatrix()
+            F = pc.getFactorMatrix()
             neg, zero, pos = F.getInertia()
         except PETSc.Error as e:
             raise InertiaError(f"no inertia from the shift-and-invert factor at g = "
