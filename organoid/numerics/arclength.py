@@ -283,6 +283,16 @@ class BorderedSolver:
 # ----------------------------------------------------------------------------------------
 # The problem: forms, bordered Newton (SNES), tangent
 # ----------------------------------------------------------------------------------------
+# kept factorisation (module docstring): refactorise once a solve preconditioned by it took
+# more than REUSE_MAX_ITS Krylov iterations, or for a constraint row whose cosine to the
+# factorised row is below REUSE_MIN_COS; the Krylov method around it (a solve on a fresh
+# factorisation converges in one iteration)
+REUSE_MAX_ITS = 5
+REUSE_MIN_COS = 0.9
+REUSE_KSP = {"ksp_type": "gmres", "ksp_pc_side": "right", "ksp_rtol": 1e-9,
+             "ksp_atol": 0.0, "ksp_max_it": 30, "ksp_gmres_restart": 30}
+
+
 @dataclass(frozen=True)
 class BorderedNewtonOptions(NewtonOptions):
     """The equilibrium Newton's options, with fewer iterations by default (an arclength
@@ -330,26 +340,42 @@ class ArclengthProblem:
         self.bordered = BorderedMatrix(self.comm, self.prefix)
         self._assemble_jacobian()
         self.B = self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        self.P = self.B.duplicate(copy=True)  # the matrix MUMPS factorises
         self.x = self.bordered.create_vec()
         self.F = self.bordered.create_vec()
         self.rhs = self.bordered.create_vec()
         self.sol = self.bordered.create_vec()
         snes = PETSc.SNES().create(self.comm)
         snes.setFunction(self._F, self.F)
-        snes.setJacobian(self._J, self.B)
+        snes.setJacobian(self._J, self.B, self.P)
         snes.setTolerances(atol=newton.atol, rtol=newton.rtol, stol=newton.stol,
                            max_it=newton.max_it)
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": newton.linesearch,
-                    **direct_solver_options("lu")}
+                    **direct_solver_options("lu"), **REUSE_KSP}
         snes.setOptionsPrefix(self.prefix)
         with pushed_options(self.prefix, options_for(self.prefix, defaults, petsc_options)):
             snes.setFromOptions()
             ksp = snes.getKSP()
             ksp.setFromOptions()
-        setup_mumps(ksp.getPC(), MUMPS_LU, operators=self.B)
+            db = PETSc.Options(self.prefix)
+            # a factorisation kept for other matrices needs a Krylov method around it
+            self.reuse = (db.getBool("reuse_factor", True)
+                          and ksp.getType() != PETSc.KSP.Type.PREONLY)
+            self.reuse_max_its = db.getInt("reuse_max_its", REUSE_MAX_ITS)
+            self.reuse_min_cos = db.getReal("reuse_min_cos", REUSE_MIN_COS)
+        ksp.setOperators(self.B, self.P)
+        setup_mumps(ksp.getPC(), MUMPS_LU)
         if self.terms:
             snes.setLineSearchPreCheck(self.terms.line_search_precheck())
         self.snes, self.ksp = snes, ksp
+        # the tangent and other one-off solves: the LU of B itself, on the corrector's PC
+        self.direct = PETSc.KSP().create(self.comm)
+        self.direct.setType(PETSc.KSP.Type.PREONLY)
+        self.direct.setPC(ksp.getPC())
+        # the constraint row (c_w, c_lam) of the matrix whose factorisation the KSP holds
+        # (None: no factorisation the corrector may reuse)
+        self._factored_row = None
+        self.factorisations = 0
 
     # -- state ------------------------------------------------------------------------
     @property
@@ -413,8 +439,37 @@ class ArclengthProblem:
 
     def _J(self, snes, x, A, P):
         self._from_x(x)
+        self._assemble_bordered()
+        if not self._keep_factor(snes.getIterationNumber()):
+            self._refactor()
+
+    def _assemble_bordered(self):
         self._assemble_jacobian()
         self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+
+    def _refactor(self):
+        """P <- B: the next solve factorises the bordered matrix at the current state."""
+        self.B.copy(self.P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+        if self._factored_row is None:
+            self._factored_row = (self.c_w.copy(), self.c_lam)
+        else:
+            self.c_w.copy(self._factored_row[0])
+            self._factored_row = (self._factored_row[0], self.c_lam)
+        self.factorisations += 1
+
+    def _keep_factor(self, it: int) -> bool:
+        """Whether the solve at Newton iteration `it` keeps the factorisation the KSP holds
+        as its preconditioner (module docstring, "Kept factorisation")."""
+        if not self.reuse or self._factored_row is None:
+            return False
+        if it > 0:
+            # the last solve on it converged slowly
+            return self.ksp.getIterationNumber() <= self.reuse_max_its
+        f_w, f_lam = self._factored_row
+        dot = self.c_w.dot(f_w) + self.c_lam * f_lam
+        nrm = math.sqrt((self.c_w.dot(self.c_w) + self.c_lam ** 2)
+                        * (f_w.dot(f_w) + f_lam ** 2))
+        return nrm > 0 and dot >= self.reuse_min_cos * nrm
 
     def set_constraint(self, c_w: PETSc.Vec | None, c_lam: float, target: float):
         if c_w is None:
@@ -439,9 +494,16 @@ class ArclengthProblem:
         if reason <= 0:
             res = self.snes.getFunctionNorm()
             self.set_state(*saved)
+            # the factorisation may be of a diverged iterate: not for the next attempt
+            self._forget_factorisation()
             raise ArclengthNewtonError(snes_reason_name(reason), its, res)
         self._from_x(self.x)
         return its
+
+    def _forget_factorisation(self):
+        if self._factored_row is not None:
+            self._factored_row[0].destroy()
+        self._factored_row = None
 
     def solve_lam_fixed(self, lam: float | None = None) -> int:
         """Newton at fixed lam (J must be regular), through the bordered system."""
@@ -454,15 +516,16 @@ class ArclengthProblem:
         """Solve [J R_lam; c_w^T c_lam] [x; mu] = [rhs_head; rhs_extra] at the current state
         (MUMPS).  Returns (x as a Vec in w's layout, mu)."""
         self.set_constraint(c_w, c_lam, self.target)
-        self._assemble_jacobian()
-        self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        self._assemble_bordered()
+        self._refactor()
         head = (np.zeros(self.bordered.n) if rhs_head is None
                 else rhs_head.getArray(readonly=True)[:self.bordered.n])
         self.bordered.join(self.rhs, head, rhs_extra)
-        self.ksp.setOperators(self.B)
-        self.ksp.solve(self.rhs, self.sol)
-        reason = self.ksp.getConvergedReason()
+        self.direct.setOperators(self.B, self.P)
+        self.direct.solve(self.rhs, self.sol)
+        reason = self.direct.getConvergedReason()
         if reason < 0:
+            self._forget_factorisation()
             raise LinearSolveError(ksp_reason_name(reason), what)
         h, mu = self.bordered.split(self.sol)
         out = compat.vector(self.w).copy()
@@ -510,9 +573,12 @@ class ArclengthProblem:
             raise
 
     def destroy(self):
+        self._forget_factorisation()
+        self.direct.destroy()
         self.snes.destroy()
         self.bordered.destroy()
-        for v in (self.A, self.b, self.r_lam, self.c_w, self.x, self.F, self.rhs, self.sol):
+        for v in (self.A, self.P, self.b, self.r_lam, self.c_w, self.x, self.F, self.rhs,
+                  self.sol):
             v.destroy()
 
 
