@@ -18,6 +18,22 @@ assembled as ONE PETSc AIJ matrix (J's CSR, R_lam as an extra column, the dense 
 It stays regular at a fold, where J is singular but [J R_lam] has full rank and the tangent
 is not orthogonal to the constraint row: no block elimination with J alone is ever done.
 
+Kept factorisation.  A numeric factorisation costs several assemblies, and consecutive
+bordered matrices of a continuation differ little.  The corrector's Newton solves are
+therefore GMRES (right preconditioned, true residual to ksp_rtol = 1e-9) on the bordered
+matrix assembled at the current iterate, preconditioned by the MUMPS LU of an earlier one:
+the Newton iterates are those of the exact Newton method to that tolerance, and the SNES
+convergence test (atol, rtol) is untouched.  The factorisation is kept from solve to solve
+(the tangent's, made at the previous converged state, starts the next step) and redone at
+the current iterate when the previous solve on it needed more than `reuse_max_its` (5)
+Krylov iterations, or, at the first iteration of a correction, when the new constraint row
+makes a cosine below `reuse_min_cos` (0.9) with the factorised one (a branch switch, a
+fixed-lam solve).  After a failed correction nothing is kept.  The tangent and the other
+one-off bordered solves use the LU of their own matrix (a preonly KSP on the same
+factorisation).  Options, under the prefix: reuse_factor (bool, default true; false, or
+ksp_type preonly, refactorises at every Newton iteration), reuse_max_its, reuse_min_cos,
+and the KSP's own (ksp_rtol, ksp_max_it, ...).
+
 Scaling.  The state y = (w, lam) is measured in the weighted inner product
 
     <y1, y2> = w1 . w2 + theta^2 lam1 lam2       (Euclidean on the dof vector, theta^2 =
@@ -285,12 +301,15 @@ class BorderedSolver:
 # ----------------------------------------------------------------------------------------
 # kept factorisation (module docstring): refactorise once a solve preconditioned by it took
 # more than REUSE_MAX_ITS Krylov iterations, or for a constraint row whose cosine to the
-# factorised row is below REUSE_MIN_COS; the Krylov method around it (a solve on a fresh
-# factorisation converges in one iteration)
-REUSE_MAX_ITS = 5
+# factorised row is below REUSE_MIN_COS; the Krylov method around it (on a fresh
+# factorisation it converges in one iteration)
+REUSE_MAX_ITS = 10
 REUSE_MIN_COS = 0.9
+CHORD_MAX_RATIO = 0.5
 REUSE_KSP = {"ksp_type": "gmres", "ksp_pc_side": "right", "ksp_rtol": 1e-9,
-             "ksp_atol": 0.0, "ksp_max_it": 30, "ksp_gmres_restart": 30}
+             "ksp_max_it": 30, "ksp_gmres_restart": 30}
+# the linear residual a Newton solve may leave, relative to the SNES's atol
+REUSE_KSP_ATOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -351,7 +370,8 @@ class ArclengthProblem:
         snes.setTolerances(atol=newton.atol, rtol=newton.rtol, stol=newton.stol,
                            max_it=newton.max_it)
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": newton.linesearch,
-                    **direct_solver_options("lu"), **REUSE_KSP}
+                    **direct_solver_options("lu"), **REUSE_KSP,
+                    "ksp_atol": REUSE_KSP_ATOL * newton.atol}
         snes.setOptionsPrefix(self.prefix)
         with pushed_options(self.prefix, options_for(self.prefix, defaults, petsc_options)):
             snes.setFromOptions()
@@ -359,8 +379,10 @@ class ArclengthProblem:
             ksp.setFromOptions()
             db = PETSc.Options(self.prefix)
             # a factorisation kept for other matrices needs a Krylov method around it
-            self.reuse = (db.getBool("reuse_factor", True)
-                          and ksp.getType() != PETSc.KSP.Type.PREONLY)
+            self.reuse = db.getBool("reuse_factor", True)
+            # preonly around a kept factorisation: the chord method
+            self.chord = self.reuse and ksp.getType() == PETSc.KSP.Type.PREONLY
+            self.chord_max_ratio = db.getReal("chord_max_ratio", CHORD_MAX_RATIO)
             self.reuse_max_its = db.getInt("reuse_max_its", REUSE_MAX_ITS)
             self.reuse_min_cos = db.getReal("reuse_min_cos", REUSE_MIN_COS)
         ksp.setOperators(self.B, self.P)
@@ -375,6 +397,7 @@ class ArclengthProblem:
         # the constraint row (c_w, c_lam) of the matrix whose factorisation the KSP holds
         # (None: no factorisation the corrector may reuse)
         self._factored_row = None
+        self._prev_norm = self._norm0 = math.nan
         self.factorisations = 0
 
     # -- state ------------------------------------------------------------------------
@@ -438,10 +461,32 @@ class ArclengthProblem:
         self.bordered.join(F, self.b.getArray(readonly=True)[:self.bordered.n], g)
 
     def _J(self, snes, x, A, P):
+        it, fnorm = snes.getIterationNumber(), snes.getFunctionNorm()
+        prev, self._prev_norm = self._prev_norm, fnorm
+        if it == 0:
+            self._norm0 = fnorm
+        if self.chord:
+            if self._keep_chord(snes, it, fnorm, prev):
+                return  # B and P untouched: the PC keeps its factorisation
         self._from_x(x)
         self._assemble_bordered()
-        if not self._keep_factor(snes.getIterationNumber()):
+        if self.chord or not self._keep_factor(it):
             self._refactor()
+
+    def _keep_chord(self, snes, it, fnorm, prev) -> bool:
+        if self._factored_row is None:
+            return False
+        if it == 0:
+            return self._row_close()
+        ratio = fnorm / prev if prev > 0 else math.inf
+        if not ratio <= self.chord_max_ratio:
+            return False
+        # the iterations this contraction needs to reach the tolerance must fit the budget
+        rtol, atol, _, max_it = snes.getTolerances()
+        tol = max(atol, rtol * self._norm0)
+        if fnorm <= tol or ratio == 0.0:
+            return True
+        return it + math.log(tol / fnorm) / math.log(ratio) <= max_it - 1
 
     def _assemble_bordered(self):
         self._assemble_jacobian()
@@ -465,6 +510,9 @@ class ArclengthProblem:
         if it > 0:
             # the last solve on it converged slowly
             return self.ksp.getIterationNumber() <= self.reuse_max_its
+        return self._row_close()
+
+    def _row_close(self) -> bool:
         f_w, f_lam = self._factored_row
         dot = self.c_w.dot(f_w) + self.c_lam * f_lam
         nrm = math.sqrt((self.c_w.dot(self.c_w) + self.c_lam ** 2)
