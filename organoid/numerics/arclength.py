@@ -19,20 +19,29 @@ It stays regular at a fold, where J is singular but [J R_lam] has full rank and 
 is not orthogonal to the constraint row: no block elimination with J alone is ever done.
 
 Kept factorisation.  A numeric factorisation costs several assemblies, and consecutive
-bordered matrices of a continuation differ little.  The corrector's Newton solves are
-therefore GMRES (right preconditioned, true residual to ksp_rtol = 1e-9) on the bordered
-matrix assembled at the current iterate, preconditioned by the MUMPS LU of an earlier one:
-the Newton iterates are those of the exact Newton method to that tolerance, and the SNES
-convergence test (atol, rtol) is untouched.  The factorisation is kept from solve to solve
-(the tangent's, made at the previous converged state, starts the next step) and redone at
-the current iterate when the previous solve on it needed more than `reuse_max_its` (5)
-Krylov iterations, or, at the first iteration of a correction, when the new constraint row
-makes a cosine below `reuse_min_cos` (0.9) with the factorised one (a branch switch, a
-fixed-lam solve).  After a failed correction nothing is kept.  The tangent and the other
-one-off bordered solves use the LU of their own matrix (a preonly KSP on the same
-factorisation).  Options, under the prefix: reuse_factor (bool, default true; false, or
-ksp_type preonly, refactorises at every Newton iteration), reuse_max_its, reuse_min_cos,
-and the KSP's own (ksp_rtol, ksp_max_it, ...).
+bordered matrices of a continuation differ little, so the corrector keeps the MUMPS LU it
+holds from one correction to the next (the tangent's, made at the previous converged state,
+starts the next step) and refactorises only when that stops paying.  The SNES convergence
+test (atol, rtol) is untouched: a converged state passes the same test as with Newton.
+
+* Chord (the default, ksp_type preonly): a Newton iteration on a kept factorisation solves
+  with it and assembles nothing but the residual.  The bordered matrix is assembled and
+  refactorised at the current iterate when the residual ratio of the last iteration exceeds
+  `chord_max_ratio` (0.5), or when that ratio could not reach the tolerance within the
+  iterations left (snes_max_it).  The converged state is the chord's: it differs from
+  Newton's by what the tolerance allows (the residual of the last iterate is nearer atol).
+* Preconditioned Newton (ksp_type gmres or fgmres): every iteration assembles the bordered
+  matrix and solves with it by the Krylov method (right preconditioned, to ksp_rtol = 1e-9
+  or ksp_atol = 1e-3 snes atol) preconditioned by the kept LU: the iterates are Newton's to
+  that tolerance.  Refactorised when the previous solve on it took more than
+  `reuse_max_its` (10) Krylov iterations.
+
+In both, the first iteration of a correction refactorises when the new constraint row makes
+a cosine below `reuse_min_cos` (0.9) with the factorised one (a branch switch, a fixed-lam
+solve), and nothing is kept after a failed correction.  The tangent and the other one-off
+bordered solves use the LU of their own matrix (a preonly KSP on the same factorisation).
+Options, under the prefix: reuse_factor (bool, default true; false: a factorisation at every
+Newton iteration), chord_max_ratio, reuse_max_its, reuse_min_cos, and the KSP's own.
 
 Scaling.  The state y = (w, lam) is measured in the weighted inner product
 
@@ -299,14 +308,13 @@ class BorderedSolver:
 # ----------------------------------------------------------------------------------------
 # The problem: forms, bordered Newton (SNES), tangent
 # ----------------------------------------------------------------------------------------
-# kept factorisation (module docstring): refactorise once a solve preconditioned by it took
-# more than REUSE_MAX_ITS Krylov iterations, or for a constraint row whose cosine to the
-# factorised row is below REUSE_MIN_COS; the Krylov method around it (on a fresh
-# factorisation it converges in one iteration)
+# kept factorisation (module docstring): the defaults of its rules, and of the Krylov
+# method that the preconditioned variant puts around it (on a fresh factorisation it
+# converges in one iteration)
 REUSE_MAX_ITS = 10
 REUSE_MIN_COS = 0.9
 CHORD_MAX_RATIO = 0.5
-REUSE_KSP = {"ksp_type": "gmres", "ksp_pc_side": "right", "ksp_rtol": 1e-9,
+REUSE_KSP = {"ksp_type": "preonly", "ksp_pc_side": "right", "ksp_rtol": 1e-9,
              "ksp_max_it": 30, "ksp_gmres_restart": 30}
 # the linear residual a Newton solve may leave, relative to the SNES's atol
 REUSE_KSP_ATOL = 1e-3
@@ -380,7 +388,7 @@ class ArclengthProblem:
             db = PETSc.Options(self.prefix)
             # a factorisation kept for other matrices needs a Krylov method around it
             self.reuse = db.getBool("reuse_factor", True)
-            # preonly around a kept factorisation: the chord method
+            # preonly on a kept factorisation: the chord method
             self.chord = self.reuse and ksp.getType() == PETSc.KSP.Type.PREONLY
             self.chord_max_ratio = db.getReal("chord_max_ratio", CHORD_MAX_RATIO)
             self.reuse_max_its = db.getInt("reuse_max_its", REUSE_MAX_ITS)
