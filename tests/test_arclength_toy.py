@@ -85,6 +85,36 @@ def test_passes_both_folds_and_locates_them():
     pb.destroy()
 
 
+def test_kept_factorisation_same_branch_fewer_factorisations():
+    """The chord method (the default) and the Newton iterations preconditioned by the kept
+    factorisation (fgmres) against Newton with a factorisation at every iteration: the same
+    folds, every point on the exact curve, fewer factorisations; the preconditioned Newton
+    takes the same steps in the same iteration counts."""
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    runs = {}
+    for name, petsc in (("newton", {"organoid_arclength_reuse_factor": "0"}),
+                        ("chord", None),
+                        ("krylov", {"organoid_arclength_ksp_type": "fgmres"})):
+        pb, mean = _toy(MPI.COMM_WORLD, petsc_options=petsc)
+        seen = []
+        res = al.pseudo_arclength(pb, al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=1.0),
+                                  monitors=[lambda st: seen.append((st.lam, mean()))])
+        assert res.status == al.LAM_BOUND and len(res.folds) == 2, name
+        assert abs(res.folds[0].lam - LAM_FOLD) < 1e-6, name
+        assert abs(res.folds[1].lam + LAM_FOLD) < 1e-6, name
+        for lam, c in seen:
+            assert abs(c ** 3 - c - lam) < 1e-9, name
+        runs[name] = (res, pb.factorisations)
+        pb.destroy()
+    (newton, n_newton), (chord, n_chord), (krylov, n_krylov) = (
+        runs[k] for k in ("newton", "chord", "krylov"))
+    assert n_chord < n_newton and n_krylov < n_newton
+    assert [p.iterations for p in krylov.points] == [p.iterations for p in newton.points]
+    np.testing.assert_allclose(krylov.lam, newton.lam, rtol=0, atol=1e-10)
+
+
 def test_parallel_matches_serial():
     from mpi4py import MPI
     world = MPI.COMM_WORLD

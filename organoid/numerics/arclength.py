@@ -406,7 +406,7 @@ class ArclengthProblem:
         # (None: no factorisation the corrector may reuse)
         self._factored_row = None
         self._prev_norm = self._norm0 = math.nan
-        self.factorisations = 0
+        self.factorisations = 0  # bordered matrices handed to MUMPS to factorise
 
     # -- state ------------------------------------------------------------------------
     @property
