@@ -386,7 +386,6 @@ class ArclengthProblem:
             ksp = snes.getKSP()
             ksp.setFromOptions()
             db = PETSc.Options(self.prefix)
-            # a factorisation kept for other matrices needs a Krylov method around it
             self.reuse = db.getBool("reuse_factor", True)
             # preonly on a kept factorisation: the chord method
             self.chord = self.reuse and ksp.getType() == PETSc.KSP.Type.PREONLY
