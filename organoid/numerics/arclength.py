@@ -18,6 +18,31 @@ assembled as ONE PETSc AIJ matrix (J's CSR, R_lam as an extra column, the dense 
 It stays regular at a fold, where J is singular but [J R_lam] has full rank and the tangent
 is not orthogonal to the constraint row: no block elimination with J alone is ever done.
 
+Kept factorisation.  A numeric factorisation costs several assemblies, and consecutive
+bordered matrices of a continuation differ little, so the corrector keeps the MUMPS LU it
+holds from one correction to the next (the tangent's, made at the previous converged state,
+starts the next step) and refactorises only when that stops paying.  The SNES convergence
+test (atol, rtol) is untouched: a converged state passes the same test as with Newton.
+
+* Chord (the default, ksp_type preonly): a Newton iteration on a kept factorisation solves
+  with it and assembles nothing but the residual.  The bordered matrix is assembled and
+  refactorised at the current iterate when the residual ratio of the last iteration exceeds
+  `chord_max_ratio` (0.5), or when that ratio could not reach the tolerance within the
+  iterations left (snes_max_it).  The converged state is the chord's: it differs from
+  Newton's by what the tolerance allows (the residual of the last iterate is nearer atol).
+* Preconditioned Newton (ksp_type gmres or fgmres): every iteration assembles the bordered
+  matrix and solves with it by the Krylov method (right preconditioned, to ksp_rtol = 1e-9
+  or ksp_atol = 1e-3 snes atol) preconditioned by the kept LU: the iterates are Newton's to
+  that tolerance.  Refactorised when the previous solve on it took more than
+  `reuse_max_its` (10) Krylov iterations.
+
+In both, the first iteration of a correction refactorises when the new constraint row makes
+a cosine below `reuse_min_cos` (0.9) with the factorised one (a branch switch, a fixed-lam
+solve), and nothing is kept after a failed correction.  The tangent and the other one-off
+bordered solves use the LU of their own matrix (a preonly KSP on the same factorisation).
+Options, under the prefix: reuse_factor (bool, default true; false: a factorisation at every
+Newton iteration), chord_max_ratio, reuse_max_its, reuse_min_cos, and the KSP's own.
+
 Scaling.  The state y = (w, lam) is measured in the weighted inner product
 
     <y1, y2> = w1 . w2 + theta^2 lam1 lam2       (Euclidean on the dof vector, theta^2 =
@@ -283,6 +308,18 @@ class BorderedSolver:
 # ----------------------------------------------------------------------------------------
 # The problem: forms, bordered Newton (SNES), tangent
 # ----------------------------------------------------------------------------------------
+# kept factorisation (module docstring): the defaults of its rules, and of the Krylov
+# method that the preconditioned variant puts around it (on a fresh factorisation it
+# converges in one iteration)
+REUSE_MAX_ITS = 10
+REUSE_MIN_COS = 0.9
+CHORD_MAX_RATIO = 0.5
+REUSE_KSP = {"ksp_type": "preonly", "ksp_pc_side": "right", "ksp_rtol": 1e-9,
+             "ksp_max_it": 30, "ksp_gmres_restart": 30}
+# the linear residual a Newton solve may leave, relative to the SNES's atol
+REUSE_KSP_ATOL = 1e-3
+
+
 @dataclass(frozen=True)
 class BorderedNewtonOptions(NewtonOptions):
     """The equilibrium Newton's options, with fewer iterations by default (an arclength
@@ -330,26 +367,45 @@ class ArclengthProblem:
         self.bordered = BorderedMatrix(self.comm, self.prefix)
         self._assemble_jacobian()
         self.B = self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        self.P = self.B.duplicate(copy=True)  # the matrix MUMPS factorises
         self.x = self.bordered.create_vec()
         self.F = self.bordered.create_vec()
         self.rhs = self.bordered.create_vec()
         self.sol = self.bordered.create_vec()
         snes = PETSc.SNES().create(self.comm)
         snes.setFunction(self._F, self.F)
-        snes.setJacobian(self._J, self.B)
+        snes.setJacobian(self._J, self.B, self.P)
         snes.setTolerances(atol=newton.atol, rtol=newton.rtol, stol=newton.stol,
                            max_it=newton.max_it)
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": newton.linesearch,
-                    **direct_solver_options("lu")}
+                    **direct_solver_options("lu"), **REUSE_KSP,
+                    "ksp_atol": REUSE_KSP_ATOL * newton.atol}
         snes.setOptionsPrefix(self.prefix)
         with pushed_options(self.prefix, options_for(self.prefix, defaults, petsc_options)):
             snes.setFromOptions()
             ksp = snes.getKSP()
             ksp.setFromOptions()
-        setup_mumps(ksp.getPC(), MUMPS_LU, operators=self.B)
+            db = PETSc.Options(self.prefix)
+            self.reuse = db.getBool("reuse_factor", True)
+            # preonly on a kept factorisation: the chord method
+            self.chord = self.reuse and ksp.getType() == PETSc.KSP.Type.PREONLY
+            self.chord_max_ratio = db.getReal("chord_max_ratio", CHORD_MAX_RATIO)
+            self.reuse_max_its = db.getInt("reuse_max_its", REUSE_MAX_ITS)
+            self.reuse_min_cos = db.getReal("reuse_min_cos", REUSE_MIN_COS)
+        ksp.setOperators(self.B, self.P)
+        setup_mumps(ksp.getPC(), MUMPS_LU)
         if self.terms:
             snes.setLineSearchPreCheck(self.terms.line_search_precheck())
         self.snes, self.ksp = snes, ksp
+        # the tangent and other one-off solves: the LU of B itself, on the corrector's PC
+        self.direct = PETSc.KSP().create(self.comm)
+        self.direct.setType(PETSc.KSP.Type.PREONLY)
+        self.direct.setPC(ksp.getPC())
+        # the constraint row (c_w, c_lam) of the matrix whose factorisation the KSP holds
+        # (None: no factorisation the corrector may reuse)
+        self._factored_row = None
+        self._prev_norm = self._norm0 = math.nan
+        self.factorisations = 0  # bordered matrices handed to MUMPS to factorise
 
     # -- state ------------------------------------------------------------------------
     @property
@@ -412,9 +468,63 @@ class ArclengthProblem:
         self.bordered.join(F, self.b.getArray(readonly=True)[:self.bordered.n], g)
 
     def _J(self, snes, x, A, P):
+        it, fnorm = snes.getIterationNumber(), snes.getFunctionNorm()
+        prev, self._prev_norm = self._prev_norm, fnorm
+        if it == 0:
+            self._norm0 = fnorm
+        if self.chord:
+            if self._keep_chord(snes, it, fnorm, prev):
+                return  # B and P untouched: the PC keeps its factorisation
         self._from_x(x)
+        self._assemble_bordered()
+        if self.chord or not self._keep_factor(it):
+            self._refactor()
+
+    def _keep_chord(self, snes, it, fnorm, prev) -> bool:
+        if self._factored_row is None:
+            return False
+        if it == 0:
+            return self._row_close()
+        ratio = fnorm / prev if prev > 0 else math.inf
+        if not ratio <= self.chord_max_ratio:
+            return False
+        # the iterations this contraction needs to reach the tolerance must fit the budget
+        rtol, atol, _, max_it = snes.getTolerances()
+        tol = max(atol, rtol * self._norm0)
+        if fnorm <= tol or ratio == 0.0:
+            return True
+        return it + math.log(tol / fnorm) / math.log(ratio) <= max_it - 1
+
+    def _assemble_bordered(self):
         self._assemble_jacobian()
         self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+
+    def _refactor(self):
+        """P <- B: the next solve factorises the bordered matrix at the current state."""
+        self.B.copy(self.P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+        if self._factored_row is None:
+            self._factored_row = (self.c_w.copy(), self.c_lam)
+        else:
+            self.c_w.copy(self._factored_row[0])
+            self._factored_row = (self._factored_row[0], self.c_lam)
+        self.factorisations += 1
+
+    def _keep_factor(self, it: int) -> bool:
+        """Whether the solve at Newton iteration `it` keeps the factorisation the KSP holds
+        as its preconditioner (module docstring, "Kept factorisation")."""
+        if not self.reuse or self._factored_row is None:
+            return False
+        if it > 0:
+            # the last solve on it converged slowly
+            return self.ksp.getIterationNumber() <= self.reuse_max_its
+        return self._row_close()
+
+    def _row_close(self) -> bool:
+        f_w, f_lam = self._factored_row
+        dot = self.c_w.dot(f_w) + self.c_lam * f_lam
+        nrm = math.sqrt((self.c_w.dot(self.c_w) + self.c_lam ** 2)
+                        * (f_w.dot(f_w) + f_lam ** 2))
+        return nrm > 0 and dot >= self.reuse_min_cos * nrm
 
     def set_constraint(self, c_w: PETSc.Vec | None, c_lam: float, target: float):
         if c_w is None:
@@ -439,9 +549,16 @@ class ArclengthProblem:
         if reason <= 0:
             res = self.snes.getFunctionNorm()
             self.set_state(*saved)
+            # the factorisation may be of a diverged iterate: not for the next attempt
+            self._forget_factorisation()
             raise ArclengthNewtonError(snes_reason_name(reason), its, res)
         self._from_x(self.x)
         return its
+
+    def _forget_factorisation(self):
+        if self._factored_row is not None:
+            self._factored_row[0].destroy()
+        self._factored_row = None
 
     def solve_lam_fixed(self, lam: float | None = None) -> int:
         """Newton at fixed lam (J must be regular), through the bordered system."""
@@ -454,15 +571,16 @@ class ArclengthProblem:
         """Solve [J R_lam; c_w^T c_lam] [x; mu] = [rhs_head; rhs_extra] at the current state
         (MUMPS).  Returns (x as a Vec in w's layout, mu)."""
         self.set_constraint(c_w, c_lam, self.target)
-        self._assemble_jacobian()
-        self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        self._assemble_bordered()
+        self._refactor()
         head = (np.zeros(self.bordered.n) if rhs_head is None
                 else rhs_head.getArray(readonly=True)[:self.bordered.n])
         self.bordered.join(self.rhs, head, rhs_extra)
-        self.ksp.setOperators(self.B)
-        self.ksp.solve(self.rhs, self.sol)
-        reason = self.ksp.getConvergedReason()
+        self.direct.setOperators(self.B, self.P)
+        self.direct.solve(self.rhs, self.sol)
+        reason = self.direct.getConvergedReason()
         if reason < 0:
+            self._forget_factorisation()
             raise LinearSolveError(ksp_reason_name(reason), what)
         h, mu = self.bordered.split(self.sol)
         out = compat.vector(self.w).copy()
@@ -510,9 +628,12 @@ class ArclengthProblem:
             raise
 
     def destroy(self):
+        self._forget_factorisation()
+        self.direct.destroy()
         self.snes.destroy()
         self.bordered.destroy()
-        for v in (self.A, self.b, self.r_lam, self.c_w, self.x, self.F, self.rhs, self.sol):
+        for v in (self.A, self.P, self.b, self.r_lam, self.c_w, self.x, self.F, self.rhs,
+                  self.sol):
             v.destroy()
 
 
