@@ -333,11 +333,7 @@ def close_free_boundary(x, full: bool) -> np.ndarray:
 
 def self_intersects(closed) -> bool:
     """True if two segments of the closed polyline (N, 2) that share no vertex cross."""
-    return _self_intersects(np.vstack([closed, closed[:1]]))
-
-
-def _self_intersects(poly) -> bool:
-    """True if two non-adjacent segments of the closed polyline poly (n, 2) cross."""
+    poly = np.vstack([closed, closed[:1]])
     a, b = poly[:-1], poly[1:]
     n = len(a)
     if n < 4:

@@ -50,8 +50,8 @@ from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, options_for, pushed_
                          reason_name, setup_mumps)
 
 # the MUMPS controls of the shift-and-invert factor, as options of its prefix under the
-# EPS's: SLEPc creates that factor inside the solve, out of reach of setup_mumps
-# (those of the inertia factor, which MUMPS needs for it to give its inertia too)
+# EPS's (SLEPc creates that factor inside the solve, out of reach of setup_mumps): those of
+# the inertia factor, without which MUMPS gives no inertia of it (target_inertia)
 EPS_MUMPS = {f"st_mat_mumps_icntl_{k}": v for k, v in MUMPS_INERTIA.items()}
 
 PETSc = compat.PETSc
@@ -301,17 +301,11 @@ class Stability:
             # a factor without an inertia (e.g. LU chosen by the user's options): its own
             return self.inertia(shift=self._eps.getTarget())
         try:
-            F = pc.getFactorMatrix()
-            neg, zero, pos = F.getInertia()
+            neg, zero, pos = pc.getFactorMatrix().getInertia()
         except PETSc.Error as e:
             raise InertiaError(f"no inertia from the shift-and-invert factor at g = "
                                f"{self.label():.6g}: {e}") from e
-        if neg < self.n_constrained:
-            raise InertiaError(f"shift-and-invert factor at g = {self.label():.6g}: {neg} "
-                               f"negative pivots, fewer than the {self.n_constrained} "
-                               "multiplier unknowns")
-        return Inertia(g=self.label(), negative=int(neg), zero=int(zero), positive=int(pos),
-                       n_pressure=self.n_constrained, polished=self.polished)
+        return self._as_inertia(int(neg), int(zero), int(pos), "the shift-and-invert factor")
 
     # ---- inertia ------------------------------------------------------------------------
     def inertia(self, shift: float = 0.0) -> Inertia:
@@ -321,20 +315,25 @@ class Stability:
         if shift != 0.0:
             H.axpy(-float(shift), self.M, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
             self._h_key = None  # H - shift M is no Hessian to reuse
-        neg, zero, pos = self._factor_inertia(H)
-        if neg < self.n_constrained:
-            # fewer negative pivots than multipliers contradicts Haynsworth (full-rank B):
-            # the factor does not hold this matrix's inertia (an analysis, a pivot order
-            # or null-pivot threshold kept from another matrix); a fresh factor once
+        counts = self._factor_inertia(H)
+        if counts[0] < self.n_constrained:
+            # the factor does not hold this matrix's inertia (_as_inertia): an analysis, a
+            # pivot order or a null-pivot threshold kept from another matrix; a fresh one
             self._ksp.destroy()
             self._ksp = None
-            neg, zero, pos = self._factor_inertia(H)
-            if neg < self.n_constrained:
-                raise InertiaError(
-                    f"LDL^T at g = {self.label():.6g}: {neg} negative pivots (and {zero} "
-                    f"null ones), fewer than the {self.n_constrained} multiplier unknowns: "
-                    "no inertia of the constrained Hessian")
-        return Inertia(g=self.label(), negative=int(neg), zero=int(zero), positive=int(pos),
+            counts = self._factor_inertia(H)
+        return self._as_inertia(*counts, "LDL^T")
+
+    def _as_inertia(self, neg: int, zero: int, pos: int, what: str) -> Inertia:
+        """The Inertia of a factor's pivot counts.  Fewer negative pivots than multiplier
+        unknowns contradicts Haynsworth (full-rank B): InertiaError, never a negative
+        unstable count."""
+        if neg < self.n_constrained:
+            raise InertiaError(
+                f"{what} at g = {self.label():.6g}: {neg} negative pivots (and {zero} null "
+                f"ones), fewer than the {self.n_constrained} multiplier unknowns: no "
+                "inertia of the constrained Hessian")
+        return Inertia(g=self.label(), negative=neg, zero=zero, positive=pos,
                        n_pressure=self.n_constrained, polished=self.polished)
 
     def _factor_inertia(self, H) -> tuple:
