@@ -169,6 +169,17 @@ MEASURE = {"stroh": measure_stroh, "threshold": measure_threshold, "map": measur
            "figures": measure_figures}
 
 
+def blas_library() -> str:
+    """The BLAS this process has loaded (Debian's libblas.so.3 alternative resolved), or
+    "" if none is mapped: the figures depend on it (MUMPS' dense kernels)."""
+    try:
+        maps = Path("/proc/self/maps").read_text().splitlines()
+    except OSError:
+        return ""
+    libs = {line.split()[-1] for line in maps if "blas" in line.rsplit("/", 1)[-1]}
+    return ", ".join(sorted(os.path.realpath(p) for p in libs))
+
+
 def worker(name: str, resolution: str, out: Path) -> int:
     import logging
     logging.getLogger().setLevel(logging.WARNING)
@@ -180,7 +191,7 @@ def worker(name: str, resolution: str, out: Path) -> int:
     except Exception as e:  # a measurement that fails is reported, not raised
         res = {"wall_s": None, "error": f"{type(e).__name__}: {e}"}
     res.setdefault("cpu_s", _cpu_all() - c0)
-    res.update(load_before=load0, load_after=os.getloadavg()[0])
+    res.update(load_before=load0, load_after=os.getloadavg()[0], blas=blas_library())
     out.write_text(json.dumps(res))
     return 0
 
@@ -241,6 +252,9 @@ def print_table(results: dict):
           "load); new/old: wall time against --baseline in the same run, CPU n/o: CPU "
           "time (the\nmeasured process and its children; the steadier ratio on a loaded "
           "machine)")
+    blas = sorted({r.get("blas") for r in results.values() if r.get("blas")})
+    if blas:
+        print("BLAS: " + "; ".join(blas))
 
 
 def main(argv=None) -> int:

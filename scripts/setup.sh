@@ -14,12 +14,15 @@ for a in "$@"; do
     esac
 done
 
+# libopenblas0-serial: an optimised BLAS/LAPACK behind libblas.so.3 (Debian's alternatives
+# pick it over the reference BLAS), which halves MUMPS' numeric factorisations; the serial
+# build, so that MPI ranks and test workers do not oversubscribe the cores with threads.
 # gmsh (the command) is only "recommended" by python3-gmsh, and we install without
 # recommends: list it, since meshes/*.geo are meant to be run with it (and a test does).
 PKGS="python3-dolfinx-real python3-petsc4py-real python3-slepc4py-real python3-gmsh gmsh \
 python3-numpy python3-scipy python3-matplotlib python3-pytest python3-venv python3-setuptools \
 python3-pip python3-hypothesis python3-h5py python3-sphinx python3-myst-parser \
-python3-sphinx-gallery python3-pytest-xdist"
+python3-sphinx-gallery python3-pytest-xdist libopenblas0-serial"
 if [ "$WORKFLOW" = 1 ]; then PKGS="$PKGS snakemake"; fi
 
 missing=""
