@@ -181,6 +181,13 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
     return out
 
 
+def _unlocated_eigen_event(raw, index: int) -> bool:
+    """An eigenvalue event of the step ending at point `index` was not located: its crossing
+    is estimated from the bracketing points' eigenpairs (classify_events)."""
+    return any(ev.index == index and ev.type.startswith("eigenvalue")
+               and not (ev.located and math.isfinite(ev.lam)) for ev, _, _ in raw)
+
+
 def _phase_crossing(points_info, index: int,
                     key: str = "negative_directions_antisymmetric") -> bool:
     """Between the points index - 1 and index the count `key` of the sector holding the
@@ -331,7 +338,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
               stability.at(_key(state), eigenpairs=state.index <= 0))
         points_info[state.index] = {**st, "g": state.lam, "delta_r": obs.delta_r,
                                     "s": state.s}
-        if keep["prev"] is not None and st.get("eigen_solved") == 1:
+        if (keep["prev"] is not None and st.get("eigen_solved") == 1
+                and _unlocated_eigen_event(raw, state.index)):
             eigenpairs_before(keep["prev"])
         profiles.append(boundary_profile(problem, state.lam, state.s))
         recorder.point(state, obs, st)
@@ -348,7 +356,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     def eigenpairs_before(prev):
         """The eigenpairs of the point before one whose inertia changed (not solved for
         there: the same inertia as its own predecessor), for the crossing estimate of an
-        event not located (crossing_estimate); its row is not rewritten."""
+        eigenvalue event of that step not located (crossing_estimate, the one reader of
+        them); its row is not rewritten."""
         info = points_info.get(prev[3])
         if info is None or info.get("eigen_solved") != 0:
             return

@@ -168,11 +168,12 @@ class OrganoidProblem:
                                  petsc_options=self.petsc_options, terms=self.terms())
 
     def stability(self, nev: int = 4, target: float | None = None, eps_tol: float | None = None,
-                  label=None, sector: str = "symmetric") -> Stability:
+                  label=None, sector: str = "symmetric", ncv_extra: int = 15) -> Stability:
         """The Hessian of the energy at whatever state w holds: SLEPc spectrum (eigenvectors
         classified by the free-boundary wavenumber) and MUMPS inertia.  sector
         (organoid.fem.spaces.SECTORS): the perturbations symmetric about the axis (the
-        state's own conditions) or antisymmetric (the complementary conditions, same w)."""
+        state's own conditions) or antisymmetric (the complementary conditions, same w).
+        ncv_extra: the eigen-solve's Krylov subspace (Stability)."""
         kwargs = {} if target is None else {"target": target}
         if eps_tol is not None:
             kwargs["eps_tol"] = eps_tol
@@ -188,7 +189,7 @@ class OrganoidProblem:
                          mass_form(self.W, self.om, self.model.geometry),
                          n_constrained=disc.n_multipliers, classify=classify,
                          nev=nev, petsc_options=self.petsc_options,
-                         terms=self.terms(sector), **kwargs)
+                         terms=self.terms(sector), ncv_extra=ncv_extra, **kwargs)
 
     @property
     def half_domain(self) -> bool:
@@ -212,8 +213,11 @@ class OrganoidProblem:
         eigenpairs: where the eigenpairs are solved for (EIGENPAIRS)."""
         anti = self.half_domain if antisymmetric is None else bool(antisymmetric)
         phase = PhaseMode(self) if (anti or self.full_disk) else None
-        return StateStability(self.stability(nev=nev), self.probe,
-                              self.stability(nev=nev, sector="antisymmetric") if anti else None,
+        # the lowest nev pairs of every state, nothing classified beyond them: the compact
+        # Krylov subspace (Stability ncv_extra)
+        return StateStability(self.stability(nev=nev, ncv_extra=0), self.probe,
+                              self.stability(nev=nev, sector="antisymmetric", ncv_extra=0)
+                              if anti else None,
                               phase=phase, eigenpairs=eigenpairs,
                               fourier=self.fourier_sectors(orders, nev))
 

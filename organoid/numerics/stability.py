@@ -151,7 +151,10 @@ class Stability:
     form (trial, test of w's space) defining the eigenproblem's metric; n_constrained: the
     number of multiplier unknowns (negative directions every saddle point has);
     classify(x) -> dict with keys of Eigenpair (m, surface_ratio, purity) for an eigenvector
-    x (a PETSc Vec of w's space), optional.
+    x (a PETSc Vec of w's space), optional; ncv_extra: the Krylov subspace of an eigen-solve
+    is max(2 nev + 1, nev + ncv_extra) vectors (wide: more than nev pairs converge, for a
+    caller that looks through the classified spectrum; 0: SLEPc's 2 nev + 1, the cheapest
+    for the nev nearest the target, each vector a triangular solve).
     """
 
     warm_start = True   # start an eigen-solve from the previous one's eigenvectors
@@ -159,7 +162,7 @@ class Stability:
     def __init__(self, energy: ufl.Form, w, bcs, mass: ufl.Form, n_constrained: int = 0,
                  classify=None, nev: int = 6, target: float = -1e-2, eps_tol: float = 1e-10,
                  petsc_options: dict | None = None, form_compiler_params: dict | None = None,
-                 label=lambda: math.nan, terms=()):
+                 label=lambda: math.nan, terms=(), ncv_extra: int = 15):
         import dolfinx.fem.petsc as fem_petsc
         self.w, self.bcs = w, list(bcs)
         self.comm = w.function_space.mesh.comm
@@ -179,6 +182,7 @@ class Stability:
         self.n_constrained = int(n_constrained)
         self.classify = classify
         self.nev, self.target, self.eps_tol = nev, target, eps_tol
+        self.ncv_extra = int(ncv_extra)
         self.petsc_options = petsc_options
         self.label = label           # the load-parameter value reported with results
         self.polished = True         # set by drivers that know the state is no equilibrium
@@ -241,7 +245,7 @@ class Stability:
         eps.setTarget(self.target if target is None else target)
         H = self.hessian()
         eps.setOperators(H, self.M)
-        eps.setDimensions(nev, max(2 * nev + 1, nev + 15))
+        eps.setDimensions(nev, max(2 * nev + 1, nev + self.ncv_extra))
         # warm start from the last solve's eigenvectors, unless they are H's own (a
         # second solve at one state: an invariant start space would break Krylov down)
         if (warm and self.warm_start and self._start is not None
