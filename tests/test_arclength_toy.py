@@ -115,6 +115,41 @@ def test_kept_factorisation_same_branch_fewer_factorisations():
     np.testing.assert_allclose(krylov.lam, newton.lam, rtol=0, atol=1e-10)
 
 
+def test_symmetric_tangent_gives_the_branch_and_the_inertia_of_J():
+    """The tangent from J's LDL^T (the default) against the bordered LU (tangent_ldlt
+    false): the same branch and folds (not the same points: the corrector no longer starts
+    from the tangent's LU, its iteration counts and so the step sizes differ); its pivot counts are J's inertia, known on the toy: one
+    negative eigenvalue (the constant mode, 3 c^2 - 1 < 0) between the folds, none outside;
+    none kept after the state moves, nor with the bordered tangent."""
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    runs = {}
+    for name, petsc in (("ldlt", None), ("bordered", {"organoid_arclength_tangent_ldlt": "0"})):
+        pb, mean = _toy(MPI.COMM_WORLD, petsc_options=petsc)
+        seen = []
+        res = al.pseudo_arclength(
+            pb, al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=1.0),
+            monitors=[lambda st: seen.append((mean(), pb.jacobian_inertia(), st.lam))])
+        assert res.status == al.LAM_BOUND and len(res.folds) == 2, name
+        for c, _, lam in seen:
+            assert abs(c ** 3 - c - lam) < 1e-9, name
+        runs[name] = (res, seen)
+        pb.set_state(None, pb.lam_value)
+        assert pb.jacobian_inertia() is None
+        pb.destroy()
+    (ldlt, seen), (bordered, seen_b) = runs["ldlt"], runs["bordered"]
+    np.testing.assert_allclose([f.lam for f in ldlt.folds], [f.lam for f in bordered.folds],
+                               rtol=0, atol=1e-7)
+    assert all(p is None for _, p, _ in seen_b)
+    counted = [(c, p) for c, p, _ in seen if p is not None]
+    assert len(counted) >= len(seen) - 2     # a null pivot only at a fold, if at all
+    for c, (neg, zero, pos) in counted:
+        assert zero == 0 and neg + pos == 17
+        assert neg == (1 if 3 * c ** 2 < 1 else 0), c
+    assert any(neg == 1 for _, (neg, _, _) in counted)
+
+
 def test_parallel_matches_serial():
     from mpi4py import MPI
     world = MPI.COMM_WORLD

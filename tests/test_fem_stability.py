@@ -200,3 +200,29 @@ def test_mode_thresholds_coarse(problem, stroh):
         assert abs(r.g_m / r.g_m_stroh - 1) < 1e-2, r
     fe = {r.m: r.g_m for r in res}
     assert min(fe, key=fe.get) == stroh.m_cr
+
+
+def test_continuation_tangent_pivots_are_the_symmetric_sector_inertia(problem, stroh):
+    """The arclength tangent's LDL^T of the continuation Jacobian (organoid.numerics.
+    arclength, "Symmetric tangent") has the pivot counts of the symmetric sector's Hessian,
+    which the branch driver takes for that sector's inertia: checked past the threshold,
+    where the radial state is unstable."""
+    from organoid.numerics.arclength import ArclengthProblem
+    problem.at(stroh.g_cr * 1.02)
+    op = problem.problem
+    cp = op.continuation_problem()
+    ap = ArclengthProblem(cp.energy, cp.w, cp.lam, cp.lam_var, cp.bcs, terms=cp.terms,
+                          lam_weight=op.lam_weight())
+    try:
+        t_w, _ = ap.tangent(None, 1.0)
+        t_w.destroy()
+        pivots = ap.jacobian_inertia()
+    finally:
+        ap.destroy()
+    st = op.stability()
+    try:
+        ine = st.inertia()
+    finally:
+        st.destroy()
+    assert ine.unstable > 0
+    assert pivots == (ine.negative, ine.zero, ine.positive)

@@ -101,7 +101,8 @@ def make_events(problem, stability, observe):
     """Event functions f(State) -> float of the module docstring (fold is built in)."""
     events = []
     if stability is not None:
-        events.append(("eigenvalue", lambda st: stability.parity(_key(st))))
+        events.append(("eigenvalue",
+                       lambda st: stability.parity(_key(st), pivots=jacobian_pivots(st))))
         if getattr(stability, "anti", None) is not None:
             events.append(("eigenvalue_antisymmetric",
                            lambda st: stability.parity(_key(st), "antisymmetric")))
@@ -114,6 +115,13 @@ def make_events(problem, stability, observe):
         events.append(("contact", lambda st: observe(st).contact_gap))
     events.append(("self_contact", lambda st: 0.5 - observe(st).self_contact))
     return [(name, _state_only(f)) for name, f in events]
+
+
+def jacobian_pivots(state):
+    """The pivot counts of the continuation Jacobian's LDL^T at the state, from its tangent
+    (organoid.numerics.arclength, "Symmetric tangent"), or None."""
+    ji = getattr(state.problem, "jacobian_inertia", None)
+    return ji() if ji is not None else None
 
 
 def observe_first_gap(problem):
@@ -378,7 +386,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
         # an event state carries its eigenpairs (its lowest eigenvalue and wavenumber)
         obs = observe(state)
         st = ({} if stability is None else
-              stability.at(_key(state), eigenpairs=True, between=True))
+              stability.at(_key(state), eigenpairs=True, between=True,
+                           pivots=jacobian_pivots(state)))
         raw.append((ev, obs, st))
         recorder.event(ev, len(raw) - 1)
         if ev.type in ("contact", "self_contact") and study.contact != "symmetry":

@@ -219,7 +219,8 @@ class OrganoidProblem:
                               self.stability(nev=nev, sector="antisymmetric", ncv_extra=0)
                               if anti else None,
                               phase=phase, eigenpairs=eigenpairs,
-                              fourier=self.fourier_sectors(orders, nev))
+                              fourier=self.fourier_sectors(orders, nev),
+                              jacobian=self.disc.sector == "symmetric")
 
     def fourier_sectors(self, orders: int, nev: int = 4) -> list:
         """The ball's non-axisymmetric sectors, the torsion and the orders m = 1..orders
@@ -329,11 +330,18 @@ class StateStability:
       event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events).
 
     The inertia of a state is factorised once for the event functions (parity) and the
-    row (at), and the Hessian of a sector assembled once for its inertia and eigenpairs.
+    row (at), and the Hessian of a sector assembled once for its inertia and eigenpairs;
+    the last INERTIA_KEPT states' inertias are kept (an event's state comes between a
+    point's event functions and its row).  `pivots` given to parity: the pivot counts of
+    an LDL^T of the symmetric sector's Hessian at that state made elsewhere (the
+    continuation's tangent factorises the same J), used instead of factorising it again.
     """
 
+    INERTIA_KEPT = 3
+
     def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None,
-                 phase: PhaseMode | None = None, eigenpairs: str = "needed", fourier=()):
+                 phase: PhaseMode | None = None, eigenpairs: str = "needed", fourier=(),
+                 jacobian: bool = False):
         if eigenpairs not in EIGENPAIRS:
             raise ValueError(f"eigenpairs must be one of {EIGENPAIRS}, got {eigenpairs!r}")
         self.st, self.probe, self.anti, self.phase = st, probe, anti, phase
@@ -341,8 +349,11 @@ class StateStability:
         # [(name, Stability, multiplicity, SectorRotation or None)]
         self.fourier = list(fourier)
         self.eigenpairs = eigenpairs
+        # the symmetric sector's Hessian is the continuation's Jacobian (same energy,
+        # conditions and extra terms): pivots of J's LDL^T may be given for it
+        self.jacobian = bool(jacobian)
         self._key, self._value = None, None
-        self._ine_key, self._ine = None, {}
+        self._ine = {}      # {state key: {sector: Inertia}}, the last INERTIA_KEPT states
         self._last = None   # (counts, neutral directions) of the last state reported
 
     def sectors(self):
@@ -356,20 +367,29 @@ class StateStability:
             return self.anti
         return next(st for n, st, _, _ in self.fourier if n == name)
 
-    def _inertia(self, key, sector: str):
-        """The inertia of one sector at the state `key` (factorised once per state)."""
-        if key != self._ine_key:
-            self._ine_key, self._ine = key, {}
-        if sector not in self._ine:
+    def _inertia(self, key, sector: str, pivots=None):
+        """The inertia of one sector at the state `key` (factorised once per state; from
+        `pivots` for the symmetric sector if given)."""
+        known = self._ine.pop(key, {})
+        self._ine[key] = known     # the most recent last
+        while len(self._ine) > self.INERTIA_KEPT:
+            self._ine.pop(next(iter(self._ine)))
+        if sector not in known:
             st = self._sector(sector)
+            if pivots is not None and sector == "symmetric" and self.jacobian:
+                try:
+                    known[sector] = st.inertia_of_pivots(*pivots)
+                    return known[sector]
+                except InertiaError:
+                    pass   # not this Hessian's inertia: factorise it here
             st.state_key = key
             try:
-                self._ine[sector] = st.inertia()
+                known[sector] = st.inertia()
             finally:
                 st.state_key = None
-        return self._ine[sector]
+        return known[sector]
 
-    def parity(self, key, sector: str = "symmetric") -> float:
+    def parity(self, key, sector: str = "symmetric", pivots=None) -> float:
         """(-1)^n of one sector's inertia alone (no eigen-solve): the bifurcation event
         function of that sector, evaluated at every trial state of its location.  The
         symmetric sector's is the branch's own (its crossings are the bifurcations the half
@@ -382,15 +402,15 @@ class StateStability:
             if sector == "nonaxisymmetric":
                 n = sum(self._inertia(key, f[0]).unstable for f in self.fourier)
             else:
-                n = self._inertia(key, sector).unstable
+                n = self._inertia(key, sector, pivots).unstable
         except InertiaError:
             return math.nan
         return 1.0 if n % 2 == 0 else -1.0
 
-    def at(self, key, eigenpairs: bool = False, between: bool = False) -> dict:
+    def at(self, key, eigenpairs: bool = False, between: bool = False, pivots=None) -> dict:
         """The stability of the state `key` (module docstring); eigenpairs: solve for them
         here whatever the mode; between: a state between two points (an event's), which
-        the next point is not compared with."""
+        the next point is not compared with; pivots: as for parity."""
         if key == self._key and (self._value.get("eigen_solved") == 1 or not eigenpairs):
             return self._value
         out = {"negative_directions": -1, "negative_directions_antisymmetric": "",
@@ -401,7 +421,7 @@ class StateStability:
         last, self._last = self._last, None
         try:
             for name, st in self.sectors():
-                ine = self._inertia(key, name)
+                ine = self._inertia(key, name, pivots)
                 counts[name] = ine.unstable
                 sector_stable[name] = ine.stable
                 zero = zero or ine.zero > 0
@@ -536,12 +556,12 @@ class StateStability:
     def revisit(self, key) -> dict:
         """at(key) with the eigenpairs of a state visited before (the caller has put it
         back into w), the caches of the current state kept."""
-        saved = (self._key, self._value, self._ine_key, self._ine, self._last)
+        saved = (self._key, self._value, dict(self._ine), self._last)
         try:
             self._key = None
             return self.at(key, eigenpairs=True, between=True)
         finally:
-            self._key, self._value, self._ine_key, self._ine, self._last = saved
+            self._key, self._value, self._ine, self._last = saved
 
     def _phase_among_negative(self, st: Stability) -> bool:
         """True if an eigenvector of a negative eigenvalue of the sector st (its last solve)

@@ -60,6 +60,15 @@ predictor y_pred = y_k + h t_k, constraint <y - y_pred, t_k> = 0, i.e. the row
 
 at the converged point, so that <t, t_k> > 0: the direction of travel is kept through folds.
 
+Symmetric tangent.  J is the Hessian of an energy: symmetric.  By default the tangent
+comes from the MUMPS LDL^T factor of J itself, t ~ (-J^-1 R_lam, 1) oriented along t_k (the
+same line as the bordered solution), and that factor's pivot counts, the inertia of J at
+the converged point, are kept for the caller (jacobian_inertia): a stability analysis
+whose Hessian is this J reads them instead of factorising J again.  Where the factor has a
+null pivot (J singular to MUMPS' threshold: at a fold or a bifurcation point) the bordered
+LU above gives the tangent.  Option tangent_ldlt (bool, default true; false: the bordered
+LU always).
+
 Extra energy terms that are not UFL (organoid.numerics.terms, independent of lam) add
 their gradient to R and their Hessian to J; their safe step fraction (continuous collision
 detection) cuts every corrector update (a line-search pre-check), and a predictor that would
@@ -93,8 +102,8 @@ from petsc4py import PETSc
 
 from .branch import FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, Branch, Event, Point
 from .forms import is_zero, parameter_derivative
-from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, options_for,
-                         pushed_options, reason_name, setup_mumps)
+from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, direct_solver_options,
+                         options_for, pushed_options, reason_name, setup_mumps)
 from .newton import ConvergenceError, NewtonOptions
 from .terms import as_terms
 from ..fem import compat
@@ -364,6 +373,7 @@ class ArclengthProblem:
         self.c_w.set(0.0)
         self.c_lam, self.target = 1.0, float(lam.value)
         self.prefix = _prefix(prefix)
+        self._user_options = petsc_options
         self.bordered = BorderedMatrix(self.comm, self.prefix)
         self._assemble_jacobian()
         self.B = self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
@@ -392,6 +402,7 @@ class ArclengthProblem:
             self.chord_max_ratio = db.getReal("chord_max_ratio", CHORD_MAX_RATIO)
             self.reuse_max_its = db.getInt("reuse_max_its", REUSE_MAX_ITS)
             self.reuse_min_cos = db.getReal("reuse_min_cos", REUSE_MIN_COS)
+            self.tangent_ldlt = db.getBool("tangent_ldlt", True)
         ksp.setOperators(self.B, self.P)
         setup_mumps(ksp.getPC(), MUMPS_LU)
         if self.terms:
@@ -406,6 +417,8 @@ class ArclengthProblem:
         self._factored_row = None
         self._prev_norm = self._norm0 = math.nan
         self.factorisations = 0  # bordered matrices handed to MUMPS to factorise
+        self._ldlt = None        # the LDL^T KSP of J (symmetric tangent)
+        self._pivots = None      # (neg, zero, pos) of its last factor, until the state moves
 
     # -- state ------------------------------------------------------------------------
     @property
@@ -413,6 +426,7 @@ class ArclengthProblem:
         return float(self.lam.value)
 
     def set_state(self, w_vec: PETSc.Vec | None, lam: float):
+        self._pivots = None
         if w_vec is not None:
             compat.vector(self.w).setArray(w_vec.getArray(readonly=True)[:self.bordered.n])
             compat.vector(self.w).ghostUpdate(addv=_INSERT, mode=_FORWARD)
@@ -423,6 +437,7 @@ class ArclengthProblem:
         return compat.vector(self.w).copy(), self.lam_value
 
     def _from_x(self, x):
+        self._pivots = None
         head, extra = self.bordered.split(x)
         compat.vector(self.w).setArray(head)
         compat.vector(self.w).ghostUpdate(addv=_INSERT, mode=_FORWARD)
@@ -590,12 +605,70 @@ class ArclengthProblem:
 
     def tangent(self, t_prev_w: PETSc.Vec | None, t_prev_lam: float):
         """Unit tangent (t_w, t_lam) at the current (converged) state, oriented so that
-        <t, t_prev> > 0: solves [J R_lam; t_prev_w^T theta^2 t_prev_lam] t = [0; 1]."""
-        t_w, t_lam = self.bordered_solve(None, 1.0, t_prev_w, self.theta2 * t_prev_lam,
-                                         what="tangent solve")
+        <t, t_prev> > 0: from J's LDL^T (module docstring, "Symmetric tangent"), else by
+        solving [J R_lam; t_prev_w^T theta^2 t_prev_lam] t = [0; 1]."""
+        out = self._tangent_ldlt(t_prev_w, t_prev_lam) if self.tangent_ldlt else None
+        if out is None:
+            pivots = self._pivots
+            out = self.bordered_solve(None, 1.0, t_prev_w, self.theta2 * t_prev_lam,
+                                      what="tangent solve")
+            self._pivots = pivots  # the state has not moved
+        t_w, t_lam = out
         nrm = math.sqrt(self.inner(t_w, t_lam, t_w, t_lam))
         t_w.scale(1.0 / nrm)
         return t_w, t_lam / nrm
+
+    def _tangent_ldlt(self, t_prev_w, t_prev_lam):
+        """(-J^-1 R_lam, 1) oriented along t_prev (not normalised), from the LDL^T of J at
+        the current state, whose pivot counts it keeps; None where that factor has a null
+        pivot or fails (the caller takes the bordered solve)."""
+        self._assemble_jacobian()
+        if self._ldlt is None:
+            ksp = PETSc.KSP().create(self.comm)
+            ksp.setOptionsPrefix(self.prefix + "tangent_")
+            ksp.setType("preonly")
+            ksp.getPC().setType("cholesky")
+            ksp.getPC().setFactorSolverType("mumps")
+            prefix = self.prefix + "tangent_"
+            with pushed_options(prefix, options_for(prefix, {}, self._user_options)):
+                ksp.setFromOptions()
+            self._ldlt = ksp
+        ksp = self._ldlt
+        self.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        ksp.setOperators(self.A)
+        setup_mumps(ksp.getPC(), MUMPS_INERTIA)
+        try:
+            ksp.setUp()
+            neg, zero, pos = ksp.getPC().getFactorMatrix().getInertia()
+        except PETSc.Error:
+            self._pivots = None
+            return None
+        self._pivots = (int(neg), int(zero), int(pos))
+        if zero > 0:
+            return None
+        z = self.A.createVecRight()
+        ksp.solve(self.r_lam, z)
+        if ksp.getConvergedReason() < 0:
+            z.destroy()
+            return None
+        t_w = compat.vector(self.w).copy()
+        t_w.setArray(z.getArray(readonly=True)[:self.bordered.n])
+        t_w.scale(-1.0)
+        t_w.ghostUpdate(addv=_INSERT, mode=_FORWARD)
+        z.destroy()
+        t_lam = 1.0
+        dot = self.theta2 * t_prev_lam * t_lam + (0.0 if t_prev_w is None
+                                                  else t_prev_w.dot(t_w))
+        if dot < 0:
+            t_w.scale(-1.0)
+            t_lam = -1.0
+        return t_w, t_lam
+
+    def jacobian_inertia(self):
+        """(negative, zero, positive) pivots of the LDL^T of J at the current state, from
+        its last tangent; None if that tangent did not factorise J or the state has moved
+        since (module docstring, "Symmetric tangent")."""
+        return self._pivots
 
     def check_move(self, w_from: PETSc.Vec, step: PETSc.Vec, scale: float = 1.0):
         """Raise ArclengthNewtonError (reason TERM_UNSAFE_PREDICTOR) if the straight move
@@ -629,6 +702,8 @@ class ArclengthProblem:
 
     def destroy(self):
         self._forget_factorisation()
+        if self._ldlt is not None:
+            self._ldlt.destroy()
         self.direct.destroy()
         self.snes.destroy()
         self.bordered.destroy()

@@ -328,6 +328,12 @@ class Stability:
             counts = self._factor_inertia(H)
         return self._as_inertia(*counts, "LDL^T")
 
+    def inertia_of_pivots(self, neg: int, zero: int, pos: int) -> Inertia:
+        """The Inertia of the pivot counts of an LDL^T of this Hessian at the current state
+        made elsewhere (the same matrix: e.g. a continuation's Jacobian); InertiaError if
+        they cannot be its inertia (_as_inertia)."""
+        return self._as_inertia(int(neg), int(zero), int(pos), "the given LDL^T")
+
     def _as_inertia(self, neg: int, zero: int, pos: int, what: str) -> Inertia:
         """The Inertia of a factor's pivot counts.  Fewer negative pivots than multiplier
         unknowns contradicts Haynsworth (full-rank B): InertiaError, never a negative
