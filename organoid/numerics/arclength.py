@@ -16,12 +16,11 @@ Bordered system.  Every Newton correction solves the (n+1) x (n+1) system
 assembled as ONE PETSc AIJ matrix (J's CSR, R_lam as an extra column, the dense row
 (c_w, c_lam); the extra unknown is owned by the last rank) and factorised by MUMPS (LU).
 It stays regular at a fold, where J is singular but [J R_lam] has full rank and the tangent
-is not orthogonal to the constraint row: no block elimination with J alone is ever done.
+is not orthogonal to the constraint row: no corrector solves with J alone.
 
 Kept factorisation.  A numeric factorisation costs several assemblies, and consecutive
 bordered matrices of a continuation differ little, so the corrector keeps the MUMPS LU it
-holds from one correction to the next (the tangent's, made at the previous converged state,
-starts the next step) and refactorises only when that stops paying.  The SNES convergence
+holds from one correction to the next and refactorises only when that stops paying.  The SNES convergence
 test (atol, rtol) is untouched: a converged state passes the same test as with Newton.
 
 * Chord (the default, ksp_type preonly): a Newton iteration on a kept factorisation solves
@@ -38,8 +37,9 @@ test (atol, rtol) is untouched: a converged state passes the same test as with N
 
 In both, the first iteration of a correction refactorises when the new constraint row makes
 a cosine below `reuse_min_cos` (0.9) with the factorised one (a branch switch, a fixed-lam
-solve), and nothing is kept after a failed correction.  The tangent and the other one-off
-bordered solves use the LU of their own matrix (a preonly KSP on the same factorisation).
+solve), and nothing is kept after a failed correction.  The one-off bordered solves (and
+the tangent where it is not the symmetric one below) use the LU of their own matrix (a
+preonly KSP on the same factorisation).
 Options, under the prefix: reuse_factor (bool, default true; false: a factorisation at every
 Newton iteration), chord_max_ratio, reuse_max_its, reuse_min_cos, and the KSP's own.
 
