@@ -117,6 +117,10 @@ def make_events(problem, stability, observe):
     return [(name, _state_only(f)) for name, f in events]
 
 
+# events of the furrow's surface stretch alone (make_events): no eigenvalue crosses there
+STRETCH_EVENTS = ("crease_threshold", "biot_threshold")
+
+
 def jacobian_pivots(state):
     """The pivot counts of the continuation Jacobian's LDL^T at the state, from its tangent
     (organoid.numerics.arclength, "Symmetric tangent"), or None."""
@@ -383,11 +387,13 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
             here.destroy()
 
     def on_event(ev, state):
-        # an event state carries its eigenpairs (its lowest eigenvalue and wavenumber)
+        # an eigenvalue crossing, a fold or a contact carries its eigenpairs (the lowest
+        # eigenvalue and its wavenumber: the mode of the crossing, or the one stability is
+        # lost to); a furrow-stretch threshold its inertia, like any point
         obs = observe(state)
         st = ({} if stability is None else
-              stability.at(_key(state), eigenpairs=True, between=True,
-                           pivots=jacobian_pivots(state)))
+              stability.at(_key(state), eigenpairs=ev.type not in STRETCH_EVENTS,
+                           between=True, pivots=jacobian_pivots(state)))
         raw.append((ev, obs, st))
         recorder.event(ev, len(raw) - 1)
         if ev.type in ("contact", "self_contact") and study.contact != "symmetry":
