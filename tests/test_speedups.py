@@ -80,6 +80,7 @@ def test_eigenpairs_where_needed(runs):
 
 
 def test_same_events(runs):
+    from organoid.drivers.branch import STRETCH_EVENTS
     fast, plain = runs
     ef, ep = fast.info["events"], plain.info["events"]
     assert [e["type"] for e in ef] == [e["type"] for e in ep]
@@ -88,6 +89,10 @@ def test_same_events(runs):
         assert a["g"] == pytest.approx(b["g"], abs=1e-8)
         assert a.get("sector") == b.get("sector")
         assert a["negative_directions"] == b["negative_directions"]
-        # an event state carries its eigenpairs in both runs
+        if a["type"] in STRETCH_EVENTS and math.isnan(a["lambda_min"]):
+            # a furrow-stretch threshold carries its inertia only, where it has not changed
+            assert a["eigen_check"] == ""
+            continue
+        # an eigenvalue crossing's or a fold's state carries its eigenpairs in both runs
         assert a["lambda_min"] == pytest.approx(b["lambda_min"], rel=1e-6, abs=2e-8)
         assert a["m_lambda_min"] == b["m_lambda_min"]
