@@ -26,3 +26,21 @@ def test_a_single_peak_keeps_its_sign():
     u = np.array([0.1, -0.3, 0.9, -2.0, 0.5])
     assert signed_peak(u) == -2.0
     assert signed_peak(np.array([])) == 0.0
+
+
+@pytest.mark.parametrize("m", [4, 5])
+def test_ridge_and_furrow_are_the_first_tied_ones(m):
+    """A pattern's ridges (furrows) equal to round-off: the first by Theta, whichever
+    round-off makes the plain argmax (argmin); a ridge higher by more than the tie is it."""
+    from organoid.fem.observables import first_extreme
+    theta = np.linspace(0.0, math.pi, 8 * m + 1)
+    r = 1.0 + 1e-3 * np.cos(m * theta)
+    ridges = np.flatnonzero(np.isclose(np.cos(m * theta), 1.0))
+    r[ridges[-1]] += 1e-15                          # round-off favouring the last ridge
+    assert int(np.argmax(r)) == ridges[-1]
+    assert first_extreme(r) == ridges[0] == 0
+    furrows = np.flatnonzero(np.isclose(np.cos(m * theta), -1.0))
+    r[furrows[-1]] -= 1e-15
+    assert first_extreme(-r) == furrows[0]
+    r[ridges[-1]] += 1e-6                           # a real difference: that ridge
+    assert first_extreme(r) == ridges[-1]

@@ -307,7 +307,7 @@ class ObservableEvaluator:
     def evaluate(self, g: float) -> Observables:
         c = self.curves()
         r = c.r_free
-        kmax, kmin = int(np.argmax(r)), int(np.argmin(r))
+        kmax, kmin = first_extreme(r), first_extreme(-r)
         gap, touching = self.contact(c)
         e_num = compat.assemble_scalar(self._energy, self.comm) + self.barrier_energy()
         ref = self.model.reference_state(self.params, g)
@@ -486,6 +486,18 @@ def signed_peak(values) -> float:
     peak = float(np.max(np.abs(v)))
     k = int(np.argmax(np.abs(v) >= (1.0 - PEAK_TIE) * peak))
     return math.copysign(peak, v[k])
+
+
+def first_extreme(values) -> int:
+    """The index of the largest of `values` (ordered by Theta), the first of those tied for
+    it to PEAK_TIE of their spread: the ridges (or furrows) of a pattern on a mesh with its
+    symmetry are equal to round-off, and the plain argmax would pick one by round-off (a
+    ridge's Theta then jumps from one run, or one number of ranks, to the next)."""
+    v = np.asarray(values, dtype=float)
+    if not v.size:
+        return 0
+    top, spread = float(np.max(v)), float(np.max(v) - np.min(v))
+    return int(np.argmax(v >= top - PEAK_TIE * spread))
 
 
 def fe_onset(g, delta_r, factor: float = 100.0):
