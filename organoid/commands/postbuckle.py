@@ -96,8 +96,8 @@ def add_arguments(p):
                    help="skip the Hessian inertia and eigenvalues at every state")
     p.add_argument("--eigenpairs", default="needed", choices=EIGENPAIRS,
                    help="where the lowest eigenpairs are computed: needed (the first state, "
-                        "where the inertia changes, at events; the inertia at every state) "
-                        "or every state (default: needed)")
+                        "where the inertia changes, at eigenvalue, fold and contact events; "
+                        "the inertia at every state) or every state (default: needed)")
     p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
                    help="refine the cortex within DEPTH (fraction of its thickness) of the "
                         "free boundary LEVELS times (local refinement where furrows form)")
