@@ -20,8 +20,9 @@ is not orthogonal to the constraint row: no corrector solves with J alone.
 
 Kept factorisation.  A numeric factorisation costs several assemblies, and consecutive
 bordered matrices of a continuation differ little, so the corrector keeps the MUMPS LU it
-holds from one correction to the next and refactorises only when that stops paying.  The SNES convergence
-test (atol, rtol) is untouched: a converged state passes the same test as with Newton.
+holds from one correction to the next and refactorises only when that stops paying.  The
+SNES convergence test (atol, rtol) is untouched: a converged state passes the same test as
+with Newton.
 
 * Chord (the default, ksp_type preonly): a Newton iteration on a kept factorisation solves
   with it and assembles nothing but the residual.  The bordered matrix is assembled and
