@@ -118,8 +118,9 @@ def test_kept_factorisation_same_branch_fewer_factorisations():
 def test_symmetric_tangent_gives_the_branch_and_the_inertia_of_J():
     """The tangent from J's LDL^T (the default) against the bordered LU (tangent_ldlt
     false): the same branch and folds (not the same points: the corrector no longer starts
-    from the tangent's LU, its iteration counts and so the step sizes differ); its pivot counts are J's inertia, known on the toy: one
-    negative eigenvalue (the constant mode, 3 c^2 - 1 < 0) between the folds, none outside;
+    from the tangent's LU, its iteration counts and so the step sizes differ); its pivot
+    counts are J's inertia, known on the toy: one negative eigenvalue (the constant mode,
+    3 c^2 - 1 < 0) between the folds, none outside;
     none kept after the state moves, nor with the bordered tangent."""
     from mpi4py import MPI
 
