@@ -324,7 +324,9 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
     The bracket is narrow (FE and Stroh agree to about 1e-3 on the default meshes) and
     widened, doubling, while it holds no sign change: fewer eigen-solves, and the
     smallest eigenvalue is smooth near the root (further away another mode can take over).
-    Inside it, secant steps (organoid.numerics.roots.bracketed_secant) to within xtol."""
+    Inside it, secant steps (organoid.numerics.roots.bracketed_secant) to within xtol on
+    the lowest eigenvalue: where the inertia counts eigenvalues below the eigen-solve's
+    target, it is one of those (negative), not the smallest one found."""
     history = []
     spectra = {}   # every spectrum computed, by g: the root is one of the secant's points
     below = {}     # by g: the eigenvalues below the eigen-solve's target (its factor's inertia)
@@ -334,8 +336,14 @@ def fe_threshold(problem: RadialProblem, g_guess: float, rel_bracket: float = 0.
         spectra[g] = spec
         below[g] = problem.stability.target_inertia().unstable
         p = spec.smallest
-        history.append((g, p.eigenvalue, p.m, p.localisation))
-        return p.eigenvalue
+        lam = p.eigenvalue
+        if below[g] > 0:
+            # eigenvalues below the target, which shift-and-invert does not see: the lowest
+            # is one of them, negative, and the target stands in for its value (else, where
+            # many modes cross together, the root found can be a later one's)
+            lam = min(lam, problem.stability.target)
+        history.append((g, lam, p.m, p.localisation))
+        return lam
 
     width = rel_bracket * g_guess
     a, b = max(1.0, g_guess - width), g_guess + width
