@@ -103,8 +103,8 @@ from petsc4py import PETSc
 
 from .branch import FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, Branch, Event, Point
 from .forms import is_zero, parameter_derivative
-from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, direct_solver_options,
-                         options_for, pushed_options, reason_name, setup_mumps)
+from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, ldlt_factor,
+                         ldlt_solver, options_for, pushed_options, reason_name, setup_mumps)
 from .newton import ConvergenceError, NewtonOptions
 from .terms import as_terms
 from ..fem import compat
@@ -625,27 +625,15 @@ class ArclengthProblem:
         pivot or fails (the caller takes the bordered solve)."""
         self._assemble_jacobian()
         if self._ldlt is None:
-            ksp = PETSc.KSP().create(self.comm)
-            ksp.setOptionsPrefix(self.prefix + "tangent_")
-            ksp.setType("preonly")
-            ksp.getPC().setType("cholesky")
-            ksp.getPC().setFactorSolverType("mumps")
-            prefix = self.prefix + "tangent_"
-            with pushed_options(prefix, options_for(prefix, {}, self._user_options)):
-                ksp.setFromOptions()
-            self._ldlt = ksp
+            self._ldlt = ldlt_solver(self.comm, self.prefix + "tangent_", self._user_options)
         ksp = self._ldlt
         self.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-        ksp.setOperators(self.A)
-        setup_mumps(ksp.getPC(), MUMPS_INERTIA)
         try:
-            ksp.setUp()
-            neg, zero, pos = ksp.getPC().getFactorMatrix().getInertia()
+            self._pivots = ldlt_factor(ksp, self.A)
         except PETSc.Error:
             self._pivots = None
             return None
-        self._pivots = (int(neg), int(zero), int(pos))
-        if zero > 0:
+        if self._pivots[1] > 0:
             return None
         z = self.A.createVecRight()
         ksp.solve(self.r_lam, z)

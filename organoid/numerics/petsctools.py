@@ -165,6 +165,29 @@ def setup_mumps(pc, icntl: dict = MUMPS_LU, operators=None):
     return F
 
 
+def ldlt_solver(comm, prefix: str, petsc_options: dict | None = None):
+    """A preonly KSP on the MUMPS LDL^T (Cholesky PC) of a symmetric matrix, with the
+    user options of `prefix` pushed while it is configured (ldlt_factor factorises)."""
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setType("preonly")
+    ksp.getPC().setType("cholesky")
+    ksp.getPC().setFactorSolverType("mumps")
+    with pushed_options(prefix, options_for(prefix, {}, petsc_options)):
+        ksp.setFromOptions()
+    return ksp
+
+
+def ldlt_factor(ksp, A) -> tuple:
+    """Factorise the symmetric A on the ldlt_solver `ksp` (MUMPS_INERTIA controls) and
+    return the (negative, zero, positive) pivot counts; PETSc.Error if it fails."""
+    ksp.setOperators(A)
+    setup_mumps(ksp.getPC(), MUMPS_INERTIA)
+    ksp.setUp()
+    neg, zero, pos = ksp.getPC().getFactorMatrix().getInertia()
+    return int(neg), int(zero), int(pos)
+
+
 def direct_solver_options(factor: str = "lu") -> dict:
     """The KSP/PC options of a MUMPS direct solve (selected explicitly)."""
     return {"ksp_type": "preonly", "pc_type": factor, "pc_factor_mat_solver_type": "mumps"}

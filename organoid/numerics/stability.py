@@ -46,8 +46,8 @@ import ufl
 
 from ..fem import compat
 from .terms import as_terms
-from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, options_for, pushed_options,
-                         reason_name, setup_mumps)
+from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, ldlt_factor, ldlt_solver,
+                         options_for, pushed_options, reason_name)
 
 # the MUMPS controls of the shift-and-invert factor, as options of its prefix under the
 # EPS's (SLEPc creates that factor inside the solve, out of reach of setup_mumps): those of
@@ -348,25 +348,12 @@ class Stability:
 
     def _factor_inertia(self, H) -> tuple:
         """(neg, zero, pos) of the MUMPS LDL^T factor of H (prefix organoid_inertia_)."""
-        prefix = PREFIXES["inertia"]
         if self._ksp is None:
-            ksp = PETSc.KSP().create(self.comm)
-            ksp.setOptionsPrefix(prefix)
-            ksp.setType("preonly")
-            ksp.getPC().setType("cholesky")
-            ksp.getPC().setFactorSolverType("mumps")
-            with pushed_options(prefix, options_for(prefix, {}, self.petsc_options)):
-                ksp.setFromOptions()
-            self._ksp = ksp
-        ksp = self._ksp
-        ksp.setOperators(H)
-        setup_mumps(ksp.getPC(), MUMPS_INERTIA)
+            self._ksp = ldlt_solver(self.comm, PREFIXES["inertia"], self.petsc_options)
         try:
-            ksp.setUp()
-            neg, zero, pos = ksp.getPC().getFactorMatrix().getInertia()
+            return ldlt_factor(self._ksp, H)
         except PETSc.Error as e:
             raise InertiaError(f"LDL^T factorisation at g = {self.label():.6g} failed: {e}") from e
-        return int(neg), int(zero), int(pos)
 
     # ---- the lowest eigenpairs, checked against the inertia ------------------------------
     def lowest(self, n: int, extra: int = 4, max_shifts: int = 40) -> "Lowest":
