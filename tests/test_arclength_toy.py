@@ -218,3 +218,69 @@ def test_prefix_mumps_and_clean_options():
     pb.destroy()
     with pytest.raises(ValueError):
         al.ArclengthOptions(ds=1e-9, ds_min=1e-6)
+
+
+def _jacobian_parity(magnitude: bool, flips: bool):
+    """(-1)^n of J's negative pivots (the tangent's LDL^T: the same on the toy as the
+    sign of det J), optionally with log |det J| and marked as flipping at folds."""
+    def f(st):
+        piv = st.problem.jacobian_inertia()
+        return math.nan if piv is None else (1.0 if piv[0] % 2 == 0 else -1.0)
+    if magnitude:
+        f.magnitude = lambda st: st.problem.jacobian_log_determinant()
+    f.flips_at_fold = flips
+    return f
+
+
+def test_parity_of_J_flips_at_the_folds_and_is_recorded_there():
+    """On the toy J's negative count changes only at the folds (3 c^2 = 1).  Its parity as
+    an event function marked flips_at_fold is recorded at each located fold, at the fold's
+    own s, with no location of its own; unmarked, it is located on its own, to the
+    tolerance of the fold, and with its log |det J| (a function through zero) in fewer
+    trials than from its sign alone (bisection)."""
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    opts = al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=1.0, event_tol=1e-6)
+    runs = {}
+    for name, magnitude, flips in (("at_fold", True, True), ("det", True, False),
+                                   ("sign", False, False)):
+        pb, _ = _toy(MPI.COMM_WORLD)
+        res = al.pseudo_arclength(pb, opts, events={"J": _jacobian_parity(magnitude, flips)})
+        assert res.status == al.LAM_BOUND and len(res.folds) == 2, name
+        js = res.events_of("J")
+        assert len(js) == 2 and all(e.located for e in js), name
+        for fold, ev in zip(res.folds, js):
+            assert ev.index == fold.index, name
+            assert abs(ev.lam - fold.lam) < 1e-6, name
+        runs[name] = res
+        pb.destroy()
+    for fold, ev in zip(runs["at_fold"].folds, runs["at_fold"].events_of("J")):
+        assert ev.s == fold.s and ev.lam == fold.lam and ev.iterations == 0
+    # J's parity is + before fold 1 (no negative pivot), - between the folds
+    assert [e.direction for e in runs["at_fold"].events_of("J")] == [-1, +1]
+    det, sign = runs["det"].events_of("J"), runs["sign"].events_of("J")
+    assert all(abs(a.s - b.s) < 2e-6 for a, b in zip(det, sign))
+    assert sum(e.iterations for e in det) < sum(e.iterations for e in sign)
+
+
+def test_brent_locates_a_root_without_evaluating_the_ends_again():
+    """organoid.numerics.arclength.brent on f = (x - 0.3) exp(10 x), a root a secant on
+    the bracket approaches slowly: within xtol, the ends never evaluated, the bracket kept
+    around the root, and fewer evaluations than Illinois."""
+    from organoid.numerics.arclength import brent, illinois
+    calls = []
+
+    def f(x):
+        calls.append(x)
+        return (x - 0.3) * math.exp(10 * x)
+    fa, fb = f(0.0), f(1.0)
+    calls.clear()
+    x, fx, its, ok, (lo, hi) = brent(f, 0.0, fa, 1.0, fb, 1e-8, 60)
+    assert ok and abs(x - 0.3) < 1e-8 and lo <= 0.3 <= hi and hi - lo < 1e-8
+    assert 0.0 not in calls and 1.0 not in calls and its == len(calls)
+    assert x == calls[-1] and fx == f(x)
+    n_brent = len(calls)
+    calls.clear()
+    illinois(f, 0.0, fa, 1.0, fb, 1e-8, 60)
+    assert n_brent < len(calls)

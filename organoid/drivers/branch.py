@@ -97,15 +97,27 @@ def _state_only(f):
     return f
 
 
+def _magnitude_of(f, magnitude):
+    """f with its log |det| (organoid.numerics.arclength, "Events"): the parity of a sector's
+    inertia, located as the sign of that factor's continuous determinant."""
+    f.magnitude = magnitude
+    return f
+
+
 def make_events(problem, stability, observe):
     """Event functions f(State) -> float of the module docstring (fold is built in)."""
     events = []
     if stability is not None:
-        events.append(("eigenvalue",
-                       lambda st: stability.parity(_key(st), pivots=jacobian_pivots(st))))
+        sym = _magnitude_of(
+            lambda st: stability.parity(_key(st), pivots=jacobian_pivots(st)),
+            lambda st: stability.log_abs_det(_key(st), pivots=jacobian_pivots(st)))
+        # the symmetric sector's Hessian is the continuation's J: its parity flips at folds
+        sym.flips_at_fold = bool(getattr(stability, "jacobian", False))
+        events.append(("eigenvalue", sym))
         if getattr(stability, "anti", None) is not None:
-            events.append(("eigenvalue_antisymmetric",
-                           lambda st: stability.parity(_key(st), "antisymmetric")))
+            events.append(("eigenvalue_antisymmetric", _magnitude_of(
+                lambda st: stability.parity(_key(st), "antisymmetric"),
+                lambda st: stability.log_abs_det(_key(st), "antisymmetric"))))
         if getattr(stability, "fourier", None):
             events.append(("eigenvalue_nonaxisymmetric",
                            lambda st: stability.parity(_key(st), "nonaxisymmetric")))
@@ -122,10 +134,13 @@ STRETCH_EVENTS = ("crease_threshold", "biot_threshold")
 
 
 def jacobian_pivots(state):
-    """The pivot counts of the continuation Jacobian's LDL^T at the state, from its tangent
-    (organoid.numerics.arclength, "Symmetric tangent"), or None."""
+    """The pivot counts and log |det| of the continuation Jacobian's LDL^T at the state,
+    from its tangent (organoid.numerics.arclength, "Symmetric tangent"), or None."""
     ji = getattr(state.problem, "jacobian_inertia", None)
-    return ji() if ji is not None else None
+    counts = ji() if ji is not None else None
+    if counts is None:
+        return None
+    return (*counts, state.problem.jacobian_log_determinant())
 
 
 def observe_first_gap(problem):

@@ -407,6 +407,15 @@ class StateStability:
             return math.nan
         return 1.0 if n % 2 == 0 else -1.0
 
+    def log_abs_det(self, key, sector: str = "symmetric", pivots=None) -> float:
+        """log |det| of the factor whose pivots gave one sector's inertia at the state
+        `key` (NaN if not known): with parity's sign, a function continuous through a
+        crossing (organoid.numerics.arclength, "Events")."""
+        try:
+            return self._inertia(key, sector, pivots).log_abs_det
+        except InertiaError:
+            return math.nan
+
     def at(self, key, eigenpairs: bool = False, between: bool = False, pivots=None) -> dict:
         """The stability of the state `key` (module docstring); eigenpairs: solve for them
         here whatever the mode; between: a state between two points (an event's), which
@@ -432,8 +441,9 @@ class StateStability:
                 out["negative_directions_antisymmetric"] = counts["antisymmetric"]
             out["stable"] = int(stable)
             # the parity of the count: a step function whose sign change (one eigenvalue
-            # through zero) the driver locates by bisection in s.  (A continuous choice,
-            # (-1)^n min|lambda|, jumps where another eigenvalue is the nearest to zero.)
+            # through zero) the driver locates in s, with the factor's log |det| (log_abs_det)
+            # as the continuous determinant's magnitude.  ((-1)^n min|lambda| would jump
+            # where another eigenvalue becomes the nearest to zero.)
             out["event"] = 1.0 if counts["symmetric"] % 2 == 0 else -1.0
             if self.anti is not None:
                 out["event_antisymmetric"] = 1.0 if counts["antisymmetric"] % 2 == 0 else -1.0

@@ -68,7 +68,21 @@ the converged point, are kept for the caller (jacobian_inertia): a stability ana
 whose Hessian is this J reads them instead of factorising J again.  Where the factor has a
 null pivot (J singular to MUMPS' threshold: at a fold or a bifurcation point) the bordered
 LU above gives the tangent.  Option tangent_ldlt (bool, default true; false: the bordered
-LU always).
+LU always).  The factor's log |det J| is kept with its pivots (jacobian_log_determinant).
+
+Events.  An event function f(State) -> float is evaluated at every converged point; a sign
+change between two points is located in s by the Illinois method, each trial a corrector
+solve.  Two optional attributes of f make that cheaper:
+* f.magnitude(State) -> log |q|, for an f that gives the sign of a continuous q (a parity
+  (-1)^n of the negative pivots of an LDL^T: the sign of its determinant, q = det).  The
+  root located is then that of f |q| scaled by the mean of the two points' log |q|: a
+  function through zero, which the secant steps of Illinois follow, instead of a step
+  function, which they can only bisect.
+* f.flips_at_fold = True, for an f that changes sign at every fold (the parity of J's
+  negative eigenvalues: det J vanishes where dlam/ds does, and changes sign with it).  In
+  a step where the fold is located, f's sign change is that fold's: it is recorded at the
+  fold's state, not located again.  (A step whose fold leaves f's sign unchanged holds
+  another sign change of det J as well: not located here.)
 
 Extra energy terms that are not UFL (organoid.numerics.terms, independent of lam) add
 their gradient to R and their Hessian to J; their safe step fraction (continuous collision
@@ -104,7 +118,8 @@ from petsc4py import PETSc
 from .branch import FAILED, LAM_BOUND, MAX_STEPS, S_MAX, STOPPED, Branch, Event, Point
 from .forms import is_zero, parameter_derivative
 from .petsctools import (MUMPS_LU, PREFIXES, direct_solver_options, ldlt_factor,
-                         ldlt_solver, options_for, pushed_options, reason_name, setup_mumps)
+                         ldlt_log_determinant, ldlt_solver, options_for, pushed_options,
+                         reason_name, setup_mumps)
 from .newton import ConvergenceError, NewtonOptions
 from .terms import as_terms
 from ..fem import compat
@@ -420,6 +435,7 @@ class ArclengthProblem:
         self.factorisations = 0  # bordered matrices handed to MUMPS to factorise
         self._ldlt = None        # the LDL^T KSP of J (symmetric tangent)
         self._pivots = None      # (neg, zero, pos) of its last factor, until the state moves
+        self._log_det = math.nan  # and its log |det J|
 
     # -- state ------------------------------------------------------------------------
     @property
@@ -633,6 +649,7 @@ class ArclengthProblem:
         except PETSc.Error:
             self._pivots = None
             return None
+        self._log_det = ldlt_log_determinant(ksp)
         if self._pivots[1] > 0:
             return None
         z = self.A.createVecRight()
@@ -658,6 +675,10 @@ class ArclengthProblem:
         its last tangent; None if that tangent did not factorise J or the state has moved
         since (module docstring, "Symmetric tangent")."""
         return self._pivots
+
+    def jacobian_log_determinant(self) -> float:
+        """log |det J| of the factor jacobian_inertia counts the pivots of (NaN if none)."""
+        return math.nan if self._pivots is None else self._log_det
 
     def check_move(self, w_from: PETSc.Vec, step: PETSc.Vec, scale: float = 1.0):
         """Raise ArclengthNewtonError (reason TERM_UNSAFE_PREDICTOR) if the straight move
@@ -786,6 +807,43 @@ def illinois(f, a, fa, b, fb, xtol, max_it):
     return x, fx, max_it, False, (min(a, b), max(a, b))
 
 
+def _scaled(value: float, log_abs: float, ref: float) -> float:
+    """sign(value) exp(log_abs - ref), kept within the floating-point range."""
+    return math.copysign(math.exp(max(-700.0, min(700.0, log_abs - ref))), value)
+
+
+def brent(f, a, fa, b, fb, xtol, max_it):
+    """Root of f in [a, b] with fa fb < 0 by Brent's method (scipy's brentq: inverse
+    quadratic interpolation safeguarded by bisection), fa and fb not evaluated again.
+    Returns (x, f(x), iterations, converged, bracket) as illinois does."""
+    from scipy.optimize import brentq
+    seen = {a: fa, b: fb}
+    lo, hi = sorted((a, b))
+    bracket = [lo, hi, fa if lo == a else fb]
+    last = [None, None]
+
+    def fun(x):
+        if x in seen:
+            return seen[x]
+        fx = f(x)
+        last[:] = [x, fx]
+        if (fx > 0) == (bracket[2] > 0):
+            bracket[0], bracket[2] = x, fx
+        else:
+            bracket[1] = x
+        return fx
+
+    # brentq ends on its last evaluation (the state the problem holds), within xtol / 2 of
+    # the other end of its bracket
+    _, res = brentq(fun, a, b, xtol=0.5 * xtol, rtol=4 * np.finfo(float).eps,
+                    maxiter=max_it, full_output=True, disp=False)
+    if last[0] is None:   # no trial: a root at an end
+        x = a if fa == 0 else b
+        return x, 0.0, 0, True, (x, x)
+    return (last[0], last[1], res.function_calls - 2, bool(res.converged),
+            (bracket[0], bracket[1]))
+
+
 def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = ArclengthOptions(),
                  *, direction: int = +1, tangent=None, polish: bool = True, events=None,
                  monitors=(), stop: Callable | None = None, on_event: Callable | None = None,
@@ -798,7 +856,8 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
     events: {name: f} or [(name, f)] with f(State) -> float, evaluated at every converged
     point; a sign change between two consecutive points is located in s (Illinois on the
     step length from the earlier point, each trial a corrector solve) to options.event_tol
-    and recorded as an Event; the run then continues from the later point.  With
+    and recorded as an Event; the run then continues from the later point (module
+    docstring, "Events": f.magnitude, f.flips_at_fold).  With
     options.detect_folds the event "fold" (f = dlam/ds) is built in.
     monitors: callables monitor(State) after every converged point (the start included);
     on_event(Event, State) with the problem at the event state; stop(State) -> True ends
@@ -821,6 +880,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
     state = State(problem, s, problem.lam_value, t_w, t_lam, its0, 0)
     result.points.append(Point(0, state.lam, its0, s, t_lam))
     f_prev = [f(state) for _, f in evs]
+    m_prev = [_magnitude(f, state) for _, f in evs]
     for m in monitors:
         m(state)
     if stop is not None and stop(state):
@@ -862,13 +922,21 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         s_new = s + h
         state = State(problem, s_new, problem.lam_value, t_new_w, t_new_lam, its, k + 1)
         f_new = [f(state) for _, f in evs]
+        m_new = [_magnitude(f, state) for _, f in evs]
         # event location (each sign change separately, from the earlier point)
         crossings = [i for i in range(len(evs)) if f_prev[i] * f_new[i] < 0]
         if crossings:
             w_next, lam_next = problem.save()
+            fold = None
             for i in crossings:
-                ev = _locate(problem, opt, evs[i], w_k, lam_k, t_w, t_lam, s, h,
-                             f_prev[i], f_new[i], k + 1, chord=(w_next, lam_next))
+                if fold is not None and getattr(evs[i][1], "flips_at_fold", False):
+                    ev = _at_fold(problem, fold, evs[i][0], f_prev[i], f_new[i])
+                else:
+                    ev = _locate(problem, opt, evs[i], w_k, lam_k, t_w, t_lam, s, h,
+                                 f_prev[i], f_new[i], k + 1, chord=(w_next, lam_next),
+                                 magnitudes=(m_prev[i], m_new[i]))
+                if ev.type == "fold" and ev.located and ev.w is not None:
+                    fold = ev
                 result.events.append(ev)
                 if log:
                     log(f"event {ev.type} at s = {ev.s:.10g}, lam = {ev.lam:.10g}"
@@ -883,7 +951,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
             m(state)
         t_w.destroy()
         w_k.destroy()
-        t_w, t_lam, s, f_prev = t_new_w, t_new_lam, s_new, f_new
+        t_w, t_lam, s, f_prev, m_prev = t_new_w, t_new_lam, s_new, f_new, m_new
         if not opt.lam_min <= state.lam <= opt.lam_max:
             result.status = LAM_BOUND
             break
@@ -901,9 +969,30 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
     return result
 
 
+def _magnitude(f, state) -> float:
+    """log |q| of the continuous q whose sign the event function f gives (module docstring,
+    "Events"), NaN if f has none."""
+    m = getattr(f, "magnitude", None)
+    return math.nan if m is None else float(m(state))
+
+
+def _at_fold(problem, fold: Event, name: str, fa: float, fb: float) -> Event:
+    """The sign change of an event function that flips at every fold (module docstring,
+    "Events"), in the step where `fold` was located: that fold's, recorded at its state
+    (put back into the problem for the caller's on_event)."""
+    problem.set_state(fold.w, fold.lam)
+    return Event(name, fold.s, fold.lam, 0.0, fold.index, int(np.sign(fb - fa)), True, 0,
+                 fold.s_bracket, fold.dlam_ds, fold.w.copy(),
+                 None if fold.t_w is None else fold.t_w.copy())
+
+
 def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
-            chord=None) -> Event:
+            chord=None, magnitudes=(math.nan, math.nan)) -> Event:
     """Locate the sign change of the event function between the points k and k+1.
+
+    With `magnitudes` (log |q| at the two points, both finite) the root is that of the
+    continuous q = f |q|, scaled by their mean, instead of the function's sign alone
+    (module docstring, "Events").
 
     With `chord` = (w_{k+1}, lam_{k+1}) the trial states are on the hyperplanes orthogonal to
     the chord y_{k+1} - y_k, through y_k + x/h (y_{k+1} - y_k): parallel hyperplanes that
@@ -950,11 +1039,20 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
     # an event function marked `uses_tangent = False` sees trial states without their
     # tangent (a bordered solve each): the tangent is solved at the located state only
     lazy = getattr(f, "uses_tangent", True) is False
+    scaled = all(math.isfinite(m) for m in magnitudes)
+    ref = 0.5 * (magnitudes[0] + magnitudes[1]) if scaled else 0.0
+    if scaled:
+        fa, fb = _scaled(fa, magnitudes[0], ref), _scaled(fb, magnitudes[1], ref)
 
     def g(x):
         solve_at(x)
         tw, tl = (None, math.nan) if lazy else problem.tangent(t_w, t_lam)
-        val = f(State(problem, s_k + x, problem.lam_value, tw, tl, 0, index))
+        trial = State(problem, s_k + x, problem.lam_value, tw, tl, 0, index)
+        val = f(trial)
+        if scaled:
+            m = _magnitude(f, trial)
+            # a trial without a magnitude: its sign at the bracket's scale
+            val = _scaled(val, m if math.isfinite(m) else ref, ref)
         old = cache.pop("t", None)
         if old is not None and old[0] is not None:
             old[0].destroy()
@@ -968,7 +1066,8 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
         return val
 
     try:
-        x, fx, it, ok, br = illinois(g, 0.0, fa, h, fb, opt.event_tol, opt.event_max_it)
+        root = brent if scaled else illinois
+        x, fx, it, ok, br = root(g, 0.0, fa, h, fb, opt.event_tol, opt.event_max_it)
     except (ArclengthNewtonError, LinearSolveError):
         # a trial solve failed: keep the last converged trial as the (unlocated) estimate,
         # or the secant estimate of s with lam unknown if none converged

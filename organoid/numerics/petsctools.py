@@ -10,6 +10,7 @@ share a prefix: options are pushed into the database only while a solver is conf
 from __future__ import annotations
 
 import contextlib
+import math
 
 from petsc4py import PETSc
 
@@ -149,6 +150,8 @@ def pushed_options(prefix: str, options: dict):
 # needs to report the inertia.
 MUMPS_LU = {14: 80}
 MUMPS_INERTIA = {13: 1, 14: 80, 24: 1}
+# and ICNTL(33) = 1: the determinant, a by-product of the factorisation (ldlt_log_determinant)
+MUMPS_LDLT = {**MUMPS_INERTIA, 33: 1}
 
 
 def setup_mumps(pc, icntl: dict = MUMPS_LU, operators=None):
@@ -179,13 +182,27 @@ def ldlt_solver(comm, prefix: str, petsc_options: dict | None = None):
 
 
 def ldlt_factor(ksp, A) -> tuple:
-    """Factorise the symmetric A on the ldlt_solver `ksp` (MUMPS_INERTIA controls) and
+    """Factorise the symmetric A on the ldlt_solver `ksp` (MUMPS_LDLT controls) and
     return the (negative, zero, positive) pivot counts; PETSc.Error if it fails."""
     ksp.setOperators(A)
-    setup_mumps(ksp.getPC(), MUMPS_INERTIA)
+    setup_mumps(ksp.getPC(), MUMPS_LDLT)
     ksp.setUp()
     neg, zero, pos = ksp.getPC().getFactorMatrix().getInertia()
     return int(neg), int(zero), int(pos)
+
+
+def ldlt_log_determinant(ksp) -> float:
+    """log |det A| of the last ldlt_factor on `ksp` (MUMPS' mantissa RINFOG(12) times
+    2^INFOG(34); its null pivots left out), NaN if MUMPS gives none.  Its sign is the
+    pivots' (-1)^negative: the magnitude is what a root finder needs besides the sign."""
+    try:
+        F = ksp.getPC().getFactorMatrix()
+        mantissa, exponent = F.getMumpsRinfog(12), F.getMumpsInfog(34)
+    except (PETSc.Error, AttributeError):
+        return math.nan
+    if not mantissa:
+        return math.nan
+    return math.log(abs(mantissa)) + exponent * math.log(2.0)
 
 
 def direct_solver_options(factor: str = "lu") -> dict:

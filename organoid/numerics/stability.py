@@ -46,8 +46,8 @@ import ufl
 
 from ..fem import compat
 from .terms import as_terms
-from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, ldlt_factor, ldlt_solver,
-                         options_for, pushed_options, reason_name)
+from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, ldlt_factor, ldlt_log_determinant,
+                         ldlt_solver, options_for, pushed_options, reason_name)
 
 # the MUMPS controls of the shift-and-invert factor, as options of its prefix under the
 # EPS's (SLEPc creates that factor inside the solve, out of reach of setup_mumps): those of
@@ -114,6 +114,9 @@ class Inertia:
     positive: int
     n_pressure: int
     polished: bool = True
+    # log |det| of the factor (NaN: not known): with the sign (-1)^negative a function
+    # continuous through a crossing, whose root a secant can locate
+    log_abs_det: float = math.nan
 
     @property
     def unstable(self) -> int:
@@ -326,15 +329,18 @@ class Stability:
             self._ksp.destroy()
             self._ksp = None
             counts = self._factor_inertia(H)
-        return self._as_inertia(*counts, "LDL^T")
+        return self._as_inertia(*counts, "LDL^T", ldlt_log_determinant(self._ksp))
 
-    def inertia_of_pivots(self, neg: int, zero: int, pos: int) -> Inertia:
-        """The Inertia of the pivot counts of an LDL^T of this Hessian at the current state
-        made elsewhere (the same matrix: e.g. a continuation's Jacobian); InertiaError if
-        they cannot be its inertia (_as_inertia)."""
-        return self._as_inertia(int(neg), int(zero), int(pos), "the given LDL^T")
+    def inertia_of_pivots(self, neg: int, zero: int, pos: int,
+                          log_abs_det: float = math.nan) -> Inertia:
+        """The Inertia of the pivot counts (and log |det|) of an LDL^T of this Hessian at
+        the current state made elsewhere (the same matrix: e.g. a continuation's
+        Jacobian); InertiaError if they cannot be its inertia (_as_inertia)."""
+        return self._as_inertia(int(neg), int(zero), int(pos), "the given LDL^T",
+                                float(log_abs_det))
 
-    def _as_inertia(self, neg: int, zero: int, pos: int, what: str) -> Inertia:
+    def _as_inertia(self, neg: int, zero: int, pos: int, what: str,
+                    log_abs_det: float = math.nan) -> Inertia:
         """The Inertia of a factor's pivot counts.  Fewer negative pivots than multiplier
         unknowns contradicts Haynsworth (full-rank B): InertiaError, never a negative
         unstable count."""
@@ -344,7 +350,8 @@ class Stability:
                 f"ones), fewer than the {self.n_constrained} multiplier unknowns: no "
                 "inertia of the constrained Hessian")
         return Inertia(g=self.label(), negative=neg, zero=zero, positive=pos,
-                       n_pressure=self.n_constrained, polished=self.polished)
+                       n_pressure=self.n_constrained, polished=self.polished,
+                       log_abs_det=log_abs_det)
 
     def _factor_inertia(self, H) -> tuple:
         """(neg, zero, pos) of the MUMPS LDL^T factor of H (prefix organoid_inertia_)."""
