@@ -168,3 +168,65 @@ def test_a_push_off_the_constraint_is_judged_by_the_constrained_state_it_leads_t
     assert np.allclose(u[:, 0], math.cos(t_star), atol=1e-6)
     assert np.allclose(np.abs(u[:, 1]), math.sin(t_star), atol=1e-6)
     st.destroy()
+
+
+# A tilted double well: uniform equilibria w^3 - w = TILT, the metastable one near +0.95
+# above the global minimiser near -1.05 (energy difference ~ 2 |TILT|)
+TILT = -0.1
+
+
+def _tilted_toy(n: int = 50):
+    import dolfinx
+    import dolfinx.fem as fem
+    import ufl
+    from mpi4py import MPI
+
+    from organoid.numerics.continuation import ParameterProblem
+    from organoid.numerics.stability import Stability
+    mesh = dolfinx.mesh.create_unit_interval(MPI.COMM_WORLD, n)
+    V = fem.FunctionSpace(mesh, ("CG", 1))
+    w = fem.Function(V)
+    lam = fem.Constant(mesh, 0.0)
+    dx = ufl.dx(metadata={"quadrature_degree": 6})
+    Pi = (0.5 * EPS ** 2 * w.dx(0) ** 2 + 0.25 * (w ** 2 - 1) ** 2 - TILT * w) * dx
+    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+    st = Stability(Pi, w, [], du * v * ufl.dx, n_constrained=0, nev=4)
+    return ParameterProblem(Pi, w, lam, ufl.variable(lam), ()), st
+
+
+def _uniform_roots():
+    r = np.sort(np.roots([1.0, 0.0, -1.0, -TILT]).real)
+    return r[0], r[2]   # the global minimiser, the metastable state
+
+
+@pytest.mark.parametrize("amount, lands", [(1.5, True), (0.05, False)])
+def test_a_given_push_from_a_stable_state_is_judged_on_both_sides(amount, lands):
+    """descend(push=(phi, amount)) from the metastable uniform state (stable: no saddle
+    push of its own), phi the uniform mode.  A push of 1.5 lands, on the side towards the
+    well (the other side falls back onto the start, not below it), on the global
+    minimiser; a push of 0.05 and its halvings stay in the start's basin: no landing below
+    the start, status failed, the start state kept."""
+    import dolfinx.fem as fem
+
+    from organoid.numerics.descent import DescentOptions, descend
+    low, meta = _uniform_roots()
+    energy = {r: 0.25 * (r * r - 1) ** 2 - TILT * r for r in (low, meta)}
+    problem, st = _tilted_toy()
+    problem.w.x.array[:] = meta
+    phi = fem.Function(problem.w.function_space)
+    phi.x.array[:] = 1.0
+    energies = []
+    br = descend(problem, _metric, st, DescentOptions(), push=(phi.vector, amount),
+                 monitors=[lambda p: energies.append(p.data["energy"])])
+    assert energies[0] == pytest.approx(energy[meta], abs=1e-12)
+    assert st.inertia().unstable == 0
+    if lands:
+        assert br.status == "completed", br.message
+        assert all(b <= a + 1e-12 for a, b in zip(energies, energies[1:]))
+        assert energies[-1] == pytest.approx(energy[low], abs=1e-10)
+        assert np.allclose(problem.w.x.array, low, atol=1e-8)
+    else:
+        assert br.status == "failed" and "no push" in br.message
+        assert len(energies) == 1
+        assert np.allclose(problem.w.x.array, meta, atol=1e-14)
+    st.destroy()

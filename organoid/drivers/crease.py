@@ -229,21 +229,21 @@ class Settler:
             solver.destroy()
             x0.destroy()
 
-    def descend(self):
+    def descend(self, push=None):
         self.fresh()
         br = descend(self.problem.continuation_problem(), self.metric,
                      self.stability.descent_stability(), self.options,
-                     scale=push_scale(self.problem.probe), log=self.log)
+                     scale=push_scale(self.problem.probe), push=push, log=self.log)
         return br.status == "completed", max(len(br.points) - 1, 0)
-
-    def energy(self) -> float:
-        return self.problem.observables().evaluate(self.problem.g).energy_num
 
     def over_fold(self) -> bool:
         """From the state at a fold (the last g Newton reached; stable, its lowest
-        eigenvalue near 0): a push along that eigenvector, on the side and of the
-        smallest size (PUSHES, in the largest radial displacement) that lowers the energy
-        and leads the descent to another state than the start; False if none does."""
+        eigenvalue near 0): a descent that starts with a push along that eigenvector, of
+        the smallest size (PUSHES, in the largest radial displacement) that leads it to
+        another state than the start; False if none does.  The descent judges each side of
+        the push by the constrained state its proximal step lands on (the pushed state
+        leaves the incompressibility constraint at second order: its functional value is no
+        energy), strictly below the fold state's energy (organoid.numerics.descent)."""
         pb = self.problem
         self.fresh()
         st = self.stability.descent_stability()
@@ -255,27 +255,14 @@ class Settler:
                 x.destroy()
         size = push_scale(pb.probe)(phi)
         x0 = pb.vector().copy()
-        e0 = self.energy()
         depth = defect_observables(pb, pb.observables())["depth0"]
         try:
             for amount in PUSHES:
-                best = None
-                for side in (1.0, -1.0):
-                    pb.set_vector(x0)
-                    pb.vector().axpy(side * amount / size, phi)
-                    pb.w.x.scatter_forward()
-                    e = self.energy()
-                    if e == e and e < e0 and (best is None or e < best[0]):
-                        best = (e, side)
-                if best is None:
-                    continue
                 pb.set_vector(x0)
-                pb.vector().axpy(best[1] * amount / size, phi)
-                pb.w.x.scatter_forward()
                 if self.log:
-                    self.log(f"push off the fold at g = {pb.g:.6f} (eigenvalue {lam:.3g}) by "
-                             f"{best[1] * amount:g}: energy {e0:.10g} -> {best[0]:.10g}")
-                ok, _ = self.descend()
+                    self.log(f"push off the fold at g = {pb.g:.6f} (eigenvalue {lam:.3g}) "
+                             f"by {amount:g}")
+                ok, _ = self.descend(push=(phi, amount / size))
                 if ok and abs(defect_observables(pb, pb.observables())["depth0"] - depth) \
                         > 0.1 * max(abs(depth), 1e-3):
                     return True

@@ -24,6 +24,9 @@ The pushed state is only the anchor of the next proximal step: it leaves the con
 at second order, where the multiplier term does not vanish and the functional is no energy
 (it can lie below the saddle's energy while every constrained state near it lies above).
 The push is halved until the constrained state that step lands on is below the saddle.
+A caller may start the descent with a push along a direction of its own (`push`), judged
+the same way on both sides: e.g. off a fold, a stable state beyond which the branch turns
+back.
 
 The run ends (status "completed") once the Hessian of Pi at an accepted state has no
 negative direction and Newton on Pi alone, from there, converges to a stable equilibrium
@@ -76,7 +79,7 @@ class DescentOptions:
 
 
 def descend(problem, metric, stability, options: DescentOptions = DescentOptions(), *,
-            scale=None, monitors=(), stop=None, log=None) -> Branch:
+            scale=None, push=None, monitors=(), stop=None, log=None) -> Branch:
     """Descend from the state in problem.w (organoid.numerics.continuation.ParameterProblem,
     its parameter fixed) to a stable equilibrium.
 
@@ -88,8 +91,12 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
     up).  monitors(point) run after every accepted state with point.data =
     {energy, eta, negative_directions, step}; the start is point 0; stop(point) -> True
     ends the descent there (status "stopped", e.g. where the caller's model stops being
-    valid).  Returns a Branch (method "descent"); problem.w holds its last accepted
-    state."""
+    valid).  push = (phi, amount): the descent starts with a push of the start state by
+    +-amount phi (a Vec of w's space), stable or not (e.g. at a fold, where the caller
+    knows a lower state lies along phi): each side judged by the constrained state its
+    proximal step lands on, as a push off a saddle is, the lower landing taken; status
+    "failed" if neither lands below the start.  Returns a Branch (method "descent");
+    problem.w holds its last accepted state."""
     import dolfinx.fem as fem
     opt = options
     w = problem.w
@@ -207,6 +214,28 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
         finally:
             saddle.destroy()
 
+    def pushed_start(phi, amount):
+        """Both sides of the caller's push (docstring): the lower landing, left in w and
+        recorded, or None (w on the start)."""
+        best = None
+        for sign in (1.0, -1.0):
+            landed = push_step(phi, sign * amount)
+            if landed is not None and (best is None or landed[2] < best[0][2]):
+                if best is not None:
+                    best[1].destroy()
+                best = (landed, vec.copy(), sign)
+            restore()
+        if best is None:
+            return None
+        landed, x, sign = best
+        x.copy(vec)
+        w.x.scatter_forward()
+        x.destroy()
+        if log:
+            log(f"push by {sign * amount:.3g} along the given direction: energy "
+                f"{e_k:.10g} -> {landed[2]:.10g}")
+        return landed
+
     e_k, n = math.nan, -1
     try:
         accept()
@@ -215,6 +244,15 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
         if record(0, 0.0, n, e_k):
             branch.status = STOPPED
             return branch
+        if push is not None:
+            landed = pushed_start(*push)
+            if landed is None:
+                branch.status = FAILED
+                branch.message = "no push along the given direction lowers the energy"
+                return branch
+            if take(*landed):
+                branch.status = STOPPED
+                return branch
         while True:
             if len(branch.points) > opt.max_steps:
                 branch.status = MAX_STEPS
