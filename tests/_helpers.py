@@ -67,3 +67,28 @@ def cycles(graph: dict) -> list:
         if n not in state:
             visit(n)
     return found
+
+
+def eigenpair_references(run) -> list:
+    """For every row of a post-buckling run past the first, the counts (negative
+    directions, antisymmetric ones, neutral ones) of the state it is compared with to
+    decide an eigen-solve ("needed"): the last located event with its eigenpairs between
+    the previous row and this one, else the previous row (organoid.fem.problem,
+    EIGENPAIRS)."""
+    def counts(d):
+        return (d["negative_directions"], d["negative_directions_antisymmetric"],
+                d.get("neutral_directions", 0))
+    s = run.arclength
+    events = [e for e in run.info["events"] if e["located"] and e["eigen_check"] != ""]
+    out = []
+    for i in range(1, len(run.stability)):
+        # (s of the rows of one branch increases; the events are the followed branch's)
+        between = [e for e in events if s[i - 1] < e["s"] <= s[i]] \
+            if run.branches[i] == run.branches[i - 1] == 0 else []
+        out.append(counts(between[-1]) if between else counts(run.stability[i - 1]))
+    return out
+
+
+def row_counts(row) -> tuple:
+    return (row["negative_directions"], row["negative_directions_antisymmetric"],
+            row["neutral_directions"])

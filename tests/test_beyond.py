@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import eigenpair_references, row_counts
 
 pytestmark = pytest.mark.fem
 
@@ -60,8 +61,11 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     assert np.all((stable == 1) == (neg == 0))
     # eigenpairs where the inertia changes (and at the first state), checked there
     assert solved.any() and all(s["eigen_check"] == 1 for s in st[1:] if s["eigen_solved"])
-    counts = np.stack([neg, neutral], axis=1)
-    assert np.all(solved[1:][np.any(np.diff(counts, axis=0) != 0, axis=1)])
+    # (solved where the counts differ from those of the last state with eigenpairs: the
+    # row before, or a located event between)
+    refs = eigenpair_references(branch)[1:]
+    changed = np.array([row_counts(a) != r for a, r in zip(st[2:], refs)])
+    assert np.all(solved[1:][changed])
     # the lowest eigenvalue is negative exactly where the inertia counts a negative
     # direction: an unstable one, or the pattern's rotation (neutral, slightly negative on
     # a mesh that is not rotation invariant)
@@ -89,8 +93,15 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     # crossing as a neutral_rotation event, not a bifurcation.
     k = int(np.argmax(neutral > 0))
     assert neutral[k] == 1 and stable[k] == 1 and k < first_unstable
-    assert st[k + 1]["m_lambda_min_antisymmetric"] == 7
-    assert abs(st[k + 1]["lambda_min_antisymmetric"]) < 1e-2 * st[k + 1]["lambda_min_symmetric"]
+    # its eigenpairs: the row's, or those of the located event state before it with the
+    # same inertia (then not solved again at the row)
+    s_rows = branch.arclength
+    at = st[k + 1] if st[k + 1]["eigen_solved"] == 1 else [
+        e for e in branch.info["events"] if e["located"] and e["eigen_check"] != ""
+        and s_rows[k] < e["s"] <= s_rows[k + 1]][-1]
+    assert at["neutral_directions"] == 1
+    assert at["m_lambda_min_antisymmetric"] == 7
+    assert abs(at["lambda_min_antisymmetric"]) < 1e-2 * at["lambda_min_symmetric"]
     assert [e["type"] for e in branch.info["events"]].count("neutral_rotation") >= 1
 
 

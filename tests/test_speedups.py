@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import eigenpair_references, row_counts
 
 pytestmark = pytest.mark.fem
 
@@ -63,13 +64,17 @@ def test_eigenpairs_where_needed(runs):
     assert all(s["eigen_solved"] == 1 for s in plain.stability)
     # the critical state and the first state off it carry theirs (how the branch starts)
     assert solved[0] == solved[1] == 1 and sum(solved) < len(solved)
-    prev = None
-    for a, b in zip(fast.stability, plain.stability):
-        counts = (a["negative_directions"], a["negative_directions_antisymmetric"],
-                  a["neutral_directions"])
-        if prev is not None and counts != prev:
-            assert a["eigen_solved"] == 1   # the inertia changed: solved here
-        prev = counts
+    rows = fast.stability
+    refs = [None] + eigenpair_references(fast)
+    for a, ref in zip(rows, refs):
+        if ref is not None and row_counts(a) != ref:
+            # the inertia changed since the last state with eigenpairs: solved here
+            assert a["eigen_solved"] == 1
+    # a change of the inertia whose located event state carries the eigenpairs (and the
+    # same inertia): not solved again at the row after it
+    assert any(row_counts(a) != row_counts(p) and a["eigen_solved"] == 0
+               for p, a in zip(rows, rows[1:]))
+    for a, b in zip(rows, plain.stability):
         if a["eigen_solved"] == 1:
             # LDL^T against LU: round-off up to ~1e-8 at the singular critical state
             assert a["lambda_min"] == pytest.approx(b["lambda_min"], rel=1e-6, abs=2e-8)

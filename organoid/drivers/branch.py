@@ -164,9 +164,12 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                 "negative_directions": stab.get("negative_directions"),
                 "negative_directions_antisymmetric":
                     stab.get("negative_directions_antisymmetric", ""),
+                "neutral_directions": stab.get("neutral_directions", 0),
                 "lambda_min": stab.get("lambda_min"), "m_lambda_min": stab.get("m_lambda_min"),
                 "eigen_check": stab.get("eigen_check", ""),
                 "furrow_stretch": obs.furrow_stretch,
+                **{k: v for k, v in stab.items() if k.startswith(("lambda_min_",
+                                                                  "m_lambda_min_"))},
                 **{k: stab[k] for k in ("negative_directions_axisymmetric",
                                         "negative_directions_nonaxisymmetric",
                                         "unstable_orders") if k in stab}}
@@ -404,11 +407,15 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     def on_event(ev, state):
         # an eigenvalue crossing, a fold or a contact carries its eigenpairs (the lowest
         # eigenvalue and its wavenumber: the mode of the crossing, or the one stability is
-        # lost to); a furrow-stretch threshold its inertia, like any point
+        # lost to); a furrow-stretch threshold its inertia, like any point; a located one
+        # with its eigenpairs is the state the next point is compared with (the same
+        # inertia there: no eigen-solve again a step later)
         obs = observe(state)
+        solved = ev.type not in STRETCH_EVENTS
         st = ({} if stability is None else
-              stability.at(_key(state), eigenpairs=ev.type not in STRETCH_EVENTS,
-                           between=True, pivots=jacobian_pivots(state)))
+              stability.at(_key(state), eigenpairs=solved,
+                           between=not (solved and ev.located),
+                           pivots=jacobian_pivots(state)))
         raw.append((ev, obs, st))
         recorder.event(ev, len(raw) - 1)
         if ev.type in ("contact", "self_contact") and study.contact != "symmetry":

@@ -41,8 +41,9 @@ from .states import save_state, state_path
 class PostbuckleRun:
     """What a run computed: the problem it ran on, the Branch that the continuation
     returned, and one row per converged state of every phase (g = 1 first): its
-    Observables, its stability (StateStability.at dicts) and its branch (0 the followed
-    branch, 1 the one taken where it loses stability)."""
+    Observables, its stability (StateStability.at dicts), its branch (0 the followed
+    branch, 1 the one taken where it loses stability) and its arclength s (NaN off an
+    arclength run; the events carry theirs)."""
     config: PostbuckleConfig
     threshold: object
     problem: object = None             # OrganoidProblem
@@ -50,6 +51,7 @@ class PostbuckleRun:
     observables: list = field(default_factory=list)
     stability: list = field(default_factory=list)
     branches: list = field(default_factory=list)
+    arclength: list = field(default_factory=list)
     info: dict = field(default_factory=dict)
 
     @property
@@ -209,6 +211,7 @@ class Recorder:
         run.observables.append(obs)
         run.stability.append(stab)
         run.branches.append(self.branch)
+        run.arclength.append(float(s))
         row = state_row(obs, stab, its, wall, s, self.branch)
         if self.csv is not None:
             self.csv.write(row)

@@ -302,8 +302,9 @@ class PhaseMode(ModeAlignment):
 
 
 # When StateStability solves for eigenpairs (EIGENPAIRS): "needed" at the first state, at
-# every state whose inertia (either sector) differs from the previous state's, and where
-# the caller asks (event states); "every" at every state.
+# every state whose inertia (either sector) differs from the previous state's (a point, or
+# a state between points the caller reports with its eigenpairs: at(between=False)), and
+# where the caller asks (event states); "every" at every state.
 EIGENPAIRS = ("needed", "every")
 
 
