@@ -85,9 +85,11 @@ change between two points is located in s by the Illinois method, each trial a c
 solve.  Two optional attributes of f make that cheaper:
 * f.magnitude(State) -> log |q|, for an f that gives the sign of a continuous q (a parity
   (-1)^n of the negative pivots of an LDL^T: the sign of its determinant, q = det).  The
-  root located is then that of f |q| scaled by the mean of the two points' log |q|: a
-  function through zero, which the secant steps of Illinois follow, instead of a step
-  function, which they can only bisect.
+  root located is then that of f |q| scaled by the mean of the two points' log |q|, by
+  Brent's method: a function through zero, which its interpolation steps follow, instead
+  of a step function, which they can only bisect.  (|det| varies by orders of magnitude
+  within a step where other eigenvalues are near zero: Illinois creeps there, Brent's
+  bisection safeguard does not.)
 * f.flips_at_fold = True, for an f that changes sign at every fold (the parity of J's
   negative eigenvalues: det J vanishes where dlam/ds does, and changes sign with it).  In
   a step where the fold is located, f's sign change is that fold's: it is recorded at the
@@ -604,6 +606,7 @@ class ArclengthProblem:
             self._forget_factorisation()
             raise ArclengthNewtonError(snes_reason_name(reason), its, res)
         self._from_x(self.x)
+        saved[0].destroy()
         return its
 
     def _symmetric_chord(self):
@@ -624,7 +627,7 @@ class ArclengthProblem:
             return None
         factor = self._ldlt.getPC().getFactorMatrix()
         rhs, y, dx = self._chord_z.duplicate(), self._chord_z.duplicate(), x.duplicate()
-        best = None
+        best = None   # (residual norm, iterate) of the smallest residual
         its = 0
         try:
             self._F(snes, x, F)
@@ -637,7 +640,7 @@ class ArclengthProblem:
                     if best is not None:
                         best[1].destroy()
                     best = (fnorm, x.copy())
-                if its >= max_it - 1:
+                if its >= max_it - 1 or (its > 0 and not fnorm <= self.chord_max_ratio * prev):
                     break
                 head, h = self.bordered.split(F)
                 rhs.setArray(head)
@@ -649,13 +652,9 @@ class ArclengthProblem:
                     self.terms.limit(x, dx, -1.0)
                 x.axpy(-1.0, dx)
                 its += 1
-                prev, fnorm = fnorm, math.nan
+                prev = fnorm
                 self._F(snes, x, F)
                 fnorm = F.norm()
-                if not fnorm <= self.chord_max_ratio * prev:
-                    if fnorm <= tol:
-                        return its
-                    break
             if best is not None:
                 best[1].copy(x)
             return -1 - its
