@@ -24,6 +24,10 @@ The pushed state is only the anchor of the next proximal step: it leaves the con
 at second order, where the multiplier term does not vanish and the functional is no energy
 (it can lie below the saddle's energy while every constrained state near it lies above).
 The push is halved until the constrained state that step lands on is below the saddle.
+Its proximal step is taken with eta at least PUSH_ETA times minus the push's eigenvalue
+(measured in the Stability's mass matrix, which the caller's metric is expected to share:
+the metric's Hessian is eta times it), so that the proximal functional is convex along
+the push and its Newton cannot fall back onto the saddle.
 A caller may start the descent with a push along a direction of its own (`push`), judged
 the same way on both sides: e.g. off a fold, a stable state beyond which the branch turns
 back.
@@ -53,6 +57,8 @@ PETSc = compat.PETSc
 # a push whose proximal step does not land below the saddle's energy is halved this many
 # times before the descent gives up
 PUSH_HALVINGS = 6
+# eta of a push's proximal step: at least this times minus the push's eigenvalue
+PUSH_ETA = 2.0
 
 
 @dataclass(frozen=True)
@@ -271,6 +277,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                                       f"({n} unstable directions by the inertia)")
                     return branch
                 lam_push, phi = found
+                eta.value = max(float(eta.value), -PUSH_ETA * lam_push)
                 try:
                     landed = push_step(phi, opt.push * opt.side /
                                        (scale(phi) if scale is not None else _signed_peak(phi)))
