@@ -230,3 +230,19 @@ def test_a_given_push_from_a_stable_state_is_judged_on_both_sides(amount, lands)
         assert len(energies) == 1
         assert np.allclose(problem.w.x.array, meta, atol=1e-14)
     st.destroy()
+
+
+def test_a_push_off_a_saddle_steps_with_eta_above_its_curvature():
+    """From the Allen-Cahn saddle w = 0 (lowest eigenvalue W''(0) = -1 in the mass matrix
+    M = int du v, which eta/2 int (w - w_k)^2 adds eta times), started with eta = 0.25:
+    the push's proximal step is taken with eta >= PUSH_ETA * 1 = 2, where the proximal
+    functional is convex along the push; the descent still ends on the minimiser."""
+    from organoid.numerics.descent import PUSH_ETA, DescentOptions, descend
+    problem, st, _ = _toy(dirichlet=False)
+    etas = []
+    br = descend(problem, _metric, st, DescentOptions(eta=0.25, push=0.1),
+                 monitors=[lambda p: etas.append(p.data["eta"])])
+    assert br.status == "completed", br.message
+    assert etas[0] == pytest.approx(0.25) and etas[1] >= PUSH_ETA * 1.0
+    assert np.allclose(problem.w.x.array, 1.0, atol=1e-8)
+    st.destroy()
