@@ -284,37 +284,3 @@ def test_brent_locates_a_root_without_evaluating_the_ends_again():
     calls.clear()
     illinois(f, 0.0, fa, 1.0, fb, 1e-8, 60)
     assert n_brent < len(calls)
-
-
-def test_symmetric_chord_gives_the_branch_with_fewer_factorisations():
-    """The corrector's chord on the tangent's LDL^T of J (organoid.numerics.arclength,
-    "Symmetric chord") against the kept LU alone: the same folds, every point on the
-    exact curve c^3 - c = lam, most corrections converged by that chord, fewer LU
-    factorisations of the bordered matrix."""
-    from mpi4py import MPI
-
-    from organoid.numerics import arclength as al
-    runs = {}
-    for name, petsc in (("ldlt", None), ("lu", {"organoid_arclength_chord_ldlt": "0"})):
-        pb, mean = _toy(MPI.COMM_WORLD, petsc_options=petsc)
-        seen, chord = [], []
-        orig = pb.correct
-
-        def correct(*a, pb=pb, orig=orig, chord=chord):
-            its = orig(*a)
-            chord.append(pb.chord_converged)
-            return its
-        pb.correct = correct
-        res = al.pseudo_arclength(pb, al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=1.0),
-                                  monitors=[lambda st: seen.append((st.lam, mean()))])
-        assert res.status == al.LAM_BOUND and len(res.folds) == 2, name
-        for lam, c in seen:
-            assert abs(c ** 3 - c - lam) < 1e-9, name
-        runs[name] = (res, pb.factorisations, chord)
-        pb.destroy()
-    (ldlt, n_ldlt, chord), (lu, n_lu, chord_lu) = runs["ldlt"], runs["lu"]
-    np.testing.assert_allclose([f.lam for f in ldlt.folds], [f.lam for f in lu.folds],
-                               rtol=0, atol=1e-7)
-    assert not any(chord_lu)
-    assert sum(chord) > len(chord) / 2
-    assert n_ldlt < n_lu

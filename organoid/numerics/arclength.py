@@ -70,16 +70,6 @@ null pivot (J singular to MUMPS' threshold: at a fold or a bifurcation point) th
 LU above gives the tangent.  Option tangent_ldlt (bool, default true; false: the bordered
 LU always).  The factor's log |det J| is kept with its pivots (jacobian_log_determinant).
 
-Symmetric chord.  That factor of J_k, at the last point, also serves the next corrections
-(the chord method, ksp_type preonly): the bordered system [J_k R_lam,k; c^T c_lam] is solved
-by block elimination, x = y - mu z with y = J_k^-1 f, z = J_k^-1 R_lam,k (the tangent's own
-solve) and mu = (h - c.y) / (c_lam - c.z), one triangular solve per iteration and no
-factorisation; a new constraint row costs one dot product.  The iterations end when the
-residual passes the SNES test (atol, rtol), or hand over to the Newton of the bordered LU
-above (from the iterate of smallest residual) when one reduces the residual by less than
-chord_max_ratio.  Near a fold J_k is nearly singular and the elimination loses accuracy:
-the hand-over takes it there.  Option chord_ldlt (bool, default true).
-
 Events.  An event function f(State) -> float is evaluated at every converged point; a sign
 change between two points is located in s by the Illinois method, each trial a corrector
 solve.  Two optional attributes of f make that cheaper:
@@ -431,7 +421,6 @@ class ArclengthProblem:
             self.reuse_max_its = db.getInt("reuse_max_its", REUSE_MAX_ITS)
             self.reuse_min_cos = db.getReal("reuse_min_cos", REUSE_MIN_COS)
             self.tangent_ldlt = db.getBool("tangent_ldlt", True)
-            self.chord_ldlt = db.getBool("chord_ldlt", True)
         ksp.setOperators(self.B, self.P)
         setup_mumps(ksp.getPC(), MUMPS_LU)
         if self.terms:
@@ -447,8 +436,6 @@ class ArclengthProblem:
         self._prev_norm = self._norm0 = math.nan
         self.factorisations = 0  # bordered matrices handed to MUMPS to factorise
         self._ldlt = None        # the LDL^T KSP of J (symmetric tangent)
-        self._chord_z = None     # J^-1 R_lam of that factor (symmetric chord), or None
-        self.chord_converged = False  # the last correction converged by that chord alone
         self._pivots = None      # (neg, zero, pos) of its last factor, until the state moves
         self._log_det = math.nan  # and its log |det J|
 
@@ -590,15 +577,9 @@ class ArclengthProblem:
         saved = self.save()
         self.bordered.join(self.x, compat.vector(self.w).getArray(readonly=True)[:self.bordered.n],
                            self.lam_value)
-        chord_its = self._symmetric_chord()
-        self.chord_converged = chord_its is not None and chord_its >= 0
-        if self.chord_converged:
-            self._from_x(self.x)
-            saved[0].destroy()
-            return chord_its
         self.snes.solve(None, self.x)
         reason = self.snes.getConvergedReason()
-        its = self.snes.getIterationNumber() + (-chord_its - 1 if chord_its is not None else 0)
+        its = self.snes.getIterationNumber()
         if reason <= 0:
             res = self.snes.getFunctionNorm()
             self.set_state(*saved)
@@ -608,59 +589,6 @@ class ArclengthProblem:
         self._from_x(self.x)
         saved[0].destroy()
         return its
-
-    def _symmetric_chord(self):
-        """Chord iterations from self.x on the bordered system with J's LDL^T of the last
-        symmetric tangent (module docstring, "Symmetric chord").  Returns the iteration
-        count when they converge (self.x the solution), None when there is no such factor,
-        else -1 - (iterations done): self.x then holds the iterate of smallest residual,
-        which Newton takes over."""
-        if not (self.chord and self.chord_ldlt and self._chord_z is not None):
-            return None
-        snes, x, F = self.snes, self.x, self.F
-        rtol, atol, _, max_it = snes.getTolerances()
-        n = self.bordered.n
-        c_w = self.c_w.getArray(readonly=True)[:n]
-        z = self._chord_z.getArray(readonly=True)
-        schur = self.c_lam - self.comm.allreduce(float(np.dot(c_w, z)))
-        if not (math.isfinite(schur) and schur != 0.0):
-            return None
-        factor = self._ldlt.getPC().getFactorMatrix()
-        rhs, y, dx = self._chord_z.duplicate(), self._chord_z.duplicate(), x.duplicate()
-        best = None   # (residual norm, iterate) of the smallest residual
-        its = 0
-        try:
-            self._F(snes, x, F)
-            fnorm = F.norm()
-            tol = max(atol, rtol * fnorm)
-            while math.isfinite(fnorm):
-                if fnorm <= tol:
-                    return its
-                if best is None or fnorm < best[0]:
-                    if best is not None:
-                        best[1].destroy()
-                    best = (fnorm, x.copy())
-                if its >= max_it - 1 or (its > 0 and not fnorm <= self.chord_max_ratio * prev):
-                    break
-                head, h = self.bordered.split(F)
-                rhs.setArray(head)
-                factor.solve(rhs, y)
-                ya = y.getArray(readonly=True)
-                mu = (h - self.comm.allreduce(float(np.dot(c_w, ya)))) / schur
-                self.bordered.join(dx, ya - mu * z, mu)
-                if self.terms:
-                    self.terms.limit(x, dx, -1.0)
-                x.axpy(-1.0, dx)
-                its += 1
-                prev = fnorm
-                self._F(snes, x, F)
-                fnorm = F.norm()
-            if best is not None:
-                best[1].copy(x)
-            return -1 - its
-        finally:
-            for v in (rhs, y, dx) + ((best[1],) if best is not None else ()):
-                v.destroy()
 
     def _forget_factorisation(self):
         if self._factored_row is not None:
@@ -723,20 +651,15 @@ class ArclengthProblem:
             self._pivots = ldlt_factor(ksp, self.A)
         except PETSc.Error:
             self._pivots = None
-            self._forget_chord()
             return None
         self._log_det = ldlt_log_determinant(ksp)
         if self._pivots[1] > 0:
-            self._forget_chord()
             return None
         z = self.A.createVecRight()
         ksp.solve(self.r_lam, z)
         if ksp.getConvergedReason() < 0:
             z.destroy()
-            self._forget_chord()
             return None
-        self._forget_chord()
-        self._chord_z = z.copy()
         t_w = compat.vector(self.w).copy()
         t_w.setArray(z.getArray(readonly=True)[:self.bordered.n])
         t_w.scale(-1.0)
@@ -749,11 +672,6 @@ class ArclengthProblem:
             t_w.scale(-1.0)
             t_lam = -1.0
         return t_w, t_lam
-
-    def _forget_chord(self):
-        if self._chord_z is not None:
-            self._chord_z.destroy()
-        self._chord_z = None
 
     def jacobian_inertia(self):
         """(negative, zero, positive) pivots of the LDL^T of J at the current state, from
@@ -797,7 +715,6 @@ class ArclengthProblem:
 
     def destroy(self):
         self._forget_factorisation()
-        self._forget_chord()
         if self._ldlt is not None:
             self._ldlt.destroy()
         self.direct.destroy()
@@ -819,9 +736,6 @@ class ArclengthOptions:
     grow: float = 1.5                # after <= fast_iterations Newton its at first attempt
     shrink: float = 0.5              # after a failure
     fast_iterations: int = 4
-    # the same for a correction by the symmetric chord (linear convergence: more, cheaper
-    # iterations for the same step)
-    fast_chord_iterations: int = 6
     max_steps: int = 200
     lam_min: float = -math.inf       # stop (status lam_bound) once lam leaves [min, max]
     lam_max: float = math.inf
@@ -988,7 +902,6 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
             attempts += 1
             try:
                 its = problem.step_from(w_k, lam_k, t_w, t_lam, h)
-                by_chord = getattr(problem, "chord_converged", False)
                 t_new_w, t_new_lam = problem.tangent(t_w, t_lam)
                 cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
                 if opt.max_turn is not None and cos < math.cos(opt.max_turn):
@@ -1051,8 +964,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         if stop is not None and stop(state):
             result.status = STOPPED
             break
-        fast = opt.fast_chord_iterations if by_chord else opt.fast_iterations
-        if its <= fast and attempts == 1:
+        if its <= opt.fast_iterations and attempts == 1:
             ds = min(opt.ds_max, h * opt.grow)
         else:
             ds = h
