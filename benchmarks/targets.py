@@ -12,8 +12,11 @@ Targets (2 cores):
                (mesh, forms, FE threshold bracketed around Stroh's)   <= 10 s     quick
   map          the 50 x 50 phase map (organoid.phasemap, 2 jobs)      <= 120 s
   postbuckle   the README's `organoid postbuckle --alpha-R 0.9 --alpha-gamma 0.5
-               --g-max 2.2` (arclength, stability at every state), default mesh
+               --g-max 2.2` (arclength, stability at every state), default mesh, as
+               docs/getting-started.md runs it on 2 cores: `mpirun -n 2 organoid
+               postbuckle ...`; the events are checked against the serial run's
                                                                       <= 120 s
+  postbuckle-serial  the same on one rank (one core): reported beside it, no target
   arclength    arclength at (0.9, 0) from g = 1 past the fold with stability, default
                mesh (benchmarks/beyond.py's run)                     <= 120 s
   figures      `make figures-linear figures-postbuckling` from a clean clone (its
@@ -52,7 +55,8 @@ TARGETS = {
     "stroh": (0.1, "one Stroh threshold (m = 2..60, 1e-8)", True, False),
     "threshold": (10.0, "check-threshold (0.9, 0.5)", True, True),
     "map": (120.0, "50 x 50 phase map, 2 jobs", False, False),
-    "postbuckle": (120.0, "README postbuckle (0.9, 0.5) to g = 2.2", False, True),
+    "postbuckle": (120.0, "README postbuckle (0.9, 0.5), 2 ranks", False, True),
+    "postbuckle-serial": (None, "README postbuckle (0.9, 0.5), 1 rank", False, True),
     "arclength": (120.0, "arclength (0.9, 0) past the fold, stability", False, True),
     "figures": (180.0, "figures-linear + figures-postbuckling, clean", False, False),
 }
@@ -117,16 +121,37 @@ def _run_summary(out: Path) -> dict:
             "event_g": [[e["type"], round(e["g"], 7)] for e in ev]}
 
 
-def measure_postbuckle(resolution):
+POSTBUCKLE = ["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0.5", "--g-max", "2.2",
+              "--xdmf-every", "-1", "--no-progress"]
+
+
+def measure_postbuckle_serial(resolution):
     from organoid.cli import main
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "run"
         t = time.perf_counter()
-        rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0.5", "--g-max", "2.2",
-                   "--resolution", resolution, "--xdmf-every", "-1", "--no-progress",
-                   "--out", str(out)])
+        rc = main(POSTBUCKLE + ["--resolution", resolution, "--out", str(out)])
         wall = time.perf_counter() - t
         return wall, {"exit_code": rc, **_run_summary(out)}
+
+
+def measure_postbuckle(resolution):
+    """The example on 2 MPI ranks (organoid.mpilaunch's mpirun command line)."""
+    from organoid.mpilaunch import mpirun_command
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "run"
+        cmd = mpirun_command("mpirun", 2, POSTBUCKLE + ["--resolution", resolution,
+                                                      "--out", str(out)])
+        t = time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t
+        extra = {"exit_code": p.returncode, "command": " ".join(cmd[:cmd.index("-m")])
+                 + " -m organoid " + " ".join(POSTBUCKLE[:7])}
+        if p.returncode == 0:
+            extra.update(_run_summary(out))
+        else:
+            extra["tail"] = p.stderr.strip().splitlines()[-3:]
+        return wall, extra
 
 
 def measure_arclength(resolution):
@@ -165,7 +190,8 @@ def measure_figures(resolution):
 
 
 MEASURE = {"stroh": measure_stroh, "threshold": measure_threshold, "map": measure_map,
-           "postbuckle": measure_postbuckle, "arclength": measure_arclength,
+           "postbuckle": measure_postbuckle, "postbuckle-serial": measure_postbuckle_serial,
+           "arclength": measure_arclength,
            "figures": measure_figures}
 
 
@@ -222,17 +248,23 @@ def verdict(name: str, r: dict) -> str:
         return "n/a (coarse)"
     if r.get("exit_code", 0) not in (0, None):
         return "MISS (failed)"
+    if TARGETS[name][0] is None:
+        return "reported"
     return "PASS" if wall <= TARGETS[name][0] else "MISS"
 
 
+def _target(target) -> str:
+    return f"{'-':>8s}" if target is None else f"{target:>7.4g}s"
+
+
 def print_table(results: dict):
-    print(f"{'target':11s} {'what':46s} {'measured':>9s} {'target':>8s}  {'mark':13s}"
+    print(f"{'target':17s} {'what':46s} {'measured':>9s} {'target':>8s}  {'mark':13s}"
           f" {'CPU s':>7s} {'load':>9s}  {'baseline':>9s} {'new/old':>7s} {'CPU n/o':>7s}"
           f"  measured at")
     for name, (target, what, _, fe) in TARGETS.items():
         r = results.get(name)
         if r is None:
-            print(f"{name:11s} {what:46s} {'-':>9s} {target:>7.4g}s  {'not run':13s}")
+            print(f"{name:17s} {what:46s} {'-':>9s} {_target(target)}  {'not run':13s}")
             continue
         wall = r.get("wall_s")
         meas = f"{wall:8.3g}s" if wall is not None else f"{'-':>9s}"
@@ -243,15 +275,21 @@ def print_table(results: dict):
         bs = f"{base:8.3g}s" if base else f"{'':9s}"
         mesh = f" [{r.get('resolution')}]" if fe else ""
         load = f"{r.get('load_before', 0):.1f}-{r.get('load_after', 0):.1f}"
-        print(f"{name:11s} {(what + mesh)[:46]:46s} {meas} {target:>7.4g}s  "
+        print(f"{name:17s} {(what + mesh)[:46]:46s} {meas} {_target(target)}  "
               f"{verdict(name, r):13s} {cpu if cpu is None else round(cpu, 1)!s:>7s} "
               f"{load:>9s}  {bs} {ratio} {cratio}  {r.get('date', '')}")
         if r.get("error"):
-            print(f"{'':11s} error: {r['error']}")
+            print(f"{'':17s} error: {r['error']}")
     print("\nPASS/MISS on wall time on this machine (other jobs inflate it: see CPU and "
           "load); new/old: wall time against --baseline in the same run, CPU n/o: CPU "
           "time (the\nmeasured process and its children; the steadier ratio on a loaded "
           "machine)")
+    a, b = (results.get(k, {}).get("event_g") for k in ("postbuckle", "postbuckle-serial"))
+    if a is not None and b is not None:
+        same = len(a) == len(b) and all(x[0] == y[0] and abs(x[1] - y[1]) <= 1e-6
+                                        for x, y in zip(a, b))
+        print(f"postbuckle on 2 ranks and on 1: {len(a)} and {len(b)} events, "
+              + ("the same types and g (to 1e-6)" if same else "NOT the same events"))
     blas = sorted({r.get("blas") for r in results.values() if r.get("blas")})
     if blas:
         print("BLAS: " + "; ".join(blas))
