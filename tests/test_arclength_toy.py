@@ -284,3 +284,39 @@ def test_brent_locates_a_root_without_evaluating_the_ends_again():
     calls.clear()
     illinois(f, 0.0, fa, 1.0, fb, 1e-8, 60)
     assert n_brent < len(calls)
+
+
+def test_two_crossings_in_one_step_are_split_and_both_located():
+    """An event function that is the parity of a count, here the number of the levels
+    lam = -1.0 and -0.97 that the toy's lam has passed (two crossings closer than a step):
+    without its count the parity does not change across the step that holds both and
+    nothing is found; with f.count the step is halved until they fall in steps of their
+    own, and both are located at their levels."""
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    levels = (-1.0, -0.97)
+
+    def parity(st):
+        return 1.0 if sum(st.lam > v for v in levels) % 2 == 0 else -1.0
+
+    def counted(st):
+        return sum(st.lam > v for v in levels)
+
+    found = {}
+    for name, count in (("plain", None), ("counted", counted)):
+        def f(st):
+            return parity(st)
+        if count is not None:
+            f.count = count
+        pb, _ = _toy(MPI.COMM_WORLD)
+        res = al.pseudo_arclength(pb, al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=0.0,
+                                                          event_tol=1e-8),
+                                  events={"level": f})
+        assert res.status == al.LAM_BOUND, name
+        found[name] = res.events_of("level")
+        pb.destroy()
+    assert found["plain"] == []
+    lams = sorted(e.lam for e in found["counted"])
+    assert len(lams) == 2 and all(e.located for e in found["counted"])
+    np.testing.assert_allclose(lams, levels, atol=1e-6)

@@ -97,10 +97,11 @@ def _state_only(f):
     return f
 
 
-def _magnitude_of(f, magnitude):
-    """f with its log |det| (organoid.numerics.arclength, "Events"): the parity of a sector's
-    inertia, located as the sign of that factor's continuous determinant."""
-    f.magnitude = magnitude
+def _magnitude_of(f, magnitude, count):
+    """f with its log |det| and its count (organoid.numerics.arclength, "Events"): the parity
+    of a sector's inertia, located as the sign of that factor's continuous determinant,
+    each crossing in a step of its own."""
+    f.magnitude, f.count = magnitude, count
     return f
 
 
@@ -110,14 +111,16 @@ def make_events(problem, stability, observe):
     if stability is not None:
         sym = _magnitude_of(
             lambda st: stability.parity(_key(st), pivots=jacobian_pivots(st)),
-            lambda st: stability.log_abs_det(_key(st), pivots=jacobian_pivots(st)))
+            lambda st: stability.log_abs_det(_key(st), pivots=jacobian_pivots(st)),
+            lambda st: stability.count(_key(st), pivots=jacobian_pivots(st)))
         # the symmetric sector's Hessian is the continuation's J: its parity flips at folds
         sym.flips_at_fold = bool(getattr(stability, "jacobian", False))
         events.append(("eigenvalue", sym))
         if getattr(stability, "anti", None) is not None:
             events.append(("eigenvalue_antisymmetric", _magnitude_of(
                 lambda st: stability.parity(_key(st), "antisymmetric"),
-                lambda st: stability.log_abs_det(_key(st), "antisymmetric"))))
+                lambda st: stability.log_abs_det(_key(st), "antisymmetric"),
+                lambda st: stability.count(_key(st), "antisymmetric"))))
         if getattr(stability, "fourier", None):
             events.append(("eigenvalue_nonaxisymmetric",
                            lambda st: stability.parity(_key(st), "nonaxisymmetric")))

@@ -408,6 +408,14 @@ class StateStability:
             return math.nan
         return 1.0 if n % 2 == 0 else -1.0
 
+    def count(self, key, sector: str = "symmetric", pivots=None):
+        """One sector's unstable count at the state `key`, whose parity `parity` gives
+        (None if its inertia is not known)."""
+        try:
+            return self._inertia(key, sector, pivots).unstable
+        except InertiaError:
+            return None
+
     def log_abs_det(self, key, sector: str = "symmetric", pivots=None) -> float:
         """log |det| of the factor whose pivots gave one sector's inertia at the state
         `key` (NaN if not known): with parity's sign, a function continuous through a

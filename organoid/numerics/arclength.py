@@ -80,6 +80,10 @@ solve.  Two optional attributes of f make that cheaper:
   of a step function, which they can only bisect.  (|det| varies by orders of magnitude
   within a step where other eigenvalues are near zero: Illinois creeps there, Brent's
   bisection safeguard does not.)
+* f.count(State) -> int (or None: unknown), for an f that is the parity (-1)^count: two
+  crossings in one step leave the parity unchanged and would go unseen, so a step across
+  which the count changes by more than one is halved (up to options.max_splits times,
+  then taken as it is).
 * f.flips_at_fold = True, for an f that changes sign at every fold (the parity of J's
   negative eigenvalues: det J vanishes where dlam/ds does, and changes sign with it).  In
   a step where the fold is located, f's sign change is that fold's: it is recorded at the
@@ -744,6 +748,9 @@ class ArclengthOptions:
     detect_folds: bool = True        # built-in event "fold": sign change of dlam/ds
     event_tol: float = 1e-9          # location tolerance in s
     event_max_it: int = 40
+    # a step across which an event function's count changes by more than one is halved,
+    # up to this many times, so that the sign changes are located one at a time
+    max_splits: int = 4
 
     def __post_init__(self):
         if not 0 < self.ds_min <= self.ds <= self.ds_max:
@@ -884,6 +891,9 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
     result.points.append(Point(0, state.lam, its0, s, t_lam))
     f_prev = [f(state) for _, f in evs]
     m_prev = [_magnitude(f, state) for _, f in evs]
+    counted = [(i, f.count) for i, (_, f) in enumerate(evs)
+               if getattr(f, "count", None) is not None]
+    n_prev = {i: c(state) for i, c in counted}
     for m in monitors:
         m(state)
     if stop is not None and stop(state):
@@ -897,7 +907,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
             break
         w_k, lam_k = problem.save()
         h = ds
-        attempts = 0
+        attempts = splits = 0
         while True:
             attempts += 1
             try:
@@ -908,6 +918,14 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                     t_new_w.destroy()
                     turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
                     raise StepRejected(f"TANGENT_TURNED_{turn:.0f}_DEG")
+                if counted and splits < opt.max_splits:
+                    trial = State(problem, s + h, problem.lam_value, t_new_w, t_new_lam, its,
+                                  k + 1)
+                    jump = max(_count_change(c(trial), n_prev[i]) for i, c in counted)
+                    if jump > 1:
+                        t_new_w.destroy()
+                        splits += 1
+                        raise StepRejected(f"COUNT_CHANGED_BY_{jump}")
                 break
             except (ArclengthNewtonError, LinearSolveError, StepRejected) as e:
                 problem.set_state(w_k, lam_k)
@@ -955,6 +973,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         t_w.destroy()
         w_k.destroy()
         t_w, t_lam, s, f_prev, m_prev = t_new_w, t_new_lam, s_new, f_new, m_new
+        n_prev = {i: c(state) for i, c in counted}
         if not opt.lam_min <= state.lam <= opt.lam_max:
             result.status = LAM_BOUND
             break
@@ -970,6 +989,11 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
             ds = h
     result.reason = None if result.status != FAILED else result.reason
     return result
+
+
+def _count_change(new, old) -> int:
+    """|new - old| of an event function's count, 0 where either is unknown (None)."""
+    return 0 if new is None or old is None else abs(int(new) - int(old))
 
 
 def _magnitude(f, state) -> float:
