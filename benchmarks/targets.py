@@ -145,8 +145,7 @@ def measure_postbuckle(resolution):
         t = time.perf_counter()
         p = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t
-        extra = {"exit_code": p.returncode, "command": " ".join(cmd[:cmd.index("-m")])
-                 + " -m organoid " + " ".join(POSTBUCKLE[:7])}
+        extra = {"exit_code": p.returncode, "command": " ".join(cmd[:-2])}  # without --out
         if p.returncode == 0:
             extra.update(_run_summary(out))
         else:

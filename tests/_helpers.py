@@ -69,26 +69,30 @@ def cycles(graph: dict) -> list:
     return found
 
 
-def eigenpair_references(run) -> list:
-    """For every row of a post-buckling run past the first, the counts (negative
-    directions, antisymmetric ones, neutral ones) of the state it is compared with to
-    decide an eigen-solve ("needed"): the last located event with its eigenpairs between
-    the previous row and this one, else the previous row (organoid.fem.problem,
-    EIGENPAIRS)."""
-    def counts(d):
-        return (d["negative_directions"], d["negative_directions_antisymmetric"],
-                d.get("neutral_directions", 0))
+def eigenpair_carrier(run, i: int):
+    """The last located event with its eigenpairs between rows i - 1 and i of one branch
+    of a post-buckling run (its classified dict), else None: the state row i is compared
+    with to decide an eigen-solve ("needed"; organoid.fem.problem, EIGENPAIRS)."""
+    # s increases along the rows of one branch; the events are the followed branch's
     s = run.arclength
-    events = [e for e in run.info["events"] if e["located"] and e["eigen_check"] != ""]
-    out = []
-    for i in range(1, len(run.stability)):
-        # (s of the rows of one branch increases; the events are the followed branch's)
-        between = [e for e in events if s[i - 1] < e["s"] <= s[i]] \
-            if run.branches[i] == run.branches[i - 1] == 0 else []
-        out.append(counts(between[-1]) if between else counts(run.stability[i - 1]))
-    return out
+    if not run.branches[i] == run.branches[i - 1] == 0:
+        return None
+    between = [e for e in run.info["events"] if e["located"] and e["eigen_check"] != ""
+               and s[i - 1] < e["s"] <= s[i]]
+    return between[-1] if between else None
 
 
 def row_counts(row) -> tuple:
+    """(negative directions, antisymmetric ones, neutral ones) of a row or event dict."""
     return (row["negative_directions"], row["negative_directions_antisymmetric"],
-            row["neutral_directions"])
+            row.get("neutral_directions", 0))
+
+
+def eigenpair_references(run) -> list:
+    """For every row of a post-buckling run past the first, the counts of the state it is
+    compared with to decide an eigen-solve: eigenpair_carrier's, else the previous row's."""
+    out = []
+    for i in range(1, len(run.stability)):
+        ref = eigenpair_carrier(run, i)
+        out.append(row_counts(ref if ref is not None else run.stability[i - 1]))
+    return out

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from _helpers import eigenpair_references, row_counts
+from _helpers import eigenpair_carrier, eigenpair_references, row_counts
 
 pytestmark = pytest.mark.fem
 
@@ -95,10 +95,7 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     assert neutral[k] == 1 and stable[k] == 1 and k < first_unstable
     # its eigenpairs: the row's, or those of the located event state before it with the
     # same inertia (then not solved again at the row)
-    s_rows = branch.arclength
-    at = st[k + 1] if st[k + 1]["eigen_solved"] == 1 else [
-        e for e in branch.info["events"] if e["located"] and e["eigen_check"] != ""
-        and s_rows[k] < e["s"] <= s_rows[k + 1]][-1]
+    at = st[k + 1] if st[k + 1]["eigen_solved"] == 1 else eigenpair_carrier(branch, k + 1)
     assert at["neutral_directions"] == 1
     assert at["m_lambda_min_antisymmetric"] == 7
     assert abs(at["lambda_min_antisymmetric"]) < 1e-2 * at["lambda_min_symmetric"]

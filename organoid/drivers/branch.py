@@ -97,11 +97,16 @@ def _state_only(f):
     return f
 
 
-def _magnitude_of(f, magnitude, count):
-    """f with its log |det| and its count (organoid.numerics.arclength, "Events"): the parity
-    of a sector's inertia, located as the sign of that factor's continuous determinant,
-    each crossing in a step of its own."""
-    f.magnitude, f.count = magnitude, count
+def _inertia_event(stability, sector: str, pivots_of=lambda st: None):
+    """The parity of one sector's inertia at a state as an event function, with that
+    factor's log |det| and the sector's count (organoid.numerics.arclength, "Events"):
+    located as the sign of the continuous determinant, each crossing in a step of its
+    own.  pivots_of(state): the pivots of an LDL^T of that sector's Hessian made elsewhere
+    (StateStability.parity), or None."""
+    def f(st):
+        return stability.parity(_key(st), sector, pivots_of(st))
+    f.magnitude = lambda st: stability.log_abs_det(_key(st), sector, pivots_of(st))
+    f.count = lambda st: stability.count(_key(st), sector, pivots_of(st))
     return f
 
 
@@ -109,18 +114,13 @@ def make_events(problem, stability, observe):
     """Event functions f(State) -> float of the module docstring (fold is built in)."""
     events = []
     if stability is not None:
-        sym = _magnitude_of(
-            lambda st: stability.parity(_key(st), pivots=jacobian_pivots(st)),
-            lambda st: stability.log_abs_det(_key(st), pivots=jacobian_pivots(st)),
-            lambda st: stability.count(_key(st), pivots=jacobian_pivots(st)))
+        sym = _inertia_event(stability, "symmetric", jacobian_pivots)
         # the symmetric sector's Hessian is the continuation's J: its parity flips at folds
         sym.flips_at_fold = bool(getattr(stability, "jacobian", False))
         events.append(("eigenvalue", sym))
         if getattr(stability, "anti", None) is not None:
-            events.append(("eigenvalue_antisymmetric", _magnitude_of(
-                lambda st: stability.parity(_key(st), "antisymmetric"),
-                lambda st: stability.log_abs_det(_key(st), "antisymmetric"),
-                lambda st: stability.count(_key(st), "antisymmetric"))))
+            events.append(("eigenvalue_antisymmetric",
+                           _inertia_event(stability, "antisymmetric")))
         if getattr(stability, "fourier", None):
             events.append(("eigenvalue_nonaxisymmetric",
                            lambda st: stability.parity(_key(st), "nonaxisymmetric")))

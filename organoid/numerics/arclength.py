@@ -72,7 +72,7 @@ LU always).  The factor's log |det J| is kept with its pivots (jacobian_log_dete
 
 Events.  An event function f(State) -> float is evaluated at every converged point; a sign
 change between two points is located in s by the Illinois method, each trial a corrector
-solve.  Two optional attributes of f make that cheaper:
+solve.  Optional attributes of f make that cheaper, or surer:
 * f.magnitude(State) -> log |q|, for an f that gives the sign of a continuous q (a parity
   (-1)^n of the negative pivots of an LDL^T: the sign of its determinant, q = det).  The
   root located is then that of f |q| scaled by the mean of the two points' log |q|, by
@@ -867,7 +867,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
     point; a sign change between two consecutive points is located in s (Illinois on the
     step length from the earlier point, each trial a corrector solve) to options.event_tol
     and recorded as an Event; the run then continues from the later point (module
-    docstring, "Events": f.magnitude, f.flips_at_fold).  With
+    docstring, "Events": f.magnitude, f.count, f.flips_at_fold).  With
     options.detect_folds the event "fold" (f = dlam/ds) is built in.
     monitors: callables monitor(State) after every converged point (the start included);
     on_event(Event, State) with the problem at the event state; stop(State) -> True ends
@@ -910,6 +910,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         attempts = splits = 0
         while True:
             attempts += 1
+            n_new = None   # the counts at the new point, where the split test read them
             try:
                 its = problem.step_from(w_k, lam_k, t_w, t_lam, h)
                 t_new_w, t_new_lam = problem.tangent(t_w, t_lam)
@@ -921,7 +922,8 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                 if counted and splits < opt.max_splits:
                     trial = State(problem, s + h, problem.lam_value, t_new_w, t_new_lam, its,
                                   k + 1)
-                    jump = max(_count_change(c(trial), n_prev[i]) for i, c in counted)
+                    n_new = {i: c(trial) for i, c in counted}
+                    jump = max(_count_change(n_new[i], n_prev[i]) for i, _ in counted)
                     if jump > 1:
                         t_new_w.destroy()
                         splits += 1
@@ -973,7 +975,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         t_w.destroy()
         w_k.destroy()
         t_w, t_lam, s, f_prev, m_prev = t_new_w, t_new_lam, s_new, f_new, m_new
-        n_prev = {i: c(state) for i, c in counted}
+        n_prev = n_new if n_new is not None else {i: c(state) for i, c in counted}
         if not opt.lam_min <= state.lam <= opt.lam_max:
             result.status = LAM_BOUND
             break
