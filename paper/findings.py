@@ -77,6 +77,19 @@ def read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def run_rows(d: Path) -> list[dict]:
+    """The rows of the run d's observables.csv; those of the landed branches after the
+    snap (2 and 3) carry domain "disk" where the descent went on on the full disk
+    (run.json after_snap domain), whose stability is the full disk's itself."""
+    rows = read_rows(d / "observables.csv")
+    snap = (_json(d / "run.json") or {}).get("after_snap")
+    if isinstance(snap, dict) and snap.get("domain") == "disk":
+        for r in rows:
+            if r.get("branch") in ("2", "3"):
+                r["domain"] = "disk"
+    return rows
+
+
 def _json(path: Path):
     try:
         return json.loads(path.read_text())
@@ -88,8 +101,10 @@ def _json(path: Path):
 def row_stability(row: dict, domain: str = "half") -> str:
     """'stable' (on the full disk), 'unstable' (in a sector, hence on the full disk),
     'symmetric_stable' (stable in the symmetric sector, the antisymmetric one not computed)
-    or 'unknown'.  domain 'disk': the row's stability is the full disk's itself."""
+    or 'unknown'.  domain 'disk' (the row's own domain, run_rows, else this): the row's
+    stability is the full disk's itself."""
     st = row.get("stable", "")
+    domain = row.get("domain") or domain
     if st not in ("0", "1", 0, 1):
         return "unknown"
     if int(st) == 0:
@@ -104,7 +119,8 @@ def stability_coverage(rows: list[dict], domain: str = "half") -> str:
     has the antisymmetric one, else 'partial'."""
     if domain == "disk":
         return "full_disk"
-    known = [r for r in rows if r.get("stable", "") in ("0", "1")]
+    known = [r for r in rows if r.get("stable", "") in ("0", "1")
+             and (r.get("domain") or domain) != "disk"]
     anti = [r for r in known if r.get(ANTI, "") not in ("", None)]
     if known and len(anti) == len(known):
         return "full_disk"
@@ -250,7 +266,7 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
     rel = companion(runs, name, "relax")
     rinfo = _json(rel / "run.json")
     if rinfo and isinstance(rinfo.get("final"), dict):
-        rows = read_rows(rel / "observables.csv") if (rel / "observables.csv").exists() \
+        rows = run_rows(rel) if (rel / "observables.csv").exists() \
             else []
         last = rows[-1] if rows else {}
         return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"),
@@ -310,8 +326,8 @@ def full_disk_snap_run(d: Path, runs: Path) -> Path | None:
         (oinfo.get("mesh") or {}).get("resolution") == (info.get("mesh") or {}).get("resolution")
     if not same or oinfo.get("status") != "completed":
         return None
-    own = stability_coverage(read_rows(d / "observables.csv"), run_domain(info))
-    theirs = stability_coverage(read_rows(other / "observables.csv"), run_domain(oinfo))
+    own = stability_coverage(run_rows(d), run_domain(info))
+    theirs = stability_coverage(run_rows(other), run_domain(oinfo))
     return other if own != "full_disk" and theirs == "full_disk" else None
 
 
@@ -338,7 +354,7 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         out["runs"] = []
         out["after_snap_reason"] = out["hysteresis_reason"] = "the case has no run"
         return out
-    rows = read_rows(d / "observables.csv")
+    rows = run_rows(d)
     domain = run_domain(info)
     params = info.get("params") or {}
     out.update(alpha_R=_float(params.get("alpha_R", meta.get("alpha_R"))),
@@ -404,7 +420,7 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         src = d if info.get("contact") == "ipc" else where
         if src is not None:
             out["contact"] = branch_contact(
-                rows if src is d else read_rows(src / "observables.csv"),
+                rows if src is d else run_rows(src),
                 domain if src is d else run_domain(_json(src / "run.json") or {}))
             if out["contact"] is not None:
                 out["contact"]["run"] = f"{RUNS_REL}/{src.name}"
@@ -979,14 +995,14 @@ def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
         ax.grid(alpha=0.3)
         if c["status"] == MISSING:
             continue
-        rows = read_rows(runs / Path(c["runs"][0]).name / "observables.csv")
+        rows = run_rows(runs / Path(c["runs"][0]).name)
         domain = c.get("domain") or "half"
         # the landed state after the snap, followed both ways (branches 2, 3 of its run,
         # which is the case's own run when that is a snap_ run)
         snap_run = next((runs / Path(r).name for r in c["runs"][1:]
                          if Path(r).name.startswith("snap_")), None)
         if snap_run is not None:
-            rows = rows + [r for r in read_rows(snap_run / "observables.csv")
+            rows = rows + [r for r in run_rows(snap_run)
                            if r.get("branch") in ("2", "3")]
         a = c.get("after_snap") or {}
         if a.get("g") is not None and a.get("delta_r") is not None:

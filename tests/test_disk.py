@@ -84,7 +84,7 @@ def test_radial_state_is_the_half_state_reflected(tmp_path):
     the 2-rank disk is compared with the serial disk too."""
     from mpi4py import MPI
 
-    from organoid.drivers.states import load_reflected_state, save_state
+    from organoid.drivers.states import load_reflected_state, reflect_state, save_state
     from organoid.fem.problem import OrganoidProblem
     from organoid.params import Params
     from pathlib import Path
@@ -109,6 +109,9 @@ def test_radial_state_is_the_half_state_reflected(tmp_path):
         ref = pd.w.x.array.copy()
         pd.w.x.array[:] = 0.0
         load_reflected_state(pd.w, path)
+        assert np.max(np.abs(pd.w.x.array - ref)) <= 1e-12 * np.max(np.abs(ref))
+        pd.w.x.array[:] = 0.0
+        reflect_state(ph.w, pd.w)  # in memory, as a descent carries its state
         assert np.max(np.abs(pd.w.x.array - ref)) <= 1e-12 * np.max(np.abs(ref))
         # past the threshold: the disk's unstable count is the half's two sectors'
         g2 = 1.76

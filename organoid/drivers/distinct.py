@@ -131,7 +131,7 @@ def _build(cfg: DistinctConfig, comm, th):
     """(problem, start records): the source run's problem with its first row's state, or a
     new one on cfg.mesh."""
     if cfg.rows:
-        problem, first = load_run_state(cfg.relax_config(cfg.rows[0]), comm, th)
+        problem, first, _ = load_run_state(cfg.relax_config(cfg.rows[0]), comm, th)
         return problem, first
     om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
                     resolve_mode=th.m_cr if th else None, domain=cfg.mesh.domain)

@@ -1,7 +1,8 @@
 """What a descent at fixed g needs to know of the organoid: its start polished by Newton,
 the metric of its proximal steps, the size of a push, whether the free boundary touches
-itself (without contact mechanics, where the descent has to stop), and the state it lands
-on (its number of sulci)."""
+itself (without contact mechanics, where the descent has to stop), the state it lands
+on (its number of sulci), and (`settle`) the full disk, where a half-disk descent lands on
+a state unstable in the antisymmetric sector."""
 from __future__ import annotations
 
 import math
@@ -11,7 +12,9 @@ import ufl
 
 from ..fem.energy import BULK_DEGREE, kinematics
 from ..fem.observables import furrow_angles
+from ..numerics.descent import descend
 from ..numerics.newton import ConvergenceError
+from .states import reflect_state
 
 
 def polish(problem, log=None) -> bool:
@@ -83,5 +86,60 @@ def landed_state(row: dict, energy: float, curves, half: bool) -> dict:
             "thickness_furrow": row.get("thickness_furrow")}
 
 
+def antisymmetric_unstable(row: dict) -> int:
+    """The unstable directions of an observables row in the antisymmetric sector of a half
+    domain (0: none, or not computed)."""
+    n = row.get("negative_directions_antisymmetric")
+    return int(n) if n is not None and n == n and n != "" and int(n) > 0 else 0
+
+
+def settle(problem, stability, options, monitor_for, rows: list, *, stop=None, log=None,
+           full_disk=None):
+    """Descend (organoid.numerics.descent) from the state in problem.w, at its g, to a
+    stable state.  stability: the problem's StateStability; monitor_for(problem,
+    stability, offset) -> the descent's monitor on that problem, which appends the row of
+    each accepted step (index + offset) to `rows`; stop(point) as descend's.
+
+    On a half domain the descent sees the symmetric sector only: a state it lands on can
+    be unstable in the antisymmetric one, along directions that break the symmetry about
+    the axis and that no state of the half domain can follow.  There, with full_disk
+    (() -> (problem, StateStability) of the same model on the full disk, or None: not
+    possible), the landed state and its mirror image are carried onto the full disk
+    (organoid.drivers.states.reflect_state) and the descent goes on there, pushed along
+    the full disk's negative directions, its start not recorded again.
+
+    Returns (branch, problem, stability, carried): the last descent's Branch, the problem
+    and stability it ran on (the caller destroys a full-disk StateStability), and carried =
+    {step: the row at which the state was carried onto the full disk, antisymmetric: its
+    unstable directions there, energy_start and energy_half: the half-domain descent's
+    first and last energies} or None."""
+    branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
+                     stability.descent_stability(), options, scale=push_scale(problem.probe),
+                     monitors=[monitor_for(problem, stability, 0)], stop=stop, log=log)
+    anti = antisymmetric_unstable(rows[-1]) if rows else 0
+    if branch.status != "completed" or not anti or full_disk is None:
+        return branch, problem, stability, None
+    step = len(rows) - 1
+    if log:
+        log(f"the state landed on is unstable in {anti} antisymmetric direction"
+            f"{'' if anti == 1 else 's'}: carried onto the full disk, where the descent "
+            "goes on")
+    first = branch
+    disk, disk_stability = full_disk()
+    reflect_state(problem.w, disk.w)
+    disk.set_g(problem.g)
+    monitor = monitor_for(disk, disk_stability, step)
+
+    def after_start(pt):
+        if pt.index > 0:  # the start is the half's landed state, a row already
+            monitor(pt)
+    branch = descend(disk.continuation_problem(), displacement_metric(disk.om),
+                     disk_stability.descent_stability(), options,
+                     scale=push_scale(disk.probe), monitors=[after_start], stop=stop, log=log)
+    return branch, disk, disk_stability, {"step": step, "antisymmetric": anti,
+                                          "energy_start": first.points[0].data["energy"],
+                                          "energy_half": first.points[-1].data["energy"]}
+
+
 __all__ = ["polish", "displacement_metric", "push_scale", "sulci", "touching",
-           "landed_state"]
+           "landed_state", "settle", "antisymmetric_unstable"]

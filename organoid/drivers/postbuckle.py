@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from .. import __version__
@@ -199,7 +199,22 @@ class Recorder:
         self.natural_failed_g = None   # where the natural phase of an arclength run stopped
         self.skip_start = False        # the next start point is a row already (hand-over)
         self.last_event = None         # "type at g = ..." of the last event (progress)
+        self.save_states = cfg.output.save_states
         self._t0 = time.perf_counter()
+
+    @contextlib.contextmanager
+    def on(self, problem, stability):
+        """Record the states of another problem of the run (the full disk, where a
+        half-disk descent after the snap was carried over) for the duration: its rows go
+        into observables.csv, its event shapes are saved; the fields and saved states of
+        the run's own mesh are not written meanwhile."""
+        saved = self.problem, self.stability, self.writer, self.save_states
+        self.problem, self.stability, self.writer, self.save_states = \
+            problem, stability, None, False
+        try:
+            yield self
+        finally:
+            self.problem, self.stability, self.writer, self.save_states = saved
 
     def state(self, g, its, wall, s=math.nan, obs=None, stab=None):
         """One converged state (observables and stability computed unless given)."""
@@ -218,7 +233,7 @@ class Recorder:
         if self.on_state is not None:
             self.on_state(g, run)
         k = len(run.observables) - 1
-        if cfg.output.save_states and self.out is not None:
+        if self.save_states and self.out is not None:
             save_state(self.problem.w, state_path(self.out, k), self.problem.comm)
         if self.writer is not None and cfg.output.xdmf_every > 0 \
                 and k % cfg.output.xdmf_every == 0:
@@ -466,11 +481,28 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
         pre_loss[0].destroy()
     if cfg.study.after_snap:
         br.data["after_snap"] = _after_snap(problem, study, stability, rec, log, snap_from,
-                                            br, cfg.output.out)
+                                            br, cfg.output.out,
+                                            full_disk_of(cfg, th, problem))
     return br
 
 
-def _after_snap(problem, study, stability, rec: Recorder, log, snap_from, br, out) -> dict:
+def full_disk_of(cfg: PostbuckleConfig, th, problem):
+    """() -> (OrganoidProblem, StateStability) of the run cfg on the full disk, where a
+    state of its half domain is carried by reflection (organoid.drivers.landing.settle);
+    None where the run's mesh is no unrefined polar half disk (reflect_rows' layout)."""
+    if not (problem.half_domain and problem.om.spec.kind == "polar"
+            and not cfg.mesh.refine_surface):
+        return None
+
+    def make():
+        dcfg = replace(cfg, mesh=replace(cfg.mesh, domain="disk"))
+        disk, disk_stability, _ = branch_setup(dcfg, branch_mesh(dcfg, th, problem.comm), th)
+        return disk, disk_stability or disk.state_stability()
+    return make
+
+
+def _after_snap(problem, study, stability, rec: Recorder, log, snap_from, br, out,
+                full_disk=None) -> dict:
     """organoid.drivers.snap.after_snap from the last stable state before the loss of
     stability (None: the branch never lost it; nothing to snap from)."""
     if snap_from is None:
@@ -483,7 +515,8 @@ def _after_snap(problem, study, stability, rec: Recorder, log, snap_from, br, ou
     g_loss = lost["g"] if (lost is not None and at != "subcritical_onset") else g0
     try:
         return {"status": "done", **after_snap(problem, study, stability, rec, w_vec, g_loss,
-                                               at or "bifurcation", out=out, log=log)}
+                                               at or "bifurcation", out=out, log=log,
+                                               full_disk=full_disk)}
     finally:
         w_vec.destroy()
 

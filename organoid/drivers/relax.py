@@ -7,6 +7,11 @@ Writes, as it goes, OUT/observables.csv (one row per accepted descent step: the 
 `organoid postbuckle`, s = the step index) and OUT/run.json (the parameters, the start, and
 at the end `final`: stable, negative_directions, delta_r, energy, sulci, contact_pairs).
 
+On the half disk the descent sees the symmetric sector; a state it lands on that is
+unstable in the antisymmetric sector is carried onto the full disk, where the descent goes
+on (organoid.drivers.landing.settle): its rows continue in observables.csv, its fields go
+to OUT/disk/, run.json has `carried`.
+
 Without contact mechanics (contact None) the descent stops where the free boundary would
 pass through itself (status "contact").  With contact (organoid.fem.contact.ContactParams:
 the IPC barrier in the energy, its continuous collision detection limiting every step) it
@@ -29,13 +34,14 @@ from ..fem.mesh import DEFAULT_DOMAIN, build_mesh
 from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, write_json
 from ..fem.problem import OrganoidProblem
-from ..numerics.descent import DescentOptions, descend
+from ..numerics.descent import DescentOptions
 from ..params import Params
 from ..paths import collective, create_output_dir, describe_os_error
 from .config import (ConfigError, ContinuationConfig, MeshConfig, OutputConfig,
                      PostbuckleConfig, SolverConfig, StudyConfig)
-from .landing import displacement_metric, landed_state, polish, push_scale, touching
-from .postbuckle import branch_mesh, branch_setup, stability_text, stroh_threshold
+from .landing import landed_state, polish, settle, touching
+from .postbuckle import (branch_mesh, branch_setup, full_disk_of, stability_text,
+                         stroh_threshold)
 from .rows import state_row
 from .states import load_reflected_state, load_state, state_path
 
@@ -99,8 +105,8 @@ def _start_switch(problem, cfg, log):
 
 def load_run_state(cfg, comm, th):
     """(OrganoidProblem of the run in cfg.source with the state of row cfg.row, start
-    record); th: the Stroh threshold of cfg (None: none).  The run's parameters and model
-    must be the relaxation's."""
+    record, the PostbuckleConfig it was rebuilt from); th: the Stroh threshold of cfg
+    (None: none).  The run's parameters and model must be the relaxation's."""
     src = Path(cfg.source)
     try:
         info = json.loads((src / "run.json").read_text())
@@ -155,7 +161,25 @@ def load_run_state(cfg, comm, th):
     start = {"type": "from", "source": str(src), "row": int(cfg.row)}
     if reflect:  # the half-disk state and its mirror image
         start["reflected"] = f"{source_domain} -> {domain}"
-    return problem, start
+    return problem, start, pcfg
+
+
+def _full_disk(cfg: RelaxConfig, th, problem, source_cfg):
+    """settle's full_disk of a relaxation on a half domain: the source run's problem on the
+    full disk (--from), or the relaxation's own."""
+    if source_cfg is not None:
+        return full_disk_of(source_cfg, th, problem)
+    if not (problem.half_domain and problem.om.spec.kind == "polar"):
+        return None
+
+    def make():
+        om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind,
+                        comm=problem.comm, resolve_mode=th.m_cr if th else None,
+                        domain="disk")
+        disk = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
+                               petsc_options=cfg.solver.petsc_options, contact=cfg.contact)
+        return disk, disk.state_stability()
+    return make
 
 
 def run_head(command: str, cfg, problem, comm) -> dict:
@@ -189,8 +213,9 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     out = cfg.output.out
     th = stroh_threshold(cfg)
+    source_cfg = None
     if cfg.start == "from":
-        problem, start = load_run_state(cfg, comm, th)
+        problem, start, source_cfg = load_run_state(cfg, comm, th)
     else:
         om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
                         resolve_mode=th.m_cr if th else None, domain=cfg.mesh.domain)
@@ -215,29 +240,40 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
         if cfg.output.xdmf_every >= 0:
             writer = FieldWriter(Path(out), problem.om, problem.w, problem.dX)
     point_stability = problem.state_stability()
-    evaluator = problem.observables()
-    probe = problem.probe
-
-    def monitor(pt):
-        obs = evaluator.evaluate(cfg.g)
-        stab = point_stability.at((pt.index, cfg.g))
-        row = state_row(obs, stab, pt.iterations, pt.wall_time, pt.s)
-        run.rows.append(row)
-        if csv is not None:
-            csv.write(row)
-        if writer is not None and cfg.output.xdmf_every > 0 \
-                and pt.index % cfg.output.xdmf_every == 0:
-            writer.write(pt.index)
-        if show is not None:
-            show(step=pt.index, g=f"{cfg.g:g}", delta_r=f"{obs.delta_r:.5f}",
-                   energy=f"{pt.data['energy']:.10g}", stability=stability_text(stab),
-                   event=last_event[0])
-        elif log:
-            log(f"step {pt.index}: energy {pt.data['energy']:.10g}, delta_r "
-                f"{obs.delta_r:.4g}, {pt.data['negative_directions']} unstable directions, "
-                f"eta {pt.data['eta']:.3g}")
-
     last_event = [None]
+    fields = {"writer": writer}
+
+    def monitor_for(prob, stab, offset):
+        evaluator = prob.observables()
+        if offset and out is not None and cfg.output.xdmf_every >= 0:
+            # the full disk's fields (settle carried the state there), beside the half's
+            fields["writer"].write(offset)
+            fields["writer"].close()
+            if comm.rank == 0:
+                (Path(out) / "disk").mkdir(exist_ok=True)
+            comm.barrier()
+            fields["writer"] = FieldWriter(Path(out) / "disk", prob.om, prob.w, prob.dX)
+
+        def monitor(pt):
+            k = pt.index + offset
+            obs = evaluator.evaluate(cfg.g)
+            stab_row = stab.at((k, cfg.g))
+            row = state_row(obs, stab_row, pt.iterations, pt.wall_time, k)
+            run.rows.append(row)
+            if csv is not None:
+                csv.write(row)
+            w = fields["writer"]
+            if w is not None and cfg.output.xdmf_every > 0 and k % cfg.output.xdmf_every == 0:
+                w.write(k)
+            if show is not None:
+                show(step=k, g=f"{cfg.g:g}", delta_r=f"{obs.delta_r:.5f}",
+                     energy=f"{pt.data['energy']:.10g}", stability=stability_text(stab_row),
+                     event=last_event[0])
+            elif log:
+                log(f"step {k}: energy {pt.data['energy']:.10g}, delta_r "
+                    f"{obs.delta_r:.4g}, {pt.data['negative_directions']} unstable "
+                    f"directions, eta {pt.data['eta']:.3g}")
+        return monitor
 
     def note(msg):
         """A message of the descent; a push off a saddle is its event."""
@@ -248,10 +284,13 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
 
     status = "failed"
     write_error = None
+    stability = point_stability
     try:
-        branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                         point_stability.descent_stability(), cfg.descent, scale=push_scale(probe),
-                         monitors=[monitor], stop=lambda pt: touching(run.rows[-1]), log=note)
+        branch, problem, stability, carried = settle(
+            problem, point_stability, cfg.descent, monitor_for, run.rows,
+            stop=lambda pt: touching(run.rows[-1]), log=note,
+            full_disk=_full_disk(cfg, th, problem, source_cfg))
+        run.problem = problem
         if branch.status == "stopped":
             branch.status = "contact"
             branch.message = ("the free boundary touches itself: stopped there" +
@@ -263,7 +302,11 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
         status = branch.status
         last = run.rows[-1]
         info["final"] = landed_state(last, branch.points[-1].data["energy"],
-                                     evaluator.curves(), probe.half)
+                                     problem.observables().curves(), problem.probe.half)
+        if carried is not None:
+            info["carried"] = {**carried, "domain": "disk",
+                               "fields": "disk/" if fields["writer"] is not None else None}
+            info["final"]["domain"] = "disk"
         info["message"] = branch.message
     except KeyboardInterrupt:
         status = "interrupted"
@@ -278,13 +321,15 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
         if out is not None:
             # with a write error pending, the others are not allowed to hide it
             quiet = contextlib.suppress(OSError) if write_error else contextlib.nullcontext()
-            if writer is not None:
+            if fields["writer"] is not None:
                 with quiet:
-                    writer.write(max(len(run.rows) - 1, 0))
-                writer.close()
+                    fields["writer"].write(max(len(run.rows) - 1, 0))
+                fields["writer"].close()
             csv.close()
             with quiet:
                 write_json(Path(out) / "run.json", info, comm)
+        if stability is not point_stability:
+            stability.destroy()
         point_stability.destroy()
     return run
 

@@ -15,16 +15,23 @@ landed branch loses stability going down (None: not within the run), width, g_st
 lowest g the landed branch was followed to without losing stability (when g_down is None),
 down_status}.  The descent's steps
 (not equilibria) go to OUT/snap_descent.csv, never into observables.csv.
+
+On the half domain a descent that lands on a state unstable in the antisymmetric sector
+goes on on the full disk (organoid.drivers.landing.settle); the landed state is then
+followed there, and the record says so (domain "disk", carried: the descent step where
+the state was carried over).  Energies on the full disk are the whole disk's, twice a
+half domain's for a state symmetric about the axis.
 """
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass, replace
 
 from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog
-from ..numerics.descent import DescentOptions, descend
+from ..numerics.descent import DescentOptions
 from .branch import run_arclength
-from .landing import displacement_metric, landed_state, polish, push_scale, touching
+from .landing import landed_state, polish, settle, touching
 from .rows import state_row
 
 LANDED_UP, LANDED_DOWN = 2, 3
@@ -46,12 +53,15 @@ class SnapOptions:
 
 
 def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: str,
-               options: SnapOptions = SnapOptions(), out=None, log=None) -> dict:
+               options: SnapOptions = SnapOptions(), out=None, log=None,
+               full_disk=None) -> dict:
     """Snap from the state w_vec (a PETSc Vec of problem.w's space, not destroyed here)
     that loses stability at g_loss (`at`: how: fold, bifurcation, subcritical_onset) and
     follow the landed state both ways; recorder.point(...) receives the followed states
-    with recorder.branch set to LANDED_UP / LANDED_DOWN.  stability: the problem's
-    StateStability (both sectors)."""
+    with recorder.branch set to LANDED_UP / LANDED_DOWN (recorder.on(problem, stability)
+    while they are on the full disk).  stability: the problem's StateStability (both
+    sectors); full_disk: settle's (None: a landing unstable in the antisymmetric sector is
+    not carried over)."""
     g_snap = options.g_snap(g_loss)
     if at == "subcritical_onset":  # the radial state, unstable past the critical point
         problem.set_radial(g_snap)
@@ -59,18 +69,21 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
         problem.set_vector(w_vec)
         problem.set_g(g_snap)
     polished = polish(problem)
-    evaluator = problem.observables()
-    probe = problem.probe
     rows = []
     csv = CsvLog(out / "snap_descent.csv", CSV_COLUMNS, problem.comm) if out else None
 
-    def monitor(pt):
-        obs = evaluator.evaluate(g_snap)
-        row = state_row(obs, stability.at((("descent", pt.index), g_snap)), pt.iterations,
-                        pt.wall_time, pt.s, branch=-1)
-        rows.append(row)
-        if csv is not None:
-            csv.write(row)
+    def monitor_for(prob, stab, offset):
+        evaluator = prob.observables()
+
+        def monitor(pt):
+            k = pt.index + offset
+            obs = evaluator.evaluate(g_snap)
+            row = state_row(obs, stab.at((("descent", k), g_snap)), pt.iterations,
+                            pt.wall_time, k, branch=-1)
+            rows.append(row)
+            if csv is not None:
+                csv.write(row)
+        return monitor
 
     def stop(pt):
         return study.contact != "ipc" and touching(rows[-1])
@@ -82,44 +95,63 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
         log(f"after the snap: descent at g = {g_snap:.8g} from the state losing stability "
             f"at g = {g_loss:.8g} ({at})")
     try:
-        descent = descend(problem.continuation_problem(), displacement_metric(problem.om),
-                          stability.descent_stability(), options.descent,
-                          scale=push_scale(probe),
-                          monitors=[monitor], stop=stop, log=log)
+        descent, problem, stability, carried = settle(
+            problem, stability, options.descent, monitor_for, rows, stop=stop, log=log,
+            full_disk=full_disk)
     finally:
         if csv is not None:
             csv.close()
+    try:
+        return _landed(info, problem, stability, descent, carried, rows, study, recorder,
+                       g_snap, log)
+    finally:
+        if carried is not None:
+            stability.destroy()
+
+
+def _landed(info, problem, stability, descent, carried, rows, study, recorder, g_snap,
+            log) -> dict:
+    """after_snap's record of the descent's end, and the landed state followed both ways
+    (on the full disk if the descent was carried there)."""
     energies = [p.data["energy"] for p in descent.points]
     last = rows[-1]
     landed_stable = descent.status == "completed" and last.get("stable") == 1
     info["descent"] = {"status": "contact" if descent.status == "stopped" else descent.status,
                        "message": descent.message, "steps": len(rows) - 1,
-                       "energy_start": energies[0], "energy_end": energies[-1]}
+                       "energy_start": (carried or {}).get("energy_start", energies[0]),
+                       "energy_end": energies[-1]}
     # landed: a descent that ran its course to a state stable on the full disk
-    info["landed"] = {**landed_state(last, energies[-1], evaluator.curves(), probe.half),
+    info["landed"] = {**landed_state(last, energies[-1], problem.observables().curves(),
+                                     problem.probe.half),
                       "stable": landed_stable}
+    if carried is not None:
+        info["descent"]["carried"] = carried
+        info["landed"]["domain"] = info["domain"] = "disk"
     if not landed_stable:
         if log:
             log(f"after the snap: the descent ended without a stable state "
                 f"({info['descent']['status']}): the landed state is not followed")
         return info
     landed = problem.vector().copy()
+    on_disk = recorder.on(problem, stability) if carried is not None else nullcontext()
     try:
-        for branch_id, direction in ((LANDED_UP, +1), (LANDED_DOWN, -1)):
-            problem.set_vector(landed)
-            problem.set_g(g_snap)
-            recorder.branch = branch_id
-            recorder.restart_clock()
-            sub = replace(study, stop_delta_r=study.secondary_stop_delta_r,
-                          stop_at_loss=True)
-            br = run_arclength(problem, sub, stability, recorder, log, direction=direction)
-            if br.data.get("pre_loss") is not None:
-                br.data["pre_loss"][0].destroy()
-            lams = [p.lam for p in br.points]
-            info["branches"]["up" if direction > 0 else "down"] = {
-                "branch": branch_id, "status": br.status, "message": br.message,
-                "events": br.data.get("events", []),
-                "g_range": [min(lams), max(lams)] if lams else None}
+        with on_disk:
+            for branch_id, direction in ((LANDED_UP, +1), (LANDED_DOWN, -1)):
+                problem.set_vector(landed)
+                problem.set_g(g_snap)
+                recorder.branch = branch_id
+                recorder.restart_clock()
+                sub = replace(study, stop_delta_r=study.secondary_stop_delta_r,
+                              stop_at_loss=True)
+                br = run_arclength(problem, sub, stability, recorder, log,
+                                   direction=direction)
+                if br.data.get("pre_loss") is not None:
+                    br.data["pre_loss"][0].destroy()
+                lams = [p.lam for p in br.points]
+                info["branches"]["up" if direction > 0 else "down"] = {
+                    "branch": branch_id, "status": br.status, "message": br.message,
+                    "events": br.data.get("events", []),
+                    "g_range": [min(lams), max(lams)] if lams else None}
     finally:
         landed.destroy()
         recorder.branch = 0

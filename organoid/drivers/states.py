@@ -33,19 +33,29 @@ def _cell_dofs(w):
     return original, dofs.reshape(n, -1)
 
 
+def _gather_rows(w, comm, root=0):
+    """The values of w cell by cell (rows: input cell index) on rank `root` (None on the
+    others; root None: on every rank)."""
+    original, dofs = _cell_dofs(w)
+    part = (original, w.x.array[dofs])
+    parts = comm.allgather(part) if root is None else comm.gather(part, root=root)
+    if parts is None:
+        return None
+    n_cells = sum(len(o) for o, _ in parts)
+    full = np.full((n_cells, dofs.shape[1]), np.nan)
+    for o, v in parts:
+        full[o] = v
+    if np.isnan(full).any():
+        raise ConfigError("save_states", "the cells' input indices do not cover the "
+                          "mesh (a refined mesh): its states cannot be saved")
+    return full
+
+
 def save_state(w, path: Path, comm):
     """The values of w cell by cell (rows: input cell index), gathered on rank 0 and
     written atomically (written to a temporary name, then renamed)."""
-    original, dofs = _cell_dofs(w)
-    parts = comm.gather((original, w.x.array[dofs]), root=0)
+    full = _gather_rows(w, comm)
     if comm.rank == 0:
-        n_cells = sum(len(o) for o, _ in parts)
-        full = np.full((n_cells, dofs.shape[1]), np.nan)
-        for o, v in parts:
-            full[o] = v
-        if np.isnan(full).any():
-            raise ConfigError("save_states", "the cells' input indices do not cover the "
-                              "mesh (a refined mesh): its states cannot be saved")
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".part.npy")
         np.save(tmp, full)
@@ -73,14 +83,11 @@ def reflection_signs(W) -> np.ndarray:
     return np.where(odd, -1.0, 1.0)
 
 
-def load_reflected_state(w, path: Path):
-    """Set w on the full disk from a saved state of the polar half disk of the same
-    resolution and element (organoid.fem.mesh.reflect_rows), on any number of ranks."""
+def _set_reflected(w, half, source: str):
     original, dofs = _cell_dofs(w)
-    half = np.load(path, mmap_mode="r")
     n_cells = w.function_space.mesh.topology.index_map(2).size_global
     if half.shape != (n_cells // 2, dofs.shape[1]):
-        raise ConfigError("row", f"state {path} is of {half.shape[0]} cells x "
+        raise ConfigError("row", f"state {source} is of {half.shape[0]} cells x "
                                  f"{half.shape[1]} dofs, the half of the full disk "
                                  f"{n_cells // 2} x {dofs.shape[1]}: not this mesh and element")
     full = reflect_rows(half, reflection_signs(w.function_space))
@@ -88,5 +95,19 @@ def load_reflected_state(w, path: Path):
     w.x.scatter_forward()
 
 
-__all__ = ["save_state", "load_state", "load_reflected_state", "reflection_signs",
+def load_reflected_state(w, path: Path):
+    """Set w on the full disk from a saved state of the polar half disk of the same
+    resolution and element (organoid.fem.mesh.reflect_rows), on any number of ranks."""
+    _set_reflected(w, np.load(path, mmap_mode="r"), str(path))
+
+
+def reflect_state(w_half, w_disk):
+    """Set w_disk on the full disk to the state w_half of the polar half disk of the same
+    resolution and element, and its mirror image (collective)."""
+    _set_reflected(w_disk, _gather_rows(w_half, w_half.function_space.mesh.comm, root=None),
+                   "of the half disk")
+
+
+__all__ = ["save_state", "load_state", "load_reflected_state", "reflect_state",
+           "reflection_signs",
            "state_path", "STATES"]
