@@ -246,3 +246,36 @@ def test_a_push_off_a_saddle_steps_with_eta_above_its_curvature():
     assert etas[0] == pytest.approx(0.25) and etas[1] >= PUSH_ETA * 1.0
     assert np.allclose(problem.w.x.array, 1.0, atol=1e-8)
     st.destroy()
+
+
+def test_after_a_rejection_eta_shrinks_back_gradually():
+    """From the Allen-Cahn saddle with eta 0.25: after the push (eta 2), a quick step lets
+    eta shrink to 0.5, below the curvature -1 of the still unstable state, and that
+    proximal Newton fails (eta grows back to 2).  The quick step that follows from an
+    unstable state is not shrunk back to the eta that failed: eta floors at the grown
+    value (the floor then shrinks by FLOOR_DECAY per quick step), so the next step is
+    taken with eta 2 again.  The descent still ends on the minimiser."""
+    import re
+
+    from organoid.numerics.descent import DescentOptions, descend
+    problem, st, _ = _toy(dirichlet=False)
+    seen = []
+    br = descend(problem, _metric, st, DescentOptions(eta=0.25, push=0.1),
+                 monitors=[lambda p: seen.append(("state", p.data["eta"],
+                                                  p.data["negative_directions"],
+                                                  p.iterations))],
+                 log=lambda m: seen.append(("log", m)))
+    assert br.status == "completed", br.message
+    k = next(i for i, e in enumerate(seen) if e[0] == "log" and "eta ->" in e[1])
+    grown = float(re.search(r"eta -> (\S+)", seen[k][1]).group(1))
+    before = [e for e in seen[:k] if e[0] == "state"][-1]
+    after = [e for e in seen[k:] if e[0] == "state"]
+    failed = grown / DescentOptions().grow
+    assert before[2] > 0  # the failed step was from an unstable state
+    # the recovered step, at the grown eta, is quick and ends unstable; the next is not
+    # taken at the eta that failed
+    assert after[0][1] == pytest.approx(grown) and after[0][2] > 0
+    assert after[0][3] <= DescentOptions().fast_iterations
+    assert after[1][1] == pytest.approx(grown) and grown > failed
+    assert np.allclose(problem.w.x.array, 1.0, atol=1e-8)
+    st.destroy()

@@ -86,3 +86,51 @@ def test_a_landing_stable_on_both_sectors_stays_on_the_half_disk():
         assert not any(r["full_disk"] for r in rows)
     finally:
         stab.destroy()
+
+
+@pytest.mark.slow
+def test_relax_from_a_state_stable_on_the_axis_only_lands_stable_on_the_full_disk(tmp_path):
+    """The real case on the coarse mesh at (0.9, 0): the secondary branch past the loss of
+    stability of the wrinkle has states stable in the symmetric sector and unstable in the
+    antisymmetric one (the committed switch_aR0.9_ag0_coarse, branch 1).  relax --from
+    such a state has nothing to do on the half disk; on the full disk it lands on a stable
+    state of lower energy."""
+    import csv
+    import json
+
+    from organoid.cli import main
+    from organoid.drivers.config import (ContinuationConfig, MeshConfig, OutputConfig,
+                                         PostbuckleConfig, StudyConfig)
+    from organoid.drivers.postbuckle import postbuckle
+    from organoid.params import Params
+    pb = tmp_path / "pb"
+    postbuckle(PostbuckleConfig(
+        params=Params(0.9, 0.0), g_max=3.0, mesh=MeshConfig(resolution="coarse"),
+        continuation=ContinuationConfig(method="arclength", switch=True, fold_return=0.01,
+                                        stop_delta_r=0.3, max_steps=400),
+        study=StudyConfig(secondary=True),
+        output=OutputConfig(out=pb, xdmf_every=-1, progress=False, save_states=True)))
+    with open(pb / "observables.csv") as f:
+        rows = list(csv.DictReader(f))
+    k = next((i for i, r in enumerate(rows) if r["branch"] == "1"
+              and int(r["negative_directions_antisymmetric"]) > 0
+              and int(r["negative_directions"]) == int(r["negative_directions_antisymmetric"])
+              ), None)
+    assert k is not None, "no state stable in the symmetric sector only on branch 1"
+    out = tmp_path / "relax"
+    assert main(["relax", "--alpha-R", "0.9", "--resolution", "coarse", "--no-progress",
+                 "--g", repr(float(rows[k]["g"])), "--from", str(pb), "--row", str(k),
+                 "--out", str(out)]) == 0
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "completed"
+    assert info["carried"]["antisymmetric"] == int(rows[k]["negative_directions_antisymmetric"])
+    assert info["final"]["domain"] == "disk" and info["final"]["stable"] is True
+    assert info["final"]["negative_directions"] == 0
+    assert (out / "disk" / "fields.xdmf").exists()
+    with open(out / "observables.csv") as f:
+        steps = list(csv.DictReader(f))
+    # the energy never rises; on the full disk it is the whole disk's (twice the half's)
+    j = info["carried"]["step"]
+    e = [float(r["energy_num"]) * (0.5 if i > j else 1.0) for i, r in enumerate(steps)]
+    assert all(b <= a + 1e-12 * abs(a) for a, b in zip(e, e[1:]))
+    assert e[-1] < e[j]

@@ -17,7 +17,12 @@ whose safe step fraction also cuts every Newton update: no step passes through a
 at converged states the multiplier term vanishes, so Pi is the
 physical energy there).  A step whose energy rises (eta too small for the curvature met) or
 whose Newton fails is retried with eta x grow; an accepted quick step lets eta shrink, so
-that the steps become Newton steps on Pi near a minimum.  An equilibrium that is a saddle
+that the steps become Newton steps on Pi near a minimum.  After a rejection, while the
+states stay unstable, eta shrinks back only gradually: its floor, the eta that the
+rejection made necessary, halves at each quick step (the proximal functional is convex only
+for eta above minus the lowest eigenvalue, and a step cut by a contact needs a larger eta
+for a while, so shrinking at once to the eta that failed brings the rejection back, each at
+the cost of a failed Newton); the floor goes once a state is stable or a push sets eta.  An equilibrium that is a saddle
 (R = 0: the proximal step would be 0) is first pushed along an eigenvector of a negative
 eigenvalue by `push` (in the caller's `scale` of that vector), on the side chosen by `side`.
 The pushed state is only the anchor of the next proximal step: it leaves the constraint set
@@ -59,6 +64,8 @@ PETSc = compat.PETSc
 PUSH_HALVINGS = 6
 # eta of a push's proximal step: at least this times minus the push's eigenvalue
 PUSH_ETA = 2.0
+# after a rejection, the floor of eta is multiplied by this at each quick step
+FLOOR_DECAY = 0.5
 
 
 @dataclass(frozen=True)
@@ -152,6 +159,8 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
     branch = Branch(method="descent")
     lam = problem.lam_value
     pushes = 0
+    # the smallest eta the accepted unstable states allow (class docstring)
+    eta_floor = opt.eta_min
     t0 = time.perf_counter()
 
     def record(its, step, n, e):
@@ -270,7 +279,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     branch.status, branch.message = FAILED, "too many pushes off saddles"
                     return branch
                 pushes += 1
-                found = negative_eigenvector(stability)
+                found = negative_eigenvector(stability, n)
                 if found is None:
                     branch.status = FAILED
                     branch.message = (f"no negative eigenvector found "
@@ -278,6 +287,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     return branch
                 lam_push, phi = found
                 eta.value = max(float(eta.value), -PUSH_ETA * lam_push)
+                eta_floor = opt.eta_min
                 try:
                     landed = push_step(phi, opt.push * opt.side /
                                        (scale(phi) if scale is not None else _signed_peak(phi)))
@@ -302,6 +312,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
             except ConvergenceError as e:
                 restore()
                 eta.value = float(eta.value) * opt.grow
+                eta_floor = float(eta.value)
                 if log:
                     log(f"proximal Newton failed ({e.reason}); eta -> {float(eta.value):.3g}")
                 if float(eta.value) > opt.eta_max:
@@ -313,6 +324,7 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
             if rises(e_new):
                 restore()
                 eta.value = float(eta.value) * opt.grow
+                eta_floor = float(eta.value)
                 if log:
                     log(f"proximal step raises the energy by {e_new - e_k:.3e}; "
                         f"eta -> {float(eta.value):.3g}")
@@ -324,8 +336,11 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
             if take(its, relative_step(), e_new):
                 branch.status = STOPPED
                 return branch
+            if n == 0:
+                eta_floor = opt.eta_min
             if its <= opt.fast_iterations:
-                eta.value = max(opt.eta_min, float(eta.value) * opt.shrink)
+                eta.value = max(eta_floor, opt.eta_min, float(eta.value) * opt.shrink)
+                eta_floor *= FLOOR_DECAY
             if n == 0:
                 # in the basin of a stable state: Newton on Pi itself ends the descent if it
                 # converges without raising the energy and the state stays stable
@@ -366,20 +381,22 @@ def _is_stationary(solver) -> bool:
     return solver.residual_norm() <= max(solver.options.atol, 1e-8)
 
 
-def negative_eigenvector(stability, targets=(-1e-2, -1.0, -1e2, -1e4)):
-    """(lambda, phi) of a negative eigenvalue of the Hessian at the current state, the
-    lowest found: shift-and-invert finds the eigenvalues nearest its target, so the target
-    moves down until one below 0 is among them.  None if there is none."""
-    for target in targets:
-        stability.spectrum(nev=max(stability.nev, 2), target=target)
-        pairs = stability.eigenvectors()
-        lam, phi = min(pairs, key=lambda t: t[0])
-        for _, x in pairs:
-            if x is not phi:
-                x.destroy()
-        if lam < 0:
-            return lam, phi
-        phi.destroy()
+def negative_eigenvector(stability, n: int):
+    """(lambda, phi) of the lowest eigenvalue of the Hessian at the current state, where the
+    inertia counts n > 0 negative ones: Stability.lowest moves the shift-and-invert target
+    below the most negative eigenvalue when the ones nearest 0 are not all of them.  None if
+    no negative one is found."""
+    stability.lowest(max(int(n), 1))
+    pairs = stability.eigenvectors()
+    if not pairs:
+        return None
+    lam, phi = min(pairs, key=lambda t: t[0])
+    for _, x in pairs:
+        if x is not phi:
+            x.destroy()
+    if lam < 0:
+        return lam, phi
+    phi.destroy()
     return None
 
 
