@@ -143,7 +143,8 @@ def fig_shapes(cases, stem):
         pc = PolyCollection(polys, array=cells[:, 6], cmap="viridis", edgecolors="none")
         ax.add_collection(pc)
         ax.set_xlim(-1.6, 1.6)
-        ax.set_ylim(-0.05, 1.6)
+        # a state of the full disk (after a descent carried there) is drawn whole
+        ax.set_ylim(-1.6 if polys[:, :, 1].min() < -0.05 else -0.05, 1.6)
         ax.set_aspect("equal")
         ax.set_title(f"{title}\n{typ.replace('_', ' ')}, g = {g:.5f}", fontsize=8)
         ax.axis("off")

@@ -68,7 +68,7 @@ def test_from_a_saved_state_of_the_same_stable_wrinkle(relaxed, tmp_path_factory
                "--out", str(out)])
     assert rc == 0
     info = json.loads((out / "run.json").read_text())
-    assert info["start"] == {"type": "from", "source": str(pb), "row": k}
+    assert info["start"] == {"type": "from", "source": str(pb), "row": k, "polished": True}
     assert info["final"]["stable"] and info["steps"] <= 3
     assert info["final"]["delta_r"] == pytest.approx(float(rows[k]["delta_r"]), rel=1e-6)
 

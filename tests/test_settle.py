@@ -93,8 +93,8 @@ def test_relax_from_a_state_stable_on_the_axis_only_lands_stable_on_the_full_dis
     """The real case on the coarse mesh at (0.9, 0): the secondary branch past the loss of
     stability of the wrinkle has states stable in the symmetric sector and unstable in the
     antisymmetric one (the committed switch_aR0.9_ag0_coarse, branch 1).  relax --from
-    such a state has nothing to do on the half disk; on the full disk it lands on a stable
-    state of lower energy."""
+    such a state has nothing to do on the half disk; on the full disk, with the contact
+    barrier (its furrows close), it lands on a stable state of lower energy."""
     import csv
     import json
 
@@ -120,7 +120,7 @@ def test_relax_from_a_state_stable_on_the_axis_only_lands_stable_on_the_full_dis
     out = tmp_path / "relax"
     assert main(["relax", "--alpha-R", "0.9", "--resolution", "coarse", "--no-progress",
                  "--g", repr(float(rows[k]["g"])), "--from", str(pb), "--row", str(k),
-                 "--out", str(out)]) == 0
+                 "--contact", "ipc", "--out", str(out)]) == 0
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "completed"
     assert info["carried"]["antisymmetric"] == int(rows[k]["negative_directions_antisymmetric"])

@@ -53,7 +53,9 @@ class RelaxConfig:
     """One relaxation at growth g.  start "switch": the radial equilibrium at g (perfect
     problem), pushed along the eigenvector of its lowest eigenvalue; "from": row `row` of
     the states saved by an earlier `postbuckle --save-states` run in `source` (same mesh,
-    element and model, rebuilt from its run.json)."""
+    element and model, rebuilt from its run.json), polished by Newton at g (the row may be
+    at another g: e.g. the last stable state before a loss of stability, relaxed just past
+    it, as after the snap)."""
     params: Params
     g: float
     model: object = PAPER_MODEL
@@ -228,6 +230,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     problem.set_g(cfg.g)
     if start is None:
         start = _start_switch(problem, cfg, log)
+    else:  # the saved state made an equilibrium at g (its row may be at another g)
+        start["polished"] = polish(problem, log)
     run = RelaxRun(config=cfg, problem=problem)
     info = run.info = {
         **run_head("relax", cfg, problem, comm), "start": start,

@@ -279,13 +279,15 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     branch.status, branch.message = FAILED, "too many pushes off saddles"
                     return branch
                 pushes += 1
-                found = negative_eigenvector(stability, n)
-                if found is None:
+                lam_push, phi = negative_eigenvector(stability, n)
+                if phi is None:
+                    # the inertia's negative pivots have no eigenvalue the solver resolves
+                    # below 0: a marginal state, where no push has a direction
                     branch.status = FAILED
-                    branch.message = (f"no negative eigenvector found "
-                                      f"({n} unstable directions by the inertia)")
+                    branch.message = (f"no negative eigenvector found ({n} unstable "
+                                      f"directions by the inertia, the lowest eigenvalue "
+                                      f"found {lam_push:.3e})")
                     return branch
-                lam_push, phi = found
                 eta.value = max(float(eta.value), -PUSH_ETA * lam_push)
                 eta_floor = opt.eta_min
                 try:
@@ -384,12 +386,12 @@ def _is_stationary(solver) -> bool:
 def negative_eigenvector(stability, n: int):
     """(lambda, phi) of the lowest eigenvalue of the Hessian at the current state, where the
     inertia counts n > 0 negative ones: Stability.lowest moves the shift-and-invert target
-    below the most negative eigenvalue when the ones nearest 0 are not all of them.  None if
-    no negative one is found."""
+    below the most negative eigenvalue when the ones nearest 0 are not all of them.  phi is
+    None (and lambda the lowest eigenvalue found, or nan) if no negative one is found."""
     stability.lowest(max(int(n), 1))
     pairs = stability.eigenvectors()
     if not pairs:
-        return None
+        return math.nan, None
     lam, phi = min(pairs, key=lambda t: t[0])
     for _, x in pairs:
         if x is not phi:
@@ -397,7 +399,7 @@ def negative_eigenvector(stability, n: int):
     if lam < 0:
         return lam, phi
     phi.destroy()
-    return None
+    return lam, None
 
 
 __all__ = ["DescentOptions", "descend"]
