@@ -84,6 +84,7 @@ bench: setup
 	$(PY) benchmarks/sphere_fe.py
 	$(PY) benchmarks/beyond.py
 	$(PY) benchmarks/relax.py --resolution both
+	$(PY) benchmarks/relax.py --resolution both --from-loss
 	$(PY) benchmarks/test_suite.py
 	$(PY) benchmarks/profile.py
 

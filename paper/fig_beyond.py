@@ -359,8 +359,10 @@ def save(fig, stem):
 
 
 def main() -> int:
+    # at (0.9, 0.5) the snap run, whose states carry the full disk's stability (the switch
+    # run's only the symmetric sector's; findings.py reads the same run)
     paper = [("switch_aR0.9_ag0_default", r"$\alpha_R$ = 0.9, $\alpha_\gamma$ = 0"),
-             ("switch_aR0.9_ag0.5_default", r"$\alpha_R$ = 0.9, $\alpha_\gamma$ = 0.5")]
+             ("snap_aR0.9_ag0.5_default", r"$\alpha_R$ = 0.9, $\alpha_\gamma$ = 0.5")]
     fig_ampiezza(paper, "beyond_ampiezza")
     fig_energy(paper, "beyond_energy")
     fig_shapes(paper, "beyond_shapes")

@@ -320,3 +320,22 @@ def test_two_crossings_in_one_step_are_split_and_both_located():
     lams = sorted(e.lam for e in found["counted"])
     assert len(lams) == 2 and all(e.located for e in found["counted"])
     np.testing.assert_allclose(lams, levels, atol=1e-6)
+
+
+def test_an_event_in_a_step_shorter_than_its_tolerance_is_recorded_at_the_step_end():
+    """With the event tolerance above the step, Brent's method has nothing to do (the
+    bracket is already within it) and solves no trial: the event is recorded at the
+    bracket's end, whose state the problem is then made to hold, and the run goes on."""
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    opts = al.ArclengthOptions(ds=0.2, ds_max=0.2, lam_max=1.0, event_tol=1.0)
+    pb, _ = _toy(MPI.COMM_WORLD)
+    res = al.pseudo_arclength(pb, opts, events={"J": _jacobian_parity(True, False)})
+    assert res.status == al.LAM_BOUND and len(res.folds) == 2
+    js = res.events_of("J")
+    assert len(js) == 2
+    for fold, ev in zip(res.folds, js):
+        assert ev.iterations == 0 and abs(ev.s - fold.s) <= opts.ds_max
+        assert math.isfinite(ev.lam) and abs(ev.lam - fold.lam) < 0.2
+    pb.destroy()

@@ -1097,6 +1097,10 @@ def _locate(problem, opt, named, w_k, lam_k, t_w, t_lam, s_k, h, fa, fb, index,
     try:
         root = brent if scaled else illinois
         x, fx, it, ok, br = root(g, 0.0, fa, h, fb, opt.event_tol, opt.event_max_it)
+        if "t" not in cache:
+            # the root at an end of the bracket, where no trial was solved (the bracket
+            # already within the tolerance): solve there, so that the problem holds it
+            g(x)
     except (ArclengthNewtonError, LinearSolveError):
         # a trial solve failed: keep the last converged trial as the (unlocated) estimate,
         # or the secant estimate of s with lam unknown if none converged
