@@ -56,3 +56,17 @@ def test_no_sign_change_and_no_convergence_raise():
     with pytest.raises(RootError):
         bracketed_secant(lambda x: 1.0 if x < 0.3 else -1e-3, 0.0, 1.0, 1.0, -1e-3, 1e-12,
                          max_it=5)
+
+
+def test_a_steep_end_does_not_hold_the_bracket():
+    """f = exp(20 x) - 2 on [0, 1] (root ln 2 / 20): f(1) = 5e8 makes every secant and
+    regula falsi step from the far end land next to x = 0, so without a safeguard the
+    bracket barely shrinks and the root is not reached in the evaluations allowed.  With
+    the bisection where the bracket has not halved in two steps it is found to xtol."""
+    from organoid.numerics.roots import bracketed_secant
+
+    def f(x):
+        return math.exp(20 * x) - 2
+    x, _, its = bracketed_secant(f, 0.0, f(0.0), 1.0, f(1.0), 1e-10)
+    assert abs(x - math.log(2) / 20) < 1e-10
+    assert its <= 2 * math.ceil(math.log2(1.0 / 1e-10))
