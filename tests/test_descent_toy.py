@@ -279,3 +279,26 @@ def test_after_a_rejection_eta_shrinks_back_gradually():
     assert after[1][1] == pytest.approx(grown) and grown > failed
     assert np.allclose(problem.w.x.array, 1.0, atol=1e-8)
     st.destroy()
+
+
+def test_an_eigen_solve_that_fails_ends_the_descent_with_its_reason():
+    """From the Allen-Cahn saddle, with an eigen-solver that does not converge when the
+    push looks for the negative eigenvector: the descent ends as failed, says why, and
+    keeps the states accepted so far (the start), instead of raising."""
+    from organoid.numerics.descent import descend
+    from organoid.numerics.stability import EigenSolveError
+    problem, st, _ = _toy(dirichlet=False)
+
+    class NoConvergence:
+        def __getattr__(self, name):
+            return getattr(st, name)
+
+        def lowest(self, n):
+            raise EigenSolveError("DIVERGED_ITS", 2, 6, 1.0)
+    seen = []
+    br = descend(problem, _metric, NoConvergence(),
+                 monitors=[lambda p: seen.append(p.data["energy"])])
+    assert br.status == "failed" and br.reason == "DIVERGED_ITS"
+    assert "DIVERGED_ITS" in br.message and "no negative eigenvector" in br.message
+    assert seen == [pytest.approx(0.25)] and len(br.points) == 1
+    st.destroy()

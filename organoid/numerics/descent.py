@@ -55,6 +55,7 @@ from ..fem import compat
 from .branch import FAILED, MAX_STEPS, STOPPED, Branch, Point
 from .newton import ConvergenceError, EquilibriumSolver, NewtonOptions
 from .petsctools import PREFIXES
+from .stability import EigenSolveError
 from .terms import as_terms
 
 PETSc = compat.PETSc
@@ -279,7 +280,14 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     branch.status, branch.message = FAILED, "too many pushes off saddles"
                     return branch
                 pushes += 1
-                lam_push, phi = negative_eigenvector(stability, n)
+                try:
+                    lam_push, phi = negative_eigenvector(stability, n)
+                except EigenSolveError as e:
+                    # the accepted states are kept; the run says why it ends here
+                    branch.status, branch.reason = FAILED, e.reason
+                    branch.message = (f"no negative eigenvector: {e} ({n} unstable "
+                                      "directions by the inertia)")
+                    return branch
                 if phi is None:
                     # the inertia's negative pivots have no eigenvalue the solver resolves
                     # below 0: a marginal state, where no push has a direction
