@@ -140,7 +140,11 @@ def test_switch_on_the_disk_follows_the_half_branch(switched_half):
         assert o.m_dominant == m
         assert dr_h[0] <= o.delta_r <= dr_h[-1]
         assert abs(o.g - np.interp(o.delta_r, dr_h, g_h)) <= 2e-2 * (o.g - h0.g)
-        assert st["negative_directions"] == 0 and st["eigen_check"] == 1
+        # the eigenpairs are solved where needed (organoid.fem.problem.EIGENPAIRS): where
+        # they are, they agree with the inertia
+        assert st["negative_directions"] == 0
+        assert st["eigen_check"] == 1 or not st["eigen_solved"]
+    assert any(st["eigen_solved"] for st in disk.stability[1:])
 
 
 def test_relax_from_a_half_state_on_the_disk(switched_half, tmp_path):
