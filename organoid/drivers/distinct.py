@@ -37,10 +37,9 @@ from pathlib import Path
 from ..fem import compat
 from ..fem.contact import ContactParams
 from ..fem.energy import PAPER_MODEL
-from ..fem.mesh import build_mesh
 from ..fem.observables import CSV_COLUMNS
 from ..fem.output import CsvLog, FieldWriter, write_json
-from ..fem.problem import OrganoidProblem, mass_form
+from ..fem.problem import mass_form
 from ..numerics.deflation import (DeflatedNewton, DeflationNorm, DeflationOptions,
                                   KnownSolutionError, ShiftedDeflation)
 from ..numerics.descent import DescentOptions, descend
@@ -51,7 +50,7 @@ from ..paths import collective, create_output_dir, describe_os_error
 from .config import ConfigError, MeshConfig, OutputConfig, SolverConfig
 from .landing import displacement_metric, landed_state, polish, push_scale
 from .postbuckle import stroh_threshold
-from .relax import RelaxConfig, load_run_state, run_head, run_solver
+from .relax import RelaxConfig, load_run_state, own_problem, run_head, run_solver
 from .rows import state_row
 from .states import load_state, state_path
 
@@ -133,10 +132,7 @@ def _build(cfg: DistinctConfig, comm, th):
     if cfg.rows:
         problem, first, _ = load_run_state(cfg.relax_config(cfg.rows[0]), comm, th)
         return problem, first
-    om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
-                    resolve_mode=th.m_cr if th else None, domain=cfg.mesh.domain)
-    return OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
-                           petsc_options=cfg.solver.petsc_options, contact=cfg.contact), None
+    return own_problem(cfg, th, comm), None
 
 
 def _deflation_norm(problem):

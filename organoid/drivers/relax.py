@@ -175,13 +175,19 @@ def _full_disk(cfg: RelaxConfig, th, problem, source_cfg):
         return None
 
     def make():
-        om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind,
-                        comm=problem.comm, resolve_mode=th.m_cr if th else None,
-                        domain="disk")
-        disk = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
-                               petsc_options=cfg.solver.petsc_options, contact=cfg.contact)
+        disk = own_problem(cfg, th, problem.comm, domain="disk")
         return disk, disk.state_stability()
     return make
+
+
+def own_problem(cfg, th, comm, domain: str | None = None) -> OrganoidProblem:
+    """The problem of a run at a fixed g that starts from no saved state (relax, distinct):
+    cfg's parameters, mesh (resolving the Stroh critical wavenumber of th), element, model
+    and contact, on cfg.mesh.domain or `domain`."""
+    om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
+                    resolve_mode=th.m_cr if th else None, domain=domain or cfg.mesh.domain)
+    return OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
+                           petsc_options=cfg.solver.petsc_options, contact=cfg.contact)
 
 
 def run_head(command: str, cfg, problem, comm) -> dict:
@@ -219,11 +225,7 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     if cfg.start == "from":
         problem, start, source_cfg = load_run_state(cfg, comm, th)
     else:
-        om = build_mesh(cfg.params.alpha_R, cfg.mesh.resolution, cfg.mesh.kind, comm=comm,
-                        resolve_mode=th.m_cr if th else None, domain=cfg.mesh.domain)
-        problem = OrganoidProblem(cfg.params, om, cfg.solver.element, cfg.model,
-                                  petsc_options=cfg.solver.petsc_options,
-                                  contact=cfg.contact)
+        problem = own_problem(cfg, th, comm)
         start = None
     if out is not None:  # after the source is read: a bad --from leaves nothing behind
         collective(comm, create_output_dir, out)
@@ -338,4 +340,4 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
     return run
 
 
-__all__ = ["RelaxConfig", "RelaxRun", "relax", "STARTS"]
+__all__ = ["RelaxConfig", "RelaxRun", "relax", "own_problem", "STARTS"]

@@ -22,9 +22,10 @@ states stay unstable, eta shrinks back only gradually: its floor, the eta that t
 rejection made necessary, halves at each quick step (the proximal functional is convex only
 for eta above minus the lowest eigenvalue, and a step cut by a contact needs a larger eta
 for a while, so shrinking at once to the eta that failed brings the rejection back, each at
-the cost of a failed Newton); the floor goes once a state is stable or a push sets eta.  An equilibrium that is a saddle
-(R = 0: the proximal step would be 0) is first pushed along an eigenvector of a negative
-eigenvalue by `push` (in the caller's `scale` of that vector), on the side chosen by `side`.
+the cost of a failed Newton); the floor goes once a state is stable or a push sets eta.
+An equilibrium that is a saddle (R = 0: the proximal step would be 0) is first pushed
+along an eigenvector of a negative eigenvalue by `push` (in the caller's `scale` of that
+vector), on the side chosen by `side`.
 The pushed state is only the anchor of the next proximal step: it leaves the constraint set
 at second order, where the multiplier term does not vanish and the functional is no energy
 (it can lie below the saddle's energy while every constrained state near it lies above).
