@@ -542,6 +542,65 @@ def convergence(runs: Path, summary: Path) -> list[dict]:
     return out
 
 
+LANDED_KEYS = ("stable", "negative_directions", "delta_r", "energy", "sulci", "m_dominant",
+               "contact_pairs", "min_distance", "thickness_ridge", "thickness_furrow")
+
+
+def landing_convergence(runs: Path) -> list[dict]:
+    """The landed state after the snap on meshes refined at its furrows (postbuckle
+    --after-snap --refine-landed, OUT/landing.json next to a snap run): per case and level
+    the landed state, the lower end of its hysteresis loop, and the increments between
+    levels."""
+    out = []
+    for d in sorted(runs.iterdir()):
+        info = _json(d / "landing.json") if d.name.startswith("snap_") else None
+        if not info:
+            continue
+        levels = []
+        for lv in info["levels"]:
+            a = lv.get("after_snap") or {}
+            landed = lv.get("landed") or {}
+            loop = lv.get("hysteresis") or {}
+            desc = lv.get("descent") or {}
+            levels.append({"level": lv["level"], "cells": lv["cells"], "dofs": lv["dofs"],
+                           "h_min": lv["h_min"], "status": lv["status"],
+                           "g_snap": lv.get("g_snap"),
+                           "start_polished": a.get("start_polished"),
+                           "descent_steps": desc.get("steps"),
+                           "descent_status": desc.get("status"),
+                           **{k: landed.get(k) for k in LANDED_KEYS},
+                           "g_down": loop.get("g_down"), "width": loop.get("width"),
+                           "g_stable_to": loop.get("g_stable_to"),
+                           "down_status": loop.get("down_status")})
+
+        def inc(key):
+            vals = [v[key] for v in levels]
+            return [None if a is None or b is None else b - a
+                    for a, b in zip(vals, vals[1:])]
+
+        sulci = [v["sulci"] for v in levels]
+        out.append({"case": d.name, "runs": [f"{RUNS_REL}/{d.name}"],
+                    "alpha_R": info["params"]["alpha_R"],
+                    "alpha_gamma": info["params"]["alpha_gamma"],
+                    "mesh": info["resolution"], "contact": info.get("contact"),
+                    "status": info["status"], "source": "landing.json",
+                    "levels": levels,
+                    "all_stable": all(v["stable"] for v in levels),
+                    "same_sulci": len(set(sulci)) == 1,
+                    "increments_delta_r": inc("delta_r"), "increments_energy": inc("energy"),
+                    "increments_width": inc("width"),
+                    "increments_shrink_delta_r": shrink(inc("delta_r"))})
+    return out
+
+
+def shrink(incs: list) -> bool | None:
+    """Whether each increment is smaller in size than the one before (None: fewer than two
+    increments, or one missing)."""
+    if len(incs) < 2 or None in incs:
+        return None
+    return all(abs(b) < abs(a) for a, b in zip(incs, incs[1:]))
+
+
 def monotone(xs: list[float]) -> str:
     if len(xs) < 3:
         return "fewer than three values"
@@ -642,6 +701,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
     return {"generated_by": "paper/findings.py", "runs": RUNS_REL,
             "statuses": STATUS_TEXT, "counts": counts, "cases": cases,
             "convergence": convergence(runs, adapt_summary),
+            "landing_convergence": landing_convergence(runs),
             "comparisons": comparisons(cases)}
 
 
@@ -920,9 +980,52 @@ def answer_markdown(data: dict) -> str:
                               if t is not None else "-" for t in m["thinner_at_sulci"])
                  + f"), {pair('contact_pairs')} barrier pairs; followed down in g, stable to "
                  f"g = " + " / ".join(_n(v) for v in m["g_stable_to"]) + ".")
+    if data.get("landing_convergence"):
+        L += ["", "## After the snap: the landed state on meshes refined at its furrows", ""]
+    for c in data.get("landing_convergence", []):
+        L.append(f"* {landing_text(c)}")
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)"]
     return "\n".join(L)
+
+
+def landing_text(c: dict) -> str:
+    """One case of the landed state's refinement study in words."""
+    lv = c["levels"]
+
+    def seq(key, digits=5):
+        return ", ".join("-" if v[key] is None else (
+            f"{v[key]:.0f}" if key in ("sulci", "contact_pairs", "dofs", "m_dominant")
+            else f"{v[key]:.{digits}f}") for v in lv)
+
+    def incs(key, digits=1):
+        return ", ".join("-" if x is None else f"{x:+.{digits}e}" for x in c[key])
+
+    stable = ", ".join("stable" if v["stable"] else "not stable" for v in lv)
+    polished = ", ".join("an equilibrium" if v["start_polished"] else
+                         f"no equilibrium ({v['descent_steps']} descent steps)"
+                         for v in lv[1:])
+    shrink_ = {True: "they shrink", False: "they do not shrink",
+               None: "too few to say whether they shrink"}[c["increments_shrink_delta_r"]]
+    thinner = ", ".join("-" if v["thickness_furrow"] is None or v["thickness_ridge"] is None
+                        else ("yes" if v["thickness_furrow"] < v["thickness_ridge"] else "no")
+                        for v in lv)
+    return (f"({c['alpha_R']:g}, {c['alpha_gamma']:g}) {c['mesh']} `{c['case']}`, levels "
+            f"{', '.join(str(v['level']) for v in lv)} ({seq('dofs')} dofs, h_min "
+            f"{seq('h_min', 4)}; study {c['status']}): at g = {_n(lv[0]['g_snap'])} the "
+            f"landed state is {stable}; the carried state is {polished or '-'} on the refined "
+            f"meshes; sulci {seq('sulci')} ({'the same' if c['same_sulci'] else 'not the same'}"
+            f" on every level); delta_r {seq('delta_r', 4)} (increments "
+            f"{incs('increments_delta_r')}: {shrink_}); energy {seq('energy', 6)} "
+            f"(increments {incs('increments_energy')}); cortex at the gyri "
+            f"{seq('thickness_ridge', 3)}, at the sulci {seq('thickness_furrow', 3)} (thinner "
+            f"at the sulci: {thinner}); barrier pairs {seq('contact_pairs')}; followed down "
+            f"in g it loses stability at g = {seq('g_down')}, a loop of width "
+            f"{seq('width')} (increments {incs('increments_width')})"
+            + "".join(f"; on level {v['level']} the branch followed down ended "
+                      f"({v['down_status']}) at g = {_n(v['g_stable_to'])}, stable to there"
+                      for v in lv if v["g_down"] is None and v["g_stable_to"] is not None)
+            + ".")
 
 
 def convergence_markdown(data: dict) -> str:

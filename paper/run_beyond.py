@@ -39,6 +39,12 @@ SURFACE_REFINEMENT = {"default-surface": (0.5, 1)}
 
 
 # Strain stiffening: Gent tissues, J_m = 10 and 3
+# The paper's cases on the default mesh whose run follows the primary branch only: at
+# (0.9, 0.5) the branch bifurcating where the wrinkle loses stability is unstable in one to
+# three directions that change from state to state, each change an event located by
+# bisection (hours on 2 cores); what the organoid does past the loss is its snap run's
+# (snap_aR0.9_ag0.5_default: the descent from there and the landed state followed both ways)
+PRIMARY_ONLY = {(0.9, 0.5)}
 STIFFENING = [(0.9, 0.0, 10.0), (0.9, 0.0, 3.0), (0.9, 0.5, 10.0)]
 # The presets of organoid.params (wild type, LIS1+/-), by name: their alpha_R and
 # alpha_gamma are the package's, resolved when the case runs (the case lists are plain
@@ -70,7 +76,8 @@ def cases(which: str):
     a preset's alpha_R and alpha_gamma are None (organoid.params has them)."""
     out = []
     if which in ("paper", "all"):
-        out += [(aR, ag, "default", "switch", True, None) for aR, ag in PAPER]
+        out += [(aR, ag, "default", "switch", (aR, ag) not in PRIMARY_ONLY, None)
+                for aR, ag in PAPER]
     if which in ("imperfect", "all"):
         out += [(aR, ag, "default", "imperfect", False, None) for aR, ag in PAPER]
     if which in ("grid", "all"):
@@ -287,7 +294,10 @@ SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
 # ends after the stable stretch in contact, before the snap
 # At alpha_R = 0.8 the wrinkle loses its stability in the antisymmetric sector, a direction
 # the half disk cannot follow: those snaps run on the full disk
-SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15"],
+# At (0.9, 0) the landed state is also carried onto meshes refined twice around its
+# furrows (OUT/landing.json: its mesh convergence)
+SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-landed", "2"],
+              "snap_aR0.9_ag0_coarse": ["--refine-landed", "2"],
               "snap_aR0.8_ag0_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0.5_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0.25_coarse": ["--domain", "disk"],
@@ -346,6 +356,9 @@ def distinct_commands(name: str, scratch: Path) -> list[list[str]]:
     saved = scratch / snap
     pb = snap_command(snap)
     pb[pb.index("--out") + 1] = str(saved)
+    if "--refine-landed" in pb:  # the states of the run's own mesh are what it needs
+        k = pb.index("--refine-landed")
+        del pb[k:k + 2]
     rows = rows_near(OUT / snap / "observables.csv", g)
     return [pb + ["--save-states"],
             ["distinct", *SNAP_CASES[snap], "--g", repr(g), "--from", str(saved),

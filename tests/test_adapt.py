@@ -153,6 +153,10 @@ def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     (["--refine-furrows", "1", "--refine-at", "-1"], "--refine-at must be"),
     (["--refine-furrows", "1", "--continuation", "natural"], "needs --continuation arclength"),
     (["--refine-furrows", "1", "--mesh-kind", "disk"], "computational rectangle"),
+    (["--refine-landed", "1"], "--refine-landed needs --after-snap"),
+    (["--refine-landed", "5", "--after-snap"], "--refine-landed must be in [1, 4]"),
+    (["--refine-landed", "1", "--after-snap", "--refine-furrows", "1"], "two studies"),
+    (["--refine-landed", "1", "--after-snap", "--domain", "disk"], "needs the half domain"),
 ])
 def test_refine_furrows_options_are_checked(argv, message, tmp_path, capsys):
     from organoid.cli import main
@@ -211,3 +215,44 @@ def test_crossing_estimate_is_exact_for_quadratic_branches():
     info[0]["m_lambda_min"] = info[3]["m_lambda_min"] = 9
     g_lin, _, how = crossing_estimate(info, 2)
     assert how == "interpolated between points" and abs(g_lin - 2.05) > 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.fem
+def test_the_landed_state_is_carried_onto_a_refined_mesh(tmp_path):
+    """postbuckle --after-snap --refine-landed 1 at (0.9, 0) coarse: level 0 is the snap
+    run (its after_snap record in run.json and landing.json alike); on the mesh refined at
+    the landed state's furrows (cells half as large there) the carried state is relaxed at
+    the same g_snap without an energy increase, lands on a state stable in both sectors,
+    and is followed both ways in g from there, with no self-intersection."""
+    import csv
+    import json
+    from organoid.cli import main
+    out = tmp_path / "o"
+    rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0", "--resolution", "coarse",
+               "--switch", "--after-snap", "--contact", "ipc", "--stop-delta-r", "0.3",
+               "--g-max", "3", "--max-steps", "250", "--xdmf-every", "-1", "--no-progress",
+               "--refine-landed", "1", "--out", str(out)])
+    assert rc == 0
+    info = json.loads((out / "landing.json").read_text())
+    run = json.loads((out / "run.json").read_text())
+    assert info["status"] == "completed" and [lv["level"] for lv in info["levels"]] == [0, 1]
+    lv0, lv1 = info["levels"]
+    assert lv0["after_snap"] == run["after_snap"]
+    assert lv1["h_min"] == pytest.approx(lv0["h_min"] / 2, rel=1e-6)
+    assert lv1["dofs"] > lv0["dofs"] and len(lv1["furrows"]) >= 2
+    assert lv1["g_snap"] == lv0["g_snap"] and lv1["landed"]["stable"]
+    assert lv1["landed"]["negative_directions"] == 0
+    steps = list(csv.DictReader(open(out / "landing_level1" / "snap_descent.csv")))
+    energy = [float(r["energy_num"]) for r in steps]
+    assert all(b <= a + 1e-12 * abs(a) for a, b in zip(energy, energy[1:]))
+    rows = list(csv.DictReader(open(out / "landing.csv")))
+    assert rows and {r["level"] for r in rows} == {"1"}
+    assert {r["branch"] for r in rows} == {"2", "3"}
+    first = rows[0]
+    assert first["branch"] == "2" and float(first["g"]) == pytest.approx(lv1["g_snap"], abs=1e-12)
+    assert float(first["delta_r"]) == pytest.approx(lv1["landed"]["delta_r"], rel=1e-12)
+    assert all(r["self_contact"] in ("0", "") for r in rows)
+    # every row carries both sectors' counts and the eigenpairs agree with the inertia
+    assert all(r["negative_directions_antisymmetric"] != "" for r in rows)
+    assert all(r["eigen_check"] in ("1", "") for r in rows)

@@ -276,6 +276,16 @@ def test_the_snap_runs_are_the_listed_commands():
         assert info["mesh"]["resolution"] == rb.snap_resolution(name) and "--after-snap" in cmd
         case = "switch_" + name.split("_", 1)[1]
         assert json.loads((beyond / case / "run.json").read_text())["params"] == info["params"]
+        # --refine-landed N: level 0 of landing.json is the run itself, then N levels
+        landing = beyond / name / "landing.json"
+        if "--refine-landed" in cmd:
+            study = json.loads(landing.read_text())
+            n = int(cmd[cmd.index("--refine-landed") + 1])
+            assert [lv["level"] for lv in study["levels"]] == list(range(n + 1))
+            assert study["levels"][0]["after_snap"] == info["after_snap"]
+            assert study["params"] == info["params"]
+        else:
+            assert not landing.exists(), name
 
 
 def test_the_distinct_runs_are_the_listed_commands():
@@ -322,3 +332,45 @@ def test_the_distinct_statement_names_the_lowest_state():
     next(s for s in moved["states"] if s["state"] == other["state"])["energy"] = \
         low["energy"] - 1.0
     assert f"{low['energy'] - 1.0:.10f}" in U.distinct_statement(moved)
+
+
+def test_the_landed_states_refinement_study_known_answer(tmp_path):
+    """landing.json of three levels: the increments between levels, whether they shrink,
+    whether the sulci agree, and a level whose branch followed down ended without a loss
+    of stability reported as a bound, not as the loop's end."""
+    d = tmp_path / "snap_aR0.9_ag0_default"
+    d.mkdir()
+
+    def level(k, dr, energy, sulci, g_down):
+        landed = {"stable": True, "negative_directions": 0, "delta_r": dr, "energy": energy,
+                  "sulci": sulci, "m_dominant": 7, "contact_pairs": 20, "min_distance": 1e-3,
+                  "thickness_ridge": 0.26, "thickness_furrow": 0.16}
+        loop = {"g_up": 1.758, "g_down": g_down, "width": None if g_down is None
+                else 1.758 - g_down, "g_stable_to": 1.72 if g_down is None else None,
+                "down_status": "completed" if g_down else "failed"}
+        return {"level": k, "cells": 100 * (k + 1), "dofs": 1000 * (k + 1), "h_min": 0.1 / 2 ** k,
+                "furrows": [], "status": "landed", "g_snap": 1.758, "landed": landed,
+                "hysteresis": loop, "descent": {"steps": 3, "status": "completed"},
+                "after_snap": {"start_polished": k == 0}}
+    info = {"params": {"alpha_R": 0.9, "alpha_gamma": 0.0}, "resolution": "default",
+            "contact": "ipc", "status": "completed",
+            "levels": [level(0, 0.30, 0.44, 3, None), level(1, 0.32, 0.43, 3, 1.69),
+                       level(2, 0.325, 0.428, 3, 1.692)]}
+    (d / "landing.json").write_text(json.dumps(info))
+    (tmp_path / "snap_other").mkdir()  # no landing.json: not a study
+    [c] = F.landing_convergence(tmp_path)
+    assert c["case"] == d.name and c["same_sulci"] and c["all_stable"]
+    assert c["increments_delta_r"] == pytest.approx([0.02, 0.005])
+    assert c["increments_shrink_delta_r"] is True
+    assert c["increments_width"][0] is None
+    assert c["increments_width"][1] == pytest.approx(-0.002)
+    text = F.landing_text(c)
+    assert "sulci 3, 3, 3 (the same on every level)" in text
+    assert "they shrink" in text
+    assert "on level 0 the branch followed down ended (failed) at g = 1.72000" in text
+    info["levels"][2]["landed"]["sulci"] = 5
+    info["levels"][2]["landed"]["delta_r"] = 0.36
+    (d / "landing.json").write_text(json.dumps(info))
+    [c] = F.landing_convergence(tmp_path)
+    assert not c["same_sulci"] and c["increments_shrink_delta_r"] is False
+    assert "not the same on every level" in F.landing_text(c)

@@ -5,7 +5,8 @@ import math
 import sys
 from dataclasses import replace
 
-from ..drivers.adapt import AdaptOptions, NoRestartState, adaptive_branch
+from ..drivers.adapt import (AdaptOptions, LandingOptions, NoLandedState, NoRestartState,
+                             adaptive_branch, refined_landings)
 from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.config import (MAX_STEPS, ConfigError, ContinuationConfig, MeshConfig,
                               OutputConfig, PostbuckleConfig, SolverConfig, StudyConfig)
@@ -110,6 +111,12 @@ def add_arguments(p):
                    help="--refine-furrows: the delta_r of the wrinkle branch at which the "
                         "state is carried onto the refined mesh (default "
                         f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
+    p.add_argument("--refine-landed", type=int, metavar="LEVELS",
+                   help="--after-snap: then carry the landed state onto meshes refined "
+                        "LEVELS times (1-4) around its furrows, once more at every level, and "
+                        "relax and follow it again at the same g_snap on each "
+                        "(OUT/landing.csv, OUT/landing.json: the landed state and its "
+                        "hysteresis loop per level, i.e. their mesh convergence)")
     p.add_argument("--no-progress", action="store_true", help="no status line or log")
     add_run_dir_options(p)
 
@@ -220,6 +227,53 @@ def adapt_options(args) -> AdaptOptions | None:
     return AdaptOptions(levels=args.refine_furrows, restart_delta_r=refine_at)
 
 
+def landing_options(args) -> LandingOptions | None:
+    """The --refine-landed study's options (None: not asked for), validated."""
+    if args.refine_landed is None:
+        return None
+    check_int_range(args.refine_landed, "--refine-landed", 1, 4)
+    if not args.after_snap:
+        raise ParameterError("--refine-landed needs --after-snap")
+    if args.refine_furrows is not None:
+        raise ParameterError("--refine-landed and --refine-furrows are two studies: ask "
+                             "for one")
+    if args.continuation != "arclength":
+        raise ParameterError("--refine-landed needs --continuation arclength")
+    _check_computational(args, "--refine-landed")
+    return LandingOptions(levels=args.refine_landed)
+
+
+def run_landings(cfg, opts) -> int:
+    """--refine-landed: the run as level 0, then its landed state on the refined meshes
+    (drivers.adapt.refined_landings)."""
+    comm = compat.MPI.COMM_WORLD
+    log = (lambda m: print(f"postbuckle: {m}", file=sys.stderr)) \
+        if (cfg.output.progress and comm.rank == 0) else None
+    try:
+        levels = refined_landings(cfg.with_(output={"progress": False}), opts, comm=comm,
+                                  log=log)
+    except NoLandedState as e:
+        if comm.rank == 0:
+            print(f"organoid: {e}; level 0 kept in {cfg.output.out}", file=sys.stderr)
+        return EXIT_FAILED
+    if comm.rank == 0:
+        print("level  cells   dofs     h_min    landed  sulci  delta_r    energy        "
+              "g_down")
+        for lv in levels:
+            s = lv.summary()
+            landed, loop = s["landed"], s["hysteresis"]
+            print(f"{lv.level:>5d}  {lv.cells:>6d}  {lv.dofs:>7d}  {lv.h_min:.4g}  "
+                  f"{'stable' if landed.get('stable') else 'no':>6s}  "
+                  f"{landed.get('sulci', '-')!s:>5s}  {_g(landed.get('delta_r')):>9s}  "
+                  f"{_g(landed.get('energy')):>12s}  {_g(loop.get('g_down')):>11s}")
+        print(f"results in {cfg.output.out} (landing.csv, landing.json)")
+    failed = [lv for lv in levels if lv.status != "landed"]
+    if failed and comm.rank == 0:
+        print(f"organoid: level {failed[0].level} did not land on a stable state; the "
+              f"finished levels are kept in {cfg.output.out}", file=sys.stderr)
+    return EXIT_FAILED if failed else EXIT_OK
+
+
 def run_adaptive(cfg, opts) -> int:
     """--refine-furrows: level 0 as a plain run, then the refined levels (drivers.adapt)."""
     comm = compat.MPI.COMM_WORLD
@@ -253,11 +307,14 @@ def _g(v) -> str:
 def run(args) -> int:
     cfg = config_from_args(args)
     opts = adapt_options(args)
+    landings = landing_options(args)
     # one run per directory: locked, and an earlier run's files only replaced on request
     collective(compat.MPI.COMM_WORLD, claim_output_dir, cfg.output.out, "postbuckle",
                overwrite=args.overwrite)
     if opts is not None:
         return run_adaptive(cfg, opts)
+    if landings is not None:
+        return run_landings(cfg, landings)
     run_ = postbuckle(cfg)
     rank0 = run_.om.mesh.comm.rank == 0
     last = run_.observables[-1]

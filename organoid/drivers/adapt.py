@@ -34,12 +34,14 @@ import numpy as np
 from ..params import ParameterError
 from ..fem import compat
 from ..fem.mesh import refine_near_surface
-from ..fem.observables import furrow_angles
+from ..fem.observables import CSV_COLUMNS, furrow_angles
 from ..fem.output import write_csv, write_json
 from ..numerics.transfer import transfer
 from .branch import follow_secondary, run_arclength
 from .config import PostbuckleConfig
 from .postbuckle import branch_setup, postbuckle, stroh_threshold
+from .rows import state_row
+from .snap import LANDED_UP, SnapOptions, after_snap
 
 
 @dataclass(frozen=True)
@@ -52,15 +54,21 @@ class AdaptOptions:
                                   # is lost (drivers.branch.follow_secondary; rows branch 1)
 
     def validate(self):
-        if int(self.levels) != self.levels or self.levels < 1:
-            raise ParameterError(f"levels must be an integer >= 1, got {self.levels!r}")
-        for name in ("restart_delta_r", "half_width", "depth"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"{name} must be a number > 0, got {v!r}")
-        if self.depth > 1:
-            raise ParameterError(f"depth is a fraction of the cortex, got {self.depth!r}")
-        return self
+        return _check_refinement(self, ("restart_delta_r", "half_width", "depth"))
+
+
+def _check_refinement(opt, positive):
+    """opt itself if its levels are an integer >= 1, the fields `positive` numbers > 0 and
+    its depth a fraction of the cortex; ParameterError otherwise."""
+    if int(opt.levels) != opt.levels or opt.levels < 1:
+        raise ParameterError(f"levels must be an integer >= 1, got {opt.levels!r}")
+    for name in positive:
+        v = getattr(opt, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ParameterError(f"{name} must be a number > 0, got {v!r}")
+    if opt.depth > 1:
+        raise ParameterError(f"depth is a fraction of the cortex, got {opt.depth!r}")
+    return opt
 
 
 # the columns of every level's branch (adapt.csv: one row per converged state)
@@ -175,18 +183,8 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
         problem.set_g(g)
         for k in range(1, int(opt.levels) + 1):
             t0 = time.perf_counter()
-            curves = problem.observables().curves()
-            furrows = [float(t) for t in furrow_angles(curves.theta_free, curves.r_free)]
-            windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
-            om = refine_near_surface(problem.om, opt.depth, 1, theta_windows=windows)
-            fine, fine_stability, _ = branch_setup(cfg, om, th)
-            carried = transfer(problem.w, fine.disc.W)
-            fine.w.x.array[:] = carried.x.array
-            fine.w.x.scatter_forward()
-            fine.set_g(g)
-            _destroy(stability)
-            problem, stability = fine, fine_stability
-            cells, dofs, h = _level_info(om, problem.disc)
+            problem, stability, furrows = _refined(problem, stability, cfg, th, opt, g)
+            cells, dofs, h = _level_info(problem.om, problem.disc)
             if log:
                 log(f"level {k}: {cells} cells, {dofs} dofs, h_min {h:.3g}, furrows at Theta "
                     + ", ".join(f"{t:.3f}" for t in furrows))
@@ -227,6 +225,23 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
     return levels
 
 
+def _refined(problem, stability, cfg, th, opt, g):
+    """(problem, StateStability, furrows) on the mesh of `problem` refined once around
+    the furrows of its state (opt.half_width, opt.depth), that state carried over at g;
+    the old stability is destroyed."""
+    curves = problem.observables().curves()
+    furrows = [float(t) for t in furrow_angles(curves.theta_free, curves.r_free)]
+    windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
+    om = refine_near_surface(problem.om, opt.depth, 1, theta_windows=windows)
+    fine, fine_stability, _ = branch_setup(cfg, om, th)
+    carried = transfer(problem.w, fine.disc.W)
+    fine.w.x.array[:] = carried.x.array
+    fine.w.x.scatter_forward()
+    fine.set_g(g)
+    _destroy(stability)
+    return fine, fine_stability, furrows
+
+
 def write_study(out, cfg, opt, levels, status, comm):
     """OUT/adapt.csv and OUT/adapt.json (rank 0; both rewritten whole, atomically)."""
     write_json(Path(out) / "adapt.json",
@@ -261,5 +276,176 @@ def _destroy(stability):
         stability.destroy()
 
 
+# The state after the snap, resolved: the landed state of an --after-snap run carried onto
+# meshes refined at its furrows, relaxed again at the same g_snap and followed both ways
+# on each (its sulci, depth, energy, contact and the lower end of its hysteresis loop per
+# level: their mesh convergence).
+
+@dataclass(frozen=True)
+class LandingOptions:
+    levels: int = 2               # refinements after the run's own mesh
+    half_width: float = 0.12      # Theta half-width of the window around every furrow
+    depth: float = 0.5            # outer fraction of the cortex refined
+
+    def validate(self):
+        return _check_refinement(self, ("half_width", "depth"))
+
+
+class NoLandedState(RuntimeError):
+    """The run has no stable landed state on its own half-domain mesh to refine."""
+
+
+@dataclass
+class LandingLevel:
+    level: int
+    cells: int
+    dofs: int
+    h_min: float
+    furrows: list                 # Theta of the furrows refined around (level >= 1)
+    after_snap: dict              # organoid.drivers.snap.after_snap's record on this mesh
+    rows: list = field(default_factory=list)   # the followed landed states (level >= 1)
+    wall_time: float = math.nan
+
+    @property
+    def status(self) -> str:
+        landed = self.after_snap.get("landed") or {}
+        return "landed" if landed.get("stable") else "not_landed"
+
+    def summary(self) -> dict:
+        landed = self.after_snap.get("landed") or {}
+        loop = self.after_snap.get("hysteresis") or {}
+        return {"level": self.level, "cells": self.cells, "dofs": self.dofs,
+                "h_min": self.h_min, "furrows": self.furrows, "status": self.status,
+                "g_snap": self.after_snap.get("g_snap"), "landed": landed,
+                "hysteresis": loop, "descent": self.after_snap.get("descent"),
+                "wall_time": self.wall_time, "after_snap": self.after_snap}
+
+
+class LandingRows:
+    """The followed states of one level (after_snap's recorder); `landed` keeps the
+    first state of the branch going up, the landed state at g_snap."""
+
+    def __init__(self, w):
+        self.w, self.rows, self.landed, self.branch = w, [], None, 0
+
+    def point(self, state, obs, stab):
+        if self.landed is None and self.branch == LANDED_UP:
+            self.landed = self.w.x.array.copy()
+        self.rows.append(state_row(obs, stab, state.iterations, math.nan, state.s,
+                                   self.branch))
+
+    def event(self, ev, k):
+        pass
+
+    def restart_clock(self):
+        pass
+
+
+def refined_landings(config: PostbuckleConfig, options: LandingOptions = LandingOptions(),
+                     comm=None, log=None) -> list:
+    """The run `config` (with study.after_snap, on a half domain) as level 0, then its
+    landed state carried onto `options.levels` meshes refined once more at every level
+    around the state's furrows: on each, after_snap from the carried state at the run's
+    g_snap (polish, descent to a stable state, followed both ways).  Returns
+    [LandingLevel].  With config.output.out set, level 0 writes the run's own files there,
+    and OUT/landing.csv (the followed states of every refined level) and
+    OUT/landing.json (every level's record) are rewritten after every level, so that a
+    failure or an interrupt keeps the finished levels; a level whose descent does not land
+    on a stable state ends the study.  The descents of level k go to
+    OUT/landing_level<k>/snap_descent.csv."""
+    opt = options.validate()
+    if not config.study.after_snap:
+        raise ParameterError("refining the landed state needs the snap (study.after_snap)")
+    cfg = config
+    comm = compat.MPI.COMM_WORLD if comm is None else comm
+    out = None if cfg.output.out is None else Path(cfg.output.out)
+    th = stroh_threshold(cfg)
+    kept = {}
+
+    def keep_landed(g, run):
+        if not kept and run.branches[-1] == LANDED_UP:
+            kept.update(array=run.problem.w.x.array.copy(), g=float(g))
+
+    t0 = time.perf_counter()
+    run0 = postbuckle(cfg, on_state=keep_landed, comm=comm)
+    problem, stability = run0.problem, None
+    snap0 = run0.info.get("after_snap") or {}
+    cells, dofs, h = _level_info(problem.om, problem.disc)
+    levels = [LandingLevel(0, cells, dofs, h, [], snap0, wall_time=time.perf_counter() - t0)]
+    status = "running"
+    try:
+        if out is not None:
+            write_landings(out, cfg, opt, levels, status, comm)
+        landed0 = snap0.get("landed") or {}
+        if not (snap0.get("status") == "done" and landed0.get("stable") and kept
+                and snap0.get("domain", "half") == "half"):
+            raise NoLandedState(
+                "the run has no stable landed state on its own mesh to refine (after the "
+                f"snap: {snap0.get('status', 'none')}, landed "
+                f"{'stable' if landed0.get('stable') else 'not stable'}"
+                f"{', on the full disk' if snap0.get('domain') == 'disk' else ''})")
+        study = cfg.branch_study()
+        g_snap = snap0["g_snap"]
+        problem.w.x.array[:] = kept["array"]
+        problem.w.x.scatter_forward()
+        problem.set_g(g_snap)
+        for k in range(1, int(opt.levels) + 1):
+            t0 = time.perf_counter()
+            problem, stability, furrows = _refined(problem, stability, cfg, th, opt, g_snap)
+            cells, dofs, h = _level_info(problem.om, problem.disc)
+            if log:
+                log(f"landed state, level {k}: {cells} cells, {dofs} dofs, h_min {h:.3g}")
+            level_out = None
+            if out is not None:
+                level_out = out / f"landing_level{k}"
+                if comm.rank == 0:
+                    level_out.mkdir(exist_ok=True)
+                comm.barrier()
+            rows = LandingRows(problem.w)
+            start = problem.vector().copy()
+            try:
+                info = after_snap(problem, study, stability, rows, start, snap0["g_loss"],
+                                  "refined_landing", SnapOptions(), out=level_out, log=log)
+            finally:
+                start.destroy()
+            level = LandingLevel(k, cells, dofs, h, furrows, info, rows.rows,
+                                 time.perf_counter() - t0)
+            levels.append(level)
+            if out is not None:
+                write_landings(out, cfg, opt, levels, status, comm)
+            if level.status != "landed" or rows.landed is None:
+                status = "failed"
+                break
+            problem.w.x.array[:] = rows.landed
+            problem.w.x.scatter_forward()
+            problem.set_g(g_snap)
+        else:
+            status = "completed"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    except Exception:
+        status = "failed"
+        raise
+    finally:
+        _destroy(stability)
+        if out is not None:
+            write_landings(out, cfg, opt, levels, status, comm)
+    return levels
+
+
+def write_landings(out, cfg, opt, levels, status, comm):
+    """OUT/landing.csv and OUT/landing.json (rank 0; both rewritten whole, atomically)."""
+    write_json(Path(out) / "landing.json",
+               {"params": cfg.params.as_dict(), "resolution": cfg.mesh.resolution,
+                "element": cfg.solver.element, "contact": cfg.study.contact,
+                "options": asdict(opt), "status": status,
+                "source": "organoid.drivers.adapt.refined_landings",
+                "levels": [lv.summary() for lv in levels]}, comm)
+    write_csv(Path(out) / "landing.csv", ("level",) + tuple(CSV_COLUMNS),
+              [{"level": lv.level, **r} for lv in levels for r in lv.rows], comm)
+
+
 __all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "write_study", "NoRestartState",
-           "ROW_KEYS"]
+           "ROW_KEYS", "LandingOptions", "LandingLevel", "NoLandedState", "refined_landings",
+           "write_landings"]

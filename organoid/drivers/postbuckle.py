@@ -565,7 +565,8 @@ HANDOVER_DELTA_R = 2e-3
 
 # the files of a run that a new run in the same directory would not overwrite
 STALE_RUN_FILES = ("event*_*.npz", "adapt.csv", "adapt.json", "fields.*", "deformed.*",
-                   "states/row_*.npy")
+                   "states/row_*.npy", "landing.csv", "landing.json",
+                   "landing_level*/snap_descent.csv")
 
 
 def prepare_output_dir(out: Path, comm):

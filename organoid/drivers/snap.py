@@ -35,6 +35,9 @@ from .landing import landed_state, polish, settle, touching
 from .rows import state_row
 
 LANDED_UP, LANDED_DOWN = 2, 3
+# going up in g the landed state is followed to study.secondary_stop_delta_r, and at least
+# this far past its own delta_r (a landing deeper than that stop is followed too)
+LANDED_UP_DELTA_R = 0.05
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,10 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
                 f"({info['descent']['status']}): the landed state is not followed")
         return info
     landed = problem.vector().copy()
+    # going down delta_r shrinks: that branch ends where it loses stability, by the fold
+    # return or at g = 1, never at a delta_r stop
+    stops = {LANDED_UP: max(study.secondary_stop_delta_r, last["delta_r"] + LANDED_UP_DELTA_R),
+             LANDED_DOWN: None}
     on_disk = recorder.on(problem, stability) if carried is not None else nullcontext()
     try:
         with on_disk:
@@ -141,8 +148,7 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
                 problem.set_g(g_snap)
                 recorder.branch = branch_id
                 recorder.restart_clock()
-                sub = replace(study, stop_delta_r=study.secondary_stop_delta_r,
-                              stop_at_loss=True)
+                sub = replace(study, stop_delta_r=stops[branch_id], stop_at_loss=True)
                 br = run_arclength(problem, sub, stability, recorder, log,
                                    direction=direction)
                 if br.data.get("pre_loss") is not None:
