@@ -40,7 +40,23 @@ CASES = {
                                     dg=0.02, g_floor=1.3),
     "crease_aR0.9_ag0.5_coarse": dict(alpha_R=0.9, alpha_gamma=0.5, g_start=2.0,
                                       g_stop=2.26, dg=0.02, g_floor=1.3),
+    # the mesh convergence of the full study: the same case refined once more near the
+    # surface (cells half as large at the defect)
+    "crease_aR0.9_ag0_coarse_refined": dict(alpha_R=0.9, alpha_gamma=0.0, g_start=1.6,
+                                            g_stop=1.8, dg=0.02, g_floor=1.3,
+                                            refine=(0.5, 4), amplitudes=(FULL,),
+                                            refinement_of="crease_aR0.9_ag0_coarse"),
 }
+
+
+def refine_of(name: str) -> tuple:
+    """(depth, levels) of the near-surface refinement of case `name`."""
+    return tuple(CASES[name].get("refine", REFINE))
+
+
+def amplitudes_of(name: str) -> tuple:
+    """The defect depths run for case `name` (the largest is the full study)."""
+    return tuple(CASES[name].get("amplitudes", AMPLITUDES))
 
 
 def eps_dir(name: str, eps: float) -> Path:
@@ -72,7 +88,7 @@ def run_case(name: str, eps: float, log=print) -> dict:
     try:
         cfg = CreaseConfig(Params(c["alpha_R"], c["alpha_gamma"]), amplitude=eps,
                            g_start=c["g_start"], g_stop=c["g_stop"], dg=c["dg"],
-                           width=WIDTH, resolution=RESOLUTION, refine=REFINE,
+                           width=WIDTH, resolution=RESOLUTION, refine=refine_of(name),
                            g_floor=c["g_floor"], after_onset=1 if full else 0, compare=full)
         info = crease_study(cfg, log=log, on_row=writer("up"), on_compare=writer("compare"))
     finally:
@@ -81,7 +97,8 @@ def run_case(name: str, eps: float, log=print) -> dict:
     info.pop("up")
     info.pop("compare")
     record = {"case": name, "eps": eps, "alpha_R": c["alpha_R"],
-              "alpha_gamma": c["alpha_gamma"], "resolution": RESOLUTION, "refine": list(REFINE),
+              "alpha_gamma": c["alpha_gamma"], "resolution": RESOLUTION,
+              "refine": list(refine_of(name)),
               "width": WIDTH, "command": f"python paper/crease.py --case {name} --eps {eps:g}",
               **info}
     (d / "run.json").write_text(json.dumps(record, indent=1, default=str))
@@ -193,9 +210,28 @@ def summarise_case(d: Path) -> dict:
     return out
 
 
+def refinement(case: dict, base: dict) -> dict:
+    """The full study (eps = FULL) of `case`, a refinement of `base`, against base's."""
+    def full(c):
+        return next((r for r in c["runs"] if r["eps"] == FULL), None)
+    a, b = full(base), full(case)
+    keys = ("h_min", "dofs", "onset_g", "g_E", "opens_at")
+    out = {"of": base["case"], "eps": FULL,
+           **{k: [None if r is None else r[k] for r in (a, b)] for k in keys}}
+    for k in ("onset_g", "g_E", "opens_at"):
+        x, y = out[k]
+        out[f"{k}_change"] = None if x is None or y is None else y - x
+    return out
+
+
 def summary() -> dict:
     cases = [summarise_case(OUT / name) for name in CASES
              if any((e / "run.json").exists() for e in (OUT / name).glob("eps*"))]
+    by = {c["case"]: c for c in cases}
+    for c in cases:
+        base = CASES[c["case"]].get("refinement_of")
+        if base in by:
+            c["refinement"] = refinement(c, by[base])
     return {"source": "paper/crease.py --summary", "cases": cases}
 
 
@@ -279,6 +315,25 @@ def markdown(data: dict) -> str:
                 s += (f"; {r['inertia_check_failed']} stability values failed the inertia "
                       "check (negative counts)")
             out.append(f"  * eps = {r['eps']:g}: {s}.")
+        ref = c.get("refinement")
+        if ref is not None:
+            step = CASES[c["case"]]["dg"]
+
+            def two(k, d=4):
+                return " / ".join(_g(v, d) for v in ref[k])
+
+            def change(k):
+                v = ref[f"{k}_change"]
+                return "-" if v is None else f"{v:+.4f}"
+            onset = ref["onset_g_change"]
+            verdict = ("-" if onset is None else "within the step dg" if abs(onset) <=
+                       step + 1e-9 else "more than the step dg: not converged")
+            out.append(f"  * mesh refinement of `{ref['of']}` at eps = {ref['eps']:g} "
+                       f"(h_min {two('h_min', 4)}, {ref['dofs'][0]} / {ref['dofs'][1]} "
+                       f"dofs): onset at g = {two('onset_g', 3)} (change "
+                       f"{change('onset_g')}, {verdict}); g_E = {two('g_E')} (change "
+                       f"{change('g_E')}); followed down, the crease opens at g = "
+                       f"{two('opens_at', 3)} (change {change('opens_at')}).")
         if c["onset_spread"] is not None:
             step = CASES[c["case"]]["dg"]
             verdict = ("more than the step dg: the onset has not converged over these depths"
@@ -287,6 +342,8 @@ def markdown(data: dict) -> str:
                        f"{c['onset_spread']:.3f}, {verdict}.")
     lines = []
     for c in data["cases"]:
+        if c.get("refinement") is not None:
+            continue  # said above, against the case it refines
         onsets = [r["onset_g"] for r in c["runs"] if r["onset_g"] is not None]
         g_c = c["runs"][0]["g_c"]
         top = max(r["g_reached"] for r in c["runs"])
@@ -305,11 +362,15 @@ def markdown(data: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", choices=sorted(CASES))
-    ap.add_argument("--eps", type=float, choices=AMPLITUDES)
+    ap.add_argument("--eps", type=float, choices=AMPLITUDES,
+                    help="one defect depth of the case's (default: all of them)")
     ap.add_argument("--summary", action="store_true")
     args = ap.parse_args(argv)
     if args.case:
-        for eps in (AMPLITUDES if args.eps is None else (args.eps,)):
+        if args.eps is not None and args.eps not in amplitudes_of(args.case):
+            ap.error(f"--eps {args.eps:g} is not a depth of {args.case} "
+                     f"({', '.join(f'{e:g}' for e in amplitudes_of(args.case))})")
+        for eps in (amplitudes_of(args.case) if args.eps is None else (args.eps,)):
             run_case(args.case, eps, log=lambda m: print(m, flush=True))
     if args.summary or not args.case:
         SUMMARY.write_text(json.dumps(summary(), indent=1) + "\n")

@@ -41,6 +41,7 @@ import run_beyond  # noqa: E402  (plain Python: the case lists)
 # The case sets whose runs the answer reads, in the order of the page.
 SETS = ("paper", "grid", "gaps", "stiffening", "presets")
 ANTI = "negative_directions_antisymmetric"
+LANDED = (2, 3)  # the branches of the landed state after the snap (drivers.snap)
 # statuses of a case; only "ok" is a finding
 OK, HALF, MISSING, RUNNING, FAILED, NO_STATES, UNSTABLE_START = (
     "ok", "half_disk_only", "missing", "running", "run_failed", "no_states",
@@ -424,6 +425,14 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
                 domain if src is d else run_domain(_json(src / "run.json") or {}))
             if out["contact"] is not None:
                 out["contact"]["run"] = f"{RUNS_REL}/{src.name}"
+        if status == OK and where is not None:
+            # the landed state's branches (2 up, 3 down in g) of the snap run are branches
+            # of the case too: their stable segments, rows of that run's observables.csv
+            srows = run_rows(where)
+            landed = [{**sg, "run": f"{RUNS_REL}/{where.name}"} for sg in stable_segments(
+                srows, run_domain(_json(where / "run.json") or {})) if sg["branch"] in LANDED]
+            out["stable_segments"] = out["stable_segments"] + landed
+            out["stable_ranges"] = ranges(out["stable_segments"])
         snap, why = _after_snap(record, where, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
         if where is not None:
@@ -589,7 +598,8 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "same_sulci": len(set(sulci)) == 1,
                     "increments_delta_r": inc("delta_r"), "increments_energy": inc("energy"),
                     "increments_width": inc("width"),
-                    "increments_shrink_delta_r": shrink(inc("delta_r"))})
+                    "increments_shrink_delta_r": shrink(inc("delta_r")),
+                    "increment_ratio_delta_r": ratio(inc("delta_r"))})
     return out
 
 
@@ -599,6 +609,13 @@ def shrink(incs: list) -> bool | None:
     if len(incs) < 2 or None in incs:
         return None
     return all(abs(b) < abs(a) for a, b in zip(incs, incs[1:]))
+
+
+def ratio(incs: list) -> float | None:
+    """|last increment / the one before| (None: fewer than two, one missing or zero)."""
+    if len(incs) < 2 or None in incs[-2:] or incs[-2] == 0:
+        return None
+    return abs(incs[-1] / incs[-2])
 
 
 def monotone(xs: list[float]) -> str:
@@ -728,9 +745,10 @@ def _seg_text(s) -> str:
     g0, g1 = s["g"]
     r0, r1 = s["delta_r"]
     rows = f"rows {s['rows'][0]}-{s['rows'][1]}"
+    of = f" of {s['run']}" if s.get("run") else ""
     if s["states"] == 1:
-        return f"g = {g0:.5f} (delta_r {r0:.4f}; one state, row {s['rows'][0]})"
-    return f"g = {g0:.5f} to {g1:.5f} (delta_r {r0:.4f} to {r1:.4f}; {rows})"
+        return f"g = {g0:.5f} (delta_r {r0:.4f}; one state, row {s['rows'][0]}{of})"
+    return f"g = {g0:.5f} to {g1:.5f} (delta_r {r0:.4f} to {r1:.4f}; {rows}{of})"
 
 
 def _event_text(e) -> str:
@@ -813,6 +831,10 @@ def case_sentence(c: dict) -> str:
             txt += f"; {label}: stable at " + "; ".join(_seg_text(s) for s in sec)
         elif c.get("first_row_switched") is not None:
             txt += f"; {label}: no stable state past its start"
+    land = [s for s in segs if s["branch"] in LANDED]
+    if land:
+        txt += ("; the landed state after the snap (followed up and down in g) is stable at "
+                + "; ".join(_seg_text(s) for s in land))
     if c.get("below_g_c"):
         low = min(c["below_g_c"], key=lambda b: b["g"][0])
         txt += (f"; stable buckled states below g_c, where the radial state is stable too, on "
@@ -1007,6 +1029,10 @@ def landing_text(c: dict) -> str:
                          for v in lv[1:])
     shrink_ = {True: "they shrink", False: "they do not shrink",
                None: "too few to say whether they shrink"}[c["increments_shrink_delta_r"]]
+    q = c.get("increment_ratio_delta_r")
+    if q is not None:
+        shrink_ += (f", the last two in the ratio {q:.2f}; h halves from level to level, so "
+                    "that a ratio of 0.5 or less is first-order convergence")
     thinner = ", ".join("-" if v["thickness_furrow"] is None or v["thickness_ridge"] is None
                         else ("yes" if v["thickness_furrow"] < v["thickness_ridge"] else "no")
                         for v in lv)
@@ -1026,6 +1052,21 @@ def landing_text(c: dict) -> str:
                       f"({v['down_status']}) at g = {_n(v['g_stable_to'])}, stable to there"
                       for v in lv if v["g_down"] is None and v["g_stable_to"] is not None)
             + ".")
+
+
+def landing_short(c: dict) -> str:
+    """The landed state's refinement study in one sentence (the README)."""
+    lv = c["levels"]
+
+    def seq(key, digits):
+        return ", ".join("-" if v[key] is None else f"{v[key]:.{digits}f}" for v in lv)
+    return (f"The state after the snap at ({c['alpha_R']:g}, {c['alpha_gamma']:g}), "
+            f"{c['mesh']} mesh and {len(lv) - 1} refinements at its furrows "
+            f"(`{c['case']}`): {seq('sulci', 0)} sulci "
+            f"({'the same' if c['same_sulci'] else 'not the same'} on every mesh), delta_r "
+            f"{seq('delta_r', 4)}, "
+            f"{'stable on every mesh' if c['all_stable'] else 'not stable on every mesh'}, "
+            f"hysteresis width {seq('width', 4)}.")
 
 
 def convergence_markdown(data: dict) -> str:
@@ -1065,6 +1106,8 @@ def readme_markdown(data: dict) -> str:
                 and not c.get("preset"):
             L.append(f"* {case_sentence(c)}")
     L += [f"* {case_sentence(c)}" for c in data["cases"] if "presets" in c["sets"]]
+    L += [f"* {landing_short(c)}" for c in data.get("landing_convergence", [])
+          if c["mesh"] == "default"]
     counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
     L += ["", f"Over all {len(data['cases'])} cases: {counts}. Every case, the comparisons "
           "and the figures: [the answer past the threshold](docs/results/answer.md)."]

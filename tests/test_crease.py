@@ -168,3 +168,28 @@ def test_postbuckle_runs_with_the_defect(tmp_path):
     assert imp["bc_violation"] < 1e-14
     rows = list(_csv.DictReader(open(out / "observables.csv")))
     assert float(rows[-1]["theta_furrow"]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_refined_case_is_compared_with_the_case_it_refines():
+    """refinement(): the full study of the refined case against its base's, the changes
+    of onset, g_E and where the crease opens; missing values give no change."""
+    def case(name, h, onset, g_E, opens):
+        return {"case": name, "runs": [
+            {"eps": crease.FULL, "h_min": h, "dofs": int(1 / h), "onset_g": onset, "g_E": g_E,
+             "opens_at": opens},
+            {"eps": 1e-3, "h_min": h, "dofs": 1, "onset_g": 9.0, "g_E": None,
+             "opens_at": None}]}
+    base = case("b", 0.02, 1.68, 1.6772, 1.62)
+    fine = case("f", 0.01, 1.70, 1.6790, None)
+    r = crease.refinement(fine, base)
+    assert r["of"] == "b" and r["eps"] == crease.FULL
+    assert r["h_min"] == [0.02, 0.01] and r["onset_g"] == [1.68, 1.70]
+    assert r["onset_g_change"] == pytest.approx(0.02)
+    assert r["g_E_change"] == pytest.approx(0.0018)
+    assert r["opens_at_change"] is None
+    # every refined case names a case of the study and runs its full depth
+    for name, c in crease.CASES.items():
+        if "refinement_of" in c:
+            assert c["refinement_of"] in crease.CASES
+            assert crease.FULL in crease.amplitudes_of(name)
+            assert crease.refine_of(name)[1] > crease.refine_of(c["refinement_of"])[1]

@@ -66,14 +66,19 @@ def test_every_number_traces_to_its_rows():
     for c in COMMITTED["cases"]:
         if not c["runs"]:
             continue
-        rows = F.read_rows(ROOT / c["runs"][0] / "observables.csv")
         checked = 0
         for key, ok in (("", {"stable"}), ("_symmetric_sector", {"stable", "symmetric_stable"})):
             segs = c.get("stable_segments" + key, [])
             assert len(segs) == len(c.get("stable_ranges" + key, []))
             for seg, rng in zip(segs, c.get("stable_ranges" + key, [])):
+                # a segment of the landed state names the snap run its rows are of
+                run = seg.get("run", c["runs"][0])
+                assert run in c["runs"]
+                assert "run" not in seg or seg["branch"] in F.LANDED
+                rows = F.run_rows(ROOT / run)
+                domain = F.run_domain(json.loads((ROOT / run / "run.json").read_text()))
                 sel = rows[seg["rows"][0]:seg["rows"][1] + 1]
-                assert all(F.row_stability(r, c["domain"]) in ok for r in sel)
+                assert all(F.row_stability(r, domain) in ok for r in sel)
                 assert {int(r.get("branch", 0)) for r in sel} == {seg["branch"]}
                 g = [float(r["g"]) for r in sel]
                 dr = [float(r["delta_r"]) for r in sel]
@@ -366,7 +371,7 @@ def test_the_landed_states_refinement_study_known_answer(tmp_path):
     assert c["increments_width"][1] == pytest.approx(-0.002)
     text = F.landing_text(c)
     assert "sulci 3, 3, 3 (the same on every level)" in text
-    assert "they shrink" in text
+    assert "they shrink, the last two in the ratio 0.25" in text
     assert "on level 0 the branch followed down ended (failed) at g = 1.72000" in text
     info["levels"][2]["landed"]["sulci"] = 5
     info["levels"][2]["landed"]["delta_r"] = 0.36

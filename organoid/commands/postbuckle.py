@@ -227,6 +227,20 @@ def adapt_options(args) -> AdaptOptions | None:
     return AdaptOptions(levels=args.refine_furrows, restart_delta_r=refine_at)
 
 
+def _levels(study, cfg, opts, nothing_to_refine):
+    """study(cfg, opts, comm=, log=) -> its levels (drivers.adapt), logged on rank 0; None
+    where level 0 left nothing to refine (the exception nothing_to_refine, said)."""
+    comm = compat.MPI.COMM_WORLD
+    log = (lambda m: print(f"postbuckle: {m}", file=sys.stderr)) \
+        if (cfg.output.progress and comm.rank == 0) else None
+    try:
+        return study(cfg.with_(output={"progress": False}), opts, comm=comm, log=log)
+    except nothing_to_refine as e:
+        if comm.rank == 0:
+            print(f"organoid: {e}; level 0 kept in {cfg.output.out}", file=sys.stderr)
+        return None
+
+
 def landing_options(args) -> LandingOptions | None:
     """The --refine-landed study's options (None: not asked for), validated."""
     if args.refine_landed is None:
@@ -247,14 +261,8 @@ def run_landings(cfg, opts) -> int:
     """--refine-landed: the run as level 0, then its landed state on the refined meshes
     (drivers.adapt.refined_landings)."""
     comm = compat.MPI.COMM_WORLD
-    log = (lambda m: print(f"postbuckle: {m}", file=sys.stderr)) \
-        if (cfg.output.progress and comm.rank == 0) else None
-    try:
-        levels = refined_landings(cfg.with_(output={"progress": False}), opts, comm=comm,
-                                  log=log)
-    except NoLandedState as e:
-        if comm.rank == 0:
-            print(f"organoid: {e}; level 0 kept in {cfg.output.out}", file=sys.stderr)
+    levels = _levels(refined_landings, cfg, opts, NoLandedState)
+    if levels is None:
         return EXIT_FAILED
     if comm.rank == 0:
         print("level  cells   dofs     h_min    landed  sulci  delta_r    energy        "
@@ -277,14 +285,8 @@ def run_landings(cfg, opts) -> int:
 def run_adaptive(cfg, opts) -> int:
     """--refine-furrows: level 0 as a plain run, then the refined levels (drivers.adapt)."""
     comm = compat.MPI.COMM_WORLD
-    log = (lambda m: print(f"postbuckle: {m}", file=sys.stderr)) \
-        if (cfg.output.progress and comm.rank == 0) else None
-    try:
-        levels = adaptive_branch(cfg.with_(output={"progress": False}), opts, comm=comm,
-                                 log=log)
-    except NoRestartState as e:
-        if comm.rank == 0:
-            print(f"organoid: {e}; level 0 kept in {cfg.output.out}", file=sys.stderr)
+    levels = _levels(adaptive_branch, cfg, opts, NoRestartState)
+    if levels is None:
         return EXIT_FAILED
     if comm.rank == 0:
         print("level  cells   dofs     h_min    g_stability_lost  g_fold       status")

@@ -169,18 +169,20 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
                          [_row(o, st, math.nan, b) for o, st, b in
                           zip(run0.observables, run0.stability, run0.branches)],
                          time.perf_counter() - t0, run0.info.get("secondary"))]
-    status = "running"
-    try:
+
+    def write(status):
         if out is not None:
             write_study(out, cfg, opt, levels, status, comm)
+
+    def run_levels():
+        nonlocal problem, stability
+        write("running")
         if not restart:
             raise NoRestartState(f"the level-0 branch ended (status {levels[0].status}) "
                                  f"before delta_r reached {opt.restart_delta_r:g}: nothing "
                                  "to refine at")
-        problem.w.x.array[:] = restart["array"]
-        problem.w.x.scatter_forward()
         g = restart["g"]
-        problem.set_g(g)
+        _set_state(problem, restart["array"], g)
         for k in range(1, int(opt.levels) + 1):
             t0 = time.perf_counter()
             problem, stability, furrows = _refined(problem, stability, cfg, th, opt, g)
@@ -202,27 +204,35 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
                 else:
                     pre_loss[0].destroy()
             level.wall_time = time.perf_counter() - t0
-            if out is not None:
-                write_study(out, cfg, opt, levels, status, comm)
+            write("running")
             if br.status == "failed" or rows.start is None:
-                status = "failed"
-                break
-            problem.w.x.array[:] = rows.start
-            problem.w.x.scatter_forward()
-            problem.set_g(g)
-        else:
-            status = "completed"
+                return "failed"
+            _set_state(problem, rows.start, g)
+        return "completed"
+
+    _run_study(run_levels, lambda status: (_destroy(stability), write(status)))
+    return levels
+
+
+def _set_state(problem, array, g):
+    """The state `array` (of problem.w's dofs) at growth g."""
+    problem.w.x.array[:] = array
+    problem.w.x.scatter_forward()
+    problem.set_g(g)
+
+
+def _run_study(run_levels, finish):
+    """run_levels() -> the study's status, "completed" or "failed"; finish(status) after
+    it whatever happens ("interrupted" on an interrupt, "failed" on an exception, raised
+    again), so that the finished levels are kept."""
+    status = "failed"
+    try:
+        status = run_levels()
     except KeyboardInterrupt:
         status = "interrupted"
         raise
-    except Exception:
-        status = "failed"
-        raise
     finally:
-        _destroy(stability)
-        if out is not None:
-            write_study(out, cfg, opt, levels, status, comm)
-    return levels
+        finish(status)
 
 
 def _refined(problem, stability, cfg, th, opt, g):
@@ -372,10 +382,14 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
     snap0 = run0.info.get("after_snap") or {}
     cells, dofs, h = _level_info(problem.om, problem.disc)
     levels = [LandingLevel(0, cells, dofs, h, [], snap0, wall_time=time.perf_counter() - t0)]
-    status = "running"
-    try:
+
+    def write(status):
         if out is not None:
             write_landings(out, cfg, opt, levels, status, comm)
+
+    def run_levels():
+        nonlocal problem, stability
+        write("running")
         landed0 = snap0.get("landed") or {}
         if not (snap0.get("status") == "done" and landed0.get("stable") and kept
                 and snap0.get("domain", "half") == "half"):
@@ -386,9 +400,7 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
                 f"{', on the full disk' if snap0.get('domain') == 'disk' else ''})")
         study = cfg.branch_study()
         g_snap = snap0["g_snap"]
-        problem.w.x.array[:] = kept["array"]
-        problem.w.x.scatter_forward()
-        problem.set_g(g_snap)
+        _set_state(problem, kept["array"], g_snap)
         for k in range(1, int(opt.levels) + 1):
             t0 = time.perf_counter()
             problem, stability, furrows = _refined(problem, stability, cfg, th, opt, g_snap)
@@ -411,26 +423,13 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
             level = LandingLevel(k, cells, dofs, h, furrows, info, rows.rows,
                                  time.perf_counter() - t0)
             levels.append(level)
-            if out is not None:
-                write_landings(out, cfg, opt, levels, status, comm)
+            write("running")
             if level.status != "landed" or rows.landed is None:
-                status = "failed"
-                break
-            problem.w.x.array[:] = rows.landed
-            problem.w.x.scatter_forward()
-            problem.set_g(g_snap)
-        else:
-            status = "completed"
-    except KeyboardInterrupt:
-        status = "interrupted"
-        raise
-    except Exception:
-        status = "failed"
-        raise
-    finally:
-        _destroy(stability)
-        if out is not None:
-            write_landings(out, cfg, opt, levels, status, comm)
+                return "failed"
+            _set_state(problem, rows.landed, g_snap)
+        return "completed"
+
+    _run_study(run_levels, lambda status: (_destroy(stability), write(status)))
     return levels
 
 
