@@ -578,6 +578,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                            "descent_steps": desc.get("steps"),
                            "descent_status": desc.get("status"),
                            **{k: landed.get(k) for k in LANDED_KEYS},
+                           **_landed_ends(a),
                            "g_down": loop.get("g_down"), "width": loop.get("width"),
                            "g_stable_to": loop.get("g_stable_to"),
                            "down_status": loop.get("down_status")})
@@ -600,6 +601,20 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "increments_width": inc("width"),
                     "increments_shrink_delta_r": shrink(inc("delta_r")),
                     "increment_ratio_delta_r": ratio(inc("delta_r"))})
+    return out
+
+
+def _landed_ends(after_snap: dict) -> dict:
+    """Where the landed branch followed up and down in g loses stability, and how (the
+    event there: fold, or the bifurcation's sector), from the after-snap record."""
+    out = {}
+    for way in ("up", "down"):
+        events = ((after_snap.get("branches") or {}).get(way) or {}).get("events", [])
+        e = next((e for e in events if e["type"] == "stability_lost"), None)
+        out[f"g_{way}_lost"] = None if e is None else e["g"]
+        out[f"{way}_lost_at"] = None if e is None else (
+            f"{e.get('at')} ({e['sector']} sector, m = {e.get('m_lambda_min')})"
+            if e.get("at") == "bifurcation" and e.get("sector") else e.get("at"))
     return out
 
 
@@ -1024,6 +1039,9 @@ def landing_text(c: dict) -> str:
         return ", ".join("-" if x is None else f"{x:+.{digits}e}" for x in c[key])
 
     stable = ", ".join("stable" if v["stable"] else "not stable" for v in lv)
+
+    def at(way):
+        return ", ".join(v[f"{way}_lost_at"] or "-" for v in lv)
     polished = ", ".join("an equilibrium" if v["start_polished"] else
                          f"no equilibrium ({v['descent_steps']} descent steps)"
                          for v in lv[1:])
@@ -1045,8 +1063,9 @@ def landing_text(c: dict) -> str:
             f"{incs('increments_delta_r')}: {shrink_}); energy {seq('energy', 6)} "
             f"(increments {incs('increments_energy')}); cortex at the gyri "
             f"{seq('thickness_ridge', 3)}, at the sulci {seq('thickness_furrow', 3)} (thinner "
-            f"at the sulci: {thinner}); barrier pairs {seq('contact_pairs')}; followed down "
-            f"in g it loses stability at g = {seq('g_down')}, a loop of width "
+            f"at the sulci: {thinner}); barrier pairs {seq('contact_pairs')}; followed up in "
+            f"g it loses stability at g = {seq('g_up_lost')} ({at('up')}); followed down "
+            f"in g it loses stability at g = {seq('g_down')} ({at('down')}), a loop of width "
             f"{seq('width')} (increments {incs('increments_width')})"
             + "".join(f"; on level {v['level']} the branch followed down ended "
                       f"({v['down_status']}) at g = {_n(v['g_stable_to'])}, stable to there"

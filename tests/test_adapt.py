@@ -218,8 +218,9 @@ def test_crossing_estimate_is_exact_for_quadratic_branches():
 
 
 @pytest.mark.slow
+@pytest.mark.mpi
 @pytest.mark.fem
-def test_the_landed_state_is_carried_onto_a_refined_mesh(tmp_path):
+def test_the_landed_state_is_carried_onto_a_refined_mesh(tmp_path_factory):
     """postbuckle --after-snap --refine-landed 1 at (0.9, 0) coarse: level 0 is the snap
     run (its after_snap record in run.json and landing.json alike); on the mesh refined at
     the landed state's furrows (cells half as large there) the carried state is relaxed at
@@ -227,13 +228,18 @@ def test_the_landed_state_is_carried_onto_a_refined_mesh(tmp_path):
     and is followed both ways in g from there, with no self-intersection."""
     import csv
     import json
+    from pathlib import Path
     from organoid.cli import main
-    out = tmp_path / "o"
+    from organoid.fem import compat
+    # one directory for every rank (tmp_path differs between the ranks of an MPI run)
+    comm = compat.MPI.COMM_WORLD
+    out = Path(comm.bcast(str(tmp_path_factory.mktemp("landing")), root=0)) / "o"
     rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0", "--resolution", "coarse",
                "--switch", "--after-snap", "--contact", "ipc", "--stop-delta-r", "0.3",
                "--g-max", "3", "--max-steps", "250", "--xdmf-every", "-1", "--no-progress",
                "--refine-landed", "1", "--out", str(out)])
     assert rc == 0
+    comm.barrier()
     info = json.loads((out / "landing.json").read_text())
     run = json.loads((out / "run.json").read_text())
     assert info["status"] == "completed" and [lv["level"] for lv in info["levels"]] == [0, 1]
