@@ -562,7 +562,8 @@ def landing_convergence(runs: Path) -> list[dict]:
     levels."""
     out = []
     for d in sorted(runs.iterdir()):
-        info = _json(d / "landing.json") if d.name.startswith("snap_") else None
+        info = _json(d / "landing.json") if d.name.startswith(("snap_", "landing_")) \
+            else None
         if not info:
             continue
         levels = []
@@ -593,6 +594,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "alpha_R": info["params"]["alpha_R"],
                     "alpha_gamma": info["params"]["alpha_gamma"],
                     "mesh": info["resolution"], "contact": info.get("contact"),
+                    "refined": (info.get("options") or {}).get("where", "furrows"),
                     "status": info["status"], "source": "landing.json",
                     "levels": levels,
                     "all_stable": all(v["stable"] for v in levels),
@@ -1018,7 +1020,7 @@ def answer_markdown(data: dict) -> str:
                  + f"), {pair('contact_pairs')} barrier pairs; followed down in g, stable to "
                  f"g = " + " / ".join(_n(v) for v in m["g_stable_to"]) + ".")
     if data.get("landing_convergence"):
-        L += ["", "## After the snap: the landed state on meshes refined at its furrows", ""]
+        L += ["", "## After the snap: the landed state on refined meshes", ""]
     for c in data.get("landing_convergence", []):
         L.append(f"* {landing_text(c)}")
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
@@ -1054,7 +1056,10 @@ def landing_text(c: dict) -> str:
     thinner = ", ".join("-" if v["thickness_furrow"] is None or v["thickness_ridge"] is None
                         else ("yes" if v["thickness_furrow"] < v["thickness_ridge"] else "no")
                         for v in lv)
-    return (f"({c['alpha_R']:g}, {c['alpha_gamma']:g}) {c['mesh']} `{c['case']}`, levels "
+    where = {"furrows": "refined at the landed state's furrows",
+             "cortex": "refined in the whole cortex"}[c.get("refined", "furrows")]
+    return (f"({c['alpha_R']:g}, {c['alpha_gamma']:g}) {c['mesh']} `{c['case']}` ({where}), "
+            "levels "
             f"{', '.join(str(v['level']) for v in lv)} ({seq('dofs')} dofs, h_min "
             f"{seq('h_min', 4)}; study {c['status']}): at g = {_n(lv[0]['g_snap'])} the "
             f"landed state is {stable}; the carried state is {polished or '-'} on the refined "
@@ -1079,8 +1084,11 @@ def landing_short(c: dict) -> str:
 
     def seq(key, digits):
         return ", ".join("-" if v[key] is None else f"{v[key]:.{digits}f}" for v in lv)
+    where = {"furrows": "at its furrows", "cortex": "of the whole cortex"}[
+        c.get("refined", "furrows")]
     return (f"The state after the snap at ({c['alpha_R']:g}, {c['alpha_gamma']:g}), "
-            f"{c['mesh']} mesh and {len(lv) - 1} refinements at its furrows "
+            f"{c['mesh']} mesh and {len(lv) - 1} refinement{'' if len(lv) == 2 else 's'} "
+            f"{where} "
             f"(`{c['case']}`): {seq('sulci', 0)} sulci "
             f"({'the same' if c['same_sulci'] else 'not the same'} on every mesh), delta_r "
             f"{seq('delta_r', 4)}, "

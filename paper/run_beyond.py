@@ -317,6 +317,28 @@ def snap_command(name: str) -> list[str]:
             *SNAP_OPTIONS, *SNAP_EXTRA.get(name, ()), "--out", str(OUT / name)]
 
 
+# The landed state of a snap case carried onto another refinement (postbuckle
+# --refine-landed; the snap case again as level 0, a check that it reproduces): the whole
+# cortex refined once, which prefers no furrow, against SNAP_EXTRA's windows around them.
+LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": (
+    "snap_aR0.9_ag0_default", ["--refine-landed", "1", "--refine-landed-where", "cortex"]),
+                 "landing_aR0.9_ag0_coarse_cortex": (
+    "snap_aR0.9_ag0_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"])}
+
+
+def landing_command(name: str) -> list[str]:
+    """The organoid command line of the landing case `name` (LANDING_CASES)."""
+    if name not in LANDING_CASES:
+        raise SystemExit(f"no landing case named {name!r} (one of {', '.join(LANDING_CASES)})")
+    snap, extra = LANDING_CASES[name]
+    cmd = snap_command(snap)
+    if "--refine-landed" in cmd:
+        k = cmd.index("--refine-landed")
+        del cmd[k:k + 2]
+    k = cmd.index("--out")
+    return cmd[:k] + extra + ["--out", str(OUT / name)]
+
+
 def run_snap(name: str) -> int:
     from organoid.cli import main as organoid
     return organoid(snap_command(name))
@@ -391,6 +413,9 @@ def main(argv=None) -> int:
                     help="run this after-snap case (SNAP_CASES) into its directory")
     ap.add_argument("--distinct", metavar="NAME",
                     help="run this distinct-states case (DISTINCT_CASES) into its directory")
+    ap.add_argument("--landing", metavar="NAME",
+                    help="run this refinement of a landed state (LANDING_CASES) into its "
+                         "directory")
     ap.add_argument("--case", metavar="NAME",
                     help="run this case into its directory only (no summary); exit status 1 "
                          "if it fails")
@@ -404,6 +429,9 @@ def main(argv=None) -> int:
         return run_snap(args.snap)
     if args.distinct:
         return run_distinct(args.distinct)
+    if args.landing:
+        from organoid.cli import main as organoid
+        return organoid(landing_command(args.landing))
     if args.case:
         return run_one(args.case)
     if args.summary:

@@ -293,6 +293,30 @@ def test_the_snap_runs_are_the_listed_commands():
             assert not landing.exists(), name
 
 
+def test_the_landing_runs_are_the_listed_commands():
+    """Every committed landing_ run is a case of run_beyond.LANDING_CASES, made by its
+    command; its level 0 is its snap case again, and lands where that run landed."""
+    rb = F.run_beyond
+    beyond = FIG / "beyond"
+    on_disk = {d.name for d in beyond.iterdir() if d.name.startswith("landing_")}
+    assert on_disk == set(rb.LANDING_CASES)
+    for name, (snap, extra) in rb.LANDING_CASES.items():
+        cmd = rb.landing_command(name)
+        assert cmd[cmd.index("--out") + 1] == str(beyond / name)
+        study = json.loads((beyond / name / "landing.json").read_text())
+        snap_info = json.loads((beyond / snap / "run.json").read_text())
+        assert study["params"] == snap_info["params"]
+        where = cmd[cmd.index("--refine-landed-where") + 1] \
+            if "--refine-landed-where" in cmd else "furrows"
+        assert study["options"]["where"] == where
+        levels = int(cmd[cmd.index("--refine-landed") + 1])
+        assert [lv["level"] for lv in study["levels"]] == list(range(levels + 1))
+        mine, theirs = study["levels"][0]["landed"], snap_info["after_snap"]["landed"]
+        assert mine["sulci"] == theirs["sulci"]
+        for key in ("delta_r", "energy"):  # the same run again, to round-off
+            assert mine[key] == pytest.approx(theirs[key], rel=1e-8), key
+
+
 def test_the_distinct_runs_are_the_listed_commands():
     """Every committed distinct_ run is a case of run_beyond.DISTINCT_CASES, made by its
     command: the starts are the rows of its snap case's branches nearest g, the radial

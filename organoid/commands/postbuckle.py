@@ -5,8 +5,8 @@ import math
 import sys
 from dataclasses import replace
 
-from ..drivers.adapt import (AdaptOptions, LandingOptions, NoLandedState, NoRestartState,
-                             adaptive_branch, refined_landings)
+from ..drivers.adapt import (LANDING_WHERE, AdaptOptions, LandingOptions, NoLandedState,
+                             NoRestartState, adaptive_branch, refined_landings)
 from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.config import (MAX_STEPS, ConfigError, ContinuationConfig, MeshConfig,
                               OutputConfig, PostbuckleConfig, SolverConfig, StudyConfig)
@@ -117,6 +117,9 @@ def add_arguments(p):
                         "relax and follow it again at the same g_snap on each "
                         "(OUT/landing.csv, OUT/landing.json: the landed state and its "
                         "hysteresis loop per level, i.e. their mesh convergence)")
+    p.add_argument("--refine-landed-where", choices=LANDING_WHERE,
+                   help="--refine-landed: refine in windows around the furrows (default) or "
+                        "in the whole cortex, which prefers no furrow")
     p.add_argument("--no-progress", action="store_true", help="no status line or log")
     add_run_dir_options(p)
 
@@ -244,6 +247,8 @@ def _levels(study, cfg, opts, nothing_to_refine):
 def landing_options(args) -> LandingOptions | None:
     """The --refine-landed study's options (None: not asked for), validated."""
     if args.refine_landed is None:
+        if args.refine_landed_where is not None:
+            raise ParameterError("--refine-landed-where needs --refine-landed")
         return None
     check_int_range(args.refine_landed, "--refine-landed", 1, 4)
     if not args.after_snap:
@@ -254,7 +259,8 @@ def landing_options(args) -> LandingOptions | None:
     if args.continuation != "arclength":
         raise ParameterError("--refine-landed needs --continuation arclength")
     _check_computational(args, "--refine-landed")
-    return LandingOptions(levels=args.refine_landed)
+    return LandingOptions(levels=args.refine_landed,
+                          where=args.refine_landed_where or LandingOptions.where)
 
 
 def run_landings(cfg, opts) -> int:

@@ -235,14 +235,17 @@ def _run_study(run_levels, finish):
         finish(status)
 
 
-def _refined(problem, stability, cfg, th, opt, g):
+def _refined(problem, stability, cfg, th, opt, g, everywhere=False):
     """(problem, StateStability, furrows) on the mesh of `problem` refined once around
-    the furrows of its state (opt.half_width, opt.depth), that state carried over at g;
-    the old stability is destroyed."""
+    the furrows of its state (opt.half_width, opt.depth; everywhere: the whole cortex),
+    that state carried over at g; the old stability is destroyed."""
     curves = problem.observables().curves()
     furrows = [float(t) for t in furrow_angles(curves.theta_free, curves.r_free)]
-    windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
-    om = refine_near_surface(problem.om, opt.depth, 1, theta_windows=windows)
+    if everywhere:
+        om = refine_near_surface(problem.om, 1.0, 1)
+    else:
+        windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
+        om = refine_near_surface(problem.om, opt.depth, 1, theta_windows=windows)
     fine, fine_stability, _ = branch_setup(cfg, om, th)
     carried = transfer(problem.w, fine.disc.W)
     fine.w.x.array[:] = carried.x.array
@@ -291,13 +294,22 @@ def _destroy(stability):
 # on each (its sulci, depth, energy, contact and the lower end of its hysteresis loop per
 # level: their mesh convergence).
 
+LANDING_WHERE = ("furrows", "cortex")
+
+
 @dataclass(frozen=True)
 class LandingOptions:
     levels: int = 2               # refinements after the run's own mesh
     half_width: float = 0.12      # Theta half-width of the window around every furrow
     depth: float = 0.5            # outer fraction of the cortex refined
+    # "furrows": in the windows around the furrows of the landed state; "cortex": the whole
+    # cortex (half_width and depth unused), which prefers no furrow
+    where: str = "furrows"
 
     def validate(self):
+        if self.where not in LANDING_WHERE:
+            raise ParameterError(f"where must be one of {', '.join(LANDING_WHERE)}, got "
+                                 f"{self.where!r}")
         return _check_refinement(self, ("half_width", "depth"))
 
 
@@ -355,7 +367,7 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
                      comm=None, log=None) -> list:
     """The run `config` (with study.after_snap, on a half domain) as level 0, then its
     landed state carried onto `options.levels` meshes refined once more at every level
-    around the state's furrows: on each, after_snap from the carried state at the run's
+    around the state's furrows (options.where "cortex": in the whole cortex): on each, after_snap from the carried state at the run's
     g_snap (polish, descent to a stable state, followed both ways).  Returns
     [LandingLevel].  With config.output.out set, level 0 writes the run's own files there,
     and OUT/landing.csv (the followed states of every refined level) and
@@ -403,7 +415,8 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
         _set_state(problem, kept["array"], g_snap)
         for k in range(1, int(opt.levels) + 1):
             t0 = time.perf_counter()
-            problem, stability, furrows = _refined(problem, stability, cfg, th, opt, g_snap)
+            problem, stability, furrows = _refined(problem, stability, cfg, th, opt, g_snap,
+                                                   everywhere=opt.where == "cortex")
             cells, dofs, h = _level_info(problem.om, problem.disc)
             if log:
                 log(f"landed state, level {k}: {cells} cells, {dofs} dofs, h_min {h:.3g}")
@@ -446,5 +459,5 @@ def write_landings(out, cfg, opt, levels, status, comm):
 
 
 __all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "write_study", "NoRestartState",
-           "ROW_KEYS", "LandingOptions", "LandingLevel", "NoLandedState", "refined_landings",
+           "ROW_KEYS", "LANDING_WHERE", "LandingOptions", "LandingLevel", "NoLandedState", "refined_landings",
            "write_landings"]
