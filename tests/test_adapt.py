@@ -157,6 +157,7 @@ def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     (["--refine-landed", "5", "--after-snap"], "--refine-landed must be in [1, 4]"),
     (["--refine-landed", "1", "--after-snap", "--refine-furrows", "1"], "two studies"),
     (["--refine-landed", "1", "--after-snap", "--domain", "disk"], "needs the half domain"),
+    (["--refine-landed-where", "cortex"], "--refine-landed-where needs --refine-landed"),
 ])
 def test_refine_furrows_options_are_checked(argv, message, tmp_path, capsys):
     from organoid.cli import main

@@ -403,3 +403,31 @@ def test_the_landed_states_refinement_study_known_answer(tmp_path):
     [c] = F.landing_convergence(tmp_path)
     assert not c["same_sulci"] and c["increments_shrink_delta_r"] is False
     assert "not the same on every level" in F.landing_text(c)
+
+
+def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenvalue():
+    """Every committed state table (the runs' observables, the refinement studies, the
+    descents, the crease sweeps): a row with negative directions by the inertia has a
+    negative lowest eigenvalue, unless its eigen_check says the eigen-solve did not find
+    them (0); and a row of a half domain with its stability has the antisymmetric sector's
+    count too (the full disk's stability)."""
+    beyond = FIG / "beyond"
+    tables = [p for pattern in ("*/observables.csv", "*/adapt.csv", "*/landing.csv",
+                                "*/snap_descent.csv", "*/*/snap_descent.csv", "*/*/up.csv")
+              for p in sorted(beyond.glob(pattern))]
+    assert len(tables) > 40
+    checked = 0
+    for path in tables:
+        run = path.parent if (path.parent / "run.json").exists() else path.parent.parent
+        info = json.loads((run / "run.json").read_text())
+        domain = (info.get("mesh") or {}).get("domain", "half")
+        for i, r in enumerate(F.read_rows(path)):
+            n, lam = F._float(r.get("negative_directions")), F._float(r.get("lambda_min"))
+            if n is None:
+                continue
+            checked += 1
+            if n > 0 and lam is not None and lam > 0:
+                assert r.get("eigen_check") == "0", (str(path), i)
+            if domain != "disk":
+                assert r.get("negative_directions_antisymmetric", "") != "", (str(path), i)
+    assert checked > 5000
