@@ -606,6 +606,28 @@ def landing_convergence(runs: Path) -> list[dict]:
     return out
 
 
+def landing_comparison(studies: list[dict]) -> list[dict]:
+    """The landed state of one case and mesh refined two ways (at its furrows, in the whole
+    cortex): per way the sulci and delta_r by level, and whether the sulci agree on the
+    levels both have."""
+    by = {}
+    for c in studies:
+        by.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), []).append(c)
+    out = []
+    for (aR, ag, mesh), cs in sorted(by.items()):
+        ways = {c["refined"]: c for c in cs}
+        if len(ways) < 2:
+            continue
+        sulci = {w: [v["sulci"] for v in c["levels"]] for w, c in ways.items()}
+        n = min(len(v) for v in sulci.values())
+        out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh,
+                    "cases": {w: c["case"] for w, c in ways.items()}, "sulci": sulci,
+                    "delta_r": {w: [v["delta_r"] for v in c["levels"]]
+                                for w, c in ways.items()},
+                    "sulci_agree": len({tuple(v[:n]) for v in sulci.values()}) == 1})
+    return out
+
+
 def _landed_ends(after_snap: dict) -> dict:
     """Where the landed branch followed up and down in g loses stability, and how (the
     event there: fold, or the bifurcation's sector), from the after-snap record."""
@@ -736,6 +758,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "statuses": STATUS_TEXT, "counts": counts, "cases": cases,
             "convergence": convergence(runs, adapt_summary),
             "landing_convergence": landing_convergence(runs),
+            "landing_comparison": landing_comparison(landing_convergence(runs)),
             "comparisons": comparisons(cases)}
 
 
@@ -1023,6 +1046,18 @@ def answer_markdown(data: dict) -> str:
         L += ["", "## After the snap: the landed state on refined meshes", ""]
     for c in data.get("landing_convergence", []):
         L.append(f"* {landing_text(c)}")
+    for m in data.get("landing_comparison", []):
+        ways = " against ".join(
+            f"refined {'at the furrows' if w == 'furrows' else 'in the whole cortex'}: "
+            + ", ".join(str(x) for x in m["sulci"][w]) for w in sorted(m["sulci"],
+                                                                   reverse=True))
+        L.append(f"* ({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, the sulci of the "
+                 f"landed state level by level, {ways}: "
+                 + ("the same on the levels both have." if m["sulci_agree"] else
+                    "not the same: refining only around the furrows changes the landed "
+                    "morphology, refining the whole cortex "
+                    + ("keeps it." if len(set(m["sulci"].get("cortex", [0, 1]))) == 1
+                       else "changes it too.")))
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)"]
     return "\n".join(L)

@@ -431,3 +431,17 @@ def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenva
             if domain != "disk":
                 assert r.get("negative_directions_antisymmetric", "") != "", (str(path), i)
     assert checked > 5000
+
+
+def test_the_two_refinements_of_a_landed_state_are_compared():
+    """landing_comparison: studies of one case and mesh refined two ways are paired, their
+    sulci level by level compared on the levels both have; a lone study is not."""
+    def study(case, where, sulci, mesh="default"):
+        return {"case": case, "alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": mesh,
+                "refined": where, "levels": [{"sulci": n, "delta_r": 0.3} for n in sulci]}
+    pair = [study("a", "furrows", [7, 5, 2]), study("b", "cortex", [7, 7])]
+    [m] = F.landing_comparison(pair + [study("c", "furrows", [3], mesh="coarse")])
+    assert m["cases"] == {"furrows": "a", "cortex": "b"} and not m["sulci_agree"]
+    assert m["sulci"] == {"furrows": [7, 5, 2], "cortex": [7, 7]}
+    [m] = F.landing_comparison([study("a", "furrows", [3, 3, 2]), study("b", "cortex", [3, 3])])
+    assert m["sulci_agree"]
