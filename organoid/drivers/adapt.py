@@ -176,7 +176,6 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
 
     def run_levels():
         nonlocal problem, stability
-        write("running")
         if not restart:
             raise NoRestartState(f"the level-0 branch ended (status {levels[0].status}) "
                                  f"before delta_r reached {opt.restart_delta_r:g}: nothing "
@@ -210,7 +209,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
             _set_state(problem, rows.start, g)
         return "completed"
 
-    _run_study(run_levels, lambda status: (_destroy(stability), write(status)))
+    _run_study(run_levels, write, lambda: _destroy(stability))
     return levels
 
 
@@ -221,18 +220,21 @@ def _set_state(problem, array, g):
     problem.set_g(g)
 
 
-def _run_study(run_levels, finish):
-    """run_levels() -> the study's status, "completed" or "failed"; finish(status) after
-    it whatever happens ("interrupted" on an interrupt, "failed" on an exception, raised
-    again), so that the finished levels are kept."""
+def _run_study(run_levels, write, release):
+    """write("running"), then run_levels() -> the study's status, "completed" or "failed";
+    after it, whatever happens, release() and write(status) ("interrupted" on an
+    interrupt, "failed" on an exception, raised again), so that the finished levels are
+    kept."""
     status = "failed"
     try:
+        write("running")
         status = run_levels()
     except KeyboardInterrupt:
         status = "interrupted"
         raise
     finally:
-        finish(status)
+        release()
+        write(status)
 
 
 def _refined(problem, stability, cfg, th, opt, g, everywhere=False):
@@ -401,7 +403,6 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
 
     def run_levels():
         nonlocal problem, stability
-        write("running")
         landed0 = snap0.get("landed") or {}
         if not (snap0.get("status") == "done" and landed0.get("stable") and kept
                 and snap0.get("domain", "half") == "half"):
@@ -442,7 +443,7 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
             _set_state(problem, rows.landed, g_snap)
         return "completed"
 
-    _run_study(run_levels, lambda status: (_destroy(stability), write(status)))
+    _run_study(run_levels, write, lambda: _destroy(stability))
     return levels
 
 
