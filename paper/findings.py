@@ -1079,7 +1079,9 @@ def landing_text(c: dict) -> str:
 
     def at(way):
         return ", ".join(v[f"{way}_lost_at"] or "-" for v in lv)
-    polished = ", ".join("an equilibrium" if v["start_polished"] else
+    polished = ", ".join(("an equilibrium" + (f" ({v['descent_steps']} descent steps)"
+                                               if v["descent_steps"] else ""))
+                         if v["start_polished"] else
                          f"no equilibrium ({v['descent_steps']} descent steps)"
                          for v in lv[1:])
     shrink_ = {True: "they shrink", False: "they do not shrink",
