@@ -329,7 +329,11 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": (
                  "landing_wild_type_coarse_cortex": (
     "snap_wild_type_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"]),
                  "landing_lis1_coarse_cortex": (
-    "snap_lis1_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"])}
+    "snap_lis1_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"]),
+                 "landing_aR0.9_ag0.5_coarse_cortex": (
+    "snap_aR0.9_ag0.5_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"]),
+                 "landing_aR0.9_ag1_coarse_cortex": (
+    "snap_aR0.9_ag1_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"])}
 
 
 def landing_command(name: str) -> list[str]:
