@@ -320,33 +320,32 @@ def snap_command(name: str) -> list[str]:
 # The landed state of a snap case carried onto another refinement (postbuckle
 # --refine-landed; the snap case again as level 0, a check that it reproduces): the whole
 # cortex refined once, which prefers no furrow, against SNAP_EXTRA's windows around them.
-LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": (
-    "snap_aR0.9_ag0_default", ["--refine-landed", "1", "--refine-landed-where", "cortex"]),
-                 "landing_aR0.9_ag0_coarse_cortex": (
-    "snap_aR0.9_ag0_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"]),
-                 "landing_aR0.9_ag0.5_default_cortex": (
-    "snap_aR0.9_ag0.5_default", ["--refine-landed", "1", "--refine-landed-where", "cortex"]),
-                 "landing_wild_type_coarse_cortex": (
-    "snap_wild_type_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"]),
-                 "landing_lis1_coarse_cortex": (
-    "snap_lis1_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"]),
-                 "landing_aR0.9_ag0.5_coarse_cortex": (
-    "snap_aR0.9_ag0.5_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"]),
-                 "landing_aR0.9_ag1_coarse_cortex": (
-    "snap_aR0.9_ag1_coarse", ["--refine-landed", "2", "--refine-landed-where", "cortex"])}
+LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 1),
+                 "landing_aR0.9_ag0_coarse_cortex": ("snap_aR0.9_ag0_coarse", 2),
+                 "landing_aR0.9_ag0.5_default_cortex": ("snap_aR0.9_ag0.5_default", 1),
+                 "landing_wild_type_coarse_cortex": ("snap_wild_type_coarse", 2),
+                 "landing_lis1_coarse_cortex": ("snap_lis1_coarse", 2),
+                 "landing_aR0.9_ag0.5_coarse_cortex": ("snap_aR0.9_ag0.5_coarse", 2),
+                 "landing_aR0.9_ag1_coarse_cortex": ("snap_aR0.9_ag1_coarse", 2)}
+
+
+def without_option(cmd: list[str], option: str) -> list[str]:
+    """cmd without `option` and its one value (cmd itself if it has none)."""
+    if option not in cmd:
+        return cmd
+    k = cmd.index(option)
+    return cmd[:k] + cmd[k + 2:]
 
 
 def landing_command(name: str) -> list[str]:
     """The organoid command line of the landing case `name` (LANDING_CASES)."""
     if name not in LANDING_CASES:
         raise SystemExit(f"no landing case named {name!r} (one of {', '.join(LANDING_CASES)})")
-    snap, extra = LANDING_CASES[name]
-    cmd = snap_command(snap)
-    if "--refine-landed" in cmd:
-        k = cmd.index("--refine-landed")
-        del cmd[k:k + 2]
+    snap, levels = LANDING_CASES[name]
+    cmd = without_option(snap_command(snap), "--refine-landed")
     k = cmd.index("--out")
-    return cmd[:k] + extra + ["--out", str(OUT / name)]
+    return cmd[:k] + ["--refine-landed", str(levels), "--refine-landed-where", "cortex",
+                      "--out", str(OUT / name)]
 
 
 def run_snap(name: str) -> int:
@@ -386,11 +385,9 @@ def distinct_commands(name: str, scratch: Path) -> list[list[str]]:
                          f"{', '.join(DISTINCT_CASES)})")
     snap, g = DISTINCT_CASES[name]
     saved = scratch / snap
-    pb = snap_command(snap)
+    # the states of the run's own mesh are what it needs: no refined levels
+    pb = without_option(snap_command(snap), "--refine-landed")
     pb[pb.index("--out") + 1] = str(saved)
-    if "--refine-landed" in pb:  # the states of the run's own mesh are what it needs
-        k = pb.index("--refine-landed")
-        del pb[k:k + 2]
     rows = rows_near(OUT / snap / "observables.csv", g)
     return [pb + ["--save-states"],
             ["distinct", *SNAP_CASES[snap], "--g", repr(g), "--from", str(saved),

@@ -300,7 +300,7 @@ def test_the_landing_runs_are_the_listed_commands():
     beyond = FIG / "beyond"
     on_disk = {d.name for d in beyond.iterdir() if d.name.startswith("landing_")}
     assert on_disk == set(rb.LANDING_CASES)
-    for name, (snap, extra) in rb.LANDING_CASES.items():
+    for name, (snap, _) in rb.LANDING_CASES.items():
         cmd = rb.landing_command(name)
         assert cmd[cmd.index("--out") + 1] == str(beyond / name)
         study = json.loads((beyond / name / "landing.json").read_text())

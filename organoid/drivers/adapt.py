@@ -249,10 +249,7 @@ def _refined(problem, stability, cfg, th, opt, g, everywhere=False):
         windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
         om = refine_near_surface(problem.om, opt.depth, 1, theta_windows=windows)
     fine, fine_stability, _ = branch_setup(cfg, om, th)
-    carried = transfer(problem.w, fine.disc.W)
-    fine.w.x.array[:] = carried.x.array
-    fine.w.x.scatter_forward()
-    fine.set_g(g)
+    _set_state(fine, transfer(problem.w, fine.disc.W).x.array, g)
     _destroy(stability)
     return fine, fine_stability, furrows
 
@@ -369,8 +366,9 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
                      comm=None, log=None) -> list:
     """The run `config` (with study.after_snap, on a half domain) as level 0, then its
     landed state carried onto `options.levels` meshes refined once more at every level
-    around the state's furrows (options.where "cortex": in the whole cortex): on each, after_snap from the carried state at the run's
-    g_snap (polish, descent to a stable state, followed both ways).  Returns
+    around the state's furrows (options.where "cortex": in the whole cortex): on each,
+    after_snap from the carried state at the run's g_snap (polish, descent to a stable
+    state, followed both ways).  Returns
     [LandingLevel].  With config.output.out set, level 0 writes the run's own files there,
     and OUT/landing.csv (the followed states of every refined level) and
     OUT/landing.json (every level's record) are rewritten after every level, so that a
@@ -386,9 +384,9 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
     th = stroh_threshold(cfg)
     kept = {}
 
-    def keep_landed(g, run):
+    def keep_landed(g, run):  # the landed state: the first state followed up from g_snap
         if not kept and run.branches[-1] == LANDED_UP:
-            kept.update(array=run.problem.w.x.array.copy(), g=float(g))
+            kept["array"] = run.problem.w.x.array.copy()
 
     t0 = time.perf_counter()
     run0 = postbuckle(cfg, on_state=keep_landed, comm=comm)
@@ -460,5 +458,5 @@ def write_landings(out, cfg, opt, levels, status, comm):
 
 
 __all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "write_study", "NoRestartState",
-           "ROW_KEYS", "LANDING_WHERE", "LandingOptions", "LandingLevel", "NoLandedState", "refined_landings",
-           "write_landings"]
+           "ROW_KEYS", "LANDING_WHERE", "LandingOptions", "LandingLevel", "NoLandedState",
+           "refined_landings", "write_landings"]

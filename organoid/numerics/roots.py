@@ -4,10 +4,10 @@
 steps through the two latest points, each kept inside the current bracket (else the
 regula falsi step of the bracket; a bisection where the bracket has not halved in two
 steps, so that a kink or a jump of f cannot hold one end for ever).  It stops at the first
-evaluated point whose next secant correction is smaller than xtol, and returns that point: near a simple root of a
-smooth f the correction is the error to leading order, so the returned point is within
-xtol of the root without the closing step of width xtol that bracketing methods (Brent)
-spend to prove it.
+evaluated point whose next secant correction is smaller than xtol, and returns that
+point: near a simple root of a smooth f the correction is the error to leading order, so
+the returned point is within xtol of the root without the closing step of width xtol that
+bracketing methods (Brent) spend to prove it.
 """
 from __future__ import annotations
 
