@@ -582,7 +582,9 @@ def landing_convergence(runs: Path) -> list[dict]:
                            **_landed_ends(a),
                            "g_down": loop.get("g_down"), "width": loop.get("width"),
                            "g_stable_to": loop.get("g_stable_to"),
-                           "down_status": loop.get("down_status")})
+                           "g_radial": loop.get("g_radial"),
+                           "down_status": loop.get("down_status"),
+                           "dhat": (lv.get("contact_barrier") or {}).get("dhat")})
 
         def inc(key):
             vals = [v[key] for v in levels]
@@ -595,6 +597,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "alpha_gamma": info["params"]["alpha_gamma"],
                     "mesh": info["resolution"], "contact": info.get("contact"),
                     "refined": (info.get("options") or {}).get("where", "furrows"),
+                    "barrier": (info.get("options") or {}).get("dhat", "mesh"),
                     "status": info["status"], "source": "landing.json",
                     "levels": levels,
                     "all_stable": all(v["stable"] for v in levels),
@@ -612,7 +615,8 @@ def landing_comparison(studies: list[dict]) -> list[dict]:
     levels both have."""
     by = {}
     for c in studies:
-        by.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), []).append(c)
+        if c["barrier"] == "mesh":
+            by.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), []).append(c)
     out = []
     for (aR, ag, mesh), cs in sorted(by.items()):
         ways = {c["refined"]: c for c in cs}
@@ -625,6 +629,44 @@ def landing_comparison(studies: list[dict]) -> list[dict]:
                     "delta_r": {w: [v["delta_r"] for v in c["levels"]]
                                 for w, c in ways.items()},
                     "sulci_agree": len({tuple(v[:n]) for v in sulci.values()}) == 1})
+    return out
+
+
+def barrier_comparison(studies: list[dict]) -> list[dict]:
+    """The landed state of one case refined in the whole cortex twice over: with each
+    mesh's own IPC barrier (dhat shrinking with the cells) and with the run's barrier kept
+    (postbuckle --refine-landed-dhat run).  Per level both ways' sulci, delta_r, energy and
+    loop width; on the refined levels the change from level 0 with the run's barrier is
+    the mesh's share, and the difference of the two ways the barrier's."""
+    cortex = {}
+    for c in studies:
+        if c["refined"] == "cortex":
+            cortex.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), {})[
+                c["barrier"]] = c
+    out = []
+    for (aR, ag, mesh), ways in sorted(cortex.items()):
+        if set(ways) != {"mesh", "run"}:
+            continue
+        n = min(len(c["levels"]) for c in ways.values())
+        by = {w: c["levels"][:n] for w, c in ways.items()}
+
+        def col(way, key):
+            return [v[key] for v in by[way]]
+
+        def share(key):  # per refined level: (the mesh's share, the barrier's share)
+            base = by["run"][0][key]
+            return [None if None in (base, r[key], m[key]) else
+                    {"mesh": r[key] - base, "barrier": m[key] - r[key]}
+                    for r, m in zip(by["run"][1:], by["mesh"][1:])]
+        out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh,
+                    "cases": {w: c["case"] for w, c in ways.items()},
+                    "levels": [v["level"] for v in by["run"]],
+                    "dhat": {w: col(w, "dhat") for w in by},
+                    **{key: {w: col(w, key) for w in by}
+                       for key in ("sulci", "delta_r", "energy", "width", "g_down",
+                                   "stable")},
+                    "share_width": share("width"), "share_delta_r": share("delta_r"),
+                    "sulci_agree": len({tuple(col(w, "sulci")) for w in by}) == 1})
     return out
 
 
@@ -754,11 +796,13 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
     counts = {}
     for c in cases:
         counts[c["status"]] = counts.get(c["status"], 0) + 1
+    landings = landing_convergence(runs)
     return {"generated_by": "paper/findings.py", "runs": RUNS_REL,
             "statuses": STATUS_TEXT, "counts": counts, "cases": cases,
             "convergence": convergence(runs, adapt_summary),
-            "landing_convergence": landing_convergence(runs),
-            "landing_comparison": landing_comparison(landing_convergence(runs)),
+            "landing_convergence": landings,
+            "landing_comparison": landing_comparison(landings),
+            "barrier_comparison": barrier_comparison(landings),
             "comparisons": comparisons(cases)}
 
 
@@ -990,6 +1034,11 @@ def answer_markdown(data: dict) -> str:
                          f"{_n(h['g_stable_to'])}, where that run ended "
                          f"({h.get('down_status')}): the loop is at least "
                          f"{_n(h['g_up'] - h['g_stable_to'])} wide in g.")
+            elif h.get("g_radial") is not None:
+                L.append(f"* {_where(c)}: the landed state at g = {_n(h.get('g_up'))}, "
+                         "followed down in g, stays stable back to the radial state at g = "
+                         f"{_n(h['g_radial'])}: it lies on the wrinkle that grows from the "
+                         "onset continuously, no hysteresis loop.")
     hr = sorted({c["hysteresis_reason"] for c in data["cases"]
                  if c["status"] in (OK, HALF) and c.get("hysteresis") is None})
     for r in hr:
@@ -1058,6 +1107,7 @@ def answer_markdown(data: dict) -> str:
                     "morphology, refining the whole cortex "
                     + ("keeps it." if len(set(m["sulci"].get("cortex", [0, 1]))) == 1
                        else "changes it too.")))
+    L += [f"* {barrier_text(m)}" for m in data.get("barrier_comparison", [])]
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)"]
     return "\n".join(L)
@@ -1095,6 +1145,8 @@ def landing_text(c: dict) -> str:
                         for v in lv)
     where = {"furrows": "refined at the landed state's furrows",
              "cortex": "refined in the whole cortex"}[c.get("refined", "furrows")]
+    if c.get("barrier") == "run":
+        where += ", the run's IPC barrier kept on every level"
     return (f"({c['alpha_R']:g}, {c['alpha_gamma']:g}) {c['mesh']} `{c['case']}` ({where}), "
             "levels "
             f"{', '.join(str(v['level']) for v in lv)} ({seq('dofs')} dofs, h_min "
@@ -1112,7 +1164,32 @@ def landing_text(c: dict) -> str:
             + "".join(f"; on level {v['level']} the branch followed down ended "
                       f"({v['down_status']}) at g = {_n(v['g_stable_to'])}, stable to there"
                       for v in lv if v["g_down"] is None and v["g_stable_to"] is not None)
+            + "".join(f"; on level {v['level']} the branch followed down stays stable back "
+                      f"to the radial state at g = {_n(v['g_radial'])} (no loop: the landed "
+                      "state lies on the wrinkle grown from the onset continuously)"
+                      for v in lv if v.get("g_radial") is not None)
             + ".")
+
+
+def barrier_text(m: dict) -> str:
+    """One barrier comparison (barrier_comparison) in words."""
+    def seq(xs, fmt):
+        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
+
+    def shares(key):
+        return "; ".join("-" if x is None else
+                         f"level {k}: {x['mesh']:+.4f} the mesh, {x['barrier']:+.4f} the "
+                         "barrier" for k, x in zip(m["levels"][1:], m[f"share_{key}"]))
+    return (f"({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, the landed state refined "
+            f"in the whole cortex with each mesh's own IPC barrier (`{m['cases']['mesh']}`, "
+            f"dhat {seq(m['dhat']['mesh'], '.2e')}) and with the run's barrier kept "
+            f"(`{m['cases']['run']}`, dhat {seq(m['dhat']['run'], '.2e')}), levels "
+            f"{', '.join(map(str, m['levels']))}: sulci {seq(m['sulci']['mesh'], 'd')} against "
+            f"{seq(m['sulci']['run'], 'd')}; delta_r {seq(m['delta_r']['mesh'], '.4f')} "
+            f"against {seq(m['delta_r']['run'], '.4f')}; hysteresis width "
+            f"{seq(m['width']['mesh'], '.4f')} against {seq(m['width']['run'], '.4f')}.  "
+            f"The width's change from level 0 split into the mesh's share (the run's barrier "
+            f"kept) and the barrier's (the two ways' difference): {shares('width')}.")
 
 
 def landing_short(c: dict) -> str:
@@ -1123,6 +1200,8 @@ def landing_short(c: dict) -> str:
         return ", ".join("-" if v[key] is None else f"{v[key]:.{digits}f}" for v in lv)
     where = {"furrows": "at its furrows", "cortex": "of the whole cortex"}[
         c.get("refined", "furrows")]
+    if c.get("barrier") == "run":
+        where += " with the run's contact barrier kept"
     return (f"The state after the snap at ({c['alpha_R']:g}, {c['alpha_gamma']:g}), "
             f"{c['mesh']} mesh and {len(lv) - 1} refinement{'' if len(lv) == 2 else 's'} "
             f"{where} "

@@ -326,7 +326,21 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
                  "landing_wild_type_coarse_cortex": ("snap_wild_type_coarse", 2),
                  "landing_lis1_coarse_cortex": ("snap_lis1_coarse", 2),
                  "landing_aR0.9_ag0.5_coarse_cortex": ("snap_aR0.9_ag0.5_coarse", 2),
-                 "landing_aR0.9_ag1_coarse_cortex": ("snap_aR0.9_ag1_coarse", 2)}
+                 "landing_aR0.9_ag1_coarse_cortex": ("snap_aR0.9_ag1_coarse", 2),
+                 "landing_aR0.9_ag0.25_coarse_cortex": ("snap_aR0.9_ag0.25_coarse", 2),
+                 "landing_aR0.95_ag0_coarse_cortex": ("snap_aR0.95_ag0_coarse", 2),
+                 "landing_aR0.95_ag0.25_coarse_cortex": ("snap_aR0.95_ag0.25_coarse", 2),
+                 "landing_aR0.95_ag0.5_coarse_cortex": ("snap_aR0.95_ag0.5_coarse", 2),
+                 "landing_aR0.9_ag0_coarse_cortex_same_barrier": ("snap_aR0.9_ag0_coarse", 2),
+                 # the full disk's (SNAP_EXTRA)
+                 "landing_aR0.8_ag0_coarse_cortex": ("snap_aR0.8_ag0_coarse", 2),
+                 "landing_aR0.8_ag0.25_coarse_cortex": ("snap_aR0.8_ag0.25_coarse", 2),
+                 "landing_aR0.8_ag0.5_coarse_cortex": ("snap_aR0.8_ag0.5_coarse", 2),
+                 "landing_aR0.8_ag1_coarse_cortex": ("snap_aR0.8_ag1_coarse", 2)}
+# The _same_barrier cases keep their snap run's IPC barrier on the refined levels
+# (--refine-landed-dhat run): against the same case with each mesh's own barrier, the
+# barrier's share of a change from level to level.
+SAME_BARRIER = {"landing_aR0.9_ag0_coarse_cortex_same_barrier"}
 
 
 def without_option(cmd: list[str], option: str) -> list[str]:
@@ -344,8 +358,9 @@ def landing_command(name: str) -> list[str]:
     snap, levels = LANDING_CASES[name]
     cmd = without_option(snap_command(snap), "--refine-landed")
     k = cmd.index("--out")
+    barrier = ["--refine-landed-dhat", "run"] if name in SAME_BARRIER else []
     return cmd[:k] + ["--refine-landed", str(levels), "--refine-landed-where", "cortex",
-                      "--out", str(OUT / name)]
+                      *barrier, "--out", str(OUT / name)]
 
 
 def run_snap(name: str) -> int:

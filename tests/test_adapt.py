@@ -100,6 +100,75 @@ def max_op():
     return compat.MPI.MAX
 
 
+@pytest.fixture(scope="module")
+def disks():
+    from organoid.fem.mesh import build_mesh, refine_near_surface
+    om = build_mesh(0.8, "coarse", domain="disk")
+    return om, refine_near_surface(om, 1.0, 1)
+
+
+@pytest.mark.mpi
+@pytest.mark.fem
+def test_the_full_disk_refined_is_the_half_refined_and_its_mirror(disks):
+    """The full disk refined in the cortex: its vertices are those of the half rectangle
+    refined alike and mirrored (no midpoint of an edge across the glued line Theta = 0
+    misplaced at Theta ~ pi), its seam cells are found again, and in true coordinates
+    its cells cover (0, 1) x (0, 2 pi) once."""
+    import dolfinx.fem as fem
+    import ufl
+    from organoid.fem import compat
+    from organoid.fem.mesh import build_mesh, refine_near_surface
+    om, fine = disks
+    comm = om.mesh.comm
+    half = refine_near_surface(build_mesh(0.8, "coarse", comm=compat.MPI.COMM_SELF), 1.0, 1)
+    x = half.mesh.geometry.x[:, :2]
+    mirror = np.vstack([x, np.column_stack([x[:, 0], np.mod(2 * np.pi - x[:, 1], 2 * np.pi)])])
+
+    def points(a):
+        a = np.round(a, 9)
+        a[np.abs(a[:, 1] - round(2 * np.pi, 9)) < 1e-8, 1] = 0.0
+        return set(map(tuple, a))
+    mine = points(np.vstack(comm.allgather(fine.mesh.geometry.x[:, :2])))
+    assert mine == points(mirror)
+    n = [m.mesh.topology.index_map(2).size_global for m in (om, fine)]
+    assert n[1] > 2 * n[0]
+    assert comm.allreduce(len(fine.seam)) > comm.allreduce(len(om.seam)) > 0
+    area = comm.allreduce(fem.assemble_scalar(fem.form(
+        abs(ufl.det(ufl.grad(fine.xi))) * ufl.dx(domain=fine.mesh))))
+    assert area == pytest.approx(2 * np.pi, rel=1e-12)
+
+
+@pytest.mark.mpi
+@pytest.mark.fem
+def test_transfer_on_the_full_disk_is_right_across_the_seam(disks):
+    """A P2 field carried onto the refined full disk: R^2 exactly, and R cos(Theta) to the
+    coarse interpolation error everywhere, the cells at the glued line included; the
+    plain transfer, blind to the glue, is wrong there."""
+    import dolfinx.fem as fem
+    import ufl
+    from organoid.fem import compat
+    from organoid.fem.mesh import dof_coordinates, interpolate, transfer_refined
+    from organoid.numerics.transfer import TransferError, transfer
+    om, fine = disks
+    V, Vf = (compat.function_space(m.mesh, ufl.VectorElement("Lagrange", ufl.triangle, 2))
+             for m in (om, fine))
+    u = fem.Function(V)
+    interpolate(u, lambda x: np.stack([x[0] ** 2, x[0] * np.cos(x[1])]), om)
+    got = transfer_refined(u, Vf, om, fine).x.array.reshape(-1, 2)
+    X = dof_coordinates(Vf, fine)
+
+    def worst(err):
+        return om.mesh.comm.allreduce(float(np.max(err, initial=0.0)), op=max_op())
+    assert worst(np.abs(got[:, 0] - X[:, 0] ** 2)) < 1e-12
+    h = 2 * np.pi / om.mesh.topology.index_map(2).size_global ** 0.5
+    assert worst(np.abs(got[:, 1] - X[:, 0] * np.cos(X[:, 1]))) < h ** 2
+    try:
+        blind = transfer(u, Vf).x.array.reshape(-1, 2)
+    except TransferError:
+        return
+    assert worst(np.abs(blind[:, 1] - X[:, 0] * np.cos(X[:, 1]))) > 0.1
+
+
 @pytest.mark.mpi
 @pytest.mark.fem
 def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
@@ -156,8 +225,13 @@ def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     (["--refine-landed", "1"], "--refine-landed needs --after-snap"),
     (["--refine-landed", "5", "--after-snap"], "--refine-landed must be in [1, 4]"),
     (["--refine-landed", "1", "--after-snap", "--refine-furrows", "1"], "two studies"),
-    (["--refine-landed", "1", "--after-snap", "--domain", "disk"], "needs the half domain"),
+    (["--refine-landed", "1", "--after-snap", "--mesh-kind", "disk"],
+     "computational rectangle"),
+    (["--refine-furrows", "1", "--domain", "disk"], "needs the half domain"),
     (["--refine-landed-where", "cortex"], "--refine-landed-where needs --refine-landed"),
+    (["--refine-landed-dhat", "run"], "--refine-landed-dhat needs --refine-landed"),
+    (["--refine-landed", "1", "--after-snap", "--refine-landed-dhat", "run"],
+     "--refine-landed-dhat run needs --contact ipc"),
 ])
 def test_refine_furrows_options_are_checked(argv, message, tmp_path, capsys):
     from organoid.cli import main

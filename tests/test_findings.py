@@ -309,6 +309,16 @@ def test_the_landing_runs_are_the_listed_commands():
         where = cmd[cmd.index("--refine-landed-where") + 1] \
             if "--refine-landed-where" in cmd else "furrows"
         assert study["options"]["where"] == where
+        dhat = cmd[cmd.index("--refine-landed-dhat") + 1] \
+            if "--refine-landed-dhat" in cmd else "mesh"
+        assert study["options"].get("dhat", "mesh") == dhat
+        barriers = [lv.get("contact_barrier") for lv in study["levels"]]
+        if dhat == "run":  # every level has level 0's barrier, the snap run's
+            assert barriers[0] == snap_info["contact_barrier"]
+            assert all(b["dhat"] == barriers[0]["dhat"] and b["kappa"] == barriers[0]["kappa"]
+                       for b in barriers)
+        elif None not in barriers:  # each mesh its own: dhat shrinks with the cells
+            assert all(b["dhat"] < a["dhat"] for a, b in zip(barriers, barriers[1:]))
         levels = int(cmd[cmd.index("--refine-landed") + 1])
         assert [lv["level"] for lv in study["levels"]] == list(range(levels + 1))
         mine, theirs = study["levels"][0]["landed"], snap_info["after_snap"]["landed"]
@@ -403,6 +413,15 @@ def test_the_landed_states_refinement_study_known_answer(tmp_path):
     [c] = F.landing_convergence(tmp_path)
     assert not c["same_sulci"] and c["increments_shrink_delta_r"] is False
     assert "not the same on every level" in F.landing_text(c)
+    # a level whose landed branch goes back to the radial state has no loop, and says so
+    info["levels"][2]["hysteresis"] = {"g_up": 1.758, "g_down": None, "width": None,
+                                       "g_stable_to": None, "g_radial": 1.68,
+                                       "down_status": "completed"}
+    (d / "landing.json").write_text(json.dumps(info))
+    [c] = F.landing_convergence(tmp_path)
+    assert c["levels"][2]["width"] is None and c["levels"][2]["g_radial"] == 1.68
+    assert ("on level 2 the branch followed down stays stable back to the radial state at "
+            "g = 1.68000") in F.landing_text(c)
 
 
 def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenvalue():
@@ -433,12 +452,42 @@ def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenva
     assert checked > 5000
 
 
+def test_the_two_barriers_of_a_landed_states_refinement_are_compared():
+    """barrier_comparison: the cortex studies of one case with each mesh's barrier and with
+    the run's are paired; the width's change from level 0 splits into the mesh's share
+    (run's barrier) and the barrier's (the difference); furrow studies are not paired."""
+    def study(case, barrier, widths, where="cortex", dhats=None):
+        return {"case": case, "alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
+                "refined": where, "barrier": barrier,
+                "levels": [{"level": k, "sulci": 7, "delta_r": 0.3 + 0.01 * k, "energy": 1.0,
+                            "width": w, "g_down": 1.7 - w, "stable": True,
+                            "dhat": None if dhats is None else dhats[k]}
+                           for k, w in enumerate(widths)]}
+    studies = [study("m", "mesh", [0.05, 0.06, 0.08], dhats=[4e-3, 2e-3, 1e-3]),
+               study("r", "run", [0.05, 0.055], dhats=[4e-3, 4e-3]),
+               study("f", "mesh", [0.05, 0.02], where="furrows")]
+    [m] = F.barrier_comparison(studies)
+    assert m["cases"] == {"mesh": "m", "run": "r"} and m["levels"] == [0, 1]
+    assert m["width"] == {"mesh": [0.05, 0.06], "run": [0.05, 0.055]}
+    [share] = m["share_width"]
+    assert share["mesh"] == pytest.approx(0.005) and share["barrier"] == pytest.approx(0.005)
+    assert m["sulci_agree"]
+    text = F.barrier_text(m)
+    assert "level 1: +0.0050 the mesh, +0.0050 the barrier" in text
+    assert "dhat 4.00e-03, 4.00e-03)" in text
+    assert F.barrier_comparison(studies[:1] + studies[2:]) == []
+    # furrow studies never pair with the cortex study of another barrier
+    assert [x["cases"] for x in F.landing_comparison(studies)] == [
+        {"furrows": "f", "cortex": "m"}]
+
+
 def test_the_two_refinements_of_a_landed_state_are_compared():
     """landing_comparison: studies of one case and mesh refined two ways are paired, their
     sulci level by level compared on the levels both have; a lone study is not."""
     def study(case, where, sulci, mesh="default"):
         return {"case": case, "alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": mesh,
-                "refined": where, "levels": [{"sulci": n, "delta_r": 0.3} for n in sulci]}
+                "refined": where, "barrier": "mesh",
+                "levels": [{"sulci": n, "delta_r": 0.3} for n in sulci]}
     pair = [study("a", "furrows", [7, 5, 2]), study("b", "cortex", [7, 7])]
     [m] = F.landing_comparison(pair + [study("c", "furrows", [3], mesh="coarse")])
     assert m["cases"] == {"furrows": "a", "cortex": "b"} and not m["sulci_agree"]

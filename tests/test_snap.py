@@ -27,6 +27,27 @@ def test_snap_growth_scales_with_the_growth_and_has_a_floor():
     assert SnapOptions().g_snap(2.0) > 2.0
 
 
+def test_the_hysteresis_loop_of_a_landed_branch_followed_down():
+    """hysteresis: the loop ends where the branch followed down loses stability or folds;
+    a fold at (almost) no amplitude is the branch passing through the radial state, the
+    onset of a supercritical wrinkle: no loop; with neither, a bound."""
+    from organoid.drivers.snap import RADIAL_FRACTION, hysteresis
+
+    def down(*events, g_range=(1.7, 1.9)):
+        return {"events": [{"type": t, "g": g, "delta_r": d} for t, g, d in events],
+                "g_range": list(g_range), "status": "completed"}
+    loop = hysteresis(down(("eigenvalue", 1.85, 0.2), ("stability_lost", 1.8, 0.15)),
+                      1.9, 0.25)
+    assert loop["g_down"] == 1.8 and loop["width"] == pytest.approx(0.1)
+    assert loop["g_radial"] is None and loop["g_stable_to"] is None
+    assert hysteresis(down(("fold", 1.82, 0.01)), 1.9, 0.25)["g_down"] == 1.82
+    radial = hysteresis(down(("fold", 1.83, 0.5 * RADIAL_FRACTION * 0.25)), 1.9, 0.25)
+    assert radial["g_radial"] == 1.83
+    assert radial["g_down"] is None and radial["width"] is None
+    bound = hysteresis(down(g_range=(1.75, 1.9)), 1.9, 0.25)
+    assert bound["g_down"] is None and bound["g_stable_to"] == 1.75
+
+
 def test_after_snap_needs_arclength_with_stability():
     with pytest.raises(ConfigError, match="arclength"):
         PostbuckleConfig(Params(0.9, 0.0), 2.0,

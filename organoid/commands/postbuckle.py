@@ -5,8 +5,8 @@ import math
 import sys
 from dataclasses import replace
 
-from ..drivers.adapt import (LANDING_WHERE, AdaptOptions, LandingOptions, NoLandedState,
-                             NoRestartState, adaptive_branch, refined_landings)
+from ..drivers.adapt import (LANDING_DHAT, LANDING_WHERE, AdaptOptions, LandingOptions,
+                             NoLandedState, NoRestartState, adaptive_branch, refined_landings)
 from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.config import (MAX_STEPS, ConfigError, ContinuationConfig, MeshConfig,
                               OutputConfig, PostbuckleConfig, SolverConfig, StudyConfig)
@@ -120,6 +120,11 @@ def add_arguments(p):
     p.add_argument("--refine-landed-where", choices=LANDING_WHERE,
                    help="--refine-landed: refine in windows around the furrows (default) or "
                         "in the whole cortex, which prefers no furrow")
+    p.add_argument("--refine-landed-dhat", choices=LANDING_DHAT,
+                   help="--refine-landed with --contact ipc: the barrier distance of the "
+                        "refined levels, each mesh's own (mesh, the default: dhat shrinks "
+                        "with the cells) or the run's (run: dhat and kappa of level 0 kept, so "
+                        "that the levels differ in the mesh only)")
     p.add_argument("--no-progress", action="store_true", help="no status line or log")
     add_run_dir_options(p)
 
@@ -202,12 +207,13 @@ def config_from_args(args) -> PostbuckleConfig:
     return cfg.with_(output={"out": out})
 
 
-def _check_computational(args, option: str):
-    """Local refinement works on meshes of the computational rectangle only."""
+def _check_computational(args, option: str, disk: bool = False):
+    """Local refinement works on meshes of the computational rectangle only (disk: and
+    on the full disk made of two of them)."""
     if args.mesh_kind not in COMPUTATIONAL_KINDS:
         raise ParameterError(f"{option} needs a mesh of the computational rectangle "
                              f"(--mesh-kind {', '.join(COMPUTATIONAL_KINDS)})")
-    if args.domain != "half":
+    if args.domain != "half" and not disk:
         raise ParameterError(f"{option} needs the half domain (--domain half)")
 
 
@@ -247,8 +253,10 @@ def _levels(study, cfg, opts, nothing_to_refine):
 def landing_options(args) -> LandingOptions | None:
     """The --refine-landed study's options (None: not asked for), validated."""
     if args.refine_landed is None:
-        if args.refine_landed_where is not None:
-            raise ParameterError("--refine-landed-where needs --refine-landed")
+        for flag, value in (("--refine-landed-where", args.refine_landed_where),
+                            ("--refine-landed-dhat", args.refine_landed_dhat)):
+            if value is not None:
+                raise ParameterError(f"{flag} needs --refine-landed")
         return None
     check_int_range(args.refine_landed, "--refine-landed", 1, 4)
     if not args.after_snap:
@@ -258,9 +266,12 @@ def landing_options(args) -> LandingOptions | None:
                              "for one")
     if args.continuation != "arclength":
         raise ParameterError("--refine-landed needs --continuation arclength")
-    _check_computational(args, "--refine-landed")
+    _check_computational(args, "--refine-landed", disk=True)
+    if args.refine_landed_dhat == "run" and args.contact != "ipc":
+        raise ParameterError("--refine-landed-dhat run needs --contact ipc")
     return LandingOptions(levels=args.refine_landed,
-                          where=args.refine_landed_where or LandingOptions.where)
+                          where=args.refine_landed_where or LandingOptions.where,
+                          dhat=args.refine_landed_dhat or LandingOptions.dhat)
 
 
 def run_landings(cfg, opts) -> int:

@@ -26,17 +26,16 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..params import ParameterError
 from ..fem import compat
-from ..fem.mesh import refine_near_surface
+from ..fem.mesh import refine_near_surface, transfer_refined
 from ..fem.observables import CSV_COLUMNS, furrow_angles
 from ..fem.output import write_csv, write_json
-from ..numerics.transfer import transfer
 from .branch import follow_secondary, run_arclength
 from .config import PostbuckleConfig
 from .postbuckle import branch_setup, postbuckle, stroh_threshold
@@ -249,7 +248,7 @@ def _refined(problem, stability, cfg, th, opt, g, everywhere=False):
         windows = [(t - opt.half_width, t + opt.half_width) for t in furrows]
         om = refine_near_surface(problem.om, opt.depth, 1, theta_windows=windows)
     fine, fine_stability, _ = branch_setup(cfg, om, th)
-    _set_state(fine, transfer(problem.w, fine.disc.W).x.array, g)
+    _set_state(fine, transfer_refined(problem.w, fine.disc.W, problem.om, om).x.array, g)
     _destroy(stability)
     return fine, fine_stability, furrows
 
@@ -294,6 +293,11 @@ def _destroy(stability):
 # level: their mesh convergence).
 
 LANDING_WHERE = ("furrows", "cortex")
+# the IPC barrier of the refined levels: "mesh", each level's own mesh-size rule (dhat
+# shrinks with the cells, as on any run); "run", level 0's dhat and kappa kept, so that
+# the levels differ in the discretisation only and the barrier's share of a change is
+# the difference between the two
+LANDING_DHAT = ("mesh", "run")
 
 
 @dataclass(frozen=True)
@@ -304,16 +308,21 @@ class LandingOptions:
     # "furrows": in the windows around the furrows of the landed state; "cortex": the whole
     # cortex (half_width and depth unused), which prefers no furrow
     where: str = "furrows"
+    dhat: str = "mesh"            # LANDING_DHAT
 
     def validate(self):
         if self.where not in LANDING_WHERE:
             raise ParameterError(f"where must be one of {', '.join(LANDING_WHERE)}, got "
                                  f"{self.where!r}")
+        if self.dhat not in LANDING_DHAT:
+            raise ParameterError(f"dhat must be one of {', '.join(LANDING_DHAT)}, got "
+                                 f"{self.dhat!r}")
         return _check_refinement(self, ("half_width", "depth"))
 
 
 class NoLandedState(RuntimeError):
-    """The run has no stable landed state on its own half-domain mesh to refine."""
+    """The run has no stable landed state on its own mesh to refine (a half-domain run
+    whose landing was carried onto the full disk has not)."""
 
 
 @dataclass
@@ -326,6 +335,7 @@ class LandingLevel:
     after_snap: dict              # organoid.drivers.snap.after_snap's record on this mesh
     rows: list = field(default_factory=list)   # the followed landed states (level >= 1)
     wall_time: float = math.nan
+    contact_barrier: dict | None = None         # the level's IPC barrier (None: no contact)
 
     @property
     def status(self) -> str:
@@ -339,7 +349,8 @@ class LandingLevel:
                 "h_min": self.h_min, "furrows": self.furrows, "status": self.status,
                 "g_snap": self.after_snap.get("g_snap"), "landed": landed,
                 "hysteresis": loop, "descent": self.after_snap.get("descent"),
-                "wall_time": self.wall_time, "after_snap": self.after_snap}
+                "wall_time": self.wall_time, "contact_barrier": self.contact_barrier,
+                "after_snap": self.after_snap}
 
 
 class LandingRows:
@@ -364,7 +375,7 @@ class LandingRows:
 
 def refined_landings(config: PostbuckleConfig, options: LandingOptions = LandingOptions(),
                      comm=None, log=None) -> list:
-    """The run `config` (with study.after_snap, on a half domain) as level 0, then its
+    """The run `config` (study.after_snap; half domain or full disk) as level 0, then its
     landed state carried onto `options.levels` meshes refined once more at every level
     around the state's furrows (options.where "cortex": in the whole cortex): on each,
     after_snap from the carried state at the run's g_snap (polish, descent to a stable
@@ -374,10 +385,13 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
     OUT/landing.json (every level's record) are rewritten after every level, so that a
     failure or an interrupt keeps the finished levels; a level whose descent does not land
     on a stable state ends the study.  The descents of level k go to
-    OUT/landing_level<k>/snap_descent.csv."""
+    OUT/landing_level<k>/snap_descent.csv.  options.dhat "run" keeps level 0's IPC
+    barrier (dhat, kappa) on the refined levels instead of each mesh's own."""
     opt = options.validate()
     if not config.study.after_snap:
         raise ParameterError("refining the landed state needs the snap (study.after_snap)")
+    if opt.dhat == "run" and config.study.contact != "ipc":
+        raise ParameterError("keeping the run's barrier (dhat run) needs contact ipc")
     cfg = config
     comm = compat.MPI.COMM_WORLD if comm is None else comm
     out = None if cfg.output.out is None else Path(cfg.output.out)
@@ -393,7 +407,13 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
     problem, stability = run0.problem, None
     snap0 = run0.info.get("after_snap") or {}
     cells, dofs, h = _level_info(problem.om, problem.disc)
-    levels = [LandingLevel(0, cells, dofs, h, [], snap0, wall_time=time.perf_counter() - t0)]
+    levels = [LandingLevel(0, cells, dofs, h, [], snap0, wall_time=time.perf_counter() - t0,
+                           contact_barrier=_barrier(problem))]
+    fine_cfg = cfg
+    if opt.dhat == "run":
+        b = levels[0].contact_barrier
+        fine_cfg = replace(cfg, study=replace(cfg.study, contact_dhat=b["dhat"],
+                                              contact_kappa=b["kappa"]))
 
     def write(status):
         if out is not None:
@@ -414,8 +434,8 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
         _set_state(problem, kept["array"], g_snap)
         for k in range(1, int(opt.levels) + 1):
             t0 = time.perf_counter()
-            problem, stability, furrows = _refined(problem, stability, cfg, th, opt, g_snap,
-                                                   everywhere=opt.where == "cortex")
+            problem, stability, furrows = _refined(problem, stability, fine_cfg, th, opt,
+                                                   g_snap, everywhere=opt.where == "cortex")
             cells, dofs, h = _level_info(problem.om, problem.disc)
             if log:
                 log(f"landed state, level {k}: {cells} cells, {dofs} dofs, h_min {h:.3g}")
@@ -433,7 +453,7 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
             finally:
                 start.destroy()
             level = LandingLevel(k, cells, dofs, h, furrows, info, rows.rows,
-                                 time.perf_counter() - t0)
+                                 time.perf_counter() - t0, _barrier(problem))
             levels.append(level)
             write("running")
             if level.status != "landed" or rows.landed is None:
@@ -443,6 +463,10 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
 
     _run_study(run_levels, write, lambda: _destroy(stability))
     return levels
+
+
+def _barrier(problem) -> dict | None:
+    return None if problem.contact is None else problem.contact.describe()
 
 
 def write_landings(out, cfg, opt, levels, status, comm):
@@ -458,5 +482,5 @@ def write_landings(out, cfg, opt, levels, status, comm):
 
 
 __all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "write_study", "NoRestartState",
-           "ROW_KEYS", "LANDING_WHERE", "LandingOptions", "LandingLevel", "NoLandedState",
-           "refined_landings", "write_landings"]
+           "ROW_KEYS", "LANDING_WHERE", "LANDING_DHAT", "LandingOptions", "LandingLevel",
+           "NoLandedState", "refined_landings", "write_landings"]

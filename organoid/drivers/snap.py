@@ -13,8 +13,9 @@ state (stable, negative_directions, delta_r, energy, m_dominant, sulci), the two
 branches (status, events, g_range) and the hysteresis loop {g_up: g_snap, g_down: where the
 landed branch loses stability going down (None: not within the run), width, g_stable_to: the
 lowest g the landed branch was followed to without losing stability (when g_down is None),
-down_status}.  The descent's steps
-(not equilibria) go to OUT/snap_descent.csv, never into observables.csv.
+g_radial: where it passes through the radial state instead (no loop), down_status}.
+The descent's steps (not equilibria) go to OUT/snap_descent.csv, never into
+observables.csv.
 
 On the half domain a descent that lands on a state unstable in the antisymmetric sector
 goes on on the full disk (organoid.drivers.landing.settle); the landed state is then
@@ -38,6 +39,11 @@ LANDED_UP, LANDED_DOWN = 2, 3
 # going up in g the landed state is followed to study.secondary_stop_delta_r, and at least
 # this far past its own delta_r (a landing deeper than that stop is followed too)
 LANDED_UP_DELTA_R = 0.05
+# A fold of the landed branch going down at a delta_r below this fraction of the landed
+# state's is the branch passing through the radial state (|delta_r| turns there): the
+# landed state lies on a wrinkle that grows continuously from its onset, and going down it
+# returns to the radial state without a jump: no hysteresis loop
+RADIAL_FRACTION = 1e-3
 
 
 @dataclass(frozen=True)
@@ -161,17 +167,27 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
     finally:
         landed.destroy()
         recorder.branch = 0
-    down = info["branches"]["down"]
-    g_down = next((e["g"] for e in down["events"] if e["type"] in ("stability_lost", "fold")),
-                  None)
-    # without a loss going down: the landed state stays stable at least to where the
-    # followed branch ended (g_stable_to), a bound of the loop, not its end
-    info["hysteresis"] = {"g_up": g_snap, "g_down": g_down,
-                          "width": None if g_down is None else g_snap - g_down,
-                          "g_stable_to": None if g_down is not None or not down["g_range"]
-                          else down["g_range"][0],
-                          "down_status": down["status"]}
+    info["hysteresis"] = hysteresis(info["branches"]["down"], g_snap, last["delta_r"])
     return info
 
 
-__all__ = ["SnapOptions", "after_snap", "LANDED_UP", "LANDED_DOWN"]
+def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
+    """The loop of a landed state (at g_snap, delta_r) from its branch followed down: g_down
+    where it loses stability or folds (the organoid jumps there), width g_snap - g_down;
+    without either, g_stable_to, the lowest g it was followed to stable (a bound of the
+    loop, not its end); g_radial where it passes through the radial state instead (no
+    loop: RADIAL_FRACTION)."""
+    end = next((e for e in down["events"] if e["type"] in ("stability_lost", "fold")), None)
+    radial = end is not None and end["type"] == "fold" and \
+        abs(end["delta_r"]) < RADIAL_FRACTION * abs(delta_r)
+    g_down = None if end is None or radial else end["g"]
+    return {"g_up": g_snap, "g_down": g_down,
+            "width": None if g_down is None else g_snap - g_down,
+            "g_stable_to": None if end is not None or not down["g_range"]
+            else down["g_range"][0],
+            "g_radial": end["g"] if radial else None,
+            "down_status": down["status"]}
+
+
+__all__ = ["SnapOptions", "after_snap", "hysteresis", "LANDED_UP", "LANDED_DOWN",
+           "RADIAL_FRACTION"]

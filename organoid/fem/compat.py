@@ -118,6 +118,15 @@ def cell_diameters(mesh, cells):
     return cm.h(cpp_mesh(mesh), mesh.topology.dim, np.asarray(cells, dtype=np.int32))
 
 
+def entity_nodes(mesh, dim, entities):
+    """The geometry nodes (n, vertices per entity) of mesh entities of dimension dim
+    (dolfinx.cpp.mesh.entities_to_geometry, unoriented)."""
+    import dolfinx.cpp.mesh as cm
+    import numpy as np
+    return cm.entities_to_geometry(cpp_mesh(mesh), dim, np.asarray(entities, dtype=np.int32),
+                                   False)
+
+
 def midpoints(mesh, dim, entities):
     """Midpoints (n, 3) of mesh entities (0.5: dolfinx.mesh.compute_midpoints)."""
     return dolfinx.mesh.compute_midpoints(mesh, dim, entities)

@@ -184,15 +184,16 @@ def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
     refined `levels` times (DOLFINx `refine`, marked edges: conforming, no hanging nodes;
     redistribute=False, so that every child stays on its parent's rank, which
     organoid.numerics.transfer relies on), and the tags are recomputed from the geometry.
-    Computational (polar and gmsh) meshes only.  Collective."""
+    Computational meshes only: the half rectangle, or the full disk (whose Theta windows
+    then lie in [0, 2 pi)).  Collective."""
     import dolfinx.mesh as dm
-    if not om.computational or om.full:
-        raise ParameterError("refine_near_surface needs a mesh of the computational rectangle "
-                             "(the half domain)")
+    if not om.computational:
+        raise ParameterError("refine_near_surface needs a computational mesh ((R, Theta) "
+                             "coordinates: the half rectangle or the full disk)")
     if not (0 < depth <= 1) or int(levels) != levels or levels < 1:
         raise ParameterError(f"need 0 < depth <= 1 and an integer levels >= 1, got "
                              f"{depth!r}, {levels!r}")
-    windows = list(theta_windows) if theta_windows is not None else [(-1.0, 4.0)]
+    windows = list(theta_windows) if theta_windows is not None else [(-1.0, 7.0)]
     if any(not (lo < hi) for lo, hi in windows):
         raise ParameterError(f"each Theta window needs lo < hi, got {windows!r}")
     aR = om.spec.alpha_R
@@ -200,8 +201,9 @@ def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
 
     def marked(x):
         inside = np.zeros(x.shape[1], dtype=bool)
-        for lo, hi in windows:
-            inside |= (x[1] >= lo - 1e-12) & (x[1] <= hi + 1e-12)
+        for lo, hi in windows:  # a window across Theta = 0 of the full disk too
+            for t in (x[1], x[1] + 2 * np.pi, x[1] - 2 * np.pi):
+                inside |= (t >= lo - 1e-12) & (t <= hi + 1e-12)
         return (x[0] >= r0 - 1e-12) & inside
 
     mesh = om.mesh
@@ -210,13 +212,71 @@ def refine_near_surface(om: OrganoidMesh, depth: float, levels: int = 1,
         cells = dm.locate_entities(mesh, tdim, marked)
         mesh.topology.create_entities(1)
         edges = dm.compute_incident_entities(mesh, cells, tdim, 1)
-        mesh = dm.refine(mesh, edges, redistribute=False)
+        mesh = _refine_glued(mesh, edges) if om.full else \
+            dm.refine(mesh, edges, redistribute=False)
     cell_tags, facet_tags = _tag(mesh, aR)
     record = (float(depth), int(levels))
     if theta_windows is not None:
         record += ([[float(lo), float(hi)] for lo, hi in windows],)
-    return OrganoidMesh(mesh, cell_tags, facet_tags, om.spec, computational=True,
-                        refinement=record)
+    if not om.full:
+        return OrganoidMesh(mesh, cell_tags, facet_tags, om.spec, computational=True,
+                            refinement=record)
+    fine = OrganoidMesh(mesh, cell_tags, facet_tags, om.spec, computational=True,
+                        refinement=record, seam=_seam_cells(mesh))
+    fine.xi = _true_coordinates(fine)
+    return fine
+
+
+def _annulus(polar):
+    """The points (R, Theta) (n, 2) at (1 + R) e^{i Theta}: an embedding of the disk's
+    computational coordinates without the cut at Theta = 0 (and without R = 0 collapsed)."""
+    return (1.0 + polar[:, :1]) * np.column_stack([np.cos(polar[:, 1]), np.sin(polar[:, 1])])
+
+
+def _refine_glued(mesh, edges):
+    """dolfinx refine (redistribute=False) of the full disk's glued mesh at `edges`, every
+    new vertex at the (R, Theta) midpoint of its edge.  Refined in the glued coordinates
+    themselves, an edge across Theta = 0 (from 0 to 2 pi - h) would get its midpoint at
+    Theta ~ pi; so the mesh is refined in the annulus embedding, where no edge crosses a
+    cut, and each vertex of the refined mesh is then matched (to round-off) with an old
+    vertex or with the chord midpoint of an old edge, and given its (R, Theta)."""
+    import dolfinx.mesh as dm
+    from scipy.spatial import cKDTree
+    geo = mesh.geometry.x
+    polar = geo[:, :2].copy()
+    mesh.topology.create_entities(1)
+    imap = mesh.topology.index_map(1)
+    all_edges = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+    ends = polar[compat.entity_nodes(mesh, 1, all_edges)]   # (n, 2 ends, 2)
+    T = ends[:, :, 1].copy()
+    across = np.abs(T[:, 0] - T[:, 1]) > np.pi       # an edge of the glue: its 0 is 2 pi
+    T[across] = np.where(T[across] < _ON_AXIS, 2 * np.pi, T[across])
+    mid = np.column_stack([ends[:, :, 0].mean(axis=1), np.mod(T.mean(axis=1), 2 * np.pi)])
+    chord = 0.5 * (_annulus(ends[:, 0]) + _annulus(ends[:, 1]))
+    known = np.vstack([polar, mid])
+    tree = cKDTree(np.vstack([_annulus(polar), chord]))
+    geo[:, :2] = _annulus(polar)
+    try:
+        fine = dm.refine(mesh, edges, redistribute=False)
+    finally:
+        geo[:, :2] = polar
+    x = fine.geometry.x
+    dist, which = tree.query(x[:, :2])
+    if x.shape[0] and float(np.max(dist)) > 1e-9:
+        raise RuntimeError("refining the full disk: a new vertex matches no old vertex or "
+                           f"edge midpoint (distance {float(np.max(dist)):.3g})")
+    x[:, :2] = known[which]
+    x[np.abs(x[:, 1] - 2 * np.pi) < _ON_AXIS, 1] = 0.0
+    return fine
+
+
+def _seam_cells(mesh):
+    """The local cells of the full disk across the glued line Theta = 0 (2 pi)."""
+    geo = mesh.geometry.x
+    nodes = mesh.geometry.dofmap.array.reshape(-1, 3)
+    T = geo[nodes, 1]
+    return np.nonzero((np.min(T, axis=1) < _ON_AXIS)
+                      & (np.max(T, axis=1) > np.pi))[0].astype(np.int32)
 
 
 # Cells per circumferential wavelength asked for by resolve_mode.  The cross-validation
@@ -355,12 +415,8 @@ def _disk_mesh(spec: MeshSpec, comm) -> OrganoidMesh:
     domain = ufl.Mesh(ufl.VectorElement("Lagrange", ufl.triangle, 1))
     mesh = dm.create_mesh(comm, cells, x, domain)
     cell_tags, facet_tags = _tag(mesh, spec.alpha_R)
-    geo = mesh.geometry.x
-    nodes = mesh.geometry.dofmap.array.reshape(-1, 3)
-    T = geo[nodes, 1]
-    seam = np.nonzero((np.min(T, axis=1) < _ON_AXIS) & (np.max(T, axis=1) > np.pi))[0]
     om = OrganoidMesh(mesh, cell_tags, facet_tags, spec, computational=True,
-                      seam=seam.astype(np.int32))
+                      seam=_seam_cells(mesh))
     om.xi = _true_coordinates(om)
     return om
 
@@ -394,6 +450,33 @@ def interpolate(f, values, om: OrganoidMesh, cells=None):
         seam = om.seam if cells is None else np.intersect1d(om.seam, cells).astype(np.int32)
         with unwrapped(om):
             f.interpolate(values, cells=seam)
+
+
+def transfer_refined(w, V, om_from: OrganoidMesh, om_to: OrganoidMesh):
+    """organoid.numerics.transfer.transfer of w (on om_from) onto V (on om_to, a
+    refine_near_surface of om_from), right on the full disk's seam too: there the cells
+    whose true midpoint has Theta < pi are carried in the glued coordinates from parents
+    off the seam, the rest in the unwrapped ones (glued vertices at 2 pi) from parents
+    that do not touch the glue from the other side (Theta near 0), so that every cell is
+    carried in coordinates that are true on it and on its parent."""
+    from ..numerics.transfer import transfer
+    if om_from.seam is None:
+        return transfer(w, V)
+    mesh = om_to.mesh
+    tdim = mesh.topology.dim
+    imap = mesh.topology.index_map(tdim)
+    cells = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+    mid = compat.midpoints(mesh, tdim, cells)[:, 1]
+    with unwrapped(om_to):  # the seam cells' true midpoints
+        mid[om_to.seam] = compat.midpoints(mesh, tdim, om_to.seam)[:, 1]
+    low, high = cells[mid < np.pi], cells[mid >= np.pi]
+    nodes = om_from.mesh.geometry.dofmap.array.reshape(-1, 3)
+    glued = np.nonzero(np.min(np.abs(om_from.mesh.geometry.x[nodes, 1]), axis=1)
+                       < _ON_AXIS)[0]
+    first = np.setdiff1d(glued, om_from.seam)    # the glue's other side: Theta in [0, h]
+    out = transfer(w, V, cells=low, exclude=om_from.seam)
+    with unwrapped(om_from), unwrapped(om_to):
+        return transfer(w, V, cells=high, exclude=first, out=out)
 
 
 def dof_coordinates(V, om: OrganoidMesh):
