@@ -36,6 +36,8 @@ STEM = "morphology_map"
 # the state of a cell: (key, legend text, marker of a cell without a landed state)
 STATES = [
     ("landed", "landed on a stable state", None),
+    ("slid", "the snap only slid the pattern around the circle: the mesh's, not a new state",
+     "D"),
     ("not_landed", "the descent after the snap did not end on a stable state", "v"),
     ("no_snap", "no snap computed", "o"),
     ("nothing_to_snap", "stable to the end of its branch: nothing to snap from", "P"),
@@ -44,7 +46,7 @@ STATES = [
     ("run_failed", "the run failed: no finding", "X"),
     ("missing", "not run", "."),
 ]
-SHORT = {"not_landed": "descent did\nnot land", "no_snap": "no snap\ncomputed",
+SHORT = {"slid": "pattern slid\n(the mesh's)", "not_landed": "descent did\nnot land", "no_snap": "no snap\ncomputed",
          "nothing_to_snap": "nothing to\nsnap from", "half_disk_only": "half-disk\nonly",
          "unstable_at_start": "first state\nunstable", "run_failed": "run failed",
          "missing": "not run"}
@@ -64,6 +66,11 @@ def state_of(c: dict) -> tuple[str, str]:
     """(state key, reason) of a case: 'landed' with an empty reason, else why not."""
     a = c.get("after_snap")
     if a:
+        move = a.get("move") or {}
+        if a.get("stable") and a.get("stability") == "stable" and move.get("slide"):
+            return "slid", (f"the descent after the snap only slid the pattern by "
+                            f"{move['shift_cells']:.2f} of a cell, the energy lowered by "
+                            f"{move['energy_drop_relative']:.1e} of itself")
         if a.get("stable") and a.get("stability") == "stable":
             return "landed", ""
         return "not_landed", (f"the descent after the snap ended on a state that is "

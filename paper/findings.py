@@ -258,6 +258,7 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
             if steps else {}
         return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"), **touch,
                 "domain": run_domain(_json(d / "run.json") or {}),
+                "move": descent_move(steps, _json(d / "run.json") or {}),
                 "g": snap.get("g_snap"), "g_loss": snap.get("g_loss"), "at": snap.get("at"),
                 **snap["landed"],
                 "stability": "stable" if snap["landed"].get("stable") else "unstable",
@@ -278,6 +279,56 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
                 else "unknown", "row": len(rows) - 1 if rows else None}, None
     return None, ("no relax run for this case (organoid relax, or postbuckle --after-snap): "
                   "the state after the snap is not computed")
+
+
+# A descent that lowers the energy by less than this fraction, keeps delta_r to
+# SLIDE_DELTA_R and its wavenumber, and moves the pattern around the circle by at most a
+# cell has found the pattern rotated on the mesh, not another state: the continuum's energy
+# does not change under a rotation; the mesh's cells make it a small periodic potential
+SLIDE_ENERGY, SLIDE_DELTA_R = 1e-6, 0.01
+
+
+def descent_move(steps: list[dict], info: dict) -> dict | None:
+    """What the descent after the snap did to the state (its first and last steps, rows of
+    snap_descent.csv): the relative energy drop, delta_r before and after, the wavenumber,
+    the shift of the pattern's ridge around the circle (modulo the pattern's period 2 pi /
+    m) in cells of the mesh, and whether that makes it a slide (SLIDE_ENERGY)."""
+    if len(steps) < 2:
+        return None
+    from organoid.fem.mesh import theta_cells
+    first, last = steps[0], steps[-1]
+    e0, e1 = _float(first.get("energy_num")), _float(last.get("energy_num"))
+    r0, r1 = _float(first.get("delta_r")), _float(last.get("delta_r"))
+    t0, t1 = _float(first.get("theta_ridge")), _float(last.get("theta_ridge"))
+    m0, m1 = _float(first.get("m_dominant")), _float(last.get("m_dominant"))
+    mesh = info.get("mesh") or {}
+    if None in (e0, e1, r0, r1, t0, t1, m0, m1) or not m1 or "resolution" not in mesh:
+        return None
+    full = run_domain(info) == "disk"
+    cell = (2 * math.pi if full else math.pi) / theta_cells(
+        mesh["resolution"], mesh.get("resolve_mode"), full=full)
+    period = 2 * math.pi / m1
+    shift = abs((t1 - t0 + period / 2) % period - period / 2)
+    drop = (e0 - e1) / abs(e0) if e0 else None
+    slide = (drop is not None and drop < SLIDE_ENERGY and m0 == m1
+             and abs(r1 - r0) <= SLIDE_DELTA_R * abs(r0) and 0 < shift <= cell * 1.001)
+    return {"energy_drop_relative": drop, "delta_r": [r0, r1], "m": [int(m0), int(m1)],
+            "ridge_shift": shift, "cell": cell, "shift_cells": shift / cell,
+            "slide": bool(slide)}
+
+
+def slide_text(move: dict | None) -> str:
+    """The sentence on a descent that only slid the pattern (descent_move), else ''."""
+    if not move or not move.get("slide"):
+        return ""
+    r0, r1 = move["delta_r"]
+    return (f" The descent only slid the pattern around the circle, by "
+            f"{move['shift_cells']:.2f} of a cell of the mesh, lowering the energy by "
+            f"{move['energy_drop_relative']:.1e} of itself (delta_r {r0:.4f} to {r1:.4f}, "
+            f"m = {move['m'][1]} kept): the landed state is the state it left, rotated.  "
+            "The loss of stability it came from moved the pattern, not its shape: on the "
+            "mesh a rotation costs energy (its cells are no continuum), in the continuum it "
+            "costs none, so that this snap is the mesh's, not the organoid's.")
 
 
 def branch_contact(rows: list[dict], domain: str = "half") -> dict | None:
@@ -674,8 +725,13 @@ def _landed_ends(after_snap: dict) -> dict:
     """Where the landed branch followed up and down in g loses stability, and how (the
     event there: fold, or the bifurcation's sector), from the after-snap record."""
     out = {}
+    radial = (after_snap.get("hysteresis") or {}).get("g_radial")
     for way in ("up", "down"):
         events = ((after_snap.get("branches") or {}).get(way) or {}).get("events", [])
+        through = next((e for e in events if way == "down" and radial is not None
+                        and e["type"] == "fold" and e["g"] == radial), None)
+        if through is not None:  # past the radial state it is the mirror image's branch
+            events = [e for e in events if e["s"] < through["s"]]
         e = next((e for e in events if e["type"] == "stability_lost"), None)
         out[f"g_{way}_lost"] = None if e is None else e["g"]
         out[f"{way}_lost_at"] = None if e is None else (
@@ -1014,7 +1070,8 @@ def answer_markdown(data: dict) -> str:
                      f"({a.get('stability')}), {a.get('sulci')} sulci (furrows deeper than "
                      f"the mean radius; wavenumber m = {a.get('m_dominant')}){touch}{cortex} "
                      f"({a.get('run')}"
-                     + (", on the full disk" if a.get("domain") == "disk" else "") + ").")
+                     + (", on the full disk" if a.get("domain") == "disk" else "") + ")."
+                     + slide_text(a.get("move")))
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
     for r in reasons:
@@ -1093,6 +1150,7 @@ def answer_markdown(data: dict) -> str:
                  f"g = " + " / ".join(_n(v) for v in m["g_stable_to"]) + ".")
     if data.get("landing_convergence"):
         L += ["", "## After the snap: the landed state on refined meshes", ""]
+        L += landing_table(data["landing_convergence"]) + [""]
     for c in data.get("landing_convergence", []):
         L.append(f"* {landing_text(c)}")
     for m in data.get("landing_comparison", []):
@@ -1169,6 +1227,62 @@ def landing_text(c: dict) -> str:
                       "state lies on the wrinkle grown from the onset continuously)"
                       for v in lv if v.get("g_radial") is not None)
             + ".")
+
+
+# the last refinement changes a number by at most this fraction of it: resolved
+RESOLVED_DELTA_R, RESOLVED_WIDTH = 0.01, 0.1
+
+
+def resolved(values: list, fraction: float) -> bool | None:
+    """Whether the last two levels' values agree to `fraction` of the last (None: fewer
+    than two, or one of them missing)."""
+    if len(values) < 2 or values[-1] is None or values[-2] is None:
+        return None
+    return abs(values[-1] - values[-2]) <= fraction * abs(values[-1])
+
+
+def level_widths(c: dict) -> list:
+    """The loop width of every level of a study (0 where its landed branch goes back to the
+    radial state: no loop)."""
+    return [0.0 if v.get("g_radial") is not None else v["width"] for v in c["levels"]]
+
+
+def resolved_sentence(studies: list[dict]) -> str:
+    """How many of the refinement studies of the landed state resolve its delta_r and its
+    loop width (the README)."""
+    cortex = [c for c in studies if c["refined"] == "cortex" and c.get("barrier") != "run"]
+    dr = [c["case"] for c in cortex
+          if resolved([v["delta_r"] for v in c["levels"]], RESOLVED_DELTA_R)]
+    w = [c["case"] for c in cortex if resolved(level_widths(c), RESOLVED_WIDTH)]
+    return (f"Of the {len(cortex)} landed states refined in the whole cortex, the last "
+            f"refinement moves delta_r by at most {RESOLVED_DELTA_R:.0%} in {len(dr)} and "
+            f"the hysteresis width by at most {RESOLVED_WIDTH:.0%} in {len(w)}"
+            + (f" ({', '.join(f'`{n}`' for n in w)})" if w else "") + "; the table is on "
+            "the answer page.")
+
+
+def landing_table(studies: list[dict]) -> list[str]:
+    """The refinement studies of the landed state, one row each (the answer page)."""
+    def seq(c, key, fmt):
+        return ", ".join("-" if v[key] is None else format(v[key], fmt) for v in c["levels"])
+
+    def mark(ok):
+        return {True: "yes", False: "no", None: "-"}[ok]
+    L = [f"The last refinement resolves delta_r when it changes it by at most "
+         f"{RESOLVED_DELTA_R:.0%}, the loop width by at most {RESOLVED_WIDTH:.0%}; a level "
+         "whose landed branch goes back to the radial state has no loop (0 here).", "",
+         "| case | refined | dofs | sulci | delta_r | resolved | loop width | resolved | "
+         "loses stability going up at g |", "|---|---|---|---|---|---|---|---|---|"]
+    for c in studies:
+        widths = level_widths(c)
+        width = ", ".join("-" if w is None else f"{w:.4f}" for w in widths)
+        how = c["refined"] + (", run's barrier" if c.get("barrier") == "run" else "")
+        L.append(f"| `{c['case']}` | {how} | {seq(c, 'dofs', 'd')} | {seq(c, 'sulci', 'd')} "
+                 f"| {seq(c, 'delta_r', '.4f')} "
+                 f"| {mark(resolved([v['delta_r'] for v in c['levels']], RESOLVED_DELTA_R))} "
+                 f"| {width} | {mark(resolved(widths, RESOLVED_WIDTH))} "
+                 f"| {seq(c, 'g_up_lost', '.5f')} |")
+    return L
 
 
 def barrier_text(m: dict) -> str:
@@ -1251,6 +1365,8 @@ def readme_markdown(data: dict) -> str:
     L += [f"* {case_sentence(c)}" for c in data["cases"] if "presets" in c["sets"]]
     L += [f"* {landing_short(c)}" for c in data.get("landing_convergence", [])
           if c["mesh"] == "default"]
+    if data.get("landing_convergence"):
+        L.append(f"* {resolved_sentence(data['landing_convergence'])}")
     counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
     L += ["", f"Over all {len(data['cases'])} cases: {counts}. Every case, the comparisons "
           "and the figures: [the answer past the threshold](docs/results/answer.md)."]

@@ -452,6 +452,56 @@ def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenva
     assert checked > 5000
 
 
+def test_a_descent_that_only_slides_the_pattern_is_told_apart():
+    """descent_move: the pattern's ridge moved by half a cell (84 cells around the coarse
+    full disk at m = 3), the energy and delta_r all but unchanged: a slide, said so; a
+    descent that deepens the pattern is none, nor one that moves it by more than a cell."""
+    import math
+    from organoid.fem.mesh import theta_cells
+    cell = 2 * math.pi / theta_cells("coarse", 3, full=True)
+    info = {"mesh": {"resolution": "coarse", "resolve_mode": 3, "domain": "disk"}}
+
+    def step(e, dr, ridge, m=3):
+        return {"energy_num": str(e), "delta_r": str(dr), "theta_ridge": str(ridge),
+                "m_dominant": str(m)}
+    start = step(1.8696946, 0.2463, 0.0)
+    move = F.descent_move([start, step(1.8696945, 0.2464, 4 * math.pi / 3 + cell / 2)], info)
+    assert move["slide"] and move["shift_cells"] == pytest.approx(0.5)
+    assert move["energy_drop_relative"] == pytest.approx(1e-7 / 1.8696946)
+    assert "by 0.50 of a cell of the mesh" in F.slide_text(move)
+    deeper = F.descent_move([start, step(1.86, 0.30, cell / 2)], info)
+    assert not deeper["slide"] and F.slide_text(deeper) == ""
+    far = F.descent_move([start, step(1.8696945, 0.2464, 3 * cell)], info)
+    assert not far["slide"]
+    assert F.descent_move([start], info) is None
+
+
+def test_the_landing_table_says_what_the_last_refinement_resolved():
+    """landing_table: one row per study; delta_r resolved when the last refinement moves it
+    by 1 % at most, the width by 10 %; a level back at the radial state has no loop."""
+    def study(case, drs, widths, radial=()):
+        return {"case": case, "refined": "cortex", "barrier": "mesh",
+                "levels": [{"dofs": 10 * (k + 1), "sulci": 5, "delta_r": dr, "width": w,
+                            "g_radial": 1.88 if k in radial else None, "g_up_lost": None}
+                           for k, (dr, w) in enumerate(zip(drs, widths))]}
+    rows = F.landing_table([study("a", [0.1, 0.12, 0.1205], [0.02, 0.03, 0.031]),
+                            study("b", [0.2, 0.25], [0.01, None], radial=(1,)),
+                            study("c", [0.2, 0.25], [0.01, 0.02])])
+    a, b, c = rows[-3:]
+    assert a.startswith("| `a` |") and "| 0.1000, 0.1200, 0.1205 | yes |" in a
+    assert "| 0.0200, 0.0300, 0.0310 | yes |" in a
+    assert "| 0.2000, 0.2500 | no | 0.0100, 0.0000 | no |" in b
+    assert "| 0.0100, 0.0200 | no |" in c
+    assert F.resolved([0.1, None], 0.1) is None and F.resolved([1.0], 0.1) is None
+    # the README's count: cortex studies with each mesh's barrier only
+    same = study("d", [0.1, 0.1], [0.02, 0.02])
+    same["barrier"] = "run"
+    text = F.resolved_sentence([study("a", [0.1, 0.12, 0.1205], [0.02, 0.03, 0.031]),
+                                study("b", [0.2, 0.25], [0.01, None], radial=(1,)), same])
+    assert text.startswith("Of the 2 landed states refined in the whole cortex")
+    assert "by at most 1% in 1 and the hysteresis width by at most 10% in 1 (`a`)" in text
+
+
 def test_the_two_barriers_of_a_landed_states_refinement_are_compared():
     """barrier_comparison: the cortex studies of one case with each mesh's barrier and with
     the run's are paired; the width's change from level 0 splits into the mesh's share

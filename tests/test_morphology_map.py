@@ -25,13 +25,18 @@ def test_the_table_is_findings_json():
     grid = [c for c in DATA["cases"] if "grid" in c["sets"]]
     presets = [c for c in DATA["cases"] if "presets" in c["sets"]]
     assert {r["case"] for r in rows} == {c["case"] for c in grid + presets}
-    assert sum(r["state"] == "landed" for r in rows) == sum(
+    assert sum(r["state"] in ("landed", "slid") for r in rows) == sum(
         1 for c in grid + presets if (c["after_snap"] or {}).get("stability") == "stable")
     for r in rows:
         c = by[r["case"]]
         assert (r["alpha_R"], r["alpha_gamma"]) == (c["alpha_R"], c["alpha_gamma"])
         a = c["after_snap"]
-        if r["state"] == "landed":
+        # a descent that only slid the pattern (findings descent_move) is no new state
+        assert (r["state"] == "slid") == bool(((a or {}).get("move") or {}).get("slide")
+                                              and (a or {}).get("stability") == "stable")
+        if r["state"] == "slid":
+            assert a["stable"] and "only slid the pattern" in r["reason"]
+        elif r["state"] == "landed":
             assert a["stable"] and r["reason"] == ""
             for key in ("m_dominant", "sulci", "delta_r", "contact_pairs", "min_distance",
                         "thickness_furrow", "thickness_ridge", "domain", "run"):
