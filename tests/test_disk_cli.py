@@ -29,7 +29,6 @@ def shared_tmp(tmp_path):
     (["--domain", "disk", "--contact", "symmetry"], "--contact"),
     (["--domain", "disk", "--mesh-kind", "gmsh"], "--domain"),
     (["--domain", "disk", "--mesh-kind", "polar-right"], "--domain"),
-    (["--domain", "disk", "--refine-surface", "0.3", "1"], "--domain"),
     (["--domain", "disk", "--continuation", "arclength", "--refine-furrows", "1"],
      "--refine-furrows"),
     (["--domain", "ring"], "--domain"),
@@ -44,11 +43,12 @@ def test_mesh_config_validates_the_domain():
     from organoid.drivers.config import ConfigError, MeshConfig
     assert MeshConfig().domain == "half"
     assert MeshConfig(domain="disk").domain == "disk"
-    for kw in ({"domain": "ring"}, {"domain": "disk", "kind": "gmsh"},
-               {"domain": "disk", "refine_surface": (0.3, 1)}):
+    for kw in ({"domain": "ring"}, {"domain": "disk", "kind": "gmsh"}):
         with pytest.raises(ConfigError) as e:
             MeshConfig(**kw)
         assert e.value.field == "mesh.domain"
+    # the full disk is refined near the surface as the half rectangle and its mirror
+    assert MeshConfig(domain="disk", refine_surface=(0.3, 1)).refine_surface == (0.3, 1)
 
 
 def _fake_source(folder, domain: str, kind: str = "polar"):

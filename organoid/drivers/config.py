@@ -89,13 +89,9 @@ class MeshConfig:
                 raise ConfigError("mesh.refine_surface", "needs a mesh of the computational "
                                   f"rectangle ({', '.join(COMPUTATIONAL_KINDS)})")
         _choice("mesh.domain", self.domain, DOMAINS)
-        if self.domain == "disk":
-            if self.kind != "polar":
-                raise ConfigError("mesh.domain", f"disk needs the mesh kind polar, got "
-                                                 f"{self.kind!r}")
-            if self.refine_surface:
-                raise ConfigError("mesh.domain", "disk is not refined near the surface (the "
-                                                 "refinement works on the half domain)")
+        if self.domain == "disk" and self.kind != "polar":
+            raise ConfigError("mesh.domain", f"disk needs the mesh kind polar, got "
+                                             f"{self.kind!r}")
 
 
 @dataclass(frozen=True)
