@@ -620,15 +620,21 @@ def landing_convergence(runs: Path) -> list[dict]:
         levels = []
         for lv in info["levels"]:
             a = lv.get("after_snap") or {}
-            landed = lv.get("landed") or {}
-            loop = lv.get("hysteresis") or {}
             desc = lv.get("descent") or {}
+            # a level whose descent did not land has no landed state: its last descent
+            # step is no finding
+            ok = lv["status"] == "landed"
+            landed = (lv.get("landed") or {}) if ok else {"stable": False}
+            loop = (lv.get("hysteresis") or {}) if ok else {}
+            if not ok:
+                a = {k: v for k, v in a.items() if k not in ("branches", "hysteresis")}
             levels.append({"level": lv["level"], "cells": lv["cells"], "dofs": lv["dofs"],
                            "h_min": lv["h_min"], "status": lv["status"],
                            "g_snap": lv.get("g_snap"),
                            "start_polished": a.get("start_polished"),
                            "descent_steps": desc.get("steps"),
                            "descent_status": desc.get("status"),
+                           "descent_message": desc.get("message") or "",
                            **{k: landed.get(k) for k in LANDED_KEYS},
                            **_landed_ends(a),
                            "g_down": loop.get("g_down"), "width": loop.get("width"),
@@ -652,7 +658,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "status": info["status"], "source": "landing.json",
                     "levels": levels,
                     "all_stable": all(v["stable"] for v in levels),
-                    "same_sulci": len(set(sulci)) == 1,
+                    "same_sulci": None if None in sulci else len(set(sulci)) == 1,
                     "increments_delta_r": inc("delta_r"), "increments_energy": inc("energy"),
                     "increments_width": inc("width"),
                     "increments_shrink_delta_r": shrink(inc("delta_r")),
@@ -1171,6 +1177,9 @@ def answer_markdown(data: dict) -> str:
     return "\n".join(L)
 
 
+SAME = {True: "the same", False: "not the same", None: "not known (a level did not land)"}
+
+
 def landing_text(c: dict) -> str:
     """One case of the landed state's refinement study in words."""
     lv = c["levels"]
@@ -1183,7 +1192,10 @@ def landing_text(c: dict) -> str:
     def incs(key, digits=1):
         return ", ".join("-" if x is None else f"{x:+.{digits}e}" for x in c[key])
 
-    stable = ", ".join("stable" if v["stable"] else "not stable" for v in lv)
+    stable = ", ".join("stable" if v["stable"] else "not stable" if v["status"] == "landed"
+                       else f"not landed (the descent {v['descent_status']}"
+                       + (f": {v['descent_message']}" if v["descent_message"] else "") + ")"
+                       for v in lv)
 
     def at(way):
         return ", ".join(v[f"{way}_lost_at"] or "-" for v in lv)
@@ -1210,8 +1222,7 @@ def landing_text(c: dict) -> str:
             f"{', '.join(str(v['level']) for v in lv)} ({seq('dofs')} dofs, h_min "
             f"{seq('h_min', 4)}; study {c['status']}): at g = {_n(lv[0]['g_snap'])} the "
             f"landed state is {stable}; the carried state is {polished or '-'} on the refined "
-            f"meshes; sulci {seq('sulci')} ({'the same' if c['same_sulci'] else 'not the same'}"
-            f" on every level); delta_r {seq('delta_r', 4)} (increments "
+            f"meshes; sulci {seq('sulci')} ({SAME[c['same_sulci']]} on every level); delta_r {seq('delta_r', 4)} (increments "
             f"{incs('increments_delta_r')}: {shrink_}); energy {seq('energy', 6)} "
             f"(increments {incs('increments_energy')}); cortex at the gyri "
             f"{seq('thickness_ridge', 3)}, at the sulci {seq('thickness_furrow', 3)} (thinner "
@@ -1320,7 +1331,7 @@ def landing_short(c: dict) -> str:
             f"{c['mesh']} mesh and {len(lv) - 1} refinement{'' if len(lv) == 2 else 's'} "
             f"{where} "
             f"(`{c['case']}`): {seq('sulci', 0)} sulci "
-            f"({'the same' if c['same_sulci'] else 'not the same'} on every mesh), delta_r "
+            f"({SAME[c['same_sulci']]} on every mesh), delta_r "
             f"{seq('delta_r', 4)}, "
             f"{'stable on every mesh' if c['all_stable'] else 'not stable on every mesh'}, "
             f"hysteresis width {seq('width', 4)}.")

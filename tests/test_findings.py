@@ -422,6 +422,15 @@ def test_the_landed_states_refinement_study_known_answer(tmp_path):
     assert c["levels"][2]["width"] is None and c["levels"][2]["g_radial"] == 1.68
     assert ("on level 2 the branch followed down stays stable back to the radial state at "
             "g = 1.68000") in F.landing_text(c)
+    # a level that did not land: its last descent step is no finding
+    info["levels"][2]["status"] = "not_landed"
+    info["levels"][2]["descent"] = {"steps": 16, "status": "failed", "message": "no push"}
+    (d / "landing.json").write_text(json.dumps(info))
+    [c] = F.landing_convergence(tmp_path)
+    assert c["levels"][2]["delta_r"] is None and c["levels"][2]["width"] is None
+    assert c["same_sulci"] is None and not c["all_stable"]
+    text = F.landing_text(c)
+    assert "not landed (the descent failed: no push)" in text and "0.3600" not in text
 
 
 def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenvalue():

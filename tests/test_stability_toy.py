@@ -62,13 +62,35 @@ def test_shift_moves_spectrum_and_inertia_counts_negative_modes():
 
 
 def test_eigen_solver_failure_is_named():
-    """One iteration cannot converge 4 pairs: EigenSolveError with SLEPc's reason name."""
+    """One iteration to an unreachable tolerance converges nothing, not even on the wide
+    retry: EigenSolveError with SLEPc's reason name."""
     from organoid.numerics.stability import EigenSolveError
     st = _toy(0.0)
-    st.petsc_options = {"organoid_eps_eps_max_it": "1", "organoid_eps_eps_ncv": "5"}
+    st.petsc_options = {"organoid_eps_eps_max_it": "1", "organoid_eps_eps_tol": "1e-300"}
     with pytest.raises(EigenSolveError) as e:
         st.spectrum(nev=4, target=0.0)
     assert "DIVERGED" in e.value.reason or e.value.converged < 4
+    st.destroy()
+
+
+def test_a_stalled_eigen_solve_is_tried_again_cold_and_wide(monkeypatch):
+    """One iteration stalls the small Krylov subspace (9 vectors for 4 pairs); the retry
+    from a cold start with nev + RETRY_NCV_EXTRA vectors finds the known eigenvalues."""
+    from organoid.numerics import stability as S
+    st = _toy(0.0)
+    st.ncv_extra = 0
+    st.petsc_options = {"organoid_eps_eps_max_it": "1"}
+    calls = []
+    solve = S.Stability._solve
+
+    def spy(self, H, nev, ncv, target, warm):
+        calls.append((ncv, warm))
+        return solve(self, H, nev, ncv, target, warm)
+    monkeypatch.setattr(S.Stability, "_solve", spy)
+    lam = [p.eigenvalue for p in st.spectrum(nev=4, target=0.0).pairs][:4]
+    assert calls == [(9, False), (4 + S.RETRY_NCV_EXTRA, False)]
+    assert lam == pytest.approx([2 * math.pi**2, 5 * math.pi**2, 5 * math.pi**2,
+                                 8 * math.pi**2], rel=2e-3)
     st.destroy()
 
 

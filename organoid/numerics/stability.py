@@ -52,6 +52,9 @@ from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, ldlt_factor, ldlt_lo
 # the MUMPS controls of the shift-and-invert factor, as options of its prefix under the
 # EPS's (SLEPc creates that factor inside the solve, out of reach of setup_mumps): those of
 # the inertia factor, without which MUMPS gives no inertia of it (target_inertia)
+# an eigen-solve that fails with a Krylov subspace smaller than nev + this is tried once
+# more from a cold start with this many vectors beyond nev
+RETRY_NCV_EXTRA = 30
 EPS_MUMPS = {f"st_mat_mumps_icntl_{k}": v for k, v in MUMPS_INERTIA.items()}
 
 PETSc = compat.PETSc
@@ -244,23 +247,23 @@ class Stability:
         0, so that H - target M stays regular at a threshold), classified, ascending.
         warm: start from the previous solve's eigenvectors (module docstring)."""
         nev = self.nev if nev is None else nev
-        eps = self._eps or self._make_eps()
-        eps.setTarget(self.target if target is None else target)
+        target = self.target if target is None else target
         H = self.hessian()
-        eps.setOperators(H, self.M)
-        eps.setDimensions(nev, max(2 * nev + 1, nev + self.ncv_extra))
+        ncv = max(2 * nev + 1, nev + self.ncv_extra)
         # warm start from the last solve's eigenvectors, unless they are H's own (a
         # second solve at one state: an invariant start space would break Krylov down)
-        if (warm and self.warm_start and self._start is not None
-                and self._start_count != self._h_count):
-            eps.setInitialSpace([self._start])
-        prefix = PREFIXES["eps"]
-        with pushed_options(prefix, options_for(prefix, EPS_MUMPS, self.petsc_options)):
-            eps.solve()
-        reason = eps.getConvergedReason()
+        warm = (warm and self.warm_start and self._start is not None
+                and self._start_count != self._h_count)
+        try:
+            eps = self._solve(H, nev, ncv, target, warm)
+        except EigenSolveError:
+            if ncv >= nev + RETRY_NCV_EXTRA:
+                raise
+            # a clustered spectrum stalls a small Krylov subspace: once more, cold and wide
+            self._eps.destroy()
+            self._eps = None
+            eps = self._solve(H, nev, nev + RETRY_NCV_EXTRA, target, False)
         nconv = eps.getConverged()
-        if reason < 0 or nconv < nev:
-            raise EigenSolveError(reason_name("eps", reason), nconv, nev, self.label())
         xr = H.createVecRight()
         start = H.createVecRight() if self.warm_start else None
         if start is not None:
@@ -279,6 +282,25 @@ class Stability:
         pairs.sort(key=lambda p: p.eigenvalue)
         return Spectrum(g=self.label(), pairs=tuple(pairs),
                         newton_iterations=self.newton_iterations, polished=self.polished)
+
+    def _solve(self, H, nev: int, ncv: int, target: float, warm: bool):
+        """One shift-and-invert solve for nev pairs near target with a Krylov subspace of
+        ncv vectors (warm: from the last solve's eigenvectors); the EPS, or
+        EigenSolveError."""
+        eps = self._eps or self._make_eps()
+        eps.setTarget(target)
+        eps.setOperators(H, self.M)
+        eps.setDimensions(nev, ncv)
+        if warm:
+            eps.setInitialSpace([self._start])
+        prefix = PREFIXES["eps"]
+        with pushed_options(prefix, options_for(prefix, EPS_MUMPS, self.petsc_options)):
+            eps.solve()
+        reason = eps.getConvergedReason()
+        nconv = eps.getConverged()
+        if reason < 0 or nconv < nev:
+            raise EigenSolveError(reason_name("eps", reason), nconv, nev, self.label())
+        return eps
 
     def _pair(self, lam: float, x) -> Eigenpair:
         info = self.classify(x) if self.classify is not None else {}
