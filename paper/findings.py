@@ -325,7 +325,7 @@ def slide_text(move: dict | None) -> str:
     return (f" The descent only slid the pattern around the circle, by "
             f"{move['shift_cells']:.2f} of a cell of the mesh, lowering the energy by "
             f"{move['energy_drop_relative']:.1e} of itself (delta_r {r0:.4f} to {r1:.4f}, "
-            f"m = {move['m'][1]} kept): the landed state is the state it left, rotated.  "
+            f"m = {move['m'][1]} kept): the landed state is the state it left, rotated. "
             "The loss of stability it came from moved the pattern, not its shape: on the "
             "mesh a rotation costs energy (its cells are no continuum), in the continuum it "
             "costs none, so that this snap is the mesh's, not the organoid's.")
@@ -1177,7 +1177,10 @@ def answer_markdown(data: dict) -> str:
     return "\n".join(L)
 
 
-SAME = {True: "the same", False: "not the same", None: "not known (a level did not land)"}
+def same(flag, where: str) -> str:
+    """Whether the sulci are the same on every level/mesh, in words."""
+    return {True: f"the same on every {where}", False: f"not the same on every {where}",
+            None: f"not known on every {where}: one did not land"}[flag]
 
 
 def landing_text(c: dict) -> str:
@@ -1222,7 +1225,7 @@ def landing_text(c: dict) -> str:
             f"{', '.join(str(v['level']) for v in lv)} ({seq('dofs')} dofs, h_min "
             f"{seq('h_min', 4)}; study {c['status']}): at g = {_n(lv[0]['g_snap'])} the "
             f"landed state is {stable}; the carried state is {polished or '-'} on the refined "
-            f"meshes; sulci {seq('sulci')} ({SAME[c['same_sulci']]} on every level); delta_r {seq('delta_r', 4)} (increments "
+            f"meshes; sulci {seq('sulci')} ({same(c['same_sulci'], 'level')}); delta_r {seq('delta_r', 4)} (increments "
             f"{incs('increments_delta_r')}: {shrink_}); energy {seq('energy', 6)} "
             f"(increments {incs('increments_energy')}); cortex at the gyri "
             f"{seq('thickness_ridge', 3)}, at the sulci {seq('thickness_furrow', 3)} (thinner "
@@ -1331,7 +1334,7 @@ def landing_short(c: dict) -> str:
             f"{c['mesh']} mesh and {len(lv) - 1} refinement{'' if len(lv) == 2 else 's'} "
             f"{where} "
             f"(`{c['case']}`): {seq('sulci', 0)} sulci "
-            f"({SAME[c['same_sulci']]} on every mesh), delta_r "
+            f"({same(c['same_sulci'], 'mesh')}), delta_r "
             f"{seq('delta_r', 4)}, "
             f"{'stable on every mesh' if c['all_stable'] else 'not stable on every mesh'}, "
             f"hysteresis width {seq('width', 4)}.")

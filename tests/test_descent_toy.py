@@ -293,7 +293,7 @@ def test_an_eigen_solve_that_fails_ends_the_descent_with_its_reason():
         def __getattr__(self, name):
             return getattr(st, name)
 
-        def lowest(self, n):
+        def lowest(self, n, partial=False):
             raise EigenSolveError("DIVERGED_ITS", 2, 6, 1.0)
     seen = []
     br = descend(problem, _metric, NoConvergence(),

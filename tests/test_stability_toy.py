@@ -94,6 +94,24 @@ def test_a_stalled_eigen_solve_is_tried_again_cold_and_wide(monkeypatch):
     st.destroy()
 
 
+def test_a_partly_converged_solve_serves_when_asked_to():
+    """20 pairs in one iteration with a wide subspace (no retry): some converge; spectrum
+    raises, unless partial, which returns the converged ones, each a true eigenvalue."""
+    from organoid.numerics.stability import EigenSolveError
+    st = _toy(0.0)
+    st.ncv_extra = 30
+    st.petsc_options = {"organoid_eps_eps_max_it": "1"}
+    with pytest.raises(EigenSolveError) as e:
+        st.spectrum(nev=20, target=0.0)
+    assert 0 < e.value.converged < 20
+    pairs = st.spectrum(nev=20, target=0.0, partial=True).pairs
+    assert 0 < len(pairs) < 20
+    exact = sorted((j * j + k * k) * math.pi**2 for j in range(1, 12) for k in range(1, 12))
+    for p in pairs:
+        assert min(abs(p.eigenvalue - x) / x for x in exact) < 5e-2
+    st.destroy()
+
+
 def _negative_modes(s, kmax=40):
     """(count, most negative) of the exact eigenvalues (j^2 + k^2) pi^2 - s."""
     lam = [(j * j + k * k) * math.pi**2 - s for j in range(1, kmax) for k in range(1, kmax)]

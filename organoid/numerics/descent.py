@@ -395,9 +395,11 @@ def _is_stationary(solver) -> bool:
 def negative_eigenvector(stability, n: int):
     """(lambda, phi) of the lowest eigenvalue of the Hessian at the current state, where the
     inertia counts n > 0 negative ones: Stability.lowest moves the shift-and-invert target
-    below the most negative eigenvalue when the ones nearest 0 are not all of them.  phi is
-    None (and lambda the lowest eigenvalue found, or nan) if no negative one is found."""
-    stability.lowest(max(int(n), 1))
+    below the most negative eigenvalue when the ones nearest 0 are not all of them; any
+    negative one is a direction to push along, so that the pairs of a solve that converged
+    only some of them serve.  phi is None (and lambda the lowest eigenvalue found, or nan)
+    if no negative one is found."""
+    stability.lowest(max(int(n), 1), partial=True)
     pairs = stability.eigenvectors()
     if not pairs:
         return math.nan, None

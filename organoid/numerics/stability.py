@@ -242,10 +242,12 @@ class Stability:
         return eps
 
     def spectrum(self, nev: int | None = None, target: float | None = None,
-                 warm: bool = True) -> Spectrum:
+                 warm: bool = True, partial: bool = False) -> Spectrum:
         """The nev eigenvalues of H x = lambda M x nearest the target (default: just below
         0, so that H - target M stays regular at a threshold), classified, ascending.
-        warm: start from the previous solve's eigenvectors (module docstring)."""
+        warm: start from the previous solve's eigenvectors (module docstring).  partial:
+        a solve that converges fewer than nev pairs (but some) returns those instead of
+        raising EigenSolveError (for a caller that needs any negative direction)."""
         nev = self.nev if nev is None else nev
         target = self.target if target is None else target
         H = self.hessian()
@@ -256,13 +258,21 @@ class Stability:
                 and self._start_count != self._h_count)
         try:
             eps = self._solve(H, nev, ncv, target, warm)
-        except EigenSolveError:
-            if ncv >= nev + RETRY_NCV_EXTRA:
-                raise
-            # a clustered spectrum stalls a small Krylov subspace: once more, cold and wide
-            self._eps.destroy()
-            self._eps = None
-            eps = self._solve(H, nev, nev + RETRY_NCV_EXTRA, target, False)
+        except EigenSolveError as first:
+            eps, error = None, first
+            if ncv < nev + RETRY_NCV_EXTRA:
+                # a clustered spectrum stalls a small Krylov subspace: once more, cold and
+                # wide
+                self._eps.destroy()
+                self._eps = None
+                try:
+                    eps = self._solve(H, nev, nev + RETRY_NCV_EXTRA, target, False)
+                except EigenSolveError as second:
+                    error = second
+            if eps is None:
+                if not (partial and self._eps.getConverged() > 0):
+                    raise error
+                eps = self._eps
         nconv = eps.getConverged()
         xr = H.createVecRight()
         start = H.createVecRight() if self.warm_start else None
@@ -385,7 +395,8 @@ class Stability:
             raise InertiaError(f"LDL^T factorisation at g = {self.label():.6g} failed: {e}") from e
 
     # ---- the lowest eigenpairs, checked against the inertia ------------------------------
-    def lowest(self, n: int, extra: int = 4, max_shifts: int = 40) -> "Lowest":
+    def lowest(self, n: int, extra: int = 4, max_shifts: int = 40,
+               partial: bool = False) -> "Lowest":
         """The lowest eigenpairs when the inertia counts n negative eigenvalues.
 
         Shift-and-invert finds the eigenvalues nearest its target: near 0 it can miss the
@@ -395,9 +406,9 @@ class Stability:
         sigma moved down geometrically from the lowest eigenvalue found), and the n + extra
         eigenvalues nearest sigma are computed: all n negative ones are nearer to sigma
         than any positive one.  `check` is True when the negative eigenvalues found are
-        exactly n."""
+        exactly n.  partial: as spectrum's (the pairs that converged)."""
         n = int(n)
-        spec = self.spectrum(nev=max(self.nev, n + extra))
+        spec = self.spectrum(nev=max(self.nev, n + extra), partial=partial)
         found = sum(p.eigenvalue < 0 for p in spec.pairs)
         if found >= n:
             return Lowest(spec, found, found == n, self.target if n == 0 else None)
@@ -408,7 +419,8 @@ class Stability:
                 break
         else:
             return Lowest(spec, found, False, None)
-        spec = self.spectrum(nev=n + extra, target=sigma, warm=False)  # the same state
+        spec = self.spectrum(nev=n + extra, target=sigma, warm=False,  # the same state
+                             partial=partial)
         found = sum(p.eigenvalue < 0 for p in spec.pairs)
         return Lowest(spec, found, found == n, sigma)
 
