@@ -710,11 +710,15 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
         def col(way, key):
             return [v[key] for v in by[way]]
 
-        def share(key):  # per refined level: (the mesh's share, the barrier's share)
-            base = by["run"][0][key]
-            return [None if None in (base, r[key], m[key]) else
-                    {"mesh": r[key] - base, "barrier": m[key] - r[key]}
-                    for r, m in zip(by["run"][1:], by["mesh"][1:])]
+        def share(key):
+            """Per refined level k: the mesh's share of the change, the run's barrier kept
+            (from level k - 1, None where that level has none), and the barrier's (the
+            two ways' difference on the same mesh)."""
+            run, mesh_ = by["run"], by["mesh"]
+            return [{"mesh": None if None in (run[k][key], run[k - 1][key])
+                     else run[k][key] - run[k - 1][key],
+                     "barrier": None if None in (run[k][key], mesh_[k][key])
+                     else mesh_[k][key] - run[k][key]} for k in range(1, len(run))]
         out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh,
                     "cases": {w: c["case"] for w, c in ways.items()},
                     "levels": [v["level"] for v in by["run"]],
@@ -1225,7 +1229,8 @@ def landing_text(c: dict) -> str:
             f"{', '.join(str(v['level']) for v in lv)} ({seq('dofs')} dofs, h_min "
             f"{seq('h_min', 4)}; study {c['status']}): at g = {_n(lv[0]['g_snap'])} the "
             f"landed state is {stable}; the carried state is {polished or '-'} on the refined "
-            f"meshes; sulci {seq('sulci')} ({same(c['same_sulci'], 'level')}); delta_r {seq('delta_r', 4)} (increments "
+            f"meshes; sulci {seq('sulci')} ({same(c['same_sulci'], 'level')}); delta_r "
+            f"{seq('delta_r', 4)} (increments "
             f"{incs('increments_delta_r')}: {shrink_}); energy {seq('energy', 6)} "
             f"(increments {incs('increments_energy')}); cortex at the gyri "
             f"{seq('thickness_ridge', 3)}, at the sulci {seq('thickness_furrow', 3)} (thinner "
@@ -1291,6 +1296,8 @@ def landing_table(studies: list[dict]) -> list[str]:
         widths = level_widths(c)
         width = ", ".join("-" if w is None else f"{w:.4f}" for w in widths)
         how = c["refined"] + (", run's barrier" if c.get("barrier") == "run" else "")
+        how += "".join(f"; level {v['level']} did not land" for v in c["levels"]
+                       if v["status"] != "landed")
         L.append(f"| `{c['case']}` | {how} | {seq(c, 'dofs', 'd')} | {seq(c, 'sulci', 'd')} "
                  f"| {seq(c, 'delta_r', '.4f')} "
                  f"| {mark(resolved([v['delta_r'] for v in c['levels']], RESOLVED_DELTA_R))} "
@@ -1305,9 +1312,11 @@ def barrier_text(m: dict) -> str:
         return ", ".join("-" if x is None else format(x, fmt) for x in xs)
 
     def shares(key):
-        return "; ".join("-" if x is None else
-                         f"level {k}: {x['mesh']:+.4f} the mesh, {x['barrier']:+.4f} the "
-                         "barrier" for k, x in zip(m["levels"][1:], m[f"share_{key}"]))
+        def part(v, what):
+            return f"{what} -" if v is None else f"{what} {v:+.4f}"
+        return "; ".join(f"level {k}: " + part(x["mesh"], "the mesh") + ", "
+                         + part(x["barrier"], "the barrier")
+                         for k, x in zip(m["levels"][1:], m[f"share_{key}"]))
     return (f"({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, the landed state refined "
             f"in the whole cortex with each mesh's own IPC barrier (`{m['cases']['mesh']}`, "
             f"dhat {seq(m['dhat']['mesh'], '.2e')}) and with the run's barrier kept "
@@ -1316,8 +1325,9 @@ def barrier_text(m: dict) -> str:
             f"{seq(m['sulci']['run'], 'd')}; delta_r {seq(m['delta_r']['mesh'], '.4f')} "
             f"against {seq(m['delta_r']['run'], '.4f')}; hysteresis width "
             f"{seq(m['width']['mesh'], '.4f')} against {seq(m['width']['run'], '.4f')}.  "
-            f"The width's change from level 0 split into the mesh's share (the run's barrier "
-            f"kept) and the barrier's (the two ways' difference): {shares('width')}.")
+            f"The width's change at each level split into the mesh's share (from the level "
+            f"before, the run's barrier kept) and the barrier's (the two ways' difference on "
+            f"that mesh): {shares('width')}.")
 
 
 def landing_short(c: dict) -> str:

@@ -490,7 +490,8 @@ def test_the_landing_table_says_what_the_last_refinement_resolved():
     by 1 % at most, the width by 10 %; a level back at the radial state has no loop."""
     def study(case, drs, widths, radial=()):
         return {"case": case, "refined": "cortex", "barrier": "mesh",
-                "levels": [{"dofs": 10 * (k + 1), "sulci": 5, "delta_r": dr, "width": w,
+                "levels": [{"level": k, "status": "landed" if dr is not None else "not_landed",
+                            "dofs": 10 * (k + 1), "sulci": 5, "delta_r": dr, "width": w,
                             "g_radial": 1.88 if k in radial else None, "g_up_lost": None}
                            for k, (dr, w) in enumerate(zip(drs, widths))]}
     rows = F.landing_table([study("a", [0.1, 0.12, 0.1205], [0.02, 0.03, 0.031]),
@@ -501,6 +502,8 @@ def test_the_landing_table_says_what_the_last_refinement_resolved():
     assert "| 0.0200, 0.0300, 0.0310 | yes |" in a
     assert "| 0.2000, 0.2500 | no | 0.0100, 0.0000 | no |" in b
     assert "| 0.0100, 0.0200 | no |" in c
+    [failed] = F.landing_table([study("e", [0.2, None], [0.01, None])])[-1:]
+    assert failed.startswith("| `e` | cortex; level 1 did not land |")
     assert F.resolved([0.1, None], 0.1) is None and F.resolved([1.0], 0.1) is None
     # the README's count: cortex studies with each mesh's barrier only
     same = study("d", [0.1, 0.1], [0.02, 0.02])
@@ -519,7 +522,7 @@ def test_the_two_barriers_of_a_landed_states_refinement_are_compared():
         return {"case": case, "alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
                 "refined": where, "barrier": barrier,
                 "levels": [{"level": k, "sulci": 7, "delta_r": 0.3 + 0.01 * k, "energy": 1.0,
-                            "width": w, "g_down": 1.7 - w, "stable": True,
+                            "width": w, "g_down": None if w is None else 1.7 - w, "stable": True,
                             "dhat": None if dhats is None else dhats[k]}
                            for k, w in enumerate(widths)]}
     studies = [study("m", "mesh", [0.05, 0.06, 0.08], dhats=[4e-3, 2e-3, 1e-3]),
@@ -532,7 +535,14 @@ def test_the_two_barriers_of_a_landed_states_refinement_are_compared():
     assert share["mesh"] == pytest.approx(0.005) and share["barrier"] == pytest.approx(0.005)
     assert m["sulci_agree"]
     text = F.barrier_text(m)
-    assert "level 1: +0.0050 the mesh, +0.0050 the barrier" in text
+    assert "level 1: the mesh +0.0050, the barrier +0.0050" in text
+    # level 0 without a loop: the mesh's share of level 1 unknown, the barrier's known
+    [m] = F.barrier_comparison([study("m", "mesh", [None, 0.06, 0.08]),
+                                study("r", "run", [None, 0.055, 0.075])])
+    first, second = m["share_width"]
+    assert first["mesh"] is None and first["barrier"] == pytest.approx(0.005)
+    assert second["mesh"] == pytest.approx(0.02) and second["barrier"] == pytest.approx(0.005)
+    assert "level 1: the mesh -, the barrier +0.0050" in F.barrier_text(m)
     assert "dhat 4.00e-03, 4.00e-03)" in text
     assert F.barrier_comparison(studies[:1] + studies[2:]) == []
     # furrow studies never pair with the cortex study of another barrier
