@@ -46,7 +46,8 @@ STATES = [
     ("run_failed", "the run failed: no finding", "X"),
     ("missing", "not run", "."),
 ]
-SHORT = {"slid": "pattern slid\n(the mesh's)", "not_landed": "descent did\nnot land", "no_snap": "no snap\ncomputed",
+SHORT = {"slid": "pattern slid\n(the mesh's)", "not_landed": "descent did\nnot land",
+         "no_snap": "no snap\ncomputed",
          "nothing_to_snap": "nothing to\nsnap from", "half_disk_only": "half-disk\nonly",
          "unstable_at_start": "first state\nunstable", "run_failed": "run failed",
          "missing": "not run"}

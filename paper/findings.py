@@ -693,8 +693,8 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
     """The landed state of one case refined in the whole cortex twice over: with each
     mesh's own IPC barrier (dhat shrinking with the cells) and with the run's barrier kept
     (postbuckle --refine-landed-dhat run).  Per level both ways' sulci, delta_r, energy and
-    loop width; on the refined levels the change from level 0 with the run's barrier is
-    the mesh's share, and the difference of the two ways the barrier's."""
+    loop width; on each refined level the change from the level before with the run's
+    barrier is the mesh's share, and the difference of the two ways the barrier's."""
     cortex = {}
     for c in studies:
         if c["refined"] == "cortex":
@@ -1324,7 +1324,7 @@ def barrier_text(m: dict) -> str:
             f"{', '.join(map(str, m['levels']))}: sulci {seq(m['sulci']['mesh'], 'd')} against "
             f"{seq(m['sulci']['run'], 'd')}; delta_r {seq(m['delta_r']['mesh'], '.4f')} "
             f"against {seq(m['delta_r']['run'], '.4f')}; hysteresis width "
-            f"{seq(m['width']['mesh'], '.4f')} against {seq(m['width']['run'], '.4f')}.  "
+            f"{seq(m['width']['mesh'], '.4f')} against {seq(m['width']['run'], '.4f')}. "
             f"The width's change at each level split into the mesh's share (from the level "
             f"before, the run's barrier kept) and the barrier's (the two ways' difference on "
             f"that mesh): {shares('width')}.")

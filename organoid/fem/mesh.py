@@ -270,13 +270,19 @@ def _refine_glued(mesh, edges):
     return fine
 
 
+def _glued_cells(mesh):
+    """(touching, across): for every local cell of the full disk, whether it has a vertex
+    on the glued line Theta = 0, and whether it lies across it (its other vertices near
+    2 pi: the seam)."""
+    nodes = mesh.geometry.dofmap.array.reshape(-1, 3)
+    T = mesh.geometry.x[nodes, 1]
+    touching = np.min(T, axis=1) < _ON_AXIS
+    return touching, touching & (np.max(T, axis=1) > np.pi)
+
+
 def _seam_cells(mesh):
     """The local cells of the full disk across the glued line Theta = 0 (2 pi)."""
-    geo = mesh.geometry.x
-    nodes = mesh.geometry.dofmap.array.reshape(-1, 3)
-    T = geo[nodes, 1]
-    return np.nonzero((np.min(T, axis=1) < _ON_AXIS)
-                      & (np.max(T, axis=1) > np.pi))[0].astype(np.int32)
+    return np.nonzero(_glued_cells(mesh)[1])[0].astype(np.int32)
 
 
 # Cells per circumferential wavelength asked for by resolve_mode.  The cross-validation
@@ -470,10 +476,8 @@ def transfer_refined(w, V, om_from: OrganoidMesh, om_to: OrganoidMesh):
     with unwrapped(om_to):  # the seam cells' true midpoints
         mid[om_to.seam] = compat.midpoints(mesh, tdim, om_to.seam)[:, 1]
     low, high = cells[mid < np.pi], cells[mid >= np.pi]
-    nodes = om_from.mesh.geometry.dofmap.array.reshape(-1, 3)
-    glued = np.nonzero(np.min(np.abs(om_from.mesh.geometry.x[nodes, 1]), axis=1)
-                       < _ON_AXIS)[0]
-    first = np.setdiff1d(glued, om_from.seam)    # the glue's other side: Theta in [0, h]
+    touching, across = _glued_cells(om_from.mesh)
+    first = np.nonzero(touching & ~across)[0]    # the glue's other side: Theta in [0, h]
     out = transfer(w, V, cells=low, exclude=om_from.seam)
     with unwrapped(om_from), unwrapped(om_to):
         return transfer(w, V, cells=high, exclude=first, out=out)

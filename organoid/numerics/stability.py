@@ -52,10 +52,10 @@ from .petsctools import (MUMPS_INERTIA, MUMPS_LU, PREFIXES, ldlt_factor, ldlt_lo
 # the MUMPS controls of the shift-and-invert factor, as options of its prefix under the
 # EPS's (SLEPc creates that factor inside the solve, out of reach of setup_mumps): those of
 # the inertia factor, without which MUMPS gives no inertia of it (target_inertia)
+EPS_MUMPS = {f"st_mat_mumps_icntl_{k}": v for k, v in MUMPS_INERTIA.items()}
 # an eigen-solve that fails with a Krylov subspace smaller than nev + this is tried once
 # more from a cold start with this many vectors beyond nev
 RETRY_NCV_EXTRA = 30
-EPS_MUMPS = {f"st_mat_mumps_icntl_{k}": v for k, v in MUMPS_INERTIA.items()}
 
 PETSc = compat.PETSc
 
