@@ -94,6 +94,56 @@ def test_half_domain_mirror_pullback_equals_the_full_polyline():
         assert d @ (H @ d) == pytest.approx(0.5 * fd, rel=1e-4)
 
 
+def _polygon(points):
+    from organoid.fem.contact import FreeBoundary
+    v = np.asarray(points, float)
+    n = len(v)
+    return FreeBoundary(np.arange(n, dtype=float), v,
+                        np.arange(2 * n, dtype=np.int64).reshape(n, 2), half=False)
+
+
+# a closed polygon whose node 0 sits 0.05 above its convex corner, node 5 at the origin
+# (both of the corner's edges point away below it); shifted right, node 0 lies over the
+# interior of the corner's right edge instead
+_CORNER = [(0, 0.05), (0, 1), (2, 1), (2, -2), (1, -1), (0, 0), (-1, -1), (-2, -2),
+           (-2, 1), (-0.3, 1)]
+
+
+def test_clamped_corners_drop_the_vertex_concavity_only():
+    """A point over a polyline vertex sees its circular distance field: the raw barrier
+    Hessian is negative along the tangent (2 kappa w b'(d^2) < 0, module docstring
+    "Corners"); clamped, the vertex-vertex pair's Hessian is positive semidefinite, its
+    normal stiffness unchanged.  Over an edge's interior there is no vertex pair and both
+    Hessians are the same matrix."""
+    _need_ipctk()
+    from organoid.fem.contact import ContactBarrier
+    dhat, kappa = 0.1, 1.0
+    corner = _polygon(_CORNER)
+    raw = ContactBarrier(corner, dhat, kappa)
+    clamped = raw.for_sector("symmetric", corners="clamped")
+    z = np.zeros(2 * corner.n)
+    assert raw.corner_pairs(z) > 0 and raw.pairs(z) == raw.corner_pairs(z)
+    H, Hc = raw.hessian(z).toarray(), clamped.hessian(z).toarray()
+    tangent = np.zeros(2 * corner.n)
+    tangent[0] = 1.0                         # node 0 along x, across the vertex's normal
+    normal = np.zeros(2 * corner.n)
+    normal[1] = 1.0                          # node 0 along y, towards the vertex
+    assert tangent @ H @ tangent < 0
+    assert np.linalg.eigvalsh(H)[0] < 0
+    assert np.linalg.eigvalsh(Hc)[0] >= -1e-10 * np.abs(Hc).max()
+    assert normal @ Hc @ normal == pytest.approx(normal @ H @ normal, rel=1e-10)
+    assert normal @ H @ normal > 0
+    # the energy and its gradient are the barrier's whatever the corners' Hessian
+    assert clamped.energy(z) == raw.energy(z)
+    assert np.array_equal(clamped.gradient(z), raw.gradient(z))
+    edge = _polygon([(0.5, -0.45)] + _CORNER[1:])   # 0.035 over the right edge's interior
+    raw_e = ContactBarrier(edge, dhat, kappa)
+    z = np.zeros(2 * edge.n)
+    assert raw_e.pairs(z) > 0 and raw_e.corner_pairs(z) == 0
+    assert np.array_equal(raw_e.hessian(z).toarray(),
+                          raw_e.for_sector("symmetric", "clamped").hessian(z).toarray())
+
+
 def test_ccd_cuts_a_move_through_the_mirror_image():
     _need_ipctk()
     from organoid.fem.contact import ContactBarrier
@@ -224,7 +274,20 @@ def test_newton_and_stability_with_an_active_barrier():
     D.axpy(-1.0, J)
     assert D.norm(fro) > 1e-6 * J.norm(fro)      # the barrier is in it
     assert st.inertia().negative >= 0
-    for obj in (st, plain):
+    # the corners clamped: the Hessian differs from J where vertex-vertex pairs are active
+    # and has no more negative pivots (the clamp only adds a semidefinite part)
+    clamped = pr.stability(corners="clamped")
+    D = clamped.hessian().copy()
+    D.axpy(-1.0, J)
+    corner = pr.corner_pairs()
+    assert (D.norm(fro) > 1e-9 * J.norm(fro)) == (corner > 0)
+    assert clamped.inertia().negative <= st.inertia().negative
+    row = pr.state_stability().at("the state")
+    assert row["corner_directions"] == row["negative_directions"] - (
+        clamped.inertia().unstable + pr.stability(sector="antisymmetric",
+                                                  corners="clamped").inertia().unstable
+        if row["negative_directions"] > 0 and corner > 0 else row["negative_directions"])
+    for obj in (st, plain, clamped):
         obj.destroy()
 
 

@@ -17,7 +17,9 @@ import pytest
 pytestmark = pytest.mark.fem
 
 
-def _toy(s_value, n=16):
+def _toy(s_value, n=16, well=0.0):
+    """The toy at shift s; well > 0 adds -well/2 int_D u^2 over a disk D of radius 0.01
+    (inside a few cells): a stiff local term with a few very negative modes of its own."""
     import dolfinx.fem as fem
     import dolfinx.mesh as dm
     import ufl
@@ -30,6 +32,11 @@ def _toy(s_value, n=16):
     u = fem.Function(V)
     s = compat.constant(mesh, s_value)
     Pi = (0.5 * ufl.inner(ufl.grad(u), ufl.grad(u)) - 0.5 * s * u * u) * ufl.dx
+    if well:
+        x = ufl.SpatialCoordinate(mesh)
+        inside = ufl.conditional(ufl.lt((x[0] - 0.53)**2 + (x[1] - 0.47)**2, 0.01**2),
+                                 1.0, 0.0)
+        Pi += -0.5 * well * inside * u * u * ufl.dx
     facets = dm.locate_entities_boundary(mesh, 1, lambda x: np.full(x.shape[1], True))
     zero = fem.Function(V)
     bc = fem.dirichletbc(zero, fem.locate_dofs_topological(V, 1, facets))
@@ -157,6 +164,51 @@ def test_lowest_check_fails_when_the_bound_is_not_reached():
     assert ok.smallest.eigenvalue == pytest.approx(2 * math.pi**2, rel=1e-3)
     st.destroy()
     stable.destroy()
+
+
+def test_lowest_slices_a_spectrum_spanning_orders_of_magnitude(monkeypatch):
+    """A stiff local term (well 1e7) adds negative eigenvalues near -1e7 and -5e5 to the
+    toy's three at s = 6 pi^2 (moved by the well, interlacing).  Seen from one target below all of
+    them, the rest of the spectrum clusters to within 1e-5 of each other (the eigen-solve
+    then stalls on a large mesh); `lowest` gives each octave of the negative axis its own
+    solve of the few pairs near it.  Each is checked against Sylvester: the lowest found
+    is bracketed by the inertia, and every eigenvector kept solves H x = lambda M x."""
+    from organoid.numerics import stability as S
+    st = _toy(6 * math.pi**2, well=1e7)
+    n = st.inertia().unstable
+    assert n >= 5 and st.inertia(shift=-1e5).unstable >= 1  # the modes of the well
+    calls = []
+    solve = S.Stability._solve
+
+    def spy(self, H, nev, ncv, target, warm):
+        calls.append((nev, target))
+        return solve(self, H, nev, ncv, target, warm)
+    monkeypatch.setattr(S.Stability, "_solve", spy)
+    low = st.lowest(n)
+    assert low.check and low.negative_found == n
+    lam = [p.eigenvalue for p in low.spectrum.pairs]
+    lowest = lam[0]
+    assert st.inertia(shift=lowest * (1 + 1e-6)).unstable == 0
+    assert st.inertia(shift=lowest * (1 - 1e-6)).unstable == 1
+    # Sylvester again: as many found in each decade as the inertia counts there
+    for a, b in ((-1e8, -1e5), (-1e5, -1e2), (-1e2, 0.0)):
+        count = st.inertia(shift=b).unstable - st.inertia(shift=a).unstable
+        assert sum(a <= v < b for v in lam) == count
+    # every solve after the first asks only for pairs within a factor 2 of its target
+    for nev, target in calls[1:]:
+        assert nev <= 2 and any(target <= v < (target + 1) / 2 for v in lam)
+    H = st.hessian()
+    vectors = st.eigenvectors()
+    assert sum(v < 0 for v, _ in vectors) == n
+    for v, x in vectors:
+        r, hx = H.createVecLeft(), H.createVecLeft()
+        H.mult(x, hx)
+        st.M.mult(x, r)
+        r.aypx(-v, hx)
+        assert r.norm() <= 1e-6 * hx.norm()
+        for y in (x, r, hx):
+            y.destroy()
+    st.destroy()
 
 
 def test_fewer_negative_pivots_than_multipliers_is_an_inertia_error():

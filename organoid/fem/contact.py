@@ -31,6 +31,18 @@ Parameters (nondimensional, lengths in units of the outer radius, the shear modu
 Both can be given instead (validated positive and finite); run.json records the values
 used.
 
+Corners.  A point whose nearest feature of the polyline is a vertex (a vertex-vertex pair)
+sees the distance field of that vertex, a circle of radius d: the barrier's Hessian there
+has the tangential term 2 kappa w b'(d^2) < 0, a concavity of magnitude contact force / d
+that the smooth boundary the polyline stands for does not have (its curvature is O(1), not
+1/d, and a point near an edge sees none).  It switches on and off as a point crosses from
+an edge's region into a vertex's, a jump of the Hessian along a branch.  The energy keeps
+it (it is the discrete energy's); `corners` "clamped" gives the Hessian with each
+vertex-vertex pair's own Hessian projected to positive semidefinite (ipctk's CLAMP: its
+normal stiffness kept, the tangential concavity dropped), the point-edge pairs' exact: the
+stability that counts it out (the organoid's `corner_directions`, the unstable directions
+the corners alone make).
+
 Under MPI the free-boundary dofs are gathered to every rank (a few hundred), IPC runs on
 every rank on the same data, and rank 0 adds the values (organoid.numerics.terms): the
 same matrix as a serial run.
@@ -48,6 +60,8 @@ from .mesh import FREE, reference_cartesian, reference_polar
 DHAT_FRACTION = 0.25
 KAPPA_FACTOR = 1.0
 IPCTK_VERSION = "1.6.1"
+# the Hessian of the vertex-vertex pairs (module docstring, "Corners")
+CORNERS = ("raw", "clamped")
 
 
 class ContactUnavailable(ParameterError):
@@ -267,14 +281,19 @@ class ContactBarrier:
     """The IPC barrier of the free boundary as an organoid.numerics.terms.EnergyTerm:
     dofs the boundary's displacement dofs (interleaved u_x, u_y per node, in angular
     order); energy, gradient, Hessian, CCD step, active (module docstring).  `sector`
-    "antisymmetric": the Hessian of the odd perturbations (the same energy and gradient)."""
+    "antisymmetric": the Hessian of the odd perturbations (the same energy and gradient);
+    `corners` (CORNERS): the vertex-vertex pairs' Hessian as it is or clamped (module
+    docstring)."""
 
     def __init__(self, boundary: FreeBoundary, dhat: float, kappa: float,
-                 sector: str = "symmetric", ipctk=None):
+                 sector: str = "symmetric", ipctk=None, corners: str = "raw"):
+        if corners not in CORNERS:
+            raise ValueError(f"corners must be one of {CORNERS}, got {corners!r}")
         self.ipctk = ipctk if ipctk is not None else import_ipctk()
         self.boundary = boundary
         self.dhat, self.kappa = float(dhat), float(kappa)
         self.sector = sector
+        self.corners = corners
         self.dofs = boundary.dofs.reshape(-1)
         self.weight = 0.5 if boundary.half else 1.0
         self.S = boundary.pullback()
@@ -286,10 +305,13 @@ class ContactBarrier:
                                              np.asfortranarray(edges))
         self.potential = self.ipctk.BarrierPotential(self.dhat, self.kappa)
 
-    def for_sector(self, sector: str) -> "ContactBarrier":
-        if sector == self.sector:
+    def for_sector(self, sector: str, corners: str | None = None) -> "ContactBarrier":
+        """This barrier with the Hessian of `sector` (and of `corners`, default its own)."""
+        corners = self.corners if corners is None else corners
+        if sector == self.sector and corners == self.corners:
             return self
-        return ContactBarrier(self.boundary, self.dhat, self.kappa, sector, self.ipctk)
+        return ContactBarrier(self.boundary, self.dhat, self.kappa, sector, self.ipctk,
+                              corners)
 
     def describe(self) -> dict:
         return {"type": "ipc", "dhat": self.dhat, "kappa": self.kappa,
@@ -318,8 +340,18 @@ class ContactBarrier:
 
     def hessian(self, z):
         V = self.vertices(z)
-        H = self.potential.hessian(self.collisions(V), self.mesh, V)
+        c = self.collisions(V)
+        H = self.potential.hessian(c, self.mesh, V)
+        if self.corners == "clamped" and len(c.vv_collisions):
+            corners = self.collisions(V)
+            corners.ev_collisions = []
+            H = H - self.potential.hessian(corners, self.mesh, V) + self.potential.hessian(
+                corners, self.mesh, V, self.ipctk.PSDProjectionMethod.CLAMP)
         return (self.weight * (self.S_hess.T @ H @ self.S_hess)).tocsr()
+
+    def corner_pairs(self, z) -> int:
+        """Active vertex-vertex pairs (module docstring, "Corners")."""
+        return int(len(self.collisions(self.vertices(z)).vv_collisions))
 
     def max_step(self, z, dz) -> float:
         V0 = self.vertices(z)
@@ -346,4 +378,4 @@ def contact_term(problem, params: ContactParams = ContactParams()) -> ContactBar
 
 __all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary",
            "near_contact", "free_boundary", "contact_term", "min_segment_distance", "import_ipctk",
-           "ipctk_available", "DHAT_FRACTION", "KAPPA_FACTOR"]
+           "ipctk_available", "DHAT_FRACTION", "KAPPA_FACTOR", "CORNERS"]

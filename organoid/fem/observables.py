@@ -54,6 +54,7 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
                "neutral_directions", "contact_pairs", "min_distance", "eigen_solved",
+               "corner_directions",
                # the ball (geometry sphere): its axisymmetric sector and its Fourier
                # sectors (organoid.fem.sectors); empty for the disk
                "negative_directions_axisymmetric", "negative_directions_nonaxisymmetric",

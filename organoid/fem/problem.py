@@ -154,10 +154,11 @@ class OrganoidProblem:
         arr[qmap] = fp.x.array
         self.w.x.scatter_forward()
 
-    def terms(self, sector: str = "symmetric") -> tuple:
+    def terms(self, sector: str = "symmetric", corners: str = "raw") -> tuple:
         """The energy terms that are not UFL (organoid.numerics.terms): the contact
-        barrier, its Hessian for the given symmetry sector."""
-        return () if self.contact is None else (self.contact.for_sector(sector),)
+        barrier, its Hessian for the given symmetry sector (and corners,
+        organoid.fem.contact CORNERS)."""
+        return () if self.contact is None else (self.contact.for_sector(sector, corners),)
 
     # ---- what the drivers need, made on demand ----------------------------------------
     def newton(self, options: NewtonOptions | None = None,
@@ -168,12 +169,14 @@ class OrganoidProblem:
                                  petsc_options=self.petsc_options, terms=self.terms())
 
     def stability(self, nev: int = 4, target: float | None = None, eps_tol: float | None = None,
-                  label=None, sector: str = "symmetric", ncv_extra: int = 15) -> Stability:
+                  label=None, sector: str = "symmetric", ncv_extra: int = 15,
+                  corners: str = "raw") -> Stability:
         """The Hessian of the energy at whatever state w holds: SLEPc spectrum (eigenvectors
         classified by the free-boundary wavenumber) and MUMPS inertia.  sector
         (organoid.fem.spaces.SECTORS): the perturbations symmetric about the axis (the
         state's own conditions) or antisymmetric (the complementary conditions, same w).
-        ncv_extra: the eigen-solve's Krylov subspace (Stability)."""
+        ncv_extra: the eigen-solve's Krylov subspace (Stability); corners: the contact
+        barrier's corners in the Hessian (organoid.fem.contact CORNERS)."""
         kwargs = {} if target is None else {"target": target}
         if eps_tol is not None:
             kwargs["eps_tol"] = eps_tol
@@ -189,7 +192,7 @@ class OrganoidProblem:
                          mass_form(self.W, self.om, self.model.geometry),
                          n_constrained=disc.n_multipliers, classify=classify,
                          nev=nev, petsc_options=self.petsc_options,
-                         terms=self.terms(sector), ncv_extra=ncv_extra, **kwargs)
+                         terms=self.terms(sector, corners), ncv_extra=ncv_extra, **kwargs)
 
     @property
     def half_domain(self) -> bool:
@@ -213,6 +216,11 @@ class OrganoidProblem:
         eigenpairs: where the eigenpairs are solved for (EIGENPAIRS)."""
         anti = self.half_domain if antisymmetric is None else bool(antisymmetric)
         phase = PhaseMode(self) if (anti or self.full_disk) else None
+        corners = None
+        if self.contact is not None:
+            corners = {name: self.stability(nev=nev, sector=name, ncv_extra=0,
+                                            corners="clamped")
+                       for name in (("symmetric", "antisymmetric") if anti else ("symmetric",))}
         # the lowest nev pairs of every state, nothing classified beyond them: the compact
         # Krylov subspace (Stability ncv_extra)
         return StateStability(self.stability(nev=nev, ncv_extra=0), self.probe,
@@ -220,7 +228,17 @@ class OrganoidProblem:
                               if anti else None,
                               phase=phase, eigenpairs=eigenpairs,
                               fourier=self.fourier_sectors(orders, nev),
-                              jacobian=self.disc.sector == "symmetric")
+                              jacobian=self.disc.sector == "symmetric", corners=corners,
+                              corners_active=lambda: self.corner_pairs() > 0)
+
+    def corner_pairs(self) -> int:
+        """Active vertex-vertex pairs of the contact barrier at w (0 without contact)."""
+        if self.contact is None:
+            return 0
+        from ..numerics.terms import Terms
+        z = Terms((self.contact,), self.comm).values(compat.vector(self.w),
+                                                     self.contact.dofs)
+        return self.contact.corner_pairs(z)
 
     def fourier_sectors(self, orders: int, nev: int = 4) -> list:
         """The ball's non-axisymmetric sectors, the torsion and the orders m = 1..orders
@@ -328,7 +346,13 @@ class StateStability:
                              lambda_min columns are NaN, m_lambda_min and eigen_check empty, and the
                              neutral rotation is the previous state's (the same inertia in
                              both sectors: no eigenvalue crossed zero in between);
-      event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events).
+      event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events);
+      corner_directions      with contact (`corners` given): how many of the unstable
+                             directions the barrier's corners alone make (organoid.fem.
+                             contact, "Corners"): the count minus that of the Hessians with
+                             the corners clamped, where vertex-vertex pairs are active and
+                             the count is not 0 (else 0; "" without contact).  The verdict
+                             (stable, negative_directions) is the discrete energy's own.
 
     The inertia of a state is factorised once for the event functions (parity) and the
     row (at), and the Hessian of a sector assembled once for its inertia and eigenpairs;
@@ -342,7 +366,8 @@ class StateStability:
 
     def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None,
                  phase: PhaseMode | None = None, eigenpairs: str = "needed", fourier=(),
-                 jacobian: bool = False):
+                 jacobian: bool = False, corners: dict | None = None,
+                 corners_active=lambda: True):
         if eigenpairs not in EIGENPAIRS:
             raise ValueError(f"eigenpairs must be one of {EIGENPAIRS}, got {eigenpairs!r}")
         self.st, self.probe, self.anti, self.phase = st, probe, anti, phase
@@ -353,6 +378,9 @@ class StateStability:
         # the symmetric sector's Hessian is the continuation's Jacobian (same energy,
         # conditions and extra terms): pivots of J's LDL^T may be given for it
         self.jacobian = bool(jacobian)
+        # {sector: Stability of the Hessian with the barrier's corners clamped}, and
+        # corners_active() -> True where the barrier has vertex-vertex pairs
+        self.corners, self.corners_active = corners, corners_active
         self._key, self._value = None, None
         self._ine = {}      # {state key: {sector: Inertia}}, the last INERTIA_KEPT states
         self._last = None   # (counts, neutral directions) of the last state reported
@@ -446,6 +474,8 @@ class StateStability:
             stable = all(sector_stable.values())
             n = sum(counts.values())
             out["negative_directions"] = n
+            if self.corners is not None:
+                out["corner_directions"] = self._corner_directions(counts)
             if self.anti is not None:
                 out["negative_directions_antisymmetric"] = counts["antisymmetric"]
             out["stable"] = int(stable)
@@ -499,6 +529,18 @@ class StateStability:
             pass  # recorded as unknown (empty / NaN, eigen_check 0), never fatal
         self._key, self._value = key, out
         return out
+
+    def _corner_directions(self, counts: dict):
+        """The unstable directions that the barrier's corners alone make (class
+        docstring): the counts minus those with the corners clamped ("" if that inertia
+        fails)."""
+        if sum(counts.values()) == 0 or not self.corners_active():
+            return 0
+        try:
+            return sum(counts.values()) - sum(self.corners[name].inertia().unstable
+                                              for name in counts)
+        except InertiaError:
+            return ""
 
     def _fourier_inertia(self, key) -> dict:
         """{name: (unstable count, zero count > 0)} of the Fourier sectors at `key`."""
@@ -596,15 +638,18 @@ class StateStability:
     def _lowest(st: Stability, n: int, key=None):
         """The lowest eigenpairs of one sector, the target moved below the most negative
         eigenvalue when the inertia says some are missing (Stability.lowest); the Hessian
-        of the state `key` assembled for its inertia is reused."""
+        of the state `key` assembled for its inertia is reused.  A solve that converges
+        only some pairs gives those: the row then has the lowest found, eigen_check 0."""
         st.state_key = key
         try:
-            return st.lowest(n)
+            return st.lowest(n, partial=True)
         finally:
             st.state_key = None
 
     def destroy(self):
         for _, st in self.sectors():
+            st.destroy()
+        for st in (self.corners or {}).values():
             st.destroy()
         for _, st, _, rot in self.fourier:
             st.destroy()

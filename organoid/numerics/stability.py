@@ -200,6 +200,7 @@ class Stability:
         self._start = None           # start vector of the next eigen-solve
         self._h_count = 0            # Hessian assemblies (the start vector's age)
         self._start_count = -1
+        self._kept = None            # the pairs of a sliced `lowest` (eigenvectors)
 
     def hessian(self) -> PETSc.Mat:
         """The Hessian assembled at the current w (Dirichlet rows/columns: identity); with
@@ -250,6 +251,7 @@ class Stability:
         raising EigenSolveError (for a caller that needs any negative direction)."""
         nev = self.nev if nev is None else nev
         target = self.target if target is None else target
+        self._keep_vectors(None)
         H = self.hessian()
         ncv = max(2 * nev + 1, nev + self.ncv_extra)
         # warm start from the last solve's eigenvectors, unless they are H's own (a
@@ -317,7 +319,14 @@ class Stability:
         return Eigenpair(eigenvalue=float(lam), **info)
 
     def eigenvectors(self):
-        """(eigenvalue, Vec) of every converged pair of the last `spectrum` call, ascending."""
+        """(eigenvalue, Vec) of every converged pair of the last `spectrum` call, or of
+        every solve of the last `lowest` that sliced the spectrum, ascending (copies: the
+        caller destroys them)."""
+        if self._kept is not None:
+            return [(lam, x.copy()) for lam, x in self._kept]
+        return self._eps_vectors()
+
+    def _eps_vectors(self):
         eps = self._eps
         if eps is None:
             raise StabilityError("no eigen-solve yet: call spectrum() first")
@@ -400,31 +409,71 @@ class Stability:
         """The lowest eigenpairs when the inertia counts n negative eigenvalues.
 
         Shift-and-invert finds the eigenvalues nearest its target: near 0 it can miss the
-        most negative ones when positive ones are nearer.  If fewer than n negative ones
-        are found, a lower bound sigma of the spectrum is found by Sylvester's law (no
-        eigenvalue below sigma: the inertia of H - sigma M has no unstable direction;
-        sigma moved down geometrically from the lowest eigenvalue found), and the n + extra
-        eigenvalues nearest sigma are computed: all n negative ones are nearer to sigma
-        than any positive one.  `check` is True when the negative eigenvalues found are
-        exactly n.  partial: as spectrum's (the pairs that converged)."""
+        most negative ones when positive ones are nearer.  The first solve's n + extra
+        pairs are all the eigenvalues within its reach (the distance of the farthest from
+        the target); if fewer than n negative ones are among them, the rest lie below
+        `top`, the target minus that reach, and are sliced by Sylvester's law: with
+        count(s) the unstable count of H - s M (the eigenvalues below s), the shifts
+        s_0 = top, s_k+1 = 2 s_k - 1 go down until count(s_K) = 0 (the lower bound), and
+        each octave [s_k+1, s_k) holding eigenvalues gets a solve of its own at target
+        s_k+1 for the count(s_k) - count(s_k+2) pairs nearest it, which hold every one of
+        the octave's (the nearer ones all lie in [s_k+2, s_k)).  No solve then has to
+        resolve eigenvalues far from its target: a spectrum spanning orders of magnitude
+        (e.g. a stiff penalty's few very negative modes beside the body's) clusters, seen
+        from a target below all of it, to within round-off of each other.  `check` is True
+        when the negative eigenvalues found are exactly n; `eigenvectors()` then gives the
+        pairs of every solve.  partial: as spectrum's (the pairs that converged)."""
         n = int(n)
         spec = self.spectrum(nev=max(self.nev, n + extra), partial=partial)
         found = sum(p.eigenvalue < 0 for p in spec.pairs)
-        if found >= n:
+        if found >= n or not spec.pairs:
             return Lowest(spec, found, found == n, self.target if n == 0 else None)
-        sigma = min(min(p.eigenvalue for p in spec.pairs), self.target, -1e-8)
-        for _ in range(max_shifts):
-            sigma = 2.0 * sigma - 1.0
-            if self.inertia(shift=sigma).unstable <= 0:
-                break
-        else:
-            return Lowest(spec, found, False, None)
-        spec = self.spectrum(nev=n + extra, target=sigma, warm=False,  # the same state
-                             partial=partial)
-        found = sum(p.eigenvalue < 0 for p in spec.pairs)
-        return Lowest(spec, found, found == n, sigma)
+        reach = max(abs(p.eigenvalue - self.target) for p in spec.pairs)
+        top = min(self.target - reach, -1e-8)
+        shifts, counts = [top], [self.inertia(shift=top).unstable]
+        while counts[-1] > 0:
+            if len(shifts) > max_shifts:
+                return Lowest(spec, found, False, None)
+            shifts.append(2.0 * shifts[-1] - 1.0)
+            counts.append(self.inertia(shift=shifts[-1]).unstable)
+        kept = self._solved_pairs()
+        counts.append(0)
+        try:
+            for k in range(len(shifts) - 1):
+                if counts[k] == counts[k + 1]:
+                    continue
+                lo, hi = shifts[k + 1], shifts[k]
+                self.spectrum(nev=counts[k] - counts[k + 2], target=lo, warm=False,
+                              partial=partial)
+                for p, x in self._solved_pairs():
+                    if lo <= p.eigenvalue < hi:
+                        kept.append((p, x))
+                    else:
+                        x.destroy()
+        except EigenSolveError:
+            for _, x in kept:
+                x.destroy()
+            raise
+        self._keep_vectors([(p.eigenvalue, x) for p, x in kept])
+        pairs = tuple(sorted((p for p, _ in kept), key=lambda p: p.eigenvalue))
+        found = sum(p.eigenvalue < 0 for p in pairs)
+        spec = Spectrum(g=spec.g, pairs=pairs, newton_iterations=spec.newton_iterations,
+                        polished=spec.polished)
+        return Lowest(spec, found, found == n, shifts[-1])
+
+    def _solved_pairs(self):
+        """[(Eigenpair, Vec)] of the last eigen-solve's converged pairs (classified)."""
+        return [(self._pair(lam, x), x) for lam, x in self._eps_vectors()]
+
+    def _keep_vectors(self, pairs):
+        """Hold pairs [(eigenvalue, Vec)] as the ones `eigenvectors()` gives (None: the
+        last eigen-solve's)."""
+        for _, x in self._kept or ():
+            x.destroy()
+        self._kept = None if pairs is None else sorted(pairs, key=lambda t: t[0])
 
     def destroy(self):
+        self._keep_vectors(None)
         for obj in (self._eps, self._ksp, self._hbuf, self.M, self._start):
             if obj is not None:
                 obj.destroy()
