@@ -164,13 +164,14 @@ def test_ccd_cuts_a_move_through_the_mirror_image():
 
 
 # ---- the FE problem ---------------------------------------------------------------------
-def _problem(comm=None, dhat=0.1, g=1.5):
+def _problem(comm=None, dhat=0.1, g=1.5, corners="raw"):
     from organoid.fem.contact import ContactParams
     from organoid.fem.mesh import build_mesh
     from organoid.fem.problem import OrganoidProblem
     from organoid.params import Params
     om = build_mesh(0.9, "coarse", "polar", comm=comm)
-    pr = OrganoidProblem(Params(alpha_R=0.9, alpha_gamma=0.0), om, contact=ContactParams(dhat))
+    pr = OrganoidProblem(Params(alpha_R=0.9, alpha_gamma=0.0), om,
+                         contact=ContactParams(dhat, corners=corners))
     pr.set_radial(g)
     return pr
 
@@ -292,6 +293,43 @@ def test_newton_and_stability_with_an_active_barrier():
 
 
 @pytest.mark.fem
+def test_the_clamped_verdict_does_not_count_the_corners():
+    """With dhat above the node spacing every boundary node feels a neighbouring vertex:
+    the raw Hessian is unstable in directions that the corners alone make.  The verdict
+    with the corners clamped counts the raw count minus those, and both rows name the
+    same corner_directions; Newton's state is the same."""
+    _need_ipctk()
+    rows = {}
+    for corners in ("raw", "clamped"):
+        pr = _problem(g=1.3, corners=corners)
+        solver = pr.newton()
+        try:
+            solver.solve()
+        finally:
+            solver.destroy()
+        assert pr.contact.describe()["corners"] == corners
+        ss = pr.state_stability()
+        rows[corners] = (ss.at("the state"), pr.vector().copy())
+        ss.destroy()
+    raw, clamped = rows["raw"][0], rows["clamped"][0]
+    assert raw["corner_directions"] > 0
+    assert clamped["corner_directions"] == raw["corner_directions"]
+    assert clamped["negative_directions"] == (raw["negative_directions"]
+                                              - raw["corner_directions"])
+    d = rows["raw"][1].copy()
+    d.axpy(-1.0, rows["clamped"][1])
+    assert d.norm() <= 1e-12 * rows["raw"][1].norm()
+
+
+def test_contact_corners_are_validated():
+    from organoid.fem.contact import ContactParams
+    from organoid.params import ParameterError
+    with pytest.raises(ParameterError, match="corners"):
+        ContactParams(corners="smooth")
+    assert ContactParams(corners="clamped").corners == "clamped"
+
+
+@pytest.mark.fem
 def test_free_boundary_nodes_in_angular_order_on_the_circle():
     _need_ipctk()
     pr = _problem(g=1.2)
@@ -331,12 +369,15 @@ def test_contact_ipc_without_ipctk_is_one_line_and_exit_2(argv, monkeypatch, tmp
     assert not (tmp_path / "o").exists()
 
 
-def test_barrier_parameters_need_contact_ipc(tmp_path, capsys):
+@pytest.mark.parametrize("extra", [["--contact-dhat", "0.01"], ["--contact-corners", "clamped"]])
+def test_barrier_parameters_need_contact_ipc(extra, tmp_path, capsys):
     from organoid.cli import main
-    rc = main(["relax", "--alpha-R", "0.9", "--alpha-gamma", "0", "--g", "1.78", "--switch",
-               "--resolution", "coarse", "--contact-dhat", "0.01", "--out", str(tmp_path / "o")])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "--contact ipc" in err[0]
+    for cmd in (["relax", "--g", "1.78", "--switch"], ["postbuckle", "--g-max", "1.9"]):
+        rc = main([*cmd, "--alpha-R", "0.9", "--alpha-gamma", "0", "--resolution", "coarse",
+                   *extra, "--out", str(tmp_path / "o")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and "--contact ipc" in err[0], err
+        assert not (tmp_path / "o").exists()
 
 
 # ---- through contact at (0.9, 0) ----------------------------------------------------------

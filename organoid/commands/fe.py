@@ -11,7 +11,7 @@ from ..drivers.config import ConfigError
 from ..drivers.radial import StabilityError
 from ..fem import compat
 from ..numerics.arclength import LinearSolveError
-from ..fem.contact import DHAT_FRACTION, KAPPA_FACTOR, ContactParams, import_ipctk
+from ..fem.contact import CORNERS, DHAT_FRACTION, KAPPA_FACTOR, ContactParams, import_ipctk
 from ..fem.energy import GEOMETRIES, OrganoidModel
 from ..fem.mesh import DEFAULT_DOMAIN, DOMAINS, KINDS, POLAR_KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
@@ -91,6 +91,13 @@ def add_contact_parameters(p):
     p.add_argument("--contact-kappa", type=float,
                    help=f"--contact ipc: barrier stiffness (default {KAPPA_FACTOR:g} / "
                         "dhat^3, in units of the shear modulus)")
+    p.add_argument("--contact-corners", choices=CORNERS, default="raw",
+                   help="--contact ipc: the stability verdict with the barrier's Hessian as "
+                        "it is (raw) or with its vertex-vertex pairs' Hessians clamped to "
+                        "positive semidefinite (clamped: the polyline's corners, whose "
+                        "concavity the smooth boundary has not, count no unstable direction; "
+                        "Newton is unchanged); every row's corner_directions counts them "
+                        "(default raw)")
 
 
 def check_contact_args(args):
@@ -99,6 +106,8 @@ def check_contact_args(args):
         import_ipctk()  # ContactUnavailable (a ParameterError): one line, exit 2
     elif args.contact_dhat is not None or args.contact_kappa is not None:
         raise ParameterError("--contact-dhat/--contact-kappa need --contact ipc")
+    elif args.contact_corners != "raw":
+        raise ParameterError("--contact-corners needs --contact ipc")
 
 
 def contact_params_from_args(args) -> ContactParams | None:
@@ -109,7 +118,7 @@ def contact_params_from_args(args) -> ContactParams | None:
                         ("--contact-kappa", args.contact_kappa)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ParameterError(f"{flag} must be a finite number > 0, got {value!r}")
-    return ContactParams(args.contact_dhat, args.contact_kappa)
+    return ContactParams(args.contact_dhat, args.contact_kappa, args.contact_corners)
 
 
 def fe_model_from_args(args) -> OrganoidModel:

@@ -142,6 +142,7 @@ FLAGS = {
     "study.perturb": "--perturb", "study.defect_width": "--defect-width", "study.contact": "--contact",
     "study.after_snap": "--after-snap",
     "study.contact_dhat": "--contact-dhat", "study.contact_kappa": "--contact-kappa",
+    "study.contact_corners": "--contact-corners",
     "output.xdmf_every": "--xdmf-every", "study.sectors": "--sectors",
     "params.alpha_k": "--alpha-k", "study.secondary": "--after-snap",
 }
@@ -196,7 +197,8 @@ def config_from_args(args) -> PostbuckleConfig:
                               defect_width=args.defect_width,
                               stability=not args.no_stability, contact=args.contact,
                               after_snap=args.after_snap, contact_dhat=args.contact_dhat,
-                              contact_kappa=args.contact_kappa, eigenpairs=args.eigenpairs,
+                              contact_kappa=args.contact_kappa,
+                              contact_corners=args.contact_corners, eigenpairs=args.eigenpairs,
                               sectors=args.sectors),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))

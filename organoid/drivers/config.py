@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..fem.contact import ContactParams
+from ..fem.contact import CORNERS, ContactParams
 from ..fem.energy import PAPER_MODEL
 from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude, check_width
 from ..fem.mesh import COMPUTATIONAL_KINDS, DEFAULT_DOMAIN, DOMAINS, MeshSpec
@@ -176,6 +176,8 @@ class StudyConfig:
     contact_stiffness: float = 1e3
     contact_dhat: float | None = None     # contact "ipc": barrier distance (None: default)
     contact_kappa: float | None = None    # contact "ipc": barrier stiffness (None: default)
+    # contact "ipc": the barrier's corners in the stability verdict (fem.contact CORNERS)
+    contact_corners: str = "raw"
     secondary: bool = False
     secondary_stop_delta_r: float = 0.3
     after_snap: bool = False
@@ -207,6 +209,9 @@ class StudyConfig:
         _positive("study.contact_kappa", self.contact_kappa)
         if self.contact != "ipc" and (self.contact_dhat, self.contact_kappa) != (None, None):
             raise ConfigError("study.contact_dhat", "the barrier parameters need contact ipc")
+        _choice("study.contact_corners", self.contact_corners, CORNERS)
+        if self.contact != "ipc" and self.contact_corners != "raw":
+            raise ConfigError("study.contact_corners", "the barrier's corners need contact ipc")
         if self.sectors is not None and not (int(self.sectors) == self.sectors
                                              and 0 <= self.sectors <= 200):
             raise ConfigError("study.sectors", f"must be an integer in [0, 200], got "
@@ -216,7 +221,7 @@ class StudyConfig:
         """The IPC barrier's parameters of contact "ipc" (None: no barrier)."""
         if self.contact != "ipc":
             return None
-        return ContactParams(self.contact_dhat, self.contact_kappa)
+        return ContactParams(self.contact_dhat, self.contact_kappa, self.contact_corners)
         _positive("study.secondary_stop_delta_r", self.secondary_stop_delta_r,
                   allow_none=False)
 

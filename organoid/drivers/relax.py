@@ -150,7 +150,9 @@ def load_run_state(cfg, comm, th):
                           stability=False,
                           contact="ipc" if cfg.contact is not None else "none",
                           contact_dhat=None if cfg.contact is None else cfg.contact.dhat,
-                          contact_kappa=None if cfg.contact is None else cfg.contact.kappa))
+                          contact_kappa=None if cfg.contact is None else cfg.contact.kappa,
+                          contact_corners="raw" if cfg.contact is None else
+                          cfg.contact.corners))
     om = branch_mesh(pcfg, th, comm)
     problem, _, _ = branch_setup(pcfg, om, th)
     if reflect:

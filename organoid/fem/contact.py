@@ -105,10 +105,16 @@ class ContactParams:
     docstring)."""
     dhat: float | None = None
     kappa: float | None = None
+    # the corners' Hessian in the stability verdict (CORNERS, module docstring "Corners");
+    # Newton and the continuation always use the energy's own
+    corners: str = "raw"
 
     def __post_init__(self):
         object.__setattr__(self, "dhat", _check_positive("contact dhat", self.dhat))
         object.__setattr__(self, "kappa", _check_positive("contact kappa", self.kappa))
+        if self.corners not in CORNERS:
+            raise ParameterError(f"contact corners must be one of {', '.join(CORNERS)}, "
+                                 f"got {self.corners!r}")
 
     def resolve(self, segment: float) -> tuple[float, float]:
         """(dhat, kappa) for a free boundary whose smallest reference segment is
@@ -305,16 +311,15 @@ class ContactBarrier:
                                              np.asfortranarray(edges))
         self.potential = self.ipctk.BarrierPotential(self.dhat, self.kappa)
 
-    def for_sector(self, sector: str, corners: str | None = None) -> "ContactBarrier":
-        """This barrier with the Hessian of `sector` (and of `corners`, default its own)."""
-        corners = self.corners if corners is None else corners
+    def for_sector(self, sector: str, corners: str = "raw") -> "ContactBarrier":
+        """This barrier with the Hessian of `sector` and `corners`."""
         if sector == self.sector and corners == self.corners:
             return self
         return ContactBarrier(self.boundary, self.dhat, self.kappa, sector, self.ipctk,
                               corners)
 
     def describe(self) -> dict:
-        return {"type": "ipc", "dhat": self.dhat, "kappa": self.kappa,
+        return {"type": "ipc", "dhat": self.dhat, "kappa": self.kappa, "corners": self.corners,
                 "dhat_fraction_of_segment": self.dhat / self.boundary.segment(),
                 "nodes": int(self.boundary.n), "ipctk": IPCTK_VERSION}
 
@@ -373,7 +378,7 @@ def contact_term(problem, params: ContactParams = ContactParams()) -> ContactBar
     ipctk = import_ipctk()
     boundary = free_boundary(problem)
     dhat, kappa = params.resolve(boundary.segment())
-    return ContactBarrier(boundary, dhat, kappa, ipctk=ipctk)
+    return ContactBarrier(boundary, dhat, kappa, ipctk=ipctk, corners=params.corners)
 
 
 __all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary",

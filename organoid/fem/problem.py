@@ -170,13 +170,14 @@ class OrganoidProblem:
 
     def stability(self, nev: int = 4, target: float | None = None, eps_tol: float | None = None,
                   label=None, sector: str = "symmetric", ncv_extra: int = 15,
-                  corners: str = "raw") -> Stability:
+                  corners: str | None = None) -> Stability:
         """The Hessian of the energy at whatever state w holds: SLEPc spectrum (eigenvectors
         classified by the free-boundary wavenumber) and MUMPS inertia.  sector
         (organoid.fem.spaces.SECTORS): the perturbations symmetric about the axis (the
         state's own conditions) or antisymmetric (the complementary conditions, same w).
         ncv_extra: the eigen-solve's Krylov subspace (Stability); corners: the contact
-        barrier's corners in the Hessian (organoid.fem.contact CORNERS)."""
+        barrier's corners in the Hessian (organoid.fem.contact CORNERS; None: the
+        verdict's, `corners`)."""
         kwargs = {} if target is None else {"target": target}
         if eps_tol is not None:
             kwargs["eps_tol"] = eps_tol
@@ -192,7 +193,14 @@ class OrganoidProblem:
                          mass_form(self.W, self.om, self.model.geometry),
                          n_constrained=disc.n_multipliers, classify=classify,
                          nev=nev, petsc_options=self.petsc_options,
-                         terms=self.terms(sector, corners), ncv_extra=ncv_extra, **kwargs)
+                         terms=self.terms(sector, corners or self.corners),
+                         ncv_extra=ncv_extra, **kwargs)
+
+    @property
+    def corners(self) -> str:
+        """The contact barrier's corners in the stability verdict ("raw" without
+        contact; organoid.fem.contact, "Corners")."""
+        return "raw" if self.contact is None else self.contact.corners
 
     @property
     def half_domain(self) -> bool:
@@ -218,8 +226,9 @@ class OrganoidProblem:
         phase = PhaseMode(self) if (anti or self.full_disk) else None
         corners = None
         if self.contact is not None:
+            other = "clamped" if self.corners == "raw" else "raw"
             corners = {name: self.stability(nev=nev, sector=name, ncv_extra=0,
-                                            corners="clamped")
+                                            corners=other)
                        for name in (("symmetric", "antisymmetric") if anti else ("symmetric",))}
         # the lowest nev pairs of every state, nothing classified beyond them: the compact
         # Krylov subspace (Stability ncv_extra)
@@ -228,7 +237,9 @@ class OrganoidProblem:
                               if anti else None,
                               phase=phase, eigenpairs=eigenpairs,
                               fourier=self.fourier_sectors(orders, nev),
-                              jacobian=self.disc.sector == "symmetric", corners=corners,
+                              jacobian=(self.disc.sector == "symmetric"
+                                        and self.corners == "raw"),
+                              corners=corners, clamped=self.corners == "clamped",
                               corners_active=lambda: self.corner_pairs() > 0)
 
     def corner_pairs(self) -> int:
@@ -347,12 +358,13 @@ class StateStability:
                              neutral rotation is the previous state's (the same inertia in
                              both sectors: no eigenvalue crossed zero in between);
       event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events);
-      corner_directions      with contact (`corners` given): how many of the unstable
-                             directions the barrier's corners alone make (organoid.fem.
-                             contact, "Corners"): the count minus that of the Hessians with
-                             the corners clamped, where vertex-vertex pairs are active and
-                             the count is not 0 (else 0; "" without contact).  The verdict
-                             (stable, negative_directions) is the discrete energy's own.
+      corner_directions      with contact (`corners` given): how many unstable directions
+                             the barrier's corners alone make (organoid.fem.contact,
+                             "Corners"): the count with the raw Hessian minus that with the
+                             corners clamped, where vertex-vertex pairs are active (else 0;
+                             "" without contact).  The verdict (stable, negative_directions)
+                             is the raw Hessian's (the discrete energy's own) unless
+                             `clamped`: then the clamped one's, which does not count them.
 
     The inertia of a state is factorised once for the event functions (parity) and the
     row (at), and the Hessian of a sector assembled once for its inertia and eigenpairs;
@@ -367,7 +379,7 @@ class StateStability:
     def __init__(self, st: Stability, probe: BoundaryProbe, anti: Stability | None = None,
                  phase: PhaseMode | None = None, eigenpairs: str = "needed", fourier=(),
                  jacobian: bool = False, corners: dict | None = None,
-                 corners_active=lambda: True):
+                 clamped: bool = False, corners_active=lambda: True):
         if eigenpairs not in EIGENPAIRS:
             raise ValueError(f"eigenpairs must be one of {EIGENPAIRS}, got {eigenpairs!r}")
         self.st, self.probe, self.anti, self.phase = st, probe, anti, phase
@@ -378,9 +390,11 @@ class StateStability:
         # the symmetric sector's Hessian is the continuation's Jacobian (same energy,
         # conditions and extra terms): pivots of J's LDL^T may be given for it
         self.jacobian = bool(jacobian)
-        # {sector: Stability of the Hessian with the barrier's corners clamped}, and
-        # corners_active() -> True where the barrier has vertex-vertex pairs
+        # {sector: Stability of the Hessian with the barrier's corners treated the other
+        # way (clamped: the verdict's are clamped, these raw)}, and corners_active() ->
+        # True where the barrier has vertex-vertex pairs
         self.corners, self.corners_active = corners, corners_active
+        self.clamped = bool(clamped)
         self._key, self._value = None, None
         self._ine = {}      # {state key: {sector: Inertia}}, the last INERTIA_KEPT states
         self._last = None   # (counts, neutral directions) of the last state reported
@@ -532,15 +546,16 @@ class StateStability:
 
     def _corner_directions(self, counts: dict):
         """The unstable directions that the barrier's corners alone make (class
-        docstring): the counts minus those with the corners clamped ("" if that inertia
-        fails)."""
-        if sum(counts.values()) == 0 or not self.corners_active():
+        docstring): the raw counts minus the clamped ones ("" if an inertia fails).  The
+        raw count is never below the clamped one (the clamp adds a semidefinite part)."""
+        n = sum(counts.values())
+        if (n == 0 and not self.clamped) or not self.corners_active():
             return 0
         try:
-            return sum(counts.values()) - sum(self.corners[name].inertia().unstable
-                                              for name in counts)
+            other = sum(self.corners[name].inertia().unstable for name in counts)
         except InertiaError:
             return ""
+        return other - n if self.clamped else n - other
 
     def _fourier_inertia(self, key) -> dict:
         """{name: (unstable count, zero count > 0)} of the Fourier sectors at `key`."""
