@@ -339,3 +339,65 @@ def test_an_event_in_a_step_shorter_than_its_tolerance_is_recorded_at_the_step_e
         assert ev.iterations == 0 and abs(ev.s - fold.s) <= opts.ds_max
         assert math.isfinite(ev.lam) and abs(ev.lam - fold.lam) < 0.2
     pb.destroy()
+
+
+def test_a_corner_of_the_path_is_stepped_across_and_recorded():
+    """Pi = int 1/2 w'^2 + 1/2 w^2 + c/2 max(w, 0)^2 - lam w: C^1, its Hessian jumps at
+    w = 0.  The uniform w = lam (lam < 0), lam / (1 + c) (lam > 0) is the path, with a
+    corner at lam = 0 where its tangent turns by 45 - atan(1 / (1 + c)) degrees (in the
+    (w, lam) plane: lam_weight = the dof count).  Every step across it turns by that much
+    however short: with max_turn below it, halving alone ends at ds_min; the kink rule
+    takes the step and records it, and the path beyond is exact."""
+    import dolfinx
+    import dolfinx.fem as fem
+    import ufl
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    c = 3.0
+    corner = 45.0 - math.degrees(math.atan(1 / (1 + c)))
+
+    def toy():
+        comm = MPI.COMM_WORLD
+        mesh = dolfinx.mesh.create_unit_interval(comm, 16)
+        V = fem.FunctionSpace(mesh, ("CG", 1))
+        w = fem.Function(V)
+        w.x.array[:] = -0.5
+        lam = fem.Constant(mesh, -0.5)
+        lv = ufl.variable(lam)
+        pos = ufl.conditional(ufl.gt(w, 0), w, 0)
+        Pi = (0.5 * w.dx(0) ** 2 + 0.5 * w ** 2 + 0.5 * c * pos ** 2 - lv * w) * ufl.dx
+        pb = al.ArclengthProblem(Pi, w, lam, lv, [], lam_weight=17.0)
+        mean = fem.form(w * ufl.dx)
+        return pb, (lambda: comm.allreduce(fem.assemble_scalar(mean)))
+
+    def run(attempts):
+        pb, mean = toy()
+        seen = []
+        opts = al.ArclengthOptions(ds=0.05, ds_min=1e-6, ds_max=0.05, lam_max=0.5,
+                                   max_turn=math.radians(corner / 2),
+                                   kink_attempts=attempts)
+        res = al.pseudo_arclength(pb, opts, monitors=[lambda st: seen.append((st.lam,
+                                                                              mean()))])
+        pb.destroy()
+        return res, seen
+    res, _ = run(0)
+    assert res.status == al.FAILED and "TANGENT_TURNED" in res.message
+    res, seen = run(6)
+    assert res.status == al.LAM_BOUND and res.ok
+    kinks = res.data["kinks"]
+    assert len(kinks) == 1
+    s, lam, turn = kinks[0]
+    assert abs(lam) < 1e-3 and turn == pytest.approx(corner, abs=1.0)
+    for lam, w in seen:
+        assert w == pytest.approx(lam if lam < 0 else lam / (1 + c), abs=1e-9)
+
+
+def test_a_turn_that_shrinks_with_the_step_is_no_corner():
+    from organoid.numerics import arclength as al
+    halving = [(0.1 / 2 ** k, 40.0 / 2 ** k) for k in range(8)]   # curvature: turn ~ h
+    assert not al._is_kink(halving, 6)
+    same = [(0.1 / 2 ** k, 31.0) for k in range(6)]
+    assert al._is_kink(same, 6) and not al._is_kink(same[:5], 6)
+    assert not al._is_kink([(0.1, 31.0)] * 6, 6)    # the same step: no shrinking
+    assert not al._is_kink(same, 0)

@@ -339,6 +339,8 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         run.branch = branch
         status = branch.status
         info["events"] = list(branch.data.get("events", []))
+        # corners of the path stepped across (numerics.arclength, "Kinks"): [s, g, turn]
+        info["kinks"] = [list(k) for k in branch.data.get("kinks", [])]
         if branch.data.get("secondary") is not None:
             info["secondary"] = branch.data["secondary"]
         if branch.data.get("after_snap") is not None:

@@ -163,6 +163,7 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
                 info["branches"]["up" if direction > 0 else "down"] = {
                     "branch": branch_id, "status": br.status, "message": br.message,
                     "events": br.data.get("events", []),
+                    "kinks": [list(k) for k in br.data.get("kinks", [])],
                     "g_range": [min(lams), max(lams)] if lams else None}
     finally:
         landed.destroy()

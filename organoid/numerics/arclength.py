@@ -90,6 +90,17 @@ solve.  Optional attributes of f make that cheaper, or surer:
   fold's state, not located again.  (A step whose fold leaves f's sign unchanged holds
   another sign change of det J as well: not located here.)
 
+Kinks.  A step whose tangent turns by more than max_turn is halved: on a smooth path the
+turn shrinks with the step, and a step that cut across to another branch is halved until
+it does not.  Where the energy is C^1 but not C^2 (a penalty or barrier whose Hessian
+jumps, e.g. as a contact point crosses from a segment's region into a vertex's) the path
+itself has a corner: its tangent jumps, and every step across the corner turns by the
+same angle however short; the steps that stop short of it are taken, and the next one
+from nearer the corner is rejected again.  When `kink_attempts` turned rejections since
+the last step taken at its first attempt turn within KINK_RATIO of each other while the
+step shrank by 2^(kink_attempts - 1) or more, the step is taken across the corner and
+recorded in result.data["kinks"] ([(s, lam, turn in degrees)]); 0: never.
+
 Extra energy terms that are not UFL (organoid.numerics.terms, independent of lam) add
 their gradient to R and their Hessian to J; their safe step fraction (continuous collision
 detection) cuts every corrector update (a line-search pre-check), and a predictor that would
@@ -159,11 +170,27 @@ class LinearSolveError(RuntimeError):
 
 
 class StepRejected(RuntimeError):
-    """A converged step was rejected (e.g. the tangent turned by more than max_turn)."""
+    """A converged step was rejected (e.g. the tangent turned by more than max_turn, by
+    `turn` degrees)."""
 
-    def __init__(self, reason: str):
+    def __init__(self, reason: str, turn: float | None = None):
         super().__init__(reason)
-        self.reason = reason
+        self.reason, self.turn = reason, turn
+
+
+# the turns of successive halvings within this ratio of each other: the path's corner
+KINK_RATIO = 0.8
+
+
+def _is_kink(turns: list, attempts: int) -> bool:
+    """turns [(h, degrees)] of turned rejections: the last `attempts` all within
+    KINK_RATIO of each other over steps h that shrank by 2^(attempts - 1) or more: a
+    corner of the path, not its curvature (under which the turn shrinks with the step)."""
+    if attempts <= 0 or len(turns) < attempts:
+        return False
+    last = turns[-attempts:]
+    hs, ts = [h for h, _ in last], [t for _, t in last]
+    return min(ts) >= KINK_RATIO * max(ts) and max(hs) >= 2 ** (attempts - 1) * min(hs)
 
 
 def _prefix(p: str) -> str:
@@ -745,6 +772,7 @@ class ArclengthOptions:
     lam_max: float = math.inf
     s_max: float = math.inf
     max_turn: float | None = math.radians(60)  # reject a step whose tangent turns more
+    kink_attempts: int = 6           # turned rejections with one turn: a corner (Kinks)
     detect_folds: bool = True        # built-in event "fold": sign change of dlam/ds
     event_tol: float = 1e-9          # location tolerance in s
     event_max_it: int = 40
@@ -900,6 +928,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         result.status = STOPPED
         return result
     ds = opt.ds
+    turns = []     # [(h, degrees)] of the turned rejections since a first-attempt step
     while True:
         k = len(result.points) - 1
         if k >= opt.max_steps:
@@ -908,6 +937,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         w_k, lam_k = problem.save()
         h = ds
         attempts = splits = 0
+        kink = False
         while True:
             attempts += 1
             n_new = None   # the counts at the new point, where the split test read them
@@ -915,10 +945,10 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                 its = problem.step_from(w_k, lam_k, t_w, t_lam, h)
                 t_new_w, t_new_lam = problem.tangent(t_w, t_lam)
                 cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
-                if opt.max_turn is not None and cos < math.cos(opt.max_turn):
+                turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+                if opt.max_turn is not None and cos < math.cos(opt.max_turn) and not kink:
                     t_new_w.destroy()
-                    turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
-                    raise StepRejected(f"TANGENT_TURNED_{turn:.0f}_DEG")
+                    raise StepRejected(f"TANGENT_TURNED_{turn:.0f}_DEG", turn)
                 if counted and splits < opt.max_splits:
                     trial = State(problem, s + h, problem.lam_value, t_new_w, t_new_lam, its,
                                   k + 1)
@@ -928,10 +958,20 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                         t_new_w.destroy()
                         splits += 1
                         raise StepRejected(f"COUNT_CHANGED_BY_{jump}")
+                if kink and opt.max_turn is not None and cos < math.cos(opt.max_turn):
+                    result.data.setdefault("kinks", []).append((s, lam_k, turn))
+                    if log:
+                        log(f"a corner of the path at lam = {lam_k:.8g}: the tangent turns "
+                            f"by {turn:.0f} degrees however short the step; taken")
                 break
             except (ArclengthNewtonError, LinearSolveError, StepRejected) as e:
                 problem.set_state(w_k, lam_k)
                 result.reason = e.reason
+                turned = getattr(e, "turn", None)
+                turns = turns + [(h, turned)] if turned is not None else []
+                if _is_kink(turns, opt.kink_attempts):
+                    kink = True    # the same step again, across the corner
+                    continue
                 if log:
                     log(f"arclength step h = {h:.3g} from lam = {lam_k:.8g} failed "
                         f"({e.reason}); halving")
@@ -942,6 +982,8 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                                       f"at s = {s:.8g}, lam = {lam_k:.8g}")
                     w_k.destroy()
                     return result
+        if attempts == 1 or kink:
+            turns = []
         s_new = s + h
         state = State(problem, s_new, problem.lam_value, t_new_w, t_new_lam, its, k + 1)
         f_new = [f(state) for _, f in evs]
