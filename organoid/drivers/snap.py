@@ -98,7 +98,7 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
         return study.contact != "ipc" and touching(rows[-1])
 
     info = {"g_loss": g_loss, "at": at, "g_snap": g_snap, "start_polished": polished,
-            "landed": None,
+            "landed": None, "descent_newton_linesearch": options.descent.newton.linesearch,
             "branches": {}, "hysteresis": None}
     if log:
         log(f"after the snap: descent at g = {g_snap:.8g} from the state losing stability "
