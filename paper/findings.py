@@ -618,6 +618,7 @@ def landing_convergence(runs: Path) -> list[dict]:
         if not info:
             continue
         levels = []
+        level_rows = _level_rows(d)
         for lv in info["levels"]:
             a = lv.get("after_snap") or {}
             desc = lv.get("descent") or {}
@@ -641,7 +642,9 @@ def landing_convergence(runs: Path) -> list[dict]:
                            "g_stable_to": loop.get("g_stable_to"),
                            "g_radial": loop.get("g_radial"),
                            "down_status": loop.get("down_status"),
-                           "dhat": (lv.get("contact_barrier") or {}).get("dhat")})
+                           "dhat": (lv.get("contact_barrier") or {}).get("dhat"),
+                           **(down_loss(level_rows.get(lv["level"], [])) if ok else
+                              down_loss([]))})
 
         def inc(key):
             vals = [v[key] for v in levels]
@@ -655,6 +658,8 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "mesh": info["resolution"], "contact": info.get("contact"),
                     "refined": (info.get("options") or {}).get("where", "furrows"),
                     "barrier": (info.get("options") or {}).get("dhat", "mesh"),
+                    "corners": ((info["levels"][0].get("contact_barrier") or {})
+                                .get("corners", "raw")),
                     "status": info["status"], "source": "landing.json",
                     "levels": levels,
                     "all_stable": all(v["stable"] for v in levels),
@@ -666,13 +671,59 @@ def landing_convergence(runs: Path) -> list[dict]:
     return out
 
 
+def _level_rows(d: Path) -> dict:
+    """{level: rows} of a refinement study: level 0 the run's own observables.csv, the
+    refined levels landing.csv's."""
+    out = {0: read_rows(d / "observables.csv") if (d / "observables.csv").exists() else []}
+    if (d / "landing.csv").exists():
+        for r in read_rows(d / "landing.csv"):
+            out.setdefault(int(r["level"]), []).append(r)
+    return out
+
+
+def down_loss(rows: list[dict]) -> dict:
+    """Where the landed branch followed down (drivers.snap LANDED_DOWN) first has an
+    unstable state: its unstable directions and how many of them the contact barrier's
+    corners alone make (corner_directions, organoid.fem.contact "Corners"; None where the
+    rows do not record it)."""
+    down = [r for r in rows if _int(r.get("branch")) == LANDED[1]]
+    first = next((r for r in down[1:] if r.get("stable") == "0"), None)
+    corners = None if first is None else _int(first.get("corner_directions"))
+    return {"down_loss_g": None if first is None else _float(first["g"]),
+            "down_loss_directions": None if first is None else
+            _int(first.get("negative_directions")),
+            "down_loss_corners": corners}
+
+
+def corner_sentence(studies: list[dict]) -> str | None:
+    """Over every refined level whose rows record corner_directions where its landed
+    branch followed down loses stability: in how many the barrier's corners make none of
+    those unstable directions, some, or all (None: no level records it)."""
+    levels = [(c, v) for c in studies for v in c["levels"]
+              if v.get("down_loss_corners") is not None]
+    if not levels:
+        return None
+    none_ = [x for x in levels if x[1]["down_loss_corners"] == 0]
+    all_ = [x for x in levels if x[1]["down_loss_corners"] == x[1]["down_loss_directions"]]
+    where = sorted({f"({c['alpha_R']:g}, {c['alpha_gamma']:g}) {c['mesh']}" for c, _ in levels})
+    return (f"Where the landed branch followed down first loses stability (the loop's lower "
+            f"end), on the {len(levels)} levels whose rows record it ({', '.join(where)}): "
+            f"the contact barrier's polyline corners make none of the unstable directions on "
+            f"{len(none_)}, all of them on {len(all_)}, some on "
+            f"{len(levels) - len(none_) - len(all_)}. "
+            + ("So the lower end is an instability of the body, not of the discrete "
+               "contact's corners." if len(none_) == len(levels) else
+               "Where they make all of them, the lower end is the discrete contact's, not the "
+               "body's (organoid.fem.contact, \"Corners\")."))
+
+
 def landing_comparison(studies: list[dict]) -> list[dict]:
     """The landed state of one case and mesh refined two ways (at its furrows, in the whole
     cortex): per way the sulci and delta_r by level, and whether the sulci agree on the
     levels both have."""
     by = {}
     for c in studies:
-        if c["barrier"] == "mesh":
+        if c["barrier"] == "mesh" and c["corners"] == "raw":
             by.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), []).append(c)
     out = []
     for (aR, ag, mesh), cs in sorted(by.items()):
@@ -697,7 +748,7 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
     barrier is the mesh's share, and the difference of the two ways the barrier's."""
     cortex = {}
     for c in studies:
-        if c["refined"] == "cortex":
+        if c["refined"] == "cortex" and c["corners"] == "raw":
             cortex.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), {})[
                 c["barrier"]] = c
     out = []
@@ -729,6 +780,58 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
                     "share_width": share("width"), "share_delta_r": share("delta_r"),
                     "sulci_agree": len({tuple(col(w, "sulci")) for w in by}) == 1})
     return out
+
+
+def corner_comparison(studies: list[dict]) -> list[dict]:
+    """The landed state of one case refined one way, judged twice: by the raw Hessian and
+    with the barrier's corners clamped (organoid.fem.contact "Corners").  Per
+    level both verdicts' sulci, delta_r, where the landed branch followed down loses
+    stability and how many of its unstable directions there the corners make, and the
+    loop width."""
+    pairs = {}
+    for c in studies:
+        if c["barrier"] == "mesh":
+            pairs.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"], c["refined"]),
+                             {})[c["corners"]] = c
+    out = []
+    for (aR, ag, mesh, refined), ways in sorted(pairs.items()):
+        if set(ways) != {"raw", "clamped"}:
+            continue
+        n = min(len(c["levels"]) for c in ways.values())
+        by = {w: c["levels"][:n] for w, c in ways.items()}
+        out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "refined": refined,
+                    "cases": {w: c["case"] for w, c in ways.items()},
+                    "levels": [v["level"] for v in by["raw"]],
+                    **{key: {w: [v[key] for v in by[w]] for w in by}
+                       for key in ("sulci", "delta_r", "energy", "width", "g_down",
+                                   "down_loss_corners", "down_loss_directions", "status")}})
+    return out
+
+
+def corner_text(m: dict) -> str:
+    """One corner comparison (corner_comparison) in words."""
+    def seq(xs, fmt):
+        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
+
+    def share(way):
+        """raw: the corners' k of the n unstable directions; clamped: the n unstable
+        directions of the verdict, with the raw Hessian's n + k."""
+        return ", ".join("-" if k is None or n is None else
+                         (f"{k} of {n}" if way == "raw" else f"{n} (raw {n + k})")
+                         for k, n in zip(m["down_loss_corners"][way],
+                                         m["down_loss_directions"][way]))
+    where = {"furrows": "at its furrows", "cortex": "in the whole cortex"}[m["refined"]]
+    return (f"({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, refined {where}, "
+            f"levels {', '.join(str(k) for k in m['levels'])}, judged by the raw "
+            f"Hessian (`{m['cases']['raw']}`) and with the barrier's corners clamped "
+            f"(`{m['cases']['clamped']}`): sulci {seq(m['sulci']['raw'], 'd')} and "
+            f"{seq(m['sulci']['clamped'], 'd')}; delta_r {seq(m['delta_r']['raw'], '.4f')} "
+            f"and {seq(m['delta_r']['clamped'], '.4f')}; the landed branch followed down "
+            f"loses stability at g = {seq(m['g_down']['raw'], '.5f')} (the corners make "
+            f"{share('raw')} of its unstable directions there) and "
+            f"{seq(m['g_down']['clamped'], '.5f')} (unstable directions there: "
+            f"{share('clamped')}); loop widths {seq(m['width']['raw'], '.4f')} and "
+            f"{seq(m['width']['clamped'], '.4f')}.")
 
 
 def _landed_ends(after_snap: dict) -> dict:
@@ -855,6 +958,70 @@ def comparisons(cases: list[dict]) -> dict:
     return out
 
 
+def _snap_summary(d: Path) -> dict | None:
+    """The snap of one run directory (run.json after_snap): where the branch loses
+    stability, the descent, the landed state, its loop and how it ends going up."""
+    info = _json(d / "run.json") or {}
+    a = info.get("after_snap")
+    if not isinstance(a, dict):
+        return None
+    steps = read_rows(d / "snap_descent.csv") if (d / "snap_descent.csv").exists() else []
+    desc = a.get("descent") or {}
+    loop = a.get("hysteresis") or {}
+    landed = a.get("landed") or {}
+    ok = desc.get("status") == "completed" and landed.get("stable")
+    return {"run": f"{RUNS_REL}/{d.name}", "dofs": info.get("dofs"),
+            "refine_surface": (info.get("mesh") or {}).get("refine_surface"),
+            "g_loss": a.get("g_loss"), "at": a.get("at"), "g_snap": a.get("g_snap"),
+            "descent_status": desc.get("status"), "descent_steps": desc.get("steps"),
+            "move": descent_move(steps, info),
+            "landed": {k: landed.get(k) for k in LANDED_KEYS} if ok else None,
+            "g_down": loop.get("g_down") if ok else None,
+            "width": loop.get("width") if ok else None,
+            **(_landed_ends(a) if ok else {})}
+
+
+def refined_snaps(runs: Path) -> list[dict]:
+    """The snaps computed on a refined mesh (run_beyond.SNAP_REFINED) against the snap of
+    the mesh they refine: each one's loss of stability, descent, landed state and loop."""
+    out = []
+    for name, base in run_beyond.SNAP_REFINED.items():
+        fine, coarse = _snap_summary(runs / name), _snap_summary(runs / base)
+        if fine is None or coarse is None:
+            continue
+        info = _json(runs / name / "run.json")
+        out.append({"case": name, "base": base, "alpha_R": info["params"]["alpha_R"],
+                    "alpha_gamma": info["params"]["alpha_gamma"],
+                    "mesh": (info.get("mesh") or {}).get("resolution"),
+                    "refined": fine, "coarse": coarse})
+    return out
+
+
+def refined_snap_text(r: dict) -> str:
+    """One snap on a refined mesh against its mesh's, in words."""
+    def side(s, what):
+        move = s.get("move") or {}
+        head = (f"{what} ({s['dofs']} dofs, `{s['run'].rsplit('/', 1)[1]}`) stability is "
+                f"lost at g = {_n(s['g_loss'])} ({s['at']})")
+        if move.get("slide"):
+            return head + "." + slide_text(move)
+        if s["landed"] is None:
+            return head + (f"; the descent at g = {_n(s['g_snap'])} did not land "
+                           f"({s['descent_status']}).")
+        lv = s["landed"]
+        loop = (f"a loop of width {_n(s['width'])} (followed down it loses stability at "
+                f"g = {_n(s['g_down'])})" if s["width"] is not None else "no loop computed")
+        up = ("" if s.get("g_up_lost") is None else
+              f"; followed up it loses stability at g = {_n(s['g_up_lost'])} "
+              f"({s.get('up_lost_at')}), where it snaps again")
+        return head + (f"; the descent at g = {_n(s['g_snap'])} ({s['descent_steps']} steps) "
+                       f"lands on {lv['sulci']:.0f} sulci (m = {lv['m_dominant']:.0f}), "
+                       f"delta_r {_n(lv['delta_r'], 4)}, stable, with {loop}{up}.")
+    return (f"({r['alpha_R']:g}, {r['alpha_gamma']:g}) {r['mesh']}: "
+            + side(r["coarse"], "On its own mesh") + " "
+            + side(r["refined"], "With the whole cortex refined once"))
+
+
 def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summary.csv",
             ) -> dict:
     cases = [case_findings(runs / name, runs, {"case": name, **meta})
@@ -869,6 +1036,8 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "landing_convergence": landings,
             "landing_comparison": landing_comparison(landings),
             "barrier_comparison": barrier_comparison(landings),
+            "corner_comparison": corner_comparison(landings),
+            "refined_snaps": refined_snaps(runs),
             "comparisons": comparisons(cases)}
 
 
@@ -1176,6 +1345,14 @@ def answer_markdown(data: dict) -> str:
                     + ("keeps it." if len(set(m["sulci"].get("cortex", [0, 1]))) == 1
                        else "changes it too.")))
     L += [f"* {barrier_text(m)}" for m in data.get("barrier_comparison", [])]
+    corners = corner_sentence([c for c in data.get("landing_convergence", [])
+                               if c["corners"] == "raw"])
+    if corners:
+        L.append(f"* {corners}")
+    L += [f"* {corner_text(m)}" for m in data.get("corner_comparison", [])]
+    if data.get("refined_snaps"):
+        L += ["", "## The snap on a refined mesh", ""]
+        L += [f"* {refined_snap_text(r)}" for r in data["refined_snaps"]]
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)"]
     return "\n".join(L)
@@ -1224,6 +1401,17 @@ def landing_text(c: dict) -> str:
              "cortex": "refined in the whole cortex"}[c.get("refined", "furrows")]
     if c.get("barrier") == "run":
         where += ", the run's IPC barrier kept on every level"
+    if c.get("corners") == "clamped":
+        where += ", stability judged with the barrier's corners clamped"
+    share = [v for v in lv if v.get("down_loss_corners") is not None]
+    share = "" if not share else (
+        "; where the landed branch followed down first has an unstable state, the "
+        "barrier's corners alone make "
+        + ", ".join("-" if v.get("down_loss_corners") is None else
+                    f"{v['down_loss_corners']} of its {v['down_loss_directions']}"
+                    if c.get("corners") == "raw" else
+                    f"{v['down_loss_corners']} more than its {v['down_loss_directions']}"
+                    for v in lv) + " unstable directions (level by level)")
     return (f"({c['alpha_R']:g}, {c['alpha_gamma']:g}) {c['mesh']} `{c['case']}` ({where}), "
             "levels "
             f"{', '.join(str(v['level']) for v in lv)} ({seq('dofs')} dofs, h_min "
@@ -1245,7 +1433,7 @@ def landing_text(c: dict) -> str:
                       f"to the radial state at g = {_n(v['g_radial'])} (no loop: the landed "
                       "state lies on the wrinkle grown from the onset continuously)"
                       for v in lv if v.get("g_radial") is not None)
-            + ".")
+            + share + ".")
 
 
 # the last refinement changes a number by at most this fraction of it: resolved
@@ -1269,7 +1457,8 @@ def level_widths(c: dict) -> list:
 def resolved_sentence(studies: list[dict]) -> str:
     """How many of the refinement studies of the landed state resolve its delta_r and its
     loop width (the README)."""
-    cortex = [c for c in studies if c["refined"] == "cortex" and c.get("barrier") != "run"]
+    cortex = [c for c in studies if c["refined"] == "cortex" and c.get("barrier") != "run"
+              and c["corners"] == "raw"]
     dr = [c["case"] for c in cortex
           if resolved([v["delta_r"] for v in c["levels"]], RESOLVED_DELTA_R)]
     w = [c["case"] for c in cortex if resolved(level_widths(c), RESOLVED_WIDTH)]
@@ -1295,7 +1484,8 @@ def landing_table(studies: list[dict]) -> list[str]:
     for c in studies:
         widths = level_widths(c)
         width = ", ".join("-" if w is None else f"{w:.4f}" for w in widths)
-        how = c["refined"] + (", run's barrier" if c.get("barrier") == "run" else "")
+        how = c["refined"] + (", run's barrier" if c.get("barrier") == "run" else "") + (
+            ", corners clamped" if c["corners"] == "clamped" else "")
         how += "".join(f"; level {v['level']} did not land" for v in c["levels"]
                        if v["status"] != "landed")
         L.append(f"| `{c['case']}` | {how} | {seq(c, 'dofs', 'd')} | {seq(c, 'sulci', 'd')} "
@@ -1340,6 +1530,14 @@ def landing_short(c: dict) -> str:
         c.get("refined", "furrows")]
     if c.get("barrier") == "run":
         where += " with the run's contact barrier kept"
+    if c.get("corners") == "clamped":
+        where += ", judged with the contact barrier's corners clamped"
+    corners = ", ".join("-" if v.get("down_loss_corners") is None else
+                        f"{v['down_loss_corners']} of {v['down_loss_directions']}"
+                        for v in lv)
+    corners = ("" if c.get("corners") != "raw" or set(corners.split(", ")) == {"-"} else
+               f" (the barrier's corners make {corners} of the unstable directions where "
+               "the landed branch followed down loses stability)")
     return (f"The state after the snap at ({c['alpha_R']:g}, {c['alpha_gamma']:g}), "
             f"{c['mesh']} mesh and {len(lv) - 1} refinement{'' if len(lv) == 2 else 's'} "
             f"{where} "
@@ -1347,7 +1545,7 @@ def landing_short(c: dict) -> str:
             f"({same(c['same_sulci'], 'mesh')}), delta_r "
             f"{seq('delta_r', 4)}, "
             f"{'stable on every mesh' if c['all_stable'] else 'not stable on every mesh'}, "
-            f"hysteresis width {seq('width', 4)}.")
+            f"hysteresis width {seq('width', 4)}{corners}.")
 
 
 def convergence_markdown(data: dict) -> str:

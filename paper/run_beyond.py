@@ -285,7 +285,10 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               "snap_aR0.8_ag1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "1"],
               # the mesh-convergence partners of the coarse paper cases
               "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
-              "snap_aR0.9_ag0.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "0.5"]}
+              "snap_aR0.9_ag0.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "0.5"],
+              # SNAP_REFINED, SNAP_CLAMPED
+              "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
+              "snap_aR0.9_ag0_clamped_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
@@ -301,7 +304,18 @@ SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-lan
               "snap_aR0.8_ag0_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0.5_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0.25_coarse": ["--domain", "disk"],
-              "snap_aR0.8_ag1_coarse": ["--domain", "disk"]}
+              "snap_aR0.8_ag1_coarse": ["--domain", "disk"],
+              "snap_aR0.8_ag0_cortex1_coarse": ["--domain", "disk", "--refine-surface", "1.0",
+                                                "1"],
+              "snap_aR0.9_ag0_clamped_default": ["--stop-delta-r", "0.15", "--refine-landed",
+                                                 "2", "--contact-corners", "clamped"]}
+# The snap itself on a refined mesh, where the coarse mesh's snap is the pattern sliding
+# around its cells (paper/findings.py descent_move): the case with the whole cortex refined
+# once (--refine-surface 1.0 1), against the coarse snap case it refines
+SNAP_REFINED = {"snap_aR0.8_ag0_cortex1_coarse": "snap_aR0.8_ag0_coarse"}
+# The snap case judged with the contact barrier's corners clamped (--contact-corners
+# clamped, organoid.fem.contact "Corners"), against the same case judged by the raw Hessian
+SNAP_CLAMPED = {"snap_aR0.9_ag0_clamped_default": "snap_aR0.9_ag0_default"}
 
 
 def snap_resolution(name: str) -> str:
@@ -332,6 +346,7 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
                  "landing_aR0.95_ag0.25_coarse_cortex": ("snap_aR0.95_ag0.25_coarse", 2),
                  "landing_aR0.95_ag0.5_coarse_cortex": ("snap_aR0.95_ag0.5_coarse", 2),
                  "landing_aR0.9_ag0_coarse_cortex_same_barrier": ("snap_aR0.9_ag0_coarse", 2),
+                 "landing_aR0.9_ag0_coarse_cortex_clamped": ("snap_aR0.9_ag0_coarse", 2),
                  # the full disk's (SNAP_EXTRA)
                  "landing_aR0.8_ag0_coarse_cortex": ("snap_aR0.8_ag0_coarse", 2),
                  "landing_aR0.8_ag0.25_coarse_cortex": ("snap_aR0.8_ag0.25_coarse", 2),
@@ -341,6 +356,11 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
 # (--refine-landed-dhat run): against the same case with each mesh's own barrier, the
 # barrier's share of a change from level to level.
 SAME_BARRIER = {"landing_aR0.9_ag0_coarse_cortex_same_barrier"}
+# The _clamped cases judge stability with the barrier's corners clamped (--contact-corners
+# clamped, organoid.fem.contact "Corners"): against the same case judged by the raw
+# Hessian, where the polyline's corners decide the loop's ends and where the body does.
+# Their level 0 is their snap case with that verdict: its descent can stop elsewhere.
+CLAMPED = {"landing_aR0.9_ag0_coarse_cortex_clamped"}
 
 
 def without_option(cmd: list[str], option: str) -> list[str]:
@@ -359,8 +379,9 @@ def landing_command(name: str) -> list[str]:
     cmd = without_option(snap_command(snap), "--refine-landed")
     k = cmd.index("--out")
     barrier = ["--refine-landed-dhat", "run"] if name in SAME_BARRIER else []
+    corners = ["--contact-corners", "clamped"] if name in CLAMPED else []
     return cmd[:k] + ["--refine-landed", str(levels), "--refine-landed-where", "cortex",
-                      *barrier, "--out", str(OUT / name)]
+                      *barrier, *corners, "--out", str(OUT / name)]
 
 
 def run_snap(name: str) -> int:

@@ -279,7 +279,8 @@ def test_the_snap_runs_are_the_listed_commands():
         assert info["after_snap"]["status"] == "done"
         assert info["contact"] == "ipc" and info["switch"] and info["after_snap"] is not None
         assert info["mesh"]["resolution"] == rb.snap_resolution(name) and "--after-snap" in cmd
-        case = "switch_" + name.split("_", 1)[1]
+        base = {**rb.SNAP_REFINED, **rb.SNAP_CLAMPED}.get(name, name)  # a variant's own
+        case = "switch_" + base.split("_", 1)[1]
         assert json.loads((beyond / case / "run.json").read_text())["params"] == info["params"]
         # --refine-landed N: level 0 of landing.json is the run itself, then N levels
         landing = beyond / name / "landing.json"
@@ -321,6 +322,11 @@ def test_the_landing_runs_are_the_listed_commands():
             assert all(b["dhat"] < a["dhat"] for a, b in zip(barriers, barriers[1:]))
         levels = int(cmd[cmd.index("--refine-landed") + 1])
         assert [lv["level"] for lv in study["levels"]] == list(range(levels + 1))
+        corners = cmd[cmd.index("--contact-corners") + 1] if "--contact-corners" in cmd \
+            else "raw"
+        assert all(b.get("corners", "raw") == corners for b in barriers if b is not None)
+        if corners != "raw":   # another verdict: its descent may land elsewhere
+            continue
         mine, theirs = study["levels"][0]["landed"], snap_info["after_snap"]["landed"]
         assert mine["sulci"] == theirs["sulci"]
         for key in ("delta_r", "energy"):  # the same run again, to round-off
@@ -563,3 +569,75 @@ def test_the_two_refinements_of_a_landed_state_are_compared():
     assert m["sulci"] == {"furrows": [7, 5, 2], "cortex": [7, 7]}
     [m] = F.landing_comparison([study("a", "furrows", [3, 3, 2]), study("b", "cortex", [3, 3])])
     assert m["sulci_agree"]
+
+
+def test_the_corners_share_of_the_loops_lower_end():
+    """down_loss: the first unstable state of the landed branch followed down (branch 3),
+    with its unstable directions and the corners' share; corner_sentence counts the levels
+    where the corners make none or all of them, and says nothing for rows that do not
+    record it."""
+    def row(branch, stable, n, corners=None):
+        r = {"branch": str(branch), "stable": str(stable), "g": "1.7",
+             "negative_directions": str(n)}
+        if corners is not None:
+            r["corner_directions"] = str(corners)
+        return r
+    rows = [row(2, 1, 0, 0), row(3, 1, 0, 0), row(3, 1, 0, 0), row(3, 0, 2, 2),
+            row(3, 0, 3, 1)]
+    assert F.down_loss(rows) == {"down_loss_g": 1.7, "down_loss_directions": 2,
+                                 "down_loss_corners": 2}
+    assert F.down_loss([row(3, 1, 0), row(3, 0, 1)])["down_loss_corners"] is None
+    assert F.down_loss([row(3, 1, 0)])["down_loss_g"] is None
+    study = {"alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
+             "levels": [F.down_loss(rows), F.down_loss([row(3, 1, 0, 0), row(3, 0, 1, 0)]),
+                        F.down_loss([row(3, 1, 0), row(3, 0, 1)])]}
+    text = F.corner_sentence([study])
+    assert "on the 2 levels" in text and "none of the unstable directions on 1, all of them " \
+        "on 1, some on 0" in text
+    assert F.corner_sentence([{**study, "levels": study["levels"][2:]}]) is None
+
+
+def test_a_snap_on_a_refined_mesh_is_set_against_its_meshs():
+    """refined_snap_text: the coarse mesh's snap a slide of the pattern, the refined mesh's
+    a landing with its loop and the fold going up; refined_snaps reads every SNAP_REFINED
+    pair that is on disk."""
+    slide = {"slide": True, "shift_cells": 0.5, "energy_drop_relative": 3e-8,
+             "delta_r": [0.2463, 0.2465], "m": [3, 3]}
+    coarse = {"run": "paper/figures/beyond/snap_x_coarse", "dofs": 100, "g_loss": 1.93,
+              "at": "bifurcation", "g_snap": 1.931, "move": slide, "landed": None,
+              "descent_status": "completed", "descent_steps": 3}
+    landed = {"sulci": 3, "m_dominant": 3, "delta_r": 0.2618}
+    fine = {**coarse, "run": "paper/figures/beyond/snap_x_cortex1_coarse", "dofs": 400,
+            "move": {"slide": False}, "landed": landed, "descent_steps": 34,
+            "width": 0.0011, "g_down": 1.93385, "g_up_lost": 1.93543, "up_lost_at": "fold"}
+    text = F.refined_snap_text({"alpha_R": 0.8, "alpha_gamma": 0.0, "mesh": "coarse",
+                                "coarse": coarse, "refined": fine})
+    assert "slid the pattern" in text and "lands on 3 sulci" in text
+    assert "width 0.00110" in text and "g = 1.93543 (fold)" in text
+    names = {r["case"] for r in COMMITTED["refined_snaps"]}
+    on_disk = {n for n in F.run_beyond.SNAP_REFINED
+               if (FIG / "beyond" / n / "run.json").exists()}
+    assert names == on_disk
+
+
+def test_the_two_verdicts_of_one_study_are_paired():
+    """corner_comparison pairs a raw and a clamped study of one case refined in the whole
+    cortex; corner_text gives the raw verdict's corner share and the clamped one's count
+    with the raw count beside it."""
+    def level(k, g, corners, n):
+        return {"level": k, "sulci": 7, "delta_r": 0.28, "energy": 0.4, "width": 0.05,
+                "g_down": g, "down_loss_corners": corners, "down_loss_directions": n,
+                "status": "landed"}
+    base = {"alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse", "refined": "cortex",
+            "barrier": "mesh"}
+    raw = {**base, "case": "r", "corners": "raw", "levels": [level(0, 1.70, 0, 1),
+                                                             level(1, 1.75, 1, 1)]}
+    clamped = {**base, "case": "c", "corners": "clamped",
+               "levels": [level(0, 1.70, 0, 1), level(1, 1.69, 2, 1)]}
+    other = {**base, "case": "b", "corners": "raw", "barrier": "run", "levels": []}
+    (m,) = F.corner_comparison([raw, clamped, other])
+    assert m["cases"] == {"raw": "r", "clamped": "c"} and m["levels"] == [0, 1]
+    text = F.corner_text(m)
+    assert "(the corners make 0 of 1, 1 of 1 of its unstable directions there)" in text
+    assert "(unstable directions there: 1 (raw 1), 1 (raw 3))" in text
+    assert F.corner_comparison([raw, other]) == []
