@@ -18,7 +18,9 @@ pytestmark = [pytest.mark.fem, pytest.mark.mpi]
 LAM_FOLD = 2 / (3 * math.sqrt(3))
 
 
-def _toy(comm, petsc_options=None, newton=None):
+def _interval(comm, energy, w0, lam0, petsc_options=None, newton=None):
+    """The ArclengthProblem of energy(w, lam) (a UFL form) for P1 on 16 cells of the unit
+    interval from the uniform w = w0 at lam = lam0, and the mean of w."""
     import dolfinx
     import dolfinx.fem as fem
     import ufl
@@ -26,16 +28,22 @@ def _toy(comm, petsc_options=None, newton=None):
     mesh = dolfinx.mesh.create_unit_interval(comm, 16)
     V = fem.FunctionSpace(mesh, ("CG", 1))
     w = fem.Function(V)
-    w.x.array[:] = -1.5
-    lam = fem.Constant(mesh, -1.875)
+    w.x.array[:] = w0
+    lam = fem.Constant(mesh, lam0)
     lv = ufl.variable(lam)
-    dx = ufl.dx(metadata={"quadrature_degree": 4})
-    Pi = (0.5 * w.dx(0) ** 2 + w ** 4 / 4 - w ** 2 / 2 - lv * w) * dx
     kw = {} if newton is None else {"newton": newton}
-    pb = al.ArclengthProblem(Pi, w, lam, lv, [], lam_weight=17.0, petsc_options=petsc_options,
-                             **kw)
+    pb = al.ArclengthProblem(energy(w, lv), w, lam, lv, [], lam_weight=17.0,
+                             petsc_options=petsc_options, **kw)
     mean = fem.form(w * ufl.dx)
     return pb, (lambda: comm.allreduce(fem.assemble_scalar(mean)))
+
+
+def _toy(comm, petsc_options=None, newton=None):
+    import ufl
+    dx = ufl.dx(metadata={"quadrature_degree": 4})
+    return _interval(comm, lambda w, lv: (0.5 * w.dx(0) ** 2 + w ** 4 / 4 - w ** 2 / 2
+                                          - lv * w) * dx,
+                     -1.5, -1.875, petsc_options, newton)
 
 
 def _run(comm, **kw):
@@ -348,8 +356,6 @@ def test_a_corner_of_the_path_is_stepped_across_and_recorded():
     (w, lam) plane: lam_weight = the dof count).  Every step across it turns by that much
     however short: with max_turn below it, halving alone ends at ds_min; the kink rule
     takes the step and records it, and the path beyond is exact."""
-    import dolfinx
-    import dolfinx.fem as fem
     import ufl
     from mpi4py import MPI
 
@@ -357,22 +363,12 @@ def test_a_corner_of_the_path_is_stepped_across_and_recorded():
     c = 3.0
     corner = 45.0 - math.degrees(math.atan(1 / (1 + c)))
 
-    def toy():
-        comm = MPI.COMM_WORLD
-        mesh = dolfinx.mesh.create_unit_interval(comm, 16)
-        V = fem.FunctionSpace(mesh, ("CG", 1))
-        w = fem.Function(V)
-        w.x.array[:] = -0.5
-        lam = fem.Constant(mesh, -0.5)
-        lv = ufl.variable(lam)
+    def energy(w, lv):
         pos = ufl.conditional(ufl.gt(w, 0), w, 0)
-        Pi = (0.5 * w.dx(0) ** 2 + 0.5 * w ** 2 + 0.5 * c * pos ** 2 - lv * w) * ufl.dx
-        pb = al.ArclengthProblem(Pi, w, lam, lv, [], lam_weight=17.0)
-        mean = fem.form(w * ufl.dx)
-        return pb, (lambda: comm.allreduce(fem.assemble_scalar(mean)))
+        return (0.5 * w.dx(0) ** 2 + 0.5 * w ** 2 + 0.5 * c * pos ** 2 - lv * w) * ufl.dx
 
     def run(attempts):
-        pb, mean = toy()
+        pb, mean = _interval(MPI.COMM_WORLD, energy, -0.5, -0.5)
         seen = []
         opts = al.ArclengthOptions(ds=0.05, ds_min=1e-6, ds_max=0.05, lam_max=0.5,
                                    max_turn=math.radians(corner / 2),

@@ -80,6 +80,19 @@ def test_eigen_solver_failure_is_named():
     st.destroy()
 
 
+def _spy_solves(monkeypatch) -> list:
+    """[(nev, ncv, target, warm)] of every eigen-solve (Stability._solve) from now on."""
+    from organoid.numerics import stability as S
+    calls = []
+    solve = S.Stability._solve
+
+    def spy(self, H, nev, ncv, target, warm):
+        calls.append((nev, ncv, target, warm))
+        return solve(self, H, nev, ncv, target, warm)
+    monkeypatch.setattr(S.Stability, "_solve", spy)
+    return calls
+
+
 def test_a_stalled_eigen_solve_is_tried_again_cold_and_wide(monkeypatch):
     """One iteration stalls the small Krylov subspace (9 vectors for 4 pairs); the retry
     from a cold start with nev + RETRY_NCV_EXTRA vectors finds the known eigenvalues."""
@@ -87,15 +100,10 @@ def test_a_stalled_eigen_solve_is_tried_again_cold_and_wide(monkeypatch):
     st = _toy(0.0)
     st.ncv_extra = 0
     st.petsc_options = {"organoid_eps_eps_max_it": "1"}
-    calls = []
-    solve = S.Stability._solve
-
-    def spy(self, H, nev, ncv, target, warm):
-        calls.append((ncv, warm))
-        return solve(self, H, nev, ncv, target, warm)
-    monkeypatch.setattr(S.Stability, "_solve", spy)
+    calls = _spy_solves(monkeypatch)
     lam = [p.eigenvalue for p in st.spectrum(nev=4, target=0.0).pairs][:4]
-    assert calls == [(9, False), (4 + S.RETRY_NCV_EXTRA, False)]
+    assert [(ncv, warm) for _, ncv, _, warm in calls] == [(9, False),
+                                                         (4 + S.RETRY_NCV_EXTRA, False)]
     assert lam == pytest.approx([2 * math.pi**2, 5 * math.pi**2, 5 * math.pi**2,
                                  8 * math.pi**2], rel=2e-3)
     st.destroy()
@@ -173,17 +181,10 @@ def test_lowest_slices_a_spectrum_spanning_orders_of_magnitude(monkeypatch):
     then stalls on a large mesh); `lowest` gives each octave of the negative axis its own
     solve of the few pairs near it.  Each is checked against Sylvester: the lowest found
     is bracketed by the inertia, and every eigenvector kept solves H x = lambda M x."""
-    from organoid.numerics import stability as S
     st = _toy(6 * math.pi**2, well=1e7)
     n = st.inertia().unstable
     assert n >= 5 and st.inertia(shift=-1e5).unstable >= 1  # the modes of the well
-    calls = []
-    solve = S.Stability._solve
-
-    def spy(self, H, nev, ncv, target, warm):
-        calls.append((nev, target))
-        return solve(self, H, nev, ncv, target, warm)
-    monkeypatch.setattr(S.Stability, "_solve", spy)
+    calls = _spy_solves(monkeypatch)
     low = st.lowest(n)
     assert low.check and low.negative_found == n
     lam = [p.eigenvalue for p in low.spectrum.pairs]
@@ -195,7 +196,7 @@ def test_lowest_slices_a_spectrum_spanning_orders_of_magnitude(monkeypatch):
         count = st.inertia(shift=b).unstable - st.inertia(shift=a).unstable
         assert sum(a <= v < b for v in lam) == count
     # every solve after the first asks only for pairs within a factor 2 of its target
-    for nev, target in calls[1:]:
+    for nev, _, target, _ in calls[1:]:
         assert nev <= 2 and any(target <= v < (target + 1) / 2 for v in lam)
     H = st.hessian()
     vectors = st.eigenvectors()
