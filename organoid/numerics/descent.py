@@ -84,9 +84,7 @@ class DescentOptions:
     push: float = 1e-2        # push off a saddle along the negative eigenvector
     side: int = +1
     max_pushes: int = 10
-    # a backtracking line search: a full Newton step on a proximal functional far from
-    # convex (eta near minus the lowest eigenvalue) overshoots and wanders
-    newton: NewtonOptions = NewtonOptions(max_it=25, linesearch="bt")
+    newton: NewtonOptions = NewtonOptions(max_it=25)
 
     def __post_init__(self):
         if not 0 < self.eta_min <= self.eta <= self.eta_max:
