@@ -286,9 +286,8 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               # the mesh-convergence partners of the coarse paper cases
               "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
               "snap_aR0.9_ag0.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "0.5"],
-              # SNAP_REFINED, SNAP_CLAMPED
-              "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
-              "snap_aR0.9_ag0_clamped_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
+              # SNAP_REFINED
+              "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
@@ -306,16 +305,11 @@ SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-lan
               "snap_aR0.8_ag0.25_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag1_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0_cortex1_coarse": ["--domain", "disk", "--refine-surface", "1.0",
-                                                "1"],
-              "snap_aR0.9_ag0_clamped_default": ["--stop-delta-r", "0.15", "--refine-landed",
-                                                 "2", "--contact-corners", "clamped"]}
+                                                "1"]}
 # The snap itself on a refined mesh, where the coarse mesh's snap is the pattern sliding
 # around its cells (paper/findings.py descent_move): the case with the whole cortex refined
 # once (--refine-surface 1.0 1), against the coarse snap case it refines
 SNAP_REFINED = {"snap_aR0.8_ag0_cortex1_coarse": "snap_aR0.8_ag0_coarse"}
-# The snap case judged with the contact barrier's corners clamped (--contact-corners
-# clamped, organoid.fem.contact "Corners"), against the same case judged by the raw Hessian
-SNAP_CLAMPED = {"snap_aR0.9_ag0_clamped_default": "snap_aR0.9_ag0_default"}
 
 
 def snap_resolution(name: str) -> str:

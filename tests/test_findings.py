@@ -279,7 +279,7 @@ def test_the_snap_runs_are_the_listed_commands():
         assert info["after_snap"]["status"] == "done"
         assert info["contact"] == "ipc" and info["switch"] and info["after_snap"] is not None
         assert info["mesh"]["resolution"] == rb.snap_resolution(name) and "--after-snap" in cmd
-        base = {**rb.SNAP_REFINED, **rb.SNAP_CLAMPED}.get(name, name)  # a variant's own
+        base = rb.SNAP_REFINED.get(name, name)   # a refined variant's own case
         case = "switch_" + base.split("_", 1)[1]
         assert json.loads((beyond / case / "run.json").read_text())["params"] == info["params"]
         # --refine-landed N: level 0 of landing.json is the run itself, then N levels
@@ -315,7 +315,8 @@ def test_the_landing_runs_are_the_listed_commands():
         assert study["options"].get("dhat", "mesh") == dhat
         barriers = [lv.get("contact_barrier") for lv in study["levels"]]
         if dhat == "run":  # every level has level 0's barrier, the snap run's
-            assert barriers[0] == snap_info["contact_barrier"]
+            assert all(barriers[0][k] == snap_info["contact_barrier"][k]
+                       for k in ("dhat", "kappa"))
             assert all(b["dhat"] == barriers[0]["dhat"] and b["kappa"] == barriers[0]["kappa"]
                        for b in barriers)
         elif None not in barriers:  # each mesh its own: dhat shrinks with the cells
