@@ -723,7 +723,7 @@ def landing_comparison(studies: list[dict]) -> list[dict]:
     levels both have."""
     by = {}
     for c in studies:
-        if c["barrier"] == "mesh" and c["corners"] == "raw":
+        if c["barrier"] == "mesh" and c.get("corners", "raw") == "raw":
             by.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), []).append(c)
     out = []
     for (aR, ag, mesh), cs in sorted(by.items()):
@@ -748,7 +748,7 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
     barrier is the mesh's share, and the difference of the two ways the barrier's."""
     cortex = {}
     for c in studies:
-        if c["refined"] == "cortex" and c["corners"] == "raw":
+        if c["refined"] == "cortex" and c.get("corners", "raw") == "raw":
             cortex.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), {})[
                 c["barrier"]] = c
     out = []
@@ -792,7 +792,7 @@ def corner_comparison(studies: list[dict]) -> list[dict]:
     for c in studies:
         if c["barrier"] == "mesh":
             pairs.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"], c["refined"]),
-                             {})[c["corners"]] = c
+                             {})[c.get("corners", "raw")] = c
     out = []
     for (aR, ag, mesh, refined), ways in sorted(pairs.items()):
         if set(ways) != {"raw", "clamped"}:
@@ -1346,7 +1346,7 @@ def answer_markdown(data: dict) -> str:
                        else "changes it too.")))
     L += [f"* {barrier_text(m)}" for m in data.get("barrier_comparison", [])]
     corners = corner_sentence([c for c in data.get("landing_convergence", [])
-                               if c["corners"] == "raw"])
+                               if c.get("corners", "raw") == "raw"])
     if corners:
         L.append(f"* {corners}")
     L += [f"* {corner_text(m)}" for m in data.get("corner_comparison", [])]
@@ -1458,7 +1458,7 @@ def resolved_sentence(studies: list[dict]) -> str:
     """How many of the refinement studies of the landed state resolve its delta_r and its
     loop width (the README)."""
     cortex = [c for c in studies if c["refined"] == "cortex" and c.get("barrier") != "run"
-              and c["corners"] == "raw"]
+              and c.get("corners", "raw") == "raw"]
     dr = [c["case"] for c in cortex
           if resolved([v["delta_r"] for v in c["levels"]], RESOLVED_DELTA_R)]
     w = [c["case"] for c in cortex if resolved(level_widths(c), RESOLVED_WIDTH)]
@@ -1485,7 +1485,7 @@ def landing_table(studies: list[dict]) -> list[str]:
         widths = level_widths(c)
         width = ", ".join("-" if w is None else f"{w:.4f}" for w in widths)
         how = c["refined"] + (", run's barrier" if c.get("barrier") == "run" else "") + (
-            ", corners clamped" if c["corners"] == "clamped" else "")
+            ", corners clamped" if c.get("corners", "raw") == "clamped" else "")
         how += "".join(f"; level {v['level']} did not land" for v in c["levels"]
                        if v["status"] != "landed")
         L.append(f"| `{c['case']}` | {how} | {seq(c, 'dofs', 'd')} | {seq(c, 'sulci', 'd')} "
