@@ -78,6 +78,11 @@ def read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def descent_rows(d: Path) -> list[dict]:
+    """The rows of the run d's descent after the snap (snap_descent.csv; [] if none)."""
+    return read_rows(d / "snap_descent.csv") if (d / "snap_descent.csv").exists() else []
+
+
 def run_rows(d: Path) -> list[dict]:
     """The rows of the run d's observables.csv; those of the landed branches after the
     snap (2 and 3) carry domain "disk" where the descent went on on the full disk
@@ -253,7 +258,7 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
                       f"{d_.get('steps')} step{'' if d_.get('steps') == 1 else 's'}{why})")
     if isinstance(snap.get("landed"), dict):
         # postbuckle --after-snap: the descent just past the loss of stability
-        steps = read_rows(d / "snap_descent.csv") if (d / "snap_descent.csv").exists() else []
+        steps = descent_rows(d)
         touch = {k: _float(steps[-1].get(k)) for k in ("contact_pairs", "min_distance")} \
             if steps else {}
         return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"), **touch,
@@ -740,23 +745,32 @@ def landing_comparison(studies: list[dict]) -> list[dict]:
     return out
 
 
+def _pairs(studies: list[dict], keep, way, ways: set, by: tuple) -> list[tuple]:
+    """The studies `keep` selects, grouped by their values of the keys `by`: for every
+    group whose ways (way(study)) are exactly `ways`, (those values, {way: study}, {way:
+    its levels, as many as every way of the group has}), sorted."""
+    groups = {}
+    for c in studies:
+        if keep(c):
+            groups.setdefault(tuple(c[k] for k in by), {})[way(c)] = c
+    out = []
+    for key, group in sorted(groups.items()):
+        if set(group) == ways:
+            n = min(len(c["levels"]) for c in group.values())
+            out.append((key, group, {w: c["levels"][:n] for w, c in group.items()}))
+    return out
+
+
 def barrier_comparison(studies: list[dict]) -> list[dict]:
     """The landed state of one case refined in the whole cortex twice over: with each
     mesh's own IPC barrier (dhat shrinking with the cells) and with the run's barrier kept
     (postbuckle --refine-landed-dhat run).  Per level both ways' sulci, delta_r, energy and
     loop width; on each refined level the change from the level before with the run's
     barrier is the mesh's share, and the difference of the two ways the barrier's."""
-    cortex = {}
-    for c in studies:
-        if c["refined"] == "cortex" and c.get("corners", "raw") == "raw":
-            cortex.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), {})[
-                c["barrier"]] = c
     out = []
-    for (aR, ag, mesh), ways in sorted(cortex.items()):
-        if set(ways) != {"mesh", "run"}:
-            continue
-        n = min(len(c["levels"]) for c in ways.values())
-        by = {w: c["levels"][:n] for w, c in ways.items()}
+    for (aR, ag, mesh), ways, by in _pairs(
+            studies, lambda c: c["refined"] == "cortex" and c.get("corners", "raw") == "raw",
+            lambda c: c["barrier"], {"mesh", "run"}, ("alpha_R", "alpha_gamma", "mesh")):
 
         def col(way, key):
             return [v[key] for v in by[way]]
@@ -788,17 +802,10 @@ def corner_comparison(studies: list[dict]) -> list[dict]:
     level both verdicts' sulci, delta_r, where the landed branch followed down loses
     stability and how many of its unstable directions there the corners make, and the
     loop width."""
-    pairs = {}
-    for c in studies:
-        if c["barrier"] == "mesh":
-            pairs.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"], c["refined"]),
-                             {})[c.get("corners", "raw")] = c
     out = []
-    for (aR, ag, mesh, refined), ways in sorted(pairs.items()):
-        if set(ways) != {"raw", "clamped"}:
-            continue
-        n = min(len(c["levels"]) for c in ways.values())
-        by = {w: c["levels"][:n] for w, c in ways.items()}
+    for (aR, ag, mesh, refined), ways, by in _pairs(
+            studies, lambda c: c["barrier"] == "mesh", lambda c: c.get("corners", "raw"),
+            {"raw", "clamped"}, ("alpha_R", "alpha_gamma", "mesh", "refined")):
         out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "refined": refined,
                     "cases": {w: c["case"] for w, c in ways.items()},
                     "levels": [v["level"] for v in by["raw"]],
@@ -965,7 +972,7 @@ def _snap_summary(d: Path) -> dict | None:
     a = info.get("after_snap")
     if not isinstance(a, dict):
         return None
-    steps = read_rows(d / "snap_descent.csv") if (d / "snap_descent.csv").exists() else []
+    steps = descent_rows(d)
     desc = a.get("descent") or {}
     loop = a.get("hysteresis") or {}
     landed = a.get("landed") or {}

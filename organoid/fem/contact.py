@@ -54,7 +54,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..numerics.terms import Terms
 from ..params import ParameterError
+from . import compat
 from .mesh import FREE, reference_cartesian, reference_polar
 
 DHAT_FRACTION = 0.25
@@ -346,13 +348,19 @@ class ContactBarrier:
     def hessian(self, z):
         V = self.vertices(z)
         c = self.collisions(V)
-        H = self.potential.hessian(c, self.mesh, V)
         if self.corners == "clamped" and len(c.vv_collisions):
-            corners = self.collisions(V)
+            corners = self.collisions(V)   # the vertex-vertex pairs alone, clamped
             corners.ev_collisions = []
-            H = H - self.potential.hessian(corners, self.mesh, V) + self.potential.hessian(
+            c.vv_collisions = []
+            H = self.potential.hessian(c, self.mesh, V) + self.potential.hessian(
                 corners, self.mesh, V, self.ipctk.PSDProjectionMethod.CLAMP)
+        else:
+            H = self.potential.hessian(c, self.mesh, V)
         return (self.weight * (self.S_hess.T @ H @ self.S_hess)).tocsr()
+
+    def values_of(self, w) -> np.ndarray:
+        """The barrier's dofs (z) of the Function w, the same on every rank (collective)."""
+        return Terms((self,), w.function_space.mesh.comm).values(compat.vector(w), self.dofs)
 
     def corner_pairs(self, z) -> int:
         """Active vertex-vertex pairs (module docstring, "Corners")."""

@@ -294,9 +294,7 @@ class ObservableEvaluator:
         return close_free_boundary(c.x_free, self.full)
 
     def _barrier_dofs(self):
-        from ..numerics.terms import Terms
-        return Terms((self.barrier,), self.comm).values(compat.vector(self.w),
-                                                        self.barrier.dofs)
+        return self.barrier.values_of(self.w)
 
     def contact_pairs(self) -> int:
         """Active pairs of the contact barrier (0 without one)."""

@@ -246,10 +246,7 @@ class OrganoidProblem:
         """Active vertex-vertex pairs of the contact barrier at w (0 without contact)."""
         if self.contact is None:
             return 0
-        from ..numerics.terms import Terms
-        z = Terms((self.contact,), self.comm).values(compat.vector(self.w),
-                                                     self.contact.dofs)
-        return self.contact.corner_pairs(z)
+        return self.contact.corner_pairs(self.contact.values_of(self.w))
 
     def fourier_sectors(self, orders: int, nev: int = 4) -> list:
         """The ball's non-axisymmetric sectors, the torsion and the orders m = 1..orders

@@ -946,7 +946,8 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                 t_new_w, t_new_lam = problem.tangent(t_w, t_lam)
                 cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
                 turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
-                if opt.max_turn is not None and cos < math.cos(opt.max_turn) and not kink:
+                turned = opt.max_turn is not None and cos < math.cos(opt.max_turn)
+                if turned and not kink:
                     t_new_w.destroy()
                     raise StepRejected(f"TANGENT_TURNED_{turn:.0f}_DEG", turn)
                 if counted and splits < opt.max_splits:
@@ -958,7 +959,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                         t_new_w.destroy()
                         splits += 1
                         raise StepRejected(f"COUNT_CHANGED_BY_{jump}")
-                if kink and opt.max_turn is not None and cos < math.cos(opt.max_turn):
+                if kink and turned:
                     result.data.setdefault("kinks", []).append((s, lam_k, turn))
                     if log:
                         log(f"a corner of the path at lam = {lam_k:.8g}: the tangent turns "
@@ -967,8 +968,8 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
             except (ArclengthNewtonError, LinearSolveError, StepRejected) as e:
                 problem.set_state(w_k, lam_k)
                 result.reason = e.reason
-                turned = getattr(e, "turn", None)
-                turns = turns + [(h, turned)] if turned is not None else []
+                turn = getattr(e, "turn", None)
+                turns = turns + [(h, turn)] if turn is not None else []
                 if _is_kink(turns, opt.kink_attempts):
                     kink = True    # the same step again, across the corner
                     continue
