@@ -1,7 +1,7 @@
 """The answer past the threshold, computed from the run files of paper/run_beyond.py and
 paper/run_adapt.py: paper/figures/findings.json, the text generated from it (the docs page
 docs/results/answer.md and the README's summary, blocks written by paper/update_readme.py)
-and its figures (findings_bifurcation, findings_map).
+and its figures (findings_bifurcation, findings_map, findings_convergence).
 
     python paper/findings.py                      # findings.json and the figures
     python paper/findings.py --runs DIR --out F   # from the run directories in DIR
@@ -672,7 +672,52 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "increments_delta_r": inc("delta_r"), "increments_energy": inc("energy"),
                     "increments_width": inc("width"),
                     "increments_shrink_delta_r": shrink(inc("delta_r")),
-                    "increment_ratio_delta_r": ratio(inc("delta_r"))})
+                    "increment_ratio_delta_r": ratio(inc("delta_r")),
+                    "extrapolated": {k: richardson([v[k] for v in levels])
+                                     for k in ("delta_r", "energy", "g_up_lost", "g_down")}})
+    return out
+
+
+def richardson(values: list) -> dict | None:
+    """The observed order and the extrapolated limit of the last three values of a
+    sequence on meshes whose h halves from each to the next: with e1, e2 the last two
+    increments, order p = log2(e1 / e2) and limit = v2 + e2^2 / (e1 - e2) (the error taken
+    as C h^p).  None where the three are not all known or the increments do not have one
+    sign and shrink (the sequence is not where one power of h rules its error)."""
+    if len(values) < 3 or None in values[-3:]:
+        return None
+    v0, v1, v2 = values[-3:]
+    e1, e2 = v1 - v0, v2 - v1
+    if e1 == 0 or e2 == 0 or (e1 > 0) != (e2 > 0) or abs(e2) >= abs(e1):
+        return None
+    return {"order": math.log2(e1 / e2), "limit": v2 + e2 * e2 / (e1 - e2),
+            "levels": len(values)}
+
+
+def lower_ends(studies: list[dict]) -> dict:
+    """The loop's lower end under refinement of the whole cortex (the studies with each
+    mesh's own barrier, judged by the raw Hessian), split by whether the landed state is in
+    self-contact on every level or on none: per study how the lower end is reached and how
+    far each refinement moves it, and the same for the upper end."""
+    def moves(xs):
+        return [None if a is None or b is None else abs(b - a) for a, b in zip(xs, xs[1:])]
+
+    out = {"contact": [], "free": []}
+    for c in studies:
+        if c["refined"] != "cortex" or c.get("barrier") == "run" \
+                or c.get("corners", "raw") != "raw":
+            continue
+        pairs = [v.get("contact_pairs") for v in c["levels"] if v["status"] == "landed"]
+        if not pairs or None in pairs or (0 < len([p for p in pairs if p > 0]) < len(pairs)):
+            continue
+        down = [v["g_down"] for v in c["levels"]]
+        up = [v["g_up_lost"] for v in c["levels"]]
+        out["contact" if pairs[0] > 0 else "free"].append({
+            "case": c["case"], "alpha_R": c["alpha_R"], "alpha_gamma": c["alpha_gamma"],
+            "mesh": c["mesh"], "g_down": down, "down_lost_at": [v["down_lost_at"]
+                                                               for v in c["levels"]],
+            "moves_down": moves(down), "g_up_lost": up, "moves_up": moves(up),
+            "extrapolated_down": c.get("extrapolated", {}).get("g_down")})
     return out
 
 
@@ -720,6 +765,68 @@ def corner_sentence(studies: list[dict]) -> str | None:
                "contact's corners." if len(none_) == len(levels) else
                "Where they make all of them, the lower end is the discrete contact's, not the "
                "body's (organoid.fem.contact, \"Corners\")."))
+
+
+def _studies(n: int) -> str:
+    return f"{n} stud{'y' if n == 1 else 'ies'}"
+
+
+def lower_end_sentence(ends: dict) -> str | None:
+    """lower_ends in words: how far refinement moves the loop's ends with self-contact and
+    without (None: no study on either side)."""
+    if not ends or not ends.get("contact") or not ends.get("free"):
+        return None
+
+    def where(e):
+        return f"({e['alpha_R']:g}, {e['alpha_gamma']:g}) {e['mesh']}"
+
+    def most(side, key):
+        """The largest move of the last refinement over one side's studies that have it,
+        with its study and how many have it."""
+        known = [(e[key][-1], e) for e in ends[side] if e[key] and e[key][-1] is not None]
+        m, e = max(known, key=lambda x: x[0]) if known else (None, None)
+        return m, e, len(known)
+
+    contact = ends["contact"]
+    at = [a for e in contact for a in e["down_lost_at"] if a]
+    anti = sum("antisymmetric" in a for a in at)
+    def span(e):
+        """From the first level with a lower end to the last, where no two successive
+        levels have one."""
+        known = [(k, g) for k, g in enumerate(e["g_down"]) if g is not None]
+        if len(known) < 2 or any(m is not None for m in e["moves_down"]):
+            return ""
+        (a, ga), (b, gb) = known[0], known[-1]
+        return f" (level {a} to {b}: {abs(gb - ga):.4f})"
+
+    per = "; ".join(f"{where(e)}: " + ", ".join("-" if m is None else f"{m:.4f}"
+                                                for m in e["moves_down"]) + span(e)
+                    for e in contact)
+    free_most, free_case, free_n = most("free", "moves_down")
+    up_c, _, up_cn = most("contact", "moves_up")
+    up_f, _, up_fn = most("free", "moves_up")
+    text = (f"The loop's lower end under refinement of the whole cortex: where the landed "
+            f"state is in self-contact on every level ({len(contact)} studies), it is a "
+            f"bifurcation in the antisymmetric sector on {anti} of the {len(at)} levels that "
+            f"have it, and the refinements move it by {per} (level to level; -: a level "
+            f"without it); where the landed state touches itself on no level "
+            f"({len(ends['free'])} studies), the last refinement moves it by at most "
+            + ("-" if free_most is None else
+               f"{free_most:.4f} ({where(free_case)}; {_studies(free_n)} "
+               f"{'has' if free_n == 1 else 'have'} both levels)")
+            + ". The last refinement moves the upper end by at most "
+            + ("-" if up_c is None else f"{up_c:.4f} ({_studies(up_cn)})")
+            + " with self-contact and "
+            + ("-" if up_f is None else f"{up_f:.4f} ({_studies(up_fn)})") + " without.")
+    fits = [(e, e["extrapolated_down"]) for e in contact if e.get("extrapolated_down")]
+    if fits:
+        text += " " + "; ".join(
+            f"{where(e)}: the last three levels' lower ends fit C h^p with p = "
+            f"{x['order']:.2f}, limit g = {x['limit']:.5f}" for e, x in fits) + "."
+    else:
+        text += (" No study in contact has three levels whose lower ends move one way by "
+                 "shrinking steps: no order of convergence can be read from them.")
+    return text
 
 
 def landing_comparison(studies: list[dict]) -> list[dict]:
@@ -1004,6 +1111,71 @@ def refined_snaps(runs: Path) -> list[dict]:
     return out
 
 
+def kappa_snaps(runs: Path) -> list[dict]:
+    """The snaps with another IPC barrier stiffness (run_beyond.SNAP_KAPPA) beside the snap
+    they vary, per case in the order of kappa: the barrier (run.json contact_barrier), where
+    the branch loses stability, the landed state and its loop's ends."""
+    by_base = {}
+    for name, base in run_beyond.SNAP_KAPPA.items():
+        by_base.setdefault(base, []).append(name)
+    out = []
+    for base, names in sorted(by_base.items()):
+        ways = []
+        for name in [base, *names]:
+            s = _snap_summary(runs / name)
+            if s is None:
+                continue
+            barrier = (_json(runs / name / "run.json") or {}).get("contact_barrier") or {}
+            ways.append({"case": name, "kappa": barrier.get("kappa"),
+                         "dhat": barrier.get("dhat"), "default": name == base, **s})
+        if len(ways) < 2 or not any(w["default"] for w in ways):
+            continue
+        info = _json(runs / base / "run.json")
+        out.append({"base": base, "alpha_R": info["params"]["alpha_R"],
+                    "alpha_gamma": info["params"]["alpha_gamma"],
+                    "mesh": (info.get("mesh") or {}).get("resolution"),
+                    "ways": sorted(ways, key=lambda w: w["kappa"])})
+    return out
+
+
+def kappa_text(m: dict) -> str:
+    """One case's snaps over the barrier stiffness, in words."""
+    w = m["ways"]
+
+    def seq(get, fmt):
+        vals = [get(x) for x in w]
+        return ", ".join("-" if v is None else format(v, fmt) for v in vals)
+
+    def landed(key):
+        return lambda x: (x["landed"] or {}).get(key)
+    return (f"({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, the IPC barrier's "
+            f"stiffness kappa = {seq(lambda x: x['kappa'], '.3g')} ("
+            + ", ".join(f"`{x['case']}`" + (" the default 1/dhat^3" if x["default"] else "")
+                        for x in w)
+            + f"; dhat {seq(lambda x: x['dhat'], '.3g')}): stability lost at g = "
+            f"{seq(lambda x: x['g_loss'], '.5f')}; landed delta_r "
+            f"{seq(landed('delta_r'), '.4f')}, sulci {seq(landed('sulci'), 'd')}, barrier "
+            f"pairs {seq(landed('contact_pairs'), 'd')}; followed up it loses stability at "
+            f"g = {seq(lambda x: x.get('g_up_lost'), '.5f')}, followed down at g = "
+            f"{seq(lambda x: x['g_down'], '.5f')} ("
+            + ", ".join(x.get("down_lost_at") or "-" for x in w)
+            + f"): loop widths {seq(lambda x: x['width'], '.4f')}. "
+            + kappa_moves(w))
+
+
+def kappa_moves(ways: list[dict]) -> str:
+    """Against the default stiffness, how far each other kappa moves the loop's ends."""
+    base = next(x for x in ways if x["default"])
+
+    def move(x, key):
+        a, b = x.get(key), base.get(key)
+        return "-" if a is None or b is None else f"{a - b:+.4f}"
+    return "; ".join(
+        f"kappa x {x['kappa'] / base['kappa']:.3g} moves the lower end by "
+        f"{move(x, 'g_down')} and the upper end by {move(x, 'g_up_lost')}"
+        for x in ways if not x["default"]) + "."
+
+
 def refined_snap_text(r: dict) -> str:
     """One snap on a refined mesh against its mesh's, in words."""
     def side(s, what):
@@ -1044,7 +1216,9 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "landing_comparison": landing_comparison(landings),
             "barrier_comparison": barrier_comparison(landings),
             "corner_comparison": corner_comparison(landings),
+            "lower_ends": lower_ends(landings),
             "refined_snaps": refined_snaps(runs),
+            "kappa_snaps": kappa_snaps(runs),
             "comparisons": comparisons(cases)}
 
 
@@ -1357,11 +1531,18 @@ def answer_markdown(data: dict) -> str:
     if corners:
         L.append(f"* {corners}")
     L += [f"* {corner_text(m)}" for m in data.get("corner_comparison", [])]
+    ends = lower_end_sentence(data.get("lower_ends"))
+    if ends:
+        L.append(f"* {ends}")
     if data.get("refined_snaps"):
         L += ["", "## The snap on a refined mesh", ""]
         L += [f"* {refined_snap_text(r)}" for r in data["refined_snaps"]]
+    if data.get("kappa_snaps"):
+        L += ["", "## The snap with another barrier stiffness", ""]
+        L += [f"* {kappa_text(m)}" for m in data["kappa_snaps"]]
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
-          "![findings_map](FIG/findings_map.png)"]
+          "![findings_map](FIG/findings_map.png)",
+          "![findings_convergence](FIG/findings_convergence.png)"]
     return "\n".join(L)
 
 
@@ -1369,6 +1550,12 @@ def same(flag, where: str) -> str:
     """Whether the sulci are the same on every level/mesh, in words."""
     return {True: f"the same on every {where}", False: f"not the same on every {where}",
             None: f"not known on every {where}: one did not land"}[flag]
+
+
+def _fit_text(fit: dict, digits: int) -> str:
+    """richardson's fit in words."""
+    return (f"the last three levels fit an error C h^p with p = {fit['order']:.2f}, "
+            f"extrapolated limit {fit['limit']:.{digits}f}")
 
 
 def landing_text(c: dict) -> str:
@@ -1401,6 +1588,11 @@ def landing_text(c: dict) -> str:
     if q is not None:
         shrink_ += (f", the last two in the ratio {q:.2f}; h halves from level to level, so "
                     "that a ratio of 0.5 or less is first-order convergence")
+    fit = (c.get("extrapolated") or {}).get("delta_r")
+    if fit:
+        shrink_ += f"; {_fit_text(fit, 4)}"
+    fit_down = (c.get("extrapolated") or {}).get("g_down")
+    fit_down = f"; the lower ends: {_fit_text(fit_down, 5)}" if fit_down else ""
     thinner = ", ".join("-" if v["thickness_furrow"] is None or v["thickness_ridge"] is None
                         else ("yes" if v["thickness_furrow"] < v["thickness_ridge"] else "no")
                         for v in lv)
@@ -1432,7 +1624,7 @@ def landing_text(c: dict) -> str:
             f"at the sulci: {thinner}); barrier pairs {seq('contact_pairs')}; followed up in "
             f"g it loses stability at g = {seq('g_up_lost')} ({at('up')}); followed down "
             f"in g it loses stability at g = {seq('g_down')} ({at('down')}), a loop of width "
-            f"{seq('width')} (increments {incs('increments_width')})"
+            f"{seq('width')} (increments {incs('increments_width')}{fit_down})"
             + "".join(f"; on level {v['level']} the branch followed down ended "
                       f"({v['down_status']}) at g = {_n(v['g_stable_to'])}, stable to there"
                       for v in lv if v["g_down"] is None and v["g_stable_to"] is not None)
@@ -1533,6 +1725,9 @@ def landing_short(c: dict) -> str:
 
     def seq(key, digits):
         return ", ".join("-" if v[key] is None else f"{v[key]:.{digits}f}" for v in lv)
+    def fit(key, digits):
+        x = (c.get("extrapolated") or {}).get(key)
+        return f" ({_fit_text(x, digits)})" if x else ""
     where = {"furrows": "at its furrows", "cortex": "of the whole cortex"}[
         c.get("refined", "furrows")]
     if c.get("barrier") == "run":
@@ -1550,9 +1745,10 @@ def landing_short(c: dict) -> str:
             f"{where} "
             f"(`{c['case']}`): {seq('sulci', 0)} sulci "
             f"({same(c['same_sulci'], 'mesh')}), delta_r "
-            f"{seq('delta_r', 4)}, "
+            f"{seq('delta_r', 4)}{fit('delta_r', 4)}, "
             f"{'stable on every mesh' if c['all_stable'] else 'not stable on every mesh'}, "
-            f"hysteresis width {seq('width', 4)}{corners}.")
+            f"hysteresis width {seq('width', 4)}{corners}; followed down it loses "
+            f"stability at g = {seq('g_down', 5)}{fit('g_down', 5)}.")
 
 
 def convergence_markdown(data: dict) -> str:
@@ -1596,6 +1792,12 @@ def readme_markdown(data: dict) -> str:
           if c["mesh"] == "default"]
     if data.get("landing_convergence"):
         L.append(f"* {resolved_sentence(data['landing_convergence'])}")
+    ends = lower_end_sentence(data.get("lower_ends"))
+    if ends:
+        L.append(f"* {ends}")
+    L += [f"* The IPC barrier's stiffness at ({m['alpha_R']:g}, {m['alpha_gamma']:g}), "
+          f"{m['mesh']} mesh, against its default: {kappa_moves(m['ways'])}"
+          for m in data.get("kappa_snaps", [])]
     counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
     L += ["", f"Over all {len(data['cases'])} cases: {counts}. Every case, the comparisons "
           "and the figures: [the answer past the threshold](docs/results/answer.md)."]
@@ -1750,6 +1952,79 @@ def fig_map(data: dict, fig_dir: Path = FIG, stem: str = "findings_map"):
     _save(fig, fig_dir / stem)
 
 
+def fig_convergence(data: dict, fig_dir: Path = FIG, stem: str = "findings_convergence"):
+    """The landed state under refinement: delta_r and the loop's two ends against h_min for
+    every refinement study at (0.9, 0), and the last refinement's move of the lower end for
+    every study refined in the whole cortex, with self-contact and without."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    studies = [c for c in data.get("landing_convergence", [])
+               if (c["alpha_R"], c["alpha_gamma"]) == (0.9, 0.0)]
+    ends = data.get("lower_ends") or {}
+    if not studies:
+        return
+    fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.0))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, c in enumerate(studies):
+        lv = [v for v in c["levels"] if v["status"] == "landed"]
+        h = [v["h_min"] for v in lv]
+        col = colours[k % len(colours)]
+        way = {"cortex": "cortex", "furrows": "furrows"}[c["refined"]]
+        if c.get("barrier") == "run":
+            way += ", run's barrier"
+        if c.get("corners") == "clamped":
+            way += ", corners clamped"
+        label = f"{c['mesh']}, {way}"
+        # a study that repeats another with one choice changed is drawn thin on top
+        thin = {"lw": 0.8, "ms": 3} if c.get("corners") == "clamped" else {}
+        axes[0].plot(h, [v["delta_r"] for v in lv], "o-", color=col, label=label, **thin)
+        for key, style in (("g_up_lost", "^-"), ("g_down", "v--")):
+            pts = [(v["h_min"], v[key]) for v in lv if v[key] is not None]
+            if pts:
+                axes[1].plot(*zip(*pts), style, color=col,
+                             label=label if key == "g_up_lost" else None, **thin)
+        corner = [(v["h_min"], v["g_down"]) for v in lv if v["g_down"] is not None
+                  and v.get("down_loss_corners") and v.get("down_loss_directions")
+                  and v["down_loss_corners"] == v["down_loss_directions"]]
+        if corner:
+            axes[1].plot(*zip(*corner), "x", color="k", ms=9)
+    axes[1].plot([], [], "kx", ms=9, label="lower end made by the barrier's corners")
+    axes[0].set_ylabel(r"$\delta_r$ of the landed state")
+    axes[1].set_ylabel("g where the landed branch loses stability")
+    axes[1].plot([], [], "k^-", label="followed up (upper end)")
+    axes[1].plot([], [], "kv--", label="followed down (lower end)")
+    for ax in axes[:2]:
+        ax.set_xscale("log")
+        ax.invert_xaxis()
+        ax.set_xlabel("h_min (refinement: to the right)")
+        ax.set_title(r"$(\alpha_R, \alpha_\gamma) = (0.9, 0)$", fontsize=9)
+    axes[0].legend(fontsize=7, frameon=False)
+    axes[1].legend(fontsize=7, frameon=False, loc="center left")
+    ax = axes[2]
+    for x, side, mark in ((0, "contact", "o"), (1, "free", "s")):
+        last = [(e["moves_down"][-1], e) for e in ends.get(side, [])
+                if e["moves_down"] and e["moves_down"][-1] is not None]
+        for m, e in last:
+            ax.semilogy([x], [m], mark, color="k", mfc="none")
+            if side == "contact":   # few: each named
+                ax.annotate(f"({e['alpha_R']:g}, {e['alpha_gamma']:g}) {e['mesh']}",
+                            (x, m), xytext=(6, 0), textcoords="offset points",
+                            fontsize=7, va="center")
+        ax.annotate(f"{len(last)} of {len(ends.get(side, []))} studies\nhave both levels",
+                    (x, 0.0), xycoords=("data", "axes fraction"), xytext=(0, 4),
+                    textcoords="offset points", ha="center", va="bottom", fontsize=7)
+    ax.set_xlim(-0.5, 1.7)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo / 4, hi * 2)
+    ax.set_xticks([0, 1], ["self-contact", "no contact"])
+    ax.set_ylabel("|move of the lower end| at the last refinement")
+    ax.set_title("Studies refined in the whole cortex", fontsize=9)
+    fig.tight_layout()
+    _save(fig, fig_dir / stem)
+
+
 def _save(fig, path: Path):
     import matplotlib.pyplot as plt
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -1778,6 +2053,7 @@ def main(argv=None) -> int:
     if not args.no_figures:
         fig_bifurcation(data, args.runs, args.figures)
         fig_map(data, args.figures)
+        fig_convergence(data, args.figures)
     return 0
 
 

@@ -287,7 +287,10 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
               "snap_aR0.9_ag0.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "0.5"],
               # SNAP_REFINED
-              "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"]}
+              "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
+              # SNAP_KAPPA
+              "snap_aR0.9_ag0_kappa1e5_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
+              "snap_aR0.9_ag0_kappa1e7_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
@@ -305,11 +308,24 @@ SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-lan
               "snap_aR0.8_ag0.25_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag1_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0_cortex1_coarse": ["--domain", "disk", "--refine-surface", "1.0",
-                                                "1"]}
+                                                "1"],
+              "snap_aR0.9_ag0_kappa1e5_coarse": ["--contact-kappa", "1e5"],
+              "snap_aR0.9_ag0_kappa1e7_coarse": ["--contact-kappa", "1e7"]}
 # The snap itself on a refined mesh, where the coarse mesh's snap is the pattern sliding
 # around its cells (paper/findings.py descent_move): the case with the whole cortex refined
 # once (--refine-surface 1.0 1), against the coarse snap case it refines
 SNAP_REFINED = {"snap_aR0.8_ag0_cortex1_coarse": "snap_aR0.8_ag0_coarse"}
+# The (0.9, 0) snap with the IPC barrier's stiffness a decade below and above its default
+# (1 / dhat^3, 1.2e6 on the coarse mesh; run.json contact_barrier), on the run's own mesh:
+# how much of the landed loop's ends is the barrier's stiffness, not the mesh's
+SNAP_KAPPA = {"snap_aR0.9_ag0_kappa1e5_coarse": "snap_aR0.9_ag0_coarse",
+              "snap_aR0.9_ag0_kappa1e7_coarse": "snap_aR0.9_ag0_coarse"}
+
+
+def snap_base(name: str) -> str:
+    """The snap case a variant (SNAP_REFINED, SNAP_KAPPA) changes one choice of; a case
+    that is no variant is its own."""
+    return SNAP_REFINED.get(name) or SNAP_KAPPA.get(name) or name
 
 
 def snap_resolution(name: str) -> str:

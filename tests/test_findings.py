@@ -279,7 +279,7 @@ def test_the_snap_runs_are_the_listed_commands():
         assert info["after_snap"]["status"] == "done"
         assert info["contact"] == "ipc" and info["switch"] and info["after_snap"] is not None
         assert info["mesh"]["resolution"] == rb.snap_resolution(name) and "--after-snap" in cmd
-        base = rb.SNAP_REFINED.get(name, name)   # a refined variant's own case
+        base = rb.snap_base(name)   # a variant's own case
         case = "switch_" + base.split("_", 1)[1]
         assert json.loads((beyond / case / "run.json").read_text())["params"] == info["params"]
         # --refine-landed N: level 0 of landing.json is the run itself, then N levels
@@ -619,6 +619,85 @@ def test_a_snap_on_a_refined_mesh_is_set_against_its_meshs():
     on_disk = {n for n in F.run_beyond.SNAP_REFINED
                if (FIG / "beyond" / n / "run.json").exists()}
     assert names == on_disk
+
+
+def test_an_order_of_convergence_is_read_from_three_halvings():
+    """richardson: a sequence v(h) = L + C h^p on h, h/2, h/4 gives back p and L; increments
+    of two signs, or growing, or a missing level give none."""
+    for p, limit in ((1.0, 0.3), (0.5, 1.64), (2.0, -1.0)):
+        values = [limit + 0.02 * (0.1 / 2 ** k) ** p for k in range(3)]
+        fit = F.richardson([0.9] + values)   # only the last three count
+        assert fit["order"] == pytest.approx(p) and fit["limit"] == pytest.approx(limit)
+    assert F.richardson([1.0, 1.01, 1.0]) is None
+    assert F.richardson([1.0, 1.01, 1.03]) is None
+    assert F.richardson([1.0, None, 1.03]) is None and F.richardson([1.0, 1.01]) is None
+
+
+def test_the_loops_lower_end_is_split_by_self_contact():
+    """lower_ends: cortex studies with each mesh's barrier and the raw verdict, split by
+    whether the landed state touches itself on every level or on none (mixed or other ways
+    left out); lower_end_sentence gives the moves, the largest last move without contact
+    and the order where three levels give one."""
+    def study(case, pairs, downs, at="bifurcation (antisymmetric sector, m = 4)", **kw):
+        return {"case": case, "alpha_R": 0.9, "alpha_gamma": 0.1 * len(case), "mesh": "coarse",
+                "refined": "cortex", "barrier": "mesh", "corners": "raw",
+                "levels": [{"status": "landed", "contact_pairs": n, "g_down": g,
+                            "down_lost_at": at if g is not None else None,
+                            "g_up_lost": 1.79 + 1e-4 * k}
+                           for k, (n, g) in enumerate(zip(pairs, downs))],
+                "extrapolated": {"g_down": F.richardson(downs)}, **kw}
+    studies = [study("c", [10, 16, 30], [1.70, 1.705, 1.685]),
+               study("cc", [10, 20], [1.69, 1.68]),
+               study("f", [0, 0, 0], [2.10, 2.09, 2.0895], at="fold"),
+               study("ff", [0, 0, 0], [2.20, 2.19, None], at="fold"),
+               study("mixed", [0, 4, 8], [2.0, 2.0, 2.0]),
+               study("r", [10, 16, 30], [1.70, 1.705, 1.685], barrier="run")]
+    ends = F.lower_ends(studies)
+    assert [e["case"] for e in ends["contact"]] == ["c", "cc"]
+    assert [e["case"] for e in ends["free"]] == ["f", "ff"]
+    c = ends["contact"][0]
+    assert c["moves_down"] == pytest.approx([0.005, 0.02])
+    text = F.lower_end_sentence(ends)
+    assert "in self-contact on every level (2 studies)" in text
+    assert "antisymmetric sector on 5 of the 5 levels" in text
+    assert "(0.9, 0.1) coarse: 0.0050, 0.0200; (0.9, 0.2) coarse: 0.0100" in text
+    assert "at most 0.0005 ((0.9, 0.1) coarse; 1 study has both levels)" in text
+    assert "no order of convergence" in text
+    # one contact study whose lower ends shrink one way: its order is given
+    good = study("c", [10, 16, 30], [1.70, 1.68, 1.67])
+    text = F.lower_end_sentence(F.lower_ends([good, studies[2]]))
+    assert "p = 1.00, limit g = 1.66000" in text
+    assert F.lower_end_sentence(F.lower_ends(studies[2:4])) is None
+
+
+def test_the_committed_lower_ends_are_the_committed_studies():
+    """findings.json's lower_ends is lower_ends of its own landing_convergence."""
+    assert COMMITTED["lower_ends"] == json.loads(json.dumps(
+        F.lower_ends(COMMITTED["landing_convergence"])))
+
+
+def test_the_snaps_over_the_barrier_stiffness_are_set_side_by_side():
+    """kappa_text: the snaps of one case in the order of kappa, the default's named, each
+    number in that order; kappa_snaps reads every SNAP_KAPPA case on disk beside its
+    base."""
+    def way(case, kappa, g_down, default=False):
+        return {"case": case, "kappa": kappa, "dhat": 0.0093, "default": default,
+                "g_loss": 1.76139, "landed": {"delta_r": 0.28, "sulci": 7,
+                                              "contact_pairs": 10},
+                "g_up_lost": 1.7919, "g_down": g_down, "down_lost_at": "fold",
+                "width": None if g_down is None else 1.762 - g_down}
+    text = F.kappa_text({"alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
+                         "ways": [way("lo", 1e5, 1.71), way("base", 1.2e6, 1.70, True),
+                                  way("hi", 1e7, None)]})
+    assert "kappa = 1e+05, 1.2e+06, 1e+07 (`lo`, `base` the default 1/dhat^3, `hi`" in text
+    assert "followed down at g = 1.71000, 1.70000, -" in text
+    assert "loop widths 0.0520, 0.0620, -." in text
+    assert "kappa x 0.0833 moves the lower end by +0.0100 and the upper end by +0.0000; " \
+        "kappa x 8.33 moves the lower end by -" in text
+    on_disk = {n for n in F.run_beyond.SNAP_KAPPA if (FIG / "beyond" / n / "run.json").exists()}
+    listed = {w["case"] for m in COMMITTED.get("kappa_snaps", []) for w in m["ways"]
+              if not w["default"]}
+    assert listed == on_disk
 
 
 def test_the_two_verdicts_of_one_study_are_paired():
