@@ -1111,6 +1111,57 @@ def refined_snaps(runs: Path) -> list[dict]:
     return out
 
 
+def rank_comparison(runs: Path) -> list[dict]:
+    """The refinement studies run on other MPI ranks than their snap case (run.json
+    mpi_ranks): their level 0 is the same command again, so that the two landings and their
+    loops are set side by side, [snap case's, study's], with the differences."""
+    out = []
+    for name, (snap, _) in sorted(run_beyond.LANDING_CASES.items()):
+        mine, theirs = _json(runs / name / "run.json"), _json(runs / snap / "run.json")
+        study = _json(runs / name / "landing.json")
+        if not (mine and theirs and study) or mine.get("mpi_ranks") == theirs.get("mpi_ranks"):
+            continue
+        a, b = theirs["after_snap"], study["levels"][0]["after_snap"]
+        la, lb = a.get("landed") or {}, b.get("landed") or {}
+        ha, hb = a.get("hysteresis") or {}, b.get("hysteresis") or {}
+        ea, eb = _landed_ends(a), _landed_ends(b)
+        row = {"case": name, "snap": snap,
+               "ranks": [theirs.get("mpi_ranks"), mine.get("mpi_ranks")],
+               "g_loss": [a.get("g_loss"), b.get("g_loss")],
+               "descent_steps": [(a.get("descent") or {}).get("steps"),
+                                 (b.get("descent") or {}).get("steps")]}
+        for key, x, y in (("delta_r", la, lb), ("energy", la, lb), ("sulci", la, lb),
+                          ("contact_pairs", la, lb), ("width", ha, hb), ("g_down", ha, hb),
+                          ("g_up_lost", ea, eb)):
+            row[key] = [x.get(key), y.get(key)]
+        row["differences"] = {k: None if None in row[k] else row[k][1] - row[k][0]
+                              for k in ("g_loss", "delta_r", "energy", "width", "g_down",
+                                        "g_up_lost")}
+        out.append(row)
+    return out
+
+
+def rank_text(m: dict) -> str:
+    """One study's level 0 on other ranks against its snap case, in words."""
+    def pair(key, fmt):
+        return " / ".join("-" if v is None else format(v, fmt) for v in m[key])
+    d = m["differences"]
+    same = max(abs(d[k]) for k in ("delta_r", "energy", "g_down") if d[k] is not None) \
+        if any(d[k] is not None for k in ("delta_r", "energy", "g_down")) else None
+    verdict = ("the same landing, to round-off" if same is not None and same < 1e-8 else
+               "another landing: the descent, which follows the lowest eigenvector from "
+               "each saddle it meets, took another path on the other ranks' round-off and "
+               "ended on a neighbouring equilibrium")
+    return (f"`{m['snap']}` on {m['ranks'][0]} rank{'s' if m['ranks'][0] > 1 else ''} "
+            f"against its level 0 in `{m['case']}` on {m['ranks'][1]} ranks (the same "
+            f"command): stability lost at g = {pair('g_loss', '.7f')}; "
+            f"{pair('descent_steps', 'd')} descent steps; landed delta_r "
+            f"{pair('delta_r', '.6f')}, energy {pair('energy', '.8f')}, sulci "
+            f"{pair('sulci', 'd')}, barrier pairs {pair('contact_pairs', 'd')}; the loop's "
+            f"lower end g = {pair('g_down', '.5f')}, upper end {pair('g_up_lost', '.5f')}, "
+            f"width {pair('width', '.5f')}: {verdict}.")
+
+
 def kappa_snaps(runs: Path) -> list[dict]:
     """The snaps with another IPC barrier stiffness (run_beyond.SNAP_KAPPA) beside the snap
     they vary, per case in the order of kappa: the barrier (run.json contact_barrier), where
@@ -1219,6 +1270,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "lower_ends": lower_ends(landings),
             "refined_snaps": refined_snaps(runs),
             "kappa_snaps": kappa_snaps(runs),
+            "rank_comparison": rank_comparison(runs),
             "comparisons": comparisons(cases)}
 
 
@@ -1537,6 +1589,9 @@ def answer_markdown(data: dict) -> str:
     if data.get("refined_snaps"):
         L += ["", "## The snap on a refined mesh", ""]
         L += [f"* {refined_snap_text(r)}" for r in data["refined_snaps"]]
+    if data.get("rank_comparison"):
+        L += ["", "## The same landing on other MPI ranks", ""]
+        L += [f"* {rank_text(m)}" for m in data["rank_comparison"]]
     if data.get("kappa_snaps"):
         L += ["", "## The snap with another barrier stiffness", ""]
         L += [f"* {kappa_text(m)}" for m in data["kappa_snaps"]]

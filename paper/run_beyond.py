@@ -371,6 +371,11 @@ SAME_BARRIER = {"landing_aR0.9_ag0_coarse_cortex_same_barrier"}
 # Hessian, where the polyline's corners decide the loop's ends and where the body does.
 # Their level 0 is their snap case with that verdict: its descent can stop elsewhere.
 CLAMPED = {"landing_aR0.9_ag0_coarse_cortex_clamped"}
+# The cases run on more than one MPI rank (mpirun -n N python paper/run_beyond.py
+# --landing NAME): the default mesh's, whose refined levels have 200k to 700k dofs.  Their
+# level 0 is the snap case again on those ranks (findings rank_comparison: against the
+# snap case's own run, on one rank).
+MPI_RANKS = {"landing_aR0.9_ag0_default_cortex": 2, "landing_aR0.9_ag0.5_default_cortex": 2}
 
 
 def without_option(cmd: list[str], option: str) -> list[str]:
@@ -483,8 +488,17 @@ def main(argv=None) -> int:
     if args.distinct:
         return run_distinct(args.distinct)
     if args.landing:
+        from mpi4py import MPI
         from organoid.cli import main as organoid
-        return organoid(landing_command(args.landing))
+        cmd = landing_command(args.landing)
+        ranks = MPI_RANKS.get(args.landing, 1)
+        if MPI.COMM_WORLD.size != ranks:
+            if MPI.COMM_WORLD.rank == 0:
+                print(f"run_beyond: --landing {args.landing} runs on {ranks} MPI rank"
+                      f"{'s' if ranks > 1 else ''} (mpirun -n {ranks}), not "
+                      f"{MPI.COMM_WORLD.size}", file=sys.stderr)
+            return 2
+        return organoid(cmd)
     if args.case:
         return run_one(args.case)
     if args.summary:

@@ -330,6 +330,14 @@ def test_the_landing_runs_are_the_listed_commands():
             continue
         mine, theirs = study["levels"][0]["landed"], snap_info["after_snap"]["landed"]
         assert mine["sulci"] == theirs["sulci"]
+        info = json.loads((beyond / name / "run.json").read_text())
+        assert info["mpi_ranks"] == rb.MPI_RANKS.get(name, 1)
+        if info["mpi_ranks"] != snap_info["mpi_ranks"]:
+            # on other ranks the same command: findings sets the two landings side by side
+            [pair] = [m for m in COMMITTED["rank_comparison"] if m["case"] == name]
+            assert pair["ranks"] == [snap_info["mpi_ranks"], info["mpi_ranks"]]
+            assert pair["delta_r"] == [theirs["delta_r"], mine["delta_r"]]
+            continue
         for key in ("delta_r", "energy"):  # the same run again, to round-off
             assert mine[key] == pytest.approx(theirs[key], rel=1e-8), key
 
@@ -698,6 +706,23 @@ def test_the_snaps_over_the_barrier_stiffness_are_set_side_by_side():
     listed = {w["case"] for m in COMMITTED.get("kappa_snaps", []) for w in m["ways"]
               if not w["default"]}
     assert listed == on_disk
+
+
+def test_a_landing_on_other_ranks_is_set_beside_its_snap_case():
+    """rank_text: the snap case's landing and the study's level 0 side by side; round-off
+    differences make the same landing, a larger one another landing."""
+    def m(delta_r):
+        return {"case": "landing_x", "snap": "snap_x", "ranks": [1, 2],
+                "g_loss": [1.757, 1.757], "descent_steps": [34, 40],
+                "delta_r": [0.2963, delta_r], "energy": [0.4394, 0.4394], "sulci": [3, 3],
+                "contact_pairs": [22, 22], "g_down": [1.6874, 1.6874],
+                "g_up_lost": [1.7919, 1.7919], "width": [0.0704, 0.0704],
+                "differences": {"g_loss": 0.0, "delta_r": delta_r - 0.2963, "energy": 0.0,
+                                "width": 0.0, "g_down": 0.0, "g_up_lost": 0.0}}
+    text = F.rank_text(m(0.2963 + 1e-12))
+    assert "`snap_x` on 1 rank against its level 0 in `landing_x` on 2 ranks" in text
+    assert "34 / 40 descent steps" in text and text.endswith("to round-off.")
+    assert "another landing" in F.rank_text(m(0.2966))
 
 
 def test_the_two_verdicts_of_one_study_are_paired():
