@@ -474,6 +474,9 @@ def main(argv=None) -> int:
     ap.add_argument("--landing", metavar="NAME",
                     help="run this refinement of a landed state (LANDING_CASES) into its "
                          "directory")
+    ap.add_argument("--resume", action="store_true",
+                    help="--landing: go on from the landed levels already in its directory "
+                         "(postbuckle --resume-landed) instead of starting again")
     ap.add_argument("--case", metavar="NAME",
                     help="run this case into its directory only (no summary); exit status 1 "
                          "if it fails")
@@ -481,6 +484,8 @@ def main(argv=None) -> int:
                     help="write the summary of the set's cases from their run directories "
                          "only (no computing, the rows of other cases dropped)")
     args = ap.parse_args(argv)
+    if args.resume and not args.landing:
+        ap.error("--resume needs --landing")
     OUT.mkdir(parents=True, exist_ok=True)
     summary_path = HERE / "figures" / "beyond_summary.csv"
     if args.snap:
@@ -491,6 +496,8 @@ def main(argv=None) -> int:
         from mpi4py import MPI
         from organoid.cli import main as organoid
         cmd = landing_command(args.landing)
+        if args.resume:
+            cmd = [c for c in cmd if c != "--overwrite"] + ["--resume-landed"]
         ranks = MPI_RANKS.get(args.landing, 1)
         if MPI.COMM_WORLD.size != ranks:
             if MPI.COMM_WORLD.rank == 0:

@@ -232,6 +232,9 @@ def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     (["--refine-landed-dhat", "run"], "--refine-landed-dhat needs --refine-landed"),
     (["--refine-landed", "1", "--after-snap", "--refine-landed-dhat", "run"],
      "--refine-landed-dhat run needs --contact ipc"),
+    (["--resume-landed"], "--resume-landed needs --refine-landed"),
+    (["--refine-landed", "1", "--after-snap", "--resume-landed", "--overwrite"],
+     "--resume-landed goes on from the study in --out and --overwrite replaces it"),
 ])
 def test_refine_furrows_options_are_checked(argv, message, tmp_path, capsys):
     from organoid.cli import main
@@ -337,3 +340,91 @@ def test_the_landed_state_is_carried_onto_a_refined_mesh(tmp_path_factory):
     # every row carries both sectors' counts and the eigenpairs agree with the inertia
     assert all(r["negative_directions_antisymmetric"] != "" for r in rows)
     assert all(r["eigen_check"] in ("1", "") for r in rows)
+    # one level more, resumed: levels 0 and 1 are read back, not run again (the run's own
+    # files untouched), and level 2 starts from level 1's landed state
+    run_text = (out / "run.json").read_text()
+    comm.barrier()
+    rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0", "--resolution", "coarse",
+               "--switch", "--after-snap", "--contact", "ipc", "--stop-delta-r", "0.3",
+               "--g-max", "3", "--max-steps", "250", "--xdmf-every", "-1", "--no-progress",
+               "--refine-landed", "2", "--resume-landed", "--out", str(out)])
+    assert rc == 0
+    comm.barrier()
+    again = json.loads((out / "landing.json").read_text())
+    assert again["status"] == "completed" and [lv["level"] for lv in again["levels"]] == [0, 1, 2]
+    assert again["levels"][:2] == info["levels"]
+    assert (out / "run.json").read_text() == run_text
+    lv2 = again["levels"][2]
+    assert lv2["h_min"] == pytest.approx(lv1["h_min"] / 2, rel=1e-6) and lv2["landed"]["stable"]
+    rows2 = list(csv.DictReader(open(out / "landing.csv")))
+    assert rows2[:len(rows)] == rows and {r["level"] for r in rows2} == {"1", "2"}
+    for k in (0, 1, 2):
+        assert (out / f"landing_level{k}" / f"landed_state.rank{comm.rank}of{comm.size}.npy"
+                ).exists()
+
+
+def _landing_record(tmp_path, levels, statuses=None, params=None):
+    """An earlier landing study's landing.json and landing.csv in tmp_path."""
+    import json
+    from organoid.drivers.adapt import LandingOptions
+    from organoid.drivers.config import PostbuckleConfig, MeshConfig
+    from organoid.params import Params
+    cfg = PostbuckleConfig(params=Params(alpha_R=0.9, alpha_gamma=0.0), g_max=3.0,
+                           mesh=MeshConfig(resolution="coarse"))
+    opt = LandingOptions(levels=levels, where="cortex")
+    statuses = statuses or ["landed"] * (levels + 1)
+    info = {"params": params or cfg.params.as_dict(), "resolution": "coarse",
+            "element": cfg.solver.element, "contact": cfg.study.contact,
+            "options": {"levels": levels, "half_width": opt.half_width, "depth": opt.depth,
+                        "where": "cortex", "dhat": "mesh"},
+            "status": "interrupted",
+            "levels": [{"level": k, "cells": 10 * (k + 1), "dofs": 100 * (k + 1),
+                        "h_min": 0.1 / 2 ** k, "furrows": [0.5] if k else [],
+                        "status": st, "after_snap": {"g_snap": 1.76, "k": k},
+                        "wall_time": 1.0, "contact_barrier": None}
+                       for k, st in enumerate(statuses)]}
+    (tmp_path / "landing.json").write_text(json.dumps(info))
+    (tmp_path / "landing.csv").write_text("level,g,delta_r\n1,1.76,0.3\n1,1.75,0.29\n"
+                                          + ("2,1.76,0.31\n" if levels > 1 else ""))
+    return cfg, opt
+
+
+def test_a_landing_study_is_resumed_from_its_record(tmp_path):
+    """resumed_levels: the levels of the study in OUT with their rows, as many as asked
+    for; nothing without a record; another run, other options or a level that did not land
+    refused (ResumeError, a ParameterError: one line and exit status 2 from the CLI)."""
+    from dataclasses import replace
+    from organoid.drivers.adapt import ResumeError, resumed_levels
+    from organoid.params import ParameterError
+    cfg, opt = _landing_record(tmp_path, 2)
+    assert resumed_levels(tmp_path / "elsewhere", cfg, opt) == []
+    levels = resumed_levels(tmp_path, cfg, replace(opt, levels=3))
+    assert [lv.level for lv in levels] == [0, 1, 2] and levels[2].dofs == 300
+    assert levels[1].rows == [{"g": "1.76", "delta_r": "0.3"}, {"g": "1.75", "delta_r": "0.29"}]
+    assert levels[1].after_snap == {"g_snap": 1.76, "k": 1}
+    assert [lv.level for lv in resumed_levels(tmp_path, cfg, replace(opt, levels=1))] == [0, 1]
+    with pytest.raises(ResumeError, match="another study"):
+        resumed_levels(tmp_path, cfg, replace(opt, where="furrows"))
+    _landing_record(tmp_path, 2, params={"alpha_R": 0.8})
+    with pytest.raises(ResumeError, match="another run"):
+        resumed_levels(tmp_path, cfg, opt)
+    _landing_record(tmp_path, 1, statuses=["landed", "not_landed"])
+    with pytest.raises(ResumeError, match="level 1 did not land"):
+        resumed_levels(tmp_path, cfg, opt)
+    assert issubclass(ResumeError, ParameterError)
+
+
+def test_a_landed_state_is_read_back_only_for_its_mesh(tmp_path):
+    """save_landed / load_landed: this rank's array back as written; another size (another
+    mesh) or none saved (another rank count) refused."""
+    import numpy as np
+    from organoid.drivers.adapt import ResumeError, load_landed, save_landed
+    from organoid.fem import compat
+    comm = compat.MPI.COMM_SELF
+    x = np.linspace(0.0, 1.0, 7)
+    save_landed(tmp_path, 1, x, comm)
+    assert np.array_equal(load_landed(tmp_path, 1, 7, comm), x)
+    with pytest.raises(ResumeError, match="another mesh"):
+        load_landed(tmp_path, 1, 8, comm)
+    with pytest.raises(ResumeError, match="no saved landed state of level 2"):
+        load_landed(tmp_path, 2, 7, comm)

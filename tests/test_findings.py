@@ -725,6 +725,22 @@ def test_a_landing_on_other_ranks_is_set_beside_its_snap_case():
     assert "another landing" in F.rank_text(m(0.2966))
 
 
+def test_run_beyond_refuses_a_landing_on_other_ranks(capsys):
+    """run_beyond --landing runs a case on its own MPI ranks (MPI_RANKS, 1 if not listed)
+    and refuses others in one line, exit status 2, before any run; --resume needs
+    --landing."""
+    from mpi4py import MPI
+    rb = F.run_beyond
+    other = next(n for n in rb.LANDING_CASES
+                 if rb.MPI_RANKS.get(n, 1) != MPI.COMM_WORLD.size)
+    assert rb.main(["--landing", other]) == 2
+    err = capsys.readouterr().err
+    assert f"runs on {rb.MPI_RANKS.get(other, 1)} MPI rank" in err and "Traceback" not in err
+    with pytest.raises(SystemExit) as e:
+        rb.main(["--resume"])
+    assert e.value.code == 2 and "--resume needs --landing" in capsys.readouterr().err
+
+
 def test_the_two_verdicts_of_one_study_are_paired():
     """corner_comparison pairs a raw and a clamped study of one case refined in the whole
     cortex; corner_text gives the raw verdict's corner share and the clamped one's count

@@ -125,6 +125,11 @@ def add_arguments(p):
                         "refined levels, each mesh's own (mesh, the default: dhat shrinks "
                         "with the cells) or the run's (run: dhat and kappa of level 0 kept, so "
                         "that the levels differ in the mesh only)")
+    p.add_argument("--resume-landed", action="store_true",
+                   help="--refine-landed: go on from the landed levels of the same study in "
+                        "--out (interrupted, or asked for fewer levels) instead of running "
+                        "them again; their landed states are saved there, per rank, so that "
+                        "it resumes on as many MPI ranks as it ran on")
     p.add_argument("--no-progress", action="store_true", help="no status line or log")
     add_run_dir_options(p)
 
@@ -256,7 +261,8 @@ def landing_options(args) -> LandingOptions | None:
     """The --refine-landed study's options (None: not asked for), validated."""
     if args.refine_landed is None:
         for flag, value in (("--refine-landed-where", args.refine_landed_where),
-                            ("--refine-landed-dhat", args.refine_landed_dhat)):
+                            ("--refine-landed-dhat", args.refine_landed_dhat),
+                            ("--resume-landed", args.resume_landed or None)):
             if value is not None:
                 raise ParameterError(f"{flag} needs --refine-landed")
         return None
@@ -271,9 +277,13 @@ def landing_options(args) -> LandingOptions | None:
     _check_computational(args, "--refine-landed", disk=True)
     if args.refine_landed_dhat == "run" and args.contact != "ipc":
         raise ParameterError("--refine-landed-dhat run needs --contact ipc")
+    if args.resume_landed and args.overwrite:
+        raise ParameterError("--resume-landed goes on from the study in --out and "
+                             "--overwrite replaces it: give one")
     return LandingOptions(levels=args.refine_landed,
                           where=args.refine_landed_where or LandingOptions.where,
-                          dhat=args.refine_landed_dhat or LandingOptions.dhat)
+                          dhat=args.refine_landed_dhat or LandingOptions.dhat,
+                          resume=bool(args.resume_landed))
 
 
 def run_landings(cfg, opts) -> int:
@@ -331,7 +341,7 @@ def run(args) -> int:
     landings = landing_options(args)
     # one run per directory: locked, and an earlier run's files only replaced on request
     collective(compat.MPI.COMM_WORLD, claim_output_dir, cfg.output.out, "postbuckle",
-               overwrite=args.overwrite)
+               overwrite=args.overwrite, resume=bool(landings and landings.resume))
     if opts is not None:
         return run_adaptive(cfg, opts)
     if landings is not None:

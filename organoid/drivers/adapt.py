@@ -309,6 +309,9 @@ class LandingOptions:
     # cortex (half_width and depth unused), which prefers no furrow
     where: str = "furrows"
     dhat: str = "mesh"            # LANDING_DHAT
+    # go on from the levels of an earlier study of the same run in OUT (their landed
+    # states saved there, LANDED_STATE) instead of computing them again
+    resume: bool = False
 
     def validate(self):
         if self.where not in LANDING_WHERE:
@@ -373,6 +376,119 @@ class LandingRows:
         pass
 
 
+# the landed state of a level (level 0: the run's), per rank, in OUT/landing_level<k>/: a
+# resumed study starts from the last one (the same mesh on the same ranks: checked)
+LANDED_STATE = "landed_state.rank{rank}of{size}.npy"
+# what must agree between a study and the one it resumes (landing.json)
+RESUME_KEYS = ("params", "resolution", "element", "contact")
+RESUME_OPTIONS = ("half_width", "depth", "where", "dhat")
+
+
+class ResumeError(ParameterError):
+    """The study in OUT cannot be resumed by this one (another run, other options, a
+    level that did not land, a landed state not saved or of another mesh or rank count)."""
+
+
+def _state_path(out: Path, level: int, comm) -> Path:
+    return out / f"landing_level{level}" / LANDED_STATE.format(rank=comm.rank,
+                                                                size=comm.size)
+
+
+def save_landed(out: Path, level: int, array, comm):
+    """The landed state of `level` (this rank's dofs, ghosts included), written atomically
+    beside the level's other files."""
+    from ..paths import atomic_write
+    d = out / f"landing_level{level}"
+    if comm.rank == 0:
+        d.mkdir(exist_ok=True)
+    comm.barrier()
+    path = _state_path(out, level, comm)
+    with atomic_write(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.save(f, np.asarray(array))
+
+
+def _collective_check(comm, ok: bool, message: str):
+    """Raise ResumeError on every rank if any rank's check failed."""
+    if not comm.allreduce(bool(ok), op=compat.MPI.LAND):
+        raise ResumeError(message)
+
+
+def load_landed(out: Path, level: int, size: int, comm) -> np.ndarray:
+    """The saved landed state of `level` for a state of `size` local dofs (ResumeError,
+    on every rank, if it is missing or of another mesh)."""
+    path = _state_path(out, level, comm)
+    array = np.load(path) if path.exists() else None
+    _collective_check(comm, array is not None,
+                      f"no saved landed state of level {level} for {comm.size} rank(s) in "
+                      f"{path.parent} (the study ran on other ranks, or before states were "
+                      "saved)")
+    _collective_check(comm, array.shape == (size,),
+                      f"the saved landed state of level {level} has {array.shape[0]} dofs "
+                      f"on rank {comm.rank}, this mesh {size}: another mesh")
+    return array
+
+
+def resumed_levels(out: Path, cfg: PostbuckleConfig, opt: LandingOptions) -> list:
+    """The landed levels of the earlier study in OUT that this one goes on from, as
+    LandingLevel records with their rows (landing.json, landing.csv); [] without one.
+    ResumeError if it is another study or a level of it did not land."""
+    import csv
+    import json
+    path = out / "landing.json"
+    if not path.exists():
+        return []
+    info = json.loads(path.read_text())
+    mine = {"params": cfg.params.as_dict(), "resolution": cfg.mesh.resolution,
+            "element": cfg.solver.element, "contact": cfg.study.contact}
+    for k in RESUME_KEYS:
+        if info.get(k) != mine[k]:
+            raise ResumeError(f"{path}: another run ({k} {info.get(k)!r}, this one "
+                              f"{mine[k]!r}); give --overwrite to replace it")
+    theirs = info.get("options") or {}
+    for k in RESUME_OPTIONS:
+        if theirs.get(k) != getattr(opt, k):
+            raise ResumeError(f"{path}: another study ({k} {theirs.get(k)!r}, this one "
+                              f"{getattr(opt, k)!r}); give --overwrite to replace it")
+    rows = {}
+    csv_path = out / "landing.csv"
+    if csv_path.exists():
+        with open(csv_path, newline="") as f:
+            for r in csv.DictReader(f):
+                rows.setdefault(int(r.pop("level")), []).append(r)
+    levels = []
+    for s in info.get("levels", []):
+        if s["status"] != "landed":
+            raise ResumeError(f"{path}: level {s['level']} did not land; a study is resumed "
+                              "after landed levels only")
+        levels.append(LandingLevel(s["level"], s["cells"], s["dofs"], s["h_min"],
+                                   s["furrows"], s["after_snap"], rows.get(s["level"], []),
+                                   s["wall_time"], s["contact_barrier"]))
+    return levels[:int(opt.levels) + 1]
+
+
+def _resume(cfg, fine_cfg, opt, th, out, done: list, comm, log):
+    """(problem, stability) of the last of the `done` levels, its landed state set at
+    g_snap: level 0's mesh built as the run builds it, every later one refined as the study
+    refined it (checked against its record), each landed state read back."""
+    from .postbuckle import branch_mesh
+    g_snap = done[0].after_snap["g_snap"]
+    problem, stability, _ = branch_setup(cfg, branch_mesh(cfg, th, comm), th)
+    for lv in done:
+        if lv.level > 0:
+            problem, stability, furrows = _refined(problem, stability, fine_cfg, th, opt,
+                                                   g_snap, everywhere=opt.where == "cortex")
+            cells, dofs, _ = _level_info(problem.om, problem.disc)
+            _collective_check(comm, (cells, dofs) == (lv.cells, lv.dofs) and np.allclose(
+                furrows, lv.furrows, atol=1e-12),
+                f"level {lv.level} refined again has {cells} cells and {dofs} dofs, the "
+                f"study's {lv.cells} and {lv.dofs}: another mesh")
+        _set_state(problem, load_landed(out, lv.level, problem.w.x.array.size, comm), g_snap)
+        if log:
+            log(f"resumed: level {lv.level}'s landed state read back ({lv.dofs} dofs)")
+    return problem, stability
+
+
 def refined_landings(config: PostbuckleConfig, options: LandingOptions = LandingOptions(),
                      comm=None, log=None) -> list:
     """The run `config` (study.after_snap; half domain or full disk) as level 0, then its
@@ -386,7 +502,10 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
     failure or an interrupt keeps the finished levels; a level whose descent does not land
     on a stable state ends the study.  The descents of level k go to
     OUT/landing_level<k>/snap_descent.csv.  options.dhat "run" keeps level 0's IPC
-    barrier (dhat, kappa) on the refined levels instead of each mesh's own."""
+    barrier (dhat, kappa) on the refined levels instead of each mesh's own.  Every level's
+    landed state is saved (LANDED_STATE); options.resume goes on from the landed levels
+    of an earlier study of the same run in OUT (resumed_levels) without computing them
+    again (the run's own files there are kept as they are)."""
     opt = options.validate()
     if not config.study.after_snap:
         raise ParameterError("refining the landed state needs the snap (study.after_snap)")
@@ -402,13 +521,20 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
         if not kept and run.branches[-1] == LANDED_UP:
             kept["array"] = run.problem.w.x.array.copy()
 
+    done = resumed_levels(out, cfg, opt) if opt.resume and out is not None else []
+    problem = stability = None
     t0 = time.perf_counter()
-    run0 = postbuckle(cfg, on_state=keep_landed, comm=comm)
-    problem, stability = run0.problem, None
-    snap0 = run0.info.get("after_snap") or {}
-    cells, dofs, h = _level_info(problem.om, problem.disc)
-    levels = [LandingLevel(0, cells, dofs, h, [], snap0, wall_time=time.perf_counter() - t0,
-                           contact_barrier=_barrier(problem))]
+    if done:
+        levels = done
+        snap0 = done[0].after_snap
+    else:
+        run0 = postbuckle(cfg, on_state=keep_landed, comm=comm)
+        problem, stability = run0.problem, None
+        snap0 = run0.info.get("after_snap") or {}
+        cells, dofs, h = _level_info(problem.om, problem.disc)
+        levels = [LandingLevel(0, cells, dofs, h, [], snap0,
+                               wall_time=time.perf_counter() - t0,
+                               contact_barrier=_barrier(problem))]
     fine_cfg = cfg
     if opt.dhat == "run":
         b = levels[0].contact_barrier
@@ -422,7 +548,7 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
     def run_levels():
         nonlocal problem, stability
         landed0 = snap0.get("landed") or {}
-        if not (snap0.get("status") == "done" and landed0.get("stable") and kept
+        if not (snap0.get("status") == "done" and landed0.get("stable") and (kept or done)
                 and snap0.get("domain", "half") == "half"):
             raise NoLandedState(
                 "the run has no stable landed state on its own mesh to refine (after the "
@@ -431,8 +557,11 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
                 f"{', on the full disk' if snap0.get('domain') == 'disk' else ''})")
         study = cfg.branch_study()
         g_snap = snap0["g_snap"]
-        _set_state(problem, kept["array"], g_snap)
-        for k in range(1, int(opt.levels) + 1):
+        if not done:
+            _set_state(problem, kept["array"], g_snap)
+            if out is not None:
+                save_landed(out, 0, kept["array"], comm)
+        for k in range(len(levels), int(opt.levels) + 1):
             t0 = time.perf_counter()
             problem, stability, furrows = _refined(problem, stability, fine_cfg, th, opt,
                                                    g_snap, everywhere=opt.where == "cortex")
@@ -458,9 +587,13 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
             write("running")
             if level.status != "landed" or rows.landed is None:
                 return "failed"
+            if out is not None:
+                save_landed(out, k, rows.landed, comm)
             _set_state(problem, rows.landed, g_snap)
         return "completed"
 
+    if done:  # before the study's record is touched: a refusal leaves it as it was
+        problem, stability = _resume(cfg, fine_cfg, opt, th, out, done, comm, log)
     _run_study(run_levels, write, lambda: _destroy(stability))
     return levels
 
@@ -483,4 +616,5 @@ def write_landings(out, cfg, opt, levels, status, comm):
 
 __all__ = ["AdaptOptions", "AdaptLevel", "adaptive_branch", "write_study", "NoRestartState",
            "ROW_KEYS", "LANDING_WHERE", "LANDING_DHAT", "LandingOptions", "LandingLevel",
-           "NoLandedState", "refined_landings", "write_landings"]
+           "NoLandedState", "refined_landings", "write_landings", "ResumeError",
+           "resumed_levels", "save_landed", "load_landed", "LANDED_STATE"]

@@ -568,7 +568,7 @@ HANDOVER_DELTA_R = 2e-3
 # the files of a run that a new run in the same directory would not overwrite
 STALE_RUN_FILES = ("event*_*.npz", "adapt.csv", "adapt.json", "fields.*", "deformed.*",
                    "states/row_*.npy", "landing.csv", "landing.json",
-                   "landing_level*/snap_descent.csv")
+                   "landing_level*/snap_descent.csv", "landing_level*/landed_state.*.npy")
 
 
 def prepare_output_dir(out: Path, comm):
