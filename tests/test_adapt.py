@@ -428,3 +428,22 @@ def test_a_landed_state_is_read_back_only_for_its_mesh(tmp_path):
         load_landed(tmp_path, 1, 8, comm)
     with pytest.raises(ResumeError, match="no saved landed state of level 2"):
         load_landed(tmp_path, 2, 7, comm)
+
+
+def test_a_study_resumes_from_its_last_saved_state(tmp_path):
+    """_saved_prefix: the levels up to the first whose landed state is not saved (a study
+    stopped between a level's record and its state goes on from the level before); none
+    saved is refused."""
+    import numpy as np
+    from organoid.drivers.adapt import ResumeError, _saved_prefix, resumed_levels, save_landed
+    from organoid.fem import compat
+    comm = compat.MPI.COMM_SELF
+    cfg, opt = _landing_record(tmp_path, 2)
+    done = resumed_levels(tmp_path, cfg, opt)
+    with pytest.raises(ResumeError, match="no saved landed state"):
+        _saved_prefix(tmp_path, done, comm)
+    for k in (0, 2):
+        save_landed(tmp_path, k, np.zeros(3), comm)
+    assert [lv.level for lv in _saved_prefix(tmp_path, done, comm)] == [0]
+    save_landed(tmp_path, 1, np.zeros(3), comm)
+    assert [lv.level for lv in _saved_prefix(tmp_path, done, comm)] == [0, 1, 2]

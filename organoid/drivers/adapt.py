@@ -467,6 +467,21 @@ def resumed_levels(out: Path, cfg: PostbuckleConfig, opt: LandingOptions) -> lis
     return levels[:int(opt.levels) + 1]
 
 
+def _saved_prefix(out: Path, done: list, comm) -> list:
+    """The first of the `done` levels whose landed states are saved for this rank count
+    (a study stopped between a level's record and its state goes on from the level
+    before); ResumeError if not even level 0's is."""
+    n = 0
+    while n < len(done) and comm.allreduce(_state_path(out, done[n].level, comm).exists(),
+                                           op=compat.MPI.LAND):
+        n += 1
+    if n == 0:
+        raise ResumeError(f"no saved landed state in {out} for {comm.size} rank(s) (the "
+                          "study ran on other ranks, or before states were saved); give "
+                          "--overwrite to run it again")
+    return done[:n]
+
+
 def _resume(cfg, fine_cfg, opt, th, out, done: list, comm, log):
     """(problem, stability) of the last of the `done` levels, its landed state set at
     g_snap: level 0's mesh built as the run builds it, every later one refined as the study
@@ -522,6 +537,8 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
             kept["array"] = run.problem.w.x.array.copy()
 
     done = resumed_levels(out, cfg, opt) if opt.resume and out is not None else []
+    if done:
+        done = _saved_prefix(out, done, comm)
     problem = stability = None
     t0 = time.perf_counter()
     if done:
