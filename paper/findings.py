@@ -1162,6 +1162,67 @@ def rank_text(m: dict) -> str:
             f"width {pair('width', '.5f')}: {verdict}.")
 
 
+def eigen_traces(runs: Path) -> list[dict]:
+    """Along the landed branch followed down of every snap with the eigenpairs of every
+    state (run_beyond.SNAP_EIGENPAIRS): the lowest eigenvalue of either sector over its
+    stable states, at the last of them and at the first unstable state, with the barrier
+    pairs and the smallest distance at both and the barrier distance dhat."""
+    out = []
+    for name in sorted(run_beyond.SNAP_EIGENPAIRS):
+        info = _json(runs / name / "run.json")
+        if not info:
+            continue
+        rows = [r for r in read_rows(runs / name / "observables.csv")
+                if _int(r.get("branch")) == LANDED[1]]
+        k = next((i for i, r in enumerate(rows) if i and r.get("stable") == "0"), None)
+        if k is None:
+            continue
+        stable = rows[:k]
+        lams = [_float(r["lambda_min"]) for r in stable]
+        if None in lams or any(x != x for x in lams):
+            continue   # a stable state without its eigenvalue: no trace to give
+
+        def state(r):
+            return {"g": _float(r["g"]), "lambda_min": _float(r["lambda_min"]),
+                    "m": _int(r.get("m_lambda_min")),
+                    "antisymmetric": _int(r.get("negative_directions_antisymmetric")),
+                    "contact_pairs": _int(r.get("contact_pairs")),
+                    "min_distance": _float(r.get("min_distance"))}
+        gs = [_float(r["g"]) for r in stable]
+        slopes = [abs((b - a) / (gb - ga)) for a, b, ga, gb in zip(lams, lams[1:], gs, gs[1:])
+                  if gb != ga]
+        last = abs((_float(rows[k]["lambda_min"]) - lams[-1]) / (_float(rows[k]["g"]) - gs[-1]))
+        out.append({"case": name, "base": run_beyond.SNAP_EIGENPAIRS[name],
+                    "steepest_stable_slope": max(slopes) if slopes else None,
+                    "last_slope": last,
+                    "alpha_R": info["params"]["alpha_R"],
+                    "alpha_gamma": info["params"]["alpha_gamma"],
+                    "mesh": (info.get("mesh") or {}).get("resolution"),
+                    "dhat": (info.get("contact_barrier") or {}).get("dhat"),
+                    "stable_states": len(stable), "lambda_min_stable": min(lams),
+                    "last_stable": state(stable[-1]), "first_unstable": state(rows[k])})
+    return out
+
+
+def eigen_text(t: dict) -> str:
+    """One eigen_traces record in words."""
+    a, b = t["last_stable"], t["first_unstable"]
+    return (f"({t['alpha_R']:g}, {t['alpha_gamma']:g}) {t['mesh']} (`{t['case']}`, the "
+            f"eigenpairs of every state): on the landed branch followed down, the lowest "
+            f"eigenvalue of either sector is at least {t['lambda_min_stable']:.3f} on all "
+            f"{t['stable_states']} stable states, down to g = {a['g']:.5f}; at the next state "
+            f"(g = {b['g']:.5f}) it is {b['lambda_min']:.3f} (m = {b['m']}, "
+            f"{b['antisymmetric']} unstable direction(s) in the antisymmetric sector): "
+            f"|d lambda / d g| {t['last_slope']:.3g} between the two, "
+            + (f"{t['last_slope'] / t['steepest_stable_slope']:.3g} times the steepest between "
+               f"two stable states of the branch ({t['steepest_stable_slope']:.3g})"
+               if t["steepest_stable_slope"] else "-")
+            + f". Between the two the barrier pairs go from "
+            f"{a['contact_pairs']} to {b['contact_pairs']}, the smallest distance from "
+            f"{a['min_distance']:.5f} to {b['min_distance']:.5f} against the barrier distance "
+            f"dhat {t['dhat']:.5f}.")
+
+
 def kappa_snaps(runs: Path) -> list[dict]:
     """The snaps with another IPC barrier stiffness (run_beyond.SNAP_KAPPA) beside the snap
     they vary, per case in the order of kappa: the barrier (run.json contact_barrier), where
@@ -1271,6 +1332,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "refined_snaps": refined_snaps(runs),
             "kappa_snaps": kappa_snaps(runs),
             "rank_comparison": rank_comparison(runs),
+            "eigen_traces": eigen_traces(runs),
             "comparisons": comparisons(cases)}
 
 
@@ -1595,6 +1657,9 @@ def answer_markdown(data: dict) -> str:
     if data.get("kappa_snaps"):
         L += ["", "## The snap with another barrier stiffness", ""]
         L += [f"* {kappa_text(m)}" for m in data["kappa_snaps"]]
+    if data.get("eigen_traces"):
+        L += ["", "## The lowest eigenvalue up to the loop's lower end", ""]
+        L += [f"* {eigen_text(t)}" for t in data["eigen_traces"]]
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)",
           "![findings_convergence](FIG/findings_convergence.png)"]

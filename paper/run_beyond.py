@@ -290,7 +290,9 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
               # SNAP_KAPPA
               "snap_aR0.9_ag0_kappa1e5_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
-              "snap_aR0.9_ag0_kappa1e7_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
+              "snap_aR0.9_ag0_kappa1e7_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
+              # SNAP_EIGENPAIRS
+              "snap_aR0.9_ag0_eigenpairs_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
@@ -310,7 +312,8 @@ SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-lan
               "snap_aR0.8_ag0_cortex1_coarse": ["--domain", "disk", "--refine-surface", "1.0",
                                                 "1"],
               "snap_aR0.9_ag0_kappa1e5_coarse": ["--contact-kappa", "1e5"],
-              "snap_aR0.9_ag0_kappa1e7_coarse": ["--contact-kappa", "1e7"]}
+              "snap_aR0.9_ag0_kappa1e7_coarse": ["--contact-kappa", "1e7"],
+              "snap_aR0.9_ag0_eigenpairs_coarse": ["--eigenpairs", "every"]}
 # The snap itself on a refined mesh, where the coarse mesh's snap is the pattern sliding
 # around its cells (paper/findings.py descent_move): the case with the whole cortex refined
 # once (--refine-surface 1.0 1), against the coarse snap case it refines
@@ -322,10 +325,17 @@ SNAP_KAPPA = {"snap_aR0.9_ag0_kappa1e5_coarse": "snap_aR0.9_ag0_coarse",
               "snap_aR0.9_ag0_kappa1e7_coarse": "snap_aR0.9_ag0_coarse"}
 
 
+# The (0.9, 0) coarse snap with the lowest eigenpairs of both sectors at every state
+# (--eigenpairs every), not only where the inertia changes: the lowest eigenvalue along the
+# landed branch followed down, up to where it loses stability (findings eigen_traces)
+SNAP_EIGENPAIRS = {"snap_aR0.9_ag0_eigenpairs_coarse": "snap_aR0.9_ag0_coarse"}
+
+
 def snap_base(name: str) -> str:
-    """The snap case a variant (SNAP_REFINED, SNAP_KAPPA) changes one choice of; a case
-    that is no variant is its own."""
-    return SNAP_REFINED.get(name) or SNAP_KAPPA.get(name) or name
+    """The snap case a variant (SNAP_REFINED, SNAP_KAPPA, SNAP_EIGENPAIRS) changes one
+    choice of; a case that is no variant is its own."""
+    return (SNAP_REFINED.get(name) or SNAP_KAPPA.get(name) or SNAP_EIGENPAIRS.get(name)
+            or name)
 
 
 def snap_resolution(name: str) -> str:

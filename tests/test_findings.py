@@ -741,6 +741,40 @@ def test_run_beyond_refuses_a_landing_on_other_ranks(capsys):
     assert e.value.code == 2 and "--resume needs --landing" in capsys.readouterr().err
 
 
+def test_the_lowest_eigenvalue_is_traced_to_the_loops_lower_end(tmp_path, monkeypatch):
+    """eigen_traces: on branch 3 (the landed branch followed down) the lowest eigenvalue
+    over the stable states, the last stable state and the first unstable one, the slope
+    between them against the steepest between stable states; a stable state without its
+    eigenvalue gives no trace; the committed traces are SNAP_EIGENPAIRS's cases on disk."""
+    d = tmp_path / "snap_e"
+    d.mkdir()
+    (d / "run.json").write_text(json.dumps({"params": {"alpha_R": 0.9, "alpha_gamma": 0.0},
+                                            "mesh": {"resolution": "coarse"},
+                                            "contact_barrier": {"dhat": 0.01}}))
+    head = "g,branch,stable,lambda_min,m_lambda_min,negative_directions_antisymmetric," \
+           "contact_pairs,min_distance\n"
+    body = ["1.80,2,1,0.5,1,0,6,0.005", "1.76,3,1,0.30,1,0,6,0.005",
+            "1.74,3,1,0.28,1,0,6,0.006", "1.72,3,1,0.27,2,0,6,0.007",
+            "1.719,3,0,-0.4,4,1,4,0.009"]
+    (d / "observables.csv").write_text(head + "\n".join(body) + "\n")
+    monkeypatch.setattr(F.run_beyond, "SNAP_EIGENPAIRS", {"snap_e": "snap_b"})
+    [tr] = F.eigen_traces(tmp_path)
+    assert tr["stable_states"] == 3 and tr["lambda_min_stable"] == pytest.approx(0.27)
+    assert tr["last_stable"]["g"] == 1.72 and tr["first_unstable"]["lambda_min"] == -0.4
+    assert tr["steepest_stable_slope"] == pytest.approx(1.0)
+    assert tr["last_slope"] == pytest.approx(670.0)
+    text = F.eigen_text(tr)
+    assert "at least 0.270 on all 3 stable states" in text and "670 times the steepest" in text
+    assert "pairs go from 6 to 4" in text
+    (d / "observables.csv").write_text(head + "\n".join(body[:2] + ["1.74,3,1,nan,1,0,6,0.006"]
+                                                        + body[3:]) + "\n")
+    assert F.eigen_traces(tmp_path) == []
+    monkeypatch.undo()
+    on_disk = {n for n in F.run_beyond.SNAP_EIGENPAIRS
+               if (FIG / "beyond" / n / "run.json").exists()}
+    assert {t["case"] for t in COMMITTED["eigen_traces"]} == on_disk
+
+
 def test_the_two_verdicts_of_one_study_are_paired():
     """corner_comparison pairs a raw and a clamped study of one case refined in the whole
     cortex; corner_text gives the raw verdict's corner share and the clamped one's count
