@@ -434,3 +434,23 @@ def test_bad_barrier_parameters_one_line_exit_2(extra, flag, tmp_path, capsys):
                    "--contact", "ipc", *extra, "--out", str(tmp_path / "o")])
         err = capsys.readouterr().err.strip().splitlines()
         assert rc == 2 and len(err) == 1 and flag in err[0], err
+
+
+def test_the_barrier_is_summed_on_one_thread():
+    """import_ipctk sets the IPC Toolkit's thread pool to one thread, so that the barrier's
+    sums over the pairs are added in one order: the same bits on every evaluation."""
+    ipctk = pytest.importorskip("ipctk")
+    from organoid.fem.contact import import_ipctk
+    ipctk.set_num_threads(2)
+    assert import_ipctk().get_num_threads() == 1
+    # many pairs of a polyline folded onto itself within the barrier distance
+    n = 400
+    s = np.linspace(0.0, 1.0, n)
+    V = np.concatenate([np.stack([s, np.zeros(n)], 1), np.stack([s[::-1], 1e-3 + 0 * s], 1)])
+    E = np.stack([np.arange(2 * n), (np.arange(2 * n) + 1) % (2 * n)], 1).astype(np.int32)
+    mesh = ipctk.CollisionMesh(np.asfortranarray(V), np.asfortranarray(E))
+    c = ipctk.NormalCollisions()
+    c.build(mesh, V, 2e-3)
+    B = ipctk.BarrierPotential(2e-3, 1.0)
+    g = [B.gradient(c, mesh, V) for _ in range(5)]
+    assert len(c) > 100 and all(np.array_equal(g[0], x) for x in g[1:])

@@ -71,13 +71,20 @@ class ContactUnavailable(ParameterError):
 
 
 def import_ipctk():
-    """The ipctk module, or ContactUnavailable with a one-line message."""
+    """The ipctk module, or ContactUnavailable with a one-line message.  Its TBB pool is
+    set to one thread: a threaded sum over the pairs adds them in the order the threads
+    happen to take them, so that the barrier's value, gradient and Hessian would differ in
+    round-off from run to run, and a decision at a solver's limit (a Newton solve that
+    converges in 24 of 25 iterations or not) with them; the polyline's few hundred pairs
+    gain nothing from threads."""
     try:
         import ipctk
     except ImportError:
         raise ContactUnavailable(
             f"--contact ipc needs the IPC Toolkit: pip install --no-deps "
             f"ipctk=={IPCTK_VERSION} (scripts/setup.sh installs it)") from None
+    if ipctk.get_num_threads() != 1:
+        ipctk.set_num_threads(1)
     return ipctk
 
 
