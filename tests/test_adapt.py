@@ -391,8 +391,9 @@ def _landing_record(tmp_path, levels, statuses=None, params=None):
 
 def test_a_landing_study_is_resumed_from_its_record(tmp_path):
     """resumed_levels: the levels of the study in OUT with their rows, as many as asked
-    for; nothing without a record; another run, other options or a level that did not land
-    refused (ResumeError, a ParameterError: one line and exit status 2 from the CLI)."""
+    for and up to the first that did not land; nothing without a record; another run or
+    other options refused (ResumeError, a ParameterError: one line and exit status 2 from
+    the CLI)."""
     from dataclasses import replace
     from organoid.drivers.adapt import ResumeError, resumed_levels
     from organoid.params import ParameterError
@@ -408,9 +409,9 @@ def test_a_landing_study_is_resumed_from_its_record(tmp_path):
     _landing_record(tmp_path, 2, params={"alpha_R": 0.8})
     with pytest.raises(ResumeError, match="another run"):
         resumed_levels(tmp_path, cfg, opt)
-    _landing_record(tmp_path, 1, statuses=["landed", "not_landed"])
-    with pytest.raises(ResumeError, match="level 1 did not land"):
-        resumed_levels(tmp_path, cfg, opt)
+    # a level that did not land is computed again, and the levels after it
+    _landing_record(tmp_path, 2, statuses=["landed", "not_landed", "landed"])
+    assert [lv.level for lv in resumed_levels(tmp_path, cfg, opt)] == [0]
     assert issubclass(ResumeError, ParameterError)
 
 

@@ -386,7 +386,7 @@ RESUME_OPTIONS = ("half_width", "depth", "where", "dhat")
 
 class ResumeError(ParameterError):
     """The study in OUT cannot be resumed by this one (another run, other options, a
-    level that did not land, a landed state not saved or of another mesh or rank count)."""
+    landed state not saved or of another mesh or rank count)."""
 
 
 def _state_path(out: Path, level: int, comm) -> Path:
@@ -430,9 +430,9 @@ def load_landed(out: Path, level: int, size: int, comm) -> np.ndarray:
 
 
 def resumed_levels(out: Path, cfg: PostbuckleConfig, opt: LandingOptions) -> list:
-    """The landed levels of the earlier study in OUT that this one goes on from, as
-    LandingLevel records with their rows (landing.json, landing.csv); [] without one.
-    ResumeError if it is another study or a level of it did not land."""
+    """The landed levels of the earlier study in OUT that this one goes on from (up to the
+    first that did not land), as LandingLevel records with their rows (landing.json,
+    landing.csv); [] without one.  ResumeError if it is another study."""
     import csv
     import json
     path = out / "landing.json"
@@ -458,9 +458,8 @@ def resumed_levels(out: Path, cfg: PostbuckleConfig, opt: LandingOptions) -> lis
                 rows.setdefault(int(r.pop("level")), []).append(r)
     levels = []
     for s in info.get("levels", []):
-        if s["status"] != "landed":
-            raise ResumeError(f"{path}: level {s['level']} did not land; a study is resumed "
-                              "after landed levels only")
+        if s["status"] != "landed":   # it and what follows are computed again
+            break
         levels.append(LandingLevel(s["level"], s["cells"], s["dofs"], s["h_min"],
                                    s["furrows"], s["after_snap"], rows.get(s["level"], []),
                                    s["wall_time"], s["contact_barrier"]))
