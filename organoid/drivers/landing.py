@@ -11,31 +11,48 @@ import numpy as np
 import ufl
 
 from ..fem.energy import BULK_DEGREE, kinematics
-from ..fem.observables import furrow_angles
+from ..fem.observables import furrow_angles, self_intersects
 from ..numerics.descent import descend
-from ..numerics.newton import ConvergenceError
+from ..numerics.newton import ConvergenceError, NewtonOptions
 from .states import reflect_state
 
 
 def polish(problem, log=None) -> bool:
     """Newton at the fixed g from the state in problem.w (the radial state past the
-    threshold, the unstable continuation of a branch past a bifurcation).  Where it does
-    not converge (past a fold there is no equilibrium nearby) w is put back as it was and
-    the descent starts from there; False then."""
+    threshold, the unstable continuation of a branch past a bifurcation, a state carried
+    onto a refined mesh): full steps first, then, where they diverge, with a backtracking
+    line search on the residual (a carried state whose full steps overshoot), whose
+    equilibrium is kept only if its free boundary does not cross itself (that search
+    knows no contact).  Where neither converges (past a fold there is no equilibrium
+    nearby) w is put back as it was and the descent starts from there; False then."""
     backup = problem.vector().copy()
-    solver = problem.newton()
+    reasons = []
     try:
-        solver.solve()
-        return True
-    except ConvergenceError as e:
-        problem.set_vector(backup)
+        for options in (None, NewtonOptions(linesearch="bt")):
+            solver = problem.newton(options)
+            try:
+                solver.solve()
+                if options is None or not crosses_itself(problem):
+                    return True
+                reasons.append("the line-searched one crosses the free boundary")
+            except ConvergenceError as e:
+                reasons.append(e.reason)
+            finally:
+                solver.destroy()
+            problem.set_vector(backup)
         if log:
-            log(f"the start at g = {problem.g:g} is not an equilibrium ({e.reason}): "
-                "descending from it as it is")
+            log(f"the start at g = {problem.g:g} is not an equilibrium "
+                f"({', '.join(reasons)}): descending from it as it is")
         return False
     finally:
-        solver.destroy()
         backup.destroy()
+
+
+def crosses_itself(problem) -> bool:
+    """The free boundary of the state in problem.w (closed with its mirror image on a half
+    domain) intersects itself."""
+    ev = problem.observables()
+    return bool(self_intersects(ev.closed_free_boundary(ev.curves())))
 
 
 def push_scale(probe):
