@@ -1648,18 +1648,13 @@ def answer_markdown(data: dict) -> str:
     ends = lower_end_sentence(data.get("lower_ends"))
     if ends:
         L.append(f"* {ends}")
-    if data.get("refined_snaps"):
-        L += ["", "## The snap on a refined mesh", ""]
-        L += [f"* {refined_snap_text(r)}" for r in data["refined_snaps"]]
-    if data.get("rank_comparison"):
-        L += ["", "## The same landing on other MPI ranks", ""]
-        L += [f"* {rank_text(m)}" for m in data["rank_comparison"]]
-    if data.get("kappa_snaps"):
-        L += ["", "## The snap with another barrier stiffness", ""]
-        L += [f"* {kappa_text(m)}" for m in data["kappa_snaps"]]
-    if data.get("eigen_traces"):
-        L += ["", "## The lowest eigenvalue up to the loop's lower end", ""]
-        L += [f"* {eigen_text(t)}" for t in data["eigen_traces"]]
+    for key, title, text in (
+            ("refined_snaps", "The snap on a refined mesh", refined_snap_text),
+            ("rank_comparison", "The same landing on other MPI ranks", rank_text),
+            ("kappa_snaps", "The snap with another barrier stiffness", kappa_text),
+            ("eigen_traces", "The lowest eigenvalue up to the loop's lower end", eigen_text)):
+        if data.get(key):
+            L += ["", f"## {title}", ""] + [f"* {text(r)}" for r in data[key]]
     L += ["", "![findings_bifurcation](FIG/findings_bifurcation.png)",
           "![findings_map](FIG/findings_map.png)",
           "![findings_convergence](FIG/findings_convergence.png)"]
