@@ -767,6 +767,12 @@ def corner_sentence(studies: list[dict]) -> str | None:
                "body's (organoid.fem.contact, \"Corners\")."))
 
 
+def last_move(e: dict, key: str):
+    """The move of the last refinement in a lower_ends record (key moves_down or
+    moves_up; None where the last two levels do not both have the end)."""
+    return e[key][-1] if e[key] else None
+
+
 def _studies(n: int) -> str:
     return f"{n} stud{'y' if n == 1 else 'ies'}"
 
@@ -783,13 +789,15 @@ def lower_end_sentence(ends: dict) -> str | None:
     def most(side, key):
         """The largest move of the last refinement over one side's studies that have it,
         with its study and how many have it."""
-        known = [(e[key][-1], e) for e in ends[side] if e[key] and e[key][-1] is not None]
+        known = [(last_move(e, key), e) for e in ends[side]
+                 if last_move(e, key) is not None]
         m, e = max(known, key=lambda x: x[0]) if known else (None, None)
         return m, e, len(known)
 
     contact = ends["contact"]
     at = [a for e in contact for a in e["down_lost_at"] if a]
     anti = sum("antisymmetric" in a for a in at)
+
     def span(e):
         """From the first level with a lower end to the last, where no two successive
         levels have one."""
@@ -1840,6 +1848,7 @@ def landing_short(c: dict) -> str:
 
     def seq(key, digits):
         return ", ".join("-" if v[key] is None else f"{v[key]:.{digits}f}" for v in lv)
+
     def fit(key, digits):
         x = (c.get("extrapolated") or {}).get(key)
         return f" ({_fit_text(x, digits)})" if x else ""
@@ -2086,7 +2095,7 @@ def fig_convergence(data: dict, fig_dir: Path = FIG, stem: str = "findings_conve
         lv = [v for v in c["levels"] if v["status"] == "landed"]
         h = [v["h_min"] for v in lv]
         col = colours[k % len(colours)]
-        way = {"cortex": "cortex", "furrows": "furrows"}[c["refined"]]
+        way = c["refined"]
         if c.get("barrier") == "run":
             way += ", run's barrier"
         if c.get("corners") == "clamped":
@@ -2119,8 +2128,8 @@ def fig_convergence(data: dict, fig_dir: Path = FIG, stem: str = "findings_conve
     axes[1].legend(fontsize=7, frameon=False, loc="center left")
     ax = axes[2]
     for x, side, mark in ((0, "contact", "o"), (1, "free", "s")):
-        last = [(e["moves_down"][-1], e) for e in ends.get(side, [])
-                if e["moves_down"] and e["moves_down"][-1] is not None]
+        last = [(last_move(e, "moves_down"), e) for e in ends.get(side, [])
+                if last_move(e, "moves_down") is not None]
         for m, e in last:
             ax.semilogy([x], [m], mark, color="k", mfc="none")
             if side == "contact":   # few: each named

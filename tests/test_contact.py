@@ -439,7 +439,7 @@ def test_bad_barrier_parameters_one_line_exit_2(extra, flag, tmp_path, capsys):
 def test_the_barrier_is_summed_on_one_thread():
     """import_ipctk sets the IPC Toolkit's thread pool to one thread, so that the barrier's
     sums over the pairs are added in one order: the same bits on every evaluation."""
-    ipctk = pytest.importorskip("ipctk")
+    ipctk = _need_ipctk()
     from organoid.fem.contact import import_ipctk
     ipctk.set_num_threads(2)
     assert import_ipctk().get_num_threads() == 1

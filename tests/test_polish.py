@@ -25,11 +25,10 @@ class _Evaluator:
     def curves(self):
         return None
 
-    def closed_free_boundary(self, _):
-        # a square, or a bow tie (its two diagonals cross) where the state says so
-        if self.problem.x.a[0] > 1.5:
-            return np.array([[0, 0], [1, 1], [1, 0], [0, 1], [0, 0]], float)
-        return np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], float)
+    def contact(self, _):
+        # (contact_gap, self_contact): the free boundary crosses itself where the state
+        # says so
+        return float("nan"), int(self.problem.x.a[0] > 1.5)
 
 
 class _Problem:

@@ -377,7 +377,9 @@ class LandingRows:
 
 
 # the landed state of a level (level 0: the run's), per rank, in OUT/landing_level<k>/: a
-# resumed study starts from the last one (the same mesh on the same ranks: checked)
+# resumed study starts from the last one (the same mesh on the same ranks: checked).  Per
+# rank, not drivers.states' partition-free layout: that keys a cell by its input index,
+# which the cells of a refined mesh do not have
 LANDED_STATE = "landed_state.rank{rank}of{size}.npy"
 # what must agree between a study and the one it resumes (landing.json)
 RESUME_KEYS = ("params", "resolution", "element", "contact")

@@ -11,7 +11,7 @@ import numpy as np
 import ufl
 
 from ..fem.energy import BULK_DEGREE, kinematics
-from ..fem.observables import furrow_angles, self_intersects
+from ..fem.observables import furrow_angles
 from ..numerics.descent import descend
 from ..numerics.newton import ConvergenceError, NewtonOptions
 from .states import reflect_state
@@ -50,9 +50,9 @@ def polish(problem, log=None) -> bool:
 
 def crosses_itself(problem) -> bool:
     """The free boundary of the state in problem.w (closed with its mirror image on a half
-    domain) intersects itself."""
+    domain) intersects itself (ObservableEvaluator.contact's self_contact)."""
     ev = problem.observables()
-    return bool(self_intersects(ev.closed_free_boundary(ev.curves())))
+    return bool(ev.contact(ev.curves())[1])
 
 
 def push_scale(probe):
