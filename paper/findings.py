@@ -1080,10 +1080,11 @@ def comparisons(cases: list[dict]) -> dict:
     return out
 
 
-def _snap_summary(d: Path) -> dict | None:
-    """The snap of one run directory (run.json after_snap): where the branch loses
-    stability, the descent, the landed state, its loop and how it ends going up."""
-    info = _json(d / "run.json") or {}
+def _snap_summary(d: Path, info: dict | None = None) -> dict | None:
+    """The snap of one run directory (run.json after_snap, or `info`, its run.json already
+    read): where the branch loses stability, the descent, the landed state, its loop and
+    how it ends going up."""
+    info = info if info is not None else (_json(d / "run.json") or {})
     a = info.get("after_snap")
     if not isinstance(a, dict):
         return None
@@ -1242,10 +1243,11 @@ def kappa_snaps(runs: Path) -> list[dict]:
     for base, names in sorted(by_base.items()):
         ways = []
         for name in [base, *names]:
-            s = _snap_summary(runs / name)
+            info = _json(runs / name / "run.json") or {}
+            s = _snap_summary(runs / name, info)
             if s is None:
                 continue
-            barrier = (_json(runs / name / "run.json") or {}).get("contact_barrier") or {}
+            barrier = info.get("contact_barrier") or {}
             ways.append({"case": name, "kappa": barrier.get("kappa"),
                          "dhat": barrier.get("dhat"), "default": name == base, **s})
         if len(ways) < 2 or not any(w["default"] for w in ways):

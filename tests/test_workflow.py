@@ -100,6 +100,21 @@ def test_slurm_dry_run_without_sbatch(tree):
         assert re.search(r"\bmpi=srun\b", b) and re.search(r"\btasks=4\b", b), b
         assert re.search(r"\bcpus_per_task=1\b", b) and "runtime=" in b, b
         assert re.search(r"^\s*srun -n 4 \S+ paper/run_beyond.py --case ", b, re.M), b
+    # a landing case of run_beyond.MPI_RANKS on its own ranks, whatever the profile's: as
+    # many SLURM tasks as it starts; the others one task, under plain python
+    import run_beyond
+    landings = {re.search(r"--landing (\S+)", b).group(1): b
+                for rule in ("landing_case", "landing_case_mpi")
+                for b in planned(r.stdout, rule)}
+    assert set(landings) == set(run_beyond.LANDING_CASES)
+    for name, b in landings.items():
+        n = run_beyond.MPI_RANKS.get(name, 1)
+        if n > 1:
+            assert re.search(rf"\btasks={n}\b", b) and re.search(r"\bmpi=srun\b", b), b
+            assert re.search(rf"^\s*srun -n {n} \S+ paper/run_beyond.py --landing ", b,
+                             re.M), b
+        else:
+            assert "tasks=" not in b and "srun" not in b, b
 
 
 def test_one_rule_for_real_then_up_to_date(tree):
