@@ -23,6 +23,12 @@ rejection made necessary, halves at each quick step (the proximal functional is 
 for eta above minus the lowest eigenvalue, and a step cut by a contact needs a larger eta
 for a while, so shrinking at once to the eta that failed brings the rejection back, each at
 the cost of a failed Newton); the floor goes once a state is stable or a push sets eta.
+A proximal step's Newton gets at most NEWTON_MAX_IT (12) iterations: on a convex proximal
+functional it converges in a few; one that needs many more wanders (its updates cut by a
+contact's safe step fraction as the contact engages), and where it ends is decided by
+round-off (the rank count: a step converged in 22 iterations on one rank and not in 25 on
+two, and the two descents landed on neighbouring states).  Such a step is rejected like
+any failed Newton and retried with a larger eta, shorter and reproducible.
 An equilibrium that is a saddle (R = 0: the proximal step would be 0) is first pushed
 along an eigenvector of a negative eigenvalue by `push` (in the caller's `scale` of that
 vector), on the side chosen by `side`.
@@ -68,6 +74,8 @@ PUSH_HALVINGS = 6
 PUSH_ETA = 2.0
 # after a rejection, the floor of eta is multiplied by this at each quick step
 FLOOR_DECAY = 0.5
+# Newton iterations of a proximal step, at most (module docstring)
+NEWTON_MAX_IT = 12
 
 
 @dataclass(frozen=True)
@@ -84,7 +92,8 @@ class DescentOptions:
     push: float = 1e-2        # push off a saddle along the negative eigenvector
     side: int = +1
     max_pushes: int = 10
-    newton: NewtonOptions = NewtonOptions(max_it=25)
+    # a proximal step's Newton, at most NEWTON_MAX_IT iterations (module docstring)
+    newton: NewtonOptions = NewtonOptions(max_it=NEWTON_MAX_IT)
 
     def __post_init__(self):
         if not 0 < self.eta_min <= self.eta <= self.eta_max:
