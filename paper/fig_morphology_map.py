@@ -11,7 +11,8 @@ figure is checked for it before it is saved).  A case with a landed, stable stat
 the snap shows a glyph: a circle with one narrow furrow of depth delta_r per sulcus (a
 schematic, not the computed boundary), filled with the colour of the cortical thickness
 ratio sulcus/gyrus, outlined in red when the free boundary is in self-contact, and the
-numbers under it.  A case without one shows why
+numbers under it; the last of them, where the case has a landing study (REFINED_STUDY),
+delta_r of the same state on the study's finest level (`refined_of`).  A case without one shows why
 (findings.json's after_snap_reason, or the status of its run).
 
 `table(data)` is the data behind the figure (also morphology_map.csv), `markdown(data)` the
@@ -54,7 +55,12 @@ SHORT = {"slid": "pattern slid\n(the mesh's)", "not_landed": "descent did\nnot l
 COLUMNS = ["alpha_R", "alpha_gamma", "case", "preset", "mesh", "state", "reason", "domain",
            "g_loss", "g_snap", "m_dominant", "sulci", "delta_r", "thickness_furrow",
            "thickness_ridge", "thickness_ratio", "contact_pairs", "min_distance",
-           "negative_directions", "hysteresis_width", "run", "default_mesh"]
+           "negative_directions", "hysteresis_width", "run", "default_mesh",
+           "refined_levels", "refined_delta_r", "refined_sulci", "refined_thickness_ratio",
+           "refined_contact_pairs", "refined_run"]
+# the landing study a cell's refined line is read from (findings.json landing_convergence):
+# the whole cortex refined, each mesh's own barrier, the raw Hessian's verdict
+REFINED_STUDY = {"refined": "cortex", "barrier": "mesh", "corners": "raw"}
 
 
 def map_cases(data: dict) -> list[dict]:
@@ -106,6 +112,34 @@ def _other_mesh(data: dict, c: dict) -> str:
     return "; ".join(out)
 
 
+def refined_of(data: dict, c: dict) -> dict | None:
+    """The case's landed state on the finest level of its landing study (REFINED_STUDY at
+    the case's point and mesh), if every level of that study landed on a stable state and
+    its level 0 is the case's own landed state (the same sulci, delta_r to 1e-6 relative):
+    {levels: refinements, delta_r, sulci, thickness_ratio, contact_pairs, run}."""
+    a = c.get("after_snap") or {}
+    if a.get("delta_r") is None:
+        return None
+    for s in data.get("landing_convergence") or []:
+        if any(s.get(k) != v for k, v in REFINED_STUDY.items()) or (
+                s["alpha_R"], s["alpha_gamma"], s["mesh"]) != (
+                c["alpha_R"], c["alpha_gamma"], c["mesh"]):
+            continue
+        lv = s["levels"]
+        if len(lv) < 2 or not all(x.get("status") == "landed" and x.get("stable")
+                                  for x in lv):
+            return None
+        if lv[0].get("sulci") != a.get("sulci") or abs(
+                lv[0]["delta_r"] - a["delta_r"]) > 1e-6 * abs(a["delta_r"]):
+            return None
+        top = lv[-1]
+        tf, tr = top.get("thickness_furrow"), top.get("thickness_ridge")
+        return {"levels": len(lv) - 1, "delta_r": top["delta_r"], "sulci": top["sulci"],
+                "thickness_ratio": tf / tr if tf is not None and tr else None,
+                "contact_pairs": top.get("contact_pairs"), "run": s["runs"][0]}
+    return None
+
+
 def table(data: dict) -> list[dict]:
     """One row per map case (COLUMNS), sorted by (alpha_R, alpha_gamma)."""
     rows = []
@@ -127,6 +161,9 @@ def table(data: dict) -> list[dict]:
                        min_distance=a.get("min_distance"),
                        negative_directions=a.get("negative_directions"),
                        hysteresis_width=h.get("width"), run=a.get("run"))
+        fine = refined_of(data, c) if state in ("landed", "slid") else None
+        if fine:
+            row.update({f"refined_{k}": v for k, v in fine.items()})
         rows.append(row)
     return rows
 
@@ -151,6 +188,14 @@ def _contact(r: dict) -> str:
     return f"{p:.0f} pairs" if p > 0 else f"none ({_f(r['min_distance'], '.3f')})"
 
 
+def _refined(r: dict) -> str:
+    if r["refined_levels"] is None:
+        return "—"
+    return (f"×{r['refined_levels']}: {r['refined_sulci']} sulci, "
+            f"{r['refined_delta_r']:.4f}, {_f(r['refined_thickness_ratio'], '.3f')} "
+            f"(`{Path(r['refined_run']).name}`)")
+
+
 def markdown(data: dict) -> str:
     """The docs block: the table behind the map and its figure."""
     rows = table(data)
@@ -160,10 +205,12 @@ def markdown(data: dict) -> str:
          "and preset.  t_s/t_g is the cortical thickness at the sulci over that at the "
          "gyri (< 1: thinner at the sulci); contact: active barrier pairs of the landed "
          "state (none: the smallest distance between non-adjacent boundary segments); "
-         "domain: half disk or full disk.", "",
+         "domain: half disk or full disk; refined: the same landed state on the finest "
+         "level of its landing study (the whole cortex refined that many times, "
+         "postbuckle --refine-landed): sulci, delta_r, t_s/t_g.", "",
          "| alpha_R | alpha_gamma | state | m | sulci | delta_r | t_s/t_g | contact | "
-         "domain | g_snap | loop width | run, or why no landed state |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "domain | g_snap | loop width | refined | run, or why no landed state |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ag = f"{r['alpha_gamma']:.4g}" + (f" ({r['preset']})" if r["preset"] else "")
         where = f"`{Path(r['run']).name}`" if r["run"] else r["reason"]
@@ -173,7 +220,7 @@ def markdown(data: dict) -> str:
                  f" | {_f(r['m_dominant'], 'd')} | {_f(r['sulci'], 'd')} | "
                  f"{_f(r['delta_r'], '.4f')} | {_f(r['thickness_ratio'], '.3f')} | "
                  f"{_contact(r)} | {r['domain'] or '—'} | {_f(r['g_snap'], '.5f')} | "
-                 f"{_f(r['hysteresis_width'], '.4f')} | {where} |")
+                 f"{_f(r['hysteresis_width'], '.4f')} | {_refined(r)} | {where} |")
     L += ["", f"![{STEM}](FIG/{STEM}.png)"]
     return "\n".join(L)
 
@@ -212,10 +259,15 @@ def _cell_text(r: dict) -> str:
              f"Δr = {r['delta_r']:.3f}",
              f"t_s/t_g = {_f(r['thickness_ratio'], '.2f')}",
              "contact: " + (f"{r['contact_pairs']:.0f} pairs" if (r["contact_pairs"] or 0) > 0
-                            else "none")]
-    if r["domain"] == "disk":
-        lines.append("full disk")
+                            else "none") + (", full disk" if r["domain"] == "disk" else "")]
+    if r["refined_levels"] is not None:
+        lines.append(_refined_short(r))
     return "\n".join(lines)
+
+
+def _refined_short(r: dict) -> str:
+    """A cell's line for its refined landed state (REFINED_STUDY)."""
+    return f"refined ×{r['refined_levels']}: Δr = {r['refined_delta_r']:.3f}"
 
 
 def overlapping_texts(fig) -> list[tuple[str, str]]:
@@ -278,6 +330,8 @@ def figure(data: dict, out: Path = FIG, stem: str = STEM):
                 label += f"\n({how.group(1)} after\n{how.group(2)})"
             if r["default_mesh"]:  # what the finer mesh has at this point
                 label += "\n" + _other_short(r["default_mesh"])
+            if r["refined_levels"] is not None:
+                label += "\n" + _refined_short(r)
             ax.text(x, y - 0.08, label, ha="center", va="top", fontsize=6.3,
                     linespacing=1.15, color="0.2", zorder=4)
     ax.set_xlim(-0.5, len(cols) - 0.5)
@@ -294,7 +348,8 @@ def figure(data: dict, out: Path = FIG, stem: str = STEM):
                   r"$\alpha_\gamma$, $\alpha_R = 0.9$)", fontsize=8.5)
     ax.set_ylabel(r"$\alpha_R$", fontsize=9)
     ax.set_title("The state after the snap (coarse mesh, IPC self-contact): shape, cortex "
-                 "and contact", fontsize=9.5)
+                 "and contact; refined ×k: its Δr with the whole cortex refined k times",
+                 fontsize=9.5)
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=ax, fraction=0.035, pad=0.02)
     cb.set_label("cortical thickness at the sulci / at the gyri\n(< 1: thinner at the "

@@ -57,6 +57,37 @@ def test_the_table_is_findings_json():
                 assert r["state"] == c["status"]
 
 
+def test_a_cell_with_a_landing_study_carries_its_finest_level():
+    """The refined columns are the last level of the case's landing study (the whole
+    cortex refined, each mesh's barrier, raw corners) where its level 0 is the case's own
+    landed state, and are empty elsewhere."""
+    studies = {(s["alpha_R"], s["alpha_gamma"], s["mesh"]): s
+               for s in DATA["landing_convergence"]
+               if (s["refined"], s["barrier"], s["corners"]) == ("cortex", "mesh", "raw")}
+    by = _cases()
+    carried = 0
+    for r in M.table(DATA):
+        s = studies.get((r["alpha_R"], r["alpha_gamma"], r["mesh"]))
+        a = by[r["case"]]["after_snap"] or {}
+        same = (s is not None and r["state"] in ("landed", "slid")
+                and all(x["status"] == "landed" and x["stable"] for x in s["levels"])
+                and s["levels"][0]["sulci"] == a.get("sulci")
+                and s["levels"][0]["delta_r"] == pytest.approx(a.get("delta_r"), rel=1e-6))
+        if not same:
+            assert r["refined_levels"] is None and r["refined_delta_r"] is None, r["case"]
+            continue
+        carried += 1
+        top = s["levels"][-1]
+        assert r["refined_levels"] == len(s["levels"]) - 1
+        assert (r["refined_delta_r"], r["refined_sulci"], r["refined_contact_pairs"]) == (
+            top["delta_r"], top["sulci"], top["contact_pairs"])
+        assert r["refined_thickness_ratio"] == pytest.approx(
+            top["thickness_furrow"] / top["thickness_ridge"], rel=1e-15)
+        assert r["refined_run"] == s["runs"][0]
+    # the coarse grid's landing studies reach the map
+    assert carried >= 1
+
+
 def test_committed_csv_and_docs_block_are_the_table(tmp_path):
     M.write_csv(M.table(DATA), tmp_path / "t.csv")
     assert (tmp_path / "t.csv").read_text() == (FIG / "morphology_map.csv").read_text(), \
