@@ -302,3 +302,30 @@ def test_an_eigen_solve_that_fails_ends_the_descent_with_its_reason():
     assert "DIVERGED_ITS" in br.message and "no negative eigenvector" in br.message
     assert seen == [pytest.approx(0.25)] and len(br.points) == 1
     st.destroy()
+
+
+def test_a_step_whose_newton_needs_more_iterations_than_allowed_is_retried_with_more_eta():
+    """The Allen-Cahn interface from the straight line with a small eta (long proximal
+    steps, each Newton needing several iterations) and a Newton allowed only 3: the steps
+    that need more are rejected and taken again with eta grown, every accepted step
+    converged within 3 iterations, and the descent ends on the same interface as with the
+    default limit (DescentOptions.newton.max_it, NEWTON_MAX_IT)."""
+    from organoid.numerics.descent import NEWTON_MAX_IT, DescentOptions, descend
+    from organoid.numerics.newton import NewtonOptions
+    assert DescentOptions().newton.max_it == NEWTON_MAX_IT
+    landed = {}
+    for max_it in (NEWTON_MAX_IT, 3):
+        problem, st, _ = _toy(dirichlet=True)
+        its, logs = [], []
+        br = descend(problem, _metric, st,
+                     DescentOptions(eta=1e-3, newton=NewtonOptions(max_it=max_it)),
+                     monitors=[lambda p: its.append(p.iterations)], log=logs.append)
+        assert br.status == "completed", br.message
+        assert max(its) <= max_it
+        landed[max_it] = (problem.w.x.array.copy(), its, logs)
+        st.destroy()
+    short, its3, logs3 = landed[3]
+    assert any("proximal Newton failed (DIVERGED_MAX_IT)" in m for m in logs3), logs3
+    # the default limit takes the long steps the short one rejects
+    assert max(landed[NEWTON_MAX_IT][1]) > 3
+    assert np.max(np.abs(short - landed[NEWTON_MAX_IT][0])) < 1e-8
