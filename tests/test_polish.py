@@ -1,6 +1,7 @@
 """drivers.landing.polish on a stand-in problem whose Newton solves are scripted: full
 steps first; where they diverge a backtracking line search, its equilibrium kept unless
-the free boundary crosses itself; the start put back when neither serves."""
+the free boundary crosses itself or its energy is above the start's; the start put back
+when neither serves."""
 import numpy as np
 
 from organoid.drivers.landing import polish
@@ -28,7 +29,11 @@ class _Evaluator:
     def contact(self, _):
         # (contact_gap, self_contact): the free boundary crosses itself where the state
         # says so
-        return float("nan"), int(self.problem.x.a[0] > 1.5)
+        return float("nan"), int(self.problem.x.a[0] > 5.0)
+
+    def total_energy(self):
+        # the start x = 0 has energy 1, the equilibrium x = 1 the lowest, 0
+        return (self.problem.x.a[0] - 1.0) ** 2
 
 
 class _Problem:
@@ -76,7 +81,16 @@ def test_a_line_search_where_full_steps_diverge():
 
 
 def test_a_line_searched_state_that_crosses_itself_is_not_kept():
-    p, said = _Problem(full=False, searched=2.0), []
+    p, said = _Problem(full=False, searched=5.5), []
     assert not polish(p, said.append)
     assert p.asked == ["basic", "bt"] and p.x.a[0] == 0.0
     assert "DIVERGED_DTOL" in said[0] and "crosses the free boundary" in said[0]
+
+
+def test_a_line_searched_state_above_the_start_in_energy_is_not_kept():
+    """A search that climbs to an equilibrium above the start (energy 2.25 against 1): not
+    the start polished; the start is put back and the descent goes from it."""
+    p, said = _Problem(full=False, searched=2.5), []
+    assert not polish(p, said.append)
+    assert p.asked == ["basic", "bt"] and p.x.a[0] == 0.0
+    assert "lies above the start by 1.250e+00 in energy" in said[0], said

@@ -12,29 +12,44 @@ import ufl
 
 from ..fem.energy import BULK_DEGREE, kinematics
 from ..fem.observables import furrow_angles
-from ..numerics.descent import descend
+from ..numerics.descent import DescentOptions, descend
 from ..numerics.newton import ConvergenceError, NewtonOptions
 from .states import reflect_state
+
+
+# the relative energy rise a line-searched polish may have (round-off): the descent's own
+ENERGY_TOL = DescentOptions.energy_tol
 
 
 def polish(problem, log=None) -> bool:
     """Newton at the fixed g from the state in problem.w (the radial state past the
     threshold, the unstable continuation of a branch past a bifurcation, a state carried
     onto a refined mesh): full steps first, then, where they diverge, with a backtracking
-    line search on the residual (a carried state whose full steps overshoot), whose
-    equilibrium is kept only if its free boundary does not cross itself (that search
-    knows no contact).  Where neither converges (past a fold there is no equilibrium
-    nearby) w is put back as it was and the descent starts from there; False then."""
+    line search on the residual (a carried state whose full steps overshoot).  That
+    search knows neither contact nor energy: its equilibrium is kept only if its free
+    boundary does not cross itself and its energy is not above the start's (a search that
+    climbs to another equilibrium, a saddle above the start, is no polish of it, and a
+    descent never raises the energy).  Where neither serves (past a fold there is no
+    equilibrium nearby) w is put back as it was and the descent starts from there; False
+    then."""
     backup = problem.vector().copy()
+    energy = problem.observables().total_energy
+    e_start = energy()
     reasons = []
     try:
         for options in (None, NewtonOptions(linesearch="bt")):
             solver = problem.newton(options)
             try:
                 solver.solve()
-                if options is None or not crosses_itself(problem):
+                if options is None:
                     return True
-                reasons.append("the line-searched one crosses the free boundary")
+                if crosses_itself(problem):
+                    reasons.append("the line-searched one crosses the free boundary")
+                elif energy() > e_start + ENERGY_TOL * max(1.0, abs(e_start)):
+                    reasons.append(f"the line-searched one lies above the start by "
+                                   f"{energy() - e_start:.3e} in energy")
+                else:
+                    return True
             except ConvergenceError as e:
                 reasons.append(e.reason)
             finally:

@@ -303,12 +303,16 @@ class ObservableEvaluator:
     def barrier_energy(self) -> float:
         return 0.0 if self.barrier is None else self.barrier.energy(self._barrier_dofs())
 
+    def total_energy(self) -> float:
+        """energy_num of the state in w: the assembled energy and the barrier's."""
+        return compat.assemble_scalar(self._energy, self.comm) + self.barrier_energy()
+
     def evaluate(self, g: float) -> Observables:
         c = self.curves()
         r = c.r_free
         kmax, kmin = first_extreme(r), first_extreme(-r)
         gap, touching = self.contact(c)
-        e_num = compat.assemble_scalar(self._energy, self.comm) + self.barrier_energy()
+        e_num = self.total_energy()
         ref = self.model.reference_state(self.params, g)
         e_th = None if ref is None else float(ref.energy(theta_span=theta_span(self.om)))
         return Observables(
