@@ -45,9 +45,9 @@ def polish(problem, log=None) -> bool:
                     return True
                 if crosses_itself(problem):
                     reasons.append("the line-searched one crosses the free boundary")
-                elif energy() > e_start + ENERGY_TOL * max(1.0, abs(e_start)):
+                elif (rise := energy() - e_start) > ENERGY_TOL * max(1.0, abs(e_start)):
                     reasons.append(f"the line-searched one lies above the start by "
-                                   f"{energy() - e_start:.3e} in energy")
+                                   f"{rise:.3e} in energy")
                 else:
                     return True
             except ConvergenceError as e:
