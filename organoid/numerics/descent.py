@@ -26,9 +26,10 @@ the cost of a failed Newton); the floor goes once a state is stable or a push se
 A proximal step's Newton gets at most NEWTON_MAX_IT (12) iterations: on a convex proximal
 functional it converges in a few; one that needs many more wanders (its updates cut by a
 contact's safe step fraction as the contact engages), and whether and where it ends is
-decided by round-off (the rank count, say), so that two runs of one descent land on
-neighbouring states.  Such a step is rejected like any failed Newton and retried with a
-larger eta: shorter, and the same on any number of ranks.
+sensitive to round-off (the rank count, say): near the limit, two runs of one descent can
+part and land on neighbouring states.  Such a step is rejected like any failed Newton and
+retried with a larger eta: shorter steps, of quicker Newtons.  (A limit moves that edge;
+it cannot remove it.)
 An equilibrium that is a saddle (R = 0: the proximal step would be 0) is first pushed
 along an eigenvector of a negative eigenvalue by `push` (in the caller's `scale` of that
 vector), on the side chosen by `side`.
