@@ -102,7 +102,11 @@ def test_postbuckle_status_on_a_terminal_and_in_a_pipe(tmp_path):
     text = out.decode(errors="replace")
     assert os.waitstatus_to_exitcode(status) == 0, text
     drawn = [t for t in text.split("\r") if t.startswith("postbuckle  state=")]
-    assert len(drawn) >= 3 and "stability=stable" in drawn[-1]
+    # redraws are rate-limited (StatusLine.min_interval), so that how many states are drawn
+    # depends on the machine's speed; the first and the final state are always drawn
+    assert len(drawn) >= 2 and "stability=stable" in drawn[-1]
+    assert drawn[0].split()[1] == "state=0"
+    assert drawn[-1].split()[1:3] == states[-1].split()[1:3], (drawn[-1], states[-1])
     # the status line is rewritten, not repeated on lines of its own
     assert not any(ln.startswith("postbuckle  state=") for ln in text.split("\r\n")[1:]
                    if "\r" not in ln)
