@@ -1155,8 +1155,8 @@ def rank_text(m: dict) -> str:
     def pair(key, fmt):
         return " / ".join("-" if v is None else format(v, fmt) for v in m[key])
     d = m["differences"]
-    same = max(abs(d[k]) for k in ("delta_r", "energy", "g_down") if d[k] is not None) \
-        if any(d[k] is not None for k in ("delta_r", "energy", "g_down")) else None
+    known = [abs(d[k]) for k in ("delta_r", "energy", "g_down") if d[k] is not None]
+    same = max(known) if known else None
     verdict = ("the same landing, to round-off" if same is not None and same < 1e-8 else
                "another landing: the descent, which follows the lowest eigenvector from "
                "each saddle it meets, took another path on the other ranks' round-off and "
@@ -1241,9 +1241,9 @@ def kappa_snaps(runs: Path) -> list[dict]:
         by_base.setdefault(base, []).append(name)
     out = []
     for base, names in sorted(by_base.items()):
-        ways = []
-        for name in [base, *names]:
-            info = _json(runs / name / "run.json") or {}
+        ways, infos = [], {name: _json(runs / name / "run.json") or {}
+                           for name in [base, *names]}
+        for name, info in infos.items():
             s = _snap_summary(runs / name, info)
             if s is None:
                 continue
@@ -1252,7 +1252,7 @@ def kappa_snaps(runs: Path) -> list[dict]:
                          "dhat": barrier.get("dhat"), "default": name == base, **s})
         if len(ways) < 2 or not any(w["default"] for w in ways):
             continue
-        info = _json(runs / base / "run.json")
+        info = infos[base]
         out.append({"base": base, "alpha_R": info["params"]["alpha_R"],
                     "alpha_gamma": info["params"]["alpha_gamma"],
                     "mesh": (info.get("mesh") or {}).get("resolution"),

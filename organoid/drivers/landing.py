@@ -34,10 +34,12 @@ def polish(problem, log=None) -> bool:
     then."""
     backup = problem.vector().copy()
     energy = problem.observables().total_energy
-    e_start = energy()
+    e_start = None
     reasons = []
     try:
         for options in (None, NewtonOptions(linesearch="bt")):
+            if options is not None:  # w is the start again: its energy, for the check
+                e_start = energy()
             solver = problem.newton(options)
             try:
                 solver.solve()
