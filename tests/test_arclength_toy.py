@@ -389,6 +389,66 @@ def test_a_corner_of_the_path_is_stepped_across_and_recorded():
         assert w == pytest.approx(lam if lam < 0 else lam / (1 + c), abs=1e-9)
 
 
+def test_a_corner_of_more_than_90_degrees_is_stepped_across_at_fixed_lam():
+    """Two uniform fields w = (w0, w1): Pi = int 1/2 |w'|^2 + 1/2 w.A w + c/2 max(w0, 0)^2
+    - lam b.w, C^1 with its Hessian jumping at w0 = 0.  The path is w = lam v1 (lam < 0),
+    v1 = A^-1 b, and w = lam v2 (lam > 0), v2 = (A + c e0 e0^T)^-1 b; with A's coupling and
+    b below, v1.v2 + 1 < 0 (per node, lam_weight = the node count): the tangent turns by more
+    than 90 degrees.  The corrector's hyperplane beyond the corner then meets no solution and
+    every step across it fails, creeping up to ds_min; the step at fixed lam crosses it, is
+    recorded with its turn, and the path beyond is exact."""
+    import dolfinx
+    import dolfinx.fem as fem
+    import ufl
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    A = np.linalg.inv([[1.0, 0.9], [0.9, 1.0]])
+    v1 = np.array([4.0, 2.0])
+    b, c = A @ v1, 100.0
+    v2 = np.linalg.solve(A + np.diag([c, 0.0]), b)
+    corner = math.degrees(math.acos((v1 @ v2 + 1)
+                                    / math.sqrt((v1 @ v1 + 1) * (v2 @ v2 + 1))))
+    assert corner > 90
+
+    def run(corner_steps):
+        mesh = dolfinx.mesh.create_unit_interval(MPI.COMM_WORLD, 16)
+        V = fem.VectorFunctionSpace(mesh, ("CG", 1), dim=2)
+        w = fem.Function(V)
+        w.x.array.reshape(-1, 2)[:] = -0.5 * v1
+        lam = fem.Constant(mesh, -0.5)
+        lv = ufl.variable(lam)
+        pos = ufl.conditional(ufl.gt(w[0], 0), w[0], 0)
+        energy = (0.5 * ufl.inner(w.dx(0), w.dx(0))
+                  + 0.5 * ufl.dot(w, ufl.as_matrix(A.tolist()) * w) + 0.5 * c * pos ** 2
+                  - lv * ufl.dot(ufl.as_vector(b.tolist()), w)) * ufl.dx
+        pb = al.ArclengthProblem(energy, w, lam, lv, [], lam_weight=17.0)
+        seen = []
+        opts = al.ArclengthOptions(ds=0.5, ds_min=1e-6, ds_max=1.0, lam_max=0.5,
+                                   corner_steps=corner_steps)
+        first = fem.form(w[0] * ufl.dx)
+        second = fem.form(w[1] * ufl.dx)
+
+        def mean(f):
+            return MPI.COMM_WORLD.allreduce(fem.assemble_scalar(f))
+        res = al.pseudo_arclength(pb, opts, monitors=[
+            lambda st: seen.append((st.lam, mean(first), mean(second)))])
+        pb.destroy()
+        return res, seen
+    res, _ = run(0)
+    assert res.status == al.FAILED and "DIVERGED" in res.message
+    assert abs(float(res.message.split("lam = ")[1])) < 1e-3    # crept up to the corner
+    res, seen = run(4)
+    assert res.status == al.LAM_BOUND and res.ok and res.folds == []
+    kinks = res.data["kinks"]
+    assert len(kinks) == 1
+    _, lam, turn = kinks[0]
+    assert abs(lam) < 1e-3 and turn == pytest.approx(corner, abs=1.0)
+    for lam, w0, w1 in seen:
+        np.testing.assert_allclose([w0, w1], lam * (v1 if lam < 0 else v2), atol=1e-9)
+    assert seen[-1][0] > 0.5
+
+
 def test_a_turn_that_shrinks_with_the_step_is_no_corner():
     from organoid.numerics import arclength as al
     halving = [(0.1 / 2 ** k, 40.0 / 2 ** k) for k in range(8)]   # curvature: turn ~ h

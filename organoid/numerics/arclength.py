@@ -100,6 +100,17 @@ from nearer the corner is rejected again.  When `kink_attempts` turned rejection
 the last step taken at its first attempt turn within KINK_RATIO of each other while the
 step shrank by 2^(kink_attempts - 1) or more, the step is taken across the corner and
 recorded in result.data["kinks"] ([(s, lam, turn in degrees)]); 0: never.
+A corner that turns by 90 degrees or more is not crossed that way: the hyperplane of the
+corrector, normal to the tangent before it, does not meet the path beyond it, so every
+corrector across it fails (its Newton cycles between the Jacobians on either side, at a
+residual that shrinks with the step) and the steps creep up to the corner until they fall
+below ds_min.  Where J is regular the path is a graph over lam there, so before failing the
+step is taken at fixed lam instead (`corner_steps` tries: lam_k + h t_lam for h the first
+step that failed since the last step taken at its first attempt, halved after each
+failure), from the last state; it is kept
+only if it lies within CORNER_REACH h of that state and the new tangent, oriented along the
+secant, is within max_turn of the secant (a smooth piece beyond one corner), and it is
+recorded in result.data["kinks"] as well.
 
 Extra energy terms that are not UFL (organoid.numerics.terms, independent of lam) add
 their gradient to R and their Hessian to J; their safe step fraction (continuous collision
@@ -191,6 +202,10 @@ def _is_kink(turns: list, attempts: int) -> bool:
     last = turns[-attempts:]
     hs, ts = [h for h, _ in last], [t for _, t in last]
     return min(ts) >= KINK_RATIO * max(ts) and max(hs) >= 2 ** (attempts - 1) * min(hs)
+
+
+# a step at fixed lam across a corner (Kinks) may end this many times the step tried away
+CORNER_REACH = 10.0
 
 
 def _prefix(p: str) -> str:
@@ -773,6 +788,7 @@ class ArclengthOptions:
     s_max: float = math.inf
     max_turn: float | None = math.radians(60)  # reject a step whose tangent turns more
     kink_attempts: int = 6           # turned rejections with one turn: a corner (Kinks)
+    corner_steps: int = 4            # steps at fixed lam across a corner of 90+ degrees
     detect_folds: bool = True        # built-in event "fold": sign change of dlam/ds
     event_tol: float = 1e-9          # location tolerance in s
     event_max_it: int = 40
@@ -929,6 +945,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         return result
     ds = opt.ds
     turns = []     # [(h, degrees)] of the turned rejections since a first-attempt step
+    failed_h = None  # the first step that failed since a first-attempt step
     while True:
         k = len(result.points) - 1
         if k >= opt.max_steps:
@@ -970,6 +987,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                 result.reason = e.reason
                 turn = getattr(e, "turn", None)
                 turns = turns + [(h, turn)] if turn is not None else []
+                failed_h = h if failed_h is None else failed_h
                 if _is_kink(turns, opt.kink_attempts):
                     kink = True    # the same step again, across the corner
                     continue
@@ -977,6 +995,14 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                     log(f"arclength step h = {h:.3g} from lam = {lam_k:.8g} failed "
                         f"({e.reason}); halving")
                 h *= opt.shrink
+                if h < opt.ds_min and isinstance(e, ArclengthNewtonError):
+                    across = _across_corner(problem, opt, w_k, lam_k, t_w, t_lam, failed_h,
+                                            log)
+                    if across is not None:
+                        its, h, t_new_w, t_new_lam, turn = across
+                        result.data.setdefault("kinks", []).append((s, lam_k, turn))
+                        kink = True
+                        break
                 if h < opt.ds_min:
                     result.status = FAILED
                     result.message = (f"step below ds_min = {opt.ds_min:g} after {e.reason} "
@@ -984,7 +1010,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                     w_k.destroy()
                     return result
         if attempts == 1 or kink:
-            turns = []
+            turns, failed_h = [], None
         s_new = s + h
         state = State(problem, s_new, problem.lam_value, t_new_w, t_new_lam, its, k + 1)
         f_new = [f(state) for _, f in evs]
@@ -1034,6 +1060,47 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
             ds = h
     result.reason = None if result.status != FAILED else result.reason
     return result
+
+
+def _across_corner(problem, opt, w_k, lam_k, t_w, t_lam, h0, log):
+    """The step at fixed lam across a corner of the path that turns by 90 degrees or more
+    (module docstring, "Kinks"), from (w_k, lam_k) with the tangent t before it: Newton at
+    lam_k + h t_lam from w_k, for h = h0, h0/2, ... (opt.corner_steps tries).  Returns
+    (iterations, secant length, t_w, t_lam, turn in degrees from t) of the first kept one,
+    or None with the problem at (w_k, lam_k)."""
+    h = h0
+    for _ in range(opt.corner_steps):
+        problem.set_state(w_k, lam_k)
+        try:
+            its = problem.solve_lam_fixed(lam_k + h * t_lam)
+        except (ArclengthNewtonError, LinearSolveError):
+            h *= opt.shrink
+            continue
+        d_w, d_lam = problem.save()
+        d_w.axpy(-1.0, w_k)
+        d_lam -= lam_k
+        reach = math.sqrt(problem.inner(d_w, d_lam, d_w, d_lam))
+        kept = None
+        if 0 < reach <= CORNER_REACH * h:
+            d_w.scale(1.0 / reach)
+            t_new_w, t_new_lam = problem.tangent(d_w, d_lam / reach)
+            along = problem.inner(d_w, d_lam / reach, t_new_w, t_new_lam)
+            if opt.max_turn is None or along >= math.cos(opt.max_turn):
+                cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
+                turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+                kept = (its, reach, t_new_w, t_new_lam, turn)
+            else:
+                t_new_w.destroy()
+        d_w.destroy()
+        if kept is not None:
+            if log:
+                log(f"a corner of the path at lam = {lam_k:.8g}: the tangent turns by "
+                    f"{kept[4]:.0f} degrees, the corrector's hyperplane does not meet the "
+                    f"path beyond it; stepped across at fixed lam = {problem.lam_value:.8g}")
+            return kept
+        h *= opt.shrink
+    problem.set_state(w_k, lam_k)
+    return None
 
 
 def _count_change(new, old) -> int:
