@@ -100,17 +100,18 @@ from nearer the corner is rejected again.  When `kink_attempts` turned rejection
 the last step taken at its first attempt turn within KINK_RATIO of each other while the
 step shrank by 2^(kink_attempts - 1) or more, the step is taken across the corner and
 recorded in result.data["kinks"] ([(s, lam, turn in degrees)]); 0: never.
-A corner that turns by 90 degrees or more is not crossed that way: the hyperplane of the
-corrector, normal to the tangent before it, does not meet the path beyond it, so every
-corrector across it fails (its Newton cycles between the Jacobians on either side, at a
-residual that shrinks with the step) and the steps creep up to the corner until they fall
-below ds_min.  Where J is regular the path is a graph over lam there, so before failing the
-step is taken at fixed lam instead (`corner_steps` tries: lam_k + h t_lam for h the first
-step that failed since the last step taken at its first attempt, halved after each
-failure), from the last state; it is kept
-only if it lies within CORNER_REACH h of that state and the new tangent, oriented along the
-secant, is within max_turn of the secant (a smooth piece beyond one corner), and it is
-recorded in result.data["kinks"] as well.
+A step across such a jump of J can fail however short it is: the corrector's Newton
+cycles between the Jacobians on either side, at a residual that shrinks with the step (and
+beyond a corner of 90 degrees or more the corrector's hyperplane, normal to the tangent
+before it, meets no state of the path at all); the steps creep up to the jump until they
+fall below ds_min.  Where J is regular the path is a graph over lam there, so before
+failing the step is taken at fixed lam instead (`corner_steps` tries: lam_k + h t_lam for
+h the first step that failed since the last step taken at its first attempt, halved after
+each failure), from the last state.  It is kept if it lies within CORNER_REACH h of that state:
+where J is regular the solution at fixed lam near the state is unique (the implicit
+function theorem, for a J that jumps as well), so a state that near is taken to be on the
+path.  Its tangent is oriented along the secant, and the step is recorded in
+result.data["kinks"].
 
 Extra energy terms that are not UFL (organoid.numerics.terms, independent of lam) add
 their gradient to R and their Hessian to J; their safe step fraction (continuous collision
@@ -788,7 +789,7 @@ class ArclengthOptions:
     s_max: float = math.inf
     max_turn: float | None = math.radians(60)  # reject a step whose tangent turns more
     kink_attempts: int = 6           # turned rejections with one turn: a corner (Kinks)
-    corner_steps: int = 4            # steps at fixed lam across a corner of 90+ degrees
+    corner_steps: int = 4            # steps at fixed lam where no corrector crosses (Kinks)
     detect_folds: bool = True        # built-in event "fold": sign change of dlam/ds
     event_tol: float = 1e-9          # location tolerance in s
     event_max_it: int = 40
@@ -1063,8 +1064,8 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
 
 
 def _across_corner(problem, opt, w_k, lam_k, t_w, t_lam, h0, log):
-    """The step at fixed lam across a corner of the path that turns by 90 degrees or more
-    (module docstring, "Kinks"), from (w_k, lam_k) with the tangent t before it: Newton at
+    """The step at fixed lam across a jump of J that no corrector crosses (module
+    docstring, "Kinks"), from (w_k, lam_k) with the tangent t before it: Newton at
     lam_k + h t_lam from w_k, for h = h0, h0/2, ... (opt.corner_steps tries).  Returns
     (iterations, secant length, t_w, t_lam, turn in degrees from t) of the first kept one,
     or None with the problem at (w_k, lam_k)."""
@@ -1073,31 +1074,30 @@ def _across_corner(problem, opt, w_k, lam_k, t_w, t_lam, h0, log):
         problem.set_state(w_k, lam_k)
         try:
             its = problem.solve_lam_fixed(lam_k + h * t_lam)
-        except (ArclengthNewtonError, LinearSolveError):
+        except (ArclengthNewtonError, LinearSolveError) as e:
+            if log:
+                log(f"step at fixed lam = {lam_k + h * t_lam:.8g} failed ({e.reason})")
             h *= opt.shrink
             continue
         d_w, d_lam = problem.save()
         d_w.axpy(-1.0, w_k)
         d_lam -= lam_k
         reach = math.sqrt(problem.inner(d_w, d_lam, d_w, d_lam))
-        kept = None
         if 0 < reach <= CORNER_REACH * h:
             d_w.scale(1.0 / reach)
             t_new_w, t_new_lam = problem.tangent(d_w, d_lam / reach)
-            along = problem.inner(d_w, d_lam / reach, t_new_w, t_new_lam)
-            if opt.max_turn is None or along >= math.cos(opt.max_turn):
-                cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
-                turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
-                kept = (its, reach, t_new_w, t_new_lam, turn)
-            else:
-                t_new_w.destroy()
-        d_w.destroy()
-        if kept is not None:
+            d_w.destroy()
+            cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
+            turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
             if log:
-                log(f"a corner of the path at lam = {lam_k:.8g}: the tangent turns by "
-                    f"{kept[4]:.0f} degrees, the corrector's hyperplane does not meet the "
-                    f"path beyond it; stepped across at fixed lam = {problem.lam_value:.8g}")
-            return kept
+                log(f"a corner of the path at lam = {lam_k:.8g}: the corrector's "
+                    f"hyperplane meets no state beyond it; stepped across at fixed lam = "
+                    f"{problem.lam_value:.8g}, the tangent turned by {turn:.0f} degrees")
+            return its, reach, t_new_w, t_new_lam, turn
+        if log:
+            log(f"step at fixed lam = {problem.lam_value:.8g} ends {reach / h:.3g} steps "
+                f"away: not kept")
+        d_w.destroy()
         h *= opt.shrink
     problem.set_state(w_k, lam_k)
     return None
