@@ -170,6 +170,41 @@ def test_a_push_off_the_constraint_is_judged_by_the_constrained_state_it_leads_t
     st.destroy()
 
 
+def test_a_start_off_the_constraint_is_first_brought_onto_it():
+    """From u = (1.2, 0), p = 0, off the circle: its functional, -1.2 A, lies below the
+    energy of every state on the circle (at least f* > -A - MU), so a descent that compares
+    steps with it can take none.  With feasible=False the first proximal step lands on the
+    circle, at the saddle (1, 0) (energy -A, by symmetry), whatever its energy; from there
+    the descent is monotone and lands on the minimiser."""
+    import dolfinx.fem as fem
+
+    from organoid.numerics.descent import DescentOptions, descend
+    a_mu = A_CIRCLE + MU_CIRCLE
+    f_star = -a_mu / 2 - A_CIRCLE ** 2 / (2 * a_mu)
+
+    def run(feasible):
+        problem, st = _circle_toy()
+        u0 = fem.Function(problem.w.function_space.sub(0).collapse()[0])
+        u0.interpolate(lambda x: np.vstack([np.full(x.shape[1], 1.2), np.zeros(x.shape[1])]))
+        problem.w.sub(0).interpolate(u0)
+        problem.w.sub(1).interpolate(lambda x: np.zeros(x.shape[1]))
+        problem.w.x.scatter_forward()
+        energies = []
+        br = descend(problem, _circle_metric, st, DescentOptions(push=0.1, eta_max=1e6),
+                     feasible=feasible, monitors=[lambda p: energies.append(p.data["energy"])])
+        st.destroy()
+        return br, energies
+    br, energies = run(True)
+    assert br.status == "failed" and "energy would rise" in br.message
+    assert len(energies) == 1 and energies[0] == pytest.approx(-1.2 * A_CIRCLE, rel=1e-12)
+    br, energies = run(False)
+    assert br.status == "completed", br.message
+    assert energies[0] == pytest.approx(-1.2 * A_CIRCLE, rel=1e-12)
+    assert energies[1] == pytest.approx(-A_CIRCLE, abs=1e-10)
+    assert all(b <= a + 1e-12 for a, b in zip(energies[1:], energies[2:]))
+    assert energies[-1] == pytest.approx(f_star, abs=1e-10)
+
+
 # A tilted double well: uniform equilibria w^3 - w = TILT, the metastable one near +0.95
 # above the global minimiser near -1.05 (energy difference ~ 2 |TILT|)
 TILT = -0.1

@@ -128,11 +128,12 @@ def antisymmetric_unstable(row: dict) -> int:
 
 
 def settle(problem, stability, options, monitor_for, rows: list, *, stop=None, log=None,
-           full_disk=None):
+           full_disk=None, feasible=True):
     """Descend (organoid.numerics.descent) from the state in problem.w, at its g, to a
     stable state.  stability: the problem's StateStability; monitor_for(problem,
     stability, offset) -> the descent's monitor on that problem, which appends the row of
-    each accepted step (index + offset) to `rows`; stop(point) as descend's.
+    each accepted step (index + offset) to `rows`; stop(point) and feasible as descend's
+    (False: a start that `polish` did not make an equilibrium).
 
     On a half domain the descent sees the symmetric sector only: a state it lands on can
     be unstable in the antisymmetric one, along directions that break the symmetry about
@@ -149,7 +150,8 @@ def settle(problem, stability, options, monitor_for, rows: list, *, stop=None, l
     first and last energies} or None."""
     branch = descend(problem.continuation_problem(), displacement_metric(problem.om),
                      stability.descent_stability(), options, scale=push_scale(problem.probe),
-                     monitors=[monitor_for(problem, stability, 0)], stop=stop, log=log)
+                     feasible=feasible, monitors=[monitor_for(problem, stability, 0)],
+                     stop=stop, log=log)
     anti = antisymmetric_unstable(rows[-1]) if rows else 0
     if branch.status != "completed" or not anti or full_disk is None:
         return branch, problem, stability, None

@@ -297,7 +297,8 @@ def relax(cfg: RelaxConfig, comm=None, log=None, show=None) -> RelaxRun:
         branch, problem, stability, carried = settle(
             problem, point_stability, cfg.descent, monitor_for, run.rows,
             stop=lambda pt: touching(run.rows[-1]), log=note,
-            full_disk=_full_disk(cfg, th, problem, source_cfg))
+            full_disk=_full_disk(cfg, th, problem, source_cfg),
+            feasible=start.get("polished", True))
         run.problem = problem
         if branch.status == "stopped":
             branch.status = "contact"

@@ -106,7 +106,7 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
     try:
         descent, problem, stability, carried = settle(
             problem, stability, options.descent, monitor_for, rows, stop=stop, log=log,
-            full_disk=full_disk)
+            full_disk=full_disk, feasible=polished)
     finally:
         if csv is not None:
             csv.close()

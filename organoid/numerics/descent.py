@@ -12,8 +12,9 @@ functional is convex on the constraint set, its stationary point is its minimise
 
     Pi(w_{k+1}) <= Pi(w_{k+1}) + eta / 2 d(w_{k+1}, w_k) <= Pi(w_k):
 
-the energy never increases (Pi includes the problem's extra terms, organoid.numerics.terms,
-whose safe step fraction also cuts every Newton update: no step passes through a contact;
+the energy never increases (from a start on the constraints: descend's `feasible`; Pi
+includes the problem's extra terms, organoid.numerics.terms, whose safe step fraction also
+cuts every Newton update: no step passes through a contact;
 at converged states the multiplier term vanishes, so Pi is the
 physical energy there).  A step whose energy rises (eta too small for the curvature met) or
 whose Newton fails is retried with eta x grow; an accepted quick step lets eta shrink, so
@@ -104,7 +105,7 @@ class DescentOptions:
 
 
 def descend(problem, metric, stability, options: DescentOptions = DescentOptions(), *,
-            scale=None, push=None, monitors=(), stop=None, log=None) -> Branch:
+            scale=None, push=None, feasible=True, monitors=(), stop=None, log=None) -> Branch:
     """Descend from the state in problem.w (organoid.numerics.continuation.ParameterProblem,
     its parameter fixed) to a stable equilibrium.
 
@@ -120,8 +121,13 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
     +-amount phi (a Vec of w's space), stable or not (e.g. at a fold, where the caller
     knows a lower state lies along phi): each side judged by the constrained state its
     proximal step lands on, as a push off a saddle is, the lower landing taken; status
-    "failed" if neither lands below the start.  Returns a Branch (method "descent");
-    problem.w holds its last accepted state."""
+    "failed" if neither lands below the start.  feasible=False: the start is off the
+    energy's constraints (not an equilibrium: a state carried onto another mesh, or moved
+    to another parameter value), where the multiplier term does not vanish and its
+    functional value is no energy, so that no comparison with it means anything; the first
+    proximal step, which lands on the constraints, is taken whatever its energy, and the
+    descent is monotone from there.  Returns a Branch (method "descent"); problem.w holds
+    its last accepted state."""
     import dolfinx.fem as fem
     opt = options
     w = problem.w
@@ -342,7 +348,13 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                     return branch
                 continue
             e_new = total_energy()
-            if rises(e_new):
+            if not feasible:
+                feasible = True
+                if log:
+                    log(f"the start is off the constraints: its first proximal step (eta "
+                        f"{float(eta.value):.3g}) is taken whatever its energy, "
+                        f"{e_k:.10g} -> {e_new:.10g}")
+            elif rises(e_new):
                 restore()
                 eta.value = float(eta.value) * opt.grow
                 eta_floor = float(eta.value)
