@@ -354,7 +354,7 @@ def snap_command(name: str) -> list[str]:
 # The landed state of a snap case carried onto another refinement (postbuckle
 # --refine-landed; the snap case again as level 0, a check that it reproduces): the whole
 # cortex refined once, which prefers no furrow, against SNAP_EXTRA's windows around them.
-LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 1),
+LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 2),
                  "landing_aR0.9_ag0_coarse_cortex": ("snap_aR0.9_ag0_coarse", 2),
                  "landing_aR0.9_ag0.5_default_cortex": ("snap_aR0.9_ag0.5_default", 1),
                  "landing_wild_type_coarse_cortex": ("snap_wild_type_coarse", 2),
