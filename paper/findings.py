@@ -735,10 +735,14 @@ def down_loss(rows: list[dict]) -> dict:
     """Where the landed branch followed down (drivers.snap LANDED_DOWN) first has an
     unstable state: its unstable directions and how many of them the contact barrier's
     corners alone make (corner_directions, organoid.fem.contact "Corners"; None where the
-    rows do not record it)."""
+    rows do not record it, and where the state also has a neutral rotation: the corners'
+    count is taken before the rotation is told apart, so the direction they make can be the
+    one counted as the rotation, which negative_directions leaves out)."""
     down = [r for r in rows if _int(r.get("branch")) == LANDED[1]]
     first = next((r for r in down[1:] if r.get("stable") == "0"), None)
     corners = None if first is None else _int(first.get("corner_directions"))
+    if corners and _int(first.get("neutral_directions")):
+        corners = None
     return {"down_loss_g": None if first is None else _float(first["g"]),
             "down_loss_directions": None if first is None else
             _int(first.get("negative_directions")),
@@ -1128,7 +1132,9 @@ def rank_comparison(runs: Path) -> list[dict]:
     for name, (snap, _) in sorted(run_beyond.LANDING_CASES.items()):
         mine, theirs = _json(runs / name / "run.json"), _json(runs / snap / "run.json")
         study = _json(runs / name / "landing.json")
-        if not (mine and theirs and study) or mine.get("mpi_ranks") == theirs.get("mpi_ranks"):
+        # a study judged with the corners clamped runs another command at level 0
+        if (not (mine and theirs and study) or name in run_beyond.CLAMPED
+                or mine.get("mpi_ranks") == theirs.get("mpi_ranks")):
             continue
         a, b = theirs["after_snap"], study["levels"][0]["after_snap"]
         la, lb = a.get("landed") or {}, b.get("landed") or {}

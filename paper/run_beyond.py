@@ -367,6 +367,7 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
                  "landing_aR0.95_ag0.5_coarse_cortex": ("snap_aR0.95_ag0.5_coarse", 2),
                  "landing_aR0.9_ag0_coarse_cortex_same_barrier": ("snap_aR0.9_ag0_coarse", 2),
                  "landing_aR0.9_ag0_coarse_cortex_clamped": ("snap_aR0.9_ag0_coarse", 2),
+                 "landing_aR0.9_ag0_default_cortex_clamped": ("snap_aR0.9_ag0_default", 2),
                  # the full disk's (SNAP_EXTRA)
                  "landing_aR0.8_ag0_coarse_cortex": ("snap_aR0.8_ag0_coarse", 2),
                  "landing_aR0.8_ag0.25_coarse_cortex": ("snap_aR0.8_ag0.25_coarse", 2),
@@ -380,12 +381,13 @@ SAME_BARRIER = {"landing_aR0.9_ag0_coarse_cortex_same_barrier"}
 # clamped, organoid.fem.contact "Corners"): against the same case judged by the raw
 # Hessian, where the polyline's corners decide the loop's ends and where the body does.
 # Their level 0 is their snap case with that verdict: its descent can stop elsewhere.
-CLAMPED = {"landing_aR0.9_ag0_coarse_cortex_clamped"}
+CLAMPED = {"landing_aR0.9_ag0_coarse_cortex_clamped", "landing_aR0.9_ag0_default_cortex_clamped"}
 # The cases run on more than one MPI rank (mpirun -n N python paper/run_beyond.py
 # --landing NAME): the default mesh's, whose refined levels have 200k to 700k dofs.  Their
 # level 0 is the snap case again on those ranks (findings rank_comparison: against the
 # snap case's own run, on one rank).
-MPI_RANKS = {"landing_aR0.9_ag0_default_cortex": 2, "landing_aR0.9_ag0.5_default_cortex": 2}
+MPI_RANKS = {"landing_aR0.9_ag0_default_cortex": 2, "landing_aR0.9_ag0.5_default_cortex": 2,
+             "landing_aR0.9_ag0_default_cortex_clamped": 2}
 
 
 def without_option(cmd: list[str], option: str) -> list[str]:

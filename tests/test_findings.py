@@ -597,6 +597,11 @@ def test_the_corners_share_of_the_loops_lower_end():
                                  "down_loss_corners": 2}
     assert F.down_loss([row(3, 1, 0), row(3, 0, 1)])["down_loss_corners"] is None
     assert F.down_loss([row(3, 1, 0)])["down_loss_g"] is None
+    # with a neutral rotation the corners' direction may be the one the count leaves out
+    rotated = {**row(3, 0, 1, 1), "neutral_directions": "1"}
+    assert F.down_loss([row(3, 1, 0, 0), rotated])["down_loss_corners"] is None
+    assert F.down_loss([row(3, 1, 0, 0), {**rotated, "corner_directions": "0"}])[
+        "down_loss_corners"] == 0
     study = {"alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
              "levels": [F.down_loss(rows), F.down_loss([row(3, 1, 0, 0), row(3, 0, 1, 0)]),
                         F.down_loss([row(3, 1, 0), row(3, 0, 1)])]}
@@ -723,6 +728,16 @@ def test_a_landing_on_other_ranks_is_set_beside_its_snap_case():
     assert "`snap_x` on 1 rank against its level 0 in `landing_x` on 2 ranks" in text
     assert "34 / 40 descent steps" in text and text.endswith("to round-off.")
     assert "another landing" in F.rank_text(m(0.2966))
+
+
+def test_the_rank_comparison_sets_only_the_same_command_beside_its_snap_case():
+    """A study judged with the corners clamped runs another command at level 0: it is no
+    rank comparison, whatever its ranks; the plain multi-rank studies on disk are."""
+    rb = F.run_beyond
+    cases = {m["case"] for m in F.rank_comparison(FIG / "beyond")}
+    on_disk = {n for n in rb.MPI_RANKS if (FIG / "beyond" / n / "landing.json").exists()}
+    assert cases == on_disk - rb.CLAMPED and cases
+    assert any(n in rb.CLAMPED for n in on_disk)
 
 
 def test_run_beyond_refuses_a_landing_on_other_ranks(capsys):
