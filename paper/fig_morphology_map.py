@@ -112,6 +112,12 @@ def _other_mesh(data: dict, c: dict) -> str:
     return "; ".join(out)
 
 
+def thickness_ratio(furrow, ridge):
+    """Cortical thickness at the sulci over that at the gyri (None where either is not
+    known)."""
+    return furrow / ridge if furrow is not None and ridge else None
+
+
 def refined_of(data: dict, c: dict) -> dict | None:
     """The case's landed state on the finest level of its landing study (REFINED_STUDY at
     the case's point and mesh), if every level of that study landed on a stable state and
@@ -133,9 +139,9 @@ def refined_of(data: dict, c: dict) -> dict | None:
                 lv[0]["delta_r"] - a["delta_r"]) > 1e-6 * abs(a["delta_r"]):
             return None
         top = lv[-1]
-        tf, tr = top.get("thickness_furrow"), top.get("thickness_ridge")
         return {"levels": len(lv) - 1, "delta_r": top["delta_r"], "sulci": top["sulci"],
-                "thickness_ratio": tf / tr if tf is not None and tr else None,
+                "thickness_ratio": thickness_ratio(top.get("thickness_furrow"),
+                                                   top.get("thickness_ridge")),
                 "contact_pairs": top.get("contact_pairs"), "run": s["runs"][0]}
     return None
 
@@ -156,7 +162,7 @@ def table(data: dict) -> list[dict]:
             row.update(domain=a.get("domain"), g_loss=a.get("g_loss"), g_snap=a.get("g"),
                        m_dominant=a.get("m_dominant"), sulci=a.get("sulci"),
                        delta_r=a.get("delta_r"), thickness_furrow=tf, thickness_ridge=tr,
-                       thickness_ratio=tf / tr if tf is not None and tr else None,
+                       thickness_ratio=thickness_ratio(tf, tr),
                        contact_pairs=a.get("contact_pairs"),
                        min_distance=a.get("min_distance"),
                        negative_directions=a.get("negative_directions"),

@@ -107,10 +107,10 @@ before it, meets no state of the path at all); the steps creep up to the jump un
 fall below ds_min.  Where J is regular the path is a graph over lam there, so before
 failing the step is taken at fixed lam instead (`corner_steps` tries: lam_k + h t_lam for
 h the first step that failed since the last step taken at its first attempt, halved after
-each failure), from the last state.  It is kept if it lies within CORNER_REACH h of that state:
-where J is regular the solution at fixed lam near the state is unique (the implicit
-function theorem, for a J that jumps as well), so a state that near is taken to be on the
-path.  Its tangent is oriented along the secant, and the step is recorded in
+each failure), from the last state.  It is kept if it lies within CORNER_REACH h of that
+state: where J is regular the solution at fixed lam near the state is unique (the
+implicit function theorem, for a J that jumps as well), so a state that near is taken to
+be on the path.  Its tangent is oriented along the secant, and the step is recorded in
 result.data["kinks"].
 
 Extra energy terms that are not UFL (organoid.numerics.terms, independent of lam) add
@@ -1090,9 +1090,9 @@ def _across_corner(problem, opt, w_k, lam_k, t_w, t_lam, h0, log):
             cos = problem.inner(t_w, t_lam, t_new_w, t_new_lam)
             turn = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
             if log:
-                log(f"a corner of the path at lam = {lam_k:.8g}: the corrector's "
-                    f"hyperplane meets no state beyond it; stepped across at fixed lam = "
-                    f"{problem.lam_value:.8g}, the tangent turned by {turn:.0f} degrees")
+                log(f"a jump of J at lam = {lam_k:.8g} that no corrector crosses: "
+                    f"stepped across at fixed lam = {problem.lam_value:.8g}, the tangent "
+                    f"turned by {turn:.0f} degrees")
             return its, reach, t_new_w, t_new_lam, turn
         if log:
             log(f"step at fixed lam = {problem.lam_value:.8g} ends {reach / h:.3g} steps "
