@@ -100,6 +100,19 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     assert at["m_lambda_min_antisymmetric"] == 7
     assert abs(at["lambda_min_antisymmetric"]) < 1e-2 * at["lambda_min_symmetric"]
     assert [e["type"] for e in branch.info["events"]].count("neutral_rotation") >= 1
+    # the verdict is the exact count orthogonal to the rotation: the eigenvalue the rotation
+    # carries is negative exactly where it is counted neutral, NaN where the antisymmetric
+    # sector has no unstable direction to take away
+    rot = np.array([s["rotation_lambda"] for s in st[1:]])
+    anti = np.array([s["negative_directions_antisymmetric"] for s in st[1:]])
+    assert np.all(rot[neutral == 1] < 0)
+    assert np.all(np.isnan(rot[(neutral == 0) & (anti == 0)]))
+    assert np.all(rot[(neutral == 0) & (anti > 0)] > 0)
+    # and where psi is the eigenvector (the neutral rotation's event, located where the
+    # eigenvalue crosses zero), it is that eigenvalue
+    ev = next(e for e in branch.info["events"] if e["type"] == "neutral_rotation")
+    assert ev["rotation_lambda"] < 0 and ev["eigen_check"] == 1
+    assert ev["rotation_lambda"] == pytest.approx(ev["lambda_min_antisymmetric"], rel=2e-2)
 
 
 def test_threshold_events_bracket_the_stretch(branch):

@@ -249,3 +249,64 @@ def test_target_inertia_with_an_lu_shift_and_invert():
     st.spectrum(nev=2, target=-30.0)
     assert st.target_inertia().unstable == 1
     st.destroy()
+
+
+def _dual(st, p):
+    """The Vec of int p v dx (v the test function of st's space), 0 on the boundary."""
+    import dolfinx.fem as fem
+    import dolfinx.fem.petsc as fem_petsc
+    import ufl
+
+    from organoid.fem import compat
+    V = st.w.function_space
+    q = fem.Function(V)
+    q.interpolate(p)
+    b = fem_petsc.assemble_vector(compat.form(q * ufl.TestFunction(V) * ufl.dx))
+    b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD, mode=compat.PETSc.ScatterMode.REVERSE)
+    fem_petsc.set_bc(b, st.bcs, scale=0.0)
+    return b
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("c, unstable", [(0.0, 2), (1.0, 2), (2.0, 3)])
+def test_one_more_constraint_takes_away_the_direction_it_carries(c, unstable):
+    """At s = 6 pi^2 the unstable modes are phi_11 (-4 pi^2), phi_12 and phi_21 (-pi^2),
+    phi_jk = sin(j pi x) sin(k pi y), each of norm^2 1/4.  The constraint (p, x) = 0 with
+    p = phi_11 + c phi_33 (phi_33: 12 pi^2) leaves phi_12, phi_21 and, of span{phi_11,
+    phi_33}, the direction c phi_11 - phi_33 of curvature (1/4)(-4 c^2 + 12) pi^2: negative
+    for c^2 > 3, so 3 unstable directions stay at c = 2 and 2 at c = 0 and 1.  The cosine of
+    p with the unstable phi_11 is 1/sqrt(1 + c^2) at both c = 1 and c = 2 below any
+    alignment threshold: only s = p^T H^{-1} p tells them apart, s = (1/4)(1/(-4 pi^2) +
+    c^2/(12 pi^2)) exactly."""
+    st = _toy(6 * math.pi**2)
+    b = _dual(st, lambda x: np.sin(np.pi * x[0]) * np.sin(np.pi * x[1])
+              + c * np.sin(3 * np.pi * x[0]) * np.sin(3 * np.pi * x[1]))
+    assert st.inertia().unstable == 3
+    n, s = st.unstable_orthogonal_to(b)
+    assert n == unstable
+    exact = 0.25 * (1.0 / (-4 * math.pi**2) + c * c / (12 * math.pi**2))
+    # the terms nearly cancel at c = 2; phi_33 on P2 16 x 16 is O((3 pi h)^4) off (1.6e-3
+    # of the terms' size, 1e-4 on 32 x 32)
+    size = 0.25 * (1.0 / (4 * math.pi**2) + c * c / (12 * math.pi**2))
+    assert s == pytest.approx(exact, abs=5e-3 * size)
+    if c == 0.0:
+        # an eigenvector p: (p, p) / s is its eigenvalue
+        assert 0.25 / s == pytest.approx(-4 * math.pi**2, rel=2e-3)
+    b.destroy()
+    st.destroy()
+
+
+@pytest.mark.mpi
+def test_one_more_constraint_reuses_the_factor_of_the_state():
+    """The factor made for the inertia serves the solve; a shifted inertia in between (the
+    slicing of `lowest`) is no factor of H, so a fresh one is made: the same answer."""
+    st = _toy(6 * math.pi**2)
+    st.state_key = "a"
+    b = _dual(st, lambda x: np.sin(np.pi * x[0]) * np.sin(np.pi * x[1]))
+    st.inertia()
+    first = st.unstable_orthogonal_to(b)
+    st.inertia(shift=-30.0)
+    assert st.unstable_orthogonal_to(b) == pytest.approx(first, rel=1e-10)
+    assert first[0] == 2
+    b.destroy()
+    st.destroy()

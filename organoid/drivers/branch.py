@@ -175,7 +175,8 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                                                                   "m_lambda_min_"))},
                 **{k: stab[k] for k in ("negative_directions_axisymmetric",
                                         "negative_directions_nonaxisymmetric",
-                                        "unstable_orders", "corner_directions") if k in stab}}
+                                        "unstable_orders", "corner_directions",
+                                        "rotation_lambda") if k in stab}}
         before = points_info.get(ev.index - 1, {}).get("negative_directions", -1)
         after = points_info.get(ev.index, {}).get("negative_directions", -1)
         eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric",

@@ -54,7 +54,7 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
                "neutral_directions", "contact_pairs", "min_distance", "eigen_solved",
-               "corner_directions",
+               "corner_directions", "rotation_lambda",
                # the ball (geometry sphere): its axisymmetric sector and its Fourier
                # sectors (organoid.fem.sectors); empty for the disk
                "negative_directions_axisymmetric", "negative_directions_nonaxisymmetric",
@@ -523,12 +523,15 @@ def fe_onset(g, delta_r, factor: float = 100.0):
 
 
 class ModeAlignment:
-    """The |cos| of the angle between an eigenvector and a mode psi in the eigenproblem's
-    metric, for a subclass that holds the form self._L = (psi, test) and a cached vector
-    self._b (None until the first use)."""
+    """A mode psi of the state (a symmetry's neutral direction) against the Hessian of a
+    Stability st, for a subclass that holds the forms self._L = (psi, test) and self._nn =
+    (psi, psi), self.comm, self._fem (dolfinx.fem) and a cached vector self._b (None
+    until the first use): the |cos| of the angle between an eigenvector and psi in the
+    eigenproblem's metric, and the unstable directions orthogonal to psi."""
 
-    def _cosine(self, st: Stability, x, nn: float) -> float:
-        """|(psi, x)| / sqrt((psi, psi) x^T M x), nn = (psi, psi)."""
+    def _vector(self, st: Stability):
+        """b = (psi, v) over w's space, 0 on st's Dirichlet rows (and the multipliers:
+        psi has no multiplier component)."""
         import dolfinx.fem.petsc as fem_petsc
         if self._b is None:
             self._b = fem_petsc.create_vector(self._L)
@@ -538,11 +541,33 @@ class ModeAlignment:
         self._b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD,
                             mode=compat.PETSc.ScatterMode.REVERSE)
         fem_petsc.set_bc(self._b, st.bcs, scale=0.0)
+        return self._b
+
+    def _norm2(self) -> float:
+        return self.comm.allreduce(self._fem.assemble_scalar(self._nn), op=compat.MPI.SUM)
+
+    def _cosine(self, st: Stability, x, nn: float) -> float:
+        """|(psi, x)| / sqrt((psi, psi) x^T M x), nn = (psi, psi)."""
+        b = self._vector(st)
         y = x.duplicate()
         st.M.mult(x, y)
         xx = x.dot(y)
         y.destroy()
-        return abs(self._b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
+        return abs(b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
+
+    def orthogonal(self, st: Stability) -> tuple:
+        """(the unstable directions of st's Hessian orthogonal to psi, the eigenvalue psi
+        carries: (psi, psi) / s with s = (psi, H^{-1} psi)), by the exact rule of
+        organoid.numerics.stability ("One more constraint"): the constraint takes away one
+        unstable direction iff that eigenvalue is negative, which it is when psi is a
+        negative eigenvector, and then equals it.  (st's count, NaN) where psi vanishes
+        (a radial state) or H is singular.  st's Hessian and its factor at the current
+        state are reused (st.state_key)."""
+        nn = self._norm2()
+        if nn <= 0.0:
+            return st.inertia().unstable, math.nan
+        n, s = st.unstable_orthogonal_to(self._vector(st))
+        return n, (nn / s if s == s and s != 0.0 else math.nan)
 
     def destroy(self):
         if self._b is not None:

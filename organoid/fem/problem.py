@@ -318,17 +318,21 @@ class PhaseMode(ModeAlignment):
     def _scalar(self, form) -> float:
         return self.comm.allreduce(self._fem.assemble_scalar(form), op=compat.MPI.SUM)
 
+    def _norm2(self) -> float:
+        """(psi, psi), 0 where psi vanishes to round-off (a radial state)."""
+        nn = self._scalar(self._nn)
+        return 0.0 if nn <= 1e-20 * max(self._scalar(self._uu), 1e-300) else nn
+
     def alignment(self, st: Stability, x) -> float:
         """|cos| of the angle between the eigenvector x and psi in st's metric M (0 when
         psi vanishes: a radial state)."""
-        nn = self._scalar(self._nn)
-        if nn <= 1e-20 * max(self._scalar(self._uu), 1e-300):
-            return 0.0
-        return self._cosine(st, x, nn)
+        nn = self._norm2()
+        return self._cosine(st, x, nn) if nn > 0.0 else 0.0
 
 
 # When StateStability solves for eigenpairs (EIGENPAIRS): "needed" at the first state, at
-# every state whose inertia (either sector) differs from the previous state's (a point, or
+# every state whose inertia (either sector) or rotation verdict differs from the previous
+# state's (a point, or
 # a state between points the caller reports with its eigenpairs: at(between=False)), and
 # where the caller asks (event states); "every" at every state.
 EIGENPAIRS = ("needed", "every")
@@ -351,9 +355,18 @@ class StateStability:
                              many as the inertia counts, else 0;
       eigen_solved           1 if the eigenpairs were computed at this state, 0 if the
                              inertia alone was (eigenpairs "needed", EIGENPAIRS): then the
-                             lambda_min columns are NaN, m_lambda_min and eigen_check empty, and the
-                             neutral rotation is the previous state's (the same inertia in
-                             both sectors: no eigenvalue crossed zero in between);
+                             lambda_min columns are NaN, m_lambda_min and eigen_check empty
+                             (the same inertia in both sectors and the same rotation verdict
+                             as the previous state: no eigenvalue crossed zero in between);
+      neutral_directions     1 where the pattern's rotation (PhaseMode) takes an unstable
+                             direction away: the counts above are those orthogonal to it
+                             (PhaseMode.orthogonal, exact; a symmetry's direction is no
+                             instability whatever its curvature on the mesh), else 0;
+      rotation_lambda        the eigenvalue the rotation carries, (psi, psi) / (psi,
+                             H^{-1} psi) in the sector that holds it, where that sector has
+                             unstable directions (NaN elsewhere, and at a radial state):
+                             negative iff the rotation is counted neutral, equal to the
+                             rotation's eigenvalue when psi is an eigenvector;
       event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events);
       corner_directions      with contact (`corners` given): how many unstable directions
                              the barrier's corners alone make (organoid.fem.contact,
@@ -394,7 +407,7 @@ class StateStability:
         self.clamped = bool(clamped)
         self._key, self._value = None, None
         self._ine = {}      # {state key: {sector: Inertia}}, the last INERTIA_KEPT states
-        self._last = None   # (counts, neutral directions) of the last state reported
+        self._last = None   # (raw counts, neutral directions) of the last state reported
 
     def sectors(self):
         """[(name, Stability)] of the sectors computed."""
@@ -500,28 +513,36 @@ class StateStability:
             fourier = self._fourier_inertia(key)
             raw = {**counts, **{name: k for name, (k, _) in fourier.items()}}
             zero = zero or any(z for _, z in fourier.values())
-            solve = (eigenpairs or self.eigenpairs == "every" or last is None or zero
-                     or last[0] != raw)
-            lows = [(name, self._lowest(st, counts[name], key)) for name, st in self.sectors()] \
-                if solve else []
             out["neutral_directions"] = 0
-            # the pattern's rotation, slightly negative on the mesh: neutral, not unstable
-            # (in the antisymmetric sector of a half domain, in the one of the full disk);
-            # without an eigen-solve here the inertia has not changed since the last state,
-            # whose verdict holds
+            out["rotation_lambda"] = math.nan
+            # the pattern's rotation, a symmetry of the energy (in the antisymmetric sector
+            # of a half domain, in the one of the full disk): whatever curvature the mesh
+            # gives it is no instability.  The state is judged on the directions orthogonal
+            # to it, exactly (PhaseMode.orthogonal, from the factor of the inertia above,
+            # before any shifted factor of the eigen-solve): where that constraint takes
+            # an unstable direction away, the direction is the rotation's, neutral.
             held = "antisymmetric" if self.anti is not None else "symmetric"
             if self.phase is not None and counts[held] > 0:
-                rotation = (self._phase_among_negative(dict(self.sectors())[held]) if solve
-                            else last[1] > 0)
-                if rotation:
+                st = self._sector(held)
+                st.state_key = key
+                try:
+                    rest, out["rotation_lambda"] = self.phase.orthogonal(st)
+                finally:
+                    st.state_key = None
+                if rest < counts[held]:
                     out["neutral_directions"] = 1
-                    counts[held] -= 1
+                    counts[held] = rest
                     n -= 1
                     out["negative_directions"] = n
                     if self.anti is not None:
                         out["negative_directions_antisymmetric"] = counts["antisymmetric"]
                     out["stable"] = int(counts[held] == 0 and all(
                         ok for name, ok in sector_stable.items() if name != held))
+            # eigenpairs where the counts or the rotation's verdict differ from the last state's
+            solve = (eigenpairs or self.eigenpairs == "every" or last is None or zero
+                     or last != (raw, out["neutral_directions"]))
+            lows = [(name, self._lowest(st, raw[name], key)) for name, st in self.sectors()] \
+                if solve else []
             if solve:
                 for sec, lw in lows:
                     out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
@@ -636,16 +657,6 @@ class StateStability:
         finally:
             self._key, self._value, self._ine, self._last = saved
 
-    def _phase_among_negative(self, st: Stability) -> bool:
-        """True if an eigenvector of a negative eigenvalue of the sector st (its last solve)
-        is the pattern's rotation (PhaseMode.ALIGNED)."""
-        found = False
-        for lam, x in st.eigenvectors():
-            if lam < 0 and not found and self.phase.alignment(st, x) >= PhaseMode.ALIGNED:
-                found = True
-            x.destroy()
-        return found
-
     @staticmethod
     def _lowest(st: Stability, n: int, key=None):
         """The lowest eigenpairs of one sector, the target moved below the most negative
@@ -673,8 +684,10 @@ class StateStability:
 
 class NeutralExcluded:
     """A Stability (organoid.numerics.stability) of the full disk with the pattern's
-    rotation (PhaseMode) taken out: its inertia does not count it among the unstable
-    directions and its eigenvectors leave it out; everything else is the wrapped one's."""
+    rotation (PhaseMode) taken out: its inertia counts the unstable directions orthogonal
+    to the rotation (PhaseMode.orthogonal) and its eigenvectors leave out those aligned
+    with it (PhaseMode.ALIGNED: a descent pushed along one would only turn the pattern);
+    everything else is the wrapped one's."""
 
     def __init__(self, st: Stability, phase: PhaseMode):
         self._st, self._phase = st, phase
@@ -690,12 +703,8 @@ class NeutralExcluded:
         ine = self._st.inertia(shift)
         if shift != 0.0 or ine.unstable <= 0:
             return ine
-        self._st.lowest(ine.unstable)
-        neutral = False
-        for lam, x in self._st.eigenvectors():
-            neutral = neutral or (lam < 0 and self._aligned(x))
-            x.destroy()
-        if not neutral:
+        rest, _ = self._phase.orthogonal(self._st)
+        if rest == ine.unstable:
             return ine
         return dataclasses.replace(ine, negative=ine.negative - 1, positive=ine.positive + 1)
 

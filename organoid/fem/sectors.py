@@ -257,8 +257,7 @@ class SectorRotation(ModeAlignment):
         self._fem = fem
 
     def alignment(self, st: Stability, x) -> float:
-        nn = self.comm.allreduce(self._fem.assemble_scalar(self._nn), op=compat.MPI.SUM)
-        return self._cosine(st, x, nn)
+        return self._cosine(st, x, self._norm2())
 
 
 def sector_rotation(sector: "FourierSector"):

@@ -36,6 +36,15 @@ whatever the start.
 A caller that asks several questions of one state (inertia, then the spectrum) sets
 `state_key` to a value naming that state: the Hessian is then assembled once for it
 (None, the default: assembled at every call).
+
+One more constraint.  The unstable directions orthogonal to a given direction (a dual
+vector b: b^T x = 0, e.g. a symmetry's neutral mode to be left out) follow from the same
+factor: by Haynsworth again, inertia([[H, b], [b^T, 0]]) = inertia(H) + inertia(-s) with
+s = b^T H^{-1} b, and the bordered matrix counts the constrained Hessian on ker B and b^T x
+= 0 with one more multiplier.  So the constraint takes away one unstable direction when
+s < 0 and none when s > 0 (`unstable_orthogonal_to`); by Cauchy's interlacing it never
+takes more.  With b = M p for a direction p, (p, M p) / s is the eigenvalue of p when p is
+an eigenvector, and its sign is that of the eigenvalue p's direction carries away.
 """
 from __future__ import annotations
 
@@ -201,6 +210,7 @@ class Stability:
         self._h_count = 0            # Hessian assemblies (the start vector's age)
         self._start_count = -1
         self._kept = None            # the pairs of a sliced `lowest` (eigenvectors)
+        self._factored = None        # (_h_count, Inertia) of the factor of H in _ksp
 
     def hessian(self) -> PETSc.Mat:
         """The Hessian assembled at the current w (Dirichlet rows/columns: identity); with
@@ -370,7 +380,33 @@ class Stability:
             self._ksp.destroy()
             self._ksp = None
             counts = self._factor_inertia(H)
-        return self._as_inertia(*counts, "LDL^T", ldlt_log_determinant(self._ksp))
+        ine = self._as_inertia(*counts, "LDL^T", ldlt_log_determinant(self._ksp))
+        self._factored = (self._h_count, ine) if shift == 0.0 else None
+        return ine
+
+    def unstable_orthogonal_to(self, b) -> tuple:
+        """(unstable directions x with b^T x = 0, s = b^T H^{-1} b) at the current state
+        (module docstring, "One more constraint"); b: a Vec of w's space, 0 on the
+        Dirichlet rows and the multipliers.  The factor of H made by `inertia` is reused
+        while H is unchanged.  A singular H (a zero pivot) gives (its unstable count, NaN):
+        no s to read.  InertiaError if the factorisation or the solve fails."""
+        self.hessian()
+        if self._factored is None or self._factored[0] != self._h_count:
+            self.inertia()
+        ine = self._factored[1]
+        if ine.zero > 0:
+            return ine.unstable, math.nan
+        y = b.duplicate()
+        try:
+            self._ksp.solve(b, y)
+            reason = self._ksp.getConvergedReason()
+            if reason < 0:
+                raise InertiaError(f"LDL^T solve at g = {self.label():.6g}: "
+                                   f"{reason_name('ksp', reason)}")
+            s = float(b.dot(y))
+        finally:
+            y.destroy()
+        return ine.unstable - (1 if s < 0 else 0), s
 
     def inertia_of_pivots(self, neg: int, zero: int, pos: int,
                           log_abs_det: float = math.nan) -> Inertia:
