@@ -735,13 +735,14 @@ def down_loss(rows: list[dict]) -> dict:
     """Where the landed branch followed down (drivers.snap LANDED_DOWN) first has an
     unstable state: its unstable directions and how many of them the contact barrier's
     corners alone make (corner_directions, organoid.fem.contact "Corners"; None where the
-    rows do not record it, and where the state also has a neutral rotation: the corners'
-    count is taken before the rotation is told apart, so the direction they make can be the
-    one counted as the rotation, which negative_directions leaves out)."""
+    rows do not record it, and where the state also has a neutral rotation told apart by
+    an eigenvector's alignment, rows without rotation_lambda: their corners' count was
+    taken before the rotation was told apart, so the direction they make can be the one
+    counted as the rotation, which negative_directions leaves out)."""
     down = [r for r in rows if _int(r.get("branch")) == LANDED[1]]
     first = next((r for r in down[1:] if r.get("stable") == "0"), None)
     corners = None if first is None else _int(first.get("corner_directions"))
-    if corners and _int(first.get("neutral_directions")):
+    if corners and _int(first.get("neutral_directions")) and "rotation_lambda" not in first:
         corners = None
     return {"down_loss_g": None if first is None else _float(first["g"]),
             "down_loss_directions": None if first is None else

@@ -602,6 +602,10 @@ def test_the_corners_share_of_the_loops_lower_end():
     assert F.down_loss([row(3, 1, 0, 0), rotated])["down_loss_corners"] is None
     assert F.down_loss([row(3, 1, 0, 0), {**rotated, "corner_directions": "0"}])[
         "down_loss_corners"] == 0
+    # rows of the exact rotation rule (rotation_lambda recorded) count the corners
+    # orthogonal to the rotation: their share is known
+    exact = {**rotated, "rotation_lambda": "-0.5"}
+    assert F.down_loss([row(3, 1, 0, 0), exact])["down_loss_corners"] == 1
     study = {"alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
              "levels": [F.down_loss(rows), F.down_loss([row(3, 1, 0, 0), row(3, 0, 1, 0)]),
                         F.down_loss([row(3, 1, 0), row(3, 0, 1)])]}

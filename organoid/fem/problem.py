@@ -371,8 +371,8 @@ class StateStability:
       corner_directions      with contact (`corners` given): how many unstable directions
                              the barrier's corners alone make (organoid.fem.contact,
                              "Corners"): the count with the raw Hessian minus that with the
-                             corners clamped, where vertex-vertex pairs are active (else 0;
-                             "" without contact).  The verdict (stable, negative_directions)
+                             corners clamped, both orthogonal to the pattern's rotation, where
+                             vertex-vertex pairs are active (else 0; "" without contact).  The verdict (stable, negative_directions)
                              is the raw Hessian's (the discrete energy's own) unless
                              `clamped`: then the clamped one's, which does not count them.
 
@@ -498,8 +498,6 @@ class StateStability:
             stable = all(sector_stable.values())
             n = sum(counts.values())
             out["negative_directions"] = n
-            if self.corners is not None:
-                out["corner_directions"] = self._corner_directions(counts)
             if self.anti is not None:
                 out["negative_directions_antisymmetric"] = counts["antisymmetric"]
             out["stable"] = int(stable)
@@ -538,6 +536,8 @@ class StateStability:
                         out["negative_directions_antisymmetric"] = counts["antisymmetric"]
                     out["stable"] = int(counts[held] == 0 and all(
                         ok for name, ok in sector_stable.items() if name != held))
+            if self.corners is not None:
+                out["corner_directions"] = self._corner_directions(counts, key, held)
             # eigenpairs where the counts or the rotation's verdict differ from the last state's
             solve = (eigenpairs or self.eigenpairs == "every" or last is None or zero
                      or last != (raw, out["neutral_directions"]))
@@ -562,15 +562,27 @@ class StateStability:
         self._key, self._value = key, out
         return out
 
-    def _corner_directions(self, counts: dict):
+    def _corner_directions(self, counts: dict, key, held: str):
         """The unstable directions that the barrier's corners alone make (class
-        docstring): the raw counts minus the clamped ones ("" if an inertia fails).  The
-        raw count is never below the clamped one (the clamp adds a semidefinite part)."""
+        docstring): the verdict's counts minus those of the corners treated the other way,
+        both orthogonal to the pattern's rotation in the sector `held` that holds it ("" if
+        an inertia fails).  The raw count is never below the clamped one, on any subspace
+        (the clamp adds a semidefinite part)."""
         n = sum(counts.values())
         if (n == 0 and not self.clamped) or not self.corners_active():
             return 0
         try:
-            other = sum(self.corners[name].inertia().unstable for name in counts)
+            other = 0
+            for name in counts:
+                st = self.corners[name]
+                st.state_key = key
+                try:
+                    k = st.inertia().unstable
+                    if name == held and self.phase is not None and k > 0:
+                        k = self.phase.orthogonal(st)[0]
+                finally:
+                    st.state_key = None
+                other += k
         except InertiaError:
             return ""
         return other - n if self.clamped else n - other
