@@ -1330,6 +1330,56 @@ def refined_snap_text(r: dict) -> str:
             + side(r["refined"], "With the whole cortex refined once"))
 
 
+# ---- how the pattern's rotation was told apart --------------------------------------------
+ROW_FILES = ("observables.csv", "snap_descent.csv", "landing.csv", "adapt.csv")
+
+
+def rotation_rule(runs: Path) -> dict:
+    """Over every row file of every run directory: the rows that count a neutral rotation
+    (neutral_directions 1), by the rule that made them.  'exact': the row records
+    rotation_lambda, its counts are those orthogonal to the rotation (organoid.fem.problem
+    StateStability); 'alignment': an older row, whose rotation was an eigenvector of a
+    negative eigenvalue aligned with it (|cos| >= 0.9), a rule that cannot tell a rotation
+    the mesh pins from a mode mixed with it.  For the alignment rows, how many have a lowest
+    eigenvalue below -0.01 with no unstable direction left (where the two readings
+    matter), and the runs they are in."""
+    exact = alignment = 0
+    doubtful, where = 0, set()
+    for d in sorted(p for p in runs.iterdir() if p.is_dir()):
+        for name in ROW_FILES:
+            f = d / name
+            if not f.exists():
+                continue
+            for r in read_rows(f):
+                if _int(r.get("neutral_directions")) != 1:
+                    continue
+                if "rotation_lambda" in r:
+                    exact += 1
+                    continue
+                alignment += 1
+                lam = _float(r.get("lambda_min"))
+                if _int(r.get("negative_directions")) == 0 and lam is not None and lam < -0.01:
+                    doubtful += 1
+                    where.add(d.name)
+    return {"exact_rows": exact, "alignment_rows": alignment,
+            "alignment_doubtful_rows": doubtful, "alignment_doubtful_runs": sorted(where)}
+
+
+def rotation_text(r: dict) -> str:
+    text = (f"The pattern's rotation, a symmetry of the energy, is neutral: {r['exact_rows']} "
+            f"rows that count it so are judged on the directions orthogonal to it, exactly "
+            f"(rotation_lambda recorded: the inertia of the Hessian bordered by the "
+            f"rotation); {r['alignment_rows']} older rows by an eigenvector's alignment with "
+            f"it.")
+    if r["alignment_doubtful_rows"]:
+        text += (f" Of these, {r['alignment_doubtful_rows']} report no unstable direction "
+                 f"with a lowest eigenvalue below -0.01, where that rule cannot tell a "
+                 f"rotation the mesh pins from a mode mixed with it: "
+                 + ", ".join(f"`{n}`" for n in r["alignment_doubtful_runs"])
+                 + "; their \"stable\" is stable up to that rotation, not established.")
+    return text
+
+
 def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summary.csv",
             ) -> dict:
     cases = [case_findings(runs / name, runs, {"case": name, **meta})
@@ -1350,6 +1400,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "kappa_snaps": kappa_snaps(runs),
             "rank_comparison": rank_comparison(runs),
             "eigen_traces": eigen_traces(runs),
+            "rotation_rule": rotation_rule(runs),
             "comparisons": comparisons(cases)}
 
 
@@ -1501,6 +1552,7 @@ def answer_markdown(data: dict) -> str:
          "0-based data rows of the run's observables.csv.", ""]
     counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
     L += [f"Cases: {len(data['cases'])} ({counts}).", ""]
+    L += [rotation_text(data["rotation_rule"]), ""]
     groups = [("The paper's two cases", "paper"), ("The grid (coarse mesh)", "grid"),
               ("Grid points on the default mesh", "gaps"),
               ("Strain stiffening (Gent)", "stiffening"),

@@ -815,3 +815,28 @@ def test_the_two_verdicts_of_one_study_are_paired():
     assert "(the corners make 0 of 1, 1 of 1 of its unstable directions there)" in text
     assert "(unstable directions there: 1 (raw 1), 1 (raw 3))" in text
     assert F.corner_comparison([raw, other]) == []
+
+
+def test_the_rotation_rule_of_every_neutral_row(tmp_path):
+    """rotation_rule counts the rows with a neutral rotation by the rule that made them
+    (rotation_lambda recorded or not), and names the runs whose alignment rows report no
+    unstable direction with a lowest eigenvalue below -0.01."""
+    def write(path, rows):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        keys = sorted({k for r in rows for k in r})
+        with open(path, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=keys)
+            w.writeheader()
+            w.writerows(rows)
+    old = {"neutral_directions": "1", "negative_directions": "0", "lambda_min": "-0.5"}
+    write(tmp_path / "snap_a" / "observables.csv",
+          [old, {**old, "lambda_min": "-0.001"}, {**old, "negative_directions": "1"},
+           {**old, "neutral_directions": "0"}])
+    write(tmp_path / "snap_b" / "landing.csv", [{**old, "rotation_lambda": "-0.5"}])
+    write(tmp_path / "snap_c" / "snap_descent.csv", [{**old, "lambda_min": ""}])
+    r = F.rotation_rule(tmp_path)
+    assert r == {"exact_rows": 1, "alignment_rows": 4, "alignment_doubtful_rows": 1,
+                 "alignment_doubtful_runs": ["snap_a"]}
+    text = F.rotation_text(r)
+    assert "1 rows" in text and "4 older rows" in text and "`snap_a`" in text
+    assert "not established" not in F.rotation_text({**r, "alignment_doubtful_rows": 0})
