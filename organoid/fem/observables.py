@@ -556,11 +556,11 @@ class ModeAlignment:
         return abs(b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
 
     def orthogonal(self, st: Stability) -> tuple:
-        """(the unstable directions of st's Hessian orthogonal to psi, the eigenvalue psi
-        carries: (psi, psi) / s with s = (psi, H^{-1} psi)), by the exact rule of
+        """(the unstable directions of st's Hessian orthogonal to psi, psi's harmonic
+        Rayleigh quotient (psi, psi) / s with s = (psi, H^{-1} psi)), by the exact rule of
         organoid.numerics.stability ("One more constraint"): the constraint takes away one
-        unstable direction iff that eigenvalue is negative, which it is when psi is a
-        negative eigenvector, and then equals it.  (st's count, NaN) where psi vanishes
+        unstable direction iff the quotient is negative; it is psi's eigenvalue when psi
+        is an eigenvector.  (st's count, NaN) where psi vanishes
         (a radial state) or H is singular.  st's Hessian and its factor at the current
         state are reused (st.state_key)."""
         nn = self._norm2()

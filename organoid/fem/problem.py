@@ -362,11 +362,13 @@ class StateStability:
                              direction away: the counts above are those orthogonal to it
                              (PhaseMode.orthogonal, exact; a symmetry's direction is no
                              instability whatever its curvature on the mesh), else 0;
-      rotation_lambda        the eigenvalue the rotation carries, (psi, psi) / (psi,
+      rotation_lambda        the rotation's harmonic Rayleigh quotient (psi, psi) / (psi,
                              H^{-1} psi) in the sector that holds it, where that sector has
                              unstable directions (NaN elsewhere, and at a radial state):
-                             negative iff the rotation is counted neutral, equal to the
-                             rotation's eigenvalue when psi is an eigenvector;
+                             negative iff the rotation is counted neutral; the rotation's
+                             eigenvalue when psi is an eigenvector (a mix of eigenvectors
+                             of both signs brings (psi, H^{-1} psi) towards 0, and the
+                             quotient can then lie below the lowest eigenvalue);
       event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events);
       corner_directions      with contact (`corners` given): how many unstable directions
                              the barrier's corners alone make (organoid.fem.contact,
