@@ -102,3 +102,63 @@ def test_no_switch_at_a_fold_or_a_subcritical_onset(at, sector, kind):
     assert res["kind"] == kind and res["accepted"] is False
     assert res["status"] == "not_switched" and res["events"] == [] and v.destroyed
     assert math.isfinite(res["g_start"])
+
+
+def _rotation_points():
+    """Three points of a branch followed down (the counts of a half domain): stable; the
+    pattern's rotation negative and neutral; then one unstable antisymmetric direction
+    with the same inertia, the rotation no longer carrying it (rotation_lambda > 0)."""
+    nan = math.nan
+    return {
+        1: {"negative_directions": 0, "negative_directions_antisymmetric": 0,
+            "neutral_directions": 0, "rotation_lambda": nan, "g": 1.70, "s": 1.0,
+            "delta_r": 0.22},
+        2: {"negative_directions": 0, "negative_directions_antisymmetric": 0,
+            "neutral_directions": 1, "rotation_lambda": -200.0, "g": 1.69, "s": 1.1,
+            "delta_r": 0.21},
+        3: {"negative_directions": 1, "negative_directions_antisymmetric": 1,
+            "neutral_directions": 0, "rotation_lambda": 25.0, "g": 1.68, "s": 1.2,
+            "delta_r": 0.20}}
+
+
+def test_the_rotations_verdict_changing_at_a_fixed_inertia_is_a_bifurcation():
+    """Where neutral_directions changes with the inertia unchanged and no eigenvalue event
+    in the step, an eigenvalue of the Hessian orthogonal to the rotation crossed zero: a
+    bifurcation (rotation, not located) where 1 / rotation_lambda changes sign, linear in
+    s, and the loss of stability there."""
+    from organoid.drivers.branch import classify_events
+    info = _rotation_points()
+    # the rotation's own eigenvalue crossing zero in the step to point 2: an event
+    raw = [(_ev("eigenvalue_antisymmetric", 1.05, index=2), OBS, {})]
+    out = classify_events(raw, info, s_tol=TOL)
+    assert [e["type"] for e in out] == ["neutral_rotation", "bifurcation", "stability_lost"]
+    bif = out[1]
+    assert bif["rotation"] and not bif["located"] and bif["sector"] == "antisymmetric"
+    t = (1 / -200.0) / (1 / -200.0 - 1 / 25.0)
+    assert bif["location"] == "rotation_crossing"
+    assert bif["g"] == pytest.approx(1.69 - 0.01 * t) and bif["s"] == pytest.approx(1.1 + 0.1 * t)
+    assert bif["g_bracket"] == [1.69, 1.68] and out[2]["at"] == "bifurcation"
+    assert "before" not in bif and "after" not in out[2]
+
+
+def test_no_rotation_event_where_the_inertia_or_an_event_explains_the_change():
+    from organoid.drivers.branch import classify_events
+    info = _rotation_points()
+    # an eigenvalue event in the same step: that event is the crossing
+    raw = [(_ev("eigenvalue_antisymmetric", 1.05, index=2), OBS, {}),
+           (_ev("eigenvalue_antisymmetric", 1.15, index=3), OBS, {})]
+    assert not any(e.get("rotation") for e in classify_events(raw, info, s_tol=TOL))
+    # another inertia: the raw counts differ
+    info[3]["negative_directions"] = info[3]["negative_directions_antisymmetric"] = 2
+    raw = [(_ev("eigenvalue_antisymmetric", 1.05, index=2), OBS, {})]
+    assert not any(e.get("rotation") for e in classify_events(raw, info, s_tol=TOL))
+    # points judged by an eigenvector's alignment (no rotation_lambda): nothing to tell
+    info = {k: {key: v for key, v in p.items() if key != "rotation_lambda"}
+            for k, p in _rotation_points().items()}
+    assert not any(e.get("rotation") for e in classify_events(raw, info, s_tol=TOL))
+    # a point lacking the quotient: the bracket's middle
+    info = _rotation_points()
+    info[3]["rotation_lambda"] = math.nan
+    [bif] = [e for e in classify_events(raw, info, s_tol=TOL)
+             if e.get("rotation") and e["type"] == "bifurcation"]
+    assert bif["location"] == "midpoint" and bif["g"] == pytest.approx(1.685)

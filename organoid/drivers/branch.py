@@ -25,7 +25,13 @@ with g, delta_r and s:
                     bisection in s); "sector" says which (an antisymmetric one breaks the
                     symmetry about the axis: the half domain cannot follow that branch).
                     The fold's own eigenvalue (symmetric sector, located at the fold's s
-                    within the event tolerance) is the fold, not a bifurcation;
+                    within the event tolerance) is the fold, not a bifurcation.  One with
+                    "rotation" true: an eigenvalue of the Hessian orthogonal to the
+                    pattern's rotation crosses zero while no eigenvalue of the Hessian
+                    itself does (the rotation's verdict, neutral_directions, changes with
+                    the inertia unchanged, organoid.fem.problem.StateStability); it is
+                    not located: g where the rotation's (psi, H^{-1} psi) changes sign,
+                    interpolated between the bracketing points (rotation_crossing);
   stability_lost    the first fold or bifurcation where the state becomes unstable (on the
                     full disk); "at" says which;
   crease_threshold  the furrow surface stretch crosses 0.647 (creasing of a neo-Hookean
@@ -162,6 +168,7 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
     out = []
     folds = [e for e, _, _ in raw if e.type == "fold"]
     lost = False
+    pending = rotation_crossings(raw, points_info)
     for ev, obs, stab in raw:
         base = {"g": ev.lam, "delta_r": obs.delta_r, "s": ev.s, "located": bool(ev.located),
                 "negative_directions": stab.get("negative_directions"),
@@ -208,10 +215,79 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
             kind = "contact"
         else:
             kind = ev.type
-        out.append({"type": kind, **base})
-        if kind in ("fold", "bifurcation") and not lost and before == 0 and after > 0:
-            out.append({"type": "stability_lost", **base, "at": kind})
-            lost = True
+        for extra in [e for e in pending if e["s"] <= ev.s]:
+            lost = _add_event(out, extra, lost)
+            pending.remove(extra)
+        lost = _add_event(out, {"type": kind, **base}, lost, before, after)
+    for extra in pending:
+        lost = _add_event(out, extra, lost)
+    return out
+
+
+def _add_event(out: list, event: dict, lost: bool, before: int | None = None,
+               after: int | None = None) -> bool:
+    """Append the event, and the stability_lost it makes if it is the first fold or
+    bifurcation where the counts (before, after: the bracketing points'; the event's own
+    "before"/"after" if given there) go from stable to unstable; the new `lost`."""
+    before = event.pop("before", before)
+    after = event.pop("after", after)
+    out.append(event)
+    if event["type"] in ("fold", "bifurcation") and not lost and before == 0 and after > 0:
+        out.append({**event, "type": "stability_lost", "at": event["type"]})
+        return True
+    return lost
+
+
+def _held_counts(st: dict):
+    """(symmetric count, the raw count of the sector holding the pattern's rotation) of a
+    point's stability: its inertia before the rotation is told apart (None where the point
+    has no exact rotation verdict, rotation_lambda)."""
+    if "rotation_lambda" not in st or st.get("negative_directions", -1) < 0:
+        return None
+    anti = st.get("negative_directions_antisymmetric", "")
+    neutral = st.get("neutral_directions", 0)
+    if anti == "":
+        return 0, st["negative_directions"] + neutral
+    return st["negative_directions"] - anti, anti + neutral
+
+
+def rotation_crossings(raw, points_info) -> list:
+    """The bifurcations of the Hessian orthogonal to the pattern's rotation that no
+    eigenvalue event marks (module docstring, "rotation"): steps between converged points
+    whose neutral_directions differ while their inertia (_held_counts) is the same and no
+    eigenvalue event lies in the step.  There s = (psi, H^{-1} psi) changes sign with H
+    regular (organoid.numerics.stability, "One more constraint"); 1 / rotation_lambda =
+    s / (psi, psi) is continuous through it, and its root, linear in s between the two
+    points, places the event (the bracket's middle where a point lacks it)."""
+    out = []
+    for i in sorted(points_info):
+        a, b = points_info.get(i - 1), points_info[i]
+        if a is None or a.get("neutral_directions", 0) == b.get("neutral_directions", 0):
+            continue
+        ka, kb = _held_counts(a), _held_counts(b)
+        if ka is None or ka != kb or any(ev.index == i and ev.type.startswith("eigenvalue")
+                                         for ev, _, _ in raw):
+            continue
+        qa, qb = a.get("rotation_lambda", math.nan), b.get("rotation_lambda", math.nan)
+        t, how = 0.5, "midpoint"
+        if all(isinstance(q, float) and math.isfinite(q) and q != 0.0 for q in (qa, qb)) \
+                and (1.0 / qa) * (1.0 / qb) < 0:
+            t, how = (1.0 / qa) / (1.0 / qa - 1.0 / qb), "rotation_crossing"
+
+        def at(key):
+            return a[key] + t * (b[key] - a[key])
+        sector = "symmetric" if b.get("negative_directions_antisymmetric", "") == "" \
+            else "antisymmetric"
+        out.append({"type": "bifurcation", "g": at("g"), "delta_r": at("delta_r"),
+                    "s": at("s"), "located": False, "location": how,
+                    "g_bracket": [a["g"], b["g"]], "sector": sector, "rotation": True,
+                    **{k: b.get(k) for k in ("negative_directions",
+                                             "negative_directions_antisymmetric",
+                                             "neutral_directions", "lambda_min",
+                                             "m_lambda_min", "eigen_check",
+                                             "rotation_lambda", "corner_directions")
+                       if k in b},
+                    "before": a["negative_directions"], "after": b["negative_directions"]})
     return out
 
 
