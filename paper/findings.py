@@ -736,8 +736,8 @@ def down_loss(rows: list[dict]) -> dict:
     unstable state: its unstable directions and how many of them the contact barrier's
     corners alone make (corner_directions, organoid.fem.contact "Corners"; None where the
     rows do not record it, and where the state also has a neutral rotation told apart by
-    an eigenvector's alignment, rows without rotation_lambda: their corners' count was
-    taken before the rotation was told apart, so the direction they make can be the one
+    an eigenvector's alignment, rows without rotation_lambda: their corners' count is
+    taken before the rotation is told apart, so the direction they make can be the one
     counted as the rotation, which negative_directions leaves out)."""
     down = [r for r in rows if _int(r.get("branch")) == LANDED[1]]
     first = next((r for r in down[1:] if r.get("stable") == "0"), None)
@@ -1330,7 +1330,7 @@ def refined_snap_text(r: dict) -> str:
             + side(r["refined"], "With the whole cortex refined once"))
 
 
-# ---- how the pattern's rotation was told apart --------------------------------------------
+# ---- how the pattern's rotation is told apart ---------------------------------------------
 ROW_FILES = ("observables.csv", "snap_descent.csv", "landing.csv", "adapt.csv")
 
 
@@ -1338,7 +1338,7 @@ def rotation_rule(runs: Path) -> dict:
     """Over every row file of every run directory: the rows that count a neutral rotation
     (neutral_directions 1), by the rule that made them.  'exact': the row records
     rotation_lambda, its counts are those orthogonal to the rotation (organoid.fem.problem
-    StateStability); 'alignment': an older row, whose rotation was an eigenvector of a
+    StateStability); 'alignment': a row without it, whose rotation is an eigenvector of a
     negative eigenvalue aligned with it (|cos| >= 0.9), a rule that cannot tell a rotation
     the mesh pins from a mode mixed with it.  For the alignment rows, how many have a lowest
     eigenvalue below -0.01 with no unstable direction left (where the two readings
@@ -1369,8 +1369,8 @@ def rotation_text(r: dict) -> str:
     text = (f"The pattern's rotation, a symmetry of the energy, is neutral: {r['exact_rows']} "
             f"rows that count it so are judged on the directions orthogonal to it, exactly "
             f"(rotation_lambda recorded: the inertia of the Hessian bordered by the "
-            f"rotation); {r['alignment_rows']} older rows by an eigenvector's alignment with "
-            f"it.")
+            f"rotation); {r['alignment_rows']} rows without rotation_lambda by an "
+            f"eigenvector's alignment with it.")
     if r["alignment_doubtful_rows"]:
         text += (f" Of these, {r['alignment_doubtful_rows']} report no unstable direction "
                  f"with a lowest eigenvalue below -0.01, where that rule cannot tell a "

@@ -838,5 +838,5 @@ def test_the_rotation_rule_of_every_neutral_row(tmp_path):
     assert r == {"exact_rows": 1, "alignment_rows": 4, "alignment_doubtful_rows": 1,
                  "alignment_doubtful_runs": ["snap_a"]}
     text = F.rotation_text(r)
-    assert "1 rows" in text and "4 older rows" in text and "`snap_a`" in text
+    assert "1 rows" in text and "4 rows without rotation_lambda" in text and "`snap_a`" in text
     assert "not established" not in F.rotation_text({**r, "alignment_doubtful_rows": 0})
