@@ -215,22 +215,19 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
             kind = "contact"
         else:
             kind = ev.type
-        for extra in [e for e in pending if e["s"] <= ev.s]:
-            lost = _add_event(out, extra, lost)
+        for extra in [p for p in pending if p[0]["s"] <= ev.s]:
+            lost = _add_event(out, *extra, lost)
             pending.remove(extra)
-        lost = _add_event(out, {"type": kind, **base}, lost, before, after)
+        lost = _add_event(out, {"type": kind, **base}, before, after, lost)
     for extra in pending:
-        lost = _add_event(out, extra, lost)
+        lost = _add_event(out, *extra, lost)
     return out
 
 
-def _add_event(out: list, event: dict, lost: bool, before: int | None = None,
-               after: int | None = None) -> bool:
+def _add_event(out: list, event: dict, before: int, after: int, lost: bool) -> bool:
     """Append the event, and the stability_lost it makes if it is the first fold or
-    bifurcation where the counts (before, after: the bracketing points'; the event's own
-    "before"/"after" if given there) go from stable to unstable; the new `lost`."""
-    before = event.pop("before", before)
-    after = event.pop("after", after)
+    bifurcation where the counts of the bracketing points (before, after) go from stable
+    to unstable; the new `lost`."""
     out.append(event)
     if event["type"] in ("fold", "bifurcation") and not lost and before == 0 and after > 0:
         out.append({**event, "type": "stability_lost", "at": event["type"]})
@@ -252,8 +249,9 @@ def _held_counts(st: dict):
 
 
 def rotation_crossings(raw, points_info) -> list:
-    """The bifurcations of the Hessian orthogonal to the pattern's rotation that no
-    eigenvalue event marks (module docstring, "rotation"): steps between converged points
+    """[(event, before, after)]: the bifurcations of the Hessian orthogonal to the
+    pattern's rotation that no eigenvalue event marks (module docstring, "rotation"), with
+    the counts of the points bracketing each: steps between converged points
     whose neutral_directions differ while their inertia (_held_counts) is the same and no
     eigenvalue event lies in the step.  There s = (psi, H^{-1} psi) changes sign with H
     regular (organoid.numerics.stability, "One more constraint"); 1 / rotation_lambda =
@@ -278,16 +276,16 @@ def rotation_crossings(raw, points_info) -> list:
             return a[key] + t * (b[key] - a[key])
         sector = "symmetric" if b.get("negative_directions_antisymmetric", "") == "" \
             else "antisymmetric"
-        out.append({"type": "bifurcation", "g": at("g"), "delta_r": at("delta_r"),
-                    "s": at("s"), "located": False, "location": how,
-                    "g_bracket": [a["g"], b["g"]], "sector": sector, "rotation": True,
-                    **{k: b.get(k) for k in ("negative_directions",
-                                             "negative_directions_antisymmetric",
-                                             "neutral_directions", "lambda_min",
-                                             "m_lambda_min", "eigen_check",
-                                             "rotation_lambda", "corner_directions")
-                       if k in b},
-                    "before": a["negative_directions"], "after": b["negative_directions"]})
+        event = {"type": "bifurcation", "g": at("g"), "delta_r": at("delta_r"),
+                 "s": at("s"), "located": False, "location": how,
+                 "g_bracket": [a["g"], b["g"]], "sector": sector, "rotation": True,
+                 **{k: b.get(k) for k in ("negative_directions",
+                                          "negative_directions_antisymmetric",
+                                          "neutral_directions", "lambda_min",
+                                          "m_lambda_min", "eigen_check",
+                                          "rotation_lambda", "corner_directions")
+                    if k in b}}
+        out.append((event, a["negative_directions"], b["negative_directions"]))
     return out
 
 

@@ -560,13 +560,11 @@ class ModeAlignment:
         Rayleigh quotient (psi, psi) / s with s = (psi, H^{-1} psi)), by the exact rule of
         organoid.numerics.stability ("One more constraint"): the constraint takes away one
         unstable direction iff the quotient is negative; it is psi's eigenvalue when psi
-        is an eigenvector.  (st's count, NaN) where psi vanishes
-        (a radial state) or H is singular.  st's Hessian and its factor at the current
-        state are reused (st.state_key)."""
+        is an eigenvector.  (st's count, NaN) where psi vanishes (a radial state) or H is
+        singular.  st's Hessian and its factor at the current state are reused
+        (st.state_key)."""
         nn = self._norm2()
-        if nn <= 0.0:
-            return st.inertia().unstable, math.nan
-        n, s = st.unstable_orthogonal_to(self._vector(st))
+        n, s = st.unstable_orthogonal_to(self._vector(st) if nn > 0.0 else None)
         return n, (nn / s if s == s and s != 0.0 else math.nan)
 
     def destroy(self):

@@ -332,9 +332,8 @@ class PhaseMode(ModeAlignment):
 
 # When StateStability solves for eigenpairs (EIGENPAIRS): "needed" at the first state, at
 # every state whose inertia (either sector) or rotation verdict differs from the previous
-# state's (a point, or
-# a state between points the caller reports with its eigenpairs: at(between=False)), and
-# where the caller asks (event states); "every" at every state.
+# state's (a point, or a state between points the caller reports with its eigenpairs:
+# at(between=False)), and where the caller asks (event states); "every" at every state.
 EIGENPAIRS = ("needed", "every")
 
 
@@ -373,8 +372,9 @@ class StateStability:
       corner_directions      with contact (`corners` given): how many unstable directions
                              the barrier's corners alone make (organoid.fem.contact,
                              "Corners"): the count with the raw Hessian minus that with the
-                             corners clamped, both orthogonal to the pattern's rotation, where
-                             vertex-vertex pairs are active (else 0; "" without contact).  The verdict (stable, negative_directions)
+                             corners clamped, both orthogonal to the pattern's rotation,
+                             where vertex-vertex pairs are active (else 0; "" without
+                             contact).  The verdict (stable, negative_directions)
                              is the raw Hessian's (the discrete energy's own) unless
                              `clamped`: then the clamped one's, which does not count them.
 
@@ -437,11 +437,8 @@ class StateStability:
                     return known[sector]
                 except InertiaError:
                     pass   # not this Hessian's inertia: factorise it here
-            st.state_key = key
-            try:
+            with st.at_state(key):
                 known[sector] = st.inertia()
-            finally:
-                st.state_key = None
         return known[sector]
 
     def parity(self, key, sector: str = "symmetric", pivots=None) -> float:
@@ -523,12 +520,8 @@ class StateStability:
             # an unstable direction away, the direction is the rotation's, neutral.
             held = "antisymmetric" if self.anti is not None else "symmetric"
             if self.phase is not None and counts[held] > 0:
-                st = self._sector(held)
-                st.state_key = key
-                try:
+                with self._sector(held).at_state(key) as st:
                     rest, out["rotation_lambda"] = self.phase.orthogonal(st)
-                finally:
-                    st.state_key = None
                 if rest < counts[held]:
                     out["neutral_directions"] = 1
                     counts[held] = rest
@@ -576,14 +569,10 @@ class StateStability:
         try:
             other = 0
             for name in counts:
-                st = self.corners[name]
-                st.state_key = key
-                try:
+                with self.corners[name].at_state(key) as st:
                     k = st.inertia().unstable
                     if name == held and self.phase is not None and k > 0:
                         k = self.phase.orthogonal(st)[0]
-                finally:
-                    st.state_key = None
                 other += k
         except InertiaError:
             return ""
@@ -677,11 +666,8 @@ class StateStability:
         eigenvalue when the inertia says some are missing (Stability.lowest); the Hessian
         of the state `key` assembled for its inertia is reused.  A solve that converges
         only some pairs gives those: the row then has the lowest found, eigen_check 0."""
-        st.state_key = key
-        try:
+        with st.at_state(key):
             return st.lowest(n, partial=True)
-        finally:
-            st.state_key = None
 
     def destroy(self):
         for _, st in self.sectors():

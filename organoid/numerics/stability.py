@@ -49,6 +49,7 @@ an eigenvector, and its sign is that of the eigenvalue p's direction carries awa
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import ufl
@@ -211,6 +212,15 @@ class Stability:
         self._start_count = -1
         self._kept = None            # the pairs of a sliced `lowest` (eigenvectors)
         self._factored = None        # (_h_count, Inertia) of the factor of H in _ksp
+
+    @contextmanager
+    def at_state(self, key):
+        """`state_key` set to `key` inside the block (module docstring), None after it."""
+        self.state_key = key
+        try:
+            yield self
+        finally:
+            self.state_key = None
 
     def hessian(self) -> PETSc.Mat:
         """The Hessian assembled at the current w (Dirichlet rows/columns: identity); with
@@ -387,14 +397,15 @@ class Stability:
     def unstable_orthogonal_to(self, b) -> tuple:
         """(unstable directions x with b^T x = 0, s = b^T H^{-1} b) at the current state
         (module docstring, "One more constraint"); b: a Vec of w's space, 0 on the
-        Dirichlet rows and the multipliers.  The factor of H made by `inertia` is reused
-        while H is unchanged.  A singular H (a zero pivot) gives (its unstable count, NaN):
-        no s to read.  InertiaError if the factorisation or the solve fails."""
+        Dirichlet rows and the multipliers, or None: no constraint.  The factor of H made
+        by `inertia` is reused while H is unchanged.  No b, or a singular H (a zero pivot),
+        gives (the unstable count, NaN): no s to read.  InertiaError if the factorisation
+        or the solve fails."""
         self.hessian()
         if self._factored is None or self._factored[0] != self._h_count:
             self.inertia()
         ine = self._factored[1]
-        if ine.zero > 0:
+        if b is None or ine.zero > 0:
             return ine.unstable, math.nan
         y = b.duplicate()
         try:
