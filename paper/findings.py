@@ -645,6 +645,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                            **_landed_ends(a),
                            "g_down": loop.get("g_down"), "width": loop.get("width"),
                            "g_stable_to": loop.get("g_stable_to"),
+                           "g_unstable_at": loop.get("g_unstable_at"),
                            "g_radial": loop.get("g_radial"),
                            "down_status": loop.get("down_status"),
                            "dhat": (lv.get("contact_barrier") or {}).get("dhat"),
@@ -1628,6 +1629,12 @@ def answer_markdown(data: dict) -> str:
                          f"landed state, followed down in g, loses stability at g = "
                          f"{_n(h['g_down'])}: a hysteresis loop of width {_n(h['width'])} "
                          "in g.")
+            elif h.get("g_unstable_at") is not None:
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+                         "landed state, followed down in g, is stable to g = "
+                         f"{_n(h['g_stable_to'])} and unstable at its next state, g = "
+                         f"{_n(h['g_unstable_at'])}, with no event located between: the "
+                         "loop's lower end lies in that bracket.")
             elif h.get("g_stable_to") is not None:
                 L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
                          "landed state, followed down in g, stays stable to g = "
@@ -1811,7 +1818,12 @@ def landing_text(c: dict) -> str:
             f"{seq('width')} (increments {incs('increments_width')}{fit_down})"
             + "".join(f"; on level {v['level']} the branch followed down ended "
                       f"({v['down_status']}) at g = {_n(v['g_stable_to'])}, stable to there"
-                      for v in lv if v["g_down"] is None and v["g_stable_to"] is not None)
+                      for v in lv if v["g_down"] is None and v["g_stable_to"] is not None
+                      and v.get("g_unstable_at") is None)
+            + "".join(f"; on level {v['level']} the branch followed down is stable to g = "
+                      f"{_n(v['g_stable_to'])} and unstable at its next state, g = "
+                      f"{_n(v['g_unstable_at'])}, no event located between"
+                      for v in lv if v["g_down"] is None and v.get("g_unstable_at") is not None)
             + "".join(f"; on level {v['level']} the branch followed down stays stable back "
                       f"to the radial state at g = {_n(v['g_radial'])} (no loop: the landed "
                       "state lies on the wrinkle grown from the onset continuously)"

@@ -46,6 +46,28 @@ def test_the_hysteresis_loop_of_a_landed_branch_followed_down():
     assert radial["g_down"] is None and radial["width"] is None
     bound = hysteresis(down(g_range=(1.75, 1.9)), 1.9, 0.25)
     assert bound["g_down"] is None and bound["g_stable_to"] == 1.75
+    assert bound["g_unstable_at"] is None
+
+
+def test_a_branch_ending_unstable_without_an_event_is_not_read_as_stable_there():
+    """A landed branch followed down whose last states are unstable with no event marking
+    it: the bound is its leading stable stretch's end, and the first unstable state brackets
+    the loop's end with it; the branch's g range alone would call it stable to 1.75."""
+    from organoid.drivers.branch import stable_stretch
+    from organoid.drivers.snap import hysteresis
+    pts = {0: {"g": 1.9, "negative_directions": 0}, 1: {"g": 1.85, "negative_directions": 0},
+           2: {"g": 1.8, "negative_directions": 1}, 3: {"g": 1.75, "negative_directions": 2}}
+    stretch = stable_stretch(pts)
+    assert stretch == {"g_last": 1.85, "g_unstable": 1.8}
+    loop = hysteresis({"events": [], "g_range": [1.75, 1.9], "status": "completed",
+                       "stable_stretch": stretch}, 1.9, 0.25)
+    assert loop["g_down"] is None and loop["width"] is None
+    assert loop["g_stable_to"] == 1.85 and loop["g_unstable_at"] == 1.8
+    # stable throughout: the bound is the run's end, nothing unstable brackets it
+    pts = {i: {"g": 1.9 - 0.05 * i, "negative_directions": 0} for i in range(4)}
+    assert stable_stretch(pts) == {"g_last": 1.75, "g_unstable": None}
+    # no verdict at the first state (stability off): no stretch
+    assert stable_stretch({0: {"g": 1.9}}) is None and stable_stretch({}) is None
 
 
 def test_after_snap_needs_arclength_with_stability():

@@ -94,6 +94,12 @@ def test_sector_spectrum_below_threshold(radial_ball):
                 # the rotation is near zero on the scale of the spectrum (l = 2), the
                 # next eigenvalue positive (m = 1: the translation held at the centre)
                 assert abs(lams[0]) < 1e-2 * l2.eigenvalue and lams[1] > 0
+                # the exact rule: psi is (almost) that eigenvector, so its harmonic
+                # Rayleigh quotient is its eigenvalue, and the constraint takes a direction
+                # away exactly where that eigenvalue is negative
+                rest, q = rot.orthogonal(st)
+                assert q == pytest.approx(lams[0], rel=0.05)
+                assert rest == st.inertia().unstable - (1 if lams[0] < 0 else 0)
                 for _, x in vecs:
                     x.destroy()
         finally:

@@ -536,8 +536,26 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
             lost = next((e for e in events if e["type"] == "stability_lost"), None)
             pre_loss.at = "bifurcation" if lost is None else lost["at"]
             pre_loss.sector = None if lost is None else lost.get("sector", "symmetric")
-    branch.data.update(events=events, pre_loss=pre_loss, profiles=profiles)
+    branch.data.update(events=events, pre_loss=pre_loss, profiles=profiles,
+                       stable_stretch=stable_stretch(points_info))
     return branch
+
+
+def stable_stretch(points_info) -> dict | None:
+    """The run's leading stable stretch from its points' counts (points_info: {index:
+    {g, negative_directions}}): {g_last: g of its last stable state, g_unstable: g of the
+    first state past it that is not stable (None: the run ends inside it)}; None if the
+    run's first state is not stable or has no verdict.  An end no event marks is bracketed
+    by these two."""
+    idx = sorted(points_info)
+    if not idx or points_info[idx[0]].get("negative_directions", -1) != 0:
+        return None
+    last = idx[0]
+    for i in idx[1:]:
+        if points_info[i].get("negative_directions", -1) != 0:
+            return {"g_last": points_info[last]["g"], "g_unstable": points_info[i]["g"]}
+        last = i
+    return {"g_last": points_info[last]["g"], "g_unstable": None}
 
 
 class PreLoss(tuple):

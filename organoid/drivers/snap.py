@@ -13,6 +13,7 @@ state (stable, negative_directions, delta_r, energy, m_dominant, sulci), the two
 branches (status, events, g_range) and the hysteresis loop {g_up: g_snap, g_down: where the
 landed branch loses stability going down (None: not within the run), width, g_stable_to: the
 lowest g the landed branch was followed to without losing stability (when g_down is None),
+g_unstable_at: the first state past it not stable where no event marks the end (else None),
 g_radial: where it passes through the radial state instead (no loop), down_status}.
 The descent's steps (not equilibria) go to OUT/snap_descent.csv, never into
 observables.csv.
@@ -164,7 +165,8 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
                     "branch": branch_id, "status": br.status, "message": br.message,
                     "events": br.data.get("events", []),
                     "kinks": [list(k) for k in br.data.get("kinks", [])],
-                    "g_range": [min(lams), max(lams)] if lams else None}
+                    "g_range": [min(lams), max(lams)] if lams else None,
+                    "stable_stretch": br.data.get("stable_stretch")}
     finally:
         landed.destroy()
         recorder.branch = 0
@@ -176,16 +178,24 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
     """The loop of a landed state (at g_snap, delta_r) from its branch followed down: g_down
     where it loses stability or folds (the organoid jumps there), width g_snap - g_down;
     without either, g_stable_to, the lowest g it was followed to stable (a bound of the
-    loop, not its end); g_radial where it passes through the radial state instead (no
-    loop: RADIAL_FRACTION)."""
+    loop, not its end; from the branch's leading stable stretch when it records one, so
+    that a branch ending on unstable states no event marks is not read as stable there),
+    and g_unstable_at, the first state past that stretch not stable (None: the run ended
+    stable), between which the unmarked end lies; g_radial where it passes through the
+    radial state instead (no loop: RADIAL_FRACTION)."""
     end = next((e for e in down["events"] if e["type"] in ("stability_lost", "fold")), None)
     radial = end is not None and end["type"] == "fold" and \
         abs(end["delta_r"]) < RADIAL_FRACTION * abs(delta_r)
     g_down = None if end is None or radial else end["g"]
+    stretch = down.get("stable_stretch")
+    bound = unstable = None
+    if end is None and stretch is not None:
+        bound, unstable = stretch["g_last"], stretch["g_unstable"]
+    elif end is None and down["g_range"] and "stable_stretch" not in down:
+        bound = down["g_range"][0]
     return {"g_up": g_snap, "g_down": g_down,
             "width": None if g_down is None else g_snap - g_down,
-            "g_stable_to": None if end is not None or not down["g_range"]
-            else down["g_range"][0],
+            "g_stable_to": bound, "g_unstable_at": unstable,
             "g_radial": end["g"] if radial else None,
             "down_status": down["status"]}
 

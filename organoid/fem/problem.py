@@ -591,27 +591,37 @@ class StateStability:
         docs/theory/sphere.md): the axisymmetric count, the non-axisymmetric total (each
         sector m >= 1 counted twice, its cos and sin polarisations), the orders with
         unstable directions, the per-sector counts, and the lowest eigenvalue over all
-        sectors.  A sector's rigid rotation among its negative eigenvalues is neutral."""
+        sectors.  A sector's rigid rotation is neutral: its count is that orthogonal to
+        the rotation, exactly (ModeAlignment.orthogonal, from the factor of its inertia,
+        before the eigen-solve's shifted one), and where the rotation takes a direction
+        away the sector's lowest eigenvalue leaves out that of the negative eigenvector
+        most aligned with it.  rotation_lambda: the lowest harmonic Rayleigh quotient of
+        the rotations of sectors with unstable directions (negative iff one is neutral)."""
         axi = out["negative_directions"]
         total, orders, per, neutral, check = 0, [], [], 0, True
-        lows = []
+        lows, quotients = [], []
         for name, st, mult, rot in self.fourier:
-            k, z = fourier[name]
-            if solve or (rot is not None and k > 0):
-                lw = self._lowest(st, k, key)
+            raw, z = fourier[name]
+            k, turned = raw, False
+            if rot is not None and raw > 0:
+                with st.at_state(key):
+                    rest, q = rot.orthogonal(st)
+                quotients.append(q)
+                if rest < raw:
+                    k, turned = rest, True
+                    neutral += mult
+            if solve or turned:
+                lw = self._lowest(st, raw, key)
                 check = check and lw.check
                 pairs = list(lw.spectrum.pairs)
-                if rot is not None and k > 0:
-                    aligned = None   # the rotation's eigenvalue, if negative
-                    for ev, x in st.eigenvectors():
-                        if (ev < 0 and aligned is None
-                                and rot.alignment(st, x) >= PhaseMode.ALIGNED):
-                            aligned = ev
+                if turned:
+                    vecs = st.eigenvectors()
+                    aligned = max(((rot.alignment(st, x), ev) for ev, x in vecs if ev < 0),
+                                  default=None)
+                    for _, x in vecs:
                         x.destroy()
                     if aligned is not None:
-                        k -= 1
-                        neutral += mult
-                        pairs = [p for p in pairs if abs(p.eigenvalue - aligned)
+                        pairs = [p for p in pairs if abs(p.eigenvalue - aligned[1])
                                  > 1e-12 * (1 + abs(p.eigenvalue))]
                 if solve and pairs:
                     lows.append((name, min(pairs, key=lambda p: p.eigenvalue)))
@@ -627,6 +637,9 @@ class StateStability:
         out["unstable_orders"] = " ".join(orders)
         out["sector_negative_directions"] = " ".join(per)
         out["neutral_directions"] = out.get("neutral_directions", 0) + neutral
+        finite = [q for q in quotients if q == q]
+        if finite:
+            out["rotation_lambda"] = min(finite)
         out["event_nonaxisymmetric"] = 1.0 if sum(v[0] for v in fourier.values()) % 2 == 0 \
             else -1.0
         out["lambda_min_sector"] = "axisymmetric" if out["lambda_min_sector"] == "symmetric" \
