@@ -301,9 +301,11 @@ SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
 # ends after the stable stretch in contact, before the snap
 # At alpha_R = 0.8 the wrinkle loses its stability in the antisymmetric sector, a direction
 # the half disk cannot follow: those snaps run on the full disk
-# At (0.9, 0) the landed state is also carried onto meshes refined twice around its
-# furrows (OUT/landing.json: its mesh convergence)
-SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-landed", "2"],
+# At (0.9, 0) the landed state is also carried onto meshes refined around its furrows
+# (OUT/landing.json: its mesh convergence): three times on the default mesh, where the
+# windows keep the third level near 200k dofs (the whole cortex's second has 700k), twice
+# on the coarse one
+SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-landed", "3"],
               "snap_aR0.9_ag0_coarse": ["--refine-landed", "2"],
               "snap_aR0.8_ag0_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0.5_coarse": ["--domain", "disk"],
