@@ -1,5 +1,9 @@
 """Benchmark of the FE stability solver: one eigen-solve and one full FE threshold on the
 default polar mesh with the default element (target: one threshold <= 60 s on 2 cores).
+Also the cost of the rotation's exact rule (organoid.numerics.stability, "One more
+constraint"): the back-solve with the inertia's LDL^T factor that counts the unstable
+directions orthogonal to one vector, against the factorisation itself (the vector here is
+a random one: the cost does not depend on it).
 
     PYTHONPATH=. /usr/bin/python3 benchmarks/stability.py [--alpha-R 0.9 --alpha-gamma 0.5]
     PYTHONPATH=. mpirun -n 2 /usr/bin/python3 benchmarks/stability.py
@@ -27,6 +31,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from mpi4py import MPI
 
+    import dolfinx.fem.petsc as fem_petsc
+
     from organoid.fem.spaces import DEFAULT_ELEMENT
     from organoid.drivers.radial import fe_threshold, make_problem
     from organoid.params import Params
@@ -50,6 +56,19 @@ def main(argv=None):
     t0 = time.perf_counter()
     problem.inertia()
     t_inertia = time.perf_counter() - t0
+    # the verdict's way: the state marked, so that the count reuses its Hessian and factor
+    st = problem.stability
+    with st.at_state("benchmark"):
+        b = st.hessian().createVecRight()
+        b.setRandom()
+        fem_petsc.set_bc(b, st.bcs, scale=0.0)
+        t0 = time.perf_counter()
+        st.inertia()
+        t_factor = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        st.unstable_orthogonal_to(b)
+        t_orth = time.perf_counter() - t0
+    b.destroy()
     t0 = time.perf_counter()
     fe = fe_threshold(problem, th.g_cr, stroh=th)
     t_thr = time.perf_counter() - t0
@@ -58,7 +77,7 @@ def main(argv=None):
     res = {"alpha_R": params.alpha_R, "alpha_gamma": params.alpha_gamma, "element": element,
            "resolution": args.resolution, "ranks": comm.size, "n_dofs": fe.n_dofs,
            "setup_s": t_setup, "newton_polish_s": t_newton, "eigen_solve_s": t_eig,
-           "inertia_s": t_inertia, "threshold_s": t_thr, "evaluations": fe.evaluations,
+           "inertia_s": t_inertia, "factor_s": t_factor, "orthogonal_s": t_orth, "threshold_s": t_thr, "evaluations": fe.evaluations,
            "g_cr_fe": fe.g_cr, "g_cr_stroh": th.g_cr, "rel_diff": fe.rel_diff,
            "target_threshold_s": TARGET_THRESHOLD_S, "pass": ok}
     if comm.rank == 0:
@@ -71,6 +90,8 @@ def main(argv=None):
             print(f"  Newton polish of the radial state  {t_newton:7.2f} s")
             print(f"  one eigen-solve (SLEPc, nev=6)     {t_eig:7.2f} s")
             print(f"  one inertia (MUMPS LDL^T)          {t_inertia:7.2f} s")
+            print(f"  the count orthogonal to a vector   {t_orth:7.3f} s   "
+                  f"(one back-solve with the inertia's factor, made in {t_factor:.3f} s)")
             print(f"  one FE threshold ({fe.evaluations:2d} solves)      {t_thr:7.2f} s   "
                   f"g_cr_fe = {fe.g_cr:.6f} (Stroh {th.g_cr:.6f}, rel {fe.rel_diff:+.2e})")
             print(f"{'PASS' if ok else 'FAIL'}: one FE threshold {t_thr:.1f} s "

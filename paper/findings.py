@@ -1524,7 +1524,8 @@ def case_sentence(c: dict) -> str:
                 f"{len(c['below_g_c'])} segment(s), down to g = {low['g'][0]:.5f} (branch "
                 f"{low['branch']}, rows {low['rows'][0]}-{low['rows'][1]})")
     if c.get("eigen_check_failures"):
-        txt += (f"; {c['eigen_check_failures']} states with eigen_check 0 (the negative "
+        n = c["eigen_check_failures"]
+        txt += (f"; {n} state{'' if n == 1 else 's'} with eigen_check 0 (the negative "
                 "eigenvalues found are not as many as the inertia counts)")
     interp = [e for e in c["events"] if e["interpolated"]]
     if interp:
