@@ -45,92 +45,98 @@ def add_arguments(p):
     add_fe_options(p)
     add_domain_option(p)
     add_model_options(p)
-    p.add_argument("--xdmf-every", type=int, default=0,
-                   help="write XDMF fields every k converged steps (0: only at the end, "
-                        "-1: never)")
-    p.add_argument("--save-states", action="store_true",
-                   help="write the state of every row (OUT/states/row_NNNNN.npy), to start "
-                        "`organoid relax --from OUT --row N` from it")
-    p.add_argument("--land", type=float, nargs="*", default=(),
-                   help="g values the continuation must land on exactly")
-    p.add_argument("--dg-max", type=float, help="largest continuation step")
-    p.add_argument("--newton-max-it", type=int, default=25,
-                   help="Newton iterations of a solve at fixed g (a natural-continuation "
-                        "step takes at most 12 of them: a step that needs more is halved)")
-    p.add_argument("--newton-rtol", type=float, default=1e-10)
-    p.add_argument("--newton-atol", type=float, default=1e-10)
-    p.add_argument("--newton-linesearch", default="basic", choices=LINESEARCHES,
-                   help="SNES line search: basic (full steps, as the paper) | bt | l2 | cp"
-                   ).noun = "line search"
-    p.add_argument("--continuation", default="arclength", choices=CONTINUATIONS,
-                   help="arclength (default: natural continuation up the imperfect branch, "
-                        "then pseudo-arclength through folds) or natural (in g, as the "
-                        "paper: stops at the first fold)").noun = "continuation"
-    p.add_argument("--stop-delta-r", type=float,
-                   help="arclength: stop once delta_r reaches this value")
-    p.add_argument("--max-steps", type=int,
-                   help=f"arclength: largest number of steps (default {MAX_STEPS})")
-    p.add_argument("--switch", action="store_true",
-                   help="arclength: start on the bifurcated branch at the FE critical point "
-                        "of the radial path, along the critical eigenvector (no "
-                        "imperfection)")
-    p.add_argument("--contact", default="none", choices=CONTACT_MODES,
-                   help="none: record contact of the free boundary and stop; symmetry: "
-                        "penalty contact of the furrow on the symmetry axis with its mirror "
-                        "image (the run goes on); full: detect any self-contact and stop; "
-                        "ipc: frictionless self-contact of the whole free boundary (the IPC "
-                        "Toolkit's barrier in the energy; the run goes on) "
-                        "(default: none)").noun = "contact"
-    p.add_argument("--after-snap", action="store_true",
-                   help="arclength: where the branch loses stability, minimise the energy "
-                        "just past it (the state the organoid snaps to) and follow that "
-                        "state both ways in g (branches 2 and 3 of observables.csv; "
-                        "OUT/snap_descent.csv the descent; run.json after_snap: the landed "
-                        "state and the hysteresis loop)")
-    add_contact_parameters(p)
-    p.add_argument("--sectors", type=int, metavar="M",
-                   help="--geometry sphere: the stability of every state in the Fourier "
-                        "sectors m = 1..M about the axis and the torsion besides the "
-                        "axisymmetric one (default 2 l_cr + 2; 0: within axisymmetric "
-                        "perturbations only)")
-    p.add_argument("--no-stability", action="store_true",
-                   help="skip the Hessian inertia and eigenvalues at every state")
-    p.add_argument("--eigenpairs", default="needed", choices=EIGENPAIRS,
-                   help="where the lowest eigenpairs are computed: needed (the first state, "
-                        "where the inertia changes, at eigenvalue, fold and contact events; "
-                        "the inertia at every state) or every state (default: needed)")
-    p.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
-                   help="refine the cortex within DEPTH (fraction of its thickness) of the "
-                        "free boundary LEVELS times (local refinement where furrows form)")
-    p.add_argument("--refine-furrows", type=int, metavar="LEVELS",
-                   help="arclength: then carry the branch onto meshes refined LEVELS times "
-                        "(1-4) around its furrows, once more at every level, and follow it "
-                        "again from --refine-at on each (OUT/adapt.csv, OUT/adapt.json: the "
-                        "events of every level, i.e. their mesh convergence)")
-    p.add_argument("--refine-at", type=float,
-                   help="--refine-furrows: the delta_r of the wrinkle branch at which the "
-                        "state is carried onto the refined mesh (default "
-                        f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
-    p.add_argument("--refine-landed", type=int, metavar="LEVELS",
-                   help="--after-snap: then carry the landed state onto meshes refined "
-                        "LEVELS times (1-4) around its furrows, once more at every level, and "
-                        "relax and follow it again at the same g_snap on each "
-                        "(OUT/landing.csv, OUT/landing.json: the landed state and its "
-                        "hysteresis loop per level, i.e. their mesh convergence)")
-    p.add_argument("--refine-landed-where", choices=LANDING_WHERE,
-                   help="--refine-landed: refine in windows around the furrows (default) or "
-                        "in the whole cortex, which prefers no furrow")
-    p.add_argument("--refine-landed-dhat", choices=LANDING_DHAT,
-                   help="--refine-landed with --contact ipc: the barrier distance of the "
-                        "refined levels, each mesh's own (mesh, the default: dhat shrinks "
-                        "with the cells) or the run's (run: dhat and kappa of level 0 kept, so "
-                        "that the levels differ in the mesh only)")
-    p.add_argument("--resume-landed", action="store_true",
-                   help="--refine-landed: go on from the landed levels of the same study in "
-                        "--out (interrupted, or asked for fewer levels) instead of running "
-                        "them again; their landed states are saved there, per rank, so that "
-                        "it resumes on as many MPI ranks as it ran on")
-    p.add_argument("--no-progress", action="store_true", help="no status line or log")
+    # the run's own options, grouped as --help shows them
+    out = p.add_argument_group("output")
+    cont = p.add_argument_group("continuation and Newton")
+    contact = p.add_argument_group("contact of the free boundary")
+    stab = p.add_argument_group("stability of every state")
+    snap = p.add_argument_group("after the snap, and refined meshes")
+    out.add_argument("--xdmf-every", type=int, default=0,
+                     help="write XDMF fields every k converged steps (0: only at the end, "
+                          "-1: never)")
+    out.add_argument("--save-states", action="store_true",
+                     help="write the state of every row (OUT/states/row_NNNNN.npy), to start "
+                          "`organoid relax --from OUT --row N` from it")
+    cont.add_argument("--land", type=float, nargs="*", default=(),
+                      help="g values the continuation must land on exactly")
+    cont.add_argument("--dg-max", type=float, help="largest continuation step")
+    cont.add_argument("--newton-max-it", type=int, default=25,
+                      help="Newton iterations of a solve at fixed g (a natural-continuation "
+                           "step takes at most 12 of them: a step that needs more is halved)")
+    cont.add_argument("--newton-rtol", type=float, default=1e-10)
+    cont.add_argument("--newton-atol", type=float, default=1e-10)
+    cont.add_argument("--newton-linesearch", default="basic", choices=LINESEARCHES,
+                      help="SNES line search: basic (full steps, as the paper) | bt | l2 | cp"
+                      ).noun = "line search"
+    cont.add_argument("--continuation", default="arclength", choices=CONTINUATIONS,
+                      help="arclength (default: natural continuation up the imperfect branch, "
+                           "then pseudo-arclength through folds) or natural (in g, as the "
+                           "paper: stops at the first fold)").noun = "continuation"
+    cont.add_argument("--stop-delta-r", type=float,
+                      help="arclength: stop once delta_r reaches this value")
+    cont.add_argument("--max-steps", type=int,
+                      help=f"arclength: largest number of steps (default {MAX_STEPS})")
+    cont.add_argument("--switch", action="store_true",
+                      help="arclength: start on the bifurcated branch at the FE critical point "
+                           "of the radial path, along the critical eigenvector (no "
+                           "imperfection)")
+    contact.add_argument("--contact", default="none", choices=CONTACT_MODES,
+                         help="none: record contact of the free boundary and stop; symmetry: "
+                              "penalty contact of the furrow on the symmetry axis with its mirror "
+                              "image (the run goes on); full: detect any self-contact and stop; "
+                              "ipc: frictionless self-contact of the whole free boundary (the IPC "
+                              "Toolkit's barrier in the energy; the run goes on) "
+                              "(default: none)").noun = "contact"
+    snap.add_argument("--after-snap", action="store_true",
+                      help="arclength: where the branch loses stability, minimise the energy "
+                           "just past it (the state the organoid snaps to) and follow that "
+                           "state both ways in g (branches 2 and 3 of observables.csv; "
+                           "OUT/snap_descent.csv the descent; run.json after_snap: the landed "
+                           "state and the hysteresis loop)")
+    add_contact_parameters(contact)
+    stab.add_argument("--sectors", type=int, metavar="M",
+                      help="--geometry sphere: the stability of every state in the Fourier "
+                           "sectors m = 1..M about the axis and the torsion besides the "
+                           "axisymmetric one (default 2 l_cr + 2; 0: within axisymmetric "
+                           "perturbations only)")
+    stab.add_argument("--no-stability", action="store_true",
+                      help="skip the Hessian inertia and eigenvalues at every state")
+    stab.add_argument("--eigenpairs", default="needed", choices=EIGENPAIRS,
+                      help="where the lowest eigenpairs are computed: needed (the first state, "
+                           "where the inertia changes, at eigenvalue, fold and contact events; "
+                           "the inertia at every state) or every state (default: needed)")
+    snap.add_argument("--refine-surface", type=float, nargs=2, metavar=("DEPTH", "LEVELS"),
+                      help="refine the cortex within DEPTH (fraction of its thickness) of the "
+                           "free boundary LEVELS times (local refinement where furrows form)")
+    snap.add_argument("--refine-furrows", type=int, metavar="LEVELS",
+                      help="arclength: then carry the branch onto meshes refined LEVELS times "
+                           "(1-4) around its furrows, once more at every level, and follow it "
+                           "again from --refine-at on each (OUT/adapt.csv, OUT/adapt.json: the "
+                           "events of every level, i.e. their mesh convergence)")
+    snap.add_argument("--refine-at", type=float,
+                      help="--refine-furrows: the delta_r of the wrinkle branch at which the "
+                           "state is carried onto the refined mesh (default "
+                           f"{AdaptOptions.restart_delta_r:g}; before the loss of stability)")
+    snap.add_argument("--refine-landed", type=int, metavar="LEVELS",
+                      help="--after-snap: then carry the landed state onto meshes refined "
+                           "LEVELS times (1-4) around its furrows, once more at every level, and "
+                           "relax and follow it again at the same g_snap on each "
+                           "(OUT/landing.csv, OUT/landing.json: the landed state and its "
+                           "hysteresis loop per level, i.e. their mesh convergence)")
+    snap.add_argument("--refine-landed-where", choices=LANDING_WHERE,
+                      help="--refine-landed: refine in windows around the furrows (default) or "
+                           "in the whole cortex, which prefers no furrow")
+    snap.add_argument("--refine-landed-dhat", choices=LANDING_DHAT,
+                      help="--refine-landed with --contact ipc: the barrier distance of the "
+                           "refined levels, each mesh's own (mesh, the default: dhat shrinks "
+                           "with the cells) or the run's (run: dhat and kappa of level 0 kept, so "
+                           "that the levels differ in the mesh only)")
+    snap.add_argument("--resume-landed", action="store_true",
+                      help="--refine-landed: go on from the landed levels of the same study in "
+                           "--out (interrupted, or asked for fewer levels) instead of running "
+                           "them again; their landed states are saved there, per rank, so that "
+                           "it resumes on as many MPI ranks as it ran on")
+    out.add_argument("--no-progress", action="store_true", help="no status line or log")
     add_run_dir_options(p)
 
 
@@ -144,7 +150,8 @@ FLAGS = {
     "continuation.method": "--continuation", "continuation.landings": "--land",
     "continuation.max_steps": "--max-steps", "continuation.stop_delta_r": "--stop-delta-r",
     "continuation.switch": "--switch", "study.imperfection": "--imperfection",
-    "study.perturb": "--perturb", "study.defect_width": "--defect-width", "study.contact": "--contact",
+    "study.perturb": "--perturb", "study.defect_width": "--defect-width",
+    "study.contact": "--contact",
     "study.after_snap": "--after-snap",
     "study.contact_dhat": "--contact-dhat", "study.contact_kappa": "--contact-kappa",
     "study.contact_corners": "--contact-corners",
