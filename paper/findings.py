@@ -1336,42 +1336,65 @@ ROW_FILES = ("observables.csv", "snap_descent.csv", "landing.csv", "adapt.csv")
 
 
 def rotation_rule(runs: Path) -> dict:
-    """Over every row file of every run directory: the rows that count a neutral rotation
-    (neutral_directions 1), by the rule that made them.  'exact': the row records
-    rotation_lambda, its counts are those orthogonal to the rotation (organoid.fem.problem
-    StateStability); 'alignment': a row without it, whose rotation is an eigenvector of a
-    negative eigenvalue aligned with it (|cos| >= 0.9), a rule that cannot tell a rotation
-    the mesh pins from a mode mixed with it.  For the alignment rows, how many have a lowest
-    eigenvalue below -0.01 with no unstable direction left (where the two readings
-    matter), and the runs they are in."""
-    exact = alignment = 0
-    doubtful, where = 0, set()
+    """Over every row file of every run directory, the rows by the rule that judged the
+    pattern's rotation (organoid.fem.observables ModeAlignment.neutral).
+    'both': the row records rotation_alignment; its rotation is neutral only where the
+    constraint orthogonal to it takes a direction away and a negative eigenvector is
+    aligned with it.  'kept' counts those rows where the constraint would take one away
+    but no eigenvector is the rotation, so the direction stays unstable.
+    'exact': rotation_lambda without rotation_alignment, the constraint alone.  It absorbs
+    a genuine mode mixed with a rotation the mesh pins; the runs are named.
+    'alignment': neither, an eigenvector's alignment alone (|cos| >= 0.9).  It cannot tell
+    a rotation the mesh pins from a mode mixed with it.  For these rows, how many have a
+    lowest eigenvalue below -0.01 with no unstable direction left, and their runs.
+    Every class but 'kept' counts the rows that count a neutral rotation
+    (neutral_directions 1)."""
+    from organoid.fem.observables import ModeAlignment
+    both = kept = exact = alignment = doubtful = 0
+    exact_runs, where = set(), set()
     for d in sorted(p for p in runs.iterdir() if p.is_dir()):
         for name in ROW_FILES:
             f = d / name
             if not f.exists():
                 continue
             for r in read_rows(f):
+                cos = _float(r.get("rotation_alignment"))
+                if cos is not None and cos < ModeAlignment.ALIGNED:
+                    kept += 1
                 if _int(r.get("neutral_directions")) != 1:
                     continue
-                if "rotation_lambda" in r:
+                if "rotation_alignment" in r:
+                    both += 1
+                elif "rotation_lambda" in r:
                     exact += 1
-                    continue
-                alignment += 1
-                lam = _float(r.get("lambda_min"))
-                if _int(r.get("negative_directions")) == 0 and lam is not None and lam < -0.01:
-                    doubtful += 1
-                    where.add(d.name)
-    return {"exact_rows": exact, "alignment_rows": alignment,
+                    exact_runs.add(d.name)
+                else:
+                    alignment += 1
+                    lam = _float(r.get("lambda_min"))
+                    if _int(r.get("negative_directions")) == 0 and lam is not None \
+                            and lam < -0.01:
+                        doubtful += 1
+                        where.add(d.name)
+    return {"both_rows": both, "kept_rows": kept, "exact_rows": exact,
+            "exact_runs": sorted(exact_runs), "alignment_rows": alignment,
             "alignment_doubtful_rows": doubtful, "alignment_doubtful_runs": sorted(where)}
 
 
 def rotation_text(r: dict) -> str:
-    text = (f"The pattern's rotation, a symmetry of the energy, is neutral: {r['exact_rows']} "
-            f"rows that count it so are judged on the directions orthogonal to it, exactly "
-            f"(rotation_lambda recorded: the inertia of the Hessian bordered by the "
-            f"rotation); {r['alignment_rows']} rows without rotation_lambda by an "
-            f"eigenvector's alignment with it.")
+    text = (f"The pattern's rotation, a symmetry of the energy, is neutral. {r['both_rows']} "
+            f"rows count it so where the constraint orthogonal to it takes a direction away "
+            f"and a negative eigenvector is aligned with it (rotation_alignment recorded). "
+            f"On {r['kept_rows']} rows the constraint would take one away but no "
+            f"eigenvector is the rotation: a genuine mode mixed with a rotation the mesh "
+            f"pins, kept unstable.")
+    if r["exact_rows"]:
+        text += (f" {r['exact_rows']} rows count it neutral by the constraint alone "
+                 f"(rotation_lambda without rotation_alignment), which absorbs such a "
+                 f"mode: " + ", ".join(f"`{n}`" for n in r["exact_runs"])
+                 + "; their \"stable\" is not checked against the eigenvectors.")
+    if r["alignment_rows"]:
+        text += (f" {r['alignment_rows']} rows without rotation_lambda count it neutral by "
+                 f"an eigenvector's alignment alone.")
     if r["alignment_doubtful_rows"]:
         text += (f" Of these, {r['alignment_doubtful_rows']} report no unstable direction "
                  f"with a lowest eigenvalue below -0.01, where that rule cannot tell a "

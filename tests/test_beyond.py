@@ -100,14 +100,19 @@ def test_stability_flag_follows_the_inertia_and_the_eigenvalue(branch):
     assert at["m_lambda_min_antisymmetric"] == 7
     assert abs(at["lambda_min_antisymmetric"]) < 1e-2 * at["lambda_min_symmetric"]
     assert [e["type"] for e in branch.info["events"]].count("neutral_rotation") >= 1
-    # the verdict is the exact count orthogonal to the rotation: the eigenvalue the rotation
-    # carries is negative exactly where it is counted neutral, NaN where the antisymmetric
-    # sector has no unstable direction to take away
+    # the verdict: the constraint orthogonal to the rotation takes a direction away (the
+    # quotient is negative) and a negative eigenvector is aligned with it, both where it
+    # is counted neutral; NaN where the antisymmetric sector has nothing to take away
+    from organoid.fem.observables import ModeAlignment
     rot = np.array([s["rotation_lambda"] for s in st[1:]])
+    cos = np.array([s["rotation_alignment"] for s in st[1:]])
     anti = np.array([s["negative_directions_antisymmetric"] for s in st[1:]])
     assert np.all(rot[neutral == 1] < 0)
+    assert np.all(cos[neutral == 1] >= ModeAlignment.ALIGNED)
     assert np.all(np.isnan(rot[(neutral == 0) & (anti == 0)]))
-    assert np.all(rot[(neutral == 0) & (anti > 0)] > 0)
+    kept = (neutral == 0) & (anti > 0)
+    assert np.all((rot[kept] > 0) | (cos[kept] < ModeAlignment.ALIGNED))
+    assert np.all(np.isnan(cos[rot > 0]))
     # and where psi is the eigenvector (the neutral rotation's event, located where the
     # eigenvalue crosses zero), it is that eigenvalue
     ev = next(e for e in branch.info["events"] if e["type"] == "neutral_rotation")

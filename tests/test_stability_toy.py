@@ -310,3 +310,57 @@ def test_one_more_constraint_reuses_the_factor_of_the_state():
     assert first[0] == 2
     b.destroy()
     st.destroy()
+
+
+class _ToyMode:
+    """A ModeAlignment of the toy: psi = p interpolated in st's space."""
+
+    def __new__(cls, st, p):
+        import dolfinx.fem as fem
+        import ufl
+
+        from organoid.fem import compat
+        from organoid.fem.observables import ModeAlignment
+
+        class Mode(ModeAlignment):
+            def __init__(self):
+                V = st.w.function_space
+                q = fem.Function(V)
+                q.interpolate(p)
+                self._q = q
+                self._L = compat.form(q * ufl.TestFunction(V) * ufl.dx)
+                self._nn = compat.form(q * q * ufl.dx)
+                self.comm, self._fem, self._b = compat.MPI.COMM_WORLD, fem, None
+        return Mode()
+
+
+def _phi(j, k):
+    return lambda x: np.sin(j * np.pi * x[0]) * np.sin(k * np.pi * x[1])
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("c11, c12, unstable", [(0.3, 1.0, 1), (1.0, 0.1, 0)])
+def test_a_mode_takes_a_direction_away_only_where_an_eigenvector_is_it(c11, c12, unstable):
+    """At s = 2 pi^2 + 1 the one unstable mode is phi_11 (eigenvalue -1), the next phi_12
+    (3 pi^2 - 1).  A mode p = c11 phi_11 + c12 phi_12 that is mostly phi_12 (c11 = 0.3, a
+    stand-in for a rotation the mesh pins with a positive curvature) still takes phi_11
+    away under the constraint (p, x) = 0: s = (1/4)(c11^2 / (-1) + c12^2 / (3 pi^2 - 1)) <
+    0.  But phi_11 is a genuine mode, |cos| = 0.29 with p: ModeAlignment.neutral keeps it
+    unstable.  Mostly phi_11 (c12 = 0.1, |cos| = 0.995): p is the unstable eigenvector, and
+    its direction is neutral."""
+    st = _toy(2 * math.pi**2 + 1.0)
+    st.state_key = "toy"
+    p1, p2 = _phi(1, 1), _phi(1, 2)
+    mode = _ToyMode(st, lambda x: c11 * p1(x) + c12 * p2(x))
+    assert st.inertia().unstable == 1
+    n, q, cos, low = mode.neutral(st, 1)
+    assert st.unstable_orthogonal_to(mode._vector(st))[0] == 0   # the constraint alone
+    assert n == unstable
+    assert q < 0 and low is not None and low.check
+    assert cos == pytest.approx(c11 / math.hypot(c11, c12), rel=1e-3)
+    # nothing to take away where the constraint takes none: no eigen-solve
+    far = _ToyMode(st, p2)
+    assert far.neutral(st, 1)[0] == 1 and far.neutral(st, 1)[3] is None
+    for m in (mode, far):
+        m.destroy()
+    st.destroy()

@@ -183,7 +183,8 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                 **{k: stab[k] for k in ("negative_directions_axisymmetric",
                                         "negative_directions_nonaxisymmetric",
                                         "unstable_orders", "corner_directions",
-                                        "rotation_lambda") if k in stab}}
+                                        "rotation_lambda", "rotation_alignment")
+                   if k in stab}}
         before = points_info.get(ev.index - 1, {}).get("negative_directions", -1)
         after = points_info.get(ev.index, {}).get("negative_directions", -1)
         eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric",
@@ -283,7 +284,8 @@ def rotation_crossings(raw, points_info) -> list:
                                           "negative_directions_antisymmetric",
                                           "neutral_directions", "lambda_min",
                                           "m_lambda_min", "eigen_check",
-                                          "rotation_lambda", "corner_directions")
+                                          "rotation_lambda", "rotation_alignment",
+                                          "corner_directions")
                     if k in b}}
         out.append((event, a["negative_directions"], b["negative_directions"]))
     return out

@@ -54,7 +54,7 @@ CSV_COLUMNS = ("g", "delta_r", "energy_num", "energy_th", "thickness_ridge",
                "lambda_min", "m_lambda_min", "furrow_stretch", "contact_gap", "self_contact",
                "branch", "negative_directions_antisymmetric", "eigen_check",
                "neutral_directions", "contact_pairs", "min_distance", "eigen_solved",
-               "corner_directions", "rotation_lambda",
+               "corner_directions", "rotation_lambda", "rotation_alignment",
                # the ball (geometry sphere): its axisymmetric sector and its Fourier
                # sectors (organoid.fem.sectors); empty for the disk
                "negative_directions_axisymmetric", "negative_directions_nonaxisymmetric",
@@ -527,7 +527,11 @@ class ModeAlignment:
     Stability st, for a subclass that holds the forms self._L = (psi, test) and self._nn =
     (psi, psi), self.comm, self._fem (dolfinx.fem) and a cached vector self._b (None
     until the first use): the |cos| of the angle between an eigenvector and psi in the
-    eigenproblem's metric, and the unstable directions orthogonal to psi."""
+    eigenproblem's metric, the unstable directions orthogonal to psi, and the verdict
+    that takes both (`neutral`)."""
+
+    # an eigenvector this aligned with psi (cosine in the eigenproblem's metric) is it
+    ALIGNED = 0.9
 
     def _vector(self, st: Stability):
         """b = (psi, v) over w's space, 0 on st's Dirichlet rows (and the multipliers:
@@ -554,6 +558,38 @@ class ModeAlignment:
         xx = x.dot(y)
         y.destroy()
         return abs(b.dot(x)) / math.sqrt(max(nn * xx, 1e-300))
+
+    def alignment(self, st: Stability, x) -> float:
+        """|cos| of the angle between the eigenvector x and psi in st's metric M."""
+        return self._cosine(st, x, self._norm2())
+
+    def neutral(self, st: Stability, unstable: int) -> tuple:
+        """(the unstable directions that are not psi's, psi's harmonic Rayleigh quotient,
+        the largest |cos| of a negative eigenvector with psi (NaN where not needed), the
+        Lowest solved for it (None where not needed)) of st's Hessian with `unstable`
+        unstable directions, at the current state (st.state_key set by the caller).
+
+        Psi takes one direction away only where both tests say so.  The constraint
+        orthogonal to psi must take one away (`orthogonal`, exact for that constraint);
+        and a negative eigenvector must be psi (|cos| >= ALIGNED).  The constraint alone
+        is not enough, because psi is only nearly a null vector of the discrete Hessian.
+        Where the mesh pins the rotation with a positive curvature eps, a genuine mode
+        that crosses zero with an overlap c with psi is absorbed while |lambda| < c^2
+        eps: the quotient then has lambda's sign, whatever c.  The alignment alone cannot
+        tell a rotation the mesh pins from a mode mixed with it.  A state both tests do
+        not clear keeps the direction: it is not called stable on a direction that may be
+        a genuine mode."""
+        rest, q = self.orthogonal(st)
+        if rest == unstable:
+            return unstable, q, math.nan, None
+        low = st.lowest(unstable, partial=True)
+        vecs = st.eigenvectors()
+        try:
+            best = max((self.alignment(st, x) for lam, x in vecs if lam < 0), default=0.0)
+        finally:
+            for _, x in vecs:
+                x.destroy()
+        return (rest if best >= self.ALIGNED else unstable), q, best, low
 
     def orthogonal(self, st: Stability) -> tuple:
         """(the unstable directions of st's Hessian orthogonal to psi, psi's harmonic

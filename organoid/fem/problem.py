@@ -291,9 +291,6 @@ class PhaseMode(ModeAlignment):
     is no instability: StateStability reports it as neutral (0 for a radial state, where
     psi = 0)."""
 
-    # an eigenvector this aligned with psi (cosine in the eigenproblem's metric) is it
-    ALIGNED = 0.9
-
     def __init__(self, problem: "OrganoidProblem"):
         import dolfinx.fem as fem
         u, _ = ufl.split(problem.w)
@@ -358,16 +355,24 @@ class StateStability:
                              (the same inertia in both sectors and the same rotation verdict
                              as the previous state: no eigenvalue crossed zero in between);
       neutral_directions     1 where the pattern's rotation (PhaseMode) takes an unstable
-                             direction away: the counts above are those orthogonal to it
-                             (PhaseMode.orthogonal, exact; a symmetry's direction is no
-                             instability whatever its curvature on the mesh), else 0;
+                             direction away: the constraint orthogonal to it takes one
+                             (PhaseMode.orthogonal, exact) and a negative eigenvector is
+                             aligned with it (PhaseMode.neutral; a symmetry's direction is
+                             no instability whatever its curvature on the mesh); the
+                             counts above are then one fewer, else 0;
       rotation_lambda        the rotation's harmonic Rayleigh quotient (psi, psi) / (psi,
                              H^{-1} psi) in the sector that holds it, where that sector has
                              unstable directions (NaN elsewhere, and at a radial state):
-                             negative iff the rotation is counted neutral; the rotation's
+                             negative where the constraint takes a direction away (the
+                             rotation is then neutral if rotation_alignment says so); its
                              eigenvalue when psi is an eigenvector (a mix of eigenvectors
                              of both signs brings (psi, H^{-1} psi) towards 0, and the
                              quotient can then lie below the lowest eigenvalue);
+      rotation_alignment     where the constraint takes a direction away (rotation_lambda
+                             < 0): the largest |cos| of a negative eigenvector with the
+                             rotation, ALIGNED or more where the direction is counted
+                             neutral, below it where it stays unstable (a genuine mode the
+                             constraint would absorb); NaN elsewhere;
       event, event_antisymmetric  (-1)^n of each sector's count (the bifurcation events);
       corner_directions      with contact (`corners` given): how many unstable directions
                              the barrier's corners alone make (organoid.fem.contact,
@@ -511,17 +516,22 @@ class StateStability:
             raw = {**counts, **{name: k for name, (k, _) in fourier.items()}}
             zero = zero or any(z for _, z in fourier.values())
             out["neutral_directions"] = 0
-            out["rotation_lambda"] = math.nan
+            out["rotation_lambda"] = out["rotation_alignment"] = math.nan
             # the pattern's rotation, a symmetry of the energy (in the antisymmetric sector
             # of a half domain, in the one of the full disk): whatever curvature the mesh
-            # gives it is no instability.  The state is judged on the directions orthogonal
-            # to it, exactly (PhaseMode.orthogonal, from the factor of the inertia above,
-            # before any shifted factor of the eigen-solve): where that constraint takes
-            # an unstable direction away, the direction is the rotation's, neutral.
+            # gives it is no instability.  A direction is the rotation's, neutral, where
+            # the constraint orthogonal to it takes one away (exact, from the factor of the
+            # inertia above, before any shifted factor of the eigen-solve) and a negative
+            # eigenvector is aligned with it (PhaseMode.neutral: both, or the direction
+            # stays unstable)
             held = "antisymmetric" if self.anti is not None else "symmetric"
+            solved = {}
             if self.phase is not None and counts[held] > 0:
                 with self._sector(held).at_state(key) as st:
-                    rest, out["rotation_lambda"] = self.phase.orthogonal(st)
+                    rest, out["rotation_lambda"], out["rotation_alignment"], low = \
+                        self.phase.neutral(st, counts[held])
+                if low is not None:
+                    solved[held] = low
                 if rest < counts[held]:
                     out["neutral_directions"] = 1
                     counts[held] = rest
@@ -536,8 +546,8 @@ class StateStability:
             # eigenpairs where the counts or the rotation's verdict differ from the last state's
             solve = (eigenpairs or self.eigenpairs == "every" or last is None or zero
                      or last != (raw, out["neutral_directions"]))
-            lows = [(name, self._lowest(st, raw[name], key)) for name, st in self.sectors()] \
-                if solve else []
+            lows = [(name, solved.get(name) or self._lowest(st, raw[name], key))
+                    for name, st in self.sectors()] if solve else []
             if solve:
                 for sec, lw in lows:
                     out[f"lambda_min_{sec}"] = lw.smallest.eigenvalue
@@ -572,7 +582,7 @@ class StateStability:
                 with self.corners[name].at_state(key) as st:
                     k = st.inertia().unstable
                     if name == held and self.phase is not None and k > 0:
-                        k = self.phase.orthogonal(st)[0]
+                        k = self.phase.neutral(st, k)[0]
                 other += k
         except InertiaError:
             return ""
@@ -591,27 +601,28 @@ class StateStability:
         docs/theory/sphere.md): the axisymmetric count, the non-axisymmetric total (each
         sector m >= 1 counted twice, its cos and sin polarisations), the orders with
         unstable directions, the per-sector counts, and the lowest eigenvalue over all
-        sectors.  A sector's rigid rotation is neutral: its count is that orthogonal to
-        the rotation, exactly (ModeAlignment.orthogonal, from the factor of its inertia,
-        before the eigen-solve's shifted one), and where the rotation takes a direction
-        away the sector's lowest eigenvalue leaves out that of the negative eigenvector
-        most aligned with it.  rotation_lambda: the lowest harmonic Rayleigh quotient of
-        the rotations of sectors with unstable directions (negative iff one is neutral)."""
+        sectors.  A sector's rigid rotation is neutral where it takes a direction away
+        (ModeAlignment.neutral: the constraint orthogonal to it does, from the factor of
+        its inertia before the eigen-solve's shifted one, and a negative eigenvector is
+        aligned with it); the sector's lowest eigenvalue then leaves out that of the
+        negative eigenvector most aligned with it.  rotation_lambda: the lowest harmonic
+        Rayleigh quotient of the rotations of sectors with unstable directions."""
         axi = out["negative_directions"]
         total, orders, per, neutral, check = 0, [], [], 0, True
         lows, quotients = [], []
         for name, st, mult, rot in self.fourier:
             raw, z = fourier[name]
             k, turned = raw, False
+            low = None
             if rot is not None and raw > 0:
                 with st.at_state(key):
-                    rest, q = rot.orthogonal(st)
+                    rest, q, _, low = rot.neutral(st, raw)
                 quotients.append(q)
                 if rest < raw:
                     k, turned = rest, True
                     neutral += mult
             if solve or turned:
-                lw = self._lowest(st, raw, key)
+                lw = low or self._lowest(st, raw, key)
                 check = check and lw.check
                 pairs = list(lw.spectrum.pairs)
                 if turned:
@@ -716,7 +727,7 @@ class NeutralExcluded:
         ine = self._st.inertia(shift)
         if shift != 0.0 or ine.unstable <= 0:
             return ine
-        rest, _ = self._phase.orthogonal(self._st)
+        rest = self._phase.neutral(self._st, ine.unstable)[0]
         if rest == ine.unstable:
             return ine
         return dataclasses.replace(ine, negative=ine.negative - 1, positive=ine.positive + 1)

@@ -256,9 +256,6 @@ class SectorRotation(ModeAlignment):
         self._b = None
         self._fem = fem
 
-    def alignment(self, st: Stability, x) -> float:
-        return self._cosine(st, x, self._norm2())
-
 
 def sector_rotation(sector: "FourierSector"):
     """SectorRotation of the sectors that hold a rigid rotation (m = 0, 1), else None."""

@@ -44,7 +44,11 @@ s = b^T H^{-1} b, and the bordered matrix counts the constrained Hessian on ker 
 = 0 with one more multiplier.  So the constraint takes away one unstable direction when
 s < 0 and none when s > 0 (`unstable_orthogonal_to`); by Cauchy's interlacing it never
 takes more.  With b = M p for a direction p, (p, M p) / s is the eigenvalue of p when p is
-an eigenvector, and its sign is that of the eigenvalue p's direction carries away.
+an eigenvector, and its sign is that of the eigenvalue p's direction carries away.  The
+count is exact for the constraint; whether the constraint is the right one is the
+caller's question (a mode p that is only nearly a null vector of H absorbs any eigenvalue
+that crosses zero with an overlap with p, while it is small: organoid.fem.observables
+ModeAlignment.neutral).
 """
 from __future__ import annotations
 
