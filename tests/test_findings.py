@@ -834,7 +834,7 @@ def test_the_rotation_rule_of_every_neutral_row(tmp_path):
            {**old, "neutral_directions": "0"}])
     write(tmp_path / "snap_b" / "landing.csv", [{**old, "rotation_lambda": "-0.5"}])
     write(tmp_path / "snap_c" / "snap_descent.csv", [{**old, "lambda_min": ""}])
-    both = {**old, "rotation_lambda": "-0.5", "rotation_alignment": "0.95"}
+    both = {**old, "rotation_lambda": "-0.5", "rotation_alignment": "0.995"}
     write(tmp_path / "snap_d" / "observables.csv",
           [both, both, {**both, "neutral_directions": "0", "negative_directions": "1",
                         "rotation_alignment": "0.7"},

@@ -530,8 +530,11 @@ class ModeAlignment:
     eigenproblem's metric, the unstable directions orthogonal to psi, and the verdict
     that takes both (`neutral`)."""
 
-    # an eigenvector this aligned with psi (cosine in the eigenproblem's metric) is it
-    ALIGNED = 0.9
+    # an eigenvector this aligned with psi (cosine in the eigenproblem's metric) is it: a
+    # rotation the mesh pins is an eigenvector to within 1e-3 of the cosine, where a mode
+    # mixed with it lies well below (a genuine mode of the full disk crossing zero beside
+    # the rotation: cosines that drift through 0.9 from step to step)
+    ALIGNED = 0.99
 
     def _vector(self, st: Stability):
         """b = (psi, v) over w's space, 0 on st's Dirichlet rows (and the multipliers:
