@@ -494,7 +494,8 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         if where is not None:
             out["runs"].append(f"{RUNS_REL}/{where.name}")
         loop = (record or {}).get("hysteresis") if snap else None
-        out["hysteresis"] = loop if isinstance(loop, dict) else None
+        out["hysteresis"] = turned_loop(loop, record, run_rows(where) if where else rows) \
+            if isinstance(loop, dict) else None
         out["hysteresis_reason"] = "" if out["hysteresis"] else (
             "not computed: the descent after the snap did not land on a state to follow "
             "back in g" if snap is None and why and why.startswith("the descent") else
@@ -611,6 +612,32 @@ LANDED_KEYS = ("stable", "negative_directions", "delta_r", "energy", "sulci", "m
                "contact_pairs", "min_distance", "thickness_ridge", "thickness_furrow")
 
 
+def turned_loop(loop: dict, after_snap: dict, rows: list[dict]) -> dict:
+    """The loop `loop` of a landed state whose branch followed down ends at a fold past
+    which its rows (LANDED_DOWN of `rows`) retrace the states before it
+    (organoid.drivers.branch.retraces): the full disk's path turned back along the
+    pattern's rotation there, no end of the loop.  Then g_down and width are None and the
+    turn is a bound (g_stable_to, g_turn); runs that label the turn (rotation_turn, whose
+    loop has g_turn) are as they are."""
+    from organoid.drivers.branch import retraces
+    if not loop or loop.get("g_down") is None or "g_turn" in loop:
+        return loop
+    events = (((after_snap or {}).get("branches") or {}).get("down") or {}).get("events", [])
+    end = next((e for e in events if e["type"] in ("stability_lost", "fold")), None)
+    if end is None or end["type"] != "fold":
+        return loop
+    down = [r for r in rows if _int(r.get("branch")) == LANDED[1]]
+    info = {i: {"g": _float(r["g"]), "delta_r": _float(r["delta_r"])}
+            for i, r in enumerate(down)}
+    if len(down) < 3 or any(v["g"] is None or v["delta_r"] is None for v in info.values()):
+        return loop
+    turn = min(info, key=lambda i: info[i]["g"])
+    if not retraces(info, turn + 1):
+        return loop
+    return {**loop, "g_down": None, "width": None, "g_stable_to": end["g"],
+            "g_unstable_at": None, "g_turn": end["g"]}
+
+
 def landing_convergence(runs: Path) -> list[dict]:
     """The landed state after the snap on meshes refined at its furrows (postbuckle
     --after-snap --refine-landed, OUT/landing.json next to a snap run): per case and level
@@ -631,7 +658,8 @@ def landing_convergence(runs: Path) -> list[dict]:
             # step is no finding
             ok = lv["status"] == "landed"
             landed = (lv.get("landed") or {}) if ok else {"stable": False}
-            loop = (lv.get("hysteresis") or {}) if ok else {}
+            loop = turned_loop(lv.get("hysteresis") or {}, a,
+                               level_rows.get(lv["level"], [])) if ok else {}
             if not ok:
                 a = {k: v for k, v in a.items() if k not in ("branches", "hysteresis")}
             levels.append({"level": lv["level"], "cells": lv["cells"], "dofs": lv["dofs"],
@@ -647,6 +675,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                            "g_stable_to": loop.get("g_stable_to"),
                            "g_unstable_at": loop.get("g_unstable_at"),
                            "g_radial": loop.get("g_radial"),
+                           "g_turn": loop.get("g_turn"),
                            "down_status": loop.get("down_status"),
                            "dhat": (lv.get("contact_barrier") or {}).get("dhat"),
                            **(down_loss(level_rows.get(lv["level"], [])) if ok else
@@ -1653,6 +1682,13 @@ def answer_markdown(data: dict) -> str:
                          f"landed state, followed down in g, loses stability at g = "
                          f"{_n(h['g_down'])}: a hysteresis loop of width {_n(h['width'])} "
                          "in g.")
+            elif h.get("g_turn") is not None:
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+                         "landed state, followed down in g, stays stable to g = "
+                         f"{_n(h['g_turn'])}, where the full disk's path turns back along "
+                         "the pattern's rotation (its states past it retrace those before "
+                         "it): no end of the loop there, which is at least "
+                         f"{_n(h['g_up'] - h['g_turn'])} wide in g.")
             elif h.get("g_unstable_at") is not None:
                 L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
                          "landed state, followed down in g, is stable to g = "
@@ -1843,7 +1879,11 @@ def landing_text(c: dict) -> str:
             + "".join(f"; on level {v['level']} the branch followed down ended "
                       f"({v['down_status']}) at g = {_n(v['g_stable_to'])}, stable to there"
                       for v in lv if v["g_down"] is None and v["g_stable_to"] is not None
-                      and v.get("g_unstable_at") is None)
+                      and v.get("g_unstable_at") is None and v.get("g_turn") is None)
+            + "".join(f"; on level {v['level']} the branch followed down is stable to g = "
+                      f"{_n(v['g_turn'])}, where its path turns back along the pattern's "
+                      "rotation (no end of the loop)"
+                      for v in lv if v.get("g_turn") is not None)
             + "".join(f"; on level {v['level']} the branch followed down is stable to g = "
                       f"{_n(v['g_stable_to'])} and unstable at its next state, g = "
                       f"{_n(v['g_unstable_at'])}, no event located between"

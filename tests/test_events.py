@@ -41,6 +41,22 @@ def test_the_folds_eigenvalue_is_the_fold_at_the_event_tolerance():
         ["fold", "stability_lost"]
 
 
+def test_a_turn_back_over_the_same_states_is_a_rotation_turn():
+    """A fold past which the points retrace the curve delta_r(g) of those before it (the
+    full disk's path turned along the pattern's rotation) is a rotation_turn, and loses
+    no stability; where the far side differs it stays a fold."""
+    from organoid.drivers.branch import classify_events
+    gs = [1.9, 1.85, 1.81, 1.8, 1.82, 1.86]
+    info = {i: {"negative_directions": 0, "g": g, "s": float(i), "delta_r": 0.2 + g - 1.8}
+            for i, g in enumerate(gs)}
+    raw = [(Event("fold", 3.5, 1.8, 0.0, 4, 1, True, 3, ()), OBS, {})]
+    assert [e["type"] for e in classify_events(raw, info, s_tol=TOL)] == ["rotation_turn"]
+    other = {i: {**p, "delta_r": 0.2 - (p["g"] - 1.8) if i >= 4 else p["delta_r"],
+                 "negative_directions": 1 if i >= 4 else 0} for i, p in info.items()}
+    assert [e["type"] for e in classify_events(raw, other, s_tol=TOL)] == \
+        ["fold", "stability_lost"]
+
+
 def test_an_antisymmetric_eigenvalue_at_a_fold_is_a_bifurcation():
     from organoid.drivers.branch import classify_events
     raw = [(_ev("eigenvalue_antisymmetric", 1.0 + 1e-6), OBS, {}), (_ev("fold", 1.0), OBS, {})]

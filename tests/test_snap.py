@@ -58,14 +58,14 @@ def test_a_branch_ending_unstable_without_an_event_is_not_read_as_stable_there()
     pts = {0: {"g": 1.9, "negative_directions": 0}, 1: {"g": 1.85, "negative_directions": 0},
            2: {"g": 1.8, "negative_directions": 1}, 3: {"g": 1.75, "negative_directions": 2}}
     stretch = stable_stretch(pts)
-    assert stretch == {"g_last": 1.85, "g_unstable": 1.8}
+    assert stretch == {"g_last": 1.85, "g_lowest": 1.85, "g_unstable": 1.8}
     loop = hysteresis({"events": [], "g_range": [1.75, 1.9], "status": "completed",
                        "stable_stretch": stretch}, 1.9, 0.25)
     assert loop["g_down"] is None and loop["width"] is None
     assert loop["g_stable_to"] == 1.85 and loop["g_unstable_at"] == 1.8
     # stable throughout: the bound is the run's end, nothing unstable brackets it
     pts = {i: {"g": 1.9 - 0.05 * i, "negative_directions": 0} for i in range(4)}
-    assert stable_stretch(pts) == {"g_last": 1.75, "g_unstable": None}
+    assert stable_stretch(pts) == {"g_last": 1.75, "g_lowest": 1.75, "g_unstable": None}
     # no verdict at the first state (stability off): no stretch
     assert stable_stretch({0: {"g": 1.9}}) is None and stable_stretch({}) is None
 
@@ -147,3 +147,34 @@ def test_descent_lands_stable_or_stops_at_contact(snapped):
     else:
         assert snap["descent"]["status"] == "contact" and touching(last)
         assert snap["hysteresis"] is None and not snap["branches"]
+
+
+def test_a_turn_along_the_rotation_is_no_end_of_the_loop():
+    """A landed branch followed down on the full disk whose path turns back along the
+    pattern's rotation (classify_events: a fold past which the states retrace those
+    before it): not a fold of the branch; the bound is the lowest g reached stable, the
+    turn's g; what the path meets going up again brackets no end."""
+    import math
+
+    from organoid.drivers.branch import retraces, stable_stretch
+    from organoid.drivers.snap import hysteresis
+    # delta_r(g) = 0.2 + (g - 1.8): down to the turn at 1.8, then back up over the same
+    # states, then past the start to an unstable state
+    gs = [1.9, 1.86, 1.83, 1.81, 1.8, 1.815, 1.84, 1.88, 1.95, 2.0]
+    pts = {i: {"g": g, "delta_r": 0.2 + (g - 1.8), "negative_directions": 0}
+           for i, g in enumerate(gs)}
+    pts[9]["negative_directions"] = 1
+    assert retraces(pts, 5)
+    # a limit point: past it, the other side (delta_r 0.2 - (g - 1.8)) is another branch
+    fold = {i: {**p, "delta_r": p["delta_r"] if i < 5 else 0.2 - (p["g"] - 1.8)}
+            for i, p in pts.items()}
+    assert not retraces(fold, 5)
+    assert not retraces({i: pts[i] for i in range(6)}, 5)   # one point past it: unknown
+    stretch = stable_stretch(pts)
+    assert stretch["g_lowest"] == 1.8 and stretch["g_unstable"] == 2.0
+    events = [{"type": "rotation_turn", "g": 1.8, "delta_r": 0.2}]
+    loop = hysteresis({"events": events, "g_range": [1.8, 2.0], "status": "completed",
+                       "stable_stretch": stretch}, 1.9, 0.3)
+    assert loop["g_down"] is None and loop["width"] is None and loop["g_turn"] == 1.8
+    assert loop["g_stable_to"] == 1.8 and loop["g_unstable_at"] is None
+    assert math.isclose(loop["g_up"] - loop["g_stable_to"], 0.1)

@@ -20,6 +20,10 @@ Events, each located in s by the arclength driver (organoid.numerics.arclength) 
 with g, delta_r and s:
 
   fold              dg/ds changes sign (a limit point in g);
+  rotation_turn     dg/ds changes sign where the path turns back along the pattern's
+                    rotation on the full disk: the states after it are those before it
+                    turned (the same g and delta_r, `retraces`), so it is no limit point
+                    of the branch, and no loss of stability;
   bifurcation       an eigenvalue crosses zero away from a fold: the number n of negative
                     directions of a sector changes (event function (-1)^n, located by
                     bisection in s); "sector" says which (an antisymmetric one breaks the
@@ -214,6 +218,8 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
                 kind = "neutral_rotation"
         elif ev.type == "self_contact":
             kind = "contact"
+        elif ev.type == "fold" and retraces(points_info, ev.index):
+            kind = "rotation_turn"
         else:
             kind = ev.type
         for extra in [p for p in pending if p[0]["s"] <= ev.s]:
@@ -543,21 +549,62 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     return branch
 
 
+# the states past a turn of the path that lie on the curve delta_r(g) before it to this
+# relative difference retrace it: linear interpolation between the points before the turn
+# errs by 1e-4 there, where the two sides of a limit point differ by 1e-2 and more
+RETRACE_TOL = 1e-3
+
+
+def retraces(points_info, index: int, tol: float = RETRACE_TOL) -> bool:
+    """Whether the points from `index` on, past a turn of the path in g between points
+    index - 1 and index (points_info: {index: {g, delta_r}}), lie on the curve delta_r(g)
+    of the points before it (within tol of delta_r, at two points at least, back over
+    half the monotone run of g that ends at the turn at least): the path
+    went back over the same states, turned along a symmetry's orbit (the pattern's
+    rotation on the full disk leaves g and delta_r as they are).  At a limit point the two
+    sides differ, and the branch past it is another one."""
+    idx = [i for i in sorted(points_info) if "delta_r" in points_info[i]]
+    before = [points_info[i] for i in idx if i < index]
+    after = [points_info[i] for i in idx if i >= index]
+    if len(before) < 2 or len(after) < 2:
+        return False
+    # the monotone run of g that ends at the turn, by increasing g
+    run = [before[-1]]
+    sense = math.copysign(1.0, before[-2]["g"] - before[-1]["g"])
+    for p in reversed(before[:-1]):
+        if p["g"] == run[-1]["g"] or math.copysign(1.0, p["g"] - run[-1]["g"]) != sense:
+            break
+        run.append(p)
+    run.sort(key=lambda p: p["g"])
+    gs = np.array([p["g"] for p in run])
+    ds = np.array([p["delta_r"] for p in run])
+    near = [p for p in after if gs[0] <= p["g"] <= gs[-1]]
+    # near a limit point its two sides differ by O(sqrt(g - g_turn)) only: the points past
+    # it must go back over half the run before it to tell
+    turn = before[-1]["g"]
+    if len(near) < 2 or max(abs(p["g"] - turn) for p in near) < 0.5 * (gs[-1] - gs[0]):
+        return False
+    return all(abs(float(np.interp(p["g"], gs, ds)) - p["delta_r"])
+               <= tol * max(abs(p["delta_r"]), 1e-3) for p in near)
+
+
 def stable_stretch(points_info) -> dict | None:
     """The run's leading stable stretch from its points' counts (points_info: {index:
-    {g, negative_directions}}): {g_last: g of its last stable state, g_unstable: g of the
-    first state past it that is not stable (None: the run ends inside it)}; None if the
-    run's first state is not stable or has no verdict.  An end no event marks is bracketed
-    by these two."""
+    {g, negative_directions}}): {g_last: g of its last stable state, g_lowest: the lowest
+    g in it, g_unstable: g of the first state past it that is not stable (None: the run
+    ends inside it)}; None if the run's first state is not stable or has no verdict.  An
+    end no event marks is bracketed by g_last and g_unstable."""
     idx = sorted(points_info)
     if not idx or points_info[idx[0]].get("negative_directions", -1) != 0:
         return None
-    last = idx[0]
+    stretch, unstable = [idx[0]], None
     for i in idx[1:]:
         if points_info[i].get("negative_directions", -1) != 0:
-            return {"g_last": points_info[last]["g"], "g_unstable": points_info[i]["g"]}
-        last = i
-    return {"g_last": points_info[last]["g"], "g_unstable": None}
+            unstable = points_info[i]["g"]
+            break
+        stretch.append(i)
+    return {"g_last": points_info[stretch[-1]]["g"],
+            "g_lowest": min(points_info[i]["g"] for i in stretch), "g_unstable": unstable}
 
 
 class PreLoss(tuple):

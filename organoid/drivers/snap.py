@@ -182,21 +182,28 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
     that a branch ending on unstable states no event marks is not read as stable there),
     and g_unstable_at, the first state past that stretch not stable (None: the run ended
     stable), between which the unmarked end lies; g_radial where it passes through the
-    radial state instead (no loop: RADIAL_FRACTION)."""
+    radial state instead (no loop: RADIAL_FRACTION); g_turn where the path turned back
+    along the pattern's rotation (a rotation_turn, no end: past it the run retraces the
+    states before it)."""
     end = next((e for e in down["events"] if e["type"] in ("stability_lost", "fold")), None)
     radial = end is not None and end["type"] == "fold" and \
         abs(end["delta_r"]) < RADIAL_FRACTION * abs(delta_r)
     g_down = None if end is None or radial else end["g"]
     stretch = down.get("stable_stretch")
+    turn = next((e["g"] for e in down["events"] if e["type"] == "rotation_turn"), None)
     bound = unstable = None
     if end is None and stretch is not None:
-        bound, unstable = stretch["g_last"], stretch["g_unstable"]
+        # past a turn the path is the branch followed up again: what it meets there
+        # brackets no end of the loop
+        bound = stretch.get("g_lowest", stretch["g_last"])
+        unstable = stretch["g_unstable"] if turn is None else None
     elif end is None and down["g_range"] and "stable_stretch" not in down:
         bound = down["g_range"][0]
     return {"g_up": g_snap, "g_down": g_down,
             "width": None if g_down is None else g_snap - g_down,
             "g_stable_to": bound, "g_unstable_at": unstable,
             "g_radial": end["g"] if radial else None,
+            "g_turn": turn,
             "down_status": down["status"]}
 
 
