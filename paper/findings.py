@@ -1364,6 +1364,11 @@ def refined_snap_text(r: dict) -> str:
 ROW_FILES = ("observables.csv", "snap_descent.csv", "landing.csv", "adapt.csv")
 
 
+# a rotation counted neutral on an eigenvector aligned to less than this is reported as
+# such: the (0.9, 0) coarse switched branch's rotation is an eigenvector to 0.999
+WEAKLY_ALIGNED = 0.99
+
+
 def rotation_rule(runs: Path) -> dict:
     """Over every row file of every run directory, the rows by the rule that judged the
     pattern's rotation (organoid.fem.observables ModeAlignment.neutral).
@@ -1376,11 +1381,12 @@ def rotation_rule(runs: Path) -> dict:
     'alignment': neither, an eigenvector's alignment alone (|cos| >= 0.9).  It cannot tell
     a rotation the mesh pins from a mode mixed with it.  For these rows, how many have a
     lowest eigenvalue below -0.01 with no unstable direction left, and their runs.
-    Every class but 'kept' counts the rows that count a neutral rotation
-    (neutral_directions 1)."""
+    'weak': the 'both' rows whose eigenvector is aligned to less than WEAKLY_ALIGNED, where
+    a mode mixed with the rotation is not ruled out.  Every class but 'kept' counts the
+    rows that count a neutral rotation (neutral_directions 1)."""
     from organoid.fem.observables import ModeAlignment
-    both = kept = exact = alignment = doubtful = 0
-    exact_runs, where = set(), set()
+    both = kept = exact = alignment = doubtful = weak = 0
+    exact_runs, where, weak_runs = set(), set(), set()
     for d in sorted(p for p in runs.iterdir() if p.is_dir()):
         for name in ROW_FILES:
             f = d / name
@@ -1394,6 +1400,9 @@ def rotation_rule(runs: Path) -> dict:
                     continue
                 if "rotation_alignment" in r:
                     both += 1
+                    if cos is not None and cos < WEAKLY_ALIGNED:
+                        weak += 1
+                        weak_runs.add(d.name)
                 elif "rotation_lambda" in r:
                     exact += 1
                     exact_runs.add(d.name)
@@ -1404,7 +1413,8 @@ def rotation_rule(runs: Path) -> dict:
                             and lam < -0.01:
                         doubtful += 1
                         where.add(d.name)
-    return {"both_rows": both, "kept_rows": kept, "exact_rows": exact,
+    return {"both_rows": both, "weak_rows": weak, "weak_runs": sorted(weak_runs),
+            "kept_rows": kept, "exact_rows": exact,
             "exact_runs": sorted(exact_runs), "alignment_rows": alignment,
             "alignment_doubtful_rows": doubtful, "alignment_doubtful_runs": sorted(where)}
 
@@ -1416,6 +1426,11 @@ def rotation_text(r: dict) -> str:
             f"On {r['kept_rows']} rows the constraint would take one away but no "
             f"eigenvector is the rotation: a genuine mode mixed with a rotation the mesh "
             f"pins, kept unstable.")
+    if r["weak_rows"]:
+        text += (f" Of the rows counted neutral, {r['weak_rows']} rest on an eigenvector "
+                 f"aligned to less than {WEAKLY_ALIGNED:g}, where a mode mixed with the "
+                 "rotation is not ruled out: " + ", ".join(f"`{n}`" for n in r["weak_runs"])
+                 + ".")
     if r["exact_rows"]:
         text += (f" {r['exact_rows']} rows count it neutral by the constraint alone "
                  f"(rotation_lambda without rotation_alignment), which absorbs such a "

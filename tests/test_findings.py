@@ -834,13 +834,14 @@ def test_the_rotation_rule_of_every_neutral_row(tmp_path):
            {**old, "neutral_directions": "0"}])
     write(tmp_path / "snap_b" / "landing.csv", [{**old, "rotation_lambda": "-0.5"}])
     write(tmp_path / "snap_c" / "snap_descent.csv", [{**old, "lambda_min": ""}])
-    both = {**old, "rotation_lambda": "-0.5", "rotation_alignment": "0.995"}
+    both = {**old, "rotation_lambda": "-0.5", "rotation_alignment": "0.95"}
     write(tmp_path / "snap_d" / "observables.csv",
           [both, both, {**both, "neutral_directions": "0", "negative_directions": "1",
                         "rotation_alignment": "0.7"},
            {**both, "neutral_directions": "0", "rotation_lambda": "", "rotation_alignment": ""}])
     r = F.rotation_rule(tmp_path)
-    assert r == {"both_rows": 2, "kept_rows": 1, "exact_rows": 1, "exact_runs": ["snap_b"],
+    assert r == {"both_rows": 2, "weak_rows": 2, "weak_runs": ["snap_d"], "kept_rows": 1,
+                 "exact_rows": 1, "exact_runs": ["snap_b"],
                  "alignment_rows": 4, "alignment_doubtful_rows": 1,
                  "alignment_doubtful_runs": ["snap_a"]}
     text = F.rotation_text(r)
@@ -849,3 +850,5 @@ def test_the_rotation_rule_of_every_neutral_row(tmp_path):
     assert "4 rows without rotation_lambda" in text and "`snap_a`" in text
     assert "not established" not in F.rotation_text({**r, "alignment_doubtful_rows": 0})
     assert "constraint alone" not in F.rotation_text({**r, "exact_rows": 0})
+    assert "2 rest on an eigenvector aligned to less than 0.99" in text
+    assert "rest on" not in F.rotation_text({**r, "weak_rows": 0})

@@ -339,14 +339,14 @@ def _phi(j, k):
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("c11, c12, unstable", [(0.3, 1.0, 1), (1.0, 0.3, 1), (1.0, 0.1, 0)])
+@pytest.mark.parametrize("c11, c12, unstable", [(0.3, 1.0, 1), (1.0, 0.6, 1), (1.0, 0.1, 0)])
 def test_a_mode_takes_a_direction_away_only_where_an_eigenvector_is_it(c11, c12, unstable):
     """At s = 2 pi^2 + 1 the one unstable mode is phi_11 (eigenvalue -1), the next phi_12
     (3 pi^2 - 1).  A mode p = c11 phi_11 + c12 phi_12 that is mostly phi_12 (c11 = 0.3, a
     stand-in for a rotation the mesh pins with a positive curvature) still takes phi_11
     away under the constraint (p, x) = 0: s = (1/4)(c11^2 / (-1) + c12^2 / (3 pi^2 - 1)) <
     0.  But phi_11 is a genuine mode, |cos| = 0.29 with p: ModeAlignment.neutral keeps it
-    unstable; so it does at c12 = 0.3 (|cos| = 0.958, a mode mixed with the rotation).
+    unstable; so it does at c12 = 0.6 (|cos| = 0.857, a mode mixed with the rotation).
     Mostly phi_11 (c12 = 0.1, |cos| = 0.995): p is the unstable eigenvector, and its
     direction is neutral."""
     st = _toy(2 * math.pi**2 + 1.0)

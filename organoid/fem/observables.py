@@ -530,11 +530,12 @@ class ModeAlignment:
     eigenproblem's metric, the unstable directions orthogonal to psi, and the verdict
     that takes both (`neutral`)."""
 
-    # an eigenvector this aligned with psi (cosine in the eigenproblem's metric) is it: a
-    # rotation the mesh pins is an eigenvector to within 1e-3 of the cosine, where a mode
-    # mixed with it lies well below (a genuine mode of the full disk crossing zero beside
-    # the rotation: cosines that drift through 0.9 from step to step)
-    ALIGNED = 0.99
+    # an eigenvector this aligned with psi (cosine in the eigenproblem's metric) is it.  No
+    # cosine tells a rotation the mesh pins from a mode mixed with it: the rotations of the
+    # half disk's coarse mesh lie anywhere from 0.9 to 0.999, and a genuine mode of the full
+    # disk crossing zero beside the rotation drifts through 0.9 from step to step.  Hence
+    # `neutral` asks the constraint as well, and rows record the cosine
+    ALIGNED = 0.9
 
     def _vector(self, st: Stability):
         """b = (psi, v) over w's space, 0 on st's Dirichlet rows (and the multipliers:
