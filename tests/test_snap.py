@@ -172,7 +172,11 @@ def test_a_turn_along_the_rotation_is_no_end_of_the_loop():
     assert not retraces({i: pts[i] for i in range(6)}, 5)   # one point past it: unknown
     stretch = stable_stretch(pts)
     assert stretch["g_lowest"] == 1.8 and stretch["g_unstable"] == 2.0
-    events = [{"type": "rotation_turn", "g": 1.8, "delta_r": 0.2}]
+    # past the turn, going up again, the branch followed up loses stability at a fold:
+    # not the loop's end
+    events = [{"type": "rotation_turn", "g": 1.8, "delta_r": 0.2},
+              {"type": "fold", "g": 1.99, "delta_r": 0.39},
+              {"type": "stability_lost", "g": 1.99, "delta_r": 0.39}]
     loop = hysteresis({"events": events, "g_range": [1.8, 2.0], "status": "completed",
                        "stable_stretch": stretch}, 1.9, 0.3)
     assert loop["g_down"] is None and loop["width"] is None and loop["g_turn"] == 1.8

@@ -185,12 +185,22 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
     radial state instead (no loop: RADIAL_FRACTION); g_turn where the path turned back
     along the pattern's rotation (a rotation_turn, no end: past it the run retraces the
     states before it)."""
-    end = next((e for e in down["events"] if e["type"] in ("stability_lost", "fold")), None)
+    # past a turn along the rotation the path is the branch followed up again: its events
+    # are not the loop's
+    events = []
+    for e in down["events"]:
+        if e["type"] == "rotation_turn":
+            break
+        events.append(e)
+    end = next((e for e in events if e["type"] in ("stability_lost", "fold")), None)
     radial = end is not None and end["type"] == "fold" and \
         abs(end["delta_r"]) < RADIAL_FRACTION * abs(delta_r)
     g_down = None if end is None or radial else end["g"]
     stretch = down.get("stable_stretch")
     turn = next((e["g"] for e in down["events"] if e["type"] == "rotation_turn"), None)
+    if end is None and turn is not None and stretch is not None:
+        # the lowest g reached stable before the turn is the turn itself
+        stretch = {**stretch, "g_lowest": min(stretch.get("g_lowest", turn), turn)}
     bound = unstable = None
     if end is None and stretch is not None:
         # past a turn the path is the branch followed up again: what it meets there
