@@ -186,10 +186,11 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
     along the pattern's rotation (a rotation_turn, no end: past it the run retraces the
     states before it)."""
     # past a turn along the rotation the path is the branch followed up again: its events
-    # are not the loop's
-    events = []
+    # are not the loop's, and what it meets there brackets no end of the loop
+    events, turn = [], None
     for e in down["events"]:
         if e["type"] == "rotation_turn":
+            turn = e["g"]
             break
         events.append(e)
     end = next((e for e in events if e["type"] in ("stability_lost", "fold")), None)
@@ -197,16 +198,13 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
         abs(end["delta_r"]) < RADIAL_FRACTION * abs(delta_r)
     g_down = None if end is None or radial else end["g"]
     stretch = down.get("stable_stretch")
-    turn = next((e["g"] for e in down["events"] if e["type"] == "rotation_turn"), None)
-    if end is None and turn is not None and stretch is not None:
-        # the lowest g reached stable before the turn is the turn itself
-        stretch = {**stretch, "g_lowest": min(stretch.get("g_lowest", turn), turn)}
     bound = unstable = None
     if end is None and stretch is not None:
-        # past a turn the path is the branch followed up again: what it meets there
-        # brackets no end of the loop
         bound = stretch.get("g_lowest", stretch["g_last"])
-        unstable = stretch["g_unstable"] if turn is None else None
+        if turn is None:
+            unstable = stretch["g_unstable"]
+        else:   # the turn itself, located between points, is the lowest g reached stable
+            bound = min(bound, turn)
     elif end is None and down["g_range"] and "stable_stretch" not in down:
         bound = down["g_range"][0]
     return {"g_up": g_snap, "g_down": g_down,
