@@ -354,14 +354,19 @@ def test_a_mode_takes_a_direction_away_only_where_an_eigenvector_is_it(c11, c12,
     p1, p2 = _phi(1, 1), _phi(1, 2)
     mode = _ToyMode(st, lambda x: c11 * p1(x) + c12 * p2(x))
     assert st.inertia().unstable == 1
-    n, q, cos, low = mode.neutral(st, 1)
+    verdict = mode.neutral(st, 1)
     assert st.unstable_orthogonal_to(mode._vector(st))[0] == 0   # the constraint alone
-    assert n == unstable
-    assert q < 0 and low is not None and low.check
-    assert cos == pytest.approx(c11 / math.hypot(c11, c12), rel=1e-3)
+    assert verdict.unstable == unstable
+    low = verdict.lowest
+    assert verdict.quotient < 0 and low is not None and low.check
+    assert verdict.alignment == pytest.approx(c11 / math.hypot(c11, c12), rel=1e-3)
+    # the aligned eigenvector is the one negative eigenvector: phi_11, eigenvalue about -1
+    assert verdict.eigenvalue == low.smallest.eigenvalue
+    assert verdict.eigenvalue == pytest.approx(-1.0, abs=0.1)
     # nothing to take away where the constraint takes none: no eigen-solve
     far = _ToyMode(st, p2)
-    assert far.neutral(st, 1)[0] == 1 and far.neutral(st, 1)[3] is None
+    none = far.neutral(st, 1)
+    assert none.unstable == 1 and none.lowest is None and math.isnan(none.eigenvalue)
     for m in (mode, far):
         m.destroy()
     st.destroy()

@@ -522,6 +522,21 @@ def fe_onset(g, delta_r, factor: float = 100.0):
     return float(g[k - 1] + t * (g[k] - g[k - 1]))
 
 
+@dataclass(frozen=True)
+class Neutrality:
+    """ModeAlignment.neutral's verdict: `unstable`, the unstable directions that are not
+    psi's; `quotient`, psi's harmonic Rayleigh quotient; `alignment`, the largest |cos| of
+    a negative eigenvector with psi, and `eigenvalue`, that eigenvector's (NaN where the
+    constraint takes nothing away, so that no eigen-solve was needed); `lowest`, the
+    Lowest solved for it (None there)."""
+
+    unstable: int
+    quotient: float
+    alignment: float = math.nan
+    eigenvalue: float = math.nan
+    lowest: object = None
+
+
 class ModeAlignment:
     """A mode psi of the state (a symmetry's neutral direction) against the Hessian of a
     Stability st, for a subclass that holds the forms self._L = (psi, test) and self._nn =
@@ -567,11 +582,9 @@ class ModeAlignment:
         """|cos| of the angle between the eigenvector x and psi in st's metric M."""
         return self._cosine(st, x, self._norm2())
 
-    def neutral(self, st: Stability, unstable: int) -> tuple:
-        """(the unstable directions that are not psi's, psi's harmonic Rayleigh quotient,
-        the largest |cos| of a negative eigenvector with psi (NaN where not needed), the
-        Lowest solved for it (None where not needed)) of st's Hessian with `unstable`
-        unstable directions, at the current state (st.state_key set by the caller).
+    def neutral(self, st: Stability, unstable: int) -> "Neutrality":
+        """The verdict on psi of st's Hessian with `unstable` unstable directions, at the
+        current state (st.state_key set by the caller): Neutrality.
 
         Psi takes one direction away only where both tests say so.  The constraint
         orthogonal to psi must take one away (`orthogonal`, exact for that constraint);
@@ -585,15 +598,16 @@ class ModeAlignment:
         a genuine mode."""
         rest, q = self.orthogonal(st)
         if rest == unstable:
-            return unstable, q, math.nan, None
+            return Neutrality(unstable, q)
         low = st.lowest(unstable, partial=True)
         vecs = st.eigenvectors()
         try:
-            best = max((self.alignment(st, x) for lam, x in vecs if lam < 0), default=0.0)
+            best, lam = max(((self.alignment(st, x), lam) for lam, x in vecs if lam < 0),
+                            default=(0.0, math.nan))
         finally:
             for _, x in vecs:
                 x.destroy()
-        return (rest if best >= self.ALIGNED else unstable), q, best, low
+        return Neutrality(rest if best >= self.ALIGNED else unstable, q, best, lam, low)
 
     def orthogonal(self, st: Stability) -> tuple:
         """(the unstable directions of st's Hessian orthogonal to psi, psi's harmonic

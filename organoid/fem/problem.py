@@ -528,10 +528,12 @@ class StateStability:
             solved = {}
             if self.phase is not None and counts[held] > 0:
                 with self._sector(held).at_state(key) as st:
-                    rest, out["rotation_lambda"], out["rotation_alignment"], low = \
-                        self.phase.neutral(st, counts[held])
-                if low is not None:
-                    solved[held] = low
+                    verdict = self.phase.neutral(st, counts[held])
+                rest = verdict.unstable
+                out["rotation_lambda"], out["rotation_alignment"] = (verdict.quotient,
+                                                                     verdict.alignment)
+                if verdict.lowest is not None:
+                    solved[held] = verdict.lowest
                 if rest < counts[held]:
                     out["neutral_directions"] = 1
                     counts[held] = rest
@@ -582,7 +584,7 @@ class StateStability:
                 with self.corners[name].at_state(key) as st:
                     k = st.inertia().unstable
                     if name == held and self.phase is not None and k > 0:
-                        k = self.phase.neutral(st, k)[0]
+                        k = self.phase.neutral(st, k).unstable
                 other += k
         except InertiaError:
             return ""
@@ -613,27 +615,22 @@ class StateStability:
         for name, st, mult, rot in self.fourier:
             raw, z = fourier[name]
             k, turned = raw, False
-            low = None
+            verdict = None
             if rot is not None and raw > 0:
                 with st.at_state(key):
-                    rest, q, _, low = rot.neutral(st, raw)
-                quotients.append(q)
-                if rest < raw:
-                    k, turned = rest, True
+                    verdict = rot.neutral(st, raw)
+                quotients.append(verdict.quotient)
+                if verdict.unstable < raw:
+                    k, turned = verdict.unstable, True
                     neutral += mult
             if solve or turned:
-                lw = low or self._lowest(st, raw, key)
+                lw = (verdict.lowest if verdict is not None else None) or \
+                    self._lowest(st, raw, key)
                 check = check and lw.check
                 pairs = list(lw.spectrum.pairs)
-                if turned:
-                    vecs = st.eigenvectors()
-                    aligned = max(((rot.alignment(st, x), ev) for ev, x in vecs if ev < 0),
-                                  default=None)
-                    for _, x in vecs:
-                        x.destroy()
-                    if aligned is not None:
-                        pairs = [p for p in pairs if abs(p.eigenvalue - aligned[1])
-                                 > 1e-12 * (1 + abs(p.eigenvalue))]
+                if turned:  # the rotation's eigenvalue is no sector's lowest
+                    pairs = [p for p in pairs if abs(p.eigenvalue - verdict.eigenvalue)
+                             > 1e-12 * (1 + abs(p.eigenvalue))]
                 if solve and pairs:
                     lows.append((name, min(pairs, key=lambda p: p.eigenvalue)))
             if k > 0:
@@ -727,7 +724,7 @@ class NeutralExcluded:
         ine = self._st.inertia(shift)
         if shift != 0.0 or ine.unstable <= 0:
             return ine
-        rest = self._phase.neutral(self._st, ine.unstable)[0]
+        rest = self._phase.neutral(self._st, ine.unstable).unstable
         if rest == ine.unstable:
             return ine
         return dataclasses.replace(ine, negative=ine.negative - 1, positive=ine.positive + 1)
