@@ -155,6 +155,26 @@ def test_the_rotations_verdict_changing_at_a_fixed_inertia_is_a_bifurcation():
     assert bif["g"] == pytest.approx(1.69 - 0.01 * t) and bif["s"] == pytest.approx(1.1 + 0.1 * t)
     assert bif["g_bracket"] == [1.69, 1.68] and out[2]["at"] == "bifurcation"
     assert "before" not in bif and "after" not in out[2]
+    # the counts are those of the point after the crossing, never a default
+    assert (bif["negative_directions_antisymmetric"], bif["rotation_lambda"]) == (1, 25.0)
+    assert "eigen_check" not in bif and "lambda_min" not in bif
+
+
+def test_an_events_stability_columns():
+    """event_stability: every column with its default, or only those the state has; the
+    per-sector lowest eigenvalues and the optional columns where the state has them."""
+    from organoid.drivers.branch import EVENT_STABILITY, event_stability
+    stab = {"negative_directions": 2, "lambda_min_antisymmetric": -0.5,
+            "m_lambda_min_antisymmetric": 4, "rotation_alignment": 0.95, "g": 1.7}
+    full = event_stability(stab)
+    assert set(full) == set(EVENT_STABILITY) | {"lambda_min_antisymmetric",
+                                               "m_lambda_min_antisymmetric",
+                                               "rotation_alignment"}
+    assert full["negative_directions"] == 2 and full["neutral_directions"] == 0
+    assert full["eigen_check"] == "" and full["lambda_min"] is None
+    assert event_stability(stab, defaults=False) == {
+        "negative_directions": 2, "lambda_min_antisymmetric": -0.5,
+        "m_lambda_min_antisymmetric": 4, "rotation_alignment": 0.95}
 
 
 def test_no_rotation_event_where_the_inertia_or_an_event_explains_the_change():

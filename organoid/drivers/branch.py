@@ -161,6 +161,27 @@ def observe_first_gap(problem):
     return ev.contact(ev.curves())[0]
 
 
+# the stability columns an event carries, of the state it is at (with the value an event
+# records where the state lacks one), and those it carries only where the state has them
+EVENT_STABILITY = {"negative_directions": None, "negative_directions_antisymmetric": "",
+                   "neutral_directions": 0, "lambda_min": None, "m_lambda_min": None,
+                   "eigen_check": ""}
+EVENT_STABILITY_OPTIONAL = ("negative_directions_axisymmetric",
+                            "negative_directions_nonaxisymmetric", "unstable_orders",
+                            "corner_directions", "rotation_lambda", "rotation_alignment")
+
+
+def event_stability(stab: dict, defaults: bool = True) -> dict:
+    """The stability columns of an event at a state of stability dict `stab` (every
+    EVENT_STABILITY key, with its default where `stab` lacks it unless defaults is False;
+    the optional ones and the per-sector lowest eigenvalues where `stab` has them)."""
+    out = ({k: stab.get(k, d) for k, d in EVENT_STABILITY.items()} if defaults
+           else {k: stab[k] for k in EVENT_STABILITY if k in stab})
+    out.update({k: v for k, v in stab.items() if k.startswith(("lambda_min_", "m_lambda_min_"))
+                or k in EVENT_STABILITY_OPTIONAL})
+    return out
+
+
 def classify_events(raw, points_info, s_tol: float | None = None) -> list:
     """The arclength driver's located sign changes as the events of the module docstring.
 
@@ -175,20 +196,7 @@ def classify_events(raw, points_info, s_tol: float | None = None) -> list:
     pending = rotation_crossings(raw, points_info)
     for ev, obs, stab in raw:
         base = {"g": ev.lam, "delta_r": obs.delta_r, "s": ev.s, "located": bool(ev.located),
-                "negative_directions": stab.get("negative_directions"),
-                "negative_directions_antisymmetric":
-                    stab.get("negative_directions_antisymmetric", ""),
-                "neutral_directions": stab.get("neutral_directions", 0),
-                "lambda_min": stab.get("lambda_min"), "m_lambda_min": stab.get("m_lambda_min"),
-                "eigen_check": stab.get("eigen_check", ""),
-                "furrow_stretch": obs.furrow_stretch,
-                **{k: v for k, v in stab.items() if k.startswith(("lambda_min_",
-                                                                  "m_lambda_min_"))},
-                **{k: stab[k] for k in ("negative_directions_axisymmetric",
-                                        "negative_directions_nonaxisymmetric",
-                                        "unstable_orders", "corner_directions",
-                                        "rotation_lambda", "rotation_alignment")
-                   if k in stab}}
+                **event_stability(stab), "furrow_stretch": obs.furrow_stretch}
         before = points_info.get(ev.index - 1, {}).get("negative_directions", -1)
         after = points_info.get(ev.index, {}).get("negative_directions", -1)
         eigen = ev.type in ("eigenvalue", "eigenvalue_antisymmetric",
@@ -286,13 +294,7 @@ def rotation_crossings(raw, points_info) -> list:
         event = {"type": "bifurcation", "g": at("g"), "delta_r": at("delta_r"),
                  "s": at("s"), "located": False, "location": how,
                  "g_bracket": [a["g"], b["g"]], "sector": sector, "rotation": True,
-                 **{k: b.get(k) for k in ("negative_directions",
-                                          "negative_directions_antisymmetric",
-                                          "neutral_directions", "lambda_min",
-                                          "m_lambda_min", "eigen_check",
-                                          "rotation_lambda", "rotation_alignment",
-                                          "corner_directions")
-                    if k in b}}
+                 **event_stability(b, defaults=False)}
         out.append((event, a["negative_directions"], b["negative_directions"]))
     return out
 
