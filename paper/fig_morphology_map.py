@@ -44,6 +44,8 @@ STATES = [
     ("nothing_to_snap", "stable to the end of its branch: nothing to snap from", "P"),
     ("half_disk_only", "half-disk-only run: no full-disk stability to snap from", "s"),
     ("unstable_at_start", "first computed state already unstable: no finding", "^"),
+    ("mesh_unresolved", "the coarse mesh does not resolve the critical mode: no finding",
+     "*"),
     ("run_failed", "the run failed: no finding", "X"),
     ("missing", "not run", "."),
 ]
@@ -51,6 +53,7 @@ SHORT = {"slid": "pattern slid\n(the mesh's)", "not_landed": "descent did\nnot l
          "no_snap": "no snap\ncomputed",
          "nothing_to_snap": "nothing to\nsnap from", "half_disk_only": "half-disk\nonly",
          "unstable_at_start": "first state\nunstable", "run_failed": "run failed",
+         "mesh_unresolved": "mode not\nresolved",
          "missing": "not run"}
 COLUMNS = ["alpha_R", "alpha_gamma", "case", "preset", "mesh", "state", "reason", "domain",
            "g_loss", "g_snap", "m_dominant", "sulci", "delta_r", "thickness_furrow",
@@ -84,7 +87,8 @@ def state_of(c: dict) -> tuple[str, str]:
                               f"{a.get('stability')} (descent {a.get('status')})")
     reason = c.get("after_snap_reason") or c.get("status_text") or ""
     st = c["status"]
-    if st in ("run_failed", "unstable_at_start", "missing", "half_disk_only"):
+    if st in ("run_failed", "unstable_at_start", "missing", "half_disk_only",
+              "mesh_unresolved"):
         return st, reason
     if reason.startswith("the descent after the snap"):
         return "not_landed", reason
@@ -253,6 +257,7 @@ def _other_short(text: str) -> str:
     """A cell's short line for table()'s default_mesh entry."""
     mesh, rest = text.split(": ", 1)
     for long, short in (("half-disk-only", "half-disk only"), ("the run failed", "failed"),
+                        ("the mesh does not resolve the critical mode", "mode not resolved"),
                         ("first computed state already unstable", "first state unstable"),
                         ("full-disk stability", "full disk")):
         if rest.startswith(long):

@@ -43,9 +43,9 @@ SETS = ("paper", "grid", "gaps", "stiffening", "presets")
 ANTI = "negative_directions_antisymmetric"
 LANDED = (2, 3)  # the branches of the landed state after the snap (drivers.snap)
 # statuses of a case; only "ok" is a finding
-OK, HALF, MISSING, RUNNING, FAILED, NO_STATES, UNSTABLE_START = (
+OK, HALF, MISSING, RUNNING, FAILED, NO_STATES, UNSTABLE_START, UNRESOLVED = (
     "ok", "half_disk_only", "missing", "running", "run_failed", "no_states",
-    "unstable_at_start")
+    "unstable_at_start", "mesh_unresolved")
 STATUS_TEXT = {
     OK: "full-disk stability",
     HALF: "half-disk-only (symmetric sector): no full-disk stability",
@@ -54,6 +54,7 @@ STATUS_TEXT = {
     FAILED: "the run failed",
     NO_STATES: "no computed state",
     UNSTABLE_START: "first computed state already unstable",
+    UNRESOLVED: "the mesh does not resolve the critical mode (no switch)",
 }
 
 
@@ -438,6 +439,14 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
                                  "delta_r_max": max(dr), "g_last": g[-1]}
     if info.get("status") in (None, "running"):
         status = RUNNING
+    elif info.get("status") == "failed" and info.get("failure_reason") == "threshold_mismatch":
+        # postbuckle --switch refused a critical point the mesh does not resolve
+        status = UNRESOLVED
+        cp = info.get("critical_point") or {}
+        stroh = info.get("stroh") or {}
+        out["critical_point"] = {"g_c": _float(cp.get("g_c")), "m": _int(cp.get("m")),
+                                 "g_cr_stroh": _float(stroh.get("g_cr")),
+                                 "m_cr_stroh": _int(stroh.get("m_cr"))}
     elif info.get("status") == "failed":
         status = FAILED
     elif not primary:
@@ -1448,6 +1457,15 @@ def rotation_text(r: dict) -> str:
     return text
 
 
+def answered_by(c: dict, cases: list) -> dict | None:
+    """{case, mesh} of the case of the same point and material on another mesh with
+    full-disk stability (the grid's gaps on the default mesh), None without one."""
+    return next(({"case": o["case"], "mesh": o["mesh"]} for o in cases
+                 if o["status"] == OK and o["mesh"] != c["mesh"] and o.get("material") ==
+                 c.get("material") and (o["alpha_R"], o["alpha_gamma"]) ==
+                 (c["alpha_R"], c["alpha_gamma"])), None)
+
+
 def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summary.csv",
             ) -> dict:
     cases = [case_findings(runs / name, runs, {"case": name, **meta})
@@ -1455,6 +1473,8 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
     counts = {}
     for c in cases:
         counts[c["status"]] = counts.get(c["status"], 0) + 1
+        if c["status"] == UNRESOLVED:
+            c["answered_by"] = answered_by(c, cases)
     landings = landing_convergence(runs)
     return {"generated_by": "paper/findings.py", "runs": RUNS_REL,
             "statuses": STATUS_TEXT, "counts": counts, "cases": cases,
@@ -1524,6 +1544,16 @@ def case_sentence(c: dict) -> str:
             fs = c["first_state"]
             extra = (f": {fs['negative_directions']} unstable directions at g = "
                      f"{fs['g']:.5f} (row 0)")
+        if c["status"] == UNRESOLVED:
+            cp = c["critical_point"]
+            rel = cp["g_c"] / cp["g_cr_stroh"] - 1
+            extra = (f": its FE critical point g_c = {cp['g_c']:.5f} (m = {cp['m']}) lies "
+                     f"{100 * abs(rel):.1f} % {'below' if rel < 0 else 'above'} the Stroh "
+                     f"threshold {cp['g_cr_stroh']:.5f} (m_cr = {cp['m_cr_stroh']}), no "
+                     f"discretisation error but a mode of the mesh (run.json critical_point)")
+            if c.get("answered_by"):
+                a = c["answered_by"]
+                extra += f"; the case on the {a['mesh']} mesh: `{a['case']}`"
         return f"{head}: {c['status_text']}{extra}; no finding."
     k = c["koiter"]
     if k and k["g_c"] is not None:
@@ -2165,6 +2195,7 @@ MAP_CATEGORIES = [  # (key, label, colour)
     ("half_supercritical", "supercritical, half-disk-only", "#b9e3b9"),
     ("half_subcritical", "subcritical, half-disk-only", "#f7d3a8"),
     (UNSTABLE_START, STATUS_TEXT[UNSTABLE_START], "tab:red"),
+    (UNRESOLVED, STATUS_TEXT[UNRESOLVED], "0.55"),
     (FAILED, STATUS_TEXT[FAILED], "0.35"),
     (RUNNING, STATUS_TEXT[RUNNING], "0.65"),
     (MISSING, STATUS_TEXT[MISSING], "white"),
@@ -2190,10 +2221,18 @@ def fig_map(data: dict, fig_dir: Path = FIG, stem: str = "findings_map"):
     aRs = sorted({c["alpha_R"] for c in grid})
     ags = sorted({c["alpha_gamma"] for c in grid})
     colour = {k: col for k, _, col in MAP_CATEGORIES}
+    by_name = {c["case"]: c for c in data["cases"]}
     fig, ax = plt.subplots(figsize=(9.5, 4.6))
-    for c in grid:
+    shown_cats = set()
+    for grid_case in grid:
+        c = grid_case
         x, y = ags.index(c["alpha_gamma"]), aRs.index(c["alpha_R"])
+        # where the coarse mesh does not resolve the critical mode, its default-mesh case
+        # (answered_by) is the point's answer
+        if c["status"] == UNRESOLVED and c.get("answered_by"):
+            c = by_name[c["answered_by"]["case"]]
         cat = map_category(c)
+        shown_cats.add(cat)
         ax.add_patch(Rectangle((x - 0.48, y - 0.46), 0.96, 0.92, fc=colour[cat], ec="k",
                                lw=0.6))
         lines = []
@@ -2206,9 +2245,13 @@ def fig_map(data: dict, fig_dir: Path = FIG, stem: str = "findings_map"):
                          else "unstable past g_c")
             if w["later_segments"]:
                 lines.append(f"stable again x{len(w['later_segments'])}")
+        elif c["status"] == UNRESOLVED:
+            lines.append("mesh does not\nresolve the mode")
         elif c["status"] not in (OK, HALF):
             lines.append(STATUS_TEXT[c["status"]].replace("first computed state already ",
                                                           "first state "))
+        if c is not grid_case:
+            lines.append(f"({c['mesh']} mesh)")
         dark = cat in (FAILED, UNSTABLE_START, "ok_supercritical")
         ax.text(x, y, "\n".join(lines), ha="center", va="center", fontsize=7.5,
                 color="white" if dark else "black")
@@ -2218,9 +2261,10 @@ def fig_map(data: dict, fig_dir: Path = FIG, stem: str = "findings_map"):
     ax.set_yticks(range(len(aRs)), [f"{v:g}" for v in aRs])
     ax.set_xlabel(r"$\alpha_\gamma$")
     ax.set_ylabel(r"$\alpha_R$")
-    ax.set_title("The smooth wrinkle over the grid (coarse mesh): onset type and stable "
-                 "range (g_to/g_c - 1)", fontsize=9)
-    used = {map_category(c) for c in grid}
+    ax.set_title("The smooth wrinkle over the grid (coarse mesh, or the default one where "
+                 "the coarse one does not resolve the critical mode): onset type and stable "
+                 "range (g_to/g_c - 1)", fontsize=9, wrap=True)
+    used = shown_cats
     ax.legend(handles=[Patch(fc=col, ec="k", lw=0.6, label=lab)
                        for k, lab, col in MAP_CATEGORIES if k in used],
               loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)

@@ -88,10 +88,10 @@ def cases(which: str):
     if which in ("refine", "all"):  # local refinement where the furrows form
         out += [(aR, ag, "default-surface", "switch", False, None) for aR, ag in PAPER]
     if which in ("gaps", "all"):
-        # the grid points the coarse mesh cannot resolve (interface modes: the FE threshold
-        # 5 % low at (0.9, 1.5), an m = 10 interface mode 0.7 % below Stroh's m = 3 at
-        # (0.8, 1.5), spurious interface modes at alpha_R = 0.95): default mesh,
-        # primary branch only (subcritical interface modes: the run stops 0.003 below g_c)
+        # the grid points whose critical mode the coarse mesh does not resolve (its FE
+        # critical point more than 2 % from Stroh's, where postbuckle --switch refuses to
+        # switch: run.json critical_point): default mesh, primary branch only (subcritical
+        # interface modes: the run stops 0.003 below g_c)
         out += [(aR, ag, "default", "switch", False, None) for aR, ag in GRID_GAPS]
     if which == "fine":  # 236k dofs: long (not part of "all")
         out += [(aR, ag, "fine", "switch", False, None) for aR, ag in PAPER]
@@ -110,6 +110,7 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, preset=None, log=print):
     from organoid.drivers.config import (MeshConfig, ContinuationConfig, StudyConfig,
                                          OutputConfig, PostbuckleConfig)
     from organoid.drivers.postbuckle import postbuckle
+    from organoid.drivers.radial import ThresholdMismatchError
     from organoid.fem.energy import OrganoidModel
     from organoid.materials import Gent
     from organoid.params import Params
@@ -131,10 +132,15 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, preset=None, log=print):
                            study=StudyConfig(imperfection=None if kind == "switch" else 1e-5,
                                              secondary=secondary),
                            output=OutputConfig(out=d, xdmf_every=-1, progress=False))
-    run = postbuckle(cfg)
+    try:
+        info = postbuckle(cfg).info
+    except ThresholdMismatchError:  # no switch from a mode the mesh does not resolve
+        info = json.loads((d / "run.json").read_text())
     t_run = time.time() - t0
     k = {}
-    if kind == "switch" and resolve is None and mesh not in SURFACE_REFINEMENT:
+    if info.get("failure_reason") == "threshold_mismatch":  # Koiter refuses it the same way
+        k = {"kind": "failed (threshold_mismatch)"}
+    elif kind == "switch" and resolve is None and mesh not in SURFACE_REFINEMENT:
         t1 = time.time()
         try:
             k = koiter_at_threshold(params, res, model=model)
@@ -142,7 +148,7 @@ def run_case(aR, ag, mesh, kind, secondary, gent=None, preset=None, log=print):
             k = {"kind": f"failed ({getattr(e, 'reason', type(e).__name__)})"}
         k["wall_time"] = time.time() - t1
     (d / "koiter.json").write_text(json.dumps(k, indent=1, default=str))
-    row = summarise(name, aR, ag, mesh, kind, run.info, k, t_run)
+    row = summarise(name, aR, ag, mesh, kind, info, k, t_run)
     row["material"] = model.tissue.material.describe()
     log(f"{name}: {row['status']} in {t_run:.0f} s; stable to g = {row['g_stability_lost']}, "
         f"fold at g = {row['g_fold']}")

@@ -184,6 +184,39 @@ def test_failed_and_half_disk_runs_are_never_full_disk_stable(tmp_path, kind):
     assert F._extent(c) is None
 
 
+def test_a_switch_the_mesh_cannot_resolve_is_answered_on_the_other_mesh(tmp_path):
+    """A run refused as a critical point the mesh does not resolve (postbuckle --switch,
+    failure_reason threshold_mismatch, with no row) is no failure of the solver: its
+    sentence gives the critical point against Stroh's from run.json, and the case of the
+    same point on the other mesh with full-disk stability answers it (the map draws it)."""
+    meta = {"sets": ["grid"], "alpha_R": 0.9, "alpha_gamma": 0.0, "material": "neo-hookean",
+            "preset": None}
+    d = tmp_path / "switch_aR0.9_ag0_coarse"
+    _write_run(d, [], status="failed")
+    info = json.loads((d / "run.json").read_text())
+    info.update(failure_reason="threshold_mismatch", events=[],
+                critical_point={"g_c": 0.9, "m": 1, "mismatch": "far"},
+                stroh={"g_cr": 1.0, "m_cr": 53})
+    (d / "run.json").write_text(json.dumps(info))
+    c = F.case_findings(d, tmp_path, {**meta, "mesh": "coarse"})
+    assert c["status"] == F.UNRESOLVED and c["stable_ranges"] == []
+    assert c["critical_point"] == {"g_c": 0.9, "m": 1, "g_cr_stroh": 1.0, "m_cr_stroh": 53}
+    good = [_row(1.0, 0.0, 1), _row(1.1, 0.1, 1), _row(1.2, 0.2, 0, "1")]
+    _write_run(tmp_path / "switch_aR0.9_ag0_default", good)
+    other = F.case_findings(tmp_path / "switch_aR0.9_ag0_default", tmp_path,
+                            {**meta, "mesh": "default", "sets": ["gaps"]})
+    assert other["status"] == F.OK
+    assert F.answered_by(c, [c, other]) == {"case": "switch_aR0.9_ag0_default",
+                                            "mesh": "default"}
+    assert F.answered_by(c, [c, {**other, "alpha_gamma": 0.5}]) is None
+    c["answered_by"] = F.answered_by(c, [c, other])
+    text = F.case_sentence(c)
+    assert "g_c = 0.90000 (m = 1) lies 10.0 % below the Stroh threshold 1.00000 (m_cr = 53)" \
+        in text
+    assert "the case on the default mesh: `switch_aR0.9_ag0_default`" in text
+    assert "no finding" in text and F._extent(c) is None
+
+
 def test_a_missing_run_is_reported_as_missing(tmp_path):
     c = F.case_findings(tmp_path / "switch_lis1_coarse", tmp_path,
                         {"sets": ["presets"], "alpha_R": 0.9, "alpha_gamma": 0.75,

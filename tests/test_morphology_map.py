@@ -53,7 +53,8 @@ def test_the_table_is_findings_json():
                 assert r["m_dominant"] is None
             else:
                 assert r["state"] == "not_landed"
-            if c["status"] in ("run_failed", "unstable_at_start", "half_disk_only"):
+            if c["status"] in ("run_failed", "unstable_at_start", "half_disk_only",
+                               "mesh_unresolved"):
                 assert r["state"] == c["status"]
 
 

@@ -11,6 +11,7 @@ from ..drivers.branch import CONTACT_MODES, CONTINUATIONS
 from ..drivers.config import (MAX_STEPS, ConfigError, ContinuationConfig, MeshConfig,
                               OutputConfig, PostbuckleConfig, SolverConfig, StudyConfig)
 from ..drivers.postbuckle import postbuckle
+from ..drivers.radial import FE_THRESHOLD_TOL
 from ..fem import compat
 from ..fem.energy import OrganoidModel
 from ..fem.imperfection import DEFAULT_DEFECT_WIDTH, PERTURBATIONS
@@ -22,9 +23,9 @@ from ..params import ParameterError
 from ..paths import check_output_dir_collective, claim_output_dir, collective
 from .common import (EXIT_FAILED, EXIT_OK, UsageError, add_dimensionless,
                      add_model_options, check_int_range, params_from_args, tissue_from_args)
-from .fe import (add_contact_parameters, add_domain_option, add_fe_options,
+from .fe import (SOLVER_ERRORS, add_contact_parameters, add_domain_option, add_fe_options,
                  add_geometry_option, add_run_dir_options, check_contact_args,
-                 check_geometry_inputs, petsc_options_from_args)
+                 check_geometry_inputs, petsc_options_from_args, report_solver_failure)
 
 LINESEARCHES = ("basic", "bt", "l2", "cp")
 
@@ -79,7 +80,9 @@ def add_arguments(p):
     cont.add_argument("--switch", action="store_true",
                       help="arclength: start on the bifurcated branch at the FE critical point "
                            "of the radial path, along the critical eigenvector (no "
-                           "imperfection)")
+                           f"imperfection); refused where that point lies more than "
+                           f"{100 * FE_THRESHOLD_TOL:g} %% from the Stroh threshold (a mode "
+                           "the mesh does not resolve)")
     contact.add_argument("--contact", default="none", choices=CONTACT_MODES,
                          help="none: record contact of the free boundary and stop; symmetry: "
                               "penalty contact of the furrow on the symmetry axis with its mirror "
@@ -252,12 +255,16 @@ def adapt_options(args) -> AdaptOptions | None:
 
 def _levels(study, cfg, opts, nothing_to_refine):
     """study(cfg, opts, comm=, log=) -> its levels (drivers.adapt), logged on rank 0; None
-    where level 0 left nothing to refine (the exception nothing_to_refine, said)."""
+    where level 0 left nothing to refine (the exception nothing_to_refine, said) or a
+    solver gave up outside a branch (said in one line; the files written say where)."""
     comm = compat.MPI.COMM_WORLD
     log = (lambda m: print(f"postbuckle: {m}", file=sys.stderr)) \
         if (cfg.output.progress and comm.rank == 0) else None
     try:
         return study(cfg.with_(output={"progress": False}), opts, comm=comm, log=log)
+    except SOLVER_ERRORS as e:
+        report_solver_failure(e, comm)
+        return None
     except nothing_to_refine as e:
         if comm.rank == 0:
             print(f"organoid: {e}; level 0 kept in {cfg.output.out}", file=sys.stderr)
@@ -353,7 +360,10 @@ def run(args) -> int:
         return run_adaptive(cfg, opts)
     if landings is not None:
         return run_landings(cfg, landings)
-    run_ = postbuckle(cfg)
+    try:
+        run_ = postbuckle(cfg)
+    except SOLVER_ERRORS as e:  # before the branch (e.g. the critical point): in run.json
+        return report_solver_failure(e, compat.MPI.COMM_WORLD)
     rank0 = run_.om.mesh.comm.rank == 0
     last = run_.observables[-1]
     th = run_.threshold

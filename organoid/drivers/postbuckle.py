@@ -31,7 +31,7 @@ from ..numerics.branch import Branch
 from ..numerics.continuation import continuation
 from .branch import SWITCH_AMPLITUDE, critical_point, follow_secondary, run_arclength
 from .config import PostbuckleConfig
-from .radial import critical_eigenvector
+from .radial import ThresholdMismatchError, critical_eigenvector, threshold_mismatch
 from .rows import state_row
 from .snap import after_snap
 from .states import save_state, state_path
@@ -326,6 +326,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
     timings = {}
     write_error = None   # the first file that could not be written (a full disk)
     failure = None       # what ended the run before it had a branch
+    failure_reason = None
     try:
         if cfg.continuation.method == "natural":
             # the state at g = 1 (w = 0) is an equilibrium: record it as the first row
@@ -353,6 +354,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
         raise
     except Exception as e:  # a solver or a check gave up before the branch: say which
         failure = f"{type(e).__name__}: {e}"
+        failure_reason = getattr(e, "reason", None)
         raise
     finally:
         if bar is not None:
@@ -363,7 +365,7 @@ def postbuckle(config: PostbuckleConfig, on_state=None, comm=None) -> Postbuckle
             "g_reached": run.observables[-1].g if run.observables else None,
             "steps": len(run.observables) - 1,
             "failed_g": br.failed_lam if br is not None else None,
-            "failure_reason": br.reason if br is not None else None,
+            "failure_reason": br.reason if br is not None else failure_reason,
             "message": (br.message if br is not None else failure if failure is not None
                         else "interrupted"),
             "wall_time": time.perf_counter() - t_start,
@@ -440,6 +442,16 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
                                  "FE critical point")
         radial, cp = critical_point(cfg.params, problem.om, cfg.solver.element, problem.model, th,
                                     cfg.solver.petsc_options)
+        # a branch switched from a mode the mesh does not resolve would be a discrete
+        # artefact's (koiter_at_threshold refuses the same)
+        why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr,
+                                 f"{cfg.mesh.kind} {cfg.mesh.resolution}",
+                                 wavenumber="l" if problem.model.geometry is BALL else "m")
+        rec.run.info["critical_point"] = {"g_c": cp.g_c, "m": cp.m, "mismatch": why}
+        if why is not None:
+            radial.destroy()
+            cp.phi.destroy()
+            raise ThresholdMismatchError(why)
         try:
             problem.w.x.array[:] = radial.w.x.array
             problem.w.x.scatter_forward()

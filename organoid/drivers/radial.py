@@ -77,6 +77,8 @@ FE_THRESHOLD_TOL = 0.02
 class ThresholdMismatchError(StabilityError):
     """The FE critical point lies too far from the Stroh threshold to be the same mode."""
 
+    reason = "threshold_mismatch"
+
 
 def threshold_mismatch(g_fe: float, m_fe: int, g_stroh: float, m_stroh: int, mesh: str,
                        tol: float = FE_THRESHOLD_TOL, wavenumber: str = "m") -> str | None:
