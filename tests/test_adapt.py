@@ -406,6 +406,15 @@ def test_a_landing_study_is_resumed_from_its_record(tmp_path):
     assert [lv.level for lv in resumed_levels(tmp_path, cfg, replace(opt, levels=1))] == [0, 1]
     with pytest.raises(ResumeError, match="another study"):
         resumed_levels(tmp_path, cfg, replace(opt, where="furrows"))
+    # a record without contact_samples is of the node polyline's barrier (2)
+    import json
+    rec = json.loads((tmp_path / "landing.json").read_text())
+    (tmp_path / "landing.json").write_text(json.dumps({**rec, "contact": "ipc"}))
+    ipc = replace(cfg, study=replace(cfg.study, contact="ipc"))
+    assert len(resumed_levels(tmp_path, ipc, opt)) == 3
+    with pytest.raises(ResumeError, match="another run .contact_samples 2"):
+        resumed_levels(tmp_path, replace(ipc, study=replace(ipc.study, contact_samples=4)),
+                       opt)
     _landing_record(tmp_path, 2, params={"alpha_R": 0.8})
     with pytest.raises(ResumeError, match="another run"):
         resumed_levels(tmp_path, cfg, opt)

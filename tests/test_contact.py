@@ -164,14 +164,14 @@ def test_ccd_cuts_a_move_through_the_mirror_image():
 
 
 # ---- the FE problem ---------------------------------------------------------------------
-def _problem(comm=None, dhat=0.1, g=1.5, corners="raw"):
+def _problem(comm=None, dhat=0.1, g=1.5, corners="raw", samples=2):
     from organoid.fem.contact import ContactParams
     from organoid.fem.mesh import build_mesh
     from organoid.fem.problem import OrganoidProblem
     from organoid.params import Params
     om = build_mesh(0.9, "coarse", "polar", comm=comm)
     pr = OrganoidProblem(Params(alpha_R=0.9, alpha_gamma=0.0), om,
-                         contact=ContactParams(dhat, corners=corners))
+                         contact=ContactParams(dhat, corners=corners, samples=samples))
     pr.set_radial(g)
     return pr
 
@@ -194,12 +194,16 @@ def _barrier_alone(pr):
 
 @pytest.mark.fem
 @pytest.mark.mpi
-def test_barrier_gradient_and_hessian_through_the_petsc_scatter():
+@pytest.mark.parametrize("samples", [2, 4])
+def test_barrier_gradient_and_hessian_through_the_petsc_scatter(samples):
     """dhat larger than the node spacing: pairs of near neighbours along the circle are
     active, the barrier is smooth there; its scattered gradient and Hessian against central
-    differences of its energy (PETSc vectors, any number of ranks)."""
+    differences of its energy (PETSc vectors, any number of ranks), on the polyline of the
+    nodes and on the one of 4 points per quadratic edge (pulled back through the P2
+    interpolant)."""
     _need_ipctk()
-    pr = _problem()
+    pr = _problem(samples=samples)
+    assert pr.contact.boundary.samples == samples
     assert pr.observables().contact_pairs() > 0
     T, x, b, A = _barrier_alone(pr)
     d = x.duplicate()
@@ -341,6 +345,29 @@ def test_free_boundary_nodes_in_angular_order_on_the_circle():
     assert d["dhat"] == 0.1 and d["kappa"] == pytest.approx(1 / 0.1**3)
 
 
+@pytest.mark.fem
+@pytest.mark.mpi
+def test_the_full_disks_free_boundary_has_every_node_of_the_circle():
+    """On the full disk the glued seam's edge has its midpoint too (its true coordinate,
+    not the seam cell's mesh one, which would fall on another node): 2 nodes per cell
+    around the circle, equally spaced, each with its own dofs; and 4 samples per quadratic
+    edge close the loop across the seam on the unit circle."""
+    from organoid.fem.contact import free_boundary
+    from organoid.fem.mesh import build_mesh, theta_cells
+    from organoid.fem.problem import OrganoidProblem
+    from organoid.params import Params
+    om = build_mesh(0.8, "coarse", "polar", domain="disk", resolve_mode=3)
+    pr = OrganoidProblem(Params(alpha_R=0.8, alpha_gamma=0.0), om)
+    fb = free_boundary(pr)
+    cells = theta_cells("coarse", 3, full=True)
+    assert not fb.half and fb.n == 2 * cells
+    assert np.allclose(np.diff(fb.theta), np.pi / cells)
+    assert len(np.unique(fb.dofs)) == fb.dofs.size
+    s = fb.sampled(4)
+    assert s.n == 4 * cells and np.allclose(np.diff(s.theta), np.pi / (2 * cells))
+    assert np.allclose(np.linalg.norm(s.base, axis=1), 1.0)
+
+
 def test_default_parameters_follow_the_mesh():
     from organoid.fem.contact import DHAT_FRACTION, KAPPA_FACTOR, ContactParams
     from organoid.params import ParameterError
@@ -369,7 +396,8 @@ def test_contact_ipc_without_ipctk_is_one_line_and_exit_2(argv, monkeypatch, tmp
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("extra", [["--contact-dhat", "0.01"], ["--contact-corners", "clamped"]])
+@pytest.mark.parametrize("extra", [["--contact-dhat", "0.01"], ["--contact-corners", "clamped"],
+                                   ["--contact-samples", "4"]])
 def test_barrier_parameters_need_contact_ipc(extra, tmp_path, capsys):
     from organoid.cli import main
     for cmd in (["relax", "--g", "1.78", "--switch"], ["postbuckle", "--g-max", "1.9"]):

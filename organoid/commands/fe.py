@@ -11,7 +11,8 @@ from ..drivers.config import ConfigError
 from ..drivers.radial import StabilityError
 from ..fem import compat
 from ..numerics.arclength import LinearSolveError
-from ..fem.contact import CORNERS, DHAT_FRACTION, KAPPA_FACTOR, ContactParams, import_ipctk
+from ..fem.contact import (CORNERS, DHAT_FRACTION, KAPPA_FACTOR, SAMPLES, ContactParams,
+                           import_ipctk)
 from ..fem.energy import GEOMETRIES, OrganoidModel
 from ..fem.mesh import DEFAULT_DOMAIN, DOMAINS, KINDS, POLAR_KINDS, RESOLUTIONS
 from ..numerics.newton import ConvergenceError
@@ -98,6 +99,12 @@ def add_contact_parameters(p):
                         "concavity the smooth boundary has not, count no unstable direction; "
                         "Newton is unchanged); every row's corner_directions counts them "
                         "(default raw)")
+    p.add_argument("--contact-samples", type=int, choices=SAMPLES, default=2,
+                   help="--contact ipc: vertices of the barrier's polyline per quadratic edge "
+                        "of the free boundary, each on that edge (2: its nodes; 4: also its "
+                        "quarter points, so that the edges cannot cross between nodes the "
+                        "barrier keeps apart, and a state carried onto a mesh refined there "
+                        "starts apart; default 2)")
 
 
 def check_contact_args(args):
@@ -108,6 +115,8 @@ def check_contact_args(args):
         raise ParameterError("--contact-dhat/--contact-kappa need --contact ipc")
     elif args.contact_corners != "raw":
         raise ParameterError("--contact-corners needs --contact ipc")
+    elif args.contact_samples != 2:
+        raise ParameterError("--contact-samples needs --contact ipc")
 
 
 def contact_params_from_args(args) -> ContactParams | None:
@@ -118,7 +127,8 @@ def contact_params_from_args(args) -> ContactParams | None:
                         ("--contact-kappa", args.contact_kappa)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ParameterError(f"{flag} must be a finite number > 0, got {value!r}")
-    return ContactParams(args.contact_dhat, args.contact_kappa, args.contact_corners)
+    return ContactParams(args.contact_dhat, args.contact_kappa, args.contact_corners,
+                         args.contact_samples)
 
 
 def fe_model_from_args(args) -> OrganoidModel:

@@ -157,7 +157,7 @@ FLAGS = {
     "study.contact": "--contact",
     "study.after_snap": "--after-snap",
     "study.contact_dhat": "--contact-dhat", "study.contact_kappa": "--contact-kappa",
-    "study.contact_corners": "--contact-corners",
+    "study.contact_corners": "--contact-corners", "study.contact_samples": "--contact-samples",
     "output.xdmf_every": "--xdmf-every", "study.sectors": "--sectors",
     "params.alpha_k": "--alpha-k", "study.secondary": "--after-snap",
 }
@@ -213,7 +213,8 @@ def config_from_args(args) -> PostbuckleConfig:
                               stability=not args.no_stability, contact=args.contact,
                               after_snap=args.after_snap, contact_dhat=args.contact_dhat,
                               contact_kappa=args.contact_kappa,
-                              contact_corners=args.contact_corners, eigenpairs=args.eigenpairs,
+                              contact_corners=args.contact_corners,
+                              contact_samples=args.contact_samples, eigenpairs=args.eigenpairs,
                               sectors=args.sectors),
             output=OutputConfig(xdmf_every=args.xdmf_every, progress=not args.no_progress,
                                 save_states=args.save_states))

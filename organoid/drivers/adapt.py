@@ -382,7 +382,7 @@ class LandingRows:
 # which the cells of a refined mesh do not have
 LANDED_STATE = "landed_state.rank{rank}of{size}.npy"
 # what must agree between a study and the one it resumes (landing.json)
-RESUME_KEYS = ("params", "resolution", "element", "contact")
+RESUME_KEYS = ("params", "resolution", "element", "contact", "contact_samples")
 RESUME_OPTIONS = ("half_width", "depth", "where", "dhat")
 
 
@@ -442,10 +442,13 @@ def resumed_levels(out: Path, cfg: PostbuckleConfig, opt: LandingOptions) -> lis
         return []
     info = json.loads(path.read_text())
     mine = {"params": cfg.params.as_dict(), "resolution": cfg.mesh.resolution,
-            "element": cfg.solver.element, "contact": cfg.study.contact}
+            "element": cfg.solver.element, "contact": cfg.study.contact,
+            "contact_samples": cfg.study.contact_samples}
     for k in RESUME_KEYS:
-        if info.get(k) != mine[k]:
-            raise ResumeError(f"{path}: another run ({k} {info.get(k)!r}, this one "
+        # a record without contact_samples is of the node polyline's barrier
+        recorded = info.get(k, 2 if k == "contact_samples" else None)
+        if recorded != mine[k]:
+            raise ResumeError(f"{path}: another run ({k} {recorded!r}, this one "
                               f"{mine[k]!r}); give --overwrite to replace it")
     theirs = info.get("options") or {}
     for k in RESUME_OPTIONS:
@@ -625,6 +628,7 @@ def write_landings(out, cfg, opt, levels, status, comm):
     write_json(Path(out) / "landing.json",
                {"params": cfg.params.as_dict(), "resolution": cfg.mesh.resolution,
                 "element": cfg.solver.element, "contact": cfg.study.contact,
+                "contact_samples": cfg.study.contact_samples,
                 "options": asdict(opt), "status": status,
                 "source": "organoid.drivers.adapt.refined_landings",
                 "levels": [lv.summary() for lv in levels]}, comm)

@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..fem.contact import CORNERS, ContactParams
+from ..fem.contact import CORNERS, SAMPLES, ContactParams
 from ..fem.energy import PAPER_MODEL
 from ..fem.imperfection import DEFAULT_AMPLITUDE, PERTURBATIONS, check_amplitude, check_width
 from ..fem.mesh import COMPUTATIONAL_KINDS, DEFAULT_DOMAIN, DOMAINS, MeshSpec
@@ -178,6 +178,9 @@ class StudyConfig:
     contact_kappa: float | None = None    # contact "ipc": barrier stiffness (None: default)
     # contact "ipc": the barrier's corners in the stability verdict (fem.contact CORNERS)
     contact_corners: str = "raw"
+    # contact "ipc": polyline vertices per quadratic edge of the free boundary (fem.contact
+    # SAMPLES; 2: the nodes)
+    contact_samples: int = 2
     secondary: bool = False
     secondary_stop_delta_r: float = 0.3
     after_snap: bool = False
@@ -212,6 +215,9 @@ class StudyConfig:
         _choice("study.contact_corners", self.contact_corners, CORNERS)
         if self.contact != "ipc" and self.contact_corners != "raw":
             raise ConfigError("study.contact_corners", "the barrier's corners need contact ipc")
+        _choice("study.contact_samples", self.contact_samples, SAMPLES)
+        if self.contact != "ipc" and self.contact_samples != 2:
+            raise ConfigError("study.contact_samples", "the barrier's polyline needs contact ipc")
         if self.sectors is not None and not (int(self.sectors) == self.sectors
                                              and 0 <= self.sectors <= 200):
             raise ConfigError("study.sectors", f"must be an integer in [0, 200], got "
@@ -221,7 +227,8 @@ class StudyConfig:
         """The IPC barrier's parameters of contact "ipc" (None: no barrier)."""
         if self.contact != "ipc":
             return None
-        return ContactParams(self.contact_dhat, self.contact_kappa, self.contact_corners)
+        return ContactParams(self.contact_dhat, self.contact_kappa, self.contact_corners,
+                             self.contact_samples)
         _positive("study.secondary_stop_delta_r", self.secondary_stop_delta_r,
                   allow_none=False)
 

@@ -152,7 +152,8 @@ def load_run_state(cfg, comm, th):
                           contact_dhat=None if cfg.contact is None else cfg.contact.dhat,
                           contact_kappa=None if cfg.contact is None else cfg.contact.kappa,
                           contact_corners="raw" if cfg.contact is None else
-                          cfg.contact.corners))
+                          cfg.contact.corners,
+                          contact_samples=2 if cfg.contact is None else cfg.contact.samples))
     om = branch_mesh(pcfg, th, comm)
     problem, _, _ = branch_setup(pcfg, om, th)
     if reflect:

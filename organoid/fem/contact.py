@@ -7,9 +7,17 @@ Geometry.  The deformed free boundary is the polyline through its P2 displacemen
 x = X + dX + u at the nodes (X the reference position, dX the imperfection).  On the full
 disk it is closed.  On a half domain the body is its own mirror image across the axis
 y = 0: the polyline is closed with the reflected nodes (the two nodes on the axis are not
-repeated), so that a furrow on the axis contacts its own mirror image.  The reflected nodes
-are a linear map S of the originals; the barrier B of the closed polyline is pulled back
-through it: E = w B(S z), grad = w S^T grad B, Hess = w S^T Hess B S, with w = 1/2 on the
+repeated), so that a furrow on the axis contacts its own mirror image.  That polyline is
+not the boundary: each edge is quadratic, and where two walls press together within a
+fraction of a segment, the quadratic edges can cross between nodes that keep apart (seen
+where a state is carried onto a mesh refined there: the new nodes lie on those edges).
+`samples` k (SAMPLES; 2: the nodes) puts k vertices on every quadratic edge (t = j / k
+along it, the nodes among them), each the P2 interpolant of its edge's three nodes: the
+segments are k / 2 times shorter and lie (k / 2)^2 times closer to the quadratic edge, and
+a state carried onto the edges' halves starts from vertices that the barrier kept apart
+(k = 4).  The vertices, mirrored ones included, are the reference ones plus a linear map S
+of the nodes' displacements z; the barrier B of the closed polyline is pulled back
+through it: E = w B, grad = w S^T grad B, Hess = w S^T Hess B S, with w = 1/2 on the
 half domain (the half of the full disk's energy, as for every other term of the half
 domain's energy: each contact pair is met twice in the closed polyline) and 1 on the disk.
 The Hessian of the antisymmetric sector (perturbations odd about the axis, the full-disk
@@ -57,13 +65,15 @@ import numpy as np
 from ..numerics.terms import Terms
 from ..params import ParameterError
 from . import compat
-from .mesh import FREE, reference_cartesian, reference_polar
+from .mesh import FREE, dof_coordinates, reference_cartesian, reference_polar
 
 DHAT_FRACTION = 0.25
 KAPPA_FACTOR = 1.0
 IPCTK_VERSION = "1.6.1"
 # the Hessian of the vertex-vertex pairs (module docstring, "Corners")
 CORNERS = ("raw", "clamped")
+# polyline vertices per quadratic edge of the free boundary (module docstring, "Geometry")
+SAMPLES = (2, 4, 8)
 
 
 class ContactUnavailable(ParameterError):
@@ -117,6 +127,9 @@ class ContactParams:
     # the corners' Hessian in the stability verdict (CORNERS, module docstring "Corners");
     # Newton and the continuation always use the energy's own
     corners: str = "raw"
+    # polyline vertices per quadratic edge of the free boundary (SAMPLES, module docstring
+    # "Geometry"): 2, its nodes
+    samples: int = 2
 
     def __post_init__(self):
         object.__setattr__(self, "dhat", _check_positive("contact dhat", self.dhat))
@@ -124,6 +137,9 @@ class ContactParams:
         if self.corners not in CORNERS:
             raise ParameterError(f"contact corners must be one of {', '.join(CORNERS)}, "
                                  f"got {self.corners!r}")
+        if self.samples not in SAMPLES:
+            raise ParameterError(f"contact samples must be one of "
+                                 f"{', '.join(map(str, SAMPLES))}, got {self.samples!r}")
 
     def resolve(self, segment: float) -> tuple[float, float]:
         """(dhat, kappa) for a free boundary whose smallest reference segment is
@@ -138,28 +154,35 @@ class ContactParams:
 # ----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class FreeBoundary:
-    """The free-boundary nodes in the order of the reference angle, the same on every rank:
-    theta (n,), base = X + dX (n, 2), dofs (n, 2) the global indices of (u_x, u_y) in the
-    problem's layout; half: closed with the mirror image across y = 0."""
+    """The vertices of the free-boundary polyline in the order of the reference angle, the
+    same on every rank: theta (n,), base = X + dX (n, 2); dofs (p, 2) the global indices of
+    (u_x, u_y) of the p P2 nodes in the problem's layout; weights None (the vertices are
+    the nodes) or (n, p) scipy CSR, the vertices' displacements from the nodes' (the P2
+    shape functions at the samples, `sampled`); half: closed with the mirror image across
+    y = 0.  xi (2, n): the vertices' mesh coordinates; computational: of the rectangle."""
     theta: np.ndarray
     base: np.ndarray
     dofs: np.ndarray
     half: bool
+    xi: np.ndarray | None = None
+    computational: bool = True
+    weights: object = None
+    samples: int = 2
 
     @property
     def n(self) -> int:
         return len(self.theta)
 
     def closure(self) -> np.ndarray:
-        """Node indices of the closed polyline (the mirrored ones as -1 - k for node k)."""
+        """Vertex indices of the closed polyline (the mirrored ones as -1 - k for vertex k)."""
         if not self.half:
             return np.arange(self.n)
         return np.concatenate([np.arange(self.n), -1 - np.arange(self.n - 2, 0, -1)])
 
     def pullback(self, odd: bool = False):
-        """S (2N x 2n, scipy CSR): the closed polyline's coordinates from the n nodes'
-        (x_k = base_k + u_k, interleaved x, y); mirrored nodes reflected, (x, y) -> (x, -y)
-        (odd: -(x, -y), the perturbations of the antisymmetric sector)."""
+        """S (2N x 2p, scipy CSR): the closed polyline's coordinates from the p nodes'
+        displacements (interleaved x, y): the vertices' (weights), mirrored ones reflected,
+        (x, y) -> (x, -y) (odd: -(x, -y), the perturbations of the antisymmetric sector)."""
         import scipy.sparse as sp
         order = self.closure()
         rows, cols, vals = [], [], []
@@ -169,11 +192,16 @@ class FreeBoundary:
             rows += [2 * i, 2 * i + 1]
             cols += [2 * node, 2 * node + 1]
             vals += [sx, sy]
-        return sp.csr_matrix((vals, (rows, cols)), shape=(2 * len(order), 2 * self.n))
+        S = sp.csr_matrix((vals, (rows, cols)), shape=(2 * len(order), 2 * self.n))
+        if self.weights is None:
+            return S
+        return (S @ sp.kron(self.weights, sp.identity(2), format="csr")).tocsr()
 
     def positions(self, z: np.ndarray) -> np.ndarray:
-        """(n, 2) current positions from the dof values z (interleaved u_x, u_y)."""
-        return self.base + np.asarray(z).reshape(-1, 2)
+        """(n, 2) current vertex positions from the nodes' dof values z (interleaved u_x,
+        u_y)."""
+        u = np.asarray(z).reshape(-1, 2)
+        return self.base + (u if self.weights is None else self.weights @ u)
 
     def closed(self, x: np.ndarray) -> np.ndarray:
         """(N, 2) vertices of the closed polyline from the n current positions x."""
@@ -182,9 +210,55 @@ class FreeBoundary:
         return np.vstack([x, x[-2:0:-1] * np.array([1.0, -1.0])])
 
     def segment(self) -> float:
-        """Smallest reference distance between consecutive nodes of the closed polyline."""
+        """Smallest reference distance between consecutive vertices of the closed
+        polyline."""
         v = self.closed(self.base)
         return float(np.min(np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1)))
+
+    def sampled(self, k: int) -> "FreeBoundary":
+        """The polyline through k points of every quadratic edge of this node polyline
+        (k = 2: itself; k even: its nodes among them, t = j / k, j = 0 .. k - 1, of each
+        edge, vertex t = 0, midpoint t = 1/2, the next vertex t = 1): the reference edge
+        straight in the mesh coordinates, its displacement the P2 interpolant of its three
+        nodes, so that the points lie on the quadratic boundary the nodes stand for."""
+        import scipy.sparse as sp
+        if k == 2 or self.weights is not None:
+            return self
+        if self.xi is None:
+            raise ValueError("sampling the boundary needs the nodes' mesh coordinates")
+        p = self.n
+        closed_loop = not self.half
+        edges = [(e, e + 1, (e + 2) % p) for e in range(0, p - (0 if closed_loop else 2), 2)]
+        # the midpoint nodes halve their edge in mesh coordinates (node order: vertex, mid)
+        xi = self.xi
+        for a, m, b in edges:
+            xb = xi[:, b] + (np.array([0.0, 2 * np.pi]) if (closed_loop and b == 0 and
+                                                           self.computational) else 0.0)
+            if not np.allclose(xi[:, m], 0.5 * (xi[:, a] + xb), atol=1e-9):
+                raise ValueError("free-boundary nodes are not vertex, midpoint, vertex")
+        rows, cols, vals, pts = [], [], [], []
+        for a, m, b in edges:
+            xb = xi[:, b] + (np.array([0.0, 2 * np.pi]) if (closed_loop and b == 0 and
+                                                           self.computational) else 0.0)
+            for j in range(k):
+                t = j / k
+                w = ((1 - t) * (1 - 2 * t), 4 * t * (1 - t), t * (2 * t - 1))
+                i = len(pts)
+                for node, wt in zip((a, m, b), w):
+                    if wt != 0.0:
+                        rows.append(i), cols.append(node), vals.append(wt)
+                pts.append(xi[:, a] + t * (xb - xi[:, a]))
+        if not closed_loop:   # the last vertex, on the axis
+            rows.append(len(pts)), cols.append(p - 1), vals.append(1.0)
+            pts.append(xi[:, p - 1])
+        W = sp.csr_matrix((vals, (rows, cols)), shape=(len(pts), p))
+        xs = np.array(pts).T
+        X_nodes = reference_cartesian(xi, self.computational)
+        # the imperfection dX = base - X at the nodes, a P2 field: interpolated as u is
+        base = reference_cartesian(xs, self.computational) + W @ (self.base - X_nodes)
+        _, theta = reference_polar(xs, self.computational)
+        return FreeBoundary(np.asarray(theta, dtype=float), np.asarray(base), self.dofs,
+                            self.half, xs, self.computational, W, k)
 
 
 def free_boundary(problem) -> FreeBoundary:
@@ -203,7 +277,8 @@ def free_boundary(problem) -> FreeBoundary:
                                              facets)
         keep = wd < n_owned
         wd, vd = wd[keep], vd[keep]
-        xi = Vc.tabulate_dof_coordinates()[vd]
+        # the true coordinates: the full disk's seam cells span the glue in mesh coordinates
+        xi = dof_coordinates(Vc, om)[vd]
         glob = imap.local_range[0] * bs + np.asarray(wd, dtype=np.int64)
         parts.append((xi, glob))
     gathered = comm.allgather(parts)
@@ -224,16 +299,17 @@ def free_boundary(problem) -> FreeBoundary:
         raise RuntimeError("a free-boundary node without both displacement dofs")
     base = reference_cartesian(xi[:, order], om.computational)
     if problem.dX is not None:
-        base = base + _values_at(problem.dX, xi[:, order], comm)
-    return FreeBoundary(theta[order], np.asarray(base), dofs, problem.half_domain)
+        base = base + _values_at(problem.dX, xi[:, order], om, comm)
+    return FreeBoundary(theta[order], np.asarray(base), dofs, problem.half_domain,
+                        np.asarray(xi[:, order]), bool(om.computational))
 
 
-def _values_at(f, xi, comm) -> np.ndarray:
-    """(n, 2) values of the P2 vector Function f at its nodes with mesh coordinates xi
-    (2, n), gathered from the owners."""
+def _values_at(f, xi, om, comm) -> np.ndarray:
+    """(n, 2) values of the P2 vector Function f at its nodes with true mesh coordinates xi
+    (2, n; organoid.fem.mesh.dof_coordinates), gathered from the owners."""
     V = f.function_space
     n_owned = V.dofmap.index_map.size_local
-    coords = V.tabulate_dof_coordinates()[:n_owned, :2]
+    coords = dof_coordinates(V, om)[:n_owned, :2]
     vals = f.x.array.reshape(-1, 2)[:n_owned]
     table = {}
     for cs, vs in comm.allgather((coords, vals)):
@@ -330,7 +406,9 @@ class ContactBarrier:
     def describe(self) -> dict:
         return {"type": "ipc", "dhat": self.dhat, "kappa": self.kappa, "corners": self.corners,
                 "dhat_fraction_of_segment": self.dhat / self.boundary.segment(),
-                "nodes": int(self.boundary.n), "ipctk": IPCTK_VERSION}
+                "nodes": int(len(self.boundary.dofs)), "ipctk": IPCTK_VERSION,
+                **({"samples": self.boundary.samples, "vertices": int(self.boundary.n)}
+                   if self.boundary.samples != 2 else {})}
 
     # ---- geometry ---------------------------------------------------------------------
     def vertices(self, z) -> np.ndarray:
@@ -391,11 +469,11 @@ def contact_term(problem, params: ContactParams = ContactParams()) -> ContactBar
     """The contact barrier of the problem's free boundary (dhat, kappa: params or the
     mesh-size defaults)."""
     ipctk = import_ipctk()
-    boundary = free_boundary(problem)
+    boundary = free_boundary(problem).sampled(params.samples)
     dhat, kappa = params.resolve(boundary.segment())
     return ContactBarrier(boundary, dhat, kappa, ipctk=ipctk, corners=params.corners)
 
 
 __all__ = ["ContactParams", "ContactBarrier", "ContactUnavailable", "FreeBoundary",
            "near_contact", "free_boundary", "contact_term", "min_segment_distance", "import_ipctk",
-           "ipctk_available", "DHAT_FRACTION", "KAPPA_FACTOR", "CORNERS"]
+           "ipctk_available", "DHAT_FRACTION", "KAPPA_FACTOR", "CORNERS", "SAMPLES"]
