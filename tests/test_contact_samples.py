@@ -26,6 +26,10 @@ def _line(p=9, computational=False):
 def test_two_samples_are_the_nodes():
     fb = _line()
     assert fb.sampled(2) is fb and fb.weights is None
+    s = fb.sampled(4)
+    assert s.sampled(4) is s
+    with pytest.raises(ValueError, match="sampled already"):
+        s.sampled(8)
 
 
 @pytest.mark.parametrize("k", [4, 8])

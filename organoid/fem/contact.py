@@ -222,8 +222,10 @@ class FreeBoundary:
         straight in the mesh coordinates, its displacement the P2 interpolant of its three
         nodes, so that the points lie on the quadratic boundary the nodes stand for."""
         import scipy.sparse as sp
-        if k == 2 or self.weights is not None:
+        if k == self.samples:
             return self
+        if self.weights is not None:
+            raise ValueError("the boundary is sampled already")
         if self.xi is None:
             raise ValueError("sampling the boundary needs the nodes' mesh coordinates")
         p = self.n
