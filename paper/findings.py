@@ -687,6 +687,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                            "g_turn": loop.get("g_turn"),
                            "down_status": loop.get("down_status"),
                            "dhat": (lv.get("contact_barrier") or {}).get("dhat"),
+                           **level_start(d, lv["level"]),
                            **(down_loss(level_rows.get(lv["level"], [])) if ok else
                               down_loss([]))})
 
@@ -704,6 +705,8 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "barrier": (info.get("options") or {}).get("dhat", "mesh"),
                     "corners": ((info["levels"][0].get("contact_barrier") or {})
                                 .get("corners", "raw")),
+                    "samples": ((info["levels"][0].get("contact_barrier") or {})
+                                .get("samples", 2)),
                     "status": info["status"], "source": "landing.json",
                     "levels": levels,
                     "all_stable": all(v["stable"] for v in levels),
@@ -744,7 +747,7 @@ def lower_ends(studies: list[dict]) -> dict:
     out = {"contact": [], "free": []}
     for c in studies:
         if c["refined"] != "cortex" or c.get("barrier") == "run" \
-                or c.get("corners", "raw") != "raw":
+                or c.get("corners", "raw") != "raw" or not node_polyline(c):
             continue
         pairs = [v.get("contact_pairs") for v in c["levels"] if v["status"] == "landed"]
         if not pairs or None in pairs or (0 < len([p for p in pairs if p > 0]) < len(pairs)):
@@ -758,6 +761,24 @@ def lower_ends(studies: list[dict]) -> dict:
             "moves_down": moves(down), "g_up_lost": up, "moves_up": moves(up),
             "extrapolated_down": c.get("extrapolated", {}).get("g_down")})
     return out
+
+
+def level_start(d: Path, level: int) -> dict:
+    """The state a refined level's descent starts from, the landed state of the level
+    before carried onto its mesh (landing_level<k>/snap_descent.csv, row 0): its smallest
+    distance between non-adjacent segments of the node polyline and whether it crosses
+    itself (None on level 0, and where the file is missing)."""
+    path = d / f"landing_level{level}" / "snap_descent.csv"
+    rows = read_rows(path) if level > 0 and path.exists() else []
+    r = rows[0] if rows else {}
+    return {"start_min_distance": _float(r.get("min_distance")),
+            "start_self_contact": _int(r.get("self_contact"))}
+
+
+def node_polyline(c: dict) -> bool:
+    """The study's barrier is on the node polyline (contact samples 2): the one every
+    comparison but samples_comparison sets side by side."""
+    return c.get("samples", 2) == 2
 
 
 def _level_rows(d: Path) -> dict:
@@ -887,7 +908,7 @@ def landing_comparison(studies: list[dict]) -> list[dict]:
     levels both have."""
     by = {}
     for c in studies:
-        if c["barrier"] == "mesh" and c.get("corners", "raw") == "raw":
+        if c["barrier"] == "mesh" and c.get("corners", "raw") == "raw" and node_polyline(c):
             by.setdefault((c["alpha_R"], c["alpha_gamma"], c["mesh"]), []).append(c)
     out = []
     for (aR, ag, mesh), cs in sorted(by.items()):
@@ -928,7 +949,8 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
     barrier is the mesh's share, and the difference of the two ways the barrier's."""
     out = []
     for (aR, ag, mesh), ways, by in _pairs(
-            studies, lambda c: c["refined"] == "cortex" and c.get("corners", "raw") == "raw",
+            studies, lambda c: (c["refined"] == "cortex" and c.get("corners", "raw") == "raw"
+                                and node_polyline(c)),
             lambda c: c["barrier"], {"mesh", "run"}, ("alpha_R", "alpha_gamma", "mesh")):
 
         def col(way, key):
@@ -955,6 +977,51 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
     return out
 
 
+def samples_comparison(studies: list[dict]) -> list[dict]:
+    """The landed state of one case refined one way with the contact barrier on the node
+    polyline and on k points of every quadratic edge (postbuckle --contact-samples k): per
+    level both ways' status, delta_r, where the landed branch followed down loses
+    stability, the loop width, and how close the state each refined level starts from
+    comes to crossing itself (the carried state; 0: it crosses)."""
+    out = []
+    groups = {}
+    for c in studies:
+        if c["barrier"] == "mesh" and c.get("corners", "raw") == "raw":
+            key = (c["alpha_R"], c["alpha_gamma"], c["mesh"], c["refined"])
+            groups.setdefault(key, {})[c.get("samples", 2)] = c
+    for (aR, ag, mesh, refined), ways in sorted(groups.items()):
+        if 2 not in ways or len(ways) < 2:
+            continue
+        out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "refined": refined,
+                    "cases": {str(k): c["case"] for k, c in sorted(ways.items())},
+                    "levels": {str(k): [v["level"] for v in c["levels"]]
+                               for k, c in sorted(ways.items())},
+                    **{key: {str(k): [v[key] for v in c["levels"]]
+                             for k, c in sorted(ways.items())}
+                       for key in ("status", "sulci", "delta_r", "g_down", "width",
+                                   "start_min_distance", "start_self_contact")}})
+    return out
+
+
+def samples_text(m: dict) -> str:
+    """One samples comparison in words, every number from it."""
+    def seq(xs, fmt):
+        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
+    where = {"furrows": "at its furrows", "cortex": "in the whole cortex"}[m["refined"]]
+    parts = []
+    for k, case in m["cases"].items():
+        how = "the node polyline" if k == "2" else f"{k} points of every quadratic edge"
+        landed = sum(st == "landed" for st in m["status"][k])
+        parts.append(
+            f"on {how} (`{case}`): {landed} of {len(m['status'][k])} levels landed, "
+            f"delta_r {seq(m['delta_r'][k], '.4f')}, followed down it loses stability at "
+            f"g = {seq(m['g_down'][k], '.5f')}, widths {seq(m['width'][k], '.4f')}; the "
+            f"carried state each refined level starts from comes within "
+            f"{seq(m['start_min_distance'][k][1:], '.2e')} of crossing itself")
+    return (f"The contact barrier at ({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, "
+            f"refined {where}: " + "; ".join(parts) + ".")
+
+
 def corner_comparison(studies: list[dict]) -> list[dict]:
     """The landed state of one case refined one way, judged twice: by the raw Hessian and
     with the barrier's corners clamped (organoid.fem.contact "Corners").  Per
@@ -963,7 +1030,8 @@ def corner_comparison(studies: list[dict]) -> list[dict]:
     loop width."""
     out = []
     for (aR, ag, mesh, refined), ways, by in _pairs(
-            studies, lambda c: c["barrier"] == "mesh", lambda c: c.get("corners", "raw"),
+            studies, lambda c: c["barrier"] == "mesh" and node_polyline(c),
+            lambda c: c.get("corners", "raw"),
             {"raw", "clamped"}, ("alpha_R", "alpha_gamma", "mesh", "refined")):
         out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "refined": refined,
                     "cases": {w: c["case"] for w, c in ways.items()},
@@ -1483,6 +1551,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "landing_comparison": landing_comparison(landings),
             "barrier_comparison": barrier_comparison(landings),
             "corner_comparison": corner_comparison(landings),
+            "samples_comparison": samples_comparison(landings),
             "lower_ends": lower_ends(landings),
             "refined_snaps": refined_snaps(runs),
             "kappa_snaps": kappa_snaps(runs),
@@ -1826,6 +1895,7 @@ def answer_markdown(data: dict) -> str:
     if corners:
         L.append(f"* {corners}")
     L += [f"* {corner_text(m)}" for m in data.get("corner_comparison", [])]
+    L += [f"* {samples_text(m)}" for m in data.get("samples_comparison", [])]
     ends = lower_end_sentence(data.get("lower_ends"))
     if ends:
         L.append(f"* {ends}")
@@ -1962,7 +2032,7 @@ def resolved_sentence(studies: list[dict]) -> str:
     """How many of the refinement studies of the landed state resolve its delta_r and its
     loop width (the README)."""
     cortex = [c for c in studies if c["refined"] == "cortex" and c.get("barrier") != "run"
-              and c.get("corners", "raw") == "raw"]
+              and c.get("corners", "raw") == "raw" and node_polyline(c)]
     dr = [c["case"] for c in cortex
           if resolved([v["delta_r"] for v in c["levels"]], RESOLVED_DELTA_R)]
     w = [c["case"] for c in cortex if resolved(level_widths(c), RESOLVED_WIDTH)]
@@ -2040,6 +2110,8 @@ def landing_short(c: dict) -> str:
         where += " with the run's contact barrier kept"
     if c.get("corners") == "clamped":
         where += ", judged with the contact barrier's corners clamped"
+    if not node_polyline(c):
+        where += f", the contact barrier on {c['samples']} points of every quadratic edge"
     corners = ", ".join("-" if v.get("down_loss_corners") is None else
                         f"{v['down_loss_corners']} of {v['down_loss_directions']}"
                         for v in lv)
@@ -2296,6 +2368,8 @@ def fig_convergence(data: dict, fig_dir: Path = FIG, stem: str = "findings_conve
             way += ", run's barrier"
         if c.get("corners") == "clamped":
             way += ", corners clamped"
+        if not node_polyline(c):
+            way += f", barrier on {c['samples']} points per edge"
         label = f"{c['mesh']}, {way}"
         # a study that repeats another with one choice changed is drawn thin on top
         thin = {"lw": 0.8, "ms": 3} if c.get("corners") == "clamped" else {}

@@ -885,3 +885,44 @@ def test_the_rotation_rule_of_every_neutral_row(tmp_path):
     assert "constraint alone" not in F.rotation_text({**r, "exact_rows": 0})
     assert "2 rest on an eigenvector aligned to less than 0.99" in text
     assert "rest on" not in F.rotation_text({**r, "weak_rows": 0})
+
+
+def test_a_study_with_the_barrier_on_sampled_edges_is_compared_with_the_node_polyline():
+    """samples_comparison: the studies of one point, mesh and way of refining whose barrier
+    is on the node polyline (samples 2) and on more points of every quadratic edge, side by
+    side with how close each refined level's carried start comes to crossing itself; the
+    comparisons of the node polyline's studies leave the sampled one out."""
+    def level(k, status="landed", dist=None):
+        return {"level": k, "status": status, "sulci": 3, "delta_r": 0.3 + 0.01 * k,
+                "g_down": 1.7 - 0.01 * k, "width": 0.05, "start_min_distance": dist,
+                "start_self_contact": None if dist is None else int(dist == 0.0),
+                "energy": 0.44, "down_loss_corners": None, "down_loss_directions": None}
+    base = {"alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse", "refined": "furrows",
+            "barrier": "mesh", "corners": "raw"}
+    nodes = {**base, "case": "snap_a", "samples": 2,
+             "levels": [level(0), level(1, dist=1e-3), level(2, "not_landed", 0.0)]}
+    four = {**base, "case": "snap_b", "samples": 4,
+            "levels": [level(0), level(1, dist=2e-3), level(2, dist=5e-4)]}
+    [m] = F.samples_comparison([nodes, four])
+    assert m["cases"] == {"2": "snap_a", "4": "snap_b"}
+    assert m["start_self_contact"] == {"2": [None, 0, 1], "4": [None, 0, 0]}
+    text = F.samples_text(m)
+    assert "on the node polyline (`snap_a`): 2 of 3 levels landed" in text
+    assert "on 4 points of every quadratic edge (`snap_b`): 3 of 3 levels landed" in text
+    assert "comes within 1.00e-03, 0.00e+00 of crossing itself" in text
+    assert F.samples_comparison([four]) == []
+    clamped = {**nodes, "case": "snap_c", "corners": "clamped"}
+    [c] = F.corner_comparison([nodes, four, clamped])
+    assert c["cases"] == {"raw": "snap_a", "clamped": "snap_c"}
+    assert "4 points of every quadratic edge" in F.landing_short(
+        {**four, "same_sulci": True, "all_stable": True})
+
+
+def test_a_refined_levels_start_is_read_from_its_descent(tmp_path):
+    d = tmp_path / "snap_x"
+    (d / "landing_level1").mkdir(parents=True)
+    (d / "landing_level1" / "snap_descent.csv").write_text(
+        "g,min_distance,self_contact\n1.7,0.0,1\n1.7,0.001,0\n")
+    assert F.level_start(d, 1) == {"start_min_distance": 0.0, "start_self_contact": 1}
+    assert F.level_start(d, 0) == {"start_min_distance": None, "start_self_contact": None}
+    assert F.level_start(d, 2)["start_min_distance"] is None
