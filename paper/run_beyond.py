@@ -298,7 +298,9 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               "snap_aR0.9_ag0_kappa1e5_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
               "snap_aR0.9_ag0_kappa1e7_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
               # SNAP_EIGENPAIRS
-              "snap_aR0.9_ag0_eigenpairs_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
+              "snap_aR0.9_ag0_eigenpairs_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
+              # SNAP_SAMPLES
+              "snap_aR0.9_ag0_samples4_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
@@ -321,7 +323,9 @@ SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-lan
                                                 "1"],
               "snap_aR0.9_ag0_kappa1e5_coarse": ["--contact-kappa", "1e5"],
               "snap_aR0.9_ag0_kappa1e7_coarse": ["--contact-kappa", "1e7"],
-              "snap_aR0.9_ag0_eigenpairs_coarse": ["--eigenpairs", "every"]}
+              "snap_aR0.9_ag0_eigenpairs_coarse": ["--eigenpairs", "every"],
+              "snap_aR0.9_ag0_samples4_coarse": ["--contact-samples", "4", "--refine-landed",
+                                                 "4"]}
 # The snap itself on a refined mesh, where the coarse mesh's snap is the pattern sliding
 # around its cells (paper/findings.py descent_move): the case with the whole cortex refined
 # once (--refine-surface 1.0 1), against the coarse snap case it refines
@@ -337,13 +341,18 @@ SNAP_KAPPA = {"snap_aR0.9_ag0_kappa1e5_coarse": "snap_aR0.9_ag0_coarse",
 # (--eigenpairs every), not only where the inertia changes: the lowest eigenvalue along the
 # landed branch followed down, up to where it loses stability (findings eigen_traces)
 SNAP_EIGENPAIRS = {"snap_aR0.9_ag0_eigenpairs_coarse": "snap_aR0.9_ag0_coarse"}
+# The (0.9, 0) coarse snap and its furrow refinement with the IPC barrier on 4 points of
+# every quadratic edge of the free boundary (--contact-samples 4), against the node
+# polyline's (findings samples_comparison): on four levels, where the node polyline's
+# carried state starts crossing itself on the fourth
+SNAP_SAMPLES = {"snap_aR0.9_ag0_samples4_coarse": "snap_aR0.9_ag0_coarse"}
 
 
 def snap_base(name: str) -> str:
-    """The snap case a variant (SNAP_REFINED, SNAP_KAPPA, SNAP_EIGENPAIRS) changes one
-    choice of; a case that is no variant is its own."""
+    """The snap case a variant (SNAP_REFINED, SNAP_KAPPA, SNAP_EIGENPAIRS, SNAP_SAMPLES)
+    changes one choice of; a case that is no variant is its own."""
     return (SNAP_REFINED.get(name) or SNAP_KAPPA.get(name) or SNAP_EIGENPAIRS.get(name)
-            or name)
+            or SNAP_SAMPLES.get(name) or name)
 
 
 def snap_resolution(name: str) -> str:
