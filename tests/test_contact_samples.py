@@ -118,14 +118,26 @@ def test_samples_are_validated():
 
 
 def test_the_committed_runs_use_the_node_polyline():
-    """docs/theory/contact.md says the committed runs' barrier is on the node polyline: every
-    run.json with an IPC barrier records no other `samples`."""
+    """docs/theory/contact.md says the committed runs' barrier is on the node polyline but
+    for paper/run_beyond.py's SNAP_SAMPLES cases: every run.json with an IPC barrier records
+    no other `samples`, and those cases their own (the --contact-samples of their command)."""
     import json
     import pathlib
+    import sys
     root = pathlib.Path(__file__).resolve().parents[1]
-    assert "The committed runs use the node polyline" in (
-        root / "docs" / "theory" / "contact.md").read_text()
-    barriers = [json.loads(p.read_text()).get("contact_barrier")
-                for p in (root / "paper" / "figures").rglob("run.json")]
-    barriers = [b for b in barriers if b]
-    assert barriers and all(b.get("samples", 2) == 2 for b in barriers)
+    sys.path.insert(0, str(root / "paper"))
+    import run_beyond as rb
+    text = (root / "docs" / "theory" / "contact.md").read_text()
+    assert "The committed runs use the node polyline" in text and "SNAP_SAMPLES" in text
+    seen = {}
+    for p in (root / "paper" / "figures").rglob("run.json"):
+        barrier = json.loads(p.read_text()).get("contact_barrier")
+        if barrier:
+            seen[p.parent.name] = barrier.get("samples", 2)
+    assert seen and rb.SNAP_SAMPLES
+    for name, k in seen.items():
+        if name in rb.SNAP_SAMPLES:
+            cmd = rb.snap_command(name)
+            assert k == int(cmd[cmd.index("--contact-samples") + 1]) != 2, name
+        else:
+            assert k == 2, name
