@@ -2357,7 +2357,7 @@ def fig_convergence(data: dict, fig_dir: Path = FIG, stem: str = "findings_conve
     ends = data.get("lower_ends") or {}
     if not studies:
         return
-    fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.0))
+    fig, axes = plt.subplots(1, 3, figsize=(13.5, 5.4))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, c in enumerate(studies):
         lv = [v for v in c["levels"] if v["status"] == "landed"]
@@ -2395,7 +2395,9 @@ def fig_convergence(data: dict, fig_dir: Path = FIG, stem: str = "findings_conve
         ax.set_xlabel("h_min (refinement: to the right)")
         ax.set_title(r"$(\alpha_R, \alpha_\gamma) = (0.9, 0)$", fontsize=9)
     axes[0].legend(fontsize=7, frameon=False)
-    axes[1].legend(fontsize=7, frameon=False, loc="center left")
+    # below the panel: its curves fill the whole of it
+    axes[1].legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                   ncol=2)
     ax = axes[2]
     for x, side, mark in ((0, "contact", "o"), (1, "free", "s")):
         last = [(last_move(e, "moves_down"), e) for e in ends.get(side, [])
