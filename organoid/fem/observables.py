@@ -527,7 +527,7 @@ class Neutrality:
     """ModeAlignment.neutral's verdict: `unstable`, the unstable directions that are not
     psi's; `quotient`, psi's harmonic Rayleigh quotient; `alignment`, the largest |cos| of
     a negative eigenvector with psi, and `eigenvalue`, that eigenvector's (NaN where the
-    constraint takes nothing away, so that no eigen-solve was needed); `lowest`, the
+    constraint takes nothing away, where no eigen-solve is made); `lowest`, the
     Lowest solved for it (None there)."""
 
     unstable: int
