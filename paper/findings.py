@@ -984,22 +984,21 @@ def samples_comparison(studies: list[dict]) -> list[dict]:
     stability, the loop width, and how close the state each refined level starts from
     comes to crossing itself (the carried state; 0: it crosses)."""
     out = []
-    groups = {}
-    for c in studies:
-        if c["barrier"] == "mesh" and c.get("corners", "raw") == "raw":
-            key = (c["alpha_R"], c["alpha_gamma"], c["mesh"], c["refined"])
-            groups.setdefault(key, {})[c.get("samples", 2)] = c
-    for (aR, ag, mesh, refined), ways in sorted(groups.items()):
-        if 2 not in ways or len(ways) < 2:
-            continue
-        out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "refined": refined,
-                    "cases": {str(k): c["case"] for k, c in sorted(ways.items())},
-                    "levels": {str(k): [v["level"] for v in c["levels"]]
-                               for k, c in sorted(ways.items())},
-                    **{key: {str(k): [v[key] for v in c["levels"]]
-                             for k, c in sorted(ways.items())}
-                       for key in ("status", "sulci", "delta_r", "g_down", "width",
-                                   "start_min_distance", "start_self_contact")}})
+    for k in sorted({c.get("samples", 2) for c in studies} - {2}):
+        for (aR, ag, mesh, refined), ways, _ in _pairs(
+                studies, lambda c: c["barrier"] == "mesh" and c.get("corners", "raw") == "raw",
+                lambda c: c.get("samples", 2), {2, k},
+                ("alpha_R", "alpha_gamma", "mesh", "refined")):
+            # every level of each way: the node polyline's may have fewer
+            ways = dict(sorted(ways.items()))
+            out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh, "refined": refined,
+                        "cases": {str(w): c["case"] for w, c in ways.items()},
+                        "levels": {str(w): [v["level"] for v in c["levels"]]
+                                   for w, c in ways.items()},
+                        **{key: {str(w): [v[key] for v in c["levels"]]
+                                 for w, c in ways.items()}
+                           for key in ("status", "sulci", "delta_r", "g_down", "width",
+                                       "start_min_distance", "start_self_contact")}})
     return out
 
 

@@ -19,7 +19,7 @@ WHY = "the FE critical point lies far from the Stroh threshold (made to)"
 
 
 def test_a_switch_from_an_unresolved_mode_is_refused(tmp_path, capsys, monkeypatch):
-    import organoid.drivers.postbuckle as pb
+    import organoid.drivers.branch as branch
     from organoid.fem import compat
     seen = []
 
@@ -27,7 +27,7 @@ def test_a_switch_from_an_unresolved_mode_is_refused(tmp_path, capsys, monkeypat
         seen.append((g_fe, m_fe, g_stroh, m_stroh, mesh))
         return WHY
 
-    monkeypatch.setattr(pb, "threshold_mismatch", mismatch)
+    monkeypatch.setattr(branch, "threshold_mismatch", mismatch)
     out = compat.MPI.COMM_WORLD.bcast(tmp_path / "run", root=0)
     rc = main(["postbuckle", "--alpha-R", "0.9", "--alpha-gamma", "0", "--resolution",
                "coarse", "--switch", "--g-max", "1.9", "--xdmf-every", "-1", "--no-progress",

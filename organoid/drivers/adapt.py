@@ -383,6 +383,8 @@ class LandingRows:
 LANDED_STATE = "landed_state.rank{rank}of{size}.npy"
 # what must agree between a study and the one it resumes (landing.json)
 RESUME_KEYS = ("params", "resolution", "element", "contact", "contact_samples")
+# what a record without the key was made with: the node polyline's barrier
+RESUME_DEFAULTS = {"contact_samples": 2}
 RESUME_OPTIONS = ("half_width", "depth", "where", "dhat")
 
 
@@ -445,8 +447,7 @@ def resumed_levels(out: Path, cfg: PostbuckleConfig, opt: LandingOptions) -> lis
             "element": cfg.solver.element, "contact": cfg.study.contact,
             "contact_samples": cfg.study.contact_samples}
     for k in RESUME_KEYS:
-        # a record without contact_samples is of the node polyline's barrier
-        recorded = info.get(k, 2 if k == "contact_samples" else None)
+        recorded = info.get(k, RESUME_DEFAULTS.get(k))
         if recorded != mine[k]:
             raise ResumeError(f"{path}: another run ({k} {recorded!r}, this one "
                               f"{mine[k]!r}); give --overwrite to replace it")

@@ -804,6 +804,23 @@ class CriticalPoint:
     g_cr_stroh: float
     m_cr_stroh: int
 
+    def mismatch(self, mesh: str, ball: bool = False) -> str | None:
+        """threshold_mismatch's sentence where this point lies too far from the Stroh
+        threshold to be its mode on the mesh `mesh` describes (a mode the mesh does not
+        resolve), else None."""
+        return threshold_mismatch(self.g_c, self.m, self.g_cr_stroh, self.m_cr_stroh, mesh,
+                                  wavenumber="l" if ball else "m")
+
+
+def refuse_unresolved(radial, cp: CriticalPoint, why: str | None):
+    """Where `why` (CriticalPoint.mismatch) says the mesh does not resolve the critical
+    mode: free the radial problem and the eigenvector and raise ThresholdMismatchError,
+    since an analysis from that point would be of a discrete artefact."""
+    if why is not None:
+        radial.destroy()
+        cp.phi.destroy()
+        raise ThresholdMismatchError(why)
+
 
 def critical_point(params, om, element, model, th, petsc_options=None,
                    xtol: float = 1e-9) -> tuple:
@@ -866,13 +883,7 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
     om = build_mesh(params.alpha_R, resolution, mesh_kind, resolve_mode=th.m_cr,
                     geometry=model.geometry.name)
     problem, cp = critical_point(params, om, element, model, th, petsc_options)
-    # a Koiter analysis of a mode the mesh does not resolve would be of a discrete artefact
-    why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr, f"{mesh_kind} {resolution}",
-                             wavenumber="l" if ball else "m")
-    if why is not None:
-        problem.destroy()
-        cp.phi.destroy()
-        raise ThresholdMismatchError(why)
+    refuse_unresolved(problem, cp, cp.mismatch(f"{mesh_kind} {resolution}", ball))
     try:
         out = koiter_analysis(problem, cp, petsc_options)
     finally:
@@ -889,5 +900,5 @@ def koiter_at_threshold(params, resolution: str = "default", element: str = "cr"
 
 __all__ = ["BranchStudy", "koiter_at_threshold", "run_arclength",
            "follow_secondary", "classify_events", "classify_switch", "profile_distances",
-           "PreLoss", "SWITCH_AMPLITUDE", "critical_point",
+           "PreLoss", "SWITCH_AMPLITUDE", "critical_point", "refuse_unresolved",
            "koiter_analysis", "CriticalPoint", "CONTINUATIONS", "CONTACT_MODES"]

@@ -29,9 +29,10 @@ from ..fem.output import CsvLog, FieldWriter, deformed_cells, write_json
 from ..fem.problem import OrganoidProblem
 from ..numerics.branch import Branch
 from ..numerics.continuation import continuation
-from .branch import SWITCH_AMPLITUDE, critical_point, follow_secondary, run_arclength
+from .branch import (SWITCH_AMPLITUDE, critical_point, follow_secondary, refuse_unresolved,
+                     run_arclength)
 from .config import PostbuckleConfig
-from .radial import ThresholdMismatchError, critical_eigenvector, threshold_mismatch
+from .radial import critical_eigenvector
 from .rows import state_row
 from .snap import after_snap
 from .states import save_state, state_path
@@ -442,16 +443,11 @@ def _arclength(problem, stability, cfg, rec: Recorder, log, th) -> Branch:
                                  "FE critical point")
         radial, cp = critical_point(cfg.params, problem.om, cfg.solver.element, problem.model, th,
                                     cfg.solver.petsc_options)
-        # a branch switched from a mode the mesh does not resolve would be a discrete
-        # artefact's (koiter_at_threshold refuses the same)
-        why = threshold_mismatch(cp.g_c, cp.m, th.g_cr, th.m_cr,
-                                 f"{cfg.mesh.kind} {cfg.mesh.resolution}",
-                                 wavenumber="l" if problem.model.geometry is BALL else "m")
+        # no branch switched from a mode the mesh does not resolve (as koiter_at_threshold)
+        why = cp.mismatch(f"{cfg.mesh.kind} {cfg.mesh.resolution}",
+                          ball=problem.model.geometry is BALL)
         rec.run.info["critical_point"] = {"g_c": cp.g_c, "m": cp.m, "mismatch": why}
-        if why is not None:
-            radial.destroy()
-            cp.phi.destroy()
-            raise ThresholdMismatchError(why)
+        refuse_unresolved(radial, cp, why)
         try:
             problem.w.x.array[:] = radial.w.x.array
             problem.w.x.scatter_forward()

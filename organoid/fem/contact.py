@@ -231,17 +231,15 @@ class FreeBoundary:
         p = self.n
         closed_loop = not self.half
         edges = [(e, e + 1, (e + 2) % p) for e in range(0, p - (0 if closed_loop else 2), 2)]
-        # the midpoint nodes halve their edge in mesh coordinates (node order: vertex, mid)
         xi = self.xi
-        for a, m, b in edges:
-            xb = xi[:, b] + (np.array([0.0, 2 * np.pi]) if (closed_loop and b == 0 and
-                                                           self.computational) else 0.0)
-            if not np.allclose(xi[:, m], 0.5 * (xi[:, a] + xb), atol=1e-9):
-                raise ValueError("free-boundary nodes are not vertex, midpoint, vertex")
+        # the full circle's last edge ends at Theta = 2 pi, its first node's angle plus 2 pi
+        wrap = np.array([0.0, 2 * np.pi]) if closed_loop and self.computational else 0.0
         rows, cols, vals, pts = [], [], [], []
         for a, m, b in edges:
-            xb = xi[:, b] + (np.array([0.0, 2 * np.pi]) if (closed_loop and b == 0 and
-                                                           self.computational) else 0.0)
+            xb = xi[:, b] + (wrap if b == 0 else 0.0)
+            # the midpoint nodes halve their edge in mesh coordinates (vertex, mid, ...)
+            if not np.allclose(xi[:, m], 0.5 * (xi[:, a] + xb), atol=1e-9):
+                raise ValueError("free-boundary nodes are not vertex, midpoint, vertex")
             for j in range(k):
                 t = j / k
                 w = ((1 - t) * (1 - 2 * t), 4 * t * (1 - t), t * (2 * t - 1))
