@@ -231,6 +231,26 @@ def test_barrier_gradient_and_hessian_through_the_petsc_scatter(samples):
 
 @pytest.mark.fem
 @pytest.mark.mpi
+def test_min_distance_is_measured_on_the_sampled_polyline():
+    """With 4 samples per quadratic edge the observables measure the polyline the barrier
+    keeps apart: min_distance is the barrier polyline's, shorter than the node polyline's
+    (its neighbours but one lie closer along the circle), and self_contact is its
+    crossing."""
+    _need_ipctk()
+    from organoid.fem.contact import min_segment_distance
+    pr = _problem(samples=4)
+    ev = pr.observables()
+    obs = ev.evaluate(1.5)
+    sampled = min_segment_distance(np.asarray(pr.contact.vertices(ev._barrier_dofs())))
+    nodes = min_segment_distance(ev.closed_free_boundary(ev.curves()))
+    assert obs.min_distance == pytest.approx(sampled, rel=1e-14)
+    assert 0 < obs.min_distance < 0.75 * nodes and obs.self_contact == 0
+    assert _problem(samples=2).observables().evaluate(1.5).min_distance == pytest.approx(
+        nodes, rel=1e-12)
+
+
+@pytest.mark.fem
+@pytest.mark.mpi
 def test_two_ranks_give_the_serial_numbers():
     """The distributed barrier (gathered dofs, values added once by rank 0) against the same
     problem built on one process (on every rank): energy, gradient and Hessian norms (norms

@@ -28,7 +28,10 @@ contact_gap     on half domains: the smallest distance to the symmetry axis y = 
                 free-boundary nodes off the axis, signed (< 0: the surface crosses its
                 mirror image, i.e. a furrow on the axis has closed); NaN on the full disk.
 self_contact    1 if the deformed free boundary (closed with its mirror image on a half
-                domain) intersects itself anywhere, else 0.
+                domain) intersects itself anywhere, else 0: the polyline of its P2 nodes,
+                or the contact barrier's when that samples every quadratic edge at more
+                points (organoid.fem.contact, samples > 2), the polyline the barrier keeps
+                apart and nearer the quadratic boundary than the nodes'.
 min_distance    the smallest distance between two segments of that closed polyline that
                 share no vertex (organoid.fem.contact.min_segment_distance; 0 if two cross).
 contact_pairs   active collision pairs of the IPC contact barrier (organoid.fem.contact;
@@ -277,16 +280,26 @@ class ObservableEvaluator:
         ref = g_theta * np.sum(np.abs(np.diff(ts)))  # R = 1 on the free boundary
         return float(length / ref) if ref > 0 else math.nan
 
-    def contact(self, c: BoundaryCurves):
-        """(contact_gap, self_contact) of the deformed free boundary (module docstring)."""
+    def contact(self, c: BoundaryCurves, polyline: np.ndarray | None = None):
+        """(contact_gap, self_contact) of the deformed free boundary (module docstring);
+        polyline: its contact_polyline, when computed already (collective)."""
         x = c.x_free
         gap = math.nan
         if not self.full:
             off = (c.theta_free > 1e-9) & (c.theta_free < math.pi - 1e-9)
             gap = float(np.min(x[off, 1])) if np.any(off) else math.nan
+        if polyline is None:
+            polyline = self.contact_polyline(c)
+        return gap, int(self_intersects(polyline))
+
+    def contact_polyline(self, c: BoundaryCurves) -> np.ndarray:
+        """The closed polyline self_contact and min_distance measure (module docstring):
+        the barrier's where it samples the quadratic edges, else the nodes' (collective)."""
+        if self.barrier is not None and self.barrier.boundary.samples != 2:
+            return np.asarray(self.barrier.vertices(self._barrier_dofs()))
         # the nodes on the axis once: twice, their round-off off the axis (y ~ 1e-16, of
         # either sign) and its mirror image make two segments cross there
-        return gap, int(self_intersects(self.closed_free_boundary(c)))
+        return self.closed_free_boundary(c)
 
     def closed_free_boundary(self, c: BoundaryCurves) -> np.ndarray:
         """The deformed free boundary as a closed polyline (N, 2), with its mirror image on
@@ -311,7 +324,8 @@ class ObservableEvaluator:
         c = self.curves()
         r = c.r_free
         kmax, kmin = first_extreme(r), first_extreme(-r)
-        gap, touching = self.contact(c)
+        polyline = self.contact_polyline(c)
+        gap, touching = self.contact(c, polyline)
         e_num = self.total_energy()
         ref = self.model.reference_state(self.params, g)
         e_th = None if ref is None else float(ref.energy(theta_span=theta_span(self.om)))
@@ -323,7 +337,7 @@ class ObservableEvaluator:
             theta_ridge=float(c.theta_free[kmax]), theta_furrow=float(c.theta_free[kmin]),
             furrow_stretch=self.furrow_stretch(c, kmin, g), contact_gap=gap,
             self_contact=touching,
-            min_distance=min_segment_distance(self.closed_free_boundary(c)),
+            min_distance=min_segment_distance(polyline),
             contact_pairs=self.contact_pairs())
 
 
