@@ -766,8 +766,10 @@ def lower_ends(studies: list[dict]) -> dict:
 def level_start(d: Path, level: int) -> dict:
     """The state a refined level's descent starts from, the landed state of the level
     before carried onto its mesh (landing_level<k>/snap_descent.csv, row 0): its smallest
-    distance between non-adjacent segments of the node polyline and whether it crosses
-    itself (None on level 0, and where the file is missing)."""
+    distance between non-adjacent segments and whether it crosses itself, on the polyline
+    its barrier keeps apart (the nodes', or with contact samples k the k points of every
+    quadratic edge: organoid.fem.observables; None on level 0, and where the file is
+    missing)."""
     path = d / f"landing_level{level}" / "snap_descent.csv"
     rows = read_rows(path) if level > 0 and path.exists() else []
     r = rows[0] if rows else {}
@@ -1016,7 +1018,8 @@ def samples_text(m: dict) -> str:
             f"delta_r {seq(m['delta_r'][k], '.4f')}, followed down it loses stability at "
             f"g = {seq(m['g_down'][k], '.5f')}, widths {seq(m['width'][k], '.4f')}; the "
             f"carried state each refined level starts from comes within "
-            f"{seq(m['start_min_distance'][k][1:], '.2e')} of crossing itself")
+            f"{seq(m['start_min_distance'][k][1:], '.2e')} of crossing itself (on "
+            f"{'its nodes' if k == '2' else 'its samples'})")
     return (f"The contact barrier at ({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, "
             f"refined {where}: " + "; ".join(parts) + ".")
 
