@@ -1024,6 +1024,47 @@ def samples_text(m: dict) -> str:
             f"refined {where}: " + "; ".join(parts) + ".")
 
 
+def samples_meshes(studies: list[dict]) -> list[dict]:
+    """The loop's lower end of one case refined one way with the contact barrier on k
+    points of every quadratic edge (k > 2), on the coarse and on the default mesh: per mesh
+    the lower end level by level (None where a level has none) and how far each refinement
+    moves it, and how far apart the two meshes' finest levels put it."""
+    out = []
+    for k in sorted({c.get("samples", 2) for c in studies} - {2}):
+        for (aR, ag, refined), ways, _ in _pairs(
+                studies, lambda c: (c["barrier"] == "mesh" and c.get("corners", "raw") == "raw"
+                                    and c.get("samples", 2) == k),
+                lambda c: c["mesh"], {"coarse", "default"},
+                ("alpha_R", "alpha_gamma", "refined")):
+            down = {w: [v["g_down"] if v["status"] == "landed" else None
+                        for v in c["levels"]] for w, c in sorted(ways.items())}
+            last = {w: xs[-1] for w, xs in down.items()}
+            out.append({"samples": k, "alpha_R": aR, "alpha_gamma": ag, "refined": refined,
+                        "cases": {w: c["case"] for w, c in sorted(ways.items())},
+                        "g_down": down,
+                        "moves": {w: [None if a is None or b is None else abs(b - a)
+                                      for a, b in zip(xs, xs[1:])]
+                                  for w, xs in down.items()},
+                        "finest_apart": (None if None in last.values()
+                                         else abs(last["default"] - last["coarse"]))})
+    return out
+
+
+def samples_meshes_text(m: dict) -> str:
+    """One samples_meshes entry in words, every number from it."""
+    def seq(xs, fmt):
+        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
+    where = {"furrows": "at its furrows", "cortex": "in the whole cortex"}[m["refined"]]
+    meshes = "; ".join(
+        f"on the {w} mesh (`{m['cases'][w]}`) g = {seq(m['g_down'][w], '.5f')}, each "
+        f"refinement moving it by {seq(m['moves'][w], '.4f')}" for w in m["g_down"])
+    apart = ("" if m["finest_apart"] is None else
+             f"; the two meshes' finest levels put it {m['finest_apart']:.4f} apart")
+    return (f"The loop's lower end at ({m['alpha_R']:g}, {m['alpha_gamma']:g}) with the "
+            f"contact barrier on {m['samples']} points of every quadratic edge, refined "
+            f"{where}: {meshes}{apart}.")
+
+
 def corner_comparison(studies: list[dict]) -> list[dict]:
     """The landed state of one case refined one way, judged twice: by the raw Hessian and
     with the barrier's corners clamped (organoid.fem.contact "Corners").  Per
@@ -1554,6 +1595,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "barrier_comparison": barrier_comparison(landings),
             "corner_comparison": corner_comparison(landings),
             "samples_comparison": samples_comparison(landings),
+            "samples_meshes": samples_meshes(landings),
             "lower_ends": lower_ends(landings),
             "refined_snaps": refined_snaps(runs),
             "kappa_snaps": kappa_snaps(runs),
@@ -1898,6 +1940,7 @@ def answer_markdown(data: dict) -> str:
         L.append(f"* {corners}")
     L += [f"* {corner_text(m)}" for m in data.get("corner_comparison", [])]
     L += [f"* {samples_text(m)}" for m in data.get("samples_comparison", [])]
+    L += [f"* {samples_meshes_text(m)}" for m in data.get("samples_meshes", [])]
     ends = lower_end_sentence(data.get("lower_ends"))
     if ends:
         L.append(f"* {ends}")
@@ -2175,6 +2218,7 @@ def readme_markdown(data: dict) -> str:
     ends = lower_end_sentence(data.get("lower_ends"))
     if ends:
         L.append(f"* {ends}")
+    L += [f"* {samples_meshes_text(m)}" for m in data.get("samples_meshes", [])]
     L += [f"* The IPC barrier's stiffness at ({m['alpha_R']:g}, {m['alpha_gamma']:g}), "
           f"{m['mesh']} mesh, against its default: {kappa_moves(m['ways'])}"
           for m in data.get("kappa_snaps", [])]

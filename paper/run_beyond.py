@@ -300,7 +300,8 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               # SNAP_EIGENPAIRS
               "snap_aR0.9_ag0_eigenpairs_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
               # SNAP_SAMPLES
-              "snap_aR0.9_ag0_samples4_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
+              "snap_aR0.9_ag0_samples4_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
+              "snap_aR0.9_ag0_samples4_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"]}
 SNAP_OPTIONS = ["--switch", "--after-snap", "--contact", "ipc",
                 "--stop-delta-r", "0.3", "--g-max", "3", "--max-steps", "250",
                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
@@ -325,7 +326,9 @@ SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-lan
               "snap_aR0.9_ag0_kappa1e7_coarse": ["--contact-kappa", "1e7"],
               "snap_aR0.9_ag0_eigenpairs_coarse": ["--eigenpairs", "every"],
               "snap_aR0.9_ag0_samples4_coarse": ["--contact-samples", "4", "--refine-landed",
-                                                 "4"]}
+                                                 "4"],
+              "snap_aR0.9_ag0_samples4_default": ["--stop-delta-r", "0.15", "--contact-samples",
+                                                  "4", "--refine-landed", "3"]}
 # The snap itself on a refined mesh, where the coarse mesh's snap is the pattern sliding
 # around its cells (paper/findings.py descent_move): the case with the whole cortex refined
 # once (--refine-surface 1.0 1), against the coarse snap case it refines
@@ -341,11 +344,13 @@ SNAP_KAPPA = {"snap_aR0.9_ag0_kappa1e5_coarse": "snap_aR0.9_ag0_coarse",
 # (--eigenpairs every), not only where the inertia changes: the lowest eigenvalue along the
 # landed branch followed down, up to where it loses stability (findings eigen_traces)
 SNAP_EIGENPAIRS = {"snap_aR0.9_ag0_eigenpairs_coarse": "snap_aR0.9_ag0_coarse"}
-# The (0.9, 0) coarse snap and its furrow refinement with the IPC barrier on 4 points of
+# The (0.9, 0) snaps and their furrow refinement with the IPC barrier on 4 points of
 # every quadratic edge of the free boundary (--contact-samples 4), against the node
-# polyline's (findings samples_comparison): on four levels, where the node polyline's
-# carried state starts crossing itself on the fourth
-SNAP_SAMPLES = {"snap_aR0.9_ag0_samples4_coarse": "snap_aR0.9_ag0_coarse"}
+# polyline's (findings samples_comparison): on the coarse mesh on four levels, where the
+# node polyline's carried state starts crossing itself on the fourth; on the default mesh
+# on the three levels of its node polyline's study
+SNAP_SAMPLES = {"snap_aR0.9_ag0_samples4_coarse": "snap_aR0.9_ag0_coarse",
+                "snap_aR0.9_ag0_samples4_default": "snap_aR0.9_ag0_default"}
 
 
 def snap_base(name: str) -> str:

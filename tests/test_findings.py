@@ -918,6 +918,33 @@ def test_a_study_with_the_barrier_on_sampled_edges_is_compared_with_the_node_pol
         {**four, "same_sulci": True, "all_stable": True})
 
 
+def test_the_sampled_barriers_lower_end_is_set_beside_on_both_meshes():
+    """samples_meshes: one case refined one way with the barrier on 4 points per edge, on
+    the coarse and the default mesh: the lower ends per level, each refinement's move, and
+    the finest levels' distance; a level that did not land has no lower end, and a case on
+    one mesh only or on the node polyline is no entry."""
+    def study(mesh, downs, samples=4, status=None):
+        return {"case": f"snap_{mesh}_{samples}", "alpha_R": 0.9, "alpha_gamma": 0.0,
+                "mesh": mesh, "refined": "furrows", "barrier": "mesh", "corners": "raw",
+                "samples": samples,
+                "levels": [{"level": k, "g_down": g, "status": (status or {}).get(k, "landed")}
+                           for k, g in enumerate(downs)]}
+    coarse = study("coarse", [1.72, 1.70, 1.671])
+    default = study("default", [1.68, 1.672, 1.668, 1.6])
+    nodes = study("default", [1.69, 1.67], samples=2)
+    [m] = F.samples_meshes([coarse, default, nodes])
+    assert m["cases"] == {"coarse": "snap_coarse_4", "default": "snap_default_4"}
+    assert m["moves"]["coarse"] == pytest.approx([0.02, 0.029])
+    assert m["finest_apart"] == pytest.approx(0.071)
+    text = F.samples_meshes_text(m)
+    assert "on the default mesh (`snap_default_4`) g = 1.68000, 1.67200, 1.66800, 1.60000" in text
+    assert "finest levels put it 0.0710 apart" in text
+    [u] = F.samples_meshes([coarse, study("default", [1.68, 1.67], status={1: "not_landed"})])
+    assert u["g_down"]["default"] == [1.68, None] and u["finest_apart"] is None
+    assert "apart" not in F.samples_meshes_text(u)
+    assert F.samples_meshes([coarse, nodes]) == []
+
+
 def test_a_refined_levels_start_is_read_from_its_descent(tmp_path):
     d = tmp_path / "snap_x"
     (d / "landing_level1").mkdir(parents=True)
