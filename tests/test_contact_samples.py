@@ -119,8 +119,9 @@ def test_samples_are_validated():
 
 def test_the_committed_runs_use_the_node_polyline():
     """docs/theory/contact.md says the committed runs' barrier is on the node polyline but
-    for paper/run_beyond.py's SNAP_SAMPLES cases: every run.json with an IPC barrier records
-    no other `samples`, and those cases their own (the --contact-samples of their command)."""
+    for paper/run_beyond.py's SNAP_SAMPLES cases and their landing cases: every run.json
+    with an IPC barrier records no other `samples`, and those cases their own (the
+    --contact-samples of their command)."""
     import json
     import pathlib
     import sys
@@ -135,9 +136,13 @@ def test_the_committed_runs_use_the_node_polyline():
         if barrier:
             seen[p.parent.name] = barrier.get("samples", 2)
     assert seen and rb.SNAP_SAMPLES
+    # the SNAP_SAMPLES cases and the landing cases that refine them
+    sampled = {**{n: rb.snap_command for n in rb.SNAP_SAMPLES},
+               **{n: rb.landing_command for n, (snap, _) in rb.LANDING_CASES.items()
+                  if snap in rb.SNAP_SAMPLES}}
     for name, k in seen.items():
-        if name in rb.SNAP_SAMPLES:
-            cmd = rb.snap_command(name)
+        if name in sampled:
+            cmd = sampled[name](name)
             assert k == int(cmd[cmd.index("--contact-samples") + 1]) != 2, name
         else:
             assert k == 2, name
