@@ -62,8 +62,9 @@ COLUMNS = ["alpha_R", "alpha_gamma", "case", "preset", "mesh", "state", "reason"
            "refined_levels", "refined_delta_r", "refined_sulci", "refined_thickness_ratio",
            "refined_contact_pairs", "refined_run"]
 # the landing study a cell's refined line is read from (findings.json landing_convergence):
-# the whole cortex refined, each mesh's own barrier, the raw Hessian's verdict
-REFINED_STUDY = {"refined": "cortex", "barrier": "mesh", "corners": "raw"}
+# the whole cortex refined, each mesh's own barrier, the raw Hessian's verdict, the barrier
+# on the node polyline (as the cases' own runs)
+REFINED_STUDY = {"refined": "cortex", "barrier": "mesh", "corners": "raw", "samples": 2}
 
 
 def map_cases(data: dict) -> list[dict]:

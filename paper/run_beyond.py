@@ -390,6 +390,9 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
                  "landing_aR0.9_ag0_coarse_cortex_same_barrier": ("snap_aR0.9_ag0_coarse", 2),
                  "landing_aR0.9_ag0_coarse_cortex_clamped": ("snap_aR0.9_ag0_coarse", 2),
                  "landing_aR0.9_ag0_default_cortex_clamped": ("snap_aR0.9_ag0_default", 2),
+                 # the barrier on 4 points of every quadratic edge (SNAP_SAMPLES)
+                 "landing_aR0.9_ag0_samples4_coarse_cortex": ("snap_aR0.9_ag0_samples4_coarse",
+                                                              2),
                  # the full disk's (SNAP_EXTRA)
                  "landing_aR0.8_ag0_coarse_cortex": ("snap_aR0.8_ag0_coarse", 2),
                  "landing_aR0.8_ag0.25_coarse_cortex": ("snap_aR0.8_ag0.25_coarse", 2),

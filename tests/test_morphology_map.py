@@ -60,11 +60,12 @@ def test_the_table_is_findings_json():
 
 def test_a_cell_with_a_landing_study_carries_its_finest_level():
     """The refined columns are the last level of the case's landing study (the whole
-    cortex refined, each mesh's barrier, raw corners) where its level 0 is the case's own
-    landed state, and are empty elsewhere."""
+    cortex refined, each mesh's barrier, raw corners, the node polyline) where its level 0
+    is the case's own landed state, and are empty elsewhere."""
     studies = {(s["alpha_R"], s["alpha_gamma"], s["mesh"]): s
                for s in DATA["landing_convergence"]
-               if (s["refined"], s["barrier"], s["corners"]) == ("cortex", "mesh", "raw")}
+               if (s["refined"], s["barrier"], s["corners"], s["samples"])
+               == ("cortex", "mesh", "raw", 2)}
     by = _cases()
     carried = 0
     for r in M.table(DATA):
