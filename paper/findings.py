@@ -943,6 +943,21 @@ def _pairs(studies: list[dict], keep, way, ways: set, by: tuple) -> list[tuple]:
     return out
 
 
+# how a landing study refines its mesh, in words
+REFINED_WHERE = {"furrows": "at its furrows", "cortex": "in the whole cortex"}
+
+
+def _nums(xs, fmt) -> str:
+    """The numbers xs formatted with fmt, comma-separated ("-" for None)."""
+    return ", ".join("-" if x is None else format(x, fmt) for x in xs)
+
+
+def sampled_counts(studies: list[dict]) -> list[int]:
+    """The contact samples per quadratic edge of the studies that are not on the node
+    polyline, sorted."""
+    return sorted({c.get("samples", 2) for c in studies} - {2})
+
+
 def barrier_comparison(studies: list[dict]) -> list[dict]:
     """The landed state of one case refined in the whole cortex twice over: with each
     mesh's own IPC barrier (dhat shrinking with the cells) and with the run's barrier kept
@@ -986,7 +1001,7 @@ def samples_comparison(studies: list[dict]) -> list[dict]:
     stability, the loop width, and how close the state each refined level starts from
     comes to crossing itself (the carried state; 0: it crosses)."""
     out = []
-    for k in sorted({c.get("samples", 2) for c in studies} - {2}):
+    for k in sampled_counts(studies):
         for (aR, ag, mesh, refined), ways, _ in _pairs(
                 studies, lambda c: c["barrier"] == "mesh" and c.get("corners", "raw") == "raw",
                 lambda c: c.get("samples", 2), {2, k},
@@ -1006,19 +1021,17 @@ def samples_comparison(studies: list[dict]) -> list[dict]:
 
 def samples_text(m: dict) -> str:
     """One samples comparison in words, every number from it."""
-    def seq(xs, fmt):
-        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
-    where = {"furrows": "at its furrows", "cortex": "in the whole cortex"}[m["refined"]]
+    where = REFINED_WHERE[m["refined"]]
     parts = []
     for k, case in m["cases"].items():
         how = "the node polyline" if k == "2" else f"{k} points of every quadratic edge"
         landed = sum(st == "landed" for st in m["status"][k])
         parts.append(
             f"on {how} (`{case}`): {landed} of {len(m['status'][k])} levels landed, "
-            f"delta_r {seq(m['delta_r'][k], '.4f')}, followed down it loses stability at "
-            f"g = {seq(m['g_down'][k], '.5f')}, widths {seq(m['width'][k], '.4f')}; the "
+            f"delta_r {_nums(m['delta_r'][k], '.4f')}, followed down it loses stability at "
+            f"g = {_nums(m['g_down'][k], '.5f')}, widths {_nums(m['width'][k], '.4f')}; the "
             f"carried state each refined level starts from comes within "
-            f"{seq(m['start_min_distance'][k][1:], '.2e')} of crossing itself (on "
+            f"{_nums(m['start_min_distance'][k][1:], '.2e')} of crossing itself (on "
             f"{'its nodes' if k == '2' else 'its samples'})")
     return (f"The contact barrier at ({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, "
             f"refined {where}: " + "; ".join(parts) + ".")
@@ -1030,7 +1043,7 @@ def samples_meshes(studies: list[dict]) -> list[dict]:
     the lower end level by level (None where a level has none) and how far each refinement
     moves it, and how far apart the two meshes' finest levels put it."""
     out = []
-    for k in sorted({c.get("samples", 2) for c in studies} - {2}):
+    for k in sampled_counts(studies):
         for (aR, ag, refined), ways, _ in _pairs(
                 studies, lambda c: (c["barrier"] == "mesh" and c.get("corners", "raw") == "raw"
                                     and c.get("samples", 2) == k),
@@ -1052,12 +1065,10 @@ def samples_meshes(studies: list[dict]) -> list[dict]:
 
 def samples_meshes_text(m: dict) -> str:
     """One samples_meshes entry in words, every number from it."""
-    def seq(xs, fmt):
-        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
-    where = {"furrows": "at its furrows", "cortex": "in the whole cortex"}[m["refined"]]
+    where = REFINED_WHERE[m["refined"]]
     meshes = "; ".join(
-        f"on the {w} mesh (`{m['cases'][w]}`) g = {seq(m['g_down'][w], '.5f')}, each "
-        f"refinement moving it by {seq(m['moves'][w], '.4f')}" for w in m["g_down"])
+        f"on the {w} mesh (`{m['cases'][w]}`) g = {_nums(m['g_down'][w], '.5f')}, each "
+        f"refinement moving it by {_nums(m['moves'][w], '.4f')}" for w in m["g_down"])
     apart = ("" if m["finest_apart"] is None else
              f"; the two meshes' finest levels put it {m['finest_apart']:.4f} apart")
     return (f"The loop's lower end at ({m['alpha_R']:g}, {m['alpha_gamma']:g}) with the "
@@ -1087,9 +1098,6 @@ def corner_comparison(studies: list[dict]) -> list[dict]:
 
 def corner_text(m: dict) -> str:
     """One corner comparison (corner_comparison) in words."""
-    def seq(xs, fmt):
-        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
-
     def share(way):
         """raw: the corners' k of the n unstable directions; clamped: the n unstable
         directions of the verdict, with the raw Hessian's n + k."""
@@ -1097,18 +1105,18 @@ def corner_text(m: dict) -> str:
                          (f"{k} of {n}" if way == "raw" else f"{n} (raw {n + k})")
                          for k, n in zip(m["down_loss_corners"][way],
                                          m["down_loss_directions"][way]))
-    where = {"furrows": "at its furrows", "cortex": "in the whole cortex"}[m["refined"]]
+    where = REFINED_WHERE[m["refined"]]
     return (f"({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, refined {where}, "
             f"levels {', '.join(str(k) for k in m['levels'])}, judged by the raw "
             f"Hessian (`{m['cases']['raw']}`) and with the barrier's corners clamped "
-            f"(`{m['cases']['clamped']}`): sulci {seq(m['sulci']['raw'], 'd')} and "
-            f"{seq(m['sulci']['clamped'], 'd')}; delta_r {seq(m['delta_r']['raw'], '.4f')} "
-            f"and {seq(m['delta_r']['clamped'], '.4f')}; the landed branch followed down "
-            f"loses stability at g = {seq(m['g_down']['raw'], '.5f')} (the corners make "
+            f"(`{m['cases']['clamped']}`): sulci {_nums(m['sulci']['raw'], 'd')} and "
+            f"{_nums(m['sulci']['clamped'], 'd')}; delta_r {_nums(m['delta_r']['raw'], '.4f')} "
+            f"and {_nums(m['delta_r']['clamped'], '.4f')}; the landed branch followed down "
+            f"loses stability at g = {_nums(m['g_down']['raw'], '.5f')} (the corners make "
             f"{share('raw')} of its unstable directions there) and "
-            f"{seq(m['g_down']['clamped'], '.5f')} (unstable directions there: "
-            f"{share('clamped')}); loop widths {seq(m['width']['raw'], '.4f')} and "
-            f"{seq(m['width']['clamped'], '.4f')}.")
+            f"{_nums(m['g_down']['clamped'], '.5f')} (unstable directions there: "
+            f"{share('clamped')}); loop widths {_nums(m['width']['raw'], '.4f')} and "
+            f"{_nums(m['width']['clamped'], '.4f')}.")
 
 
 def _landed_ends(after_snap: dict) -> dict:
@@ -2117,9 +2125,6 @@ def landing_table(studies: list[dict]) -> list[str]:
 
 def barrier_text(m: dict) -> str:
     """One barrier comparison (barrier_comparison) in words."""
-    def seq(xs, fmt):
-        return ", ".join("-" if x is None else format(x, fmt) for x in xs)
-
     def shares(key):
         def part(v, what):
             return f"{what} -" if v is None else f"{what} {v:+.4f}"
@@ -2128,12 +2133,12 @@ def barrier_text(m: dict) -> str:
                          for k, x in zip(m["levels"][1:], m[f"share_{key}"]))
     return (f"({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, the landed state refined "
             f"in the whole cortex with each mesh's own IPC barrier (`{m['cases']['mesh']}`, "
-            f"dhat {seq(m['dhat']['mesh'], '.2e')}) and with the run's barrier kept "
-            f"(`{m['cases']['run']}`, dhat {seq(m['dhat']['run'], '.2e')}), levels "
-            f"{', '.join(map(str, m['levels']))}: sulci {seq(m['sulci']['mesh'], 'd')} against "
-            f"{seq(m['sulci']['run'], 'd')}; delta_r {seq(m['delta_r']['mesh'], '.4f')} "
-            f"against {seq(m['delta_r']['run'], '.4f')}; hysteresis width "
-            f"{seq(m['width']['mesh'], '.4f')} against {seq(m['width']['run'], '.4f')}. "
+            f"dhat {_nums(m['dhat']['mesh'], '.2e')}) and with the run's barrier kept "
+            f"(`{m['cases']['run']}`, dhat {_nums(m['dhat']['run'], '.2e')}), levels "
+            f"{', '.join(map(str, m['levels']))}: sulci {_nums(m['sulci']['mesh'], 'd')} against "
+            f"{_nums(m['sulci']['run'], 'd')}; delta_r {_nums(m['delta_r']['mesh'], '.4f')} "
+            f"against {_nums(m['delta_r']['run'], '.4f')}; hysteresis width "
+            f"{_nums(m['width']['mesh'], '.4f')} against {_nums(m['width']['run'], '.4f')}. "
             f"The width's change at each level split into the mesh's share (from the level "
             f"before, the run's barrier kept) and the barrier's (the two ways' difference on "
             f"that mesh): {shares('width')}.")

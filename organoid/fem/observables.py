@@ -292,11 +292,12 @@ class ObservableEvaluator:
             polyline = self.contact_polyline(c)
         return gap, int(self_intersects(polyline))
 
-    def contact_polyline(self, c: BoundaryCurves) -> np.ndarray:
+    def contact_polyline(self, c: BoundaryCurves, z=None) -> np.ndarray:
         """The closed polyline self_contact and min_distance measure (module docstring):
-        the barrier's where it samples the quadratic edges, else the nodes' (collective)."""
+        the barrier's where it samples the quadratic edges, else the nodes' (collective;
+        z: the barrier's dofs, when gathered already)."""
         if self.barrier is not None and self.barrier.boundary.samples != 2:
-            return np.asarray(self.barrier.vertices(self._barrier_dofs()))
+            return np.asarray(self.barrier.vertices(self._barrier_dofs(z)))
         # the nodes on the axis once: twice, their round-off off the axis (y ~ 1e-16, of
         # either sign) and its mirror image make two segments cross there
         return self.closed_free_boundary(c)
@@ -306,27 +307,31 @@ class ObservableEvaluator:
         a half domain (the nodes on the axis once)."""
         return close_free_boundary(c.x_free, self.full)
 
-    def _barrier_dofs(self):
-        return self.barrier.values_of(self.w)
+    def _barrier_dofs(self, z=None):
+        """The barrier's dofs of the state in w: z where given (gathered already), else
+        gathered (collective)."""
+        return self.barrier.values_of(self.w) if z is None else z
 
-    def contact_pairs(self) -> int:
+    def contact_pairs(self, z=None) -> int:
         """Active pairs of the contact barrier (0 without one)."""
-        return 0 if self.barrier is None else self.barrier.pairs(self._barrier_dofs())
+        return 0 if self.barrier is None else self.barrier.pairs(self._barrier_dofs(z))
 
-    def barrier_energy(self) -> float:
-        return 0.0 if self.barrier is None else self.barrier.energy(self._barrier_dofs())
+    def barrier_energy(self, z=None) -> float:
+        return 0.0 if self.barrier is None else self.barrier.energy(self._barrier_dofs(z))
 
-    def total_energy(self) -> float:
+    def total_energy(self, z=None) -> float:
         """energy_num of the state in w: the assembled energy and the barrier's."""
-        return compat.assemble_scalar(self._energy, self.comm) + self.barrier_energy()
+        return compat.assemble_scalar(self._energy, self.comm) + self.barrier_energy(z)
 
     def evaluate(self, g: float) -> Observables:
         c = self.curves()
         r = c.r_free
         kmax, kmin = first_extreme(r), first_extreme(-r)
-        polyline = self.contact_polyline(c)
+        # the barrier's dofs gathered once for the polyline, the energy and the pairs
+        z = None if self.barrier is None else self._barrier_dofs()
+        polyline = self.contact_polyline(c, z)
         gap, touching = self.contact(c, polyline)
-        e_num = self.total_energy()
+        e_num = self.total_energy(z)
         ref = self.model.reference_state(self.params, g)
         e_th = None if ref is None else float(ref.energy(theta_span=theta_span(self.om)))
         return Observables(
@@ -338,7 +343,7 @@ class ObservableEvaluator:
             furrow_stretch=self.furrow_stretch(c, kmin, g), contact_gap=gap,
             self_contact=touching,
             min_distance=min_segment_distance(polyline),
-            contact_pairs=self.contact_pairs())
+            contact_pairs=self.contact_pairs(z))
 
 
 def close_free_boundary(x, full: bool) -> np.ndarray:
