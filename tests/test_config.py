@@ -71,6 +71,16 @@ def test_derived_values_say_what_runs():
     assert quiet.output.progress is False and quiet.mesh == imp.mesh
 
 
+def test_contact_fields_rebuild_the_barrier_parameters():
+    """StudyConfig.contact_fields(p) makes a study whose contact_params() is p again (a
+    run's barrier carried into another run's study), and no barrier from None."""
+    from organoid.drivers.config import StudyConfig
+    from organoid.fem.contact import ContactParams
+    for p in (ContactParams(), ContactParams(1e-3, 5.0, "clamped", 4)):
+        assert StudyConfig(**StudyConfig.contact_fields(p)).contact_params() == p
+    assert StudyConfig(**StudyConfig.contact_fields(None)).contact_params() is None
+
+
 @pytest.mark.parametrize("extra, flag", [
     (["--switch", "--imperfection", "1e-4"], "--imperfection"),
     (["--switch", "--perturb", "eigenvector"], "--perturb"),

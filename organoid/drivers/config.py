@@ -229,6 +229,14 @@ class StudyConfig:
             return None
         return ContactParams(self.contact_dhat, self.contact_kappa, self.contact_corners,
                              self.contact_samples)
+
+    @staticmethod
+    def contact_fields(contact: ContactParams | None) -> dict:
+        """The StudyConfig fields whose contact_params() is `contact` (None: no barrier)."""
+        if contact is None:
+            return {"contact": "none"}
+        return {"contact": "ipc", "contact_dhat": contact.dhat, "contact_kappa": contact.kappa,
+                "contact_corners": contact.corners, "contact_samples": contact.samples}
         _positive("study.secondary_stop_delta_r", self.secondary_stop_delta_r,
                   allow_none=False)
 

@@ -147,13 +147,7 @@ def load_run_state(cfg, comm, th):
         study=StudyConfig(imperfection=None if info.get("switch") else imp["amplitude"],
                           perturb=None if info.get("switch") else imp["type"],
                           defect_width=None if info.get("switch") else imp.get("width"),
-                          stability=False,
-                          contact="ipc" if cfg.contact is not None else "none",
-                          contact_dhat=None if cfg.contact is None else cfg.contact.dhat,
-                          contact_kappa=None if cfg.contact is None else cfg.contact.kappa,
-                          contact_corners="raw" if cfg.contact is None else
-                          cfg.contact.corners,
-                          contact_samples=2 if cfg.contact is None else cfg.contact.samples))
+                          stability=False, **StudyConfig.contact_fields(cfg.contact)))
     om = branch_mesh(pcfg, th, comm)
     problem, _, _ = branch_setup(pcfg, om, th)
     if reflect:
