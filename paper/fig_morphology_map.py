@@ -62,9 +62,9 @@ COLUMNS = ["alpha_R", "alpha_gamma", "case", "preset", "mesh", "state", "reason"
            "refined_levels", "refined_delta_r", "refined_sulci", "refined_thickness_ratio",
            "refined_contact_pairs", "refined_run"]
 # the landing study a cell's refined line is read from (findings.json landing_convergence):
-# the whole cortex refined, each mesh's own barrier, the raw Hessian's verdict, the barrier
-# on the node polyline (as the cases' own runs)
-REFINED_STUDY = {"refined": "cortex", "barrier": "mesh", "corners": "raw", "samples": 2}
+# the whole cortex refined, each mesh's own barrier, the raw Hessian's verdict, and the
+# barrier on the points of the case's own landed state (its after_snap samples)
+REFINED_STUDY = {"refined": "cortex", "barrier": "mesh", "corners": "raw"}
 
 
 def map_cases(data: dict) -> list[dict]:
@@ -133,8 +133,8 @@ def refined_of(data: dict, c: dict) -> dict | None:
         return None
     for s in data.get("landing_convergence") or []:
         if any(s.get(k) != v for k, v in REFINED_STUDY.items()) or (
-                s["alpha_R"], s["alpha_gamma"], s["mesh"]) != (
-                c["alpha_R"], c["alpha_gamma"], c["mesh"]):
+                s["alpha_R"], s["alpha_gamma"], s["mesh"], s.get("samples", 2)) != (
+                c["alpha_R"], c["alpha_gamma"], c["mesh"], a.get("samples", 2)):
             continue
         lv = s["levels"]
         if len(lv) < 2 or not all(x.get("status") == "landed" and x.get("stable")

@@ -225,8 +225,14 @@ def _koiter(k: dict | None) -> dict | None:
 
 def companion(runs: Path, name: str, kind: str) -> Path:
     """The run made for case `name` next to it: kind_<case without its start kind>
-    (snap_ for postbuckle --after-snap, relax_ for organoid relax)."""
-    return runs / (f"{kind}_" + name.split("_", 1)[1])
+    (snap_ for postbuckle --after-snap, relax_ for organoid relax); for a snap, its variant
+    with the barrier on the quadratic edges' samples where that has been run
+    (run_beyond.answer_snap)."""
+    d = runs / (f"{kind}_" + name.split("_", 1)[1])
+    if kind != "snap":
+        return d
+    sampled = runs / run_beyond.answer_snap(d.name)
+    return sampled if (sampled / "run.json").exists() else d
 
 
 def snap_record(info: dict, runs: Path, name: str) -> tuple:
@@ -262,9 +268,11 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
         steps = descent_rows(d)
         touch = {k: _float(steps[-1].get(k)) for k in ("contact_pairs", "min_distance")} \
             if steps else {}
+        dinfo = _json(d / "run.json") or {}
         return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"), **touch,
-                "domain": run_domain(_json(d / "run.json") or {}),
-                "move": descent_move(steps, _json(d / "run.json") or {}),
+                "domain": run_domain(dinfo),
+                "samples": (dinfo.get("contact_barrier") or {}).get("samples", 2),
+                "move": descent_move(steps, dinfo),
                 "g": snap.get("g_snap"), "g_loss": snap.get("g_loss"), "at": snap.get("at"),
                 **snap["landed"],
                 "stability": "stable" if snap["landed"].get("stable") else "unstable",
@@ -945,6 +953,12 @@ def _pairs(studies: list[dict], keep, way, ways: set, by: tuple) -> list[tuple]:
 
 # how a landing study refines its mesh, in words
 REFINED_WHERE = {"furrows": "at its furrows", "cortex": "in the whole cortex"}
+
+
+def samples_where(a: dict) -> str:
+    """Where the landed state's barrier is not on the node polyline, on what it is."""
+    k = a.get("samples", 2)
+    return "" if k == 2 else f", the contact barrier on {k} points of every quadratic edge"
 
 
 def _nums(xs, fmt) -> str:
@@ -1734,8 +1748,9 @@ def case_sentence(c: dict) -> str:
             txt += f"; {label}: no stable state past its start"
     land = [s for s in segs if s["branch"] in LANDED]
     if land:
-        txt += ("; the landed state after the snap (followed up and down in g) is stable at "
-                + "; ".join(_seg_text(s) for s in land))
+        barrier = samples_where(c.get("after_snap") or {})
+        txt += (f"; the landed state after the snap (followed up and down in g{barrier}) is "
+                f"stable at " + "; ".join(_seg_text(s) for s in land))
     if c.get("below_g_c"):
         low = min(c["below_g_c"], key=lambda b: b["g"][0])
         txt += (f"; stable buckled states below g_c, where the radial state is stable too, on "
@@ -1833,8 +1848,8 @@ def answer_markdown(data: dict) -> str:
                      f"({a.get('stability')}), {a.get('sulci')} sulci (furrows deeper than "
                      f"the mean radius; wavenumber m = {a.get('m_dominant')}){touch}{cortex} "
                      f"({a.get('run')}"
-                     + (", on the full disk" if a.get("domain") == "disk" else "") + ")."
-                     + slide_text(a.get("move")))
+                     + (", on the full disk" if a.get("domain") == "disk" else "")
+                     + samples_where(a) + ")." + slide_text(a.get("move")))
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
     for r in reasons:

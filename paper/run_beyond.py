@@ -351,6 +351,39 @@ SNAP_EIGENPAIRS = {"snap_aR0.9_ag0_eigenpairs_coarse": "snap_aR0.9_ag0_coarse"}
 # on the three levels of its node polyline's study
 SNAP_SAMPLES = {"snap_aR0.9_ag0_samples4_coarse": "snap_aR0.9_ag0_coarse",
                 "snap_aR0.9_ag0_samples4_default": "snap_aR0.9_ag0_default"}
+ANSWER_SAMPLES = 4
+
+
+def samples_name(name: str, k: int = ANSWER_SAMPLES) -> str:
+    """The case `name` with the barrier on k points of every quadratic edge: samples<k>
+    before its mesh (snap_<point>_samples4_<mesh>, landing_<point>_samples4_<mesh>_cortex)."""
+    parts = name.split("_")
+    at = max(i for i, p in enumerate(parts) if p in MESHES)
+    return "_".join(parts[:at] + [f"samples{k}"] + parts[at:])
+
+
+# The answer's snaps with the barrier on 4 points of every quadratic edge, where the node
+# polyline lets the quadratic boundary cross itself between nodes: the answer reads them in
+# place of their node polyline's case (answer_snap), on that case's options
+SAMPLED_SNAPS = ("snap_aR0.9_ag0.5_coarse", "snap_aR0.9_ag0.5_default",
+                 "snap_wild_type_coarse", "snap_lis1_coarse",
+                 "snap_aR0.9_ag0.25_coarse", "snap_aR0.9_ag1_coarse",
+                 "snap_aR0.95_ag0_coarse", "snap_aR0.95_ag0.25_coarse",
+                 "snap_aR0.95_ag0.5_coarse", "snap_aR0.8_ag0_coarse",
+                 "snap_aR0.8_ag0.25_coarse", "snap_aR0.8_ag0.5_coarse",
+                 "snap_aR0.8_ag1_coarse")
+for _base in SAMPLED_SNAPS:
+    SNAP_SAMPLES[samples_name(_base)] = _base
+    SNAP_CASES[samples_name(_base)] = SNAP_CASES[_base]
+    SNAP_EXTRA[samples_name(_base)] = [*SNAP_EXTRA.get(_base, ()), "--contact-samples",
+                                       str(ANSWER_SAMPLES)]
+
+
+def answer_snap(name: str) -> str:
+    """The snap case the answer reads for the snap case `name`: its variant with the barrier
+    on 4 points of every quadratic edge where there is one (SNAP_SAMPLES), else itself."""
+    return next((v for v, b in SNAP_SAMPLES.items()
+                 if b == name and v == samples_name(b)), name)
 
 
 def snap_base(name: str) -> str:
@@ -398,6 +431,14 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
                  "landing_aR0.8_ag0.25_coarse_cortex": ("snap_aR0.8_ag0.25_coarse", 2),
                  "landing_aR0.8_ag0.5_coarse_cortex": ("snap_aR0.8_ag0.5_coarse", 2),
                  "landing_aR0.8_ag1_coarse_cortex": ("snap_aR0.8_ag1_coarse", 2)}
+# the answer's snaps on 4 points of every quadratic edge (SAMPLED_SNAPS), refined in the
+# whole cortex as their node polyline's; not (0.95, 0)'s, whose first refined level spends
+# minutes in a single collision-free step of the IPC Toolkit's CCD (TightInclusionCCD with
+# ipctk's defaults)
+SAMPLED_UNREFINED = {"landing_aR0.95_ag0_coarse_cortex"}
+for _name, (_snap, _levels) in list(LANDING_CASES.items()):
+    if _snap in SAMPLED_SNAPS and _name.endswith("_cortex") and _name not in SAMPLED_UNREFINED:
+        LANDING_CASES[samples_name(_name)] = (samples_name(_snap), _levels)
 # The _same_barrier cases keep their snap run's IPC barrier on the refined levels
 # (--refine-landed-dhat run): against the same case with each mesh's own barrier, the
 # barrier's share of a change from level to level.
@@ -413,6 +454,8 @@ CLAMPED = {"landing_aR0.9_ag0_coarse_cortex_clamped", "landing_aR0.9_ag0_default
 # snap case's own run, on one rank).
 MPI_RANKS = {"landing_aR0.9_ag0_default_cortex": 2, "landing_aR0.9_ag0.5_default_cortex": 2,
              "landing_aR0.9_ag0_default_cortex_clamped": 2}
+MPI_RANKS.update({samples_name(n): r for n, r in list(MPI_RANKS.items())
+                  if n in LANDING_CASES and samples_name(n) in LANDING_CASES})
 
 
 def without_option(cmd: list[str], option: str) -> list[str]:

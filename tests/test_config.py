@@ -32,6 +32,7 @@ def _cfg(**groups):
      "continuation.stop_delta_r"),
     (lambda c: c.StudyConfig(imperfection=-1.0), "study.imperfection"),
     (lambda c: c.StudyConfig(contact="glue"), "study.contact"),
+    (lambda c: c.StudyConfig(secondary_stop_delta_r=-1.0), "study.secondary_stop_delta_r"),
     (lambda c: c.OutputConfig(xdmf_every=-2), "output.xdmf_every"),
 ])
 def test_each_group_names_the_bad_field(make, field):

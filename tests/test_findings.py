@@ -288,6 +288,55 @@ def test_the_state_after_the_snap_and_the_loop_are_read_from_a_snap_run(tmp_path
     assert any(r.endswith("snap_aR0.9_ag0_coarse") for r in c["runs"])
 
 
+def test_the_answer_reads_a_snaps_sampled_variant_where_it_has_been_run(tmp_path):
+    """companion(..., "snap"): a case's snap run is its variant with the barrier on the
+    quadratic edges' samples (run_beyond.answer_snap) once that has a run.json, and its
+    node polyline's until then; the landed state says which barrier it is on."""
+    good = [_row(1.0, 0.0, 1), _row(1.1, 0.1, 1), _row(1.2, 0.2, 0, "1")]
+    d = tmp_path / "switch_aR0.9_ag0.5_coarse"
+    _write_run(d, good)
+    meta = {"sets": ["paper"], "alpha_R": 0.9, "alpha_gamma": 0.5, "mesh": "coarse",
+            "material": "neo-hookean", "preset": None}
+    landed = {"stable": True, "negative_directions": 0, "delta_r": 0.3, "sulci": 6}
+    for name, k, dr in (("snap_aR0.9_ag0.5_coarse", 2, 0.3),
+                        ("snap_aR0.9_ag0.5_samples4_coarse", 4, 0.31)):
+        s = tmp_path / name
+        _write_run(s, good)
+        info = json.loads((s / "run.json").read_text())
+        info["after_snap"] = {"status": "done", "g_loss": 1.12, "g_snap": 1.1201,
+                              "at": "bifurcation", "descent": {"status": "completed"},
+                              "landed": {**landed, "delta_r": dr}}
+        info["contact_barrier"] = {"samples": k} if k != 2 else {}
+        (s / "run.json").write_text(json.dumps(info))
+        c = F.case_findings(d, tmp_path, meta)
+        assert c["after_snap"]["run"].endswith(name) and c["after_snap"]["delta_r"] == dr
+        assert c["after_snap"]["samples"] == k
+    assert F.run_beyond.answer_snap("snap_aR0.9_ag0.5_coarse") == \
+        "snap_aR0.9_ag0.5_samples4_coarse"
+    assert F.samples_where(c["after_snap"]).endswith("4 points of every quadratic edge")
+    assert F.samples_where({"samples": 2}) == ""
+
+
+def test_the_committed_answer_reads_the_sampled_snaps():
+    """Every case whose state after the snap comes from a snap run reads it from that snap's
+    variant with the barrier on 4 points of every quadratic edge where run_beyond lists one
+    (answer_snap), and says so; the contact record is of the same run."""
+    rb = F.run_beyond
+    seen = 0
+    for c in COMMITTED["cases"]:
+        a = c.get("after_snap") or {}
+        run = a.get("run", "")
+        if not run.split("/")[-1].startswith("snap_"):
+            continue
+        base = "snap_" + c["case"].split("_", 1)[1]
+        assert run == f"{F.RUNS_REL}/{rb.answer_snap(base)}", c["case"]
+        info = json.loads((ROOT / run / "run.json").read_text())
+        assert a["samples"] == (info.get("contact_barrier") or {}).get("samples", 2)
+        assert (c.get("contact") or {}).get("run", run) == run, c["case"]
+        seen += a["samples"] != 2
+    assert seen >= 2   # at least the paper's (0.9, 0) on both meshes
+
+
 def test_stable_states_below_g_c_are_found():
     segs = [{"branch": 0, "rows": [0, 3], "g": [1.0, 1.01], "delta_r": [0, 0.01]},
             {"branch": 1, "rows": [9, 12], "g": [0.95, 1.2], "delta_r": [0.2, 0.3]},

@@ -60,17 +60,17 @@ def test_the_table_is_findings_json():
 
 def test_a_cell_with_a_landing_study_carries_its_finest_level():
     """The refined columns are the last level of the case's landing study (the whole
-    cortex refined, each mesh's barrier, raw corners, the node polyline) where its level 0
-    is the case's own landed state, and are empty elsewhere."""
-    studies = {(s["alpha_R"], s["alpha_gamma"], s["mesh"]): s
+    cortex refined, each mesh's barrier, raw corners, the barrier on the points of the
+    case's own landed state) where its level 0 is the case's own landed state, and are
+    empty elsewhere."""
+    studies = {(s["alpha_R"], s["alpha_gamma"], s["mesh"], s["samples"]): s
                for s in DATA["landing_convergence"]
-               if (s["refined"], s["barrier"], s["corners"], s["samples"])
-               == ("cortex", "mesh", "raw", 2)}
+               if (s["refined"], s["barrier"], s["corners"]) == ("cortex", "mesh", "raw")}
     by = _cases()
     carried = 0
     for r in M.table(DATA):
-        s = studies.get((r["alpha_R"], r["alpha_gamma"], r["mesh"]))
         a = by[r["case"]]["after_snap"] or {}
+        s = studies.get((r["alpha_R"], r["alpha_gamma"], r["mesh"], a.get("samples", 2)))
         same = (s is not None and r["state"] in ("landed", "slid")
                 and all(x["status"] == "landed" and x["stable"] for x in s["levels"])
                 and s["levels"][0]["sulci"] == a.get("sulci")

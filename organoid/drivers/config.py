@@ -222,6 +222,8 @@ class StudyConfig:
                                              and 0 <= self.sectors <= 200):
             raise ConfigError("study.sectors", f"must be an integer in [0, 200], got "
                                                f"{self.sectors!r}")
+        _positive("study.secondary_stop_delta_r", self.secondary_stop_delta_r,
+                  allow_none=False)
 
     def contact_params(self) -> ContactParams | None:
         """The IPC barrier's parameters of contact "ipc" (None: no barrier)."""
@@ -237,8 +239,6 @@ class StudyConfig:
             return {"contact": "none"}
         return {"contact": "ipc", "contact_dhat": contact.dhat, "contact_kappa": contact.kappa,
                 "contact_corners": contact.corners, "contact_samples": contact.samples}
-        _positive("study.secondary_stop_delta_r", self.secondary_stop_delta_r,
-                  allow_none=False)
 
 
 @dataclass(frozen=True)
