@@ -1439,6 +1439,71 @@ def kappa_snaps(runs: Path) -> list[dict]:
     return out
 
 
+# the relative difference below which two snaps' landed states and loop ends are the same
+SAME_SNAP = 1e-6
+SNAP_KEYS = ("g_loss", "g_down", "g_up_lost", "width")
+
+
+def sampled_snaps(runs: Path) -> list[dict]:
+    """The answer's snaps with the barrier on 4 points of every quadratic edge
+    (run_beyond.answer_snap) against the same snap on the node polyline: each one's loss of
+    stability, landed state (delta_r, sulci, barrier pairs) and loop ends, [node polyline's,
+    sampled], and whether they are the same (to SAME_SNAP relative, the sulci exactly)."""
+    out = []
+    for name, base in sorted(run_beyond.SNAP_SAMPLES.items()):
+        if run_beyond.answer_snap(base) != name:
+            continue
+        pair = [_snap_summary(runs / base), _snap_summary(runs / name)]
+        if None in pair:
+            continue
+        info = _json(runs / name / "run.json") or {}
+        row = {"case": name, "base": base, "alpha_R": info["params"]["alpha_R"],
+               "alpha_gamma": info["params"]["alpha_gamma"],
+               "mesh": (info.get("mesh") or {}).get("resolution"),
+               "preset": next((p for p in run_beyond.PRESETS if base.startswith(f"snap_{p}_")),
+                              None),
+               "samples": (info.get("contact_barrier") or {}).get("samples", 2)}
+        for key in SNAP_KEYS:
+            row[key] = [x.get(key) for x in pair]
+        for key in ("delta_r", "sulci", "contact_pairs"):
+            row[key] = [(x["landed"] or {}).get(key) if x["landed"] else None for x in pair]
+
+        def close(a, b):
+            return a == b or (a is not None and b is not None
+                              and abs(a - b) <= SAME_SNAP * max(abs(a), abs(b)))
+        row["same"] = (row["sulci"][0] == row["sulci"][1] and all(
+            close(*row[k]) for k in (*SNAP_KEYS, "delta_r")))
+        out.append(row)
+    return out
+
+
+def sampled_snaps_text(rows: list[dict]) -> str | None:
+    """The sampled snaps against the node polyline's, in one sentence: which land on the
+    same state and loop, and the numbers of those that do not."""
+    if not rows:
+        return None
+    same_ = [r for r in rows if r["same"]]
+    other = [r for r in rows if not r["same"]]
+
+    def where(r):
+        return (r["preset"] or f"({r['alpha_R']:g}, {r['alpha_gamma']:g})") + f" {r['mesh']}"
+
+    def pair(r, key, fmt):
+        return " / ".join("-" if v is None else format(v, fmt) for v in r[key])
+    txt = (f"Of the {len(rows)} snaps the answer reads with the contact barrier on "
+           f"{rows[0]['samples']} points of every quadratic edge, {len(same_)} lose stability, "
+           f"land and end their loop where the same snap on the node polyline does (to "
+           f"{SAME_SNAP:g} relative, the same sulci)")
+    txt += (": " + ", ".join(where(r) for r in same_)) if same_ else ""
+    if other:
+        txt += ("; where they differ (node polyline / samples): " + "; ".join(
+            f"{where(r)}: landed delta_r {pair(r, 'delta_r', '.5f')}, sulci "
+            f"{pair(r, 'sulci', 'd')}, barrier pairs {pair(r, 'contact_pairs', 'd')}, the "
+            f"loop's lower end g = {pair(r, 'g_down', '.5f')}, upper end "
+            f"{pair(r, 'g_up_lost', '.5f')}" for r in other))
+    return txt + "."
+
+
 def kappa_text(m: dict) -> str:
     """One case's snaps over the barrier stiffness, in words."""
     w = m["ways"]
@@ -1621,6 +1686,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "lower_ends": lower_ends(landings),
             "refined_snaps": refined_snaps(runs),
             "kappa_snaps": kappa_snaps(runs),
+            "sampled_snaps": sampled_snaps(runs),
             "rank_comparison": rank_comparison(runs),
             "eigen_traces": eigen_traces(runs),
             "rotation_rule": rotation_rule(runs),
@@ -1964,6 +2030,9 @@ def answer_markdown(data: dict) -> str:
     L += [f"* {corner_text(m)}" for m in data.get("corner_comparison", [])]
     L += [f"* {samples_text(m)}" for m in data.get("samples_comparison", [])]
     L += [f"* {samples_meshes_text(m)}" for m in data.get("samples_meshes", [])]
+    snaps = sampled_snaps_text(data.get("sampled_snaps"))
+    if snaps:
+        L.append(f"* {snaps}")
     ends = lower_end_sentence(data.get("lower_ends"))
     if ends:
         L.append(f"* {ends}")
@@ -2239,6 +2308,9 @@ def readme_markdown(data: dict) -> str:
     if ends:
         L.append(f"* {ends}")
     L += [f"* {samples_meshes_text(m)}" for m in data.get("samples_meshes", [])]
+    snaps = sampled_snaps_text(data.get("sampled_snaps"))
+    if snaps:
+        L.append(f"* {snaps}")
     L += [f"* The IPC barrier's stiffness at ({m['alpha_R']:g}, {m['alpha_gamma']:g}), "
           f"{m['mesh']} mesh, against its default: {kappa_moves(m['ways'])}"
           for m in data.get("kappa_snaps", [])]

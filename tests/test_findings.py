@@ -337,6 +337,41 @@ def test_the_committed_answer_reads_the_sampled_snaps():
     assert seen >= 2   # at least the paper's (0.9, 0) on both meshes
 
 
+def test_sampled_snaps_set_each_answer_snap_beside_its_node_polylines():
+    """findings sampled_snaps: every snap the answer reads with the barrier on the quadratic
+    edges' samples (answer_snap) beside its node polyline's case, their landed states and
+    loop ends read from both run.json files, `same` where they agree; the text names every
+    one and gives the numbers of those that differ."""
+    rb = F.run_beyond
+    rows = COMMITTED["sampled_snaps"]
+    assert {r["case"] for r in rows} == {rb.answer_snap(b) for b in rb.SNAP_SAMPLES.values()
+                                         if rb.answer_snap(b) != b}
+    for r in rows:
+        a, b = (json.loads((FIG / "beyond" / n / "run.json").read_text())["after_snap"]
+                for n in (r["base"], r["case"]))
+        assert r["delta_r"] == [a["landed"]["delta_r"], b["landed"]["delta_r"]]
+        assert r["g_down"] == [a["hysteresis"]["g_down"], b["hysteresis"]["g_down"]]
+        assert r["same"] == (a["landed"]["sulci"] == b["landed"]["sulci"] and all(
+            x == y or abs(x - y) <= F.SAME_SNAP * max(abs(x), abs(y))
+            for x, y in (r[k] for k in ("g_loss", "g_down", "g_up_lost", "width",
+                                        "delta_r"))))
+    text = F.sampled_snaps_text(rows)
+    assert text in (ROOT / "docs" / "results" / "answer.md").read_text()
+    assert f"Of the {len(rows)} snaps" in text
+    for r in rows:
+        if not r["same"]:
+            assert "/".join(f" {v:.5f} " for v in r["delta_r"]).strip() in text
+    # known answer
+    row = {"case": "snap_x_samples4_coarse", "alpha_R": 0.9, "alpha_gamma": 0.0,
+           "mesh": "coarse", "preset": None, "samples": 4, "same": False,
+           "delta_r": [0.2, 0.21], "sulci": [3, 3], "contact_pairs": [2, 4],
+           "g_down": [1.7, 1.69], "g_up_lost": [1.8, 1.8]}
+    t = F.sampled_snaps_text([row, {**row, "preset": "lis1", "same": True}])
+    assert t.startswith("Of the 2 snaps") and "1 lose stability" in t and ": lis1 coarse;" in t
+    assert "(0.9, 0) coarse: landed delta_r 0.20000 / 0.21000" in t and "1.70000 / 1.69000" in t
+    assert F.sampled_snaps_text([]) is None
+
+
 def test_stable_states_below_g_c_are_found():
     segs = [{"branch": 0, "rows": [0, 3], "g": [1.0, 1.01], "delta_r": [0, 0.01]},
             {"branch": 1, "rows": [9, 12], "g": [0.95, 1.2], "delta_r": [0.2, 0.3]},
