@@ -744,6 +744,18 @@ def richardson(values: list) -> dict | None:
             "levels": len(values)}
 
 
+def answer_barrier(studies: list[dict]) -> list[dict]:
+    """The studies on the barrier the answer reads: the node polyline's, but where the same
+    point, mesh and way of refining has a study with the barrier on the quadratic edges'
+    samples (run_beyond.ANSWER_SAMPLES), that one in its place."""
+    def way(c):
+        return tuple(c.get(k) for k in ("alpha_R", "alpha_gamma", "mesh", "refined",
+                                        "barrier")) + (c.get("corners", "raw"),)
+    sampled = {way(c) for c in studies if c.get("samples", 2) == run_beyond.ANSWER_SAMPLES}
+    return [c for c in studies if c.get("samples", 2) == run_beyond.ANSWER_SAMPLES
+            or (node_polyline(c) and way(c) not in sampled)]
+
+
 def lower_ends(studies: list[dict]) -> dict:
     """The loop's lower end under refinement of the whole cortex (the studies with each
     mesh's own barrier, judged by the raw Hessian), split by whether the landed state is in
@@ -753,9 +765,9 @@ def lower_ends(studies: list[dict]) -> dict:
         return [None if a is None or b is None else abs(b - a) for a, b in zip(xs, xs[1:])]
 
     out = {"contact": [], "free": []}
-    for c in studies:
+    for c in answer_barrier(studies):
         if c["refined"] != "cortex" or c.get("barrier") == "run" \
-                or c.get("corners", "raw") != "raw" or not node_polyline(c):
+                or c.get("corners", "raw") != "raw":
             continue
         pairs = [v.get("contact_pairs") for v in c["levels"] if v["status"] == "landed"]
         if not pairs or None in pairs or (0 < len([p for p in pairs if p > 0]) < len(pairs)):
@@ -767,7 +779,8 @@ def lower_ends(studies: list[dict]) -> dict:
             "mesh": c["mesh"], "g_down": down, "down_lost_at": [v["down_lost_at"]
                                                                for v in c["levels"]],
             "moves_down": moves(down), "g_up_lost": up, "moves_up": moves(up),
-            "extrapolated_down": c.get("extrapolated", {}).get("g_down")})
+            "extrapolated_down": c.get("extrapolated", {}).get("g_down"),
+            "samples": c.get("samples", 2)})
     return out
 
 
@@ -888,7 +901,12 @@ def lower_end_sentence(ends: dict) -> str | None:
     free_most, free_case, free_n = most("free", "moves_down")
     up_c, _, up_cn = most("contact", "moves_up")
     up_f, _, up_fn = most("free", "moves_up")
-    text = (f"The loop's lower end under refinement of the whole cortex: where the landed "
+    sampled = sorted({e.get("samples", 2) for side in ("contact", "free")
+                      for e in ends[side]} - {2})
+    text = (f"The loop's lower end under refinement of the whole cortex"
+            + (f" (the contact barrier on {', '.join(map(str, sampled))} points of every "
+               "quadratic edge where that study exists, else on the node polyline)"
+               if sampled else "") + ": where the landed "
             f"state is in self-contact on every level ({len(contact)} studies), it is a "
             f"bifurcation in the antisymmetric sector on {anti} of the {len(at)} levels that "
             f"have it, and the refinements move it by {per} (level to level; -: a level "
@@ -2168,12 +2186,16 @@ def level_widths(c: dict) -> list:
 def resolved_sentence(studies: list[dict]) -> str:
     """How many of the refinement studies of the landed state resolve its delta_r and its
     loop width (the README)."""
-    cortex = [c for c in studies if c["refined"] == "cortex" and c.get("barrier") != "run"
-              and c.get("corners", "raw") == "raw" and node_polyline(c)]
+    cortex = [c for c in answer_barrier(studies) if c["refined"] == "cortex"
+              and c.get("barrier") != "run" and c.get("corners", "raw") == "raw"]
     dr = [c["case"] for c in cortex
           if resolved([v["delta_r"] for v in c["levels"]], RESOLVED_DELTA_R)]
     w = [c["case"] for c in cortex if resolved(level_widths(c), RESOLVED_WIDTH)]
-    return (f"Of the {len(cortex)} landed states refined in the whole cortex, the last "
+    sampled = sorted({c.get("samples", 2) for c in cortex} - {2})
+    return (f"Of the {len(cortex)} landed states refined in the whole cortex"
+            + (f" (the contact barrier on {', '.join(map(str, sampled))} points of every "
+               "quadratic edge where that study exists, else on the node polyline)"
+               if sampled else "") + ", the last "
             f"refinement moves delta_r by at most {RESOLVED_DELTA_R:.0%} in {len(dr)} and "
             f"the hysteresis width by at most {RESOLVED_WIDTH:.0%} in {len(w)}"
             + (f" ({', '.join(f'`{n}`' for n in w)})" if w else "") + "; the table is on "

@@ -804,6 +804,21 @@ def test_the_loops_lower_end_is_split_by_self_contact():
     assert F.lower_end_sentence(F.lower_ends(studies[2:4])) is None
 
 
+def test_the_answers_studies_are_on_its_barrier():
+    """answer_barrier: a study with the barrier on the quadratic edges' samples takes the
+    place of the node polyline's of the same point, mesh and way of refining; the node
+    polyline's stays where there is none, and other samples are dropped."""
+    def study(case, samples=2, ag=0.0, refined="cortex", corners="raw"):
+        return {"case": case, "alpha_R": 0.9, "alpha_gamma": ag, "mesh": "coarse",
+                "refined": refined, "barrier": "mesh", "corners": corners,
+                "samples": samples}
+    studies = [study("n"), study("s", F.run_beyond.ANSWER_SAMPLES), study("n2", ag=0.5),
+               study("f"), study("fs", F.run_beyond.ANSWER_SAMPLES, refined="furrows"),
+               study("c", corners="clamped"), study("e8", 8, ag=0.5)]
+    studies[3]["refined"] = "furrows"
+    assert [c["case"] for c in F.answer_barrier(studies)] == ["s", "n2", "fs", "c"]
+
+
 def test_the_committed_lower_ends_are_the_committed_studies():
     """findings.json's lower_ends is lower_ends of its own landing_convergence."""
     assert COMMITTED["lower_ends"] == json.loads(json.dumps(
