@@ -423,9 +423,12 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
                  "landing_aR0.9_ag0_coarse_cortex_same_barrier": ("snap_aR0.9_ag0_coarse", 2),
                  "landing_aR0.9_ag0_coarse_cortex_clamped": ("snap_aR0.9_ag0_coarse", 2),
                  "landing_aR0.9_ag0_default_cortex_clamped": ("snap_aR0.9_ag0_default", 2),
-                 # the barrier on 4 points of every quadratic edge (SNAP_SAMPLES)
+                 # the barrier on 4 points of every quadratic edge (SNAP_SAMPLES); on the
+                 # default mesh once, whose second level has 700k dofs
                  "landing_aR0.9_ag0_samples4_coarse_cortex": ("snap_aR0.9_ag0_samples4_coarse",
                                                               2),
+                 "landing_aR0.9_ag0_samples4_default_cortex": (
+                     "snap_aR0.9_ag0_samples4_default", 1),
                  # the full disk's (SNAP_EXTRA)
                  "landing_aR0.8_ag0_coarse_cortex": ("snap_aR0.8_ag0_coarse", 2),
                  "landing_aR0.8_ag0.25_coarse_cortex": ("snap_aR0.8_ag0.25_coarse", 2),
@@ -453,7 +456,8 @@ CLAMPED = {"landing_aR0.9_ag0_coarse_cortex_clamped", "landing_aR0.9_ag0_default
 # level 0 is the snap case again on those ranks (findings rank_comparison: against the
 # snap case's own run, on one rank).
 MPI_RANKS = {"landing_aR0.9_ag0_default_cortex": 2, "landing_aR0.9_ag0.5_default_cortex": 2,
-             "landing_aR0.9_ag0_default_cortex_clamped": 2}
+             "landing_aR0.9_ag0_default_cortex_clamped": 2,
+             "landing_aR0.9_ag0_samples4_default_cortex": 2}
 MPI_RANKS.update({samples_name(n): r for n, r in list(MPI_RANKS.items())
                   if n in LANDING_CASES and samples_name(n) in LANDING_CASES})
 
