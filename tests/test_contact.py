@@ -163,6 +163,38 @@ def test_ccd_cuts_a_move_through_the_mirror_image():
     assert b.max_step(z, 0.1 * t * dz) == 1.0            # a short move is not limited
 
 
+def test_ccd_cuts_a_step_longer_than_the_body_to_a_safe_one():
+    """A step moving the vertices by far more than MAX_SWEEP (a Newton update from a nearly
+    singular Jacobian): its path is cut to MAX_SWEEP before the collision detection, and
+    the step returned is safe on the whole path; a step within MAX_SWEEP is the full
+    path's fraction, as the cut one's is where they meet."""
+    _need_ipctk()
+    from organoid.fem.contact import MAX_SWEEP, ContactBarrier
+    half = _furrow_half()
+    b = ContactBarrier(half, 0.02, 10.0)
+    z = np.zeros(2 * half.n)
+    rng = np.random.default_rng(0)
+    wild = 1e5 * rng.standard_normal(z.size)           # every vertex swept far and wide
+    t = b.max_step(z, wild)
+    move = np.linalg.norm(half.closed(half.positions(z + wild))
+                          - half.closed(half.positions(z)), axis=1).max()
+    assert 0 < t <= MAX_SWEEP / move
+    for s in np.linspace(0.0, t, 9):                   # no crossing along the cut path
+        assert min_segment_distance(half.closed(half.positions(z + s * wild))) > 0.0
+    # a rigid translation along the axis never collides: its step is the cut itself
+    slide = np.zeros_like(z)
+    slide[0::2] = 1e5
+    assert b.max_step(z, slide) == pytest.approx(MAX_SWEEP / 1e5, rel=1e-12)
+    # through the mirror image, with the path within MAX_SWEEP: unchanged by the cut
+    near = np.nonzero((half.theta > np.pi - 0.4) & (half.theta < np.pi))[0]
+    dz = np.zeros_like(z)
+    dz[2 * near + 1] = -0.2
+    t0 = b.max_step(z, dz)
+    assert 0 < t0 < 1
+    # 10 dz sweeps 2 > MAX_SWEEP: the cut path is 5 dz; equal to the CCD's tolerance
+    assert b.max_step(z, 10.0 * dz) == pytest.approx(t0 / 10.0, rel=1e-4)
+
+
 # ---- the FE problem ---------------------------------------------------------------------
 def _problem(comm=None, dhat=0.1, g=1.5, corners="raw", samples=2):
     from organoid.fem.contact import ContactParams

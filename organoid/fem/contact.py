@@ -51,6 +51,15 @@ normal stiffness kept, the tangential concavity dropped), the point-edge pairs' 
 stability that counts it out (the organoid's `corner_directions`, the unstable directions
 the corners alone make).
 
+Step.  max_step is the IPC Toolkit's continuous collision detection along the straight
+path from z to z + dz, the largest fraction of it that no vertex crosses an edge on.  Its
+broad phase pairs every edge and vertex whose swept boxes overlap, so that a step moving
+the vertices by far more than the body's size (a Newton update from a nearly singular
+Jacobian) makes every pair a candidate, each resolved by the narrow phase.  The path is
+first cut to move no vertex by more than MAX_SWEEP (the outer radius), and the fraction of
+the cut path is returned as one of the whole: a safe step, the same as the full path's
+whenever no vertex moves by more.
+
 Under MPI the free-boundary dofs are gathered to every rank (a few hundred), IPC runs on
 every rank on the same data, and rank 0 adds the values (organoid.numerics.terms): the
 same matrix as a serial run.
@@ -69,6 +78,8 @@ from .mesh import FREE, dof_coordinates, reference_cartesian, reference_polar
 
 DHAT_FRACTION = 0.25
 KAPPA_FACTOR = 1.0
+# the longest vertex path the collision detection sweeps (module docstring, "Step")
+MAX_SWEEP = 1.0
 IPCTK_VERSION = "1.6.1"
 # the Hessian of the vertex-vertex pairs (module docstring, "Corners")
 CORNERS = ("raw", "clamped")
@@ -452,9 +463,15 @@ class ContactBarrier:
         return int(len(self.collisions(self.vertices(z)).vv_collisions))
 
     def max_step(self, z, dz) -> float:
+        """The collision-free fraction of the step dz from z, its path cut to MAX_SWEEP
+        (module docstring, "Step")."""
         V0 = self.vertices(z)
         V1 = self.vertices(np.asarray(z) + np.asarray(dz))
-        return float(self.ipctk.compute_collision_free_stepsize(self.mesh, V0, V1))
+        sweep = float(np.max(np.linalg.norm(V1 - V0, axis=1), initial=0.0))
+        cut = 1.0 if sweep <= MAX_SWEEP else MAX_SWEEP / sweep
+        if cut < 1.0:
+            V1 = np.asfortranarray(V0 + cut * (V1 - V0))
+        return cut * float(self.ipctk.compute_collision_free_stepsize(self.mesh, V0, V1))
 
     def active(self, z) -> bool:
         return self.pairs(z) > 0
