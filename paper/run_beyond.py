@@ -435,12 +435,9 @@ LANDING_CASES = {"landing_aR0.9_ag0_default_cortex": ("snap_aR0.9_ag0_default", 
                  "landing_aR0.8_ag0.5_coarse_cortex": ("snap_aR0.8_ag0.5_coarse", 2),
                  "landing_aR0.8_ag1_coarse_cortex": ("snap_aR0.8_ag1_coarse", 2)}
 # the answer's snaps on 4 points of every quadratic edge (SAMPLED_SNAPS), refined in the
-# whole cortex as their node polyline's; not (0.95, 0)'s, whose first refined level spends
-# minutes in a single collision-free step of the IPC Toolkit's CCD (TightInclusionCCD with
-# ipctk's defaults)
-SAMPLED_UNREFINED = {"landing_aR0.95_ag0_coarse_cortex"}
+# whole cortex as their node polyline's
 for _name, (_snap, _levels) in list(LANDING_CASES.items()):
-    if _snap in SAMPLED_SNAPS and _name.endswith("_cortex") and _name not in SAMPLED_UNREFINED:
+    if _snap in SAMPLED_SNAPS and _name.endswith("_cortex"):
         LANDING_CASES[samples_name(_name)] = (samples_name(_snap), _levels)
 # The _same_barrier cases keep their snap run's IPC barrier on the refined levels
 # (--refine-landed-dhat run): against the same case with each mesh's own barrier, the
