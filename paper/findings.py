@@ -271,7 +271,7 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
         dinfo = _json(d / "run.json") or {}
         return {"run": f"{RUNS_REL}/{d.name}", "status": d_.get("status"), **touch,
                 "domain": run_domain(dinfo),
-                "samples": (dinfo.get("contact_barrier") or {}).get("samples", 2),
+                "samples": barrier_samples(dinfo),
                 "move": descent_move(steps, dinfo),
                 "g": snap.get("g_snap"), "g_loss": snap.get("g_loss"), "at": snap.get("at"),
                 **snap["landed"],
@@ -371,6 +371,12 @@ def branch_contact(rows: list[dict], domain: str = "half") -> dict | None:
                                             if r.get("self_contact") in ("1", 1)),
             "stable_in_contact": [{"rows": [idx[sg["rows"][0]], idx[sg["rows"][1]]],
                                    "g": sg["g"], "delta_r": sg["delta_r"]} for sg in segs]}
+
+
+def barrier_samples(record: dict) -> int:
+    """The contact samples per quadratic edge of a run or level record (its contact_barrier;
+    2, the node polyline, where it records none)."""
+    return (record.get("contact_barrier") or {}).get("samples", 2)
 
 
 def run_domain(info: dict) -> str:
@@ -713,8 +719,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "barrier": (info.get("options") or {}).get("dhat", "mesh"),
                     "corners": ((info["levels"][0].get("contact_barrier") or {})
                                 .get("corners", "raw")),
-                    "samples": ((info["levels"][0].get("contact_barrier") or {})
-                                .get("samples", 2)),
+                    "samples": barrier_samples(info["levels"][0]),
                     "status": info["status"], "source": "landing.json",
                     "levels": levels,
                     "all_stable": all(v["stable"] for v in levels),
@@ -754,6 +759,15 @@ def answer_barrier(studies: list[dict]) -> list[dict]:
     sampled = {way(c) for c in studies if c.get("samples", 2) == run_beyond.ANSWER_SAMPLES}
     return [c for c in studies if c.get("samples", 2) == run_beyond.ANSWER_SAMPLES
             or (node_polyline(c) and way(c) not in sampled)]
+
+
+def answer_barrier_text(studies: list[dict]) -> str:
+    """answer_barrier's choice in words, for a set of its studies ("" where every one is on
+    the node polyline)."""
+    counts = sampled_counts(studies)
+    return (f" (the contact barrier on {', '.join(map(str, counts))} points of every "
+            "quadratic edge where that study exists, else on the node polyline)"
+            if counts else "")
 
 
 def lower_ends(studies: list[dict]) -> dict:
@@ -901,12 +915,9 @@ def lower_end_sentence(ends: dict) -> str | None:
     free_most, free_case, free_n = most("free", "moves_down")
     up_c, _, up_cn = most("contact", "moves_up")
     up_f, _, up_fn = most("free", "moves_up")
-    sampled = sorted({e.get("samples", 2) for side in ("contact", "free")
-                      for e in ends[side]} - {2})
-    text = (f"The loop's lower end under refinement of the whole cortex"
-            + (f" (the contact barrier on {', '.join(map(str, sampled))} points of every "
-               "quadratic edge where that study exists, else on the node polyline)"
-               if sampled else "") + ": where the landed "
+    text = ("The loop's lower end under refinement of the whole cortex"
+            + answer_barrier_text([e for side in ("contact", "free") for e in ends[side]])
+            + ": where the landed "
             f"state is in self-contact on every level ({len(contact)} studies), it is a "
             f"bifurcation in the antisymmetric sector on {anti} of the {len(at)} levels that "
             f"have it, and the refinements move it by {per} (level to level; -: a level "
@@ -979,9 +990,9 @@ def samples_where(a: dict) -> str:
     return "" if k == 2 else f", the contact barrier on {k} points of every quadratic edge"
 
 
-def _nums(xs, fmt) -> str:
-    """The numbers xs formatted with fmt, comma-separated ("-" for None)."""
-    return ", ".join("-" if x is None else format(x, fmt) for x in xs)
+def _nums(xs, fmt, sep=", ") -> str:
+    """The numbers xs formatted with fmt, sep-separated ("-" for None)."""
+    return sep.join("-" if x is None else format(x, fmt) for x in xs)
 
 
 def sampled_counts(studies: list[dict]) -> list[int]:
@@ -1471,16 +1482,16 @@ def sampled_snaps(runs: Path) -> list[dict]:
     for name, base in sorted(run_beyond.SNAP_SAMPLES.items()):
         if run_beyond.answer_snap(base) != name:
             continue
-        pair = [_snap_summary(runs / base), _snap_summary(runs / name)]
+        info = _json(runs / name / "run.json") or {}
+        pair = [_snap_summary(runs / base), _snap_summary(runs / name, info)]
         if None in pair:
             continue
-        info = _json(runs / name / "run.json") or {}
         row = {"case": name, "base": base, "alpha_R": info["params"]["alpha_R"],
                "alpha_gamma": info["params"]["alpha_gamma"],
                "mesh": (info.get("mesh") or {}).get("resolution"),
                "preset": next((p for p in run_beyond.PRESETS if base.startswith(f"snap_{p}_")),
                               None),
-               "samples": (info.get("contact_barrier") or {}).get("samples", 2)}
+               "samples": barrier_samples(info)}
         for key in SNAP_KEYS:
             row[key] = [x.get(key) for x in pair]
         for key in ("delta_r", "sulci", "contact_pairs"):
@@ -1507,7 +1518,7 @@ def sampled_snaps_text(rows: list[dict]) -> str | None:
         return (r["preset"] or f"({r['alpha_R']:g}, {r['alpha_gamma']:g})") + f" {r['mesh']}"
 
     def pair(r, key, fmt):
-        return " / ".join("-" if v is None else format(v, fmt) for v in r[key])
+        return _nums(r[key], fmt, " / ")
     txt = (f"Of the {len(rows)} snaps the answer reads with the contact barrier on "
            f"{rows[0]['samples']} points of every quadratic edge, {len(same_)} lose stability, "
            f"land and end their loop where the same snap on the node polyline does (to "
@@ -2191,11 +2202,8 @@ def resolved_sentence(studies: list[dict]) -> str:
     dr = [c["case"] for c in cortex
           if resolved([v["delta_r"] for v in c["levels"]], RESOLVED_DELTA_R)]
     w = [c["case"] for c in cortex if resolved(level_widths(c), RESOLVED_WIDTH)]
-    sampled = sorted({c.get("samples", 2) for c in cortex} - {2})
     return (f"Of the {len(cortex)} landed states refined in the whole cortex"
-            + (f" (the contact barrier on {', '.join(map(str, sampled))} points of every "
-               "quadratic edge where that study exists, else on the node polyline)"
-               if sampled else "") + ", the last "
+            + answer_barrier_text(cortex) + ", the last "
             f"refinement moves delta_r by at most {RESOLVED_DELTA_R:.0%} in {len(dr)} and "
             f"the hysteresis width by at most {RESOLVED_WIDTH:.0%} in {len(w)}"
             + (f" ({', '.join(f'`{n}`' for n in w)})" if w else "") + "; the table is on "
@@ -2266,8 +2274,7 @@ def landing_short(c: dict) -> str:
         where += " with the run's contact barrier kept"
     if c.get("corners") == "clamped":
         where += ", judged with the contact barrier's corners clamped"
-    if not node_polyline(c):
-        where += f", the contact barrier on {c['samples']} points of every quadratic edge"
+    where += samples_where(c)
     corners = ", ".join("-" if v.get("down_loss_corners") is None else
                         f"{v['down_loss_corners']} of {v['down_loss_directions']}"
                         for v in lv)

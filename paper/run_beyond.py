@@ -453,8 +453,8 @@ CLAMPED = {"landing_aR0.9_ag0_coarse_cortex_clamped", "landing_aR0.9_ag0_default
 # level 0 is the snap case again on those ranks (findings rank_comparison: against the
 # snap case's own run, on one rank).
 MPI_RANKS = {"landing_aR0.9_ag0_default_cortex": 2, "landing_aR0.9_ag0.5_default_cortex": 2,
-             "landing_aR0.9_ag0_default_cortex_clamped": 2,
-             "landing_aR0.9_ag0_samples4_default_cortex": 2}
+             "landing_aR0.9_ag0_default_cortex_clamped": 2}
+# and the cases on 4 samples of those (the same meshes)
 MPI_RANKS.update({samples_name(n): r for n, r in list(MPI_RANKS.items())
                   if n in LANDING_CASES and samples_name(n) in LANDING_CASES})
 
