@@ -1286,6 +1286,168 @@ def comparisons(cases: list[dict]) -> dict:
     return out
 
 
+# ---- the answer at a glance -----------------------------------------------------------------
+PRESET_LABEL = {"wild_type": "wild type", "lis1": "LIS1"}
+
+
+def point_label(c: dict) -> str:
+    """A case's point: the preset's name, else (alpha_R, alpha_gamma)."""
+    return PRESET_LABEL.get(c.get("preset"), c.get("preset")) if c.get("preset") \
+        else f"({c['alpha_R']:g}, {c['alpha_gamma']:g})"
+
+
+def _cortex_study(studies: list[dict], c: dict) -> dict | None:
+    """The whole-cortex refinement study the answer reads for a case's point and mesh (its
+    own barrier on each level, the raw Hessian; answer_barrier's polyline)."""
+    return next((s for s in answer_barrier(studies)
+                 if s["refined"] == "cortex" and s.get("barrier") != "run"
+                 and s.get("corners", "raw") == "raw" and s["mesh"] == c["mesh"]
+                 and s["alpha_R"] == c["alpha_R"] and s["alpha_gamma"] == c["alpha_gamma"]),
+                None)
+
+
+def _last_change(values: list):
+    """|last - the one before| / |last| of a sequence (None: fewer than two, or missing)."""
+    if len(values) < 2 or values[-1] is None or values[-2] is None or values[-1] == 0:
+        return None
+    return abs(values[-1] - values[-2]) / abs(values[-1])
+
+
+def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
+    """One row per neo-Hookean case with a full-disk finding: the onset, the smooth
+    wrinkle's stable range, the state after the snap, the loop, and how far the last
+    refinement of the whole cortex moves the landed state."""
+    rows = []
+    for c in cases:
+        if c["status"] != OK or c["material"] != "neo-hookean":
+            continue
+        a, h, ext = c.get("after_snap") or {}, c.get("hysteresis") or {}, _extent(c)
+        s = _cortex_study(studies, c) if a else None
+        tr, tf = a.get("thickness_ridge"), a.get("thickness_furrow")
+        loop = ("width" if h.get("g_down") is not None else
+                "turns" if h.get("g_turn") is not None else
+                "radial" if h.get("g_radial") is not None else None) if h else None
+        rows.append({
+            "case": c["case"], "point": point_label(c), "alpha_R": c["alpha_R"],
+            "alpha_gamma": c["alpha_gamma"], "preset": c.get("preset"), "mesh": c["mesh"],
+            "onset": (c.get("koiter") or {}).get("type"), "g_c": c["g_c"], "m": c["m"],
+            "stable_range_rel": None if ext is None else ext[0],
+            "landed": bool(a), "run": a.get("run"), "g_snap": a.get("g"),
+            "slide": bool((a.get("move") or {}).get("slide")),
+            "sulci": a.get("sulci"), "m_landed": a.get("m_dominant"),
+            "delta_r": a.get("delta_r"), "stable": a.get("stable"),
+            "contact": None if a.get("contact_pairs") is None else a["contact_pairs"] > 0,
+            "thickness_ridge": tr, "thickness_furrow": tf,
+            "thinner_at_sulci": None if tr is None or tf is None else tf < tr,
+            "loop": loop, "width": h.get("width") if loop == "width" else
+            (h["g_up"] - h["g_turn"]) if loop == "turns" else 0.0 if loop == "radial"
+            else None,
+            "refined": None if s is None else {
+                "study": s["case"], "levels": len(s["levels"]),
+                "landed_levels": sum(v["status"] == "landed" for v in s["levels"]),
+                "delta_r_change": _last_change([v["delta_r"] for v in s["levels"]]),
+                "width_change": _last_change(level_widths(s)),
+                "sulci": [v["sulci"] for v in s["levels"]],
+                "widths": level_widths(s),
+                "contact": [None if v.get("contact_pairs") is None else v["contact_pairs"] > 0
+                            for v in s["levels"]],
+                "thinner_at_sulci": [
+                    None if v.get("thickness_ridge") is None or v.get("thickness_furrow")
+                    is None else v["thickness_furrow"] < v["thickness_ridge"]
+                    for v in s["levels"]]}})
+    return sorted(rows, key=lambda r: (r["preset"] is not None, r["alpha_R"],
+                                       r["alpha_gamma"], r["mesh"] != "default"))
+
+
+def _coarse_first(rows: list[dict]) -> list[dict]:
+    """Per point the coarse mesh's row, the default mesh's where the coarse has none."""
+    out = {}
+    for r in sorted(rows, key=lambda r: r["mesh"] != "coarse"):
+        out.setdefault((r["alpha_R"], r["alpha_gamma"]), r)
+    return sorted(out.values(), key=lambda r: r["alpha_gamma"])
+
+
+def in_short(rows: list[dict]) -> dict:
+    """The claims of the short answer, each computed from the glance rows: the onset against
+    alpha_gamma at each alpha_R (the grid and the presets), where the landed state is in
+    self-contact, thinner at its sulci or has fewer sulci than its wavenumber, the loops of
+    super- against subcritical onsets, and wild type against LIS1."""
+    grid = [r for r in rows if r["preset"] is None]
+    onset = []
+    for aR in sorted({r["alpha_R"] for r in grid}):
+        pts = _coarse_first([r for r in rows if r["alpha_R"] == aR])
+        sup = [r["alpha_gamma"] for r in pts if r["onset"] == "supercritical"]
+        sub = [r["alpha_gamma"] for r in pts if r["onset"] == "subcritical"]
+        onset.append({"alpha_R": aR, "alpha_gamma": [r["alpha_gamma"] for r in pts],
+                      "g_c": [r["g_c"] for r in pts], "meshes": [r["mesh"] for r in pts],
+                      "trend": monotone([r["g_c"] for r in pts]),
+                      "supercritical": sup, "subcritical": sub,
+                      "one_switch": bool(sup and sub) and max(sup) < min(sub)})
+    landed = [r for r in rows if r["landed"]]
+    touch = [r for r in landed if r["contact"]]
+    free = [r for r in landed if r["contact"] is False]
+    thin = [r for r in landed if r["thinner_at_sulci"]]
+    fewer = [r for r in landed if r["sulci"] is not None and r["m_landed"] is not None
+             and r["sulci"] < r["m_landed"]]
+    meshes = []
+    for key in sorted({(r["alpha_R"], r["alpha_gamma"]) for r in landed if not r["preset"]}):
+        both = [r for r in landed if (r["alpha_R"], r["alpha_gamma"]) == key
+                and not r["preset"]]
+        if {r["mesh"] for r in both} == {"coarse", "default"}:
+            both.sort(key=lambda r: r["mesh"] != "coarse")
+            meshes.append({"point": both[0]["point"], "sulci": [r["sulci"] for r in both],
+                           "contact": [r["contact"] for r in both],
+                           "refined_sulci": [(r["refined"] or {}).get("sulci")
+                                             for r in both],
+                           "same": len({r["sulci"] for r in both}) == 1})
+    loops = {t: [r for r in landed if r["onset"] == t and r["loop"] == "width"
+                 and r["mesh"] == "coarse"] for t in ("supercritical", "subcritical")}
+    sup, sub = ([r["width"] for r in loops[t]] for t in ("supercritical", "subcritical"))
+
+    def finest(r):  # the loop width on the finest level of the row's refinement study
+        w = (r["refined"] or {}).get("widths") or [r["width"]]
+        return w[-1]
+    fsup, fsub = ([finest(r) for r in loops[t]] for t in ("supercritical", "subcritical"))
+
+    def kept(key):  # every refined level agrees with the row's own landed state
+        return all(r["refined"] is None or all(x == r[key] for x in r["refined"][key])
+                   for r in landed)
+    by = {r["preset"]: r for r in rows if r["preset"]}
+    names = lambda rs: [f"{r['point']} {r['mesh']}" for r in rs]  # noqa: E731
+    return {
+        "onset": onset,
+        "landed": len(landed), "slides": names(r for r in landed if r["slide"]),
+        "contact": names(touch), "contact_alpha_gamma": sorted({r["alpha_gamma"] for r in touch}),
+        "free_alpha_gamma": sorted({r["alpha_gamma"] for r in free}),
+        "all_stable": all(r["stable"] for r in landed),
+        "zero_tension_free": names(r for r in free if r["alpha_gamma"] == 0),
+        "stable_range": [{"alpha_R": o["alpha_R"], "trend": monotone(
+            [r["stable_range_rel"] for r in _coarse_first(
+                [r for r in grid if r["alpha_R"] == o["alpha_R"] and r["mesh"] == "coarse"])])}
+            for o in onset],
+        "widest": None if not rows else max(
+            ((r["stable_range_rel"], f"{r['point']} {r['mesh']}") for r in rows
+             if r["stable_range_rel"] is not None), default=None),
+        "thinner": names(thin), "thinner_is_contact": names(thin) == names(touch),
+        "fewer_sulci": [{"point": f"{r['point']} {r['mesh']}", "sulci": r["sulci"],
+                         "m": r["m_landed"], "alpha_gamma": r["alpha_gamma"]} for r in fewer],
+        "meshes": meshes,
+        "refined_keep_contact": kept("contact"),
+        "refined_keep_thinner": kept("thinner_at_sulci"),
+        "loops": {"supercritical": sup, "subcritical": sub,
+                  "cases": {t: names(loops[t]) for t in loops},
+                  "subcritical_wider": bool(sup and sub) and min(sub) > max(sup),
+                  "finest": {"supercritical": fsup, "subcritical": fsub,
+                             "subcritical_wider": bool(fsup and fsub) and None not in
+                             fsup + fsub and min(fsub) > max(fsup)}},
+        "presets": None if not {"wild_type", "lis1"} <= set(by) else {
+            k: {key: by[p][key] for key in ("case", "onset", "g_c", "m", "stable_range_rel",
+                                             "sulci", "delta_r", "contact", "thinner_at_sulci",
+                                             "width", "loop")}
+            | {"width_finest": finest(by[p]) if by[p]["loop"] == "width" else None}
+            for k, p in (("wild_type", "wild_type"), ("lis1", "lis1"))}}
+
+
 def _snap_summary(d: Path, info: dict | None = None) -> dict | None:
     """The snap of one run directory (run.json after_snap, or `info`, its run.json already
     read): where the branch loses stability, the descent, the landed state, its loop and
@@ -1703,6 +1865,8 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
         if c["status"] == UNRESOLVED:
             c["answered_by"] = answered_by(c, cases)
     landings = landing_convergence(runs)
+    rows = glance_rows(cases, landings)
+    glance = {"rows": rows, "in_short": in_short(rows)}
     return {"generated_by": "paper/findings.py", "runs": RUNS_REL,
             "statuses": STATUS_TEXT, "counts": counts, "cases": cases,
             "convergence": convergence(runs, adapt_summary),
@@ -1719,7 +1883,8 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "rank_comparison": rank_comparison(runs),
             "eigen_traces": eigen_traces(runs),
             "rotation_rule": rotation_rule(runs),
-            "comparisons": comparisons(cases)}
+            "comparisons": comparisons(cases),
+            "glance": glance}
 
 
 def dumps(data: dict) -> str:
@@ -1881,7 +2046,8 @@ def answer_markdown(data: dict) -> str:
          "whose first state is already unstable as such, never as a finding.  Rows are the "
          "0-based data rows of the run's observables.csv.", ""]
     counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
-    L += [f"Cases: {len(data['cases'])} ({counts}).", ""]
+    L += ["## The answer in short", ""] + glance_markdown(data) + [""]
+    L += ["## Cases", "", f"Cases: {len(data['cases'])} ({counts}).", ""]
     L += [rotation_text(data["rotation_rule"]), ""]
     groups = [("The paper's two cases", "paper"), ("The grid (coarse mesh)", "grid"),
               ("Grid points on the default mesh", "gaps"),
@@ -2037,6 +2203,7 @@ def answer_markdown(data: dict) -> str:
     if data.get("landing_convergence"):
         L += ["", "## After the snap: the landed state on refined meshes", ""]
         L += landing_table(data["landing_convergence"]) + [""]
+        L += [f"* {resolved_sentence(data['landing_convergence'], 'above')}"]
     for c in data.get("landing_convergence", []):
         L.append(f"* {landing_text(c)}")
     for m in data.get("landing_comparison", []):
@@ -2194,9 +2361,9 @@ def level_widths(c: dict) -> list:
     return [0.0 if v.get("g_radial") is not None else v["width"] for v in c["levels"]]
 
 
-def resolved_sentence(studies: list[dict]) -> str:
+def resolved_sentence(studies: list[dict], table: str = "on the answer page") -> str:
     """How many of the refinement studies of the landed state resolve its delta_r and its
-    loop width (the README)."""
+    loop width; where their table is."""
     cortex = [c for c in answer_barrier(studies) if c["refined"] == "cortex"
               and c.get("barrier") != "run" and c.get("corners", "raw") == "raw"]
     dr = [c["case"] for c in cortex
@@ -2206,8 +2373,7 @@ def resolved_sentence(studies: list[dict]) -> str:
             + answer_barrier_text(cortex) + ", the last "
             f"refinement moves delta_r by at most {RESOLVED_DELTA_R:.0%} in {len(dr)} and "
             f"the hysteresis width by at most {RESOLVED_WIDTH:.0%} in {len(w)}"
-            + (f" ({', '.join(f'`{n}`' for n in w)})" if w else "") + "; the table is on "
-            "the answer page.")
+            + (f" ({', '.join(f'`{n}`' for n in w)})" if w else "") + f"; the table is {table}.")
 
 
 def landing_table(studies: list[dict]) -> list[str]:
@@ -2319,33 +2485,212 @@ def convergence_markdown(data: dict) -> str:
     return "\n".join(L)
 
 
+# ---- the answer at a glance, in words -------------------------------------------------------
+def _ags(xs) -> str:
+    return ", ".join(f"{x:.4g}" for x in xs)
+
+
+def _list(xs) -> str:
+    xs = list(xs)
+    return xs[0] if len(xs) == 1 else ", ".join(xs[:-1]) + " and " + xs[-1] if xs else "none"
+
+
+def short_text(q: dict) -> list[str]:
+    """The short answer, one bullet per question of the issue, every number and every
+    verdict from in_short (the glance rows)."""
+    L = []
+    on = q["onset"]
+    delays = all(o["trend"] == "increasing" for o in on)
+    switch = all(o["one_switch"] for o in on)
+    L.append(
+        "**Onset.** " + ("Surface tension delays the onset: at every alpha_R g_c rises with "
+                         "alpha_gamma" if delays else
+                         "g_c does not rise with alpha_gamma at every alpha_R") + " ("
+        + "; ".join(f"alpha_R {o['alpha_R']:g}: g_c {o['g_c'][0]:.4f} at alpha_gamma "
+                    f"{o['alpha_gamma'][0]:g} to {o['g_c'][-1]:.4f} at {o['alpha_gamma'][-1]:g}"
+                    + ("" if o["trend"] == "increasing" else f", {o['trend']}") for o in on)
+        + "). " + ("It also turns the onset subcritical: " if switch else "Koiter's type: ")
+        + "; ".join(f"at alpha_R {o['alpha_R']:g} supercritical at alpha_gamma "
+                    f"{_ags(o['supercritical']) or 'none'}, subcritical at "
+                    f"{_ags(o['subcritical']) or 'none'}" for o in on)
+        + " (the coarse mesh; the default mesh where the coarse one does not resolve the "
+          "critical mode).")
+    w = q["widest"]
+    L.append(
+        "**The smooth wrinkle** is stable on the full disk at most "
+        + ("-" if w is None else f"{_pct(w[0])} past g_c ({w[1]})")
+        + ", and not at all past a subcritical onset; its stable range against alpha_gamma "
+        + "; ".join(f"at alpha_R {t['alpha_R']:g}: {t['trend']}" for t in q["stable_range"])
+        + " (coarse)."
+        + (f"  At {_list(q['slides'])} the range ends where the pattern slides along the "
+           "mesh (the snap there only rotates it): the continuum's range is longer."
+           if q["slides"] else ""))
+    free0 = q["zero_tension_free"]
+    suppress = q["contact_alpha_gamma"] == [0.0]
+    L.append(
+        "**After the snap** the organoid lands on "
+        + ("a stable state at every one of the " if q["all_stable"] else
+           "a state, not a stable one at each, at every one of the ")
+        + f"{q['landed']} cases computed.  It is in self-contact at {_list(q['contact'])}"
+        + (" only, all at alpha_gamma = 0" if suppress else "")
+        + ("" if not free0 else f" (not at {_list(free0)})") + "; its cortex is thinner at "
+        + "the sulci than at the gyri, as the organoid experiments report, at "
+        + _list(q["thinner"]) + (" (the same states)" if q["thinner_is_contact"] else "")
+        + ", and thicker at the sulci everywhere else"
+        + (" (on every level of their whole-cortex refinements too)"
+           if q["refined_keep_contact"] and q["refined_keep_thinner"] else
+           " (on the unrefined meshes: a whole-cortex refinement changes "
+           + " and ".join(k for k, ok in (("the self-contact", q["refined_keep_contact"]),
+                                          ("the thinning", q["refined_keep_thinner"]))
+                          if not ok) + " somewhere)") + "."
+        + (f"  With alpha_gamma {_ags([a for a in q['free_alpha_gamma'] if a > 0])} no landed "
+           "state touches itself: surface tension suppresses the self-contact of the folds "
+           "and, with it, the thinning at the sulci." if suppress and q["thinner_is_contact"]
+           else ""))
+    few = q["fewer_sulci"]
+    if few:
+        L.append(
+            "**Rerouted folds.** Where the landed state has fewer sulci than its wavenumber, "
+            "the folds localise: "
+            + ", ".join(f"{f['point']} ({f['sulci']} sulci, m = {f['m']})" for f in few)
+            + (", all at alpha_gamma = 0; every other landed state has as many sulci as its "
+               "wavenumber" if all(f["alpha_gamma"] == 0 for f in few) else "") + ". "
+            + " ".join(
+                f"At {m['point']} the coarse and the default mesh land on "
+                f"{m['sulci'][0]} and {m['sulci'][1]} sulci"
+                + ("" if None in m["refined_sulci"] else
+                   f", each kept when its own mesh is refined in the whole cortex "
+                   f"({', '.join(map(str, m['refined_sulci'][0]))} and "
+                   f"{', '.join(map(str, m['refined_sulci'][1]))})"
+                   if all(len(set(x)) == 1 for x in m["refined_sulci"]) else
+                   ", changed by refinement")
+                + ": which folded state the snap reaches there depends on the mesh it is "
+                  "computed on, not only on its resolution."
+                for m in q["meshes"] if not m["same"]))
+    lo = q["loops"]
+    if lo["supercritical"] and lo["subcritical"]:
+        L.append(
+            "**Hysteresis.** " + ("Every subcritical onset has a wider loop" if
+                                  lo["subcritical_wider"] else "Subcritical onsets do not all "
+                                  "have wider loops")
+            + f" ({min(lo['subcritical']):.5f} to {max(lo['subcritical']):.5f} in g: "
+            + _list(lo["cases"]["subcritical"]) + ") than "
+            + ("every" if lo["subcritical_wider"] else "the") + " supercritical one ("
+            + f"{min(lo['supercritical']):.5f} to {max(lo['supercritical']):.5f}; coarse)"
+            + _finest_loops(lo["finest"]) + "."
+            + (f"  At {_list(q['slides'])} the landed branch followed down turns back along "
+               "the rotation before its loop ends: no width there." if q["slides"] else ""))
+    p = q["presets"]
+    if p:
+        wt, li = p["wild_type"], p["lis1"]
+
+        def onset(r):
+            return (f"a {r['onset']} onset at g_c = {r['g_c']:.4f} (m = {r['m']})"
+                    + (f", its smooth wrinkle stable {_pct(r['stable_range_rel'])} past it"
+                       if r["stable_range_rel"] else ", jumping at once"))
+
+        def landed(r):
+            return (f"{r['sulci']} sulci, delta_r {r['delta_r']:.3f}, "
+                    + ("in self-contact" if r["contact"] else "no self-contact")
+                    + (", thinner at the sulci" if r["thinner_at_sulci"] else
+                       ", thicker at the sulci"))
+        ratio_ = (li["width"] / wt["width"] if wt.get("loop") == li.get("loop") == "width"
+                  and wt["width"] else None)
+        L.append(
+            f"**Wild type against LIS1.** Wild type has {onset(wt)}; LIS1 has {onset(li)}. "
+            f"After the snap wild type lands on {landed(wt)}; LIS1 on {landed(li)}"
+            + ("" if ratio_ is None else
+               f"; LIS1's hysteresis loop ({li['width']:.5f}) is {ratio_:.0f} times wild "
+               f"type's ({wt['width']:.5f})") + " (coarse)"
+            + ("" if ratio_ is None or None in (wt["width_finest"], li["width_finest"]) else
+               f"; on the finest level of their whole-cortex refinements the loops are "
+               f"{li['width_finest']:.5f} and {wt['width_finest']:.5f}, LIS1's "
+               f"{li['width_finest'] / wt['width_finest']:.1f} times wild type's") + ".")
+    return L
+
+
+def _finest_loops(f: dict) -> str:
+    """The loop widths on the finest level of each case's whole-cortex refinement, and
+    whether the subcritical ones are still the wider."""
+    xs = f["supercritical"] + f["subcritical"]
+    if not f["supercritical"] or not f["subcritical"] or None in xs:
+        return ""
+    return (f"; on the finest level of each case's whole-cortex refinement the widths are "
+            f"{min(f['subcritical']):.5f} to {max(f['subcritical']):.5f} (subcritical) and "
+            f"{min(f['supercritical']):.5f} to {max(f['supercritical']):.5f} "
+            "(supercritical), " + ("so that it holds there too" if f["subcritical_wider"]
+                                   else "so that it does not hold there: the coarse "
+                                   "mesh's loop widths are not resolved"))
+
+
+def glance_table(rows: list[dict]) -> list[str]:
+    """The glance rows as a markdown table."""
+    def f(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    def loop(r):
+        if r["loop"] == "width":
+            return f"{r['width']:.5f}"
+        if r["loop"] == "turns":
+            return f">= {r['width']:.5f} (turns along the rotation)"
+        return "none (back to the radial state)" if r["loop"] == "radial" else "-"
+
+    def refined(r):
+        x = r["refined"]
+        if x is None:
+            return "-"
+        return (f"{x['landed_levels']} of {x['levels']} levels: "
+                f"{_pct(x['delta_r_change'])}, {_pct(x['width_change'])}")
+    L = ["| point | mesh | onset | g_c (m) | smooth wrinkle stable past g_c | snaps at g "
+         "| landed: sulci (m) | delta_r | self-contact | cortex at gyri / sulci | loop width "
+         "in g | last whole-cortex refinement moves delta_r, loop width by |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["landed"]:
+            snap = f"{r['g_snap']:.5f}" + (" (slides the pattern: a mesh effect)"
+                                           if r["slide"] else "")
+            land = f"{r['sulci']} ({r['m_landed']})" + ("" if r["stable"] else ", unstable")
+            touch = "yes" if r["contact"] else "no" if r["contact"] is False else "-"
+            cortex = (f"{f(r['thickness_ridge'], '.3f')} / {f(r['thickness_furrow'], '.3f')}"
+                      + (" (thinner at the sulci)" if r["thinner_at_sulci"] else ""))
+        else:
+            snap, land, touch, cortex = "not computed", "-", "-", "-"
+        L.append(f"| {r['point']} | {r['mesh']} | {r['onset'] or '-'} | {r['g_c']:.5f} "
+                 f"({r['m']}) | {_pct(r['stable_range_rel'])} | {snap} | {land} "
+                 f"| {f(r['delta_r'], '.4f')} | {touch} | {cortex} | {loop(r)} "
+                 f"| {refined(r)} |")
+    return L
+
+
+def glance_markdown(data: dict, rows=None) -> list[str]:
+    """The answer in short and its table (every row, or those `rows` selects)."""
+    g = data["glance"]
+    sel = g["rows"] if rows is None else [r for r in g["rows"] if rows(r)]
+    return [f"* {t}" for t in short_text(g["in_short"])] + [""] + glance_table(sel)
+
+
 def readme_markdown(data: dict) -> str:
-    """The README's short summary: the paper's cases, the counts, where the rest is."""
+    """The README's short summary: the answer in short, its table at the paper's two cases
+    and the presets, the mesh convergence of the default mesh's landed states, where the
+    rest is."""
     L = ["Generated by `paper/findings.py` from the committed runs "
          "(`paper/figures/findings.json`; `tests/test_findings.py` checks it):", ""]
     paper = {(aR, ag) for aR, ag in run_beyond.PAPER}
-    for c in data["cases"]:  # the paper's two cases on every mesh, then the presets
-        if (c["alpha_R"], c["alpha_gamma"]) in paper and c["material"] == "neo-hookean" \
-                and not c.get("preset"):
-            L.append(f"* {case_sentence(c)}")
-    L += [f"* {case_sentence(c)}" for c in data["cases"] if "presets" in c["sets"]]
-    L += [f"* {landing_short(c)}" for c in data.get("landing_convergence", [])
-          if c["mesh"] == "default"]
+    L += glance_markdown(data, lambda r: r["preset"] is not None
+                         or (r["alpha_R"], r["alpha_gamma"]) in paper)
+    L += ["", "Mesh convergence of the state after the snap on the default mesh:", ""]
+    L += [f"* {landing_short(c)}" for c in answer_barrier(data.get("landing_convergence", []))
+          if c["mesh"] == "default" and c.get("barrier") != "run"
+          and c.get("corners", "raw") == "raw"]
     if data.get("landing_convergence"):
         L.append(f"* {resolved_sentence(data['landing_convergence'])}")
     ends = lower_end_sentence(data.get("lower_ends"))
     if ends:
         L.append(f"* {ends}")
-    L += [f"* {samples_meshes_text(m)}" for m in data.get("samples_meshes", [])]
-    snaps = sampled_snaps_text(data.get("sampled_snaps"))
-    if snaps:
-        L.append(f"* {snaps}")
-    L += [f"* The IPC barrier's stiffness at ({m['alpha_R']:g}, {m['alpha_gamma']:g}), "
-          f"{m['mesh']} mesh, against its default: {kappa_moves(m['ways'])}"
-          for m in data.get("kappa_snaps", [])]
     counts = ", ".join(f"{n} {STATUS_TEXT[s]}" for s, n in sorted(data["counts"].items()))
-    L += ["", f"Over all {len(data['cases'])} cases: {counts}. Every case, the comparisons "
-          "and the figures: [the answer past the threshold](docs/results/answer.md)."]
+    L += ["", f"Over all {len(data['cases'])} cases: {counts}. Every case, the table at "
+          "every point, the comparisons and the figures: "
+          "[the answer past the threshold](docs/results/answer.md)."]
     return "\n".join(L)
 
 

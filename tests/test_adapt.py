@@ -215,6 +215,39 @@ def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     assert (Path(out) / "observables.csv").exists()  # level 0: the usual run files
 
 
+def test_a_failed_level_says_why(tmp_path_factory, monkeypatch):
+    """A refined level whose arclength run fails ends the study with the run's message and
+    reason on the level (adapt.json) and the finished levels kept."""
+    import json
+    from pathlib import Path
+    from organoid.drivers import adapt
+    from organoid.drivers.config import (ContinuationConfig, MeshConfig, OutputConfig,
+                                         PostbuckleConfig)
+    from organoid.fem import compat
+    from organoid.numerics.branch import Branch
+    from organoid.params import Params
+
+    def fails(problem, study, stability, rows, log=None, **kw):
+        return Branch(method="arclength", status="failed", message="corrector diverged",
+                      reason="DIVERGED_LINE_SEARCH", data={"events": []})
+    monkeypatch.setattr(adapt, "run_arclength", fails)
+    out = compat.MPI.COMM_WORLD.bcast(str(tmp_path_factory.mktemp("adapt_fail")), root=0)
+    cfg = PostbuckleConfig(params=Params(0.9, 0.0), g_max=3.0,
+                           mesh=MeshConfig(resolution="coarse"),
+                           continuation=ContinuationConfig(method="arclength", switch=True,
+                                                           stop_delta_r=0.02, max_steps=100),
+                           output=OutputConfig(out=out, progress=False, xdmf_every=-1))
+    lv = adapt.adaptive_branch(cfg, adapt.AdaptOptions(levels=2, restart_delta_r=0.01))
+    assert [x.status for x in lv] == ["completed", "failed"]
+    assert (lv[0].message, lv[1].message, lv[1].reason) == (
+        "", "corrector diverged", "DIVERGED_LINE_SEARCH")
+    compat.MPI.COMM_WORLD.barrier()
+    info = json.loads((Path(out) / "adapt.json").read_text())
+    assert info["status"] == "failed"
+    assert info["levels"][1]["message"] == "corrector diverged"
+    assert info["levels"][1]["reason"] == "DIVERGED_LINE_SEARCH"
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--refine-furrows", "0"], "--refine-furrows must be in [1, 4]"),
     (["--refine-furrows", "1", "--refine-at", "0.2", "--stop-delta-r", "0.1"],

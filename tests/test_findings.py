@@ -1052,3 +1052,100 @@ def test_a_refined_levels_start_is_read_from_its_descent(tmp_path):
     assert F.level_start(d, 1) == {"start_min_distance": 0.0, "start_self_contact": 1}
     assert F.level_start(d, 0) == {"start_min_distance": None, "start_self_contact": None}
     assert F.level_start(d, 2)["start_min_distance"] is None
+
+
+def _glance_row(aR, ag, onset, mesh="coarse", preset=None, g_c=None, landed=True, sulci=5,
+                m=5, contact=False, thinner=False, width=0.01, widths=None, slide=False):
+    """A glance row (findings.glance_rows) with a known answer."""
+    refined = None if widths is None else {
+        "study": "s", "levels": len(widths), "landed_levels": len(widths),
+        "delta_r_change": 0.0, "width_change": 0.0, "sulci": [sulci] * len(widths),
+        "widths": widths, "contact": [contact] * len(widths),
+        "thinner_at_sulci": [thinner] * len(widths)}
+    point = F.PRESET_LABEL.get(preset, preset) if preset else f"({aR:g}, {ag:g})"
+    return {"case": f"c{aR}{ag}{mesh}", "point": point, "alpha_R": aR, "alpha_gamma": ag,
+            "preset": preset, "mesh": mesh, "onset": onset,
+            "g_c": 1.7 + ag if g_c is None else g_c, "m": m,
+            "stable_range_rel": 0.01 if onset == "supercritical" else 0.0,
+            "landed": landed, "run": "r", "g_snap": 2.0, "slide": slide,
+            "sulci": sulci if landed else None, "m_landed": m if landed else None,
+            "delta_r": 0.2, "stable": True, "contact": contact if landed else None,
+            "thickness_ridge": 0.3, "thickness_furrow": 0.2 if thinner else 0.4,
+            "thinner_at_sulci": thinner if landed else None,
+            "loop": "width" if landed else None, "width": width if landed else None,
+            "refined": refined}
+
+
+def test_the_short_answer_says_what_its_rows_show():
+    """in_short / short_text on rows with a known answer: the verdicts (delays, turns
+    subcritical, suppresses the self-contact, the wider loops) follow the numbers and turn
+    when the numbers do."""
+    rows = [_glance_row(0.9, 0, "supercritical", sulci=3, m=7, contact=True, thinner=True,
+                        width=0.03, widths=[0.03, 0.09]),
+            _glance_row(0.9, 0.5, "supercritical", width=0.02, widths=[0.02, 0.02]),
+            _glance_row(0.9, 1, "subcritical", width=0.08, widths=[0.08, 0.07]),
+            _glance_row(0.9, 0.2778, "supercritical", preset="wild_type", width=0.002,
+                        widths=[0.002, 0.01]),
+            _glance_row(0.9, 0.7508, "subcritical", preset="lis1", width=0.06,
+                        widths=[0.06, 0.05])]
+    q = F.in_short(rows)
+    [o] = q["onset"]
+    assert o["trend"] == "increasing" and o["one_switch"]
+    assert o["supercritical"] == [0, 0.2778, 0.5] and o["subcritical"] == [0.7508, 1]
+    assert q["contact"] == ["(0.9, 0) coarse"] and q["contact_alpha_gamma"] == [0]
+    assert q["thinner_is_contact"] and q["refined_keep_contact"]
+    assert q["fewer_sulci"] == [{"point": "(0.9, 0) coarse", "sulci": 3, "m": 7,
+                                 "alpha_gamma": 0}]
+    assert q["loops"]["subcritical_wider"] and not q["loops"]["finest"]["subcritical_wider"]
+    text = "\n".join(F.short_text(q))
+    assert "Surface tension delays the onset" in text
+    assert "It also turns the onset subcritical" in text
+    assert "surface tension suppresses the self-contact" in text
+    assert "(0.9, 0) coarse (3 sulci, m = 7)" in text
+    assert "Every subcritical onset has a wider loop (0.06000 to 0.08000" in text
+    assert "so that it does not hold there" in text
+    assert "LIS1's hysteresis loop (0.06000) is 30 times wild type's (0.00200)" in text
+    assert "the loops are 0.05000 and 0.01000, LIS1's 5.0 times wild type's" in text
+    # the verdicts turn with the numbers
+    rows[1] = _glance_row(0.9, 0.5, "supercritical", g_c=1.0, contact=True, width=0.1)
+    q = F.in_short(rows)
+    text = "\n".join(F.short_text(q))
+    assert q["onset"][0]["trend"] == "not monotone"
+    assert "g_c does not rise with alpha_gamma at every alpha_R" in text
+    assert "suppresses" not in text and not q["loops"]["subcritical_wider"]
+    assert "Subcritical onsets do not all have wider loops" in text
+
+
+def test_the_committed_glance_rows_are_the_cases_findings():
+    """Every neo-Hookean case with a full-disk finding has one row, and each cell is the
+    case's own finding or its whole-cortex study's (answer_barrier's), read back here."""
+    g = COMMITTED["glance"]
+    cases = {c["case"]: c for c in COMMITTED["cases"]}
+    assert {r["case"] for r in g["rows"]} == {
+        n for n, c in cases.items() if c["status"] == F.OK and c["material"] == "neo-hookean"}
+    studies = {s["case"]: s for s in COMMITTED["landing_convergence"]}
+    for r in g["rows"]:
+        c = cases[r["case"]]
+        a = c["after_snap"] or {}
+        assert (r["g_c"], r["m"], r["onset"]) == (c["g_c"], c["m"], c["koiter"]["type"])
+        assert r["landed"] == bool(a)
+        if not a:
+            continue
+        assert (r["sulci"], r["delta_r"], r["run"]) == (a["sulci"], a["delta_r"], a["run"])
+        assert r["contact"] == (a["contact_pairs"] > 0)
+        assert r["thinner_at_sulci"] == (a["thickness_furrow"] < a["thickness_ridge"])
+        if c["hysteresis"].get("g_down") is not None:
+            assert r["width"] == c["hysteresis"]["width"]
+        if r["refined"]:
+            s = studies[r["refined"]["study"]]
+            assert (s["alpha_R"], s["alpha_gamma"], s["mesh"]) == (
+                c["alpha_R"], c["alpha_gamma"], c["mesh"])
+            assert s in F.answer_barrier(COMMITTED["landing_convergence"])
+            assert r["refined"]["widths"] == F.level_widths(s)
+            assert r["refined"]["sulci"] == [v["sulci"] for v in s["levels"]]
+    # the README's table is the page's at the paper's two points and the presets
+    readme = (ROOT / "README.md").read_text()
+    for r in g["rows"]:
+        line = next(x for x in F.glance_table([r])[2:])
+        paper = (r["alpha_R"], r["alpha_gamma"]) in set(F.run_beyond.PAPER)
+        assert (line in readme) == (paper or r["preset"] is not None), r["case"]

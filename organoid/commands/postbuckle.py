@@ -341,8 +341,9 @@ def run_adaptive(cfg, opts) -> int:
         print(f"results in {cfg.output.out} (adapt.csv, adapt.json)")
     failed = [lv for lv in levels if lv.status == "failed"]
     if failed and comm.rank == 0:
-        print(f"organoid: level {failed[0].level} failed; the finished levels are kept in "
-              f"{cfg.output.out}", file=sys.stderr)
+        why = failed[0].message or failed[0].reason
+        print(f"organoid: level {failed[0].level} failed" + (f" ({why})" if why else "")
+              + f"; the finished levels are kept in {cfg.output.out}", file=sys.stderr)
     return EXIT_FAILED if failed else EXIT_OK
 
 

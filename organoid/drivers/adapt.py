@@ -89,6 +89,8 @@ class AdaptLevel:
     rows: list = field(default_factory=list)
     wall_time: float = math.nan
     secondary: dict | None = None  # follow_secondary's summary (options.secondary)
+    message: str = ""             # why the level's run ended (its Branch's), "" if it did not fail
+    reason: str | None = None     # the named reason of a failed solver, if it has one
 
     def first(self, kind: str, key: str = "g"):
         e = next((e for e in self.events if e["type"] == kind), None)
@@ -113,7 +115,8 @@ class AdaptLevel:
                 "g_contact": self.first_contact(),
                 "delta_r_contact": self.first_contact("delta_r"),
                 "wall_time": self.wall_time, "events": self.events,
-                "secondary": self.secondary}
+                "secondary": self.secondary, "message": self.message,
+                "reason": self.reason}
 
 
 def _row(obs, stab, s, branch=0) -> dict:
@@ -167,7 +170,8 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
                          list(run0.info.get("events", [])),
                          [_row(o, st, math.nan, b) for o, st, b in
                           zip(run0.observables, run0.stability, run0.branches)],
-                         time.perf_counter() - t0, run0.info.get("secondary"))]
+                         time.perf_counter() - t0, run0.info.get("secondary"),
+                         run0.info.get("message") or "", run0.info.get("failure_reason"))]
 
     def write(status):
         if out is not None:
@@ -191,7 +195,7 @@ def adaptive_branch(config: PostbuckleConfig, options: AdaptOptions = AdaptOptio
             rows = LevelRows(problem.w)
             br = run_arclength(problem, study, stability, rows, log, polish=True)
             level = AdaptLevel(k, cells, dofs, h, furrows, g, br.status, br.data["events"],
-                               rows.rows)
+                               rows.rows, message=br.message or "", reason=br.reason)
             levels.append(level)
             pre_loss = br.data.pop("pre_loss", None)
             if pre_loss is not None:
