@@ -1448,6 +1448,70 @@ def in_short(rows: list[dict]) -> dict:
             for k, p in (("wild_type", "wild_type"), ("lis1", "lis1"))}}
 
 
+BRANCH_NAME = {0: "the primary branch", 1: "the secondary branch", 2: "the landed branch",
+               3: "the landed branch"}
+
+
+def competing(runs: Path) -> list[dict]:
+    """The distinct equilibria `organoid distinct` found at one g near a snap
+    (run_beyond.DISTINCT_CASES): the stable ones with their energies, the lowest, and for a
+    state started from a row of the snap run the branch that row is on, so that the landed
+    state's energy is set against its competitors'."""
+    out = []
+    for name, (snap, g) in run_beyond.DISTINCT_CASES.items():
+        info = _json(runs / name / "run.json")
+        if info is None:
+            continue
+        snap_rows = read_rows(runs / snap / "observables.csv") \
+            if (runs / snap / "observables.csv").exists() else []
+
+        def branch_of(start: str):
+            if not start.startswith("from row "):
+                return None
+            k = int(start.split()[-1])
+            return _int(snap_rows[k]["branch"]) if k < len(snap_rows) else None
+        states = [{"state": s["state"], "start": s["start"], "guess": s["guess"],
+                   "energy": s["energy"], "delta_r": s["delta_r"], "m": s["m_dominant"],
+                   "sulci": s["sulci"], "contact_pairs": s["contact_pairs"],
+                   "stable": bool(s["stable"]),
+                   "branch": branch_of(s["start"]) if s["guess"] == "start" else None}
+                  for s in info["states"]]
+        stable = sorted((s for s in states if s["stable"]), key=lambda s: s["energy"])
+        landed = next((s for s in stable if s["branch"] in LANDED), None)
+        p = info["params"]
+        out.append({"case": name, "run": f"{RUNS_REL}/{name}", "snap": f"{RUNS_REL}/{snap}",
+                    "g": info["g"], "alpha_R": p["alpha_R"], "alpha_gamma": p["alpha_gamma"],
+                    "mesh": info["mesh"]["resolution"], "status": info["status"],
+                    "samples": barrier_samples(info), "states": states, "stable": stable,
+                    "lowest": stable[0] if stable else None, "landed": landed,
+                    "landed_above_lowest": None if landed is None or not stable
+                    else landed["energy"] - stable[0]["energy"]})
+    return out
+
+
+def competing_text(c: dict) -> str:
+    """One distinct-states study in words: the stable states, the lowest, the landed one."""
+    st = c["stable"]
+    head = (f"At ({c['alpha_R']:g}, {c['alpha_gamma']:g}) {c['mesh']}, g = {c['g']:g}, "
+            f"deflation (`{c['case']}`"
+            + ("; every guess tried" if c["status"] == "exhausted" else f"; {c['status']}")
+            + f") finds {len(c['states'])} distinct equilibria, {len(st)} of them stable: "
+            + "; ".join(f"m = {s['m']} with {s['sulci']} sulci, energy {s['energy']:.6f}"
+                        + ("" if s["branch"] is None else f" ({BRANCH_NAME[s['branch']]})")
+                        for s in st))
+    if c["landed"] is None:
+        return head + "; none of them is the landed branch's."
+    low = c["lowest"]
+    if c["landed_above_lowest"] == 0:
+        return head + "; the landed branch's state is the lowest in energy."
+    return (head + f"; the landed branch's state lies {c['landed_above_lowest']:.2e} "
+            f"({c['landed_above_lowest'] / abs(low['energy']):.2%}) above the lowest "
+            f"(m = {low['m']}, {low['sulci']} sulci): the state after the snap is a local, "
+            "not the global, minimum of the energy on that mesh"
+            + (" (the contact barrier on the node polyline)" if c["samples"] == 2
+               else samples_where(c)) + ".")
+
+
 def _snap_summary(d: Path, info: dict | None = None) -> dict | None:
     """The snap of one run directory (run.json after_snap, or `info`, its run.json already
     read): where the branch loses stability, the descent, the landed state, its loop and
@@ -1883,6 +1947,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "rank_comparison": rank_comparison(runs),
             "eigen_traces": eigen_traces(runs),
             "rotation_rule": rotation_rule(runs),
+            "competing": competing(runs),
             "comparisons": comparisons(cases),
             "glance": glance}
 
@@ -2666,7 +2731,9 @@ def glance_markdown(data: dict, rows=None) -> list[str]:
     """The answer in short and its table (every row, or those `rows` selects)."""
     g = data["glance"]
     sel = g["rows"] if rows is None else [r for r in g["rows"] if rows(r)]
-    return [f"* {t}" for t in short_text(g["in_short"])] + [""] + glance_table(sel)
+    return ([f"* {t}" for t in short_text(g["in_short"])]
+            + [f"* **Competing states.** {competing_text(c)}"
+               for c in data.get("competing", [])] + [""] + glance_table(sel))
 
 
 def readme_markdown(data: dict) -> str:

@@ -1149,3 +1149,43 @@ def test_the_committed_glance_rows_are_the_cases_findings():
         line = next(x for x in F.glance_table([r])[2:])
         paper = (r["alpha_R"], r["alpha_gamma"]) in set(F.run_beyond.PAPER)
         assert (line in readme) == (paper or r["preset"] is not None), r["case"]
+
+
+def test_the_landed_state_is_set_against_its_competitors(tmp_path, monkeypatch):
+    """competing: the stable distinct states sorted by energy, a state started from a row of
+    the snap run named by that row's branch, the landed one's distance above the lowest;
+    a guess off a start is no branch's state, an unstable state no competitor."""
+    runs = tmp_path
+    (runs / "snap_x").mkdir()
+    with open(runs / "snap_x" / "observables.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["g", "branch"])
+        w.writeheader()
+        w.writerows([{"g": 1.7, "branch": 0}, {"g": 1.75, "branch": 0},
+                     {"g": 1.78, "branch": 2}])
+
+    def state(k, start, energy, stable=True, guess="start", m=7):
+        return {"state": k, "start": start, "guess": guess, "energy": energy,
+                "delta_r": 0.3, "m_dominant": m, "sulci": m, "contact_pairs": 4,
+                "stable": stable}
+    (runs / "distinct_x").mkdir()
+    (runs / "distinct_x" / "run.json").write_text(json.dumps({
+        "g": 1.78, "status": "exhausted", "params": {"alpha_R": 0.9, "alpha_gamma": 0.0},
+        "mesh": {"resolution": "coarse"}, "contact_barrier": {"samples": 2},
+        "states": [state(0, "from row 1", 0.469), state(1, "from row 2", 0.470),
+                   state(2, "from row 2", 0.4701, guess="-0.05 phi_0"),
+                   state(3, "radial", 0.476, stable=False),
+                   state(4, "descent phi_1", 0.467, m=8)]}))
+    monkeypatch.setattr(F.run_beyond, "DISTINCT_CASES", {"distinct_x": ("snap_x", 1.78)})
+    [c] = F.competing(runs)
+    assert [s["state"] for s in c["stable"]] == [4, 0, 1, 2]
+    assert c["lowest"]["state"] == 4 and c["landed"]["state"] == 1
+    assert [s["branch"] for s in c["states"]] == [0, 2, None, None, None]
+    assert c["landed_above_lowest"] == pytest.approx(0.003)
+    text = F.competing_text(c)
+    assert "finds 5 distinct equilibria, 4 of them stable" in text
+    assert "energy 0.469000 (the primary branch)" in text
+    assert "lies 3.00e-03 (0.64%) above the lowest (m = 8, 8 sulci)" in text
+    assert "(the contact barrier on the node polyline)" in text
+    # the landed state the lowest: said so
+    c["landed_above_lowest"] = 0.0
+    assert F.competing_text(c).endswith("the landed branch's state is the lowest in energy.")
