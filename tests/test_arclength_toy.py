@@ -330,6 +330,35 @@ def test_two_crossings_in_one_step_are_split_and_both_located():
     np.testing.assert_allclose(lams, levels, atol=1e-6)
 
 
+def test_crossings_at_one_point_are_taken_in_one_step_after_max_splits():
+    """Two crossings at the same lam (a double eigenvalue through zero, as symmetry makes
+    them) cannot be split: halving only creeps up to them, every step stopping short and the
+    next failing again.  After options.max_splits such splits, counted over the steps of the
+    creep, the step is taken across both (as the docstring says), the run goes on to its
+    bound, and the parity, unchanged across the step, locates nothing."""
+    from mpi4py import MPI
+
+    from organoid.numerics import arclength as al
+    levels = (-0.95, -0.95)   # where the creep sets in (from the toy's start, ds = 0.2)
+
+    def f(st):
+        return 1.0 if sum(st.lam > v for v in levels) % 2 == 0 else -1.0
+    f.count = lambda st: sum(st.lam > v for v in levels)
+    pb, _ = _toy(MPI.COMM_WORLD)
+    opts = al.ArclengthOptions(ds=0.2, ds_max=1.0, lam_max=0.0, event_tol=1e-8)
+    res = al.pseudo_arclength(pb, opts, events={"level": f})
+    assert res.status == al.LAM_BOUND, res.message
+    assert res.events_of("level") == []
+    counts = [f.count(p) for p in res.points]
+    jumps = [b - a for a, b in zip(counts, counts[1:]) if b != a]
+    assert jumps == [2]
+    # the creep stops after max_splits splits: the points before the double crossing come
+    # no nearer to it than the last split's halving allows
+    before = max(p.lam for p in res.points if p.lam < -0.95)
+    assert -0.95 - before > 1e-6
+    pb.destroy()
+
+
 def test_an_event_in_a_step_shorter_than_its_tolerance_is_recorded_at_the_step_end():
     """With the event tolerance above the step, Brent's method has nothing to do (the
     bracket is already within it) and solves no trial: the event is recorded at the

@@ -83,7 +83,11 @@ solve.  Optional attributes of f make that cheaper, or surer:
 * f.count(State) -> int (or None: unknown), for an f that is the parity (-1)^count: two
   crossings in one step leave the parity unchanged and would go unseen, so a step across
   which the count changes by more than one is halved (up to options.max_splits times,
-  then taken as it is).
+  then taken as it is).  Crossings at one point (an eigenvalue that symmetry makes
+  multiple) cannot be split: each split step that stops short of them is taken, and the
+  next one from nearer fails again, creeping up to them until ds_min.  So once the steps
+  have shrunk by 2^options.max_creep from the first one split since the count last
+  changed, the next is taken as it is.
 * f.flips_at_fold = True, for an f that changes sign at every fold (the parity of J's
   negative eigenvalues: det J vanishes where dlam/ds does, and changes sign with it).  In
   a step where the fold is located, f's sign change is that fold's: it is recorded at the
@@ -796,12 +800,17 @@ class ArclengthOptions:
     # a step across which an event function's count changes by more than one is halved,
     # up to this many times, so that the sign changes are located one at a time
     max_splits: int = 4
+    # ... and no step is split that is 2^max_creep times shorter than the first one split
+    # since the count last changed (the steps creep up to crossings at one point)
+    max_creep: int = 12
 
     def __post_init__(self):
         if not 0 < self.ds_min <= self.ds <= self.ds_max:
             raise ValueError("need 0 < ds_min <= ds <= ds_max")
         if not 0 < self.shrink < 1 or self.grow < 1:
             raise ValueError("need 0 < shrink < 1 <= grow")
+        if self.max_splits < 0 or self.max_creep < 0:
+            raise ValueError("need max_splits >= 0 and max_creep >= 0")
 
 
 @dataclass
@@ -947,6 +956,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
     ds = opt.ds
     turns = []     # [(h, degrees)] of the turned rejections since a first-attempt step
     failed_h = None  # the first step that failed since a first-attempt step
+    creep_h = None  # the first split step since the count last changed (Events)
     while True:
         k = len(result.points) - 1
         if k >= opt.max_steps:
@@ -968,7 +978,8 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                 if turned and not kink:
                     t_new_w.destroy()
                     raise StepRejected(f"TANGENT_TURNED_{turn:.0f}_DEG", turn)
-                if counted and splits < opt.max_splits:
+                if counted and splits < opt.max_splits and (
+                        creep_h is None or h > creep_h * 2.0 ** -opt.max_creep):
                     trial = State(problem, s + h, problem.lam_value, t_new_w, t_new_lam, its,
                                   k + 1)
                     n_new = {i: c(trial) for i, c in counted}
@@ -976,6 +987,7 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
                     if jump > 1:
                         t_new_w.destroy()
                         splits += 1
+                        creep_h = h if creep_h is None else creep_h
                         raise StepRejected(f"COUNT_CHANGED_BY_{jump}")
                 if kink and turned:
                     result.data.setdefault("kinks", []).append((s, lam_k, turn))
@@ -1045,7 +1057,10 @@ def pseudo_arclength(problem: ArclengthProblem, options: ArclengthOptions = Arcl
         t_w.destroy()
         w_k.destroy()
         t_w, t_lam, s, f_prev, m_prev = t_new_w, t_new_lam, s_new, f_new, m_new
-        n_prev = n_new if n_new is not None else {i: c(state) for i, c in counted}
+        n_new = n_new if n_new is not None else {i: c(state) for i, c in counted}
+        if any(n_new[i] != n_prev[i] for i, _ in counted):
+            creep_h = None   # across a crossing
+        n_prev = n_new
         if not opt.lam_min <= state.lam <= opt.lam_max:
             result.status = LAM_BOUND
             break
