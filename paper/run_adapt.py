@@ -32,7 +32,7 @@ SUMMARY = ("case", "alpha_R", "alpha_gamma", "level", "cells", "dofs", "h_min",
 CONTACT_CASES = {"adapt_contact_aR0.9_ag0_coarse": [
     "--alpha-R", "0.9", "--alpha-gamma", "0", "--resolution", "coarse", "--switch",
     "--contact", "ipc", "--refine-furrows", "2", "--stop-delta-r", "0.25", "--g-max", "3",
-    "--max-steps", "250", "--xdmf-every", "-1", "--no-progress"]}
+    "--max-steps", "400", "--xdmf-every", "-1", "--no-progress"]}
 
 
 def contact_command(name: str) -> list[str]:
