@@ -171,23 +171,30 @@ def test_transfer_on_the_full_disk_is_right_across_the_seam(disks):
 
 @pytest.mark.mpi
 @pytest.mark.fem
+def _coarse_study(tmp_path_factory, name: str, stop_delta_r: float):
+    """(out, PostbuckleConfig) of the switched arclength branch at (0.9, 0) on the coarse
+    mesh up to stop_delta_r, into one directory for every rank (tmp_path differs between
+    the ranks of an MPI run)."""
+    from organoid.drivers.config import (ContinuationConfig, MeshConfig, OutputConfig,
+                                         PostbuckleConfig)
+    from organoid.fem import compat
+    from organoid.params import Params
+    out = compat.MPI.COMM_WORLD.bcast(str(tmp_path_factory.mktemp(name)), root=0)
+    return out, PostbuckleConfig(
+        params=Params(0.9, 0.0), g_max=3.0, mesh=MeshConfig(resolution="coarse"),
+        continuation=ContinuationConfig(method="arclength", switch=True,
+                                        stop_delta_r=stop_delta_r, max_steps=100),
+        output=OutputConfig(out=out, progress=False, xdmf_every=-1))
+
+
 def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     """Level 0 on the coarse mesh and one refinement at the furrows of the m-wrinkle: the
     furrows are the Stroh pattern's (spacing 2 pi / m_cr), the refined cells are half as
     large, the carried state is corrected at the same g, and the crease-threshold event (furrow stretch 0.647) moves by less than 0.1 % in g."""
     from organoid.drivers.adapt import AdaptOptions, adaptive_branch
-    from organoid.drivers.config import (ContinuationConfig, MeshConfig, OutputConfig,
-                                         PostbuckleConfig)
-    from organoid.params import Params
     from organoid.fem import compat
     from organoid.stroh import critical_threshold
-    # one directory for every rank (tmp_path differs between the ranks of an MPI run)
-    out = compat.MPI.COMM_WORLD.bcast(str(tmp_path_factory.mktemp("adapt")), root=0)
-    cfg = PostbuckleConfig(params=Params(0.9, 0.0), g_max=3.0,
-                           mesh=MeshConfig(resolution="coarse"),
-                           continuation=ContinuationConfig(method="arclength", switch=True,
-                                                           stop_delta_r=0.03, max_steps=100),
-                           output=OutputConfig(out=out, progress=False, xdmf_every=-1))
+    out, cfg = _coarse_study(tmp_path_factory, "adapt", stop_delta_r=0.03)
     lv = adaptive_branch(cfg, AdaptOptions(levels=1, restart_delta_r=0.01))
     assert [x.level for x in lv] == [0, 1]
     assert all(x.status == "completed" for x in lv)
@@ -221,22 +228,14 @@ def test_a_failed_level_says_why(tmp_path_factory, monkeypatch):
     import json
     from pathlib import Path
     from organoid.drivers import adapt
-    from organoid.drivers.config import (ContinuationConfig, MeshConfig, OutputConfig,
-                                         PostbuckleConfig)
     from organoid.fem import compat
     from organoid.numerics.branch import Branch
-    from organoid.params import Params
 
     def fails(problem, study, stability, rows, log=None, **kw):
         return Branch(method="arclength", status="failed", message="corrector diverged",
                       reason="DIVERGED_LINE_SEARCH", data={"events": []})
     monkeypatch.setattr(adapt, "run_arclength", fails)
-    out = compat.MPI.COMM_WORLD.bcast(str(tmp_path_factory.mktemp("adapt_fail")), root=0)
-    cfg = PostbuckleConfig(params=Params(0.9, 0.0), g_max=3.0,
-                           mesh=MeshConfig(resolution="coarse"),
-                           continuation=ContinuationConfig(method="arclength", switch=True,
-                                                           stop_delta_r=0.02, max_steps=100),
-                           output=OutputConfig(out=out, progress=False, xdmf_every=-1))
+    out, cfg = _coarse_study(tmp_path_factory, "adapt_fail", stop_delta_r=0.02)
     lv = adapt.adaptive_branch(cfg, adapt.AdaptOptions(levels=2, restart_delta_r=0.01))
     assert [x.status for x in lv] == ["completed", "failed"]
     assert (lv[0].message, lv[1].message, lv[1].reason) == (
