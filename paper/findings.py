@@ -1431,6 +1431,13 @@ def in_short(rows: list[dict]) -> dict:
         "thinner": names(thin), "thinner_is_contact": names(thin) == names(touch),
         "fewer_sulci": [{"point": f"{r['point']} {r['mesh']}", "sulci": r["sulci"],
                          "m": r["m_landed"], "alpha_gamma": r["alpha_gamma"]} for r in fewer],
+        "more_sulci": [{"point": f"{r['point']} {r['mesh']}", "sulci": r["sulci"],
+                        "m": r["m_landed"], "alpha_gamma": r["alpha_gamma"]} for r in landed
+                       if r["sulci"] is not None and r["m_landed"] is not None
+                       and r["sulci"] > r["m_landed"]],
+        "shifted": [{"point": f"{r['point']} {r['mesh']}", "m_onset": r["m"],
+                     "m_landed": r["m_landed"]} for r in landed
+                    if r["m_landed"] is not None and r["m_landed"] != r["m"]],
         "meshes": meshes,
         "refined_keep_contact": kept("contact"),
         "refined_keep_thinner": kept("thinner_at_sulci"),
@@ -2612,14 +2619,23 @@ def short_text(q: dict) -> list[str]:
            "state touches itself: surface tension suppresses the self-contact of the folds "
            "and, with it, the thinning at the sulci." if suppress and q["thinner_is_contact"]
            else ""))
-    few = q["fewer_sulci"]
-    if few:
+    few, more, shifted = q["fewer_sulci"], q["more_sulci"], q["shifted"]
+    if few or more or shifted:
+        def pts(xs):
+            return ", ".join(f"{f['point']} ({f['sulci']} sulci, m = {f['m']})" for f in xs)
         L.append(
-            "**Rerouted folds.** Where the landed state has fewer sulci than its wavenumber, "
-            "the folds localise: "
-            + ", ".join(f"{f['point']} ({f['sulci']} sulci, m = {f['m']})" for f in few)
-            + (", all at alpha_gamma = 0; every other landed state has as many sulci as its "
-               "wavenumber" if all(f["alpha_gamma"] == 0 for f in few) else "") + ". "
+            "**Rerouted folds.** "
+            + ("The landed state's wavenumber is the onset's except at "
+               + ", ".join(f"{f['point']} (m = {f['m_onset']} at the onset, "
+                           f"{f['m_landed']} landed)" for f in shifted) + ". "
+               if shifted else "The landed state keeps the onset's wavenumber everywhere. ")
+            + ("Where it has fewer sulci than its wavenumber the folds localise: " + pts(few)
+               + (", all at alpha_gamma = 0" if all(f["alpha_gamma"] == 0 for f in few)
+                  else "") + ". " if few else "")
+            + ("More sulci than its wavenumber (a pattern of mixed wavenumbers): "
+               + pts(more) + ". " if more else "")
+            + ("Every other landed state has as many sulci as its wavenumber. "
+               if few or more else "")
             + " ".join(
                 f"At {m['point']} the coarse and the default mesh land on "
                 f"{m['sulci'][0]} and {m['sulci'][1]} sulci"

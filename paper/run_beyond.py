@@ -292,6 +292,9 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               # the mesh-convergence partners of the coarse paper cases
               "snap_aR0.9_ag0_default": ["--alpha-R", "0.9", "--alpha-gamma", "0"],
               "snap_aR0.9_ag0.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "0.5"],
+              # the grid points whose critical mode only the default mesh resolves
+              "snap_aR0.9_ag1.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "1.5"],
+              "snap_aR0.8_ag1.5_default": ["--alpha-R", "0.8", "--alpha-gamma", "1.5"],
               # SNAP_REFINED
               "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
               # SNAP_KAPPA
@@ -320,6 +323,7 @@ SNAP_EXTRA = {"snap_aR0.9_ag0_default": ["--stop-delta-r", "0.15", "--refine-lan
               "snap_aR0.8_ag0.5_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag0.25_coarse": ["--domain", "disk"],
               "snap_aR0.8_ag1_coarse": ["--domain", "disk"],
+              "snap_aR0.8_ag1.5_default": ["--domain", "disk"],
               "snap_aR0.8_ag0_cortex1_coarse": ["--domain", "disk", "--refine-surface", "1.0",
                                                 "1"],
               "snap_aR0.9_ag0_kappa1e5_coarse": ["--contact-kappa", "1e5"],

@@ -6,6 +6,7 @@ unstable-at-start run is never reported as full-disk stable).
 """
 import csv
 import json
+import math
 import pathlib
 
 import pytest
@@ -565,6 +566,18 @@ def test_the_landed_states_refinement_study_known_answer(tmp_path):
     assert "not landed (the descent failed: no push)" in text and "0.3600" not in text
 
 
+def _carried_onto_the_disk(info: dict, path, i: int, row: dict) -> bool:
+    """Whether row i of a half-disk run's table is a state the snap carried onto the full
+    disk (organoid.drivers.snap: the descent past its step `carried.step`, and the landed
+    branches): one sector there, no antisymmetric count."""
+    a = info.get("after_snap") or {}
+    if a.get("domain") != "disk":
+        return False
+    if path.name == "snap_descent.csv":
+        return i > ((a.get("descent") or {}).get("carried") or {}).get("step", math.inf)
+    return path.name == "observables.csv" and F._int(row.get("branch")) in F.LANDED
+
+
 def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenvalue():
     """Every committed state table (the runs' observables, the refinement studies, the
     descents, the crease sweeps): a row with negative directions by the inertia has a
@@ -588,7 +601,7 @@ def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenva
             checked += 1
             if n > 0 and lam is not None and lam > 0:
                 assert r.get("eigen_check") == "0", (str(path), i)
-            if domain != "disk":
+            if domain != "disk" and not _carried_onto_the_disk(info, path, i, r):
                 assert r.get("negative_directions_antisymmetric", "") != "", (str(path), i)
     assert checked > 5000
 
@@ -1055,7 +1068,8 @@ def test_a_refined_levels_start_is_read_from_its_descent(tmp_path):
 
 
 def _glance_row(aR, ag, onset, mesh="coarse", preset=None, g_c=None, landed=True, sulci=5,
-                m=5, contact=False, thinner=False, width=0.01, widths=None, slide=False):
+                m=5, contact=False, thinner=False, width=0.01, widths=None, slide=False,
+                m_landed=None):
     """A glance row (findings.glance_rows) with a known answer."""
     refined = None if widths is None else {
         "study": "s", "levels": len(widths), "landed_levels": len(widths),
@@ -1068,7 +1082,8 @@ def _glance_row(aR, ag, onset, mesh="coarse", preset=None, g_c=None, landed=True
             "g_c": 1.7 + ag if g_c is None else g_c, "m": m,
             "stable_range_rel": 0.01 if onset == "supercritical" else 0.0,
             "landed": landed, "run": "r", "g_snap": 2.0, "slide": slide,
-            "sulci": sulci if landed else None, "m_landed": m if landed else None,
+            "sulci": sulci if landed else None,
+            "m_landed": (m if m_landed is None else m_landed) if landed else None,
             "delta_r": 0.2, "stable": True, "contact": contact if landed else None,
             "thickness_ridge": 0.3, "thickness_furrow": 0.2 if thinner else 0.4,
             "thinner_at_sulci": thinner if landed else None,
@@ -1102,6 +1117,8 @@ def test_the_short_answer_says_what_its_rows_show():
     assert "It also turns the onset subcritical" in text
     assert "surface tension suppresses the self-contact" in text
     assert "(0.9, 0) coarse (3 sulci, m = 7)" in text
+    assert q["more_sulci"] == [] and q["shifted"] == []
+    assert "keeps the onset's wavenumber everywhere" in text
     assert "Every subcritical onset has a wider loop (0.06000 to 0.08000" in text
     assert "so that it does not hold there" in text
     assert "LIS1's hysteresis loop (0.06000) is 30 times wild type's (0.00200)" in text
@@ -1114,6 +1131,11 @@ def test_the_short_answer_says_what_its_rows_show():
     assert "g_c does not rise with alpha_gamma at every alpha_R" in text
     assert "suppresses" not in text and not q["loops"]["subcritical_wider"]
     assert "Subcritical onsets do not all have wider loops" in text
+    # a landed wavenumber other than the onset's, more sulci than it
+    rows[2] = _glance_row(0.9, 1, "subcritical", m=22, m_landed=5, sulci=8, width=0.08)
+    text = "\n".join(F.short_text(F.in_short(rows)))
+    assert "except at (0.9, 1) coarse (m = 22 at the onset, 5 landed)" in text
+    assert "(a pattern of mixed wavenumbers): (0.9, 1) coarse (8 sulci, m = 5)" in text
 
 
 def test_the_committed_glance_rows_are_the_cases_findings():
