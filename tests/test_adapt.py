@@ -169,8 +169,6 @@ def test_transfer_on_the_full_disk_is_right_across_the_seam(disks):
     assert worst(np.abs(blind[:, 1] - X[:, 0] * np.cos(X[:, 1]))) > 0.1
 
 
-@pytest.mark.mpi
-@pytest.mark.fem
 def _coarse_study(tmp_path_factory, name: str, stop_delta_r: float):
     """(out, PostbuckleConfig) of the switched arclength branch at (0.9, 0) on the coarse
     mesh up to stop_delta_r, into one directory for every rank (tmp_path differs between
@@ -187,6 +185,8 @@ def _coarse_study(tmp_path_factory, name: str, stop_delta_r: float):
         output=OutputConfig(out=out, progress=False, xdmf_every=-1))
 
 
+@pytest.mark.mpi
+@pytest.mark.fem
 def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     """Level 0 on the coarse mesh and one refinement at the furrows of the m-wrinkle: the
     furrows are the Stroh pattern's (spacing 2 pi / m_cr), the refined cells are half as
@@ -222,6 +222,8 @@ def test_adaptive_branch_on_the_coarse_mesh(tmp_path_factory):
     assert (Path(out) / "observables.csv").exists()  # level 0: the usual run files
 
 
+@pytest.mark.mpi
+@pytest.mark.fem
 def test_a_failed_level_says_why(tmp_path_factory, monkeypatch):
     """A refined level whose arclength run fails ends the study with the run's message and
     reason on the level (adapt.json) and the finished levels kept."""
