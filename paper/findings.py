@@ -761,6 +761,13 @@ def answer_barrier(studies: list[dict]) -> list[dict]:
             or (node_polyline(c) and way(c) not in sampled)]
 
 
+def answer_studies(studies: list[dict], refined: str | None = None) -> list[dict]:
+    """answer_barrier's studies with each mesh's own barrier, judged by the raw Hessian
+    (refined: only those refined that way, "cortex" or "furrows")."""
+    return [c for c in answer_barrier(studies) if c.get("barrier") != "run"
+            and c.get("corners", "raw") == "raw" and refined in (None, c["refined"])]
+
+
 def answer_barrier_text(studies: list[dict]) -> str:
     """answer_barrier's choice in words, for a set of its studies ("" where every one is on
     the node polyline)."""
@@ -779,10 +786,7 @@ def lower_ends(studies: list[dict]) -> dict:
         return [None if a is None or b is None else abs(b - a) for a, b in zip(xs, xs[1:])]
 
     out = {"contact": [], "free": []}
-    for c in answer_barrier(studies):
-        if c["refined"] != "cortex" or c.get("barrier") == "run" \
-                or c.get("corners", "raw") != "raw":
-            continue
+    for c in answer_studies(studies, "cortex"):
         pairs = [v.get("contact_pairs") for v in c["levels"] if v["status"] == "landed"]
         if not pairs or None in pairs or (0 < len([p for p in pairs if p > 0]) < len(pairs)):
             continue
@@ -1296,14 +1300,11 @@ def point_label(c: dict) -> str:
         else f"({c['alpha_R']:g}, {c['alpha_gamma']:g})"
 
 
-def _cortex_study(studies: list[dict], c: dict) -> dict | None:
-    """The whole-cortex refinement study the answer reads for a case's point and mesh (its
-    own barrier on each level, the raw Hessian; answer_barrier's polyline)."""
-    return next((s for s in answer_barrier(studies)
-                 if s["refined"] == "cortex" and s.get("barrier") != "run"
-                 and s.get("corners", "raw") == "raw" and s["mesh"] == c["mesh"]
-                 and s["alpha_R"] == c["alpha_R"] and s["alpha_gamma"] == c["alpha_gamma"]),
-                None)
+def _cortex_study(cortex: list[dict], c: dict) -> dict | None:
+    """Of the whole-cortex studies the answer reads (answer_studies), the one of a case's
+    point and mesh."""
+    return next((s for s in cortex if s["mesh"] == c["mesh"] and s["alpha_R"] == c["alpha_R"]
+                 and s["alpha_gamma"] == c["alpha_gamma"]), None)
 
 
 def _last_change(values: list):
@@ -1318,11 +1319,13 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
     wrinkle's stable range, the state after the snap, the loop, and how far the last
     refinement of the whole cortex moves the landed state."""
     rows = []
+    cortex = answer_studies(studies, "cortex")
     for c in cases:
         if c["status"] != OK or c["material"] != "neo-hookean":
             continue
         a, h, ext = c.get("after_snap") or {}, c.get("hysteresis") or {}, _extent(c)
-        s = _cortex_study(studies, c) if a else None
+        s = _cortex_study(cortex, c) if a else None
+        widths = None if s is None else level_widths(s)
         tr, tf = a.get("thickness_ridge"), a.get("thickness_furrow")
         loop = ("width" if h.get("g_down") is not None else
                 "turns" if h.get("g_turn") is not None else
@@ -1346,9 +1349,9 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
                 "study": s["case"], "levels": len(s["levels"]),
                 "landed_levels": sum(v["status"] == "landed" for v in s["levels"]),
                 "delta_r_change": _last_change([v["delta_r"] for v in s["levels"]]),
-                "width_change": _last_change(level_widths(s)),
+                "width_change": _last_change(widths),
                 "sulci": [v["sulci"] for v in s["levels"]],
-                "widths": level_widths(s),
+                "widths": widths,
                 "contact": [None if v.get("contact_pairs") is None else v["contact_pairs"] > 0
                             for v in s["levels"]],
                 "thinner_at_sulci": [
@@ -1372,6 +1375,11 @@ def in_short(rows: list[dict]) -> dict:
     alpha_gamma at each alpha_R (the grid and the presets), where the landed state is in
     self-contact, thinner at its sulci or has fewer sulci than its wavenumber, the loops of
     super- against subcritical onsets, and wild type against LIS1."""
+    def label(r):
+        return f"{r['point']} {r['mesh']}"
+
+    def names(rs):
+        return [label(r) for r in rs]
     grid = [r for r in rows if r["preset"] is None]
     onset = []
     for aR in sorted({r["alpha_R"] for r in grid}):
@@ -1387,8 +1395,12 @@ def in_short(rows: list[dict]) -> dict:
     touch = [r for r in landed if r["contact"]]
     free = [r for r in landed if r["contact"] is False]
     thin = [r for r in landed if r["thinner_at_sulci"]]
-    fewer = [r for r in landed if r["sulci"] is not None and r["m_landed"] is not None
-             and r["sulci"] < r["m_landed"]]
+
+    def sulci_against_m(keep):  # the landed states whose sulci and wavenumber `keep` picks
+        return [{"point": label(r), "sulci": r["sulci"], "m": r["m_landed"],
+                 "alpha_gamma": r["alpha_gamma"]} for r in landed
+                if r["sulci"] is not None and r["m_landed"] is not None
+                and keep(r["sulci"], r["m_landed"])]
     meshes = []
     for key in sorted({(r["alpha_R"], r["alpha_gamma"]) for r in landed if not r["preset"]}):
         both = [r for r in landed if (r["alpha_R"], r["alpha_gamma"]) == key
@@ -1413,7 +1425,6 @@ def in_short(rows: list[dict]) -> dict:
         return all(r["refined"] is None or all(x == r[key] for x in r["refined"][key])
                    for r in landed)
     by = {r["preset"]: r for r in rows if r["preset"]}
-    names = lambda rs: [f"{r['point']} {r['mesh']}" for r in rs]  # noqa: E731
     return {
         "onset": onset,
         "landed": len(landed), "slides": names(r for r in landed if r["slide"]),
@@ -1425,17 +1436,12 @@ def in_short(rows: list[dict]) -> dict:
             [r["stable_range_rel"] for r in _coarse_first(
                 [r for r in grid if r["alpha_R"] == o["alpha_R"] and r["mesh"] == "coarse"])])}
             for o in onset],
-        "widest": None if not rows else max(
-            ((r["stable_range_rel"], f"{r['point']} {r['mesh']}") for r in rows
-             if r["stable_range_rel"] is not None), default=None),
+        "widest": max(((r["stable_range_rel"], label(r)) for r in rows
+                       if r["stable_range_rel"] is not None), default=None),
         "thinner": names(thin), "thinner_is_contact": names(thin) == names(touch),
-        "fewer_sulci": [{"point": f"{r['point']} {r['mesh']}", "sulci": r["sulci"],
-                         "m": r["m_landed"], "alpha_gamma": r["alpha_gamma"]} for r in fewer],
-        "more_sulci": [{"point": f"{r['point']} {r['mesh']}", "sulci": r["sulci"],
-                        "m": r["m_landed"], "alpha_gamma": r["alpha_gamma"]} for r in landed
-                       if r["sulci"] is not None and r["m_landed"] is not None
-                       and r["sulci"] > r["m_landed"]],
-        "shifted": [{"point": f"{r['point']} {r['mesh']}", "m_onset": r["m"],
+        "fewer_sulci": sulci_against_m(lambda n, m: n < m),
+        "more_sulci": sulci_against_m(lambda n, m: n > m),
+        "shifted": [{"point": label(r), "m_onset": r["m"],
                      "m_landed": r["m_landed"]} for r in landed
                     if r["m_landed"] is not None and r["m_landed"] != r["m"]],
         "meshes": meshes,
@@ -1448,11 +1454,11 @@ def in_short(rows: list[dict]) -> dict:
                              "subcritical_wider": bool(fsup and fsub) and None not in
                              fsup + fsub and min(fsub) > max(fsup)}},
         "presets": None if not {"wild_type", "lis1"} <= set(by) else {
-            k: {key: by[p][key] for key in ("case", "onset", "g_c", "m", "stable_range_rel",
+            p: {key: by[p][key] for key in ("case", "onset", "g_c", "m", "stable_range_rel",
                                              "sulci", "delta_r", "contact", "thinner_at_sulci",
                                              "width", "loop")}
             | {"width_finest": finest(by[p]) if by[p]["loop"] == "width" else None}
-            for k, p in (("wild_type", "wild_type"), ("lis1", "lis1"))}}
+            for p in ("wild_type", "lis1")}}
 
 
 BRANCH_NAME = {0: "the primary branch", 1: "the secondary branch", 2: "the landed branch",
@@ -2436,8 +2442,7 @@ def level_widths(c: dict) -> list:
 def resolved_sentence(studies: list[dict], table: str = "on the answer page") -> str:
     """How many of the refinement studies of the landed state resolve its delta_r and its
     loop width; where their table is."""
-    cortex = [c for c in answer_barrier(studies) if c["refined"] == "cortex"
-              and c.get("barrier") != "run" and c.get("corners", "raw") == "raw"]
+    cortex = answer_studies(studies, "cortex")
     dr = [c["case"] for c in cortex
           if resolved([v["delta_r"] for v in c["levels"]], RESOLVED_DELTA_R)]
     w = [c["case"] for c in cortex if resolved(level_widths(c), RESOLVED_WIDTH)]
@@ -2762,9 +2767,8 @@ def readme_markdown(data: dict) -> str:
     L += glance_markdown(data, lambda r: r["preset"] is not None
                          or (r["alpha_R"], r["alpha_gamma"]) in paper)
     L += ["", "Mesh convergence of the state after the snap on the default mesh:", ""]
-    L += [f"* {landing_short(c)}" for c in answer_barrier(data.get("landing_convergence", []))
-          if c["mesh"] == "default" and c.get("barrier") != "run"
-          and c.get("corners", "raw") == "raw"]
+    L += [f"* {landing_short(c)}" for c in answer_studies(data.get("landing_convergence", []))
+          if c["mesh"] == "default"]
     if data.get("landing_convergence"):
         L.append(f"* {resolved_sentence(data['landing_convergence'])}")
     ends = lower_end_sentence(data.get("lower_ends"))

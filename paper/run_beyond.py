@@ -386,8 +386,8 @@ for _base in SAMPLED_SNAPS:
 def answer_snap(name: str) -> str:
     """The snap case the answer reads for the snap case `name`: its variant with the barrier
     on 4 points of every quadratic edge where there is one (SNAP_SAMPLES), else itself."""
-    return next((v for v, b in SNAP_SAMPLES.items()
-                 if b == name and v == samples_name(b)), name)
+    sampled = samples_name(name)
+    return sampled if SNAP_SAMPLES.get(sampled) == name else name
 
 
 def snap_base(name: str) -> str:
