@@ -87,6 +87,8 @@ def test_contact_fields_rebuild_the_barrier_parameters():
     (["--switch", "--perturb", "eigenvector"], "--perturb"),
     (["--continuation", "natural", "--stop-delta-r", "0.1"], "--stop-delta-r"),
     (["--continuation", "natural", "--max-steps", "10"], "--max-steps"),
+    (["--continuation", "natural", "--fold-return", "0.01"], "--fold-return"),
+    (["--fold-return", "-1"], "--fold-return"),
     (["--continuation", "natural", "--switch"], "--switch"),
     (["--refine-at", "0.05"], "--refine-at"),
     (["--max-steps", "0"], "--max-steps"),

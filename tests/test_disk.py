@@ -240,3 +240,31 @@ def test_rigid_rotation_is_pinned():
         v.destroy()
     for st in (pinned, free):
         st.destroy()
+
+
+
+def test_the_phase_load_is_held_on_the_disk_only_and_where_there_is_a_pattern():
+    """problem.phase_load (the arclength's phase condition): None on the half disk (its
+    axis fixes the phase); on the disk the load (psi, v) of the pattern's rotation, 0 on
+    the Dirichlet rows, and far smaller at a radial state (psi = 0 in the continuum; the
+    polar map's P2 interpolation leaves it small) than with a pattern."""
+    from organoid.fem.problem import OrganoidProblem
+    from organoid.params import Params
+    half, disk = _meshes(7)
+    ph = OrganoidProblem(Params(*PARAMS), half)
+    ph.set_radial(1.5)
+    assert ph.phase_load() is None
+    pr = OrganoidProblem(Params(*PARAMS), disk)
+    pr.set_radial(1.5)
+    at_radial = pr.phase_load()
+    rng = np.random.default_rng(0)
+    (V, vmap), _ = pr.subspaces()
+    pr.w.x.array[vmap] += 1e-3 * rng.standard_normal(len(vmap))
+    pr.w.x.scatter_forward()
+    ell = pr.phase_load()
+    assert ell is not None and at_radial.norm() < 1e-2 * ell.norm()
+    rows = np.concatenate([bc.dof_indices()[0] for bc in pr.bcs])
+    n = ell.getLocalSize()
+    assert np.all(ell.getArray(readonly=True)[rows[rows < n]] == 0.0)
+    ell.destroy()
+    at_radial.destroy()

@@ -75,6 +75,9 @@ def add_arguments(p):
                            "paper: stops at the first fold)").noun = "continuation"
     cont.add_argument("--stop-delta-r", type=float,
                       help="arclength: stop once delta_r reaches this value")
+    cont.add_argument("--fold-return", type=float,
+                      help="arclength: stop once g has come back this far from the largest g "
+                           "reached (from the smallest going down): past a fold")
     cont.add_argument("--max-steps", type=int,
                       help=f"arclength: largest number of steps (default {MAX_STEPS})")
     cont.add_argument("--switch", action="store_true",
@@ -152,6 +155,7 @@ FLAGS = {
     "solver.newton.atol": "--newton-atol", "solver.petsc_options": "--petsc-option",
     "continuation.method": "--continuation", "continuation.landings": "--land",
     "continuation.max_steps": "--max-steps", "continuation.stop_delta_r": "--stop-delta-r",
+    "continuation.fold_return": "--fold-return",
     "continuation.switch": "--switch", "study.imperfection": "--imperfection",
     "study.perturb": "--perturb", "study.defect_width": "--defect-width",
     "study.contact": "--contact",
@@ -207,7 +211,7 @@ def config_from_args(args) -> PostbuckleConfig:
             continuation=ContinuationConfig(
                 method=args.continuation, natural=copt, landings=tuple(args.land),
                 max_steps=args.max_steps, stop_delta_r=args.stop_delta_r,
-                switch=args.switch),
+                fold_return=args.fold_return, switch=args.switch),
             study=StudyConfig(imperfection=args.imperfection, perturb=args.perturb,
                               defect_width=args.defect_width,
                               stability=not args.no_stability, contact=args.contact,

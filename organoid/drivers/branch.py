@@ -391,7 +391,8 @@ MAX_TURN_DEG = 15.0
 
 
 def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
-                  switch_from=None, tangent=None, polish=False, direction: int = +1) -> Branch:
+                  switch_from=None, tangent=None, polish=False, direction: int = +1,
+                  phase: bool = False) -> Branch:
     """Pseudo-arclength continuation of the OrganoidProblem from the state in problem.w at
     its g, as `study` says; stability: its StateStability (None: no stability).
 
@@ -404,7 +405,11 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     carried onto another mesh); else the state must be converged.  Returns the Branch, its
     status one of completed, max_steps, contact, failed; data["events"] the classified
     events, data["pre_loss"] (w vector, g) of the last stable state before the first loss
-    of stability (None if it never lost it; the caller destroys the vector)."""
+    of stability (None if it never lost it; the caller destroys the vector).  phase: on
+    the full disk, hold the pattern's phase at the start's (problem.phase_load, the
+    arclength's phase condition; nothing where the start has no pattern), and record in
+    data["phase"] the largest force that held it, also as a change of g (against
+    |dR/dg|): the mesh's pinning of the pattern, which the continuum does not have."""
     back, stop_dr = study.fold_return, study.stop_delta_r
     # the fold return counts from the largest g reached (from the smallest going down)
     sense = 1.0 if direction >= 0 else -1.0
@@ -421,6 +426,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
         lam_min=1.0, lam_max=study.g_max, event_tol=2e-5 * scale,
         max_turn=math.radians(MAX_TURN_DEG))
     newton = study.newton
+    ell = problem.phase_load() if phase and switch_from is None else None
+    forces = []
     method = PseudoArclength(
         aopt, lam_weight=theta2, polish=polish, switch=switch_from, direction=direction,
         tangent=None if tangent is None else (tangent[0], tangent[1]),
@@ -428,7 +435,7 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
         # allow as many iterations as the natural continuation's Newton
         newton=BorderedNewtonOptions(atol=newton.atol, rtol=newton.rtol,
                                      max_it=newton.max_it, linesearch=newton.linesearch),
-        prefix=PREFIXES["arclength"])
+        prefix=PREFIXES["arclength"], phase=ell)
     evaluator = problem.observables()
     cache = {}
 
@@ -460,6 +467,8 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
                 and _unlocated_eigen_event(raw, state.index)):
             eigenpairs_before(keep["prev"])
         profiles.append(boundary_profile(problem, state.lam, state.s))
+        if ell is not None:
+            forces.append((state.problem.phase_force(), state.problem.load_scale()))
         recorder.point(state, obs, st)
         n = st.get("negative_directions", -1)
         prev = keep["prev"]
@@ -538,6 +547,12 @@ def run_arclength(problem, study: BranchStudy, stability, recorder, log=None,
     finally:
         if keep["prev"] is not None:
             keep["prev"][0].destroy()
+        if ell is not None:
+            ell.destroy()
+    if forces:
+        branch.data["phase"] = {"max_force": max(f for f, _ in forces),
+                                "max_force_g": max((f / q for f, q in forces if q > 0),
+                                                   default=None)}
     events = classify_events(raw, points_info, s_tol=aopt.event_tol)
     pre_loss = keep["pre_loss"]
     if pre_loss is not None:

@@ -6,7 +6,10 @@ never an energy increase, pushes off saddles along a negative eigenvector) until
 state is reached: the state the organoid snaps to.  That landed state is then followed by
 arclength with stability both ways: growing g (rows of branch LANDED_UP) and decreasing g
 (branch LANDED_DOWN) until it loses stability in its turn (where the organoid snaps back:
-the lower end of the hysteresis loop) or comes back by the fold return.
+the lower end of the hysteresis loop) or comes back by the fold return.  On the full disk
+both hold the pattern's phase (the arclength's phase condition): without it the path can
+slide around the circle along the rotation the mesh nearly keeps, instead of going on in
+g (branches.<way>.phase: the largest force that held it).
 
 Returns a dict for run.json: g_snap, the descent (steps, energy drop, status), the landed
 state (stable, negative_directions, delta_r, energy, m_dominant, sulci), the two followed
@@ -157,7 +160,7 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
                 recorder.restart_clock()
                 sub = replace(study, stop_delta_r=stops[branch_id], stop_at_loss=True)
                 br = run_arclength(problem, sub, stability, recorder, log,
-                                   direction=direction)
+                                   direction=direction, phase=True)
                 if br.data.get("pre_loss") is not None:
                     br.data["pre_loss"][0].destroy()
                 lams = [p.lam for p in br.points]
@@ -166,7 +169,8 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
                     "events": br.data.get("events", []),
                     "kinks": [list(k) for k in br.data.get("kinks", [])],
                     "g_range": [min(lams), max(lams)] if lams else None,
-                    "stable_stretch": br.data.get("stable_stretch")}
+                    "stable_stretch": br.data.get("stable_stretch"),
+                    "phase": br.data.get("phase")}
     finally:
         landed.destroy()
         recorder.branch = 0

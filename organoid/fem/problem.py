@@ -269,6 +269,14 @@ class OrganoidProblem:
                                                   contact=self.contact)
         return self._evaluator
 
+    def phase_load(self):
+        """On the full disk, the load (psi, v) of the pattern's rotation psi at the state
+        in w (PhaseMode.load): a continuation holding it fixed keeps the pattern from
+        wandering around the circle.  None on a half domain (whose symmetry fixes the
+        phase) or where psi vanishes to round-off (a radial state leaves it as small as
+        the polar map's interpolation error: no pattern to hold)."""
+        return PhaseMode(self).load(self.bcs) if self.full_disk else None
+
     def continuation_problem(self) -> ParameterProblem:
         """R(w, g) = 0 with g the continuation parameter (organoid.numerics.continuation)."""
         return ParameterProblem(self.energy.total, self.w, self.coeffs.g, self.coeffs.g_var,
@@ -325,6 +333,19 @@ class PhaseMode(ModeAlignment):
         psi vanishes: a radial state)."""
         nn = self._norm2()
         return self._cosine(st, x, nn) if nn > 0.0 else 0.0
+
+    def load(self, bcs):
+        """A new Vec (psi, v) over the problem's space, 0 on the rows of bcs: the phase
+        condition's ell (organoid.numerics.arclength, "Phase condition"); None where psi
+        vanishes to round-off."""
+        import dolfinx.fem.petsc as fem_petsc
+        if self._norm2() == 0.0:
+            return None
+        b = fem_petsc.create_vector(self._L)
+        fem_petsc.assemble_vector(b, self._L)
+        b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD, mode=compat.PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(b, bcs, scale=0.0)
+        return b
 
 
 # When StateStability solves for eigenpairs (EIGENPAIRS): "needed" at the first state, at

@@ -70,6 +70,25 @@ null pivot (J singular to MUMPS' threshold: at a fold or a bifurcation point) th
 LU above gives the tangent.  Option tangent_ldlt (bool, default true; false: the bordered
 LU always).  The factor's log |det J| is kept with its pivots (jacobian_log_determinant).
 
+Phase condition.  An energy invariant under a continuous group (a pattern's rotation on a
+disk) has a neutral direction psi at every state off the group's fixed points: its path
+of equilibria is a sheet of orbits, along which a pseudo-arclength path may wander (J is
+nearly singular along psi, and the bordered system with it).  `phase` = ell (psi's load,
+the vector of (psi, v)) adds the unknown mu and the row ell.w = ell.w0 (w0: the start):
+
+    [ J      R_lam   ell ] [dw  ]     [ R + mu ell              ]
+    [ c_w^T  c_lam   0   ] [dlam] = - [ c_w.w + c_lam lam - target ]
+    [ ell^T  0       0   ] [dmu ]     [ ell.w - ell.w0          ]
+
+regular where psi is J's only near-null direction and (ell, psi) != 0.  For an exact
+invariance every state of an orbit of equilibria is one, and the orbit crosses the plane
+ell.w = ell.w0: that crossing with mu = 0 is the system's solution (unique where it is
+regular), one equilibrium per orbit.  Where a
+discretisation breaks the invariance (a mesh that is not rotation invariant) mu ell is
+the force holding the phase against the pinning; phase_force() reports |mu ell|, which
+phase_force / |R_lam| reads as a change of lam.  The tangent keeps ell.t_w = 0 and comes
+from the bordered LU (J's LDL^T gives none that does).
+
 Events.  An event function f(State) -> float is evaluated at every converged point; a sign
 change between two points is located in s by the Illinois method, each trial a corrector
 solve.  Optional attributes of f make that cheaper, or surer:
@@ -241,47 +260,64 @@ def as_vector(ell, V, bcs=(), form_compiler_params=None) -> PETSc.Vec:
 # The bordered matrix [[A, b], [c^T, d]] as one MPIAIJ
 # ----------------------------------------------------------------------------------------
 class BorderedMatrix:
-    """[[A, b], [c^T, d]] for an assembled square MPIAIJ A (n x n) and vectors b, c in A's
-    row layout: an (n+1) x (n+1) MPIAIJ whose extra row/column (global index n) is owned by
-    the last rank.  A's global numbering is kept (the extra index comes after every rank's
-    range).  The sparsity is fixed at the first `update`; later updates refill the values
-    (same nonzero pattern: MUMPS redoes only the numeric factorisation)."""
+    """[[A, B], [C^T, D]] for an assembled square MPIAIJ A (n x n), k columns B and rows C
+    (vectors in A's row layout) and a k x k corner D: an (n+k) x (n+k) MPIAIJ whose extra
+    rows/columns (global indices n..n+k-1) are owned by the last rank.  A's global
+    numbering is kept (the extra indices come after every rank's range).  The sparsity is
+    fixed at the first `update`; later updates refill the values (same nonzero pattern:
+    MUMPS redoes only the numeric factorisation).  With k = 1, b, c are single Vecs, d and
+    the extra entry of split / join scalars."""
 
-    def __init__(self, comm, prefix: str):
+    def __init__(self, comm, prefix: str, k: int = 1):
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
         self.last = self.size - 1
         self.prefix = prefix
+        self.k = int(k)
         self.mat = None
 
     @property
     def owns_extra(self) -> bool:
         return self.rank == self.last
 
+    def _borders(self, b, c, d):
+        if self.k == 1:
+            return [b], [c], np.array([[float(d)]])
+        return list(b), list(c), np.asarray(d, dtype=float).reshape(self.k, self.k)
+
     def _csr(self, A, b, c, d):
+        cols, rows, D = self._borders(b, c, d)
+        k = self.k
         ia, ja, av = A.getValuesCSR()
         n = A.getLocalSize()[0]
         N = A.getSize()[0]
         self.n, self.N = n, N
         it = PETSc.IntType
         ia = np.asarray(ia, dtype=it)
-        ja2 = np.insert(np.asarray(ja, dtype=it), ia[1:], it(N))  # column N ends each row
-        av2 = np.insert(np.asarray(av), ia[1:], b.getArray(readonly=True)[:n])
-        ia2 = ia + np.arange(n + 1, dtype=it)
-        parts = self.comm.gather(np.asarray(c.getArray(readonly=True)[:n]).copy(),
-                                 root=self.last)
+        # columns N..N+k-1 end each row
+        at = np.repeat(ia[1:], k)
+        ja2 = np.insert(np.asarray(ja, dtype=it), at,
+                        np.tile(np.arange(N, N + k, dtype=it), n))
+        vals = np.stack([v.getArray(readonly=True)[:n] for v in cols], axis=1).ravel()
+        av2 = np.insert(np.asarray(av), at, vals)
+        ia2 = ia + k * np.arange(n + 1, dtype=it)
+        parts = [self.comm.gather(np.asarray(v.getArray(readonly=True)[:n]).copy(),
+                                  root=self.last) for v in rows]
         if self.owns_extra:
-            row = np.concatenate(parts + [np.array([d], dtype=av2.dtype)])
-            ja2 = np.concatenate([ja2, np.arange(N + 1, dtype=it)])
-            av2 = np.concatenate([av2, row])
-            ia2 = np.append(ia2, it(ia2[-1] + N + 1))
+            dense = [np.concatenate(p + [D[j].astype(av2.dtype)]) for j, p in enumerate(parts)]
+            ja2 = np.concatenate([ja2] + [np.arange(N + k, dtype=it)] * k)
+            av2 = np.concatenate([av2] + dense)
+            ia2 = np.append(ia2, ia2[-1] + (N + k) * np.arange(1, k + 1, dtype=it))
         return ia2, ja2, av2
 
-    def update(self, A: PETSc.Mat, b: PETSc.Vec, c: PETSc.Vec, d: float) -> PETSc.Mat:
+    def _local(self) -> int:
+        return self.n + (self.k if self.owns_extra else 0)
+
+    def update(self, A: PETSc.Mat, b, c, d) -> PETSc.Mat:
         ia, ja, av = self._csr(A, b, c, d)
-        nb = self.n + (1 if self.owns_extra else 0)
+        nb, K = self._local(), self.N + self.k
         if self.mat is None:
-            self.mat = PETSc.Mat().createAIJ(size=((nb, self.N + 1), (nb, self.N + 1)),
+            self.mat = PETSc.Mat().createAIJ(size=((nb, K), (nb, K)),
                                              csr=(ia, ja, av), comm=self.comm)
             self.mat.setOptionsPrefix(self.prefix)
             self.mat.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
@@ -293,7 +329,7 @@ class BorderedMatrix:
         if not hasattr(self, "_lg"):
             rows = PETSc.LGMap().create(np.arange(self.rstart, self.rstart + nb,
                                                   dtype=PETSc.IntType), comm=self.comm)
-            cols = PETSc.LGMap().create(np.arange(self.N + 1, dtype=PETSc.IntType),
+            cols = PETSc.LGMap().create(np.arange(K, dtype=PETSc.IntType),
                                         comm=self.comm)
             self.mat.setLGMap(rows, cols)
             self._lg = (rows, cols)
@@ -303,22 +339,24 @@ class BorderedMatrix:
         return self.mat
 
     def create_vec(self) -> PETSc.Vec:
-        nb = self.n + (1 if self.owns_extra else 0)
-        v = PETSc.Vec().createMPI((nb, self.N + 1), comm=self.comm)
+        v = PETSc.Vec().createMPI((self._local(), self.N + self.k), comm=self.comm)
         v.set(0.0)
         return v
 
     def split(self, x: PETSc.Vec):
-        """(owned part of the n-block, extra entry broadcast to every rank)."""
+        """(owned part of the n-block, extra entries broadcast to every rank: a float for
+        k = 1, else a tuple)."""
         arr = x.getArray(readonly=True)
-        extra = float(arr[self.n]) if self.owns_extra else None
-        return arr[:self.n], self.comm.bcast(extra, root=self.last)
+        extra = tuple(float(e) for e in arr[self.n:self.n + self.k]) \
+            if self.owns_extra else None
+        extra = self.comm.bcast(extra, root=self.last)
+        return arr[:self.n], (extra[0] if self.k == 1 else extra)
 
-    def join(self, x: PETSc.Vec, head, extra: float):
-        arr = np.empty(self.n + (1 if self.owns_extra else 0))
+    def join(self, x: PETSc.Vec, head, extra):
+        arr = np.empty(self._local())
         arr[:self.n] = head
         if self.owns_extra:
-            arr[self.n] = extra
+            arr[self.n:] = [extra] if self.k == 1 else extra
         x.setArray(arr)
 
     def destroy(self):
@@ -412,14 +450,16 @@ class ArclengthProblem:
     energy: UFL energy in w and lam_var = ufl.variable(lam); w: fem.Function (holds the
     current state); lam: the fem.Constant; bcs: Dirichlet conditions (independent of lam);
     lam_weight: theta^2 of the inner product (module docstring); prefix: the stable options
-    prefix; petsc_options: user options, keys carrying the prefix (others are ignored).
+    prefix; petsc_options: user options, keys carrying the prefix (others are ignored);
+    phase: a Vec ell in w's layout (None: none), the phase condition (module docstring,
+    "Phase condition") ell.w = ell.w0 at the state w0 held at construction.
     """
 
     def __init__(self, energy: ufl.Form, w: fem.Function, lam: fem.Constant, lam_var,
                  bcs=(), *, lam_weight: float = 1.0,
                  newton: BorderedNewtonOptions = BorderedNewtonOptions(),
                  prefix: str = PREFIXES["arclength"], petsc_options: dict | None = None,
-                 form_compiler_params: dict | None = None, terms=()):
+                 form_compiler_params: dict | None = None, terms=(), phase=None):
         self.w, self.lam, self.lam_var = w, lam, lam_var
         self.terms = as_terms(terms, w.function_space.mesh.comm)
         self.bcs = list(bcs)
@@ -443,9 +483,19 @@ class ArclengthProblem:
         self.c_lam, self.target = 1.0, float(lam.value)
         self.prefix = _prefix(prefix)
         self._user_options = petsc_options
-        self.bordered = BorderedMatrix(self.comm, self.prefix)
+        self.ell = self.mu = None
+        if phase is not None:
+            self.ell = compat.vector(w).copy()
+            self.ell.setArray(phase.getArray(readonly=True)[:compat.vector(w).getLocalSize()])
+            fem_petsc.set_bc(self.ell, self.bcs, scale=0.0)
+            if self.ell.norm() == 0.0:
+                raise ValueError("the phase condition's vector vanishes off the Dirichlet "
+                                 "rows: it fixes nothing")
+            self.phase_target = self.ell.dot(compat.vector(w))
+            self.mu = 0.0
+        self.bordered = BorderedMatrix(self.comm, self.prefix, 1 if phase is None else 2)
         self._assemble_jacobian()
-        self.B = self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        self.B = self.bordered.update(self.A, *self._borders())
         self.P = self.B.duplicate(copy=True)  # the matrix MUMPS factorises
         self.x = self.bordered.create_vec()
         self.F = self.bordered.create_vec()
@@ -495,6 +545,31 @@ class ArclengthProblem:
     def lam_value(self) -> float:
         return float(self.lam.value)
 
+    def _borders(self):
+        """(columns, rows, corner) of the bordered matrix (BorderedMatrix.update): R_lam and
+        the constraint row, and with a phase condition ell as a column and a row."""
+        if self.ell is None:
+            return self.r_lam, self.c_w, self.c_lam
+        return [self.r_lam, self.ell], [self.c_w, self.ell], [[self.c_lam, 0.0], [0.0, 0.0]]
+
+    def _extras(self, lam: float, phase: float):
+        """The extra entries of a bordered vector: lam's (and the multiplier's)."""
+        return lam if self.ell is None else (lam, phase)
+
+    def phase_force(self) -> float:
+        """|mu ell| = |ell.R| / |ell| at the current state: the force that holds its phase
+        (0 without a phase condition; module docstring, "Phase condition")."""
+        if self.ell is None:
+            return 0.0
+        self._assemble_residual()
+        return abs(self.ell.dot(self.b)) / self.ell.norm()
+
+    def load_scale(self) -> float:
+        """|R_lam| at the current state: the force of a unit change of lam, against which
+        phase_force reads as a change of lam."""
+        self._assemble_r_lam()
+        return self.r_lam.norm()
+
     def set_state(self, w_vec: PETSc.Vec | None, lam: float):
         self._pivots = None
         if w_vec is not None:
@@ -511,7 +586,10 @@ class ArclengthProblem:
         head, extra = self.bordered.split(x)
         compat.vector(self.w).setArray(head)
         compat.vector(self.w).ghostUpdate(addv=_INSERT, mode=_FORWARD)
-        self.lam.value = extra
+        if self.ell is None:
+            self.lam.value = extra
+        else:
+            self.lam.value, self.mu = extra
 
     def inner(self, a_w, a_lam, b_w, b_lam) -> float:
         """Weighted inner product <(a_w, a_lam), (b_w, b_lam)> (global)."""
@@ -533,6 +611,9 @@ class ArclengthProblem:
         fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
         self.A.assemble()
         self.terms.add_hessian(compat.vector(self.w), self.A, self.bcs)
+        self._assemble_r_lam()
+
+    def _assemble_r_lam(self):
         r = self.r_lam
         with r.localForm() as loc:
             loc.set(0.0)
@@ -550,7 +631,11 @@ class ArclengthProblem:
         self._from_x(x)
         self._assemble_residual()
         g = self.c_w.dot(compat.vector(self.w)) + self.c_lam * self.lam_value - self.target
-        self.bordered.join(F, self.b.getArray(readonly=True)[:self.bordered.n], g)
+        if self.ell is not None:
+            self.b.axpy(self.mu, self.ell)
+        self.bordered.join(F, self.b.getArray(readonly=True)[:self.bordered.n],
+                           self._extras(g, None if self.ell is None else
+                                        self.ell.dot(compat.vector(self.w)) - self.phase_target))
 
     def _J(self, snes, x, A, P):
         it, fnorm = snes.getIterationNumber(), snes.getFunctionNorm()
@@ -582,7 +667,7 @@ class ArclengthProblem:
 
     def _assemble_bordered(self):
         self._assemble_jacobian()
-        self.bordered.update(self.A, self.r_lam, self.c_w, self.c_lam)
+        self.bordered.update(self.A, *self._borders())
 
     def _refactor(self):
         """P <- B: the next solve factorises the bordered matrix at the current state."""
@@ -625,15 +710,16 @@ class ArclengthProblem:
         iteration count; on failure restores the initial state and raises
         ArclengthNewtonError(reason, iterations, residual)."""
         self.set_constraint(c_w, c_lam, target)
-        saved = self.save()
+        saved, mu = self.save(), self.mu
         self.bordered.join(self.x, compat.vector(self.w).getArray(readonly=True)[:self.bordered.n],
-                           self.lam_value)
+                           self._extras(self.lam_value, mu))
         self.snes.solve(None, self.x)
         reason = self.snes.getConvergedReason()
         its = self.snes.getIterationNumber()
         if reason <= 0:
             res = self.snes.getFunctionNorm()
             self.set_state(*saved)
+            self.mu = mu
             # the factorisation may be of a diverged iterate: not for the next attempt
             self._forget_factorisation()
             raise ArclengthNewtonError(snes_reason_name(reason), its, res)
@@ -655,13 +741,14 @@ class ArclengthProblem:
     def bordered_solve(self, rhs_head: PETSc.Vec | None, rhs_extra: float,
                        c_w: PETSc.Vec | None, c_lam: float, what: str = "bordered solve"):
         """Solve [J R_lam; c_w^T c_lam] [x; mu] = [rhs_head; rhs_extra] at the current state
-        (MUMPS).  Returns (x as a Vec in w's layout, mu)."""
+        (MUMPS; with a phase condition its row and column as well, x.ell = 0).  Returns (x
+        as a Vec in w's layout, mu)."""
         self.set_constraint(c_w, c_lam, self.target)
         self._assemble_bordered()
         self._refactor()
         head = (np.zeros(self.bordered.n) if rhs_head is None
                 else rhs_head.getArray(readonly=True)[:self.bordered.n])
-        self.bordered.join(self.rhs, head, rhs_extra)
+        self.bordered.join(self.rhs, head, self._extras(rhs_extra, 0.0))
         self.direct.setOperators(self.B, self.P)
         self.direct.solve(self.rhs, self.sol)
         reason = self.direct.getConvergedReason()
@@ -669,6 +756,7 @@ class ArclengthProblem:
             self._forget_factorisation()
             raise LinearSolveError(ksp_reason_name(reason), what)
         h, mu = self.bordered.split(self.sol)
+        mu = mu if self.ell is None else mu[0]
         out = compat.vector(self.w).copy()
         out.setArray(h)
         out.ghostUpdate(addv=_INSERT, mode=_FORWARD)
@@ -678,7 +766,9 @@ class ArclengthProblem:
         """Unit tangent (t_w, t_lam) at the current (converged) state, oriented so that
         <t, t_prev> > 0: from J's LDL^T (module docstring, "Symmetric tangent"), else by
         solving [J R_lam; t_prev_w^T theta^2 t_prev_lam] t = [0; 1]."""
-        out = self._tangent_ldlt(t_prev_w, t_prev_lam) if self.tangent_ldlt else None
+        # J's own factor gives no tangent that keeps a phase condition
+        out = self._tangent_ldlt(t_prev_w, t_prev_lam) \
+            if self.tangent_ldlt and self.ell is None else None
         if out is None:
             pivots = self._pivots
             out = self.bordered_solve(None, 1.0, t_prev_w, self.theta2 * t_prev_lam,
@@ -772,7 +862,7 @@ class ArclengthProblem:
         self.snes.destroy()
         self.bordered.destroy()
         for v in (self.A, self.P, self.b, self.r_lam, self.c_w, self.x, self.F, self.rhs,
-                  self.sol):
+                  self.sol) + (() if self.ell is None else (self.ell,)):
             v.destroy()
 
 

@@ -194,7 +194,9 @@ class PseudoArclength:
     first if `polish`, along `tangent` = (t_w, t_lam) or growing lam (direction); or, with
     switch = (phi, eps), off the critical state in w onto the branch bifurcating along phi
     (organoid.numerics.arclength.switch_branch).  events: {name: f} or [(name, f)], f(State)
-    -> float, located in s; on_event(Event, State) at each located event."""
+    -> float, located in s; on_event(Event, State) at each located event.  phase: a Vec
+    ell, the phase condition ell.w = ell.w0 at the start w0 (organoid.numerics.arclength,
+    "Phase condition"; not with a switch)."""
     options: ArclengthOptions = ArclengthOptions()
     newton: BorderedNewtonOptions = BorderedNewtonOptions()
     lam_weight: float = 1.0
@@ -203,6 +205,12 @@ class PseudoArclength:
     polish: bool = True
     switch: tuple | None = None
     prefix: str = PREFIXES["arclength"]
+    phase: object | None = None
+
+    def __post_init__(self):
+        if self.phase is not None and self.switch is not None:
+            raise ValueError("a phase condition holds the start's phase: not with a switch "
+                             "off a critical state")
 
 
 def continuation(problem: ParameterProblem, method, *, events=None, monitors=(), stop=None,
@@ -236,7 +244,7 @@ def continuation(problem: ParameterProblem, method, *, events=None, monitors=(),
         ap = ArclengthProblem(problem.energy, problem.w, problem.lam, problem.lam_var,
                               problem.bcs, lam_weight=method.lam_weight, newton=method.newton,
                               prefix=method.prefix, petsc_options=problem.petsc_options,
-                              terms=problem.terms)
+                              terms=problem.terms, phase=method.phase)
         kwargs = dict(events=events, monitors=monitors, stop=stop, on_event=on_event, log=log)
         try:
             if start is not None:
