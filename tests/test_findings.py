@@ -606,6 +606,30 @@ def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenva
     assert checked > 5000
 
 
+def test_landed_branches_on_the_full_disk_hold_the_pattern_s_phase():
+    """Every committed snap whose landed state was followed on the full disk held the
+    pattern's phase (organoid.drivers.snap, the arclength's phase condition): each landed
+    branch has its phase record and no turn back along the rotation, and the largest force
+    that held the phase, as a change of g, is below a tenth of the loop's width (below
+    1e-3 where the run has no loop): the mesh's pinning decides no end of a loop."""
+    checked = 0
+    for run in sorted((FIG / "beyond").glob("snap_*/run.json")):
+        info = json.loads(run.read_text())
+        a = info.get("after_snap") or {}
+        if not a.get("branches") or "disk" not in (a.get("domain"),
+                                                    (info.get("mesh") or {}).get("domain")):
+            continue
+        width = (a.get("hysteresis") or {}).get("width")
+        for way, b in a["branches"].items():
+            assert b.get("phase") is not None, (run.parent.name, way)
+            assert not any(e["type"] == "rotation_turn" for e in b["events"]), \
+                (run.parent.name, way)
+            bound = 0.1 * width if width else 1e-3
+            assert b["phase"]["max_force_g"] < bound, (run.parent.name, way, b["phase"])
+            checked += 1
+    assert checked >= 20
+
+
 def test_a_descent_that_only_slides_the_pattern_is_told_apart():
     """descent_move: the pattern's ridge moved by half a cell (84 cells around the coarse
     full disk at m = 3), the energy and delta_r all but unchanged: a slide, said so; a

@@ -49,6 +49,28 @@ def test_the_hysteresis_loop_of_a_landed_branch_followed_down():
     assert bound["g_unstable_at"] is None
 
 
+def test_a_landed_branch_that_comes_down_to_its_wrinkle_s_onset_has_no_loop():
+    """hysteresis with the radial state's critical point g_c: an end of the branch followed
+    down at a small amplitude (below ONSET_FRACTION of the landed one) within ONSET_G_TOL
+    (g_c - 1) of g_c is the wrinkle coming back to its onset (no loop); the same end far
+    from g_c, or at g_c with a large amplitude, or without g_c, ends a loop."""
+    from organoid.drivers.snap import ONSET_FRACTION, ONSET_G_TOL, hysteresis
+
+    def down(g, d):
+        return {"events": [{"type": "bifurcation", "g": g, "delta_r": d},
+                           {"type": "stability_lost", "g": g, "delta_r": d}],
+                "g_range": [g, 2.03], "status": "completed"}
+    g_c, landed = 2.0, 0.16
+    near = g_c + 0.5 * ONSET_G_TOL * (g_c - 1.0)
+    small = 0.5 * ONSET_FRACTION * landed
+    onset = hysteresis(down(near, small), 2.03, landed, g_c)
+    assert onset["g_radial"] == near and onset["g_down"] is None and onset["width"] is None
+    for g, d, gc in ((g_c + 2 * ONSET_G_TOL * (g_c - 1.0), small, g_c),
+                     (near, 2 * ONSET_FRACTION * landed, g_c), (near, small, None)):
+        loop = hysteresis(down(g, d), 2.03, landed, gc)
+        assert loop["g_radial"] is None and loop["width"] == pytest.approx(2.03 - g)
+
+
 def test_a_branch_ending_unstable_without_an_event_is_not_read_as_stable_there():
     """A landed branch followed down whose last states are unstable with no event marking
     it: the bound is its leading stable stretch's end, and the first unstable state brackets

@@ -604,7 +604,8 @@ def refined_landings(config: PostbuckleConfig, options: LandingOptions = Landing
             start = problem.vector().copy()
             try:
                 info = after_snap(problem, study, stability, rows, start, snap0["g_loss"],
-                                  "refined_landing", SnapOptions(), out=level_out, log=log)
+                                  "refined_landing", SnapOptions(), out=level_out, log=log,
+                                  g_c=snap0.get("g_c"))
             finally:
                 start.destroy()
             level = LandingLevel(k, cells, dofs, h, furrows, info, rows.rows,

@@ -524,9 +524,10 @@ def _after_snap(problem, study, stability, rec: Recorder, log, snap_from, br, ou
     # subcritical onset)
     g_loss = lost["g"] if (lost is not None and at != "subcritical_onset") else g0
     try:
+        g_c = (rec.run.info.get("critical_point") or {}).get("g_c")
         return {"status": "done", **after_snap(problem, study, stability, rec, w_vec, g_loss,
                                                at or "bifurcation", out=out, log=log,
-                                               full_disk=full_disk)}
+                                               full_disk=full_disk, g_c=g_c)}
     finally:
         w_vec.destroy()
 

@@ -48,6 +48,11 @@ LANDED_UP_DELTA_R = 0.05
 # landed state lies on a wrinkle that grows continuously from its onset, and going down it
 # returns to the radial state without a jump: no hysteresis loop
 RADIAL_FRACTION = 1e-3
+# So is an end (fold or loss of stability) at a delta_r below ONSET_FRACTION of the landed
+# state's within ONSET_G_TOL (g_c - 1) of the radial state's critical point g_c: the branch
+# has come down to the onset of its wrinkle, where the amplitude is too small for a jump
+ONSET_FRACTION = 0.05
+ONSET_G_TOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -67,14 +72,14 @@ class SnapOptions:
 
 def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: str,
                options: SnapOptions = SnapOptions(), out=None, log=None,
-               full_disk=None) -> dict:
+               full_disk=None, g_c: float | None = None) -> dict:
     """Snap from the state w_vec (a PETSc Vec of problem.w's space, not destroyed here)
     that loses stability at g_loss (`at`: how: fold, bifurcation, subcritical_onset) and
     follow the landed state both ways; recorder.point(...) receives the followed states
     with recorder.branch set to LANDED_UP / LANDED_DOWN (recorder.on(problem, stability)
     while they are on the full disk).  stability: the problem's StateStability (both
     sectors); full_disk: settle's (None: a landing unstable in the antisymmetric sector is
-    not carried over)."""
+    not carried over); g_c: the radial state's critical point (hysteresis; None: unknown)."""
     g_snap = options.g_snap(g_loss)
     if at == "subcritical_onset":  # the radial state, unstable past the critical point
         problem.set_radial(g_snap)
@@ -101,7 +106,8 @@ def after_snap(problem, study, stability, recorder, w_vec, g_loss: float, at: st
     def stop(pt):
         return study.contact != "ipc" and touching(rows[-1])
 
-    info = {"g_loss": g_loss, "at": at, "g_snap": g_snap, "start_polished": polished,
+    info = {"g_loss": g_loss, "at": at, "g_snap": g_snap, "g_c": g_c,
+            "start_polished": polished,
             "landed": None, "descent_newton_linesearch": options.descent.newton.linesearch,
             "branches": {}, "hysteresis": None}
     if log:
@@ -174,11 +180,12 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
     finally:
         landed.destroy()
         recorder.branch = 0
-    info["hysteresis"] = hysteresis(info["branches"]["down"], g_snap, last["delta_r"])
+    info["hysteresis"] = hysteresis(info["branches"]["down"], g_snap, last["delta_r"],
+                                    info.get("g_c"))
     return info
 
 
-def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
+def hysteresis(down: dict, g_snap: float, delta_r: float, g_c: float | None = None) -> dict:
     """The loop of a landed state (at g_snap, delta_r) from its branch followed down: g_down
     where it loses stability or folds (the organoid jumps there), width g_snap - g_down;
     without either, g_stable_to, the lowest g it was followed to stable (a bound of the
@@ -186,7 +193,8 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
     that a branch ending on unstable states no event marks is not read as stable there),
     and g_unstable_at, the first state past that stretch not stable (None: the run ended
     stable), between which the unmarked end lies; g_radial where it passes through the
-    radial state instead (no loop: RADIAL_FRACTION); g_turn where the path turned back
+    radial state instead, or ends at the onset g_c of its wrinkle (no loop:
+    RADIAL_FRACTION, ONSET_FRACTION); g_turn where the path turned back
     along the pattern's rotation (a rotation_turn, no end: past it the run retraces the
     states before it)."""
     # past a turn along the rotation the path is the branch followed up again: its events
@@ -198,8 +206,10 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
             break
         events.append(e)
     end = next((e for e in events if e["type"] in ("stability_lost", "fold")), None)
-    radial = end is not None and end["type"] == "fold" and \
-        abs(end["delta_r"]) < RADIAL_FRACTION * abs(delta_r)
+    radial = end is not None and (
+        (end["type"] == "fold" and abs(end["delta_r"]) < RADIAL_FRACTION * abs(delta_r))
+        or (g_c is not None and abs(end["delta_r"]) < ONSET_FRACTION * abs(delta_r)
+            and abs(end["g"] - g_c) <= ONSET_G_TOL * (g_c - 1.0)))
     g_down = None if end is None or radial else end["g"]
     stretch = down.get("stable_stretch")
     bound = unstable = None
@@ -220,4 +230,4 @@ def hysteresis(down: dict, g_snap: float, delta_r: float) -> dict:
 
 
 __all__ = ["SnapOptions", "after_snap", "hysteresis", "LANDED_UP", "LANDED_DOWN",
-           "RADIAL_FRACTION"]
+           "RADIAL_FRACTION", "ONSET_FRACTION", "ONSET_G_TOL"]
