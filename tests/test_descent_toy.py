@@ -283,6 +283,27 @@ def test_a_push_off_a_saddle_steps_with_eta_above_its_curvature():
     st.destroy()
 
 
+def test_a_push_whose_newton_fails_at_every_halving_is_tried_again_with_more_eta():
+    """From the Allen-Cahn saddle with a Newton of one iteration: at eta = PUSH_ETA (the
+    uniform mode's eigenvalue is -1) one Newton step from a push of 0.1 / 2^k leaves a
+    residual of 1e-9 or more for every halving k <= PUSH_HALVINGS (above the tolerance
+    1e-10), at eta grown once (x grow = 4) one below it at the last halving: the push lands
+    there, below the saddle's energy, instead of failing."""
+    from organoid.numerics.descent import (PUSH_ETA, PUSH_ETA_GROWTHS, DescentOptions,
+                                           descend)
+    from organoid.numerics.newton import NewtonOptions
+    assert PUSH_ETA_GROWTHS >= 1
+    problem, st, _ = _toy(dirichlet=False)
+    points = []
+    opt = DescentOptions(push=0.1, max_steps=1, newton=NewtonOptions(max_it=1))
+    br = descend(problem, _metric, st, opt, monitors=[lambda p: points.append(p.data)])
+    assert len(points) >= 2, br.message
+    assert points[1]["eta"] == pytest.approx(PUSH_ETA * 1.0 * opt.grow, rel=1e-6)
+    assert points[1]["energy"] < points[0]["energy"] == pytest.approx(0.25, rel=1e-12)
+    assert np.allclose(problem.w.x.array, problem.w.x.array[0])  # the uniform mode
+    st.destroy()
+
+
 def test_after_a_rejection_eta_shrinks_back_gradually():
     """From the Allen-Cahn saddle with eta 0.25: after the push (eta 2), a quick step lets
     eta shrink to 0.5, below the curvature -1 of the still unstable state, and that

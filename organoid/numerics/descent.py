@@ -41,7 +41,10 @@ The push is halved until the constrained state that step lands on is below the s
 Its proximal step is taken with eta at least PUSH_ETA times minus the push's eigenvalue
 (measured in the Stability's mass matrix, which the caller's metric is expected to share:
 the metric's Hessian is eta times it), so that the proximal functional is convex along
-the push and its Newton cannot fall back onto the saddle.
+the push and its Newton cannot fall back onto the saddle.  Where the caller's metric is
+not that mass matrix (or the push's eigenvalue not the lowest), that eta can leave the
+proximal functional non-convex and every halving's Newton fail: then the halvings are
+tried again with eta grown by `grow`, up to PUSH_ETA_GROWTHS times.
 A caller may start the descent with a push along a direction of its own (`push`), judged
 the same way on both sides: e.g. off a fold, a stable state beyond which the branch turns
 back.
@@ -74,6 +77,8 @@ PETSc = compat.PETSc
 PUSH_HALVINGS = 6
 # eta of a push's proximal step: at least this times minus the push's eigenvalue
 PUSH_ETA = 2.0
+# a push none of whose halvings lands is tried again with eta grown, this many times
+PUSH_ETA_GROWTHS = 3
 # after a rejection, the floor of eta is multiplied by this at each quick step
 FLOOR_DECAY = 0.5
 # Newton iterations of a proximal step, at most (module docstring)
@@ -316,8 +321,14 @@ def descend(problem, metric, stability, options: DescentOptions = DescentOptions
                 eta.value = max(float(eta.value), -PUSH_ETA * lam_push)
                 eta_floor = opt.eta_min
                 try:
-                    landed = push_step(phi, opt.push * opt.side /
-                                       (scale(phi) if scale is not None else _signed_peak(phi)))
+                    amount = opt.push * opt.side / (scale(phi) if scale is not None
+                                                    else _signed_peak(phi))
+                    landed = push_step(phi, amount)
+                    for _ in range(PUSH_ETA_GROWTHS):
+                        if landed is not None:
+                            break
+                        eta.value = float(eta.value) * opt.grow
+                        landed = push_step(phi, amount)
                 finally:
                     phi.destroy()
                 if log:
