@@ -1465,6 +1465,51 @@ BRANCH_NAME = {0: "the primary branch", 1: "the secondary branch", 2: "the lande
                3: "the landed branch"}
 
 
+def phase_hold(runs: Path) -> dict | None:
+    """The landed branches followed on the full disk with the pattern's phase held
+    (organoid.drivers.snap: the arclength's phase condition), over the snap runs and every
+    level of the refinement studies: how many, and the largest force that held a phase as
+    a change of g, alone and against the width of that run's loop (None: no such branch)."""
+    records = []
+    for d in sorted(runs.iterdir()):
+        info = _json(d / "run.json") if d.name.startswith("snap_") else None
+        snaps = [(d.name, (info or {}).get("after_snap"))]
+        study = _json(d / "landing.json") if d.name.startswith(("snap_", "landing_")) \
+            else None
+        snaps += [(f"{d.name} level {lv['level']}", lv.get("after_snap"))
+                  for lv in (study or {}).get("levels", []) if lv["level"] > 0]
+        for where, a in snaps:
+            if not isinstance(a, dict):
+                continue
+            width = (a.get("hysteresis") or {}).get("width")
+            for way, b in (a.get("branches") or {}).items():
+                ph = b.get("phase")
+                if ph and ph.get("max_force_g") is not None:
+                    records.append({"where": where, "way": way, "force_g": ph["max_force_g"],
+                                    "width": width})
+    if not records:
+        return None
+    worst = max(records, key=lambda r: r["force_g"])
+    widths = [r for r in records if r["width"]]
+    ratio = max(widths, key=lambda r: r["force_g"] / r["width"]) if widths else None
+    return {"branches": len(records), "runs": len({r["where"] for r in records}),
+            "max_force_g": worst["force_g"], "max_force_g_at": worst["where"],
+            "max_width_share": ratio["force_g"] / ratio["width"] if ratio else None,
+            "max_width_share_at": ratio["where"] if ratio else None}
+
+
+def phase_hold_text(p: dict) -> str:
+    return (f"On the full disk the landed branches hold the pattern's phase (the "
+            f"arclength's phase condition: without it a path can slide around the circle "
+            f"along the rotation the mesh nearly keeps, and g stands still).  Over "
+            f"{p['branches']} branches of {p['runs']} runs and refined levels the force that "
+            f"held the phase is worth at most {p['max_force_g']:.2g} in g "
+            f"({p['max_force_g_at']})"
+            + (f", at most {100 * p['max_width_share']:.2g} % of its loop's width "
+               f"({p['max_width_share_at']})" if p.get("max_width_share") is not None
+               else "") + ".")
+
+
 def competing(runs: Path) -> list[dict]:
     """The distinct equilibria `organoid distinct` found at one g near a snap
     (run_beyond.DISTINCT_CASES): the stable ones with their energies, the lowest, and for a
@@ -1961,6 +2006,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "eigen_traces": eigen_traces(runs),
             "rotation_rule": rotation_rule(runs),
             "competing": competing(runs),
+            "phase_hold": phase_hold(runs),
             "comparisons": comparisons(cases),
             "glance": glance}
 
@@ -2230,6 +2276,8 @@ def answer_markdown(data: dict) -> str:
                  if c["status"] in (OK, HALF) and c.get("hysteresis") is None})
     for r in hr:
         L.append(f"* Hysteresis: {r}.")
+    if data.get("phase_hold"):
+        L.append(f"* {phase_hold_text(data['phase_hold'])}")
     loops = sorted((c["alpha_R"], c["alpha_gamma"], c["hysteresis"]["width"]) for c in data["cases"]
                    if c.get("hysteresis") and c["hysteresis"].get("width") is not None
                    and c["material"] == "neo-hookean" and c["mesh"] == "coarse")
