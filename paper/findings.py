@@ -1468,8 +1468,9 @@ BRANCH_NAME = {0: "the primary branch", 1: "the secondary branch", 2: "the lande
 def phase_hold(runs: Path) -> dict | None:
     """The landed branches followed on the full disk with the pattern's phase held
     (organoid.drivers.snap: the arclength's phase condition), over the snap runs and every
-    level of the refinement studies: how many, and the largest force that held a phase as
-    a change of g, alone and against the width of that run's loop (None: no such branch)."""
+    level of the refinement studies: how many, the largest force that held a phase as a
+    change of g, and that of a branch followed down (whose end is the loop's) against the
+    width of its loop (None: no such branch)."""
     records = []
     for d in sorted(runs.iterdir()):
         info = _json(d / "run.json") if d.name.startswith("snap_") else None
@@ -1490,7 +1491,7 @@ def phase_hold(runs: Path) -> dict | None:
     if not records:
         return None
     worst = max(records, key=lambda r: r["force_g"])
-    widths = [r for r in records if r["width"]]
+    widths = [r for r in records if r["width"] and r["way"] == "down"]
     ratio = max(widths, key=lambda r: r["force_g"] / r["width"]) if widths else None
     return {"branches": len(records), "runs": len({r["where"] for r in records}),
             "max_force_g": worst["force_g"], "max_force_g_at": worst["where"],
@@ -1504,10 +1505,10 @@ def phase_hold_text(p: dict) -> str:
             f"along the rotation the mesh nearly keeps, and g stands still).  Over "
             f"{p['branches']} branches of {p['runs']} runs and refined levels the force that "
             f"held the phase is worth at most {p['max_force_g']:.2g} in g "
-            f"({p['max_force_g_at']})"
-            + (f", at most {100 * p['max_width_share']:.2g} % of its loop's width "
+            f"({p['max_force_g_at']}); on a branch followed down, whose end is the loop's, "
+            + (f"at most {100 * p['max_width_share']:.2g} % of its loop's width "
                f"({p['max_width_share_at']})" if p.get("max_width_share") is not None
-               else "") + ".")
+               else "with no loop") + ".")
 
 
 def competing(runs: Path) -> list[dict]:

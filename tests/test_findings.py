@@ -607,27 +607,40 @@ def test_no_committed_row_has_unstable_directions_with_a_positive_lowest_eigenva
 
 
 def test_landed_branches_on_the_full_disk_hold_the_pattern_s_phase():
-    """Every committed snap whose landed state was followed on the full disk held the
-    pattern's phase (organoid.drivers.snap, the arclength's phase condition): each landed
-    branch has its phase record and no turn back along the rotation, and the largest force
-    that held the phase, as a change of g, is below a tenth of the loop's width (below
-    1e-3 where the run has no loop): the mesh's pinning decides no end of a loop."""
-    checked = 0
-    for run in sorted((FIG / "beyond").glob("snap_*/run.json")):
-        info = json.loads(run.read_text())
-        a = info.get("after_snap") or {}
-        if not a.get("branches") or "disk" not in (a.get("domain"),
-                                                    (info.get("mesh") or {}).get("domain")):
-            continue
-        width = (a.get("hysteresis") or {}).get("width")
-        for way, b in a["branches"].items():
-            assert b.get("phase") is not None, (run.parent.name, way)
-            assert not any(e["type"] == "rotation_turn" for e in b["events"]), \
-                (run.parent.name, way)
-            bound = 0.1 * width if width else 1e-3
-            assert b["phase"]["max_force_g"] < bound, (run.parent.name, way, b["phase"])
-            checked += 1
-    assert checked >= 20
+    """Every committed snap, and every refined level of a study, whose landed state was
+    followed on the full disk held the pattern's phase (organoid.drivers.snap, the
+    arclength's phase condition): each landed branch has its phase record and no turn back
+    along the rotation; the largest force that held the phase, as a change of g, is below
+    1e-2, and on the branch followed down below a tenth of the loop's width (1e-3 where
+    there is no loop): the mesh's pinning decides no end of a loop.  findings.json's
+    phase_hold counts them."""
+    checked, down = 0, 0
+    beyond = FIG / "beyond"
+    for d in sorted(p for p in beyond.iterdir() if p.name.startswith(("snap_", "landing_"))):
+        info = json.loads((d / "run.json").read_text())
+        snaps = [(d.name, info)] if d.name.startswith("snap_") else []
+        if (d / "landing.json").exists():
+            snaps += [(f"{d.name} level {lv['level']}", {"after_snap": lv.get("after_snap"),
+                                                         "mesh": info.get("mesh")})
+                      for lv in json.loads((d / "landing.json").read_text())["levels"]
+                      if lv["level"] > 0]
+        for where, rec in snaps:
+            a = rec.get("after_snap") or {}
+            if not a.get("branches") or "disk" not in (a.get("domain"),
+                                                        (rec.get("mesh") or {}).get("domain")):
+                continue
+            width = (a.get("hysteresis") or {}).get("width")
+            for way, b in a["branches"].items():
+                assert b.get("phase") is not None, (where, way)
+                assert not any(e["type"] == "rotation_turn" for e in b["events"]), (where, way)
+                assert b["phase"]["max_force_g"] < 1e-2, (where, way, b["phase"])
+                if way == "down":
+                    bound = 0.1 * width if width else 1e-3
+                    assert b["phase"]["max_force_g"] < bound, (where, b["phase"], width)
+                    down += 1
+                checked += 1
+    assert checked >= 40 and down >= 20
+    assert json.loads((FIG / "findings.json").read_text())["phase_hold"]["branches"] == checked
 
 
 def test_a_descent_that_only_slides_the_pattern_is_told_apart():
