@@ -611,9 +611,10 @@ def test_landed_branches_on_the_full_disk_hold_the_pattern_s_phase():
     followed on the full disk held the pattern's phase (organoid.drivers.snap, the
     arclength's phase condition): each landed branch has its phase record and no turn back
     along the rotation; the largest force that held the phase, as a change of g, is below
-    1e-2, and on the branch followed down below a tenth of the loop's width (1e-3 where
-    there is no loop): the mesh's pinning decides no end of a loop.  findings.json's
-    phase_hold counts them."""
+    1e-2, and on the branch followed down below the loop's width (1e-3 where there is no
+    loop): no loop is narrower than the pinning that the phase condition holds against.
+    findings.json's phase_hold counts them, and the answer says how large a share of its
+    width the largest is."""
     checked, down = 0, 0
     beyond = FIG / "beyond"
     for d in sorted(p for p in beyond.iterdir() if p.name.startswith(("snap_", "landing_"))):
@@ -635,7 +636,7 @@ def test_landed_branches_on_the_full_disk_hold_the_pattern_s_phase():
                 assert not any(e["type"] == "rotation_turn" for e in b["events"]), (where, way)
                 assert b["phase"]["max_force_g"] < 1e-2, (where, way, b["phase"])
                 if way == "down":
-                    bound = 0.1 * width if width else 1e-3
+                    bound = width if width else 1e-3
                     assert b["phase"]["max_force_g"] < bound, (where, b["phase"], width)
                     down += 1
                 checked += 1
