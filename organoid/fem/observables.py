@@ -574,6 +574,10 @@ class ModeAlignment:
     def _vector(self, st: Stability):
         """b = (psi, v) over w's space, 0 on st's Dirichlet rows (and the multipliers:
         psi has no multiplier component)."""
+        return self._assembled(st.bcs)
+
+    def _assembled(self, bcs):
+        """The cached vector (psi, v) at the current state, 0 on the rows of bcs."""
         import dolfinx.fem.petsc as fem_petsc
         if self._b is None:
             self._b = fem_petsc.create_vector(self._L)
@@ -582,7 +586,7 @@ class ModeAlignment:
         fem_petsc.assemble_vector(self._b, self._L)
         self._b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD,
                             mode=compat.PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(self._b, st.bcs, scale=0.0)
+        fem_petsc.set_bc(self._b, bcs, scale=0.0)
         return self._b
 
     def _norm2(self) -> float:

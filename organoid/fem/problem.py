@@ -338,14 +338,7 @@ class PhaseMode(ModeAlignment):
         """A new Vec (psi, v) over the problem's space, 0 on the rows of bcs: the phase
         condition's ell (organoid.numerics.arclength, "Phase condition"); None where psi
         vanishes to round-off."""
-        import dolfinx.fem.petsc as fem_petsc
-        if self._norm2() == 0.0:
-            return None
-        b = fem_petsc.create_vector(self._L)
-        fem_petsc.assemble_vector(b, self._L)
-        b.ghostUpdate(addv=compat.PETSc.InsertMode.ADD, mode=compat.PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(b, bcs, scale=0.0)
-        return b
+        return None if self._norm2() == 0.0 else self._assembled(bcs).copy()
 
 
 # When StateStability solves for eigenpairs (EIGENPAIRS): "needed" at the first state, at
