@@ -281,6 +281,12 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
         return None, "the branch stays stable to its end: nothing to snap from"
     rel = companion(runs, name, "relax")
     rinfo = _json(rel / "run.json")
+    if rinfo and rinfo.get("status") != "completed":
+        # a relaxation that ran out of steps or failed: its last step is no landed state
+        why = f": {rinfo['message']}" if rinfo.get("message") else ""
+        return None, (f"the relaxation at the snap's g did not land ({RUNS_REL}/{rel.name}: "
+                      f"at g = {_float(rinfo.get('g')):.5f}, {rinfo.get('status')} after "
+                      f"{rinfo.get('steps')} steps{why})")
     if rinfo and isinstance(rinfo.get("final"), dict):
         rows = run_rows(rel) if (rel / "observables.csv").exists() \
             else []
@@ -516,12 +522,15 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
         if where is not None:
             out["runs"].append(f"{RUNS_REL}/{where.name}")
+        elif snap is not None and snap["run"] not in out["runs"]:  # a relax run's
+            out["runs"].append(snap["run"])
         loop = (record or {}).get("hysteresis") if snap else None
         out["hysteresis"] = turned_loop(loop, record, run_rows(where) if where else rows) \
             if isinstance(loop, dict) else None
+        landed_none = snap is None and why and why.startswith(("the descent", "the relax"))
         out["hysteresis_reason"] = "" if out["hysteresis"] else (
             "not computed: the descent after the snap did not land on a state to follow "
-            "back in g" if snap is None and why and why.startswith("the descent") else
+            "back in g" if landed_none else
             "not computed: needs the landed state after the snap followed back in g by "
             "arclength (the state after the snap is not computed)" if snap is None else
             "not computed: the descent did not land on a stable state to follow back in g"

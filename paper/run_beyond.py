@@ -403,11 +403,17 @@ def snap_resolution(name: str) -> str:
 
 
 def snap_command(name: str) -> list[str]:
-    """The organoid command line of the snap case `name` (SNAP_CASES)."""
+    """The organoid command line of the snap case `name` (SNAP_CASES); an option of
+    SNAP_EXTRA replaces SNAP_OPTIONS' value of it."""
     if name not in SNAP_CASES:
         raise SystemExit(f"no snap case named {name!r} (one of {', '.join(SNAP_CASES)})")
+    extra = SNAP_EXTRA.get(name, [])
+    options = list(SNAP_OPTIONS)
+    for opt in extra:
+        if opt.startswith("--"):
+            options = without_option(options, opt)
     return ["postbuckle", *SNAP_CASES[name], "--resolution", snap_resolution(name),
-            *SNAP_OPTIONS, *SNAP_EXTRA.get(name, ()), "--out", str(OUT / name)]
+            *options, *extra, "--out", str(OUT / name)]
 
 
 # The landed state of a snap case carried onto another refinement (postbuckle
@@ -464,10 +470,13 @@ MPI_RANKS.update({samples_name(n): r for n, r in list(MPI_RANKS.items())
 
 
 def without_option(cmd: list[str], option: str) -> list[str]:
-    """cmd without `option` and its one value (cmd itself if it has none)."""
+    """cmd without `option` and its one value (cmd itself if it has none, or `option`
+    is a flag: followed by another option or nothing)."""
     if option not in cmd:
         return cmd
     k = cmd.index(option)
+    if k + 1 == len(cmd) or cmd[k + 1].startswith("--"):
+        return cmd
     return cmd[:k] + cmd[k + 2:]
 
 
@@ -487,6 +496,38 @@ def landing_command(name: str) -> list[str]:
 def run_snap(name: str) -> int:
     from organoid.cli import main as organoid
     return organoid(snap_command(name))
+
+
+# The state after the snap (organoid relax) at grid points where the snap case is beyond
+# these machines: at alpha_R = 0.95, alpha_gamma >= 1 only the default mesh resolves the
+# critical mode (m 51 to 54; the coarse one's lies 8 % below Stroh's), and the descent from
+# the radial state crosses states unstable in some 60 directions, each change of their count
+# an eigen-solve of both sectors; following the landed state in g as well, on 140k dofs
+# (280k on the full disk), would take many hours on 2 cores.  The relaxation starts where
+# the snap case's descent would: the radial state at g_snap (SnapOptions.g_snap of the
+# switch case's critical point, written out to 10 digits), pushed along its lowest
+# eigenvector; it gives the landed state without its hysteresis loop.  The barrier is on
+# 4 points of every quadratic edge (SAMPLED_SNAPS).
+RELAX_CASES = {"relax_aR0.95_ag1_default": (["--alpha-R", "0.95", "--alpha-gamma", "1"],
+                                            "2.5138618228"),
+               "relax_aR0.95_ag1.5_default": (["--alpha-R", "0.95", "--alpha-gamma", "1.5"],
+                                              "2.5142966764")}
+RELAX_OPTIONS = ["--switch", "--contact", "ipc", "--contact-samples", str(ANSWER_SAMPLES),
+                 "--xdmf-every", "-1", "--no-progress", "--overwrite"]
+
+
+def relax_command(name: str) -> list[str]:
+    """The organoid command line of the relax case `name` (RELAX_CASES)."""
+    if name not in RELAX_CASES:
+        raise SystemExit(f"no relax case named {name!r} (one of {', '.join(RELAX_CASES)})")
+    params, g = RELAX_CASES[name]
+    return ["relax", *params, "--resolution", snap_resolution(name), "--g", g,
+            *RELAX_OPTIONS, "--out", str(OUT / name)]
+
+
+def run_relax(name: str) -> int:
+    from organoid.cli import main as organoid
+    return organoid(relax_command(name))
 
 
 # The distinct states at one g (organoid distinct, by deflation) near the branches of a snap
@@ -554,6 +595,8 @@ def main(argv=None) -> int:
                     help="only add the finished runs on disk to the summary (no computing)")
     ap.add_argument("--snap", metavar="NAME",
                     help="run this after-snap case (SNAP_CASES) into its directory")
+    ap.add_argument("--relax", metavar="NAME",
+                    help="run this relaxation at the snap's g (RELAX_CASES) into its directory")
     ap.add_argument("--distinct", metavar="NAME",
                     help="run this distinct-states case (DISTINCT_CASES) into its directory")
     ap.add_argument("--landing", metavar="NAME",
@@ -575,6 +618,8 @@ def main(argv=None) -> int:
     summary_path = HERE / "figures" / "beyond_summary.csv"
     if args.snap:
         return run_snap(args.snap)
+    if args.relax:
+        return run_relax(args.relax)
     if args.distinct:
         return run_distinct(args.distinct)
     if args.landing:

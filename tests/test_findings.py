@@ -412,6 +412,51 @@ def test_the_snap_runs_are_the_listed_commands():
             assert not landing.exists(), name
 
 
+def test_every_case_command_passes_each_option_once():
+    """A case's own value of a common option replaces it (argparse would keep the last)."""
+    rb = F.run_beyond
+    cmds = [*map(rb.snap_command, rb.SNAP_CASES), *map(rb.landing_command, rb.LANDING_CASES),
+            *map(rb.relax_command, rb.RELAX_CASES)]
+    for cmd in cmds:
+        options = [c for c in cmd if c.startswith("--")]
+        assert len(options) == len(set(options)), cmd
+    assert rb.without_option(["--a", "--b", "1"], "--a") == ["--a", "--b", "1"]
+    assert rb.without_option(["--a", "-1", "--b"], "--a") == ["--b"]
+
+
+def test_the_relax_runs_are_the_listed_commands():
+    """Every committed relax_ run is a case of run_beyond.RELAX_CASES, made by its command:
+    at the g of its switch case's snap (SnapOptions.g_snap of the case's FE critical point
+    g_c, to the 10 digits the case writes), from the radial state, with the barrier on the
+    quadratic edges' samples; it landed, and the answer reads its case's state after the
+    snap from it."""
+    from organoid.drivers.snap import SnapOptions
+    rb = F.run_beyond
+    beyond = FIG / "beyond"
+    on_disk = {d.name for d in beyond.iterdir() if d.name.startswith("relax_")}
+    assert on_disk == set(rb.RELAX_CASES)
+    cases = {c["case"]: c for c in COMMITTED["cases"]}
+    for name in rb.RELAX_CASES:
+        cmd = rb.relax_command(name)
+        info = json.loads((beyond / name / "run.json").read_text())
+        assert info["command"] == "relax" and info["status"] == "completed"
+        assert info["final"]["stable"] and info["final"]["negative_directions"] == 0
+        assert info["g"] == float(cmd[cmd.index("--g") + 1])
+        assert info["start"]["type"] == "switch" and "--switch" in cmd
+        assert info["mesh"]["resolution"] == rb.snap_resolution(name)
+        assert info["contact"] == "ipc"
+        assert info["contact_barrier"]["samples"] == int(
+            cmd[cmd.index("--contact-samples") + 1])
+        case = "switch_" + name.split("_", 1)[1]
+        switch = json.loads((beyond / case / "run.json").read_text())
+        assert switch["params"] == {k: info["params"][k] for k in switch["params"]}
+        g_snap = SnapOptions().g_snap(cases[case]["g_c"])
+        assert info["g"] == pytest.approx(g_snap, abs=1e-9)
+        snap = cases[case]["after_snap"]
+        assert snap["run"] == f"{F.RUNS_REL}/{name}" and snap["stable"]
+        assert snap["run"] in cases[case]["runs"]
+
+
 def test_the_landing_runs_are_the_listed_commands():
     """Every committed landing_ run is a case of run_beyond.LANDING_CASES, made by its
     command; its level 0 is its snap case again, and lands where that run landed."""
@@ -1194,7 +1239,7 @@ def test_the_committed_glance_rows_are_the_cases_findings():
         assert (r["sulci"], r["delta_r"], r["run"]) == (a["sulci"], a["delta_r"], a["run"])
         assert r["contact"] == (a["contact_pairs"] > 0)
         assert r["thinner_at_sulci"] == (a["thickness_furrow"] < a["thickness_ridge"])
-        if c["hysteresis"].get("g_down") is not None:
+        if (c["hysteresis"] or {}).get("g_down") is not None:  # None: a relax run's
             assert r["width"] == c["hysteresis"]["width"]
         if r["refined"]:
             s = studies[r["refined"]["study"]]
