@@ -13,7 +13,9 @@ schematic, not the computed boundary), filled with the colour of the cortical th
 ratio sulcus/gyrus, outlined in red when the free boundary is in self-contact, and the
 numbers under it; the last of them, where the case has a landing study (REFINED_STUDY),
 delta_r of the same state on the study's finest level (`refined_of`).  A case without one shows why
-(findings.json's after_snap_reason, or the status of its run).
+(findings.json's after_snap_reason, or the status of its run); where the coarse mesh does
+not resolve the critical mode, its grey cell holds the default mesh's landed state, the
+glyph outlined dashed (`other_landed`).
 
 `table(data)` is the data behind the figure (also morphology_map.csv), `markdown(data)` the
 docs block `morphology_map` (paper/update_readme.py writes it into docs/results/answer.md);
@@ -115,6 +117,20 @@ def _other_mesh(data: dict, c: dict) -> str:
                                  "missing") else "; " + SHORT[st].replace("\n", " "))
             out.append(f"{o['mesh']}: {o['status_text']}{tail}")
     return "; ".join(out)
+
+
+def other_landed(data: dict, c: dict) -> dict | None:
+    """Where the coarse mesh does not resolve the critical mode: the landed state of the
+    finer-mesh case at the same point (its after_snap and its mesh), which the map draws in
+    the coarse case's cell; None elsewhere, or where that case has no landed state."""
+    if c["status"] != "mesh_unresolved":
+        return None
+    for o in data["cases"]:
+        if o["mesh"] != "coarse" and o["material"] == c["material"] \
+                and o["alpha_R"] == c["alpha_R"] and o["alpha_gamma"] == c["alpha_gamma"] \
+                and o.get("preset") == c.get("preset") and state_of(o)[0] == "landed":
+            return {**o["after_snap"], "mesh": o["mesh"]}
+    return None
 
 
 def thickness_ratio(furrow, ridge):
@@ -306,10 +322,23 @@ def figure(data: dict, out: Path = FIG, stem: str = STEM):
     from matplotlib.patches import Polygon, Rectangle
 
     rows = table(data)
+    by = {c["case"]: c for c in data["cases"]}
+    # the finer mesh's landed state in the cells the coarse mesh leaves without a finding,
+    # as the row of a landed cell
+    other = {}
+    for r in rows:
+        a = other_landed(data, by[r["case"]])
+        if a is not None:
+            other[r["case"]] = {
+                "mesh": a["mesh"], "m_dominant": a["m_dominant"], "sulci": a["sulci"],
+                "delta_r": a["delta_r"], "contact_pairs": a.get("contact_pairs"),
+                "domain": a.get("domain"), "refined_levels": None,
+                "thickness_ratio": thickness_ratio(a.get("thickness_furrow"),
+                                                   a.get("thickness_ridge"))}
     cols = sorted({(r["alpha_gamma"], r["preset"]) for r in rows})
     aRs = sorted({r["alpha_R"] for r in rows})
-    ratios = [r["thickness_ratio"] for r in rows
-              if r["state"] == "landed" and r["thickness_ratio"] is not None]
+    ratios = [r["thickness_ratio"] for r in [*rows, *other.values()]
+              if (r.get("state", "landed") == "landed") and r["thickness_ratio"] is not None]
     lo = min(ratios + [0.8])
     hi = max(ratios + [1.2])
     span = max(1.0 - lo, hi - 1.0)
@@ -317,23 +346,30 @@ def figure(data: dict, out: Path = FIG, stem: str = STEM):
     cmap = plt.get_cmap("PuOr_r")
     fig, ax = plt.subplots(figsize=(1.45 * len(cols) + 3.2, 1.45 * len(aRs) + 1.6))
     marker = {k: mk for k, _, mk in STATES}
+    used = set()
     for r in rows:
         x = cols.index((r["alpha_gamma"], r["preset"])) * CELL_W
         y = aRs.index(r["alpha_R"]) * CELL_H
         landed = r["state"] == "landed"
+        finer = other.get(r["case"])
         ax.add_patch(Rectangle((x - 0.48, y - 0.48), 0.96, 0.96, fc="white" if landed
                                else "0.93", ec="0.5", lw=0.6, zorder=1))
-        if landed:
-            gx, gy = _glyph(int(r["sulci"] or 0), int(r["m_dominant"]), float(r["delta_r"]))
-            touch = (r["contact_pairs"] or 0) > 0
-            fc = cmap(norm(r["thickness_ratio"])) if r["thickness_ratio"] is not None \
+        if landed or finer:
+            g = r if landed else finer
+            gx, gy = _glyph(int(g["sulci"] or 0), int(g["m_dominant"]), float(g["delta_r"]))
+            touch = (g["contact_pairs"] or 0) > 0
+            fc = cmap(norm(g["thickness_ratio"])) if g["thickness_ratio"] is not None \
                 else "0.8"
             ax.add_patch(Polygon(list(zip(x + gx, y + 0.21 + gy)), closed=True, fc=fc,
                                  ec=CONTACT_EDGE if touch else "k", lw=2.0 if touch else 0.7,
-                                 zorder=3))
-            ax.text(x, y - 0.05, _cell_text(r), ha="center", va="top", fontsize=6.3,
-                    linespacing=1.15, zorder=4)
+                                 ls="-" if landed else "--", zorder=3))
+            text = _cell_text(g) if landed else f"{g['mesh']} mesh:\n" + _cell_text(g)
+            ax.text(x, y - 0.05 if landed else y - 0.02, text, ha="center", va="top",
+                    fontsize=6.3, linespacing=1.15, zorder=4)
+            if not landed:
+                used.add("finer")
         else:
+            used.add(r["state"])
             ax.plot(x, y + 0.17, marker[r["state"]], color="0.3", mfc="none", ms=11,
                     mew=1.3, zorder=3)
             label = SHORT[r["state"]]
@@ -359,21 +395,24 @@ def figure(data: dict, out: Path = FIG, stem: str = STEM):
     ax.set_xlabel(r"$\alpha_\gamma$ (columns in increasing order; presets at their own "
                   r"$\alpha_\gamma$, $\alpha_R = 0.9$)", fontsize=8.5)
     ax.set_ylabel(r"$\alpha_R$", fontsize=9)
-    ax.set_title("The state after the snap (coarse mesh, IPC self-contact): shape, cortex "
-                 "and contact; refined ×k: its Δr with the whole cortex refined k times",
-                 fontsize=9.5)
+    ax.set_title("The state after the snap (coarse mesh; dashed: default mesh; IPC "
+                 "self-contact): shape, cortex and contact; refined ×k: its Δr with the "
+                 "whole cortex refined k times", fontsize=9.5)
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=ax, fraction=0.035, pad=0.02)
     cb.set_label("cortical thickness at the sulci / at the gyri\n(< 1: thinner at the "
                  "sulci, as in the organoids)", fontsize=7.5)
     cb.ax.tick_params(labelsize=7)
-    used = {r["state"] for r in rows}
     handles = [Line2D([], [], ls="", marker=(5, 1, 0), ms=11, mfc="0.85", mec="k", mew=0.7,
                       label="glyph (schematic): one furrow of depth Δr per sulcus, filled by t_s/t_g"),
                Line2D([], [], ls="", marker=(5, 1, 0), ms=11, mfc="0.85", mec=CONTACT_EDGE,
                       mew=2.0, label="red outline: in self-contact (IPC barrier pairs)")]
     handles += [Line2D([], [], ls="", marker=mk, ms=8, color="0.3", mfc="none", label=lab)
                 for k, lab, mk in STATES if mk is not None and k in used]
+    if "finer" in used:
+        handles.append(Line2D([], [], ls="--", lw=0.9, color="k", label=(
+            "dashed, grey cell: the default mesh's landed state, where the coarse mesh "
+            "does not resolve the critical mode")))
     fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=7.3, frameon=False,
                bbox_to_anchor=(0.5, 0.0))
     fig.tight_layout(rect=(0, 0.05 + 0.035 * math.ceil(len(handles) / 2), 1, 1))

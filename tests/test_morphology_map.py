@@ -113,6 +113,29 @@ def test_the_figure_is_drawn_without_overlapping_labels(tmp_path):
     # one label per case: the landed states' numbers, the others' reasons
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert len(texts) == len(M.table(DATA))
+    # a cell the coarse mesh leaves without a finding carries the finer mesh's landed state
+    by = _cases()
+    finer = [M.other_landed(DATA, by[r["case"]]) for r in M.table(DATA)]
+    for a in filter(None, finer):
+        assert any(t.startswith(f"{a['mesh']} mesh:\nm = {a['m_dominant']}, {a['sulci']} "
+                                f"sulci\nΔr = {a['delta_r']:.3f}") for t in texts), a
+
+
+def test_the_finer_mesh_fills_only_the_cells_it_resolves():
+    by = _cases()
+    for r in M.table(DATA):
+        c = by[r["case"]]
+        a = M.other_landed(DATA, c)
+        if c["status"] != "mesh_unresolved":
+            assert a is None
+            continue
+        finer = c.get("answered_by") or {}
+        o = by.get(finer.get("case"))
+        if a is None:
+            assert o is None or not (o["after_snap"] or {}).get("stable")
+        else:
+            assert o is not None and a["mesh"] == o["mesh"] == finer["mesh"] != "coarse"
+            assert a["delta_r"] == o["after_snap"]["delta_r"] and a["stable"]
 
 
 def test_the_overlap_check_sees_overlapping_labels():
