@@ -292,11 +292,13 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
             else []
         last = rows[-1] if rows else {}
         return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"),
-                "domain": run_domain(rinfo),
+                "domain": run_domain(rinfo), "samples": barrier_samples(rinfo),
                 "g": _float((rinfo.get("params") or {}).get("g", rinfo.get("g"))),
+                "start": (rinfo.get("start") or {}).get("type"),
                 **rinfo["final"],
                 "stability": row_stability(last, run_domain(rinfo)) if last
-                else "unknown", "row": len(rows) - 1 if rows else None}, None
+                else "unknown", "row": len(rows) - 1 if rows else None,
+                "source": "run.json final"}, None
     return None, ("no relax run for this case (organoid relax, or postbuckle --after-snap): "
                   "the state after the snap is not computed")
 
@@ -1001,6 +1003,15 @@ def samples_where(a: dict) -> str:
     """Where the landed state's barrier is not on the node polyline, on what it is."""
     k = a.get("samples", 2)
     return "" if k == 2 else f", the contact barrier on {k} points of every quadratic edge"
+
+
+def relaxed_where(a: dict) -> str:
+    """Where the landed state is an organoid relax run's, from what it relaxed."""
+    if a.get("source") != "run.json final":
+        return ""
+    start = "the radial state pushed along its lowest eigenvector" \
+        if a.get("start") == "switch" else "a state of an earlier run"
+    return f", organoid relax at g = {_n(a.get('g'), 5)} from {start}"
 
 
 def _nums(xs, fmt, sep=", ") -> str:
@@ -2244,7 +2255,7 @@ def answer_markdown(data: dict) -> str:
                      f"the mean radius; wavenumber m = {a.get('m_dominant')}){touch}{cortex} "
                      f"({a.get('run')}"
                      + (", on the full disk" if a.get("domain") == "disk" else "")
-                     + samples_where(a) + ")." + slide_text(a.get("move")))
+                     + samples_where(a) + relaxed_where(a) + ")." + slide_text(a.get("move")))
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
     for r in reasons:
