@@ -136,10 +136,12 @@ def test_the_committed_runs_use_the_node_polyline():
         if barrier:
             seen[p.parent.name] = barrier.get("samples", 2)
     assert seen and rb.SNAP_SAMPLES
-    # the SNAP_SAMPLES cases and the landing cases that refine them
+    # the SNAP_SAMPLES cases, the landing cases that refine them, and the relaxations
+    assert "RELAX_CASES" in text
     sampled = {**{n: rb.snap_command for n in rb.SNAP_SAMPLES},
                **{n: rb.landing_command for n, (snap, _) in rb.LANDING_CASES.items()
-                  if snap in rb.SNAP_SAMPLES}}
+                  if snap in rb.SNAP_SAMPLES},
+               **{n: rb.relax_command for n in rb.RELAX_CASES}}
     for name, k in seen.items():
         if name in sampled:
             cmd = sampled[name](name)
