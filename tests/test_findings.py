@@ -412,6 +412,35 @@ def test_the_snap_runs_are_the_listed_commands():
             assert not landing.exists(), name
 
 
+def test_a_relaxation_that_did_not_land_is_no_landed_state(tmp_path):
+    """A relax_ run next to a case gives its state after the snap only once it completed: a
+    run that ran out of steps says so, with no landed state (a toy run directory)."""
+    rel = tmp_path / "relax_aR0.95_ag1_default"
+    rel.mkdir()
+    final = {"stable": False, "negative_directions": 3, "delta_r": 0.01, "energy": 1.0,
+             "sulci": 4, "m_dominant": 4, "contact_pairs": 0}
+    info = {"command": "relax", "g": 2.5, "status": "max_steps", "steps": 301,
+            "message": "no stable state after 300 descent steps", "final": final,
+            "start": {"type": "switch"}, "contact_barrier": {"samples": 4}}
+    (rel / "run.json").write_text(json.dumps(info))
+    cols = "g,stable,negative_directions,negative_directions_antisymmetric"
+    (rel / "observables.csv").write_text(f"{cols}\n2.5,0,3,1\n")
+    snap, why = F._after_snap(None, None, tmp_path / "switch_aR0.95_ag1_default", tmp_path,
+                              "switch_aR0.95_ag1_default")
+    assert snap is None
+    assert why.startswith("the relaxation at the snap's g did not land")
+    assert "max_steps after 301 steps: no stable state after 300 descent steps" in why
+    # completed and stable in both sectors: the landed state, read from its run
+    final.update(stable=True, negative_directions=0)
+    (rel / "run.json").write_text(json.dumps({**info, "status": "completed", "final": final}))
+    (rel / "observables.csv").write_text(f"{cols}\n2.5,1,0,0\n")
+    snap, why = F._after_snap(None, None, tmp_path / "switch_aR0.95_ag1_default", tmp_path,
+                              "switch_aR0.95_ag1_default")
+    assert why is None and snap["stability"] == "stable" and snap["samples"] == 4
+    assert snap["run"] == f"{F.RUNS_REL}/{rel.name}" and snap["g"] == 2.5
+    assert "organoid relax at g = 2.50000 from the radial state" in F.relaxed_where(snap)
+
+
 def test_every_case_command_passes_each_option_once():
     """A case's own value of a common option replaces it (argparse would keep the last)."""
     rb = F.run_beyond
