@@ -102,20 +102,26 @@ def state_of(c: dict) -> tuple[str, str]:
     return "run_failed", reason  # running, no states: no finding either
 
 
+def _finer_cases(data: dict, c: dict) -> list[dict]:
+    """The cases on a mesh other than the coarse one at the coarse case c's point (same
+    material, preset, alpha_R and alpha_gamma)."""
+    return [o for o in data["cases"]
+            if o["mesh"] != "coarse" and o["material"] == c["material"]
+            and o["alpha_R"] == c["alpha_R"] and o["alpha_gamma"] == c["alpha_gamma"]
+            and o.get("preset") == c.get("preset")]
+
+
 def _other_mesh(data: dict, c: dict) -> str:
     """What the default-mesh case at the same point has ('' if none)."""
     out = []
-    for o in data["cases"]:
-        if o["mesh"] != "coarse" and o["material"] == c["material"] \
-                and o["alpha_R"] == c["alpha_R"] and o["alpha_gamma"] == c["alpha_gamma"] \
-                and o.get("preset") == c.get("preset"):
-            st, _ = state_of(o)
-            a = o.get("after_snap") or {}
-            tail = (f"; landed: m = {a.get('m_dominant')}, {a.get('sulci')} sulci, delta_r "
-                    f"{a['delta_r']:.4f}" if st == "landed" else
-                    "" if st in ("half_disk_only", "run_failed", "unstable_at_start",
-                                 "missing") else "; " + SHORT[st].replace("\n", " "))
-            out.append(f"{o['mesh']}: {o['status_text']}{tail}")
+    for o in _finer_cases(data, c):
+        st, _ = state_of(o)
+        a = o.get("after_snap") or {}
+        tail = (f"; landed: m = {a.get('m_dominant')}, {a.get('sulci')} sulci, delta_r "
+                f"{a['delta_r']:.4f}" if st == "landed" else
+                "" if st in ("half_disk_only", "run_failed", "unstable_at_start",
+                             "missing") else "; " + SHORT[st].replace("\n", " "))
+        out.append(f"{o['mesh']}: {o['status_text']}{tail}")
     return "; ".join(out)
 
 
@@ -125,10 +131,8 @@ def other_landed(data: dict, c: dict) -> dict | None:
     the coarse case's cell; None elsewhere, or where that case has no landed state."""
     if c["status"] != "mesh_unresolved":
         return None
-    for o in data["cases"]:
-        if o["mesh"] != "coarse" and o["material"] == c["material"] \
-                and o["alpha_R"] == c["alpha_R"] and o["alpha_gamma"] == c["alpha_gamma"] \
-                and o.get("preset") == c.get("preset") and state_of(o)[0] == "landed":
+    for o in _finer_cases(data, c):
+        if state_of(o)[0] == "landed":
             return {**o["after_snap"], "mesh": o["mesh"]}
     return None
 
@@ -337,8 +341,9 @@ def figure(data: dict, out: Path = FIG, stem: str = STEM):
                                                    a.get("thickness_ridge"))}
     cols = sorted({(r["alpha_gamma"], r["preset"]) for r in rows})
     aRs = sorted({r["alpha_R"] for r in rows})
-    ratios = [r["thickness_ratio"] for r in [*rows, *other.values()]
-              if (r.get("state", "landed") == "landed") and r["thickness_ratio"] is not None]
+    ratios = [r["thickness_ratio"] for r in rows if r["state"] == "landed"]
+    ratios = [v for v in ratios + [o["thickness_ratio"] for o in other.values()]
+              if v is not None]
     lo = min(ratios + [0.8])
     hi = max(ratios + [1.2])
     span = max(1.0 - lo, hi - 1.0)
