@@ -295,6 +295,9 @@ SNAP_CASES = {"snap_aR0.9_ag0_coarse": ["--alpha-R", "0.9", "--alpha-gamma", "0"
               # the grid points whose critical mode only the default mesh resolves
               "snap_aR0.9_ag1.5_default": ["--alpha-R", "0.9", "--alpha-gamma", "1.5"],
               "snap_aR0.8_ag1.5_default": ["--alpha-R", "0.8", "--alpha-gamma", "1.5"],
+              # SNAP_SAMPLED_ONLY
+              "snap_aR0.95_ag1_default": ["--alpha-R", "0.95", "--alpha-gamma", "1"],
+              "snap_aR0.95_ag1.5_default": ["--alpha-R", "0.95", "--alpha-gamma", "1.5"],
               # SNAP_REFINED
               "snap_aR0.8_ag0_cortex1_coarse": ["--alpha-R", "0.8", "--alpha-gamma", "0"],
               # SNAP_KAPPA
@@ -381,6 +384,16 @@ for _base in SAMPLED_SNAPS:
     SNAP_CASES[samples_name(_base)] = SNAP_CASES[_base]
     SNAP_EXTRA[samples_name(_base)] = [*SNAP_EXTRA.get(_base, ()), "--contact-samples",
                                        str(ANSWER_SAMPLES)]
+
+
+# Snap cases with the barrier on 4 points of every quadratic edge and no node-polyline
+# partner: the grid points at alpha_R = 0.95, alpha_gamma >= 1, where only the default mesh
+# resolves the critical mode (m 51 to 54) and one snap case is hours on 2 cores; their
+# relaxation at the same g_snap (RELAX_CASES) is the check that the descent lands on the
+# same state
+SNAP_SAMPLED_ONLY = ("snap_aR0.95_ag1_default", "snap_aR0.95_ag1.5_default")
+for _name in SNAP_SAMPLED_ONLY:
+    SNAP_EXTRA[_name] = [*SNAP_EXTRA.get(_name, ()), "--contact-samples", str(ANSWER_SAMPLES)]
 
 
 def answer_snap(name: str) -> str:
