@@ -303,6 +303,59 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
                   "the state after the snap is not computed")
 
 
+# A relaxation (organoid relax) at the snap's g lands on the state the snap case's descent
+# landed on when the energies agree to this fraction of it and delta_r to this, with the
+# same sulci and wavenumber: the same descent from the same start, by another command
+RELAX_SAME_ENERGY, RELAX_SAME_DELTA_R = 1e-8, 1e-6
+
+
+def relax_check(snap: dict | None, runs: Path, name: str) -> dict | None:
+    """The relax run next to the case (relax_<case without its start kind>) set against the
+    landed state of its snap case: its g, start, final state and whether it is the same
+    state (RELAX_SAME_ENERGY, RELAX_SAME_DELTA_R); None where the landed state is the relax
+    run's own or there is none to compare."""
+    if snap is None or snap.get("source") == "run.json final":
+        return None
+    rel = companion(runs, name, "relax")
+    rinfo = _json(rel / "run.json")
+    if not rinfo or not isinstance(rinfo.get("final"), dict):
+        return None
+    f = rinfo["final"]
+    g = _float(rinfo.get("g"))
+    e, e0 = _float(f.get("energy")), _float(snap.get("energy"))
+    dr, dr0 = _float(f.get("delta_r")), _float(snap.get("delta_r"))
+    de = None if None in (e, e0) else abs(e - e0) / abs(e0)
+    ddr = None if None in (dr, dr0) else abs(dr - dr0)
+    same_g = g is not None and snap.get("g") is not None and abs(g - snap["g"]) <= 1e-9
+    same = (rinfo.get("status") == "completed" and same_g and de is not None
+            and de <= RELAX_SAME_ENERGY and ddr <= RELAX_SAME_DELTA_R
+            and f.get("sulci") == snap.get("sulci")
+            and f.get("m_dominant") == snap.get("m_dominant"))
+    return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"), "g": g,
+            "same_g": same_g, "start": (rinfo.get("start") or {}).get("type"),
+            "steps": rinfo.get("steps"), "samples": barrier_samples(rinfo),
+            **{k: f.get(k) for k in ("stable", "energy", "delta_r", "sulci", "m_dominant")},
+            "energy_difference": de, "delta_r_difference": ddr, "same_state": same,
+            "source": "run.json final"}
+
+
+def relax_check_text(check: dict | None) -> str:
+    """The sentence on a relaxation at the snap's g set against the snap's landed state."""
+    if not check:
+        return ""
+    at = "at the same g" if check["same_g"] else f"at g = {_n(check.get('g'), 5)}"
+    head = (f" organoid relax {at} from the same start ({check['run']}, {check['steps']} "
+            f"steps, {check['status']})")
+    de, ddr = check.get("energy_difference"), check.get("delta_r_difference")
+    nums = (f"energy {_n(check.get('energy'), 6)}, relative difference "
+            f"{'-' if de is None else format(de, '.1e')}; delta_r differs by "
+            f"{'-' if ddr is None else format(ddr, '.1e')}")
+    if check["same_state"]:
+        return f"{head} lands on the same state ({nums})."
+    return (f"{head} lands elsewhere: {check.get('sulci')} sulci, m = "
+            f"{check.get('m_dominant')} ({nums}).")
+
+
 # A descent that lowers the energy by less than this fraction, keeps delta_r to
 # SLIDE_DELTA_R and its wavenumber, and moves the pattern around the circle by at most a
 # cell has found the pattern rotated on the mesh, not another state: the continuum's energy
@@ -522,6 +575,10 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
             out["stable_ranges"] = ranges(out["stable_segments"])
         snap, why = _after_snap(record, where, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
+        check = relax_check(snap, runs, name)
+        if check is not None:
+            snap["relax_check"] = check
+            out["runs"].append(check["run"])
         if where is not None:
             out["runs"].append(f"{RUNS_REL}/{where.name}")
         elif snap is not None and snap["run"] not in out["runs"]:  # a relax run's
@@ -2255,7 +2312,8 @@ def answer_markdown(data: dict) -> str:
                      f"the mean radius; wavenumber m = {a.get('m_dominant')}){touch}{cortex} "
                      f"({a.get('run')}"
                      + (", on the full disk" if a.get("domain") == "disk" else "")
-                     + samples_where(a) + relaxed_where(a) + ")." + slide_text(a.get("move")))
+                     + samples_where(a) + relaxed_where(a) + ")." + slide_text(a.get("move"))
+                     + relax_check_text(a.get("relax_check")))
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
     for r in reasons:

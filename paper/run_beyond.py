@@ -388,12 +388,15 @@ for _base in SAMPLED_SNAPS:
 
 # Snap cases with the barrier on 4 points of every quadratic edge and no node-polyline
 # partner: the grid points at alpha_R = 0.95, alpha_gamma >= 1, where only the default mesh
-# resolves the critical mode (m 51 to 54) and one snap case is hours on 2 cores; their
-# relaxation at the same g_snap (RELAX_CASES) is the check that the descent lands on the
-# same state
+# resolves the critical mode (m 51 to 54).  Their onset is subcritical, so that the snap
+# starts from the critical radial state whatever the primary branch does past it: that
+# branch ends by the fold return of their switch cases (BEYOND), not after an hour of
+# states unstable in some 70 directions.  Their relaxation at the same g_snap
+# (RELAX_CASES) is the check that the descent lands on the same state.
 SNAP_SAMPLED_ONLY = ("snap_aR0.95_ag1_default", "snap_aR0.95_ag1.5_default")
 for _name in SNAP_SAMPLED_ONLY:
-    SNAP_EXTRA[_name] = [*SNAP_EXTRA.get(_name, ()), "--contact-samples", str(ANSWER_SAMPLES)]
+    SNAP_EXTRA[_name] = [*SNAP_EXTRA.get(_name, ()), "--fold-return", "0.003",
+                         "--contact-samples", str(ANSWER_SAMPLES)]
 
 
 def answer_snap(name: str) -> str:

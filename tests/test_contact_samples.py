@@ -119,9 +119,10 @@ def test_samples_are_validated():
 
 def test_the_committed_runs_use_the_node_polyline():
     """docs/theory/contact.md says the committed runs' barrier is on the node polyline but
-    for paper/run_beyond.py's SNAP_SAMPLES cases and their landing cases: every run.json
-    with an IPC barrier records no other `samples`, and those cases their own (the
-    --contact-samples of their command)."""
+    for paper/run_beyond.py's SNAP_SAMPLES cases and their landing cases, the
+    SNAP_SAMPLED_ONLY snaps and the RELAX_CASES relaxations: every run.json with an IPC
+    barrier records no other `samples`, and those cases their own (the --contact-samples of
+    their command)."""
     import json
     import pathlib
     import sys
@@ -136,9 +137,10 @@ def test_the_committed_runs_use_the_node_polyline():
         if barrier:
             seen[p.parent.name] = barrier.get("samples", 2)
     assert seen and rb.SNAP_SAMPLES
-    # the SNAP_SAMPLES cases, the landing cases that refine them, and the relaxations
-    assert "RELAX_CASES" in text
-    sampled = {**{n: rb.snap_command for n in rb.SNAP_SAMPLES},
+    # the SNAP_SAMPLES cases, the landing cases that refine them, the snaps sampled only,
+    # and the relaxations
+    assert "RELAX_CASES" in text and "SNAP_SAMPLED_ONLY" in text
+    sampled = {**{n: rb.snap_command for n in (*rb.SNAP_SAMPLES, *rb.SNAP_SAMPLED_ONLY)},
                **{n: rb.landing_command for n, (snap, _) in rb.LANDING_CASES.items()
                   if snap in rb.SNAP_SAMPLES},
                **{n: rb.relax_command for n in rb.RELAX_CASES}}

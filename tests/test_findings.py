@@ -482,8 +482,47 @@ def test_the_relax_runs_are_the_listed_commands():
         g_snap = SnapOptions().g_snap(cases[case]["g_c"])
         assert info["g"] == pytest.approx(g_snap, abs=1e-9)
         snap = cases[case]["after_snap"]
-        assert snap["run"] == f"{F.RUNS_REL}/{name}" and snap["stable"]
-        assert snap["run"] in cases[case]["runs"]
+        if (beyond / ("snap_" + name.split("_", 1)[1]) / "run.json").exists():
+            # the snap case's descent gives the landed state; the relaxation is its check
+            check = snap["relax_check"]
+            assert check["run"] == f"{F.RUNS_REL}/{name}" and check["same_g"]
+            assert check["run"] in cases[case]["runs"]
+            page = (ROOT / "docs" / "results" / "answer.md").read_text()
+            assert F.relax_check_text(check) in page
+        else:
+            assert snap["run"] == f"{F.RUNS_REL}/{name}" and snap["stable"]
+            assert snap["run"] in cases[case]["runs"]
+
+
+def test_a_relaxation_next_to_a_snap_is_its_check(tmp_path):
+    """Where a case has both a snap case and a relax run at its g_snap, the landed state is
+    the snap's and the relax run says whether it lands on the same state (a toy run
+    directory): the same energy and delta_r to RELAX_SAME_*, the same sulci and m."""
+    rel = tmp_path / "relax_aR0.95_ag1_default"
+    rel.mkdir()
+    final = {"stable": True, "negative_directions": 0, "delta_r": 0.04, "energy": 5.4,
+             "sulci": 14, "m_dominant": 8, "contact_pairs": 0}
+    info = {"command": "relax", "g": 2.5, "status": "completed", "steps": 166,
+            "final": final, "start": {"type": "switch"}, "contact_barrier": {"samples": 4}}
+    (rel / "run.json").write_text(json.dumps(info))
+    landed = {**final, "g": 2.5, "source": "run.json after_snap"}
+    check = F.relax_check(landed, tmp_path, "switch_aR0.95_ag1_default")
+    assert check["same_state"] and check["same_g"] and check["energy_difference"] == 0
+    assert "lands on the same state" in F.relax_check_text(check)
+    # another state: a relative energy change above the tolerance
+    (rel / "run.json").write_text(json.dumps(
+        {**info, "final": {**final, "energy": 5.4 * (1 + 10 * F.RELAX_SAME_ENERGY)}}))
+    check = F.relax_check(landed, tmp_path, "switch_aR0.95_ag1_default")
+    assert not check["same_state"] and "lands elsewhere" in F.relax_check_text(check)
+    # at another g: not the same, and said so
+    (rel / "run.json").write_text(json.dumps({**info, "g": 2.6}))
+    check = F.relax_check(landed, tmp_path, "switch_aR0.95_ag1_default")
+    assert not check["same_g"] and not check["same_state"]
+    assert "at g = 2.60000" in F.relax_check_text(check)
+    # the landed state is the relax run's own, or there is none: nothing to check
+    assert F.relax_check({**landed, "source": "run.json final"}, tmp_path,
+                         "switch_aR0.95_ag1_default") is None
+    assert F.relax_check(None, tmp_path, "switch_aR0.95_ag1_default") is None
 
 
 def test_the_landing_runs_are_the_listed_commands():
