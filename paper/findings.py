@@ -1505,6 +1505,8 @@ def in_short(rows: list[dict]) -> dict:
     return {
         "onset": onset,
         "landed": len(landed), "slides": names(r for r in landed if r["slide"]),
+        "turns": names(r for r in landed if r["loop"] == "turns"),
+        "radial": names(r for r in landed if r["loop"] == "radial"),
         "contact": names(touch), "contact_alpha_gamma": sorted({r["alpha_gamma"] for r in touch}),
         "free_alpha_gamma": sorted({r["alpha_gamma"] for r in free}),
         "all_stable": all(r["stable"] for r in landed),
@@ -2791,8 +2793,10 @@ def short_text(q: dict) -> list[str]:
             + ("every" if lo["subcritical_wider"] else "the") + " supercritical one ("
             + f"{min(lo['supercritical']):.5f} to {max(lo['supercritical']):.5f}; coarse)"
             + _finest_loops(lo["finest"]) + "."
-            + (f"  At {_list(q['slides'])} the landed branch followed down turns back along "
-               "the rotation before its loop ends: no width there." if q["slides"] else ""))
+            + (f"  At {_list(q['turns'])} the landed branch followed down turns back along "
+               "the rotation before its loop ends: no width there." if q["turns"] else "")
+            + (f"  At {_list(q['radial'])} it goes back to the radial state stable: no loop."
+               if q["radial"] else ""))
     p = q["presets"]
     if p:
         wt, li = p["wild_type"], p["lis1"]

@@ -1289,6 +1289,23 @@ def test_the_short_answer_says_what_its_rows_show():
     assert "(a pattern of mixed wavenumbers): (0.9, 1) coarse (8 sulci, m = 5)" in text
 
 
+def test_the_short_answer_names_each_loop_by_how_it_ends():
+    """A landed branch followed down that slides the pattern in its snap but goes back to
+    the radial state is said to have no loop, not to turn along the rotation; one that
+    turns along the rotation is said to turn (rows with a known answer)."""
+    sup = [_glance_row(0.9, 0, "supercritical", width=0.03),
+           _glance_row(0.9, 1, "subcritical", width=0.08)]
+    radial = {**_glance_row(0.8, 0, "supercritical", slide=True), "loop": "radial",
+              "width": 0.0}
+    text = "\n".join(F.short_text(F.in_short([*sup, radial])))
+    assert "At (0.8, 0) coarse it goes back to the radial state stable: no loop." in text
+    assert "turns back along the rotation" not in text
+    turned = {**radial, "loop": "turns", "width": 0.001}
+    text = "\n".join(F.short_text(F.in_short([*sup, turned])))
+    assert "At (0.8, 0) coarse the landed branch followed down turns back along" in text
+    assert "no loop." not in text
+
+
 def test_the_committed_glance_rows_are_the_cases_findings():
     """Every neo-Hookean case with a full-disk finding has one row, and each cell is the
     case's own finding or its whole-cortex study's (answer_barrier's), read back here."""
