@@ -2795,7 +2795,8 @@ def short_text(q: dict) -> list[str]:
             + _finest_loops(lo["finest"]) + "."
             + (f"  At {_list(q['turns'])} the landed branch followed down turns back along "
                "the rotation before its loop ends: no width there." if q["turns"] else "")
-            + (f"  At {_list(q['radial'])} the landed branch followed down goes back to the radial state stable: no loop."
+            + (f"  At {_list(q['radial'])} the landed branch followed down goes back to "
+               "the radial state stable: no loop."
                if q["radial"] else ""))
     p = q["presets"]
     if p:

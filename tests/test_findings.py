@@ -1298,7 +1298,8 @@ def test_the_short_answer_names_each_loop_by_how_it_ends():
     radial = {**_glance_row(0.8, 0, "supercritical", slide=True), "loop": "radial",
               "width": 0.0}
     text = "\n".join(F.short_text(F.in_short([*sup, radial])))
-    assert "At (0.8, 0) coarse the landed branch followed down goes back to the radial state stable: no loop." in text
+    assert ("At (0.8, 0) coarse the landed branch followed down goes back to the radial "
+            "state stable: no loop.") in text
     assert "turns back along the rotation" not in text
     turned = {**radial, "loop": "turns", "width": 0.001}
     text = "\n".join(F.short_text(F.in_short([*sup, turned])))
