@@ -573,6 +573,9 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
                 srows, run_domain(_json(where / "run.json") or {})) if sg["branch"] in LANDED]
             out["stable_segments"] = out["stable_segments"] + landed
             out["stable_ranges"] = ranges(out["stable_segments"])
+            if out["g_c"] is not None:  # the landed branches' states below g_c too
+                out["below_g_c"] = below_g_c(out["stable_segments"], out["wrinkle"],
+                                             out["g_c"])
         snap, why = _after_snap(record, where, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
         check = relax_check(snap, runs, name)
@@ -606,7 +609,8 @@ def below_g_c(segs, wrinkle_: dict, g_c: float) -> list[dict]:
     states below g_c, where the radial state is stable too: two stable states at the same
     g.  Each: {branch, rows, g: [lo, min(hi, g_c)]}."""
     own = wrinkle_.get("segment") if wrinkle_ else None
-    return [{"branch": s["branch"], "rows": s["rows"], "g": [s["g"][0], min(s["g"][1], g_c)]}
+    return [{"branch": s["branch"], "rows": s["rows"], "g": [s["g"][0], min(s["g"][1], g_c)],
+             **({"run": s["run"]} if s.get("run") else {})}
             for s in segs if s is not own and s["g"][0] < g_c]
 
 
@@ -703,6 +707,12 @@ LANDED_KEYS = ("stable", "negative_directions", "delta_r", "energy", "sulci", "m
                "contact_pairs", "min_distance", "thickness_ridge", "thickness_furrow")
 
 
+def loop_top(h: dict) -> float:
+    """The upper end of a hysteresis loop: where the organoid snapped (g_loss), or the
+    g_snap the descent ran at in a record without it."""
+    return h["g_loss"] if h.get("g_loss") is not None else h["g_up"]
+
+
 def turned_loop(loop: dict, after_snap: dict, rows: list[dict]) -> dict:
     """The loop `loop` of a landed state whose branch followed down ends at a fold past
     which its rows (LANDED_DOWN of `rows`) retrace the states before it
@@ -725,8 +735,8 @@ def turned_loop(loop: dict, after_snap: dict, rows: list[dict]) -> dict:
     turn = min(info, key=lambda i: info[i]["g"])
     if not retraces(info, turn + 1):
         return loop
-    return {**loop, "g_down": None, "width": None, "g_stable_to": end["g"],
-            "g_unstable_at": None, "g_turn": end["g"]}
+    return {**loop, "g_down": None, "width": None, "overlap": None,
+            "g_stable_to": end["g"], "g_unstable_at": None, "g_turn": end["g"]}
 
 
 def landing_convergence(runs: Path) -> list[dict]:
@@ -763,6 +773,7 @@ def landing_convergence(runs: Path) -> list[dict]:
                            **{k: landed.get(k) for k in LANDED_KEYS},
                            **_landed_ends(a),
                            "g_down": loop.get("g_down"), "width": loop.get("width"),
+                           "g_loss": loop.get("g_loss"), "overlap": loop.get("overlap"),
                            "g_stable_to": loop.get("g_stable_to"),
                            "g_unstable_at": loop.get("g_unstable_at"),
                            "g_radial": loop.get("g_radial"),
@@ -1285,6 +1296,12 @@ def monotone(xs: list[float]) -> str:
         return "increasing"
     if all(v < 0 for v in d):
         return "decreasing"
+    if all(v == 0 for v in d):
+        return "constant"
+    if all(v >= 0 for v in d):
+        return "non-decreasing (equal values in a row)"
+    if all(v <= 0 for v in d):
+        return "non-increasing (equal values in a row)"
     return "not monotone"
 
 
@@ -1397,14 +1414,17 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
     refinement of the whole cortex moves the landed state."""
     rows = []
     cortex = answer_studies(studies, "cortex")
+    furrows = answer_studies(studies, "furrows")
     for c in cases:
         if c["status"] != OK or c["material"] != "neo-hookean":
             continue
         a, h, ext = c.get("after_snap") or {}, c.get("hysteresis") or {}, _extent(c)
         s = _cortex_study(cortex, c) if a else None
+        fs = _cortex_study(furrows, c) if a else None
         widths = None if s is None else level_widths(s)
         tr, tf = a.get("thickness_ridge"), a.get("thickness_furrow")
-        loop = ("width" if h.get("g_down") is not None else
+        loop = ("width" if h.get("width") is not None else
+                "above" if h.get("overlap") is False else
                 "turns" if h.get("g_turn") is not None else
                 "radial" if h.get("g_radial") is not None else None) if h else None
         rows.append({
@@ -1420,8 +1440,9 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
             "thickness_ridge": tr, "thickness_furrow": tf,
             "thinner_at_sulci": None if tr is None or tf is None else tf < tr,
             "loop": loop, "width": h.get("width") if loop == "width" else
-            (h["g_up"] - h["g_turn"]) if loop == "turns" else 0.0 if loop == "radial"
-            else None,
+            (loop_top(h) - h["g_turn"]) if loop == "turns" else
+            0.0 if loop in ("radial", "above") else None,
+            "furrow_sulci": None if fs is None else [v["sulci"] for v in fs["levels"]],
             "refined": None if s is None else {
                 "study": s["case"], "levels": len(s["levels"]),
                 "landed_levels": sum(v["status"] == "landed" for v in s["levels"]),
@@ -1445,6 +1466,12 @@ def _coarse_first(rows: list[dict]) -> list[dict]:
     for r in sorted(rows, key=lambda r: r["mesh"] != "coarse"):
         out.setdefault((r["alpha_R"], r["alpha_gamma"]), r)
     return sorted(out.values(), key=lambda r: r["alpha_gamma"])
+
+
+# the loops whose width is known: a width, or none (0: back to the radial state, or lost
+# above the snap's g); a path turned along the rotation gives a bound only
+LOOP_KNOWN = ("width", "radial", "above")
+LOOP_MESHES = "the coarse mesh, the default where the coarse one does not resolve the critical mode"
 
 
 def in_short(rows: list[dict]) -> dict:
@@ -1488,9 +1515,10 @@ def in_short(rows: list[dict]) -> dict:
                            "contact": [r["contact"] for r in both],
                            "refined_sulci": [(r["refined"] or {}).get("sulci")
                                              for r in both],
+                           "furrow_sulci": [r.get("furrow_sulci") for r in both],
                            "same": len({r["sulci"] for r in both}) == 1})
-    loops = {t: [r for r in landed if r["onset"] == t and r["loop"] == "width"
-                 and r["mesh"] == "coarse"] for t in ("supercritical", "subcritical")}
+    loops = {t: [r for r in _coarse_first(landed) if r["onset"] == t
+                 and r["loop"] in LOOP_KNOWN] for t in ("supercritical", "subcritical")}
     sup, sub = ([r["width"] for r in loops[t]] for t in ("supercritical", "subcritical"))
 
     def finest(r):  # the loop width on the finest level of the row's refinement study
@@ -1507,15 +1535,19 @@ def in_short(rows: list[dict]) -> dict:
         "landed": len(landed), "slides": names(r for r in landed if r["slide"]),
         "turns": names(r for r in landed if r["loop"] == "turns"),
         "radial": names(r for r in landed if r["loop"] == "radial"),
+        "above": names(r for r in landed if r["loop"] == "above"),
         "contact": names(touch), "contact_alpha_gamma": sorted({r["alpha_gamma"] for r in touch}),
         "free_alpha_gamma": sorted({r["alpha_gamma"] for r in free}),
         "all_stable": all(r["stable"] for r in landed),
         "zero_tension_free": names(r for r in free if r["alpha_gamma"] == 0),
         "stable_range": [{"alpha_R": o["alpha_R"], "trend": monotone(
             [r["stable_range_rel"] for r in _coarse_first(
-                [r for r in grid if r["alpha_R"] == o["alpha_R"] and r["mesh"] == "coarse"])])}
+                [r for r in grid if r["alpha_R"] == o["alpha_R"] and r["mesh"] == "coarse"])]),
+            # where the range ends at a slide of the pattern along the mesh: a lower bound
+            "lower_bounds": [r["alpha_gamma"] for r in grid if r["alpha_R"] == o["alpha_R"]
+                             and r["mesh"] == "coarse" and r["slide"]]}
             for o in onset],
-        "widest": max(((r["stable_range_rel"], label(r)) for r in rows
+        "widest": max(((r["stable_range_rel"], label(r), r["slide"]) for r in rows
                        if r["stable_range_rel"] is not None), default=None),
         "thinner": names(thin), "thinner_is_contact": names(thin) == names(touch),
         "fewer_sulci": sulci_against_m(lambda n, m: n < m),
@@ -2219,7 +2251,8 @@ def case_sentence(c: dict) -> str:
         low = min(c["below_g_c"], key=lambda b: b["g"][0])
         txt += (f"; stable buckled states below g_c, where the radial state is stable too, on "
                 f"{len(c['below_g_c'])} segment(s), down to g = {low['g'][0]:.5f} (branch "
-                f"{low['branch']}, rows {low['rows'][0]}-{low['rows'][1]})")
+                f"{low['branch']}, rows {low['rows'][0]}-{low['rows'][1]}"
+                + (f" of {low['run']}" if low.get("run") else "") + ")")
     if c.get("eigen_check_failures"):
         n = c["eigen_check_failures"]
         txt += (f"; {n} state{'' if n == 1 else 's'} with eigen_check 0 (the negative "
@@ -2324,18 +2357,23 @@ def answer_markdown(data: dict) -> str:
     for c in data["cases"]:
         h = c.get("hysteresis")
         if h:
-            if h.get("g_down") is not None:
-                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+            if h.get("width") is not None:
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(loop_top(h))}; the "
                          f"landed state, followed down in g, loses stability at g = "
                          f"{_n(h['g_down'])}: a hysteresis loop of width {_n(h['width'])} "
-                         "in g.")
+                         "in g (both states stable in between).")
+            elif h.get("overlap") is False:
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(loop_top(h))}; the "
+                         f"landed state, followed down in g, loses stability at g = "
+                         f"{_n(h['g_down'])}, above that: the two are never stable at the "
+                         "same g, no hysteresis loop.")
             elif h.get("g_turn") is not None:
                 L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
                          "landed state, followed down in g, stays stable to g = "
                          f"{_n(h['g_turn'])}, where the full disk's path turns back along "
                          "the pattern's rotation (its states past it retrace those before "
                          "it): no end of the loop there, which is at least "
-                         f"{_n(h['g_up'] - h['g_turn'])} wide in g.")
+                         f"{_n(loop_top(h) - h['g_turn'])} wide in g.")
             elif h.get("g_unstable_at") is not None:
                 L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
                          "landed state, followed down in g, is stable to g = "
@@ -2347,7 +2385,7 @@ def answer_markdown(data: dict) -> str:
                          "landed state, followed down in g, stays stable to g = "
                          f"{_n(h['g_stable_to'])}, where that run ended "
                          f"({h.get('down_status')}): the loop is at least "
-                         f"{_n(h['g_up'] - h['g_stable_to'])} wide in g.")
+                         f"{_n(loop_top(h) - h['g_stable_to'])} wide in g.")
             elif h.get("g_radial") is not None:
                 L.append(f"* {_where(c)}: the landed state at g = {_n(h.get('g_up'))}, "
                          "followed down in g, stays stable back to the radial state at g = "
@@ -2359,13 +2397,13 @@ def answer_markdown(data: dict) -> str:
         L.append(f"* Hysteresis: {r}.")
     if data.get("phase_hold"):
         L.append(f"* {phase_hold_text(data['phase_hold'])}")
-    loops = sorted((c["alpha_R"], c["alpha_gamma"], c["hysteresis"]["width"]) for c in data["cases"]
-                   if c.get("hysteresis") and c["hysteresis"].get("width") is not None
-                   and c["material"] == "neo-hookean" and c["mesh"] == "coarse")
+    loops = sorted((r["alpha_R"], r["alpha_gamma"], r["width"])
+                   for r in _coarse_first([r for r in data["glance"]["rows"] if r["landed"]])
+                   if r["loop"] in LOOP_KNOWN)
     for aR in sorted({a for a, _, _ in loops}):
         row = [(ag, w) for a, ag, w in loops if a == aR]
         L.append(f"* Width of the hysteresis loop against alpha_gamma at alpha_R = {aR:g} "
-                 "(coarse, the presets included): "
+                 f"({LOOP_MESHES}, the presets included; 0: no loop): "
                  + ", ".join(f"{ag:.4g}: {_n(w)}" for ag, w in row)
                  + f": {monotone([w for _, w in row])}.")
     L += ["", "## Self-contact along the branch (IPC barrier)", ""]
@@ -2564,8 +2602,9 @@ def resolved(values: list, fraction: float) -> bool | None:
 
 def level_widths(c: dict) -> list:
     """The loop width of every level of a study (0 where its landed branch goes back to the
-    radial state: no loop)."""
-    return [0.0 if v.get("g_radial") is not None else v["width"] for v in c["levels"]]
+    radial state or loses its stability above the snap's g: no loop)."""
+    return [0.0 if v.get("g_radial") is not None or v.get("overlap") is False else v["width"]
+            for v in c["levels"]]
 
 
 def resolved_sentence(studies: list[dict], table: str = "on the answer page") -> str:
@@ -2701,6 +2740,19 @@ def _list(xs) -> str:
     return xs[0] if len(xs) == 1 else ", ".join(xs[:-1]) + " and " + xs[-1] if xs else "none"
 
 
+def _furrow_sulci_text(m: dict) -> str:
+    """The end of the sentence on a point whose coarse and default meshes land on different
+    numbers of sulci: what their refinements around the furrows do to that number."""
+    furrow = [x for x in m.get("furrow_sulci") or [] if x]
+    if any(len(set(x)) > 1 for x in furrow):
+        return (", but not when refined around its furrows ("
+                + " and ".join(", ".join(map(str, x)) for x in furrow)
+                + "): the number of sulci the snap reaches there is not resolved by the "
+                  "meshes computed.")
+    return (": which folded state the snap reaches there depends on the mesh it is computed "
+            "on, not only on its resolution.")
+
+
 def short_text(q: dict) -> list[str]:
     """The short answer, one bullet per question of the issue, every number and every
     verdict from in_short (the glance rows)."""
@@ -2723,10 +2775,15 @@ def short_text(q: dict) -> list[str]:
           "critical mode).")
     w = q["widest"]
     L.append(
-        "**The smooth wrinkle** is stable on the full disk at most "
-        + ("-" if w is None else f"{_pct(w[0])} past g_c ({w[1]})")
+        "**The smooth wrinkle** of the neo-Hookean cases is stable on the full disk "
+        + ("at most -" if w is None else f"at most {_pct(w[0])} past g_c ({w[1]})"
+           if not w[2] else f"furthest past g_c at {w[1]}: {_pct(w[0])}, where a slide of "
+           "the pattern along the mesh ends it (a lower bound)")
         + ", and not at all past a subcritical onset; its stable range against alpha_gamma "
-        + "; ".join(f"at alpha_R {t['alpha_R']:g}: {t['trend']}" for t in q["stable_range"])
+        + "; ".join(f"at alpha_R {t['alpha_R']:g}: {t['trend']}"
+                    + (" (lower bounds at alpha_gamma "
+                       + ", ".join(f"{ag:g}" for ag in t["lower_bounds"]) + ")"
+                       if t["lower_bounds"] else "") for t in q["stable_range"])
         + " (coarse)."
         + (f"  At {_list(q['slides'])} the range ends where the pattern slides along the "
            "mesh (the snap there only rotates it): the continuum's range is longer."
@@ -2779,8 +2836,7 @@ def short_text(q: dict) -> list[str]:
                    f"{', '.join(map(str, m['refined_sulci'][1]))})"
                    if all(len(set(x)) == 1 for x in m["refined_sulci"]) else
                    ", changed by refinement")
-                + ": which folded state the snap reaches there depends on the mesh it is "
-                  "computed on, not only on its resolution."
+                + _furrow_sulci_text(m)
                 for m in q["meshes"] if not m["same"]))
     lo = q["loops"]
     if lo["supercritical"] and lo["subcritical"]:
@@ -2790,14 +2846,19 @@ def short_text(q: dict) -> list[str]:
                                   "have wider loops")
             + f" ({min(lo['subcritical']):.5f} to {max(lo['subcritical']):.5f} in g: "
             + _list(lo["cases"]["subcritical"]) + ") than "
-            + ("every" if lo["subcritical_wider"] else "the") + " supercritical one ("
-            + f"{min(lo['supercritical']):.5f} to {max(lo['supercritical']):.5f}; coarse)"
+            + ("every supercritical one (" if lo["subcritical_wider"] else
+               "the supercritical ones (")
+            + f"{min(lo['supercritical']):.5f} to {max(lo['supercritical']):.5f}; "
+            + LOOP_MESHES + "; 0: no loop)"
             + _finest_loops(lo["finest"]) + "."
             + (f"  At {_list(q['turns'])} the landed branch followed down turns back along "
                "the rotation before its loop ends: no width there." if q["turns"] else "")
             + (f"  At {_list(q['radial'])} the landed branch followed down goes back to "
                "the radial state stable: no loop."
-               if q["radial"] else ""))
+               if q["radial"] else "")
+            + (f"  At {_list(q['above'])} it loses its stability above the g the organoid "
+               "snapped at: the two states are never stable at the same g, no loop."
+               if q["above"] else ""))
     p = q["presets"]
     if p:
         wt, li = p["wild_type"], p["lis1"]
@@ -2851,6 +2912,8 @@ def glance_table(rows: list[dict]) -> list[str]:
             return f"{r['width']:.5f}"
         if r["loop"] == "turns":
             return f">= {r['width']:.5f} (turns along the rotation)"
+        if r["loop"] == "above":
+            return "none (its branch loses stability above the snap's g)"
         return "none (back to the radial state)" if r["loop"] == "radial" else "-"
 
     def refined(r):

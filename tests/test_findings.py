@@ -121,6 +121,9 @@ def test_stable_segments_known_answer():
     # a full-disk domain has no sectors: its stable column is the full disk's
     assert F.stable_segments(half, domain="disk") == segs
     assert F.monotone([1, 2, 3]) == "increasing" and F.monotone([1, 3, 2]) == "not monotone"
+    assert F.monotone([0, 0, 1]).startswith("non-decreasing")
+    assert F.monotone([2, 1, 1]).startswith("non-increasing")
+    assert F.monotone([1, 1, 1]) == "constant"
 
 
 def test_branch_contact_known_answer():
@@ -1325,8 +1328,10 @@ def test_the_committed_glance_rows_are_the_cases_findings():
         assert (r["sulci"], r["delta_r"], r["run"]) == (a["sulci"], a["delta_r"], a["run"])
         assert r["contact"] == (a["contact_pairs"] > 0)
         assert r["thinner_at_sulci"] == (a["thickness_furrow"] < a["thickness_ridge"])
-        if (c["hysteresis"] or {}).get("g_down") is not None:  # None: a relax run's
-            assert r["width"] == c["hysteresis"]["width"]
+        if (c["hysteresis"] or {}).get("width") is not None:  # None: a relax run's
+            assert r["width"] == c["hysteresis"]["width"] and r["loop"] == "width"
+        elif (c["hysteresis"] or {}).get("overlap") is False:
+            assert r["width"] == 0.0 and r["loop"] == "above"
         if r["refined"]:
             s = studies[r["refined"]["study"]]
             assert (s["alpha_R"], s["alpha_gamma"], s["mesh"]) == (
@@ -1380,3 +1385,45 @@ def test_the_landed_state_is_set_against_its_competitors(tmp_path, monkeypatch):
     # the landed state the lowest: said so
     c["landed_above_lowest"] = 0.0
     assert F.competing_text(c).endswith("the landed branch's state is the lowest in energy.")
+
+
+def test_every_committed_loop_is_the_hysteresis_of_its_branch_followed_down():
+    """Every after-snap record committed (run.json, and each level of landing.json) holds
+    the loop organoid.drivers.snap.hysteresis gives from its own branch followed down, its
+    g_snap, landed delta_r, g_c and the loss it snapped from; its width is measured from
+    that loss, never from g_snap."""
+    from organoid.drivers.snap import hysteresis
+    records = []
+    for p in sorted((FIG / "beyond").glob("*/run.json")):
+        a = json.loads(p.read_text()).get("after_snap")
+        if isinstance(a, dict) and a.get("hysteresis"):
+            records.append((p.parent.name, a, a.get("g_c")))
+            landing = p.parent / "landing.json"
+            if landing.exists():
+                for lv in json.loads(landing.read_text())["levels"]:
+                    la = lv.get("after_snap")
+                    if isinstance(la, dict) and la.get("hysteresis"):
+                        records.append((f"{p.parent.name} level {lv['level']}", la, a.get("g_c")))
+                        assert lv["hysteresis"] == la["hysteresis"]
+    assert len(records) > 100
+    for name, a, g_c in records:
+        loop = hysteresis(a["branches"]["down"], a["g_snap"], a["landed"]["delta_r"],
+                          a.get("g_c", g_c), a["g_loss"])
+        assert a["hysteresis"] == loop, name
+        h = a["hysteresis"]
+        assert h["g_loss"] == a["g_loss"] < a["g_snap"] == h["g_up"], name
+        if h["width"] is not None:
+            assert h["width"] == pytest.approx(a["g_loss"] - h["g_down"]) and h["overlap"]
+
+
+def test_a_sulci_count_that_furrow_refinement_changes_is_not_called_resolved():
+    """Where the coarse and the default mesh land on different numbers of sulci, the short
+    answer blames the mesh itself only if refining each around its furrows keeps its count;
+    a refinement that changes it makes the count unresolved."""
+    kept = {"furrow_sulci": [[7, 7], [3, 3]]}
+    assert "depends on the mesh it is computed on" in F._furrow_sulci_text(kept)
+    changed = {"furrow_sulci": [[7, 5, 2], [3, 3, 2]]}
+    text = F._furrow_sulci_text(changed)
+    assert "not when refined around its furrows (7, 5, 2 and 3, 3, 2)" in text
+    assert "not resolved" in text and "depends on the mesh" not in text
+    assert "depends on the mesh" in F._furrow_sulci_text({"furrow_sulci": [None, None]})

@@ -49,6 +49,27 @@ def test_the_hysteresis_loop_of_a_landed_branch_followed_down():
     assert bound["g_unstable_at"] is None
 
 
+def test_the_loop_spans_from_its_lower_end_to_the_loss_it_snapped_from():
+    """With g_loss (where the organoid snapped) the loop is [g_down, g_loss], not measured
+    from the g_snap just past it; a branch followed down that loses its stability at or
+    above g_loss shares no stable g with the state before the snap: no loop."""
+    from organoid.drivers.snap import hysteresis
+
+    def down(g):
+        return {"events": [{"type": "stability_lost", "g": g, "delta_r": 0.2}],
+                "g_range": [g, 1.9], "status": "completed"}
+    loop = hysteresis(down(1.8), 1.9, 0.25, g_loss=1.88)
+    assert loop["g_loss"] == 1.88 and loop["g_up"] == 1.9 and loop["overlap"]
+    assert loop["width"] == pytest.approx(0.08)
+    above = hysteresis(down(1.885), 1.9, 0.25, g_loss=1.88)
+    assert above["g_down"] == 1.885 and above["overlap"] is False
+    assert above["width"] is None
+    at = hysteresis(down(1.88), 1.9, 0.25, g_loss=1.88)
+    assert at["overlap"] is False and at["width"] is None
+    # without the loss the loop is measured from g_snap
+    assert hysteresis(down(1.885), 1.9, 0.25)["width"] == pytest.approx(0.015)
+
+
 def test_a_landed_branch_that_comes_down_to_its_wrinkle_s_onset_has_no_loop():
     """hysteresis with the radial state's critical point g_c: an end of the branch followed
     down at a small amplitude (below ONSET_FRACTION of the landed one) within ONSET_G_TOL

@@ -13,8 +13,9 @@ g (branches.<way>.phase: the largest force that held it).
 
 Returns a dict for run.json: g_snap, the descent (steps, energy drop, status), the landed
 state (stable, negative_directions, delta_r, energy, m_dominant, sulci), the two followed
-branches (status, events, g_range) and the hysteresis loop {g_up: g_snap, g_down: where the
-landed branch loses stability going down (None: not within the run), width, g_stable_to: the
+branches (status, events, g_range) and the hysteresis loop {g_up: g_snap, g_loss, g_down:
+where the landed branch loses stability going down (None: not within the run), overlap
+(g_down below g_loss), width g_loss - g_down where it is (else None), g_stable_to: the
 lowest g the landed branch was followed to without losing stability (when g_down is None),
 g_unstable_at: the first state past it not stable where no event marks the end (else None),
 g_radial: where it passes through the radial state instead (no loop), down_status}.
@@ -181,16 +182,22 @@ def _landed(info, problem, stability, descent, carried, rows, study, recorder, g
         landed.destroy()
         recorder.branch = 0
     info["hysteresis"] = hysteresis(info["branches"]["down"], g_snap, last["delta_r"],
-                                    info.get("g_c"))
+                                    info.get("g_c"), info.get("g_loss"))
     return info
 
 
-def hysteresis(down: dict, g_snap: float, delta_r: float, g_c: float | None = None) -> dict:
+def hysteresis(down: dict, g_snap: float, delta_r: float, g_c: float | None = None,
+               g_loss: float | None = None) -> dict:
     """The loop of a landed state (at g_snap, delta_r) from its branch followed down: g_down
-    where it loses stability or folds (the organoid jumps there), width g_snap - g_down;
-    without either, g_stable_to, the lowest g it was followed to stable (a bound of the
-    loop, not its end; from the branch's leading stable stretch when it records one, so
-    that a branch ending on unstable states no event marks is not read as stable there),
+    where it loses stability or folds (the organoid jumps back there).  The loop spans
+    [g_down, g_loss], where both the state before the snap and the landed one are stable:
+    width g_loss - g_down, with g_loss where the organoid snapped (None: g_snap), not the
+    g_snap just past it that the descent ran at.  A branch followed down that loses its
+    stability at or above g_loss (overlap False: it is stable only where the state before
+    the snap is not) makes no loop (width None).  Without an end, g_stable_to, the lowest g
+    it was followed to stable (a bound of the loop, not its end; from the branch's leading
+    stable stretch when it records one, so that a branch ending on unstable states no
+    event marks is not read as stable there),
     and g_unstable_at, the first state past that stretch not stable (None: the run ended
     stable), between which the unmarked end lies; g_radial where it passes through the
     radial state instead, or ends at the onset g_c of its wrinkle (no loop:
@@ -211,6 +218,8 @@ def hysteresis(down: dict, g_snap: float, delta_r: float, g_c: float | None = No
         or (g_c is not None and abs(end["delta_r"]) < ONSET_FRACTION * abs(delta_r)
             and abs(end["g"] - g_c) <= ONSET_G_TOL * (g_c - 1.0)))
     g_down = None if end is None or radial else end["g"]
+    top = g_snap if g_loss is None else g_loss
+    overlap = None if g_down is None else g_down < top
     stretch = down.get("stable_stretch")
     bound = unstable = None
     if end is None and stretch is not None:
@@ -221,8 +230,8 @@ def hysteresis(down: dict, g_snap: float, delta_r: float, g_c: float | None = No
             bound = min(bound, turn)
     elif end is None and down["g_range"] and "stable_stretch" not in down:
         bound = down["g_range"][0]
-    return {"g_up": g_snap, "g_down": g_down,
-            "width": None if g_down is None else g_snap - g_down,
+    return {"g_up": g_snap, "g_loss": top, "g_down": g_down, "overlap": overlap,
+            "width": top - g_down if overlap else None,
             "g_stable_to": bound, "g_unstable_at": unstable,
             "g_radial": end["g"] if radial else None,
             "g_turn": turn,
