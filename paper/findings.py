@@ -392,6 +392,54 @@ def descent_move(steps: list[dict], info: dict) -> dict | None:
             "slide": bool(slide)}
 
 
+# The landed state is a state of the primary branch when, at g_snap, delta_r and the energy
+# agree with the branch interpolated between its two states around g_snap to these
+# fractions: the descent came back onto the branch it left (stable again past a short
+# unstable stretch), no other state
+PRIMARY_DELTA_R, PRIMARY_ENERGY = 5e-3, 1e-5
+
+
+def on_primary(a: dict, rows: list[dict], domain: str) -> dict | None:
+    """The primary branch's state (rows of branch 0 of the case's run, on `domain`) that
+    the landed state `a` is, interpolated linearly in g at a["g"]: {rows, delta_r, energy}
+    of the nearest such pair within PRIMARY_DELTA_R and PRIMARY_ENERGY, else None.  An
+    energy of the full disk is twice the half disk's."""
+    g, dr, e = _float(a.get("g")), _float(a.get("delta_r")), _float(a.get("energy"))
+    if None in (g, dr, e) or not dr:
+        return None
+    scale = 0.5 if a.get("domain") == "disk" and domain != "disk" else 1.0
+    prim = [(i, r) for i, r in enumerate(rows) if r.get("branch", "0") == "0"]
+    best = None
+    for (i, r0), (j, r1) in zip(prim, prim[1:]):
+        g0, g1 = _float(r0.get("g")), _float(r1.get("g"))
+        if None in (g0, g1) or g0 == g1 or not min(g0, g1) <= g <= max(g0, g1):
+            continue
+        t = (g - g0) / (g1 - g0)
+        vals = []
+        for key in ("delta_r", "energy_num"):
+            v0, v1 = _float(r0.get(key)), _float(r1.get(key))
+            vals.append(None if None in (v0, v1) else v0 + t * (v1 - v0))
+        if None in vals:
+            continue
+        ddr, de = abs(vals[0] - dr) / abs(dr), abs(vals[1] - scale * e) / abs(scale * e)
+        if ddr <= PRIMARY_DELTA_R and de <= PRIMARY_ENERGY and (best is None
+                                                                or ddr < best["delta_r_rel"]):
+            best = {"rows": [i, j], "delta_r": vals[0], "energy": vals[1],
+                    "delta_r_rel": ddr, "energy_rel": de}
+    return best
+
+
+def primary_text(a: dict) -> str:
+    """The sentence on a landed state that is a state of the primary branch (on_primary)."""
+    p = a.get("on_primary")
+    if not p or (a.get("move") or {}).get("slide"):
+        return ""
+    return (f" It is a state of the primary branch (between its rows {p['rows'][0]} and "
+            f"{p['rows'][1]}: delta_r {p['delta_r']:.4f}, differing by "
+            f"{p['delta_r_rel']:.1e} of itself): the descent came back onto the branch it "
+            "left, stable again past its unstable stretch.")
+
+
 def slide_text(move: dict | None) -> str:
     """The sentence on a descent that only slid the pattern (descent_move), else ''."""
     if not move or not move.get("slide"):
@@ -578,6 +626,8 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
                                              out["g_c"])
         snap, why = _after_snap(record, where, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
+        if snap is not None:
+            snap["on_primary"] = on_primary(snap, rows, domain)
         check = relax_check(snap, runs, name)
         if check is not None:
             snap["relax_check"] = check
@@ -1434,6 +1484,7 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
             "stable_range_rel": None if ext is None else ext[0],
             "landed": bool(a), "run": a.get("run"), "g_snap": a.get("g"),
             "slide": bool((a.get("move") or {}).get("slide")),
+            "on_primary": bool(a.get("on_primary")),
             "sulci": a.get("sulci"), "m_landed": a.get("m_dominant"),
             "delta_r": a.get("delta_r"), "stable": a.get("stable"),
             "contact": None if a.get("contact_pairs") is None else a["contact_pairs"] > 0,
@@ -2348,6 +2399,7 @@ def answer_markdown(data: dict) -> str:
                      f"({a.get('run')}"
                      + (", on the full disk" if a.get("domain") == "disk" else "")
                      + samples_where(a) + relaxed_where(a) + ")." + slide_text(a.get("move"))
+                     + primary_text(a)
                      + relax_check_text(a.get("relax_check")))
     reasons = sorted({c["after_snap_reason"] for c in data["cases"]
                       if c["status"] in (OK, HALF) and not c.get("after_snap")})
@@ -2929,7 +2981,8 @@ def glance_table(rows: list[dict]) -> list[str]:
     for r in rows:
         if r["landed"]:
             snap = f"{r['g_snap']:.5f}" + (" (slides the pattern: a mesh effect)"
-                                           if r["slide"] else "")
+                                           if r["slide"] else " (back onto the primary branch)"
+                                           if r.get("on_primary") else "")
             land = f"{r['sulci']} ({r['m_landed']})" + ("" if r["stable"] else ", unstable")
             touch = "yes" if r["contact"] else "no" if r["contact"] is False else "-"
             cortex = (f"{f(r['thickness_ridge'], '.3f')} / {f(r['thickness_furrow'], '.3f')}"

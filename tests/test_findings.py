@@ -1427,3 +1427,23 @@ def test_a_sulci_count_that_furrow_refinement_changes_is_not_called_resolved():
     assert "not when refined around its furrows (7, 5, 2 and 3, 3, 2)" in text
     assert "not resolved" in text and "depends on the mesh" not in text
     assert "depends on the mesh" in F._furrow_sulci_text({"furrow_sulci": [None, None]})
+
+
+def test_a_landed_state_on_the_primary_branch_is_found_there():
+    """on_primary: the landed state matches the primary branch interpolated in g between
+    its two states around g_snap (rows with a known answer); another delta_r, another
+    branch's rows or a g outside the branch give None; a full-disk energy is halved against
+    a half-disk run."""
+    rows = [{"branch": "0", "g": "1.0", "delta_r": "0.10", "energy_num": "2.0"},
+            {"branch": "0", "g": "2.0", "delta_r": "0.20", "energy_num": "4.0"},
+            {"branch": "1", "g": "1.5", "delta_r": "0.5", "energy_num": "3.0"}]
+    a = {"g": 1.5, "delta_r": 0.15, "energy": 3.0}
+    p = F.on_primary(a, rows, "half")
+    assert p["rows"] == [0, 1] and p["delta_r"] == pytest.approx(0.15)
+    assert "a state of the primary branch (between its rows 0 and 1" in F.primary_text(
+        {**a, "on_primary": p})
+    assert F.on_primary({**a, "delta_r": 0.5}, rows, "half") is None
+    assert F.on_primary({**a, "g": 2.5}, rows, "half") is None
+    assert F.on_primary({**a, "energy": 6.0, "domain": "disk"}, rows, "half") is not None
+    assert F.on_primary({**a, "energy": 6.0}, rows, "half") is None
+    assert F.primary_text({**a, "on_primary": None}) == ""
