@@ -60,7 +60,7 @@ SHORT = {"slid": "pattern slid\n(the mesh's)", "not_landed": "descent did\nnot l
 COLUMNS = ["alpha_R", "alpha_gamma", "case", "preset", "mesh", "state", "reason", "domain",
            "g_loss", "g_snap", "m_dominant", "sulci", "delta_r", "thickness_furrow",
            "thickness_ridge", "thickness_ratio", "contact_pairs", "min_distance",
-           "negative_directions", "hysteresis_width", "run", "default_mesh",
+           "negative_directions", "hysteresis_width", "on_primary", "run", "default_mesh",
            "refined_levels", "refined_delta_r", "refined_sulci", "refined_thickness_ratio",
            "refined_contact_pairs", "refined_run"]
 # the landing study a cell's refined line is read from (findings.json landing_convergence):
@@ -191,7 +191,8 @@ def table(data: dict) -> list[dict]:
                        contact_pairs=a.get("contact_pairs"),
                        min_distance=a.get("min_distance"),
                        negative_directions=a.get("negative_directions"),
-                       hysteresis_width=h.get("width"), run=a.get("run"))
+                       hysteresis_width=h.get("width"),
+                       on_primary=bool(a.get("on_primary")), run=a.get("run"))
         fine = refined_of(data, c) if state in ("landed", "slid") else None
         if fine:
             row.update({f"refined_{k}": v for k, v in fine.items()})
@@ -292,6 +293,8 @@ def _cell_text(r: dict) -> str:
              f"t_s/t_g = {_f(r['thickness_ratio'], '.2f')}",
              "contact: " + (f"{r['contact_pairs']:.0f} pairs" if (r["contact_pairs"] or 0) > 0
                             else "none") + (", full disk" if r["domain"] == "disk" else "")]
+    if r.get("on_primary"):  # the descent came back onto the branch it left
+        lines.append("on the primary branch")
     if r["refined_levels"] is not None:
         lines.append(_refined_short(r))
     return "\n".join(lines)

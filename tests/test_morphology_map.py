@@ -45,6 +45,8 @@ def test_the_table_is_findings_json():
             assert r["thickness_ratio"] == pytest.approx(
                 a["thickness_furrow"] / a["thickness_ridge"], rel=1e-15)
             assert r["hysteresis_width"] == (c["hysteresis"] or {}).get("width")
+            assert r["on_primary"] == bool(a.get("on_primary"))
+            assert ("on the primary branch" in M._cell_text(r)) == r["on_primary"]
         else:
             # no landed state: the reason is findings.json's own
             assert not (a or {}).get("stable")
