@@ -1483,6 +1483,7 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
             "onset": (c.get("koiter") or {}).get("type"), "g_c": c["g_c"], "m": c["m"],
             "stable_range_rel": None if ext is None else ext[0],
             "landed": bool(a), "run": a.get("run"), "g_snap": a.get("g"),
+            "g_loss": a.get("g_loss"),
             "slide": bool((a.get("move") or {}).get("slide")),
             "on_primary": bool(a.get("on_primary")),
             "sulci": a.get("sulci"), "m_landed": a.get("m_dominant"),
@@ -2420,20 +2421,20 @@ def answer_markdown(data: dict) -> str:
                          f"{_n(h['g_down'])}, above that: the two are never stable at the "
                          "same g, no hysteresis loop.")
             elif h.get("g_turn") is not None:
-                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(loop_top(h))}; the "
                          "landed state, followed down in g, stays stable to g = "
                          f"{_n(h['g_turn'])}, where the full disk's path turns back along "
                          "the pattern's rotation (its states past it retrace those before "
                          "it): no end of the loop there, which is at least "
                          f"{_n(loop_top(h) - h['g_turn'])} wide in g.")
             elif h.get("g_unstable_at") is not None:
-                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(loop_top(h))}; the "
                          "landed state, followed down in g, is stable to g = "
                          f"{_n(h['g_stable_to'])} and unstable at its next state, g = "
                          f"{_n(h['g_unstable_at'])}, with no event located between: the "
                          "loop's lower end lies in that bracket.")
             elif h.get("g_stable_to") is not None:
-                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(h.get('g_up'))}; the "
+                L.append(f"* {_where(c)}: the organoid snaps at g = {_n(loop_top(h))}; the "
                          "landed state, followed down in g, stays stable to g = "
                          f"{_n(h['g_stable_to'])}, where that run ended "
                          f"({h.get('down_status')}): the loop is at least "
@@ -2980,7 +2981,8 @@ def glance_table(rows: list[dict]) -> list[str]:
          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["landed"]:
-            snap = f"{r['g_snap']:.5f}" + (" (slides the pattern: a mesh effect)"
+            at = r["g_loss"] if r.get("g_loss") is not None else r["g_snap"]
+            snap = f"{at:.5f}" + (" (slides the pattern: a mesh effect)"
                                            if r["slide"] else " (back onto the primary branch)"
                                            if r.get("on_primary") else "")
             land = f"{r['sulci']} ({r['m_landed']})" + ("" if r["stable"] else ", unstable")

@@ -1326,6 +1326,10 @@ def test_the_committed_glance_rows_are_the_cases_findings():
         if not a:
             continue
         assert (r["sulci"], r["delta_r"], r["run"]) == (a["sulci"], a["delta_r"], a["run"])
+        # the table's "snaps at g" is the loss the organoid snapped from, where it has one
+        assert r["g_loss"] == a.get("g_loss") and r["g_snap"] == a["g"]
+        at = a["g_loss"] if a.get("g_loss") is not None else a["g"]
+        assert f"| {at:.5f}" in F.glance_table([r])[2]
         assert r["contact"] == (a["contact_pairs"] > 0)
         assert r["thinner_at_sulci"] == (a["thickness_furrow"] < a["thickness_ridge"])
         if (c["hysteresis"] or {}).get("width") is not None:  # None: a relax run's
