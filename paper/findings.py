@@ -2903,7 +2903,7 @@ def short_text(q: dict) -> list[str]:
                "the supercritical ones (")
             + f"{min(lo['supercritical']):.5f} to {max(lo['supercritical']):.5f}; "
             + LOOP_MESHES + "; 0: no loop)"
-            + _finest_loops(lo["finest"]) + "."
+            + _finest_loops(lo["finest"], lo["subcritical_wider"]) + "."
             + (f"  At {_list(q['turns'])} the landed branch followed down turns back along "
                "the rotation before its loop ends: no width there." if q["turns"] else "")
             + (f"  At {_list(q['radial'])} the landed branch followed down goes back to "
@@ -2941,18 +2941,23 @@ def short_text(q: dict) -> list[str]:
     return L
 
 
-def _finest_loops(f: dict) -> str:
+def _finest_loops(f: dict, coarse_wider: bool = True) -> str:
     """The loop widths on the finest level of each case's whole-cortex refinement, and
-    whether the subcritical ones are still the wider."""
+    whether the subcritical ones are the wider there too (coarse_wider: whether they are on
+    the meshes of the claim before it)."""
     xs = f["supercritical"] + f["subcritical"]
     if not f["supercritical"] or not f["subcritical"] or None in xs:
         return ""
     return (f"; on the finest level of each case's whole-cortex refinement the widths are "
             f"{min(f['subcritical']):.5f} to {max(f['subcritical']):.5f} (subcritical) and "
             f"{min(f['supercritical']):.5f} to {max(f['supercritical']):.5f} "
-            "(supercritical), " + ("so that it holds there too" if f["subcritical_wider"]
-                                   else "so that it does not hold there: the coarse "
-                                   "mesh's loop widths are not resolved"))
+            "(supercritical), " + (
+                ("so that it holds there too" if f["subcritical_wider"] else
+                 "so that it does not hold there: the coarse mesh's loop widths are not "
+                 "resolved") if coarse_wider else
+                ("so that there every subcritical loop is the wider: the coarse mesh's loop "
+                 "widths are not resolved" if f["subcritical_wider"] else
+                 "so that it does not hold there either")))
 
 
 def glance_table(rows: list[dict]) -> list[str]:

@@ -1285,6 +1285,7 @@ def test_the_short_answer_says_what_its_rows_show():
     assert "g_c does not rise with alpha_gamma at every alpha_R" in text
     assert "suppresses" not in text and not q["loops"]["subcritical_wider"]
     assert "Subcritical onsets do not all have wider loops" in text
+    assert "so that it does not hold there either" in text
     # a landed wavenumber other than the onset's, more sulci than it
     rows[2] = _glance_row(0.9, 1, "subcritical", m=22, m_landed=5, sulci=8, width=0.08)
     text = "\n".join(F.short_text(F.in_short(rows)))
