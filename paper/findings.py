@@ -1091,6 +1091,7 @@ def landing_comparison(studies: list[dict]) -> list[dict]:
         n = min(len(v) for v in sulci.values())
         out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh,
                     "cases": {w: c["case"] for w, c in ways.items()}, "sulci": sulci,
+                    "m": {w: [v["m_dominant"] for v in c["levels"]] for w, c in ways.items()},
                     "delta_r": {w: [v["delta_r"] for v in c["levels"]]
                                 for w, c in ways.items()},
                     "sulci_agree": len({tuple(v[:n]) for v in sulci.values()}) == 1})
@@ -2512,10 +2513,11 @@ def answer_markdown(data: dict) -> str:
         L.append(f"* ({m['alpha_R']:g}, {m['alpha_gamma']:g}) {m['mesh']}, the sulci of the "
                  f"landed state level by level, {ways}: "
                  + ("the same on the levels both have." if m["sulci_agree"] else
-                    "not the same: refining only around the furrows changes the landed "
-                    "morphology, refining the whole cortex "
-                    + ("keeps it." if len(set(m["sulci"].get("cortex", [0, 1]))) == 1
-                       else "changes it too.")))
+                    "not the same: refining only around the furrows changes the number of "
+                    "sulci (furrows deeper than the mean radius), refining the whole cortex "
+                    + ("keeps it" if len(set(m["sulci"].get("cortex", [0, 1]))) == 1
+                       else "changes it too")
+                    + _m_kept(m) + "."))
     L += [f"* {barrier_text(m)}" for m in data.get("barrier_comparison", [])]
     corners = corner_sentence([c for c in data.get("landing_convergence", [])
                                if c.get("corners", "raw") == "raw"])
@@ -2674,6 +2676,13 @@ def resolved_sentence(studies: list[dict], table: str = "on the answer page") ->
             + (f" ({', '.join(f'`{n}`' for n in w)})" if w else "") + f"; the table is {table}.")
 
 
+def _m_kept(m: dict) -> str:
+    """Of a landing comparison: whether the dominant wavenumber stays on every level."""
+    ms = {x for w in m.get("m", {}).values() for x in w}
+    return (f"; the dominant wavenumber is m = {ms.pop()} on every level of both"
+            if len(ms) == 1 else "")
+
+
 def landing_table(studies: list[dict]) -> list[str]:
     """The refinement studies of the landed state, one row each (the answer page)."""
     def seq(c, key, fmt):
@@ -2683,7 +2692,11 @@ def landing_table(studies: list[dict]) -> list[str]:
         return {True: "yes", False: "no", None: "-"}[ok]
     L = [f"The last refinement resolves delta_r when it changes it by at most "
          f"{RESOLVED_DELTA_R:.0%}, the loop width by at most {RESOLVED_WIDTH:.0%}; a level "
-         "whose landed branch goes back to the radial state has no loop (0 here).", "",
+         "whose landed branch goes back to the radial state, or loses its stability above "
+         "the loss the organoid snapped from, has no loop (0 here).  The refined levels "
+         "relax the landed state at level 0's g_snap and measure their loop from level 0's "
+         "loss (the branch before the snap is not recomputed on them): their widths test "
+         "the loop's lower end.", "",
          "| case | refined | dofs | sulci | delta_r | resolved | loop width | resolved | "
          "loses stability going up at g |", "|---|---|---|---|---|---|---|---|---|"]
     for c in studies:
