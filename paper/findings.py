@@ -1091,7 +1091,8 @@ def landing_comparison(studies: list[dict]) -> list[dict]:
         n = min(len(v) for v in sulci.values())
         out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh,
                     "cases": {w: c["case"] for w, c in ways.items()}, "sulci": sulci,
-                    "m": {w: [v["m_dominant"] for v in c["levels"]] for w, c in ways.items()},
+                    "m": {w: [v.get("m_dominant") for v in c["levels"]]
+                          for w, c in ways.items()},
                     "delta_r": {w: [v["delta_r"] for v in c["levels"]]
                                 for w, c in ways.items()},
                     "sulci_agree": len({tuple(v[:n]) for v in sulci.values()}) == 1})
@@ -2680,7 +2681,7 @@ def _m_kept(m: dict) -> str:
     """Of a landing comparison: whether the dominant wavenumber stays on every level."""
     ms = {x for w in m.get("m", {}).values() for x in w}
     return (f"; the dominant wavenumber is m = {ms.pop()} on every level of both"
-            if len(ms) == 1 else "")
+            if len(ms) == 1 and None not in ms else "")
 
 
 def landing_table(studies: list[dict]) -> list[str]:
