@@ -394,8 +394,8 @@ def descent_move(steps: list[dict], info: dict) -> dict | None:
 
 # The landed state is a state of the primary branch when, at g_snap, delta_r and the energy
 # agree with the branch interpolated between its two states around g_snap to these
-# fractions: the descent came back onto the branch it left (stable again past a short
-# unstable stretch), no other state
+# fractions: the snap lands on a stable stretch of the branch it left (past a short
+# unstable stretch, or past the fold of a subcritical branch), no other state
 PRIMARY_DELTA_R, PRIMARY_ENERGY = 5e-3, 1e-5
 
 
@@ -434,10 +434,11 @@ def primary_text(a: dict) -> str:
     p = a.get("on_primary")
     if not p or (a.get("move") or {}).get("slide"):
         return ""
+    of = f" of {p['run']}" if p.get("run") else ""
     return (f" It is a state of the primary branch (between its rows {p['rows'][0]} and "
-            f"{p['rows'][1]}: delta_r {p['delta_r']:.4f}, differing by "
-            f"{p['delta_r_rel']:.1e} of itself): the descent came back onto the branch it "
-            "left, stable again past its unstable stretch.")
+            f"{p['rows'][1]}{of}: delta_r {p['delta_r']:.4f}, differing by "
+            f"{p['delta_r_rel']:.1e} of itself): the snap lands on a stable stretch of the "
+            "branch it left, not on another state.")
 
 
 def slide_text(move: dict | None) -> str:
@@ -617,9 +618,18 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
             # the landed state's branches (2 up, 3 down in g) of the snap run are branches
             # of the case too: their stable segments, rows of that run's observables.csv
             srows = run_rows(where)
-            landed = [{**sg, "run": f"{RUNS_REL}/{where.name}"} for sg in stable_segments(
-                srows, run_domain(_json(where / "run.json") or {})) if sg["branch"] in LANDED]
-            out["stable_segments"] = out["stable_segments"] + landed
+            ssegs = [{**sg, "run": f"{RUNS_REL}/{where.name}"} for sg in stable_segments(
+                srows, run_domain(_json(where / "run.json") or {}))]
+            landed = [sg for sg in ssegs if sg["branch"] in LANDED]
+            # the snap run's primary branch goes on past where this run stopped it (no fold
+            # return there): its stable segments beyond this run's largest delta_r
+            reach = max((abs(_float(r.get("delta_r")) or 0.0) for r in rows
+                         if r.get("branch", "0") == "0"), default=0.0)
+            continued = [{**sg, "continued": True} for sg in ssegs if sg["branch"] == 0
+                         and sg["delta_r"][1] > reach * (1 + CONTINUED_MARGIN)]
+            out["primary_continued"] = {"run": f"{RUNS_REL}/{where.name}", "reach": reach,
+                                        "segments": continued}
+            out["stable_segments"] = out["stable_segments"] + landed + continued
             out["stable_ranges"] = ranges(out["stable_segments"])
             if out["g_c"] is not None:  # the landed branches' states below g_c too
                 out["below_g_c"] = below_g_c(out["stable_segments"], out["wrinkle"],
@@ -627,7 +637,16 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         snap, why = _after_snap(record, where, d, runs, name)
         out["after_snap"], out["after_snap_reason"] = snap, why or ""
         if snap is not None:
-            snap["on_primary"] = on_primary(snap, rows, domain)
+            # the primary branch of this run, else its continuation in the snap run
+            prim = on_primary(snap, rows, domain)
+            if prim is not None:
+                prim["run"] = f"{RUNS_REL}/{d.name}"
+            elif where is not None:
+                prim = on_primary(snap, run_rows(where),
+                                  run_domain(_json(where / "run.json") or {}))
+                if prim is not None:
+                    prim["run"] = f"{RUNS_REL}/{where.name}"
+            snap["on_primary"] = prim
         check = relax_check(snap, runs, name)
         if check is not None:
             snap["relax_check"] = check
@@ -652,6 +671,11 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         out["after_snap_reason"] = out["hysteresis_reason"] = (
             f"no finding: {STATUS_TEXT[status]}")
     return out
+
+
+# A stable segment of the snap run's primary branch is one this case's run did not reach
+# when its largest delta_r exceeds the run's by this fraction
+CONTINUED_MARGIN = 1e-6
 
 
 def below_g_c(segs, wrinkle_: dict, g_c: float) -> list[dict]:
@@ -2296,6 +2320,11 @@ def case_sentence(c: dict) -> str:
             txt += f"; {label}: stable at " + "; ".join(_seg_text(s) for s in sec)
         elif c.get("first_row_switched") is not None:
             txt += f"; {label}: no stable state past its start"
+    cont = (c.get("primary_continued") or {}).get("segments")
+    if cont:
+        txt += (f"; the primary branch followed on in the snap run past this run's end (delta_r "
+                f"{c['primary_continued']['reach']:.4f}) is stable again at "
+                + "; ".join(_seg_text(s) for s in cont))
     land = [s for s in segs if s["branch"] in LANDED]
     if land:
         barrier = samples_where(c.get("after_snap") or {})

@@ -72,10 +72,14 @@ def test_every_number_traces_to_its_rows():
             segs = c.get("stable_segments" + key, [])
             assert len(segs) == len(c.get("stable_ranges" + key, []))
             for seg, rng in zip(segs, c.get("stable_ranges" + key, [])):
-                # a segment of the landed state names the snap run its rows are of
+                # a segment of the landed state, or of the primary branch continued in the
+                # snap run past this run's end, names the snap run its rows are of
                 run = seg.get("run", c["runs"][0])
                 assert run in c["runs"]
-                assert "run" not in seg or seg["branch"] in F.LANDED
+                assert "run" not in seg or seg["branch"] in F.LANDED or (
+                    seg["branch"] == 0 and seg.get("continued"))
+                if seg.get("continued"):
+                    assert seg["delta_r"][1] > c["primary_continued"]["reach"]
                 rows = F.run_rows(ROOT / run)
                 domain = F.run_domain(json.loads((ROOT / run / "run.json").read_text()))
                 sel = rows[seg["rows"][0]:seg["rows"][1] + 1]
