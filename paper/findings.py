@@ -171,6 +171,15 @@ def ranges(segments: list[dict]) -> list[list[float]]:
 
 
 # ---- events ---------------------------------------------------------------------------------
+def event_m(e: dict):
+    """The wavenumber of an event's mode: the lowest eigenvector of the sector the event
+    names (where stability is lost), not the lowest of both sectors, which can be the
+    pattern's neutral rotation in the other one."""
+    sector = e.get("sector")
+    own = e.get(f"m_lambda_min_{sector}") if sector else None
+    return own if own not in (None, "") else e.get("m_lambda_min")
+
+
 def events_of(info: dict) -> list[dict]:
     """Every event of run.json (branch 0) and of its switched branch (branch 1), with where it
     is in run.json and whether its crossing was interpolated."""
@@ -187,7 +196,7 @@ def events_of(info: dict) -> list[dict]:
                         "location": e.get("location", "located" if not interpolated
                                           else "interpolated"),
                         "at": e.get("at"), "sector": e.get("sector"),
-                        "m": e.get("m_lambda_min"),
+                        "m": event_m(e),
                         "negative_directions": e.get("negative_directions"),
                         "source": f"run.json {where}[{k}]"})
     return out
@@ -1344,7 +1353,7 @@ def _landed_ends(after_snap: dict) -> dict:
         e = next((e for e in events if e["type"] == "stability_lost"), None)
         out[f"g_{way}_lost"] = None if e is None else e["g"]
         out[f"{way}_lost_at"] = None if e is None else (
-            f"{e.get('at')} ({e['sector']} sector, m = {e.get('m_lambda_min')})"
+            f"{e.get('at')} ({e['sector']} sector, m = {event_m(e)})"
             if e.get("at") == "bifurcation" and e.get("sector") else e.get("at"))
     return out
 
@@ -2235,7 +2244,8 @@ def _event_text(e) -> str:
     at = f" at a {e['at']}" if e.get("at") else ""
     if e.get("sector"):
         at += f" ({e['sector']} sector)"
-    m = f", lowest eigenvector m = {e['m']}" if e.get("m") not in (None, "") else ""
+    m = (f", lowest eigenvector{' of that sector' if e.get('sector') else ''} m = {e['m']}"
+         if e.get("m") not in (None, "") else "")
     return f"g = {e['g']:.5f}{at}{m} ({how}; {e['source']})"
 
 

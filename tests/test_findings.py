@@ -1456,3 +1456,21 @@ def test_a_landed_state_on_the_primary_branch_is_found_there():
     assert F.on_primary({**a, "energy": 6.0, "domain": "disk"}, rows, "half") is not None
     assert F.on_primary({**a, "energy": 6.0}, rows, "half") is None
     assert F.primary_text({**a, "on_primary": None}) == ""
+
+
+def test_an_event_s_wavenumber_is_that_of_its_own_sector():
+    """A loss of stability in the symmetric sector has the wavenumber of that sector's
+    lowest eigenvector, not of the lowest of both (here the antisymmetric rotation)."""
+    e = {"sector": "symmetric", "m_lambda_min": 7, "m_lambda_min_symmetric": 8,
+         "m_lambda_min_antisymmetric": 7}
+    assert F.event_m(e) == 8
+    assert F.event_m({**e, "sector": "antisymmetric"}) == 7
+    assert F.event_m({"m_lambda_min": 5}) == 5 and F.event_m({"sector": "symmetric",
+                                                               "m_lambda_min": 5}) == 5
+    # the committed (0.9, 0) default loss of stability: run.json events[3]
+    by = {c["case"]: c for c in COMMITTED["cases"]}
+    lost = by["switch_aR0.9_ag0_default"]["wrinkle"]["lost"]
+    info = json.loads((FIG / "beyond" / "switch_aR0.9_ag0_default" / "run.json").read_text())
+    k = int(lost["source"].split("[")[1].rstrip("]"))
+    src = info["events"][k]
+    assert lost["m"] == src[f"m_lambda_min_{src['sector']}"]
