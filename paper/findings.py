@@ -891,8 +891,17 @@ def landing_convergence(runs: Path) -> list[dict]:
                     "increments_shrink_delta_r": shrink(inc("delta_r")),
                     "increment_ratio_delta_r": ratio(inc("delta_r")),
                     "extrapolated": {k: richardson([v[k] for v in levels])
+                                     if same_end(levels, k) else None
                                      for k in ("delta_r", "energy", "g_up_lost", "g_down")}})
     return out
+
+
+def same_end(levels: list[dict], key: str) -> bool:
+    """Whether the last three levels' loop ends `key` (g_down, g_up_lost) are the same event
+    (kind, sector, wavenumber): a fit of C h^p only goes through those, a change of mode
+    from level to level being no discretisation error.  Other quantities: always."""
+    at = {"g_down": "down_lost_at", "g_up_lost": "up_lost_at"}.get(key)
+    return at is None or len({v.get(at) for v in levels[-3:]}) == 1
 
 
 def richardson(values: list) -> dict | None:
@@ -1102,8 +1111,9 @@ def lower_end_sentence(ends: dict) -> str | None:
             f"{where(e)}: the last three levels' lower ends fit C h^p with p = "
             f"{x['order']:.2f}, limit g = {x['limit']:.5f}" for e, x in fits) + "."
     else:
-        text += (" No study in contact has three levels whose lower ends move one way by "
-                 "shrinking steps: no order of convergence can be read from them.")
+        text += (" No study in contact has three levels whose lower ends are the same event "
+                 "and move one way by shrinking steps: no order of convergence can be read "
+                 "from them.")
     return text
 
 
