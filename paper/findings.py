@@ -1204,14 +1204,20 @@ def barrier_comparison(studies: list[dict]) -> list[dict]:
             return [v[key] for v in by[way]]
 
         def share(key):
-            """Per refined level k: the mesh's share of the change, the run's barrier kept
-            (from level k - 1, None where that level has none), and the barrier's (the
-            two ways' difference on the same mesh)."""
+            """Per refined level k, the change from level k - 1 with each mesh's own
+            barrier split into the mesh's share (the same change with the run's barrier
+            kept) and the barrier's (how much the two ways' difference grows from level
+            k - 1 to k), so that the two add up to the change; None where a level has
+            none."""
             run, mesh_ = by["run"], by["mesh"]
+
+            def gap(k):
+                return None if None in (run[k][key], mesh_[k][key]) \
+                    else mesh_[k][key] - run[k][key]
             return [{"mesh": None if None in (run[k][key], run[k - 1][key])
                      else run[k][key] - run[k - 1][key],
-                     "barrier": None if None in (run[k][key], mesh_[k][key])
-                     else mesh_[k][key] - run[k][key]} for k in range(1, len(run))]
+                     "barrier": None if None in (gap(k), gap(k - 1)) else gap(k) - gap(k - 1)}
+                    for k in range(1, len(run))]
         out.append({"alpha_R": aR, "alpha_gamma": ag, "mesh": mesh,
                     "cases": {w: c["case"] for w, c in ways.items()},
                     "levels": [v["level"] for v in by["run"]],
@@ -2781,8 +2787,9 @@ def barrier_text(m: dict) -> str:
             f"against {_nums(m['delta_r']['run'], '.4f')}; hysteresis width "
             f"{_nums(m['width']['mesh'], '.4f')} against {_nums(m['width']['run'], '.4f')}. "
             f"The width's change at each level split into the mesh's share (from the level "
-            f"before, the run's barrier kept) and the barrier's (the two ways' difference on "
-            f"that mesh): {shares('width')}.")
+            f"before, the run's barrier kept) and the barrier's (how much the two ways' "
+            f"difference grows from the level before), which add up to it: "
+            f"{shares('width')}.")
 
 
 def landing_short(c: dict) -> str:

@@ -819,8 +819,9 @@ def test_the_landing_table_says_what_the_last_refinement_resolved():
 
 def test_the_two_barriers_of_a_landed_states_refinement_are_compared():
     """barrier_comparison: the cortex studies of one case with each mesh's barrier and with
-    the run's are paired; the width's change from level 0 splits into the mesh's share
-    (run's barrier) and the barrier's (the difference); furrow studies are not paired."""
+    the run's are paired; the width's change from level to level splits into the mesh's
+    share (run's barrier) and the barrier's (how much the two ways' difference grows), which
+    add up to the change; furrow studies are not paired."""
     def study(case, barrier, widths, where="cortex", dhats=None):
         return {"case": case, "alpha_R": 0.9, "alpha_gamma": 0.0, "mesh": "coarse",
                 "refined": where, "barrier": barrier,
@@ -839,13 +840,14 @@ def test_the_two_barriers_of_a_landed_states_refinement_are_compared():
     assert m["sulci_agree"]
     text = F.barrier_text(m)
     assert "level 1: the mesh +0.0050, the barrier +0.0050" in text
-    # level 0 without a loop: the mesh's share of level 1 unknown, the barrier's known
-    [m] = F.barrier_comparison([study("m", "mesh", [None, 0.06, 0.08]),
+    # level 0 without a loop: the shares of level 1 unknown; level 2's add up to its change
+    [m] = F.barrier_comparison([study("m", "mesh", [None, 0.06, 0.09]),
                                 study("r", "run", [None, 0.055, 0.075])])
     first, second = m["share_width"]
-    assert first["mesh"] is None and first["barrier"] == pytest.approx(0.005)
-    assert second["mesh"] == pytest.approx(0.02) and second["barrier"] == pytest.approx(0.005)
-    assert "level 1: the mesh -, the barrier +0.0050" in F.barrier_text(m)
+    assert first["mesh"] is None and first["barrier"] is None
+    assert second["mesh"] == pytest.approx(0.02) and second["barrier"] == pytest.approx(0.01)
+    assert second["mesh"] + second["barrier"] == pytest.approx(0.09 - 0.06)
+    assert "level 1: the mesh -, the barrier -" in F.barrier_text(m)
     assert "dhat 4.00e-03, 4.00e-03)" in text
     assert F.barrier_comparison(studies[:1] + studies[2:]) == []
     # furrow studies never pair with the cortex study of another barrier
