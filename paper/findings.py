@@ -1040,8 +1040,9 @@ def corner_sentence(studies: list[dict]) -> str | None:
             f"{len(levels) - len(none_) - len(all_)}. "
             + ("So the lower end is an instability of the body, not of the discrete "
                "contact's corners." if len(none_) == len(levels) else
-               "Where they make all of them, the lower end is the discrete contact's, not the "
-               "body's (organoid.fem.contact, \"Corners\")."))
+               "Where they make all of them, the lower end may be the discrete contact's "
+               "rather than the body's (organoid.fem.contact, \"Corners\"): the study with "
+               "the corners clamped, where there is one, says whether it moves."))
 
 
 def last_move(e: dict, key: str):
