@@ -1810,19 +1810,27 @@ def _snap_summary(d: Path, info: dict | None = None) -> dict | None:
             **(_landed_ends(a) if ok else {})}
 
 
-def refined_snaps(runs: Path) -> list[dict]:
+def refined_snaps(runs: Path, studies: list[dict] = ()) -> list[dict]:
     """The snaps computed on a refined mesh (run_beyond.SNAP_REFINED) against the snap of
-    the mesh they refine: each one's loss of stability, descent, landed state and loop."""
+    the mesh they refine: each one's loss of stability, descent, landed state and loop; and
+    the level of the coarse landed state carried onto the same mesh by its whole-cortex
+    study (`studies`, landing_convergence, on the node polyline like them), where there is
+    one: the same mesh reached two ways."""
     out = []
     for name, base in run_beyond.SNAP_REFINED.items():
         fine, coarse = _snap_summary(runs / name), _snap_summary(runs / base)
         if fine is None or coarse is None:
             continue
         info = _json(runs / name / "run.json")
-        out.append({"case": name, "base": base, "alpha_R": info["params"]["alpha_R"],
-                    "alpha_gamma": info["params"]["alpha_gamma"],
-                    "mesh": (info.get("mesh") or {}).get("resolution"),
-                    "refined": fine, "coarse": coarse})
+        aR, ag = info["params"]["alpha_R"], info["params"]["alpha_gamma"]
+        mesh = (info.get("mesh") or {}).get("resolution")
+        carried = next(({"study": c["case"], **v} for c in studies
+                        if (c["alpha_R"], c["alpha_gamma"], c["mesh"]) == (aR, ag, mesh)
+                        and c["refined"] == "cortex" and c.get("barrier") != "run"
+                        and c.get("corners", "raw") == "raw" and node_polyline(c)
+                        for v in c["levels"] if v["dofs"] == fine["dofs"]), None)
+        out.append({"case": name, "base": base, "alpha_R": aR, "alpha_gamma": ag,
+                    "mesh": mesh, "refined": fine, "coarse": coarse, "carried": carried})
     return out
 
 
@@ -2091,9 +2099,24 @@ def refined_snap_text(r: dict) -> str:
         return head + (f"; the descent at g = {_n(s['g_snap'])} ({s['descent_steps']} steps) "
                        f"lands on {lv['sulci']:.0f} sulci (m = {lv['m_dominant']:.0f}), "
                        f"delta_r {_n(lv['delta_r'], 4)}, stable, with {loop}{up}.")
+    v = r.get("carried")
+    carried = "" if not v else (
+        f" On the same mesh the coarse landed state carried over (`{v['study']}` level "
+        f"{v['level']}) is "
+        + (f"stable at delta_r {_n(v['delta_r'], 4)}, {v['sulci']} sulci, "
+           + (f"with a loop of width {_n(v['width'])}" if v.get("width") is not None else
+              "with no loop" if v.get("g_radial") is not None or v.get("overlap") is False
+              else "with no loop computed")
+           if v.get("status") == "landed" else f"not landed ({v.get('status')})")
+        + ": " + ("the same state reached two ways."
+                  if v.get("status") == "landed" and (r["refined"].get("landed") or {})
+                  and abs(v["delta_r"] - r["refined"]["landed"]["delta_r"])
+                  <= RESOLVED_DELTA_R * abs(v["delta_r"]) else
+                  "not the state the snap on that mesh reaches, so that on that mesh the "
+                  "state after the snap depends on the path to it."))
     return (f"({r['alpha_R']:g}, {r['alpha_gamma']:g}) {r['mesh']}: "
             + side(r["coarse"], "On its own mesh") + " "
-            + side(r["refined"], "With the whole cortex refined once"))
+            + side(r["refined"], "With the whole cortex refined once") + carried)
 
 
 # ---- how the pattern's rotation is told apart ---------------------------------------------
@@ -2215,7 +2238,7 @@ def compute(runs: Path = FIG / "beyond", adapt_summary: Path = FIG / "adapt_summ
             "samples_comparison": samples_comparison(landings),
             "samples_meshes": samples_meshes(landings),
             "lower_ends": lower_ends(landings),
-            "refined_snaps": refined_snaps(runs),
+            "refined_snaps": refined_snaps(runs, landings),
             "kappa_snaps": kappa_snaps(runs),
             "sampled_snaps": sampled_snaps(runs),
             "rank_comparison": rank_comparison(runs),

@@ -922,6 +922,15 @@ def test_a_snap_on_a_refined_mesh_is_set_against_its_meshs():
                                 "coarse": coarse, "refined": fine})
     assert "slid the pattern" in text and "lands on 3 sulci" in text
     assert "width 0.00110" in text and "g = 1.93543 (fold)" in text
+    # the coarse landed state carried onto the same mesh: another state, or the same
+    carried = {"study": "landing_x", "level": 1, "status": "landed", "delta_r": 0.2464,
+               "sulci": 3, "width": None, "g_radial": 1.8796, "overlap": None}
+    r = {"alpha_R": 0.8, "alpha_gamma": 0.0, "mesh": "coarse", "coarse": coarse,
+         "refined": fine, "carried": carried}
+    assert "not the state the snap on that mesh reaches" in F.refined_snap_text(r)
+    assert "with no loop" in F.refined_snap_text(r)
+    r["carried"] = {**carried, "delta_r": 0.2618}
+    assert "the same state reached two ways" in F.refined_snap_text(r)
     names = {r["case"] for r in COMMITTED["refined_snaps"]}
     on_disk = {n for n in F.run_beyond.SNAP_REFINED
                if (FIG / "beyond" / n / "run.json").exists()}
