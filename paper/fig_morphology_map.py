@@ -293,7 +293,7 @@ def _cell_text(r: dict) -> str:
              f"t_s/t_g = {_f(r['thickness_ratio'], '.2f')}",
              "contact: " + (f"{r['contact_pairs']:.0f} pairs" if (r["contact_pairs"] or 0) > 0
                             else "none") + (", full disk" if r["domain"] == "disk" else "")]
-    if r.get("on_primary"):  # the snap landed on a stable stretch of the branch it left
+    if r.get("on_primary"):  # the snap landed on a stable stretch of the primary branch
         lines.append("on the primary branch")
     if r["refined_levels"] is not None:
         lines.append(_refined_short(r))

@@ -403,7 +403,7 @@ def descent_move(steps: list[dict], info: dict) -> dict | None:
 
 # The landed state is a state of the primary branch when, at g_snap, delta_r and the energy
 # agree with the branch interpolated between its two states around g_snap to these
-# fractions: the snap lands on a stable stretch of the branch it left (past a short
+# fractions: the snap lands on a stable stretch of the primary branch (past a short
 # unstable stretch, or past the fold of a subcritical branch), no other state
 PRIMARY_DELTA_R, PRIMARY_ENERGY = 5e-3, 1e-5
 
@@ -447,7 +447,7 @@ def primary_text(a: dict) -> str:
     return (f" It is a state of the primary branch (between its rows {p['rows'][0]} and "
             f"{p['rows'][1]}{of}: delta_r {p['delta_r']:.4f}, differing by "
             f"{p['delta_r_rel']:.1e} of itself): the snap lands on a stable stretch of the "
-            "branch it left, not on another state.")
+            "primary branch, not on another state.")
 
 
 def slide_text(move: dict | None) -> str:
@@ -3082,7 +3082,7 @@ def glance_table(rows: list[dict]) -> list[str]:
         if r["landed"]:
             at = r["g_loss"] if r.get("g_loss") is not None else r["g_snap"]
             snap = f"{at:.5f}" + (" (slides the pattern: a mesh effect)"
-                                           if r["slide"] else " (back onto the primary branch)"
+                                           if r["slide"] else " (onto the primary branch)"
                                            if r.get("on_primary") else "")
             land = f"{r['sulci']} ({r['m_landed']})" + ("" if r["stable"] else ", unstable")
             touch = "yes" if r["contact"] else "no" if r["contact"] is False else "-"
