@@ -514,16 +514,13 @@ def run_snap(name: str) -> int:
     return organoid(snap_command(name))
 
 
-# The state after the snap (organoid relax) at grid points where the snap case is beyond
-# these machines: at alpha_R = 0.95, alpha_gamma >= 1 only the default mesh resolves the
-# critical mode (m 51 to 54; the coarse one's lies 8 % below Stroh's), and the descent from
-# the radial state crosses states unstable in some 60 directions, each change of their count
-# an eigen-solve of both sectors; following the landed state in g as well, on 140k dofs
-# (280k on the full disk), would take many hours on 2 cores.  The relaxation starts where
-# the snap case's descent would: the radial state at g_snap (SnapOptions.g_snap of the
-# switch case's critical point, written out to 10 digits), pushed along its lowest
-# eigenvector; it gives the landed state without its hysteresis loop.  The barrier is on
-# 4 points of every quadratic edge (SAMPLED_SNAPS).
+# The state after the snap by organoid relax at the grid points whose snap cases are
+# SNAP_SAMPLED_ONLY (alpha_R = 0.95, alpha_gamma >= 1, the default mesh): the relaxation
+# starts where the snap case's descent does, from the radial state at g_snap (SnapOptions.
+# g_snap of the switch case's critical point, written out to 10 digits) pushed along its
+# lowest eigenvector, with the same barrier (4 points of every quadratic edge), so that it
+# checks by another command that the snap case lands where it says (findings
+# relax_check); without its snap case it gives the landed state without the loop.
 RELAX_CASES = {"relax_aR0.95_ag1_default": (["--alpha-R", "0.95", "--alpha-gamma", "1"],
                                             "2.5138618228"),
                "relax_aR0.95_ag1.5_default": (["--alpha-R", "0.95", "--alpha-gamma", "1.5"],
