@@ -316,6 +316,8 @@ def _after_snap(snap, where, d: Path, runs: Path, name: str) -> tuple:
 # landed on when the energies agree to this fraction of it and delta_r to this, with the
 # same sulci and wavenumber: the same descent from the same start, by another command
 RELAX_SAME_ENERGY, RELAX_SAME_DELTA_R = 1e-8, 1e-6
+# the two descents' steps agree while their energies do to this fraction
+RELAX_SAME_STEPS = 1e-7
 
 
 def relax_check(snap: dict | None, runs: Path, name: str) -> dict | None:
@@ -340,11 +342,20 @@ def relax_check(snap: dict | None, runs: Path, name: str) -> dict | None:
             and de <= RELAX_SAME_ENERGY and ddr <= RELAX_SAME_DELTA_R
             and f.get("sulci") == snap.get("sulci")
             and f.get("m_dominant") == snap.get("m_dominant"))
+    # how long the two descents' steps agree: both start at the same state
+    steps = descent_rows(runs / snap["run"].rsplit("/", 1)[1]) if snap.get("run") else []
+    mine = run_rows(rel) if (rel / "observables.csv").exists() else []
+    both = [(_float(x.get("energy_num")), _float(y.get("energy_num")))
+            for x, y in zip(steps, mine)]
+    agree = next((k for k, (x, y) in enumerate(both) if None in (x, y)
+                  or abs(x - y) > RELAX_SAME_STEPS * abs(x)), len(both))
     return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"), "g": g,
             "same_g": same_g, "start": (rinfo.get("start") or {}).get("type"),
+            "steps_agree": agree, "steps_compared": len(both),
             "steps": rinfo.get("steps"), "samples": barrier_samples(rinfo),
             **{k: f.get(k) for k in ("stable", "energy", "delta_r", "sulci", "m_dominant")},
             "energy_difference": de, "delta_r_difference": ddr, "same_state": same,
+            "lower": None if None in (e, e0) else e < e0,
             "source": "run.json final"}
 
 
@@ -361,8 +372,14 @@ def relax_check_text(check: dict | None) -> str:
             f"{'-' if ddr is None else format(ddr, '.1e')}")
     if check["same_state"]:
         return f"{head} lands on the same state ({nums})."
+    lower = {True: ", lower than the snap case's", False: ", higher than the snap case's",
+             None: ""}[check.get("lower")]
     return (f"{head} lands elsewhere: {check.get('sulci')} sulci, m = "
-            f"{check.get('m_dominant')} ({nums}).")
+            f"{check.get('m_dominant')}, {'stable' if check.get('stable') else 'unstable'} "
+            f"({nums}{lower}): two states after the snap at the same g from one start; the "
+            f"two descents' energies agree to {RELAX_SAME_STEPS:.0e} of themselves over their "
+            f"first {check.get('steps_agree')} of {check.get('steps_compared')} steps "
+            "side by side and part after that.")
 
 
 # A descent that lowers the energy by less than this fraction, keeps delta_r to

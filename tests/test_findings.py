@@ -521,6 +521,7 @@ def test_a_relaxation_next_to_a_snap_is_its_check(tmp_path):
         {**info, "final": {**final, "energy": 5.4 * (1 + 10 * F.RELAX_SAME_ENERGY)}}))
     check = F.relax_check(landed, tmp_path, "switch_aR0.95_ag1_default")
     assert not check["same_state"] and "lands elsewhere" in F.relax_check_text(check)
+    assert check["lower"] is False and "higher than the snap case's" in F.relax_check_text(check)
     # at another g: not the same, and said so
     (rel / "run.json").write_text(json.dumps({**info, "g": 2.6}))
     check = F.relax_check(landed, tmp_path, "switch_aR0.95_ag1_default")
