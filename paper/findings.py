@@ -3180,14 +3180,24 @@ def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
         # which is the case's own run when that is a snap_ run)
         snap_run = next((runs / Path(r).name for r in c["runs"][1:]
                          if Path(r).name.startswith("snap_")), None)
+        lines = {}
         if snap_run is not None:
-            rows = rows + [r for r in run_rows(snap_run)
-                           if r.get("branch") in ("2", "3")]
+            srows = run_rows(snap_run)
+            rows = rows + [r for r in srows if r.get("branch") in ("2", "3")]
+            # the primary branch followed on in the snap run past this run's end, from its
+            # last state within this run's reach (findings primary_continued)
+            reach = (c.get("primary_continued") or {}).get("reach")
+            prim = [r for r in srows if r.get("branch", "0") == "0"]
+            k = next((i for i, r in enumerate(prim) if reach is not None
+                      and abs(float(r["delta_r"])) > reach * (1 + CONTINUED_MARGIN)), None)
+            if k is not None:
+                lines["0c"] = (0, prim[max(k - 1, 0):])
         a = c.get("after_snap") or {}
         if a.get("g") is not None and a.get("delta_r") is not None:
             ax.plot(a["g"], a["delta_r"], "v", color="tab:green", ms=8, zorder=5)
         for b in (0, 1, 2, 3):
-            rb = [r for r in rows if r.get("branch", "0") == str(b)]
+            lines[b] = (b, [r for r in rows if r.get("branch", "0") == str(b)])
+        for b, rb in lines.values():
             if not rb:
                 continue
             g = [float(r["g"]) for r in rb]
@@ -3208,7 +3218,8 @@ def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
                         mfc="none" if (e["interpolated"] or lost) else col)
         if c["g_c"]:
             ax.axvline(c["g_c"], color="0.6", lw=0.8, ls=":")
-    handles = [Line2D([], [], color=BRANCH_COLOR[0], label="primary branch (wrinkle)"),
+    handles = [Line2D([], [], color=BRANCH_COLOR[0],
+                      label="primary branch (wrinkle; on past its run's end in the snap run)"),
                Line2D([], [], color=BRANCH_COLOR[1], label="switched branch"),
                Line2D([], [], color=BRANCH_COLOR[2], marker="v",
                       label="after the snap (contact): landed state and its branch"),
