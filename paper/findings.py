@@ -367,19 +367,20 @@ def relax_check_text(check: dict | None) -> str:
     head = (f" organoid relax {at} from the same start ({check['run']}, {check['steps']} "
             f"steps, {check['status']})")
     de, ddr = check.get("energy_difference"), check.get("delta_r_difference")
-    nums = (f"energy {_n(check.get('energy'), 6)}, relative difference "
+    side = {True: ", lower than the snap case's", False: ", higher than the snap case's",
+            None: ""}[check.get("lower")] if not check["same_state"] else ""
+    nums = (f"energy {_n(check.get('energy'), 6)}{side}, relative difference "
             f"{'-' if de is None else format(de, '.1e')}; delta_r differs by "
             f"{'-' if ddr is None else format(ddr, '.1e')}")
     if check["same_state"]:
         return f"{head} lands on the same state ({nums})."
-    lower = {True: ", lower than the snap case's", False: ", higher than the snap case's",
-             None: ""}[check.get("lower")]
     return (f"{head} lands elsewhere: {check.get('sulci')} sulci, m = "
             f"{check.get('m_dominant')}, {'stable' if check.get('stable') else 'unstable'} "
-            f"({nums}{lower}): two states after the snap at the same g from one start; the "
-            f"two descents' energies agree to {RELAX_SAME_STEPS:.0e} of themselves over their "
-            f"first {check.get('steps_agree')} of {check.get('steps_compared')} steps "
-            "side by side and part after that.")
+            f"({nums}): two states after the snap at the same g from one start; the two "
+            f"descents' energies agree to {RELAX_SAME_STEPS:.0e} of themselves on their first "
+            f"{check.get('steps_agree')} states (the start included) of the "
+            f"{check.get('steps_compared')} they both have, and first differ by more at the "
+            "next.")
 
 
 # A descent that lowers the energy by less than this fraction, keeps delta_r to
@@ -1555,6 +1556,9 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
             "g_loss": a.get("g_loss"),
             "slide": bool((a.get("move") or {}).get("slide")),
             "on_primary": bool(a.get("on_primary")),
+            # a relaxation from the same start that landed elsewhere: its sulci
+            "relax_sulci": None if (a.get("relax_check") or {}).get("same_state", True)
+            else a["relax_check"].get("sulci"),
             "sulci": a.get("sulci"), "m_landed": a.get("m_dominant"),
             "delta_r": a.get("delta_r"), "stable": a.get("stable"),
             "contact": None if a.get("contact_pairs") is None else a["contact_pairs"] > 0,
@@ -1623,7 +1627,8 @@ def in_short(rows: list[dict]) -> dict:
 
     def sulci_against_m(keep):  # the landed states whose sulci and wavenumber `keep` picks
         return [{"point": label(r), "sulci": r["sulci"], "m": r["m_landed"],
-                 "alpha_gamma": r["alpha_gamma"]} for r in landed
+                 "alpha_gamma": r["alpha_gamma"], "relax_sulci": r.get("relax_sulci")}
+                for r in landed
                 if r["sulci"] is not None and r["m_landed"] is not None
                 and keep(r["sulci"], r["m_landed"])]
     meshes = []
@@ -2276,6 +2281,11 @@ def _n(v, digits=5):
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+def _small(v) -> str:
+    """delta_r to 4 decimals, or to 2 significant digits where that would read 0."""
+    return "-" if v is None else f"{v:.4f}" if abs(v) >= 1e-3 or v == 0 else f"{v:.1e}"
+
+
 def _pct(v):
     return "-" if v is None else f"{100 * v:.2f} %"
 
@@ -2357,7 +2367,7 @@ def case_sentence(c: dict) -> str:
     pb = c.get("primary_branch")
     if pb:
         txt += (f"; the primary branch is computed over g = {pb['g'][0]:.5f} to "
-                f"{pb['g'][1]:.5f}, delta_r up to {pb['delta_r_max']:.4f} (rows "
+                f"{pb['g'][1]:.5f}, delta_r up to {_small(pb['delta_r_max'])} (rows "
                 f"{pb['rows'][0]}-{pb['rows'][1]}, run {c['run_status']})")
     later = w["later_segments"]
     if later:
@@ -2401,7 +2411,7 @@ def case_sentence(c: dict) -> str:
         low = min(c["below_g_c"], key=lambda b: b["g"][0])
         txt += (f"; stable buckled states below g_c, where the radial state is stable too, on "
                 f"{len(c['below_g_c'])} segment(s), down to g = {low['g'][0]:.5f} (branch "
-                f"{low['branch']}, rows {low['rows'][0]}-{low['rows'][1]}"
+                f"{low['branch']}, within rows {low['rows'][0]}-{low['rows'][1]}"
                 + (f" of {low['run']}" if low.get("run") else "") + ")")
     if c.get("eigen_check_failures"):
         n = c["eigen_check_failures"]
@@ -2977,7 +2987,11 @@ def short_text(q: dict) -> list[str]:
     few, more, shifted = q["fewer_sulci"], q["more_sulci"], q["shifted"]
     if few or more or shifted:
         def pts(xs):
-            return ", ".join(f"{f['point']} ({f['sulci']} sulci, m = {f['m']})" for f in xs)
+            return ", ".join(
+                f"{f['point']} ({f['sulci']} sulci, m = {f['m']}"
+                + ("" if f.get("relax_sulci") is None else
+                   f"; organoid relax from the same start at the same g lands on "
+                   f"{f['relax_sulci']}") + ")" for f in xs)
         L.append(
             "**Rerouted folds.** "
             + ("The landed state's wavenumber is the onset's except at "
@@ -3059,7 +3073,8 @@ def _finest_loops(f: dict, coarse_wider: bool = True) -> str:
     xs = f["supercritical"] + f["subcritical"]
     if not f["supercritical"] or not f["subcritical"] or None in xs:
         return ""
-    return (f"; on the finest level of each case's whole-cortex refinement the widths are "
+    return (f"; on the finest level of each case's whole-cortex refinement (its own mesh "
+            f"where it has none) the widths are "
             f"{min(f['subcritical']):.5f} to {max(f['subcritical']):.5f} (subcritical) and "
             f"{min(f['supercritical']):.5f} to {max(f['supercritical']):.5f} "
             "(supercritical), " + (

@@ -1280,7 +1280,7 @@ def test_the_short_answer_says_what_its_rows_show():
     assert q["contact"] == ["(0.9, 0) coarse"] and q["contact_alpha_gamma"] == [0]
     assert q["thinner_is_contact"] and q["refined_keep_contact"]
     assert q["fewer_sulci"] == [{"point": "(0.9, 0) coarse", "sulci": 3, "m": 7,
-                                 "alpha_gamma": 0}]
+                                 "alpha_gamma": 0, "relax_sulci": None}]
     assert q["loops"]["subcritical_wider"] and not q["loops"]["finest"]["subcritical_wider"]
     text = "\n".join(F.short_text(q))
     assert "Surface tension delays the onset" in text
@@ -1307,6 +1307,11 @@ def test_the_short_answer_says_what_its_rows_show():
     text = "\n".join(F.short_text(F.in_short(rows)))
     assert "except at (0.9, 1) coarse (m = 22 at the onset, 5 landed)" in text
     assert "(a pattern of mixed wavenumbers): (0.9, 1) coarse (8 sulci, m = 5)" in text
+    # a relaxation from the same start that lands elsewhere is named with it
+    rows[2] = {**rows[2], "relax_sulci": 6}
+    text = "\n".join(F.short_text(F.in_short(rows)))
+    assert ("(0.9, 1) coarse (8 sulci, m = 5; organoid relax from the same start at the same "
+            "g lands on 6)") in text
 
 
 def test_the_short_answer_names_each_loop_by_how_it_ends():
