@@ -351,6 +351,7 @@ def relax_check(snap: dict | None, runs: Path, name: str) -> dict | None:
                   or abs(x - y) > RELAX_SAME_STEPS * abs(x)), len(both))
     return {"run": f"{RUNS_REL}/{rel.name}", "status": rinfo.get("status"), "g": g,
             "same_g": same_g, "start": (rinfo.get("start") or {}).get("type"),
+            "g_difference": None if g is None or snap.get("g") is None else g - snap["g"],
             "steps_agree": agree, "steps_compared": len(both),
             "steps": rinfo.get("steps"), "samples": barrier_samples(rinfo),
             **{k: f.get(k) for k in ("stable", "energy", "delta_r", "sulci", "m_dominant")},
@@ -363,7 +364,9 @@ def relax_check_text(check: dict | None) -> str:
     """The sentence on a relaxation at the snap's g set against the snap's landed state."""
     if not check:
         return ""
-    at = "at the same g" if check["same_g"] else f"at g = {_n(check.get('g'), 5)}"
+    dg = check.get("g_difference")
+    at = (f"at the same g (to {abs(dg):.1e})" if check["same_g"] and dg else "at the same g"
+          if check["same_g"] else f"at g = {_n(check.get('g'), 5)}")
     head = (f" organoid relax {at} from the same start ({check['run']}, {check['steps']} "
             f"steps, {check['status']})")
     de, ddr = check.get("energy_difference"), check.get("delta_r_difference")
