@@ -1443,8 +1443,17 @@ def comparisons(cases: list[dict]) -> dict:
     grid = [c for c in cases if "grid" in c["sets"]]
     out = {"alpha_gamma_at_fixed_alpha_R": [], "stiffening": [], "presets": None,
            "mesh": [], "snap_mesh": []}
+    # where the coarse mesh does not resolve the critical mode, the default mesh's case
+    default = {(c["alpha_R"], c["alpha_gamma"]): c for c in cases
+               if c["mesh"] == "default" and c["material"] == "neo-hookean"
+               and not c.get("preset")}
+
+    def resolved_case(c):
+        d = default.get((c["alpha_R"], c["alpha_gamma"]))
+        return d if c["status"] == UNRESOLVED and d is not None and _extent(d) else c
     for aR in sorted({c["alpha_R"] for c in grid if c["alpha_R"] is not None}):
-        row = sorted((c for c in grid if c["alpha_R"] == aR), key=lambda c: c["alpha_gamma"])
+        row = sorted((resolved_case(c) for c in grid if c["alpha_R"] == aR),
+                     key=lambda c: c["alpha_gamma"])
         pts = [(c["alpha_gamma"], _extent(c), c["case"]) for c in row]
         ok = [(ag, e, n) for ag, e, n in pts if e is not None]
         out["alpha_gamma_at_fixed_alpha_R"].append({
@@ -1455,7 +1464,8 @@ def comparisons(cases: list[dict]) -> dict:
             "trend": monotone([e[0] for _, e, _ in ok]),
             "below_g_c": [c["alpha_gamma"] for c in row
                           if _extent(c) is not None and c.get("below_g_c")],
-            "no_finding": [n for _, e, n in pts if e is None]})
+            "no_finding": [n for _, e, n in pts if e is None],
+            "default_mesh": [c["alpha_gamma"] for c in row if c["mesh"] == "default"]})
     for base in ("switch_aR0.9_ag0_coarse", "switch_aR0.9_ag0.5_coarse"):
         stiff = [n for n in by if n.startswith(base + "_gent")]
         if base in by and stiff:
@@ -2430,8 +2440,9 @@ def _trend_text(t: dict) -> str:
     missing = f"; no finding at {', '.join(t['no_finding'])}" if t["no_finding"] else ""
     if not t["alpha_gamma"]:
         return f"alpha_R = {t['alpha_R']:g}: no full-disk finding{missing}."
-    pairs = ", ".join(f"{ag:g}: {_pct(r)}" for ag, r in zip(t["alpha_gamma"],
-                                                           t["stable_range_rel"]))
+    pairs = ", ".join(f"{ag:g}: {_pct(r)}"
+                      + (" (default mesh)" if ag in t.get("default_mesh", ()) else "")
+                      for ag, r in zip(t["alpha_gamma"], t["stable_range_rel"]))
     low = ", ".join(f"{ag:g}" for ag in t["below_g_c"]) or "none"
     return (f"alpha_R = {t['alpha_R']:g}: stable range of the smooth wrinkle (g_to/g_c - 1) "
             f"against alpha_gamma ({pairs}): {t['trend']}; stable buckled states below g_c "
