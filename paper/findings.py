@@ -635,30 +635,35 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
             out["below_g_c"] = below_g_c(segs, out["wrinkle"], out["g_c"])
         out["eigen_check_failures"] = sum(1 for r in rows if r.get("eigen_check") in ("0",))
         record, where = snap_record(info, runs, name)
+        # the snap_ run's rows and domain, read once
+        srows = run_rows(where) if where is not None else None
+        sdomain = run_domain(_json(where / "run.json") or {}) if where is not None else None
         # the contact record of the run with the IPC barrier: the case's own, else its
         # snap_ run's
         src = d if info.get("contact") == "ipc" else where
         if src is not None:
-            out["contact"] = branch_contact(
-                rows if src is d else run_rows(src),
-                domain if src is d else run_domain(_json(src / "run.json") or {}))
+            out["contact"] = branch_contact(rows if src is d else srows,
+                                            domain if src is d else sdomain)
             if out["contact"] is not None:
                 out["contact"]["run"] = f"{RUNS_REL}/{src.name}"
         if status == OK and where is not None:
             # the landed state's branches (2 up, 3 down in g) of the snap run are branches
             # of the case too: their stable segments, rows of that run's observables.csv
-            srows = run_rows(where)
-            ssegs = [{**sg, "run": f"{RUNS_REL}/{where.name}"} for sg in stable_segments(
-                srows, run_domain(_json(where / "run.json") or {}))]
+            ssegs = [{**sg, "run": f"{RUNS_REL}/{where.name}"}
+                     for sg in stable_segments(srows, sdomain)]
             landed = [sg for sg in ssegs if sg["branch"] in LANDED]
             # the snap run's primary branch goes on past where this run stopped it (no fold
-            # return there): its stable segments beyond this run's largest delta_r
+            # return there): its stable segments beyond this run's largest delta_r, and
+            # its first row beyond it (from_row, where the figure draws it from)
             reach = max((abs(_float(r.get("delta_r")) or 0.0) for r in rows
                          if r.get("branch", "0") == "0"), default=0.0)
+            bound = reach * (1 + CONTINUED_MARGIN)
             continued = [{**sg, "continued": True} for sg in ssegs if sg["branch"] == 0
-                         and sg["delta_r"][1] > reach * (1 + CONTINUED_MARGIN)]
+                         and sg["delta_r"][1] > bound]
+            first = next((i for i, r in enumerate(srows) if r.get("branch", "0") == "0"
+                          and abs(_float(r.get("delta_r")) or 0.0) > bound), None)
             out["primary_continued"] = {"run": f"{RUNS_REL}/{where.name}", "reach": reach,
-                                        "segments": continued}
+                                        "from_row": first, "segments": continued}
             out["stable_segments"] = out["stable_segments"] + landed + continued
             out["stable_ranges"] = ranges(out["stable_segments"])
             if out["g_c"] is not None:  # the landed branches' states below g_c too
@@ -672,8 +677,7 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
             if prim is not None:
                 prim["run"] = f"{RUNS_REL}/{d.name}"
             elif where is not None:
-                prim = on_primary(snap, run_rows(where),
-                                  run_domain(_json(where / "run.json") or {}))
+                prim = on_primary(snap, srows, sdomain)
                 if prim is not None:
                     prim["run"] = f"{RUNS_REL}/{where.name}"
             snap["on_primary"] = prim
@@ -686,7 +690,7 @@ def case_findings(d: Path, runs: Path, meta: dict, koiter_dir: Path | None = Non
         elif snap is not None and snap["run"] not in out["runs"]:  # a relax run's
             out["runs"].append(snap["run"])
         loop = (record or {}).get("hysteresis") if snap else None
-        out["hysteresis"] = turned_loop(loop, record, run_rows(where) if where else rows) \
+        out["hysteresis"] = turned_loop(loop, record, srows if where is not None else rows) \
             if isinstance(loop, dict) else None
         landed_none = snap is None and why and why.startswith(("the descent", "the relax"))
         out["hysteresis_reason"] = "" if out["hysteresis"] else (
@@ -1527,11 +1531,12 @@ def point_label(c: dict) -> str:
         else f"({c['alpha_R']:g}, {c['alpha_gamma']:g})"
 
 
-def _cortex_study(cortex: list[dict], c: dict) -> dict | None:
-    """Of the whole-cortex studies the answer reads (answer_studies), the one of a case's
-    point and mesh."""
-    return next((s for s in cortex if s["mesh"] == c["mesh"] and s["alpha_R"] == c["alpha_R"]
-                 and s["alpha_gamma"] == c["alpha_gamma"]), None)
+def _study_at(studies: list[dict], c: dict) -> dict | None:
+    """Of the refinement studies the answer reads (answer_studies, refined one way), the
+    one of a case's point and mesh."""
+    return next((s for s in studies if s["mesh"] == c["mesh"]
+                 and s["alpha_R"] == c["alpha_R"] and s["alpha_gamma"] == c["alpha_gamma"]),
+                None)
 
 
 def _last_change(values: list):
@@ -1552,8 +1557,8 @@ def glance_rows(cases: list[dict], studies: list[dict]) -> list[dict]:
         if c["status"] != OK or c["material"] != "neo-hookean":
             continue
         a, h, ext = c.get("after_snap") or {}, c.get("hysteresis") or {}, _extent(c)
-        s = _cortex_study(cortex, c) if a else None
-        fs = _cortex_study(furrows, c) if a else None
+        s = _study_at(cortex, c) if a else None
+        fs = _study_at(furrows, c) if a else None
         widths = None if s is None else level_widths(s)
         tr, tf = a.get("thickness_ridge"), a.get("thickness_furrow")
         loop = ("width" if h.get("width") is not None else
@@ -3215,12 +3220,10 @@ def fig_bifurcation(data: dict, runs: Path, fig_dir: Path = FIG,
             rows = rows + [r for r in srows if r.get("branch") in ("2", "3")]
             # the primary branch followed on in the snap run past this run's end, from its
             # last state within this run's reach (findings primary_continued)
-            reach = (c.get("primary_continued") or {}).get("reach")
-            prim = [r for r in srows if r.get("branch", "0") == "0"]
-            k = next((i for i, r in enumerate(prim) if reach is not None
-                      and abs(float(r["delta_r"])) > reach * (1 + CONTINUED_MARGIN)), None)
+            k = (c.get("primary_continued") or {}).get("from_row")
             if k is not None:
-                lines["0c"] = (0, prim[max(k - 1, 0):])
+                lines["0c"] = (0, [r for i, r in enumerate(srows)
+                                   if r.get("branch", "0") == "0" and i >= max(k - 1, 0)])
         a = c.get("after_snap") or {}
         if a.get("g") is not None and a.get("delta_r") is not None:
             ax.plot(a["g"], a["delta_r"], "v", color="tab:green", ms=8, zorder=5)
