@@ -392,7 +392,7 @@ for _base in SAMPLED_SNAPS:
 # starts from the critical radial state whatever the primary branch does past it: that
 # branch ends by the fold return of their switch cases (BEYOND), not after an hour of
 # states unstable in some 70 directions.  Their relaxation at the same g_snap
-# (RELAX_CASES) is the check that the descent lands on the same state.
+# (RELAX_CASES) checks where an independent descent lands (findings relax_check).
 SNAP_SAMPLED_ONLY = ("snap_aR0.95_ag1_default", "snap_aR0.95_ag1.5_default")
 for _name in SNAP_SAMPLED_ONLY:
     SNAP_EXTRA[_name] = [*SNAP_EXTRA.get(_name, ()), "--fold-return", "0.003",
